@@ -1,0 +1,246 @@
+"""The design of a 3-RRR decoupled planar robot: geometry, masses, working modes.
+
+A :class:`Design` is a frozen description in SI units (m, kg, kg m^2, rad); nothing computed is
+stored in it. :data:`PAPER_DESIGN` is the robot of the seed paper's Section 3.2 and
+:data:`PAPER_START_POSE` its start pose.
+
+References
+----------
+Briot, Arakelian, Chablat, Wenger, "Optimal force generation of 3-RRR decoupled planar robots for
+ensuring unlimited platform rotation", RoManSy 19 (2012), Section 3.2 (parameters taken there from
+Chablat et al., ARK 2012).
+
+Examples
+--------
+>>> d = Design()
+>>> d.R, d.L1, d.xO3
+(0.1, (0.33, 0.33, 0.33), 0.05)
+>>> d.base.shape
+(3, 2)
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tomllib
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+
+import numpy as np
+
+from .errors import DesignError
+
+__all__ = ["Design", "PAPER_DESIGN", "PAPER_START_POSE", "load_design", "save_design"]
+
+_TRIPLES = ("L1", "L2", "m1", "m2", "I1", "I2", "r1", "r2")
+_SECTIONS = {
+    "geometry": ("R", "L1", "L2", "xO2", "xO3", "yO3"),
+    "mass": ("m1", "m2", "I1", "I2", "r1", "r2", "mp", "Ip", "rp"),
+    "modes": ("working",),
+}
+
+
+def _triple(value):
+    return tuple(float(v) for v in value)
+
+
+@dataclass(frozen=True)
+class Design:
+    """A 3-RRR decoupled robot (Fig. 1a of the paper). All fields in SI units.
+
+    Legs 1 and 2 (O_i A_i B_i with B_1 = B_2 = C) form the five-bar loop that places C; leg 3
+    (O_3 A_3 B_3) with the platform C B_3 sets phi. Defaults are the paper's Section 3.2.
+
+    Attributes
+    ----------
+    R : float
+        |C B3|, platform length, m.
+    L1, L2 : tuple of 3 float
+        |O_i A_i| and |A_i B_i| for legs 1..3, m.
+    xO2 : float
+        O2 = (xO2, 0), m; O1 = (0, 0) and x0 points from O1 to O2, so xO2 > 0.
+    xO3, yO3 : float
+        O3 = (xO3, yO3), m.
+    m1, m2 : tuple of 3 float
+        Masses of links O_i A_i and A_i B_i, kg.
+    I1, I2 : tuple of 3 float
+        Axial moments of inertia of those links about their own centres of mass, kg m^2.
+    r1, r2 : tuple of 3 float
+        Centre-of-mass ratios: O_i S_1i = r1_i L1_i, A_i S_2i = r2_i L2_i, in [0, 1].
+    mp : float
+        Platform mass, kg.
+    Ip : float
+        Platform axial moment of inertia about C, kg m^2.
+    rp : float
+        C S_p = rp R, in [0, 1].
+    working : tuple of 3 int
+        Working mode of each leg, +1 or -1: +1 when A_i lies on the left of the directed line
+        O_i -> B_i (``docs/conventions.md``). Default (1, -1, 1): the five-bar's elbows point
+        outwards and leg 3 is in the mode whose singular angles match the paper's printed
+        polynomial coefficients.
+    """
+
+    R: float = 0.1
+    L1: tuple = (0.33, 0.33, 0.33)
+    L2: tuple = (0.33, 0.33, 0.33)
+    xO2: float = 0.1
+    xO3: float = 0.05
+    yO3: float = 0.6
+    m1: tuple = (1.0, 1.0, 1.0)
+    m2: tuple = (1.0, 1.0, 1.0)
+    I1: tuple = (0.009, 0.009, 0.009)
+    I2: tuple = (0.009, 0.009, 0.009)
+    r1: tuple = (0.5, 0.5, 0.5)
+    r2: tuple = (0.5, 0.5, 0.5)
+    mp: float = 0.5
+    Ip: float = 0.0017
+    rp: float = 0.5
+    working: tuple = (1, -1, 1)
+    source: str | None = field(default=None, compare=False, repr=False)
+
+    def __post_init__(self):
+        where = f" in {self.source}" if self.source else ""
+        for f in fields(self):
+            if f.name in ("source", "working"):
+                continue
+            v = getattr(self, f.name)
+            if f.name in _TRIPLES:
+                if isinstance(v, (str, bytes)) or not hasattr(v, "__len__") or len(v) != 3:
+                    raise DesignError(f"design field {f.name!r}{where} must be a list of 3 numbers, got {v!r}")
+                vals = []
+                for k, x in enumerate(v):
+                    vals.append(_number(f"{f.name}[{k}] (leg {k + 1})", x, where))
+                object.__setattr__(self, f.name, tuple(vals))
+            else:
+                object.__setattr__(self, f.name, _number(f.name, v, where))
+        w = self.working
+        if isinstance(w, (str, bytes)) or not hasattr(w, "__len__") or len(w) != 3:
+            raise DesignError(f"design field 'working'{where} must be a list of 3 signs (+1 or -1), got {w!r}")
+        ww = []
+        for k, s in enumerate(w):
+            if isinstance(s, bool) or s not in (1, -1):
+                raise DesignError(f"design field 'working[{k}]' (leg {k + 1}){where} must be +1 or -1, got {s!r}")
+            ww.append(int(s))
+        object.__setattr__(self, "working", tuple(ww))
+        positive = ["R", "xO2", "mp"] + [f"{n}[{k}]" for n in ("L1", "L2", "m1", "m2") for k in range(3)]
+        for name in positive:
+            if self._get(name) <= 0:
+                raise DesignError(f"design field {name!r}{where} must be > 0, got {self._get(name)!r}")
+        for name in ["Ip"] + [f"{n}[{k}]" for n in ("I1", "I2") for k in range(3)]:
+            if self._get(name) < 0:
+                raise DesignError(f"design field {name!r}{where} must be >= 0, got {self._get(name)!r}")
+        for name in ["rp"] + [f"{n}[{k}]" for n in ("r1", "r2") for k in range(3)]:
+            if not 0.0 <= self._get(name) <= 1.0:
+                raise DesignError(f"design field {name!r}{where} must be in [0, 1], got {self._get(name)!r}")
+
+    def _get(self, name: str) -> float:
+        if "[" in name:
+            base, k = name[:-1].split("[")
+            return getattr(self, base)[int(k)]
+        return getattr(self, name)
+
+    # --- derived arrays (computed on request, never stored) -----------------------------------
+    @property
+    def base(self) -> np.ndarray:
+        """Base joints O_1, O_2, O_3, shape (3, 2), m."""
+        return np.array([[0.0, 0.0], [self.xO2, 0.0], [self.xO3, self.yO3]])
+
+    @property
+    def lengths(self) -> tuple[np.ndarray, np.ndarray]:
+        """(L1, L2) as arrays of shape (3,), m."""
+        return np.asarray(self.L1), np.asarray(self.L2)
+
+    def replace(self, **changes) -> "Design":
+        """A copy with some fields changed (validated again)."""
+        return replace(self, **changes)
+
+
+def _number(name: str, x, where: str) -> float:
+    if isinstance(x, bool) or not isinstance(x, (int, float, np.integer, np.floating)):
+        raise DesignError(f"design field {name!r}{where} must be a number, got {x!r}")
+    x = float(x)
+    if not math.isfinite(x):
+        raise DesignError(f"design field {name!r}{where} must be finite, got {x!r}")
+    return x
+
+
+PAPER_DESIGN = Design()
+"""The robot of the paper's Section 3.2."""
+
+PAPER_START_POSE = np.array([-0.1, 0.45, math.pi / 2])
+"""x(t0) = [x, y, phi] = [-0.1 m, 0.45 m, 90 deg] (Section 3.2)."""
+
+
+def load_design(path: str | os.PathLike) -> Design:
+    """Read a design from a TOML file in the layout of ``docs/conventions.md``.
+
+    Sections ``[geometry]`` and ``[mass]`` are required, ``[modes]`` optional. An unknown key, a
+    missing key, a wrong type or a list of the wrong length raises :class:`DesignError` naming the
+    key and the file.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise DesignError(f"cannot read design file {path}: {exc.strerror}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise DesignError(f"design file {path} is not valid TOML: {exc}") from None
+    kwargs = {}
+    for section in data:
+        if section not in _SECTIONS:
+            raise DesignError(f"unknown section [{section}] in design file {path}; expected {sorted(_SECTIONS)}")
+    for section, keys in _SECTIONS.items():
+        table = data.get(section)
+        if table is None:
+            if section == "modes":
+                continue
+            raise DesignError(f"missing section [{section}] in design file {path}")
+        if not isinstance(table, dict):
+            raise DesignError(f"[{section}] in design file {path} must be a table")
+        for key in table:
+            if key not in keys:
+                raise DesignError(f"unknown key {section}.{key} in design file {path}; expected one of {list(keys)}")
+        for key in keys:
+            if key not in table:
+                raise DesignError(f"missing key {section}.{key} in design file {path}")
+            kwargs[key] = table[key]
+    return Design(**kwargs, source=str(path))
+
+
+def design_to_toml(design: Design) -> str:
+    """The TOML text of a design, in the documented layout."""
+
+    def lst(v):
+        return "[" + ", ".join(repr(float(x)) for x in v) + "]"
+
+    d = design
+    return f"""[geometry]                  # metres; O1 = (0, 0), O2 = (xO2, 0), O3 = (xO3, yO3)
+R = {d.R!r}                     # |C B3|
+L1 = {lst(d.L1)}        # |O_i A_i|, legs 1..3
+L2 = {lst(d.L2)}        # |A_i B_i|, with B1 = B2 = C
+xO2 = {d.xO2!r}
+xO3 = {d.xO3!r}
+yO3 = {d.yO3!r}
+[mass]
+m1 = {lst(d.m1)}        # kg, links O_i A_i
+m2 = {lst(d.m2)}        # kg, links A_i B_i
+I1 = {lst(d.I1)}  # kg m^2, about each link's own centre of mass
+I2 = {lst(d.I2)}
+r1 = {lst(d.r1)}        # O_i S_1i = r1 * L1
+r2 = {lst(d.r2)}        # A_i S_2i = r2 * L2
+mp = {d.mp!r}                    # kg
+Ip = {d.Ip!r}                  # kg m^2, about C
+rp = {d.rp!r}                    # C S_p = rp * R
+[modes]
+working = [{", ".join(str(s) for s in d.working)}]        # +1: A_i on the left of O_i -> B_i
+"""
+
+
+def save_design(design: Design, path: str | os.PathLike) -> None:
+    """Write a design as TOML, atomically (a temporary file renamed into place)."""
+    from ._io import atomic_write_text
+
+    atomic_write_text(path, design_to_toml(design))

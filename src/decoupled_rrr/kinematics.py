@@ -1,0 +1,252 @@
+"""Kinematics: the matrices A and B of A t + B qd = 0, joint rates and their derivatives (Eq. 7).
+
+With x = [x, y, phi], t = xdot = [xd, yd, phid] and q = [q11, q12, q13], the loop-closure
+constraints are f_i = (|B_i - A_i|^2 - L2_i^2) / 2 = 0 with B_1 = B_2 = C, B_3 = C + R e(phi).
+Their time derivative gives A t + B qd = 0 with
+
+    A = [[u1x, u1y, 0], [u2x, u2y, 0], [u3x, u3y, R cross(e, u3)]],   u_i = B_i - A_i,
+    B = diag(-L1_i cross(e_qi, u_i)),                               e_qi = (cos q1i, sin q1i).
+
+B is diagonal, so qd_i = u_i . v_Bi / (L1_i cross(e_qi, u_i)), and each further derivative
+follows from differentiating u_i . (v_Bi - v_Ai) = 0 once more (:func:`leg_rates`). These are
+Eq. (7) of the paper leg by leg; :func:`joint_accelerations_eq7` evaluates Eq. (7) literally.
+
+Arrays carry a leading sample axis: poses and twists ``(N, 3)``, matrices ``(N, 3, 3)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._xp import NUMPY
+from .design import Design
+from .geometry import Joints, inverse_geometry
+
+__all__ = [
+    "JointMotion",
+    "end_point_motion",
+    "leg_rates",
+    "kinematic_matrices",
+    "kinematic_matrices_rate",
+    "joint_motion",
+    "joint_accelerations_eq7",
+    "platform_twist",
+]
+
+
+def end_point_motion(R, phi, vC, aC=None, jC=None, phid=0.0, phidd=0.0, phiddd=0.0, xp=NUMPY):
+    """Velocity, acceleration and jerk of B3 = C + R e(phi) (each a pair of x, y components).
+
+    ``vC``, ``aC``, ``jC`` are pairs (x, y) of C's derivatives; derivatives not given are not
+    returned (``None``).
+    """
+    c, s = xp.cos(phi), xp.sin(phi)
+    v = (vC[0] - R * phid * s, vC[1] + R * phid * c)
+    a = j = None
+    if aC is not None:
+        a = (aC[0] - R * (phidd * s + phid * phid * c), aC[1] + R * (phidd * c - phid * phid * s))
+    if jC is not None:
+        k1 = phiddd - phid**3
+        k2 = 3.0 * phid * phidd
+        j = (jC[0] - R * (k1 * s + k2 * c), jC[1] + R * (k1 * c - k2 * s))
+    return v, a, j
+
+
+def leg_rates(L1, q, ux, uy, vB, aB=None, jB=None, xp=NUMPY):
+    """Rates of one leg's actuated angle from the motion of its end point B.
+
+    Differentiating u . (v_B - v_A) = 0, u = B - A, v_A = L1 qd n, n = (-sin q, cos q), e_q =
+    (cos q, sin q), with den = L1 cross(e_q, u) = L1 u.n (zero at a Type 1 singularity):
+
+        qd   = u.v_B / den
+        qdd  = (u.a_B + L1 qd^2 u.e_q + |w|^2) / den,                 w = v_B - v_A
+        qddd = (u.j_B + 3 w.(a_B - a_A) + L1 qd^3 u.n + 3 L1 qd qdd u.e_q) / den
+
+    Parameters are the leg's link length ``L1`` (m), angle ``q`` (rad), ``u = (ux, uy)`` (m) and
+    pairs (x, y) for the end point's velocity, acceleration and jerk. Returns ``(qd, qdd, qddd)``
+    with ``None`` for those not requested.
+    """
+    c, s = xp.cos(q), xp.sin(q)
+    un = -ux * s + uy * c
+    ue = ux * c + uy * s
+    den = L1 * un
+    qd = (ux * vB[0] + uy * vB[1]) / den
+    qdd = qddd = None
+    if aB is not None:
+        wx = vB[0] + L1 * qd * s
+        wy = vB[1] - L1 * qd * c
+        qdd = (ux * aB[0] + uy * aB[1] + L1 * qd * qd * ue + wx * wx + wy * wy) / den
+        if jB is not None:
+            # a_A = L1 qdd n - L1 qd^2 e_q
+            aax = -L1 * (qdd * s + qd * qd * c)
+            aay = L1 * (qdd * c - qd * qd * s)
+            qddd = (
+                ux * jB[0]
+                + uy * jB[1]
+                + 3.0 * (wx * (aB[0] - aax) + wy * (aB[1] - aay))
+                + L1 * qd**3 * un
+                + 3.0 * L1 * qd * qdd * ue
+            ) / den
+    return qd, qdd, qddd
+
+
+@dataclass(frozen=True)
+class JointMotion:
+    """Joint-space motion along a platform trajectory. Leading axes ``...`` are the samples'.
+
+    Attributes
+    ----------
+    joints : Joints
+        Inverse geometry (q, passive angles, elbows, leg ends).
+    qd, qdd : ndarray, shape (..., 3)
+        rad/s, rad/s^2.
+    qddd : ndarray, shape (..., 3) or None
+        rad/s^3, when the platform jerk was given.
+    """
+
+    joints: Joints
+    qd: np.ndarray
+    qdd: np.ndarray
+    qddd: np.ndarray | None
+
+    @property
+    def q(self) -> np.ndarray:
+        return self.joints.q
+
+
+def _split(arr):
+    arr = np.asarray(arr, dtype=float)
+    return arr[..., 0], arr[..., 1], arr[..., 2]
+
+
+def joint_motion(design: Design, pose, t, td, tdd=None, *, joints: Joints | None = None, working=None) -> JointMotion:
+    """Joint positions, rates, accelerations (and jerks) for a platform motion.
+
+    Parameters
+    ----------
+    pose, t, td : array_like, shape (..., 3)
+        x = [x, y, phi], t = [xd, yd, phid], td = [xdd, ydd, phidd] (SI, rad).
+    tdd : array_like, shape (..., 3), optional
+        Platform jerk [xddd, yddd, phiddd]; gives ``qddd``.
+    joints : Joints, optional
+        Inverse geometry already computed for ``pose``.
+
+    Examples
+    --------
+    >>> from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE
+    >>> m = joint_motion(PAPER_DESIGN, PAPER_START_POSE, [0, 0, 1.0], [0, 0, 0])
+    >>> A, B = kinematic_matrices(PAPER_DESIGN, PAPER_START_POSE)
+    >>> bool(np.allclose(A @ [0, 0, 1.0] + B @ m.qd, 0))
+    True
+    """
+    j = inverse_geometry(design, pose, working=working) if joints is None else joints
+    L1 = np.asarray(design.L1)
+    phi = np.asarray(pose, dtype=float)[..., 2]
+    xd, yd, phid = _split(t)
+    xdd, ydd, phidd = _split(td)
+    jerk = tdd is not None
+    if jerk:
+        xddd, yddd, phiddd = _split(tdd)
+        jC = (xddd, yddd)
+    else:
+        phiddd, jC = 0.0, None
+    v3, a3, j3 = end_point_motion(design.R, phi, (xd, yd), (xdd, ydd), jC, phid, phidd, phiddd)
+    vB = (np.stack([xd, xd, v3[0]], -1), np.stack([yd, yd, v3[1]], -1))
+    aB = (np.stack([xdd, xdd, a3[0]], -1), np.stack([ydd, ydd, a3[1]], -1))
+    jB = (np.stack([xddd, xddd, j3[0]], -1), np.stack([yddd, yddd, j3[1]], -1)) if jerk else None
+    u = j.B - j.A
+    qd, qdd, qddd = leg_rates(L1, j.q, u[..., 0], u[..., 1], vB, aB, jB)
+    return JointMotion(joints=j, qd=qd, qdd=qdd, qddd=qddd)
+
+
+def kinematic_matrices(design: Design, pose, *, joints: Joints | None = None, working=None):
+    """The matrices A and B of A t + B qd = 0.
+
+    Parameters
+    ----------
+    pose : array_like, shape (..., 3)
+
+    Returns
+    -------
+    A, B : ndarray, shape (..., 3, 3)
+        A in m (third column m^2: R cross(e, u3)), B diagonal in m^2.
+    """
+    j = inverse_geometry(design, pose, working=working) if joints is None else joints
+    phi = np.asarray(pose, dtype=float)[..., 2]
+    u = j.B - j.A
+    ex, ey = np.cos(phi), np.sin(phi)
+    A = np.zeros(u.shape[:-2] + (3, 3))
+    A[..., :, 0] = u[..., 0]
+    A[..., :, 1] = u[..., 1]
+    A[..., 2, 2] = design.R * (ex * u[..., 2, 1] - ey * u[..., 2, 0])
+    L1 = np.asarray(design.L1)
+    c, s = np.cos(j.q), np.sin(j.q)
+    B = np.zeros_like(A)
+    idx = np.arange(3)
+    B[..., idx, idx] = -L1 * (c * u[..., 1] - s * u[..., 0])
+    return A, B
+
+
+def kinematic_matrices_rate(design: Design, pose, t, *, motion: JointMotion | None = None):
+    """Time derivatives Adot, Bdot of the kinematic matrices along the motion (for Eq. 7).
+
+    Returns
+    -------
+    Adot, Bdot : ndarray, shape (..., 3, 3)
+    """
+    t = np.asarray(t, dtype=float)
+    if motion is None:
+        motion = joint_motion(design, pose, t, np.zeros_like(t))
+    j, qd = motion.joints, motion.qd
+    phi = np.asarray(pose, dtype=float)[..., 2]
+    phid = t[..., 2]
+    L1 = np.asarray(design.L1)
+    u = j.B - j.A
+    ex, ey = np.cos(phi), np.sin(phi)
+    vB = np.stack([t[..., :2]] * 2 + [t[..., :2] + design.R * phid[..., None] * np.stack([-ey, ex], -1)], -2)
+    c, s = np.cos(j.q), np.sin(j.q)
+    vA = L1[:, None] * qd[..., None] * np.stack([-s, c], -1)
+    w = vB - vA  # du/dt, shape (..., 3, 2)
+    Ad = np.zeros(u.shape[:-2] + (3, 3))
+    Ad[..., :, 0] = w[..., 0]
+    Ad[..., :, 1] = w[..., 1]
+    # d/dt [R cross(e, u3)] = R (cross(phid e_perp, u3) + cross(e, w3)), e_perp = (-ey, ex)
+    Ad[..., 2, 2] = design.R * (
+        phid * (-ey * u[..., 2, 1] - ex * u[..., 2, 0]) + ex * w[..., 2, 1] - ey * w[..., 2, 0]
+    )
+    Bd = np.zeros_like(Ad)
+    idx = np.arange(3)
+    # d/dt [-L1 cross(e_q, u)] = -L1 (qd cross(n, u) + cross(e_q, w)), n = (-s, c)
+    Bd[..., idx, idx] = -L1 * (qd * (-s * u[..., 1] - c * u[..., 0]) + c * w[..., 1] - s * w[..., 0])
+    return Ad, Bd
+
+
+def joint_accelerations_eq7(design: Design, pose, t, td):
+    """qdd from Eq. (7) literally: qdd = -B^-1 (A td + Adot t + Bdot qd), qd = -B^-1 A t.
+
+    Shapes (..., 3). Used to check :func:`joint_motion`; that function is the fast path.
+    """
+    A, B = kinematic_matrices(design, pose)
+    t = np.asarray(t, dtype=float)
+    qd = -np.linalg.solve(B, (A @ t[..., None]))[..., 0]
+    Ad, Bd = kinematic_matrices_rate(design, pose, t)
+    rhs = A @ np.asarray(td, dtype=float)[..., None] + Ad @ t[..., None] + Bd @ qd[..., None]
+    return -np.linalg.solve(B, rhs)[..., 0]
+
+
+def platform_twist(design: Design, pose, qd):
+    """Platform twist t = -A^-1 B qd from actuated rates (direct kinematics; A must be regular).
+
+    Parameters
+    ----------
+    pose, qd : array_like, shape (..., 3)
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        [xd, yd, phid] in m/s, m/s, rad/s.
+    """
+    A, B = kinematic_matrices(design, pose)
+    return -np.linalg.solve(A, B @ np.asarray(qd, dtype=float)[..., None])[..., 0]
