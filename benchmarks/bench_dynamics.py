@@ -1,0 +1,142 @@
+"""Inverse dynamics: the package's batch and single-sample paths against a Pinocchio KKT baseline.
+
+Both sides do the same work, from the platform motion (x, xd, xdd) to the three actuator torques:
+
+* package: :func:`decoupled_rrr.dynamics.inverse_dynamics` on 1e5 samples in one call (batch), and
+  :meth:`DynamicModel.torques` / ``inverse_dynamics`` on one sample (latency);
+* baseline: the robot as a 7-joint Pinocchio tree with 4 loop-closure equations
+  (``tests/pinocchio_model.py``): the joint angles from the package's inverse geometry (batched,
+  timed with the baseline), then per sample in a Python loop (Pinocchio has no batch API) the
+  joint velocities and accelerations from frame Jacobians and drifts, ``rnea`` and the 7 x 7 KKT
+  solve. It is timed on 2000 samples and its per-sample cost extrapolated to the batch.
+
+The samples are random regular poses of the paper's design (Section 3.2) with C moving and the
+platform turning. Targets: batch throughput >= 300 x the baseline's, single sample <= 20 us.
+"""
+
+from __future__ import annotations
+
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+from decoupled_rrr.design import PAPER_DESIGN  # noqa: E402
+from decoupled_rrr.dynamics import DynamicModel, inverse_dynamics  # noqa: E402
+from decoupled_rrr.geometry import inverse_geometry  # noqa: E402
+from decoupled_rrr.singularities import singularity_indicators  # noqa: E402
+
+N_BATCH = 100_000
+N_BASELINE = 2_000
+THROUGHPUT_TARGET = 300.0
+LATENCY_TARGET_US = 20.0
+SEED = 20120611
+
+
+def samples(design, n, rng, *, min_sine=0.1):
+    """n random reachable poses away from singularities, with random twists and accelerations."""
+    found, count = [], 0
+    while count < n:
+        m = 4 * n
+        X = np.column_stack(
+            [rng.uniform(-0.45, 0.55, m), rng.uniform(-0.2, 0.66, m), rng.uniform(-np.pi, np.pi, m)]
+        )
+        X = X[inverse_geometry(design, X, mask=True).reachable.all(-1)]
+        s = singularity_indicators(design, X)
+        ok = (np.abs(s.type1) >= min_sine).all(-1) & (np.abs(s.fivebar) >= min_sine) & (np.abs(s.orientation) >= min_sine)
+        found.append(X[ok])
+        count += int(ok.sum())
+    X = np.concatenate(found)[:n]
+    Xd = np.column_stack([rng.normal(0, 0.3, (n, 2)), rng.normal(0, 3.0, n)])
+    Xdd = np.column_stack([rng.normal(0, 2.0, (n, 2)), rng.normal(0, 20.0, n)])
+    return X, Xd, Xdd
+
+
+def _best(fn, repeats):
+    """Best wall time of ``repeats`` calls, s."""
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def _latency_us(fn, *, inner=200, outer=100):
+    """Median over ``outer`` repeats of the mean time of ``inner`` calls, us."""
+    per = []
+    for _ in range(outer):
+        t0 = time.perf_counter()
+        for _ in range(inner):
+            fn()
+        per.append((time.perf_counter() - t0) / inner)
+    return 1e6 * statistics.median(per)
+
+
+def run() -> dict:
+    design = PAPER_DESIGN
+    rng = np.random.default_rng(SEED)
+    X, Xd, Xdd = samples(design, N_BATCH, rng)
+
+    # --- package, batch -------------------------------------------------------------------
+    res = inverse_dynamics(design, X, Xd, Xdd)
+    assert res.crossable.all()
+    t_batch = _best(lambda: inverse_dynamics(design, X, Xd, Xdd), 5)
+    pkg_throughput = N_BATCH / t_batch
+
+    # --- Pinocchio KKT baseline -----------------------------------------------------------
+    try:
+        from pinocchio_model import PinocchioRobot
+
+        robot = PinocchioRobot(design)
+    except ImportError as exc:
+        return {"error": f"baseline unavailable: {exc}", "package_batch_samples_per_s": pkg_throughput}
+    Xb, Xdb, Xddb = X[:N_BASELINE], Xd[:N_BASELINE], Xdd[:N_BASELINE]
+    base = robot.inverse_dynamics(Xb, Xdb, Xddb)  # warm-up, and the agreement check below
+    t_base = _best(lambda: robot.inverse_dynamics(Xb, Xdb, Xddb), 3)
+    base_per_sample = t_base / N_BASELINE
+    base_throughput = 1.0 / base_per_sample
+    scale = np.maximum(np.abs(base.tau).max(-1), 1e-12)
+    agreement = float((np.abs(res.tau[:N_BASELINE] - base.tau).max(-1) / scale).max())
+
+    # --- single sample --------------------------------------------------------------------
+    model = DynamicModel(design)
+    x1, xd1, xdd1 = (tuple(map(float, a[0])) for a in (X, Xd, Xdd))
+    xa, xda, xdda = X[0].copy(), Xd[0].copy(), Xdd[0].copy()
+    assert np.allclose(model.torques(x1, xd1, xdd1), res.tau[0], rtol=1e-12, atol=1e-14)
+    lat_model = _latency_us(lambda: model.torques(x1, xd1, xdd1), inner=500)
+    lat_id = _latency_us(lambda: inverse_dynamics(design, xa, xda, xdda), inner=50)
+
+    ratio = pkg_throughput / base_throughput
+    return {
+        "design": "PAPER_DESIGN (Section 3.2), random regular poses, C moving and platform turning",
+        "batch_samples": N_BATCH,
+        "package_batch_seconds": t_batch,
+        "package_batch_samples_per_s": pkg_throughput,
+        "package_batch_us_per_sample": 1e6 * t_batch / N_BATCH,
+        "baseline": "Pinocchio tree + 4 loop closures: Jacobians/drifts for joint rates, rnea, KKT solve",
+        "baseline_timed_samples": N_BASELINE,
+        "baseline_us_per_sample": 1e6 * base_per_sample,
+        "baseline_samples_per_s": base_throughput,
+        "baseline_extrapolated_batch_seconds": base_per_sample * N_BATCH,
+        "throughput_ratio_vs_pinocchio": ratio,
+        "throughput_ratio_target": THROUGHPUT_TARGET,
+        "throughput_ratio_meets_target": bool(ratio >= THROUGHPUT_TARGET),
+        "max_relative_torque_error_vs_pinocchio": agreement,
+        "single_sample_dynamic_model_torques_us": lat_model,
+        "single_sample_inverse_dynamics_us": lat_id,
+        "single_sample_target_us": LATENCY_TARGET_US,
+        "single_sample_dynamic_model_meets_target": bool(lat_model <= LATENCY_TARGET_US),
+        "single_sample_inverse_dynamics_meets_target": bool(lat_id <= LATENCY_TARGET_US),
+        "single_sample_dynamic_model_speedup_vs_pinocchio": base_per_sample * 1e6 / lat_model,
+    }
+
+
+if __name__ == "__main__":
+    import json
+
+    print(json.dumps(run(), indent=2))
