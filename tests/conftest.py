@@ -82,7 +82,8 @@ def singularity_sines(design: Design, pose, *, working=None):
     angle O_i A_i B_i of each leg (Type 1), A_1 C A_2 (five-bar Type 2) and C B_3 A_3
     (orientation Type 2). NaN where a leg does not reach.
     """
-    j = inverse_geometry(design, pose, working=working, mask=True)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        j = inverse_geometry(design, pose, working=working, mask=True)
     O = design.base
     OA = j.A - O
     AB = j.B - j.A
