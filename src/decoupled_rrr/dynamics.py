@@ -512,7 +512,10 @@ class DynamicModel:
 
     def torques(self, x, xd, xdd) -> tuple[float, float, float]:
         """tau (N m) at one regular sample; each argument a sequence of 3 floats."""
-        r = _kernel(SCALAR, self._k, *map(float, x), *map(float, xd), *map(float, xdd))
+        try:
+            r = _kernel(SCALAR, self._k, *map(float, x), *map(float, xd), *map(float, xdd))
+        except ZeroDivisionError:  # a leg exactly stretched or unreachable: the batch path says which
+            return tuple(inverse_dynamics(self.design, x, xd, xdd).tau.tolist())
         a33 = r["a33"]
         if min(r["h2"]) < 0 or abs(a33) < SINGULAR_SINE * self._R * math.hypot(r["ux"][2], r["uy"][2]) or abs(r["det5"]) < 1e-14:
             return tuple(inverse_dynamics(self.design, x, xd, xdd).tau.tolist())

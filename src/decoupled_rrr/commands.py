@@ -1,0 +1,111 @@
+"""Commands ``singularities``, ``torques`` and ``plan``: argument parsing over library calls."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+
+import numpy as np
+
+from .design import PAPER_DESIGN, load_design
+from .errors import InputError, UnreachableError
+
+
+def _design(args):
+    return load_design(args.design) if getattr(args, "design", None) else PAPER_DESIGN
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("singularities", help="orientation singularities and full rotation at a point C")
+    p.add_argument("--design", metavar="FILE", help="design TOML (default: the paper's robot)")
+    p.add_argument("--x", type=float, required=True, help="x of C (m)")
+    p.add_argument("--y", type=float, required=True, help="y of C (m)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run_singularities)
+
+    p = sub.add_parser("torques", help="inverse dynamics along a trajectory CSV")
+    p.add_argument("--design", metavar="FILE", help="design TOML (default: the paper's robot)")
+    p.add_argument("--trajectory", metavar="FILE.csv", required=True,
+                   help="columns t,x,y,phi,xd,yd,phid,xdd,ydd,phidd (SI, rad); optional xddd,yddd,phiddd")
+    p.add_argument("--output", metavar="OUT.csv", required=True)
+    p.set_defaults(func=run_torques)
+
+    p = sub.add_parser("plan", help="plan a motion through the singularities")
+    p.add_argument("--design", metavar="FILE", help="design TOML (default: the paper's robot)")
+    p.add_argument("--spec", metavar="FILE.toml", help="motion spec (default: the paper's Case 2); see examples/")
+    p.add_argument("--output", metavar="DIR", required=True, help="writes DIR/trajectory.csv and DIR/summary.json")
+    p.set_defaults(func=run_plan)
+
+
+def run_singularities(args) -> int:
+    from .singularities import full_rotation, orientation_singularities, require_reachable
+
+    design = _design(args)
+    C = (args.x, args.y)
+    if not all(map(math.isfinite, C)):
+        raise InputError(f"C = ({args.x}, {args.y}) must be finite")
+    require_reachable(design, C)
+    s = orientation_singularities(design, C)
+    fr = full_rotation(design, C)
+    out = {
+        "C": list(C),
+        "phi_singular": s.phi.tolist(),
+        "phi_singular_deg": np.degrees(s.phi).tolist(),
+        "q13_singular": s.q13.tolist(),
+        "t_s": s.t_s.tolist(),
+        "full_rotation": bool(fr.possible),
+        "q13_range": list(fr.q13_range) if fr.possible else None,
+        "margin": fr.margin,
+        "reason": fr.reason,
+    }
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    print(f"C = ({args.x:g}, {args.y:g}) m")
+    for k, (phi, q) in enumerate(zip(s.phi, s.q13), 1):
+        print(f"  orientation singularity {k}: phi = {math.degrees(phi):.6f} deg ({phi:.12f} rad), q13 = {math.degrees(q):.4f} deg")
+    if fr.possible:
+        lo, hi = np.degrees(fr.q13_range)
+        print(f"  full rotation: yes (leg 3 margin {fr.margin:.4g} m); q13 sweeps [{lo:.4f}, {hi:.4f}] deg")
+    else:
+        print(f"  full rotation: no ({fr.reason})")
+    return 0
+
+
+def run_torques(args) -> int:
+    from .dynamics import inverse_dynamics
+    from .plan_io import read_trajectory_csv, write_torques_csv
+
+    design = _design(args)
+    traj, lines = read_trajectory_csv(args.trajectory)
+    try:
+        dyn = inverse_dynamics(design, traj.x, traj.xd, traj.xdd, xddd=traj.xddd, time=traj.time)
+    except UnreachableError as exc:
+        raise InputError(f"{args.trajectory}, line {lines[exc.sample]}: {exc}") from None
+    except InputError as exc:
+        raise InputError(f"{args.trajectory}: {exc}") from None
+    write_torques_csv(args.output, traj, dyn)
+    bad = np.nonzero(~dyn.crossable)[0]
+    if len(bad):
+        print(
+            f"decoupled-rrr torques: warning: {len(bad)} sample(s) at a singularity where the crossing condition "
+            f"fails (tau = inf), first at line {lines[bad[0]]} (t = {traj.time[bad[0]]:g} s)",
+            file=sys.stderr,
+        )
+    return 0
+
+
+def run_plan(args) -> int:
+    from .plan_io import load_spec, write_plan
+    from .planning import MotionSpec, plan_motion
+
+    design = _design(args)
+    spec = load_spec(args.spec) if args.spec else MotionSpec()
+    plan = plan_motion(design, spec)
+    s = write_plan(plan, args.output)
+    print(f"{s['method']}: {len(s['singular_times'])} crossing(s) at t = "
+          f"{', '.join(f'{t:.4f}' for t in s['singular_times'])} s; peak |tau| = "
+          f"{', '.join(f'{v:.4g}' for v in s['peak_tau'])} N m"
+          + ("; tau unbounded at the singular instants" if s["unbounded"] else ""))
+    return 0
