@@ -1,0 +1,81 @@
+"""Make the figures of docs/conventions.md from the code (run: ``python docs/make_figures.py``).
+
+* ``figures/conventions.png`` -- the paper's robot (Section 3.2) at its start pose
+  [-0.1 m, 0.45 m, 90 deg], labelled: points, actuated angles q11, q12, q13, platform angle phi,
+  base axes x0, y0;
+* ``figures/rotation_region.png`` -- where C can be placed so that the platform turns fully,
+  over the five-bar's reachable region.
+
+The figures are built without pyplot and written without run-dependent metadata, so two runs
+give the same files.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE
+from decoupled_rrr.drawing import draw_robot, draw_rotation_region
+from decoupled_rrr.singularities import full_rotation_region, orientation_singularities
+
+HERE = Path(__file__).resolve().parent
+
+
+def conventions_figure(design=PAPER_DESIGN, pose=PAPER_START_POSE) -> Figure:
+    fig = Figure(figsize=(5.6, 5.6), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    draw_robot(ax, design, pose, labels=True)
+    ax.set_aspect("equal")
+    ax.margins(0.08)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.grid(alpha=0.25)
+    s = orientation_singularities(design, pose[:2])
+    sing = ", ".join(f"{v:.2f}" for v in np.degrees(s.phi))
+    ax.set_title(
+        f"paper's robot at x = [{pose[0]:g} m, {pose[1]:g} m, {np.degrees(pose[2]):g} deg]\n"
+        f"working modes {design.working}; orientation singularities at phi = {sing} deg",
+        fontsize=9,
+    )
+    return fig
+
+
+def rotation_region_figure(design=PAPER_DESIGN, *, n: int = 301) -> Figure:
+    x = np.linspace(-0.65, 0.75, n)
+    y = np.linspace(-0.70, 0.70, n)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        region = full_rotation_region(design, x, y)
+    fig = Figure(figsize=(5.6, 5.4), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    draw_rotation_region(ax, design, region, start=PAPER_START_POSE[:2])
+    ax.set_aspect("equal")
+    ax.set_xlabel("x of C (m)")
+    ax.set_ylabel("y of C (m)")
+    ax.set_title("full-rotation region of C (paper's robot)", fontsize=10)
+    return fig
+
+
+def save(fig: Figure, path: Path, dpi: int = 120) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi, metadata={"Software": None})
+    return path
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--output", type=Path, default=HERE / "figures", help="folder for the PNG files")
+    args = parser.parse_args(argv)
+    for name, fig in (("conventions", conventions_figure()), ("rotation_region", rotation_region_figure())):
+        print(save(fig, args.output / f"{name}.png"))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,319 @@
+"""Matplotlib drawings of the robot and of its full-rotation region (optional: needs matplotlib).
+
+* :func:`draw_robot` -- links, joints, base and platform at one pose, with optional labels
+  (O1..O3, A1..A3, B3, C, the angles q11, q12, q13, phi and the axes x0, y0), as in Fig. 1a.
+* :func:`draw_rotation_region` -- where C can be placed so that the platform turns fully
+  (:func:`~decoupled_rrr.singularities.full_rotation_region`), over the five-bar's reachable region.
+
+The points drawn are those of the inverse geometry (:func:`~decoupled_rrr.geometry.inverse_geometry`),
+so a figure shows exactly what the model computes; each artist carries a ``gid`` and is returned
+in a small container, so tests read back the data drawn. Matplotlib is imported inside the
+functions: the core modules never import this one.
+
+Examples
+--------
+>>> from matplotlib.figure import Figure
+>>> from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE
+>>> from decoupled_rrr.geometry import inverse_geometry
+>>> ax = Figure().add_subplot()
+>>> art = draw_robot(ax, PAPER_DESIGN, PAPER_START_POSE, labels=True)
+>>> j = inverse_geometry(PAPER_DESIGN, PAPER_START_POSE)
+>>> bool(np.allclose(art.proximal[0].get_xydata(), [PAPER_DESIGN.base[0], j.A[0]]))
+True
+>>> sorted(art.labels)[:4]
+['A1', 'A2', 'A3', 'B3']
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .design import Design
+from .geometry import inverse_geometry
+
+__all__ = ["RobotArtists", "RegionArtists", "draw_robot", "draw_rotation_region", "ROBOT_COLORS", "REGION_COLORS"]
+
+ROBOT_COLORS = {
+    "proximal": "#1f4e79",  # O_i A_i, the actuated links
+    "distal": "#4f81bd",  # A_i B_i
+    "platform": "#c0392b",  # C B3
+    "joint": "white",
+    "base": "#333333",
+    "angle": "#7f7f7f",
+    "label": "#222222",
+}
+"""Colours of :func:`draw_robot`."""
+
+REGION_COLORS = ("#ffffff", "#dbe7f3", "#7fb27f")
+"""Colours of :func:`draw_rotation_region`: outside, reachable by the five-bar, full rotation."""
+
+
+@dataclass(frozen=True)
+class RobotArtists:
+    """What :func:`draw_robot` drew. Lines hold the IGM's points (m).
+
+    Attributes
+    ----------
+    proximal : tuple of 3 Line2D
+        O_i -> A_i (gid ``"proximal1"``..``"proximal3"``).
+    distal : tuple of 3 Line2D
+        A_i -> B_i, with B_1 = B_2 = C (gid ``"distal1"``..``"distal3"``).
+    platform : Line2D
+        C -> B3 (gid ``"platform"``).
+    joints : Line2D
+        Markers at A_1, A_2, A_3, C, B3 (gid ``"joints"``).
+    base : Line2D
+        Markers at O_1, O_2, O_3 (gid ``"base"``).
+    angles : dict of str to Line2D
+        Arcs ``"q11"``, ``"q12"``, ``"q13"``, ``"phi"`` from the x0 direction to the link (labels only).
+    labels : dict of str to Text
+        ``"O1"``..``"O3"``, ``"A1"``..``"A3"``, ``"B3"``, ``"C"``, ``"q11"``.. ``"phi"``, ``"x0"``,
+        ``"y0"`` (labels only).
+    guides : list
+        Dotted x0 directions at the angle arcs and the x0, y0 arrows at O1 (labels only).
+    """
+
+    proximal: tuple
+    distal: tuple
+    platform: object
+    joints: object
+    base: object
+    angles: dict = field(default_factory=dict)
+    labels: dict = field(default_factory=dict)
+    guides: list = field(default_factory=list)
+
+    def all(self) -> list:
+        """Every artist drawn, e.g. to remove the robot before drawing the next frame."""
+        return [*self.proximal, *self.distal, self.platform, self.joints, self.base,
+                *self.angles.values(), *self.labels.values(), *self.guides]
+
+
+def _arc(center, start, stop, radius, n=48):
+    """Points of the arc of ``radius`` about ``center`` from angle ``start`` to ``stop`` (rad)."""
+    a = np.linspace(start, stop, n)
+    return center[0] + radius * np.cos(a), center[1] + radius * np.sin(a)
+
+
+def draw_robot(ax, design: Design, pose, *, labels: bool = False, working=None, color: str | None = None,
+               linewidth: float = 2.5, alpha: float = 1.0, zorder: float = 2.0, angle_radius: float | None = None,
+               ) -> RobotArtists:
+    """Draw the robot at one pose on ``ax``, as in the paper's Fig. 1a.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    design : Design
+    pose : array_like, shape (3,)
+        [x, y, phi] of the platform (m, m, rad); must be reachable.
+    labels : bool
+        Also label the points (O1..O3, A1..A3, C, B3), the actuated angles q11, q12, q13 (arcs
+        from the x0 direction at O_i), the platform angle phi (arc at C) and the axes x0, y0 at O1.
+    working : sequence of 3 signs, optional
+        Working modes (default ``design.working``).
+    color : str, optional
+        One colour for every link (default: :data:`ROBOT_COLORS`), e.g. for ghost poses.
+    linewidth, alpha, zorder :
+        Style of the links.
+    angle_radius : float, optional
+        Radius of the angle arcs (m); default 0.18 of the shortest proximal link.
+
+    Returns
+    -------
+    RobotArtists
+
+    Raises
+    ------
+    UnreachableError
+        If a leg does not reach the pose (names the leg).
+    """
+    pose = np.asarray(pose, dtype=float)
+    if pose.shape != (3,):
+        raise ValueError(f"draw_robot draws one pose of shape (3,), got shape {pose.shape}")
+    j = inverse_geometry(design, pose, working=working)
+    O, A, B = design.base, j.A, j.B
+    C, B3 = B[0], B[2]
+    col = dict(ROBOT_COLORS)
+    if color is not None:
+        col.update(proximal=color, distal=color, platform=color)
+    style = dict(lw=linewidth, alpha=alpha, solid_capstyle="round")
+
+    proximal = tuple(
+        ax.plot([O[i, 0], A[i, 0]], [O[i, 1], A[i, 1]], color=col["proximal"], zorder=zorder, gid=f"proximal{i + 1}",
+                **style)[0]
+        for i in range(3)
+    )
+    distal = tuple(
+        ax.plot([A[i, 0], B[i, 0]], [A[i, 1], B[i, 1]], color=col["distal"], zorder=zorder, gid=f"distal{i + 1}",
+                **style)[0]
+        for i in range(3)
+    )
+    (platform,) = ax.plot([C[0], B3[0]], [C[1], B3[1]], color=col["platform"], zorder=zorder + 0.1, gid="platform",
+                          **dict(style, lw=linewidth * 1.6))
+    pts = np.array([A[0], A[1], A[2], C, B3])
+    (joints,) = ax.plot(pts[:, 0], pts[:, 1], "o", ms=5, mfc=col["joint"], mec=col["base"], mew=1.2, ls="none",
+                        alpha=alpha, zorder=zorder + 0.2, gid="joints")
+    (base,) = ax.plot(O[:, 0], O[:, 1], "^", ms=9, mfc=col["base"], mec=col["base"], ls="none", alpha=alpha,
+                      zorder=zorder + 0.2, gid="base")
+    art = RobotArtists(proximal, distal, platform, joints, base)
+    if labels:
+        _label(ax, design, pose, j, art, col, angle_radius, zorder)
+    return art
+
+
+def _label(ax, design, pose, j, art, col, radius, zorder):
+    O, A = design.base, j.A
+    C, B3 = j.B[0], j.B[2]
+    scale = float(min(design.L1))
+    r = 0.18 * scale if radius is None else float(radius)
+    off = 0.06 * scale  # label offset from its point
+    text = dict(color=col["label"], fontsize=9, ha="center", va="center", zorder=zorder + 1)
+
+    def away(p, *refs):
+        """A label position next to p, away from the points it connects to."""
+        v = sum((p - np.asarray(q)) for q in refs)
+        n = np.hypot(*v)
+        v = np.array([0.0, 1.0]) if n < 1e-12 else v / n
+        return p + off * v
+
+    centroid = np.mean(np.vstack([O, A, C]), axis=0)
+    for i in range(3):
+        below = 1.0 if O[i, 1] <= centroid[1] else -1.0  # base labels outside the robot
+        art.labels[f"O{i + 1}"] = ax.text(O[i, 0], O[i, 1] - below * 1.6 * off, f"$O_{i + 1}$", gid=f"label O{i + 1}",
+                                          **text)
+        art.labels[f"A{i + 1}"] = ax.text(*away(A[i], O[i], j.B[i]), f"$A_{i + 1}$", gid=f"label A{i + 1}", **text)
+    art.labels["C"] = ax.text(*away(C, A[0], A[1], B3), "$C$", gid="label C", **text)
+    art.labels["B3"] = ax.text(*away(B3, C, A[2]), "$B_3$", gid="label B3", **text)
+
+    thin = dict(color=col["angle"], lw=0.8, zorder=zorder - 0.5)
+    # reference directions parallel to x0 and the angle arcs, at O_i (q1i) and at C (phi)
+    names = [(f"q1{i + 1}", O[i], j.q[i], f"$q_{{1{i + 1}}}$") for i in range(3)]
+    names.append(("phi", C, float(np.arctan2(B3[1] - C[1], B3[0] - C[0])), r"$\phi$"))
+    for name, p, angle, tex in names:
+        art.guides.extend(ax.plot([p[0], p[0] + 1.6 * r], [p[1], p[1]], ls=":", gid=f"x0 at {name}", **thin))
+        x, y = _arc(p, 0.0, angle, r)
+        (arc,) = ax.plot(x, y, gid=f"angle {name}", **thin)
+        art.angles[name] = arc
+        mid = 0.5 * angle
+        art.labels[name] = ax.text(p[0] + 1.45 * r * np.cos(mid), p[1] + 1.45 * r * np.sin(mid), tex,
+                                   gid=f"label {name}", **dict(text, color=col["angle"], fontsize=8))
+    # base frame at O1: x0 along O1 O2 (drawn past O2), y0 normal to it
+    lx, ly = float(design.xO2) + 0.3 * scale, 0.35 * scale
+    arrow = dict(arrowstyle="-|>", color=col["base"], lw=1.0, shrinkA=0, shrinkB=0)
+    for name, tip, tex, align, shift in (("x0", (lx, 0.0), r"$\mathbf{x}_0$", dict(ha="left", va="center"), (0.02, 0.0)),
+                                         ("y0", (0.0, ly), r"$\mathbf{y}_0$", dict(ha="center", va="bottom"), (0.0, 0.02))):
+        ann = ax.annotate("", xy=tip, xytext=(0.0, 0.0), arrowprops=arrow, zorder=zorder - 0.4)
+        ann.set_gid(f"axis {name}")
+        art.guides.append(ann)
+        art.labels[name] = ax.text(tip[0] + shift[0] * scale, tip[1] + shift[1] * scale, tex, gid=f"label {name}",
+                                   **dict(text, **align))
+    ax.update_datalim([(0.0, 0.0), (lx + 0.1 * scale, 0.0), (0.0, ly + 0.08 * scale), *(O - [0, 2 * off])])
+
+
+@dataclass(frozen=True)
+class RegionArtists:
+    """What :func:`draw_rotation_region` drew.
+
+    Attributes
+    ----------
+    image : AxesImage
+        The region as categories, shape (ny, nx): 0 outside the five-bar's reach, 1 reachable,
+        2 reachable with a full platform turn (gid ``"region"``).
+    category : ndarray of int, shape (ny, nx)
+        The array shown.
+    boundary : list
+        Contour sets of the two region boundaries (may be empty when a region is empty).
+    fivebar : ContourSet or None
+        The five-bar's Type 2 singularity curve (gid ``"fivebar singularity"``), if drawn.
+    base : Line2D
+        Markers at O1, O2, O3 (gid ``"base"``).
+    labels : dict of str to Text
+        ``"O1"``..``"O3"``.
+    """
+
+    image: object
+    category: np.ndarray
+    boundary: list
+    base: object
+    labels: dict
+    fivebar: object = None
+
+
+def draw_rotation_region(ax, design: Design, region, *, colors=REGION_COLORS, legend: bool = True,
+                         start=None, fivebar_singularity: bool = True) -> RegionArtists:
+    """Draw the full-rotation region of C over the five-bar's reachable region.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    design : Design
+    region : RotationRegion
+        From :func:`decoupled_rrr.singularities.full_rotation_region` on a uniform grid.
+    colors : 3 colours
+        Outside, reachable, full rotation.
+    legend : bool
+        Add a legend.
+    start : array_like, shape (2,) or (3,), optional
+        A point C (e.g. the paper's start) to mark.
+    fivebar_singularity : bool
+        Also draw, dashed, the five-bar's Type 2 singularity (A1, C, A2 aligned) in the design's
+        working modes: C cannot cross it without changing the five-bar's assembly mode mu.
+
+    Returns
+    -------
+    RegionArtists
+    """
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    x, y = np.asarray(region.x, dtype=float), np.asarray(region.y, dtype=float)
+    category = region.reachable.astype(int) + (region.reachable & region.full_rotation).astype(int)
+    dx = (x[-1] - x[0]) / max(len(x) - 1, 1)
+    dy = (y[-1] - y[0]) / max(len(y) - 1, 1)
+    extent = (x[0] - dx / 2, x[-1] + dx / 2, y[0] - dy / 2, y[-1] + dy / 2)
+    cmap = ListedColormap(list(colors))
+    image = ax.imshow(category, origin="lower", extent=extent, cmap=cmap, norm=BoundaryNorm([-0.5, 0.5, 1.5, 2.5], 3),
+                      interpolation="nearest", zorder=0)
+    image.set_gid("region")
+    boundary = []
+    for level, c in ((0.5, "#4f81bd"), (1.5, "#2e7d32")):
+        if category.min() < level < category.max():
+            boundary.append(ax.contour(x, y, category, levels=[level], colors=c, linewidths=1.0, zorder=1))
+    handles = [Patch(facecolor=colors[1], edgecolor="#4f81bd", label="C reached by the five-bar"),
+               Patch(facecolor=colors[2], edgecolor="#2e7d32", label="full platform rotation")]
+    fivebar = None
+    if fivebar_singularity:
+        sine = _fivebar_sine(design, x, y)
+        if np.nanmin(sine) < 0 < np.nanmax(sine):
+            fivebar = ax.contour(x, y, sine, levels=[0.0], colors="#555555", linewidths=1.0, linestyles="--", zorder=1)
+            fivebar.set_gid("fivebar singularity")
+            handles.append(Line2D([], [], color="#555555", lw=1.0, ls="--", label="five-bar singularity (A1, C, A2 aligned)"))
+    O = design.base
+    (base,) = ax.plot(O[:, 0], O[:, 1], "^", ms=8, color=ROBOT_COLORS["base"], ls="none", zorder=3, gid="base")
+    labels = {}
+    for i in range(3):
+        labels[f"O{i + 1}"] = ax.text(O[i, 0], O[i, 1] - 0.03, f"$O_{i + 1}$", ha="center", va="top", fontsize=9,
+                                      zorder=3, gid=f"label O{i + 1}")
+    if start is not None:
+        s = np.asarray(start, dtype=float)
+        (mark,) = ax.plot([s[0]], [s[1]], "*", ms=11, color=ROBOT_COLORS["platform"], ls="none", zorder=4, gid="start",
+                          label=f"C = ({s[0]:g}, {s[1]:g}) m")
+        handles.append(mark)
+    if legend:
+        ax.legend(handles=handles, loc="upper right", fontsize=8, framealpha=0.9)
+    ax.set_xlim(extent[0], extent[1])
+    ax.set_ylim(extent[2], extent[3])
+    return RegionArtists(image, category, boundary, base, labels, fivebar)
+
+
+def _fivebar_sine(design: Design, x, y):
+    """Sine of the angle A1 C A2 on the grid (NaN where legs 1 or 2 do not reach), shape (ny, nx)."""
+    X, Y = np.meshgrid(x, y)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        j = inverse_geometry(design, np.stack([X, Y, np.zeros_like(X)], -1), mask=True)
+        u1 = j.B[..., 0, :] - j.A[..., 0, :]
+        u2 = j.B[..., 1, :] - j.A[..., 1, :]
+        cross = u1[..., 0] * u2[..., 1] - u1[..., 1] * u2[..., 0]
+        return cross / (np.linalg.norm(u1, axis=-1) * np.linalg.norm(u2, axis=-1))
