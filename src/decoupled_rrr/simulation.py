@@ -101,7 +101,7 @@ __all__ = [
 DEFAULT_TIMESTEP = 2e-4
 """MuJoCo time step (s) used unless told otherwise; see the module docstring."""
 
-INERTIA_EPS = 1e-10
+INERTIA_EPS = 1e-12
 """Out-of-plane inertia entry and floor of the in-plane one (kg m^2); MuJoCo needs them > 0."""
 
 PHI_TOLERANCE = 0.05
@@ -1126,7 +1126,8 @@ def add_parser(subparsers) -> None:
     )
     p.add_argument("--design", metavar="FILE", help="design TOML (default: the paper's robot)")
     p.add_argument("--output", "-o", metavar="FILE", required=True, help="MJCF file to write")
-    p.add_argument("--pose", metavar="X,Y,PHI", help="assembly pose in m, m, rad (default: -0.1,0.45,pi/2)")
+    p.add_argument("--pose", metavar="X,Y,PHI",
+                   help="assembly pose in m, m, rad, e.g. --pose=-0.1,0.45,1.5708 (default: the paper's start pose)")
     p.add_argument("--torque-limit", type=float, metavar="N", help="actuator limit |tau| <= N (N m)")
     p.add_argument("--timestep", type=float, default=DEFAULT_TIMESTEP, metavar="S",
                    help=f"MuJoCo time step in s (default {DEFAULT_TIMESTEP})")
