@@ -302,3 +302,16 @@ def test_ints_in_toml_are_accepted(tmp_path):
     p.write_text(_edit(_edit(ISSUE_TOML, "m1", "[1, 2, 3]"), "yO3", "1"))
     d = load_design(p)
     assert d.m1 == (1.0, 2.0, 3.0) and d.yO3 == 1.0
+
+
+def test_conventions_doc_shows_the_issue_layout(tmp_path):
+    # docs/conventions.md must carry the design file layout of issue 2, loadable as it stands
+    from pathlib import Path
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "conventions.md").read_text()
+    blocks = re.findall(r"```toml\n(.*?)```", doc, flags=re.S)
+    assert len(blocks) == 1
+    assert blocks[0] == ISSUE_TOML
+    p = tmp_path / "doc.toml"
+    p.write_text(blocks[0])
+    assert load_design(p) == PAPER_DESIGN

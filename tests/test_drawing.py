@@ -186,3 +186,24 @@ def test_core_modules_do_not_import_drawing_or_matplotlib():
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_docs_figure_script_draws_the_start_pose(tmp_path):
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "docs" / "make_figures.py"
+    spec = importlib.util.spec_from_file_location("make_figures", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    fig = mod.conventions_figure()
+    lines = _lines_by_gid(fig.axes[0])
+    j = inverse_geometry(PAPER_DESIGN, PAPER_START_POSE)
+    np.testing.assert_allclose(lines["platform"].get_xydata(), [j.B[0], j.B[2]], atol=1e-15)
+    assert {t.get_gid() for t in fig.axes[0].texts} >= {"label O1", "label q13", "label phi", "label x0"}
+    out = mod.save(fig, tmp_path / "c.png")
+    assert out.stat().st_size > 10_000
+    # the region figure on a coarse grid
+    region_fig = mod.rotation_region_figure(n=41)
+    img = region_fig.axes[0].images[0]
+    assert np.asarray(img.get_array()).shape == (41, 41)
