@@ -110,14 +110,6 @@ def test_igm_then_dgm_covers_every_assembly_mode(rng):
     assert seen == {(1, 1), (1, -1), (-1, 1), (-1, -1)}
 
 
-DGM_MASK_BUG = (
-    "bug in geometry.direct_geometry: C_valid has shape (..., 1) and phi_valid (..., 2, 1) instead of "
-    "(..., 2) and (..., 2, 2) (h2 of circle_intersection does not depend on the mode sign, so it does not "
-    "broadcast over the mode axis); DirectSolutions.pose(mu, sigma) raises IndexError for mu = -1 or sigma = -1"
-)
-
-
-@pytest.mark.xfail(strict=True, raises=IndexError, reason=DGM_MASK_BUG)
 def test_dgm_pose_of_own_modes(rng):
     for working in WORKING_MODES:
         d = random_design(rng, working=working)
@@ -132,7 +124,6 @@ def test_dgm_pose_of_own_modes(rng):
             assert _angle_close(got[here, 2], pose[here, 2]).all()
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=DGM_MASK_BUG)
 def test_dgm_validity_masks(rng):
     d = random_design(rng)
     pose = random_poses(rng, d, 40)
@@ -148,9 +139,8 @@ def test_dgm_validity_masks(rng):
         np.testing.assert_array_equal(np.isnan(sol.pose(MODES[i], MODES[k])).any(-1), ~closes)
 
 
-def test_dgm_of_the_paper_start_pose_mode_plus_plus():
-    # the one mode combination that DirectSolutions.pose can index today; the paper's start pose
-    # is in mode (mu, sigma) = (+1, +1) with the default working modes
+def test_dgm_of_the_paper_start_pose():
+    # the paper's start pose is in assembly mode (mu, sigma) = (+1, +1) with the default working modes
     mu, sigma = assembly_modes(PAPER_DESIGN, PAPER_START_POSE)
     assert (mu, sigma) == (1, 1)
     sol = direct_geometry(PAPER_DESIGN, inverse_geometry(PAPER_DESIGN, PAPER_START_POSE).q)
@@ -160,6 +150,12 @@ def test_dgm_of_the_paper_start_pose_mode_plus_plus():
 # --------------------------------------------------------------------------------------------
 # the DGM's four solutions: each one closes the loops and gives back q in its own working modes
 # --------------------------------------------------------------------------------------------
+def sol_A(d, q):
+    """Elbows A_i from q, shape (..., 3, 2)."""
+    L1, _ = d.lengths
+    return d.base + L1[:, None] * np.stack([np.cos(q), np.sin(q)], -1)
+
+
 def _closes(d, q, C, phi):
     """Whether (C, phi) closes all three loops for actuated angles q; shape (...)."""
     O = d.base
@@ -222,6 +218,13 @@ def test_dgm_of_the_paper_start_pose_has_four_solutions():
     sol = direct_geometry(PAPER_DESIGN, q)
     ok = [_closes(PAPER_DESIGN, q, sol.C[i], sol.phi[i, k])[0] for i in range(2) for k in range(2)]
     assert all(ok)
+    # a single sample: pose() gives shape (3,) for each of the four mode combinations
+    for i, k in itertools.product(range(2), range(2)):
+        p = sol.pose(MODES[i], MODES[k])
+        assert p.shape == (3,) and np.isfinite(p).all()
+        back = inverse_geometry(PAPER_DESIGN, p, working=tuple(np.sign(cross2(
+            leg_end_points(PAPER_DESIGN, p) - PAPER_DESIGN.base, sol_A(PAPER_DESIGN, q) - PAPER_DESIGN.base)).astype(int)))
+        assert _angle_close(back.q, q, 1e-9).all()
 
 
 # --------------------------------------------------------------------------------------------
