@@ -436,3 +436,16 @@ def test_cli_simulate_errors(tmp_path, case2):
     assert_clean_error(run("simulate", "--plan", folder), "tau1")
     (folder / "summary.json").unlink()
     assert_clean_error(run("simulate", "--plan", folder), "summary.json")
+
+
+def test_quintic_hermite_reference_equals_scipy_bpoly(rng):
+    """The fast reference interpolant is the curve of scipy's BPoly.from_derivatives (oracle)."""
+    from scipy.interpolate import BPoly
+
+    t = np.cumsum(rng.uniform(0.5, 1.5, 15))
+    y, yd, ydd = (rng.normal(size=(15, 3)) for _ in range(3))
+    ref = BPoly.from_derivatives(t, np.stack([y, yd, ydd], 1))
+    fast = sim._Hermite(t, y, yd, ydd)
+    tt = np.concatenate([np.linspace(t[0], t[-1], 777), t])
+    for nu in range(3):
+        np.testing.assert_allclose(fast(tt, nu), ref(tt, nu), rtol=1e-12, atol=1e-11)

@@ -565,12 +565,49 @@ def _platform_cross(C, B3, A3):
     return e[..., 0] * u3[..., 1] - e[..., 1] * u3[..., 0]
 
 
-def _hermite(time, *derivs):
-    """Piecewise Hermite interpolant through values and derivatives (each shape (N, k))."""
-    from scipy.interpolate import BPoly
+# power coefficients (rows: s^0..s^5) of the quintic Hermite basis on s in [0, 1], for the data
+# [y0, h y0', h^2 y0'', y1, h y1', h^2 y1'']
+_QUINTIC = np.array([
+    [1, 0, 0, 0, 0, 0],
+    [0, 1, 0, 0, 0, 0],
+    [0, 0, 0.5, 0, 0, 0],
+    [-10, -6, -1.5, 10, -4, 0.5],
+    [15, 8, 1.5, -15, 7, -1],
+    [-6, -3, -0.5, 6, -3, 0.5],
+])
 
-    y = np.stack(derivs, axis=1)  # (N, m, k)
-    return BPoly.from_derivatives(time, y)
+
+class _Hermite:
+    """C2 piecewise quintic through values, first and second derivatives (each shape (N, k)).
+
+    ``f(t, nu)`` is the nu-th derivative at times t, shape t.shape + (k,); t is clipped to the
+    knots. (scipy's ``BPoly.from_derivatives`` gives the same curve but builds it in a Python loop
+    over the intervals, 0.15 s for 1500 samples.)
+    """
+
+    def __init__(self, time, y, yd, ydd):
+        self.t = np.asarray(time, dtype=float)
+        h = np.diff(self.t)[:, None]
+        y, yd, ydd = (np.asarray(v, dtype=float) for v in (y, yd, ydd))
+        data = np.stack([y[:-1], h * yd[:-1], h * h * ydd[:-1], y[1:], h * yd[1:], h * h * ydd[1:]], axis=1)
+        self.c = np.einsum("pj,njk->npk", _QUINTIC, data)  # (N-1, 6, k)
+        self.h = h[:, 0]
+
+    def __call__(self, t, nu: int = 0):
+        t = np.clip(np.asarray(t, dtype=float), self.t[0], self.t[-1])
+        k = np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, len(self.h) - 1)
+        h = self.h[k]
+        s = (t - self.t[k]) / h
+        c = self.c[k]
+        out = np.zeros(c.shape[:1] + c.shape[2:])
+        for p in range(5, nu - 1, -1):  # Horner on the nu-th derivative
+            f = math.factorial(p) / math.factorial(p - nu)
+            out = out * s[..., None] + f * c[:, p]
+        return out / (h[..., None] ** nu)
+
+
+def _hermite(time, y, yd, ydd):
+    return _Hermite(time, y, yd, ydd)
 
 
 def _parse_feedback(feedback):

@@ -1,0 +1,104 @@
+"""Simulated seconds per wall second for the paper's 1.5 s motion (Case 2) in MuJoCo.
+
+Measured: ``simulate`` (the package: torque looked up at every RK4 stage by MuJoCo's control
+callback, the state and sensors recorded at every step, errors computed afterwards) at the
+default step, against the BASELINE of the same run: a raw ``mj_step`` loop on the same model and
+step with a constant ``ctrl``, no callback and no recording. ``ratio_to_raw`` = package speed /
+raw speed, i.e. the share of the bare engine's speed the package keeps (1.0 would be no
+overhead). An accuracy sweep over the step (both torque holds, and implicitfast at the default
+step) shows what each step buys: the step the accuracy needs is the largest one whose loop-closure
+error stays below 1e-6 m (the issue's requirement) and whose peak phi tracking error stays below
+1e-3 rad.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+
+def _best(fn, repeat=3):
+    best = np.inf
+    out = None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def run() -> dict:
+    import mujoco
+
+    from decoupled_rrr import simulation as sim
+    from decoupled_rrr.design import PAPER_DESIGN
+    from decoupled_rrr.planning import Method, plan_paper
+
+    plan = plan_paper(PAPER_DESIGN, method=Method.CROSSING)
+    tr, dy = plan.trajectory, plan.dynamics
+    T = float(tr.time[-1] - tr.time[0])
+    dt = sim.DEFAULT_TIMESTEP
+
+    def package(**kw):
+        return sim.simulate(PAPER_DESIGN, tr, dy.tau, q_ref=dy.q, qd_ref=dy.qd, qdd_ref=dy.qdd, **kw)
+
+    wall_pkg, res = _best(lambda: package(dt=dt))
+    wall_pd, res_pd = _best(lambda: package(dt=dt, feedback=(200.0, 10.0)))
+    wall_step, res_step = _best(lambda: package(dt=dt, hold=sim.ControlHold.STEP))
+
+    model = sim.load_model(PAPER_DESIGN, tr.x[0], timestep=dt)
+    data = mujoco.MjData(model)
+    n = int(round(T / dt))
+
+    def raw():
+        sim.assembled_state(model, data, PAPER_DESIGN, tr.x[0], tr.xd[0])
+        data.ctrl[:] = dy.tau[len(tr) // 2]
+        step = mujoco.mj_step
+        for _ in range(n):
+            step(model, data)
+
+    wall_raw, _ = _best(raw)
+
+    sweep = []
+    for h in (1e-3, 5e-4, 2e-4, 1e-4):
+        for hold in (sim.ControlHold.STAGE, sim.ControlHold.STEP):
+            w, r = _best(lambda: package(dt=h, hold=hold), repeat=1)
+            sweep.append({"dt": h, "hold": hold.value, "integrator": "RK4", "peak_phi_error": r.peak_phi_error,
+                          "peak_closure_error": r.peak_closure_error, "crossings_made": r.crossings_made,
+                          "sim_seconds_per_wall_second": T / w})
+    w, r = _best(lambda: package(dt=dt, integrator=sim.Integrator.IMPLICITFAST), repeat=1)
+    sweep.append({"dt": dt, "hold": "stage", "integrator": "implicitfast", "peak_phi_error": r.peak_phi_error,
+                  "peak_closure_error": r.peak_closure_error, "crossings_made": r.crossings_made,
+                  "sim_seconds_per_wall_second": T / w})
+    ok = [s for s in sweep if s["integrator"] == "RK4" and s["hold"] == "stage"
+          and s["peak_closure_error"] < 1e-6 and s["peak_phi_error"] < 1e-3]
+    needed = max(ok, key=lambda s: s["dt"]) if ok else None
+
+    return {
+        "motion": "paper Case 2 (plan_paper, Method.CROSSING): C fixed, phi 90 -> 450 deg in 1.5 s, 2 crossings",
+        "timestep": dt,
+        "steps": n,
+        "sim_seconds_per_wall_second": T / wall_pkg,
+        "sim_seconds_per_wall_second_pd": T / wall_pd,
+        "sim_seconds_per_wall_second_step_hold": T / wall_step,
+        "baseline_raw_mj_step_sim_seconds_per_wall_second": T / wall_raw,
+        "ratio_to_raw": wall_raw / wall_pkg,
+        "ratio_meaning": "package speed / raw mj_step loop speed on the same model and step (1.0 = no overhead)",
+        "wall_seconds_package": wall_pkg,
+        "wall_seconds_raw": wall_raw,
+        "peak_phi_error": res.peak_phi_error,
+        "peak_phi_error_pd": res_pd.peak_phi_error,
+        "peak_phi_error_step_hold": res_step.peak_phi_error,
+        "peak_closure_error": res.peak_closure_error,
+        "crossings_made": res.crossings_made,
+        "largest_step_meeting_accuracy": None if needed is None else needed["dt"],
+        "speed_at_that_step": None if needed is None else needed["sim_seconds_per_wall_second"],
+        "accuracy_sweep": sweep,
+    }
+
+
+if __name__ == "__main__":
+    import json
+
+    print(json.dumps(run(), indent=2))
