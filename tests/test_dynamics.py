@@ -395,3 +395,21 @@ def test_inverse_geometry_and_dynamics_agree_on_q(rng):
     d = random_design(rng)
     x, xd, xdd = random_state(rng, d, 10)
     assert np.allclose(inverse_dynamics(d, x, xd, xdd).q, inverse_geometry(d, x).q)
+
+
+# ---- backends: one kernel source, three runs ---------------------------------------------------
+def test_compiled_numpy_and_scalar_backends_agree(rng):
+    from decoupled_rrr import _backends
+
+    if _backends.compiled() is None:
+        pytest.skip("numba not installed: only the numpy and scalar backends exist")
+    for _ in range(5):
+        d = random_design(rng)
+        x, xd, xdd = random_state(rng, d, 50)
+        a = inverse_dynamics(d, x, xd, xdd, backend="numpy")
+        b = inverse_dynamics(d, x, xd, xdd, backend="compiled")
+        for field in ("tau", "lam", "w_b", "w_p", "q", "qd", "qdd", "sine", "type1_sine"):
+            assert np.allclose(getattr(a, field), getattr(b, field), rtol=1e-12, atol=1e-12), field
+        scalar = DynamicModel(d, backend="numpy")  # plain floats, no numba
+        tau = np.array([scalar.torques(x[k], xd[k], xdd[k]) for k in range(5)])
+        assert np.allclose(tau, b.tau[:5], rtol=1e-12, atol=1e-12)

@@ -33,11 +33,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._xp import NUMPY, SCALAR
+from . import _backends, _kernels
 from .design import Design
 from .errors import InputError, SingularityError, UnreachableError
-from .geometry import circle_intersection
-from .kinematics import end_point_motion, leg_rates
 
 __all__ = [
     "ReducedParameters",
@@ -136,8 +134,16 @@ def reduced_parameters(design: Design) -> ReducedParameters:
 
 
 # ----------------------------------------------------------------------------------------------
-# The kernel: one sample (xp=SCALAR, floats) or a batch (xp=NUMPY, arrays of shape (N,)).
+# The per-sample model lives in _kernels.model (one source, three backends: see _backends).
 # ----------------------------------------------------------------------------------------------
+
+KERNEL_FIELDS = (
+    "q1", "q2", "q3", "qd1", "qd2", "qd3", "qdd1", "qdd2", "qdd3",
+    "wb1", "wb2", "wb3", "wp1", "wp2", "wp3", "lam1", "lam2", "lam3", "tau1", "tau2", "tau3",
+    "ux1", "ux2", "ux3", "uy1", "uy2", "uy3", "B1", "B2", "B3", "a33", "det5", "h21", "h22", "h23", "scale",
+    "sine", "fivebar_sine", "type1_sine1", "type1_sine2", "type1_sine3",
+)
+_F = {name: i for i, name in enumerate(KERNEL_FIELDS)}
 
 
 def _constants(design: Design):
@@ -159,57 +165,21 @@ def _constants(design: Design):
     )
 
 
-def _kernel(xp, k, x, y, phi, xd, yd, phid, xdd, ydd, phidd):
-    """Closed-form model at given samples; returns a dict of per-leg tuples and scalars.
+def _evaluate(k, X, Xd, Xdd, *, backend=None):
+    """Kernel outputs at samples (N, 3) -> array (len(KERNEL_FIELDS), N), one row per field.
 
-    ``h2[i] < 0`` marks leg i unreachable (the other values are then meaningless).
+    ``backend``: None (compiled if available, else numpy), "numpy" or "compiled".
     """
-    Ox, Oy, L1, L2, gam, R, J, K, m_rp, I_rp, I_r3, I_r4 = k
-    c, s = xp.cos(phi), xp.sin(phi)
-    (v3x, v3y), (a3x, a3y), _ = end_point_motion(R, phi, (xd, yd), (xdd, ydd), None, phid, phidd, xp=xp)
-    Bx = (x, x, x + R * c)
-    By = (y, y, y + R * s)
-    vB = ((xd, yd), (xd, yd), (v3x, v3y))
-    aB = ((xdd, ydd), (xdd, ydd), (a3x, a3y))
-    q, qd, qdd, ux, uy, h2, cq, sq, Bii = [], [], [], [], [], [], [], [], []
-    for i in range(3):
-        ax, ay, h = circle_intersection(Ox[i], Oy[i], L1[i], Bx[i], By[i], L2[i], gam[i], xp=xp)
-        qi = xp.atan2(ay - Oy[i], ax - Ox[i])
-        uxi, uyi = Bx[i] - ax, By[i] - ay
-        qdi, qddi, _ = leg_rates(L1[i], qi, uxi, uyi, vB[i], aB[i], xp=xp)
-        ci, si = xp.cos(qi), xp.sin(qi)
-        q.append(qi), qd.append(qdi), qdd.append(qddi), ux.append(uxi), uy.append(uyi), h2.append(h)
-        cq.append(ci), sq.append(si), Bii.append(-L1[i] * (ci * uyi - si * uxi))
-    dlt = q[2] - phi
-    cd, sd = xp.cos(dlt), xp.sin(dlt)
-    aCn = [-xdd * sq[i] + ydd * cq[i] for i in range(3)]
-    wb = [J[i] * qdd[i] + K[i] * aCn[i] for i in range(3)]
-    wb[2] = wb[2] + I_r3 * (phidd * cd + phid * phid * sd)
-    wp1 = m_rp * xdd - I_r4 * (phidd * s + phid * phid * c)
-    wp2 = m_rp * ydd + I_r4 * (phidd * c - phid * phid * s)
-    for i in range(3):
-        wp1 = wp1 - K[i] * (qdd[i] * sq[i] + qd[i] * qd[i] * cq[i])
-        wp2 = wp2 + K[i] * (qdd[i] * cq[i] - qd[i] * qd[i] * sq[i])
-    wp3 = I_rp * phidd + I_r3 * (qdd[2] * cd - qd[2] * qd[2] * sd) + I_r4 * (-xdd * s + ydd * c)
-    a33 = R * (c * uy[2] - s * ux[2])
-    det5 = ux[0] * uy[1] - ux[1] * uy[0]
-    return dict(
-        q=q, qd=qd, qdd=qdd, ux=ux, uy=uy, h2=h2, Bii=Bii, wb=wb, wp=[wp1, wp2, wp3], a33=a33, det5=det5,
-        cd=cd, sd=sd,
-    )
-
-
-def _solve_multipliers(r, lam3):
-    """lam_1, lam_2 from rows 1-2 of A^T lam = w_p given lam_3; then tau = w_b - B^T lam."""
-    ux, uy, (wp1, wp2, _) = r["ux"], r["uy"], r["wp"]
-    r1 = wp1 - ux[2] * lam3
-    r2 = wp2 - uy[2] * lam3
-    det5 = r["det5"]
-    lam1 = (r1 * uy[1] - ux[1] * r2) / det5
-    lam2 = (ux[0] * r2 - uy[0] * r1) / det5
-    lam = (lam1, lam2, lam3)
-    tau = tuple(r["wb"][i] - r["Bii"][i] * lam[i] for i in range(3))
-    return lam, tau
+    jit = _backends.compiled() if backend in (None, "compiled") else None
+    if backend == "compiled" and jit is None:
+        raise RuntimeError("the compiled backend needs numba")
+    if jit is not None:
+        out = np.empty((len(KERNEL_FIELDS), len(X)))
+        jit.model_batch(k, X, Xd, Xdd, out)
+        return out
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = _kernels.model(k, *X.T, *Xd.T, *Xdd.T)
+    return np.stack(np.broadcast_arrays(*r))
 
 
 @dataclass(frozen=True)
@@ -269,7 +239,7 @@ def _as3(name, v, shape=None):
 
 
 def inverse_dynamics(
-    design: Design, x, xd, xdd, *, xddd=None, time=None, condition_tol: float = 1e-7
+    design: Design, x, xd, xdd, *, xddd=None, time=None, condition_tol: float = 1e-7, backend: str | None = None
 ) -> InverseDynamics:
     """Actuator torques of all three legs along a platform motion (Eqs. 1-4).
 
@@ -286,7 +256,9 @@ def inverse_dynamics(
         linear interpolation of lam_3 between its neighbours (second-order accurate).
     condition_tol : float
         A singular sample is crossable when |t_s^T w_p| <= condition_tol * scale, where scale is
-        the sum of the magnitudes of the terms of w_p,3.
+        the root sum of squares of the terms of w_p,3.
+    backend : {None, "numpy", "compiled"}
+        Kernel backend (see ``_backends``); None takes the compiled one when numba is installed.
 
     Returns
     -------
@@ -306,11 +278,11 @@ def inverse_dynamics(
     xdd = _as3("xdd", xdd, x.shape)
     shape = x.shape[:-1]
     X, Xd, Xdd = (a.reshape(-1, 3) for a in (x, xd, xdd))
-    k = _constants(design)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        r = _kernel(NUMPY, k, *X.T, *Xd.T, *Xdd.T)
-    h2 = np.stack(r["h2"], -1)
-    if np.any(h2 < 0):
+    out = _evaluate(_constants(design), X, Xd, Xdd, backend=backend)
+    F = _F
+    cols = lambda name: slice(F[name + "1"], F[name + "3"] + 1)  # noqa: E731  (3 adjacent columns)
+    h2 = out[cols("h2")].T
+    if h2.min(initial=0.0) < 0:
         n, leg = np.argwhere(h2 < 0)[0]
         sample = None if x.ndim == 1 else int(n)
         where = "" if sample is None else f" at sample {sample}"
@@ -319,33 +291,20 @@ def inverse_dynamics(
             f"pose (x={p[0]:.6g} m, y={p[1]:.6g} m, phi={p[2]:.6g} rad){where} is out of reach of leg {leg + 1}",
             leg=int(leg) + 1, sample=sample,
         )
-    R = design.R
-    u3n = np.hypot(r["ux"][2], r["uy"][2])
-    sine = r["a33"] / (R * u3n)
-    u1n, u2n = np.hypot(r["ux"][0], r["uy"][0]), np.hypot(r["ux"][1], r["uy"][1])
-    fivebar_sine = r["det5"] / (u1n * u2n)
-    L1 = np.asarray(design.L1)
-    type1_sine = -np.stack(r["Bii"], -1) / (L1 * np.stack([u1n, u2n, u3n], -1))
-    p = reduced_parameters(design)
-    wp3 = r["wp"][2]
-    scale = (
-        p.I_rp * np.abs(Xdd[:, 2])
-        + abs(p.I_r3) * (np.abs(r["qdd"][2]) + r["qd"][2] ** 2)
-        + abs(p.I_r4) * np.hypot(Xdd[:, 0], Xdd[:, 1])
-        + 1e-300
-    )
+    sine, wp3 = out[F["sine"]], out[F["wp3"]]
+    lam, tau = out[cols("lam")].T, out[cols("tau")].T
     singular = np.abs(sine) < SINGULAR_SINE
-    with np.errstate(divide="ignore", invalid="ignore"):
-        lam3 = wp3 / r["a33"]
-    ok = ~singular | (np.abs(wp3) <= condition_tol * scale)
-    if np.any(singular & ok):
-        idx = np.nonzero(singular & ok)[0]
+    ok = np.abs(out[F["fivebar_sine"]:F["type1_sine3"] + 1]).min(axis=0) >= SINGULAR_SINE
+    if singular.any():
+        ok &= ~singular | (np.abs(wp3) <= condition_tol * (out[F["scale"]] + 1e-300))
+        fix = np.nonzero(singular & ok)[0]
+        lam3 = np.where(singular, np.nan, lam[:, 2])
         if xddd is not None:
             Xddd = _as3("xddd", xddd, x.shape).reshape(-1, 3)
-            lam3[idx] = _singular_lam3(design, X[idx], Xd[idx], Xdd[idx], Xddd[idx])
+            lam3[fix] = _singular_lam3(design, X[fix], Xd[fix], Xdd[fix], Xddd[fix])
         elif time is not None and x.ndim == 2:
             tt = np.asarray(time, dtype=float)
-            for n in idx:
+            for n in fix:
                 lo, hi = n - 1, n + 1
                 if lo < 0 or hi >= len(tt) or singular[lo] or singular[hi]:
                     raise SingularityError(
@@ -354,28 +313,29 @@ def inverse_dynamics(
                     )
                 w = (tt[n] - tt[lo]) / (tt[hi] - tt[lo])
                 lam3[n] = (1 - w) * lam3[lo] + w * lam3[hi]
-        else:
-            n = int(idx[0])
+        elif len(fix):
             raise SingularityError(
-                f"sample {n if x.ndim > 1 else 0} is exactly at an orientation singularity; the limit of tau "
-                "there needs the platform jerk (xddd) or the sample times (time)"
+                f"sample {int(fix[0]) if x.ndim > 1 else 0} is exactly at an orientation singularity; the limit of "
+                "tau there needs the platform jerk (xddd) or the sample times (time)"
             )
-    ok &= np.abs(fivebar_sine) >= SINGULAR_SINE
-    ok &= np.all(np.abs(type1_sine) >= SINGULAR_SINE, axis=-1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        lam, tau = _solve_multipliers(r, lam3)
-    lam, tau = np.stack(lam, -1), np.stack(tau, -1)
-    tau[~ok] = np.inf
-    lam[~ok] = np.inf
+        ux, uy, Bii, wb = (out[cols(c)][:, fix] for c in ("ux", "uy", "B", "wb"))
+        l1, l2, t1, t2, t3 = _kernels.multipliers(
+            ux, uy, Bii, wb, out[F["wp1"], fix], out[F["wp2"], fix], out[F["det5"], fix], lam3[fix]
+        )
+        lam[fix] = np.stack([l1, l2, lam3[fix]], -1)
+        tau[fix] = np.stack([t1, t2, t3], -1)
+    if not ok.all():
+        tau[~ok] = np.inf
+        lam[~ok] = np.inf
 
-    def out(a):
+    def o(a):
         return a.reshape(shape + a.shape[1:])
 
-    st = lambda key: out(np.stack(r[key], -1))  # noqa: E731
     return InverseDynamics(
-        tau=out(tau), lam=out(lam), w_b=st("wb"), w_p=st("wp"), q=st("q"), qd=st("qd"), qdd=st("qdd"),
-        residual=out(wp3), sine=out(sine), fivebar_sine=out(fivebar_sine), type1_sine=out(type1_sine),
-        singular=out(singular), crossable=out(ok),
+        tau=o(tau), lam=o(lam), w_b=o(out[cols("wb")].T), w_p=o(out[cols("wp")].T), q=o(out[cols("q")].T),
+        qd=o(out[cols("qd")].T), qdd=o(out[cols("qdd")].T), residual=o(wp3), sine=o(sine),
+        fivebar_sine=o(out[F["fivebar_sine"]]), type1_sine=o(out[cols("type1_sine")].T),
+        singular=o(singular), crossable=o(ok),
     )
 
 
@@ -462,9 +422,7 @@ def crossing_residual(design: Design, x, xd, xdd):
     """
     x, xd, xdd = (_as3(n, v) for n, v in (("x", x), ("xd", xd), ("xdd", xdd)))
     X, Xd, Xdd = (a.reshape(-1, 3) for a in (x, xd, xdd))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        r = _kernel(NUMPY, _constants(design), *X.T, *Xd.T, *Xdd.T)
-    return r["wp"][2].reshape(x.shape[:-1])
+    return _evaluate(_constants(design), X, Xd, Xdd)[_F["wp3"]].reshape(x.shape[:-1])
 
 
 def crossing_acceleration(design: Design, x, xd, xdd):
@@ -492,8 +450,9 @@ def crossing_acceleration(design: Design, x, xd, xdd):
 class DynamicModel:
     """The inverse dynamics of one design with its constants prepared once (model/data split).
 
-    ``model.torques(x, xd, xdd)`` on one sample uses plain floats (no numpy call overhead), for a
-    controller calling it once per tick; batches go through :func:`inverse_dynamics`.
+    ``model.torques(x, xd, xdd)`` on one sample runs the kernel on plain floats (compiled when
+    numba is installed), for a controller calling it once per tick; batches go through
+    :func:`inverse_dynamics`.
 
     Examples
     --------
@@ -505,18 +464,23 @@ class DynamicModel:
     True
     """
 
-    def __init__(self, design: Design):
+    def __init__(self, design: Design, *, backend: str | None = None):
         self.design = design
         self._k = _constants(design)
         self._R = design.R
+        jit = _backends.compiled() if backend in (None, "compiled") else None
+        self._model = jit.model if jit is not None else _backends.SCALAR.model
 
     def torques(self, x, xd, xdd) -> tuple[float, float, float]:
-        """tau (N m) at one regular sample; each argument a sequence of 3 floats."""
+        """tau (N m) at one sample; each argument a sequence of 3 floats."""
         try:
-            r = _kernel(SCALAR, self._k, *map(float, x), *map(float, xd), *map(float, xdd))
+            r = self._model(self._k, float(x[0]), float(x[1]), float(x[2]), float(xd[0]), float(xd[1]),
+                            float(xd[2]), float(xdd[0]), float(xdd[1]), float(xdd[2]))
         except ZeroDivisionError:  # a leg exactly stretched or unreachable: the batch path says which
             return tuple(inverse_dynamics(self.design, x, xd, xdd).tau.tolist())
-        a33 = r["a33"]
-        if min(r["h2"]) < 0 or abs(a33) < SINGULAR_SINE * self._R * math.hypot(r["ux"][2], r["uy"][2]) or abs(r["det5"]) < 1e-14:
+        F = _F
+        a33, un3 = r[F["a33"]], math.hypot(r[F["ux3"]], r[F["uy3"]])
+        if (min(r[F["h21"]], r[F["h22"]], r[F["h23"]]) < 0 or not abs(a33) >= SINGULAR_SINE * self._R * un3
+                or not abs(r[F["det5"]]) > 1e-14):
             return tuple(inverse_dynamics(self.design, x, xd, xdd).tau.tolist())
-        return _solve_multipliers(r, r["wp"][2] / a33)[1]
+        return r[F["tau1"]], r[F["tau2"]], r[F["tau3"]]

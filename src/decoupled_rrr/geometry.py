@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._xp import NUMPY
+from ._kernels import circle_intersection
 from .design import Design
 from .errors import UnreachableError
 
@@ -34,22 +34,6 @@ __all__ = [
     "assembly_modes",
     "leg_end_points",
 ]
-
-
-def circle_intersection(p1x, p1y, r1, p2x, p2y, r2, sign, xp=NUMPY):
-    """Intersection X of circle (P1, r1) with circle (P2, r2) with sign cross(P1P2, P1X) = sign.
-
-    Returns ``(X_x, X_y, h2)`` where ``h2 = (h / |P1P2|)^2`` and ``h`` is the distance of X from
-    the line P1P2; the circles meet only where ``h2 >= 0`` (X is then exact). Where ``h2 < 0``
-    X is the foot point on the line (h clipped to 0) and the caller must reject it.
-    """
-    dx = p2x - p1x
-    dy = p2y - p1y
-    d2 = dx * dx + dy * dy
-    a = (r1 * r1 - r2 * r2 + d2) / (2.0 * d2)
-    h2 = r1 * r1 / d2 - a * a
-    h = sign * xp.sqrt(xp.maximum(h2, 0.0))
-    return p1x + a * dx - h * dy, p1y + a * dy + h * dx, h2
 
 
 def leg_end_points(design: Design, pose):
@@ -214,8 +198,9 @@ def direct_geometry(design: Design, q) -> DirectSolutions:
         cx[..., None], cy[..., None], design.R, ax[..., 2, None, None], ay[..., 2, None, None], L2[2], signs
     )
     phi = np.arctan2(by - cy[..., None], bx - cx[..., None])
-    C_valid = hc >= 0.0
-    phi_valid = (hb >= 0.0) & C_valid[..., None]
+    # h2 does not depend on the mode sign: broadcast the masks over the mode axes
+    C_valid = np.broadcast_to(hc >= 0.0, cx.shape)
+    phi_valid = np.broadcast_to(hb >= 0.0, bx.shape) & C_valid[..., None]
     return DirectSolutions(C=np.stack([cx, cy], axis=-1), phi=phi, C_valid=C_valid, phi_valid=phi_valid)
 
 

@@ -20,76 +20,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._xp import NUMPY
+from ._kernels import end_point_jerk, end_point_motion, leg_jerk, leg_rates
 from .design import Design
 from .geometry import Joints, inverse_geometry
 
 __all__ = [
     "JointMotion",
     "end_point_motion",
+    "end_point_jerk",
     "leg_rates",
+    "leg_jerk",
     "kinematic_matrices",
     "kinematic_matrices_rate",
     "joint_motion",
     "joint_accelerations_eq7",
     "platform_twist",
 ]
-
-
-def end_point_motion(R, phi, vC, aC=None, jC=None, phid=0.0, phidd=0.0, phiddd=0.0, xp=NUMPY):
-    """Velocity, acceleration and jerk of B3 = C + R e(phi) (each a pair of x, y components).
-
-    ``vC``, ``aC``, ``jC`` are pairs (x, y) of C's derivatives; derivatives not given are not
-    returned (``None``).
-    """
-    c, s = xp.cos(phi), xp.sin(phi)
-    v = (vC[0] - R * phid * s, vC[1] + R * phid * c)
-    a = j = None
-    if aC is not None:
-        a = (aC[0] - R * (phidd * s + phid * phid * c), aC[1] + R * (phidd * c - phid * phid * s))
-    if jC is not None:
-        k1 = phiddd - phid**3
-        k2 = 3.0 * phid * phidd
-        j = (jC[0] - R * (k1 * s + k2 * c), jC[1] + R * (k1 * c - k2 * s))
-    return v, a, j
-
-
-def leg_rates(L1, q, ux, uy, vB, aB=None, jB=None, xp=NUMPY):
-    """Rates of one leg's actuated angle from the motion of its end point B.
-
-    Differentiating u . (v_B - v_A) = 0, u = B - A, v_A = L1 qd n, n = (-sin q, cos q), e_q =
-    (cos q, sin q), with den = L1 cross(e_q, u) = L1 u.n (zero at a Type 1 singularity):
-
-        qd   = u.v_B / den
-        qdd  = (u.a_B + L1 qd^2 u.e_q + |w|^2) / den,                 w = v_B - v_A
-        qddd = (u.j_B + 3 w.(a_B - a_A) + L1 qd^3 u.n + 3 L1 qd qdd u.e_q) / den
-
-    Parameters are the leg's link length ``L1`` (m), angle ``q`` (rad), ``u = (ux, uy)`` (m) and
-    pairs (x, y) for the end point's velocity, acceleration and jerk. Returns ``(qd, qdd, qddd)``
-    with ``None`` for those not requested.
-    """
-    c, s = xp.cos(q), xp.sin(q)
-    un = -ux * s + uy * c
-    ue = ux * c + uy * s
-    den = L1 * un
-    qd = (ux * vB[0] + uy * vB[1]) / den
-    qdd = qddd = None
-    if aB is not None:
-        wx = vB[0] + L1 * qd * s
-        wy = vB[1] - L1 * qd * c
-        qdd = (ux * aB[0] + uy * aB[1] + L1 * qd * qd * ue + wx * wx + wy * wy) / den
-        if jB is not None:
-            # a_A = L1 qdd n - L1 qd^2 e_q
-            aax = -L1 * (qdd * s + qd * qd * c)
-            aay = L1 * (qdd * c - qd * qd * s)
-            qddd = (
-                ux * jB[0]
-                + uy * jB[1]
-                + 3.0 * (wx * (aB[0] - aax) + wy * (aB[1] - aay))
-                + L1 * qd**3 * un
-                + 3.0 * L1 * qd * qdd * ue
-            ) / den
-    return qd, qdd, qddd
 
 
 @dataclass(frozen=True)
@@ -146,18 +92,19 @@ def joint_motion(design: Design, pose, t, td, tdd=None, *, joints: Joints | None
     phi = np.asarray(pose, dtype=float)[..., 2]
     xd, yd, phid = _split(t)
     xdd, ydd, phidd = _split(td)
-    jerk = tdd is not None
-    if jerk:
-        xddd, yddd, phiddd = _split(tdd)
-        jC = (xddd, yddd)
-    else:
-        phiddd, jC = 0.0, None
-    v3, a3, j3 = end_point_motion(design.R, phi, (xd, yd), (xdd, ydd), jC, phid, phidd, phiddd)
+    cp, sp = np.cos(phi), np.sin(phi)
+    v3, a3 = end_point_motion(design.R, cp, sp, (xd, yd), (xdd, ydd), phid, phidd)
     vB = (np.stack([xd, xd, v3[0]], -1), np.stack([yd, yd, v3[1]], -1))
     aB = (np.stack([xdd, xdd, a3[0]], -1), np.stack([ydd, ydd, a3[1]], -1))
-    jB = (np.stack([xddd, xddd, j3[0]], -1), np.stack([yddd, yddd, j3[1]], -1)) if jerk else None
     u = j.B - j.A
-    qd, qdd, qddd = leg_rates(L1, j.q, u[..., 0], u[..., 1], vB, aB, jB)
+    c, s = np.cos(j.q), np.sin(j.q)
+    qd, qdd = leg_rates(L1, c, s, u[..., 0], u[..., 1], vB, aB)
+    qddd = None
+    if tdd is not None:
+        xddd, yddd, phiddd = _split(tdd)
+        j3 = end_point_jerk(design.R, cp, sp, (xddd, yddd), phid, phidd, phiddd)
+        jB = (np.stack([xddd, xddd, j3[0]], -1), np.stack([yddd, yddd, j3[1]], -1))
+        qddd = leg_jerk(L1, c, s, u[..., 0], u[..., 1], vB, aB, jB, qd, qdd)
     return JointMotion(joints=j, qd=qd, qdd=qdd, qddd=qddd)
 
 

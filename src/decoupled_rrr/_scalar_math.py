@@ -1,0 +1,5 @@
+"""The element-wise functions the kernels use, for plain floats (the ``xp`` of the scalar backend)."""
+
+from math import atan2, cos, sin, sqrt  # noqa: F401
+
+maximum = max
