@@ -200,16 +200,8 @@ def test_full_rotation_possible_means_leg_3_follows_the_whole_turn(rng):
         assert np.abs(legs[:, 2]).min() > 0  # no Type 1 singularity of leg 3 on the way
 
 
-DOUBLE_CRANK_BUG = (
-    "full_rotation at a C with |O3 C| < R (e.g. C = (0.05, 0.55) on the paper's robot, |O3 C| = 0.05 "
-    "< R = 0.1): leg 3 is a double crank, q13 turns by 2 pi per platform turn and there is no "
-    "orientation singularity, but full_rotation reports a bounded q13_range = (-2.2011, 4.0705), "
-    "width 6.2716 rad < 2 pi (min/max of 721 wrapped samples), instead of the full turn"
-)
-
-
-@pytest.mark.xfail(strict=True, reason=DOUBLE_CRANK_BUG)
 def test_double_crank_leg_3_q13_range_is_the_full_turn():
+    # |O3 C| = 0.05 < R = 0.1: leg 3 is a double crank, q13 turns with the platform
     C = np.array([0.05, 0.55])
     s = orientation_singularities(PAPER_DESIGN, C)
     assert len(s.phi) == 0  # no dead point: this passes
@@ -219,7 +211,7 @@ def test_double_crank_leg_3_q13_range_is_the_full_turn():
     q = np.unwrap(inverse_geometry(PAPER_DESIGN, _turn(C, phi)).q[:, 2])
     assert abs(abs(q[-1] - q[0]) - TWO_PI) < 1e-9  # q13 makes a full turn too: this passes
     lo, hi = fr.q13_range
-    assert hi - lo == pytest.approx(TWO_PI, abs=1e-9)  # this fails: 6.2716
+    assert hi - lo == pytest.approx(TWO_PI, abs=1e-9)
 
 
 # --------------------------------------------------------------------------------------------

@@ -112,8 +112,8 @@ class OrientationSingularities:
     t_s : ndarray, shape (k, 3)
         Unit uncontrollable twist (the kernel of A): [0, 0, 1].
     extended : ndarray of bool, shape (k,)
-        True where C lies between A3 and B3 (A3 = C + (R - L23) e), False where B3 lies between
-        C and A3 (A3 = C + (R + L23) e).
+        True where A3 = C + (R - L23) e (A3 B3 and C B3 point the same way: for R < L23, C lies
+        between A3 and B3), False where A3 = C + (R + L23) e (B3 lies between C and A3).
     """
 
     phi: np.ndarray
@@ -183,7 +183,9 @@ class FullRotation:
     possible : bool
         C is reached by the five-bar and leg 3 reaches B3 for every phi without a Type 1 singularity.
     q13_range : tuple of float
-        (min, max) of q13 over the turn (rad; max - min < 2 pi, min in (-pi, pi]); NaN if not possible.
+        (min, max) of q13 over the turn (rad; min in (-pi, pi]); NaN if not possible. max - min < 2 pi
+        for a crank-rocker (q13 oscillates between the two dead points); exactly 2 pi when leg 3 is
+        a double crank (|O3 C| < R, no orientation singularity) and q13 turns with the platform.
     margin : float
         Smallest distance of |O3 B3| from the annulus bounds over the turn (m); negative if B3
         leaves the annulus for some phi.
@@ -240,6 +242,10 @@ def full_rotation(design: Design, C, *, working=None) -> FullRotation:
             "leg 3 cannot follow the whole turn: |O3 B3| leaves (|L13 - L23|, L13 + L23) for some phi",
         )
     s = orientation_singularities(design, C, working=working)
+    if len(s.phi) == 0:
+        # no dead point (|O3 C| < R: leg 3 is a double crank): q13 turns fully with the platform
+        q0 = float(inverse_geometry(design, np.array([C[0], C[1], 0.0]), working=working).q[2])
+        return FullRotation(True, (q0, q0 + TWO_PI), margin, "")
     phi = np.linspace(0.0, TWO_PI, 721)
     pose = np.stack([np.full_like(phi, C[0]), np.full_like(phi, C[1]), phi], -1)
     q = inverse_geometry(design, pose, working=working).q[:, 2]
