@@ -293,7 +293,8 @@ def full_rotation_region(design: Design, x, y, *, fivebar_tol: float = 1e-6) -> 
     C = np.stack([X, Y], -1)
     reach, _ = _fivebar_reaches(design, C)
     pose = np.concatenate([C, np.zeros(C.shape[:-1] + (1,))], -1)
-    j = inverse_geometry(design, pose, mask=True)
+    with np.errstate(divide="ignore", invalid="ignore"):  # grid points exactly on O1 or O2
+        j = inverse_geometry(design, pose, mask=True)
     u = j.B - j.A
     n = np.linalg.norm
     with np.errstate(invalid="ignore"):
