@@ -97,7 +97,8 @@ def test_kinetic_energy_of_the_mujoco_model_equals_eq2(rng):
             M = np.zeros((7, 7))
             mujoco.mj_fullM(m, d, M)
             T_mj = 0.5 * d.qvel @ M @ d.qvel
-            assert d.energy[1] == pytest.approx(T_mj, rel=1e-12)  # MuJoCo's own energy, enabled
+            mujoco.mj_energyVel(m, d)
+            assert d.energy[1] == pytest.approx(T_mj, rel=1e-12)  # MuJoCo's own kinetic energy
             assert T_mj == pytest.approx(float(kinetic_energy(design, x[k], xd[k])), rel=1e-11)
 
 
@@ -449,3 +450,18 @@ def test_quintic_hermite_reference_equals_scipy_bpoly(rng):
     tt = np.concatenate([np.linspace(t[0], t[-1], 777), t])
     for nu in range(3):
         np.testing.assert_allclose(fast(tt, nu), ref(tt, nu), rtol=1e-12, atol=1e-11)
+
+
+@pytest.mark.parametrize("hold", list(sim.ControlHold))
+def test_a_diverging_run_is_reported_not_hidden(tmp_path, monkeypatch, hold):
+    """MuJoCo resets its data (or zeroes ctrl) on a huge state or control: the run says so and stops."""
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT in the working folder
+    t = np.linspace(0.0, 0.1, 11)
+    x = np.tile(PAPER_START_POSE, (11, 1))
+    tr = Trajectory(time=t, x=x, xd=np.zeros_like(x), xdd=np.zeros_like(x))
+    tau = np.outer(t / 0.1, [1e8, 0.0, 0.0])  # spins the robot up until MuJoCo gives up (~2 ms)
+    r = sim.simulate(PAPER_DESIGN, tr, tau, hold=hold)
+    assert not r.details["completed"] and not r.crossings_made
+    assert "MuJoCo stopped" in r.details["outcome"]
+    assert 0 < r.time[-1] < 0.1 and np.all(np.isfinite(r.phi)) and np.all(np.isfinite(r.q))
+    assert mujoco.get_mjcb_control() is None

@@ -40,15 +40,23 @@ Numerical settings
 * Integrator RK4. The system has no contact, friction, passive damping or stiff actuators, which
   are what ``implicitfast`` is for; with feedforward only, the tracking error is pure integration
   error, and RK4 (4th order) keeps it orders of magnitude below the 1st-order semi-implicit
-  schemes at the same step. Its constraint stabilisation is a critically damped spring with time
-  constant 2 dt, well inside RK4's stability region. ``DEFAULT_TIMESTEP`` (2e-4 s) keeps the
-  closure error of the paper's motions below 1e-6 m (measured in the tests and the benchmark).
+  scheme at the same step (paper's Case 2 at dt = 2e-4 s: peak phi error 1.5e-4 rad with RK4,
+  0.46 rad with implicitfast, which loses the plan). Its constraint stabilisation is a critically
+  damped spring with time constant 2 dt, inside RK4's stability region.
+* ``DEFAULT_TIMESTEP`` = 2e-4 s. The closure error stays below 1e-6 m on the paper's motions at
+  every step up to 1e-3 s (Case 2: 6.7e-8 m at 1e-3 s, 2.7e-9 m at 2e-4 s); the phi tracking
+  error of Case 2 is 3.8e-3, 9.6e-4, 1.5e-4, 3.3e-5 rad at 1e-3, 5e-4, 2e-4, 1e-4 s (second order;
+  we attribute it to the constraints' compliance, whose time constant is 2 dt: making them softer,
+  solimp 0.99, multiplies it by ~100).
+  2e-4 s leaves a factor of ~300 below :data:`PHI_TOLERANCE` (``benchmarks/bench_simulation.py``).
 * Constraints: ``solref = (2 dt, 1)`` (the smallest time constant MuJoCo accepts without its
   ``refsafe`` clamp) and ``solimp = (0.9999, 0.9999, ...)``, so that only 1e-4 of the unconstrained
   violating acceleration leaks through before the stabilising spring acts.
-* The torque held over a step [t, t + dt) is the plan's torque interpolated at t + dt/2 (MuJoCo's
-  RK4 keeps ``ctrl`` constant over a step; the midpoint makes the held value second-order
-  accurate). PD feedback, if any, uses the state at t.
+* The torque: MuJoCo's RK4 keeps ``ctrl`` constant over a step unless a control callback sets it
+  at each stage. By default (:attr:`ControlHold.STAGE`) the planned torque, interpolated in time,
+  and the PD term (on the stage's state) are set at every RK4 stage; :attr:`ControlHold.STEP`
+  holds the torque at its value at the step's midpoint and evaluates PD at the step start, which
+  makes the phi error 60x larger at 2e-4 s (9e-3 rad).
 * Contacts are disabled; there is no geometry mass (``inertiafromgeom="false"``): the capsules in
   the file are for viewing only.
 """
@@ -301,7 +309,7 @@ def build_mjcf(
   <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>
   <option timestep="{_f(timestep)}" integrator="{integrator.value}" gravity="0 0 {-_GRAVITY}" jacobian="dense"
           solver="Newton" iterations="50" tolerance="1e-12">
-    <flag contact="disable" energy="enable"/>
+    <flag contact="disable"/>
   </option>
   <default>
     <geom contype="0" conaffinity="0" group="1"/>
@@ -380,10 +388,6 @@ def _task_and_constraint(model, data, sites):
     return Jc, Jcd, Jt, Jtd
 
 
-def _qpos_of(design: Design, x) -> np.ndarray:
-    return _assembly_angles(design, x)
-
-
 def assembled_state(model, data, design: Design, x, xd):
     """Set ``data`` to the assembled state at pose ``x`` with platform twist ``xd``.
 
@@ -392,7 +396,7 @@ def assembled_state(model, data, design: Design, x, xd):
     [v_C, phid]. Calls ``mj_forward``. Returns ``(qpos, qvel)``, each shape (7,).
     """
     mujoco = _mujoco()
-    data.qpos[:] = _qpos_of(design, x)
+    data.qpos[:] = _assembly_angles(design, x)
     data.qvel[:] = 0.0
     mujoco.mj_forward(model, data)
     sites = _site_ids(model)
@@ -622,6 +626,17 @@ def _parse_feedback(feedback):
     return kp, kd
 
 
+_BAD = ("mjWARN_BADQPOS", "mjWARN_BADQVEL", "mjWARN_BADQACC", "mjWARN_BADCTRL")
+
+
+def _warning_counter(data):
+    """A function counting MuJoCo's warnings of a NaN/huge position, velocity, acceleration or
+    control (after which MuJoCo resets the data or zeroes the control)."""
+    mujoco = _mujoco()
+    stats = [data.warning[int(getattr(mujoco.mjtWarning, w))] for w in _BAD]
+    return lambda: stats[0].number + stats[1].number + stats[2].number + stats[3].number
+
+
 def _progress_bar(progress, n):
     if not progress:
         return None
@@ -642,8 +657,8 @@ def _run_step(model, data, tau_of, ref, fb, lim, time, dt, progress):
     sens = np.full((n + 1, model.nsensordata), np.nan)
     applied = np.full((n + 1, 3), np.nan)
     bar = _progress_bar(progress, n)
-    bad = data.warning[mujoco.mjtWarning.mjWARN_BADQACC]
-    warn0 = int(bad.number)
+    warnings = _warning_counter(data)
+    warn0 = warnings()
     kp, kd = fb if fb is not None else (0.0, 0.0)
     diverged_at = None
     step, ctrl = mujoco.mj_step, data.ctrl
@@ -665,7 +680,7 @@ def _run_step(model, data, tau_of, ref, fb, lim, time, dt, progress):
         sens[k] = data.sensordata  # sensors are evaluated at the start of the step (state k)
         if bar is not None and (k + 1) % 1000 == 0:
             bar.update(1000)
-        if bad.number > warn0:
+        if warnings() > warn0:
             diverged_at = k
             break
     wall = _time.perf_counter() - wall0
@@ -708,8 +723,8 @@ def _run_stage(model, data, tau_of, ref, fb, lim, time, dt, progress):
     qvel = np.full((n + 1, model.nv), np.nan)
     sens = np.full((n + 1, model.nsensordata), np.nan)
     bar = _progress_bar(progress, n)
-    bad = data.warning[mujoco.mjtWarning.mjWARN_BADQACC]
-    warn0 = int(bad.number)
+    warnings = _warning_counter(data)
+    warn0 = warnings()
     diverged_at = None
     step = mujoco.mj_step
     previous = mujoco.get_mjcb_control()
@@ -723,7 +738,7 @@ def _run_stage(model, data, tau_of, ref, fb, lim, time, dt, progress):
             sens[k] = data.sensordata  # evaluated at the start of the step (state k)
             if bar is not None and (k + 1) % 1000 == 0:
                 bar.update(1000)
-            if bad.number > warn0:
+            if warnings() > warn0:
                 diverged_at = k
                 break
         wall = _time.perf_counter() - wall0
@@ -800,7 +815,7 @@ def simulate(
         Sampled at every step t_k = t_0 + k dt up to the trajectory's last instant.
     """
     mujoco = _mujoco()
-    from scipy.interpolate import CubicSpline, interp1d
+    from scipy.interpolate import CubicSpline
 
     fb = _parse_feedback(feedback)
     dt = DEFAULT_TIMESTEP if dt is None else float(dt)
@@ -843,7 +858,8 @@ def simulate(
     if interpolation is Interpolation.CUBIC:
         spline = CubicSpline(tr.time, tau, axis=0)
     else:
-        spline = interp1d(tr.time, tau, axis=0)
+        def spline(t):
+            return np.stack([np.interp(t, tr.time, tau[:, i]) for i in range(3)], axis=-1)
 
     def tau_of(t):
         return spline(np.clip(t, t0, t1))
@@ -899,7 +915,7 @@ def simulate(
     else:
         parts = []
         if not completed:
-            parts.append(f"MuJoCo diverged (bad qacc) at t = {time[-1]:.4g} s")
+            parts.append(f"MuJoCo stopped on a NaN or huge state or control (its warning) after t = {time[-1]:.4g} s")
         if t_lost is not None:
             parts.append(f"phi error exceeded {phi_tolerance:g} rad at t = {t_lost:.4g} s")
         parts.append(f"{len(simulated)} platform-mode flip(s) vs {len(planned)} planned")
