@@ -13,6 +13,7 @@ error stays below 1e-6 m (the issue's requirement) and whose peak phi tracking e
 
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
@@ -43,7 +44,8 @@ def run() -> dict:
     def package(**kw):
         return sim.simulate(PAPER_DESIGN, tr, dy.tau, q_ref=dy.q, qd_ref=dy.qd, qdd_ref=dy.qdd, **kw)
 
-    wall_pkg, res = _best(lambda: package(dt=dt))
+    load_before = os.getloadavg()[0]
+    wall_pkg, res = _best(lambda: package(dt=dt), repeat=5)
     wall_pd, res_pd = _best(lambda: package(dt=dt, feedback=(200.0, 10.0)))
     wall_step, res_step = _best(lambda: package(dt=dt, hold=sim.ControlHold.STEP))
 
@@ -58,7 +60,7 @@ def run() -> dict:
         for _ in range(n):
             step(model, data)
 
-    wall_raw, _ = _best(raw)
+    wall_raw, _ = _best(raw, repeat=5)
 
     sweep = []
     for h in (1e-3, 5e-4, 2e-4, 1e-4):
@@ -95,6 +97,8 @@ def run() -> dict:
         "largest_step_meeting_accuracy": None if needed is None else needed["dt"],
         "speed_at_that_step": None if needed is None else needed["sim_seconds_per_wall_second"],
         "accuracy_sweep": sweep,
+        "load_average_1min": [load_before, os.getloadavg()[0]],
+        "note": "best of 5 (package, raw) or 3 wall times; other processes on the machine make them noisy",
     }
 
 
