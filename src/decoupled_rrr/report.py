@@ -510,6 +510,25 @@ def _check_output(output: Path) -> None:
         raise InputError(f"refusing to use {output} itself as the output folder")
 
 
+class _NoBar:
+    """Stands in for tqdm when it is not installed."""
+
+    def __init__(self, *args, **kwargs):
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    def set_postfix_str(self, *args, **kwargs):
+        pass
+
+    def update(self, *args, **kwargs):
+        pass
+
+
 def _normal_permissions(folder: Path) -> None:
     """Give the folder and its files the modes of ordinary output (the temporary ones are private)."""
     umask = os.umask(0)
@@ -547,7 +566,11 @@ def reproduce(design: Design = PAPER_DESIGN, *, output: str | os.PathLike, simul
     if int(frames) < 2:
         raise InputError(f"frames must be >= 2, got {frames}")
     _check_output(output)
-    from tqdm import tqdm
+    try:
+        from tqdm import tqdm
+    except ImportError:  # the progress bar is optional
+        progress = False
+        tqdm = _NoBar
 
     tic = _time.perf_counter()
     module = sys.modules[__name__]
@@ -710,8 +733,8 @@ def _section_paper(run: _Run) -> str:
     for e in ends:
         if e["ours"] is None:
             continue
-        for d, name in enumerate(["s", "s′", "s″", "s‴"]):
-            erow.append((f"s{e['segment']}", f"{name} at segment end (1/s^{d})", _fmt(e["printed"][d], 6),
+        for d, name in enumerate(["s(t_end)", "s′(t_end) (1/s)", "s″(t_end) (1/s²)", "s‴(t_end) (1/s³)"]):
+            erow.append((f"s{e['segment']}", name, _fmt(e["printed"][d], 6),
                          _fmt(e["ours"][d], 6)))
     refit = co["s3_high_order_from_printed_low_order"]
     refit_txt = "" if refit is None else (
@@ -775,7 +798,7 @@ def _section_paper(run: _Run) -> str:
     prow = []
     for p in pole:
         for s in p["samples"]:
-            prow.append((_fmt(p["t_s"], 6), f"{1e3 * s['dt']:+.1f}", _fmt(s["tau3"]), _fmt(s["product"], 4)))
+            prow.append((_fmt(p["t_s"], 6), f"{1e3 * s['dt']:+.3g}", _fmt(s["tau3"]), _fmt(s["product"], 4)))
     pole_txt = (
         "<h3>Case 1: “the input torque tends to infinity at each singularity”</h3>"
         "<p>Confirmed: at each singular instant of Case 1 the crossing condition fails and the model's τ₃ is "
@@ -814,7 +837,7 @@ def _section_animation(run: _Run) -> str:
     uri = _data_uri(a.gif)
     return (
         "<h2 id='animation'>5. Case 2 in motion</h2>"
-        f"<figure><img src=\"{uri}\" alt=\"animation of the Case 2 motion\" id=\"animation\">"
+        f"<figure><img src=\"{uri}\" alt=\"animation of the Case 2 motion\" id=\"img-animation\">"
         f"<figcaption>{len(a.times)} frames, played {_fmt(len(a.times) / (a.fps * run.plans['case2'].spec.duration), 2)}× slower than the motion; the robot (left) with "
         f"the actuator torques (right), the singular instants dashed.{mp4}</figcaption></figure>"
     )
@@ -876,7 +899,7 @@ def render_html(run: _Run) -> str:
         f"Case 2 (Eq. 9): both singularities crossed with finite torques (peak |τ₃| = {_fmt(c2.peak_tau[2])} N m). "
         f"Optimised: peak |τ| {_fmt(run.summary['optimised_vs_case2']['peak_tau_optimal'])} N m against "
         f"{_fmt(run.summary['optimised_vs_case2']['peak_tau_case2'])} N m. "
-        + ("MuJoCo: " + sim["verdict"] if sim["ran"] else f"MuJoCo simulation {sim['skipped_reason']}.")
+        + (sim["verdict"] if sim["ran"] else f"MuJoCo simulation {sim['skipped_reason']}.")
     )
     timings = _table(["step", "seconds"], [(k, _fmt(v, 3)) for k, v in run.timings.items()], numeric=(1,))
     files = ", ".join(f"<code>{_e(f)}</code>" for f in run.summary["files"])
