@@ -164,6 +164,7 @@ def test_optimal_plan_lowers_the_peak_and_stays_monotonic(case2):
     assert np.all(plan.trajectory.xd[:, 2] >= -1e-9)
     assert plan.limits["tau_ok"] and plan.limits["qd_ok"]
     assert plan.optimiser["evaluations"] > 10 and plan.optimiser["objective_end"] <= plan.optimiser["objective_start"]
+    assert np.allclose(plan.optimiser["crossing_plan_peak_tau"], case2.peak_tau, rtol=0.02)
 
 
 def test_limits_are_reported_when_violated(case2):

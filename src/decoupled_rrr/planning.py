@@ -290,7 +290,10 @@ class Plan:
     planning_seconds : float
         Wall time spent planning.
     optimiser : dict
-        For ``Method.OPTIMAL``: evaluations, evaluations per second, objective before and after.
+        For ``Method.OPTIMAL``: evaluations, evaluations per second, objective before and after,
+        the peak |tau| of the paper-style crossing plan of the same motion
+        (``crossing_plan_peak_tau``, on the optimiser's 241-sample grid) and the chosen crossing
+        instants and velocity rates.
     limits : dict
         Limits checked: {'tau_max': ..., 'tau_ok': ..., 'qd_max': ..., 'qd_ok': ...}.
     """
@@ -587,6 +590,9 @@ def _optimise(design: Design, spec: MotionSpec, cross: _Crossings, times0, t0) -
         return evaluate(z)[0]
 
     f0 = fun(z0)
+    start = _crossing_law(design, spec, cross, times0)  # the paper-style plan of the same motion
+    tr0 = start.evaluate(t_eval, jerk=False)
+    peak0 = np.max(np.abs(inverse_dynamics(design, tr0.x, tr0.xd, tr0.xdd, time=t_eval).tau), axis=0)
     tic = _time.perf_counter()
     # Powell's derivative-free line searches cope with the kinks of the penalties; on the paper's
     # motion it finds a peak about 2.5x lower than Nelder-Mead from the same start.
@@ -601,6 +607,7 @@ def _optimise(design: Design, spec: MotionSpec, cross: _Crossings, times0, t0) -
         "objective": spec.objective.value + (" (8-norm surrogate)" if spec.objective is Objective.PEAK else ""),
         "objective_start": f0,
         "objective_end": float(min(res.fun, f0)),
+        "crossing_plan_peak_tau": peak0.tolist(),
         "crossing_times": times.tolist(),
         "crossing_rates": rates.tolist(),
         "converged": bool(res.success),
