@@ -509,6 +509,16 @@ def test_other_design_numbers_follow_the_model(tmp_path, capsys):
     assert res.summary["plans"]["case2"]["peak_tau"] == pytest.approx(c2.peak_tau.tolist(), rel=1e-9)
 
 
+def test_missing_simulation_is_said_in_the_report(tmp_path, monkeypatch):
+    """Without MuJoCo (or without the simulation module) the run completes and says what was skipped."""
+    monkeypatch.setitem(sys.modules, "mujoco", None)  # `import mujoco` now raises ImportError
+    res = report.reproduce(output=tmp_path / "out", frames=3)
+    sim = res.summary["simulation"]
+    assert sim["ran"] is False and "not available" in sim["skipped_reason"]
+    text = (tmp_path / "out" / "report.html").read_text()
+    assert "not available" in text and "id='simulation-verdict'" in text.replace('"', "'")
+
+
 # --------------------------------------------------------------------------------------------
 # command line errors
 # --------------------------------------------------------------------------------------------

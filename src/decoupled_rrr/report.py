@@ -768,8 +768,9 @@ def _section_paper(run: _Run) -> str:
           f"centre of mass and link 23's point mass at B₃ turn about C (I_r4 = {_fmt(tc['I_r4'])} kg m couples φ̇ with v_C "
           f"in Eq. 2) and leg 3 pushes on the platform along A₃B₃ (K₃ = I_r23 = {_fmt(tc['K3'])} kg m). The first two "
           "rows of A<sup>T</sup>λ = w_p are not zero, so λ₁, λ₂ and τ₁ = −B₁₁λ₁, τ₂ = −B₂₂λ₂ are not zero either. "
-          "The claim would hold only for a platform and leg 3 whose masses stay at C; Fig. 2b shows τ₁ and τ₂ of "
-          "the same order as τ₃.</p>"
+          "The claim would hold only for a platform and leg 3 whose masses stay at C. In Case 2 the peaks of |τ₁| and "
+          f"|τ₂| are {_fmt(tc['case2_peak_tau'][0] / tc['case2_peak_tau'][2], 3)} and "
+          f"{_fmt(tc['case2_peak_tau'][1] / tc['case2_peak_tau'][2], 3)} times that of |τ₃| (Fig. 2b).</p>"
     )
     typo = pc["eq6_typo"]
     units = pc["I_r2_units"]
@@ -852,7 +853,7 @@ def _section_optimal(run: _Run) -> str:
     rows.append(("crossing instants (s)", ", ".join(_fmt(t, 4) for t in c2.singular_times),
                  ", ".join(_fmt(t, 4) for t in opt.singular_times)))
     rates = o.get("crossing_rates")
-    rows.append(("crossing velocity rates (1/s)", ", ".join("1" for _ in c2.singular_times),
+    rows.append(("crossing velocity rates (1/s)", ", ".join(_fmt(c2.spec.crossing_rate, 4) for _ in c2.singular_times),
                  ", ".join(_fmt(r, 4) for r in rates) if rates else "–"))
     rows.append(("planning time (s)", _fmt(c2.planning_seconds, 3), _fmt(opt.planning_seconds, 3)))
     extra = ", ".join(f"{k} = {_fmt(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else _e(v)}"
