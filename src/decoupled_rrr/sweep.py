@@ -997,7 +997,7 @@ class _Runner:
 
                 futures = self.client.compute(delayed)
                 error = None
-                for fut in as_completed(futures):
+                for fut in as_completed(futures, loop=self.client.loop):
                     if fut.status == "error":
                         error = error or fut
                         continue
