@@ -175,6 +175,33 @@ def test_robot_figure_draws_the_pose():
     assert abs(e[0] * u[1] - e[1] * u[0]) < 1e-12
 
 
+def test_animation_frames(plans, tmp_path):
+    from PIL import Image
+
+    from decoupled_rrr import animation
+
+    plan = plans["case2"]
+    t = animation.frame_times(plan, 9)
+    assert set(plan.singular_times.tolist()) <= set(t.tolist()) and np.all(np.diff(t) > 0)
+    assert t[0] == 0.0 and t[-1] == plan.spec.duration
+    res = animation.animate(plan, tmp_path, frames=9, mp4=False)
+    assert res.mp4 is None and not (tmp_path / "animation.mp4").exists()
+    gif = Image.open(res.gif)
+    assert gif.n_frames == len(res.times) == len(t) and gif.size == res.size == (640, 288)
+    assert gif.info["loop"] == 0 and abs(gif.info["duration"] - 1000 / res.fps) <= 10  # GIF counts in 10 ms
+    frames = []
+    for k in range(gif.n_frames):
+        gif.seek(k)
+        frames.append(np.asarray(gif.convert("RGB")))
+    assert all(not np.array_equal(a, b) for a, b in zip(frames, frames[1:]))  # every frame moves
+    # the right panel: the cursor (a black vertical line) moves to the right from frame to frame
+    def cursor_column(img):
+        dark = (img[:, 300:, :].max(axis=2) < 40).sum(axis=0)
+        return 300 + int(np.argmax(dark))
+    cols = [cursor_column(f) for f in frames[1:-1]]
+    assert cols == sorted(cols) and cols[-1] > cols[0]
+
+
 def test_segment_coefficients_rebuild_phi(plans):
     """s_k times Delta_k plus phi_k is the planner's phi law on each segment."""
     plan = plans["case2"]

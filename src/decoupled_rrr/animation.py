@@ -83,6 +83,37 @@ def _view_limits(design, poses, margin: float = 0.05):
     return (c[0] - half, c[0] + half), (c[1] - half, c[1] + half)
 
 
+def _freeze_background(fig, *, dynamic, titles) -> None:
+    """Render everything that does not move once and show it as a figure image behind the rest.
+
+    The static parts (axes, ticks, labels, grid, legend, faint traces) are the costly ones to draw;
+    after this each frame draws only the background image and the moving artists, at identical
+    pixels (same figure, same dpi).
+    """
+    import numpy as np
+
+    saved = [(a, a.get_visible()) for a in dynamic]
+    texts = [(t, t.get_text()) for t in titles]
+    for a, _ in saved:
+        a.set_visible(False)
+    for t, _ in texts:
+        t.set_text("")
+    fig.canvas.draw()
+    background = np.asarray(fig.canvas.buffer_rgba()).copy()
+    keep = {id(a) for a in dynamic} | {id(t) for t in titles}
+    for ax in fig.axes:
+        for a in ax.get_children():
+            if id(a) not in keep and a is not ax.patch:
+                a.set_visible(False)
+        ax.set_axis_off()
+    fig.patch.set_visible(False)
+    fig.figimage(background, xo=0, yo=0, origin="upper", zorder=-10)
+    for a, v in saved:
+        a.set_visible(v)
+    for t, text in texts:
+        t.set_text(text)
+
+
 def animate(plan, output_dir: str | os.PathLike, *, stem: str = "animation", frames: int = 72,
             slowdown: float = 4.0, dpi: int = 80, size=(8.0, 3.6), mp4: bool = True,
             progress: bool = False) -> AnimationResult:
@@ -162,6 +193,7 @@ def animate(plan, output_dir: str | os.PathLike, *, stem: str = "animation", fra
         ax_r.plot(dense[:, 0] + design.R * np.cos(dense[:, 2]), dense[:, 1] + design.R * np.sin(dense[:, 2]),
                   color=COLORS["reference"], lw=0.8, ls=":", zorder=1)
         robot_artists: list = []
+        title_y = [None]  # automatic until the layout is fixed, then pinned (axes without axis move it)
 
         def draw(k: int):
             t = times[k]
@@ -176,7 +208,7 @@ def animate(plan, output_dir: str | os.PathLike, *, stem: str = "animation", fra
             near = [ts for ts in plan.singular_times if abs(t - ts) < sing_tol]
             note = "  singular" if near else ""
             ax_r.set_title(f"t = {t:.3f} s   φ = {np.degrees(poses[k, 2]):.1f}°{note}",
-                           color=COLORS["tau3"] if near else "k")
+                           color=COLORS["tau3"] if near else "k", y=title_y[0])
             n = int(np.searchsorted(t_all, t, side="right"))
             for i in range(3):
                 done[i].set_data(t_all[:n], tau[:n, i])
@@ -200,6 +232,9 @@ def animate(plan, output_dir: str | os.PathLike, *, stem: str = "animation", fra
         draw(0)
         fig.canvas.draw()  # lay the figure out once, then keep that layout for every frame
         fig.set_layout_engine("none")
+        title_y[0] = float(ax_r.title.get_position()[1])
+        ax_r.title.set_y(title_y[0])
+        _freeze_background(fig, dynamic=done + markers + [cursor] + robot_artists, titles=[ax_r.title])
         gif_writer.setup(fig, str(out_gif), dpi=dpi)
         with contextlib.ExitStack() as stack:  # ffmpeg is closed even on error
             for w, path in writers[1:]:
