@@ -38,6 +38,8 @@ def main():
     C = PAPER_START_POSE[:2]
     s = orientation_singularities(d, C)
     print("singular angles (deg), model:", np.round(np.degrees(s.phi), 4), " paper:", PAPER_PHI_S_DEG)
+    print("q13 at the singular configurations (deg, in [0, 360)):", np.round(np.degrees(s.q13) % 360, 2),
+          " <- the seed's printed 'phi_s'")
     alt = orientation_singularities(d, C, working=(1, -1, -1))
     print("  other leg-3 working mode (deg):", np.round(np.degrees(alt.phi), 4))
     fr = full_rotation(d, C)

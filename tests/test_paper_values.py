@@ -43,6 +43,12 @@ def test_printed_singular_angles_disagree_with_the_model():
         assert np.min(np.abs(phi[:, None] - np.array(paper_numbers.PAPER_PHI_S_DEG)[None])) > 5.0
 
 
+def test_printed_singular_angles_are_q13_at_the_singularities():
+    # the printed 269 and 328 deg are actuator 3's angle there (Fig. 3b plots q13), not phi
+    q13 = np.degrees(orientation_singularities(PAPER_DESIGN, (-0.1, 0.45)).q13) % 360
+    assert np.allclose(q13, paper_numbers.PAPER_PHI_S_DEG, atol=0.25)
+
+
 def test_printed_coefficients_imply_the_models_singular_angles():
     d1, d2 = PAPER_S[1][1], PAPER_S[2][1]  # s2'(tf1) = Delta1/Delta2, s3'(tf2) = Delta2/Delta3
     b = 360.0 / (d1 + 1 + 1 / d2)

@@ -529,15 +529,6 @@ class _NoBar:
         pass
 
 
-def _normal_permissions(folder: Path) -> None:
-    """Give the folder and its files the modes of ordinary output (the temporary ones are private)."""
-    umask = os.umask(0)
-    os.umask(umask)
-    folder.chmod(0o777 & ~umask)
-    for f in folder.iterdir():
-        f.chmod(0o666 & ~umask)
-
-
 def reproduce(design: Design = PAPER_DESIGN, *, output: str | os.PathLike, simulation: bool = True,
               progress: bool = False, frames: int = 72) -> ReproduceResult:
     """Run the paper's example end to end and write figures, animation, summary and report.
@@ -586,7 +577,6 @@ def reproduce(design: Design = PAPER_DESIGN, *, output: str | os.PathLike, simul
                 bar.update()
         files = tuple(sorted(run.files))
         summary = run.summary
-        _normal_permissions(Path(tmp))
     return ReproduceResult(output=output, summary=summary, files=files, seconds=_time.perf_counter() - tic)
 
 
