@@ -785,6 +785,12 @@ _GEOMETRY_COLUMNS = ("design", "n_points", "n_reach", "n_full", "n_mode_pos", "n
                      "type1_margin", "type1_sine", "fivebar_sine", "leg3_margin")
 
 
+_BLOCK = 8192
+"""Elements (designs x points) per kernel call inside a chunk: the temporaries stay in cache and
+under glibc's mmap threshold (a dask.distributed worker sets MALLOC_TRIM_THRESHOLD_, which makes
+large temporaries cost page faults); 2-3x faster than one call over a 256 x 1024 chunk."""
+
+
 def evaluate_chunk(params, points, working, fivebar_tol: float, design_start: int) -> dict:
     """One geometric Dask task: per-design reductions over a block of points.
 
@@ -792,24 +798,34 @@ def evaluate_chunk(params, points, working, fivebar_tol: float, design_start: in
     (``n_points``, ``n_reach``, ``n_full``, ``n_mode_pos`` / ``n_mode_neg``: points in each
     five-bar assembly mode) and minima over the block (``type1_margin``, ``type1_sine``,
     ``fivebar_sine`` = min |sin(A1C, A2C)|, ``leg3_margin``). Sums and minima combine exactly, so
-    the assembled table does not depend on the chunking.
+    the assembled table does not depend on the chunking. The kernel runs on sub-blocks of about
+    :data:`_BLOCK` elements.
     """
-    v = evaluate_points(params, points, working, fivebar_tol=fivebar_tol)
-    D, P = v.full_rotation.shape
-    s5 = v.fivebar_sine
+    params = np.atleast_2d(np.asarray(params, dtype=float))
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    D, P = len(params), len(points)
     tol = fivebar_tol
-    return {
-        "design": np.arange(design_start, design_start + D, dtype=np.int64),
-        "n_points": np.full(D, P, dtype=np.int64),
-        "n_reach": v.reach.sum(1).astype(np.int64),
-        "n_full": v.full_rotation.sum(1).astype(np.int64),
-        "n_mode_pos": (v.reach & (s5 > tol)).sum(1).astype(np.int64),
-        "n_mode_neg": (v.reach & (s5 < -tol)).sum(1).astype(np.int64),
-        "type1_margin": v.type1_margin.min(1),
-        "type1_sine": v.type1_sine.min(1),
-        "fivebar_sine": np.abs(s5).min(1),
-        "leg3_margin": v.leg3_margin.min(1),
-    }
+    counts = ("n_reach", "n_full", "n_mode_pos", "n_mode_neg")
+    minima = ("type1_margin", "type1_sine", "fivebar_sine", "leg3_margin")
+    out = {"design": np.arange(design_start, design_start + D, dtype=np.int64),
+           "n_points": np.full(D, P, dtype=np.int64)}
+    out.update({c: np.zeros(D, dtype=np.int64) for c in counts})
+    out.update({c: np.full(D, np.inf) for c in minima})
+    pstep = min(P, _BLOCK)
+    dstep = max(1, _BLOCK // max(pstep, 1))
+    for a in range(0, D, dstep):
+        rows = slice(a, a + dstep)
+        for b in range(0, P, pstep):
+            v = evaluate_points(params[rows], points[b:b + pstep], working, fivebar_tol=tol)
+            s5 = v.fivebar_sine
+            out["n_reach"][rows] += v.reach.sum(1)
+            out["n_full"][rows] += v.full_rotation.sum(1)
+            out["n_mode_pos"][rows] += (v.reach & (s5 > tol)).sum(1)
+            out["n_mode_neg"][rows] += (v.reach & (s5 < -tol)).sum(1)
+            for c, val in (("type1_margin", v.type1_margin), ("type1_sine", v.type1_sine),
+                           ("fivebar_sine", np.abs(s5)), ("leg3_margin", v.leg3_margin)):
+                out[c][rows] = np.minimum(out[c][rows], val.min(1))
+    return out
 
 
 _TORQUE_COLUMNS = ("design", "torque_ok", "peak_tau", "peak_tau_1", "peak_tau_2", "peak_tau_3",
@@ -949,6 +965,7 @@ class _Runner:
         self.scheduler = scheduler
         self.workers = workers
         self.client = None
+        self.pool = None
         if scheduler not in _LOCAL:
             try:
                 from distributed import Client
@@ -965,10 +982,22 @@ class _Runner:
             return f"local dask scheduler {self.scheduler!r}"
         return f"dask.distributed cluster at {self.scheduler} ({len(self.client.scheduler_info()['workers'])} workers)"
 
+    def _pool(self):
+        """One process pool for both stages (dask would otherwise spawn a new one per compute)."""
+        if self.pool is None:
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor
+
+            self.pool = ProcessPoolExecutor(self.workers or os.cpu_count(), mp_context=multiprocessing.get_context("spawn"))
+        return self.pool
+
     def close(self):
         if self.client is not None:
             self.client.close()
             self.client = None
+        if self.pool is not None:
+            self.pool.shutdown(cancel_futures=True)
+            self.pool = None
 
     def run(self, tasks, on_result, *, desc: str, total: int, initial: int, quiet: bool):
         import dask
@@ -990,8 +1019,9 @@ class _Runner:
                             on_result(key, result)
                             bar.update()
 
+                extra = {"pool": self._pool()} if self.scheduler == "processes" else {"num_workers": self.workers}
                 with _Collect():
-                    dask.compute(*delayed, scheduler=self.scheduler, num_workers=self.workers)
+                    dask.compute(*delayed, scheduler=self.scheduler, **extra)
             else:
                 from distributed import as_completed
 
