@@ -62,7 +62,7 @@ def _sweep_geometry(spec, scheduler):
         out = tempfile.mkdtemp(prefix="bench-sweep-")
         try:
             res = run_sweep(spec, out, scheduler=scheduler)
-            times.append(res.summary["timings"]["geometry_seconds"])
+            times.append(res.summary["chunks"]["geometry"]["seconds"])
             table = res.table
         finally:
             shutil.rmtree(out, ignore_errors=True)
@@ -116,7 +116,7 @@ def run() -> dict:
         finally:
             shutil.rmtree(out, ignore_errors=True)
         n_plans = int((res.table["torque_status"] == "ok").sum())
-        plans[f"torque_{name}_plans_per_s"] = n_plans / res.summary["timings"]["torque_seconds"]
+        plans[f"torque_{name}_plans_per_s"] = n_plans / res.summary["chunks"]["torque"]["seconds"]
         tables.append(res.table)
     assert all(t.equals(tables[0]) for t in tables[1:])
     assert int(table_sync["n_full_rotation"].sum()) == n_full

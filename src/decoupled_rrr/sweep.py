@@ -1087,177 +1087,197 @@ def run_sweep(spec: SweepSpec, output: str | os.PathLike, *, scheduler: str | No
     max_chunks : int, optional
         Compute at most this many missing chunks, then stop (``complete=False``); a rerun resumes.
     """
-    import pandas as pd
-
     output = Path(output)
-    scheduler = scheduler or spec.scheduler
     params = sample_designs(spec)
     points = workspace_points(spec.workspace)
     N, P = len(params), len(points)
     working = tuple(int(s) for s in spec.base.working)
     tol = spec.workspace.fivebar_tol
+    budget = [math.inf if max_chunks is None else max_chunks]
+    stages = {}
+
     geom_hash = _digest("geometry", KERNEL_VERSION, params, points, working, tol)
-    geom_dir = output / "chunks" / f"geometry-{geom_hash[:16]}"
     cd, cp = spec.chunks.designs, spec.chunks.points
     blocks = [(a, min(a + cd, N), b, min(b + cp, P)) for a in range(0, N, cd) for b in range(0, P, cp)]
-    budget = [math.inf if max_chunks is None else max_chunks]
-    computed = {"geometry": 0, "torque": 0}
-    reused = {"geometry": 0, "torque": 0}
-    timings = {}
+    geometry = _Stage(
+        "geometry", output / "chunks" / f"geometry-{geom_hash[:16]}", geom_hash, _GEOMETRY_COLUMNS,
+        items=blocks,
+        name=lambda b: f"part-d{b[0]:08d}-{b[1]:08d}-p{b[2]:07d}-{b[3]:07d}.parquet",
+        meta=lambda b: {"block": list(b)},
+        rows=lambda b: b[1] - b[0],
+        task=lambda b: (evaluate_chunk, (params[b[0]:b[1]], points[b[2]:b[3]], working, tol, b[0])),
+    )
+    if isinstance(spec.torque.selected, tuple):
+        selected = np.asarray(spec.torque.selected, dtype=float)
+    else:
+        selected = points[select_points(points, spec.torque.selected)]
 
-    def part_name(blk):
-        return f"part-d{blk[0]:08d}-{blk[1]:08d}-p{blk[2]:07d}-{blk[3]:07d}.parquet"
-
-    def geom_meta(blk):
-        return {"kind": "geometry", "hash": geom_hash, "block": list(blk)}
-
-    results = {}
-    missing = []
-    for blk in blocks:
-        got = _read_part(geom_dir / part_name(blk), geom_meta(blk), blk[1] - blk[0], _GEOMETRY_COLUMNS)
-        if got is None:
-            missing.append(blk)
-        else:
-            results[blk] = got
-    reused["geometry"] = len(results)
-    todo = missing[: int(min(len(missing), budget[0]))]
-    budget[0] -= len(todo)
-
-    runner = _Runner(scheduler, spec.workers)
+    runner = _Runner(scheduler or spec.scheduler, spec.workers)
     try:
-        key_of = {f"sweep-geometry-{geom_hash[:12]}-{i}": blk for i, blk in enumerate(todo)}
-        tasks = [(key, evaluate_chunk, (params[blk[0]:blk[1]], points[blk[2]:blk[3]], working, tol, blk[0]))
-                 for key, blk in key_of.items()]
-
-        def on_geometry(key, res):
-            blk = key_of[key]
-            _write_part(geom_dir / part_name(blk), res, geom_meta(blk))
-            results[blk] = res
-            computed["geometry"] += 1
-
-        tic = time.perf_counter()
-        runner.run(tasks, on_geometry, desc="sweep: geometry", total=len(blocks), initial=len(blocks) - len(missing),
-                   quiet=quiet)
-        timings["geometry_seconds"] = time.perf_counter() - tic
-        evaluated = sum((b[1] - b[0]) * (b[3] - b[2]) for b in todo)
-        timings["geometry_evaluations"] = evaluated
-        timings["geometry_evaluations_per_second"] = evaluated / timings["geometry_seconds"] if evaluated else None
-        if len(results) < len(blocks):
-            return _incomplete(output, computed, reused, len(blocks), len(results), "geometry")
-
-        geo = _assemble_geometry(results, N)
-        table = pd.DataFrame({"design": np.arange(N, dtype=np.int64)})
-        for k, name in enumerate(PARAMETERS):
-            table[name] = params[:, k]
-        table["n_points"] = geo["n_points"]
-        table["n_full_rotation"] = geo["n_full"]
-        table["fraction_full_rotation"] = geo["n_full"] / geo["n_points"]
-        mode_change = (geo["n_mode_pos"] > 0) & (geo["n_mode_neg"] > 0)
-        table["all_full_rotation"] = (geo["n_full"] == geo["n_points"]) & ~mode_change
-        table["fivebar_mode_change"] = mode_change
-        for c in ("type1_margin", "type1_sine", "leg3_margin", "fivebar_sine"):
-            table[c] = geo[c]
-
-        # ---------------- torque stage ----------------
-        ts = spec.torque
-        if isinstance(ts.selected, tuple):
-            selected = np.asarray(ts.selected, dtype=float)
-        else:
-            selected = points[select_points(points, ts.selected)]
-        status = np.full(N, "disabled" if not ts.enabled else "not eligible", dtype=object)
-        torque = {c: None for c in _TORQUE_COLUMNS}
+        stages["geometry"] = geometry.run(runner, budget, quiet)
+        if not geometry.complete:
+            return _incomplete(output, geometry, stages)
+        table = _geometry_table(params, _assemble_geometry(geometry.results, N))
         torque_hash = None
-        plan_seconds = 0.0
-        n_torque_chunks = 0
-        if ts.enabled:
-            if ts.designs is Eligibility.ALL:
-                eligible = table["all_full_rotation"].to_numpy()
-            else:
-                eligible = evaluate_points(params, selected, working, fivebar_tol=tol).full_rotation.all(1)
-            idx = np.flatnonzero(eligible)
-            order = np.lexsort((idx, -table["type1_margin"].to_numpy()[idx],
-                                -table["fraction_full_rotation"].to_numpy()[idx],
-                                -table["all_full_rotation"].to_numpy()[idx].astype(int)))
-            ranked = idx[order]
-            if ts.top_k is not None and len(ranked) > ts.top_k:
-                if ts.rank is Ranking.COVERAGE:
-                    pick = np.arange(ts.top_k)
-                else:
-                    pick = np.unique(np.round(np.linspace(0, len(ranked) - 1, ts.top_k)).astype(int))
-                status[ranked] = "not in top-k"
-                ranked = ranked[pick]
-            chosen = np.sort(ranked)
+        status = np.full(N, "disabled", dtype=object)
+        torque = {}
+        if spec.torque.enabled:
+            chosen, status = _choose_for_torque(spec.torque, table, params, selected, working, tol)
+            ts = spec.torque
             torque_hash = _digest("torque", KERNEL_VERSION, geom_hash, design_to_toml(spec.base),
                                   asdict(ts) | {"designs": ts.designs.value, "rank": ts.rank.value}, selected, chosen)
-            tdir = output / "chunks" / f"torque-{torque_hash[:16]}"
-            groups = [chosen[a:a + spec.chunks.torque] for a in range(0, len(chosen), spec.chunks.torque)]
-            n_torque_chunks = len(groups)
-            tres, tmissing = {}, []
-            for g, ids in enumerate(groups):
-                meta = {"kind": "torque", "hash": torque_hash, "designs": ids.tolist()}
-                got = _read_part(tdir / f"part-{g:06d}.parquet", meta, len(ids), _TORQUE_COLUMNS)
-                if got is None:
-                    tmissing.append(g)
-                else:
-                    tres[g] = got
-            reused["torque"] = len(tres)
-            ttodo = tmissing[: int(min(len(tmissing), budget[0]))]
-            budget[0] -= len(ttodo)
-            tkey = {f"sweep-torque-{torque_hash[:12]}-{g}": g for g in ttodo}
-            ttasks = [(key, torque_chunk, (spec.base, params[groups[g]], groups[g], selected, ts))
-                      for key, g in tkey.items()]
-
-            def on_torque(key, res):
-                nonlocal plan_seconds
-                g = tkey[key]
-                plan_seconds += res.pop("seconds")
-                meta = {"kind": "torque", "hash": torque_hash, "designs": groups[g].tolist()}
-                _write_part(tdir / f"part-{g:06d}.parquet", res, meta)
-                tres[g] = res
-                computed["torque"] += 1
-
-            tic = time.perf_counter()
-            runner.run(ttasks, on_torque, desc="sweep: torque", total=len(groups), initial=len(groups) - len(tmissing),
-                       quiet=quiet)
-            timings["torque_seconds"] = time.perf_counter() - tic
-            timings["plan_seconds"] = plan_seconds
-            if len(tres) < len(groups):
-                return _incomplete(output, computed, reused, len(groups), len(tres), "torque")
-            status[chosen] = "ok"
-            torque = {c: (np.concatenate([np.asarray(tres[g][c]) for g in range(len(groups))])
-                          if groups else np.zeros(0)) for c in _TORQUE_COLUMNS}
-        full = {
-            "peak_tau": np.full(N, np.nan), "peak_tau_1": np.full(N, np.nan), "peak_tau_2": np.full(N, np.nan),
-            "peak_tau_3": np.full(N, np.nan), "peak_tau_point": np.full(N, -1, dtype=np.int64),
-            "torque_unbounded": np.zeros(N, dtype=bool),
-        }
-        errors = np.full(N, "", dtype=object)
-        if torque["design"] is not None and len(torque["design"]):
-            ids = torque["design"].astype(np.int64)
-            for c in full:
-                full[c][ids] = torque[c]
-            errors[ids] = torque["torque_error"]
-            failed = ids[~torque["torque_ok"].astype(bool)]
-            status[failed] = "failed"
-        table["torque_status"] = status.astype(str)
-        for c, v in full.items():
-            table[c] = v
-        table["torque_error"] = errors.astype(str)
+            k = spec.chunks.torque
+            groups = [tuple(int(i) for i in chosen[a:a + k]) for a in range(0, len(chosen), k)]
+            stage = _Stage(
+                "torque", output / "chunks" / f"torque-{torque_hash[:16]}", torque_hash, _TORQUE_COLUMNS,
+                items=groups,
+                name=lambda g: f"part-{g[0]:08d}-{len(g):04d}.parquet",
+                meta=lambda g: {"designs": list(g)},
+                rows=len,
+                task=lambda g: (torque_chunk, (spec.base, params[list(g)], np.array(g), selected, ts)),
+            )
+            stages["torque"] = stage.run(runner, budget, quiet)
+            if not stage.complete:
+                return _incomplete(output, stage, stages)
+            torque = stage.results
+            status[list(chosen)] = "ok"
+        _merge_torque(table, torque, status)
         pf = pareto_front(table["fraction_full_rotation"], table["peak_tau"])
         table["pareto"] = np.isin(np.arange(N), pf)
     finally:
         scheduler_description = runner.description
         runner.close()
 
-    summary = _summary(spec, table, selected, pf, geom_hash, torque_hash, computed, reused, len(blocks),
-                       n_torque_chunks, timings, scheduler_description)
+    summary = _summary(spec, table, selected, pf, geom_hash, torque_hash, stages, scheduler_description)
     _write_outputs(spec, output, table, points, selected, summary)
-    return SweepResult(True, table, summary, output, computed, reused)
+    return SweepResult(True, table, summary, output, _counts(stages, "computed"), _counts(stages, "reused"))
 
 
-def _incomplete(output, computed, reused, total, done, stage) -> SweepResult:
-    summary = {"complete": False, "stage": stage, "chunks_done": done, "chunks_total": total}
-    return SweepResult(False, None, summary, output, computed, reused)
+class _Stage:
+    """A set of chunks, each a Dask task whose result is written as one Parquet part.
+
+    ``items`` are the chunks' descriptions; ``name``, ``meta``, ``rows`` and ``task`` map one to its
+    part's file name, its metadata (with the stage's hash added), its number of rows and its
+    ``(function, args)``. :meth:`run` reads the valid parts, computes at most ``budget`` missing
+    ones and writes each as it finishes.
+    """
+
+    def __init__(self, kind, folder: Path, digest: str, columns, *, items, name, meta, rows, task):
+        self.kind, self.folder, self.digest, self.columns = kind, folder, digest, columns
+        self.items, self.name, self.rows, self.task = list(items), name, rows, task
+        self.index = {item: i for i, item in enumerate(self.items)}
+        self._meta = meta
+        self.results = {}
+
+    def meta(self, item) -> dict:
+        return {"kind": self.kind, "hash": self.digest, **self._meta(item)}
+
+    @property
+    def complete(self) -> bool:
+        return len(self.results) == len(self.items)
+
+    def run(self, runner: "_Runner", budget: list, quiet: bool) -> dict:
+        missing = []
+        for item in self.items:
+            got = _read_part(self.folder / self.name(item), self.meta(item), self.rows(item), self.columns)
+            if got is None:
+                missing.append(item)
+            else:
+                self.results[item] = got
+        todo = missing[: int(min(len(missing), budget[0]))]
+        budget[0] -= len(todo)
+        keys = {f"sweep-{self.kind}-{self.digest[:12]}-{self.index[item]}": item for item in todo}
+        stats = {"total": len(self.items), "reused": len(self.results), "computed": 0, "task_seconds": 0.0}
+
+        def on_result(key, res):
+            item = keys[key]
+            stats["task_seconds"] += res.pop("seconds", 0.0)
+            _write_part(self.folder / self.name(item), res, self.meta(item))
+            self.results[item] = res
+            stats["computed"] += 1
+
+        tic = time.perf_counter()
+        runner.run([(key, *self.task(item)) for key, item in keys.items()], on_result, desc=f"sweep: {self.kind}",
+                   total=len(self.items), initial=len(self.results), quiet=quiet)
+        stats["seconds"] = time.perf_counter() - tic
+        if self.kind == "geometry":
+            evaluated = sum((b[1] - b[0]) * (b[3] - b[2]) for b in todo)
+            stats["evaluations"] = evaluated
+            stats["evaluations_per_second"] = evaluated / stats["seconds"] if evaluated else None
+        return stats
+
+
+def _counts(stages: dict, what: str) -> dict:
+    return {k: stages[k][what] if k in stages else 0 for k in ("geometry", "torque")}
+
+
+def _incomplete(output, stage: _Stage, stages: dict) -> SweepResult:
+    summary = {"complete": False, "stage": stage.kind, "chunks_done": len(stage.results),
+               "chunks_total": len(stage.items)}
+    return SweepResult(False, None, summary, output, _counts(stages, "computed"), _counts(stages, "reused"))
+
+
+def _geometry_table(params, geo: dict):
+    """The per-design table of the geometric stage (see the module docstring for the columns)."""
+    import pandas as pd
+
+    N = len(params)
+    table = pd.DataFrame({"design": np.arange(N, dtype=np.int64)})
+    for k, name in enumerate(PARAMETERS):
+        table[name] = params[:, k]
+    table["n_points"] = geo["n_points"]
+    table["n_full_rotation"] = geo["n_full"]
+    table["fraction_full_rotation"] = geo["n_full"] / geo["n_points"]
+    mode_change = (geo["n_mode_pos"] > 0) & (geo["n_mode_neg"] > 0)
+    table["all_full_rotation"] = (geo["n_full"] == geo["n_points"]) & ~mode_change
+    table["fivebar_mode_change"] = mode_change
+    for c in ("type1_margin", "type1_sine", "leg3_margin", "fivebar_sine"):
+        table[c] = geo[c]
+    return table
+
+
+def _choose_for_torque(ts: TorqueSettings, table, params, selected, working, tol):
+    """Designs to plan (sorted indices) and every design's torque status."""
+    N = len(table)
+    status = np.full(N, "not eligible", dtype=object)
+    if ts.designs is Eligibility.ALL:
+        eligible = table["all_full_rotation"].to_numpy()
+    else:
+        eligible = evaluate_points(params, selected, working, fivebar_tol=tol).full_rotation.all(1)
+    idx = np.flatnonzero(eligible)
+    order = np.lexsort((idx, -table["type1_margin"].to_numpy()[idx],
+                        -table["fraction_full_rotation"].to_numpy()[idx],
+                        -table["all_full_rotation"].to_numpy()[idx].astype(int)))
+    ranked = idx[order]
+    if ts.top_k is not None and len(ranked) > ts.top_k:
+        if ts.rank is Ranking.COVERAGE:
+            pick = np.arange(ts.top_k)
+        else:
+            pick = np.unique(np.round(np.linspace(0, len(ranked) - 1, ts.top_k)).astype(int))
+        status[ranked] = "not in top-k"
+        ranked = ranked[pick]
+    return np.sort(ranked), status
+
+
+def _merge_torque(table, results: dict, status) -> None:
+    """Add the torque columns (NaN / -1 / '' for designs without a plan) to the table in place."""
+    N = len(table)
+    cols = {
+        "peak_tau": np.full(N, np.nan), "peak_tau_1": np.full(N, np.nan), "peak_tau_2": np.full(N, np.nan),
+        "peak_tau_3": np.full(N, np.nan), "peak_tau_point": np.full(N, -1, dtype=np.int64),
+        "torque_unbounded": np.zeros(N, dtype=bool),
+    }
+    errors = np.full(N, "", dtype=object)
+    for res in results.values():
+        ids = np.asarray(res["design"], dtype=np.int64)
+        for c in cols:
+            cols[c][ids] = res[c]
+        errors[ids] = list(res["torque_error"])
+        status[ids[~np.asarray(res["torque_ok"], dtype=bool)]] = "failed"
+    table["torque_status"] = status.astype(str)
+    for c, v in cols.items():
+        table[c] = v
+    table["torque_error"] = errors.astype(str)
 
 
 def _assemble_geometry(results: dict, N: int) -> dict:
@@ -1272,8 +1292,7 @@ def _assemble_geometry(results: dict, N: int) -> dict:
     return out
 
 
-def _summary(spec, table, selected, pf, geom_hash, torque_hash, computed, reused, n_geom, n_torque, timings,
-             scheduler):
+def _summary(spec, table, selected, pf, geom_hash, torque_hash, stages, scheduler):
     def row(i):
         r = table.iloc[int(i)]
         return {"design": int(r["design"]), **{p: float(r[p]) for p in PARAMETERS},
@@ -1312,10 +1331,8 @@ def _summary(spec, table, selected, pf, geom_hash, torque_hash, computed, reused
         },
         "best_all_full_rotation": best,
         "pareto": [row(i) for i in pf],
-        "chunks": {"geometry": {"total": n_geom, "computed": computed["geometry"], "reused": reused["geometry"]},
-                   "torque": {"total": n_torque, "computed": computed["torque"], "reused": reused["torque"]}},
+        "chunks": stages,
         "scheduler": scheduler,
-        "timings": timings,
         "spec_normalised": spec.normalised(),
     }
 
