@@ -35,7 +35,7 @@ from decoupled_rrr.singularities import full_rotation, full_rotation_region
 from decoupled_rrr.sweep import evaluate_chunk, evaluate_points, make_design, parse_spec, run_sweep, sample_designs, \
     workspace_points
 
-N_DESIGNS = 8192
+N_DESIGNS = 16384
 LOOP_POINT_DESIGNS = 12
 SPEC = {
     "parameters": {"R": [0.05, 0.2], "L1_3": [0.2, 0.45], "L2_3": [0.2, 0.45], "xO3": [-0.1, 0.2], "yO3": [0.45, 0.8]},
@@ -165,6 +165,8 @@ def run() -> dict:
         "cluster_startup_s": startup,
         **local,
         **plans,
+        "torque_speedup_processes_vs_synchronous": plans["torque_processes_plans_per_s"]
+        / plans["torque_synchronous_plans_per_s"],
         "scaling_efficiency_vs_sweep_synchronous": cluster_rate / (2 * sync),
         "scaling_efficiency_vs_kernel_single": cluster_rate / (2 * single),
         "loop_full_rotation_region_evals_per_s": n_region * P / t_region,
