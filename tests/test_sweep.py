@@ -495,6 +495,7 @@ BAD = [
     ("[parameters]\nR = [0.1, 0.2]\n[plots]\nslices = [[\"R\", \"yO3\"]]\n", "plots.slices"),
     ("[parameters]\nR = [0.1, 0.2]\n[extras]\n", "[extras]"),
     ("[sample]\nR = [0.1, 0.2]\nL2_3 = [0.3]\n", "sample.L2_3"),
+    ("[parameters]\nR = [0.1, 0.2]\n[run]\nscheduler = \"thread\"\n", "run.scheduler"),
 ]
 WS = "[workspace]\ncenter = [0.0, 0.35]\nradius = 0.1\nresolution = 0.02\n"
 
@@ -562,5 +563,9 @@ def test_cli_bad_spec_exit_2(tmp_path):
     assert "parameters.R" in r.stderr and str(f) in r.stderr and "Traceback" not in r.stderr
     r = _cli("sweep", "--spec", str(tmp_path / "missing.toml"), "--output", str(tmp_path / "o"))
     assert r.returncode == 2 and "missing.toml" in r.stderr
+    r = _cli("sweep", "--spec", str(ROOT / "examples" / "sweep.toml"), "--output", str(tmp_path / "o"),
+             "--scheduler", "thread")
+    assert r.returncode == 2 and "--scheduler" in r.stderr and "'thread'" in r.stderr
+    assert not (tmp_path / "o").exists()
     r = _cli("sweep", "--help")
     assert r.returncode == 0 and "--scheduler" in r.stdout and "--spec" in r.stdout

@@ -348,6 +348,10 @@ def parse_spec(data: dict, *, source: str = "<spec>", base_dir: str | os.PathLik
     scheduler = r.get("scheduler", "processes")
     if not isinstance(scheduler, str) or not scheduler:
         raise SpecError(f"run.scheduler in {where} must be a string, got {scheduler!r}")
+    try:
+        _check_scheduler(scheduler, f"run.scheduler in {where}")
+    except InputError as exc:
+        raise SpecError(str(exc)) from None
     workers = _integer(r["workers"], "run.workers", where, minimum=1) if "workers" in r else None
     return SweepSpec(base=base, ranges=tuple(ranges), sample=sample, sampling=sampling, workspace=workspace,
                      chunks=chunks, torque=torque, slices=slices, scheduler=scheduler, workers=workers,
@@ -954,7 +958,17 @@ def _read_part(path: Path, meta: dict, n_rows: int, columns) -> dict | None:
 # Running tasks on Dask
 # ----------------------------------------------------------------------------------------------
 
-_LOCAL = ("processes", "threads", "synchronous", "sync", "single-threaded")
+_LOCAL = ("processes", "threads", "synchronous")
+
+
+def _check_scheduler(name: str, what: str) -> str:
+    """A local scheduler's name or something shaped like an address (scheme://host:port, host:port)."""
+    import re
+
+    if name in _LOCAL or re.fullmatch(r"(\w+://)?[\w.\-\[\]:]+:\d+|\w+://\S+", name):
+        return name
+    raise InputError(f"{what} must be one of {list(_LOCAL)} or a dask.distributed scheduler address "
+                     f"(e.g. tcp://127.0.0.1:8786), got {name!r}")
 
 
 class _Runner:
@@ -962,7 +976,7 @@ class _Runner:
     calling ``on_result(key, result)`` in the driver as each finishes."""
 
     def __init__(self, scheduler: str, workers: int | None):
-        self.scheduler = scheduler
+        self.scheduler = _check_scheduler(scheduler, "the scheduler")
         self.workers = workers
         self.client = None
         self.pool = None
@@ -972,8 +986,8 @@ class _Runner:
             except ImportError as exc:  # pragma: no cover - distributed is a declared extra
                 raise InputError(f"--scheduler {scheduler} needs dask.distributed: {exc}") from None
             try:
-                self.client = Client(scheduler, timeout="15s", set_as_default=False)
-            except (OSError, TimeoutError, ValueError) as exc:
+                self.client = Client(scheduler, timeout="10s", set_as_default=False)
+            except Exception as exc:  # noqa: BLE001 - any failure to connect is the user's address
                 raise InputError(f"cannot connect to the dask scheduler at {scheduler!r}: {exc}") from None
 
     @property
@@ -1488,6 +1502,8 @@ def run(args) -> int:
     """CLI entry: load the spec, run the sweep, print a short summary."""
     if args.max_chunks is not None and args.max_chunks < 0:
         raise InputError(f"--max-chunks must be >= 0, got {args.max_chunks}")
+    if args.scheduler is not None:
+        _check_scheduler(args.scheduler, "--scheduler")
     spec = load_spec(args.spec)
     result = run_sweep(spec, args.output, scheduler=args.scheduler, quiet=args.quiet, max_chunks=args.max_chunks)
     if not result.complete:
