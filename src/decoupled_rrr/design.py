@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import math
 import os
-import tomllib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
@@ -179,15 +178,10 @@ def load_design(path: str | os.PathLike) -> Design:
     missing key, a wrong type or a list of the wrong length raises :class:`DesignError` naming the
     key and the file.
     """
+    from ._io import read_toml
+
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise DesignError(f"cannot read design file {path}: {exc.strerror}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise DesignError(f"design file {path} is not valid TOML: {exc}") from None
+    data = read_toml(path, "design file", DesignError)
     kwargs = {}
     for section in data:
         if section not in _SECTIONS:

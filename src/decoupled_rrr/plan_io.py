@@ -17,12 +17,11 @@ from __future__ import annotations
 import csv
 import json
 import math
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
-from ._io import atomic_path, atomic_write_text
+from ._io import atomic_path, atomic_write_text, read_toml
 from .errors import InputError
 
 __all__ = [
@@ -193,12 +192,7 @@ def load_spec(path):
     from .planning import CPath, Method, MotionSpec, Objective
 
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except OSError as exc:
-        raise InputError(f"cannot read spec file {path}: {exc.strerror}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"spec file {path} is not valid TOML: {exc}") from None
+    data = read_toml(path, "spec file")
     for key, value in data.items():
         if isinstance(value, dict):
             if key not in _SPEC_KEYS or key == "":
