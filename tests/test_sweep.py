@@ -120,6 +120,37 @@ def test_kernel_sines_match_singularity_indicators(rng):
     assert checked >= 20
 
 
+def test_fivebar_tolerance_as_full_rotation_region(rng):
+    """A wide tolerance on the five-bar's Type 2 sine removes the same points as the foundation's."""
+    d = PAPER_DESIGN
+    x, y = np.linspace(-0.35, 0.45, 33), np.linspace(0.0, 0.7, 29)
+    X, Y = np.meshgrid(x, y)
+    pts = np.stack([X.ravel(), Y.ravel()], -1)
+    loose = evaluate_points(design_row(d), pts, d.working)
+    for tol in (0.2, 0.5):
+        v = evaluate_points(design_row(d), pts, d.working, fivebar_tol=tol)
+        region = full_rotation_region(d, x, y, fivebar_tol=tol)
+        np.testing.assert_array_equal(v.full_rotation.reshape(X.shape), region.full_rotation)
+        assert (loose.full_rotation & ~v.full_rotation).sum() > 10  # the tolerance removes points
+
+
+def test_chunk_reduction_over_sub_blocks(monkeypatch):
+    """evaluate_chunk's reductions over cache-sized sub-blocks equal one reduction over the block."""
+    rows = sample_designs(parse_spec(small_spec()))
+    pts = workspace_points(parse_spec(small_spec()).workspace)
+    v = evaluate_points(rows, pts, PAPER_DESIGN.working)
+    monkeypatch.setattr(sweep, "_BLOCK", 10)  # 1 design x 10 points per kernel call
+    out = sweep.evaluate_chunk(rows, pts, PAPER_DESIGN.working, FIVEBAR_TOL, 100)
+    assert out["design"].tolist() == list(range(100, 100 + len(rows)))
+    np.testing.assert_array_equal(out["n_full"], v.full_rotation.sum(1))
+    np.testing.assert_array_equal(out["n_reach"], v.reach.sum(1))
+    np.testing.assert_array_equal(out["n_mode_pos"], (v.reach & (v.fivebar_sine > FIVEBAR_TOL)).sum(1))
+    np.testing.assert_array_equal(out["type1_margin"], v.type1_margin.min(1))
+    np.testing.assert_array_equal(out["type1_sine"], v.type1_sine.min(1))
+    np.testing.assert_array_equal(out["fivebar_sine"], np.abs(v.fivebar_sine).min(1))
+    np.testing.assert_array_equal(out["leg3_margin"], v.leg3_margin.min(1))
+
+
 def test_single_design_call_matches_batched():
     pts = workspace_points(sweep.Workspace(center=(-0.1, 0.45), radius=0.05, resolution=0.01))
     row = design_row(PAPER_DESIGN)
@@ -385,7 +416,8 @@ def test_pareto_front_against_brute_force(rng):
         dominated = np.zeros(n, dtype=bool)
         for i in range(n):
             for j in range(n):
-                if np.isfinite(t[i]) and np.isfinite(t[j]) and f[j] >= f[i] and t[j] <= t[i] and (f[j] > f[i] or t[j] < t[i]):
+                both = np.isfinite(t[i]) and np.isfinite(t[j])
+                if both and f[j] >= f[i] and t[j] <= t[i] and (f[j] > f[i] or t[j] < t[i]):
                     dominated[i] = True
         expected = {i for i in range(n) if np.isfinite(t[i]) and not dominated[i]}
         got = set(pareto_front(f, t).tolist())

@@ -29,10 +29,12 @@ the hash covers every input of the stage, so a changed spec never reuses stale p
 each written atomically: ``designs.parquet`` (one row per design), ``workspace.parquet``,
 ``slice-P-Q.png``, ``pareto.png`` and ``summary.json`` (written last).
 
-Scheduling: the local ``processes`` scheduler by default, because the torque stage (scipy's
-Nelder-Mead over many small numpy calls) holds the GIL and gains nothing from threads; the
-geometric kernel works on large arrays and scales on either. ``threads`` or ``synchronous`` can be
-chosen, and an address (``tcp://host:8786``) connects a ``dask.distributed`` client to a cluster.
+Scheduling: the local ``processes`` scheduler by default (one spawned pool for both stages),
+because the torque stage (scipy's optimiser over many small numpy calls) holds the GIL: on 2 CPUs
+``benchmarks/bench_sweep.py`` measured 5.2 plans/s with processes, 3.1 synchronous and 2.2 with
+threads. The geometric kernel runs at about 7-9 million design x point evaluations per second in
+one process, on either scheduler. ``threads`` or ``synchronous`` can be chosen, and an address
+(``tcp://host:8786``) connects a ``dask.distributed`` client to a cluster.
 Files are written by the driver only, so workers need no shared file system.
 
 Examples
@@ -1002,7 +1004,8 @@ class _Runner:
             import multiprocessing
             from concurrent.futures import ProcessPoolExecutor
 
-            self.pool = ProcessPoolExecutor(self.workers or os.cpu_count(), mp_context=multiprocessing.get_context("spawn"))
+            self.pool = ProcessPoolExecutor(self.workers or os.cpu_count(),
+                                            mp_context=multiprocessing.get_context("spawn"))
         return self.pool
 
     def close(self):
