@@ -56,7 +56,6 @@ import math
 import os
 import sys
 import time
-import tomllib
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
@@ -277,15 +276,10 @@ def load_spec(path: str | os.PathLike) -> SweepSpec:
         [plots]         # slices = [["P", "Q"], ...] (swept parameter pairs)
         [run]           # scheduler = "processes" | "threads" | "synchronous" | address; workers
     """
+    from ._io import read_toml
+
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise SpecError(f"cannot read sweep spec {path}: {exc.strerror}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise SpecError(f"sweep spec {path} is not valid TOML: {exc}") from None
+    data = read_toml(path, "sweep spec", SpecError)
     return parse_spec(data, source=str(path), base_dir=path.parent)
 
 
