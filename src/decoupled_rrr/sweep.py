@@ -1451,7 +1451,8 @@ def plot_slice(spec: SweepSpec, table, p: str, q: str):
 def plot_pareto(table):
     """Workspace fraction with full rotation against peak |tau|, with the Pareto front; a Figure.
 
-    The front is the line with ``gid='pareto'``; every design with a plan is a grey dot.
+    The front is the line with ``gid='pareto'``; every design with a plan is a grey dot. The torque
+    axis is logarithmic when the peaks span more than a factor of 20.
     """
     fig = _figure()
     ax = fig.add_subplot()
@@ -1464,6 +1465,8 @@ def plot_pareto(table):
     ax.plot(frac[pf], tau[pf], "o-", color="C3", drawstyle="steps-post", label="Pareto front", gid="pareto")
     if not ok.any():
         ax.text(0.5, 0.5, "no design with a computed plan", transform=ax.transAxes, ha="center")
+    elif tau[ok].min() > 0 and tau[ok].max() / tau[ok].min() > 20:
+        ax.set_yscale("log")  # a near-singular design's peak would squash the others
     ax.set_xlabel("fraction of the workspace with full rotation")
     ax.set_ylabel("peak |tau| over the selected points (N m)")
     ax.legend(fontsize=8)
