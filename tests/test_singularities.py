@@ -338,3 +338,20 @@ def test_sigma_flips_at_each_singularity_and_only_there(rng):
         assert len(flips) == len(s.phi) == 2
         mids = (phi[flips] + 0.5 * TWO_PI / 20000) % TWO_PI
         assert np.abs(wrap(np.sort(mids) - s.phi)).max() < TWO_PI / 20000
+
+
+def test_full_rotation_refuses_the_fivebar_singularity():
+    # find C on the five-bar's Type 2 singularity curve (A1, C, A2 aligned) along x = 0.05
+    from scipy.optimize import brentq
+
+    from decoupled_rrr.singularities import _fivebar_sine
+
+    f = lambda yy: float(_fivebar_sine(PAPER_DESIGN, np.array([0.05, yy])))  # noqa: E731
+    ys = np.linspace(0.02, 0.62, 301)
+    vals = np.array([f(v) for v in ys])
+    k = int(np.nonzero(np.sign(vals[:-1]) * np.sign(vals[1:]) < 0)[0][0])
+    y0 = brentq(f, ys[k], ys[k + 1], xtol=1e-15)
+    fr = full_rotation(PAPER_DESIGN, (0.05, y0))
+    assert not fr.possible and "five-bar's Type 2" in fr.reason
+    region = full_rotation_region(PAPER_DESIGN, np.array([0.05]), np.array([y0]))
+    assert not region.full_rotation[0, 0]

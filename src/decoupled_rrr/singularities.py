@@ -220,6 +220,21 @@ def _fivebar_reaches(design: Design, C):
     return m > 0, m
 
 
+def _fivebar_sine(design: Design, C, working=None):
+    """sin of the angle from A1 C to A2 C at points C (..., 2); NaN where a leg does not reach."""
+    C = np.asarray(C, dtype=float)
+    pose = np.concatenate([C, np.zeros(C.shape[:-1] + (1,))], -1)
+    with np.errstate(divide="ignore", invalid="ignore"):  # points exactly on O1 or O2
+        j = inverse_geometry(design, pose, working=working, mask=True)
+        u = j.B - j.A
+        n = np.linalg.norm
+        return _cross(u[..., 0, :], u[..., 1, :]) / (n(u[..., 0, :], axis=-1) * n(u[..., 1, :], axis=-1))
+
+
+FIVEBAR_TOL = 1e-6
+"""|sin| of the angle A1 C A2 below which C counts as at the five-bar's Type 2 singularity."""
+
+
 def full_rotation(design: Design, C, *, working=None) -> FullRotation:
     """Full-rotation check at a fixed C, with the range q13 sweeps during the turn.
 
@@ -235,6 +250,8 @@ def full_rotation(design: Design, C, *, working=None) -> FullRotation:
     reach, m5 = _fivebar_reaches(design, C)
     if not reach:
         return FullRotation(False, nan, float(m5), "C is out of reach of the five-bar (legs 1 and 2)")
+    if not abs(float(_fivebar_sine(design, C, working))) > FIVEBAR_TOL:
+        return FullRotation(False, nan, float(m5), "C is at the five-bar's Type 2 singularity (A1, C, A2 aligned)")
     margin = float(_annulus_margin(design, C))
     if margin <= 0:
         return FullRotation(
@@ -280,8 +297,10 @@ class RotationRegion:
     margin: np.ndarray
 
 
-def full_rotation_region(design: Design, x, y, *, fivebar_tol: float = 1e-6) -> RotationRegion:
+def full_rotation_region(design: Design, x, y, *, fivebar_tol: float = FIVEBAR_TOL) -> RotationRegion:
     """Where on a grid of C the five-bar reaches C and the platform can turn fully.
+
+    The same verdict as :func:`full_rotation` at each grid point, vectorised.
 
     Parameters
     ----------
@@ -292,14 +311,7 @@ def full_rotation_region(design: Design, x, y, *, fivebar_tol: float = 1e-6) -> 
     X, Y = np.meshgrid(x, y)
     C = np.stack([X, Y], -1)
     reach, _ = _fivebar_reaches(design, C)
-    pose = np.concatenate([C, np.zeros(C.shape[:-1] + (1,))], -1)
-    with np.errstate(divide="ignore", invalid="ignore"):  # grid points exactly on O1 or O2
-        j = inverse_geometry(design, pose, mask=True)
-    u = j.B - j.A
-    n = np.linalg.norm
-    with np.errstate(invalid="ignore"):
-        s5 = _cross(u[..., 0, :], u[..., 1, :]) / (n(u[..., 0, :], axis=-1) * n(u[..., 1, :], axis=-1))
-    reach &= np.abs(np.nan_to_num(s5)) > fivebar_tol
+    reach &= np.abs(np.nan_to_num(_fivebar_sine(design, C))) > fivebar_tol
     margin = _annulus_margin(design, C)
     return RotationRegion(x, y, reach, reach & (margin > 0), margin)
 
