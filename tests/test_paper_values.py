@@ -89,3 +89,14 @@ def test_q13_oscillates_while_the_platform_turns(case2):
     idx = np.searchsorted(case2.trajectory.time, case2.singular_times)
     assert np.isclose(q3[idx].min(), q3.min(), atol=1e-9) and np.isclose(q3[idx].max(), q3.max(), atol=1e-9)
     assert q3.max() - q3.min() < math.pi
+
+
+def test_printed_s3_follows_from_its_own_crossing_data():
+    # The reconstructed conditions of Eq. (9) (at tf2: s3 = 0, s3' and s3" given, zero jerk; at tf3:
+    # s3 = 1 with zero velocity, acceleration and jerk) turn the printed s3'(tf2) = 2.44 and
+    # s3"(tf2) = 2 x 3.8429 into the printed t^4..t^7 coefficients: the seed is self-consistent.
+    from scipy.interpolate import BPoly, PPoly
+
+    b = BPoly.from_derivatives([0.0, 0.5], [[0.0, PAPER_S[2][1], 2 * PAPER_S[2][2], 0.0], [1.0, 0.0, 0.0, 0.0]])
+    c = PPoly.from_bernstein_basis(b).c[::-1, 0]
+    assert np.allclose(c[4:], PAPER_S[2][4:], rtol=2e-5)
