@@ -78,7 +78,7 @@ def run_torques(args) -> int:
     from .plan_io import read_trajectory_csv, write_torques_csv
 
     design = _design(args)
-    traj, lines = read_trajectory_csv(args.trajectory)
+    traj, lines, _ = read_trajectory_csv(args.trajectory)
     try:
         dyn = inverse_dynamics(design, traj.x, traj.xd, traj.xdd, xddd=traj.xddd, time=traj.time)
     except UnreachableError as exc:

@@ -43,8 +43,25 @@ OUTPUT_COLUMNS = (
 )
 
 
-def read_trajectory_csv(path):
-    """Read a trajectory CSV. Returns a :class:`~decoupled_rrr.trajectory.Trajectory`.
+def read_trajectory_csv(path, *, extra=(), optional=()):
+    """Read a trajectory CSV. Returns ``(trajectory, lines, columns)``.
+
+    Parameters
+    ----------
+    path : path
+    extra : sequence of str
+        Further required columns (for example ``tau1, tau2, tau3`` of a plan); they may hold
+        ``inf`` (a torque at a singularity the plan cannot cross), not NaN.
+    optional : sequence of str
+        Columns read when the header has them.
+
+    Returns
+    -------
+    trajectory : Trajectory
+    lines : ndarray of int, shape (N,)
+        The file line of each sample (the header is line 1).
+    columns : dict of str to ndarray, shape (N,)
+        The ``extra`` and present ``optional`` columns.
 
     Raises :class:`InputError` naming the file, line and column for a missing column, an empty
     or non-numeric cell, a non-finite value, or t not strictly increasing.
@@ -62,38 +79,48 @@ def read_trajectory_csv(path):
             header = [h.strip() for h in next(reader)]
         except StopIteration:
             raise InputError(f"{path}: the file is empty; expected a header line with {','.join(INPUT_COLUMNS)}") from None
-        missing = [c for c in INPUT_COLUMNS if c not in header]
+        except (csv.Error, UnicodeDecodeError) as exc:
+            raise InputError(f"{path}, line 1: {exc}") from None
+        required = INPUT_COLUMNS + tuple(extra)
+        missing = [c for c in required if c not in header]
         if missing:
-            raise InputError(f"{path}, line 1: missing column(s) {', '.join(missing)}; required: {','.join(INPUT_COLUMNS)}")
+            raise InputError(f"{path}, line 1: missing column(s) {', '.join(missing)}; required: {','.join(required)}")
         has_jerk = all(c in header for c in JERK_COLUMNS)
-        cols = INPUT_COLUMNS + (JERK_COLUMNS if has_jerk else ())
+        cols = INPUT_COLUMNS + (JERK_COLUMNS if has_jerk else ()) + tuple(extra)
+        cols += tuple(c for c in optional if c in header and c not in cols)
+        finite = set(INPUT_COLUMNS + JERK_COLUMNS)
         idx = [header.index(c) for c in cols]
         rows = []
-        for lineno, row in enumerate(reader, start=2):
-            if not row or all(not c.strip() for c in row):
-                continue
-            vals = []
-            for c, i in zip(cols, idx):
-                if i >= len(row) or not row[i].strip():
-                    raise InputError(f"{path}, line {lineno}: column {c!r} is empty")
-                try:
-                    v = float(row[i])
-                except ValueError:
-                    raise InputError(f"{path}, line {lineno}: column {c!r} is not a number: {row[i]!r}") from None
-                if not math.isfinite(v):
-                    raise InputError(f"{path}, line {lineno}: column {c!r} is not finite: {row[i]!r}")
-                vals.append(v)
-            if rows and vals[0] <= rows[-1][1][0]:
-                raise InputError(
-                    f"{path}, line {lineno}: t = {vals[0]!r} does not increase (previous line has t = {rows[-1][1][0]!r})"
-                )
-            rows.append((lineno, vals))
+        try:
+            for lineno, row in enumerate(reader, start=2):
+                if not row or all(not c.strip() for c in row):
+                    continue
+                vals = []
+                for c, i in zip(cols, idx):
+                    if i >= len(row) or not row[i].strip():
+                        raise InputError(f"{path}, line {lineno}: column {c!r} is empty")
+                    try:
+                        v = float(row[i])
+                    except ValueError:
+                        raise InputError(f"{path}, line {lineno}: column {c!r} is not a number: {row[i]!r}") from None
+                    if math.isnan(v) or (c in finite and not math.isfinite(v)):
+                        raise InputError(f"{path}, line {lineno}: column {c!r} is not finite: {row[i]!r}")
+                    vals.append(v)
+                if rows and vals[0] <= rows[-1][1][0]:
+                    raise InputError(
+                        f"{path}, line {lineno}: t = {vals[0]!r} does not increase (previous line has t = {rows[-1][1][0]!r})"
+                    )
+                rows.append((lineno, vals))
+        except (csv.Error, UnicodeDecodeError) as exc:
+            raise InputError(f"{path}: {exc}") from None
     if not rows:
         raise InputError(f"{path}: no data lines after the header")
     a = np.array([v for _, v in rows])
     lines = np.array([n for n, _ in rows])
     traj = Trajectory(time=a[:, 0], x=a[:, 1:4], xd=a[:, 4:7], xdd=a[:, 7:10], xddd=a[:, 10:13] if has_jerk else None)
-    return traj, lines
+    start = 13 if has_jerk else 10
+    columns = {c: a[:, start + k] for k, c in enumerate(cols[start:])}
+    return traj, lines, columns
 
 
 def _torque_table(traj, dyn) -> tuple[list[str], np.ndarray]:

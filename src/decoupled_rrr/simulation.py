@@ -957,8 +957,6 @@ def simulate(
 # Plan files and the command line
 # ----------------------------------------------------------------------------------------------
 
-_REQUIRED = ("t", "x", "y", "phi", "xd", "yd", "phid", "xdd", "ydd", "phidd", "tau1", "tau2", "tau3")
-_JERK = ("xddd", "yddd", "phiddd")
 _JOINT = ("q1", "q2", "q3", "qd1", "qd2", "qd3", "qdd1", "qdd2", "qdd3")
 
 
@@ -992,61 +990,28 @@ def read_plan(folder) -> PlanFiles:
 
     Required columns: t, x, y, phi, xd, yd, phid, xdd, ydd, phidd, tau1..tau3; optional xddd,
     yddd, phiddd and q1..q3, qd1..qd3, qdd1..qdd3; other columns are ignored. Raises
-    :class:`InputError` naming the file, the column or the line.
+    :class:`InputError` naming the file, the column or the line (``plan_io`` does the reading).
     """
+    from .plan_io import read_summary, read_trajectory_csv
+
     folder = Path(folder)
     if not folder.is_dir():
         raise InputError(f"plan folder {folder} does not exist (or is not a folder)")
-    path = folder / "trajectory.csv"
-    spath = folder / "summary.json"
-    for p in (path, spath):
-        if not p.is_file():
-            raise InputError(f"plan folder {folder} has no {p.name}")
-    try:
-        with path.open(newline="") as fh:
-            rows = list(csv.reader(fh))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read {path}: {exc}") from None
-    if not rows:
-        raise InputError(f"{path} is empty")
-    header = [h.strip() for h in rows[0]]
-    missing = [c for c in _REQUIRED if c not in header]
-    if missing:
-        raise InputError(f"{path} lacks column(s) {', '.join(missing)} (header: {','.join(header)})")
-    col = {name: k for k, name in enumerate(header)}
-    body = [r for r in rows[1:] if r and any(c.strip() for c in r)]
-    if len(body) < 2:
-        raise InputError(f"{path} needs at least 2 samples, has {len(body)}")
-    data = np.empty((len(body), len(header)))
-    for i, r in enumerate(body):
-        if len(r) != len(header):
-            raise InputError(f"{path} line {i + 2} has {len(r)} fields, the header {len(header)}")
-        try:
-            data[i] = [float(v) for v in r]
-        except ValueError:
-            raise InputError(f"{path} line {i + 2} has a field that is not a number") from None
-
-    def cols(*names):
-        return np.stack([data[:, col[n]] for n in names], axis=-1)
-
-    for name in _REQUIRED[:10]:
-        if not np.all(np.isfinite(data[:, col[name]])):
-            k = int(np.argmax(~np.isfinite(data[:, col[name]])))
-            raise InputError(f"{path} column {name} is not finite on line {k + 2}")
-    jerk = cols(*_JERK) if all(c in col for c in _JERK) else None
-    traj = Trajectory(time=data[:, col["t"]], x=cols("x", "y", "phi"), xd=cols("xd", "yd", "phid"),
-                      xdd=cols("xdd", "ydd", "phidd"), xddd=jerk)
-    have_q = all(c in col for c in _JOINT)
-    q = cols("q1", "q2", "q3") if have_q else None
-    qd = cols("qd1", "qd2", "qd3") if have_q else None
-    qdd = cols("qdd1", "qdd2", "qdd3") if have_q else None
-    try:
-        summary = json.loads(spath.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise InputError(f"cannot read {spath}: {exc}") from None
+    for name in ("trajectory.csv", "summary.json"):
+        if not (folder / name).is_file():
+            raise InputError(f"plan folder {folder} has no {name}")
+    traj, _, c = read_trajectory_csv(folder / "trajectory.csv", extra=("tau1", "tau2", "tau3"), optional=_JOINT)
+    if len(traj) < 2:
+        raise InputError(f"{folder / 'trajectory.csv'} needs at least 2 samples, has {len(traj)}")
+    summary = read_summary(folder)
     if not isinstance(summary, dict):
-        raise InputError(f"{spath} must hold a JSON object")
-    return PlanFiles(traj, cols("tau1", "tau2", "tau3"), q, qd, qdd, summary, folder)
+        raise InputError(f"{folder / 'summary.json'} must hold a JSON object")
+
+    def stack(*names):
+        return np.stack([c[n] for n in names], axis=-1) if all(n in c for n in names) else None
+
+    return PlanFiles(traj, stack("tau1", "tau2", "tau3"), stack("q1", "q2", "q3"), stack("qd1", "qd2", "qd3"),
+                     stack("qdd1", "qdd2", "qdd3"), summary, folder)
 
 
 def write_simulation_csv(path, result: SimulationResult) -> None:
