@@ -204,3 +204,24 @@ def test_find_crossings_counts_every_root():
     plan = plan_paper(method=Method.POLYNOMIAL, samples=101)
     roots = find_crossings(PAPER_DESIGN, plan.motion, np.linspace(0, 1.5, 5001))
     assert np.allclose(roots, plan.singular_times, atol=1e-10)
+
+
+def test_optimal_respects_segment_bounds():
+    spec = MotionSpec(method=Method.OPTIMAL, min_segment=0.3, max_segment=0.6, max_iter=60)
+    plan = plan_motion(PAPER_DESIGN, spec)
+    gaps = np.diff(plan.motion.phi.knots)
+    assert np.all(gaps >= 0.3 - 1e-9) and np.all(gaps <= 0.6 + 1e-6), gaps
+    with pytest.raises(InputError, match="max_segment"):
+        MotionSpec(min_segment=0.5, max_segment=0.4)
+
+
+def test_time_reversed_crossing_motion_is_crossable(case2):
+    # The crossing condition is invariant under t -> T - t (phidd = kappa phid^2 keeps its sign when
+    # phid flips): the reversed Case 2 needs finite torques too, at the mirrored instants.
+    T = 1.5
+    t = np.linspace(0.0, T, 1501)
+    fwd = case2.motion.evaluate(t)  # then reversed: x(T - t)
+    x, xd, xdd, xddd = fwd.x[::-1], -fwd.xd[::-1], fwd.xdd[::-1], -fwd.xddd[::-1]
+    r = inverse_dynamics(PAPER_DESIGN, x, xd, xdd, xddd=xddd)
+    assert r.singular.sum() == 2 and r.crossable.all() and np.all(np.isfinite(r.tau))
+    assert np.allclose(np.sort(t[r.singular]), np.sort(T - case2.singular_times), atol=1e-9)

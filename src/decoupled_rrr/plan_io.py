@@ -169,7 +169,7 @@ _SPEC_KEYS = {
     "phi": {"start_deg", "turns"},
     "path": {"kind", "point", "start", "end", "points", "center", "radius", "start_deg", "arc_deg", "duration"},
     "crossing": {"rate", "times", "jerk"},
-    "optimal": {"objective", "monotonic", "min_segment", "max_iter"},
+    "optimal": {"objective", "monotonic", "min_segment", "max_segment", "max_iter"},
     "limits": {"tau_max", "qd_max"},
 }
 
@@ -282,7 +282,8 @@ def load_spec(path):
         if v not in [m.value for m in Objective]:
             raise InputError(f"{path}: optimal.objective must be one of {[m.value for m in Objective]}, got {v!r}")
         kw["objective"] = Objective(v)
-    for key, kind, name in (("monotonic", "bool", "monotonic"), ("min_segment", "number", "min_segment"), ("max_iter", "int", "max_iter")):
+    for key, kind, name in (("monotonic", "bool", "monotonic"), ("min_segment", "number", "min_segment"),
+                            ("max_segment", "number", "max_segment"), ("max_iter", "int", "max_iter")):
         if (v := _get(o, key, kind, path, "optimal")) is not None:
             kw[name] = v
     lim = data.get("limits", {})

@@ -191,8 +191,9 @@ class MotionSpec:
         For ``Method.OPTIMAL``.
     monotonic : bool
         For ``Method.OPTIMAL``: keep phid of one sign.
-    min_segment : float
-        For ``Method.OPTIMAL``: shortest segment between knots (s).
+    min_segment, max_segment : float
+        For ``Method.OPTIMAL``: shortest and longest segment between knots (s; ``max_segment``
+        None: no upper bound).
     max_iter : int
         For ``Method.OPTIMAL``: optimiser iterations.
     tau_max, qd_max : tuple of 3 float or None
@@ -211,6 +212,7 @@ class MotionSpec:
     objective: Objective = Objective.PEAK
     monotonic: bool = True
     min_segment: float = 0.05
+    max_segment: float | None = None
     max_iter: int = 300
     tau_max: tuple | None = None
     qd_max: tuple | None = None
@@ -224,6 +226,8 @@ class MotionSpec:
             raise InputError("turns must be non-zero")
         if self.samples < 3:
             raise InputError(f"samples must be >= 3, got {self.samples}")
+        if self.max_segment is not None and not self.min_segment < self.max_segment:
+            raise InputError(f"max_segment ({self.max_segment} s) must exceed min_segment ({self.min_segment} s)")
 
 
 @dataclass(frozen=True)
@@ -579,6 +583,9 @@ def _optimise(design: Design, spec: MotionSpec, cross: _Crossings, times0, t0) -
             penalty += 10.0 * float(np.clip(np.max(np.abs(tau), axis=0) - np.asarray(spec.tau_max), 0, None).sum())
         if spec.qd_max is not None:
             penalty += 10.0 * float(np.clip(np.max(np.abs(dyn.qd), axis=0) - np.asarray(spec.qd_max), 0, None).sum())
+        if spec.max_segment is not None:
+            gaps = np.diff(np.concatenate([[0.0], times, [T]]))
+            penalty += 1e3 * float(np.clip(gaps - spec.max_segment, 0, None).sum())
         return f + penalty, f
 
     w0 = np.log(np.clip(gaps0 - spec.min_segment, 1e-6, None))
