@@ -2,7 +2,7 @@
 
 The run is the real command line, as a user types it (``.venv/bin/decoupled-rrr reproduce --output
 DIR --quiet``), in a subprocess. It is made once per test process (cached here), so both test
-modules read the same output; each module exposes it through its own module-scoped fixture.
+modules read the same output through the fixture :func:`reproduced`, imported by both.
 """
 
 from __future__ import annotations
@@ -16,6 +16,8 @@ import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
+
+import pytest
 
 CLI = Path(sys.executable).with_name("decoupled-rrr")
 
@@ -55,3 +57,11 @@ def shared_run() -> Reproduced:
         cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
         _CACHE["run"] = Reproduced(out, proc.returncode, proc.stdout, proc.stderr, wall, cpu)
     return _CACHE["run"]
+
+
+@pytest.fixture(scope="module")
+def reproduced() -> Reproduced:
+    """The shared run, asserted to have succeeded."""
+    r = shared_run()
+    assert r.returncode == 0, r.stderr
+    return r

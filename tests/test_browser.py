@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from reproduce_run import shared_run
+from reproduce_run import reproduced  # noqa: F401  (fixture)
 
 CHROMIUM = "/usr/bin/chromium"
 ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
@@ -26,13 +26,6 @@ pytestmark = [
     pytest.mark.skipif(not os.path.exists(CHROMIUM), reason=f"{CHROMIUM} is missing (Debian package 'chromium'; "
                                                             "`make install-test` installs it as root)"),
 ]
-
-
-@pytest.fixture(scope="module")
-def reproduced():
-    r = shared_run()
-    assert r.returncode == 0, r.stderr
-    return r
 
 
 @pytest.fixture(scope="module")

@@ -29,7 +29,7 @@ from decoupled_rrr.design import PAPER_DESIGN, save_design
 from decoupled_rrr.errors import InputError
 from decoupled_rrr.planning import Method, plan_paper
 from decoupled_rrr.singularities import orientation_singularities
-from reproduce_run import command, shared_run
+from reproduce_run import command, reproduced  # noqa: F401  (fixture)
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 FIGURES = ("fig2a", "fig2b", "fig3a", "fig3b", "fig_optimal", "robot_start", "robot_singular_1", "robot_singular_2")
@@ -45,13 +45,6 @@ except ImportError:  # pragma: no cover
 # --------------------------------------------------------------------------------------------
 # fixtures
 # --------------------------------------------------------------------------------------------
-@pytest.fixture(scope="module")
-def reproduced():
-    r = shared_run()
-    assert r.returncode == 0, r.stderr
-    return r
-
-
 @pytest.fixture(scope="module")
 def summary(reproduced):
     return json.loads((reproduced.output / "summary.json").read_text())
