@@ -645,48 +645,69 @@ def _progress_bar(progress, n):
     return tqdm(total=n, desc="simulate", unit="step", unit_scale=True, leave=False)
 
 
-def _run_step(model, data, tau_of, ref, fb, lim, time, dt, progress):
-    """mj_step loop with ctrl held over each step at the planned torque of its midpoint."""
+def _record(model, data, n, progress, before_step=None):
+    """Run n mj_steps, recording the state before each one and the final state.
+
+    ``before_step(k)`` (optional) sets the controls of step k. Stops early when MuJoCo warns of a
+    diverging state or control; the rows not reached stay NaN. Returns ``(qpos, qvel, sens, wall,
+    diverged_at)``; sensors are evaluated at the start of each step (state k).
+    """
     mujoco = _mujoco()
-    n = len(time) - 1
-    tau_ff = tau_of(time + 0.5 * dt)
-    qr, qdr = ref(time), ref(time, 1)
-    act = np.array(ACTUATED)
     qpos = np.full((n + 1, model.nq), np.nan)
     qvel = np.full((n + 1, model.nv), np.nan)
     sens = np.full((n + 1, model.nsensordata), np.nan)
-    applied = np.full((n + 1, 3), np.nan)
     bar = _progress_bar(progress, n)
     warnings = _warning_counter(data)
     warn0 = warnings()
-    kp, kd = fb if fb is not None else (0.0, 0.0)
     diverged_at = None
-    step, ctrl = mujoco.mj_step, data.ctrl
+    step = mujoco.mj_step
     wall0 = _time.perf_counter()
-    for k in range(n + 1):
+    for k in range(n):
         qpos[k] = data.qpos
         qvel[k] = data.qvel
-        u = tau_ff[k]
-        if fb is not None:
-            u = u + kp * (qr[k] - data.qpos[act]) + kd * (qdr[k] - data.qvel[act])
-        u = np.clip(u, -lim, lim)
-        applied[k] = u
-        if k == n:
-            mujoco.mj_forward(model, data)
-            sens[k] = data.sensordata
-            break
-        ctrl[:] = u
+        if before_step is not None:
+            before_step(k)
         step(model, data)
-        sens[k] = data.sensordata  # sensors are evaluated at the start of the step (state k)
+        sens[k] = data.sensordata
         if bar is not None and (k + 1) % 1000 == 0:
             bar.update(1000)
         if warnings() > warn0:
             diverged_at = k
             break
     wall = _time.perf_counter() - wall0
+    if diverged_at is None:
+        qpos[n] = data.qpos
+        qvel[n] = data.qvel
+        mujoco.mj_forward(model, data)
+        sens[n] = data.sensordata
     if bar is not None:
         bar.update(n - bar.n)
         bar.close()
+    return qpos, qvel, sens, wall, diverged_at
+
+
+def _feedback(table, qr, qdr, fb, qpos, qvel):
+    """Feedforward plus PD on the actuated joints (no clipping); rows of table, qr, qdr, qpos, qvel."""
+    if fb is None:
+        return table
+    kp, kd = fb
+    act = np.array(ACTUATED)
+    return table + kp * (qr - qpos[..., act]) + kd * (qdr - qvel[..., act])
+
+
+def _run_step(model, data, tau_of, ref, fb, lim, time, dt, progress):
+    """mj_step loop with ctrl held over each step at the planned torque of its midpoint."""
+    n = len(time) - 1
+    tau_ff = tau_of(time + 0.5 * dt)
+    qr, qdr = ref(time), ref(time, 1)
+    ctrl = data.ctrl
+
+    def before_step(k):
+        ctrl[:] = np.clip(_feedback(tau_ff[k], qr[k], qdr[k], fb, data.qpos, data.qvel), -lim, lim)
+
+    qpos, qvel, sens, wall, diverged_at = _record(model, data, n, progress, before_step)
+    applied = np.clip(_feedback(tau_ff, qr, qdr, fb, qpos, qvel), -lim, lim)
+    applied[np.isnan(qpos[:, 0])] = np.nan
     return qpos, qvel, sens, applied, wall, diverged_at
 
 
@@ -701,62 +722,31 @@ def _run_stage(model, data, tau_of, ref, fb, lim, time, dt, progress):
     t0 = float(time[0])
     h = 0.5 * dt
     th = t0 + h * np.arange(2 * n + 2)
-    table = np.clip(tau_of(th), -lim, lim)
-    act = np.array(ACTUATED)
+    table = tau_of(th)
+    qr, qdr = (ref(th), ref(th, 1)) if fb is not None else (None, None)
     last = len(th) - 1
-    if fb is None:
+
+    if fb is None:  # the callback runs at every RK4 stage: keep it a table look-up
+        clipped = np.clip(table, -lim, lim)
 
         def control(m, d):
-            j = min(int((d.time - t0) / h + 0.5), last)
-            d.ctrl[:] = table[j]
+            d.ctrl[:] = clipped[min(int((d.time - t0) / h + 0.5), last)]
     else:
-        kp, kd = fb
-        table = tau_of(th)
-        qr, qdr = ref(th), ref(th, 1)
 
         def control(m, d):
             j = min(int((d.time - t0) / h + 0.5), last)
-            u = table[j] + kp * (qr[j] - d.qpos[act]) + kd * (qdr[j] - d.qvel[act])
-            d.ctrl[:] = np.clip(u, -lim, lim)
+            d.ctrl[:] = np.clip(_feedback(table[j], qr[j], qdr[j], fb, d.qpos, d.qvel), -lim, lim)
 
-    qpos = np.full((n + 1, model.nq), np.nan)
-    qvel = np.full((n + 1, model.nv), np.nan)
-    sens = np.full((n + 1, model.nsensordata), np.nan)
-    bar = _progress_bar(progress, n)
-    warnings = _warning_counter(data)
-    warn0 = warnings()
-    diverged_at = None
-    step = mujoco.mj_step
     previous = mujoco.get_mjcb_control()
     mujoco.set_mjcb_control(control)
-    wall0 = _time.perf_counter()
     try:
-        for k in range(n):
-            qpos[k] = data.qpos
-            qvel[k] = data.qvel
-            step(model, data)
-            sens[k] = data.sensordata  # evaluated at the start of the step (state k)
-            if bar is not None and (k + 1) % 1000 == 0:
-                bar.update(1000)
-            if warnings() > warn0:
-                diverged_at = k
-                break
-        wall = _time.perf_counter() - wall0
-        qpos[n] = data.qpos
-        qvel[n] = data.qvel
-        mujoco.mj_forward(model, data)
-        sens[n] = data.sensordata
+        qpos, qvel, sens, wall, diverged_at = _record(model, data, n, progress)
     finally:
         mujoco.set_mjcb_control(previous)
     # torque at the step instants t_k (the first RK4 stage), recomputed from the recorded states
-    if fb is None:
-        applied = table[0:2 * n + 1:2].copy()
-    else:
-        j = np.arange(0, 2 * n + 1, 2)
-        applied = np.clip(table[j] + kp * (qr[j] - qpos[:, act]) + kd * (qdr[j] - qvel[:, act]), -lim, lim)
-    if bar is not None:
-        bar.update(n - bar.n)
-        bar.close()
+    j = np.arange(0, 2 * n + 1, 2)
+    applied = np.clip(_feedback(table[j], None if fb is None else qr[j], None if fb is None else qdr[j],
+                                fb, qpos, qvel), -lim, lim)
     return qpos, qvel, sens, applied, wall, diverged_at
 
 
