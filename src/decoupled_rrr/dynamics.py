@@ -36,6 +36,7 @@ import numpy as np
 from . import _backends, _kernels
 from .design import Design
 from .errors import InputError, SingularityError, UnreachableError
+from .kinematics import joint_motion
 
 __all__ = [
     "ReducedParameters",
@@ -341,8 +342,6 @@ def inverse_dynamics(
 
 def _singular_lam3(design: Design, X, Xd, Xdd, Xddd):
     """lam_3 = (d w_p,3 / dt) / (d a33 / dt) at samples where w_p,3 = a33 = 0 (l'Hopital)."""
-    from .kinematics import joint_motion
-
     m = joint_motion(design, X, Xd, Xdd, Xddd)
     p = reduced_parameters(design)
     j = m.joints
@@ -366,10 +365,8 @@ def _singular_lam3(design: Design, X, Xd, Xdd, Xddd):
         return np.where(np.abs(a33_dot) > 0, wp3_dot / a33_dot, np.inf)
 
 
-def kinetic_energy(design: Design, x, xd, *, xdd=None):
-    """Kinetic energy T of Eq. (2), J; shape (...). ``xdd`` is unused (kept for symmetry)."""
-    from .kinematics import joint_motion
-
+def kinetic_energy(design: Design, x, xd):
+    """Kinetic energy T of Eq. (2) at poses x with twists xd (..., 3), J; shape (...)."""
     x = np.asarray(x, dtype=float)
     xd = np.asarray(xd, dtype=float)
     m = joint_motion(design, x, xd, np.zeros_like(xd))
@@ -390,8 +387,6 @@ def kinetic_energy(design: Design, x, xd, *, xdd=None):
 
 def kinetic_energy_rate(design: Design, x, xd, xdd):
     """dT/dt by differentiating Eq. (2) term by term (independent of w_b, w_p), W; shape (...)."""
-    from .kinematics import joint_motion
-
     x, xd, xdd = (np.asarray(a, dtype=float) for a in (x, xd, xdd))
     m = joint_motion(design, x, xd, xdd)
     p = reduced_parameters(design)
