@@ -167,7 +167,7 @@ def test_kinetic_energy_rate_matches_finite_difference(rng):
     assert np.allclose(kinetic_energy_rate(d, x, xd, xdd), fd, rtol=1e-6, atol=1e-9)
 
 
-def test_torque_is_the_rate_of_actuated_momentum_in_static_balance(rng):
+def test_multipliers_and_torques_satisfy_eq3(rng):
     # tau = w_b - B^T lam with A^T lam = w_p: check both equations hold (Eq. 3).
     from decoupled_rrr.kinematics import kinematic_matrices
 
