@@ -399,7 +399,7 @@ def test_inverse_geometry_and_dynamics_agree_on_q(rng):
 
 # ---- backends: one kernel source, three runs ---------------------------------------------------
 def test_compiled_numpy_and_scalar_backends_agree(rng):
-    from decoupled_rrr import _backends
+    from decoupled_rrr.kernels import backends as _backends
 
     if _backends.compiled() is None:
         pytest.skip("numba not installed: only the numpy and scalar backends exist")
@@ -413,3 +413,24 @@ def test_compiled_numpy_and_scalar_backends_agree(rng):
         scalar = DynamicModel(d, backend="numpy")  # plain floats, no numba
         tau = np.array([scalar.torques(x[k], xd[k], xdd[k]) for k in range(5)])
         assert np.allclose(tau, b.tau[:5], rtol=1e-12, atol=1e-12)
+
+
+def test_kernel_output_layout_is_defined_once(rng):
+    """The kernel's outputs are one named tuple; the batch rows follow its field order exactly."""
+    from decoupled_rrr.dynamics.kernel import constants, evaluate
+    from decoupled_rrr.kernels import backends, source
+
+    assert source.N_OUT == len(source.Output._fields) == len(set(source.Output._fields))
+    d = random_design(rng)
+    x, xd, xdd = random_state(rng, d, 7)
+    k = constants(d)
+    for mod in (backends.SCALAR,) + ((backends.compiled(),) if backends.compiled() is not None else ()):
+        rows = evaluate(k, x, xd, xdd, backend="compiled" if mod is not backends.SCALAR else "numpy").rows
+        for n in range(7):
+            r = mod.model(k, *map(float, x[n]), *map(float, xd[n]), *map(float, xdd[n]))
+            assert isinstance(r, tuple) and r._fields == source.Output._fields
+            np.testing.assert_allclose(rows[:, n], np.array(r), rtol=1e-12, atol=1e-12)
+    out = evaluate(k, x, xd, xdd)
+    np.testing.assert_array_equal(out.tau, np.stack([out.tau1, out.tau2, out.tau3], -1))
+    with pytest.raises(AttributeError):
+        out.not_a_field  # noqa: B018

@@ -344,9 +344,9 @@ def test_full_rotation_refuses_the_fivebar_singularity():
     # find C on the five-bar's Type 2 singularity curve (A1, C, A2 aligned) along x = 0.05
     from scipy.optimize import brentq
 
-    from decoupled_rrr.singularities import _fivebar_sine
+    from decoupled_rrr.singularities import design_verdicts
 
-    f = lambda yy: float(_fivebar_sine(PAPER_DESIGN, np.array([0.05, yy])))  # noqa: E731
+    f = lambda yy: float(design_verdicts(PAPER_DESIGN, np.array([0.05, yy])).fivebar_sine)  # noqa: E731
     ys = np.linspace(0.02, 0.62, 301)
     vals = np.array([f(v) for v in ys])
     k = int(np.nonzero(np.sign(vals[:-1]) * np.sign(vals[1:]) < 0)[0][0])

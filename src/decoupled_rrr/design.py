@@ -178,29 +178,18 @@ def load_design(path: str | os.PathLike) -> Design:
     missing key, a wrong type or a list of the wrong length raises :class:`DesignError` naming the
     key and the file.
     """
-    from ._io import read_toml
+    from .files.toml_schema import Table, read_toml
 
     path = Path(path)
-    data = read_toml(path, "design file", DesignError)
+    root = Table(read_toml(path, "design file", DesignError), file=path, error=DesignError)
     kwargs = {}
-    for section in data:
-        if section not in _SECTIONS:
-            raise DesignError(f"unknown section [{section}] in design file {path}; expected {sorted(_SECTIONS)}")
     for section, keys in _SECTIONS.items():
-        table = data.get(section)
-        if table is None:
-            if section == "modes":
-                continue
-            raise DesignError(f"missing section [{section}] in design file {path}")
-        if not isinstance(table, dict):
-            raise DesignError(f"[{section}] in design file {path} must be a table")
-        for key in table:
-            if key not in keys:
-                raise DesignError(f"unknown key {section}.{key} in design file {path}; expected one of {list(keys)}")
-        for key in keys:
-            if key not in table:
-                raise DesignError(f"missing key {section}.{key} in design file {path}")
-            kwargs[key] = table[key]
+        table = root.section(section, required=section != "modes")
+        if section == "modes" and not root.has("modes"):
+            continue
+        kwargs.update({key: table.raw(key) for key in keys})
+        table.finish()
+    root.finish()
     return Design(**kwargs, source=str(path))
 
 
@@ -235,6 +224,6 @@ working = [{", ".join(str(s) for s in d.working)}]        # +1: A_i on the left 
 
 def save_design(design: Design, path: str | os.PathLike) -> None:
     """Write a design as TOML, atomically (a temporary file renamed into place)."""
-    from ._io import atomic_write_text
+    from .files.atomic import atomic_write_text
 
     atomic_write_text(path, design_to_toml(design))

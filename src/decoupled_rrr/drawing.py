@@ -32,6 +32,7 @@ import numpy as np
 
 from .design import Design
 from .geometry import inverse_geometry
+from .singularities import design_verdicts
 
 __all__ = ["RobotArtists", "RegionArtists", "draw_robot", "draw_rotation_region", "ROBOT_COLORS", "REGION_COLORS"]
 
@@ -285,7 +286,9 @@ def draw_rotation_region(ax, design: Design, region, *, colors=REGION_COLORS, le
                Patch(facecolor=colors[2], edgecolor="#2e7d32", label="full platform rotation")]
     fivebar = None
     if fivebar_singularity:
-        sine = _fivebar_sine(design, x, y)
+        X, Y = np.meshgrid(x, y)
+        v = design_verdicts(design, np.stack([X, Y], -1))
+        sine = np.where(v.reach, v.fivebar_sine, np.nan)
         if np.nanmin(sine) < 0 < np.nanmax(sine):
             fivebar = ax.contour(x, y, sine, levels=[0.0], colors="#555555", linewidths=1.0, linestyles="--", zorder=1)
             fivebar.set_gid("fivebar singularity")
@@ -306,14 +309,3 @@ def draw_rotation_region(ax, design: Design, region, *, colors=REGION_COLORS, le
     ax.set_xlim(extent[0], extent[1])
     ax.set_ylim(extent[2], extent[3])
     return RegionArtists(image, category, boundary, base, labels, fivebar)
-
-
-def _fivebar_sine(design: Design, x, y):
-    """Sine of the angle A1 C A2 on the grid (NaN where legs 1 or 2 do not reach), shape (ny, nx)."""
-    X, Y = np.meshgrid(x, y)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        j = inverse_geometry(design, np.stack([X, Y, np.zeros_like(X)], -1), mask=True)
-        u1 = j.B[..., 0, :] - j.A[..., 0, :]
-        u2 = j.B[..., 1, :] - j.A[..., 1, :]
-        cross = u1[..., 0] * u2[..., 1] - u1[..., 1] * u2[..., 0]
-        return cross / (np.linalg.norm(u1, axis=-1) * np.linalg.norm(u2, axis=-1))

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._kernels import circle_intersection
+from .kernels.source import alignment_sine, circle_intersection
 from .design import Design
 from .errors import UnreachableError
 
@@ -33,6 +33,9 @@ __all__ = [
     "direct_geometry",
     "assembly_modes",
     "leg_end_points",
+    "AlignmentSines",
+    "alignment_sines",
+    "unreachable_error",
 ]
 
 
@@ -112,17 +115,9 @@ def inverse_geometry(design: Design, pose, *, working=None, mask: bool = False) 
     ok = h2 >= 0.0
     if not mask and not ok.all():
         bad = np.argwhere(~ok)[0]
-        leg = int(bad[-1]) + 1
         sample = None if pose.ndim == 1 else int(np.ravel_multi_index(tuple(bad[:-1]), pose.shape[:-1]))
-        where = "" if sample is None else f" at sample {sample}"
         p = pose if sample is None else pose.reshape(-1, 3)[sample]
-        raise UnreachableError(
-            f"pose (x={p[0]:.6g} m, y={p[1]:.6g} m, phi={p[2]:.6g} rad){where} is out of reach of leg {leg}: "
-            f"|O{leg}B{leg}| must lie in [|L1-L2|, L1+L2] = [{abs(L1[leg - 1] - L2[leg - 1]):.6g}, "
-            f"{L1[leg - 1] + L2[leg - 1]:.6g}] m",
-            leg=leg,
-            sample=sample,
-        )
+        raise unreachable_error(design, p, leg=int(bad[-1]) + 1, sample=sample)
     A = np.stack([ax, ay], axis=-1)
     q = np.arctan2(ay - O[:, 1], ax - O[:, 0])
     q2 = np.arctan2(B[..., 1] - ay, B[..., 0] - ax)
@@ -204,24 +199,63 @@ def direct_geometry(design: Design, q) -> DirectSolutions:
     return DirectSolutions(C=np.stack([cx, cy], axis=-1), phi=phi, C_valid=C_valid, phi_valid=phi_valid)
 
 
-def _cross(ax, ay, bx, by):
-    return ax * by - ay * bx
+def unreachable_error(design: Design, pose, *, leg: int, sample: int | None) -> UnreachableError:
+    """The one "out of reach" error: the pose, its sample, the leg and the leg's reach interval."""
+    L1, L2 = design.L1[leg - 1], design.L2[leg - 1]
+    where = "" if sample is None else f" at sample {sample}"
+    return UnreachableError(
+        f"pose (x={pose[0]:.6g} m, y={pose[1]:.6g} m, phi={pose[2]:.6g} rad){where} is out of reach of leg {leg}: "
+        f"|O{leg}B{leg}| must lie in [|L1-L2|, L1+L2] = [{abs(L1 - L2):.6g}, {L1 + L2:.6g}] m",
+        leg=leg, sample=sample,
+    )
+
+
+@dataclass(frozen=True)
+class AlignmentSines:
+    """The sines whose zeros are the robot's singularities. Leading axes ``...`` are the poses'.
+
+    Attributes
+    ----------
+    type1 : ndarray, shape (..., 3)
+        sin of the angle from O_i A_i to A_i B_i, per leg: zero at a Type 1 singularity of leg i.
+    fivebar : ndarray, shape (...)
+        sin of the angle from A_1 C to A_2 C: zero at the five-bar's Type 2 singularity; its sign
+        is the five-bar assembly mode mu.
+    orientation : ndarray, shape (...)
+        sin of the angle from C B_3 to A_3 B_3: zero at an orientation singularity (Type 2); its
+        sign is the platform assembly mode sigma.
+    """
+
+    type1: np.ndarray
+    fivebar: np.ndarray
+    orientation: np.ndarray
+
+
+def alignment_sines(design: Design, joints: Joints) -> AlignmentSines:
+    """The alignment sines of the joints' configurations (NaN where a leg does not reach).
+
+    Every singularity test of the package reads these (``singularities.singularity_indicators``,
+    the planner's crossing search, the simulation's mode tracking, the figures).
+    """
+    O = design.base
+    OA = joints.A - O
+    u = joints.B - joints.A
+    e = joints.B[..., 2, :] - joints.B[..., 0, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return AlignmentSines(
+            type1=alignment_sine(OA[..., 0], OA[..., 1], u[..., 0], u[..., 1]),
+            fivebar=alignment_sine(u[..., 0, 0], u[..., 0, 1], u[..., 1, 0], u[..., 1, 1]),
+            orientation=alignment_sine(e[..., 0], e[..., 1], u[..., 2, 0], u[..., 2, 1]),
+        )
 
 
 def assembly_modes(design: Design, pose, *, working=None):
-    """Assembly modes (mu, sigma) at a pose: signs of cross(A1C, A2C) and cross(CB3, A3B3).
+    """Assembly modes (mu, sigma) at a pose: signs of the five-bar and orientation alignment sines.
 
     Returns
     -------
     mu, sigma : ndarray, shape (...)
         +1, -1, or 0 exactly at a Type 2 singularity.
     """
-    j = inverse_geometry(design, pose, working=working)
-    A, B = j.A, j.B
-    C = B[..., 0, :]
-    u1, u2 = C - A[..., 0, :], C - A[..., 1, :]
-    u3 = B[..., 2, :] - A[..., 2, :]
-    e = B[..., 2, :] - C
-    mu = np.sign(_cross(u1[..., 0], u1[..., 1], u2[..., 0], u2[..., 1]))
-    sigma = np.sign(_cross(e[..., 0], e[..., 1], u3[..., 0], u3[..., 1]))
-    return mu, sigma
+    s = alignment_sines(design, inverse_geometry(design, pose, working=working))
+    return np.sign(s.fivebar), np.sign(s.orientation)

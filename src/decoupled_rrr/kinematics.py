@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._kernels import end_point_jerk, end_point_motion, leg_jerk, leg_rates
+from .kernels.source import end_point_jerk, end_point_motion, leg_jerk, leg_rates
 from .design import Design
 from .geometry import Joints, inverse_geometry
 

@@ -16,7 +16,7 @@ CSS, no external reference: it opens offline and makes no network request).
 
 The paper's printed values appear in the report beside the model's, each with its source in the
 paper; every number of ours is computed at run time. The whole folder is built in a temporary
-folder beside the target and moved into place at the end (:func:`decoupled_rrr._io.atomic_dir`):
+folder beside the target and moved into place at the end (:func:`decoupled_rrr.files.atomic.atomic_dir`):
 a run that fails or is interrupted leaves the previous folder, or none, never a half-written one.
 """
 
@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from ._io import atomic_dir, atomic_write_text
+from .files.atomic import atomic_dir, atomic_write_text
 from .design import PAPER_DESIGN, PAPER_START_POSE, Design, load_design
 from .dynamics import point_masses, reduced_parameters
 from .errors import InputError

@@ -75,7 +75,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._io import atomic_path, atomic_write_text
+from .files.atomic import atomic_path, atomic_write_text
 from .design import PAPER_DESIGN, PAPER_START_POSE, Design, load_design
 from .errors import InputError
 from .geometry import inverse_geometry
@@ -982,7 +982,7 @@ def read_plan(folder) -> PlanFiles:
     yddd, phiddd and q1..q3, qd1..qd3, qdd1..qdd3; other columns are ignored. Raises
     :class:`InputError` naming the file, the column or the line (``plan_io`` does the reading).
     """
-    from .plan_io import read_summary, read_trajectory_csv
+    from .files.plans import read_summary, read_trajectory_csv
 
     folder = Path(folder)
     if not folder.is_dir():

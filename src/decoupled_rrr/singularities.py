@@ -21,7 +21,8 @@ import numpy as np
 
 from .design import Design
 from .errors import UnreachableError
-from .geometry import inverse_geometry
+from .geometry import alignment_sines, inverse_geometry
+from .kernels.source import alignment_sine, annulus_margin, circle_intersection
 
 __all__ = [
     "SingularityIndicators",
@@ -32,9 +33,20 @@ __all__ = [
     "full_rotation",
     "RotationRegion",
     "full_rotation_region",
+    "RotationVerdicts",
+    "rotation_verdicts",
+    "SINGULAR_SINE",
+    "FIVEBAR_TOL",
 ]
 
 TWO_PI = 2.0 * np.pi
+
+SINGULAR_SINE = 1e-9
+"""|alignment sine| below which a sample counts as exactly singular (inverse dynamics, indicators)."""
+
+FIVEBAR_TOL = 1e-6
+"""|sin| of the angle A1 C A2 at or below which C counts as at the five-bar's Type 2 singularity
+(full rotation, its region, the sweep, the planner's path check)."""
 
 
 @dataclass(frozen=True)
@@ -59,7 +71,7 @@ class SingularityIndicators:
     det_A: np.ndarray
     det_B: np.ndarray
 
-    def singular_legs(self, tol: float = 1e-9) -> list[str]:
+    def singular_legs(self, tol: float = SINGULAR_SINE) -> list[str]:
         """Names of what is singular at a single sample: 'leg 1'..'leg 3', 'five-bar', 'orientation'."""
         out = [f"leg {i + 1}" for i in range(3) if abs(float(self.type1[..., i])) < tol]
         if abs(float(self.fivebar)) < tol:
@@ -86,17 +98,9 @@ def singularity_indicators(design: Design, x, *, working=None) -> SingularityInd
     from .kinematics import kinematic_matrices
 
     j = inverse_geometry(design, x, working=working)
-    O = design.base
-    OA = j.A - O
-    u = j.B - j.A
-    C = j.B[..., 0, :]
-    e = j.B[..., 2, :] - C
-    n = np.linalg.norm
-    type1 = _cross(OA, u) / (n(OA, axis=-1) * n(u, axis=-1))
-    fivebar = _cross(u[..., 0, :], u[..., 1, :]) / (n(u[..., 0, :], axis=-1) * n(u[..., 1, :], axis=-1))
-    orientation = _cross(e, u[..., 2, :]) / (n(e, axis=-1) * n(u[..., 2, :], axis=-1))
+    a = alignment_sines(design, j)
     A, B = kinematic_matrices(design, x, joints=j)
-    return SingularityIndicators(type1, fivebar, orientation, np.linalg.det(A), np.linalg.det(B))
+    return SingularityIndicators(a.type1, a.fivebar, a.orientation, np.linalg.det(A), np.linalg.det(B))
 
 
 @dataclass(frozen=True)
@@ -199,40 +203,105 @@ class FullRotation:
     reason: str
 
 
-def _annulus_margin(design: Design, C):
-    """min over phi of the distance of |O3 B3| inside (|L13 - L23|, L13 + L23); shape (...)."""
+@dataclass(frozen=True)
+class RotationVerdicts:
+    """Full-rotation verdict and singularity margins at points C, for one design or many.
+
+    Each field has the broadcast shape of the parameters and the points (``(D, P)`` in a sweep).
+
+    Attributes
+    ----------
+    reach : bool
+        Legs 1 and 2 reach C strictly inside their annuli (no Type 1 singularity of legs 1, 2).
+    fivebar_margin : float
+        min of legs 1 and 2's annulus margins at C (m); > 0 where ``reach``.
+    fivebar_sine : float
+        sin of the angle from A1 C to A2 C (0 where not reached); its sign is the five-bar's
+        assembly mode, 0 its Type 2 singularity.
+    leg3_margin : float
+        min over a platform turn of the distance of |O3 B3| inside (|L13 - L23|, L13 + L23), m.
+    type1_margin : float
+        min of leg 1, leg 2 (at C) and leg 3 (over the turn) annulus margins, m.
+    type1_sine : float
+        min |sin| of the elbow angles O_i A_i B_i: legs 1, 2 at C, leg 3 over the turn (0 outside
+        an annulus).
+    full_rotation : bool
+        ``reach & (|fivebar_sine| > fivebar_tol) & (leg3_margin > 0)``.
+    """
+
+    reach: np.ndarray
+    fivebar_margin: np.ndarray
+    fivebar_sine: np.ndarray
+    leg3_margin: np.ndarray
+    type1_margin: np.ndarray
+    type1_sine: np.ndarray
+    full_rotation: np.ndarray
+
+
+def _elbow_sine(L1, L2, d):
+    """|sin| of the elbow angle of a leg (L1, L2) whose end is at distance d from its base; 0 outside."""
+    c = (L1 * L1 + L2 * L2 - d * d) / (2.0 * L1 * L2)
+    return np.sqrt(np.clip(1.0 - c * c, 0.0, None))
+
+
+def rotation_verdicts(O, L1, L2, R, working, C, *, fivebar_tol: float = FIVEBAR_TOL) -> RotationVerdicts:
+    """The full-rotation verdict, arrays in, arrays out: the one implementation for a point, a grid
+    and a sweep over designs.
+
+    Parameters
+    ----------
+    O : sequence of 3 pairs (x, y) of array_like
+        Base joints O_1, O_2, O_3 (m), each coordinate broadcastable against the points.
+    L1, L2 : sequence of 3 array_like
+        Link lengths of legs 1..3 (m).
+    R : array_like
+        Platform length |C B3| (m).
+    working : sequence of 3 signs
+        Working modes (legs 1 and 2 fix the five-bar's elbows).
+    C : array_like, shape (..., 2)
+        Points C (m).
+
+    Notes
+    -----
+    With d_i = |O_i C|, legs 1 and 2 reach C iff |L1i - L2i| < d_i < L1i + L2i; with C fixed and
+    phi turning, |O3 B3| sweeps [|d_3 - R|, d_3 + R], which must lie strictly inside leg 3's
+    annulus (the four-bar O3-A3-B3-C is then a crank-rocker or double crank with the platform as
+    crank). The elbow cosine is (L1^2 + L2^2 - d^2) / (2 L1 L2), so leg 3's smallest |sin| over
+    the turn is at one end of that interval.
+    """
     C = np.asarray(C, dtype=float)
-    dn = np.hypot(C[..., 0] - design.xO3, C[..., 1] - design.yO3)
-    lo, hi = abs(design.L1[2] - design.L2[2]), design.L1[2] + design.L2[2]
-    dmin, dmax = np.abs(dn - design.R), dn + design.R
-    return np.minimum(dmin - lo, hi - dmax)
+    x, y = C[..., 0], C[..., 1]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        margins, sines, elbows = [], [], []
+        for i in range(2):
+            ox, oy = O[i]
+            d = np.hypot(x - ox, y - oy)
+            m = annulus_margin(L1[i], L2[i], d)
+            margins.append(m)
+            sines.append(np.where(m > 0, _elbow_sine(L1[i], L2[i], d), 0.0))
+            ax, ay, _ = circle_intersection(ox, oy, L1[i], x, y, L2[i], float(working[i]))
+            elbows.append((x - ax, y - ay))
+        m5 = np.minimum(margins[0], margins[1])
+        reach = m5 > 0
+        (u1x, u1y), (u2x, u2y) = elbows
+        s5 = np.where(reach, alignment_sine(u1x, u1y, u2x, u2y), 0.0)
+        d3 = np.hypot(x - O[2][0], y - O[2][1])
+        dmin, dmax = np.abs(d3 - R), d3 + R
+        m3 = np.minimum(annulus_margin(L1[2], L2[2], dmin), annulus_margin(L1[2], L2[2], dmax))
+        s3 = np.where(m3 > 0, np.minimum(_elbow_sine(L1[2], L2[2], dmin), _elbow_sine(L1[2], L2[2], dmax)), 0.0)
+    return RotationVerdicts(
+        reach=reach, fivebar_margin=m5, fivebar_sine=s5, leg3_margin=m3,
+        type1_margin=np.minimum(m5, m3), type1_sine=np.minimum(np.minimum(sines[0], sines[1]), s3),
+        full_rotation=reach & (np.abs(s5) > fivebar_tol) & (m3 > 0),
+    )
 
 
-def _fivebar_reaches(design: Design, C):
-    """C reached by legs 1 and 2 (strictly inside their annuli); shape (...) bool and margin (m)."""
-    C = np.asarray(C, dtype=float)
-    O = design.base
-    m = np.inf
-    for i in range(2):
-        dn = np.hypot(C[..., 0] - O[i, 0], C[..., 1] - O[i, 1])
-        lo, hi = abs(design.L1[i] - design.L2[i]), design.L1[i] + design.L2[i]
-        m = np.minimum(m, np.minimum(dn - lo, hi - dn))
-    return m > 0, m
-
-
-def _fivebar_sine(design: Design, C, working=None):
-    """sin of the angle from A1 C to A2 C at points C (..., 2); NaN where a leg does not reach."""
-    C = np.asarray(C, dtype=float)
-    pose = np.concatenate([C, np.zeros(C.shape[:-1] + (1,))], -1)
-    with np.errstate(divide="ignore", invalid="ignore"):  # points exactly on O1 or O2
-        j = inverse_geometry(design, pose, working=working, mask=True)
-        u = j.B - j.A
-        n = np.linalg.norm
-        return _cross(u[..., 0, :], u[..., 1, :]) / (n(u[..., 0, :], axis=-1) * n(u[..., 1, :], axis=-1))
-
-
-FIVEBAR_TOL = 1e-6
-"""|sin| of the angle A1 C A2 below which C counts as at the five-bar's Type 2 singularity."""
+def design_verdicts(design: Design, C, *, working=None, fivebar_tol: float = FIVEBAR_TOL) -> RotationVerdicts:
+    """:func:`rotation_verdicts` for one design at points C of shape (..., 2)."""
+    return rotation_verdicts(
+        design.base.tolist(), design.L1, design.L2, design.R, design.working if working is None else working, C,
+        fivebar_tol=fivebar_tol,
+    )
 
 
 def full_rotation(design: Design, C, *, working=None) -> FullRotation:
@@ -247,12 +316,12 @@ def full_rotation(design: Design, C, *, working=None) -> FullRotation:
     """
     C = np.asarray(C, dtype=float)
     nan = (float("nan"), float("nan"))
-    reach, m5 = _fivebar_reaches(design, C)
-    if not reach:
-        return FullRotation(False, nan, float(m5), "C is out of reach of the five-bar (legs 1 and 2)")
-    if not abs(float(_fivebar_sine(design, C, working))) > FIVEBAR_TOL:
-        return FullRotation(False, nan, float(m5), "C is at the five-bar's Type 2 singularity (A1, C, A2 aligned)")
-    margin = float(_annulus_margin(design, C))
+    v = design_verdicts(design, C, working=working)
+    if not v.reach:
+        return FullRotation(False, nan, float(v.fivebar_margin), "C is out of reach of the five-bar (legs 1 and 2)")
+    if not abs(float(v.fivebar_sine)) > FIVEBAR_TOL:
+        return FullRotation(False, nan, float(v.fivebar_margin), "C is at the five-bar's Type 2 singularity (A1, C, A2 aligned)")
+    margin = float(v.leg3_margin)
     if margin <= 0:
         return FullRotation(
             False, nan, margin,
@@ -309,15 +378,12 @@ def full_rotation_region(design: Design, x, y, *, fivebar_tol: float = FIVEBAR_T
     """
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     X, Y = np.meshgrid(x, y)
-    C = np.stack([X, Y], -1)
-    reach, _ = _fivebar_reaches(design, C)
-    reach &= np.abs(np.nan_to_num(_fivebar_sine(design, C))) > fivebar_tol
-    margin = _annulus_margin(design, C)
-    return RotationRegion(x, y, reach, reach & (margin > 0), margin)
+    v = design_verdicts(design, np.stack([X, Y], -1), fivebar_tol=fivebar_tol)
+    reach = v.reach & (np.abs(v.fivebar_sine) > fivebar_tol)
+    return RotationRegion(x, y, reach, v.full_rotation, v.leg3_margin)
 
 
 def require_reachable(design: Design, C):
     """Raise :class:`UnreachableError` if the five-bar cannot reach C."""
-    ok, _ = _fivebar_reaches(design, np.asarray(C, dtype=float))
-    if not ok:
+    if not design_verdicts(design, np.asarray(C, dtype=float)).reach:
         raise UnreachableError(f"C = ({C[0]:.6g}, {C[1]:.6g}) m is out of reach of the five-bar (legs 1 and 2)", leg=1, sample=None)

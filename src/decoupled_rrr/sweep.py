@@ -276,7 +276,7 @@ def load_spec(path: str | os.PathLike) -> SweepSpec:
         [plots]         # slices = [["P", "Q"], ...] (swept parameter pairs)
         [run]           # scheduler = "processes" | "threads" | "synchronous" | address; workers
     """
-    from ._io import read_toml
+    from .files.toml_schema import read_toml
 
     path = Path(path)
     data = read_toml(path, "sweep spec", SpecError)
@@ -924,7 +924,7 @@ def _write_part(path: Path, columns: dict, meta: dict) -> None:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from ._io import atomic_path
+    from .files.atomic import atomic_path
 
     table = pa.table({k: columns[k] for k in columns})
     table = table.replace_schema_metadata({_META_KEY: json.dumps(meta, sort_keys=True).encode()})
@@ -1352,7 +1352,7 @@ def _write_outputs(spec, output: Path, table, points, selected, summary) -> None
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from ._io import atomic_path, atomic_write_text
+    from .files.atomic import atomic_path, atomic_write_text
 
     meta = {_META_KEY: json.dumps({"kind": "designs", "geometry_hash": summary["geometry_hash"],
                                    "torque_hash": summary["torque_hash"]}).encode()}
@@ -1385,7 +1385,7 @@ def _json_default(o):
 
 
 def _save(fig, path: Path) -> None:
-    from ._io import atomic_path
+    from .files.atomic import atomic_path
 
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=110)

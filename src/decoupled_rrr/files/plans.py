@@ -21,8 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ._io import atomic_path, atomic_write_text, read_toml
-from .errors import InputError
+from ..errors import InputError
+from .atomic import atomic_path, atomic_write_text
+from .toml_schema import read_toml
+
 
 __all__ = [
     "INPUT_COLUMNS",
@@ -66,7 +68,7 @@ def read_trajectory_csv(path, *, extra=(), optional=()):
     Raises :class:`InputError` naming the file, line and column for a missing column, an empty
     or non-numeric cell, a non-finite value, or t not strictly increasing.
     """
-    from .trajectory import Trajectory
+    from ..trajectory import Trajectory
 
     path = Path(path)
     try:
@@ -216,7 +218,7 @@ def load_spec(path):
     See ``examples/*.toml``. Unknown keys or sections, wrong types and bad values raise
     :class:`InputError` naming the key and the file.
     """
-    from .planning import CPath, Method, MotionSpec, Objective
+    from ..planning import CPath, Method, MotionSpec, Objective
 
     path = Path(path)
     data = read_toml(path, "spec file")

@@ -1,7 +1,7 @@
-"""Three backends for the kernels of :mod:`_kernels`, all from its one source.
+"""Three backends for the kernels of :mod:`.source`, all from its one source.
 
 * ``NUMPY``: the module itself (``xp = numpy``), vectorised over arrays;
-* ``SCALAR``: the same source executed with ``xp`` = :mod:`_scalar_math` (plain floats, no numpy
+* ``SCALAR``: the same source executed with ``xp`` = :mod:`.scalar_math` (plain floats, no numpy
   call overhead: a controller's single sample);
 * ``COMPILED``: that scalar copy compiled by numba (fused loops over a batch), or ``None`` when
   numba is not installed or compilation is disabled with ``DECOUPLED_RRR_NO_JIT=1``.
@@ -15,10 +15,10 @@ import sys
 import types
 from pathlib import Path
 
-from . import _kernels as NUMPY
-from . import _scalar_math
+from . import scalar_math
+from . import source as NUMPY
 
-_FUNCTIONS = ("circle_intersection", "end_point_motion", "end_point_jerk", "leg_rates", "leg_jerk", "leg",
+_FUNCTIONS = ("circle_intersection", "alignment_sine", "annulus_margin", "end_point_motion", "end_point_jerk", "leg_rates", "leg_jerk", "leg",
               "multipliers", "model", "model_batch")
 
 
@@ -32,7 +32,7 @@ def _load(name: str, xp) -> types.ModuleType:
     return mod
 
 
-SCALAR = _load("decoupled_rrr._kernels_scalar", _scalar_math)
+SCALAR = _load("decoupled_rrr.kernels._scalar", scalar_math)
 
 
 @functools.cache
@@ -44,7 +44,7 @@ def compiled():
         import numba
     except ImportError:
         return None
-    mod = _load("decoupled_rrr._kernels_jit", _scalar_math)
+    mod = _load("decoupled_rrr.kernels._jit", scalar_math)
     for name in _FUNCTIONS:
         setattr(mod, name, numba.njit(cache=True, error_model="numpy")(getattr(mod, name)))
     return mod

@@ -9,10 +9,8 @@ import contextlib
 import os
 import shutil
 import tempfile
-import tomllib
 from pathlib import Path
 
-from .errors import InputError
 
 
 def _umask() -> int:
@@ -64,16 +62,3 @@ def atomic_dir(path: str | os.PathLike):
     finally:
         if tmp.exists():
             shutil.rmtree(tmp)
-
-
-def read_toml(path: str | os.PathLike, what: str, error: type[InputError] = InputError) -> dict:
-    """Parse a TOML file; an unreadable file or invalid TOML raises ``error`` naming ``what`` and the path."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise error(f"cannot read {what} {path}: {exc.strerror}") from None
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise error(f"{what} {path} is not valid TOML: {exc}") from None

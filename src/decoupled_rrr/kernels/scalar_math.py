@@ -3,3 +3,4 @@
 from math import atan2, cos, sin, sqrt  # noqa: F401
 
 maximum = max
+minimum = min

@@ -11,13 +11,13 @@ import argparse
 import importlib
 import sys
 
-from .errors import InputError
+from ..errors import InputError
 
 # command modules, imported lazily so that `--help` and light commands stay fast
 COMMANDS = {
-    "singularities": "decoupled_rrr.commands",
-    "torques": "decoupled_rrr.commands",
-    "plan": "decoupled_rrr.commands",
+    "singularities": "decoupled_rrr.cli.model",
+    "torques": "decoupled_rrr.cli.model",
+    "plan": "decoupled_rrr.cli.model",
     "export-mjcf": "decoupled_rrr.simulation",
     "simulate": "decoupled_rrr.simulation",
     "reproduce": "decoupled_rrr.report",

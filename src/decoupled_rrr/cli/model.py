@@ -8,8 +8,8 @@ import sys
 
 import numpy as np
 
-from .design import PAPER_DESIGN, load_design
-from .errors import InputError, UnreachableError
+from ..design import PAPER_DESIGN, load_design
+from ..errors import InputError, UnreachableError
 
 
 def _design(args):
@@ -39,7 +39,7 @@ def add_parser(sub) -> None:
 
 
 def run_singularities(args) -> int:
-    from .singularities import full_rotation, orientation_singularities, require_reachable
+    from ..singularities import full_rotation, orientation_singularities, require_reachable
 
     design = _design(args)
     C = (args.x, args.y)
@@ -74,8 +74,8 @@ def run_singularities(args) -> int:
 
 
 def run_torques(args) -> int:
-    from .dynamics import inverse_dynamics
-    from .plan_io import read_trajectory_csv, write_torques_csv
+    from ..dynamics import inverse_dynamics
+    from ..files.plans import read_trajectory_csv, write_torques_csv
 
     design = _design(args)
     traj, lines, _ = read_trajectory_csv(args.trajectory)
@@ -97,8 +97,8 @@ def run_torques(args) -> int:
 
 
 def run_plan(args) -> int:
-    from .plan_io import load_spec, write_plan
-    from .planning import MotionSpec, plan_motion
+    from ..files.plans import load_spec, write_plan
+    from ..planning import MotionSpec, plan_motion
 
     design = _design(args)
     spec = load_spec(args.spec) if args.spec else MotionSpec()

@@ -1,0 +1,198 @@
+"""Inverse dynamic model of all three actuators (Eqs. 3-4): tau = w_b - B^T lam, A^T lam = w_p.
+
+The per-sample closed forms of w_b and w_p are in :func:`decoupled_rrr.kernels.source.model`
+(one source, three backends); this module prepares a design's constants, runs the kernel over a
+batch and takes the finite limit at samples exactly on an orientation singularity (Eq. 5, via
+:func:`.crossing.singular_lam3`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..design import Design
+from ..errors import SingularityError
+from ..geometry import unreachable_error
+from ..kernels import backends, source
+from ..singularities import SINGULAR_SINE
+from .crossing import singular_lam3
+from .kernel import Backend, check_samples, constants, evaluate
+
+__all__ = ["InverseDynamics", "inverse_dynamics", "DynamicModel"]
+
+@dataclass(frozen=True)
+class InverseDynamics:
+    """Result of :func:`inverse_dynamics`. Leading axes ``...`` are the samples'.
+
+    Attributes
+    ----------
+    tau : ndarray, shape (..., 3)
+        Actuator torques (N m). ``inf`` where ``crossable`` is False (never NaN).
+    lam : ndarray, shape (..., 3)
+        Lagrange multipliers of Eq. (3) (N/m with the constraints scaled as in :mod:`kinematics`).
+    w_b, w_p : ndarray, shape (..., 3)
+        Eq. (4) (N m; w_p in N, N, N m).
+    q, qd, qdd : ndarray, shape (..., 3)
+        Actuated joint motion (rad, rad/s, rad/s^2).
+    residual : ndarray, shape (...)
+        Crossing-condition residual t_s^T w_p (N m) with t_s = [0, 0, 1] (Eq. 5).
+    sine : ndarray, shape (...)
+        sin of the angle from C B3 to A3 B3: zero at an orientation singularity (Type 2).
+    fivebar_sine : ndarray, shape (...)
+        sin of the angle from A1 C to A2 C: zero at the five-bar's Type 2 singularity.
+    type1_sine : ndarray, shape (..., 3)
+        sin of the angle from O_i A_i to A_i B_i: zero at a Type 1 singularity of leg i.
+    singular : ndarray of bool, shape (...)
+        Sample is at an orientation singularity (``|sine| < SINGULAR_SINE``).
+    crossable : ndarray of bool, shape (...)
+        False where a singular sample violates Eq. (5) or the five-bar/Type 1 is singular: there
+        tau is ``inf``.
+    """
+
+    tau: np.ndarray
+    lam: np.ndarray
+    w_b: np.ndarray
+    w_p: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    residual: np.ndarray
+    sine: np.ndarray
+    fivebar_sine: np.ndarray
+    type1_sine: np.ndarray
+    singular: np.ndarray
+    crossable: np.ndarray
+
+
+def inverse_dynamics(
+    design: Design, x, xd, xdd, *, xddd=None, time=None, condition_tol: float = 1e-7, backend: Backend | str | None = None
+) -> InverseDynamics:
+    """Actuator torques of all three legs along a platform motion (Eqs. 1-4).
+
+    Parameters
+    ----------
+    design : Design
+    x, xd, xdd : array_like, shape (..., 3)
+        Pose [x, y, phi] (m, rad), twist t = [xd, yd, phid] and its derivative.
+    xddd : array_like, shape (..., 3), optional
+        Platform jerk. Needed for the exact limit of tau at a sample that is exactly at an
+        orientation singularity.
+    time : array_like, shape (N,), optional
+        Sample times (1-D trajectories only). Without ``xddd``, a singular sample's tau is then the
+        linear interpolation of lam_3 between its neighbours (second-order accurate).
+    condition_tol : float
+        A singular sample is crossable when |t_s^T w_p| <= condition_tol * scale, where scale is
+        the root sum of squares of the terms of w_p,3.
+    backend : Backend or {"numpy", "compiled"}, optional
+        Kernel backend (``kernels.backends``); None takes the compiled one when numba is installed.
+
+    Returns
+    -------
+    InverseDynamics
+        At a crossable singular sample tau is the finite limit; at one that is not, tau is
+        ``inf`` and ``crossable`` False. Unreachable poses raise :class:`UnreachableError`.
+
+    Examples
+    --------
+    >>> from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE
+    >>> r = inverse_dynamics(PAPER_DESIGN, PAPER_START_POSE, [0, 0, 0], [0, 0, 1.0])
+    >>> r.tau.shape, bool(r.crossable)
+    ((3,), True)
+    """
+    x = check_samples("x", x)
+    xd = check_samples("xd", xd, x.shape)
+    xdd = check_samples("xdd", xdd, x.shape)
+    shape = x.shape[:-1]
+    X, Xd, Xdd = (a.reshape(-1, 3) for a in (x, xd, xdd))
+    out = evaluate(constants(design), X, Xd, Xdd, backend=backend)
+    h2 = out.h2
+    if h2.min(initial=0.0) < 0:
+        n, leg = np.argwhere(h2 < 0)[0]
+        raise unreachable_error(design, X[n], leg=int(leg) + 1, sample=None if x.ndim == 1 else int(n))
+    sine, wp3 = out.sine, out.wp3
+    lam, tau = out.lam.copy(), out.tau.copy()
+    singular = np.abs(sine) < SINGULAR_SINE
+    ok = np.abs(np.column_stack([out.fivebar_sine, out.type1_sine])).min(axis=1) >= SINGULAR_SINE
+    if singular.any():
+        ok &= ~singular | (np.abs(wp3) <= condition_tol * (out.scale + 1e-300))
+        fix = np.nonzero(singular & ok)[0]
+        lam3 = np.where(singular, np.nan, lam[:, 2])
+        if xddd is not None:
+            Xddd = check_samples("xddd", xddd, x.shape).reshape(-1, 3)
+            lam3[fix] = singular_lam3(design, X[fix], Xd[fix], Xdd[fix], Xddd[fix])
+        elif time is not None and x.ndim == 2:
+            tt = np.asarray(time, dtype=float)
+            for n in fix:
+                lo, hi = n - 1, n + 1
+                if lo < 0 or hi >= len(tt) or singular[lo] or singular[hi]:
+                    raise SingularityError(
+                        f"sample {n} is exactly singular and has no regular neighbours on both sides; "
+                        "give the platform jerk (xddd) for the exact limit"
+                    )
+                w = (tt[n] - tt[lo]) / (tt[hi] - tt[lo])
+                lam3[n] = (1 - w) * lam3[lo] + w * lam3[hi]
+        elif len(fix):
+            raise SingularityError(
+                f"sample {int(fix[0]) if x.ndim > 1 else 0} is exactly at an orientation singularity; the limit of "
+                "tau there needs the platform jerk (xddd) or the sample times (time)"
+            )
+        sel = lambda a: tuple(a[fix].T)  # noqa: E731  (per-leg rows of the fixed samples)
+        l1, l2, t1, t2, t3 = source.multipliers(
+            sel(out.ux), sel(out.uy), sel(out.b), sel(out.wb), out.wp1[fix], out.wp2[fix], out.det5[fix], lam3[fix]
+        )
+        lam[fix] = np.stack([l1, l2, lam3[fix]], -1)
+        tau[fix] = np.stack([t1, t2, t3], -1)
+    if not ok.all():
+        tau[~ok] = np.inf
+        lam[~ok] = np.inf
+
+    def o(a):
+        return a.reshape(shape + a.shape[1:])
+
+    return InverseDynamics(
+        tau=o(tau), lam=o(lam), w_b=o(out.wb), w_p=o(out.wp), q=o(out.q), qd=o(out.qd), qdd=o(out.qdd),
+        residual=o(wp3), sine=o(sine), fivebar_sine=o(out.fivebar_sine), type1_sine=o(out.type1_sine),
+        singular=o(singular), crossable=o(ok),
+    )
+
+
+class DynamicModel:
+    """The inverse dynamics of one design with its constants prepared once (model/data split).
+
+    ``model.torques(x, xd, xdd)`` on one sample runs the kernel on plain floats (compiled when
+    numba is installed), for a controller calling it once per tick; batches go through
+    :func:`inverse_dynamics`.
+
+    Examples
+    --------
+    >>> from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE
+    >>> model = DynamicModel(PAPER_DESIGN)
+    >>> tau = model.torques(PAPER_START_POSE, (0.0, 0.0, 1.0), (0.0, 0.0, 0.5))
+    >>> r = inverse_dynamics(PAPER_DESIGN, PAPER_START_POSE, [0, 0, 1.0], [0, 0, 0.5])
+    >>> bool(np.allclose(tau, r.tau, rtol=1e-13, atol=1e-15))
+    True
+    """
+
+    def __init__(self, design: Design, *, backend: str | None = None):
+        self.design = design
+        self._k = constants(design)
+        self._R = design.R
+        backend = None if backend is None else Backend(backend)
+        jit = backends.compiled() if backend in (None, Backend.COMPILED) else None
+        self._model = jit.model if jit is not None else backends.SCALAR.model
+
+    def torques(self, x, xd, xdd) -> tuple[float, float, float]:
+        """tau (N m) at one sample; each argument a sequence of 3 floats."""
+        try:
+            r = self._model(self._k, float(x[0]), float(x[1]), float(x[2]), float(xd[0]), float(xd[1]),
+                            float(xd[2]), float(xdd[0]), float(xdd[1]), float(xdd[2]))
+        except ZeroDivisionError:  # a leg exactly stretched or unreachable: the batch path says which
+            return tuple(inverse_dynamics(self.design, x, xd, xdd).tau.tolist())
+        if (min(r.h21, r.h22, r.h23) < 0 or not abs(r.a33) >= SINGULAR_SINE * self._R * math.hypot(r.ux3, r.uy3)
+                or not abs(r.det5) > 1e-14):
+            return tuple(inverse_dynamics(self.design, x, xd, xdd).tau.tolist())
+        return r.tau1, r.tau2, r.tau3
+

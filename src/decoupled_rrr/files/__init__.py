@@ -1,0 +1,6 @@
+"""File formats and safe output: atomic writes, the TOML schema reader, JSON, trajectory CSVs, plan folders.
+
+Every reader raises :class:`~decoupled_rrr.errors.InputError` naming the field and the file; every
+writer is atomic (a temporary file renamed into place), so an interrupted run never leaves a
+half-written output.
+"""

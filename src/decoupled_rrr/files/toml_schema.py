@@ -1,0 +1,197 @@
+"""The one reader of TOML input files (design, motion spec, sweep spec, robustness spec).
+
+:func:`read_toml` parses a file; :class:`Table` reads one table of it key by key, checking each
+value's type and range, and :meth:`Table.finish` rejects keys nobody read. Every error is one
+:class:`~decoupled_rrr.errors.InputError` (or the caller's subclass) that names the key with its
+section (``optimal.min_segment``) and the file.
+
+Examples
+--------
+>>> t = Table({"phi": {"turns": 2}}, file="spec.toml")
+>>> t.section("phi").number("turns")
+2.0
+>>> t.section("phi").number("start_deg", 90.0)
+90.0
+>>> Table({"samples": 3.5}, file="spec.toml").integer("samples")
+Traceback (most recent call last):
+...
+decoupled_rrr.errors.InputError: spec.toml: samples must be an integer, got 3.5
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import os
+import tomllib
+from pathlib import Path
+
+from ..errors import InputError
+
+__all__ = ["read_toml", "Table", "REQUIRED"]
+
+REQUIRED = object()
+"""Default meaning "the key must be present"."""
+
+
+def read_toml(path: str | os.PathLike, what: str, error: type[InputError] = InputError) -> dict:
+    """Parse a TOML file; an unreadable, non-UTF-8 or invalid file raises ``error`` naming ``what`` and the path."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise error(f"cannot read {what} {path}: {exc.strerror}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise error(f"{what} {path} is not UTF-8 text (byte {exc.start}); TOML files must be UTF-8") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{what} {path} is not valid TOML: {exc}") from None
+
+
+def _is_number(v) -> bool:
+    return not isinstance(v, bool) and isinstance(v, (int, float))
+
+
+class Table:
+    """One table of a TOML document, read key by key.
+
+    Parameters
+    ----------
+    data : dict
+        The table's contents.
+    file : str or Path
+        The file it came from (named in every message).
+    section : str
+        Its dotted name ('' for the document's root).
+    error : type of InputError
+        The exception raised.
+    """
+
+    def __init__(self, data: dict, *, file, section: str = "", error: type[InputError] = InputError):
+        self.data, self.file, self.where, self.error = data, str(file), section, error
+        self._read: set[str] = set()
+
+    # --- naming -------------------------------------------------------------------------------
+    def name(self, key: str) -> str:
+        """The dotted name of ``key`` in this table."""
+        return f"{self.where}.{key}" if self.where else key
+
+    def fail(self, key: str | None, message: str):
+        """Raise this table's error: ``FILE: SECTION.KEY message``."""
+        what = self.name(key) if key is not None else (f"[{self.where}]" if self.where else "the file")
+        raise self.error(f"{self.file}: {what} {message}")
+
+    # --- values -------------------------------------------------------------------------------
+    def has(self, key: str) -> bool:
+        return key in self.data
+
+    def raw(self, key: str, default=REQUIRED):
+        """The value as parsed, unchecked (marks the key as read)."""
+        self._read.add(key)
+        if key not in self.data:
+            if default is REQUIRED:
+                self.fail(key, "is missing")
+            return default
+        return self.data[key]
+
+    def number(self, key: str, default=REQUIRED, *, minimum=None, maximum=None, above=None, below=None):
+        """A finite number as float, optionally within bounds (``above``/``below`` strict)."""
+        v = self.raw(key, default)
+        if v is default and default is not REQUIRED:
+            return v
+        if not _is_number(v) or not math.isfinite(v):
+            self.fail(key, f"must be a finite number, got {v!r}")
+        v = float(v)
+        if minimum is not None and v < minimum:
+            self.fail(key, f"must be >= {minimum:g}, got {v:g}")
+        if maximum is not None and v > maximum:
+            self.fail(key, f"must be <= {maximum:g}, got {v:g}")
+        if above is not None and not v > above:
+            self.fail(key, f"must be > {above:g}, got {v:g}")
+        if below is not None and not v < below:
+            self.fail(key, f"must be < {below:g}, got {v:g}")
+        return v
+
+    def integer(self, key: str, default=REQUIRED, *, minimum=None, maximum=None):
+        """An integer, optionally within [minimum, maximum]."""
+        v = self.raw(key, default)
+        if v is default and default is not REQUIRED:
+            return v
+        if isinstance(v, bool) or not isinstance(v, int):
+            self.fail(key, f"must be an integer, got {v!r}")
+        if minimum is not None and v < minimum:
+            self.fail(key, f"must be >= {minimum}, got {v}")
+        if maximum is not None and v > maximum:
+            self.fail(key, f"must be <= {maximum}, got {v}")
+        return v
+
+    def boolean(self, key: str, default=REQUIRED):
+        v = self.raw(key, default)
+        if v is default and default is not REQUIRED:
+            return v
+        if not isinstance(v, bool):
+            self.fail(key, f"must be true or false, got {v!r}")
+        return v
+
+    def string(self, key: str, default=REQUIRED):
+        v = self.raw(key, default)
+        if v is default and default is not REQUIRED:
+            return v
+        if not isinstance(v, str):
+            self.fail(key, f"must be a string, got {v!r}")
+        return v
+
+    def choice(self, key: str, kind: type[enum.Enum], default=REQUIRED):
+        """A member of the enum ``kind`` given by its value."""
+        v = self.raw(key, default)
+        if v is default and default is not REQUIRED:
+            return v
+        values = [m.value for m in kind]
+        if v not in values:
+            self.fail(key, f"must be one of {values}, got {v!r}")
+        return kind(v)
+
+    def numbers(self, key: str, n: int | None = None, default=REQUIRED, *, min_count: int = 0):
+        """A list of finite numbers (exactly ``n`` of them, or at least ``min_count``), as floats."""
+        v = self.raw(key, default)
+        if v is default and default is not REQUIRED:
+            return v
+        ok = isinstance(v, list) and all(_is_number(x) and math.isfinite(x) for x in v)
+        if not ok or (n is not None and len(v) != n) or len(v) < min_count:
+            count = n if n is not None else (f"at least {min_count}" if min_count else "some")
+            self.fail(key, f"must be a list of {count} finite numbers, got {v!r}")
+        return [float(x) for x in v]
+
+    def points(self, key: str, default=REQUIRED, *, min_count: int = 2):
+        """A list of at least ``min_count`` [x, y] points, as lists of floats."""
+        v = self.raw(key, default)
+        if v is default and default is not REQUIRED:
+            return v
+        if not isinstance(v, list) or len(v) < min_count or not all(
+            isinstance(p, list) and len(p) == 2 and all(_is_number(x) and math.isfinite(x) for x in p) for p in v
+        ):
+            self.fail(key, f"must be a list of at least {min_count} [x, y] points, got {v!r}")
+        return [[float(x) for x in p] for p in v]
+
+    # --- structure ----------------------------------------------------------------------------
+    def section(self, key: str, *, required: bool = False) -> "Table":
+        """The sub-table ``key`` (an empty one when absent and not required)."""
+        self._read.add(key)
+        if key not in self.data and required:
+            raise self.error(f"{self.file}: missing section [{self.name(key)}]")
+        v = self.data.get(key, {})
+        if not isinstance(v, dict):
+            raise self.error(f"{self.file}: [{self.name(key)}] must be a table, got {v!r}")
+        return Table(v, file=self.file, section=self.name(key), error=self.error)
+
+    def finish(self, allowed=None) -> None:
+        """Reject keys that were not read (or are not in ``allowed``), naming them and what is known."""
+        known = set(self._read if allowed is None else allowed)
+        extra = [k for k in self.data if k not in known]
+        if extra:
+            kind = "section" if isinstance(self.data[extra[0]], dict) else "key"
+            name = f"[{self.name(extra[0])}]" if kind == "section" else self.name(extra[0])
+            raise self.error(f"{self.file}: unknown {kind} {name}; expected one of {sorted(known)}")

@@ -1,0 +1,30 @@
+"""Motion planning through the orientation singularities (Section 3 of the paper).
+
+A motion is a path of C with its own time law and a platform rotation phi(t). Three methods:
+
+* ``Method.POLYNOMIAL`` (Case 1, Eq. 8): phi = phi0 + Delta * s(t / T) with the 7th-degree law
+  s = 35 u^4 - 84 u^5 + 70 u^6 - 20 u^7. It ignores the singularities: tau is unbounded there.
+* ``Method.CROSSING`` (Case 2, Eq. 9): phi is a piecewise 7th-degree polynomial with a knot at each
+  singular crossing. At a knot phi equals the singular angle, phid is chosen (the paper's rule:
+  phid = rate * angle of the segment that ends there, rate = 1/s, i.e. s_k'(t_fk) = 1), phidd is
+  set by the crossing condition t_s^T w_p = 0 (Eq. 5-6) and the jerk is zero; start and end are at
+  rest (zero velocity, acceleration and jerk). Position, velocity, acceleration and jerk are
+  continuous.
+* ``Method.OPTIMAL``: the crossing method with its free parameters (crossing instants and
+  velocities) chosen by scipy to minimise the peak (or RMS) actuator torque.
+
+The piecewise polynomials are scipy's ``BPoly.from_derivatives`` (Hermite data at the knots).
+
+Layout: :mod:`.spec` (what to plan), :mod:`.laws` (Eq. 8 and piecewise laws), :mod:`.crossings`
+(crossing search and Eq. 9), :mod:`.optimise` (the optimal method), :mod:`.plan` (the entry points).
+"""
+
+from .crossings import find_crossings
+from .laws import Motion, PhiLaw, septic_law
+from .plan import Plan, plan_motion, plan_paper, plan_turn
+from .spec import CPath, Method, MotionSpec, Objective
+
+__all__ = [
+    "Method", "Objective", "septic_law", "CPath", "MotionSpec", "PhiLaw", "Motion", "Plan",
+    "plan_motion", "plan_paper", "plan_turn", "find_crossings",
+]

@@ -1,0 +1,168 @@
+"""What to plan: the method, the path of C and the motion spec (Python and TOML)."""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError
+from .laws import septic_law
+
+__all__ = ["Method", "Objective", "CPath", "MotionSpec"]
+
+
+class Method(str, enum.Enum):
+    POLYNOMIAL = "polynomial"  # Case 1
+    CROSSING = "crossing"  # Case 2
+    OPTIMAL = "optimal"
+
+
+class Objective(str, enum.Enum):
+    PEAK = "peak"  # max over samples and actuators of |tau|
+    RMS = "rms"  # root mean square of tau over samples and actuators
+
+
+@dataclass(frozen=True)
+class CPath:
+    """Path of C with its time law: a point, a polyline (a segment is a 2-point polyline) or a
+    circular arc. Along a polyline C stops at each vertex (each piece is a rest-to-rest Eq. 8 law,
+    its share of the duration proportional to its length), so the path is smooth in time (C^3).
+
+    Attributes
+    ----------
+    kind : str
+        ``'fixed'``, ``'polyline'`` or ``'circle'``.
+    points : ndarray, shape (k, 2)
+        The point (k = 1) or the vertices (m).
+    center, radius, start_angle, arc :
+        For a circle: centre (m), radius (m), start angle and signed swept angle (rad).
+    duration : float
+        Time over which C moves (s); afterwards it stays at the end.
+    """
+
+    kind: str = "fixed"
+    points: np.ndarray = field(default_factory=lambda: np.array([[-0.1, 0.45]]))
+    center: tuple = (0.0, 0.0)
+    radius: float = 0.0
+    start_angle: float = 0.0
+    arc: float = 0.0
+    duration: float = 1.0
+
+    def __post_init__(self):
+        object.__setattr__(self, "points", np.atleast_2d(np.asarray(self.points, dtype=float)))
+        if self.kind not in ("fixed", "polyline", "circle"):
+            raise InputError(f"path kind must be 'fixed', 'polyline' or 'circle', got {self.kind!r}")
+        if self.duration <= 0:
+            raise InputError(f"path duration must be > 0, got {self.duration}")
+        if self.kind == "circle" and self.radius <= 0:
+            raise InputError(f"circle radius must be > 0, got {self.radius}")
+
+    @classmethod
+    def fixed(cls, C) -> "CPath":
+        return cls(kind="fixed", points=np.asarray(C, dtype=float)[None])
+
+    def evaluate(self, t):
+        """C and its first three time derivatives at times t (s); shape (4, N, 2)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        out = np.zeros((4, len(t), 2))
+        if self.kind == "fixed" or (self.kind == "polyline" and len(self.points) == 1):
+            out[0] = self.points[0]
+            return out
+        if self.kind == "circle":
+            s = septic_law(t / self.duration)
+            k = np.array([1.0, 1 / self.duration, 1 / self.duration**2, 1 / self.duration**3])
+            th = self.start_angle + self.arc * s[0]
+            w = [self.arc * s[i] * k[i] for i in range(4)]  # th', th'', th'''
+            c, sn = np.cos(th), np.sin(th)
+            r = self.radius
+            out[0] = np.stack([self.center[0] + r * c, self.center[1] + r * sn], -1)
+            out[1] = r * w[1][:, None] * np.stack([-sn, c], -1)
+            out[2] = r * (w[2][:, None] * np.stack([-sn, c], -1) - w[1][:, None] ** 2 * np.stack([c, sn], -1))
+            out[3] = r * (
+                (w[3] - w[1] ** 3)[:, None] * np.stack([-sn, c], -1)
+                - 3 * (w[1] * w[2])[:, None] * np.stack([c, sn], -1)
+            )
+            return out
+        P = self.points
+        seg = np.diff(P, axis=0)
+        lens = np.hypot(seg[:, 0], seg[:, 1])
+        if np.any(lens == 0):
+            raise InputError("polyline has two equal consecutive points")
+        bounds = np.concatenate([[0.0], np.cumsum(lens) / lens.sum() * self.duration])
+        k = np.clip(np.searchsorted(bounds, t, side="right") - 1, 0, len(seg) - 1)
+        h = np.diff(bounds)[k]
+        s = septic_law((t - bounds[k]) / h)
+        out[0] = P[k] + s[0][:, None] * seg[k]
+        for i in range(1, 4):
+            out[i] = (s[i] / h**i)[:, None] * seg[k]
+        return out
+
+
+@dataclass(frozen=True)
+class MotionSpec:
+    """What to plan. Angles in rad, times in s.
+
+    Attributes
+    ----------
+    path : CPath
+        Path of C (default: fixed at the paper's (-0.1, 0.45)).
+    phi_start : float
+        phi at t = 0 (rad).
+    turns : float
+        Signed number of platform turns (negative: clockwise).
+    duration : float
+        Total time T (s).
+    method : Method
+    samples : int
+        Uniform samples over [0, T]; every singular instant is added.
+    crossing_rate : float
+        Paper's rule for the crossing velocity: phid at a crossing = rate * angle of the segment
+        ending there (1/s; the paper's s_k'(t_fk) = 1 gives rate = 1).
+    crossing_times : tuple of float or None
+        Crossing instants; None: equal segment durations (the paper's 0.5 s each).
+    knot_jerk : float
+        phi jerk at each crossing (rad/s^3; the paper's 0).
+    objective : Objective
+        For ``Method.OPTIMAL``.
+    monotonic : bool
+        For ``Method.OPTIMAL``: keep phid of one sign.
+    min_segment, max_segment : float
+        For ``Method.OPTIMAL``: shortest and longest segment between knots (s; ``max_segment``
+        None: no upper bound).
+    max_iter : int
+        For ``Method.OPTIMAL``: optimiser iterations.
+    tau_max, qd_max : tuple of 3 float or None
+        Actuator torque (N m) and speed (rad/s) limits, checked and reported.
+    """
+
+    path: CPath = field(default_factory=lambda: CPath.fixed((-0.1, 0.45)))
+    phi_start: float = math.pi / 2
+    turns: float = 1.0
+    duration: float = 1.5
+    method: Method = Method.CROSSING
+    samples: int = 1501
+    crossing_rate: float = 1.0
+    crossing_times: tuple | None = None
+    knot_jerk: float = 0.0
+    objective: Objective = Objective.PEAK
+    monotonic: bool = True
+    min_segment: float = 0.05
+    max_segment: float | None = None
+    max_iter: int = 300
+    tau_max: tuple | None = None
+    qd_max: tuple | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "method", Method(self.method))
+        object.__setattr__(self, "objective", Objective(self.objective))
+        if not (self.duration > 0 and math.isfinite(self.duration)):
+            raise InputError(f"duration must be a positive number of seconds, got {self.duration}")
+        if self.turns == 0:
+            raise InputError("turns must be non-zero")
+        if self.samples < 3:
+            raise InputError(f"samples must be >= 3, got {self.samples}")
+        if self.max_segment is not None and not self.min_segment < self.max_segment:
+            raise InputError(f"max_segment ({self.max_segment} s) must exceed min_segment ({self.min_segment} s)")
