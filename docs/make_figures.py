@@ -20,7 +20,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE
-from decoupled_rrr.drawing import draw_robot, draw_rotation_region
+from decoupled_rrr.figures.drawing import draw_robot, draw_rotation_region
 from decoupled_rrr.singularities import full_rotation_region, orientation_singularities
 
 HERE = Path(__file__).resolve().parent

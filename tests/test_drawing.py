@@ -13,7 +13,7 @@ pytest.importorskip("matplotlib")
 from matplotlib.figure import Figure  # noqa: E402
 
 from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE  # noqa: E402
-from decoupled_rrr.drawing import REGION_COLORS, draw_robot, draw_rotation_region  # noqa: E402
+from decoupled_rrr.figures.drawing import REGION_COLORS, draw_robot, draw_rotation_region  # noqa: E402
 from decoupled_rrr.errors import UnreachableError  # noqa: E402
 from decoupled_rrr.geometry import inverse_geometry  # noqa: E402
 from decoupled_rrr.singularities import full_rotation_region  # noqa: E402
@@ -181,7 +181,7 @@ def test_core_modules_do_not_import_drawing_or_matplotlib():
     code = (
         "import sys, decoupled_rrr, decoupled_rrr.design, decoupled_rrr.geometry, decoupled_rrr.kinematics, "
         "decoupled_rrr.singularities, decoupled_rrr.dynamics; "
-        "bad = [m for m in ('matplotlib', 'decoupled_rrr.drawing') if m in sys.modules]; "
+        "bad = [m for m in ('matplotlib', 'decoupled_rrr.figures.drawing') if m in sys.modules]; "
         "print(bad); sys.exit(1 if bad else 0)"
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)

@@ -24,7 +24,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from decoupled_rrr import plotting, report
+from decoupled_rrr import report
+from decoupled_rrr.figures import plots as plotting
 from decoupled_rrr.design import PAPER_DESIGN, save_design
 from decoupled_rrr.errors import InputError
 from decoupled_rrr.planning import Method, plan_paper
@@ -171,7 +172,7 @@ def test_robot_figure_draws_the_pose():
 def test_animation_frames(plans, tmp_path):
     from PIL import Image
 
-    from decoupled_rrr import animation
+    from decoupled_rrr.figures import animation
 
     plan = plans["case2"]
     t = animation.frame_times(plan, 9)

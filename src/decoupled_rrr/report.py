@@ -281,7 +281,7 @@ def _step_simulation(run: _Run) -> None:
 
 
 def _step_figures(run: _Run) -> None:
-    from . import plotting
+    from .figures import plots as plotting
 
     c1, c2, opt = run.plans["case1"], run.plans["case2"], run.plans["optimal"]
     figs = {
@@ -307,14 +307,14 @@ def _robot_poses(run: _Run):
 
 
 def _step_robots(run: _Run) -> None:
-    from . import plotting
+    from .figures import plots as plotting
 
     for stem, title, pose in _robot_poses(run):
         run.add(plotting.save_figure(plotting.robot_figure(run.design, pose, title=title), run.folder, stem))
 
 
 def _step_animation(run: _Run) -> None:
-    from . import animation
+    from .figures import animation
 
     run.animation = animation.animate(run.plans["case2"], run.folder, frames=run.frames, progress=run.progress)
     run.add([run.animation.gif] + ([run.animation.mp4] if run.animation.mp4 else []))

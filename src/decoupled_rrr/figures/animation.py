@@ -72,7 +72,7 @@ def frame_times(plan, frames: int = 72) -> np.ndarray:
 
 def _view_limits(design, poses, margin: float = 0.05):
     """x and y limits (m) that hold every point of the robot over ``poses`` (F, 3)."""
-    from .geometry import inverse_geometry
+    from ..geometry import inverse_geometry
 
     j = inverse_geometry(design, poses, mask=True)
     pts = np.concatenate([np.broadcast_to(design.base, j.A.shape).reshape(-1, 2), j.A.reshape(-1, 2),
@@ -141,7 +141,7 @@ def animate(plan, output_dir: str | os.PathLike, *, stem: str = "animation", fra
     from matplotlib.figure import Figure
 
     from .drawing import draw_robot
-    from .plotting import _STYLE, COLORS, torque_axis_limit
+    from .plots import _STYLE, COLORS, torque_axis_limit
 
     tic = _time.perf_counter()
     output_dir = Path(output_dir)

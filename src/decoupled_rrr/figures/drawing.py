@@ -30,9 +30,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .design import Design
-from .geometry import inverse_geometry
-from .singularities import design_verdicts
+from ..design import Design
+from ..geometry import inverse_geometry
+from ..singularities import design_verdicts
 
 __all__ = ["RobotArtists", "RegionArtists", "draw_robot", "draw_rotation_region", "ROBOT_COLORS", "REGION_COLORS"]
 
