@@ -67,14 +67,14 @@ def _split(arr):
     return arr[..., 0], arr[..., 1], arr[..., 2]
 
 
-def joint_motion(design: Design, pose, t, td, tdd=None, *, joints: Joints | None = None, working=None) -> JointMotion:
+def joint_motion(design: Design, x, xd, xdd, xddd=None, *, joints: Joints | None = None, working=None) -> JointMotion:
     """Joint positions, rates, accelerations (and jerks) for a platform motion.
 
     Parameters
     ----------
-    pose, t, td : array_like, shape (..., 3)
-        x = [x, y, phi], t = [xd, yd, phid], td = [xdd, ydd, phidd] (SI, rad).
-    tdd : array_like, shape (..., 3), optional
+    x, xd, xdd : array_like, shape (..., 3)
+        Pose [x, y, phi], twist t = xd = [xd, yd, phid] and its derivative [xdd, ydd, phidd] (SI, rad).
+    xddd : array_like, shape (..., 3), optional
         Platform jerk [xddd, yddd, phiddd]; gives ``qddd``.
     joints : Joints, optional
         Inverse geometry already computed for ``pose``.
@@ -87,11 +87,12 @@ def joint_motion(design: Design, pose, t, td, tdd=None, *, joints: Joints | None
     >>> bool(np.allclose(A @ [0, 0, 1.0] + B @ m.qd, 0))
     True
     """
-    j = inverse_geometry(design, pose, working=working) if joints is None else joints
+    j = inverse_geometry(design, x, working=working) if joints is None else joints
     L1 = np.asarray(design.L1)
-    phi = np.asarray(pose, dtype=float)[..., 2]
-    xd, yd, phid = _split(t)
-    xdd, ydd, phidd = _split(td)
+    phi = np.asarray(x, dtype=float)[..., 2]
+    twist, twist_rate, jerk = xd, xdd, xddd
+    xd, yd, phid = _split(twist)
+    xdd, ydd, phidd = _split(twist_rate)
     cp, sp = np.cos(phi), np.sin(phi)
     v3, a3 = end_point_motion(design.R, cp, sp, (xd, yd), (xdd, ydd), phid, phidd)
     vB = (np.stack([xd, xd, v3[0]], -1), np.stack([yd, yd, v3[1]], -1))
@@ -100,8 +101,8 @@ def joint_motion(design: Design, pose, t, td, tdd=None, *, joints: Joints | None
     c, s = np.cos(j.q), np.sin(j.q)
     qd, qdd = leg_rates(L1, c, s, u[..., 0], u[..., 1], vB, aB)
     qddd = None
-    if tdd is not None:
-        xddd, yddd, phiddd = _split(tdd)
+    if jerk is not None:
+        xddd, yddd, phiddd = _split(jerk)
         j3 = end_point_jerk(design.R, cp, sp, (xddd, yddd), phid, phidd, phiddd)
         jB = (np.stack([xddd, xddd, j3[0]], -1), np.stack([yddd, yddd, j3[1]], -1))
         qddd = leg_jerk(L1, c, s, u[..., 0], u[..., 1], vB, aB, jB, qd, qdd)
@@ -136,14 +137,14 @@ def kinematic_matrices(design: Design, pose, *, joints: Joints | None = None, wo
     return A, B
 
 
-def kinematic_matrices_rate(design: Design, pose, t, *, motion: JointMotion | None = None):
+def kinematic_matrices_rate(design: Design, pose, xd, *, motion: JointMotion | None = None):
     """Time derivatives Adot, Bdot of the kinematic matrices along the motion (for Eq. 7).
 
     Returns
     -------
     Adot, Bdot : ndarray, shape (..., 3, 3)
     """
-    t = np.asarray(t, dtype=float)
+    t = np.asarray(xd, dtype=float)
     if motion is None:
         motion = joint_motion(design, pose, t, np.zeros_like(t))
     j, qd = motion.joints, motion.qd
@@ -170,16 +171,16 @@ def kinematic_matrices_rate(design: Design, pose, t, *, motion: JointMotion | No
     return Ad, Bd
 
 
-def joint_accelerations_eq7(design: Design, pose, t, td):
-    """qdd from Eq. (7) literally: qdd = -B^-1 (A td + Adot t + Bdot qd), qd = -B^-1 A t.
+def joint_accelerations_eq7(design: Design, pose, xd, xdd):
+    """qdd from Eq. (7) literally: qdd = -B^-1 (A tdot + Adot t + Bdot qd), qd = -B^-1 A t, t = xd, tdot = xdd.
 
     Shapes (..., 3). Used to check :func:`joint_motion`; that function is the fast path.
     """
     A, B = kinematic_matrices(design, pose)
-    t = np.asarray(t, dtype=float)
+    t = np.asarray(xd, dtype=float)
     qd = -np.linalg.solve(B, (A @ t[..., None]))[..., 0]
     Ad, Bd = kinematic_matrices_rate(design, pose, t)
-    rhs = A @ np.asarray(td, dtype=float)[..., None] + Ad @ t[..., None] + Bd @ qd[..., None]
+    rhs = A @ np.asarray(xdd, dtype=float)[..., None] + Ad @ t[..., None] + Bd @ qd[..., None]
     return -np.linalg.solve(B, rhs)[..., 0]
 
 

@@ -17,7 +17,7 @@ from ..errors import InputError
 COMMANDS = {
     "singularities": "decoupled_rrr.cli.model",
     "torques": "decoupled_rrr.cli.model",
-    "plan": "decoupled_rrr.cli.model",
+    "plan": "decoupled_rrr.cli.plan",
     "export-mjcf": "decoupled_rrr.simulation",
     "simulate": "decoupled_rrr.simulation",
     "reproduce": "decoupled_rrr.report",

@@ -1,4 +1,4 @@
-"""Commands ``singularities``, ``torques`` and ``plan``: argument parsing over library calls."""
+"""Commands ``singularities`` and ``torques``: the model at a point and along a trajectory."""
 
 from __future__ import annotations
 
@@ -8,12 +8,10 @@ import sys
 
 import numpy as np
 
-from ..design import PAPER_DESIGN, load_design
+from .common import design_from
 from ..errors import InputError, UnreachableError
 
 
-def _design(args):
-    return load_design(args.design) if getattr(args, "design", None) else PAPER_DESIGN
 
 
 def add_parser(sub) -> None:
@@ -31,17 +29,11 @@ def add_parser(sub) -> None:
     p.add_argument("--output", metavar="OUT.csv", required=True)
     p.set_defaults(func=run_torques)
 
-    p = sub.add_parser("plan", help="plan a motion through the singularities")
-    p.add_argument("--design", metavar="FILE", help="design TOML (default: the paper's robot)")
-    p.add_argument("--spec", metavar="FILE.toml", help="motion spec (default: the paper's Case 2); see examples/")
-    p.add_argument("--output", metavar="DIR", required=True, help="writes DIR/trajectory.csv and DIR/summary.json")
-    p.set_defaults(func=run_plan)
-
 
 def run_singularities(args) -> int:
     from ..singularities import full_rotation, orientation_singularities, require_reachable
 
-    design = _design(args)
+    design = design_from(args)
     C = (args.x, args.y)
     if not all(map(math.isfinite, C)):
         raise InputError(f"C = ({args.x}, {args.y}) must be finite")
@@ -77,7 +69,7 @@ def run_torques(args) -> int:
     from ..dynamics import inverse_dynamics
     from ..files.plans import read_trajectory_csv, write_torques_csv
 
-    design = _design(args)
+    design = design_from(args)
     traj, lines, _ = read_trajectory_csv(args.trajectory)
     try:
         dyn = inverse_dynamics(design, traj.x, traj.xd, traj.xdd, xddd=traj.xddd, time=traj.time)
@@ -93,19 +85,4 @@ def run_torques(args) -> int:
             f"fails (tau = inf), first at line {lines[bad[0]]} (t = {traj.time[bad[0]]:g} s)",
             file=sys.stderr,
         )
-    return 0
-
-
-def run_plan(args) -> int:
-    from ..files.plans import load_spec, write_plan
-    from ..planning import MotionSpec, plan_motion
-
-    design = _design(args)
-    spec = load_spec(args.spec) if args.spec else MotionSpec()
-    plan = plan_motion(design, spec)
-    s = write_plan(plan, args.output)
-    print(f"{s['method']}: {len(s['singular_times'])} crossing(s) at t = "
-          f"{', '.join(f'{t:.4f}' for t in s['singular_times'])} s; peak |tau| = "
-          f"{', '.join(f'{v:.4g}' for v in s['peak_tau'])} N m"
-          + ("; tau unbounded at the singular instants" if s["unbounded"] else ""))
     return 0

@@ -162,7 +162,7 @@ class Table:
         ok = isinstance(v, list) and all(_is_number(x) and math.isfinite(x) for x in v)
         if not ok or (n is not None and len(v) != n) or len(v) < min_count:
             count = n if n is not None else (f"at least {min_count}" if min_count else "some")
-            self.fail(key, f"must be a list of {count} finite numbers, got {v!r}")
+            self.fail(key, f"must be a list of {count} numbers, all finite, got {v!r}")
         return [float(x) for x in v]
 
     def points(self, key: str, default=REQUIRED, *, min_count: int = 2):
@@ -193,5 +193,5 @@ class Table:
         extra = [k for k in self.data if k not in known]
         if extra:
             kind = "section" if isinstance(self.data[extra[0]], dict) else "key"
-            name = f"[{self.name(extra[0])}]" if kind == "section" else self.name(extra[0])
+            name = f"[{self.name(extra[0])}]" if kind == "section" else (self.name(extra[0]) if self.where else repr(extra[0]))
             raise self.error(f"{self.file}: unknown {kind} {name}; expected one of {sorted(known)}")

@@ -11,7 +11,7 @@ import numpy as np
 from ..errors import InputError
 from .laws import septic_law
 
-__all__ = ["Method", "Objective", "CPath", "MotionSpec"]
+__all__ = ["Method", "Objective", "PathKind", "CPath", "MotionSpec", "load_spec"]
 
 
 class Method(str, enum.Enum):
@@ -25,6 +25,12 @@ class Objective(str, enum.Enum):
     RMS = "rms"  # root mean square of tau over samples and actuators
 
 
+class PathKind(str, enum.Enum):
+    FIXED = "fixed"
+    POLYLINE = "polyline"  # a segment is a 2-point polyline
+    CIRCLE = "circle"
+
+
 @dataclass(frozen=True)
 class CPath:
     """Path of C with its time law: a point, a polyline (a segment is a 2-point polyline) or a
@@ -33,8 +39,8 @@ class CPath:
 
     Attributes
     ----------
-    kind : str
-        ``'fixed'``, ``'polyline'`` or ``'circle'``.
+    kind : PathKind
+        ``PathKind.FIXED``, ``POLYLINE`` or ``CIRCLE`` (or their values ``'fixed'``, ...).
     points : ndarray, shape (k, 2)
         The point (k = 1) or the vertices (m).
     center, radius, start_angle, arc :
@@ -43,7 +49,7 @@ class CPath:
         Time over which C moves (s); afterwards it stays at the end.
     """
 
-    kind: str = "fixed"
+    kind: PathKind = PathKind.FIXED
     points: np.ndarray = field(default_factory=lambda: np.array([[-0.1, 0.45]]))
     center: tuple = (0.0, 0.0)
     radius: float = 0.0
@@ -53,25 +59,26 @@ class CPath:
 
     def __post_init__(self):
         object.__setattr__(self, "points", np.atleast_2d(np.asarray(self.points, dtype=float)))
-        if self.kind not in ("fixed", "polyline", "circle"):
-            raise InputError(f"path kind must be 'fixed', 'polyline' or 'circle', got {self.kind!r}")
+        if self.kind not in [k.value for k in PathKind]:
+            raise InputError(f"path kind must be one of {[k.value for k in PathKind]}, got {self.kind!r}")
+        object.__setattr__(self, "kind", PathKind(self.kind))
         if self.duration <= 0:
             raise InputError(f"path duration must be > 0, got {self.duration}")
-        if self.kind == "circle" and self.radius <= 0:
+        if self.kind is PathKind.CIRCLE and self.radius <= 0:
             raise InputError(f"circle radius must be > 0, got {self.radius}")
 
     @classmethod
     def fixed(cls, C) -> "CPath":
-        return cls(kind="fixed", points=np.asarray(C, dtype=float)[None])
+        return cls(kind=PathKind.FIXED, points=np.asarray(C, dtype=float)[None])
 
     def evaluate(self, t):
         """C and its first three time derivatives at times t (s); shape (4, N, 2)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         out = np.zeros((4, len(t), 2))
-        if self.kind == "fixed" or (self.kind == "polyline" and len(self.points) == 1):
+        if self.kind is PathKind.FIXED or (self.kind is PathKind.POLYLINE and len(self.points) == 1):
             out[0] = self.points[0]
             return out
-        if self.kind == "circle":
+        if self.kind is PathKind.CIRCLE:
             s = septic_law(t / self.duration)
             k = np.array([1.0, 1 / self.duration, 1 / self.duration**2, 1 / self.duration**3])
             th = self.start_angle + self.arc * s[0]
@@ -166,3 +173,65 @@ class MotionSpec:
             raise InputError(f"samples must be >= 3, got {self.samples}")
         if self.max_segment is not None and not self.min_segment < self.max_segment:
             raise InputError(f"max_segment ({self.max_segment} s) must exceed min_segment ({self.min_segment} s)")
+
+
+def load_spec(path) -> MotionSpec:
+    """Read a motion spec (TOML, ``examples/*.toml``) into a :class:`MotionSpec`.
+
+    Angles are in degrees in the file (``start_deg``, ``arc_deg``), radians in the spec. Unknown
+    keys or sections, wrong types and bad values raise :class:`InputError` naming the key and the file.
+    """
+    from ..files.toml_schema import Table, read_toml
+
+    root = Table(read_toml(path, "spec file"), file=path)
+    phi, c, o, lim = (root.section(name) for name in ("phi", "crossing", "optimal", "limits"))
+    kw = dict(
+        method=root.choice("method", Method, None), duration=root.number("duration", None),
+        samples=root.integer("samples", None),
+        phi_start=None if (v := phi.number("start_deg", None)) is None else math.radians(v),
+        turns=phi.number("turns", None),
+        crossing_rate=c.number("rate", None), crossing_times=c.numbers("times", None, None), knot_jerk=c.number("jerk", None),
+        objective=o.choice("objective", Objective, None), monotonic=o.boolean("monotonic", None),
+        min_segment=o.number("min_segment", None), max_segment=o.number("max_segment", None),
+        max_iter=o.integer("max_iter", None),
+        tau_max=lim.numbers("tau_max", 3, None), qd_max=lim.numbers("qd_max", 3, None),
+    )
+    if root.has("path"):
+        kw["path"] = _load_path(root.section("path"), kw["duration"] or MotionSpec.duration)
+    for table in (phi, c, o, lim, root):
+        table.finish()
+    kw = {k: tuple(v) if isinstance(v, list) else v for k, v in kw.items() if v is not None}
+    try:
+        return MotionSpec(**kw)
+    except InputError as exc:
+        raise InputError(f"{path}: {exc}") from None
+
+
+_PATH_KEYS = {"fixed": ("point",), "segment": ("start", "end"), "polyline": ("points",),
+              "circle": ("center", "radius", "start_deg", "arc_deg")}
+"""Keys of each ``[path]`` kind in a spec file ('segment' is a 2-point polyline)."""
+
+
+def _load_path(p, duration: float) -> CPath:
+    """The ``[path]`` table: ``kind`` is a :class:`PathKind` value or ``'segment'`` (a 2-point polyline)."""
+    kind = p.string("kind", "fixed")
+    allowed = _PATH_KEYS
+    if kind not in allowed:
+        p.fail("kind", f"must be one of {sorted(allowed)}, got {kind!r}")
+    extra = set(p.data) - set(allowed[kind]) - {"kind", "duration"}
+    if extra:
+        raise InputError(f"{p.file}: key(s) {', '.join('path.' + e for e in sorted(extra))} do not apply to "
+                         f"path.kind = {kind!r}")
+    for key in ("center", "radius", "arc_deg") if kind == "circle" else allowed[kind]:
+        if not p.has(key):
+            raise InputError(f"{p.file}: path.kind = {kind!r} needs path.{key}")
+    dur = p.number("duration", duration)
+    if kind == "fixed":
+        return CPath.fixed(p.numbers("point", 2))
+    if kind == "segment":
+        return CPath(kind=PathKind.POLYLINE, points=[p.numbers("start", 2), p.numbers("end", 2)], duration=dur)
+    if kind == "polyline":
+        return CPath(kind=PathKind.POLYLINE, points=p.points("points"), duration=dur)
+    return CPath(kind=PathKind.CIRCLE, center=tuple(p.numbers("center", 2)), radius=p.number("radius"),
+                 start_angle=math.radians(p.number("start_deg", 0.0)), arc=math.radians(p.number("arc_deg")),
+                 duration=dur)
