@@ -34,3 +34,7 @@ class UnreachableError(InputError):
 
 class SingularityError(InputError):
     """A motion meets a singularity it cannot cross (names the sample or the time)."""
+
+
+class SingularityWarning(UserWarning):
+    """Torques are infinite at some samples (a singularity the motion cannot cross); names the first."""

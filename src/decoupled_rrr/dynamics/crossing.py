@@ -19,7 +19,12 @@ __all__ = ["crossing_residual", "crossing_acceleration", "singular_lam3"]
 
 
 def singular_lam3(design: Design, X, Xd, Xdd, Xddd):
-    """lam_3 = (d w_p,3 / dt) / (d a33 / dt) at samples where w_p,3 = a33 = 0 (l'Hopital)."""
+    """lam_3 = (d w_p,3 / dt) / (d a33 / dt) at samples where w_p,3 = a33 = 0 (l'Hopital).
+
+    X, Xd, Xdd, Xddd have shape (N, 3); returns shape (N,). A platform at rest (xd = xdd = xddd = 0)
+    carries no load: its limit is lam_3 = 0. Where d a33/dt = 0 otherwise (a motion that stops on
+    the singularity: the higher-order case) the limit is not resolved here and lam_3 is inf.
+    """
     m = joint_motion(design, X, Xd, Xdd, Xddd)
     p = reduced_parameters(design)
     j = m.joints
@@ -39,8 +44,9 @@ def singular_lam3(design: Design, X, Xd, Xdd, Xddd):
     vA3 = L13 * qd3[:, None] * np.stack([-np.sin(q3), np.cos(q3)], -1)
     w3 = vB3 - vA3
     a33_dot = design.R * (phid * (-s * u3[:, 1] - c * u3[:, 0]) + c * w3[:, 1] - s * w3[:, 0])
+    at_rest = ~np.any(Xd != 0, axis=1) & ~np.any(Xdd != 0, axis=1) & ~np.any(Xddd != 0, axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(np.abs(a33_dot) > 0, wp3_dot / a33_dot, np.inf)
+        return np.where(at_rest, 0.0, np.where(np.abs(a33_dot) > 0, wp3_dot / a33_dot, np.inf))
 
 
 def crossing_residual(design: Design, x, xd, xdd):

@@ -9,12 +9,13 @@ batch and takes the finite limit at samples exactly on an orientation singularit
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..design import Design
-from ..errors import SingularityError
+from ..errors import InputError, SingularityError, SingularityWarning
 from ..geometry import unreachable_error
 from ..kernels import backends, source
 from ..singularities import SINGULAR_SINE
@@ -81,8 +82,9 @@ def inverse_dynamics(
         Platform jerk. Needed for the exact limit of tau at a sample that is exactly at an
         orientation singularity.
     time : array_like, shape (N,), optional
-        Sample times (1-D trajectories only). Without ``xddd``, a singular sample's tau is then the
-        linear interpolation of lam_3 between its neighbours (second-order accurate).
+        Sample times (1-D trajectories only). Without ``xddd``, a singular sample's limit then uses
+        the jerk estimated from its neighbours' accelerations (second-order accurate; a
+        :class:`~decoupled_rrr.errors.SingularityWarning` says so).
     condition_tol : float
         A singular sample is crossable when |t_s^T w_p| <= condition_tol * scale, where scale is
         the root sum of squares of the terms of w_p,3.
@@ -92,8 +94,10 @@ def inverse_dynamics(
     Returns
     -------
     InverseDynamics
-        At a crossable singular sample tau is the finite limit; at one that is not, tau is
-        ``inf`` and ``crossable`` False. Unreachable poses raise :class:`UnreachableError`.
+        At a crossable singular sample tau is the finite limit (0 for a platform at rest); at one
+        that is not, tau is ``inf``, ``crossable`` False and a :class:`~decoupled_rrr.errors.SingularityWarning`
+        names the first such sample and why. Never NaN: non-finite inputs, unreachable poses and
+        torques that overflow raise :class:`InputError` naming the argument and the sample.
 
     Examples
     --------
@@ -119,35 +123,31 @@ def inverse_dynamics(
     if singular.any():
         ok &= ~singular | (np.abs(wp3) <= condition_tol * (out.scale + 1e-300))
         fix = np.nonzero(singular & ok)[0]
-        lam3 = np.where(singular, np.nan, lam[:, 2])
         if xddd is not None:
-            Xddd = check_samples("xddd", xddd, x.shape).reshape(-1, 3)
-            lam3[fix] = singular_lam3(design, X[fix], Xd[fix], Xdd[fix], Xddd[fix])
-        elif time is not None and x.ndim == 2:
-            tt = np.asarray(time, dtype=float)
-            for n in fix:
-                lo, hi = n - 1, n + 1
-                if lo < 0 or hi >= len(tt) or singular[lo] or singular[hi]:
-                    raise SingularityError(
-                        f"sample {n} is exactly singular and has no regular neighbours on both sides; "
-                        "give the platform jerk (xddd) for the exact limit"
-                    )
-                w = (tt[n] - tt[lo]) / (tt[hi] - tt[lo])
-                lam3[n] = (1 - w) * lam3[lo] + w * lam3[hi]
-        elif len(fix):
-            raise SingularityError(
-                f"sample {int(fix[0]) if x.ndim > 1 else 0} is exactly at an orientation singularity; the limit of "
-                "tau there needs the platform jerk (xddd) or the sample times (time)"
-            )
+            Xddd = check_samples("xddd", xddd, x.shape).reshape(-1, 3)[fix]
+        else:
+            Xddd = _estimated_jerk(Xdd, time, fix, singular, x.ndim)
+        lam3 = singular_lam3(design, X[fix], Xd[fix], Xdd[fix], Xddd)
+        ok[fix[~np.isfinite(lam3)]] = False
+        fix, lam3 = fix[np.isfinite(lam3)], lam3[np.isfinite(lam3)]
         sel = lambda a: tuple(a[fix].T)  # noqa: E731  (per-leg rows of the fixed samples)
         l1, l2, t1, t2, t3 = source.multipliers(
-            sel(out.ux), sel(out.uy), sel(out.b), sel(out.wb), out.wp1[fix], out.wp2[fix], out.det5[fix], lam3[fix]
+            sel(out.ux), sel(out.uy), sel(out.b), sel(out.wb), out.wp1[fix], out.wp2[fix], out.det5[fix], lam3
         )
-        lam[fix] = np.stack([l1, l2, lam3[fix]], -1)
+        lam[fix] = np.stack([l1, l2, lam3], -1)
         tau[fix] = np.stack([t1, t2, t3], -1)
+    overflow = ok & ~np.isfinite(tau).all(axis=-1)
+    if overflow.any():
+        n = int(np.argmax(overflow))
+        where = "" if x.ndim == 1 else f" at sample {n}"
+        raise InputError(f"the torques overflow{where}: xd = {X_str(Xd[n])}, xdd = {X_str(Xdd[n])} are too large "
+                         "for double precision")
     if not ok.all():
         tau[~ok] = np.inf
         lam[~ok] = np.inf
+        n = int(np.argmax(~ok))
+        where = "" if x.ndim == 1 else f" at {int((~ok).sum())} sample(s), first at sample {n}"
+        warnings.warn(SingularityWarning(f"tau is infinite{where}: {_why_infinite(out, n, singular[n])}"), stacklevel=2)
 
     def o(a):
         return a.reshape(shape + a.shape[1:])
@@ -157,6 +157,56 @@ def inverse_dynamics(
         residual=o(wp3), sine=o(sine), fivebar_sine=o(out.fivebar_sine), type1_sine=o(out.type1_sine),
         singular=o(singular), crossable=o(ok),
     )
+
+
+def X_str(v) -> str:
+    """A 3-vector as plain numbers for a message: [1, -2.5, 3e+200]."""
+    return "[" + ", ".join(f"{float(c):.6g}" for c in v) + "]"
+
+
+def _why_infinite(out, n: int, singular: bool) -> str:
+    """Which singularity makes sample n's torque infinite, in words."""
+    for k in range(3):
+        if abs(out.type1_sine[n, k]) < SINGULAR_SINE:
+            return f"leg {k + 1} is at a Type 1 singularity (O{k + 1}, A{k + 1}, B{k + 1} aligned)"
+    if abs(out.fivebar_sine[n]) < SINGULAR_SINE:
+        return "the five-bar is at its Type 2 singularity (A1, C, A2 aligned)"
+    if singular:
+        return (f"the platform is at an orientation singularity where the crossing condition t_s^T w_p = 0 (Eq. 5) "
+                f"fails (t_s^T w_p = {out.wp3[n]:.6g} N m) or the limit is of higher order")
+    return "the model is singular there"
+
+
+def _estimated_jerk(Xdd, time, fix, singular, ndim):
+    """Platform jerk at the samples ``fix`` from the neighbouring accelerations (3-point, any spacing).
+
+    For trajectories without jerk: the limit of tau at a singular sample needs d/dt of w_p,3, which
+    needs the jerk. Raises :class:`SingularityError` when the sample times are missing or a sample
+    has no regular neighbour on each side; warns that the limit is estimated.
+    """
+    if not len(fix):
+        return np.zeros((0, 3))
+    if time is None or ndim != 2:
+        raise SingularityError(
+            f"sample {int(fix[0]) if ndim > 1 else 0} is exactly at an orientation singularity; the limit of "
+            "tau there needs the platform jerk (xddd) or the sample times (time)"
+        )
+    t = np.asarray(time, dtype=float)
+    out = np.empty((len(fix), 3))
+    for i, n in enumerate(fix):
+        if n == 0 or n + 1 >= len(t) or singular[n - 1] or singular[n + 1]:
+            raise SingularityError(
+                f"sample {n} is exactly singular and has no regular neighbours on both sides; "
+                "give the platform jerk (xddd) for the exact limit"
+            )
+        h1, h2 = t[n] - t[n - 1], t[n + 1] - t[n]
+        out[i] = (-h2 / (h1 * (h1 + h2)) * Xdd[n - 1] + (h2 - h1) / (h1 * h2) * Xdd[n]
+                  + h1 / (h2 * (h1 + h2)) * Xdd[n + 1])
+    warnings.warn(SingularityWarning(
+        f"{len(fix)} sample(s) lie exactly on an orientation singularity, first sample {int(fix[0])}, and no jerk "
+        "is given: tau there uses a jerk estimated from the neighbouring accelerations (give the jerk for the "
+        "exact limit)"), stacklevel=3)
+    return out
 
 
 class DynamicModel:

@@ -26,6 +26,7 @@ import os
 import tomllib
 from pathlib import Path
 
+from .. import checks
 from ..errors import InputError
 
 __all__ = ["read_toml", "Table", "REQUIRED"]
@@ -51,8 +52,7 @@ def read_toml(path: str | os.PathLike, what: str, error: type[InputError] = Inpu
         raise error(f"{what} {path} is not valid TOML: {exc}") from None
 
 
-def _is_number(v) -> bool:
-    return not isinstance(v, bool) and isinstance(v, (int, float))
+_is_number = checks.is_number
 
 
 class Table:
@@ -97,36 +97,25 @@ class Table:
             return default
         return self.data[key]
 
+    def _check(self, check, key, v, **kw):
+        try:
+            return check(self.name(key), v, error=self.error, **kw)
+        except InputError as exc:
+            raise self.error(f"{self.file}: {exc}") from None
+
     def number(self, key: str, default=REQUIRED, *, minimum=None, maximum=None, above=None, below=None):
         """A finite number as float, optionally within bounds (``above``/``below`` strict)."""
         v = self.raw(key, default)
         if v is default and default is not REQUIRED:
             return v
-        if not _is_number(v) or not math.isfinite(v):
-            self.fail(key, f"must be a finite number, got {v!r}")
-        v = float(v)
-        if minimum is not None and v < minimum:
-            self.fail(key, f"must be >= {minimum:g}, got {v:g}")
-        if maximum is not None and v > maximum:
-            self.fail(key, f"must be <= {maximum:g}, got {v:g}")
-        if above is not None and not v > above:
-            self.fail(key, f"must be > {above:g}, got {v:g}")
-        if below is not None and not v < below:
-            self.fail(key, f"must be < {below:g}, got {v:g}")
-        return v
+        return self._check(checks.number, key, v, minimum=minimum, maximum=maximum, above=above, below=below)
 
     def integer(self, key: str, default=REQUIRED, *, minimum=None, maximum=None):
         """An integer, optionally within [minimum, maximum]."""
         v = self.raw(key, default)
         if v is default and default is not REQUIRED:
             return v
-        if isinstance(v, bool) or not isinstance(v, int):
-            self.fail(key, f"must be an integer, got {v!r}")
-        if minimum is not None and v < minimum:
-            self.fail(key, f"must be >= {minimum}, got {v}")
-        if maximum is not None and v > maximum:
-            self.fail(key, f"must be <= {maximum}, got {v}")
-        return v
+        return self._check(checks.integer, key, v, minimum=minimum, maximum=maximum)
 
     def boolean(self, key: str, default=REQUIRED):
         v = self.raw(key, default)
@@ -159,11 +148,9 @@ class Table:
         v = self.raw(key, default)
         if v is default and default is not REQUIRED:
             return v
-        ok = isinstance(v, list) and all(_is_number(x) and math.isfinite(x) for x in v)
-        if not ok or (n is not None and len(v) != n) or len(v) < min_count:
-            count = n if n is not None else (f"at least {min_count}" if min_count else "some")
-            self.fail(key, f"must be a list of {count} numbers, all finite, got {v!r}")
-        return [float(x) for x in v]
+        if not isinstance(v, list):
+            self.fail(key, f"must be a list of {n or 'some'} numbers, got {v!r}")
+        return list(self._check(checks.vector, key, v, n=n, min_count=min_count))
 
     def points(self, key: str, default=REQUIRED, *, min_count: int = 2):
         """A list of at least ``min_count`` [x, y] points, as lists of floats."""

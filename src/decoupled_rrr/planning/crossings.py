@@ -12,17 +12,16 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.interpolate import BPoly
-from scipy.optimize import brentq
 
 from ..design import Design
 from ..dynamics import crossing_acceleration
-from ..errors import SingularityError, UnreachableError
+from ..errors import InputError, SingularityError, UnreachableError
 from ..geometry import alignment_sines, inverse_geometry
 from ..singularities import FIVEBAR_TOL, orientation_singularities, singularity_indicators
 from .laws import TWO_PI, Motion, PhiLaw, reference_motion
 from .spec import MotionSpec
 
-__all__ = ["find_crossings", "check_path", "Crossings", "reference_crossings", "crossing_law", "orientation_sine"]
+__all__ = ["search_grid", "find_crossings", "check_path", "Crossings", "reference_crossings", "crossing_law", "orientation_sine"]
 
 
 def orientation_sine(design: Design, x):
@@ -30,19 +29,60 @@ def orientation_sine(design: Design, x):
     return alignment_sines(design, inverse_geometry(design, x, mask=True)).orientation
 
 
-def find_crossings(design: Design, motion: Motion, t_grid) -> np.ndarray:
-    """Every instant where the motion meets an orientation singularity, to ~1e-13 s.
+PHI_STEP = 0.02
+"""Largest change of phi (rad) between two samples of the crossing search (before refinement)."""
 
-    Sign changes of the alignment sine on ``t_grid`` are refined with Brent's method; a grid
-    sample that is exactly singular counts once.
+MAX_SEARCH_SAMPLES = 50_000_000
+"""Most samples the crossing search may take (about 2 GB of temporaries); beyond, the motion is refused."""
+
+
+def search_grid(design: Design, motion: Motion, duration: float, samples: int) -> np.ndarray:
+    """Sample times fine enough that phi moves less than :data:`PHI_STEP` (and less than a quarter
+    of the smallest gap between the singular angles at a fixed C) between two of them, so the
+    search sees every crossing of a motion of any length; shape (n,), s.
+    """
+    t = np.linspace(0.0, duration, max(samples, 1001))
+    phid = np.abs(motion.phi.poly(t, 1))
+    step = PHI_STEP
+    if motion.path.kind == "fixed":
+        phi_s = orientation_singularities(design, motion.path.points[0]).phi
+        if len(phi_s) > 1:
+            gaps = np.diff(np.concatenate([phi_s, [phi_s[0] + TWO_PI]]))
+            step = min(step, float(gaps.min()) / 4)
+    # the peak of |phid| between coarse samples exceeds their max by at most a few per cent; take 2x
+    n = int(math.ceil(2.0 * float(phid.max()) * duration / step)) + 1
+    if n > MAX_SEARCH_SAMPLES:
+        raise InputError(
+            f"the motion turns phi through {float(np.abs(np.diff(motion.phi.poly(t))).sum()):.4g} rad: searching it "
+            f"for crossings needs {n:.3g} samples, more than the limit of {MAX_SEARCH_SAMPLES} "
+            "(decoupled_rrr.planning.crossings.MAX_SEARCH_SAMPLES): plan fewer turns per motion, or, if phi swings "
+            "far beyond the turns asked for, a [crossing] rate that suits the segment durations"
+        )
+    return t if n <= len(t) else np.linspace(0.0, duration, n)
+
+
+def find_crossings(design: Design, motion: Motion, t_grid) -> np.ndarray:
+    """Every instant where the motion meets an orientation singularity, to ~1e-13 s; shape (k,), s.
+
+    Sign changes of the alignment sine on ``t_grid`` (see :func:`search_grid`) are refined by
+    bisection, all brackets at once; a grid sample that is exactly singular counts once.
     """
     t_grid = np.asarray(t_grid, dtype=float)
     s = orientation_sine(design, motion.pose(t_grid))
-    f = lambda tt: float(orientation_sine(design, motion.pose(tt))[0])  # noqa: E731
-    roots = [t_grid[k] for k in np.nonzero(s == 0)[0]]
-    for k in np.nonzero(s[:-1] * s[1:] < 0)[0]:
-        roots.append(brentq(f, t_grid[k], t_grid[k + 1], xtol=1e-13, rtol=4 * np.finfo(float).eps))
-    return np.array(sorted(roots))
+    exact = t_grid[s == 0]
+    k = np.nonzero(s[:-1] * s[1:] < 0)[0]
+    lo, hi, s_lo = t_grid[k], t_grid[k + 1], s[k]
+    for _ in range(200):
+        if not len(lo) or np.max(hi - lo) <= 1e-13:
+            break
+        mid = 0.5 * (lo + hi)
+        s_mid = orientation_sine(design, motion.pose(mid))
+        same = np.sign(s_mid) == np.sign(s_lo)
+        lo, s_lo = np.where(same, mid, lo), np.where(same, s_mid, s_lo)
+        hi = np.where(same, hi, mid)
+        done = s_mid == 0
+        lo, hi = np.where(done, mid, lo), np.where(done, mid, hi)
+    return np.sort(np.concatenate([exact, 0.5 * (lo + hi)]))
 
 
 def check_path(design: Design, spec: MotionSpec, t):
@@ -103,6 +143,8 @@ def crossing_law(design: Design, spec: MotionSpec, cross: Crossings, times, rate
     for k in range(n):
         rate = spec.crossing_rate if rates is None else rates[k]
         v = rate * (phis[k + 1] - phis[k])
+        if abs(v) < spec.min_speed:  # the spec's minimum crossing speed
+            v = math.copysign(spec.min_speed, v if v != 0 else spec.turns)
         x = np.array([C[0][k, 0], C[0][k, 1], phis[k + 1]])
         xd = np.array([C[1][k, 0], C[1][k, 1], v])
         xdd = np.array([C[2][k, 0], C[2][k, 1], 0.0])

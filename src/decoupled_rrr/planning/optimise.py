@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import time as _time
+import warnings
 
 import numpy as np
 from scipy.optimize import minimize
 
 from ..design import Design
 from ..dynamics import inverse_dynamics
-from ..errors import InputError
+from ..errors import InputError, SingularityWarning
 from .crossings import Crossings, crossing_law, orientation_sine
 from .spec import MotionSpec, Objective
 
@@ -53,7 +54,9 @@ def optimise_crossings(design: Design, spec: MotionSpec, cross: Crossings, times
         try:
             motion = crossing_law(design, spec, cross, times, rates)
             traj = motion.evaluate(t_eval, jerk=False)
-            dyn = inverse_dynamics(design, traj.x, traj.xd, traj.xdd, time=t_eval)
+            with warnings.catch_warnings():  # a candidate with infinite torque is penalised, not reported
+                warnings.simplefilter("ignore", SingularityWarning)
+                dyn = inverse_dynamics(design, traj.x, traj.xd, traj.xdd, time=t_eval)
         except (InputError, ValueError):
             return 1e9, None
         tau = dyn.tau
@@ -92,7 +95,9 @@ def optimise_crossings(design: Design, spec: MotionSpec, cross: Crossings, times
     f0 = fun(z0)
     start = crossing_law(design, spec, cross, times0)  # the paper-style plan of the same motion
     tr0 = start.evaluate(t_eval, jerk=False)
-    peak0 = np.max(np.abs(inverse_dynamics(design, tr0.x, tr0.xd, tr0.xdd, time=t_eval).tau), axis=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SingularityWarning)
+        peak0 = np.max(np.abs(inverse_dynamics(design, tr0.x, tr0.xd, tr0.xdd, time=t_eval).tau), axis=0)
     tic = _time.perf_counter()
     # Powell's derivative-free line searches cope with the kinks of the penalties; on the paper's
     # motion it finds a peak about 2.5x lower than Nelder-Mead from the same start.

@@ -4,16 +4,17 @@ from __future__ import annotations
 
 import math
 import time as _time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..design import PAPER_DESIGN, Design
 from ..dynamics import InverseDynamics, inverse_dynamics
-from ..errors import InputError, UnreachableError
+from ..errors import InputError, SingularityError, SingularityWarning, UnreachableError
 from ..singularities import orientation_singularities
 from ..trajectory import Trajectory
-from .crossings import check_path, crossing_law, find_crossings, reference_crossings
+from .crossings import check_path, crossing_law, find_crossings, orientation_sine, reference_crossings, search_grid
 from .laws import TWO_PI, Motion, reference_motion
 from .optimise import optimise_crossings
 from .spec import CPath, Method, MotionSpec
@@ -92,23 +93,25 @@ class Plan:
 
 
 def _sample_times(spec: MotionSpec, extra) -> np.ndarray:
-    t = np.linspace(0.0, spec.duration, spec.samples)
-    t = np.union1d(t, np.asarray(extra, dtype=float))
-    # drop uniform samples closer than 1e-9 s to an extra one (keep the exact instant)
-    keep = np.ones(len(t), dtype=bool)
-    for e in np.atleast_1d(extra):
-        close = (np.abs(t - e) < 1e-9) & (t != e)
-        keep &= ~close
-    return t[keep]
+    """The uniform samples with every instant of ``extra`` (s) added; uniform samples closer than
+    1e-6 of the spacing to an extra instant are dropped (the exact instant is kept)."""
+    uniform = np.linspace(0.0, spec.duration, spec.samples)
+    extra = np.unique(np.asarray(extra, dtype=float))
+    if len(extra):
+        k = np.clip(np.searchsorted(extra, uniform), 1, len(extra)) - 1
+        near = np.minimum(np.abs(uniform - extra[k]), np.abs(uniform - extra[np.minimum(k + 1, len(extra) - 1)]))
+        uniform = uniform[near >= 1e-6 * spec.duration / (spec.samples - 1)]
+    return np.union1d(uniform, extra)
 
 
 def _finish(design, spec, motion, t0, optimiser=None) -> Plan:
-    t_dense = np.linspace(0.0, spec.duration, max(spec.samples, 1001))
-    crossings = find_crossings(design, motion, t_dense)
+    crossings = find_crossings(design, motion, search_grid(design, motion, spec.duration, spec.samples))
     t = _sample_times(spec, crossings)
     traj = motion.evaluate(t)
     try:
-        dyn = inverse_dynamics(design, traj.x, traj.xd, traj.xdd, xddd=traj.xddd)
+        with warnings.catch_warnings():  # an unbounded plan is reported below, as a plan or an error
+            warnings.simplefilter("ignore", SingularityWarning)
+            dyn = inverse_dynamics(design, traj.x, traj.xd, traj.xdd, xddd=traj.xddd)
     except UnreachableError as exc:
         k = exc.sample
         raise UnreachableError(
@@ -118,6 +121,8 @@ def _finish(design, spec, motion, t0, optimiser=None) -> Plan:
     idx = np.searchsorted(t, crossings)
     res = np.abs(dyn.residual[idx]) if len(idx) else np.zeros(0)
     finite = np.all(np.isfinite(dyn.tau), axis=-1)
+    if spec.method is not Method.POLYNOMIAL and not finite.all():
+        raise _unbounded(spec, motion, traj, dyn, finite)
     peak = np.max(np.abs(dyn.tau[finite]), axis=0) if finite.any() else np.full(3, np.inf)
     limits = {}
     if spec.tau_max is not None:
@@ -137,12 +142,62 @@ def _finish(design, spec, motion, t0, optimiser=None) -> Plan:
     )
 
 
+def _unbounded(spec, motion, traj, dyn, finite) -> SingularityError:
+    """The error for a crossing or optimal plan with infinite torque: where, and which condition."""
+    k = int(np.argmax(~finite))
+    t, phi = traj.time[k], traj.x[k, 2]
+    knots = motion.phi.knots[1:-1]
+    if not len(knots) or np.min(np.abs(knots - t)) > 1e-9:
+        why = ("phi meets an orientation singularity away from the planned crossing instants "
+               f"(knots at t = {', '.join(f'{v:.4g}' for v in knots) or 'none'} s)")
+    else:
+        j = int(np.argmin(np.abs(knots - t)))
+        why = (f"crossing {j + 1} of {len(knots)} violates t_s^T w_p = 0 (Eq. 5): residual "
+               f"{dyn.residual[k]:.4g} N m")
+    hint = "; the optimal method (method = \"optimal\") may find a bounded plan" if spec.method is Method.CROSSING else ""
+    return SingularityError(
+        f"the {spec.method.value} plan is unbounded: tau is infinite at t = {t:.6g} s (phi = {np.degrees(phi):.6g} deg): "
+        f"{why}{hint}"
+    )
+
+
+def _check_ends(design: Design, motion: Motion) -> None:
+    """Refuse a motion that starts or ends exactly on an orientation singularity (a rest there
+    needs the higher-order crossing conditions, which these methods do not plan)."""
+    for name, t in (("starts", motion.phi.knots[0]), ("ends", motion.phi.knots[-1])):
+        x = motion.pose(t)[0]
+        s = float(orientation_sine(design, x))
+        if abs(s) < SINGULAR_END_SINE:
+            raise SingularityError(
+                f"the motion {name} on an orientation singularity (phi = {np.degrees(x[2]):.6g} deg at C = "
+                f"({x[0]:.6g}, {x[1]:.6g}) m, |sin| = {abs(s):.2g}); start and end at least "
+                f"{np.degrees(SINGULAR_END_SINE):.2g} deg away from it"
+            )
+
+
+SINGULAR_END_SINE = 1e-4
+"""|orientation sine| below which a motion's start or end counts as on the singularity."""
+
+
+def _check_segment_bounds(spec: MotionSpec, n: int) -> None:
+    """Refuse up front segment bounds that no choice of n crossing instants can meet."""
+    T, m = spec.duration, n + 1
+    if m * spec.min_segment >= T:
+        raise InputError(f"optimal.min_segment = {spec.min_segment!r} s is infeasible: the motion has {m} segments "
+                         f"({n} crossings) in {T:g} s, so min_segment must be < {T / m:.6g} s")
+    if spec.max_segment is not None and m * spec.max_segment <= T:
+        raise InputError(f"optimal.max_segment = {spec.max_segment!r} s is infeasible: the motion has {m} segments "
+                         f"({n} crossings) in {T:g} s, so max_segment must be > {T / m:.6g} s")
+
+
 def plan_motion(design: Design, spec: MotionSpec) -> Plan:
-    """Plan a motion with the spec's method; see the module docstring.
+    """Plan a motion with the spec's method; see the package docstring.
 
     Raises :class:`UnreachableError` or :class:`SingularityError` (saying where) if the path of C
     leaves the workspace or meets a Type 1 or five-bar singularity, or the platform cannot turn
-    where it must.
+    where it must; the crossing and optimal methods never return an unbounded plan (they raise
+    :class:`SingularityError` saying which crossing and which condition); bounds that cannot be
+    met raise :class:`InputError` before any work.
 
     Examples
     --------
@@ -157,7 +212,9 @@ def plan_motion(design: Design, spec: MotionSpec) -> Plan:
     check_path(design, spec, t_check)
     if spec.method is Method.POLYNOMIAL:
         return _finish(design, spec, reference_motion(spec), t0)
-    cross = reference_crossings(design, spec, t_check)
+    ref = reference_motion(spec)
+    _check_ends(design, ref)
+    cross = reference_crossings(design, spec, search_grid(design, ref, spec.duration, spec.samples))
     n = len(cross.times)
     if spec.crossing_times is not None:
         times = np.asarray(spec.crossing_times, dtype=float)
@@ -173,6 +230,7 @@ def plan_motion(design: Design, spec: MotionSpec) -> Plan:
         return _finish(design, spec, motion, t0)
     if n == 0:
         return _finish(design, spec, reference_motion(spec), t0)
+    _check_segment_bounds(spec, n)
     motion, info = optimise_crossings(design, spec, cross, times)
     return _finish(design, spec, motion, t0, info)
 

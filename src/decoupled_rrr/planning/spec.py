@@ -8,10 +8,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import checks
 from ..errors import InputError
 from .laws import septic_law
 
-__all__ = ["Method", "Objective", "PathKind", "CPath", "MotionSpec", "load_spec"]
+__all__ = ["Method", "Objective", "PathKind", "CPath", "MotionSpec", "load_spec", "MAX_SAMPLES"]
+
+MAX_SAMPLES = 2_000_000
+"""Most output samples a plan may have (each costs about 1 kB across the plan's arrays)."""
 
 
 class Method(str, enum.Enum):
@@ -58,7 +62,13 @@ class CPath:
     duration: float = 1.0
 
     def __post_init__(self):
-        object.__setattr__(self, "points", np.atleast_2d(np.asarray(self.points, dtype=float)))
+        pts = np.atleast_2d(np.asarray(self.points, dtype=float))
+        if pts.ndim != 2 or pts.shape[1] != 2 or not np.isfinite(pts).all():
+            raise InputError(f"path points must be finite [x, y] pairs (m), got {self.points!r}")
+        object.__setattr__(self, "points", pts)
+        object.__setattr__(self, "center", checks.vector("path center", self.center, 2))
+        for name in ("radius", "start_angle", "arc", "duration"):
+            object.__setattr__(self, name, checks.number(f"path {name}", getattr(self, name)))
         if self.kind not in [k.value for k in PathKind]:
             raise InputError(f"path kind must be one of {[k.value for k in PathKind]}, got {self.kind!r}")
         object.__setattr__(self, "kind", PathKind(self.kind))
@@ -143,6 +153,9 @@ class MotionSpec:
         For ``Method.OPTIMAL``: optimiser iterations.
     tau_max, qd_max : tuple of 3 float or None
         Actuator torque (N m) and speed (rad/s) limits, checked and reported.
+    min_speed : float
+        Smallest |phid| at every crossing (rad/s), for the crossing and optimal methods: a fast
+        crossing is robust to model error (``docs/control.md``); 0 means no constraint.
     """
 
     path: CPath = field(default_factory=lambda: CPath.fixed((-0.1, 0.45)))
@@ -161,18 +174,44 @@ class MotionSpec:
     max_iter: int = 300
     tau_max: tuple | None = None
     qd_max: tuple | None = None
+    min_speed: float = 0.0
 
     def __post_init__(self):
-        object.__setattr__(self, "method", Method(self.method))
-        object.__setattr__(self, "objective", Objective(self.objective))
-        if not (self.duration > 0 and math.isfinite(self.duration)):
-            raise InputError(f"duration must be a positive number of seconds, got {self.duration}")
+        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731  (frozen)
+        for name, enum_type in (("method", Method), ("objective", Objective)):
+            v = getattr(self, name)
+            if v not in [m.value for m in enum_type]:
+                raise InputError(f"{name} must be one of {[m.value for m in enum_type]}, got {v!r}")
+            set_(name, enum_type(v))
+        if not isinstance(self.path, CPath):
+            raise InputError(f"path must be a CPath, got {type(self.path).__name__}")
+        set_("duration", checks.number("duration", self.duration, above=0))
+        set_("phi_start", checks.number("phi_start", self.phi_start))
+        set_("turns", checks.number("turns", self.turns))
         if self.turns == 0:
             raise InputError("turns must be non-zero")
-        if self.samples < 3:
-            raise InputError(f"samples must be >= 3, got {self.samples}")
-        if self.max_segment is not None and not self.min_segment < self.max_segment:
-            raise InputError(f"max_segment ({self.max_segment} s) must exceed min_segment ({self.min_segment} s)")
+        set_("samples", checks.integer("samples", self.samples, minimum=3, maximum=MAX_SAMPLES))
+        set_("crossing_rate", checks.number("crossing_rate", self.crossing_rate, above=0))
+        set_("knot_jerk", checks.number("knot_jerk", self.knot_jerk))
+        set_("min_speed", checks.number("min_speed", self.min_speed, minimum=0))
+        if self.crossing_times is not None:
+            set_("crossing_times", checks.vector("crossing_times", self.crossing_times))
+        if not isinstance(self.monotonic, bool):
+            raise InputError(f"monotonic must be true or false, got {self.monotonic!r}")
+        set_("min_segment", checks.number("min_segment", self.min_segment, minimum=0))
+        if self.max_segment is not None:
+            set_("max_segment", checks.number("max_segment", self.max_segment, above=0))
+            if not self.min_segment < self.max_segment:
+                raise InputError(f"max_segment ({self.max_segment} s) must exceed min_segment ({self.min_segment} s)")
+        set_("max_iter", checks.integer("max_iter", self.max_iter, minimum=1))
+        for name in ("tau_max", "qd_max"):
+            if getattr(self, name) is not None:
+                set_(name, checks.vector(name, getattr(self, name), 3, above=0))
+
+    @property
+    def total_angle(self) -> float:
+        """|turns| * 2 pi: the angle phi sweeps (rad)."""
+        return abs(self.turns) * 2.0 * math.pi
 
 
 def load_spec(path) -> MotionSpec:
@@ -191,6 +230,7 @@ def load_spec(path) -> MotionSpec:
         phi_start=None if (v := phi.number("start_deg", None)) is None else math.radians(v),
         turns=phi.number("turns", None),
         crossing_rate=c.number("rate", None), crossing_times=c.numbers("times", None, None), knot_jerk=c.number("jerk", None),
+        min_speed=c.number("min_speed", None),
         objective=o.choice("objective", Objective, None), monotonic=o.boolean("monotonic", None),
         min_segment=o.number("min_segment", None), max_segment=o.number("max_segment", None),
         max_iter=o.integer("max_iter", None),
