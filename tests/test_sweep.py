@@ -20,9 +20,7 @@ from decoupled_rrr import sweep
 from decoupled_rrr.design import PAPER_DESIGN
 from decoupled_rrr.errors import InputError, UnreachableError
 from decoupled_rrr.planning import Method, plan_turn
-from decoupled_rrr.singularities import (
-    _annulus_margin, _fivebar_reaches, full_rotation, full_rotation_region, singularity_indicators,
-)
+from decoupled_rrr.singularities import full_rotation, full_rotation_region, singularity_indicators
 from decoupled_rrr.sweep import (
     FIVEBAR_TOL, PARAMETERS, SpecError, design_row, evaluate_points, load_spec, make_design, pareto_front,
     parse_spec, run_sweep, sample_designs, select_points, workspace_points,
@@ -47,12 +45,25 @@ def small_spec(**sections) -> dict:
     return spec
 
 
+def reach_margins(design, pts):
+    """From the definitions, per point C (shape (P, 2)): whether legs 1 and 2 reach C (d_i = |O_i C|
+    inside (|L1i - L2i|, L1i + L2i)), the smaller of those two margins (m) and leg 3's margin over a
+    whole turn (m): |O3 B3| sweeps [|d_3 - R|, d_3 + R], which must lie inside leg 3's annulus."""
+    pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+    L1, L2 = design.L1, design.L2
+    d = [np.hypot(*(pts - O).T) for O in design.base]
+    m = [np.minimum(d[i] - abs(L1[i] - L2[i]), L1[i] + L2[i] - d[i]) for i in range(2)]
+    m5 = np.minimum(m[0], m[1])
+    m3 = np.minimum(np.abs(d[2] - design.R) - abs(L1[2] - L2[2]), L1[2] + L2[2] - (d[2] + design.R))
+    return m5 > 0, m5, m3
+
+
 def direct_verdict(design, C, tol=FIVEBAR_TOL):
     """Full rotation at C by the foundation: full_rotation(...).possible and the five-bar away from
     its Type 2 singularity; also the five-bar's sine from the IGM's points (None where legs 1 and 2
     do not reach C)."""
     fr = full_rotation(design, C)
-    if not _fivebar_reaches(design, np.asarray(C))[0]:
+    if not reach_margins(design, C)[0][0]:
         return False, None
     s5 = float(singularity_sines(design, np.array([C[0], C[1], 0.0]))[1])
     return bool(fr.possible and abs(s5) > tol), s5
@@ -72,7 +83,7 @@ def handful_of_designs(rng):
 
 def test_kernel_matches_foundation_point_by_point(rng):
     """Per (design, point): the verdict equals full_rotation + the five-bar check; margins equal
-    _annulus_margin / _fivebar_reaches; the grid equals full_rotation_region."""
+    their definitions (reach_margins); the grid equals full_rotation_region."""
     designs = handful_of_designs(rng)
     params = np.stack([design_row(d) for d in designs])
     x = np.linspace(-0.35, 0.45, 17)
@@ -84,10 +95,10 @@ def test_kernel_matches_foundation_point_by_point(rng):
     for k, d in enumerate(designs):
         expected = np.array([direct_verdict(d, C)[0] for C in pts])
         np.testing.assert_array_equal(v.full_rotation[k], expected, err_msg=f"design {k}")
-        reach, m5 = _fivebar_reaches(d, pts)
+        reach, m5, m3 = reach_margins(d, pts)
         np.testing.assert_array_equal(v.reach[k], reach)
-        np.testing.assert_array_equal(v.leg3_margin[k], _annulus_margin(d, pts))
-        np.testing.assert_array_equal(v.type1_margin[k], np.minimum(m5, _annulus_margin(d, pts)))
+        np.testing.assert_array_equal(v.leg3_margin[k], m3)
+        np.testing.assert_array_equal(v.type1_margin[k], np.minimum(m5, m3))
         region = full_rotation_region(d, x, y)
         np.testing.assert_array_equal(v.full_rotation[k].reshape(X.shape), region.full_rotation)
         np.testing.assert_array_equal(v.leg3_margin[k].reshape(X.shape), region.margin)
@@ -139,7 +150,7 @@ def test_chunk_reduction_over_sub_blocks(monkeypatch):
     rows = sample_designs(parse_spec(small_spec()))
     pts = workspace_points(parse_spec(small_spec()).workspace)
     v = evaluate_points(rows, pts, PAPER_DESIGN.working)
-    monkeypatch.setattr(sweep, "_BLOCK", 10)  # 1 design x 10 points per kernel call
+    monkeypatch.setattr(sweep.kernel, "_BLOCK", 10)  # 1 design x 10 points per kernel call
     out = sweep.evaluate_chunk(rows, pts, PAPER_DESIGN.working, FIVEBAR_TOL, 100)
     assert out["design"].tolist() == list(range(100, 100 + len(rows)))
     np.testing.assert_array_equal(out["n_full"], v.full_rotation.sum(1))
@@ -257,7 +268,7 @@ def _counting(monkeypatch, name):
         calls.append(args[-1] if name == "evaluate_chunk" else tuple(args[2]))
         return real(*args)
 
-    monkeypatch.setattr(sweep, name, wrapper)
+    monkeypatch.setattr(sweep.runner, name, wrapper)  # where run_sweep looks it up
     return calls
 
 
@@ -293,14 +304,14 @@ def test_resume_after_a_failing_chunk(reference, tmp_path, monkeypatch):
             raise RuntimeError("worker lost")
         return real(params, points, working, tol, start)
 
-    monkeypatch.setattr(sweep, "evaluate_chunk", flaky)
+    monkeypatch.setattr(sweep.runner, "evaluate_chunk", flaky)
     with pytest.raises(RuntimeError, match="worker lost"):
         run_sweep(spec, out, scheduler="synchronous")
     written = _parts(out)
     assert 0 < len(written) < 12
     assert not list(out.rglob("*.part")) and not (out / "designs.parquet").exists()
     mtimes = {p: p.stat().st_mtime_ns for p in written}
-    monkeypatch.setattr(sweep, "evaluate_chunk", real)
+    monkeypatch.setattr(sweep.runner, "evaluate_chunk", real)
     calls = _counting(monkeypatch, "evaluate_chunk")
     res = run_sweep(spec, out, scheduler="synchronous")
     assert len(calls) == 12 - len(written) and res.reused["geometry"] == len(written)
@@ -320,11 +331,11 @@ def test_resume_after_a_failing_torque_chunk(reference, tmp_path, monkeypatch):
             raise RuntimeError("planner crashed")
         return real(*args)
 
-    monkeypatch.setattr(sweep, "torque_chunk", flaky)
+    monkeypatch.setattr(sweep.runner, "torque_chunk", flaky)
     with pytest.raises(RuntimeError, match="planner crashed"):
         run_sweep(spec, out, scheduler="synchronous")
     assert len(_parts(out)) == 12 and len(_parts(out, "torque")) == 1
-    monkeypatch.setattr(sweep, "torque_chunk", real)
+    monkeypatch.setattr(sweep.runner, "torque_chunk", real)
     geo = _counting(monkeypatch, "evaluate_chunk")
     tq = _counting(monkeypatch, "torque_chunk")
     res = run_sweep(spec, out, scheduler="synchronous")

@@ -1,0 +1,55 @@
+"""Command ``sweep``: a design-space sweep on Dask (:func:`decoupled_rrr.sweep.run_sweep`)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ..errors import InputError
+
+
+def add_parser(subparsers) -> None:
+    """Register ``decoupled-rrr sweep``."""
+    p = subparsers.add_parser(
+        "sweep",
+        help="design-space sweep on Dask: full rotation over a workspace, Type 1 margins, peak torque",
+        description="Evaluate many designs over a prescribed workspace of C (full rotation, singularity "
+        "margins, peak torque of a crossing plan), in resumable Dask chunks. Exit codes: 0 done, 2 bad input, "
+        "3 stopped by --max-chunks (rerun to resume).",
+    )
+    p.add_argument("--spec", required=True, type=Path, help="sweep spec (TOML; see examples/sweep.toml)")
+    p.add_argument("--output", required=True, type=Path, help="output folder (resumes what it holds)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="dask.distributed scheduler address (tcp://host:8786), or a local scheduler: "
+                   "processes (default), threads, synchronous")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    p.add_argument("--max-chunks", type=int, default=None, metavar="N",
+                   help="compute at most N missing chunks, then stop (exit 3); a rerun resumes")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    """CLI entry: load the spec, run the sweep, print a short summary."""
+    from ..sweep import load_spec, run_sweep
+    from ..sweep.settings import check_scheduler
+
+    if args.max_chunks is not None and args.max_chunks < 0:
+        raise InputError(f"--max-chunks must be >= 0, got {args.max_chunks}")
+    if args.scheduler is not None:
+        check_scheduler(args.scheduler, "--scheduler")
+    spec = load_spec(args.spec)
+    result = run_sweep(spec, args.output, scheduler=args.scheduler, quiet=args.quiet, max_chunks=args.max_chunks)
+    if not result.complete:
+        s = result.summary
+        print(f"sweep stopped after {sum(result.computed.values())} chunk(s): {s['stage']} stage "
+              f"{s['chunks_done']}/{s['chunks_total']}; rerun to resume", file=sys.stderr)
+        return 3
+    if not args.quiet:
+        s = result.summary
+        print(f"{s['designs']} designs x {s['workspace_points']} points: {s['all_full_rotation']} with full "
+              f"rotation over the whole workspace; torque plans: {s['torque']['status']}")
+        if s["best_all_full_rotation"]:
+            b = s["best_all_full_rotation"]
+            print(f"least peak |tau| among them: design {b['design']}, {b['peak_tau']:.4g} N m")
+        print(f"wrote {args.output}/: {', '.join(s['files'])}")
+    return 0

@@ -1,0 +1,284 @@
+"""Running the sweep on Dask: the task runner, resumable stages of chunk parts, and :func:`run_sweep`."""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..design import design_to_toml
+from ..errors import InputError
+from .kernel import GEOMETRY_COLUMNS, KERNEL_VERSION, TORQUE_COLUMNS, evaluate_chunk, torque_chunk
+from .results import (
+    assemble_geometry, choose_for_torque, geometry_table, make_summary, merge_torque, pareto_front, write_outputs,
+)
+from .sampling import sample_designs, select_points, workspace_points
+from .settings import LOCAL_SCHEDULERS, LocalScheduler, check_scheduler
+from .spec import SweepSpec
+from .store import digest, read_part, write_part
+
+__all__ = ["Runner", "Stage", "SweepResult", "run_sweep"]
+
+
+class Runner:
+    """Runs (key, function, args) tasks on a local Dask scheduler or a distributed client,
+    calling ``on_result(key, result)`` in the driver as each finishes."""
+
+    def __init__(self, scheduler: str, workers: int | None):
+        self.scheduler = check_scheduler(scheduler, "the scheduler")
+        self.workers = workers
+        self.client = None
+        self.pool = None
+        if scheduler not in LOCAL_SCHEDULERS:
+            try:
+                from distributed import Client
+            except ImportError as exc:  # pragma: no cover - distributed is a declared extra
+                raise InputError(f"--scheduler {scheduler} needs dask.distributed: {exc}") from None
+            try:
+                self.client = Client(scheduler, timeout="10s", set_as_default=False)
+            except Exception as exc:  # noqa: BLE001 - any failure to connect is the user's address
+                raise InputError(f"cannot connect to the dask scheduler at {scheduler!r}: {exc}") from None
+
+    @property
+    def description(self) -> str:
+        if self.client is None:
+            return f"local dask scheduler {self.scheduler!r}"
+        return f"dask.distributed cluster at {self.scheduler} ({len(self.client.scheduler_info()['workers'])} workers)"
+
+    def _pool(self):
+        """One process pool for both stages (dask would otherwise spawn a new one per compute)."""
+        if self.pool is None:
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor
+
+            self.pool = ProcessPoolExecutor(self.workers or os.cpu_count(),
+                                            mp_context=multiprocessing.get_context("spawn"))
+        return self.pool
+
+    def close(self):
+        if self.client is not None:
+            self.client.close()
+            self.client = None
+        if self.pool is not None:
+            self.pool.shutdown(cancel_futures=True)
+            self.pool = None
+
+    def run(self, tasks, on_result, *, desc: str, total: int, initial: int, quiet: bool):
+        import dask
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, initial=initial, desc=desc, unit="chunk", disable=quiet, file=sys.stderr,
+                   dynamic_ncols=True)
+        try:
+            if not tasks:
+                return
+            delayed = [dask.delayed(f, pure=True)(*args, dask_key_name=key) for key, f, args in tasks]
+            keys = {key for key, _, _ in tasks}
+            if self.client is None:
+                from dask.callbacks import Callback
+
+                class _Collect(Callback):
+                    def _posttask(self, key, result, dsk, state, worker_id):
+                        if key in keys:
+                            on_result(key, result)
+                            bar.update()
+
+                if self.scheduler == LocalScheduler.PROCESSES:
+                    extra = {"pool": self._pool()}
+                else:
+                    extra = {"num_workers": self.workers}
+                with _Collect():
+                    dask.compute(*delayed, scheduler=self.scheduler, **extra)
+            else:
+                from distributed import as_completed
+
+                futures = self.client.compute(delayed)
+                error = None
+                for fut in as_completed(futures, loop=self.client.loop):
+                    if fut.status == "error":
+                        error = error or fut
+                        continue
+                    on_result(fut.key, fut.result())
+                    bar.update()
+                    fut.release()
+                if error is not None:
+                    error.result()  # re-raises the task's exception
+        finally:
+            bar.close()
+
+
+class Stage:
+    """A set of chunks, each a Dask task whose result is written as one Parquet part.
+
+    ``items`` are the chunks' descriptions; ``name``, ``meta``, ``rows`` and ``task`` map one to its
+    part's file name, its metadata (with the stage's hash added), its number of rows and its
+    ``(function, args)``. :meth:`run` reads the valid parts, computes at most ``budget`` missing
+    ones and writes each as it finishes.
+    """
+
+    def __init__(self, kind, folder: Path, digest: str, columns, *, items, name, meta, rows, task):
+        self.kind, self.folder, self.digest, self.columns = kind, folder, digest, columns
+        self.items, self.name, self.rows, self.task = list(items), name, rows, task
+        self.index = {item: i for i, item in enumerate(self.items)}
+        self._meta = meta
+        self.results = {}
+
+    def meta(self, item) -> dict:
+        return {"kind": self.kind, "hash": self.digest, **self._meta(item)}
+
+    @property
+    def complete(self) -> bool:
+        return len(self.results) == len(self.items)
+
+    def run(self, runner: Runner, budget: list, quiet: bool) -> dict:
+        missing = []
+        for item in self.items:
+            got = read_part(self.folder / self.name(item), self.meta(item), self.rows(item), self.columns)
+            if got is None:
+                missing.append(item)
+            else:
+                self.results[item] = got
+        todo = missing[: int(min(len(missing), budget[0]))]
+        budget[0] -= len(todo)
+        keys = {f"sweep-{self.kind}-{self.digest[:12]}-{self.index[item]}": item for item in todo}
+        stats = {"total": len(self.items), "reused": len(self.results), "computed": 0, "task_seconds": 0.0}
+
+        def on_result(key, res):
+            item = keys[key]
+            stats["task_seconds"] += res.pop("seconds", 0.0)
+            write_part(self.folder / self.name(item), res, self.meta(item))
+            self.results[item] = res
+            stats["computed"] += 1
+
+        tic = time.perf_counter()
+        runner.run([(key, *self.task(item)) for key, item in keys.items()], on_result, desc=f"sweep: {self.kind}",
+                   total=len(self.items), initial=len(self.results), quiet=quiet)
+        stats["seconds"] = time.perf_counter() - tic
+        if self.kind == "geometry":
+            evaluated = sum((b[1] - b[0]) * (b[3] - b[2]) for b in todo)
+            stats["evaluations"] = evaluated
+            stats["evaluations_per_second"] = evaluated / stats["seconds"] if evaluated else None
+        return stats
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """Outcome of :func:`run_sweep`.
+
+    Attributes
+    ----------
+    complete : bool
+        False if the run stopped at ``max_chunks``; then only chunk parts were written.
+    table : pandas.DataFrame or None
+        One row per design (the content of ``designs.parquet``).
+    summary : dict
+        The content of ``summary.json`` (or progress counts if incomplete).
+    output : Path
+    computed, reused : dict
+        Chunks computed in this run and reused from earlier runs, per stage.
+    """
+
+    complete: bool
+    table: object
+    summary: dict
+    output: Path
+    computed: dict
+    reused: dict
+
+
+def run_sweep(spec: SweepSpec, output: str | os.PathLike, *, scheduler: str | None = None, quiet: bool = True,
+              max_chunks: int | None = None) -> SweepResult:
+    """Run (or resume) a sweep and write its outputs under ``output`` (see the package docstring).
+
+    Parameters
+    ----------
+    spec : SweepSpec
+    output : path
+        Output folder; chunk parts go to ``output/chunks``.
+    scheduler : str, optional
+        ``'processes'``, ``'threads'``, ``'synchronous'`` (local Dask schedulers) or the address of
+        a ``dask.distributed`` scheduler; default ``spec.scheduler``.
+    quiet : bool
+        No progress bars.
+    max_chunks : int, optional
+        Compute at most this many missing chunks, then stop (``complete=False``); a rerun resumes.
+    """
+    output = Path(output)
+    params = sample_designs(spec)
+    points = workspace_points(spec.workspace)
+    N, P = len(params), len(points)
+    working = tuple(int(s) for s in spec.base.working)
+    tol = spec.workspace.fivebar_tol
+    budget = [math.inf if max_chunks is None else max_chunks]
+    stages = {}
+
+    geom_hash = digest("geometry", KERNEL_VERSION, params, points, working, tol)
+    cd, cp = spec.chunks.designs, spec.chunks.points
+    blocks = [(a, min(a + cd, N), b, min(b + cp, P)) for a in range(0, N, cd) for b in range(0, P, cp)]
+    geometry = Stage(
+        "geometry", output / "chunks" / f"geometry-{geom_hash[:16]}", geom_hash, GEOMETRY_COLUMNS,
+        items=blocks,
+        name=lambda b: f"part-d{b[0]:08d}-{b[1]:08d}-p{b[2]:07d}-{b[3]:07d}.parquet",
+        meta=lambda b: {"block": list(b)},
+        rows=lambda b: b[1] - b[0],
+        task=lambda b: (evaluate_chunk, (params[b[0]:b[1]], points[b[2]:b[3]], working, tol, b[0])),
+    )
+    if isinstance(spec.torque.selected, tuple):
+        selected = np.asarray(spec.torque.selected, dtype=float)
+    else:
+        selected = points[select_points(points, spec.torque.selected)]
+
+    runner = Runner(scheduler or spec.scheduler, spec.workers)
+    try:
+        stages["geometry"] = geometry.run(runner, budget, quiet)
+        if not geometry.complete:
+            return _incomplete(output, geometry, stages)
+        table = geometry_table(params, assemble_geometry(geometry.results, N))
+        torque_hash = None
+        status = np.full(N, "disabled", dtype=object)
+        torque = {}
+        if spec.torque.enabled:
+            chosen, status = choose_for_torque(spec.torque, table, params, selected, working, tol)
+            ts = spec.torque
+            torque_hash = digest("torque", KERNEL_VERSION, geom_hash, design_to_toml(spec.base),
+                                 asdict(ts) | {"designs": ts.designs.value, "rank": ts.rank.value}, selected, chosen)
+            k = spec.chunks.torque
+            groups = [tuple(int(i) for i in chosen[a:a + k]) for a in range(0, len(chosen), k)]
+            stage = Stage(
+                "torque", output / "chunks" / f"torque-{torque_hash[:16]}", torque_hash, TORQUE_COLUMNS,
+                items=groups,
+                name=lambda g: f"part-{g[0]:08d}-{len(g):04d}.parquet",
+                meta=lambda g: {"designs": list(g)},
+                rows=len,
+                task=lambda g: (torque_chunk, (spec.base, params[list(g)], np.array(g), selected, ts)),
+            )
+            stages["torque"] = stage.run(runner, budget, quiet)
+            if not stage.complete:
+                return _incomplete(output, stage, stages)
+            torque = stage.results
+            status[list(chosen)] = "ok"
+        merge_torque(table, torque, status)
+        pf = pareto_front(table["fraction_full_rotation"], table["peak_tau"])
+        table["pareto"] = np.isin(np.arange(N), pf)
+    finally:
+        scheduler_description = runner.description
+        runner.close()
+
+    summary = make_summary(spec, table, selected, pf, geom_hash, torque_hash, stages, scheduler_description)
+    write_outputs(spec, output, table, points, selected, summary)
+    return SweepResult(True, table, summary, output, _counts(stages, "computed"), _counts(stages, "reused"))
+
+
+def _counts(stages: dict, what: str) -> dict:
+    return {k: stages[k][what] if k in stages else 0 for k in ("geometry", "torque")}
+
+
+def _incomplete(output, stage: Stage, stages: dict) -> SweepResult:
+    summary = {"complete": False, "stage": stage.kind, "chunks_done": len(stage.results),
+               "chunks_total": len(stage.items)}
+    return SweepResult(False, None, summary, output, _counts(stages, "computed"), _counts(stages, "reused"))

@@ -1,0 +1,135 @@
+"""The sweep's vocabulary: swept parameter names, choices (enums) and the settings of each stage.
+
+Plain frozen dataclasses with their defaults; :mod:`.spec` fills them from a TOML spec.
+"""
+
+from __future__ import annotations
+
+import enum
+import re
+from dataclasses import dataclass
+
+from ..errors import InputError
+from ..singularities import FIVEBAR_TOL
+
+__all__ = [
+    "PARAMETERS",
+    "SamplingMethod",
+    "WorkspaceShape",
+    "Eligibility",
+    "Ranking",
+    "LocalScheduler",
+    "LOCAL_SCHEDULERS",
+    "Sampling",
+    "Workspace",
+    "Chunks",
+    "TorqueSettings",
+    "check_scheduler",
+]
+
+PARAMETERS = ("R", "L1_1", "L1_2", "L1_3", "L2_1", "L2_2", "L2_3", "xO2", "xO3", "yO3")
+"""Geometric parameters a sweep may vary (m), in the column order of the parameter matrices."""
+
+POSITIVE = frozenset({"R", "L1_1", "L1_2", "L1_3", "L2_1", "L2_2", "L2_3", "xO2"})
+"""The parameters that must be > 0."""
+
+MAX_DESIGNS = 10_000_000
+MAX_POINTS = 1_000_000
+
+
+class SamplingMethod(str, enum.Enum):
+    GRID = "grid"  # full factorial over ``levels`` per parameter
+    RANDOM = "random"  # uniform, seeded
+    LHS = "lhs"  # Latin hypercube (scipy.stats.qmc), seeded
+    LIST = "list"  # the explicit designs of a [sample] table
+
+
+class WorkspaceShape(str, enum.Enum):
+    DISC = "disc"
+    BOX = "box"
+
+
+class Eligibility(str, enum.Enum):
+    SELECTED = "selected"  # a full turn is possible at every selected point
+    ALL = "all"  # all_full_rotation: the whole workspace
+
+
+class Ranking(str, enum.Enum):
+    COVERAGE = "coverage"  # top_k: the best coverage, then Type 1 margin
+    SPREAD = "spread"  # top_k: evenly spaced along that ranking (spans the Pareto front's x axis)
+
+
+class LocalScheduler(str, enum.Enum):
+    """Dask's local schedulers (any other scheduler is a ``dask.distributed`` address)."""
+
+    PROCESSES = "processes"
+    THREADS = "threads"
+    SYNCHRONOUS = "synchronous"
+
+
+LOCAL_SCHEDULERS = tuple(m.value for m in LocalScheduler)
+
+
+def check_scheduler(name: str, what: str, error: type[InputError] = InputError) -> str:
+    """``name`` if it is a local scheduler's name or shaped like an address (scheme://host:port,
+    host:port); else raise ``error`` naming ``what``."""
+    if name in LOCAL_SCHEDULERS or re.fullmatch(r"(\w+://)?[\w.\-\[\]:]+:\d+|\w+://\S+", name):
+        return name
+    raise error(f"{what} must be one of {list(LOCAL_SCHEDULERS)} or a dask.distributed scheduler address "
+                f"(e.g. tcp://127.0.0.1:8786), got {name!r}")
+
+
+@dataclass(frozen=True)
+class Sampling:
+    """How designs are drawn. ``levels`` maps each swept parameter to its grid levels."""
+
+    method: SamplingMethod = SamplingMethod.GRID
+    n: int | None = None
+    levels: tuple = ()
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class Workspace:
+    """The prescribed workspace of C (m).
+
+    A disc holds the nodes of a square grid of step ``resolution`` centred on ``center`` that lie
+    in the disc, plus ``max(8, ceil(2 pi radius / resolution))`` points on its boundary circle; a
+    box the nodes of ``ceil(width / resolution) + 1`` evenly spaced values per axis, edges included.
+    """
+
+    shape: WorkspaceShape = WorkspaceShape.DISC
+    center: tuple = (-0.1, 0.45)
+    radius: float = 0.05
+    box: tuple = (0.0, 0.0, 0.0, 0.0)  # xmin, xmax, ymin, ymax
+    resolution: float = 0.01
+    fivebar_tol: float = FIVEBAR_TOL
+
+
+@dataclass(frozen=True)
+class Chunks:
+    """Chunk sizes: designs x points per geometric task, designs per torque task."""
+
+    designs: int = 128
+    points: int = 1024
+    torque: int = 4
+
+
+@dataclass(frozen=True)
+class TorqueSettings:
+    """The torque stage: reference turn (``plan_turn`` arguments), where and for which designs.
+
+    ``selected`` is a number of workspace points (chosen by :func:`~.sampling.select_points`) or a
+    tuple of explicit (x, y) points (m).
+    """
+
+    enabled: bool = True
+    selected: int | tuple = 3
+    designs: Eligibility = Eligibility.SELECTED
+    top_k: int | None = None
+    rank: Ranking = Ranking.COVERAGE
+    method: str = "optimal"
+    duration: float = 1.5
+    turns: float = 1.0
+    samples: int = 201
+    max_iter: int = 10
