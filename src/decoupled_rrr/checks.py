@@ -28,7 +28,7 @@ import numpy as np
 
 from .errors import InputError
 
-__all__ = ["number", "integer", "vector", "is_number"]
+__all__ = ["number", "integer", "vector", "is_number", "samples"]
 
 
 def is_number(v) -> bool:
@@ -78,3 +78,26 @@ def vector(name: str, v, n: int | None = None, *, min_count: int = 0, above=None
     if (n is not None and len(v) != n) or len(v) < min_count or not all(is_number(x) and math.isfinite(x) for x in v):
         raise error(f"{name} must be a list of {count} numbers, all finite, got {list(v)!r}")
     return tuple(number(f"{name}[{k}]", x, above=above, minimum=minimum, error=error) for k, x in enumerate(v))
+
+
+def samples(name: str, v, size: int = 3, *, error: type[InputError] = InputError) -> np.ndarray:
+    """``v`` as a float array of shape (..., size), every entry finite; else an error naming the
+    argument, the sample (index along the leading axes) and the component.
+
+    >>> samples("pose", [[0.0, 0.4, 1.0], [0.0, float("nan"), 1.0]])
+    Traceback (most recent call last):
+    ...
+    decoupled_rrr.errors.InputError: pose is not finite at sample 1, component 1 (nan)
+    """
+    try:
+        a = np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        raise error(f"{name} must be an array of numbers with shape (..., {size}), got {v!r}") from None
+    if a.shape[-1:] != (size,):
+        raise error(f"{name} must have shape (..., {size}), got shape {a.shape}")
+    if not np.isfinite(a).all():
+        flat = a.reshape(-1, size)
+        n, k = np.argwhere(~np.isfinite(flat))[0]
+        where = f"sample {n}, component {k}" if a.ndim > 1 else f"component {k}"
+        raise error(f"{name} is not finite at {where} ({flat[n, k]})")
+    return a

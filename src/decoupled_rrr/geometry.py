@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .kernels.source import alignment_sine, circle_intersection
+from . import checks
 from .design import Design
 from .errors import UnreachableError
 
@@ -104,9 +105,7 @@ def inverse_geometry(design: Design, pose, *, working=None, mask: bool = False) 
     >>> j.q.shape, bool(j.reachable.all())
     ((3,), True)
     """
-    pose = np.asarray(pose, dtype=float)
-    if pose.shape[-1:] != (3,):
-        raise ValueError(f"pose must have shape (..., 3) = [x, y, phi], got shape {pose.shape}")
+    pose = checks.samples("pose", pose)
     gamma = np.asarray(design.working if working is None else working, dtype=float)
     B = leg_end_points(design, pose)
     O = design.base
@@ -180,7 +179,7 @@ def direct_geometry(design: Design, q) -> DirectSolutions:
     >>> bool(np.allclose(sol.pose(int(mu), int(sigma)), PAPER_START_POSE))
     True
     """
-    q = np.asarray(q, dtype=float)
+    q = checks.samples("q", q)
     O = design.base
     L1, L2 = design.lengths
     ax = O[:, 0] + L1 * np.cos(q)

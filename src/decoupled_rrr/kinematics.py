@@ -21,7 +21,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .kernels.source import end_point_jerk, end_point_motion, leg_jerk, leg_rates
+from . import checks
 from .design import Design
+from .errors import SingularityError
 from .geometry import Joints, inverse_geometry
 
 __all__ = [
@@ -88,6 +90,9 @@ def joint_motion(design: Design, x, xd, xdd, xddd=None, *, joints: Joints | None
     True
     """
     j = inverse_geometry(design, x, working=working) if joints is None else joints
+    xd, xdd = checks.samples("xd", xd), checks.samples("xdd", xdd)
+    if xddd is not None:
+        xddd = checks.samples("xddd", xddd)
     L1 = np.asarray(design.L1)
     phi = np.asarray(x, dtype=float)[..., 2]
     twist, twist_rate, jerk = xd, xdd, xddd
@@ -197,4 +202,9 @@ def platform_twist(design: Design, pose, qd):
         [xd, yd, phid] in m/s, m/s, rad/s.
     """
     A, B = kinematic_matrices(design, pose)
-    return -np.linalg.solve(A, B @ np.asarray(qd, dtype=float)[..., None])[..., 0]
+    qd = checks.samples("qd", qd)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.linalg.solve(A, B @ qd[..., None])[..., 0]
+    if not np.isfinite(t).all():
+        raise SingularityError("A is singular at the pose (a Type 2 singularity): the twist is not defined by qd there")
+    return -t

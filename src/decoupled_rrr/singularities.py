@@ -19,8 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import checks
 from .design import Design
-from .errors import UnreachableError
+from .errors import InputError, UnreachableError
 from .geometry import alignment_sines, inverse_geometry
 from .kernels.source import alignment_sine, annulus_margin, circle_intersection
 
@@ -145,9 +146,10 @@ def orientation_singularities(design: Design, C, *, working=None) -> Orientation
     >>> np.round(np.degrees(s.phi), 2)
     array([128.53, 356.55])
     """
-    C = np.asarray(C, dtype=float)
+    C = checks.samples("C", C, 2)
     if C.shape != (2,):
-        raise ValueError(f"C must have shape (2,), got {C.shape}")
+        raise InputError(f"C must have shape (2,), got {C.shape}")
+    require_reachable(design, C)
     gamma = (design.working if working is None else working)[2]
     O3 = design.base[2]
     L13, L23, R = design.L1[2], design.L2[2], design.R
@@ -314,7 +316,10 @@ def full_rotation(design: Design, C, *, working=None) -> FullRotation:
     >>> fr.possible, np.round(np.degrees(fr.q13_range), 2).tolist()
     (True, [-91.17, -32.21])
     """
-    C = np.asarray(C, dtype=float)
+    C = checks.samples("C", C, 2)
+    if C.shape != (2,):
+        raise InputError(f"C must be one point of shape (2,), got shape {C.shape}; for many points use "
+                         "full_rotation_region or rotation_verdicts")
     nan = (float("nan"), float("nan"))
     v = design_verdicts(design, C, working=working)
     if not v.reach:
@@ -385,5 +390,5 @@ def full_rotation_region(design: Design, x, y, *, fivebar_tol: float = FIVEBAR_T
 
 def require_reachable(design: Design, C):
     """Raise :class:`UnreachableError` if the five-bar cannot reach C."""
-    if not design_verdicts(design, np.asarray(C, dtype=float)).reach:
+    if not design_verdicts(design, checks.samples("C", C, 2)).reach:
         raise UnreachableError(f"C = ({C[0]:.6g}, {C[1]:.6g}) m is out of reach of the five-bar (legs 1 and 2)", leg=1, sample=None)

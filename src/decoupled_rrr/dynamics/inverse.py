@@ -83,7 +83,8 @@ def inverse_dynamics(
         orientation singularity.
     time : array_like, shape (N,), optional
         Sample times (1-D trajectories only). Without ``xddd``, a singular sample's limit then uses
-        the jerk estimated from its neighbours' accelerations (second-order accurate; a
+        the jerk estimated from its neighbours' accelerations (first-order accurate in the sample
+        spacing: at a knot of a C3 law the snap jumps, and with it the slope of lam_3; a
         :class:`~decoupled_rrr.errors.SingularityWarning` says so).
     condition_tol : float
         A singular sample is crossable when |t_s^T w_p| <= condition_tol * scale, where scale is
