@@ -11,17 +11,12 @@ import numpy as np
 
 from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE
 from decoupled_rrr.dynamics import point_masses, reduced_parameters
+from decoupled_rrr.paper import PAPER_SINGULAR_DEG as PAPER_PHI_S_DEG, printed_s_coefficients
 from decoupled_rrr.planning import Method, plan_paper
 from decoupled_rrr.singularities import full_rotation, orientation_singularities
 
-# Printed in the seed, Section 3.2 (after Eq. 9): coefficients of s_k in powers of (t - t_{k-1}),
-# lowest first (t^0 .. t^7). s2's "0.1690t" is read as 0.1690 (t - tf1).
-PAPER_S = np.array([
-    [0, 0, 0, 0, 441.8819, -2074.5386, 3411.5717, -1932.0441],
-    [0, 0.1690, 0.0159, 0, 443.8291, -2116.1982, 3521.1306, -2011.4236],
-    [0, 2.4400, 3.8429, 0, 15.8838, -316.3353, 746.8231, -506.5084],
-])
-PAPER_PHI_S_DEG = (269.0, 328.0)
+# the seed's printed values (decoupled_rrr.paper): coefficients of s_k in powers of (t - t_{k-1}), shape (3, 8)
+PAPER_S = printed_s_coefficients()
 
 
 def model_s_coefficients(plan):

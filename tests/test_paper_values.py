@@ -7,21 +7,17 @@ it asserts the disagreement, so that a change in the model that hides it fails.
 
 from __future__ import annotations
 
-import importlib.util
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from decoupled_rrr import paper
 from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE
 from decoupled_rrr.planning import Method, plan_paper
 from decoupled_rrr.singularities import orientation_singularities
 
-_spec = importlib.util.spec_from_file_location("paper_numbers", Path(__file__).parents[1] / "docs" / "paper_numbers.py")
-paper_numbers = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(paper_numbers)
-PAPER_S = paper_numbers.PAPER_S  # seed, Section 3.2, after Eq. (9)
+PAPER_S = paper.printed_s_coefficients()  # seed, Section 3.2, after Eq. (9)
 
 
 @pytest.fixture(scope="module")
@@ -40,13 +36,13 @@ def test_printed_singular_angles_disagree_with_the_model():
     # Section 3.2: "phi_s1 ~ 269 deg and phi_s2 ~ 328 deg"; no working mode of leg 3 gives them.
     for w3 in (1, -1):
         phi = np.degrees(orientation_singularities(PAPER_DESIGN, (-0.1, 0.45), working=(1, -1, w3)).phi)
-        assert np.min(np.abs(phi[:, None] - np.array(paper_numbers.PAPER_PHI_S_DEG)[None])) > 5.0
+        assert np.min(np.abs(phi[:, None] - np.array(paper.PAPER_SINGULAR_DEG)[None])) > 5.0
 
 
 def test_printed_singular_angles_are_q13_at_the_singularities():
     # the printed 269 and 328 deg are actuator 3's angle there (Fig. 3b plots q13), not phi
     q13 = np.degrees(orientation_singularities(PAPER_DESIGN, (-0.1, 0.45)).q13) % 360
-    assert np.allclose(q13, paper_numbers.PAPER_PHI_S_DEG, atol=0.25)
+    assert np.allclose(q13, paper.PAPER_SINGULAR_DEG, atol=0.25)
 
 
 def test_printed_coefficients_imply_the_models_singular_angles():
@@ -58,7 +54,7 @@ def test_printed_coefficients_imply_the_models_singular_angles():
 
 
 def test_case2_coefficients_agree_with_the_printed_ones(case2):
-    cs, _ = paper_numbers.model_s_coefficients(case2)
+    cs, _ = paper.segment_coefficients(case2)
     nz = PAPER_S != 0
     rel = np.abs(cs[nz] - PAPER_S[nz]) / np.abs(PAPER_S[nz])
     # s1 to 1e-5; all but s3's t^4 term to 2.5e-3; that one (a small difference of large terms) to 1.5 %
@@ -69,7 +65,7 @@ def test_case2_coefficients_agree_with_the_printed_ones(case2):
 
 
 def test_crossing_accelerations_against_the_printed_ones(case2):
-    _, delta = paper_numbers.model_s_coefficients(case2)
+    _, delta = paper.segment_coefficients(case2)
     s_dd = case2.motion.phi.evaluate(case2.singular_times)[2] / delta[:2]
     assert s_dd[0] == pytest.approx(0.0318 / 0.1690, rel=2e-3)  # printed 2 * 0.0159 / 0.1690
     # second crossing: 0.11 % below what the printed s3 implies (2 * 3.8429 / 2.44), unexplained

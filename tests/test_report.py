@@ -467,7 +467,7 @@ def _tree(folder: Path) -> dict:
 @pytest.mark.parametrize("step", ["_step_animation", "_step_report"])
 def test_failure_midway_leaves_no_folder(tmp_path, monkeypatch, step):
     out = tmp_path / "out"
-    monkeypatch.setattr(report, step, _boom)
+    monkeypatch.setattr(report.job, step, _boom)
     with pytest.raises(RuntimeError, match="injected"):
         report.reproduce(output=out, simulation=False, frames=3)
     assert not out.exists()
@@ -479,7 +479,7 @@ def test_failure_keeps_the_previous_folder(tmp_path, monkeypatch):
     report.reproduce(output=out, simulation=False, frames=3)
     (out / "marker.txt").write_text("from the first run")
     before = _tree(out)
-    monkeypatch.setattr(report, "_step_summary", _boom)
+    monkeypatch.setattr(report.job, "_step_summary", _boom)
     with pytest.raises(RuntimeError, match="injected"):
         report.reproduce(output=out, simulation=False, frames=3)
     assert _tree(out) == before
@@ -495,7 +495,7 @@ def test_interrupt_leaves_no_folder(tmp_path, monkeypatch):
         raise KeyboardInterrupt
 
     out = tmp_path / "out"
-    monkeypatch.setattr(report, "_step_figures", interrupt)
+    monkeypatch.setattr(report.job, "_step_figures", interrupt)
     with pytest.raises(KeyboardInterrupt):
         report.reproduce(output=out, simulation=False, frames=3)
     assert list(tmp_path.iterdir()) == []

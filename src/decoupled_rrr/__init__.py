@@ -6,6 +6,8 @@ Layers, each importing only those above it::
            -> simulation (MuJoCo) -> plotting / report / cli;   sweep (Dask) beside planning
 """
 
+import importlib.metadata
+
 from .design import PAPER_DESIGN, PAPER_START_POSE, Design, load_design, save_design
 from .dynamics import DynamicModel, inverse_dynamics, reduced_parameters
 from .errors import DesignError, InputError, SingularityError, UnreachableError
@@ -13,7 +15,7 @@ from .geometry import direct_geometry, inverse_geometry
 from .kinematics import joint_motion, kinematic_matrices, platform_twist
 from .singularities import full_rotation, full_rotation_region, orientation_singularities, singularity_indicators
 
-__version__ = "0.1.0"
+__version__ = importlib.metadata.version("decoupled-rrr")
 
 __all__ = [
     "Design", "PAPER_DESIGN", "PAPER_START_POSE", "load_design", "save_design",

@@ -11,6 +11,7 @@ import argparse
 import importlib
 import sys
 
+from .. import __version__
 from ..errors import InputError
 
 # command modules, imported lazily so that `--help` and light commands stay fast
@@ -18,10 +19,10 @@ COMMANDS = {
     "singularities": "decoupled_rrr.cli.model",
     "torques": "decoupled_rrr.cli.model",
     "plan": "decoupled_rrr.cli.plan",
-    "export-mjcf": "decoupled_rrr.simulation",
-    "simulate": "decoupled_rrr.simulation",
-    "reproduce": "decoupled_rrr.report",
-    "sweep": "decoupled_rrr.sweep",
+    "export-mjcf": "decoupled_rrr.cli.simulate",
+    "simulate": "decoupled_rrr.cli.simulate",
+    "reproduce": "decoupled_rrr.cli.reproduce",
+    "sweep": "decoupled_rrr.cli.sweep",
 }
 
 
@@ -31,7 +32,7 @@ def build_parser(argv=None) -> argparse.ArgumentParser:
         description="3-RRR decoupled planar robot: singularities, torques, plans through singularities, "
         "MuJoCo simulation, reports and design sweeps.",
     )
-    parser.add_argument("--version", action="version", version="%(prog)s 0.1.0")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     wanted = None
     if argv:

@@ -9,6 +9,9 @@ CSV columns (SI units, radians), header on line 1:
   ``qdd1..qdd3``, ``tau1..tau3`` (N m), ``lam1..lam3``, ``sine`` (orientation-singularity
   indicator), ``residual`` (t_s^T w_p, N m) and ``crossable`` (1/0).
 
+A plan folder is read back for the simulation by :func:`read_plan`; the simulation's own samples
+(``simulation.csv``) are written by :mod:`.simulation_csv`.
+
 Errors name the file, the line and the column; outputs are written atomically.
 """
 
@@ -17,7 +20,9 @@ from __future__ import annotations
 import csv
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -25,6 +30,8 @@ from ..errors import InputError
 from .atomic import atomic_path, atomic_write_text
 from .toml_schema import read_toml
 
+if TYPE_CHECKING:
+    from ..trajectory import Trajectory
 
 __all__ = [
     "INPUT_COLUMNS",
@@ -35,6 +42,8 @@ __all__ = [
     "write_plan",
     "load_spec",
     "read_summary",
+    "PlanFiles",
+    "read_plan",
 ]
 
 INPUT_COLUMNS = ("t", "x", "y", "phi", "xd", "yd", "phid", "xdd", "ydd", "phidd")
@@ -307,3 +316,64 @@ def read_summary(out_dir) -> dict:
         raise InputError(f"cannot read {p}: {exc.strerror}") from None
     except json.JSONDecodeError as exc:
         raise InputError(f"{p} is not valid JSON: {exc}") from None
+
+
+# ----------------------------------------------------------------------------------------------
+# Plan folders read back for the simulation
+# ----------------------------------------------------------------------------------------------
+
+_JOINT = ("q1", "q2", "q3", "qd1", "qd2", "qd3", "qdd1", "qdd2", "qdd3")
+
+
+@dataclass(frozen=True)
+class PlanFiles:
+    """A plan read back from its folder (``trajectory.csv`` and ``summary.json``).
+
+    Attributes
+    ----------
+    trajectory : Trajectory
+    tau : ndarray, shape (N, 3)
+        Planned torques (N m; ``inf`` where the plan meets a singularity it cannot cross).
+    q, qd, qdd : ndarray, shape (N, 3) or None
+        Planned actuated motion, when the file has it.
+    summary : dict
+        ``summary.json``.
+    folder : Path
+    """
+
+    trajectory: Trajectory
+    tau: np.ndarray
+    q: np.ndarray | None
+    qd: np.ndarray | None
+    qdd: np.ndarray | None
+    summary: dict
+    folder: Path
+
+
+def read_plan(folder) -> PlanFiles:
+    """Read ``folder/trajectory.csv`` (columns by header name) and ``folder/summary.json``.
+
+    Required columns: t, x, y, phi, xd, yd, phid, xdd, ydd, phidd, tau1..tau3; optional xddd,
+    yddd, phiddd and q1..q3, qd1..qd3, qdd1..qdd3; other columns are ignored. Raises
+    :class:`InputError` naming the file, the column or the line (:func:`read_trajectory_csv`
+    does the reading).
+    """
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise InputError(f"plan folder {folder} does not exist (or is not a folder)")
+    for name in ("trajectory.csv", "summary.json"):
+        if not (folder / name).is_file():
+            raise InputError(f"plan folder {folder} has no {name}")
+    traj, _, c = read_trajectory_csv(folder / "trajectory.csv", extra=("tau1", "tau2", "tau3"), optional=_JOINT)
+    if len(traj) < 2:
+        raise InputError(f"{folder / 'trajectory.csv'} needs at least 2 samples, has {len(traj)}")
+    summary = read_summary(folder)
+    if not isinstance(summary, dict):
+        raise InputError(f"{folder / 'summary.json'} must hold a JSON object")
+
+    def stack(*names):
+        return np.stack([c[n] for n in names], axis=-1) if all(n in c for n in names) else None
+
+    return PlanFiles(traj, stack("tau1", "tau2", "tau3"), stack("q1", "q2", "q3"), stack("qd1", "qd2", "qd3"),
+                     stack("qdd1", "qdd2", "qdd3"), summary, folder)
+

@@ -1,0 +1,32 @@
+"""``decoupled-rrr reproduce``: the paper's example end to end (:func:`decoupled_rrr.report.reproduce`)."""
+
+from __future__ import annotations
+
+from ..report import reproduce
+from .common import design_from
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser(
+        "reproduce", help="run the paper's example end to end: figures, animation, summary.json, report.html",
+        description="Reproduce the paper's Section 3.2 on the built-in design (or --design): singularities, "
+        "Case 1, Case 2 and the optimised plan, the MuJoCo simulation, figures, an animation and a self-contained "
+        "report.html, written atomically into --output.",
+    )
+    p.add_argument("--design", metavar="FILE", help="design TOML (default: the paper's robot)")
+    p.add_argument("--output", metavar="DIR", required=True, help="output folder (replaced as a whole)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar and no final message")
+    p.add_argument("--no-simulation", action="store_true", help="skip the MuJoCo simulation (the report says so)")
+    p.add_argument("--frames", type=int, default=72, metavar="N", help="frames of the animation (default 72)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    result = reproduce(design_from(args), output=args.output, simulation=not args.no_simulation, progress=not args.quiet,
+                       frames=args.frames)
+    if not args.quiet:
+        sim = result.summary["simulation"]
+        print(f"wrote {len(result.files)} files into {result.output} in {result.seconds:.1f} s: "
+              f"open {result.output / 'report.html'}")
+        print("simulation: " + (sim["verdict"] if sim["ran"] else sim["skipped_reason"]))
+    return 0

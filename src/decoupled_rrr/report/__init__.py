@@ -1,0 +1,23 @@
+"""``decoupled-rrr reproduce``: the paper's example end to end, written as figures, summary.json and report.html.
+
+:mod:`.job` runs the steps (:func:`reproduce`), :mod:`.summary` turns the run into data (the paper
+comparison, ``summary.json``) and :mod:`.html` renders ``report.html`` from its Jinja2 template.
+The paper's printed values live in :mod:`decoupled_rrr.paper`; the command line in
+:mod:`decoupled_rrr.cli.reproduce`.
+"""
+
+from ..paper import PAPER_CITATION, PAPER_S_COEFFICIENTS, PAPER_SINGULAR_DEG, implied_singular_angles, segment_coefficients
+from . import job
+from .job import STEPS, ReproduceResult, reproduce
+
+__all__ = [
+    "PAPER_CITATION",
+    "PAPER_SINGULAR_DEG",
+    "PAPER_S_COEFFICIENTS",
+    "ReproduceResult",
+    "reproduce",
+    "segment_coefficients",
+    "implied_singular_angles",
+    "STEPS",
+    "job",
+]

@@ -1,0 +1,189 @@
+"""The MJCF of a design: bodies, hinges, inertias, the two connect constraints, motors and sensors.
+
+See :mod:`decoupled_rrr.simulation` for the model (the kinematic tree, the frames, the inertia
+conventions) and the numerical settings written into the file.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..design import PAPER_DESIGN, PAPER_START_POSE, Design
+from ..errors import InputError
+from ..geometry import inverse_geometry
+from .settings import _GRAVITY, _SITES, DEFAULT_TIMESTEP, INERTIA_EPS, Integrator, _mujoco
+
+__all__ = ["build_mjcf", "load_model"]
+
+
+def _f(v: float) -> str:
+    return repr(float(v))
+
+
+def _quat(theta: float) -> str:
+    return f"{_f(math.cos(theta / 2))} 0 0 {_f(math.sin(theta / 2))}"
+
+
+def _assembly_angles(design: Design, pose) -> np.ndarray:
+    """Hinge values (7,) in :data:`JOINTS` order at ``pose`` (rad), from the inverse geometry."""
+    pose = np.asarray(pose, dtype=float)
+    if pose.shape != (3,) or not np.all(np.isfinite(pose)):
+        raise InputError(f"pose must be 3 finite numbers [x, y, phi], got {pose.tolist()}")
+    j = inverse_geometry(design, pose)
+    q, q2 = j.q, j.q2
+    return np.array([q[0], q2[0] - q[0], pose[2] - q2[0], q[1], q2[1] - q[1], q[2], q2[2] - q[2]])
+
+
+def _platform_inertia(design: Design) -> float:
+    Izz = design.Ip - design.mp * (design.rp * design.R) ** 2
+    if Izz < -1e-15:
+        raise InputError(
+            f"the platform's inertia about C, Ip = {design.Ip:.6g} kg m^2, is below mp (rp R)^2 = "
+            f"{design.mp * (design.rp * design.R) ** 2:.6g} kg m^2: no rigid body has that (its inertia about its "
+            "own centre of mass would be negative)"
+        )
+    return Izz
+
+
+def _inertial(mass: float, com: float, Izz: float) -> str:
+    Izz = max(float(Izz), INERTIA_EPS)
+    return (f'<inertial pos="{_f(com)} 0 0" mass="{_f(mass)}" '
+            f'diaginertia="{_f(INERTIA_EPS)} {_f(Izz)} {_f(Izz)}"/>')
+
+
+def build_mjcf(
+    design: Design = PAPER_DESIGN,
+    pose=None,
+    *,
+    torque_limit: float | None = None,
+    timestep: float = DEFAULT_TIMESTEP,
+    integrator: Integrator = Integrator.RK4,
+) -> str:
+    """MJCF text of a design, assembled at ``pose``.
+
+    Parameters
+    ----------
+    design : Design
+    pose : array_like, shape (3,), optional
+        Assembly pose [x, y, phi] (m, m, rad); default :data:`~decoupled_rrr.design.PAPER_START_POSE`.
+        ``qpos0`` of the model is this pose (joint angles from the inverse geometry, in the
+        design's working modes).
+    torque_limit : float, optional
+        Symmetric actuator limit |tau_i| <= torque_limit (N m), as ``ctrlrange``; none by default.
+    timestep : float
+        MuJoCo time step (s).
+    integrator : Integrator
+
+    Returns
+    -------
+    str
+        The MJCF document. Joints :data:`JOINTS`; motors ``tau1..tau3`` (gear 1) on q11, q12, q13;
+        sites ``C``, ``B3`` on the platform, ``leg2_end``, ``leg3_end``, ``A3``; sensors
+        ``framepos`` of every site (m).
+
+    Examples
+    --------
+    >>> import mujoco
+    >>> m = mujoco.MjModel.from_xml_string(build_mjcf())
+    >>> m.nq, m.nu, m.neq
+    (7, 3, 2)
+    >>> round(float(m.body_subtreemass[0]), 12)   # 6 links of 1 kg and a 0.5 kg platform
+    6.5
+    """
+    pose = PAPER_START_POSE if pose is None else pose
+    qa = _assembly_angles(design, pose)
+    timestep = float(timestep)
+    if not (timestep > 0 and math.isfinite(timestep)):
+        raise InputError(f"timestep must be a positive number of seconds, got {timestep}")
+    integrator = Integrator(integrator)
+    if torque_limit is not None:
+        torque_limit = float(torque_limit)
+        if not (torque_limit > 0 and math.isfinite(torque_limit)):
+            raise InputError(f"torque limit must be a positive number (N m), got {torque_limit}")
+    Izz_p = _platform_inertia(design)
+    O = design.base
+    L1, L2 = design.L1, design.L2
+    solref = f"{_f(2 * timestep)} 1"
+    solimp = "0.9999 0.9999 0.001 0.5 2"
+    rgba = ("0.85 0.3 0.2 1", "0.2 0.5 0.85 1", "0.25 0.7 0.3 1")
+    width = 0.004
+
+    def link(name, L, rgba_i):
+        return (f'<geom name="{name}_geom" type="capsule" fromto="0 0 0 {_f(L)} 0 0" size="{width}" '
+                f'rgba="{rgba_i}"/>')
+
+    legs = []
+    for i in range(3):
+        n = i + 1
+        q_abs, q_rel = (qa[0], qa[1]) if i == 0 else ((qa[3], qa[4]) if i == 1 else (qa[5], qa[6]))
+        inner = []
+        if i == 0:
+            inner.append(
+                f"""        <body name="platform" pos="{_f(L2[0])} 0 0" quat="{_quat(qa[2])}">
+          <joint name="phi" type="hinge" axis="0 0 1" ref="{_f(qa[2])}"/>
+          {_inertial(design.mp, design.rp * design.R, Izz_p)}
+          <geom name="platform_geom" type="capsule" fromto="0 0 0 {_f(design.R)} 0 0" size="{1.5 * width}" rgba="0.9 0.75 0.1 1"/>
+          <site name="C" pos="0 0 0" size="0.006"/>
+          <site name="B3" pos="{_f(design.R)} 0 0" size="0.006"/>
+        </body>"""
+            )
+        elif i == 1:
+            inner.append(f'        <site name="leg2_end" pos="{_f(L2[1])} 0 0" size="0.005"/>')
+        else:
+            inner.append('        <site name="A3" pos="0 0 0" size="0.005"/>')
+            inner.append(f'        <site name="leg3_end" pos="{_f(L2[2])} 0 0" size="0.005"/>')
+        legs.append(
+            f"""    <body name="link1{n}" pos="{_f(O[i, 0])} {_f(O[i, 1])} 0" quat="{_quat(q_abs)}">
+      <joint name="q1{n}" type="hinge" axis="0 0 1" ref="{_f(q_abs)}"/>
+      {_inertial(design.m1[i], design.r1[i] * L1[i], design.I1[i])}
+      {link(f"link1{n}", L1[i], rgba[i])}
+      <body name="link2{n}" pos="{_f(L1[i])} 0 0" quat="{_quat(q_rel)}">
+        <joint name="q2{n}" type="hinge" axis="0 0 1" ref="{_f(q_rel)}"/>
+        {_inertial(design.m2[i], design.r2[i] * L2[i], design.I2[i])}
+        {link(f"link2{n}", L2[i], rgba[i])}
+{chr(10).join(inner)}
+      </body>
+    </body>"""
+        )
+    ctrl = "" if torque_limit is None else f' ctrllimited="true" ctrlrange="{_f(-torque_limit)} {_f(torque_limit)}"'
+    motors = "\n".join(f'    <motor name="tau{n}" joint="q1{n}" gear="1"{ctrl}/>' for n in (1, 2, 3))
+    sensors = "\n".join(f'    <framepos name="{s}_pos" objtype="site" objname="{s}"/>' for s in _SITES)
+    src = f" from {design.source}" if design.source else ""
+    return f"""<mujoco model="decoupled_rrr">
+  <!-- 3-RRR decoupled planar robot{src}, assembled at x = {_f(pose[0])} m, y = {_f(pose[1])} m,
+       phi = {_f(pose[2])} rad. Written by decoupled_rrr.simulation.build_mjcf. SI units. -->
+  <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>
+  <option timestep="{_f(timestep)}" integrator="{integrator.value}" gravity="0 0 {-_GRAVITY}" jacobian="dense"
+          solver="Newton" iterations="50" tolerance="1e-12">
+    <flag contact="disable"/>
+  </option>
+  <default>
+    <geom contype="0" conaffinity="0" group="1"/>
+    <joint damping="0" armature="0" frictionloss="0" limited="false"/>
+  </default>
+  <worldbody>
+    <site name="O1" pos="{_f(O[0, 0])} {_f(O[0, 1])} 0" size="0.008" rgba="0.3 0.3 0.3 1"/>
+    <site name="O2" pos="{_f(O[1, 0])} {_f(O[1, 1])} 0" size="0.008" rgba="0.3 0.3 0.3 1"/>
+    <site name="O3" pos="{_f(O[2, 0])} {_f(O[2, 1])} 0" size="0.008" rgba="0.3 0.3 0.3 1"/>
+{chr(10).join(legs)}
+  </worldbody>
+  <equality>
+    <connect name="close_C" site1="leg2_end" site2="C" solref="{solref}" solimp="{solimp}"/>
+    <connect name="close_B3" site1="leg3_end" site2="B3" solref="{solref}" solimp="{solimp}"/>
+  </equality>
+  <actuator>
+{motors}
+  </actuator>
+  <sensor>
+{sensors}
+  </sensor>
+</mujoco>
+"""
+
+
+def load_model(design: Design = PAPER_DESIGN, pose=None, **options):
+    """Compiled ``mujoco.MjModel`` of :func:`build_mjcf` (same arguments)."""
+    mujoco = _mujoco()
+    return mujoco.MjModel.from_xml_string(build_mjcf(design, pose, **options))

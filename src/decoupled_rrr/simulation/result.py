@@ -1,0 +1,237 @@
+"""What a run did: :class:`SimulationResult`, the platform-mode flips (crossings) and the verdict,
+and the ``"simulation"`` entry of a plan's summary.json."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..design import Design
+from ..geometry import inverse_geometry
+from ..kernels.source import alignment_sine
+from ..trajectory import Trajectory
+from .recording import Recording
+from .settings import _SITES, ACTUATED
+
+__all__ = ["SimulationResult", "PlannedSamples", "simulation_summary"]
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """A simulated motion, sampled at every MuJoCo step. Time is the leading axis.
+
+    Attributes
+    ----------
+    time : ndarray, shape (N,)
+        s.
+    q : ndarray, shape (N, 3)
+        Actuated angles q11, q12, q13 (rad, continuous).
+    phi : ndarray, shape (N,)
+        Platform angle (rad, unwrapped).
+    C : ndarray, shape (N, 2)
+        Point C (m), the platform's site.
+    closure_error : ndarray, shape (N,)
+        Larger of the two connect-site distances (m).
+    tau_applied : ndarray, shape (N, 3)
+        Torque held over [t, t + dt) (N m), after the limit.
+    phi_error : ndarray, shape (N,)
+        phi - phi_plan (rad).
+    sigma : ndarray, shape (N,)
+        Platform assembly mode sign cross(C B3, A3 B3) of the simulated robot (+1, -1, 0).
+    peak_phi_error : float
+        max |phi_error| (rad).
+    peak_closure_error : float
+        max closure_error (m).
+    crossings_made : bool
+        Every planned flip of the platform assembly mode happened in the simulation, within
+        :data:`CROSSING_WINDOW` of its planned instant and in the same direction, no other flip
+        happened, and |phi_error| stayed below ``phi_tolerance`` (default :data:`PHI_TOLERANCE`)
+        throughout.
+    details : dict
+        Everything else measured (JSON-ready): q and C errors, flip instants, saturation,
+        settings, wall time, a one-line ``outcome``.
+    """
+
+    time: np.ndarray
+    q: np.ndarray
+    phi: np.ndarray
+    C: np.ndarray
+    closure_error: np.ndarray
+    tau_applied: np.ndarray
+    phi_error: np.ndarray
+    sigma: np.ndarray
+    peak_phi_error: float
+    peak_closure_error: float
+    crossings_made: bool
+    details: dict = field(default_factory=dict)
+
+
+def _flips(time, value):
+    """Zero crossings of ``value`` (exact zeros skipped): list of (t, sign after), t interpolated linearly."""
+    value = np.asarray(value, dtype=float)
+    nz = np.nonzero(value != 0)[0]
+    if len(nz) < 2:
+        return []
+    v = value[nz]
+    k = np.nonzero(np.sign(v[1:]) != np.sign(v[:-1]))[0]
+    out = []
+    for i in k:
+        a, b = nz[i], nz[i + 1]
+        w = v[i] / (v[i] - v[i + 1])
+        out.append((float(time[a] + w * (time[b] - time[a])), int(np.sign(v[i + 1]))))
+    return out
+
+
+def _platform_sine(C, B3, A3):
+    """sin of the angle from C B3 to A3 B3 for arrays of points (..., 2): its sign is the platform assembly mode."""
+    e, u3 = B3 - C, B3 - A3
+    return alignment_sine(e[..., 0], e[..., 1], u3[..., 0], u3[..., 1])
+
+
+def _planned_flips(design: Design, trajectory: Trajectory):
+    """Flips of the platform mode along the plan, from its samples: list of (t, sign after)."""
+    jp = inverse_geometry(design, trajectory.x)
+    return _flips(trajectory.time, _platform_sine(jp.B[:, 0], jp.B[:, 2], jp.A[:, 2]))
+
+
+@dataclass(frozen=True)
+class PlannedSamples:
+    """The plan on a run's step grid t_k = t_0 + k dt, to compare the simulation with.
+
+    Attributes
+    ----------
+    time : ndarray, shape (N,)
+        s.
+    q : ndarray, shape (N, 3)
+        Actuated angles q11, q12, q13 (rad, continuous).
+    phi : ndarray, shape (N,)
+        Platform angle (rad).
+    C : ndarray, shape (N, 2)
+        Point C (m).
+    """
+
+    time: np.ndarray
+    q: np.ndarray
+    phi: np.ndarray
+    C: np.ndarray
+
+
+def _timing(recording: Recording, time) -> dict:
+    """``steps``, ``wall_seconds`` and ``sim_seconds_per_wall_second`` of a run on the grid ``time``."""
+    last, wall = recording.last, recording.wall
+    return {
+        "steps": int(last),
+        "wall_seconds": wall,
+        "sim_seconds_per_wall_second": float((time[last] - time[0]) / wall) if wall > 0 else None,
+    }
+
+
+def _verdict(made, completed, t_end, t_lost, planned, simulated, phi, phi_plan, peak_phi, peak_closure, phi_tolerance):
+    """The one-line ``outcome`` of a run."""
+    if made:
+        return (f"tracked: {len(simulated)} crossing(s) made, peak phi error {peak_phi:.3g} rad, "
+                f"peak closure error {peak_closure:.3g} m")
+    parts = []
+    if not completed:
+        parts.append(f"MuJoCo stopped on a NaN or huge state or control (its warning) after t = {t_end:.4g} s")
+    if t_lost is not None:
+        parts.append(f"phi error exceeded {phi_tolerance:g} rad at t = {t_lost:.4g} s")
+    parts.append(f"{len(simulated)} platform-mode flip(s) vs {len(planned)} planned")
+    parts.append(f"final phi {phi[-1]:.4g} rad vs planned {phi_plan[-1]:.4g} rad")
+    return "not tracked: " + "; ".join(parts)
+
+
+def _evaluate(plan: PlannedSamples, recording: Recording, applied, *, planned_flips, torque_limit,
+              phi_tolerance, crossing_window, settings: dict) -> SimulationResult:
+    """Compare a recorded run with its plan: errors, flips, the verdict.
+
+    ``applied`` (n + 1, 3) is the torque of each step (N m); ``planned_flips`` comes from
+    :func:`_planned_flips`; ``settings`` (the run's options and :func:`_timing`) go into
+    ``details`` after ``outcome`` and ``completed``. After a divergence only the rows up to
+    ``recording.last`` are kept.
+    """
+    keep = recording.last + 1
+    time, qr, phi_plan, C_plan = (a[:keep] for a in (plan.time, plan.q, plan.phi, plan.C))
+    qpos, sens, applied = recording.qpos[:keep], recording.sens[:keep], applied[:keep]
+
+    P = {s: sens[:, 3 * i: 3 * i + 2] for i, s in enumerate(_SITES)}
+    closure = np.maximum(np.linalg.norm(P["leg2_end"] - P["C"], axis=1), np.linalg.norm(P["leg3_end"] - P["B3"], axis=1))
+    sine_sim = _platform_sine(P["C"], P["B3"], P["A3"])
+    sigma = np.sign(sine_sim)
+    q = qpos[:, np.array(ACTUATED)]
+    phi = qpos[:, 0] + qpos[:, 1] + qpos[:, 2]
+    C = P["C"]
+    phi_err = phi - phi_plan
+    q_err = q - qr
+    C_err = np.linalg.norm(C - C_plan, axis=1)
+
+    planned = planned_flips
+    simulated = _flips(time, sine_sim)
+    peak_phi = float(np.max(np.abs(phi_err)))
+    peak_closure = float(np.max(closure))
+    matched = len(planned) == len(simulated) and all(
+        abs(tp - ts) <= crossing_window and dp == ds for (tp, dp), (ts, ds) in zip(planned, simulated)
+    )
+    completed = recording.completed
+    made = bool(matched and completed and peak_phi < phi_tolerance)
+    saturated = (float(np.mean(np.any(np.abs(applied) >= torque_limit * (1 - 1e-12), axis=1)))
+                 if torque_limit else 0.0)
+    lost = np.nonzero(np.abs(phi_err) >= phi_tolerance)[0]
+    t_lost = float(time[lost[0]]) if len(lost) else None
+    outcome = _verdict(made, completed, time[-1], t_lost, planned, simulated, phi, phi_plan, peak_phi, peak_closure,
+                       phi_tolerance)
+    details = {
+        "outcome": outcome,
+        "completed": completed,
+        **settings,
+        "saturated_fraction": saturated,
+        "peak_q_error": np.max(np.abs(q_err), axis=0).tolist(),
+        "peak_C_error": float(np.max(C_err)),
+        "rms_phi_error": float(np.sqrt(np.mean(phi_err**2))),
+        "final_phi": float(phi[-1]),
+        "final_phi_planned": float(phi_plan[-1]),
+        "final_phi_error": float(phi_err[-1]),
+        "phi_tolerance": phi_tolerance,
+        "crossing_window": crossing_window,
+        "time_phi_error_exceeded": t_lost,
+        "planned_flips": [[t, s] for t, s in planned],
+        "simulated_flips": [[t, s] for t, s in simulated],
+        "peak_tau_applied": np.max(np.abs(applied), axis=0).tolist(),
+    }
+    return SimulationResult(
+        time=time, q=q, phi=phi, C=C, closure_error=closure, tau_applied=applied, phi_error=phi_err, sigma=sigma,
+        peak_phi_error=peak_phi, peak_closure_error=peak_closure, crossings_made=made, details=details,
+    )
+
+
+def simulation_summary(result: SimulationResult, plan_summary: dict | None = None) -> dict:
+    """The ``"simulation"`` entry of a plan's summary.json (JSON-ready)."""
+    d = result.details
+    out = {
+        "peak_phi_error": result.peak_phi_error,
+        "peak_closure_error": result.peak_closure_error,
+        "crossings_made": result.crossings_made,
+        "feedback": d["feedback"],
+        "torque_limit": d["torque_limit"],
+        "outcome": d["outcome"],
+        "completed": d["completed"],
+        "final_phi_error": d["final_phi_error"],
+        "rms_phi_error": d["rms_phi_error"],
+        "peak_q_error": d["peak_q_error"],
+        "peak_C_error": d["peak_C_error"],
+        "planned_flips": d["planned_flips"],
+        "simulated_flips": d["simulated_flips"],
+        "saturated_fraction": d["saturated_fraction"],
+        "phi_tolerance": d["phi_tolerance"],
+        "crossing_window": d["crossing_window"],
+        "timestep": d["timestep"],
+        "integrator": d["integrator"],
+        "hold": d["hold"],
+        "interpolation": d["interpolation"],
+        "steps": d["steps"],
+        "wall_seconds": d["wall_seconds"],
+    }
+    if plan_summary and "singular_times" in plan_summary:
+        out["plan_singular_times"] = plan_summary["singular_times"]
+    return out

@@ -1,0 +1,238 @@
+"""Drive the MuJoCo model with a plan's torques: :func:`simulate` and its steps.
+
+A run is four steps, each a function: the set-up (:func:`_set_up`: inputs checked, the step grid,
+the torque source and the reference), the model assembled at the plan's start (:func:`_start`),
+the stepping loop of the chosen :class:`ControlHold` (:func:`_run_stage`, :func:`_run_step`, both
+recording with :func:`~.recording._record`), and the outcome (:func:`_outcome`, measured by
+:func:`~.result._evaluate`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..design import Design
+from ..errors import InputError
+from ..trajectory import Trajectory
+from .kkt import assembled_state
+from .mjcf import load_model
+from .recording import Recording, _record
+from .reference import (_checked_torques, _feedback, _Hermite, _joint_motion, _parse_feedback, _planned_pose,
+                        _torque_interpolant)
+from .result import PlannedSamples, SimulationResult, _evaluate, _planned_flips, _timing
+from .settings import (CROSSING_WINDOW, DEFAULT_TIMESTEP, PHI_TOLERANCE, ControlHold, Integrator, Interpolation,
+                       _mujoco)
+
+__all__ = ["simulate"]
+
+
+@dataclass(frozen=True)
+class _Setup:
+    """A checked run: what drives it and what it is compared with.
+
+    ``tau_of(t)`` is the planned torque (N m) at times t, shape t.shape + (3,); ``ref(t, nu)`` the
+    nu-th derivative of the actuated joints' reference, shape t.shape + (3,); ``lim`` the torque
+    limit or inf; ``planned`` the plan on the step grid t_k = t_0 + k dt, k = 0..n.
+    """
+
+    dt: float
+    fb: tuple[float, float] | None
+    torque_limit: float | None
+    lim: float
+    interpolation: Interpolation
+    hold: ControlHold
+    tau_of: Callable
+    ref: _Hermite
+    planned: PlannedSamples
+
+    @property
+    def time(self) -> np.ndarray:
+        return self.planned.time
+
+
+def _set_up(design, trajectory, tau, *, feedback, torque_limit, dt, q_ref, qd_ref, qdd_ref, interpolation,
+            hold) -> _Setup:
+    """Check the inputs of :func:`simulate` (same names) and tabulate what the run follows."""
+    fb = _parse_feedback(feedback)
+    dt = DEFAULT_TIMESTEP if dt is None else float(dt)
+    if not (dt > 0 and math.isfinite(dt)):
+        raise InputError(f"time step must be a positive number of seconds, got {dt}")
+    tr = trajectory
+    if len(tr) < 2:
+        raise InputError("the trajectory needs at least 2 samples")
+    tau, torque_limit = _checked_torques(tr, tau, torque_limit)
+    interpolation = Interpolation(interpolation)
+    hold = ControlHold(hold)
+    q_ref, qd_ref, qdd_ref = _joint_motion(design, tr, q_ref, qd_ref, qdd_ref)
+
+    t0, t1 = float(tr.time[0]), float(tr.time[-1])
+    n = int(math.floor((t1 - t0) / dt + 1e-9))
+    time = t0 + dt * np.arange(n + 1)
+    tau_of = _torque_interpolant(tr.time, tau, interpolation)
+    ref = _Hermite(tr.time, q_ref, qd_ref, qdd_ref)
+    phi_plan, C_plan = _planned_pose(tr, time)
+    return _Setup(
+        dt=dt, fb=fb, torque_limit=torque_limit, lim=np.inf if torque_limit is None else torque_limit,
+        interpolation=interpolation, hold=hold, tau_of=tau_of, ref=ref,
+        planned=PlannedSamples(time=time, q=ref(time), phi=phi_plan, C=C_plan),
+    )
+
+
+def _start(design: Design, trajectory: Trajectory, setup: _Setup, integrator):
+    """The model (built at the plan's first pose) and its data, assembled at the first state."""
+    mujoco = _mujoco()
+    tr = trajectory
+    model = load_model(design, tr.x[0], torque_limit=setup.torque_limit, timestep=setup.dt, integrator=integrator)
+    data = mujoco.MjData(model)
+    assembled_state(model, data, design, tr.x[0], tr.xd[0])
+    data.time = float(tr.time[0])
+    return model, data
+
+
+def _run_step(model, data, setup: _Setup, progress) -> tuple[Recording, np.ndarray]:
+    """mj_step loop with ctrl held over each step at the planned torque of its midpoint.
+
+    Returns the recording and the applied torque of each step, shape (n + 1, 3) (N m).
+    """
+    s, time = setup, setup.time
+    fb, lim = s.fb, s.lim
+    n = len(time) - 1
+    tau_ff = s.tau_of(time + 0.5 * s.dt)
+    qr, qdr = s.ref(time), s.ref(time, 1)
+    ctrl = data.ctrl
+
+    def before_step(k):
+        ctrl[:] = np.clip(_feedback(tau_ff[k], qr[k], qdr[k], fb, data.qpos, data.qvel), -lim, lim)
+
+    rec = _record(model, data, n, progress, before_step)
+    applied = np.clip(_feedback(tau_ff, qr, qdr, fb, rec.qpos, rec.qvel), -lim, lim)
+    applied[np.isnan(rec.qpos[:, 0])] = np.nan
+    return rec, applied
+
+
+def _run_stage(model, data, setup: _Setup, progress) -> tuple[Recording, np.ndarray]:
+    """mj_step loop with the torque set at every RK4 stage by MuJoCo's control callback.
+
+    The stage times of RK4 are t, t + dt/2, t + dt/2, t + dt, so the feedforward (and the
+    feedback reference) is tabulated on the half-step grid and the callback only looks it up.
+    Returns the recording and the applied torque of each step, shape (n + 1, 3) (N m).
+    """
+    mujoco = _mujoco()
+    s, time = setup, setup.time
+    fb, lim = s.fb, s.lim
+    n = len(time) - 1
+    t0 = float(time[0])
+    h = 0.5 * s.dt
+    th = t0 + h * np.arange(2 * n + 2)
+    table = s.tau_of(th)
+    qr, qdr = (s.ref(th), s.ref(th, 1)) if fb is not None else (None, None)
+    last = len(th) - 1
+
+    if fb is None:  # the callback runs at every RK4 stage: keep it a table look-up
+        clipped = np.clip(table, -lim, lim)
+
+        def control(m, d):
+            d.ctrl[:] = clipped[min(int((d.time - t0) / h + 0.5), last)]
+    else:
+
+        def control(m, d):
+            j = min(int((d.time - t0) / h + 0.5), last)
+            d.ctrl[:] = np.clip(_feedback(table[j], qr[j], qdr[j], fb, d.qpos, d.qvel), -lim, lim)
+
+    previous = mujoco.get_mjcb_control()
+    mujoco.set_mjcb_control(control)
+    try:
+        rec = _record(model, data, n, progress)
+    finally:
+        mujoco.set_mjcb_control(previous)
+    # torque at the step instants t_k (the first RK4 stage), recomputed from the recorded states
+    j = np.arange(0, 2 * n + 1, 2)
+    applied = np.clip(_feedback(table[j], None if fb is None else qr[j], None if fb is None else qdr[j],
+                                fb, rec.qpos, rec.qvel), -lim, lim)
+    return rec, applied
+
+
+def _outcome(design, trajectory, setup: _Setup, integrator, rec: Recording, applied, *, phi_tolerance,
+             crossing_window) -> SimulationResult:
+    """The :class:`SimulationResult` of a run: its settings, and the comparison with the plan."""
+    s = setup
+    settings = {
+        "timestep": s.dt,
+        "integrator": Integrator(integrator).value,
+        "interpolation": s.interpolation.value,
+        "hold": s.hold.value,
+        **_timing(rec, s.time),
+        "feedback": None if s.fb is None else {"kp": s.fb[0], "kd": s.fb[1]},
+        "torque_limit": s.torque_limit,
+    }
+    return _evaluate(s.planned, rec, applied, planned_flips=_planned_flips(design, trajectory),
+                     torque_limit=s.torque_limit, phi_tolerance=phi_tolerance, crossing_window=crossing_window,
+                     settings=settings)
+
+
+def simulate(
+    design: Design,
+    trajectory: Trajectory,
+    tau,
+    *,
+    feedback=None,
+    torque_limit: float | None = None,
+    dt: float | None = None,
+    progress: bool = False,
+    q_ref=None,
+    qd_ref=None,
+    qdd_ref=None,
+    integrator: Integrator = Integrator.RK4,
+    interpolation: Interpolation = Interpolation.CUBIC,
+    hold: ControlHold = ControlHold.STAGE,
+    phi_tolerance: float = PHI_TOLERANCE,
+    crossing_window: float = CROSSING_WINDOW,
+) -> SimulationResult:
+    """Drive the MuJoCo model with a plan's torques and record what it does.
+
+    Parameters
+    ----------
+    design : Design
+    trajectory : Trajectory
+        The planned platform motion (its first sample is the start state).
+    tau : array_like, shape (N, 3)
+        Planned torques at the trajectory's samples (N m), e.g. ``inverse_dynamics(...).tau``.
+        Infinite samples (Case 1 at a singular instant) need a ``torque_limit``.
+    feedback : (kp, kd), optional
+        PD on q added to the feedforward: tau + kp (q_ref - q) + kd (qd_ref - qd), in N m/rad and
+        N m s/rad, the same for the three actuators.
+    torque_limit : float, optional
+        |tau_i| <= torque_limit (N m) for the applied torque (planned samples are clipped before
+        interpolation, the applied torque after the feedback), also written as the motors'
+        ``ctrlrange``.
+    dt : float, optional
+        MuJoCo step (s); default :data:`DEFAULT_TIMESTEP`.
+    progress : bool
+        Show a tqdm progress bar.
+    q_ref, qd_ref, qdd_ref : array_like, shape (N, 3), optional
+        The plan's actuated motion (``inverse_dynamics(...).q, .qd, .qdd``), the reference of the
+        feedback; computed from the trajectory with the package's kinematics when not given.
+    integrator, interpolation, hold
+        See :class:`Integrator`, :class:`Interpolation`, :class:`ControlHold`. ``ControlHold.STAGE``
+        installs a MuJoCo control callback for the duration of the call (restored afterwards): it
+        is process-wide, so do not run two simulations at once in threads of one process.
+    phi_tolerance, crossing_window : float
+        Thresholds of ``crossings_made`` (rad, s).
+
+    Returns
+    -------
+    SimulationResult
+        Sampled at every step t_k = t_0 + k dt up to the trajectory's last instant.
+    """
+    _mujoco()  # ImportError before any other check
+    setup = _set_up(design, trajectory, tau, feedback=feedback, torque_limit=torque_limit, dt=dt, q_ref=q_ref,
+                    qd_ref=qd_ref, qdd_ref=qdd_ref, interpolation=interpolation, hold=hold)
+    model, data = _start(design, trajectory, setup, integrator)
+    run = _run_stage if setup.hold is ControlHold.STAGE else _run_step
+    rec, applied = run(model, data, setup, progress)
+    return _outcome(design, trajectory, setup, integrator, rec, applied, phi_tolerance=phi_tolerance,
+                    crossing_window=crossing_window)

@@ -1,0 +1,75 @@
+"""What every part of the simulation shares: its constants, its option enums and the lazy MuJoCo import."""
+
+from __future__ import annotations
+
+import enum
+
+__all__ = [
+    "Integrator",
+    "Interpolation",
+    "ControlHold",
+    "DEFAULT_TIMESTEP",
+    "INERTIA_EPS",
+    "PHI_TOLERANCE",
+    "CROSSING_WINDOW",
+    "JOINTS",
+    "ACTUATED",
+]
+
+DEFAULT_TIMESTEP = 2e-4
+"""MuJoCo time step (s) used unless told otherwise; see :mod:`decoupled_rrr.simulation`."""
+
+INERTIA_EPS = 1e-12
+"""Out-of-plane inertia entry and floor of the in-plane one (kg m^2); MuJoCo needs them > 0."""
+
+PHI_TOLERANCE = 0.05
+"""Peak |phi_sim - phi_plan| (rad, about 2.9 deg) above which a simulated motion does not track."""
+
+CROSSING_WINDOW = 0.02
+"""Largest gap (s) between a planned and a simulated flip of the platform assembly mode."""
+
+JOINTS = ("q11", "q21", "phi", "q12", "q22", "q13", "q23")
+"""Hinge names in qpos order: q11, q12, q13 absolute; the others relative to their parent link."""
+
+ACTUATED = (0, 3, 5)
+"""qpos / qvel indices of q11, q12, q13."""
+
+_SITES = ("C", "B3", "leg2_end", "leg3_end", "A3")  # also the order of the framepos sensors
+_GRAVITY = 9.81
+
+
+class Integrator(str, enum.Enum):
+    """MuJoCo integrators offered (RK4 is the default, see :mod:`decoupled_rrr.simulation`)."""
+
+    RK4 = "RK4"
+    IMPLICITFAST = "implicitfast"
+
+
+class ControlHold(str, enum.Enum):
+    """How the torque varies within one MuJoCo step.
+
+    ``STAGE`` (default): the torque is evaluated at the time (and, with feedback, the state) of
+    every RK4 stage through MuJoCo's control callback ``mjcb_control``, so the input is integrated
+    to the integrator's order. ``STEP``: ``ctrl`` is set once per step to the planned torque at the
+    step's midpoint (plain ``mj_step`` loop, no callback); the held input makes the tracking error
+    second order in dt, about 60 times larger than ``STAGE`` at dt = 2e-4 s on the paper's Case 2
+    (measured: 9e-3 rad against 1.5e-4 rad).
+    """
+
+    STAGE = "stage"
+    STEP = "step"
+
+
+class Interpolation(str, enum.Enum):
+    """How the planned torque samples are interpolated in time."""
+
+    CUBIC = "cubic"  # scipy CubicSpline (not-a-knot), C2
+    LINEAR = "linear"  # no overshoot (for clipped or spiky torques)
+
+
+def _mujoco():
+    try:
+        import mujoco
+    except ImportError as exc:  # pragma: no cover - the CLI reports the missing extra
+        raise ImportError("MuJoCo is needed for simulation: pip install 'decoupled-rrr[sim]'") from exc
+    return mujoco
