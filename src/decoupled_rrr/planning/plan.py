@@ -19,7 +19,13 @@ from .laws import TWO_PI, Motion, reference_motion
 from .optimise import optimise_crossings
 from .spec import CPath, Method, MotionSpec
 
-__all__ = ["Plan", "plan_motion", "plan_paper", "plan_turn"]
+__all__ = ["Plan", "plan_motion", "plan_paper", "plan_turn", "ENCODER_ONLY_MIN_SPEED"]
+
+ENCODER_ONLY_MIN_SPEED = 3.0
+"""Smallest |phid| at a crossing (rad/s) at which feedforward plus joint PD on the actuated
+encoders alone crossed every perturbed robot under the default real-robot conditions (measured
+with ``decoupled-rrr robustness``, docs/control.md: 0.67 / 1.5 / 2.5 / 3.5 rad/s crossed 8 / 13 /
+20 / 20 of 20 robots); slower crossings need the platform-angle sensor."""
 
 
 @dataclass(frozen=True)
@@ -73,6 +79,22 @@ class Plan:
     def method(self) -> Method:
         return self.spec.method
 
+    @property
+    def crossing_speeds(self) -> np.ndarray:
+        """|phid| at each crossing (rad/s), shape (k,)."""
+        k = np.searchsorted(self.trajectory.time, self.singular_times)
+        return np.abs(self.trajectory.xd[k, 2])
+
+    @property
+    def sensors_needed(self) -> tuple[str, ...]:
+        """The sensors a digital controller needs to make this plan's crossings on a real robot:
+        ``("actuators",)`` when every crossing is at least :data:`ENCODER_ONLY_MIN_SPEED` fast,
+        else ``("actuators", "platform")`` (a slow crossing needs phi measured; docs/control.md)."""
+        speeds = self.crossing_speeds
+        if len(speeds) == 0 or speeds.min() >= ENCODER_ONLY_MIN_SPEED:
+            return ("actuators",)
+        return ("actuators", "platform")
+
     def summary(self) -> dict:
         """JSON-ready summary (radians, seconds, N m)."""
         return {
@@ -89,6 +111,8 @@ class Plan:
             "planning_seconds": self.planning_seconds,
             "optimiser": self.optimiser,
             "limits": self.limits,
+            "crossing_speeds": self.crossing_speeds.tolist(),
+            "sensors_needed": list(self.sensors_needed),
         }
 
 

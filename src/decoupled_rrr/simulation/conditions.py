@@ -1,0 +1,231 @@
+"""A real robot's conditions: the digital controller's timing and sensors, model error, friction.
+
+:class:`Conditions` says how the simulated robot differs from the ideal one the plan was made
+for; :func:`perturbed_design` draws one such robot (the controller keeps the nominal design);
+:class:`ControllerSpec` names a controller of :mod:`.control` and its gains. Defaults are the
+"default conditions" of ``examples/robustness.toml``: 1 kHz, zero-order hold, one period of
+delay, 16-bit encoders, +-5 % mass and inertia per link, +-0.5 mm on L1, L2 and R, 0.01 N m s/rad +
+0.02 N m friction on the actuated joints, torque limited to 1.5x the plan's peak.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from .. import checks
+from ..design import Design
+from ..errors import InputError
+
+__all__ = ["Sensor", "Conditions", "ControllerKind", "ControllerSpec", "perturbed_design", "STRESS"]
+
+
+class Sensor(str, enum.Enum):
+    """What the controller measures: the actuated encoders (q11, q12, q13) and optionally phi."""
+
+    ACTUATORS = "actuators"
+    PLATFORM = "platform"
+
+
+@dataclass(frozen=True)
+class Conditions:
+    """The conditions of one closed-loop run (SI units, rad).
+
+    Attributes
+    ----------
+    rate_hz : float
+        Controller rate (Hz); the torque is held (zero-order hold) over each period 1 / rate_hz.
+    delay_periods : int
+        Computation delay: the torque computed from the sample at t_k is applied from
+        t_k + delay_periods / rate_hz (0: at once).
+    encoder_bits : int
+        Encoder resolution, counts per revolution = 2**encoder_bits, on every sensed joint.
+    sensors : tuple of Sensor
+        ``(ACTUATORS,)`` or ``(ACTUATORS, PLATFORM)`` (an encoder on phi).
+    mass_error, inertia_error, com_error : float
+        Relative error, uniform in +-value, drawn per link (links 1i, 2i and the platform) on the
+        mass, the inertia about the centre of mass and the centre-of-mass position ratio.
+    length_error : float
+        Absolute error (m), uniform in +-value, on each L1_i, L2_i and on R.
+    viscous, coulomb : float
+        Friction on each actuated joint: viscous (N m s/rad) and Coulomb (N m).
+    ripple : float
+        Torque ripple: the applied torque is tau (1 + ripple sin(6 q)) on each actuator (relative).
+    torque_factor : float
+        Actuator saturation |tau_i| <= torque_factor * (plan's peak |tau|, over all actuators).
+    hold : float
+        Time (s) the controller holds the final pose after the plan ends (success is judged after it).
+    timestep : float
+        Physics step (s, RK4); rate_hz * timestep must divide 1 exactly (an integer number of steps
+        per control period).
+    """
+
+    rate_hz: float = 1000.0
+    delay_periods: int = 1
+    encoder_bits: int = 16
+    sensors: tuple = (Sensor.ACTUATORS, Sensor.PLATFORM)
+    mass_error: float = 0.05
+    inertia_error: float = 0.05
+    com_error: float = 0.0
+    length_error: float = 0.5e-3
+    viscous: float = 0.01
+    coulomb: float = 0.02
+    ripple: float = 0.0
+    torque_factor: float = 1.5
+    hold: float = 0.2
+    timestep: float = 2e-4
+
+    def __post_init__(self):
+        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731  (frozen)
+        set_("rate_hz", checks.number("rate_hz", self.rate_hz, above=0))
+        set_("delay_periods", checks.integer("delay_periods", self.delay_periods, minimum=0, maximum=100))
+        set_("encoder_bits", checks.integer("encoder_bits", self.encoder_bits, minimum=4, maximum=32))
+        for name in ("mass_error", "inertia_error", "com_error"):
+            set_(name, checks.number(name, getattr(self, name), minimum=0, below=1))
+        for name in ("length_error", "viscous", "coulomb", "ripple", "hold"):
+            set_(name, checks.number(name, getattr(self, name), minimum=0))
+        set_("torque_factor", checks.number("torque_factor", self.torque_factor, above=0))
+        set_("timestep", checks.number("timestep", self.timestep, above=0, maximum=0.01))
+        sensors = tuple(self.sensors)
+        for s in sensors:
+            if s not in [v.value for v in Sensor]:
+                raise InputError(f"sensors must be a list of {[v.value for v in Sensor]}, got {list(sensors)!r}")
+        sensors = tuple(Sensor(s) for s in sensors)
+        if Sensor.ACTUATORS not in sensors:
+            raise InputError(f"sensors must include 'actuators', got {[s.value for s in sensors]}")
+        set_("sensors", sensors)
+        if abs(self.steps_per_period - 1.0 / (self.rate_hz * self.timestep)) > 1e-9:
+            raise InputError(f"rate_hz * timestep must divide 1: {self.rate_hz:g} Hz with a {self.timestep:g} s step "
+                             f"gives {1.0 / (self.rate_hz * self.timestep):.6g} steps per period")
+
+    @property
+    def steps_per_period(self) -> int:
+        """Physics steps per control period."""
+        return max(1, round(1.0 / (self.rate_hz * self.timestep)))
+
+    @property
+    def period(self) -> float:
+        """Control period (s)."""
+        return self.steps_per_period * self.timestep
+
+    @property
+    def resolution(self) -> float:
+        """Encoder quantum (rad)."""
+        return 2.0 * math.pi / 2**self.encoder_bits
+
+    def as_dict(self) -> dict:
+        """JSON-ready fields (sensors as their values)."""
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        out["sensors"] = [s.value for s in self.sensors]
+        return out
+
+
+STRESS = Conditions(mass_error=0.2, inertia_error=0.2, length_error=1e-3, viscous=0.02, coulomb=0.05)
+"""The issue's stress conditions: +-20 % mass and inertia, +-1 mm, 0.02 N m s/rad + 0.05 N m."""
+
+
+def perturbed_design(design: Design, conditions: Conditions, rng: np.random.Generator) -> Design:
+    """One simulated robot: ``design`` with the errors of ``conditions`` drawn from ``rng``.
+
+    Per link (1i, 2i, i = 1..3, and the platform) the mass, the inertia about its centre of mass
+    and the centre-of-mass ratio get independent relative errors; L1_i, L2_i and R absolute ones.
+    The platform's Ip is about C: it is rebuilt from the perturbed inertia about the centre of mass,
+    mass and ratio (Ip = I_G + mp (rp R)^2). Working modes are kept.
+    """
+    c = conditions
+
+    def rel(v, e, n=None):
+        return np.asarray(v) * (1.0 + rng.uniform(-e, e, size=n))
+
+    def ratio(r):
+        return tuple(np.clip(rel(r, c.com_error, 3), 0.0, 1.0))
+
+    R = design.R + rng.uniform(-c.length_error, c.length_error)
+    IG = design.Ip - design.mp * (design.rp * design.R) ** 2
+    mp = float(rel(design.mp, c.mass_error))
+    rp = float(np.clip(rel(design.rp, c.com_error), 0.0, 1.0))
+    IG = float(rel(IG, c.inertia_error))
+    return design.replace(
+        L1=tuple(np.asarray(design.L1) + rng.uniform(-c.length_error, c.length_error, 3)),
+        L2=tuple(np.asarray(design.L2) + rng.uniform(-c.length_error, c.length_error, 3)),
+        R=float(R),
+        m1=tuple(rel(design.m1, c.mass_error, 3)), m2=tuple(rel(design.m2, c.mass_error, 3)),
+        I1=tuple(rel(design.I1, c.inertia_error, 3)), I2=tuple(rel(design.I2, c.inertia_error, 3)),
+        r1=ratio(design.r1), r2=ratio(design.r2),
+        mp=mp, rp=rp, Ip=IG + mp * (rp * R) ** 2,
+    )
+
+
+class ControllerKind(str, enum.Enum):
+    """The controllers of :mod:`.control` (``docs/control.md`` gives their equations)."""
+
+    FEEDFORWARD = "feedforward"
+    JOINT_PD = "joint_pd"
+    COMPUTED_TORQUE = "computed_torque"
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """A controller and its gains. Only the fields of its kind are used.
+
+    Attributes
+    ----------
+    kind : ControllerKind
+    name : str
+        Label in tables and plots (default: the kind's value).
+    kp, kd : float
+        Joint PD gains on q11, q12, q13 (N m/rad, N m s/rad): ``joint_pd`` and the near-singular
+        part of ``computed_torque``.
+    wn, zeta : float
+        ``computed_torque``: natural frequency (rad/s) and damping ratio of the task-space error
+        dynamics e'' + 2 zeta wn e' + wn^2 e = 0 on [x, y, phi].
+    sine_full, sine_zero : float
+        ``computed_torque``: |sin| s of leg 3's transmission angle (C B3, A3 B3) above which the
+        commanded phidd is the task-space law's, and below which it is the phidd* that makes
+        t_s^T w_p = 0; the weight of the law is (s - sine_zero) / (sine_full - sine_zero) between.
+        With sine_zero = 0 the torque stays bounded through the singularity (w_p,3 ~ s, a33 ~ s).
+    observe_full, observe_zero : float
+        ``computed_torque`` without the platform sensor: |sin| of leg 3's transmission angle above
+        which phi from leg 3's direct geometry is trusted in full, and below which the controller is
+        JOINT_PD; linear blend between.
+    velocity_cutoff_hz : float
+        Cut-off of the first-order filter on the velocities differenced from encoder counts (Hz).
+    """
+
+    kind: ControllerKind = ControllerKind.FEEDFORWARD
+    name: str = ""
+    kp: float = 200.0
+    kd: float = 10.0
+    wn: float = 40.0
+    zeta: float = 1.0
+    sine_full: float = 0.05
+    sine_zero: float = 0.0
+    observe_full: float = 0.3
+    observe_zero: float = 0.1
+    velocity_cutoff_hz: float = 200.0
+
+    def __post_init__(self):
+        if self.kind not in [k.value for k in ControllerKind]:
+            raise InputError(f"controller kind must be one of {[k.value for k in ControllerKind]}, got {self.kind!r}")
+        object.__setattr__(self, "kind", ControllerKind(self.kind))
+        if not isinstance(self.name, str):
+            raise InputError(f"controller name must be a string, got {self.name!r}")
+        object.__setattr__(self, "name", self.name or self.kind.value)
+        for n in ("kp", "kd", "wn", "zeta", "sine_zero"):
+            object.__setattr__(self, n, checks.number(f"controller {self.name}: {n}", getattr(self, n), minimum=0))
+        object.__setattr__(self, "velocity_cutoff_hz", checks.number("velocity_cutoff_hz", self.velocity_cutoff_hz, above=0))
+        object.__setattr__(self, "sine_full", checks.number("sine_full", self.sine_full, above=self.sine_zero, maximum=1))
+        object.__setattr__(self, "observe_zero", checks.number("observe_zero", self.observe_zero, minimum=0))
+        object.__setattr__(self, "observe_full", checks.number("observe_full", self.observe_full, above=self.observe_zero,
+                                                               maximum=1))
+
+    def as_dict(self) -> dict:
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        out["kind"] = self.kind.value
+        return out
+
+
+_ = field  # dataclasses.field re-exported for callers building specs

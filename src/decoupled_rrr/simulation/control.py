@@ -1,0 +1,189 @@
+"""Digital controllers of the robot: feedforward, feedforward + joint PD, and a computed-torque
+controller that enforces the crossing condition on its commanded motion (``docs/control.md``).
+
+Each controller sees only the nominal design, the plan and the quantised measurements of one
+control instant t_k: the actuated encoders q_m (3 angles) and, with the platform sensor, phi_m.
+Its torque is applied from t_k + d T to t_k + (d + 1) T (d periods of delay, T = 1 / rate, held),
+so every controller aims at the middle of that interval, t_a = t_k + (d + 1/2) T: the reference is
+read there and the measured state is predicted there, q_m + qd_est (d + 1/2) T.
+
+Velocities are estimated from the counts: the backward difference over one period, low-pass
+filtered at ``velocity_cutoff_hz`` (first order, discretised exactly: v_k = a v_(k-1) +
+(1 - a) (p_k - p_(k-1)) / T, a = exp(-2 pi f_c T)).
+
+All arithmetic is on plain floats (the scalar or compiled kernels of :mod:`decoupled_rrr.kernels`),
+about 10-20 us per control step.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..design import Design
+from ..dynamics.kernel import constants
+from ..geometry import assembly_modes
+from ..kernels import backends
+from ..kinematics import joint_motion
+from ..trajectory import Trajectory
+from .conditions import Conditions, ControllerKind, ControllerSpec, Sensor
+from .reference import _Hermite
+
+__all__ = ["Reference", "make_reference", "Controller"]
+
+
+@dataclass(frozen=True)
+class Reference:
+    """The plan tabulated at the aim instants t_a,k = t_k + (d + 1/2) T, k = 0..K-1 (then held at its end).
+
+    Attributes
+    ----------
+    x, xd, xdd : ndarray, shape (K, 3)
+        Platform pose, twist and its rate (m, rad; SI).
+    q, qd : ndarray, shape (K, 3)
+        Actuated joints (rad, continuous) and rates (rad/s), from the nominal kinematics.
+    tau : ndarray, shape (K, 3)
+        The plan's torque (N m), interpolated (C2 quintic through tau and its finite differences
+        would overshoot at crossings; the cubic spline of :mod:`.reference` is used).
+    mu : int
+        The plan's five-bar assembly mode (its C path does not cross the five-bar singularity).
+    """
+
+    x: np.ndarray
+    xd: np.ndarray
+    xdd: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    tau: np.ndarray
+    mu: int
+
+
+def make_reference(design: Design, trajectory: Trajectory, tau_of, times) -> Reference:
+    """Tabulate the plan at ``times`` (K,), s; past the plan's end it rests at its final pose."""
+    tr = trajectory
+    t = np.clip(np.asarray(times, dtype=float), tr.time[0], tr.time[-1])
+    after = np.asarray(times) > tr.time[-1]
+    h = _Hermite(tr.time, tr.x, tr.xd, tr.xdd)
+    x, xd, xdd = h(t, 0), h(t, 1), h(t, 2)
+    xd[after] = 0.0
+    xdd[after] = 0.0
+    jm = joint_motion(design, x, xd, xdd)
+    q = np.unwrap(jm.q, axis=0)
+    tau = tau_of(t)
+    mu = int(assembly_modes(design, tr.x[0])[0])
+    return Reference(x=x, xd=xd, xdd=xdd, q=q, qd=jm.qd, tau=np.asarray(tau, dtype=float), mu=mu)
+
+
+class _Filter:
+    """First-order filtered backward difference of a sampled signal (any shape)."""
+
+    def __init__(self, period: float, cutoff_hz: float, p0, v0):
+        self.T, self.a = period, math.exp(-2.0 * math.pi * cutoff_hz * period)
+        self.p, self.v = np.array(p0, dtype=float), np.array(v0, dtype=float)
+
+    def __call__(self, p):
+        p = np.asarray(p, dtype=float)
+        self.v = self.a * self.v + (1.0 - self.a) * (p - self.p) / self.T
+        self.p = p
+        return self.v
+
+
+class Controller:
+    """One of the :class:`ControllerKind` laws for a design, a reference and the conditions.
+
+    ``torque(k, q_m, phi_m)`` returns the torque (3,) computed at the k-th control instant from
+    the quantised measurements (``phi_m`` None without the platform sensor). Laws, with
+    e = reference - prediction at t_a (``docs/control.md``):
+
+    * FEEDFORWARD: tau = tau_plan(t_a);
+    * JOINT_PD: tau = tau_plan(t_a) + kp e_q + kd e_qd;
+    * COMPUTED_TORQUE: tau = IDM(x_hat, xd_hat, a) with a = xdd_ref + 2 zeta wn e_x' + wn^2 e_x,
+      whose phi component is blended, as leg 3's transmission sine s drops from ``sine_full``
+      to ``sine_zero``, into the acceleration phidd* that makes t_s^T w_p = 0 (Eq. 5) at the
+      current state: near the singularity the controller does not push along the direction it
+      cannot control, and the torque stays finite through it. Without the platform sensor, phi
+      comes from leg 3's direct geometry, which cannot tell the two assembly modes apart near the
+      singularity: there (s below ``observe_full``) the law blends into JOINT_PD.
+    """
+
+    def __init__(self, spec: ControllerSpec, design: Design, reference: Reference, conditions: Conditions):
+        self.spec, self.design, self.ref, self.cond = spec, design, reference, conditions
+        self.kind = spec.kind
+        self.lead = (conditions.delay_periods + 0.5) * conditions.period
+        self.has_phi = Sensor.PLATFORM in conditions.sensors
+        self.k = constants(design)
+        jit = backends.compiled()
+        self.model = (jit or backends.SCALAR).model
+        self.circle = backends.SCALAR.circle_intersection
+        r = reference
+        T, fc = conditions.period, spec.velocity_cutoff_hz
+        self.q_filter = _Filter(T, fc, r.q[0], np.zeros(3))
+        self.x_filter = _Filter(T, fc, r.x[0], np.zeros(3))
+        self.phi_prev = float(r.x[0, 2])
+
+    # --- estimation ---------------------------------------------------------------------------
+    def pose(self, q_m, phi_ref: float, phi_m) -> tuple[float, float, float, float]:
+        """(x, y, phi, s): C by the five-bar's direct geometry in the plan's mode, phi measured or
+        (encoders only) leg 3's direct-geometry solution nearest the reference, and leg 3's
+        transmission sine s = sin(C B3, A3 B3) there."""
+        d, k = self.design, self.k
+        ax = [k.Ox[i] + k.L1[i] * math.cos(q_m[i]) for i in range(3)]
+        ay = [k.Oy[i] + k.L1[i] * math.sin(q_m[i]) for i in range(3)]
+        cx, cy, _ = self.circle(ax[0], ay[0], k.L2[0], ax[1], ay[1], k.L2[1], float(self.ref.mu))
+        if phi_m is None:
+            best = None
+            for sigma in (1.0, -1.0):
+                bx, by, h2 = self.circle(cx, cy, d.R, ax[2], ay[2], k.L2[2], sigma)
+                phi = math.atan2(by - cy, bx - cx)
+                phi += 2 * math.pi * round((phi_ref - phi) / (2 * math.pi))
+                if best is None or abs(phi - phi_ref) < abs(best - phi_ref):
+                    best = phi
+            phi = best
+        else:
+            phi = phi_m
+        ex, ey = math.cos(phi), math.sin(phi)
+        ux, uy = cx + d.R * ex - ax[2], cy + d.R * ey - ay[2]
+        s = (ex * uy - ey * ux) / math.hypot(ux, uy)
+        return cx, cy, phi, s
+
+    # --- the laws -----------------------------------------------------------------------------
+    def torque(self, k: int, q_m, phi_m=None) -> np.ndarray:
+        r, sp, L = self.ref, self.spec, self.lead
+        kk = min(k, len(r.tau) - 1)
+        qd = self.q_filter(q_m)
+        if self.kind is ControllerKind.FEEDFORWARD:
+            return r.tau[kk].copy()
+        if self.kind is ControllerKind.JOINT_PD:
+            q_pred = np.asarray(q_m) + qd * L
+            return r.tau[kk] + sp.kp * (r.q[kk] - q_pred) + sp.kd * (r.qd[kk] - qd)
+        return self._computed_torque(kk, q_m, phi_m)
+
+    def _computed_torque(self, kk: int, q_m, phi_m) -> np.ndarray:
+        r, sp, L = self.ref, self.spec, self.lead
+        x, y, phi, s = self.pose(q_m, float(r.x[kk, 2]), phi_m)
+        xd = self.x_filter((x, y, phi))
+        xp = np.array([x, y, phi]) + xd * L
+        e, ed = r.x[kk] - xp, r.xd[kk] - xd
+        a = r.xdd[kk] + 2.0 * sp.zeta * sp.wn * ed + sp.wn**2 * e
+        w = min(1.0, max(0.0, (abs(s) - sp.sine_zero) / (sp.sine_full - sp.sine_zero)))
+        args = (self.k, xp[0], xp[1], xp[2], xd[0], xd[1], xd[2], a[0], a[1])
+        if w < 1.0:  # phidd* with t_s^T w_p = 0: w_p,3 is affine in phidd
+            w0, w1 = self.model(*args, 0.0).wp3, self.model(*args, 1.0).wp3
+            a_star = -w0 / (w1 - w0) if w1 != w0 else a[2]
+            a[2] = w * a[2] + (1.0 - w) * a_star
+        out = self.model(*args, a[2])
+        tau = np.array([out.tau1, out.tau2, out.tau3])
+        if not np.all(np.isfinite(tau)):  # exactly on the singularity (a33 = 0): lam_3 = 0 there
+            src = backends.SCALAR
+            lam = src.multipliers((out.ux1, out.ux2, out.ux3), (out.uy1, out.uy2, out.uy3), (out.b1, out.b2, out.b3),
+                                  (out.wb1, out.wb2, out.wb3), out.wp1, out.wp2, out.det5, 0.0)
+            tau = np.array(lam[2:])
+        if not self.has_phi:  # phi from leg 3's direct geometry: unobservable near the singularity
+            w_obs = min(1.0, max(0.0, (abs(s) - sp.observe_zero) / (sp.observe_full - sp.observe_zero)))
+            if w_obs < 1.0:
+                q_pred = np.asarray(q_m) + self.q_filter.v * L
+                pd = r.tau[kk] + sp.kp * (r.q[kk] - q_pred) + sp.kd * (r.qd[kk] - self.q_filter.v)
+                tau = w_obs * tau + (1.0 - w_obs) * pd
+        return tau
