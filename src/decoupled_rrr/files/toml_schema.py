@@ -97,6 +97,11 @@ class Table:
             return default
         return self.data[key]
 
+    def _get(self, key: str, default):
+        """(True, value) for a present key, else (False, default); a missing required key fails."""
+        found = key in self.data
+        return found, self.raw(key, default)
+
     def _check(self, check, key, v, **kw):
         try:
             return check(self.name(key), v, error=self.error, **kw)
@@ -105,29 +110,31 @@ class Table:
 
     def number(self, key: str, default=REQUIRED, *, minimum=None, maximum=None, above=None, below=None):
         """A finite number as float, optionally within bounds (``above``/``below`` strict)."""
-        v = self.raw(key, default)
-        if v is default and default is not REQUIRED:
+        found, v = self._get(key, default)
+        if not found:
             return v
         return self._check(checks.number, key, v, minimum=minimum, maximum=maximum, above=above, below=below)
 
     def integer(self, key: str, default=REQUIRED, *, minimum=None, maximum=None):
         """An integer, optionally within [minimum, maximum]."""
-        v = self.raw(key, default)
-        if v is default and default is not REQUIRED:
+        found, v = self._get(key, default)
+        if not found:
             return v
         return self._check(checks.integer, key, v, minimum=minimum, maximum=maximum)
 
     def boolean(self, key: str, default=REQUIRED):
-        v = self.raw(key, default)
-        if v is default and default is not REQUIRED:
+        """true or false."""
+        found, v = self._get(key, default)
+        if not found:
             return v
         if not isinstance(v, bool):
             self.fail(key, f"must be true or false, got {v!r}")
         return v
 
     def string(self, key: str, default=REQUIRED):
-        v = self.raw(key, default)
-        if v is default and default is not REQUIRED:
+        """A string."""
+        found, v = self._get(key, default)
+        if not found:
             return v
         if not isinstance(v, str):
             self.fail(key, f"must be a string, got {v!r}")
@@ -135,8 +142,8 @@ class Table:
 
     def choice(self, key: str, kind: type[enum.Enum], default=REQUIRED):
         """A member of the enum ``kind`` given by its value."""
-        v = self.raw(key, default)
-        if v is default and default is not REQUIRED:
+        found, v = self._get(key, default)
+        if not found:
             return v
         values = [m.value for m in kind]
         if v not in values:
@@ -145,8 +152,8 @@ class Table:
 
     def numbers(self, key: str, n: int | None = None, default=REQUIRED, *, min_count: int = 0):
         """A list of finite numbers (exactly ``n`` of them, or at least ``min_count``), as floats."""
-        v = self.raw(key, default)
-        if v is default and default is not REQUIRED:
+        found, v = self._get(key, default)
+        if not found:
             return v
         if not isinstance(v, list):
             self.fail(key, f"must be a list of {n or 'some'} numbers, got {v!r}")
@@ -154,8 +161,8 @@ class Table:
 
     def points(self, key: str, default=REQUIRED, *, min_count: int = 2):
         """A list of at least ``min_count`` [x, y] points, as lists of floats."""
-        v = self.raw(key, default)
-        if v is default and default is not REQUIRED:
+        found, v = self._get(key, default)
+        if not found:
             return v
         if not isinstance(v, list) or len(v) < min_count or not all(
             isinstance(p, list) and len(p) == 2 and all(_is_number(x) and math.isfinite(x) for x in p) for p in v
