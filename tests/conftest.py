@@ -107,8 +107,9 @@ def _random_parameters(rng: np.random.Generator, working) -> Design:
     u = rng.uniform
     if working is None:
         working = tuple(int(s) for s in rng.choice([-1, 1], size=3))
-    return Design(
-        R=u(0.05, 0.15),
+    R = u(0.05, 0.15)
+    kw = dict(
+        R=R,
         L1=tuple(u(0.25, 0.45, 3)),
         L2=tuple(u(0.25, 0.45, 3)),
         xO2=u(0.05, 0.25),
@@ -121,10 +122,12 @@ def _random_parameters(rng: np.random.Generator, working) -> Design:
         r1=tuple(u(0.0, 1.0, 3)),
         r2=tuple(u(0.0, 1.0, 3)),
         mp=u(0.1, 1.0),
-        Ip=u(0.0, 0.005),
+        Ip=u(0.0, 0.005),  # about the platform's centre of mass; made about C below
         rp=u(0.0, 1.0),
         working=working,
     )
+    kw["Ip"] += kw["mp"] * (kw["rp"] * R) ** 2  # a rigid platform: Ip (about C) >= mp (rp R)^2
+    return Design(**kw)
 
 
 def random_design(rng: np.random.Generator, *, working=None, full_rotation: bool = False) -> Design:

@@ -168,7 +168,7 @@ def test_plan_output_feeds_back_into_torques(paper_plan_dir, tmp_path):
         assert np.allclose(a[f"tau{i}"], b[f"tau{i}"], rtol=1e-12, atol=1e-12)
 
 
-@pytest.mark.parametrize("spec", sorted(p.name for p in (ROOT / "examples").glob("*.toml") if p.name != "sweep.toml"))
+@pytest.mark.parametrize("spec", sorted(p.name for p in (ROOT / "examples").glob("*.toml") if p.name != "sweep.toml" and not p.name.startswith("robustness")))
 def test_example_specs_plan(spec, tmp_path):
     run("plan", "--spec", ROOT / "examples" / spec, "--output", tmp_path, check_code=0)
     s = json.loads((tmp_path / "summary.json").read_text())

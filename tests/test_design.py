@@ -77,7 +77,7 @@ def test_design_is_frozen():
 
 
 def test_replace_validates_again():
-    assert PAPER_DESIGN.replace(R=0.2).R == 0.2
+    assert PAPER_DESIGN.replace(R=0.11).R == 0.11  # R <= 0.1166: Ip >= mp (rp R)^2 (a rigid platform)
     with pytest.raises(DesignError, match="'R'"):
         PAPER_DESIGN.replace(R=-0.2)
 
@@ -109,8 +109,8 @@ def test_saved_file_has_the_issue_layout(tmp_path):
 def test_save_is_atomic_and_overwrites(tmp_path):
     p = tmp_path / "sub" / "d.toml"
     save_design(PAPER_DESIGN, p)
-    save_design(PAPER_DESIGN.replace(R=0.125), p)
-    assert load_design(p).R == 0.125
+    save_design(PAPER_DESIGN.replace(R=0.105), p)
+    assert load_design(p).R == 0.105
     assert [f.name for f in p.parent.iterdir()] == ["d.toml"]  # no temporary left behind
 
 
@@ -290,8 +290,8 @@ def test_constructor_names_the_field(changes, named):
 
 
 def test_boundary_values_are_accepted():
-    # inertias may be zero, ratios may be 0 or 1; numpy scalars and ints are numbers
-    d = Design(I1=(0.0, 0.0, 0.0), Ip=0.0, r1=(0.0, 1.0, 0.5), rp=1.0, R=np.float64(0.1), yO3=1, xO3=-0.2)
+    # inertias may be zero (Ip down to mp (rp R)^2), ratios may be 0 or 1; numpy scalars and ints are numbers
+    d = Design(I1=(0.0, 0.0, 0.0), Ip=0.005, r1=(0.0, 1.0, 0.5), rp=1.0, R=np.float64(0.1), yO3=1, xO3=-0.2)
     assert d.I1 == (0.0, 0.0, 0.0) and d.r1 == (0.0, 1.0, 0.5) and d.rp == 1.0
     assert isinstance(d.R, float) and isinstance(d.yO3, float)
     assert d.xO3 == -0.2  # O3 may be anywhere

@@ -152,6 +152,23 @@ def test_torques_match_pinocchio_kkt(solved):
     print(f"max relative torque error vs Pinocchio KKT: {worst:.3e}")
 
 
+def test_torque_only_path_matches_pinocchio_kkt(solved):
+    """decoupled_rrr.torques (the compiled torque-only kernel, fast-math flags) and DynamicModel.torques
+    keep the full model's agreement with Pinocchio, and equal the full model to ~1e-12."""
+    from decoupled_rrr import DynamicModel, torques
+
+    worst = 0.0
+    for design, X, Xd, Xdd, ref, _, res in solved:
+        tau = torques(design, X, Xd, Xdd)
+        worst = max(worst, _rel_err(tau, res.tau).max())
+        assert _rel_err(tau, res.tau).max() < RTOL
+        assert _rel_err(tau, ref.tau).max() < 1e-12
+        model = DynamicModel(design)
+        one = np.array([model.torques(X[k], Xd[k], Xdd[k]) for k in range(len(X))])
+        assert _rel_err(one, ref.tau).max() < 1e-12
+    print(f"max relative torque error of the torque-only path vs Pinocchio KKT: {worst:.3e}")
+
+
 def test_kinetic_energy_matches_pinocchio(solved):
     for design, X, Xd, _, _, robot, res in solved:
         T_pin = np.array([robot.kinetic_energy(q, v) for q, v in zip(res.q, res.v)])
@@ -186,6 +203,5 @@ def test_every_parameter_moves_the_torques(solved):
 
 def test_negative_platform_inertia_is_rejected():
     d = Design()
-    bad = d.replace(Ip=0.5 * d.mp * (d.rp * d.R) ** 2)
-    with pytest.raises(ValueError, match="centre of mass"):
-        build_model(bad)
+    with pytest.raises(ValueError, match="centre of mass"):  # the design itself refuses it now
+        build_model(d.replace(Ip=0.5 * d.mp * (d.rp * d.R) ** 2))

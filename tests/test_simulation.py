@@ -106,9 +106,8 @@ def test_kinetic_energy_of_the_mujoco_model_equals_eq2(rng):
 
 
 def test_a_non_rigid_platform_is_refused():
-    bad = PAPER_DESIGN.replace(Ip=0.5 * PAPER_DESIGN.mp * (PAPER_DESIGN.rp * PAPER_DESIGN.R) ** 2)
-    with pytest.raises(InputError, match="rigid body"):
-        sim.build_mjcf(bad)
+    with pytest.raises(InputError, match="rigid body"):  # by the design itself, so plan and export-mjcf agree
+        PAPER_DESIGN.replace(Ip=0.5 * PAPER_DESIGN.mp * (PAPER_DESIGN.rp * PAPER_DESIGN.R) ** 2)
 
 
 def test_assembled_at_qpos0_with_the_package_joint_angles(rng):

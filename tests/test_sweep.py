@@ -71,7 +71,7 @@ def direct_verdict(design, C, tol=FIVEBAR_TOL):
 
 def handful_of_designs(rng):
     """The paper's robot, three random ones with full-rotation points and a short-leg-3 one."""
-    designs = [PAPER_DESIGN, PAPER_DESIGN.replace(L2=(0.33, 0.33, 0.22), R=0.12)]
+    designs = [PAPER_DESIGN, PAPER_DESIGN.replace(L2=(0.33, 0.33, 0.22), R=0.12, Ip=0.002)]  # Ip >= mp (rp R)^2
     designs += [random_design(rng, working=PAPER_DESIGN.working, full_rotation=True) for _ in range(3)]
     return designs
 
@@ -175,7 +175,7 @@ def test_sweep_verdict_matches_direct_check(tmp_path):
     """all_full_rotation / fraction of a handful of designs (one whose workspace straddles the
     five-bar's Type 2 curve) against full_rotation at every workspace point."""
     P = PAPER_DESIGN
-    designs = [P, P.replace(R=0.15, yO3=0.75), P.replace(L2=(0.33, 0.33, 0.25)), P.replace(xO2=0.25),
+    designs = [P, P.replace(R=0.15, yO3=0.75, Ip=0.003), P.replace(L2=(0.33, 0.33, 0.25)), P.replace(xO2=0.25),
                P.replace(xO2=0.02), P.replace(xO2=0.2, L2=(0.33, 0.33, 0.2)), P.replace(L1=(0.36, 0.36, 0.4), R=0.06)]
     rows = np.stack([design_row(d) for d in designs])
     sample = {p: rows[:, k].tolist() for k, p in enumerate(PARAMETERS) if np.ptp(rows[:, k]) > 0}
@@ -247,8 +247,38 @@ def test_same_table_on_a_two_process_local_cluster(reference, tmp_path):
             pids = set(client.run(os.getpid).values())
     assert len(workers) == 2 and len(pids) == 2 and os.getpid() not in pids
     assert "cluster" in res.summary["scheduler"]
-    assert res.computed == {"geometry": 15, "torque": 3}
+    assert res.computed == {"geometry": 5 * 2, "torque": 3}  # 18 designs in 5 chunks, 49 points in 2 (balanced spans)
     assert_frame_equal(res.table, reference.table)
+
+
+def test_chunks_are_balanced_with_no_small_tail():
+    """The chunk count follows the point count (issue 13): 513 points at 256 are 2 chunks, not 256 + 256 + 1."""
+    from decoupled_rrr.sweep.settings import spans
+
+    assert spans(513, 256) == [(0, 256), (256, 513)]
+    assert spans(0, 8) == [] and spans(3, 256) == [(0, 3)]
+    for n in (1, 2, 7, 100, 255, 256, 257, 383, 384, 511, 512, 513, 767, 1000, 4097):
+        for size in (1, 2, 5, 17, 128, 256, 1024):
+            got = spans(n, size)
+            lengths = [b - a for a, b in got]
+            assert got[0][0] == 0 and got[-1][1] == n and all(got[i][1] == got[i + 1][0] for i in range(len(got) - 1))
+            assert max(lengths) - min(lengths) <= 1  # balanced
+            assert max(lengths) <= -(-3 * size // 2) and (min(lengths) >= size // 2 or len(got) == 1)
+            assert len(got) == max(1, round(n / size + 1e-9))
+
+
+def test_sweep_blocks_follow_the_balanced_spans(tmp_path, monkeypatch):
+    spec = parse_spec(small_spec(chunks={"designs": 5, "points": 48, "torque": 2}))  # 49 points: 1 chunk, not 48 + 1
+    calls = []
+    real = sweep.runner.evaluate_chunk
+
+    def spy(params, points, *args):
+        calls.append((len(params), len(points)))
+        return real(params, points, *args)
+
+    monkeypatch.setattr(sweep.runner, "evaluate_chunk", spy)
+    run_sweep(spec, tmp_path, scheduler="synchronous")
+    assert sorted(calls) == sorted([(5, 49), (4, 49), (5, 49), (4, 49)])
 
 
 # ----------------------------------------------------------------------------------------------
@@ -300,7 +330,7 @@ def test_resume_after_a_failing_chunk(reference, tmp_path, monkeypatch):
     real = sweep.evaluate_chunk
 
     def flaky(params, points, working, tol, start):
-        if start == 10 and len(points) == 15:  # the last point block of the third design block
+        if start == 9 and len(points) == 17:  # the last point block of the third design block (balanced spans)
             raise RuntimeError("worker lost")
         return real(params, points, working, tol, start)
 
@@ -495,7 +525,7 @@ def test_sampling_grid_random_lhs():
 
 
 def test_fixed_parameter_and_base_override():
-    spec = parse_spec(small_spec(parameters={"xO3": 0.02}, base={"mp": 0.7, "L1": [0.3, 0.31, 0.32]}))
+    spec = parse_spec(small_spec(parameters={"xO3": 0.02}, base={"mp": 0.7, "Ip": 0.002, "L1": [0.3, 0.31, 0.32]}))
     rows = sample_designs(spec)
     assert (rows[:, PARAMETERS.index("xO3")] == 0.02).all()
     assert (rows[:, PARAMETERS.index("L1_2")] == 0.31).all()
@@ -590,7 +620,8 @@ def test_cli_example_spec(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "432 designs" in r.stdout and "sweep: geometry" in r.stderr  # summary and progress bar
     s = json.loads((out / "summary.json").read_text())
-    assert s["chunks"]["geometry"]["reused"] == 4 and s["chunks"]["geometry"]["computed"] == 8
+    # 432 designs in 3 chunks of 144, 513 points in 2 (256 + 257, no 1-point tail): 6 chunks
+    assert s["chunks"]["geometry"]["reused"] == 4 and s["chunks"]["geometry"]["computed"] == 6 - 4
     assert "processes" in s["scheduler"]
     t = pd.read_parquet(out / "designs.parquet")
     assert len(t) == 432 and (t["torque_status"] == "ok").sum() == 8

@@ -122,16 +122,19 @@ class Design:
                 raise DesignError(f"design field 'working[{k}]' (leg {k + 1}){where} must be +1 or -1, got {s!r}")
             ww.append(int(s))
         object.__setattr__(self, "working", tuple(ww))
-        positive = ["R", "xO2", "mp"] + [f"{n}[{k}]" for n in ("L1", "L2", "m1", "m2") for k in range(3)]
-        for name in positive:
-            if self._get(name) <= 0:
-                raise DesignError(f"design field {name!r}{where} must be > 0, got {self._get(name)!r}")
-        for name in ["Ip"] + [f"{n}[{k}]" for n in ("I1", "I2") for k in range(3)]:
-            if self._get(name) < 0:
-                raise DesignError(f"design field {name!r}{where} must be >= 0, got {self._get(name)!r}")
-        for name in ["rp"] + [f"{n}[{k}]" for n in ("r1", "r2") for k in range(3)]:
-            if not 0.0 <= self._get(name) <= 1.0:
-                raise DesignError(f"design field {name!r}{where} must be in [0, 1], got {self._get(name)!r}")
+        for name, (lo, hi, unit, strict) in _RANGES.items():
+            for key in _expand(name):
+                v = self._get(key)
+                why = _out_of_range(v, lo, hi, unit, strict)
+                if why:
+                    raise DesignError(f"design field {key!r}{where} must be {why}, got {v:g}")
+        point = self.mp * (self.rp * self.R) ** 2
+        if self.Ip - point < -1e-15:  # the test of the MuJoCo model's platform inertia, so both accept the same
+            raise DesignError(
+                f"design fields 'Ip', 'mp', 'rp', 'R'{where}: the platform's inertia about C, Ip = {self.Ip:.6g} kg m^2, "
+                f"is below mp (rp R)^2 = {point:.6g} kg m^2, the inertia of its mass alone at C S_p = rp R; no rigid "
+                "body has that (its inertia about its own centre of mass would be negative): raise Ip or lower mp, rp or R"
+            )
 
     def _get(self, name: str) -> float:
         if "[" in name:
@@ -153,6 +156,48 @@ class Design:
     def replace(self, **changes) -> "Design":
         """A copy with some fields changed (validated again)."""
         return replace(self, **changes)
+
+
+MAX_LENGTH = 1e3
+"""Largest length or base coordinate of a design (m): far beyond any robot, far from overflow."""
+MIN_LENGTH = 1e-6
+"""Smallest link length (m)."""
+MAX_MASS = 1e6
+"""Largest mass (kg)."""
+MIN_MASS = 1e-12
+"""Smallest mass (kg): MuJoCo needs every moving body to have more than 1e-15 kg."""
+MAX_INERTIA = MAX_MASS * MAX_LENGTH**2
+"""Largest moment of inertia (kg m^2)."""
+
+_RANGES = {  # name: (low, high, unit, low is strict); every value is bounded so that no computation overflows
+    "R": (MIN_LENGTH, MAX_LENGTH, "m", False), "L1": (MIN_LENGTH, MAX_LENGTH, "m", False),
+    "L2": (MIN_LENGTH, MAX_LENGTH, "m", False), "xO2": (0.0, MAX_LENGTH, "m", True),
+    "xO3": (-MAX_LENGTH, MAX_LENGTH, "m", False), "yO3": (-MAX_LENGTH, MAX_LENGTH, "m", False),
+    "m1": (MIN_MASS, MAX_MASS, "kg", False), "m2": (MIN_MASS, MAX_MASS, "kg", False),
+    "mp": (MIN_MASS, MAX_MASS, "kg", False), "I1": (0.0, MAX_INERTIA, "kg m^2", False),
+    "I2": (0.0, MAX_INERTIA, "kg m^2", False), "Ip": (0.0, MAX_INERTIA, "kg m^2", False),
+    "r1": (0.0, 1.0, "", False), "r2": (0.0, 1.0, "", False), "rp": (0.0, 1.0, "", False),
+}
+
+
+def _out_of_range(v: float, lo: float, hi: float, unit: str, strict: bool) -> str:
+    """Why v is outside its range (lo, hi] or [lo, hi], in words; '' when it is inside."""
+    u = f" {unit}" if unit else ""
+    if hi == 1.0 and not unit:
+        return "in [0, 1]" if not 0.0 <= v <= 1.0 else ""
+    if strict and v <= lo or not strict and lo == 0.0 and v < 0.0:
+        return f"> {lo:g}{u}" if strict else f">= 0{u}"
+    if lo > 0.0 and v <= 0.0:
+        return f"> 0 (at least {lo:g}{u})"
+    if v < lo:
+        return f">= {lo:g}{u}"
+    if v > hi:
+        return f"<= {hi:g}{u} (the bound that keeps every computation of the model far from overflow)"
+    return ""
+
+
+def _expand(name: str) -> list[str]:
+    return [f"{name}[{k}]" for k in range(3)] if name in _TRIPLES else [name]
 
 
 def _number(name: str, x, where: str) -> float:

@@ -1,10 +1,82 @@
-"""What several commands share: the ``--design`` option and the design it names."""
+"""What several commands share: ``--design``, the design a plan folder names, and output paths.
+
+Output paths (``--output``) are checked before any work (:func:`output_path`):
+
+* ``-`` is refused: every command writes files (or a folder), never to standard output;
+* an existing output of the wrong kind (a folder where a file goes, a file where a folder goes)
+  is refused, and so is a parent that is a file;
+* the output's folder is created if missing, but only one level deep: if the folder that would
+  hold it does not exist either, the command refuses (a typo in a path should not build a tree).
+"""
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 from ..design import PAPER_DESIGN, Design, load_design
+from ..errors import InputError
+
+__all__ = ["design_from", "design_for_plan", "output_path", "OUTPUT_HELP"]
+
+OUTPUT_HELP = "'-' (standard output) is refused; a missing parent folder is created, one level deep only"
+"""Appended to the help of every --output."""
 
 
 def design_from(args) -> Design:
     """The design of ``--design FILE``, or the paper's robot when the option is absent."""
     return load_design(args.design) if getattr(args, "design", None) else PAPER_DESIGN
+
+
+def design_for_plan(args, plan, *, say=print) -> Design:
+    """The design to use with a plan folder (a :class:`~decoupled_rrr.files.plans.PlanFiles`):
+    ``--design FILE`` if given, else the folder's ``design.toml``, else (a folder written before
+    plan folders held their design) the paper's robot. Says which in one line, ``design: ...``.
+    """
+    if getattr(args, "design", None):
+        say(f"design: {args.design} (--design)")
+        return load_design(args.design)
+    if plan.design is not None:
+        say(f"design: {plan.design_file}")
+        return plan.design
+    say(f"design: the paper's robot (Section 3.2): {plan.folder} has no design.toml; give --design FILE "
+        "if the plan was made for another design")
+    return PAPER_DESIGN
+
+
+def output_path(value, *, folder: bool, option: str = "--output") -> Path:
+    """``value`` of ``option`` as a path the command may write (a file, or a folder if ``folder``),
+    checked before any work; see the module docstring. Raises :class:`InputError` in one line."""
+    text = os.fspath(value)
+    if text == "-":
+        raise InputError(f"{option} - (standard output) is not supported: give a {'folder' if folder else 'file'} name")
+    if "\0" in text:
+        raise InputError(f"{option} {text!r} contains a NUL character")
+    if not text.strip():
+        raise InputError(f"{option} is empty: give a {'folder' if folder else 'file'} name")
+    last = text.replace(os.sep, "/").rstrip("/").rsplit("/", 1)[-1] if text.strip("/") else ""
+    if last in ("", ".", "..") or (not folder and text.endswith("/")):
+        raise InputError(f"{option} {text} does not end in a name of its own: give the {'folder' if folder else 'file'}'s "
+                         "own name")
+    path = Path(text)
+    kind = "folder" if folder else "file"
+    if path.exists() or path.is_symlink():
+        if folder and not path.is_dir():
+            raise InputError(f"{option} {path} exists and is a file, not a folder")
+        if not folder and path.is_dir():
+            raise InputError(f"{option} {path} is a folder; give a file name (e.g. {path / 'out'})")
+        if not folder and not path.is_file():  # a device, a pipe, a socket: never replaced by a file
+            raise InputError(f"{option} {path} exists and is not a regular file")
+    parent = path.parent
+    if parent.exists():
+        if not parent.is_dir():
+            raise InputError(f"{option} {path}: {parent} is a file, not a folder")
+    elif parent.parent.exists() and not parent.parent.is_dir():
+        raise InputError(f"{option} {path}: {parent.parent} is a file, not a folder")
+    elif not parent.parent.is_dir():
+        raise InputError(f"{option} {path}: neither its folder {parent} nor {parent.parent} exists; create the "
+                         f"folders first (a missing folder is created one level deep only)")
+    holder = parent if parent.exists() else parent.parent
+    if not os.access(holder, os.W_OK | os.X_OK):
+        raise InputError(f"{option} {path}: cannot write the {kind} into {holder} (permission denied)")
+    return path

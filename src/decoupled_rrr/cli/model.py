@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import json
 import math
-import sys
+import re
+import warnings
 
 import numpy as np
 
-from .common import design_from
+from .common import OUTPUT_HELP, design_from, output_path
 from ..errors import InputError, UnreachableError
-
-
 
 
 def add_parser(sub) -> None:
@@ -26,7 +25,9 @@ def add_parser(sub) -> None:
     p.add_argument("--design", metavar="FILE", help="design TOML (default: the paper's robot)")
     p.add_argument("--trajectory", metavar="FILE.csv", required=True,
                    help="columns t,x,y,phi,xd,yd,phid,xdd,ydd,phidd (SI, rad); optional xddd,yddd,phiddd")
-    p.add_argument("--output", metavar="OUT.csv", required=True)
+    p.add_argument("--output", metavar="OUT.csv", required=True, help=f"the CSV to write; {OUTPUT_HELP}")
+    p.add_argument("--max-rows", type=int, default=None, metavar="N",
+                   help="most data lines read from the trajectory (default 4000000)")
     p.set_defaults(func=run_torques)
 
 
@@ -65,24 +66,46 @@ def run_singularities(args) -> int:
     return 0
 
 
+_IN_FILE_TERMS = (  # the model's words for an API caller -> the words for a CSV's author
+    ("give the platform jerk (xddd)", "add the jerk columns xddd, yddd, phiddd"),
+    ("the platform jerk (xddd) or the sample times (time)", "the jerk columns xddd, yddd, phiddd"),
+    ("and no jerk is given", "and the file has no jerk columns"),
+    ("(give the jerk for the exact limit)", "(add the jerk columns xddd, yddd, phiddd for the exact limit)"),
+)
+
+
+def in_file_terms(message: str, lines, time) -> str:
+    """A model message about samples as a CSV's author reads it: ``sample N`` becomes the file line
+    (and time) of sample N, and the jerk argument the jerk columns."""
+    def line(m):
+        n = int(m[1])
+        return f"line {lines[n]} (t = {time[n]:g} s)" if 0 <= n < len(lines) else m[0]
+
+    message = re.sub(r"\bsample (\d+)", line, str(message))
+    for api, csv_words in _IN_FILE_TERMS:
+        message = message.replace(api, csv_words)
+    return message
+
+
 def run_torques(args) -> int:
     from ..dynamics import inverse_dynamics
-    from ..files.plans import read_trajectory_csv, write_torques_csv
+    from ..files.plans import MAX_ROWS, read_trajectory_csv, write_torques_csv
 
+    out = output_path(args.output, folder=False)
+    if args.max_rows is not None and args.max_rows < 1:
+        raise InputError(f"--max-rows must be >= 1, got {args.max_rows}")
     design = design_from(args)
-    traj, lines, _ = read_trajectory_csv(args.trajectory)
+    traj, lines, _ = read_trajectory_csv(args.trajectory, max_rows=args.max_rows or MAX_ROWS)
     try:
-        dyn = inverse_dynamics(design, traj.x, traj.xd, traj.xdd, xddd=traj.xddd, time=traj.time)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            dyn = inverse_dynamics(design, traj.x, traj.xd, traj.xdd, xddd=traj.xddd, time=traj.time)
     except UnreachableError as exc:
         raise InputError(f"{args.trajectory}, line {lines[exc.sample]}: {exc}") from None
     except InputError as exc:
-        raise InputError(f"{args.trajectory}: {exc}") from None
-    write_torques_csv(args.output, traj, dyn)
-    bad = np.nonzero(~dyn.crossable)[0]
-    if len(bad):
-        print(
-            f"decoupled-rrr torques: warning: {len(bad)} sample(s) at a singularity where the crossing condition "
-            f"fails (tau = inf), first at line {lines[bad[0]]} (t = {traj.time[bad[0]]:g} s)",
-            file=sys.stderr,
-        )
+        raise InputError(f"{args.trajectory}: {in_file_terms(exc, lines, traj.time)}") from None
+    for w in caught:  # re-issued in the file's terms (the command line prints each in one line)
+        warnings.warn(type(w.message)(f"{args.trajectory}: {in_file_terms(w.message, lines, traj.time)}"),
+                      stacklevel=1)
+    write_torques_csv(out, traj, dyn)
     return 0

@@ -1,29 +1,71 @@
-"""Command ``plan``: plan a motion through the singularities into a plan folder."""
+"""Command ``plan``: plan a motion through the singularities into a plan folder.
+
+Exit codes: 0 planned, 2 bad input or an unplannable spec, 3 planned (the folder is written) but the
+plan breaks a ``[limits]`` entry: one line per limit broken, on stderr.
+"""
 
 from __future__ import annotations
 
-from .common import design_from
+import math
+import sys
+
+from .common import OUTPUT_HELP, design_from, output_path
+
+LIMITS_BROKEN = 3
+"""Exit code of a plan that breaks its ``[limits]``."""
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("plan", help="plan a motion through the singularities")
+    p = sub.add_parser(
+        "plan", help="plan a motion through the singularities",
+        description="Plan a motion through the singularities and write the plan folder DIR as a whole: "
+        "trajectory.csv, summary.json, design.toml and spec.toml (an old plan folder is replaced, its "
+        "simulation.csv included; a folder that is not a plan folder is refused). Exit codes: 0 planned, "
+        "2 bad input or an unplannable spec, 3 planned but a [limits] entry is broken (one line per limit).",
+    )
     p.add_argument("--design", metavar="FILE", help="design TOML (default: the paper's robot)")
     p.add_argument("--spec", metavar="FILE.toml", help="motion spec (default: the paper's Case 2); see examples/")
-    p.add_argument("--output", metavar="DIR", required=True, help="writes DIR/trajectory.csv and DIR/summary.json")
+    p.add_argument("--output", metavar="DIR", required=True,
+                   help=f"the plan folder to write; {OUTPUT_HELP}")
     p.set_defaults(func=run_plan)
 
 
+def broken_limits(summary: dict) -> list[str]:
+    """One line per broken ``[limits]`` entry of a plan summary (per actuator), empty if none."""
+    lim, out = summary.get("limits") or {}, []
+    if "tau_max" in lim and not lim.get("tau_ok", True):
+        if summary.get("unbounded"):
+            out.append(f"limits.tau_max = {_g(lim['tau_max'])} N m: the torque is unbounded at the singular instants")
+        for i, (peak, cap) in enumerate(zip(summary["peak_tau"], lim["tau_max"]), 1):
+            if math.isfinite(peak) and peak > cap:
+                out.append(f"limits.tau_max[{i - 1}] = {cap:g} N m: peak |tau{i}| = {peak:.4g} N m")
+    if "qd_max" in lim and not lim.get("qd_ok", True):
+        for i, (peak, cap) in enumerate(zip(lim["qd_peak"], lim["qd_max"]), 1):
+            if peak > cap:
+                out.append(f"limits.qd_max[{i - 1}] = {cap:g} rad/s: peak |qd{i}| = {peak:.4g} rad/s")
+    return out
+
+
+def _g(v) -> str:
+    return "[" + ", ".join(f"{float(x):g}" for x in v) + "]"
+
+
 def run_plan(args) -> int:
-    from ..files.plans import write_plan
+    from ..files.plans import check_plan_folder, write_plan
     from ..planning import MotionSpec, plan_motion
     from ..planning.spec import load_spec
 
+    out = check_plan_folder(output_path(args.output, folder=True))
     design = design_from(args)
     spec = load_spec(args.spec) if args.spec else MotionSpec()
     plan = plan_motion(design, spec)
-    s = write_plan(plan, args.output)
+    s = write_plan(plan, out)
     print(f"{s['method']}: {len(s['singular_times'])} crossing(s) at t = "
           f"{', '.join(f'{t:.4f}' for t in s['singular_times'])} s; peak |tau| = "
           f"{', '.join(f'{v:.4g}' for v in s['peak_tau'])} N m"
           + ("; tau unbounded at the singular instants" if s["unbounded"] else ""))
-    return 0
+    print(f"wrote {out}/: trajectory.csv, summary.json, design.toml, spec.toml")
+    broken = broken_limits(s)
+    for line in broken:
+        print(f"decoupled-rrr plan: limit broken: {line}", file=sys.stderr)
+    return LIMITS_BROKEN if broken else 0

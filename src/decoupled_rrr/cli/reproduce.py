@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from ..report import reproduce
-from .common import design_from
+from ..report.job import ROBUSTNESS_SEEDS
+from .common import OUTPUT_HELP, design_from, output_path
 
 
 def add_parser(sub) -> None:
@@ -14,16 +15,20 @@ def add_parser(sub) -> None:
         "report.html, written atomically into --output.",
     )
     p.add_argument("--design", metavar="FILE", help="design TOML (default: the paper's robot)")
-    p.add_argument("--output", metavar="DIR", required=True, help="output folder (replaced as a whole)")
+    p.add_argument("--output", metavar="DIR", required=True, help=f"output folder (replaced as a whole); {OUTPUT_HELP}")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no final message")
     p.add_argument("--no-simulation", action="store_true", help="skip the MuJoCo simulation (the report says so)")
     p.add_argument("--frames", type=int, default=72, metavar="N", help="frames of the animation (default 72)")
+    p.add_argument("--robustness-seeds", type=int, default=ROBUSTNESS_SEEDS, metavar="N",
+                   help="perturbed robots per plan and controller in the section 'Will it cross on a real robot?' "
+                   f"(default {ROBUSTNESS_SEEDS}; 0 skips it; `decoupled-rrr robustness` runs the full study)")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
+    output_path(args.output, folder=True)
     result = reproduce(design_from(args), output=args.output, simulation=not args.no_simulation, progress=not args.quiet,
-                       frames=args.frames)
+                       frames=args.frames, robustness_seeds=args.robustness_seeds)
     if not args.quiet:
         sim = result.summary["simulation"]
         print(f"wrote {len(result.files)} files into {result.output} in {result.seconds:.1f} s: "

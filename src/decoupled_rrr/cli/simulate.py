@@ -8,13 +8,14 @@ import math
 import sys
 from pathlib import Path
 
-from ..design import PAPER_DESIGN, load_design
 from ..errors import InputError
 from ..files.atomic import atomic_write_text
 from ..files.json_io import write_json
-from ..files.plans import read_plan
+from ..files.plans import MAX_ROWS, read_plan
 from ..files.simulation_csv import write_simulation_csv
 from ..simulation import DEFAULT_TIMESTEP, ControlHold, _mujoco, build_mjcf, simulate, simulation_summary
+from ..simulation.run import MAX_STEPS
+from .common import OUTPUT_HELP, design_for_plan, design_from, output_path
 
 __all__ = ["add_parser", "run_export", "run_simulate", "parse_feedback"]
 
@@ -40,17 +41,17 @@ def parse_feedback(text: str):
     return kp, kd
 
 
-def _design_for(args, folder: Path | None = None):
-    if args.design:
-        return load_design(args.design)
-    if folder is not None and (folder / "design.toml").is_file():
-        return load_design(folder / "design.toml")
-    return PAPER_DESIGN
+def _positive(args, option: str):
+    v = getattr(args, option.lstrip("-").replace("-", "_"))
+    if v is not None and v < 1:
+        raise InputError(f"{option} must be >= 1, got {v}")
+    return v
 
 
 def run_export(args) -> int:
     """``decoupled-rrr export-mjcf``."""
-    design = _design_for(args)
+    out = output_path(args.output, folder=False)
+    design = design_from(args)
     pose = None if args.pose is None else _numbers(args.pose, 3, "--pose X,Y,PHI")
     text = build_mjcf(design, pose, torque_limit=args.torque_limit, timestep=args.timestep)
     mujoco = _mujoco()
@@ -58,20 +59,22 @@ def run_export(args) -> int:
         mujoco.MjModel.from_xml_string(text)  # refuse to write a model MuJoCo cannot load
     except ValueError as exc:
         raise InputError(f"MuJoCo cannot compile the model of this design: {exc}") from None
-    atomic_write_text(args.output, text)
-    print(f"wrote {args.output}")
+    atomic_write_text(out, text)
+    print(f"wrote {out}")
     return 0
 
 
 def run_simulate(args) -> int:
     """``decoupled-rrr simulate``."""
     fb = None if args.feedback is None else parse_feedback(args.feedback)
+    max_rows, max_steps = _positive(args, "--max-rows"), _positive(args, "--max-steps")
     folder = Path(args.plan)
-    plan = read_plan(folder)
-    design = _design_for(args, folder)
+    plan = read_plan(folder, max_rows=max_rows or MAX_ROWS)
+    design = design_for_plan(args, plan)
     progress = sys.stderr.isatty() if args.progress is None else args.progress
     result = simulate(design, plan.trajectory, plan.tau, feedback=fb, torque_limit=args.torque_limit, dt=args.dt,
-                      progress=progress, q_ref=plan.q, qd_ref=plan.qd, qdd_ref=plan.qdd, hold=args.hold)
+                      progress=progress, q_ref=plan.q, qd_ref=plan.qd, qdd_ref=plan.qdd, hold=args.hold,
+                      max_steps=max_steps)
     write_simulation_csv(folder / "simulation.csv", result)
     summary = dict(plan.summary)
     summary["simulation"] = simulation_summary(result, plan.summary)
@@ -89,7 +92,7 @@ def add_parser(subparsers) -> None:
         description="Write the MJCF of a design, assembled at a pose, for use in MuJoCo.",
     )
     p.add_argument("--design", metavar="FILE", help="design TOML (default: the paper's robot)")
-    p.add_argument("--output", "-o", metavar="FILE", required=True, help="MJCF file to write")
+    p.add_argument("--output", "-o", metavar="FILE", required=True, help=f"MJCF file to write; {OUTPUT_HELP}")
     p.add_argument("--pose", metavar="X,Y,PHI",
                    help="assembly pose in m, m, rad, e.g. --pose=-0.1,0.45,1.5708 (default: the paper's start pose)")
     p.add_argument("--torque-limit", type=float, metavar="N", help="actuator limit |tau| <= N (N m)")
@@ -105,10 +108,15 @@ def add_parser(subparsers) -> None:
     s.add_argument("--plan", metavar="DIR", required=True, help="plan folder with trajectory.csv and summary.json")
     s.add_argument("--feedback", metavar="KP,KD", help="PD on q added to the feedforward (N m/rad, N m s/rad)")
     s.add_argument("--torque-limit", type=float, metavar="N", help="clip the applied torques at |tau| <= N (N m)")
-    s.add_argument("--design", metavar="FILE", help="design TOML (default: DIR/design.toml, else the paper's robot)")
+    s.add_argument("--design", metavar="FILE",
+                   help="design TOML (default: DIR/design.toml, the design the plan was made for)")
     s.add_argument("--dt", type=float, metavar="S", help=f"MuJoCo time step in s (default {DEFAULT_TIMESTEP})")
     s.add_argument("--hold", choices=[h.value for h in ControlHold], default=ControlHold.STAGE.value,
                    help="torque within a step: evaluated at every RK4 stage (default) or held at its midpoint value")
+    s.add_argument("--max-steps", type=int, default=None, metavar="N",
+                   help=f"most MuJoCo steps (plan duration / dt; default {MAX_STEPS})")
+    s.add_argument("--max-rows", type=int, default=None, metavar="N",
+                   help=f"most data lines read from DIR/trajectory.csv (default {MAX_ROWS})")
     s.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="progress bar (default: when stderr is a terminal)")
     s.set_defaults(func=run_simulate)

@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
+from .common import OUTPUT_HELP, output_path
 
 
 def add_parser(subparsers) -> None:
@@ -18,7 +19,8 @@ def add_parser(subparsers) -> None:
         "3 stopped by --max-chunks (rerun to resume).",
     )
     p.add_argument("--spec", required=True, type=Path, help="sweep spec (TOML; see examples/sweep.toml)")
-    p.add_argument("--output", required=True, type=Path, help="output folder (resumes what it holds)")
+    p.add_argument("--output", required=True, type=Path,
+                   help=f"output folder (resumes what it holds); {OUTPUT_HELP}")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="dask.distributed scheduler address (tcp://host:8786), or a local scheduler: "
                    "processes (default), threads, synchronous")
@@ -33,6 +35,7 @@ def run(args) -> int:
     from ..sweep import load_spec, run_sweep
     from ..sweep.settings import check_scheduler
 
+    output_path(args.output, folder=True)
     if args.max_chunks is not None and args.max_chunks < 0:
         raise InputError(f"--max-chunks must be >= 0, got {args.max_chunks}")
     if args.scheduler is not None:

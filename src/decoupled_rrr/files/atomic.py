@@ -1,16 +1,99 @@
 """Atomic file output: write to a temporary file beside the target, then rename it into place.
 
 A run that fails or is interrupted leaves either the old file or none, never a half-written one.
+The temporary files and folders are hidden, ``.NAME.xxxxxxxx.part`` (``xxxxxxxx`` the 8 random
+characters of :func:`tempfile.mkstemp`). A run killed outright (SIGKILL, power loss) cannot remove
+its own; the next writer in the same folder does (:func:`clean_stale_parts`): it removes the
+entries that match that pattern exactly and were last modified before the current process
+started, once per folder and process, and never anything else.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import re
 import shutil
 import tempfile
+import time
 from pathlib import Path
 
+from ..errors import InputError
+
+__all__ = ["atomic_path", "atomic_write_text", "atomic_dir", "clean_stale_parts", "PART_PATTERN"]
+
+PART_PATTERN = re.compile(r"\.(?P<name>.+)\.[a-z0-9_]{8}\.part")
+"""A temporary file or folder of this module: ``.NAME.`` + mkstemp's 8 random characters + ``.part``."""
+
+_IMPORTED = time.time()
+_cleaned: set[str] = set()
+
+
+def _process_start() -> float:
+    """When this process started (s since the epoch), never later than the truth.
+
+    Linux: boot time (whole seconds, rounded down) + the process's start in clock ticks; elsewhere
+    the import of this module (which comes after the start).
+    """
+    try:
+        with open("/proc/self/stat", "rb") as f:
+            ticks = int(f.read().rsplit(b")", 1)[1].split()[19])
+        with open("/proc/stat", "rb") as f:
+            btime = next(int(line.split()[1]) for line in f if line.startswith(b"btime "))
+        return min(btime + ticks / os.sysconf("SC_CLK_TCK"), _IMPORTED)
+    except (OSError, ValueError, IndexError, StopIteration):
+        return _IMPORTED
+
+
+def _newest_mtime(entry: os.DirEntry) -> float:
+    m = entry.stat(follow_symlinks=False).st_mtime
+    if entry.is_dir(follow_symlinks=False):
+        for root, dirs, files in os.walk(entry.path):
+            for name in dirs + files:
+                with contextlib.suppress(OSError):
+                    m = max(m, os.lstat(os.path.join(root, name)).st_mtime)
+    return m
+
+
+def clean_stale_parts(folder: str | os.PathLike) -> list[str]:
+    """Remove the temporary files and folders (``.NAME.xxxxxxxx.part``) that an interrupted writer
+    left in ``folder``: only those whose newest modification predates this process. Runs once per
+    folder and process; returns the names removed.
+    """
+    key = os.path.realpath(folder)
+    if key in _cleaned:
+        return []
+    _cleaned.add(key)
+    start = _process_start()
+    removed = []
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return removed
+    for e in entries:
+        if not PART_PATTERN.fullmatch(e.name):
+            continue
+        try:
+            if _newest_mtime(e) >= start:
+                continue  # a writer of this process, or of one started after it, may still be at work
+            if e.is_dir(follow_symlinks=False):
+                shutil.rmtree(e.path)
+            else:
+                os.unlink(e.path)
+            removed.append(e.name)
+        except OSError:
+            continue
+    return removed
+
+
+def _place(path) -> Path:
+    """``path`` with its folder created (if missing) and resolved, so that a ``..`` or a symlink in
+    the folder's part cannot point elsewhere once the old target is moved away."""
+    path = Path(path)
+    if path.name in ("", ".", ".."):  # resolving it could name a folder far from the one meant
+        raise InputError(f"{os.fspath(path)!r} does not end in a name of its own: name the file or folder itself")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return path.parent.resolve() / path.name
 
 
 def _umask() -> int:
@@ -22,8 +105,8 @@ def _umask() -> int:
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike):
     """Yield a temporary path in the target's folder; rename it to ``path`` on success."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    path = _place(path)
+    clean_stale_parts(path.parent)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
     os.close(fd)
     try:
@@ -36,16 +119,22 @@ def atomic_path(path: str | os.PathLike):
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
-    """Write ``text`` to ``path`` atomically."""
+    """Write ``text`` to ``path`` atomically (UTF-8)."""
     with atomic_path(path) as tmp:
-        tmp.write_text(text)
+        tmp.write_text(text, encoding="utf-8")
 
 
 @contextlib.contextmanager
 def atomic_dir(path: str | os.PathLike):
-    """Yield a temporary folder beside ``path``; on success it replaces ``path`` as a whole."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    """Yield a temporary folder beside ``path``; on success it replaces ``path`` as a whole.
+
+    ``path`` must be a folder or absent: nothing of an old folder survives (stale files included),
+    and a failure leaves the old folder as it was.
+    """
+    path = _place(path)
+    if path.exists() and not path.is_dir():
+        raise NotADirectoryError(20, "exists and is not a folder", str(path))
+    clean_stale_parts(path.parent)
     tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent))
     try:
         yield tmp
@@ -55,7 +144,11 @@ def atomic_dir(path: str | os.PathLike):
             if old.exists():
                 shutil.rmtree(old)
             os.replace(path, old)
-            os.replace(tmp, path)
+            try:
+                os.replace(tmp, path)
+            except BaseException:
+                os.replace(old, path)  # the old folder back in place
+                raise
             shutil.rmtree(old)
         else:
             os.replace(tmp, path)

@@ -2,9 +2,9 @@
 
 A run is four steps, each a function: the set-up (:func:`_set_up`: inputs checked, the step grid,
 the torque source and the reference), the model assembled at the plan's start (:func:`_start`),
-the stepping loop of the chosen :class:`ControlHold` (:func:`_run_stage`, :func:`_run_step`, both
-recording with :func:`~.recording._record`), and the outcome (:func:`_outcome`, measured by
-:func:`~.result._evaluate`).
+the stepping loop of the chosen :class:`ControlHold` (:func:`_run_stage`, :func:`_run_step`,
+recording with :func:`~.recording._record`, or for the default run with MuJoCo's control table and
+``rollout``, :mod:`.engine`), and the outcome (:func:`_outcome`, measured by :func:`~.result._evaluate`).
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ import numpy as np
 from ..design import Design
 from ..errors import InputError
 from ..trajectory import Trajectory
+from .engine import CHUNK, record_with_table
 from .kkt import assembled_state
 from .mjcf import load_model
 from .recording import Recording, _record
@@ -27,7 +28,11 @@ from .result import PlannedSamples, SimulationResult, _evaluate, _planned_flips,
 from .settings import (CROSSING_WINDOW, DEFAULT_TIMESTEP, PHI_TOLERANCE, ControlHold, Integrator, Interpolation,
                        _mujoco)
 
-__all__ = ["simulate"]
+__all__ = ["simulate", "MAX_STEPS"]
+
+MAX_STEPS = 5_000_000
+"""Most MuJoCo steps a run may take unless ``max_steps`` raises it (each keeps about 0.5 kB of
+recordings and tables: 5 million steps are about 2.5 GB)."""
 
 
 @dataclass(frozen=True)
@@ -54,8 +59,21 @@ class _Setup:
         return self.planned.time
 
 
+def _step_count(t0: float, t1: float, dt: float, max_steps: int | None) -> int:
+    """Steps of a run over [t0, t1], refused before anything is allocated when over the limit."""
+    cap = MAX_STEPS if max_steps is None else max_steps
+    steps = math.floor((t1 - t0) / dt + 1e-9)
+    if steps > cap:
+        raise InputError(
+            f"the run needs {steps:,} MuJoCo steps ({t1 - t0:g} s at a time step of {dt:g} s), more than the limit "
+            f"of {cap:,} (about {cap * 500 / 1e9:.2g} GB): use a larger time step (--dt), or raise the limit "
+            "(--max-steps N, max_steps= in the API) if you have the memory"
+        )
+    return int(steps)
+
+
 def _set_up(design, trajectory, tau, *, feedback, torque_limit, dt, q_ref, qd_ref, qdd_ref, interpolation,
-            hold) -> _Setup:
+            hold, max_steps=None) -> _Setup:
     """Check the inputs of :func:`simulate` (same names) and tabulate what the run follows."""
     fb = _parse_feedback(feedback)
     dt = DEFAULT_TIMESTEP if dt is None else float(dt)
@@ -64,14 +82,13 @@ def _set_up(design, trajectory, tau, *, feedback, torque_limit, dt, q_ref, qd_re
     tr = trajectory
     if len(tr) < 2:
         raise InputError("the trajectory needs at least 2 samples")
+    n = _step_count(float(tr.time[0]), float(tr.time[-1]), dt, max_steps)
     tau, torque_limit = _checked_torques(tr, tau, torque_limit)
     interpolation = Interpolation(interpolation)
     hold = ControlHold(hold)
     q_ref, qd_ref, qdd_ref = _joint_motion(design, tr, q_ref, qd_ref, qdd_ref)
 
-    t0, t1 = float(tr.time[0]), float(tr.time[-1])
-    n = int(math.floor((t1 - t0) / dt + 1e-9))
-    time = t0 + dt * np.arange(n + 1)
+    time = float(tr.time[0]) + dt * np.arange(n + 1)
     tau_of = _torque_interpolant(tr.time, tau, interpolation)
     ref = _Hermite(tr.time, q_ref, qd_ref, qdd_ref)
     phi_plan, C_plan = _planned_pose(tr, time)
@@ -82,11 +99,18 @@ def _set_up(design, trajectory, tau, *, feedback, torque_limit, dt, q_ref, qd_re
     )
 
 
+def _table_run(setup: _Setup) -> bool:
+    """Whether the run takes each stage's torque from MuJoCo's control table (:mod:`.engine`): the
+    default run (``ControlHold.STAGE`` without feedback), at the bare engine's pace."""
+    return setup.hold is ControlHold.STAGE and setup.fb is None
+
+
 def _start(design: Design, trajectory: Trajectory, setup: _Setup, integrator):
     """The model (built at the plan's first pose) and its data, assembled at the first state."""
     mujoco = _mujoco()
     tr = trajectory
-    model = load_model(design, tr.x[0], torque_limit=setup.torque_limit, timestep=setup.dt, integrator=integrator)
+    model = load_model(design, tr.x[0], torque_limit=setup.torque_limit, timestep=setup.dt, integrator=integrator,
+                       ctrl_table=CHUNK if _table_run(setup) else 0)
     data = mujoco.MjData(model)
     assembled_state(model, data, design, tr.x[0], tr.xd[0])
     data.time = float(tr.time[0])
@@ -115,11 +139,12 @@ def _run_step(model, data, setup: _Setup, progress) -> tuple[Recording, np.ndarr
 
 
 def _run_stage(model, data, setup: _Setup, progress) -> tuple[Recording, np.ndarray]:
-    """mj_step loop with the torque set at every RK4 stage by MuJoCo's control callback.
+    """The torque set at every RK4 stage: from MuJoCo's control table without feedback
+    (:mod:`.engine`), else by MuJoCo's control callback in an mj_step loop.
 
     The stage times of RK4 are t, t + dt/2, t + dt/2, t + dt, so the feedforward (and the
-    feedback reference) is tabulated on the half-step grid and the callback only looks it up.
-    Returns the recording and the applied torque of each step, shape (n + 1, 3) (N m).
+    feedback reference) is tabulated on the half-step grid, and the engine or the callback only
+    looks it up. Returns the recording and the applied torque of each step, shape (n + 1, 3) (N m).
     """
     mujoco = _mujoco()
     s, time = setup, setup.time
@@ -133,7 +158,20 @@ def _run_stage(model, data, setup: _Setup, progress) -> tuple[Recording, np.ndar
     last = len(th) - 1
 
     if fb is None:  # the callback runs at every RK4 stage: keep it a table look-up
-        clipped = np.clip(table, -lim, lim)
+        clipped = table if math.isinf(lim) else np.clip(table, -lim, lim)
+        if _table_run(s):
+            spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+            start, warm = np.empty(mujoco.mj_stateSize(model, spec)), data.qacc_warmstart.copy()
+            mujoco.mj_getState(model, data, start, spec)
+            rec = record_with_table(model, data, clipped, s.dt, progress)
+            if rec is not None:
+                return rec, clipped[0:2 * n + 1:2]
+            # MuJoCo warned of a diverging state: replay with the callback (fresh data, the table
+            # off: with no delay the motors read ctrl) so that the run stops where MuJoCo did
+            data = mujoco.MjData(model)
+            model.actuator_delay[:] = 0.0
+            mujoco.mj_setState(model, data, start, spec)
+            data.qacc_warmstart[:] = warm
 
         def control(m, d):
             d.ctrl[:] = clipped[min(int((d.time - t0) / h + 0.5), last)]
@@ -191,6 +229,7 @@ def simulate(
     hold: ControlHold = ControlHold.STAGE,
     phi_tolerance: float = PHI_TOLERANCE,
     crossing_window: float = CROSSING_WINDOW,
+    max_steps: int | None = None,
 ) -> SimulationResult:
     """Drive the MuJoCo model with a plan's torques and record what it does.
 
@@ -218,10 +257,15 @@ def simulate(
         feedback; computed from the trajectory with the package's kinematics when not given.
     integrator, interpolation, hold
         See :class:`Integrator`, :class:`Interpolation`, :class:`ControlHold`. ``ControlHold.STAGE``
-        installs a MuJoCo control callback for the duration of the call (restored afterwards): it
-        is process-wide, so do not run two simulations at once in threads of one process.
+        without feedback (the default) gives MuJoCo the torque of every stage in its control table
+        and steps in its ``rollout`` (:mod:`.engine`); with feedback it installs a MuJoCo control
+        callback for the duration of the call (restored afterwards): that is process-wide, so do
+        not run two such simulations at once in threads of one process.
     phi_tolerance, crossing_window : float
         Thresholds of ``crossings_made`` (rad, s).
+    max_steps : int, optional
+        Most MuJoCo steps (default :data:`MAX_STEPS`); a longer run raises :class:`InputError`
+        before anything is allocated.
 
     Returns
     -------
@@ -230,7 +274,7 @@ def simulate(
     """
     _mujoco()  # ImportError before any other check
     setup = _set_up(design, trajectory, tau, feedback=feedback, torque_limit=torque_limit, dt=dt, q_ref=q_ref,
-                    qd_ref=qd_ref, qdd_ref=qdd_ref, interpolation=interpolation, hold=hold)
+                    qd_ref=qd_ref, qdd_ref=qdd_ref, interpolation=interpolation, hold=hold, max_steps=max_steps)
     model, data = _start(design, trajectory, setup, integrator)
     run = _run_stage if setup.hold is ControlHold.STAGE else _run_step
     rec, applied = run(model, data, setup, progress)

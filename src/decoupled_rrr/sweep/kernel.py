@@ -15,7 +15,7 @@ from .settings import PARAMETERS, TorqueSettings
 __all__ = ["KERNEL_VERSION", "GEOMETRY_COLUMNS", "TORQUE_COLUMNS", "evaluate_points", "evaluate_chunk",
            "torque_chunk"]
 
-KERNEL_VERSION = 1
+KERNEL_VERSION = 2
 """Bumped whenever a kernel's output changes, so that old chunk parts are not reused."""
 
 GEOMETRY_COLUMNS = ("design", "n_points", "n_reach", "n_full", "n_mode_pos", "n_mode_neg",

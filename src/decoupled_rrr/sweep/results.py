@@ -166,7 +166,11 @@ def make_summary(spec, table, selected, pf, geom_hash, torque_hash, stages, sche
 
 
 def write_outputs(spec, output: Path, table, points, selected, summary: dict) -> None:
-    """``designs.parquet``, ``workspace.parquet``, the slices, ``pareto.png``, then ``summary.json``."""
+    """``designs.parquet``, ``workspace.parquet``, the slices, ``pareto.png``, then ``summary.json``.
+
+    Slice plots of an earlier run that this spec does not draw are removed, so that the folder
+    holds one run's outputs.
+    """
     import pyarrow as pa
 
     write_parquet(output / "designs.parquet", pa.Table.from_pandas(table, preserve_index=False),
@@ -183,6 +187,9 @@ def write_outputs(spec, output: Path, table, points, selected, summary: dict) ->
         files.append(name)
     _save(plot_pareto(table), output / "pareto.png")
     files.append("pareto.png")
+    for old in output.glob("slice-*.png"):  # slices of an earlier spec that this one does not draw
+        if old.name not in files and old.is_file():
+            old.unlink()
     summary["files"] = files + ["summary.json"]
     write_json(output / "summary.json", summary)
 

@@ -17,8 +17,9 @@ from .kernel import GEOMETRY_COLUMNS, KERNEL_VERSION, TORQUE_COLUMNS, evaluate_c
 from .results import (
     assemble_geometry, choose_for_torque, geometry_table, make_summary, merge_torque, pareto_front, write_outputs,
 )
+from .pool import spawn_pool, terminate_pool
 from .sampling import sample_designs, select_points, workspace_points
-from .settings import LOCAL_SCHEDULERS, LocalScheduler, check_scheduler
+from .settings import LOCAL_SCHEDULERS, LocalScheduler, check_scheduler, spans
 from .spec import SweepSpec
 from .store import digest, read_part, write_part
 
@@ -34,6 +35,7 @@ class Runner:
         self.workers = workers
         self.client = None
         self.pool = None
+        self._futures = []
         if scheduler not in LOCAL_SCHEDULERS:
             try:
                 from distributed import Client
@@ -53,20 +55,30 @@ class Runner:
     def _pool(self):
         """One process pool for both stages (dask would otherwise spawn a new one per compute)."""
         if self.pool is None:
-            import multiprocessing
-            from concurrent.futures import ProcessPoolExecutor
-
-            self.pool = ProcessPoolExecutor(self.workers or os.cpu_count(),
-                                            mp_context=multiprocessing.get_context("spawn"))
+            self.pool = spawn_pool(self.workers)
         return self.pool
 
-    def close(self):
+    def close(self, abort: bool | None = None):
+        """Release the pool or the client. ``abort`` (default: an exception, Ctrl-C included, is
+        being raised through the caller) stops at once: the distributed tasks are cancelled and the
+        client closed with a timeout, the local workers terminated (:func:`.pool.terminate_pool`)."""
+        if abort is None:
+            abort = sys.exc_info()[0] is not None
         if self.client is not None:
-            self.client.close()
-            self.client = None
+            client, self.client = self.client, None
+            try:
+                if abort and self._futures:
+                    client.cancel(self._futures, force=True)
+                client.close(timeout=5 if abort else "30s")
+            except Exception:  # noqa: BLE001 - closing a broken connection must not hide the first error
+                pass
+            self._futures = []
         if self.pool is not None:
-            self.pool.shutdown(cancel_futures=True)
-            self.pool = None
+            pool, self.pool = self.pool, None
+            if abort:
+                terminate_pool(pool)
+            else:
+                pool.shutdown(cancel_futures=True)
 
     def run(self, tasks, on_result, *, desc: str, total: int, initial: int, quiet: bool):
         import dask
@@ -97,7 +109,7 @@ class Runner:
             else:
                 from distributed import as_completed
 
-                futures = self.client.compute(delayed)
+                futures = self._futures = self.client.compute(delayed)
                 error = None
                 for fut in as_completed(futures, loop=self.client.loop):
                     if fut.status == "error":
@@ -118,15 +130,18 @@ class Stage:
     ``items`` are the chunks' descriptions; ``name``, ``meta``, ``rows`` and ``task`` map one to its
     part's file name, its metadata (with the stage's hash added), its number of rows and its
     ``(function, args)``. :meth:`run` reads the valid parts, computes at most ``budget`` missing
-    ones and writes each as it finishes.
+    ones and writes each as it finishes. ``label`` names the study in task keys and progress bars
+    (the sweep's stages are ``'sweep'``, the robustness study's ``'robustness'``).
     """
 
-    def __init__(self, kind, folder: Path, digest: str, columns, *, items, name, meta, rows, task):
-        self.kind, self.folder, self.digest, self.columns = kind, folder, digest, columns
+    def __init__(self, kind, folder: Path, digest: str, columns, *, items, name, meta, rows, task,
+                 label: str = "sweep"):
+        self.kind, self.folder, self.digest, self.columns, self.label = kind, folder, digest, columns, label
         self.items, self.name, self.rows, self.task = list(items), name, rows, task
         self.index = {item: i for i, item in enumerate(self.items)}
         self._meta = meta
         self.results = {}
+        self.computed = []  # the items computed (not read back) by run, in the order they finished
 
     def meta(self, item) -> dict:
         return {"kind": self.kind, "hash": self.digest, **self._meta(item)}
@@ -145,7 +160,7 @@ class Stage:
                 self.results[item] = got
         todo = missing[: int(min(len(missing), budget[0]))]
         budget[0] -= len(todo)
-        keys = {f"sweep-{self.kind}-{self.digest[:12]}-{self.index[item]}": item for item in todo}
+        keys = {f"{self.label}-{self.kind}-{self.digest[:12]}-{self.index[item]}": item for item in todo}
         stats = {"total": len(self.items), "reused": len(self.results), "computed": 0, "task_seconds": 0.0}
 
         def on_result(key, res):
@@ -153,10 +168,11 @@ class Stage:
             stats["task_seconds"] += res.pop("seconds", 0.0)
             write_part(self.folder / self.name(item), res, self.meta(item))
             self.results[item] = res
+            self.computed.append(item)
             stats["computed"] += 1
 
         tic = time.perf_counter()
-        runner.run([(key, *self.task(item)) for key, item in keys.items()], on_result, desc=f"sweep: {self.kind}",
+        runner.run([(key, *self.task(item)) for key, item in keys.items()], on_result, desc=f"{self.label}: {self.kind}",
                    total=len(self.items), initial=len(self.results), quiet=quiet)
         stats["seconds"] = time.perf_counter() - tic
         if self.kind == "geometry":
@@ -219,7 +235,7 @@ def run_sweep(spec: SweepSpec, output: str | os.PathLike, *, scheduler: str | No
 
     geom_hash = digest("geometry", KERNEL_VERSION, params, points, working, tol)
     cd, cp = spec.chunks.designs, spec.chunks.points
-    blocks = [(a, min(a + cd, N), b, min(b + cp, P)) for a in range(0, N, cd) for b in range(0, P, cp)]
+    blocks = [(a, b, c, d) for a, b in spans(N, cd) for c, d in spans(P, cp)]  # balanced: no small tail chunks
     geometry = Stage(
         "geometry", output / "chunks" / f"geometry-{geom_hash[:16]}", geom_hash, GEOMETRY_COLUMNS,
         items=blocks,
@@ -248,7 +264,7 @@ def run_sweep(spec: SweepSpec, output: str | os.PathLike, *, scheduler: str | No
             torque_hash = digest("torque", KERNEL_VERSION, geom_hash, design_to_toml(spec.base),
                                  asdict(ts) | {"designs": ts.designs.value, "rank": ts.rank.value}, selected, chosen)
             k = spec.chunks.torque
-            groups = [tuple(int(i) for i in chosen[a:a + k]) for a in range(0, len(chosen), k)]
+            groups = [tuple(int(i) for i in chosen[a:b]) for a, b in spans(len(chosen), k)]
             stage = Stage(
                 "torque", output / "chunks" / f"torque-{torque_hash[:16]}", torque_hash, TORQUE_COLUMNS,
                 items=groups,

@@ -13,7 +13,7 @@ from .settings import PARAMETERS, SamplingMethod, Workspace, WorkspaceShape
 if TYPE_CHECKING:
     from .spec import SweepSpec
 
-__all__ = ["design_row", "make_design", "sample_designs", "workspace_points", "select_points"]
+__all__ = ["design_row", "make_design", "sample_designs", "workspace_points", "workspace_size", "select_points"]
 
 
 def design_row(design: Design) -> np.ndarray:
@@ -22,9 +22,22 @@ def design_row(design: Design) -> np.ndarray:
 
 
 def make_design(base: Design, row) -> Design:
-    """``base`` with its geometric parameters replaced by ``row`` (shape (10,), m)."""
+    """``base`` with its geometric parameters replaced by ``row`` (shape (10,), m).
+
+    The platform keeps its mass, centre-of-mass ratio and inertia about its own centre of mass
+    when R changes, so its ``Ip`` (about C) is rebuilt: Ip = (base.Ip - mp (rp R0)^2) + mp (rp R)^2.
+    A rigid base gives rigid designs (:class:`Design` refuses Ip < mp (rp R)^2).
+
+    Examples
+    --------
+    >>> from decoupled_rrr.design import PAPER_DESIGN
+    >>> round(make_design(PAPER_DESIGN, [0.2, *design_row(PAPER_DESIGN)[1:]]).Ip, 6)  # 0.00045 + 0.5 * 0.1^2
+    0.00545
+    """
     r = [float(v) for v in row]
-    return base.replace(R=r[0], L1=tuple(r[1:4]), L2=tuple(r[4:7]), xO2=r[7], xO3=r[8], yO3=r[9])
+    own = base.Ip - base.mp * (base.rp * base.R) ** 2  # about the platform's centre of mass, >= 0
+    Ip = base.Ip if r[0] == base.R else max(own, 0.0) + base.mp * (base.rp * r[0]) ** 2
+    return base.replace(R=r[0], L1=tuple(r[1:4]), L2=tuple(r[4:7]), xO2=r[7], xO3=r[8], yO3=r[9], Ip=Ip)
 
 
 def sample_designs(spec: SweepSpec) -> np.ndarray:
@@ -93,6 +106,27 @@ def workspace_points(ws: Workspace) -> np.ndarray:
     a = 2 * math.pi * np.arange(ring) / ring
     return np.concatenate([np.stack([X[inside], Y[inside]], -1),
                            np.stack([cx + r * np.cos(a), cy + r * np.sin(a)], -1)])
+
+
+def workspace_size(ws: Workspace) -> tuple[int, bool]:
+    """The number of points of :func:`workspace_points` without building them: ``(count, exact)``.
+
+    A box's count is exact; a disc's is its area in grid cells plus its ring (``exact`` False),
+    within a few points of the truth for any grid that could be built.
+
+    Examples
+    --------
+    >>> workspace_size(Workspace(shape=WorkspaceShape.BOX, box=(0, 0.1, 0, 0.05), resolution=0.05))
+    (6, True)
+    """
+    h = ws.resolution
+    if ws.shape is WorkspaceShape.BOX:
+        x0, x1, y0, y1 = ws.box
+        nx = max(1, math.ceil((x1 - x0) / h - 1e-9) + 1)
+        ny = max(1, math.ceil((y1 - y0) / h - 1e-9) + 1)
+        return nx * ny, True
+    r = ws.radius / h
+    return int(math.pi * r * r) + max(8, math.ceil(2 * math.pi * r)), False
 
 
 def select_points(points, k: int) -> np.ndarray:

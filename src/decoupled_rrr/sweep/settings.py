@@ -23,6 +23,7 @@ __all__ = [
     "Sampling",
     "Workspace",
     "Chunks",
+    "spans",
     "TorqueSettings",
     "check_scheduler",
 ]
@@ -108,11 +109,32 @@ class Workspace:
 
 @dataclass(frozen=True)
 class Chunks:
-    """Chunk sizes: designs x points per geometric task, designs per torque task."""
+    """Chunk sizes: designs x points per geometric task, designs per torque task (targets: the
+    counts are cut into balanced chunks of about these sizes by :func:`spans`)."""
 
     designs: int = 128
     points: int = 1024
     torque: int = 4
+
+
+def spans(n: int, size: int) -> list[tuple[int, int]]:
+    """``[a, b)`` bounds cutting ``n`` items into chunks of about ``size``: as many chunks as
+    ``n / size`` rounded to the nearest (at least one), their sizes differing by at most one, so no
+    chunk is a small tail (513 points in chunks of 256 are 256 + 257, not 256 + 256 + 1). A chunk
+    holds at most 1.5 ``size`` items (rounded up), and fewer than ``size`` only when n is.
+
+    Examples
+    --------
+    >>> spans(513, 256)
+    [(0, 256), (256, 513)]
+    >>> [b - a for a, b in spans(1000, 256)]
+    [250, 250, 250, 250]
+    """
+    if n <= 0:
+        return []
+    k = max(1, (2 * n + size) // (2 * size))  # n / size rounded half up, in integers
+    edges = [i * n // k for i in range(k + 1)]
+    return list(zip(edges[:-1], edges[1:]))
 
 
 @dataclass(frozen=True)

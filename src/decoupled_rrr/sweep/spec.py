@@ -12,7 +12,7 @@ from ..errors import DesignError, InputError
 from ..files.json_io import json_ready
 from ..files.toml_schema import Table, read_toml
 from ..singularities import FIVEBAR_TOL
-from .sampling import design_row, make_design, workspace_points
+from .sampling import design_row, make_design, workspace_points, workspace_size
 from .settings import (
     MAX_DESIGNS, MAX_POINTS, PARAMETERS, POSITIVE, Chunks, Eligibility, LocalScheduler, Ranking, Sampling,
     SamplingMethod, TorqueSettings, Workspace, WorkspaceShape, check_scheduler,
@@ -82,7 +82,8 @@ def load_spec(path: str | os.PathLike) -> SweepSpec:
         [sampling]      # method = "grid" | "random" | "lhs"; n (random, lhs); levels (grid:
                         # an int or a table name = int, default 5); seed
         [workspace]     # shape = "disc" (center = [x, y], radius) | "box" (xmin, xmax, ymin,
-                        # ymax); resolution (grid step, m); fivebar_tol
+                        # ymax); resolution (grid step, m); fivebar_tol; max_points
+                        # (the most workspace points, default 1000000)
         [chunks]        # designs, points (per geometric task), torque (designs per torque task)
         [torque]        # enabled, selected (int or [[x, y], ...]), designs = "selected" | "all",
                         # top_k, rank = "coverage" | "spread", method, duration, turns,
@@ -236,7 +237,7 @@ _DISC_KEYS, _BOX_KEYS = ("center", "radius"), ("xmin", "xmax", "ymin", "ymax")
 
 
 def _parse_workspace(t: Table) -> Workspace:
-    t.finish(("shape", "resolution", "fivebar_tol", *_DISC_KEYS, *_BOX_KEYS))
+    t.finish(("shape", "resolution", "fivebar_tol", "max_points", *_DISC_KEYS, *_BOX_KEYS))
     shape = t.choice("shape", WorkspaceShape, WorkspaceShape.DISC)
     res = t.number("resolution", above=0)
     tol = t.number("fivebar_tol", FIVEBAR_TOL, minimum=0)
@@ -259,10 +260,18 @@ def _parse_workspace(t: Table) -> Workspace:
         if b[2] > b[3]:
             t.fail("ymin", f"> {t.name('ymax')}: [{b[2]}, {b[3]}] is an empty range")
         ws = Workspace(shape=shape, box=b, resolution=res, fivebar_tol=tol)
-    n = len(workspace_points(ws))
-    if n > MAX_POINTS:
-        t.fail("resolution", f"gives {n} points (> {MAX_POINTS})")
+    cap = t.integer("max_points", MAX_POINTS, minimum=1)
+    n, exact = workspace_size(ws)  # counted before the grid is built
+    if n > 1.05 * cap or (n > cap and exact):
+        _too_many(t, res, n, exact, cap)
+    if not exact and (n := len(workspace_points(ws))) > cap:
+        _too_many(t, res, n, True, cap)
     return ws
+
+
+def _too_many(t: Table, res: float, n: int, exact: bool, cap: int):
+    t.fail("resolution", f"= {res:g} m gives {'' if exact else 'about '}{n:,} workspace points, more than the limit "
+           f"of {cap:,}: use a coarser resolution, or raise {t.name('max_points')} if you have the memory and time")
 
 
 def _parse_torque(t: Table) -> TorqueSettings:
