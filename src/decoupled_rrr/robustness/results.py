@@ -1,0 +1,146 @@
+"""The study's tables and output files.
+
+Outputs under the study's folder, each written atomically, ``summary.json`` last:
+
+* ``runs.parquet``: one row per plan x controller x seed: plan, controller, kind, seed (the seed
+  index), rng_seed (the seed ``run_closed_loop`` was given), success, crossings_made,
+  crossings_planned, peak_phi_error, final_phi_error (rad), peak_tau (N m), saturated_fraction,
+  reason;
+* ``envelopes.parquet``: per plan, controller and control instant: time (s), median and max of
+  |phi - phi_ref| over the seeds (rad), runs (how many reach that instant);
+* ``success_rate.png`` / ``.svg`` and ``phi_error.png`` / ``.svg`` (:mod:`.plots`);
+* ``summary.json``: the conditions and controllers used, the plans, per plan and controller the
+  numbers of :func:`~.stats.summarise`, timings and the list of files.
+
+Before a study computes anything, the outputs of an earlier study with another digest are
+deleted, so the folder never shows a mix of two studies' files.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ..design import design_to_toml
+from ..files.atomic import atomic_path
+from ..files.json_io import write_json
+from ..sweep.store import write_parquet
+from .plots import plot_envelopes, plot_success
+from .stats import envelope, summarise
+from .task import RUN_COLUMNS
+
+__all__ = ["OUTPUT_FILES", "clear_stale", "runs_table", "envelope_table", "write_outputs"]
+
+OUTPUT_FILES = ("runs.parquet", "envelopes.parquet", "success_rate.png", "success_rate.svg", "phi_error.png",
+                "phi_error.svg", "summary.json")
+"""Every output file of a complete study, in the order written."""
+
+
+def clear_stale(output: Path, study_hash: str) -> list[str]:
+    """Delete the outputs in ``output`` unless its ``summary.json`` is of study ``study_hash``;
+    returns the names deleted (``summary.json`` first, so a half-cleared folder is never complete)."""
+    summary = output / "summary.json"
+    try:
+        if json.loads(summary.read_text()).get("study_hash") == study_hash:
+            return []
+    except (OSError, ValueError, AttributeError):
+        pass
+    removed = []
+    for name in ("summary.json",) + OUTPUT_FILES[:-1]:
+        if (output / name).is_file():
+            (output / name).unlink()
+            removed.append(name)
+    return removed
+
+
+def runs_table(results: dict, items, plans, controllers):
+    """``runs.parquet`` (a DataFrame, rows by plan, controller, seed) and each row's series.
+
+    ``results`` maps each item ``(plan index, controller index, first seed, end seed)`` to its
+    part's columns (:data:`~.task.PART_COLUMNS`). Returns ``(runs, series)`` with ``series`` a list
+    of ``(time, phi_error)`` arrays of shape (M_r,), one per row of ``runs``.
+    """
+    import pandas as pd
+
+    frames, series = [], []
+    for item in sorted(items):
+        p, c, _, _ = item
+        res = results[item]
+        n = len(res["seed"])
+        frame = {"plan": [plans[p].name] * n, "controller": [controllers[c].name] * n,
+                 "kind": [controllers[c].kind.value] * n}
+        frame.update({k: list(res[k]) for k in RUN_COLUMNS})
+        frames.append(pd.DataFrame(frame))
+        series.extend(zip(res["time"], res["phi_error"]))
+    runs = pd.concat(frames, ignore_index=True)
+    dtypes = {"seed": "int64", "rng_seed": "int64", "success": "bool", "crossings_made": "int64",
+              "crossings_planned": "int64", "peak_phi_error": "float64", "final_phi_error": "float64",
+              "peak_tau": "float64", "saturated_fraction": "float64"}
+    runs = runs.astype(dtypes)
+    runs["reason"] = runs["reason"].astype(str)
+    for k in ("plan", "controller", "kind"):
+        runs[k] = runs[k].astype(str)
+    return runs, series
+
+
+def envelope_table(runs, series):
+    """``envelopes.parquet`` as a DataFrame: per (plan, controller) of ``runs`` (in order) the
+    :func:`~.stats.envelope` of its rows' series."""
+    import pandas as pd
+
+    frames = []
+    keys = list(dict.fromkeys(zip(runs["plan"], runs["controller"])))
+    plan_col, ctrl_col = runs["plan"].to_numpy(), runs["controller"].to_numpy()
+    for plan, ctrl in keys:
+        rows = np.flatnonzero((plan_col == plan) & (ctrl_col == ctrl))
+        t, med, mx, count = envelope([series[r][0] for r in rows], [series[r][1] for r in rows])
+        frames.append(pd.DataFrame({"plan": plan, "controller": ctrl, "time": t, "median": med, "max": mx,
+                                    "runs": count.astype(np.int64)}))
+    return pd.concat(frames, ignore_index=True)
+
+
+def _save(fig, stem: Path) -> list[str]:
+    names = []
+    for fmt in ("png", "svg"):
+        path = stem.with_suffix(f".{fmt}")
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, format=fmt, dpi=110)
+        names.append(path.name)
+    return names
+
+
+def write_outputs(output: Path, runs, series, plans, spec, design, study_hash: str, stats: dict,
+                  scheduler: str) -> dict:
+    """Write every output of a complete study (module docstring); returns the summary."""
+    import pyarrow as pa
+
+    output.mkdir(parents=True, exist_ok=True)
+    tag = {"kind": "robustness", "study_hash": study_hash}
+    write_parquet(output / "runs.parquet", pa.Table.from_pandas(runs, preserve_index=False), tag)
+    env = envelope_table(runs, series)
+    write_parquet(output / "envelopes.parquet", pa.Table.from_pandas(env, preserve_index=False), tag)
+    results = summarise(runs)
+    files = ["runs.parquet", "envelopes.parquet"]
+    files += _save(plot_success(results), output / "success_rate")
+    files += _save(plot_envelopes(env, {p.name: p.crossings for p in plans}), output / "phi_error")
+    files.append("summary.json")
+    summary = {
+        "complete": True,
+        "study_hash": study_hash,
+        "spec": spec.source,
+        "seed": spec.seed,
+        "seeds": spec.seeds,
+        "conditions": spec.conditions.as_dict(),
+        "controllers": [c.as_dict() for c in spec.controllers],
+        "design": design_to_toml(design),
+        "plans": {p.name: p.describe() for p in plans},
+        "results": results,
+        "runs": len(runs),
+        "parts": stats,
+        "scheduler": scheduler,
+        "files": files,
+    }
+    write_json(output / "summary.json", summary)
+    return summary

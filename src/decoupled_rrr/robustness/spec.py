@@ -1,0 +1,195 @@
+"""The robustness study's spec: master seed, number of seeds, conditions and controllers (TOML).
+
+A spec file (``examples/robustness.toml``)::
+
+    seed = 2012                 # required: every run's seed derives from it
+    seeds = 300                 # runs per plan and controller (default 300)
+
+    [conditions]                # any field of simulation.conditions.Conditions, same names
+    rate_hz = 1000.0
+    sensors = ["actuators", "platform"]
+
+    [[controllers]]             # one table per controller; default: the three kinds, default gains
+    kind = "joint_pd"           # "feedforward" | "joint_pd" | "computed_torque"
+    name = "pd"                 # optional label (default: the kind)
+    kp = 200.0                  # gains: the fields of simulation.conditions.ControllerSpec
+
+Every key is checked; an unknown key, a wrong type or a bad value raises :class:`SpecError`
+naming the dotted key (``conditions.rate_hz``, ``controllers[2].kp``) and the file.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import dataclass, field, fields
+
+from ..errors import InputError
+from ..files.toml_schema import Table, read_toml
+from ..simulation.conditions import Conditions, ControllerKind, ControllerSpec, Sensor
+
+__all__ = ["SpecError", "RobustnessSpec", "DEFAULT_SEEDS", "MAX_SEEDS", "default_controllers", "parse_spec",
+           "load_spec", "GAINS", "CONTROLLER_GAINS"]
+
+DEFAULT_SEEDS = 300
+"""Runs per plan and controller when the spec does not say."""
+
+MAX_SEEDS = 1_000_000
+"""Most runs per plan and controller."""
+
+GAINS = tuple(f.name for f in fields(ControllerSpec) if f.name not in ("kind", "name"))
+"""Every gain field of :class:`ControllerSpec`."""
+
+CONTROLLER_GAINS = {
+    ControllerKind.FEEDFORWARD: (),
+    ControllerKind.JOINT_PD: ("kp", "kd", "velocity_cutoff_hz"),
+    ControllerKind.COMPUTED_TORQUE: GAINS,
+}
+"""The :class:`ControllerSpec` fields each controller kind uses (a spec may set only those)."""
+
+
+class SpecError(InputError):
+    """A robustness spec is unreadable or has a missing, unknown or bad key (names key and file)."""
+
+
+def default_controllers() -> tuple[ControllerSpec, ...]:
+    """The three controllers with their default gains, in :class:`ControllerKind` order."""
+    return tuple(ControllerSpec(kind=k) for k in ControllerKind)
+
+
+@dataclass(frozen=True)
+class RobustnessSpec:
+    """What a robustness study runs (apart from the plans, the design and the scheduler).
+
+    Attributes
+    ----------
+    seed : int
+        Master seed (>= 0); run ``k`` of every plan and controller draws the same robot, from
+        :func:`~decoupled_rrr.robustness.seeding.run_seed` ``(seed, k)``.
+    seeds : int
+        Runs per plan and controller, seed indices 0 .. seeds - 1.
+    conditions : Conditions
+    controllers : tuple of ControllerSpec
+        Distinct names.
+    source : str
+        The file it came from ('' if built in Python).
+    """
+
+    seed: int = 0
+    seeds: int = DEFAULT_SEEDS
+    conditions: Conditions = field(default_factory=Conditions)
+    controllers: tuple = field(default_factory=default_controllers)
+    source: str = ""
+
+    def __post_init__(self):
+        from .. import checks
+
+        object.__setattr__(self, "seed", checks.integer("seed", self.seed, minimum=0, maximum=2**63 - 1,
+                                                        error=SpecError))
+        object.__setattr__(self, "seeds", checks.integer("seeds", self.seeds, minimum=1, maximum=MAX_SEEDS,
+                                                         error=SpecError))
+        if not isinstance(self.conditions, Conditions):
+            raise SpecError(f"conditions must be a Conditions, got {type(self.conditions).__name__}")
+        controllers = tuple(self.controllers)
+        if not controllers or not all(isinstance(c, ControllerSpec) for c in controllers):
+            raise SpecError("controllers must be a non-empty sequence of ControllerSpec")
+        names = [c.name for c in controllers]
+        dup = next((n for n in names if names.count(n) > 1), None)
+        if dup is not None:
+            raise SpecError(f"two controllers are named {dup!r}; give each a distinct name")
+        object.__setattr__(self, "controllers", controllers)
+
+    def with_seeds(self, seeds: int) -> "RobustnessSpec":
+        """The same spec with another number of seeds (``--seeds``)."""
+        return RobustnessSpec(self.seed, seeds, self.conditions, self.controllers, self.source)
+
+    def normalised(self) -> dict:
+        """JSON-ready content (every default filled in), the basis of the study's digest."""
+        return {"seed": self.seed, "seeds": self.seeds, "conditions": self.conditions.as_dict(),
+                "controllers": [c.as_dict() for c in self.controllers]}
+
+
+def _conditions(t: Table) -> Conditions:
+    """``[conditions]``: each field of :class:`Conditions` by type; ranges are the dataclass's own."""
+    kw = {}
+    for f in fields(Conditions):
+        if not t.has(f.name):
+            continue
+        if f.name == "sensors":
+            v = t.raw("sensors")
+            values = [s.value for s in Sensor]
+            if not isinstance(v, list) or not all(isinstance(s, str) for s in v):
+                t.fail("sensors", f"must be a list of {values}, got {v!r}")
+            bad = [s for s in v if s not in values]
+            if bad:
+                t.fail("sensors", f"must be a list of {values}, got {bad[0]!r} in {v!r}")
+            if len(set(v)) != len(v):
+                t.fail("sensors", f"lists a sensor twice: {v!r}")
+            kw["sensors"] = tuple(Sensor(s) for s in v)
+        elif isinstance(f.default, bool):
+            kw[f.name] = t.boolean(f.name)
+        elif isinstance(f.default, int):
+            kw[f.name] = t.integer(f.name)
+        else:
+            kw[f.name] = t.number(f.name)
+    t.finish({f.name for f in fields(Conditions)})
+    try:
+        return Conditions(**kw)
+    except InputError as exc:  # a range or a cross-field rule of Conditions itself
+        _reraise(t, exc, [f.name for f in fields(Conditions)])
+
+
+def _reraise(t: Table, exc: InputError, keys) -> None:
+    """Raise a dataclass's own check (``"[controller NAME: ]KEY must ..."``) as the table's error
+    naming ``section.KEY``; a message about no single key names the section."""
+    m = re.match(r"^(?:controller .*?: )?(" + "|".join(map(re.escape, keys)) + r") (must .*)$", str(exc), re.S)
+    if m:
+        t.fail(m.group(1), m.group(2))
+    raise SpecError(f"{t.file}: [{t.where}] {exc}") from None
+
+
+def _controller(t: Table) -> ControllerSpec:
+    """One ``[[controllers]]`` table: the kind, a name and the gains that kind uses, by type; ranges
+    are :class:`ControllerSpec`'s own."""
+    kind = t.choice("kind", ControllerKind)
+    name = t.string("name", "")
+    if t.has("name") and not name.strip():
+        t.fail("name", "must not be empty")
+    allowed = CONTROLLER_GAINS[kind]
+    for key in t.data:
+        if key in GAINS and key not in allowed:
+            t.fail(key, f"does not apply to kind = {kind.value!r} (its gains: {list(allowed) or 'none'})")
+    kw = {key: t.number(key) for key in allowed if t.has(key)}
+    t.finish({"kind", "name", *allowed})
+    try:
+        return ControllerSpec(kind=kind, name=name.strip(), **kw)
+    except InputError as exc:
+        _reraise(t, exc, GAINS)
+
+
+def parse_spec(data: dict, *, file: str | os.PathLike = "<spec>") -> RobustnessSpec:
+    """A :class:`RobustnessSpec` from a parsed TOML document (see the module docstring)."""
+    root = Table(data, file=file, error=SpecError)
+    seed = root.integer("seed", minimum=0, maximum=2**63 - 1)
+    seeds = root.integer("seeds", DEFAULT_SEEDS, minimum=1, maximum=MAX_SEEDS)
+    conditions = _conditions(root.section("conditions"))
+    raw = root.raw("controllers", None)
+    if raw is None:
+        controllers = default_controllers()
+    else:
+        if not isinstance(raw, list) or not raw or not all(isinstance(c, dict) for c in raw):
+            root.fail("controllers", "must be a non-empty array of tables ([[controllers]] with kind = ...)")
+        controllers = tuple(_controller(Table(c, file=file, section=f"controllers[{i}]", error=SpecError))
+                            for i, c in enumerate(raw))
+        names = [c.name for c in controllers]
+        for i, n in enumerate(names):
+            if n in names[:i]:
+                raise SpecError(f"{file}: controllers[{i}].name {n!r} is already the name of controllers"
+                                f"[{names.index(n)}]; give each controller a distinct name")
+    root.finish({"seed", "seeds", "conditions", "controllers"})
+    return RobustnessSpec(seed, seeds, conditions, controllers, str(file))
+
+
+def load_spec(path: str | os.PathLike) -> RobustnessSpec:
+    """Read a robustness spec file (TOML); errors name the key and the file."""
+    return parse_spec(read_toml(path, "robustness spec", SpecError), file=path)

@@ -1,0 +1,175 @@
+"""Running the study on Dask with the sweep's runner, stage and store: :func:`run_robustness`."""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..design import PAPER_DESIGN, Design, design_to_toml
+from ..errors import InputError
+from ..sweep.runner import Runner, Stage
+from ..sweep.settings import LocalScheduler, check_scheduler
+from ..sweep.store import digest
+from .plans import StudyPlan, check_designs, load_plans
+from .results import clear_stale, runs_table, write_outputs
+from .seeding import run_seeds
+from .spec import RobustnessSpec
+from .task import PART_COLUMNS, run_part
+
+__all__ = ["STUDY_VERSION", "DEFAULT_CHUNK", "RobustnessResult", "run_robustness", "simulation_code_digest"]
+
+STUDY_VERSION = 1
+"""Bumped when a part's content changes meaning (old parts are then recomputed)."""
+
+DEFAULT_CHUNK = 5
+"""Seeds per Dask task (and per Parquet part)."""
+
+
+def simulation_code_digest() -> str:
+    """SHA-256 of the source of ``decoupled_rrr.simulation`` (every ``.py`` file, by name): parts
+    computed by other simulation code are never reused."""
+    folder = Path(__file__).resolve().parents[1] / "simulation"
+    h = hashlib.sha256()
+    for f in sorted(folder.glob("*.py")):
+        h.update(f.name.encode() + b"\x00" + f.read_bytes() + b"\x00")
+    return h.hexdigest()
+
+
+@dataclass(frozen=True)
+class RobustnessResult:
+    """Outcome of :func:`run_robustness`.
+
+    Attributes
+    ----------
+    complete : bool
+        False if the run stopped at ``max_parts``; then only parts were written.
+    runs : pandas.DataFrame or None
+        One row per plan x controller x seed (the content of ``runs.parquet``).
+    summary : dict
+        The content of ``summary.json`` (progress counts if incomplete).
+    output : Path
+    computed, reused : int
+        Parts computed in this call and reused from earlier ones.
+    """
+
+    complete: bool
+    runs: object
+    summary: dict
+    output: Path
+    computed: int
+    reused: int
+
+
+def run_robustness(spec: RobustnessSpec, plans, output: str | os.PathLike, *, design: Design = PAPER_DESIGN,
+                   scheduler: str = LocalScheduler.PROCESSES.value, workers: int | None = None,
+                   chunk: int = DEFAULT_CHUNK, max_parts: int | None = None, quiet: bool = True) -> RobustnessResult:
+    """Run (or resume) the Monte-Carlo study and write its outputs under ``output``.
+
+    Every plan runs under every controller of ``spec`` for seed indices 0 .. spec.seeds - 1, each
+    run a ``run_closed_loop(design, trajectory, tau, controller, spec.conditions, seed=s)`` with
+    ``s`` from :func:`~.seeding.run_seeds`. Runs are grouped ``chunk`` seeds to a Dask task; each
+    finished task is written at once as a Parquet part under ``output/chunks/runs-<hash>/``, tagged
+    with the digest of the nominal design, the conditions, the master seed and the simulation code
+    (the folder's hash) and of its plan's samples, its controller and its seed range (the part's
+    tag). A rerun reads the valid parts and computes only the missing ones; a changed input
+    changes a tag, so stale parts are never reused. More seeds reuse the runs of fewer.
+
+    Parameters
+    ----------
+    spec : RobustnessSpec
+    plans : sequence of path or StudyPlan
+        Plan folders (see :func:`~.plans.load_plans`) or plans already read.
+    output : path
+    design : Design
+        The nominal robot the plans were made for (a plan folder whose ``design.toml`` names
+        another is refused).
+    scheduler : str
+        ``'processes'`` (default), ``'threads'``, ``'synchronous'`` or a ``dask.distributed``
+        scheduler address (``tcp://host:8786``).
+    workers : int, optional
+        Local workers (default: one per CPU).
+    chunk : int
+        Seeds per task.
+    max_parts : int, optional
+        Compute at most this many missing parts, then stop (``complete=False``); a rerun resumes.
+    quiet : bool
+        No progress bar.
+
+    Returns
+    -------
+    RobustnessResult
+        Outputs (written atomically, ``summary.json`` last): ``runs.parquet``,
+        ``envelopes.parquet``, ``success_rate.png``/``.svg``, ``phi_error.png``/``.svg``,
+        ``summary.json`` (see :mod:`.results`).
+    """
+    if not isinstance(spec, RobustnessSpec):
+        raise InputError(f"spec must be a RobustnessSpec, got {type(spec).__name__}")
+    if not isinstance(design, Design):
+        raise InputError(f"design must be a Design, got {type(design).__name__}")
+    check_scheduler(scheduler, "the scheduler")
+    if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
+        raise InputError(f"chunk must be a positive integer (seeds per task), got {chunk!r}")
+    if max_parts is not None and (isinstance(max_parts, bool) or not isinstance(max_parts, int) or max_parts < 0):
+        raise InputError(f"max_parts must be an integer >= 0, got {max_parts!r}")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise InputError(f"workers must be a positive integer, got {workers!r}")
+    output = Path(output)
+    plans = _plans(plans)
+    check_designs(plans, design)
+    controllers = spec.controllers
+    base = digest("robustness", STUDY_VERSION, simulation_code_digest(), design_to_toml(design),
+                  spec.conditions.as_dict(), spec.seed)
+    study_hash = digest(base, spec.normalised(), [(p.name, p.digest) for p in plans])
+    clear_stale(output, study_hash)
+
+    ctrl_hash = [digest(c.as_dict()) for c in controllers]
+    blocks = [(a, min(a + chunk, spec.seeds)) for a in range(0, spec.seeds, chunk)]
+    items = [(p, c, a, b) for p in range(len(plans)) for c in range(len(controllers)) for a, b in blocks]
+
+    def seeds_of(item):
+        p, c, a, b = item
+        return run_seeds(spec.seed, range(a, b))
+
+    stage = Stage(
+        "runs", output / "chunks" / f"runs-{base[:16]}", base, PART_COLUMNS,
+        items=items,
+        name=lambda it: f"part-{plans[it[0]].digest[:12]}-{ctrl_hash[it[1]][:12]}-{it[2]:07d}-{it[3]:07d}.parquet",
+        meta=lambda it: {"plan": plans[it[0]].digest, "controller": controllers[it[1]].as_dict(),
+                         "seeds": [it[2], it[3]]},
+        rows=lambda it: it[3] - it[2],
+        task=lambda it: (run_part, (design, plans[it[0]].trajectory, plans[it[0]].tau, controllers[it[1]],
+                                    spec.conditions, list(range(it[2], it[3])), seeds_of(it).tolist())),
+        label="robustness",
+    )
+    budget = [math.inf if max_parts is None else max_parts]
+    runner = Runner(scheduler, workers)
+    try:
+        stats = stage.run(runner, budget, quiet)
+    finally:
+        description = runner.description
+        runner.close()
+    if not stage.complete:
+        summary = {"complete": False, "parts_done": len(stage.results), "parts_total": len(items)}
+        return RobustnessResult(False, None, summary, output, stats["computed"], stats["reused"])
+    runs, series = runs_table(stage.results, items, plans, controllers)
+    stats["runs_computed"] = sum(it[3] - it[2] for it in stage.computed)
+    stats["runs_per_second"] = stats["runs_computed"] / stats["seconds"] if stats["runs_computed"] else None
+    summary = write_outputs(output, runs, series, plans, spec, design, study_hash, stats, description)
+    return RobustnessResult(True, runs, summary, output, stats["computed"], stats["reused"])
+
+
+def _plans(plans) -> tuple[StudyPlan, ...]:
+    """Plans already read, or plan folders read by :func:`~.plans.load_plans`."""
+    plans = list(plans)
+    read = [isinstance(p, StudyPlan) for p in plans]
+    if not plans or not all(read):
+        if any(read):
+            raise InputError("plans must be all plan folders or all StudyPlan, not a mix")
+        return load_plans(plans)
+    names = [p.name for p in plans]
+    if len(set(names)) < len(names):
+        raise InputError(f"two plans have the same name: {names}")
+    return tuple(plans)

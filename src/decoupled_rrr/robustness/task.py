@@ -1,0 +1,61 @@
+"""One Dask task of the study: a few seeds of one plan under one controller, as table columns."""
+
+from __future__ import annotations
+
+import time as _time
+
+import numpy as np
+
+__all__ = ["RUN_COLUMNS", "PART_COLUMNS", "run_part"]
+
+RUN_COLUMNS = ("seed", "rng_seed", "success", "crossings_made", "crossings_planned", "peak_phi_error",
+               "final_phi_error", "peak_tau", "saturated_fraction", "reason")
+"""Per-run columns of a part (``runs.parquet`` adds plan, controller and kind in front)."""
+
+PART_COLUMNS = RUN_COLUMNS + ("time", "phi_error")
+"""A part's columns: :data:`RUN_COLUMNS`, then each run's control instants (s) and |phi - phi_ref|
+(rad) there, as list cells of shape (M_r,)."""
+
+
+def run_part(design, trajectory, tau, controller, conditions, seeds, rng_seeds) -> dict:
+    """Closed-loop runs of one plan and controller, one per seed.
+
+    Parameters
+    ----------
+    design : Design
+        The nominal robot (each run perturbs it from its own seed).
+    trajectory : Trajectory
+        The plan's samples: time (N,), x, xd, xdd, xddd (N, 3).
+    tau : ndarray, shape (N, 3)
+        The planned torques (N m).
+    controller : ControllerSpec
+    conditions : Conditions
+    seeds : sequence of int
+        Seed indices of the runs (0-based within the plan and controller).
+    rng_seeds : sequence of int
+        The runs' seeds (``run_closed_loop(..., seed=)``), same length.
+
+    Returns
+    -------
+    dict
+        :data:`PART_COLUMNS` as lists of equal length, and ``seconds`` (wall time of the runs).
+    """
+    from ..simulation.closed_loop import run_closed_loop
+
+    tic = _time.perf_counter()
+    cols = {c: [] for c in PART_COLUMNS}
+    for index, seed in zip(seeds, rng_seeds):
+        r = run_closed_loop(design, trajectory, tau, controller, conditions, seed=int(seed))
+        values = {
+            "seed": int(index), "rng_seed": int(seed), "success": bool(r.success),
+            "crossings_made": int(r.crossings_made), "crossings_planned": int(r.crossings_planned),
+            "peak_phi_error": float(r.peak_phi_error), "final_phi_error": float(r.final_phi_error),
+            "peak_tau": float(r.peak_tau), "saturated_fraction": float(r.saturated_fraction),
+            "reason": str(r.reason),
+            "time": np.asarray(r.time, dtype=np.float64),
+            "phi_error": np.abs(np.asarray(r.phi, dtype=np.float64) - np.asarray(r.phi_ref, dtype=np.float64)),
+        }
+        for c in PART_COLUMNS:
+            cols[c].append(values[c])
+    cols["seconds"] = _time.perf_counter() - tic
+    return cols
