@@ -20,7 +20,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE
-from decoupled_rrr.figures.drawing import draw_robot, draw_rotation_region
+from decoupled_rrr.figures.drawing import draw_robot, draw_rotation_region, tidy_labels
 from decoupled_rrr.singularities import full_rotation_region, orientation_singularities
 
 HERE = Path(__file__).resolve().parent
@@ -30,7 +30,7 @@ def conventions_figure(design=PAPER_DESIGN, pose=PAPER_START_POSE) -> Figure:
     fig = Figure(figsize=(5.6, 5.6), layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
-    draw_robot(ax, design, pose, labels=True)
+    art = draw_robot(ax, design, pose, labels=True)
     ax.set_aspect("equal")
     ax.margins(0.08)
     ax.set_xlabel("x (m)")
@@ -43,6 +43,7 @@ def conventions_figure(design=PAPER_DESIGN, pose=PAPER_START_POSE) -> Figure:
         f"working modes {design.working}; orientation singularities at phi = {sing} deg",
         fontsize=9,
     )
+    tidy_labels(ax, art)  # no label overprints another, a link or the title
     return fig
 
 

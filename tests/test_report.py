@@ -34,6 +34,7 @@ from reproduce_run import command, reproduced  # noqa: F401  (fixture)
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 FIGURES = ("fig2a", "fig2b", "fig3a", "fig3b", "fig_optimal", "robot_start", "robot_singular_1", "robot_singular_2")
+SIM_FIGURES = ("sim_phi", "sim_errors")
 
 try:
     import mujoco  # noqa: F401
@@ -74,19 +75,37 @@ class _Collector(html.parser.HTMLParser):
         super().__init__(convert_charrefs=True)
         self.tags: list[tuple[str, dict]] = []
         self.styles: list[str] = []
+        self.scripts: list[tuple[dict, str]] = []
+        self.paragraphs: list[str] = []
         self._in_style = False
+        self._script = None
+        self._p = None
 
     def handle_starttag(self, tag, attrs):
         self.tags.append((tag, dict(attrs)))
         self._in_style = tag == "style"
+        if tag == "script":
+            self._script = (dict(attrs), [])
+        if tag in ("p", "li", "figcaption") and self._p is None:
+            self._p = []
 
     def handle_endtag(self, tag):
         if tag == "style":
             self._in_style = False
+        if tag == "script" and self._script is not None:
+            self.scripts.append((self._script[0], "".join(self._script[1])))
+            self._script = None
+        if tag in ("p", "li", "figcaption") and self._p is not None:
+            self.paragraphs.append(" ".join("".join(self._p).split()))
+            self._p = None
 
     def handle_data(self, data):
         if self._in_style:
             self.styles.append(data)
+        if self._script is not None:
+            self._script[1].append(data)
+        elif self._p is not None:
+            self._p.append(data)
 
 
 def _decode_data_uri(uri: str) -> tuple[str, bytes]:
@@ -244,10 +263,12 @@ def test_cli_run_time(reproduced):
 def test_written_images_are_valid(reproduced):
     from PIL import Image
 
-    for stem in FIGURES:
+    stems = FIGURES + (SIM_FIGURES if HAVE_MUJOCO else ())
+    for stem in stems:
         data = (reproduced.output / f"{stem}.png").read_bytes()
         assert data.startswith(PNG_SIGNATURE)
         im = Image.open(io.BytesIO(data))
+        assert im.size[0] >= 900  # 2x: 220 dpi
         im.verify()
         svg = (reproduced.output / f"{stem}.svg").read_text()
         assert svg.lstrip().startswith("<?xml") and "<svg" in svg
@@ -303,13 +324,33 @@ def test_report_has_no_external_reference(page):
         assert v.startswith("data:") or v.startswith("#"), (tag, a, v[:80])
     for css in parsed.styles:
         for url in re.findall(r"url\(\s*['\"]?([^'\")]+)", css):
-            assert url.startswith("data:"), url
+            assert url.startswith("data:") or url.startswith("#"), url
         assert "@import" not in css
     # and nowhere in the text outside the embedded payloads
     stripped = re.sub(r"data:[\w/+.-]+;base64,[A-Za-z0-9+/=]+", "data:", text)
-    assert "http://" not in stripped and "https://" not in stripped
+    assert "http://" not in stripped.replace("http://www.w3.org/2000/svg", "")  # the SVG namespace is a name
+    assert "https://" not in stripped
     assert not re.search(r"(?:src|href)\s*=\s*['\"]//", stripped)
-    assert "<script" not in stripped.lower()  # nothing runs, nothing fetches
+
+
+def test_report_scripts_are_the_player_only_and_allowed_by_hash(page):
+    """Two script elements: the player's data (JSON, not executed) and its small inline script,
+    which the page's Content-Security-Policy allows by its SHA-256 and nothing else."""
+    import hashlib
+
+    from decoupled_rrr.report.player import player_script
+
+    text, parsed = page
+    assert len(parsed.scripts) == 2 and text.lower().count("<script") == 2
+    (data_attrs, data), (code_attrs, code) = parsed.scripts
+    assert data_attrs == {"type": "application/json", "id": "pl-data"} and "src" not in code_attrs
+    json.loads(data)
+    assert code == player_script() and len(code) < 16_000  # small, and the shipped file byte for byte
+    assert not re.search(r"fetch\(|XMLHttpRequest|WebSocket|import\(|eval\(|new Function|\.src\s*=", code)
+    (csp,) = [a["content"] for t, a in parsed.tags if t == "meta" and a.get("http-equiv") == "Content-Security-Policy"]
+    digest = base64.b64encode(hashlib.sha256(code.encode()).digest()).decode()
+    assert f"script-src 'sha256-{digest}'" in csp and "default-src 'none'" in csp
+    assert "unsafe-inline" not in csp.split("script-src")[1].split(";")[0]
 
 
 def test_report_ids_are_unique(page):
@@ -318,34 +359,43 @@ def test_report_ids_are_unique(page):
     assert len(ids) == len(set(ids)), sorted(i for i in ids if ids.count(i) > 1)
     anchors = [attrs["href"][1:] for tag, attrs in parsed.tags if tag == "a" and attrs.get("href", "").startswith("#")]
     assert anchors and set(anchors) <= set(ids)  # the table of contents points at sections that exist
+    for tag, attrs in parsed.tags:  # every reference inside the inline SVGs resolves in the page
+        for a in ("href", "xlink:href"):
+            if tag == "use" and attrs.get(a):
+                assert attrs[a][1:] in ids
 
 
-def test_report_images_are_embedded_and_decode(page):
-    from PIL import Image
+def _svgs(text) -> dict:
+    return {m.group(1): m.group(0) for m in re.finditer(r'<svg [^>]*id="svg-([\w-]+)".*?</svg>', text, flags=re.S)}
 
-    _, parsed = page
-    imgs = [attrs for tag, attrs in parsed.tags if tag == "img"]
-    ids = {a.get("id") for a in imgs}
-    assert {f"img-{s}" for s in FIGURES} | {"img-animation"} <= ids
-    for attrs in imgs:
-        mime, data = _decode_data_uri(attrs["src"])
-        im = Image.open(io.BytesIO(data))
-        im.load()
-        assert im.size[0] > 100 and im.size[1] > 100
-        if attrs.get("id") == "img-animation":
-            assert mime == "image/gif" and im.format == "GIF" and im.n_frames > 1
-        else:
-            assert mime == "image/png" and data.startswith(PNG_SIGNATURE) and im.format == "PNG"
-        assert attrs.get("alt")
+
+def test_report_figures_are_inline_svg_with_full_size_links(page, summary):
+    text, parsed = page
+    svgs = _svgs(text)
+    want = set(FIGURES) | (set(SIM_FIGURES) if summary["simulation"]["ran"] else set())
+    assert set(svgs) == want == set(summary["figures"])
+    assert [t for t, a in parsed.tags if t == "img"] == []  # no raster image, no GIF in the page
+    links = {a["href"] for t, a in parsed.tags if t == "a" and "full" in a.get("class", "")}
+    assert links == {f"#fig-{stem}" for stem in want}  # each figure links to its full-size view
+    for stem in ("fig2a", "fig2b", "fig_optimal"):  # torque plots: hover values
+        titles = re.findall(r'<rect class="hv"[^>]*><title>(t = [^<]+)</title>', svgs[stem])
+        assert len(titles) >= 120 and all("N m" in t for t in titles)
 
 
 def test_report_embeds_the_files_written(reproduced, page):
-    """The images in the page are the files in the folder, byte for byte."""
-    _, parsed = page
-    by_id = {attrs.get("id"): attrs["src"] for tag, attrs in parsed.tags if tag == "img"}
-    for stem in FIGURES:
-        assert _decode_data_uri(by_id[f"img-{stem}"])[1] == (reproduced.output / f"{stem}.png").read_bytes()
-    assert _decode_data_uri(by_id["img-animation"])[1] == (reproduced.output / "animation.gif").read_bytes()
+    """The figures in the page are the SVG files in the folder, trimmed (and with hover bands)."""
+    from decoupled_rrr.figures.svg import inline_svg
+
+    text, _ = page
+    svgs = _svgs(text)
+    for stem, svg in svgs.items():
+        want = inline_svg((reproduced.output / f"{stem}.svg").read_text(encoding="utf-8"), stem)
+        assert re.sub(r'<g class="hover">.*?</g></svg>$', "</svg>", svg) == want
+
+
+def test_report_size(reproduced):
+    size = (reproduced.output / "report.html").stat().st_size
+    assert size < 1_000_000, size  # the issue: below 1 MB (it was 1.7 MB with the GIF embedded)
 
 
 def test_report_content_comes_from_the_model(page, summary, plans):
@@ -356,26 +406,25 @@ def test_report_content_comes_from_the_model(page, summary, plans):
     for v in summary["paper_comparison"]["singular_angles"]["model_q13_deg_0_360"]:
         assert f"{v:.6g}" in text
     # the paper's printed values with their model counterparts
-    for printed in ("269", "328", "441.8819", "0.169", "2.44", "3.8429", "-506.5084"):
+    for printed in ("269", "328", "441.8819", "0.169", "2.44", "3.8429", "−506.5084"):
         assert printed in text
     c2 = plans["case2"]
-    assert f"{c2.peak_tau[2]:.4g}" in text
-    assert f"{plans['optimal'].peak_tau.max():.4g}" in text
-    for section in ("design", "singularities", "paper", "figures", "animation", "simulation", "optimal"):
+    assert f"{c2.peak_tau[2]:.3g}" in text and f"{c2.peak_tau.max():.3g}" in text
+    assert f"{plans['optimal'].peak_tau.max():.3g}" in text
+    for section in ("design", "singularities", "paper", "figures", "animation", "simulation", "optimal", "robustness"):
         assert f"id='{section}'" in text
     assert "I_r4" in text and "I_r3" in text and "kg m" in text
     if summary["simulation"]["ran"]:
         assert "crosses both singularities" in text
     else:
         assert "skipped" in text
-
-
 # --------------------------------------------------------------------------------------------
 # summary.json
 # --------------------------------------------------------------------------------------------
 def test_summary_fields(summary, reproduced):
     for key in ("generator", "version", "paper", "design", "start_pose", "singularities", "plans",
-                "optimised_vs_case2", "paper_comparison", "simulation", "animation", "files", "timings"):
+                "optimised_vs_case2", "paper_comparison", "simulation", "animation", "files", "timings",
+                "robustness", "player", "figures"):
         assert key in summary
     assert summary["generator"] == "decoupled-rrr reproduce"
     assert set(summary["plans"]) == {"case1", "case2", "optimal"}
@@ -538,6 +587,8 @@ def test_missing_simulation_is_said_in_the_report(tmp_path, monkeypatch):
     assert sim["ran"] is False and "not available" in sim["skipped_reason"]
     text = (tmp_path / "out" / "report.html").read_text()
     assert "not available" in text and "id='simulation-verdict'" in text.replace('"', "'")
+    rb = res.summary["robustness"]  # and so is the section on a real robot
+    assert rb["ran"] is False and "not available" in rb["skipped_reason"] and "id='robustness-verdict'" in text
 
 
 # --------------------------------------------------------------------------------------------
@@ -550,7 +601,7 @@ def _cli(*args, timeout=120):
 def test_cli_help():
     r = _cli("reproduce", "--help")
     assert r.returncode == 0
-    for opt in ("--design", "--output", "--quiet", "--no-simulation"):
+    for opt in ("--design", "--output", "--quiet", "--no-simulation", "--robustness-seeds"):
         assert opt in r.stdout
 
 

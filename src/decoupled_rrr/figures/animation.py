@@ -1,8 +1,8 @@
 """Animation of a planned motion: the robot (left) beside its torque trace (right), moving in time.
 
-:func:`animate` writes a GIF with matplotlib's :class:`~matplotlib.animation.PillowWriter` and,
-where ffmpeg exists, an MP4 (H.264) with :class:`~matplotlib.animation.FFMpegWriter`, from one pass
-over the frames. The robot is drawn by :func:`decoupled_rrr.drawing.draw_robot`; the right panel
+:func:`animate` writes a GIF (Pillow, one palette for every frame) and, where ffmpeg exists, an
+MP4 (H.264) with :class:`~matplotlib.animation.FFMpegWriter`, from one pass over the frames; the
+static background is drawn once and each frame's moving artists are laid over it. The robot is drawn by :func:`decoupled_rrr.drawing.draw_robot`; the right panel
 shows tau_1, tau_2 and tau_3 over the whole motion (faint), the part already travelled (solid), a
 cursor at the current instant and the singular instants. Frames are taken uniformly in time plus
 one at each singular instant, so the singular configurations are always shown.
@@ -83,12 +83,13 @@ def _view_limits(design, poses, margin: float = 0.05):
     return (c[0] - half, c[0] + half), (c[1] - half, c[1] + half)
 
 
-def _freeze_background(fig, *, dynamic, titles) -> None:
-    """Render everything that does not move once and show it as a figure image behind the rest.
+def _freeze_background(fig, *, dynamic, titles, image: bool = True):
+    """Render everything that does not move once; returns it (RGBA array) and, with ``image``, shows
+    it as a figure image behind the rest.
 
     The static parts (axes, ticks, labels, grid, legend, faint traces) are the costly ones to draw;
-    after this each frame draws only the background image and the moving artists, at identical
-    pixels (same figure, same dpi).
+    after this each frame draws only the moving artists (over the background image, or over a
+    transparent canvas to be composited with the returned array), at identical pixels.
     """
     import numpy as np
 
@@ -107,11 +108,26 @@ def _freeze_background(fig, *, dynamic, titles) -> None:
                 a.set_visible(False)
         ax.set_axis_off()
     fig.patch.set_visible(False)
-    fig.figimage(background, xo=0, yo=0, origin="upper", zorder=-10)
+    if image:
+        fig.figimage(background, xo=0, yo=0, origin="upper", zorder=-10)
     for a, v in saved:
         a.set_visible(v)
     for t, text in texts:
         t.set_text(text)
+    return background
+
+
+def _write_gif(frames, path: Path, fps: float) -> None:
+    """Frames (RGB arrays) as a looping GIF: one palette for all (from a mosaic of a few frames),
+    no dithering, so the static background is the same pixels in every frame."""
+    from PIL import Image
+
+    pick = frames[:: max(1, len(frames) // 4)]
+    mosaic = Image.fromarray(np.concatenate(pick, axis=0))
+    palette = mosaic.quantize(colors=255, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+    images = [Image.fromarray(f).quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
+    images[0].save(path, save_all=True, append_images=images[1:], duration=int(round(1000.0 / fps)), loop=0,
+                   optimize=False)
 
 
 def animate(plan, output_dir: str | os.PathLike, *, stem: str = "animation", frames: int = 72,
@@ -136,12 +152,12 @@ def animate(plan, output_dir: str | os.PathLike, *, stem: str = "animation", fra
         tqdm bar over the frames.
     """
     import matplotlib
-    from matplotlib.animation import FFMpegWriter, PillowWriter
+    from matplotlib.animation import FFMpegWriter
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     from .drawing import draw_robot
-    from .plots import _STYLE, COLORS, torque_axis_limit
+    from .plots import _STYLE, COLORS, plan_label, torque_axis_limit
 
     tic = _time.perf_counter()
     output_dir = Path(output_dir)
@@ -181,7 +197,7 @@ def animate(plan, output_dir: str | os.PathLike, *, stem: str = "animation", fra
         ax_t.set_xlabel("t (s)")
         ax_t.set_ylabel("τ (N m)")
         ax_t.legend(loc="upper right", frameon=False, ncols=3)
-        ax_t.set_title(f"actuator torques ({plan.method.value})")
+        ax_t.set_title(f"actuator torques, {plan_label(plan)}")
         sing_tol = 0.5 * T / max(frames - 1, 1)
 
         ax_r.set_xticks([])
@@ -218,12 +234,10 @@ def animate(plan, output_dir: str | os.PathLike, *, stem: str = "animation", fra
 
         out_gif = output_dir / f"{stem}.gif"
         out_mp4 = output_dir / f"{stem}.mp4" if (mp4 and FFMpegWriter.isAvailable()) else None
-        gif_writer = PillowWriter(fps=fps)
-        writers = [(gif_writer, out_gif)]
+        mp4_writer = None
         if out_mp4 is not None:
-            writers.append((FFMpegWriter(fps=fps, codec="libx264", bitrate=-1,
-                                         extra_args=["-pix_fmt", "yuv420p", "-preset", "veryfast", "-crf", "26"]),
-                            out_mp4))
+            mp4_writer = FFMpegWriter(fps=fps, codec="libx264", bitrate=-1,
+                                      extra_args=["-pix_fmt", "yuv420p", "-preset", "veryfast", "-crf", "26"])
         bar = None
         if progress:
             from tqdm import tqdm
@@ -234,20 +248,28 @@ def animate(plan, output_dir: str | os.PathLike, *, stem: str = "animation", fra
         fig.set_layout_engine("none")
         title_y[0] = float(ax_r.title.get_position()[1])
         ax_r.title.set_y(title_y[0])
-        _freeze_background(fig, dynamic=done + markers + [cursor] + robot_artists, titles=[ax_r.title])
-        gif_writer.setup(fig, str(out_gif), dpi=dpi)
+        background = _freeze_background(fig, dynamic=done + markers + [cursor] + robot_artists,
+                                        titles=[ax_r.title], image=mp4_writer is not None)
+        back = background[..., :3].astype(np.float32)
+        frames = []
         with contextlib.ExitStack() as stack:  # ffmpeg is closed even on error
-            for w, path in writers[1:]:
-                stack.enter_context(w.saving(fig, str(path), dpi))
+            if mp4_writer is not None:
+                stack.enter_context(mp4_writer.saving(fig, str(out_mp4), dpi))
             if bar is not None:
                 stack.callback(bar.close)
             for k in range(len(times)):
                 draw(k)
-                for w, _ in writers:
-                    w.grab_frame()
+                if mp4_writer is not None:  # draws the whole frame, background image included
+                    mp4_writer.grab_frame()
+                    frames.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
+                else:  # the moving artists on a transparent canvas, laid over the background
+                    fig.canvas.draw()
+                    fg = np.asarray(fig.canvas.buffer_rgba())
+                    a = fg[..., 3:4].astype(np.float32) / 255.0
+                    frames.append((fg[..., :3] * a + back * (1.0 - a) + 0.5).astype(np.uint8))
                 if bar is not None:
                     bar.update()
-        gif_writer.finish()
+        _write_gif(frames, out_gif, fps)
         width, height = (int(round(v * dpi)) for v in size)
     return AnimationResult(gif=out_gif, mp4=out_mp4, times=times, fps=fps, size=(width, height),
                            seconds=_time.perf_counter() - tic)

@@ -34,7 +34,8 @@ from ..design import Design
 from ..geometry import inverse_geometry
 from ..singularities import design_verdicts
 
-__all__ = ["RobotArtists", "RegionArtists", "draw_robot", "draw_rotation_region", "ROBOT_COLORS", "REGION_COLORS"]
+__all__ = ["RobotArtists", "RegionArtists", "draw_robot", "tidy_labels", "mark_alignment", "draw_rotation_region",
+           "ROBOT_COLORS", "REGION_COLORS"]
 
 ROBOT_COLORS = {
     "proximal": "#1f4e79",  # O_i A_i, the actuated links
@@ -74,6 +75,8 @@ class RobotArtists:
         ``"y0"`` (labels only).
     guides : list
         Dotted x0 directions at the angle arcs and the x0, y0 arrows at O1 (labels only).
+    anchors : dict of str to (x, y)
+        The point each label names (labels only; :func:`tidy_labels` keeps each label next to it).
     """
 
     proximal: tuple
@@ -84,6 +87,7 @@ class RobotArtists:
     angles: dict = field(default_factory=dict)
     labels: dict = field(default_factory=dict)
     guides: list = field(default_factory=list)
+    anchors: dict = field(default_factory=dict)
 
     def all(self) -> list:
         """Every artist drawn, e.g. to remove the robot before drawing the next frame."""
@@ -186,6 +190,9 @@ def _label(ax, design, pose, j, art, col, radius, zorder):
         art.labels[f"A{i + 1}"] = ax.text(*away(A[i], O[i], j.B[i]), f"$A_{i + 1}$", gid=f"label A{i + 1}", **text)
     art.labels["C"] = ax.text(*away(C, A[0], A[1], B3), "$C$", gid="label C", **text)
     art.labels["B3"] = ax.text(*away(B3, C, A[2]), "$B_3$", gid="label B3", **text)
+    for i in range(3):
+        art.anchors[f"O{i + 1}"], art.anchors[f"A{i + 1}"] = tuple(O[i]), tuple(A[i])
+    art.anchors["C"], art.anchors["B3"] = tuple(C), tuple(B3)
 
     thin = dict(color=col["angle"], lw=0.8, zorder=zorder - 0.5)
     # reference directions parallel to x0 and the angle arcs, at O_i (q1i) and at C (phi)
@@ -197,6 +204,7 @@ def _label(ax, design, pose, j, art, col, radius, zorder):
         (arc,) = ax.plot(x, y, gid=f"angle {name}", **thin)
         art.angles[name] = arc
         mid = 0.5 * angle
+        art.anchors[name] = (p[0] + r * np.cos(mid), p[1] + r * np.sin(mid))
         art.labels[name] = ax.text(p[0] + 1.45 * r * np.cos(mid), p[1] + 1.45 * r * np.sin(mid), tex,
                                    gid=f"label {name}", **dict(text, color=col["angle"], fontsize=8))
     # base frame at O1: x0 along O1 O2 (drawn past O2), y0 normal to it
@@ -209,7 +217,66 @@ def _label(ax, design, pose, j, art, col, radius, zorder):
         art.guides.append(ann)
         art.labels[name] = ax.text(tip[0] + shift[0] * scale, tip[1] + shift[1] * scale, tex, gid=f"label {name}",
                                    **dict(text, **align))
+        art.anchors[name] = tip
     ax.update_datalim([(0.0, 0.0), (lx + 0.1 * scale, 0.0), (0.0, ly + 0.08 * scale), *(O - [0, 2 * off])])
+
+
+def _segments(art) -> list:
+    """The straight pieces (data coordinates) of every line drawn for the robot, to keep labels off."""
+    out = []
+    for line in [*art.proximal, *art.distal, art.platform, *art.angles.values(),
+                 *[g for g in art.guides if hasattr(g, "get_xydata")]]:
+        xy = np.asarray(line.get_xydata(), dtype=float)
+        step = max(1, len(xy) // 8)
+        xy = np.vstack([xy[::step], xy[-1:]])
+        out.extend(zip(xy[:-1], xy[1:]))
+    for g in art.guides:
+        if hasattr(g, "xyann"):  # the x0, y0 arrows
+            out.append((np.asarray(g.xyann, dtype=float), np.asarray(g.xy, dtype=float)))
+    return out
+
+
+def tidy_labels(ax, art: RobotArtists) -> None:
+    """Move the labels of :func:`draw_robot` (``labels=True``) so that none overprints another,
+    a link, a joint, the axes' edge or the title; each point label stays nearest its own point.
+
+    Call it once the axes' limits and aspect are final (after ``set_aspect``, ``set_title``).
+    """
+    from .labels import place_labels
+
+    if not art.labels:
+        return
+    joints = [*np.asarray(art.joints.get_xydata()), *np.asarray(art.base.get_xydata())]
+    points = {k: v for k, v in art.anchors.items() if k[0] in "OABC"}
+    order = [k for k in ("aligned", "C", "B3", "A1", "A2", "A3", "O1", "O2", "O3", "phi", "q11", "q12", "q13", "x0",
+                         "y0") if k in art.labels]
+    place_labels(ax, {k: art.labels[k] for k in order}, art.anchors, segments=_segments(art), points=joints,
+                 nearest=points, distances=(1.0, 1.6, 2.3, 3.2, 4.5))
+
+
+def mark_alignment(ax, design: Design, pose, art: RobotArtists | None = None, *, color: str = "#d62728"):
+    """Mark leg 3's alignment at an orientation singularity: A3, C and B3 on one line.
+
+    Draws the line through the three points (dashed, gid ``"alignment"``) and the words
+    "A3, C, B3 aligned" (gid ``"label aligned"``); with ``art``, both join its guides and labels
+    (key ``"aligned"``), so :func:`tidy_labels` places the words too. Returns (line, text).
+    """
+    j = inverse_geometry(design, np.asarray(pose, dtype=float))
+    A3, C, B3 = j.A[2], j.B[0], j.B[2]
+    u = (B3 - A3) / np.hypot(*(B3 - A3))
+    s = [float(np.dot(p - A3, u)) for p in (A3, C, B3)]
+    lo, hi = min(s), max(s)
+    pad = 0.08 * (hi - lo)
+    ends = np.array([A3 + (lo - pad) * u, A3 + (hi + pad) * u])
+    (line,) = ax.plot(ends[:, 0], ends[:, 1], ls=(0, (4, 3)), lw=1.0, color=color, zorder=2.15, gid="alignment")
+    mid = A3 + 0.5 * (lo + hi) * u
+    text = ax.text(mid[0], mid[1], "$A_3$, $C$, $B_3$ aligned", color=color, fontsize=8, ha="center", va="center",
+                   zorder=4, gid="label aligned", bbox=dict(fc="white", ec="none", alpha=0.85, pad=1.0))
+    if art is not None:
+        art.guides.append(line)
+        art.labels["aligned"] = text
+        art.anchors["aligned"] = tuple(mid)
+    return line, text
 
 
 @dataclass(frozen=True)

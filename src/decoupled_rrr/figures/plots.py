@@ -5,14 +5,16 @@
 * :func:`phi_figure` -- Fig. 3a: phi(t), with the singular angles.
 * :func:`q13_figure` -- Fig. 3b: actuator 3's oscillating angle q_13(t).
 * :func:`torque_comparison_figure` -- Case 2 against the optimised plan, all three actuators.
-* :func:`robot_figure` -- the robot at one pose (drawn by :mod:`decoupled_rrr.drawing`).
+* :func:`robot_figure` -- the robot at one pose, labels placed so that none overprints another.
 
 Every function returns a :class:`matplotlib.figure.Figure` built without pyplot (no global state,
 no GUI backend), so tests can read back the plotted data: each data line carries a ``gid``
 (``"tau1"``, ``"tau2"``, ``"tau3"``, ``"phi"``, ``"q13"``, ...) and each singular instant a
-vertical line with ``gid="singular"``. Units on the axes: s, N m, deg. Torques are plotted as the
-planner gives them: at a singular instant of Case 1 tau is ``inf`` (matplotlib leaves a gap there)
-and the axis is clipped so that the rest of the curve stays readable.
+vertical line with ``gid="singular"``; texts carry gids too (:func:`find_texts`). Units on the
+axes: s, N m, deg. Torques are plotted as the planner gives them: at a singular instant of Case 1
+tau is ``inf`` (matplotlib leaves a gap there) and the axis is clipped so that the rest of the
+curve stays readable. Torque figures also register hover values (``fig.hover_values``), which
+:mod:`decoupled_rrr.figures.svg` turns into <title> bands of the report's inline SVG.
 
 Examples
 --------
@@ -42,7 +44,9 @@ __all__ = [
     "robot_figure",
     "find_line",
     "find_lines",
+    "find_texts",
     "torque_axis_limit",
+    "plan_label",
     "save_figure",
     "COLORS",
 ]
@@ -52,6 +56,14 @@ COLORS = {"tau1": "#1f77b4", "tau2": "#2ca02c", "tau3": "#d62728", "phi": "#9467
 
 _STYLE = {"axes.grid": True, "grid.alpha": 0.3, "axes.spines.top": False, "axes.spines.right": False,
           "font.size": 9, "axes.titlesize": 10, "legend.fontsize": 8, "svg.hashsalt": "decoupled-rrr"}
+
+_NAMES = {"polynomial": "Case 1 (Eq. 8)", "crossing": "Case 2 (Eq. 9)", "optimal": "optimised"}
+_SUB = "₁₂₃"
+
+
+def plan_label(plan) -> str:
+    """The plan's name for a reader: "Case 1 (Eq. 8)", "Case 2 (Eq. 9)" or "optimised"."""
+    return _NAMES.get(plan.method.value, plan.method.value)
 
 
 def _styled(func):
@@ -68,14 +80,21 @@ def _styled(func):
 
 
 def _figure(size) -> Figure:
-    return Figure(figsize=size, layout="constrained")
+    fig = Figure(figsize=size, layout="constrained")
+    fig.hover_values = []  # (axes, t_edges, titles): <title> bands of the report's inline SVG (figures.svg)
+    return fig
 
 
-def _mark_singular(ax, plan, *, label: bool) -> None:
-    """A vertical dashed line at each singular instant (gid 'singular')."""
+def _mark_singular(ax, plan, *, label: bool, names: bool = True, color=None, ls="--", gid="singular",
+                   legend_text="singular instant") -> None:
+    """A vertical line at each singular instant (gid ``gid``), named φ_s1, φ_s2 at the top."""
+    color = color or COLORS["singular"]
     for k, ts in enumerate(plan.singular_times):
-        ax.axvline(ts, color=COLORS["singular"], ls="--", lw=0.8, gid="singular",
-                   label="singular instant" if (label and k == 0) else None)
+        ax.axvline(ts, color=color, ls=ls, lw=0.8, gid=gid, label=legend_text if (label and k == 0) else None)
+        if names:
+            ax.annotate(f"$\\phi_{{s{k + 1}}}$", xy=(ts, 1.0), xycoords=("data", "axes fraction"), xytext=(-2, -2),
+                        textcoords="offset points", ha="right", va="top", fontsize=8, color=color,
+                        gid="singular label")
 
 
 def find_lines(fig: Figure, gid: str) -> list[Line2D]:
@@ -89,6 +108,11 @@ def find_line(fig: Figure, gid: str) -> Line2D:
     if len(lines) != 1:
         raise LookupError(f"expected one line with gid {gid!r}, found {len(lines)}")
     return lines[0]
+
+
+def find_texts(fig: Figure, gid: str | None = None) -> list:
+    """Every text of ``fig``'s axes (annotations included) with gid ``gid`` (all texts if None)."""
+    return [t for ax in fig.axes for t in ax.texts if gid is None or t.get_gid() == gid]
 
 
 def torque_axis_limit(plan, actuator: int, *, guard: float = 0.02, factor: float = 4.0) -> float | None:
@@ -110,6 +134,17 @@ def torque_axis_limit(plan, actuator: int, *, guard: float = 0.02, factor: float
     return factor * float(np.max(np.abs(tau[far])))
 
 
+def _peak_mark(ax, t, tau, i: int, *, long: bool) -> None:
+    """A dot at the peak |tau_i| and its value (gids ``peak``, ``peak label``)."""
+    k = int(np.argmax(np.abs(tau)))
+    v = float(tau[k])
+    ax.plot([t[k]], [v], "o", ms=4, color=COLORS[f"tau{i + 1}"], gid="peak")
+    text = f"peak |τ{_SUB[i]}| = {abs(v):.3g} N m" if long else f"peak {abs(v):.3g} N m"
+    right = t[k] < t[0] + 0.6 * (t[-1] - t[0])
+    ax.annotate(text, xy=(t[k], v), xytext=(6 if right else -6, -3 if v > 0 else 3), textcoords="offset points",
+                ha="left" if right else "right", va="top" if v > 0 else "bottom", fontsize=7, gid="peak label")
+
+
 def _torque_axis(ax, plan, i: int, *, title: str | None, legend: bool) -> Line2D:
     t = plan.trajectory.time
     tau = plan.dynamics.tau[:, i]
@@ -118,17 +153,20 @@ def _torque_axis(ax, plan, i: int, *, title: str | None, legend: bool) -> Line2D
     lim = torque_axis_limit(plan, i)
     if lim is not None:
         ax.set_ylim(-lim, lim)
-        if i == 2:
-            for ts in plan.singular_times:
-                ax.annotate("$|\\tau_3| \\to \\infty$", xy=(ts, 0.92 * lim), xytext=(4, 0),
-                            textcoords="offset points", fontsize=8, color=COLORS["tau3"], va="top")
+        for ts in plan.singular_times:  # every actuator's torque is unbounded there, not only tau_3
+            ax.annotate(f"$|\\tau_{i + 1}| \\to \\infty$", xy=(ts, 1.0), xycoords=("data", "axes fraction"),
+                        xytext=(3, -2), textcoords="offset points", fontsize=7 if i < 2 else 8,
+                        color=COLORS[f"tau{i + 1}"], ha="left", va="top", gid="infinity")
+    else:
+        ax.margins(y=0.15)
+        _peak_mark(ax, t, tau, i, long=(i == 2))
     ax.set_xlim(t[0], t[-1])
     ax.set_xlabel("t (s)")
     ax.set_ylabel(f"$\\tau_{i + 1}$ (N m)")
     if title:
         ax.set_title(title)
     if legend:
-        ax.legend(loc="upper left", frameon=False)
+        ax.legend(loc="lower left", frameon=False)
     return line
 
 
@@ -141,51 +179,68 @@ def torque_figure(plan, *, title: str | None = None) -> Figure:
     plan : Plan
         Case 1 gives Fig. 2a, Case 2 Fig. 2b.
     title : str, optional
-        Title of the tau_3 panel (default: the plan's method and peak |tau_3|).
+        Title of the tau_3 panel (default: the plan's name and its peak |tau|).
 
     Returns
     -------
     Figure
         Lines with gid ``tau1``, ``tau2``, ``tau3`` plot ``plan.dynamics.tau[:, i]`` against
-        ``plan.trajectory.time`` unchanged (inf at a singular sample of Case 1).
+        ``plan.trajectory.time`` unchanged (inf at a singular sample of Case 1). Each singular
+        instant is a dashed line (gid ``singular``) named phi_s1, phi_s2 (texts ``singular
+        label``); an unbounded plan's panels each carry "|tau_i| -> inf" at those instants (texts
+        ``infinity``), a bounded plan's a dot and the value at each actuator's peak (``peak``).
     """
+    from .svg import add_hover
+
     fig = _figure((9.0, 3.8))
     gs = fig.add_gridspec(2, 2, width_ratios=[2.2, 1.0])
     ax3 = fig.add_subplot(gs[:, 0])
     ax1 = fig.add_subplot(gs[0, 1], sharex=ax3)
     ax2 = fig.add_subplot(gs[1, 1], sharex=ax3)
     if title is None:
-        peak = plan.peak_tau[2]
-        title = (f"{plan.method.value}: $\\tau_3$ unbounded at the singular instants" if plan.unbounded
-                 else f"{plan.method.value}: peak $|\\tau_3|$ = {peak:.3g} N m")
+        title = (f"{plan_label(plan)}: $\\tau$ unbounded at the singular instants" if plan.unbounded
+                 else f"{plan_label(plan)}: peak $|\\tau_3|$ = {plan.peak_tau[2]:.3g} N m")
     _torque_axis(ax3, plan, 2, title=title, legend=True)
     _torque_axis(ax1, plan, 0, title="actuators 1 and 2", legend=False)
     _torque_axis(ax2, plan, 1, title=None, legend=False)
     ax1.set_xlabel("")
+    t, tau = plan.trajectory.time, plan.dynamics.tau
+    for ax in (ax3, ax1, ax2):
+        add_hover(fig, ax, t, [(f"τ{_SUB[i]}", tau[:, i], "N m") for i in range(3)])
     return fig
+
+
+def _mark_reference_instants(ax, reference, y_of) -> None:
+    """The reference plan's (Case 1's) singular instants: dotted lines and hollow dots on its curve."""
+    _mark_singular(ax, reference, label=True, names=False, color=COLORS["reference"], ls=":", gid="singular_reference",
+                   legend_text=f"singular instant, {plan_label(reference)}")
+    ts = np.asarray(reference.singular_times)
+    ax.plot(ts, y_of(ts), "o", mfc="white", mec=COLORS["reference"], ms=5, ls="none", gid="singular_point_reference")
 
 
 @_styled
 def phi_figure(plan, *, reference=None, title: str | None = "platform angle $\\phi(t)$") -> Figure:
     """Fig. 3a: phi(t) in degrees (gid ``phi``), singular angles as horizontal lines.
 
-    ``reference``: another plan (Case 1) drawn dashed (gid ``phi_reference``) for comparison.
+    ``reference``: another plan (Case 1) drawn dotted (gid ``phi_reference``), its singular
+    instants marked too (gids ``singular_reference``, ``singular_point_reference``).
     """
     fig = _figure((6.0, 3.6))
     ax = fig.add_subplot()
     t = plan.trajectory.time
     if reference is not None:
-        ax.plot(reference.trajectory.time, np.degrees(reference.trajectory.x[:, 2]), color=COLORS["reference"],
-                ls=":", lw=1.2, gid="phi_reference", label=f"{reference.method.value} (Eq. 8)")
-    ax.plot(t, np.degrees(plan.trajectory.x[:, 2]), color=COLORS["phi"], lw=1.5, gid="phi",
-            label=f"{plan.method.value}")
-    _mark_singular(ax, plan, label=True)
+        tr, yr = reference.trajectory.time, np.degrees(reference.trajectory.x[:, 2])
+        ax.plot(tr, yr, color=COLORS["reference"], ls=":", lw=1.2, gid="phi_reference", label=plan_label(reference))
+    ax.plot(t, np.degrees(plan.trajectory.x[:, 2]), color=COLORS["phi"], lw=1.5, gid="phi", label=plan_label(plan))
+    _mark_singular(ax, plan, label=True, names=False, legend_text=f"singular instant, {plan_label(plan)}")
+    if reference is not None:
+        _mark_reference_instants(ax, reference, lambda ts: np.interp(ts, tr, yr))
     for k, (ts, ps) in enumerate(zip(plan.singular_times, plan.singular_phi)):
         d = float(np.degrees(ps))
         ax.axhline(d, color=COLORS["singular"], ls=":", lw=0.7, gid="singular_phi")
         ax.plot([ts], [d], "o", color=COLORS["tau3"], ms=5, gid="singular_point")
-        ax.annotate(f"$\\phi_{{s{k + 1}}}$ = {d:.2f}°", xy=(ts, d), xytext=(6, -12), textcoords="offset points",
-                    fontsize=8)
+        ax.annotate(f"$\\phi_{{s{k + 1}}}$ = {d:.2f}°", xy=(ts, d), xytext=(6, -4), textcoords="offset points",
+                    fontsize=8, va="top", gid="singular value")
     ax.set_xlim(t[0], t[-1])
     ax.set_xlabel("t (s)")
     ax.set_ylabel("$\\phi$ (deg)")
@@ -201,76 +256,124 @@ def _q13_deg(plan) -> np.ndarray:
 
 @_styled
 def q13_figure(plan, *, reference=None, title: str | None = "actuator 3: $q_{13}(t)$") -> Figure:
-    """Fig. 3b: q_13(t) in degrees (gid ``q13``, unwrapped), oscillating while phi turns once."""
+    """Fig. 3b: q_13(t) in degrees (gid ``q13``, unwrapped), oscillating while phi turns once.
+
+    Its turning points are the singular instants: each is a dot (gid ``singular_point``) labelled
+    with q13 there and its value modulo 360 deg (texts ``q13 value``), the angles the paper printed
+    as its "phi_s1 = 269 deg, phi_s2 = 328 deg".
+    """
+    from .labels import place_labels
+
     fig = _figure((6.0, 3.6))
     ax = fig.add_subplot()
     t = plan.trajectory.time
     if reference is not None:
-        ax.plot(reference.trajectory.time, _q13_deg(reference), color=COLORS["reference"], ls=":", lw=1.2,
-                gid="q13_reference", label=f"{reference.method.value} (Eq. 8)")
+        tr, qr = reference.trajectory.time, _q13_deg(reference)
+        ax.plot(tr, qr, color=COLORS["reference"], ls=":", lw=1.2, gid="q13_reference", label=plan_label(reference))
     q = _q13_deg(plan)
-    ax.plot(t, q, color=COLORS["q13"], lw=1.5, gid="q13", label=f"{plan.method.value}")
-    _mark_singular(ax, plan, label=True)
+    ax.plot(t, q, color=COLORS["q13"], lw=1.5, gid="q13", label=plan_label(plan))
+    _mark_singular(ax, plan, label=True, legend_text=f"singular instant, {plan_label(plan)}")
+    if reference is not None:
+        _mark_reference_instants(ax, reference, lambda ts: np.interp(ts, tr, qr))
     idx = np.searchsorted(t, plan.singular_times)
     ax.plot(t[idx], q[idx], "o", color=COLORS["tau3"], ms=5, gid="singular_point")
     ax.set_xlim(t[0], t[-1])
+    span = float(np.ptp(q)) or 1.0
+    ax.set_ylim(q.min() - 0.25 * span, q.max() + 0.3 * span)
     ax.set_xlabel("t (s)")
     ax.set_ylabel("$q_{13}$ (deg)")
     if title:
         ax.set_title(title)
-    ax.legend(loc="best", frameon=False)
+    ax.legend(loc="upper left", frameon=False)
+    labels, anchors = {}, {}
+    for k, i in enumerate(idx):
+        v = float(q[i])
+        labels[k] = ax.text(t[i], v, f"$q_{{13}}$ = {v:.2f}° = {np.mod(v, 360.0):.1f}° (mod 360°)", fontsize=8,
+                            color=COLORS["tau3"], gid="q13 value")
+        anchors[k] = (t[i], v)
+    step = max(1, len(t) // 200)
+    segments = [(a, b) for ln in ax.get_lines() if len(ln.get_xdata()) > 2
+                for a, b in zip(ln.get_xydata()[::step][:-1], ln.get_xydata()[::step][1:])]
+    place_labels(ax, labels, anchors, segments=segments, distances=(0.5, 1.0, 2.0))
     return fig
 
 
 @_styled
-def torque_comparison_figure(plans, *, labels=None, title: str | None = None) -> Figure:
+def torque_comparison_figure(plans, *, labels=None, title: str | None = None, objective: str | None = None) -> Figure:
     """tau_1, tau_2, tau_3 of several bounded plans on shared axes (gids ``tau{i}_{k}``, plan k).
 
-    For the report: Case 2 against the optimised plan, peak |tau| in each legend entry.
+    For the report: Case 2 against the optimised plan. Each panel's title gives the peaks; the
+    singular instants of plan k are dotted lines in its colour (gid ``singular``), with a legend
+    entry each; the one legend sits below the panels, off the curves. ``objective`` (a sentence)
+    goes under the title.
     """
+    from .svg import add_hover
+
     plans = list(plans)
-    labels = labels or [p.method.value for p in plans]
+    labels = labels or [plan_label(p) for p in plans]
     styles = [dict(color=COLORS["reference"], ls="-", lw=1.2), dict(color=COLORS["optimal"], ls="-", lw=1.4),
               dict(color=COLORS["tau3"], ls="--", lw=1.0)]
-    fig = _figure((9.0, 3.2))
+    fig = _figure((9.0, 3.6))
     axes = fig.subplots(1, 3, sharex=True)
+    handles = []
     for i, ax in enumerate(axes):
         for k, (plan, lab) in enumerate(zip(plans, labels)):
-            ax.plot(plan.trajectory.time, plan.dynamics.tau[:, i], gid=f"tau{i + 1}_{k}",
-                    label=f"{lab}: peak {plan.peak_tau[i]:.3g} N m", **styles[k % len(styles)])
-            for ts in plan.singular_times:
-                ax.axvline(ts, color=styles[k % len(styles)]["color"], ls=":", lw=0.8, gid="singular")
+            st = styles[k % len(styles)]
+            (ln,) = ax.plot(plan.trajectory.time, plan.dynamics.tau[:, i], gid=f"tau{i + 1}_{k}", label=lab, **st)
+            for j, ts in enumerate(plan.singular_times):
+                v = ax.axvline(ts, color=st["color"], ls=":", lw=0.9, gid="singular",
+                               label=f"singular instants, {lab}" if j == 0 else None)
+                if i == 0 and j == 0:
+                    handles.append((ln, v))
         ax.set_xlabel("t (s)")
         ax.set_ylabel(f"$\\tau_{i + 1}$ (N m)")
-        ax.legend(loc="best", frameon=False, fontsize=7)
+        peaks = " → ".join(f"{p.peak_tau[i]:.3g}" for p in plans)
+        ax.set_title(f"peak $|\\tau_{i + 1}|$: {peaks} N m", fontsize=9)
         ax.set_xlim(0.0, max(p.spec.duration for p in plans))
-    if title:
-        fig.suptitle(title)
+        add_hover(fig, ax, plans[0].trajectory.time,
+                   [(f"{lab}: τ{_SUB[i]}", np.interp(plans[0].trajectory.time, p.trajectory.time, p.dynamics.tau[:, i]),
+                     "N m") for p, lab in zip(plans, labels)])
+    order = [h for pair in handles for h in pair]
+    fig.legend(handles=order, labels=[h.get_label() for h in order], loc="outside lower center",
+               ncols=len(order), frameon=False, fontsize=8)
+    if title or objective:
+        fig.suptitle("\n".join(s for s in (title, objective) if s), fontsize=10)
     return fig
 
 
 @_styled
-def robot_figure(design, pose, *, title: str | None = None, size=(4.2, 4.2), labels: bool = True) -> Figure:
-    """The robot at ``pose`` = [x, y, phi] (m, m, rad), drawn by :func:`decoupled_rrr.drawing.draw_robot`."""
-    from .drawing import draw_robot
+def robot_figure(design, pose, *, title: str | None = None, size=(4.2, 4.2), labels: bool = True,
+                 singular: bool = False) -> Figure:
+    """The robot at ``pose`` = [x, y, phi] (m, m, rad), drawn by :func:`decoupled_rrr.drawing.draw_robot`.
+
+    ``singular``: mark leg 3's alignment (A3, C, B3 on one line, gid ``alignment``). Labels are
+    placed by :func:`~decoupled_rrr.figures.drawing.tidy_labels` so that none overprints another.
+    """
+    from .drawing import draw_robot, mark_alignment, tidy_labels
 
     fig = _figure(size)
     ax = fig.add_subplot()
-    draw_robot(ax, design, np.asarray(pose, dtype=float), labels=labels)
+    art = draw_robot(ax, design, np.asarray(pose, dtype=float), labels=labels)
+    if singular:
+        mark_alignment(ax, design, pose, art)
     ax.set_aspect("equal")
+    ax.margins(0.1)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     if title:
         ax.set_title(title)
+    if labels:
+        tidy_labels(ax, art)
     return fig
 
 
 def save_figure(fig: Figure, directory: str | os.PathLike, stem: str, *, formats=("png", "svg"),
-                dpi: int = 110) -> list[Path]:
+                dpi: int = 220) -> list[Path]:
     """Write ``fig`` as ``directory/stem.{fmt}`` for each format; returns the paths.
 
-    Metadata that would change from run to run (dates, software version) is left out, so two runs
-    write identical files.
+    PNGs are at ``dpi`` (default 220: twice the 110 dpi of a screen figure, sharp on a phone or
+    a slide). Metadata that would change from run to run (dates, software version) is left out,
+    so two runs write identical files.
     """
     import matplotlib
 

@@ -7,12 +7,17 @@
 3. the MuJoCo simulation of those plans (when :mod:`decoupled_rrr.simulation` and ``mujoco`` are
    available): Case 2 with feedforward only and with PD feedback, the optimised plan, and Case 1
    with its torques clipped at ten times Case 2's peak;
+4. "will it cross on a real robot?": Case 2 and the optimised plan under digital control on a
+   few perturbed robots (``robustness_seeds``, run in worker processes while the figures are
+   drawn; :mod:`.real_robot`);
 
-and writes into the output folder: ``fig2a``, ``fig2b``, ``fig3a``, ``fig3b`` and ``fig_optimal``
-(PNG and SVG), the robot at its start and at each singular configuration (``robot_start``,
-``robot_singular_1``, ...), ``animation.gif`` (and ``animation.mp4`` where ffmpeg exists),
-``summary.json`` and a self-contained ``report.html`` (every image embedded as a data: URI, inline
-CSS, no external reference: it opens offline and makes no network request).
+and writes into the output folder: ``fig2a``, ``fig2b``, ``fig3a``, ``fig3b`` and ``fig_optimal``,
+the simulated runs against their plans (``sim_phi``, ``sim_errors``), the robot at its start and
+at each singular configuration (``robot_start``, ``robot_singular_1``, ...), each as PNG (2x) and
+SVG; ``animation.gif`` (and ``animation.mp4`` where ffmpeg exists) for slides; ``summary.json``
+and a self-contained ``report.html``: the figures inline as SVG, the interactive player
+(:mod:`.player`: the plans' samples as data and a small inlined script), inline CSS, no external
+reference: it opens offline and makes no network request.
 
 The paper's printed values appear in the report beside the model's, each with its source in the
 paper; every number of ours is computed at run time. The whole folder is built in a temporary
@@ -38,8 +43,9 @@ from ..files.json_io import json_ready, write_json
 from ..planning import Method, plan_paper
 from ..singularities import full_rotation, orientation_singularities
 from . import summary as _summary
+from .real_robot import RealRobotRuns
 
-__all__ = ["ReproduceResult", "reproduce", "STEPS", "FEEDBACK", "CASE1_LIMIT_FACTOR"]
+__all__ = ["ReproduceResult", "reproduce", "STEPS", "FEEDBACK", "CASE1_LIMIT_FACTOR", "ROBUSTNESS_SEEDS"]
 
 FEEDBACK = (50.0, 4.0)
 """PD gains (N m/rad, N m s/rad) of the feedback run: kd ~ 2 sqrt(kp J) for the actuators' own
@@ -47,6 +53,11 @@ inertia J = I_r1i = 0.072 kg m^2 of the paper's design (critically damped, ~26 r
 
 CASE1_LIMIT_FACTOR = 10.0
 """Case 1 is simulated with its torques clipped at this many times Case 2's peak |tau|."""
+
+ROBUSTNESS_SEEDS = 4
+"""Perturbed robots per plan and controller in the report's "real robot" section (default): 4 x 2
+plans x 3 controllers = 24 closed-loop runs, ~8 s of CPU beside the figures; 8 seeds took the whole
+``reproduce`` over its 20 s budget on the 2-core machine (18-31 s against 12-13 s)."""
 
 
 @dataclass(frozen=True)
@@ -74,8 +85,13 @@ class ReproduceResult:
 class _Run:
     """Mutable state of one run (private): inputs, intermediate results, files, timings."""
 
-    def __init__(self, design: Design, folder: Path, *, simulation: bool, progress: bool, frames: int):
+    def __init__(self, design: Design, folder: Path, *, simulation: bool, progress: bool, frames: int,
+                 robustness_seeds: int = 0):
         self.design = design
+        self.robustness_seeds = robustness_seeds
+        self.real_robot: RealRobotRuns | None = None
+        self.robustness: dict = {}
+        self.inline: dict[str, str] = {}  # stem -> the figure's <svg> element for the report
         self.folder = folder
         self.simulation = simulation
         self.progress = progress
@@ -121,6 +137,27 @@ def _step_optimal(run: _Run) -> None:
     run.plans["optimal"] = plan_paper(run.design, method=Method.OPTIMAL)
 
 
+def _simulation_probe(run: _Run) -> str | None:
+    """Why the MuJoCo runs cannot happen (a sentence), or None when they can."""
+    if not run.simulation:
+        return "skipped on request (--no-simulation)"
+    try:
+        from .. import simulation as sim_module
+
+        sim_module._mujoco()
+    except ImportError as exc:
+        return f"skipped: the MuJoCo simulation is not available ({exc})"
+    return None
+
+
+def _step_robustness_start(run: _Run) -> None:
+    why = _simulation_probe(run)
+    if why is None and run.robustness_seeds == 0:
+        why = "skipped on request (--robustness-seeds 0)"
+    run.real_robot = RealRobotRuns(run.design, run.plans, run.robustness_seeds, skipped=why)
+    run.real_robot.start()
+
+
 def _simulation_runs(run: _Run):
     """(name, description, plan, keyword arguments) of each MuJoCo run."""
     case2, case1, opt = run.plans["case2"], run.plans["case1"], run.plans["optimal"]
@@ -136,16 +173,11 @@ def _simulation_runs(run: _Run):
 
 
 def _step_simulation(run: _Run) -> None:
-    if not run.simulation:
-        run.sim_skipped = "skipped on request (--no-simulation)"
+    run.sim_skipped = _simulation_probe(run)
+    if run.sim_skipped is not None:
         return
-    try:
-        from .. import simulation as sim_module
+    from .. import simulation as sim_module
 
-        sim_module._mujoco()
-    except ImportError as exc:
-        run.sim_skipped = f"skipped: the MuJoCo simulation is not available ({exc})"
-        return
     for name, text, plan, kwargs in _simulation_runs(run):
         d = plan.dynamics
         res = sim_module.simulate(run.design, plan.trajectory, d.tau, q_ref=d.q, qd_ref=d.qd, qdd_ref=d.qdd,
@@ -153,27 +185,53 @@ def _step_simulation(run: _Run) -> None:
         run.sims[name] = (text, plan, res)
 
 
+SIM_LABELS = {"case2_feedforward": "Case 2, feedforward", "case2_feedback": "Case 2, feedforward + PD",
+              "optimal_feedforward": "optimised, feedforward", "case1_clipped": "Case 1, torques clipped"}
+"""Short names of the MuJoCo runs, for the figures."""
+
+
+def _save(run: _Run, stem: str, fig) -> None:
+    """Write the figure (PNG at 2x, SVG) and keep its SVG, trimmed, for the report."""
+    from ..figures import plots as plotting
+    from ..figures.svg import inline_svg
+
+    paths = plotting.save_figure(fig, run.folder, stem)
+    run.add(paths)
+    svg = next(p for p in paths if p.suffix == ".svg")
+    run.inline[stem] = inline_svg(svg.read_text(encoding="utf-8"), stem, fig)
+
+
 def _step_figures(run: _Run) -> None:
     from ..figures import plots as plotting
 
     c1, c2, opt = run.plans["case1"], run.plans["case2"], run.plans["optimal"]
+    k2 = int(np.argmax(c2.peak_tau))
     figs = {
-        "fig2a": plotting.torque_figure(c1, title="Fig. 2a – Case 1 (Eq. 8): τ₃ unbounded at each singular instant"),
-        "fig2b": plotting.torque_figure(c2, title=f"Fig. 2b – Case 2 (Eq. 9): peak |τ₃| = {c2.peak_tau[2]:.3g} N m"),
-        "fig3a": plotting.phi_figure(c2, reference=c1, title="Fig. 3a – platform angle φ(t), Case 2"),
-        "fig3b": plotting.q13_figure(c2, reference=c1, title="Fig. 3b – actuator 3, q₁₃(t), Case 2"),
+        "fig2a": plotting.torque_figure(c1, title="Fig. 2a – Case 1 (Eq. 8): τ unbounded at each singular instant"),
+        "fig2b": plotting.torque_figure(c2, title=f"Fig. 2b – Case 2 (Eq. 9): finite, peak |τ| = {c2.peak_tau[k2]:.3g} N m "
+                                                  f"(actuator {k2 + 1})"),
+        "fig3a": plotting.phi_figure(c2, reference=c1, title="Fig. 3a – platform angle φ(t), Case 2 and Case 1"),
+        "fig3b": plotting.q13_figure(c2, reference=c1, title="Fig. 3b – actuator 3's angle q₁₃(t), Case 2 and Case 1"),
         "fig_optimal": plotting.torque_comparison_figure(
-            [c2, opt], labels=["Case 2", "optimised"], title="Case 2 against the optimised crossing plan"),
+            [c2, opt], labels=["Case 2", "optimised"], title="Case 2 against the optimised crossing plan",
+            objective="optimised: crossing instants and velocities chosen to minimise the peak |τ| "
+                      "(over the motion and the three actuators)"),
     }
     for stem, fig in figs.items():
-        run.add(plotting.save_figure(fig, run.folder, stem))
+        _save(run, stem, fig)
+    if run.sims:
+        from ..figures import tracking
+
+        runs = [(SIM_LABELS.get(name, name), plan, res) for name, (_, plan, res) in run.sims.items()]
+        _save(run, "sim_phi", tracking.simulation_phi_figure(runs, title="MuJoCo: φ(t) simulated over the plan"))
+        _save(run, "sim_errors", tracking.tracking_error_figure(runs, title="MuJoCo: tracking errors against the plan"))
 
 
 def _step_robots(run: _Run) -> None:
     from ..figures import plots as plotting
 
-    for stem, title, pose in _summary.robot_poses(run):
-        run.add(plotting.save_figure(plotting.robot_figure(run.design, pose, title=title), run.folder, stem))
+    for k, (stem, title, pose) in enumerate(_summary.robot_poses(run)):
+        _save(run, stem, plotting.robot_figure(run.design, pose, title=title, singular=k > 0))
 
 
 def _step_animation(run: _Run) -> None:
@@ -181,6 +239,10 @@ def _step_animation(run: _Run) -> None:
 
     run.animation = animation.animate(run.plans["case2"], run.folder, frames=run.frames, progress=run.progress)
     run.add([run.animation.gif] + ([run.animation.mp4] if run.animation.mp4 else []))
+
+
+def _step_robustness(run: _Run) -> None:
+    run.robustness = run.real_robot.collect() if run.real_robot is not None else {}
 
 
 def _step_summary(run: _Run) -> None:
@@ -201,10 +263,12 @@ STEPS = (
     ("Case 1 plan", "_step_case1"),
     ("Case 2 plan", "_step_case2"),
     ("optimised plan", "_step_optimal"),
+    ("real-robot runs started", "_step_robustness_start"),
     ("MuJoCo simulation", "_step_simulation"),
     ("figures", "_step_figures"),
     ("robot drawings", "_step_robots"),
     ("animation", "_step_animation"),
+    ("real-robot runs", "_step_robustness"),
     ("summary.json", "_step_summary"),
     ("report.html", "_step_report"),
 )
@@ -251,7 +315,7 @@ class _NoBar:
 
 
 def reproduce(design: Design = PAPER_DESIGN, *, output: str | os.PathLike, simulation: bool = True,
-              progress: bool = False, frames: int = 72) -> ReproduceResult:
+              progress: bool = False, frames: int = 72, robustness_seeds: int = ROBUSTNESS_SEEDS) -> ReproduceResult:
     """Run the paper's example end to end and write figures, animation, summary and report.
 
     Parameters
@@ -268,6 +332,9 @@ def reproduce(design: Design = PAPER_DESIGN, *, output: str | os.PathLike, simul
         tqdm progress bars on stderr.
     frames : int
         Uniform frames of the animation.
+    robustness_seeds : int
+        Perturbed robots per plan (Case 2, optimised) and controller (feedforward, joint PD,
+        computed torque) in the section "Will it cross on a real robot?"; 0 skips it.
 
     Raises
     ------
@@ -277,6 +344,8 @@ def reproduce(design: Design = PAPER_DESIGN, *, output: str | os.PathLike, simul
     output = Path(output)
     if int(frames) < 2:
         raise InputError(f"frames must be >= 2, got {frames}")
+    if isinstance(robustness_seeds, bool) or int(robustness_seeds) != robustness_seeds or robustness_seeds < 0:
+        raise InputError(f"robustness_seeds must be an integer >= 0, got {robustness_seeds!r}")
     _check_output(output)
     try:
         from tqdm import tqdm
@@ -287,15 +356,20 @@ def reproduce(design: Design = PAPER_DESIGN, *, output: str | os.PathLike, simul
     tic = _time.perf_counter()
     module = sys.modules[__name__]
     with atomic_dir(output) as tmp:
-        run = _Run(design, Path(tmp), simulation=simulation, progress=progress, frames=int(frames))
-        with tqdm(total=len(STEPS), disable=not progress, desc="reproduce", unit="step", file=sys.stderr,
-                  bar_format="{desc}: {n_fmt}/{total_fmt} |{bar}| {elapsed} {postfix}") as bar:
-            for name, func in STEPS:
-                bar.set_postfix_str(name)
-                t0 = _time.perf_counter()
-                getattr(module, func)(run)
-                run.timings[name] = round(_time.perf_counter() - t0, 3)
-                bar.update()
+        run = _Run(design, Path(tmp), simulation=simulation, progress=progress, frames=int(frames),
+                   robustness_seeds=int(robustness_seeds))
+        try:
+            with tqdm(total=len(STEPS), disable=not progress, desc="reproduce", unit="step", file=sys.stderr,
+                      bar_format="{desc}: {n_fmt}/{total_fmt} |{bar}| {elapsed} {postfix}") as bar:
+                for name, func in STEPS:
+                    bar.set_postfix_str(name)
+                    t0 = _time.perf_counter()
+                    getattr(module, func)(run)
+                    run.timings[name] = round(_time.perf_counter() - t0, 3)
+                    bar.update()
+        finally:  # the worker processes end with the run, whatever happened
+            if run.real_robot is not None:
+                run.real_robot.close()
         files = tuple(sorted(run.files))
         summary = run.summary
     return ReproduceResult(output=output, summary=summary, files=files, seconds=_time.perf_counter() - tic)

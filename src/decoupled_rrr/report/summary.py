@@ -20,8 +20,10 @@ from ..paper import (PAPER_CITATION, PAPER_PHI_END_DEG, PAPER_PHI_START_DEG, PAP
                      printed_s_coefficients, s3_high_order_from_printed_low_order, segment_coefficients)
 from ..planning import Method
 from ..singularities import orientation_singularities
+from .player import PLAYER_STEP, frame_indices
+from .text import deg, num, seconds
 
-__all__ = ["VERSION", "design_dict", "robot_poses", "summary"]
+__all__ = ["VERSION", "design_dict", "robot_poses", "run_outcome", "summary"]
 
 VERSION = version("decoupled-rrr")
 """The package's version, as installed (pyproject.toml is where it is written)."""
@@ -41,12 +43,31 @@ def design_dict(design: Design) -> dict:
 
 def robot_poses(run):
     """(stem, title, pose) of the start and of each singular configuration."""
-    out = [("robot_start", f"start: φ = {np.degrees(PAPER_START_POSE[2]):.2f}°",
+    out = [("robot_start", f"start: φ = {deg(np.degrees(PAPER_START_POSE[2]), 2)}",
             np.array([run.C[0], run.C[1], PAPER_START_POSE[2]]))]
     for k, (phi, q13) in enumerate(zip(run.sing.phi, run.sing.q13)):
-        out.append((f"robot_singular_{k + 1}", f"singular {k + 1}: φ = {np.degrees(phi):.2f}°, q₁₃ = {np.degrees(q13):.2f}°",
-                    np.array([run.C[0], run.C[1], phi])))
+        out.append((f"robot_singular_{k + 1}", f"singular {k + 1}: φ = {deg(np.degrees(phi), 2)}, "
+                                               f"q₁₃ = {deg(np.degrees(q13), 2)}", np.array([run.C[0], run.C[1], phi])))
     return out
+
+
+def run_outcome(details: dict, crossings_made: bool) -> str:
+    """What a MuJoCo run did, in words and in the report's units (deg, s)."""
+    planned, made = details.get("planned_flips", []), details.get("simulated_flips", [])
+    if crossings_made:
+        return f"crossed both singularities as planned ({len(made)} platform-mode flips, at the planned instants)"
+    parts = []
+    if not details.get("completed", True):
+        parts.append("MuJoCo stopped on a diverging state")
+    lost = details.get("time_phi_error_exceeded")
+    if lost is not None:
+        parts.append(f"its φ error passed the {deg(math.degrees(details['phi_tolerance']), 1)} tolerance at "
+                     f"t = {seconds(lost)}")
+    parts.append(f"its platform flipped {len(made)} times for {len(planned)} planned")
+    if "final_phi" in details:
+        parts.append(f"it ended at φ = {deg(math.degrees(details['final_phi']), 0)} instead of "
+                     f"{deg(math.degrees(details['final_phi_planned']), 0)}")
+    return "lost the motion: " + "; ".join(parts)
 
 
 def _plan_summary(plan) -> dict:
@@ -144,17 +165,19 @@ def _simulation_summary(run) -> dict:
             "description": text, "plan": plan.method.value, "crossings_made": bool(res.crossings_made),
             "peak_phi_error": res.peak_phi_error, "peak_phi_error_deg": math.degrees(res.peak_phi_error),
             "peak_closure_error": res.peak_closure_error, "outcome": res.details.get("outcome"),
-            "details": res.details,
+            "outcome_text": run_outcome(res.details, bool(res.crossings_made)), "details": res.details,
         }
     ok2 = runs["case2_feedforward"]["crossings_made"]
     okopt = runs["optimal_feedforward"]["crossings_made"]
     bad1 = not runs["case1_clipped"]["crossings_made"]
+    c1 = runs["case1_clipped"]
     verdict = (
-        f"Case 2 {'crosses both singularities and completes the turn' if ok2 else 'does NOT track'} in MuJoCo with its "
-        f"planned torques alone (peak φ error {runs['case2_feedforward']['peak_phi_error_deg']:.3g}°, "
-        f"{runs['case2_feedback']['peak_phi_error_deg']:.3g}° with PD feedback); the optimised plan "
-        f"{'does too' if okopt else 'does NOT'} (peak φ error {runs['optimal_feedforward']['peak_phi_error_deg']:.3g}°); "
-        f"Case 1 with clipped torques {'loses the motion' if bad1 else 'still tracks'}: {runs['case1_clipped']['outcome']}."
+        f"Case 2 {'crosses both singularities and completes the turn' if ok2 else 'does not track its plan'} in MuJoCo "
+        f"on its planned torques alone (peak φ error {num(runs['case2_feedforward']['peak_phi_error_deg'], 2)}°); "
+        f"the optimised plan {'does too' if okopt else 'does not'} "
+        f"(peak φ error {num(runs['optimal_feedforward']['peak_phi_error_deg'], 2)}°); Case 1, its torques clipped, "
+        + (run_outcome(c1["details"], False).replace("lost the motion: ", "loses the motion: ") if bad1
+           else "still tracks") + "."
     )
     return {"ran": True, "skipped_reason": None, "runs": runs, "verdict": verdict,
             "all_as_expected": bool(ok2 and okopt and bad1)}
@@ -186,6 +209,10 @@ def summary(run) -> dict:
         "simulation": _simulation_summary(run),
         "animation": None if anim is None else {"gif": anim.gif.name, "mp4": anim.mp4.name if anim.mp4 else None,
                                                  "frames": len(anim.times), "fps": anim.fps, "size": list(anim.size)},
+        "robustness": run.robustness,
+        "player": {"plans": list(run.plans), "frame_step": PLAYER_STEP,
+                   "frames": {k: len(frame_indices(p, PLAYER_STEP)) for k, p in run.plans.items()}},
+        "figures": sorted(run.inline),
         "files": sorted(run.files + ["summary.json", "report.html"]),
         "timings": dict(run.timings),
         "environment": {"python": platform.python_version(), "platform": platform.platform()},

@@ -1,0 +1,158 @@
+"""Section "Will it cross on a real robot?" of the report: a few perturbed robots per plan and controller.
+
+Each run is :func:`decoupled_rrr.simulation.closed_loop.run_closed_loop` of a plan's samples and
+torques on one robot drawn with its seed under the default real-robot :class:`Conditions`
+(1 kHz digital control, zero-order hold, one period of delay, 16-bit encoders, +-5 % masses and
+inertias, +-0.5 mm lengths, friction, torque limited to 1.5x the plan's peak), for the
+controllers feedforward, joint PD and computed torque (``docs/control.md``). The seeds are
+0, 1, ..., n - 1; the 300-seed study is ``decoupled-rrr robustness``.
+
+The runs take ~0.25-0.35 s of CPU each, so :class:`RealRobotRuns` starts them in a pool of worker
+processes as soon as the plans exist and collects them after the figures: they overlap with the
+rest of ``reproduce``. The pool leaves the job's own process a core (one worker on two cores, two
+from three up): on the 2-core machine this was measured fastest, the figures being the longer path. The workers are forked from a fresh forkserver (never from the
+job's own process, which may hold threads), receive the plans once (initializer), and each task
+is (plan, controller, seed).
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import os
+import threading
+import time as _time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+__all__ = ["PLANS", "CONTROLLERS", "RealRobotRuns", "summarise"]
+
+PLANS = ("case2", "optimal")
+"""The plans tried (Case 1 has infinite torques: nothing to feed forward)."""
+
+CONTROLLERS = (("feedforward", "feedforward"), ("joint_pd", "joint PD"), ("computed_torque", "computed torque"))
+"""(ControllerKind value, name for a reader), in the table's order."""
+
+_WORKER: dict = {}
+
+
+def _init(design, plans) -> None:
+    _WORKER.update(design=design, plans=plans)
+
+
+def _run(key: str, kind: str, seed: int) -> dict:
+    from ..simulation.closed_loop import run_closed_loop
+    from ..simulation.conditions import Conditions, ControllerSpec
+
+    trajectory, tau = _WORKER["plans"][key]
+    cpu = _time.process_time()
+    r = run_closed_loop(_WORKER["design"], trajectory, tau, ControllerSpec(kind=kind), Conditions(), seed=seed)
+    row = r.row()
+    row.update(plan=key, controller=kind, seed=seed, wall_seconds=r.wall_seconds,
+               cpu_seconds=_time.process_time() - cpu)
+    return row
+
+
+def _defaults() -> dict:
+    from ..simulation.closed_loop import GOAL_TOLERANCE
+    from ..simulation.conditions import Conditions, ControllerSpec
+
+    return {"conditions": Conditions().as_dict(), "goal_tolerance": GOAL_TOLERANCE,
+            "goal_tolerance_deg": math.degrees(GOAL_TOLERANCE),
+            "controllers": {kind: ControllerSpec(kind=kind).as_dict() for kind, _ in CONTROLLERS}}
+
+
+class RealRobotRuns:
+    """The runs of one ``reproduce``: :meth:`start` submits them, :meth:`collect` waits for them.
+
+    ``skipped`` (a sentence) instead when there is nothing to run (no seeds, no MuJoCo).
+    """
+
+    def __init__(self, design, plans: dict, seeds: int, *, skipped: str | None = None, workers: int | None = None):
+        self.design, self.plans, self.seeds = design, {k: plans[k] for k in PLANS if k in plans}, int(seeds)
+        self.skipped = skipped
+        # the job's own process keeps a core for the figures: two workers from three cores up, else one
+        self.workers = max(1, min(2, (os.cpu_count() or 2) - 1)) if workers is None else int(workers)
+        self.pool = None
+        self.futures: list = []
+        self.tic = 0.0
+        self.thread: threading.Thread | None = None
+        self.error: BaseException | None = None
+
+    def start(self) -> None:
+        """Submit every run; returns at once (the pool starts in a thread: a fresh forkserver
+        imports MuJoCo and the kernels once, then forks the workers)."""
+        if self.skipped is not None:
+            return
+        self.tic = _time.perf_counter()
+        self.thread = threading.Thread(target=self._submit, name="real-robot-runs", daemon=True)
+        self.thread.start()
+
+    def _submit(self) -> None:
+        try:
+            tasks = [(key, kind, s) for key in self.plans for kind, _ in CONTROLLERS for s in range(self.seeds)]
+            payload = {k: (p.trajectory, np.asarray(p.dynamics.tau, dtype=float)) for k, p in self.plans.items()}
+            ctx = multiprocessing.get_context("forkserver")
+            ctx.set_forkserver_preload(["decoupled_rrr.simulation.closed_loop", "decoupled_rrr.report.real_robot"])
+            self.pool = ProcessPoolExecutor(max_workers=max(1, min(self.workers, len(tasks))), mp_context=ctx,
+                                            initializer=_init, initargs=(self.design, payload))
+            self.futures = [self.pool.submit(_run, *task) for task in tasks]
+        except BaseException as exc:  # reported by collect()
+            self.error = exc
+
+    def collect(self) -> dict:
+        """The ``"robustness"`` entry of summary.json (waits for the runs)."""
+        if self.skipped is not None:
+            return {"ran": False, "skipped_reason": self.skipped, "seeds": [], **_defaults_or_empty()}
+        try:
+            self.thread.join()
+            if self.error is not None:
+                raise self.error
+            rows = [f.result() for f in self.futures]
+        finally:
+            self.close()
+        out = summarise(rows, self.plans)
+        out.update(ran=True, skipped_reason=None, seeds=list(range(self.seeds)),
+                   wall_seconds=_time.perf_counter() - self.tic, **_defaults())
+        return out
+
+    def close(self) -> None:
+        if self.thread is not None:
+            self.thread.join()
+        if self.pool is not None:
+            self.pool.shutdown(wait=True, cancel_futures=True)
+            self.pool = None
+
+
+def _defaults_or_empty() -> dict:
+    try:
+        return _defaults()
+    except ImportError:  # pragma: no cover - the simulation package itself is missing
+        return {"conditions": None, "goal_tolerance": None, "goal_tolerance_deg": None, "controllers": None}
+
+
+def _median(values) -> float | None:
+    v = [x for x in values if x is not None and math.isfinite(x)]
+    return float(np.median(v)) if v else None
+
+
+def summarise(rows: list[dict], plans: dict) -> dict:
+    """Success counts and error medians per plan and controller, from the runs' rows."""
+    out: dict = {"plans": {}}
+    for key, plan in plans.items():
+        entry = {"crossing_speeds": plan.crossing_speeds.tolist(), "sensors_needed": list(plan.sensors_needed),
+                 "controllers": {}}
+        for kind, _ in CONTROLLERS:
+            mine = [r for r in rows if r["plan"] == key and r["controller"] == kind]
+            ok = [r for r in mine if r["success"]]
+            entry["controllers"][kind] = {
+                "runs": len(mine), "successes": len(ok), "success_rate": len(ok) / len(mine) if mine else None,
+                "peak_phi_error_median": _median(r["peak_phi_error"] for r in ok),
+                "final_phi_error_median": _median(r["final_phi_error"] for r in ok),
+                "peak_tau_median": _median(r["peak_tau"] for r in mine),
+                "failures": sorted({r["reason"] for r in mine if not r["success"]}),
+                "rows": mine,
+            }
+        out["plans"][key] = entry
+    return out
