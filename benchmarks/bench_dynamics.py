@@ -2,8 +2,10 @@
 
 Both sides do the same work, from the platform motion (x, xd, xdd) to the three actuator torques:
 
-* package: :func:`decoupled_rrr.dynamics.inverse_dynamics` on 1e5 samples in one call (batch), and
-  :meth:`DynamicModel.torques` / ``inverse_dynamics`` on one sample (latency);
+* package: :func:`decoupled_rrr.dynamics.inverse_dynamics` on 1e5 samples in one call (batch, the
+  full model), :func:`decoupled_rrr.torques` on the same samples into a reused buffer (the
+  torque-only compiled path), and :meth:`DynamicModel.torques` / ``inverse_dynamics`` /
+  ``torques`` on one sample (latency);
 * baseline: the robot as a 7-joint Pinocchio tree with 4 loop-closure equations
   (``tests/pinocchio_model.py``): the joint angles from the package's inverse geometry (batched,
   timed with the baseline), then per sample in a Python loop (Pinocchio has no batch API) the
@@ -11,7 +13,9 @@ Both sides do the same work, from the platform motion (x, xd, xdd) to the three 
   solve. It is timed on 2000 samples and its per-sample cost extrapolated to the batch.
 
 The samples are random regular poses of the paper's design (Section 3.2) with C moving and the
-platform turning. Targets: batch throughput >= 300 x the baseline's, single sample <= 20 us.
+platform turning. The three are timed in alternating rounds (best of each), so that the machine's
+load weighs on all alike; the torque-only path is also timed on one thread. Targets (issue 13): torque-only throughput >= 400 x the baseline's (the full model
+was to reach 300 x), one sample through ``inverse_dynamics`` <= 10 us, ``DynamicModel.torques`` <= 2 us.
 """
 
 from __future__ import annotations
@@ -26,15 +30,21 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from decoupled_rrr.design import PAPER_DESIGN  # noqa: E402
-from decoupled_rrr.dynamics import DynamicModel, inverse_dynamics  # noqa: E402
+from decoupled_rrr.dynamics import DynamicModel, inverse_dynamics, torques  # noqa: E402
+from decoupled_rrr.dynamics.kernel import constants, flat_constants  # noqa: E402
+from decoupled_rrr.dynamics.torque_only import PARALLEL_SAMPLES, THREADS  # noqa: E402
+from decoupled_rrr.kernels import backends  # noqa: E402
 from decoupled_rrr.geometry import inverse_geometry  # noqa: E402
 from decoupled_rrr.singularities import singularity_indicators  # noqa: E402
 
 N_BATCH = 100_000
 N_BASELINE = 2_000
 THROUGHPUT_TARGET = 300.0
-LATENCY_TARGET_US = 20.0
+TORQUE_ONLY_TARGET = 400.0
+LATENCY_TARGET_US = 10.0
+MODEL_LATENCY_TARGET_US = 2.0
 SEED = 20120611
+ROUNDS = 7
 
 
 def samples(design, n, rng, *, min_sine=0.1):
@@ -82,22 +92,30 @@ def run() -> dict:
     rng = np.random.default_rng(SEED)
     X, Xd, Xdd = samples(design, N_BATCH, rng)
 
-    # --- package, batch -------------------------------------------------------------------
+    # --- package (full model, torque-only) and the Pinocchio KKT baseline, timed in alternating rounds
     res = inverse_dynamics(design, X, Xd, Xdd)
     assert res.crossable.all()
-    t_batch = _best(lambda: inverse_dynamics(design, X, Xd, Xdd), 5)
-    pkg_throughput = N_BATCH / t_batch
-
-    # --- Pinocchio KKT baseline -----------------------------------------------------------
+    out = np.empty_like(X)
+    torques(design, X, Xd, Xdd, out=out)
+    torque_agreement = float((np.abs(out - res.tau).max(-1) / np.abs(res.tau).max(-1)).max())
     try:
         from pinocchio_model import PinocchioRobot
 
         robot = PinocchioRobot(design)
     except ImportError as exc:
-        return {"error": f"baseline unavailable: {exc}", "package_batch_samples_per_s": pkg_throughput}
+        return {"error": f"baseline unavailable: {exc}"}
     Xb, Xdb, Xddb = X[:N_BASELINE], Xd[:N_BASELINE], Xdd[:N_BASELINE]
     base = robot.inverse_dynamics(Xb, Xdb, Xddb)  # warm-up, and the agreement check below
-    t_base = _best(lambda: robot.inverse_dynamics(Xb, Xdb, Xddb), 3)
+    t_batch = t_torques = t_torques_1 = t_base = np.inf
+    jit = backends.compiled()
+    a = flat_constants(constants(design))
+    for _ in range(ROUNDS):  # alternately, so that the machine's load weighs on all alike
+        t_batch = min(t_batch, _best(lambda: inverse_dynamics(design, X, Xd, Xdd), 2))
+        t_torques = min(t_torques, _best(lambda: torques(design, X, Xd, Xdd, out=out), 3))
+        t_torques_1 = min(t_torques_1, _best(lambda: jit.torques_batch(a, X, Xd, Xdd, out), 3))  # one thread
+        t_base = min(t_base, _best(lambda: robot.inverse_dynamics(Xb, Xdb, Xddb), 1))
+    pkg_throughput = N_BATCH / t_batch
+    torque_throughput = N_BATCH / t_torques
     base_per_sample = t_base / N_BASELINE
     base_throughput = 1.0 / base_per_sample
     scale = np.maximum(np.abs(base.tau).max(-1), 1e-12)
@@ -109,9 +127,13 @@ def run() -> dict:
     xa, xda, xdda = X[0].copy(), Xd[0].copy(), Xdd[0].copy()
     assert np.allclose(model.torques(x1, xd1, xdd1), res.tau[0], rtol=1e-12, atol=1e-14)
     lat_model = _latency_us(lambda: model.torques(x1, xd1, xdd1), inner=500)
-    lat_id = _latency_us(lambda: inverse_dynamics(design, xa, xda, xdda), inner=50)
+    lat_id = _latency_us(lambda: inverse_dynamics(design, xa, xda, xdda), inner=100)
+    out1 = np.empty(3)
+    lat_torques = _latency_us(lambda: torques(design, xa, xda, xdda, out=out1), inner=200)
 
     ratio = pkg_throughput / base_throughput
+    torque_ratio = torque_throughput / base_throughput
+    torque_ratio_1 = N_BATCH / t_torques_1 / base_throughput
     return {
         "design": "PAPER_DESIGN (Section 3.2), random regular poses, C moving and platform turning",
         "batch_samples": N_BATCH,
@@ -127,10 +149,22 @@ def run() -> dict:
         "throughput_ratio_target": THROUGHPUT_TARGET,
         "throughput_ratio_meets_target": bool(ratio >= THROUGHPUT_TARGET),
         "max_relative_torque_error_vs_pinocchio": agreement,
+        "torque_only_batch_seconds": t_torques,
+        "torque_only_batch_us_per_sample": 1e6 * t_torques / N_BATCH,
+        "torque_only_throughput_ratio_vs_pinocchio": torque_ratio,
+        "torque_only_throughput_ratio_target": TORQUE_ONLY_TARGET,
+        "torque_only_meets_target": bool(torque_ratio >= TORQUE_ONLY_TARGET),
+        "torque_only_speedup_vs_full_model": t_batch / t_torques,
+        "torque_only_threads": f"{THREADS} threads (one slice each) from {PARALLEL_SAMPLES} samples",
+        "torque_only_one_thread_us_per_sample": 1e6 * t_torques_1 / N_BATCH,
+        "torque_only_one_thread_ratio_vs_pinocchio": torque_ratio_1,
+        "torque_only_max_relative_difference_vs_full_model": torque_agreement,
         "single_sample_dynamic_model_torques_us": lat_model,
         "single_sample_inverse_dynamics_us": lat_id,
+        "single_sample_torques_us": lat_torques,
         "single_sample_target_us": LATENCY_TARGET_US,
-        "single_sample_dynamic_model_meets_target": bool(lat_model <= LATENCY_TARGET_US),
+        "single_sample_dynamic_model_target_us": MODEL_LATENCY_TARGET_US,
+        "single_sample_dynamic_model_meets_target": bool(lat_model <= MODEL_LATENCY_TARGET_US),
         "single_sample_inverse_dynamics_meets_target": bool(lat_id <= LATENCY_TARGET_US),
         "single_sample_dynamic_model_speedup_vs_pinocchio": base_per_sample * 1e6 / lat_model,
     }

@@ -1,9 +1,11 @@
 """Simulated seconds per wall second for the paper's 1.5 s motion (Case 2) in MuJoCo.
 
-Measured: ``simulate`` (the package: torque looked up at every RK4 stage by MuJoCo's control
-callback, the state and sensors recorded at every step, errors computed afterwards) at the
-default step, against the BASELINE of the same run: a raw ``mj_step`` loop on the same model and
-step with a constant ``ctrl``, no callback and no recording. ``ratio_to_raw`` = package speed /
+Measured: ``simulate`` (the package: the planned torque of every RK4 stage read by MuJoCo from its
+control table, the steps in MuJoCo's ``rollout`` with the state and sensors recorded at every step,
+errors computed afterwards; ``simulation.engine``) at the default step, against the BASELINE of the
+same run: a raw ``mj_step`` loop on the same model and step with a constant ``ctrl``, no callback
+and no recording. The two are timed alternately (best of 7 each), so that the machine's load
+weighs on both alike. ``ratio_to_raw`` = package speed /
 raw speed, i.e. the share of the bare engine's speed the package keeps (1.0 would be no
 overhead). An accuracy sweep over the step (both torque holds, and implicitfast at the default
 step) shows what each step buys: the step the accuracy needs is the largest one whose loop-closure
@@ -45,10 +47,6 @@ def run() -> dict:
         return sim.simulate(PAPER_DESIGN, tr, dy.tau, q_ref=dy.q, qd_ref=dy.qd, qdd_ref=dy.qdd, **kw)
 
     load_before = os.getloadavg()[0]
-    wall_pkg, res = _best(lambda: package(dt=dt), repeat=5)
-    wall_pd, res_pd = _best(lambda: package(dt=dt, feedback=(200.0, 10.0)))
-    wall_step, res_step = _best(lambda: package(dt=dt, hold=sim.ControlHold.STEP))
-
     model = sim.load_model(PAPER_DESIGN, tr.x[0], timestep=dt)
     data = mujoco.MjData(model)
     n = int(round(T / dt))
@@ -60,7 +58,15 @@ def run() -> dict:
         for _ in range(n):
             step(model, data)
 
-    wall_raw, _ = _best(raw, repeat=5)
+    res = package(dt=dt)  # warm up
+    wall_pkg = wall_raw = wall_loop = np.inf
+    for _ in range(7):  # alternately, so that the load weighs on both alike
+        w, res = _best(lambda: package(dt=dt), repeat=1)
+        wall_pkg = min(wall_pkg, w)
+        wall_loop = min(wall_loop, res.details["wall_seconds"])  # the stepping alone, recording included
+        wall_raw = min(wall_raw, _best(raw, repeat=1)[0])
+    wall_pd, res_pd = _best(lambda: package(dt=dt, feedback=(200.0, 10.0)))
+    wall_step, res_step = _best(lambda: package(dt=dt, hold=sim.ControlHold.STEP))
 
     sweep = []
     for h in (1e-3, 5e-4, 2e-4, 1e-4):
@@ -87,6 +93,10 @@ def run() -> dict:
         "baseline_raw_mj_step_sim_seconds_per_wall_second": T / wall_raw,
         "ratio_to_raw": wall_raw / wall_pkg,
         "ratio_meaning": "package speed / raw mj_step loop speed on the same model and step (1.0 = no overhead)",
+        "loop_ratio_to_raw": wall_raw / wall_loop,
+        "loop_ratio_meaning": "the same with the package's stepping loop alone (recording included; without the "
+                              "set-up of its tables and reference and the evaluation of the run)",
+        "wall_seconds_package_loop": wall_loop,
         "wall_seconds_package": wall_pkg,
         "wall_seconds_raw": wall_raw,
         "peak_phi_error": res.peak_phi_error,
@@ -98,7 +108,9 @@ def run() -> dict:
         "speed_at_that_step": None if needed is None else needed["sim_seconds_per_wall_second"],
         "accuracy_sweep": sweep,
         "load_average_1min": [load_before, os.getloadavg()[0]],
-        "note": "best of 5 (package, raw) or 3 wall times; other processes on the machine make them noisy",
+        "target_ratio_to_raw": 0.9,
+        "meets_target": bool(wall_raw / wall_pkg >= 0.9),
+        "note": "best of 7 alternating (package, raw) or of 3 wall times; other processes on the machine make them noisy",
     }
 
 

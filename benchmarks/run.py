@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -27,8 +28,10 @@ def main(names=None) -> int:
         mod = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(mod)
         t0 = time.perf_counter()
+        load = os.getloadavg()[0]
         res = mod.run()
         res["wall_seconds"] = time.perf_counter() - t0
+        res["machine"] = {"cpu_count": os.cpu_count(), "load_average_1min_before_after": [load, os.getloadavg()[0]]}
         name = f.stem.removeprefix("bench_")
         (out_dir / f"{name}.json").write_text(json.dumps(res, indent=2) + "\n")
         print(f"== {name} ==")

@@ -3,7 +3,8 @@
 * :mod:`.parameters`: Eqs. (1)-(2), point masses, reduced parameters, kinetic energy and its rate;
 * :mod:`.inverse`: Eqs. (3)-(4), ``inverse_dynamics`` for all three actuators and ``DynamicModel``;
 * :mod:`.crossing`: Eqs. (5)-(6), the crossing residual, the crossing acceleration and the finite
-  limit of the torques at a singular instant.
+  limit of the torques at a singular instant;
+* :mod:`.torque_only`: the torque-only compiled path, ``torques(design, x, xd, xdd, xddd=None, out=None)``.
 
 
 Kinetic energy (Eq. 2, with I_ji about the link's centre of mass and I_p about C)::
@@ -35,10 +36,11 @@ Arrays carry a leading sample axis, ``(N, 3)``; one sample is the same call on `
 from .crossing import crossing_acceleration, crossing_residual, singular_lam3
 from .inverse import DynamicModel, InverseDynamics, inverse_dynamics
 from .parameters import ReducedParameters, kinetic_energy, kinetic_energy_rate, point_masses, reduced_parameters
+from .torque_only import torques
 from ..singularities import SINGULAR_SINE
 
 __all__ = [
     "ReducedParameters", "reduced_parameters", "point_masses", "kinetic_energy", "kinetic_energy_rate",
-    "InverseDynamics", "inverse_dynamics", "DynamicModel",
+    "InverseDynamics", "inverse_dynamics", "DynamicModel", "torques",
     "crossing_residual", "crossing_acceleration", "singular_lam3", "SINGULAR_SINE",
 ]

@@ -8,7 +8,6 @@ batch and takes the finite limit at samples exactly on an orientation singularit
 
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import dataclass
 
@@ -20,7 +19,7 @@ from ..geometry import unreachable_error
 from ..kernels import backends, source
 from ..singularities import SINGULAR_SINE
 from .crossing import singular_lam3
-from .kernel import Backend, check_samples, constants, evaluate
+from .kernel import Backend, check_samples, compiled_backend, evaluate, prepared
 
 __all__ = ["InverseDynamics", "inverse_dynamics", "DynamicModel"]
 
@@ -107,12 +106,21 @@ def inverse_dynamics(
     >>> r.tau.shape, bool(r.crossable)
     ((3,), True)
     """
-    x = check_samples("x", x)
-    xd = check_samples("xd", xd, x.shape)
-    xdd = check_samples("xdd", xdd, x.shape)
+    x = check_samples("x", x, finite=False)
+    xd = check_samples("xd", xd, x.shape, finite=False)
+    xdd = check_samples("xdd", xdd, x.shape, finite=False)
     shape = x.shape[:-1]
     X, Xd, Xdd = (a.reshape(-1, 3) for a in (x, xd, xdd))
-    out = evaluate(constants(design), X, Xd, Xdd, backend=backend)
+    out = evaluate(prepared(design)[1], X, Xd, Xdd, backend=backend)
+    rows = out.rows
+    regular = rows[_REGULAR]
+    if shape == () and regular[0] == 1.0:  # one regular sample: views of the kernel's column
+        return _single(rows[:, 0])
+    if regular.all():  # every leg reaches, nothing is near singular, tau is finite: nothing to fix
+        return _result(rows, shape, np.ascontiguousarray(rows[_LAM:_LAM + 3].T), np.ascontiguousarray(rows[_TAU:_TAU + 3].T),
+                       np.zeros(shape, dtype=bool), np.ones(shape, dtype=bool))
+    for name, v in (("x", x), ("xd", xd), ("xdd", xdd)):
+        check_samples(name, v)  # non-finite input: an error naming it
     h2 = out.h2
     if h2.min(initial=0.0) < 0:
         n, leg = np.argwhere(h2 < 0)[0]
@@ -150,14 +158,52 @@ def inverse_dynamics(
         where = "" if x.ndim == 1 else f" at {int((~ok).sum())} sample(s), first at sample {n}"
         warnings.warn(SingularityWarning(f"tau is infinite{where}: {_why_infinite(out, n, singular[n])}"), stacklevel=2)
 
-    def o(a):
-        return a.reshape(shape + a.shape[1:])
+    return _result(rows, shape, lam, tau, singular.reshape(shape), ok.reshape(shape))
 
-    return InverseDynamics(
-        tau=o(tau), lam=o(lam), w_b=o(out.wb), w_p=o(out.wp), q=o(out.q), qd=o(out.qd), qdd=o(out.qdd),
-        residual=o(wp3), sine=o(sine), fivebar_sine=o(out.fivebar_sine), type1_sine=o(out.type1_sine),
-        singular=o(singular), crossable=o(ok),
-    )
+
+_ROW = {name: i for i, name in enumerate(source.Output._fields)}
+_REGULAR, _LAM, _TAU = _ROW["regular"], _ROW["lam1"], _ROW["tau1"]
+
+
+_TRIPLES = {"w_b": _ROW["wb1"], "w_p": _ROW["wp1"], "q": _ROW["q1"], "qd": _ROW["qd1"], "qdd": _ROW["qdd1"],
+            "type1_sine": _ROW["type1_sine1"]}
+_SINGLES = {"residual": _ROW["wp3"], "sine": _ROW["sine"], "fivebar_sine": _ROW["fivebar_sine"]}
+
+
+_FALSE, _TRUE = np.zeros((), dtype=bool), np.ones((), dtype=bool)
+_FALSE.flags.writeable = _TRUE.flags.writeable = False
+_COLUMN = ([(name, slice(i, i + 3)) for name, i in _TRIPLES.items()] + [(name, (i, ...)) for name, i in _SINGLES.items()]
+           + [("tau", slice(_TAU, _TAU + 3)), ("lam", slice(_LAM, _LAM + 3))])
+
+
+def _single(col) -> InverseDynamics:
+    """The :class:`InverseDynamics` of one regular sample: views of its kernel column (N_OUT,); the
+    flags are shared read-only 0-d arrays (not singular, crossable)."""
+    out = object.__new__(InverseDynamics)
+    d = out.__dict__
+    for name, index in _COLUMN:
+        d[name] = col[index]
+    d["singular"], d["crossable"] = _FALSE, _TRUE
+    return out
+
+
+def _result(rows, shape, lam, tau, singular, crossable) -> InverseDynamics:
+    """The :class:`InverseDynamics` of the kernel's rows (N_OUT, N), samples in ``shape``, with the
+    given lam and tau (N, 3) and flags (``shape``). Views of the rows where the shape allows (one
+    sample, or a 1-D batch): a single sample's answer is a few microseconds of bookkeeping."""
+    if shape == ():
+        col = rows[:, 0]
+        f = {name: col[i:i + 3] for name, i in _TRIPLES.items()} | {name: col[i, ...] for name, i in _SINGLES.items()}
+    elif len(shape) == 1:
+        rt = rows.T
+        f = {name: rt[:, i:i + 3] for name, i in _TRIPLES.items()} | {name: rows[i] for name, i in _SINGLES.items()}
+    else:
+        f = ({name: rows[i:i + 3].T.reshape(shape + (3,)) for name, i in _TRIPLES.items()}
+             | {name: rows[i].reshape(shape) for name, i in _SINGLES.items()})
+    out = object.__new__(InverseDynamics)  # the frozen dataclass's fields, without its per-field __setattr__
+    out.__dict__.update(f, tau=tau.reshape(shape + (3,)), lam=lam.reshape(shape + (3,)), singular=singular,
+                        crossable=crossable)
+    return out
 
 
 def X_str(v) -> str:
@@ -213,9 +259,11 @@ def _estimated_jerk(Xdd, time, fix, singular, ndim):
 class DynamicModel:
     """The inverse dynamics of one design with its constants prepared once (model/data split).
 
-    ``model.torques(x, xd, xdd)`` on one sample runs the kernel on plain floats (compiled when
-    numba is installed), for a controller calling it once per tick; batches go through
-    :func:`inverse_dynamics`.
+    ``model.torques(x, xd, xdd)`` on one sample runs the torque-only kernel
+    (``kernels.source.torques_only``) on plain floats, compiled when numba is installed, for a
+    controller calling it once per tick; a sample it does not call regular gets the answer of
+    :func:`inverse_dynamics`. Batches go through :func:`inverse_dynamics` or
+    :func:`~.torque_only.torques`.
 
     Examples
     --------
@@ -229,21 +277,22 @@ class DynamicModel:
 
     def __init__(self, design: Design, *, backend: str | None = None):
         self.design = design
-        self._k = constants(design)
-        self._R = design.R
-        backend = None if backend is None else Backend(backend)
-        jit = backends.compiled() if backend in (None, Backend.COMPILED) else None
-        self._model = jit.model if jit is not None else backends.SCALAR.model
+        self._k, self._a = prepared(design)
+        jit = compiled_backend(backend)
+        if jit is not None:
+            self._tau = jit.torques_sample
+            self._args = self._a
+        else:
+            self._tau = backends.SCALAR.torques_only
+            self._args = self._k
 
     def torques(self, x, xd, xdd) -> tuple[float, float, float]:
         """tau (N m) at one sample; each argument a sequence of 3 floats."""
         try:
-            r = self._model(self._k, float(x[0]), float(x[1]), float(x[2]), float(xd[0]), float(xd[1]),
-                            float(xd[2]), float(xdd[0]), float(xdd[1]), float(xdd[2]))
-        except ZeroDivisionError:  # a leg exactly stretched or unreachable: the batch path says which
+            t1, t2, t3, regular = self._tau(self._args, float(x[0]), float(x[1]), float(x[2]), float(xd[0]),
+                                            float(xd[1]), float(xd[2]), float(xdd[0]), float(xdd[1]), float(xdd[2]))
+        except ZeroDivisionError:  # plain floats: a leg exactly stretched or unreachable
+            regular = False
+        if not regular:  # unreachable, near a singularity or not finite: the batch path's answer (or error)
             return tuple(inverse_dynamics(self.design, x, xd, xdd).tau.tolist())
-        if (min(r.h21, r.h22, r.h23) < 0 or not abs(r.a33) >= SINGULAR_SINE * self._R * math.hypot(r.ux3, r.uy3)
-                or not abs(r.det5) > 1e-14):
-            return tuple(inverse_dynamics(self.design, x, xd, xdd).tau.tolist())
-        return r.tau1, r.tau2, r.tau3
-
+        return t1, t2, t3

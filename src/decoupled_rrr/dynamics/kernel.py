@@ -17,7 +17,7 @@ from ..kernels import backends, source
 from ..kernels.source import Constants, Output
 from .parameters import reduced_parameters
 
-__all__ = ["Backend", "constants", "evaluate", "Outputs", "check_samples"]
+__all__ = ["Backend", "constants", "flat_constants", "prepared", "evaluate", "Outputs", "check_samples"]
 
 
 class Backend(str, enum.Enum):
@@ -39,6 +39,34 @@ def constants(design: Design) -> Constants:
         J=tuple(map(float, p.J)), K=tuple(map(float, p.K)),
         m_rp=p.m_rp, I_rp=p.I_rp, I_r3=p.I_r3, I_r4=p.I_r4,
     )
+
+
+@functools.lru_cache(maxsize=256)
+def flat_constants(k: Constants) -> np.ndarray:
+    """``k`` as one flat read-only array (``kernels.source.constants_from`` reads it back): what the
+    compiled batches take, cheaper to pass than the named tuple."""
+    a = np.array([v for f in k for v in (f if isinstance(f, tuple) else (f,))], dtype=float)
+    assert len(a) == source.N_CONSTANTS
+    a.flags.writeable = False
+    return a
+
+
+_PREPARED: dict[int, tuple] = {}
+
+
+def prepared(design: Design) -> tuple[Constants, np.ndarray]:
+    """``(constants(design), flat_constants(...))``, found by the design's identity first: hashing a
+    Design (all its fields) costs about 1 us, a per-sample caller's whole budget. The table holds
+    the designs it has seen (at most 64, then it starts again), so an id is never reused while listed."""
+    hit = _PREPARED.get(id(design))
+    if hit is not None and hit[0] is design:
+        return hit[1]
+    k = constants(design)
+    if len(_PREPARED) >= 64:
+        _PREPARED.clear()
+    value = (k, flat_constants(k))
+    _PREPARED[id(design)] = (design, value)
+    return value
 
 
 _ROW = {name: i for i, name in enumerate(Output._fields)}
@@ -63,32 +91,44 @@ class Outputs:
         raise AttributeError(name)
 
 
-def evaluate(k: Constants, X, Xd, Xdd, *, backend: Backend | str | None = None) -> Outputs:
-    """The kernel at samples X, Xd, Xdd of shape (N, 3).
-
-    ``backend``: None (compiled if numba is installed, else numpy), or a :class:`Backend`.
-    """
-    backend = None if backend is None else Backend(backend)
-    jit = backends.compiled() if backend in (None, Backend.COMPILED) else None
+def compiled_backend(backend: Backend | str | None):
+    """The compiled kernels for ``backend`` (None: compiled if numba is installed), or None for numpy."""
+    if backend is None:
+        return backends.compiled()
+    backend = Backend(backend)
+    jit = backends.compiled() if backend is Backend.COMPILED else None
     if backend is Backend.COMPILED and jit is None:
         raise InputError("the compiled backend needs numba (pip install 'decoupled-rrr[fast]')")
+    return jit
+
+
+def evaluate(k: Constants | np.ndarray, X, Xd, Xdd, *, backend: Backend | str | None = None) -> Outputs:
+    """The kernel at samples X, Xd, Xdd of shape (N, 3).
+
+    ``k``: the design's :data:`Constants` or their flat array (:func:`flat_constants`). ``backend``:
+    None (compiled if numba is installed, else numpy), or a :class:`Backend`.
+    """
+    jit = compiled_backend(backend)
     if jit is not None:
         out = np.empty((source.N_OUT, len(X)))
-        jit.model_batch(k, X, Xd, Xdd, out)
+        jit.model_batch(k if isinstance(k, np.ndarray) else flat_constants(k), X, Xd, Xdd, out)
         return Outputs(out)
+    if isinstance(k, np.ndarray):
+        k = source.constants_from(k.tolist())
     with np.errstate(divide="ignore", invalid="ignore"):
         r = source.model(k, *X.T, *Xd.T, *Xdd.T)
     return Outputs(np.stack(np.broadcast_arrays(*r)))
 
 
-def check_samples(name: str, v, shape=None) -> np.ndarray:
-    """``v`` as a float array of shape (..., 3) (or exactly ``shape``), finite; else InputError naming it."""
+def check_samples(name: str, v, shape=None, *, finite: bool = True) -> np.ndarray:
+    """``v`` as a float array of shape (..., 3) (or exactly ``shape``), finite (unless ``finite`` is
+    False: the caller checks later); else InputError naming it."""
     v = np.asarray(v, dtype=float)
     if v.shape[-1:] != (3,):
         raise InputError(f"{name} must have shape (..., 3), got {v.shape}")
     if shape is not None and v.shape != shape:
         raise InputError(f"{name} has shape {v.shape}, expected {shape} like x")
-    if not np.all(np.isfinite(v)):
+    if finite and not np.all(np.isfinite(v)):
         bad = np.argwhere(~np.isfinite(v.reshape(-1, 3)))[0]
         raise InputError(f"{name} is not finite at sample {int(bad[0])}, component {int(bad[1])}")
     return v

@@ -1,7 +1,7 @@
 """Per-sample model kernels, written once and run by three backends (see :mod:`.backends`).
 
-The source uses only arithmetic and the functions of the global ``xp``: ``sin``, ``cos``,
-``sqrt``, ``atan2`` and ``maximum``. Imported normally, ``xp`` is numpy and the kernels vectorise
+The source uses only arithmetic and the names of the global ``xp``: ``sin``, ``cos``, ``sqrt``,
+``atan2``, ``maximum``, ``minimum`` and ``nan``. Imported normally, ``xp`` is numpy and the kernels vectorise
 over arrays; :mod:`.backends` executes this same source again with ``xp`` bound to :mod:`math`
 (single samples without numpy's per-call overhead) and, when numba is installed, compiles that
 copy (fused loops over a batch).
@@ -102,14 +102,26 @@ Output = namedtuple("Output", [
     "q1", "q2", "q3", "qd1", "qd2", "qd3", "qdd1", "qdd2", "qdd3",
     "wb1", "wb2", "wb3", "wp1", "wp2", "wp3", "lam1", "lam2", "lam3", "tau1", "tau2", "tau3",
     "ux1", "ux2", "ux3", "uy1", "uy2", "uy3", "b1", "b2", "b3", "a33", "det5", "h21", "h22", "h23", "scale",
-    "sine", "fivebar_sine", "type1_sine1", "type1_sine2", "type1_sine3",
+    "sine", "fivebar_sine", "type1_sine1", "type1_sine2", "type1_sine3", "regular",
 ])
 """What :func:`model` returns at one sample, all floats: q, qd, qdd, w_b, w_p, lam, tau (3 each,
 Eqs. 3-4), u_x, u_y, B_ii (3 each), a33 = R cross(e, u3), det5 = cross(u1, u2), h2 of each leg,
 the scale of w_p,3 (root sum of squares of its terms), and the singularity sines: orientation
-(C B3, A3 B3), five-bar (A1 C, A2 C) and Type 1 of each leg (O_i A_i, A_i B_i)."""
+(C B3, A3 B3), five-bar (A1 C, A2 C) and Type 1 of each leg (O_i A_i, A_i B_i); ``regular``: every
+leg reaches, no sine is within :data:`NEAR_SINGULAR_SINE` of zero and tau is finite (1.0, else 0.0;
+in a batch also 0.0 where an input is not finite), so a caller that finds every sample regular has
+nothing more to check."""
 
 N_OUT = len(Output._fields)
+
+NEAR_SINGULAR_SINE = 2e-9
+"""|alignment sine| below which :func:`model` and :func:`torques_only` call a sample not regular: twice the
+package's exactly-singular threshold (``singularities.SINGULAR_SINE``), so every sample that the
+full model treats as singular is flagged (the caller then runs the full model there)."""
+
+BIG = 1.7976931348623157e308
+"""The largest double: |v| <= BIG is False for inf and NaN (comparisons, not ``isfinite``, so the
+test also holds in code compiled with fast-math flags)."""
 
 
 def alignment_sine(ax, ay, bx, by):
@@ -137,28 +149,23 @@ def leg(Ox, Oy, L1, L2, gam, Bx, By, vB, aB):
     return Leg(c, s, ux, uy, qd, qdd, h2, -L1 * (c * uy - s * ux))
 
 
-def model(k, x, y, phi, xd, yd, phid, xdd, ydd, phidd):
-    """The whole per-sample model: IGM, joint rates, w_b, w_p (Eq. 4), lambda and tau (Eq. 3).
+Wrenches = namedtuple("Wrenches", ["wb1", "wb2", "wb3", "wp1", "wp2", "wp3", "leg3_term", "moving_C_term"])
+"""Eq. (4) at one sample (:func:`wrenches`): w_b, w_p, and the two terms of w_p,3 beside I_rp phidd."""
 
-    ``k`` is a :data:`Constants`. Returns an :data:`Output`. With n_i = (-sin q_1i, cos q_1i),
-    e_perp = (-sin phi, cos phi), d = q_13 - phi and a_C = (xdd, ydd) (``dynamics`` docstring)::
 
-        w_b,i = J_i qdd_i + K_i (a_C . n_i)   [+ I_r3 (phidd cos d + phid^2 sin d) for i = 3]
-        w_p,1 = m_rp xdd - sum_i K_i (qdd_i sin q_1i + qd_i^2 cos q_1i) - I_r4 (phidd sin phi + phid^2 cos phi)
-        w_p,2 = m_rp ydd + sum_i K_i (qdd_i cos q_1i - qd_i^2 sin q_1i) + I_r4 (phidd cos phi - phid^2 sin phi)
-        w_p,3 = I_rp phidd + I_r3 (qdd_3 cos d - qd_3^2 sin d) + I_r4 (a_C . e_perp)
-        A^T lam = w_p,   tau = w_b - B^T lam                                      (Eq. 3)
-
-    lam and tau use lam_3 = w_p,3 / a33 (infinite or NaN at an orientation singularity, where the
-    caller takes the limit). Named tuples only (no lists): the compiled backend allocates nothing.
-    """
-    J, K = k.J, k.K
-    c = xp.cos(phi)
-    s = xp.sin(phi)
+def legs(k, x, y, c, s, xd, yd, phid, xdd, ydd, phidd):
+    """The three legs (:data:`Leg`) for the platform pose (x, y, phi), ``c, s = cos phi, sin phi``, and
+    its rates: legs 1 and 2 end at C, leg 3 at B3 = C + R e(phi)."""
     vB3, aB3 = end_point_motion(k.R, c, s, (xd, yd), (xdd, ydd), phid, phidd)
     l1 = leg(k.Ox[0], k.Oy[0], k.L1[0], k.L2[0], k.gamma[0], x, y, (xd, yd), (xdd, ydd))
     l2 = leg(k.Ox[1], k.Oy[1], k.L1[1], k.L2[1], k.gamma[1], x, y, (xd, yd), (xdd, ydd))
     l3 = leg(k.Ox[2], k.Oy[2], k.L1[2], k.L2[2], k.gamma[2], x + k.R * c, y + k.R * s, vB3, aB3)
+    return l1, l2, l3
+
+
+def wrenches(k, c, s, phid, phidd, xdd, ydd, l1, l2, l3):
+    """Eq. (4): w_b and w_p at one sample from the legs' states (see :func:`model`). Returns a :data:`Wrenches`."""
+    J, K = k.J, k.K
     cos_d = l3.c * c + l3.s * s  # d = q13 - phi
     sin_d = l3.s * c - l3.c * s
     # Eq. (4), w_b: a_C . n_i = -xdd sin q_1i + ydd cos q_1i
@@ -177,6 +184,30 @@ def model(k, x, y, phi, xd, yd, phid, xdd, ydd, phidd):
     leg3_term = k.I_r3 * (l3.qdd * cos_d - l3.qd * l3.qd * sin_d)
     moving_C_term = k.I_r4 * (-xdd * s + ydd * c)
     wp3 = k.I_rp * phidd + leg3_term + moving_C_term  # t_s^T w_p (Eqs. 5-6)
+    return Wrenches(wb1, wb2, wb3, wp1, wp2, wp3, leg3_term, moving_C_term)
+
+
+def model(k, x, y, phi, xd, yd, phid, xdd, ydd, phidd):
+    """The whole per-sample model: IGM, joint rates, w_b, w_p (Eq. 4), lambda and tau (Eq. 3).
+
+    ``k`` is a :data:`Constants`. Returns an :data:`Output`. With n_i = (-sin q_1i, cos q_1i),
+    e_perp = (-sin phi, cos phi), d = q_13 - phi and a_C = (xdd, ydd) (``dynamics`` docstring)::
+
+        w_b,i = J_i qdd_i + K_i (a_C . n_i)   [+ I_r3 (phidd cos d + phid^2 sin d) for i = 3]
+        w_p,1 = m_rp xdd - sum_i K_i (qdd_i sin q_1i + qd_i^2 cos q_1i) - I_r4 (phidd sin phi + phid^2 cos phi)
+        w_p,2 = m_rp ydd + sum_i K_i (qdd_i cos q_1i - qd_i^2 sin q_1i) + I_r4 (phidd cos phi - phid^2 sin phi)
+        w_p,3 = I_rp phidd + I_r3 (qdd_3 cos d - qd_3^2 sin d) + I_r4 (a_C . e_perp)
+        A^T lam = w_p,   tau = w_b - B^T lam                                      (Eq. 3)
+
+    lam and tau use lam_3 = w_p,3 / a33 (infinite or NaN at an orientation singularity, where the
+    caller takes the limit). Named tuples only (no lists): the compiled backend allocates nothing.
+    """
+    c = xp.cos(phi)
+    s = xp.sin(phi)
+    l1, l2, l3 = legs(k, x, y, c, s, xd, yd, phid, xdd, ydd, phidd)
+    w = wrenches(k, c, s, phid, phidd, xdd, ydd, l1, l2, l3)
+    wb1, wb2, wb3, wp1, wp2, wp3 = w.wb1, w.wb2, w.wb3, w.wp1, w.wp2, w.wp3
+    leg3_term, moving_C_term = w.leg3_term, w.moving_C_term
     scale = xp.sqrt((k.I_rp * phidd) ** 2 + leg3_term * leg3_term + moving_C_term * moving_C_term)
     a33 = k.R * (c * l3.uy - s * l3.ux)
     det5 = l1.ux * l2.uy - l2.ux * l1.uy
@@ -188,13 +219,19 @@ def model(k, x, y, phi, xd, yd, phid, xdd, ydd, phidd):
     n1 = xp.sqrt(l1.ux * l1.ux + l1.uy * l1.uy)
     n2 = xp.sqrt(l2.ux * l2.ux + l2.uy * l2.uy)
     n3 = xp.sqrt(l3.ux * l3.ux + l3.uy * l3.uy)
+    sine, fivebar = a33 / (k.R * n3), det5 / (n1 * n2)
+    t1, t2, t3 = -b[0] / (k.L1[0] * n1), -b[1] / (k.L1[1] * n2), -b[2] / (k.L1[2] * n3)
+    e = NEAR_SINGULAR_SINE
+    regular = ((l1.h2 >= 0.0) & (l2.h2 >= 0.0) & (l3.h2 >= 0.0) & (abs(sine) > e) & (abs(fivebar) > e)
+               & (abs(t1) > e) & (abs(t2) > e) & (abs(t3) > e)
+               & (abs(tau1) <= BIG) & (abs(tau2) <= BIG) & (abs(tau3) <= BIG))
     return Output(
         xp.atan2(l1.s, l1.c), xp.atan2(l2.s, l2.c), xp.atan2(l3.s, l3.c),
         l1.qd, l2.qd, l3.qd, l1.qdd, l2.qdd, l3.qdd,
         wb1, wb2, wb3, wp1, wp2, wp3, lam1, lam2, lam3, tau1, tau2, tau3,
         ux[0], ux[1], ux[2], uy[0], uy[1], uy[2], b[0], b[1], b[2],
         a33, det5, l1.h2, l2.h2, l3.h2, scale,
-        a33 / (k.R * n3), det5 / (n1 * n2), -b[0] / (k.L1[0] * n1), -b[1] / (k.L1[1] * n2), -b[2] / (k.L1[2] * n3),
+        sine, fivebar, t1, t2, t3, 1.0 * regular,
     )
 
 
@@ -210,10 +247,89 @@ def multipliers(ux, uy, b, wb, wp1, wp2, det5, lam3):
     return lam1, lam2, wb[0] - b[0] * lam1, wb[1] - b[1] * lam2, wb[2] - b[2] * lam3
 
 
-def model_batch(k, X, Xd, Xdd, out):
+def model_batch(a, X, Xd, Xdd, out):
     """:func:`model` at each row of X, Xd, Xdd (N, 3) into ``out`` (N_OUT, N), rows in :data:`Output`
-    order; for the compiled backend."""
+    order; ``a`` is the flat constants (:func:`constants_from`). For the compiled backend."""
+    k = constants_from(a)
     for n in range(X.shape[0]):
         r = model(k, X[n, 0], X[n, 1], X[n, 2], Xd[n, 0], Xd[n, 1], Xd[n, 2], Xdd[n, 0], Xdd[n, 1], Xdd[n, 2])
         for m in range(N_OUT):
             out[m, n] = r[m]
+        for j in range(3):
+            if not (abs(X[n, j]) <= BIG and abs(Xd[n, j]) <= BIG and abs(Xdd[n, j]) <= BIG):
+                out[N_OUT - 1, n] = 0.0
+
+
+N_CONSTANTS = 26
+"""Length of a design's constants as one flat array (:func:`constants_from`): the compiled batches
+take that array, cheaper to pass than the named tuple."""
+
+
+def constants_from(a):
+    """The :data:`Constants` held in the flat array ``a`` (length :data:`N_CONSTANTS`, fields in order)."""
+    return Constants((a[0], a[1], a[2]), (a[3], a[4], a[5]), (a[6], a[7], a[8]), (a[9], a[10], a[11]),
+                     (a[12], a[13], a[14]), a[15], (a[16], a[17], a[18]), (a[19], a[20], a[21]),
+                     a[22], a[23], a[24], a[25])
+
+
+def torques_only(k, x, y, phi, xd, yd, phid, xdd, ydd, phidd):
+    """tau of Eq. (3) alone at one sample (no joint angles, no singularity sines), and whether the
+    sample is regular. Returns ``(tau1, tau2, tau3, regular)``.
+
+    The same Eqs. (3)-(4) as :func:`model`: the legs, w_b and w_p, lam_3 = w_p,3 / a33 and
+    :func:`multipliers`. ``regular`` is False where a leg does not reach, where the platform
+    (C B3, A3 B3), the five-bar (A1 C, A2 C) or a leg (O_i A_i, A_i B_i) is within
+    :data:`NEAR_SINGULAR_SINE` of aligned, or where a torque is not finite: there the caller takes
+    the full model's answer (the finite limit, inf, or an error). The tests compare squares, so no
+    square root is taken.
+    """
+    c = xp.cos(phi)
+    s = xp.sin(phi)
+    l1, l2, l3 = legs(k, x, y, c, s, xd, yd, phid, xdd, ydd, phidd)
+    w = wrenches(k, c, s, phid, phidd, xdd, ydd, l1, l2, l3)
+    a33 = k.R * (c * l3.uy - s * l3.ux)
+    det5 = l1.ux * l2.uy - l2.ux * l1.uy
+    lam1, lam2, tau1, tau2, tau3 = multipliers((l1.ux, l2.ux, l3.ux), (l1.uy, l2.uy, l3.uy), (l1.b, l2.b, l3.b),
+                                               (w.wb1, w.wb2, w.wb3), w.wp1, w.wp2, det5, w.wp3 / a33)
+    e2 = NEAR_SINGULAR_SINE * NEAR_SINGULAR_SINE
+    n1 = l1.ux * l1.ux + l1.uy * l1.uy  # |u_i|^2
+    n2 = l2.ux * l2.ux + l2.uy * l2.uy
+    n3 = l3.ux * l3.ux + l3.uy * l3.uy
+    regular = ((l1.h2 >= 0.0) & (l2.h2 >= 0.0) & (l3.h2 >= 0.0)
+               & (a33 * a33 > e2 * k.R * k.R * n3) & (det5 * det5 > e2 * n1 * n2)
+               & (l1.b * l1.b > e2 * k.L1[0] * k.L1[0] * n1) & (l2.b * l2.b > e2 * k.L1[1] * k.L1[1] * n2)
+               & (l3.b * l3.b > e2 * k.L1[2] * k.L1[2] * n3)
+               & (abs(tau1) <= BIG) & (abs(tau2) <= BIG) & (abs(tau3) <= BIG))
+    return tau1, tau2, tau3, regular
+
+
+def torque_row(a, X, Xd, Xdd, out, n):
+    """:func:`torques_only` at row n of X, Xd, Xdd into row n of ``out`` (``a``: the flat constants);
+    NaN torques and 1 returned where the sample is not regular or its inputs are not all finite, else 0."""
+    k = constants_from(a)
+    finite = True
+    for j in range(3):
+        finite = finite and abs(X[n, j]) <= BIG and abs(Xd[n, j]) <= BIG and abs(Xdd[n, j]) <= BIG
+    r = torques_only(k, X[n, 0], X[n, 1], X[n, 2], Xd[n, 0], Xd[n, 1], Xd[n, 2], Xdd[n, 0], Xdd[n, 1], Xdd[n, 2])
+    if finite and r[3]:
+        out[n, 0] = r[0]
+        out[n, 1] = r[1]
+        out[n, 2] = r[2]
+        return 0
+    out[n, 0] = out[n, 1] = out[n, 2] = xp.nan
+    return 1
+
+
+def torques_batch(a, X, Xd, Xdd, out):
+    """:func:`torques_only` at each row of X, Xd, Xdd (N, 3) into ``out`` (N, 3); ``a`` is the flat
+    constants (:func:`constants_from`). A sample that is not regular, or whose inputs are not all
+    finite, gets NaN torques. Returns the number of such samples. For the compiled backend."""
+    flagged = 0
+    for n in range(X.shape[0]):
+        flagged += torque_row(a, X, Xd, Xdd, out, n)
+    return flagged
+
+
+def torques_sample(a, x, y, phi, xd, yd, phid, xdd, ydd, phidd):
+    """:func:`torques_only` at one sample with the flat constants ``a``; for the compiled backend."""
+    return torques_only(constants_from(a), x, y, phi, xd, yd, phid, xdd, ydd, phidd)

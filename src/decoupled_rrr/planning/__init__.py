@@ -11,12 +11,19 @@ A motion is a path of C with its own time law and a platform rotation phi(t). Th
   rest (zero velocity, acceleration and jerk). Position, velocity, acceleration and jerk are
   continuous.
 * ``Method.OPTIMAL``: the crossing method with its free parameters (crossing instants and
-  velocities) chosen by scipy to minimise the peak (or RMS) actuator torque.
+  velocities) chosen by scipy to minimise the peak (or RMS) actuator torque. With C fixed a long
+  motion's crossings between the first and last two share their parameters per singular angle, so
+  its cost grows slower than the number of turns (:mod:`.optimise`).
 
-The piecewise polynomials are scipy's ``BPoly.from_derivatives`` (Hermite data at the knots).
+``MotionSpec(spin=True)`` makes any method a continuous spin: a steady rotation at the mean speed,
+one period planned and repeated for any number of turns (:mod:`.spin`).
+
+The piecewise polynomials are 7th-degree Hermite pieces solved in closed form (``laws.hermite_coefficients``)
+and held as scipy ``PPoly`` objects.
 
 Layout: :mod:`.spec` (what to plan), :mod:`.laws` (Eq. 8 and piecewise laws), :mod:`.crossings`
-(crossing search and Eq. 9), :mod:`.optimise` (the optimal method), :mod:`.plan` (the entry points).
+(crossing search and Eq. 9), :mod:`.optimise` (the optimal method), :mod:`.spin` (continuous spins),
+:mod:`.plan` (the entry points).
 """
 
 from .crossings import find_crossings

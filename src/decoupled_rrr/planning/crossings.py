@@ -7,11 +7,11 @@ condition t_s^T w_p = 0 (Eqs. 5-6, :func:`~decoupled_rrr.dynamics.crossing_accel
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import BPoly
 
 from ..design import Design
 from ..dynamics import crossing_acceleration
@@ -21,7 +21,8 @@ from ..singularities import FIVEBAR_TOL, orientation_singularities, singularity_
 from .laws import TWO_PI, Motion, PhiLaw, reference_motion
 from .spec import MotionSpec
 
-__all__ = ["search_grid", "find_crossings", "check_path", "Crossings", "reference_crossings", "crossing_law", "orientation_sine"]
+__all__ = ["search_grid", "find_crossings", "check_path", "Crossings", "reference_crossings", "crossing_law",
+           "crossing_knots", "crossing_angles", "singular_angles", "orientation_sine"]
 
 
 def orientation_sine(design: Design, x):
@@ -45,7 +46,7 @@ def search_grid(design: Design, motion: Motion, duration: float, samples: int) -
     phid = np.abs(motion.phi.poly(t, 1))
     step = PHI_STEP
     if motion.path.kind == "fixed":
-        phi_s = orientation_singularities(design, motion.path.points[0]).phi
+        phi_s = singular_angles(design, motion.path.points[0])
         if len(phi_s) > 1:
             gaps = np.diff(np.concatenate([phi_s, [phi_s[0] + TWO_PI]]))
             step = min(step, float(gaps.min()) / 4)
@@ -62,7 +63,8 @@ def search_grid(design: Design, motion: Motion, duration: float, samples: int) -
 
 
 def find_crossings(design: Design, motion: Motion, t_grid) -> np.ndarray:
-    """Every instant where the motion meets an orientation singularity, to ~1e-13 s; shape (k,), s.
+    """Every instant where the motion meets an orientation singularity, to ~1e-13 s (or a few units
+    in the last place of the instant, for a motion of more than ~100 s); shape (k,), s.
 
     Sign changes of the alignment sine on ``t_grid`` (see :func:`search_grid`) are refined by
     bisection, all brackets at once; a grid sample that is exactly singular counts once.
@@ -72,8 +74,10 @@ def find_crossings(design: Design, motion: Motion, t_grid) -> np.ndarray:
     exact = t_grid[s == 0]
     k = np.nonzero(s[:-1] * s[1:] < 0)[0]
     lo, hi, s_lo = t_grid[k], t_grid[k + 1], s[k]
+    # to 1e-13 s, or to a few units in the last place where the instants are too large for that
+    tol = np.maximum(1e-13, 4 * np.spacing(np.abs(hi)))
     for _ in range(200):
-        if not len(lo) or np.max(hi - lo) <= 1e-13:
+        if not len(lo) or np.all(hi - lo <= tol):
             break
         mid = 0.5 * (lo + hi)
         s_mid = orientation_sine(design, motion.pose(mid))
@@ -105,13 +109,41 @@ def check_path(design: Design, spec: MotionSpec, t):
             raise SingularityError(f"the path of C meets {name} near t = {t[k]:.6g} s, C = ({C[k, 0]:.6g}, {C[k, 1]:.6g}) m")
 
 
-def singular_angle_near(design: Design, C, phi_ref):
-    """The singular angle at C closest to phi_ref (unwrapped to its turn)."""
-    s = orientation_singularities(design, C).phi
+@functools.lru_cache(maxsize=256)
+def _singular_angles(design: Design, cx: float, cy: float) -> np.ndarray:
+    phi = orientation_singularities(design, (cx, cy)).phi
+    phi.flags.writeable = False
+    return phi
+
+
+def singular_angles(design: Design, C) -> np.ndarray:
+    """The orientation-singular angles at a point C (rad in [0, 2 pi), sorted), computed once per
+    design and C (cached: a design is frozen, and a fixed C needs them at every crossing)."""
+    return _singular_angles(design, float(C[0]), float(C[1]))
+
+
+def _nearest(s: np.ndarray, phi_ref, C) -> np.ndarray:
+    """For each phi_ref, the angle of ``s`` (mod 2 pi) closest to it, unwrapped to its turn."""
     if len(s) == 0:
         raise SingularityError(f"no orientation singularity at C = ({C[0]:.6g}, {C[1]:.6g}) m")
+    phi_ref = np.asarray(phi_ref, dtype=float)[..., None]
     cand = phi_ref + (s - phi_ref + math.pi) % TWO_PI - math.pi
-    return float(cand[np.argmin(np.abs(cand - phi_ref))])
+    return np.take_along_axis(cand, np.argmin(np.abs(cand - phi_ref), axis=-1)[..., None], -1)[..., 0]
+
+
+def singular_angle_near(design: Design, C, phi_ref):
+    """The singular angle at C closest to phi_ref (unwrapped to its turn)."""
+    return float(_nearest(singular_angles(design, C), phi_ref, C))
+
+
+def crossing_angles(design: Design, spec: MotionSpec, cross: "Crossings", times) -> np.ndarray:
+    """The singular angle each crossing makes (unwrapped near the reference crossing's angle), at
+    C(times); shape (n,), rad. With C fixed the angles are those of one point, computed once."""
+    if spec.path.kind == "fixed":
+        C = spec.path.points[0]
+        return _nearest(singular_angles(design, C), cross.phi, C)
+    C = spec.path.evaluate(np.asarray(times, dtype=float))[0]
+    return np.array([singular_angle_near(design, C[k], cross.phi[k]) for k in range(len(C))])
 
 
 @dataclass(frozen=True)
@@ -128,27 +160,45 @@ def reference_crossings(design: Design, spec: MotionSpec, t_grid) -> Crossings:
     return Crossings(times, ref.phi.evaluate(times)[0] if len(times) else np.zeros(0))
 
 
-def crossing_law(design: Design, spec: MotionSpec, cross: Crossings, times, rates=None, jerks=None) -> Motion:
-    """Eq. (9) generalised: knots at the crossing instants ``times``; Hermite data per knot."""
+def crossing_knots(design: Design, spec: MotionSpec, cross: Crossings, times, rates=None, jerks=None, *,
+                   phis=None, end_speed: float = 0.0, accel=None):
+    """Eq. (9)'s Hermite data: the knots (0, the crossing instants ``times``, T), shape (n + 2,), and
+    phi with its first three derivatives at each, shape (n + 2, 4).
+
+    At crossing k: phi is the singular angle (``phis``, default :func:`crossing_angles`), phid =
+    rate_k times the angle of the segment ending there (raised to ``spec.min_speed``), phidd meets the
+    crossing condition (Eqs. 5-6, all crossings in one kernel call) and the jerk is ``jerks`` (default
+    ``spec.knot_jerk``). The ends have phid = ``end_speed`` (0: at rest) and zero phidd and jerk.
+    ``accel(x, xd, xdd)`` (default :func:`~decoupled_rrr.dynamics.crossing_acceleration`) gives that phidd.
+    """
     T = spec.duration
     times = np.asarray(times, dtype=float)
     n = len(times)
     knots = np.concatenate([[0.0], times, [T]])
-    phis = [spec.phi_start]
-    C = spec.path.evaluate(times)
-    for k in range(n):
-        phis.append(singular_angle_near(design, C[0][k], cross.phi[k]))
-    phis.append(spec.phi_start + spec.turns * TWO_PI)
-    data = [[phis[0], 0.0, 0.0, 0.0]]
-    for k in range(n):
-        rate = spec.crossing_rate if rates is None else rates[k]
-        v = rate * (phis[k + 1] - phis[k])
-        if abs(v) < spec.min_speed:  # the spec's minimum crossing speed
-            v = math.copysign(spec.min_speed, v if v != 0 else spec.turns)
-        x = np.array([C[0][k, 0], C[0][k, 1], phis[k + 1]])
-        xd = np.array([C[1][k, 0], C[1][k, 1], v])
-        xdd = np.array([C[2][k, 0], C[2][k, 1], 0.0])
-        a = float(crossing_acceleration(design, x, xd, xdd))
-        data.append([phis[k + 1], v, a, spec.knot_jerk if jerks is None else jerks[k]])
-    data.append([phis[-1], 0.0, 0.0, 0.0])
-    return Motion(spec.path, PhiLaw(BPoly.from_derivatives(knots, data), knots))
+    if phis is None:
+        phis = crossing_angles(design, spec, cross, times)
+    phi_all = np.concatenate([[spec.phi_start], phis, [spec.phi_start + spec.turns * TWO_PI]])
+    data = np.zeros((n + 2, 4))
+    data[:, 0] = phi_all
+    data[[0, -1], 1] = end_speed
+    if n:
+        rate = spec.crossing_rate if rates is None else np.asarray(rates, dtype=float)
+        v = rate * np.diff(phi_all)[:n]
+        slow = np.abs(v) < spec.min_speed  # the spec's minimum crossing speed
+        v = np.where(slow, np.copysign(spec.min_speed, np.where(v != 0, v, spec.turns)), v)
+        C = spec.path.evaluate(times)
+        x = np.column_stack([C[0], phis])
+        xd = np.column_stack([C[1], v])
+        xdd = np.column_stack([C[2], np.zeros(n)])
+        data[1:-1, 1] = v
+        data[1:-1, 2] = (crossing_acceleration if accel is None else accel)(design, x, xd, xdd)
+        data[1:-1, 3] = spec.knot_jerk if jerks is None else jerks
+    return knots, data
+
+
+def crossing_law(design: Design, spec: MotionSpec, cross: Crossings, times, rates=None, jerks=None, *,
+                 end_speed: float = 0.0) -> Motion:
+    """Eq. (9) generalised: knots at the crossing instants ``times``; Hermite data per knot
+    (:func:`crossing_knots`)."""
+    knots, data = crossing_knots(design, spec, cross, times, rates, jerks, end_speed=end_speed)
+    return Motion(spec.path, PhiLaw.hermite(knots, data))

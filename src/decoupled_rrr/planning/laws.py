@@ -1,7 +1,9 @@
 """Time laws: the 7th-degree rest-to-rest law (Eq. 8), phi(t) as a piecewise polynomial, a motion.
 
 Case 2's law (Eq. 9) is a :class:`PhiLaw` whose knots are the crossing instants
-(:func:`.crossings.crossing_law`); the pieces are scipy's ``BPoly.from_derivatives`` (Hermite data).
+(:func:`.crossings.crossing_law`). Each piece is the 7th-degree Hermite interpolant of the value and
+first three derivatives at its two knots, solved in closed form for all pieces at once
+(:func:`hermite_coefficients`) and held as a scipy ``PPoly`` (power basis).
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from scipy.interpolate import BPoly, PPoly
 
 from ..trajectory import Trajectory
 
-__all__ = ["septic_law", "PhiLaw", "Motion", "reference_motion", "TWO_PI"]
+__all__ = ["septic_law", "hermite_coefficients", "PhiLaw", "Motion", "reference_motion", "TWO_PI"]
 
 TWO_PI = 2.0 * math.pi
 
@@ -35,12 +37,50 @@ def septic_law(u):
     return np.stack([s, s1, s2, s3])
 
 
+_FACT = np.array([math.factorial(m) for m in range(8)], dtype=float)
+# D[d, m] = m! / (m - d)!: the d-th derivative of u^m at u = 1
+_D = np.array([[_FACT[m] / _FACT[m - d] if m >= d else 0.0 for m in range(8)] for d in range(4)])
+_D_HIGH_INV = np.array([[35, -15, 5 / 2, -1 / 6], [-84, 39, -7, 1 / 2], [70, -34, 13 / 2, -1 / 2], [-20, 10, -2, 1 / 6]])
+"""The inverse of _D[:, 4:] in exact rationals (the rest-to-rest column is Eq. 8's 35, -84, 70, -20)."""
+
+
+def hermite_coefficients(h, start, end, *, unit: bool = False) -> np.ndarray:
+    """The 7th-degree polynomials with value and first three derivatives ``start`` at t_k and ``end``
+    at t_k + h, for K pieces at once: coefficients of (t - t_k)^m, m = 0..7, shape (K, 8).
+
+    ``h`` has shape (K,) (s), ``start`` and ``end`` (K, 4). With ``unit`` the coefficients are those
+    of u^m, u = (t - t_k) / h, instead. In u the low four coefficients are the start data (times h^d
+    / d!) and the high four solve the 4 x 4 system of the end data (its inverse is a constant).
+
+    Examples
+    --------
+    >>> c = hermite_coefficients(np.array([1.0]), np.array([[0.0, 0, 0, 0]]), np.array([[1.0, 0, 0, 0]]))
+    >>> np.round(c, 12).tolist()  # Eq. (8): 35 u^4 - 84 u^5 + 70 u^6 - 20 u^7
+    [[0.0, 0.0, 0.0, 0.0, 35.0, -84.0, 70.0, -20.0]]
+    """
+    h = np.asarray(h, dtype=float)[:, None]
+    hp = h ** np.arange(4)
+    low = np.asarray(start, dtype=float) * hp / _FACT[:4]
+    rhs = np.asarray(end, dtype=float) * hp - low @ _D[:, :4].T
+    a = np.concatenate([low, rhs @ _D_HIGH_INV.T], axis=1)
+    return a if unit else a / h ** np.arange(8)
+
+
 @dataclass(frozen=True)
 class PhiLaw:
-    """phi(t) as a scipy piecewise polynomial (BPoly) with its knots."""
+    """phi(t) as a scipy piecewise polynomial (``PPoly``, or a ``BPoly``) with its knots."""
 
-    poly: BPoly
+    poly: PPoly
     knots: np.ndarray
+
+    @classmethod
+    def hermite(cls, knots, data) -> "PhiLaw":
+        """The C3 piecewise 7th-degree law through ``data`` (shape (K + 1, 4): phi and its first three
+        derivatives at each of the K + 1 ``knots``)."""
+        knots = np.asarray(knots, dtype=float)
+        data = np.asarray(data, dtype=float)
+        c = hermite_coefficients(np.diff(knots), data[:-1], data[1:])
+        return cls(PPoly(np.ascontiguousarray(c[:, ::-1].T), knots), knots)
 
     def evaluate(self, t):
         """phi and its first three derivatives at t; shape (4, N)."""
@@ -49,7 +89,8 @@ class PhiLaw:
 
     def power_coefficients(self) -> np.ndarray:
         """Coefficients of each segment in powers of (t - t_k), lowest first; shape (K, 8)."""
-        return PPoly.from_bernstein_basis(self.poly).c[::-1].T
+        poly = PPoly.from_bernstein_basis(self.poly) if isinstance(self.poly, BPoly) else self.poly
+        return poly.c[::-1].T
 
 
 @dataclass(frozen=True)
@@ -75,8 +116,11 @@ class Motion:
 
 
 def reference_motion(spec) -> Motion:
-    """Case 1 law (Eq. 8) over the whole duration, with the spec's path."""
+    """Case 1 law (Eq. 8) over the whole duration, with the spec's path; for a spin
+    (``spec.spin``), phi turning at the mean speed turns * 2 pi / duration."""
     T, delta = spec.duration, spec.turns * TWO_PI
-    # the 7th-degree rest-to-rest law of Eq. (8) is the Hermite interpolant of these data
-    data = [[spec.phi_start] + [0.0] * 3, [spec.phi_start + delta] + [0.0] * 3]
-    return Motion(spec.path, PhiLaw(BPoly.from_derivatives([0.0, T], data), np.array([0.0, T])))
+    # the 7th-degree rest-to-rest law of Eq. (8) is the Hermite interpolant of these data; a spin's
+    # reference turns at its mean speed throughout (the same interpolant with that speed at both ends)
+    v = delta / T if getattr(spec, "spin", False) else 0.0
+    data = [[spec.phi_start, v, 0.0, 0.0], [spec.phi_start + delta, v, 0.0, 0.0]]
+    return Motion(spec.path, PhiLaw.hermite([0.0, T], data))

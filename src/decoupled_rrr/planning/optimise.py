@@ -1,120 +1,275 @@
-"""The optimal method: crossing instants and velocities chosen to minimise actuator effort."""
+"""The optimal method: crossing instants and velocities chosen to minimise actuator effort.
+
+The free parameters are the segments' durations (a softmax of one weight per parameter, floored at
+``min_segment``) and the crossings' velocity rates. Each evaluation builds the Hermite data of the
+knots (:func:`.crossings.crossing_knots`), solves the pieces in closed form
+(:func:`.laws.hermite_coefficients`) and runs the model's kernel on :data:`GRID` samples inside every
+segment it evaluates, so the objective's grid grows with the motion.
+
+With C fixed every turn crosses the same two singular angles, and the torque depends on phi only
+modulo 2 pi: two segments with the same knot data (up to 2 pi) have the same torques. A motion of
+many crossings therefore gets a :class:`Layout` with :data:`EDGE` crossings at each end free (the
+spin-up and the stop) and the crossings between them sharing their parameters per crossing kind (a
+periodic core): the number of parameters stays fixed as the turns grow, and each evaluation runs the
+kernel on one segment of each kind only, weighted by how many segments it stands for. Up to
+2 :data:`EDGE` crossings (and whenever C moves) every crossing and segment has its own parameters.
+"""
 
 from __future__ import annotations
 
+import math
 import time as _time
-import warnings
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import minimize
 
 from ..design import Design
-from ..dynamics import inverse_dynamics
-from ..errors import InputError, SingularityWarning
-from .crossings import Crossings, crossing_law, orientation_sine
+from ..errors import InputError
+from ..dynamics import crossing_acceleration
+from ..dynamics.kernel import constants, evaluate
+from .crossings import Crossings, crossing_angles, crossing_knots, singular_angles
+from .laws import TWO_PI, hermite_coefficients
 from .spec import MotionSpec, Objective
 
-__all__ = ["optimise_crossings", "effort"]
+__all__ = ["optimise_crossings", "check_segment_bounds", "effort", "Layout", "layout", "GRID", "EDGE"]
+
+GRID = 80
+"""Objective samples per evaluated segment (at the midpoints of GRID equal parts: never on a knot)."""
+
+EDGE = 2
+"""Crossings at each end of a long fixed-C motion that keep their own parameters."""
+
+_U = (np.arange(GRID) + 0.5) / GRID
+_V = [np.stack([math.factorial(m) / math.factorial(m - nu) * _U ** (m - nu) if m >= nu else 0 * _U
+                for m in range(8)], -1) for nu in range(3)]
+"""_V[nu] @ a: the nu-th u-derivative at the grid of the polynomial with u-coefficients a."""
 
 
-def effort(tau, objective: Objective, *, smooth: bool = False) -> float:
+def effort(tau, objective: Objective, *, smooth: bool = False, weights=None) -> float:
     """Peak or RMS of |tau| over samples and actuators. ``smooth`` replaces the peak by the
-    8-norm mean (a smooth upper-envelope surrogate the optimiser handles better than max)."""
+    8-norm mean (a smooth upper-envelope surrogate the optimiser handles better than max).
+    ``weights`` (shape (N,), optional) weigh the samples of the means (their share of time)."""
     a = np.abs(tau)
-    if objective is Objective.RMS:
-        return float(np.sqrt(np.mean(a**2)))
-    if smooth:
-        return float(np.mean(a**8) ** 0.125)
-    return float(a.max())
+    if objective is not Objective.RMS and not smooth:
+        return float(a.max())
+    p = 2 if objective is Objective.RMS else 8
+    m = np.mean(a**p, axis=-1)
+    m = float(np.mean(m) if weights is None else np.dot(weights, m) / np.sum(weights))
+    return m ** (1.0 / p)
 
 
-def optimise_crossings(design: Design, spec: MotionSpec, cross: Crossings, times0):
+@dataclass(frozen=True)
+class Layout:
+    """Which free parameter each segment's duration and each crossing's rate uses, and the segments
+    an evaluation runs the kernel on.
+
+    Attributes
+    ----------
+    gap : ndarray of int, shape (n + 1,)
+        Duration-weight parameter of segment k (segment k ends at crossing k; segment n at T).
+    rate : ndarray of int, shape (n,)
+        Rate parameter of crossing k.
+    segments : ndarray of int
+        The segments evaluated, one of each kind.
+    weight : ndarray of int
+        How many segments each of those stands for.
+    """
+
+    gap: np.ndarray
+    rate: np.ndarray
+    segments: np.ndarray
+    weight: np.ndarray
+
+    @property
+    def n_gaps(self) -> int:
+        return int(self.gap.max()) + 1
+
+    @property
+    def n_parameters(self) -> int:
+        return self.n_gaps + (int(self.rate.max()) + 1 if len(self.rate) else 0)
+
+
+def layout(n: int, kinds=None) -> Layout:
+    """The parameters of n crossings. ``kinds`` (shape (n,), the index of each crossing's singular
+    angle; only with C fixed) shares the parameters of the crossings between the first and last
+    :data:`EDGE` per kind; None (or n <= 2 EDGE) gives every crossing its own."""
+    if kinds is None or n <= 2 * EDGE:
+        r = np.arange(n + 1)
+        return Layout(r, r[:n], r, np.ones(n + 1, dtype=int))
+    kinds = [int(k) for k in kinds]
+    ckey = [("own", k) if k < EDGE or k >= n - EDGE else ("kind", kinds[k]) for k in range(n)]
+    gkey = [("seg", ckey[k]) if k < n else ("end",) for k in range(n + 1)]
+    sig = [(ckey[k - 1] if k else "rest", ckey[k] if k < n else "rest", gkey[k],
+            kinds[k - 1] if k else -1, kinds[k] if k < n else -1) for k in range(n + 1)]
+    def index(keys):  # parameter number of each key, in the order of first appearance
+        order = {}
+        return np.array([order.setdefault(key, len(order)) for key in keys])
+
+    first, count = {}, {}
+    for k, s in enumerate(sig):
+        first.setdefault(s, k)
+        count[s] = count.get(s, 0) + 1
+    segments = np.array(sorted(first.values()))
+    weight = np.array([count[sig[k]] for k in segments])
+    return Layout(index(gkey), index(ckey), segments, weight)
+
+
+def _kinds(design: Design, spec: MotionSpec, cross: Crossings):
+    """Index of each crossing's singular angle when C is fixed (the periodic structure), else None."""
+    if spec.path.kind != "fixed":
+        return None
+    s = singular_angles(design, spec.path.points[0])
+    d = np.abs((np.asarray(cross.phi)[:, None] - s + math.pi) % TWO_PI - math.pi)
+    return np.argmin(d, axis=1)
+
+
+class _Objective:
+    """The effort of a candidate law with penalties for what the spec forbids, on the segments of a
+    :class:`Layout` (see the module docstring)."""
+
+    def __init__(self, design: Design, spec: MotionSpec, cross: Crossings, lay: Layout, *, end_speed=0.0):
+        self.design, self.spec, self.cross, self.lay = design, spec, cross, lay
+        self.k = constants(design)
+        self.end_speed = end_speed
+        self.fixed = spec.path.kind == "fixed"
+        n = len(lay.rate)
+        # with C fixed the singular angles do not depend on the candidate: once per C
+        self.phis = crossing_angles(design, spec, cross, np.zeros(n)) if self.fixed else None
+        self.accel = None
+        if self.fixed and n:
+            # C at rest: the crossing condition's phidd is kappa phid^2 at each singular pose (w_p,3 is
+            # quadratic in the rates there), kappa found once per crossing
+            x = np.column_stack([np.broadcast_to(spec.path.points[0], (n, 2)), self.phis])
+            kappa = crossing_acceleration(design, x, np.tile([0.0, 0.0, 1.0], (n, 1)), np.zeros((n, 3)))
+            self.accel = lambda design, x, xd, xdd: kappa * xd[:, 2] ** 2  # noqa: E731
+        self.direction = np.sign(spec.turns)
+        self.count = 0
+
+    def law(self, times, rates):
+        """Knots and Hermite data of a candidate (:func:`.crossings.crossing_knots`)."""
+        return crossing_knots(self.design, self.spec, self.cross, times, rates, phis=self.phis, end_speed=self.end_speed,
+                              accel=self.accel)
+
+    def samples(self, knots, data, segments):
+        """Trajectory samples (X, Xd, Xdd, each (S GRID, 3)) inside the given segments."""
+        h = np.diff(knots)[segments]
+        a = hermite_coefficients(h, data[segments], data[segments + 1], unit=True)
+        out = np.zeros((3, len(segments) * GRID, 3))
+        for nu in range(3):
+            out[nu, :, 2] = ((a @ _V[nu].T) / h[:, None] ** nu).ravel()  # phi and its rates, (S, GRID)
+        if self.fixed:
+            out[0, :, :2] = self.spec.path.points[0]
+        else:
+            out[:, :, :2] = self.spec.path.evaluate((knots[segments][:, None] + _U * h[:, None]).ravel())[:3]
+        return out, h
+
+    def __call__(self, times, rates):
+        """(objective with penalties, effort or None when rejected)."""
+        self.count += 1
+        spec, lay = self.spec, self.lay
+        try:
+            knots, data = self.law(times, rates)
+        except (ValueError, ArithmeticError):
+            return 1e9, None
+        (X, Xd, Xdd), h = self.samples(knots, data, lay.segments)
+        out = evaluate(self.k, X, Xd, Xdd)
+        tau = out.tau
+        if out.h2.min() < 0 or not np.all(np.isfinite(tau)):
+            return 1e9, None
+        w = np.repeat(lay.weight * h / GRID, GRID)
+        f = effort(tau, spec.objective, smooth=True, weights=w)
+        penalty = 0.0
+        if spec.monotonic:
+            penalty += 1e3 * float(np.clip(-self.direction * Xd[:, 2], 0.0, None).max())
+        # singular crossings must stay at the knots: the alignment sine keeps one sign per segment
+        s = out.sine.reshape(len(lay.segments), GRID)
+        penalty += 1e3 * int(np.sum((s > 1e-6).any(1) & (s < -1e-6).any(1)))
+        if spec.tau_max is not None:
+            penalty += 10.0 * float(np.clip(np.abs(tau).max(0) - np.asarray(spec.tau_max), 0, None).sum())
+        if spec.qd_max is not None:
+            penalty += 10.0 * float(np.clip(np.abs(out.qd).max(0) - np.asarray(spec.qd_max), 0, None).sum())
+        if spec.max_segment is not None:
+            penalty += 1e3 * float(np.clip(np.diff(knots) - spec.max_segment, 0, None).sum())
+        return f + penalty, f
+
+    def peak(self, times, rates) -> np.ndarray:
+        """max |tau| per actuator of a law over the grid of every segment."""
+        knots, data = self.law(times, rates)
+        (X, Xd, Xdd), _ = self.samples(knots, data, np.arange(len(knots) - 1))
+        return np.abs(evaluate(self.k, X, Xd, Xdd).tau).max(0)
+
+
+def check_segment_bounds(spec: MotionSpec, n: int) -> None:
+    """Refuse up front segment bounds that no choice of n crossing instants can meet."""
+    T, m = spec.duration, n + 1
+    if m * spec.min_segment >= T:
+        raise InputError(f"optimal.min_segment = {spec.min_segment!r} s is infeasible: the motion has {m} segments "
+                         f"({n} crossings) in {T:g} s, so min_segment must be < {T / m:.6g} s")
+    if spec.max_segment is not None and m * spec.max_segment <= T:
+        raise InputError(f"optimal.max_segment = {spec.max_segment!r} s is infeasible: the motion has {m} segments "
+                         f"({n} crossings) in {T:g} s, so max_segment must be > {T / m:.6g} s")
+
+
+def optimise_crossings(design: Design, spec: MotionSpec, cross: Crossings, times0, *, rates0=None, end_speed=None):
     """Choose crossing instants and velocity rates minimising the peak (or RMS) |tau|.
 
-    Returns the optimised crossing :class:`~.laws.Motion` and the optimiser's report (a dict).
-    ``times0`` (shape (n,), s) are the starting crossing instants; n >= 1.
+    Returns ``(times, rates, end_speed, info)``: the optimised crossing instants (shape (n,), s), their
+    velocity rates (n,), the speed at both ends (0 for a rest-to-rest motion) and the optimiser's report
+    (a dict). ``times0`` (shape (n,), s) and ``rates0`` (default ``spec.crossing_rate``) are the
+    starting crossing instants and rates, the plan the report compares with; n >= 1. ``end_speed``
+    (rad/s) makes the end speed a free parameter too, starting there (for a spin's period, whose ends
+    join the next period: :mod:`.spin`).
     """
     n = len(times0)
     T = spec.duration
-    t_eval = np.linspace(0.0, T, 241)
-    direction = np.sign(spec.turns)
-    gaps0 = np.diff(np.concatenate([[0.0], times0, [T]]))
+    lay = layout(n, _kinds(design, spec, cross))
+    G = lay.n_gaps
+    free_end = end_speed is not None
+    obj = _Objective(design, spec, cross, lay, end_speed=0.0)
 
     def unpack(z):
-        # segment durations: softmax over n+1 logits, floored at min_segment
-        w = np.exp(z[: n + 1] - z[: n + 1].max())
-        free = T - (n + 1) * spec.min_segment
-        gaps = spec.min_segment + free * w / w.sum()
-        times = np.cumsum(gaps)[:-1]
-        rates = np.exp(z[n + 1:])
-        return times, rates
-
-    def evaluate(z):
-        times, rates = unpack(z)
-        try:
-            motion = crossing_law(design, spec, cross, times, rates)
-            traj = motion.evaluate(t_eval, jerk=False)
-            with warnings.catch_warnings():  # a candidate with infinite torque is penalised, not reported
-                warnings.simplefilter("ignore", SingularityWarning)
-                dyn = inverse_dynamics(design, traj.x, traj.xd, traj.xdd, time=t_eval)
-        except (InputError, ValueError):
-            return 1e9, None
-        tau = dyn.tau
-        if not np.all(np.isfinite(tau)):
-            return 1e9, None
-        f = effort(tau, spec.objective, smooth=True)
-        penalty = 0.0
-        if spec.monotonic:
-            back = np.clip(-direction * traj.xd[:, 2], 0.0, None)
-            penalty += 1e3 * float(back.max())
-        # singular crossings must stay at the knots: the alignment sine keeps one sign per segment
-        s = orientation_sine(design, traj.x)
-        seg = np.searchsorted(np.concatenate([[0.0], times, [T]]), t_eval, side="right") - 1
-        for k in range(n + 1):
-            sk = s[seg == k]
-            sk = sk[np.abs(sk) > 1e-6]
-            if len(sk) and np.any(np.sign(sk) != np.sign(sk[0])):
-                penalty += 1e3
-        if spec.tau_max is not None:
-            penalty += 10.0 * float(np.clip(np.max(np.abs(tau), axis=0) - np.asarray(spec.tau_max), 0, None).sum())
-        if spec.qd_max is not None:
-            penalty += 10.0 * float(np.clip(np.max(np.abs(dyn.qd), axis=0) - np.asarray(spec.qd_max), 0, None).sum())
-        if spec.max_segment is not None:
-            gaps = np.diff(np.concatenate([[0.0], times, [T]]))
-            penalty += 1e3 * float(np.clip(gaps - spec.max_segment, 0, None).sum())
-        return f + penalty, f
-
-    w0 = np.log(np.clip(gaps0 - spec.min_segment, 1e-6, None))
-    z0 = np.concatenate([w0 - w0.max(), np.log(np.full(n, spec.crossing_rate))])
-    count = [0]
+        w = np.exp(z[:G] - z[:G].max())[lay.gap]
+        gaps = spec.min_segment + (T - (n + 1) * spec.min_segment) * w / w.sum()
+        rates = np.exp(z[G:lay.n_parameters])[lay.rate]
+        speed = float(end_speed * math.exp(z[-1])) if free_end else 0.0
+        return np.cumsum(gaps)[:-1], rates, speed
 
     def fun(z):
-        count[0] += 1
-        return evaluate(z)[0]
+        times, rates, speed = unpack(z)
+        obj.end_speed = speed
+        return obj(times, rates)[0]
 
+    gaps0 = np.diff(np.concatenate([[0.0], times0, [T]]))
+    w0 = np.log(np.clip(gaps0 - spec.min_segment, 1e-6, None))
+    zg = np.array([w0[lay.gap == g].mean() for g in range(G)])
+    r0 = np.broadcast_to(spec.crossing_rate if rates0 is None else np.asarray(rates0, dtype=float), (n,))
+    zr = np.log([r0[lay.rate == r].mean() for r in range(lay.n_parameters - G)])
+    z0 = np.concatenate([zg - zg.max(), zr] + ([[0.0]] if free_end else []))
     f0 = fun(z0)
-    start = crossing_law(design, spec, cross, times0)  # the paper-style plan of the same motion
-    tr0 = start.evaluate(t_eval, jerk=False)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", SingularityWarning)
-        peak0 = np.max(np.abs(inverse_dynamics(design, tr0.x, tr0.xd, tr0.xdd, time=t_eval).tau), axis=0)
+    obj.end_speed = 0.0 if end_speed is None else end_speed
+    peak0 = obj.peak(np.asarray(times0, dtype=float), r0)  # the paper-style plan of the same motion
     tic = _time.perf_counter()
     # Powell's derivative-free line searches cope with the kinks of the penalties; on the paper's
     # motion it finds a peak about 2.5x lower than Nelder-Mead from the same start.
     res = minimize(fun, z0, method="Powell", options={"maxiter": spec.max_iter, "xtol": 1e-3, "ftol": 1e-5})
     dt = _time.perf_counter() - tic
     z = res.x if res.fun <= f0 else z0
-    times, rates = unpack(z)
-    motion = crossing_law(design, spec, cross, times, rates)
+    times, rates, speed = unpack(z)
     info = {
-        "evaluations": count[0],
-        "evaluations_per_second": count[0] / dt if dt > 0 else None,
+        "evaluations": obj.count,
+        "evaluations_per_second": obj.count / dt if dt > 0 else None,
         "objective": spec.objective.value + (" (8-norm surrogate)" if spec.objective is Objective.PEAK else ""),
         "objective_start": f0,
         "objective_end": float(min(res.fun, f0)),
         "crossing_plan_peak_tau": peak0.tolist(),
         "crossing_times": times.tolist(),
         "crossing_rates": rates.tolist(),
+        "parameters": len(z0),
+        "segments_evaluated": len(lay.segments),
+        "grid_samples": GRID * len(lay.segments),
         "converged": bool(res.success),
     }
-    return motion, info
+    if free_end:
+        info["end_speed"] = speed
+    return times, rates, speed, info

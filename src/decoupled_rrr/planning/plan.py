@@ -16,8 +16,9 @@ from ..singularities import orientation_singularities
 from ..trajectory import Trajectory
 from .crossings import check_path, crossing_law, find_crossings, orientation_sine, reference_crossings, search_grid
 from .laws import TWO_PI, Motion, reference_motion
-from .optimise import optimise_crossings
+from .optimise import check_segment_bounds, optimise_crossings
 from .spec import CPath, Method, MotionSpec
+from .spin import period_spec, spin_crossings, spin_motion
 
 __all__ = ["Plan", "plan_motion", "plan_paper", "plan_turn", "ENCODER_ONLY_MIN_SPEED"]
 
@@ -55,10 +56,14 @@ class Plan:
     optimiser : dict
         For ``Method.OPTIMAL``: evaluations, evaluations per second, objective before and after,
         the peak |tau| of the paper-style crossing plan of the same motion
-        (``crossing_plan_peak_tau``, on the optimiser's 241-sample grid) and the chosen crossing
-        instants and velocity rates.
+        (``crossing_plan_peak_tau``, on the optimiser's grid of every segment), the chosen crossing
+        instants and velocity rates, the number of free parameters and of segments evaluated.
     limits : dict
         Limits checked: {'tau_max': ..., 'tau_ok': ..., 'qd_max': ..., 'qd_ok': ...}.
+    spin : dict
+        For a spin (``spec.spin``): its ``period`` (s), ``periods``, ``mean_speed`` and ``end_speed``
+        (rad/s), and with ``Method.OPTIMAL`` the optimiser's report on the period (``optimiser``
+        holds it too); empty otherwise.
     """
 
     design: Design
@@ -74,6 +79,7 @@ class Plan:
     planning_seconds: float = 0.0
     optimiser: dict = field(default_factory=dict)
     limits: dict = field(default_factory=dict)
+    spin: dict = field(default_factory=dict)
 
     @property
     def method(self) -> Method:
@@ -111,6 +117,7 @@ class Plan:
             "planning_seconds": self.planning_seconds,
             "optimiser": self.optimiser,
             "limits": self.limits,
+            "spin": self.spin,
             "crossing_speeds": self.crossing_speeds.tolist(),
             "sensors_needed": list(self.sensors_needed),
         }
@@ -128,8 +135,12 @@ def _sample_times(spec: MotionSpec, extra) -> np.ndarray:
     return np.union1d(uniform, extra)
 
 
-def _finish(design, spec, motion, t0, optimiser=None) -> Plan:
-    crossings = find_crossings(design, motion, search_grid(design, motion, spec.duration, spec.samples))
+def _finish(design, spec, motion, t0, optimiser=None, spin=None) -> Plan:
+    if spin is None:
+        crossings = find_crossings(design, motion, search_grid(design, motion, spec.duration, spec.samples))
+    else:  # a spin repeats its first period exactly (C fixed): search it, then every period crosses there
+        grid = search_grid(design, motion, spin.period, period_spec(spec).samples)
+        crossings = spin_crossings(spin, find_crossings(design, motion, grid))
     t = _sample_times(spec, crossings)
     traj = motion.evaluate(t)
     try:
@@ -162,7 +173,7 @@ def _finish(design, spec, motion, t0, optimiser=None) -> Plan:
         singular_times=crossings, singular_phi=traj.x[idx, 2] if len(idx) else np.zeros(0),
         max_condition_residual=float(res.max()) if len(res) else 0.0, peak_tau=peak,
         unbounded=bool(not finite.all()), planning_seconds=_time.perf_counter() - t0,
-        optimiser=optimiser or {}, limits=limits,
+        optimiser=optimiser or {}, limits=limits, spin={} if spin is None else spin.info,
     )
 
 
@@ -203,17 +214,6 @@ SINGULAR_END_SINE = 1e-4
 """|orientation sine| below which a motion's start or end counts as on the singularity."""
 
 
-def _check_segment_bounds(spec: MotionSpec, n: int) -> None:
-    """Refuse up front segment bounds that no choice of n crossing instants can meet."""
-    T, m = spec.duration, n + 1
-    if m * spec.min_segment >= T:
-        raise InputError(f"optimal.min_segment = {spec.min_segment!r} s is infeasible: the motion has {m} segments "
-                         f"({n} crossings) in {T:g} s, so min_segment must be < {T / m:.6g} s")
-    if spec.max_segment is not None and m * spec.max_segment <= T:
-        raise InputError(f"optimal.max_segment = {spec.max_segment!r} s is infeasible: the motion has {m} segments "
-                         f"({n} crossings) in {T:g} s, so max_segment must be > {T / m:.6g} s")
-
-
 def plan_motion(design: Design, spec: MotionSpec) -> Plan:
     """Plan a motion with the spec's method; see the package docstring.
 
@@ -234,6 +234,10 @@ def plan_motion(design: Design, spec: MotionSpec) -> Plan:
     t0 = _time.perf_counter()
     t_check = np.linspace(0.0, spec.duration, max(spec.samples, 1001))
     check_path(design, spec, t_check)
+    if spec.spin:
+        _check_ends(design, reference_motion(period_spec(spec)))
+        spin = spin_motion(design, spec)
+        return _finish(design, spec, spin.motion, t0, spin.info.get("optimiser"), spin)
     if spec.method is Method.POLYNOMIAL:
         return _finish(design, spec, reference_motion(spec), t0)
     ref = reference_motion(spec)
@@ -254,9 +258,9 @@ def plan_motion(design: Design, spec: MotionSpec) -> Plan:
         return _finish(design, spec, motion, t0)
     if n == 0:
         return _finish(design, spec, reference_motion(spec), t0)
-    _check_segment_bounds(spec, n)
-    motion, info = optimise_crossings(design, spec, cross, times)
-    return _finish(design, spec, motion, t0, info)
+    check_segment_bounds(spec, n)
+    times, rates, _, info = optimise_crossings(design, spec, cross, times)
+    return _finish(design, spec, crossing_law(design, spec, cross, times, rates), t0, info)
 
 
 def plan_paper(design: Design = PAPER_DESIGN, *, method: Method = Method.CROSSING, samples: int = 1501) -> Plan:

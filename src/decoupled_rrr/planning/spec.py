@@ -156,6 +156,13 @@ class MotionSpec:
     min_speed : float
         Smallest |phid| at every crossing (rad/s), for the crossing and optimal methods: a fast
         crossing is robust to model error (``docs/control.md``); 0 means no constraint.
+    spin : bool
+        A continuous spin (:mod:`.spin`): phi turns steadily at the mean speed 2 pi turns / duration,
+        starting and ending at speed instead of at rest. One period (one turn, duration / turns s)
+        is planned with the spec's method and repeated, so any number of turns costs one period's
+        planning, and every crossing meets the crossing condition. Needs a fixed C and a whole
+        number of turns; ``crossing_times`` are then the instants within the first period, and the
+        optimal method also optimises the speed at the period's ends. TOML: ``[phi] spin = true``.
     """
 
     path: CPath = field(default_factory=lambda: CPath.fixed((-0.1, 0.45)))
@@ -175,6 +182,7 @@ class MotionSpec:
     tau_max: tuple | None = None
     qd_max: tuple | None = None
     min_speed: float = 0.0
+    spin: bool = False
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731  (frozen)
@@ -198,6 +206,12 @@ class MotionSpec:
             set_("crossing_times", checks.vector("crossing_times", self.crossing_times))
         if not isinstance(self.monotonic, bool):
             raise InputError(f"monotonic must be true or false, got {self.monotonic!r}")
+        if not isinstance(self.spin, bool):
+            raise InputError(f"spin must be true or false, got {self.spin!r}")
+        if self.spin and self.path.kind is not PathKind.FIXED:
+            raise InputError(f"a spin needs a fixed C (its periods repeat), got path kind {self.path.kind.value!r}")
+        if self.spin and (self.turns != round(self.turns) or abs(self.turns) > 1e9):
+            raise InputError(f"a spin needs a whole number of turns (its periods repeat), got turns = {self.turns!r}")
         set_("min_segment", checks.number("min_segment", self.min_segment, minimum=0))
         if self.max_segment is not None:
             set_("max_segment", checks.number("max_segment", self.max_segment, above=0))
@@ -228,7 +242,7 @@ def load_spec(path) -> MotionSpec:
         method=root.choice("method", Method, None), duration=root.number("duration", None),
         samples=root.integer("samples", None),
         phi_start=None if (v := phi.number("start_deg", None)) is None else math.radians(v),
-        turns=phi.number("turns", None),
+        turns=phi.number("turns", None), spin=phi.boolean("spin", None),
         crossing_rate=c.number("rate", None), crossing_times=c.numbers("times", None, None), knot_jerk=c.number("jerk", None),
         min_speed=c.number("min_speed", None),
         objective=o.choice("objective", Objective, None), monotonic=o.boolean("monotonic", None),

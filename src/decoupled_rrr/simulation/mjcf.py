@@ -6,6 +6,8 @@ conventions) and the numerical settings written into the file.
 
 from __future__ import annotations
 
+import copy
+import functools
 import math
 
 import numpy as np
@@ -13,7 +15,7 @@ import numpy as np
 from ..design import PAPER_DESIGN, PAPER_START_POSE, Design
 from ..errors import InputError
 from ..geometry import inverse_geometry
-from .settings import _GRAVITY, _SITES, DEFAULT_TIMESTEP, INERTIA_EPS, Integrator, _mujoco
+from .settings import _GRAVITY, _SITES, DEFAULT_TIMESTEP, INERTIA_EPS, JOINTS, Integrator, _mujoco
 
 __all__ = ["build_mjcf", "load_model"]
 
@@ -60,6 +62,7 @@ def build_mjcf(
     torque_limit: float | None = None,
     timestep: float = DEFAULT_TIMESTEP,
     integrator: Integrator = Integrator.RK4,
+    ctrl_table: int = 0,
 ) -> str:
     """MJCF text of a design, assembled at ``pose``.
 
@@ -75,6 +78,13 @@ def build_mjcf(
     timestep : float
         MuJoCo time step (s).
     integrator : Integrator
+    ctrl_table : int
+        If > 0, each motor reads its control from MuJoCo's time-stamped control history instead of
+        ``ctrl``: ``nsample`` = :func:`.engine.table_samples` (``ctrl_table``) samples, read
+        :func:`.engine.table_delay` late with linear interpolation; :mod:`.engine` fills it with the
+        torques of every half step of the next ``ctrl_table`` steps (the default run, no callback).
+        Such a model also has ``jointpos`` and ``jointvel`` sensors of every hinge after the
+        ``framepos`` ones.
 
     Returns
     -------
@@ -148,8 +158,16 @@ def build_mjcf(
     </body>"""
         )
     ctrl = "" if torque_limit is None else f' ctrllimited="true" ctrlrange="{_f(-torque_limit)} {_f(torque_limit)}"'
+    if ctrl_table:
+        from .engine import table_delay, table_samples
+
+        ctrl += (f' nsample="{table_samples(int(ctrl_table))}" delay="{_f(table_delay(timestep, int(ctrl_table)))}"'
+                 ' interp="linear"')
     motors = "\n".join(f'    <motor name="tau{n}" joint="q1{n}" gear="1"{ctrl}/>' for n in (1, 2, 3))
     sensors = "\n".join(f'    <framepos name="{s}_pos" objtype="site" objname="{s}"/>' for s in _SITES)
+    if ctrl_table:  # the state of each step, recorded by rollout as sensors (cheaper than its whole state)
+        sensors += "".join(f'\n    <jointpos name="{j}_pos" joint="{j}"/>' for j in JOINTS)
+        sensors += "".join(f'\n    <jointvel name="{j}_vel" joint="{j}"/>' for j in JOINTS)
     src = f" from {design.source}" if design.source else ""
     return f"""<mujoco model="decoupled_rrr">
   <!-- 3-RRR decoupled planar robot{src}, assembled at x = {_f(pose[0])} m, y = {_f(pose[1])} m,
@@ -184,6 +202,11 @@ def build_mjcf(
 
 
 def load_model(design: Design = PAPER_DESIGN, pose=None, **options):
-    """Compiled ``mujoco.MjModel`` of :func:`build_mjcf` (same arguments)."""
-    mujoco = _mujoco()
-    return mujoco.MjModel.from_xml_string(build_mjcf(design, pose, **options))
+    """Compiled ``mujoco.MjModel`` of :func:`build_mjcf` (same arguments): a fresh copy of the
+    model compiled once per MJCF text (the last few are kept), so changing it changes no other."""
+    return copy.copy(_compiled(build_mjcf(design, pose, **options)))
+
+
+@functools.lru_cache(maxsize=16)
+def _compiled(xml: str):
+    return _mujoco().MjModel.from_xml_string(xml)

@@ -1,5 +1,6 @@
 """The recording loop: MuJoCo steps with the state and sensors kept at every step, stopped when
-MuJoCo warns of a diverging state or control."""
+MuJoCo warns of a diverging state or control (:mod:`.engine` records the default run the same way,
+with the loop in MuJoCo's ``rollout``)."""
 
 from __future__ import annotations
 
@@ -103,3 +104,4 @@ def _record(model, data, n, progress, before_step=None) -> Recording:
         bar.update(n - bar.n)
         bar.close()
     return Recording(qpos, qvel, sens, wall, diverged_at)
+

@@ -49,8 +49,9 @@ class ControlHold(str, enum.Enum):
     """How the torque varies within one MuJoCo step.
 
     ``STAGE`` (default): the torque is evaluated at the time (and, with feedback, the state) of
-    every RK4 stage through MuJoCo's control callback ``mjcb_control``, so the input is integrated
-    to the integrator's order. ``STEP``: ``ctrl`` is set once per step to the planned torque at the
+    every RK4 stage, so the input is integrated to the integrator's order: without feedback MuJoCo
+    reads it from its own time-stamped control table (``simulation.engine``, the steps in its
+    ``rollout``: no Python per step), with feedback from the control callback ``mjcb_control``. ``STEP``: ``ctrl`` is set once per step to the planned torque at the
     step's midpoint (plain ``mj_step`` loop, no callback); the held input makes the tracking error
     second order in dt, about 60 times larger than ``STAGE`` at dt = 2e-4 s on the paper's Case 2
     (measured: 9e-3 rad against 1.5e-4 rad).
