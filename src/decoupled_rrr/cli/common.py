@@ -17,7 +17,7 @@ from pathlib import Path
 from ..design import PAPER_DESIGN, Design, load_design
 from ..errors import InputError
 
-__all__ = ["design_from", "design_for_plan", "output_path", "OUTPUT_HELP"]
+__all__ = ["design_from", "design_for_plan", "output_path", "OUTPUT_HELP", "add_scheduler_option"]
 
 OUTPUT_HELP = "'-' (standard output) is refused; a missing parent folder is created, one level deep only"
 """Appended to the help of every --output."""
@@ -80,3 +80,10 @@ def output_path(value, *, folder: bool, option: str = "--output") -> Path:
     if not os.access(holder, os.W_OK | os.X_OK):
         raise InputError(f"{option} {path}: cannot write the {kind} into {holder} (permission denied)")
     return path
+
+
+def add_scheduler_option(parser, *, default=None) -> None:
+    """``--scheduler ADDRESS``, shared by the commands that run on Dask (sweep, robustness)."""
+    parser.add_argument("--scheduler", default=default, metavar="ADDRESS",
+                        help="dask.distributed scheduler address (tcp://host:8786), or a local scheduler: "
+                        "processes (default), threads, synchronous")

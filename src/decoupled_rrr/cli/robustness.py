@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
-from .common import OUTPUT_HELP, design_for_plan, output_path
+from .common import OUTPUT_HELP, add_scheduler_option, design_for_plan, output_path
 
 
 def add_parser(subparsers) -> None:
@@ -27,9 +27,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--output", required=True, type=Path, metavar="DIR", help="output folder (resumes what it holds); " + OUTPUT_HELP)
     p.add_argument("--seeds", type=int, default=None, metavar="N",
                    help="runs per plan and controller (overrides the spec's seeds; default 300)")
-    p.add_argument("--scheduler", default="processes", metavar="ADDRESS",
-                   help="dask.distributed scheduler address (tcp://host:8786), or a local scheduler: "
-                   "processes (default), threads, synchronous")
+    add_scheduler_option(p, default="processes")
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="local workers (default: one per CPU)")
     p.add_argument("--design", metavar="FILE",

@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
-from .common import OUTPUT_HELP, output_path
+from .common import OUTPUT_HELP, add_scheduler_option, output_path
 
 
 def add_parser(subparsers) -> None:
@@ -21,9 +21,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--spec", required=True, type=Path, help="sweep spec (TOML; see examples/sweep.toml)")
     p.add_argument("--output", required=True, type=Path,
                    help=f"output folder (resumes what it holds); {OUTPUT_HELP}")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="dask.distributed scheduler address (tcp://host:8786), or a local scheduler: "
-                   "processes (default), threads, synchronous")
+    add_scheduler_option(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     p.add_argument("--max-chunks", type=int, default=None, metavar="N",
                    help="compute at most N missing chunks, then stop (exit 3); a rerun resumes")
