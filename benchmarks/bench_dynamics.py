@@ -36,6 +36,7 @@ from decoupled_rrr.dynamics.torque_only import PARALLEL_SAMPLES, THREADS  # noqa
 from decoupled_rrr.kernels import backends  # noqa: E402
 from decoupled_rrr.geometry import inverse_geometry  # noqa: E402
 from decoupled_rrr.singularities import singularity_indicators  # noqa: E402
+from timing import best_of  # noqa: E402  (benchmarks/timing.py)
 
 N_BATCH = 100_000
 N_BASELINE = 2_000
@@ -68,12 +69,7 @@ def samples(design, n, rng, *, min_sine=0.1):
 
 def _best(fn, repeats):
     """Best wall time of ``repeats`` calls, s."""
-    best = np.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+    return best_of(fn, repeats)[0]
 
 
 def _latency_us(fn, *, inner=200, outer=100):

@@ -25,19 +25,14 @@ from decoupled_rrr.design import PAPER_DESIGN
 from decoupled_rrr.dynamics import DynamicModel, crossing_acceleration
 from decoupled_rrr.planning import Method, MotionSpec, plan_motion, plan_paper, plan_turn
 from decoupled_rrr.singularities import orientation_singularities
+from timing import best_of  # noqa: E402  (benchmarks/timing.py)
 
 C0 = (-0.1, 0.45)
 TURNS = (1, 2, 5, 10, 50)
 SPIN_TURNS = 1000
 
 
-def _best(fn, repeat):
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return min(times), out
+_best = best_of  # (seconds, result) of the best of ``repeat`` calls
 
 
 def _midpoints(n):

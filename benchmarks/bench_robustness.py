@@ -24,17 +24,12 @@ import time
 from pathlib import Path
 
 import numpy as np
+from timing import best_of  # noqa: E402  (benchmarks/timing.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _best(fn, repeat=3):
-    best, out = np.inf, None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
+_best = best_of  # (seconds, result) of the best of ``repeat`` calls
 
 
 def run() -> dict:

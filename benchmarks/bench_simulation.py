@@ -19,16 +19,10 @@ import os
 import time
 
 import numpy as np
+from timing import best_of  # noqa: E402  (benchmarks/timing.py)
 
 
-def _best(fn, repeat=3):
-    best = np.inf
-    out = None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
+_best = best_of  # (seconds, result) of the best of ``repeat`` calls
 
 
 def run() -> dict:

@@ -34,6 +34,7 @@ from decoupled_rrr.design import PAPER_DESIGN
 from decoupled_rrr.singularities import full_rotation, full_rotation_region
 from decoupled_rrr.sweep import evaluate_chunk, evaluate_points, make_design, parse_spec, run_sweep, sample_designs, \
     workspace_points
+from timing import best_of  # noqa: E402  (benchmarks/timing.py)
 
 N_DESIGNS = 16384
 LOOP_POINT_DESIGNS = 12
@@ -46,13 +47,7 @@ SPEC = {
 }
 
 
-def _best(fn, repeat):
-    best, out = np.inf, None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
+_best = best_of  # (seconds, result) of the best of ``repeat`` calls
 
 
 def _sweep_geometry(spec, scheduler):

@@ -1,0 +1,15 @@
+"""The one timer of the benchmarks: the best wall time of repeated calls."""
+
+from __future__ import annotations
+
+import time
+
+
+def best_of(fn, repeat: int = 3):
+    """``(seconds, result)``: the smallest wall time (s) of ``repeat`` calls of ``fn()`` and the last result."""
+    best, out = float("inf"), None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
