@@ -114,6 +114,10 @@ def test_full_rotation_of_many_points_says_which_function_to_use():
     ({"crossing_rate": -1.0}, "crossing_rate must be > 0"),
     ({"min_segment": -0.1}, "min_segment must be >= 0"),
     ({"max_iter": 0}, "max_iter must be >= 1"),
+    ({"phi_start": 1e300}, "phi_start must be <= 10000"),
+    ({"duration": 1e300}, "duration must be <= 1e+07"),
+    ({"crossing_rate": 1e300}, "crossing_rate must be <= 1000"),
+    ({"turns": 1e17}, "turns must be <= 100000"),
     ({"tau_max": (math.nan, 1, 1)}, "tau_max must be a list of 3 numbers, all finite"),
 ])
 def test_bad_motion_spec_is_refused(kw, needle):
@@ -125,6 +129,8 @@ def test_bad_motion_spec_is_refused(kw, needle):
 def test_path_with_nan_radius_is_refused():
     with pytest.raises(InputError, match="path radius must be a finite number"):
         CPath(kind="circle", center=(0, 0.4), radius=math.nan, arc=1.0)
+    with pytest.raises(InputError, match="circle radius must be >= 1e-06 m"):
+        CPath(kind="circle", center=(0, 0.4), radius=1e-300, arc=1.0)
 
 
 # ---- the planner ---------------------------------------------------------------------------

@@ -14,6 +14,18 @@ from .laws import septic_law
 
 __all__ = ["Method", "Objective", "PathKind", "CPath", "MotionSpec", "load_spec", "MAX_SAMPLES"]
 
+MAX_ANGLE = 1e4
+"""Largest |angle| (rad) of a spec (phi_start, a path's angles): beyond, phi loses its fractions of a degree."""
+
+MAX_TURNS = 1e5
+"""Largest |turns| of one motion."""
+
+MAX_DURATION = 1e7
+"""Longest duration of a motion or a path (s, about 4 months)."""
+
+MAX_LENGTH = 1e3
+"""Largest coordinate or radius of a path of C (m), as the design's lengths."""
+
 MAX_SAMPLES = 2_000_000
 """Most output samples a plan may have (each costs about 1 kB across the plan's arrays)."""
 
@@ -66,16 +78,19 @@ class CPath:
         if pts.ndim != 2 or pts.shape[1] != 2 or not np.isfinite(pts).all():
             raise InputError(f"path points must be finite [x, y] pairs (m), got {self.points!r}")
         object.__setattr__(self, "points", pts)
+        if np.abs(pts).max(initial=0.0) > MAX_LENGTH:
+            raise InputError(f"path points must lie within {MAX_LENGTH:g} m of O1, got {self.points!r}")
         object.__setattr__(self, "center", checks.vector("path center", self.center, 2))
-        for name in ("radius", "start_angle", "arc", "duration"):
-            object.__setattr__(self, name, checks.number(f"path {name}", getattr(self, name)))
+        for name, low, high in (("radius", 0.0, MAX_LENGTH), ("start_angle", -MAX_ANGLE, MAX_ANGLE),
+                                ("arc", -MAX_ANGLE, MAX_ANGLE), ("duration", 0.0, MAX_DURATION)):
+            object.__setattr__(self, name, checks.number(f"path {name}", getattr(self, name), minimum=low, maximum=high))
         if self.kind not in [k.value for k in PathKind]:
             raise InputError(f"path kind must be one of {[k.value for k in PathKind]}, got {self.kind!r}")
         object.__setattr__(self, "kind", PathKind(self.kind))
         if self.duration <= 0:
             raise InputError(f"path duration must be > 0, got {self.duration}")
-        if self.kind is PathKind.CIRCLE and self.radius <= 0:
-            raise InputError(f"circle radius must be > 0, got {self.radius}")
+        if self.kind is PathKind.CIRCLE and self.radius < 1e-6:
+            raise InputError(f"circle radius must be >= 1e-06 m, got {self.radius:g}")
 
     @classmethod
     def fixed(cls, C) -> "CPath":
@@ -193,15 +208,15 @@ class MotionSpec:
             set_(name, enum_type(v))
         if not isinstance(self.path, CPath):
             raise InputError(f"path must be a CPath, got {type(self.path).__name__}")
-        set_("duration", checks.number("duration", self.duration, above=0))
-        set_("phi_start", checks.number("phi_start", self.phi_start))
-        set_("turns", checks.number("turns", self.turns))
+        set_("duration", checks.number("duration", self.duration, above=0, maximum=MAX_DURATION))
+        set_("phi_start", checks.number("phi_start", self.phi_start, minimum=-MAX_ANGLE, maximum=MAX_ANGLE))
+        set_("turns", checks.number("turns", self.turns, minimum=-MAX_TURNS, maximum=MAX_TURNS))
         if self.turns == 0:
             raise InputError("turns must be non-zero")
         set_("samples", checks.integer("samples", self.samples, minimum=3, maximum=MAX_SAMPLES))
-        set_("crossing_rate", checks.number("crossing_rate", self.crossing_rate, above=0))
-        set_("knot_jerk", checks.number("knot_jerk", self.knot_jerk))
-        set_("min_speed", checks.number("min_speed", self.min_speed, minimum=0))
+        set_("crossing_rate", checks.number("crossing_rate", self.crossing_rate, above=0, maximum=1e3))
+        set_("knot_jerk", checks.number("knot_jerk", self.knot_jerk, minimum=-1e9, maximum=1e9))
+        set_("min_speed", checks.number("min_speed", self.min_speed, minimum=0, maximum=1e4))
         if self.crossing_times is not None:
             set_("crossing_times", checks.vector("crossing_times", self.crossing_times))
         if not isinstance(self.monotonic, bool):
@@ -228,6 +243,10 @@ class MotionSpec:
         return abs(self.turns) * 2.0 * math.pi
 
 
+_DEG = {"minimum": -math.degrees(MAX_ANGLE), "maximum": math.degrees(MAX_ANGLE)}
+"""Bounds of an angle given in degrees in a spec file."""
+
+
 def load_spec(path) -> MotionSpec:
     """Read a motion spec (TOML, ``examples/*.toml``) into a :class:`MotionSpec`.
 
@@ -241,7 +260,7 @@ def load_spec(path) -> MotionSpec:
     kw = dict(
         method=root.choice("method", Method, None), duration=root.number("duration", None),
         samples=root.integer("samples", None),
-        phi_start=None if (v := phi.number("start_deg", None)) is None else math.radians(v),
+        phi_start=None if (v := phi.number("start_deg", None, **_DEG)) is None else math.radians(v),
         turns=phi.number("turns", None), spin=phi.boolean("spin", None),
         crossing_rate=c.number("rate", None), crossing_times=c.numbers("times", None, None), knot_jerk=c.number("jerk", None),
         min_speed=c.number("min_speed", None),
@@ -287,5 +306,5 @@ def _load_path(p, duration: float) -> CPath:
     if kind == "polyline":
         return CPath(kind=PathKind.POLYLINE, points=p.points("points"), duration=dur)
     return CPath(kind=PathKind.CIRCLE, center=tuple(p.numbers("center", 2)), radius=p.number("radius"),
-                 start_angle=math.radians(p.number("start_deg", 0.0)), arc=math.radians(p.number("arc_deg")),
+                 start_angle=math.radians(p.number("start_deg", 0.0, **_DEG)), arc=math.radians(p.number("arc_deg", **_DEG)),
                  duration=dur)
