@@ -122,23 +122,19 @@ class Table:
             return v
         return self._check(checks.integer, key, v, minimum=minimum, maximum=maximum)
 
+    def _typed(self, key: str, default, kind: type, words: str):
+        found, v = self._get(key, default)
+        if found and not isinstance(v, kind):
+            self.fail(key, f"must be {words}, got {v!r}")
+        return v
+
     def boolean(self, key: str, default=REQUIRED):
         """true or false."""
-        found, v = self._get(key, default)
-        if not found:
-            return v
-        if not isinstance(v, bool):
-            self.fail(key, f"must be true or false, got {v!r}")
-        return v
+        return self._typed(key, default, bool, "true or false")
 
     def string(self, key: str, default=REQUIRED):
         """A string."""
-        found, v = self._get(key, default)
-        if not found:
-            return v
-        if not isinstance(v, str):
-            self.fail(key, f"must be a string, got {v!r}")
-        return v
+        return self._typed(key, default, str, "a string")
 
     def choice(self, key: str, kind: type[enum.Enum], default=REQUIRED):
         """A member of the enum ``kind`` given by its value."""
