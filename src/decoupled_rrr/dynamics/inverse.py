@@ -2,8 +2,8 @@
 
 The per-sample closed forms of w_b and w_p are in :func:`decoupled_rrr.kernels.source.model`
 (one source, three backends); this module prepares a design's constants, runs the kernel over a
-batch and takes the finite limit at samples exactly on an orientation singularity (Eq. 5, via
-:func:`.crossing.singular_lam3`).
+batch and takes the finite limit at samples exactly on a Type 2 singularity of either kind, leg 3's
+or the five-bar's (Eq. 5 and its higher-order cases, via :func:`.crossing.singular_limit`).
 """
 
 from __future__ import annotations
@@ -14,16 +14,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..design import Design
+from ..display import html_table, numbers, short_repr
 from ..errors import InputError, SingularityError, SingularityWarning
 from ..geometry import unreachable_error
 from ..kernels import backends, source
 from ..singularities import SINGULAR_SINE
-from .crossing import singular_lam3
+from .crossing import Type2Kind, residuals_of, singular_limit
 from .kernel import Backend, check_samples, compiled_backend, evaluate, prepared
 
 __all__ = ["InverseDynamics", "inverse_dynamics", "DynamicModel"]
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class InverseDynamics:
     """Result of :func:`inverse_dynamics`. Leading axes ``...`` are the samples'.
 
@@ -38,7 +39,8 @@ class InverseDynamics:
     q, qd, qdd : ndarray, shape (..., 3)
         Actuated joint motion (rad, rad/s, rad/s^2).
     residual : ndarray, shape (...)
-        Crossing-condition residual t_s^T w_p (N m) with t_s = [0, 0, 1] (Eq. 5).
+        Leg 3's crossing-condition residual t_s^T w_p = w_p,3 (N m) with t_s = [0, 0, 1] (Eq. 5);
+        the five-bar's (N) is ``dynamics.type2_residual(..., kind="five-bar")``.
     sine : ndarray, shape (...)
         sin of the angle from C B3 to A3 B3: zero at an orientation singularity (Type 2).
     fivebar_sine : ndarray, shape (...)
@@ -46,9 +48,11 @@ class InverseDynamics:
     type1_sine : ndarray, shape (..., 3)
         sin of the angle from O_i A_i to A_i B_i: zero at a Type 1 singularity of leg i.
     singular : ndarray of bool, shape (...)
-        Sample is at an orientation singularity (``|sine| < SINGULAR_SINE``).
+        Sample is at a Type 2 singularity of either kind (``|sine| < SINGULAR_SINE`` or
+        ``|fivebar_sine| < SINGULAR_SINE``).
     crossable : ndarray of bool, shape (...)
-        False where a singular sample violates Eq. (5) or the five-bar/Type 1 is singular: there
+        False where a singular sample violates Eq. (5) or its higher-order conditions (or needs
+        more derivatives of the motion than given), or a leg is at a Type 1 singularity: there
         tau is ``inf``.
     """
 
@@ -66,9 +70,29 @@ class InverseDynamics:
     singular: np.ndarray
     crossable: np.ndarray
 
+    def _rows(self) -> list[tuple[str, str]]:
+        tau = np.asarray(self.tau).reshape(-1, 3)
+        finite = np.isfinite(tau).all(axis=1)
+        shape = np.shape(self.tau)[:-1]
+        if shape == ():
+            return [("samples", "1"), ("tau", numbers(tau[0], "N m"))]
+        bad = int((~finite).sum())
+        peak = numbers(np.abs(tau[finite]).max(axis=0), "N m") if finite.any() else "none finite"
+        return [("samples", " x ".join(map(str, shape))),
+                ("peak |tau| of the finite samples" if bad else "peak |tau|", peak),
+                ("singular samples", str(int(np.sum(self.singular)))), ("samples with tau infinite", str(bad))]
+
+    def __repr__(self) -> str:
+        """One line: how many samples, peak |tau| over the finite ones, singular and infinite samples."""
+        return short_repr("InverseDynamics", [], "; ".join(f"{k} = {v}" for k, v in self._rows()))
+
+    def _repr_html_(self) -> str:
+        return html_table("InverseDynamics (Eqs. 3-4)", self._rows())
+
 
 def inverse_dynamics(
-    design: Design, x, xd, xdd, *, xddd=None, time=None, condition_tol: float = 1e-7, backend: Backend | str | None = None
+    design: Design, x, xd, xdd, *, xddd=None, xdddd=None, time=None, condition_tol: float = 1e-7,
+    backend: Backend | str | None = None,
 ) -> InverseDynamics:
     """Actuator torques of all three legs along a platform motion (Eqs. 1-4).
 
@@ -78,16 +102,22 @@ def inverse_dynamics(
     x, xd, xdd : array_like, shape (..., 3)
         Pose [x, y, phi] (m, rad), twist t = [xd, yd, phid] and its derivative.
     xddd : array_like, shape (..., 3), optional
-        Platform jerk. Needed for the exact limit of tau at a sample that is exactly at an
-        orientation singularity.
+        Platform jerk (m/s^3, rad/s^3). Needed for the exact limit of tau at a sample exactly on a
+        Type 2 singularity (either kind) that the motion crosses at non-zero speed.
+    xdddd : array_like, shape (..., 3), optional
+        Platform snap (m/s^4, rad/s^4), with ``xddd``. Needed where det A vanishes to order 2 in
+        time (a motion that stops on the singularity and leaves it, or meets it tangentially):
+        the limit at order k needs the motion's derivatives up to order k + 2.
     time : array_like, shape (N,), optional
         Sample times (1-D trajectories only). Without ``xddd``, a singular sample's limit then uses
         the jerk estimated from its neighbours' accelerations (first-order accurate in the sample
         spacing: at a knot of a C3 law the snap jumps, and with it the slope of lam_3; a
         :class:`~decoupled_rrr.errors.SingularityWarning` says so).
     condition_tol : float
-        A singular sample is crossable when |t_s^T w_p| <= condition_tol * scale, where scale is
-        the root sum of squares of the terms of w_p,3.
+        A singular sample is crossable when t_s^T w_p and, at order k, its first k - 1 time
+        derivatives are below condition_tol times their size (the first-order propagated size of
+        the terms that make them, ``kernels.jets``); det A's factors' coefficients vanish below
+        ``SINGULAR_SINE`` times theirs.
     backend : Backend or {"numpy", "compiled"}, optional
         Kernel backend (``kernels.backends``); None takes the compiled one when numba is installed.
 
@@ -96,8 +126,9 @@ def inverse_dynamics(
     InverseDynamics
         At a crossable singular sample tau is the finite limit (0 for a platform at rest); at one
         that is not, tau is ``inf``, ``crossable`` False and a :class:`~decoupled_rrr.errors.SingularityWarning`
-        names the first such sample and why. Never NaN: non-finite inputs, unreachable poses and
-        torques that overflow raise :class:`InputError` naming the argument and the sample.
+        names the first such sample, the kind of singularity and the residual. Never NaN:
+        non-finite inputs, unreachable poses and torques that overflow raise :class:`InputError`
+        naming the argument and the sample.
 
     Examples
     --------
@@ -106,6 +137,8 @@ def inverse_dynamics(
     >>> r.tau.shape, bool(r.crossable)
     ((3,), True)
     """
+    if xdddd is not None and xddd is None:
+        raise InputError("xdddd (the snap) needs xddd (the jerk) as well")
     x = check_samples("x", x, finite=False)
     xd = check_samples("xd", xd, x.shape, finite=False)
     xdd = check_samples("xdd", xdd, x.shape, finite=False)
@@ -125,26 +158,32 @@ def inverse_dynamics(
     if h2.min(initial=0.0) < 0:
         n, leg = np.argwhere(h2 < 0)[0]
         raise unreachable_error(design, X[n], leg=int(leg) + 1, sample=None if x.ndim == 1 else int(n))
-    sine, wp3 = out.sine, out.wp3
     lam, tau = out.lam.copy(), out.tau.copy()
-    singular = np.abs(sine) < SINGULAR_SINE
-    ok = np.abs(np.column_stack([out.fivebar_sine, out.type1_sine])).min(axis=1) >= SINGULAR_SINE
-    if singular.any():
-        ok &= ~singular | (np.abs(wp3) <= condition_tol * (out.scale + 1e-300))
-        fix = np.nonzero(singular & ok)[0]
+    singular = np.abs(np.column_stack([out.sine, out.fivebar_sine])).min(axis=1) < SINGULAR_SINE
+    ok = np.abs(out.type1_sine).min(axis=1) >= SINGULAR_SINE
+    order = np.zeros(len(X), dtype=int)  # at a sample left infinite: 0 the condition fails, -1 higher order
+    fix = np.nonzero(singular & ok)[0]
+    given = 2  # the highest derivative of the motion used at a singular sample
+    if len(fix):  # the condition at order 0 first: where it fails, tau is inf whatever the jerk
+        fails = singular_limit(design, np.stack([X[fix], Xd[fix], Xdd[fix]]), condition_tol=condition_tol).resolved == 0
+        ok[fix[fails]] = False
+        fix = fix[~fails]
+    if len(fix):
         if xddd is not None:
-            Xddd = check_samples("xddd", xddd, x.shape).reshape(-1, 3)[fix]
+            higher = [check_samples("xddd", xddd, x.shape).reshape(-1, 3)[fix]]
         else:
-            Xddd = _estimated_jerk(Xdd, time, fix, singular, x.ndim)
-        lam3 = singular_lam3(design, X[fix], Xd[fix], Xdd[fix], Xddd)
-        ok[fix[~np.isfinite(lam3)]] = False
-        fix, lam3 = fix[np.isfinite(lam3)], lam3[np.isfinite(lam3)]
-        sel = lambda a: tuple(a[fix].T)  # noqa: E731  (per-leg rows of the fixed samples)
-        l1, l2, t1, t2, t3 = source.multipliers(
-            sel(out.ux), sel(out.uy), sel(out.b), sel(out.wb), out.wp1[fix], out.wp2[fix], out.det5[fix], lam3
-        )
-        lam[fix] = np.stack([l1, l2, lam3], -1)
-        tau[fix] = np.stack([t1, t2, t3], -1)
+            higher = [_estimated_jerk(Xdd, time, fix, singular, x.ndim)]
+        if xdddd is not None:
+            higher.append(check_samples("xdddd", xdddd, x.shape).reshape(-1, 3)[fix])
+        motion = np.stack([X[fix], Xd[fix], Xdd[fix], *higher])
+        given = len(motion) - 1
+        limit = singular_limit(design, motion, condition_tol=condition_tol)
+        at_rest = ~np.any(motion[1:] != 0, axis=(0, 2))  # no motion, no load: the limit is 0
+        good = at_rest | (limit.resolved == 1)
+        lam[fix] = np.where(at_rest[:, None], 0.0, limit.lam)
+        tau[fix] = np.where(at_rest[:, None], 0.0, limit.tau)
+        ok[fix[~good]] = False
+        order[fix] = np.where(good, 0, np.minimum(limit.resolved, 0))
     overflow = ok & ~np.isfinite(tau).all(axis=-1)
     if overflow.any():
         n = int(np.argmax(overflow))
@@ -156,7 +195,8 @@ def inverse_dynamics(
         lam[~ok] = np.inf
         n = int(np.argmax(~ok))
         where = "" if x.ndim == 1 else f" at {int((~ok).sum())} sample(s), first at sample {n}"
-        warnings.warn(SingularityWarning(f"tau is infinite{where}: {_why_infinite(out, n, singular[n])}"), stacklevel=2)
+        why = _why_infinite(out, n, singular[n], order[n], given, residuals_of(design, out))
+        warnings.warn(SingularityWarning(f"tau is infinite{where}: {why}"), stacklevel=2)
 
     return _result(rows, shape, lam, tau, singular.reshape(shape), ok.reshape(shape))
 
@@ -211,17 +251,27 @@ def X_str(v) -> str:
     return "[" + ", ".join(f"{float(c):.6g}" for c in v) + "]"
 
 
-def _why_infinite(out, n: int, singular: bool) -> str:
-    """Which singularity makes sample n's torque infinite, in words."""
+def _why_infinite(out, n: int, singular: bool, order: int = 0, given: int = 2, residuals=None) -> str:
+    """Why sample n's torque is infinite, in words: the singularity, its kind and (``residuals``: leg
+    3's and the five-bar's t_s^T w_p, :func:`.crossing.residuals_of`) its residual. ``order`` is -1
+    where the limit needs more than the ``given`` derivatives of the motion (up to x^(given))."""
     for k in range(3):
         if abs(out.type1_sine[n, k]) < SINGULAR_SINE:
             return f"leg {k + 1} is at a Type 1 singularity (O{k + 1}, A{k + 1}, B{k + 1} aligned)"
-    if abs(out.fivebar_sine[n]) < SINGULAR_SINE:
-        return "the five-bar is at its Type 2 singularity (A1, C, A2 aligned)"
-    if singular:
-        return (f"the platform is at an orientation singularity where the crossing condition t_s^T w_p = 0 (Eq. 5) "
-                f"fails (t_s^T w_p = {out.wp3[n]:.6g} N m) or the limit is of higher order")
-    return "the model is singular there"
+    if not singular:
+        return "the model is singular there"
+    leg3, fivebar = (np.full(n + 1, np.nan),) * 2 if residuals is None else residuals
+    kinds = [(Type2Kind.LEG3, "the platform is at leg 3's orientation singularity (C, B3, A3 aligned)",
+              f"{leg3[n]:.6g} N m", out.sine[n]),
+             (Type2Kind.FIVE_BAR, "the five-bar is at its Type 2 singularity (A1, C, A2 aligned)",
+              f"{fivebar[n]:.6g} N", out.fivebar_sine[n])]
+    at = [(kind, text, res) for kind, text, res, sine in kinds if abs(sine) < SINGULAR_SINE]
+    where = " and ".join(text for _, text, _ in at)
+    residual = ", ".join(f"t_s^T w_p = {res} ({kind.value})" for kind, _, res in at)
+    if order < 0:
+        return (f"{where}; det A vanishes there to a higher order in time than the motion's derivatives up to "
+                f"x^({given}) resolve (a motion that stops on the singularity needs the snap, xdddd) ({residual})")
+    return f"{where}, where the crossing condition t_s^T w_p = 0 (Eq. 5) or a higher-order one fails ({residual})"
 
 
 def _estimated_jerk(Xdd, time, fix, singular, ndim):
@@ -235,7 +285,7 @@ def _estimated_jerk(Xdd, time, fix, singular, ndim):
         return np.zeros((0, 3))
     if time is None or ndim != 2:
         raise SingularityError(
-            f"sample {int(fix[0]) if ndim > 1 else 0} is exactly at an orientation singularity; the limit of "
+            f"sample {int(fix[0]) if ndim > 1 else 0} is exactly at a Type 2 singularity; the limit of "
             "tau there needs the platform jerk (xddd) or the sample times (time)"
         )
     t = np.asarray(time, dtype=float)
@@ -250,7 +300,7 @@ def _estimated_jerk(Xdd, time, fix, singular, ndim):
         out[i] = (-h2 / (h1 * (h1 + h2)) * Xdd[n - 1] + (h2 - h1) / (h1 * h2) * Xdd[n]
                   + h1 / (h2 * (h1 + h2)) * Xdd[n + 1])
     warnings.warn(SingularityWarning(
-        f"{len(fix)} sample(s) lie exactly on an orientation singularity, first sample {int(fix[0])}, and no jerk "
+        f"{len(fix)} sample(s) lie exactly on a Type 2 singularity, first sample {int(fix[0])}, and no jerk "
         "is given: tau there uses a jerk estimated from the neighbouring accelerations (give the jerk for the "
         "exact limit)"), stacklevel=3)
     return out

@@ -31,7 +31,7 @@ from .plots import plot_envelopes, plot_success
 from .stats import envelope, summarise
 from .task import RUN_COLUMNS
 
-__all__ = ["OUTPUT_FILES", "clear_stale", "runs_table", "envelope_table", "write_outputs"]
+__all__ = ["OUTPUT_FILES", "clear_stale", "runs_table", "envelope_table", "write_outputs", "result_rows"]
 
 OUTPUT_FILES = ("runs.parquet", "envelopes.parquet", "success_rate.png", "success_rate.svg", "phi_error.png",
                 "phi_error.svg", "summary.json")
@@ -144,3 +144,19 @@ def write_outputs(output: Path, runs, series, plans, spec, design, study_hash: s
     }
     write_json(output / "summary.json", summary)
     return summary
+
+
+def result_rows(complete: bool, summary: dict, output) -> list[tuple[str, str]]:
+    """The (label, text) rows that describe a study's result (``RobustnessResult``'s repr and
+    notebook table): runs, then per plan and controller the successes and the median peak phi error."""
+    if not complete:
+        return [("stopped", f"{summary['parts_done']} of {summary['parts_total']} parts (rerun to resume)"),
+                ("output", str(output))]
+    rows = [("runs", f"{summary['runs']} ({len(summary['plans'])} plan(s) x {len(summary['controllers'])} "
+                     f"controller(s) x {summary['seeds']} seeds)")]
+    for plan, ctrls in summary["results"].items():
+        for ctrl, r in ctrls.items():
+            med = r["peak_phi_error"]["median"]
+            rows.append((f"{plan}, {ctrl}", f"{r['successes']} of {r['runs']} crossed; median peak |phi error| "
+                                            + ("–" if med is None else f"{med:.3g} rad")))
+    return rows + [("output", str(output))]

@@ -9,12 +9,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..design import PAPER_DESIGN, Design, design_to_toml
+from ..display import html_table, short_repr
 from ..errors import InputError
 from ..sweep.runner import Runner, Stage
 from ..sweep.settings import LocalScheduler, check_scheduler
 from ..sweep.store import digest
 from .plans import StudyPlan, check_designs, load_plans
-from .results import clear_stale, runs_table, write_outputs
+from .results import clear_stale, result_rows, runs_table, write_outputs
 from .seeding import run_seeds
 from .spec import RobustnessSpec
 from .task import PART_COLUMNS, run_part
@@ -38,7 +39,7 @@ def simulation_code_digest() -> str:
     return h.hexdigest()
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class RobustnessResult:
     """Outcome of :func:`run_robustness`.
 
@@ -61,6 +62,15 @@ class RobustnessResult:
     output: Path
     computed: int
     reused: int
+
+    def __repr__(self) -> str:
+        """One line: runs, then per plan and controller how many crossed (:func:`.results.result_rows`)."""
+        rows = result_rows(self.complete, self.summary, self.output)
+        return short_repr("RobustnessResult", ["complete" if self.complete else "incomplete"],
+                          "; ".join(f"{k}: {v}" for k, v in rows))
+
+    def _repr_html_(self) -> str:
+        return html_table("RobustnessResult", result_rows(self.complete, self.summary, self.output))
 
 
 def run_robustness(spec: RobustnessSpec, plans, output: str | os.PathLike, *, design: Design = PAPER_DESIGN,

@@ -5,7 +5,9 @@ this project wrote. Three pieces:
 
 * :func:`build_mjcf` writes the MJCF of any :class:`~decoupled_rrr.design.Design`;
 * :func:`simulate` drives the model with a plan's torques (feedforward, optional PD on q) and
-  records q, phi, C, the loop-closure error and the torques applied;
+  records q, phi, C, the loop-closure error and the torques applied: ``simulate(plan)`` takes a
+  ``Plan`` or a plan folder read by ``read_plan`` (or ``design, trajectory, tau``); the
+  :class:`SimulationResult` says in one line whether it ``tracked`` the plan (``outcome``);
 * :func:`kkt_torques` computes the torques implied by MuJoCo's own model (mass matrix, bias
   forces, constraint Jacobian) by a KKT solve, to check :func:`~decoupled_rrr.dynamics.inverse_dynamics`.
 
@@ -72,35 +74,14 @@ Numerical settings
 
 from __future__ import annotations
 
-from ..files.plans import PlanFiles, read_plan
-from ..files.simulation_csv import write_simulation_csv
-from .kkt import KKTTorques, assembled_state, closure_errors, kkt_torques
-from .mjcf import build_mjcf, load_model
-from .result import SimulationResult, simulation_summary
-from .run import simulate
-from .settings import (ACTUATED, CROSSING_WINDOW, DEFAULT_TIMESTEP, INERTIA_EPS, JOINTS, PHI_TOLERANCE, ControlHold,
-                       Integrator, Interpolation)
-from .settings import _mujoco  # noqa: F401  (the report and the CLI probe MuJoCo with it)
+from ..lazy import lazy_exports
 
-__all__ = [
-    "Integrator",
-    "Interpolation",
-    "ControlHold",
-    "DEFAULT_TIMESTEP",
-    "PHI_TOLERANCE",
-    "CROSSING_WINDOW",
-    "JOINTS",
-    "ACTUATED",
-    "build_mjcf",
-    "load_model",
-    "assembled_state",
-    "closure_errors",
-    "KKTTorques",
-    "kkt_torques",
-    "SimulationResult",
-    "simulate",
-    "PlanFiles",
-    "read_plan",
-    "write_simulation_csv",
-    "simulation_summary",
-]
+__getattr__, __dir__, __all__ = lazy_exports(__name__, {
+    ".settings": "Integrator Interpolation ControlHold DEFAULT_TIMESTEP PHI_TOLERANCE CROSSING_WINDOW JOINTS ACTUATED INERTIA_EPS _mujoco",
+    ".mjcf": "build_mjcf load_model",
+    ".kkt": "assembled_state closure_errors KKTTorques kkt_torques",
+    ".result": "SimulationResult simulation_summary",
+    ".run": "simulate",
+    "..files.plans": "PlanFiles read_plan",
+    "..files.simulation_csv": "write_simulation_csv",
+})

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..design import Design
+from ..display import html_table, numbers, short_repr
 from ..geometry import inverse_geometry
 from ..kernels.source import alignment_sine
 from ..trajectory import Trajectory
@@ -17,7 +18,7 @@ from .settings import _SITES, ACTUATED
 __all__ = ["SimulationResult", "PlannedSamples", "simulation_summary"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class SimulationResult:
     """A simulated motion, sampled at every MuJoCo step. Time is the leading axis.
 
@@ -51,6 +52,11 @@ class SimulationResult:
     details : dict
         Everything else measured (JSON-ready): q and C errors, flip instants, saturation,
         settings, wall time, a one-line ``outcome``.
+    outcome : str
+        The one-line verdict (``details["outcome"]``): "tracked: ..." or "not tracked: ..." saying
+        where the plan was lost (the phi error's threshold and instant, the flips, the final phi).
+    tracked : bool
+        The run followed its plan (``crossings_made``).
     """
 
     time: np.ndarray
@@ -65,6 +71,35 @@ class SimulationResult:
     peak_closure_error: float
     crossings_made: bool
     details: dict = field(default_factory=dict)
+
+    @property
+    def outcome(self) -> str:
+        return self.details.get("outcome", "")
+
+    @property
+    def tracked(self) -> bool:
+        return bool(self.crossings_made)
+
+    def _rows(self) -> list[tuple[str, str]]:
+        d = self.details
+        return [("outcome", self.outcome), ("duration", f"{self.time[-1] - self.time[0]:g} s"),
+                ("MuJoCo steps", f"{len(self.time) - 1}" + (f" of {d['timestep']:g} s" if "timestep" in d else "")),
+                ("platform-mode flips",
+                 f"{len(d.get('simulated_flips', []))} of {len(d.get('planned_flips', []))} planned"),
+                ("peak |phi error|", numbers([self.peak_phi_error], "rad")),
+                ("peak closure error", numbers([self.peak_closure_error], "m")),
+                ("peak |tau applied|", numbers(d.get("peak_tau_applied", []), "N m"))]
+
+    def __repr__(self) -> str:
+        """One line: tracked or not, duration, steps, flips, peak phi error, peak |tau| applied."""
+        r = dict(self._rows())
+        head = ["tracked" if self.tracked else "not tracked", r["duration"], f"{len(self.time) - 1} steps",
+                f"{r['platform-mode flips']} flips"]
+        return short_repr("SimulationResult", head, f"peak |phi error| = {r['peak |phi error|']}; "
+                                                    f"peak |tau applied| = {r['peak |tau applied|']}")
+
+    def _repr_html_(self) -> str:
+        return html_table("SimulationResult (MuJoCo)", self._rows())
 
 
 def _flips(time, value):

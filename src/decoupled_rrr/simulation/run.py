@@ -9,6 +9,7 @@ recording with :func:`~.recording._record`, or for the default run with MuJoCo's
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -212,11 +213,68 @@ def _outcome(design, trajectory, setup: _Setup, integrator, rec: Recording, appl
                      settings=settings)
 
 
+def _design_difference(a: Design, b: Design) -> str:
+    """The fields where design ``a`` (given) differs from ``b`` (the plan's), for a message."""
+    diff = [f"{f.name} {getattr(a, f.name)} given, {getattr(b, f.name)} in the plan's"
+            for f in dataclasses.fields(Design) if f.compare and getattr(a, f.name) != getattr(b, f.name)]
+    return ", ".join(diff[:4]) + (f" and {len(diff) - 4} more" if len(diff) > 4 else "")
+
+
+def _from_plan(plan, design: Design | None, refs):
+    """(design, trajectory, tau, (q_ref, qd_ref, qdd_ref)) of a :class:`~decoupled_rrr.planning.Plan`
+    or a plan folder read by :func:`~decoupled_rrr.files.plans.read_plan`; ``design``, if given,
+    must be the plan's own (refused in one line otherwise)."""
+    from ..files.plans import PlanFiles
+    from ..planning.plan import Plan
+
+    if isinstance(plan, Plan):
+        own, where = plan.design, "the plan"
+        tr, tau, motion = plan.trajectory, plan.dynamics.tau, (plan.dynamics.q, plan.dynamics.qd, plan.dynamics.qdd)
+    elif isinstance(plan, PlanFiles):
+        where = f"the plan folder {plan.folder} (its design.toml)"
+        try:
+            own = plan.design
+        except InputError:
+            if design is None:
+                raise
+            own = design  # the folder's design.toml is unreadable: the given design stands in for it
+        if own is None and design is None:
+            raise InputError(f"the plan folder {plan.folder} has no design.toml: pass design= (the design it was "
+                             "made for)")
+        tr, tau, motion = plan.trajectory, plan.tau, (plan.q, plan.qd, plan.qdd)
+    else:
+        raise InputError("simulate takes a Plan (planning.plan_motion), a plan folder read by files.plans.read_plan, "
+                         f"or (design, trajectory, tau); got {type(plan).__name__}")
+    if design is not None and own is not None and design != own:
+        raise InputError(f"the design given is not the one {where} was made for ({_design_difference(design, own)}): "
+                         "simulate the plan alone, or plan the motion for this design")
+    refs = tuple(r if r is not None else m for r, m in zip(refs, motion))
+    return own if own is not None else design, tr, tau, refs
+
+
+def _inputs(plan, trajectory, tau, design, refs):
+    """What :func:`simulate` was given, as (design, trajectory, tau, (q_ref, qd_ref, qdd_ref))."""
+    if isinstance(plan, Design) and isinstance(trajectory, Trajectory):
+        if design is not None:
+            raise InputError("give the design once: simulate(design, trajectory, tau) or simulate(plan, design=...)")
+        if tau is None:
+            raise InputError("simulate(design, trajectory, tau) needs the planned torques tau, shape (N, 3)")
+        return plan, trajectory, tau, refs
+    if isinstance(plan, Design):  # simulate(design, plan): the plan must have been made for that design
+        if design is not None:
+            raise InputError("give the design once: simulate(design, plan) or simulate(plan, design=...)")
+        plan, trajectory, design = trajectory, None, plan
+    if trajectory is not None or tau is not None:
+        raise InputError("a plan carries its trajectory and torques: call simulate(plan) without them")
+    return _from_plan(plan, design, refs)
+
+
 def simulate(
-    design: Design,
-    trajectory: Trajectory,
-    tau,
+    plan,
+    trajectory: Trajectory | None = None,
+    tau=None,
     *,
+    design: Design | None = None,
     feedback=None,
     torque_limit: float | None = None,
     dt: float | None = None,
@@ -233,14 +291,24 @@ def simulate(
 ) -> SimulationResult:
     """Drive the MuJoCo model with a plan's torques and record what it does.
 
+    Call it as ``simulate(plan)`` with a :class:`~decoupled_rrr.planning.Plan` (from
+    ``plan_motion``) or a plan folder read by :func:`~decoupled_rrr.files.plans.read_plan` (its
+    trajectory, torques, joint reference and design), or as ``simulate(design, trajectory, tau)``.
+    A design given with a plan (``simulate(plan, design=d)`` or ``simulate(d, plan)``) must be the
+    plan's own: another is refused (:class:`InputError`, one line naming the fields that differ).
+
     Parameters
     ----------
-    design : Design
+    plan : Plan, PlanFiles or Design
+        The plan to simulate, or the design of a ``(design, trajectory, tau)`` call.
     trajectory : Trajectory
-        The planned platform motion (its first sample is the start state).
+        The planned platform motion (its first sample is the start state); not with a plan.
     tau : array_like, shape (N, 3)
         Planned torques at the trajectory's samples (N m), e.g. ``inverse_dynamics(...).tau``.
-        Infinite samples (Case 1 at a singular instant) need a ``torque_limit``.
+        Infinite samples (Case 1 at a singular instant) need a ``torque_limit``. Not with a plan.
+    design : Design, optional
+        With a plan: checked to be the design the plan was made for (needed for a plan folder
+        without ``design.toml``).
     feedback : (kp, kd), optional
         PD on q added to the feedforward: tau + kp (q_ref - q) + kd (qd_ref - qd), in N m/rad and
         N m s/rad, the same for the three actuators.
@@ -254,7 +322,8 @@ def simulate(
         Show a tqdm progress bar.
     q_ref, qd_ref, qdd_ref : array_like, shape (N, 3), optional
         The plan's actuated motion (``inverse_dynamics(...).q, .qd, .qdd``), the reference of the
-        feedback; computed from the trajectory with the package's kinematics when not given.
+        feedback; a plan's own by default, else computed from the trajectory with the package's
+        kinematics.
     integrator, interpolation, hold
         See :class:`Integrator`, :class:`Interpolation`, :class:`ControlHold`. ``ControlHold.STAGE``
         without feedback (the default) gives MuJoCo the torque of every stage in its control table
@@ -273,6 +342,7 @@ def simulate(
         Sampled at every step t_k = t_0 + k dt up to the trajectory's last instant.
     """
     _mujoco()  # ImportError before any other check
+    design, trajectory, tau, (q_ref, qd_ref, qdd_ref) = _inputs(plan, trajectory, tau, design, (q_ref, qd_ref, qdd_ref))
     setup = _set_up(design, trajectory, tau, feedback=feedback, torque_limit=torque_limit, dt=dt, q_ref=q_ref,
                     qd_ref=qd_ref, qdd_ref=qdd_ref, interpolation=interpolation, hold=hold, max_steps=max_steps)
     model, data = _start(design, trajectory, setup, integrator)

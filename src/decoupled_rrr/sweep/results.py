@@ -6,15 +6,17 @@ from pathlib import Path
 
 import numpy as np
 
-from ..files.atomic import atomic_path
+from ..design import design_to_toml
+from ..files.atomic import atomic_path, atomic_write_text
 from ..files.json_io import write_json
 from .kernel import evaluate_points
 from .plots import plot_pareto, plot_slice
+from .sampling import make_design
 from .settings import PARAMETERS, Eligibility, Ranking, TorqueSettings
 from .store import digest, write_parquet
 
 __all__ = ["pareto_front", "assemble_geometry", "geometry_table", "choose_for_torque", "merge_torque",
-           "make_summary", "write_outputs"]
+           "make_summary", "best_file", "best_designs", "best_lines", "write_outputs"]
 
 _COUNTS = ("n_points", "n_reach", "n_full", "n_mode_pos", "n_mode_neg")
 _MINIMA = ("type1_margin", "type1_sine", "fivebar_sine", "leg3_margin")
@@ -127,7 +129,8 @@ def make_summary(spec, table, selected, pf, geom_hash, torque_hash, stages, sche
                 "fraction_full_rotation": float(r["fraction_full_rotation"]),
                 "all_full_rotation": bool(r["all_full_rotation"]),
                 "type1_margin": float(r["type1_margin"]),
-                "peak_tau": None if not np.isfinite(r["peak_tau"]) else float(r["peak_tau"])}
+                "peak_tau": None if not np.isfinite(r["peak_tau"]) else float(r["peak_tau"]),
+                "toml": best_file(int(r["design"]))}
 
     allf = table["all_full_rotation"].to_numpy()
     tau = table["peak_tau"].to_numpy()
@@ -165,11 +168,71 @@ def make_summary(spec, table, selected, pf, geom_hash, torque_hash, stages, sche
     }
 
 
-def write_outputs(spec, output: Path, table, points, selected, summary: dict) -> None:
-    """``designs.parquet``, ``workspace.parquet``, the slices, ``pareto.png``, then ``summary.json``.
+def best_file(design: int) -> str:
+    """Where a sweep writes the TOML of its design (row) ``design``: ``best/design_<design>.toml``."""
+    return f"best/design_{design}.toml"
 
-    Slice plots of an earlier run that this spec does not draw are removed, so that the folder
-    holds one run's outputs.
+
+def best_designs(summary: dict) -> list[dict]:
+    """The rows of ``summary.json`` that get a TOML: the Pareto front, then the best design with
+    full rotation over the whole workspace if it is not on the front (each row once)."""
+    rows = list(summary["pareto"])
+    b = summary.get("best_all_full_rotation")
+    if b is not None and b["design"] not in {r["design"] for r in rows}:
+        rows.append(b)
+    return rows
+
+
+def _row_text(row: dict, swept) -> str:
+    """A design of the summary in one line: its swept parameters (m), coverage, peak |tau|, TOML."""
+    params = ", ".join(f"{p} = {row[p]:.4g}" for p in swept) + " m"
+    peak = "no torque plan" if row["peak_tau"] is None else f"peak |tau| {row['peak_tau']:.4g} N m"
+    return (f"design {row['design']} ({params}): full rotation over {100 * row['fraction_full_rotation']:.3g} % "
+            f"of the workspace, {peak}; {row['toml']}")
+
+
+def best_lines(summary: dict, output=None) -> list[str]:
+    """What ``decoupled-rrr sweep`` prints about its best designs, one line each: the least peak
+    |tau| with full rotation everywhere, then the Pareto front, each with its swept parameters and
+    its TOML (under ``output`` if given), ready for ``decoupled-rrr plan --design``."""
+    swept = summary["swept_parameters"]
+    at = (lambda r: {**r, "toml": str(Path(output) / r["toml"])}) if output is not None else (lambda r: r)  # noqa: E731
+    out = []
+    b = summary.get("best_all_full_rotation")
+    if b is not None:
+        out.append("least peak |tau| with full rotation everywhere: " + _row_text(at(b), swept))
+    out += [f"Pareto front {k + 1}/{len(summary['pareto'])}: " + _row_text(at(r), swept)
+            for k, r in enumerate(summary["pareto"])]
+    return out
+
+
+def _write_best(spec, output: Path, table, summary: dict) -> list[str]:
+    """``best/design_<k>.toml`` of :func:`best_designs` (commented TOML, a header naming the sweep
+    row); older ones not among them are removed. Returns the files written."""
+    folder = output / "best"
+    names = []
+    for row in best_designs(summary):
+        k = int(row["design"])
+        design = make_design(spec.base, table.loc[k, list(PARAMETERS)].to_numpy(dtype=float))
+        peak = "none" if row["peak_tau"] is None else f"{row['peak_tau']:.6g} N m"
+        head = (f"# Design {k} of the sweep {spec.source or ''} (row {k} of designs.parquet): full rotation over "
+                f"{100 * row['fraction_full_rotation']:.4g} % of the workspace, peak |tau| {peak}.\n"
+                f"# Use it with: decoupled-rrr plan --design {best_file(k)} --output DIR\n")
+        folder.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(output / best_file(k), head + design_to_toml(design, comments=True))
+        names.append(best_file(k))
+    for old in folder.glob("design_*.toml") if folder.is_dir() else ():  # an earlier run's best designs
+        if f"best/{old.name}" not in names:
+            old.unlink()
+    return names
+
+
+def write_outputs(spec, output: Path, table, points, selected, summary: dict) -> None:
+    """``designs.parquet``, ``workspace.parquet``, the slices, ``pareto.png``, the best designs'
+    TOMLs (``best/design_<k>.toml``), then ``summary.json``.
+
+    Slice plots and best designs of an earlier run that this one does not write are removed, so
+    that the folder holds one run's outputs.
     """
     import pyarrow as pa
 
@@ -190,6 +253,7 @@ def write_outputs(spec, output: Path, table, points, selected, summary: dict) ->
     for old in output.glob("slice-*.png"):  # slices of an earlier spec that this one does not draw
         if old.name not in files and old.is_file():
             old.unlink()
+    files += _write_best(spec, output, table, summary)
     summary["files"] = files + ["summary.json"]
     write_json(output / "summary.json", summary)
 

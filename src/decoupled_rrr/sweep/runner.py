@@ -12,10 +12,12 @@ from pathlib import Path
 import numpy as np
 
 from ..design import design_to_toml
+from ..display import html_table, short_repr
 from ..errors import InputError
 from .kernel import GEOMETRY_COLUMNS, KERNEL_VERSION, TORQUE_COLUMNS, evaluate_chunk, torque_chunk
 from .results import (
-    assemble_geometry, choose_for_torque, geometry_table, make_summary, merge_torque, pareto_front, write_outputs,
+    _row_text, assemble_geometry, choose_for_torque, geometry_table, make_summary, merge_torque, pareto_front,
+    write_outputs,
 )
 from .pool import spawn_pool, terminate_pool
 from .sampling import sample_designs, select_points, workspace_points
@@ -182,7 +184,7 @@ class Stage:
         return stats
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class SweepResult:
     """Outcome of :func:`run_sweep`.
 
@@ -205,6 +207,33 @@ class SweepResult:
     output: Path
     computed: dict
     reused: dict
+
+    def _rows(self) -> list[tuple[str, str]]:
+        s = self.summary
+        if not self.complete:
+            return [("stopped",
+                     f"{s['stage']} stage, {s['chunks_done']} of {s['chunks_total']} chunks (rerun to resume)"),
+                    ("output", str(self.output))]
+        status = ", ".join(f"{v} {k}" for k, v in s["torque"]["status"].items())
+        rows = [("designs", f"{s['designs']} designs x {s['workspace_points']} workspace points"),
+                ("full rotation everywhere", f"{s['all_full_rotation']} designs"), ("torque plans", status)]
+        b = s.get("best_all_full_rotation")
+        if b is not None:
+            rows.append(("least peak |tau| among them", _row_text(b, s["swept_parameters"])))
+        rows += [(f"Pareto {k + 1}", _row_text(r, s["swept_parameters"])) for k, r in enumerate(s["pareto"][:5])]
+        return rows + [("output", str(self.output))]
+
+    def __repr__(self) -> str:
+        """One line: designs x points, how many turn fully everywhere, the best design, the folder."""
+        r = dict(self._rows())
+        if not self.complete:
+            return short_repr("SweepResult", ["incomplete", r["stopped"]], f"output {self.output}")
+        head = [r["designs"], f"{r['full rotation everywhere']} with full rotation everywhere"]
+        best = r.get("least peak |tau| among them")
+        return short_repr("SweepResult", head, (f"best: {best}; " if best else "") + f"output {self.output}")
+
+    def _repr_html_(self) -> str:
+        return html_table("SweepResult" + ("" if self.complete else " (incomplete)"), self._rows())
 
 
 def run_sweep(spec: SweepSpec, output: str | os.PathLike, *, scheduler: str | None = None, quiet: bool = True,
