@@ -1,4 +1,6 @@
-"""The one JSON writer: numpy values and enums converted, non-finite floats written as null."""
+"""The one JSON writer: numpy values and enums converted, non-finite floats written as null, and
+every object written with its ``"units"`` (:func:`~.units.with_units`: the dotted path of each
+numeric value -> its unit, SI with radians)."""
 
 from __future__ import annotations
 
@@ -11,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from .atomic import atomic_write_text
+from .units import with_units
 
 
 def json_ready(obj):
@@ -45,6 +48,8 @@ def dumps(obj, **kwargs) -> str:
     return json.dumps(json_ready(obj), allow_nan=False, **kwargs)
 
 
-def write_json(path: str | os.PathLike, obj) -> None:
-    """Write ``obj`` as indented strict JSON, atomically."""
-    atomic_write_text(path, dumps(obj, indent=2) + "\n")
+def write_json(path: str | os.PathLike, obj, *, units: bool = True) -> None:
+    """Write ``obj`` as indented strict JSON, atomically; a dict gets its ``"units"`` object (last,
+    replacing an older one) unless ``units`` is False."""
+    obj = json_ready(obj)
+    atomic_write_text(path, dumps(with_units(obj) if units else obj, indent=2) + "\n")

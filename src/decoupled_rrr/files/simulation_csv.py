@@ -1,29 +1,25 @@
-"""``simulation.csv`` of a plan folder: a simulation's samples, one row per MuJoCo step (SI units, radians)."""
+"""``simulation.csv`` of a plan folder: a simulation's samples, one row per MuJoCo step (SI units,
+radians; the headers carry their unit, :mod:`.units`)."""
 
 from __future__ import annotations
 
-import csv
-
 import numpy as np
 
-from .atomic import atomic_path
+from .trajectory_csv import write_csv_table
 
 __all__ = ["SIMULATION_COLUMNS", "write_simulation_csv"]
 
-SIMULATION_COLUMNS = ("t", "x", "y", "phi", "phi_error", "q1", "q2", "q3", "closure_error", "sigma", "tau1", "tau2",
-                      "tau3")
+SIMULATION_COLUMNS = ("t_s", "x_m", "y_m", "phi_rad", "phi_error_rad", "q11_rad", "q12_rad", "q13_rad",
+                      "closure_error_m", "sigma", "tau1_Nm", "tau2_Nm", "tau3_Nm")
+"""Before issue 16: t, x, y, phi, phi_error, q1..q3, closure_error, sigma, tau1..tau3 (:data:`~.units.ALIASES`)."""
 
 
 def write_simulation_csv(path, result) -> None:
     """Write a simulation's samples as CSV (atomically): one row per MuJoCo step.
 
     ``result`` is a :class:`~decoupled_rrr.simulation.SimulationResult`; the columns are
-    :data:`SIMULATION_COLUMNS`.
+    :data:`SIMULATION_COLUMNS` (``tau*_Nm``: the torque applied, after any limit).
     """
     table = np.column_stack([result.time, result.C, result.phi, result.phi_error, result.q, result.closure_error,
                              result.sigma, result.tau_applied])
-    with atomic_path(path) as tmp:
-        with open(tmp, "w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(SIMULATION_COLUMNS)
-            w.writerows([repr(v) for v in row] for row in table.tolist())
+    write_csv_table(path, SIMULATION_COLUMNS, table)

@@ -12,6 +12,12 @@ Examples
 2.0
 >>> t.section("phi").number("start_deg", 90.0)
 90.0
+>>> Table({"start_deg": 90}, file="spec.toml").angle("start")  # radians, from either unit
+1.5707963267948966
+>>> Table({"start": 90}, file="spec.toml").angle("start")
+Traceback (most recent call last):
+...
+decoupled_rrr.errors.InputError: spec.toml: start has no unit: write start_deg = 90 (degrees) or start_rad = 90 (rad)
 >>> Table({"samples": 3.5}, file="spec.toml").integer("samples")
 Traceback (most recent call last):
 ...
@@ -114,6 +120,28 @@ class Table:
         if not found:
             return v
         return self._check(checks.number, key, v, minimum=minimum, maximum=maximum, above=above, below=below)
+
+    def angle(self, key: str, default=REQUIRED, *, limit: float | None = None) -> float:
+        """An angle in radians, given as ``KEY_deg`` (degrees) or ``KEY_rad`` (radians): exactly one
+        of them; both, or a bare ``KEY`` (no unit), is refused naming the file and the key.
+
+        ``default`` (rad) applies when neither is given; ``limit`` bounds |angle| (rad).
+        """
+        deg, rad = f"{key}_deg", f"{key}_rad"
+        self._read.update((key, deg, rad))
+        if key in self.data:
+            v = self.data[key]
+            self.fail(key, f"has no unit: write {deg} = {v!r} (degrees) or {rad} = {v!r} (rad)")
+        if deg in self.data and rad in self.data:
+            self.fail(deg, f"and {self.name(rad)} are both given; give the angle once, in one unit")
+        if deg in self.data:
+            bound = {} if limit is None else {"minimum": -math.degrees(limit), "maximum": math.degrees(limit)}
+            return math.radians(self.number(deg, **bound))
+        if rad in self.data:
+            return self.number(rad, **({} if limit is None else {"minimum": -limit, "maximum": limit}))
+        if default is REQUIRED:
+            self.fail(deg, f"(or {self.name(rad)}) is missing")
+        return default
 
     def integer(self, key: str, default=REQUIRED, *, minimum=None, maximum=None):
         """An integer, optionally within [minimum, maximum]."""

@@ -1,18 +1,22 @@
 """Trajectory CSVs: the input of ``decoupled-rrr torques`` and the ``trajectory.csv`` of a plan folder.
 
-Columns (SI units, radians), header on line 1, UTF-8 (a byte-order mark is allowed):
+Columns (SI units, radians; each header carries its unit, :mod:`.units` has them all), header on
+line 1, UTF-8 (a byte-order mark is allowed):
 
-* input: ``t,x,y,phi,xd,yd,phid,xdd,ydd,phidd`` required, ``xddd,yddd,phiddd`` optional (the
-  jerk, for the exact torque at a singular sample), others ignored; a column name may appear once;
-* output: the input columns, then ``q1,q2,q3`` (the paper's q11, q12, q13), ``qd1..qd3``,
-  ``qdd1..qdd3``, ``tau1..tau3`` (N m), ``lam1..lam3``, ``sine`` (orientation-singularity
-  indicator), ``residual`` (t_s^T w_p, N m) and ``crossable`` (1/0).
+* input: ``t_s, x_m, y_m, phi_rad, xd_m_s, yd_m_s, phid_rad_s, xdd_m_s2, ydd_m_s2, phidd_rad_s2``
+  required, ``xddd_m_s3, yddd_m_s3, phiddd_rad_s3`` optional (the jerk, for the exact torque at a
+  singular sample), others ignored; a column may appear once. The names written before issue 16
+  (``t, x, y, phi, ...``, :data:`~.units.ALIASES`) are read as well;
+* output: the input columns, then ``q11_rad, q12_rad, q13_rad``, ``qd11_rad_s..``,
+  ``qdd11_rad_s2..``, ``tau1_Nm..tau3_Nm``, ``lam1_N_per_m..``, ``sine`` (orientation-singularity
+  indicator), ``residual_Nm`` (t_s^T w_p) and ``crossable`` (1/0). Each cell is the shortest text
+  that reads back as the same float (:func:`~.units.format_cell`: ``-0.0`` written ``0``).
 
 A cell is a plain number: ASCII digits, sign, point and exponent (``1_000``, which Python's
 ``float`` reads as 1000, and non-ASCII digits are refused), or ``inf`` where a column allows it.
 A file may hold at most :data:`MAX_ROWS` data lines unless the caller raises the limit (counted
 while reading, so a huge file is refused before it fills the memory). Errors name the file, the
-line and the column; the output is written atomically.
+line and the column (as the file's header names it); the output is written atomically.
 """
 
 from __future__ import annotations
@@ -27,36 +31,50 @@ import numpy as np
 from ..errors import InputError
 from ..planning.spec import MAX_SAMPLES
 from .atomic import atomic_path
+from .units import ALIASES, canonical, format_cell
 
 __all__ = ["INPUT_COLUMNS", "JERK_COLUMNS", "OUTPUT_COLUMNS", "MAX_ROWS", "read_trajectory_csv",
-           "write_torques_csv", "torque_table"]
+           "write_torques_csv", "torque_table", "write_csv_table"]
 
-INPUT_COLUMNS = ("t", "x", "y", "phi", "xd", "yd", "phid", "xdd", "ydd", "phidd")
-JERK_COLUMNS = ("xddd", "yddd", "phiddd")
+INPUT_COLUMNS = ("t_s", "x_m", "y_m", "phi_rad", "xd_m_s", "yd_m_s", "phid_rad_s", "xdd_m_s2", "ydd_m_s2",
+                 "phidd_rad_s2")
+JERK_COLUMNS = ("xddd_m_s3", "yddd_m_s3", "phiddd_rad_s3")
 OUTPUT_COLUMNS = (
-    "q1", "q2", "q3", "qd1", "qd2", "qd3", "qdd1", "qdd2", "qdd3", "tau1", "tau2", "tau3",
-    "lam1", "lam2", "lam3", "sine", "residual", "crossable",
+    "q11_rad", "q12_rad", "q13_rad", "qd11_rad_s", "qd12_rad_s", "qd13_rad_s", "qdd11_rad_s2", "qdd12_rad_s2",
+    "qdd13_rad_s2", "tau1_Nm", "tau2_Nm", "tau3_Nm", "lam1_N_per_m", "lam2_N_per_m", "lam3_N_per_m", "sine",
+    "residual_Nm", "crossable",
 )
+_OLD = {new: old for old, new in ALIASES.items()}
 
 MAX_ROWS = 2 * MAX_SAMPLES
 """Most data lines a trajectory CSV may have by default (twice the largest plan: about 0.4 GB read)."""
 
 
-def _header(path: Path, reader, required) -> list[str]:
+def _named(c: str) -> str:
+    """A column for a message: today's name with the old one (``phidd_rad_s2 (or phidd)``)."""
+    return f"{c} (or {_OLD[c]})" if c in _OLD else c
+
+
+def _header(path: Path, reader, required) -> tuple[list[str], list[str]]:
+    """The header's names made canonical (:func:`~.units.canonical`) and as written; refuses a
+    column given twice (under either name) and a missing required one."""
     try:
-        header = [h.strip() for h in next(reader)]
+        text = [h.strip() for h in next(reader)]
     except StopIteration:
         raise InputError(f"{path}: the file is empty; expected a header line with {','.join(INPUT_COLUMNS)}") from None
-    seen = {}
+    header, seen = [canonical(h) for h in text], {}
     for k, name in enumerate(header, 1):
         if name and name in seen:
-            raise InputError(f"{path}, line 1: column {name!r} appears twice (columns {seen[name]} and {k}); "
+            j = seen[name]
+            as_ = "" if text[j - 1] == text[k - 1] else f" (as {text[j - 1]!r} and {text[k - 1]!r})"
+            raise InputError(f"{path}, line 1: column {text[k - 1]!r} appears twice{as_} (columns {j} and {k}); "
                              "each column name may appear once")
         seen[name] = k
     missing = [c for c in required if c not in header]
     if missing:
-        raise InputError(f"{path}, line 1: missing column(s) {', '.join(missing)}; required: {','.join(required)}")
-    return header
+        raise InputError(f"{path}, line 1: missing column(s) {', '.join(map(_named, missing))}; required: "
+                         f"{','.join(required)}")
+    return header, text
 
 
 def _cell(path: Path, lineno: int, column: str, text: str, finite: bool) -> float:
@@ -82,10 +100,11 @@ def read_trajectory_csv(path, *, extra=(), optional=(), max_rows: int = MAX_ROWS
     ----------
     path : path
     extra : sequence of str
-        Further required columns (for example ``tau1, tau2, tau3`` of a plan); they may hold
-        ``inf`` (a torque at a singularity the plan cannot cross), not NaN.
+        Further required columns (for example ``tau1_Nm, tau2_Nm, tau3_Nm`` of a plan); they may
+        hold ``inf`` (a torque at a singularity the plan cannot cross), not NaN. Either name of a
+        column (today's or its alias) finds it under either name in the file.
     optional : sequence of str
-        Columns read when the header has them.
+        Columns read when the header has them (either name, as ``extra``).
     max_rows : int
         Most data lines accepted (:data:`MAX_ROWS` by default).
 
@@ -95,7 +114,7 @@ def read_trajectory_csv(path, *, extra=(), optional=(), max_rows: int = MAX_ROWS
     lines : ndarray of int, shape (N,)
         The file line of each sample (the header is line 1).
     columns : dict of str to ndarray, shape (N,)
-        The ``extra`` and present ``optional`` columns.
+        The ``extra`` and present ``optional`` columns, under the names the caller gave.
 
     Raises :class:`InputError` naming the file, line and column for a missing or repeated
     column, an empty cell or one that is not a plain number, a non-finite value, t not strictly
@@ -104,7 +123,8 @@ def read_trajectory_csv(path, *, extra=(), optional=(), max_rows: int = MAX_ROWS
     from ..trajectory import Trajectory
 
     path = Path(path)
-    required = INPUT_COLUMNS + tuple(extra)
+    asked = {canonical(c): c for c in (*extra, *optional)}
+    required = INPUT_COLUMNS + tuple(canonical(c) for c in extra)
     try:
         f = open(path, newline="", encoding="utf-8-sig")
     except OSError as exc:
@@ -113,12 +133,13 @@ def read_trajectory_csv(path, *, extra=(), optional=(), max_rows: int = MAX_ROWS
     try:
         with f:
             reader = csv.reader(f)
-            header = _header(path, reader, required)
+            header, text = _header(path, reader, required)
             has_jerk = all(c in header for c in JERK_COLUMNS)
-            cols = INPUT_COLUMNS + (JERK_COLUMNS if has_jerk else ()) + tuple(extra)
-            cols += tuple(c for c in optional if c in header and c not in cols)
+            cols = INPUT_COLUMNS + (JERK_COLUMNS if has_jerk else ()) + required[len(INPUT_COLUMNS):]
+            cols += tuple(c for c in map(canonical, optional) if c in header and c not in cols)
             finite = [c in INPUT_COLUMNS or c in JERK_COLUMNS for c in cols]
             idx = [header.index(c) for c in cols]
+            names = [text[i] for i in idx]  # as the file names them, for the messages
             previous = None
             for lineno, row in enumerate(reader, start=2):
                 if not row or all(not c.strip() for c in row):
@@ -127,7 +148,7 @@ def read_trajectory_csv(path, *, extra=(), optional=(), max_rows: int = MAX_ROWS
                     raise InputError(f"{path}: more than {max_rows} data lines, the limit (line {lineno}); "
                                      "split the trajectory, or raise the limit (--max-rows) if you have the memory")
                 vals = []
-                for c, i, fin in zip(cols, idx, finite):
+                for c, i, fin in zip(names, idx, finite):
                     if i >= len(row):
                         raise InputError(f"{path}, line {lineno}: column {c!r} is empty")
                     vals.append(_cell(path, lineno, c, row[i], fin))
@@ -147,7 +168,7 @@ def read_trajectory_csv(path, *, extra=(), optional=(), max_rows: int = MAX_ROWS
     a = np.frombuffer(values, dtype=float).reshape(len(lines), len(cols)).copy()
     traj = Trajectory(time=a[:, 0], x=a[:, 1:4], xd=a[:, 4:7], xdd=a[:, 7:10], xddd=a[:, 10:13] if has_jerk else None)
     start = 13 if has_jerk else 10
-    columns = {c: a[:, start + k] for k, c in enumerate(cols[start:])}
+    columns = {asked.get(c, c): a[:, start + k] for k, c in enumerate(cols[start:])}
     return traj, np.frombuffer(lines, dtype=np.int64).copy(), columns
 
 
@@ -164,13 +185,16 @@ def torque_table(traj, dyn) -> tuple[list[str], np.ndarray]:
     return cols, np.concatenate(parts, axis=1)
 
 
-def write_torques_csv(path, traj, dyn) -> None:
-    """Write a trajectory and its inverse dynamics as CSV (atomically)."""
-    cols, table = torque_table(traj, dyn)
-    crossable = cols.index("crossable")
+def write_csv_table(path, columns, table) -> None:
+    """Write a header and the rows of ``table`` (N, len(columns)) as CSV, atomically; every cell as
+    :func:`~.units.format_cell` (reads back as the same float, ``-0.0`` as ``0``)."""
     with atomic_path(path) as tmp:
         with open(tmp, "w", newline="", encoding="utf-8") as f:
             w = csv.writer(f)
-            w.writerow(cols)
-            for row in table.tolist():
-                w.writerow([repr(v) if k != crossable else str(int(v)) for k, v in enumerate(row)])
+            w.writerow(columns)
+            w.writerows([format_cell(v) for v in row] for row in np.asarray(table, dtype=float).tolist())
+
+
+def write_torques_csv(path, traj, dyn) -> None:
+    """Write a trajectory and its inverse dynamics as CSV (atomically; columns of :func:`torque_table`)."""
+    write_csv_table(path, *torque_table(traj, dyn))
