@@ -22,6 +22,7 @@ from decoupled_rrr.design import PAPER_DESIGN
 from decoupled_rrr.dynamics import (crossing_acceleration, crossing_residual, inverse_dynamics, kernel_vector,
                                     reduced_parameters, type2_acceleration, type2_kind, type2_residual)
 from decoupled_rrr.dynamics.crossing import singular_lam3, type2_derivatives
+from decoupled_rrr.dynamics.torque_only import torques
 from decoupled_rrr.errors import SingularityWarning
 from decoupled_rrr.kernels import jets
 from decoupled_rrr.kinematics import joint_motion, kinematic_matrices
@@ -336,6 +337,8 @@ def test_stop_on_the_singularity_limit_with_both_conditions(rng, kind):
     hs = np.array([2e-3, 1e-3, 5e-4, 2.5e-4])
     ref = np.array([two_sided_limit(lambda t: _tau(design, D, t)[:, i], hs) for i in range(3)])
     assert rel(r.tau, ref) < 1e-6, (r.tau, ref)
+    # the torque-only path hands the sample to the same limit, given the snap too
+    assert np.array_equal(torques(design, D[0][None], D[1][None], D[2][None], D[3][None], xdddd=D[4][None])[0], r.tau)
     # the jerk alone does not resolve it: inf, with the warning saying what is missing
     with pytest.warns(SingularityWarning, match="snap"):
         assert np.isinf(inverse_dynamics(design, *D[:3], xddd=D[3]).tau).all()

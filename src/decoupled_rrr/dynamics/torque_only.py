@@ -64,7 +64,8 @@ def _buffer(out, shape) -> np.ndarray:
     return out
 
 
-def torques(design: Design, x, xd, xdd, xddd=None, out=None, *, backend: Backend | str | None = None) -> np.ndarray:
+def torques(design: Design, x, xd, xdd, xddd=None, out=None, *, xdddd=None,
+            backend: Backend | str | None = None) -> np.ndarray:
     """Actuator torques (N m) along a platform motion, and nothing else; shape (..., 3) like x.
 
     The compiled torque-only path of :func:`~.inverse.inverse_dynamics` (same Eqs. 3-4, same
@@ -82,6 +83,9 @@ def torques(design: Design, x, xd, xdd, xddd=None, out=None, *, backend: Backend
     out : ndarray, shape (..., 3), optional
         A float64 C-contiguous array to write the torques into (and return): reuse it across calls
         to allocate nothing.
+    xdddd : array_like, shape (..., 3), optional
+        Platform snap, with ``xddd``: for a sample where det A vanishes to second order (a motion
+        that stops on a Type 2 singularity and leaves it), as for ``inverse_dynamics``.
     backend : Backend or {"numpy", "compiled"}, optional
 
     Returns
@@ -124,26 +128,28 @@ def torques(design: Design, x, xd, xdd, xddd=None, out=None, *, backend: Backend
         O[bad] = np.nan
         flagged = int(bad.sum())
     if flagged:
-        _full_model_where_flagged(design, x, xd, xdd, xddd, X, Xd, Xdd, O, backend)
+        _full_model_where_flagged(design, x, xd, xdd, (xddd, xdddd), X, Xd, Xdd, O, backend)
     return out
 
 
-def _full_model_where_flagged(design, x, xd, xdd, xddd, X, Xd, Xdd, O, backend) -> None:
+def _full_model_where_flagged(design, x, xd, xdd, higher, X, Xd, Xdd, O, backend) -> None:
     """The full model's tau at the samples the kernel flagged (NaN rows of ``O``), in place. An error
     or a warning there is raised again by the full model on the whole input, so that it names the
     right sample."""
     bad = np.nonzero(np.isnan(O[:, 0]))[0]
-    Xddd = None if xddd is None else np.asarray(xddd, dtype=float)
-    if Xddd is not None and Xddd.shape != x.shape:
-        raise InputError(f"xddd has shape {Xddd.shape}, expected {x.shape} like x")
+    rows = {}  # the jerk and snap of the flagged samples
+    for name, v in zip(("xddd", "xdddd"), higher):
+        v = None if v is None else np.asarray(v, dtype=float)
+        if v is not None and v.shape != x.shape:
+            raise InputError(f"{name} has shape {v.shape}, expected {x.shape} like x")
+        rows[name] = None if v is None else v.reshape(-1, 3)[bad]
     with warnings.catch_warnings():
         warnings.simplefilter("error", SingularityWarning)
         try:
-            r = inverse_dynamics(design, X[bad], Xd[bad], Xdd[bad], backend=backend,
-                                 xddd=None if Xddd is None else Xddd.reshape(-1, 3)[bad])
+            r = inverse_dynamics(design, X[bad], Xd[bad], Xdd[bad], backend=backend, **rows)
         except (InputError, SingularityWarning):
             r = None
     if r is None:
-        O[:] = inverse_dynamics(design, x, xd, xdd, xddd=xddd, backend=backend).tau.reshape(-1, 3)
+        O[:] = inverse_dynamics(design, x, xd, xdd, xddd=higher[0], xdddd=higher[1], backend=backend).tau.reshape(-1, 3)
     else:
         O[bad] = r.tau
