@@ -3,6 +3,8 @@
 * ``figures/conventions.png`` -- the paper's robot (Section 3.2) at its start pose
   [-0.1 m, 0.45 m, 90 deg], labelled: points, actuated angles q11, q12, q13, platform angle phi,
   base axes x0, y0;
+* ``figures/workspace.png`` -- C's regions reached with and without crossing the five-bar's singularity,
+  with a planned path crossing it;
 * ``figures/rotation_region.png`` -- where C can be placed so that the platform turns fully,
   over the five-bar's reachable region.
 
@@ -63,6 +65,21 @@ def rotation_region_figure(design=PAPER_DESIGN, *, n: int = 301) -> Figure:
     return fig
 
 
+def workspace_figure(design=PAPER_DESIGN, *, n: int = 261) -> Figure:
+    from decoupled_rrr.figures.workspace import draw_workspace, workspace_regions
+    from decoupled_rrr.planning import CPath, MotionSpec, plan_motion
+
+    w = workspace_regions(design, np.linspace(-0.65, 0.75, n), np.linspace(-0.70, 0.70, n), PAPER_START_POSE[:2])
+    path = CPath(kind="polyline", points=[(0.05, 0.25), (0.05, 0.12)], duration=2.0)
+    plan = plan_motion(design, MotionSpec(path=path, turns=1.0, duration=2.0, samples=801))
+    fig = Figure(figsize=(6.0, 5.8), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    draw_workspace(ax, design, w, plan=plan)
+    ax.set_title("C's workspace: crossing the five-bar singularity (paper's robot)", fontsize=10)
+    return fig
+
+
 def save(fig: Figure, path: Path, dpi: int = 120) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=dpi, metadata={"Software": None})
@@ -73,7 +90,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output", type=Path, default=HERE / "figures", help="folder for the PNG files")
     args = parser.parse_args(argv)
-    for name, fig in (("conventions", conventions_figure()), ("rotation_region", rotation_region_figure())):
+    for name, fig in (("conventions", conventions_figure()), ("rotation_region", rotation_region_figure()),
+                      ("workspace", workspace_figure())):
         print(save(fig, args.output / f"{name}.png"))
     return 0
 

@@ -19,19 +19,23 @@ A motion is a path of C with its own time law and a platform rotation phi(t). Th
 one period planned and repeated for any number of turns (:mod:`.spin`).
 
 The piecewise polynomials are 7th-degree Hermite pieces solved in closed form (``laws.hermite_coefficients``)
-and held as scipy ``PPoly`` objects.
+and held as ``laws.PiecewisePolynomial`` objects (scipy's ``PPoly`` layout, without importing
+scipy.interpolate).
 
 Layout: :mod:`.spec` (what to plan), :mod:`.laws` (Eq. 8 and piecewise laws), :mod:`.crossings`
-(crossing search and Eq. 9), :mod:`.optimise` (the optimal method), :mod:`.spin` (continuous spins),
+(crossing search and Eq. 9), :mod:`.fivebar` (C's path through the five-bar's
+singularity, Eq. 5 with t_s from ker A), :mod:`.optimise` (the optimal method), :mod:`.spin` (continuous spins),
 :mod:`.plan` (the entry points).
 """
 
-from .crossings import find_crossings
-from .laws import Motion, PhiLaw, septic_law
-from .plan import Plan, plan_motion, plan_paper, plan_turn
-from .spec import CPath, Method, MotionSpec, Objective
+from __future__ import annotations
 
-__all__ = [
-    "Method", "Objective", "septic_law", "CPath", "MotionSpec", "PhiLaw", "Motion", "Plan",
-    "plan_motion", "plan_paper", "plan_turn", "find_crossings",
-]
+from ..lazy import lazy_exports
+
+__getattr__, __dir__, __all__ = lazy_exports(__name__, {
+    ".spec": "Method Objective CPath MotionSpec",
+    ".laws": "septic_law PhiLaw Motion",
+    ".plan": "Plan plan_motion plan_paper plan_turn",
+    ".crossings": "find_crossings",
+    ".fivebar": "Crossing fivebar_crossings",
+})

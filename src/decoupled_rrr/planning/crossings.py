@@ -21,7 +21,7 @@ from ..singularities import FIVEBAR_TOL, orientation_singularities, singularity_
 from .laws import TWO_PI, Motion, PhiLaw, reference_motion
 from .spec import MotionSpec
 
-__all__ = ["search_grid", "find_crossings", "check_path", "Crossings", "reference_crossings", "crossing_law",
+__all__ = ["search_grid", "find_crossings", "sign_changes", "check_path", "Crossings", "reference_crossings", "crossing_law",
            "crossing_knots", "crossing_angles", "singular_angles", "orientation_sine"]
 
 
@@ -67,10 +67,17 @@ def find_crossings(design: Design, motion: Motion, t_grid) -> np.ndarray:
     in the last place of the instant, for a motion of more than ~100 s); shape (k,), s.
 
     Sign changes of the alignment sine on ``t_grid`` (see :func:`search_grid`) are refined by
-    bisection, all brackets at once; a grid sample that is exactly singular counts once.
+    bisection (:func:`sign_changes`); a grid sample that is exactly singular counts once.
     """
+    return sign_changes(lambda t: orientation_sine(design, motion.pose(t)), t_grid)
+
+
+def sign_changes(sine, t_grid) -> np.ndarray:
+    """Every instant where ``sine(t)`` (a function of times, shape (n,) -> (n,)) changes sign, to
+    ~1e-13 s; shape (k,), s, sorted. Sign changes on ``t_grid`` are refined by bisection, all
+    brackets at once; a grid sample where the sine is exactly 0 counts once."""
     t_grid = np.asarray(t_grid, dtype=float)
-    s = orientation_sine(design, motion.pose(t_grid))
+    s = sine(t_grid)
     exact = t_grid[s == 0]
     k = np.nonzero(s[:-1] * s[1:] < 0)[0]
     lo, hi, s_lo = t_grid[k], t_grid[k + 1], s[k]
@@ -80,7 +87,7 @@ def find_crossings(design: Design, motion: Motion, t_grid) -> np.ndarray:
         if not len(lo) or np.all(hi - lo <= tol):
             break
         mid = 0.5 * (lo + hi)
-        s_mid = orientation_sine(design, motion.pose(mid))
+        s_mid = sine(mid)
         same = np.sign(s_mid) == np.sign(s_lo)
         lo, s_lo = np.where(same, mid, lo), np.where(same, s_mid, s_lo)
         hi = np.where(same, hi, mid)
@@ -90,7 +97,12 @@ def find_crossings(design: Design, motion: Motion, t_grid) -> np.ndarray:
 
 
 def check_path(design: Design, spec: MotionSpec, t):
-    """Reachability and Type 1 / five-bar margins of C along the path; raises with where."""
+    """Reachability and Type 1 margins of C along the path, and its five-bar singularity met only
+    by crossing it (a sign change of the five-bar sine: :mod:`.fivebar` plans those); raises with where.
+
+    A path that touches the five-bar's singularity without crossing it (a tangential contact) other
+    than by resting on it at a polyline vertex (``fivebar.check_stops`` checks those), or starts or
+    ends on it, is refused: those are higher-order cases not planned here."""
     C = spec.path.evaluate(t)[0]
     pose = np.concatenate([C, np.zeros((len(C), 1))], -1)
     j = inverse_geometry(design, pose, mask=True)
@@ -102,11 +114,34 @@ def check_path(design: Design, spec: MotionSpec, t):
             leg=int(np.argmax(~j.reachable[k, :2])) + 1, sample=k,
         )
     ind = singularity_indicators(design, pose)
-    for name, val in (("a Type 1 singularity of leg 1", ind.type1[:, 0]), ("a Type 1 singularity of leg 2", ind.type1[:, 1]),
-                      ("the five-bar's Type 2 singularity", ind.fivebar)):
+    for name, val in (("a Type 1 singularity of leg 1", ind.type1[:, 0]), ("a Type 1 singularity of leg 2", ind.type1[:, 1])):
         if np.any(np.abs(val) < FIVEBAR_TOL) or np.any(np.sign(val) != np.sign(val[0])):
             k = int(np.argmax((np.abs(val) < FIVEBAR_TOL) | (np.sign(val) != np.sign(val[0]))))
             raise SingularityError(f"the path of C meets {name} near t = {t[k]:.6g} s, C = ({C[k, 0]:.6g}, {C[k, 1]:.6g}) m")
+    val = ind.fivebar
+    near = np.abs(val) < FIVEBAR_TOL
+    flip = np.sign(val[:-1]) * np.sign(val[1:]) < 0
+    beside = np.concatenate([flip, [False]]) | np.concatenate([[False], flip])
+    # a rest of C on the curve (a polyline vertex on it, checked by fivebar.check_stops): the samples
+    # around it, as close to the curve, are part of that stop
+    b = spec.path.bounds()[1:-1]
+    Cb = spec.path.evaluate(b)[0]
+    on = b[np.abs(singularity_indicators(design, np.column_stack([Cb, np.zeros(len(b))])).fivebar) < FIVEBAR_TOL]
+    run = np.cumsum(np.concatenate([[True], near[1:] != near[:-1]]))  # runs of near (and of not near) samples
+    for t_v in on:
+        k = int(np.clip(np.searchsorted(t, t_v), 1, len(t) - 1))
+        for j in (k - 1, k):
+            beside |= near & (run == run[j]) & near[j]
+    bad = near & ~beside
+    bad[[0, -1]] |= near[[0, -1]]
+    if bad.any():
+        k = int(np.argmax(bad))
+        how = ("starts" if k == 0 else "ends") + " on" if k in (0, len(t) - 1) else "touches without crossing"
+        raise SingularityError(
+            f"the path of C {how} the five-bar's Type 2 singularity near t = {t[k]:.6g} s, C = ({C[k, 0]:.6g}, "
+            f"{C[k, 1]:.6g}) m (|sin(A1C, A2C)| = {abs(val[k]):.2g}): the higher-order crossing conditions this "
+            "needs are not planned; move the path so that it crosses the singularity curve or stays away from it"
+        )
 
 
 @functools.lru_cache(maxsize=256)

@@ -3,7 +3,8 @@
 Case 2's law (Eq. 9) is a :class:`PhiLaw` whose knots are the crossing instants
 (:func:`.crossings.crossing_law`). Each piece is the 7th-degree Hermite interpolant of the value and
 first three derivatives at its two knots, solved in closed form for all pieces at once
-(:func:`hermite_coefficients`) and held as a scipy ``PPoly`` (power basis).
+(:func:`hermite_coefficients`) and held as a :class:`PiecewisePolynomial` (power basis, scipy's
+``PPoly`` layout and values, without importing scipy.interpolate: about 0.4 s of a CLI start-up).
 """
 
 from __future__ import annotations
@@ -12,11 +13,32 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import BPoly, PPoly
 
 from ..trajectory import Trajectory
 
-__all__ = ["septic_law", "hermite_coefficients", "PhiLaw", "Motion", "reference_motion", "TWO_PI"]
+__all__ = ["septic_law", "hermite_coefficients", "PiecewisePolynomial", "PhiLaw", "Motion", "reference_motion", "TWO_PI"]
+
+
+class PiecewisePolynomial:
+    """A piecewise polynomial in the power basis, laid out as scipy's ``PPoly``: ``c`` has shape
+    (k + 1, K), ``c[m, j]`` the coefficient of (t - x[j])^(k - m) on [x[j], x[j + 1]]; outside the
+    knots the end pieces extend. ``p(t, nu)`` is the ``nu``-th derivative at t (Horner's rule)."""
+
+    def __init__(self, c, x):
+        self.c = np.asarray(c, dtype=float)
+        self.x = np.asarray(x, dtype=float)
+
+    def __call__(self, t, nu: int = 0):
+        t = np.asarray(t, dtype=float)
+        j = np.clip(np.searchsorted(self.x, t, side="right") - 1, 0, self.c.shape[1] - 1)
+        dt = t - self.x[j]
+        k = self.c.shape[0] - 1
+        out = np.zeros(t.shape)
+        for m in range(k - nu + 1):  # the term (t - x_j)^(k - m), differentiated nu times
+            p = k - m
+            scale = math.perm(p, nu)
+            out = out * dt + scale * self.c[m, j]
+        return out
 
 TWO_PI = 2.0 * math.pi
 
@@ -68,9 +90,10 @@ def hermite_coefficients(h, start, end, *, unit: bool = False) -> np.ndarray:
 
 @dataclass(frozen=True)
 class PhiLaw:
-    """phi(t) as a scipy piecewise polynomial (``PPoly``, or a ``BPoly``) with its knots."""
+    """phi(t) as a piecewise polynomial (a :class:`PiecewisePolynomial`, or scipy's ``PPoly`` or
+    ``BPoly``) with its knots."""
 
-    poly: PPoly
+    poly: PiecewisePolynomial
     knots: np.ndarray
 
     @classmethod
@@ -80,7 +103,7 @@ class PhiLaw:
         knots = np.asarray(knots, dtype=float)
         data = np.asarray(data, dtype=float)
         c = hermite_coefficients(np.diff(knots), data[:-1], data[1:])
-        return cls(PPoly(np.ascontiguousarray(c[:, ::-1].T), knots), knots)
+        return cls(PiecewisePolynomial(np.ascontiguousarray(c[:, ::-1].T), knots), knots)
 
     def evaluate(self, t):
         """phi and its first three derivatives at t; shape (4, N)."""
@@ -89,7 +112,11 @@ class PhiLaw:
 
     def power_coefficients(self) -> np.ndarray:
         """Coefficients of each segment in powers of (t - t_k), lowest first; shape (K, 8)."""
-        poly = PPoly.from_bernstein_basis(self.poly) if isinstance(self.poly, BPoly) else self.poly
+        poly = self.poly
+        if type(poly).__name__ == "BPoly":  # scipy's Bernstein basis, converted
+            from scipy.interpolate import PPoly
+
+            poly = PPoly.from_bernstein_basis(poly)
         return poly.c[::-1].T
 
 

@@ -13,6 +13,13 @@ spin-up and the stop) and the crossings between them sharing their parameters pe
 periodic core): the number of parameters stays fixed as the turns grow, and each evaluation runs the
 kernel on one segment of each kind only, weighted by how many segments it stands for. Up to
 2 :data:`EDGE` crossings (and whenever C moves) every crossing and segment has its own parameters.
+
+Where C's path crosses the five-bar's singularity (:mod:`.fivebar`) each such crossing adds two
+parameters, its instant (a logistic weight between the rests of C around it) and its arc-length
+speed (a factor on today's law's); each evaluation then shapes C's law to meet that crossing's
+condition (:func:`.fivebar.shape_path`) and runs the kernel on :data:`GRID` samples of every piece
+between all knots (phi's and C's), with penalties on extra sign changes of either alignment sine
+and on C moving backwards along its path.
 """
 
 from __future__ import annotations
@@ -22,14 +29,14 @@ import time as _time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize
 
 from ..design import Design
 from ..errors import InputError
 from ..dynamics import crossing_acceleration
 from ..dynamics.kernel import constants, evaluate
 from .crossings import Crossings, crossing_angles, crossing_knots, singular_angles
-from .laws import TWO_PI, hermite_coefficients
+from .fivebar import SAME_INSTANT, FivebarCrossings, shape_path
+from .laws import TWO_PI, Motion, PhiLaw, hermite_coefficients
 from .spec import MotionSpec, Objective
 
 __all__ = ["optimise_crossings", "check_segment_bounds", "effort", "Layout", "layout", "GRID", "EDGE"]
@@ -128,8 +135,10 @@ class _Objective:
     """The effort of a candidate law with penalties for what the spec forbids, on the segments of a
     :class:`Layout` (see the module docstring)."""
 
-    def __init__(self, design: Design, spec: MotionSpec, cross: Crossings, lay: Layout, *, end_speed=0.0):
+    def __init__(self, design: Design, spec: MotionSpec, cross: Crossings, lay: Layout, *, end_speed=0.0,
+                 fivebar: FivebarCrossings | None = None):
         self.design, self.spec, self.cross, self.lay = design, spec, cross, lay
+        self.fivebar = fivebar if fivebar is not None and len(fivebar) else None
         self.k = constants(design)
         self.end_speed = end_speed
         self.fixed = spec.path.kind == "fixed"
@@ -164,39 +173,67 @@ class _Objective:
             out[:, :, :2] = self.spec.path.evaluate((knots[segments][:, None] + _U * h[:, None]).ravel())[:3]
         return out, h
 
-    def __call__(self, times, rates):
+    def shaped(self, times, rates, fb_times, fb_speeds):
+        """Samples (X, Xd, Xdd, each (S GRID, 3)), their weights (S GRID,) and the penalty of C's
+        law when C crosses the five-bar: the phi law of a candidate, C's law shaped at the five-bar
+        crossings (:func:`.fivebar.shape_path`), GRID samples in every piece between all knots."""
+        fb_times = self.fivebar.times if fb_times is None else fb_times
+        knots, data = self.law(times, rates)
+        phi = PhiLaw.hermite(knots, data)
+        path = shape_path(self.design, self.spec.path, self.fivebar, phi, hold=times, times=fb_times, speeds=fb_speeds)
+        every = np.union1d(knots, np.clip(path.law.knots, 0.0, knots[-1]))
+        h = np.diff(every)
+        h = h[h > 0]
+        every = np.concatenate([[every[0]], every[0] + np.cumsum(h)])
+        tr = Motion(path, phi).evaluate((every[:-1, None] + _U * h[:, None]).ravel(), jerk=False)
+        t = tr.time
+        gap = np.min(np.abs(np.asarray(fb_times)[:, None] - np.asarray(times)[None, :]), axis=1, initial=np.inf)
+        penalty = 1e3 * float(np.clip(-path.law.poly(np.clip(t, 0, path.duration), 1), 0.0, None).max())
+        penalty += 1e3 * float(np.sum(np.clip(SAME_INSTANT * self.spec.duration - gap, 0.0, None)) / self.spec.duration)
+        return (tr.x, tr.xd, tr.xdd), np.repeat(h / GRID, GRID), penalty
+
+    def __call__(self, times, rates, fb_times=None, fb_speeds=None):
         """(objective with penalties, effort or None when rejected)."""
         self.count += 1
         spec, lay = self.spec, self.lay
         try:
-            knots, data = self.law(times, rates)
-        except (ValueError, ArithmeticError):
+            if self.fivebar is not None:
+                (X, Xd, Xdd), w, penalty = self.shaped(times, rates, fb_times, fb_speeds)
+            else:
+                knots, data = self.law(times, rates)
+                (X, Xd, Xdd), h = self.samples(knots, data, lay.segments)
+                w, penalty = np.repeat(lay.weight * h / GRID, GRID), 0.0
+        except (ValueError, ArithmeticError, InputError):
             return 1e9, None
-        (X, Xd, Xdd), h = self.samples(knots, data, lay.segments)
         out = evaluate(self.k, X, Xd, Xdd)
         tau = out.tau
         if out.h2.min() < 0 or not np.all(np.isfinite(tau)):
             return 1e9, None
-        w = np.repeat(lay.weight * h / GRID, GRID)
         f = effort(tau, spec.objective, smooth=True, weights=w)
-        penalty = 0.0
         if spec.monotonic:
             penalty += 1e3 * float(np.clip(-self.direction * Xd[:, 2], 0.0, None).max())
-        # singular crossings must stay at the knots: the alignment sine keeps one sign per segment
-        s = out.sine.reshape(len(lay.segments), GRID)
-        penalty += 1e3 * int(np.sum((s > 1e-6).any(1) & (s < -1e-6).any(1)))
+        if self.fivebar is not None:  # the crossings stay at their knots: each sine changes sign as often as planned
+            flips = lambda v: int(np.sum(np.sign(v[:-1]) * np.sign(v[1:]) < 0))  # noqa: E731
+            penalty += 1e3 * (abs(flips(out.sine) - len(times)) + abs(flips(out.fivebar_sine) - len(self.fivebar)))
+        else:  # singular crossings must stay at the knots: the alignment sine keeps one sign per segment
+            s = out.sine.reshape(len(lay.segments), GRID)
+            penalty += 1e3 * int(np.sum((s > 1e-6).any(1) & (s < -1e-6).any(1)))
         if spec.tau_max is not None:
             penalty += 10.0 * float(np.clip(np.abs(tau).max(0) - np.asarray(spec.tau_max), 0, None).sum())
         if spec.qd_max is not None:
             penalty += 10.0 * float(np.clip(np.abs(out.qd).max(0) - np.asarray(spec.qd_max), 0, None).sum())
         if spec.max_segment is not None:
-            penalty += 1e3 * float(np.clip(np.diff(knots) - spec.max_segment, 0, None).sum())
+            penalty += 1e3 * float(np.clip(np.diff(np.concatenate([[0.0], times, [spec.duration]])) - spec.max_segment,
+                                           0, None).sum())
         return f + penalty, f
 
-    def peak(self, times, rates) -> np.ndarray:
+    def peak(self, times, rates, fb_times=None, fb_speeds=None) -> np.ndarray:
         """max |tau| per actuator of a law over the grid of every segment."""
-        knots, data = self.law(times, rates)
-        (X, Xd, Xdd), _ = self.samples(knots, data, np.arange(len(knots) - 1))
+        if self.fivebar is not None:
+            (X, Xd, Xdd), _, _ = self.shaped(times, rates, fb_times, fb_speeds)
+        else:
+            knots, data = self.law(times, rates)
+            (X, Xd, Xdd), _ = self.samples(knots, data, np.arange(len(knots) - 1))
         return np.abs(evaluate(self.k, X, Xd, Xdd).tau).max(0)
 
 
@@ -211,7 +248,8 @@ def check_segment_bounds(spec: MotionSpec, n: int) -> None:
                          f"({n} crossings) in {T:g} s, so max_segment must be > {T / m:.6g} s")
 
 
-def optimise_crossings(design: Design, spec: MotionSpec, cross: Crossings, times0, *, rates0=None, end_speed=None):
+def optimise_crossings(design: Design, spec: MotionSpec, cross: Crossings, times0, *, rates0=None, end_speed=None,
+                       fivebar: FivebarCrossings | None = None):
     """Choose crossing instants and velocity rates minimising the peak (or RMS) |tau|.
 
     Returns ``(times, rates, end_speed, info)``: the optimised crossing instants (shape (n,), s), their
@@ -219,43 +257,60 @@ def optimise_crossings(design: Design, spec: MotionSpec, cross: Crossings, times
     (a dict). ``times0`` (shape (n,), s) and ``rates0`` (default ``spec.crossing_rate``) are the
     starting crossing instants and rates, the plan the report compares with; n >= 1. ``end_speed``
     (rad/s) makes the end speed a free parameter too, starting there (for a spin's period, whose ends
-    join the next period: :mod:`.spin`).
+    join the next period: :mod:`.spin`). ``fivebar`` (C's crossings of the five-bar's singularity,
+    :func:`.fivebar.fivebar_crossings`) adds each one's instant and arc-length speed to the
+    parameters (see the module docstring); the chosen ones are ``info["fivebar_times"]`` (s) and
+    ``info["fivebar_speeds"]`` (m/s). n may then be 0.
     """
     n = len(times0)
     T = spec.duration
-    lay = layout(n, _kinds(design, spec, cross))
+    fb = fivebar if fivebar is not None and len(fivebar) else None
+    lay = layout(n, None if fb is not None else _kinds(design, spec, cross))
     G = lay.n_gaps
+    P = lay.n_parameters
+    m = 0 if fb is None else len(fb)
     free_end = end_speed is not None
-    obj = _Objective(design, spec, cross, lay, end_speed=0.0)
+    obj = _Objective(design, spec, cross, lay, end_speed=0.0, fivebar=fb)
+    if fb is not None:  # each five-bar instant moves between the rests of C around it
+        margin = 2 * SAME_INSTANT * T
+        lo, hi = fb.pieces[:, 0] + margin, np.minimum(fb.pieces[:, 1], T) - margin
+        u0 = np.clip((fb.times - lo) / (hi - lo), 1e-3, 1 - 1e-3)
 
     def unpack(z):
         w = np.exp(z[:G] - z[:G].max())[lay.gap]
         gaps = spec.min_segment + (T - (n + 1) * spec.min_segment) * w / w.sum()
-        rates = np.exp(z[G:lay.n_parameters])[lay.rate]
+        rates = np.exp(z[G:P])[lay.rate]
         speed = float(end_speed * math.exp(z[-1])) if free_end else 0.0
-        return np.cumsum(gaps)[:-1], rates, speed
+        fbt = fbv = None
+        if fb is not None:
+            fbt = lo + (hi - lo) / (1.0 + np.exp(-z[P:P + m]))
+            fbv = fb.s[1] * np.exp(z[P + m:P + 2 * m])
+        return np.cumsum(gaps)[:-1], rates, speed, fbt, fbv
 
     def fun(z):
-        times, rates, speed = unpack(z)
+        times, rates, speed, fbt, fbv = unpack(z)
         obj.end_speed = speed
-        return obj(times, rates)[0]
+        return obj(times, rates, fbt, fbv)[0]
 
     gaps0 = np.diff(np.concatenate([[0.0], times0, [T]]))
     w0 = np.log(np.clip(gaps0 - spec.min_segment, 1e-6, None))
     zg = np.array([w0[lay.gap == g].mean() for g in range(G)])
     r0 = np.broadcast_to(spec.crossing_rate if rates0 is None else np.asarray(rates0, dtype=float), (n,))
     zr = np.log([r0[lay.rate == r].mean() for r in range(lay.n_parameters - G)])
-    z0 = np.concatenate([zg - zg.max(), zr] + ([[0.0]] if free_end else []))
+    zf = [] if fb is None else [np.log(u0 / (1 - u0)), np.zeros(m)]
+    z0 = np.concatenate([zg - zg.max(), zr] + zf + ([[0.0]] if free_end else []))
     f0 = fun(z0)
     obj.end_speed = 0.0 if end_speed is None else end_speed
     peak0 = obj.peak(np.asarray(times0, dtype=float), r0)  # the paper-style plan of the same motion
     tic = _time.perf_counter()
     # Powell's derivative-free line searches cope with the kinks of the penalties; on the paper's
     # motion it finds a peak about 2.5x lower than Nelder-Mead from the same start.
+    from scipy.optimize import minimize  # here: scipy.optimize costs ~0.3 s of a start-up that does not optimise
+
     res = minimize(fun, z0, method="Powell", options={"maxiter": spec.max_iter, "xtol": 1e-3, "ftol": 1e-5})
     dt = _time.perf_counter() - tic
     z = res.x if res.fun <= f0 else z0
-    times, rates, speed = unpack(z)
+    times, rates, speed, fbt, fbv = unpack(z)
     info = {
         "evaluations": obj.count,
         "evaluations_per_second": obj.count / dt if dt > 0 else None,
@@ -272,4 +327,6 @@ def optimise_crossings(design: Design, spec: MotionSpec, cross: Crossings, times
     }
     if free_end:
         info["end_speed"] = speed
+    if fb is not None:
+        info["fivebar_times"], info["fivebar_speeds"] = fbt.tolist(), fbv.tolist()
     return times, rates, speed, info

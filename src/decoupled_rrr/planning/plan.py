@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import time as _time
 import warnings
@@ -10,13 +11,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..design import PAPER_DESIGN, Design
+from ..display import html_table, numbers, short_repr
 from ..dynamics import InverseDynamics, inverse_dynamics
 from ..errors import InputError, SingularityError, SingularityWarning, UnreachableError
 from ..singularities import orientation_singularities
 from ..trajectory import Trajectory
 from .crossings import check_path, crossing_law, find_crossings, orientation_sine, reference_crossings, search_grid
+from .fivebar import Crossing, check_apart, check_stops, crossing_records, fivebar_crossings, shape_path
 from .laws import TWO_PI, Motion, reference_motion
 from .optimise import check_segment_bounds, optimise_crossings
+from .poles import torque_line, torque_residues
 from .spec import CPath, Method, MotionSpec
 from .spin import period_spec, spin_crossings, spin_motion
 
@@ -29,7 +33,7 @@ with ``decoupled-rrr robustness``, docs/control.md: 0.67 / 1.5 / 2.5 / 3.5 rad/s
 20 / 20 of 20 robots); slower crossings need the platform-angle sensor."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class Plan:
     """A planned motion with its torques.
 
@@ -46,9 +50,10 @@ class Plan:
     singular_times, singular_phi : ndarray, shape (k,)
         Instants (s) and angles (rad, unwrapped) of every orientation-singularity crossing.
     max_condition_residual : float
-        max |t_s^T w_p| over the singular instants (N m); 0 when there is none.
+        max |t_s^T w_p| over every crossing, leg 3's (N m) and the five-bar's (N); 0 when there is none.
     peak_tau : ndarray, shape (3,)
-        max |tau_i| over the finite samples (N m).
+        max |tau_i| over the finite samples (N m): for an unbounded plan a value of the sample grid,
+        not a maximum (``summary()`` gives null; :attr:`pole_coefficients` says how tau grows).
     unbounded : bool
         True if tau is infinite at some singular instant (the condition fails there).
     planning_seconds : float
@@ -64,6 +69,10 @@ class Plan:
         For a spin (``spec.spin``): its ``period`` (s), ``periods``, ``mean_speed`` and ``end_speed``
         (rad/s), and with ``Method.OPTIMAL`` the optimiser's report on the period (``optimiser``
         holds it too); empty otherwise.
+    crossings : tuple of Crossing
+        Every Type 2 crossing, leg 3's and the five-bar's, in time order, with its kind, instant,
+        pose, t_s, speed along t_s, residual and the assembly mode before and after
+        (:class:`.fivebar.Crossing`).
     """
 
     design: Design
@@ -80,6 +89,7 @@ class Plan:
     optimiser: dict = field(default_factory=dict)
     limits: dict = field(default_factory=dict)
     spin: dict = field(default_factory=dict)
+    crossings: tuple[Crossing, ...] = ()
 
     @property
     def method(self) -> Method:
@@ -101,6 +111,45 @@ class Plan:
             return ("actuators",)
         return ("actuators", "platform")
 
+    @functools.cached_property
+    def pole_coefficients(self) -> np.ndarray:
+        """c (N m s) of |tau_i| ~ c / |t - t_s| at each singular instant, shape (k, 3) (crossings by
+        actuator): the residue of :func:`.poles.torque_residues` where tau is infinite, 0 where the
+        crossing condition holds (tau finite). Case 1 (unbounded) reports these instead of peaks."""
+        k = np.searchsorted(self.trajectory.time, self.singular_times)
+        c = np.zeros((len(k), 3))
+        bad = ~np.all(np.isfinite(self.dynamics.tau[k]), axis=-1)
+        if bad.any():
+            tr, j = self.trajectory, k[bad]
+            c[bad] = np.abs(torque_residues(self.design, tr.x[j], tr.xd[j], self.dynamics.w_p[j]))
+        return c
+
+    @property
+    def unbounded_actuators(self) -> np.ndarray:
+        """Actuators whose torque has a pole (c > 0 at some singular instant), bool shape (3,)."""
+        c = self.pole_coefficients
+        return c.max(axis=0, initial=0.0) > 0.0
+
+    def _head(self) -> list[str]:
+        n = len(self.singular_times)
+        return [self.method.value, f"{self.spec.duration:g} s", f"{len(self.trajectory)} samples",
+                f"{n} crossing(s)" + (f" at t = {numbers(self.singular_times, 's')}" if n else "")]
+
+    def __repr__(self) -> str:
+        """One line: method, duration, samples, crossings, peak |tau| or the pole coefficients."""
+        return short_repr("Plan", self._head(), torque_line(self.summary()))
+
+    def _repr_html_(self) -> str:
+        rows = [("method", self.method.value), ("duration", f"{self.spec.duration:g} s"),
+                ("samples", len(self.trajectory)), ("crossings t_s", numbers(self.singular_times, "s"))]
+        if self.unbounded:
+            rows += [(f"c at t_s = {t:.4g} s", numbers(c, "N m s")) for t, c in
+                     list(zip(self.singular_times, self.pole_coefficients))[:6]]
+        rows += [("peak |tau|", "unbounded, |tau| ~ c/|t - t_s|" if self.unbounded else numbers(self.peak_tau, "N m")),
+                 ("max |t_s^T w_p|", numbers([self.max_condition_residual], "N m")),
+                 ("planning time", f"{self.planning_seconds:.3g} s")]
+        return html_table(f"Plan ({self.method.value})", rows)
+
     def summary(self) -> dict:
         """JSON-ready summary (radians, seconds, N m)."""
         return {
@@ -111,8 +160,10 @@ class Plan:
             "singular_times": self.singular_times.tolist(),
             "singular_phi": self.singular_phi.tolist(),
             "singular_phi_deg": np.degrees(self.singular_phi).tolist(),
-            "peak_tau": self.peak_tau.tolist(),
+            # an unbounded actuator has no peak (null in JSON): its pole coefficient c says how it grows
+            "peak_tau": np.where(self.unbounded_actuators, np.inf, self.peak_tau).tolist(),
             "unbounded": bool(self.unbounded),
+            **({"pole_coefficient_Nms": self.pole_coefficients.tolist()} if self.unbounded else {}),
             "max_condition_residual": float(self.max_condition_residual),
             "planning_seconds": self.planning_seconds,
             "optimiser": self.optimiser,
@@ -120,6 +171,7 @@ class Plan:
             "spin": self.spin,
             "crossing_speeds": self.crossing_speeds.tolist(),
             "sensors_needed": list(self.sensors_needed),
+            "crossings": [c.summary() for c in self.crossings],
         }
 
 
@@ -141,12 +193,20 @@ def _finish(design, spec, motion, t0, optimiser=None, spin=None) -> Plan:
     else:  # a spin repeats its first period exactly (C fixed): search it, then every period crosses there
         grid = search_grid(design, motion, spin.period, period_spec(spec).samples)
         crossings = spin_crossings(spin, find_crossings(design, motion, grid))
-    t = _sample_times(spec, crossings)
+    found = fivebar_crossings(design, motion.path, spec.samples, law=True)
+    fivebar = np.union1d(found.times, found.stops)
+    t = _sample_times(spec, np.concatenate([crossings, fivebar]))
     traj = motion.evaluate(t)
     try:
         with warnings.catch_warnings():  # an unbounded plan is reported below, as a plan or an error
             warnings.simplefilter("ignore", SingularityWarning)
-            dyn = inverse_dynamics(design, traj.x, traj.xd, traj.xdd, xddd=traj.xddd)
+            # the snap lets the limit at a five-bar crossing resolve whatever else the batch holds
+            # (not at a rest, where the model's limit is 0: no motion, no load; fivebar.check_stops)
+            snap = None if not len(fivebar) else np.column_stack(
+                [motion.path.snap(t), motion.phi.poly(np.clip(t, motion.phi.knots[0], motion.phi.knots[-1]), 4)])
+            if snap is not None:
+                snap[~np.any(traj.xd != 0, axis=1) & ~np.any(traj.xdd != 0, axis=1) & ~np.any(traj.xddd != 0, axis=1)] = 0.0
+            dyn = inverse_dynamics(design, traj.x, traj.xd, traj.xdd, xddd=traj.xddd, xdddd=snap)
     except UnreachableError as exc:
         k = exc.sample
         raise UnreachableError(
@@ -154,7 +214,8 @@ def _finish(design, spec, motion, t0, optimiser=None, spin=None) -> Plan:
             f"(phi = {np.degrees(traj.x[k, 2]):.6g} deg): {exc}", leg=exc.leg, sample=k,
         ) from None
     idx = np.searchsorted(t, crossings)
-    res = np.abs(dyn.residual[idx]) if len(idx) else np.zeros(0)
+    records = crossing_records(design, motion, crossings, fivebar)
+    res = np.abs([c.residual for c in records])
     finite = np.all(np.isfinite(dyn.tau), axis=-1)
     if spec.method is not Method.POLYNOMIAL and not finite.all():
         raise _unbounded(spec, motion, traj, dyn, finite)
@@ -173,7 +234,7 @@ def _finish(design, spec, motion, t0, optimiser=None, spin=None) -> Plan:
         singular_times=crossings, singular_phi=traj.x[idx, 2] if len(idx) else np.zeros(0),
         max_condition_residual=float(res.max()) if len(res) else 0.0, peak_tau=peak,
         unbounded=bool(not finite.all()), planning_seconds=_time.perf_counter() - t0,
-        optimiser=optimiser or {}, limits=limits, spin={} if spin is None else spin.info,
+        optimiser=optimiser or {}, limits=limits, spin={} if spin is None else spin.info, crossings=records,
     )
 
 
@@ -182,7 +243,10 @@ def _unbounded(spec, motion, traj, dyn, finite) -> SingularityError:
     k = int(np.argmax(~finite))
     t, phi = traj.time[k], traj.x[k, 2]
     knots = motion.phi.knots[1:-1]
-    if not len(knots) or np.min(np.abs(knots - t)) > 1e-9:
+    if abs(dyn.fivebar_sine[k]) < abs(dyn.sine[k]):
+        why = (f"C meets the five-bar's Type 2 singularity (A1, C, A2 aligned) at C = ({traj.x[k, 0]:.6g}, "
+               f"{traj.x[k, 1]:.6g}) m and its finite limit there is not resolved")
+    elif not len(knots) or np.min(np.abs(knots - t)) > 1e-9:
         why = ("phi meets an orientation singularity away from the planned crossing instants "
                f"(knots at t = {', '.join(f'{v:.4g}' for v in knots) or 'none'} s)")
     else:
@@ -218,8 +282,10 @@ def plan_motion(design: Design, spec: MotionSpec) -> Plan:
     """Plan a motion with the spec's method; see the package docstring.
 
     Raises :class:`UnreachableError` or :class:`SingularityError` (saying where) if the path of C
-    leaves the workspace or meets a Type 1 or five-bar singularity, or the platform cannot turn
-    where it must; the crossing and optimal methods never return an unbounded plan (they raise
+    leaves the workspace, meets a Type 1 singularity, touches the five-bar's singularity without
+    crossing it or stops on it, or the platform cannot turn where it must. Where C's path crosses
+    the five-bar's singularity the crossing and optimal methods shape C's law there
+    (:mod:`.fivebar`); a five-bar crossing at the instant of a leg-3 crossing is refused; the crossing and optimal methods never return an unbounded plan (they raise
     :class:`SingularityError` saying which crossing and which condition); bounds that cannot be
     met raise :class:`InputError` before any work.
 
@@ -253,14 +319,26 @@ def plan_motion(design: Design, spec: MotionSpec) -> Plan:
             )
     else:
         times = spec.duration * np.arange(1, n + 1) / (n + 1)
+    fb = fivebar_crossings(design, spec.path, spec.samples)
+    check_stops(design, spec.path, fb.stops, spec.phi_start, spec.turns)
     if spec.method is Method.CROSSING:
+        check_apart(fb, fb.times, times, spec.duration)
         motion = crossing_law(design, spec, cross, times)
-        return _finish(design, spec, motion, t0)
-    if n == 0:
+        return _finish(design, spec, _shaped(design, spec, fb, motion, times), t0)
+    if n == 0 and not len(fb):
         return _finish(design, spec, reference_motion(spec), t0)
     check_segment_bounds(spec, n)
-    times, rates, _, info = optimise_crossings(design, spec, cross, times)
-    return _finish(design, spec, crossing_law(design, spec, cross, times, rates), t0, info)
+    times, rates, _, info = optimise_crossings(design, spec, cross, times, fivebar=fb)
+    motion = crossing_law(design, spec, cross, times, rates)
+    if len(fb):
+        check_apart(fb, info["fivebar_times"], times, spec.duration)
+        motion = _shaped(design, spec, fb, motion, times, info["fivebar_times"], info["fivebar_speeds"])
+    return _finish(design, spec, motion, t0, info)
+
+
+def _shaped(design, spec, fb, motion, hold, times=None, speeds=None) -> Motion:
+    """``motion`` with C's law shaped at the five-bar crossings ``fb`` (:func:`.fivebar.shape_path`)."""
+    return Motion(shape_path(design, spec.path, fb, motion.phi, hold=hold, times=times, speeds=speeds), motion.phi)
 
 
 def plan_paper(design: Design = PAPER_DESIGN, *, method: Method = Method.CROSSING, samples: int = 1501) -> Plan:

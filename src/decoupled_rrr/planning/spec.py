@@ -10,7 +10,7 @@ import numpy as np
 
 from .. import checks
 from ..errors import InputError
-from .laws import septic_law
+from .laws import PhiLaw, septic_law
 
 __all__ = ["Method", "Objective", "PathKind", "CPath", "MotionSpec", "load_spec", "MAX_SAMPLES"]
 
@@ -63,6 +63,11 @@ class CPath:
         For a circle: centre (m), radius (m), start angle and signed swept angle (rad).
     duration : float
         Time over which C moves (s); afterwards it stays at the end.
+    law : PhiLaw or None
+        The arc length along the path (m) as a piecewise polynomial of time (s), from 0 to
+        :attr:`length` over [0, duration], at rest at each vertex; None: today's law, a rest-to-rest
+        Eq. 8 law per piece. The planner sets it to meet the crossing condition where C crosses the
+        five-bar's singularity (:mod:`.fivebar`).
     """
 
     kind: PathKind = PathKind.FIXED
@@ -72,8 +77,11 @@ class CPath:
     start_angle: float = 0.0
     arc: float = 0.0
     duration: float = 1.0
+    law: PhiLaw | None = None
 
     def __post_init__(self):
+        if self.law is not None and not isinstance(self.law, PhiLaw):
+            raise InputError(f"path law must be a PhiLaw of the arc length (m) in time, got {type(self.law).__name__}")
         pts = np.atleast_2d(np.asarray(self.points, dtype=float))
         if pts.ndim != 2 or pts.shape[1] != 2 or not np.isfinite(pts).all():
             raise InputError(f"path points must be finite [x, y] pairs (m), got {self.points!r}")
@@ -96,6 +104,40 @@ class CPath:
     def fixed(cls, C) -> "CPath":
         return cls(kind=PathKind.FIXED, points=np.asarray(C, dtype=float)[None])
 
+    @property
+    def length(self) -> float:
+        """Length of the path (m): the polyline's, or r |arc| of the circle (0 for a point)."""
+        if self.kind is PathKind.CIRCLE:
+            return self.radius * abs(self.arc)
+        return float(np.hypot(*np.diff(self.points, axis=0).T).sum()) if len(self.points) > 1 else 0.0
+
+    def bounds(self) -> np.ndarray:
+        """Instants (s) at which C is at rest on today's law: 0, each polyline vertex, the duration."""
+        if self.kind is PathKind.POLYLINE and len(self.points) > 1:
+            lens = np.hypot(*np.diff(self.points, axis=0).T)
+            return np.concatenate([[0.0], np.cumsum(lens) / lens.sum() * self.duration])
+        return np.array([0.0, self.duration])
+
+    def arc_length(self, t):
+        """The arc length travelled along the path (m) and its first three time derivatives at times
+        t (s); shape (4, N). From ``law`` when set, else the rest-to-rest Eq. 8 law of each piece."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        if self.law is not None:
+            return self.law.evaluate(t)
+        if self.kind is PathKind.CIRCLE:
+            lens, bounds = np.array([self.length]), np.array([0.0, self.duration])
+        else:
+            seg = np.diff(self.points, axis=0)
+            lens = np.hypot(seg[:, 0], seg[:, 1])
+            if np.any(lens == 0):
+                raise InputError("polyline has two equal consecutive points")
+            bounds = self.bounds()
+        k = np.clip(np.searchsorted(bounds, t, side="right") - 1, 0, len(lens) - 1)
+        h = np.diff(bounds)[k]
+        s = septic_law((t - bounds[k]) / h) * lens[k] / h ** np.arange(4)[:, None]
+        s[0] += np.concatenate([[0.0], np.cumsum(lens)])[k]
+        return s
+
     def evaluate(self, t):
         """C and its first three time derivatives at times t (s); shape (4, N, 2)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
@@ -103,34 +145,56 @@ class CPath:
         if self.kind is PathKind.FIXED or (self.kind is PathKind.POLYLINE and len(self.points) == 1):
             out[0] = self.points[0]
             return out
-        if self.kind is PathKind.CIRCLE:
-            s = septic_law(t / self.duration)
-            k = np.array([1.0, 1 / self.duration, 1 / self.duration**2, 1 / self.duration**3])
-            th = self.start_angle + self.arc * s[0]
-            w = [self.arc * s[i] * k[i] for i in range(4)]  # th', th'', th'''
-            c, sn = np.cos(th), np.sin(th)
-            r = self.radius
-            out[0] = np.stack([self.center[0] + r * c, self.center[1] + r * sn], -1)
-            out[1] = r * w[1][:, None] * np.stack([-sn, c], -1)
-            out[2] = r * (w[2][:, None] * np.stack([-sn, c], -1) - w[1][:, None] ** 2 * np.stack([c, sn], -1))
-            out[3] = r * (
-                (w[3] - w[1] ** 3)[:, None] * np.stack([-sn, c], -1)
-                - 3 * (w[1] * w[2])[:, None] * np.stack([c, sn], -1)
-            )
+        return self.geometry(t, self.arc_length(t))
+
+    def geometry(self, t, s) -> np.ndarray:
+        """C and its first K time derivatives (shape (K + 1, N, 2)) at times t (s, shape (N,)) where
+        the arc length and its time derivatives are ``s`` (shape (K + 1, N), m, m/s, ..., K <= 4); a
+        polyline's piece is the one holding t on the path's :meth:`bounds` (C rests at each vertex)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        s = np.asarray(s, dtype=float)
+        out = np.zeros(s.shape + (2,))
+        if self.kind is PathKind.CIRCLE:  # z = r exp(i th): z^(k) = P_k(th', th'', ...) z
+            w = (1.0 if self.arc >= 0 else -1.0) * s / self.radius  # th and its rates
+            z = self.radius * np.exp(1j * (self.start_angle + w[0]))
+            w1, w2, w3, w4 = (list(w[1:]) + [0.0] * 4)[:4]
+            factors = [1.0, 1j * w1, 1j * w2 - w1**2, 1j * (w3 - w1**3) - 3 * w1 * w2,
+                       w1**4 - 3 * w2**2 - 4 * w1 * w3 + 1j * (w4 - 6 * w1**2 * w2)]
+            for k in range(len(s)):
+                zk = factors[k] * z + (self.center[0] + 1j * self.center[1] if k == 0 else 0.0)
+                out[k] = np.stack([zk.real, zk.imag], -1)
             return out
         P = self.points
         seg = np.diff(P, axis=0)
         lens = np.hypot(seg[:, 0], seg[:, 1])
-        if np.any(lens == 0):
-            raise InputError("polyline has two equal consecutive points")
-        bounds = np.concatenate([[0.0], np.cumsum(lens) / lens.sum() * self.duration])
+        bounds = self.bounds()
         k = np.clip(np.searchsorted(bounds, t, side="right") - 1, 0, len(seg) - 1)
-        h = np.diff(bounds)[k]
-        s = septic_law((t - bounds[k]) / h)
-        out[0] = P[k] + s[0][:, None] * seg[k]
-        for i in range(1, 4):
-            out[i] = (s[i] / h**i)[:, None] * seg[k]
+        e = seg[k] / lens[k][:, None]
+        start = np.concatenate([[0.0], np.cumsum(lens)])[k]
+        out[0] = P[k] + (s[0] - start)[:, None] * e
+        for i in range(1, len(s)):
+            out[i] = s[i][:, None] * e
         return out
+
+    def snap(self, t) -> np.ndarray:
+        """d^4 C / dt^4 at times t (s); shape (N, 2), m/s^4. At a knot of the law (a rest of C, a
+        crossing) the snap jumps: this is its value on the piece that starts there."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        if self.kind is PathKind.FIXED or (self.kind is PathKind.POLYLINE and len(self.points) == 1):
+            return np.zeros((len(t), 2))
+        s = np.concatenate([self.arc_length(t), np.zeros((1, len(t)))])
+        inside = (t >= 0) & (t < self.duration)
+        if self.law is not None:
+            s[4] = np.where(inside, self.law.poly(np.clip(t, 0.0, self.duration), 4), 0.0)
+        else:
+            b = self.bounds()
+            lens = np.diff(np.concatenate([[0.0], [self.length] if self.kind is PathKind.CIRCLE
+                                           else np.cumsum(np.hypot(*np.diff(self.points, axis=0).T))]))
+            k = np.clip(np.searchsorted(b, t, side="right") - 1, 0, len(lens) - 1)
+            h = np.diff(b)[k]
+            u = np.clip((t - b[k]) / h, 0.0, 1.0)
+            s[4] = np.where(inside, (840 - 10080 * u + 25200 * u**2 - 16800 * u**3) * lens[k] / h**4, 0.0)
+        return self.geometry(t, s)[4]
 
 
 @dataclass(frozen=True)
@@ -144,7 +208,7 @@ class MotionSpec:
     phi_start : float
         phi at t = 0 (rad).
     turns : float
-        Signed number of platform turns (negative: clockwise).
+        Signed number of platform turns (negative: clockwise); 0 (phi fixed) needs a moving C.
     duration : float
         Total time T (s).
     method : Method
@@ -211,8 +275,8 @@ class MotionSpec:
         set_("duration", checks.number("duration", self.duration, above=0, maximum=MAX_DURATION))
         set_("phi_start", checks.number("phi_start", self.phi_start, minimum=-MAX_ANGLE, maximum=MAX_ANGLE))
         set_("turns", checks.number("turns", self.turns, minimum=-MAX_TURNS, maximum=MAX_TURNS))
-        if self.turns == 0:
-            raise InputError("turns must be non-zero")
+        if self.turns == 0 and (self.path.kind is PathKind.FIXED or self.spin):
+            raise InputError("turns must be non-zero when C is fixed or the motion is a spin (nothing would move)")
         set_("samples", checks.integer("samples", self.samples, minimum=3, maximum=MAX_SAMPLES))
         set_("crossing_rate", checks.number("crossing_rate", self.crossing_rate, above=0, maximum=1e3))
         set_("knot_jerk", checks.number("knot_jerk", self.knot_jerk, minimum=-1e9, maximum=1e9))
@@ -243,15 +307,13 @@ class MotionSpec:
         return abs(self.turns) * 2.0 * math.pi
 
 
-_DEG = {"minimum": -math.degrees(MAX_ANGLE), "maximum": math.degrees(MAX_ANGLE)}
-"""Bounds of an angle given in degrees in a spec file."""
-
-
 def load_spec(path) -> MotionSpec:
     """Read a motion spec (TOML, ``examples/*.toml``) into a :class:`MotionSpec`.
 
-    Angles are in degrees in the file (``start_deg``, ``arc_deg``), radians in the spec. Unknown
-    keys or sections, wrong types and bad values raise :class:`InputError` naming the key and the file.
+    Every angle carries its unit in its key, degrees or radians (``start_deg`` or ``start_rad``,
+    ``arc_deg`` or ``arc_rad``: :meth:`~decoupled_rrr.files.toml_schema.Table.angle`); the spec holds
+    radians. Unknown keys or sections, an angle without its unit or given twice, wrong types and bad
+    values raise :class:`InputError` naming the key and the file.
     """
     from ..files.toml_schema import Table, read_toml
 
@@ -260,7 +322,7 @@ def load_spec(path) -> MotionSpec:
     kw = dict(
         method=root.choice("method", Method, None), duration=root.number("duration", None),
         samples=root.integer("samples", None),
-        phi_start=None if (v := phi.number("start_deg", None, **_DEG)) is None else math.radians(v),
+        phi_start=phi.angle("start", None, limit=MAX_ANGLE),
         turns=phi.number("turns", None), spin=phi.boolean("spin", None),
         crossing_rate=c.number("rate", None), crossing_times=c.numbers("times", None, None), knot_jerk=c.number("jerk", None),
         min_speed=c.number("min_speed", None),
@@ -281,7 +343,7 @@ def load_spec(path) -> MotionSpec:
 
 
 _PATH_KEYS = {"fixed": ("point",), "segment": ("start", "end"), "polyline": ("points",),
-              "circle": ("center", "radius", "start_deg", "arc_deg")}
+              "circle": ("center", "radius", "start", "start_deg", "start_rad", "arc", "arc_deg", "arc_rad")}
 """Keys of each ``[path]`` kind in a spec file ('segment' is a 2-point polyline)."""
 
 
@@ -295,7 +357,7 @@ def _load_path(p, duration: float) -> CPath:
     if extra:
         raise InputError(f"{p.file}: key(s) {', '.join('path.' + e for e in sorted(extra))} do not apply to "
                          f"path.kind = {kind!r}")
-    for key in ("center", "radius", "arc_deg") if kind == "circle" else allowed[kind]:
+    for key in ("center", "radius") if kind == "circle" else allowed[kind]:
         if not p.has(key):
             raise InputError(f"{p.file}: path.kind = {kind!r} needs path.{key}")
     dur = p.number("duration", duration)
@@ -306,5 +368,5 @@ def _load_path(p, duration: float) -> CPath:
     if kind == "polyline":
         return CPath(kind=PathKind.POLYLINE, points=p.points("points"), duration=dur)
     return CPath(kind=PathKind.CIRCLE, center=tuple(p.numbers("center", 2)), radius=p.number("radius"),
-                 start_angle=math.radians(p.number("start_deg", 0.0, **_DEG)), arc=math.radians(p.number("arc_deg", **_DEG)),
+                 start_angle=p.angle("start", 0.0, limit=MAX_ANGLE), arc=p.angle("arc", limit=MAX_ANGLE),
                  duration=dur)

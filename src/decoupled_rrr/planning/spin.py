@@ -21,12 +21,11 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.interpolate import PPoly
 
 from ..design import Design
 from ..errors import InputError
 from .crossings import crossing_angles, crossing_knots, reference_crossings, search_grid
-from .laws import TWO_PI, Motion, PhiLaw, hermite_coefficients, reference_motion
+from .laws import TWO_PI, Motion, PhiLaw, PiecewisePolynomial, hermite_coefficients, reference_motion
 from .optimise import check_segment_bounds, optimise_crossings
 from .spec import Method, MotionSpec
 
@@ -74,7 +73,7 @@ def repeat_period(path, knots, data, periods: int, duration: float, shift: float
     cs = np.tile(c, (periods, 1))
     cs[:, 0] += np.repeat(np.arange(periods) * shift, K)
     x = np.append((np.arange(periods)[:, None] * P + np.asarray(knots[:-1])[None, :]).ravel(), duration)
-    return Motion(path, PhiLaw(PPoly(np.ascontiguousarray(cs[:, ::-1].T), x), x))
+    return Motion(path, PhiLaw(PiecewisePolynomial(np.ascontiguousarray(cs[:, ::-1].T), x), x))
 
 
 def spin_motion(design: Design, spec: MotionSpec) -> Spin:
