@@ -58,8 +58,9 @@ show(plots.robot_figure(PAPER_DESIGN, [*C, s.phi[0]], title="the paper's robot a
 # %%
 case2 = plan_paper(method=Method.CROSSING)
 optimal = plan_paper(method=Method.OPTIMAL)
-print("Case 2 peak |tau_i| (N m):   ", np.round(case2.peak_tau, 2))
-print("optimised peak |tau_i| (N m):", np.round(optimal.peak_tau, 2))
+print(case2)  # a plan's repr: method, duration, samples, crossings, peak |tau| (a table in a notebook)
+print(optimal)
+print(plan_paper(method=Method.POLYNOMIAL))  # Case 1: unbounded, |tau_i| ~ c/|t - t_s| at each crossing
 show(plots.torque_figure(case2, title="Case 2: torques through both singularities"))
 
 # %% [markdown]
@@ -93,8 +94,6 @@ except ImportError as exc:
 else:
     from decoupled_rrr.figures import tracking
 
-    d = case2.dynamics
-    result = simulation.simulate(PAPER_DESIGN, case2.trajectory, d.tau, q_ref=d.q, qd_ref=d.qd, qdd_ref=d.qdd)
-    print("crossings made:", result.crossings_made, "| peak phi error (deg):",
-          f"{np.degrees(result.peak_phi_error):.2g}")
+    result = simulation.simulate(case2)  # a Plan carries its design, trajectory, torques and joint reference
+    print("crossings made:", result.tracked, "|", result.outcome)
     show(tracking.simulation_phi_figure([("Case 2, feedforward", case2, result)]))

@@ -47,18 +47,18 @@ def test_singularities_json_matches_the_library():
     out = json.loads(p.stdout)
     s = orientation_singularities(PAPER_DESIGN, (-0.1, 0.45))
     fr = full_rotation(PAPER_DESIGN, (-0.1, 0.45))
-    assert out["phi_singular"] == pytest.approx(s.phi.tolist(), abs=1e-12)
-    assert out["phi_singular"] == sorted(out["phi_singular"])
-    assert all(0 <= v < 2 * math.pi for v in out["phi_singular"])
+    assert out["phi_singular_rad"] == pytest.approx(s.phi.tolist(), abs=1e-12)
+    assert out["phi_singular_rad"] == sorted(out["phi_singular_rad"])
+    assert all(0 <= v < 2 * math.pi for v in out["phi_singular_rad"])
     assert out["full_rotation"] is True
-    assert out["q13_range"] == pytest.approx(list(fr.q13_range))
+    assert out["q13_range_rad"] == pytest.approx(list(fr.q13_range))
 
 
 def test_singularities_with_a_design_file_that_cannot_turn(tmp_path):
     f = tmp_path / "short_leg3.toml"
     save_design(PAPER_DESIGN.replace(L1=(0.33, 0.33, 0.15), L2=(0.33, 0.33, 0.15)), f)
     out = json.loads(run("singularities", "--design", f, "--x", -0.1, "--y", 0.45, "--json", check_code=0).stdout)
-    assert out["full_rotation"] is False and out["q13_range"] is None and "leg 3" in out["reason"]
+    assert out["full_rotation"] is False and out["q13_range_rad"] is None and "leg 3" in out["reason"]
 
 
 def test_singularities_text_output():
@@ -106,12 +106,12 @@ def test_torques_round_trip_matches_the_library(tmp_path):
     write_csv(src, COLS + ["comment"], [r + ["x"] for r in rows])
     run("torques", "--trajectory", src, "--output", out, check_code=0)
     a = np.genfromtxt(out, delimiter=",", names=True)
-    for c in ("q1", "q2", "q3", "qd1", "qdd3", "tau1", "tau2", "tau3"):
+    for c in ("q11_rad", "q12_rad", "q13_rad", "qd11_rad_s", "qdd13_rad_s2", "tau1_Nm", "tau2_Nm", "tau3_Nm"):
         assert c in a.dtype.names
     arr = np.array(rows)
     r = inverse_dynamics(PAPER_DESIGN, arr[:, 1:4], arr[:, 4:7], arr[:, 7:10])
-    assert np.allclose(np.column_stack([a["tau1"], a["tau2"], a["tau3"]]), r.tau, rtol=1e-15)
-    assert np.allclose(np.column_stack([a["q1"], a["q2"], a["q3"]]), r.q)
+    assert np.allclose(np.column_stack([a["tau1_Nm"], a["tau2_Nm"], a["tau3_Nm"]]), r.tau, rtol=1e-15)
+    assert np.allclose(np.column_stack([a["q11_rad"], a["q12_rad"], a["q13_rad"]]), r.q)
 
 
 @pytest.mark.parametrize(
@@ -154,8 +154,8 @@ def test_plan_writes_summary_and_trajectory(paper_plan_dir):
     assert s["singular_phi"] == pytest.approx(orientation_singularities(PAPER_DESIGN, (-0.1, 0.45)).phi.tolist(), abs=1e-12)
     assert len(s["singular_times"]) == 2 and s["max_condition_residual"] < 1e-12
     a = np.genfromtxt(paper_plan_dir / "trajectory.csv", delimiter=",", names=True)
-    assert np.all(np.isin(np.round(s["singular_times"], 12), np.round(a["t"], 12)))
-    peak = [np.abs(a[f"tau{i}"]).max() for i in (1, 2, 3)]
+    assert np.all(np.isin(np.round(s["singular_times"], 12), np.round(a["t_s"], 12)))
+    peak = [np.abs(a[f"tau{i}_Nm"]).max() for i in (1, 2, 3)]
     assert peak == pytest.approx(s["peak_tau"], rel=1e-12)
 
 
@@ -165,7 +165,7 @@ def test_plan_output_feeds_back_into_torques(paper_plan_dir, tmp_path):
     a = np.genfromtxt(paper_plan_dir / "trajectory.csv", delimiter=",", names=True)
     b = np.genfromtxt(out, delimiter=",", names=True)
     for i in (1, 2, 3):
-        assert np.allclose(a[f"tau{i}"], b[f"tau{i}"], rtol=1e-12, atol=1e-12)
+        assert np.allclose(a[f"tau{i}_Nm"], b[f"tau{i}_Nm"], rtol=1e-12, atol=1e-12)
 
 
 @pytest.mark.parametrize("spec", sorted(p.name for p in (ROOT / "examples").glob("*.toml") if p.name != "sweep.toml" and not p.name.startswith("robustness")))

@@ -443,7 +443,11 @@ def test_summary_consistent_with_plans(summary, plans):
         assert p["unbounded"] == plan.unbounded
         np.testing.assert_allclose(p["singular_times"], plan.singular_times, rtol=1e-9)
         np.testing.assert_allclose(p["singular_phi"], plan.singular_phi, rtol=1e-9)
-        np.testing.assert_allclose(p["peak_tau"], plan.peak_tau, rtol=1e-7)
+        if plan.unbounded:  # Case 1 has no peak (null), but the coefficient c of |tau| ~ c/|t - t_s|
+            assert p["peak_tau"] == [None] * 3 and p["rms_tau"] == [None] * 3 and p["peak_tau_max"] is None
+            np.testing.assert_allclose(p["pole_coefficient_Nms"], plan.pole_coefficients, rtol=1e-7)
+        else:
+            np.testing.assert_allclose(p["peak_tau"], plan.peak_tau, rtol=1e-7)
         np.testing.assert_allclose(p["power_coefficients"], plan.motion.phi.power_coefficients(), rtol=1e-7,
                                    atol=1e-9)
     assert summary["plans"]["case1"]["unbounded"] and not summary["plans"]["case2"]["unbounded"]

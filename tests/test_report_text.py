@@ -169,7 +169,7 @@ def test_simulation_table_has_one_unit_per_column(page, summary):
     raw, _, _ = page
     i = raw.index("id='simulation-verdict'")
     table = raw[i: raw.index("</table>", i)]
-    assert "peak φ error (deg)" in table and "(m)" in table
+    assert "peak_phi_error_deg" in table and "peak_closure_error_m" in table
     assert " rad" not in re.sub(r"N m/rad|N m s/rad", "", table)
     for run in summary["simulation"]["runs"].values():
         assert run["outcome_text"] in html_unescape(table)

@@ -158,7 +158,7 @@ def test_bad_plans_are_refused(case2, tmp_path):
     bad = tmp_path / "unbounded"
     shutil.copytree(case2, bad)
     lines = (bad / "trajectory.csv").read_text().splitlines()
-    col = lines[0].split(",").index("tau2")
+    col = lines[0].split(",").index("tau2_Nm")
     row = lines[5].split(",")
     row[col] = "inf"
     lines[5] = ",".join(row)
@@ -392,7 +392,7 @@ def test_cli_small_study_on_a_planned_folder(tmp_path):
             "--seeds", "2", "--workers", "2")
     r = _cli(*args, "--max-parts", "1", "--quiet")
     assert r.returncode == 3 and "rerun to resume" in r.stderr and r.stdout == "", r.stderr
-    r = _cli(*args)
+    r = _cli(*args, "--progress")  # stderr is a pipe: the bar only on request
     assert r.returncode == 0, r.stderr
     s = json.loads((out / "summary.json").read_text())
     assert s["seeds"] == 2 and s["seed"] == 2012 and "processes" in s["scheduler"]

@@ -396,19 +396,21 @@ def test_cli_simulate_a_plan_folder(tmp_path, case2):
     p = run("simulate", "--plan", folder, "--feedback", "200,10")
     assert p.returncode == 0, p.stderr
     assert "tracked" in p.stdout
-    summary = json.loads((folder / "summary.json").read_text())
-    for k, v in before.items():  # the plan's own entries are kept
-        assert summary[k] == v
+    assert json.loads((folder / "summary.json").read_text()) == before  # the plan folder is left as it was
+    summary = json.loads((folder / "simulation" / "summary.json").read_text())  # the run's own folder
+    for k, v in before.items():  # the plan's own entries are kept (the units gain the simulation's)
+        assert summary[k] == v or k == "units"
+    assert summary["units"] == {**before["units"], **summary["units"]}
     s = summary["simulation"]
     assert s["crossings_made"] is True
     assert s["feedback"] == {"kp": 200.0, "kd": 10.0} and s["torque_limit"] is None
     assert s["peak_phi_error"] < 1e-5 and s["peak_closure_error"] < 1e-6
     assert s["plan_singular_times"] == before["singular_times"]
-    rows = (folder / "simulation.csv").read_text().splitlines()
-    assert rows[0].split(",")[:4] == ["t", "x", "y", "phi"]
+    rows = (folder / "simulation" / "simulation.csv").read_text().splitlines()
+    assert rows[0].split(",")[:4] == ["t_s", "x_m", "y_m", "phi_rad"]
     assert len(rows) == 1 + 7501
     last = dict(zip(rows[0].split(","), map(float, rows[-1].split(","))))
-    assert last["t"] == pytest.approx(1.5) and last["phi"] == pytest.approx(2.5 * math.pi, abs=1e-4)
+    assert last["t_s"] == pytest.approx(1.5) and last["phi_rad"] == pytest.approx(2.5 * math.pi, abs=1e-4)
 
 
 def test_cli_simulate_case1_clipped_reports_the_failure(tmp_path, case1, case2):
@@ -416,9 +418,9 @@ def test_cli_simulate_case1_clipped_reports_the_failure(tmp_path, case1, case2):
     assert_clean_error(run("simulate", "--plan", folder), "infinite", "torque limit")
     limit = 10 * float(np.max(case2.peak_tau))
     p = run("simulate", "--plan", folder, "--torque-limit", f"{limit}")
-    assert p.returncode == 0, p.stderr
-    assert "not tracked" in p.stdout
-    s = json.loads((folder / "summary.json").read_text())["simulation"]
+    assert p.returncode == 3, p.stderr  # the run lost the plan: exit 3, one line saying where
+    assert "not tracked" in p.stdout and p.stderr.startswith("decoupled-rrr simulate: lost the plan")
+    s = json.loads((folder / "simulation" / "summary.json").read_text())["simulation"]
     assert s["crossings_made"] is False and s["torque_limit"] == pytest.approx(limit)
     assert s["peak_phi_error"] > 1.0
 
@@ -429,7 +431,7 @@ def test_cli_simulate_errors(tmp_path, case2):
     for bad in ("200", "a,b", "1,2,3", "-1,2", "nan,1"):
         assert_clean_error(run("simulate", "--plan", folder, "--feedback", bad), "--feedback")
     assert_clean_error(run("simulate", "--plan", folder, "--torque-limit", "-3"), "torque limit")
-    assert not (folder / "simulation.csv").exists()
+    assert not (folder / "simulation.csv").exists() and not (folder / "simulation").exists()
     # a trajectory file without the torque columns
     text = (folder / "trajectory.csv").read_text().splitlines()
     header = text[0].split(",")

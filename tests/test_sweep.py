@@ -616,7 +616,7 @@ def test_cli_example_spec(tmp_path):
     r = _cli("sweep", "--spec", "examples/sweep.toml", "--output", str(out), "--max-chunks", "4", "--quiet")
     assert r.returncode == 3 and "rerun to resume" in r.stderr
     assert len(_parts(out)) == 4 and not (out / "designs.parquet").exists()
-    r = _cli("sweep", "--spec", "examples/sweep.toml", "--output", str(out))
+    r = _cli("sweep", "--spec", "examples/sweep.toml", "--output", str(out), "--progress")  # a pipe: bar on request
     assert r.returncode == 0, r.stderr
     assert "432 designs" in r.stdout and "sweep: geometry" in r.stderr  # summary and progress bar
     s = json.loads((out / "summary.json").read_text())

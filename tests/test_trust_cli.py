@@ -201,7 +201,7 @@ def test_broken_limits_exit_3_with_one_line_per_limit_and_the_plan_written(tmp_p
     (["plan", "--output", "x" * 300], "name too long"),
     (["plan", "--output", "bad\0name"], "NUL"),
     (["torques", "--trajectory", "in.csv", "--output", "DIR"], "is a folder"),
-    (["torques", "--trajectory", "in.csv", "--output", "-"], "standard output"),
+    (["reproduce", "--output", "-"], "standard output"),  # a folder; a CSV's '-' is stdout (test_cli_usability)
     (["torques", "--trajectory", "in.csv", "--output", "FIFO"], "not a regular file"),
     (["export-mjcf", "--output", "DIR"], "is a folder"),
     (["sweep", "--spec", ROOT / "examples" / "sweep.toml", "--output", "FILE"], "is a file, not a folder"),

@@ -4,23 +4,21 @@ Layers, each importing only those above it::
 
     design -> geometry -> kinematics -> singularities -> dynamics -> planning
            -> simulation (MuJoCo) -> plotting / report / cli;   sweep (Dask) beside planning
+
+The names below are imported on first use (:mod:`decoupled_rrr.lazy`): ``import decoupled_rrr``
+is cheap, ``from decoupled_rrr import inverse_dynamics`` imports the dynamics.
 """
 
-import importlib.metadata
+from __future__ import annotations
 
-from .design import PAPER_DESIGN, PAPER_START_POSE, Design, load_design, save_design
-from .dynamics import DynamicModel, inverse_dynamics, reduced_parameters, torques
-from .errors import DesignError, InputError, SingularityError, UnreachableError
-from .geometry import direct_geometry, inverse_geometry
-from .kinematics import joint_motion, kinematic_matrices, platform_twist
-from .singularities import full_rotation, full_rotation_region, orientation_singularities, singularity_indicators
+from .lazy import lazy_exports
 
-__version__ = importlib.metadata.version("decoupled-rrr")
-
-__all__ = [
-    "Design", "PAPER_DESIGN", "PAPER_START_POSE", "load_design", "save_design",
-    "inverse_geometry", "direct_geometry", "joint_motion", "kinematic_matrices", "platform_twist",
-    "singularity_indicators", "orientation_singularities", "full_rotation", "full_rotation_region",
-    "inverse_dynamics", "torques", "reduced_parameters", "DynamicModel",
-    "InputError", "DesignError", "UnreachableError", "SingularityError",
-]
+__getattr__, __dir__, __all__ = lazy_exports(__name__, {
+    ".design": "Design PAPER_DESIGN PAPER_START_POSE load_design save_design",
+    ".geometry": "inverse_geometry direct_geometry",
+    ".kinematics": "joint_motion kinematic_matrices platform_twist",
+    ".singularities": "singularity_indicators orientation_singularities full_rotation full_rotation_region",
+    ".dynamics": "inverse_dynamics torques reduced_parameters DynamicModel",
+    ".errors": "InputError DesignError UnreachableError SingularityError",
+    ".lazy": "__version__",
+})

@@ -238,13 +238,52 @@ def load_design(path: str | os.PathLike) -> Design:
     return Design(**kwargs, source=str(path))
 
 
-def design_to_toml(design: Design) -> str:
-    """The TOML text of a design, in the documented layout."""
+_MEANING = {  # field: (unit, meaning), the comments of design_to_toml(comments=True)
+    "R": ("m", "platform length |C B3|"),
+    "L1": ("m", "proximal link lengths |O_i A_i|, legs 1, 2, 3"),
+    "L2": ("m", "distal link lengths |A_i B_i|, with B1 = B2 = C"),
+    "xO2": ("m", "O2 = (xO2, 0); O1 = (0, 0) and x0 points from O1 to O2 (> 0)"),
+    "xO3": ("m", "x of O3, the base joint of leg 3"),
+    "yO3": ("m", "y of O3"),
+    "m1": ("kg", "masses of the links O_i A_i"),
+    "m2": ("kg", "masses of the links A_i B_i"),
+    "I1": ("kg m^2", "axial inertias of the links O_i A_i about their own centres of mass"),
+    "I2": ("kg m^2", "axial inertias of the links A_i B_i about their own centres of mass"),
+    "r1": ("1", "centres of mass O_i S_1i = r1_i L1_i, in [0, 1]"),
+    "r2": ("1", "centres of mass A_i S_2i = r2_i L2_i, in [0, 1]"),
+    "mp": ("kg", "platform mass"),
+    "Ip": ("kg m^2", "platform axial inertia about C (>= mp (rp R)^2)"),
+    "rp": ("1", "platform centre of mass C S_p = rp R, in [0, 1]"),
+    "working": ("sign", "working mode per leg, +1 when A_i is left of O_i -> B_i (docs/conventions.md)"),
+}
+
+
+def _commented_toml(d: Design) -> str:
+    head = ["# A 3-RRR decoupled robot (Briot et al., RoManSy 2012, Fig. 1a), SI units: read by --design FILE.",
+            "# Every field is required; the values below are the paper's Section 3.2 unless edited."]
+    lines = list(head)
+    for section, names in _SECTIONS.items():
+        lines.append(f"\n[{section}]")
+        for name in names:
+            v = getattr(d, name)
+            text = (f"[{', '.join(str(s) for s in v)}]" if name == "working" else
+                    "[" + ", ".join(repr(float(x)) for x in v) + "]" if name in _TRIPLES else repr(float(v)))
+            unit, meaning = _MEANING[name]
+            lines.append(f"{name + ' = ' + text:<36} # {unit}: {meaning}")
+    return "\n".join(lines) + "\n"
+
+
+def design_to_toml(design: Design, *, comments: bool = False) -> str:
+    """The TOML text of a design, in the documented layout; with ``comments`` a header and every
+    field commented with its unit and meaning (``decoupled-rrr design --template``). Either reads
+    back (:func:`load_design`) to the same design."""
 
     def lst(v):
         return "[" + ", ".join(repr(float(x)) for x in v) + "]"
 
     d = design
+    if comments:
+        return _commented_toml(d)
     return f"""[geometry]                  # metres; O1 = (0, 0), O2 = (xO2, 0), O3 = (xO3, yO3)
 R = {d.R!r}                     # |C B3|
 L1 = {lst(d.L1)}        # |O_i A_i|, legs 1..3

@@ -5,8 +5,12 @@ sub-parser with ``func=run``) and ``run(args) -> int``. :func:`.guard.run_comman
 missing optional extra is named before any work, every input or output error is one line
 ``decoupled-rrr CMD: error: ...`` with exit code 2 (a bug: exit code 1), warnings are one line
 each, an interrupt exits with 130, and no traceback is shown unless ``--debug`` asks for it.
-Output paths are checked before any work (:func:`.common.output_path`: ``--output -`` is refused,
-a missing parent folder is created one level deep only).
+Output paths are checked before any work (:func:`.common.output_path`: ``--output -`` is standard
+output for a command that writes one file, refused for a folder; a missing parent folder is
+created one level deep only).
+
+Start-up: :data:`COMMANDS` is a static table of the commands and their one-line helps, so
+``decoupled-rrr --help`` imports no command module, and a command imports only its own module.
 """
 
 from __future__ import annotations
@@ -15,19 +19,22 @@ import argparse
 import importlib
 import sys
 
-from .. import __version__
 from .guard import run_command
 
-# command modules, imported lazily so that `--help` and light commands stay fast
-COMMANDS = {
-    "singularities": "decoupled_rrr.cli.model",
-    "torques": "decoupled_rrr.cli.model",
-    "plan": "decoupled_rrr.cli.plan",
-    "export-mjcf": "decoupled_rrr.cli.simulate",
-    "simulate": "decoupled_rrr.cli.simulate",
-    "reproduce": "decoupled_rrr.cli.reproduce",
-    "sweep": "decoupled_rrr.cli.sweep",
-    "robustness": "decoupled_rrr.cli.robustness",
+COMMANDS = {  # name: (module, one-line help); modules are imported only for the command that runs
+    "design": ("decoupled_rrr.cli.design", "write a design TOML: the paper's robot, every field commented (--template)"),
+    "singularities": ("decoupled_rrr.cli.model", "orientation singularities and full rotation at a point C"),
+    "torques": ("decoupled_rrr.cli.model", "inverse dynamics (the three torques) along a trajectory CSV"),
+    "plan": ("decoupled_rrr.cli.plan", "plan a motion through the singularities into a plan folder"),
+    "show": ("decoupled_rrr.cli.show", "plot a plan folder or a simulation folder to PNG or SVG"),
+    "export-mjcf": ("decoupled_rrr.cli.simulate", "write the MuJoCo model (MJCF) of a design"),
+    "simulate": ("decoupled_rrr.cli.simulate", "drive the MuJoCo model with a plan's torques"),
+    "reproduce": ("decoupled_rrr.cli.reproduce",
+                  "run the paper's example end to end: figures, animation, summary.json, report.html"),
+    "sweep": ("decoupled_rrr.cli.sweep",
+              "design-space sweep on Dask: full rotation over a workspace, Type 1 margins, peak torque"),
+    "robustness": ("decoupled_rrr.cli.robustness",
+                   "Monte-Carlo study on Dask: do the plans cross on perturbed, sampled, quantised robots?"),
 }
 
 _DEBUG_HELP = "show Python tracebacks and warnings as Python prints them (for bug reports)"
@@ -40,52 +47,113 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {' '.join(message.split())} (see {self.prog} --help)\n")
 
 
+class _Version(argparse.Action):
+    """``--version``: the installed version, read only when asked (importlib.metadata costs ~40 ms)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from .. import __version__
+
+        parser.exit(0, f"{parser.prog} {__version__}\n")
+
+
+def _wanted(argv) -> str | None:
+    """The command named in ``argv`` (its first word that is not an option), if any."""
+    return next((a for a in argv or () if not a.startswith("-")), None)
+
+
 def build_parser(argv=None) -> argparse.ArgumentParser:
+    """The parser; only the command named in ``argv`` has its module imported and its options
+    (every other command is a name with its help)."""
     parser = _Parser(
         prog="decoupled-rrr",
-        description="3-RRR decoupled planar robot: singularities, torques, plans through singularities, "
-        "MuJoCo simulation, reports and design sweeps.",
-        epilog="Exit codes: 0 done, 2 bad input or output (one line on stderr), 1 a bug (one line; --debug shows "
-        "the traceback), 130 interrupted; plan: 3 when the plan breaks its [limits]; sweep and robustness: 3 when "
-        "stopped by --max-chunks/--max-parts.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="3-RRR decoupled planar robot: singularities, torques, plans through singularities,\n"
+        "MuJoCo simulation, reports and design sweeps. SI units; angles in rad (deg where a name says _deg).",
+        epilog="Exit codes: 0 done, 2 bad input or output (one line on stderr), 1 a bug (one line; --debug\n"
+        "shows the traceback), 130 interrupted; plan: 3 when the plan breaks its [limits]; simulate: 3\n"
+        "when the run loses the plan; sweep and robustness: 3 when stopped by --max-chunks/--max-parts.\n\n"
+        "Example:\n  decoupled-rrr plan --output case2 && decoupled-rrr simulate --plan case2\n"
+        "Each command has its own --help with an example.",
     )
-    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    parser.add_argument("--version", action=_Version, help="show the version and exit")
     parser.add_argument("--debug", action="store_true", help=_DEBUG_HELP)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    wanted = None
-    if argv:
-        wanted = next((a for a in argv if not a.startswith("-")), None)
-    done = set()
-    for name, module in COMMANDS.items():
-        if wanted in COMMANDS and COMMANDS[wanted] != module:
+    wanted = _wanted(argv)
+    module = COMMANDS[wanted][0] if wanted in COMMANDS else None
+    for name, (mod_name, help_text) in COMMANDS.items():
+        if mod_name != module:
+            sub.add_parser(name, help=help_text)  # listed in --help; parsed only when named
             continue
-        if module in done:
+        if name != wanted:  # the wanted command's sibling in the same module: registered by add_parser below
             continue
         try:
-            mod = importlib.import_module(module)
+            mod = importlib.import_module(mod_name)
         except ImportError as exc:  # an optional extra is not installed: the command says which, whatever its arguments
-            for n in (n for n, m in COMMANDS.items() if m == module):
+            if _from_interrupt(exc):  # numpy turns Ctrl-C during its import into an ImportError
+                raise KeyboardInterrupt from None
+            for n in (n for n, (m, _) in COMMANDS.items() if m == mod_name):
                 p = sub.add_parser(n, help=f"(unavailable: {exc})", add_help=False, prefix_chars="\0")
                 p.add_argument("arguments", nargs=argparse.REMAINDER)
                 p.set_defaults(func=lambda args, exc=exc: _missing(exc), debug=False)
-            done.add(module)
             continue
         mod.add_parser(sub)
-        done.add(module)
     for p in sub.choices.values():  # --debug after the command too
-        if "-" in p.prefix_chars:
+        if "-" in p.prefix_chars and "--debug" not in p._option_string_actions:
             p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=_DEBUG_HELP)
     return parser
+
+
+def _from_interrupt(exc: BaseException) -> bool:
+    """Whether ``exc`` was raised while handling a KeyboardInterrupt."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
 
 
 def _missing(exc) -> int:
     raise exc
 
 
+TUPLE_OPTIONS = ("--pose",)
+"""Options of several numbers (``nargs``): also written ``--pose=X,Y,PHI`` or ``--pose X,Y,PHI``."""
+
+
+def split_tuples(argv: list[str]) -> list[str]:
+    """``argv`` with the comma forms of :data:`TUPLE_OPTIONS` split into words (argparse would read
+    ``-0.1,0.45,3`` as an option)."""
+    out, k = [], 0
+    while k < len(argv):
+        a = argv[k]
+        name, eq, value = a.partition("=")
+        if name in TUPLE_OPTIONS and eq:
+            out += [name, *value.split(",")]
+        elif a in TUPLE_OPTIONS and k + 1 < len(argv) and "," in argv[k + 1]:
+            out += [a, *argv[k + 1].split(",")]
+            k += 1
+        else:
+            out.append(a)
+        k += 1
+    return out
+
+
 def main(argv=None) -> int:
-    argv = sys.argv[1:] if argv is None else list(argv)
-    parser = build_parser(argv)
-    args = parser.parse_args(argv)
+    argv = split_tuples(sys.argv[1:] if argv is None else [str(a) for a in argv])
+    try:
+        parser = build_parser(argv)
+        args = parser.parse_args(argv)
+        if not hasattr(args, "func"):  # a command whose module was not loaded (argv named another word first)
+            parser = build_parser([args.command])
+            args = parser.parse_args(argv)
+    except KeyboardInterrupt:  # while the command's modules load: as promptly quiet as during its work
+        print(f"decoupled-rrr{' ' + _wanted(argv) if _wanted(argv) in COMMANDS else ''}: interrupted", file=sys.stderr)
+        return 130
     return run_command(args.command, args.func, args, debug=args.debug)
 
 

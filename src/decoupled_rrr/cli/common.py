@@ -2,7 +2,8 @@
 
 Output paths (``--output``) are checked before any work (:func:`output_path`):
 
-* ``-`` is refused: every command writes files (or a folder), never to standard output;
+* ``-`` is standard output for a command that writes one text file (``stdout=True``: a CSV, an
+  MJCF, a TOML; :func:`write_output` writes it), and refused for a folder or a binary file;
 * an existing output of the wrong kind (a folder where a file goes, a file where a folder goes)
   is refused, and so is a parent that is a file;
 * the output's folder is created if missing, but only one level deep: if the folder that would
@@ -11,16 +12,54 @@ Output paths (``--output``) are checked before any work (:func:`output_path`):
 
 from __future__ import annotations
 
+import argparse
 import os
+import sys
 from pathlib import Path
 
 from ..design import PAPER_DESIGN, Design, load_design
 from ..errors import InputError
 
-__all__ = ["design_from", "design_for_plan", "output_path", "OUTPUT_HELP", "add_scheduler_option"]
+__all__ = ["command_parser", "add_progress_option", "progress_wanted", "design_from", "design_for_plan",
+           "output_path", "write_output", "STDOUT", "OUTPUT_HELP", "STDOUT_HELP", "add_scheduler_option"]
 
 OUTPUT_HELP = "'-' (standard output) is refused; a missing parent folder is created, one level deep only"
-"""Appended to the help of every --output."""
+"""Appended to the help of every --output of a folder or a binary file."""
+
+STDOUT_HELP = "'-' writes it to standard output; a missing parent folder is created, one level deep only"
+"""Appended to the help of every --output of one text file."""
+
+STDOUT = Path("-")
+"""What :func:`output_path` returns for ``--output -`` where standard output is allowed."""
+
+
+def command_parser(sub, name: str, *, description: str, examples: str, help: str | None = None):
+    """The sub-parser of command ``name``: its one-line ``help`` (default: the table's in
+    :data:`decoupled_rrr.cli.COMMANDS`), a ``description`` and ``examples`` (one command a line),
+    shown as written (raw text) by ``decoupled-rrr NAME --help``."""
+    from . import COMMANDS
+
+    epilog = "Example" + ("s" if "\n" in examples.strip() else "") + ":\n" + "".join(
+        f"  {line}\n" for line in examples.strip().splitlines())
+    return sub.add_parser(name, help=help or COMMANDS[name][1], description=description, epilog=epilog,
+                          formatter_class=argparse.RawDescriptionHelpFormatter)
+
+
+def add_progress_option(parser) -> None:
+    """``--progress/--no-progress``: progress bars on stderr, by default only when stderr is a terminal."""
+    parser.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                        help="progress bar on stderr (default: only when stderr is a terminal, so that logs "
+                        "hold no cursor escapes)")
+
+
+def progress_wanted(args) -> bool:
+    """Whether to show progress bars: ``--progress``/``--no-progress``, else whether stderr is a terminal."""
+    if getattr(args, "progress", None) is not None:
+        return bool(args.progress)
+    try:
+        return sys.stderr.isatty()
+    except (AttributeError, ValueError):  # stderr replaced or closed
+        return False
 
 
 def design_from(args) -> Design:
@@ -44,12 +83,17 @@ def design_for_plan(args, plan, *, say=print) -> Design:
     return PAPER_DESIGN
 
 
-def output_path(value, *, folder: bool, option: str = "--output") -> Path:
+def output_path(value, *, folder: bool, option: str = "--output", stdout: bool = False) -> Path:
     """``value`` of ``option`` as a path the command may write (a file, or a folder if ``folder``),
-    checked before any work; see the module docstring. Raises :class:`InputError` in one line."""
+    checked before any work; :data:`STDOUT` for ``-`` if ``stdout``. See the module docstring.
+    Raises :class:`InputError` in one line."""
     text = os.fspath(value)
     if text == "-":
-        raise InputError(f"{option} - (standard output) is not supported: give a {'folder' if folder else 'file'} name")
+        if stdout and not folder:
+            return STDOUT
+        what = "a folder" if folder else "a binary file"
+        raise InputError(f"{option} - (standard output) is not supported: this command writes {what}; give a "
+                         f"{'folder' if folder else 'file'} name")
     if "\0" in text:
         raise InputError(f"{option} {text!r} contains a NUL character")
     if not text.strip():
@@ -80,6 +124,22 @@ def output_path(value, *, folder: bool, option: str = "--output") -> Path:
     if not os.access(holder, os.W_OK | os.X_OK):
         raise InputError(f"{option} {path}: cannot write the {kind} into {holder} (permission denied)")
     return path
+
+
+def write_output(out: Path, write, *, say=print) -> None:
+    """``write(path)`` into ``out``, or, for :data:`STDOUT`, into a temporary file copied to standard
+    output (the writers stay atomic file writers); ``say`` tells where a real file went."""
+    if out != STDOUT:
+        write(out)
+        say(f"wrote {out}")
+        return
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="decoupled-rrr-") as tmp:
+        path = Path(tmp) / "out"
+        write(path)
+        sys.stdout.write(path.read_text(encoding="utf-8"))
+        sys.stdout.flush()
 
 
 def add_scheduler_option(parser, *, default=None) -> None:

@@ -31,6 +31,7 @@ _SIM, _PLOT, _SWEEP = "sim", "plot", "sweep"
 NEEDS = {
     "export-mjcf": (("mujoco", _SIM),),
     "simulate": (("mujoco", _SIM), ("tqdm", _SIM)),
+    "show": (("matplotlib", _PLOT),),
     "reproduce": (("matplotlib", _PLOT), ("PIL", _PLOT), ("jinja2", _PLOT)),
     "sweep": (("dask", _SWEEP), ("pyarrow", _SWEEP), ("pandas", _SWEEP), ("tqdm", _SWEEP), ("matplotlib", _PLOT)),
     "robustness": (("mujoco", _SIM), ("dask", _SWEEP), ("pyarrow", _SWEEP), ("pandas", _SWEEP), ("tqdm", _SWEEP),

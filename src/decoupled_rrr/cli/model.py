@@ -2,30 +2,42 @@
 
 from __future__ import annotations
 
-import json
 import math
 import re
 import warnings
 
 import numpy as np
 
-from .common import OUTPUT_HELP, design_from, output_path
+from .common import STDOUT_HELP, command_parser, design_from, output_path, write_output
 from ..errors import InputError, UnreachableError
+
+_DESIGN_HELP = "design TOML (default: the paper's robot; `decoupled-rrr design --template` writes one)"
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("singularities", help="orientation singularities and full rotation at a point C")
-    p.add_argument("--design", metavar="FILE", help="design TOML (default: the paper's robot)")
-    p.add_argument("--x", type=float, required=True, help="x of C (m)")
-    p.add_argument("--y", type=float, required=True, help="y of C (m)")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p = command_parser(
+        sub, "singularities",
+        description="The orientation singularities at a point C: the platform angles phi (rad and deg) where leg 3 "
+        "meets its Type 2 singularity, q13 there, and whether the platform can turn fully at C.",
+        examples="decoupled-rrr singularities --x -0.1 --y 0.45\n"
+        "decoupled-rrr singularities --design my.toml --x -0.1 --y 0.45 --json")
+    p.add_argument("--design", metavar="FILE", help=_DESIGN_HELP)
+    p.add_argument("--x", type=float, required=True, metavar="X", help="x of C, in m (negatives allowed: --x -0.1)")
+    p.add_argument("--y", type=float, required=True, metavar="Y", help="y of C, in m")
+    p.add_argument("--json", action="store_true", help="print one JSON object (angles in rad, lengths in m)")
     p.set_defaults(func=run_singularities)
 
-    p = sub.add_parser("torques", help="inverse dynamics along a trajectory CSV")
-    p.add_argument("--design", metavar="FILE", help="design TOML (default: the paper's robot)")
+    p = command_parser(
+        sub, "torques",
+        description="Inverse dynamics (Eqs. 3-4) along a trajectory CSV: the three actuator torques (N m), the "
+        "joint angles, rates and accelerations, the multipliers and the singularity indicators, one row per sample.",
+        examples="decoupled-rrr torques --trajectory case2/trajectory.csv --output torques.csv\n"
+        "decoupled-rrr torques --trajectory case2/trajectory.csv --output - | head")
+    p.add_argument("--design", metavar="FILE", help=_DESIGN_HELP)
     p.add_argument("--trajectory", metavar="FILE.csv", required=True,
-                   help="columns t,x,y,phi,xd,yd,phid,xdd,ydd,phidd (SI, rad); optional xddd,yddd,phiddd")
-    p.add_argument("--output", metavar="OUT.csv", required=True, help=f"the CSV to write; {OUTPUT_HELP}")
+                   help="columns t,x,y,phi,xd,yd,phid,xdd,ydd,phidd in s, m, rad and their rates (/s, /s^2); "
+                   "optional jerk columns xddd,yddd,phiddd (/s^3)")
+    p.add_argument("--output", metavar="OUT.csv", required=True, help=f"the CSV to write; {STDOUT_HELP}")
     p.add_argument("--max-rows", type=int, default=None, metavar="N",
                    help="most data lines read from the trajectory (default 4000000)")
     p.set_defaults(func=run_torques)
@@ -33,6 +45,8 @@ def add_parser(sub) -> None:
 
 def run_singularities(args) -> int:
     from ..singularities import full_rotation, orientation_singularities, require_reachable
+    from ..files.json_io import dumps
+    from ..files.units import with_units
 
     design = design_from(args)
     C = (args.x, args.y)
@@ -43,17 +57,17 @@ def run_singularities(args) -> int:
     fr = full_rotation(design, C)
     out = {
         "C": list(C),
-        "phi_singular": s.phi.tolist(),
+        "phi_singular_rad": s.phi.tolist(),
         "phi_singular_deg": np.degrees(s.phi).tolist(),
-        "q13_singular": s.q13.tolist(),
+        "q13_singular_rad": s.q13.tolist(),
         "t_s": s.t_s.tolist(),
         "full_rotation": bool(fr.possible),
-        "q13_range": list(fr.q13_range) if fr.possible else None,
+        "q13_range_rad": list(fr.q13_range) if fr.possible else None,
         "margin": fr.margin,
         "reason": fr.reason,
     }
     if args.json:
-        print(json.dumps(out))
+        print(dumps(with_units(out)))
         return 0
     print(f"C = ({args.x:g}, {args.y:g}) m")
     for k, (phi, q) in enumerate(zip(s.phi, s.q13), 1):
@@ -91,7 +105,7 @@ def run_torques(args) -> int:
     from ..dynamics import inverse_dynamics
     from ..files.plans import MAX_ROWS, read_trajectory_csv, write_torques_csv
 
-    out = output_path(args.output, folder=False)
+    out = output_path(args.output, folder=False, stdout=True)
     if args.max_rows is not None and args.max_rows < 1:
         raise InputError(f"--max-rows must be >= 1, got {args.max_rows}")
     design = design_from(args)
@@ -107,5 +121,5 @@ def run_torques(args) -> int:
     for w in caught:  # re-issued in the file's terms (the command line prints each in one line)
         warnings.warn(type(w.message)(f"{args.trajectory}: {in_file_terms(w.message, lines, traj.time)}"),
                       stacklevel=1)
-    write_torques_csv(out, traj, dyn)
+    write_output(out, lambda path: write_torques_csv(path, traj, dyn), say=lambda m: None)
     return 0

@@ -9,22 +9,26 @@ from __future__ import annotations
 import math
 import sys
 
-from .common import OUTPUT_HELP, design_from, output_path
+from .common import OUTPUT_HELP, command_parser, design_from, output_path
 
 LIMITS_BROKEN = 3
 """Exit code of a plan that breaks its ``[limits]``."""
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser(
-        "plan", help="plan a motion through the singularities",
+    p = command_parser(
+        sub, "plan",
         description="Plan a motion through the singularities and write the plan folder DIR as a whole: "
         "trajectory.csv, summary.json, design.toml and spec.toml (an old plan folder is replaced, its "
-        "simulation.csv included; a folder that is not a plan folder is refused). Exit codes: 0 planned, "
+        "simulations included; a folder that is not a plan folder is refused).\nExit codes: 0 planned, "
         "2 bad input or an unplannable spec, 3 planned but a [limits] entry is broken (one line per limit).",
-    )
-    p.add_argument("--design", metavar="FILE", help="design TOML (default: the paper's robot)")
-    p.add_argument("--spec", metavar="FILE.toml", help="motion spec (default: the paper's Case 2); see examples/")
+        examples="decoupled-rrr plan --output case2\n"
+        "decoupled-rrr plan --design my.toml --spec examples/optimal.toml --output opt")
+    p.add_argument("--design", metavar="FILE",
+                   help="design TOML (default: the paper's robot; `decoupled-rrr design --template` writes one)")
+    p.add_argument("--spec", metavar="FILE.toml",
+                   help="motion spec: path of C in m, angles in deg (_deg keys) or rad (_rad keys), times in s "
+                   "(default: the paper's Case 2); see examples/")
     p.add_argument("--output", metavar="DIR", required=True,
                    help=f"the plan folder to write; {OUTPUT_HELP}")
     p.set_defaults(func=run_plan)

@@ -2,21 +2,22 @@
 
 from __future__ import annotations
 
-from ..report import reproduce
 from ..report.job import ROBUSTNESS_SEEDS
-from .common import OUTPUT_HELP, design_from, output_path
+from .common import OUTPUT_HELP, add_progress_option, command_parser, design_from, output_path, progress_wanted
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser(
-        "reproduce", help="run the paper's example end to end: figures, animation, summary.json, report.html",
+    p = command_parser(
+        sub, "reproduce",
         description="Reproduce the paper's Section 3.2 on the built-in design (or --design): singularities, "
         "Case 1, Case 2 and the optimised plan, the MuJoCo simulation, figures, an animation and a self-contained "
         "report.html, written atomically into --output.",
-    )
+        examples="decoupled-rrr reproduce --output out\n"
+        "decoupled-rrr reproduce --output quick --no-simulation --frames 8 --robustness-seeds 0 --quiet")
     p.add_argument("--design", metavar="FILE", help="design TOML (default: the paper's robot)")
     p.add_argument("--output", metavar="DIR", required=True, help=f"output folder (replaced as a whole); {OUTPUT_HELP}")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no final message")
+    add_progress_option(p)
     p.add_argument("--no-simulation", action="store_true", help="skip the MuJoCo simulation (the report says so)")
     p.add_argument("--frames", type=int, default=72, metavar="N", help="frames of the animation (default 72)")
     p.add_argument("--robustness-seeds", type=int, default=ROBUSTNESS_SEEDS, metavar="N",
@@ -27,7 +28,10 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     output_path(args.output, folder=True)
-    result = reproduce(design_from(args), output=args.output, simulation=not args.no_simulation, progress=not args.quiet,
+    from ..report import reproduce
+
+    result = reproduce(design_from(args), output=args.output, simulation=not args.no_simulation,
+                       progress=progress_wanted(args) and not args.quiet,
                        frames=args.frames, robustness_seeds=args.robustness_seeds)
     if not args.quiet:
         sim = result.summary["simulation"]

@@ -7,19 +7,20 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
-from .common import OUTPUT_HELP, add_scheduler_option, design_for_plan, output_path
+from .common import (OUTPUT_HELP, add_progress_option, add_scheduler_option, command_parser, design_for_plan, output_path,
+                     progress_wanted)
 
 
 def add_parser(subparsers) -> None:
     """Register ``decoupled-rrr robustness``."""
-    p = subparsers.add_parser(
-        "robustness",
-        help="Monte-Carlo study on Dask: do the plans cross on perturbed, sampled, quantised robots?",
+    p = command_parser(
+        subparsers, "robustness",
+        examples="decoupled-rrr robustness --plan case2 --output study --seeds 20\n"
+        "decoupled-rrr robustness --plan case2 --plan opt --spec examples/robustness.toml --output study",
         description="Run each plan under each controller on many perturbed robots (digital control with "
         "delay and zero-order hold, encoder quantisation, mass/inertia/length errors, friction; see "
         "examples/robustness.toml), in resumable Dask parts, and write runs.parquet, envelopes.parquet, "
-        "summary.json and plots. Exit codes: 0 done, 2 bad input, 3 stopped by --max-parts (rerun to resume).",
-    )
+        "summary.json and plots. Exit codes: 0 done, 2 bad input, 3 stopped by --max-parts (rerun to resume).")
     p.add_argument("--plan", required=True, action="append", type=Path, metavar="DIR",
                    help="plan folder written by `decoupled-rrr plan --output DIR` (repeat for several plans)")
     p.add_argument("--spec", type=Path, default=None, metavar="FILE.toml",
@@ -35,6 +36,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--max-parts", type=int, default=None, metavar="N",
                    help="compute at most N missing parts, then stop (exit 3); a rerun resumes")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    add_progress_option(p)
     p.set_defaults(func=run)
 
 
@@ -55,7 +57,8 @@ def run(args) -> int:
 
     design = design_for_plan(args, read_plan(args.plan[0]), say=lambda m: None if args.quiet else print(m))
     result = run_robustness(spec, args.plan, args.output, design=design, scheduler=args.scheduler,
-                            workers=args.workers, max_parts=args.max_parts, quiet=args.quiet)
+                            workers=args.workers, max_parts=args.max_parts,
+                            quiet=args.quiet or not progress_wanted(args))
     if not result.complete:
         s = result.summary
         print(f"robustness stopped after {result.computed} part(s): {s['parts_done']}/{s['parts_total']} done; "

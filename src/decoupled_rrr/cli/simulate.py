@@ -9,15 +9,13 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
-from ..files.atomic import atomic_write_text
-from ..files.json_io import write_json
-from ..files.plans import MAX_ROWS, read_plan
-from ..files.simulation_csv import write_simulation_csv
-from ..simulation import DEFAULT_TIMESTEP, ControlHold, _mujoco, build_mjcf, simulate, simulation_summary
-from ..simulation.run import MAX_STEPS
-from .common import OUTPUT_HELP, design_for_plan, design_from, output_path
+from .common import (OUTPUT_HELP, STDOUT_HELP, add_progress_option, command_parser, design_for_plan, design_from,
+                     output_path, progress_wanted, write_output)
 
-__all__ = ["add_parser", "run_export", "run_simulate", "parse_feedback"]
+__all__ = ["add_parser", "run_export", "run_simulate", "parse_feedback", "NOT_TRACKED"]
+
+NOT_TRACKED = 3
+"""Exit code of a simulation that loses the plan."""
 
 
 def _numbers(text: str, n: int, what: str):
@@ -50,73 +48,129 @@ def _positive(args, option: str):
 
 def run_export(args) -> int:
     """``decoupled-rrr export-mjcf``."""
-    out = output_path(args.output, folder=False)
+    from ..files.atomic import atomic_write_text
+    from ..simulation import _mujoco, build_mjcf
+
+    out = output_path(args.output, folder=False, stdout=True)
     design = design_from(args)
-    pose = None if args.pose is None else _numbers(args.pose, 3, "--pose X,Y,PHI")
-    text = build_mjcf(design, pose, torque_limit=args.torque_limit, timestep=args.timestep)
+    if args.pose is not None and not all(map(math.isfinite, args.pose)):
+        raise InputError(f"--pose X Y PHI must be finite, got {' '.join(map(str, args.pose))}")
+    if args.pose is not None:  # PHI has no unit on the command line: 90 is degrees typed where rad is read
+        from ..files.units import plausible_radians
+
+        plausible_radians(args.pose[2], "--pose PHI")
+    text = build_mjcf(design, args.pose, torque_limit=args.torque_limit, timestep=args.timestep)
     mujoco = _mujoco()
     try:
         mujoco.MjModel.from_xml_string(text)  # refuse to write a model MuJoCo cannot load
     except ValueError as exc:
         raise InputError(f"MuJoCo cannot compile the model of this design: {exc}") from None
-    atomic_write_text(out, text)
-    print(f"wrote {out}")
+    write_output(out, lambda path: atomic_write_text(path, text))
     return 0
+
+
+def simulation_output(args, plan_folder: Path) -> Path:
+    """The folder a simulation writes: ``--output DIR`` (an existing one only with ``--force``), else a new
+    ``simulation/`` in the plan folder (``simulation-2/``, ... when taken): never an old run overwritten."""
+    if args.output is None:
+        from ..files.plans import new_simulation_folder
+
+        return new_simulation_folder(plan_folder)
+    out = output_path(args.output, folder=True)
+    if out.exists() and any(out.iterdir()) and not args.force:
+        raise InputError(f"--output {out} exists and is not empty: give a new folder, or --force to replace it")
+    if out.exists() and any(out.iterdir()) and not (out / "simulation.csv").is_file():
+        raise InputError(f"--output {out} is not a simulation folder (no simulation.csv); refusing to replace it")
+    return out
+
+
+def lost_line(result) -> str:
+    """Where a run lost its plan, in one line: the time and which error exceeded what."""
+    d = result.details
+    if d.get("time_phi_error_exceeded") is not None:
+        return (f"lost the plan at t = {d['time_phi_error_exceeded']:.4g} s: |phi - phi_plan| exceeded "
+                f"{d['phi_tolerance']:g} rad (peak {result.peak_phi_error:.3g} rad)")
+    if not d.get("completed", True):
+        return f"lost the plan: MuJoCo stopped on a diverging state at t = {float(result.time[-1]):.4g} s"
+    planned, made = d.get("planned_flips", []), d.get("simulated_flips", [])
+    return (f"lost the plan: {len(made)} platform-mode flip(s) at t = {', '.join(f'{f[0]:.4g}' for f in made) or '-'} s"
+            f" vs {len(planned)} planned at t = {', '.join(f'{f[0]:.4g}' for f in planned) or '-'} s "
+            f"(within {d.get('crossing_window', 0):g} s)")
 
 
 def run_simulate(args) -> int:
     """``decoupled-rrr simulate``."""
+    from ..files.plans import MAX_ROWS, read_plan, write_simulation
+    from ..simulation import simulate, simulation_summary
+
     fb = None if args.feedback is None else parse_feedback(args.feedback)
     max_rows, max_steps = _positive(args, "--max-rows"), _positive(args, "--max-steps")
     folder = Path(args.plan)
     plan = read_plan(folder, max_rows=max_rows or MAX_ROWS)
+    out = simulation_output(args, folder)
     design = design_for_plan(args, plan)
-    progress = sys.stderr.isatty() if args.progress is None else args.progress
     result = simulate(design, plan.trajectory, plan.tau, feedback=fb, torque_limit=args.torque_limit, dt=args.dt,
-                      progress=progress, q_ref=plan.q, qd_ref=plan.qd, qdd_ref=plan.qdd, hold=args.hold,
+                      progress=progress_wanted(args), q_ref=plan.q, qd_ref=plan.qd, qdd_ref=plan.qdd, hold=args.hold,
                       max_steps=max_steps)
-    write_simulation_csv(folder / "simulation.csv", result)
     summary = dict(plan.summary)
     summary["simulation"] = simulation_summary(result, plan.summary)
     summary["simulation"]["design"] = design.source or "paper (Section 3.2)"
-    write_json(folder / "summary.json", summary)
+    summary["simulation"]["plan"] = str(folder)
+    summary["simulation"].setdefault("time_phi_error_exceeded", result.details.get("time_phi_error_exceeded"))
+    write_simulation(out, result, summary)
     print(result.details["outcome"])
-    print(f"wrote {folder / 'simulation.csv'} and the 'simulation' entry of {folder / 'summary.json'}")
+    print(f"wrote {out}/: simulation.csv, summary.json")
+    tracked = getattr(result, "tracked", result.crossings_made)
+    if not tracked:
+        print(f"decoupled-rrr simulate: {lost_line(result)}", file=sys.stderr)
+        return NOT_TRACKED
     return 0
 
 
 def add_parser(subparsers) -> None:
     """Register ``export-mjcf`` and ``simulate`` on the CLI's sub-parsers."""
-    p = subparsers.add_parser(
-        "export-mjcf", help="write the MuJoCo model (MJCF) of a design",
-        description="Write the MJCF of a design, assembled at a pose, for use in MuJoCo.",
-    )
+    from ..simulation.settings import DEFAULT_TIMESTEP, ControlHold
+    from ..files.plans import MAX_ROWS
+    from ..simulation.run import MAX_STEPS
+
+    p = command_parser(
+        subparsers, "export-mjcf",
+        description="Write the MJCF of a design, assembled at a pose, for use in MuJoCo (hinges about z; the "
+        "platform's hinge is relative to link 21, see decoupled_rrr.simulation).",
+        examples="decoupled-rrr export-mjcf --output robot.xml\n"
+        "decoupled-rrr export-mjcf --pose -0.1 0.45 1.5708 --output - > robot.xml")
     p.add_argument("--design", metavar="FILE", help="design TOML (default: the paper's robot)")
-    p.add_argument("--output", "-o", metavar="FILE", required=True, help=f"MJCF file to write; {OUTPUT_HELP}")
-    p.add_argument("--pose", metavar="X,Y,PHI",
-                   help="assembly pose in m, m, rad, e.g. --pose=-0.1,0.45,1.5708 (default: the paper's start pose)")
-    p.add_argument("--torque-limit", type=float, metavar="N", help="actuator limit |tau| <= N (N m)")
+    p.add_argument("--output", "-o", metavar="FILE", required=True, help=f"MJCF file to write; {STDOUT_HELP}")
+    p.add_argument("--pose", nargs=3, type=float, metavar=("X", "Y", "PHI"),
+                   help="assembly pose: x and y of C in m, phi in rad, e.g. --pose -0.1 0.45 1.5708 or "
+                   "--pose=-0.1,0.45,1.5708 (default: the paper's start pose)")
+    p.add_argument("--torque-limit", type=float, metavar="N", help="actuator limit |tau| <= N, in N m")
     p.add_argument("--timestep", type=float, default=DEFAULT_TIMESTEP, metavar="S",
                    help=f"MuJoCo time step in s (default {DEFAULT_TIMESTEP})")
     p.set_defaults(func=run_export)
 
-    s = subparsers.add_parser(
-        "simulate", help="drive the MuJoCo model with a plan's torques",
-        description="Simulate a plan (folder written by `decoupled-rrr plan`) in MuJoCo: writes DIR/simulation.csv "
-        "and adds a 'simulation' entry to DIR/summary.json.",
-    )
+    s = command_parser(
+        subparsers, "simulate",
+        description="Simulate a plan (folder written by `decoupled-rrr plan`) in MuJoCo and write the run's "
+        "simulation.csv and summary.json into a new folder, by default DIR/simulation/ (DIR/simulation-2/, ... "
+        "when taken; an old run is never overwritten). Exit codes: 0 tracked, 2 bad input, 3 the run lost the "
+        "plan (one line on stderr says when and which error exceeded what).",
+        examples="decoupled-rrr simulate --plan case2\n"
+        "decoupled-rrr simulate --plan case2 --feedback 200,10 --output case2/pd --force")
     s.add_argument("--plan", metavar="DIR", required=True, help="plan folder with trajectory.csv and summary.json")
-    s.add_argument("--feedback", metavar="KP,KD", help="PD on q added to the feedforward (N m/rad, N m s/rad)")
-    s.add_argument("--torque-limit", type=float, metavar="N", help="clip the applied torques at |tau| <= N (N m)")
+    s.add_argument("--output", metavar="DIR", default=None,
+                   help=f"the run's folder (default: a new DIR/simulation/); {OUTPUT_HELP}")
+    s.add_argument("--force", action="store_true", help="replace an existing --output folder of an earlier run")
+    s.add_argument("--feedback", metavar="KP,KD", help="PD on q added to the feedforward, KP in N m/rad, KD in N m s/rad")
+    s.add_argument("--torque-limit", type=float, metavar="N", help="clip the applied torques at |tau| <= N, in N m")
     s.add_argument("--design", metavar="FILE",
                    help="design TOML (default: DIR/design.toml, the design the plan was made for)")
     s.add_argument("--dt", type=float, metavar="S", help=f"MuJoCo time step in s (default {DEFAULT_TIMESTEP})")
     s.add_argument("--hold", choices=[h.value for h in ControlHold], default=ControlHold.STAGE.value,
                    help="torque within a step: evaluated at every RK4 stage (default) or held at its midpoint value")
     s.add_argument("--max-steps", type=int, default=None, metavar="N",
-                   help=f"most MuJoCo steps (plan duration / dt; default {MAX_STEPS})")
+                   help=f"most MuJoCo steps (plan duration in s / dt; default {MAX_STEPS})")
     s.add_argument("--max-rows", type=int, default=None, metavar="N",
                    help=f"most data lines read from DIR/trajectory.csv (default {MAX_ROWS})")
-    s.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
-                   help="progress bar (default: when stderr is a terminal)")
+    add_progress_option(s)
     s.set_defaults(func=run_simulate)

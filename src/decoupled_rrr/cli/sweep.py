@@ -6,23 +6,25 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
-from .common import OUTPUT_HELP, add_scheduler_option, output_path
+from .common import OUTPUT_HELP, add_progress_option, add_scheduler_option, command_parser, output_path, progress_wanted
 
 
 def add_parser(subparsers) -> None:
     """Register ``decoupled-rrr sweep``."""
-    p = subparsers.add_parser(
-        "sweep",
-        help="design-space sweep on Dask: full rotation over a workspace, Type 1 margins, peak torque",
+    p = command_parser(
+        subparsers, "sweep",
         description="Evaluate many designs over a prescribed workspace of C (full rotation, singularity "
         "margins, peak torque of a crossing plan), in resumable Dask chunks. Exit codes: 0 done, 2 bad input, "
         "3 stopped by --max-chunks (rerun to resume).",
-    )
-    p.add_argument("--spec", required=True, type=Path, help="sweep spec (TOML; see examples/sweep.toml)")
-    p.add_argument("--output", required=True, type=Path,
+        examples="decoupled-rrr sweep --spec examples/sweep.toml --output sweep\n"
+        "decoupled-rrr sweep --spec examples/sweep.toml --output sweep --scheduler tcp://host:8786")
+    p.add_argument("--spec", required=True, type=Path, metavar="FILE.toml",
+                   help="sweep spec (TOML; lengths in m, see examples/sweep.toml)")
+    p.add_argument("--output", required=True, type=Path, metavar="DIR",
                    help=f"output folder (resumes what it holds); {OUTPUT_HELP}")
     add_scheduler_option(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    add_progress_option(p)
     p.add_argument("--max-chunks", type=int, default=None, metavar="N",
                    help="compute at most N missing chunks, then stop (exit 3); a rerun resumes")
     p.set_defaults(func=run)
@@ -39,7 +41,8 @@ def run(args) -> int:
     if args.scheduler is not None:
         check_scheduler(args.scheduler, "--scheduler")
     spec = load_spec(args.spec)
-    result = run_sweep(spec, args.output, scheduler=args.scheduler, quiet=args.quiet, max_chunks=args.max_chunks)
+    result = run_sweep(spec, args.output, scheduler=args.scheduler, quiet=args.quiet or not progress_wanted(args),
+                       max_chunks=args.max_chunks)
     if not result.complete:
         s = result.summary
         print(f"sweep stopped after {sum(result.computed.values())} chunk(s): {s['stage']} stage "

@@ -28,19 +28,22 @@ which in closed form are::
 
 with d = q_13 - phi. At the orientation singularity A's entry a33 = R cross(e, u3) vanishes and
 t_s = [0, 0, 1] (Eq. 5): lam_3 = w_p,3 / a33 stays finite only if w_p,3 = 0 there; its value is
-then the limit (d w_p,3/dt) / (d a33/dt), which needs the platform jerk.
+then the limit (d w_p,3/dt) / (d a33/dt), which needs the platform jerk. At the five-bar's Type 2
+singularity (det5 = cross(u1, u2) = 0) t_s = (n, -u3.n / a33) with n the unit normal to u1;
+:mod:`.crossing` treats both kinds and the higher-order cases with truncated series in time.
 
 Arrays carry a leading sample axis, ``(N, 3)``; one sample is the same call on ``(3,)``.
 """
 
-from .crossing import crossing_acceleration, crossing_residual, singular_lam3
-from .inverse import DynamicModel, InverseDynamics, inverse_dynamics
-from .parameters import ReducedParameters, kinetic_energy, kinetic_energy_rate, point_masses, reduced_parameters
-from .torque_only import torques
-from ..singularities import SINGULAR_SINE
+from __future__ import annotations
 
-__all__ = [
-    "ReducedParameters", "reduced_parameters", "point_masses", "kinetic_energy", "kinetic_energy_rate",
-    "InverseDynamics", "inverse_dynamics", "DynamicModel", "torques",
-    "crossing_residual", "crossing_acceleration", "singular_lam3", "SINGULAR_SINE",
-]
+from ..lazy import lazy_exports
+
+__getattr__, __dir__, __all__ = lazy_exports(__name__, {
+    ".parameters": "ReducedParameters reduced_parameters point_masses kinetic_energy kinetic_energy_rate",
+    ".inverse": "InverseDynamics inverse_dynamics DynamicModel",
+    ".torque_only": "torques",
+    ".crossing": ("crossing_residual crossing_acceleration singular_lam3 Type2Kind kernel_vector type2_kind"
+                  " type2_residual type2_acceleration type2_derivatives singular_limit"),
+    "..singularities": "SINGULAR_SINE",
+})

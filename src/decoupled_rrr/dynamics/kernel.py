@@ -2,6 +2,14 @@
 
 :func:`evaluate` returns an :class:`Outputs`: the kernel's :data:`~decoupled_rrr.kernels.source.Output`
 fields as rows of one ``(N_OUT, N)`` array, read by name (``out.tau``, ``out.wp3``), never by position.
+
+The backend by size (``backend=None``): numba's import and kernel load cost about
+:data:`NUMBA_LOAD` s in a fresh process, more than numpy spends on a plan, so a small job never pays
+it. Until the compiled kernels are loaded, each call runs on plain floats (a few samples) or numpy,
+and its modelled extra cost over the compiled kernel (:data:`COSTS`) is added up; once the sum
+reaches :data:`NUMBA_LOAD` (one big batch, or many small ones: an optimiser), numba is loaded and
+used from then on. That spends at most twice the cost of the best choice made in hindsight (the
+ski-rental rule). The backends agree to rounding (``tests/test_cli_usability.py``).
 """
 
 from __future__ import annotations
@@ -21,10 +29,37 @@ __all__ = ["Backend", "constants", "flat_constants", "prepared", "evaluate", "Ou
 
 
 class Backend(str, enum.Enum):
-    """Kernel backend: numba-compiled batches or numpy arrays (``kernels.backends``)."""
+    """Kernel backend: numba-compiled batches, numpy arrays or plain floats (``kernels.backends``)."""
 
     NUMPY = "numpy"
     COMPILED = "compiled"
+    SCALAR = "scalar"
+
+
+NUMBA_LOAD = 0.9
+"""s: importing numba and loading the cached compiled kernels in a fresh process (measured on the
+project's 2-core machine, ``benchmarks/bench_startup.py``)."""
+
+COSTS = {"numpy_call": 250e-6, "numpy_sample": 1.0e-6, "scalar_sample": 20e-6, "compiled_sample": 0.2e-6}
+"""s, the kernel's measured cost on the same machine: a numpy call's fixed part and its cost per
+sample, a sample on plain floats, a sample compiled."""
+
+SCALAR_SAMPLES = int(COSTS["numpy_call"] // (COSTS["scalar_sample"] - COSTS["numpy_sample"]))
+"""Up to this many samples plain floats are cheaper than numpy (13)."""
+
+_uncompiled = {"seconds": 0.0}  # modelled extra seconds spent so far by not loading numba
+
+
+def _pick(n: int) -> Backend:
+    """The backend for ``n`` samples under ``backend=None`` (see the module docstring)."""
+    if backends.loaded():
+        return Backend.COMPILED
+    scalar = n <= SCALAR_SAMPLES
+    cost = n * COSTS["scalar_sample"] if scalar else COSTS["numpy_call"] + n * COSTS["numpy_sample"]
+    _uncompiled["seconds"] += cost - n * COSTS["compiled_sample"]
+    if _uncompiled["seconds"] >= NUMBA_LOAD:
+        return Backend.COMPILED
+    return Backend.SCALAR if scalar else Backend.NUMPY
 
 
 @functools.lru_cache(maxsize=64)
@@ -91,10 +126,14 @@ class Outputs:
         raise AttributeError(name)
 
 
-def compiled_backend(backend: Backend | str | None):
-    """The compiled kernels for ``backend`` (None: compiled if numba is installed), or None for numpy."""
+def compiled_backend(backend: Backend | str | None, samples: int | None = None):
+    """The compiled kernels for ``backend``, or None for numpy or plain floats. None: compiled if
+    numba is installed, for ``samples`` samples chosen by size (module docstring)."""
     if backend is None:
-        return backends.compiled()
+        if samples is None:
+            return backends.compiled()
+        backend = _pick(samples)
+        return backends.compiled() if backend is Backend.COMPILED else None
     backend = Backend(backend)
     jit = backends.compiled() if backend is Backend.COMPILED else None
     if backend is Backend.COMPILED and jit is None:
@@ -106,18 +145,38 @@ def evaluate(k: Constants | np.ndarray, X, Xd, Xdd, *, backend: Backend | str | 
     """The kernel at samples X, Xd, Xdd of shape (N, 3).
 
     ``k``: the design's :data:`Constants` or their flat array (:func:`flat_constants`). ``backend``:
-    None (compiled if numba is installed, else numpy), or a :class:`Backend`.
+    None (chosen by size, see the module docstring), or a :class:`Backend`.
     """
-    jit = compiled_backend(backend)
+    n = len(X)
+    scalar = backend == Backend.SCALAR or (backend is None and not backends.loaded() and n <= SCALAR_SAMPLES)
+    jit = compiled_backend(backend, n)
     if jit is not None:
-        out = np.empty((source.N_OUT, len(X)))
+        out = np.empty((source.N_OUT, n))
         jit.model_batch(k if isinstance(k, np.ndarray) else flat_constants(k), X, Xd, Xdd, out)
         return Outputs(out)
     if isinstance(k, np.ndarray):
         k = source.constants_from(k.tolist())
+    if scalar and (rows := _scalar_rows(k, X, Xd, Xdd)) is not None:
+        return Outputs(rows)
     with np.errstate(divide="ignore", invalid="ignore"):
         r = source.model(k, *X.T, *Xd.T, *Xdd.T)
     return Outputs(np.stack(np.broadcast_arrays(*r)))
+
+
+def _scalar_rows(k: Constants, X, Xd, Xdd) -> np.ndarray | None:
+    """The kernel on plain floats, sample by sample (as numpy gives it: inf or NaN where the model
+    divides by zero); shape (N_OUT, N). None if an input is not finite (numpy's NaN rules then)."""
+    data = np.concatenate([X, Xd, Xdd], 1)
+    if not np.isfinite(data).all():
+        return None
+    out = np.empty((source.N_OUT, len(X)))
+    for j, args in enumerate(data.tolist()):
+        try:
+            out[:, j] = backends.SCALAR.model(k, *args)
+        except (ZeroDivisionError, ValueError, OverflowError):  # plain floats raise where numpy gives inf/NaN
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                out[:, j] = np.stack(np.broadcast_arrays(*source.model(k, *np.asarray(args)[:, None]))).ravel()
+    return out
 
 
 def check_samples(name: str, v, shape=None, *, finite: bool = True) -> np.ndarray:

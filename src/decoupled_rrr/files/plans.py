@@ -10,8 +10,11 @@ A plan folder is self-contained and written as a whole (:func:`~.atomic.atomic_d
 
 A new plan replaces an old folder whole (its ``simulation.csv`` and any other file go with it) or,
 if it fails, leaves it untouched; a folder that is not a plan folder is never replaced. The
-simulation adds ``simulation.csv`` and a ``simulation`` entry of ``summary.json``
-(:mod:`.simulation_csv`). :func:`read_plan` reads a folder back, its design and spec included.
+simulation writes a simulation folder, by default a new ``simulation/`` inside the plan folder
+(:func:`new_simulation_folder`), holding ``simulation.csv`` (:mod:`.simulation_csv`) and a
+``summary.json`` with the run's ``simulation`` entry (:func:`write_simulation`); a folder written
+before issue 16 holds ``simulation.csv`` at its top, and :func:`find_simulation` finds either.
+:func:`read_plan` reads a folder back, its design and spec included.
 """
 
 from __future__ import annotations
@@ -51,7 +54,15 @@ __all__ = [
     "PlanFiles",
     "read_plan",
     "check_plan_folder",
+    "SIMULATION_FILES",
+    "new_simulation_folder",
+    "write_simulation",
+    "find_simulation",
+    "read_simulation",
 ]
+
+SIMULATION_FILES = ("simulation.csv", "summary.json")
+"""What :func:`write_simulation` writes."""
 
 PLAN_FILES = ("trajectory.csv", "summary.json", "design.toml", "spec.toml")
 """What :func:`write_plan` writes."""
@@ -170,7 +181,9 @@ def read_summary(out_dir) -> dict:
         raise InputError(f"{p} is not valid JSON: {exc}") from None
 
 
-_JOINT = ("q1", "q2", "q3", "qd1", "qd2", "qd3", "qdd1", "qdd2", "qdd3")
+_TAU = ("tau1_Nm", "tau2_Nm", "tau3_Nm")
+_JOINT = ("q11_rad", "q12_rad", "q13_rad", "qd11_rad_s", "qd12_rad_s", "qd13_rad_s", "qdd11_rad_s2", "qdd12_rad_s2",
+          "qdd13_rad_s2")
 
 
 @dataclass(frozen=True)
@@ -229,9 +242,10 @@ def read_plan(folder, *, max_rows: int = MAX_ROWS) -> PlanFiles:
     """Read a plan folder: ``trajectory.csv`` (columns by header name) and ``summary.json`` now,
     ``design.toml`` and ``spec.toml`` when first used (:attr:`PlanFiles.design`, ``.spec``).
 
-    Required columns: t, x, y, phi, xd, yd, phid, xdd, ydd, phidd, tau1..tau3; optional xddd,
-    yddd, phiddd and q1..q3, qd1..qd3, qdd1..qdd3; other columns are ignored. Raises
-    :class:`InputError` naming the file, the column or the line.
+    Required columns: t_s, x_m, y_m, phi_rad, their rates and accelerations, tau1_Nm..tau3_Nm;
+    optional the jerks and q11_rad.., qd11_rad_s.., qdd11_rad_s2..; other columns are ignored; the
+    names written before issue 16 (t, x, ..., q1, tau1) are read as well (:data:`.units.ALIASES`).
+    Raises :class:`InputError` naming the file, the column or the line.
     """
     folder = Path(folder)
     if not folder.is_dir():
@@ -239,7 +253,7 @@ def read_plan(folder, *, max_rows: int = MAX_ROWS) -> PlanFiles:
     for name in ("trajectory.csv", "summary.json"):
         if not (folder / name).is_file():
             raise InputError(f"plan folder {folder} has no {name}")
-    traj, _, c = read_trajectory_csv(folder / "trajectory.csv", extra=("tau1", "tau2", "tau3"), optional=_JOINT,
+    traj, _, c = read_trajectory_csv(folder / "trajectory.csv", extra=_TAU, optional=_JOINT,
                                      max_rows=max_rows)
     if len(traj) < 2:
         raise InputError(f"{folder / 'trajectory.csv'} needs at least 2 samples, has {len(traj)}")
@@ -250,5 +264,60 @@ def read_plan(folder, *, max_rows: int = MAX_ROWS) -> PlanFiles:
     def stack(*names):
         return np.stack([c[n] for n in names], axis=-1) if all(n in c for n in names) else None
 
-    return PlanFiles(traj, stack("tau1", "tau2", "tau3"), stack("q1", "q2", "q3"), stack("qd1", "qd2", "qd3"),
-                     stack("qdd1", "qdd2", "qdd3"), summary, folder)
+    return PlanFiles(traj, stack(*_TAU), stack(*_JOINT[:3]), stack(*_JOINT[3:6]), stack(*_JOINT[6:]), summary, folder)
+
+
+# ----------------------------------------------------------------------------------------------
+# Simulation folders
+# ----------------------------------------------------------------------------------------------
+def new_simulation_folder(plan_folder) -> Path:
+    """``plan_folder/simulation``, or ``simulation-2``, ``simulation-3``, ... if taken: a folder that
+    does not exist yet, so that a run never overwrites an earlier one."""
+    plan_folder = Path(plan_folder)
+    k = 1
+    while (out := plan_folder / ("simulation" if k == 1 else f"simulation-{k}")).exists() or out.is_symlink():
+        k += 1
+    return out
+
+
+def write_simulation(folder, result, summary: dict) -> None:
+    """Write the simulation folder ``folder`` as a whole: ``simulation.csv`` of ``result`` (a
+    :class:`~decoupled_rrr.simulation.SimulationResult`) and ``summary.json`` (``summary``)."""
+    from .simulation_csv import write_simulation_csv
+
+    with atomic_dir(folder) as tmp:
+        write_simulation_csv(tmp / "simulation.csv", result)
+        write_json(tmp / "summary.json", summary)
+
+
+def find_simulation(folder) -> Path | None:
+    """The ``simulation.csv`` of ``folder``: a simulation folder's own, else a plan folder's newest
+    ``simulation*/simulation.csv``, else (a plan folder written before issue 16) its top-level
+    ``simulation.csv``; None if there is none."""
+    folder = Path(folder)
+    own = folder / "simulation.csv"
+    if own.is_file() and not (folder / "trajectory.csv").is_file():
+        return own
+    runs = [f for f in folder.glob("simulation*/simulation.csv") if f.is_file()]
+    if runs:
+        return max(runs, key=lambda f: f.stat().st_mtime_ns)
+    return own if own.is_file() else None
+
+
+def read_simulation(path) -> dict[str, np.ndarray]:
+    """The columns of a ``simulation.csv`` by today's names (:data:`.simulation_csv.SIMULATION_COLUMNS`;
+    the names written before issue 16 are read as well). Raises :class:`InputError` naming the file."""
+    from .simulation_csv import SIMULATION_COLUMNS
+    from .units import canonical
+
+    path = Path(path)
+    try:
+        with open(path, encoding="utf-8-sig") as fh:
+            header = [canonical(h.strip()) for h in fh.readline().split(",")]
+            data = np.loadtxt(fh, delimiter=",", ndmin=2)
+    except ValueError as exc:
+        raise InputError(f"{path}: not a simulation CSV ({exc})") from None
+    missing = [c for c in ("t_s", "phi_rad", "phi_error_rad") if c not in header]
+    if missing or data.shape[1] != len(header) or len(data) < 2:
+        raise InputError(f"{path}: not a simulation CSV (columns {', '.join(SIMULATION_COLUMNS)}, 2 rows or more)")
+    return {h: data[:, k] for k, h in enumerate(header)}

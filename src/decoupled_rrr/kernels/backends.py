@@ -45,9 +45,17 @@ def _load(name: str, xp) -> types.ModuleType:
 SCALAR = _load("decoupled_rrr.kernels._scalar", scalar_math)
 
 
+def loaded() -> bool:
+    """Whether :func:`compiled` has run in this process (numba imported and its kernels loaded, or
+    found missing): from then on the compiled kernels cost nothing more to reach."""
+    return compiled.cache_info().currsize > 0
+
+
 @functools.cache
 def compiled():
-    """The numba-compiled backend, or None. Compiles on first use (a few seconds, then cached)."""
+    """The numba-compiled backend, or None. Compiles on first use (a few seconds, then cached on
+    disk); in a fresh process with the disk cache warm, importing numba and loading the kernels
+    costs about 0.9 s (``benchmarks/bench_startup.py``)."""
     if os.environ.get("DECOUPLED_RRR_NO_JIT"):
         return None
     try:

@@ -8,18 +8,12 @@ The paper's printed values live in :mod:`decoupled_rrr.paper`; the command line 
 :mod:`decoupled_rrr.cli.reproduce`.
 """
 
-from ..paper import PAPER_CITATION, PAPER_S_COEFFICIENTS, PAPER_SINGULAR_DEG, implied_singular_angles, segment_coefficients
-from . import job
-from .job import STEPS, ReproduceResult, reproduce
+from __future__ import annotations
 
-__all__ = [
-    "PAPER_CITATION",
-    "PAPER_SINGULAR_DEG",
-    "PAPER_S_COEFFICIENTS",
-    "ReproduceResult",
-    "reproduce",
-    "segment_coefficients",
-    "implied_singular_angles",
-    "STEPS",
-    "job",
-]
+from ..lazy import lazy_exports
+
+__getattr__, __dir__, __all__ = lazy_exports(__name__, {
+    "..paper": "PAPER_CITATION PAPER_SINGULAR_DEG PAPER_S_COEFFICIENTS segment_coefficients implied_singular_angles",
+    ".job": "ReproduceResult reproduce STEPS",
+    ".": "job",
+})

@@ -71,31 +71,36 @@ def run_outcome(details: dict, crossings_made: bool) -> str:
 
 
 def _plan_summary(plan) -> dict:
+    """``Plan.summary()`` and what the report adds; an unbounded actuator's ``peak_tau``,
+    ``peak_tau_max`` and ``rms_tau`` are infinite (null in summary.json: the integral of c^2/(t - t_s)^2
+    diverges), its ``pole_coefficient_Nms`` says how it grows."""
     s = plan.summary()
-    s["peak_tau_max"] = float(np.max(plan.peak_tau))
+    s["peak_tau_max"] = float(np.max(s["peak_tau"]))
     s["knots"] = plan.motion.phi.knots.tolist()
     s["power_coefficients"] = plan.motion.phi.power_coefficients().tolist()
     if plan.method is not Method.POLYNOMIAL:
         coeffs, delta = segment_coefficients(plan)
         s["s_coefficients"] = coeffs.tolist()
         s["segment_angles_deg"] = _deg(delta).tolist()
-    s["rms_tau"] = np.sqrt(np.mean(np.where(np.isfinite(plan.dynamics.tau), plan.dynamics.tau, np.nan) ** 2,
-                                   axis=0, where=np.isfinite(plan.dynamics.tau))).tolist()
+    rms = np.sqrt(np.mean(np.where(np.isfinite(plan.dynamics.tau), plan.dynamics.tau, np.nan) ** 2,
+                          axis=0, where=np.isfinite(plan.dynamics.tau)))
+    s["rms_tau"] = np.where(plan.unbounded_actuators, np.inf, rms).tolist()
     return s
 
 
 def _pole_strength(plan) -> list[dict]:
-    """Case 1 near each singular instant: |tau_3| |t - t_s| on the nearest samples (constant for a simple pole)."""
+    """Case 1 near each singular instant: the model's pole coefficients c (N m s, one per actuator,
+    ``Plan.pole_coefficients``) and |tau_3| |t - t_s| on the nearest samples, which tends to c_3."""
     t, tau = plan.trajectory.time, plan.dynamics.tau[:, 2]
     out = []
-    for ts in plan.singular_times:
+    for ts, c in zip(plan.singular_times, plan.pole_coefficients):
         k0 = int(np.argmin(np.abs(t - ts)))
         rows = []
         for k in (k0 - 8, k0 - 4, k0 - 2, k0 - 1, k0 + 1, k0 + 2, k0 + 4, k0 + 8):
             if 0 <= k < len(t) and np.isfinite(tau[k]):
                 rows.append({"t": float(t[k]), "dt": float(t[k] - ts), "tau3": float(tau[k]),
                              "product": float(abs(tau[k]) * abs(t[k] - ts))})
-        out.append({"t_s": float(ts), "tau3_at_t_s": tau[k0], "samples": rows})
+        out.append({"t_s": float(ts), "tau3_at_t_s": tau[k0], "pole_coefficient_Nms": c.tolist(), "samples": rows})
     return out
 
 

@@ -19,6 +19,7 @@ and files: :mod:`.results`; plots: :mod:`.plots`; the spec: :mod:`.spec`. The co
 
 Examples
 --------
+>>> from decoupled_rrr.robustness import clopper_pearson_upper, parse_spec
 >>> spec = parse_spec({"seed": 1, "seeds": 10, "controllers": [{"kind": "joint_pd", "kp": 100.0}]})
 >>> [(c.name, c.kp) for c in spec.controllers], spec.conditions.rate_hz
 ([('joint_pd', 100.0)], 1000.0)
@@ -28,41 +29,15 @@ Examples
 
 from __future__ import annotations
 
-from .plans import StudyPlan, load_plans
-from .plots import plot_envelopes, plot_success
-from .results import OUTPUT_FILES, envelope_table, runs_table
-from .seeding import plan_digest, run_seed, run_seeds
-from .spec import CONTROLLER_GAINS, DEFAULT_SEEDS, RobustnessSpec, SpecError, default_controllers, load_spec, \
-    parse_spec
-from .stats import clopper_pearson_upper, envelope, summarise
-from .study import DEFAULT_CHUNK, RobustnessResult, run_robustness
-from .task import PART_COLUMNS, RUN_COLUMNS, run_part
+from ..lazy import lazy_exports
 
-__all__ = [
-    "SpecError",
-    "RobustnessSpec",
-    "DEFAULT_SEEDS",
-    "CONTROLLER_GAINS",
-    "default_controllers",
-    "parse_spec",
-    "load_spec",
-    "StudyPlan",
-    "load_plans",
-    "plan_digest",
-    "run_seed",
-    "run_seeds",
-    "clopper_pearson_upper",
-    "summarise",
-    "envelope",
-    "RUN_COLUMNS",
-    "PART_COLUMNS",
-    "run_part",
-    "OUTPUT_FILES",
-    "runs_table",
-    "envelope_table",
-    "plot_success",
-    "plot_envelopes",
-    "DEFAULT_CHUNK",
-    "RobustnessResult",
-    "run_robustness",
-]
+__getattr__, __dir__, __all__ = lazy_exports(__name__, {
+    ".spec": "SpecError RobustnessSpec DEFAULT_SEEDS CONTROLLER_GAINS default_controllers parse_spec load_spec",
+    ".plans": "StudyPlan load_plans",
+    ".seeding": "plan_digest run_seed run_seeds",
+    ".stats": "clopper_pearson_upper summarise envelope",
+    ".task": "RUN_COLUMNS PART_COLUMNS run_part",
+    ".results": "OUTPUT_FILES runs_table envelope_table",
+    ".plots": "plot_success plot_envelopes",
+    ".study": "DEFAULT_CHUNK RobustnessResult run_robustness",
+})

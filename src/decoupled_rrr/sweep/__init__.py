@@ -48,6 +48,7 @@ Examples
 --------
 >>> import numpy as np
 >>> from decoupled_rrr.design import PAPER_DESIGN
+>>> from decoupled_rrr.sweep import design_row, evaluate_points
 >>> row = design_row(PAPER_DESIGN)
 >>> v = evaluate_points(row, [(-0.1, 0.45), (0.6, 0.0)], PAPER_DESIGN.working)
 >>> v.full_rotation.tolist()
@@ -56,47 +57,15 @@ Examples
 
 from __future__ import annotations
 
-from ..singularities import FIVEBAR_TOL, RotationVerdicts
-from .kernel import KERNEL_VERSION, evaluate_chunk, evaluate_points, torque_chunk
-from .plots import plot_pareto, plot_slice
-from .results import pareto_front
-from .runner import SweepResult, run_sweep
-from .sampling import design_row, make_design, sample_designs, select_points, workspace_points
-from .settings import (
-    PARAMETERS, Chunks, Eligibility, LocalScheduler, Ranking, Sampling, SamplingMethod, TorqueSettings, Workspace,
-    WorkspaceShape,
-)
-from .spec import SpecError, SweepSpec, load_spec, parse_spec
+from ..lazy import lazy_exports
 
-__all__ = [
-    "PARAMETERS",
-    "FIVEBAR_TOL",
-    "KERNEL_VERSION",
-    "SpecError",
-    "SamplingMethod",
-    "WorkspaceShape",
-    "Eligibility",
-    "Ranking",
-    "LocalScheduler",
-    "Sampling",
-    "Workspace",
-    "Chunks",
-    "TorqueSettings",
-    "SweepSpec",
-    "load_spec",
-    "parse_spec",
-    "design_row",
-    "make_design",
-    "sample_designs",
-    "workspace_points",
-    "select_points",
-    "RotationVerdicts",
-    "evaluate_points",
-    "evaluate_chunk",
-    "torque_chunk",
-    "pareto_front",
-    "SweepResult",
-    "run_sweep",
-    "plot_slice",
-    "plot_pareto",
-]
+__getattr__, __dir__, __all__ = lazy_exports(__name__, {
+    ".settings": "PARAMETERS Chunks Eligibility LocalScheduler Ranking Sampling SamplingMethod TorqueSettings Workspace WorkspaceShape",
+    "..singularities": "FIVEBAR_TOL RotationVerdicts",
+    ".kernel": "KERNEL_VERSION evaluate_points evaluate_chunk torque_chunk",
+    ".spec": "SpecError SweepSpec load_spec parse_spec",
+    ".sampling": "design_row make_design sample_designs workspace_points select_points",
+    ".results": "pareto_front",
+    ".runner": "SweepResult run_sweep",
+    ".plots": "plot_slice plot_pareto",
+})
