@@ -129,7 +129,7 @@ def test_simulate_writes_a_new_folder_each_run_and_exit_3_when_lost(tmp_path, pl
     s = json.loads((P / "simulation" / "summary.json").read_text())["simulation"]
     assert s["crossings_made"] is True and s["plan"] == str(P)
     cols = read_simulation(P / "simulation" / "simulation.csv")
-    assert cols["t_s"][-1] == pytest.approx(1.5) and np.max(np.abs(cols["phi_error_rad"])) == pytest.approx(
+    assert cols["time_s"][-1] == pytest.approx(1.5) and np.max(np.abs(cols["phi_error_rad"])) == pytest.approx(
         s["peak_phi_error"], rel=1e-9)
     # a torque limit far below the plan's peak loses it: exit 3, one line on stderr saying when and what
     p = run("simulate", "--plan", P, "--dt", 1e-3, "--torque-limit", 1.0)
@@ -142,7 +142,7 @@ def test_simulate_writes_a_new_folder_each_run_and_exit_3_when_lost(tmp_path, pl
     assert t_lost == pytest.approx(lost["time_phi_error_exceeded"], rel=1e-3)
     assert f"exceeded {lost['phi_tolerance']:g} rad" in line
     cols = read_simulation(P / "simulation-2" / "simulation.csv")
-    k = np.searchsorted(cols["t_s"], t_lost)
+    k = np.searchsorted(cols["time_s"], t_lost)
     assert np.all(np.abs(cols["phi_error_rad"][:k - 1]) < lost["phi_tolerance"])  # the first instant it exceeded
     assert abs(cols["phi_error_rad"][k]) >= lost["phi_tolerance"] * 0.999
     # an explicit --output that exists is replaced only with --force
@@ -359,3 +359,19 @@ def test_piecewise_polynomial_matches_scipy_ppoly():
     for nu in range(9):
         np.testing.assert_allclose(mine(t, nu), ref(t, nu), rtol=1e-12, atol=1e-9 * np.abs(ref(t, nu)).max())
     assert np.asarray(mine(x[2], 1)).shape == ()
+
+
+def test_plan_line_names_each_crossing_kind_and_gives_case_1_its_pole_coefficients(tmp_path):
+    """Case 1's line says unbounded with c of |tau| ~ c/|t - t_s| (the summary's values, not grid
+    peaks); the five-bar example's line lists both kinds of crossing at the summary's instants."""
+    code, out, _ = cli("plan", "--spec", ROOT / "examples" / "case1_polynomial.toml", "--output", tmp_path / "c1")
+    s = json.loads((tmp_path / "c1" / "summary.json").read_text())
+    assert code == 0 and s["unbounded"] and "peak |tau| =" not in out
+    for row in s["pole_coefficient_Nms"]:
+        assert "[" + ", ".join(f"{c:.3g}" for c in row) + "] N m s" in out
+    code, out, _ = cli("plan", "--spec", ROOT / "examples" / "fivebar_crossing.toml", "--output", tmp_path / "fb")
+    s = json.loads((tmp_path / "fb" / "summary.json").read_text())
+    kinds = {c["kind"] for c in s["crossings"]}
+    assert code == 0 and kinds == {"leg 3", "five-bar"} and f"{len(s['crossings'])} crossing(s)" in out
+    for c in s["crossings"]:
+        assert f"{c['time']:.4f}" in out.split(c["kind"] + " at t = ")[1].split(" s")[0]

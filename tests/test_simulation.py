@@ -407,10 +407,10 @@ def test_cli_simulate_a_plan_folder(tmp_path, case2):
     assert s["peak_phi_error"] < 1e-5 and s["peak_closure_error"] < 1e-6
     assert s["plan_singular_times"] == before["singular_times"]
     rows = (folder / "simulation" / "simulation.csv").read_text().splitlines()
-    assert rows[0].split(",")[:4] == ["t_s", "x_m", "y_m", "phi_rad"]
+    assert rows[0].split(",")[:4] == ["time_s", "x_m", "y_m", "phi_rad"]
     assert len(rows) == 1 + 7501
     last = dict(zip(rows[0].split(","), map(float, rows[-1].split(","))))
-    assert last["t_s"] == pytest.approx(1.5) and last["phi_rad"] == pytest.approx(2.5 * math.pi, abs=1e-4)
+    assert last["time_s"] == pytest.approx(1.5) and last["phi_rad"] == pytest.approx(2.5 * math.pi, abs=1e-4)
 
 
 def test_cli_simulate_case1_clipped_reports_the_failure(tmp_path, case1, case2):

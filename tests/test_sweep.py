@@ -5,6 +5,7 @@ resume after an interruption, the spec's errors and the command line as a subpro
 from __future__ import annotations
 
 import json
+import re
 import os
 import subprocess
 import sys
@@ -619,7 +620,14 @@ def test_cli_example_spec(tmp_path):
     r = _cli("sweep", "--spec", "examples/sweep.toml", "--output", str(out), "--progress")  # a pipe: bar on request
     assert r.returncode == 0, r.stderr
     assert "432 designs" in r.stdout and "sweep: geometry" in r.stderr  # summary and progress bar
+    assert "{" not in r.stdout and "8 ok" in r.stdout  # counts in words, not a Python dict
     s = json.loads((out / "summary.json").read_text())
+    # the best designs printed with their swept parameters and a TOML ready for plan --design
+    best = [ln for ln in r.stdout.splitlines() if ln.startswith(("least peak", "Pareto front"))]
+    assert len(best) == (s["best_all_full_rotation"] is not None) + len(s["pareto"]) > 0
+    for ln in best:
+        assert all(f"{p} =" in ln or f"{p}=" in ln for p in s["swept_parameters"]) and "{" not in ln, ln
+        assert (out / re.search(r"best/design_\d+\.toml", ln).group(0)).is_file(), ln
     # 432 designs in 3 chunks of 144, 513 points in 2 (256 + 257, no 1-point tail): 6 chunks
     assert s["chunks"]["geometry"]["reused"] == 4 and s["chunks"]["geometry"]["computed"] == 6 - 4
     assert "processes" in s["scheduler"]

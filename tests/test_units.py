@@ -180,7 +180,7 @@ def test_a_column_given_under_both_names_is_refused(tmp_path):
     f.write_text("t,x_m,y,phi,xd,yd,phid,xdd,ydd,phidd,x\n" + "0,-0.1,0.45,1,0,0,0,0,0,0,-0.1\n")
     with pytest.raises(InputError, match=r"column 'x' appears twice \(as 'x_m' and 'x'\) \(columns 2 and 11\)"):
         read_trajectory_csv(f)
-    f.write_text("t_s,x_m,y_m,phi_rad,xd_m_s,yd_m_s,phid_rad_s,xdd_m_s2,ydd_m_s2\n0,-0.1,0.45,1,0,0,0,0,0\n")
+    f.write_text("time_s,x_m,y_m,phi_rad,xd_m_s,yd_m_s,phid_rad_s,xdd_m_s2,ydd_m_s2\n0,-0.1,0.45,1,0,0,0,0,0\n")
     with pytest.raises(InputError, match=r"missing column\(s\) phidd_rad_s2 \(or phidd\)"):
         read_trajectory_csv(f)
     # the caller's names (old or new) find the column under either name in the file

@@ -50,6 +50,16 @@ def broken_limits(summary: dict) -> list[str]:
     return out
 
 
+def crossings_line(summary: dict) -> str:
+    """``2 crossing(s): leg 3 at t = 0.4270, 0.9239 s`` (each kind's instants), from a plan summary."""
+    items = summary.get("crossings") or [{"kind": "leg 3", "time": t} for t in summary.get("singular_times", [])]
+    kinds = {}
+    for c in items:
+        kinds.setdefault(c["kind"], []).append(c["time"])
+    parts = [f"{k} at t = {', '.join(f'{t:.4f}' for t in ts)} s" for k, ts in kinds.items()]
+    return f"{len(items)} crossing(s)" + (": " + "; ".join(parts) if parts else "")
+
+
 def _g(v) -> str:
     return "[" + ", ".join(f"{float(x):g}" for x in v) + "]"
 
@@ -57,6 +67,7 @@ def _g(v) -> str:
 def run_plan(args) -> int:
     from ..files.plans import check_plan_folder, write_plan
     from ..planning import MotionSpec, plan_motion
+    from ..planning.poles import torque_line
     from ..planning.spec import load_spec
 
     out = check_plan_folder(output_path(args.output, folder=True))
@@ -64,10 +75,7 @@ def run_plan(args) -> int:
     spec = load_spec(args.spec) if args.spec else MotionSpec()
     plan = plan_motion(design, spec)
     s = write_plan(plan, out)
-    print(f"{s['method']}: {len(s['singular_times'])} crossing(s) at t = "
-          f"{', '.join(f'{t:.4f}' for t in s['singular_times'])} s; peak |tau| = "
-          f"{', '.join(f'{v:.4g}' for v in s['peak_tau'])} N m"
-          + ("; tau unbounded at the singular instants" if s["unbounded"] else ""))
+    print(f"{s['method']}: {crossings_line(s)}; {torque_line(s)}")
     print(f"wrote {out}/: trajectory.csv, summary.json, design.toml, spec.toml")
     broken = broken_limits(s)
     for line in broken:

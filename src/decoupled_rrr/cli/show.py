@@ -112,7 +112,7 @@ def simulation_figure(folder: Path):
         plan = _plan_view(read_plan(plan_dir))
     except InputError:
         raise InputError(f"{folder}: cannot find the plan it simulated ({plan_dir}: no trajectory.csv)") from None
-    result = SimpleNamespace(time=cols["t_s"], phi=cols["phi_rad"], phi_error=cols["phi_error_rad"],
+    result = SimpleNamespace(time=cols["time_s"], phi=cols["phi_rad"], phi_error=cols["phi_error_rad"],
                              C=np.column_stack([cols["x_m"], cols["y_m"]]),
                              details={k: sim.get(k) for k in ("planned_flips", "phi_tolerance")} |
                              {"time_phi_error_exceeded": sim.get("time_phi_error_exceeded")})

@@ -33,6 +33,7 @@ def add_parser(subparsers) -> None:
 def run(args) -> int:
     """CLI entry: load the spec, run the sweep, print a short summary."""
     from ..sweep import load_spec, run_sweep
+    from ..sweep.results import best_lines
     from ..sweep.settings import check_scheduler
 
     output_path(args.output, folder=True)
@@ -51,9 +52,15 @@ def run(args) -> int:
     if not args.quiet:
         s = result.summary
         print(f"{s['designs']} designs x {s['workspace_points']} points: {s['all_full_rotation']} with full "
-              f"rotation over the whole workspace; torque plans: {s['torque']['status']}")
-        if s["best_all_full_rotation"]:
-            b = s["best_all_full_rotation"]
-            print(f"least peak |tau| among them: design {b['design']}, {b['peak_tau']:.4g} N m")
+              f"rotation over the whole workspace; torque plans: {_counts(s['torque']['status'])}")
+        for line in best_lines(s, args.output):
+            print(line)
         print(f"wrote {args.output}/: {', '.join(s['files'])}")
     return 0
+
+
+def _counts(status) -> str:
+    """``8 ok, 164 not in top-k`` from the sweep summary's ``{status: count}`` (or a plain value)."""
+    if not isinstance(status, dict):
+        return str(status)
+    return ", ".join(f"{n} {k}" for k, n in sorted(status.items(), key=lambda kv: -kv[1])) or "none"

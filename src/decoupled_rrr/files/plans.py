@@ -242,7 +242,7 @@ def read_plan(folder, *, max_rows: int = MAX_ROWS) -> PlanFiles:
     """Read a plan folder: ``trajectory.csv`` (columns by header name) and ``summary.json`` now,
     ``design.toml`` and ``spec.toml`` when first used (:attr:`PlanFiles.design`, ``.spec``).
 
-    Required columns: t_s, x_m, y_m, phi_rad, their rates and accelerations, tau1_Nm..tau3_Nm;
+    Required columns: time_s, x_m, y_m, phi_rad, their rates and accelerations, tau1_Nm..tau3_Nm;
     optional the jerks and q11_rad.., qd11_rad_s.., qdd11_rad_s2..; other columns are ignored; the
     names written before issue 16 (t, x, ..., q1, tau1) are read as well (:data:`.units.ALIASES`).
     Raises :class:`InputError` naming the file, the column or the line.
@@ -317,7 +317,7 @@ def read_simulation(path) -> dict[str, np.ndarray]:
             data = np.loadtxt(fh, delimiter=",", ndmin=2)
     except ValueError as exc:
         raise InputError(f"{path}: not a simulation CSV ({exc})") from None
-    missing = [c for c in ("t_s", "phi_rad", "phi_error_rad") if c not in header]
+    missing = [c for c in ("time_s", "phi_rad", "phi_error_rad") if c not in header]
     if missing or data.shape[1] != len(header) or len(data) < 2:
         raise InputError(f"{path}: not a simulation CSV (columns {', '.join(SIMULATION_COLUMNS)}, 2 rows or more)")
     return {h: data[:, k] for k, h in enumerate(header)}

@@ -9,7 +9,7 @@ from .trajectory_csv import write_csv_table
 
 __all__ = ["SIMULATION_COLUMNS", "write_simulation_csv"]
 
-SIMULATION_COLUMNS = ("t_s", "x_m", "y_m", "phi_rad", "phi_error_rad", "q11_rad", "q12_rad", "q13_rad",
+SIMULATION_COLUMNS = ("time_s", "x_m", "y_m", "phi_rad", "phi_error_rad", "q11_rad", "q12_rad", "q13_rad",
                       "closure_error_m", "sigma", "tau1_Nm", "tau2_Nm", "tau3_Nm")
 """Before issue 16: t, x, y, phi, phi_error, q1..q3, closure_error, sigma, tau1..tau3 (:data:`~.units.ALIASES`)."""
 

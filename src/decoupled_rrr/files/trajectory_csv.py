@@ -3,7 +3,7 @@
 Columns (SI units, radians; each header carries its unit, :mod:`.units` has them all), header on
 line 1, UTF-8 (a byte-order mark is allowed):
 
-* input: ``t_s, x_m, y_m, phi_rad, xd_m_s, yd_m_s, phid_rad_s, xdd_m_s2, ydd_m_s2, phidd_rad_s2``
+* input: ``time_s, x_m, y_m, phi_rad, xd_m_s, yd_m_s, phid_rad_s, xdd_m_s2, ydd_m_s2, phidd_rad_s2``
   required, ``xddd_m_s3, yddd_m_s3, phiddd_rad_s3`` optional (the jerk, for the exact torque at a
   singular sample), others ignored; a column may appear once. The names written before issue 16
   (``t, x, y, phi, ...``, :data:`~.units.ALIASES`) are read as well;
@@ -36,7 +36,7 @@ from .units import ALIASES, canonical, format_cell
 __all__ = ["INPUT_COLUMNS", "JERK_COLUMNS", "OUTPUT_COLUMNS", "MAX_ROWS", "read_trajectory_csv",
            "write_torques_csv", "torque_table", "write_csv_table"]
 
-INPUT_COLUMNS = ("t_s", "x_m", "y_m", "phi_rad", "xd_m_s", "yd_m_s", "phid_rad_s", "xdd_m_s2", "ydd_m_s2",
+INPUT_COLUMNS = ("time_s", "x_m", "y_m", "phi_rad", "xd_m_s", "yd_m_s", "phid_rad_s", "xdd_m_s2", "ydd_m_s2",
                  "phidd_rad_s2")
 JERK_COLUMNS = ("xddd_m_s3", "yddd_m_s3", "phiddd_rad_s3")
 OUTPUT_COLUMNS = (

@@ -58,7 +58,7 @@ def _xyphi(order: str, linear: tuple[str, str], angular: tuple[str, str], meanin
 
 
 CSV_COLUMNS: tuple[Quantity, ...] = (
-    Quantity("t_s", "s", "time", "", "t", _BOTH),
+    Quantity("time_s", "s", "time", "", "t", _BOTH),
     Quantity("x_m", "m", "x of C, the platform's point shared by legs 1 and 2", "", "x", _BOTH),
     Quantity("y_m", "m", "y of C", "", "y", _BOTH),
     Quantity("phi_rad", "rad", "platform angle phi (absolute, turns accumulate)", "", "phi", _BOTH),
@@ -187,8 +187,7 @@ JSON_KEYS: tuple[Quantity, ...] = (
         ("phi_singular_rad", "rad", "orientation-singular phi at C, in [0, 2 pi)", "Eq. 5"),
         ("phi_singular_deg", "deg", "the same in degrees"),
         ("q13_singular_rad", "rad", "q13 at each orientation singularity"),
-        ("t_s", "1, 1, 1", "the paper's t_s: the uncontrollable twist at the singularity ([0, 0, 1]); not the "
-         "CSV column t_s (time)", "Eq. 5"),
+        ("t_s", "1, 1, 1", "the paper's t_s: the uncontrollable twist at the singularity ([0, 0, 1])", "Eq. 5"),
         ("full_rotation", "", "the platform can turn fully at C"),
         ("q13_range_rad", "rad", "[min, max] of q13 over a turn, or null"),
         ("margin", "m", "leg 3's margin to the end of its reach over a turn"),
@@ -245,8 +244,11 @@ JSON_KEYS: tuple[Quantity, ...] = (
         ("controllers.velocity_cutoff_hz", "Hz", "velocity filter cut-off"),
         ("plans.*.samples", "1", "samples of the plan"),
         ("plans.*.duration", "s", "its duration"),
-        ("plans.*.crossings", "s", "its singular instants"),
+        ("plans.*.crossings", "s", "its singular instants (leg 3's)"),
+        ("plans.*.fivebar_crossings", "s", "its crossings of the five-bar's singularity"),
         ("results.*.*.{runs,successes}", "1", "runs and successes of a plan and controller"),
+        ("results.*.*.{leg3_crossed,fivebar_crossed}", "1",
+         "runs that made every planned crossing of leg 3, of the five-bar (mode flips)"),
         ("results.*.*.{success_rate,p_fail_upper_95}", "1", "success rate; 95 % upper bound on the failure rate"),
         ("results.*.*.{peak_phi_error,final_phi_error}.{median,p95,max}", "rad", "phi error over the runs"),
         ("results.*.*.peak_tau_max", "N m", "largest peak |tau| over the runs"),
