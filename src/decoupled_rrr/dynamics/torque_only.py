@@ -87,6 +87,8 @@ def torques(design: Design, x, xd, xdd, xddd=None, out=None, *, xdddd=None,
         Platform snap, with ``xddd``: for a sample where det A vanishes to second order (a motion
         that stops on a Type 2 singularity and leaves it), as for ``inverse_dynamics``.
     backend : Backend or {"numpy", "compiled"}, optional
+        None: chosen by size (``dynamics.kernel``: numpy for a small batch until numba's load
+        would have paid for itself, then compiled).
 
     Returns
     -------
@@ -114,7 +116,7 @@ def torques(design: Design, x, xd, xdd, xddd=None, out=None, *, xdddd=None,
     out = np.empty(x.shape) if out is None else _buffer(out, x.shape)
     X, Xd, Xdd, O = (a.reshape(-1, 3) for a in (x, xd, xdd, out))
     k, a = prepared(design)
-    jit = compiled_backend(backend)
+    jit = compiled_backend(backend, len(X))  # by size: a small batch does not load numba
     if jit is not None:
         if len(X) >= PARALLEL_SAMPLES and THREADS > 1:
             flagged = _in_threads(jit.torques_batch, a, X, Xd, Xdd, O)
