@@ -66,17 +66,13 @@ def rotation_region_figure(design=PAPER_DESIGN, *, n: int = 301) -> Figure:
 
 
 def workspace_figure(design=PAPER_DESIGN, *, n: int = 261) -> Figure:
-    from decoupled_rrr.figures.workspace import draw_workspace, workspace_regions
+    from decoupled_rrr.figures.workspace import workspace_figure as figure
     from decoupled_rrr.planning import CPath, MotionSpec, plan_motion
 
-    w = workspace_regions(design, np.linspace(-0.65, 0.75, n), np.linspace(-0.70, 0.70, n), PAPER_START_POSE[:2])
     path = CPath(kind="polyline", points=[(0.05, 0.25), (0.05, 0.12)], duration=2.0)
     plan = plan_motion(design, MotionSpec(path=path, turns=1.0, duration=2.0, samples=801))
-    fig = Figure(figsize=(6.0, 5.8), layout="constrained")
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot()
-    draw_workspace(ax, design, w, plan=plan)
-    ax.set_title("C's workspace: crossing the five-bar singularity (paper's robot)", fontsize=10)
+    fig, _ = figure(design, PAPER_START_POSE[:2], plan=plan, grid=(np.linspace(-0.65, 0.75, n), np.linspace(-0.70, 0.70, n)),
+                    title="C's workspace: crossing the five-bar singularity (paper's robot)")
     return fig
 
 

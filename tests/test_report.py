@@ -33,7 +33,8 @@ from decoupled_rrr.singularities import orientation_singularities
 from reproduce_run import command, reproduced  # noqa: F401  (fixture)
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
-FIGURES = ("fig2a", "fig2b", "fig3a", "fig3b", "fig_optimal", "robot_start", "robot_singular_1", "robot_singular_2")
+FIGURES = ("fig2a", "fig2b", "fig3a", "fig3b", "fig_optimal", "robot_start", "robot_singular_1", "robot_singular_2",
+           "fig_workspace")
 SIM_FIGURES = ("sim_phi", "sim_errors")
 
 try:

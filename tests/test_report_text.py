@@ -233,7 +233,7 @@ def test_robustness_section_and_summary(page, summary):
         return
     assert rb["ran"] and rb["seeds"] == list(range(len(rb["seeds"]))) and len(rb["seeds"]) >= 1
     n = len(rb["seeds"])
-    sec = text[text.index("8. Will it cross on a real robot?"): text.index("9. This run")]
+    sec = text[text.index("8. Will it cross on a real robot?"): text.index("9. Beyond the paper")]
     assert f"{n} perturbed robots" in sec and "decoupled-rrr robustness" in sec and "docs/control.md" in sec
     assert "300-seed" in sec and "0.67 rad/s" in sec
     why = t.by_id["robustness-why"]

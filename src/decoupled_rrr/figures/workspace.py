@@ -27,7 +27,10 @@ from ..errors import InputError
 from ..singularities import FIVEBAR_TOL, design_verdicts
 from .drawing import ROBOT_COLORS
 
-__all__ = ["Workspace", "workspace_regions", "draw_workspace", "WORKSPACE_COLORS"]
+__all__ = ["Workspace", "workspace_regions", "draw_workspace", "workspace_figure", "WORKSPACE_COLORS", "GRID"]
+
+GRID = (np.linspace(-0.65, 0.75, 141), np.linspace(-0.70, 0.70, 141))
+"""The grid of C (m) of :func:`workspace_figure`: 1 cm steps over the paper's robot's reach."""
 
 WORKSPACE_COLORS = ("#ffffff", "#cfe2f3", "#f6d7a7", "#8fd18f", "#e5b45b")
 """Outside; reached without crossing (no full rotation); reached only by crossing (no full rotation);
@@ -137,3 +140,21 @@ def draw_workspace(ax, design: Design, w: Workspace, *, plan=None, legend: bool 
     ax.set_xlabel("x of C (m)")
     ax.set_ylabel("y of C (m)")
     return art
+
+
+def workspace_figure(design: Design, start, *, plan=None, grid=GRID, title: str | None = None):
+    """A matplotlib ``Figure`` (no pyplot) of :func:`draw_workspace` on :func:`workspace_regions` of the
+    grid ``grid`` (x, y in m) from ``start`` (m, shape (2,)), with ``plan``'s path of C when given.
+    Returns ``(figure, workspace)``."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    w = workspace_regions(design, grid[0], grid[1], start)
+    fig = Figure(figsize=(6.0, 5.8), layout="constrained")
+    FigureCanvasAgg(fig)
+    fig.hover_values = []  # no hover bands (figures.svg)
+    ax = fig.add_subplot()
+    draw_workspace(ax, design, w, plan=plan)
+    if title:
+        ax.set_title(title, fontsize=10)
+    return fig, w

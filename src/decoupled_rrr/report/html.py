@@ -23,7 +23,7 @@ from ..paper import PAPER_CITATION, PAPER_S_COEFFICIENTS, PAPER_SINGULAR_DEG
 from .player import player_data, player_json, player_script, script_hash
 from .real_robot import CONTROLLERS
 from .summary import design_dict, robot_poses
-from .text import FILTERS, deg, fix, num, pct
+from .text import FILTERS, deg, fix, num, nums, pct
 
 __all__ = ["render_html"]
 
@@ -87,7 +87,7 @@ def _paper_rows(pc: dict) -> dict:
     angles = []
     for k in range(2):
         pick = lambda key: g6(sa[key][k]) if k < len(sa[key]) else "–"  # noqa: E731
-        angles.append((f"φ_s{k + 1} (deg)", num(PAPER_SINGULAR_DEG[k], 4), pick("model_phi_deg"),
+        angles.append((f"phi_s{k + 1}_deg", num(PAPER_SINGULAR_DEG[k], 4), pick("model_phi_deg"),
                        pick("model_q13_deg_0_360"), pick("implied_by_printed_coefficients_deg")))
     printed, ours, rel = co["printed"], co["ours"], co["relative_difference"]
     coefficients = []
@@ -110,7 +110,9 @@ def _paper_rows(pc: dict) -> dict:
               num(far[i]) if far else "–") for i in range(3)]
     pole = [(fix(p["t_s"], 4), fix(1e3 * s["dt"], 3), num(s["tau3"]), num(s["product"]))
             for p in pc["case1_pole"] for s in p["samples"]]
-    return {"angles": angles, "coefficients": coefficients, "ends": ends, "claim": claim, "pole": pole}
+    pole_c = [(fix(p["t_s"], 4), nums(p["pole_coefficient_Nms"])) for p in pc["case1_pole"]]
+    return {"angles": angles, "coefficients": coefficients, "ends": ends, "claim": claim, "pole": pole,
+            "pole_c": pole_c}
 
 
 def _optimal_rows(run) -> list:
@@ -145,6 +147,18 @@ def _robustness_rows(rb: dict) -> list:
                          f"{c['successes']} of {c['runs']}", "–" if e1 is None else num(math.degrees(e1), 2),
                          "–" if e2 is None else num(math.degrees(e2), 2)))
     return rows
+
+
+def _fivebar_rows(fb: dict) -> list:
+    """The crossing table of the five-bar section, from ``summary["fivebar_crossing"]``."""
+    if not fb.get("ran"):
+        return []
+    speed_unit = {"five-bar": "m/s", "leg 3": "rad/s"}
+    res_unit = {"five-bar": "N", "leg 3": "N\u00a0m"}
+    return [(c["kind"], fix(c["time"], 4), f"{num(c['pose'][0], 4)}, {num(c['pose'][1], 4)}",
+             fix(math.degrees(c["pose"][2]), 2), ", ".join(num(v, 4) for v in c["t_s"]),
+             f"{num(c['speed'], 4)} {speed_unit.get(c['kind'], '')}", f"{num(c['residual'], 2, zero=0.0)} {res_unit.get(c['kind'], '')}",
+             " → ".join(f"{m:+d}".replace("-", "−") for m in c["modes"])) for c in fb["crossings"]]
 
 
 def _findings(run) -> dict:
@@ -202,6 +216,7 @@ def render_html(run) -> str:
         robots=[(stem, title) for stem, title, _ in robot_poses(run)],
         paper=_paper_rows(run.summary["paper_comparison"]), optimal_rows=_optimal_rows(run),
         simulation_rows=_simulation_rows(sim) if sim["ran"] else [], robustness_rows=_robustness_rows(rb),
+        fb=run.summary["fivebar_crossing"], fivebar_rows=_fivebar_rows(run.summary["fivebar_crossing"]),
         timing_rows=[(k, num(v, 2)) for k, v in run.timings.items()],
         player_json=markupsafe.Markup(player_json(data)), player_script=markupsafe.Markup(script),  # noqa: S704
         script_hash=script_hash(script), player_plans=[(p["key"], p["label"]) for p in data["plans"]],

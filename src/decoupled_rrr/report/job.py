@@ -3,7 +3,10 @@
 :func:`reproduce` computes, on the built-in design (or a design file):
 
 1. the orientation singularities at the paper's C = (-0.1, 0.45) m;
-2. Case 1 (Eq. 8), Case 2 (Eq. 9) and the optimised crossing plan, with their torques;
+2. Case 1 (Eq. 8), Case 2 (Eq. 9) and the optimised crossing plan, with their torques; and,
+   beyond the paper, the five-bar crossing of ``examples/fivebar_crossing.toml`` (:data:`FIVEBAR_SPEC`:
+   C along a segment across the five-bar's singularity while phi turns once), with its crossings
+   and torques and the workspace of C it opens (``fig_workspace``, :mod:`decoupled_rrr.figures.workspace`);
 3. the MuJoCo simulation of those plans (when :mod:`decoupled_rrr.simulation` and ``mujoco`` are
    available): Case 2 with feedforward only and with PD feedback, the optimised plan, and Case 1
    with its torques clipped at ten times Case 2's peak;
@@ -40,12 +43,18 @@ from ..design import PAPER_DESIGN, PAPER_START_POSE, Design
 from ..errors import InputError
 from ..files.atomic import atomic_dir, atomic_write_text
 from ..files.json_io import json_ready, write_json
-from ..planning import Method, plan_paper
+from ..planning import CPath, Method, MotionSpec, plan_motion, plan_paper
 from ..singularities import full_rotation, orientation_singularities
 from . import summary as _summary
 from .real_robot import RealRobotRuns
 
-__all__ = ["ReproduceResult", "reproduce", "STEPS", "FEEDBACK", "CASE1_LIMIT_FACTOR", "ROBUSTNESS_SEEDS"]
+__all__ = ["ReproduceResult", "reproduce", "STEPS", "FEEDBACK", "CASE1_LIMIT_FACTOR", "ROBUSTNESS_SEEDS",
+           "FIVEBAR_SPEC", "fivebar_summary"]
+
+FIVEBAR_SPEC = MotionSpec(path=CPath(kind="polyline", points=[(0.05, 0.25), (0.05, 0.12)], duration=2.0), turns=1.0,
+                          duration=2.0, method=Method.CROSSING, samples=2001)
+"""The motion of ``examples/fivebar_crossing.toml`` (a test checks they agree): C from (0.05, 0.25) to
+(0.05, 0.12) m in 2 s across the five-bar's singularity, phi turning once from 90 deg."""
 
 FEEDBACK = (50.0, 4.0)
 """PD gains (N m/rad, N m s/rad) of the feedback run: kd ~ 2 sqrt(kp J) for the actuators' own
@@ -104,6 +113,9 @@ class _Run:
         self.sim_skipped: str | None = None
         self.sing = None
         self.fullrot = None
+        self.fivebar = None  # the five-bar crossing plan (FIVEBAR_SPEC), or None with fivebar_skipped
+        self.fivebar_skipped: str | None = None
+        self.workspace = None  # figures.workspace.Workspace of fig_workspace
         self.animation = None
         self.summary: dict = {}
 
@@ -135,6 +147,34 @@ def _step_case2(run: _Run) -> None:
 
 def _step_optimal(run: _Run) -> None:
     run.plans["optimal"] = plan_paper(run.design, method=Method.OPTIMAL)
+
+
+def _step_fivebar(run: _Run) -> None:
+    try:
+        run.fivebar = plan_motion(run.design, FIVEBAR_SPEC)
+    except InputError as exc:  # another design may not reach the segment, or meet another singularity on it
+        run.fivebar_skipped = f"not planned on this design: {exc}"
+
+
+def fivebar_summary(plan, workspace=None, skipped: str | None = None) -> dict:
+    """The ``"fivebar_crossing"`` entry of summary.json: the plan's crossings (``Plan.crossings``:
+    kind, time, pose, t_s, speed, residual, modes before/after), its peak |tau| (N m) and residual,
+    and, with ``workspace`` (:class:`decoupled_rrr.figures.workspace.Workspace`), the areas of C
+    (m^2) with full rotation reached without crossing and added by crossing."""
+    if plan is None:
+        return {"ran": False, "skipped_reason": skipped}
+    out = {"ran": True, "skipped_reason": None, "path": [list(p) for p in FIVEBAR_SPEC.path.points],
+           "duration": plan.spec.duration, "turns": plan.spec.turns, "method": plan.method.value,
+           "crossings": [c.summary() for c in plan.crossings], "peak_tau": plan.peak_tau.tolist(),
+           "max_condition_residual": plan.max_condition_residual, "unbounded": bool(plan.unbounded)}
+    if workspace is not None:
+        w = workspace
+        cell = float((w.x[1] - w.x[0]) * (w.y[1] - w.y[0]))
+        out["workspace"] = {"start": w.start.tolist(), "cell": cell,
+                            "area_full_today": float((w.full_rotation & w.today).sum() * cell),
+                            "area_gained_by_crossing": float((w.full_rotation & w.by_crossing & ~w.today).sum() * cell),
+                            "area_reached_by_crossing": float((w.by_crossing & ~w.today).sum() * cell)}
+    return out
 
 
 def _simulation_probe(run: _Run) -> str | None:
@@ -217,6 +257,11 @@ def _step_figures(run: _Run) -> None:
             objective="optimised: crossing instants and velocities chosen to minimise the peak |τ| "
                       "(over the motion and the three actuators)"),
     }
+    if run.fivebar is not None:
+        from ..figures.workspace import workspace_figure
+
+        figs["fig_workspace"], run.workspace = workspace_figure(
+            run.design, run.C, plan=run.fivebar, title="C's workspace: crossing the five-bar singularity")
     for stem, fig in figs.items():
         _save(run, stem, fig)
     if run.sims:
@@ -246,7 +291,8 @@ def _step_robustness(run: _Run) -> None:
 
 
 def _step_summary(run: _Run) -> None:
-    run.summary = json_ready(_summary.summary(run))
+    run.summary = json_ready({**_summary.summary(run),
+                              "fivebar_crossing": fivebar_summary(run.fivebar, run.workspace, run.fivebar_skipped)})
     write_json(run.folder / "summary.json", run.summary)
     run.add([run.folder / "summary.json"])
 
@@ -263,6 +309,7 @@ STEPS = (
     ("Case 1 plan", "_step_case1"),
     ("Case 2 plan", "_step_case2"),
     ("optimised plan", "_step_optimal"),
+    ("five-bar crossing plan", "_step_fivebar"),
     ("real-robot runs started", "_step_robustness_start"),
     ("MuJoCo simulation", "_step_simulation"),
     ("figures", "_step_figures"),

@@ -30,13 +30,16 @@ class StudyPlan:
     tau : ndarray, shape (N, 3)
         Planned torques (N m), finite.
     crossings : tuple of float
-        Planned crossing instants (s), from the plan's ``summary.json`` (``singular_times``).
+        Planned crossing instants of leg 3 (s), from the plan's ``summary.json`` (``singular_times``).
     method : str
         The planning method of its summary ('' if absent).
     digest : str
         :func:`~.seeding.plan_digest` of its samples.
     design : Design or None
         The design the folder says the plan was made for (its ``design.toml``), if it says.
+    fivebar_crossings : tuple of float
+        Planned crossing instants of the five-bar's singularity (s): the ``"five-bar"`` entries of
+        the summary's ``crossings`` (none in a folder written before issue 14).
     """
 
     name: str
@@ -47,12 +50,13 @@ class StudyPlan:
     method: str
     digest: str
     design: object = None
+    fivebar_crossings: tuple = ()
 
     def describe(self) -> dict:
         return {"folder": str(self.folder), "digest": self.digest, "method": self.method,
                 "samples": len(self.trajectory.time), "duration": float(self.trajectory.time[-1]
                                                                          - self.trajectory.time[0]),
-                "crossings": list(self.crossings)}
+                "crossings": list(self.crossings), "fivebar_crossings": list(self.fivebar_crossings)}
 
 
 def _crossings(summary: dict, folder: Path) -> tuple:
@@ -61,6 +65,20 @@ def _crossings(summary: dict, folder: Path) -> tuple:
                                               for t in times):
         raise InputError(f"{folder / 'summary.json'}: singular_times must be a list of numbers, got {times!r}")
     return tuple(float(t) for t in times)
+
+
+def _fivebar_crossings(summary: dict, folder: Path) -> tuple:
+    entries = summary.get("crossings", [])
+    bad = InputError(f"{folder / 'summary.json'}: crossings must be a list of objects with a kind and a numeric time")
+    if not isinstance(entries, list):
+        raise bad
+    out = []
+    for c in entries:
+        if not isinstance(c, dict) or not isinstance(c.get("time"), (int, float)) or isinstance(c.get("time"), bool):
+            raise bad
+        if c.get("kind") == "five-bar":
+            out.append(float(c["time"]))
+    return tuple(out)
 
 
 def load_plans(folders) -> tuple[StudyPlan, ...]:
@@ -96,7 +114,7 @@ def load_plans(folders) -> tuple[StudyPlan, ...]:
         method = plan.summary.get("method", "")
         out.append(StudyPlan(name, f, plan.trajectory, tau, _crossings(plan.summary, f),
                              method if isinstance(method, str) else "", plan_digest(plan.trajectory, tau),
-                             getattr(plan, "design", None)))
+                             getattr(plan, "design", None), _fivebar_crossings(plan.summary, f)))
     return tuple(out)
 
 

@@ -55,17 +55,20 @@ def plot_success(summary: dict):
     return fig
 
 
-def plot_envelopes(envelopes, crossings: dict):
+def plot_envelopes(envelopes, crossings: dict, fivebar: dict | None = None):
     """|phi - phi_ref| over time: a panel per plan (rows) and controller (columns), with the median
     (solid) and the maximum (dashed) over the seeds and the planned crossing instants (vertical
-    lines); log scale over at most 1 / FLOOR of range. Returns a Figure.
+    lines: leg 3's dotted, the five-bar's dash-dotted); log scale over at most 1 / FLOOR of range.
+    Returns a Figure.
 
     Parameters
     ----------
     envelopes : pandas.DataFrame
         ``envelopes.parquet``: columns plan, controller, time (s), median, max (rad), runs.
     crossings : dict of str to sequence of float
-        Each plan's planned crossing instants (s).
+        Each plan's planned crossing instants of leg 3 (s).
+    fivebar : dict of str to sequence of float, optional
+        Each plan's planned crossing instants of the five-bar's singularity (s).
     """
     plans = list(dict.fromkeys(envelopes["plan"]))
     controllers = list(dict.fromkeys(envelopes["controller"]))
@@ -81,6 +84,9 @@ def plot_envelopes(envelopes, crossings: dict):
             for k, tc in enumerate(crossings.get(plan, ())):
                 ax.axvline(tc, color="0.4", lw=0.8, ls=":", gid=f"crossing:{plan}",
                            label="planned crossing" if k == 0 else None)
+            for k, tc in enumerate((fivebar or {}).get(plan, ())):
+                ax.axvline(tc, color="C2", lw=0.9, ls="-.", gid=f"fivebar crossing:{plan}",
+                           label="planned five-bar crossing" if k == 0 else None)
             values = np.concatenate([e["median"].to_numpy(), e["max"].to_numpy()])
             positive = values[np.isfinite(values) & (values > 0)]
             if len(positive):  # log scale, down to 1e-5 of the largest error (the start is ~0)

@@ -4,7 +4,8 @@ Outputs under the study's folder, each written atomically, ``summary.json`` last
 
 * ``runs.parquet``: one row per plan x controller x seed: plan, controller, kind, seed (the seed
   index), rng_seed (the seed ``run_closed_loop`` was given), success, crossings_made,
-  crossings_planned, peak_phi_error, final_phi_error (rad), peak_tau (N m), saturated_fraction,
+  crossings_planned, platform_flips (leg 3's crossings), fivebar_made, fivebar_planned, fivebar_flips
+  (the five-bar's), peak_phi_error, final_phi_error (rad), peak_tau (N m), saturated_fraction,
   reason;
 * ``envelopes.parquet``: per plan, controller and control instant: time (s), median and max of
   |phi - phi_ref| over the seeds (rad), runs (how many reach that instant);
@@ -76,7 +77,9 @@ def runs_table(results: dict, items, plans, controllers):
         series.extend(zip(res["time"], res["phi_error"]))
     runs = pd.concat(frames, ignore_index=True)
     dtypes = {"seed": "int64", "rng_seed": "int64", "success": "bool", "crossings_made": "int64",
-              "crossings_planned": "int64", "peak_phi_error": "float64", "final_phi_error": "float64",
+              "crossings_planned": "int64", "fivebar_made": "int64", "fivebar_planned": "int64",
+              "platform_flips": "int64", "fivebar_flips": "int64",
+              "peak_phi_error": "float64", "final_phi_error": "float64",
               "peak_tau": "float64", "saturated_fraction": "float64"}
     runs = runs.astype(dtypes)
     runs["reason"] = runs["reason"].astype(str)
@@ -124,7 +127,8 @@ def write_outputs(output: Path, runs, series, plans, spec, design, study_hash: s
     results = summarise(runs)
     files = ["runs.parquet", "envelopes.parquet"]
     files += _save(plot_success(results), output / "success_rate")
-    files += _save(plot_envelopes(env, {p.name: p.crossings for p in plans}), output / "phi_error")
+    files += _save(plot_envelopes(env, {p.name: p.crossings for p in plans}, {p.name: p.fivebar_crossings for p in plans}),
+                   output / "phi_error")
     files.append("summary.json")
     summary = {
         "complete": True,

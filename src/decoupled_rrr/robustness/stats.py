@@ -61,7 +61,12 @@ def summarise(runs) -> dict:
     -------
     dict
         ``{plan: {controller: {"kind", "runs", "successes", "success_rate", "p_fail_upper_95",
-        "peak_phi_error": {"median", "p95", "max"}, "final_phi_error": {...}, "peak_tau_max"}}}``.
+        "leg3_crossed", "fivebar_crossed", "peak_phi_error": {"median", "p95", "max"},
+        "final_phi_error": {...}, "peak_tau_max"}}}``; ``leg3_crossed`` and ``fivebar_crossed`` count
+        the runs whose crossings of leg 3 (``crossings_made == crossings_planned == platform_flips``)
+        and of the five-bar (``fivebar_made == fivebar_planned == fivebar_flips``) were made exactly as
+        planned, in order and with no other flip (every run when the columns are absent), whatever
+        else went wrong (the phi error at the goal).
     """
     out: dict = {}
     for plan in dict.fromkeys(runs["plan"]):
@@ -71,6 +76,9 @@ def summarise(runs) -> dict:
             r = of_plan[of_plan["controller"] == ctrl]
             n, ok = len(r), int(np.asarray(r["success"], dtype=bool).sum())
             tau = np.asarray(r["peak_tau"], dtype=float)
+            made = {k: int(np.sum((np.asarray(r[f"{k}_made"]) == np.asarray(r[f"{k}_planned"]))
+                                  & (np.asarray(r[f"{k}_made"]) == np.asarray(r[flips]))))
+                    if flips in r else n for k, flips in (("crossings", "platform_flips"), ("fivebar", "fivebar_flips"))}
             tau = tau[~np.isnan(tau)]
             out[plan][ctrl] = {
                 "kind": str(r["kind"].iloc[0]),
@@ -78,6 +86,8 @@ def summarise(runs) -> dict:
                 "successes": ok,
                 "success_rate": ok / n,
                 "p_fail_upper_95": clopper_pearson_upper(n - ok, n),
+                "leg3_crossed": made["crossings"],
+                "fivebar_crossed": made["fivebar"],
                 **{q: _spread(r[q]) for q in SUMMARY_QUANTITIES},
                 "peak_tau_max": float(tau.max()) if len(tau) else None,
             }

@@ -22,7 +22,7 @@ from .task import PART_COLUMNS, run_part
 
 __all__ = ["STUDY_VERSION", "DEFAULT_CHUNK", "RobustnessResult", "run_robustness", "simulation_code_digest"]
 
-STUDY_VERSION = 1
+STUDY_VERSION = 2
 """Bumped when a part's content changes meaning (old parts are then recomputed)."""
 
 DEFAULT_CHUNK = 5

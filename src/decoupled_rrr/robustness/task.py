@@ -8,9 +8,12 @@ import numpy as np
 
 __all__ = ["RUN_COLUMNS", "PART_COLUMNS", "run_part"]
 
-RUN_COLUMNS = ("seed", "rng_seed", "success", "crossings_made", "crossings_planned", "peak_phi_error",
-               "final_phi_error", "peak_tau", "saturated_fraction", "reason")
-"""Per-run columns of a part (``runs.parquet`` adds plan, controller and kind in front)."""
+RUN_COLUMNS = ("seed", "rng_seed", "success", "crossings_made", "crossings_planned", "platform_flips", "fivebar_made",
+               "fivebar_planned", "fivebar_flips", "peak_phi_error", "final_phi_error", "peak_tau", "saturated_fraction",
+               "reason")
+"""Per-run columns of a part (``runs.parquet`` adds plan, controller and kind in front): crossings_* and
+platform_flips count leg 3's crossings (flips of the platform's mode sigma), fivebar_* the five-bar's
+(flips of mu); ``*_made`` the planned flips made in order, ``*_flips`` every flip made."""
 
 PART_COLUMNS = RUN_COLUMNS + ("time", "phi_error")
 """A part's columns: :data:`RUN_COLUMNS`, then each run's control instants (s) and |phi - phi_ref|
@@ -49,6 +52,8 @@ def run_part(design, trajectory, tau, controller, conditions, seeds, rng_seeds) 
         values = {
             "seed": int(index), "rng_seed": int(seed), "success": bool(r.success),
             "crossings_made": int(r.crossings_made), "crossings_planned": int(r.crossings_planned),
+            "fivebar_made": int(r.fivebar_made), "fivebar_planned": int(r.fivebar_planned),
+            "platform_flips": int(r.platform_flips), "fivebar_flips": int(r.fivebar_flips),
             "peak_phi_error": float(r.peak_phi_error), "final_phi_error": float(r.final_phi_error),
             "peak_tau": float(r.peak_tau), "saturated_fraction": float(r.saturated_fraction),
             "reason": str(r.reason),

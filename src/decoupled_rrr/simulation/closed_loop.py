@@ -12,9 +12,11 @@ The simulated robot is :func:`~.conditions.perturbed_design` of the nominal one,
 Coulomb friction on the actuated joints (MuJoCo's ``dof_damping`` and ``dof_frictionloss``); the
 controller keeps the nominal design.
 
-Success (issue 12): every planned flip of the platform assembly mode of the simulated robot
-happens, once, in the planned direction and order, no other flip happens, and |phi - goal| < 0.05
-rad at the end of the hold after the plan.
+Success (issue 12): every planned flip of the platform assembly mode sigma of the simulated robot
+(leg 3's crossings) happens, once, in the planned direction and order, no other flip happens, the
+same holds for the five-bar's assembly mode mu = sign cross(C - A1, C - A2) (the five-bar's
+crossings, issue 14; a plan whose C does not cross has none), and |phi - goal| < 0.05 rad at the
+end of the hold after the plan.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ import numpy as np
 
 from ..design import Design
 from ..errors import InputError
+from ..geometry import assembly_modes
 from ..trajectory import Trajectory
 from .conditions import Conditions, ControllerSpec, Sensor, perturbed_design
 from .control import Controller, make_reference
@@ -55,8 +58,8 @@ class ClosedLoopResult:
         Every planned crossing made once, in order and direction, and |phi - goal| < GOAL_TOLERANCE
         after the hold.
     crossings_made, crossings_planned : int
-        Planned flips of the platform assembly mode that the simulated robot made (in order and
-        direction, before any wrong one), and how many the plan has.
+        Planned flips of the platform assembly mode sigma (leg 3's crossings) that the simulated
+        robot made (in order and direction, before any wrong one), and how many the plan has.
     peak_phi_error, final_phi_error : float
         max |phi - phi_ref| over the run and |phi - goal| at its end (rad).
     peak_tau : float
@@ -70,6 +73,11 @@ class ClosedLoopResult:
     tau : ndarray, shape (M, 3)
         Applied torque (N m).
     wall_seconds : float
+    fivebar_made, fivebar_planned : int
+        The same for the five-bar's assembly mode mu (its crossings): flips made as planned, planned.
+    platform_flips, fivebar_flips : int
+        Every flip of sigma and of mu the simulated robot made (planned or not): a kind's crossings
+        are made exactly as planned when made == planned == flips.
     """
 
     success: bool
@@ -85,10 +93,15 @@ class ClosedLoopResult:
     phi_ref: np.ndarray
     tau: np.ndarray
     wall_seconds: float
+    fivebar_made: int = 0
+    fivebar_planned: int = 0
+    platform_flips: int = 0
+    fivebar_flips: int = 0
 
     def row(self) -> dict:
         """The scalar fields, for a table."""
-        return {k: getattr(self, k) for k in ("success", "crossings_made", "crossings_planned", "peak_phi_error",
+        return {k: getattr(self, k) for k in ("success", "crossings_made", "crossings_planned", "platform_flips",
+                                              "fivebar_made", "fivebar_planned", "fivebar_flips", "peak_phi_error",
                                               "final_phi_error", "peak_tau", "saturated_fraction", "reason")}
 
 
@@ -158,14 +171,20 @@ def run_closed_loop(design: Design, trajectory: Trajectory, tau, controller: Con
     platform = Sensor.PLATFORM in c.sensors
     phi = np.empty(n)
     sine = np.empty(n)
+    det5 = np.empty(n)
+    O, L1 = robot.base, robot.L1
     applied = np.empty((n, 3))
     qpos, xs = data.qpos, data.site_xpos
     for k in range(n):
         q = (qpos[0], qpos[3], qpos[5])  # ACTUATED
         phi[k] = qpos[0] + qpos[1] + qpos[2]
         if not math.isfinite(phi[k]):
-            phi[k:], sine[k:], applied[k:] = np.nan, np.nan, np.nan
+            phi[k:], sine[k:], det5[k:], applied[k:] = np.nan, np.nan, np.nan, np.nan
             break
+        # the five-bar's mode: cross(C - A1, C - A2), A_i = O_i + L1_i (cos q1i, sin q1i) of the simulated robot
+        u1x, u1y = xs[i_C, 0] - O[0, 0] - L1[0] * math.cos(q[0]), xs[i_C, 1] - O[0, 1] - L1[0] * math.sin(q[0])
+        u2x, u2y = xs[i_C, 0] - O[1, 0] - L1[1] * math.cos(q[1]), xs[i_C, 1] - O[1, 1] - L1[1] * math.sin(q[1])
+        det5[k] = u1x * u2y - u1y * u2x
         ex, ey = xs[i_B3, 0] - xs[i_C, 0], xs[i_B3, 1] - xs[i_C, 1]
         ux, uy = xs[i_B3, 0] - xs[i_A3, 0], xs[i_B3, 1] - xs[i_A3, 1]
         sine[k] = ex * uy - ey * ux  # its sign is the platform assembly mode (as result._platform_sine)
@@ -177,17 +196,26 @@ def run_closed_loop(design: Design, trajectory: Trajectory, tau, controller: Con
         applied[k] = u
         data.ctrl[:] = u
         mujoco.mj_step(model, data, nstep=n_sub)
-    return _outcome(design, tr, t_k, phi, phi_ref_k, sine, applied, limit, _time.perf_counter() - tic)
+    return _outcome(design, tr, t_k, phi, phi_ref_k, sine, det5, applied, limit, _time.perf_counter() - tic)
 
 
-def _outcome(design, tr, t_k, phi, phi_ref, sine, applied, limit, wall) -> ClosedLoopResult:
-    planned = _planned_flips(design, tr)
-    made_flips = _flips(t_k, np.nan_to_num(sine))
+def _matched(planned, made) -> int:
+    """How many of the ``planned`` flips (t, sign after) ``made`` begins with, in order and sign."""
     good = 0
-    for (_, s_plan), (_, s_sim) in zip(planned, made_flips):
+    for (_, s_plan), (_, s_sim) in zip(planned, made):
         if s_plan != s_sim:
             break
         good += 1
+    return good
+
+
+def _outcome(design, tr, t_k, phi, phi_ref, sine, det5, applied, limit, wall) -> ClosedLoopResult:
+    planned = _planned_flips(design, tr)
+    made_flips = _flips(t_k, np.nan_to_num(sine))
+    good = _matched(planned, made_flips)
+    planned5 = _flips(tr.time, assembly_modes(design, tr.x)[0])
+    made5 = _flips(t_k, np.nan_to_num(det5))
+    good5 = _matched(planned5, made5)
     err = np.abs(phi - phi_ref)
     finite = np.isfinite(phi).all()
     final = float(abs(phi[-1] - tr.x[-1, 2])) if finite else math.inf
@@ -197,6 +225,9 @@ def _outcome(design, tr, t_k, phi, phi_ref, sine, applied, limit, wall) -> Close
     if len(made_flips) != len(planned) or good != len(planned):
         reasons.append(f"{len(made_flips)} platform-mode flips for {len(planned)} planned "
                        f"({good} made as planned before the first wrong one)")
+    if len(made5) != len(planned5) or good5 != len(planned5):
+        reasons.append(f"{len(made5)} five-bar-mode flips for {len(planned5)} planned "
+                       f"({good5} made as planned before the first wrong one)")
     if not final < GOAL_TOLERANCE:
         reasons.append(f"|phi - goal| = {final:.3g} rad after the hold (tolerance {GOAL_TOLERANCE} rad)")
     sat = np.any(np.abs(applied) >= limit * (1 - 1e-12), axis=1)
@@ -205,6 +236,7 @@ def _outcome(design, tr, t_k, phi, phi_ref, sine, applied, limit, wall) -> Close
         peak_phi_error=float(np.nanmax(err)) if finite else math.inf, final_phi_error=final,
         peak_tau=float(np.nanmax(np.abs(applied))), saturated_fraction=float(sat.mean()),
         reason="; ".join(reasons), time=t_k, phi=phi, phi_ref=phi_ref, tau=applied, wall_seconds=wall,
+        fivebar_made=good5, fivebar_planned=len(planned5), platform_flips=len(made_flips), fivebar_flips=len(made5),
     )
 
 

@@ -31,7 +31,16 @@ from ..trajectory import Trajectory
 from .conditions import Conditions, ControllerKind, ControllerSpec, Sensor
 from .reference import _Hermite
 
-__all__ = ["Reference", "make_reference", "Controller"]
+__all__ = ["Reference", "make_reference", "Controller", "FIVEBAR_SINE_FULL"]
+
+FIVEBAR_SINE_FULL = 1.0
+"""|sin(A1 C, A2 C)| at which the computed-torque law's C acceleration along n (the five-bar's t_s)
+is its task-space law's, for a plan that crosses the five-bar's singularity; below, the weight of that
+law falls linearly to 0 on the curve, the rest being the acceleration that meets the crossing condition.
+Measured on ``examples/fivebar_crossing.toml`` under the default conditions (computed torque, 16 and
+10 seeds): 1.0 made 15/16 runs, 0.8 8/10, 0.65 12/16, 0.5 and 0.3 4/10, 0.05 (leg 3's ``sine_full``)
+3/8: near the curve the five-bar resists C's error along n only with torques growing like
+1 / sin, which saturate the actuators (docs/control.md)."""
 
 
 @dataclass(frozen=True)
@@ -48,7 +57,11 @@ class Reference:
         The plan's torque (N m), interpolated (C2 quintic through tau and its finite differences
         would overshoot at crossings; the cubic spline of :mod:`.reference` is used).
     mu : int
-        The plan's five-bar assembly mode (its C path does not cross the five-bar singularity).
+        The plan's five-bar assembly mode at its start.
+    fivebar_crossing : bool
+        The plan's C crosses the five-bar's singularity (mu changes along its samples): then
+        :meth:`Controller.pose` picks the five-bar's direct-geometry branch nearest the reference C
+        and the computed-torque law blends C's acceleration (:meth:`Controller._fivebar_blend`).
     """
 
     x: np.ndarray
@@ -58,6 +71,7 @@ class Reference:
     qd: np.ndarray
     tau: np.ndarray
     mu: int
+    fivebar_crossing: bool = False
 
 
 def make_reference(design: Design, trajectory: Trajectory, tau_of, times) -> Reference:
@@ -72,8 +86,11 @@ def make_reference(design: Design, trajectory: Trajectory, tau_of, times) -> Ref
     jm = joint_motion(design, x, xd, xdd)
     q = np.unwrap(jm.q, axis=0)
     tau = tau_of(t)
-    mu = int(assembly_modes(design, tr.x[0])[0])
-    return Reference(x=x, xd=xd, xdd=xdd, q=q, qd=jm.qd, tau=np.asarray(tau, dtype=float), mu=mu)
+    modes = assembly_modes(design, tr.x)[0]
+    mu = int(modes[0])
+    crossing = bool(np.any(modes == -mu)) and mu != 0
+    return Reference(x=x, xd=xd, xdd=xdd, q=q, qd=jm.qd, tau=np.asarray(tau, dtype=float), mu=mu,
+                     fivebar_crossing=crossing)
 
 
 class _Filter:
@@ -103,7 +120,12 @@ class Controller:
       whose phi component is blended, as leg 3's transmission sine s drops from ``sine_full``
       to ``sine_zero``, into the acceleration phidd* that makes t_s^T w_p = 0 (Eq. 5) at the
       current state: near the singularity the controller does not push along the direction it
-      cannot control, and the torque stays finite through it. Without the platform sensor, phi
+      cannot control, and the torque stays finite through it. Near the five-bar's singularity
+      (A1, C, A2 aligned) C's acceleration along the normal n of A1 C is blended the same way,
+      on the five-bar's sine, into the one that meets that crossing's condition
+      (:meth:`_fivebar_blend`, for a plan that crosses it), and C is the five-bar's
+      direct-geometry branch nearest the reference (the plan changes the five-bar's assembly
+      mode). Without the platform sensor, phi
       comes from leg 3's direct geometry, which cannot tell the two assembly modes apart near the
       singularity: there (s below ``observe_full``) the law blends into JOINT_PD.
     """
@@ -124,14 +146,19 @@ class Controller:
         self.phi_prev = float(r.x[0, 2])
 
     # --- estimation ---------------------------------------------------------------------------
-    def pose(self, q_m, phi_ref: float, phi_m) -> tuple[float, float, float, float]:
-        """(x, y, phi, s): C by the five-bar's direct geometry in the plan's mode, phi measured or
-        (encoders only) leg 3's direct-geometry solution nearest the reference, and leg 3's
-        transmission sine s = sin(C B3, A3 B3) there."""
+    def pose(self, q_m, phi_ref: float, phi_m, C_ref=None) -> tuple[float, float, float, float]:
+        """(x, y, phi, s): C by the five-bar's direct geometry (the branch nearest ``C_ref``, m, the
+        reference C; the plan's start mode without it), phi measured or (encoders only) leg 3's
+        direct-geometry solution nearest the reference, and leg 3's transmission sine
+        s = sin(C B3, A3 B3) there."""
         d, k = self.design, self.k
         ax = [k.Ox[i] + k.L1[i] * math.cos(q_m[i]) for i in range(3)]
         ay = [k.Oy[i] + k.L1[i] * math.sin(q_m[i]) for i in range(3)]
         cx, cy, _ = self.circle(ax[0], ay[0], k.L2[0], ax[1], ay[1], k.L2[1], float(self.ref.mu))
+        if C_ref is not None:  # the other branch (mu flipped) when it is nearer the reference
+            ox, oy, _ = self.circle(ax[0], ay[0], k.L2[0], ax[1], ay[1], k.L2[1], -float(self.ref.mu))
+            if math.hypot(ox - C_ref[0], oy - C_ref[1]) < math.hypot(cx - C_ref[0], cy - C_ref[1]):
+                cx, cy = ox, oy
         if phi_m is None:
             best = None
             for sigma in (1.0, -1.0):
@@ -162,19 +189,25 @@ class Controller:
 
     def _computed_torque(self, kk: int, q_m, phi_m) -> np.ndarray:
         r, sp, L = self.ref, self.spec, self.lead
-        x, y, phi, s = self.pose(q_m, float(r.x[kk, 2]), phi_m)
+        C_ref = r.x[kk, :2] - r.xd[kk, :2] * L if r.fivebar_crossing else None  # the reference C at t_k
+        x, y, phi, s = self.pose(q_m, float(r.x[kk, 2]), phi_m, C_ref)
         xd = self.x_filter((x, y, phi))
         xp = np.array([x, y, phi]) + xd * L
         e, ed = r.x[kk] - xp, r.xd[kk] - xd
         a = r.xdd[kk] + 2.0 * sp.zeta * sp.wn * ed + sp.wn**2 * e
+        state = (self.k, xp[0], xp[1], xp[2], xd[0], xd[1], xd[2])
+        if r.fivebar_crossing:
+            a[:2] = self._fivebar_blend(state, a)
         w = min(1.0, max(0.0, (abs(s) - sp.sine_zero) / (sp.sine_full - sp.sine_zero)))
-        args = (self.k, xp[0], xp[1], xp[2], xd[0], xd[1], xd[2], a[0], a[1])
+        args = state + (a[0], a[1])
         if w < 1.0:  # phidd* with t_s^T w_p = 0: w_p,3 is affine in phidd
             w0, w1 = self.model(*args, 0.0).wp3, self.model(*args, 1.0).wp3
             a_star = -w0 / (w1 - w0) if w1 != w0 else a[2]
             a[2] = w * a[2] + (1.0 - w) * a_star
         out = self.model(*args, a[2])
         tau = np.array([out.tau1, out.tau2, out.tau3])
+        if out.det5 == 0.0:  # exactly on the five-bar's singularity: lam_1, lam_2 are 0 / 0 there
+            return r.tau[kk].copy()
         if not np.all(np.isfinite(tau)):  # exactly on the singularity (a33 = 0): lam_3 = 0 there
             src = backends.SCALAR
             lam = src.multipliers((out.ux1, out.ux2, out.ux3), (out.uy1, out.uy2, out.uy3), (out.b1, out.b2, out.b3),
@@ -187,3 +220,23 @@ class Controller:
                 pd = r.tau[kk] + sp.kp * (r.q[kk] - q_pred) + sp.kd * (r.qd[kk] - self.q_filter.v)
                 tau = w_obs * tau + (1.0 - w_obs) * pd
         return tau
+
+    def _fivebar_blend(self, state, a) -> np.ndarray:
+        """C's commanded acceleration (2,), m/s^2, blended near the five-bar's singularity into the one
+        that meets its crossing condition (Eq. 5 with t_s = (n, -u3.n / a33), n the unit normal of
+        u1 = C - A1): g = n . (w_p,12 - u3 lam_3) is affine in C's acceleration along n, so two
+        evaluations give the a_C + alpha n with g = 0; the weight of the task-space law along n is
+        |sin(A1 C, A2 C)| / :data:`FIVEBAR_SINE_FULL` (at most 1)."""
+        out = self.model(*state, a[0], a[1], a[2])
+        w5 = min(1.0, abs(out.fivebar_sine) / FIVEBAR_SINE_FULL)
+        if w5 >= 1.0 or not math.isfinite(out.fivebar_sine):
+            return a[:2]
+        norm = math.hypot(out.ux1, out.uy1)
+        nx, ny = -out.uy1 / norm, out.ux1 / norm
+
+        def g(o):
+            return nx * (o.wp1 - o.ux3 * o.lam3) + ny * (o.wp2 - o.uy3 * o.lam3)
+
+        g0, g1 = g(out), g(self.model(*state, a[0] + nx, a[1] + ny, a[2]))
+        alpha = -g0 / (g1 - g0) if g1 != g0 and math.isfinite(g1 - g0) else 0.0
+        return np.array([a[0] + (1.0 - w5) * alpha * nx, a[1] + (1.0 - w5) * alpha * ny])

@@ -11,6 +11,11 @@ prescribed workspace for C (disc or box, with a grid step) and evaluates, per de
   platform: ``min(||O3C| - R| - |L13 - L23|, L13 + L23 - (|O3C| + R)) > 0``;
 * ``all_full_rotation``: every point passes *and* the five-bar keeps one assembly mode over the
   workspace (its Type 2 curve does not cut it between grid points); ``fraction_full_rotation``;
+* the **area gained by crossing the five-bar's singularity** (issue 14): the full-rotation area
+  of C in each five-bar assembly mode (``area_full_mode_pos``, ``area_full_mode_neg``, m^2), the
+  start mode's (``area_full_today``: the mode at the spec's ``[workspace] start``, column
+  ``start_mode``) and the other's (``area_gained_by_crossing``: what a plan through the curve adds,
+  :mod:`decoupled_rrr.planning.fivebar`), :func:`.results.add_crossing_areas`;
 * margins to Type 1 singularities over the workspace: ``type1_margin`` (m, the smallest distance
   of |O_i B_i| to its annulus bounds, leg 3 over a whole turn) and ``type1_sine`` (the smallest
   |sin| of a leg's elbow angle, zero at a Type 1 singularity);

@@ -15,11 +15,11 @@ from .settings import PARAMETERS, TorqueSettings
 __all__ = ["KERNEL_VERSION", "GEOMETRY_COLUMNS", "TORQUE_COLUMNS", "evaluate_points", "evaluate_chunk",
            "torque_chunk"]
 
-KERNEL_VERSION = 2
+KERNEL_VERSION = 3
 """Bumped whenever a kernel's output changes, so that old chunk parts are not reused."""
 
-GEOMETRY_COLUMNS = ("design", "n_points", "n_reach", "n_full", "n_mode_pos", "n_mode_neg",
-                    "type1_margin", "type1_sine", "fivebar_sine", "leg3_margin")
+GEOMETRY_COLUMNS = ("design", "n_points", "n_reach", "n_full", "n_mode_pos", "n_mode_neg", "n_full_pos",
+                    "n_full_neg", "type1_margin", "type1_sine", "fivebar_sine", "leg3_margin")
 """Columns of a geometric chunk part (:func:`evaluate_chunk`)."""
 
 TORQUE_COLUMNS = ("design", "torque_ok", "peak_tau", "peak_tau_1", "peak_tau_2", "peak_tau_3",
@@ -75,7 +75,8 @@ def evaluate_chunk(params, points, working, fivebar_tol: float, design_start: in
 
     Returns a dict of columns, each of shape (D,): ``design`` (global index), point counts
     (``n_points``, ``n_reach``, ``n_full``, ``n_mode_pos`` / ``n_mode_neg``: points in each
-    five-bar assembly mode) and minima over the block (``type1_margin``, ``type1_sine``,
+    five-bar assembly mode, ``n_full_pos`` / ``n_full_neg``: those where moreover the platform turns
+    fully, leg 3's margin > 0, as ``figures.workspace.Workspace.full_rotation``) and minima over the block (``type1_margin``, ``type1_sine``,
     ``fivebar_sine`` = min |sin(A1C, A2C)|, ``leg3_margin``). Sums and minima combine exactly, so
     the assembled table does not depend on the chunking. The kernel runs on sub-blocks of about
     :data:`_BLOCK` elements.
@@ -84,7 +85,7 @@ def evaluate_chunk(params, points, working, fivebar_tol: float, design_start: in
     points = np.asarray(points, dtype=float).reshape(-1, 2)
     D, P = len(params), len(points)
     tol = fivebar_tol
-    counts = ("n_reach", "n_full", "n_mode_pos", "n_mode_neg")
+    counts = ("n_reach", "n_full", "n_mode_pos", "n_mode_neg", "n_full_pos", "n_full_neg")
     minima = ("type1_margin", "type1_sine", "fivebar_sine", "leg3_margin")
     out = {"design": np.arange(design_start, design_start + D, dtype=np.int64),
            "n_points": np.full(D, P, dtype=np.int64)}
@@ -101,6 +102,9 @@ def evaluate_chunk(params, points, working, fivebar_tol: float, design_start: in
             out["n_full"][rows] += v.full_rotation.sum(1)
             out["n_mode_pos"][rows] += (v.reach & (s5 > tol)).sum(1)
             out["n_mode_neg"][rows] += (v.reach & (s5 < -tol)).sum(1)
+            turns = v.reach & (v.leg3_margin > 0)
+            out["n_full_pos"][rows] += (turns & (s5 > tol)).sum(1)
+            out["n_full_neg"][rows] += (turns & (s5 < -tol)).sum(1)
             for c, val in (("type1_margin", v.type1_margin), ("type1_sine", v.type1_sine),
                            ("fivebar_sine", np.abs(s5)), ("leg3_margin", v.leg3_margin)):
                 out[c][rows] = np.minimum(out[c][rows], val.min(1))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -15,10 +16,12 @@ from .sampling import make_design
 from .settings import PARAMETERS, Eligibility, Ranking, TorqueSettings
 from .store import digest, write_parquet
 
-__all__ = ["pareto_front", "assemble_geometry", "geometry_table", "choose_for_torque", "merge_torque",
-           "make_summary", "best_file", "best_designs", "best_lines", "write_outputs"]
+__all__ = ["pareto_front", "assemble_geometry", "geometry_table", "cell_area", "add_crossing_areas", "choose_for_torque",
+           "merge_torque", "make_summary", "best_file", "best_designs", "best_lines", "write_outputs"]
 
-_COUNTS = ("n_points", "n_reach", "n_full", "n_mode_pos", "n_mode_neg")
+_COUNTS = ("n_points", "n_reach", "n_full", "n_mode_pos", "n_mode_neg", "n_full_pos", "n_full_neg")
+AREA_COLUMNS = ("start_mode", "area_full_mode_pos", "area_full_mode_neg", "area_full_today", "area_gained_by_crossing")
+"""Columns of :func:`add_crossing_areas` (areas in m^2)."""
 _MINIMA = ("type1_margin", "type1_sine", "fivebar_sine", "leg3_margin")
 
 
@@ -72,9 +75,48 @@ def geometry_table(params, geo: dict):
     mode_change = (geo["n_mode_pos"] > 0) & (geo["n_mode_neg"] > 0)
     table["all_full_rotation"] = (geo["n_full"] == geo["n_points"]) & ~mode_change
     table["fivebar_mode_change"] = mode_change
+    table["n_full_mode_pos"], table["n_full_mode_neg"] = geo["n_full_pos"], geo["n_full_neg"]
     for c in ("type1_margin", "type1_sine", "leg3_margin", "fivebar_sine"):
         table[c] = geo[c]
     return table
+
+
+def cell_area(workspace) -> float:
+    """The area (m^2) each workspace point stands for: dx dy of a box's grid (``resolution``^2 along an
+    axis of one value), ``resolution``^2 for a disc (whose boundary ring counts as cells too: the areas
+    then exceed the disc's by at most 2 pi radius resolution)."""
+    from .settings import WorkspaceShape
+
+    h = workspace.resolution
+    if workspace.shape is not WorkspaceShape.BOX:
+        return h * h
+    x0, x1, y0, y1 = workspace.box
+    nx = max(1, math.ceil((x1 - x0) / h - 1e-9) + 1)
+    ny = max(1, math.ceil((y1 - y0) / h - 1e-9) + 1)
+    return ((x1 - x0) / (nx - 1) if nx > 1 else h) * ((y1 - y0) / (ny - 1) if ny > 1 else h)
+
+
+def add_crossing_areas(spec, table) -> None:
+    """Add :data:`AREA_COLUMNS` to the per-design table in place: ``start_mode``, the five-bar's
+    assembly mode mu at ``spec.start`` (0 where C cannot be there off the singularity); the
+    full-rotation area of C in each mode, ``area_full_mode_pos`` / ``_neg`` (m^2: full-rotation points
+    of that mode times :func:`cell_area`); ``area_full_today``, the start mode's (what a plan that
+    never crosses the five-bar's singularity reaches), and ``area_gained_by_crossing``, the other
+    mode's (what crossing the curve adds, :mod:`decoupled_rrr.planning.fivebar`); both NaN where the
+    start mode is 0. The areas count a mode's whole part of the workspace: where that part is not
+    connected, the ones cut off from the start are counted too (``figures.workspace.workspace_regions``
+    takes the connected regions; on the paper's robot they are the same)."""
+    params = table[list(PARAMETERS)].to_numpy(dtype=float)
+    v = evaluate_points(params, np.asarray(spec.start, dtype=float)[None], tuple(int(s) for s in spec.base.working),
+                        fivebar_tol=spec.workspace.fivebar_tol)
+    s5 = v.fivebar_sine[:, 0]
+    mode = np.where(v.reach[:, 0] & (np.abs(s5) > spec.workspace.fivebar_tol), np.sign(s5), 0).astype(np.int64)
+    cell = cell_area(spec.workspace)
+    pos, neg = table["n_full_mode_pos"].to_numpy() * cell, table["n_full_mode_neg"].to_numpy() * cell
+    table["start_mode"] = mode
+    table["area_full_mode_pos"], table["area_full_mode_neg"] = pos, neg
+    table["area_full_today"] = np.where(mode > 0, pos, np.where(mode < 0, neg, np.nan))
+    table["area_gained_by_crossing"] = np.where(mode > 0, neg, np.where(mode < 0, pos, np.nan))
 
 
 def choose_for_torque(ts: TorqueSettings, table, params, selected, working, tol):
@@ -122,13 +164,21 @@ def merge_torque(table, results: dict, status) -> None:
 
 
 def make_summary(spec, table, selected, pf, geom_hash, torque_hash, stages, scheduler) -> dict:
-    """The content of ``summary.json`` (``files`` is added by :func:`write_outputs`)."""
+    """The content of ``summary.json`` (``files`` is added by :func:`write_outputs`); adds the columns
+    of :func:`add_crossing_areas` to ``table`` first."""
+    add_crossing_areas(spec, table)
+
+    def area(v) -> float | None:
+        return None if not np.isfinite(v) else float(v)
+
     def row(i):
         r = table.iloc[int(i)]
         return {"design": int(r["design"]), **{p: float(r[p]) for p in PARAMETERS},
                 "fraction_full_rotation": float(r["fraction_full_rotation"]),
                 "all_full_rotation": bool(r["all_full_rotation"]),
                 "type1_margin": float(r["type1_margin"]),
+                "start_mode": int(r["start_mode"]),
+                **{k: area(r[k]) for k in AREA_COLUMNS[1:]},
                 "peak_tau": None if not np.isfinite(r["peak_tau"]) else float(r["peak_tau"]),
                 "toml": best_file(int(r["design"]))}
 

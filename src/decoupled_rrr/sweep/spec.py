@@ -7,7 +7,7 @@ import os
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
-from ..design import PAPER_DESIGN, Design, design_to_toml, load_design
+from ..design import PAPER_DESIGN, PAPER_START_POSE, Design, design_to_toml, load_design
 from ..errors import DesignError, InputError
 from ..files.json_io import json_ready
 from ..files.toml_schema import Table, read_toml
@@ -37,6 +37,10 @@ class SweepSpec:
         Swept parameters with their bounds (m), in :data:`PARAMETERS` order.
     sample : tuple of (name, values) or None
         Explicit designs (``SamplingMethod.LIST``).
+    start : tuple of 2 floats
+        The start point of C (m; ``[workspace] start``, default the paper's C = (-0.1, 0.45)): its
+        five-bar assembly mode is the one a plan that never crosses the five-bar's singularity keeps
+        (the columns ``area_full_today`` and ``area_gained_by_crossing``, :mod:`.results`).
     """
 
     base: Design = PAPER_DESIGN
@@ -50,6 +54,7 @@ class SweepSpec:
     scheduler: str = LocalScheduler.PROCESSES.value
     workers: int | None = None
     source: str = "<spec>"
+    start: tuple = (float(PAPER_START_POSE[0]), float(PAPER_START_POSE[1]))
 
     @property
     def swept(self) -> tuple:
@@ -83,7 +88,8 @@ def load_spec(path: str | os.PathLike) -> SweepSpec:
                         # an int or a table name = int, default 5); seed
         [workspace]     # shape = "disc" (center = [x, y], radius) | "box" (xmin, xmax, ymin,
                         # ymax); resolution (grid step, m); fivebar_tol; max_points
-                        # (the most workspace points, default 1000000)
+                        # (the most workspace points, default 1000000); start = [x, y]
+                        # (C's start point, whose five-bar mode is kept without crossing)
         [chunks]        # designs, points (per geometric task), torque (designs per torque task)
         [torque]        # enabled, selected (int or [[x, y], ...]), designs = "selected" | "all",
                         # top_k, rank = "coverage" | "spread", method, duration, turns,
@@ -113,6 +119,7 @@ def parse_spec(data: dict, *, source: str = "<spec>", base_dir: str | os.PathLik
         sample = _parse_sample(tables["sample"])
     sampling = _parse_sampling(tables["sampling"], ranges, sample is not None)
     workspace = _parse_workspace(tables["workspace"])
+    start = tuple(tables["workspace"].numbers("start", 2, SweepSpec.start))
     c, default = tables["chunks"], Chunks()
     chunks = Chunks(**{k: c.integer(k, getattr(default, k), minimum=1) for k in _KEYS["chunks"]})
     torque = _parse_torque(tables["torque"])
@@ -126,7 +133,7 @@ def parse_spec(data: dict, *, source: str = "<spec>", base_dir: str | os.PathLik
     workers = r.integer("workers", None, minimum=1)
     return SweepSpec(base=base, ranges=tuple(ranges), sample=sample, sampling=sampling, workspace=workspace,
                      chunks=chunks, torque=torque, slices=slices, scheduler=scheduler, workers=workers,
-                     source=source)
+                     source=source, start=start)
 
 
 _KEYS = {
@@ -237,7 +244,7 @@ _DISC_KEYS, _BOX_KEYS = ("center", "radius"), ("xmin", "xmax", "ymin", "ymax")
 
 
 def _parse_workspace(t: Table) -> Workspace:
-    t.finish(("shape", "resolution", "fivebar_tol", "max_points", *_DISC_KEYS, *_BOX_KEYS))
+    t.finish(("shape", "resolution", "fivebar_tol", "max_points", "start", *_DISC_KEYS, *_BOX_KEYS))
     shape = t.choice("shape", WorkspaceShape, WorkspaceShape.DISC)
     res = t.number("resolution", above=0)
     tol = t.number("fivebar_tol", FIVEBAR_TOL, minimum=0)
