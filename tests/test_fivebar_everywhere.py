@@ -274,3 +274,26 @@ def test_sweep_start_mode_and_areas_follow_the_start_point():
     v = design_verdicts(PAPER_DESIGN, pts)
     lens = v.reach & (v.leg3_margin > 0) & (v.fivebar_sine < -spec.workspace.fivebar_tol)
     assert up["area_gained_by_crossing"] == pytest.approx(lens.sum() * 1e-4, rel=1e-9)
+
+
+@pytest.mark.slow
+def test_robustness_command_prints_each_kind_of_crossing_made(tmp_path, example_plan):
+    """The command's lines give, per controller, the runs that made leg 3's and the five-bar's
+    crossings as planned: the summary's counts (a five-bar plan only)."""
+    import contextlib
+    import io
+
+    from decoupled_rrr.cli import main
+    from decoupled_rrr.files.plans import write_plan
+
+    write_plan(example_plan, tmp_path / "fb")
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        code = main(["robustness", "--plan", str(tmp_path / "fb"), "--seeds", "1", "--output", str(tmp_path / "r")])
+    s = json.loads((tmp_path / "r" / "summary.json").read_text())
+    lines = out.getvalue().splitlines()
+    assert code == 0
+    for ctrl, r in s["results"]["fb"].items():
+        line = next(ln for ln in lines if ln.startswith(f"fb / {ctrl}:"))
+        assert (f"leg 3's in {r['leg3_crossed']}/{r['runs']}, the five-bar's in {r['fivebar_crossed']}/{r['runs']}"
+                in line), line

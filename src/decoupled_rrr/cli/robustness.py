@@ -67,10 +67,13 @@ def run(args) -> int:
     if not args.quiet:
         s = result.summary
         for plan, per in s["results"].items():
+            fivebar = bool(s.get("plans", {}).get(plan, {}).get("fivebar_crossings"))
             for ctrl, r in per.items():
+                made = (f"; crossings as planned: leg 3's in {r['leg3_crossed']}/{r['runs']}, the five-bar's in "
+                        f"{r['fivebar_crossed']}/{r['runs']}") if fivebar and "fivebar_crossed" in r else ""
                 print(f"{plan} / {ctrl}: {r['successes']}/{r['runs']} succeeded "
                       f"(P(fail) <= {r['p_fail_upper_95']:.3g} at 95 %), peak |phi - phi_ref| median "
-                      f"{_g(r['peak_phi_error']['median'])} max {_g(r['peak_phi_error']['max'])} rad")
+                      f"{_g(r['peak_phi_error']['median'])} max {_g(r['peak_phi_error']['max'])} rad{made}")
         parts = s["parts"]
         print(f"{s['runs']} runs ({parts['computed']} part(s) computed, {parts['reused']} reused) in "
               f"{parts['seconds']:.1f} s on {s['scheduler']}")
