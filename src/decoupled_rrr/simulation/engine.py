@@ -30,7 +30,9 @@ from .settings import _mujoco
 __all__ = ["CHUNK", "SPARE", "table_samples", "table_delay", "record_with_table"]
 
 CHUNK = 256
-"""Steps per ``rollout`` call (and per refill of the control table)."""
+"""Steps per ``rollout`` call (and per refill of the control table). A refill costs about 6 us, but a
+longer table deepens the binary search of every stage's read: measured on the paper's motion (CPU
+time, best of 21), 64 and 1024 steps ran 3 % and 4 % slower than 256, 128 as fast."""
 
 SPARE = 4
 """Samples of the table before its first half step (dropped first as the chunk appends)."""
@@ -63,7 +65,7 @@ def record_with_table(model, data, table, dt: float, progress, chunk: int = CHUN
     nq, nv, nu = model.nq, model.nv, model.nu
     frame = model.nsensordata - nq - nv  # the framepos sensors; then qpos, qvel
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    rows = np.full((1, n + 1, model.nsensordata), np.nan)  # rollout writes each chunk's rows in place
+    rows = np.empty((1, n + 1, model.nsensordata))  # rollout writes each chunk's rows in place, the last row below
     state0 = np.empty((1, mujoco.mj_stateSize(model, spec)))
     warm = np.empty((1, nv))
     controls = np.zeros((1, chunk, nu))  # appended to the history, never read (they are newer than the table)

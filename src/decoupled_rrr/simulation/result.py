@@ -118,10 +118,23 @@ def _flips(time, value):
     return out
 
 
+def _distance(a, b):
+    """|a - b| of points (..., 2): the sum of squares of ``np.linalg.norm`` without its reduction (several
+    times faster on (n, 2) columns)."""
+    dx, dy = a[..., 0] - b[..., 0], a[..., 1] - b[..., 1]
+    return np.sqrt(dx * dx + dy * dy)
+
+
+def _column_peaks(a) -> list[float]:
+    """max |a[:, j]| of each column of a (n, k) array, as floats (one 1-d reduction a column: a
+    reduction over axis 0 of a tall array is several times slower)."""
+    return [float(np.max(np.abs(a[:, j]))) for j in range(a.shape[1])]
+
+
 def _platform_sine(C, B3, A3):
     """sin of the angle from C B3 to A3 B3 for arrays of points (..., 2): its sign is the platform assembly mode."""
-    e, u3 = B3 - C, B3 - A3
-    return alignment_sine(e[..., 0], e[..., 1], u3[..., 0], u3[..., 1])
+    return alignment_sine(B3[..., 0] - C[..., 0], B3[..., 1] - C[..., 1],
+                          B3[..., 0] - A3[..., 0], B3[..., 1] - A3[..., 1])
 
 
 def _planned_flips(design: Design, trajectory: Trajectory):
@@ -190,8 +203,8 @@ def _evaluate(plan: PlannedSamples, recording: Recording, applied, *, planned_fl
     time, qr, phi_plan, C_plan = (a[:keep] for a in (plan.time, plan.q, plan.phi, plan.C))
     qpos, sens, applied = recording.qpos[:keep], recording.sens[:keep], applied[:keep]
 
-    P = {s: sens[:, 3 * i: 3 * i + 2] for i, s in enumerate(_SITES)}
-    closure = np.maximum(np.linalg.norm(P["leg2_end"] - P["C"], axis=1), np.linalg.norm(P["leg3_end"] - P["B3"], axis=1))
+    P = {s: sens[:, 3 * i: 3 * i + 2] for i, s in enumerate(_SITES)}  # the framepos sensors, (n + 1, 2) each
+    closure = np.maximum(_distance(P["leg2_end"], P["C"]), _distance(P["leg3_end"], P["B3"]))
     sine_sim = _platform_sine(P["C"], P["B3"], P["A3"])
     sigma = np.sign(sine_sim)
     q = qpos[:, np.array(ACTUATED)]
@@ -199,7 +212,7 @@ def _evaluate(plan: PlannedSamples, recording: Recording, applied, *, planned_fl
     C = P["C"]
     phi_err = phi - phi_plan
     q_err = q - qr
-    C_err = np.linalg.norm(C - C_plan, axis=1)
+    C_err = _distance(C, C_plan)
 
     planned = planned_flips
     simulated = _flips(time, sine_sim)
@@ -221,7 +234,7 @@ def _evaluate(plan: PlannedSamples, recording: Recording, applied, *, planned_fl
         "completed": completed,
         **settings,
         "saturated_fraction": saturated,
-        "peak_q_error": np.max(np.abs(q_err), axis=0).tolist(),
+        "peak_q_error": _column_peaks(q_err),
         "peak_C_error": float(np.max(C_err)),
         "rms_phi_error": float(np.sqrt(np.mean(phi_err**2))),
         "final_phi": float(phi[-1]),
@@ -232,7 +245,7 @@ def _evaluate(plan: PlannedSamples, recording: Recording, applied, *, planned_fl
         "time_phi_error_exceeded": t_lost,
         "planned_flips": [[t, s] for t, s in planned],
         "simulated_flips": [[t, s] for t, s in simulated],
-        "peak_tau_applied": np.max(np.abs(applied), axis=0).tolist(),
+        "peak_tau_applied": _column_peaks(applied),
     }
     return SimulationResult(
         time=time, q=q, phi=phi, C=C, closure_error=closure, tau_applied=applied, phi_error=phi_err, sigma=sigma,

@@ -9,6 +9,7 @@ recording with :func:`~.recording._record`, or for the default run with MuJoCo's
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 from collections.abc import Callable
@@ -21,10 +22,9 @@ from ..errors import InputError
 from ..trajectory import Trajectory
 from .engine import CHUNK, record_with_table
 from .kkt import assembled_state
-from .mjcf import load_model
+from .mjcf import _compiled, build_mjcf
 from .recording import Recording, _record
-from .reference import (_checked_torques, _feedback, _Hermite, _joint_motion, _parse_feedback, _planned_pose,
-                        _torque_interpolant)
+from .reference import _checked_torques, _feedback, _Hermite, _joint_motion, _parse_feedback, _torque_interpolant
 from .result import PlannedSamples, SimulationResult, _evaluate, _planned_flips, _timing
 from .settings import (CROSSING_WINDOW, DEFAULT_TIMESTEP, PHI_TOLERANCE, ControlHold, Integrator, Interpolation,
                        _mujoco)
@@ -40,9 +40,10 @@ recordings and tables: 5 million steps are about 2.5 GB)."""
 class _Setup:
     """A checked run: what drives it and what it is compared with.
 
-    ``tau_of(t)`` is the planned torque (N m) at times t, shape t.shape + (3,); ``ref(t, nu)`` the
-    nu-th derivative of the actuated joints' reference, shape t.shape + (3,); ``lim`` the torque
-    limit or inf; ``planned`` the plan on the step grid t_k = t_0 + k dt, k = 0..n.
+    ``tau_of(t)`` is the planned torque (N m) at times t, shape t.shape + (3,) (``tau_of.grid`` on a
+    uniform grid); ``motion`` the plan's quintic Hermite in time, columns the actuated joints q (rad)
+    then the pose x (m, m, rad); ``lim`` the torque limit or inf; ``planned`` the plan on the step
+    grid t_k = t_0 + k dt, k = 0..n.
     """
 
     dt: float
@@ -52,12 +53,16 @@ class _Setup:
     interpolation: Interpolation
     hold: ControlHold
     tau_of: Callable
-    ref: _Hermite
+    motion: _Hermite
     planned: PlannedSamples
 
     @property
     def time(self) -> np.ndarray:
         return self.planned.time
+
+    def ref(self, t, nu: int = 0) -> np.ndarray:
+        """The nu-th derivative of the actuated joints' reference at times t, shape t.shape + (3,)."""
+        return self.motion(t, nu)[..., :3]
 
 
 def _step_count(t0: float, t1: float, dt: float, max_steps: int | None) -> int:
@@ -91,12 +96,14 @@ def _set_up(design, trajectory, tau, *, feedback, torque_limit, dt, q_ref, qd_re
 
     time = float(tr.time[0]) + dt * np.arange(n + 1)
     tau_of = _torque_interpolant(tr.time, tau, interpolation)
-    ref = _Hermite(tr.time, q_ref, qd_ref, qdd_ref)
-    phi_plan, C_plan = _planned_pose(tr, time)
+    # q and the pose in one quintic, evaluated once on the step grid
+    motion = _Hermite(tr.time, *(np.concatenate(v, axis=1)
+                                 for v in ((q_ref, tr.x), (qd_ref, tr.xd), (qdd_ref, tr.xdd))))
+    on_grid = motion.grid(float(tr.time[0]), dt, n + 1)
     return _Setup(
         dt=dt, fb=fb, torque_limit=torque_limit, lim=np.inf if torque_limit is None else torque_limit,
-        interpolation=interpolation, hold=hold, tau_of=tau_of, ref=ref,
-        planned=PlannedSamples(time=time, q=ref(time), phi=phi_plan, C=C_plan),
+        interpolation=interpolation, hold=hold, tau_of=tau_of, motion=motion,
+        planned=PlannedSamples(time=time, q=on_grid[:, :3], phi=on_grid[:, 5], C=on_grid[:, 3:5]),
     )
 
 
@@ -110,8 +117,10 @@ def _start(design: Design, trajectory: Trajectory, setup: _Setup, integrator):
     """The model (built at the plan's first pose) and its data, assembled at the first state."""
     mujoco = _mujoco()
     tr = trajectory
-    model = load_model(design, tr.x[0], torque_limit=setup.torque_limit, timestep=setup.dt, integrator=integrator,
-                       ctrl_table=CHUNK if _table_run(setup) else 0)
+    # the compiled model itself, not load_model's copy (0.2-0.8 ms a run): the run only reads it,
+    # and the replay after a divergence copies it before changing it
+    model = _compiled(build_mjcf(design, tr.x[0], torque_limit=setup.torque_limit, timestep=setup.dt,
+                                 integrator=integrator, ctrl_table=CHUNK if _table_run(setup) else 0))
     data = mujoco.MjData(model)
     assembled_state(model, data, design, tr.x[0], tr.xd[0])
     data.time = float(tr.time[0])
@@ -126,15 +135,21 @@ def _run_step(model, data, setup: _Setup, progress) -> tuple[Recording, np.ndarr
     s, time = setup, setup.time
     fb, lim = s.fb, s.lim
     n = len(time) - 1
-    tau_ff = s.tau_of(time + 0.5 * s.dt)
-    qr, qdr = s.ref(time), s.ref(time, 1)
+    tau_ff = s.tau_of.grid(float(time[0]) + 0.5 * s.dt, s.dt, n + 1)
     ctrl = data.ctrl
+    if fb is None:
+        held = np.clip(tau_ff, -lim, lim)
 
-    def before_step(k):
-        ctrl[:] = np.clip(_feedback(tau_ff[k], qr[k], qdr[k], fb, data.qpos, data.qvel), -lim, lim)
+        def before_step(k):
+            ctrl[:] = held[k]
+    else:
+        qr, qdr = s.planned.q, s.ref(time, 1)
+
+        def before_step(k):
+            ctrl[:] = np.clip(_feedback(tau_ff[k], qr[k], qdr[k], fb, data.qpos, data.qvel), -lim, lim)
 
     rec = _record(model, data, n, progress, before_step)
-    applied = np.clip(_feedback(tau_ff, qr, qdr, fb, rec.qpos, rec.qvel), -lim, lim)
+    applied = held if fb is None else np.clip(_feedback(tau_ff, qr, qdr, fb, rec.qpos, rec.qvel), -lim, lim)
     applied[np.isnan(rec.qpos[:, 0])] = np.nan
     return rec, applied
 
@@ -153,10 +168,11 @@ def _run_stage(model, data, setup: _Setup, progress) -> tuple[Recording, np.ndar
     n = len(time) - 1
     t0 = float(time[0])
     h = 0.5 * s.dt
-    th = t0 + h * np.arange(2 * n + 2)
-    table = s.tau_of(th)
-    qr, qdr = (s.ref(th), s.ref(th, 1)) if fb is not None else (None, None)
-    last = len(th) - 1
+    table = s.tau_of.grid(t0, h, 2 * n + 2)
+    if fb is not None:
+        th = t0 + h * np.arange(2 * n + 2)
+        qr, qdr = s.ref(th), s.ref(th, 1)
+    last = len(table) - 1
 
     if fb is None:  # the callback runs at every RK4 stage: keep it a table look-up
         clipped = table if math.isinf(lim) else np.clip(table, -lim, lim)
@@ -169,6 +185,7 @@ def _run_stage(model, data, setup: _Setup, progress) -> tuple[Recording, np.ndar
                 return rec, clipped[0:2 * n + 1:2]
             # MuJoCo warned of a diverging state: replay with the callback (fresh data, the table
             # off: with no delay the motors read ctrl) so that the run stops where MuJoCo did
+            model = copy.copy(model)
             data = mujoco.MjData(model)
             model.actuator_delay[:] = 0.0
             mujoco.mj_setState(model, data, start, spec)
