@@ -261,7 +261,7 @@ def test_a_stop_on_the_singularity_is_planned_along_its_one_direction(leave):
     assert stop.modes == ((1, -1) if leave else (1, 1))
     if leave:  # the line along e* meets the curve again, a crossing at speed, shaped as usual
         assert len(five_bar(plan)) == 2 and abs(five_bar(plan)[1].speed) > 1e-3
-    delta = np.logspace(-2.2, -1.5, 11)  # C within 2 um of the curve, |sin| > 1e-9
+    delta = np.logspace(-3, -1.5, 11)  # from 1 ms out: C 2e-12 m from the stop, |sin| ~ 1e-12 < SINGULAR_SINE
     slopes = {}
     across = np.array([0.0, -1.0])
     plain = Motion(CPath(kind="polyline", points=[Xf - 0.05 * across, Xf, Xf + 0.05 * across], duration=T),

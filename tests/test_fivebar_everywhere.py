@@ -297,3 +297,12 @@ def test_robustness_command_prints_each_kind_of_crossing_made(tmp_path, example_
         line = next(ln for ln in lines if ln.startswith(f"fb / {ctrl}:"))
         assert (f"leg 3's in {r['leg3_crossed']}/{r['runs']}, the five-bar's in {r['fivebar_crossed']}/{r['runs']}"
                 in line), line
+
+
+def test_plan_repr_counts_every_kind_of_crossing(example_plan):
+    """The one-line repr counts the five-bar's crossing beside leg 3's, at the records' instants."""
+    times = [c.time for c in example_plan.crossings]
+    assert {c.kind for c in example_plan.crossings} == {"leg 3", "five-bar"}
+    r = repr(example_plan)
+    assert f"{len(times)} crossing(s)" in r and len(times) == len(example_plan.singular_times) + 1
+    assert np.array_equal(example_plan.pole_times, times) and example_plan.pole_coefficients.shape == (len(times), 3)

@@ -5,7 +5,10 @@ Oracles: the identity A t_s = 0 at singular poses found by bisection on sines co
 the inverse geometry's points, ``conftest.singularity_sines``), the identity t_s^T w_p = (A t_s)^T lam
 at regular poses, central finite differences for the series' derivatives, the hand-derived
 l'Hopital limit of lam_3 (the package's former ``singular_lam3``), the two-sided limit of tau(t)
-evaluated at regular instants around the singular one, and Pinocchio's KKT model close by.
+evaluated at regular instants around the singular one, and Pinocchio's KKT model close by; for the
+follow-up (each sample its own order, at its own scale): every row of a mixed batch against the
+sample alone, a time-rescaled motion (tau scales exactly), the blow-up rate of tau(t) at a rest,
+the kernel source run on long doubles near a stop, and a refined-grid fit of a plan's pole residues.
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ from scipy.optimize import brentq
 from decoupled_rrr.design import PAPER_DESIGN
 from decoupled_rrr.dynamics import (crossing_acceleration, crossing_residual, inverse_dynamics, kernel_vector,
                                     reduced_parameters, type2_acceleration, type2_kind, type2_residual)
-from decoupled_rrr.dynamics.crossing import singular_lam3, type2_derivatives
+from decoupled_rrr.dynamics.crossing import singular_lam3, singular_limit, type2_derivatives
 from decoupled_rrr.dynamics.torque_only import torques
 from decoupled_rrr.errors import SingularityWarning
 from decoupled_rrr.kernels import jets
@@ -249,7 +252,7 @@ def test_jet_arithmetic_against_known_series():
     # l'Hopital: (1 - cos h) / h^2 -> 1/2, with two fewer coefficients
     h = jets.Jet(np.array([0.0, 1.0, 0.0, 0.0, 0.0]))
     q = (1.0 - jets.cos(h)) / (h * h)
-    assert len(q) == 3 and np.allclose(q.c, [0.5, 0.0, -1 / 24], atol=1e-15)
+    assert np.allclose(q.c[:3], [0.5, 0.0, -1 / 24], atol=1e-15) and np.isnan(q.c[3:]).all()  # two unknown
     assert np.isinf(((1.0 + h) / h).c).all()  # a pole
     assert np.isnan(((h * h * h * h * h) / (h * h * h * h * h)).c).all()  # vanishes to every order held
 
@@ -357,3 +360,231 @@ def test_stop_on_the_singularity_with_only_the_first_condition_grows_unbounded(r
     with pytest.warns(SingularityWarning, match="condition"):
         r = inverse_dynamics(design, *D[:3], xddd=D[3], xdddd=D[4])
     assert np.isinf(r.tau).all() and not np.isnan(r.tau).any()
+
+
+# ---- each sample its own order (issue 14 follow-up) ------------------------------------------------
+def _rows_equal(batch, singles):
+    """Every row of a batch result equal, bit for bit, to the single-sample results."""
+    for i, r in enumerate(singles):
+        assert np.array_equal(batch.tau[i], r.tau) and np.array_equal(batch.lam[i], r.lam), i
+        assert batch.crossable[i] == r.crossable and batch.singular[i] == r.singular, i
+
+
+def test_a_batch_mixing_kinds_and_orders_gives_each_sample_its_own_limit(rng):
+    design = PAPER_DESIGN
+    _, x5 = singular_pose(rng, "five-bar", design)
+    x3 = leg3_singular_poses(rng, design)[0]
+    motions = [singular_motion(rng, design, x3, "leg 3"), singular_motion(rng, design, x5, "five-bar"),
+               singular_motion(rng, design, x3, "leg 3", stop=True),
+               singular_motion(rng, design, x5, "five-bar", stop=True),
+               np.array([x5 + [0.01, -0.01, 0.2], *rng.normal(0, 1, (4, 3))]),  # regular samples
+               np.array([x3 + [-0.02, 0.0, 0.3], *rng.normal(0, 1, (4, 3))])]
+    bad = singular_motion(rng, design, x5, "five-bar", conditions=1)
+    bad[2] += E_PHI  # violates t_s^T w_p = 0: a pole, inf
+    motions.append(bad)
+    D = np.stack(motions, 1)  # (5, N, 3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SingularityWarning)
+        for K in (3, 4):  # the jerk (orders 1), and the snap (orders 1 and 2)
+            kw = dict(xddd=D[3]) if K == 3 else dict(xddd=D[3], xdddd=D[4])
+            batch = inverse_dynamics(design, *D[:3], **kw)
+            singles = [inverse_dynamics(design, *M[:3], **({"xddd": M[3]} if K == 3 else {"xddd": M[3], "xdddd": M[4]}))
+                       for M in motions]
+            _rows_equal(batch, singles)
+            assert batch.singular.tolist() == [True] * 4 + [False] * 2 + [True]  # not vacuous
+            finite = np.isfinite(batch.tau).all(-1).tolist()
+            assert finite == ([True, True, False, False, True, True, False] if K == 3 else [True] * 6 + [False])
+
+
+def test_torques_of_the_fivebar_example_plan_through_the_cli_are_finite(tmp_path):
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    exe = shutil.which("decoupled-rrr", path=str(Path(sys.executable).parent)) or "decoupled-rrr"
+    run = lambda *a: subprocess.run([exe, *a], capture_output=True, text=True, timeout=120)  # noqa: E731
+    p = run("plan", "--spec", str(root / "examples" / "fivebar_crossing.toml"), "--output", str(tmp_path / "plan"))
+    assert p.returncode == 0, p.stderr
+    traj = tmp_path / "plan" / "trajectory.csv"
+    assert "xdddd" not in traj.read_text().splitlines()[0]  # no snap column: the limit uses the jerk only
+    p = run("torques", "--trajectory", str(traj), "--output", str(tmp_path / "tau.csv"))
+    assert p.returncode == 0 and "infinite" not in p.stderr, p.stderr
+    import pandas as pd
+
+    got, planned = pd.read_csv(tmp_path / "tau.csv"), pd.read_csv(traj)
+    cols = ["tau1_Nm", "tau2_Nm", "tau3_Nm"]
+    assert np.isfinite(got[cols].to_numpy()).all()
+    assert np.allclose(got[cols], planned[cols], rtol=1e-12, atol=1e-12)  # the plan's own torques (given the snap)
+
+
+# ---- the motion's own scale: a negligible derivative vanishes (a near rest) --------------------------
+def quartic_stop(x0, v, u, K=4, a=0.3):
+    """Derivatives (K + 1, 3) at t = u of the motion x0 + v a t^4: a stop at t = 0 (det A ~ t^4 there)."""
+    return np.array([x0 + v * a * u**4, 4 * v * a * u**3, 12 * v * a * u**2, 24 * v * a * u, 24 * v * a,
+                     0 * v, 0 * v])[:K + 1]
+
+
+def rest_direction(rng, design, x0, kind, *, meets=True):
+    """A unit direction v of the pose: meets=True makes t_s^T w_p = 0 for the acceleration v at rest at x0
+    (then along the line x0 + v s every derivative meets it too), else a random one (it fails)."""
+    v = rng.normal(0, 1, 3)
+    if meets:
+        v += float(type2_acceleration(design, x0, np.zeros(3), v, E_PHI, kind=kind)) * E_PHI
+    return v / np.linalg.norm(v)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_speed_negligible_at_the_motions_scale_is_a_stop(rng, kind):
+    # a stop (order 2) meeting both conditions, its speed 1e-45 instead of 0: the same limit, not the
+    # order-1 quotient of two rounding-level coefficients (2.6e16 N m before)
+    design, x0 = singular_pose(rng, kind, PAPER_DESIGN if kind == "five-bar" else None)
+    D = singular_motion(rng, design, x0, kind, stop=True, conditions=2)
+    exact = inverse_dynamics(design, *D[:3], xddd=D[3], xdddd=D[4])
+    assert exact.crossable and np.isfinite(exact.tau).all()
+    D[1] = rng.normal(0, 1e-45, 3)
+    near = inverse_dynamics(design, *D[:3], xddd=D[3], xdddd=D[4])
+    assert near.singular and near.crossable and rel(near.tau, exact.tau) < 1e-12, (near.tau, exact.tau)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_the_verdict_does_not_depend_on_the_time_unit(rng, kind):
+    # the same motion run 2^150 times slower (derivatives ~1e-45): tau scales by 2^-300, exactly
+    design, x0 = singular_pose(rng, kind, PAPER_DESIGN if kind == "five-bar" else None)
+    for conditions in (1, 0):
+        D = singular_motion(rng, design, x0, kind, conditions=conditions)[:4]
+        slow = D * (2.0 ** -150) ** np.arange(4)[:, None]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", SingularityWarning)
+            r, s = (inverse_dynamics(design, *M[:3], xddd=M[3]) for M in (D, slow))
+        assert np.abs(slow[1]).max() < 1e-44 and r.crossable == bool(conditions) == s.crossable
+        assert np.array_equal(s.tau, r.tau * 2.0 ** -300)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_sample_a_femtosecond_from_a_stop_gets_the_stops_verdict(rng, kind):
+    # derivatives 1e-45, 1e-30, 1e-15 beside the snap: the stop of order 4 that they round, whose
+    # limit needs x^(5) and x^(6) (NaN: inf with the warning), or a pole where the snap fails the condition
+    design, x0 = singular_pose(rng, kind, PAPER_DESIGN if kind == "five-bar" else None)
+    for meets in (True, False):
+        v = rest_direction(rng, design, x0, kind, meets=meets)
+        for u in (0.0, 2.0 ** -50):
+            D = quartic_stop(x0, v, u)
+            with pytest.warns(SingularityWarning, match="derivatives" if meets else "condition"):
+                r = inverse_dynamics(design, *D[:3], xddd=D[3], xdddd=D[4])
+            assert np.isinf(r.tau).all() and not r.crossable
+        # with x^(5), x^(6) (zero: the straight departure) the order-4 limit is 0, as |tau| ~ t^2 says
+        limit = singular_limit(design, quartic_stop(x0, v, 0.0, K=6)[:, None])
+        assert limit.resolved[0] == (1 if meets else 0)
+        if meets:
+            assert np.abs(limit.tau).max() < 1e-12
+
+
+# ---- at rest on the singularity ------------------------------------------------------------------
+@pytest.mark.parametrize("kind", KINDS)
+def test_at_rest_the_limit_is_zero_only_where_w_p_vanishes_to_the_order_given(rng, kind):
+    design, x0 = singular_pose(rng, kind, PAPER_DESIGN if kind == "five-bar" else None)
+    zero = np.zeros(3)
+    # every derivative 0: w_p = 0, the condition holds at every order given, tau = 0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SingularityWarning)
+        r = inverse_dynamics(design, x0, zero, zero, xddd=zero)
+    assert r.singular and r.crossable and np.array_equal(r.tau, zero) and np.array_equal(r.w_p, zero)
+    # at rest with an acceleration (or only a snap) that violates t_s^T w_p = 0: a pole, |tau| ~ 1/t^2
+    v = rest_direction(rng, design, x0, kind, meets=False)
+    for p in (2, 4):
+        D = np.zeros((5, 3))
+        D[0], D[p] = x0, v
+        with pytest.warns(SingularityWarning, match="condition") as w:
+            r = inverse_dynamics(design, *D[:3], xddd=D[3], xdddd=D[4])
+        assert np.isinf(r.tau).all() and not r.crossable
+        assert p == 4 or f"t_s^T w_p = {type2_residual(design, *D[:3], kind=kind):.6g}" in str(w[0].message)
+        h = np.logspace(-2, -1, 5) if p == 4 else np.logspace(-3, -2, 5)  # |sine| > SINGULAR_SINE there
+        for side in (-1.0, 1.0):
+            tau = np.abs(_tau(design, D, side * h)).max(axis=1)
+            assert abs(np.polyfit(np.log(h), np.log(tau), 1)[0] + 2.0) < 0.1
+
+
+# ---- near the singularity, not on it ---------------------------------------------------------------
+def extended_tau(design, D):
+    """tau of the kernel source run by numpy on long doubles (64-bit mantissa): the regular value to
+    ~1e-19 / |sine| relative, an oracle for the double-precision one near a singularity."""
+    from decoupled_rrr.dynamics.kernel import constants
+    from decoupled_rrr.kernels import source
+
+    X, Xd, Xdd = (np.asarray(v, dtype=np.longdouble)[:, None] for v in D[:3])
+    with np.errstate(all="ignore"):
+        out = source.model(constants(design), *X, *Xd, *Xdd)
+    return np.array([out.tau1[0], out.tau2[0], out.tau3[0]], dtype=float)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_near_a_stop_a_sample_gets_its_regular_value(rng, kind):
+    # a millisecond from a stop det A ~ t^4 is within SINGULAR_SINE of 0 but its zero is not there:
+    # the value is num / den, right to ~1e-16 / |sine|, bounded along a direction that meets the
+    # condition and ~1/t^2 along one that does not (before: inf, or an order-1 quotient 1.4x off)
+    assert np.finfo(np.longdouble).eps < 1e-18
+    design, x0 = singular_pose(rng, kind, PAPER_DESIGN if kind == "five-bar" else None)
+    seen = 0
+    for meets in (True, False):
+        v = rest_direction(rng, design, x0, kind, meets=meets)
+        probe = inverse_dynamics(design, *quartic_stop(x0, v, 0.05)[:3])
+        c = abs(probe.fivebar_sine if kind == "five-bar" else probe.sine) / 0.05**4  # |sine| ~ c t^4
+        for target in (3e-10, 3e-11, 3e-12):
+            u = (target / c) ** 0.25
+            D = quartic_stop(x0, v, u)
+            r = inverse_dynamics(design, *D[:3], xddd=D[3], xdddd=D[4])
+            sine = abs(r.fivebar_sine if kind == "five-bar" else r.sine)
+            seen += 1e-13 < sine < SINGULAR_SINE
+            assert r.singular == (sine < SINGULAR_SINE) and r.crossable and np.isfinite(r.tau).all()
+            ref = extended_tau(design, D)
+            assert rel(r.tau, ref) < 1e-14 / sine, (u, sine, r.tau, ref)
+            assert np.array_equal(inverse_dynamics(design, *D[:3], xddd=D[3]).tau, r.tau)  # the jerk suffices
+    assert seen == 6  # not vacuous: the samples are within SINGULAR_SINE, and above rounding
+
+
+# ---- the pole coefficients of a plan, at every Type 2 crossing -------------------------------------
+@pytest.mark.parametrize("turns", [0.0, 1.0])
+def test_pole_coefficients_at_every_crossing_match_a_refined_grid(turns):
+    from decoupled_rrr.planning import CPath, MotionSpec, plan_motion
+    from decoupled_rrr.planning.poles import torque_line
+
+    path = CPath(kind="polyline", points=[(0.05, 0.25), (0.05, 0.12)], duration=2.0)
+    plan = plan_motion(PAPER_DESIGN, MotionSpec(path=path, turns=turns, duration=2.0, method="polynomial", samples=801))
+    kinds = [c.kind for c in plan.crossings]
+    assert sorted(kinds) == sorted(["five-bar"] + ["leg 3"] * (2 if turns else 0)) and plan.unbounded
+    c = plan.pole_coefficients
+    assert c.shape == (len(kinds), 3) and (c[:, :2] > 1e-3).all()
+    for crossing, row in zip(plan.crossings, c):
+        # the residue r of tau ~ r / (t - t_s) from tau (t - t_s) at t_s +- 0.1..10 us (intercept of a quadratic)
+        d = np.logspace(-7, -5, 9)
+        t = np.concatenate([crossing.time - d[::-1], crossing.time + d])
+        tr = plan.motion.evaluate(t)
+        tau = inverse_dynamics(PAPER_DESIGN, tr.x, tr.xd, tr.xdd, xddd=tr.xddd).tau
+        fit = np.abs([np.polyfit(t - crossing.time, tau[:, i] * (t - crossing.time), 2)[-1] for i in range(3)])
+        assert np.abs(fit - row).max() < 1e-6 * row.max(), (crossing.kind, fit, row)
+        if crossing.kind == "five-bar":  # lam_3 = w_p,3 / a33 is regular there: tau_3 has no pole
+            assert row[2] == 0.0 and fit[2] < 1e-12 * row.max()
+    s = plan.summary()
+    assert s["pole_coefficient_Nms"] == c.tolist()
+    # an actuator with a pole has no peak (null in JSON); at the five-bar alone tau_3 keeps its grid peak
+    assert [v == math.inf for v in s["peak_tau"]] == [True, True, bool(turns)]
+    five = kinds.index("five-bar")
+    assert f"[{c[five, 0]:.3g}, {c[five, 1]:.3g}, 0] N m s at t_s = {plan.crossings[five].time:.4g} s" in torque_line(s)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_trajectory_through_a_stop_needs_no_jerk(rng, kind):
+    # every sample within +-4 ms of a stop that meets the condition is within SINGULAR_SINE; those near
+    # it resolve without a jerk, and the one at the stop (its neighbours' accelerations equal: a jerk
+    # of 0, not rounding) is at rest; before: no regular neighbours, a SingularityError
+    design, x0 = singular_pose(rng, kind, PAPER_DESIGN if kind == "five-bar" else None)
+    D = quartic_stop(x0, rest_direction(rng, design, x0, kind), 0.0)
+    t = np.linspace(-4e-3, 4e-3, 17)
+    M = at_times(D, t)
+    with pytest.warns(SingularityWarning, match="1 sample.* estimated"):
+        r = inverse_dynamics(design, *M[:3], time=t)
+    assert r.singular.all() and r.crossable.all()
+    assert np.array_equal(r.tau, inverse_dynamics(design, *M[:3], xddd=M[3]).tau)  # as with the exact jerk
+    assert np.array_equal(r.tau[8], np.zeros(3)) and np.abs(r.tau).max() < 1e-3

@@ -26,6 +26,7 @@ Syst. Dyn. 2016). :func:`singular_limit` takes that limit with truncated Taylor 
 from __future__ import annotations
 
 import enum
+import math
 from collections import namedtuple
 
 import numpy as np
@@ -39,7 +40,7 @@ from .kernel import check_samples, constants, evaluate, prepared
 
 __all__ = ["Type2Kind", "kernel_vector", "type2_kind", "type2_residual", "type2_acceleration",
            "crossing_residual", "crossing_acceleration", "fivebar_kernel", "singular_lam3",
-           "Limit", "singular_limit", "Type2Derivatives", "type2_derivatives"]
+           "Limit", "singular_limit", "motion_scale", "Type2Derivatives", "type2_derivatives"]
 
 
 class Type2Kind(str, enum.Enum):
@@ -216,16 +217,20 @@ def singular_limit(design: Design, derivatives, *, condition_tol: float = jets.N
 
     ``derivatives`` has shape (K + 1, N, 3): the pose x and its first K time derivatives (xd, xdd,
     xddd, ...) at each sample. The model (``kernels.source.model``) runs on truncated Taylor series
-    x(t0 + h) = sum_j x^(j) h^j / j! (``kernels.jets``): where the vanishing factor of det A
-    (a33 for leg 3, det5 for the five-bar) has a zero of order k in time, lam = num / den is the
-    ratio of the first non-vanishing coefficients, which is finite if the first k coefficients of
-    the numerator vanish, i.e. t_s^T w_p and its first k - 1 time derivatives (Briot et al. 2016).
-    The numerator then needs the motion up to x^(k+2): K >= k + 2 (the jerk for a crossing at
-    non-zero speed, also the snap for a motion that stops on the singularity). A coefficient
-    vanishes below ``kernels.jets.DEN_TOL`` (den) or ``condition_tol`` (num) times its magnitude.
+    x(t0 + h) = sum_j x^(j) h^j / j! (``kernels.jets``), h in units of the sample's own time scale
+    (:func:`motion_scale`): where the vanishing factor of det A (a33 for leg 3, det5 for the
+    five-bar) has a zero of order k in time, lam = num / den is the ratio of the first non-vanishing
+    coefficients, which is finite if the first k coefficients of the numerator vanish, i.e. t_s^T w_p
+    and its first k - 1 time derivatives (Briot et al. 2016). The numerator then needs the motion up
+    to x^(k+2): K >= k + 2 (the jerk for a crossing at non-zero speed, also the snap for a motion
+    that stops on the singularity). A coefficient vanishes below ``kernels.jets.DEN_TOL`` (den) or
+    ``condition_tol`` (num) times the largest magnitude of its series' coefficients at that time
+    scale. Each sample is its own: its order, its shortened series. A sample near the singularity but
+    not on it (the factor's zero a little away, e.g. close to a stop on it) gets the regular value
+    num / den there (``kernels.jets.NEAR_RATIO``).
     """
     with jets.tolerances(jets.DEN_TOL, condition_tol):
-        out = _model_on_jets(design, derivatives)
+        out, _ = _model_on_jets(design, derivatives)
     lam = np.stack([out.lam1.value, out.lam2.value, out.lam3.value], -1)
     tau = np.stack([out.tau1.value, out.tau2.value, out.tau3.value], -1)
     both = np.concatenate([lam, tau], -1)  # a pole gives inf (and inf - inf NaN downstream of it)
@@ -233,18 +238,47 @@ def singular_limit(design: Design, derivatives, *, condition_tol: float = jets.N
     return Limit(lam, tau, resolved)
 
 
-def _model_on_jets(design: Design, derivatives):
-    """``kernels.source.model`` on the series of the motion ``derivatives`` (K + 1, N, 3)."""
+def motion_scale(design: Design, derivatives) -> np.ndarray:
+    """The motion's own time scale T (s) at each sample: the shortest time in which one term
+    x^(j) T^j / j! of its Taylor series alone moves C by R or turns phi by 1 rad, rounded to a power
+    of 2 (scaling by it is exact); 1 at a sample at rest. ``derivatives`` (K + 1, N, 3) as in
+    :func:`singular_limit`; returns shape (N,).
+
+    On this scale the series' coefficients of every order are comparable, so one that is negligible
+    beside the others (a speed of 1e-45 m/s where the snap is 1 m/s^4) vanishes (``kernels.jets``).
+    """
+    d = _checked(derivatives)[1:]
+    K = len(d)
+    size = np.maximum(np.abs(d[..., :2]).max(-1) / design.R, np.abs(d[..., 2]))  # (K, N), R or rad per s^j
+    j = np.arange(1, K + 1).reshape(-1, 1)
+    fact = np.array([math.factorial(i) for i in range(1, K + 1)], dtype=float).reshape(-1, 1)
+    with np.errstate(divide="ignore", over="ignore"):
+        T = ((fact / size) ** (1.0 / j)).min(axis=0, initial=np.inf)
+    exponent = np.clip(np.round(np.log2(np.where(np.isfinite(T) & (T > 0), T, 1.0))), -900 // K, 900 // K)
+    return np.ldexp(1.0, exponent.astype(int))
+
+
+def _checked(derivatives) -> np.ndarray:
+    """The motion's derivatives as a float array (K + 1, N, 3), K >= 2, finite; else InputError."""
     d = np.asarray(derivatives, dtype=float)
     if d.ndim != 3 or d.shape[0] < 3 or d.shape[2] != 3:
         raise InputError(f"the motion's derivatives must have shape (K + 1, N, 3) with K >= 2, got {d.shape}")
     if not np.isfinite(d).all():
         j, n, i = np.argwhere(~np.isfinite(d))[0]
         raise InputError(f"derivative {j} of the motion is not finite at sample {n}, component {i}")
-    x, xd, xdd = jets.taylor(d), jets.taylor(d[1:]), jets.taylor(d[2:])
+    return d
+
+
+def _model_on_jets(design: Design, derivatives):
+    """``kernels.source.model`` on the series of the motion ``derivatives`` (K + 1, N, 3), in units of
+    each sample's time scale; returns (the Output of jets, the scale T (N,))."""
+    d = _checked(derivatives)
+    T = motion_scale(design, d)
+    x, xd, xdd = jets.taylor(d, T), jets.taylor(d[1:], T), jets.taylor(d[2:], T)
     part = lambda j, i: jets.Jet(j.c[..., i], j.m[..., i])  # noqa: E731  (component i of a jet of (N, 3))
     with np.errstate(all="ignore"):
-        return jets.source_on_jets().model(constants(design), *[part(j, i) for j in (x, xd, xdd) for i in range(3)])
+        out = jets.source_on_jets().model(constants(design), *[part(j, i) for j in (x, xd, xdd) for i in range(3)])
+    return out, T
 
 
 Type2Derivatives = namedtuple("Type2Derivatives", ["t_s", "residual"])
@@ -261,22 +295,17 @@ def type2_derivatives(design: Design, derivatives, *, kind: Type2Kind | str | No
     singularity where det A vanishes to order k are residual[j] = 0 for j < k. At a singular pose
     residual[j] is affine in x^(j+2): two evaluations give the jerk (j = 1) that meets it.
     """
-    out = _model_on_jets(design, derivatives)
+    out, T = _model_on_jets(design, derivatives)
     X, Xd, Xdd = np.asarray(derivatives, dtype=float)[:3]
     fivebar = _is_fivebar(evaluate(prepared(design)[1], X, Xd, Xdd, backend="numpy"), kind)
     with np.errstate(divide="ignore", invalid="ignore"):  # the five-bar's t_phi is inf where a33 = 0
         nx, ny, tp = fivebar_kernel(design.L2[0], out.ux1, out.uy1, out.ux3, out.uy3, out.a33)
-        f, n = fivebar[None], len(nx)
-        one = np.zeros((n, 1))
+        f = fivebar[None]
+        one = np.zeros((len(nx), 1))
         one[0] = 1.0  # leg 3's t_phi = 1 as a series
-        t_s = np.stack([np.where(f, nx.c, 0.0), np.where(f, ny.c, 0.0), np.where(f, _padded(tp.c, n), one)], -1)
-        res = np.where(f, _padded((nx * out.wp1 + ny * out.wp2 + tp * out.wp3).c, n - 2), out.wp3.c)
-    return Type2Derivatives(jets.derivatives(jets.Jet(t_s)), jets.derivatives(jets.Jet(res)))
-
-
-def _padded(c, n: int):
-    """Coefficients c (m, ...) to n rows, NaN beyond m (a series shortened by l'Hopital's rule)."""
-    return np.concatenate([c[:n], np.full((n - min(len(c), n),) + c.shape[1:], np.nan)])
+        t_s = np.stack([np.where(f, nx.c, 0.0), np.where(f, ny.c, 0.0), np.where(f, tp.c, one)], -1)
+        res = np.where(f, (nx * out.wp1 + ny * out.wp2 + tp * out.wp3).c, out.wp3.c)
+    return Type2Derivatives(jets.derivatives(jets.Jet(t_s), T[:, None]), jets.derivatives(jets.Jet(res), T))
 
 
 def crossing_residual(design: Design, x, xd, xdd):

@@ -124,9 +124,15 @@ def inverse_dynamics(
     Returns
     -------
     InverseDynamics
-        At a crossable singular sample tau is the finite limit (0 for a platform at rest); at one
-        that is not, tau is ``inf``, ``crossable`` False and a :class:`~decoupled_rrr.errors.SingularityWarning`
-        names the first such sample, the kind of singularity and the residual. Never NaN:
+        At a crossable singular sample tau is the finite limit, each sample's to its own order
+        (:func:`.crossing.singular_limit`); 0 where every derivative given is zero (w_p = 0 there, so
+        t_s^T w_p and its derivatives up to that order vanish: the limit of the motion that stays at
+        rest; a rest with an acceleration, xd = 0 and xdd != 0, is a limit like any other, inf where
+        t_s^T w_p != 0); the regular value at a sample flagged singular whose zero of det A is near
+        its instant but not at it (a millisecond from a stop on the singularity). At a singular
+        sample that is not crossable, tau is ``inf``, ``crossable`` False and a
+        :class:`~decoupled_rrr.errors.SingularityWarning` names the first such sample, the kind of
+        singularity and the residual. Never NaN:
         non-finite inputs, unreachable poses and torques that overflow raise :class:`InputError`
         naming the argument and the sample.
 
@@ -164,21 +170,27 @@ def inverse_dynamics(
     order = np.zeros(len(X), dtype=int)  # at a sample left infinite: 0 the condition fails, -1 higher order
     fix = np.nonzero(singular & ok)[0]
     given = 2  # the highest derivative of the motion used at a singular sample
-    if len(fix):  # the condition at order 0 first: where it fails, tau is inf whatever the jerk
-        fails = singular_limit(design, np.stack([X[fix], Xd[fix], Xdd[fix]]), condition_tol=condition_tol).resolved == 0
+    if len(fix) and xddd is None:  # without the jerk, order 0 first: where the condition fails tau is inf
+        # whatever the jerk, where the value is resolved (near, not on, the singularity) it is final; the
+        # jerk is estimated only for the rest
+        first = singular_limit(design, np.stack([X[fix], Xd[fix], Xdd[fix]]), condition_tol=condition_tol)
+        fails, done = first.resolved == 0, first.resolved == 1
         ok[fix[fails]] = False
-        fix = fix[~fails]
+        lam[fix[done]], tau[fix[done]] = first.lam[done], first.tau[done]
+        fix = fix[~fails & ~done]
     if len(fix):
         if xddd is not None:
             higher = [check_samples("xddd", xddd, x.shape).reshape(-1, 3)[fix]]
         else:
-            higher = [_estimated_jerk(Xdd, time, fix, singular, x.ndim)]
+            pending = np.zeros(len(X), dtype=bool)
+            pending[fix] = True
+            higher = [_estimated_jerk(Xdd, time, fix, pending, x.ndim)]
         if xdddd is not None:
             higher.append(check_samples("xdddd", xdddd, x.shape).reshape(-1, 3)[fix])
         motion = np.stack([X[fix], Xd[fix], Xdd[fix], *higher])
         given = len(motion) - 1
         limit = singular_limit(design, motion, condition_tol=condition_tol)
-        at_rest = ~np.any(motion[1:] != 0, axis=(0, 2))  # no motion, no load: the limit is 0
+        at_rest = ~np.any(motion[1:] != 0, axis=(0, 2))  # every derivative given 0: w_p = 0, static (docstring)
         good = at_rest | (limit.resolved == 1)
         lam[fix] = np.where(at_rest[:, None], 0.0, limit.lam)
         tau[fix] = np.where(at_rest[:, None], 0.0, limit.tau)
@@ -278,8 +290,9 @@ def _estimated_jerk(Xdd, time, fix, singular, ndim):
     """Platform jerk at the samples ``fix`` from the neighbouring accelerations (3-point, any spacing).
 
     For trajectories without jerk: the limit of tau at a singular sample needs d/dt of w_p,3, which
-    needs the jerk. Raises :class:`SingularityError` when the sample times are missing or a sample
-    has no regular neighbour on each side; warns that the limit is estimated.
+    needs the jerk. ``singular`` (N,) marks the samples that need such a limit (a neighbour must not
+    be one). Raises :class:`SingularityError` when the sample times are missing or a sample has no
+    such neighbour on each side; warns that the limit is estimated.
     """
     if not len(fix):
         return np.zeros((0, 3))
@@ -297,8 +310,11 @@ def _estimated_jerk(Xdd, time, fix, singular, ndim):
                 "give the platform jerk (xddd) for the exact limit"
             )
         h1, h2 = t[n] - t[n - 1], t[n + 1] - t[n]
-        out[i] = (-h2 / (h1 * (h1 + h2)) * Xdd[n - 1] + (h2 - h1) / (h1 * h2) * Xdd[n]
-                  + h1 / (h2 * (h1 + h2)) * Xdd[n + 1])
+        terms = np.array([-h2 / (h1 * (h1 + h2)) * Xdd[n - 1], (h2 - h1) / (h1 * h2) * Xdd[n],
+                          h1 / (h2 * (h1 + h2)) * Xdd[n + 1]])
+        jerk = terms.sum(axis=0)
+        # a difference of equal accelerations (a rest between symmetric neighbours) is 0, not its rounding
+        out[i] = np.where(np.abs(jerk) <= 4 * np.finfo(float).eps * np.abs(terms).sum(axis=0), 0.0, jerk)
     warnings.warn(SingularityWarning(
         f"{len(fix)} sample(s) lie exactly on a Type 2 singularity, first sample {int(fix[0])}, and no jerk "
         "is given: tau there uses a jerk estimated from the neighbouring accelerations (give the jerk for the "

@@ -109,7 +109,7 @@ JSON_KEYS: tuple[Quantity, ...] = (
         ("singular_phi_deg", "deg", "the same in degrees, for reading"),
         ("peak_tau", "N m", "max |tau_i| per actuator; null for an actuator whose torque is unbounded", "Eq. 3"),
         ("unbounded", "", "true when tau is infinite at a singular instant (Case 1)"),
-        ("pole_coefficient_Nms", "N m s", "c of |tau_i| ~ c / |t - t_s| at each singular instant (k, 3); "
+        ("pole_coefficient_Nms", "N m s", "c of |tau_i| ~ c / |t - t_s| at each Type 2 crossing of crossings (k, 3); "
          "only when unbounded", "Eqs. 3, 5"),
         ("max_condition_residual", "N m", "largest |t_s^T w_p| at the crossings", "Eqs. 5-6"),
         ("planning_seconds", "s", "wall time of the planning"),

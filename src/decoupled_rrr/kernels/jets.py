@@ -1,7 +1,8 @@
 """Truncated Taylor series in time ("jets") over numpy arrays, and the kernels of :mod:`.source` on them.
 
-A :class:`Jet` holds the coefficients f_j = f^(j)(t0) / j! of f(t0 + h) = sum_j f_j h^j for
-j < n, leading axis j, over any batch shape; +, -, *, /, ``**`` (integer), ``sin``, ``cos``,
+A :class:`Jet` holds the coefficients f_j = f^(j)(t0) T^j / j! of f(t0 + T eta) = sum_j f_j eta^j
+for j < n, leading axis j, over any batch shape (T is a time scale per sample, 1 s unless the
+caller scales: ``taylor(values, scale=T)``); +, -, *, /, ``**`` (integer), ``sin``, ``cos``,
 ``sqrt``, ``atan2``, ``maximum`` and ``minimum`` follow the usual recurrences. This module is
 itself an ``xp`` for :mod:`.source` (the same names as numpy and :mod:`math`): :func:`source_on_jets`
 runs that one source with ``xp`` bound here, so feeding x(t0 + h) = x + xd h + xdd h^2/2 + ...
@@ -10,21 +11,29 @@ gives every model quantity as a series in time.
 Each jet also carries magnitudes m_j: the first-order change of f_j when every input and constant
 is perturbed by its own size (a forward error bound divided by the unit roundoff, without its
 second-order terms), so a coefficient made by cancellation has m_j >> |f_j|. A coefficient
-**vanishes** when |f_j| <= tol m_j, a test free of units and of the time scale. Division a / b where b's first
-k coefficients vanish is l'Hopital's rule to order k: if a's first k coefficients vanish too, the
-quotient is (a_k + a_(k+1) h + ...) / (b_k + b_(k+1) h + ...) with k fewer coefficients;
+**vanishes** when |f_j| <= tol max_i m_i, the largest magnitude of the series' coefficients: the
+size of its terms over the time scale T, so a coefficient negligible at the motion's own scale
+(a derivative of ~1e-45 beside O(1) ones) vanishes too, and the test is free of units.
+
+Division a / b is per sample. Where b's first k coefficients vanish, b has a zero of order k at
+h = 0 and the quotient is l'Hopital's rule to order k: if a's first k coefficients vanish too, it
+is (a_k + a_(k+1) h + ...) / (b_k + b_(k+1) h + ...), whose last k coefficients are unknown (NaN);
 otherwise it has a pole and its coefficients are inf; if b vanishes to every order held, the
-quotient is unresolved (NaN: more derivatives are needed). The tolerances are :data:`DEN_TOL`
-(relative, equal to ``singularities.SINGULAR_SINE``) and :data:`NUM_TOL`, changed with
-:func:`tolerances`.
+quotient is unresolved (NaN: more derivatives are needed). A zero is taken at h = 0 only where it
+is there at b's own scale: the root radius its lower coefficients imply, h* = max_(j<k)
+(|b_j| / |b_k|)^(1/(k-j)), must be below :data:`NEAR_RATIO` times b's scale beyond order k,
+min_(j>k) (|b_k| / |b_j|)^(1/(j-k)). Near a zero of higher multiplicity but not on it (b ~ (h + u)^4
+a little away from a stop) that ratio is 1/4 or more whatever u, and the division is the regular
+one, b_0 != 0. The tolerances are :data:`DEN_TOL` (equal to ``singularities.SINGULAR_SINE``) and
+:data:`NUM_TOL`, changed with :func:`tolerances`.
 
 Examples
 --------
 >>> import numpy as np
 >>> t = Jet([0.0, 1.0, 0.0])                    # t itself at t0 = 0, to order 2
 >>> q = sin(t) / t                              # sin t / t -> 1 - t^2/6: l'Hopital to order 1
->>> [float(v) for v in q.c]
-[1.0, 0.0]
+>>> [float(v) for v in q.c]                     # the last coefficient needs t^3's: unknown
+[1.0, 0.0, nan]
 """
 
 from __future__ import annotations
@@ -32,15 +41,16 @@ from __future__ import annotations
 import contextlib
 import contextvars
 import functools
-import importlib.util
 import math
+import sys
+import types
 
 import numpy as np
 
 from . import source
 
 __all__ = ["Jet", "taylor", "derivatives", "sin", "cos", "sqrt", "atan2", "maximum", "minimum", "nan",
-           "tolerances", "DEN_TOL", "NUM_TOL", "source_on_jets"]
+           "tolerances", "DEN_TOL", "NUM_TOL", "NEAR_RATIO", "source_on_jets"]
 
 nan = math.nan
 
@@ -51,6 +61,12 @@ DEN_TOL = 1e-9
 NUM_TOL = 1e-7
 """Default relative tolerance under which a numerator's coefficient vanishes where its
 denominator's does (the crossing condition's, as ``inverse_dynamics(condition_tol=...)``)."""
+
+NEAR_RATIO = 0.01
+"""Largest ratio of a denominator's root radius to its scale beyond the vanishing order at which its
+zero is taken at h = 0 (module docstring): on a zero it is the relative offset of the instant
+(~1e-13 at a bisected crossing, (unit roundoff)^(1/k) at an exact stop of order k), near one of
+multiplicity m it is at least (m - 1) / (2 m) >= 1/4."""
 
 _TOL = contextvars.ContextVar("jet_tolerances", default=(DEN_TOL, NUM_TOL))
 
@@ -94,20 +110,23 @@ class Jet:
     # -- arithmetic -------------------------------------------------------------------------
     def __add__(self, other):
         if isinstance(other, Jet):
-            n = min(len(self), len(other))
-            (a, ma), (b, mb) = _aligned(self, other, n)
-            return Jet(a + b, ma + mb)
-        other = np.asarray(other, dtype=float)
-        full = (len(self),) + np.broadcast_shapes(self.c.shape[1:], other.shape)
-        c, m = np.broadcast_to(self.c, full).copy(), np.broadcast_to(self.m, full).copy()
+            (a, ma), (b, mb) = _aligned(self, other)
+            return _jet(a + b, ma + mb)
+        c, m = self.c, self.m
+        if not isinstance(other, float):
+            other = np.asarray(other, dtype=float)
+            if other.ndim > c.ndim - 1 or np.broadcast_shapes(c.shape[1:], other.shape) != c.shape[1:]:
+                full = (len(self),) + np.broadcast_shapes(c.shape[1:], other.shape)
+                c, m = np.broadcast_to(c, full), np.broadcast_to(m, full)
+        c, m = c.copy(), m.copy()
         c[0] += other
-        m[0] += np.abs(other)
-        return Jet(c, m)
+        m[0] += abs(other)
+        return _jet(c, m)
 
     __radd__ = __add__
 
     def __neg__(self):
-        return Jet(-self.c, self.m)
+        return _jet(-self.c, self.m)
 
     def __pos__(self):
         return self
@@ -120,16 +139,15 @@ class Jet:
 
     def __mul__(self, other):
         if not isinstance(other, Jet):
-            return Jet(self.c * other, (self.m + np.abs(self.c)) * np.abs(other))
-        n = min(len(self), len(other))
-        (a, ma), (b, mb) = _aligned(self, other, n)
-        return Jet(_cauchy(a, b, n), _cauchy(np.abs(a), mb, n) + _cauchy(ma, np.abs(b), n))
+            return _jet(self.c * other, (self.m + np.abs(self.c)) * abs(other))
+        (a, ma), (b, mb) = _aligned(self, other)
+        return _jet(*_product(a, ma, b, mb))
 
     __rmul__ = __mul__
 
     def __truediv__(self, other):
         if not isinstance(other, Jet):
-            return Jet(self.c / other, (self.m + np.abs(self.c)) / np.abs(other))
+            return _jet(self.c / other, (self.m + np.abs(self.c)) / abs(other))
         return _divide(self, other)
 
     def __rtruediv__(self, other):
@@ -144,7 +162,8 @@ class Jet:
         return out
 
     def __abs__(self):
-        return Jet(self.c * np.where(self.c[0] < 0, -1.0, 1.0), self.m)
+        sign = np.where(self.c[0] < 0, -1.0, 1.0)
+        return _jet(self.c * sign, self.m)
 
     # -- comparisons on the value -----------------------------------------------------------
     def __lt__(self, other):
@@ -160,6 +179,14 @@ class Jet:
         return self.c[0] >= _value(other)
 
 
+def _jet(c, m) -> Jet:
+    """A Jet of the arrays c and m as they are (no conversion: the operations' own results)."""
+    out = object.__new__(Jet)
+    out.c = c
+    out.m = m
+    return out
+
+
 def _value(v):
     return v.c[0] if isinstance(v, Jet) else v
 
@@ -171,58 +198,120 @@ def _constant(v, n: int) -> Jet:
     return Jet(c)
 
 
-def _aligned(a: Jet, b: Jet, n: int):
-    """((c, m) of a, (c, m) of b) to n coefficients, broadcast to one batch shape."""
+def _expand(v, n: int, shape):
+    """The first n coefficients of v (n', *b) broadcast to (n, *shape) (b broadcasting to shape)."""
+    v = v[:n]
+    return np.broadcast_to(v.reshape(v.shape[:1] + (1,) * (len(shape) + 1 - v.ndim) + v.shape[1:]), (len(v),) + shape)
+
+
+def _aligned(a: Jet, b: Jet, n: int | None = None):
+    """((c, m) of a, (c, m) of b) to n coefficients (default the shorter length), one batch shape."""
+    n = min(len(a), len(b)) if n is None else n
+    if a.c.shape[1:] == b.c.shape[1:]:  # the common case: one batch, at most a length to cut
+        return (a.c[:n], a.m[:n]), (b.c[:n], b.m[:n])
     shape = np.broadcast_shapes(a.c.shape[1:], b.c.shape[1:])
-
-    def expand(v):
-        v = v[:n]
-        return np.broadcast_to(v.reshape(v.shape[:1] + (1,) * (len(shape) + 1 - v.ndim) + v.shape[1:]), (n,) + shape)
-
-    return [(expand(v.c), expand(v.m)) for v in (a, b)]
+    return [(_expand(v.c, n, shape), _expand(v.m, n, shape)) for v in (a, b)]
 
 
-def _cauchy(a, b, n):
-    """Coefficients 0..n-1 of the product of two series (Cauchy product)."""
-    out = np.zeros((n,) + np.broadcast_shapes(a.shape[1:], b.shape[1:]))
-    for k in range(n):
-        for j in range(k + 1):
-            out[k] = out[k] + a[j] * b[k - j]
-    return out
+@functools.cache
+def _antidiagonals(n: int):
+    """For the Cauchy product of two series of n coefficients: the flat indices i n + j of the pairs
+    with i + j < n, grouped by i + j, and where each group starts (for ``np.add.reduceat``)."""
+    i, j = np.divmod(np.arange(n * n), n)
+    keep = i + j < n
+    flat, order = np.arange(n * n)[keep], np.argsort((i + j)[keep], kind="stable")
+    return flat[order], np.searchsorted((i + j)[keep][order], np.arange(n))
+
+
+def _product(a, ma, b, mb):
+    """(c, m) of the product of two series (coefficients and magnitudes (n, *batch) each): the Cauchy
+    product c_k = sum_(i+j=k) a_i b_j, and m_k = sum_(i+j=k) |a_i| mb_j + ma_i |b_j|. Each sum takes
+    only its own pairs, so a NaN coefficient (an unknown one) reaches only the coefficients above it."""
+    n = a.shape[0]
+    if n <= 2:  # written out: most products of the limit's numerators are this short
+        aa, ab = np.abs(a), np.abs(b)
+        if n == 1:
+            return a * b, aa * mb + ma * ab
+        c, m = np.empty_like(a), np.empty_like(a)
+        c[0], m[0] = a[0] * b[0], aa[0] * mb[0] + ma[0] * ab[0]
+        c[1] = a[0] * b[1] + a[1] * b[0]
+        m[1] = aa[0] * mb[1] + ma[0] * ab[1] + aa[1] * mb[0] + ma[1] * ab[0]
+        return c, m
+    flat, starts = _antidiagonals(n)
+    lead = (n, 1) + a.shape[1:]
+    pairs = np.empty((2, n) + b.shape)
+    np.multiply(a.reshape(lead), b, out=pairs[0])
+    np.multiply(np.abs(a).reshape(lead), mb, out=pairs[1])
+    pairs[1] += ma.reshape(lead) * np.abs(b)
+    sums = np.add.reduceat(pairs.reshape((2, n * n) + b.shape[1:])[:, flat], starts, axis=1)
+    return sums[0], sums[1]
 
 
 def _quotient(a, ma, b, mb, n):
     """q = a / b (arrays of coefficients, b[0] != 0) to n coefficients, with magnitudes."""
     shape = np.broadcast_shapes(a.shape[1:], b.shape[1:])
     q, mq = np.zeros((n,) + shape), np.zeros((n,) + shape)
+    ab = np.abs(b)
     with np.errstate(divide="ignore", invalid="ignore"):
         for k in range(n):
             s, ms = a[k], ma[k]
-            for j in range(1, k + 1):
-                s = s - b[j] * q[k - j]
-                ms = ms + mb[j] * np.abs(q[k - j]) + np.abs(b[j]) * mq[k - j]
+            if k:
+                s = s - np.einsum("j...,j...->...", b[1:k + 1], q[k - 1::-1])
+                ms = (ms + np.einsum("j...,j...->...", mb[1:k + 1], np.abs(q[k - 1::-1]))
+                      + np.einsum("j...,j...->...", ab[1:k + 1], mq[k - 1::-1]))
             q[k] = s / b[0]
-            mq[k] = (ms + mb[0] * np.abs(q[k])) / np.abs(b[0])
+            mq[k] = (ms + mb[0] * np.abs(q[k])) / ab[0]
     return q, mq
 
 
+def _vanishing(c, m, tol):
+    """Per sample, how many leading coefficients of a series (c, m: (n, *batch)) vanish:
+    |c_j| <= tol max_i m_i over the finite magnitudes (an unknown, NaN, coefficient never does)."""
+    size = np.where(np.isfinite(m), m, 0.0).max(axis=0)
+    return np.cumprod(np.abs(c) <= tol * size, axis=0).sum(axis=0)
+
+
+def _apparent(c, k):
+    """Per sample: True where the k leading vanishing coefficients of a denominator's series c (nb,
+    *batch) put its zero near h = 0 but not at it (the root radius of its lower part beyond
+    :data:`NEAR_RATIO` times its scale above order k, module docstring) and c_0 != 0."""
+    nb = len(c)
+    ac = np.abs(c)
+    kk = np.minimum(k, nb - 1)
+    ck = np.take_along_axis(ac, kk[None], axis=0)[0]
+    radius, scale = np.zeros(ck.shape), np.full(ck.shape, np.inf)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for j in range(nb):
+            radius = np.where(j < k, np.fmax(radius, (ac[j] / ck) ** (1.0 / np.maximum(k - j, 1))), radius)
+            scale = np.where(j > k, np.fmin(scale, (ck / ac[j]) ** (1.0 / np.maximum(j - k, 1))), scale)
+        return (k >= 1) & (k < nb) & (c[0] != 0) & np.isfinite(radius) & (radius > NEAR_RATIO * scale)
+
+
 def _divide(a: Jet, b: Jet) -> Jet:
-    """a / b with l'Hopital's rule where b's leading coefficients vanish (module docstring)."""
+    """a / b with l'Hopital's rule, per sample, where b has a zero at h = 0 (module docstring)."""
     den_tol, num_tol = _TOL.get()
     n = min(len(a), len(b))
     (ac, am), (bc, bm) = _aligned(a, b, n)
     shape = ac.shape[1:]
-    k = np.cumprod(np.abs(bc) <= den_tol * bm, axis=0).sum(axis=0)  # leading vanishing coefficients of b
+    bfc, bfm = (b.c, b.m) if b.c.shape[1:] == shape else (_expand(b.c, len(b), shape), _expand(b.m, len(b), shape))
+    k = _vanishing(bfc, bfm, den_tol)
+    if k.any():
+        k = np.where(_apparent(bfc, k), 0, k)
     if not k.any():
-        return Jet(*_quotient(ac, am, bc, bm, n))
-    resolved = k < n
-    length = n - int(k[resolved].max(initial=0))
-    idx = np.minimum(k[None] + np.arange(length).reshape((-1,) + (1,) * len(shape)), n - 1)
-    take = lambda v: np.take_along_axis(v, idx, axis=0)  # noqa: E731  (shift each element by its k)
-    q, mq = _quotient(take(ac), take(am), take(bc), take(bm), length)
-    a_vanish = np.cumprod(np.abs(ac) <= num_tol * am, axis=0).sum(axis=0) >= np.minimum(k, n)
-    q = np.where(~a_vanish, np.inf, np.where(resolved, q, np.nan))  # a pole is known at any order held
-    return Jet(q, np.where(np.isfinite(q), mq, np.inf))
+        return _jet(*_quotient(ac, am, bc, bm, n))
+    # shift each sample by its own k: (a_k + ...) / (b_k + ...), unknown (NaN) past coefficient n - 1
+    j = np.arange(n).reshape((-1,) + (1,) * len(shape)) + k[None]
+    known, idx = j < n, np.minimum(j, n - 1)
+
+    def take(v, fill):
+        return np.where(known, np.take_along_axis(v, idx, axis=0), fill)
+
+    q, mq = _quotient(take(ac, nan), take(am, np.inf), take(bc, nan), take(bm, np.inf), n)
+    ka = _vanishing(ac, am, num_tol)
+    lead = np.take_along_axis(ac, np.minimum(ka, n - 1)[None], axis=0)[0]
+    pole = (ka < np.minimum(k, n)) & np.isfinite(lead)  # a pole is known at any order held
+    q = np.where(pole, np.inf, q)
+    return _jet(q, np.where(np.isfinite(q), mq, np.inf))
 
 
 # -- element-wise functions (the xp namespace of :mod:`.source`) -------------------------------------
@@ -233,13 +322,15 @@ def _trig(a: Jet):
     ms, mc = np.zeros_like(a.c), np.zeros_like(a.c)
     s[0], c[0] = np.sin(a.c[0]), np.cos(a.c[0])
     ms[0], mc[0] = np.abs(c[0]) * a.m[0], np.abs(s[0]) * a.m[0]
+    dot = functools.partial(np.einsum, "j...,j...->...")  # sum over the leading axis
     for k in range(1, n):
-        for j in range(1, k + 1):
-            s[k] += j * a.c[j] * c[k - j] / k
-            c[k] -= j * a.c[j] * s[k - j] / k
-            ms[k] += j * (a.m[j] * np.abs(c[k - j]) + np.abs(a.c[j]) * mc[k - j]) / k
-            mc[k] += j * (a.m[j] * np.abs(s[k - j]) + np.abs(a.c[j]) * ms[k - j]) / k
-    return Jet(s, ms), Jet(c, mc)
+        w = (np.arange(1, k + 1) / k).reshape((-1,) + (1,) * (a.c.ndim - 1))
+        da, dm = w * a.c[1:k + 1], w * a.m[1:k + 1]
+        s[k] = dot(da, c[k - 1::-1])
+        c[k] = -dot(da, s[k - 1::-1])
+        ms[k] = dot(dm, np.abs(c[k - 1::-1])) + dot(np.abs(da), mc[k - 1::-1])
+        mc[k] = dot(dm, np.abs(s[k - 1::-1])) + dot(np.abs(da), ms[k - 1::-1])
+    return _jet(s, ms), _jet(c, mc)
 
 
 def sin(a):
@@ -260,17 +351,18 @@ def sqrt(a):
         mr[0] = a.m[0] / (2 * r[0])
         for k in range(1, len(a)):
             s, ms = a.c[k], a.m[k]
-            for j in range(1, k):
-                s, ms = s - r[j] * r[k - j], ms + 2 * mr[j] * np.abs(r[k - j])
+            if k > 1:
+                s = s - np.einsum("j...,j...->...", r[1:k], r[k - 1:0:-1])
+                ms = ms + 2 * np.einsum("j...,j...->...", mr[1:k], np.abs(r[k - 1:0:-1]))
             r[k] = s / (2 * r[0])
             mr[k] = (ms + 2 * mr[0] * np.abs(r[k])) / (2 * r[0])
-    return Jet(r, mr)
+    return _jet(r, mr)
 
 
 def _d(a: Jet) -> Jet:
     """d/dh of a series: coefficients (j + 1) f_(j+1)."""
     w = np.arange(1, len(a)).reshape((-1,) + (1,) * (a.c.ndim - 1))
-    return Jet(a.c[1:] * w, a.m[1:] * w)
+    return _jet(a.c[1:] * w, a.m[1:] * w)
 
 
 def atan2(y, x):
@@ -284,8 +376,8 @@ def atan2(y, x):
         return Jet(theta0[None])
     rate = (x * _d(y) - y * _d(x)) / (x * x + y * y)
     w = np.arange(1, n).reshape((-1,) + (1,) * (rate.c.ndim - 1))
-    return Jet(np.concatenate([theta0[None] + 0 * rate.c[:1], rate.c / w]),
-               np.concatenate([np.abs(theta0)[None] + 0 * rate.m[:1], rate.m / w]))
+    return _jet(np.concatenate([theta0[None] + 0 * rate.c[:1], rate.c / w]),
+                np.concatenate([np.abs(theta0)[None] + 0 * rate.m[:1], rate.m / w]))
 
 
 def _pick(first, a, b):
@@ -294,7 +386,7 @@ def _pick(first, a, b):
     n = min(len(v) for v in (a, b) if isinstance(v, Jet))
     a, b = (v if isinstance(v, Jet) else _constant(v, n) for v in (a, b))
     (ac, am), (bc, bm) = _aligned(a, b, n)
-    return Jet(np.where(first, ac, bc), np.where(first, am, bm))
+    return _jet(np.where(first, ac, bc), np.where(first, am, bm))
 
 
 def maximum(a, b):
@@ -306,25 +398,42 @@ def minimum(a, b):
 
 
 # -- series of a motion -------------------------------------------------------------------------------
-def taylor(values) -> Jet:
-    """The jet of f(t0 + h) from f and its derivatives ``values`` = (f, f', f'', ...) at t0.
+def _powers(n: int, ndim: int, scale):
+    """T^j / j! for j < n, shaped (n, 1, ...) against a batch of ``ndim`` axes; ``scale`` T broadcasts
+    against the leading batch axes (None: T = 1)."""
+    j = np.arange(n).reshape((-1,) + (1,) * ndim)
+    fact = np.array([math.factorial(i) for i in range(n)], dtype=float).reshape(j.shape)
+    if scale is None:
+        return 1.0 / fact
+    T = np.asarray(scale, dtype=float)
+    return T.reshape((1,) + T.shape + (1,) * (ndim - T.ndim)) ** j / fact
 
-    ``values``: a sequence of arrays of one shape (or an array (n, ...)); coefficient j is f^(j) / j!.
+
+def taylor(values, scale=None) -> Jet:
+    """The jet of f(t0 + T eta) in eta from f and its derivatives ``values`` = (f, f', f'', ...) at t0.
+
+    ``values``: a sequence of arrays of one shape (or an array (n, ...)); coefficient j is
+    f^(j) T^j / j!. ``scale`` T (s): None (T = 1 s) or an array broadcasting against the leading
+    axes of f (one time scale per sample; a power of 2 keeps the coefficients exact).
     """
     v = np.asarray(values, dtype=float)
-    return Jet(v / np.array([math.factorial(j) for j in range(len(v))]).reshape((-1,) + (1,) * (v.ndim - 1)))
+    return Jet(v * _powers(len(v), v.ndim - 1, scale))
 
 
-def derivatives(f: Jet) -> np.ndarray:
-    """f and its time derivatives at t0, shape (n, *batch): j! times coefficient j (inverse of :func:`taylor`)."""
-    return f.c * np.array([math.factorial(j) for j in range(len(f))]).reshape((-1,) + (1,) * (f.c.ndim - 1))
+def derivatives(f: Jet, scale=None) -> np.ndarray:
+    """f and its time derivatives at t0, shape (n, *batch): j! times coefficient j, divided by T^j
+    (the inverse of :func:`taylor` with the same ``scale``)."""
+    return f.c / _powers(len(f), f.c.ndim - 1, scale)
 
 
 @functools.cache
-def source_on_jets():
-    """:mod:`.source` executed once more with ``xp`` bound to this module: its kernels on jets."""
-    spec = importlib.util.spec_from_file_location("decoupled_rrr.kernels._jets_source", source.__file__)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    mod.xp = importlib.import_module(__name__)
+def source_on_jets() -> types.ModuleType:
+    """:mod:`.source` executed once more with ``xp`` bound to this module: its kernels on jets (cached:
+    the source is compiled and run once per process)."""
+    path = source.__file__
+    mod = types.ModuleType("decoupled_rrr.kernels._jets_source")
+    mod.__file__ = path
+    with open(path, encoding="utf-8") as f:
+        exec(compile(f.read(), path, "exec"), mod.__dict__)
+    mod.xp = sys.modules[__name__]
     return mod

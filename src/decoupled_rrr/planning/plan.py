@@ -20,7 +20,7 @@ from .crossings import check_path, crossing_law, find_crossings, orientation_sin
 from .fivebar import Crossing, check_apart, check_stops, crossing_records, fivebar_crossings, shape_path
 from .laws import TWO_PI, Motion, reference_motion
 from .optimise import check_segment_bounds, optimise_crossings
-from .poles import torque_line, torque_residues
+from .poles import pole_coefficients, torque_line
 from .spec import CPath, Method, MotionSpec
 from .spin import period_spec, spin_crossings, spin_motion
 
@@ -113,16 +113,17 @@ class Plan:
 
     @functools.cached_property
     def pole_coefficients(self) -> np.ndarray:
-        """c (N m s) of |tau_i| ~ c / |t - t_s| at each singular instant, shape (k, 3) (crossings by
-        actuator): the residue of :func:`.poles.torque_residues` where tau is infinite, 0 where the
-        crossing condition holds (tau finite). Case 1 (unbounded) reports these instead of peaks."""
-        k = np.searchsorted(self.trajectory.time, self.singular_times)
-        c = np.zeros((len(k), 3))
-        bad = ~np.all(np.isfinite(self.dynamics.tau[k]), axis=-1)
-        if bad.any():
-            tr, j = self.trajectory, k[bad]
-            c[bad] = np.abs(torque_residues(self.design, tr.x[j], tr.xd[j], self.dynamics.w_p[j]))
-        return c
+        """c (N m s) of |tau_i| ~ c / |t - t_s| at each Type 2 crossing of :attr:`crossings` (leg 3's
+        and the five-bar's, in time order; the singular instants when there are no records), shape
+        (k, 3) (crossings by actuator): the residue of :func:`.poles.torque_residues` where tau is
+        infinite, 0 where the crossing condition holds (tau finite). Case 1 (unbounded) reports these
+        instead of peaks."""
+        return pole_coefficients(self.design, self.trajectory, self.dynamics, self.pole_times)
+
+    @property
+    def pole_times(self) -> np.ndarray:
+        """The instants (s) of the rows of :attr:`pole_coefficients`: every Type 2 crossing, shape (k,)."""
+        return np.array([c.time for c in self.crossings]) if self.crossings else self.singular_times
 
     @property
     def unbounded_actuators(self) -> np.ndarray:
@@ -131,9 +132,9 @@ class Plan:
         return c.max(axis=0, initial=0.0) > 0.0
 
     def _head(self) -> list[str]:
-        n = len(self.singular_times)
+        t = self.pole_times  # every Type 2 crossing, leg 3's and the five-bar's
         return [self.method.value, f"{self.spec.duration:g} s", f"{len(self.trajectory)} samples",
-                f"{n} crossing(s)" + (f" at t = {numbers(self.singular_times, 's')}" if n else "")]
+                f"{len(t)} crossing(s)" + (f" at t = {numbers(t, 's')}" if len(t) else "")]
 
     def __repr__(self) -> str:
         """One line: method, duration, samples, crossings, peak |tau| or the pole coefficients."""
@@ -141,10 +142,10 @@ class Plan:
 
     def _repr_html_(self) -> str:
         rows = [("method", self.method.value), ("duration", f"{self.spec.duration:g} s"),
-                ("samples", len(self.trajectory)), ("crossings t_s", numbers(self.singular_times, "s"))]
+                ("samples", len(self.trajectory)), ("crossings at", numbers(self.pole_times, "s"))]
         if self.unbounded:
             rows += [(f"c at t_s = {t:.4g} s", numbers(c, "N m s")) for t, c in
-                     list(zip(self.singular_times, self.pole_coefficients))[:6]]
+                     list(zip(self.pole_times, self.pole_coefficients))[:6]]
         rows += [("peak |tau|", "unbounded, |tau| ~ c/|t - t_s|" if self.unbounded else numbers(self.peak_tau, "N m")),
                  ("max |t_s^T w_p|", numbers([self.max_condition_residual], "N m")),
                  ("planning time", f"{self.planning_seconds:.3g} s")]

@@ -6,8 +6,9 @@ det A(t) = (d det A/dt)(t_s) (t - t_s) + O((t - t_s)^2), so
 
     tau_i(t) = r_i / (t - t_s) + O(1),    r_i = -[B^T adj(A)^T w_p]_i / (d det A/dt)   (N m s),
 
-all evaluated at t_s, with d det A/dt = tr(adj(A) Adot) (Jacobi's formula, Adot of Eq. 7). At a
-rank-1 singular A, adj(A) = t_s v^T with v^T A = 0, so r is proportional to the residual
+all evaluated at t_s, with d det A/dt = tr(adj(A) Adot) (Jacobi's formula, Adot of Eq. 7). The
+formula holds at either Type 2 singularity, leg 3's (a33 = 0) and the five-bar's (det5 = 0), since
+det A = a33 det5 (:func:`pole_coefficients` takes every crossing of a plan). At a rank-1 singular A, adj(A) = t_s v^T with v^T A = 0, so r is proportional to the residual
 t_s^T w_p: it vanishes exactly when the crossing condition holds. |r_i| is the coefficient c of
 |tau_i| ~ c / |t - t_s| that a report gives instead of the (sampling-dependent) grid values.
 """
@@ -20,8 +21,9 @@ import numpy as np
 
 from ..design import Design
 from ..kinematics import kinematic_matrices, kinematic_matrices_rate
+from ..singularities import SINGULAR_SINE
 
-__all__ = ["adjugate", "torque_residues", "torque_line"]
+__all__ = ["adjugate", "torque_residues", "pole_coefficients", "torque_line"]
 
 
 def adjugate(M) -> np.ndarray:
@@ -52,9 +54,10 @@ def torque_residues(design: Design, x, xd, w_p) -> np.ndarray:
     Returns
     -------
     ndarray, shape (..., 3)
-        r_i = -[B^T adj(A)^T w_p]_i / (d det A/dt) (module docstring); 0 where the crossing
-        condition holds, ``inf`` where d det A/dt = 0 (a motion tangent to the singularity: the
-        pole is of higher order).
+        r_i = -[B^T adj(A)^T w_p]_i / (d det A/dt) (module docstring); 0 where the crossing condition holds,
+        and r_3 = 0 on the five-bar's singularity alone (there lam_3 = w_p,3 / a33 is regular: adj(A)'s
+        third column is (0, 0, det5)), ``inf`` where d det A/dt = 0 (a motion tangent to the singularity:
+        the pole is of higher order).
 
     Examples
     --------
@@ -71,11 +74,49 @@ def torque_residues(design: Design, x, xd, w_p) -> np.ndarray:
     A, B = kinematic_matrices(design, x)
     Adot, _ = kinematic_matrices_rate(design, x, xd)
     adj = adjugate(A)
+    w_p = np.asarray(w_p, dtype=float)
     rate = np.einsum("...ij,...ji->...", adj, Adot)  # d det A / dt
-    num = np.einsum("...ji,...j->...i", B, np.einsum("...ji,...j->...i", adj, np.asarray(w_p, dtype=float)))
+    num = np.einsum("...ji,...j->...i", B, np.einsum("...ji,...j->...i", adj, w_p))
+    # on the five-bar's singularity alone lam_3 = w_p,3 / a33 is regular: [adj(A)^T w_p]_3 = det5 w_p,3 = 0
+    u, a33 = A[..., :, :2], A[..., 2, 2]
+    norms = np.linalg.norm(u, axis=-1)
+    n1, n2, n3 = norms[..., 0], norms[..., 1], norms[..., 2]
+    fivebar_only = (np.abs(adj[..., 2, 2]) < SINGULAR_SINE * n1 * n2) & (np.abs(a33) >= SINGULAR_SINE * design.R * n3)
+    num[..., 2] = np.where(fivebar_only, 0.0, num[..., 2])
     with np.errstate(divide="ignore", invalid="ignore"):
         r = -num / rate[..., None]
     return np.where(np.isfinite(r), r, np.inf)
+
+
+def pole_coefficients(design: Design, trajectory, dynamics, times) -> np.ndarray:
+    """c (N m s) of |tau_i| ~ c / |t - t_s| at Type 2 crossing instants of a sampled motion.
+
+    Parameters
+    ----------
+    design : Design
+    trajectory : Trajectory
+        The samples; each instant of ``times`` must be one of its times.
+    dynamics : InverseDynamics
+        Their torques (inf where a crossing condition fails) and w_p.
+    times : array_like, shape (k,)
+        The crossing instants t_s (s), leg 3's and the five-bar's alike.
+
+    Returns
+    -------
+    ndarray, shape (k, 3)
+        |r_i| of :func:`torque_residues` where tau is infinite at the instant, 0 where it is finite
+        (the crossing condition holds: no pole).
+    """
+    t = np.asarray(times, dtype=float)
+    k = np.searchsorted(trajectory.time, t)
+    c = np.zeros((len(k), 3))
+    if not len(k):
+        return c
+    bad = ~np.all(np.isfinite(dynamics.tau[k]), axis=-1)
+    if bad.any():
+        j = k[bad]
+        c[bad] = np.abs(torque_residues(design, trajectory.x[j], trajectory.xd[j], dynamics.w_p[j]))
+    return c
 
 
 def torque_line(summary: dict) -> str:
@@ -95,8 +136,10 @@ def torque_line(summary: dict) -> str:
     peaks = [math.inf if v is None else float(v) for v in summary["peak_tau"]]
     if not summary.get("unbounded"):
         return "peak |tau| = " + ", ".join(f"{v:.4g}" for v in peaks) + " N m"
-    rows = [(t, row) for t, row in zip(summary.get("singular_times", []), summary.get("pole_coefficient_Nms", []))
-            if any(c > 0 for c in row)]
+    poles = summary.get("pole_coefficient_Nms", [])
+    crossings = [c["time"] for c in summary.get("crossings", [])]  # the rows' instants (leg 3's alone before)
+    times = crossings if len(crossings) == len(poles) else summary.get("singular_times", [])
+    rows = [(t, row) for t, row in zip(times, poles) if any(c > 0 for c in row)]
     vec = lambda row: f"[{', '.join(f'{c:.3g}' for c in row)}] N m s"  # noqa: E731
     if len(rows) > 3:  # a long motion: the largest c of each actuator over its crossings
         poles = [f"up to {vec(np.max([r for _, r in rows], axis=0))} over {len(rows)} crossings"]

@@ -93,7 +93,7 @@ def _pole_strength(plan) -> list[dict]:
     ``Plan.pole_coefficients``) and |tau_3| |t - t_s| on the nearest samples, which tends to c_3."""
     t, tau = plan.trajectory.time, plan.dynamics.tau[:, 2]
     out = []
-    for ts, c in zip(plan.singular_times, plan.pole_coefficients):
+    for ts, c in zip(plan.pole_times, plan.pole_coefficients):
         k0 = int(np.argmin(np.abs(t - ts)))
         rows = []
         for k in (k0 - 8, k0 - 4, k0 - 2, k0 - 1, k0 + 1, k0 + 2, k0 + 4, k0 + 8):
