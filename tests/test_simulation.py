@@ -384,6 +384,10 @@ def test_cli_export_mjcf(tmp_path):
     assert m2.body_subtreemass[0] == pytest.approx(6.8)
     np.testing.assert_allclose(m2.actuator_ctrlrange, [[-5, 5]] * 3)
     assert m2.qpos0[0] + m2.qpos0[1] + m2.qpos0[2] == pytest.approx(2.0)
+    # no joint is named phi: the platform's hinge is relative (phi - q11 - q21), the paper's names otherwise
+    names = [mujoco.mj_id2name(m2, mujoco.mjtObj.mjOBJ_JOINT, j) for j in range(m2.njnt)]
+    assert names == ["q11", "q21", "platform", "q12", "q22", "q13", "q23"]
+    assert m2.qpos0[2] == pytest.approx(2.0 - m2.qpos0[0] - m2.qpos0[1]) and abs(m2.qpos0[2] - 2.0) > 0.1
     assert_clean_error(run("export-mjcf", "--output", tmp_path / "x.xml", "--pose", "1,2"), "--pose")
     assert_clean_error(run("export-mjcf", "--output", tmp_path / "x.xml", "--pose", "5,5,0"), "out of reach")
     assert_clean_error(run("export-mjcf", "--design", tmp_path / "missing.toml", "--output", tmp_path / "x.xml"))

@@ -132,7 +132,8 @@ def build_mjcf(
         if i == 0:
             inner.append(
                 f"""        <body name="platform" pos="{_f(L2[0])} 0 0" quat="{_quat(qa[2])}">
-          <joint name="phi" type="hinge" axis="0 0 1" ref="{_f(qa[2])}"/>
+          <!-- the platform's hinge at C, relative to link 21: its angle is phi - q11 - q21 -->
+          <joint name="platform" type="hinge" axis="0 0 1" ref="{_f(qa[2])}"/>
           {_inertial(design.mp, design.rp * design.R, Izz_p)}
           <geom name="platform_geom" type="capsule" fromto="0 0 0 {_f(design.R)} 0 0" size="{1.5 * width}" rgba="0.9 0.75 0.1 1"/>
           <site name="C" pos="0 0 0" size="0.006"/>

@@ -28,8 +28,10 @@ PHI_TOLERANCE = 0.05
 CROSSING_WINDOW = 0.02
 """Largest gap (s) between a planned and a simulated flip of the platform assembly mode."""
 
-JOINTS = ("q11", "q21", "phi", "q12", "q22", "q13", "q23")
-"""Hinge names in qpos order: q11, q12, q13 absolute; the others relative to their parent link."""
+JOINTS = ("q11", "q21", "platform", "q12", "q22", "q13", "q23")
+"""Hinge names in qpos order: q11, q12, q13 absolute; the others relative to their parent link.
+``platform`` is the platform's hinge at C on link 21, so its angle is phi - q11 - q21 (the absolute
+phi is the sum of the first three; it is not named phi, to avoid reading it as phi)."""
 
 ACTUATED = (0, 3, 5)
 """qpos / qvel indices of q11, q12, q13."""
