@@ -2,11 +2,14 @@
 
 Ctrl-C reaches the whole process group. A spawned worker that took it would die with a traceback,
 possibly holding its task queue's lock, and the pool's exit handler would then wait forever for the
-other workers (about 1 interrupt in 8). So the workers ignore SIGINT (from the moment they are
-spawned: an ignored signal stays ignored across ``exec``) and only the driver handles it:
+other workers (about 1 interrupt in 8). So the workers ignore SIGINT and only the driver handles it.
+The driver blocks SIGINT while it spawns them (a blocked signal stays blocked across ``exec``, so
+a worker holds an early Ctrl-C pending until its initializer ignores it), then unblocks it: a
+Ctrl-C that came meanwhile is delivered then, not lost (ignoring it in the driver instead lost an
+interrupt that came during the spawn, and the sweep ran on). On the interrupt
 :func:`terminate_pool` cancels what is queued, terminates the workers, waits for them a bounded
-time (then kills them) and lets the pool's manager thread finish, so that the process exits in a
-second or two. Chunk parts already written stay, so a rerun resumes.
+time (then kills them) and ends the pool's manager thread (even one waiting for the rest of a result
+that a stopped worker left half-written), so that the process exits in a second or two. Chunk parts already written stay, so a rerun resumes.
 """
 
 from __future__ import annotations
@@ -20,18 +23,32 @@ import warnings
 __all__ = ["spawn_pool", "terminate_pool"]
 
 
+_CAN_BLOCK = hasattr(signal, "pthread_sigmask")
+
+
 def _worker_init() -> None:
-    """Runs in each worker: SIGINT is the driver's (see the module docstring); numpy's
-    floating-point warnings are internal (the kernels mask what they compute)."""
+    """Runs in each worker: SIGINT is the driver's (see the module docstring), ignored here, and a
+    Ctrl-C held pending since the spawn is dropped; numpy's floating-point warnings are internal
+    (the kernels mask what they compute)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if _CAN_BLOCK:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     warnings.simplefilter("ignore", RuntimeWarning)
 
 
 @contextlib.contextmanager
-def _sigint_ignored():
-    """SIGINT ignored in this process meanwhile, so that processes spawned inherit SIG_IGN."""
+def _sigint_held():
+    """SIGINT blocked in this thread meanwhile (processes spawned inherit the mask); one that
+    arrives is delivered when the block ends. Where signals cannot be blocked, ignored instead."""
     if threading.current_thread() is not threading.main_thread():
         yield
+        return
+    if _CAN_BLOCK:
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            yield
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
         return
     old = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
@@ -42,16 +59,28 @@ def _sigint_ignored():
 
 def spawn_pool(workers: int | None):
     """A ``spawn`` :class:`~concurrent.futures.ProcessPoolExecutor` whose workers ignore SIGINT,
-    started at once (not on the first task, which would spawn them with the driver's handler)."""
+    started at once (not on the first task, which would spawn them with the driver's handler). A
+    Ctrl-C during the spawn raises ``KeyboardInterrupt`` here, with the workers already stopped."""
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
+    from multiprocessing import resource_tracker
 
-    with _sigint_ignored():
-        pool = ProcessPoolExecutor(workers or os.cpu_count(), mp_context=multiprocessing.get_context("spawn"),
-                                   initializer=_worker_init)
-        launch = getattr(pool, "_launch_processes", None)  # CPython >= 3.9; else spawned on demand
-        if launch is not None:
-            launch()
+    # the tracker first: starting it unblocks SIGINT in the calling thread (CPython's
+    # resource_tracker.ensure_running), which would let workers spawned after it take a Ctrl-C
+    resource_tracker.ensure_running()
+    pool = None
+    try:
+        with _sigint_held():
+            pool = ProcessPoolExecutor(workers or os.cpu_count(), mp_context=multiprocessing.get_context("spawn"),
+                                       initializer=_worker_init)
+            launch = getattr(pool, "_launch_processes", None)  # CPython >= 3.9; else spawned on demand
+            if launch is not None:
+                launch()
+        os.getpid()  # a call: the interrupt held meanwhile is raised here, inside the try
+    except BaseException:
+        if pool is not None:
+            terminate_pool(pool)
+        raise
     return pool
 
 
@@ -59,6 +88,9 @@ def terminate_pool(pool, timeout: float = 2.0) -> None:
     """Stop ``pool`` now: cancel queued tasks, terminate the workers (kill those still alive after
     ``timeout`` s) and wait at most ``timeout`` s for its manager thread."""
     processes = list((getattr(pool, "_processes", None) or {}).values())
+    # taken before shutdown(), which drops the pool's references to them
+    manager = getattr(pool, "_executor_manager_thread", None)
+    writer = getattr(getattr(pool, "_result_queue", None), "_writer", None)
     pool.shutdown(wait=False, cancel_futures=True)
     for p in processes:
         with contextlib.suppress(Exception):
@@ -69,6 +101,11 @@ def terminate_pool(pool, timeout: float = 2.0) -> None:
             if p.is_alive():
                 p.kill()
                 p.join(1.0)
-    manager = getattr(pool, "_executor_manager_thread", None)
+    # a worker stopped while it wrote a result leaves a partial message that the pool's manager
+    # thread would wait for forever (and the interpreter's exit with it): with every worker gone,
+    # closing the driver's own end of the result pipe gives the manager EOF, so it ends
+    if writer is not None:
+        with contextlib.suppress(Exception):
+            writer.close()
     if manager is not None:
         manager.join(timeout)
