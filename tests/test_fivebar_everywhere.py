@@ -306,3 +306,22 @@ def test_plan_repr_counts_every_kind_of_crossing(example_plan):
     r = repr(example_plan)
     assert f"{len(times)} crossing(s)" in r and len(times) == len(example_plan.singular_times) + 1
     assert np.array_equal(example_plan.pole_times, times) and example_plan.pole_coefficients.shape == (len(times), 3)
+
+
+@pytest.mark.slow
+def test_simulate_reports_the_five_bar_mode_flip_where_planned(example_plan):
+    """MuJoCo driven by the example's torques: the five-bar's mode (from the simulated A1, A2, C
+    sites) flips once, where and the way the plan's crossing record says, and the run counts as
+    tracked; a plan with C fixed has no five-bar flip planned."""
+    from decoupled_rrr.planning import plan_paper
+    from decoupled_rrr.simulation import simulate, simulation_summary
+
+    r = simulate(example_plan)
+    d = r.details
+    five = [c for c in example_plan.crossings if c.kind == "five-bar"]
+    assert len(d["planned_fivebar_flips"]) == len(five) == len(d["simulated_fivebar_flips"]) == 1
+    (tp, sp), (ts, ss) = d["planned_fivebar_flips"][0], d["simulated_fivebar_flips"][0]
+    assert abs(tp - five[0].time) < 1e-3 and sp == ss == five[0].modes[1] != five[0].modes[0]
+    assert abs(ts - tp) < 1e-3 and r.tracked and "1 of the five-bar" in r.outcome
+    assert simulation_summary(r)["simulated_fivebar_flips"] == d["simulated_fivebar_flips"]
+    assert simulate(plan_paper()).details["planned_fivebar_flips"] == []

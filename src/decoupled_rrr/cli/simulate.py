@@ -92,10 +92,15 @@ def lost_line(result) -> str:
                 f"{d['phi_tolerance']:g} rad (peak {result.peak_phi_error:.3g} rad)")
     if not d.get("completed", True):
         return f"lost the plan: MuJoCo stopped on a diverging state at t = {float(result.time[-1]):.4g} s"
+    def at(flips):
+        return ", ".join(f"{f[0]:.4g}" for f in flips) or "-"
+
     planned, made = d.get("planned_flips", []), d.get("simulated_flips", [])
-    return (f"lost the plan: {len(made)} platform-mode flip(s) at t = {', '.join(f'{f[0]:.4g}' for f in made) or '-'} s"
-            f" vs {len(planned)} planned at t = {', '.join(f'{f[0]:.4g}' for f in planned) or '-'} s "
-            f"(within {d.get('crossing_window', 0):g} s)")
+    planned5, made5 = d.get("planned_fivebar_flips", []), d.get("simulated_fivebar_flips", [])
+    kind, planned, made = (("five-bar", planned5, made5) if [f[1] for f in planned] == [f[1] for f in made]
+                           and (planned5 or made5) else ("platform", planned, made))
+    return (f"lost the plan: {len(made)} {kind}-mode flip(s) at t = {at(made)} s vs {len(planned)} planned at "
+            f"t = {at(planned)} s (within {d.get('crossing_window', 0):g} s)")
 
 
 def run_simulate(args) -> int:

@@ -168,6 +168,9 @@ JSON_KEYS: tuple[Quantity, ...] = (
         ("simulation.peak_C_error", "m", "max |C simulated - planned|"),
         ("simulation.planned_flips", "s, 1", "[t, new sigma] of each planned flip of sigma"),
         ("simulation.simulated_flips", "s, 1", "[t, new sigma] of each simulated flip"),
+        ("simulation.planned_fivebar_flips", "s, 1", "[t, new sign] of each planned flip of the five-bar's assembly "
+         "mode (sign of cross(A1 C, A2 C))"),
+        ("simulation.simulated_fivebar_flips", "s, 1", "[t, new sign] of each simulated flip of the five-bar's mode"),
         ("simulation.saturated_fraction", "1", "share of steps with a torque at the limit"),
         ("simulation.phi_tolerance", "rad", "|phi error| above which the plan counts as lost"),
         ("simulation.crossing_window", "s", "how far from its planned instant a flip may happen"),

@@ -140,7 +140,9 @@ def build_mjcf(
           <site name="B3" pos="{_f(design.R)} 0 0" size="0.006"/>
         </body>"""
             )
+            inner.append('        <site name="A1" pos="0 0 0" size="0.005"/>')
         elif i == 1:
+            inner.append('        <site name="A2" pos="0 0 0" size="0.005"/>')
             inner.append(f'        <site name="leg2_end" pos="{_f(L2[1])} 0 0" size="0.005"/>')
         else:
             inner.append('        <site name="A3" pos="0 0 0" size="0.005"/>')

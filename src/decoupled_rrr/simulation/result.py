@@ -86,6 +86,8 @@ class SimulationResult:
                 ("MuJoCo steps", f"{len(self.time) - 1}" + (f" of {d['timestep']:g} s" if "timestep" in d else "")),
                 ("platform-mode flips",
                  f"{len(d.get('simulated_flips', []))} of {len(d.get('planned_flips', []))} planned"),
+                *([("five-bar mode flips", f"{len(d.get('simulated_fivebar_flips', []))} of "
+                    f"{len(d['planned_fivebar_flips'])} planned")] if d.get("planned_fivebar_flips") else []),
                 ("peak |phi error|", numbers([self.peak_phi_error], "rad")),
                 ("peak closure error", numbers([self.peak_closure_error], "m")),
                 ("peak |tau applied|", numbers(d.get("peak_tau_applied", []), "N m"))]
@@ -137,10 +139,28 @@ def _platform_sine(C, B3, A3):
                           B3[..., 0] - A3[..., 0], B3[..., 1] - A3[..., 1])
 
 
+def _fivebar_sine(C, A1, A2):
+    """sin of the angle from A1 C to A2 C for arrays of points (..., 2): its sign is the five-bar's
+    assembly mode (0 at its Type 2 singularity, A1, C, A2 aligned)."""
+    return alignment_sine(C[..., 0] - A1[..., 0], C[..., 1] - A1[..., 1], C[..., 0] - A2[..., 0], C[..., 1] - A2[..., 1])
+
+
 def _planned_flips(design: Design, trajectory: Trajectory):
     """Flips of the platform mode along the plan, from its samples: list of (t, sign after)."""
+    return _planned_mode_flips(design, trajectory)[0]
+
+
+def _planned_mode_flips(design: Design, trajectory: Trajectory):
+    """Flips of the platform mode and of the five-bar's along the plan: two lists of (t, sign after)."""
     jp = inverse_geometry(design, trajectory.x)
-    return _flips(trajectory.time, _platform_sine(jp.B[:, 0], jp.B[:, 2], jp.A[:, 2]))
+    return (_flips(trajectory.time, _platform_sine(jp.B[:, 0], jp.B[:, 2], jp.A[:, 2])),
+            _flips(trajectory.time, _fivebar_sine(jp.B[:, 0], jp.A[:, 0], jp.A[:, 1])))
+
+
+def _matched(planned, simulated, window: float) -> bool:
+    """The simulated flips are the planned ones: as many, each within ``window`` s and the same way."""
+    return len(planned) == len(simulated) and all(
+        abs(tp - ts) <= window and dp == ds for (tp, dp), (ts, ds) in zip(planned, simulated))
 
 
 @dataclass(frozen=True)
@@ -175,10 +195,13 @@ def _timing(recording: Recording, time) -> dict:
     }
 
 
-def _verdict(made, completed, t_end, t_lost, planned, simulated, phi, phi_plan, peak_phi, peak_closure, phi_tolerance):
-    """The one-line ``outcome`` of a run."""
+def _verdict(made, completed, t_end, t_lost, planned, simulated, phi, phi_plan, peak_phi, peak_closure, phi_tolerance,
+             fivebar=((), ())):
+    """The one-line ``outcome`` of a run; ``fivebar`` is (planned, simulated) flips of the five-bar's mode."""
+    planned5, simulated5 = fivebar
     if made:
-        return (f"tracked: {len(simulated)} crossing(s) made, peak phi error {peak_phi:.3g} rad, "
+        five = f" and {len(simulated5)} of the five-bar" if planned5 else ""
+        return (f"tracked: {len(simulated)} crossing(s) made{five}, peak phi error {peak_phi:.3g} rad, "
                 f"peak closure error {peak_closure:.3g} m")
     parts = []
     if not completed:
@@ -186,16 +209,19 @@ def _verdict(made, completed, t_end, t_lost, planned, simulated, phi, phi_plan, 
     if t_lost is not None:
         parts.append(f"phi error exceeded {phi_tolerance:g} rad at t = {t_lost:.4g} s")
     parts.append(f"{len(simulated)} platform-mode flip(s) vs {len(planned)} planned")
+    if planned5 or simulated5:
+        parts.append(f"{len(simulated5)} five-bar mode flip(s) vs {len(planned5)} planned")
     parts.append(f"final phi {phi[-1]:.4g} rad vs planned {phi_plan[-1]:.4g} rad")
     return "not tracked: " + "; ".join(parts)
 
 
 def _evaluate(plan: PlannedSamples, recording: Recording, applied, *, planned_flips, torque_limit,
-              phi_tolerance, crossing_window, settings: dict) -> SimulationResult:
+              phi_tolerance, crossing_window, settings: dict, planned_fivebar_flips=()) -> SimulationResult:
     """Compare a recorded run with its plan: errors, flips, the verdict.
 
-    ``applied`` (n + 1, 3) is the torque of each step (N m); ``planned_flips`` comes from
-    :func:`_planned_flips`; ``settings`` (the run's options and :func:`_timing`) go into
+    ``applied`` (n + 1, 3) is the torque of each step (N m); ``planned_flips`` and
+    ``planned_fivebar_flips`` (the platform's and the five-bar's assembly-mode flips) come from
+    :func:`_planned_mode_flips`; ``settings`` (the run's options and :func:`_timing`) go into
     ``details`` after ``outcome`` and ``completed``. After a divergence only the rows up to
     ``recording.last`` are kept.
     """
@@ -216,11 +242,10 @@ def _evaluate(plan: PlannedSamples, recording: Recording, applied, *, planned_fl
 
     planned = planned_flips
     simulated = _flips(time, sine_sim)
+    planned5, simulated5 = list(planned_fivebar_flips), _flips(time, _fivebar_sine(P["C"], P["A1"], P["A2"]))
     peak_phi = float(np.max(np.abs(phi_err)))
     peak_closure = float(np.max(closure))
-    matched = len(planned) == len(simulated) and all(
-        abs(tp - ts) <= crossing_window and dp == ds for (tp, dp), (ts, ds) in zip(planned, simulated)
-    )
+    matched = _matched(planned, simulated, crossing_window) and _matched(planned5, simulated5, crossing_window)
     completed = recording.completed
     made = bool(matched and completed and peak_phi < phi_tolerance)
     saturated = (float(np.mean(np.any(np.abs(applied) >= torque_limit * (1 - 1e-12), axis=1)))
@@ -228,7 +253,7 @@ def _evaluate(plan: PlannedSamples, recording: Recording, applied, *, planned_fl
     lost = np.nonzero(np.abs(phi_err) >= phi_tolerance)[0]
     t_lost = float(time[lost[0]]) if len(lost) else None
     outcome = _verdict(made, completed, time[-1], t_lost, planned, simulated, phi, phi_plan, peak_phi, peak_closure,
-                       phi_tolerance)
+                       phi_tolerance, (planned5, simulated5))
     details = {
         "outcome": outcome,
         "completed": completed,
@@ -245,6 +270,8 @@ def _evaluate(plan: PlannedSamples, recording: Recording, applied, *, planned_fl
         "time_phi_error_exceeded": t_lost,
         "planned_flips": [[t, s] for t, s in planned],
         "simulated_flips": [[t, s] for t, s in simulated],
+        "planned_fivebar_flips": [[t, s] for t, s in planned5],
+        "simulated_fivebar_flips": [[t, s] for t, s in simulated5],
         "peak_tau_applied": _column_peaks(applied),
     }
     return SimulationResult(
@@ -270,6 +297,8 @@ def simulation_summary(result: SimulationResult, plan_summary: dict | None = Non
         "peak_C_error": d["peak_C_error"],
         "planned_flips": d["planned_flips"],
         "simulated_flips": d["simulated_flips"],
+        "planned_fivebar_flips": d.get("planned_fivebar_flips", []),
+        "simulated_fivebar_flips": d.get("simulated_fivebar_flips", []),
         "saturated_fraction": d["saturated_fraction"],
         "phi_tolerance": d["phi_tolerance"],
         "crossing_window": d["crossing_window"],

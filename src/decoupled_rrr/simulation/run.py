@@ -25,7 +25,7 @@ from .kkt import assembled_state
 from .mjcf import _compiled, build_mjcf
 from .recording import Recording, _record
 from .reference import _checked_torques, _feedback, _Hermite, _joint_motion, _parse_feedback, _torque_interpolant
-from .result import PlannedSamples, SimulationResult, _evaluate, _planned_flips, _timing
+from .result import PlannedSamples, SimulationResult, _evaluate, _planned_mode_flips, _timing
 from .settings import (CROSSING_WINDOW, DEFAULT_TIMESTEP, PHI_TOLERANCE, ControlHold, Integrator, Interpolation,
                        _mujoco)
 
@@ -225,7 +225,8 @@ def _outcome(design, trajectory, setup: _Setup, integrator, rec: Recording, appl
         "feedback": None if s.fb is None else {"kp": s.fb[0], "kd": s.fb[1]},
         "torque_limit": s.torque_limit,
     }
-    return _evaluate(s.planned, rec, applied, planned_flips=_planned_flips(design, trajectory),
+    platform_flips, fivebar_flips = _planned_mode_flips(design, trajectory)
+    return _evaluate(s.planned, rec, applied, planned_flips=platform_flips, planned_fivebar_flips=fivebar_flips,
                      torque_limit=s.torque_limit, phi_tolerance=phi_tolerance, crossing_window=crossing_window,
                      settings=settings)
 

@@ -36,7 +36,7 @@ phi is the sum of the first three; it is not named phi, to avoid reading it as p
 ACTUATED = (0, 3, 5)
 """qpos / qvel indices of q11, q12, q13."""
 
-_SITES = ("C", "B3", "leg2_end", "leg3_end", "A3")  # also the order of the framepos sensors
+_SITES = ("C", "B3", "leg2_end", "leg3_end", "A3", "A1", "A2")  # also the order of the framepos sensors
 _GRAVITY = 9.81
 
 
