@@ -154,7 +154,7 @@ def test_plan_writes_summary_and_trajectory(paper_plan_dir):
     assert s["singular_phi"] == pytest.approx(orientation_singularities(PAPER_DESIGN, (-0.1, 0.45)).phi.tolist(), abs=1e-12)
     assert len(s["singular_times"]) == 2 and s["max_condition_residual"] < 1e-12
     a = np.genfromtxt(paper_plan_dir / "trajectory.csv", delimiter=",", names=True)
-    assert np.all(np.isin(np.round(s["singular_times"], 12), np.round(a["t_s"], 12)))
+    assert np.all(np.isin(np.round(s["singular_times"], 12), np.round(a["time_s"], 12)))
     peak = [np.abs(a[f"tau{i}_Nm"]).max() for i in (1, 2, 3)]
     assert peak == pytest.approx(s["peak_tau"], rel=1e-12)
 
