@@ -217,6 +217,8 @@ def test_design_template_round_trips_and_comments_every_field(tmp_path):
     other = PAPER_DESIGN.replace(L1=(0.31, 0.32, 0.29), mp=0.7, Ip=0.0031, working=(-1, 1, -1))
     (tmp_path / "other.toml").write_text(design_to_toml(other, comments=True))
     assert load_design(tmp_path / "other.toml") == other
+    # only the paper's robot is said to be the paper's
+    assert "Section 3.2" in p.stdout and "Section 3.2" not in (tmp_path / "other.toml").read_text()
     assert run("design", "--design", tmp_path / "other.toml", "--output", tmp_path / "again.toml").returncode == 0
     assert load_design(tmp_path / "again.toml") == other
     code, out, err = cli("plan", "--design", tmp_path / "my.toml", "--output", tmp_path / "P")

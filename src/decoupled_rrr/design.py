@@ -259,8 +259,10 @@ _MEANING = {  # field: (unit, meaning), the comments of design_to_toml(comments=
 
 
 def _commented_toml(d: Design) -> str:
+    paper = all(np.array_equal(np.asarray(getattr(d, f)), np.asarray(getattr(PAPER_DESIGN, f))) for f in _MEANING)
     head = ["# A 3-RRR decoupled robot (Briot et al., RoManSy 2012, Fig. 1a), SI units: read by --design FILE.",
-            "# Every field is required; the values below are the paper's Section 3.2 unless edited."]
+            "# Every field is required" + ("; the values below are the paper's Section 3.2 (edit them)." if paper
+                                          else ".")]
     lines = list(head)
     for section, names in _SECTIONS.items():
         lines.append(f"\n[{section}]")
