@@ -66,8 +66,13 @@ def test_singularities_text_output():
     assert "128.527" in p.stdout and "356.548" in p.stdout and "full rotation: yes" in p.stdout
 
 
-def test_singularities_outside_workspace_is_exit_2():
-    assert_clean_error(run("singularities", "--x", 1.0, "--y", 0.45), "out of reach of the five-bar")
+def test_singularities_outside_workspace_is_exit_2(tmp_path):
+    """One "out of reach" message, whether the command takes a point C or a pose: the leg and its reach."""
+    reach = "is out of reach of leg 1: |O1B1| must lie in [|L1-L2|, L1+L2] = [0, 0.66] m"
+    p = run("singularities", "--x", 1.0, "--y", 0.45)
+    assert_clean_error(p, "point C (x=1 m, y=0.45 m) " + reach)
+    assert_clean_error(run("export-mjcf", "--pose", "1", "0.45", "0", "--output", tmp_path / "x.xml"),
+                       "pose (x=1 m, y=0.45 m, phi=0 rad) " + reach)
 
 
 def test_bad_design_file_is_exit_2_naming_key(tmp_path):

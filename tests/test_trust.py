@@ -97,7 +97,7 @@ def test_non_finite_input_is_an_error_naming_the_argument(call):
 
 
 def test_unreachable_C_is_an_error_not_an_empty_list():
-    with pytest.raises(UnreachableError, match="five-bar"):
+    with pytest.raises(UnreachableError, match=r"point C \(x=5 m, y=5 m\) is out of reach of leg 1"):
         orientation_singularities(PAPER_DESIGN, (5, 5))
 
 

@@ -199,11 +199,14 @@ def direct_geometry(design: Design, q) -> DirectSolutions:
 
 
 def unreachable_error(design: Design, pose, *, leg: int, sample: int | None) -> UnreachableError:
-    """The one "out of reach" error: the pose, its sample, the leg and the leg's reach interval."""
+    """The one "out of reach" error: the pose [x, y, phi] (or the point C = [x, y]), its sample, the
+    leg and the leg's reach interval."""
     L1, L2 = design.L1[leg - 1], design.L2[leg - 1]
     where = "" if sample is None else f" at sample {sample}"
+    what = (f"point C (x={pose[0]:.6g} m, y={pose[1]:.6g} m)" if len(pose) == 2 else
+            f"pose (x={pose[0]:.6g} m, y={pose[1]:.6g} m, phi={pose[2]:.6g} rad)")
     return UnreachableError(
-        f"pose (x={pose[0]:.6g} m, y={pose[1]:.6g} m, phi={pose[2]:.6g} rad){where} is out of reach of leg {leg}: "
+        f"{what}{where} is out of reach of leg {leg}: "
         f"|O{leg}B{leg}| must lie in [|L1-L2|, L1+L2] = [{abs(L1 - L2):.6g}, {L1 + L2:.6g}] m",
         leg=leg, sample=sample,
     )

@@ -22,7 +22,7 @@ import numpy as np
 from . import checks
 from .design import Design
 from .errors import InputError, UnreachableError
-from .geometry import alignment_sines, inverse_geometry
+from .geometry import alignment_sines, inverse_geometry, unreachable_error
 from .kernels.source import alignment_sine, annulus_margin, circle_intersection
 
 __all__ = [
@@ -390,5 +390,8 @@ def full_rotation_region(design: Design, x, y, *, fivebar_tol: float = FIVEBAR_T
 
 def require_reachable(design: Design, C):
     """Raise :class:`UnreachableError` if the five-bar cannot reach C."""
-    if not design_verdicts(design, checks.samples("C", C, 2)).reach:
-        raise UnreachableError(f"C = ({C[0]:.6g}, {C[1]:.6g}) m is out of reach of the five-bar (legs 1 and 2)", leg=1, sample=None)
+    C = checks.samples("C", C, 2)
+    if not design_verdicts(design, C).reach:
+        d = np.hypot(C[0] - design.base[:2, 0], C[1] - design.base[:2, 1])
+        out = annulus_margin(np.asarray(design.L1[:2]), np.asarray(design.L2[:2]), d) <= 0
+        raise unreachable_error(design, C, leg=int(np.argmax(out)) + 1 if out.any() else 1, sample=None)
