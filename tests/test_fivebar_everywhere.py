@@ -297,6 +297,13 @@ def test_robustness_command_prints_each_kind_of_crossing_made(tmp_path, example_
         line = next(ln for ln in lines if ln.startswith(f"fb / {ctrl}:"))
         assert (f"leg 3's in {r['leg3_crossed']}/{r['runs']}, the five-bar's in {r['fivebar_crossed']}/{r['runs']}"
                 in line), line
+    # the study's notebook rows say the same
+    from decoupled_rrr.robustness.results import result_rows
+
+    rows = dict(result_rows(True, s, tmp_path / "r"))
+    for ctrl, r in s["results"]["fb"].items():
+        assert (f"(leg 3's crossings as planned in {r['leg3_crossed']}, the five-bar's in {r['fivebar_crossed']})"
+                in rows[f"fb, {ctrl}"])
 
 
 def test_plan_repr_counts_every_kind_of_crossing(example_plan):

@@ -159,8 +159,11 @@ def result_rows(complete: bool, summary: dict, output) -> list[tuple[str, str]]:
     rows = [("runs", f"{summary['runs']} ({len(summary['plans'])} plan(s) x {len(summary['controllers'])} "
                      f"controller(s) x {summary['seeds']} seeds)")]
     for plan, ctrls in summary["results"].items():
+        fivebar = bool(summary.get("plans", {}).get(plan, {}).get("fivebar_crossings"))
         for ctrl, r in ctrls.items():
             med = r["peak_phi_error"]["median"]
-            rows.append((f"{plan}, {ctrl}", f"{r['successes']} of {r['runs']} crossed; median peak |phi error| "
+            made = (f" (leg 3's crossings as planned in {r['leg3_crossed']}, the five-bar's in {r['fivebar_crossed']})"
+                    if fivebar and "fivebar_crossed" in r else "")
+            rows.append((f"{plan}, {ctrl}", f"{r['successes']} of {r['runs']} crossed{made}; median peak |phi error| "
                                             + ("–" if med is None else f"{med:.3g} rad")))
     return rows + [("output", str(output))]
