@@ -29,14 +29,13 @@ import numpy as np
 
 from ..design import Design
 from ..errors import InputError
-from ..geometry import assembly_modes
 from ..trajectory import Trajectory
 from .conditions import Conditions, ControllerSpec, Sensor, perturbed_design
 from .control import Controller, make_reference
 from .kkt import _site_ids, assembled_state
 from .mjcf import load_model
 from .reference import _checked_torques, _torque_interpolant
-from .result import _flips, _planned_flips
+from .result import _flips, _planned_mode_flips
 from .settings import ACTUATED, PHI_TOLERANCE, Interpolation, _mujoco
 
 __all__ = ["ClosedLoopResult", "run_closed_loop", "robot_model", "GOAL_TOLERANCE", "MAX_PERIODS"]
@@ -210,10 +209,9 @@ def _matched(planned, made) -> int:
 
 
 def _outcome(design, tr, t_k, phi, phi_ref, sine, det5, applied, limit, wall) -> ClosedLoopResult:
-    planned = _planned_flips(design, tr)
+    planned, planned5 = _planned_mode_flips(design, tr)  # the platform's and the five-bar's
     made_flips = _flips(t_k, np.nan_to_num(sine))
     good = _matched(planned, made_flips)
-    planned5 = _flips(tr.time, assembly_modes(design, tr.x)[0])
     made5 = _flips(t_k, np.nan_to_num(det5))
     good5 = _matched(planned5, made5)
     err = np.abs(phi - phi_ref)

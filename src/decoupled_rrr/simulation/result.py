@@ -145,11 +145,6 @@ def _fivebar_sine(C, A1, A2):
     return alignment_sine(C[..., 0] - A1[..., 0], C[..., 1] - A1[..., 1], C[..., 0] - A2[..., 0], C[..., 1] - A2[..., 1])
 
 
-def _planned_flips(design: Design, trajectory: Trajectory):
-    """Flips of the platform mode along the plan, from its samples: list of (t, sign after)."""
-    return _planned_mode_flips(design, trajectory)[0]
-
-
 def _planned_mode_flips(design: Design, trajectory: Trajectory):
     """Flips of the platform mode and of the five-bar's along the plan: two lists of (t, sign after)."""
     jp = inverse_geometry(design, trajectory.x)
