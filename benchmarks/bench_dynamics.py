@@ -29,14 +29,15 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
+from timing import best_of  # noqa: E402  (benchmarks/timing.py)
+
 from decoupled_rrr.design import PAPER_DESIGN  # noqa: E402
 from decoupled_rrr.dynamics import DynamicModel, inverse_dynamics, torques  # noqa: E402
 from decoupled_rrr.dynamics.kernel import constants, flat_constants  # noqa: E402
 from decoupled_rrr.dynamics.torque_only import PARALLEL_SAMPLES, THREADS  # noqa: E402
-from decoupled_rrr.kernels import backends  # noqa: E402
 from decoupled_rrr.geometry import inverse_geometry  # noqa: E402
+from decoupled_rrr.kernels import backends  # noqa: E402
 from decoupled_rrr.singularities import singularity_indicators  # noqa: E402
-from timing import best_of  # noqa: E402  (benchmarks/timing.py)
 
 N_BATCH = 100_000
 N_BASELINE = 2_000
@@ -58,7 +59,11 @@ def samples(design, n, rng, *, min_sine=0.1):
         )
         X = X[inverse_geometry(design, X, mask=True).reachable.all(-1)]
         s = singularity_indicators(design, X)
-        ok = (np.abs(s.type1) >= min_sine).all(-1) & (np.abs(s.fivebar) >= min_sine) & (np.abs(s.orientation) >= min_sine)
+        ok = (
+            (np.abs(s.type1) >= min_sine).all(-1)
+            & (np.abs(s.fivebar) >= min_sine)
+            & (np.abs(s.orientation) >= min_sine)
+        )
         found.append(X[ok])
         count += int(ok.sum())
     X = np.concatenate(found)[:n]

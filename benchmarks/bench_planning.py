@@ -16,16 +16,15 @@ Baselines in the same run:
 from __future__ import annotations
 
 import math
-import time
 from math import factorial
 
 import numpy as np
+from timing import best_of  # noqa: E402  (benchmarks/timing.py)
 
 from decoupled_rrr.design import PAPER_DESIGN
 from decoupled_rrr.dynamics import DynamicModel, crossing_acceleration
 from decoupled_rrr.planning import Method, MotionSpec, plan_motion, plan_paper, plan_turn
 from decoupled_rrr.singularities import orientation_singularities
-from timing import best_of  # noqa: E402  (benchmarks/timing.py)
 
 C0 = (-0.1, 0.45)
 TURNS = (1, 2, 5, 10, 50)
@@ -78,8 +77,16 @@ def plain_case2(samples: int = 1501):
 
 
 def _turn(turns, method):
-    return plan_turn(PAPER_DESIGN, C0, method=method, turns=turns, duration=1.5 * turns, phi_start=math.pi / 2,
-                     samples=301 * turns, max_iter=300)
+    return plan_turn(
+        PAPER_DESIGN,
+        C0,
+        method=method,
+        turns=turns,
+        duration=1.5 * turns,
+        phi_start=math.pi / 2,
+        samples=301 * turns,
+        max_iter=300,
+    )
 
 
 def _turns() -> dict:
@@ -87,28 +94,41 @@ def _turns() -> dict:
     for n in TURNS:
         opt_s, opt = _best(lambda: _turn(n, Method.OPTIMAL), 3 if n <= 10 else 2)
         cross_s, cross = _best(lambda: _turn(n, Method.CROSSING), 3)
-        rows.append({
-            "turns": n, "optimal_seconds": opt_s, "optimal_seconds_per_turn": opt_s / n,
-            "crossing_seconds": cross_s, "optimal_vs_crossing_time_ratio": opt_s / cross_s,
-            "evaluations": opt.optimiser["evaluations"], "parameters": opt.optimiser["parameters"],
-            "segments_evaluated": opt.optimiser["segments_evaluated"],
-            "optimal_peak_tau": float(opt.peak_tau.max()), "crossing_peak_tau": float(cross.peak_tau.max()),
-            "min_crossing_speed": float(opt.crossing_speeds.min()), "unbounded": bool(opt.unbounded),
-        })
+        rows.append(
+            {
+                "turns": n,
+                "optimal_seconds": opt_s,
+                "optimal_seconds_per_turn": opt_s / n,
+                "crossing_seconds": cross_s,
+                "optimal_vs_crossing_time_ratio": opt_s / cross_s,
+                "evaluations": opt.optimiser["evaluations"],
+                "parameters": opt.optimiser["parameters"],
+                "segments_evaluated": opt.optimiser["segments_evaluated"],
+                "optimal_peak_tau": float(opt.peak_tau.max()),
+                "crossing_peak_tau": float(cross.peak_tau.max()),
+                "min_crossing_speed": float(opt.crossing_speeds.min()),
+                "unbounded": bool(opt.unbounded),
+            }
+        )
     per_turn = np.array([r["optimal_seconds_per_turn"] for r in rows])
     for r in rows:
         r["per_turn_vs_1_turn"] = r["optimal_seconds_per_turn"] / per_turn[0]
     by = {r["turns"]: r for r in rows}
     return {
         "optimal_vs_turns": rows,
-        "optimal_10_turns_seconds": by[10]["optimal_seconds"], "optimal_10_turns_target_seconds": 1.0,
-        "optimal_50_turns_seconds": by[50]["optimal_seconds"], "optimal_50_turns_target_seconds": 5.0,
+        "optimal_10_turns_seconds": by[10]["optimal_seconds"],
+        "optimal_10_turns_target_seconds": 1.0,
+        "optimal_50_turns_seconds": by[50]["optimal_seconds"],
+        "optimal_50_turns_target_seconds": 5.0,
         "per_turn_cost_max_over_min": float(per_turn.max() / per_turn.min()),
         "per_turn_cost_max_vs_1_turn": float(per_turn.max() / per_turn[0]),
         "per_turn_cost_meaning": "optimal seconds per turn, max over 1..50 turns / the 1-turn plan's (<= 2: flat "
-                                 "or falling; the min is the 50-turn plan's, whose periodic core costs no more per turn)",
-        "turns_meet_targets": bool(by[10]["optimal_seconds"] <= 1.0 and by[50]["optimal_seconds"] <= 5.0
-                                   and per_turn.max() / per_turn[0] <= 2.0),
+        "or falling; the min is the 50-turn plan's, whose periodic core costs no more per turn)",
+        "turns_meet_targets": bool(
+            by[10]["optimal_seconds"] <= 1.0
+            and by[50]["optimal_seconds"] <= 5.0
+            and per_turn.max() / per_turn[0] <= 2.0
+        ),
     }
 
 
@@ -116,19 +136,28 @@ def _spin() -> dict:
     n = SPIN_TURNS
     spec = dict(turns=n, duration=1.5 * n, samples=100 * n + 1)
     spin_s, spin = _best(lambda: plan_motion(PAPER_DESIGN, MotionSpec(spin=True, **spec)), 3)
-    opt_s, opt = _best(lambda: plan_motion(PAPER_DESIGN, MotionSpec(spin=True, method=Method.OPTIMAL, **spec)), 2)
+    opt_s, opt = _best(
+        lambda: plan_motion(PAPER_DESIGN, MotionSpec(spin=True, method=Method.OPTIMAL, **spec)), 2
+    )
     rest_s, rest = _best(lambda: plan_motion(PAPER_DESIGN, MotionSpec(**spec)), 1)
     return {
-        "spin_turns": n, "spin_samples": len(spin.trajectory),
-        "spin_crossing_seconds": spin_s, "spin_optimal_seconds": opt_s, "spin_target_seconds": 2.0,
+        "spin_turns": n,
+        "spin_samples": len(spin.trajectory),
+        "spin_crossing_seconds": spin_s,
+        "spin_optimal_seconds": opt_s,
+        "spin_target_seconds": 2.0,
         "spin_meets_target": bool(max(spin_s, opt_s) <= 2.0),
         "spin_baseline": f"crossing method, rest to rest, the same {n} turns and samples",
-        "spin_baseline_seconds": rest_s, "spin_crossing_speedup_vs_baseline": rest_s / spin_s,
+        "spin_baseline_seconds": rest_s,
+        "spin_crossing_speedup_vs_baseline": rest_s / spin_s,
         "spin_optimal_speedup_vs_baseline": rest_s / opt_s,
-        "spin_crossings": len(spin.singular_times), "spin_unbounded": bool(spin.unbounded or opt.unbounded),
+        "spin_crossings": len(spin.singular_times),
+        "spin_unbounded": bool(spin.unbounded or opt.unbounded),
         "spin_max_condition_residual": float(max(spin.max_condition_residual, opt.max_condition_residual)),
-        "spin_crossing_peak_tau": float(spin.peak_tau.max()), "spin_optimal_peak_tau": float(opt.peak_tau.max()),
-        "baseline_peak_tau": float(rest.peak_tau.max()), "spin_mean_speed": spin.spin["mean_speed"],
+        "spin_crossing_peak_tau": float(spin.peak_tau.max()),
+        "spin_optimal_peak_tau": float(opt.peak_tau.max()),
+        "baseline_peak_tau": float(rest.peak_tau.max()),
+        "spin_mean_speed": spin.spin["mean_speed"],
     }
 
 

@@ -23,7 +23,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 from timing import best_of  # noqa: E402  (benchmarks/timing.py)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -48,8 +47,9 @@ def run() -> dict:
 
     single = {}
     for kind in ControllerKind:
-        wall, res = _best(lambda: run_closed_loop(PAPER_DESIGN, tr, tau, ControllerSpec(kind=kind), Conditions(),
-                                                  seed=0))
+        wall, res = _best(
+            lambda: run_closed_loop(PAPER_DESIGN, tr, tau, ControllerSpec(kind=kind), Conditions(), seed=0)
+        )
         single[f"run_{kind.value}_s"] = wall
         single[f"run_{kind.value}_success"] = bool(res.success)
     sim_seconds = float(tr.time[-1] - tr.time[0]) + Conditions().hold
@@ -60,16 +60,24 @@ def run() -> dict:
         write_plan(fast, tmp / "fast")
         spec = RobustnessSpec(seed=2012, seeds=seeds)
         t0 = time.perf_counter()
-        study = run_robustness(spec, [tmp / "case2", tmp / "fast"], tmp / "study", scheduler="processes", workers=2)
+        study = run_robustness(
+            spec, [tmp / "case2", tmp / "fast"], tmp / "study", scheduler="processes", workers=2
+        )
         wall = time.perf_counter() - t0
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     parts = study.summary["parts"]
     runs = study.summary["runs"]
-    rates = {f"{plan}/{ctrl}": r["success_rate"] for plan, per in study.summary["results"].items()
-             for ctrl, r in per.items()}
-    bounds = {f"{plan}/{ctrl}": r["p_fail_upper_95"] for plan, per in study.summary["results"].items()
-              for ctrl, r in per.items()}
+    rates = {
+        f"{plan}/{ctrl}": r["success_rate"]
+        for plan, per in study.summary["results"].items()
+        for ctrl, r in per.items()
+    }
+    bounds = {
+        f"{plan}/{ctrl}": r["p_fail_upper_95"]
+        for plan, per in study.summary["results"].items()
+        for ctrl, r in per.items()
+    }
     return {
         "motion": "paper Case 2 (MotionSpec(): C fixed, phi 90 -> 450 deg in 1.5 s, 2 crossings) + 0.2 s hold",
         "cpus": os.cpu_count(),

@@ -26,7 +26,6 @@ import time
 import numpy as np
 from timing import best_of  # noqa: E402  (benchmarks/timing.py)
 
-
 _best = best_of  # (seconds, result) of the best of ``repeat`` calls
 
 
@@ -67,8 +66,17 @@ def run() -> dict:
         sim.assembled_state(model, data, PAPER_DESIGN, tr.x[0], tr.xd[0])
         mujoco.mj_getState(model, data, state0[0], spec)
         warm[0] = data.qacc_warmstart
-        runner.rollout([model], [data], state0, held, skip_checks=True, nstep=n, initial_warmstart=warm, state=None,
-                       sensordata=sensors)
+        runner.rollout(
+            [model],
+            [data],
+            state0,
+            held,
+            skip_checks=True,
+            nstep=n,
+            initial_warmstart=warm,
+            state=None,
+            sensordata=sensors,
+        )
 
     def timed(fn):  # (wall s, this thread's CPU s, result): the CPU time does not count waiting for a core
         w0, c0 = time.perf_counter(), time.thread_time()
@@ -96,15 +104,37 @@ def run() -> dict:
     for h in (1e-3, 5e-4, 2e-4, 1e-4):
         for hold in (sim.ControlHold.STAGE, sim.ControlHold.STEP):
             w, r = _best(lambda: package(dt=h, hold=hold), repeat=1)
-            sweep.append({"dt": h, "hold": hold.value, "integrator": "RK4", "peak_phi_error": r.peak_phi_error,
-                          "peak_closure_error": r.peak_closure_error, "crossings_made": r.crossings_made,
-                          "sim_seconds_per_wall_second": T / w})
+            sweep.append(
+                {
+                    "dt": h,
+                    "hold": hold.value,
+                    "integrator": "RK4",
+                    "peak_phi_error": r.peak_phi_error,
+                    "peak_closure_error": r.peak_closure_error,
+                    "crossings_made": r.crossings_made,
+                    "sim_seconds_per_wall_second": T / w,
+                }
+            )
     w, r = _best(lambda: package(dt=dt, integrator=sim.Integrator.IMPLICITFAST), repeat=1)
-    sweep.append({"dt": dt, "hold": "stage", "integrator": "implicitfast", "peak_phi_error": r.peak_phi_error,
-                  "peak_closure_error": r.peak_closure_error, "crossings_made": r.crossings_made,
-                  "sim_seconds_per_wall_second": T / w})
-    ok = [s for s in sweep if s["integrator"] == "RK4" and s["hold"] == "stage"
-          and s["peak_closure_error"] < 1e-6 and s["peak_phi_error"] < 1e-3]
+    sweep.append(
+        {
+            "dt": dt,
+            "hold": "stage",
+            "integrator": "implicitfast",
+            "peak_phi_error": r.peak_phi_error,
+            "peak_closure_error": r.peak_closure_error,
+            "crossings_made": r.crossings_made,
+            "sim_seconds_per_wall_second": T / w,
+        }
+    )
+    ok = [
+        s
+        for s in sweep
+        if s["integrator"] == "RK4"
+        and s["hold"] == "stage"
+        and s["peak_closure_error"] < 1e-6
+        and s["peak_phi_error"] < 1e-3
+    ]
     needed = max(ok, key=lambda s: s["dt"]) if ok else None
 
     return {
@@ -121,18 +151,18 @@ def run() -> dict:
         "ratio_to_raw_pairs_min_median_max": [min(pairs), float(np.median(pairs)), max(pairs)],
         "ratio_to_raw_cpu": min(cpus["raw"]) / min(cpus["package"]),
         "ratio_cpu_meaning": "the same ratio of the best CPU times of the calling thread (where all the work runs): "
-                             "immune to waiting for a core while other processes run, not to sharing one",
+        "immune to waiting for a core while other processes run, not to sharing one",
         "rollout_ratio_to_raw_cpu": min(cpus["raw"]) / min(cpus["rollout"]),
         "loop_ratio_to_raw": wall_raw / wall_loop,
         "loop_ratio_meaning": "the same with the package's stepping loop alone (recording included; without the "
-                              "set-up of its tables and reference and the evaluation of the run)",
+        "set-up of its tables and reference and the evaluation of the run)",
         "rollout_ratio_to_raw": wall_raw / wall_roll,
         "rollout_meaning": "MuJoCo's rollout of the plain model, constant ctrl, sensors recorded / the raw mj_step "
-                           "loop (> 1: the loop in C saves Python's call per step)",
+        "loop (> 1: the loop in C saves Python's call per step)",
         "loop_ratio_to_rollout": wall_roll / wall_loop,
         "loop_to_rollout_meaning": "the package's stepping loop / that rollout: the rest is the control table (MuJoCo "
-                                   "reads each motor's time-stamped history at every RK4 stage, a binary search over "
-                                   "its samples, 12 a step) and the refills of its chunks",
+        "reads each motor's time-stamped history at every RK4 stage, a binary search over "
+        "its samples, 12 a step) and the refills of its chunks",
         "wall_seconds_package_loop": wall_loop,
         "wall_seconds_rollout": wall_roll,
         "wall_seconds_alternating": walls,
@@ -151,7 +181,7 @@ def run() -> dict:
         "target_ratio_to_raw": 0.9,
         "meets_target": bool(wall_raw / wall_pkg >= 0.9),
         "note": "best of 7 alternating (package, raw, rollout) or of 3 wall times; other processes on the machine make "
-                "them noisy",
+        "them noisy",
     }
 
 

@@ -47,9 +47,13 @@ def _paired(cmd, base, runs: int = RUNS, env=None) -> dict:
     for _ in range(runs):
         a.append(_wall(cmd, env))
         b.append(_wall(base))
-    return {"seconds_median": statistics.median(a), "seconds_min": min(a), "seconds_max": max(a),
-            "baseline_seconds_median": statistics.median(b),
-            "ratio_to_baseline_median": statistics.median(x / y for x, y in zip(a, b))}
+    return {
+        "seconds_median": statistics.median(a),
+        "seconds_min": min(a),
+        "seconds_max": max(a),
+        "baseline_seconds_median": statistics.median(b),
+        "ratio_to_baseline_median": statistics.median(x / y for x, y in zip(a, b)),
+    }
 
 
 def run() -> dict:
@@ -61,15 +65,20 @@ def run() -> dict:
             "help": _paired([EXE, "--help"], base),
             "plan": _paired([EXE, "plan", "--output", str(Path(tmp) / "P")], base),
             "import_decoupled_rrr": _paired([sys.executable, "-c", "import decoupled_rrr"], base),
-            "first_call_numpy": _paired([sys.executable, "-c", FIRST_CALL.format(backend="numpy")], base, env=env),
-            "first_call_compiled_warm_cache": _paired([sys.executable, "-c", FIRST_CALL.format(backend="compiled")],
-                                                      base, env=env),
+            "first_call_numpy": _paired(
+                [sys.executable, "-c", FIRST_CALL.format(backend="numpy")], base, env=env
+            ),
+            "first_call_compiled_warm_cache": _paired(
+                [sys.executable, "-c", FIRST_CALL.format(backend="compiled")], base, env=env
+            ),
         }
         cold = dict(env, NUMBA_CACHE_DIR=str(Path(tmp) / "numba-cache"))
         out["first_call_compiled_cold_cache_seconds"] = _wall(
-            [sys.executable, "-c", FIRST_CALL.format(backend="compiled")], cold)
-    out["numba_load_seconds"] = (out["first_call_compiled_warm_cache"]["seconds_median"]
-                                 - out["first_call_numpy"]["seconds_median"])
+            [sys.executable, "-c", FIRST_CALL.format(backend="compiled")], cold
+        )
+    out["numba_load_seconds"] = (
+        out["first_call_compiled_warm_cache"]["seconds_median"] - out["first_call_numpy"]["seconds_median"]
+    )
     out["targets"] = {"help_seconds": 0.25, "plan_seconds": 0.5}
     out["met"] = {"help": out["help"]["seconds_median"] <= 0.25, "plan": out["plan"]["seconds_median"] <= 0.5}
     return out

@@ -29,19 +29,39 @@ import tempfile
 import time
 
 import numpy as np
+from timing import best_of  # noqa: E402  (benchmarks/timing.py)
 
 from decoupled_rrr.design import PAPER_DESIGN
 from decoupled_rrr.singularities import full_rotation, full_rotation_region
-from decoupled_rrr.sweep import evaluate_chunk, evaluate_points, make_design, parse_spec, run_sweep, sample_designs, \
-    workspace_points
-from timing import best_of  # noqa: E402  (benchmarks/timing.py)
+from decoupled_rrr.sweep import (
+    evaluate_chunk,
+    evaluate_points,
+    make_design,
+    parse_spec,
+    run_sweep,
+    sample_designs,
+    workspace_points,
+)
 
 N_DESIGNS = 16384
 LOOP_POINT_DESIGNS = 12
 SPEC = {
-    "parameters": {"R": [0.05, 0.2], "L1_3": [0.2, 0.45], "L2_3": [0.2, 0.45], "xO3": [-0.1, 0.2], "yO3": [0.45, 0.8]},
+    "parameters": {
+        "R": [0.05, 0.2],
+        "L1_3": [0.2, 0.45],
+        "L2_3": [0.2, 0.45],
+        "xO3": [-0.1, 0.2],
+        "yO3": [0.45, 0.8],
+    },
     "sampling": {"method": "lhs", "n": N_DESIGNS, "seed": 7},
-    "workspace": {"shape": "box", "xmin": -0.12, "xmax": 0.12, "ymin": 0.23, "ymax": 0.47, "resolution": 0.01},
+    "workspace": {
+        "shape": "box",
+        "xmin": -0.12,
+        "xmax": 0.12,
+        "ymin": 0.23,
+        "ymax": 0.47,
+        "resolution": 0.01,
+    },
     "chunks": {"designs": 512, "points": 1024},
     "torque": {"enabled": False},
 }
@@ -77,7 +97,9 @@ def run() -> dict:
         full = 0
         for a in range(0, N, cd):
             for b in range(0, P, cp):
-                full += int(evaluate_chunk(params[a:a + cd], points[b:b + cp], working, 1e-6, a)["n_full"].sum())
+                full += int(
+                    evaluate_chunk(params[a : a + cd], points[b : b + cp], working, 1e-6, a)["n_full"].sum()
+                )
         return full
 
     t_kernel, n_full = _best(kernel, 3)
@@ -86,8 +108,9 @@ def run() -> dict:
     from distributed import LocalCluster
 
     t0 = time.perf_counter()
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
-                      silence_logs=40) as cluster:
+    with LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
+    ) as cluster:
         startup = time.perf_counter() - t0
         t_cluster, table_cluster = _sweep_geometry(spec, cluster.scheduler_address)
     assert table_cluster.equals(table_sync), "cluster and synchronous sweeps disagree"
@@ -99,9 +122,13 @@ def run() -> dict:
         local[f"sweep_{name}_2_evals_per_s"] = evals / t_local
 
     # torque stage: 24 designs x 1 selected point, optimal reference turns, 2 designs per task
-    torque_spec = {**SPEC, "sampling": {"method": "lhs", "n": 64, "seed": 7},
-                   "torque": {"selected": 1, "top_k": 24, "method": "optimal", "max_iter": 10, "samples": 201},
-                   "chunks": {"designs": 64, "points": 1024, "torque": 2}, "run": {"workers": 2}}
+    torque_spec = {
+        **SPEC,
+        "sampling": {"method": "lhs", "n": 64, "seed": 7},
+        "torque": {"selected": 1, "top_k": 24, "method": "optimal", "max_iter": 10, "samples": 201},
+        "chunks": {"designs": 64, "points": 1024, "torque": 2},
+        "run": {"workers": 2},
+    }
     plans = {}
     tables = []
     for name in ("synchronous", "threads", "processes"):

@@ -32,7 +32,10 @@ def main(names=None) -> int:
         load = os.getloadavg()[0]
         res = mod.run()
         res["wall_seconds"] = time.perf_counter() - t0
-        res["machine"] = {"cpu_count": os.cpu_count(), "load_average_1min_before_after": [load, os.getloadavg()[0]]}
+        res["machine"] = {
+            "cpu_count": os.cpu_count(),
+            "load_average_1min_before_after": [load, os.getloadavg()[0]],
+        }
         name = f.stem.removeprefix("bench_")
         (out_dir / f"{name}.json").write_text(json.dumps(res, indent=2) + "\n")
         print(f"== {name} ==")

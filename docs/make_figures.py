@@ -71,8 +71,13 @@ def workspace_figure(design=PAPER_DESIGN, *, n: int = 261) -> Figure:
 
     path = CPath(kind="polyline", points=[(0.05, 0.25), (0.05, 0.12)], duration=2.0)
     plan = plan_motion(design, MotionSpec(path=path, turns=1.0, duration=2.0, samples=801))
-    fig, _ = figure(design, PAPER_START_POSE[:2], plan=plan, grid=(np.linspace(-0.65, 0.75, n), np.linspace(-0.70, 0.70, n)),
-                    title="C's workspace: crossing the five-bar singularity (paper's robot)")
+    fig, _ = figure(
+        design,
+        PAPER_START_POSE[:2],
+        plan=plan,
+        grid=(np.linspace(-0.65, 0.75, n), np.linspace(-0.70, 0.70, n)),
+        title="C's workspace: crossing the five-bar singularity (paper's robot)",
+    )
     return fig
 
 
@@ -86,8 +91,11 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output", type=Path, default=HERE / "figures", help="folder for the PNG files")
     args = parser.parse_args(argv)
-    for name, fig in (("conventions", conventions_figure()), ("rotation_region", rotation_region_figure()),
-                      ("workspace", workspace_figure())):
+    for name, fig in (
+        ("conventions", conventions_figure()),
+        ("rotation_region", rotation_region_figure()),
+        ("workspace", workspace_figure()),
+    ):
         print(save(fig, args.output / f"{name}.png"))
     return 0
 

@@ -39,11 +39,23 @@ def main(out: Path | None = None) -> dict:
     case1, case2 = plan_paper(method=Method.POLYNOMIAL), plan_paper(method=Method.CROSSING)
     print("Case 1 unbounded:", case1.unbounded, "| Case 2 peak |tau| (N m):", np.round(case2.peak_tau, 3))
     # 4. beyond the paper: two turns clockwise while C moves along an arc, optimised
-    spec = MotionSpec(path=CPath(kind="circle", center=tuple(C), radius=0.02, arc=np.pi, duration=3.0),
-                      turns=-2, duration=3.0, method=Method.OPTIMAL, max_iter=40, samples=1201)
+    spec = MotionSpec(
+        path=CPath(kind="circle", center=tuple(C), radius=0.02, arc=np.pi, duration=3.0),
+        turns=-2,
+        duration=3.0,
+        method=Method.OPTIMAL,
+        max_iter=40,
+        samples=1201,
+    )
     best = plan_motion(d, spec)
-    print("moving C, 2 turns: crossings at t =", np.round(best.singular_times, 4), "s; peak |tau| =",
-          np.round(best.peak_tau, 3), "N m; residual", f"{best.max_condition_residual:.1e}")
+    print(
+        "moving C, 2 turns: crossings at t =",
+        np.round(best.singular_times, 4),
+        "s; peak |tau| =",
+        np.round(best.peak_tau, 3),
+        "N m; residual",
+        f"{best.max_condition_residual:.1e}",
+    )
     # 5. torques on your own trajectory (any x, xd, xdd arrays of shape (N, 3))
     tr = case2.trajectory
     r = inverse_dynamics(d, tr.x, tr.xd, tr.xdd, xddd=tr.xddd)

@@ -44,8 +44,10 @@ def build(source: Path = HERE / "tour.py") -> nbformat.NotebookNode:
     nb.cells = cells(source.read_text(encoding="utf-8"))
     for k, cell in enumerate(nb.cells):  # stable ids: the file changes only when the script does
         cell["id"] = f"cell-{k}"
-    nb.metadata = {"kernelspec": {"display_name": "Python 3", "language": "python", "name": "python3"},
-                   "language_info": {"name": "python"}}
+    nb.metadata = {
+        "kernelspec": {"display_name": "Python 3", "language": "python", "name": "python3"},
+        "language_info": {"name": "python"},
+    }
     return nb
 
 

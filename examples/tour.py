@@ -44,10 +44,18 @@ def show(fig):
 C = PAPER_START_POSE[:2]
 s = orientation_singularities(PAPER_DESIGN, C)
 print("singular platform angles phi (deg):", np.round(np.degrees(s.phi), 2))
-print("actuator 3 there, q13 (deg):       ", np.round(np.degrees(s.q13), 2),
-      "=", np.round(np.mod(np.degrees(s.q13), 360), 1), "mod 360 (the paper's printed 269, 328)")
-show(plots.robot_figure(PAPER_DESIGN, [*C, s.phi[0]], title="the paper's robot at its first singularity",
-                        singular=True))
+print(
+    "actuator 3 there, q13 (deg):       ",
+    np.round(np.degrees(s.q13), 2),
+    "=",
+    np.round(np.mod(np.degrees(s.q13), 360), 1),
+    "mod 360 (the paper's printed 269, 328)",
+)
+show(
+    plots.robot_figure(
+        PAPER_DESIGN, [*C, s.phi[0]], title="the paper's robot at its first singularity", singular=True
+    )
+)
 
 # %% [markdown]
 # ## 2. A plan through the singularities
@@ -75,7 +83,13 @@ fr = full_rotation(mine, C)
 print("full turn possible:", fr.possible, "| margin (m):", round(fr.margin, 4))
 print("its singular angles (deg):", np.round(np.degrees(orientation_singularities(mine, C).phi), 2))
 plan = plan_turn(mine, C, method=Method.CROSSING, samples=601)
-print("crossings at t =", np.round(plan.singular_times, 3), "s; peak |tau_i| =", np.round(plan.peak_tau, 2), "N m")
+print(
+    "crossings at t =",
+    np.round(plan.singular_times, 3),
+    "s; peak |tau_i| =",
+    np.round(plan.peak_tau, 2),
+    "N m",
+)
 show(plots.phi_figure(plan, title="my design: platform angle"))
 
 # %% [markdown]

@@ -163,12 +163,23 @@ def random_design(rng: np.random.Generator, *, working=None, full_rotation: bool
 def _accept(design, pose, min_sine, working=None):
     legs, fivebar, orientation = singularity_sines(design, pose, working=working)
     with np.errstate(invalid="ignore"):
-        ok = (np.abs(legs) >= min_sine).all(-1) & (np.abs(fivebar) >= min_sine) & (np.abs(orientation) >= min_sine)
+        ok = (
+            (np.abs(legs) >= min_sine).all(-1)
+            & (np.abs(fivebar) >= min_sine)
+            & (np.abs(orientation) >= min_sine)
+        )
     return ok
 
 
-def random_poses(rng: np.random.Generator, design: Design, n: int, *, min_sine: float = 0.1, working=None,
-                 attempts: int = 200) -> np.ndarray:
+def random_poses(
+    rng: np.random.Generator,
+    design: Design,
+    n: int,
+    *,
+    min_sine: float = 0.1,
+    working=None,
+    attempts: int = 200,
+) -> np.ndarray:
     """``(n, 3)`` reachable poses away from every singularity (see the module docstring)."""
     reach = min(design.L1[0] + design.L2[0], design.L1[1] + design.L2[1])
     cx = 0.5 * design.xO2
@@ -176,11 +187,13 @@ def random_poses(rng: np.random.Generator, design: Design, n: int, *, min_sine: 
     count = 0
     for _ in range(attempts):
         m = max(64, 8 * n)
-        pose = np.column_stack([
-            rng.uniform(cx - reach, cx + reach, m),
-            rng.uniform(-reach, reach, m),
-            rng.uniform(-np.pi, np.pi, m),
-        ])
+        pose = np.column_stack(
+            [
+                rng.uniform(cx - reach, cx + reach, m),
+                rng.uniform(-reach, reach, m),
+                rng.uniform(-np.pi, np.pi, m),
+            ]
+        )
         ok = _accept(design, pose, min_sine, working)
         found.append(pose[ok])
         count += int(ok.sum())
@@ -189,8 +202,14 @@ def random_poses(rng: np.random.Generator, design: Design, n: int, *, min_sine: 
     raise RuntimeError(f"random_poses: found only {count} of {n} poses")
 
 
-def random_rotation_point(rng: np.random.Generator, design: Design, *, margin: float = 0.01,
-                          min_sine: float = 0.1, attempts: int = 200) -> np.ndarray:
+def random_rotation_point(
+    rng: np.random.Generator,
+    design: Design,
+    *,
+    margin: float = 0.01,
+    min_sine: float = 0.1,
+    attempts: int = 200,
+) -> np.ndarray:
     """A point C where the platform can turn fully with ``margin`` to spare (module docstring)."""
     O3 = design.base[2]
     lo = abs(design.L1[2] - design.L2[2]) + design.R + margin

@@ -102,7 +102,15 @@ def tree_positions(joints, phi) -> np.ndarray:
     q1, q2 = np.atleast_2d(joints.q), np.atleast_2d(joints.q2)
     phi = np.atleast_1d(phi)
     return np.stack(
-        [q1[:, 0], q2[:, 0] - q1[:, 0], phi - q2[:, 0], q1[:, 1], q2[:, 1] - q1[:, 1], q1[:, 2], q2[:, 2] - q1[:, 2]],
+        [
+            q1[:, 0],
+            q2[:, 0] - q1[:, 0],
+            phi - q2[:, 0],
+            q1[:, 1],
+            q2[:, 1] - q1[:, 1],
+            q1[:, 2],
+            q2[:, 2] - q1[:, 2],
+        ],
         axis=-1,
     )
 
@@ -150,7 +158,9 @@ class PinocchioRobot:
         m, d = self.model, self.data
         pin.framesForwardKinematics(m, d, np.asarray(q, dtype=float))
         p = {k: d.oMf[k].translation for k in (self.frame_C, self.frame_B3, self.frame_end2, self.frame_end3)}
-        return np.concatenate([(p[self.frame_end2] - p[self.frame_C])[:2], (p[self.frame_end3] - p[self.frame_B3])[:2]])
+        return np.concatenate(
+            [(p[self.frame_end2] - p[self.frame_C])[:2], (p[self.frame_end3] - p[self.frame_B3])[:2]]
+        )
 
     def platform_pose(self, q) -> np.ndarray:
         """[x_C, y_C, phi] of the platform frame at C, shape (3,) (phi from its rotation matrix)."""
@@ -185,7 +195,9 @@ class PinocchioRobot:
         classical accelerations of the frames at a = 0 (d(Jc)/dt v and d(Jp)/dt v). K is inverted
         once per sample and used for both right-hand sides.
         """
-        return self._rates(np.asarray(q, dtype=float), np.asarray(t, dtype=float), np.asarray(td, dtype=float))
+        return self._rates(
+            np.asarray(q, dtype=float), np.asarray(t, dtype=float), np.asarray(td, dtype=float)
+        )
 
     # --- dynamics -------------------------------------------------------------------------
     def kkt_torques(self, q, v, a, *, Jc=None):
@@ -240,7 +252,9 @@ def build_model(design: Design):
     base = d.base
     RZ = pin.JointModelRZ
     for i in range(3):
-        j1 = model.addJoint(0, RZ(), pin.SE3(np.eye(3), np.array([base[i, 0], base[i, 1], 0.0])), f"q1{i + 1}")
+        j1 = model.addJoint(
+            0, RZ(), pin.SE3(np.eye(3), np.array([base[i, 0], base[i, 1], 0.0])), f"q1{i + 1}"
+        )
         model.appendBodyToJoint(j1, _inertia(d.m1[i], d.r1[i] * d.L1[i], d.I1[i]), pin.SE3.Identity())
         j2 = model.addJoint(j1, RZ(), _x(d.L1[i]), f"q2{i + 1}")
         model.appendBodyToJoint(j2, _inertia(d.m2[i], d.r2[i] * d.L2[i], d.I2[i]), pin.SE3.Identity())

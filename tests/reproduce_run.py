@@ -50,8 +50,12 @@ def shared_run() -> Reproduced:
         out = root / "out"
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         tic = time.perf_counter()
-        proc = subprocess.run(command() + ["reproduce", "--output", str(out), "--quiet"], capture_output=True,
-                              text=True, timeout=600)
+        proc = subprocess.run(
+            command() + ["reproduce", "--output", str(out), "--quiet"],
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
         wall = time.perf_counter() - tic
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
         cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)

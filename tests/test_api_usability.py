@@ -151,8 +151,16 @@ def test_simulate_a_plan_or_its_folder_as_design_trajectory_tau(small_case2, tmp
     sim = pytest.importorskip("decoupled_rrr.simulation")
     pytest.importorskip("mujoco")
     p, d = small_case2, small_case2.dynamics
-    old = sim.simulate(PAPER_DESIGN, p.trajectory, d.tau, q_ref=d.q, qd_ref=d.qd, qdd_ref=d.qdd, dt=1e-3,
-                       feedback=(50.0, 2.0))
+    old = sim.simulate(
+        PAPER_DESIGN,
+        p.trajectory,
+        d.tau,
+        q_ref=d.q,
+        qd_ref=d.qd,
+        qdd_ref=d.qdd,
+        dt=1e-3,
+        feedback=(50.0, 2.0),
+    )
     new = sim.simulate(p, dt=1e-3, feedback=(50.0, 2.0))
     np.testing.assert_array_equal(new.phi, old.phi)
     np.testing.assert_array_equal(new.tau_applied, old.tau_applied)
@@ -165,7 +173,9 @@ def test_simulate_a_plan_or_its_folder_as_design_trajectory_tau(small_case2, tmp
     # repr: one line with the verdict, the steps and the numbers of the result
     r = repr(new)
     check_short(r)
-    assert r.startswith("SimulationResult(tracked, 1.5 s, 1500 steps") and f"{new.peak_phi_error:.4g} rad" in r
+    assert (
+        r.startswith("SimulationResult(tracked, 1.5 s, 1500 steps") and f"{new.peak_phi_error:.4g} rad" in r
+    )
     rows = dict(parse_table(new._repr_html_()).rows)
     assert rows["outcome"] == new.outcome and rows["platform-mode flips"] == "2 of 2 planned"
 
@@ -240,7 +250,10 @@ def test_pole_coefficients_match_the_residue_computed_another_way(case1):
             w_p = inverse_dynamics(PAPER_DESIGN, tr.x, tr.xd, tr.xdd, xddd=tr.xddd).w_p[1]
         c = np.abs(B[1].T @ adj.T @ w_p / ddet)
         np.testing.assert_allclose(c, case1.pole_coefficients[k], rtol=1e-5)
-    assert abs(np.linalg.det(kinematic_matrices(PAPER_DESIGN, case1.motion.pose(case1.singular_times))[0])).max() < 1e-12
+    assert (
+        abs(np.linalg.det(kinematic_matrices(PAPER_DESIGN, case1.motion.pose(case1.singular_times))[0])).max()
+        < 1e-12
+    )
 
 
 def test_a_crossing_plan_has_no_pole(case2):
@@ -320,8 +333,12 @@ def test_sweep_writes_its_best_designs_as_tomls_of_their_rows(sweep_run):
 def test_plan_reads_a_best_design_toml(sweep_run, tmp_path):
     _, res = sweep_run
     r = res.summary["pareto"][0]
-    p = subprocess.run([EXE, "plan", "--design", str(res.output / r["toml"]), "--output", str(tmp_path / "p")],
-                       capture_output=True, text=True, timeout=120)
+    p = subprocess.run(
+        [EXE, "plan", "--design", str(res.output / r["toml"]), "--output", str(tmp_path / "p")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode in (0, 3), p.stderr  # 3: planned, a limit broken
     assert load_design(tmp_path / "p" / "design.toml") == load_design(res.output / r["toml"])
 
@@ -366,7 +383,9 @@ def test_robustness_result_repr(tmp_path, small_case2):
     from decoupled_rrr.simulation.conditions import Conditions, ControllerSpec
 
     write_plan(small_case2, tmp_path / "plan")
-    spec = rb.RobustnessSpec(seed=3, seeds=2, conditions=Conditions(), controllers=(ControllerSpec(kind="joint_pd"),))
+    spec = rb.RobustnessSpec(
+        seed=3, seeds=2, conditions=Conditions(), controllers=(ControllerSpec(kind="joint_pd"),)
+    )
     res = rb.run_robustness(spec, [tmp_path / "plan"], tmp_path / "out", scheduler="synchronous")
     r = repr(res)
     check_short(r)

@@ -97,8 +97,10 @@ def test_no_upward_import(path):
 def test_the_rule_catches_an_upward_import(tmp_path):
     """Not vacuous: a planning module importing the report (inside a function too) is flagged, sideways is not."""
     f = tmp_path / "fake.py"
-    f.write_text("from ..dynamics import inverse_dynamics\nfrom .laws import Motion\n"
-                 "def g():\n    from ..report import reproduce\n    from .. import simulation\n")
+    f.write_text(
+        "from ..dynamics import inverse_dynamics\nfrom .laws import Motion\n"
+        "def g():\n    from ..report import reproduce\n    from .. import simulation\n"
+    )
     up = _upward(f, "decoupled_rrr.planning.fake")
     assert len(up) == 2 and "decoupled_rrr.report" in up[0] and "decoupled_rrr.simulation" in up[1], up
     assert _layer("decoupled_rrr.files.plans") == 7 and _layer("decoupled_rrr.files.atomic") == 0
@@ -134,7 +136,10 @@ def _resolves(name: str) -> bool:
 def test_dotted_names_in_docs_resolve(doc):
     """Every `module.name` of the package that a doc cites exists."""
     text = (ROOT / doc).read_text()
-    names = [m for m in DOTTED.findall(text) if m.removeprefix("decoupled_rrr.").split(".")[0] in TOP
-             and m.rsplit(".", 1)[-1] not in FILE_SUFFIXES]
+    names = [
+        m
+        for m in DOTTED.findall(text)
+        if m.removeprefix("decoupled_rrr.").split(".")[0] in TOP and m.rsplit(".", 1)[-1] not in FILE_SUFFIXES
+    ]
     bad = [n for n in names if not _resolves(n)]
     assert not bad, f"{doc} names code that does not exist: {bad}"

@@ -13,17 +13,26 @@ from __future__ import annotations
 import os
 
 import pytest
-
 from reproduce_run import reproduced  # noqa: F401  (fixture)
 
 CHROMIUM = "/usr/bin/chromium"
-ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-        "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
 
 pytestmark = [
     pytest.mark.browser,
-    pytest.mark.skipif(not os.path.exists(CHROMIUM), reason=f"{CHROMIUM} is missing (Debian package 'chromium'; "
-                                                            "`make install-test` installs it as root)"),
+    pytest.mark.skipif(
+        not os.path.exists(CHROMIUM),
+        reason=f"{CHROMIUM} is missing (Debian package 'chromium'; `make install-test` installs it as root)",
+    ),
 ]
 
 
@@ -80,20 +89,24 @@ ROBOT = "document.getElementById('pl-robot')"
 
 
 def _state(v):
-    return v.js(f"(() => {{ const r = {ROBOT}; return {{frame: +r.dataset.frame, t: +r.dataset.t, plan: r.dataset.plan,"
-                " singular: r.dataset.singular, cls: r.getAttribute('class') || '',"
-                " align: getComputedStyle(document.getElementById('pl-align')).display,"
-                " badge: r.querySelector('.pl-badge').textContent, cursor: +document.getElementById('pl-cursor')"
-                ".getAttribute('x1'), readout: document.getElementById('pl-state').textContent}; })()")
+    return v.js(
+        f"(() => {{ const r = {ROBOT}; return {{frame: +r.dataset.frame, t: +r.dataset.t, plan: r.dataset.plan,"
+        " singular: r.dataset.singular, cls: r.getAttribute('class') || '',"
+        " align: getComputedStyle(document.getElementById('pl-align')).display,"
+        " badge: r.querySelector('.pl-badge').textContent, cursor: +document.getElementById('pl-cursor')"
+        ".getAttribute('x1'), readout: document.getElementById('pl-state').textContent}; })()"
+    )
 
 
 def _points(v):
     """C, B3 (the platform line) and A3 (its joint) as drawn, in SVG coordinates."""
-    return v.js(f"(() => {{ const r = {ROBOT}, p = document.getElementById('pl-platform');"
-                " const a3 = r.querySelector('circle[data-point=A3]'), c = r.querySelector('circle[data-point=C]');"
-                " const f = (e, a) => +e.getAttribute(a);"
-                " return {C: [f(p, 'x1'), f(p, 'y1')], B3: [f(p, 'x2'), f(p, 'y2')], A3: [f(a3, 'cx'), f(a3, 'cy')],"
-                " Cj: [f(c, 'cx'), f(c, 'cy')]}; })()")
+    return v.js(
+        f"(() => {{ const r = {ROBOT}, p = document.getElementById('pl-platform');"
+        " const a3 = r.querySelector('circle[data-point=A3]'), c = r.querySelector('circle[data-point=C]');"
+        " const f = (e, a) => +e.getAttribute(a);"
+        " return {C: [f(p, 'x1'), f(p, 'y1')], B3: [f(p, 'x2'), f(p, 'y2')], A3: [f(a3, 'cx'), f(a3, 'cy')],"
+        " Cj: [f(c, 'cx'), f(c, 'cy')]}; })()"
+    )
 
 
 def _choose(v, key):
@@ -122,8 +135,10 @@ def test_every_figure_is_laid_out(desktop, reproduced):
     import json
 
     summary = json.loads((reproduced.output / "summary.json").read_text())
-    boxes = desktop.js("Array.from(document.querySelectorAll('svg[id^=svg-]')).map(s => {"
-                       " const b = s.getBoundingClientRect(); return [s.id, b.width, b.height]; })")
+    boxes = desktop.js(
+        "Array.from(document.querySelectorAll('svg[id^=svg-]')).map(s => {"
+        " const b = s.getBoundingClientRect(); return [s.id, b.width, b.height]; })"
+    )
     assert {b[0][4:] for b in boxes} == set(summary["figures"])
     for name, w, h in boxes:
         assert w > 250 and h > 100, (name, w, h)
@@ -144,7 +159,10 @@ def test_play_advances_the_frame_and_pause_stops_it(desktop):
     v.page.wait_for_timeout(900)
     s1 = _state(v)
     assert s1["frame"] > 0 and s1["t"] > 0 and s1["cursor"] > s0["cursor"]  # the plots' cursor moves in step
-    assert "pause" in v.page.inner_text("#pl-play") and v.page.get_attribute("#pl-play", "aria-pressed") == "true"
+    assert (
+        "pause" in v.page.inner_text("#pl-play")
+        and v.page.get_attribute("#pl-play", "aria-pressed") == "true"
+    )
     v.page.click("#pl-play")
     a = _state(v)["frame"]
     v.page.wait_for_timeout(400)
@@ -165,7 +183,11 @@ def test_slider_at_a_singular_instant_shows_the_singular_configuration(desktop, 
         s = _state(v)
         assert s["frame"] == f and abs(s["t"] - plan["ts"][k]) < 1e-4
         assert s["singular"] == "1" and "singular" in s["cls"].split() and s["align"] != "none"
-        assert "aligned" in s["badge"] and f"φs{k + 1}" in s["badge"] and "Singular configuration" in s["readout"]
+        assert (
+            "aligned" in s["badge"]
+            and f"φs{k + 1}" in s["badge"]
+            and "Singular configuration" in s["readout"]
+        )
         p = _points(v)  # what is drawn: A3, C and B3 on one line
         (cx, cy), (bx, by), (ax, ay) = p["C"], p["B3"], p["A3"]
         assert p["Cj"] == pytest.approx(p["C"], abs=0.11)
@@ -210,12 +232,16 @@ def test_phone_has_no_horizontal_overflow(phone):
     v = phone
     widths = v.js("[document.documentElement.scrollWidth, document.body.scrollWidth, window.innerWidth]")
     assert widths[0] <= 390 and widths[1] <= 390 and widths[2] == 390, widths
-    outside = v.js("Array.from(document.querySelectorAll('body *')).filter(e => !e.closest('.scroll')"
-                   " && !e.closest('svg') && e.getBoundingClientRect().right > 390.5).map(e => e.tagName + '#' + e.id"
-                   " + '.' + e.className)")
+    outside = v.js(
+        "Array.from(document.querySelectorAll('body *')).filter(e => !e.closest('.scroll')"
+        " && !e.closest('svg') && e.getBoundingClientRect().right > 390.5).map(e => e.tagName + '#' + e.id"
+        " + '.' + e.className)"
+    )
     assert outside == []
-    boxes = v.js("Array.from(document.querySelectorAll('.scroll')).map(e => [e.clientWidth, e.scrollWidth,"
-                 " getComputedStyle(e).overflowX])")
+    boxes = v.js(
+        "Array.from(document.querySelectorAll('.scroll')).map(e => [e.clientWidth, e.scrollWidth,"
+        " getComputedStyle(e).overflowX])"
+    )
     assert boxes and all(cw <= 390 and ov == "auto" for cw, _, ov in boxes)
     assert any(sw > cw for cw, sw, _ in boxes)  # the wide tables scroll inside their own box
     player = v.page.locator("#player").bounding_box()

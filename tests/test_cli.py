@@ -57,7 +57,9 @@ def test_singularities_json_matches_the_library():
 def test_singularities_with_a_design_file_that_cannot_turn(tmp_path):
     f = tmp_path / "short_leg3.toml"
     save_design(PAPER_DESIGN.replace(L1=(0.33, 0.33, 0.15), L2=(0.33, 0.33, 0.15)), f)
-    out = json.loads(run("singularities", "--design", f, "--x", -0.1, "--y", 0.45, "--json", check_code=0).stdout)
+    out = json.loads(
+        run("singularities", "--design", f, "--x", -0.1, "--y", 0.45, "--json", check_code=0).stdout
+    )
     assert out["full_rotation"] is False and out["q13_range_rad"] is None and "leg 3" in out["reason"]
 
 
@@ -71,8 +73,10 @@ def test_singularities_outside_workspace_is_exit_2(tmp_path):
     reach = "is out of reach of leg 1: |O1B1| must lie in [|L1-L2|, L1+L2] = [0, 0.66] m"
     p = run("singularities", "--x", 1.0, "--y", 0.45)
     assert_clean_error(p, "point C (x=1 m, y=0.45 m) " + reach)
-    assert_clean_error(run("export-mjcf", "--pose", "1", "0.45", "0", "--output", tmp_path / "x.xml"),
-                       "pose (x=1 m, y=0.45 m, phi=0 rad) " + reach)
+    assert_clean_error(
+        run("export-mjcf", "--pose", "1", "0.45", "0", "--output", tmp_path / "x.xml"),
+        "pose (x=1 m, y=0.45 m, phi=0 rad) " + reach,
+    )
 
 
 def test_bad_design_file_is_exit_2_naming_key(tmp_path):
@@ -123,11 +127,17 @@ def test_torques_round_trip_matches_the_library(tmp_path):
     "mutate, needle",
     [
         (lambda h, r: (h[:-1], [x[:-1] for x in r]), "missing column(s) phidd"),
-        (lambda h, r: (h, r[:3] + [r[3][:4] + ["abc"] + r[3][5:]] + r[4:]), "line 5: column 'xd' is not a number"),
+        (
+            lambda h, r: (h, r[:3] + [r[3][:4] + ["abc"] + r[3][5:]] + r[4:]),
+            "line 5: column 'xd' is not a number",
+        ),
         (lambda h, r: (h, r[:2] + [[r[1][0]] + r[2][1:]] + r[3:]), "line 4: t = "),
         (lambda h, r: (h, r[:6] + [r[6][:1] + [1.5] + r[6][2:]] + r[7:]), "line 8"),
         (lambda h, r: (h, r[:2] + [r[2][:3] + [""] + r[2][4:]] + r[3:]), "line 4: column 'phi' is empty"),
-        (lambda h, r: (h, r[:2] + [r[2][:3] + ["nan"] + r[2][4:]] + r[3:]), "line 4: column 'phi' is not finite"),
+        (
+            lambda h, r: (h, r[:2] + [r[2][:3] + ["nan"] + r[2][4:]] + r[3:]),
+            "line 4: column 'phi' is not finite",
+        ),
     ],
     ids=["missing-column", "non-numeric", "t-not-increasing", "unreachable", "empty-cell", "nan"],
 )
@@ -142,7 +152,9 @@ def test_torques_malformed_file_names_the_line(tmp_path, mutate, needle):
 
 
 def test_torques_missing_file_is_exit_2(tmp_path):
-    assert_clean_error(run("torques", "--trajectory", tmp_path / "nope.csv", "--output", tmp_path / "o.csv"), "cannot read")
+    assert_clean_error(
+        run("torques", "--trajectory", tmp_path / "nope.csv", "--output", tmp_path / "o.csv"), "cannot read"
+    )
 
 
 # ---- plan --------------------------------------------------------------------------------------
@@ -156,7 +168,9 @@ def paper_plan_dir(tmp_path_factory):
 def test_plan_writes_summary_and_trajectory(paper_plan_dir):
     s = json.loads((paper_plan_dir / "summary.json").read_text())
     assert s["method"] == "crossing"
-    assert s["singular_phi"] == pytest.approx(orientation_singularities(PAPER_DESIGN, (-0.1, 0.45)).phi.tolist(), abs=1e-12)
+    assert s["singular_phi"] == pytest.approx(
+        orientation_singularities(PAPER_DESIGN, (-0.1, 0.45)).phi.tolist(), abs=1e-12
+    )
     assert len(s["singular_times"]) == 2 and s["max_condition_residual"] < 1e-12
     a = np.genfromtxt(paper_plan_dir / "trajectory.csv", delimiter=",", names=True)
     assert np.all(np.isin(np.round(s["singular_times"], 12), np.round(a["time_s"], 12)))
@@ -173,7 +187,14 @@ def test_plan_output_feeds_back_into_torques(paper_plan_dir, tmp_path):
         assert np.allclose(a[f"tau{i}_Nm"], b[f"tau{i}_Nm"], rtol=1e-12, atol=1e-12)
 
 
-@pytest.mark.parametrize("spec", sorted(p.name for p in (ROOT / "examples").glob("*.toml") if p.name != "sweep.toml" and not p.name.startswith("robustness")))
+@pytest.mark.parametrize(
+    "spec",
+    sorted(
+        p.name
+        for p in (ROOT / "examples").glob("*.toml")
+        if p.name != "sweep.toml" and not p.name.startswith("robustness")
+    ),
+)
 def test_example_specs_plan(spec, tmp_path):
     run("plan", "--spec", ROOT / "examples" / spec, "--output", tmp_path, check_code=0)
     s = json.loads((tmp_path / "summary.json").read_text())
@@ -193,7 +214,16 @@ def test_example_specs_plan(spec, tmp_path):
         ("[path]\nkind = 'circle'\ncenter = [0, 0.4]\n", "needs path.radius"),
         ("[limits]\ntau_max = [1, 2]\n", "limits.tau_max must be a list of 3 numbers"),
     ],
-    ids=["unknown-key", "unknown-subkey", "outside", "type1-or-outside", "wrong-type", "bad-method", "missing", "bad-list"],
+    ids=[
+        "unknown-key",
+        "unknown-subkey",
+        "outside",
+        "type1-or-outside",
+        "wrong-type",
+        "bad-method",
+        "missing",
+        "bad-list",
+    ],
 )
 def test_unplannable_spec_is_exit_2(tmp_path, text, needle):
     spec = tmp_path / "spec.toml"

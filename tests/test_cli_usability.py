@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 from decoupled_rrr.cli import COMMANDS, main, split_tuples
-from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE, Design, design_to_toml, load_design
+from decoupled_rrr.design import PAPER_DESIGN, Design, design_to_toml, load_design
 from decoupled_rrr.files.plans import find_simulation, new_simulation_folder, read_simulation, write_plan
 from decoupled_rrr.planning import MotionSpec, plan_motion
 
@@ -32,8 +32,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def run(*args, cwd=None, env=None, timeout=300):
-    return subprocess.run([EXE, *map(str, args)], capture_output=True, text=True, timeout=timeout, cwd=cwd,
-                          env=env)
+    return subprocess.run(
+        [EXE, *map(str, args)], capture_output=True, text=True, timeout=timeout, cwd=cwd, env=env
+    )
 
 
 def cli(*args) -> tuple[int, str, str]:
@@ -63,25 +64,35 @@ def test_every_command_help_has_a_description_and_an_example(command):
     assert len(description.split()) >= 8 and not description.startswith(("options:", "positional")), out
     examples = re.findall(r"^  (decoupled-rrr .+)$", out.split("Example")[-1], re.M)
     assert "Example" in out and examples and all(e.split()[1] == command for e in examples), out
-    for option, unit in (("--torque-limit", "N m"), ("--dt", "in s"), ("--timestep", "in s"), ("--x", "in m"),
-                         ("--pose", "in m"), ("--feedback", "N m/rad")):
+    for option, unit in (
+        ("--torque-limit", "N m"),
+        ("--dt", "in s"),
+        ("--timestep", "in s"),
+        ("--x", "in m"),
+        ("--pose", "in m"),
+        ("--feedback", "N m/rad"),
+    ):
         if f"  {option} " in out:
             block = out.split(f"  {option} ", 1)[1].split("\n  -")[0]
             assert unit in " ".join(block.split()), (option, block)
 
 
 def test_top_level_help_lists_every_command_without_importing_them():
-    code = ("import sys; from decoupled_rrr.cli import main\n"
-            "try:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
-            "print(sorted(m for m in sys.modules if m.startswith('decoupled_rrr.cli.') and m not in "
-            "('decoupled_rrr.cli.guard',)), 'numpy' in sys.modules)")
+    code = (
+        "import sys; from decoupled_rrr.cli import main\n"
+        "try:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
+        "print(sorted(m for m in sys.modules if m.startswith('decoupled_rrr.cli.') and m not in "
+        "('decoupled_rrr.cli.guard',)), 'numpy' in sys.modules)"
+    )
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     for name in COMMANDS:
         assert name in p.stdout
     assert p.stdout.strip().splitlines()[-1] == "[] False", p.stdout
 
 
-@pytest.mark.parametrize("form", [["--pose", "-0.1", "0.45", "2.5"], ["--pose=-0.1,0.45,2.5"], ["--pose", "-0.1,0.45,2.5"]])
+@pytest.mark.parametrize(
+    "form", [["--pose", "-0.1", "0.45", "2.5"], ["--pose=-0.1,0.45,2.5"], ["--pose", "-0.1,0.45,2.5"]]
+)
 def test_pose_takes_three_numbers_negatives_and_the_comma_form(tmp_path, form):
     assert split_tuples(form) == ["--pose", "-0.1", "0.45", "2.5"]
     out = tmp_path / "r.xml"
@@ -129,28 +140,37 @@ def test_simulate_writes_a_new_folder_each_run_and_exit_3_when_lost(tmp_path, pl
     s = json.loads((P / "simulation" / "summary.json").read_text())["simulation"]
     assert s["crossings_made"] is True and s["plan"] == str(P)
     cols = read_simulation(P / "simulation" / "simulation.csv")
-    assert cols["time_s"][-1] == pytest.approx(1.5) and np.max(np.abs(cols["phi_error_rad"])) == pytest.approx(
-        s["peak_phi_error"], rel=1e-9)
+    assert cols["time_s"][-1] == pytest.approx(1.5) and np.max(
+        np.abs(cols["phi_error_rad"])
+    ) == pytest.approx(s["peak_phi_error"], rel=1e-9)
     # a torque limit far below the plan's peak loses it: exit 3, one line on stderr saying when and what
     p = run("simulate", "--plan", P, "--dt", 1e-3, "--torque-limit", 1.0)
     assert p.returncode == 3, (p.stdout, p.stderr)
     assert (P / "simulation" / "simulation.csv").read_bytes() == first  # the first run is kept
     lost = json.loads((P / "simulation-2" / "summary.json").read_text())["simulation"]
     line = p.stderr.strip()
-    assert len(p.stderr.splitlines()) == 1 and line.startswith("decoupled-rrr simulate: lost the plan at t = ")
+    assert len(p.stderr.splitlines()) == 1 and line.startswith(
+        "decoupled-rrr simulate: lost the plan at t = "
+    )
     t_lost = float(re.search(r"at t = ([\d.e+-]+) s", line)[1])
     assert t_lost == pytest.approx(lost["time_phi_error_exceeded"], rel=1e-3)
     assert f"exceeded {lost['phi_tolerance']:g} rad" in line
     cols = read_simulation(P / "simulation-2" / "simulation.csv")
     k = np.searchsorted(cols["time_s"], t_lost)
-    assert np.all(np.abs(cols["phi_error_rad"][:k - 1]) < lost["phi_tolerance"])  # the first instant it exceeded
+    assert np.all(
+        np.abs(cols["phi_error_rad"][: k - 1]) < lost["phi_tolerance"]
+    )  # the first instant it exceeded
     assert abs(cols["phi_error_rad"][k]) >= lost["phi_tolerance"] * 0.999
     # an explicit --output that exists is replaced only with --force
     assert run("simulate", "--plan", P, "--dt", 1e-3, "--output", P / "simulation").returncode == 2
-    p = run("simulate", "--plan", P, "--dt", 1e-3, "--output", P / "simulation", "--force", "--feedback", "50,1")
+    p = run(
+        "simulate", "--plan", P, "--dt", 1e-3, "--output", P / "simulation", "--force", "--feedback", "50,1"
+    )
     assert p.returncode == 0, p.stderr
-    assert json.loads((P / "simulation" / "summary.json").read_text())["simulation"]["feedback"] == {"kp": 50.0,
-                                                                                                    "kd": 1.0}
+    assert json.loads((P / "simulation" / "summary.json").read_text())["simulation"]["feedback"] == {
+        "kp": 50.0,
+        "kd": 1.0,
+    }
     assert new_simulation_folder(P) == P / "simulation-3"
 
 
@@ -161,7 +181,9 @@ def test_old_plan_folders_with_a_top_level_simulation_csv_stay_readable(tmp_path
     t = np.linspace(0, 1, 5)
     header = "t,x,y,phi,phi_error,q1,q2,q3,closure_error,sigma,tau1,tau2,tau3"  # before issue 16
     rows = np.column_stack([t, *np.zeros((3, 5)), 1e-3 * t, *np.zeros((8, 5))])
-    (P / "simulation.csv").write_text(header + "\n" + "\n".join(",".join(map(repr, r)) for r in rows.tolist()) + "\n")
+    (P / "simulation.csv").write_text(
+        header + "\n" + "\n".join(",".join(map(repr, r)) for r in rows.tolist()) + "\n"
+    )
     assert find_simulation(P) == P / "simulation.csv"
     cols = read_simulation(find_simulation(P))
     assert cols["phi_error_rad"].tolist() == (1e-3 * t).tolist() and "tau3_Nm" in cols
@@ -177,7 +199,9 @@ def test_no_progress_bar_escapes_in_logs(tmp_path, plan_dir):
     README's lines (reproduce, sweep, robustness, simulate) are checked the same way in
     tests/test_readme_examples.py."""
     p = run("simulate", "--plan", plan_dir, "--dt", 2e-3, "--output", tmp_path / "sim")
-    assert p.returncode == 0 and "\x1b[" not in p.stderr and "\r" not in p.stderr and "750" not in p.stderr, p.stderr
+    assert p.returncode == 0 and "\x1b[" not in p.stderr and "\r" not in p.stderr and "750" not in p.stderr, (
+        p.stderr
+    )
     p = run("simulate", "--plan", plan_dir, "--dt", 2e-3, "--output", tmp_path / "sim2", "--progress")
     assert p.returncode == 0 and re.search(r"simulate: .*\d+/750", p.stderr), p.stderr
 
@@ -198,7 +222,17 @@ def test_sweep_passes_no_progress_bar_to_a_pipe(tmp_path, monkeypatch):
     monkeypatch.setattr(sweep_pkg, "run_sweep", fake_run_sweep)
     for flag, quiet in (([], True), (["--progress"], False), (["--no-progress"], True)):
         with pytest.raises(Stop):
-            main(["--debug", "sweep", "--spec", ROOT / "examples" / "sweep.toml", "--output", tmp_path / "s", *flag])
+            main(
+                [
+                    "--debug",
+                    "sweep",
+                    "--spec",
+                    ROOT / "examples" / "sweep.toml",
+                    "--output",
+                    tmp_path / "s",
+                    *flag,
+                ]
+            )
         assert seen["quiet"] is quiet, flag  # pytest's stderr is not a terminal
 
 
@@ -219,7 +253,10 @@ def test_design_template_round_trips_and_comments_every_field(tmp_path):
     assert load_design(tmp_path / "other.toml") == other
     # only the paper's robot is said to be the paper's
     assert "Section 3.2" in p.stdout and "Section 3.2" not in (tmp_path / "other.toml").read_text()
-    assert run("design", "--design", tmp_path / "other.toml", "--output", tmp_path / "again.toml").returncode == 0
+    assert (
+        run("design", "--design", tmp_path / "other.toml", "--output", tmp_path / "again.toml").returncode
+        == 0
+    )
     assert load_design(tmp_path / "again.toml") == other
     code, out, err = cli("plan", "--design", tmp_path / "my.toml", "--output", tmp_path / "P")
     assert code == 0, err
@@ -286,8 +323,10 @@ TODAY = {
 @pytest.mark.parametrize("package", sorted(TODAY))
 def test_every_name_exported_before_is_still_importable(package):
     names = TODAY[package].split()
-    code = (f"import sys\nfrom {package} import {', '.join(names)}\n"
-            f"import {package} as p\nprint(all(hasattr(p, n) for n in {names!r}), sorted(set(p.__all__)))")
+    code = (
+        f"import sys\nfrom {package} import {', '.join(names)}\n"
+        f"import {package} as p\nprint(all(hasattr(p, n) for n in {names!r}), sorted(set(p.__all__)))"
+    )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     ok, _, listed = r.stdout.strip().partition(" ")
@@ -296,13 +335,20 @@ def test_every_name_exported_before_is_still_importable(package):
 
 
 def test_import_decoupled_rrr_is_light_and_a_plan_needs_no_numba_nor_scipy(tmp_path):
-    code = ("import sys; import decoupled_rrr\nlight = sorted(m for m in ('numpy', 'scipy', 'numba') if m in sys.modules)\n"
-            "from decoupled_rrr.cli import main\ncode = main(['plan', '--output', sys.argv[1]])\n"
-            "print(light, code, sorted(m for m in ('numba', 'scipy.interpolate', 'scipy.optimize', 'matplotlib') "
-            "if m in sys.modules))")
+    code = (
+        "import sys; import decoupled_rrr\nlight = sorted(m for m in ('numpy', 'scipy', 'numba') if m in sys.modules)\n"
+        "from decoupled_rrr.cli import main\ncode = main(['plan', '--output', sys.argv[1]])\n"
+        "print(light, code, sorted(m for m in ('numba', 'scipy.interpolate', 'scipy.optimize', 'matplotlib') "
+        "if m in sys.modules))"
+    )
     env = {k: v for k, v in os.environ.items() if k != "DECOUPLED_RRR_NO_JIT"}
-    r = subprocess.run([sys.executable, "-c", code, str(tmp_path / "P")], capture_output=True, text=True, timeout=120,
-                       env=env)
+    r = subprocess.run(
+        [sys.executable, "-c", code, str(tmp_path / "P")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
+    )
     assert r.stdout.strip().splitlines()[-1] == "[] 0 []", (r.stdout, r.stderr)
 
 
@@ -341,7 +387,9 @@ print(json.dumps({"before": before, "spent": spent, "calls": calls, "tau": [defa
     from decoupled_rrr.dynamics import kernel
 
     n = kernel.SCALAR_SAMPLES + 1
-    per_call = kernel.COSTS["numpy_call"] + n * (kernel.COSTS["numpy_sample"] - kernel.COSTS["compiled_sample"])
+    per_call = kernel.COSTS["numpy_call"] + n * (
+        kernel.COSTS["numpy_sample"] - kernel.COSTS["compiled_sample"]
+    )
     # numba is loaded on the call that brings the modelled cost of going without it to NUMBA_LOAD
     assert out["calls"] == int(np.ceil((kernel.NUMBA_LOAD - out["spent"]) / per_call - 1e-9))
 
@@ -366,12 +414,16 @@ def test_piecewise_polynomial_matches_scipy_ppoly():
 def test_plan_line_names_each_crossing_kind_and_gives_case_1_its_pole_coefficients(tmp_path):
     """Case 1's line says unbounded with c of |tau| ~ c/|t - t_s| (the summary's values, not grid
     peaks); the five-bar example's line lists both kinds of crossing at the summary's instants."""
-    code, out, _ = cli("plan", "--spec", ROOT / "examples" / "case1_polynomial.toml", "--output", tmp_path / "c1")
+    code, out, _ = cli(
+        "plan", "--spec", ROOT / "examples" / "case1_polynomial.toml", "--output", tmp_path / "c1"
+    )
     s = json.loads((tmp_path / "c1" / "summary.json").read_text())
     assert code == 0 and s["unbounded"] and "peak |tau| =" not in out
     for row in s["pole_coefficient_Nms"]:
         assert "[" + ", ".join(f"{c:.3g}" for c in row) + "] N m s" in out
-    code, out, _ = cli("plan", "--spec", ROOT / "examples" / "fivebar_crossing.toml", "--output", tmp_path / "fb")
+    code, out, _ = cli(
+        "plan", "--spec", ROOT / "examples" / "fivebar_crossing.toml", "--output", tmp_path / "fb"
+    )
     s = json.loads((tmp_path / "fb" / "summary.json").read_text())
     kinds = {c["kind"] for c in s["crossings"]}
     assert code == 0 and kinds == {"leg 3", "five-bar"} and f"{len(s['crossings'])} crossing(s)" in out

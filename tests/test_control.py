@@ -16,12 +16,18 @@ from decoupled_rrr.errors import InputError  # noqa: E402
 from decoupled_rrr.kernels import backends  # noqa: E402
 from decoupled_rrr.planning import Method, MotionSpec, plan_motion, plan_paper  # noqa: E402
 from decoupled_rrr.simulation.closed_loop import _quantise, robot_model, run_closed_loop  # noqa: E402
-from decoupled_rrr.simulation.conditions import (STRESS, Conditions, ControllerKind, ControllerSpec,  # noqa: E402
-                                                  perturbed_design)
+from decoupled_rrr.simulation.conditions import (
+    STRESS,
+    Conditions,
+    ControllerKind,
+    ControllerSpec,  # noqa: E402
+    perturbed_design,
+)
 from decoupled_rrr.singularities import orientation_singularities  # noqa: E402
 
-IDEAL = Conditions(mass_error=0, inertia_error=0, length_error=0, viscous=0, coulomb=0, delay_periods=0,
-                   encoder_bits=32)
+IDEAL = Conditions(
+    mass_error=0, inertia_error=0, length_error=0, viscous=0, coulomb=0, delay_periods=0, encoder_bits=32
+)
 
 
 @pytest.fixture(scope="module")
@@ -30,8 +36,15 @@ def case2():
 
 
 def _run(plan, kind, conditions, seed=0, **kw):
-    return run_closed_loop(PAPER_DESIGN, plan.trajectory, plan.dynamics.tau, ControllerSpec(kind=kind), conditions,
-                           seed=seed, **kw)
+    return run_closed_loop(
+        PAPER_DESIGN,
+        plan.trajectory,
+        plan.dynamics.tau,
+        ControllerSpec(kind=kind),
+        conditions,
+        seed=seed,
+        **kw,
+    )
 
 
 # ---- conditions and the perturbed robot ------------------------------------------------------
@@ -50,12 +63,18 @@ def test_perturbed_design_stays_within_the_errors(rng):
         assert np.abs(np.subtract(d.L1, PAPER_DESIGN.L1)).max() <= c.length_error
         assert abs(d.R - PAPER_DESIGN.R) <= c.length_error
         assert np.all(np.abs(np.divide(d.m2, PAPER_DESIGN.m2) - 1) <= c.mass_error)
-        IG, IG0 = d.Ip - d.mp * (d.rp * d.R) ** 2, PAPER_DESIGN.Ip - PAPER_DESIGN.mp * (PAPER_DESIGN.rp * PAPER_DESIGN.R) ** 2
+        IG, IG0 = (
+            d.Ip - d.mp * (d.rp * d.R) ** 2,
+            PAPER_DESIGN.Ip - PAPER_DESIGN.mp * (PAPER_DESIGN.rp * PAPER_DESIGN.R) ** 2,
+        )
         assert abs(IG / IG0 - 1) <= c.inertia_error + 1e-12
     zero = Conditions(mass_error=0, inertia_error=0, length_error=0)
     d0 = perturbed_design(PAPER_DESIGN, zero, np.random.default_rng(1))
-    np.testing.assert_allclose([d0.R, d0.Ip, *d0.L1, *d0.m1], [PAPER_DESIGN.R, PAPER_DESIGN.Ip, *PAPER_DESIGN.L1,
-                                                                *PAPER_DESIGN.m1], rtol=1e-14)
+    np.testing.assert_allclose(
+        [d0.R, d0.Ip, *d0.L1, *d0.m1],
+        [PAPER_DESIGN.R, PAPER_DESIGN.Ip, *PAPER_DESIGN.L1, *PAPER_DESIGN.m1],
+        rtol=1e-14,
+    )
 
 
 def test_friction_is_on_the_actuated_joints_only():

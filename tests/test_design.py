@@ -10,7 +10,14 @@ import numpy as np
 import pytest
 from conftest import random_design
 
-from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE, Design, design_to_toml, load_design, save_design
+from decoupled_rrr.design import (
+    PAPER_DESIGN,
+    PAPER_START_POSE,
+    Design,
+    design_to_toml,
+    load_design,
+    save_design,
+)
 from decoupled_rrr.errors import DesignError, InputError
 
 # The layout of issue 2, copied verbatim: tools and tests rely on it.

@@ -13,8 +13,8 @@ pytest.importorskip("matplotlib")
 from matplotlib.figure import Figure  # noqa: E402
 
 from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE  # noqa: E402
-from decoupled_rrr.figures.drawing import REGION_COLORS, draw_robot, draw_rotation_region  # noqa: E402
 from decoupled_rrr.errors import UnreachableError  # noqa: E402
+from decoupled_rrr.figures.drawing import REGION_COLORS, draw_robot, draw_rotation_region  # noqa: E402
 from decoupled_rrr.geometry import inverse_geometry  # noqa: E402
 from decoupled_rrr.singularities import full_rotation_region  # noqa: E402
 
@@ -43,13 +43,27 @@ def test_drawn_lines_are_the_igm_points(rng, labels):
             np.testing.assert_allclose(art.joints.get_xydata(), [A[0], A[1], A[2], B[0], B[2]], atol=1e-15)
             np.testing.assert_allclose(art.base.get_xydata(), O, atol=0)
             # legs 1 and 2 end at C, the platform has length R and angle phi
-            np.testing.assert_allclose(art.distal[0].get_xydata()[1], art.distal[1].get_xydata()[1], atol=1e-15)
+            np.testing.assert_allclose(
+                art.distal[0].get_xydata()[1], art.distal[1].get_xydata()[1], atol=1e-15
+            )
             cb = np.diff(art.platform.get_xydata(), axis=0)[0]
             assert np.hypot(*cb) == pytest.approx(d.R, rel=1e-12)
-            assert np.angle(np.exp(1j * (np.arctan2(cb[1], cb[0]) - pose[2]))) == pytest.approx(0.0, abs=1e-12)
+            assert np.angle(np.exp(1j * (np.arctan2(cb[1], cb[0]) - pose[2]))) == pytest.approx(
+                0.0, abs=1e-12
+            )
             # the artists are on the axes, found by their gid
             by_gid = _lines_by_gid(ax)
-            for name in ("proximal1", "proximal2", "proximal3", "distal1", "distal2", "distal3", "platform", "joints", "base"):
+            for name in (
+                "proximal1",
+                "proximal2",
+                "proximal3",
+                "distal1",
+                "distal2",
+                "distal3",
+                "platform",
+                "joints",
+                "base",
+            ):
                 assert name in by_gid
 
 
@@ -73,8 +87,16 @@ def test_labels_name_every_point_angle_and_axis():
     want = {"O1", "O2", "O3", "A1", "A2", "A3", "B3", "C", "q11", "q12", "q13", "phi", "x0", "y0"}
     assert set(art.labels) == want
     j = inverse_geometry(PAPER_DESIGN, PAPER_START_POSE)
-    points = {"O1": PAPER_DESIGN.base[0], "O2": PAPER_DESIGN.base[1], "O3": PAPER_DESIGN.base[2],
-              "A1": j.A[0], "A2": j.A[1], "A3": j.A[2], "C": j.B[0], "B3": j.B[2]}
+    points = {
+        "O1": PAPER_DESIGN.base[0],
+        "O2": PAPER_DESIGN.base[1],
+        "O3": PAPER_DESIGN.base[2],
+        "A1": j.A[0],
+        "A2": j.A[1],
+        "A3": j.A[2],
+        "C": j.B[0],
+        "B3": j.B[2],
+    }
     for name, p in points.items():
         t = art.labels[name]
         assert t.get_text() == ("$C$" if name == "C" else f"${name[0]}_{name[1]}$")
@@ -88,7 +110,12 @@ def test_labels_name_every_point_angle_and_axis():
 def test_angle_arcs_run_from_x0_to_the_link():
     art = draw_robot(_ax(), PAPER_DESIGN, PAPER_START_POSE, labels=True)
     j = inverse_geometry(PAPER_DESIGN, PAPER_START_POSE)
-    centers = {"q11": PAPER_DESIGN.base[0], "q12": PAPER_DESIGN.base[1], "q13": PAPER_DESIGN.base[2], "phi": j.B[0]}
+    centers = {
+        "q11": PAPER_DESIGN.base[0],
+        "q12": PAPER_DESIGN.base[1],
+        "q13": PAPER_DESIGN.base[2],
+        "phi": j.B[0],
+    }
     ends = {"q11": j.q[0], "q12": j.q[1], "q13": j.q[2], "phi": PAPER_START_POSE[2]}
     for name, arc in art.angles.items():
         xy = arc.get_xydata() - centers[name]
@@ -139,7 +166,9 @@ def test_region_image_is_the_region():
     assert set(np.unique(data)) == {0, 1, 2}
     # pixels centred on the grid, y upwards
     dx, dy = x[1] - x[0], y[1] - y[0]
-    np.testing.assert_allclose(art.image.get_extent(), [x[0] - dx / 2, x[-1] + dx / 2, y[0] - dy / 2, y[-1] + dy / 2])
+    np.testing.assert_allclose(
+        art.image.get_extent(), [x[0] - dx / 2, x[-1] + dx / 2, y[0] - dy / 2, y[-1] + dy / 2]
+    )
     assert art.image.origin == "lower"
     # each category has its colour
     rgba = art.image.to_rgba(data)
@@ -169,7 +198,10 @@ def test_region_fivebar_singularity_curve_is_where_the_sine_vanishes():
     _, fivebar, _ = singularity_sines(PAPER_DESIGN, np.column_stack([pts, np.zeros(len(pts))]))
     # contour points are linear interpolations on a 0.01 m grid: the sine there is small, except
     # next to O1 and O2, where legs 1 and 2 (L1 = L2) fold and the sine jumps
-    far = np.min(np.hypot(*(pts[:, None, :] - PAPER_DESIGN.base[None, :2, :]).transpose(2, 0, 1)), axis=1) > 0.02
+    far = (
+        np.min(np.hypot(*(pts[:, None, :] - PAPER_DESIGN.base[None, :2, :]).transpose(2, 0, 1)), axis=1)
+        > 0.02
+    )
     assert far.sum() > 10
     assert np.nanmax(np.abs(fivebar[far])) < 0.05
     # the analytic singular point C = (xO2 / 2, sqrt(L1^2 - (L2 - xO2 / 2)^2)) lies on the curve

@@ -344,7 +344,9 @@ def test_angular_acceleration_loads_legs_1_and_2_through_the_two_force_link():
     # virtual power: tau_12 = -J_C^T F3, J_C = dC/dq12, F3 along u3 with moment Ip phidd about C.
     from decoupled_rrr.kinematics import kinematic_matrices
 
-    d = PAPER_DESIGN.replace(rp=0.0, m2=(1.0, 1.0, 1e-12), I2=(0.009, 0.009, 0.0))  # 1e-12 kg: the least a design has
+    d = PAPER_DESIGN.replace(
+        rp=0.0, m2=(1.0, 1.0, 1e-12), I2=(0.009, 0.009, 0.0)
+    )  # 1e-12 kg: the least a design has
     x = PAPER_START_POSE
     phidd = 5.0
     r = inverse_dynamics(d, x, [0, 0, 0], [0, 0, phidd])

@@ -29,9 +29,16 @@ def _both(monkeypatch, plan, **kw):
     return table, callback
 
 
-@pytest.mark.parametrize("kw", [{}, {"dt": 5e-4}, {"integrator": sim.Integrator.IMPLICITFAST},
-                                {"interpolation": sim.Interpolation.LINEAR, "torque_limit": 1.0}],
-                         ids=["default", "coarse-step", "implicitfast", "linear-clipped"])
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {},
+        {"dt": 5e-4},
+        {"integrator": sim.Integrator.IMPLICITFAST},
+        {"interpolation": sim.Interpolation.LINEAR, "torque_limit": 1.0},
+    ],
+    ids=["default", "coarse-step", "implicitfast", "linear-clipped"],
+)
 def test_the_table_run_is_the_callback_run(monkeypatch, case2, kw):
     table, callback = _both(monkeypatch, case2, **kw)
     assert len(table.time) == len(callback.time)

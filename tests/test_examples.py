@@ -12,8 +12,12 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_api_tour_runs_and_its_numbers_hold(tmp_path):
-    p = subprocess.run([sys.executable, str(ROOT / "examples" / "api_tour.py"), str(tmp_path)],
-                       capture_output=True, text=True, timeout=120)
+    p = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / "api_tour.py"), str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode == 0, p.stderr
     assert "orientation singularities (deg): [128.5275 356.5486]" in p.stdout
     assert "torques finite at the singular instants: True" in p.stdout

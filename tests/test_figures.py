@@ -28,8 +28,11 @@ C = (-0.1, 0.45)
 
 @pytest.fixture(scope="module")
 def plans():
-    return {"case1": plan_paper(method=Method.POLYNOMIAL), "case2": plan_paper(method=Method.CROSSING),
-            "optimal": plan_paper(method=Method.OPTIMAL)}
+    return {
+        "case1": plan_paper(method=Method.POLYNOMIAL),
+        "case2": plan_paper(method=Method.CROSSING),
+        "optimal": plan_paper(method=Method.OPTIMAL),
+    }
 
 
 def _all_texts(fig):
@@ -113,7 +116,9 @@ def test_fig3a_legend_names_the_cases_and_marks_case1_crossings(plans):
     np.testing.assert_allclose(sorted(ln.get_xdata()[0] for ln in ref), np.sort(c1.singular_times))
     (pts,) = plots.find_lines(fig, "singular_point_reference")
     np.testing.assert_allclose(pts.get_xdata(), c1.singular_times)
-    np.testing.assert_allclose(np.mod(pts.get_ydata(), 360), np.mod(np.degrees(c1.singular_phi), 360), atol=0.05)
+    np.testing.assert_allclose(
+        np.mod(pts.get_ydata(), 360), np.mod(np.degrees(c1.singular_phi), 360), atol=0.05
+    )
     _no_overlap(fig)
 
 
@@ -145,8 +150,12 @@ def test_fig3b_labels_the_q13_turning_points_with_their_values(plans):
 # --------------------------------------------------------------------------------------------
 def test_fig_optimal_legend_entries_objective_and_legend_off_the_curves(plans):
     c2, opt = plans["case2"], plans["optimal"]
-    fig = plots.torque_comparison_figure([c2, opt], labels=["Case 2", "optimised"], title="Case 2 against optimised",
-                                         objective="objective: minimise the peak |τ|")
+    fig = plots.torque_comparison_figure(
+        [c2, opt],
+        labels=["Case 2", "optimised"],
+        title="Case 2 against optimised",
+        objective="objective: minimise the peak |τ|",
+    )
     labels = _legend_labels(fig)
     assert {"Case 2", "optimised", "singular instants, Case 2", "singular instants, optimised"} <= set(labels)
     assert "minimise the peak" in fig._suptitle.get_text()
@@ -174,8 +183,12 @@ def test_robot_labels_do_not_overprint(which):
     s = orientation_singularities(PAPER_DESIGN, C)
     phi = PAPER_START_POSE[2] if which == "start" else s.phi[int(which[-1]) - 1]
     pose = np.array([*C, phi])
-    fig = plots.robot_figure(PAPER_DESIGN, pose, title=f"{which}: φ = {np.degrees(phi):.2f}°, q₁₃ = −32.21°",
-                             singular=which != "start")
+    fig = plots.robot_figure(
+        PAPER_DESIGN,
+        pose,
+        title=f"{which}: φ = {np.degrees(phi):.2f}°, q₁₃ = −32.21°",
+        singular=which != "start",
+    )
     ax, texts = _robot_texts(fig)
     _no_overlap(fig, texts + [ax.title])  # B3 and phi, O3 and the title, ...
     r = renderer(fig)
@@ -191,7 +204,9 @@ def test_robot_labels_do_not_overprint(which):
     for t in texts:
         box = t.get_window_extent(r)
         assert not box.overlaps(title), t.get_text()
-        assert frame.x0 <= box.x0 and box.x1 <= frame.x1 and frame.y0 <= box.y0 and box.y1 <= frame.y1, t.get_text()
+        assert frame.x0 <= box.x0 and box.x1 <= frame.x1 and frame.y0 <= box.y0 and box.y1 <= frame.y1, (
+            t.get_text()
+        )
         if t.get_gid() in ("label C", "label B3") or re.fullmatch(r"label [OA]\d", t.get_gid() or ""):
             hit = [k for k, (p, q) in enumerate(links) if box_hits_segment(box, px(p), px(q))]
             assert hit == [], (t.get_text(), hit)  # no link covers a point's name (C in robot_start)
@@ -243,18 +258,32 @@ def _fake_run(plan, *, lost_at=None):
         err = np.where(t > lost_at, 0.5 * (t - lost_at) * 40, err)
     C_plan = np.column_stack([np.interp(t, plan.trajectory.time, plan.trajectory.x[:, i]) for i in (0, 1)])
     planned = [[float(ts), 1] for ts in plan.singular_times]
-    details = {"planned_flips": planned, "simulated_flips": planned[:1] if lost_at else planned,
-               "phi_tolerance": 0.05, "time_phi_error_exceeded": None if lost_at is None else lost_at + 0.0026}
-    return SimpleNamespace(time=t, phi=phi_plan + err, phi_error=err, C=C_plan + 1e-7, crossings_made=lost_at is None,
-                           details=details)
+    details = {
+        "planned_flips": planned,
+        "simulated_flips": planned[:1] if lost_at else planned,
+        "phi_tolerance": 0.05,
+        "time_phi_error_exceeded": None if lost_at is None else lost_at + 0.0026,
+    }
+    return SimpleNamespace(
+        time=t,
+        phi=phi_plan + err,
+        phi_error=err,
+        C=C_plan + 1e-7,
+        crossings_made=lost_at is None,
+        details=details,
+    )
 
 
 def test_simulation_figures_show_each_run_against_its_plan(plans):
-    runs = [("Case 2, feedforward", plans["case2"], _fake_run(plans["case2"])),
-            ("Case 1, torques clipped", plans["case1"], _fake_run(plans["case1"], lost_at=0.45))]
+    runs = [
+        ("Case 2, feedforward", plans["case2"], _fake_run(plans["case2"])),
+        ("Case 1, torques clipped", plans["case1"], _fake_run(plans["case1"], lost_at=0.45)),
+    ]
     fig = tracking.simulation_phi_figure(runs)
     for k, (_, plan, res) in enumerate(runs):
-        np.testing.assert_allclose(plots.find_line(fig, f"phi_plan_{k}").get_ydata(), np.degrees(plan.trajectory.x[:, 2]))
+        np.testing.assert_allclose(
+            plots.find_line(fig, f"phi_plan_{k}").get_ydata(), np.degrees(plan.trajectory.x[:, 2])
+        )
         sim = plots.find_line(fig, f"phi_sim_{k}")
         assert len(sim.get_xdata()) <= 700  # thinned
         np.testing.assert_allclose(sim.get_ydata(), np.interp(sim.get_xdata(), res.time, np.degrees(res.phi)))
@@ -286,7 +315,7 @@ def test_inline_svg_ids_are_prefixed_and_unique_and_hover_bands_added(plans, tmp
     assert svg.startswith("<svg") and svg.endswith("</svg>") and "<?xml" not in svg and "<metadata" not in svg
     ids = re.findall(r'\sid="([^"]+)"', svg)
     assert len(ids) == len(set(ids)) and all(i == "svg-f2" or i.startswith("f2-") for i in ids)
-    for ref in re.findall(r'url\(#([^)]+)\)', svg) + re.findall(r'href="#([^"]+)"', svg):
+    for ref in re.findall(r"url\(#([^)]+)\)", svg) + re.findall(r'href="#([^"]+)"', svg):
         assert ref in ids  # every reference resolves inside this figure
     assert 'data-gid="tau3"' in svg
     titles = re.findall(r'<rect class="hv"[^>]*><title>([^<]+)</title></rect>', svg)
@@ -327,15 +356,32 @@ def test_sweep_plots_speak_to_a_reader_and_mark_the_paper_design():
     pytest.importorskip("dask")
     from decoupled_rrr.sweep import design_row, parse_spec, plot_pareto, plot_slice
 
-    spec = parse_spec({"parameters": {"R": [0.06, 0.16], "L2_3": [0.22, 0.42], "yO3": [0.5, 0.7]},
-                       "sampling": {"method": "grid", "levels": {"R": 3, "L2_3": 3, "yO3": 2}},
-                       "workspace": {"shape": "box", "xmin": -0.12, "xmax": 0.06, "ymin": 0.30, "ymax": 0.48,
-                                     "resolution": 0.03}})
+    spec = parse_spec(
+        {
+            "parameters": {"R": [0.06, 0.16], "L2_3": [0.22, 0.42], "yO3": [0.5, 0.7]},
+            "sampling": {"method": "grid", "levels": {"R": 3, "L2_3": 3, "yO3": 2}},
+            "workspace": {
+                "shape": "box",
+                "xmin": -0.12,
+                "xmax": 0.06,
+                "ymin": 0.30,
+                "ymax": 0.48,
+                "resolution": 0.03,
+            },
+        }
+    )
     table = _sweep_table(spec)
     fig = plot_slice(spec, table, "R", "L2_3")
     ax = fig.axes[0]
-    words = " ".join([ax.get_xlabel(), ax.get_ylabel(), ax.get_title(), *_legend_labels(fig),
-                      *(a.get_ylabel() for a in fig.axes[1:])])
+    words = " ".join(
+        [
+            ax.get_xlabel(),
+            ax.get_ylabel(),
+            ax.get_title(),
+            *_legend_labels(fig),
+            *(a.get_ylabel() for a in fig.axes[1:]),
+        ]
+    )
     for raw in ("all_full_rotation", "fraction_full_rotation", "peak |tau|"):
         assert raw not in words
     assert "|C B₃|" in ax.get_xlabel() and "(m)" in ax.get_xlabel() and "|A₃ B₃|" in ax.get_ylabel()

@@ -70,7 +70,7 @@ def torque_near(plan, t_s, motion=None, exponents=(-6, -2)):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SingularityWarning)
         tau = np.abs(inverse_dynamics(PAPER_DESIGN, tr.x, tr.xd, tr.xdd, xddd=tr.xddd).tau).max(-1)
-    return np.stack([tau[:len(delta)][::-1], tau[len(delta):]]), delta
+    return np.stack([tau[: len(delta)][::-1], tau[len(delta) :]]), delta
 
 
 @pytest.mark.slow
@@ -156,8 +156,11 @@ def test_shaped_law_is_c3_and_its_derivatives_are_consistent(plans):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("case", [(0.0, "crossing"), (1.0, "crossing"), (1.0, "optimal")],
-                         ids=["crossing-0turn", "crossing-1turn", "optimal-1turn"])
+@pytest.mark.parametrize(
+    "case",
+    [(0.0, "crossing"), (1.0, "crossing"), (1.0, "optimal")],
+    ids=["crossing-0turn", "crossing-1turn", "optimal-1turn"],
+)
 def test_mujoco_driven_by_the_torques_alone_crosses_and_flips_the_five_bar(plans, case):
     sim = pytest.importorskip("decoupled_rrr.simulation")
     pytest.importorskip("mujoco")
@@ -167,7 +170,9 @@ def test_mujoco_driven_by_the_torques_alone_crosses_and_flips_the_five_bar(plans
     assert err.max() <= 1e-3, err.max()
     # the five-bar's assembly mode from the simulated joints: det5 = cross(C - A1, C - A2)
     d = plan.design
-    A = d.base[None, :2] + np.asarray(d.L1)[None, :2, None] * np.stack([np.cos(r.q[:, :2]), np.sin(r.q[:, :2])], -1)
+    A = d.base[None, :2] + np.asarray(d.L1)[None, :2, None] * np.stack(
+        [np.cos(r.q[:, :2]), np.sin(r.q[:, :2])], -1
+    )
     u = r.C[:, None, :] - A
     det5 = u[:, 0, 0] * u[:, 1, 1] - u[:, 0, 1] * u[:, 1, 0]
     flips = np.nonzero(np.sign(det5[1:]) != np.sign(det5[:-1]))[0]
@@ -177,8 +182,12 @@ def test_mujoco_driven_by_the_torques_alone_crosses_and_flips_the_five_bar(plans
 
 def test_summary_lists_every_crossing_and_the_example_plans(tmp_path):
     exe = shutil.which("decoupled-rrr", path=str(Path(sys.executable).parent)) or "decoupled-rrr"
-    p = subprocess.run([exe, "plan", "--spec", str(ROOT / "examples" / "fivebar_crossing.toml"), "--output",
-                        str(tmp_path)], capture_output=True, text=True, timeout=120)
+    p = subprocess.run(
+        [exe, "plan", "--spec", str(ROOT / "examples" / "fivebar_crossing.toml"), "--output", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode == 0, p.stderr
     s = json.loads((tmp_path / "summary.json").read_text())
     kinds = [c["kind"] for c in s["crossings"]]
@@ -253,8 +262,16 @@ def test_a_stop_on_the_singularity_is_planned_along_its_one_direction(leave):
     Xf, phi0 = point_on_curve(), np.pi / 2
     e = stop_direction(PAPER_DESIGN, np.r_[Xf, phi0])
     pts = [Xf - 0.05 * e, Xf, Xf + 0.05 * e if leave else Xf - 0.05 * e]
-    plan = plan_motion(PAPER_DESIGN, MotionSpec(path=CPath(kind="polyline", points=pts, duration=T), turns=0.0,
-                                                phi_start=phi0, duration=T, samples=801))
+    plan = plan_motion(
+        PAPER_DESIGN,
+        MotionSpec(
+            path=CPath(kind="polyline", points=pts, duration=T),
+            turns=0.0,
+            phi_start=phi0,
+            duration=T,
+            samples=801,
+        ),
+    )
     assert not plan.unbounded and np.isfinite(plan.dynamics.tau).all()
     stop = five_bar(plan)[0]
     assert stop.time == pytest.approx(1.0, abs=1e-12) and stop.speed == 0.0 and stop.residual == 0.0
@@ -264,27 +281,39 @@ def test_a_stop_on_the_singularity_is_planned_along_its_one_direction(leave):
     delta = np.logspace(-3, -1.5, 11)  # from 1 ms out: C 2e-12 m from the stop, |sin| ~ 1e-12 < SINGULAR_SINE
     slopes = {}
     across = np.array([0.0, -1.0])
-    plain = Motion(CPath(kind="polyline", points=[Xf - 0.05 * across, Xf, Xf + 0.05 * across], duration=T),
-                   plan.motion.phi)
+    plain = Motion(
+        CPath(kind="polyline", points=[Xf - 0.05 * across, Xf, Xf + 0.05 * across], duration=T),
+        plan.motion.phi,
+    )
     for name, motion in (("e*", plan.motion), ("across", plain)):
         tr = motion.evaluate(np.concatenate([1.0 - delta[::-1], 1.0 + delta]))
         tau = np.abs(inverse_dynamics(PAPER_DESIGN, tr.x, tr.xd, tr.xdd, xddd=tr.xddd).tau).max(-1)
         slopes[name] = [np.polyfit(np.log(delta), np.log(side), 1)[0] for side in (tau[:11][::-1], tau[11:])]
         if name == "e*":
             assert tau.max() <= 2 * plan.peak_tau.max()
-    assert slopes["e*"] == pytest.approx([2.0, 2.0], abs=0.1) and slopes["across"] == pytest.approx([-2.0, -2.0], abs=0.1)
+    assert slopes["e*"] == pytest.approx([2.0, 2.0], abs=0.1) and slopes["across"] == pytest.approx(
+        [-2.0, -2.0], abs=0.1
+    )
     # the planner refuses the stop across the curve, naming the direction that works
     with pytest.raises(SingularityError, match=r"unless C moves along \+-\(-0\.98"):
-        plan_motion(PAPER_DESIGN, MotionSpec(path=plain.path, turns=0.0, phi_start=phi0, duration=T, samples=801))
+        plan_motion(
+            PAPER_DESIGN, MotionSpec(path=plain.path, turns=0.0, phi_start=phi0, duration=T, samples=801)
+        )
     with pytest.raises(SingularityError, match="only with phi at rest"):
-        plan_motion(PAPER_DESIGN, MotionSpec(path=CPath(kind="polyline", points=pts, duration=T),
-                                             turns=1.0, duration=T, samples=801))
+        plan_motion(
+            PAPER_DESIGN,
+            MotionSpec(
+                path=CPath(kind="polyline", points=pts, duration=T), turns=1.0, duration=T, samples=801
+            ),
+        )
 
 
 @pytest.mark.parametrize("turns", [0.0, -1.0])
 def test_a_circular_path_crosses_too(turns):
     # an arc across the curve (its tangent turns along it: C's acceleration has a normal part)
-    path = CPath(kind="circle", center=(0.05, 0.175), radius=0.03, start_angle=np.pi / 2, arc=np.pi, duration=3.0)
+    path = CPath(
+        kind="circle", center=(0.05, 0.175), radius=0.03, start_angle=np.pi / 2, arc=np.pi, duration=3.0
+    )
     plan = plan_motion(PAPER_DESIGN, MotionSpec(path=path, turns=turns, duration=3.0, samples=1201))
     five = five_bar(plan)
     assert len(five) == 1 and five[0].modes == (1, -1) and len(plan.crossings) == 1 + 2 * int(abs(turns))

@@ -68,12 +68,13 @@ def test_report_section_numbers_are_the_plans(reproduced, example_plan, regions)
     w, ws = regions, fb["workspace"]
     cell = (w.x[1] - w.x[0]) * (w.y[1] - w.y[0])
     assert ws["area_full_today"] == pytest.approx((w.full_rotation & w.today).sum() * cell, rel=1e-12)
-    assert ws["area_gained_by_crossing"] == pytest.approx((w.full_rotation & w.by_crossing & ~w.today).sum() * cell,
-                                                          rel=1e-12)
+    assert ws["area_gained_by_crossing"] == pytest.approx(
+        (w.full_rotation & w.by_crossing & ~w.today).sum() * cell, rel=1e-12
+    )
     # the page: the table rows, the peaks and the figure, inline
     text = (reproduced.output / "report.html").read_text(encoding="utf-8")
-    section = text[text.index("id='fivebar'"):text.index("id='run'")]
-    table = section[section.index("id=\"fivebar-table\""):]
+    section = text[text.index("id='fivebar'") : text.index("id='run'")]
+    table = section[section.index('id="fivebar-table"') :]
     rows = re.findall(r"<tr>(.*?)</tr>", table.split("</table>")[0])[1:]
     assert len(rows) == len(example_plan.crossings)
     for row, c in zip(rows, example_plan.crossings):
@@ -83,7 +84,7 @@ def test_report_section_numbers_are_the_plans(reproduced, example_plan, regions)
         assert cells[6].startswith(num(c.residual, 2, zero=0.0)) and abs(c.residual) <= 1e-9
     peaks = re.search(r"id='fivebar-peaks'>(.*?)</span>", section).group(1)
     assert peaks == ", ".join(num(v) for v in example_plan.peak_tau)
-    assert "id=\"fig-fig_workspace\"" in section and "<svg" in section
+    assert 'id="fig-fig_workspace"' in section and "<svg" in section
     assert "fig_workspace" in s["figures"] and "fig_workspace.svg" in s["files"]
     assert "five-bar crossing plan" in s["timings"]
 
@@ -148,15 +149,29 @@ def test_closed_loop_makes_the_five_bar_flip_on_the_ideal_robot(example_plan):
 
     d = example_plan.dynamics
     for kind in ("feedforward", "computed_torque"):
-        r = run_closed_loop(PAPER_DESIGN, example_plan.trajectory, d.tau, ControllerSpec(kind=kind), Conditions(),
-                            seed=0, perturb=False)
+        r = run_closed_loop(
+            PAPER_DESIGN,
+            example_plan.trajectory,
+            d.tau,
+            ControllerSpec(kind=kind),
+            Conditions(),
+            seed=0,
+            perturb=False,
+        )
         assert r.success, (kind, r.reason)
         assert (r.fivebar_made, r.fivebar_planned, r.fivebar_flips) == (1, 1, 1)
         assert (r.crossings_made, r.crossings_planned, r.platform_flips) == (2, 2, 2)
     # a plan whose C stays put has no five-bar crossing to make
     case2 = plan_motion(PAPER_DESIGN, MotionSpec())
-    r = run_closed_loop(PAPER_DESIGN, case2.trajectory, case2.dynamics.tau, ControllerSpec(kind="feedforward"),
-                        Conditions(), seed=0, perturb=False)
+    r = run_closed_loop(
+        PAPER_DESIGN,
+        case2.trajectory,
+        case2.dynamics.tau,
+        ControllerSpec(kind="feedforward"),
+        Conditions(),
+        seed=0,
+        perturb=False,
+    )
     assert r.fivebar_planned == 0 and r.crossings_planned == 2
 
 
@@ -186,15 +201,26 @@ def test_robustness_study_on_a_five_bar_plan_matches_direct_runs(tmp_path, examp
     for _, row in runs.iterrows():
         ctrl = next(c for c in controllers if c.name == row["controller"])
         r = run_closed_loop(PAPER_DESIGN, tr, tau, ctrl, Conditions(), seed=int(row["rng_seed"]))
-        assert (bool(row["success"]), int(row["fivebar_made"]), int(row["fivebar_flips"]), int(row["crossings_made"]),
-                int(row["platform_flips"]), row["reason"]) == \
-               (r.success, r.fivebar_made, r.fivebar_flips, r.crossings_made, r.platform_flips, r.reason)
+        assert (
+            bool(row["success"]),
+            int(row["fivebar_made"]),
+            int(row["fivebar_flips"]),
+            int(row["crossings_made"]),
+            int(row["platform_flips"]),
+            row["reason"],
+        ) == (r.success, r.fivebar_made, r.fivebar_flips, r.crossings_made, r.platform_flips, r.reason)
     for ctrl in controllers:
         mine = runs[runs["controller"] == ctrl.name]
         entry = s["results"]["fivebar"][ctrl.name]
-        as_planned5 = (mine["fivebar_made"] == mine["fivebar_planned"]) & (mine["fivebar_flips"] == mine["fivebar_planned"])
-        as_planned3 = (mine["crossings_made"] == mine["crossings_planned"]) & (mine["platform_flips"] == mine["crossings_planned"])
-        assert entry["fivebar_crossed"] == int(as_planned5.sum()) and entry["leg3_crossed"] == int(as_planned3.sum())
+        as_planned5 = (mine["fivebar_made"] == mine["fivebar_planned"]) & (
+            mine["fivebar_flips"] == mine["fivebar_planned"]
+        )
+        as_planned3 = (mine["crossings_made"] == mine["crossings_planned"]) & (
+            mine["platform_flips"] == mine["crossings_planned"]
+        )
+        assert entry["fivebar_crossed"] == int(as_planned5.sum()) and entry["leg3_crossed"] == int(
+            as_planned3.sum()
+        )
         assert entry["successes"] <= min(entry["fivebar_crossed"], entry["leg3_crossed"])
         assert entry["successes"] == int(mine["success"].sum())
     # not vacuous: some run made the five-bar's flip
@@ -219,10 +245,22 @@ def test_sweep_areas_are_the_workspace_regions_on_the_papers_robot(tmp_path, reg
 
     x, y = GRID
     step = float(x[1] - x[0])
-    spec = parse_spec({"sample": {"R": [PAPER_DESIGN.R, 0.12]},
-                       "workspace": {"shape": "box", "xmin": float(x[0]), "xmax": float(x[-1]), "ymin": float(y[0]),
-                                     "ymax": float(y[-1]), "resolution": step, "start": [-0.1, 0.45]},
-                       "torque": {"enabled": False}, "chunks": {"designs": 1, "points": 5000}})
+    spec = parse_spec(
+        {
+            "sample": {"R": [PAPER_DESIGN.R, 0.12]},
+            "workspace": {
+                "shape": "box",
+                "xmin": float(x[0]),
+                "xmax": float(x[-1]),
+                "ymin": float(y[0]),
+                "ymax": float(y[-1]),
+                "resolution": step,
+                "start": [-0.1, 0.45],
+            },
+            "torque": {"enabled": False},
+            "chunks": {"designs": 1, "points": 5000},
+        }
+    )
     res = run_sweep(spec, tmp_path, scheduler="synchronous")
     row = res.table.iloc[0]
     w = regions
@@ -232,7 +270,10 @@ def test_sweep_areas_are_the_workspace_regions_on_the_papers_robot(tmp_path, reg
     assert row["start_mode"] == 1
     assert row["area_full_today"] == pytest.approx(today, rel=1e-12)
     assert row["area_gained_by_crossing"] == pytest.approx(gained, rel=1e-12)
-    assert row["area_full_mode_pos"] == row["area_full_today"] and row["area_full_mode_neg"] == row["area_gained_by_crossing"]
+    assert (
+        row["area_full_mode_pos"] == row["area_full_today"]
+        and row["area_full_mode_neg"] == row["area_gained_by_crossing"]
+    )
     # the planner's measure (1 cm grid): 4114 cm^2 without crossing, 248 cm^2 more, +6 %
     assert round(1e4 * row["area_full_today"]) == 4114 and round(1e4 * row["area_gained_by_crossing"]) == 248
     assert row["area_gained_by_crossing"] / row["area_full_today"] == pytest.approx(0.0603, abs=5e-4)
@@ -240,7 +281,9 @@ def test_sweep_areas_are_the_workspace_regions_on_the_papers_robot(tmp_path, reg
     s = json.loads((tmp_path / "summary.json").read_text())
     for r in s["pareto"] + [s["best_all_full_rotation"] or {}]:
         if r.get("design") is not None:
-            assert r["area_gained_by_crossing"] == pytest.approx(res.table.iloc[r["design"]]["area_gained_by_crossing"])
+            assert r["area_gained_by_crossing"] == pytest.approx(
+                res.table.iloc[r["design"]]["area_gained_by_crossing"]
+            )
     assert s["units"]["spec_normalised.start"] == "m"
 
 
@@ -255,8 +298,13 @@ def test_sweep_start_mode_and_areas_follow_the_start_point():
     params = design_row(PAPER_DESIGN)[None]
     tables = {}
     for start in ([0.05, 0.25], [0.05, 0.12]):
-        spec = parse_spec({"sample": {"R": [PAPER_DESIGN.R]}, "workspace": {**ws, "start": start},
-                           "torque": {"enabled": False}})
+        spec = parse_spec(
+            {
+                "sample": {"R": [PAPER_DESIGN.R]},
+                "workspace": {**ws, "start": start},
+                "torque": {"enabled": False},
+            }
+        )
         from decoupled_rrr.sweep.sampling import workspace_points
 
         pts = workspace_points(spec.workspace)
@@ -289,21 +337,27 @@ def test_robustness_command_prints_each_kind_of_crossing_made(tmp_path, example_
     write_plan(example_plan, tmp_path / "fb")
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
-        code = main(["robustness", "--plan", str(tmp_path / "fb"), "--seeds", "1", "--output", str(tmp_path / "r")])
+        code = main(
+            ["robustness", "--plan", str(tmp_path / "fb"), "--seeds", "1", "--output", str(tmp_path / "r")]
+        )
     s = json.loads((tmp_path / "r" / "summary.json").read_text())
     lines = out.getvalue().splitlines()
     assert code == 0
     for ctrl, r in s["results"]["fb"].items():
         line = next(ln for ln in lines if ln.startswith(f"fb / {ctrl}:"))
-        assert (f"leg 3's in {r['leg3_crossed']}/{r['runs']}, the five-bar's in {r['fivebar_crossed']}/{r['runs']}"
-                in line), line
+        assert (
+            f"leg 3's in {r['leg3_crossed']}/{r['runs']}, the five-bar's in {r['fivebar_crossed']}/{r['runs']}"
+            in line
+        ), line
     # the study's notebook rows say the same
     from decoupled_rrr.robustness.results import result_rows
 
     rows = dict(result_rows(True, s, tmp_path / "r"))
     for ctrl, r in s["results"]["fb"].items():
-        assert (f"(leg 3's crossings as planned in {r['leg3_crossed']}, the five-bar's in {r['fivebar_crossed']})"
-                in rows[f"fb, {ctrl}"])
+        assert (
+            f"(leg 3's crossings as planned in {r['leg3_crossed']}, the five-bar's in {r['fivebar_crossed']})"
+            in rows[f"fb, {ctrl}"]
+        )
 
 
 def test_plan_repr_counts_every_kind_of_crossing(example_plan):
@@ -312,7 +366,10 @@ def test_plan_repr_counts_every_kind_of_crossing(example_plan):
     assert {c.kind for c in example_plan.crossings} == {"leg 3", "five-bar"}
     r = repr(example_plan)
     assert f"{len(times)} crossing(s)" in r and len(times) == len(example_plan.singular_times) + 1
-    assert np.array_equal(example_plan.pole_times, times) and example_plan.pole_coefficients.shape == (len(times), 3)
+    assert np.array_equal(example_plan.pole_times, times) and example_plan.pole_coefficients.shape == (
+        len(times),
+        3,
+    )
 
 
 @pytest.mark.slow

@@ -46,10 +46,14 @@ def test_igm_points_satisfy_the_legs(rng, working):
     pose = random_poses(rng, d, 40)
     j = inverse_geometry(d, pose)
     L1, L2 = d.lengths
-    np.testing.assert_allclose(np.linalg.norm(j.A - d.base, axis=-1), np.broadcast_to(L1, (40, 3)), rtol=1e-12)
+    np.testing.assert_allclose(
+        np.linalg.norm(j.A - d.base, axis=-1), np.broadcast_to(L1, (40, 3)), rtol=1e-12
+    )
     np.testing.assert_allclose(np.linalg.norm(j.B - j.A, axis=-1), np.broadcast_to(L2, (40, 3)), rtol=1e-12)
     np.testing.assert_allclose(j.B, leg_end_points(d, pose), rtol=0, atol=1e-15)
-    np.testing.assert_allclose(j.B[:, 2] - j.B[:, 0], d.R * np.column_stack([np.cos(pose[:, 2]), np.sin(pose[:, 2])]), atol=1e-15)
+    np.testing.assert_allclose(
+        j.B[:, 2] - j.B[:, 0], d.R * np.column_stack([np.cos(pose[:, 2]), np.sin(pose[:, 2])]), atol=1e-15
+    )
     # q and q2 are the absolute angles of O_i A_i and A_i B_i
     OA, AB = j.A - d.base, j.B - j.A
     assert _angle_close(j.q, np.arctan2(OA[..., 1], OA[..., 0]), 1e-14).all()
@@ -222,8 +226,18 @@ def test_dgm_of_the_paper_start_pose_has_four_solutions():
     for i, k in itertools.product(range(2), range(2)):
         p = sol.pose(MODES[i], MODES[k])
         assert p.shape == (3,) and np.isfinite(p).all()
-        back = inverse_geometry(PAPER_DESIGN, p, working=tuple(np.sign(cross2(
-            leg_end_points(PAPER_DESIGN, p) - PAPER_DESIGN.base, sol_A(PAPER_DESIGN, q) - PAPER_DESIGN.base)).astype(int)))
+        back = inverse_geometry(
+            PAPER_DESIGN,
+            p,
+            working=tuple(
+                np.sign(
+                    cross2(
+                        leg_end_points(PAPER_DESIGN, p) - PAPER_DESIGN.base,
+                        sol_A(PAPER_DESIGN, q) - PAPER_DESIGN.base,
+                    )
+                ).astype(int)
+            ),
+        )
         assert _angle_close(back.q, q, 1e-9).all()
 
 
@@ -325,7 +339,9 @@ def test_circle_intersection_sign_and_distances(rng):
 # --------------------------------------------------------------------------------------------
 # property tests
 # --------------------------------------------------------------------------------------------
-@settings(max_examples=150, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.filter_too_much])
+@settings(
+    max_examples=150, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.filter_too_much]
+)
 @given(
     x=st.floats(-0.5, 0.6),
     y=st.floats(-0.6, 0.7),

@@ -36,16 +36,19 @@ class _Counting(_Hermite):
         return super().__call__(t, nu)
 
 
-@pytest.mark.parametrize(("start", "step", "count", "fast"), [
-    (0.0, 0.2, 51, True),          # 5 steps an interval, ending on the last knot
-    (0.1, 0.2, 51, True),          # half a step after the first knot (the step-hold midpoints)
-    (0.0, 1.0, 11, True),          # one step an interval
-    (0.0, 0.2, 60, True),          # past the last knot: clipped there
-    (0.0, 0.2, 17, True),          # ending before the last knot
-    (0.0, 0.001, 10, True),        # a short fine grid: only the interval it reaches is tabulated
-    (0.0, 0.3, 34, False),         # a step that does not divide the spacing
-    (0.5, 0.5, 20, False),         # starting a whole step late
-])
+@pytest.mark.parametrize(
+    ("start", "step", "count", "fast"),
+    [
+        (0.0, 0.2, 51, True),  # 5 steps an interval, ending on the last knot
+        (0.1, 0.2, 51, True),  # half a step after the first knot (the step-hold midpoints)
+        (0.0, 1.0, 11, True),  # one step an interval
+        (0.0, 0.2, 60, True),  # past the last knot: clipped there
+        (0.0, 0.2, 17, True),  # ending before the last knot
+        (0.0, 0.001, 10, True),  # a short fine grid: only the interval it reaches is tabulated
+        (0.0, 0.3, 34, False),  # a step that does not divide the spacing
+        (0.5, 0.5, 20, False),  # starting a whole step late
+    ],
+)
 def test_grid_is_the_plain_evaluation_on_uniform_knots(rng, start, step, count, fast):
     t = np.arange(11.0)
     y, yd, ydd = (rng.normal(size=(11, 4)) for _ in range(3))
@@ -64,8 +67,10 @@ def test_grid_on_uneven_knots_is_the_plain_evaluation(rng):
     times = t[0] + 0.25 * np.arange(40)
     np.testing.assert_array_equal(spline.grid(t[0], 0.25, 40), spline(times))
     linear = _Linear(t, y)
-    np.testing.assert_array_equal(linear.grid(t[0], 0.25, 40),
-                                  np.stack([np.interp(np.clip(times, t[0], t[-1]), t, y[:, i]) for i in range(3)], 1))
+    np.testing.assert_array_equal(
+        linear.grid(t[0], 0.25, 40),
+        np.stack([np.interp(np.clip(times, t[0], t[-1]), t, y[:, i]) for i in range(3)], 1),
+    )
 
 
 def test_a_diverging_run_leaves_the_shared_model_as_compiled(tmp_path, monkeypatch):

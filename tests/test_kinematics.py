@@ -71,7 +71,9 @@ def test_matrices_structure(rng):
     assert (B[:, off] == 0).all()
     assert (A[:, :2, 2] == 0).all()
     # sign of B_ii is the working mode (docs/conventions.md)
-    np.testing.assert_array_equal(np.sign(np.diagonal(B, axis1=1, axis2=2)), np.broadcast_to(d.working, (40, 3)))
+    np.testing.assert_array_equal(
+        np.sign(np.diagonal(B, axis1=1, axis2=2)), np.broadcast_to(d.working, (40, 3))
+    )
     # det A = cross(A1C, A2C) * R cross(e, A3B3): sign is mu * sigma
     j = inverse_geometry(d, pose)
     C = j.B[:, 0]
@@ -241,4 +243,6 @@ def test_joint_motion_respects_working_modes(rng, working):
     t = rng.normal(size=(20, 3))
     m = joint_motion(d, pose, t, np.zeros_like(t))
     A, B = kinematic_matrices(d, pose)
-    np.testing.assert_allclose(np.einsum("nij,nj->ni", A, t), -np.einsum("nij,nj->ni", B, m.qd), rtol=1e-10, atol=1e-13)
+    np.testing.assert_allclose(
+        np.einsum("nij,nj->ni", A, t), -np.einsum("nij,nj->ni", B, m.qd), rtol=1e-10, atol=1e-13
+    )

@@ -33,7 +33,9 @@ def test_hermite_pieces_are_scipys_interpolant():
         np.testing.assert_allclose(law.poly(t, nu), oracle(t, nu), rtol=1e-9, atol=1e-9)
     for k, tk in enumerate(knots):  # the data are met exactly at the knots
         np.testing.assert_allclose([law.poly(tk, nu) for nu in range(4)], data[k], rtol=1e-10, atol=1e-9)
-    np.testing.assert_allclose(law.power_coefficients(), hermite_coefficients(np.diff(knots), data[:-1], data[1:]))
+    np.testing.assert_allclose(
+        law.power_coefficients(), hermite_coefficients(np.diff(knots), data[:-1], data[1:])
+    )
 
 
 def test_layout_shares_the_core_and_keeps_the_parameters_fixed():
@@ -45,7 +47,7 @@ def test_layout_shares_the_core_and_keeps_the_parameters_fixed():
     for n, lay in sizes.items():
         assert lay.weight.sum() == n + 1 and len(lay.segments) == 2 * EDGE + 4
         # the shared crossings (between the edges) use one rate per kind
-        core = lay.rate[EDGE:n - EDGE]
+        core = lay.rate[EDGE : n - EDGE]
         assert set(core[::2]) == {core[0]} and set(core[1::2]) == {core[1]} and core[0] != core[1]
     assert list(layout(10).segments) == list(range(11))  # a moving C: every segment its own
 
@@ -53,7 +55,9 @@ def test_layout_shares_the_core_and_keeps_the_parameters_fixed():
 @pytest.fixture(scope="module")
 def five_turns():
     spec = MotionSpec(turns=5, duration=7.5, samples=1501, method=Method.OPTIMAL)
-    return plan_motion(PAPER_DESIGN, spec), plan_motion(PAPER_DESIGN, MotionSpec(turns=5, duration=7.5, samples=1501))
+    return plan_motion(PAPER_DESIGN, spec), plan_motion(
+        PAPER_DESIGN, MotionSpec(turns=5, duration=7.5, samples=1501)
+    )
 
 
 def test_optimal_long_motion_beats_the_crossing_plan_and_meets_the_condition(five_turns):
@@ -67,22 +71,26 @@ def test_optimal_long_motion_beats_the_crossing_plan_and_meets_the_condition(fiv
     assert info["grid_samples"] == GRID * info["segments_evaluated"] < GRID * 11
     # the periodic core really repeats: the knot data of equal crossings match
     v = opt.motion.evaluate(opt.singular_times).xd[:, 2]
-    assert np.allclose(v[EDGE:-EDGE:2], v[EDGE]) and np.allclose(v[EDGE + 1:-EDGE:2], v[EDGE + 1])
+    assert np.allclose(v[EDGE:-EDGE:2], v[EDGE]) and np.allclose(v[EDGE + 1 : -EDGE : 2], v[EDGE + 1])
 
 
 def test_optimal_objective_grid_grows_with_the_segments():
     one = plan_paper(method=Method.OPTIMAL, samples=301).optimiser
     assert one["grid_samples"] == 3 * GRID and one["segments_evaluated"] == 3
     path = CPath(kind="polyline", points=[C0, (-0.08, 0.44)], duration=3.0)
-    two = plan_motion(PAPER_DESIGN, MotionSpec(path=path, turns=2, duration=3.0, samples=601, method=Method.OPTIMAL,
-                                               max_iter=20))
+    two = plan_motion(
+        PAPER_DESIGN,
+        MotionSpec(path=path, turns=2, duration=3.0, samples=601, method=Method.OPTIMAL, max_iter=20),
+    )
     assert two.optimiser["grid_samples"] == 5 * GRID and not two.unbounded
     assert two.max_condition_residual < 1e-10
 
 
 def test_min_speed_holds_at_every_crossing_of_a_long_optimal_plan():
-    plan = plan_motion(PAPER_DESIGN, MotionSpec(turns=6, duration=9.0, samples=1201, method=Method.OPTIMAL,
-                                                min_speed=5.0, max_iter=40))
+    plan = plan_motion(
+        PAPER_DESIGN,
+        MotionSpec(turns=6, duration=9.0, samples=1201, method=Method.OPTIMAL, min_speed=5.0, max_iter=40),
+    )
     assert len(plan.crossing_speeds) == 12 and plan.crossing_speeds.min() >= 5.0 - 1e-9
     assert not plan.unbounded
 
@@ -98,13 +106,17 @@ def test_spin_meets_the_condition_at_every_crossing_of_every_period(method):
     assert P == pytest.approx(1.5) and plan.spin["periods"] == 40
     assert plan.spin["mean_speed"] == pytest.approx(-2 * math.pi / 1.5)
     # every crossing is at one of the two singular angles, period after period
-    assert np.allclose(np.diff(plan.singular_times[::2]), P) and np.allclose(np.diff(plan.singular_times[1::2]), P)
+    assert np.allclose(np.diff(plan.singular_times[::2]), P) and np.allclose(
+        np.diff(plan.singular_times[1::2]), P
+    )
     phi = np.mod(plan.singular_phi, 2 * math.pi)
     assert np.abs(np.minimum.reduce([np.abs(phi - p) for p in PHI_S])).max() < 1e-9
     # starts and ends at speed, phi(T) = phi_start + 2 pi turns, and torques repeat from period to period
     tr = plan.trajectory
     assert tr.x[-1, 2] == pytest.approx(spec.phi_start - 80 * math.pi, abs=1e-9)
-    assert tr.xd[0, 2] == pytest.approx(plan.spin["end_speed"]) and tr.xd[-1, 2] == pytest.approx(plan.spin["end_speed"])
+    assert tr.xd[0, 2] == pytest.approx(plan.spin["end_speed"]) and tr.xd[-1, 2] == pytest.approx(
+        plan.spin["end_speed"]
+    )
     t = np.array([0.1, 0.7, 1.3])
     a, b = (plan.motion.evaluate(t + k * P) for k in (0, 37))
     ra, rb = (inverse_dynamics(PAPER_DESIGN, m.x, m.xd, m.xdd).tau for m in (a, b))
@@ -112,7 +124,9 @@ def test_spin_meets_the_condition_at_every_crossing_of_every_period(method):
 
 
 def test_spin_is_c3_across_period_joins_and_crossings():
-    plan = plan_motion(PAPER_DESIGN, MotionSpec(spin=True, turns=3, duration=4.5, method=Method.OPTIMAL, max_iter=40))
+    plan = plan_motion(
+        PAPER_DESIGN, MotionSpec(spin=True, turns=3, duration=4.5, method=Method.OPTIMAL, max_iter=40)
+    )
     law = plan.motion.phi
     for tk in law.knots[1:-1]:
         left = np.array([law.poly(tk - 1e-12, nu) for nu in range(4)])
@@ -120,7 +134,9 @@ def test_spin_is_c3_across_period_joins_and_crossings():
         np.testing.assert_allclose(left, right, rtol=1e-6, atol=1e-6)
     x = plan.motion.evaluate(plan.singular_times)
     assert np.abs(crossing_residual(PAPER_DESIGN, x.x, x.xd, x.xdd)).max() < 1e-10
-    assert plan.peak_tau.max() < plan.optimiser["crossing_plan_peak_tau"][2]  # better than the steady crossing plan
+    assert (
+        plan.peak_tau.max() < plan.optimiser["crossing_plan_peak_tau"][2]
+    )  # better than the steady crossing plan
 
 
 def test_spin_of_many_turns_costs_one_period():
@@ -131,26 +147,35 @@ def test_spin_of_many_turns_costs_one_period():
 
 
 def test_polynomial_spin_is_the_steady_rotation_and_unbounded():
-    plan = plan_motion(PAPER_DESIGN, MotionSpec(spin=True, turns=2, duration=3.0, method=Method.POLYNOMIAL, samples=301))
+    plan = plan_motion(
+        PAPER_DESIGN, MotionSpec(spin=True, turns=2, duration=3.0, method=Method.POLYNOMIAL, samples=301)
+    )
     assert plan.unbounded and len(plan.singular_times) == 4
-    assert np.allclose(plan.trajectory.xd[:, 2], 4 * math.pi / 3.0) and np.allclose(plan.trajectory.xdd[:, 2], 0)
+    assert np.allclose(plan.trajectory.xd[:, 2], 4 * math.pi / 3.0) and np.allclose(
+        plan.trajectory.xdd[:, 2], 0
+    )
 
 
 def test_spin_min_speed_and_crossing_times():
     plan = plan_motion(PAPER_DESIGN, MotionSpec(spin=True, turns=2, duration=3.0, min_speed=6.0, samples=301))
     assert plan.crossing_speeds.min() >= 6.0 - 1e-9 and not plan.unbounded
     times = (0.4, 1.1)
-    plan = plan_motion(PAPER_DESIGN, MotionSpec(spin=True, turns=2, duration=3.0, crossing_times=times, samples=301))
+    plan = plan_motion(
+        PAPER_DESIGN, MotionSpec(spin=True, turns=2, duration=3.0, crossing_times=times, samples=301)
+    )
     assert np.allclose(plan.singular_times, [0.4, 1.1, 1.9, 2.6], atol=1e-9)
     with pytest.raises(InputError, match="crossing_times of a spin"):
         plan_motion(PAPER_DESIGN, MotionSpec(spin=True, turns=2, duration=3.0, crossing_times=(0.4, 2.0)))
 
 
-@pytest.mark.parametrize("kw, needle", [
-    ({"turns": 1.5}, "whole number of turns"),
-    ({"path": CPath(kind="polyline", points=[C0, (-0.08, 0.44)], duration=1.0)}, "needs a fixed C"),
-    ({"spin": 1}, "spin must be true or false"),
-])
+@pytest.mark.parametrize(
+    "kw, needle",
+    [
+        ({"turns": 1.5}, "whole number of turns"),
+        ({"path": CPath(kind="polyline", points=[C0, (-0.08, 0.44)], duration=1.0)}, "needs a fixed C"),
+        ({"spin": 1}, "spin must be true or false"),
+    ],
+)
 def test_bad_spin_specs_are_refused(kw, needle):
     with pytest.raises(InputError, match=needle):
         MotionSpec(**({"spin": True} | kw))

@@ -25,17 +25,21 @@ def _builder():
 def test_notebook_is_built_from_the_script():
     built = _builder().build()
     shipped = nbformat.read(str(EXAMPLES / "tour.ipynb"), as_version=4)
-    assert [(c.cell_type, c.source) for c in shipped.cells] == [(c.cell_type, c.source) for c in built.cells], \
-        "examples/tour.ipynb is stale: run python examples/build_tour.py"
-    assert all(not c.get("outputs") for c in shipped.cells if c.cell_type == "code")  # shipped without outputs
+    assert [(c.cell_type, c.source) for c in shipped.cells] == [
+        (c.cell_type, c.source) for c in built.cells
+    ], "examples/tour.ipynb is stale: run python examples/build_tour.py"
+    assert all(
+        not c.get("outputs") for c in shipped.cells if c.cell_type == "code"
+    )  # shipped without outputs
     nbformat.validate(shipped)
 
 
 def test_notebook_runs(tmp_path):  # ~10 s: not marked slow
     nb = nbformat.read(str(EXAMPLES / "tour.ipynb"), as_version=4)
     tic = time.perf_counter()
-    client = nbclient.NotebookClient(nb, timeout=240, kernel_name="python3",
-                                     resources={"metadata": {"path": str(tmp_path)}})
+    client = nbclient.NotebookClient(
+        nb, timeout=240, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}
+    )
     client.execute()
     seconds = time.perf_counter() - tic
     outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs]

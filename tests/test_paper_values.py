@@ -28,7 +28,14 @@ def case2():
 def test_design_defaults_are_section_3_2():
     d = PAPER_DESIGN  # Section 3.2, from Chablat et al. (ARK 2012)
     assert (d.R, d.L1, d.L2, d.xO2, d.xO3, d.yO3) == (0.1, (0.33,) * 3, (0.33,) * 3, 0.1, 0.05, 0.6)
-    assert (d.m1, d.m2, d.mp, d.I1, d.I2, d.Ip) == ((1.0,) * 3, (1.0,) * 3, 0.5, (0.009,) * 3, (0.009,) * 3, 0.0017)
+    assert (d.m1, d.m2, d.mp, d.I1, d.I2, d.Ip) == (
+        (1.0,) * 3,
+        (1.0,) * 3,
+        0.5,
+        (0.009,) * 3,
+        (0.009,) * 3,
+        0.0017,
+    )
     assert np.allclose(PAPER_START_POSE, [-0.1, 0.45, math.pi / 2])
 
 
@@ -93,6 +100,8 @@ def test_printed_s3_follows_from_its_own_crossing_data():
     # s3"(tf2) = 2 x 3.8429 into the printed t^4..t^7 coefficients: the seed is self-consistent.
     from scipy.interpolate import BPoly, PPoly
 
-    b = BPoly.from_derivatives([0.0, 0.5], [[0.0, PAPER_S[2][1], 2 * PAPER_S[2][2], 0.0], [1.0, 0.0, 0.0, 0.0]])
+    b = BPoly.from_derivatives(
+        [0.0, 0.5], [[0.0, PAPER_S[2][1], 2 * PAPER_S[2][2], 0.0], [1.0, 0.0, 0.0, 0.0]]
+    )
     c = PPoly.from_bernstein_basis(b).c[::-1, 0]
     assert np.allclose(c[4:], PAPER_S[2][4:], rtol=2e-5)

@@ -45,9 +45,22 @@ def random_design(rng: np.random.Generator, k: int) -> Design:
     Ic = 0.0 if k % 4 == 0 else mp * R**2 * rng.uniform(0.0, 0.3)
     Ip = mp * (rp * R) ** 2 + Ic
     return Design(
-        R=R, L1=tuple(L1), L2=tuple(L2), xO2=rng.uniform(0.05, 0.4), xO3=rng.uniform(-0.2, 0.3),
-        yO3=rng.uniform(0.3, 0.8), m1=tuple(m1), m2=tuple(m2), I1=tuple(I1), I2=tuple(I2), r1=tuple(r1),
-        r2=tuple(r2), mp=mp, Ip=Ip, rp=rp, working=tuple(int(s) for s in rng.choice([-1, 1], 3)),
+        R=R,
+        L1=tuple(L1),
+        L2=tuple(L2),
+        xO2=rng.uniform(0.05, 0.4),
+        xO3=rng.uniform(-0.2, 0.3),
+        yO3=rng.uniform(0.3, 0.8),
+        m1=tuple(m1),
+        m2=tuple(m2),
+        I1=tuple(I1),
+        I2=tuple(I2),
+        r1=tuple(r1),
+        r2=tuple(r2),
+        mp=mp,
+        Ip=Ip,
+        rp=rp,
+        working=tuple(int(s) for s in rng.choice([-1, 1], 3)),
     )
 
 
@@ -55,14 +68,21 @@ def regular_poses(rng, design: Design, n: int, candidates: int = 4000):
     """Up to n reachable poses where every singularity indicator has |sin| >= MIN_SINE."""
     x0 = 0.5 * design.xO2
     X = np.column_stack(
-        [rng.uniform(x0 - 0.8, x0 + 0.8, candidates), rng.uniform(-0.8, 0.9, candidates),
-         rng.uniform(-np.pi, np.pi, candidates)]
+        [
+            rng.uniform(x0 - 0.8, x0 + 0.8, candidates),
+            rng.uniform(-0.8, 0.9, candidates),
+            rng.uniform(-np.pi, np.pi, candidates),
+        ]
     )
     X = X[inverse_geometry(design, X, mask=True).reachable.all(axis=-1)]
     if len(X) == 0:
         return X
     s = singularity_indicators(design, X)
-    ok = (np.abs(s.type1) >= MIN_SINE).all(-1) & (np.abs(s.fivebar) >= MIN_SINE) & (np.abs(s.orientation) >= MIN_SINE)
+    ok = (
+        (np.abs(s.type1) >= MIN_SINE).all(-1)
+        & (np.abs(s.fivebar) >= MIN_SINE)
+        & (np.abs(s.orientation) >= MIN_SINE)
+    )
     return X[ok][:n]
 
 
@@ -91,7 +111,17 @@ def solved():
     out = []
     for design, X, Xd, Xdd in CASES:
         robot = PinocchioRobot(design)
-        out.append((design, X, Xd, Xdd, inverse_dynamics(design, X, Xd, Xdd), robot, robot.inverse_dynamics(X, Xd, Xdd)))
+        out.append(
+            (
+                design,
+                X,
+                Xd,
+                Xdd,
+                inverse_dynamics(design, X, Xd, Xdd),
+                robot,
+                robot.inverse_dynamics(X, Xd, Xdd),
+            )
+        )
     return out
 
 
@@ -138,7 +168,9 @@ def test_actuated_rates_match_package(solved):
     """Pinocchio's actuated v, a (from its own Jacobians and drifts) equal the package's qd, qdd."""
     worst = 0.0
     for _, _, _, _, ref, _, res in solved:
-        worst = max(worst, _rel_err(ref.qd, res.v[:, ACTUATED]).max(), _rel_err(ref.qdd, res.a[:, ACTUATED]).max())
+        worst = max(
+            worst, _rel_err(ref.qd, res.v[:, ACTUATED]).max(), _rel_err(ref.qdd, res.a[:, ACTUATED]).max()
+        )
     assert worst < RTOL
 
 

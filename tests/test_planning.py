@@ -10,7 +10,15 @@ import pytest
 from decoupled_rrr.design import PAPER_DESIGN
 from decoupled_rrr.dynamics import inverse_dynamics
 from decoupled_rrr.errors import InputError, SingularityError, UnreachableError
-from decoupled_rrr.planning import CPath, Method, MotionSpec, find_crossings, plan_motion, plan_paper, septic_law
+from decoupled_rrr.planning import (
+    CPath,
+    Method,
+    MotionSpec,
+    find_crossings,
+    plan_motion,
+    plan_paper,
+    septic_law,
+)
 from decoupled_rrr.singularities import orientation_singularities
 
 C0 = (-0.1, 0.45)
@@ -146,8 +154,10 @@ def test_moving_C_meets_the_condition_at_every_crossing(path):
 
 
 def test_path_kinematics_match_finite_differences():
-    for path in [CPath(kind="circle", center=(0, 0.4), radius=0.03, start_angle=0.3, arc=2.0, duration=1.0),
-                 CPath(kind="polyline", points=[(0, 0.4), (0.02, 0.41), (0.0, 0.43)], duration=1.0)]:
+    for path in [
+        CPath(kind="circle", center=(0, 0.4), radius=0.03, start_angle=0.3, arc=2.0, duration=1.0),
+        CPath(kind="polyline", points=[(0, 0.4), (0.02, 0.41), (0.0, 0.43)], duration=1.0),
+    ]:
         t = np.array([0.13, 0.37, 0.61, 0.88])
         h = 1e-5
         v = path.evaluate(t)
@@ -163,7 +173,10 @@ def test_optimal_plan_lowers_the_peak_and_stays_monotonic(case2):
     assert plan.max_condition_residual < 1e-11
     assert np.all(plan.trajectory.xd[:, 2] >= -1e-9)
     assert plan.limits["tau_ok"] and plan.limits["qd_ok"]
-    assert plan.optimiser["evaluations"] > 10 and plan.optimiser["objective_end"] <= plan.optimiser["objective_start"]
+    assert (
+        plan.optimiser["evaluations"] > 10
+        and plan.optimiser["objective_end"] <= plan.optimiser["objective_start"]
+    )
     assert np.allclose(plan.optimiser["crossing_plan_peak_tau"], case2.peak_tau, rtol=0.02)
 
 
@@ -182,7 +195,9 @@ def test_rms_objective():
 
 def test_unplannable_specs_say_where():
     with pytest.raises(UnreachableError, match=r"leaves the workspace of the five-bar at t = "):
-        plan_motion(PAPER_DESIGN, MotionSpec(path=CPath(kind="polyline", points=[C0, (0.8, 0.45)], duration=1.5)))
+        plan_motion(
+            PAPER_DESIGN, MotionSpec(path=CPath(kind="polyline", points=[C0, (0.8, 0.45)], duration=1.5))
+        )
     # C at a point where leg 3 cannot follow the whole turn
     d = PAPER_DESIGN.replace(L1=(0.33, 0.33, 0.15), L2=(0.33, 0.33, 0.15))
     with pytest.raises(UnreachableError, match="leg 3"):
@@ -197,7 +212,9 @@ def test_path_through_a_type1_singularity_is_refused():
     # move C towards O1 until leg 1 folds (|O1 C| = |L11 - L21| = 0): Type 1
     d = PAPER_DESIGN.replace(L2=(0.25, 0.33, 0.33))
     with pytest.raises((SingularityError, UnreachableError), match="leg 1|five-bar"):
-        plan_motion(d, MotionSpec(path=CPath(kind="polyline", points=[C0, (0.0, 0.05)], duration=1.5), samples=301))
+        plan_motion(
+            d, MotionSpec(path=CPath(kind="polyline", points=[C0, (0.0, 0.05)], duration=1.5), samples=301)
+        )
 
 
 def test_find_crossings_counts_every_root():

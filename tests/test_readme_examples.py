@@ -77,11 +77,21 @@ def test_every_readme_command_line_runs(tmp_path):
             command = f"{head} {small} > {target}"
         else:
             command = f"{command} {small}"
-        p = subprocess.run(["bash", "-c", command], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+        p = subprocess.run(
+            ["bash", "-c", command], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600
+        )
         assert p.returncode == 0, (line, p.stdout[-1000:], p.stderr[-2000:])
         assert "Traceback" not in p.stderr, (line, p.stderr)
         # stderr is a pipe: no progress bar, so no cursor escapes nor carriage returns in a log
         assert "\x1b[" not in p.stderr and "\r" not in p.stderr, (line, p.stderr[-500:])
-    for made in ("my.toml", "case2/plan.png", "case2/simulation/simulation.csv", "tracking.svg", "robot.xml",
-                 "out/report.html", "sweep/summary.json", "study/summary.json"):
+    for made in (
+        "my.toml",
+        "case2/plan.png",
+        "case2/simulation/simulation.csv",
+        "tracking.svg",
+        "robot.xml",
+        "out/report.html",
+        "sweep/summary.json",
+        "study/summary.json",
+    ):
         assert (tmp_path / made).is_file(), made

@@ -10,11 +10,9 @@ not against itself. Failures are injected by monkeypatching one step of an in-pr
 from __future__ import annotations
 
 import base64
-import binascii
 import html.parser
 import io
 import json
-import math
 import re
 import shutil
 import subprocess
@@ -23,18 +21,27 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from decoupled_rrr import report
-from decoupled_rrr.figures import plots as plotting
-from decoupled_rrr.design import PAPER_DESIGN, save_design
-from decoupled_rrr.errors import InputError
-from decoupled_rrr.planning import Method, plan_paper
-from decoupled_rrr.singularities import orientation_singularities
 from reproduce_run import command, reproduced  # noqa: F401  (fixture)
 
+from decoupled_rrr import report
+from decoupled_rrr.design import PAPER_DESIGN, save_design
+from decoupled_rrr.errors import InputError
+from decoupled_rrr.figures import plots as plotting
+from decoupled_rrr.planning import Method, plan_paper
+from decoupled_rrr.singularities import orientation_singularities
+
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
-FIGURES = ("fig2a", "fig2b", "fig3a", "fig3b", "fig_optimal", "robot_start", "robot_singular_1", "robot_singular_2",
-           "fig_workspace")
+FIGURES = (
+    "fig2a",
+    "fig2b",
+    "fig3a",
+    "fig3b",
+    "fig_optimal",
+    "robot_start",
+    "robot_singular_1",
+    "robot_singular_2",
+    "fig_workspace",
+)
 SIM_FIGURES = ("sim_phi", "sim_errors")
 
 try:
@@ -65,8 +72,11 @@ def page(reproduced):
 @pytest.fixture(scope="module")
 def plans():
     """The paper's three plans, computed here independently of the run."""
-    return {"case1": plan_paper(method=Method.POLYNOMIAL), "case2": plan_paper(method=Method.CROSSING),
-            "optimal": plan_paper(method=Method.OPTIMAL)}
+    return {
+        "case1": plan_paper(method=Method.POLYNOMIAL),
+        "case2": plan_paper(method=Method.CROSSING),
+        "optimal": plan_paper(method=Method.OPTIMAL),
+    }
 
 
 class _Collector(html.parser.HTMLParser):
@@ -138,7 +148,9 @@ def test_fig2a_is_unbounded_and_clipped_fig2b_is_finite(plans):
     assert np.isinf(tau3).sum() == len(c1.singular_times)
     ax = plotting.find_line(plotting.torque_figure(c1), "tau3").axes
     lo, hi = ax.get_ylim()
-    assert np.isfinite([lo, hi]).all() and hi < np.nanmax(np.abs(tau3[np.isfinite(tau3)]))  # clipped, spikes leave the axes
+    assert np.isfinite([lo, hi]).all() and hi < np.nanmax(
+        np.abs(tau3[np.isfinite(tau3)])
+    )  # clipped, spikes leave the axes
     tau3b = plotting.find_line(plotting.torque_figure(c2), "tau3").get_ydata()
     assert np.all(np.isfinite(tau3b))
     ax = plotting.find_line(plotting.torque_figure(c2), "tau3").axes
@@ -148,9 +160,12 @@ def test_fig2a_is_unbounded_and_clipped_fig2b_is_finite(plans):
 def test_phi_and_q13_figures_plot_the_plan(plans):
     c1, c2 = plans["case1"], plans["case2"]
     fig = plotting.phi_figure(c2, reference=c1)
-    np.testing.assert_array_equal(plotting.find_line(fig, "phi").get_ydata(), np.degrees(c2.trajectory.x[:, 2]))
-    np.testing.assert_array_equal(plotting.find_line(fig, "phi_reference").get_ydata(),
-                                  np.degrees(c1.trajectory.x[:, 2]))
+    np.testing.assert_array_equal(
+        plotting.find_line(fig, "phi").get_ydata(), np.degrees(c2.trajectory.x[:, 2])
+    )
+    np.testing.assert_array_equal(
+        plotting.find_line(fig, "phi_reference").get_ydata(), np.degrees(c1.trajectory.x[:, 2])
+    )
     marks = plotting.find_lines(fig, "singular_phi")
     np.testing.assert_allclose([m.get_ydata()[0] for m in marks], np.degrees(c2.singular_phi))
     # phi runs from 90 to 450 deg and the singular angles are the model's
@@ -171,8 +186,12 @@ def test_comparison_figure_plots_both_plans(plans):
     c2, opt = plans["case2"], plans["optimal"]
     fig = plotting.torque_comparison_figure([c2, opt])
     for i in range(3):
-        np.testing.assert_array_equal(plotting.find_line(fig, f"tau{i + 1}_0").get_ydata(), c2.dynamics.tau[:, i])
-        np.testing.assert_array_equal(plotting.find_line(fig, f"tau{i + 1}_1").get_ydata(), opt.dynamics.tau[:, i])
+        np.testing.assert_array_equal(
+            plotting.find_line(fig, f"tau{i + 1}_0").get_ydata(), c2.dynamics.tau[:, i]
+        )
+        np.testing.assert_array_equal(
+            plotting.find_line(fig, f"tau{i + 1}_1").get_ydata(), opt.dynamics.tau[:, i]
+        )
 
 
 def test_robot_figure_draws_the_pose():
@@ -208,10 +227,12 @@ def test_animation_frames(plans, tmp_path):
         gif.seek(k)
         frames.append(np.asarray(gif.convert("RGB")))
     assert all(not np.array_equal(a, b) for a, b in zip(frames, frames[1:]))  # every frame moves
+
     # the right panel: the cursor (a black vertical line) moves to the right from frame to frame
     def cursor_column(img):
         dark = (img[:, 300:, :].max(axis=2) < 40).sum(axis=0)
         return 300 + int(np.argmax(dark))
+
     cols = [cursor_column(f) for f in frames[1:-1]]
     assert cols == sorted(cols) and cols[-1] > cols[0]
 
@@ -285,9 +306,24 @@ def test_written_images_are_valid(reproduced):
 def test_mp4_is_h264(reproduced):
     if not shutil.which("ffprobe"):
         pytest.skip("ffprobe is missing")
-    out = subprocess.run(["ffprobe", "-v", "error", "-select_streams", "v:0", "-count_frames", "-show_entries",
-                          "stream=codec_name,nb_read_frames", "-of", "json", str(reproduced.output / "animation.mp4")],
-                         capture_output=True, text=True, check=True)
+    out = subprocess.run(
+        [
+            "ffprobe",
+            "-v",
+            "error",
+            "-select_streams",
+            "v:0",
+            "-count_frames",
+            "-show_entries",
+            "stream=codec_name,nb_read_frames",
+            "-of",
+            "json",
+            str(reproduced.output / "animation.mp4"),
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     stream = json.loads(out.stdout)["streams"][0]
     assert stream["codec_name"] == "h264" and int(stream["nb_read_frames"]) > 60
 
@@ -305,7 +341,17 @@ def test_permissions_are_ordinary(reproduced):
 # --------------------------------------------------------------------------------------------
 # the report is self-contained
 # --------------------------------------------------------------------------------------------
-REFERENCE_ATTRS = ("src", "href", "srcset", "poster", "data", "action", "formaction", "background", "xlink:href")
+REFERENCE_ATTRS = (
+    "src",
+    "href",
+    "srcset",
+    "poster",
+    "data",
+    "action",
+    "formaction",
+    "background",
+    "xlink:href",
+)
 
 
 def test_report_has_no_external_reference(page):
@@ -348,7 +394,11 @@ def test_report_scripts_are_the_player_only_and_allowed_by_hash(page):
     json.loads(data)
     assert code == player_script() and len(code) < 16_000  # small, and the shipped file byte for byte
     assert not re.search(r"fetch\(|XMLHttpRequest|WebSocket|import\(|eval\(|new Function|\.src\s*=", code)
-    (csp,) = [a["content"] for t, a in parsed.tags if t == "meta" and a.get("http-equiv") == "Content-Security-Policy"]
+    (csp,) = [
+        a["content"]
+        for t, a in parsed.tags
+        if t == "meta" and a.get("http-equiv") == "Content-Security-Policy"
+    ]
     digest = base64.b64encode(hashlib.sha256(code.encode()).digest()).decode()
     assert f"script-src 'sha256-{digest}'" in csp and "default-src 'none'" in csp
     assert "unsafe-inline" not in csp.split("script-src")[1].split(";")[0]
@@ -358,7 +408,11 @@ def test_report_ids_are_unique(page):
     _, parsed = page
     ids = [attrs["id"] for _, attrs in parsed.tags if attrs.get("id")]
     assert len(ids) == len(set(ids)), sorted(i for i in ids if ids.count(i) > 1)
-    anchors = [attrs["href"][1:] for tag, attrs in parsed.tags if tag == "a" and attrs.get("href", "").startswith("#")]
+    anchors = [
+        attrs["href"][1:]
+        for tag, attrs in parsed.tags
+        if tag == "a" and attrs.get("href", "").startswith("#")
+    ]
     assert anchors and set(anchors) <= set(ids)  # the table of contents points at sections that exist
     for tag, attrs in parsed.tags:  # every reference inside the inline SVGs resolves in the page
         for a in ("href", "xlink:href"):
@@ -367,7 +421,9 @@ def test_report_ids_are_unique(page):
 
 
 def _svgs(text) -> dict:
-    return {m.group(1): m.group(0) for m in re.finditer(r'<svg [^>]*id="svg-([\w-]+)".*?</svg>', text, flags=re.S)}
+    return {
+        m.group(1): m.group(0) for m in re.finditer(r'<svg [^>]*id="svg-([\w-]+)".*?</svg>', text, flags=re.S)
+    }
 
 
 def test_report_figures_are_inline_svg_with_full_size_links(page, summary):
@@ -412,26 +468,54 @@ def test_report_content_comes_from_the_model(page, summary, plans):
     c2 = plans["case2"]
     assert f"{c2.peak_tau[2]:.3g}" in text and f"{c2.peak_tau.max():.3g}" in text
     assert f"{plans['optimal'].peak_tau.max():.3g}" in text
-    for section in ("design", "singularities", "paper", "figures", "animation", "simulation", "optimal", "robustness"):
+    for section in (
+        "design",
+        "singularities",
+        "paper",
+        "figures",
+        "animation",
+        "simulation",
+        "optimal",
+        "robustness",
+    ):
         assert f"id='{section}'" in text
     assert "I_r4" in text and "I_r3" in text and "kg m" in text
     if summary["simulation"]["ran"]:
         assert "crosses both singularities" in text
     else:
         assert "skipped" in text
+
+
 # --------------------------------------------------------------------------------------------
 # summary.json
 # --------------------------------------------------------------------------------------------
 def test_summary_fields(summary, reproduced):
-    for key in ("generator", "version", "paper", "design", "start_pose", "singularities", "plans",
-                "optimised_vs_case2", "paper_comparison", "simulation", "animation", "files", "timings",
-                "robustness", "player", "figures"):
+    for key in (
+        "generator",
+        "version",
+        "paper",
+        "design",
+        "start_pose",
+        "singularities",
+        "plans",
+        "optimised_vs_case2",
+        "paper_comparison",
+        "simulation",
+        "animation",
+        "files",
+        "timings",
+        "robustness",
+        "player",
+        "figures",
+    ):
         assert key in summary
     assert summary["generator"] == "decoupled-rrr reproduce"
     assert set(summary["plans"]) == {"case1", "case2", "optimal"}
     assert sorted(summary["files"]) == sorted(p.name for p in reproduced.output.iterdir())
     assert set(summary["timings"]) == {name for name, _ in report.STEPS[:-2]}  # the steps before summary.json
-    assert summary["design"]["R"] == PAPER_DESIGN.R and summary["design"]["working"] == list(PAPER_DESIGN.working)
+    assert summary["design"]["R"] == PAPER_DESIGN.R and summary["design"]["working"] == list(
+        PAPER_DESIGN.working
+    )
 
 
 def test_summary_consistent_with_plans(summary, plans):
@@ -449,8 +533,9 @@ def test_summary_consistent_with_plans(summary, plans):
             np.testing.assert_allclose(p["pole_coefficient_Nms"], plan.pole_coefficients, rtol=1e-7)
         else:
             np.testing.assert_allclose(p["peak_tau"], plan.peak_tau, rtol=1e-7)
-        np.testing.assert_allclose(p["power_coefficients"], plan.motion.phi.power_coefficients(), rtol=1e-7,
-                                   atol=1e-9)
+        np.testing.assert_allclose(
+            p["power_coefficients"], plan.motion.phi.power_coefficients(), rtol=1e-7, atol=1e-9
+        )
     assert summary["plans"]["case1"]["unbounded"] and not summary["plans"]["case2"]["unbounded"]
     s_coef, _ = report.segment_coefficients(plans["case2"])
     np.testing.assert_allclose(summary["plans"]["case2"]["s_coefficients"], s_coef, rtol=1e-9, atol=1e-9)
@@ -477,8 +562,11 @@ def test_paper_comparison_findings(summary):
     assert np.nanmax(np.abs(rel[0])) < 1e-4  # s1 agrees to the printed digits
     assert np.nanmax(np.abs(rel)) < 0.02  # every printed coefficient within 2 %
     # the printed s3's degree-4..7 coefficients follow from its printed degree-1, -2 ones
-    np.testing.assert_allclose(co["s3_high_order_from_printed_low_order"],
-                               [report.PAPER_S_COEFFICIENTS[2][n] for n in range(4, 8)], rtol=1e-4)
+    np.testing.assert_allclose(
+        co["s3_high_order_from_printed_low_order"],
+        [report.PAPER_S_COEFFICIENTS[2][n] for n in range(4, 8)],
+        rtol=1e-4,
+    )
     # every printed polynomial ends at s = 1 (so the printed "s1(tf1) = 0.0318" is not a value of s1)
     for e in co["end_values"]:
         assert e["printed"][0] == pytest.approx(1.0, abs=2e-3)
@@ -515,7 +603,9 @@ def _boom(*args, **kwargs):
 
 
 def _tree(folder: Path) -> dict:
-    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+    return {
+        p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()
+    }
 
 
 @pytest.mark.parametrize("step", ["_step_animation", "_step_report"])
@@ -574,7 +664,9 @@ def test_other_design_numbers_follow_the_model(tmp_path, capsys):
     assert "reproduce" in err and "report.html" in err  # the progress bar names its steps
     s = orientation_singularities(design, (-0.1, 0.45))
     np.testing.assert_allclose(res.summary["singularities"]["phi"], s.phi, rtol=1e-13)
-    assert not np.allclose(np.degrees(s.phi), res.summary["paper_comparison"]["singular_angles"]["paper_deg"], atol=1)
+    assert not np.allclose(
+        np.degrees(s.phi), res.summary["paper_comparison"]["singular_angles"]["paper_deg"], atol=1
+    )
     text = (tmp_path / "out" / "report.html").read_text()
     for v in np.degrees(s.phi):
         assert f"{v:.6g}" in text
@@ -593,7 +685,9 @@ def test_missing_simulation_is_said_in_the_report(tmp_path, monkeypatch):
     text = (tmp_path / "out" / "report.html").read_text()
     assert "not available" in text and "id='simulation-verdict'" in text.replace('"', "'")
     rb = res.summary["robustness"]  # and so is the section on a real robot
-    assert rb["ran"] is False and "not available" in rb["skipped_reason"] and "id='robustness-verdict'" in text
+    assert (
+        rb["ran"] is False and "not available" in rb["skipped_reason"] and "id='robustness-verdict'" in text
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -610,11 +704,14 @@ def test_cli_help():
         assert opt in r.stdout
 
 
-@pytest.mark.parametrize("content, message", [
-    (None, "cannot read design file"),
-    ("[geometry\nR = ", "not valid TOML"),
-    ("[geometry]\nR = 0.1\n", "missing"),
-])
+@pytest.mark.parametrize(
+    "content, message",
+    [
+        (None, "cannot read design file"),
+        ("[geometry\nR = ", "not valid TOML"),
+        ("[geometry]\nR = 0.1\n", "missing"),
+    ],
+)
 def test_cli_bad_design_file(tmp_path, content, message):
     path = tmp_path / "design.toml"
     if content is not None:

@@ -14,6 +14,7 @@ import re
 
 import numpy as np
 import pytest
+from reproduce_run import reproduced  # noqa: F401  (fixture)
 
 from decoupled_rrr.design import PAPER_DESIGN
 from decoupled_rrr.errors import InputError
@@ -22,7 +23,6 @@ from decoupled_rrr.planning import Method, plan_paper
 from decoupled_rrr.report import real_robot, reproduce
 from decoupled_rrr.report.player import frame_indices
 from decoupled_rrr.singularities import orientation_singularities
-from reproduce_run import reproduced  # noqa: F401  (fixture)
 
 try:
     import mujoco  # noqa: F401
@@ -99,7 +99,11 @@ def test_the_three_findings_come_first_with_number_and_unit(page, summary):
     s = orientation_singularities(PAPER_DESIGN, (-0.1, 0.45))
     sing = t.by_id["finding-singularities"]
     for phi, q in zip(np.degrees(s.phi), np.degrees(s.q13)):
-        assert f"{phi:.1f}°" in sing and f"{np.mod(q, 360):.1f}°" in sing and f"{q:.2f}°".replace("-", "−") in sing
+        assert (
+            f"{phi:.1f}°" in sing
+            and f"{np.mod(q, 360):.1f}°" in sing
+            and f"{q:.2f}°".replace("-", "−") in sing
+        )
     assert "269°" in sing and "328°" in sing and "q₁₃" in sing
     c2 = summary["plans"]["case2"]
     tor = t.by_id["finding-torques"]
@@ -118,13 +122,26 @@ def test_the_three_findings_come_first_with_number_and_unit(page, summary):
 
 def test_no_python_in_the_prose_and_one_unit_per_quantity(page):
     raw, t, text = page
-    for bad in (r"\bTrue\b", r"\bFalse\b", r"\bNone\b", r"\bnan\b", r"\binf\b", r"converged =", r"ffmpeg was not",
-                r"-0\.0+\b", r"−0\.0+\b(?! s)", r"\d[eE][+-]?\d", r"\(third column\)"):
+    for bad in (
+        r"\bTrue\b",
+        r"\bFalse\b",
+        r"\bNone\b",
+        r"\bnan\b",
+        r"\binf\b",
+        r"converged =",
+        r"ffmpeg was not",
+        r"-0\.0+\b",
+        r"−0\.0+\b(?! s)",
+        r"\d[eE][+-]?\d",
+        r"\(third column\)",
+    ):
         found = re.findall(r".{0,30}" + bad + r".{0,30}", text)
         assert not found, (bad, found[:3])
     assert not re.search(r"(?<![\w.)])-\d", text), re.findall(r".{0,20}(?<![\w.)])-\d.{0,20}", text)[:3]
     # angles in degrees everywhere: "rad" only in angular velocities (rad/s) and gains (N m/rad)
-    assert not re.search(r"(?<!/)\brad\b(?!/s)", text), re.findall(r".{0,30}(?<!/)\brad\b(?!/s).{0,10}", text)[:3]
+    assert not re.search(r"(?<!/)\brad\b(?!/s)", text), re.findall(
+        r".{0,30}(?<!/)\brad\b(?!/s).{0,10}", text
+    )[:3]
 
 
 def test_no_repeated_paragraphs(page):
@@ -140,27 +157,38 @@ def test_no_repeated_paragraphs(page):
         assert t.by_id["simulation-verdict"] not in t.by_id["verdict"]
 
 
-TERMS = ("orientation singularity", "Case 1", "Case 2", "peak |τ|", "crossing condition", "annulus margin",
-         "feedforward", "assembly mode", "loop-closure error", "joint PD", "computed torque")
+TERMS = (
+    "orientation singularity",
+    "Case 1",
+    "Case 2",
+    "peak |τ|",
+    "crossing condition",
+    "annulus margin",
+    "feedforward",
+    "assembly mode",
+    "loop-closure error",
+    "joint PD",
+    "computed torque",
+)
 
 
 def test_every_term_is_defined_where_it_first_appears(page, summary):
     raw, _, _ = page
     body = re.sub(r"<(script|style|svg)\b.*?</\1>", "", raw, flags=re.S)
-    body = body[body.index("<body>"):]
+    body = body[body.index("<body>") :]
     for term in TERMS:
         if term in ("joint PD", "computed torque") and not summary["robustness"]["ran"]:
             continue
         m = re.search(re.escape(term), body, flags=re.I)
         assert m, term
-        before, after = body[max(0, m.start() - 3): m.start()].lower(), body[m.end(): m.end() + 2]
-        assert before in ("<i>", "<b>") or after == " (", (term, body[m.start() - 80: m.end() + 40])
+        before, after = body[max(0, m.start() - 3) : m.start()].lower(), body[m.end() : m.end() + 2]
+        assert before in ("<i>", "<b>") or after == " (", (term, body[m.start() - 80 : m.end() + 40])
 
 
 def test_annulus_margin_is_explained(page):
     _, t, text = page
     i = text.index("annulus margin")
-    assert "annulus" in text[i - 300: i] and "O₃" in text[i - 300: i] and "mm" in text[i - 60: i]
+    assert "annulus" in text[i - 300 : i] and "O₃" in text[i - 300 : i] and "mm" in text[i - 60 : i]
 
 
 def test_simulation_table_has_one_unit_per_column(page, summary):
@@ -168,7 +196,7 @@ def test_simulation_table_has_one_unit_per_column(page, summary):
         pytest.skip("no MuJoCo")
     raw, _, _ = page
     i = raw.index("id='simulation-verdict'")
-    table = raw[i: raw.index("</table>", i)]
+    table = raw[i : raw.index("</table>", i)]
     assert "peak_phi_error_deg" in table and "peak_closure_error_m" in table
     assert " rad" not in re.sub(r"N m/rad|N m s/rad", "", table)
     for run in summary["simulation"]["runs"].values():
@@ -192,8 +220,14 @@ def player(page):
 
 
 def test_player_frames_are_the_plans_samples(player, summary):
-    plans = {"case1": plan_paper(method=Method.POLYNOMIAL), "case2": plan_paper(), "optimal": plan_paper(method=Method.OPTIMAL)}
-    assert [p["key"] for p in player["plans"]] == ["case1", "case2", "optimal"] and player["selected"] == "case2"
+    plans = {
+        "case1": plan_paper(method=Method.POLYNOMIAL),
+        "case2": plan_paper(),
+        "optimal": plan_paper(method=Method.OPTIMAL),
+    }
+    assert [p["key"] for p in player["plans"]] == ["case1", "case2", "optimal"] and player[
+        "selected"
+    ] == "case2"
     np.testing.assert_allclose(player["base"], PAPER_DESIGN.base, atol=1e-12)
     for p in player["plans"]:
         plan = plans[p["key"]]
@@ -233,15 +267,22 @@ def test_robustness_section_and_summary(page, summary):
         return
     assert rb["ran"] and rb["seeds"] == list(range(len(rb["seeds"]))) and len(rb["seeds"]) >= 1
     n = len(rb["seeds"])
-    sec = text[text.index("8. Will it cross on a real robot?"): text.index("9. Beyond the paper")]
+    sec = text[text.index("8. Will it cross on a real robot?") : text.index("9. Beyond the paper")]
     assert f"{n} perturbed robots" in sec and "decoupled-rrr robustness" in sec and "docs/control.md" in sec
     assert "300-seed" in sec and "0.67 rad/s" in sec
     why = t.by_id["robustness-why"]
-    for phrase in ("slow", "turning point of q₁₃", "other side of the planned one", "cannot be observed",
-                   "actuated encoders", "platform-angle sensor", "commanded acceleration"):
+    for phrase in (
+        "slow",
+        "turning point of q₁₃",
+        "other side of the planned one",
+        "cannot be observed",
+        "actuated encoders",
+        "platform-angle sensor",
+        "commanded acceleration",
+    ):
         assert phrase in why
     assert set(rb["plans"]) == {"case2", "optimal"}
-    table = raw[raw.index("id=\"robustness-table\""):]
+    table = raw[raw.index('id="robustness-table"') :]
     table = table[: table.index("</table>")]
     for key, entry in rb["plans"].items():
         assert set(entry["controllers"]) == {"feedforward", "joint_pd", "computed_torque"}
@@ -281,8 +322,14 @@ def test_real_robot_runs_in_worker_processes_match_a_direct_run():
     out = runs.collect()
     assert out["ran"] and out["seeds"] == [0] and runs.pool is None
     c2 = plans["case2"]
-    direct = run_closed_loop(PAPER_DESIGN, c2.trajectory, c2.dynamics.tau, ControllerSpec(kind="computed_torque"),
-                             Conditions(), seed=0)
+    direct = run_closed_loop(
+        PAPER_DESIGN,
+        c2.trajectory,
+        c2.dynamics.tau,
+        ControllerSpec(kind="computed_torque"),
+        Conditions(),
+        seed=0,
+    )
     (row,) = out["plans"]["case2"]["controllers"]["computed_torque"]["rows"]
     assert row["success"] == direct.success and row["peak_phi_error"] == pytest.approx(direct.peak_phi_error)
     assert math.isfinite(row["final_phi_error"])

@@ -71,31 +71,36 @@ def reference(case2, tmp_path_factory):
 # the spec
 # ----------------------------------------------------------------------------------------------
 
-GOOD = 'seed = 1\n'
+GOOD = "seed = 1\n"
 
 
-@pytest.mark.parametrize("text, key", [
-    ("seeds = 3\n", "seed is missing"),
-    (GOOD + "seeds = 0\n", "seeds"),
-    (GOOD + "seeds = 2.5\n", "seeds"),
-    (GOOD + "color = 3\n", "'color'"),
-    (GOOD + "[conditions]\nrate_hz = -1.0\n", "conditions.rate_hz"),
-    (GOOD + "[conditions]\ndelay_periods = 1.5\n", "conditions.delay_periods"),
-    (GOOD + "[conditions]\nmass_error = 1.2\n", "conditions.mass_error"),
-    (GOOD + "[conditions]\nsensors = [\"platform\"]\n", "conditions.sensors"),
-    (GOOD + "[conditions]\nsensors = [\"actuators\", \"lidar\"]\n", "conditions.sensors"),
-    (GOOD + "[conditions]\ntimestep = 3e-4\n", "timestep"),
-    (GOOD + "[conditions]\nrate = 100.0\n", "conditions.rate"),
-    (GOOD + "[[controllers]]\nkind = \"pid\"\n", "controllers[0].kind"),
-    (GOOD + "[[controllers]]\nkind = \"joint_pd\"\n[[controllers]]\nkind = \"joint_pd\"\nkp = 1.0\n",
-     "controllers[1].name"),
-    (GOOD + "[[controllers]]\nkind = \"joint_pd\"\nkp = -2.0\n", "controllers[0].kp"),
-    (GOOD + "[[controllers]]\nkind = \"feedforward\"\nkp = 2.0\n", "controllers[0].kp"),
-    (GOOD + "[[controllers]]\nkind = \"computed_torque\"\nsine_full = 1.5\n", "controllers[0].sine_full"),
-    (GOOD + "[[controllers]]\nkind = \"joint_pd\"\ngain = 2.0\n", "controllers[0].gain"),
-    (GOOD + "controllers = 3\n", "controllers"),
-    (GOOD + "[conditions\n", "not valid TOML"),
-])
+@pytest.mark.parametrize(
+    "text, key",
+    [
+        ("seeds = 3\n", "seed is missing"),
+        (GOOD + "seeds = 0\n", "seeds"),
+        (GOOD + "seeds = 2.5\n", "seeds"),
+        (GOOD + "color = 3\n", "'color'"),
+        (GOOD + "[conditions]\nrate_hz = -1.0\n", "conditions.rate_hz"),
+        (GOOD + "[conditions]\ndelay_periods = 1.5\n", "conditions.delay_periods"),
+        (GOOD + "[conditions]\nmass_error = 1.2\n", "conditions.mass_error"),
+        (GOOD + '[conditions]\nsensors = ["platform"]\n', "conditions.sensors"),
+        (GOOD + '[conditions]\nsensors = ["actuators", "lidar"]\n', "conditions.sensors"),
+        (GOOD + "[conditions]\ntimestep = 3e-4\n", "timestep"),
+        (GOOD + "[conditions]\nrate = 100.0\n", "conditions.rate"),
+        (GOOD + '[[controllers]]\nkind = "pid"\n', "controllers[0].kind"),
+        (
+            GOOD + '[[controllers]]\nkind = "joint_pd"\n[[controllers]]\nkind = "joint_pd"\nkp = 1.0\n',
+            "controllers[1].name",
+        ),
+        (GOOD + '[[controllers]]\nkind = "joint_pd"\nkp = -2.0\n', "controllers[0].kp"),
+        (GOOD + '[[controllers]]\nkind = "feedforward"\nkp = 2.0\n', "controllers[0].kp"),
+        (GOOD + '[[controllers]]\nkind = "computed_torque"\nsine_full = 1.5\n', "controllers[0].sine_full"),
+        (GOOD + '[[controllers]]\nkind = "joint_pd"\ngain = 2.0\n', "controllers[0].gain"),
+        (GOOD + "controllers = 3\n", "controllers"),
+        (GOOD + "[conditions\n", "not valid TOML"),
+    ],
+)
 def test_bad_spec_names_key_and_file(tmp_path, text, key):
     f = tmp_path / "study.toml"
     f.write_text(text)
@@ -115,9 +120,19 @@ def test_spec_defaults_and_examples():
     assert enc.conditions == Conditions(sensors=(Sensor.ACTUATORS,)) and enc.seed == full.seed
     assert [c.kind for c in enc.controllers] == list(ControllerKind)
     assert full.with_seeds(7).seeds == 7 and full.with_seeds(7).controllers == full.controllers
-    named = rb.parse_spec({"seed": 1, "controllers": [{"kind": "joint_pd", "name": "soft", "kp": 20.0},
-                                                       {"kind": "joint_pd", "kd": 1.0}]})
-    assert [(c.name, c.kp, c.kd) for c in named.controllers] == [("soft", 20.0, 10.0), ("joint_pd", 200.0, 1.0)]
+    named = rb.parse_spec(
+        {
+            "seed": 1,
+            "controllers": [
+                {"kind": "joint_pd", "name": "soft", "kp": 20.0},
+                {"kind": "joint_pd", "kd": 1.0},
+            ],
+        }
+    )
+    assert [(c.name, c.kp, c.kd) for c in named.controllers] == [
+        ("soft", 20.0, 10.0),
+        ("joint_pd", 200.0, 1.0),
+    ]
 
 
 def test_fast_crossing_example_crosses_fast():
@@ -184,7 +199,9 @@ def test_rows_are_real_runs_distinct_per_seed(reference, case2):
     (plan,) = rb.load_plans([case2])
     row = runs.iloc[4]
     assert row["rng_seed"] == rb.run_seed(11, 1)
-    direct = run_closed_loop(PAPER_DESIGN, plan.trajectory, plan.tau, TWO[1], Conditions(), seed=int(row["rng_seed"]))
+    direct = run_closed_loop(
+        PAPER_DESIGN, plan.trajectory, plan.tau, TWO[1], Conditions(), seed=int(row["rng_seed"])
+    )
     for k, v in direct.row().items():
         assert row[k] == v, k
     assert_frame_equal(pd.read_parquet(reference.output / "runs.parquet"), runs)
@@ -270,13 +287,17 @@ def test_outputs_and_summary_match_pandas(reference):
 
 
 def test_summary_of_a_hand_made_table():
-    runs = pd.DataFrame({
-        "plan": ["a"] * 5 + ["b"] * 2, "controller": ["pd"] * 5 + ["ff"] * 2, "kind": ["joint_pd"] * 5 + ["ff"] * 2,
-        "success": [True, True, False, True, True, False, False],
-        "peak_phi_error": [1.0, 2.0, 3.0, 4.0, 5.0, 0.5, np.nan],
-        "final_phi_error": [0.0, 0.0, 0.0, 0.0, 10.0, 1.0, 3.0],
-        "peak_tau": [1.0, 7.0, 2.0, 3.0, 4.0, 1.0, 1.0],
-    })
+    runs = pd.DataFrame(
+        {
+            "plan": ["a"] * 5 + ["b"] * 2,
+            "controller": ["pd"] * 5 + ["ff"] * 2,
+            "kind": ["joint_pd"] * 5 + ["ff"] * 2,
+            "success": [True, True, False, True, True, False, False],
+            "peak_phi_error": [1.0, 2.0, 3.0, 4.0, 5.0, 0.5, np.nan],
+            "final_phi_error": [0.0, 0.0, 0.0, 0.0, 10.0, 1.0, 3.0],
+            "peak_tau": [1.0, 7.0, 2.0, 3.0, 4.0, 1.0, 1.0],
+        }
+    )
     s = rb.summarise(runs)
     a = s["a"]["pd"]
     assert (a["runs"], a["successes"], a["success_rate"]) == (5, 4, 0.8)
@@ -310,7 +331,11 @@ def test_clopper_pearson_refuses_nonsense():
 
 def test_envelope_of_runs_of_unequal_length():
     t = np.arange(5) * 0.1
-    errors = [np.array([0.0, 1.0, -2.0, 3.0, 4.0]), np.array([0.0, 3.0, 1.0]), np.array([1.0, 2.0, 6.0, 1.0, np.nan])]
+    errors = [
+        np.array([0.0, 1.0, -2.0, 3.0, 4.0]),
+        np.array([0.0, 3.0, 1.0]),
+        np.array([1.0, 2.0, 6.0, 1.0, np.nan]),
+    ]
     time, med, mx, count = rb.envelope([t, t[:3], t], errors)
     np.testing.assert_array_equal(time, t)
     np.testing.assert_array_equal(count, [3, 3, 3, 2, 1])
@@ -336,7 +361,9 @@ def test_plots_draw_the_tables(reference, case2):
         np.testing.assert_array_equal(lines[f"median:case2:{ctrl}"].get_ydata(), e["median"])
         np.testing.assert_array_equal(lines[f"max:case2:{ctrl}"].get_ydata(), e["max"])
         # the envelope's maximum is the runs' peak error
-        assert np.nanmax(e["max"]) == pytest.approx(runs.loc[runs["controller"] == ctrl, "peak_phi_error"].max())
+        assert np.nanmax(e["max"]) == pytest.approx(
+            runs.loc[runs["controller"] == ctrl, "peak_phi_error"].max()
+        )
     marks = [ln for ax in fig.axes for ln in ax.lines if ln.get_gid() == "crossing:case2"]
     assert len(marks) == 2 * 2 and sorted({ln.get_xdata()[0] for ln in marks}) == list(plan.crossings)
     summary = json.loads((reference.output / "summary.json").read_text())["results"]
@@ -345,12 +372,19 @@ def test_plots_draw_the_tables(reference, case2):
     for ctrl, r in summary["case2"].items():
         assert bars[f"success:case2:{ctrl}"].get_height() == r["success_rate"]
     ticks = {ln.get_gid(): ln for ln in fig.axes[0].lines}
-    assert ticks["lower95:case2:joint_pd"].get_ydata()[0] == 1 - summary["case2"]["joint_pd"]["p_fail_upper_95"]
+    assert (
+        ticks["lower95:case2:joint_pd"].get_ydata()[0] == 1 - summary["case2"]["joint_pd"]["p_fail_upper_95"]
+    )
 
 
 def test_success_plot_of_two_plans():
-    mk = lambda rate: {"kind": "joint_pd", "runs": 10, "successes": int(10 * rate), "success_rate": rate,  # noqa: E731
-                       "p_fail_upper_95": rb.clopper_pearson_upper(10 - int(10 * rate), 10)}
+    mk = lambda rate: {
+        "kind": "joint_pd",
+        "runs": 10,
+        "successes": int(10 * rate),
+        "success_rate": rate,  # noqa: E731
+        "p_fail_upper_95": rb.clopper_pearson_upper(10 - int(10 * rate), 10),
+    }
     summary = {"p1": {"a": mk(0.3), "b": mk(1.0)}, "p2": {"a": mk(0.9), "b": mk(0.0)}}
     fig = rb.plot_success(summary)
     heights = {p.get_gid(): p.get_height() for p in fig.axes[0].patches if p.get_gid()}
@@ -388,8 +422,19 @@ def test_cli_small_study_on_a_planned_folder(tmp_path):
     r = _cli("plan", "--output", plan)
     assert r.returncode == 0, r.stderr
     out = tmp_path / "study"
-    args = ("robustness", "--plan", plan, "--spec", ROOT / "examples" / "robustness.toml", "--output", out,
-            "--seeds", "2", "--workers", "2")
+    args = (
+        "robustness",
+        "--plan",
+        plan,
+        "--spec",
+        ROOT / "examples" / "robustness.toml",
+        "--output",
+        out,
+        "--seeds",
+        "2",
+        "--workers",
+        "2",
+    )
     r = _cli(*args, "--max-parts", "1", "--quiet")
     assert r.returncode == 3 and "rerun to resume" in r.stderr and r.stdout == "", r.stderr
     r = _cli(*args, "--progress")  # stderr is a pipe: the bar only on request
@@ -398,7 +443,11 @@ def test_cli_small_study_on_a_planned_folder(tmp_path):
     assert s["seeds"] == 2 and s["seed"] == 2012 and "processes" in s["scheduler"]
     assert (s["parts"]["computed"], s["parts"]["reused"], s["runs"]) == (2, 1, 6)
     runs = pd.read_parquet(out / "runs.parquet")
-    assert runs.groupby("controller").size().to_dict() == {"computed_torque": 2, "feedforward": 2, "joint_pd": 2}
+    assert runs.groupby("controller").size().to_dict() == {
+        "computed_torque": 2,
+        "feedforward": 2,
+        "joint_pd": 2,
+    }
     assert set(runs["plan"]) == {"plan"} and runs["crossings_planned"].eq(2).all()
     for ctrl in ("feedforward", "joint_pd", "computed_torque"):
         assert f"plan / {ctrl}: " in r.stdout
@@ -411,8 +460,13 @@ def test_same_rows_on_a_two_process_local_cluster(reference, case2, tmp_path):
     from distributed import LocalCluster
 
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
-        res = rb.run_robustness(small_spec(seeds=2, controllers=TWO[:1]), [case2], tmp_path,
-                                scheduler=cluster.scheduler_address, chunk=1)
+        res = rb.run_robustness(
+            small_spec(seeds=2, controllers=TWO[:1]),
+            [case2],
+            tmp_path,
+            scheduler=cluster.scheduler_address,
+            chunk=1,
+        )
         assert "dask.distributed cluster" in res.summary["scheduler"] and res.computed == 2
     assert_frame_equal(res.runs, reference.runs.iloc[:2])
 

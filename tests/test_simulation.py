@@ -30,14 +30,13 @@ mujoco = pytest.importorskip("mujoco")
 from conftest import random_design, random_poses, singularity_sines  # noqa: E402
 
 from decoupled_rrr import simulation as sim  # noqa: E402
-from decoupled_rrr.simulation.kkt import _site_ids  # noqa: E402
-from decoupled_rrr.simulation.mjcf import _assembly_angles  # noqa: E402
-from decoupled_rrr.simulation.reference import _Hermite  # noqa: E402
 from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE, save_design  # noqa: E402
 from decoupled_rrr.dynamics import inverse_dynamics, kinetic_energy  # noqa: E402
 from decoupled_rrr.errors import InputError  # noqa: E402
 from decoupled_rrr.geometry import inverse_geometry  # noqa: E402
-from decoupled_rrr.kinematics import joint_motion  # noqa: E402
+from decoupled_rrr.simulation.kkt import _site_ids  # noqa: E402
+from decoupled_rrr.simulation.mjcf import _assembly_angles  # noqa: E402
+from decoupled_rrr.simulation.reference import _Hermite  # noqa: E402
 from decoupled_rrr.trajectory import Trajectory  # noqa: E402
 
 EXE = shutil.which("decoupled-rrr", path=str(Path(sys.executable).parent)) or "decoupled-rrr"
@@ -69,8 +68,10 @@ def test_model_has_the_designs_masses_centres_and_inertias(rng):
         assert (m.nq, m.nv, m.nu, m.neq) == (7, 7, 3, 2)
         for i in range(3):
             for j, (mass, r, L, I) in enumerate(
-                [(design.m1[i], design.r1[i], design.L1[i], design.I1[i]),
-                 (design.m2[i], design.r2[i], design.L2[i], design.I2[i])]
+                [
+                    (design.m1[i], design.r1[i], design.L1[i], design.I1[i]),
+                    (design.m2[i], design.r2[i], design.L2[i], design.I2[i]),
+                ]
             ):
                 b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"link{j + 1}{i + 1}")
                 assert m.body_mass[b] == pytest.approx(mass, rel=1e-14)
@@ -149,7 +150,9 @@ def test_joint_rates_from_mujoco_jacobians_match_finite_differences_of_the_igm(r
     h = 1e-6
     for k in range(len(x)):
         _, qvel = sim.assembled_state(m, d, design, x[k], xd[k])
-        fd = (_assembly_angles(design, x[k] + h * xd[k]) - _assembly_angles(design, x[k] - h * xd[k])) / (2 * h)
+        fd = (_assembly_angles(design, x[k] + h * xd[k]) - _assembly_angles(design, x[k] - h * xd[k])) / (
+            2 * h
+        )
         np.testing.assert_allclose(qvel, fd, rtol=1e-6, atol=1e-7)
 
 
@@ -314,8 +317,10 @@ def test_case1_clipped_at_ten_times_case2_peak_loses_the_plan(case1, case2):
     (t1, s1) = d["simulated_flips"][0]
     assert abs(t1 - case1.singular_times[0]) < 2e-3 and s1 == d["planned_flips"][0][1]
     assert case1.singular_times[0] < d["time_phi_error_exceeded"] < case1.singular_times[1]
-    assert len(d["simulated_flips"]) != len(d["planned_flips"]) or abs(
-        d["simulated_flips"][1][0] - case1.singular_times[1]) > sim.CROSSING_WINDOW
+    assert (
+        len(d["simulated_flips"]) != len(d["planned_flips"])
+        or abs(d["simulated_flips"][1][0] - case1.singular_times[1]) > sim.CROSSING_WINDOW
+    )
     assert abs(d["final_phi_error"]) > 1.0
     # with PD feedback on q the clipped Case 1 stays on the plan (measured 0.024 rad)
     pd = run_plan(case1, torque_limit=limit, feedback=(200.0, 10.0))
@@ -338,8 +343,12 @@ def test_simulate_rejects_bad_input(case2):
 
 
 def test_progress_bar_and_callback_restored(case2, capsys):
-    sub = Trajectory(time=case2.trajectory.time[:201], x=case2.trajectory.x[:201], xd=case2.trajectory.xd[:201],
-                     xdd=case2.trajectory.xdd[:201])
+    sub = Trajectory(
+        time=case2.trajectory.time[:201],
+        x=case2.trajectory.x[:201],
+        xd=case2.trajectory.xd[:201],
+        xdd=case2.trajectory.xdd[:201],
+    )
     r = sim.simulate(PAPER_DESIGN, sub, case2.dynamics.tau[:201], progress=True)
     assert "simulate" in capsys.readouterr().err
     assert r.time[-1] == pytest.approx(0.2)
@@ -377,8 +386,16 @@ def test_cli_export_mjcf(tmp_path):
     assert m.nq == 7 and m.body_subtreemass[0] == pytest.approx(6.5)
     design_file = tmp_path / "d.toml"
     save_design(PAPER_DESIGN.replace(mp=0.8, Ip=0.003), design_file)
-    p = run("export-mjcf", "--design", design_file, "--output", tmp_path / "r2.xml", "--torque-limit", "5",
-            "--pose=-0.1,0.45,2.0")
+    p = run(
+        "export-mjcf",
+        "--design",
+        design_file,
+        "--output",
+        tmp_path / "r2.xml",
+        "--torque-limit",
+        "5",
+        "--pose=-0.1,0.45,2.0",
+    )
     assert p.returncode == 0, p.stderr
     m2 = mujoco.MjModel.from_xml_path(str(tmp_path / "r2.xml"))
     assert m2.body_subtreemass[0] == pytest.approx(6.8)
@@ -390,7 +407,9 @@ def test_cli_export_mjcf(tmp_path):
     assert m2.qpos0[2] == pytest.approx(2.0 - m2.qpos0[0] - m2.qpos0[1]) and abs(m2.qpos0[2] - 2.0) > 0.1
     assert_clean_error(run("export-mjcf", "--output", tmp_path / "x.xml", "--pose", "1,2"), "--pose")
     assert_clean_error(run("export-mjcf", "--output", tmp_path / "x.xml", "--pose", "5,5,0"), "out of reach")
-    assert_clean_error(run("export-mjcf", "--design", tmp_path / "missing.toml", "--output", tmp_path / "x.xml"))
+    assert_clean_error(
+        run("export-mjcf", "--design", tmp_path / "missing.toml", "--output", tmp_path / "x.xml")
+    )
     assert not (tmp_path / "x.xml").exists()
 
 
@@ -441,7 +460,8 @@ def test_cli_simulate_errors(tmp_path, case2):
     header = text[0].split(",")
     keep = [k for k, h in enumerate(header) if not h.startswith("tau")]
     (folder / "trajectory.csv").write_text(
-        "\n".join(",".join(r.split(",")[k] for k in keep) for r in text) + "\n")
+        "\n".join(",".join(r.split(",")[k] for k in keep) for r in text) + "\n"
+    )
     assert_clean_error(run("simulate", "--plan", folder), "tau1")
     (folder / "summary.json").unlink()
     assert_clean_error(run("simulate", "--plan", folder), "summary.json")

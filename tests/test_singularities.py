@@ -61,7 +61,9 @@ def test_each_singular_angle_is_an_alignment(rng):
         j = inverse_geometry(d, _turn(C, s.phi))
         CB = j.B[:, 2] - j.B[:, 0]
         AB = j.B[:, 2] - j.A[:, 2]
-        rel = (CB[:, 0] * AB[:, 1] - CB[:, 1] * AB[:, 0]) / (np.linalg.norm(CB, axis=-1) * np.linalg.norm(AB, axis=-1))
+        rel = (CB[:, 0] * AB[:, 1] - CB[:, 1] * AB[:, 0]) / (
+            np.linalg.norm(CB, axis=-1) * np.linalg.norm(AB, axis=-1)
+        )
         assert np.abs(rel).max() < 1e-12
         # q13 reported is the IGM's
         assert np.abs(wrap(j.q[:, 2] - s.q13)).max() < 1e-12
@@ -264,11 +266,19 @@ TYPE1_CASES = [
     # leg 2 stretched: |O2 C| = 0.5 with O2 = (0.125, 0)
     ("leg 2", dict(xO2=0.125, L1=(0.33, 0.25, 0.33), L2=(0.33, 0.25, 0.33)), [0.125, 0.5, 0.0]),
     # leg 3 stretched: O3 = (0, 0.75), B3 = C + (R, 0) = (0, 0.25), |O3 B3| = L13 + L23 = 0.5
-    ("leg 3", dict(R=0.125, Ip=0.002, xO3=0.0, yO3=0.75, L1=(0.33, 0.33, 0.25), L2=(0.33, 0.33, 0.25)), [-0.125, 0.25, 0.0]),
+    (
+        "leg 3",
+        dict(R=0.125, Ip=0.002, xO3=0.0, yO3=0.75, L1=(0.33, 0.33, 0.25), L2=(0.33, 0.33, 0.25)),
+        [-0.125, 0.25, 0.0],
+    ),
 ]
 
 
-@pytest.mark.parametrize("leg, changes, pose", TYPE1_CASES, ids=["leg1-stretched", "leg1-folded", "leg2-stretched", "leg3-stretched"])
+@pytest.mark.parametrize(
+    "leg, changes, pose",
+    TYPE1_CASES,
+    ids=["leg1-stretched", "leg1-folded", "leg2-stretched", "leg3-stretched"],
+)
 def test_type1_indicator_vanishes_for_a_stretched_or_folded_leg(leg, changes, pose):
     d = PAPER_DESIGN.replace(**changes)
     s = singularity_indicators(d, pose)

@@ -5,8 +5,8 @@ resume after an interruption, the spec's errors and the command line as a subpro
 from __future__ import annotations
 
 import json
-import re
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -14,17 +14,28 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import random_design, singularity_sines
 from pandas.testing import assert_frame_equal
 
-from conftest import random_design, singularity_sines
 from decoupled_rrr import sweep
 from decoupled_rrr.design import PAPER_DESIGN
 from decoupled_rrr.errors import InputError, UnreachableError
 from decoupled_rrr.planning import Method, plan_turn
 from decoupled_rrr.singularities import full_rotation, full_rotation_region, singularity_indicators
 from decoupled_rrr.sweep import (
-    FIVEBAR_TOL, PARAMETERS, SpecError, design_row, evaluate_points, load_spec, make_design, pareto_front,
-    parse_spec, run_sweep, sample_designs, select_points, workspace_points,
+    FIVEBAR_TOL,
+    PARAMETERS,
+    SpecError,
+    design_row,
+    evaluate_points,
+    load_spec,
+    make_design,
+    pareto_front,
+    parse_spec,
+    run_sweep,
+    sample_designs,
+    select_points,
+    workspace_points,
 )
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -36,7 +47,14 @@ def small_spec(**sections) -> dict:
     spec = {
         "parameters": {"R": [0.06, 0.16], "L2_3": [0.22, 0.42], "yO3": [0.5, 0.7]},
         "sampling": {"method": "grid", "levels": {"R": 3, "L2_3": 3, "yO3": 2}},
-        "workspace": {"shape": "box", "xmin": -0.12, "xmax": 0.06, "ymin": 0.30, "ymax": 0.48, "resolution": 0.03},
+        "workspace": {
+            "shape": "box",
+            "xmin": -0.12,
+            "xmax": 0.06,
+            "ymin": 0.30,
+            "ymax": 0.48,
+            "resolution": 0.03,
+        },
         "chunks": {"designs": 5, "points": 17, "torque": 2},
         "torque": {"selected": 2, "top_k": 3, "method": "crossing", "samples": 101},
     }
@@ -72,7 +90,10 @@ def direct_verdict(design, C, tol=FIVEBAR_TOL):
 
 def handful_of_designs(rng):
     """The paper's robot, three random ones with full-rotation points and a short-leg-3 one."""
-    designs = [PAPER_DESIGN, PAPER_DESIGN.replace(L2=(0.33, 0.33, 0.22), R=0.12, Ip=0.002)]  # Ip >= mp (rp R)^2
+    designs = [
+        PAPER_DESIGN,
+        PAPER_DESIGN.replace(L2=(0.33, 0.33, 0.22), R=0.12, Ip=0.002),
+    ]  # Ip >= mp (rp R)^2
     designs += [random_design(rng, working=PAPER_DESIGN.working, full_rotation=True) for _ in range(3)]
     return designs
 
@@ -176,13 +197,26 @@ def test_sweep_verdict_matches_direct_check(tmp_path):
     """all_full_rotation / fraction of a handful of designs (one whose workspace straddles the
     five-bar's Type 2 curve) against full_rotation at every workspace point."""
     P = PAPER_DESIGN
-    designs = [P, P.replace(R=0.15, yO3=0.75, Ip=0.003), P.replace(L2=(0.33, 0.33, 0.25)), P.replace(xO2=0.25),
-               P.replace(xO2=0.02), P.replace(xO2=0.2, L2=(0.33, 0.33, 0.2)), P.replace(L1=(0.36, 0.36, 0.4), R=0.06)]
+    designs = [
+        P,
+        P.replace(R=0.15, yO3=0.75, Ip=0.003),
+        P.replace(L2=(0.33, 0.33, 0.25)),
+        P.replace(xO2=0.25),
+        P.replace(xO2=0.02),
+        P.replace(xO2=0.2, L2=(0.33, 0.33, 0.2)),
+        P.replace(L1=(0.36, 0.36, 0.4), R=0.06),
+    ]
     rows = np.stack([design_row(d) for d in designs])
     sample = {p: rows[:, k].tolist() for k, p in enumerate(PARAMETERS) if np.ptp(rows[:, k]) > 0}
     # this disc contains points in both five-bar assembly modes for the paper's design
-    spec = parse_spec({"sample": sample, "workspace": {"center": [0.05, 0.15], "radius": 0.06, "resolution": 0.015},
-                       "torque": {"enabled": False}, "chunks": {"designs": 2, "points": 10}})
+    spec = parse_spec(
+        {
+            "sample": sample,
+            "workspace": {"center": [0.05, 0.15], "radius": 0.06, "resolution": 0.015},
+            "torque": {"enabled": False},
+            "chunks": {"designs": 2, "points": 10},
+        }
+    )
     res = run_sweep(spec, tmp_path, scheduler="synchronous")
     pts = workspace_points(spec.workspace)
     verdicts = []
@@ -197,12 +231,17 @@ def test_sweep_verdict_matches_direct_check(tmp_path):
         verdicts.append((bool(row["all_full_rotation"]), bool(row["fivebar_mode_change"]), ok.mean()))
     # not vacuous: the paper's design covers the disc but straddles the five-bar's Type 2 curve
     assert verdicts[0] == (False, True, 1.0)
-    assert any(v[0] for v in verdicts) and any(0 < v[2] < 1 for v in verdicts) and any(v[2] == 0 for v in verdicts)
+    assert (
+        any(v[0] for v in verdicts)
+        and any(0 < v[2] < 1 for v in verdicts)
+        and any(v[2] == 0 for v in verdicts)
+    )
 
 
 # ----------------------------------------------------------------------------------------------
 # chunking and scheduling
 # ----------------------------------------------------------------------------------------------
+
 
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
@@ -221,11 +260,14 @@ def test_reference_sweep_is_not_trivial(reference):
     assert t["pareto"].sum() >= 1
 
 
-@pytest.mark.parametrize("scheduler, chunks", [
-    ("threads", {"designs": 5, "points": 17, "torque": 2}),
-    ("processes", {"designs": 7, "points": 11, "torque": 1}),
-    ("synchronous", {"designs": 1, "points": 49, "torque": 3}),
-])
+@pytest.mark.parametrize(
+    "scheduler, chunks",
+    [
+        ("threads", {"designs": 5, "points": 17, "torque": 2}),
+        ("processes", {"designs": 7, "points": 11, "torque": 1}),
+        ("synchronous", {"designs": 1, "points": 49, "torque": 3}),
+    ],
+)
 def test_same_table_for_any_chunking_and_local_scheduler(reference, tmp_path, scheduler, chunks):
     spec = parse_spec(small_spec(chunks=chunks))
     res = run_sweep(spec, tmp_path, scheduler=scheduler)
@@ -248,7 +290,10 @@ def test_same_table_on_a_two_process_local_cluster(reference, tmp_path):
             pids = set(client.run(os.getpid).values())
     assert len(workers) == 2 and len(pids) == 2 and os.getpid() not in pids
     assert "cluster" in res.summary["scheduler"]
-    assert res.computed == {"geometry": 5 * 2, "torque": 3}  # 18 designs in 5 chunks, 49 points in 2 (balanced spans)
+    assert res.computed == {
+        "geometry": 5 * 2,
+        "torque": 3,
+    }  # 18 designs in 5 chunks, 49 points in 2 (balanced spans)
     assert_frame_equal(res.table, reference.table)
 
 
@@ -262,14 +307,20 @@ def test_chunks_are_balanced_with_no_small_tail():
         for size in (1, 2, 5, 17, 128, 256, 1024):
             got = spans(n, size)
             lengths = [b - a for a, b in got]
-            assert got[0][0] == 0 and got[-1][1] == n and all(got[i][1] == got[i + 1][0] for i in range(len(got) - 1))
+            assert (
+                got[0][0] == 0
+                and got[-1][1] == n
+                and all(got[i][1] == got[i + 1][0] for i in range(len(got) - 1))
+            )
             assert max(lengths) - min(lengths) <= 1  # balanced
             assert max(lengths) <= -(-3 * size // 2) and (min(lengths) >= size // 2 or len(got) == 1)
             assert len(got) == max(1, round(n / size + 1e-9))
 
 
 def test_sweep_blocks_follow_the_balanced_spans(tmp_path, monkeypatch):
-    spec = parse_spec(small_spec(chunks={"designs": 5, "points": 48, "torque": 2}))  # 49 points: 1 chunk, not 48 + 1
+    spec = parse_spec(
+        small_spec(chunks={"designs": 5, "points": 48, "torque": 2})
+    )  # 49 points: 1 chunk, not 48 + 1
     calls = []
     real = sweep.runner.evaluate_chunk
 
@@ -331,7 +382,9 @@ def test_resume_after_a_failing_chunk(reference, tmp_path, monkeypatch):
     real = sweep.evaluate_chunk
 
     def flaky(params, points, working, tol, start):
-        if start == 9 and len(points) == 17:  # the last point block of the third design block (balanced spans)
+        if (
+            start == 9 and len(points) == 17
+        ):  # the last point block of the third design block (balanced spans)
             raise RuntimeError("worker lost")
         return real(params, points, working, tol, start)
 
@@ -418,14 +471,27 @@ def test_torque_stage_matches_plan_turn_and_eligibility(reference):
     d = make_design(spec.base, params[i])
     peaks = np.array([plan_turn(d, C, method=Method.CROSSING, samples=101).peak_tau for C in selected])
     assert t["peak_tau"][i] == peaks.max()
-    np.testing.assert_array_equal(t.loc[i, ["peak_tau_1", "peak_tau_2", "peak_tau_3"]].to_numpy(float), peaks.max(0))
+    np.testing.assert_array_equal(
+        t.loc[i, ["peak_tau_1", "peak_tau_2", "peak_tau_3"]].to_numpy(float), peaks.max(0)
+    )
     assert t["peak_tau_point"][i] == int(np.argmax(peaks.max(1)))
     assert np.isnan(t.loc[~ok, "peak_tau"]).all()
 
 
 def test_torque_optimal_method_and_spread_ranking(tmp_path):
-    spec = parse_spec(small_spec(torque={"method": "optimal", "max_iter": 2, "selected": 1, "top_k": 3,
-                                         "rank": "spread", "designs": "all"}, chunks={"torque": 3}))
+    spec = parse_spec(
+        small_spec(
+            torque={
+                "method": "optimal",
+                "max_iter": 2,
+                "selected": 1,
+                "top_k": 3,
+                "rank": "spread",
+                "designs": "all",
+            },
+            chunks={"torque": 3},
+        )
+    )
     res = run_sweep(spec, tmp_path, scheduler="synchronous")
     t = res.table
     ok = t["torque_status"] == "ok"
@@ -443,8 +509,9 @@ def test_failed_plan_is_recorded_not_raised(monkeypatch):
         raise UnreachableError("C is out of reach", leg=1, sample=None)
 
     monkeypatch.setattr(planning, "plan_turn", refuse)
-    out = sweep.torque_chunk(PAPER_DESIGN, design_row(PAPER_DESIGN)[None], [7], [(-0.1, 0.45)],
-                             sweep.TorqueSettings())
+    out = sweep.torque_chunk(
+        PAPER_DESIGN, design_row(PAPER_DESIGN)[None], [7], [(-0.1, 0.45)], sweep.TorqueSettings()
+    )
     assert out["design"].tolist() == [7] and not out["torque_ok"][0] and np.isnan(out["peak_tau"][0])
     assert "UnreachableError" in out["torque_error"][0]
 
@@ -479,7 +546,9 @@ def test_plots_draw_the_table(reference):
     mesh = fig.axes[0].collections[0]
     # the slice holds yO3 at the level nearest the paper's 0.6 (levels 0.5, 0.7: the first)
     sl = t[t["yO3"] == 0.5].sort_values(["L2_3", "R"])
-    np.testing.assert_array_equal(np.asarray(mesh.get_array()).ravel(), sl["fraction_full_rotation"].to_numpy())
+    np.testing.assert_array_equal(
+        np.asarray(mesh.get_array()).ravel(), sl["fraction_full_rotation"].to_numpy()
+    )
     (dots,) = [ln for ln in fig.axes[0].lines if ln.get_gid() == "all-full"]
     assert len(dots.get_xdata()) == sl["all_full_rotation"].sum()
 
@@ -510,12 +579,21 @@ def test_sampling_grid_random_lhs():
     np.testing.assert_array_equal(grid[:, 1], PAPER_DESIGN.L1[0])  # unswept: the base value
     ranges = {"R": [0.05, 0.15], "xO3": [-0.1, 0.2]}
     for method in ("random", "lhs"):
-        a = sample_designs(parse_spec(small_spec(parameters=ranges, sampling={"method": method, "n": 40, "seed": 3,
-                                                                              "levels": None})))
-        b = sample_designs(parse_spec(small_spec(parameters=ranges, sampling={"method": method, "n": 40, "seed": 3,
-                                                                              "levels": None})))
-        c = sample_designs(parse_spec(small_spec(parameters=ranges, sampling={"method": method, "n": 40, "seed": 4,
-                                                                              "levels": None})))
+        a = sample_designs(
+            parse_spec(
+                small_spec(parameters=ranges, sampling={"method": method, "n": 40, "seed": 3, "levels": None})
+            )
+        )
+        b = sample_designs(
+            parse_spec(
+                small_spec(parameters=ranges, sampling={"method": method, "n": 40, "seed": 3, "levels": None})
+            )
+        )
+        c = sample_designs(
+            parse_spec(
+                small_spec(parameters=ranges, sampling={"method": method, "n": 40, "seed": 4, "levels": None})
+            )
+        )
         np.testing.assert_array_equal(a, b)
         assert not np.array_equal(a, c)
         assert a.shape == (40, 10) and (a[:, 0] >= 0.05).all() and (a[:, 0] <= 0.15).all()
@@ -526,7 +604,9 @@ def test_sampling_grid_random_lhs():
 
 
 def test_fixed_parameter_and_base_override():
-    spec = parse_spec(small_spec(parameters={"xO3": 0.02}, base={"mp": 0.7, "Ip": 0.002, "L1": [0.3, 0.31, 0.32]}))
+    spec = parse_spec(
+        small_spec(parameters={"xO3": 0.02}, base={"mp": 0.7, "Ip": 0.002, "L1": [0.3, 0.31, 0.32]})
+    )
     rows = sample_designs(spec)
     assert (rows[:, PARAMETERS.index("xO3")] == 0.02).all()
     assert (rows[:, PARAMETERS.index("L1_2")] == 0.31).all()
@@ -553,23 +633,23 @@ def test_workspace_points():
 BAD = [
     ("[parameters]\nR = [0.1, 0.2]\nfoo = [1, 2]\n", "parameters.foo"),
     ("[parameters]\nR = [0.2, 0.1]\n", "parameters.R"),  # empty range
-    ("[parameters]\nR = \"wide\"\n", "parameters.R"),
+    ('[parameters]\nR = "wide"\n', "parameters.R"),
     ("[parameters]\nR = [0.1, 0.2, 0.3]\n", "parameters.R"),
     ("[parameters]\nL1_3 = [-0.1, 0.2]\n", "parameters.L1_3"),
-    ("[parameters]\nR = [0.1, 0.2]\n[sampling]\nmethod = \"lhs\"\nn = \"ten\"\n", "sampling.n"),
-    ("[parameters]\nR = [0.1, 0.2]\n[sampling]\nmethod = \"sobol\"\n", "sampling.method"),
-    ("[parameters]\nR = [0.1, 0.2]\n[sampling]\nmethod = \"random\"\n", "sampling.n"),
+    ('[parameters]\nR = [0.1, 0.2]\n[sampling]\nmethod = "lhs"\nn = "ten"\n', "sampling.n"),
+    ('[parameters]\nR = [0.1, 0.2]\n[sampling]\nmethod = "sobol"\n', "sampling.method"),
+    ('[parameters]\nR = [0.1, 0.2]\n[sampling]\nmethod = "random"\n', "sampling.n"),
     ("[parameters]\nR = [0.1, 0.2]\n[sampling]\nlevels = { yO3 = 3 }\n", "sampling.levels.yO3"),
     ("[parameters]\nR = [0.1, 0.2]\n[chunks]\ndesigns = 0\n", "chunks.designs"),
     ("[parameters]\nR = [0.1, 0.2]\n[chunks]\nrows = 3\n", "chunks.rows"),
     ("[parameters]\nR = [0.1, 0.2]\n[torque]\nmax_iter = 2.5\n", "torque.max_iter"),
-    ("[parameters]\nR = [0.1, 0.2]\n[torque]\ndesigns = \"best\"\n", "torque.designs"),
-    ("[parameters]\nR = [0.1, 0.2]\n[base]\nmp = \"heavy\"\n", "mp"),
+    ('[parameters]\nR = [0.1, 0.2]\n[torque]\ndesigns = "best"\n', "torque.designs"),
+    ('[parameters]\nR = [0.1, 0.2]\n[base]\nmp = "heavy"\n', "mp"),
     ("[parameters]\nR = [0.1, 0.2]\n[base]\ncolour = 1\n", "base.colour"),
-    ("[parameters]\nR = [0.1, 0.2]\n[plots]\nslices = [[\"R\", \"yO3\"]]\n", "plots.slices"),
+    ('[parameters]\nR = [0.1, 0.2]\n[plots]\nslices = [["R", "yO3"]]\n', "plots.slices"),
     ("[parameters]\nR = [0.1, 0.2]\n[extras]\n", "[extras]"),
     ("[sample]\nR = [0.1, 0.2]\nL2_3 = [0.3]\n", "sample.L2_3"),
-    ("[parameters]\nR = [0.1, 0.2]\n[run]\nscheduler = \"thread\"\n", "run.scheduler"),
+    ('[parameters]\nR = [0.1, 0.2]\n[run]\nscheduler = "thread"\n', "run.scheduler"),
 ]
 WS = "[workspace]\ncenter = [0.0, 0.35]\nradius = 0.1\nresolution = 0.02\n"
 
@@ -584,12 +664,18 @@ def test_bad_spec_names_key_and_file(tmp_path, text, key):
     assert isinstance(exc.value, InputError)
 
 
-@pytest.mark.parametrize("ws, key", [
-    ("[workspace]\ncenter = [0.0, 0.35]\nresolution = 0.02\n", "workspace.radius"),
-    ("[workspace]\nshape = \"box\"\nxmin = 0.1\nxmax = 0.0\nymin = 0\nymax = 1\nresolution = 0.1\n", "workspace.xmin"),
-    ("[workspace]\ncenter = [0.0, 0.35]\nradius = 0.1\nresolution = -1\n", "workspace.resolution"),
-    ("", "[workspace]"),
-])
+@pytest.mark.parametrize(
+    "ws, key",
+    [
+        ("[workspace]\ncenter = [0.0, 0.35]\nresolution = 0.02\n", "workspace.radius"),
+        (
+            '[workspace]\nshape = "box"\nxmin = 0.1\nxmax = 0.0\nymin = 0\nymax = 1\nresolution = 0.1\n',
+            "workspace.xmin",
+        ),
+        ("[workspace]\ncenter = [0.0, 0.35]\nradius = 0.1\nresolution = -1\n", "workspace.resolution"),
+        ("", "[workspace]"),
+    ],
+)
 def test_bad_workspace(tmp_path, ws, key):
     f = tmp_path / "bad.toml"
     f.write_text("[parameters]\nR = [0.1, 0.2]\n" + ws)
@@ -609,7 +695,9 @@ def test_example_spec_parses():
 
 
 def _cli(*args, cwd=ROOT):
-    return subprocess.run([str(BIN / "decoupled-rrr"), *args], cwd=cwd, capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [str(BIN / "decoupled-rrr"), *args], cwd=cwd, capture_output=True, text=True, timeout=120
+    )
 
 
 def test_cli_example_spec(tmp_path):
@@ -617,7 +705,9 @@ def test_cli_example_spec(tmp_path):
     r = _cli("sweep", "--spec", "examples/sweep.toml", "--output", str(out), "--max-chunks", "4", "--quiet")
     assert r.returncode == 3 and "rerun to resume" in r.stderr
     assert len(_parts(out)) == 4 and not (out / "designs.parquet").exists()
-    r = _cli("sweep", "--spec", "examples/sweep.toml", "--output", str(out), "--progress")  # a pipe: bar on request
+    r = _cli(
+        "sweep", "--spec", "examples/sweep.toml", "--output", str(out), "--progress"
+    )  # a pipe: bar on request
     assert r.returncode == 0, r.stderr
     assert "432 designs" in r.stdout and "sweep: geometry" in r.stderr  # summary and progress bar
     assert "{" not in r.stdout and "8 ok" in r.stdout  # counts in words, not a Python dict
@@ -645,8 +735,15 @@ def test_cli_bad_spec_exit_2(tmp_path):
     assert "parameters.R" in r.stderr and str(f) in r.stderr and "Traceback" not in r.stderr
     r = _cli("sweep", "--spec", str(tmp_path / "missing.toml"), "--output", str(tmp_path / "o"))
     assert r.returncode == 2 and "missing.toml" in r.stderr
-    r = _cli("sweep", "--spec", str(ROOT / "examples" / "sweep.toml"), "--output", str(tmp_path / "o"),
-             "--scheduler", "thread")
+    r = _cli(
+        "sweep",
+        "--spec",
+        str(ROOT / "examples" / "sweep.toml"),
+        "--output",
+        str(tmp_path / "o"),
+        "--scheduler",
+        "thread",
+    )
     assert r.returncode == 2 and "--scheduler" in r.stderr and "'thread'" in r.stderr
     assert not (tmp_path / "o").exists()
     r = _cli("sweep", "--help")

@@ -61,7 +61,12 @@ def test_shapes_and_the_reusable_buffer(rng):
     assert torques(PAPER_DESIGN, x[0], xd[0], xdd[0]).shape == (3,)
     grid = torques(PAPER_DESIGN, x.reshape(3, 4, 3), xd.reshape(3, 4, 3), xdd.reshape(3, 4, 3))
     assert grid.shape == (3, 4, 3) and _rel(grid.reshape(-1, 3), ref) < 1e-12
-    for bad in (np.empty((12, 3), dtype=np.float32), np.empty((11, 3)), np.empty((3, 12)).T, [[0.0] * 3] * 12):
+    for bad in (
+        np.empty((12, 3), dtype=np.float32),
+        np.empty((11, 3)),
+        np.empty((3, 12)).T,
+        [[0.0] * 3] * 12,
+    ):
         with pytest.raises(InputError, match="out must be"):
             torques(PAPER_DESIGN, x, xd, xdd, out=bad)
     with pytest.raises(InputError, match="xd has shape"):
@@ -145,7 +150,19 @@ def test_inverse_dynamics_fast_path_equals_its_careful_path(rng):
     x, xd, xdd, xddd = _at_crossing(PHI_S[1])
     both = inverse_dynamics(PAPER_DESIGN, x, xd, xdd, xddd=xddd)
     alone = inverse_dynamics(PAPER_DESIGN, x[1:], xd[1:], xdd[1:])
-    for field in ("tau", "lam", "w_b", "w_p", "q", "qd", "qdd", "residual", "sine", "type1_sine", "crossable"):
+    for field in (
+        "tau",
+        "lam",
+        "w_b",
+        "w_p",
+        "q",
+        "qd",
+        "qdd",
+        "residual",
+        "sine",
+        "type1_sine",
+        "crossable",
+    ):
         np.testing.assert_array_equal(getattr(both, field)[1:], getattr(alone, field), err_msg=field)
     one = inverse_dynamics(PAPER_DESIGN, x[1], xd[1], xdd[1])
     assert one.tau.shape == (3,) and one.residual.shape == () and one.singular.shape == ()

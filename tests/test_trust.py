@@ -83,14 +83,17 @@ def test_singular_sample_without_jerk_converges_to_the_exact_limit_and_warns():
 
 
 # ---- non-finite input in the API ------------------------------------------------------------
-@pytest.mark.parametrize("call", [
-    lambda: joint_motion(PAPER_DESIGN, PAPER_START_POSE, [0, np.nan, 0], [0, 0, 0]),
-    lambda: platform_twist(PAPER_DESIGN, PAPER_START_POSE, [np.inf, 0, 0]),
-    lambda: direct_geometry(PAPER_DESIGN, [0.1, np.nan, 0.2]),
-    lambda: inverse_geometry(PAPER_DESIGN, [[-0.1, 0.45, 1.0], [np.nan, 0.45, 1.0]]),
-    lambda: orientation_singularities(PAPER_DESIGN, (np.nan, np.nan)),
-    lambda: orientation_singularities(PAPER_DESIGN, (np.inf, 0)),
-])
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda: joint_motion(PAPER_DESIGN, PAPER_START_POSE, [0, np.nan, 0], [0, 0, 0]),
+        lambda: platform_twist(PAPER_DESIGN, PAPER_START_POSE, [np.inf, 0, 0]),
+        lambda: direct_geometry(PAPER_DESIGN, [0.1, np.nan, 0.2]),
+        lambda: inverse_geometry(PAPER_DESIGN, [[-0.1, 0.45, 1.0], [np.nan, 0.45, 1.0]]),
+        lambda: orientation_singularities(PAPER_DESIGN, (np.nan, np.nan)),
+        lambda: orientation_singularities(PAPER_DESIGN, (np.inf, 0)),
+    ],
+)
 def test_non_finite_input_is_an_error_naming_the_argument(call):
     with pytest.raises(InputError, match="not finite"):
         call()
@@ -106,20 +109,23 @@ def test_full_rotation_of_many_points_says_which_function_to_use():
         full_rotation(PAPER_DESIGN, np.zeros((4, 2)))
 
 
-@pytest.mark.parametrize("kw, needle", [
-    ({"turns": math.nan}, "turns must be a finite number"),
-    ({"samples": 3.5}, "samples must be an integer"),
-    ({"samples": 10_000_000_000}, "samples must be <= "),
-    ({"crossing_rate": 0.0}, "crossing_rate must be > 0"),
-    ({"crossing_rate": -1.0}, "crossing_rate must be > 0"),
-    ({"min_segment": -0.1}, "min_segment must be >= 0"),
-    ({"max_iter": 0}, "max_iter must be >= 1"),
-    ({"phi_start": 1e300}, "phi_start must be <= 10000"),
-    ({"duration": 1e300}, "duration must be <= 1e+07"),
-    ({"crossing_rate": 1e300}, "crossing_rate must be <= 1000"),
-    ({"turns": 1e17}, "turns must be <= 100000"),
-    ({"tau_max": (math.nan, 1, 1)}, "tau_max must be a list of 3 numbers, all finite"),
-])
+@pytest.mark.parametrize(
+    "kw, needle",
+    [
+        ({"turns": math.nan}, "turns must be a finite number"),
+        ({"samples": 3.5}, "samples must be an integer"),
+        ({"samples": 10_000_000_000}, "samples must be <= "),
+        ({"crossing_rate": 0.0}, "crossing_rate must be > 0"),
+        ({"crossing_rate": -1.0}, "crossing_rate must be > 0"),
+        ({"min_segment": -0.1}, "min_segment must be >= 0"),
+        ({"max_iter": 0}, "max_iter must be >= 1"),
+        ({"phi_start": 1e300}, "phi_start must be <= 10000"),
+        ({"duration": 1e300}, "duration must be <= 1e+07"),
+        ({"crossing_rate": 1e300}, "crossing_rate must be <= 1000"),
+        ({"turns": 1e17}, "turns must be <= 100000"),
+        ({"tau_max": (math.nan, 1, 1)}, "tau_max must be a list of 3 numbers, all finite"),
+    ],
+)
 def test_bad_motion_spec_is_refused(kw, needle):
     with pytest.raises(InputError) as exc:
         MotionSpec(**kw)
@@ -143,20 +149,26 @@ def test_every_crossing_of_a_long_motion_is_found():
     assert not plan.unbounded
 
 
-@pytest.mark.parametrize("kw", [
-    {"path": CPath(kind="polyline", points=[C0, (0.05, 0.25)], duration=1.5)},
-    {"path": CPath(kind="polyline", points=[C0, (-0.3, 0.15)], duration=1.5)},
-    {"duration": 6.0},
-])
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {"path": CPath(kind="polyline", points=[C0, (0.05, 0.25)], duration=1.5)},
+        {"path": CPath(kind="polyline", points=[C0, (-0.3, 0.15)], duration=1.5)},
+        {"duration": 6.0},
+    ],
+)
 def test_the_crossing_method_never_returns_an_unbounded_plan(kw):
     with pytest.raises(SingularityError, match="unbounded: tau is infinite at t = .* s"):
         plan_motion(PAPER_DESIGN, MotionSpec(method=Method.CROSSING, **kw))
 
 
-@pytest.mark.parametrize("kw, needle", [
-    ({"min_segment": 1.0}, "min_segment = 1.0 s is infeasible"),
-    ({"max_segment": 0.1000001}, "max_segment = 0.1000001 s is infeasible"),
-])
+@pytest.mark.parametrize(
+    "kw, needle",
+    [
+        ({"min_segment": 1.0}, "min_segment = 1.0 s is infeasible"),
+        ({"max_segment": 0.1000001}, "max_segment = 0.1000001 s is infeasible"),
+    ],
+)
 def test_infeasible_segment_bounds_are_refused_up_front(kw, needle):
     with pytest.raises(InputError, match=needle):
         plan_motion(PAPER_DESIGN, MotionSpec(method=Method.OPTIMAL, **kw))
@@ -196,8 +208,15 @@ def test_inverse_dynamics_is_finite_or_inf_never_nan(seed, scale):
 
 
 @settings(max_examples=60, deadline=None)
-@given(v=st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(), st.booleans(), st.text(max_size=3),
-                   st.none()))
+@given(
+    v=st.one_of(
+        st.floats(allow_nan=True, allow_infinity=True),
+        st.integers(),
+        st.booleans(),
+        st.text(max_size=3),
+        st.none(),
+    )
+)
 def test_checks_number_accepts_exactly_finite_reals(v):
     ok = not isinstance(v, (bool, str, type(None))) and math.isfinite(v)
     if ok:

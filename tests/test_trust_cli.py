@@ -93,6 +93,7 @@ def spec_fields(spec) -> dict:
         if isinstance(v, CPath):
             return spec_fields(v)
         return v.tolist() if isinstance(v, np.ndarray) else v
+
     return {f.name: plain(getattr(spec, f.name)) for f in dataclasses.fields(spec)}
 
 
@@ -100,7 +101,9 @@ def spec_fields(spec) -> dict:
 def test_a_plan_folder_holds_its_design_and_spec(tmp_path):
     save_design(MY_DESIGN, tmp_path / "my.toml")
     (tmp_path / "s.toml").write_text(SMALL + "[phi]\nturns = -1.0\n[limits]\ntau_max = [90.0, 90.0, 90.0]\n")
-    code, out, err = cli("plan", "--design", tmp_path / "my.toml", "--spec", tmp_path / "s.toml", "--output", tmp_path / "P")
+    code, out, err = cli(
+        "plan", "--design", tmp_path / "my.toml", "--spec", tmp_path / "s.toml", "--output", tmp_path / "P"
+    )
     assert code == 0, err
     assert sorted(p.name for p in (tmp_path / "P").iterdir()) == sorted(PLAN_FILES)
     assert load_design(tmp_path / "P" / "design.toml") == MY_DESIGN
@@ -110,20 +113,39 @@ def test_a_plan_folder_holds_its_design_and_spec(tmp_path):
 
 specs = st.builds(
     MotionSpec,
-    path=st.one_of(st.builds(CPath.fixed, st.tuples(st.floats(-1, 1), st.floats(-1, 1))),
-                   st.builds(CPath, kind=st.just("polyline"), duration=st.floats(0.1, 9),
-                             points=st.lists(st.tuples(st.floats(-1, 1), st.floats(-1, 1)), min_size=2, max_size=4)),
-                   st.builds(CPath, kind=st.just("circle"), center=st.tuples(st.floats(-1, 1), st.floats(-1, 1)),
-                             radius=st.floats(1e-3, 1), start_angle=st.floats(-999, 999).map(math.radians),
-                             arc=st.floats(-999, 999).map(math.radians),
-                             duration=st.floats(0.1, 9))),
+    path=st.one_of(
+        st.builds(CPath.fixed, st.tuples(st.floats(-1, 1), st.floats(-1, 1))),
+        st.builds(
+            CPath,
+            kind=st.just("polyline"),
+            duration=st.floats(0.1, 9),
+            points=st.lists(st.tuples(st.floats(-1, 1), st.floats(-1, 1)), min_size=2, max_size=4),
+        ),
+        st.builds(
+            CPath,
+            kind=st.just("circle"),
+            center=st.tuples(st.floats(-1, 1), st.floats(-1, 1)),
+            radius=st.floats(1e-3, 1),
+            start_angle=st.floats(-999, 999).map(math.radians),
+            arc=st.floats(-999, 999).map(math.radians),
+            duration=st.floats(0.1, 9),
+        ),
+    ),
     phi_start=st.floats(-1e4, 1e4).map(math.radians),  # radians from degrees, as load_spec makes them
-    turns=st.floats(0.1, 50) | st.floats(-50, -0.1), duration=st.floats(0.1, 100),
-    method=st.sampled_from(Method), samples=st.integers(3, 10**6), crossing_rate=st.floats(1e-3, 10),
-    crossing_times=st.none() | st.lists(st.floats(0.01, 1.0), max_size=3).map(tuple), knot_jerk=st.floats(-1e3, 1e3),
-    objective=st.sampled_from(Objective), monotonic=st.booleans(), min_segment=st.floats(0, 0.5),
-    max_segment=st.none() | st.floats(0.6, 5), max_iter=st.integers(1, 10**4),
-    tau_max=st.none() | st.tuples(*[st.floats(0.1, 1e3)] * 3), qd_max=st.none() | st.tuples(*[st.floats(0.1, 1e3)] * 3),
+    turns=st.floats(0.1, 50) | st.floats(-50, -0.1),
+    duration=st.floats(0.1, 100),
+    method=st.sampled_from(Method),
+    samples=st.integers(3, 10**6),
+    crossing_rate=st.floats(1e-3, 10),
+    crossing_times=st.none() | st.lists(st.floats(0.01, 1.0), max_size=3).map(tuple),
+    knot_jerk=st.floats(-1e3, 1e3),
+    objective=st.sampled_from(Objective),
+    monotonic=st.booleans(),
+    min_segment=st.floats(0, 0.5),
+    max_segment=st.none() | st.floats(0.6, 5),
+    max_iter=st.integers(1, 10**4),
+    tau_max=st.none() | st.tuples(*[st.floats(0.1, 1e3)] * 3),
+    qd_max=st.none() | st.tuples(*[st.floats(0.1, 1e3)] * 3),
     min_speed=st.floats(0, 10),
 )
 
@@ -181,31 +203,45 @@ def test_plan_refuses_to_replace_a_folder_that_is_not_a_plan(tmp_path):
 
 # ---- 2. broken limits ---------------------------------------------------------------------------
 def test_broken_limits_exit_3_with_one_line_per_limit_and_the_plan_written(tmp_path):
-    (tmp_path / "s.toml").write_text(SMALL + "[limits]\ntau_max = [0.1, 100.0, 0.1]\nqd_max = [100.0, 100.0, 0.01]\n")
+    (tmp_path / "s.toml").write_text(
+        SMALL + "[limits]\ntau_max = [0.1, 100.0, 0.1]\nqd_max = [100.0, 100.0, 0.01]\n"
+    )
     code, _, err = cli("plan", "--spec", tmp_path / "s.toml", "--output", tmp_path / "P")
     assert code == 3, err
     lines = err.splitlines()
-    assert [re.search(r"limits\.\w+\[\d\]", s)[0] for s in lines] == ["limits.tau_max[0]", "limits.tau_max[2]",
-                                                                       "limits.qd_max[2]"], err
+    assert [re.search(r"limits\.\w+\[\d\]", s)[0] for s in lines] == [
+        "limits.tau_max[0]",
+        "limits.tau_max[2]",
+        "limits.qd_max[2]",
+    ], err
     assert all(s.startswith("decoupled-rrr plan: limit broken: ") for s in lines)
     assert sorted(p.name for p in (tmp_path / "P").iterdir()) == sorted(PLAN_FILES)
 
 
 # ---- 3. every input and output error is one line ------------------------------------------------
-@pytest.mark.parametrize("args, needle", [
-    (["plan", "--output", "FILE"], "is a file, not a folder"),
-    (["plan", "--output", "FILE/sub"], "FILE is a file, not a folder"),
-    (["plan", "--output", "/proc/self/x"], "/proc/self"),
-    (["plan", "--output", "-"], "standard output"),
-    (["plan", "--output", "a/b/c"], "create the folders first"),
-    (["plan", "--output", "x" * 300], "name too long"),
-    (["plan", "--output", "bad\0name"], "NUL"),
-    (["torques", "--trajectory", "in.csv", "--output", "DIR"], "is a folder"),
-    (["reproduce", "--output", "-"], "standard output"),  # a folder; a CSV's '-' is stdout (test_cli_usability)
-    (["torques", "--trajectory", "in.csv", "--output", "FIFO"], "not a regular file"),
-    (["export-mjcf", "--output", "DIR"], "is a folder"),
-    (["sweep", "--spec", ROOT / "examples" / "sweep.toml", "--output", "FILE"], "is a file, not a folder"),
-])
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["plan", "--output", "FILE"], "is a file, not a folder"),
+        (["plan", "--output", "FILE/sub"], "FILE is a file, not a folder"),
+        (["plan", "--output", "/proc/self/x"], "/proc/self"),
+        (["plan", "--output", "-"], "standard output"),
+        (["plan", "--output", "a/b/c"], "create the folders first"),
+        (["plan", "--output", "x" * 300], "name too long"),
+        (["plan", "--output", "bad\0name"], "NUL"),
+        (["torques", "--trajectory", "in.csv", "--output", "DIR"], "is a folder"),
+        (
+            ["reproduce", "--output", "-"],
+            "standard output",
+        ),  # a folder; a CSV's '-' is stdout (test_cli_usability)
+        (["torques", "--trajectory", "in.csv", "--output", "FIFO"], "not a regular file"),
+        (["export-mjcf", "--output", "DIR"], "is a folder"),
+        (
+            ["sweep", "--spec", ROOT / "examples" / "sweep.toml", "--output", "FILE"],
+            "is a file, not a folder",
+        ),
+    ],
+)
 def test_a_bad_output_path_is_one_line_and_exit_2(tmp_path, monkeypatch, args, needle):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "FILE").write_text("x")
@@ -214,7 +250,12 @@ def test_a_bad_output_path_is_one_line_and_exit_2(tmp_path, monkeypatch, args, n
     csv_file(tmp_path / "in.csv", rows())
     code, out, err = cli(*args)
     assert code == 2 and needle in one_line(err, args[0]), err
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["DIR", "FIFO", "FILE", "in.csv"]  # nothing written, no "-"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "DIR",
+        "FIFO",
+        "FILE",
+        "in.csv",
+    ]  # nothing written, no "-"
 
 
 HIDE = """import sys
@@ -228,29 +269,40 @@ sys.exit(main(sys.argv[1:]))
 """
 
 
-@pytest.mark.parametrize("args, hidden, extra", [
-    (["export-mjcf", "--output", "m.xml"], {"mujoco"}, "sim"),
-    (["simulate", "--plan", "P"], {"mujoco"}, "sim"),
-    (["reproduce", "--output", "R", "--no-simulation"], {"matplotlib"}, "plot"),
-    (["sweep", "--spec", ROOT / "examples" / "sweep.toml", "--output", "SW"], {"pyarrow"}, "sweep"),
-])
+@pytest.mark.parametrize(
+    "args, hidden, extra",
+    [
+        (["export-mjcf", "--output", "m.xml"], {"mujoco"}, "sim"),
+        (["simulate", "--plan", "P"], {"mujoco"}, "sim"),
+        (["reproduce", "--output", "R", "--no-simulation"], {"matplotlib"}, "plot"),
+        (["sweep", "--spec", ROOT / "examples" / "sweep.toml", "--output", "SW"], {"pyarrow"}, "sweep"),
+    ],
+)
 def test_a_missing_extra_is_named_before_any_work(tmp_path, args, hidden, extra):
     tic = time.perf_counter()
-    p = subprocess.run([sys.executable, "-c", HIDE.format(hidden=hidden), *map(str, args)], cwd=tmp_path,
-                       capture_output=True, text=True, timeout=120)
+    p = subprocess.run(
+        [sys.executable, "-c", HIDE.format(hidden=hidden), *map(str, args)],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode == 2 and f"pip install 'decoupled-rrr[{extra}]'" in one_line(p.stderr, args[0])
     assert list(tmp_path.iterdir()) == [] and time.perf_counter() - tic < 20
 
 
-@pytest.mark.parametrize("exc, code, needle", [
-    (InputError("bad spec"), 2, "bad spec"),
-    (OSError(errno.ENOSPC, "No space left on device", "out.csv"), 2, "out.csv: No space left on device"),
-    (UnicodeDecodeError("utf-8", b"\xe9", 0, 1, "invalid continuation byte"), 2, "not UTF-8"),
-    (OverflowError("math range error"), 2, "too large"),
-    (MemoryError(), 2, "out of memory"),
-    (ModuleNotFoundError("No module named 'pyarrow'", name="pyarrow"), 2, "decoupled-rrr[sweep]"),
-    (RuntimeError("oops"), 1, "internal error RuntimeError: oops"),
-])
+@pytest.mark.parametrize(
+    "exc, code, needle",
+    [
+        (InputError("bad spec"), 2, "bad spec"),
+        (OSError(errno.ENOSPC, "No space left on device", "out.csv"), 2, "out.csv: No space left on device"),
+        (UnicodeDecodeError("utf-8", b"\xe9", 0, 1, "invalid continuation byte"), 2, "not UTF-8"),
+        (OverflowError("math range error"), 2, "too large"),
+        (MemoryError(), 2, "out of memory"),
+        (ModuleNotFoundError("No module named 'pyarrow'", name="pyarrow"), 2, "decoupled-rrr[sweep]"),
+        (RuntimeError("oops"), 1, "internal error RuntimeError: oops"),
+    ],
+)
 def test_every_error_is_one_line_after_any_warning(exc, code, needle):
     def command(args):
         np.ones(2) / np.zeros(2)  # a numpy RuntimeWarning before the error
@@ -268,10 +320,17 @@ def test_every_error_is_one_line_after_any_warning(exc, code, needle):
 
 
 def test_warnings_are_one_line_each_in_the_files_terms(tmp_path):
-    r = [[0, -0.1, 0.45, 1.0, 0, 0, 1, 0, 0, 0], [0.1, -0.1, 0.45, PHI_S[0], 0, 0, 1, 0, 0, 0],
-         [0.2, -0.1, 0.45, 2.5, 0, 0, 1, 0, 0, 0]]
-    p = run("torques", "--trajectory", csv_file(tmp_path / "in.csv", r), "--output", tmp_path / "o.csv", code=0)
-    assert "first at line 3 (t = 0.1 s)" in one_line(p.stderr, "torques", "warning")  # not Python's 2-line format
+    r = [
+        [0, -0.1, 0.45, 1.0, 0, 0, 1, 0, 0, 0],
+        [0.1, -0.1, 0.45, PHI_S[0], 0, 0, 1, 0, 0, 0],
+        [0.2, -0.1, 0.45, 2.5, 0, 0, 1, 0, 0, 0],
+    ]
+    p = run(
+        "torques", "--trajectory", csv_file(tmp_path / "in.csv", r), "--output", tmp_path / "o.csv", code=0
+    )
+    assert "first at line 3 (t = 0.1 s)" in one_line(
+        p.stderr, "torques", "warning"
+    )  # not Python's 2-line format
 
 
 def test_debug_shows_the_traceback_and_usage_errors_are_one_line(tmp_path):
@@ -291,11 +350,22 @@ def test_guards_refuse_before_allocating_and_say_how_to_raise_the_limit(tmp_path
     (tmp_path / "sweep.toml").write_text(sweep)
     code, _, err = cli("sweep", "--spec", tmp_path / "sweep.toml", "--output", tmp_path / "SW")
     assert code == 2 and "workspace.max_points" in one_line(err, "sweep") and not (tmp_path / "SW").exists()
-    (tmp_path / "sweep.toml").write_text(sweep.replace("resolution = 1e-6", "resolution = 0.01\nmax_points = 100"))
-    assert re.search(r"gives about \d+ workspace points, more than the limit of 100",
-                     one_line(cli("sweep", "--spec", tmp_path / "sweep.toml", "--output", tmp_path / "SW")[2], "sweep"))
-    code, _, err = cli("torques", "--trajectory", csv_file(tmp_path / "in.csv", rows(9)), "--output", tmp_path / "o.csv",
-                       "--max-rows", 8)
+    (tmp_path / "sweep.toml").write_text(
+        sweep.replace("resolution = 1e-6", "resolution = 0.01\nmax_points = 100")
+    )
+    assert re.search(
+        r"gives about \d+ workspace points, more than the limit of 100",
+        one_line(cli("sweep", "--spec", tmp_path / "sweep.toml", "--output", tmp_path / "SW")[2], "sweep"),
+    )
+    code, _, err = cli(
+        "torques",
+        "--trajectory",
+        csv_file(tmp_path / "in.csv", rows(9)),
+        "--output",
+        tmp_path / "o.csv",
+        "--max-rows",
+        8,
+    )
     assert code == 2 and "more than 8 data lines" in one_line(err, "torques") and "--max-rows" in err
 
 
@@ -305,7 +375,9 @@ def alive_in_group(pgid: int, wait: float = 3.0) -> list[str]:
     resource tracker leaves when the driver has gone)."""
     deadline = time.monotonic() + wait
     while True:
-        ps = subprocess.run(["ps", "-o", "stat=,args=", "-g", str(pgid)], capture_output=True, text=True).stdout
+        ps = subprocess.run(
+            ["ps", "-o", "stat=,args=", "-g", str(pgid)], capture_output=True, text=True
+        ).stdout
         alive = [line for line in ps.splitlines() if line.strip() and not line.strip().startswith("Z")]
         if not alive or time.monotonic() > deadline:
             return alive
@@ -315,20 +387,27 @@ def alive_in_group(pgid: int, wait: float = 3.0) -> list[str]:
 @pytest.mark.slow
 def test_sweep_exits_promptly_on_sigint_every_time_and_resumes(tmp_path):
     spec = tmp_path / "spec.toml"
-    spec.write_text('[parameters]\nR = [0.05, 0.11]\nL1_3 = [0.2, 0.45]\nL2_3 = [0.2, 0.45]\nyO3 = [0.45, 0.8]\n'
-                    '[sampling]\nlevels = { R = 10, L1_3 = 20, L2_3 = 20, yO3 = 12 }\n'
-                    '[workspace]\ncenter = [0.0, 0.35]\nradius = 0.12\nresolution = 0.003\n'
-                    '[chunks]\ndesigns = 400\npoints = 400\n[torque]\nenabled = false\n[plots]\nslices = []\n')
+    spec.write_text(
+        "[parameters]\nR = [0.05, 0.11]\nL1_3 = [0.2, 0.45]\nL2_3 = [0.2, 0.45]\nyO3 = [0.45, 0.8]\n"
+        "[sampling]\nlevels = { R = 10, L1_3 = 20, L2_3 = 20, yO3 = 12 }\n"
+        "[workspace]\ncenter = [0.0, 0.35]\nradius = 0.12\nresolution = 0.003\n"
+        "[chunks]\ndesigns = 400\npoints = 400\n[torque]\nenabled = false\n[plots]\nslices = []\n"
+    )
     args = [EXE, "sweep", "--spec", spec, "--output", tmp_path / "out", "--quiet", "--scheduler", "processes"]
     rng = np.random.default_rng(8)
     for k in range(10):
         before = len(list((tmp_path / "out").rglob("part-*.parquet")))
-        p = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+        p = subprocess.Popen(
+            args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+        )
         if k % 2:  # while the workers start or the first tasks run
             time.sleep(rng.uniform(0.2, 2.0))
         else:  # in full work: after a new chunk part is written
             deadline = time.monotonic() + 60
-            while len(list((tmp_path / "out").rglob("part-*.parquet"))) == before and time.monotonic() < deadline:
+            while (
+                len(list((tmp_path / "out").rglob("part-*.parquet"))) == before
+                and time.monotonic() < deadline
+            ):
                 time.sleep(0.05)
             time.sleep(rng.uniform(0.0, 1.0))
         tic = time.perf_counter()

@@ -30,14 +30,27 @@ def test_partial_files_of_an_interrupted_writer_are_removed_by_the_next(tmp_path
     old[0].write_text("half")
     old[1].mkdir()
     (old[1] / "trajectory.csv").write_text("half")
-    kept = [tmp_path / ".o.csv.zzzzzzzz.part", tmp_path / ".other.part", tmp_path / "x.abcdefgh.part",
-            tmp_path / ".o.csv.abc.part", tmp_path / ".o.csv.ABCDEFGH.part"]
+    kept = [
+        tmp_path / ".o.csv.zzzzzzzz.part",
+        tmp_path / ".other.part",
+        tmp_path / "x.abcdefgh.part",
+        tmp_path / ".o.csv.abc.part",
+        tmp_path / ".o.csv.ABCDEFGH.part",
+    ]
     for k in kept:
         k.write_text("not ours")
     for p in old + kept[1:] + [old[1] / "trajectory.csv"]:
         os.utime(p, (time.time() - 3600,) * 2)
     os.utime(kept[0], (time.time() + 3600,) * 2)  # newer than the writer: may be another's at work
-    run("torques", "--trajectory", csv_file(tmp_path / "in.csv", rows()), "--output", "o.csv", cwd=tmp_path, code=0)
+    run(
+        "torques",
+        "--trajectory",
+        csv_file(tmp_path / "in.csv", rows()),
+        "--output",
+        "o.csv",
+        cwd=tmp_path,
+        code=0,
+    )
     assert not any(p.exists() for p in old) and all(k.exists() for k in kept)
 
 
@@ -47,8 +60,11 @@ def test_a_sweep_with_another_spec_removes_the_slices_it_no_longer_draws(tmp_pat
     from decoupled_rrr.sweep import parse_spec, run_sweep
 
     for slices in ([["R", "L2_3"], ["R", "yO3"]], [["L2_3", "yO3"]]):
-        run_sweep(parse_spec(small_spec(plots={"slices": slices}, torque={"enabled": False})), tmp_path,
-                  scheduler="synchronous")
+        run_sweep(
+            parse_spec(small_spec(plots={"slices": slices}, torque={"enabled": False})),
+            tmp_path,
+            scheduler="synchronous",
+        )
     assert sorted(p.name for p in tmp_path.glob("slice-*.png")) == ["slice-L2_3-yO3.png"]
 
 
@@ -56,7 +72,9 @@ def test_a_sweep_with_another_spec_removes_the_slices_it_no_longer_draws(tmp_pat
 def test_csv_quirks(tmp_path):
     a, b = tmp_path / "a.csv", tmp_path / "b.csv"
     csv_file(a, rows())
-    np.testing.assert_array_equal(read_trajectory_csv(csv_file(b, rows(), bom=True))[0].x, read_trajectory_csv(a)[0].x)
+    np.testing.assert_array_equal(
+        read_trajectory_csv(csv_file(b, rows(), bom=True))[0].x, read_trajectory_csv(a)[0].x
+    )
     with pytest.raises(InputError, match=r"column 'x' appears twice \(columns 2 and 11\)"):
         read_trajectory_csv(csv_file(b, [r + [1.0] for r in rows()], header=COLS + ["x"]))
     b.write_text(a.read_text().replace("0.01,", "1_000,", 1))
@@ -67,8 +85,11 @@ def test_csv_quirks(tmp_path):
 def test_every_toml_reader_refuses_latin1_in_one_line(tmp_path):
     bad = tmp_path / "latin1.toml"
     bad.write_bytes(b"# caf\xe9\n")
-    for args in (["plan", "--design", bad, "--output", "P"], ["plan", "--spec", bad, "--output", "P"],
-                 ["sweep", "--spec", bad, "--output", tmp_path / "SW"]):
+    for args in (
+        ["plan", "--design", bad, "--output", "P"],
+        ["plan", "--spec", bad, "--output", "P"],
+        ["sweep", "--spec", bad, "--output", tmp_path / "SW"],
+    ):
         assert "is not UTF-8" in one_line(cli(*args)[2], args[0])
     readers = [p for p in (ROOT / "src").rglob("*.py") if "tomllib" in p.read_text()]
     assert [p.name for p in readers] == ["toml_schema.py"]  # the one reader, read_toml, decodes
@@ -78,8 +99,13 @@ def test_plan_and_export_refuse_the_same_non_rigid_platform(tmp_path):
     f = tmp_path / "d.toml"
     save_design(PAPER_DESIGN, f)
     f.write_text(re.sub(r"(?m)^Ip = \S+", "Ip = 0.0005", f.read_text()))
-    msgs = [one_line(cli(*a)[2], a[0]) for a in (["plan", "--design", f, "--output", tmp_path / "P"],
-                                                 ["export-mjcf", "--design", f, "--output", tmp_path / "m.xml"])]
+    msgs = [
+        one_line(cli(*a)[2], a[0])
+        for a in (
+            ["plan", "--design", f, "--output", tmp_path / "P"],
+            ["export-mjcf", "--design", f, "--output", tmp_path / "m.xml"],
+        )
+    ]
     assert msgs[0].split("error:")[1] == msgs[1].split("error:")[1]
     assert all(n in msgs[0] for n in ("'Ip', 'mp', 'rp', 'R'", str(f), "rigid body"))
     with pytest.raises(DesignError, match="'R'.*<= 1000 m"):  # not an OverflowError in the singularities
@@ -112,7 +138,22 @@ def test_messages_name_the_users_fields_not_internal_ones(tmp_path):
 
 
 # ---- properties: malformed files and paths -------------------------------------------------------
-TOKENS = ["1_000", "nan", "inf", "-inf", "", "abc", "\u0661", "1e999", "0x10", " 1 ", "1e-320", "1,2", '"', "t"]
+TOKENS = [
+    "1_000",
+    "nan",
+    "inf",
+    "-inf",
+    "",
+    "abc",
+    "\u0661",
+    "1e999",
+    "0x10",
+    " 1 ",
+    "1e-320",
+    "1,2",
+    '"',
+    "t",
+]
 
 
 @settings(max_examples=80, deadline=None, suppress_health_check=HEALTH)
@@ -129,8 +170,11 @@ def test_torques_on_a_malformed_csv_keeps_the_contract(tmp_path, data):
         elif op == "byte":  # a byte that is not UTF-8
             lines[i][j] += "\udce9"
         text = "\n".join(",".join(cells) for cells in lines)
-        text = {"bom": "\ufeff" + text, "cut": text[: data.draw(st.integers(0, len(text)))],
-                "dup": text.replace("xdd,", "x,", 1)}.get(op, text)
+        text = {
+            "bom": "\ufeff" + text,
+            "cut": text[: data.draw(st.integers(0, len(text)))],
+            "dup": text.replace("xdd,", "x,", 1),
+        }.get(op, text)
     src, out = tmp_path / "in.csv", tmp_path / "o.csv"
     out.unlink(missing_ok=True)
     src.write_bytes(text.encode("utf-8", "surrogateescape"))
@@ -147,10 +191,39 @@ def test_torques_on_a_malformed_csv_keeps_the_contract(tmp_path, data):
     no_parts(tmp_path)
 
 
-VALUES = ["nan", "inf", "-1", "0", "1e300", "1e-300", '"x"', "true", "[]", "[nan, 1, 1]", "{ a = 1 }", "3.5",
-          "1000000000000", "-1e300", "0.5"]
-KEYS = ["duration", "samples", "method", "phi.start_deg", "phi.turns", "crossing.rate", "crossing.times",
-        "crossing.jerk", "optimal.min_segment", "limits.tau_max", "path.point", "path.kind", "nope", "phi.nope"]
+VALUES = [
+    "nan",
+    "inf",
+    "-1",
+    "0",
+    "1e300",
+    "1e-300",
+    '"x"',
+    "true",
+    "[]",
+    "[nan, 1, 1]",
+    "{ a = 1 }",
+    "3.5",
+    "1000000000000",
+    "-1e300",
+    "0.5",
+]
+KEYS = [
+    "duration",
+    "samples",
+    "method",
+    "phi.start_deg",
+    "phi.turns",
+    "crossing.rate",
+    "crossing.times",
+    "crossing.jerk",
+    "optimal.min_segment",
+    "limits.tau_max",
+    "path.point",
+    "path.kind",
+    "nope",
+    "phi.nope",
+]
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=HEALTH)
@@ -159,8 +232,10 @@ def test_plan_on_a_malformed_spec_keeps_the_contract(tmp_path, key, value, cut):
     sections = {"": {"samples": "101"}, "phi": {}, "crossing": {}, "optimal": {}, "limits": {}, "path": {}}
     where, _, name = key.rpartition(".")
     sections[where][name] = value
-    text = "".join((f"[{s}]\n" if s else "") + "".join(f"{k} = {v}\n" for k, v in kv.items())
-                   for s, kv in sections.items())
+    text = "".join(
+        (f"[{s}]\n" if s else "") + "".join(f"{k} = {v}\n" for k, v in kv.items())
+        for s, kv in sections.items()
+    )
     (tmp_path / "s.toml").write_text(text[:cut] if cut < 40 else text)
     P = tmp_path / "P"
     if not P.exists():
@@ -174,7 +249,9 @@ def test_plan_on_a_malformed_spec_keeps_the_contract(tmp_path, key, value, cut):
     else:
         assert sorted(p.name for p in P.iterdir()) == sorted(PLAN_FILES)
         assert not np.isnan(np.genfromtxt(P / "trajectory.csv", delimiter=",", skip_header=1)).any()
-        json.loads((P / "summary.json").read_text(), parse_constant=lambda c: pytest.fail(f"{c} in summary.json"))
+        json.loads(
+            (P / "summary.json").read_text(), parse_constant=lambda c: pytest.fail(f"{c} in summary.json")
+        )
     no_parts(tmp_path)
 
 
@@ -182,8 +259,10 @@ PARTS = ["FILE", "DIR", "FIFO", "missing", "-", "..", "P", "x" * 260, "/proc/sel
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=HEALTH)
-@given(parts=st.lists(st.sampled_from(PARTS), min_size=1, max_size=3), cmd=st.sampled_from(["plan", "torques",
-                                                                                            "export-mjcf"]))
+@given(
+    parts=st.lists(st.sampled_from(PARTS), min_size=1, max_size=3),
+    cmd=st.sampled_from(["plan", "torques", "export-mjcf"]),
+)
 def test_any_output_path_is_written_or_refused_in_one_line(tmp_path, parts, cmd):
     root = tmp_path / "w"
     shutil.rmtree(root, ignore_errors=True)
@@ -194,8 +273,11 @@ def test_any_output_path_is_written_or_refused_in_one_line(tmp_path, parts, cmd)
     out = os.path.join(out, *parts[1:])
     csv_file(tmp_path / "in.csv", rows())
     (tmp_path / "s.toml").write_text(SMALL)
-    args = {"plan": ["--spec", tmp_path / "s.toml"], "torques": ["--trajectory", tmp_path / "in.csv"],
-            "export-mjcf": []}[cmd]
+    args = {
+        "plan": ["--spec", tmp_path / "s.toml"],
+        "torques": ["--trajectory", tmp_path / "in.csv"],
+        "export-mjcf": [],
+    }[cmd]
     code, _, err = cli(cmd, *args, "--output", out)
     assert code in (0, 2) and "Traceback" not in err, err
     if code == 2:

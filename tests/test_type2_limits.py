@@ -22,8 +22,16 @@ from conftest import random_design, random_poses, random_rotation_point, singula
 from scipy.optimize import brentq
 
 from decoupled_rrr.design import PAPER_DESIGN
-from decoupled_rrr.dynamics import (crossing_acceleration, crossing_residual, inverse_dynamics, kernel_vector,
-                                    reduced_parameters, type2_acceleration, type2_kind, type2_residual)
+from decoupled_rrr.dynamics import (
+    crossing_acceleration,
+    crossing_residual,
+    inverse_dynamics,
+    kernel_vector,
+    reduced_parameters,
+    type2_acceleration,
+    type2_kind,
+    type2_residual,
+)
 from decoupled_rrr.dynamics.crossing import singular_lam3, singular_limit, type2_derivatives
 from decoupled_rrr.dynamics.torque_only import torques
 from decoupled_rrr.errors import SingularityWarning
@@ -46,11 +54,13 @@ def fivebar_singular_pose(rng, design, *, min_sine=0.1):
         legs, fb, ori = singularity_sines(design, x0 + s[:, None] * step)
         good = np.isfinite(fb) & (np.abs(legs) >= min_sine).all(-1) & (np.abs(ori) >= min_sine)
         stop = np.argmin(good) if not good.all() else len(s)
-        flips = np.flatnonzero(fb[:stop - 1] * fb[1:stop] < 0)
+        flips = np.flatnonzero(fb[: stop - 1] * fb[1:stop] < 0)
         if not len(flips):
             continue
         i = flips[0]
-        root = brentq(lambda v: singularity_sines(design, x0 + v * step)[1], s[i], s[i + 1], xtol=1e-16, rtol=1e-15)
+        root = brentq(
+            lambda v: singularity_sines(design, x0 + v * step)[1], s[i], s[i + 1], xtol=1e-16, rtol=1e-15
+        )
         x = x0 + root * step
         legs, fb, ori = singularity_sines(design, x)
         if np.abs(legs).min() >= min_sine and abs(ori) >= min_sine:
@@ -78,8 +88,9 @@ def at_times(D, t):
     times t: shape (K + 1, len(t), 3) (x, xd, xdd, ...)."""
     t = np.asarray(t, dtype=float)
     K = len(D) - 1
-    return np.stack([sum(D[i + j] * t[:, None] ** i / math.factorial(i) for i in range(K + 1 - j))
-                     for j in range(K + 1)])
+    return np.stack(
+        [sum(D[i + j] * t[:, None] ** i / math.factorial(i) for i in range(K + 1 - j)) for j in range(K + 1)]
+    )
 
 
 def singular_motion(rng, design, x0, kind, *, stop=False, conditions=2):
@@ -91,12 +102,18 @@ def singular_motion(rng, design, x0, kind, *, stop=False, conditions=2):
     in it at the instant; two evaluations of the series' derivative give it).
     """
     v = np.zeros(3) if stop else np.array([*rng.normal(0, 0.2, 2), rng.uniform(0.5, 2.0)])
-    D = np.array([x0, v, [*rng.normal(0, 1.0, 2), rng.normal()], rng.normal(0, 1.0, 3), rng.normal(0, 1.0, 3)])
+    D = np.array(
+        [x0, v, [*rng.normal(0, 1.0, 2), rng.normal()], rng.normal(0, 1.0, 3), rng.normal(0, 1.0, 3)]
+    )
     if conditions >= 1:
         D[2] += float(type2_acceleration(design, x0, D[1], D[2], E_PHI, kind=kind)) * E_PHI
     if conditions >= 2:
-        r1 = [type2_derivatives(design, (D + s * np.eye(5)[3][:, None] * E_PHI)[:, None], kind=kind).residual[1, 0]
-              for s in (0.0, 1.0)]
+        r1 = [
+            type2_derivatives(design, (D + s * np.eye(5)[3][:, None] * E_PHI)[:, None], kind=kind).residual[
+                1, 0
+            ]
+            for s in (0.0, 1.0)
+        ]
         D[3] += -r1[0] / (r1[1] - r1[0]) * E_PHI
     return D
 
@@ -122,10 +139,12 @@ def hand_lam3(design, X, Xd, Xdd, Xddd):
     d, dd = q3 - phi, qd3 - phid
     c, s = np.cos(phi), np.sin(phi)
     aC, jC = Xdd[:, :2], Xddd[:, :2]
-    wp3_dot = (p.I_rp * phiddd
-               + p.I_r3 * (qddd3 * np.cos(d) - qdd3 * np.sin(d) * dd - 2 * qd3 * qdd3 * np.sin(d)
-                           - qd3**2 * np.cos(d) * dd)
-               + p.I_r4 * (-jC[:, 0] * s + jC[:, 1] * c - phid * (aC[:, 0] * c + aC[:, 1] * s)))
+    wp3_dot = (
+        p.I_rp * phiddd
+        + p.I_r3
+        * (qddd3 * np.cos(d) - qdd3 * np.sin(d) * dd - 2 * qd3 * qdd3 * np.sin(d) - qd3**2 * np.cos(d) * dd)
+        + p.I_r4 * (-jC[:, 0] * s + jC[:, 1] * c - phid * (aC[:, 0] * c + aC[:, 1] * s))
+    )
     u3 = j.B[:, 2] - j.A[:, 2]
     vB3 = Xd[:, :2] + design.R * phid[:, None] * np.stack([-s, c], -1)
     vA3 = design.L1[2] * qd3[:, None] * np.stack([-np.sin(q3), np.cos(q3)], -1)
@@ -215,13 +234,26 @@ def test_acceleration_along_any_direction_zeroes_the_residual(rng, kind):
 def test_series_derivatives_match_finite_differences(rng, kind):
     for _ in range(4):
         design, x0 = singular_pose(rng, kind)
-        x0 = x0 + [rng.normal(0, 1e-3), rng.normal(0, 1e-3), rng.normal(0, 0.05)]  # near, not on, the singularity
+        x0 = x0 + [
+            rng.normal(0, 1e-3),
+            rng.normal(0, 1e-3),
+            rng.normal(0, 0.05),
+        ]  # near, not on, the singularity
         D = np.array([x0, *rng.normal(0, 1, (4, 3))])
         got = type2_derivatives(design, D[:, None], kind=kind)
         for order in (1, 2):
-            fd = [_central_difference(lambda X: (kernel_vector(design, X[0], kind=kind),
-                                                 type2_residual(design, X[0], X[1], X[2], kind=kind)), D, h, order)
-                  for h in (2e-4, 1e-4)]
+            fd = [
+                _central_difference(
+                    lambda X: (
+                        kernel_vector(design, X[0], kind=kind),
+                        type2_residual(design, X[0], X[1], X[2], kind=kind),
+                    ),
+                    D,
+                    h,
+                    order,
+                )
+                for h in (2e-4, 1e-4)
+            ]
             t_s, res = ((4 * fd[1][i] - fd[0][i]) / 3 for i in range(2))  # Richardson: O(h^4)
             assert rel(got.t_s[order, 0], t_s) < 1e-8 and rel(got.residual[order, 0], res) < 1e-7
         assert np.allclose(got.t_s[0, 0], kernel_vector(design, x0, kind=kind), rtol=1e-14, atol=1e-15)
@@ -244,9 +276,13 @@ def _central_difference(f, D, h, order):
 
 def test_jet_arithmetic_against_known_series():
     t = jets.Jet(np.array([0.3, 1.0, 0.0, 0.0, 0.0]))  # t0 + h, to order 4
-    for got, f in [(jets.sin(t), np.sin), (jets.cos(t), np.cos), (jets.sqrt(t), np.sqrt),
-                   (jets.atan2(t, 1.0 - t), lambda z: np.arctan(z / (1.0 - z))),
-                   (1.0 / (t * t + 1.0) - t ** 3, lambda z: 1 / (z * z + 1) - z**3)]:
+    for got, f in [
+        (jets.sin(t), np.sin),
+        (jets.cos(t), np.cos),
+        (jets.sqrt(t), np.sqrt),
+        (jets.atan2(t, 1.0 - t), lambda z: np.arctan(z / (1.0 - z))),
+        (1.0 / (t * t + 1.0) - t**3, lambda z: 1 / (z * z + 1) - z**3),
+    ]:
         assert np.allclose(got.c, taylor_coefficients(f, 0.3, 5), rtol=1e-12, atol=1e-12)
     assert jets.DEN_TOL == SINGULAR_SINE  # det A's coefficients vanish as the alignment sines do
     # l'Hopital: (1 - cos h) / h^2 -> 1/2, with two fewer coefficients
@@ -290,7 +326,10 @@ def test_fivebar_limit_equals_the_two_sided_limit(rng, seed_design):
         assert rel(r.tau, ref) < 1e-7, (r.tau, ref)
         # and the torque approaches it from both sides, continuously
         near = _tau(design, D, [-1e-6, 1e-6])
-        assert rel(near, r.tau) < 1e-4 and abs(singularity_sines(design, at_times(D, [1e-6])[0])[1][0]) > SINGULAR_SINE
+        assert (
+            rel(near, r.tau) < 1e-4
+            and abs(singularity_sines(design, at_times(D, [1e-6])[0])[1][0]) > SINGULAR_SINE
+        )
 
 
 def test_fivebar_limit_is_pinocchios_kkt_torque_close_by(rng):
@@ -304,8 +343,12 @@ def test_fivebar_limit_is_pinocchios_kkt_torque_close_by(rng):
         D = singular_motion(rng, design, x0, "five-bar", conditions=1)
         tau = inverse_dynamics(design, *D[:3], xddd=D[3]).tau
         kkt = lambda t: robot.inverse_dynamics(*at_times(D, t)[:3]).tau  # noqa: E731
-        ref = np.array([two_sided_limit(lambda t: kkt(t)[:, i], np.array([1e-3, 5e-4, 2.5e-4, 1.25e-4]))
-                        for i in range(3)])
+        ref = np.array(
+            [
+                two_sided_limit(lambda t: kkt(t)[:, i], np.array([1e-3, 5e-4, 2.5e-4, 1.25e-4]))
+                for i in range(3)
+            ]
+        )
         assert rel(tau, ref) < 1e-7, (tau, ref)
 
 
@@ -341,7 +384,9 @@ def test_stop_on_the_singularity_limit_with_both_conditions(rng, kind):
     ref = np.array([two_sided_limit(lambda t: _tau(design, D, t)[:, i], hs) for i in range(3)])
     assert rel(r.tau, ref) < 1e-6, (r.tau, ref)
     # the torque-only path hands the sample to the same limit, given the snap too
-    assert np.array_equal(torques(design, D[0][None], D[1][None], D[2][None], D[3][None], xdddd=D[4][None])[0], r.tau)
+    assert np.array_equal(
+        torques(design, D[0][None], D[1][None], D[2][None], D[3][None], xdddd=D[4][None])[0], r.tau
+    )
     # the jerk alone does not resolve it: inf, with the warning saying what is missing
     with pytest.warns(SingularityWarning, match="snap"):
         assert np.isinf(inverse_dynamics(design, *D[:3], xddd=D[3]).tau).all()
@@ -374,11 +419,14 @@ def test_a_batch_mixing_kinds_and_orders_gives_each_sample_its_own_limit(rng):
     design = PAPER_DESIGN
     _, x5 = singular_pose(rng, "five-bar", design)
     x3 = leg3_singular_poses(rng, design)[0]
-    motions = [singular_motion(rng, design, x3, "leg 3"), singular_motion(rng, design, x5, "five-bar"),
-               singular_motion(rng, design, x3, "leg 3", stop=True),
-               singular_motion(rng, design, x5, "five-bar", stop=True),
-               np.array([x5 + [0.01, -0.01, 0.2], *rng.normal(0, 1, (4, 3))]),  # regular samples
-               np.array([x3 + [-0.02, 0.0, 0.3], *rng.normal(0, 1, (4, 3))])]
+    motions = [
+        singular_motion(rng, design, x3, "leg 3"),
+        singular_motion(rng, design, x5, "five-bar"),
+        singular_motion(rng, design, x3, "leg 3", stop=True),
+        singular_motion(rng, design, x5, "five-bar", stop=True),
+        np.array([x5 + [0.01, -0.01, 0.2], *rng.normal(0, 1, (4, 3))]),  # regular samples
+        np.array([x3 + [-0.02, 0.0, 0.3], *rng.normal(0, 1, (4, 3))]),
+    ]
     bad = singular_motion(rng, design, x5, "five-bar", conditions=1)
     bad[2] += E_PHI  # violates t_s^T w_p = 0: a pole, inf
     motions.append(bad)
@@ -388,12 +436,18 @@ def test_a_batch_mixing_kinds_and_orders_gives_each_sample_its_own_limit(rng):
         for K in (3, 4):  # the jerk (orders 1), and the snap (orders 1 and 2)
             kw = dict(xddd=D[3]) if K == 3 else dict(xddd=D[3], xdddd=D[4])
             batch = inverse_dynamics(design, *D[:3], **kw)
-            singles = [inverse_dynamics(design, *M[:3], **({"xddd": M[3]} if K == 3 else {"xddd": M[3], "xdddd": M[4]}))
-                       for M in motions]
+            singles = [
+                inverse_dynamics(
+                    design, *M[:3], **({"xddd": M[3]} if K == 3 else {"xddd": M[3], "xdddd": M[4]})
+                )
+                for M in motions
+            ]
             _rows_equal(batch, singles)
             assert batch.singular.tolist() == [True] * 4 + [False] * 2 + [True]  # not vacuous
             finite = np.isfinite(batch.tau).all(-1).tolist()
-            assert finite == ([True, True, False, False, True, True, False] if K == 3 else [True] * 6 + [False])
+            assert finite == (
+                [True, True, False, False, True, True, False] if K == 3 else [True] * 6 + [False]
+            )
 
 
 def test_torques_of_the_fivebar_example_plan_through_the_cli_are_finite(tmp_path):
@@ -405,7 +459,9 @@ def test_torques_of_the_fivebar_example_plan_through_the_cli_are_finite(tmp_path
     root = Path(__file__).resolve().parents[1]
     exe = shutil.which("decoupled-rrr", path=str(Path(sys.executable).parent)) or "decoupled-rrr"
     run = lambda *a: subprocess.run([exe, *a], capture_output=True, text=True, timeout=120)  # noqa: E731
-    p = run("plan", "--spec", str(root / "examples" / "fivebar_crossing.toml"), "--output", str(tmp_path / "plan"))
+    p = run(
+        "plan", "--spec", str(root / "examples" / "fivebar_crossing.toml"), "--output", str(tmp_path / "plan")
+    )
     assert p.returncode == 0, p.stderr
     traj = tmp_path / "plan" / "trajectory.csv"
     assert "xdddd" not in traj.read_text().splitlines()[0]  # no snap column: the limit uses the jerk only
@@ -416,14 +472,17 @@ def test_torques_of_the_fivebar_example_plan_through_the_cli_are_finite(tmp_path
     got, planned = pd.read_csv(tmp_path / "tau.csv"), pd.read_csv(traj)
     cols = ["tau1_Nm", "tau2_Nm", "tau3_Nm"]
     assert np.isfinite(got[cols].to_numpy()).all()
-    assert np.allclose(got[cols], planned[cols], rtol=1e-12, atol=1e-12)  # the plan's own torques (given the snap)
+    assert np.allclose(
+        got[cols], planned[cols], rtol=1e-12, atol=1e-12
+    )  # the plan's own torques (given the snap)
 
 
 # ---- the motion's own scale: a negligible derivative vanishes (a near rest) --------------------------
 def quartic_stop(x0, v, u, K=4, a=0.3):
     """Derivatives (K + 1, 3) at t = u of the motion x0 + v a t^4: a stop at t = 0 (det A ~ t^4 there)."""
-    return np.array([x0 + v * a * u**4, 4 * v * a * u**3, 12 * v * a * u**2, 24 * v * a * u, 24 * v * a,
-                     0 * v, 0 * v])[:K + 1]
+    return np.array(
+        [x0 + v * a * u**4, 4 * v * a * u**3, 12 * v * a * u**2, 24 * v * a * u, 24 * v * a, 0 * v, 0 * v]
+    )[: K + 1]
 
 
 def rest_direction(rng, design, x0, kind, *, meets=True):
@@ -454,12 +513,12 @@ def test_the_verdict_does_not_depend_on_the_time_unit(rng, kind):
     design, x0 = singular_pose(rng, kind, PAPER_DESIGN if kind == "five-bar" else None)
     for conditions in (1, 0):
         D = singular_motion(rng, design, x0, kind, conditions=conditions)[:4]
-        slow = D * (2.0 ** -150) ** np.arange(4)[:, None]
+        slow = D * (2.0**-150) ** np.arange(4)[:, None]
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", SingularityWarning)
             r, s = (inverse_dynamics(design, *M[:3], xddd=M[3]) for M in (D, slow))
         assert np.abs(slow[1]).max() < 1e-44 and r.crossable == bool(conditions) == s.crossable
-        assert np.array_equal(s.tau, r.tau * 2.0 ** -300)
+        assert np.array_equal(s.tau, r.tau * 2.0**-300)
 
 
 @pytest.mark.parametrize("kind", KINDS)
@@ -469,7 +528,7 @@ def test_a_sample_a_femtosecond_from_a_stop_gets_the_stops_verdict(rng, kind):
     design, x0 = singular_pose(rng, kind, PAPER_DESIGN if kind == "five-bar" else None)
     for meets in (True, False):
         v = rest_direction(rng, design, x0, kind, meets=meets)
-        for u in (0.0, 2.0 ** -50):
+        for u in (0.0, 2.0**-50):
             D = quartic_stop(x0, v, u)
             with pytest.warns(SingularityWarning, match="derivatives" if meets else "condition"):
                 r = inverse_dynamics(design, *D[:3], xddd=D[3], xdddd=D[4])
@@ -551,7 +610,9 @@ def test_pole_coefficients_at_every_crossing_match_a_refined_grid(turns):
     from decoupled_rrr.planning.poles import torque_line
 
     path = CPath(kind="polyline", points=[(0.05, 0.25), (0.05, 0.12)], duration=2.0)
-    plan = plan_motion(PAPER_DESIGN, MotionSpec(path=path, turns=turns, duration=2.0, method="polynomial", samples=801))
+    plan = plan_motion(
+        PAPER_DESIGN, MotionSpec(path=path, turns=turns, duration=2.0, method="polynomial", samples=801)
+    )
     kinds = [c.kind for c in plan.crossings]
     assert sorted(kinds) == sorted(["five-bar"] + ["leg 3"] * (2 if turns else 0)) and plan.unbounded
     c = plan.pole_coefficients
@@ -562,7 +623,9 @@ def test_pole_coefficients_at_every_crossing_match_a_refined_grid(turns):
         t = np.concatenate([crossing.time - d[::-1], crossing.time + d])
         tr = plan.motion.evaluate(t)
         tau = inverse_dynamics(PAPER_DESIGN, tr.x, tr.xd, tr.xdd, xddd=tr.xddd).tau
-        fit = np.abs([np.polyfit(t - crossing.time, tau[:, i] * (t - crossing.time), 2)[-1] for i in range(3)])
+        fit = np.abs(
+            [np.polyfit(t - crossing.time, tau[:, i] * (t - crossing.time), 2)[-1] for i in range(3)]
+        )
         assert np.abs(fit - row).max() < 1e-6 * row.max(), (crossing.kind, fit, row)
         if crossing.kind == "five-bar":  # lam_3 = w_p,3 / a33 is regular there: tau_3 has no pole
             assert row[2] == 0.0 and fit[2] < 1e-12 * row.max()
@@ -571,7 +634,10 @@ def test_pole_coefficients_at_every_crossing_match_a_refined_grid(turns):
     # an actuator with a pole has no peak (null in JSON); at the five-bar alone tau_3 keeps its grid peak
     assert [v == math.inf for v in s["peak_tau"]] == [True, True, bool(turns)]
     five = kinds.index("five-bar")
-    assert f"[{c[five, 0]:.3g}, {c[five, 1]:.3g}, 0] N m s at t_s = {plan.crossings[five].time:.4g} s" in torque_line(s)
+    assert (
+        f"[{c[five, 0]:.3g}, {c[five, 1]:.3g}, 0] N m s at t_s = {plan.crossings[five].time:.4g} s"
+        in torque_line(s)
+    )
 
 
 @pytest.mark.parametrize("kind", KINDS)

@@ -21,7 +21,11 @@ from decoupled_rrr.files import units
 from decoupled_rrr.files.plans import read_plan, write_plan
 from decoupled_rrr.files.simulation_csv import SIMULATION_COLUMNS
 from decoupled_rrr.files.trajectory_csv import (
-    INPUT_COLUMNS, JERK_COLUMNS, OUTPUT_COLUMNS, read_trajectory_csv, write_csv_table,
+    INPUT_COLUMNS,
+    JERK_COLUMNS,
+    OUTPUT_COLUMNS,
+    read_trajectory_csv,
+    write_csv_table,
 )
 from decoupled_rrr.planning import MotionSpec, plan_motion
 from decoupled_rrr.planning.spec import load_spec
@@ -44,14 +48,18 @@ def json_paths(obj, prefix=""):
 
 def numeric(v) -> bool:
     return (isinstance(v, (int, float)) and not isinstance(v, bool)) or (
-        isinstance(v, list) and bool(v) and all(x is None or numeric(x) for x in v))
+        isinstance(v, list) and bool(v) and all(x is None or numeric(x) for x in v)
+    )
 
 
 # ---- 1. one table, and it cannot go stale ------------------------------------------------------
 def test_the_docs_table_is_the_code_table():
     text = DOC.read_text()
-    m = re.search(r"<!-- units table: files.units.markdown_table\(\) -->\n(.*?)<!-- end of the units table -->", text,
-                  re.S)
+    m = re.search(
+        r"<!-- units table: files.units.markdown_table\(\) -->\n(.*?)<!-- end of the units table -->",
+        text,
+        re.S,
+    )
     assert m and m.group(1) == units.markdown_table()
     for table in (units.CSV_COLUMNS, units.JSON_KEYS):
         assert len({q.name for q in table}) == len(table)
@@ -69,9 +77,9 @@ def written(tmp_path_factory):
     d = tmp_path_factory.mktemp("written")
     specs = {
         "case1": 'method = "polynomial"\nsamples = 201\n[limits]\ntau_max = [5.0, 5.0, 5.0]\n'
-                 "qd_max = [1.0, 1.0, 1.0]\n",
+        "qd_max = [1.0, 1.0, 1.0]\n",
         "spin": 'method = "optimal"\nsamples = 201\nduration = 2.0\n[phi]\nstart_deg = 90.0\nturns = 2.0\nspin = true\n'
-                "[optimal]\nmax_iter = 5\n",
+        "[optimal]\nmax_iter = 5\n",
         "case2": "samples = 201\n[phi]\nstart_rad = 1.5707963267948966\n",
     }
     out = {}
@@ -109,7 +117,9 @@ def test_every_column_and_key_written_is_in_the_table_with_its_unit(written):
         # every numeric value has its unit in the file, the table's
         want = {p: units.documented(p) for p, v in paths.items() if numeric(v)}
         assert content["units"] == {p: u for p, u in want.items() if u}, name
-        assert all(want.values()), f"{name}: numeric keys documented as text: {[p for p, u in want.items() if not u]}"
+        assert all(want.values()), (
+            f"{name}: numeric keys documented as text: {[p for p, u in want.items() if not u]}"
+        )
     # not vacuous: the plans' and the simulation's own keys were there
     assert written["case1/summary.json"]["units"]["pole_coefficient_Nms"] == "N m s"
     assert written["spin/summary.json"]["units"]["spin.optimiser.crossing_times"] == "s"
@@ -130,12 +140,26 @@ def test_sweep_and_robustness_summaries_carry_their_units(tmp_path):
     run_sweep(parse_spec(small_spec()), tmp_path, scheduler="synchronous")
     sweep = json.loads((tmp_path / "summary.json").read_text())
     spec = RobustnessSpec()
-    runs = pd.DataFrame({"plan": ["a", "a"], "controller": ["pd", "pd"], "kind": ["joint_pd"] * 2,
-                         "success": [True, False], "peak_phi_error": [0.01, 0.3], "final_phi_error": [0.0, 0.2],
-                         "peak_tau": [3.0, 4.0]})
-    robust = {"seed": 1, "seeds": 2, "runs": 2, "conditions": spec.conditions.as_dict(),
-              "controllers": [c.as_dict() for c in spec.controllers], "results": summarise(runs),
-              "plans": {"a": {"samples": 3, "duration": 1.5, "crossings": [0.5]}}}
+    runs = pd.DataFrame(
+        {
+            "plan": ["a", "a"],
+            "controller": ["pd", "pd"],
+            "kind": ["joint_pd"] * 2,
+            "success": [True, False],
+            "peak_phi_error": [0.01, 0.3],
+            "final_phi_error": [0.0, 0.2],
+            "peak_tau": [3.0, 4.0],
+        }
+    )
+    robust = {
+        "seed": 1,
+        "seeds": 2,
+        "runs": 2,
+        "conditions": spec.conditions.as_dict(),
+        "controllers": [c.as_dict() for c in spec.controllers],
+        "results": summarise(runs),
+        "plans": {"a": {"samples": 3, "duration": 1.5, "crossings": [0.5]}},
+    }
     for content in (sweep, units.with_units(robust)):
         paths = dict(json_paths({k: v for k, v in content.items() if k != "units"}))
         undocumented = sorted(p for p, v in paths.items() if numeric(v) and not units.unit_of(p))
@@ -146,8 +170,10 @@ def test_sweep_and_robustness_summaries_carry_their_units(tmp_path):
 
 
 # ---- 2. files written by the earlier version stay readable ----------------------------------------
-OLD_TRAJECTORY = ("t,x,y,phi,xd,yd,phid,xdd,ydd,phidd,xddd,yddd,phiddd,q1,q2,q3,qd1,qd2,qd3,qdd1,qdd2,qdd3,"
-                  "tau1,tau2,tau3,lam1,lam2,lam3,sine,residual,crossable").split(",")
+OLD_TRAJECTORY = (
+    "t,x,y,phi,xd,yd,phid,xdd,ydd,phidd,xddd,yddd,phiddd,q1,q2,q3,qd1,qd2,qd3,qdd1,qdd2,qdd3,"
+    "tau1,tau2,tau3,lam1,lam2,lam3,sine,residual,crossable"
+).split(",")
 """The header ``plan`` wrote before issue 16."""
 
 
@@ -160,7 +186,9 @@ def test_a_plan_folder_written_the_old_way_reads_the_same(tmp_path):
     assert [units.canonical(c) for c in OLD_TRAJECTORY] == rows[0].split(",")
     # the old writer: repr of every float, -0.0 kept
     table = np.genfromtxt(tmp_path / "new" / "trajectory.csv", delimiter=",", skip_header=1)
-    text = ",".join(OLD_TRAJECTORY) + "\n" + "".join(",".join(repr(v) for v in r) + "\n" for r in table.tolist())
+    text = (
+        ",".join(OLD_TRAJECTORY) + "\n" + "".join(",".join(repr(v) for v in r) + "\n" for r in table.tolist())
+    )
     (tmp_path / "old" / "trajectory.csv").write_text(text)
     old = read_plan(tmp_path / "old")
     for field in ("tau", "q", "qd", "qdd"):
@@ -169,18 +197,26 @@ def test_a_plan_folder_written_the_old_way_reads_the_same(tmp_path):
     np.testing.assert_array_equal(old.trajectory.x, plan.trajectory.x)
     np.testing.assert_array_equal(old.trajectory.xddd, plan.trajectory.xddd)
     # torques on the old file: today's header, the same numbers
-    code, _, err = cli("torques", "--trajectory", tmp_path / "old" / "trajectory.csv", "--output", tmp_path / "t.csv")
+    code, _, err = cli(
+        "torques", "--trajectory", tmp_path / "old" / "trajectory.csv", "--output", tmp_path / "t.csv"
+    )
     assert code == 0, err
     again = np.genfromtxt(tmp_path / "t.csv", delimiter=",", names=True)
-    np.testing.assert_array_equal(np.column_stack([again[f"tau{i}_Nm"] for i in (1, 2, 3)]), plan.dynamics.tau)
+    np.testing.assert_array_equal(
+        np.column_stack([again[f"tau{i}_Nm"] for i in (1, 2, 3)]), plan.dynamics.tau
+    )
 
 
 def test_a_column_given_under_both_names_is_refused(tmp_path):
     f = tmp_path / "both.csv"
     f.write_text("t,x_m,y,phi,xd,yd,phid,xdd,ydd,phidd,x\n" + "0,-0.1,0.45,1,0,0,0,0,0,0,-0.1\n")
-    with pytest.raises(InputError, match=r"column 'x' appears twice \(as 'x_m' and 'x'\) \(columns 2 and 11\)"):
+    with pytest.raises(
+        InputError, match=r"column 'x' appears twice \(as 'x_m' and 'x'\) \(columns 2 and 11\)"
+    ):
         read_trajectory_csv(f)
-    f.write_text("time_s,x_m,y_m,phi_rad,xd_m_s,yd_m_s,phid_rad_s,xdd_m_s2,ydd_m_s2\n0,-0.1,0.45,1,0,0,0,0,0\n")
+    f.write_text(
+        "time_s,x_m,y_m,phi_rad,xd_m_s,yd_m_s,phid_rad_s,xdd_m_s2,ydd_m_s2\n0,-0.1,0.45,1,0,0,0,0,0\n"
+    )
     with pytest.raises(InputError, match=r"missing column\(s\) phidd_rad_s2 \(or phidd\)"):
         read_trajectory_csv(f)
     # the caller's names (old or new) find the column under either name in the file
@@ -195,8 +231,14 @@ def test_csv_cells_read_back_bit_identical_and_shortest(tmp_path):
     bits = rng.integers(0, 2**64 - 1, size=4000, dtype=np.uint64)
     values = bits.view(np.float64)
     values = values[np.isfinite(values)]  # every finite float: subnormals, huge, tiny
-    values = np.concatenate([values, rng.normal(size=500), rng.normal(size=500) * 1e-12, [0.0, -0.0, 1.0, -2.0,
-                             0.1, 1 / 3, 2.0**53, 2.0**53 + 2, 5e-324, -np.inf, np.inf]])
+    values = np.concatenate(
+        [
+            values,
+            rng.normal(size=500),
+            rng.normal(size=500) * 1e-12,
+            [0.0, -0.0, 1.0, -2.0, 0.1, 1 / 3, 2.0**53, 2.0**53 + 2, 5e-324, -np.inf, np.inf],
+        ]
+    )
     table = values[: len(values) // 4 * 4].reshape(-1, 4)
     write_csv_table(tmp_path / "a.csv", ["a", "b", "c", "d"], table)
     with open(tmp_path / "a.csv", newline="") as f:
@@ -211,7 +253,11 @@ def test_csv_cells_read_back_bit_identical_and_shortest(tmp_path):
     # the plan's file reads back to the model's arrays, bit for bit
     plan = plan_motion(PAPER_DESIGN, MotionSpec(samples=51))
     write_plan(plan, tmp_path / "P")
-    cells = {c for line in (tmp_path / "P" / "trajectory.csv").read_text().splitlines()[1:] for c in line.split(",")}
+    cells = {
+        c
+        for line in (tmp_path / "P" / "trajectory.csv").read_text().splitlines()[1:]
+        for c in line.split(",")
+    }
     assert "0" in cells and not cells & {"-0.0", "-0", "0.0"}  # the rest state's zeros, signed or not: 0
     assert np.signbit(plan.dynamics.tau[0]).any()  # not vacuous: the model gives -0.0 there
     np.testing.assert_array_equal(read_plan(tmp_path / "P").tau, plan.dynamics.tau)
@@ -221,15 +267,21 @@ def test_csv_cells_read_back_bit_identical_and_shortest(tmp_path):
 CIRCLE = '[path]\nkind = "circle"\ncenter = [-0.1, 0.45]\nradius = 0.02\n'
 
 
-@pytest.mark.parametrize("text, needle", [
-    ("[phi]\nstart = 90.0\n", r"phi.start has no unit: write start_deg = 90.0 \(degrees\) or start_rad = 90.0 \(rad\)"),
-    ("[phi]\nstart_deg = 90.0\nstart_rad = 1.5\n", r"phi.start_deg and phi.start_rad are both given"),
-    (CIRCLE + "arc = 180.0\n", r"path.arc has no unit"),
-    (CIRCLE + "arc_deg = 180.0\narc_rad = 3.14\n", r"path.arc_deg and path.arc_rad are both given"),
-    (CIRCLE + "start_deg = 0.0\n", r"path.arc_deg \(or path.arc_rad\) is missing"),
-    ("[phi]\nstart_rad = 1e5\n", r"phi.start_rad must be <= 10000"),
-    ("[phi]\nstart_deg = 1e7\n", r"phi.start_deg must be <= 572958"),
-])
+@pytest.mark.parametrize(
+    "text, needle",
+    [
+        (
+            "[phi]\nstart = 90.0\n",
+            r"phi.start has no unit: write start_deg = 90.0 \(degrees\) or start_rad = 90.0 \(rad\)",
+        ),
+        ("[phi]\nstart_deg = 90.0\nstart_rad = 1.5\n", r"phi.start_deg and phi.start_rad are both given"),
+        (CIRCLE + "arc = 180.0\n", r"path.arc has no unit"),
+        (CIRCLE + "arc_deg = 180.0\narc_rad = 3.14\n", r"path.arc_deg and path.arc_rad are both given"),
+        (CIRCLE + "start_deg = 0.0\n", r"path.arc_deg \(or path.arc_rad\) is missing"),
+        ("[phi]\nstart_rad = 1e5\n", r"phi.start_rad must be <= 10000"),
+        ("[phi]\nstart_deg = 1e7\n", r"phi.start_deg must be <= 572958"),
+    ],
+)
 def test_an_angle_without_its_unit_or_in_two_is_one_line_naming_file_and_key(tmp_path, text, needle):
     f = tmp_path / "s.toml"
     f.write_text(text)
@@ -245,8 +297,10 @@ def test_degrees_and_radians_give_the_same_spec(tmp_path):
     for _ in range(20):
         phi, start, arc = rng.uniform(-400, 400, 3).tolist()
         deg = f"[phi]\nstart_deg = {phi!r}\n{CIRCLE}start_deg = {start!r}\narc_deg = {arc!r}\n"
-        rad = (f"[phi]\nstart_rad = {math.radians(phi)!r}\n{CIRCLE}start_rad = {math.radians(start)!r}\n"
-               f"arc_rad = {math.radians(arc)!r}\n")
+        rad = (
+            f"[phi]\nstart_rad = {math.radians(phi)!r}\n{CIRCLE}start_rad = {math.radians(start)!r}\n"
+            f"arc_rad = {math.radians(arc)!r}\n"
+        )
         (tmp_path / "d.toml").write_text(deg)
         (tmp_path / "r.toml").write_text(rad)
         a, b = load_spec(tmp_path / "d.toml"), load_spec(tmp_path / "r.toml")
@@ -254,16 +308,27 @@ def test_degrees_and_radians_give_the_same_spec(tmp_path):
         assert a.phi_start == pytest.approx(math.radians(phi), rel=1e-15)
 
 
-@pytest.mark.parametrize("example", sorted(p.name for p in (ROOT / "examples").glob("*.toml")
-                                           if "start_deg" in p.read_text() or "arc_deg" in p.read_text()))
+@pytest.mark.parametrize(
+    "example",
+    sorted(
+        p.name
+        for p in (ROOT / "examples").glob("*.toml")
+        if "start_deg" in p.read_text() or "arc_deg" in p.read_text()
+    ),
+)
 def test_each_example_plans_the_same_motion_in_either_unit(tmp_path, example):
     """An example with its angles in radians instead (``X_deg = v`` -> ``X_rad = radians(v)``) is
     the same spec, so the examples' explicit degrees plan what they planned before."""
     text = (ROOT / "examples" / example).read_text()
-    assert not re.search(r"(?m)^\s*(start|arc)\s*=\s*[-+.0-9]", text)  # every angle names its unit (a segment's
+    assert not re.search(
+        r"(?m)^\s*(start|arc)\s*=\s*[-+.0-9]", text
+    )  # every angle names its unit (a segment's
     # start = [x, y] is a point)
-    rad = re.sub(r"(?m)^(\s*)(start|arc)_deg\s*=\s*([-+0-9.eE]+)",
-                 lambda m: f"{m[1]}{m[2]}_rad = {math.radians(float(m[3]))!r}", text)
+    rad = re.sub(
+        r"(?m)^(\s*)(start|arc)_deg\s*=\s*([-+0-9.eE]+)",
+        lambda m: f"{m[1]}{m[2]}_rad = {math.radians(float(m[3]))!r}",
+        text,
+    )
     assert rad != text
     (tmp_path / example).write_text(rad)
     a, b = load_spec(ROOT / "examples" / example), load_spec(tmp_path / example)
@@ -272,7 +337,11 @@ def test_each_example_plans_the_same_motion_in_either_unit(tmp_path, example):
 
 def test_a_cli_angle_without_unit_is_refused_when_it_looks_like_degrees(tmp_path):
     code, _, err = cli("export-mjcf", "--pose", "-0.1", "0.45", "90", "--output", tmp_path / "m.xml")
-    assert code == 2 and "90 deg is 1.5708 rad" in one_line(err, "export-mjcf") and not (tmp_path / "m.xml").exists()
+    assert (
+        code == 2
+        and "90 deg is 1.5708 rad" in one_line(err, "export-mjcf")
+        and not (tmp_path / "m.xml").exists()
+    )
     code, _, err = cli("export-mjcf", "--pose", "-0.1", "0.45", "-6.2", "--output", tmp_path / "m.xml")
     assert code == 0, err  # within one turn: radians, as documented
     assert units.plausible_radians(-2 * math.pi, "x") == -2 * math.pi
@@ -283,9 +352,14 @@ def test_a_cli_angle_without_unit_is_refused_when_it_looks_like_degrees(tmp_path
 # ---- 5. the report's tables name the unit of their angles ------------------------------------------
 def test_report_table_headers_name_degrees_as_the_files_do():
     template = (ROOT / "src" / "decoupled_rrr" / "report" / "templates" / "report.html.j2").read_text()
-    headers = [h for block in re.findall(r"table\(\[(.*?)\]", template, re.S) for h in re.findall(r'"([^"]*)"', block)]
+    headers = [
+        h
+        for block in re.findall(r"table\(\[(.*?)\]", template, re.S)
+        for h in re.findall(r'"([^"]*)"', block)
+    ]
     assert len(headers) > 30  # not vacuous: the report's tables were found
     in_degrees = [h for h in headers if "deg" in h or "°" in h]
-    assert in_degrees and all(re.search(r"\b(phi|q13|phi_error|peak_phi_error|final_phi_error)_deg\b", h)
-                              for h in in_degrees), in_degrees
+    assert in_degrees and all(
+        re.search(r"\b(phi|q13|phi_error|peak_phi_error|final_phi_error)_deg\b", h) for h in in_degrees
+    ), in_degrees
     assert "q13_deg" in headers and "phi_deg" in headers

@@ -13,12 +13,15 @@ from __future__ import annotations
 
 from .lazy import lazy_exports
 
-__getattr__, __dir__, __all__ = lazy_exports(__name__, {
-    ".design": "Design PAPER_DESIGN PAPER_START_POSE load_design save_design",
-    ".geometry": "inverse_geometry direct_geometry",
-    ".kinematics": "joint_motion kinematic_matrices platform_twist",
-    ".singularities": "singularity_indicators orientation_singularities full_rotation full_rotation_region",
-    ".dynamics": "inverse_dynamics torques reduced_parameters DynamicModel",
-    ".errors": "InputError DesignError UnreachableError SingularityError",
-    ".lazy": "__version__",
-})
+__getattr__, __dir__, __all__ = lazy_exports(
+    __name__,
+    {
+        ".design": "Design PAPER_DESIGN PAPER_START_POSE load_design save_design",
+        ".geometry": "inverse_geometry direct_geometry",
+        ".kinematics": "joint_motion kinematic_matrices platform_twist",
+        ".singularities": "singularity_indicators orientation_singularities full_rotation full_rotation_region",
+        ".dynamics": "inverse_dynamics torques reduced_parameters DynamicModel",
+        ".errors": "InputError DesignError UnreachableError SingularityError",
+        ".lazy": "__version__",
+    },
+)

@@ -40,8 +40,9 @@ def _g(v) -> str:
     return f"{float(v):g}"
 
 
-def number(name: str, v, *, minimum=None, maximum=None, above=None, below=None,
-           error: type[InputError] = InputError) -> float:
+def number(
+    name: str, v, *, minimum=None, maximum=None, above=None, below=None, error: type[InputError] = InputError
+) -> float:
     """A finite real number as float, optionally in bounds (``above``/``below`` strict)."""
     if not is_number(v) or not math.isfinite(v):
         raise error(f"{name} must be a finite number, got {v!r}")
@@ -69,15 +70,29 @@ def integer(name: str, v, *, minimum=None, maximum=None, error: type[InputError]
     return v
 
 
-def vector(name: str, v, n: int | None = None, *, min_count: int = 0, above=None, minimum=None,
-           error: type[InputError] = InputError) -> tuple:
+def vector(
+    name: str,
+    v,
+    n: int | None = None,
+    *,
+    min_count: int = 0,
+    above=None,
+    minimum=None,
+    error: type[InputError] = InputError,
+) -> tuple:
     """A sequence of finite numbers (exactly ``n``, or at least ``min_count``) as a tuple of floats."""
     if isinstance(v, (str, bytes, dict)) or not hasattr(v, "__len__"):
         raise error(f"{name} must be a list of {n or 'some'} numbers, got {v!r}")
     count = n if n is not None else (f"at least {min_count}" if min_count else "some")
-    if (n is not None and len(v) != n) or len(v) < min_count or not all(is_number(x) and math.isfinite(x) for x in v):
+    if (
+        (n is not None and len(v) != n)
+        or len(v) < min_count
+        or not all(is_number(x) and math.isfinite(x) for x in v)
+    ):
         raise error(f"{name} must be a list of {count} numbers, all finite, got {list(v)!r}")
-    return tuple(number(f"{name}[{k}]", x, above=above, minimum=minimum, error=error) for k, x in enumerate(v))
+    return tuple(
+        number(f"{name}[{k}]", x, above=above, minimum=minimum, error=error) for k, x in enumerate(v)
+    )
 
 
 def samples(name: str, v, size: int = 3, *, error: type[InputError] = InputError) -> np.ndarray:

@@ -106,7 +106,9 @@ class Design:
             v = getattr(self, f.name)
             if f.name in _TRIPLES:
                 if isinstance(v, (str, bytes)) or not hasattr(v, "__len__") or len(v) != 3:
-                    raise DesignError(f"design field {f.name!r}{where} must be a list of 3 numbers, got {v!r}")
+                    raise DesignError(
+                        f"design field {f.name!r}{where} must be a list of 3 numbers, got {v!r}"
+                    )
                 vals = []
                 for k, x in enumerate(v):
                     vals.append(_number(f"{f.name}[{k}] (leg {k + 1})", x, where))
@@ -115,11 +117,15 @@ class Design:
                 object.__setattr__(self, f.name, _number(f.name, v, where))
         w = self.working
         if isinstance(w, (str, bytes)) or not hasattr(w, "__len__") or len(w) != 3:
-            raise DesignError(f"design field 'working'{where} must be a list of 3 signs (+1 or -1), got {w!r}")
+            raise DesignError(
+                f"design field 'working'{where} must be a list of 3 signs (+1 or -1), got {w!r}"
+            )
         ww = []
         for k, s in enumerate(w):
             if isinstance(s, bool) or s not in (1, -1):
-                raise DesignError(f"design field 'working[{k}]' (leg {k + 1}){where} must be +1 or -1, got {s!r}")
+                raise DesignError(
+                    f"design field 'working[{k}]' (leg {k + 1}){where} must be +1 or -1, got {s!r}"
+                )
             ww.append(int(s))
         object.__setattr__(self, "working", tuple(ww))
         for name, (lo, hi, unit, strict) in _RANGES.items():
@@ -129,7 +135,9 @@ class Design:
                 if why:
                     raise DesignError(f"design field {key!r}{where} must be {why}, got {v:g}")
         point = self.mp * (self.rp * self.R) ** 2
-        if self.Ip - point < -1e-15:  # the test of the MuJoCo model's platform inertia, so both accept the same
+        if (
+            self.Ip - point < -1e-15
+        ):  # the test of the MuJoCo model's platform inertia, so both accept the same
             raise DesignError(
                 f"design fields 'Ip', 'mp', 'rp', 'R'{where}: the platform's inertia about C, Ip = {self.Ip:.6g} kg m^2, "
                 f"is below mp (rp R)^2 = {point:.6g} kg m^2, the inertia of its mass alone at C S_p = rp R; no rigid "
@@ -153,7 +161,7 @@ class Design:
         """(L1, L2) as arrays of shape (3,), m."""
         return np.asarray(self.L1), np.asarray(self.L2)
 
-    def replace(self, **changes) -> "Design":
+    def replace(self, **changes) -> Design:
         """A copy with some fields changed (validated again)."""
         return replace(self, **changes)
 
@@ -170,13 +178,21 @@ MAX_INERTIA = MAX_MASS * MAX_LENGTH**2
 """Largest moment of inertia (kg m^2)."""
 
 _RANGES = {  # name: (low, high, unit, low is strict); every value is bounded so that no computation overflows
-    "R": (MIN_LENGTH, MAX_LENGTH, "m", False), "L1": (MIN_LENGTH, MAX_LENGTH, "m", False),
-    "L2": (MIN_LENGTH, MAX_LENGTH, "m", False), "xO2": (0.0, MAX_LENGTH, "m", True),
-    "xO3": (-MAX_LENGTH, MAX_LENGTH, "m", False), "yO3": (-MAX_LENGTH, MAX_LENGTH, "m", False),
-    "m1": (MIN_MASS, MAX_MASS, "kg", False), "m2": (MIN_MASS, MAX_MASS, "kg", False),
-    "mp": (MIN_MASS, MAX_MASS, "kg", False), "I1": (0.0, MAX_INERTIA, "kg m^2", False),
-    "I2": (0.0, MAX_INERTIA, "kg m^2", False), "Ip": (0.0, MAX_INERTIA, "kg m^2", False),
-    "r1": (0.0, 1.0, "", False), "r2": (0.0, 1.0, "", False), "rp": (0.0, 1.0, "", False),
+    "R": (MIN_LENGTH, MAX_LENGTH, "m", False),
+    "L1": (MIN_LENGTH, MAX_LENGTH, "m", False),
+    "L2": (MIN_LENGTH, MAX_LENGTH, "m", False),
+    "xO2": (0.0, MAX_LENGTH, "m", True),
+    "xO3": (-MAX_LENGTH, MAX_LENGTH, "m", False),
+    "yO3": (-MAX_LENGTH, MAX_LENGTH, "m", False),
+    "m1": (MIN_MASS, MAX_MASS, "kg", False),
+    "m2": (MIN_MASS, MAX_MASS, "kg", False),
+    "mp": (MIN_MASS, MAX_MASS, "kg", False),
+    "I1": (0.0, MAX_INERTIA, "kg m^2", False),
+    "I2": (0.0, MAX_INERTIA, "kg m^2", False),
+    "Ip": (0.0, MAX_INERTIA, "kg m^2", False),
+    "r1": (0.0, 1.0, "", False),
+    "r2": (0.0, 1.0, "", False),
+    "rp": (0.0, 1.0, "", False),
 }
 
 
@@ -259,17 +275,26 @@ _MEANING = {  # field: (unit, meaning), the comments of design_to_toml(comments=
 
 
 def _commented_toml(d: Design) -> str:
-    paper = all(np.array_equal(np.asarray(getattr(d, f)), np.asarray(getattr(PAPER_DESIGN, f))) for f in _MEANING)
-    head = ["# A 3-RRR decoupled robot (Briot et al., RoManSy 2012, Fig. 1a), SI units: read by --design FILE.",
-            "# Every field is required" + ("; the values below are the paper's Section 3.2 (edit them)." if paper
-                                          else ".")]
+    paper = all(
+        np.array_equal(np.asarray(getattr(d, f)), np.asarray(getattr(PAPER_DESIGN, f))) for f in _MEANING
+    )
+    head = [
+        "# A 3-RRR decoupled robot (Briot et al., RoManSy 2012, Fig. 1a), SI units: read by --design FILE.",
+        "# Every field is required"
+        + ("; the values below are the paper's Section 3.2 (edit them)." if paper else "."),
+    ]
     lines = list(head)
     for section, names in _SECTIONS.items():
         lines.append(f"\n[{section}]")
         for name in names:
             v = getattr(d, name)
-            text = (f"[{', '.join(str(s) for s in v)}]" if name == "working" else
-                    "[" + ", ".join(repr(float(x)) for x in v) + "]" if name in _TRIPLES else repr(float(v)))
+            text = (
+                f"[{', '.join(str(s) for s in v)}]"
+                if name == "working"
+                else "[" + ", ".join(repr(float(x)) for x in v) + "]"
+                if name in _TRIPLES
+                else repr(float(v))
+            )
             unit, meaning = _MEANING[name]
             lines.append(f"{name + ' = ' + text:<36} # {unit}: {meaning}")
     return "\n".join(lines) + "\n"

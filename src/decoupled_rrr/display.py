@@ -42,7 +42,7 @@ def numbers(values, unit: str = "", *, sig: int = 4, limit: int = 6) -> str:
         return "none"
     texts = [number(v, sig) for v in vals]
     if len(texts) > limit:
-        texts = texts[:limit - 1] + ["…", texts[-1] + f" ({len(vals)} values)"]
+        texts = texts[: limit - 1] + ["…", texts[-1] + f" ({len(vals)} values)"]
     return ", ".join(texts) + (f" {unit}" if unit else "")
 
 
@@ -55,6 +55,8 @@ def short_repr(name: str, head, tail: str = "") -> str:
 def html_table(title: str, rows) -> str:
     """A two-column HTML table (label, value) with a caption, every text escaped."""
     cell = 'style="text-align:left"'
-    body = "".join(f"<tr><th {cell}>{html.escape(str(k))}</th><td {cell}>{html.escape(str(v))}</td></tr>"
-                   for k, v in rows)
+    body = "".join(
+        f"<tr><th {cell}>{html.escape(str(k))}</th><td {cell}>{html.escape(str(v))}</td></tr>"
+        for k, v in rows
+    )
     return f"<table><caption>{html.escape(str(title))}</caption>{body}</table>"

@@ -21,10 +21,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kernels.source import alignment_sine, circle_intersection
 from . import checks
 from .design import Design
 from .errors import UnreachableError
+from .kernels.source import alignment_sine, circle_intersection
 
 __all__ = [
     "Joints",
@@ -203,12 +203,16 @@ def unreachable_error(design: Design, pose, *, leg: int, sample: int | None) -> 
     leg and the leg's reach interval."""
     L1, L2 = design.L1[leg - 1], design.L2[leg - 1]
     where = "" if sample is None else f" at sample {sample}"
-    what = (f"point C (x={pose[0]:.6g} m, y={pose[1]:.6g} m)" if len(pose) == 2 else
-            f"pose (x={pose[0]:.6g} m, y={pose[1]:.6g} m, phi={pose[2]:.6g} rad)")
+    what = (
+        f"point C (x={pose[0]:.6g} m, y={pose[1]:.6g} m)"
+        if len(pose) == 2
+        else f"pose (x={pose[0]:.6g} m, y={pose[1]:.6g} m, phi={pose[2]:.6g} rad)"
+    )
     return UnreachableError(
         f"{what}{where} is out of reach of leg {leg}: "
         f"|O{leg}B{leg}| must lie in [|L1-L2|, L1+L2] = [{abs(L1 - L2):.6g}, {L1 + L2:.6g}] m",
-        leg=leg, sample=sample,
+        leg=leg,
+        sample=sample,
     )
 
 

@@ -20,11 +20,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kernels.source import end_point_jerk, end_point_motion, leg_jerk, leg_rates
 from . import checks
 from .design import Design
 from .errors import SingularityError
 from .geometry import Joints, inverse_geometry
+from .kernels.source import end_point_jerk, end_point_motion, leg_jerk, leg_rates
 
 __all__ = [
     "JointMotion",
@@ -69,7 +69,9 @@ def _split(arr):
     return arr[..., 0], arr[..., 1], arr[..., 2]
 
 
-def joint_motion(design: Design, x, xd, xdd, xddd=None, *, joints: Joints | None = None, working=None) -> JointMotion:
+def joint_motion(
+    design: Design, x, xd, xdd, xddd=None, *, joints: Joints | None = None, working=None
+) -> JointMotion:
     """Joint positions, rates, accelerations (and jerks) for a platform motion.
 
     Parameters
@@ -206,5 +208,7 @@ def platform_twist(design: Design, pose, qd):
     with np.errstate(divide="ignore", invalid="ignore"):
         t = np.linalg.solve(A, B @ qd[..., None])[..., 0]
     if not np.isfinite(t).all():
-        raise SingularityError("A is singular at the pose (a Type 2 singularity): the twist is not defined by qd there")
+        raise SingularityError(
+            "A is singular at the pose (a Type 2 singularity): the twist is not defined by qd there"
+        )
     return -t

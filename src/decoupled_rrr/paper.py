@@ -28,8 +28,8 @@ __all__ = [
 
 # the seed's title block
 PAPER_CITATION = (
-    "S. Briot, V. Arakelian, D. Chablat, P. Wenger, \"Optimal Force Generation of 3-RRR Decoupled Planar "
-    "Robots for Ensuring Unlimited Platform Rotation\", RoManSy 19, Springer, 2012, pp. 109-116 (hal-00687694)"
+    'S. Briot, V. Arakelian, D. Chablat, P. Wenger, "Optimal Force Generation of 3-RRR Decoupled Planar '
+    'Robots for Ensuring Unlimited Platform Rotation", RoManSy 19, Springer, 2012, pp. 109-116 (hal-00687694)'
 )
 
 # seed, Section 3.2 (text after Eq. 9)
@@ -79,8 +79,9 @@ def poly_value(coeffs, h, derivative: int = 0) -> float:
     return out
 
 
-def implied_singular_angles(s2_rate: float, s3_rate: float, *, start_deg: float = 90.0,
-                            turn_deg: float = 360.0) -> tuple[float, float]:
+def implied_singular_angles(
+    s2_rate: float, s3_rate: float, *, start_deg: float = 90.0, turn_deg: float = 360.0
+) -> tuple[float, float]:
     """Singular angles implied by the printed s_2'(t_f1) and s_3'(t_f2) (deg).
 
     The paper's rule s_k'(t_fk) = 1 with phid continuous at the knots gives

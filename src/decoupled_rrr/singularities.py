@@ -21,7 +21,7 @@ import numpy as np
 
 from . import checks
 from .design import Design
-from .errors import InputError, UnreachableError
+from .errors import InputError
 from .geometry import alignment_sines, inverse_geometry, unreachable_error
 from .kernels.source import alignment_sine, annulus_margin, circle_intersection
 
@@ -164,7 +164,7 @@ def orientation_singularities(design: Design, C, *, working=None) -> Orientation
         if abs(cosv) > 1.0:
             continue
         acos = float(np.arccos(cosv))
-        for sign in ((1.0,) if acos == 0.0 else (1.0, -1.0)):
+        for sign in (1.0,) if acos == 0.0 else (1.0, -1.0):
             phi = (beta + sign * acos) % TWO_PI
             e = np.array([np.cos(phi), np.sin(phi)])
             A3 = C + s * e
@@ -290,10 +290,16 @@ def rotation_verdicts(O, L1, L2, R, working, C, *, fivebar_tol: float = FIVEBAR_
         d3 = np.hypot(x - O[2][0], y - O[2][1])
         dmin, dmax = np.abs(d3 - R), d3 + R
         m3 = np.minimum(annulus_margin(L1[2], L2[2], dmin), annulus_margin(L1[2], L2[2], dmax))
-        s3 = np.where(m3 > 0, np.minimum(_elbow_sine(L1[2], L2[2], dmin), _elbow_sine(L1[2], L2[2], dmax)), 0.0)
+        s3 = np.where(
+            m3 > 0, np.minimum(_elbow_sine(L1[2], L2[2], dmin), _elbow_sine(L1[2], L2[2], dmax)), 0.0
+        )
     return RotationVerdicts(
-        reach=reach, fivebar_margin=m5, fivebar_sine=s5, leg3_margin=m3,
-        type1_margin=np.minimum(m5, m3), type1_sine=np.minimum(np.minimum(sines[0], sines[1]), s3),
+        reach=reach,
+        fivebar_margin=m5,
+        fivebar_sine=s5,
+        leg3_margin=m3,
+        type1_margin=np.minimum(m5, m3),
+        type1_sine=np.minimum(np.minimum(sines[0], sines[1]), s3),
         full_rotation=reach & (np.abs(s5) > fivebar_tol) & (m3 > 0),
     )
 
@@ -301,7 +307,12 @@ def rotation_verdicts(O, L1, L2, R, working, C, *, fivebar_tol: float = FIVEBAR_
 def design_verdicts(design: Design, C, *, working=None, fivebar_tol: float = FIVEBAR_TOL) -> RotationVerdicts:
     """:func:`rotation_verdicts` for one design at points C of shape (..., 2)."""
     return rotation_verdicts(
-        design.base.tolist(), design.L1, design.L2, design.R, design.working if working is None else working, C,
+        design.base.tolist(),
+        design.L1,
+        design.L2,
+        design.R,
+        design.working if working is None else working,
+        C,
         fivebar_tol=fivebar_tol,
     )
 
@@ -318,18 +329,29 @@ def full_rotation(design: Design, C, *, working=None) -> FullRotation:
     """
     C = checks.samples("C", C, 2)
     if C.shape != (2,):
-        raise InputError(f"C must be one point of shape (2,), got shape {C.shape}; for many points use "
-                         "full_rotation_region or rotation_verdicts")
+        raise InputError(
+            f"C must be one point of shape (2,), got shape {C.shape}; for many points use "
+            "full_rotation_region or rotation_verdicts"
+        )
     nan = (float("nan"), float("nan"))
     v = design_verdicts(design, C, working=working)
     if not v.reach:
-        return FullRotation(False, nan, float(v.fivebar_margin), "C is out of reach of the five-bar (legs 1 and 2)")
+        return FullRotation(
+            False, nan, float(v.fivebar_margin), "C is out of reach of the five-bar (legs 1 and 2)"
+        )
     if not abs(float(v.fivebar_sine)) > FIVEBAR_TOL:
-        return FullRotation(False, nan, float(v.fivebar_margin), "C is at the five-bar's Type 2 singularity (A1, C, A2 aligned)")
+        return FullRotation(
+            False,
+            nan,
+            float(v.fivebar_margin),
+            "C is at the five-bar's Type 2 singularity (A1, C, A2 aligned)",
+        )
     margin = float(v.leg3_margin)
     if margin <= 0:
         return FullRotation(
-            False, nan, margin,
+            False,
+            nan,
+            margin,
             "leg 3 cannot follow the whole turn: |O3 B3| leaves (|L13 - L23|, L13 + L23) for some phi",
         )
     s = orientation_singularities(design, C, working=working)

@@ -49,7 +49,9 @@ class Trajectory:
         object.__setattr__(self, "time", t)
         if n[0] > 1 and np.any(np.diff(t) <= 0):
             k = int(np.argmax(np.diff(t) <= 0)) + 1
-            raise InputError(f"trajectory time must increase strictly; sample {k} has t = {t[k]} after {t[k - 1]}")
+            raise InputError(
+                f"trajectory time must increase strictly; sample {k} has t = {t[k]} after {t[k - 1]}"
+            )
 
     def __len__(self) -> int:
         return len(self.time)

@@ -22,19 +22,28 @@ import sys
 from .guard import run_command
 
 COMMANDS = {  # name: (module, one-line help); modules are imported only for the command that runs
-    "design": ("decoupled_rrr.cli.design", "write a design TOML: the paper's robot, every field commented (--template)"),
+    "design": (
+        "decoupled_rrr.cli.design",
+        "write a design TOML: the paper's robot, every field commented (--template)",
+    ),
     "singularities": ("decoupled_rrr.cli.model", "orientation singularities and full rotation at a point C"),
     "torques": ("decoupled_rrr.cli.model", "inverse dynamics (the three torques) along a trajectory CSV"),
     "plan": ("decoupled_rrr.cli.plan", "plan a motion through the singularities into a plan folder"),
     "show": ("decoupled_rrr.cli.show", "plot a plan folder or a simulation folder to PNG or SVG"),
     "export-mjcf": ("decoupled_rrr.cli.simulate", "write the MuJoCo model (MJCF) of a design"),
     "simulate": ("decoupled_rrr.cli.simulate", "drive the MuJoCo model with a plan's torques"),
-    "reproduce": ("decoupled_rrr.cli.reproduce",
-                  "run the paper's example end to end: figures, animation, summary.json, report.html"),
-    "sweep": ("decoupled_rrr.cli.sweep",
-              "design-space sweep on Dask: full rotation over a workspace, Type 1 margins, peak torque"),
-    "robustness": ("decoupled_rrr.cli.robustness",
-                   "Monte-Carlo study on Dask: do the plans cross on perturbed, sampled, quantised robots?"),
+    "reproduce": (
+        "decoupled_rrr.cli.reproduce",
+        "run the paper's example end to end: figures, animation, summary.json, report.html",
+    ),
+    "sweep": (
+        "decoupled_rrr.cli.sweep",
+        "design-space sweep on Dask: full rotation over a workspace, Type 1 margins, peak torque",
+    ),
+    "robustness": (
+        "decoupled_rrr.cli.robustness",
+        "Monte-Carlo study on Dask: do the plans cross on perturbed, sampled, quantised robots?",
+    ),
 }
 
 _DEBUG_HELP = "show Python tracebacks and warnings as Python prints them (for bug reports)"
@@ -91,7 +100,9 @@ def build_parser(argv=None) -> argparse.ArgumentParser:
             continue
         try:
             mod = importlib.import_module(mod_name)
-        except ImportError as exc:  # an optional extra is not installed: the command says which, whatever its arguments
+        except (
+            ImportError
+        ) as exc:  # an optional extra is not installed: the command says which, whatever its arguments
             if _from_interrupt(exc):  # numpy turns Ctrl-C during its import into an ImportError
                 raise KeyboardInterrupt from None
             for n in (n for n, (m, _) in COMMANDS.items() if m == mod_name):
@@ -152,7 +163,10 @@ def main(argv=None) -> int:
             parser = build_parser([args.command])
             args = parser.parse_args(argv)
     except KeyboardInterrupt:  # while the command's modules load: as promptly quiet as during its work
-        print(f"decoupled-rrr{' ' + _wanted(argv) if _wanted(argv) in COMMANDS else ''}: interrupted", file=sys.stderr)
+        print(
+            f"decoupled-rrr{' ' + _wanted(argv) if _wanted(argv) in COMMANDS else ''}: interrupted",
+            file=sys.stderr,
+        )
         return 130
     return run_command(args.command, args.func, args, debug=args.debug)
 

@@ -20,8 +20,19 @@ from pathlib import Path
 from ..design import PAPER_DESIGN, Design, load_design
 from ..errors import InputError
 
-__all__ = ["command_parser", "add_progress_option", "progress_wanted", "design_from", "design_for_plan",
-           "output_path", "write_output", "STDOUT", "OUTPUT_HELP", "STDOUT_HELP", "add_scheduler_option"]
+__all__ = [
+    "command_parser",
+    "add_progress_option",
+    "progress_wanted",
+    "design_from",
+    "design_for_plan",
+    "output_path",
+    "write_output",
+    "STDOUT",
+    "OUTPUT_HELP",
+    "STDOUT_HELP",
+    "add_scheduler_option",
+]
 
 OUTPUT_HELP = "'-' (standard output) is refused; a missing parent folder is created, one level deep only"
 """Appended to the help of every --output of a folder or a binary file."""
@@ -39,17 +50,30 @@ def command_parser(sub, name: str, *, description: str, examples: str, help: str
     shown as written (raw text) by ``decoupled-rrr NAME --help``."""
     from . import COMMANDS
 
-    epilog = "Example" + ("s" if "\n" in examples.strip() else "") + ":\n" + "".join(
-        f"  {line}\n" for line in examples.strip().splitlines())
-    return sub.add_parser(name, help=help or COMMANDS[name][1], description=description, epilog=epilog,
-                          formatter_class=argparse.RawDescriptionHelpFormatter)
+    epilog = (
+        "Example"
+        + ("s" if "\n" in examples.strip() else "")
+        + ":\n"
+        + "".join(f"  {line}\n" for line in examples.strip().splitlines())
+    )
+    return sub.add_parser(
+        name,
+        help=help or COMMANDS[name][1],
+        description=description,
+        epilog=epilog,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
 
 
 def add_progress_option(parser) -> None:
     """``--progress/--no-progress``: progress bars on stderr, by default only when stderr is a terminal."""
-    parser.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
-                        help="progress bar on stderr (default: only when stderr is a terminal, so that logs "
-                        "hold no cursor escapes)")
+    parser.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="progress bar on stderr (default: only when stderr is a terminal, so that logs "
+        "hold no cursor escapes)",
+    )
 
 
 def progress_wanted(args) -> bool:
@@ -78,8 +102,10 @@ def design_for_plan(args, plan, *, say=print) -> Design:
     if plan.design is not None:
         say(f"design: {plan.design_file}")
         return plan.design
-    say(f"design: the paper's robot (Section 3.2): {plan.folder} has no design.toml; give --design FILE "
-        "if the plan was made for another design")
+    say(
+        f"design: the paper's robot (Section 3.2): {plan.folder} has no design.toml; give --design FILE "
+        "if the plan was made for another design"
+    )
     return PAPER_DESIGN
 
 
@@ -92,16 +118,20 @@ def output_path(value, *, folder: bool, option: str = "--output", stdout: bool =
         if stdout and not folder:
             return STDOUT
         what = "a folder" if folder else "a binary file"
-        raise InputError(f"{option} - (standard output) is not supported: this command writes {what}; give a "
-                         f"{'folder' if folder else 'file'} name")
+        raise InputError(
+            f"{option} - (standard output) is not supported: this command writes {what}; give a "
+            f"{'folder' if folder else 'file'} name"
+        )
     if "\0" in text:
         raise InputError(f"{option} {text!r} contains a NUL character")
     if not text.strip():
         raise InputError(f"{option} is empty: give a {'folder' if folder else 'file'} name")
     last = text.replace(os.sep, "/").rstrip("/").rsplit("/", 1)[-1] if text.strip("/") else ""
     if last in ("", ".", "..") or (not folder and text.endswith("/")):
-        raise InputError(f"{option} {text} does not end in a name of its own: give the {'folder' if folder else 'file'}'s "
-                         "own name")
+        raise InputError(
+            f"{option} {text} does not end in a name of its own: give the {'folder' if folder else 'file'}'s "
+            "own name"
+        )
     path = Path(text)
     kind = "folder" if folder else "file"
     if path.exists() or path.is_symlink():
@@ -118,8 +148,10 @@ def output_path(value, *, folder: bool, option: str = "--output", stdout: bool =
     elif parent.parent.exists() and not parent.parent.is_dir():
         raise InputError(f"{option} {path}: {parent.parent} is a file, not a folder")
     elif not parent.parent.is_dir():
-        raise InputError(f"{option} {path}: neither its folder {parent} nor {parent.parent} exists; create the "
-                         f"folders first (a missing folder is created one level deep only)")
+        raise InputError(
+            f"{option} {path}: neither its folder {parent} nor {parent.parent} exists; create the "
+            f"folders first (a missing folder is created one level deep only)"
+        )
     holder = parent if parent.exists() else parent.parent
     if not os.access(holder, os.W_OK | os.X_OK):
         raise InputError(f"{option} {path}: cannot write the {kind} into {holder} (permission denied)")
@@ -144,6 +176,10 @@ def write_output(out: Path, write, *, say=print) -> None:
 
 def add_scheduler_option(parser, *, default=None) -> None:
     """``--scheduler ADDRESS``, shared by the commands that run on Dask (sweep, robustness)."""
-    parser.add_argument("--scheduler", default=default, metavar="ADDRESS",
-                        help="dask.distributed scheduler address (tcp://host:8786), or a local scheduler: "
-                        "processes (default), threads, synchronous")
+    parser.add_argument(
+        "--scheduler",
+        default=default,
+        metavar="ADDRESS",
+        help="dask.distributed scheduler address (tcp://host:8786), or a local scheduler: "
+        "processes (default), threads, synchronous",
+    )

@@ -33,9 +33,21 @@ NEEDS = {
     "simulate": (("mujoco", _SIM), ("tqdm", _SIM)),
     "show": (("matplotlib", _PLOT),),
     "reproduce": (("matplotlib", _PLOT), ("PIL", _PLOT), ("jinja2", _PLOT)),
-    "sweep": (("dask", _SWEEP), ("pyarrow", _SWEEP), ("pandas", _SWEEP), ("tqdm", _SWEEP), ("matplotlib", _PLOT)),
-    "robustness": (("mujoco", _SIM), ("dask", _SWEEP), ("pyarrow", _SWEEP), ("pandas", _SWEEP), ("tqdm", _SWEEP),
-                   ("matplotlib", _PLOT)),
+    "sweep": (
+        ("dask", _SWEEP),
+        ("pyarrow", _SWEEP),
+        ("pandas", _SWEEP),
+        ("tqdm", _SWEEP),
+        ("matplotlib", _PLOT),
+    ),
+    "robustness": (
+        ("mujoco", _SIM),
+        ("dask", _SWEEP),
+        ("pyarrow", _SWEEP),
+        ("pandas", _SWEEP),
+        ("tqdm", _SWEEP),
+        ("matplotlib", _PLOT),
+    ),
 }
 """The optional modules each command needs, with the extra of ``pyproject.toml`` that installs each."""
 
@@ -55,8 +67,10 @@ def missing_extra(command: str) -> str | None:
     if not missing:
         return None
     extras = sorted({e for _, e in missing})
-    return (f"this command needs {', '.join(m for m, _ in missing)}, not installed: "
-            f"pip install 'decoupled-rrr[{','.join(extras)}]'")
+    return (
+        f"this command needs {', '.join(m for m, _ in missing)}, not installed: "
+        f"pip install 'decoupled-rrr[{','.join(extras)}]'"
+    )
 
 
 _NUMPY_SCALAR = re.compile(r"\bnp\.(?:float|int|uint|bool|complex)\w*\(([^()]*)\)")
@@ -85,12 +99,17 @@ def error_line(exc: BaseException) -> tuple[int, str]:
     if isinstance(exc, ValueError) and "null byte" in str(exc):  # os functions on a path with NUL in it
         return 2, "a path contains a NUL character"
     if isinstance(exc, OverflowError):
-        return 2, _one_line(f"a value is too large to compute with ({exc}); use input values of ordinary magnitudes")
+        return 2, _one_line(
+            f"a value is too large to compute with ({exc}); use input values of ordinary magnitudes"
+        )
     if isinstance(exc, MemoryError):
-        return 2, ("out of memory: the input asks for more than this machine has; use fewer samples, a coarser "
-                   "resolution or a larger time step")
-    return 1, _one_line(f"internal error {type(exc).__name__}: {exc} (a bug: please report it with the output of "
-                        "--debug)")
+        return 2, (
+            "out of memory: the input asks for more than this machine has; use fewer samples, a coarser "
+            "resolution or a larger time step"
+        )
+    return 1, _one_line(
+        f"internal error {type(exc).__name__}: {exc} (a bug: please report it with the output of --debug)"
+    )
 
 
 def _is_numpy_float_warning(w) -> bool:

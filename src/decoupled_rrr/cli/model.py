@@ -8,45 +8,60 @@ import warnings
 
 import numpy as np
 
-from .common import STDOUT_HELP, command_parser, design_from, output_path, write_output
 from ..errors import InputError, UnreachableError
+from .common import STDOUT_HELP, command_parser, design_from, output_path, write_output
 
 _DESIGN_HELP = "design TOML (default: the paper's robot; `decoupled-rrr design --template` writes one)"
 
 
 def add_parser(sub) -> None:
     p = command_parser(
-        sub, "singularities",
+        sub,
+        "singularities",
         description="The orientation singularities at a point C: the platform angles phi (rad and deg) where leg 3 "
         "meets its Type 2 singularity, q13 there, and whether the platform can turn fully at C.",
         examples="decoupled-rrr singularities --x -0.1 --y 0.45\n"
-        "decoupled-rrr singularities --design my.toml --x -0.1 --y 0.45 --json")
+        "decoupled-rrr singularities --design my.toml --x -0.1 --y 0.45 --json",
+    )
     p.add_argument("--design", metavar="FILE", help=_DESIGN_HELP)
-    p.add_argument("--x", type=float, required=True, metavar="X", help="x of C, in m (negatives allowed: --x -0.1)")
+    p.add_argument(
+        "--x", type=float, required=True, metavar="X", help="x of C, in m (negatives allowed: --x -0.1)"
+    )
     p.add_argument("--y", type=float, required=True, metavar="Y", help="y of C, in m")
     p.add_argument("--json", action="store_true", help="print one JSON object (angles in rad, lengths in m)")
     p.set_defaults(func=run_singularities)
 
     p = command_parser(
-        sub, "torques",
+        sub,
+        "torques",
         description="Inverse dynamics (Eqs. 3-4) along a trajectory CSV: the three actuator torques (N m), the "
         "joint angles, rates and accelerations, the multipliers and the singularity indicators, one row per sample.",
         examples="decoupled-rrr torques --trajectory case2/trajectory.csv --output torques.csv\n"
-        "decoupled-rrr torques --trajectory case2/trajectory.csv --output - | head")
+        "decoupled-rrr torques --trajectory case2/trajectory.csv --output - | head",
+    )
     p.add_argument("--design", metavar="FILE", help=_DESIGN_HELP)
-    p.add_argument("--trajectory", metavar="FILE.csv", required=True,
-                   help="columns t,x,y,phi,xd,yd,phid,xdd,ydd,phidd in s, m, rad and their rates (/s, /s^2); "
-                   "optional jerk columns xddd,yddd,phiddd (/s^3)")
+    p.add_argument(
+        "--trajectory",
+        metavar="FILE.csv",
+        required=True,
+        help="columns t,x,y,phi,xd,yd,phid,xdd,ydd,phidd in s, m, rad and their rates (/s, /s^2); "
+        "optional jerk columns xddd,yddd,phiddd (/s^3)",
+    )
     p.add_argument("--output", metavar="OUT.csv", required=True, help=f"the CSV to write; {STDOUT_HELP}")
-    p.add_argument("--max-rows", type=int, default=None, metavar="N",
-                   help="most data lines read from the trajectory (default 4000000)")
+    p.add_argument(
+        "--max-rows",
+        type=int,
+        default=None,
+        metavar="N",
+        help="most data lines read from the trajectory (default 4000000)",
+    )
     p.set_defaults(func=run_torques)
 
 
 def run_singularities(args) -> int:
-    from ..singularities import full_rotation, orientation_singularities, require_reachable
     from ..files.json_io import dumps
     from ..files.units import with_units
+    from ..singularities import full_rotation, orientation_singularities, require_reachable
 
     design = design_from(args)
     C = (args.x, args.y)
@@ -71,7 +86,9 @@ def run_singularities(args) -> int:
         return 0
     print(f"C = ({args.x:g}, {args.y:g}) m")
     for k, (phi, q) in enumerate(zip(s.phi, s.q13), 1):
-        print(f"  orientation singularity {k}: phi = {math.degrees(phi):.6f} deg ({phi:.12f} rad), q13 = {math.degrees(q):.4f} deg")
+        print(
+            f"  orientation singularity {k}: phi = {math.degrees(phi):.6f} deg ({phi:.12f} rad), q13 = {math.degrees(q):.4f} deg"
+        )
     if fr.possible:
         lo, hi = np.degrees(fr.q13_range)
         print(f"  full rotation: yes (leg 3 margin {fr.margin:.4g} m); q13 sweeps [{lo:.4f}, {hi:.4f}] deg")
@@ -91,6 +108,7 @@ _IN_FILE_TERMS = (  # the model's words for an API caller -> the words for a CSV
 def in_file_terms(message: str, lines, time) -> str:
     """A model message about samples as a CSV's author reads it: ``sample N`` becomes the file line
     (and time) of sample N, and the jerk argument the jerk columns."""
+
     def line(m):
         n = int(m[1])
         return f"line {lines[n]} (t = {time[n]:g} s)" if 0 <= n < len(lines) else m[0]
@@ -119,7 +137,8 @@ def run_torques(args) -> int:
     except InputError as exc:
         raise InputError(f"{args.trajectory}: {in_file_terms(exc, lines, traj.time)}") from None
     for w in caught:  # re-issued in the file's terms (the command line prints each in one line)
-        warnings.warn(type(w.message)(f"{args.trajectory}: {in_file_terms(w.message, lines, traj.time)}"),
-                      stacklevel=1)
+        warnings.warn(
+            type(w.message)(f"{args.trajectory}: {in_file_terms(w.message, lines, traj.time)}"), stacklevel=1
+        )
     write_output(out, lambda path: write_torques_csv(path, traj, dyn), say=lambda m: None)
     return 0

@@ -17,20 +17,27 @@ LIMITS_BROKEN = 3
 
 def add_parser(sub) -> None:
     p = command_parser(
-        sub, "plan",
+        sub,
+        "plan",
         description="Plan a motion through the singularities and write the plan folder DIR as a whole: "
         "trajectory.csv, summary.json, design.toml and spec.toml (an old plan folder is replaced, its "
         "simulations included; a folder that is not a plan folder is refused).\nExit codes: 0 planned, "
         "2 bad input or an unplannable spec, 3 planned but a [limits] entry is broken (one line per limit).",
         examples="decoupled-rrr plan --output case2\n"
-        "decoupled-rrr plan --design my.toml --spec examples/optimal.toml --output opt")
-    p.add_argument("--design", metavar="FILE",
-                   help="design TOML (default: the paper's robot; `decoupled-rrr design --template` writes one)")
-    p.add_argument("--spec", metavar="FILE.toml",
-                   help="motion spec: path of C in m, angles in deg (_deg keys) or rad (_rad keys), times in s "
-                   "(default: the paper's Case 2); see examples/")
-    p.add_argument("--output", metavar="DIR", required=True,
-                   help=f"the plan folder to write; {OUTPUT_HELP}")
+        "decoupled-rrr plan --design my.toml --spec examples/optimal.toml --output opt",
+    )
+    p.add_argument(
+        "--design",
+        metavar="FILE",
+        help="design TOML (default: the paper's robot; `decoupled-rrr design --template` writes one)",
+    )
+    p.add_argument(
+        "--spec",
+        metavar="FILE.toml",
+        help="motion spec: path of C in m, angles in deg (_deg keys) or rad (_rad keys), times in s "
+        "(default: the paper's Case 2); see examples/",
+    )
+    p.add_argument("--output", metavar="DIR", required=True, help=f"the plan folder to write; {OUTPUT_HELP}")
     p.set_defaults(func=run_plan)
 
 
@@ -39,7 +46,9 @@ def broken_limits(summary: dict) -> list[str]:
     lim, out = summary.get("limits") or {}, []
     if "tau_max" in lim and not lim.get("tau_ok", True):
         if summary.get("unbounded"):
-            out.append(f"limits.tau_max = {_g(lim['tau_max'])} N m: the torque is unbounded at the singular instants")
+            out.append(
+                f"limits.tau_max = {_g(lim['tau_max'])} N m: the torque is unbounded at the singular instants"
+            )
         for i, (peak, cap) in enumerate(zip(summary["peak_tau"], lim["tau_max"]), 1):
             if math.isfinite(peak) and peak > cap:
                 out.append(f"limits.tau_max[{i - 1}] = {cap:g} N m: peak |tau{i}| = {peak:.4g} N m")
@@ -52,7 +61,9 @@ def broken_limits(summary: dict) -> list[str]:
 
 def crossings_line(summary: dict) -> str:
     """``2 crossing(s): leg 3 at t = 0.4270, 0.9239 s`` (each kind's instants), from a plan summary."""
-    items = summary.get("crossings") or [{"kind": "leg 3", "time": t} for t in summary.get("singular_times", [])]
+    items = summary.get("crossings") or [
+        {"kind": "leg 3", "time": t} for t in summary.get("singular_times", [])
+    ]
     kinds = {}
     for c in items:
         kinds.setdefault(c["kind"], []).append(c["time"])

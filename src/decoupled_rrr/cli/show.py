@@ -23,16 +23,26 @@ FORMATS = (".png", ".svg")
 
 def add_parser(sub) -> None:
     p = command_parser(
-        sub, "show",
+        sub,
+        "show",
         description="Plot a plan folder (phi(t) in deg, the three torques in N m, the crossing instants) or a "
         "simulation folder (tracking errors of phi in deg and of C in m, over time in s) to PNG or SVG.",
-        examples="decoupled-rrr show case2\n"
-        "decoupled-rrr show case2/simulation --output tracking.svg")
-    p.add_argument("folder", metavar="DIR", help="a plan folder (`decoupled-rrr plan`) or a simulation folder "
-                   "(`decoupled-rrr simulate`)")
-    p.add_argument("--output", metavar="FILE.png|.svg", default=None,
-                   help=f"the image (default: DIR/plan.png or DIR/simulation.png); {OUTPUT_HELP}")
-    p.add_argument("--dpi", type=int, default=150, metavar="N", help="PNG resolution in dots per inch (default 150)")
+        examples="decoupled-rrr show case2\ndecoupled-rrr show case2/simulation --output tracking.svg",
+    )
+    p.add_argument(
+        "folder",
+        metavar="DIR",
+        help="a plan folder (`decoupled-rrr plan`) or a simulation folder (`decoupled-rrr simulate`)",
+    )
+    p.add_argument(
+        "--output",
+        metavar="FILE.png|.svg",
+        default=None,
+        help=f"the image (default: DIR/plan.png or DIR/simulation.png); {OUTPUT_HELP}",
+    )
+    p.add_argument(
+        "--dpi", type=int, default=150, metavar="N", help="PNG resolution in dots per inch (default 150)"
+    )
     p.set_defaults(func=run)
 
 
@@ -44,8 +54,10 @@ def _kind(folder: Path) -> str:
         return "plan"
     if (folder / "simulation.csv").is_file() and (folder / "summary.json").is_file():
         return "simulation"
-    raise InputError(f"{folder} is neither a plan folder (trajectory.csv, summary.json) nor a simulation folder "
-                     "(simulation.csv, summary.json)")
+    raise InputError(
+        f"{folder} is neither a plan folder (trajectory.csv, summary.json) nor a simulation folder "
+        "(simulation.csv, summary.json)"
+    )
 
 
 def run(args) -> int:
@@ -68,10 +80,15 @@ def run(args) -> int:
 def _plan_view(pf) -> SimpleNamespace:
     """A plan folder as the figures read a plan (trajectory, tau, singular instants, unboundedness)."""
     s, t = pf.summary, pf.trajectory.time
-    return SimpleNamespace(trajectory=pf.trajectory, dynamics=SimpleNamespace(tau=pf.tau),
-                           singular_times=list(s.get("singular_times", [])), singular_phi=list(s.get("singular_phi", [])),
-                           unbounded=bool(s.get("unbounded")), spec=SimpleNamespace(duration=float(t[-1] - t[0])),
-                           method=s.get("method", "plan"))
+    return SimpleNamespace(
+        trajectory=pf.trajectory,
+        dynamics=SimpleNamespace(tau=pf.tau),
+        singular_times=list(s.get("singular_times", [])),
+        singular_phi=list(s.get("singular_phi", [])),
+        unbounded=bool(s.get("unbounded")),
+        spec=SimpleNamespace(duration=float(t[-1] - t[0])),
+        method=s.get("method", "plan"),
+    )
 
 
 def plan_figure(folder: Path):
@@ -111,11 +128,17 @@ def simulation_figure(folder: Path):
     try:
         plan = _plan_view(read_plan(plan_dir))
     except InputError:
-        raise InputError(f"{folder}: cannot find the plan it simulated ({plan_dir}: no trajectory.csv)") from None
-    result = SimpleNamespace(time=cols["time_s"], phi=cols["phi_rad"], phi_error=cols["phi_error_rad"],
-                             C=np.column_stack([cols["x_m"], cols["y_m"]]),
-                             details={k: sim.get(k) for k in ("planned_flips", "phi_tolerance")} |
-                             {"time_phi_error_exceeded": sim.get("time_phi_error_exceeded")})
+        raise InputError(
+            f"{folder}: cannot find the plan it simulated ({plan_dir}: no trajectory.csv)"
+        ) from None
+    result = SimpleNamespace(
+        time=cols["time_s"],
+        phi=cols["phi_rad"],
+        phi_error=cols["phi_error_rad"],
+        C=np.column_stack([cols["x_m"], cols["y_m"]]),
+        details={k: sim.get(k) for k in ("planned_flips", "phi_tolerance")}
+        | {"time_phi_error_exceeded": sim.get("time_phi_error_exceeded")},
+    )
     result.details = {k: v for k, v in result.details.items() if v is not None}
     label = sim.get("outcome", "run").split(":")[0]
     return tracking_error_figure([(label, plan, result)], title=f"{folder}: {label}")

@@ -3,14 +3,22 @@ a plan folder driven through MuJoCo (:mod:`decoupled_rrr.simulation`)."""
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 from pathlib import Path
 
 from ..errors import InputError
-from .common import (OUTPUT_HELP, STDOUT_HELP, add_progress_option, command_parser, design_for_plan, design_from,
-                     output_path, progress_wanted, write_output)
+from .common import (
+    OUTPUT_HELP,
+    STDOUT_HELP,
+    add_progress_option,
+    command_parser,
+    design_for_plan,
+    design_from,
+    output_path,
+    progress_wanted,
+    write_output,
+)
 
 __all__ = ["add_parser", "run_export", "run_simulate", "parse_feedback", "NOT_TRACKED"]
 
@@ -78,9 +86,13 @@ def simulation_output(args, plan_folder: Path) -> Path:
         return new_simulation_folder(plan_folder)
     out = output_path(args.output, folder=True)
     if out.exists() and any(out.iterdir()) and not args.force:
-        raise InputError(f"--output {out} exists and is not empty: give a new folder, or --force to replace it")
+        raise InputError(
+            f"--output {out} exists and is not empty: give a new folder, or --force to replace it"
+        )
     if out.exists() and any(out.iterdir()) and not (out / "simulation.csv").is_file():
-        raise InputError(f"--output {out} is not a simulation folder (no simulation.csv); refusing to replace it")
+        raise InputError(
+            f"--output {out} is not a simulation folder (no simulation.csv); refusing to replace it"
+        )
     return out
 
 
@@ -88,19 +100,27 @@ def lost_line(result) -> str:
     """Where a run lost its plan, in one line: the time and which error exceeded what."""
     d = result.details
     if d.get("time_phi_error_exceeded") is not None:
-        return (f"lost the plan at t = {d['time_phi_error_exceeded']:.4g} s: |phi - phi_plan| exceeded "
-                f"{d['phi_tolerance']:g} rad (peak {result.peak_phi_error:.3g} rad)")
+        return (
+            f"lost the plan at t = {d['time_phi_error_exceeded']:.4g} s: |phi - phi_plan| exceeded "
+            f"{d['phi_tolerance']:g} rad (peak {result.peak_phi_error:.3g} rad)"
+        )
     if not d.get("completed", True):
         return f"lost the plan: MuJoCo stopped on a diverging state at t = {float(result.time[-1]):.4g} s"
+
     def at(flips):
         return ", ".join(f"{f[0]:.4g}" for f in flips) or "-"
 
     planned, made = d.get("planned_flips", []), d.get("simulated_flips", [])
     planned5, made5 = d.get("planned_fivebar_flips", []), d.get("simulated_fivebar_flips", [])
-    kind, planned, made = (("five-bar", planned5, made5) if [f[1] for f in planned] == [f[1] for f in made]
-                           and (planned5 or made5) else ("platform", planned, made))
-    return (f"lost the plan: {len(made)} {kind}-mode flip(s) at t = {at(made)} s vs {len(planned)} planned at "
-            f"t = {at(planned)} s (within {d.get('crossing_window', 0):g} s)")
+    kind, planned, made = (
+        ("five-bar", planned5, made5)
+        if [f[1] for f in planned] == [f[1] for f in made] and (planned5 or made5)
+        else ("platform", planned, made)
+    )
+    return (
+        f"lost the plan: {len(made)} {kind}-mode flip(s) at t = {at(made)} s vs {len(planned)} planned at "
+        f"t = {at(planned)} s (within {d.get('crossing_window', 0):g} s)"
+    )
 
 
 def run_simulate(args) -> int:
@@ -114,9 +134,20 @@ def run_simulate(args) -> int:
     plan = read_plan(folder, max_rows=max_rows or MAX_ROWS)
     out = simulation_output(args, folder)
     design = design_for_plan(args, plan)
-    result = simulate(design, plan.trajectory, plan.tau, feedback=fb, torque_limit=args.torque_limit, dt=args.dt,
-                      progress=progress_wanted(args), q_ref=plan.q, qd_ref=plan.qd, qdd_ref=plan.qdd, hold=args.hold,
-                      max_steps=max_steps)
+    result = simulate(
+        design,
+        plan.trajectory,
+        plan.tau,
+        feedback=fb,
+        torque_limit=args.torque_limit,
+        dt=args.dt,
+        progress=progress_wanted(args),
+        q_ref=plan.q,
+        qd_ref=plan.qd,
+        qdd_ref=plan.qdd,
+        hold=args.hold,
+        max_steps=max_steps,
+    )
     summary = dict(plan.summary)
     summary["simulation"] = simulation_summary(result, plan.summary)
     summary["simulation"]["design"] = design.source or "paper (Section 3.2)"
@@ -134,48 +165,93 @@ def run_simulate(args) -> int:
 
 def add_parser(subparsers) -> None:
     """Register ``export-mjcf`` and ``simulate`` on the CLI's sub-parsers."""
-    from ..simulation.settings import DEFAULT_TIMESTEP, ControlHold
     from ..files.plans import MAX_ROWS
     from ..simulation.run import MAX_STEPS
+    from ..simulation.settings import DEFAULT_TIMESTEP, ControlHold
 
     p = command_parser(
-        subparsers, "export-mjcf",
+        subparsers,
+        "export-mjcf",
         description="Write the MJCF of a design, assembled at a pose, for use in MuJoCo (hinges about z; the "
         "platform's hinge is relative to link 21, see decoupled_rrr.simulation).",
         examples="decoupled-rrr export-mjcf --output robot.xml\n"
-        "decoupled-rrr export-mjcf --pose -0.1 0.45 1.5708 --output - > robot.xml")
+        "decoupled-rrr export-mjcf --pose -0.1 0.45 1.5708 --output - > robot.xml",
+    )
     p.add_argument("--design", metavar="FILE", help="design TOML (default: the paper's robot)")
     p.add_argument("--output", "-o", metavar="FILE", required=True, help=f"MJCF file to write; {STDOUT_HELP}")
-    p.add_argument("--pose", nargs=3, type=float, metavar=("X", "Y", "PHI"),
-                   help="assembly pose: x and y of C in m, phi in rad, e.g. --pose -0.1 0.45 1.5708 or "
-                   "--pose=-0.1,0.45,1.5708 (default: the paper's start pose)")
+    p.add_argument(
+        "--pose",
+        nargs=3,
+        type=float,
+        metavar=("X", "Y", "PHI"),
+        help="assembly pose: x and y of C in m, phi in rad, e.g. --pose -0.1 0.45 1.5708 or "
+        "--pose=-0.1,0.45,1.5708 (default: the paper's start pose)",
+    )
     p.add_argument("--torque-limit", type=float, metavar="N", help="actuator limit |tau| <= N, in N m")
-    p.add_argument("--timestep", type=float, default=DEFAULT_TIMESTEP, metavar="S",
-                   help=f"MuJoCo time step in s (default {DEFAULT_TIMESTEP})")
+    p.add_argument(
+        "--timestep",
+        type=float,
+        default=DEFAULT_TIMESTEP,
+        metavar="S",
+        help=f"MuJoCo time step in s (default {DEFAULT_TIMESTEP})",
+    )
     p.set_defaults(func=run_export)
 
     s = command_parser(
-        subparsers, "simulate",
+        subparsers,
+        "simulate",
         description="Simulate a plan (folder written by `decoupled-rrr plan`) in MuJoCo and write the run's "
         "simulation.csv and summary.json into a new folder, by default DIR/simulation/ (DIR/simulation-2/, ... "
         "when taken; an old run is never overwritten). Exit codes: 0 tracked, 2 bad input, 3 the run lost the "
         "plan (one line on stderr says when and which error exceeded what).",
         examples="decoupled-rrr simulate --plan case2\n"
-        "decoupled-rrr simulate --plan case2 --feedback 200,10 --output case2/pd --force")
-    s.add_argument("--plan", metavar="DIR", required=True, help="plan folder with trajectory.csv and summary.json")
-    s.add_argument("--output", metavar="DIR", default=None,
-                   help=f"the run's folder (default: a new DIR/simulation/); {OUTPUT_HELP}")
-    s.add_argument("--force", action="store_true", help="replace an existing --output folder of an earlier run")
-    s.add_argument("--feedback", metavar="KP,KD", help="PD on q added to the feedforward, KP in N m/rad, KD in N m s/rad")
-    s.add_argument("--torque-limit", type=float, metavar="N", help="clip the applied torques at |tau| <= N, in N m")
-    s.add_argument("--design", metavar="FILE",
-                   help="design TOML (default: DIR/design.toml, the design the plan was made for)")
-    s.add_argument("--dt", type=float, metavar="S", help=f"MuJoCo time step in s (default {DEFAULT_TIMESTEP})")
-    s.add_argument("--hold", choices=[h.value for h in ControlHold], default=ControlHold.STAGE.value,
-                   help="torque within a step: evaluated at every RK4 stage (default) or held at its midpoint value")
-    s.add_argument("--max-steps", type=int, default=None, metavar="N",
-                   help=f"most MuJoCo steps (plan duration in s / dt; default {MAX_STEPS})")
-    s.add_argument("--max-rows", type=int, default=None, metavar="N",
-                   help=f"most data lines read from DIR/trajectory.csv (default {MAX_ROWS})")
+        "decoupled-rrr simulate --plan case2 --feedback 200,10 --output case2/pd --force",
+    )
+    s.add_argument(
+        "--plan", metavar="DIR", required=True, help="plan folder with trajectory.csv and summary.json"
+    )
+    s.add_argument(
+        "--output",
+        metavar="DIR",
+        default=None,
+        help=f"the run's folder (default: a new DIR/simulation/); {OUTPUT_HELP}",
+    )
+    s.add_argument(
+        "--force", action="store_true", help="replace an existing --output folder of an earlier run"
+    )
+    s.add_argument(
+        "--feedback", metavar="KP,KD", help="PD on q added to the feedforward, KP in N m/rad, KD in N m s/rad"
+    )
+    s.add_argument(
+        "--torque-limit", type=float, metavar="N", help="clip the applied torques at |tau| <= N, in N m"
+    )
+    s.add_argument(
+        "--design",
+        metavar="FILE",
+        help="design TOML (default: DIR/design.toml, the design the plan was made for)",
+    )
+    s.add_argument(
+        "--dt", type=float, metavar="S", help=f"MuJoCo time step in s (default {DEFAULT_TIMESTEP})"
+    )
+    s.add_argument(
+        "--hold",
+        choices=[h.value for h in ControlHold],
+        default=ControlHold.STAGE.value,
+        help="torque within a step: evaluated at every RK4 stage (default) or held at its midpoint value",
+    )
+    s.add_argument(
+        "--max-steps",
+        type=int,
+        default=None,
+        metavar="N",
+        help=f"most MuJoCo steps (plan duration in s / dt; default {MAX_STEPS})",
+    )
+    s.add_argument(
+        "--max-rows",
+        type=int,
+        default=None,
+        metavar="N",
+        help=f"most data lines read from DIR/trajectory.csv (default {MAX_ROWS})",
+    )
     add_progress_option(s)
     s.set_defaults(func=run_simulate)

@@ -39,11 +39,16 @@ from __future__ import annotations
 
 from ..lazy import lazy_exports
 
-__getattr__, __dir__, __all__ = lazy_exports(__name__, {
-    ".parameters": "ReducedParameters reduced_parameters point_masses kinetic_energy kinetic_energy_rate",
-    ".inverse": "InverseDynamics inverse_dynamics DynamicModel",
-    ".torque_only": "torques",
-    ".crossing": ("crossing_residual crossing_acceleration singular_lam3 Type2Kind kernel_vector type2_kind"
-                  " type2_residual type2_acceleration type2_derivatives singular_limit"),
-    "..singularities": "SINGULAR_SINE",
-})
+__getattr__, __dir__, __all__ = lazy_exports(
+    __name__,
+    {
+        ".parameters": "ReducedParameters reduced_parameters point_masses kinetic_energy kinetic_energy_rate",
+        ".inverse": "InverseDynamics inverse_dynamics DynamicModel",
+        ".torque_only": "torques",
+        ".crossing": (
+            "crossing_residual crossing_acceleration singular_lam3 Type2Kind kernel_vector type2_kind"
+            " type2_residual type2_acceleration type2_derivatives singular_limit"
+        ),
+        "..singularities": "SINGULAR_SINE",
+    },
+)

@@ -34,13 +34,26 @@ import numpy as np
 from ..design import Design
 from ..errors import InputError, SingularityError
 from ..geometry import unreachable_error
-from ..singularities import SINGULAR_SINE
 from ..kernels import jets
+from ..singularities import SINGULAR_SINE
 from .kernel import check_samples, constants, evaluate, prepared
 
-__all__ = ["Type2Kind", "kernel_vector", "type2_kind", "type2_residual", "type2_acceleration",
-           "crossing_residual", "crossing_acceleration", "fivebar_kernel", "singular_lam3",
-           "Limit", "singular_limit", "motion_scale", "Type2Derivatives", "type2_derivatives"]
+__all__ = [
+    "Type2Kind",
+    "kernel_vector",
+    "type2_kind",
+    "type2_residual",
+    "type2_acceleration",
+    "crossing_residual",
+    "crossing_acceleration",
+    "fivebar_kernel",
+    "singular_lam3",
+    "Limit",
+    "singular_limit",
+    "motion_scale",
+    "Type2Derivatives",
+    "type2_derivatives",
+]
 
 
 class Type2Kind(str, enum.Enum):
@@ -88,7 +101,9 @@ def _kernel(design: Design, out, kind) -> np.ndarray:
     a33 = out.a33
     both = np.abs(out.sine) < SINGULAR_SINE  # at a33 = 0 the five-bar's t_phi is 0 (ker A is a plane)
     with np.errstate(divide="ignore", invalid="ignore"):
-        nx, ny, tp = fivebar_kernel(design.L2[0], ux[:, 0], uy[:, 0], ux[:, 2], uy[:, 2], np.where(both, 1.0, a33))
+        nx, ny, tp = fivebar_kernel(
+            design.L2[0], ux[:, 0], uy[:, 0], ux[:, 2], uy[:, 2], np.where(both, 1.0, a33)
+        )
     five = np.stack([nx, ny, np.where(both, 0.0, tp)], -1)
     return np.where(_is_fivebar(out, kind)[:, None], five, [0.0, 0.0, 1.0])
 
@@ -183,8 +198,10 @@ def type2_acceleration(design: Design, x, xd, xdd, direction, *, kind: Type2Kind
     if flat.size and flat.min() == 0.0:
         n = int(np.argmin(flat))
         along = step.reshape(-1, 3)[n]
-        raise SingularityError(f"the crossing residual does not depend on the acceleration along {along}"
-                               f" at sample {n}: no acceleration along it meets t_s^T w_p = 0")
+        raise SingularityError(
+            f"the crossing residual does not depend on the acceleration along {along}"
+            f" at sample {n}: no acceleration along it meets t_s^T w_p = 0"
+        )
     return -r0 / slope
 
 
@@ -277,7 +294,9 @@ def _model_on_jets(design: Design, derivatives):
     x, xd, xdd = jets.taylor(d, T), jets.taylor(d[1:], T), jets.taylor(d[2:], T)
     part = lambda j, i: jets.Jet(j.c[..., i], j.m[..., i])  # noqa: E731  (component i of a jet of (N, 3))
     with np.errstate(all="ignore"):
-        out = jets.source_on_jets().model(constants(design), *[part(j, i) for j in (x, xd, xdd) for i in range(3)])
+        out = jets.source_on_jets().model(
+            constants(design), *[part(j, i) for j in (x, xd, xdd) for i in range(3)]
+        )
     return out, T
 
 
@@ -285,7 +304,9 @@ Type2Derivatives = namedtuple("Type2Derivatives", ["t_s", "residual"])
 """Time derivatives along a motion (:func:`type2_derivatives`): t_s (K + 1, N, 3) and t_s^T w_p (K - 1, N)."""
 
 
-def type2_derivatives(design: Design, derivatives, *, kind: Type2Kind | str | None = None) -> Type2Derivatives:
+def type2_derivatives(
+    design: Design, derivatives, *, kind: Type2Kind | str | None = None
+) -> Type2Derivatives:
     """t_s (:func:`kernel_vector`) and t_s^T w_p (:func:`type2_residual`) with their time derivatives.
 
     ``derivatives`` has shape (K + 1, N, 3): the pose and its first K time derivatives (xd, xdd,

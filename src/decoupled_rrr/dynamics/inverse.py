@@ -24,6 +24,7 @@ from .kernel import Backend, check_samples, compiled_backend, evaluate, prepared
 
 __all__ = ["InverseDynamics", "inverse_dynamics", "DynamicModel"]
 
+
 @dataclass(frozen=True, repr=False)
 class InverseDynamics:
     """Result of :func:`inverse_dynamics`. Leading axes ``...`` are the samples'.
@@ -78,9 +79,12 @@ class InverseDynamics:
             return [("samples", "1"), ("tau", numbers(tau[0], "N m"))]
         bad = int((~finite).sum())
         peak = numbers(np.abs(tau[finite]).max(axis=0), "N m") if finite.any() else "none finite"
-        return [("samples", " x ".join(map(str, shape))),
-                ("peak |tau| of the finite samples" if bad else "peak |tau|", peak),
-                ("singular samples", str(int(np.sum(self.singular)))), ("samples with tau infinite", str(bad))]
+        return [
+            ("samples", " x ".join(map(str, shape))),
+            ("peak |tau| of the finite samples" if bad else "peak |tau|", peak),
+            ("singular samples", str(int(np.sum(self.singular)))),
+            ("samples with tau infinite", str(bad)),
+        ]
 
     def __repr__(self) -> str:
         """One line: how many samples, peak |tau| over the finite ones, singular and infinite samples."""
@@ -91,7 +95,15 @@ class InverseDynamics:
 
 
 def inverse_dynamics(
-    design: Design, x, xd, xdd, *, xddd=None, xdddd=None, time=None, condition_tol: float = 1e-7,
+    design: Design,
+    x,
+    xd,
+    xdd,
+    *,
+    xddd=None,
+    xdddd=None,
+    time=None,
+    condition_tol: float = 1e-7,
     backend: Backend | str | None = None,
 ) -> InverseDynamics:
     """Actuator torques of all three legs along a platform motion (Eqs. 1-4).
@@ -156,8 +168,14 @@ def inverse_dynamics(
     if shape == () and regular[0] == 1.0:  # one regular sample: views of the kernel's column
         return _single(rows[:, 0])
     if regular.all():  # every leg reaches, nothing is near singular, tau is finite: nothing to fix
-        return _result(rows, shape, np.ascontiguousarray(rows[_LAM:_LAM + 3].T), np.ascontiguousarray(rows[_TAU:_TAU + 3].T),
-                       np.zeros(shape, dtype=bool), np.ones(shape, dtype=bool))
+        return _result(
+            rows,
+            shape,
+            np.ascontiguousarray(rows[_LAM : _LAM + 3].T),
+            np.ascontiguousarray(rows[_TAU : _TAU + 3].T),
+            np.zeros(shape, dtype=bool),
+            np.ones(shape, dtype=bool),
+        )
     for name, v in (("x", x), ("xd", xd), ("xdd", xdd)):
         check_samples(name, v)  # non-finite input: an error naming it
     h2 = out.h2
@@ -190,7 +208,9 @@ def inverse_dynamics(
         motion = np.stack([X[fix], Xd[fix], Xdd[fix], *higher])
         given = len(motion) - 1
         limit = singular_limit(design, motion, condition_tol=condition_tol)
-        at_rest = ~np.any(motion[1:] != 0, axis=(0, 2))  # every derivative given 0: w_p = 0, static (docstring)
+        at_rest = ~np.any(
+            motion[1:] != 0, axis=(0, 2)
+        )  # every derivative given 0: w_p = 0, static (docstring)
         good = at_rest | (limit.resolved == 1)
         lam[fix] = np.where(at_rest[:, None], 0.0, limit.lam)
         tau[fix] = np.where(at_rest[:, None], 0.0, limit.tau)
@@ -200,8 +220,10 @@ def inverse_dynamics(
     if overflow.any():
         n = int(np.argmax(overflow))
         where = "" if x.ndim == 1 else f" at sample {n}"
-        raise InputError(f"the torques overflow{where}: xd = {X_str(Xd[n])}, xdd = {X_str(Xdd[n])} are too large "
-                         "for double precision")
+        raise InputError(
+            f"the torques overflow{where}: xd = {X_str(Xd[n])}, xdd = {X_str(Xdd[n])} are too large "
+            "for double precision"
+        )
     if not ok.all():
         tau[~ok] = np.inf
         lam[~ok] = np.inf
@@ -217,15 +239,24 @@ _ROW = {name: i for i, name in enumerate(source.Output._fields)}
 _REGULAR, _LAM, _TAU = _ROW["regular"], _ROW["lam1"], _ROW["tau1"]
 
 
-_TRIPLES = {"w_b": _ROW["wb1"], "w_p": _ROW["wp1"], "q": _ROW["q1"], "qd": _ROW["qd1"], "qdd": _ROW["qdd1"],
-            "type1_sine": _ROW["type1_sine1"]}
+_TRIPLES = {
+    "w_b": _ROW["wb1"],
+    "w_p": _ROW["wp1"],
+    "q": _ROW["q1"],
+    "qd": _ROW["qd1"],
+    "qdd": _ROW["qdd1"],
+    "type1_sine": _ROW["type1_sine1"],
+}
 _SINGLES = {"residual": _ROW["wp3"], "sine": _ROW["sine"], "fivebar_sine": _ROW["fivebar_sine"]}
 
 
 _FALSE, _TRUE = np.zeros((), dtype=bool), np.ones((), dtype=bool)
 _FALSE.flags.writeable = _TRUE.flags.writeable = False
-_COLUMN = ([(name, slice(i, i + 3)) for name, i in _TRIPLES.items()] + [(name, (i, ...)) for name, i in _SINGLES.items()]
-           + [("tau", slice(_TAU, _TAU + 3)), ("lam", slice(_LAM, _LAM + 3))])
+_COLUMN = (
+    [(name, slice(i, i + 3)) for name, i in _TRIPLES.items()]
+    + [(name, (i, ...)) for name, i in _SINGLES.items()]
+    + [("tau", slice(_TAU, _TAU + 3)), ("lam", slice(_LAM, _LAM + 3))]
+)
 
 
 def _single(col) -> InverseDynamics:
@@ -245,16 +276,26 @@ def _result(rows, shape, lam, tau, singular, crossable) -> InverseDynamics:
     sample, or a 1-D batch): a single sample's answer is a few microseconds of bookkeeping."""
     if shape == ():
         col = rows[:, 0]
-        f = {name: col[i:i + 3] for name, i in _TRIPLES.items()} | {name: col[i, ...] for name, i in _SINGLES.items()}
+        f = {name: col[i : i + 3] for name, i in _TRIPLES.items()} | {
+            name: col[i, ...] for name, i in _SINGLES.items()
+        }
     elif len(shape) == 1:
         rt = rows.T
-        f = {name: rt[:, i:i + 3] for name, i in _TRIPLES.items()} | {name: rows[i] for name, i in _SINGLES.items()}
+        f = {name: rt[:, i : i + 3] for name, i in _TRIPLES.items()} | {
+            name: rows[i] for name, i in _SINGLES.items()
+        }
     else:
-        f = ({name: rows[i:i + 3].T.reshape(shape + (3,)) for name, i in _TRIPLES.items()}
-             | {name: rows[i].reshape(shape) for name, i in _SINGLES.items()})
+        f = {name: rows[i : i + 3].T.reshape(shape + (3,)) for name, i in _TRIPLES.items()} | {
+            name: rows[i].reshape(shape) for name, i in _SINGLES.items()
+        }
     out = object.__new__(InverseDynamics)  # the frozen dataclass's fields, without its per-field __setattr__
-    out.__dict__.update(f, tau=tau.reshape(shape + (3,)), lam=lam.reshape(shape + (3,)), singular=singular,
-                        crossable=crossable)
+    out.__dict__.update(
+        f,
+        tau=tau.reshape(shape + (3,)),
+        lam=lam.reshape(shape + (3,)),
+        singular=singular,
+        crossable=crossable,
+    )
     return out
 
 
@@ -273,16 +314,28 @@ def _why_infinite(out, n: int, singular: bool, order: int = 0, given: int = 2, r
     if not singular:
         return "the model is singular there"
     leg3, fivebar = (np.full(n + 1, np.nan),) * 2 if residuals is None else residuals
-    kinds = [(Type2Kind.LEG3, "the platform is at leg 3's orientation singularity (C, B3, A3 aligned)",
-              f"{leg3[n]:.6g} N m", out.sine[n]),
-             (Type2Kind.FIVE_BAR, "the five-bar is at its Type 2 singularity (A1, C, A2 aligned)",
-              f"{fivebar[n]:.6g} N", out.fivebar_sine[n])]
+    kinds = [
+        (
+            Type2Kind.LEG3,
+            "the platform is at leg 3's orientation singularity (C, B3, A3 aligned)",
+            f"{leg3[n]:.6g} N m",
+            out.sine[n],
+        ),
+        (
+            Type2Kind.FIVE_BAR,
+            "the five-bar is at its Type 2 singularity (A1, C, A2 aligned)",
+            f"{fivebar[n]:.6g} N",
+            out.fivebar_sine[n],
+        ),
+    ]
     at = [(kind, text, res) for kind, text, res, sine in kinds if abs(sine) < SINGULAR_SINE]
     where = " and ".join(text for _, text, _ in at)
     residual = ", ".join(f"t_s^T w_p = {res} ({kind.value})" for kind, _, res in at)
     if order < 0:
-        return (f"{where}; det A vanishes there to a higher order in time than the motion's derivatives up to "
-                f"x^({given}) resolve (a motion that stops on the singularity needs the snap, xdddd) ({residual})")
+        return (
+            f"{where}; det A vanishes there to a higher order in time than the motion's derivatives up to "
+            f"x^({given}) resolve (a motion that stops on the singularity needs the snap, xdddd) ({residual})"
+        )
     return f"{where}, where the crossing condition t_s^T w_p = 0 (Eq. 5) or a higher-order one fails ({residual})"
 
 
@@ -310,15 +363,24 @@ def _estimated_jerk(Xdd, time, fix, singular, ndim):
                 "give the platform jerk (xddd) for the exact limit"
             )
         h1, h2 = t[n] - t[n - 1], t[n + 1] - t[n]
-        terms = np.array([-h2 / (h1 * (h1 + h2)) * Xdd[n - 1], (h2 - h1) / (h1 * h2) * Xdd[n],
-                          h1 / (h2 * (h1 + h2)) * Xdd[n + 1]])
+        terms = np.array(
+            [
+                -h2 / (h1 * (h1 + h2)) * Xdd[n - 1],
+                (h2 - h1) / (h1 * h2) * Xdd[n],
+                h1 / (h2 * (h1 + h2)) * Xdd[n + 1],
+            ]
+        )
         jerk = terms.sum(axis=0)
         # a difference of equal accelerations (a rest between symmetric neighbours) is 0, not its rounding
         out[i] = np.where(np.abs(jerk) <= 4 * np.finfo(float).eps * np.abs(terms).sum(axis=0), 0.0, jerk)
-    warnings.warn(SingularityWarning(
-        f"{len(fix)} sample(s) lie exactly on a Type 2 singularity, first sample {int(fix[0])}, and no jerk "
-        "is given: tau there uses a jerk estimated from the neighbouring accelerations (give the jerk for the "
-        "exact limit)"), stacklevel=3)
+    warnings.warn(
+        SingularityWarning(
+            f"{len(fix)} sample(s) lie exactly on a Type 2 singularity, first sample {int(fix[0])}, and no jerk "
+            "is given: tau there uses a jerk estimated from the neighbouring accelerations (give the jerk for the "
+            "exact limit)"
+        ),
+        stacklevel=3,
+    )
     return out
 
 
@@ -355,8 +417,18 @@ class DynamicModel:
     def torques(self, x, xd, xdd) -> tuple[float, float, float]:
         """tau (N m) at one sample; each argument a sequence of 3 floats."""
         try:
-            t1, t2, t3, regular = self._tau(self._args, float(x[0]), float(x[1]), float(x[2]), float(xd[0]),
-                                            float(xd[1]), float(xd[2]), float(xdd[0]), float(xdd[1]), float(xdd[2]))
+            t1, t2, t3, regular = self._tau(
+                self._args,
+                float(x[0]),
+                float(x[1]),
+                float(x[2]),
+                float(xd[0]),
+                float(xd[1]),
+                float(xd[2]),
+                float(xdd[0]),
+                float(xdd[1]),
+                float(xdd[2]),
+            )
         except ZeroDivisionError:  # plain floats: a leg exactly stretched or unreachable
             regular = False
         if not regular:  # unreachable, near a singularity or not finite: the batch path's answer (or error)

@@ -68,11 +68,18 @@ def constants(design: Design) -> Constants:
     p = reduced_parameters(design)
     O = design.base
     return Constants(
-        Ox=tuple(map(float, O[:, 0])), Oy=tuple(map(float, O[:, 1])),
-        L1=tuple(map(float, design.L1)), L2=tuple(map(float, design.L2)),
-        gamma=tuple(float(s) for s in design.working), R=float(design.R),
-        J=tuple(map(float, p.J)), K=tuple(map(float, p.K)),
-        m_rp=p.m_rp, I_rp=p.I_rp, I_r3=p.I_r3, I_r4=p.I_r4,
+        Ox=tuple(map(float, O[:, 0])),
+        Oy=tuple(map(float, O[:, 1])),
+        L1=tuple(map(float, design.L1)),
+        L2=tuple(map(float, design.L2)),
+        gamma=tuple(float(s) for s in design.working),
+        R=float(design.R),
+        J=tuple(map(float, p.J)),
+        K=tuple(map(float, p.K)),
+        m_rp=p.m_rp,
+        I_rp=p.I_rp,
+        I_r3=p.I_r3,
+        I_r4=p.I_r4,
     )
 
 
@@ -122,7 +129,7 @@ class Outputs:
             return self.rows[_ROW[name]]
         if name + "1" in _ROW:
             k = _ROW[name + "1"]
-            return self.rows[k:k + 3].T
+            return self.rows[k : k + 3].T
         raise AttributeError(name)
 
 
@@ -175,7 +182,9 @@ def _scalar_rows(k: Constants, X, Xd, Xdd) -> np.ndarray | None:
             out[:, j] = backends.SCALAR.model(k, *args)
         except (ZeroDivisionError, ValueError, OverflowError):  # plain floats raise where numpy gives inf/NaN
             with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-                out[:, j] = np.stack(np.broadcast_arrays(*source.model(k, *np.asarray(args)[:, None]))).ravel()
+                out[:, j] = np.stack(
+                    np.broadcast_arrays(*source.model(k, *np.asarray(args)[:, None]))
+                ).ravel()
     return out
 
 

@@ -81,7 +81,9 @@ def reduced_parameters(design: Design) -> ReducedParameters:
     (0.005026, 1.497934)
     """
     L1, L2 = design.lengths
-    m1, m2, I1, I2, r1, r2 = (np.asarray(v) for v in (design.m1, design.m2, design.I1, design.I2, design.r1, design.r2))
+    m1, m2, I1, I2, r1, r2 = (
+        np.asarray(v) for v in (design.m1, design.m2, design.I1, design.I2, design.r1, design.r2)
+    )
     g = I2 / L2**2
     a_AA = m2 * (1 - r2) ** 2 + g  # coefficient of |v_A|^2 in 2 T_2i
     a_BB = m2 * r2**2 + g  # of |v_B|^2
@@ -139,6 +141,7 @@ def kinetic_energy_rate(design: Design, x, xd, xdd):
         np.sum(p.J * qd * qdd + p.K * (qdd * vn + qd * vn_dot), axis=-1)
         + p.m_rp * (xd[..., 0] * xdd[..., 0] + xd[..., 1] * xdd[..., 1])
         + p.I_rp * phid * phidd
-        + p.I_r3 * ((qdd[..., 2] * phid + qd[..., 2] * phidd) * np.cos(d) - qd[..., 2] * phid * np.sin(d) * dd)
+        + p.I_r3
+        * ((qdd[..., 2] * phid + qd[..., 2] * phidd) * np.cos(d) - qd[..., 2] * phid * np.sin(d) * dd)
         + p.I_r4 * (phidd * ve + phid * ve_dot)
     )

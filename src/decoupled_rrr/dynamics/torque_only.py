@@ -57,15 +57,18 @@ def _in_threads(batch, a, X, Xd, Xdd, O) -> int:
 
 def _buffer(out, shape) -> np.ndarray:
     if not isinstance(out, np.ndarray) or out.dtype != np.float64 or out.shape != shape:
-        raise InputError(f"out must be a float64 array of shape {shape} like x, got "
-                         f"{type(out).__name__ if not isinstance(out, np.ndarray) else f'{out.dtype} {out.shape}'}")
+        raise InputError(
+            f"out must be a float64 array of shape {shape} like x, got "
+            f"{type(out).__name__ if not isinstance(out, np.ndarray) else f'{out.dtype} {out.shape}'}"
+        )
     if not (out.flags.c_contiguous and out.flags.writeable):
         raise InputError("out must be a writeable C-contiguous array")
     return out
 
 
-def torques(design: Design, x, xd, xdd, xddd=None, out=None, *, xdddd=None,
-            backend: Backend | str | None = None) -> np.ndarray:
+def torques(
+    design: Design, x, xd, xdd, xddd=None, out=None, *, xdddd=None, backend: Backend | str | None = None
+) -> np.ndarray:
     """Actuator torques (N m) along a platform motion, and nothing else; shape (..., 3) like x.
 
     The compiled torque-only path of :func:`~.inverse.inverse_dynamics` (same Eqs. 3-4, same
@@ -152,6 +155,8 @@ def _full_model_where_flagged(design, x, xd, xdd, higher, X, Xd, Xdd, O, backend
         except (InputError, SingularityWarning):
             r = None
     if r is None:
-        O[:] = inverse_dynamics(design, x, xd, xdd, xddd=higher[0], xdddd=higher[1], backend=backend).tau.reshape(-1, 3)
+        O[:] = inverse_dynamics(
+            design, x, xd, xdd, xddd=higher[0], xdddd=higher[1], backend=backend
+        ).tau.reshape(-1, 3)
     else:
         O[bad] = r.tau

@@ -75,8 +75,9 @@ def _view_limits(design, poses, margin: float = 0.05):
     from ..geometry import inverse_geometry
 
     j = inverse_geometry(design, poses, mask=True)
-    pts = np.concatenate([np.broadcast_to(design.base, j.A.shape).reshape(-1, 2), j.A.reshape(-1, 2),
-                          j.B.reshape(-1, 2)])
+    pts = np.concatenate(
+        [np.broadcast_to(design.base, j.A.shape).reshape(-1, 2), j.A.reshape(-1, 2), j.B.reshape(-1, 2)]
+    )
     pts = pts[np.all(np.isfinite(pts), axis=1)]
     lo, hi = pts.min(0) - margin, pts.max(0) + margin
     c, half = 0.5 * (lo + hi), 0.5 * float(np.max(hi - lo))
@@ -126,13 +127,28 @@ def _write_gif(frames, path: Path, fps: float) -> None:
     mosaic = Image.fromarray(np.concatenate(pick, axis=0))
     palette = mosaic.quantize(colors=255, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
     images = [Image.fromarray(f).quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
-    images[0].save(path, save_all=True, append_images=images[1:], duration=int(round(1000.0 / fps)), loop=0,
-                   optimize=False)
+    images[0].save(
+        path,
+        save_all=True,
+        append_images=images[1:],
+        duration=int(round(1000.0 / fps)),
+        loop=0,
+        optimize=False,
+    )
 
 
-def animate(plan, output_dir: str | os.PathLike, *, stem: str = "animation", frames: int = 72,
-            slowdown: float = 4.0, dpi: int = 80, size=(8.0, 3.6), mp4: bool = True,
-            progress: bool = False) -> AnimationResult:
+def animate(
+    plan,
+    output_dir: str | os.PathLike,
+    *,
+    stem: str = "animation",
+    frames: int = 72,
+    slowdown: float = 4.0,
+    dpi: int = 80,
+    size=(8.0, 3.6),
+    mp4: bool = True,
+    progress: bool = False,
+) -> AnimationResult:
     """Render the plan's motion as ``output_dir/stem.gif`` (and ``stem.mp4`` with ffmpeg).
 
     Parameters
@@ -206,8 +222,14 @@ def animate(plan, output_dir: str | os.PathLike, *, stem: str = "animation", fra
             side.set_visible(False)
         ax_r.grid(False)
         dense = plan.motion.evaluate(np.linspace(0.0, T, 241), jerk=False).x  # path of B3, faint
-        ax_r.plot(dense[:, 0] + design.R * np.cos(dense[:, 2]), dense[:, 1] + design.R * np.sin(dense[:, 2]),
-                  color=COLORS["reference"], lw=0.8, ls=":", zorder=1)
+        ax_r.plot(
+            dense[:, 0] + design.R * np.cos(dense[:, 2]),
+            dense[:, 1] + design.R * np.sin(dense[:, 2]),
+            color=COLORS["reference"],
+            lw=0.8,
+            ls=":",
+            zorder=1,
+        )
         robot_artists: list = []
         title_y = [None]  # automatic until the layout is fixed, then pinned (axes without axis move it)
 
@@ -223,8 +245,11 @@ def animate(plan, output_dir: str | os.PathLike, *, stem: str = "animation", fra
             ax_r.set_aspect("equal")
             near = [ts for ts in plan.singular_times if abs(t - ts) < sing_tol]
             note = "  singular" if near else ""
-            ax_r.set_title(f"t = {t:.3f} s   φ = {np.degrees(poses[k, 2]):.1f}°{note}",
-                           color=COLORS["tau3"] if near else "k", y=title_y[0])
+            ax_r.set_title(
+                f"t = {t:.3f} s   φ = {np.degrees(poses[k, 2]):.1f}°{note}",
+                color=COLORS["tau3"] if near else "k",
+                y=title_y[0],
+            )
             n = int(np.searchsorted(t_all, t, side="right"))
             for i in range(3):
                 done[i].set_data(t_all[:n], tau[:n, i])
@@ -236,8 +261,12 @@ def animate(plan, output_dir: str | os.PathLike, *, stem: str = "animation", fra
         out_mp4 = output_dir / f"{stem}.mp4" if (mp4 and FFMpegWriter.isAvailable()) else None
         mp4_writer = None
         if out_mp4 is not None:
-            mp4_writer = FFMpegWriter(fps=fps, codec="libx264", bitrate=-1,
-                                      extra_args=["-pix_fmt", "yuv420p", "-preset", "veryfast", "-crf", "26"])
+            mp4_writer = FFMpegWriter(
+                fps=fps,
+                codec="libx264",
+                bitrate=-1,
+                extra_args=["-pix_fmt", "yuv420p", "-preset", "veryfast", "-crf", "26"],
+            )
         bar = None
         if progress:
             from tqdm import tqdm
@@ -248,8 +277,12 @@ def animate(plan, output_dir: str | os.PathLike, *, stem: str = "animation", fra
         fig.set_layout_engine("none")
         title_y[0] = float(ax_r.title.get_position()[1])
         ax_r.title.set_y(title_y[0])
-        background = _freeze_background(fig, dynamic=done + markers + [cursor] + robot_artists,
-                                        titles=[ax_r.title], image=mp4_writer is not None)
+        background = _freeze_background(
+            fig,
+            dynamic=done + markers + [cursor] + robot_artists,
+            titles=[ax_r.title],
+            image=mp4_writer is not None,
+        )
         back = background[..., :3].astype(np.float32)
         frames = []
         with contextlib.ExitStack() as stack:  # ffmpeg is closed even on error
@@ -271,5 +304,11 @@ def animate(plan, output_dir: str | os.PathLike, *, stem: str = "animation", fra
                     bar.update()
         _write_gif(frames, out_gif, fps)
         width, height = (int(round(v * dpi)) for v in size)
-    return AnimationResult(gif=out_gif, mp4=out_mp4, times=times, fps=fps, size=(width, height),
-                           seconds=_time.perf_counter() - tic)
+    return AnimationResult(
+        gif=out_gif,
+        mp4=out_mp4,
+        times=times,
+        fps=fps,
+        size=(width, height),
+        seconds=_time.perf_counter() - tic,
+    )

@@ -34,8 +34,16 @@ from ..design import Design
 from ..geometry import inverse_geometry
 from ..singularities import design_verdicts
 
-__all__ = ["RobotArtists", "RegionArtists", "draw_robot", "tidy_labels", "mark_alignment", "draw_rotation_region",
-           "ROBOT_COLORS", "REGION_COLORS"]
+__all__ = [
+    "RobotArtists",
+    "RegionArtists",
+    "draw_robot",
+    "tidy_labels",
+    "mark_alignment",
+    "draw_rotation_region",
+    "ROBOT_COLORS",
+    "REGION_COLORS",
+]
 
 ROBOT_COLORS = {
     "proximal": "#1f4e79",  # O_i A_i, the actuated links
@@ -91,8 +99,16 @@ class RobotArtists:
 
     def all(self) -> list:
         """Every artist drawn, e.g. to remove the robot before drawing the next frame."""
-        return [*self.proximal, *self.distal, self.platform, self.joints, self.base,
-                *self.angles.values(), *self.labels.values(), *self.guides]
+        return [
+            *self.proximal,
+            *self.distal,
+            self.platform,
+            self.joints,
+            self.base,
+            *self.angles.values(),
+            *self.labels.values(),
+            *self.guides,
+        ]
 
 
 def _arc(center, start, stop, radius, n=48):
@@ -101,9 +117,19 @@ def _arc(center, start, stop, radius, n=48):
     return center[0] + radius * np.cos(a), center[1] + radius * np.sin(a)
 
 
-def draw_robot(ax, design: Design, pose, *, labels: bool = False, working=None, color: str | None = None,
-               linewidth: float = 2.5, alpha: float = 1.0, zorder: float = 2.0, angle_radius: float | None = None,
-               ) -> RobotArtists:
+def draw_robot(
+    ax,
+    design: Design,
+    pose,
+    *,
+    labels: bool = False,
+    working=None,
+    color: str | None = None,
+    linewidth: float = 2.5,
+    alpha: float = 1.0,
+    zorder: float = 2.0,
+    angle_radius: float | None = None,
+) -> RobotArtists:
     """Draw the robot at one pose on ``ax``, as in the paper's Fig. 1a.
 
     Parameters
@@ -145,22 +171,61 @@ def draw_robot(ax, design: Design, pose, *, labels: bool = False, working=None, 
     style = dict(lw=linewidth, alpha=alpha, solid_capstyle="round")
 
     proximal = tuple(
-        ax.plot([O[i, 0], A[i, 0]], [O[i, 1], A[i, 1]], color=col["proximal"], zorder=zorder, gid=f"proximal{i + 1}",
-                **style)[0]
+        ax.plot(
+            [O[i, 0], A[i, 0]],
+            [O[i, 1], A[i, 1]],
+            color=col["proximal"],
+            zorder=zorder,
+            gid=f"proximal{i + 1}",
+            **style,
+        )[0]
         for i in range(3)
     )
     distal = tuple(
-        ax.plot([A[i, 0], B[i, 0]], [A[i, 1], B[i, 1]], color=col["distal"], zorder=zorder, gid=f"distal{i + 1}",
-                **style)[0]
+        ax.plot(
+            [A[i, 0], B[i, 0]],
+            [A[i, 1], B[i, 1]],
+            color=col["distal"],
+            zorder=zorder,
+            gid=f"distal{i + 1}",
+            **style,
+        )[0]
         for i in range(3)
     )
-    (platform,) = ax.plot([C[0], B3[0]], [C[1], B3[1]], color=col["platform"], zorder=zorder + 0.1, gid="platform",
-                          **dict(style, lw=linewidth * 1.6))
+    (platform,) = ax.plot(
+        [C[0], B3[0]],
+        [C[1], B3[1]],
+        color=col["platform"],
+        zorder=zorder + 0.1,
+        gid="platform",
+        **dict(style, lw=linewidth * 1.6),
+    )
     pts = np.array([A[0], A[1], A[2], C, B3])
-    (joints,) = ax.plot(pts[:, 0], pts[:, 1], "o", ms=5, mfc=col["joint"], mec=col["base"], mew=1.2, ls="none",
-                        alpha=alpha, zorder=zorder + 0.2, gid="joints")
-    (base,) = ax.plot(O[:, 0], O[:, 1], "^", ms=9, mfc=col["base"], mec=col["base"], ls="none", alpha=alpha,
-                      zorder=zorder + 0.2, gid="base")
+    (joints,) = ax.plot(
+        pts[:, 0],
+        pts[:, 1],
+        "o",
+        ms=5,
+        mfc=col["joint"],
+        mec=col["base"],
+        mew=1.2,
+        ls="none",
+        alpha=alpha,
+        zorder=zorder + 0.2,
+        gid="joints",
+    )
+    (base,) = ax.plot(
+        O[:, 0],
+        O[:, 1],
+        "^",
+        ms=9,
+        mfc=col["base"],
+        mec=col["base"],
+        ls="none",
+        alpha=alpha,
+        zorder=zorder + 0.2,
+        gid="base",
+    )
     art = RobotArtists(proximal, distal, platform, joints, base)
     if labels:
         _label(ax, design, pose, j, art, col, angle_radius, zorder)
@@ -185,9 +250,12 @@ def _label(ax, design, pose, j, art, col, radius, zorder):
     centroid = np.mean(np.vstack([O, A, C]), axis=0)
     for i in range(3):
         below = 1.0 if O[i, 1] <= centroid[1] else -1.0  # base labels outside the robot
-        art.labels[f"O{i + 1}"] = ax.text(O[i, 0], O[i, 1] - below * 1.6 * off, f"$O_{i + 1}$", gid=f"label O{i + 1}",
-                                          **text)
-        art.labels[f"A{i + 1}"] = ax.text(*away(A[i], O[i], j.B[i]), f"$A_{i + 1}$", gid=f"label A{i + 1}", **text)
+        art.labels[f"O{i + 1}"] = ax.text(
+            O[i, 0], O[i, 1] - below * 1.6 * off, f"$O_{i + 1}$", gid=f"label O{i + 1}", **text
+        )
+        art.labels[f"A{i + 1}"] = ax.text(
+            *away(A[i], O[i], j.B[i]), f"$A_{i + 1}$", gid=f"label A{i + 1}", **text
+        )
     art.labels["C"] = ax.text(*away(C, A[0], A[1], B3), "$C$", gid="label C", **text)
     art.labels["B3"] = ax.text(*away(B3, C, A[2]), "$B_3$", gid="label B3", **text)
     for i in range(3):
@@ -205,18 +273,30 @@ def _label(ax, design, pose, j, art, col, radius, zorder):
         art.angles[name] = arc
         mid = 0.5 * angle
         art.anchors[name] = (p[0] + r * np.cos(mid), p[1] + r * np.sin(mid))
-        art.labels[name] = ax.text(p[0] + 1.45 * r * np.cos(mid), p[1] + 1.45 * r * np.sin(mid), tex,
-                                   gid=f"label {name}", **dict(text, color=col["angle"], fontsize=8))
+        art.labels[name] = ax.text(
+            p[0] + 1.45 * r * np.cos(mid),
+            p[1] + 1.45 * r * np.sin(mid),
+            tex,
+            gid=f"label {name}",
+            **dict(text, color=col["angle"], fontsize=8),
+        )
     # base frame at O1: x0 along O1 O2 (drawn past O2), y0 normal to it
     lx, ly = float(design.xO2) + 0.3 * scale, 0.35 * scale
     arrow = dict(arrowstyle="-|>", color=col["base"], lw=1.0, shrinkA=0, shrinkB=0)
-    for name, tip, tex, align, shift in (("x0", (lx, 0.0), r"$\mathbf{x}_0$", dict(ha="left", va="center"), (0.02, 0.0)),
-                                         ("y0", (0.0, ly), r"$\mathbf{y}_0$", dict(ha="center", va="bottom"), (0.0, 0.02))):
+    for name, tip, tex, align, shift in (
+        ("x0", (lx, 0.0), r"$\mathbf{x}_0$", dict(ha="left", va="center"), (0.02, 0.0)),
+        ("y0", (0.0, ly), r"$\mathbf{y}_0$", dict(ha="center", va="bottom"), (0.0, 0.02)),
+    ):
         ann = ax.annotate("", xy=tip, xytext=(0.0, 0.0), arrowprops=arrow, zorder=zorder - 0.4)
         ann.set_gid(f"axis {name}")
         art.guides.append(ann)
-        art.labels[name] = ax.text(tip[0] + shift[0] * scale, tip[1] + shift[1] * scale, tex, gid=f"label {name}",
-                                   **dict(text, **align))
+        art.labels[name] = ax.text(
+            tip[0] + shift[0] * scale,
+            tip[1] + shift[1] * scale,
+            tex,
+            gid=f"label {name}",
+            **dict(text, **align),
+        )
         art.anchors[name] = tip
     ax.update_datalim([(0.0, 0.0), (lx + 0.1 * scale, 0.0), (0.0, ly + 0.08 * scale), *(O - [0, 2 * off])])
 
@@ -224,8 +304,13 @@ def _label(ax, design, pose, j, art, col, radius, zorder):
 def _segments(art) -> list:
     """The straight pieces (data coordinates) of every line drawn for the robot, to keep labels off."""
     out = []
-    for line in [*art.proximal, *art.distal, art.platform, *art.angles.values(),
-                 *[g for g in art.guides if hasattr(g, "get_xydata")]]:
+    for line in [
+        *art.proximal,
+        *art.distal,
+        art.platform,
+        *art.angles.values(),
+        *[g for g in art.guides if hasattr(g, "get_xydata")],
+    ]:
         xy = np.asarray(line.get_xydata(), dtype=float)
         step = max(1, len(xy) // 8)
         xy = np.vstack([xy[::step], xy[-1:]])
@@ -248,10 +333,36 @@ def tidy_labels(ax, art: RobotArtists) -> None:
         return
     joints = [*np.asarray(art.joints.get_xydata()), *np.asarray(art.base.get_xydata())]
     points = {k: v for k, v in art.anchors.items() if k[0] in "OABC"}
-    order = [k for k in ("aligned", "C", "B3", "A1", "A2", "A3", "O1", "O2", "O3", "phi", "q11", "q12", "q13", "x0",
-                         "y0") if k in art.labels]
-    place_labels(ax, {k: art.labels[k] for k in order}, art.anchors, segments=_segments(art), points=joints,
-                 nearest=points, distances=(1.0, 1.6, 2.3, 3.2, 4.5))
+    order = [
+        k
+        for k in (
+            "aligned",
+            "C",
+            "B3",
+            "A1",
+            "A2",
+            "A3",
+            "O1",
+            "O2",
+            "O3",
+            "phi",
+            "q11",
+            "q12",
+            "q13",
+            "x0",
+            "y0",
+        )
+        if k in art.labels
+    ]
+    place_labels(
+        ax,
+        {k: art.labels[k] for k in order},
+        art.anchors,
+        segments=_segments(art),
+        points=joints,
+        nearest=points,
+        distances=(1.0, 1.6, 2.3, 3.2, 4.5),
+    )
 
 
 def mark_alignment(ax, design: Design, pose, art: RobotArtists | None = None, *, color: str = "#d62728"):
@@ -268,10 +379,22 @@ def mark_alignment(ax, design: Design, pose, art: RobotArtists | None = None, *,
     lo, hi = min(s), max(s)
     pad = 0.08 * (hi - lo)
     ends = np.array([A3 + (lo - pad) * u, A3 + (hi + pad) * u])
-    (line,) = ax.plot(ends[:, 0], ends[:, 1], ls=(0, (4, 3)), lw=1.0, color=color, zorder=2.15, gid="alignment")
+    (line,) = ax.plot(
+        ends[:, 0], ends[:, 1], ls=(0, (4, 3)), lw=1.0, color=color, zorder=2.15, gid="alignment"
+    )
     mid = A3 + 0.5 * (lo + hi) * u
-    text = ax.text(mid[0], mid[1], "$A_3$, $C$, $B_3$ aligned", color=color, fontsize=8, ha="center", va="center",
-                   zorder=4, gid="label aligned", bbox=dict(fc="white", ec="none", alpha=0.85, pad=1.0))
+    text = ax.text(
+        mid[0],
+        mid[1],
+        "$A_3$, $C$, $B_3$ aligned",
+        color=color,
+        fontsize=8,
+        ha="center",
+        va="center",
+        zorder=4,
+        gid="label aligned",
+        bbox=dict(fc="white", ec="none", alpha=0.85, pad=1.0),
+    )
     if art is not None:
         art.guides.append(line)
         art.labels["aligned"] = text
@@ -308,8 +431,16 @@ class RegionArtists:
     fivebar: object = None
 
 
-def draw_rotation_region(ax, design: Design, region, *, colors=REGION_COLORS, legend: bool = True,
-                         start=None, fivebar_singularity: bool = True) -> RegionArtists:
+def draw_rotation_region(
+    ax,
+    design: Design,
+    region,
+    *,
+    colors=REGION_COLORS,
+    legend: bool = True,
+    start=None,
+    fivebar_singularity: bool = True,
+) -> RegionArtists:
     """Draw the full-rotation region of C over the five-bar's reachable region.
 
     Parameters
@@ -342,34 +473,68 @@ def draw_rotation_region(ax, design: Design, region, *, colors=REGION_COLORS, le
     dy = (y[-1] - y[0]) / max(len(y) - 1, 1)
     extent = (x[0] - dx / 2, x[-1] + dx / 2, y[0] - dy / 2, y[-1] + dy / 2)
     cmap = ListedColormap(list(colors))
-    image = ax.imshow(category, origin="lower", extent=extent, cmap=cmap, norm=BoundaryNorm([-0.5, 0.5, 1.5, 2.5], 3),
-                      interpolation="nearest", zorder=0)
+    image = ax.imshow(
+        category,
+        origin="lower",
+        extent=extent,
+        cmap=cmap,
+        norm=BoundaryNorm([-0.5, 0.5, 1.5, 2.5], 3),
+        interpolation="nearest",
+        zorder=0,
+    )
     image.set_gid("region")
     boundary = []
     for level, c in ((0.5, "#4f81bd"), (1.5, "#2e7d32")):
         if category.min() < level < category.max():
             boundary.append(ax.contour(x, y, category, levels=[level], colors=c, linewidths=1.0, zorder=1))
-    handles = [Patch(facecolor=colors[1], edgecolor="#4f81bd", label="C reached by the five-bar"),
-               Patch(facecolor=colors[2], edgecolor="#2e7d32", label="full platform rotation")]
+    handles = [
+        Patch(facecolor=colors[1], edgecolor="#4f81bd", label="C reached by the five-bar"),
+        Patch(facecolor=colors[2], edgecolor="#2e7d32", label="full platform rotation"),
+    ]
     fivebar = None
     if fivebar_singularity:
         X, Y = np.meshgrid(x, y)
         v = design_verdicts(design, np.stack([X, Y], -1))
         sine = np.where(v.reach, v.fivebar_sine, np.nan)
         if np.nanmin(sine) < 0 < np.nanmax(sine):
-            fivebar = ax.contour(x, y, sine, levels=[0.0], colors="#555555", linewidths=1.0, linestyles="--", zorder=1)
+            fivebar = ax.contour(
+                x, y, sine, levels=[0.0], colors="#555555", linewidths=1.0, linestyles="--", zorder=1
+            )
             fivebar.set_gid("fivebar singularity")
-            handles.append(Line2D([], [], color="#555555", lw=1.0, ls="--", label="five-bar singularity (A1, C, A2 aligned)"))
+            handles.append(
+                Line2D(
+                    [], [], color="#555555", lw=1.0, ls="--", label="five-bar singularity (A1, C, A2 aligned)"
+                )
+            )
     O = design.base
-    (base,) = ax.plot(O[:, 0], O[:, 1], "^", ms=8, color=ROBOT_COLORS["base"], ls="none", zorder=3, gid="base")
+    (base,) = ax.plot(
+        O[:, 0], O[:, 1], "^", ms=8, color=ROBOT_COLORS["base"], ls="none", zorder=3, gid="base"
+    )
     labels = {}
     for i in range(3):
-        labels[f"O{i + 1}"] = ax.text(O[i, 0], O[i, 1] - 0.03, f"$O_{i + 1}$", ha="center", va="top", fontsize=9,
-                                      zorder=3, gid=f"label O{i + 1}")
+        labels[f"O{i + 1}"] = ax.text(
+            O[i, 0],
+            O[i, 1] - 0.03,
+            f"$O_{i + 1}$",
+            ha="center",
+            va="top",
+            fontsize=9,
+            zorder=3,
+            gid=f"label O{i + 1}",
+        )
     if start is not None:
         s = np.asarray(start, dtype=float)
-        (mark,) = ax.plot([s[0]], [s[1]], "*", ms=11, color=ROBOT_COLORS["platform"], ls="none", zorder=4, gid="start",
-                          label=f"C = ({s[0]:g}, {s[1]:g}) m")
+        (mark,) = ax.plot(
+            [s[0]],
+            [s[1]],
+            "*",
+            ms=11,
+            color=ROBOT_COLORS["platform"],
+            ls="none",
+            zorder=4,
+            gid="start",
+            label=f"C = ({s[0]:g}, {s[1]:g}) m",
+        )
         handles.append(mark)
     if legend:
         ax.legend(handles=handles, loc="upper right", fontsize=8, framealpha=0.9)

@@ -89,8 +89,17 @@ def _area(a, b) -> float:
     return max(w, 0.0) * max(h, 0.0)
 
 
-def place_labels(ax, labels: dict, anchors: dict, *, segments=(), points=(), distances=(1.0, 1.6, 2.3),
-                 offset_pt: float = 7.0, nearest: dict | None = None) -> None:
+def place_labels(
+    ax,
+    labels: dict,
+    anchors: dict,
+    *,
+    segments=(),
+    points=(),
+    distances=(1.0, 1.6, 2.3),
+    offset_pt: float = 7.0,
+    nearest: dict | None = None,
+) -> None:
     """Move each text of ``labels`` next to its anchor so that it overprints as little as possible.
 
     Parameters
@@ -136,14 +145,17 @@ def place_labels(ax, labels: dict, anchors: dict, *, segments=(), points=(), dis
                 u = np.array([np.cos(a), np.sin(a)])
                 # distance from the anchor to the box edge along u, plus the offset
                 reach = 0.5 * min(w / max(abs(u[0]), 1e-9), h / max(abs(u[1]), 1e-9))
-                candidates.append((anchor + u * (reach + dist * offset_pt * px_per_pt), 0.2 * ring + 0.01 * (a / np.pi)))
+                candidates.append(
+                    (anchor + u * (reach + dist * offset_pt * px_per_pt), 0.2 * ring + 0.01 * (a / np.pi))
+                )
         for c, cost in candidates:
             box = type(box0).from_bounds(c[0] - w / 2, c[1] - h / 2, w, h)
             cost += sum(10.0 * _area(box, b) / (w * h) + 1.0 for b in placed if box.overlaps(b))
             cost += 3.0 * _hits(box.padded(2.0 * px_per_pt), P, Q)  # links are drawn ~4 pt wide
             (bx0, by0), (bx1, by1) = box.padded(3).get_points()
-            cost += 2.0 * np.count_nonzero((pts_px[:, 0] >= bx0) & (pts_px[:, 0] <= bx1) &
-                                           (pts_px[:, 1] >= by0) & (pts_px[:, 1] <= by1))
+            cost += 2.0 * np.count_nonzero(
+                (pts_px[:, 0] >= bx0) & (pts_px[:, 0] <= bx1) & (pts_px[:, 1] >= by0) & (pts_px[:, 1] <= by1)
+            )
             if title is not None and box.overlaps(title):
                 cost += 20.0
             inside = frame.x0 <= box.x0 and box.x1 <= frame.x1 and frame.y0 <= box.y0 and box.y1 <= frame.y1

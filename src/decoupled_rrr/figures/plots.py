@@ -51,11 +51,27 @@ __all__ = [
     "COLORS",
 ]
 
-COLORS = {"tau1": "#1f77b4", "tau2": "#2ca02c", "tau3": "#d62728", "phi": "#9467bd", "q13": "#8c564b",
-          "singular": "#555555", "reference": "#999999", "optimal": "#ff7f0e"}
+COLORS = {
+    "tau1": "#1f77b4",
+    "tau2": "#2ca02c",
+    "tau3": "#d62728",
+    "phi": "#9467bd",
+    "q13": "#8c564b",
+    "singular": "#555555",
+    "reference": "#999999",
+    "optimal": "#ff7f0e",
+}
 
-_STYLE = {"axes.grid": True, "grid.alpha": 0.3, "axes.spines.top": False, "axes.spines.right": False,
-          "font.size": 9, "axes.titlesize": 10, "legend.fontsize": 8, "svg.hashsalt": "decoupled-rrr"}
+_STYLE = {
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+    "font.size": 9,
+    "axes.titlesize": 10,
+    "legend.fontsize": 8,
+    "svg.hashsalt": "decoupled-rrr",
+}
 
 _NAMES = {"polynomial": "Case 1 (Eq. 8)", "crossing": "Case 2 (Eq. 9)", "optimal": "optimised"}
 _SUB = "₁₂₃"
@@ -85,16 +101,34 @@ def _figure(size) -> Figure:
     return fig
 
 
-def _mark_singular(ax, plan, *, label: bool, names: bool = True, color=None, ls="--", gid="singular",
-                   legend_text="singular instant") -> None:
+def _mark_singular(
+    ax,
+    plan,
+    *,
+    label: bool,
+    names: bool = True,
+    color=None,
+    ls="--",
+    gid="singular",
+    legend_text="singular instant",
+) -> None:
     """A vertical line at each singular instant (gid ``gid``), named φ_s1, φ_s2 at the top."""
     color = color or COLORS["singular"]
     for k, ts in enumerate(plan.singular_times):
         ax.axvline(ts, color=color, ls=ls, lw=0.8, gid=gid, label=legend_text if (label and k == 0) else None)
         if names:
-            ax.annotate(f"$\\phi_{{s{k + 1}}}$", xy=(ts, 1.0), xycoords=("data", "axes fraction"), xytext=(-2, -2),
-                        textcoords="offset points", ha="right", va="top", fontsize=8, color=color,
-                        gid="singular label")
+            ax.annotate(
+                f"$\\phi_{{s{k + 1}}}$",
+                xy=(ts, 1.0),
+                xycoords=("data", "axes fraction"),
+                xytext=(-2, -2),
+                textcoords="offset points",
+                ha="right",
+                va="top",
+                fontsize=8,
+                color=color,
+                gid="singular label",
+            )
 
 
 def find_lines(fig: Figure, gid: str) -> list[Line2D]:
@@ -141,22 +175,41 @@ def _peak_mark(ax, t, tau, i: int, *, long: bool) -> None:
     ax.plot([t[k]], [v], "o", ms=4, color=COLORS[f"tau{i + 1}"], gid="peak")
     text = f"peak |τ{_SUB[i]}| = {abs(v):.3g} N m" if long else f"peak {abs(v):.3g} N m"
     right = t[k] < t[0] + 0.6 * (t[-1] - t[0])
-    ax.annotate(text, xy=(t[k], v), xytext=(6 if right else -6, -3 if v > 0 else 3), textcoords="offset points",
-                ha="left" if right else "right", va="top" if v > 0 else "bottom", fontsize=7, gid="peak label")
+    ax.annotate(
+        text,
+        xy=(t[k], v),
+        xytext=(6 if right else -6, -3 if v > 0 else 3),
+        textcoords="offset points",
+        ha="left" if right else "right",
+        va="top" if v > 0 else "bottom",
+        fontsize=7,
+        gid="peak label",
+    )
 
 
 def _torque_axis(ax, plan, i: int, *, title: str | None, legend: bool) -> Line2D:
     t = plan.trajectory.time
     tau = plan.dynamics.tau[:, i]
-    (line,) = ax.plot(t, tau, color=COLORS[f"tau{i + 1}"], lw=1.2, gid=f"tau{i + 1}", label=f"$\\tau_{i + 1}$")
+    (line,) = ax.plot(
+        t, tau, color=COLORS[f"tau{i + 1}"], lw=1.2, gid=f"tau{i + 1}", label=f"$\\tau_{i + 1}$"
+    )
     _mark_singular(ax, plan, label=legend)
     lim = torque_axis_limit(plan, i)
     if lim is not None:
         ax.set_ylim(-lim, lim)
         for ts in plan.singular_times:  # every actuator's torque is unbounded there, not only tau_3
-            ax.annotate(f"$|\\tau_{i + 1}| \\to \\infty$", xy=(ts, 1.0), xycoords=("data", "axes fraction"),
-                        xytext=(3, -2), textcoords="offset points", fontsize=7 if i < 2 else 8,
-                        color=COLORS[f"tau{i + 1}"], ha="left", va="top", gid="infinity")
+            ax.annotate(
+                f"$|\\tau_{i + 1}| \\to \\infty$",
+                xy=(ts, 1.0),
+                xycoords=("data", "axes fraction"),
+                xytext=(3, -2),
+                textcoords="offset points",
+                fontsize=7 if i < 2 else 8,
+                color=COLORS[f"tau{i + 1}"],
+                ha="left",
+                va="top",
+                gid="infinity",
+            )
     else:
         ax.margins(y=0.15)
         _peak_mark(ax, t, tau, i, long=(i == 2))
@@ -198,8 +251,11 @@ def torque_figure(plan, *, title: str | None = None) -> Figure:
     ax1 = fig.add_subplot(gs[0, 1], sharex=ax3)
     ax2 = fig.add_subplot(gs[1, 1], sharex=ax3)
     if title is None:
-        title = (f"{plan_label(plan)}: $\\tau$ unbounded at the singular instants" if plan.unbounded
-                 else f"{plan_label(plan)}: peak $|\\tau_3|$ = {plan.peak_tau[2]:.3g} N m")
+        title = (
+            f"{plan_label(plan)}: $\\tau$ unbounded at the singular instants"
+            if plan.unbounded
+            else f"{plan_label(plan)}: peak $|\\tau_3|$ = {plan.peak_tau[2]:.3g} N m"
+        )
     _torque_axis(ax3, plan, 2, title=title, legend=True)
     _torque_axis(ax1, plan, 0, title="actuators 1 and 2", legend=False)
     _torque_axis(ax2, plan, 1, title=None, legend=False)
@@ -212,10 +268,27 @@ def torque_figure(plan, *, title: str | None = None) -> Figure:
 
 def _mark_reference_instants(ax, reference, y_of) -> None:
     """The reference plan's (Case 1's) singular instants: dotted lines and hollow dots on its curve."""
-    _mark_singular(ax, reference, label=True, names=False, color=COLORS["reference"], ls=":", gid="singular_reference",
-                   legend_text=f"singular instant, {plan_label(reference)}")
+    _mark_singular(
+        ax,
+        reference,
+        label=True,
+        names=False,
+        color=COLORS["reference"],
+        ls=":",
+        gid="singular_reference",
+        legend_text=f"singular instant, {plan_label(reference)}",
+    )
     ts = np.asarray(reference.singular_times)
-    ax.plot(ts, y_of(ts), "o", mfc="white", mec=COLORS["reference"], ms=5, ls="none", gid="singular_point_reference")
+    ax.plot(
+        ts,
+        y_of(ts),
+        "o",
+        mfc="white",
+        mec=COLORS["reference"],
+        ms=5,
+        ls="none",
+        gid="singular_point_reference",
+    )
 
 
 @_styled
@@ -230,8 +303,18 @@ def phi_figure(plan, *, reference=None, title: str | None = "platform angle $\\p
     t = plan.trajectory.time
     if reference is not None:
         tr, yr = reference.trajectory.time, np.degrees(reference.trajectory.x[:, 2])
-        ax.plot(tr, yr, color=COLORS["reference"], ls=":", lw=1.2, gid="phi_reference", label=plan_label(reference))
-    ax.plot(t, np.degrees(plan.trajectory.x[:, 2]), color=COLORS["phi"], lw=1.5, gid="phi", label=plan_label(plan))
+        ax.plot(
+            tr,
+            yr,
+            color=COLORS["reference"],
+            ls=":",
+            lw=1.2,
+            gid="phi_reference",
+            label=plan_label(reference),
+        )
+    ax.plot(
+        t, np.degrees(plan.trajectory.x[:, 2]), color=COLORS["phi"], lw=1.5, gid="phi", label=plan_label(plan)
+    )
     _mark_singular(ax, plan, label=True, names=False, legend_text=f"singular instant, {plan_label(plan)}")
     if reference is not None:
         _mark_reference_instants(ax, reference, lambda ts: np.interp(ts, tr, yr))
@@ -239,8 +322,15 @@ def phi_figure(plan, *, reference=None, title: str | None = "platform angle $\\p
         d = float(np.degrees(ps))
         ax.axhline(d, color=COLORS["singular"], ls=":", lw=0.7, gid="singular_phi")
         ax.plot([ts], [d], "o", color=COLORS["tau3"], ms=5, gid="singular_point")
-        ax.annotate(f"$\\phi_{{s{k + 1}}}$ = {d:.2f}°", xy=(ts, d), xytext=(6, -4), textcoords="offset points",
-                    fontsize=8, va="top", gid="singular value")
+        ax.annotate(
+            f"$\\phi_{{s{k + 1}}}$ = {d:.2f}°",
+            xy=(ts, d),
+            xytext=(6, -4),
+            textcoords="offset points",
+            fontsize=8,
+            va="top",
+            gid="singular value",
+        )
     ax.set_xlim(t[0], t[-1])
     ax.set_xlabel("t (s)")
     ax.set_ylabel("$\\phi$ (deg)")
@@ -269,7 +359,15 @@ def q13_figure(plan, *, reference=None, title: str | None = "actuator 3: $q_{13}
     t = plan.trajectory.time
     if reference is not None:
         tr, qr = reference.trajectory.time, _q13_deg(reference)
-        ax.plot(tr, qr, color=COLORS["reference"], ls=":", lw=1.2, gid="q13_reference", label=plan_label(reference))
+        ax.plot(
+            tr,
+            qr,
+            color=COLORS["reference"],
+            ls=":",
+            lw=1.2,
+            gid="q13_reference",
+            label=plan_label(reference),
+        )
     q = _q13_deg(plan)
     ax.plot(t, q, color=COLORS["q13"], lw=1.5, gid="q13", label=plan_label(plan))
     _mark_singular(ax, plan, label=True, legend_text=f"singular instant, {plan_label(plan)}")
@@ -288,18 +386,30 @@ def q13_figure(plan, *, reference=None, title: str | None = "actuator 3: $q_{13}
     labels, anchors = {}, {}
     for k, i in enumerate(idx):
         v = float(q[i])
-        labels[k] = ax.text(t[i], v, f"$q_{{13}}$ = {v:.2f}° = {np.mod(v, 360.0):.1f}° (mod 360°)", fontsize=8,
-                            color=COLORS["tau3"], gid="q13 value")
+        labels[k] = ax.text(
+            t[i],
+            v,
+            f"$q_{{13}}$ = {v:.2f}° = {np.mod(v, 360.0):.1f}° (mod 360°)",
+            fontsize=8,
+            color=COLORS["tau3"],
+            gid="q13 value",
+        )
         anchors[k] = (t[i], v)
     step = max(1, len(t) // 200)
-    segments = [(a, b) for ln in ax.get_lines() if len(ln.get_xdata()) > 2
-                for a, b in zip(ln.get_xydata()[::step][:-1], ln.get_xydata()[::step][1:])]
+    segments = [
+        (a, b)
+        for ln in ax.get_lines()
+        if len(ln.get_xdata()) > 2
+        for a, b in zip(ln.get_xydata()[::step][:-1], ln.get_xydata()[::step][1:])
+    ]
     place_labels(ax, labels, anchors, segments=segments, distances=(0.5, 1.0, 2.0))
     return fig
 
 
 @_styled
-def torque_comparison_figure(plans, *, labels=None, title: str | None = None, objective: str | None = None) -> Figure:
+def torque_comparison_figure(
+    plans, *, labels=None, title: str | None = None, objective: str | None = None
+) -> Figure:
     """tau_1, tau_2, tau_3 of several bounded plans on shared axes (gids ``tau{i}_{k}``, plan k).
 
     For the report: Case 2 against the optimised plan. Each panel's title gives the peaks; the
@@ -311,18 +421,29 @@ def torque_comparison_figure(plans, *, labels=None, title: str | None = None, ob
 
     plans = list(plans)
     labels = labels or [plan_label(p) for p in plans]
-    styles = [dict(color=COLORS["reference"], ls="-", lw=1.2), dict(color=COLORS["optimal"], ls="-", lw=1.4),
-              dict(color=COLORS["tau3"], ls="--", lw=1.0)]
+    styles = [
+        dict(color=COLORS["reference"], ls="-", lw=1.2),
+        dict(color=COLORS["optimal"], ls="-", lw=1.4),
+        dict(color=COLORS["tau3"], ls="--", lw=1.0),
+    ]
     fig = _figure((9.0, 3.6))
     axes = fig.subplots(1, 3, sharex=True)
     handles = []
     for i, ax in enumerate(axes):
         for k, (plan, lab) in enumerate(zip(plans, labels)):
             st = styles[k % len(styles)]
-            (ln,) = ax.plot(plan.trajectory.time, plan.dynamics.tau[:, i], gid=f"tau{i + 1}_{k}", label=lab, **st)
+            (ln,) = ax.plot(
+                plan.trajectory.time, plan.dynamics.tau[:, i], gid=f"tau{i + 1}_{k}", label=lab, **st
+            )
             for j, ts in enumerate(plan.singular_times):
-                v = ax.axvline(ts, color=st["color"], ls=":", lw=0.9, gid="singular",
-                               label=f"singular instants, {lab}" if j == 0 else None)
+                v = ax.axvline(
+                    ts,
+                    color=st["color"],
+                    ls=":",
+                    lw=0.9,
+                    gid="singular",
+                    label=f"singular instants, {lab}" if j == 0 else None,
+                )
                 if i == 0 and j == 0:
                     handles.append((ln, v))
         ax.set_xlabel("t (s)")
@@ -330,20 +451,37 @@ def torque_comparison_figure(plans, *, labels=None, title: str | None = None, ob
         peaks = " → ".join(f"{p.peak_tau[i]:.3g}" for p in plans)
         ax.set_title(f"peak $|\\tau_{i + 1}|$: {peaks} N m", fontsize=9)
         ax.set_xlim(0.0, max(p.spec.duration for p in plans))
-        add_hover(fig, ax, plans[0].trajectory.time,
-                   [(f"{lab}: τ{_SUB[i]}", np.interp(plans[0].trajectory.time, p.trajectory.time, p.dynamics.tau[:, i]),
-                     "N m") for p, lab in zip(plans, labels)])
+        add_hover(
+            fig,
+            ax,
+            plans[0].trajectory.time,
+            [
+                (
+                    f"{lab}: τ{_SUB[i]}",
+                    np.interp(plans[0].trajectory.time, p.trajectory.time, p.dynamics.tau[:, i]),
+                    "N m",
+                )
+                for p, lab in zip(plans, labels)
+            ],
+        )
     order = [h for pair in handles for h in pair]
-    fig.legend(handles=order, labels=[h.get_label() for h in order], loc="outside lower center",
-               ncols=len(order), frameon=False, fontsize=8)
+    fig.legend(
+        handles=order,
+        labels=[h.get_label() for h in order],
+        loc="outside lower center",
+        ncols=len(order),
+        frameon=False,
+        fontsize=8,
+    )
     if title or objective:
         fig.suptitle("\n".join(s for s in (title, objective) if s), fontsize=10)
     return fig
 
 
 @_styled
-def robot_figure(design, pose, *, title: str | None = None, size=(4.2, 4.2), labels: bool = True,
-                 singular: bool = False) -> Figure:
+def robot_figure(
+    design, pose, *, title: str | None = None, size=(4.2, 4.2), labels: bool = True, singular: bool = False
+) -> Figure:
     """The robot at ``pose`` = [x, y, phi] (m, m, rad), drawn by :func:`decoupled_rrr.drawing.draw_robot`.
 
     ``singular``: mark leg 3's alignment (A3, C, B3 on one line, gid ``alignment``). Labels are
@@ -367,8 +505,9 @@ def robot_figure(design, pose, *, title: str | None = None, size=(4.2, 4.2), lab
     return fig
 
 
-def save_figure(fig: Figure, directory: str | os.PathLike, stem: str, *, formats=("png", "svg"),
-                dpi: int = 220) -> list[Path]:
+def save_figure(
+    fig: Figure, directory: str | os.PathLike, stem: str, *, formats=("png", "svg"), dpi: int = 220
+) -> list[Path]:
     """Write ``fig`` as ``directory/stem.{fmt}`` for each format; returns the paths.
 
     PNGs are at ``dpi`` (default 220: twice the 110 dpi of a screen figure, sharp on a phone or

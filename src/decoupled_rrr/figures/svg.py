@@ -24,9 +24,11 @@ from collections import Counter
 
 __all__ = ["inline_svg", "add_hover", "hover_text", "hover_rects", "number"]
 
-_AUTO_ID = re.compile(r"^(figure|axes|patch|line2d|text|xtick|ytick|matplotlib\.axis|legend|PathCollection|"
-                      r"LineCollection|PolyCollection|QuadMesh|image|FillBetweenPolyCollection|"
-                      r"LinearSegmentedColormap|ListedColormap|[a-z_]+)_\d+$")
+_AUTO_ID = re.compile(
+    r"^(figure|axes|patch|line2d|text|xtick|ytick|matplotlib\.axis|legend|PathCollection|"
+    r"LineCollection|PolyCollection|QuadMesh|image|FillBetweenPolyCollection|"
+    r"LinearSegmentedColormap|ListedColormap|[a-z_]+)_\d+$"
+)
 
 
 def number(x: float, digits: int = 3) -> str:
@@ -46,7 +48,7 @@ def number(x: float, digits: int = 3) -> str:
         return "∞" if x > 0 else "−∞"
     if abs(x) < 5e-13:
         return "0"
-    if abs(x) >= 10 ** digits:
+    if abs(x) >= 10**digits:
         s = f"{x:.0f}"
     else:
         s = f"{x:.{digits}g}"
@@ -75,7 +77,9 @@ def add_hover(fig, ax, t, lines, *, bands: int = 60) -> None:
     lo, hi = ax.get_xlim()
     edges = np.linspace(lo, hi, bands + 1)
     mid = 0.5 * (edges[:-1] + edges[1:])
-    titles = [hover_text(tm, [(name, float(np.interp(tm, t, v)), unit) for name, v, unit in lines]) for tm in mid]
+    titles = [
+        hover_text(tm, [(name, float(np.interp(tm, t, v)), unit) for name, v, unit in lines]) for tm in mid
+    ]
     if not hasattr(fig, "hover_values"):
         fig.hover_values = []
     fig.hover_values.append((ax, edges, titles))
@@ -96,8 +100,10 @@ def hover_rects(fig) -> str:
         for a, b, title in zip(edges[:-1], edges[1:], titles):
             xa = x0 + (a - lo) / (hi - lo) * width
             xb = x0 + (b - lo) / (hi - lo) * width
-            out.append(f'<rect class="hv" x="{xa:.1f}" y="{y_top:.1f}" width="{xb - xa:.1f}" height="{height:.1f}">'
-                       f"<title>{html.escape(title, quote=False)}</title></rect>")
+            out.append(
+                f'<rect class="hv" x="{xa:.1f}" y="{y_top:.1f}" width="{xb - xa:.1f}" height="{height:.1f}">'
+                f"<title>{html.escape(title, quote=False)}</title></rect>"
+            )
     return "".join(out)
 
 
@@ -106,15 +112,20 @@ def inline_svg(text: str, prefix: str, fig=None) -> str:
 
     Its root gets ``id="svg-PREFIX"``; ids that something references become ``PREFIX-id``.
     """
-    s = text[text.index("<svg"): text.rindex("</svg>") + len("</svg>")]
+    s = text[text.index("<svg") : text.rindex("</svg>") + len("</svg>")]
     s = re.sub(r"<metadata>.*?</metadata>", "", s, flags=re.S)
     s = re.sub(r"<!--.*?-->", "", s, flags=re.S)
     s = re.sub(r">\s+<", "><", s)
     s = re.sub(r"\s*\n\s*", " ", s)
     # coordinates (path data, positions, translations) to 0.01 pt, far below a pixel; scales keep every digit
-    s = re.sub(r'( (?:d|x|y|x1|x2|y1|y2|cx|cy|width|height)="[^"]*"|translate\([^)]*\))',
-               lambda m: re.sub(r"\d+\.\d{3,}", lambda n: f"{float(n.group(0)):.2f}", m.group(0)), s)
-    s = s.replace(' xmlns:xlink="http://www.w3.org/1999/xlink"', "").replace(' xmlns="http://www.w3.org/2000/svg"', "")
+    s = re.sub(
+        r'( (?:d|x|y|x1|x2|y1|y2|cx|cy|width|height)="[^"]*"|translate\([^)]*\))',
+        lambda m: re.sub(r"\d+\.\d{3,}", lambda n: f"{float(n.group(0)):.2f}", m.group(0)),
+        s,
+    )
+    s = s.replace(' xmlns:xlink="http://www.w3.org/1999/xlink"', "").replace(
+        ' xmlns="http://www.w3.org/2000/svg"', ""
+    )
     s = s.replace(' version="1.1"', "")
     found = re.findall(r"url\(#([^)]+)\)", s) + re.findall(r'href="#([^"]+)"', s)
     short = {name: f"{prefix}-{k:x}" for k, name in enumerate(dict.fromkeys(found))}  # referenced ids, short
@@ -132,9 +143,11 @@ def inline_svg(text: str, prefix: str, fig=None) -> str:
     s = re.sub(r'xlink:href="#([^"]+)"', lambda m: f'href="#{short[m.group(1)]}"', s)
     styles = [k for k, n in Counter(re.findall(r'style="([^"]+)"', s)).most_common() if n > 1]
     cls = {st: f"{prefix}-s{k}" for k, st in enumerate(styles)}  # repeated styles become classes
-    s = re.sub(r'style="([^"]+)"', lambda m: f'class="{cls[m.group(1)]}"' if m.group(1) in cls else m.group(0), s)
+    s = re.sub(
+        r'style="([^"]+)"', lambda m: f'class="{cls[m.group(1)]}"' if m.group(1) in cls else m.group(0), s
+    )
     rules = "".join(f".{c}{{{st}}}" for st, c in cls.items())
-    s = s.replace("<style type=\"text/css\">", f"<style>{rules}", 1)
+    s = s.replace('<style type="text/css">', f"<style>{rules}", 1)
     s = s.replace("<style>*{", f"<style>#svg-{prefix} *{{", 1)  # matplotlib's rule, kept to this figure
     head = s.index(">")
     s = s[:head] + f' id="svg-{prefix}"' + s[head:]

@@ -34,7 +34,7 @@ def _thin(t, y, points: int):
     block = int(np.ceil(2 * n / points))
     idx = []
     for a in range(0, n, block):
-        seg = y[a:a + block]
+        seg = y[a : a + block]
         if not np.isfinite(seg).any():
             idx.append(a)
             continue
@@ -69,35 +69,64 @@ def simulation_phi_figure(runs, *, points: int = 600, title: str | None = None):
         ts, ys = _thin(res.time, np.degrees(res.phi), points)
         ax.plot(ts, ys, color=col, lw=1.2, gid=f"phi_sim_{k}", label="MuJoCo")
         for j, (tf, _) in enumerate(res.details.get("planned_flips", [])):
-            ax.axvline(tf, color="#555555", ls="--", lw=0.8, gid=f"crossing_plan_{k}",
-                       label="planned crossing" if j == 0 else None)
+            ax.axvline(
+                tf,
+                color="#555555",
+                ls="--",
+                lw=0.8,
+                gid=f"crossing_plan_{k}",
+                label="planned crossing" if j == 0 else None,
+            )
         flips = res.details.get("simulated_flips", [])
         if flips:
             tf = np.array([f[0] for f in flips])
-            ax.plot(tf, np.degrees(np.interp(tf, res.time, res.phi)), "o", ms=5, mfc="white", mec="k", ls="none",
-                    gid=f"flips_{k}", label="simulated robot's mode flips")
+            ax.plot(
+                tf,
+                np.degrees(np.interp(tf, res.time, res.phi)),
+                "o",
+                ms=5,
+                mfc="white",
+                mec="k",
+                ls="none",
+                gid=f"flips_{k}",
+                label="simulated robot's mode flips",
+            )
         lost = _lost(res)
         verdict = "crossed as planned" if res.crossings_made else "lost the motion"
         if lost is not None:
             y = float(np.degrees(np.interp(lost, res.time, res.phi)))
             ax.plot([lost], [y], "X", ms=8, color="#d62728", gid=f"lost_{k}", label="motion lost")
-            ax.annotate(f"lost at t = {lost:.2f} s", xy=(lost, y), xytext=(8, -2), textcoords="offset points",
-                        fontsize=8, color="#d62728", va="top", gid="lost label")
+            ax.annotate(
+                f"lost at t = {lost:.2f} s",
+                xy=(lost, y),
+                xytext=(8, -2),
+                textcoords="offset points",
+                fontsize=8,
+                color="#d62728",
+                va="top",
+                gid="lost label",
+            )
         ax.set_title(f"{label}: {verdict}", fontsize=9, color="k" if res.crossings_made else "#b71c1c")
         ax.set_xlim(t_p[0], max(t_p[-1], float(res.time[-1])))
         if k % cols == 0:
             ax.set_ylabel("$\\phi$ (deg)")
         if k >= len(runs) - cols:
             ax.set_xlabel("t (s)")
-    for ax in axes[len(runs):]:
+    for ax in axes[len(runs) :]:
         ax.set_visible(False)
     handles, labels = {}, []
     for ax in axes[: len(runs)]:
         for h, lab in zip(*ax.get_legend_handles_labels()):
             if lab not in handles:
                 handles[lab] = h
-    fig.legend(list(handles.values()), list(handles), loc="outside lower center", ncols=len(handles), frameon=False,
-               fontsize=8)
+    fig.legend(
+        list(handles.values()),
+        list(handles),
+        loc="outside lower center",
+        ncols=len(handles),
+        frameon=False,
+        fontsize=8,
+    )
     if title:
         fig.suptitle(title, fontsize=10)
     return fig
@@ -119,7 +148,9 @@ def tracking_error_figure(runs, *, points: int = 800, title: str | None = None, 
         col = RUN_COLORS[k % len(RUN_COLORS)]
         e = np.maximum(np.abs(np.degrees(res.phi_error)), floor)
         ax_phi.plot(*_thin(res.time, e, points), color=col, lw=1.1, gid=f"phi_error_{k}", label=label)
-        C_plan = np.column_stack([np.interp(res.time, plan.trajectory.time, plan.trajectory.x[:, i]) for i in (0, 1)])
+        C_plan = np.column_stack(
+            [np.interp(res.time, plan.trajectory.time, plan.trajectory.x[:, i]) for i in (0, 1)]
+        )
         ec = np.maximum(np.linalg.norm(np.asarray(res.C) - C_plan, axis=1), floor * 1e-3)
         ax_c.plot(*_thin(res.time, ec, points), color=col, lw=1.1, gid=f"C_error_{k}", label=label)
         lost = _lost(res)
@@ -129,11 +160,23 @@ def tracking_error_figure(runs, *, points: int = 800, title: str | None = None, 
     if runs:
         for j, (tf, _) in enumerate(runs[0][2].details.get("planned_flips", [])):
             for ax in (ax_phi, ax_c):
-                ax.axvline(tf, color="#555555", ls="--", lw=0.8, gid="crossing",
-                           label=f"planned crossings, {runs[0][0]}" if (j == 0 and ax is ax_phi) else None)
+                ax.axvline(
+                    tf,
+                    color="#555555",
+                    ls="--",
+                    lw=0.8,
+                    gid="crossing",
+                    label=f"planned crossings, {runs[0][0]}" if (j == 0 and ax is ax_phi) else None,
+                )
     if tol is not None:
-        ax_phi.axhline(np.degrees(tol), color="#b71c1c", ls=":", lw=1.0, gid="tolerance",
-                       label=f"tolerance {np.degrees(tol):.2g}°")
+        ax_phi.axhline(
+            np.degrees(tol),
+            color="#b71c1c",
+            ls=":",
+            lw=1.0,
+            gid="tolerance",
+            label=f"tolerance {np.degrees(tol):.2g}°",
+        )
     for ax, name in ((ax_phi, "$|\\phi - \\phi_{plan}|$ (deg)"), (ax_c, "$|C - C_{plan}|$ (m)")):
         ax.set_yscale("log")
         ax.set_ylabel(name)

@@ -81,7 +81,9 @@ def workspace_regions(design: Design, x, y, start) -> Workspace:
     v = design_verdicts(design, np.stack([X, Y], -1))
     s0 = design_verdicts(design, start)
     if not bool(s0.reach) or abs(float(s0.fivebar_sine)) <= FIVEBAR_TOL:
-        raise InputError(f"start C = ({start[0]:.6g}, {start[1]:.6g}) m is not reached by the five-bar off its singularity")
+        raise InputError(
+            f"start C = ({start[0]:.6g}, {start[1]:.6g}) m is not reached by the five-bar off its singularity"
+        )
     mu = np.where(v.reach & (np.abs(v.fivebar_sine) > FIVEBAR_TOL), np.sign(v.fivebar_sine), 0).astype(int)
     j, i = int(np.argmin(np.abs(y - start[1]))), int(np.argmin(np.abs(x - start[0])))
 
@@ -109,28 +111,68 @@ def draw_workspace(ax, design: Design, w: Workspace, *, plan=None, legend: bool 
     category = np.where(w.full_rotation & (reached > 0), reached + 2, reached)
     dx, dy = (x[-1] - x[0]) / max(len(x) - 1, 1), (y[-1] - y[0]) / max(len(y) - 1, 1)
     extent = (x[0] - dx / 2, x[-1] + dx / 2, y[0] - dy / 2, y[-1] + dy / 2)
-    image = ax.imshow(category, origin="lower", extent=extent, cmap=ListedColormap(list(WORKSPACE_COLORS)),
-                      norm=BoundaryNorm(np.arange(-0.5, 5.0), 5), interpolation="nearest", zorder=0, gid="regions")
-    labels = ["reached without crossing", "reached only by crossing the five-bar singularity",
-              "full rotation, without crossing", "full rotation, only by crossing"]
-    handles = [Patch(facecolor=WORKSPACE_COLORS[k + 1], edgecolor="#777777", label=labels[k]) for k in range(4)]
+    image = ax.imshow(
+        category,
+        origin="lower",
+        extent=extent,
+        cmap=ListedColormap(list(WORKSPACE_COLORS)),
+        norm=BoundaryNorm(np.arange(-0.5, 5.0), 5),
+        interpolation="nearest",
+        zorder=0,
+        gid="regions",
+    )
+    labels = [
+        "reached without crossing",
+        "reached only by crossing the five-bar singularity",
+        "full rotation, without crossing",
+        "full rotation, only by crossing",
+    ]
+    handles = [
+        Patch(facecolor=WORKSPACE_COLORS[k + 1], edgecolor="#777777", label=labels[k]) for k in range(4)
+    ]
     art = {"regions": category, "image": image}
     s = w.fivebar_sine
     if np.nanmin(s) < 0 < np.nanmax(s):
-        art["curve"] = ax.contour(x, y, s, levels=[0.0], colors="#333333", linewidths=1.2, linestyles="--", zorder=2)
-        handles.append(Line2D([], [], color="#333333", lw=1.2, ls="--", label="five-bar singularity (A1, C, A2 aligned)"))
+        art["curve"] = ax.contour(
+            x, y, s, levels=[0.0], colors="#333333", linewidths=1.2, linestyles="--", zorder=2
+        )
+        handles.append(
+            Line2D([], [], color="#333333", lw=1.2, ls="--", label="five-bar singularity (A1, C, A2 aligned)")
+        )
     O = design.base
-    art["base"] = ax.plot(O[:, 0], O[:, 1], "^", ms=8, color=ROBOT_COLORS["base"], ls="none", zorder=3, gid="base")[0]
-    art["start"] = ax.plot(*w.start, "*", ms=11, color=ROBOT_COLORS["platform"], ls="none", zorder=4, gid="start",
-                           label=f"start C = ({w.start[0]:g}, {w.start[1]:g}) m")[0]
+    art["base"] = ax.plot(
+        O[:, 0], O[:, 1], "^", ms=8, color=ROBOT_COLORS["base"], ls="none", zorder=3, gid="base"
+    )[0]
+    art["start"] = ax.plot(
+        *w.start,
+        "*",
+        ms=11,
+        color=ROBOT_COLORS["platform"],
+        ls="none",
+        zorder=4,
+        gid="start",
+        label=f"start C = ({w.start[0]:g}, {w.start[1]:g}) m",
+    )[0]
     handles.append(art["start"])
     if plan is not None:
         C = plan.trajectory.x[:, :2]
-        art["path"] = ax.plot(C[:, 0], C[:, 1], "-", color="#c0392b", lw=1.8, zorder=4, gid="path",
-                              label="planned path of C")[0]
+        art["path"] = ax.plot(
+            C[:, 0], C[:, 1], "-", color="#c0392b", lw=1.8, zorder=4, gid="path", label="planned path of C"
+        )[0]
         five = np.array([c.pose[:2] for c in plan.crossings if c.kind == "five-bar"]).reshape(-1, 2)
-        art["crossings"] = ax.plot(five[:, 0], five[:, 1], "o", mfc="none", mec="#c0392b", ms=8, mew=1.5, ls="none",
-                                   zorder=5, gid="fivebar crossings", label="five-bar crossing (mu flips)")[0]
+        art["crossings"] = ax.plot(
+            five[:, 0],
+            five[:, 1],
+            "o",
+            mfc="none",
+            mec="#c0392b",
+            ms=8,
+            mew=1.5,
+            ls="none",
+            zorder=5,
+            gid="fivebar crossings",
+            label="five-bar crossing (mu flips)",
+        )[0]
         handles += [art["path"], art["crossings"]]
     if legend:
         ax.legend(handles=handles, loc="lower left", fontsize=7, framealpha=0.9)

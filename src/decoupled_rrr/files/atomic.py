@@ -91,7 +91,9 @@ def _place(path) -> Path:
     the folder's part cannot point elsewhere once the old target is moved away."""
     path = Path(path)
     if path.name in ("", ".", ".."):  # resolving it could name a folder far from the one meant
-        raise InputError(f"{os.fspath(path)!r} does not end in a name of its own: name the file or folder itself")
+        raise InputError(
+            f"{os.fspath(path)!r} does not end in a name of its own: name the file or folder itself"
+        )
     path.parent.mkdir(parents=True, exist_ok=True)
     return path.parent.resolve() / path.name
 

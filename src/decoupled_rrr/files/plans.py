@@ -32,7 +32,12 @@ from ..errors import InputError
 from .atomic import atomic_dir
 from .json_io import write_json
 from .trajectory_csv import (
-    INPUT_COLUMNS, JERK_COLUMNS, MAX_ROWS, OUTPUT_COLUMNS, read_trajectory_csv, write_torques_csv,
+    INPUT_COLUMNS,
+    JERK_COLUMNS,
+    MAX_ROWS,
+    OUTPUT_COLUMNS,
+    read_trajectory_csv,
+    write_torques_csv,
 )
 
 if TYPE_CHECKING:
@@ -98,8 +103,15 @@ def spec_to_toml(spec: MotionSpec) -> str:
     """
     from ..planning.spec import PathKind
 
-    out = [f'method = "{spec.method.value}"', f"duration = {_f(spec.duration)}", f"samples = {int(spec.samples)}", "",
-           "[phi]", f"start_deg = {_f(_deg(spec.phi_start))}", f"turns = {_f(spec.turns)}"]
+    out = [
+        f'method = "{spec.method.value}"',
+        f"duration = {_f(spec.duration)}",
+        f"samples = {int(spec.samples)}",
+        "",
+        "[phi]",
+        f"start_deg = {_f(_deg(spec.phi_start))}",
+        f"turns = {_f(spec.turns)}",
+    ]
     if getattr(spec, "spin", False):
         out.append("spin = true")
     out += ["", "[path]"]
@@ -107,23 +119,51 @@ def spec_to_toml(spec: MotionSpec) -> str:
     if p.kind is PathKind.FIXED or (p.kind is PathKind.POLYLINE and len(p.points) == 1):
         out += ['kind = "fixed"', f"point = {_list(p.points[0])}"]
     elif p.kind is PathKind.POLYLINE:
-        out += ['kind = "polyline"', "points = [" + ", ".join(_list(q) for q in p.points) + "]",
-                f"duration = {_f(p.duration)}"]
+        out += [
+            'kind = "polyline"',
+            "points = [" + ", ".join(_list(q) for q in p.points) + "]",
+            f"duration = {_f(p.duration)}",
+        ]
     else:
-        out += ['kind = "circle"', f"center = {_list(p.center)}", f"radius = {_f(p.radius)}",
-                f"start_deg = {_f(_deg(p.start_angle))}", f"arc_deg = {_f(_deg(p.arc))}", f"duration = {_f(p.duration)}"]
-    out += ["", "[crossing]", f"rate = {_f(spec.crossing_rate)}", f"jerk = {_f(spec.knot_jerk)}",
-            f"min_speed = {_f(spec.min_speed)}"]
+        out += [
+            'kind = "circle"',
+            f"center = {_list(p.center)}",
+            f"radius = {_f(p.radius)}",
+            f"start_deg = {_f(_deg(p.start_angle))}",
+            f"arc_deg = {_f(_deg(p.arc))}",
+            f"duration = {_f(p.duration)}",
+        ]
+    out += [
+        "",
+        "[crossing]",
+        f"rate = {_f(spec.crossing_rate)}",
+        f"jerk = {_f(spec.knot_jerk)}",
+        f"min_speed = {_f(spec.min_speed)}",
+    ]
     if spec.crossing_times is not None:
         out.append(f"times = {_list(spec.crossing_times)}")
-    out += ["", "[optimal]", f'objective = "{spec.objective.value}"', f"monotonic = {str(spec.monotonic).lower()}",
-            f"min_segment = {_f(spec.min_segment)}", f"max_iter = {int(spec.max_iter)}"]
+    out += [
+        "",
+        "[optimal]",
+        f'objective = "{spec.objective.value}"',
+        f"monotonic = {str(spec.monotonic).lower()}",
+        f"min_segment = {_f(spec.min_segment)}",
+        f"max_iter = {int(spec.max_iter)}",
+    ]
     if spec.max_segment is not None:
         out.append(f"max_segment = {_f(spec.max_segment)}")
-    limits = [f"{name} = {_list(getattr(spec, name))}" for name in ("tau_max", "qd_max") if getattr(spec, name) is not None]
+    limits = [
+        f"{name} = {_list(getattr(spec, name))}"
+        for name in ("tau_max", "qd_max")
+        if getattr(spec, name) is not None
+    ]
     if limits:
         out += ["", "[limits]", *limits]
-    return "# The motion spec this plan was made from (decoupled-rrr plan --spec FILE).\n" + "\n".join(out) + "\n"
+    return (
+        "# The motion spec this plan was made from (decoupled-rrr plan --spec FILE).\n"
+        + "\n".join(out)
+        + "\n"
+    )
 
 
 # ----------------------------------------------------------------------------------------------
@@ -139,9 +179,13 @@ def check_plan_folder(out_dir) -> Path:
     if out_dir.is_dir():
         if out_dir.resolve() in (Path.cwd().resolve(), Path.home().resolve(), Path("/")):
             raise InputError(f"refusing to use {out_dir} itself as the plan folder; give a folder inside it")
-        if any(out_dir.iterdir()) and not any((out_dir / n).is_file() for n in ("trajectory.csv", "summary.json")):
-            raise InputError(f"{out_dir} exists and is not a plan folder (no trajectory.csv or summary.json); "
-                             "refusing to replace it: choose a new or empty folder")
+        if any(out_dir.iterdir()) and not any(
+            (out_dir / n).is_file() for n in ("trajectory.csv", "summary.json")
+        ):
+            raise InputError(
+                f"{out_dir} exists and is not a plan folder (no trajectory.csv or summary.json); "
+                "refusing to replace it: choose a new or empty folder"
+            )
     return out_dir
 
 
@@ -182,8 +226,17 @@ def read_summary(out_dir) -> dict:
 
 
 _TAU = ("tau1_Nm", "tau2_Nm", "tau3_Nm")
-_JOINT = ("q11_rad", "q12_rad", "q13_rad", "qd11_rad_s", "qd12_rad_s", "qd13_rad_s", "qdd11_rad_s2", "qdd12_rad_s2",
-          "qdd13_rad_s2")
+_JOINT = (
+    "q11_rad",
+    "q12_rad",
+    "q13_rad",
+    "qd11_rad_s",
+    "qd12_rad_s",
+    "qd13_rad_s",
+    "qdd11_rad_s2",
+    "qdd12_rad_s2",
+    "qdd13_rad_s2",
+)
 
 
 @dataclass(frozen=True)
@@ -253,8 +306,9 @@ def read_plan(folder, *, max_rows: int = MAX_ROWS) -> PlanFiles:
     for name in ("trajectory.csv", "summary.json"):
         if not (folder / name).is_file():
             raise InputError(f"plan folder {folder} has no {name}")
-    traj, _, c = read_trajectory_csv(folder / "trajectory.csv", extra=_TAU, optional=_JOINT,
-                                     max_rows=max_rows)
+    traj, _, c = read_trajectory_csv(
+        folder / "trajectory.csv", extra=_TAU, optional=_JOINT, max_rows=max_rows
+    )
     if len(traj) < 2:
         raise InputError(f"{folder / 'trajectory.csv'} needs at least 2 samples, has {len(traj)}")
     summary = read_summary(folder)
@@ -264,7 +318,9 @@ def read_plan(folder, *, max_rows: int = MAX_ROWS) -> PlanFiles:
     def stack(*names):
         return np.stack([c[n] for n in names], axis=-1) if all(n in c for n in names) else None
 
-    return PlanFiles(traj, stack(*_TAU), stack(*_JOINT[:3]), stack(*_JOINT[3:6]), stack(*_JOINT[6:]), summary, folder)
+    return PlanFiles(
+        traj, stack(*_TAU), stack(*_JOINT[:3]), stack(*_JOINT[3:6]), stack(*_JOINT[6:]), summary, folder
+    )
 
 
 # ----------------------------------------------------------------------------------------------
@@ -319,5 +375,7 @@ def read_simulation(path) -> dict[str, np.ndarray]:
         raise InputError(f"{path}: not a simulation CSV ({exc})") from None
     missing = [c for c in ("time_s", "phi_rad", "phi_error_rad") if c not in header]
     if missing or data.shape[1] != len(header) or len(data) < 2:
-        raise InputError(f"{path}: not a simulation CSV (columns {', '.join(SIMULATION_COLUMNS)}, 2 rows or more)")
+        raise InputError(
+            f"{path}: not a simulation CSV (columns {', '.join(SIMULATION_COLUMNS)}, 2 rows or more)"
+        )
     return {h: data[:, k] for k, h in enumerate(header)}

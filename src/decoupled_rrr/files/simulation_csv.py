@@ -9,8 +9,21 @@ from .trajectory_csv import write_csv_table
 
 __all__ = ["SIMULATION_COLUMNS", "write_simulation_csv"]
 
-SIMULATION_COLUMNS = ("time_s", "x_m", "y_m", "phi_rad", "phi_error_rad", "q11_rad", "q12_rad", "q13_rad",
-                      "closure_error_m", "sigma", "tau1_Nm", "tau2_Nm", "tau3_Nm")
+SIMULATION_COLUMNS = (
+    "time_s",
+    "x_m",
+    "y_m",
+    "phi_rad",
+    "phi_error_rad",
+    "q11_rad",
+    "q12_rad",
+    "q13_rad",
+    "closure_error_m",
+    "sigma",
+    "tau1_Nm",
+    "tau2_Nm",
+    "tau3_Nm",
+)
 """Before issue 16: t, x, y, phi, phi_error, q1..q3, closure_error, sigma, tau1..tau3 (:data:`~.units.ALIASES`)."""
 
 
@@ -20,6 +33,16 @@ def write_simulation_csv(path, result) -> None:
     ``result`` is a :class:`~decoupled_rrr.simulation.SimulationResult`; the columns are
     :data:`SIMULATION_COLUMNS` (``tau*_Nm``: the torque applied, after any limit).
     """
-    table = np.column_stack([result.time, result.C, result.phi, result.phi_error, result.q, result.closure_error,
-                             result.sigma, result.tau_applied])
+    table = np.column_stack(
+        [
+            result.time,
+            result.C,
+            result.phi,
+            result.phi_error,
+            result.q,
+            result.closure_error,
+            result.sigma,
+            result.tau_applied,
+        ]
+    )
     write_csv_table(path, SIMULATION_COLUMNS, table)

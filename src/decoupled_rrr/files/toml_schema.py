@@ -188,14 +188,19 @@ class Table:
         found, v = self._get(key, default)
         if not found:
             return v
-        if not isinstance(v, list) or len(v) < min_count or not all(
-            isinstance(p, list) and len(p) == 2 and all(_is_number(x) and math.isfinite(x) for x in p) for p in v
+        if (
+            not isinstance(v, list)
+            or len(v) < min_count
+            or not all(
+                isinstance(p, list) and len(p) == 2 and all(_is_number(x) and math.isfinite(x) for x in p)
+                for p in v
+            )
         ):
             self.fail(key, f"must be a list of at least {min_count} [x, y] points, got {v!r}")
         return [[float(x) for x in p] for p in v]
 
     # --- structure ----------------------------------------------------------------------------
-    def section(self, key: str, *, required: bool = False) -> "Table":
+    def section(self, key: str, *, required: bool = False) -> Table:
         """The sub-table ``key`` (an empty one when absent and not required)."""
         self._read.add(key)
         if key not in self.data and required:
@@ -211,5 +216,9 @@ class Table:
         extra = [k for k in self.data if k not in known]
         if extra:
             kind = "section" if isinstance(self.data[extra[0]], dict) else "key"
-            name = f"[{self.name(extra[0])}]" if kind == "section" else (self.name(extra[0]) if self.where else repr(extra[0]))
+            name = (
+                f"[{self.name(extra[0])}]"
+                if kind == "section"
+                else (self.name(extra[0]) if self.where else repr(extra[0]))
+            )
             raise self.error(f"{self.file}: unknown {kind} {name}; expected one of {sorted(known)}")

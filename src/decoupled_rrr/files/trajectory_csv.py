@@ -33,16 +33,49 @@ from ..planning.spec import MAX_SAMPLES
 from .atomic import atomic_path
 from .units import ALIASES, canonical, format_cell
 
-__all__ = ["INPUT_COLUMNS", "JERK_COLUMNS", "OUTPUT_COLUMNS", "MAX_ROWS", "read_trajectory_csv",
-           "write_torques_csv", "torque_table", "write_csv_table"]
+__all__ = [
+    "INPUT_COLUMNS",
+    "JERK_COLUMNS",
+    "OUTPUT_COLUMNS",
+    "MAX_ROWS",
+    "read_trajectory_csv",
+    "write_torques_csv",
+    "torque_table",
+    "write_csv_table",
+]
 
-INPUT_COLUMNS = ("time_s", "x_m", "y_m", "phi_rad", "xd_m_s", "yd_m_s", "phid_rad_s", "xdd_m_s2", "ydd_m_s2",
-                 "phidd_rad_s2")
+INPUT_COLUMNS = (
+    "time_s",
+    "x_m",
+    "y_m",
+    "phi_rad",
+    "xd_m_s",
+    "yd_m_s",
+    "phid_rad_s",
+    "xdd_m_s2",
+    "ydd_m_s2",
+    "phidd_rad_s2",
+)
 JERK_COLUMNS = ("xddd_m_s3", "yddd_m_s3", "phiddd_rad_s3")
 OUTPUT_COLUMNS = (
-    "q11_rad", "q12_rad", "q13_rad", "qd11_rad_s", "qd12_rad_s", "qd13_rad_s", "qdd11_rad_s2", "qdd12_rad_s2",
-    "qdd13_rad_s2", "tau1_Nm", "tau2_Nm", "tau3_Nm", "lam1_N_per_m", "lam2_N_per_m", "lam3_N_per_m", "sine",
-    "residual_Nm", "crossable",
+    "q11_rad",
+    "q12_rad",
+    "q13_rad",
+    "qd11_rad_s",
+    "qd12_rad_s",
+    "qd13_rad_s",
+    "qdd11_rad_s2",
+    "qdd12_rad_s2",
+    "qdd13_rad_s2",
+    "tau1_Nm",
+    "tau2_Nm",
+    "tau3_Nm",
+    "lam1_N_per_m",
+    "lam2_N_per_m",
+    "lam3_N_per_m",
+    "sine",
+    "residual_Nm",
+    "crossable",
 )
 _OLD = {new: old for old, new in ALIASES.items()}
 
@@ -61,19 +94,25 @@ def _header(path: Path, reader, required) -> tuple[list[str], list[str]]:
     try:
         text = [h.strip() for h in next(reader)]
     except StopIteration:
-        raise InputError(f"{path}: the file is empty; expected a header line with {','.join(INPUT_COLUMNS)}") from None
+        raise InputError(
+            f"{path}: the file is empty; expected a header line with {','.join(INPUT_COLUMNS)}"
+        ) from None
     header, seen = [canonical(h) for h in text], {}
     for k, name in enumerate(header, 1):
         if name and name in seen:
             j = seen[name]
             as_ = "" if text[j - 1] == text[k - 1] else f" (as {text[j - 1]!r} and {text[k - 1]!r})"
-            raise InputError(f"{path}, line 1: column {text[k - 1]!r} appears twice{as_} (columns {j} and {k}); "
-                             "each column name may appear once")
+            raise InputError(
+                f"{path}, line 1: column {text[k - 1]!r} appears twice{as_} (columns {j} and {k}); "
+                "each column name may appear once"
+            )
         seen[name] = k
     missing = [c for c in required if c not in header]
     if missing:
-        raise InputError(f"{path}, line 1: missing column(s) {', '.join(map(_named, missing))}; required: "
-                         f"{','.join(required)}")
+        raise InputError(
+            f"{path}, line 1: missing column(s) {', '.join(map(_named, missing))}; required: "
+            f"{','.join(required)}"
+        )
     return header, text
 
 
@@ -82,8 +121,10 @@ def _cell(path: Path, lineno: int, column: str, text: str, finite: bool) -> floa
     if not s:
         raise InputError(f"{path}, line {lineno}: column {column!r} is empty")
     if "_" in s or not s.isascii():  # float() reads '1_000' and non-ASCII digits; a CSV number is plain
-        raise InputError(f"{path}, line {lineno}: column {column!r} is not a plain number (ASCII digits, sign, point, "
-                         f"exponent; no '_'): {text!r}")
+        raise InputError(
+            f"{path}, line {lineno}: column {column!r} is not a plain number (ASCII digits, sign, point, "
+            f"exponent; no '_'): {text!r}"
+        )
     try:
         v = float(s)
     except ValueError:
@@ -135,7 +176,7 @@ def read_trajectory_csv(path, *, extra=(), optional=(), max_rows: int = MAX_ROWS
             reader = csv.reader(f)
             header, text = _header(path, reader, required)
             has_jerk = all(c in header for c in JERK_COLUMNS)
-            cols = INPUT_COLUMNS + (JERK_COLUMNS if has_jerk else ()) + required[len(INPUT_COLUMNS):]
+            cols = INPUT_COLUMNS + (JERK_COLUMNS if has_jerk else ()) + required[len(INPUT_COLUMNS) :]
             cols += tuple(c for c in map(canonical, optional) if c in header and c not in cols)
             finite = [c in INPUT_COLUMNS or c in JERK_COLUMNS for c in cols]
             idx = [header.index(c) for c in cols]
@@ -145,8 +186,10 @@ def read_trajectory_csv(path, *, extra=(), optional=(), max_rows: int = MAX_ROWS
                 if not row or all(not c.strip() for c in row):
                     continue
                 if len(lines) >= max_rows:
-                    raise InputError(f"{path}: more than {max_rows} data lines, the limit (line {lineno}); "
-                                     "split the trajectory, or raise the limit (--max-rows) if you have the memory")
+                    raise InputError(
+                        f"{path}: more than {max_rows} data lines, the limit (line {lineno}); "
+                        "split the trajectory, or raise the limit (--max-rows) if you have the memory"
+                    )
                 vals = []
                 for c, i, fin in zip(names, idx, finite):
                     if i >= len(row):
@@ -162,11 +205,15 @@ def read_trajectory_csv(path, *, extra=(), optional=(), max_rows: int = MAX_ROWS
     except csv.Error as exc:
         raise InputError(f"{path}: not a valid CSV file: {exc}") from None
     except UnicodeDecodeError as exc:
-        raise InputError(f"{path} is not UTF-8 text (byte {exc.start}); trajectory CSVs must be UTF-8") from None
+        raise InputError(
+            f"{path} is not UTF-8 text (byte {exc.start}); trajectory CSVs must be UTF-8"
+        ) from None
     if not len(lines):
         raise InputError(f"{path}: no data lines after the header")
     a = np.frombuffer(values, dtype=float).reshape(len(lines), len(cols)).copy()
-    traj = Trajectory(time=a[:, 0], x=a[:, 1:4], xd=a[:, 4:7], xdd=a[:, 7:10], xddd=a[:, 10:13] if has_jerk else None)
+    traj = Trajectory(
+        time=a[:, 0], x=a[:, 1:4], xd=a[:, 4:7], xdd=a[:, 7:10], xddd=a[:, 10:13] if has_jerk else None
+    )
     start = 13 if has_jerk else 10
     columns = {asked.get(c, c): a[:, start + k] for k, c in enumerate(cols[start:])}
     return traj, np.frombuffer(lines, dtype=np.int64).copy(), columns
@@ -180,8 +227,16 @@ def torque_table(traj, dyn) -> tuple[list[str], np.ndarray]:
         cols += list(JERK_COLUMNS)
         parts.append(traj.xddd)
     cols += list(OUTPUT_COLUMNS)
-    parts += [dyn.q, dyn.qd, dyn.qdd, dyn.tau, dyn.lam, dyn.sine[:, None], dyn.residual[:, None],
-              dyn.crossable[:, None].astype(float)]
+    parts += [
+        dyn.q,
+        dyn.qd,
+        dyn.qdd,
+        dyn.tau,
+        dyn.lam,
+        dyn.sine[:, None],
+        dyn.residual[:, None],
+        dyn.crossable[:, None].astype(float),
+    ]
     return cols, np.concatenate(parts, axis=1)
 
 

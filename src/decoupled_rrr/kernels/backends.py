@@ -19,8 +19,22 @@ from pathlib import Path
 from . import scalar_math
 from . import source as NUMPY
 
-_FUNCTIONS = ("circle_intersection", "alignment_sine", "annulus_margin", "end_point_motion", "end_point_jerk", "leg_rates", "leg_jerk", "leg",
-              "multipliers", "legs", "wrenches", "constants_from", "model", "model_batch")
+_FUNCTIONS = (
+    "circle_intersection",
+    "alignment_sine",
+    "annulus_margin",
+    "end_point_motion",
+    "end_point_jerk",
+    "leg_rates",
+    "leg_jerk",
+    "leg",
+    "multipliers",
+    "legs",
+    "wrenches",
+    "constants_from",
+    "model",
+    "model_batch",
+)
 
 _FAST = ("torques_only", "torque_row", "torques_batch", "torques_sample")
 """Compiled with fast-math flags that keep IEEE semantics for inf and NaN and do not approximate

@@ -49,8 +49,23 @@ import numpy as np
 
 from . import source
 
-__all__ = ["Jet", "taylor", "derivatives", "sin", "cos", "sqrt", "atan2", "maximum", "minimum", "nan",
-           "tolerances", "DEN_TOL", "NUM_TOL", "NEAR_RATIO", "source_on_jets"]
+__all__ = [
+    "Jet",
+    "taylor",
+    "derivatives",
+    "sin",
+    "cos",
+    "sqrt",
+    "atan2",
+    "maximum",
+    "minimum",
+    "nan",
+    "tolerances",
+    "DEN_TOL",
+    "NUM_TOL",
+    "NEAR_RATIO",
+    "source_on_jets",
+]
 
 nan = math.nan
 
@@ -201,7 +216,9 @@ def _constant(v, n: int) -> Jet:
 def _expand(v, n: int, shape):
     """The first n coefficients of v (n', *b) broadcast to (n, *shape) (b broadcasting to shape)."""
     v = v[:n]
-    return np.broadcast_to(v.reshape(v.shape[:1] + (1,) * (len(shape) + 1 - v.ndim) + v.shape[1:]), (len(v),) + shape)
+    return np.broadcast_to(
+        v.reshape(v.shape[:1] + (1,) * (len(shape) + 1 - v.ndim) + v.shape[1:]), (len(v),) + shape
+    )
 
 
 def _aligned(a: Jet, b: Jet, n: int | None = None):
@@ -256,9 +273,12 @@ def _quotient(a, ma, b, mb, n):
         for k in range(n):
             s, ms = a[k], ma[k]
             if k:
-                s = s - np.einsum("j...,j...->...", b[1:k + 1], q[k - 1::-1])
-                ms = (ms + np.einsum("j...,j...->...", mb[1:k + 1], np.abs(q[k - 1::-1]))
-                      + np.einsum("j...,j...->...", ab[1:k + 1], mq[k - 1::-1]))
+                s = s - np.einsum("j...,j...->...", b[1 : k + 1], q[k - 1 :: -1])
+                ms = (
+                    ms
+                    + np.einsum("j...,j...->...", mb[1 : k + 1], np.abs(q[k - 1 :: -1]))
+                    + np.einsum("j...,j...->...", ab[1 : k + 1], mq[k - 1 :: -1])
+                )
             q[k] = s / b[0]
             mq[k] = (ms + mb[0] * np.abs(q[k])) / ab[0]
     return q, mq
@@ -293,7 +313,9 @@ def _divide(a: Jet, b: Jet) -> Jet:
     n = min(len(a), len(b))
     (ac, am), (bc, bm) = _aligned(a, b, n)
     shape = ac.shape[1:]
-    bfc, bfm = (b.c, b.m) if b.c.shape[1:] == shape else (_expand(b.c, len(b), shape), _expand(b.m, len(b), shape))
+    bfc, bfm = (
+        (b.c, b.m) if b.c.shape[1:] == shape else (_expand(b.c, len(b), shape), _expand(b.m, len(b), shape))
+    )
     k = _vanishing(bfc, bfm, den_tol)
     if k.any():
         k = np.where(_apparent(bfc, k), 0, k)
@@ -325,11 +347,11 @@ def _trig(a: Jet):
     dot = functools.partial(np.einsum, "j...,j...->...")  # sum over the leading axis
     for k in range(1, n):
         w = (np.arange(1, k + 1) / k).reshape((-1,) + (1,) * (a.c.ndim - 1))
-        da, dm = w * a.c[1:k + 1], w * a.m[1:k + 1]
-        s[k] = dot(da, c[k - 1::-1])
-        c[k] = -dot(da, s[k - 1::-1])
-        ms[k] = dot(dm, np.abs(c[k - 1::-1])) + dot(np.abs(da), mc[k - 1::-1])
-        mc[k] = dot(dm, np.abs(s[k - 1::-1])) + dot(np.abs(da), ms[k - 1::-1])
+        da, dm = w * a.c[1 : k + 1], w * a.m[1 : k + 1]
+        s[k] = dot(da, c[k - 1 :: -1])
+        c[k] = -dot(da, s[k - 1 :: -1])
+        ms[k] = dot(dm, np.abs(c[k - 1 :: -1])) + dot(np.abs(da), mc[k - 1 :: -1])
+        mc[k] = dot(dm, np.abs(s[k - 1 :: -1])) + dot(np.abs(da), ms[k - 1 :: -1])
     return _jet(s, ms), _jet(c, mc)
 
 
@@ -352,8 +374,8 @@ def sqrt(a):
         for k in range(1, len(a)):
             s, ms = a.c[k], a.m[k]
             if k > 1:
-                s = s - np.einsum("j...,j...->...", r[1:k], r[k - 1:0:-1])
-                ms = ms + 2 * np.einsum("j...,j...->...", mr[1:k], np.abs(r[k - 1:0:-1]))
+                s = s - np.einsum("j...,j...->...", r[1:k], r[k - 1 : 0 : -1])
+                ms = ms + 2 * np.einsum("j...,j...->...", mr[1:k], np.abs(r[k - 1 : 0 : -1]))
             r[k] = s / (2 * r[0])
             mr[k] = (ms + 2 * mr[0] * np.abs(r[k])) / (2 * r[0])
     return _jet(r, mr)
@@ -376,8 +398,10 @@ def atan2(y, x):
         return Jet(theta0[None])
     rate = (x * _d(y) - y * _d(x)) / (x * x + y * y)
     w = np.arange(1, n).reshape((-1,) + (1,) * (rate.c.ndim - 1))
-    return _jet(np.concatenate([theta0[None] + 0 * rate.c[:1], rate.c / w]),
-                np.concatenate([np.abs(theta0)[None] + 0 * rate.m[:1], rate.m / w]))
+    return _jet(
+        np.concatenate([theta0[None] + 0 * rate.c[:1], rate.c / w]),
+        np.concatenate([np.abs(theta0)[None] + 0 * rate.m[:1], rate.m / w]),
+    )
 
 
 def _pick(first, a, b):

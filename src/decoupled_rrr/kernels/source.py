@@ -72,8 +72,8 @@ def leg_rates(L1, c, s, ux, uy, vB, aB):
 def leg_jerk(L1, c, s, ux, uy, vB, aB, jB, qd, qdd):
     """Third derivative of one leg's actuated angle (continuing :func:`leg_rates`):
 
-        qddd = (u.j_B + 3 w.(a_B - a_A) + L1 qd^3 u.n + 3 L1 qd qdd u.e_q) / den,
-        a_A = L1 qdd n - L1 qd^2 e_q.
+    qddd = (u.j_B + 3 w.(a_B - a_A) + L1 qd^3 u.n + 3 L1 qd qdd u.e_q) / den,
+    a_A = L1 qdd n - L1 qd^2 e_q.
     """
     un = -ux * s + uy * c
     ue = ux * c + uy * s
@@ -94,16 +94,59 @@ Leg = namedtuple("Leg", ["c", "s", "ux", "uy", "qd", "qdd", "h2", "b"])
 """One leg's state (:func:`leg`): c, s = cos q_1i, sin q_1i; u = B_i - A_i (m); qd_i, qdd_i; h2 of
 :func:`circle_intersection` (< 0: unreachable); b = B_ii = -L1_i cross(e_qi, u_i) (m^2)."""
 
-Constants = namedtuple("Constants", ["Ox", "Oy", "L1", "L2", "gamma", "R", "J", "K", "m_rp", "I_rp", "I_r3", "I_r4"])
+Constants = namedtuple(
+    "Constants", ["Ox", "Oy", "L1", "L2", "gamma", "R", "J", "K", "m_rp", "I_rp", "I_r3", "I_r4"]
+)
 """A design's constants for :func:`model`: base joints Ox, Oy, lengths L1, L2, working modes gamma
 (3 each), R, and the reduced parameters of Eq. (2) (J = I_r1i, K = I_r2i; ``dynamics.reduced_parameters``)."""
 
-Output = namedtuple("Output", [
-    "q1", "q2", "q3", "qd1", "qd2", "qd3", "qdd1", "qdd2", "qdd3",
-    "wb1", "wb2", "wb3", "wp1", "wp2", "wp3", "lam1", "lam2", "lam3", "tau1", "tau2", "tau3",
-    "ux1", "ux2", "ux3", "uy1", "uy2", "uy3", "b1", "b2", "b3", "a33", "det5", "h21", "h22", "h23", "scale",
-    "sine", "fivebar_sine", "type1_sine1", "type1_sine2", "type1_sine3", "regular",
-])
+Output = namedtuple(
+    "Output",
+    [
+        "q1",
+        "q2",
+        "q3",
+        "qd1",
+        "qd2",
+        "qd3",
+        "qdd1",
+        "qdd2",
+        "qdd3",
+        "wb1",
+        "wb2",
+        "wb3",
+        "wp1",
+        "wp2",
+        "wp3",
+        "lam1",
+        "lam2",
+        "lam3",
+        "tau1",
+        "tau2",
+        "tau3",
+        "ux1",
+        "ux2",
+        "ux3",
+        "uy1",
+        "uy2",
+        "uy3",
+        "b1",
+        "b2",
+        "b3",
+        "a33",
+        "det5",
+        "h21",
+        "h22",
+        "h23",
+        "scale",
+        "sine",
+        "fivebar_sine",
+        "type1_sine1",
+        "type1_sine2",
+        "type1_sine3",
+        "regular",
+    ],
+)
 """What :func:`model` returns at one sample, all floats: q, qd, qdd, w_b, w_p, lam, tau (3 each,
 Eqs. 3-4), u_x, u_y, B_ii (3 each), a33 = R cross(e, u3), det5 = cross(u1, u2), h2 of each leg,
 the scale of w_p,3 (root sum of squares of its terms), and the singularity sines: orientation
@@ -173,14 +216,20 @@ def wrenches(k, c, s, phid, phidd, xdd, ydd, l1, l2, l3):
     wb2 = J[1] * l2.qdd + K[1] * (-xdd * l2.s + ydd * l2.c)
     wb3 = J[2] * l3.qdd + K[2] * (-xdd * l3.s + ydd * l3.c) + k.I_r3 * (phidd * cos_d + phid * phid * sin_d)
     # Eq. (4), w_p
-    wp1 = (k.m_rp * xdd - k.I_r4 * (phidd * s + phid * phid * c)
-           - K[0] * (l1.qdd * l1.s + l1.qd * l1.qd * l1.c)
-           - K[1] * (l2.qdd * l2.s + l2.qd * l2.qd * l2.c)
-           - K[2] * (l3.qdd * l3.s + l3.qd * l3.qd * l3.c))
-    wp2 = (k.m_rp * ydd + k.I_r4 * (phidd * c - phid * phid * s)
-           + K[0] * (l1.qdd * l1.c - l1.qd * l1.qd * l1.s)
-           + K[1] * (l2.qdd * l2.c - l2.qd * l2.qd * l2.s)
-           + K[2] * (l3.qdd * l3.c - l3.qd * l3.qd * l3.s))
+    wp1 = (
+        k.m_rp * xdd
+        - k.I_r4 * (phidd * s + phid * phid * c)
+        - K[0] * (l1.qdd * l1.s + l1.qd * l1.qd * l1.c)
+        - K[1] * (l2.qdd * l2.s + l2.qd * l2.qd * l2.c)
+        - K[2] * (l3.qdd * l3.s + l3.qd * l3.qd * l3.c)
+    )
+    wp2 = (
+        k.m_rp * ydd
+        + k.I_r4 * (phidd * c - phid * phid * s)
+        + K[0] * (l1.qdd * l1.c - l1.qd * l1.qd * l1.s)
+        + K[1] * (l2.qdd * l2.c - l2.qd * l2.qd * l2.s)
+        + K[2] * (l3.qdd * l3.c - l3.qd * l3.qd * l3.s)
+    )
     leg3_term = k.I_r3 * (l3.qdd * cos_d - l3.qd * l3.qd * sin_d)
     moving_C_term = k.I_r4 * (-xdd * s + ydd * c)
     wp3 = k.I_rp * phidd + leg3_term + moving_C_term  # t_s^T w_p (Eqs. 5-6)
@@ -222,16 +271,62 @@ def model(k, x, y, phi, xd, yd, phid, xdd, ydd, phidd):
     sine, fivebar = a33 / (k.R * n3), det5 / (n1 * n2)
     t1, t2, t3 = -b[0] / (k.L1[0] * n1), -b[1] / (k.L1[1] * n2), -b[2] / (k.L1[2] * n3)
     e = NEAR_SINGULAR_SINE
-    regular = ((l1.h2 >= 0.0) & (l2.h2 >= 0.0) & (l3.h2 >= 0.0) & (abs(sine) > e) & (abs(fivebar) > e)
-               & (abs(t1) > e) & (abs(t2) > e) & (abs(t3) > e)
-               & (abs(tau1) <= BIG) & (abs(tau2) <= BIG) & (abs(tau3) <= BIG))
+    regular = (
+        (l1.h2 >= 0.0)
+        & (l2.h2 >= 0.0)
+        & (l3.h2 >= 0.0)
+        & (abs(sine) > e)
+        & (abs(fivebar) > e)
+        & (abs(t1) > e)
+        & (abs(t2) > e)
+        & (abs(t3) > e)
+        & (abs(tau1) <= BIG)
+        & (abs(tau2) <= BIG)
+        & (abs(tau3) <= BIG)
+    )
     return Output(
-        xp.atan2(l1.s, l1.c), xp.atan2(l2.s, l2.c), xp.atan2(l3.s, l3.c),
-        l1.qd, l2.qd, l3.qd, l1.qdd, l2.qdd, l3.qdd,
-        wb1, wb2, wb3, wp1, wp2, wp3, lam1, lam2, lam3, tau1, tau2, tau3,
-        ux[0], ux[1], ux[2], uy[0], uy[1], uy[2], b[0], b[1], b[2],
-        a33, det5, l1.h2, l2.h2, l3.h2, scale,
-        sine, fivebar, t1, t2, t3, 1.0 * regular,
+        xp.atan2(l1.s, l1.c),
+        xp.atan2(l2.s, l2.c),
+        xp.atan2(l3.s, l3.c),
+        l1.qd,
+        l2.qd,
+        l3.qd,
+        l1.qdd,
+        l2.qdd,
+        l3.qdd,
+        wb1,
+        wb2,
+        wb3,
+        wp1,
+        wp2,
+        wp3,
+        lam1,
+        lam2,
+        lam3,
+        tau1,
+        tau2,
+        tau3,
+        ux[0],
+        ux[1],
+        ux[2],
+        uy[0],
+        uy[1],
+        uy[2],
+        b[0],
+        b[1],
+        b[2],
+        a33,
+        det5,
+        l1.h2,
+        l2.h2,
+        l3.h2,
+        scale,
+        sine,
+        fivebar,
+        t1,
+        t2,
+        t3,
+        1.0 * regular,
     )
 
 
@@ -267,9 +362,20 @@ take that array, cheaper to pass than the named tuple."""
 
 def constants_from(a):
     """The :data:`Constants` held in the flat array ``a`` (length :data:`N_CONSTANTS`, fields in order)."""
-    return Constants((a[0], a[1], a[2]), (a[3], a[4], a[5]), (a[6], a[7], a[8]), (a[9], a[10], a[11]),
-                     (a[12], a[13], a[14]), a[15], (a[16], a[17], a[18]), (a[19], a[20], a[21]),
-                     a[22], a[23], a[24], a[25])
+    return Constants(
+        (a[0], a[1], a[2]),
+        (a[3], a[4], a[5]),
+        (a[6], a[7], a[8]),
+        (a[9], a[10], a[11]),
+        (a[12], a[13], a[14]),
+        a[15],
+        (a[16], a[17], a[18]),
+        (a[19], a[20], a[21]),
+        a[22],
+        a[23],
+        a[24],
+        a[25],
+    )
 
 
 def torques_only(k, x, y, phi, xd, yd, phid, xdd, ydd, phidd):
@@ -289,17 +395,33 @@ def torques_only(k, x, y, phi, xd, yd, phid, xdd, ydd, phidd):
     w = wrenches(k, c, s, phid, phidd, xdd, ydd, l1, l2, l3)
     a33 = k.R * (c * l3.uy - s * l3.ux)
     det5 = l1.ux * l2.uy - l2.ux * l1.uy
-    lam1, lam2, tau1, tau2, tau3 = multipliers((l1.ux, l2.ux, l3.ux), (l1.uy, l2.uy, l3.uy), (l1.b, l2.b, l3.b),
-                                               (w.wb1, w.wb2, w.wb3), w.wp1, w.wp2, det5, w.wp3 / a33)
+    lam1, lam2, tau1, tau2, tau3 = multipliers(
+        (l1.ux, l2.ux, l3.ux),
+        (l1.uy, l2.uy, l3.uy),
+        (l1.b, l2.b, l3.b),
+        (w.wb1, w.wb2, w.wb3),
+        w.wp1,
+        w.wp2,
+        det5,
+        w.wp3 / a33,
+    )
     e2 = NEAR_SINGULAR_SINE * NEAR_SINGULAR_SINE
     n1 = l1.ux * l1.ux + l1.uy * l1.uy  # |u_i|^2
     n2 = l2.ux * l2.ux + l2.uy * l2.uy
     n3 = l3.ux * l3.ux + l3.uy * l3.uy
-    regular = ((l1.h2 >= 0.0) & (l2.h2 >= 0.0) & (l3.h2 >= 0.0)
-               & (a33 * a33 > e2 * k.R * k.R * n3) & (det5 * det5 > e2 * n1 * n2)
-               & (l1.b * l1.b > e2 * k.L1[0] * k.L1[0] * n1) & (l2.b * l2.b > e2 * k.L1[1] * k.L1[1] * n2)
-               & (l3.b * l3.b > e2 * k.L1[2] * k.L1[2] * n3)
-               & (abs(tau1) <= BIG) & (abs(tau2) <= BIG) & (abs(tau3) <= BIG))
+    regular = (
+        (l1.h2 >= 0.0)
+        & (l2.h2 >= 0.0)
+        & (l3.h2 >= 0.0)
+        & (a33 * a33 > e2 * k.R * k.R * n3)
+        & (det5 * det5 > e2 * n1 * n2)
+        & (l1.b * l1.b > e2 * k.L1[0] * k.L1[0] * n1)
+        & (l2.b * l2.b > e2 * k.L1[1] * k.L1[1] * n2)
+        & (l3.b * l3.b > e2 * k.L1[2] * k.L1[2] * n3)
+        & (abs(tau1) <= BIG)
+        & (abs(tau2) <= BIG)
+        & (abs(tau3) <= BIG)
+    )
     return tau1, tau2, tau3, regular
 
 
@@ -310,7 +432,9 @@ def torque_row(a, X, Xd, Xdd, out, n):
     finite = True
     for j in range(3):
         finite = finite and abs(X[n, j]) <= BIG and abs(Xd[n, j]) <= BIG and abs(Xdd[n, j]) <= BIG
-    r = torques_only(k, X[n, 0], X[n, 1], X[n, 2], Xd[n, 0], Xd[n, 1], Xd[n, 2], Xdd[n, 0], Xdd[n, 1], Xdd[n, 2])
+    r = torques_only(
+        k, X[n, 0], X[n, 1], X[n, 2], Xd[n, 0], Xd[n, 1], Xd[n, 2], Xdd[n, 0], Xdd[n, 1], Xdd[n, 2]
+    )
     if finite and r[3]:
         out[n, 0] = r[0]
         out[n, 1] = r[1]

@@ -32,10 +32,13 @@ from __future__ import annotations
 
 from ..lazy import lazy_exports
 
-__getattr__, __dir__, __all__ = lazy_exports(__name__, {
-    ".spec": "Method Objective CPath MotionSpec",
-    ".laws": "septic_law PhiLaw Motion",
-    ".plan": "Plan plan_motion plan_paper plan_turn",
-    ".crossings": "find_crossings",
-    ".fivebar": "Crossing fivebar_crossings",
-})
+__getattr__, __dir__, __all__ = lazy_exports(
+    __name__,
+    {
+        ".spec": "Method Objective CPath MotionSpec",
+        ".laws": "septic_law PhiLaw Motion",
+        ".plan": "Plan plan_motion plan_paper plan_turn",
+        ".crossings": "find_crossings",
+        ".fivebar": "Crossing fivebar_crossings",
+    },
+)

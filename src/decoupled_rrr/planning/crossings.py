@@ -21,8 +21,19 @@ from ..singularities import FIVEBAR_TOL, orientation_singularities, singularity_
 from .laws import TWO_PI, Motion, PhiLaw, reference_motion
 from .spec import MotionSpec
 
-__all__ = ["search_grid", "find_crossings", "sign_changes", "check_path", "Crossings", "reference_crossings", "crossing_law",
-           "crossing_knots", "crossing_angles", "singular_angles", "orientation_sine"]
+__all__ = [
+    "search_grid",
+    "find_crossings",
+    "sign_changes",
+    "check_path",
+    "Crossings",
+    "reference_crossings",
+    "crossing_law",
+    "crossing_knots",
+    "crossing_angles",
+    "singular_angles",
+    "orientation_sine",
+]
 
 
 def orientation_sine(design: Design, x):
@@ -111,13 +122,19 @@ def check_path(design: Design, spec: MotionSpec, t):
         k = int(np.argmax(bad))
         raise UnreachableError(
             f"the path of C leaves the workspace of the five-bar at t = {t[k]:.6g} s, C = ({C[k, 0]:.6g}, {C[k, 1]:.6g}) m",
-            leg=int(np.argmax(~j.reachable[k, :2])) + 1, sample=k,
+            leg=int(np.argmax(~j.reachable[k, :2])) + 1,
+            sample=k,
         )
     ind = singularity_indicators(design, pose)
-    for name, val in (("a Type 1 singularity of leg 1", ind.type1[:, 0]), ("a Type 1 singularity of leg 2", ind.type1[:, 1])):
+    for name, val in (
+        ("a Type 1 singularity of leg 1", ind.type1[:, 0]),
+        ("a Type 1 singularity of leg 2", ind.type1[:, 1]),
+    ):
         if np.any(np.abs(val) < FIVEBAR_TOL) or np.any(np.sign(val) != np.sign(val[0])):
             k = int(np.argmax((np.abs(val) < FIVEBAR_TOL) | (np.sign(val) != np.sign(val[0]))))
-            raise SingularityError(f"the path of C meets {name} near t = {t[k]:.6g} s, C = ({C[k, 0]:.6g}, {C[k, 1]:.6g}) m")
+            raise SingularityError(
+                f"the path of C meets {name} near t = {t[k]:.6g} s, C = ({C[k, 0]:.6g}, {C[k, 1]:.6g}) m"
+            )
     val = ind.fivebar
     near = np.abs(val) < FIVEBAR_TOL
     flip = np.sign(val[:-1]) * np.sign(val[1:]) < 0
@@ -126,7 +143,9 @@ def check_path(design: Design, spec: MotionSpec, t):
     # around it, as close to the curve, are part of that stop
     b = spec.path.bounds()[1:-1]
     Cb = spec.path.evaluate(b)[0]
-    on = b[np.abs(singularity_indicators(design, np.column_stack([Cb, np.zeros(len(b))])).fivebar) < FIVEBAR_TOL]
+    on = b[
+        np.abs(singularity_indicators(design, np.column_stack([Cb, np.zeros(len(b))])).fivebar) < FIVEBAR_TOL
+    ]
     run = np.cumsum(np.concatenate([[True], near[1:] != near[:-1]]))  # runs of near (and of not near) samples
     for t_v in on:
         k = int(np.clip(np.searchsorted(t, t_v), 1, len(t) - 1))
@@ -171,7 +190,7 @@ def singular_angle_near(design: Design, C, phi_ref):
     return float(_nearest(singular_angles(design, C), phi_ref, C))
 
 
-def crossing_angles(design: Design, spec: MotionSpec, cross: "Crossings", times) -> np.ndarray:
+def crossing_angles(design: Design, spec: MotionSpec, cross: Crossings, times) -> np.ndarray:
     """The singular angle each crossing makes (unwrapped near the reference crossing's angle), at
     C(times); shape (n,), rad. With C fixed the angles are those of one point, computed once."""
     if spec.path.kind == "fixed":
@@ -195,8 +214,18 @@ def reference_crossings(design: Design, spec: MotionSpec, t_grid) -> Crossings:
     return Crossings(times, ref.phi.evaluate(times)[0] if len(times) else np.zeros(0))
 
 
-def crossing_knots(design: Design, spec: MotionSpec, cross: Crossings, times, rates=None, jerks=None, *,
-                   phis=None, end_speed: float = 0.0, accel=None):
+def crossing_knots(
+    design: Design,
+    spec: MotionSpec,
+    cross: Crossings,
+    times,
+    rates=None,
+    jerks=None,
+    *,
+    phis=None,
+    end_speed: float = 0.0,
+    accel=None,
+):
     """Eq. (9)'s Hermite data: the knots (0, the crossing instants ``times``, T), shape (n + 2,), and
     phi with its first three derivatives at each, shape (n + 2, 4).
 
@@ -231,8 +260,16 @@ def crossing_knots(design: Design, spec: MotionSpec, cross: Crossings, times, ra
     return knots, data
 
 
-def crossing_law(design: Design, spec: MotionSpec, cross: Crossings, times, rates=None, jerks=None, *,
-                 end_speed: float = 0.0) -> Motion:
+def crossing_law(
+    design: Design,
+    spec: MotionSpec,
+    cross: Crossings,
+    times,
+    rates=None,
+    jerks=None,
+    *,
+    end_speed: float = 0.0,
+) -> Motion:
     """Eq. (9) generalised: knots at the crossing instants ``times``; Hermite data per knot
     (:func:`crossing_knots`)."""
     knots, data = crossing_knots(design, spec, cross, times, rates, jerks, end_speed=end_speed)

@@ -42,8 +42,22 @@ from .crossings import sign_changes
 from .laws import Motion, PhiLaw
 from .spec import CPath, PathKind
 
-__all__ = ["FIVE_BAR", "LEG3", "Crossing", "FivebarCrossings", "fivebar_sine", "path_grid", "fivebar_crossings",
-           "shape_path", "check_apart", "check_stops", "stop_direction", "crossing_records", "SAME_INSTANT", "STOP_TOL"]
+__all__ = [
+    "FIVE_BAR",
+    "LEG3",
+    "Crossing",
+    "FivebarCrossings",
+    "fivebar_sine",
+    "path_grid",
+    "fivebar_crossings",
+    "shape_path",
+    "check_apart",
+    "check_stops",
+    "stop_direction",
+    "crossing_records",
+    "SAME_INSTANT",
+    "STOP_TOL",
+]
 
 FIVE_BAR, LEG3 = "five-bar", "leg 3"
 """The kinds of Type 2 crossing (``dynamics.Type2Kind`` values)."""
@@ -97,7 +111,9 @@ class FivebarCrossings:
         return len(self.times)
 
 
-def fivebar_crossings(design: Design, path: CPath, samples: int = 1001, *, law: bool = False) -> FivebarCrossings:
+def fivebar_crossings(
+    design: Design, path: CPath, samples: int = 1001, *, law: bool = False
+) -> FivebarCrossings:
     """Every crossing of the five-bar's singularity along ``path``: sign changes of
     :func:`fivebar_sine` refined by bisection (``crossings.sign_changes``). On today's law (the
     path's rest-to-rest law, ``path.law`` ignored) unless ``law``: then on ``path.law`` (a planned
@@ -108,10 +124,15 @@ def fivebar_crossings(design: Design, path: CPath, samples: int = 1001, *, law: 
     times = sign_changes(lambda t: fivebar_sine(design, today.evaluate(t)[0]), path_grid(today, samples))
     b = today.bounds()
     stops = b[np.abs(fivebar_sine(design, today.evaluate(b)[0])) < FIVEBAR_TOL]
-    if len(stops) and len(times):  # a sign change where C rests on the curve (|sin| ~ u^4, to rounding) is the stop
+    if len(stops) and len(
+        times
+    ):  # a sign change where C rests on the curve (|sin| ~ u^4, to rounding) is the stop
         v = stops[np.argmin(np.abs(times[:, None] - stops[None, :]), axis=1)]
         between = times[:, None] + (v - times)[:, None] * np.linspace(0.0, 1.0, 9)[None, :]
-        small = np.abs(fivebar_sine(design, today.evaluate(between.ravel())[0])).reshape(between.shape) < FIVEBAR_TOL
+        small = (
+            np.abs(fivebar_sine(design, today.evaluate(between.ravel())[0])).reshape(between.shape)
+            < FIVEBAR_TOL
+        )
         times = times[~small.all(axis=1)]
     s = today.arc_length(times)
     b = today.bounds()
@@ -139,8 +160,13 @@ def stop_direction(design: Design, x) -> np.ndarray:
     k(e) = 0, the higher-order condition of the stop; along any other direction it grows like
     1 / u^2. ``e`` and ``-e`` both qualify (a stop may go on across the curve or turn back).
     """
-    k = type2_residual(design, np.broadcast_to(x, (2, 3)), np.zeros((2, 3)), np.array([[1.0, 0, 0], [0, 1.0, 0]]),
-                       kind=FIVE_BAR)
+    k = type2_residual(
+        design,
+        np.broadcast_to(x, (2, 3)),
+        np.zeros((2, 3)),
+        np.array([[1.0, 0, 0], [0, 1.0, 0]]),
+        kind=FIVE_BAR,
+    )
     return np.array([-k[1], k[0]]) / np.hypot(k[0], k[1])
 
 
@@ -155,7 +181,8 @@ def check_stops(design: Design, path: CPath, stops, phi, turns: float) -> None:
         if turns != 0:
             raise SingularityError(
                 f"C stops on the five-bar's Type 2 singularity at t = {t:.6g} s, C = ({C[0]:.6g}, {C[1]:.6g}) m, while "
-                "phi turns: such a stop is planned only with phi at rest (turns = 0)")
+                "phi turns: such a stop is planned only with phi at rest (turns = 0)"
+            )
         e = stop_direction(design, np.array([C[0], C[1], phi]))
         for seg in (path.points[k] - path.points[k - 1], path.points[k + 1] - path.points[k]):
             sine = abs(e[0] * seg[1] - e[1] * seg[0]) / np.hypot(*seg)
@@ -164,7 +191,8 @@ def check_stops(design: Design, path: CPath, stops, phi, turns: float) -> None:
                     f"C stops on the five-bar's Type 2 singularity at t = {t:.6g} s, C = ({C[0]:.6g}, {C[1]:.6g}) m, "
                     f"arriving or leaving along ({seg[0] / np.hypot(*seg):.6g}, {seg[1] / np.hypot(*seg):.6g}): the "
                     f"torque is unbounded there unless C moves along +-({e[0]:.9g}, {e[1]:.9g}) "
-                    f"(decoupled_rrr.planning.fivebar.stop_direction; |sin| = {sine:.2g} > {STOP_TOL:g})")
+                    f"(decoupled_rrr.planning.fivebar.stop_direction; |sin| = {sine:.2g} > {STOP_TOL:g})"
+                )
 
 
 STOP_TOL = 1e-9
@@ -186,12 +214,15 @@ def check_apart(fb: FivebarCrossings, times, leg3_times, duration: float) -> Non
                 "the turns or the path's duration so that they part"
             )
         if min(t - fb.pieces[j, 0], fb.pieces[j, 1] - t) < gap:
-            raise SingularityError(f"the five-bar crossing at t = {t:.6g} s is within {gap:.3g} s of a rest of C "
-                                   f"(t = {fb.pieces[j, 0]:.6g} or {fb.pieces[j, 1]:.6g} s)")
+            raise SingularityError(
+                f"the five-bar crossing at t = {t:.6g} s is within {gap:.3g} s of a rest of C "
+                f"(t = {fb.pieces[j, 0]:.6g} or {fb.pieces[j, 1]:.6g} s)"
+            )
 
 
-def shape_path(design: Design, path: CPath, fb: FivebarCrossings, phi: PhiLaw, *, hold=(), times=None,
-               speeds=None) -> CPath:
+def shape_path(
+    design: Design, path: CPath, fb: FivebarCrossings, phi: PhiLaw, *, hold=(), times=None, speeds=None
+) -> CPath:
     """``path`` with the arc-length law that meets t_s^T w_p = 0 at each five-bar crossing (see the
     module docstring): knots at the crossings (at ``times``, s, default today's instants, with the
     arc-length speeds ``speeds``, m/s, default today's), at the path's rest instants and at the
@@ -214,7 +245,9 @@ def shape_path(design: Design, path: CPath, fb: FivebarCrossings, phi: PhiLaw, *
     x = np.column_stack([C[0], p[0]])
     xd = np.column_stack([C[1], p[1]])
     xdd = np.column_stack([C[2], p[2]])
-    S[2] = type2_acceleration(design, x, xd, xdd, np.column_stack([tangent, np.zeros(len(tf))]), kind=FIVE_BAR)
+    S[2] = type2_acceleration(
+        design, x, xd, xdd, np.column_stack([tangent, np.zeros(len(tf))]), kind=FIVE_BAR
+    )
     knots = np.concatenate([kept, tf])
     data = np.concatenate([today.arc_length(kept).T, S.T])
     order = np.argsort(knots)
@@ -256,8 +289,15 @@ class Crossing:
 
     def summary(self) -> dict:
         """JSON-ready (SI units, radians)."""
-        return {"kind": self.kind, "time": self.time, "pose": self.pose.tolist(), "t_s": self.t_s.tolist(),
-                "speed": self.speed, "residual": self.residual, "modes": list(self.modes)}
+        return {
+            "kind": self.kind,
+            "time": self.time,
+            "pose": self.pose.tolist(),
+            "t_s": self.t_s.tolist(),
+            "speed": self.speed,
+            "residual": self.residual,
+            "modes": list(self.modes),
+        }
 
 
 def crossing_records(design: Design, motion: Motion, leg3_times, fivebar_times) -> tuple[Crossing, ...]:
@@ -270,14 +310,29 @@ def crossing_records(design: Design, motion: Motion, leg3_times, fivebar_times) 
     t, kinds = t[order], [kinds[k] for k in order]
     tr = motion.evaluate(t, jerk=False)
     five = np.array([k == FIVE_BAR for k in kinds])
-    t_s = np.where(five[:, None], kernel_vector(design, tr.x, kind=FIVE_BAR), kernel_vector(design, tr.x, kind=LEG3))
-    res = np.where(five, type2_residual(design, tr.x, tr.xd, tr.xdd, kind=FIVE_BAR),
-                   type2_residual(design, tr.x, tr.xd, tr.xdd, kind=LEG3))
+    t_s = np.where(
+        five[:, None], kernel_vector(design, tr.x, kind=FIVE_BAR), kernel_vector(design, tr.x, kind=LEG3)
+    )
+    res = np.where(
+        five,
+        type2_residual(design, tr.x, tr.xd, tr.xdd, kind=FIVE_BAR),
+        type2_residual(design, tr.x, tr.xd, tr.xdd, kind=LEG3),
+    )
     speed = np.where(five, np.einsum("ni,ni->n", t_s[:, :2], tr.xd[:, :2]), tr.xd[:, 2])
     # just before and after; around a stop of C on the curve (speed 0, |sin| ~ u^4) 1 % of the motion away
     dt = np.where(np.any(tr.xd != 0, axis=1), 1e-6, 1e-2) * float(motion.phi.knots[-1])
     mu0, s0 = assembly_modes(design, motion.pose(t - dt))
     mu1, s1 = assembly_modes(design, motion.pose(t + dt))
     before, after = np.where(five, mu0, s0), np.where(five, mu1, s1)
-    return tuple(Crossing(kinds[k], float(t[k]), tr.x[k], t_s[k], float(speed[k]), float(res[k]),
-                          (int(before[k]), int(after[k]))) for k in range(len(t)))
+    return tuple(
+        Crossing(
+            kinds[k],
+            float(t[k]),
+            tr.x[k],
+            t_s[k],
+            float(speed[k]),
+            float(res[k]),
+            (int(before[k]), int(after[k])),
+        )
+        for k in range(len(t))
+    )

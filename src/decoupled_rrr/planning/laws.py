@@ -16,7 +16,15 @@ import numpy as np
 
 from ..trajectory import Trajectory
 
-__all__ = ["septic_law", "hermite_coefficients", "PiecewisePolynomial", "PhiLaw", "Motion", "reference_motion", "TWO_PI"]
+__all__ = [
+    "septic_law",
+    "hermite_coefficients",
+    "PiecewisePolynomial",
+    "PhiLaw",
+    "Motion",
+    "reference_motion",
+    "TWO_PI",
+]
 
 
 class PiecewisePolynomial:
@@ -40,6 +48,7 @@ class PiecewisePolynomial:
             out = out * dt + scale * self.c[m, j]
         return out
 
+
 TWO_PI = 2.0 * math.pi
 
 
@@ -62,7 +71,9 @@ def septic_law(u):
 _FACT = np.array([math.factorial(m) for m in range(8)], dtype=float)
 # D[d, m] = m! / (m - d)!: the d-th derivative of u^m at u = 1
 _D = np.array([[_FACT[m] / _FACT[m - d] if m >= d else 0.0 for m in range(8)] for d in range(4)])
-_D_HIGH_INV = np.array([[35, -15, 5 / 2, -1 / 6], [-84, 39, -7, 1 / 2], [70, -34, 13 / 2, -1 / 2], [-20, 10, -2, 1 / 6]])
+_D_HIGH_INV = np.array(
+    [[35, -15, 5 / 2, -1 / 6], [-84, 39, -7, 1 / 2], [70, -34, 13 / 2, -1 / 2], [-20, 10, -2, 1 / 6]]
+)
 """The inverse of _D[:, 4:] in exact rationals (the rest-to-rest column is Eq. 8's 35, -84, 70, -20)."""
 
 
@@ -97,7 +108,7 @@ class PhiLaw:
     knots: np.ndarray
 
     @classmethod
-    def hermite(cls, knots, data) -> "PhiLaw":
+    def hermite(cls, knots, data) -> PhiLaw:
         """The C3 piecewise 7th-degree law through ``data`` (shape (K + 1, 4): phi and its first three
         derivatives at each of the K + 1 ``knots``)."""
         knots = np.asarray(knots, dtype=float)
@@ -124,13 +135,17 @@ class PhiLaw:
 class Motion:
     """A complete motion: the path of C and phi(t)."""
 
-    path: "CPath"  # noqa: F821  (planning.spec.CPath)
+    path: CPath  # noqa: F821  (planning.spec.CPath)
     phi: PhiLaw
 
     def pose(self, t) -> np.ndarray:
         """x = [x, y, phi] at times t (s); shape (N, 3). Cheaper than :meth:`evaluate`."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        C = self.path.evaluate(t)[0] if self.path.kind != "fixed" else np.broadcast_to(self.path.points[0], (len(t), 2))
+        C = (
+            self.path.evaluate(t)[0]
+            if self.path.kind != "fixed"
+            else np.broadcast_to(self.path.points[0], (len(t), 2))
+        )
         phi = self.phi.poly(np.clip(t, self.phi.knots[0], self.phi.knots[-1]))
         return np.concatenate([C, phi[:, None]], -1)
 

@@ -31,9 +31,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..design import Design
-from ..errors import InputError
 from ..dynamics import crossing_acceleration
 from ..dynamics.kernel import constants, evaluate
+from ..errors import InputError
 from .crossings import Crossings, crossing_angles, crossing_knots, singular_angles
 from .fivebar import SAME_INSTANT, FivebarCrossings, shape_path
 from .laws import TWO_PI, Motion, PhiLaw, hermite_coefficients
@@ -48,8 +48,16 @@ EDGE = 2
 """Crossings at each end of a long fixed-C motion that keep their own parameters."""
 
 _U = (np.arange(GRID) + 0.5) / GRID
-_V = [np.stack([math.factorial(m) / math.factorial(m - nu) * _U ** (m - nu) if m >= nu else 0 * _U
-                for m in range(8)], -1) for nu in range(3)]
+_V = [
+    np.stack(
+        [
+            math.factorial(m) / math.factorial(m - nu) * _U ** (m - nu) if m >= nu else 0 * _U
+            for m in range(8)
+        ],
+        -1,
+    )
+    for nu in range(3)
+]
 """_V[nu] @ a: the nu-th u-derivative at the grid of the polynomial with u-coefficients a."""
 
 
@@ -107,8 +115,17 @@ def layout(n: int, kinds=None) -> Layout:
     kinds = [int(k) for k in kinds]
     ckey = [("own", k) if k < EDGE or k >= n - EDGE else ("kind", kinds[k]) for k in range(n)]
     gkey = [("seg", ckey[k]) if k < n else ("end",) for k in range(n + 1)]
-    sig = [(ckey[k - 1] if k else "rest", ckey[k] if k < n else "rest", gkey[k],
-            kinds[k - 1] if k else -1, kinds[k] if k < n else -1) for k in range(n + 1)]
+    sig = [
+        (
+            ckey[k - 1] if k else "rest",
+            ckey[k] if k < n else "rest",
+            gkey[k],
+            kinds[k - 1] if k else -1,
+            kinds[k] if k < n else -1,
+        )
+        for k in range(n + 1)
+    ]
+
     def index(keys):  # parameter number of each key, in the order of first appearance
         order = {}
         return np.array([order.setdefault(key, len(order)) for key in keys])
@@ -135,8 +152,16 @@ class _Objective:
     """The effort of a candidate law with penalties for what the spec forbids, on the segments of a
     :class:`Layout` (see the module docstring)."""
 
-    def __init__(self, design: Design, spec: MotionSpec, cross: Crossings, lay: Layout, *, end_speed=0.0,
-                 fivebar: FivebarCrossings | None = None):
+    def __init__(
+        self,
+        design: Design,
+        spec: MotionSpec,
+        cross: Crossings,
+        lay: Layout,
+        *,
+        end_speed=0.0,
+        fivebar: FivebarCrossings | None = None,
+    ):
         self.design, self.spec, self.cross, self.lay = design, spec, cross, lay
         self.fivebar = fivebar if fivebar is not None and len(fivebar) else None
         self.k = constants(design)
@@ -157,8 +182,16 @@ class _Objective:
 
     def law(self, times, rates):
         """Knots and Hermite data of a candidate (:func:`.crossings.crossing_knots`)."""
-        return crossing_knots(self.design, self.spec, self.cross, times, rates, phis=self.phis, end_speed=self.end_speed,
-                              accel=self.accel)
+        return crossing_knots(
+            self.design,
+            self.spec,
+            self.cross,
+            times,
+            rates,
+            phis=self.phis,
+            end_speed=self.end_speed,
+            accel=self.accel,
+        )
 
     def samples(self, knots, data, segments):
         """Trajectory samples (X, Xd, Xdd, each (S GRID, 3)) inside the given segments."""
@@ -180,16 +213,22 @@ class _Objective:
         fb_times = self.fivebar.times if fb_times is None else fb_times
         knots, data = self.law(times, rates)
         phi = PhiLaw.hermite(knots, data)
-        path = shape_path(self.design, self.spec.path, self.fivebar, phi, hold=times, times=fb_times, speeds=fb_speeds)
+        path = shape_path(
+            self.design, self.spec.path, self.fivebar, phi, hold=times, times=fb_times, speeds=fb_speeds
+        )
         every = np.union1d(knots, np.clip(path.law.knots, 0.0, knots[-1]))
         h = np.diff(every)
         h = h[h > 0]
         every = np.concatenate([[every[0]], every[0] + np.cumsum(h)])
         tr = Motion(path, phi).evaluate((every[:-1, None] + _U * h[:, None]).ravel(), jerk=False)
         t = tr.time
-        gap = np.min(np.abs(np.asarray(fb_times)[:, None] - np.asarray(times)[None, :]), axis=1, initial=np.inf)
+        gap = np.min(
+            np.abs(np.asarray(fb_times)[:, None] - np.asarray(times)[None, :]), axis=1, initial=np.inf
+        )
         penalty = 1e3 * float(np.clip(-path.law.poly(np.clip(t, 0, path.duration), 1), 0.0, None).max())
-        penalty += 1e3 * float(np.sum(np.clip(SAME_INSTANT * self.spec.duration - gap, 0.0, None)) / self.spec.duration)
+        penalty += 1e3 * float(
+            np.sum(np.clip(SAME_INSTANT * self.spec.duration - gap, 0.0, None)) / self.spec.duration
+        )
         return (tr.x, tr.xd, tr.xdd), np.repeat(h / GRID, GRID), penalty
 
     def __call__(self, times, rates, fb_times=None, fb_speeds=None):
@@ -212,9 +251,13 @@ class _Objective:
         f = effort(tau, spec.objective, smooth=True, weights=w)
         if spec.monotonic:
             penalty += 1e3 * float(np.clip(-self.direction * Xd[:, 2], 0.0, None).max())
-        if self.fivebar is not None:  # the crossings stay at their knots: each sine changes sign as often as planned
+        if (
+            self.fivebar is not None
+        ):  # the crossings stay at their knots: each sine changes sign as often as planned
             flips = lambda v: int(np.sum(np.sign(v[:-1]) * np.sign(v[1:]) < 0))  # noqa: E731
-            penalty += 1e3 * (abs(flips(out.sine) - len(times)) + abs(flips(out.fivebar_sine) - len(self.fivebar)))
+            penalty += 1e3 * (
+                abs(flips(out.sine) - len(times)) + abs(flips(out.fivebar_sine) - len(self.fivebar))
+            )
         else:  # singular crossings must stay at the knots: the alignment sine keeps one sign per segment
             s = out.sine.reshape(len(lay.segments), GRID)
             penalty += 1e3 * int(np.sum((s > 1e-6).any(1) & (s < -1e-6).any(1)))
@@ -223,8 +266,11 @@ class _Objective:
         if spec.qd_max is not None:
             penalty += 10.0 * float(np.clip(np.abs(out.qd).max(0) - np.asarray(spec.qd_max), 0, None).sum())
         if spec.max_segment is not None:
-            penalty += 1e3 * float(np.clip(np.diff(np.concatenate([[0.0], times, [spec.duration]])) - spec.max_segment,
-                                           0, None).sum())
+            penalty += 1e3 * float(
+                np.clip(
+                    np.diff(np.concatenate([[0.0], times, [spec.duration]])) - spec.max_segment, 0, None
+                ).sum()
+            )
         return f + penalty, f
 
     def peak(self, times, rates, fb_times=None, fb_speeds=None) -> np.ndarray:
@@ -241,15 +287,27 @@ def check_segment_bounds(spec: MotionSpec, n: int) -> None:
     """Refuse up front segment bounds that no choice of n crossing instants can meet."""
     T, m = spec.duration, n + 1
     if m * spec.min_segment >= T:
-        raise InputError(f"optimal.min_segment = {spec.min_segment!r} s is infeasible: the motion has {m} segments "
-                         f"({n} crossings) in {T:g} s, so min_segment must be < {T / m:.6g} s")
+        raise InputError(
+            f"optimal.min_segment = {spec.min_segment!r} s is infeasible: the motion has {m} segments "
+            f"({n} crossings) in {T:g} s, so min_segment must be < {T / m:.6g} s"
+        )
     if spec.max_segment is not None and m * spec.max_segment <= T:
-        raise InputError(f"optimal.max_segment = {spec.max_segment!r} s is infeasible: the motion has {m} segments "
-                         f"({n} crossings) in {T:g} s, so max_segment must be > {T / m:.6g} s")
+        raise InputError(
+            f"optimal.max_segment = {spec.max_segment!r} s is infeasible: the motion has {m} segments "
+            f"({n} crossings) in {T:g} s, so max_segment must be > {T / m:.6g} s"
+        )
 
 
-def optimise_crossings(design: Design, spec: MotionSpec, cross: Crossings, times0, *, rates0=None, end_speed=None,
-                       fivebar: FivebarCrossings | None = None):
+def optimise_crossings(
+    design: Design,
+    spec: MotionSpec,
+    cross: Crossings,
+    times0,
+    *,
+    rates0=None,
+    end_speed=None,
+    fivebar: FivebarCrossings | None = None,
+):
     """Choose crossing instants and velocity rates minimising the peak (or RMS) |tau|.
 
     Returns ``(times, rates, end_speed, info)``: the optimised crossing instants (shape (n,), s), their
@@ -283,8 +341,8 @@ def optimise_crossings(design: Design, spec: MotionSpec, cross: Crossings, times
         speed = float(end_speed * math.exp(z[-1])) if free_end else 0.0
         fbt = fbv = None
         if fb is not None:
-            fbt = lo + (hi - lo) / (1.0 + np.exp(-z[P:P + m]))
-            fbv = fb.s[1] * np.exp(z[P + m:P + 2 * m])
+            fbt = lo + (hi - lo) / (1.0 + np.exp(-z[P : P + m]))
+            fbv = fb.s[1] * np.exp(z[P + m : P + 2 * m])
         return np.cumsum(gaps)[:-1], rates, speed, fbt, fbv
 
     def fun(z):
@@ -305,7 +363,9 @@ def optimise_crossings(design: Design, spec: MotionSpec, cross: Crossings, times
     tic = _time.perf_counter()
     # Powell's derivative-free line searches cope with the kinks of the penalties; on the paper's
     # motion it finds a peak about 2.5x lower than Nelder-Mead from the same start.
-    from scipy.optimize import minimize  # here: scipy.optimize costs ~0.3 s of a start-up that does not optimise
+    from scipy.optimize import (
+        minimize,
+    )  # here: scipy.optimize costs ~0.3 s of a start-up that does not optimise
 
     res = minimize(fun, z0, method="Powell", options={"maxiter": spec.max_iter, "xtol": 1e-3, "ftol": 1e-5})
     dt = _time.perf_counter() - tic
@@ -314,7 +374,8 @@ def optimise_crossings(design: Design, spec: MotionSpec, cross: Crossings, times
     info = {
         "evaluations": obj.count,
         "evaluations_per_second": obj.count / dt if dt > 0 else None,
-        "objective": spec.objective.value + (" (8-norm surrogate)" if spec.objective is Objective.PEAK else ""),
+        "objective": spec.objective.value
+        + (" (8-norm surrogate)" if spec.objective is Objective.PEAK else ""),
         "objective_start": f0,
         "objective_end": float(min(res.fun, f0)),
         "crossing_plan_peak_tau": peak0.tolist(),

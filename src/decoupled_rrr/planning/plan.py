@@ -16,7 +16,14 @@ from ..dynamics import InverseDynamics, inverse_dynamics
 from ..errors import InputError, SingularityError, SingularityWarning, UnreachableError
 from ..singularities import orientation_singularities
 from ..trajectory import Trajectory
-from .crossings import check_path, crossing_law, find_crossings, orientation_sine, reference_crossings, search_grid
+from .crossings import (
+    check_path,
+    crossing_law,
+    find_crossings,
+    orientation_sine,
+    reference_crossings,
+    search_grid,
+)
 from .fivebar import Crossing, check_apart, check_stops, crossing_records, fivebar_crossings, shape_path
 from .laws import TWO_PI, Motion, reference_motion
 from .optimise import check_segment_bounds, optimise_crossings
@@ -133,22 +140,37 @@ class Plan:
 
     def _head(self) -> list[str]:
         t = self.pole_times  # every Type 2 crossing, leg 3's and the five-bar's
-        return [self.method.value, f"{self.spec.duration:g} s", f"{len(self.trajectory)} samples",
-                f"{len(t)} crossing(s)" + (f" at t = {numbers(t, 's')}" if len(t) else "")]
+        return [
+            self.method.value,
+            f"{self.spec.duration:g} s",
+            f"{len(self.trajectory)} samples",
+            f"{len(t)} crossing(s)" + (f" at t = {numbers(t, 's')}" if len(t) else ""),
+        ]
 
     def __repr__(self) -> str:
         """One line: method, duration, samples, crossings, peak |tau| or the pole coefficients."""
         return short_repr("Plan", self._head(), torque_line(self.summary()))
 
     def _repr_html_(self) -> str:
-        rows = [("method", self.method.value), ("duration", f"{self.spec.duration:g} s"),
-                ("samples", len(self.trajectory)), ("crossings at", numbers(self.pole_times, "s"))]
+        rows = [
+            ("method", self.method.value),
+            ("duration", f"{self.spec.duration:g} s"),
+            ("samples", len(self.trajectory)),
+            ("crossings at", numbers(self.pole_times, "s")),
+        ]
         if self.unbounded:
-            rows += [(f"c at t_s = {t:.4g} s", numbers(c, "N m s")) for t, c in
-                     list(zip(self.pole_times, self.pole_coefficients))[:6]]
-        rows += [("peak |tau|", "unbounded, |tau| ~ c/|t - t_s|" if self.unbounded else numbers(self.peak_tau, "N m")),
-                 ("max |t_s^T w_p|", numbers([self.max_condition_residual], "N m")),
-                 ("planning time", f"{self.planning_seconds:.3g} s")]
+            rows += [
+                (f"c at t_s = {t:.4g} s", numbers(c, "N m s"))
+                for t, c in list(zip(self.pole_times, self.pole_coefficients))[:6]
+            ]
+        rows += [
+            (
+                "peak |tau|",
+                "unbounded, |tau| ~ c/|t - t_s|" if self.unbounded else numbers(self.peak_tau, "N m"),
+            ),
+            ("max |t_s^T w_p|", numbers([self.max_condition_residual], "N m")),
+            ("planning time", f"{self.planning_seconds:.3g} s"),
+        ]
         return html_table(f"Plan ({self.method.value})", rows)
 
     def summary(self) -> dict:
@@ -183,7 +205,9 @@ def _sample_times(spec: MotionSpec, extra) -> np.ndarray:
     extra = np.unique(np.asarray(extra, dtype=float))
     if len(extra):
         k = np.clip(np.searchsorted(extra, uniform), 1, len(extra)) - 1
-        near = np.minimum(np.abs(uniform - extra[k]), np.abs(uniform - extra[np.minimum(k + 1, len(extra) - 1)]))
+        near = np.minimum(
+            np.abs(uniform - extra[k]), np.abs(uniform - extra[np.minimum(k + 1, len(extra) - 1)])
+        )
         uniform = uniform[near >= 1e-6 * spec.duration / (spec.samples - 1)]
     return np.union1d(uniform, extra)
 
@@ -203,16 +227,30 @@ def _finish(design, spec, motion, t0, optimiser=None, spin=None) -> Plan:
             warnings.simplefilter("ignore", SingularityWarning)
             # the snap lets the limit at a five-bar crossing resolve whatever else the batch holds
             # (not at a rest, where the model's limit is 0: no motion, no load; fivebar.check_stops)
-            snap = None if not len(fivebar) else np.column_stack(
-                [motion.path.snap(t), motion.phi.poly(np.clip(t, motion.phi.knots[0], motion.phi.knots[-1]), 4)])
+            snap = (
+                None
+                if not len(fivebar)
+                else np.column_stack(
+                    [
+                        motion.path.snap(t),
+                        motion.phi.poly(np.clip(t, motion.phi.knots[0], motion.phi.knots[-1]), 4),
+                    ]
+                )
+            )
             if snap is not None:
-                snap[~np.any(traj.xd != 0, axis=1) & ~np.any(traj.xdd != 0, axis=1) & ~np.any(traj.xddd != 0, axis=1)] = 0.0
+                snap[
+                    ~np.any(traj.xd != 0, axis=1)
+                    & ~np.any(traj.xdd != 0, axis=1)
+                    & ~np.any(traj.xddd != 0, axis=1)
+                ] = 0.0
             dyn = inverse_dynamics(design, traj.x, traj.xd, traj.xdd, xddd=traj.xddd, xdddd=snap)
     except UnreachableError as exc:
         k = exc.sample
         raise UnreachableError(
             f"the motion leaves the workspace of leg {exc.leg} at t = {t[k]:.6g} s "
-            f"(phi = {np.degrees(traj.x[k, 2]):.6g} deg): {exc}", leg=exc.leg, sample=k,
+            f"(phi = {np.degrees(traj.x[k, 2]):.6g} deg): {exc}",
+            leg=exc.leg,
+            sample=k,
         ) from None
     idx = np.searchsorted(t, crossings)
     records = crossing_records(design, motion, crossings, fivebar)
@@ -231,11 +269,21 @@ def _finish(design, spec, motion, t0, optimiser=None, spin=None) -> Plan:
         limits["qd_peak"] = qd_peak.tolist()
         limits["qd_ok"] = bool(np.all(qd_peak <= np.asarray(spec.qd_max)))
     return Plan(
-        design=design, spec=spec, motion=motion, trajectory=traj, dynamics=dyn,
-        singular_times=crossings, singular_phi=traj.x[idx, 2] if len(idx) else np.zeros(0),
-        max_condition_residual=float(res.max()) if len(res) else 0.0, peak_tau=peak,
-        unbounded=bool(not finite.all()), planning_seconds=_time.perf_counter() - t0,
-        optimiser=optimiser or {}, limits=limits, spin={} if spin is None else spin.info, crossings=records,
+        design=design,
+        spec=spec,
+        motion=motion,
+        trajectory=traj,
+        dynamics=dyn,
+        singular_times=crossings,
+        singular_phi=traj.x[idx, 2] if len(idx) else np.zeros(0),
+        max_condition_residual=float(res.max()) if len(res) else 0.0,
+        peak_tau=peak,
+        unbounded=bool(not finite.all()),
+        planning_seconds=_time.perf_counter() - t0,
+        optimiser=optimiser or {},
+        limits=limits,
+        spin={} if spin is None else spin.info,
+        crossings=records,
     )
 
 
@@ -245,16 +293,26 @@ def _unbounded(spec, motion, traj, dyn, finite) -> SingularityError:
     t, phi = traj.time[k], traj.x[k, 2]
     knots = motion.phi.knots[1:-1]
     if abs(dyn.fivebar_sine[k]) < abs(dyn.sine[k]):
-        why = (f"C meets the five-bar's Type 2 singularity (A1, C, A2 aligned) at C = ({traj.x[k, 0]:.6g}, "
-               f"{traj.x[k, 1]:.6g}) m and its finite limit there is not resolved")
+        why = (
+            f"C meets the five-bar's Type 2 singularity (A1, C, A2 aligned) at C = ({traj.x[k, 0]:.6g}, "
+            f"{traj.x[k, 1]:.6g}) m and its finite limit there is not resolved"
+        )
     elif not len(knots) or np.min(np.abs(knots - t)) > 1e-9:
-        why = ("phi meets an orientation singularity away from the planned crossing instants "
-               f"(knots at t = {', '.join(f'{v:.4g}' for v in knots) or 'none'} s)")
+        why = (
+            "phi meets an orientation singularity away from the planned crossing instants "
+            f"(knots at t = {', '.join(f'{v:.4g}' for v in knots) or 'none'} s)"
+        )
     else:
         j = int(np.argmin(np.abs(knots - t)))
-        why = (f"crossing {j + 1} of {len(knots)} violates t_s^T w_p = 0 (Eq. 5): residual "
-               f"{dyn.residual[k]:.4g} N m")
-    hint = "; the optimal method (method = \"optimal\") may find a bounded plan" if spec.method is Method.CROSSING else ""
+        why = (
+            f"crossing {j + 1} of {len(knots)} violates t_s^T w_p = 0 (Eq. 5): residual "
+            f"{dyn.residual[k]:.4g} N m"
+        )
+    hint = (
+        '; the optimal method (method = "optimal") may find a bounded plan'
+        if spec.method is Method.CROSSING
+        else ""
+    )
     return SingularityError(
         f"the {spec.method.value} plan is unbounded: tau is infinite at t = {t:.6g} s (phi = {np.degrees(phi):.6g} deg): "
         f"{why}{hint}"
@@ -339,10 +397,14 @@ def plan_motion(design: Design, spec: MotionSpec) -> Plan:
 
 def _shaped(design, spec, fb, motion, hold, times=None, speeds=None) -> Motion:
     """``motion`` with C's law shaped at the five-bar crossings ``fb`` (:func:`.fivebar.shape_path`)."""
-    return Motion(shape_path(design, spec.path, fb, motion.phi, hold=hold, times=times, speeds=speeds), motion.phi)
+    return Motion(
+        shape_path(design, spec.path, fb, motion.phi, hold=hold, times=times, speeds=speeds), motion.phi
+    )
 
 
-def plan_paper(design: Design = PAPER_DESIGN, *, method: Method = Method.CROSSING, samples: int = 1501) -> Plan:
+def plan_paper(
+    design: Design = PAPER_DESIGN, *, method: Method = Method.CROSSING, samples: int = 1501
+) -> Plan:
     """The paper's example (Section 3.2): C fixed at (-0.1, 0.45), phi from 90 to 450 deg in 1.5 s.
 
     ``Method.POLYNOMIAL`` is Case 1 (Eq. 8), ``Method.CROSSING`` Case 2 (Eq. 9, three segments of
@@ -351,8 +413,17 @@ def plan_paper(design: Design = PAPER_DESIGN, *, method: Method = Method.CROSSIN
     return plan_motion(design, MotionSpec(method=Method(method), samples=samples))
 
 
-def plan_turn(design: Design, C, *, method: Method = Method.OPTIMAL, duration: float = 1.5, turns: float = 1.0,
-              phi_start: float | None = None, samples: int = 301, max_iter: int = 150) -> Plan:
+def plan_turn(
+    design: Design,
+    C,
+    *,
+    method: Method = Method.OPTIMAL,
+    duration: float = 1.5,
+    turns: float = 1.0,
+    phi_start: float | None = None,
+    samples: int = 301,
+    max_iter: int = 150,
+) -> Plan:
     """A reference full turn of the platform with C fixed (for design sweeps).
 
     ``phi_start`` defaults to the midpoint of the larger arc between the two singular angles, so
@@ -366,6 +437,13 @@ def plan_turn(design: Design, C, *, method: Method = Method.OPTIMAL, duration: f
             phi_start = s[0] + arc / 2 if arc > math.pi else s[1] + (TWO_PI - arc) / 2
         else:
             phi_start = 0.0
-    spec = MotionSpec(path=CPath.fixed(C), phi_start=float(phi_start), turns=turns, duration=duration,
-                      method=Method(method), samples=samples, max_iter=max_iter)
+    spec = MotionSpec(
+        path=CPath.fixed(C),
+        phi_start=float(phi_start),
+        turns=turns,
+        duration=duration,
+        method=Method(method),
+        samples=samples,
+        max_iter=max_iter,
+    )
     return plan_motion(design, spec)

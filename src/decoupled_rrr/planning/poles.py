@@ -81,7 +81,9 @@ def torque_residues(design: Design, x, xd, w_p) -> np.ndarray:
     u, a33 = A[..., :, :2], A[..., 2, 2]
     norms = np.linalg.norm(u, axis=-1)
     n1, n2, n3 = norms[..., 0], norms[..., 1], norms[..., 2]
-    fivebar_only = (np.abs(adj[..., 2, 2]) < SINGULAR_SINE * n1 * n2) & (np.abs(a33) >= SINGULAR_SINE * design.R * n3)
+    fivebar_only = (np.abs(adj[..., 2, 2]) < SINGULAR_SINE * n1 * n2) & (
+        np.abs(a33) >= SINGULAR_SINE * design.R * n3
+    )
     num[..., 2] = np.where(fivebar_only, 0.0, num[..., 2])
     with np.errstate(divide="ignore", invalid="ignore"):
         r = -num / rate[..., None]

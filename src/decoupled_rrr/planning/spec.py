@@ -81,7 +81,9 @@ class CPath:
 
     def __post_init__(self):
         if self.law is not None and not isinstance(self.law, PhiLaw):
-            raise InputError(f"path law must be a PhiLaw of the arc length (m) in time, got {type(self.law).__name__}")
+            raise InputError(
+                f"path law must be a PhiLaw of the arc length (m) in time, got {type(self.law).__name__}"
+            )
         pts = np.atleast_2d(np.asarray(self.points, dtype=float))
         if pts.ndim != 2 or pts.shape[1] != 2 or not np.isfinite(pts).all():
             raise InputError(f"path points must be finite [x, y] pairs (m), got {self.points!r}")
@@ -89,9 +91,15 @@ class CPath:
         if np.abs(pts).max(initial=0.0) > MAX_LENGTH:
             raise InputError(f"path points must lie within {MAX_LENGTH:g} m of O1, got {self.points!r}")
         object.__setattr__(self, "center", checks.vector("path center", self.center, 2))
-        for name, low, high in (("radius", 0.0, MAX_LENGTH), ("start_angle", -MAX_ANGLE, MAX_ANGLE),
-                                ("arc", -MAX_ANGLE, MAX_ANGLE), ("duration", 0.0, MAX_DURATION)):
-            object.__setattr__(self, name, checks.number(f"path {name}", getattr(self, name), minimum=low, maximum=high))
+        for name, low, high in (
+            ("radius", 0.0, MAX_LENGTH),
+            ("start_angle", -MAX_ANGLE, MAX_ANGLE),
+            ("arc", -MAX_ANGLE, MAX_ANGLE),
+            ("duration", 0.0, MAX_DURATION),
+        ):
+            object.__setattr__(
+                self, name, checks.number(f"path {name}", getattr(self, name), minimum=low, maximum=high)
+            )
         if self.kind not in [k.value for k in PathKind]:
             raise InputError(f"path kind must be one of {[k.value for k in PathKind]}, got {self.kind!r}")
         object.__setattr__(self, "kind", PathKind(self.kind))
@@ -101,7 +109,7 @@ class CPath:
             raise InputError(f"circle radius must be >= 1e-06 m, got {self.radius:g}")
 
     @classmethod
-    def fixed(cls, C) -> "CPath":
+    def fixed(cls, C) -> CPath:
         return cls(kind=PathKind.FIXED, points=np.asarray(C, dtype=float)[None])
 
     @property
@@ -158,8 +166,13 @@ class CPath:
             w = (1.0 if self.arc >= 0 else -1.0) * s / self.radius  # th and its rates
             z = self.radius * np.exp(1j * (self.start_angle + w[0]))
             w1, w2, w3, w4 = (list(w[1:]) + [0.0] * 4)[:4]
-            factors = [1.0, 1j * w1, 1j * w2 - w1**2, 1j * (w3 - w1**3) - 3 * w1 * w2,
-                       w1**4 - 3 * w2**2 - 4 * w1 * w3 + 1j * (w4 - 6 * w1**2 * w2)]
+            factors = [
+                1.0,
+                1j * w1,
+                1j * w2 - w1**2,
+                1j * (w3 - w1**3) - 3 * w1 * w2,
+                w1**4 - 3 * w2**2 - 4 * w1 * w3 + 1j * (w4 - 6 * w1**2 * w2),
+            ]
             for k in range(len(s)):
                 zk = factors[k] * z + (self.center[0] + 1j * self.center[1] if k == 0 else 0.0)
                 out[k] = np.stack([zk.real, zk.imag], -1)
@@ -188,8 +201,16 @@ class CPath:
             s[4] = np.where(inside, self.law.poly(np.clip(t, 0.0, self.duration), 4), 0.0)
         else:
             b = self.bounds()
-            lens = np.diff(np.concatenate([[0.0], [self.length] if self.kind is PathKind.CIRCLE
-                                           else np.cumsum(np.hypot(*np.diff(self.points, axis=0).T))]))
+            lens = np.diff(
+                np.concatenate(
+                    [
+                        [0.0],
+                        [self.length]
+                        if self.kind is PathKind.CIRCLE
+                        else np.cumsum(np.hypot(*np.diff(self.points, axis=0).T)),
+                    ]
+                )
+            )
             k = np.clip(np.searchsorted(b, t, side="right") - 1, 0, len(lens) - 1)
             h = np.diff(b)[k]
             u = np.clip((t - b[k]) / h, 0.0, 1.0)
@@ -276,7 +297,9 @@ class MotionSpec:
         set_("phi_start", checks.number("phi_start", self.phi_start, minimum=-MAX_ANGLE, maximum=MAX_ANGLE))
         set_("turns", checks.number("turns", self.turns, minimum=-MAX_TURNS, maximum=MAX_TURNS))
         if self.turns == 0 and (self.path.kind is PathKind.FIXED or self.spin):
-            raise InputError("turns must be non-zero when C is fixed or the motion is a spin (nothing would move)")
+            raise InputError(
+                "turns must be non-zero when C is fixed or the motion is a spin (nothing would move)"
+            )
         set_("samples", checks.integer("samples", self.samples, minimum=3, maximum=MAX_SAMPLES))
         set_("crossing_rate", checks.number("crossing_rate", self.crossing_rate, above=0, maximum=1e3))
         set_("knot_jerk", checks.number("knot_jerk", self.knot_jerk, minimum=-1e9, maximum=1e9))
@@ -288,14 +311,20 @@ class MotionSpec:
         if not isinstance(self.spin, bool):
             raise InputError(f"spin must be true or false, got {self.spin!r}")
         if self.spin and self.path.kind is not PathKind.FIXED:
-            raise InputError(f"a spin needs a fixed C (its periods repeat), got path kind {self.path.kind.value!r}")
+            raise InputError(
+                f"a spin needs a fixed C (its periods repeat), got path kind {self.path.kind.value!r}"
+            )
         if self.spin and (self.turns != round(self.turns) or abs(self.turns) > 1e9):
-            raise InputError(f"a spin needs a whole number of turns (its periods repeat), got turns = {self.turns!r}")
+            raise InputError(
+                f"a spin needs a whole number of turns (its periods repeat), got turns = {self.turns!r}"
+            )
         set_("min_segment", checks.number("min_segment", self.min_segment, minimum=0))
         if self.max_segment is not None:
             set_("max_segment", checks.number("max_segment", self.max_segment, above=0))
             if not self.min_segment < self.max_segment:
-                raise InputError(f"max_segment ({self.max_segment} s) must exceed min_segment ({self.min_segment} s)")
+                raise InputError(
+                    f"max_segment ({self.max_segment} s) must exceed min_segment ({self.min_segment} s)"
+                )
         set_("max_iter", checks.integer("max_iter", self.max_iter, minimum=1))
         for name in ("tau_max", "qd_max"):
             if getattr(self, name) is not None:
@@ -320,16 +349,23 @@ def load_spec(path) -> MotionSpec:
     root = Table(read_toml(path, "spec file"), file=path)
     phi, c, o, lim = (root.section(name) for name in ("phi", "crossing", "optimal", "limits"))
     kw = dict(
-        method=root.choice("method", Method, None), duration=root.number("duration", None),
+        method=root.choice("method", Method, None),
+        duration=root.number("duration", None),
         samples=root.integer("samples", None),
         phi_start=phi.angle("start", None, limit=MAX_ANGLE),
-        turns=phi.number("turns", None), spin=phi.boolean("spin", None),
-        crossing_rate=c.number("rate", None), crossing_times=c.numbers("times", None, None), knot_jerk=c.number("jerk", None),
+        turns=phi.number("turns", None),
+        spin=phi.boolean("spin", None),
+        crossing_rate=c.number("rate", None),
+        crossing_times=c.numbers("times", None, None),
+        knot_jerk=c.number("jerk", None),
         min_speed=c.number("min_speed", None),
-        objective=o.choice("objective", Objective, None), monotonic=o.boolean("monotonic", None),
-        min_segment=o.number("min_segment", None), max_segment=o.number("max_segment", None),
+        objective=o.choice("objective", Objective, None),
+        monotonic=o.boolean("monotonic", None),
+        min_segment=o.number("min_segment", None),
+        max_segment=o.number("max_segment", None),
         max_iter=o.integer("max_iter", None),
-        tau_max=lim.numbers("tau_max", 3, None), qd_max=lim.numbers("qd_max", 3, None),
+        tau_max=lim.numbers("tau_max", 3, None),
+        qd_max=lim.numbers("qd_max", 3, None),
     )
     if root.has("path"):
         kw["path"] = _load_path(root.section("path"), kw["duration"] or MotionSpec.duration)
@@ -342,8 +378,12 @@ def load_spec(path) -> MotionSpec:
         raise InputError(f"{path}: {exc}") from None
 
 
-_PATH_KEYS = {"fixed": ("point",), "segment": ("start", "end"), "polyline": ("points",),
-              "circle": ("center", "radius", "start", "start_deg", "start_rad", "arc", "arc_deg", "arc_rad")}
+_PATH_KEYS = {
+    "fixed": ("point",),
+    "segment": ("start", "end"),
+    "polyline": ("points",),
+    "circle": ("center", "radius", "start", "start_deg", "start_rad", "arc", "arc_deg", "arc_rad"),
+}
 """Keys of each ``[path]`` kind in a spec file ('segment' is a 2-point polyline)."""
 
 
@@ -355,8 +395,10 @@ def _load_path(p, duration: float) -> CPath:
         p.fail("kind", f"must be one of {sorted(allowed)}, got {kind!r}")
     extra = set(p.data) - set(allowed[kind]) - {"kind", "duration"}
     if extra:
-        raise InputError(f"{p.file}: key(s) {', '.join('path.' + e for e in sorted(extra))} do not apply to "
-                         f"path.kind = {kind!r}")
+        raise InputError(
+            f"{p.file}: key(s) {', '.join('path.' + e for e in sorted(extra))} do not apply to "
+            f"path.kind = {kind!r}"
+        )
     for key in ("center", "radius") if kind == "circle" else allowed[kind]:
         if not p.has(key):
             raise InputError(f"{p.file}: path.kind = {kind!r} needs path.{key}")
@@ -364,9 +406,16 @@ def _load_path(p, duration: float) -> CPath:
     if kind == "fixed":
         return CPath.fixed(p.numbers("point", 2))
     if kind == "segment":
-        return CPath(kind=PathKind.POLYLINE, points=[p.numbers("start", 2), p.numbers("end", 2)], duration=dur)
+        return CPath(
+            kind=PathKind.POLYLINE, points=[p.numbers("start", 2), p.numbers("end", 2)], duration=dur
+        )
     if kind == "polyline":
         return CPath(kind=PathKind.POLYLINE, points=p.points("points"), duration=dur)
-    return CPath(kind=PathKind.CIRCLE, center=tuple(p.numbers("center", 2)), radius=p.number("radius"),
-                 start_angle=p.angle("start", 0.0, limit=MAX_ANGLE), arc=p.angle("arc", limit=MAX_ANGLE),
-                 duration=dur)
+    return CPath(
+        kind=PathKind.CIRCLE,
+        center=tuple(p.numbers("center", 2)),
+        radius=p.number("radius"),
+        start_angle=p.angle("start", 0.0, limit=MAX_ANGLE),
+        arc=p.angle("arc", limit=MAX_ANGLE),
+        duration=dur,
+    )

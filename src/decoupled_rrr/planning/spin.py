@@ -61,8 +61,13 @@ class Spin:
 def period_spec(spec: MotionSpec) -> MotionSpec:
     """The spec of one period of a spin: one turn (in the spin's direction) in duration / turns s."""
     n = int(round(abs(spec.turns)))
-    return replace(spec, turns=float(np.sign(spec.turns)), duration=spec.duration / n,
-                   samples=max(3, -(-spec.samples // n)), crossing_times=None)
+    return replace(
+        spec,
+        turns=float(np.sign(spec.turns)),
+        duration=spec.duration / n,
+        samples=max(3, -(-spec.samples // n)),
+        crossing_times=None,
+    )
 
 
 def repeat_period(path, knots, data, periods: int, duration: float, shift: float) -> Motion:
@@ -112,4 +117,3 @@ def spin_motion(design: Design, spec: MotionSpec) -> Spin:
 def spin_crossings(spin: Spin, found: np.ndarray) -> np.ndarray:
     """Every crossing instant of a spin from those ``found`` in its first period."""
     return (np.arange(spin.periods)[:, None] * spin.period + np.asarray(found)[None, :]).ravel()
-

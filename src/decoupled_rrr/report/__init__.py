@@ -12,8 +12,11 @@ from __future__ import annotations
 
 from ..lazy import lazy_exports
 
-__getattr__, __dir__, __all__ = lazy_exports(__name__, {
-    "..paper": "PAPER_CITATION PAPER_SINGULAR_DEG PAPER_S_COEFFICIENTS segment_coefficients implied_singular_angles",
-    ".job": "ReproduceResult reproduce STEPS",
-    ".": "job",
-})
+__getattr__, __dir__, __all__ = lazy_exports(
+    __name__,
+    {
+        "..paper": "PAPER_CITATION PAPER_SINGULAR_DEG PAPER_S_COEFFICIENTS segment_coefficients implied_singular_angles",
+        ".job": "ReproduceResult reproduce STEPS",
+        ".": "job",
+    },
+)

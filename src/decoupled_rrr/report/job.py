@@ -48,11 +48,24 @@ from ..singularities import full_rotation, orientation_singularities
 from . import summary as _summary
 from .real_robot import RealRobotRuns
 
-__all__ = ["ReproduceResult", "reproduce", "STEPS", "FEEDBACK", "CASE1_LIMIT_FACTOR", "ROBUSTNESS_SEEDS",
-           "FIVEBAR_SPEC", "fivebar_summary"]
+__all__ = [
+    "ReproduceResult",
+    "reproduce",
+    "STEPS",
+    "FEEDBACK",
+    "CASE1_LIMIT_FACTOR",
+    "ROBUSTNESS_SEEDS",
+    "FIVEBAR_SPEC",
+    "fivebar_summary",
+]
 
-FIVEBAR_SPEC = MotionSpec(path=CPath(kind="polyline", points=[(0.05, 0.25), (0.05, 0.12)], duration=2.0), turns=1.0,
-                          duration=2.0, method=Method.CROSSING, samples=2001)
+FIVEBAR_SPEC = MotionSpec(
+    path=CPath(kind="polyline", points=[(0.05, 0.25), (0.05, 0.12)], duration=2.0),
+    turns=1.0,
+    duration=2.0,
+    method=Method.CROSSING,
+    samples=2001,
+)
 """The motion of ``examples/fivebar_crossing.toml`` (a test checks they agree): C from (0.05, 0.25) to
 (0.05, 0.12) m in 2 s across the five-bar's singularity, phi turning once from 90 deg."""
 
@@ -94,8 +107,16 @@ class ReproduceResult:
 class _Run:
     """Mutable state of one run (private): inputs, intermediate results, files, timings."""
 
-    def __init__(self, design: Design, folder: Path, *, simulation: bool, progress: bool, frames: int,
-                 robustness_seeds: int = 0):
+    def __init__(
+        self,
+        design: Design,
+        folder: Path,
+        *,
+        simulation: bool,
+        progress: bool,
+        frames: int,
+        robustness_seeds: int = 0,
+    ):
         self.design = design
         self.robustness_seeds = robustness_seeds
         self.real_robot: RealRobotRuns | None = None
@@ -133,8 +154,10 @@ def _step_singularities(run: _Run) -> None:
     run.sing = orientation_singularities(run.design, run.C)
     run.fullrot = full_rotation(run.design, run.C)
     if not run.fullrot.possible:
-        raise InputError(f"the platform cannot make a full turn at C = ({run.C[0]:g}, {run.C[1]:g}) m with this "
-                         f"design: {run.fullrot.reason}")
+        raise InputError(
+            f"the platform cannot make a full turn at C = ({run.C[0]:g}, {run.C[1]:g}) m with this "
+            f"design: {run.fullrot.reason}"
+        )
 
 
 def _step_case1(run: _Run) -> None:
@@ -163,17 +186,28 @@ def fivebar_summary(plan, workspace=None, skipped: str | None = None) -> dict:
     (m^2) with full rotation reached without crossing and added by crossing."""
     if plan is None:
         return {"ran": False, "skipped_reason": skipped}
-    out = {"ran": True, "skipped_reason": None, "path": [list(p) for p in FIVEBAR_SPEC.path.points],
-           "duration": plan.spec.duration, "turns": plan.spec.turns, "method": plan.method.value,
-           "crossings": [c.summary() for c in plan.crossings], "peak_tau": plan.peak_tau.tolist(),
-           "max_condition_residual": plan.max_condition_residual, "unbounded": bool(plan.unbounded)}
+    out = {
+        "ran": True,
+        "skipped_reason": None,
+        "path": [list(p) for p in FIVEBAR_SPEC.path.points],
+        "duration": plan.spec.duration,
+        "turns": plan.spec.turns,
+        "method": plan.method.value,
+        "crossings": [c.summary() for c in plan.crossings],
+        "peak_tau": plan.peak_tau.tolist(),
+        "max_condition_residual": plan.max_condition_residual,
+        "unbounded": bool(plan.unbounded),
+    }
     if workspace is not None:
         w = workspace
         cell = float((w.x[1] - w.x[0]) * (w.y[1] - w.y[0]))
-        out["workspace"] = {"start": w.start.tolist(), "cell": cell,
-                            "area_full_today": float((w.full_rotation & w.today).sum() * cell),
-                            "area_gained_by_crossing": float((w.full_rotation & w.by_crossing & ~w.today).sum() * cell),
-                            "area_reached_by_crossing": float((w.by_crossing & ~w.today).sum() * cell)}
+        out["workspace"] = {
+            "start": w.start.tolist(),
+            "cell": cell,
+            "area_full_today": float((w.full_rotation & w.today).sum() * cell),
+            "area_gained_by_crossing": float((w.full_rotation & w.by_crossing & ~w.today).sum() * cell),
+            "area_reached_by_crossing": float((w.by_crossing & ~w.today).sum() * cell),
+        }
     return out
 
 
@@ -204,11 +238,20 @@ def _simulation_runs(run: _Run):
     limit = CASE1_LIMIT_FACTOR * float(np.max(case2.peak_tau))
     return [
         ("case2_feedforward", "Case 2, planned torques only (feedforward)", case2, {}),
-        ("case2_feedback", f"Case 2, feedforward + PD on q (kp = {FEEDBACK[0]:g} N m/rad, kd = {FEEDBACK[1]:g} N m s/rad)",
-         case2, {"feedback": FEEDBACK}),
+        (
+            "case2_feedback",
+            f"Case 2, feedforward + PD on q (kp = {FEEDBACK[0]:g} N m/rad, kd = {FEEDBACK[1]:g} N m s/rad)",
+            case2,
+            {"feedback": FEEDBACK},
+        ),
         ("optimal_feedforward", "optimised plan, planned torques only (feedforward)", opt, {}),
-        ("case1_clipped", f"Case 1, planned torques clipped at {CASE1_LIMIT_FACTOR:g} × Case 2's peak = {limit:.3g} N m "
-         "(feedforward)", case1, {"torque_limit": limit}),
+        (
+            "case1_clipped",
+            f"Case 1, planned torques clipped at {CASE1_LIMIT_FACTOR:g} × Case 2's peak = {limit:.3g} N m "
+            "(feedforward)",
+            case1,
+            {"torque_limit": limit},
+        ),
     ]
 
 
@@ -220,13 +263,25 @@ def _step_simulation(run: _Run) -> None:
 
     for name, text, plan, kwargs in _simulation_runs(run):
         d = plan.dynamics
-        res = sim_module.simulate(run.design, plan.trajectory, d.tau, q_ref=d.q, qd_ref=d.qd, qdd_ref=d.qdd,
-                                  progress=run.progress, **kwargs)
+        res = sim_module.simulate(
+            run.design,
+            plan.trajectory,
+            d.tau,
+            q_ref=d.q,
+            qd_ref=d.qd,
+            qdd_ref=d.qdd,
+            progress=run.progress,
+            **kwargs,
+        )
         run.sims[name] = (text, plan, res)
 
 
-SIM_LABELS = {"case2_feedforward": "Case 2, feedforward", "case2_feedback": "Case 2, feedforward + PD",
-              "optimal_feedforward": "optimised, feedforward", "case1_clipped": "Case 1, torques clipped"}
+SIM_LABELS = {
+    "case2_feedforward": "Case 2, feedforward",
+    "case2_feedback": "Case 2, feedforward + PD",
+    "optimal_feedforward": "optimised, feedforward",
+    "case1_clipped": "Case 1, torques clipped",
+}
 """Short names of the MuJoCo runs, for the figures."""
 
 
@@ -247,29 +302,48 @@ def _step_figures(run: _Run) -> None:
     c1, c2, opt = run.plans["case1"], run.plans["case2"], run.plans["optimal"]
     k2 = int(np.argmax(c2.peak_tau))
     figs = {
-        "fig2a": plotting.torque_figure(c1, title="Fig. 2a – Case 1 (Eq. 8): τ unbounded at each singular instant"),
-        "fig2b": plotting.torque_figure(c2, title=f"Fig. 2b – Case 2 (Eq. 9): finite, peak |τ| = {c2.peak_tau[k2]:.3g} N m "
-                                                  f"(actuator {k2 + 1})"),
-        "fig3a": plotting.phi_figure(c2, reference=c1, title="Fig. 3a – platform angle φ(t), Case 2 and Case 1"),
-        "fig3b": plotting.q13_figure(c2, reference=c1, title="Fig. 3b – actuator 3's angle q₁₃(t), Case 2 and Case 1"),
+        "fig2a": plotting.torque_figure(
+            c1, title="Fig. 2a – Case 1 (Eq. 8): τ unbounded at each singular instant"
+        ),
+        "fig2b": plotting.torque_figure(
+            c2,
+            title=f"Fig. 2b – Case 2 (Eq. 9): finite, peak |τ| = {c2.peak_tau[k2]:.3g} N m "
+            f"(actuator {k2 + 1})",
+        ),
+        "fig3a": plotting.phi_figure(
+            c2, reference=c1, title="Fig. 3a – platform angle φ(t), Case 2 and Case 1"
+        ),
+        "fig3b": plotting.q13_figure(
+            c2, reference=c1, title="Fig. 3b – actuator 3's angle q₁₃(t), Case 2 and Case 1"
+        ),
         "fig_optimal": plotting.torque_comparison_figure(
-            [c2, opt], labels=["Case 2", "optimised"], title="Case 2 against the optimised crossing plan",
+            [c2, opt],
+            labels=["Case 2", "optimised"],
+            title="Case 2 against the optimised crossing plan",
             objective="optimised: crossing instants and velocities chosen to minimise the peak |τ| "
-                      "(over the motion and the three actuators)"),
+            "(over the motion and the three actuators)",
+        ),
     }
     if run.fivebar is not None:
         from ..figures.workspace import workspace_figure
 
         figs["fig_workspace"], run.workspace = workspace_figure(
-            run.design, run.C, plan=run.fivebar, title="C's workspace: crossing the five-bar singularity")
+            run.design, run.C, plan=run.fivebar, title="C's workspace: crossing the five-bar singularity"
+        )
     for stem, fig in figs.items():
         _save(run, stem, fig)
     if run.sims:
         from ..figures import tracking
 
         runs = [(SIM_LABELS.get(name, name), plan, res) for name, (_, plan, res) in run.sims.items()]
-        _save(run, "sim_phi", tracking.simulation_phi_figure(runs, title="MuJoCo: φ(t) simulated over the plan"))
-        _save(run, "sim_errors", tracking.tracking_error_figure(runs, title="MuJoCo: tracking errors against the plan"))
+        _save(
+            run, "sim_phi", tracking.simulation_phi_figure(runs, title="MuJoCo: φ(t) simulated over the plan")
+        )
+        _save(
+            run,
+            "sim_errors",
+            tracking.tracking_error_figure(runs, title="MuJoCo: tracking errors against the plan"),
+        )
 
 
 def _step_robots(run: _Run) -> None:
@@ -282,7 +356,9 @@ def _step_robots(run: _Run) -> None:
 def _step_animation(run: _Run) -> None:
     from ..figures import animation
 
-    run.animation = animation.animate(run.plans["case2"], run.folder, frames=run.frames, progress=run.progress)
+    run.animation = animation.animate(
+        run.plans["case2"], run.folder, frames=run.frames, progress=run.progress
+    )
     run.add([run.animation.gif] + ([run.animation.mp4] if run.animation.mp4 else []))
 
 
@@ -291,8 +367,12 @@ def _step_robustness(run: _Run) -> None:
 
 
 def _step_summary(run: _Run) -> None:
-    run.summary = json_ready({**_summary.summary(run),
-                              "fivebar_crossing": fivebar_summary(run.fivebar, run.workspace, run.fivebar_skipped)})
+    run.summary = json_ready(
+        {
+            **_summary.summary(run),
+            "fivebar_crossing": fivebar_summary(run.fivebar, run.workspace, run.fivebar_skipped),
+        }
+    )
     write_json(run.folder / "summary.json", run.summary)
     run.add([run.folder / "summary.json"])
 
@@ -336,8 +416,10 @@ def _check_output(output: Path) -> None:
         except (OSError, ValueError):
             ok = False
         if not ok:
-            raise InputError(f"output folder {output} exists and is not a previous `reproduce` output; "
-                             "refusing to replace it (choose a new or empty folder)")
+            raise InputError(
+                f"output folder {output} exists and is not a previous `reproduce` output; "
+                "refusing to replace it (choose a new or empty folder)"
+            )
     if output.resolve() in (Path.cwd().resolve(), Path.home().resolve(), Path("/")):
         raise InputError(f"refusing to use {output} itself as the output folder")
 
@@ -361,8 +443,15 @@ class _NoBar:
         pass
 
 
-def reproduce(design: Design = PAPER_DESIGN, *, output: str | os.PathLike, simulation: bool = True,
-              progress: bool = False, frames: int = 72, robustness_seeds: int = ROBUSTNESS_SEEDS) -> ReproduceResult:
+def reproduce(
+    design: Design = PAPER_DESIGN,
+    *,
+    output: str | os.PathLike,
+    simulation: bool = True,
+    progress: bool = False,
+    frames: int = 72,
+    robustness_seeds: int = ROBUSTNESS_SEEDS,
+) -> ReproduceResult:
     """Run the paper's example end to end and write figures, animation, summary and report.
 
     Parameters
@@ -391,7 +480,11 @@ def reproduce(design: Design = PAPER_DESIGN, *, output: str | os.PathLike, simul
     output = Path(output)
     if int(frames) < 2:
         raise InputError(f"frames must be >= 2, got {frames}")
-    if isinstance(robustness_seeds, bool) or int(robustness_seeds) != robustness_seeds or robustness_seeds < 0:
+    if (
+        isinstance(robustness_seeds, bool)
+        or int(robustness_seeds) != robustness_seeds
+        or robustness_seeds < 0
+    ):
         raise InputError(f"robustness_seeds must be an integer >= 0, got {robustness_seeds!r}")
     _check_output(output)
     try:
@@ -403,11 +496,23 @@ def reproduce(design: Design = PAPER_DESIGN, *, output: str | os.PathLike, simul
     tic = _time.perf_counter()
     module = sys.modules[__name__]
     with atomic_dir(output) as tmp:
-        run = _Run(design, Path(tmp), simulation=simulation, progress=progress, frames=int(frames),
-                   robustness_seeds=int(robustness_seeds))
+        run = _Run(
+            design,
+            Path(tmp),
+            simulation=simulation,
+            progress=progress,
+            frames=int(frames),
+            robustness_seeds=int(robustness_seeds),
+        )
         try:
-            with tqdm(total=len(STEPS), disable=not progress, desc="reproduce", unit="step", file=sys.stderr,
-                      bar_format="{desc}: {n_fmt}/{total_fmt} |{bar}| {elapsed} {postfix}") as bar:
+            with tqdm(
+                total=len(STEPS),
+                disable=not progress,
+                desc="reproduce",
+                unit="step",
+                file=sys.stderr,
+                bar_format="{desc}: {n_fmt}/{total_fmt} |{bar}| {elapsed} {postfix}",
+            ) as bar:
                 for name, func in STEPS:
                     bar.set_postfix_str(name)
                     t0 = _time.perf_counter()

@@ -57,16 +57,26 @@ def _plan_entry(key: str, plan, step: int) -> dict:
     tau = plan.dynamics.tau[k]
     lims = [torque_axis_limit(plan, i) for i in range(3)]
     finite = np.isfinite(plan.dynamics.tau)
-    bound = max(v for v in lims if v is not None) if any(v is not None for v in lims) else \
-        float(np.max(np.abs(plan.dynamics.tau[finite])))
+    bound = (
+        max(v for v in lims if v is not None)
+        if any(v is not None for v in lims)
+        else float(np.max(np.abs(plan.dynamics.tau[finite])))
+    )
     t = tr.time[k]
     sing = [int(np.argmin(np.abs(t - ts))) for ts in plan.singular_times]
     return {
-        "key": key, "label": plan_label(plan), "t": _round(t, 4), "p": _round(pts.ravel(), 4),
-        "tau": _round(tau.ravel(), 3), "phi": _round(np.degrees(tr.x[k, 2]), 2),
-        "q13": _round(np.degrees(np.unwrap(plan.dynamics.q[:, 2]))[k], 2), "sing": sing,
-        "ts": _round(plan.singular_times, 4), "phis": _round(np.degrees(plan.singular_phi), 2),
-        "taulim": round(1.08 * bound, 2), "unbounded": bool(plan.unbounded),
+        "key": key,
+        "label": plan_label(plan),
+        "t": _round(t, 4),
+        "p": _round(pts.ravel(), 4),
+        "tau": _round(tau.ravel(), 3),
+        "phi": _round(np.degrees(tr.x[k, 2]), 2),
+        "q13": _round(np.degrees(np.unwrap(plan.dynamics.q[:, 2]))[k], 2),
+        "sing": sing,
+        "ts": _round(plan.singular_times, 4),
+        "phis": _round(np.degrees(plan.singular_phi), 2),
+        "taulim": round(1.08 * bound, 2),
+        "unbounded": bool(plan.unbounded),
     }
 
 
@@ -89,8 +99,11 @@ def player_data(plans: dict, *, step: int = PLAYER_STEP, selected: str = "case2"
     lo, hi = allp.min(0), allp.max(0)
     pad = 0.08 * float(np.max(hi - lo))
     return {
-        "base": _round(base, 4), "view": _round([lo[0] - pad, lo[1] - pad, hi[0] + pad, hi[1] + pad], 4),
-        "R": float(design.R), "selected": selected if selected in plans else entries[0]["key"], "plans": entries,
+        "base": _round(base, 4),
+        "view": _round([lo[0] - pad, lo[1] - pad, hi[0] + pad, hi[1] + pad], 4),
+        "R": float(design.R),
+        "selected": selected if selected in plans else entries[0]["key"],
+        "plans": entries,
     }
 
 
@@ -107,4 +120,6 @@ def player_script() -> str:
 
 def script_hash(script: str) -> str:
     """The CSP source ``'sha256-...'`` that allows exactly this inline script."""
-    return "'sha256-" + base64.b64encode(hashlib.sha256(script.encode("utf-8")).digest()).decode("ascii") + "'"
+    return (
+        "'sha256-" + base64.b64encode(hashlib.sha256(script.encode("utf-8")).digest()).decode("ascii") + "'"
+    )

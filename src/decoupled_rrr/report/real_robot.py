@@ -31,7 +31,11 @@ __all__ = ["PLANS", "CONTROLLERS", "RealRobotRuns", "summarise"]
 PLANS = ("case2", "optimal")
 """The plans tried (Case 1 has infinite torques: nothing to feed forward)."""
 
-CONTROLLERS = (("feedforward", "feedforward"), ("joint_pd", "joint PD"), ("computed_torque", "computed torque"))
+CONTROLLERS = (
+    ("feedforward", "feedforward"),
+    ("joint_pd", "joint PD"),
+    ("computed_torque", "computed torque"),
+)
 """(ControllerKind value, name for a reader), in the table's order."""
 
 _WORKER: dict = {}
@@ -47,10 +51,17 @@ def _run(key: str, kind: str, seed: int) -> dict:
 
     trajectory, tau = _WORKER["plans"][key]
     cpu = _time.process_time()
-    r = run_closed_loop(_WORKER["design"], trajectory, tau, ControllerSpec(kind=kind), Conditions(), seed=seed)
+    r = run_closed_loop(
+        _WORKER["design"], trajectory, tau, ControllerSpec(kind=kind), Conditions(), seed=seed
+    )
     row = r.row()
-    row.update(plan=key, controller=kind, seed=seed, wall_seconds=r.wall_seconds,
-               cpu_seconds=_time.process_time() - cpu)
+    row.update(
+        plan=key,
+        controller=kind,
+        seed=seed,
+        wall_seconds=r.wall_seconds,
+        cpu_seconds=_time.process_time() - cpu,
+    )
     return row
 
 
@@ -58,9 +69,12 @@ def _defaults() -> dict:
     from ..simulation.closed_loop import GOAL_TOLERANCE
     from ..simulation.conditions import Conditions, ControllerSpec
 
-    return {"conditions": Conditions().as_dict(), "goal_tolerance": GOAL_TOLERANCE,
-            "goal_tolerance_deg": math.degrees(GOAL_TOLERANCE),
-            "controllers": {kind: ControllerSpec(kind=kind).as_dict() for kind, _ in CONTROLLERS}}
+    return {
+        "conditions": Conditions().as_dict(),
+        "goal_tolerance": GOAL_TOLERANCE,
+        "goal_tolerance_deg": math.degrees(GOAL_TOLERANCE),
+        "controllers": {kind: ControllerSpec(kind=kind).as_dict() for kind, _ in CONTROLLERS},
+    }
 
 
 class RealRobotRuns:
@@ -69,7 +83,9 @@ class RealRobotRuns:
     ``skipped`` (a sentence) instead when there is nothing to run (no seeds, no MuJoCo).
     """
 
-    def __init__(self, design, plans: dict, seeds: int, *, skipped: str | None = None, workers: int | None = None):
+    def __init__(
+        self, design, plans: dict, seeds: int, *, skipped: str | None = None, workers: int | None = None
+    ):
         self.design, self.plans, self.seeds = design, {k: plans[k] for k in PLANS if k in plans}, int(seeds)
         self.skipped = skipped
         # the job's own process keeps a core for the figures: two workers from three cores up, else one
@@ -91,12 +107,22 @@ class RealRobotRuns:
 
     def _submit(self) -> None:
         try:
-            tasks = [(key, kind, s) for key in self.plans for kind, _ in CONTROLLERS for s in range(self.seeds)]
-            payload = {k: (p.trajectory, np.asarray(p.dynamics.tau, dtype=float)) for k, p in self.plans.items()}
+            tasks = [
+                (key, kind, s) for key in self.plans for kind, _ in CONTROLLERS for s in range(self.seeds)
+            ]
+            payload = {
+                k: (p.trajectory, np.asarray(p.dynamics.tau, dtype=float)) for k, p in self.plans.items()
+            }
             ctx = multiprocessing.get_context("forkserver")
-            ctx.set_forkserver_preload(["decoupled_rrr.simulation.closed_loop", "decoupled_rrr.report.real_robot"])
-            self.pool = ProcessPoolExecutor(max_workers=max(1, min(self.workers, len(tasks))), mp_context=ctx,
-                                            initializer=_init, initargs=(self.design, payload))
+            ctx.set_forkserver_preload(
+                ["decoupled_rrr.simulation.closed_loop", "decoupled_rrr.report.real_robot"]
+            )
+            self.pool = ProcessPoolExecutor(
+                max_workers=max(1, min(self.workers, len(tasks))),
+                mp_context=ctx,
+                initializer=_init,
+                initargs=(self.design, payload),
+            )
             self.futures = [self.pool.submit(_run, *task) for task in tasks]
         except BaseException as exc:  # reported by collect()
             self.error = exc
@@ -113,8 +139,13 @@ class RealRobotRuns:
         finally:
             self.close()
         out = summarise(rows, self.plans)
-        out.update(ran=True, skipped_reason=None, seeds=list(range(self.seeds)),
-                   wall_seconds=_time.perf_counter() - self.tic, **_defaults())
+        out.update(
+            ran=True,
+            skipped_reason=None,
+            seeds=list(range(self.seeds)),
+            wall_seconds=_time.perf_counter() - self.tic,
+            **_defaults(),
+        )
         return out
 
     def close(self) -> None:
@@ -141,13 +172,18 @@ def summarise(rows: list[dict], plans: dict) -> dict:
     """Success counts and error medians per plan and controller, from the runs' rows."""
     out: dict = {"plans": {}}
     for key, plan in plans.items():
-        entry = {"crossing_speeds": plan.crossing_speeds.tolist(), "sensors_needed": list(plan.sensors_needed),
-                 "controllers": {}}
+        entry = {
+            "crossing_speeds": plan.crossing_speeds.tolist(),
+            "sensors_needed": list(plan.sensors_needed),
+            "controllers": {},
+        }
         for kind, _ in CONTROLLERS:
             mine = [r for r in rows if r["plan"] == key and r["controller"] == kind]
             ok = [r for r in mine if r["success"]]
             entry["controllers"][kind] = {
-                "runs": len(mine), "successes": len(ok), "success_rate": len(ok) / len(mine) if mine else None,
+                "runs": len(mine),
+                "successes": len(ok),
+                "success_rate": len(ok) / len(mine) if mine else None,
                 "peak_phi_error_median": _median(r["peak_phi_error"] for r in ok),
                 "final_phi_error_median": _median(r["final_phi_error"] for r in ok),
                 "peak_tau_median": _median(r["peak_tau"] for r in mine),

@@ -15,9 +15,19 @@ import numpy as np
 
 from ..design import PAPER_DESIGN, PAPER_START_POSE, Design
 from ..dynamics import point_masses, reduced_parameters
-from ..paper import (PAPER_CITATION, PAPER_PHI_END_DEG, PAPER_PHI_START_DEG, PAPER_S_COEFFICIENTS,
-                     PAPER_SEGMENT_TIMES, PAPER_SINGULAR_DEG, implied_singular_angles, poly_value,
-                     printed_s_coefficients, s3_high_order_from_printed_low_order, segment_coefficients)
+from ..paper import (
+    PAPER_CITATION,
+    PAPER_PHI_END_DEG,
+    PAPER_PHI_START_DEG,
+    PAPER_S_COEFFICIENTS,
+    PAPER_SEGMENT_TIMES,
+    PAPER_SINGULAR_DEG,
+    implied_singular_angles,
+    poly_value,
+    printed_s_coefficients,
+    s3_high_order_from_printed_low_order,
+    segment_coefficients,
+)
 from ..planning import Method
 from ..singularities import orientation_singularities
 from .player import PLAYER_STEP, frame_indices
@@ -43,11 +53,21 @@ def design_dict(design: Design) -> dict:
 
 def robot_poses(run):
     """(stem, title, pose) of the start and of each singular configuration."""
-    out = [("robot_start", f"start: φ = {deg(np.degrees(PAPER_START_POSE[2]), 2)}",
-            np.array([run.C[0], run.C[1], PAPER_START_POSE[2]]))]
+    out = [
+        (
+            "robot_start",
+            f"start: φ = {deg(np.degrees(PAPER_START_POSE[2]), 2)}",
+            np.array([run.C[0], run.C[1], PAPER_START_POSE[2]]),
+        )
+    ]
     for k, (phi, q13) in enumerate(zip(run.sing.phi, run.sing.q13)):
-        out.append((f"robot_singular_{k + 1}", f"singular {k + 1}: φ = {deg(np.degrees(phi), 2)}, "
-                                               f"q₁₃ = {deg(np.degrees(q13), 2)}", np.array([run.C[0], run.C[1], phi])))
+        out.append(
+            (
+                f"robot_singular_{k + 1}",
+                f"singular {k + 1}: φ = {deg(np.degrees(phi), 2)}, q₁₃ = {deg(np.degrees(q13), 2)}",
+                np.array([run.C[0], run.C[1], phi]),
+            )
+        )
     return out
 
 
@@ -61,12 +81,16 @@ def run_outcome(details: dict, crossings_made: bool) -> str:
         parts.append("MuJoCo stopped on a diverging state")
     lost = details.get("time_phi_error_exceeded")
     if lost is not None:
-        parts.append(f"its φ error passed the {deg(math.degrees(details['phi_tolerance']), 1)} tolerance at "
-                     f"t = {seconds(lost)}")
+        parts.append(
+            f"its φ error passed the {deg(math.degrees(details['phi_tolerance']), 1)} tolerance at "
+            f"t = {seconds(lost)}"
+        )
     parts.append(f"its platform flipped {len(made)} times for {len(planned)} planned")
     if "final_phi" in details:
-        parts.append(f"it ended at φ = {deg(math.degrees(details['final_phi']), 0)} instead of "
-                     f"{deg(math.degrees(details['final_phi_planned']), 0)}")
+        parts.append(
+            f"it ended at φ = {deg(math.degrees(details['final_phi']), 0)} instead of "
+            f"{deg(math.degrees(details['final_phi_planned']), 0)}"
+        )
     return "lost the motion: " + "; ".join(parts)
 
 
@@ -82,8 +106,13 @@ def _plan_summary(plan) -> dict:
         coeffs, delta = segment_coefficients(plan)
         s["s_coefficients"] = coeffs.tolist()
         s["segment_angles_deg"] = _deg(delta).tolist()
-    rms = np.sqrt(np.mean(np.where(np.isfinite(plan.dynamics.tau), plan.dynamics.tau, np.nan) ** 2,
-                          axis=0, where=np.isfinite(plan.dynamics.tau)))
+    rms = np.sqrt(
+        np.mean(
+            np.where(np.isfinite(plan.dynamics.tau), plan.dynamics.tau, np.nan) ** 2,
+            axis=0,
+            where=np.isfinite(plan.dynamics.tau),
+        )
+    )
     s["rms_tau"] = np.where(plan.unbounded_actuators, np.inf, rms).tolist()
     return s
 
@@ -98,9 +127,17 @@ def _pole_strength(plan) -> list[dict]:
         rows = []
         for k in (k0 - 8, k0 - 4, k0 - 2, k0 - 1, k0 + 1, k0 + 2, k0 + 4, k0 + 8):
             if 0 <= k < len(t) and np.isfinite(tau[k]):
-                rows.append({"t": float(t[k]), "dt": float(t[k] - ts), "tau3": float(tau[k]),
-                             "product": float(abs(tau[k]) * abs(t[k] - ts))})
-        out.append({"t_s": float(ts), "tau3_at_t_s": tau[k0], "pole_coefficient_Nms": c.tolist(), "samples": rows})
+                rows.append(
+                    {
+                        "t": float(t[k]),
+                        "dt": float(t[k] - ts),
+                        "tau3": float(tau[k]),
+                        "product": float(abs(tau[k]) * abs(t[k] - ts)),
+                    }
+                )
+        out.append(
+            {"t_s": float(ts), "tau3_at_t_s": tau[k0], "pole_coefficient_Nms": c.tolist(), "samples": rows}
+        )
     return out
 
 
@@ -110,29 +147,47 @@ def _paper_comparison(run) -> dict:
     p = reduced_parameters(run.design)
     model_phi = _deg(run.sing.phi)
     q13_wrapped = _wrap360(_deg(run.sing.q13))
-    implied = implied_singular_angles(PAPER_S_COEFFICIENTS[1][1], PAPER_S_COEFFICIENTS[2][1],
-                                      start_deg=PAPER_PHI_START_DEG, turn_deg=PAPER_PHI_END_DEG - PAPER_PHI_START_DEG)
-    other_mode = orientation_singularities(run.design, run.C, working=(run.design.working[0], run.design.working[1],
-                                                                        -run.design.working[2]))
+    implied = implied_singular_angles(
+        PAPER_S_COEFFICIENTS[1][1],
+        PAPER_S_COEFFICIENTS[2][1],
+        start_deg=PAPER_PHI_START_DEG,
+        turn_deg=PAPER_PHI_END_DEG - PAPER_PHI_START_DEG,
+    )
+    other_mode = orientation_singularities(
+        run.design, run.C, working=(run.design.working[0], run.design.working[1], -run.design.working[2])
+    )
     ours, delta = segment_coefficients(c2)
     printed = printed_s_coefficients()
     h = np.diff(PAPER_SEGMENT_TIMES)
     ends = []
     for k in range(3):
-        ends.append({
-            "segment": k + 1,
-            "printed": [poly_value(printed[k], h[k], d) for d in range(4)],
-            "ours": [poly_value(ours[k], float(np.diff(c2.motion.phi.knots)[k]), d) for d in range(4)]
-            if len(ours) > k else None,
-        })
+        ends.append(
+            {
+                "segment": k + 1,
+                "printed": [poly_value(printed[k], h[k], d) for d in range(4)],
+                "ours": [poly_value(ours[k], float(np.diff(c2.motion.phi.knots)[k]), d) for d in range(4)]
+                if len(ours) > k
+                else None,
+            }
+        )
     with np.errstate(divide="ignore", invalid="ignore"):
-        rel = np.where(printed != 0, (ours[:3] - printed) / np.abs(printed), np.nan) if len(ours) >= 3 else None
+        rel = (
+            np.where(printed != 0, (ours[:3] - printed) / np.abs(printed), np.nan) if len(ours) >= 3 else None
+        )
     refit = s3_high_order_from_printed_low_order() if len(ours) >= 3 else None
     pm = point_masses(run.design) if all(0 < r < 1 for r in run.design.r2) else None
     L1 = np.asarray(run.design.L1)
-    K_printed = (pm[1] * np.asarray(run.design.r2) * (1 - np.asarray(run.design.r2)) * L1**2).tolist() if pm else None
-    K_check = (pm[1] * np.asarray(run.design.r2) * (1 - np.asarray(run.design.r2)) * L1).tolist() if pm else None
-    case1_far = c1.dynamics.tau[np.all(np.abs(c1.trajectory.time[:, None] - c1.singular_times[None]) > 0.02 * c1.spec.duration, axis=1)]
+    K_printed = (
+        (pm[1] * np.asarray(run.design.r2) * (1 - np.asarray(run.design.r2)) * L1**2).tolist() if pm else None
+    )
+    K_check = (
+        (pm[1] * np.asarray(run.design.r2) * (1 - np.asarray(run.design.r2)) * L1).tolist() if pm else None
+    )
+    case1_far = c1.dynamics.tau[
+        np.all(
+            np.abs(c1.trajectory.time[:, None] - c1.singular_times[None]) > 0.02 * c1.spec.duration, axis=1
+        )
+    ]
     return {
         "paper_design": run.design == PAPER_DESIGN,
         "singular_angles": {
@@ -143,7 +198,9 @@ def _paper_comparison(run) -> dict:
             "other_leg3_mode_phi_deg": _deg(other_mode.phi).tolist(),
         },
         "coefficients": {
-            "printed": printed.tolist(), "ours": ours.tolist(), "relative_difference": None if rel is None else rel.tolist(),
+            "printed": printed.tolist(),
+            "ours": ours.tolist(),
+            "relative_difference": None if rel is None else rel.tolist(),
             "segment_angles_deg": _deg(delta).tolist(),
             "end_values": ends,
             "s3_high_order_from_printed_low_order": refit,
@@ -151,12 +208,19 @@ def _paper_comparison(run) -> dict:
         "tau12_claim": {
             "paper": "tau1 = tau2 = 0 when C is fixed",
             "case2_peak_tau": c2.peak_tau.tolist(),
-            "case1_peak_tau_away_from_singularities": np.max(np.abs(case1_far), axis=0).tolist() if len(case1_far) else None,
-            "I_r4": p.I_r4, "K3": float(p.K[2]), "I_r3": p.I_r3,
+            "case1_peak_tau_away_from_singularities": np.max(np.abs(case1_far), axis=0).tolist()
+            if len(case1_far)
+            else None,
+            "I_r4": p.I_r4,
+            "K3": float(p.K[2]),
+            "I_r3": p.I_r3,
         },
         "eq6_typo": {"I_r3": p.I_r3, "I_r4": p.I_r4},
-        "I_r2_units": {"ours_kg_m": p.K.tolist(), "printed_formula_kg_m2": K_printed,
-                        "ours_from_point_masses": K_check},
+        "I_r2_units": {
+            "ours_kg_m": p.K.tolist(),
+            "printed_formula_kg_m2": K_printed,
+            "ours_from_point_masses": K_check,
+        },
         "case1_pole": _pole_strength(c1),
     }
 
@@ -167,10 +231,15 @@ def _simulation_summary(run) -> dict:
     runs = {}
     for name, (text, plan, res) in run.sims.items():
         runs[name] = {
-            "description": text, "plan": plan.method.value, "crossings_made": bool(res.crossings_made),
-            "peak_phi_error": res.peak_phi_error, "peak_phi_error_deg": math.degrees(res.peak_phi_error),
-            "peak_closure_error": res.peak_closure_error, "outcome": res.details.get("outcome"),
-            "outcome_text": run_outcome(res.details, bool(res.crossings_made)), "details": res.details,
+            "description": text,
+            "plan": plan.method.value,
+            "crossings_made": bool(res.crossings_made),
+            "peak_phi_error": res.peak_phi_error,
+            "peak_phi_error_deg": math.degrees(res.peak_phi_error),
+            "peak_closure_error": res.peak_closure_error,
+            "outcome": res.details.get("outcome"),
+            "outcome_text": run_outcome(res.details, bool(res.crossings_made)),
+            "details": res.details,
         }
     ok2 = runs["case2_feedforward"]["crossings_made"]
     okopt = runs["optimal_feedforward"]["crossings_made"]
@@ -181,11 +250,20 @@ def _simulation_summary(run) -> dict:
         f"on its planned torques alone (peak φ error {num(runs['case2_feedforward']['peak_phi_error_deg'], 2)}°); "
         f"the optimised plan {'does too' if okopt else 'does not'} "
         f"(peak φ error {num(runs['optimal_feedforward']['peak_phi_error_deg'], 2)}°); Case 1, its torques clipped, "
-        + (run_outcome(c1["details"], False).replace("lost the motion: ", "loses the motion: ") if bad1
-           else "still tracks") + "."
+        + (
+            run_outcome(c1["details"], False).replace("lost the motion: ", "loses the motion: ")
+            if bad1
+            else "still tracks"
+        )
+        + "."
     )
-    return {"ran": True, "skipped_reason": None, "runs": runs, "verdict": verdict,
-            "all_as_expected": bool(ok2 and okopt and bad1)}
+    return {
+        "ran": True,
+        "skipped_reason": None,
+        "runs": runs,
+        "verdict": verdict,
+        "all_as_expected": bool(ok2 and okopt and bad1),
+    }
 
 
 def summary(run) -> dict:
@@ -199,24 +277,47 @@ def summary(run) -> dict:
         "paper": PAPER_CITATION,
         "design": design_dict(run.design),
         "design_source": run.design.source,
-        "start_pose": {"x": float(run.C[0]), "y": float(run.C[1]), "phi_deg": float(np.degrees(PAPER_START_POSE[2]))},
+        "start_pose": {
+            "x": float(run.C[0]),
+            "y": float(run.C[1]),
+            "phi_deg": float(np.degrees(PAPER_START_POSE[2])),
+        },
         "singularities": {
-            "C": run.C.tolist(), "phi": run.sing.phi.tolist(), "phi_deg": _deg(run.sing.phi).tolist(),
-            "q13_deg": _deg(run.sing.q13).tolist(), "extended": run.sing.extended.tolist(),
+            "C": run.C.tolist(),
+            "phi": run.sing.phi.tolist(),
+            "phi_deg": _deg(run.sing.phi).tolist(),
+            "q13_deg": _deg(run.sing.q13).tolist(),
+            "extended": run.sing.extended.tolist(),
             "t_s": run.sing.t_s.tolist(),
-            "full_rotation": {"possible": run.fullrot.possible, "q13_range_deg": _deg(run.fullrot.q13_range).tolist(),
-                              "margin": run.fullrot.margin},
+            "full_rotation": {
+                "possible": run.fullrot.possible,
+                "q13_range_deg": _deg(run.fullrot.q13_range).tolist(),
+                "margin": run.fullrot.margin,
+            },
         },
         "plans": {name: _plan_summary(plan) for name, plan in run.plans.items()},
-        "optimised_vs_case2": {"peak_tau_case2": peak2, "peak_tau_optimal": peako,
-                               "reduction": 1.0 - peako / peak2 if peak2 > 0 else None},
+        "optimised_vs_case2": {
+            "peak_tau_case2": peak2,
+            "peak_tau_optimal": peako,
+            "reduction": 1.0 - peako / peak2 if peak2 > 0 else None,
+        },
         "paper_comparison": _paper_comparison(run),
         "simulation": _simulation_summary(run),
-        "animation": None if anim is None else {"gif": anim.gif.name, "mp4": anim.mp4.name if anim.mp4 else None,
-                                                 "frames": len(anim.times), "fps": anim.fps, "size": list(anim.size)},
+        "animation": None
+        if anim is None
+        else {
+            "gif": anim.gif.name,
+            "mp4": anim.mp4.name if anim.mp4 else None,
+            "frames": len(anim.times),
+            "fps": anim.fps,
+            "size": list(anim.size),
+        },
         "robustness": run.robustness,
-        "player": {"plans": list(run.plans), "frame_step": PLAYER_STEP,
-                   "frames": {k: len(frame_indices(p, PLAYER_STEP)) for k, p in run.plans.items()}},
+        "player": {
+            "plans": list(run.plans),
+            "frame_step": PLAYER_STEP,
+            "frames": {k: len(frame_indices(p, PLAYER_STEP)) for k, p in run.plans.items()},
+        },
         "figures": sorted(run.inline),
         "files": sorted(run.files + ["summary.json", "report.html"]),
         "timings": dict(run.timings),

@@ -31,13 +31,16 @@ from __future__ import annotations
 
 from ..lazy import lazy_exports
 
-__getattr__, __dir__, __all__ = lazy_exports(__name__, {
-    ".spec": "SpecError RobustnessSpec DEFAULT_SEEDS CONTROLLER_GAINS default_controllers parse_spec load_spec",
-    ".plans": "StudyPlan load_plans",
-    ".seeding": "plan_digest run_seed run_seeds",
-    ".stats": "clopper_pearson_upper summarise envelope",
-    ".task": "RUN_COLUMNS PART_COLUMNS run_part",
-    ".results": "OUTPUT_FILES runs_table envelope_table",
-    ".plots": "plot_success plot_envelopes",
-    ".study": "DEFAULT_CHUNK RobustnessResult run_robustness",
-})
+__getattr__, __dir__, __all__ = lazy_exports(
+    __name__,
+    {
+        ".spec": "SpecError RobustnessSpec DEFAULT_SEEDS CONTROLLER_GAINS default_controllers parse_spec load_spec",
+        ".plans": "StudyPlan load_plans",
+        ".seeding": "plan_digest run_seed run_seeds",
+        ".stats": "clopper_pearson_upper summarise envelope",
+        ".task": "RUN_COLUMNS PART_COLUMNS run_part",
+        ".results": "OUTPUT_FILES runs_table envelope_table",
+        ".plots": "plot_success plot_envelopes",
+        ".study": "DEFAULT_CHUNK RobustnessResult run_robustness",
+    },
+)

@@ -53,28 +53,42 @@ class StudyPlan:
     fivebar_crossings: tuple = ()
 
     def describe(self) -> dict:
-        return {"folder": str(self.folder), "digest": self.digest, "method": self.method,
-                "samples": len(self.trajectory.time), "duration": float(self.trajectory.time[-1]
-                                                                         - self.trajectory.time[0]),
-                "crossings": list(self.crossings), "fivebar_crossings": list(self.fivebar_crossings)}
+        return {
+            "folder": str(self.folder),
+            "digest": self.digest,
+            "method": self.method,
+            "samples": len(self.trajectory.time),
+            "duration": float(self.trajectory.time[-1] - self.trajectory.time[0]),
+            "crossings": list(self.crossings),
+            "fivebar_crossings": list(self.fivebar_crossings),
+        }
 
 
 def _crossings(summary: dict, folder: Path) -> tuple:
     times = summary.get("singular_times", [])
-    if not isinstance(times, list) or not all(isinstance(t, (int, float)) and not isinstance(t, bool)
-                                              for t in times):
-        raise InputError(f"{folder / 'summary.json'}: singular_times must be a list of numbers, got {times!r}")
+    if not isinstance(times, list) or not all(
+        isinstance(t, (int, float)) and not isinstance(t, bool) for t in times
+    ):
+        raise InputError(
+            f"{folder / 'summary.json'}: singular_times must be a list of numbers, got {times!r}"
+        )
     return tuple(float(t) for t in times)
 
 
 def _fivebar_crossings(summary: dict, folder: Path) -> tuple:
     entries = summary.get("crossings", [])
-    bad = InputError(f"{folder / 'summary.json'}: crossings must be a list of objects with a kind and a numeric time")
+    bad = InputError(
+        f"{folder / 'summary.json'}: crossings must be a list of objects with a kind and a numeric time"
+    )
     if not isinstance(entries, list):
         raise bad
     out = []
     for c in entries:
-        if not isinstance(c, dict) or not isinstance(c.get("time"), (int, float)) or isinstance(c.get("time"), bool):
+        if (
+            not isinstance(c, dict)
+            or not isinstance(c.get("time"), (int, float))
+            or isinstance(c.get("time"), bool)
+        ):
             raise bad
         if c.get("kind") == "five-bar":
             out.append(float(c["time"]))
@@ -108,13 +122,25 @@ def load_plans(folders) -> tuple[StudyPlan, ...]:
         tau = np.asarray(plan.tau, dtype=float)
         if not np.isfinite(tau).all():
             row = int(np.argwhere(~np.isfinite(tau))[0][0])
-            raise InputError(f"plan folder {f}: the planned torque is not finite at t = "
-                             f"{plan.trajectory.time[row]:.6g} s (a singularity the plan cannot cross); "
-                             "a closed-loop study needs a finite plan")
+            raise InputError(
+                f"plan folder {f}: the planned torque is not finite at t = "
+                f"{plan.trajectory.time[row]:.6g} s (a singularity the plan cannot cross); "
+                "a closed-loop study needs a finite plan"
+            )
         method = plan.summary.get("method", "")
-        out.append(StudyPlan(name, f, plan.trajectory, tau, _crossings(plan.summary, f),
-                             method if isinstance(method, str) else "", plan_digest(plan.trajectory, tau),
-                             getattr(plan, "design", None), _fivebar_crossings(plan.summary, f)))
+        out.append(
+            StudyPlan(
+                name,
+                f,
+                plan.trajectory,
+                tau,
+                _crossings(plan.summary, f),
+                method if isinstance(method, str) else "",
+                plan_digest(plan.trajectory, tau),
+                getattr(plan, "design", None),
+                _fivebar_crossings(plan.summary, f),
+            )
+        )
     return tuple(out)
 
 
@@ -125,5 +151,7 @@ def check_designs(plans, design) -> None:
     text = design_to_toml(design)
     for p in plans:
         if p.design is not None and design_to_toml(p.design) != text:
-            raise InputError(f"plan folder {p.folder} was made for another design than the study's (its design.toml "
-                             f"differs); give --design {p.folder / 'design.toml'} or plan it for this design")
+            raise InputError(
+                f"plan folder {p.folder} was made for another design than the study's (its design.toml "
+                f"differs); give --design {p.folder / 'design.toml'} or plan it for this design"
+            )

@@ -41,12 +41,29 @@ def plot_success(summary: dict):
             if s is None:
                 continue
             xc = x[i] - 0.4 + width * (j + 0.5)
-            ax.bar(xc, s["success_rate"], width * 0.92, color=f"C{j}", gid=f"success:{plan}:{ctrl}",
-                   label=plan if i == 0 else None)
-            ax.plot([xc - 0.35 * width, xc + 0.35 * width], [1.0 - s["p_fail_upper_95"]] * 2, color="black",
-                    lw=1.2, gid=f"lower95:{plan}:{ctrl}")
-            ax.annotate(f"{s['successes']}/{s['runs']}", (xc, s["success_rate"]), xytext=(0, 2),
-                        textcoords="offset points", ha="center", fontsize=7)
+            ax.bar(
+                xc,
+                s["success_rate"],
+                width * 0.92,
+                color=f"C{j}",
+                gid=f"success:{plan}:{ctrl}",
+                label=plan if i == 0 else None,
+            )
+            ax.plot(
+                [xc - 0.35 * width, xc + 0.35 * width],
+                [1.0 - s["p_fail_upper_95"]] * 2,
+                color="black",
+                lw=1.2,
+                gid=f"lower95:{plan}:{ctrl}",
+            )
+            ax.annotate(
+                f"{s['successes']}/{s['runs']}",
+                (xc, s["success_rate"]),
+                xytext=(0, 2),
+                textcoords="offset points",
+                ha="center",
+                fontsize=7,
+            )
     ax.set_xticks(x, controllers)
     ax.set_ylim(0.0, 1.12)
     ax.set_ylabel("success rate (black: 95 % lower bound)")
@@ -79,14 +96,30 @@ def plot_envelopes(envelopes, crossings: dict, fivebar: dict | None = None):
             ax = axes[j, i]
             e = envelopes[(envelopes["plan"] == plan) & (envelopes["controller"] == ctrl)]
             t = e["time"].to_numpy()
-            ax.plot(t, e["median"].to_numpy(), color="C0", lw=1.2, label="median", gid=f"median:{plan}:{ctrl}")
-            ax.plot(t, e["max"].to_numpy(), color="C3", lw=1.0, ls="--", label="max", gid=f"max:{plan}:{ctrl}")
+            ax.plot(
+                t, e["median"].to_numpy(), color="C0", lw=1.2, label="median", gid=f"median:{plan}:{ctrl}"
+            )
+            ax.plot(
+                t, e["max"].to_numpy(), color="C3", lw=1.0, ls="--", label="max", gid=f"max:{plan}:{ctrl}"
+            )
             for k, tc in enumerate(crossings.get(plan, ())):
-                ax.axvline(tc, color="0.4", lw=0.8, ls=":", gid=f"crossing:{plan}",
-                           label="planned crossing" if k == 0 else None)
+                ax.axvline(
+                    tc,
+                    color="0.4",
+                    lw=0.8,
+                    ls=":",
+                    gid=f"crossing:{plan}",
+                    label="planned crossing" if k == 0 else None,
+                )
             for k, tc in enumerate((fivebar or {}).get(plan, ())):
-                ax.axvline(tc, color="C2", lw=0.9, ls="-.", gid=f"fivebar crossing:{plan}",
-                           label="planned five-bar crossing" if k == 0 else None)
+                ax.axvline(
+                    tc,
+                    color="C2",
+                    lw=0.9,
+                    ls="-.",
+                    gid=f"fivebar crossing:{plan}",
+                    label="planned five-bar crossing" if k == 0 else None,
+                )
             values = np.concatenate([e["median"].to_numpy(), e["max"].to_numpy()])
             positive = values[np.isfinite(values) & (values > 0)]
             if len(positive):  # log scale, down to 1e-5 of the largest error (the start is ~0)

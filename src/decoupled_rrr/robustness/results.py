@@ -34,8 +34,15 @@ from .task import RUN_COLUMNS
 
 __all__ = ["OUTPUT_FILES", "clear_stale", "runs_table", "envelope_table", "write_outputs", "result_rows"]
 
-OUTPUT_FILES = ("runs.parquet", "envelopes.parquet", "success_rate.png", "success_rate.svg", "phi_error.png",
-                "phi_error.svg", "summary.json")
+OUTPUT_FILES = (
+    "runs.parquet",
+    "envelopes.parquet",
+    "success_rate.png",
+    "success_rate.svg",
+    "phi_error.png",
+    "phi_error.svg",
+    "summary.json",
+)
 """Every output file of a complete study, in the order written."""
 
 
@@ -70,17 +77,30 @@ def runs_table(results: dict, items, plans, controllers):
         p, c, _, _ = item
         res = results[item]
         n = len(res["seed"])
-        frame = {"plan": [plans[p].name] * n, "controller": [controllers[c].name] * n,
-                 "kind": [controllers[c].kind.value] * n}
+        frame = {
+            "plan": [plans[p].name] * n,
+            "controller": [controllers[c].name] * n,
+            "kind": [controllers[c].kind.value] * n,
+        }
         frame.update({k: list(res[k]) for k in RUN_COLUMNS})
         frames.append(pd.DataFrame(frame))
         series.extend(zip(res["time"], res["phi_error"]))
     runs = pd.concat(frames, ignore_index=True)
-    dtypes = {"seed": "int64", "rng_seed": "int64", "success": "bool", "crossings_made": "int64",
-              "crossings_planned": "int64", "fivebar_made": "int64", "fivebar_planned": "int64",
-              "platform_flips": "int64", "fivebar_flips": "int64",
-              "peak_phi_error": "float64", "final_phi_error": "float64",
-              "peak_tau": "float64", "saturated_fraction": "float64"}
+    dtypes = {
+        "seed": "int64",
+        "rng_seed": "int64",
+        "success": "bool",
+        "crossings_made": "int64",
+        "crossings_planned": "int64",
+        "fivebar_made": "int64",
+        "fivebar_planned": "int64",
+        "platform_flips": "int64",
+        "fivebar_flips": "int64",
+        "peak_phi_error": "float64",
+        "final_phi_error": "float64",
+        "peak_tau": "float64",
+        "saturated_fraction": "float64",
+    }
     runs = runs.astype(dtypes)
     runs["reason"] = runs["reason"].astype(str)
     for k in ("plan", "controller", "kind"):
@@ -99,8 +119,18 @@ def envelope_table(runs, series):
     for plan, ctrl in keys:
         rows = np.flatnonzero((plan_col == plan) & (ctrl_col == ctrl))
         t, med, mx, count = envelope([series[r][0] for r in rows], [series[r][1] for r in rows])
-        frames.append(pd.DataFrame({"plan": plan, "controller": ctrl, "time": t, "median": med, "max": mx,
-                                    "runs": count.astype(np.int64)}))
+        frames.append(
+            pd.DataFrame(
+                {
+                    "plan": plan,
+                    "controller": ctrl,
+                    "time": t,
+                    "median": med,
+                    "max": mx,
+                    "runs": count.astype(np.int64),
+                }
+            )
+        )
     return pd.concat(frames, ignore_index=True)
 
 
@@ -114,8 +144,9 @@ def _save(fig, stem: Path) -> list[str]:
     return names
 
 
-def write_outputs(output: Path, runs, series, plans, spec, design, study_hash: str, stats: dict,
-                  scheduler: str) -> dict:
+def write_outputs(
+    output: Path, runs, series, plans, spec, design, study_hash: str, stats: dict, scheduler: str
+) -> dict:
     """Write every output of a complete study (module docstring); returns the summary."""
     import pyarrow as pa
 
@@ -127,8 +158,12 @@ def write_outputs(output: Path, runs, series, plans, spec, design, study_hash: s
     results = summarise(runs)
     files = ["runs.parquet", "envelopes.parquet"]
     files += _save(plot_success(results), output / "success_rate")
-    files += _save(plot_envelopes(env, {p.name: p.crossings for p in plans}, {p.name: p.fivebar_crossings for p in plans}),
-                   output / "phi_error")
+    files += _save(
+        plot_envelopes(
+            env, {p.name: p.crossings for p in plans}, {p.name: p.fivebar_crossings for p in plans}
+        ),
+        output / "phi_error",
+    )
     files.append("summary.json")
     summary = {
         "complete": True,
@@ -154,16 +189,31 @@ def result_rows(complete: bool, summary: dict, output) -> list[tuple[str, str]]:
     """The (label, text) rows that describe a study's result (``RobustnessResult``'s repr and
     notebook table): runs, then per plan and controller the successes and the median peak phi error."""
     if not complete:
-        return [("stopped", f"{summary['parts_done']} of {summary['parts_total']} parts (rerun to resume)"),
-                ("output", str(output))]
-    rows = [("runs", f"{summary['runs']} ({len(summary['plans'])} plan(s) x {len(summary['controllers'])} "
-                     f"controller(s) x {summary['seeds']} seeds)")]
+        return [
+            ("stopped", f"{summary['parts_done']} of {summary['parts_total']} parts (rerun to resume)"),
+            ("output", str(output)),
+        ]
+    rows = [
+        (
+            "runs",
+            f"{summary['runs']} ({len(summary['plans'])} plan(s) x {len(summary['controllers'])} "
+            f"controller(s) x {summary['seeds']} seeds)",
+        )
+    ]
     for plan, ctrls in summary["results"].items():
         fivebar = bool(summary.get("plans", {}).get(plan, {}).get("fivebar_crossings"))
         for ctrl, r in ctrls.items():
             med = r["peak_phi_error"]["median"]
-            made = (f" (leg 3's crossings as planned in {r['leg3_crossed']}, the five-bar's in {r['fivebar_crossed']})"
-                    if fivebar and "fivebar_crossed" in r else "")
-            rows.append((f"{plan}, {ctrl}", f"{r['successes']} of {r['runs']} crossed{made}; median peak |phi error| "
-                                            + ("–" if med is None else f"{med:.3g} rad")))
+            made = (
+                f" (leg 3's crossings as planned in {r['leg3_crossed']}, the five-bar's in {r['fivebar_crossed']})"
+                if fivebar and "fivebar_crossed" in r
+                else ""
+            )
+            rows.append(
+                (
+                    f"{plan}, {ctrl}",
+                    f"{r['successes']} of {r['runs']} crossed{made}; median peak |phi error| "
+                    + ("–" if med is None else f"{med:.3g} rad"),
+                )
+            )
     return rows + [("output", str(output))]

@@ -27,7 +27,10 @@ def plan_digest(trajectory, tau) -> str:
 
 def run_seeds(master: int, indices) -> np.ndarray:
     """Seeds (int64 >= 0, shape (len(indices),)) of robots ``indices`` under master seed ``master``."""
-    out = [np.random.SeedSequence(int(master), spawn_key=(int(i),)).generate_state(1, np.uint64)[0] for i in indices]
+    out = [
+        np.random.SeedSequence(int(master), spawn_key=(int(i),)).generate_state(1, np.uint64)[0]
+        for i in indices
+    ]
     return (np.asarray(out, dtype=np.uint64) >> np.uint64(1)).astype(np.int64)
 
 

@@ -28,8 +28,17 @@ from ..errors import InputError
 from ..files.toml_schema import Table, read_toml
 from ..simulation.conditions import Conditions, ControllerKind, ControllerSpec, Sensor
 
-__all__ = ["SpecError", "RobustnessSpec", "DEFAULT_SEEDS", "MAX_SEEDS", "default_controllers", "parse_spec",
-           "load_spec", "GAINS", "CONTROLLER_GAINS"]
+__all__ = [
+    "SpecError",
+    "RobustnessSpec",
+    "DEFAULT_SEEDS",
+    "MAX_SEEDS",
+    "default_controllers",
+    "parse_spec",
+    "load_spec",
+    "GAINS",
+    "CONTROLLER_GAINS",
+]
 
 DEFAULT_SEEDS = 300
 """Runs per plan and controller when the spec does not say."""
@@ -84,10 +93,12 @@ class RobustnessSpec:
     def __post_init__(self):
         from .. import checks
 
-        object.__setattr__(self, "seed", checks.integer("seed", self.seed, minimum=0, maximum=2**63 - 1,
-                                                        error=SpecError))
-        object.__setattr__(self, "seeds", checks.integer("seeds", self.seeds, minimum=1, maximum=MAX_SEEDS,
-                                                         error=SpecError))
+        object.__setattr__(
+            self, "seed", checks.integer("seed", self.seed, minimum=0, maximum=2**63 - 1, error=SpecError)
+        )
+        object.__setattr__(
+            self, "seeds", checks.integer("seeds", self.seeds, minimum=1, maximum=MAX_SEEDS, error=SpecError)
+        )
         if not isinstance(self.conditions, Conditions):
             raise SpecError(f"conditions must be a Conditions, got {type(self.conditions).__name__}")
         controllers = tuple(self.controllers)
@@ -99,14 +110,18 @@ class RobustnessSpec:
             raise SpecError(f"two controllers are named {dup!r}; give each a distinct name")
         object.__setattr__(self, "controllers", controllers)
 
-    def with_seeds(self, seeds: int) -> "RobustnessSpec":
+    def with_seeds(self, seeds: int) -> RobustnessSpec:
         """The same spec with another number of seeds (``--seeds``)."""
         return RobustnessSpec(self.seed, seeds, self.conditions, self.controllers, self.source)
 
     def normalised(self) -> dict:
         """JSON-ready content (every default filled in), the basis of the study's digest."""
-        return {"seed": self.seed, "seeds": self.seeds, "conditions": self.conditions.as_dict(),
-                "controllers": [c.as_dict() for c in self.controllers]}
+        return {
+            "seed": self.seed,
+            "seeds": self.seeds,
+            "conditions": self.conditions.as_dict(),
+            "controllers": [c.as_dict() for c in self.controllers],
+        }
 
 
 def _conditions(t: Table) -> Conditions:
@@ -142,7 +157,9 @@ def _conditions(t: Table) -> Conditions:
 def _reraise(t: Table, exc: InputError, keys) -> None:
     """Raise a dataclass's own check (``"[controller NAME: ]KEY must ..."``) as the table's error
     naming ``section.KEY``; a message about no single key names the section."""
-    m = re.match(r"^(?:controller .*?: )?(" + "|".join(map(re.escape, keys)) + r") (must .*)$", str(exc), re.S)
+    m = re.match(
+        r"^(?:controller .*?: )?(" + "|".join(map(re.escape, keys)) + r") (must .*)$", str(exc), re.S
+    )
     if m:
         t.fail(m.group(1), m.group(2))
     raise SpecError(f"{t.file}: [{t.where}] {exc}") from None
@@ -179,13 +196,17 @@ def parse_spec(data: dict, *, file: str | os.PathLike = "<spec>") -> RobustnessS
     else:
         if not isinstance(raw, list) or not raw or not all(isinstance(c, dict) for c in raw):
             root.fail("controllers", "must be a non-empty array of tables ([[controllers]] with kind = ...)")
-        controllers = tuple(_controller(Table(c, file=file, section=f"controllers[{i}]", error=SpecError))
-                            for i, c in enumerate(raw))
+        controllers = tuple(
+            _controller(Table(c, file=file, section=f"controllers[{i}]", error=SpecError))
+            for i, c in enumerate(raw)
+        )
         names = [c.name for c in controllers]
         for i, n in enumerate(names):
             if n in names[:i]:
-                raise SpecError(f"{file}: controllers[{i}].name {n!r} is already the name of controllers"
-                                f"[{names.index(n)}]; give each controller a distinct name")
+                raise SpecError(
+                    f"{file}: controllers[{i}].name {n!r} is already the name of controllers"
+                    f"[{names.index(n)}]; give each controller a distinct name"
+                )
     root.finish({"seed", "seeds", "conditions", "controllers"})
     return RobustnessSpec(seed, seeds, conditions, controllers, str(file))
 

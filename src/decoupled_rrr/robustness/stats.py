@@ -76,9 +76,17 @@ def summarise(runs) -> dict:
             r = of_plan[of_plan["controller"] == ctrl]
             n, ok = len(r), int(np.asarray(r["success"], dtype=bool).sum())
             tau = np.asarray(r["peak_tau"], dtype=float)
-            made = {k: int(np.sum((np.asarray(r[f"{k}_made"]) == np.asarray(r[f"{k}_planned"]))
-                                  & (np.asarray(r[f"{k}_made"]) == np.asarray(r[flips]))))
-                    if flips in r else n for k, flips in (("crossings", "platform_flips"), ("fivebar", "fivebar_flips"))}
+            made = {
+                k: int(
+                    np.sum(
+                        (np.asarray(r[f"{k}_made"]) == np.asarray(r[f"{k}_planned"]))
+                        & (np.asarray(r[f"{k}_made"]) == np.asarray(r[flips]))
+                    )
+                )
+                if flips in r
+                else n
+                for k, flips in (("crossings", "platform_flips"), ("fivebar", "fivebar_flips"))
+            }
             tau = tau[~np.isnan(tau)]
             out[plan][ctrl] = {
                 "kind": str(r["kind"].iloc[0]),

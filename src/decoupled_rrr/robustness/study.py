@@ -66,16 +66,28 @@ class RobustnessResult:
     def __repr__(self) -> str:
         """One line: runs, then per plan and controller how many crossed (:func:`.results.result_rows`)."""
         rows = result_rows(self.complete, self.summary, self.output)
-        return short_repr("RobustnessResult", ["complete" if self.complete else "incomplete"],
-                          "; ".join(f"{k}: {v}" for k, v in rows))
+        return short_repr(
+            "RobustnessResult",
+            ["complete" if self.complete else "incomplete"],
+            "; ".join(f"{k}: {v}" for k, v in rows),
+        )
 
     def _repr_html_(self) -> str:
         return html_table("RobustnessResult", result_rows(self.complete, self.summary, self.output))
 
 
-def run_robustness(spec: RobustnessSpec, plans, output: str | os.PathLike, *, design: Design = PAPER_DESIGN,
-                   scheduler: str = LocalScheduler.PROCESSES.value, workers: int | None = None,
-                   chunk: int = DEFAULT_CHUNK, max_parts: int | None = None, quiet: bool = True) -> RobustnessResult:
+def run_robustness(
+    spec: RobustnessSpec,
+    plans,
+    output: str | os.PathLike,
+    *,
+    design: Design = PAPER_DESIGN,
+    scheduler: str = LocalScheduler.PROCESSES.value,
+    workers: int | None = None,
+    chunk: int = DEFAULT_CHUNK,
+    max_parts: int | None = None,
+    quiet: bool = True,
+) -> RobustnessResult:
     """Run (or resume) the Monte-Carlo study and write its outputs under ``output``.
 
     Every plan runs under every controller of ``spec`` for seed indices 0 .. spec.seeds - 1, each
@@ -122,7 +134,9 @@ def run_robustness(spec: RobustnessSpec, plans, output: str | os.PathLike, *, de
     check_scheduler(scheduler, "the scheduler")
     if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
         raise InputError(f"chunk must be a positive integer (seeds per task), got {chunk!r}")
-    if max_parts is not None and (isinstance(max_parts, bool) or not isinstance(max_parts, int) or max_parts < 0):
+    if max_parts is not None and (
+        isinstance(max_parts, bool) or not isinstance(max_parts, int) or max_parts < 0
+    ):
         raise InputError(f"max_parts must be an integer >= 0, got {max_parts!r}")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise InputError(f"workers must be a positive integer, got {workers!r}")
@@ -130,8 +144,14 @@ def run_robustness(spec: RobustnessSpec, plans, output: str | os.PathLike, *, de
     plans = _plans(plans)
     check_designs(plans, design)
     controllers = spec.controllers
-    base = digest("robustness", STUDY_VERSION, simulation_code_digest(), design_to_toml(design),
-                  spec.conditions.as_dict(), spec.seed)
+    base = digest(
+        "robustness",
+        STUDY_VERSION,
+        simulation_code_digest(),
+        design_to_toml(design),
+        spec.conditions.as_dict(),
+        spec.seed,
+    )
     study_hash = digest(base, spec.normalised(), [(p.name, p.digest) for p in plans])
     clear_stale(output, study_hash)
 
@@ -144,14 +164,32 @@ def run_robustness(spec: RobustnessSpec, plans, output: str | os.PathLike, *, de
         return run_seeds(spec.seed, range(a, b))
 
     stage = Stage(
-        "runs", output / "chunks" / f"runs-{base[:16]}", base, PART_COLUMNS,
+        "runs",
+        output / "chunks" / f"runs-{base[:16]}",
+        base,
+        PART_COLUMNS,
         items=items,
-        name=lambda it: f"part-{plans[it[0]].digest[:12]}-{ctrl_hash[it[1]][:12]}-{it[2]:07d}-{it[3]:07d}.parquet",
-        meta=lambda it: {"plan": plans[it[0]].digest, "controller": controllers[it[1]].as_dict(),
-                         "seeds": [it[2], it[3]]},
+        name=lambda it: (
+            f"part-{plans[it[0]].digest[:12]}-{ctrl_hash[it[1]][:12]}-{it[2]:07d}-{it[3]:07d}.parquet"
+        ),
+        meta=lambda it: {
+            "plan": plans[it[0]].digest,
+            "controller": controllers[it[1]].as_dict(),
+            "seeds": [it[2], it[3]],
+        },
         rows=lambda it: it[3] - it[2],
-        task=lambda it: (run_part, (design, plans[it[0]].trajectory, plans[it[0]].tau, controllers[it[1]],
-                                    spec.conditions, list(range(it[2], it[3])), seeds_of(it).tolist())),
+        task=lambda it: (
+            run_part,
+            (
+                design,
+                plans[it[0]].trajectory,
+                plans[it[0]].tau,
+                controllers[it[1]],
+                spec.conditions,
+                list(range(it[2], it[3])),
+                seeds_of(it).tolist(),
+            ),
+        ),
         label="robustness",
     )
     budget = [math.inf if max_parts is None else max_parts]

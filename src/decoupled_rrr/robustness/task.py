@@ -8,9 +8,22 @@ import numpy as np
 
 __all__ = ["RUN_COLUMNS", "PART_COLUMNS", "run_part"]
 
-RUN_COLUMNS = ("seed", "rng_seed", "success", "crossings_made", "crossings_planned", "platform_flips", "fivebar_made",
-               "fivebar_planned", "fivebar_flips", "peak_phi_error", "final_phi_error", "peak_tau", "saturated_fraction",
-               "reason")
+RUN_COLUMNS = (
+    "seed",
+    "rng_seed",
+    "success",
+    "crossings_made",
+    "crossings_planned",
+    "platform_flips",
+    "fivebar_made",
+    "fivebar_planned",
+    "fivebar_flips",
+    "peak_phi_error",
+    "final_phi_error",
+    "peak_tau",
+    "saturated_fraction",
+    "reason",
+)
 """Per-run columns of a part (``runs.parquet`` adds plan, controller and kind in front): crossings_* and
 platform_flips count leg 3's crossings (flips of the platform's mode sigma), fivebar_* the five-bar's
 (flips of mu); ``*_made`` the planned flips made in order, ``*_flips`` every flip made."""
@@ -50,15 +63,24 @@ def run_part(design, trajectory, tau, controller, conditions, seeds, rng_seeds) 
     for index, seed in zip(seeds, rng_seeds):
         r = run_closed_loop(design, trajectory, tau, controller, conditions, seed=int(seed))
         values = {
-            "seed": int(index), "rng_seed": int(seed), "success": bool(r.success),
-            "crossings_made": int(r.crossings_made), "crossings_planned": int(r.crossings_planned),
-            "fivebar_made": int(r.fivebar_made), "fivebar_planned": int(r.fivebar_planned),
-            "platform_flips": int(r.platform_flips), "fivebar_flips": int(r.fivebar_flips),
-            "peak_phi_error": float(r.peak_phi_error), "final_phi_error": float(r.final_phi_error),
-            "peak_tau": float(r.peak_tau), "saturated_fraction": float(r.saturated_fraction),
+            "seed": int(index),
+            "rng_seed": int(seed),
+            "success": bool(r.success),
+            "crossings_made": int(r.crossings_made),
+            "crossings_planned": int(r.crossings_planned),
+            "fivebar_made": int(r.fivebar_made),
+            "fivebar_planned": int(r.fivebar_planned),
+            "platform_flips": int(r.platform_flips),
+            "fivebar_flips": int(r.fivebar_flips),
+            "peak_phi_error": float(r.peak_phi_error),
+            "final_phi_error": float(r.final_phi_error),
+            "peak_tau": float(r.peak_tau),
+            "saturated_fraction": float(r.saturated_fraction),
             "reason": str(r.reason),
             "time": np.asarray(r.time, dtype=np.float64),
-            "phi_error": np.abs(np.asarray(r.phi, dtype=np.float64) - np.asarray(r.phi_ref, dtype=np.float64)),
+            "phi_error": np.abs(
+                np.asarray(r.phi, dtype=np.float64) - np.asarray(r.phi_ref, dtype=np.float64)
+            ),
         }
         for c in PART_COLUMNS:
             cols[c].append(values[c])

@@ -76,12 +76,15 @@ from __future__ import annotations
 
 from ..lazy import lazy_exports
 
-__getattr__, __dir__, __all__ = lazy_exports(__name__, {
-    ".settings": "Integrator Interpolation ControlHold DEFAULT_TIMESTEP PHI_TOLERANCE CROSSING_WINDOW JOINTS ACTUATED INERTIA_EPS _mujoco",
-    ".mjcf": "build_mjcf load_model",
-    ".kkt": "assembled_state closure_errors KKTTorques kkt_torques",
-    ".result": "SimulationResult simulation_summary",
-    ".run": "simulate",
-    "..files.plans": "PlanFiles read_plan",
-    "..files.simulation_csv": "write_simulation_csv",
-})
+__getattr__, __dir__, __all__ = lazy_exports(
+    __name__,
+    {
+        ".settings": "Integrator Interpolation ControlHold DEFAULT_TIMESTEP PHI_TOLERANCE CROSSING_WINDOW JOINTS ACTUATED INERTIA_EPS _mujoco",
+        ".mjcf": "build_mjcf load_model",
+        ".kkt": "assembled_state closure_errors KKTTorques kkt_torques",
+        ".result": "SimulationResult simulation_summary",
+        ".run": "simulate",
+        "..files.plans": "PlanFiles read_plan",
+        "..files.simulation_csv": "write_simulation_csv",
+    },
+)

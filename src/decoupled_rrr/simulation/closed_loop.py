@@ -99,9 +99,23 @@ class ClosedLoopResult:
 
     def row(self) -> dict:
         """The scalar fields, for a table."""
-        return {k: getattr(self, k) for k in ("success", "crossings_made", "crossings_planned", "platform_flips",
-                                              "fivebar_made", "fivebar_planned", "fivebar_flips", "peak_phi_error",
-                                              "final_phi_error", "peak_tau", "saturated_fraction", "reason")}
+        return {
+            k: getattr(self, k)
+            for k in (
+                "success",
+                "crossings_made",
+                "crossings_planned",
+                "platform_flips",
+                "fivebar_made",
+                "fivebar_planned",
+                "fivebar_flips",
+                "peak_phi_error",
+                "final_phi_error",
+                "peak_tau",
+                "saturated_fraction",
+                "reason",
+            )
+        }
 
 
 def _quantise(v: float, q: float) -> float:
@@ -125,8 +139,16 @@ def robot_model(design: Design, conditions: Conditions, pose, rng: np.random.Gen
     return robot, model
 
 
-def run_closed_loop(design: Design, trajectory: Trajectory, tau, controller: ControllerSpec,
-                    conditions: Conditions, *, seed: int, perturb: bool = True) -> ClosedLoopResult:
+def run_closed_loop(
+    design: Design,
+    trajectory: Trajectory,
+    tau,
+    controller: ControllerSpec,
+    conditions: Conditions,
+    *,
+    seed: int,
+    perturb: bool = True,
+) -> ClosedLoopResult:
     """Run the plan (``trajectory`` with its torques ``tau``, shape (N, 3), N m) on one perturbed robot.
 
     Parameters
@@ -151,8 +173,10 @@ def run_closed_loop(design: Design, trajectory: Trajectory, tau, controller: Con
     T, n_sub, d = c.period, c.steps_per_period, c.delay_periods
     n = int(math.ceil((tr.time[-1] - tr.time[0] + c.hold) / T))
     if n > MAX_PERIODS:
-        raise InputError(f"the run needs {n} control periods, more than {MAX_PERIODS} "
-                         "(decoupled_rrr.simulation.closed_loop.MAX_PERIODS); lower rate_hz or the duration")
+        raise InputError(
+            f"the run needs {n} control periods, more than {MAX_PERIODS} "
+            "(decoupled_rrr.simulation.closed_loop.MAX_PERIODS); lower rate_hz or the duration"
+        )
     tic = _time.perf_counter()
     x0 = tr.x[0]
     robot, model = robot_model(design, c, x0, np.random.default_rng(seed) if perturb else None)
@@ -181,8 +205,14 @@ def run_closed_loop(design: Design, trajectory: Trajectory, tau, controller: Con
             phi[k:], sine[k:], det5[k:], applied[k:] = np.nan, np.nan, np.nan, np.nan
             break
         # the five-bar's mode: cross(C - A1, C - A2), A_i = O_i + L1_i (cos q1i, sin q1i) of the simulated robot
-        u1x, u1y = xs[i_C, 0] - O[0, 0] - L1[0] * math.cos(q[0]), xs[i_C, 1] - O[0, 1] - L1[0] * math.sin(q[0])
-        u2x, u2y = xs[i_C, 0] - O[1, 0] - L1[1] * math.cos(q[1]), xs[i_C, 1] - O[1, 1] - L1[1] * math.sin(q[1])
+        u1x, u1y = (
+            xs[i_C, 0] - O[0, 0] - L1[0] * math.cos(q[0]),
+            xs[i_C, 1] - O[0, 1] - L1[0] * math.sin(q[0]),
+        )
+        u2x, u2y = (
+            xs[i_C, 0] - O[1, 0] - L1[1] * math.cos(q[1]),
+            xs[i_C, 1] - O[1, 1] - L1[1] * math.sin(q[1]),
+        )
         det5[k] = u1x * u2y - u1y * u2x
         ex, ey = xs[i_B3, 0] - xs[i_C, 0], xs[i_B3, 1] - xs[i_C, 1]
         ux, uy = xs[i_B3, 0] - xs[i_A3, 0], xs[i_B3, 1] - xs[i_A3, 1]
@@ -221,20 +251,36 @@ def _outcome(design, tr, t_k, phi, phi_ref, sine, det5, applied, limit, wall) ->
     if not finite:
         reasons.append("the simulation diverged")
     if len(made_flips) != len(planned) or good != len(planned):
-        reasons.append(f"{len(made_flips)} platform-mode flips for {len(planned)} planned "
-                       f"({good} made as planned before the first wrong one)")
+        reasons.append(
+            f"{len(made_flips)} platform-mode flips for {len(planned)} planned "
+            f"({good} made as planned before the first wrong one)"
+        )
     if len(made5) != len(planned5) or good5 != len(planned5):
-        reasons.append(f"{len(made5)} five-bar-mode flips for {len(planned5)} planned "
-                       f"({good5} made as planned before the first wrong one)")
+        reasons.append(
+            f"{len(made5)} five-bar-mode flips for {len(planned5)} planned "
+            f"({good5} made as planned before the first wrong one)"
+        )
     if not final < GOAL_TOLERANCE:
         reasons.append(f"|phi - goal| = {final:.3g} rad after the hold (tolerance {GOAL_TOLERANCE} rad)")
     sat = np.any(np.abs(applied) >= limit * (1 - 1e-12), axis=1)
     return ClosedLoopResult(
-        success=not reasons, crossings_made=good, crossings_planned=len(planned),
-        peak_phi_error=float(np.nanmax(err)) if finite else math.inf, final_phi_error=final,
-        peak_tau=float(np.nanmax(np.abs(applied))), saturated_fraction=float(sat.mean()),
-        reason="; ".join(reasons), time=t_k, phi=phi, phi_ref=phi_ref, tau=applied, wall_seconds=wall,
-        fivebar_made=good5, fivebar_planned=len(planned5), platform_flips=len(made_flips), fivebar_flips=len(made5),
+        success=not reasons,
+        crossings_made=good,
+        crossings_planned=len(planned),
+        peak_phi_error=float(np.nanmax(err)) if finite else math.inf,
+        final_phi_error=final,
+        peak_tau=float(np.nanmax(np.abs(applied))),
+        saturated_fraction=float(sat.mean()),
+        reason="; ".join(reasons),
+        time=t_k,
+        phi=phi,
+        phi_ref=phi_ref,
+        tau=applied,
+        wall_seconds=wall,
+        fivebar_made=good5,
+        fivebar_planned=len(planned5),
+        platform_flips=len(made_flips),
+        fivebar_flips=len(made5),
     )
 
 

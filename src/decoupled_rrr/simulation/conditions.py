@@ -92,14 +92,18 @@ class Conditions:
         sensors = tuple(self.sensors)
         for s in sensors:
             if s not in [v.value for v in Sensor]:
-                raise InputError(f"sensors must be a list of {[v.value for v in Sensor]}, got {list(sensors)!r}")
+                raise InputError(
+                    f"sensors must be a list of {[v.value for v in Sensor]}, got {list(sensors)!r}"
+                )
         sensors = tuple(Sensor(s) for s in sensors)
         if Sensor.ACTUATORS not in sensors:
             raise InputError(f"sensors must include 'actuators', got {[s.value for s in sensors]}")
         set_("sensors", sensors)
         if abs(self.steps_per_period - 1.0 / (self.rate_hz * self.timestep)) > 1e-9:
-            raise InputError(f"rate_hz * timestep must divide 1: {self.rate_hz:g} Hz with a {self.timestep:g} s step "
-                             f"gives {1.0 / (self.rate_hz * self.timestep):.6g} steps per period")
+            raise InputError(
+                f"rate_hz * timestep must divide 1: {self.rate_hz:g} Hz with a {self.timestep:g} s step "
+                f"gives {1.0 / (self.rate_hz * self.timestep):.6g} steps per period"
+            )
 
     @property
     def steps_per_period(self) -> int:
@@ -152,10 +156,15 @@ def perturbed_design(design: Design, conditions: Conditions, rng: np.random.Gene
         L1=tuple(np.asarray(design.L1) + rng.uniform(-c.length_error, c.length_error, 3)),
         L2=tuple(np.asarray(design.L2) + rng.uniform(-c.length_error, c.length_error, 3)),
         R=float(R),
-        m1=tuple(rel(design.m1, c.mass_error, 3)), m2=tuple(rel(design.m2, c.mass_error, 3)),
-        I1=tuple(rel(design.I1, c.inertia_error, 3)), I2=tuple(rel(design.I2, c.inertia_error, 3)),
-        r1=ratio(design.r1), r2=ratio(design.r2),
-        mp=mp, rp=rp, Ip=IG + mp * (rp * R) ** 2,
+        m1=tuple(rel(design.m1, c.mass_error, 3)),
+        m2=tuple(rel(design.m2, c.mass_error, 3)),
+        I1=tuple(rel(design.I1, c.inertia_error, 3)),
+        I2=tuple(rel(design.I2, c.inertia_error, 3)),
+        r1=ratio(design.r1),
+        r2=ratio(design.r2),
+        mp=mp,
+        rp=rp,
+        Ip=IG + mp * (rp * R) ** 2,
     )
 
 
@@ -209,18 +218,29 @@ class ControllerSpec:
 
     def __post_init__(self):
         if self.kind not in [k.value for k in ControllerKind]:
-            raise InputError(f"controller kind must be one of {[k.value for k in ControllerKind]}, got {self.kind!r}")
+            raise InputError(
+                f"controller kind must be one of {[k.value for k in ControllerKind]}, got {self.kind!r}"
+            )
         object.__setattr__(self, "kind", ControllerKind(self.kind))
         if not isinstance(self.name, str):
             raise InputError(f"controller name must be a string, got {self.name!r}")
         object.__setattr__(self, "name", self.name or self.kind.value)
         for n in ("kp", "kd", "wn", "zeta", "sine_zero"):
-            object.__setattr__(self, n, checks.number(f"controller {self.name}: {n}", getattr(self, n), minimum=0))
-        object.__setattr__(self, "velocity_cutoff_hz", checks.number("velocity_cutoff_hz", self.velocity_cutoff_hz, above=0))
-        object.__setattr__(self, "sine_full", checks.number("sine_full", self.sine_full, above=self.sine_zero, maximum=1))
+            object.__setattr__(
+                self, n, checks.number(f"controller {self.name}: {n}", getattr(self, n), minimum=0)
+            )
+        object.__setattr__(
+            self, "velocity_cutoff_hz", checks.number("velocity_cutoff_hz", self.velocity_cutoff_hz, above=0)
+        )
+        object.__setattr__(
+            self, "sine_full", checks.number("sine_full", self.sine_full, above=self.sine_zero, maximum=1)
+        )
         object.__setattr__(self, "observe_zero", checks.number("observe_zero", self.observe_zero, minimum=0))
-        object.__setattr__(self, "observe_full", checks.number("observe_full", self.observe_full, above=self.observe_zero,
-                                                               maximum=1))
+        object.__setattr__(
+            self,
+            "observe_full",
+            checks.number("observe_full", self.observe_full, above=self.observe_zero, maximum=1),
+        )
 
     def as_dict(self) -> dict:
         out = {f.name: getattr(self, f.name) for f in fields(self)}

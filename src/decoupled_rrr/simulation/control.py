@@ -89,8 +89,9 @@ def make_reference(design: Design, trajectory: Trajectory, tau_of, times) -> Ref
     modes = assembly_modes(design, tr.x)[0]
     mu = int(modes[0])
     crossing = bool(np.any(modes == -mu)) and mu != 0
-    return Reference(x=x, xd=xd, xdd=xdd, q=q, qd=jm.qd, tau=np.asarray(tau, dtype=float), mu=mu,
-                     fivebar_crossing=crossing)
+    return Reference(
+        x=x, xd=xd, xdd=xdd, q=q, qd=jm.qd, tau=np.asarray(tau, dtype=float), mu=mu, fivebar_crossing=crossing
+    )
 
 
 class _Filter:
@@ -210,8 +211,16 @@ class Controller:
             return r.tau[kk].copy()
         if not np.all(np.isfinite(tau)):  # exactly on the singularity (a33 = 0): lam_3 = 0 there
             src = backends.SCALAR
-            lam = src.multipliers((out.ux1, out.ux2, out.ux3), (out.uy1, out.uy2, out.uy3), (out.b1, out.b2, out.b3),
-                                  (out.wb1, out.wb2, out.wb3), out.wp1, out.wp2, out.det5, 0.0)
+            lam = src.multipliers(
+                (out.ux1, out.ux2, out.ux3),
+                (out.uy1, out.uy2, out.uy3),
+                (out.b1, out.b2, out.b3),
+                (out.wb1, out.wb2, out.wb3),
+                out.wp1,
+                out.wp2,
+                out.det5,
+                0.0,
+            )
             tau = np.array(lam[2:])
         if not self.has_phi:  # phi from leg 3's direct geometry: unobservable near the singularity
             w_obs = min(1.0, max(0.0, (abs(s) - sp.observe_zero) / (sp.observe_full - sp.observe_zero)))

@@ -65,17 +65,22 @@ def record_with_table(model, data, table, dt: float, progress, chunk: int = CHUN
     nq, nv, nu = model.nq, model.nv, model.nu
     frame = model.nsensordata - nq - nv  # the framepos sensors; then qpos, qvel
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    rows = np.empty((1, n + 1, model.nsensordata))  # rollout writes each chunk's rows in place, the last row below
+    rows = np.empty(
+        (1, n + 1, model.nsensordata)
+    )  # rollout writes each chunk's rows in place, the last row below
     state0 = np.empty((1, mujoco.mj_stateSize(model, spec)))
     warm = np.empty((1, nv))
     controls = np.zeros((1, chunk, nu))  # appended to the history, never read (they are newer than the table)
     size = table_samples(chunk)
     # the table padded at both ends, one row per motor: chunk a reads the contiguous slice [2a, 2a + size)
-    padded = np.ascontiguousarray(np.concatenate([np.repeat(table[:1], SPARE, 0), table,
-                                                  np.repeat(table[-1:], size, 0)]).T)
+    padded = np.ascontiguousarray(
+        np.concatenate([np.repeat(table[:1], SPARE, 0), table, np.repeat(table[-1:], size, 0)]).T
+    )
     offsets = 0.5 * dt * np.arange(-SPARE, size - SPARE) - table_delay(dt, chunk)
     bar = _progress_bar(progress, n)
-    warnings = _warning_counter(data)  # rollout zeroes the counters at its start: any after it is this chunk's
+    warnings = _warning_counter(
+        data
+    )  # rollout zeroes the counters at its start: any after it is this chunk's
     runner = rollout.Rollout(nthread=0)
     wall0 = _time.perf_counter()
     try:
@@ -83,11 +88,20 @@ def record_with_table(model, data, table, dt: float, progress, chunk: int = CHUN
             m = min(chunk, n - a)
             stamps = data.time + offsets
             for i in range(nu):
-                mujoco.mj_initCtrlHistory(model, data, i, stamps, padded[i, 2 * a:2 * a + size])
+                mujoco.mj_initCtrlHistory(model, data, i, stamps, padded[i, 2 * a : 2 * a + size])
             mujoco.mj_getState(model, data, state0[0], spec)
             warm[0] = data.qacc_warmstart
-            runner.rollout([model], [data], state0, controls[:, :m], skip_checks=True, nstep=m,
-                           initial_warmstart=warm, state=None, sensordata=rows[:, a:a + m])
+            runner.rollout(
+                [model],
+                [data],
+                state0,
+                controls[:, :m],
+                skip_checks=True,
+                nstep=m,
+                initial_warmstart=warm,
+                state=None,
+                sensordata=rows[:, a : a + m],
+            )
             if warnings() > 0:
                 return None
             if bar is not None:
@@ -97,9 +111,12 @@ def record_with_table(model, data, table, dt: float, progress, chunk: int = CHUN
         if bar is not None:
             bar.close()
     wall = _time.perf_counter() - wall0
-    rows[0, n, frame:frame + nq], rows[0, n, frame + nq:] = data.qpos, data.qvel  # rollout leaves the last state
+    rows[0, n, frame : frame + nq], rows[0, n, frame + nq :] = (
+        data.qpos,
+        data.qvel,
+    )  # rollout leaves the last state
     mujoco.mj_forward(model, data)
     rows[0, n, :frame] = data.sensordata[:frame]
     # the sensors at the start of each step: framepos, then the state (qpos, qvel) of that step
-    qpos, qvel, sens = rows[0, :, frame:frame + nq], rows[0, :, frame + nq:], rows[0, :, :frame]
+    qpos, qvel, sens = rows[0, :, frame : frame + nq], rows[0, :, frame + nq :], rows[0, :, :frame]
     return Recording(qpos, qvel, sens, wall, None)

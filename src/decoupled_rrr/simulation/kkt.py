@@ -80,7 +80,9 @@ def closure_errors(model, data) -> np.ndarray:
     """Distances (m) between the two pairs of connect sites, shape (2,): |leg2_end - C|, |leg3_end - B3|."""
     s = _site_ids(model)
     xp = data.site_xpos
-    return np.array([np.linalg.norm(xp[s["leg2_end"]] - xp[s["C"]]), np.linalg.norm(xp[s["leg3_end"]] - xp[s["B3"]])])
+    return np.array(
+        [np.linalg.norm(xp[s["leg2_end"]] - xp[s["C"]]), np.linalg.norm(xp[s["leg3_end"]] - xp[s["B3"]])]
+    )
 
 
 @dataclass(frozen=True)
@@ -150,11 +152,11 @@ def kkt_torques(model, data, design: Design, x, xd, xdd) -> KKTTorques:
     n = nv + 3 + 4
     K = np.zeros((n, n))
     K[:nv, :nv] = M
-    K[:nv, nv:nv + 3] = -S.T
-    K[:nv, nv + 3:] = -Jc_efc.T
-    K[nv:nv + 4, :nv] = Jc_efc
-    K[nv + 4:, :nv] = Jt
+    K[:nv, nv : nv + 3] = -S.T
+    K[:nv, nv + 3 :] = -Jc_efc.T
+    K[nv : nv + 4, :nv] = Jc_efc
+    K[nv + 4 :, :nv] = Jt
     rhs = np.concatenate([-c, -Jcd @ v, np.asarray(xdd, dtype=float) - Jtd @ v])
     z = np.linalg.solve(K, rhs)
     res = float(np.max(np.abs(K @ z - rhs)))
-    return KKTTorques(tau=z[nv:nv + 3], qacc=z[:nv], qvel=v, force=z[nv + 3:], residual=res)
+    return KKTTorques(tau=z[nv : nv + 3], qacc=z[:nv], qvel=v, force=z[nv + 3 :], residual=res)

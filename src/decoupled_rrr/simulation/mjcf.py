@@ -51,8 +51,10 @@ def _platform_inertia(design: Design) -> float:
 
 def _inertial(mass: float, com: float, Izz: float) -> str:
     Izz = max(float(Izz), INERTIA_EPS)
-    return (f'<inertial pos="{_f(com)} 0 0" mass="{_f(mass)}" '
-            f'diaginertia="{_f(INERTIA_EPS)} {_f(Izz)} {_f(Izz)}"/>')
+    return (
+        f'<inertial pos="{_f(com)} 0 0" mass="{_f(mass)}" '
+        f'diaginertia="{_f(INERTIA_EPS)} {_f(Izz)} {_f(Izz)}"/>'
+    )
 
 
 def build_mjcf(
@@ -121,8 +123,10 @@ def build_mjcf(
     width = 0.004
 
     def link(name, L, rgba_i):
-        return (f'<geom name="{name}_geom" type="capsule" fromto="0 0 0 {_f(L)} 0 0" size="{width}" '
-                f'rgba="{rgba_i}"/>')
+        return (
+            f'<geom name="{name}_geom" type="capsule" fromto="0 0 0 {_f(L)} 0 0" size="{width}" '
+            f'rgba="{rgba_i}"/>'
+        )
 
     legs = []
     for i in range(3):
@@ -160,12 +164,18 @@ def build_mjcf(
       </body>
     </body>"""
         )
-    ctrl = "" if torque_limit is None else f' ctrllimited="true" ctrlrange="{_f(-torque_limit)} {_f(torque_limit)}"'
+    ctrl = (
+        ""
+        if torque_limit is None
+        else f' ctrllimited="true" ctrlrange="{_f(-torque_limit)} {_f(torque_limit)}"'
+    )
     if ctrl_table:
         from .engine import table_delay, table_samples
 
-        ctrl += (f' nsample="{table_samples(int(ctrl_table))}" delay="{_f(table_delay(timestep, int(ctrl_table)))}"'
-                 ' interp="linear"')
+        ctrl += (
+            f' nsample="{table_samples(int(ctrl_table))}" delay="{_f(table_delay(timestep, int(ctrl_table)))}"'
+            ' interp="linear"'
+        )
     motors = "\n".join(f'    <motor name="tau{n}" joint="q1{n}" gear="1"{ctrl}/>' for n in (1, 2, 3))
     sensors = "\n".join(f'    <framepos name="{s}_pos" objtype="site" objname="{s}"/>' for s in _SITES)
     if ctrl_table:  # the state of each step, recorded by rollout as sensors (cheaper than its whole state)

@@ -104,4 +104,3 @@ def _record(model, data, n, progress, before_step=None) -> Recording:
         bar.update(n - bar.n)
         bar.close()
     return Recording(qpos, qvel, sens, wall, diverged_at)
-

@@ -15,14 +15,16 @@ from .settings import ACTUATED, Interpolation
 
 # power coefficients (rows: s^0..s^5) of the quintic Hermite basis on s in [0, 1], for the data
 # [y0, h y0', h^2 y0'', y1, h y1', h^2 y1'']
-_QUINTIC = np.array([
-    [1, 0, 0, 0, 0, 0],
-    [0, 1, 0, 0, 0, 0],
-    [0, 0, 0.5, 0, 0, 0],
-    [-10, -6, -1.5, 10, -4, 0.5],
-    [15, 8, 1.5, -15, 7, -1],
-    [-6, -3, -0.5, 6, -3, 0.5],
-])
+_QUINTIC = np.array(
+    [
+        [1, 0, 0, 0, 0, 0],
+        [0, 1, 0, 0, 0, 0],
+        [0, 0, 0.5, 0, 0, 0],
+        [-10, -6, -1.5, 10, -4, 0.5],
+        [15, 8, 1.5, -15, 7, -1],
+        [-6, -3, -0.5, 6, -3, 0.5],
+    ]
+)
 
 
 class _Piecewise:
@@ -67,7 +69,11 @@ class _Piecewise:
         t, pieces = self.t, len(self.h)
         m = round(float(t[-1] - t[0]) / (pieces * step))
         a = (start - t[0]) / step
-        if m < 1 or not 0 <= a < 1 or np.max(np.abs(t - (t[0] + m * step * np.arange(pieces + 1)))) > 1e-9 * step:
+        if (
+            m < 1
+            or not 0 <= a < 1
+            or np.max(np.abs(t - (t[0] + m * step * np.arange(pieces + 1)))) > 1e-9 * step
+        ):
             return self(start + step * np.arange(count))
         used = min(pieces, -(-count // m))  # the intervals the grid reaches
         inner = used * m  # its points in them; any after the last knot are clipped to it

@@ -82,23 +82,47 @@ class SimulationResult:
 
     def _rows(self) -> list[tuple[str, str]]:
         d = self.details
-        return [("outcome", self.outcome), ("duration", f"{self.time[-1] - self.time[0]:g} s"),
-                ("MuJoCo steps", f"{len(self.time) - 1}" + (f" of {d['timestep']:g} s" if "timestep" in d else "")),
-                ("platform-mode flips",
-                 f"{len(d.get('simulated_flips', []))} of {len(d.get('planned_flips', []))} planned"),
-                *([("five-bar mode flips", f"{len(d.get('simulated_fivebar_flips', []))} of "
-                    f"{len(d['planned_fivebar_flips'])} planned")] if d.get("planned_fivebar_flips") else []),
-                ("peak |phi error|", numbers([self.peak_phi_error], "rad")),
-                ("peak closure error", numbers([self.peak_closure_error], "m")),
-                ("peak |tau applied|", numbers(d.get("peak_tau_applied", []), "N m"))]
+        return [
+            ("outcome", self.outcome),
+            ("duration", f"{self.time[-1] - self.time[0]:g} s"),
+            (
+                "MuJoCo steps",
+                f"{len(self.time) - 1}" + (f" of {d['timestep']:g} s" if "timestep" in d else ""),
+            ),
+            (
+                "platform-mode flips",
+                f"{len(d.get('simulated_flips', []))} of {len(d.get('planned_flips', []))} planned",
+            ),
+            *(
+                [
+                    (
+                        "five-bar mode flips",
+                        f"{len(d.get('simulated_fivebar_flips', []))} of "
+                        f"{len(d['planned_fivebar_flips'])} planned",
+                    )
+                ]
+                if d.get("planned_fivebar_flips")
+                else []
+            ),
+            ("peak |phi error|", numbers([self.peak_phi_error], "rad")),
+            ("peak closure error", numbers([self.peak_closure_error], "m")),
+            ("peak |tau applied|", numbers(d.get("peak_tau_applied", []), "N m")),
+        ]
 
     def __repr__(self) -> str:
         """One line: tracked or not, duration, steps, flips, peak phi error, peak |tau| applied."""
         r = dict(self._rows())
-        head = ["tracked" if self.tracked else "not tracked", r["duration"], f"{len(self.time) - 1} steps",
-                f"{r['platform-mode flips']} flips"]
-        return short_repr("SimulationResult", head, f"peak |phi error| = {r['peak |phi error|']}; "
-                                                    f"peak |tau applied| = {r['peak |tau applied|']}")
+        head = [
+            "tracked" if self.tracked else "not tracked",
+            r["duration"],
+            f"{len(self.time) - 1} steps",
+            f"{r['platform-mode flips']} flips",
+        ]
+        return short_repr(
+            "SimulationResult",
+            head,
+            f"peak |phi error| = {r['peak |phi error|']}; peak |tau applied| = {r['peak |tau applied|']}",
+        )
 
     def _repr_html_(self) -> str:
         return html_table("SimulationResult (MuJoCo)", self._rows())
@@ -135,27 +159,33 @@ def _column_peaks(a) -> list[float]:
 
 def _platform_sine(C, B3, A3):
     """sin of the angle from C B3 to A3 B3 for arrays of points (..., 2): its sign is the platform assembly mode."""
-    return alignment_sine(B3[..., 0] - C[..., 0], B3[..., 1] - C[..., 1],
-                          B3[..., 0] - A3[..., 0], B3[..., 1] - A3[..., 1])
+    return alignment_sine(
+        B3[..., 0] - C[..., 0], B3[..., 1] - C[..., 1], B3[..., 0] - A3[..., 0], B3[..., 1] - A3[..., 1]
+    )
 
 
 def _fivebar_sine(C, A1, A2):
     """sin of the angle from A1 C to A2 C for arrays of points (..., 2): its sign is the five-bar's
     assembly mode (0 at its Type 2 singularity, A1, C, A2 aligned)."""
-    return alignment_sine(C[..., 0] - A1[..., 0], C[..., 1] - A1[..., 1], C[..., 0] - A2[..., 0], C[..., 1] - A2[..., 1])
+    return alignment_sine(
+        C[..., 0] - A1[..., 0], C[..., 1] - A1[..., 1], C[..., 0] - A2[..., 0], C[..., 1] - A2[..., 1]
+    )
 
 
 def _planned_mode_flips(design: Design, trajectory: Trajectory):
     """Flips of the platform mode and of the five-bar's along the plan: two lists of (t, sign after)."""
     jp = inverse_geometry(design, trajectory.x)
-    return (_flips(trajectory.time, _platform_sine(jp.B[:, 0], jp.B[:, 2], jp.A[:, 2])),
-            _flips(trajectory.time, _fivebar_sine(jp.B[:, 0], jp.A[:, 0], jp.A[:, 1])))
+    return (
+        _flips(trajectory.time, _platform_sine(jp.B[:, 0], jp.B[:, 2], jp.A[:, 2])),
+        _flips(trajectory.time, _fivebar_sine(jp.B[:, 0], jp.A[:, 0], jp.A[:, 1])),
+    )
 
 
 def _matched(planned, simulated, window: float) -> bool:
     """The simulated flips are the planned ones: as many, each within ``window`` s and the same way."""
     return len(planned) == len(simulated) and all(
-        abs(tp - ts) <= window and dp == ds for (tp, dp), (ts, ds) in zip(planned, simulated))
+        abs(tp - ts) <= window and dp == ds for (tp, dp), (ts, ds) in zip(planned, simulated)
+    )
 
 
 @dataclass(frozen=True)
@@ -190,17 +220,33 @@ def _timing(recording: Recording, time) -> dict:
     }
 
 
-def _verdict(made, completed, t_end, t_lost, planned, simulated, phi, phi_plan, peak_phi, peak_closure, phi_tolerance,
-             fivebar=((), ())):
+def _verdict(
+    made,
+    completed,
+    t_end,
+    t_lost,
+    planned,
+    simulated,
+    phi,
+    phi_plan,
+    peak_phi,
+    peak_closure,
+    phi_tolerance,
+    fivebar=((), ()),
+):
     """The one-line ``outcome`` of a run; ``fivebar`` is (planned, simulated) flips of the five-bar's mode."""
     planned5, simulated5 = fivebar
     if made:
         five = f" and {len(simulated5)} of the five-bar" if planned5 else ""
-        return (f"tracked: {len(simulated)} crossing(s) made{five}, peak phi error {peak_phi:.3g} rad, "
-                f"peak closure error {peak_closure:.3g} m")
+        return (
+            f"tracked: {len(simulated)} crossing(s) made{five}, peak phi error {peak_phi:.3g} rad, "
+            f"peak closure error {peak_closure:.3g} m"
+        )
     parts = []
     if not completed:
-        parts.append(f"MuJoCo stopped on a NaN or huge state or control (its warning) after t = {t_end:.4g} s")
+        parts.append(
+            f"MuJoCo stopped on a NaN or huge state or control (its warning) after t = {t_end:.4g} s"
+        )
     if t_lost is not None:
         parts.append(f"phi error exceeded {phi_tolerance:g} rad at t = {t_lost:.4g} s")
     parts.append(f"{len(simulated)} platform-mode flip(s) vs {len(planned)} planned")
@@ -210,8 +256,18 @@ def _verdict(made, completed, t_end, t_lost, planned, simulated, phi, phi_plan, 
     return "not tracked: " + "; ".join(parts)
 
 
-def _evaluate(plan: PlannedSamples, recording: Recording, applied, *, planned_flips, torque_limit,
-              phi_tolerance, crossing_window, settings: dict, planned_fivebar_flips=()) -> SimulationResult:
+def _evaluate(
+    plan: PlannedSamples,
+    recording: Recording,
+    applied,
+    *,
+    planned_flips,
+    torque_limit,
+    phi_tolerance,
+    crossing_window,
+    settings: dict,
+    planned_fivebar_flips=(),
+) -> SimulationResult:
     """Compare a recorded run with its plan: errors, flips, the verdict.
 
     ``applied`` (n + 1, 3) is the torque of each step (N m); ``planned_flips`` and
@@ -224,7 +280,7 @@ def _evaluate(plan: PlannedSamples, recording: Recording, applied, *, planned_fl
     time, qr, phi_plan, C_plan = (a[:keep] for a in (plan.time, plan.q, plan.phi, plan.C))
     qpos, sens, applied = recording.qpos[:keep], recording.sens[:keep], applied[:keep]
 
-    P = {s: sens[:, 3 * i: 3 * i + 2] for i, s in enumerate(_SITES)}  # the framepos sensors, (n + 1, 2) each
+    P = {s: sens[:, 3 * i : 3 * i + 2] for i, s in enumerate(_SITES)}  # the framepos sensors, (n + 1, 2) each
     closure = np.maximum(_distance(P["leg2_end"], P["C"]), _distance(P["leg3_end"], P["B3"]))
     sine_sim = _platform_sine(P["C"], P["B3"], P["A3"])
     sigma = np.sign(sine_sim)
@@ -240,15 +296,30 @@ def _evaluate(plan: PlannedSamples, recording: Recording, applied, *, planned_fl
     planned5, simulated5 = list(planned_fivebar_flips), _flips(time, _fivebar_sine(P["C"], P["A1"], P["A2"]))
     peak_phi = float(np.max(np.abs(phi_err)))
     peak_closure = float(np.max(closure))
-    matched = _matched(planned, simulated, crossing_window) and _matched(planned5, simulated5, crossing_window)
+    matched = _matched(planned, simulated, crossing_window) and _matched(
+        planned5, simulated5, crossing_window
+    )
     completed = recording.completed
     made = bool(matched and completed and peak_phi < phi_tolerance)
-    saturated = (float(np.mean(np.any(np.abs(applied) >= torque_limit * (1 - 1e-12), axis=1)))
-                 if torque_limit else 0.0)
+    saturated = (
+        float(np.mean(np.any(np.abs(applied) >= torque_limit * (1 - 1e-12), axis=1))) if torque_limit else 0.0
+    )
     lost = np.nonzero(np.abs(phi_err) >= phi_tolerance)[0]
     t_lost = float(time[lost[0]]) if len(lost) else None
-    outcome = _verdict(made, completed, time[-1], t_lost, planned, simulated, phi, phi_plan, peak_phi, peak_closure,
-                       phi_tolerance, (planned5, simulated5))
+    outcome = _verdict(
+        made,
+        completed,
+        time[-1],
+        t_lost,
+        planned,
+        simulated,
+        phi,
+        phi_plan,
+        peak_phi,
+        peak_closure,
+        phi_tolerance,
+        (planned5, simulated5),
+    )
     details = {
         "outcome": outcome,
         "completed": completed,
@@ -270,8 +341,18 @@ def _evaluate(plan: PlannedSamples, recording: Recording, applied, *, planned_fl
         "peak_tau_applied": _column_peaks(applied),
     }
     return SimulationResult(
-        time=time, q=q, phi=phi, C=C, closure_error=closure, tau_applied=applied, phi_error=phi_err, sigma=sigma,
-        peak_phi_error=peak_phi, peak_closure_error=peak_closure, crossings_made=made, details=details,
+        time=time,
+        q=q,
+        phi=phi,
+        C=C,
+        closure_error=closure,
+        tau_applied=applied,
+        phi_error=phi_err,
+        sigma=sigma,
+        peak_phi_error=peak_phi,
+        peak_closure_error=peak_closure,
+        crossings_made=made,
+        details=details,
     )
 
 

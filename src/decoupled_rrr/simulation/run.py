@@ -24,10 +24,24 @@ from .engine import CHUNK, record_with_table
 from .kkt import assembled_state
 from .mjcf import _compiled, build_mjcf
 from .recording import Recording, _record
-from .reference import _checked_torques, _feedback, _Hermite, _joint_motion, _parse_feedback, _torque_interpolant
+from .reference import (
+    _checked_torques,
+    _feedback,
+    _Hermite,
+    _joint_motion,
+    _parse_feedback,
+    _torque_interpolant,
+)
 from .result import PlannedSamples, SimulationResult, _evaluate, _planned_mode_flips, _timing
-from .settings import (CROSSING_WINDOW, DEFAULT_TIMESTEP, PHI_TOLERANCE, ControlHold, Integrator, Interpolation,
-                       _mujoco)
+from .settings import (
+    CROSSING_WINDOW,
+    DEFAULT_TIMESTEP,
+    PHI_TOLERANCE,
+    ControlHold,
+    Integrator,
+    Interpolation,
+    _mujoco,
+)
 
 __all__ = ["simulate", "MAX_STEPS"]
 
@@ -78,8 +92,21 @@ def _step_count(t0: float, t1: float, dt: float, max_steps: int | None) -> int:
     return int(steps)
 
 
-def _set_up(design, trajectory, tau, *, feedback, torque_limit, dt, q_ref, qd_ref, qdd_ref, interpolation,
-            hold, max_steps=None) -> _Setup:
+def _set_up(
+    design,
+    trajectory,
+    tau,
+    *,
+    feedback,
+    torque_limit,
+    dt,
+    q_ref,
+    qd_ref,
+    qdd_ref,
+    interpolation,
+    hold,
+    max_steps=None,
+) -> _Setup:
     """Check the inputs of :func:`simulate` (same names) and tabulate what the run follows."""
     fb = _parse_feedback(feedback)
     dt = DEFAULT_TIMESTEP if dt is None else float(dt)
@@ -97,12 +124,19 @@ def _set_up(design, trajectory, tau, *, feedback, torque_limit, dt, q_ref, qd_re
     time = float(tr.time[0]) + dt * np.arange(n + 1)
     tau_of = _torque_interpolant(tr.time, tau, interpolation)
     # q and the pose in one quintic, evaluated once on the step grid
-    motion = _Hermite(tr.time, *(np.concatenate(v, axis=1)
-                                 for v in ((q_ref, tr.x), (qd_ref, tr.xd), (qdd_ref, tr.xdd))))
+    motion = _Hermite(
+        tr.time, *(np.concatenate(v, axis=1) for v in ((q_ref, tr.x), (qd_ref, tr.xd), (qdd_ref, tr.xdd)))
+    )
     on_grid = motion.grid(float(tr.time[0]), dt, n + 1)
     return _Setup(
-        dt=dt, fb=fb, torque_limit=torque_limit, lim=np.inf if torque_limit is None else torque_limit,
-        interpolation=interpolation, hold=hold, tau_of=tau_of, motion=motion,
+        dt=dt,
+        fb=fb,
+        torque_limit=torque_limit,
+        lim=np.inf if torque_limit is None else torque_limit,
+        interpolation=interpolation,
+        hold=hold,
+        tau_of=tau_of,
+        motion=motion,
         planned=PlannedSamples(time=time, q=on_grid[:, :3], phi=on_grid[:, 5], C=on_grid[:, 3:5]),
     )
 
@@ -119,8 +153,16 @@ def _start(design: Design, trajectory: Trajectory, setup: _Setup, integrator):
     tr = trajectory
     # the compiled model itself, not load_model's copy (0.2-0.8 ms a run): the run only reads it,
     # and the replay after a divergence copies it before changing it
-    model = _compiled(build_mjcf(design, tr.x[0], torque_limit=setup.torque_limit, timestep=setup.dt,
-                                 integrator=integrator, ctrl_table=CHUNK if _table_run(setup) else 0))
+    model = _compiled(
+        build_mjcf(
+            design,
+            tr.x[0],
+            torque_limit=setup.torque_limit,
+            timestep=setup.dt,
+            integrator=integrator,
+            ctrl_table=CHUNK if _table_run(setup) else 0,
+        )
+    )
     data = mujoco.MjData(model)
     assembled_state(model, data, design, tr.x[0], tr.xd[0])
     data.time = float(tr.time[0])
@@ -182,7 +224,7 @@ def _run_stage(model, data, setup: _Setup, progress) -> tuple[Recording, np.ndar
             mujoco.mj_getState(model, data, start, spec)
             rec = record_with_table(model, data, clipped, s.dt, progress)
             if rec is not None:
-                return rec, clipped[0:2 * n + 1:2]
+                return rec, clipped[0 : 2 * n + 1 : 2]
             # MuJoCo warned of a diverging state: replay with the callback (fresh data, the table
             # off: with no delay the motors read ctrl) so that the run stops where MuJoCo did
             model = copy.copy(model)
@@ -207,13 +249,19 @@ def _run_stage(model, data, setup: _Setup, progress) -> tuple[Recording, np.ndar
         mujoco.set_mjcb_control(previous)
     # torque at the step instants t_k (the first RK4 stage), recomputed from the recorded states
     j = np.arange(0, 2 * n + 1, 2)
-    applied = np.clip(_feedback(table[j], None if fb is None else qr[j], None if fb is None else qdr[j],
-                                fb, rec.qpos, rec.qvel), -lim, lim)
+    applied = np.clip(
+        _feedback(
+            table[j], None if fb is None else qr[j], None if fb is None else qdr[j], fb, rec.qpos, rec.qvel
+        ),
+        -lim,
+        lim,
+    )
     return rec, applied
 
 
-def _outcome(design, trajectory, setup: _Setup, integrator, rec: Recording, applied, *, phi_tolerance,
-             crossing_window) -> SimulationResult:
+def _outcome(
+    design, trajectory, setup: _Setup, integrator, rec: Recording, applied, *, phi_tolerance, crossing_window
+) -> SimulationResult:
     """The :class:`SimulationResult` of a run: its settings, and the comparison with the plan."""
     s = setup
     settings = {
@@ -226,15 +274,26 @@ def _outcome(design, trajectory, setup: _Setup, integrator, rec: Recording, appl
         "torque_limit": s.torque_limit,
     }
     platform_flips, fivebar_flips = _planned_mode_flips(design, trajectory)
-    return _evaluate(s.planned, rec, applied, planned_flips=platform_flips, planned_fivebar_flips=fivebar_flips,
-                     torque_limit=s.torque_limit, phi_tolerance=phi_tolerance, crossing_window=crossing_window,
-                     settings=settings)
+    return _evaluate(
+        s.planned,
+        rec,
+        applied,
+        planned_flips=platform_flips,
+        planned_fivebar_flips=fivebar_flips,
+        torque_limit=s.torque_limit,
+        phi_tolerance=phi_tolerance,
+        crossing_window=crossing_window,
+        settings=settings,
+    )
 
 
 def _design_difference(a: Design, b: Design) -> str:
     """The fields where design ``a`` (given) differs from ``b`` (the plan's), for a message."""
-    diff = [f"{f.name} {getattr(a, f.name)} given, {getattr(b, f.name)} in the plan's"
-            for f in dataclasses.fields(Design) if f.compare and getattr(a, f.name) != getattr(b, f.name)]
+    diff = [
+        f"{f.name} {getattr(a, f.name)} given, {getattr(b, f.name)} in the plan's"
+        for f in dataclasses.fields(Design)
+        if f.compare and getattr(a, f.name) != getattr(b, f.name)
+    ]
     return ", ".join(diff[:4]) + (f" and {len(diff) - 4} more" if len(diff) > 4 else "")
 
 
@@ -247,7 +306,11 @@ def _from_plan(plan, design: Design | None, refs):
 
     if isinstance(plan, Plan):
         own, where = plan.design, "the plan"
-        tr, tau, motion = plan.trajectory, plan.dynamics.tau, (plan.dynamics.q, plan.dynamics.qd, plan.dynamics.qdd)
+        tr, tau, motion = (
+            plan.trajectory,
+            plan.dynamics.tau,
+            (plan.dynamics.q, plan.dynamics.qd, plan.dynamics.qdd),
+        )
     elif isinstance(plan, PlanFiles):
         where = f"the plan folder {plan.folder} (its design.toml)"
         try:
@@ -257,15 +320,20 @@ def _from_plan(plan, design: Design | None, refs):
                 raise
             own = design  # the folder's design.toml is unreadable: the given design stands in for it
         if own is None and design is None:
-            raise InputError(f"the plan folder {plan.folder} has no design.toml: pass design= (the design it was "
-                             "made for)")
+            raise InputError(
+                f"the plan folder {plan.folder} has no design.toml: pass design= (the design it was made for)"
+            )
         tr, tau, motion = plan.trajectory, plan.tau, (plan.q, plan.qd, plan.qdd)
     else:
-        raise InputError("simulate takes a Plan (planning.plan_motion), a plan folder read by files.plans.read_plan, "
-                         f"or (design, trajectory, tau); got {type(plan).__name__}")
+        raise InputError(
+            "simulate takes a Plan (planning.plan_motion), a plan folder read by files.plans.read_plan, "
+            f"or (design, trajectory, tau); got {type(plan).__name__}"
+        )
     if design is not None and own is not None and design != own:
-        raise InputError(f"the design given is not the one {where} was made for ({_design_difference(design, own)}): "
-                         "simulate the plan alone, or plan the motion for this design")
+        raise InputError(
+            f"the design given is not the one {where} was made for ({_design_difference(design, own)}): "
+            "simulate the plan alone, or plan the motion for this design"
+        )
     refs = tuple(r if r is not None else m for r, m in zip(refs, motion))
     return own if own is not None else design, tr, tau, refs
 
@@ -274,7 +342,9 @@ def _inputs(plan, trajectory, tau, design, refs):
     """What :func:`simulate` was given, as (design, trajectory, tau, (q_ref, qd_ref, qdd_ref))."""
     if isinstance(plan, Design) and isinstance(trajectory, Trajectory):
         if design is not None:
-            raise InputError("give the design once: simulate(design, trajectory, tau) or simulate(plan, design=...)")
+            raise InputError(
+                "give the design once: simulate(design, trajectory, tau) or simulate(plan, design=...)"
+            )
         if tau is None:
             raise InputError("simulate(design, trajectory, tau) needs the planned torques tau, shape (N, 3)")
         return plan, trajectory, tau, refs
@@ -360,11 +430,33 @@ def simulate(
         Sampled at every step t_k = t_0 + k dt up to the trajectory's last instant.
     """
     _mujoco()  # ImportError before any other check
-    design, trajectory, tau, (q_ref, qd_ref, qdd_ref) = _inputs(plan, trajectory, tau, design, (q_ref, qd_ref, qdd_ref))
-    setup = _set_up(design, trajectory, tau, feedback=feedback, torque_limit=torque_limit, dt=dt, q_ref=q_ref,
-                    qd_ref=qd_ref, qdd_ref=qdd_ref, interpolation=interpolation, hold=hold, max_steps=max_steps)
+    design, trajectory, tau, (q_ref, qd_ref, qdd_ref) = _inputs(
+        plan, trajectory, tau, design, (q_ref, qd_ref, qdd_ref)
+    )
+    setup = _set_up(
+        design,
+        trajectory,
+        tau,
+        feedback=feedback,
+        torque_limit=torque_limit,
+        dt=dt,
+        q_ref=q_ref,
+        qd_ref=qd_ref,
+        qdd_ref=qdd_ref,
+        interpolation=interpolation,
+        hold=hold,
+        max_steps=max_steps,
+    )
     model, data = _start(design, trajectory, setup, integrator)
     run = _run_stage if setup.hold is ControlHold.STAGE else _run_step
     rec, applied = run(model, data, setup, progress)
-    return _outcome(design, trajectory, setup, integrator, rec, applied, phi_tolerance=phi_tolerance,
-                    crossing_window=crossing_window)
+    return _outcome(
+        design,
+        trajectory,
+        setup,
+        integrator,
+        rec,
+        applied,
+        phi_tolerance=phi_tolerance,
+        crossing_window=crossing_window,
+    )

@@ -64,13 +64,16 @@ from __future__ import annotations
 
 from ..lazy import lazy_exports
 
-__getattr__, __dir__, __all__ = lazy_exports(__name__, {
-    ".settings": "PARAMETERS Chunks Eligibility LocalScheduler Ranking Sampling SamplingMethod TorqueSettings Workspace WorkspaceShape",
-    "..singularities": "FIVEBAR_TOL RotationVerdicts",
-    ".kernel": "KERNEL_VERSION evaluate_points evaluate_chunk torque_chunk",
-    ".spec": "SpecError SweepSpec load_spec parse_spec",
-    ".sampling": "design_row make_design sample_designs workspace_points select_points",
-    ".results": "pareto_front",
-    ".runner": "SweepResult run_sweep",
-    ".plots": "plot_slice plot_pareto",
-})
+__getattr__, __dir__, __all__ = lazy_exports(
+    __name__,
+    {
+        ".settings": "PARAMETERS Chunks Eligibility LocalScheduler Ranking Sampling SamplingMethod TorqueSettings Workspace WorkspaceShape",
+        "..singularities": "FIVEBAR_TOL RotationVerdicts",
+        ".kernel": "KERNEL_VERSION evaluate_points evaluate_chunk torque_chunk",
+        ".spec": "SpecError SweepSpec load_spec parse_spec",
+        ".sampling": "design_row make_design sample_designs workspace_points select_points",
+        ".results": "pareto_front",
+        ".runner": "SweepResult run_sweep",
+        ".plots": "plot_slice plot_pareto",
+    },
+)

@@ -12,18 +12,45 @@ from ..singularities import FIVEBAR_TOL, RotationVerdicts, rotation_verdicts
 from .sampling import make_design
 from .settings import PARAMETERS, TorqueSettings
 
-__all__ = ["KERNEL_VERSION", "GEOMETRY_COLUMNS", "TORQUE_COLUMNS", "evaluate_points", "evaluate_chunk",
-           "torque_chunk"]
+__all__ = [
+    "KERNEL_VERSION",
+    "GEOMETRY_COLUMNS",
+    "TORQUE_COLUMNS",
+    "evaluate_points",
+    "evaluate_chunk",
+    "torque_chunk",
+]
 
 KERNEL_VERSION = 3
 """Bumped whenever a kernel's output changes, so that old chunk parts are not reused."""
 
-GEOMETRY_COLUMNS = ("design", "n_points", "n_reach", "n_full", "n_mode_pos", "n_mode_neg", "n_full_pos",
-                    "n_full_neg", "type1_margin", "type1_sine", "fivebar_sine", "leg3_margin")
+GEOMETRY_COLUMNS = (
+    "design",
+    "n_points",
+    "n_reach",
+    "n_full",
+    "n_mode_pos",
+    "n_mode_neg",
+    "n_full_pos",
+    "n_full_neg",
+    "type1_margin",
+    "type1_sine",
+    "fivebar_sine",
+    "leg3_margin",
+)
 """Columns of a geometric chunk part (:func:`evaluate_chunk`)."""
 
-TORQUE_COLUMNS = ("design", "torque_ok", "peak_tau", "peak_tau_1", "peak_tau_2", "peak_tau_3",
-                  "peak_tau_point", "torque_unbounded", "torque_error")
+TORQUE_COLUMNS = (
+    "design",
+    "torque_ok",
+    "peak_tau",
+    "peak_tau_1",
+    "peak_tau_2",
+    "peak_tau_3",
+    "peak_tau_point",
+    "torque_unbounded",
+    "torque_error",
+)
 """Columns of a torque chunk part (:func:`torque_chunk`)."""
 
 _BLOCK = 8192
@@ -32,7 +59,9 @@ under glibc's mmap threshold (a dask.distributed worker sets MALLOC_TRIM_THRESHO
 large temporaries cost page faults); 2-3x faster than one call over a 256 x 1024 chunk."""
 
 
-def evaluate_points(params, points, working=(1, -1, 1), *, fivebar_tol: float = FIVEBAR_TOL) -> RotationVerdicts:
+def evaluate_points(
+    params, points, working=(1, -1, 1), *, fivebar_tol: float = FIVEBAR_TOL
+) -> RotationVerdicts:
     """Full-rotation verdict and singularity margins for every design at every point, vectorised.
 
     :func:`~decoupled_rrr.singularities.rotation_verdicts` with each parameter as a column of
@@ -87,8 +116,10 @@ def evaluate_chunk(params, points, working, fivebar_tol: float, design_start: in
     tol = fivebar_tol
     counts = ("n_reach", "n_full", "n_mode_pos", "n_mode_neg", "n_full_pos", "n_full_neg")
     minima = ("type1_margin", "type1_sine", "fivebar_sine", "leg3_margin")
-    out = {"design": np.arange(design_start, design_start + D, dtype=np.int64),
-           "n_points": np.full(D, P, dtype=np.int64)}
+    out = {
+        "design": np.arange(design_start, design_start + D, dtype=np.int64),
+        "n_points": np.full(D, P, dtype=np.int64),
+    }
     out.update({c: np.zeros(D, dtype=np.int64) for c in counts})
     out.update({c: np.full(D, np.inf) for c in minima})
     pstep = min(P, _BLOCK)
@@ -96,7 +127,7 @@ def evaluate_chunk(params, points, working, fivebar_tol: float, design_start: in
     for a in range(0, D, dstep):
         rows = slice(a, a + dstep)
         for b in range(0, P, pstep):
-            v = evaluate_points(params[rows], points[b:b + pstep], working, fivebar_tol=tol)
+            v = evaluate_points(params[rows], points[b : b + pstep], working, fivebar_tol=tol)
             s5 = v.fivebar_sine
             out["n_reach"][rows] += v.reach.sum(1)
             out["n_full"][rows] += v.full_rotation.sum(1)
@@ -105,8 +136,12 @@ def evaluate_chunk(params, points, working, fivebar_tol: float, design_start: in
             turns = v.reach & (v.leg3_margin > 0)
             out["n_full_pos"][rows] += (turns & (s5 > tol)).sum(1)
             out["n_full_neg"][rows] += (turns & (s5 < -tol)).sum(1)
-            for c, val in (("type1_margin", v.type1_margin), ("type1_sine", v.type1_sine),
-                           ("fivebar_sine", np.abs(s5)), ("leg3_margin", v.leg3_margin)):
+            for c, val in (
+                ("type1_margin", v.type1_margin),
+                ("type1_sine", v.type1_sine),
+                ("fivebar_sine", np.abs(s5)),
+                ("leg3_margin", v.leg3_margin),
+            ):
                 out[c][rows] = np.minimum(out[c][rows], val.min(1))
     return out
 
@@ -140,8 +175,15 @@ def torque_chunk(base: Design, params, indices, selected, settings: TorqueSettin
         try:
             peaks, unbounded = [], False
             for C in np.asarray(selected, dtype=float):
-                plan = plan_turn(design, C, method=Method(settings.method), duration=settings.duration,
-                                 turns=settings.turns, samples=settings.samples, max_iter=settings.max_iter)
+                plan = plan_turn(
+                    design,
+                    C,
+                    method=Method(settings.method),
+                    duration=settings.duration,
+                    turns=settings.turns,
+                    samples=settings.samples,
+                    max_iter=settings.max_iter,
+                )
                 peaks.append(plan.peak_tau)
                 unbounded |= bool(plan.unbounded)
         except InputError as exc:

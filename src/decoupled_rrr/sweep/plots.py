@@ -14,8 +14,18 @@ if TYPE_CHECKING:
 
 __all__ = ["plot_slice", "plot_pareto", "axis_label", "MEANING"]
 
-MEANING = {"R": "platform |C B₃|", "L1_1": "|O₁ A₁|", "L1_2": "|O₂ A₂|", "L1_3": "|O₃ A₃|", "L2_1": "|A₁ C|",
-           "L2_2": "|A₂ C|", "L2_3": "|A₃ B₃|", "xO2": "x of O₂", "xO3": "x of O₃", "yO3": "y of O₃"}
+MEANING = {
+    "R": "platform |C B₃|",
+    "L1_1": "|O₁ A₁|",
+    "L1_2": "|O₂ A₂|",
+    "L1_3": "|O₃ A₃|",
+    "L2_1": "|A₁ C|",
+    "L2_2": "|A₂ C|",
+    "L2_3": "|A₃ B₃|",
+    "xO2": "x of O₂",
+    "xO3": "x of O₃",
+    "yO3": "y of O₃",
+}
 """What each swept parameter is, for an axis label."""
 
 FULL = "every workspace point turns fully"
@@ -35,9 +45,19 @@ def _mark_base(ax, spec, p: str, q: str) -> None:
 
     row = design_row(spec.base)
     paper = np.allclose(row, design_row(PAPER_DESIGN))
-    ax.plot([row[PARAMETERS.index(p)]], [row[PARAMETERS.index(q)]], "*", ms=14, mfc="#d62728", mec="white", mew=1.0,
-            ls="none", zorder=5, gid="paper-design" if paper else "base-design",
-            label="the paper's design (Section 3.2)" if paper else "the base design")
+    ax.plot(
+        [row[PARAMETERS.index(p)]],
+        [row[PARAMETERS.index(q)]],
+        "*",
+        ms=14,
+        mfc="#d62728",
+        mec="white",
+        mew=1.0,
+        ls="none",
+        zorder=5,
+        gid="paper-design" if paper else "base-design",
+        label="the paper's design (Section 3.2)" if paper else "the base design",
+    )
 
 
 def _figure(size=(6.4, 4.8)):

@@ -71,8 +71,11 @@ def spawn_pool(workers: int | None):
     pool = None
     try:
         with _sigint_held():
-            pool = ProcessPoolExecutor(workers or os.cpu_count(), mp_context=multiprocessing.get_context("spawn"),
-                                       initializer=_worker_init)
+            pool = ProcessPoolExecutor(
+                workers or os.cpu_count(),
+                mp_context=multiprocessing.get_context("spawn"),
+                initializer=_worker_init,
+            )
             launch = getattr(pool, "_launch_processes", None)  # CPython >= 3.9; else spawned on demand
             if launch is not None:
                 launch()

@@ -16,11 +16,29 @@ from .sampling import make_design
 from .settings import PARAMETERS, Eligibility, Ranking, TorqueSettings
 from .store import digest, write_parquet
 
-__all__ = ["pareto_front", "assemble_geometry", "geometry_table", "cell_area", "add_crossing_areas", "choose_for_torque",
-           "merge_torque", "make_summary", "best_file", "best_designs", "best_lines", "write_outputs"]
+__all__ = [
+    "pareto_front",
+    "assemble_geometry",
+    "geometry_table",
+    "cell_area",
+    "add_crossing_areas",
+    "choose_for_torque",
+    "merge_torque",
+    "make_summary",
+    "best_file",
+    "best_designs",
+    "best_lines",
+    "write_outputs",
+]
 
 _COUNTS = ("n_points", "n_reach", "n_full", "n_mode_pos", "n_mode_neg", "n_full_pos", "n_full_neg")
-AREA_COLUMNS = ("start_mode", "area_full_mode_pos", "area_full_mode_neg", "area_full_today", "area_gained_by_crossing")
+AREA_COLUMNS = (
+    "start_mode",
+    "area_full_mode_pos",
+    "area_full_mode_neg",
+    "area_full_today",
+    "area_gained_by_crossing",
+)
 """Columns of :func:`add_crossing_areas` (areas in m^2)."""
 _MINIMA = ("type1_margin", "type1_sine", "fivebar_sine", "leg3_margin")
 
@@ -107,10 +125,16 @@ def add_crossing_areas(spec, table) -> None:
     connected, the ones cut off from the start are counted too (``figures.workspace.workspace_regions``
     takes the connected regions; on the paper's robot they are the same)."""
     params = table[list(PARAMETERS)].to_numpy(dtype=float)
-    v = evaluate_points(params, np.asarray(spec.start, dtype=float)[None], tuple(int(s) for s in spec.base.working),
-                        fivebar_tol=spec.workspace.fivebar_tol)
+    v = evaluate_points(
+        params,
+        np.asarray(spec.start, dtype=float)[None],
+        tuple(int(s) for s in spec.base.working),
+        fivebar_tol=spec.workspace.fivebar_tol,
+    )
     s5 = v.fivebar_sine[:, 0]
-    mode = np.where(v.reach[:, 0] & (np.abs(s5) > spec.workspace.fivebar_tol), np.sign(s5), 0).astype(np.int64)
+    mode = np.where(v.reach[:, 0] & (np.abs(s5) > spec.workspace.fivebar_tol), np.sign(s5), 0).astype(
+        np.int64
+    )
     cell = cell_area(spec.workspace)
     pos, neg = table["n_full_mode_pos"].to_numpy() * cell, table["n_full_mode_neg"].to_numpy() * cell
     table["start_mode"] = mode
@@ -128,9 +152,14 @@ def choose_for_torque(ts: TorqueSettings, table, params, selected, working, tol)
     else:
         eligible = evaluate_points(params, selected, working, fivebar_tol=tol).full_rotation.all(1)
     idx = np.flatnonzero(eligible)
-    order = np.lexsort((idx, -table["type1_margin"].to_numpy()[idx],
-                        -table["fraction_full_rotation"].to_numpy()[idx],
-                        -table["all_full_rotation"].to_numpy()[idx].astype(int)))
+    order = np.lexsort(
+        (
+            idx,
+            -table["type1_margin"].to_numpy()[idx],
+            -table["fraction_full_rotation"].to_numpy()[idx],
+            -table["all_full_rotation"].to_numpy()[idx].astype(int),
+        )
+    )
     ranked = idx[order]
     if ts.top_k is not None and len(ranked) > ts.top_k:
         if ts.rank is Ranking.COVERAGE:
@@ -146,8 +175,11 @@ def merge_torque(table, results: dict, status) -> None:
     """Add the torque columns (NaN / -1 / '' for designs without a plan) to the table in place."""
     N = len(table)
     cols = {
-        "peak_tau": np.full(N, np.nan), "peak_tau_1": np.full(N, np.nan), "peak_tau_2": np.full(N, np.nan),
-        "peak_tau_3": np.full(N, np.nan), "peak_tau_point": np.full(N, -1, dtype=np.int64),
+        "peak_tau": np.full(N, np.nan),
+        "peak_tau_1": np.full(N, np.nan),
+        "peak_tau_2": np.full(N, np.nan),
+        "peak_tau_3": np.full(N, np.nan),
+        "peak_tau_point": np.full(N, -1, dtype=np.int64),
         "torque_unbounded": np.zeros(N, dtype=bool),
     }
     errors = np.full(N, "", dtype=object)
@@ -173,14 +205,17 @@ def make_summary(spec, table, selected, pf, geom_hash, torque_hash, stages, sche
 
     def row(i):
         r = table.iloc[int(i)]
-        return {"design": int(r["design"]), **{p: float(r[p]) for p in PARAMETERS},
-                "fraction_full_rotation": float(r["fraction_full_rotation"]),
-                "all_full_rotation": bool(r["all_full_rotation"]),
-                "type1_margin": float(r["type1_margin"]),
-                "start_mode": int(r["start_mode"]),
-                **{k: area(r[k]) for k in AREA_COLUMNS[1:]},
-                "peak_tau": None if not np.isfinite(r["peak_tau"]) else float(r["peak_tau"]),
-                "toml": best_file(int(r["design"]))}
+        return {
+            "design": int(r["design"]),
+            **{p: float(r[p]) for p in PARAMETERS},
+            "fraction_full_rotation": float(r["fraction_full_rotation"]),
+            "all_full_rotation": bool(r["all_full_rotation"]),
+            "type1_margin": float(r["type1_margin"]),
+            "start_mode": int(r["start_mode"]),
+            **{k: area(r[k]) for k in AREA_COLUMNS[1:]},
+            "peak_tau": None if not np.isfinite(r["peak_tau"]) else float(r["peak_tau"]),
+            "toml": best_file(int(r["design"])),
+        }
 
     allf = table["all_full_rotation"].to_numpy()
     tau = table["peak_tau"].to_numpy()
@@ -237,8 +272,10 @@ def _row_text(row: dict, swept) -> str:
     """A design of the summary in one line: its swept parameters (m), coverage, peak |tau|, TOML."""
     params = ", ".join(f"{p} = {row[p]:.4g}" for p in swept) + " m"
     peak = "no torque plan" if row["peak_tau"] is None else f"peak |tau| {row['peak_tau']:.4g} N m"
-    return (f"design {row['design']} ({params}): full rotation over {100 * row['fraction_full_rotation']:.3g} % "
-            f"of the workspace, {peak}; {row['toml']}")
+    return (
+        f"design {row['design']} ({params}): full rotation over {100 * row['fraction_full_rotation']:.3g} % "
+        f"of the workspace, {peak}; {row['toml']}"
+    )
 
 
 def best_lines(summary: dict, output=None) -> list[str]:
@@ -251,8 +288,10 @@ def best_lines(summary: dict, output=None) -> list[str]:
     b = summary.get("best_all_full_rotation")
     if b is not None:
         out.append("least peak |tau| with full rotation everywhere: " + _row_text(at(b), swept))
-    out += [f"Pareto front {k + 1}/{len(summary['pareto'])}: " + _row_text(at(r), swept)
-            for k, r in enumerate(summary["pareto"])]
+    out += [
+        f"Pareto front {k + 1}/{len(summary['pareto'])}: " + _row_text(at(r), swept)
+        for k, r in enumerate(summary["pareto"])
+    ]
     return out
 
 
@@ -265,9 +304,11 @@ def _write_best(spec, output: Path, table, summary: dict) -> list[str]:
         k = int(row["design"])
         design = make_design(spec.base, table.loc[k, list(PARAMETERS)].to_numpy(dtype=float))
         peak = "none" if row["peak_tau"] is None else f"{row['peak_tau']:.6g} N m"
-        head = (f"# Design {k} of the sweep {spec.source or ''} (row {k} of designs.parquet): full rotation over "
-                f"{100 * row['fraction_full_rotation']:.4g} % of the workspace, peak |tau| {peak}.\n"
-                f"# Use it with: decoupled-rrr plan --design {best_file(k)} --output DIR\n")
+        head = (
+            f"# Design {k} of the sweep {spec.source or ''} (row {k} of designs.parquet): full rotation over "
+            f"{100 * row['fraction_full_rotation']:.4g} % of the workspace, peak |tau| {peak}.\n"
+            f"# Use it with: decoupled-rrr plan --design {best_file(k)} --output DIR\n"
+        )
         folder.mkdir(parents=True, exist_ok=True)
         atomic_write_text(output / best_file(k), head + design_to_toml(design, comments=True))
         names.append(best_file(k))
@@ -286,13 +327,17 @@ def write_outputs(spec, output: Path, table, points, selected, summary: dict) ->
     """
     import pyarrow as pa
 
-    write_parquet(output / "designs.parquet", pa.Table.from_pandas(table, preserve_index=False),
-                  {"kind": "designs", "geometry_hash": summary["geometry_hash"],
-                   "torque_hash": summary["torque_hash"]})
+    write_parquet(
+        output / "designs.parquet",
+        pa.Table.from_pandas(table, preserve_index=False),
+        {"kind": "designs", "geometry_hash": summary["geometry_hash"], "torque_hash": summary["torque_hash"]},
+    )
     sel = np.zeros(len(points), dtype=bool)
     for c in np.asarray(selected):
         sel |= np.all(points == c, axis=1)
-    write_parquet(output / "workspace.parquet", pa.table({"x": points[:, 0], "y": points[:, 1], "selected": sel}))
+    write_parquet(
+        output / "workspace.parquet", pa.table({"x": points[:, 0], "y": points[:, 1], "selected": sel})
+    )
     files = ["designs.parquet", "workspace.parquet"]
     for p, q in spec.slices:
         name = f"slice-{p}-{q}.png"

@@ -15,11 +15,17 @@ from ..design import design_to_toml
 from ..display import html_table, short_repr
 from ..errors import InputError
 from .kernel import GEOMETRY_COLUMNS, KERNEL_VERSION, TORQUE_COLUMNS, evaluate_chunk, torque_chunk
+from .pool import spawn_pool, terminate_pool
 from .results import (
-    _row_text, assemble_geometry, choose_for_torque, geometry_table, make_summary, merge_torque, pareto_front,
+    _row_text,
+    assemble_geometry,
+    choose_for_torque,
+    geometry_table,
+    make_summary,
+    merge_torque,
+    pareto_front,
     write_outputs,
 )
-from .pool import spawn_pool, terminate_pool
 from .sampling import sample_designs, select_points, workspace_points
 from .settings import LOCAL_SCHEDULERS, LocalScheduler, check_scheduler, spans
 from .spec import SweepSpec
@@ -86,8 +92,15 @@ class Runner:
         import dask
         from tqdm import tqdm
 
-        bar = tqdm(total=total, initial=initial, desc=desc, unit="chunk", disable=quiet, file=sys.stderr,
-                   dynamic_ncols=True)
+        bar = tqdm(
+            total=total,
+            initial=initial,
+            desc=desc,
+            unit="chunk",
+            disable=quiet,
+            file=sys.stderr,
+            dynamic_ncols=True,
+        )
         try:
             if not tasks:
                 return
@@ -136,8 +149,9 @@ class Stage:
     (the sweep's stages are ``'sweep'``, the robustness study's ``'robustness'``).
     """
 
-    def __init__(self, kind, folder: Path, digest: str, columns, *, items, name, meta, rows, task,
-                 label: str = "sweep"):
+    def __init__(
+        self, kind, folder: Path, digest: str, columns, *, items, name, meta, rows, task, label: str = "sweep"
+    ):
         self.kind, self.folder, self.digest, self.columns, self.label = kind, folder, digest, columns, label
         self.items, self.name, self.rows, self.task = list(items), name, rows, task
         self.index = {item: i for i, item in enumerate(self.items)}
@@ -174,8 +188,14 @@ class Stage:
             stats["computed"] += 1
 
         tic = time.perf_counter()
-        runner.run([(key, *self.task(item)) for key, item in keys.items()], on_result, desc=f"{self.label}: {self.kind}",
-                   total=len(self.items), initial=len(self.results), quiet=quiet)
+        runner.run(
+            [(key, *self.task(item)) for key, item in keys.items()],
+            on_result,
+            desc=f"{self.label}: {self.kind}",
+            total=len(self.items),
+            initial=len(self.results),
+            quiet=quiet,
+        )
         stats["seconds"] = time.perf_counter() - tic
         if self.kind == "geometry":
             evaluated = sum((b[1] - b[0]) * (b[3] - b[2]) for b in todo)
@@ -211,16 +231,25 @@ class SweepResult:
     def _rows(self) -> list[tuple[str, str]]:
         s = self.summary
         if not self.complete:
-            return [("stopped",
-                     f"{s['stage']} stage, {s['chunks_done']} of {s['chunks_total']} chunks (rerun to resume)"),
-                    ("output", str(self.output))]
+            return [
+                (
+                    "stopped",
+                    f"{s['stage']} stage, {s['chunks_done']} of {s['chunks_total']} chunks (rerun to resume)",
+                ),
+                ("output", str(self.output)),
+            ]
         status = ", ".join(f"{v} {k}" for k, v in s["torque"]["status"].items())
-        rows = [("designs", f"{s['designs']} designs x {s['workspace_points']} workspace points"),
-                ("full rotation everywhere", f"{s['all_full_rotation']} designs"), ("torque plans", status)]
+        rows = [
+            ("designs", f"{s['designs']} designs x {s['workspace_points']} workspace points"),
+            ("full rotation everywhere", f"{s['all_full_rotation']} designs"),
+            ("torque plans", status),
+        ]
         b = s.get("best_all_full_rotation")
         if b is not None:
             rows.append(("least peak |tau| among them", _row_text(b, s["swept_parameters"])))
-        rows += [(f"Pareto {k + 1}", _row_text(r, s["swept_parameters"])) for k, r in enumerate(s["pareto"][:5])]
+        rows += [
+            (f"Pareto {k + 1}", _row_text(r, s["swept_parameters"])) for k, r in enumerate(s["pareto"][:5])
+        ]
         return rows + [("output", str(self.output))]
 
     def __repr__(self) -> str:
@@ -236,8 +265,14 @@ class SweepResult:
         return html_table("SweepResult" + ("" if self.complete else " (incomplete)"), self._rows())
 
 
-def run_sweep(spec: SweepSpec, output: str | os.PathLike, *, scheduler: str | None = None, quiet: bool = True,
-              max_chunks: int | None = None) -> SweepResult:
+def run_sweep(
+    spec: SweepSpec,
+    output: str | os.PathLike,
+    *,
+    scheduler: str | None = None,
+    quiet: bool = True,
+    max_chunks: int | None = None,
+) -> SweepResult:
     """Run (or resume) a sweep and write its outputs under ``output`` (see the package docstring).
 
     Parameters
@@ -264,14 +299,19 @@ def run_sweep(spec: SweepSpec, output: str | os.PathLike, *, scheduler: str | No
 
     geom_hash = digest("geometry", KERNEL_VERSION, params, points, working, tol)
     cd, cp = spec.chunks.designs, spec.chunks.points
-    blocks = [(a, b, c, d) for a, b in spans(N, cd) for c, d in spans(P, cp)]  # balanced: no small tail chunks
+    blocks = [
+        (a, b, c, d) for a, b in spans(N, cd) for c, d in spans(P, cp)
+    ]  # balanced: no small tail chunks
     geometry = Stage(
-        "geometry", output / "chunks" / f"geometry-{geom_hash[:16]}", geom_hash, GEOMETRY_COLUMNS,
+        "geometry",
+        output / "chunks" / f"geometry-{geom_hash[:16]}",
+        geom_hash,
+        GEOMETRY_COLUMNS,
         items=blocks,
         name=lambda b: f"part-d{b[0]:08d}-{b[1]:08d}-p{b[2]:07d}-{b[3]:07d}.parquet",
         meta=lambda b: {"block": list(b)},
         rows=lambda b: b[1] - b[0],
-        task=lambda b: (evaluate_chunk, (params[b[0]:b[1]], points[b[2]:b[3]], working, tol, b[0])),
+        task=lambda b: (evaluate_chunk, (params[b[0] : b[1]], points[b[2] : b[3]], working, tol, b[0])),
     )
     if isinstance(spec.torque.selected, tuple):
         selected = np.asarray(spec.torque.selected, dtype=float)
@@ -290,12 +330,22 @@ def run_sweep(spec: SweepSpec, output: str | os.PathLike, *, scheduler: str | No
         if spec.torque.enabled:
             chosen, status = choose_for_torque(spec.torque, table, params, selected, working, tol)
             ts = spec.torque
-            torque_hash = digest("torque", KERNEL_VERSION, geom_hash, design_to_toml(spec.base),
-                                 asdict(ts) | {"designs": ts.designs.value, "rank": ts.rank.value}, selected, chosen)
+            torque_hash = digest(
+                "torque",
+                KERNEL_VERSION,
+                geom_hash,
+                design_to_toml(spec.base),
+                asdict(ts) | {"designs": ts.designs.value, "rank": ts.rank.value},
+                selected,
+                chosen,
+            )
             k = spec.chunks.torque
             groups = [tuple(int(i) for i in chosen[a:b]) for a, b in spans(len(chosen), k)]
             stage = Stage(
-                "torque", output / "chunks" / f"torque-{torque_hash[:16]}", torque_hash, TORQUE_COLUMNS,
+                "torque",
+                output / "chunks" / f"torque-{torque_hash[:16]}",
+                torque_hash,
+                TORQUE_COLUMNS,
                 items=groups,
                 name=lambda g: f"part-{g[0]:08d}-{len(g):04d}.parquet",
                 meta=lambda g: {"designs": list(g)},
@@ -324,6 +374,10 @@ def _counts(stages: dict, what: str) -> dict:
 
 
 def _incomplete(output, stage: Stage, stages: dict) -> SweepResult:
-    summary = {"complete": False, "stage": stage.kind, "chunks_done": len(stage.results),
-               "chunks_total": len(stage.items)}
+    summary = {
+        "complete": False,
+        "stage": stage.kind,
+        "chunks_done": len(stage.results),
+        "chunks_total": len(stage.items),
+    }
     return SweepResult(False, None, summary, output, _counts(stages, "computed"), _counts(stages, "reused"))

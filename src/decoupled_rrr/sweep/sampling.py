@@ -13,7 +13,14 @@ from .settings import PARAMETERS, SamplingMethod, Workspace, WorkspaceShape
 if TYPE_CHECKING:
     from .spec import SweepSpec
 
-__all__ = ["design_row", "make_design", "sample_designs", "workspace_points", "workspace_size", "select_points"]
+__all__ = [
+    "design_row",
+    "make_design",
+    "sample_designs",
+    "workspace_points",
+    "workspace_size",
+    "select_points",
+]
 
 
 def design_row(design: Design) -> np.ndarray:
@@ -104,8 +111,9 @@ def workspace_points(ws: Workspace) -> np.ndarray:
     inside = np.hypot(X - cx, Y - cy) <= r * (1 - 1e-12)
     ring = max(8, math.ceil(2 * math.pi * r / h))
     a = 2 * math.pi * np.arange(ring) / ring
-    return np.concatenate([np.stack([X[inside], Y[inside]], -1),
-                           np.stack([cx + r * np.cos(a), cy + r * np.sin(a)], -1)])
+    return np.concatenate(
+        [np.stack([X[inside], Y[inside]], -1), np.stack([cx + r * np.cos(a), cy + r * np.sin(a)], -1)]
+    )
 
 
 def workspace_size(ws: Workspace) -> tuple[int, bool]:

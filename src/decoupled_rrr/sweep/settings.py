@@ -76,8 +76,10 @@ def check_scheduler(name: str, what: str, error: type[InputError] = InputError) 
     host:port); else raise ``error`` naming ``what``."""
     if name in LOCAL_SCHEDULERS or re.fullmatch(r"(\w+://)?[\w.\-\[\]:]+:\d+|\w+://\S+", name):
         return name
-    raise error(f"{what} must be one of {list(LOCAL_SCHEDULERS)} or a dask.distributed scheduler address "
-                f"(e.g. tcp://127.0.0.1:8786), got {name!r}")
+    raise error(
+        f"{what} must be one of {list(LOCAL_SCHEDULERS)} or a dask.distributed scheduler address "
+        f"(e.g. tcp://127.0.0.1:8786), got {name!r}"
+    )
 
 
 @dataclass(frozen=True)

@@ -14,8 +14,20 @@ from ..files.toml_schema import Table, read_toml
 from ..singularities import FIVEBAR_TOL
 from .sampling import design_row, make_design, workspace_points, workspace_size
 from .settings import (
-    MAX_DESIGNS, MAX_POINTS, PARAMETERS, POSITIVE, Chunks, Eligibility, LocalScheduler, Ranking, Sampling,
-    SamplingMethod, TorqueSettings, Workspace, WorkspaceShape, check_scheduler,
+    MAX_DESIGNS,
+    MAX_POINTS,
+    PARAMETERS,
+    POSITIVE,
+    Chunks,
+    Eligibility,
+    LocalScheduler,
+    Ranking,
+    Sampling,
+    SamplingMethod,
+    TorqueSettings,
+    Workspace,
+    WorkspaceShape,
+    check_scheduler,
 )
 
 __all__ = ["SpecError", "SweepSpec", "load_spec", "parse_spec"]
@@ -131,9 +143,20 @@ def parse_spec(data: dict, *, source: str = "<spec>", base_dir: str | os.PathLik
         r.fail("scheduler", f"must be a string, got {scheduler!r}")
     check_scheduler(scheduler, f"{r.file}: {r.name('scheduler')}", SpecError)
     workers = r.integer("workers", None, minimum=1)
-    return SweepSpec(base=base, ranges=tuple(ranges), sample=sample, sampling=sampling, workspace=workspace,
-                     chunks=chunks, torque=torque, slices=slices, scheduler=scheduler, workers=workers,
-                     source=source, start=start)
+    return SweepSpec(
+        base=base,
+        ranges=tuple(ranges),
+        sample=sample,
+        sampling=sampling,
+        workspace=workspace,
+        chunks=chunks,
+        torque=torque,
+        slices=slices,
+        scheduler=scheduler,
+        workers=workers,
+        source=source,
+        start=start,
+    )
 
 
 _KEYS = {
@@ -258,8 +281,9 @@ def _parse_workspace(t: Table) -> Workspace:
             t.fail(k, f"is missing (shape {shape.value!r})")
     if disc:
         center = tuple(t.numbers("center", 2))
-        ws = Workspace(shape=shape, center=center, radius=t.number("radius", above=0), resolution=res,
-                       fivebar_tol=tol)
+        ws = Workspace(
+            shape=shape, center=center, radius=t.number("radius", above=0), resolution=res, fivebar_tol=tol
+        )
     else:
         b = tuple(t.number(k) for k in _BOX_KEYS)
         if b[0] > b[1]:
@@ -277,8 +301,11 @@ def _parse_workspace(t: Table) -> Workspace:
 
 
 def _too_many(t: Table, res: float, n: int, exact: bool, cap: int):
-    t.fail("resolution", f"= {res:g} m gives {'' if exact else 'about '}{n:,} workspace points, more than the limit "
-           f"of {cap:,}: use a coarser resolution, or raise {t.name('max_points')} if you have the memory and time")
+    t.fail(
+        "resolution",
+        f"= {res:g} m gives {'' if exact else 'about '}{n:,} workspace points, more than the limit "
+        f"of {cap:,}: use a coarser resolution, or raise {t.name('max_points')} if you have the memory and time",
+    )
 
 
 def _parse_torque(t: Table) -> TorqueSettings:
@@ -299,9 +326,16 @@ def _parse_torque(t: Table) -> TorqueSettings:
     if turns == 0:
         t.fail("turns", "must be non-zero")
     return TorqueSettings(
-        enabled=enabled, selected=selected, designs=designs, top_k=top_k, rank=rank,
-        method=d.method if method is None else method.value, duration=duration, turns=turns,
-        samples=t.integer("samples", d.samples, minimum=3), max_iter=t.integer("max_iter", d.max_iter, minimum=1),
+        enabled=enabled,
+        selected=selected,
+        designs=designs,
+        top_k=top_k,
+        rank=rank,
+        method=d.method if method is None else method.value,
+        duration=duration,
+        turns=turns,
+        samples=t.integer("samples", d.samples, minimum=3),
+        max_iter=t.integer("max_iter", d.max_iter, minimum=1),
     )
 
 
@@ -313,8 +347,12 @@ def _parse_slices(t: Table, swept) -> tuple:
         t.fail("slices", f"must be a list of parameter pairs, got {s!r}")
     out = []
     for pair in s:
-        if (not isinstance(pair, list) or len(pair) != 2 or not all(isinstance(p, str) for p in pair)
-                or pair[0] == pair[1]):
+        if (
+            not isinstance(pair, list)
+            or len(pair) != 2
+            or not all(isinstance(p, str) for p in pair)
+            or pair[0] == pair[1]
+        ):
             t.fail("slices", f"must hold pairs of two different names, got {pair!r}")
         for p in pair:
             if p not in swept:
