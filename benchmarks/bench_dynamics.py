@@ -14,7 +14,8 @@ Both sides do the same work, from the platform motion (x, xd, xdd) to the three 
 
 The samples are random regular poses of the paper's design (Section 3.2) with C moving and the
 platform turning. The three are timed in alternating rounds (best of each), so that the machine's
-load weighs on all alike; the torque-only path is also timed on one thread. Targets (issue 13): torque-only throughput >= 400 x the baseline's (the full model
+load weighs on all alike; the torque-only path is also timed on one thread. Targets (issue 13):
+torque-only throughput >= 400 x the baseline's (the full model
 was to reach 300 x), one sample through ``inverse_dynamics`` <= 10 us, ``DynamicModel.torques`` <= 2 us.
 """
 

@@ -92,8 +92,8 @@ def _turn(turns, method):
 def _turns() -> dict:
     rows = []
     for n in TURNS:
-        opt_s, opt = _best(lambda: _turn(n, Method.OPTIMAL), 3 if n <= 10 else 2)
-        cross_s, cross = _best(lambda: _turn(n, Method.CROSSING), 3)
+        opt_s, opt = _best(lambda n=n: _turn(n, Method.OPTIMAL), 3 if n <= 10 else 2)
+        cross_s, cross = _best(lambda n=n: _turn(n, Method.CROSSING), 3)
         rows.append(
             {
                 "turns": n,
@@ -122,7 +122,8 @@ def _turns() -> dict:
         "optimal_50_turns_target_seconds": 5.0,
         "per_turn_cost_max_over_min": float(per_turn.max() / per_turn.min()),
         "per_turn_cost_max_vs_1_turn": float(per_turn.max() / per_turn[0]),
-        "per_turn_cost_meaning": "optimal seconds per turn, max over 1..50 turns / the 1-turn plan's (<= 2: flat "
+        "per_turn_cost_meaning": "optimal seconds per turn, max over 1..50 turns / the 1-turn plan's (<= 2: "
+        "flat "
         "or falling; the min is the 50-turn plan's, whose periodic core costs no more per turn)",
         "turns_meet_targets": bool(
             by[10]["optimal_seconds"] <= 1.0
@@ -175,7 +176,8 @@ def run() -> dict:
         "case2_plan_seconds": case2_s,
         "case2_target_seconds": 0.010,
         "case2_meets_target": case2_s < 0.010,
-        "baseline": "plain Case 2: numpy Hermite solves + per-sample scalar torque loop, 1501 samples (both singular instants excluded)",
+        "baseline": "plain Case 2: numpy Hermite solves + per-sample scalar torque loop, 1501 samples (both "
+        "singular instants excluded)",
         "baseline_seconds": plain_s,
         "case2_speedup_vs_plain": plain_s / case2_s,
         "case2_vs_plain_max_abs_tau_difference": agree,

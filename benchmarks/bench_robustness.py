@@ -48,7 +48,9 @@ def run() -> dict:
     single = {}
     for kind in ControllerKind:
         wall, res = _best(
-            lambda: run_closed_loop(PAPER_DESIGN, tr, tau, ControllerSpec(kind=kind), Conditions(), seed=0)
+            lambda kind=kind: run_closed_loop(
+                PAPER_DESIGN, tr, tau, ControllerSpec(kind=kind), Conditions(), seed=0
+            )
         )
         single[f"run_{kind.value}_s"] = wall
         single[f"run_{kind.value}_success"] = bool(res.success)
@@ -79,7 +81,8 @@ def run() -> dict:
         for ctrl, r in per.items()
     }
     return {
-        "motion": "paper Case 2 (MotionSpec(): C fixed, phi 90 -> 450 deg in 1.5 s, 2 crossings) + 0.2 s hold",
+        "motion": "paper Case 2 (MotionSpec(): C fixed, phi 90 -> 450 deg in 1.5 s, 2 crossings) + 0.2 s "
+        "hold",
         "cpus": os.cpu_count(),
         "simulated_seconds_per_run": sim_seconds,
         **single,

@@ -96,14 +96,14 @@ def run() -> dict:
                 walls["loop"].append(res.details["wall_seconds"])  # the stepping alone, recording included
     runner.close()
     wall_pkg, wall_loop, wall_raw, wall_roll = (min(walls[k]) for k in ("package", "loop", "raw", "rollout"))
-    pairs = [r / p for r, p in zip(walls["raw"], walls["package"])]
+    pairs = [r / p for r, p in zip(walls["raw"], walls["package"], strict=True)]
     wall_pd, res_pd = _best(lambda: package(dt=dt, feedback=(200.0, 10.0)))
     wall_step, res_step = _best(lambda: package(dt=dt, hold=sim.ControlHold.STEP))
 
     sweep = []
     for h in (1e-3, 5e-4, 2e-4, 1e-4):
         for hold in (sim.ControlHold.STAGE, sim.ControlHold.STEP):
-            w, r = _best(lambda: package(dt=h, hold=hold), repeat=1)
+            w, r = _best(lambda h=h, hold=hold: package(dt=h, hold=hold), repeat=1)
             sweep.append(
                 {
                     "dt": h,
@@ -138,7 +138,8 @@ def run() -> dict:
     needed = max(ok, key=lambda s: s["dt"]) if ok else None
 
     return {
-        "motion": "paper Case 2 (plan_paper, Method.CROSSING): C fixed, phi 90 -> 450 deg in 1.5 s, 2 crossings",
+        "motion": "paper Case 2 (plan_paper, Method.CROSSING): C fixed, phi 90 -> 450 deg in 1.5 s, 2 "
+        "crossings",
         "timestep": dt,
         "steps": n,
         "sim_seconds_per_wall_second": T / wall_pkg,
@@ -146,21 +147,26 @@ def run() -> dict:
         "sim_seconds_per_wall_second_step_hold": T / wall_step,
         "baseline_raw_mj_step_sim_seconds_per_wall_second": T / wall_raw,
         "ratio_to_raw": wall_raw / wall_pkg,
-        "ratio_meaning": "package speed / raw mj_step loop speed on the same model and step (1.0 = no overhead)",
+        "ratio_meaning": "package speed / raw mj_step loop speed on the same model and step (1.0 = no "
+        "overhead)",
         "ratio_to_raw_pairs": pairs,
         "ratio_to_raw_pairs_min_median_max": [min(pairs), float(np.median(pairs)), max(pairs)],
         "ratio_to_raw_cpu": min(cpus["raw"]) / min(cpus["package"]),
-        "ratio_cpu_meaning": "the same ratio of the best CPU times of the calling thread (where all the work runs): "
+        "ratio_cpu_meaning": "the same ratio of the best CPU times of the calling thread (where all the work "
+        "runs): "
         "immune to waiting for a core while other processes run, not to sharing one",
         "rollout_ratio_to_raw_cpu": min(cpus["raw"]) / min(cpus["rollout"]),
         "loop_ratio_to_raw": wall_raw / wall_loop,
-        "loop_ratio_meaning": "the same with the package's stepping loop alone (recording included; without the "
+        "loop_ratio_meaning": "the same with the package's stepping loop alone (recording included; without "
+        "the "
         "set-up of its tables and reference and the evaluation of the run)",
         "rollout_ratio_to_raw": wall_raw / wall_roll,
-        "rollout_meaning": "MuJoCo's rollout of the plain model, constant ctrl, sensors recorded / the raw mj_step "
+        "rollout_meaning": "MuJoCo's rollout of the plain model, constant ctrl, sensors recorded / the raw "
+        "mj_step "
         "loop (> 1: the loop in C saves Python's call per step)",
         "loop_ratio_to_rollout": wall_roll / wall_loop,
-        "loop_to_rollout_meaning": "the package's stepping loop / that rollout: the rest is the control table (MuJoCo "
+        "loop_to_rollout_meaning": "the package's stepping loop / that rollout: the rest is the control "
+        "table (MuJoCo "
         "reads each motor's time-stamped history at every RK4 stage, a binary search over "
         "its samples, 12 a step) and the refills of its chunks",
         "wall_seconds_package_loop": wall_loop,
@@ -180,7 +186,8 @@ def run() -> dict:
         "load_average_1min": [load_before, os.getloadavg()[0]],
         "target_ratio_to_raw": 0.9,
         "meets_target": bool(wall_raw / wall_pkg >= 0.9),
-        "note": "best of 7 alternating (package, raw, rollout) or of 3 wall times; other processes on the machine make "
+        "note": "best of 7 alternating (package, raw, rollout) or of 3 wall times; other processes on the "
+        "machine make "
         "them noisy",
     }
 

@@ -52,7 +52,7 @@ def _paired(cmd, base, runs: int = RUNS, env=None) -> dict:
         "seconds_min": min(a),
         "seconds_max": max(a),
         "baseline_seconds_median": statistics.median(b),
-        "ratio_to_baseline_median": statistics.median(x / y for x, y in zip(a, b)),
+        "ratio_to_baseline_median": statistics.median(x / y for x, y in zip(a, b, strict=True)),
     }
 
 

@@ -6,7 +6,8 @@ import time
 
 
 def best_of(fn, repeat: int = 3):
-    """``(seconds, result)``: the smallest wall time (s) of ``repeat`` calls of ``fn()`` and the last result."""
+    """``(seconds, result)``: the smallest wall time (s) of ``repeat`` calls of ``fn()``, and the last
+    result."""
     best, out = float("inf"), None
     for _ in range(repeat):
         t0 = time.perf_counter()

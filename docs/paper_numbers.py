@@ -16,7 +16,8 @@ from decoupled_rrr.paper import printed_s_coefficients
 from decoupled_rrr.planning import Method, plan_paper
 from decoupled_rrr.singularities import full_rotation, orientation_singularities
 
-# the seed's printed values (decoupled_rrr.paper): coefficients of s_k in powers of (t - t_{k-1}), shape (3, 8)
+# the seed's printed values (decoupled_rrr.paper): coefficients of s_k in powers of (t - t_{k-1}), shape (3,
+# 8)
 PAPER_S = printed_s_coefficients()
 
 
@@ -85,8 +86,9 @@ def main():
     for m in (Method.POLYNOMIAL, Method.CROSSING, Method.OPTIMAL):
         pl = plan_paper(method=m)
         print(
-            f"{m.value}: singular times {np.round(pl.singular_times, 6)}, peak |tau| {np.round(pl.peak_tau, 4)},"
-            f" unbounded {pl.unbounded}, residual {pl.max_condition_residual:.2e}"
+            f"{m.value}: singular times {np.round(pl.singular_times, 6)},"
+            f" peak |tau| {np.round(pl.peak_tau, 4)}, unbounded {pl.unbounded},"
+            f" residual {pl.max_condition_residual:.2e}"
         )
         if m is Method.OPTIMAL:
             v = pl.motion.phi.evaluate(pl.singular_times)[1]
