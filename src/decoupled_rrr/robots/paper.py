@@ -1,0 +1,119 @@
+"""The paper's robot (the 3-RRR decoupled robot of Briot et al., RoManSy 2012) as a description.
+
+:func:`robot_from_design` writes a :class:`~decoupled_rrr.design.Design` as a robot description
+(``examples/robots/decoupled_3rrr.toml`` is ``PAPER_DESIGN`` written so), in the conventions of
+``docs/conventions.md``:
+
+* bodies ``proximal1..3`` (O_i A_i), ``distal1..3`` (A_i B_i, B_1 = B_2 = C) and ``platform``
+  (frame at C, x axis along C B3, so phi is the platform's angle);
+* tree joints ``q11, q12, q13`` (actuated, absolute angles since the base frame is x0),
+  ``q21, q22, q23`` (elbows, relative: q2_i - q1i), ``qp`` (the platform on distal1 at C,
+  relative: phi - q2_1); cut joints ``C`` (distal2 on distal1 at C: the five-bar's loop, its
+  relative angle q2_2 - q2_1) and ``B3`` (distal3 on the platform: leg 3's loop, relative angle
+  q2_3 - phi);
+* working modes named by the design's signs gamma_i (``"+-+"`` is (1, -1, 1), the default):
+  gamma_i = sign cross(O_i B_i, O_i A_i) = sign sin(q1i - q2_i) = -sign sin(q2_i - q1i);
+* assembly modes named by (mu, sigma) (``"++"``, ...): mu = sign cross(A_1 C, A_2 C) =
+  sign sin(q2_2 - q2_1) at ``C``, sigma = sign cross(C B3, A3 B3) = sign sin(q2_3 - phi) at ``B3``.
+
+Examples
+--------
+>>> from decoupled_rrr.design import PAPER_DESIGN
+>>> d = robot_from_design(PAPER_DESIGN)
+>>> [j.name for j in d.coordinates], [j.name for j in d.loops]
+(['q11', 'q21', 'qp', 'q12', 'q22', 'q13', 'q23'], ['C', 'B3'])
+>>> d.working_modes[0]
+Mode(name='+-+', signs=(('q21', -1), ('q22', 1), ('q23', -1)))
+"""
+
+from __future__ import annotations
+
+import itertools
+
+from ..design import PAPER_DESIGN, PAPER_START_POSE, Design
+from .description import BASE, Body, Joint, JointType, Mode, RobotDescription, Task
+
+__all__ = ["robot_from_design", "PAPER_SOURCE"]
+
+PAPER_SOURCE = (
+    "Briot, Arakelian, Chablat, Wenger, 'Optimal force generation of 3-RRR decoupled planar robots for "
+    "ensuring unlimited platform rotation', RoManSy 19 (2012), Section 3.2"
+)
+
+R = JointType.REVOLUTE
+
+
+def _sign_name(signs) -> str:
+    return "".join("+" if s > 0 else "-" for s in signs)
+
+
+def _link(name: str, L: float, m: float, r: float, inertia: float) -> Body:
+    """A slender link when a slender link can have its inertia (I <= m c (L - c)), else a body with
+    the same two points (the description refuses a slender link with more)."""
+    c = r * L
+    if inertia <= m * c * (L - c):
+        return Body(name, (("start", (0.0, 0.0)), ("end", (L, 0.0))), m, (c, 0.0), inertia, length=L)
+    return Body(name, (("start", (0.0, 0.0)), ("end", (L, 0.0))), m, (c, 0.0), inertia)
+
+
+def robot_from_design(design: Design = PAPER_DESIGN, *, home=None) -> RobotDescription:
+    """The robot description of a 3-RRR decoupled design (the paper's robot by default).
+
+    Parameters
+    ----------
+    design : Design
+    home : array_like (3,), optional
+        The home pose [x, y, phi] (m, m, rad); default the paper's start pose (Section 3.2).
+
+    Returns
+    -------
+    RobotDescription
+        Gravity (0, 0): the paper's robot is horizontal (gravity along z0).
+    """
+    d = design
+    home = PAPER_START_POSE if home is None else home
+    bodies = [Body(BASE, (("O1", (0.0, 0.0)), ("O2", (d.xO2, 0.0)), ("O3", (d.xO3, d.yO3))))]
+    for i in range(3):
+        bodies.append(_link(f"proximal{i + 1}", d.L1[i], d.m1[i], d.r1[i], d.I1[i]))
+        bodies.append(_link(f"distal{i + 1}", d.L2[i], d.m2[i], d.r2[i], d.I2[i]))
+    c = d.rp * d.R
+    bodies.append(
+        Body(
+            "platform", (("C", (0.0, 0.0)), ("B3", (d.R, 0.0))), d.mp, (c, 0.0), max(d.Ip - d.mp * c * c, 0.0)
+        )
+    )
+
+    def joint(name, parent, child, **kw):
+        (pb, pp), (cb, cp) = parent.split("."), child.split(".")
+        return Joint(name, R, pb, pp, cb, cp, **kw)
+
+    joints = [
+        joint("q11", "base.O1", "proximal1.start", actuated=True),
+        joint("q21", "proximal1.end", "distal1.start"),
+        joint("qp", "distal1.end", "platform.C"),
+        joint("q12", "base.O2", "proximal2.start", actuated=True),
+        joint("q22", "proximal2.end", "distal2.start"),
+        joint("C", "distal1.end", "distal2.end", closes_loop=True),
+        joint("q13", "base.O3", "proximal3.start", actuated=True),
+        joint("q23", "proximal3.end", "distal3.start"),
+        joint("B3", "platform.B3", "distal3.end", closes_loop=True),
+    ]
+    working = [tuple(d.working)] + [w for w in itertools.product((1, -1), repeat=3) if w != tuple(d.working)]
+    working_modes = tuple(
+        Mode(_sign_name(w), tuple((f"q2{i + 1}", -w[i]) for i in range(3))) for w in working
+    )
+    assembly_modes = tuple(
+        Mode(_sign_name((mu, sigma)), (("C", mu), ("B3", sigma)))
+        for mu, sigma in itertools.product((1, -1), repeat=2)
+    )
+    return RobotDescription(
+        name="decoupled_3rrr",
+        bodies=tuple(bodies),
+        joints=tuple(joints),
+        task=Task("platform", "C", "platform"),
+        gravity=(0.0, 0.0),
+        home=tuple(float(v) for v in home),
+        working_modes=working_modes,
+        assembly_modes=assembly_modes,
+        source=PAPER_SOURCE if design == PAPER_DESIGN else "a 3-RRR decoupled design (docs/conventions.md)",
+    )
