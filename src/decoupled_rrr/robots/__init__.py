@@ -6,8 +6,11 @@ Where things are:
   :class:`~.description.RobotDescription` it is read into, with its checks;
 * :mod:`.tree`: the spanning tree's planar kinematics (body poses, closures Phi(q), task f(q) and
   their derivatives), batch over samples;
+* :mod:`.assembly`: the inverse and direct geometry (closed-form RR and PR dyads, Newton where
+  there is none), working and assembly modes;
 * :mod:`.model`: the general model of any such robot (geometry, kinematics, singularities,
-  inverse dynamics, the crossing residual and the finite limit at a crossing);
+  inverse dynamics, the crossing residual); :mod:`.limits`: the finite limit at a Type 2 crossing
+  instant (truncated Taylor series in time);
 * :mod:`.paper`: the paper's robot as a description (``robot_from_design``) and its hand-derived
   kernels plugged in as the fast path;
 * :mod:`.robot`: :class:`~.robot.Robot` (``load_robot(path)``): the same methods for every robot.

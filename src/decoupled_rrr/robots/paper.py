@@ -117,3 +117,68 @@ def robot_from_design(design: Design = PAPER_DESIGN, *, home=None) -> RobotDescr
         assembly_modes=assembly_modes,
         source=PAPER_SOURCE if design == PAPER_DESIGN else "a 3-RRR decoupled design (docs/conventions.md)",
     )
+
+
+def design_of(description: RobotDescription) -> Design | None:
+    """The :class:`Design` a description is the robot of (its bodies, joints, task and modes as
+    :func:`robot_from_design` writes them, friction and limits aside), or None.
+
+    The Robot of such a description runs the paper's hand-derived kernels (``dynamics``) as its fast
+    path when its gravity is zero (the kernels have none; the paper's robot is horizontal).
+    """
+    d = description
+    try:
+        b = {body.name: body for body in d.bodies}
+        prox = [b[f"proximal{i}"] for i in (1, 2, 3)]
+        dist = [b[f"distal{i}"] for i in (1, 2, 3)]
+        plat, base = b["platform"], b["base"]
+        L1 = [p.point("end")[0] for p in prox]
+        L2 = [p.point("end")[0] for p in dist]
+        R = plat.point("B3")[0]
+        working = tuple(-s for _, s in d.mode("working").signs)
+        design = Design(
+            R=R,
+            L1=tuple(L1),
+            L2=tuple(L2),
+            xO2=base.point("O2")[0],
+            xO3=base.point("O3")[0],
+            yO3=base.point("O3")[1],
+            m1=tuple(p.mass for p in prox),
+            m2=tuple(p.mass for p in dist),
+            I1=tuple(p.inertia for p in prox),
+            I2=tuple(p.inertia for p in dist),
+            r1=tuple(p.com[0] / L for p, L in zip(prox, L1, strict=True)),
+            r2=tuple(p.com[0] / L for p, L in zip(dist, L2, strict=True)),
+            mp=plat.mass,
+            Ip=plat.inertia + plat.mass * plat.com[0] ** 2,
+            rp=plat.com[0] / R,
+            working=working,
+        )
+        ref = robot_from_design(design, home=d.home)
+    except (KeyError, ValueError, TypeError, AttributeError):
+        return None
+
+    def plain(joints):
+        return tuple(
+            (j.name, j.type, j.parent, j.parent_point, j.child, j.child_point, j.actuated, j.closes_loop)
+            for j in joints
+        )
+
+    def same_body(x: Body, y: Body) -> bool:
+        return (
+            x.name == y.name
+            and dict(x.points) == dict(y.points)
+            and abs(x.mass - y.mass) <= 1e-15 * max(1.0, x.mass)
+            and abs(x.inertia - y.inertia) <= 1e-12 * max(1e-12, x.inertia, y.inertia)
+            and x.com == y.com
+        )
+
+    same = (
+        len(d.bodies) == len(ref.bodies)
+        and all(same_body(x, y) for x, y in zip(d.bodies, ref.bodies, strict=True))
+        and plain(d.joints) == plain(ref.joints)
+        and d.task == ref.task
+        and set(d.working_modes) <= set(ref.working_modes)
+        and set(d.assembly_modes) <= set(ref.assembly_modes)
+    )
+    return design if same else None
