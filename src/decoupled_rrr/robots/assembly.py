@@ -36,6 +36,8 @@ from .tree import Tree, frames, point, point_jacobian, stack_jacobian
 __all__ = ["Assembler", "wrap"]
 
 _UNKNOWN, _PINNED, _ORIENTED, _KNOWN = range(4)
+TANGENT = 1e-12
+"""Relative depth by which two circles may miss and still count as touching (rounding at a Type 1 pose)."""
 NEWTON_STEPS = 40
 NEWTON_TOL = 1e-12
 """Newton stops when every residual is below this times the robot's size (m; rad for phi)."""
@@ -191,8 +193,8 @@ class Assembler:
             t2 = np.arctan2(ay - Y2, ax - X2) - math.atan2(rc[1] - r2[1], rc[0] - r2[0])
             out.append((t1, t2, h2, np.sin(t2 - t1)))
         (t1p, t2p, h2, sp), (t1m, t2m, _, _) = out
-        if (h2 < 0).any():
-            n = int(np.argmax(h2 < 0))
+        if (h2 < -TANGENT).any():  # a tangent contact (h2 ~ -1e-17 by rounding) closes: a Type 1 pose
+            n = int(np.argmax(h2 < -TANGENT))
             raise UnreachableError(
                 f"{self._at(n)}: the loop cannot close at joint {j.name!r}: bodies "
                 f"{self.tree.names[pa]!r} and "
@@ -221,8 +223,8 @@ class Assembler:
                 ex, ey = X2 - Px, Y2 - Py
                 along = ux * ex + uy * ey
                 h2 = ell**2 - (ex * ex + ey * ey - along**2)
-                if (h2 < 0).any():
-                    n = int(np.argmax(h2 < 0))
+                if (h2 < -TANGENT * ell**2).any():
+                    n = int(np.argmax(h2 < -TANGENT * ell**2))
                     raise UnreachableError(
                         f"{self._at(n)}: the loop cannot close at joint {name!r}: the slider "
                         f"{self.tree.names[sb]!r} "
