@@ -365,7 +365,9 @@ class Robot:
 
     def crossing_residual(self, x, xd, xdd, *, working: str | None = None) -> np.ndarray:
         """v_s^T Q = v_p^T Q_p (...): zero where a Type 2 singularity can be crossed with finite efforts."""
-        return self.inverse_dynamics(x, xd, xdd, working=working, fast=False).residual
+        with warnings.catch_warnings():  # tau is inf where the residual is not zero: that is the answer here
+            warnings.simplefilter("ignore", SingularityWarning)
+            return self.inverse_dynamics(x, xd, xdd, working=working, fast=False).residual
 
 
 def load_robot(path: str | os.PathLike) -> Robot:
