@@ -30,7 +30,11 @@ from __future__ import annotations
 
 import itertools
 
+import numpy as np
+
 from ..design import PAPER_DESIGN, PAPER_START_POSE, Design
+from ..geometry import assembly_modes, inverse_geometry
+from ..singularities import singularity_indicators
 from .description import BASE, Body, Joint, JointType, Mode, RobotDescription, Task
 
 __all__ = ["robot_from_design", "PAPER_SOURCE"]
@@ -56,6 +60,29 @@ def _link(name: str, L: float, m: float, r: float, inertia: float) -> Body:
     return Body(name, (("start", (0.0, 0.0)), ("end", (L, 0.0))), m, (c, 0.0), inertia)
 
 
+def _regular_home(d: Design) -> np.ndarray:
+    """The paper's start pose if the design reaches it away from every singularity, else the most
+    regular pose of a grid (the largest smallest alignment sine)."""
+
+    def margin(X):
+        X = np.atleast_2d(X)
+        ok = inverse_geometry(d, X, mask=True).reachable.all(-1)
+        out = np.full(len(X), -1.0)
+        if ok.any():
+            s = singularity_indicators(d, X[ok])
+            sines = np.column_stack([np.abs(s.type1), np.abs(s.fivebar), np.abs(s.orientation)])
+            out[ok] = sines.min(-1)
+        return out
+
+    if margin(PAPER_START_POSE)[0] > 0.05:
+        return PAPER_START_POSE.copy()
+    reach = max(d.L1) + max(d.L2)
+    g = np.linspace(-1.0, 1.0, 21) * reach
+    phis = np.linspace(-np.pi, np.pi, 12, endpoint=False)
+    X = np.array([[0.5 * d.xO2 + a, b, c] for a in g for b in g for c in phis])
+    return X[int(np.argmax(margin(X)))]
+
+
 def robot_from_design(design: Design = PAPER_DESIGN, *, home=None) -> RobotDescription:
     """The robot description of a 3-RRR decoupled design (the paper's robot by default).
 
@@ -63,7 +90,9 @@ def robot_from_design(design: Design = PAPER_DESIGN, *, home=None) -> RobotDescr
     ----------
     design : Design
     home : array_like (3,), optional
-        The home pose [x, y, phi] (m, m, rad); default the paper's start pose (Section 3.2).
+        The home pose [x, y, phi] (m, m, rad); default the paper's start pose (Section 3.2) where
+        the design reaches it regularly, else the most regular pose of a grid. The default
+        assembly mode is the home pose's.
 
     Returns
     -------
@@ -71,7 +100,8 @@ def robot_from_design(design: Design = PAPER_DESIGN, *, home=None) -> RobotDescr
         Gravity (0, 0): the paper's robot is horizontal (gravity along z0).
     """
     d = design
-    home = PAPER_START_POSE if home is None else home
+    home = _regular_home(d) if home is None else np.asarray(home, dtype=float)
+    mu, sigma = (int(v) for v in assembly_modes(d, home))
     bodies = [Body(BASE, (("O1", (0.0, 0.0)), ("O2", (d.xO2, 0.0)), ("O3", (d.xO3, d.yO3))))]
     for i in range(3):
         bodies.append(_link(f"proximal{i + 1}", d.L1[i], d.m1[i], d.r1[i], d.I1[i]))
@@ -102,10 +132,8 @@ def robot_from_design(design: Design = PAPER_DESIGN, *, home=None) -> RobotDescr
     working_modes = tuple(
         Mode(_sign_name(w), tuple((f"q2{i + 1}", -w[i]) for i in range(3))) for w in working
     )
-    assembly_modes = tuple(
-        Mode(_sign_name((mu, sigma)), (("C", mu), ("B3", sigma)))
-        for mu, sigma in itertools.product((1, -1), repeat=2)
-    )
+    signs = [(mu, sigma)] + [p for p in itertools.product((1, -1), repeat=2) if p != (mu, sigma)]
+    assembly = tuple(Mode(_sign_name(p), (("C", p[0]), ("B3", p[1]))) for p in signs)
     return RobotDescription(
         name="decoupled_3rrr",
         bodies=tuple(bodies),
@@ -114,7 +142,7 @@ def robot_from_design(design: Design = PAPER_DESIGN, *, home=None) -> RobotDescr
         gravity=(0.0, 0.0),
         home=tuple(float(v) for v in home),
         working_modes=working_modes,
-        assembly_modes=assembly_modes,
+        assembly_modes=assembly,
         source=PAPER_SOURCE if design == PAPER_DESIGN else "a 3-RRR decoupled design (docs/conventions.md)",
     )
 
