@@ -18,8 +18,8 @@ over samples; the rules depend only on the structure, so every sample takes the 
 Where the propagation stalls (a 3-RRR's direct geometry: no dyad), Newton's method on
 [Phi(q); f(q) - x] = 0 (resp. [Phi(q); q_a - given] = 0) from a seed finishes the job: the
 previous sample's q along a trajectory (``near``) or the home configuration; the mode's signs are
-then checked. Every solution is polished by Newton (two steps; the closed form is exact, so this
-only removes rounding) and checked: ||Phi|| and ||f - x|| below 1e-9 of the robot's size.
+then checked, and Newton's residual must fall below 1e-12 of the robot's size (the closed form
+is exact to rounding: the tests check Phi = 0 and f(q) = x on it).
 """
 
 from __future__ import annotations
@@ -59,16 +59,26 @@ class _State:
         self.oy = [None] * nb
         self.pin = [None] * nb  # (r, X, Y)
         self.line = [None] * nb  # sliding: (link, X0, Y0, ux, uy) of its child point, theta known
+        self.cs = [None] * nb  # (cos, sin) of a KNOWN body's angle
+        self.points: dict = {}  # (body, point) -> (X, Y), computed once
         self.N = N
         self.state[0] = _KNOWN
         self.theta[0], self.ox[0], self.oy[0] = np.zeros(N), np.zeros(N), np.zeros(N)
+        self.cs[0] = (np.ones(N), np.zeros(N))
+
+    def has_point(self, b: int, r) -> bool:
+        """Whether point r of body b is at a known place (without computing it)."""
+        return self.state[b] == _KNOWN or (self.state[b] == _PINNED and self.pin[b][0] == tuple(r))
 
     def known_point(self, b: int, r):
         """World (X, Y) of point r of body b if known, else None."""
         if self.state[b] == _KNOWN:
-            c, s = np.cos(self.theta[b]), np.sin(self.theta[b])
-            return self.ox[b] + c * r[0] - s * r[1], self.oy[b] + s * r[0] + c * r[1]
-        if self.state[b] == _PINNED and tuple(self.pin[b][0]) == tuple(r):
+            key = (b, tuple(r))
+            if key not in self.points:
+                c, s = self.cs[b]
+                self.points[key] = (self.ox[b] + c * r[0] - s * r[1], self.oy[b] + s * r[0] + c * r[1])
+            return self.points[key]
+        if self.state[b] == _PINNED and self.pin[b][0] == tuple(r):
             return self.pin[b][1], self.pin[b][2]
         return None
 
@@ -76,6 +86,8 @@ class _State:
         """Body b is KNOWN: its angle theta and its point r at (X, Y)."""
         c, s = np.cos(theta), np.sin(theta)
         self.state[b] = _KNOWN
+        self.cs[b] = (c, s)
+        self.points[(b, tuple(r))] = (X, Y)
         self.theta[b], self.ox[b], self.oy[b] = theta, X - (c * r[0] - s * r[1]), Y - (s * r[0] + c * r[1])
 
     def place(self, b: int, r, X, Y) -> bool:
@@ -147,9 +159,8 @@ class Assembler:
                     if st.state[ch] in (_KNOWN, _ORIENTED) and j.type is JointType.FIXED:
                         changed |= st.orient(pa, st.theta[ch] - offset)
                 for b1, r1, b2, r2 in ((pa, ra, ch, rc), (ch, rc, pa, ra)):
-                    p = st.known_point(b1, r1)
-                    if p is not None and st.known_point(b2, r2) is None:
-                        changed |= st.place(b2, r2, *p)
+                    if st.has_point(b1, r1) and not st.has_point(b2, r2):
+                        changed |= st.place(b2, r2, *st.known_point(b1, r1))
                 if st.state[pa] == _PINNED and st.state[ch] == _PINNED and j.type is JointType.REVOLUTE:
                     changed |= self._dyad(st, j, pa, ra, ch, rc, signs, where)
             if not changed:
@@ -186,13 +197,13 @@ class Assembler:
                 f"joint): name it in every {'working' if where.startswith('inverse') else 'assembly'} mode"
             )
         self.dyad_joints.add(j.name)
-        out = []
-        for gamma in (1.0, -1.0):
-            ax, ay, h2 = circle_intersection(X1, Y1, l1, X2, Y2, l2, gamma)
-            t1 = np.arctan2(ay - Y1, ax - X1) - math.atan2(ra[1] - r1[1], ra[0] - r1[0])
-            t2 = np.arctan2(ay - Y2, ax - X2) - math.atan2(rc[1] - r2[1], rc[0] - r2[0])
-            out.append((t1, t2, h2, np.sin(t2 - t1)))
-        (t1p, t2p, h2, sp), (t1m, t2m, _, _) = out
+        dx, dy = X2 - X1, Y2 - Y1
+        ax, ay, h2 = circle_intersection(X1, Y1, l1, X2, Y2, l2, 1.0)
+        h = np.sqrt(np.maximum(h2, 0.0))
+        bx, by = ax + 2.0 * h * dy, ay - 2.0 * h * dx  # the other intersection, mirrored across P1 P2
+        a1, a2 = math.atan2(ra[1] - r1[1], ra[0] - r1[0]), math.atan2(rc[1] - r2[1], rc[0] - r2[0])
+        t1p, t2p = np.arctan2(ay - Y1, ax - X1) - a1, np.arctan2(ay - Y2, ax - X2) - a2
+        sp = np.sin(t2p - t1p)
         if (h2 < -TANGENT).any():  # a tangent contact (h2 ~ -1e-17 by rounding) closes: a Type 1 pose
             n = int(np.argmax(h2 < -TANGENT))
             raise UnreachableError(
@@ -203,8 +214,10 @@ class Assembler:
                 sample=n if st.N > 1 else None,
             )
         pick = np.sign(sp) == sign
-        st.set_known(pa, np.where(pick, t1p, t1m), X1, Y1, r1)
-        st.set_known(ch, np.where(pick, t2p, t2m), X2, Y2, r2)
+        Xs, Ys = np.where(pick, ax, bx), np.where(pick, ay, by)
+        st.set_known(pa, np.arctan2(Ys - Y1, Xs - X1) - a1, X1, Y1, r1)
+        st.set_known(ch, np.arctan2(Ys - Y2, Xs - X2) - a2, X2, Y2, r2)
+        st.points[(pa, tuple(ra))] = st.points[(ch, tuple(rc))] = (Xs, Ys)
         return True
 
     def _pr_dyads(self, st, signs, where) -> bool:
@@ -355,12 +368,8 @@ class Assembler:
             st.orient(tree.angle_body, x[:, 2])
         st.place(tb, tree.task_point, x[:, 0], x[:, 1])
         if self._propagate(st, {}, signs, "inverse geometry"):
-            q = self._coordinates(st)
-        else:
-            q = self._seeded(near, N)
-        q, ok = self.newton(
-            q, x, inverse=True, steps=2 if near is None and self._closed(st) else NEWTON_STEPS
-        )
+            return self._coordinates(st)  # exact: each dyad solved in closed form (the tests check Phi = 0)
+        q, ok = self.newton(self._seeded(near, N), x, inverse=True)
         self._check(q, x, ok, signs, "inverse geometry", inverse=True)
         return q
 
@@ -371,18 +380,12 @@ class Assembler:
         st = _State(tree, N)
         given = {tree.coordinates[k]: qa[:, i] for i, k in enumerate(tree.actuated)}
         if self._propagate(st, given, signs, "direct geometry"):
-            q = self._coordinates(st)
-            steps = 2
-        else:
-            q = self._seeded(near, N)
-            q[:, tree.actuated] = qa
-            steps = NEWTON_STEPS
-        q, ok = self.newton(q, qa, inverse=False, steps=steps)
-        self._check(q, qa, ok, signs if steps == NEWTON_STEPS else {}, "direct geometry", inverse=False)
+            return self._coordinates(st)
+        q = self._seeded(near, N)
+        q[:, tree.actuated] = qa
+        q, ok = self.newton(q, qa, inverse=False)
+        self._check(q, qa, ok, signs, "direct geometry", inverse=False)
         return q
-
-    def _closed(self, st) -> bool:
-        return all(s == _KNOWN for s in st.state)
 
     def _seeded(self, near, N):
         if near is None:

@@ -82,12 +82,26 @@ import numpy as np
 from ..errors import InputError
 from .assembly import Assembler, mode_signs
 from .description import RobotDescription, RobotFileError
+from .linalg import lu_factor, lu_solve, pivot_order
 from .tree import Tree, frames, generalized_forces, point, point_jacobian, stack_jacobian, velocity_products
 
-__all__ = ["Model", "Kinematics", "SINGULAR_RATIO"]
+__all__ = [
+    "Model",
+    "Kinematics",
+    "SINGULAR_RATIO",
+    "NEAR_RATIO",
+    "hadamard_ratio",
+    "adjugate",
+    "det",
+    "solve",
+]
 
 SINGULAR_RATIO = 1e-9
 """Hadamard ratio below which a sample counts as exactly singular (as ``singularities.SINGULAR_SINE``)."""
+
+NEAR_RATIO = 0.1
+"""Type 2 ratio below which the inverse dynamics gives the crossing residual (NaN farther away, where
+no Type 2 singularity is near and v_p, the smallest singular vector of Phi_p, is no kernel)."""
 
 _SUPPORT = 1e-6
 """Relative size above which a kernel vector's component counts (the loop or leg concerned)."""
@@ -95,20 +109,58 @@ _SUPPORT = 1e-6
 
 @dataclass(frozen=True)
 class Kinematics:
-    """The matrices of q at N samples: Phi_q (N, m, n), f_q (N, d, n), K (N, n, n) and the frames."""
+    """The matrices of q at N samples: Phi_q (N, m, n), f_q (N, d, n), K (N, n, n) (a view of Kt,
+    (n, n, N), samples last) and the frames."""
 
     q: np.ndarray
     frames: object
     Phi_q: np.ndarray
     f_q: np.ndarray
     K: np.ndarray
+    Kt: np.ndarray | None = None
 
 
-def hadamard_ratio(M: np.ndarray) -> np.ndarray:
-    """|det M| / prod_j ||M[:, j]||, (N,) for M (N, k, k): 0 singular, 1 orthogonal columns."""
-    norms = np.linalg.norm(M, axis=-2).prod(-1)
+def det(M: np.ndarray) -> np.ndarray:
+    """det M (N,) for M (N, k, k): written out for k <= 3 (LAPACK's per-matrix call costs more)."""
+    k = M.shape[-1]
+    if k == 1:
+        return M[:, 0, 0].copy()
+    if k == 2:
+        return M[:, 0, 0] * M[:, 1, 1] - M[:, 0, 1] * M[:, 1, 0]
+    if k == 3:
+        a = M
+        return (
+            a[:, 0, 0] * (a[:, 1, 1] * a[:, 2, 2] - a[:, 1, 2] * a[:, 2, 1])
+            - a[:, 0, 1] * (a[:, 1, 0] * a[:, 2, 2] - a[:, 1, 2] * a[:, 2, 0])
+            + a[:, 0, 2] * (a[:, 1, 0] * a[:, 2, 1] - a[:, 1, 1] * a[:, 2, 0])
+        )
+    return np.linalg.det(M)
+
+
+def solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """x (N, k) of M x = b for M (N, k, k): Cramer's rule written out for k <= 2, else LAPACK."""
+    k = M.shape[-1]
+    with np.errstate(all="ignore"):
+        if k == 1:
+            return b / M[:, 0]
+        if k == 2:
+            D = det(M)
+            return np.stack(
+                [
+                    (b[:, 0] * M[:, 1, 1] - M[:, 0, 1] * b[:, 1]) / D,
+                    (M[:, 0, 0] * b[:, 1] - b[:, 0] * M[:, 1, 0]) / D,
+                ],
+                axis=-1,
+            )
+        return np.linalg.solve(M, b[..., None])[..., 0]
+
+
+def hadamard_ratio(M: np.ndarray, det_M=None) -> np.ndarray:
+    """|det M| / prod_j ||M[:, j]||, (N,) for M (N, k, k): 0 singular, 1 orthogonal columns
+    (``det_M`` when it is known, from a factorisation)."""
+    norms = np.sqrt((M * M).sum(-2)).prod(-1)
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(norms > 0, np.abs(np.linalg.det(M)) / norms, 0.0)
+        return np.where(norms > 0, np.abs(det(M) if det_M is None else det_M) / norms, 0.0)
 
 
 def adjugate(M: np.ndarray) -> np.ndarray:
@@ -147,6 +199,9 @@ class Model:
         self.home_q = q0[0]
         self.assembler.home_q = self.home_q
         kin = self.kinematics(q0)
+        self.k_order = pivot_order(kin.K[0])
+        """Row order of K's elimination (partial pivoting's at the home pose, :mod:`.linalg`)."""
+        self.p_order = pivot_order(kin.Phi_q[0][:, tree.passive].T)
         rank = int(np.linalg.matrix_rank(kin.Phi_q[0], tol=1e-9 * max(1.0, np.abs(kin.Phi_q[0]).max())))
         if rank < tree.m:
             raise RobotFileError(
@@ -218,11 +273,12 @@ class Model:
 
     # --- kinematics ------------------------------------------------------------------------------
     def kinematics(self, q) -> Kinematics:
-        """Phi_q, f_q and K = [Phi_q; f_q] at q (N, n)."""
+        """Phi_q, f_q and K = [Phi_q; f_q] at q (N, n); K is built samples last, (n, n, N), and
+        viewed as (N, n, n)."""
         tree = self.tree
         q = np.asarray(q, dtype=float)
         N = len(q)
-        f = frames(tree, q.T)
+        f = frames(tree, np.ascontiguousarray(q.T))
         rows = []
         for _, pb, pr, cb, cr in tree.cuts:
             (jcx, jcy), (jpx, jpy) = point_jacobian(tree, f, cb, cr), point_jacobian(tree, f, pb, pr)
@@ -231,10 +287,15 @@ class Model:
                 [a - b for a, b in zip(jcy, jpy, strict=True)],
             ]
         rows += list(point_jacobian(tree, f, tree.task_body, tree.task_point))
-        K = stack_jacobian(rows, N) if rows else np.zeros((N, 0, tree.n))
         if tree.angle_body is not None:
-            K = np.concatenate([K, np.broadcast_to(tree.angular[tree.angle_body], (N, 1, tree.n))], axis=1)
-        return Kinematics(q, f, K[:, : tree.m], K[:, tree.m :], K)
+            rows.append([float(v) for v in tree.angular[tree.angle_body]])
+        Kt = np.zeros((tree.n, tree.n, N))
+        for i, row in enumerate(rows):
+            for k, v in enumerate(row):
+                if not (isinstance(v, float) and v == 0.0):
+                    Kt[i, k] = v
+        K = np.moveaxis(Kt, -1, 0)
+        return Kinematics(q, f, K[:, : tree.m], K[:, tree.m :], K, Kt)
 
     def velocity_products(self, kin: Kinematics, qd) -> np.ndarray:
         """[gamma_Phi; gamma_f] (N, n): the accelerations of Phi and f at qdd = 0."""
@@ -255,24 +316,31 @@ class Model:
             rows.append(np.zeros(len(qd)))
         return np.stack([np.broadcast_to(r, (len(qd),)) for r in rows], axis=-1)
 
-    def joint_rates(self, kin: Kinematics, xd, Kinv=None) -> np.ndarray:
-        """qd (N, n) from K qd = [0; xd]."""
-        Kinv = np.linalg.inv(kin.K) if Kinv is None else Kinv
-        return np.einsum("nij,nj->ni", Kinv[:, :, self.tree.m :], xd)
+    def factor(self, kin: Kinematics):
+        """The LU factors of K (:func:`.linalg.lu_factor`), for :meth:`joint_rates` and
+        :meth:`joint_accelerations`; their ``det`` is det K."""
+        return lu_factor(kin.Kt, self.k_order, samples_last=True)
 
-    def joint_accelerations(self, kin: Kinematics, qd, xdd, Kinv=None) -> np.ndarray:
+    def joint_rates(self, kin: Kinematics, xd, lu=None) -> np.ndarray:
+        """qd (N, n) from K qd = [0; xd]."""
+        lu = self.factor(kin) if lu is None else lu
+        rhs = np.zeros((len(xd), self.tree.n))
+        rhs[:, self.tree.m :] = xd
+        return lu_solve(lu, rhs)
+
+    def joint_accelerations(self, kin: Kinematics, qd, xdd, lu=None) -> np.ndarray:
         """qdd (N, n) from K qdd = [0; xdd] - gamma."""
-        Kinv = np.linalg.inv(kin.K) if Kinv is None else Kinv
+        lu = self.factor(kin) if lu is None else lu
         rhs = -self.velocity_products(kin, qd)
         rhs[:, self.tree.m :] += xdd
-        return np.einsum("nij,nj->ni", Kinv, rhs)
+        return lu_solve(lu, rhs)
 
     def matrices(self, kin: Kinematics) -> tuple[np.ndarray, np.ndarray]:
         """(A, B) of A t + B qd_a = 0, each (N, d, d): B = det(K) I, A = -adj(K)_(a, x)."""
         tree = self.tree
         adj = adjugate(kin.K)
         A = -adj[:, tree.actuated][:, :, tree.m :]
-        B = np.linalg.det(kin.K)[:, None, None] * np.eye(tree.d)
+        B = det(kin.K)[:, None, None] * np.eye(tree.d)
         return A, B
 
     def type2(self, kin: Kinematics):
@@ -327,8 +395,7 @@ class Model:
         """(lam (N, m), tau without friction (N, d)) from Phi_p^T lam = Q_p, tau = Q_a - Phi_a^T lam."""
         tree = self.tree
         Pp = kin.Phi_q[:, :, tree.passive]
-        with np.errstate(all="ignore"):
-            lam = np.linalg.solve(np.swapaxes(Pp, 1, 2), Q[:, tree.passive, None])[..., 0]
+        lam = solve(np.swapaxes(Pp, 1, 2), Q[:, tree.passive])
         tau = Q[:, tree.actuated] - np.einsum("nia,ni->na", kin.Phi_q[:, :, tree.actuated], lam)
         return lam, tau
 

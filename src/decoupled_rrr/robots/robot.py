@@ -31,7 +31,8 @@ from ..display import html_table, numbers, short_repr
 from ..errors import InputError, SingularityWarning
 from .description import RobotDescription
 from .limits import singular_limit
-from .model import SINGULAR_RATIO, Model, hadamard_ratio
+from .linalg import lu_factor, lu_solve
+from .model import NEAR_RATIO, SINGULAR_RATIO, Model, hadamard_ratio, solve
 from .paper import design_of
 from .robot_file import read_description
 
@@ -70,7 +71,8 @@ class RobotDynamics:
         Every tree joint's motion (general model); None from a fast path.
     residual : ndarray, shape (...), or None
         The crossing residual v_s^T Q = v_p^T Q_p (v_p the unit kernel of Phi_p), N m or N: zero
-        where a Type 2 singularity can be crossed; None from a fast path.
+        where a Type 2 singularity can be crossed; NaN away from one (Type 2 ratio >= 0.1, where
+        no kernel is near); None from a fast path.
     type2 : ndarray, shape (...), or None
         The Type 2 indicator, |det Phi_p| over the product of its columns' norms (0 singular).
     """
@@ -193,9 +195,9 @@ class Robot:
         )
         m = self.model
         kin = m.kinematics(m.inverse_geometry(X, working=working))
-        Kinv = np.linalg.inv(kin.K)
-        qd = m.joint_rates(kin, Xd, Kinv)
-        qdd = m.joint_accelerations(kin, qd, Xdd, Kinv)
+        lu = m.factor(kin)
+        qd = m.joint_rates(kin, Xd, lu)
+        qdd = m.joint_accelerations(kin, qd, Xdd, lu)
         shape = x.shape[:-1] + (-1,)
         return JointMotion(kin.q.reshape(shape), qd.reshape(shape), qdd.reshape(shape))
 
@@ -293,21 +295,37 @@ class Robot:
         m, tree = self.model, self.model.tree
         q = m.inverse_geometry(X, working=working)
         kin = m.kinematics(q)
-        r1 = hadamard_ratio(kin.K)
+        lu = m.factor(kin)
+        r1 = hadamard_ratio(kin.K, lu.det)
         ok = r1 >= SINGULAR_RATIO
-        with np.errstate(all="ignore"):
-            Kinv = np.linalg.inv(np.where(ok[:, None, None], kin.K, np.eye(tree.n)))
-        qd = m.joint_rates(kin, Xd, Kinv)
-        qdd = m.joint_accelerations(kin, qd, Xdd, Kinv)
+        qd = m.joint_rates(kin, Xd, lu)
+        qdd = m.joint_accelerations(kin, qd, Xdd, lu)
+        if not ok.all():  # Type 1: tau is inf there; keep the arithmetic finite
+            qd[~ok], qdd[~ok] = 0.0, 0.0
         Q = m.generalized_forces(kin, qd, qdd)
-        r2, v_p, _, _ = m.type2(kin)
-        singular = r2 < SINGULAR_RATIO
-        Pp = kin.Phi_q[:, :, tree.passive]
-        safe = np.where(singular[:, None, None], np.eye(tree.m), Pp)
-        with np.errstate(all="ignore"):
-            lam = np.linalg.solve(np.swapaxes(safe, 1, 2), Q[:, tree.passive, None])[..., 0]
-        tau = Q[:, tree.actuated] - np.einsum("nia,ni->na", kin.Phi_q[:, :, tree.actuated], lam)
-        residual = np.einsum("ni,ni->n", v_p, Q[:, tree.passive])
+        Ppt = kin.Kt[: tree.m][:, tree.passive]  # (m, m, N): Phi_p, samples last
+        if tree.m <= 2:
+            Pp = kin.Phi_q[:, :, tree.passive]
+            r2 = hadamard_ratio(Pp)
+            singular = r2 < SINGULAR_RATIO
+            safe = np.where(singular[:, None, None], np.eye(tree.m), Pp)
+            lam = solve(np.swapaxes(safe, 1, 2), Q[:, tree.passive])
+        else:
+            plu = lu_factor(np.swapaxes(Ppt, 0, 1), m.p_order, samples_last=True)  # Phi_p^T
+            r2 = hadamard_ratio(np.moveaxis(Ppt, -1, 0), plu.det)
+            singular = r2 < SINGULAR_RATIO
+            lam = lu_solve(plu, Q[:, tree.passive])
+            lam[singular] = 0.0
+            Pp = np.moveaxis(Ppt, -1, 0)
+        QaT = np.ascontiguousarray(Q[:, tree.actuated].T)
+        lamT = np.ascontiguousarray(lam.T)
+        PaT = kin.Kt[: tree.m][:, tree.actuated]  # (m, d, N)
+        tau = (QaT - (PaT * lamT[:, None]).sum(0)).T
+        residual = np.full(len(X), np.nan)
+        near = np.nonzero(r2 < NEAR_RATIO)[0]
+        if len(near):  # v_s^T Q = v_p^T Q_p, v_p the unit kernel of Phi_p (its smallest singular vector)
+            v_p = np.linalg.svd(Pp[near])[2][:, -1, :]
+            residual[near] = np.einsum("ni,ni->n", v_p, Q[near][:, tree.passive])
         fix = np.nonzero(singular & ok)[0]
         crossable = ok.copy()
         if len(fix):

@@ -295,16 +295,33 @@ def generalized_forces(tree: Tree, f: Frames, q, qd, qdd) -> np.ndarray:
     """Q = M qdd + h - g (N, n) of the tree (N m; N for a prismatic coordinate): sum over bodies of
     m J_c^T (J_c qdd + gamma_c - g_vec) + I a_b (a_b . qdd), a_b = d theta_b / d q.
 
-    ``q``, ``qd``, ``qdd`` of shape (N, n)."""
+    ``q``, ``qd``, ``qdd`` of shape (N, n). Written over the coordinates' columns (arrays (N,)), not
+    stacked matrices: for a handful of bodies that is several times faster than ``einsum``."""
     N = len(q)
-    Q = np.zeros((N, tree.n))
-    for link, J, gam in _com_terms(tree, f, q.T, qd.T, N):
-        acc = np.einsum("nik,nk->ni", J, qdd) + gam
-        Q += link.mass * np.einsum("nik,ni->nk", J, acc)
-        if link.inertia:
-            a = tree.angular[link.body]
-            Q += link.inertia * (qdd @ a)[:, None] * a[None]
-    return Q
+    qT, qdT, qddT = (np.ascontiguousarray(a.T) for a in (q, qd, qdd))
+    w, gxo, gyo = velocity_products(tree, f, qT, qdT)
+    g = tree.gravity
+    Q = np.zeros((tree.n, N))
+    for link in tree.massive:
+        b = link.body
+        jx, jy = point_jacobian(tree, f, b, link.com)
+        cx, cy = link.com
+        rx, ry = f.c[b] * cx - f.s[b] * cy, f.s[b] * cx + f.c[b] * cy
+        w2 = w[b] * w[b]
+        ax, ay = gxo[b] - w2 * rx - g[0], gyo[b] - w2 * ry - g[1]
+        alpha = 0.0
+        path = tree.path[b]
+        for k in path:
+            ax = ax + jx[k] * qddT[k]
+            ay = ay + jy[k] * qddT[k]
+            if tree.revolute[k]:
+                alpha = alpha + qddT[k]
+        m, inertia = link.mass, link.inertia
+        for k in path:
+            Q[k] += m * (jx[k] * ax + jy[k] * ay)
+            if inertia and tree.revolute[k]:
+                Q[k] += inertia * alpha
+    return Q.T
 
 
 def dynamics_terms(tree: Tree, f: Frames, q, qd):
