@@ -87,7 +87,9 @@ def _one(name, rng) -> dict:
     if robot.fast_path:
         from decoupled_rrr.dynamics import inverse_dynamics
 
-        t_direct = min(best_of(lambda: inverse_dynamics(robot.design, X, Xd, Xdd), 3)[0] for _ in range(ROUNDS))
+        t_direct = min(
+            best_of(lambda: inverse_dynamics(robot.design, X, Xd, Xdd), 3)[0] for _ in range(ROUNDS)
+        )
         fast = robot.inverse_dynamics(X, Xd, Xdd)
         out.update(
             {
@@ -111,9 +113,11 @@ def run() -> dict:
         return {"error": f"baseline unavailable: {exc}"}
     rng = np.random.default_rng(SEED)
     out = {
-        "baseline": "Pinocchio spanning tree + closures: Jacobians/drifts for joint rates, rnea, KKT solve, per sample",
+        "baseline": "Pinocchio spanning tree + closures: Jacobians/drifts for joint rates, rnea, KKT solve, "
+        "per sample",
         "baseline_timed_samples": N_BASELINE,
-        "method": "numpy over samples: closed-form IGM, K^-1 for qd and qdd, Q by per-body Jacobians, stacked solves",
+        "method": "numpy over samples: closed-form IGM, one batched LU of K for qd and qdd, Q over "
+        "coordinate columns, Phi_p^T lam = Q_p",
     }
     for name in ("scherbot", "symmetric_3rrr", "decoupled_3rrr"):
         out[name] = _one(name, rng)

@@ -65,64 +65,103 @@ def _edit(old: str, new: str, text: str = SCHERBOT) -> str:
     return text.replace(old, new, 1)
 
 
-DISTAL1 = "[bodies.distal1]                         # A1 P\nlength = 0.15\nmass = 0.8925\ncom = [0.0746, 0.0]\ninertia = 2.3e-3"
+DISTAL1 = (
+    "[bodies.distal1]                         # A1 P\nlength = 0.15\nmass = 0.8925\ncom = [0.0746, 0.0]\n"
+    "inertia = 2.3e-3"
+)
+MOTOR2 = 'child = "proximal2.start"\nactuated = true\nviscous = 0.0176\ncoulomb = 0.0\neffort_limit = 2.0'
+DANGLE = (
+    "\n[bodies.dangle]\nlength = 0.1\nmass = 0.1\ncom = [0.05, 0.0]\ninertia = 1e-5\n"
+    '[joints.qd]\ntype = "revolute"\nparent = "proximal1.end"\nchild = "dangle.start"\n'
+)
+STRUTS = (  # a two-link chain from O1 to A1 of total length |O1 A1|: always stretched, its closure redundant
+    "\n[bodies.strut_a]\nlength = 0.1\nmass = 0.1\ncom = [0.05, 0.0]\ninertia = 1e-5\n"
+    "[bodies.strut_b]\nlength = 0.1\nmass = 0.1\ncom = [0.05, 0.0]\ninertia = 1e-5\n"
+    '[joints.qa]\ntype = "revolute"\nparent = "base.O1"\nchild = "strut_a.start"\n'
+    '[joints.qb]\ntype = "revolute"\nparent = "strut_a.end"\nchild = "strut_b.start"\n'
+    '[joints.A1]\ntype = "revolute"\nparent = "proximal1.end"\nchild = "strut_b.end"\ncloses_loop = true\n'
+)
+PRISMATIC = 'type = "prismatic"\naxis = [1.0, 1.0]\nparent = "distal1.end"'
 
-BAD = {
+BAD = {  # fault: (the file's text, what the one line must say)
     "negative mass": (_edit("mass = 0.8925", "mass = -1.0"), r"bodies\.distal1\.mass must be >= 0"),
-    "negative inertia": (_edit("inertia = 2.3e-3", "inertia = -1e-3"), r"bodies\.distal1\.inertia must be >= 0"),
+    "negative inertia": (
+        _edit("inertia = 2.3e-3", "inertia = -1e-3"),
+        r"bodies\.distal1\.inertia must be >= 0",
+    ),
     "inertia beyond a slender link": (
         _edit("inertia = 2.3e-3", "inertia = 0.01"),
         r"bodies\.distal1\.inertia = 0\.01 kg m\^2 is more than a slender link",
     ),
-    "centre of mass off the link": (_edit("com = [0.0746, 0.0]", "com = [0.2, 0.0]"), r"bodies\.distal1\.com .* not on"),
+    "centre of mass off the link": (
+        _edit("com = [0.0746, 0.0]", "com = [0.2, 0.0]"),
+        r"bodies\.distal1\.com .* not on",
+    ),
     "joint not on its body": (
         _edit('child = "distal1.start"', 'child = "distal1.middle"'),
         r"joints\.q21\.child = 'distal1\.middle' is not on its body",
     ),
-    "unknown body": (_edit('child = "distal1.start"', 'child = "distal9.start"'), r"joints\.q21\.child names the body"),
+    "unknown body": (
+        _edit('child = "distal1.start"', 'child = "distal9.start"'),
+        r"joints\.q21\.child names the body",
+    ),
     "loop that cannot close": (
         _edit("O2 = [0.12, 0.0]", "O2 = [0.8, 0.0]"),
         r"joints\.P closes a loop that cannot close: its side on body 'base' is 0\.8 m",
     ),
-    "home where it cannot assemble": (_edit("y = 0.08", "y = 0.5"), r"\[home\] the robot cannot be assembled"),
+    "home where it cannot assemble": (
+        _edit("y = 0.08", "y = 0.5"),
+        r"\[home\] the robot cannot be assembled",
+    ),
     "too few actuators": (
-        _edit('child = "proximal2.start"\nactuated = true\nviscous = 0.0176\ncoulomb = 0.0\neffort_limit = 2.0',
-              'child = "proximal2.start"'),
+        _edit(MOTOR2, 'child = "proximal2.start"'),
         r"joints have 1 actuated joint\(s\) \(q11\) but the task has 2",
-    ),  # fmt: skip
+    ),
     "mobility is not the actuators": (
-        SCHERBOT
-        + '\n[bodies.dangle]\nlength = 0.1\nmass = 0.1\ncom = [0.05, 0.0]\ninertia = 1e-5\n'
-        + '[joints.qd]\ntype = "revolute"\nparent = "proximal1.end"\nchild = "dangle.start"\n',
+        SCHERBOT + DANGLE,
         r"mobility of n - m = 5 - 2 = 3 .* but 2 actuated joints",
     ),
     "redundant closure (rank at home)": (
-        _edit("elbows_out = { q21 = -1, q22 = 1 }", "elbows_out = { q21 = -1, q22 = 1, qb = 1 }")
-        + '\n[bodies.strut_a]\nlength = 0.1\nmass = 0.1\ncom = [0.05, 0.0]\ninertia = 1e-5\n'
-        + '[bodies.strut_b]\nlength = 0.1\nmass = 0.1\ncom = [0.05, 0.0]\ninertia = 1e-5\n'
-        + '[joints.qa]\ntype = "revolute"\nparent = "base.O1"\nchild = "strut_a.start"\n'
-        + '[joints.qb]\ntype = "revolute"\nparent = "strut_a.end"\nchild = "strut_b.start"\n'
-        + '[joints.A1]\ntype = "revolute"\nparent = "proximal1.end"\nchild = "strut_b.end"\ncloses_loop = true\n',
+        _edit("elbows_out = { q21 = -1, q22 = 1 }", "elbows_out = { q21 = -1, q22 = 1, qb = 1 }") + STRUTS,
         r"the closure Jacobian has rank 3 < 4 at the home pose",
     ),
-    "two parents": (_edit('parent = "proximal2.end"\nchild = "distal2.start"', 'parent = "proximal2.end"\nchild = "distal1.start"'),
-                    r"joints\.q22\.child = 'distal1' already hangs from joint 'q21'"),  # fmt: skip
-    "unknown key": (_edit("inertia = 2.3e-3", "inertia = 2.3e-3\ncolour = 'red'"), r"unknown key bodies\.distal1\.colour"),
+    "two parents": (
+        _edit(
+            'parent = "proximal2.end"\nchild = "distal2.start"',
+            'parent = "proximal2.end"\nchild = "distal1.start"',
+        ),
+        r"joints\.q22\.child = 'distal1' already hangs from joint 'q21'",
+    ),
+    "unknown key": (
+        _edit("inertia = 2.3e-3", "inertia = 2.3e-3\ncolour = 'red'"),
+        r"unknown key bodies\.distal1\.colour",
+    ),
     "missing key": (_edit("mass = 0.8925\n", ""), r"bodies\.distal1\.mass is missing"),
-    "a mode at an unknown joint": (_edit("elbows_in = { q21 = 1, q22 = -1 }", "elbows_in = { q21 = 1, q99 = -1 }"),
-                                   r"working_modes\.elbows_in\.q99 names no joint"),  # fmt: skip
-    "a sign that is not +-1": (_edit("up = { P = 1 }", "up = { P = 2 }"), r"assembly_modes\.up\.P must be \+1 or -1"),
-    "default mode not the home's": (_edit('default = "down"', 'default = "up"'), r"assembly_modes\.up\.P = \+1 is not the home"),
+    "a mode at an unknown joint": (
+        _edit("elbows_in = { q21 = 1, q22 = -1 }", "elbows_in = { q21 = 1, q99 = -1 }"),
+        r"working_modes\.elbows_in\.q99 names no joint",
+    ),
+    "a sign that is not +-1": (
+        _edit("up = { P = 1 }", "up = { P = 2 }"),
+        r"assembly_modes\.up\.P must be \+1 or -1",
+    ),
+    "default mode not the home's": (
+        _edit('default = "down"', 'default = "up"'),
+        r"assembly_modes\.up\.P = \+1 is not the home",
+    ),
     "friction on a passive joint": (
         _edit('child = "distal1.start"', 'child = "distal1.start"\nviscous = 0.1'),
         r"unknown key joints\.q21\.viscous",
     ),
-    "an actuated loop joint": (_edit("closes_loop = true", "closes_loop = true\nactuated = true"), r"joints\.P\.actuated is true on a loop"),
+    "an actuated loop joint": (
+        _edit("closes_loop = true", "closes_loop = true\nactuated = true"),
+        r"joints\.P\.actuated is true on a loop",
+    ),
     "a prismatic axis that is not unit": (
-        _edit('type = "fixed"\nparent = "distal1.end"', 'type = "prismatic"\naxis = [1.0, 1.0]\nparent = "distal1.end"'),
+        _edit('type = "fixed"\nparent = "distal1.end"', PRISMATIC),
         r"joints\.load\.axis must be a unit vector",
     ),
-}  # fmt: skip
+}
 
 
 @pytest.mark.parametrize("case", sorted(BAD))

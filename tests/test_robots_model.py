@@ -23,7 +23,9 @@ def robots():
 def _assembly_name(robot, q):
     """The name of the assembly mode whose signs q has (None if none does)."""
     s = robot.model.mode_sines(q[None], [n for m in robot.description.assembly_modes for n, _ in m.signs])[0]
-    signs = dict(zip([n for m in robot.description.assembly_modes for n, _ in m.signs], np.sign(s), strict=True))
+    signs = dict(
+        zip([n for m in robot.description.assembly_modes for n, _ in m.signs], np.sign(s), strict=True)
+    )
     for m in robot.description.assembly_modes:
         if all(signs[n] == v for n, v in m.signs):
             return m.name
@@ -76,7 +78,7 @@ def test_rates_against_finite_differences_of_the_inverse_geometry(robots, name, 
     h = 1e-4
     for x0 in X:
         v, a = rng.normal(0, 1, robot.dof) * 0.2, rng.normal(0, 1, robot.dof) * 0.5
-        path = lambda t: x0 + v * t + a * t * t / 2  # noqa: E731
+        path = lambda t, x0=x0, v=v, a=a: x0 + v * t + a * t * t / 2  # noqa: E731
         q = robot.inverse_geometry(np.stack([path(-h), path(0.0), path(h)]))
         q = np.unwrap(q, axis=0)
         motion = robot.joint_motion(x0, v, a)
@@ -98,7 +100,7 @@ def test_power_balance(robots, name, rng):
         c = rng.normal(0, 1, (3, robot.dof)) * np.array([0.1, 0.3, 1.0])[:, None]
         c[:, 2:] *= 10.0
 
-        def motion(t):
+        def motion(t, x0=x0, c=c):
             x = x0 + c[0] * t + c[1] * t**2 + c[2] * t**3
             return x, c[0] + 2 * c[1] * t + 3 * c[2] * t**2, 2 * c[1] + 6 * c[2] * t
 

@@ -189,7 +189,8 @@ def test_torques_equal_pinocchio_kkt(name, rng):
 
 
 def test_gravity_and_friction_reach_pinocchio():
-    """The five-bar at rest is held against gravity alone, and moving adds the viscous friction: both as Pinocchio."""
+    """The five-bar at rest is held against gravity alone, and moving adds the viscous friction: both
+    as Pinocchio."""
     robot = load_robot(ROBOTS / "scherbot.toml")
     x = np.array([[0.06, 0.08], [0.03, 0.1]])
     zero = np.zeros_like(x)

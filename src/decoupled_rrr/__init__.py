@@ -21,6 +21,7 @@ __getattr__, __dir__, __all__ = lazy_exports(
         ".kinematics": "joint_motion kinematic_matrices platform_twist",
         ".singularities": "singularity_indicators orientation_singularities full_rotation full_rotation_region",
         ".dynamics": "inverse_dynamics torques reduced_parameters DynamicModel",
+        ".robots": "Robot load_robot",
         ".errors": "InputError DesignError UnreachableError SingularityError",
         ".lazy": "__version__",
     },

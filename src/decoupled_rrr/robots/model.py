@@ -384,6 +384,11 @@ class Model:
         """Q = M qdd + h - g (N, n) of the tree."""
         return generalized_forces(self.tree, kin.frames, kin.q, qd, qdd)
 
+    @property
+    def has_friction(self) -> bool:
+        """Any actuated joint with viscous or Coulomb friction."""
+        return any(j.viscous or j.coulomb for j in self.description.actuated)
+
     def friction(self, qd_a) -> np.ndarray:
         """tau_f = viscous qd_a + coulomb sign(qd_a) (N, d), N m (N)."""
         acts = self.description.actuated

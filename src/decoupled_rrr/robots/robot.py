@@ -286,7 +286,7 @@ class Robot:
 
         kw = dict(zip(("xddd", "xdddd"), higher, strict=False))
         r = inverse_dynamics(self.design, X, Xd, Xdd, condition_tol=condition_tol, **kw)
-        tau = r.tau + self.model.friction(r.qd)
+        tau = r.tau + self.model.friction(r.qd) if self.model.has_friction else r.tau
         return RobotDynamics(
             tau=tau, q_a=r.q, qd_a=r.qd, qdd_a=r.qdd, singular=r.singular, crossable=r.crossable
         )
