@@ -201,3 +201,129 @@ def test_gravity_and_friction_reach_pinocchio():
     xd = np.array([[0.2, -0.1], [0.0, 0.3]])
     moving = robot.inverse_dynamics(x, xd, zero)
     assert np.allclose(moving.tau, pr.inverse_dynamics(moving.q, xd, zero), rtol=1e-10, atol=1e-12)
+
+
+PRR = """
+[robot]
+name = "3prr"
+source = "a test robot: three sliders at 120 deg, distal links of 0.25 m, a triangular platform"
+[base]
+points = { O1 = [0.0, 0.3], O2 = [-0.2598076211353316, -0.15], O3 = [0.2598076211353316, -0.15] }
+[bodies.carriage1]
+points = { pin = [0.0, 0.0] }
+mass = 0.3
+com = [0.0, 0.0]
+inertia = 1e-4
+[bodies.carriage2]
+points = { pin = [0.0, 0.0] }
+mass = 0.3
+com = [0.0, 0.0]
+inertia = 1e-4
+[bodies.carriage3]
+points = { pin = [0.0, 0.0] }
+mass = 0.3
+com = [0.0, 0.0]
+inertia = 1e-4
+[bodies.distal1]
+length = 0.25
+mass = 0.2
+com = [0.12, 0.0]
+inertia = 1e-3
+[bodies.distal2]
+length = 0.25
+mass = 0.2
+com = [0.12, 0.0]
+inertia = 1e-3
+[bodies.distal3]
+length = 0.25
+mass = 0.2
+com = [0.12, 0.0]
+inertia = 1e-3
+[bodies.platform]
+points = { c = [0.0, 0.0], B1 = [0.0, 0.06], B2 = [-0.05196152422706632, -0.03], B3 = [0.05196152422706632, -0.03] }
+mass = 0.5
+com = [0.01, 0.0]
+inertia = 9e-4
+[joints.s1]
+type = "prismatic"
+parent = "base.O1"
+child = "carriage1.pin"
+axis = [1.0, 0.0]
+actuated = true
+viscous = 2.0
+[joints.r1]
+type = "revolute"
+parent = "carriage1.pin"
+child = "distal1.start"
+[joints.p1]
+type = "revolute"
+parent = "distal1.end"
+child = "platform.B1"
+[joints.s2]
+type = "prismatic"
+parent = "base.O2"
+child = "carriage2.pin"
+axis = [-0.5, 0.8660254037844386]
+angle_deg = 120.0
+actuated = true
+[joints.r2]
+type = "revolute"
+parent = "carriage2.pin"
+child = "distal2.start"
+[joints.s3]
+type = "prismatic"
+parent = "base.O3"
+child = "carriage3.pin"
+axis = [-0.5, -0.8660254037844386]
+angle_deg = 240.0
+actuated = true
+[joints.r3]
+type = "revolute"
+parent = "carriage3.pin"
+child = "distal3.start"
+[joints.B2]
+type = "revolute"
+parent = "distal2.end"
+child = "platform.B2"
+closes_loop = true
+[joints.B3]
+type = "revolute"
+parent = "distal3.end"
+child = "platform.B3"
+closes_loop = true
+[gravity]
+vector = [0.0, -9.81]
+[task]
+point = "platform.c"
+angle = "platform"
+[home]
+x = 0.0
+y = 0.0
+phi_deg = 10.0
+[working_modes]
+default = "a"
+a = { r1 = -1, r2 = -1, r3 = -1 }
+"""
+
+
+def test_a_3prr_with_prismatic_actuators(tmp_path, rng):
+    """A 3-PRR (prismatic actuators, one with a turned frame, gravity, viscous friction in N s/m):
+    its inverse geometry by the PR dyads closes the loops, and its forces equal Pinocchio's."""
+    path = tmp_path / "3prr.toml"
+    path.write_text(PRR)
+    robot = load_robot(path)
+    assert robot.model.tree.n == 7 and robot.model.tree.m == 4
+    X, Xd, Xdd = regular_states(robot, rng, 10, spread=np.array([0.03, 0.03, 0.2]), min_ratio=0.05)
+    assert len(X) == 10
+    ours = robot.inverse_dynamics(X, Xd, Xdd)
+    assert np.abs(robot.model.closures(ours.q)).max() < 1e-12
+    task = robot.model.task(ours.q)
+    assert np.allclose(task[:, :2], X[:, :2], atol=1e-13) and np.allclose(np.cos(task[:, 2] - X[:, 2]), 1.0)
+    sines = robot.model.mode_sines(ours.q, ["r1", "r2", "r3"])
+    assert (sines < 0).all()  # the working mode's branch of every PR dyad
+    theirs = PinocchioRobot(robot).inverse_dynamics(ours.q, Xd, Xdd)
+    assert (np.abs(ours.tau - theirs).max(-1) / np.abs(theirs).max(-1)).max() < RTOL
+    # the carriage's frame left at 0 deg while it slides at 240 deg: sin(r3) no longer splits the branches
+    path.write_text(PRR.replace("angle_deg = 240.0\n", ""))
+    with pytest.raises(ValueError, match="sign at joint 'r3' does not tell the dyad's two branches apart"):
+        load_robot(path)

@@ -10,7 +10,7 @@ Where things are:
   there is none), working and assembly modes;
 * :mod:`.model`: the general model of any such robot (geometry, kinematics, singularities,
   inverse dynamics, the crossing residual); :mod:`.limits`: the finite limit at a Type 2 crossing
-  instant (truncated Taylor series in time);
+  instant (truncated Taylor series in time); :mod:`.linalg`: batched LU over samples;
 * :mod:`.paper`: the paper's robot as a description (``robot_from_design``) and its hand-derived
   kernels plugged in as the fast path;
 * :mod:`.robot`: :class:`~.robot.Robot` (``load_robot(path)``): the same methods for every robot.

@@ -214,6 +214,8 @@ class Assembler:
                 sample=n if st.N > 1 else None,
             )
         pick = np.sign(sp) == sign
+        sm = np.sin(np.arctan2(by - Y2, bx - X2) - np.arctan2(by - Y1, bx - X1) - a2 + a1)
+        self._separates(j.name, pick | (np.sign(sm) == sign) | (h2 <= TANGENT), where, st.N)
         Xs, Ys = np.where(pick, ax, bx), np.where(pick, ay, by)
         st.set_known(pa, np.arctan2(Ys - Y1, Xs - X1) - a1, X1, Y1, r1)
         st.set_known(ch, np.arctan2(Ys - Y2, Xs - X2) - a2, X2, Y2, r2)
@@ -254,23 +256,32 @@ class Assembler:
                         "dyad's joint): name it in every mode"
                     )
                 self.dyad_joints.add(name)
-                best = None
+                cands = []
                 for slide in (along + root, along - root):
                     Jx, Jy = Px + slide * ux, Py + slide * uy
                     tp = np.arctan2(Jy - Y2, Jx - X2) - math.atan2(rp[1] - r2[1], rp[0] - r2[0])
                     rel = tp - th if pb == ch else th - tp
-                    ok = np.sign(np.sin(rel)) == sign
-                    best = (
-                        (slide, tp)
-                        if best is None
-                        else (np.where(ok, slide, best[0]), np.where(ok, tp, best[1]))
-                    )
-                slide, tp = best
-                st.state[sb] = _ORIENTED
+                    cands.append((slide, tp, np.sign(np.sin(rel)) == sign))
+                (s1, t1, ok1), (s2, t2, ok2) = cands
+                self._separates(name, ok1 | ok2 | (h2 <= 0), where, st.N)
+                slide, tp = np.where(ok1, s1, s2), np.where(ok1, t1, t2)
+                st.state[sb], st.theta[sb] = _ORIENTED, th
                 st.place(sb, r0, X0 + slide * ux, Y0 + slide * uy)
                 st.set_known(pb, tp, X2, Y2, r2)
                 return True
         return False
+
+    def _separates(self, joint: str, ok, where: str, N: int) -> None:
+        """Raise where neither branch of a dyad has the mode's sign at its joint (the sign does not
+        tell them apart: the joint's relative angle is measured from frames that do not follow it)."""
+        if not ok.all():
+            n = int(np.argmax(~ok))
+            raise InputError(
+                f"{self._at(n) if N > 1 else self.tree.description.where()}: in the {where}, the sign at "
+                f"joint {joint!r} does not tell the dyad's two branches apart (both have the same sign of "
+                "sin of its relative angle): measure it between frames along the two links (angle_deg "
+                "of a prismatic joint's child frame)"
+            )
 
     def _leg(self, *bodies) -> int:
         tree = self.tree
