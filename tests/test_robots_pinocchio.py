@@ -240,10 +240,14 @@ mass = 0.2
 com = [0.12, 0.0]
 inertia = 1e-3
 [bodies.platform]
-points = { c = [0.0, 0.0], B1 = [0.0, 0.06], B2 = [-0.05196152422706632, -0.03], B3 = [0.05196152422706632, -0.03] }
 mass = 0.5
 com = [0.01, 0.0]
 inertia = 9e-4
+[bodies.platform.points]
+c = [0.0, 0.0]
+B1 = [0.0, 0.06]
+B2 = [-0.05196152422706632, -0.03]
+B3 = [0.05196152422706632, -0.03]
 [joints.s1]
 type = "prismatic"
 parent = "base.O1"
