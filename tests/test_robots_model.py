@@ -148,6 +148,9 @@ def test_kernel_of_A_at_singular_poses(robots):
     assert s["type2"] < 1e-9
     assert np.abs(A @ s["t_s"]).max() / (np.abs(A).max() * np.abs(s["t_s"]).max()) < 1e-9
     assert s["loops"].tolist() == [True]
+    path = x + np.linspace(-0.02, 0.02, 41)[:, None] * np.array([0.3, 1.0])  # through the singularity
+    t_s = five.singularities(path)["t_s"]
+    assert (np.einsum("ni,ni->n", t_s[1:], t_s[:-1]) > 0).all()  # its sign kept along the motion
     paper = robots["decoupled_3rrr"]
     phi = orientation_singularities(PAPER_DESIGN, (-0.1, 0.45)).phi[0]
     x = np.array([-0.1, 0.45, phi])

@@ -214,7 +214,8 @@ class Robot:
         """Type 1 and Type 2 indicators at task poses x (..., d), and what they concern.
 
         Returns a dict: ``type2`` (...), the Hadamard ratio of Phi_p (0 singular); ``t_s`` (..., d),
-        f_p v_p; ``loops`` (..., loops) bool, the loop(s) concerned (``Robot.loop_names``);
+        f_p v_p (v_p the unit kernel of Phi_p; along the leading axis of x (N, d), a motion, its
+        sign is kept continuous from the first sample); ``loops`` (..., loops) bool, the loop(s) concerned (``Robot.loop_names``);
         ``type1`` (...), the ratio of K; ``legs`` (..., d) bool, the actuated joints concerned.
         """
         x = self._samples("x", x)
@@ -222,6 +223,9 @@ class Robot:
         r2, _, t_s, loops = self.model.type2(kin)
         r1, legs = self.model.type1(kin)
         lead = x.shape[:-1]
+        if x.ndim == 2 and len(t_s) > 1:  # along a motion: the sign of t_s kept continuous
+            flip = np.einsum("ni,ni->n", t_s[1:], t_s[:-1]) < 0
+            t_s = t_s * np.concatenate([[1.0], np.cumprod(np.where(flip, -1.0, 1.0))])[:, None]
         return {
             "type2": r2.reshape(lead),
             "t_s": t_s.reshape(lead + (-1,)),
