@@ -8,7 +8,10 @@
   that is not UTF-8, a value too large to compute with, memory exhausted) is one line,
   ``decoupled-rrr CMD: error: ...``, and exit code 2;
 * any other exception is a bug: one line naming it, exit code 1;
-* ``KeyboardInterrupt`` exits with 130;
+* ``KeyboardInterrupt`` exits with 130; SIGTERM (``kill``, ``timeout``) ends the command the same way
+  and exits with 143 (128 + 15): while a command runs, SIGTERM raises :class:`Terminated`, a
+  ``KeyboardInterrupt``, so that every cleanup that serves Ctrl-C serves it too (the local workers
+  terminated, the atomic writers' partial files removed); a second SIGTERM ends the process at once;
 * Python warnings are collected and printed after the command, one line each,
   ``decoupled-rrr CMD: warning: ...`` (the same message once); after an error only the error line
   is printed. numpy's floating-point ``RuntimeWarning``\\s are internal and shown only with ``--debug``.
@@ -18,14 +21,49 @@ With ``--debug`` tracebacks and warnings are shown as Python prints them.
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 import re
+import signal
 import sys
+import threading
 import warnings
 
 from ..errors import InputError
 
-__all__ = ["NEEDS", "missing_extra", "error_line", "run_command"]
+__all__ = ["NEEDS", "missing_extra", "error_line", "run_command", "Terminated", "TERMINATED_EXIT"]
+
+TERMINATED_EXIT = 128 + signal.SIGTERM
+"""Exit code of a command ended by SIGTERM (143), as a shell reports a process killed by it."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM received while a command runs: an interrupt, so that every ``except KeyboardInterrupt``
+    and ``finally`` on the way out does for it what it does for Ctrl-C."""
+
+
+_received = {"sigterm": False}
+
+
+def _raise_terminated(signum, frame):
+    _received["sigterm"] = True
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a second SIGTERM ends the process at once
+    raise Terminated()
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt():
+    """SIGTERM raises :class:`Terminated` in the main thread meanwhile (signals reach only it)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    _received["sigterm"] = False
+    old = signal.signal(signal.SIGTERM, _raise_terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
 
 _SIM, _PLOT, _SWEEP = "sim", "plot", "sweep"
 NEEDS = {
@@ -116,6 +154,26 @@ def _is_numpy_float_warning(w) -> bool:
     return issubclass(w.category, RuntimeWarning) and "encountered in" in str(w.message)
 
 
+def _interrupt_in(exc: BaseException) -> KeyboardInterrupt | None:
+    """The interrupt (Ctrl-C or SIGTERM) that ``exc`` was raised while handling, if any."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return exc
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return None
+
+
+def _interrupted(prefix: str, exc: KeyboardInterrupt) -> int:
+    """The line and the exit code of a command ended by Ctrl-C (130) or SIGTERM (143)."""
+    if isinstance(exc, Terminated):
+        print(f"{prefix}: terminated (SIGTERM)", file=sys.stderr)
+        return TERMINATED_EXIT
+    print(f"{prefix}: interrupted", file=sys.stderr)
+    return 130
+
+
 def run_command(command: str, func, args, *, debug: bool = False) -> int:
     """Run ``func(args)`` as the command ``command`` (see the module docstring); returns the exit code."""
     prefix = f"decoupled-rrr {command}"
@@ -124,14 +182,20 @@ def run_command(command: str, func, args, *, debug: bool = False) -> int:
         print(f"{prefix}: error: {missing}", file=sys.stderr)
         return 2
     if debug:
-        return int(func(args) or 0)
+        with _sigterm_as_interrupt():
+            return int(func(args) or 0)
     with warnings.catch_warnings(record=True) as caught:  # the filters in force decide what is recorded
         try:
-            code = int(func(args) or 0)
-        except KeyboardInterrupt:
-            print(f"{prefix}: interrupted", file=sys.stderr)
-            return 130
+            with _sigterm_as_interrupt():
+                code = int(func(args) or 0)
+        except KeyboardInterrupt as exc:
+            return _interrupted(prefix, exc)
         except Exception as exc:  # noqa: BLE001 - the one place that turns exceptions into lines
+            # the error an interrupt became: numpy turns an interrupted import into an ImportError, and
+            # C code that calls back into Python (matplotlib's) may replace it by its own error
+            cause = Terminated() if _received["sigterm"] else _interrupt_in(exc)
+            if cause is not None:
+                return _interrupted(prefix, cause)
             code, line = error_line(exc)
             print(f"{prefix}: error: {line}", file=sys.stderr)
             return code

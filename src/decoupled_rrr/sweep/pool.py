@@ -9,7 +9,14 @@ Ctrl-C that came meanwhile is delivered then, not lost (ignoring it in the drive
 interrupt that came during the spawn, and the sweep ran on). On the interrupt
 :func:`terminate_pool` cancels what is queued, terminates the workers, waits for them a bounded
 time (then kills them) and ends the pool's manager thread (even one waiting for the rest of a result
-that a stopped worker left half-written), so that the process exits in a second or two. Chunk parts already written stay, so a rerun resumes.
+that a stopped worker left half-written), so that the process exits in a second or two. Chunk
+parts already written stay, so a rerun resumes.
+
+SIGTERM (``kill PID``, ``timeout``) ends a command as Ctrl-C does: the command line turns it into a
+``KeyboardInterrupt`` in the driver (:mod:`decoupled_rrr.cli.guard`), which stops the pool as
+above. It is held with SIGINT while the workers spawn (a worker being forked when it came would
+otherwise be missed by :func:`terminate_pool` and outlive the driver); the workers keep SIGTERM's
+default action, so that :func:`terminate_pool` (and a ``kill`` of the whole group) ends them.
 """
 
 from __future__ import annotations
@@ -24,27 +31,32 @@ __all__ = ["spawn_pool", "terminate_pool"]
 
 
 _CAN_BLOCK = hasattr(signal, "pthread_sigmask")
+_HELD = (signal.SIGINT, signal.SIGTERM)
+"""The signals that stop a command (Ctrl-C, ``kill``), held while the workers spawn."""
 
 
 def _worker_init() -> None:
     """Runs in each worker: SIGINT is the driver's (see the module docstring), ignored here, and a
-    Ctrl-C held pending since the spawn is dropped; numpy's floating-point warnings are internal
-    (the kernels mask what they compute)."""
+    Ctrl-C held pending since the spawn is dropped; SIGTERM keeps its default action (a SIGTERM held
+    since the spawn ends the worker now); numpy's floating-point warnings are internal (the kernels
+    mask what they compute)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     if _CAN_BLOCK:
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, set(_HELD))
     warnings.simplefilter("ignore", RuntimeWarning)
 
 
 @contextlib.contextmanager
-def _sigint_held():
-    """SIGINT blocked in this thread meanwhile (processes spawned inherit the mask); one that
-    arrives is delivered when the block ends. Where signals cannot be blocked, ignored instead."""
+def _signals_held():
+    """SIGINT and SIGTERM blocked in this thread meanwhile (processes spawned inherit the mask); one
+    that arrives is delivered when the block ends. Where signals cannot be blocked, SIGINT is
+    ignored instead."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     if _CAN_BLOCK:
-        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, set(_HELD))
         try:
             yield
         finally:
@@ -60,17 +72,18 @@ def _sigint_held():
 def spawn_pool(workers: int | None):
     """A ``spawn`` :class:`~concurrent.futures.ProcessPoolExecutor` whose workers ignore SIGINT,
     started at once (not on the first task, which would spawn them with the driver's handler). A
-    Ctrl-C during the spawn raises ``KeyboardInterrupt`` here, with the workers already stopped."""
+    Ctrl-C (or, under the command line, a SIGTERM) during the spawn raises ``KeyboardInterrupt``
+    here, with the workers already stopped."""
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
     from multiprocessing import resource_tracker
 
-    # the tracker first: starting it unblocks SIGINT in the calling thread (CPython's
+    # the tracker first: starting it unblocks SIGINT and SIGTERM in the calling thread (CPython's
     # resource_tracker.ensure_running), which would let workers spawned after it take a Ctrl-C
     resource_tracker.ensure_running()
     pool = None
     try:
-        with _sigint_held():
+        with _signals_held():
             pool = ProcessPoolExecutor(
                 workers or os.cpu_count(),
                 mp_context=multiprocessing.get_context("spawn"),
