@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import checks
 from ..design import Design
 from ..display import html_table, numbers, short_repr
 from ..errors import InputError, SingularityError, SingularityWarning
@@ -20,9 +21,9 @@ from ..geometry import unreachable_error
 from ..kernels import backends, source
 from ..singularities import SINGULAR_SINE
 from .crossing import Type2Kind, residuals_of, singular_limit
-from .kernel import Backend, check_samples, compiled_backend, evaluate, prepared
+from .kernel import Backend, compiled_backend, evaluate, prepared
 
-__all__ = ["InverseDynamics", "inverse_dynamics", "DynamicModel"]
+__all__ = ["InverseDynamics", "inverse_dynamics", "DynamicModel", "checked_motion"]
 
 
 @dataclass(frozen=True, repr=False)
@@ -112,7 +113,9 @@ def inverse_dynamics(
     ----------
     design : Design
     x, xd, xdd : array_like, shape (..., 3)
-        Pose [x, y, phi] (m, rad), twist t = [xd, yd, phid] and its derivative.
+        Pose [x, y, phi] (m, rad), twist t = [xd, yd, phid] and its derivative; every entry finite
+        and at most :data:`~decoupled_rrr.checks.MAX_MAGNITUDE` (1e100) in size, as for the jerk and
+        the snap.
     xddd : array_like, shape (..., 3), optional
         Platform jerk (m/s^3, rad/s^3). Needed for the exact limit of tau at a sample exactly on a
         Type 2 singularity (either kind) that the motion crosses at non-zero speed.
@@ -121,12 +124,13 @@ def inverse_dynamics(
         time (a motion that stops on the singularity and leaves it, or meets it tangentially):
         the limit at order k needs the motion's derivatives up to order k + 2.
     time : array_like, shape (N,), optional
-        Sample times (1-D trajectories only). Without ``xddd``, a singular sample's limit then uses
-        the jerk estimated from its neighbours' accelerations (first-order accurate in the sample
-        spacing: at a knot of a C3 law the snap jumps, and with it the slope of lam_3; a
-        :class:`~decoupled_rrr.errors.SingularityWarning` says so).
+        Sample times (s) of a trajectory (x of shape (N, 3)), strictly increasing. Without
+        ``xddd``, a singular sample's limit then uses the jerk estimated from its neighbours'
+        accelerations (first-order accurate in the sample spacing: at a knot of a C3 law the snap
+        jumps, and with it the slope of lam_3; a :class:`~decoupled_rrr.errors.SingularityWarning`
+        says so).
     condition_tol : float
-        A singular sample is crossable when t_s^T w_p and, at order k, its first k - 1 time
+        In (0, 1). A singular sample is crossable when t_s^T w_p and, at order k, its first k - 1 time
         derivatives are below condition_tol times their size (the first-order propagated size of
         the terms that make them, ``kernels.jets``); det A's factors' coefficients vanish below
         ``SINGULAR_SINE`` times theirs.
@@ -144,9 +148,10 @@ def inverse_dynamics(
         its instant but not at it (a millisecond from a stop on the singularity). At a singular
         sample that is not crossable, tau is ``inf``, ``crossable`` False and a
         :class:`~decoupled_rrr.errors.SingularityWarning` names the first such sample, the kind of
-        singularity and the residual. Never NaN:
-        non-finite inputs, unreachable poses and torques that overflow raise :class:`InputError`
-        naming the argument and the sample.
+        singularity and the residual. Never NaN: a design that is not a :class:`Design`, inputs of
+        the wrong shape, not finite or too large (x, xd, xdd, xddd, xdddd, time not one increasing
+        time per sample, condition_tol outside (0, 1)), unreachable poses and torques that overflow
+        raise :class:`InputError` naming the argument and the sample.
 
     Examples
     --------
@@ -155,11 +160,12 @@ def inverse_dynamics(
     >>> r.tau.shape, bool(r.crossable)
     ((3,), True)
     """
-    if xdddd is not None and xddd is None:
-        raise InputError("xdddd (the snap) needs xddd (the jerk) as well")
-    x = check_samples("x", x, finite=False)
-    xd = check_samples("xd", xd, x.shape, finite=False)
-    xdd = check_samples("xdd", xdd, x.shape, finite=False)
+    x, xd, xdd, xddd, xdddd = checked_motion(design, x, xd, xdd, xddd, xdddd)
+    condition_tol = checks.number("condition_tol", condition_tol, above=0, below=1)
+    if time is not None:
+        if x.ndim != 2:
+            raise InputError(f"time is for a trajectory, x of shape (N, 3); x has shape {x.shape}")
+        time = checks.times("time", time, len(x))
     shape = x.shape[:-1]
     X, Xd, Xdd = (a.reshape(-1, 3) for a in (x, xd, xdd))
     out = evaluate(prepared(design)[1], X, Xd, Xdd, backend=backend)
@@ -176,8 +182,6 @@ def inverse_dynamics(
             np.zeros(shape, dtype=bool),
             np.ones(shape, dtype=bool),
         )
-    for name, v in (("x", x), ("xd", xd), ("xdd", xdd)):
-        check_samples(name, v)  # non-finite input: an error naming it
     h2 = out.h2
     if h2.min(initial=0.0) < 0:
         n, leg = np.argwhere(h2 < 0)[0]
@@ -198,13 +202,13 @@ def inverse_dynamics(
         fix = fix[~fails & ~done]
     if len(fix):
         if xddd is not None:
-            higher = [check_samples("xddd", xddd, x.shape).reshape(-1, 3)[fix]]
+            higher = [xddd.reshape(-1, 3)[fix]]
         else:
             pending = np.zeros(len(X), dtype=bool)
             pending[fix] = True
             higher = [_estimated_jerk(Xdd, time, fix, pending, x.ndim)]
         if xdddd is not None:
-            higher.append(check_samples("xdddd", xdddd, x.shape).reshape(-1, 3)[fix])
+            higher.append(xdddd.reshape(-1, 3)[fix])
         motion = np.stack([X[fix], Xd[fix], Xdd[fix], *higher])
         given = len(motion) - 1
         limit = singular_limit(design, motion, condition_tol=condition_tol)
@@ -233,6 +237,26 @@ def inverse_dynamics(
         warnings.warn(SingularityWarning(f"tau is infinite{where}: {why}"), stacklevel=2)
 
     return _result(rows, shape, lam, tau, singular.reshape(shape), ok.reshape(shape))
+
+
+def checked_motion(design, x, xd, xdd, xddd=None, xdddd=None) -> tuple:
+    """The arguments of :func:`inverse_dynamics` and :func:`~.torque_only.torques` checked once:
+    ``design`` a :class:`Design`; x, xd, xdd and the optional jerk and snap float arrays of one
+    shape (..., 3), finite and at most :data:`~decoupled_rrr.checks.MAX_MAGNITUDE` in size (beyond,
+    the model's squares overflow); the snap only with the jerk. Errors name the argument and the
+    sample. Returns ``(x, xd, xdd, xddd, xdddd)`` (None where not given)."""
+    checks.instance("design", design, Design)
+    if xdddd is not None and xddd is None:
+        raise InputError("xdddd (the snap) needs xddd (the jerk) as well")
+    big = checks.MAX_MAGNITUDE
+    x = checks.samples("x", x, limit=big)
+    xd = checks.samples("xd", xd, shape=x.shape, limit=big)
+    xdd = checks.samples("xdd", xdd, shape=x.shape, limit=big)
+    higher = [
+        None if v is None else checks.samples(n, v, shape=x.shape, limit=big)
+        for n, v in (("xddd", xddd), ("xdddd", xdddd))
+    ]
+    return (x, xd, xdd, *higher)
 
 
 _ROW = {name: i for i, name in enumerate(source.Output._fields)}
@@ -336,7 +360,10 @@ def _why_infinite(out, n: int, singular: bool, order: int = 0, given: int = 2, r
             f"{where}; det A vanishes there to a higher order in time than the motion's derivatives up to "
             f"x^({given}) resolve (a motion that stops on the singularity needs the snap, xdddd) ({residual})"
         )
-    return f"{where}, where the crossing condition t_s^T w_p = 0 (Eq. 5) or a higher-order one fails ({residual})"
+    return (
+        f"{where}, where the crossing condition t_s^T w_p = 0 (Eq. 5) or a higher-order one fails "
+        f"({residual})"
+    )
 
 
 def _estimated_jerk(Xdd, time, fix, singular, ndim):
@@ -375,9 +402,9 @@ def _estimated_jerk(Xdd, time, fix, singular, ndim):
         out[i] = np.where(np.abs(jerk) <= 4 * np.finfo(float).eps * np.abs(terms).sum(axis=0), 0.0, jerk)
     warnings.warn(
         SingularityWarning(
-            f"{len(fix)} sample(s) lie exactly on a Type 2 singularity, first sample {int(fix[0])}, and no jerk "
-            "is given: tau there uses a jerk estimated from the neighbouring accelerations (give the jerk for the "
-            "exact limit)"
+            f"{len(fix)} sample(s) lie exactly on a Type 2 singularity, first sample {int(fix[0])}, and "
+            "no jerk is given: tau there uses a jerk estimated from the neighbouring accelerations (give "
+            "the jerk for the exact limit)"
         ),
         stacklevel=3,
     )

@@ -17,6 +17,7 @@ import warnings
 
 import numpy as np
 
+from .. import checks
 from ..design import Design
 from ..errors import InputError, SingularityWarning
 from ..kernels import source
@@ -97,8 +98,11 @@ def torques(
     -------
     ndarray
         tau, the finite limit at a crossable singular sample, ``inf`` where the motion cannot cross
-        (with a :class:`~decoupled_rrr.errors.SingularityWarning`); never NaN. Non-finite inputs,
-        unreachable poses and overflowing torques raise :class:`InputError` naming the sample.
+        (with a :class:`~decoupled_rrr.errors.SingularityWarning`); never NaN. A design that is not
+        a :class:`Design`, inputs of the wrong shape, not finite or above
+        :data:`~decoupled_rrr.checks.MAX_MAGNITUDE` in size (the jerk and snap included, at every
+        sample), unreachable poses and overflowing torques raise :class:`InputError` naming the
+        argument and the sample.
 
     Examples
     --------
@@ -108,14 +112,20 @@ def torques(
     >>> tau.shape, bool(np.allclose(tau, r.tau, rtol=1e-12, atol=1e-15))
     ((1, 3), True)
     """
-    x = np.ascontiguousarray(x, dtype=float)
-    xd = np.ascontiguousarray(xd, dtype=float)
-    xdd = np.ascontiguousarray(xdd, dtype=float)
-    if x.shape[-1:] != (3,):
-        raise InputError(f"x must have shape (..., 3), got {x.shape}")
-    for name, v in (("xd", xd), ("xdd", xdd)):
-        if v.shape != x.shape:
-            raise InputError(f"{name} has shape {v.shape}, expected {x.shape} like x")
+    checks.instance("design", design, Design)
+    # the shapes here; the values of x, xd, xdd by the kernel itself (a sample not finite or above
+    # MAX_MAGNITUDE is flagged, and the full model's error names it); the jerk and snap in full now,
+    # not only where a sample is singular
+    x = np.ascontiguousarray(checks.samples("x", x, finite=False))
+    xd = np.ascontiguousarray(checks.samples("xd", xd, shape=x.shape, finite=False))
+    xdd = np.ascontiguousarray(checks.samples("xdd", xdd, shape=x.shape, finite=False))
+    big = checks.MAX_MAGNITUDE
+    if xdddd is not None and xddd is None:
+        raise InputError("xdddd (the snap) needs xddd (the jerk) as well")
+    if xddd is not None:
+        xddd = checks.samples("xddd", xddd, shape=x.shape, limit=big)
+    if xdddd is not None:
+        xdddd = checks.samples("xdddd", xdddd, shape=x.shape, limit=big)
     out = np.empty(x.shape) if out is None else _buffer(out, x.shape)
     X, Xd, Xdd, O = (a.reshape(-1, 3) for a in (x, xd, xdd, out))
     k, a = prepared(design)
@@ -129,7 +139,10 @@ def torques(
         with np.errstate(all="ignore"):
             t1, t2, t3, regular = source.torques_only(k, *X.T, *Xd.T, *Xdd.T)
         O[:] = np.stack(np.broadcast_arrays(t1, t2, t3), -1)
-        bad = ~(regular & np.isfinite(X).all(1) & np.isfinite(Xd).all(1) & np.isfinite(Xdd).all(1))
+        lim = source.INPUT_LIMIT
+        bad = ~(
+            regular & (np.abs(X) <= lim).all(1) & (np.abs(Xd) <= lim).all(1) & (np.abs(Xdd) <= lim).all(1)
+        )
         O[bad] = np.nan
         flagged = int(bad.sum())
     if flagged:
@@ -142,12 +155,10 @@ def _full_model_where_flagged(design, x, xd, xdd, higher, X, Xd, Xdd, O, backend
     or a warning there is raised again by the full model on the whole input, so that it names the
     right sample."""
     bad = np.nonzero(np.isnan(O[:, 0]))[0]
-    rows = {}  # the jerk and snap of the flagged samples
-    for name, v in zip(("xddd", "xdddd"), higher):
-        v = None if v is None else np.asarray(v, dtype=float)
-        if v is not None and v.shape != x.shape:
-            raise InputError(f"{name} has shape {v.shape}, expected {x.shape} like x")
-        rows[name] = None if v is None else v.reshape(-1, 3)[bad]
+    rows = {  # the jerk and snap of the flagged samples (checked by the caller)
+        name: None if v is None else v.reshape(-1, 3)[bad]
+        for name, v in zip(("xddd", "xdddd"), higher, strict=True)
+    }
     with warnings.catch_warnings():
         warnings.simplefilter("error", SingularityWarning)
         try:

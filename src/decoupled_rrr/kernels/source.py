@@ -166,6 +166,10 @@ BIG = 1.7976931348623157e308
 """The largest double: |v| <= BIG is False for inf and NaN (comparisons, not ``isfinite``, so the
 test also holds in code compiled with fast-math flags)."""
 
+INPUT_LIMIT = 1e100
+"""Largest |input| of a regular sample of the torque-only batch (``decoupled_rrr.checks.MAX_MAGNITUDE``,
+the same value: the model's squares overflow above about 1e154); the test is False for inf and NaN."""
+
 
 def alignment_sine(ax, ay, bx, by):
     """sin of the angle from vector a to vector b: cross(a, b) / (|a| |b|); zero where they align.
@@ -427,11 +431,17 @@ def torques_only(k, x, y, phi, xd, yd, phid, xdd, ydd, phidd):
 
 def torque_row(a, X, Xd, Xdd, out, n):
     """:func:`torques_only` at row n of X, Xd, Xdd into row n of ``out`` (``a``: the flat constants);
-    NaN torques and 1 returned where the sample is not regular or its inputs are not all finite, else 0."""
+    NaN torques and 1 returned where the sample is not regular or an input is not finite or above
+    :data:`INPUT_LIMIT` in size, else 0."""
     k = constants_from(a)
     finite = True
     for j in range(3):
-        finite = finite and abs(X[n, j]) <= BIG and abs(Xd[n, j]) <= BIG and abs(Xdd[n, j]) <= BIG
+        finite = (
+            finite
+            and abs(X[n, j]) <= INPUT_LIMIT
+            and abs(Xd[n, j]) <= INPUT_LIMIT
+            and abs(Xdd[n, j]) <= INPUT_LIMIT
+        )
     r = torques_only(
         k, X[n, 0], X[n, 1], X[n, 2], Xd[n, 0], Xd[n, 1], Xd[n, 2], Xdd[n, 0], Xdd[n, 1], Xdd[n, 2]
     )

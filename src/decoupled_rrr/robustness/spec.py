@@ -21,12 +21,17 @@ naming the dotted key (``conditions.rate_hz``, ``controllers[2].kp``) and the fi
 from __future__ import annotations
 
 import os
-import re
 from dataclasses import dataclass, field, fields
 
 from ..errors import InputError
 from ..files.toml_schema import Table, read_toml
-from ..simulation.conditions import Conditions, ControllerKind, ControllerSpec, Sensor
+from ..simulation.conditions import (
+    Conditions,
+    ControllerKind,
+    ControllerSpec,
+    check_conditions,
+    check_controller,
+)
 
 __all__ = [
     "SpecError",
@@ -125,49 +130,19 @@ class RobustnessSpec:
 
 
 def _conditions(t: Table) -> Conditions:
-    """``[conditions]``: each field of :class:`Conditions` by type; ranges are the dataclass's own."""
-    kw = {}
-    for f in fields(Conditions):
-        if not t.has(f.name):
-            continue
-        if f.name == "sensors":
-            v = t.raw("sensors")
-            values = [s.value for s in Sensor]
-            if not isinstance(v, list) or not all(isinstance(s, str) for s in v):
-                t.fail("sensors", f"must be a list of {values}, got {v!r}")
-            bad = [s for s in v if s not in values]
-            if bad:
-                t.fail("sensors", f"must be a list of {values}, got {bad[0]!r} in {v!r}")
-            if len(set(v)) != len(v):
-                t.fail("sensors", f"lists a sensor twice: {v!r}")
-            kw["sensors"] = tuple(Sensor(s) for s in v)
-        elif isinstance(f.default, bool):
-            kw[f.name] = t.boolean(f.name)
-        elif isinstance(f.default, int):
-            kw[f.name] = t.integer(f.name)
-        else:
-            kw[f.name] = t.number(f.name)
-    t.finish({f.name for f in fields(Conditions)})
-    try:
-        return Conditions(**kw)
-    except InputError as exc:  # a range or a cross-field rule of Conditions itself
-        _reraise(t, exc, [f.name for f in fields(Conditions)])
-
-
-def _reraise(t: Table, exc: InputError, keys) -> None:
-    """Raise a dataclass's own check (``"[controller NAME: ]KEY must ..."``) as the table's error
-    naming ``section.KEY``; a message about no single key names the section."""
-    m = re.match(
-        r"^(?:controller .*?: )?(" + "|".join(map(re.escape, keys)) + r") (must .*)$", str(exc), re.S
-    )
-    if m:
-        t.fail(m.group(1), m.group(2))
-    raise SpecError(f"{t.file}: [{t.where}] {exc}") from None
+    """``[conditions]``: the fields of :class:`Conditions`, checked by its own rules
+    (:func:`~decoupled_rrr.simulation.conditions.check_conditions`) under this table's key names."""
+    names = [f.name for f in fields(Conditions)]
+    t.finish(names)
+    given = {name: t.raw(name) for name in names if t.has(name)}
+    defaults = {f.name: f.default for f in fields(Conditions)}
+    return Conditions(**check_conditions(defaults | given, key=t.name, where=f"{t.file}: ", error=SpecError))
 
 
 def _controller(t: Table) -> ControllerSpec:
-    """One ``[[controllers]]`` table: the kind, a name and the gains that kind uses, by type; ranges
-    are :class:`ControllerSpec`'s own."""
+    """One ``[[controllers]]`` table: the kind, a name and the gains that kind uses, checked by
+    :class:`ControllerSpec`'s own rules (:func:`~decoupled_rrr.simulation.conditions.check_controller`)
+    under this table's key names."""
     kind = t.choice("kind", ControllerKind)
     name = t.string("name", "")
     if t.has("name") and not name.strip():
@@ -176,12 +151,10 @@ def _controller(t: Table) -> ControllerSpec:
     for key in t.data:
         if key in GAINS and key not in allowed:
             t.fail(key, f"does not apply to kind = {kind.value!r} (its gains: {list(allowed) or 'none'})")
-    kw = {key: t.number(key) for key in allowed if t.has(key)}
     t.finish({"kind", "name", *allowed})
-    try:
-        return ControllerSpec(kind=kind, name=name.strip(), **kw)
-    except InputError as exc:
-        _reraise(t, exc, GAINS)
+    values = {f.name: f.default for f in fields(ControllerSpec)}
+    values |= {"kind": kind, "name": name.strip()} | {key: t.raw(key) for key in allowed if t.has(key)}
+    return ControllerSpec(**check_controller(values, key=t.name, where=f"{t.file}: ", error=SpecError))
 
 
 def parse_spec(data: dict, *, file: str | os.PathLike = "<spec>") -> RobustnessSpec:

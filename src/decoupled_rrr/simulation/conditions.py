@@ -20,7 +20,20 @@ from .. import checks
 from ..design import Design
 from ..errors import InputError
 
-__all__ = ["Sensor", "Conditions", "ControllerKind", "ControllerSpec", "perturbed_design", "STRESS"]
+__all__ = [
+    "Sensor",
+    "Conditions",
+    "ControllerKind",
+    "ControllerSpec",
+    "perturbed_design",
+    "STRESS",
+    "MAX_PERIODS",
+    "check_conditions",
+    "check_controller",
+]
+
+MAX_PERIODS = 10_000_000
+"""Most control periods one run may take (plan duration + hold over the period)."""
 
 
 class Sensor(str, enum.Enum):
@@ -44,7 +57,7 @@ class Conditions:
     encoder_bits : int
         Encoder resolution, counts per revolution = 2**encoder_bits, on every sensed joint.
     sensors : tuple of Sensor
-        ``(ACTUATORS,)`` or ``(ACTUATORS, PLATFORM)`` (an encoder on phi).
+        ``(ACTUATORS,)`` or ``(ACTUATORS, PLATFORM)`` (an encoder on phi); each at most once.
     mass_error, inertia_error, com_error : float
         Relative error, uniform in +-value, drawn per link (links 1i, 2i and the platform) on the
         mass, the inertia about the centre of mass and the centre-of-mass position ratio.
@@ -57,7 +70,8 @@ class Conditions:
     torque_factor : float
         Actuator saturation |tau_i| <= torque_factor * (plan's peak |tau|, over all actuators).
     hold : float
-        Time (s) the controller holds the final pose after the plan ends (success is judged after it).
+        Time (s) the controller holds the final pose after the plan ends (success is judged after it);
+        at most :data:`MAX_PERIODS` control periods.
     timestep : float
         Physics step (s, RK4); rate_hz * timestep must divide 1 exactly (an integer number of steps
         per control period).
@@ -79,31 +93,8 @@ class Conditions:
     timestep: float = 2e-4
 
     def __post_init__(self):
-        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731  (frozen)
-        set_("rate_hz", checks.number("rate_hz", self.rate_hz, above=0))
-        set_("delay_periods", checks.integer("delay_periods", self.delay_periods, minimum=0, maximum=100))
-        set_("encoder_bits", checks.integer("encoder_bits", self.encoder_bits, minimum=4, maximum=32))
-        for name in ("mass_error", "inertia_error", "com_error"):
-            set_(name, checks.number(name, getattr(self, name), minimum=0, below=1))
-        for name in ("length_error", "viscous", "coulomb", "ripple", "hold"):
-            set_(name, checks.number(name, getattr(self, name), minimum=0))
-        set_("torque_factor", checks.number("torque_factor", self.torque_factor, above=0))
-        set_("timestep", checks.number("timestep", self.timestep, above=0, maximum=0.01))
-        sensors = tuple(self.sensors)
-        for s in sensors:
-            if s not in [v.value for v in Sensor]:
-                raise InputError(
-                    f"sensors must be a list of {[v.value for v in Sensor]}, got {list(sensors)!r}"
-                )
-        sensors = tuple(Sensor(s) for s in sensors)
-        if Sensor.ACTUATORS not in sensors:
-            raise InputError(f"sensors must include 'actuators', got {[s.value for s in sensors]}")
-        set_("sensors", sensors)
-        if abs(self.steps_per_period - 1.0 / (self.rate_hz * self.timestep)) > 1e-9:
-            raise InputError(
-                f"rate_hz * timestep must divide 1: {self.rate_hz:g} Hz with a {self.timestep:g} s step "
-                f"gives {1.0 / (self.rate_hz * self.timestep):.6g} steps per period"
-            )
+        for k, v in check_conditions(self.__dict__).items():
+            object.__setattr__(self, k, v)  # frozen
 
     @property
     def steps_per_period(self) -> int:
@@ -125,10 +116,6 @@ class Conditions:
         out = {f.name: getattr(self, f.name) for f in fields(self)}
         out["sensors"] = [s.value for s in self.sensors]
         return out
-
-
-STRESS = Conditions(mass_error=0.2, inertia_error=0.2, length_error=1e-3, viscous=0.02, coulomb=0.05)
-"""The issue's stress conditions: +-20 % mass and inertia, +-1 mm, 0.02 N m s/rad + 0.05 N m."""
 
 
 def perturbed_design(design: Design, conditions: Conditions, rng: np.random.Generator) -> Design:
@@ -217,30 +204,8 @@ class ControllerSpec:
     velocity_cutoff_hz: float = 200.0
 
     def __post_init__(self):
-        if self.kind not in [k.value for k in ControllerKind]:
-            raise InputError(
-                f"controller kind must be one of {[k.value for k in ControllerKind]}, got {self.kind!r}"
-            )
-        object.__setattr__(self, "kind", ControllerKind(self.kind))
-        if not isinstance(self.name, str):
-            raise InputError(f"controller name must be a string, got {self.name!r}")
-        object.__setattr__(self, "name", self.name or self.kind.value)
-        for n in ("kp", "kd", "wn", "zeta", "sine_zero"):
-            object.__setattr__(
-                self, n, checks.number(f"controller {self.name}: {n}", getattr(self, n), minimum=0)
-            )
-        object.__setattr__(
-            self, "velocity_cutoff_hz", checks.number("velocity_cutoff_hz", self.velocity_cutoff_hz, above=0)
-        )
-        object.__setattr__(
-            self, "sine_full", checks.number("sine_full", self.sine_full, above=self.sine_zero, maximum=1)
-        )
-        object.__setattr__(self, "observe_zero", checks.number("observe_zero", self.observe_zero, minimum=0))
-        object.__setattr__(
-            self,
-            "observe_full",
-            checks.number("observe_full", self.observe_full, above=self.observe_zero, maximum=1),
-        )
+        for k, v in check_controller(self.__dict__).items():
+            object.__setattr__(self, k, v)  # frozen
 
     def as_dict(self) -> dict:
         out = {f.name: getattr(self, f.name) for f in fields(self)}
@@ -249,3 +214,109 @@ class ControllerSpec:
 
 
 _ = field  # dataclasses.field re-exported for callers building specs
+
+
+# ---- the checks of both dataclasses, at the source, under the caller's names for the keys ------
+def _bare(name: str) -> str:
+    return name
+
+
+def check_conditions(
+    values: dict, *, key=_bare, where: str = "", error: type[InputError] = InputError
+) -> dict:
+    """The fields of :class:`Conditions` in ``values`` (every field), checked and converted.
+
+    ``key`` gives the name a message uses for a field (``"rate_hz"`` in Python, the TOML reader's
+    ``"conditions.rate_hz"``) and ``where`` what comes before it (``"study.toml: "``), so that each
+    error names the key as its reader wrote it; ``error`` is the exception raised.
+    """
+
+    def num(name, **bounds):
+        return checks.number(where + key(name), values[name], error=error, **bounds)
+
+    def whole(name, low, high):
+        return checks.integer(where + key(name), values[name], minimum=low, maximum=high, error=error)
+
+    out = {
+        "rate_hz": num("rate_hz", above=0),
+        "delay_periods": whole("delay_periods", 0, 100),
+        "encoder_bits": whole("encoder_bits", 4, 32),
+        "torque_factor": num("torque_factor", above=0),
+        "timestep": num("timestep", above=0, maximum=0.01),
+    }
+    for name in ("mass_error", "inertia_error", "com_error"):
+        out[name] = num(name, minimum=0, below=1)
+    for name in ("length_error", "viscous", "coulomb", "ripple", "hold"):
+        out[name] = num(name, minimum=0)
+    out["sensors"] = _sensors(values["sensors"], where + key("sensors"), error)
+    rate, step = out["rate_hz"], out["timestep"]
+    steps = 1.0 / (rate * step)
+    if abs(max(1, round(steps)) - steps) > 1e-9:
+        raise error(
+            f"{where}{key('rate_hz')} * {key('timestep')} must divide 1: {rate:g} Hz with a {step:g} s step "
+            f"gives {steps:.6g} steps per period"
+        )
+    periods = out["hold"] * rate
+    if periods > MAX_PERIODS:
+        raise error(
+            f"{where}{key('hold')} = {out['hold']:g} s needs {periods:.3g} control periods at "
+            f"{key('rate_hz')} = {rate:g} Hz, more than {MAX_PERIODS} (a run's limit, "
+            "simulation.conditions.MAX_PERIODS); hold for a shorter time"
+        )
+    return out
+
+
+def _sensors(v, name: str, error) -> tuple:
+    values = [s.value for s in Sensor]
+    if isinstance(v, (str, bytes, dict)) or not hasattr(v, "__iter__"):
+        raise error(f"{name} must be a list of {values}, got {v!r}")
+    v = list(v)
+    bad = [s for s in v if not isinstance(s, str) or s not in values]
+    if bad:
+        raise error(
+            f"{name} must be a list of {values}, got {bad[0]!r} in {[getattr(s, 'value', s) for s in v]!r}"
+        )
+    given = [Sensor(s) for s in v]
+    if len(set(given)) != len(given):
+        raise error(f"{name} lists a sensor twice: {[s.value for s in given]!r}")
+    if Sensor.ACTUATORS not in given:
+        raise error(f"{name} must include 'actuators', got {[s.value for s in given]}")
+    return tuple(given)
+
+
+def check_controller(
+    values: dict, *, key=None, where: str = "", error: type[InputError] = InputError
+) -> dict:
+    """The fields of :class:`ControllerSpec` in ``values`` (every field), checked and converted;
+    ``key``, ``where`` and ``error`` as for :func:`check_conditions` (``key`` None: the gains are
+    named ``"controller NAME: kp"``)."""
+    kinds = [k.value for k in ControllerKind]
+    kind = values["kind"]
+    if isinstance(kind, bool) or kind not in kinds:
+        raise error(
+            f"{where}{key('kind') if key else 'controller kind'} must be one of {kinds}, got {kind!r}"
+        )
+    kind = ControllerKind(kind)
+    name = values["name"]
+    if not isinstance(name, str):
+        raise error(f"{where}{key('name') if key else 'controller name'} must be a string, got {name!r}")
+    name = name or kind.value
+    if key is None:
+        key = lambda gain: f"controller {name}: {gain}"  # noqa: E731
+
+    def num(gain, **bounds):
+        return checks.number(where + key(gain), values[gain], error=error, **bounds)
+
+    out = {"kind": kind, "name": name}
+    for gain in ("kp", "kd", "wn", "zeta", "sine_zero", "observe_zero"):
+        out[gain] = num(gain, minimum=0)
+    out["velocity_cutoff_hz"] = num("velocity_cutoff_hz", above=0)
+    for full, zero in (("sine_full", "sine_zero"), ("observe_full", "observe_zero")):
+        out[full] = checks.number(where + key(full), values[full], maximum=1, error=error)
+        if not out[full] > out[zero]:
+            raise error(f"{where}{key(full)} must be > {zero} ({out[zero]:g}), got {out[full]:g}")
+    return out
+
+
+STRESS = Conditions(mass_error=0.2, inertia_error=0.2, length_error=1e-3, viscous=0.02, coulomb=0.05)
+"""The issue's stress conditions: +-20 % mass and inertia, +-1 mm, 0.02 N m s/rad + 0.05 N m."""
