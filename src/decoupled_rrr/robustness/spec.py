@@ -25,6 +25,7 @@ from dataclasses import dataclass, field, fields
 
 from ..errors import InputError
 from ..files.toml_schema import Table, read_toml
+from ..simulation.closed_loop import check_controller_rate, check_plan_conditions
 from ..simulation.conditions import (
     Conditions,
     ControllerKind,
@@ -43,6 +44,7 @@ __all__ = [
     "load_spec",
     "GAINS",
     "CONTROLLER_GAINS",
+    "check_study",
 ]
 
 DEFAULT_SEEDS = 300
@@ -187,3 +189,34 @@ def parse_spec(data: dict, *, file: str | os.PathLike = "<spec>") -> RobustnessS
 def load_spec(path: str | os.PathLike) -> RobustnessSpec:
     """Read a robustness spec file (TOML); errors name the key and the file."""
     return parse_spec(read_toml(path, "robustness spec", SpecError), file=path)
+
+
+def check_study(spec: RobustnessSpec, plans, design) -> None:
+    """Refuse, before any run, a spec that makes the study impossible with these plans and this
+    nominal design: a rate too slow for a plan or a run of too many periods
+    (:func:`~decoupled_rrr.simulation.closed_loop.check_plan_conditions`), a length error as large as
+    a link of the design, a computed-torque ``wn`` the rate cannot serve
+    (:func:`~decoupled_rrr.simulation.closed_loop.check_controller_rate`). Each :class:`SpecError`
+    names the key (``conditions.rate_hz``, ``controllers[2].wn``) and the spec's file."""
+    where = f"{spec.source}: " if spec.source else ""
+    for p in plans:
+        check_plan_conditions(
+            design,
+            p.trajectory,
+            spec.conditions,
+            key=lambda name: f"conditions.{name}",
+            where=where,
+            plan=f"plan {p.name}",
+            error=SpecError,
+        )
+    defaults = spec.controllers == default_controllers()
+    for i, c in enumerate(spec.controllers):
+        check_controller_rate(
+            c,
+            spec.conditions,
+            key=lambda name, i=i, c=c: (
+                f"the default {c.name} controller's {name}" if defaults else f"controllers[{i}].{name}"
+            ),
+            where=where,
+            error=SpecError,
+        )

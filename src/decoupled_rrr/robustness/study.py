@@ -17,7 +17,7 @@ from ..sweep.store import digest
 from .plans import StudyPlan, check_designs, load_plans
 from .results import clear_stale, result_rows, runs_table, write_outputs
 from .seeding import run_seeds
-from .spec import RobustnessSpec
+from .spec import RobustnessSpec, check_study
 from .task import PART_COLUMNS, run_part
 
 __all__ = ["STUDY_VERSION", "DEFAULT_CHUNK", "RobustnessResult", "run_robustness", "simulation_code_digest"]
@@ -143,6 +143,7 @@ def run_robustness(
     output = Path(output)
     plans = _plans(plans)
     check_designs(plans, design)
+    check_study(spec, plans, design)
     controllers = spec.controllers
     base = digest(
         "robustness",

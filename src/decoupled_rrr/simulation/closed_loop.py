@@ -27,10 +27,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..design import Design
+from .. import checks
+from ..design import MIN_LENGTH, Design
 from ..errors import InputError
 from ..trajectory import Trajectory
-from .conditions import Conditions, ControllerSpec, Sensor, perturbed_design
+from .conditions import MAX_PERIODS, Conditions, ControllerKind, ControllerSpec, Sensor, perturbed_design
 from .control import Controller, make_reference
 from .kkt import _site_ids, assembled_state
 from .mjcf import load_model
@@ -38,13 +39,28 @@ from .reference import _checked_torques, _torque_interpolant
 from .result import _flips, _planned_mode_flips
 from .settings import ACTUATED, PHI_TOLERANCE, Interpolation, _mujoco
 
-__all__ = ["ClosedLoopResult", "run_closed_loop", "robot_model", "GOAL_TOLERANCE", "MAX_PERIODS"]
+__all__ = [
+    "ClosedLoopResult",
+    "run_closed_loop",
+    "robot_model",
+    "GOAL_TOLERANCE",
+    "MAX_PERIODS",
+    "MIN_PERIODS_BETWEEN_EVENTS",
+    "plan_events",
+    "check_plan_conditions",
+    "check_controller_rate",
+]
 
 GOAL_TOLERANCE = 0.05
 """|phi - goal| (rad) at the end of the hold below which a run succeeds."""
 
-MAX_PERIODS = 10_000_000
-"""Most control periods one run may take (plan duration + hold over the period)."""
+MIN_PERIODS_BETWEEN_EVENTS = 2
+"""Control periods at least between two consecutive events of a plan (its start, each planned flip
+of either assembly mode, its end). A run is judged from the modes sampled at the control instants:
+two samples an interval (Nyquist on the sequence of events) are the fewest that tell each planned
+flip apart from the next and from the ends; a slower controller is refused
+(:func:`check_plan_conditions`), not run and misjudged (one sample of a 1.5 s plan at 0.5 Hz
+reported a peak phi error of 0)."""
 
 
 @dataclass(frozen=True)
@@ -60,17 +76,20 @@ class ClosedLoopResult:
         Planned flips of the platform assembly mode sigma (leg 3's crossings) that the simulated
         robot made (in order and direction, before any wrong one), and how many the plan has.
     peak_phi_error, final_phi_error : float
-        max |phi - phi_ref| over the run and |phi - goal| at its end (rad).
+        max |phi - phi_ref| over the run's control instants and |phi - goal| at its end (rad); inf
+        where the simulation diverged (final: also where the run stopped).
     peak_tau : float
-        max |tau applied| over the run and the actuators (N m).
+        max |tau applied| over the run and the actuators (N m); inf where the controller's torque
+        was not finite (the run stops there, before applying it).
     saturated_fraction : float
-        Fraction of control periods with an actuator at its limit.
+        Fraction of the control periods run with an actuator at its limit.
     reason : str
-        '' on success, else what failed, in words.
+        '' on success, else what failed, in words (a controller's non-finite torque first: when,
+        its value, and why where the law knows).
     time, phi, phi_ref : ndarray, shape (M,)
-        s, rad, rad.
+        s, rad, rad; phi is NaN after a divergence or a stop.
     tau : ndarray, shape (M, 3)
-        Applied torque (N m).
+        Applied torque (N m); NaN after a divergence or a stop.
     wall_seconds : float
     fivebar_made, fivebar_planned : int
         The same for the five-bar's assembly mode mu (its crossings): flips made as planned, planned.
@@ -162,21 +181,40 @@ def run_closed_loop(
     controller : ControllerSpec
     conditions : Conditions
     seed : int
-        Seed of the robot's errors (``numpy.random.default_rng(seed)``).
+        Seed of the robot's errors (``numpy.random.default_rng(seed)``), >= 0.
     perturb : bool
         False: the simulated robot is the nominal one, without friction (the ideal case).
+
+    Raises
+    ------
+    InputError
+        For an argument of the wrong type (naming it), a seed < 0, torques of the wrong shape or
+        not finite, and conditions under which the plan cannot be run or judged
+        (:func:`check_plan_conditions`: a rate too slow for the plan, too many periods, a length
+        error as large as a link) or a controller the rate cannot serve (:func:`check_controller_rate`).
+        A controller whose torque is not finite does not raise: its run fails, ``reason`` saying so.
     """
+    checks.instance("design", design, Design)
+    checks.instance("trajectory", trajectory, Trajectory)
+    if isinstance(controller, str):
+        raise InputError(
+            f"controller must be a ControllerSpec, got the string {controller!r} "
+            f"(write ControllerSpec(kind={controller!r}))"
+        )
+    checks.instance("controller", controller, ControllerSpec)
+    checks.instance("conditions", conditions, Conditions)
+    seed = checks.integer("seed", seed, minimum=0)
+    if not isinstance(perturb, (bool, np.bool_)):
+        raise InputError(f"perturb must be True or False, got {perturb!r}")
     mujoco = _mujoco()
     c, tr = conditions, trajectory
+    tau = checks.samples("tau", tau, shape=(len(tr.time), 3), like="the trajectory", finite=False)
     tau, _ = _checked_torques(tr, tau, None)
+    check_plan_conditions(design, tr, c)
+    check_controller_rate(controller, c)
     limit = c.torque_factor * float(np.abs(tau).max())
     T, n_sub, d = c.period, c.steps_per_period, c.delay_periods
-    n = int(math.ceil((tr.time[-1] - tr.time[0] + c.hold) / T))
-    if n > MAX_PERIODS:
-        raise InputError(
-            f"the run needs {n} control periods, more than {MAX_PERIODS} "
-            "(decoupled_rrr.simulation.closed_loop.MAX_PERIODS); lower rate_hz or the duration"
-        )
+    n = _periods(tr, c)
     tic = _time.perf_counter()
     x0 = tr.x[0]
     robot, model = robot_model(design, c, x0, np.random.default_rng(seed) if perturb else None)
@@ -198,13 +236,14 @@ def run_closed_loop(
     O, L1 = robot.base, robot.L1
     applied = np.empty((n, 3))
     qpos, xs = data.qpos, data.site_xpos
+    failure = ""  # why the run stopped before its end, if the controller made it stop
     for k in range(n):
         q = (qpos[0], qpos[3], qpos[5])  # ACTUATED
         phi[k] = qpos[0] + qpos[1] + qpos[2]
         if not math.isfinite(phi[k]):
             phi[k:], sine[k:], det5[k:], applied[k:] = np.nan, np.nan, np.nan, np.nan
             break
-        # the five-bar's mode: cross(C - A1, C - A2), A_i = O_i + L1_i (cos q1i, sin q1i) of the simulated robot
+        # the five-bar's mode: cross(C - A1, C - A2), A_i = O_i + L1_i (cos q1i, sin q1i), simulated robot
         u1x, u1y = (
             xs[i_C, 0] - O[0, 0] - L1[0] * math.cos(q[0]),
             xs[i_C, 1] - O[0, 1] - L1[0] * math.sin(q[0]),
@@ -218,27 +257,134 @@ def run_closed_loop(
         ux, uy = xs[i_B3, 0] - xs[i_A3, 0], xs[i_B3, 1] - xs[i_A3, 1]
         sine[k] = ex * uy - ey * ux  # its sign is the platform assembly mode (as result._platform_sine)
         q_m = (_quantise(q[0], res), _quantise(q[1], res), _quantise(q[2], res))
-        pending.append(law.torque(k, q_m, _quantise(phi[k], res) if platform else None))
+        tau_k = law.torque(k, q_m, _quantise(phi[k], res) if platform else None)
+        if not all(map(math.isfinite, tau_k)):  # never applied: the run fails here, saying why
+            failure = _non_finite(controller, tau_k, t_k[k], k, law.issue)
+            phi[k + 1 :], sine[k + 1 :], det5[k + 1 :], applied[k:] = np.nan, np.nan, np.nan, np.nan
+            break
+        pending.append(tau_k)
         u = np.clip(pending.pop(0), -limit, limit)
         if c.ripple:
             u = u * (1.0 + c.ripple * np.sin(6.0 * np.array(q)))
         applied[k] = u
         data.ctrl[:] = u
         mujoco.mj_step(model, data, nstep=n_sub)
-    return _outcome(design, tr, t_k, phi, phi_ref_k, sine, det5, applied, limit, _time.perf_counter() - tic)
+    wall = _time.perf_counter() - tic
+    return _outcome(design, tr, t_k, phi, phi_ref_k, sine, det5, applied, limit, wall, failure)
+
+
+def _periods(trajectory: Trajectory, conditions: Conditions) -> int:
+    """Control periods of a run: the plan's duration and the hold, over the period."""
+    span = float(trajectory.time[-1] - trajectory.time[0])
+    return int(math.ceil((span + conditions.hold) / conditions.period))
+
+
+def _non_finite(controller: ControllerSpec, tau, t: float, k: int, why: str) -> str:
+    values = ", ".join(f"{float(v):.6g}" for v in tau)
+    return (
+        f"the {controller.name} controller's torque is not finite at t = {t:.6g} s (control sample {k}): "
+        f"tau = [{values}]" + (f"; {why}" if why else "") + "; the run stopped there, before applying it"
+    )
+
+
+def plan_events(design: Design, trajectory: Trajectory) -> np.ndarray:
+    """The instants (s) a run is judged at, in order: the plan's start, each planned flip of the
+    platform's and of the five-bar's assembly mode (its crossings), its end; shape (K,)."""
+    platform, fivebar = _planned_mode_flips(design, trajectory)
+    flips = sorted(t for t, _ in platform + fivebar)
+    return np.array([float(trajectory.time[0]), *flips, float(trajectory.time[-1])])
+
+
+def _bare(name: str) -> str:
+    return f"conditions.{name}"
+
+
+def check_plan_conditions(
+    design: Design,
+    trajectory: Trajectory,
+    conditions: Conditions,
+    *,
+    key=_bare,
+    where: str = "",
+    plan: str = "the plan",
+    error: type[InputError] = InputError,
+) -> None:
+    """Refuse conditions under which a plan cannot be run or its run cannot be judged; each error
+    names the key (``key(field)``, after ``where``: ``"study.toml: conditions.rate_hz"``):
+
+    * ``rate_hz``: the control period must be at most 1 / :data:`MIN_PERIODS_BETWEEN_EVENTS` of
+      the shortest interval between the plan's events (:func:`plan_events`);
+    * ``hold`` and ``rate_hz``: at most :data:`MAX_PERIODS` control periods in all;
+    * ``length_error``: every perturbed L1_i, L2_i and R stays a length of the design's
+      (>= ``design.MIN_LENGTH``), so it must be below the design's shortest length.
+    """
+    c = conditions
+    events = plan_events(design, trajectory)
+    gaps = np.diff(events)
+    i = int(np.argmin(gaps))
+    if c.period * MIN_PERIODS_BETWEEN_EVENTS > gaps[i] * (1 + 1e-12):
+        first = "its start" if i == 0 else f"its crossing at t = {events[i]:.6g} s"
+        last = "its end" if i + 1 == len(events) - 1 else f"its crossing at t = {events[i + 1]:.6g} s"
+        raise error(
+            f"{where}{key('rate_hz')} = {c.rate_hz:g} Hz is too slow for {plan}: its control period of "
+            f"{c.period:g} s is more than 1/{MIN_PERIODS_BETWEEN_EVENTS} of the {gaps[i]:.6g} s between "
+            f"{first} and {last}, too few samples to tell its crossings apart; give "
+            f"{key('rate_hz')} >= {MIN_PERIODS_BETWEEN_EVENTS / gaps[i]:.4g} Hz"
+        )
+    n = _periods(trajectory, c)
+    if n > MAX_PERIODS:
+        raise error(
+            f"{where}the run of {plan} needs {n} control periods ({events[-1] - events[0]:g} s of plan and "
+            f"{key('hold')} = {c.hold:g} s at {key('rate_hz')} = {c.rate_hz:g} Hz), more than {MAX_PERIODS} "
+            f"(simulation.conditions.MAX_PERIODS); lower {key('rate_hz')} or {key('hold')}"
+        )
+    lengths = {"R": design.R} | {f"L1[{j}]": v for j, v in enumerate(design.L1)}
+    lengths |= {f"L2[{j}]": v for j, v in enumerate(design.L2)}
+    name = min(lengths, key=lengths.get)
+    room = lengths[name] - MIN_LENGTH
+    if c.length_error > room:
+        raise error(
+            f"{where}{key('length_error')} = {c.length_error:g} m must be at most {room:g} m: the "
+            f"design's shortest length, {name} = {lengths[name]:g} m, would not stay a length (>= "
+            f"{MIN_LENGTH:g} m) on a perturbed robot"
+        )
+
+
+def check_controller_rate(
+    controller: ControllerSpec,
+    conditions: Conditions,
+    *,
+    key=None,
+    rate: str = "conditions.rate_hz",
+    where: str = "",
+    error: type[InputError] = InputError,
+) -> None:
+    """Refuse a computed-torque controller whose error dynamics (wn, rad/s) a sampled controller at
+    ``conditions.rate_hz`` cannot impose: wn must be below the Nyquist pulsation pi rate_hz. ``key``
+    names its gains (default ``"controller NAME: wn"``), ``rate`` the rate."""
+    if controller.kind is not ControllerKind.COMPUTED_TORQUE:
+        return
+    nyquist = math.pi * conditions.rate_hz
+    if not controller.wn < nyquist:
+        name = key("wn") if key else f"controller {controller.name}: wn"
+        raise error(
+            f"{where}{name} = {controller.wn:g} rad/s must be below pi * {rate} = {nyquist:.6g} rad/s, "
+            f"the Nyquist pulsation of a {conditions.rate_hz:g} Hz controller: a sampled controller "
+            "cannot impose faster error dynamics"
+        )
 
 
 def _matched(planned, made) -> int:
     """How many of the ``planned`` flips (t, sign after) ``made`` begins with, in order and sign."""
     good = 0
-    for (_, s_plan), (_, s_sim) in zip(planned, made):
+    for (_, s_plan), (_, s_sim) in zip(planned, made, strict=False):
         if s_plan != s_sim:
             break
         good += 1
     return good
 
 
-def _outcome(design, tr, t_k, phi, phi_ref, sine, det5, applied, limit, wall) -> ClosedLoopResult:
+def _outcome(design, tr, t_k, phi, phi_ref, sine, det5, applied, limit, wall, failure="") -> ClosedLoopResult:
     planned, planned5 = _planned_mode_flips(design, tr)  # the platform's and the five-bar's
     made_flips = _flips(t_k, np.nan_to_num(sine))
     good = _matched(planned, made_flips)
@@ -248,7 +394,9 @@ def _outcome(design, tr, t_k, phi, phi_ref, sine, det5, applied, limit, wall) ->
     finite = np.isfinite(phi).all()
     final = float(abs(phi[-1] - tr.x[-1, 2])) if finite else math.inf
     reasons = []
-    if not finite:
+    if failure:  # the controller's torque was not finite: the run stopped there
+        reasons.append(failure)
+    elif not finite:
         reasons.append("the simulation diverged")
     if len(made_flips) != len(planned) or good != len(planned):
         reasons.append(
@@ -260,17 +408,18 @@ def _outcome(design, tr, t_k, phi, phi_ref, sine, det5, applied, limit, wall) ->
             f"{len(made5)} five-bar-mode flips for {len(planned5)} planned "
             f"({good5} made as planned before the first wrong one)"
         )
-    if not final < GOAL_TOLERANCE:
+    if not failure and not final < GOAL_TOLERANCE:
         reasons.append(f"|phi - goal| = {final:.3g} rad after the hold (tolerance {GOAL_TOLERANCE} rad)")
-    sat = np.any(np.abs(applied) >= limit * (1 - 1e-12), axis=1)
+    ran = np.isfinite(applied).all(axis=1)  # the periods run (all, unless it diverged or stopped)
+    sat = np.any(np.abs(applied[ran]) >= limit * (1 - 1e-12), axis=1)
     return ClosedLoopResult(
         success=not reasons,
         crossings_made=good,
         crossings_planned=len(planned),
-        peak_phi_error=float(np.nanmax(err)) if finite else math.inf,
+        peak_phi_error=float(np.nanmax(err)) if finite or failure else math.inf,
         final_phi_error=final,
-        peak_tau=float(np.nanmax(np.abs(applied))),
-        saturated_fraction=float(sat.mean()),
+        peak_tau=math.inf if failure else float(np.max(np.abs(applied[ran]), initial=0.0)),
+        saturated_fraction=float(sat.mean()) if len(sat) else 0.0,
         reason="; ".join(reasons),
         time=t_k,
         phi=phi,

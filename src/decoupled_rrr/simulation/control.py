@@ -145,6 +145,7 @@ class Controller:
         self.q_filter = _Filter(T, fc, r.q[0], np.zeros(3))
         self.x_filter = _Filter(T, fc, r.x[0], np.zeros(3))
         self.phi_prev = float(r.x[0, 2])
+        self.issue = ""  # why the last torque is not finite, where the law can tell (else '')
 
     # --- estimation ---------------------------------------------------------------------------
     def pose(self, q_m, phi_ref: float, phi_m, C_ref=None) -> tuple[float, float, float, float]:
@@ -178,6 +179,9 @@ class Controller:
 
     # --- the laws -----------------------------------------------------------------------------
     def torque(self, k: int, q_m, phi_m=None) -> np.ndarray:
+        """The torque (3,), N m, computed at control instant k; not finite where the law cannot give
+        one (then :attr:`issue` says why, if it can: computed torque's predicted pose out of reach of
+        the nominal legs, which an unstable loop at a low rate reaches)."""
         r, sp, L = self.ref, self.spec, self.lead
         kk = min(k, len(r.tau) - 1)
         qd = self.q_filter(q_m)
@@ -207,6 +211,15 @@ class Controller:
             a[2] = w * a[2] + (1.0 - w) * a_star
         out = self.model(*args, a[2])
         tau = np.array([out.tau1, out.tau2, out.tau3])
+        h2 = (out.h21, out.h22, out.h23)
+        if min(h2) < 0.0:  # the nominal legs do not reach the predicted pose: IDM undefined (NaN)
+            leg = 1 + h2.index(min(h2))
+            self.issue = (
+                f"its predicted pose [{xp[0]:.6g} m, {xp[1]:.6g} m, {xp[2]:.6g} rad] (the measured one "
+                f"moved on by the estimated velocity over {L:.3g} s) is out of reach of leg {leg} of the "
+                "nominal design"
+            )
+            return np.full(3, np.nan)
         if out.det5 == 0.0:  # exactly on the five-bar's singularity: lam_1, lam_2 are 0 / 0 there
             return r.tau[kk].copy()
         if not np.all(np.isfinite(tau)):  # exactly on the singularity (a33 = 0): lam_3 = 0 there
