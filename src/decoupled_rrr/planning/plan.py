@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import checks
 from ..design import PAPER_DESIGN, Design
 from ..display import html_table, numbers, short_repr
 from ..dynamics import InverseDynamics, inverse_dynamics
@@ -356,6 +357,8 @@ def plan_motion(design: Design, spec: MotionSpec) -> Plan:
     >>> bool(np.all(np.isfinite(plan.dynamics.tau)))
     True
     """
+    checks.instance("design", design, Design)
+    checks.instance("spec", spec, MotionSpec)
     t0 = _time.perf_counter()
     t_check = np.linspace(0.0, spec.duration, max(spec.samples, 1001))
     check_path(design, spec, t_check)
@@ -410,7 +413,7 @@ def plan_paper(
     ``Method.POLYNOMIAL`` is Case 1 (Eq. 8), ``Method.CROSSING`` Case 2 (Eq. 9, three segments of
     0.5 s), ``Method.OPTIMAL`` the same motion with optimised crossing instants and velocities.
     """
-    return plan_motion(design, MotionSpec(method=Method(method), samples=samples))
+    return plan_motion(design, MotionSpec(method=checks.choice("method", method, Method), samples=samples))
 
 
 def plan_turn(

@@ -87,6 +87,8 @@ class CPath:
         pts = np.atleast_2d(np.asarray(self.points, dtype=float))
         if pts.ndim != 2 or pts.shape[1] != 2 or not np.isfinite(pts).all():
             raise InputError(f"path points must be finite [x, y] pairs (m), got {self.points!r}")
+        if not len(pts):
+            raise InputError("path points must hold at least one [x, y] point (m), got none")
         object.__setattr__(self, "points", pts)
         if np.abs(pts).max(initial=0.0) > MAX_LENGTH:
             raise InputError(f"path points must lie within {MAX_LENGTH:g} m of O1, got {self.points!r}")
