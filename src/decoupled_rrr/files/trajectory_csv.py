@@ -4,9 +4,10 @@ Columns (SI units, radians; each header carries its unit, :mod:`.units` has them
 line 1, UTF-8 (a byte-order mark is allowed):
 
 * input: ``time_s, x_m, y_m, phi_rad, xd_m_s, yd_m_s, phid_rad_s, xdd_m_s2, ydd_m_s2, phidd_rad_s2``
-  required, ``xddd_m_s3, yddd_m_s3, phiddd_rad_s3`` optional (the jerk, for the exact torque at a
-  singular sample), others ignored; a column may appear once. The names written before issue 16
-  (``t, x, y, phi, ...``, :data:`~.units.ALIASES`) are read as well;
+  required, ``xddd_m_s3, yddd_m_s3, phiddd_rad_s3`` optional, all three or none (the jerk, for the
+  exact torque at a singular sample), others ignored; a column may appear once. The names written
+  by earlier versions (``t, x, y, phi, ...`` before issue 16, ``t_s`` for the time after it,
+  :data:`~.units.ALIASES`) are read as well;
 * output: the input columns, then ``q11_rad, q12_rad, q13_rad``, ``qd11_rad_s..``,
   ``qdd11_rad_s2..``, ``tau1_Nm..tau3_Nm``, ``lam1_N_per_m..``, ``sine`` (orientation-singularity
   indicator), ``residual_Nm`` (t_s^T w_p) and ``crossable`` (1/0). Each cell is the shortest text
@@ -77,15 +78,17 @@ OUTPUT_COLUMNS = (
     "residual_Nm",
     "crossable",
 )
-_OLD = {new: old for old, new in ALIASES.items()}
+_OLD: dict[str, list[str]] = {}
+for _old, _new in ALIASES.items():
+    _OLD.setdefault(_new, []).append(_old)
 
 MAX_ROWS = 2 * MAX_SAMPLES
 """Most data lines a trajectory CSV may have by default (twice the largest plan: about 0.4 GB read)."""
 
 
 def _named(c: str) -> str:
-    """A column for a message: today's name with the old one (``phidd_rad_s2 (or phidd)``)."""
-    return f"{c} (or {_OLD[c]})" if c in _OLD else c
+    """A column for a message: today's name with the old ones (``phidd_rad_s2 (or phidd)``)."""
+    return f"{c} (or {' or '.join(_OLD[c])})" if c in _OLD else c
 
 
 def _header(path: Path, reader, required) -> tuple[list[str], list[str]]:
@@ -175,7 +178,15 @@ def read_trajectory_csv(path, *, extra=(), optional=(), max_rows: int = MAX_ROWS
         with f:
             reader = csv.reader(f)
             header, text = _header(path, reader, required)
-            has_jerk = all(c in header for c in JERK_COLUMNS)
+            jerk = [c for c in JERK_COLUMNS if c in header]
+            if jerk and len(jerk) < len(JERK_COLUMNS):
+                missing = [c for c in JERK_COLUMNS if c not in header]
+                raise InputError(
+                    f"{path}, line 1: the jerk is given in part: missing column(s) "
+                    f"{', '.join(map(_named, missing))} beside {', '.join(jerk)}; give all three of "
+                    f"{','.join(JERK_COLUMNS)} or none"
+                )
+            has_jerk = bool(jerk)
             cols = INPUT_COLUMNS + (JERK_COLUMNS if has_jerk else ()) + required[len(INPUT_COLUMNS) :]
             cols += tuple(c for c in map(canonical, optional) if c in header and c not in cols)
             finite = [c in INPUT_COLUMNS or c in JERK_COLUMNS for c in cols]
@@ -191,13 +202,14 @@ def read_trajectory_csv(path, *, extra=(), optional=(), max_rows: int = MAX_ROWS
                         "split the trajectory, or raise the limit (--max-rows) if you have the memory"
                     )
                 vals = []
-                for c, i, fin in zip(names, idx, finite):
+                for c, i, fin in zip(names, idx, finite, strict=True):
                     if i >= len(row):
                         raise InputError(f"{path}, line {lineno}: column {c!r} is empty")
                     vals.append(_cell(path, lineno, c, row[i], fin))
                 if previous is not None and vals[0] <= previous:
                     raise InputError(
-                        f"{path}, line {lineno}: t = {vals[0]!r} does not increase (previous line has t = {previous!r})"
+                        f"{path}, line {lineno}: t = {vals[0]!r} does not increase "
+                        f"(previous line has t = {previous!r})"
                     )
                 previous = vals[0]
                 values.extend(vals)

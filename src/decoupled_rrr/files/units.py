@@ -5,8 +5,8 @@ SI with radians everywhere (the API, CSV, JSON). A CSV header carries its unit (
 the package writes has a ``"units"`` object mapping the dotted path of each numeric value to its
 unit (:func:`units_of`). :data:`CSV_COLUMNS` and :data:`JSON_KEYS` are the table that
 ``docs/conventions.md`` prints (:func:`markdown_table`; a test keeps the two equal), and
-:data:`ALIASES` maps the column names written before issue 16 (``q1``, ``tau1``, ``phi``) to
-today's, so that old files stay readable (:func:`canonical`).
+:data:`ALIASES` maps the column names written by earlier versions (``q1``, ``tau1``, ``phi``,
+``t_s``) to today's, so that old files stay readable (:func:`canonical`).
 
 Examples
 --------
@@ -50,7 +50,7 @@ class Quantity(NamedTuple):
     unit: str  # "1" for a dimensionless number, "" for a value that is not a number (text, true/false)
     meaning: str
     equation: str = ""
-    old: str = ""  # the column's name before issue 16 (read as an alias)
+    old: str = ""  # the column's older names, space-separated (read as aliases)
     files: str = ""
 
 
@@ -75,7 +75,7 @@ def _xyphi(order: str, linear: tuple[str, str], angular: tuple[str, str], meanin
 
 
 CSV_COLUMNS: tuple[Quantity, ...] = (
-    Quantity("time_s", "s", "time", "", "t", _BOTH),
+    Quantity("time_s", "s", "time", "", "t t_s", _BOTH),  # t_s: between issue 16 and f38ba50
     Quantity("x_m", "m", "x of C, the platform's point shared by legs 1 and 2", "", "x", _BOTH),
     Quantity("y_m", "m", "y of C", "", "y", _BOTH),
     Quantity("phi_rad", "rad", "platform angle phi (absolute, turns accumulate)", "", "phi", _BOTH),
@@ -463,8 +463,9 @@ JSON_KEYS: tuple[Quantity, ...] = (
 """Every JSON key of plan summaries, their simulation entry, ``singularities --json``, sweep and
 robustness summaries (``{a,b}`` in a name: either; ``*``: any one key)."""
 
-ALIASES: dict[str, str] = {q.old: q.name for q in CSV_COLUMNS if q.old and q.old != q.name}
-"""Old CSV column name -> today's (``q1`` -> ``q11_rad``, ``tau1`` -> ``tau1_Nm``)."""
+ALIASES: dict[str, str] = {o: q.name for q in CSV_COLUMNS for o in q.old.split() if o != q.name}
+"""Old CSV column name -> today's (``q1`` -> ``q11_rad``, ``tau1`` -> ``tau1_Nm``, ``t`` and ``t_s``
+-> ``time_s``)."""
 
 _SUFFIX_UNITS = (("_deg", "deg"), ("_rad", "rad"), ("_seconds", "s"), ("_hz", "Hz"), ("_Nm", "N m"))
 """A key ending so carries its unit in its name."""
@@ -587,9 +588,10 @@ def format_cell(v: float) -> str:
 
 def markdown_table() -> str:
     """The table of ``docs/conventions.md``: CSV columns, then JSON keys (quoted, as in ``"units"``)."""
-    head = "| name | unit | meaning | equation | before issue 16 | written in |\n|---|---|---|---|---|---|\n"
+    head = "| name | unit | meaning | equation | older names | written in |\n|---|---|---|---|---|---|\n"
     rows = [
-        f"| `{q.name}` | {q.unit or '–'} | {q.meaning} | {q.equation} | {f'`{q.old}`' if q.old else ''} | "
+        f"| `{q.name}` | {q.unit or '–'} | {q.meaning} | {q.equation} | "
+        f"{', '.join(f'`{o}`' for o in q.old.split())} | "
         f"{q.files} |"
         for q in CSV_COLUMNS
     ]
