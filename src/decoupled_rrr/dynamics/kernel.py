@@ -19,6 +19,7 @@ import functools
 
 import numpy as np
 
+from .. import checks
 from ..design import Design
 from ..errors import InputError
 from ..kernels import backends, source
@@ -190,13 +191,5 @@ def _scalar_rows(k: Constants, X, Xd, Xdd) -> np.ndarray | None:
 
 def check_samples(name: str, v, shape=None, *, finite: bool = True) -> np.ndarray:
     """``v`` as a float array of shape (..., 3) (or exactly ``shape``), finite (unless ``finite`` is
-    False: the caller checks later); else InputError naming it."""
-    v = np.asarray(v, dtype=float)
-    if v.shape[-1:] != (3,):
-        raise InputError(f"{name} must have shape (..., 3), got {v.shape}")
-    if shape is not None and v.shape != shape:
-        raise InputError(f"{name} has shape {v.shape}, expected {shape} like x")
-    if finite and not np.all(np.isfinite(v)):
-        bad = np.argwhere(~np.isfinite(v.reshape(-1, 3)))[0]
-        raise InputError(f"{name} is not finite at sample {int(bad[0])}, component {int(bad[1])}")
-    return v
+    False: the caller checks later); else InputError naming it (:func:`decoupled_rrr.checks.samples`)."""
+    return checks.samples(name, v, shape=shape, finite=finite)
