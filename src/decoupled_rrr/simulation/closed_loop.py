@@ -206,12 +206,12 @@ def run_closed_loop(
     seed = checks.integer("seed", seed, minimum=0)
     if not isinstance(perturb, (bool, np.bool_)):
         raise InputError(f"perturb must be True or False, got {perturb!r}")
-    mujoco = _mujoco()
     c, tr = conditions, trajectory
     tau = checks.samples("tau", tau, shape=(len(tr.time), 3), like="the trajectory", finite=False)
     tau, _ = _checked_torques(tr, tau, None)
     check_plan_conditions(design, tr, c)
     check_controller_rate(controller, c)
+    mujoco = _mujoco()
     limit = c.torque_factor * float(np.abs(tau).max())
     T, n_sub, d = c.period, c.steps_per_period, c.delay_periods
     n = _periods(tr, c)
