@@ -90,7 +90,7 @@ def number(
     name: str, v, *, minimum=None, maximum=None, above=None, below=None, error: type[InputError] = InputError
 ) -> float:
     """A finite real number as float, optionally in bounds (``above``/``below`` strict)."""
-    if not is_number(v) or not math.isfinite(v):
+    if (type(v) is not float and not is_number(v)) or not math.isfinite(v):
         raise error(f"{name} must be a finite number, got {v!r}")
     v = float(v)
     if minimum is not None and v < minimum:
@@ -174,10 +174,15 @@ def samples(
     ...
     decoupled_rrr.errors.InputError: xd is too large at component 2 (1e+200): the model overflows above 1e+100
     """
-    try:
-        a = np.asarray(v, dtype=float)
-    except (TypeError, ValueError):
-        raise error(f"{name} must be an array of numbers with shape (..., {size}), got {_short(v)}") from None
+    if type(v) is np.ndarray and v.dtype == np.float64:
+        a = v
+    else:
+        try:
+            a = np.asarray(v, dtype=float)
+        except (TypeError, ValueError):
+            raise error(
+                f"{name} must be an array of numbers with shape (..., {size}), got {_short(v)}"
+            ) from None
     if a.shape[-1:] != (size,):
         raise error(f"{name} must have shape (..., {size}), got shape {a.shape}")
     if shape is not None and a.shape != tuple(shape):
@@ -186,15 +191,16 @@ def samples(
         return a
     bound = math.inf if limit is None else limit
     if a.size <= 12:  # a sample or a few: plain floats are faster than numpy's reductions
-        cells = a.ravel().tolist()
-        ok = all(map(math.isfinite, cells)) if limit is None else all(-bound <= c <= bound for c in cells)
+        total = sum(map(abs, a.ravel().tolist()))  # NaN and inf propagate; a false alarm is checked below
+        ok = total <= bound if limit is not None else math.isfinite(total)
     else:
         ok = bool(np.abs(a).max() <= bound) if limit is not None else bool(np.isfinite(a).all())
     if not ok:
         flat = a.reshape(-1, size)
-        bad = ~np.isfinite(flat)
-        if not bad.any():
-            bad = np.abs(flat) > bound
+        nonfinite = ~np.isfinite(flat)
+        bad = nonfinite if nonfinite.any() else np.abs(flat) > bound
+        if not bad.any():  # a sum above the bound (or overflowing) of entries each within it
+            return a
         n, k = np.argwhere(bad)[0]
         where = f"sample {n}, component {k}" if a.ndim > 1 else f"component {k}"
         if not math.isfinite(flat[n, k]):

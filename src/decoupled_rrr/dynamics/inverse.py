@@ -161,7 +161,8 @@ def inverse_dynamics(
     ((3,), True)
     """
     x, xd, xdd, xddd, xdddd = checked_motion(design, x, xd, xdd, xddd, xdddd)
-    condition_tol = checks.number("condition_tol", condition_tol, above=0, below=1)
+    if type(condition_tol) is not float or not 0.0 < condition_tol < 1.0:  # (the usual case: one test)
+        condition_tol = checks.number("condition_tol", condition_tol, above=0, below=1)
     if time is not None:
         if x.ndim != 2:
             raise InputError(f"time is for a trajectory, x of shape (N, 3); x has shape {x.shape}")
@@ -249,6 +250,14 @@ def checked_motion(design, x, xd, xdd, xddd=None, xdddd=None) -> tuple:
     if xdddd is not None and xddd is None:
         raise InputError("xdddd (the snap) needs xddd (the jerk) as well")
     big = checks.MAX_MAGNITUDE
+    if (  # one sample of float arrays, all within bounds (a controller's call): one test, about 1 us
+        xddd is None
+        and type(x) is type(xd) is type(xdd) is np.ndarray
+        and x.shape == xd.shape == xdd.shape == (3,)
+        and x.dtype == xd.dtype == xdd.dtype == np.float64
+        and sum(map(abs, x.tolist() + xd.tolist() + xdd.tolist())) <= big
+    ):
+        return x, xd, xdd, None, None
     x = checks.samples("x", x, limit=big)
     xd = checks.samples("xd", xd, shape=x.shape, limit=big)
     xdd = checks.samples("xdd", xdd, shape=x.shape, limit=big)
