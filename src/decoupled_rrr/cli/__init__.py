@@ -82,8 +82,9 @@ def build_parser(argv=None) -> argparse.ArgumentParser:
         description="3-RRR decoupled planar robot: singularities, torques, plans through singularities,\n"
         "MuJoCo simulation, reports and design sweeps. SI units; angles in rad (deg where a name says _deg).",
         epilog="Exit codes: 0 done, 2 bad input or output (one line on stderr), 1 a bug (one line; --debug\n"
-        "shows the traceback), 130 interrupted; plan: 3 when the plan breaks its [limits]; simulate: 3\n"
-        "when the run loses the plan; sweep and robustness: 3 when stopped by --max-chunks/--max-parts.\n\n"
+        "shows the traceback), 130 interrupted, 143 terminated (SIGTERM); plan: 3 when the plan breaks its\n"
+        "[limits]; simulate: 3 when the run loses the plan; sweep and robustness: 3 when stopped by\n"
+        "--max-chunks/--max-parts.\n\n"
         "Example:\n  decoupled-rrr plan --output case2 && decoupled-rrr simulate --plan case2\n"
         "Each command has its own --help with an example.",
     )
