@@ -408,17 +408,25 @@ GUARDED = textwrap.dedent(
         with atomic_dir(sys.argv[1]) as tmp:
             (tmp / "half.txt").write_text("half")
             print("ready", flush=True)
-            time.sleep(30)
+            try:
+                time.sleep(30)
+            except BaseException:
+                if sys.argv[2] == "replaced":  # as C code calling back into Python may do (matplotlib)
+                    raise ValueError("Invalid bounding box") from None
+                raise
 
     sys.exit(run_command("demo", work, None))
     """
 )
 
 
-def test_sigterm_removes_the_partial_folder_and_exits_143(tmp_path):
-    """A SIGTERM (kill, timeout) ended the process at once: the atomic writer's .part stayed."""
+@pytest.mark.parametrize("how", ["raised", "replaced"])
+def test_sigterm_removes_the_partial_folder_and_exits_143(tmp_path, how):
+    """A SIGTERM (kill, timeout) ended the process at once: the atomic writer's .part stayed. An
+    error the interrupt became on its way out is still the SIGTERM (reproduce said 'internal error
+    ValueError: Invalid bounding box' once the interrupt was raised inside matplotlib)."""
     p = subprocess.Popen(
-        [sys.executable, "-c", GUARDED, tmp_path / "out"],
+        [sys.executable, "-c", GUARDED, tmp_path / "out", how],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

@@ -27,6 +27,7 @@ import re
 import signal
 import sys
 import threading
+import traceback
 import warnings
 
 from ..errors import InputError
@@ -182,8 +183,12 @@ def run_command(command: str, func, args, *, debug: bool = False) -> int:
         print(f"{prefix}: error: {missing}", file=sys.stderr)
         return 2
     if debug:
-        with _sigterm_as_interrupt():
-            return int(func(args) or 0)
+        try:
+            with _sigterm_as_interrupt():
+                return int(func(args) or 0)
+        except Terminated:  # the traceback as Python prints it, the exit code of a SIGTERM
+            traceback.print_exc()
+            return TERMINATED_EXIT
     with warnings.catch_warnings(record=True) as caught:  # the filters in force decide what is recorded
         try:
             with _sigterm_as_interrupt():
