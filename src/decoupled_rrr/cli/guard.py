@@ -115,7 +115,7 @@ def missing_extra(command: str) -> str | None:
 _NUMPY_SCALAR = re.compile(r"\bnp\.(?:float|int|uint|bool|complex)\w*\(([^()]*)\)")
 
 
-def _one_line(text: str) -> str:
+def _one_line(text: object) -> str:
     """A message as one line, numpy scalars written as plain numbers (``np.float64(1.0)`` -> ``1.0``)."""
     return " ".join(_NUMPY_SCALAR.sub(r"\1", str(text)).split())
 
@@ -158,11 +158,12 @@ def _is_numpy_float_warning(w) -> bool:
 def _interrupt_in(exc: BaseException) -> KeyboardInterrupt | None:
     """The interrupt (Ctrl-C or SIGTERM) that ``exc`` was raised while handling, if any."""
     seen = set()
-    while exc is not None and id(exc) not in seen:
-        if isinstance(exc, KeyboardInterrupt):
-            return exc
-        seen.add(id(exc))
-        exc = exc.__cause__ or exc.__context__
+    e: BaseException | None = exc
+    while e is not None and id(e) not in seen:
+        if isinstance(e, KeyboardInterrupt):
+            return e
+        seen.add(id(e))
+        e = e.__cause__ or e.__context__
     return None
 
 

@@ -443,6 +443,7 @@ class DynamicModel:
         self.design = design
         self._k, self._a = prepared(design)
         jit = compiled_backend(backend)
+        self._args: object  # the flat constants (compiled) or the named ones (plain floats)
         if jit is not None:
             self._tau = jit.torques_sample
             self._args = self._a

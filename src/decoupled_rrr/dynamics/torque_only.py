@@ -162,7 +162,9 @@ def _full_model_where_flagged(design, x, xd, xdd, higher, X, Xd, Xdd, O, backend
     with warnings.catch_warnings():
         warnings.simplefilter("error", SingularityWarning)
         try:
-            r = inverse_dynamics(design, X[bad], Xd[bad], Xdd[bad], backend=backend, **rows)
+            r = inverse_dynamics(
+                design, X[bad], Xd[bad], Xdd[bad], xddd=rows["xddd"], xdddd=rows["xdddd"], backend=backend
+            )
         except (InputError, SingularityWarning):
             r = None
     if r is None:

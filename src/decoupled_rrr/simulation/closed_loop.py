@@ -338,9 +338,9 @@ def check_plan_conditions(
             f"{key('hold')} = {c.hold:g} s at {key('rate_hz')} = {c.rate_hz:g} Hz), more than {MAX_PERIODS} "
             f"(simulation.conditions.MAX_PERIODS); lower {key('rate_hz')} or {key('hold')}"
         )
-    lengths = {"R": design.R} | {f"L1[{j}]": v for j, v in enumerate(design.L1)}
-    lengths |= {f"L2[{j}]": v for j, v in enumerate(design.L2)}
-    name = min(lengths, key=lengths.get)
+    lengths = {"R": float(design.R)} | {f"L1[{j}]": float(v) for j, v in enumerate(design.L1)}
+    lengths |= {f"L2[{j}]": float(v) for j, v in enumerate(design.L2)}
+    name = min(lengths, key=lambda k: lengths[k])
     room = lengths[name] - MIN_LENGTH
     if c.length_error > room:
         raise error(

@@ -307,7 +307,7 @@ def check_controller(
     def num(gain, **bounds):
         return checks.number(where + key(gain), values[gain], error=error, **bounds)
 
-    out = {"kind": kind, "name": name}
+    out: dict = {"kind": kind, "name": name}
     for gain in ("kp", "kd", "wn", "zeta", "sine_zero", "observe_zero"):
         out[gain] = num(gain, minimum=0)
     out["velocity_cutoff_hz"] = num("velocity_cutoff_hz", above=0)
