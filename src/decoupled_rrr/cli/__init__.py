@@ -26,6 +26,10 @@ COMMANDS = {  # name: (module, one-line help); modules are imported only for the
         "decoupled_rrr.cli.design",
         "write a design TOML: the paper's robot, every field commented (--template)",
     ),
+    "robot": (
+        "decoupled_rrr.cli.robot",
+        "a robot description file: the commented template (--template), or a file checked (--check FILE)",
+    ),
     "singularities": ("decoupled_rrr.cli.model", "orientation singularities and full rotation at a point C"),
     "torques": ("decoupled_rrr.cli.model", "inverse dynamics (the three torques) along a trajectory CSV"),
     "plan": ("decoupled_rrr.cli.plan", "plan a motion through the singularities into a plan folder"),

@@ -26,6 +26,8 @@ __all__ = [
     "progress_wanted",
     "design_from",
     "design_for_plan",
+    "add_robot_option",
+    "robot_from",
     "output_path",
     "write_output",
     "STDOUT",
@@ -89,6 +91,32 @@ def progress_wanted(args) -> bool:
 def design_from(args) -> Design:
     """The design of ``--design FILE``, or the paper's robot when the option is absent."""
     return load_design(args.design) if getattr(args, "design", None) else PAPER_DESIGN
+
+
+ROBOT_HELP = (
+    "a robot description file (docs/robots.md; `decoupled-rrr robot --template` writes one) instead "
+    "of the paper's design; excludes --design"
+)
+
+
+def add_robot_option(parser) -> None:
+    """``--robot FILE``: any robot from its description file, beside a command's ``--design``."""
+    parser.add_argument("--robot", metavar="FILE", help=ROBOT_HELP)
+
+
+def robot_from(args):
+    """The :class:`~decoupled_rrr.robots.Robot` of ``--robot FILE``, or None when it is absent;
+    ``--robot`` with ``--design`` is refused in one line (they name two robots)."""
+    if not getattr(args, "robot", None):
+        return None
+    if getattr(args, "design", None):
+        raise InputError(
+            "--robot FILE and --design FILE exclude each other: --design is the paper's robot with other "
+            "numbers, --robot any robot from its description file; give one"
+        )
+    from ..robots import load_robot
+
+    return load_robot(args.robot)
 
 
 def design_for_plan(args, plan, *, say=print) -> Design:

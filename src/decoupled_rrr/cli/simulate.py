@@ -8,15 +8,17 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
-from .common import (
+from .common import (  # noqa: I001 - --robot FILE (issue 22)
     OUTPUT_HELP,
     STDOUT_HELP,
     add_progress_option,
+    add_robot_option,
     command_parser,
     design_for_plan,
     design_from,
     output_path,
     progress_wanted,
+    robot_from,
     write_output,
 )
 
@@ -59,8 +61,15 @@ def run_export(args) -> int:
     from ..files.atomic import atomic_write_text
     from ..simulation import _mujoco, build_mjcf
 
+    robot = robot_from(args)
+    if robot is not None:
+        from .robot import run_export as robot_export
+
+        return robot_export(args, robot)
     out = output_path(args.output, folder=False, stdout=True)
     design = design_from(args)
+    if args.pose is not None and len(args.pose) != 3:
+        raise InputError(f"--pose takes 3 numbers X Y PHI for the paper's robot, got {len(args.pose)}")
     if args.pose is not None and not all(map(math.isfinite, args.pose)):
         raise InputError(f"--pose X Y PHI must be finite, got {' '.join(map(str, args.pose))}")
     if args.pose is not None:  # PHI has no unit on the command line: 90 is degrees typed where rad is read
@@ -128,6 +137,17 @@ def run_simulate(args) -> int:
     from ..files.plans import MAX_ROWS, read_plan, write_simulation
     from ..simulation import simulate, simulation_summary
 
+    robot = robot_from(args)
+    if robot is not None:
+        from .robot import run_simulate as robot_simulate
+
+        return robot_simulate(args, robot)
+    if args.plan is None:
+        raise InputError("--plan DIR is required (or --robot FILE with --trajectory CSV)")
+    if args.trajectory is not None:
+        raise InputError(
+            "--trajectory CSV is for --robot FILE; the paper's robot simulates a plan folder (--plan DIR)"
+        )
     fb = None if args.feedback is None else parse_feedback(args.feedback)
     max_rows, max_steps = _positive(args, "--max-rows"), _positive(args, "--max-steps")
     folder = Path(args.plan)
@@ -173,19 +193,24 @@ def add_parser(subparsers) -> None:
         subparsers,
         "export-mjcf",
         description="Write the MJCF of a design, assembled at a pose, for use in MuJoCo (hinges about z; the "
-        "platform's hinge is relative to link 21, see decoupled_rrr.simulation).",
+        "platform's hinge is relative to link 21, see decoupled_rrr.simulation). With --robot FILE, any "
+        "robot from its file: its spanning tree, a connect per loop, a motor per actuated joint, its "
+        "gravity and friction (docs/robots.md).",
         examples="decoupled-rrr export-mjcf --output robot.xml\n"
-        "decoupled-rrr export-mjcf --pose -0.1 0.45 1.5708 --output - > robot.xml",
+        "decoupled-rrr export-mjcf --pose -0.1 0.45 1.5708 --output - > robot.xml\n"
+        "decoupled-rrr export-mjcf --robot examples/robots/scherbot.toml --output scherbot.xml",
     )
     p.add_argument("--design", metavar="FILE", help="design TOML (default: the paper's robot)")
+    add_robot_option(p)
     p.add_argument("--output", "-o", metavar="FILE", required=True, help=f"MJCF file to write; {STDOUT_HELP}")
     p.add_argument(
         "--pose",
-        nargs=3,
+        nargs="+",
         type=float,
-        metavar=("X", "Y", "PHI"),
+        metavar=("X Y", "PHI"),
         help="assembly pose: x and y of C in m, phi in rad, e.g. --pose -0.1 0.45 1.5708 or "
-        "--pose=-0.1,0.45,1.5708 (default: the paper's start pose)",
+        "--pose=-0.1,0.45,1.5708 (default: the paper's start pose); with --robot the file's task "
+        "coordinates, X Y (in m) for a five-bar, X Y PHI for a 3-DOF robot (default: its [home])",
     )
     p.add_argument("--torque-limit", type=float, metavar="N", help="actuator limit |tau| <= N, in N m")
     p.add_argument(
@@ -203,12 +228,24 @@ def add_parser(subparsers) -> None:
         description="Simulate a plan (folder written by `decoupled-rrr plan`) in MuJoCo and write the run's "
         "simulation.csv and summary.json into a new folder, by default DIR/simulation/ (DIR/simulation-2/, ... "
         "when taken; an old run is never overwritten). Exit codes: 0 tracked, 2 bad input, 3 the run lost the "
-        "plan (one line on stderr says when and which error exceeded what).",
+        "plan (one line on stderr says when and which error exceeded what). With --robot FILE "
+        "--trajectory CSV, any robot from its file along a task motion, into --output DIR.",
         examples="decoupled-rrr simulate --plan case2\n"
-        "decoupled-rrr simulate --plan case2 --feedback 200,10 --output case2/pd --force",
+        "decoupled-rrr simulate --plan case2 --feedback 200,10 --output case2/pd --force\n"
+        "decoupled-rrr simulate --robot examples/robots/scherbot.toml --trajectory "
+        "examples/robots/scherbot_circle.csv --feedback 200,5 --output run",
     )
     s.add_argument(
-        "--plan", metavar="DIR", required=True, help="plan folder with trajectory.csv and summary.json"
+        "--plan",
+        metavar="DIR",
+        help="plan folder with trajectory.csv and summary.json (required, unless --robot with --trajectory)",
+    )
+    add_robot_option(s)
+    s.add_argument(
+        "--trajectory",
+        metavar="FILE.csv",
+        help="with --robot: the task motion to follow (the columns of torques --robot); MuJoCo is driven "
+        "by the model's efforts at every RK4 stage, exit 3 if |P error| or |phi error| exceeds 1e-3 (m, rad)",
     )
     s.add_argument(
         "--output",

@@ -74,6 +74,42 @@ def _xyphi(order: str, linear: tuple[str, str], angular: tuple[str, str], meanin
     ]
 
 
+_ROBOT_CSV = "torques --robot, simulation.csv (--robot)"
+
+
+def _robot_columns() -> list[Quantity]:
+    """The columns a robot file names (``files.robot_csv``): JOINT is an actuated joint's key in the
+    file (``q11_rad``, ``q11d_rad_s``); x, y, phi and their derivatives are the rows above."""
+    return [
+        Quantity(
+            "JOINT_{rad,m}",
+            "rad, m",
+            "an actuated joint of a robot file, named by its key, in the file's order (m: prismatic)",
+            "",
+            "",
+            _ROBOT_CSV,
+        ),
+        Quantity("JOINTd_{rad_s,m_s}", "rad/s, m/s", "its rate", "Eq. 7", "", "torques --robot"),
+        Quantity("JOINTdd_{rad_s2,m_s2}", "rad/s2, m/s2", "its acceleration", "Eq. 7", "", "torques --robot"),
+        Quantity(
+            "tau{i}_N",
+            "N",
+            "effort of actuator i of a robot file that is a prismatic joint (tau{i}_Nm: a revolute one)",
+            "Eq. 3",
+            "",
+            _ROBOT_CSV,
+        ),
+        Quantity(
+            "position_error_m",
+            "m",
+            "|P simulated - P planned|, the task point's distance to its plan",
+            "",
+            "",
+            "simulation.csv (--robot)",
+        ),
+    ]
+
+
 CSV_COLUMNS: tuple[Quantity, ...] = (
     Quantity("time_s", "s", "time", "", "t", _BOTH),
     Quantity("x_m", "m", "x of C, the platform's point shared by legs 1 and 2", "", "x", _BOTH),
@@ -133,6 +169,7 @@ CSV_COLUMNS: tuple[Quantity, ...] = (
         "crossable",
         _TRAJ,
     ),
+    *_robot_columns(),
     Quantity("phi_error_rad", "rad", "phi simulated - phi planned", "", "phi_error", _SIM),
     Quantity(
         "closure_error_m",
@@ -457,6 +494,48 @@ JSON_KEYS: tuple[Quantity, ...] = (
                 "phi error over the runs",
             ),
             ("results.*.*.peak_tau_max", "N m", "largest peak |tau| over the runs"),
+        ],
+    ),
+    *_keys(
+        "singularities --robot --json",
+        [
+            ("robot", "", "the robot's name"),
+            ("pose", "m, m, rad", "the task pose asked for: x, y (and phi for a 3-DOF robot)"),
+            ("working_mode", "", "the working mode of the inverse geometry"),
+            ("assembly_mode", "", "the named assembly mode the pose is in, or null"),
+            ("joints.*", "rad, m", "every tree joint's coordinate at the pose, by its key in the file"),
+            (
+                "type2",
+                "1",
+                "Type 2 indicator, |det Phi_p| over the product of its columns' norms (0: singular)",
+                "Eq. 5",
+            ),
+            ("type1", "1", "Type 1 indicator, the same of K (0: singular)"),
+            (
+                "uncontrollable_twist",
+                "m/rad, m/rad, 1",
+                "t_s = f_p v_p (v_p the unit kernel of Phi_p): the task twist that spans ker A",
+                "Eq. 5",
+            ),
+            ("loops", "", "the loops (their cut joints) concerned by the Type 2 singularity"),
+            ("legs", "", "the actuated joints concerned by the Type 1 singularity"),
+        ],
+    ),
+    *_keys(
+        "simulate --robot summary.json",
+        [
+            ("simulation.robot", "", "the robot's name"),
+            ("simulation.robot_file", "", "the robot file simulated"),
+            ("simulation.trajectory", "", "the trajectory CSV followed"),
+            ("simulation.peak_position_error", "m", "max |P simulated - P planned|"),
+            ("simulation.peak_angle_error", "rad", "max |phi simulated - phi planned| (3-DOF), or null"),
+            ("simulation.peak_tau", "N m", "max |tau_i| applied per actuator (N for a prismatic one)"),
+            ("simulation.tracked", "", "the run completed within the tolerance"),
+            (
+                "simulation.tolerance",
+                "m, rad",
+                "|P error| and |phi error| above which the run does not track",
+            ),
         ],
     ),
 )
