@@ -40,8 +40,7 @@ TEMPLATE = """\
 
 [robot]
 name = "my_five_bar"                     # required: the robot's name (no file path)
-source = "the Scherbot: Bordalba, Porta, Ros, collocation_constrained_systems, model Scherbot2"
-                                         # optional: the citation of the numbers
+source = "Bordalba, Porta, Ros: model Scherbot2"   # optional: the citation of the numbers
 
 [gravity]
 vector = [0.0, -9.81]                    # m/s^2 in the base frame: [0, 0] for a horizontal robot
@@ -109,11 +108,11 @@ type = "revolute"
 parent = "proximal2.end"
 child = "distal2.start"
 
-[joints.P]                               # the joint that closes the loop (not in the tree): its
-type = "revolute"                        # two points must coincide, two closure equations
+[joints.P]                               # the joint that closes the loop (not in the tree)
+type = "revolute"
 parent = "distal1.end"
 child = "distal2.end"
-closes_loop = true
+closes_loop = true                       # a cut joint: its two points must coincide (2 equations)
 
 [joints.load]                            # a rigid attachment: no coordinate
 type = "fixed"
@@ -126,13 +125,14 @@ point = "distal1.end"                    # x, y of this point (m): P
 # angle = "platform"                     # a 3-DOF robot: phi, the angle of this body's frame (rad)
 
 [home]                                   # a regular pose where the robot is assembled in its
-x = 0.06                                 # default modes (m; phi_deg or phi_rad for a 3-DOF robot)
-y = 0.08
+                                         # default modes (phi_deg or phi_rad too for a 3-DOF robot)
+x = 0.06                                 # m
+y = 0.08                                 # m
 
 [working_modes]                          # branches of the inverse geometry: the sign of sin of the
 default = "elbows_out"                   # relative angle at each named joint (the elbows)
-elbows_out = { q21 = -1, q22 = 1 }
-elbows_in = { q21 = 1, q22 = -1 }
+elbows_out = { q21 = -1, q22 = 1 }       # A1 left of O1 -> P, A2 right of O2 -> P
+elbows_in = { q21 = 1, q22 = -1 }        # both elbows folded inwards
 
 [assembly_modes]                         # branches of the direct geometry: the sign of sin of the
 default = "down"                         # angle at P (distal2's to distal1's); the default is home's
