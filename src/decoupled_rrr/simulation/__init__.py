@@ -9,7 +9,9 @@ this project wrote. Three pieces:
   ``Plan`` or a plan folder read by ``read_plan`` (or ``design, trajectory, tau``); the
   :class:`SimulationResult` says in one line whether it ``tracked`` the plan (``outcome``);
 * :func:`kkt_torques` computes the torques implied by MuJoCo's own model (mass matrix, bias
-  forces, constraint Jacobian) by a KKT solve, to check :func:`~decoupled_rrr.dynamics.inverse_dynamics`.
+  forces, constraint Jacobian) by a KKT solve, to check :func:`~decoupled_rrr.dynamics.inverse_dynamics`;
+* any robot from its file (``docs/robots.md``): :func:`build_robot_mjcf` (:mod:`.mjcf_robot`),
+  :func:`robot_kkt_torques` (:mod:`.robot_kkt`) and :func:`simulate_robot` (:mod:`.robot_run`).
 
 Modules: :mod:`.settings` (constants, option enums, the lazy MuJoCo import), :mod:`.mjcf` (the
 model), :mod:`.kkt` (MuJoCo's Jacobians, the assembled state, the KKT torques), :mod:`.reference`
@@ -81,6 +83,9 @@ __getattr__, __dir__, __all__ = lazy_exports(
     {
         ".settings": "Integrator Interpolation ControlHold DEFAULT_TIMESTEP PHI_TOLERANCE CROSSING_WINDOW JOINTS ACTUATED INERTIA_EPS _mujoco",
         ".mjcf": "build_mjcf load_model",
+        ".mjcf_robot": "build_robot_mjcf load_robot_model mujoco_index MujocoIndex",
+        ".robot_kkt": "RobotKKT robot_kkt_torques robot_assembled_state robot_closure_errors",
+        ".robot_run": "simulate_robot RobotSimulation",
         ".kkt": "assembled_state closure_errors KKTTorques kkt_torques",
         ".result": "SimulationResult simulation_summary",
         ".run": "simulate",
