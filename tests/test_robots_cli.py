@@ -472,3 +472,38 @@ def test_simulate_a_robot_refuses_bad_input(tmp_path):
         "--feedback",
     )
     assert not (tmp_path / "r").exists()
+
+
+def test_torques_of_a_robot_warn_in_the_files_terms_on_a_singular_sample(tmp_path):
+    """A sample exactly on the Scherbot's Type 2 singularity (P on its mid-line, A1, P, A2 aligned),
+    crossed at speed without the jerk columns: the torque there is inf, written so, and the one-line
+    warning names the file's line and time (not the sample index)."""
+    from scipy.optimize import brentq
+
+    robot = load_robot(SCHERBOT)
+    tree = robot.model.tree
+
+    def det(y):
+        kin = robot.model.kinematics(robot.inverse_geometry([[0.06, y]]))
+        return float(np.linalg.det(kin.Phi_q[:, :, tree.passive])[0])
+
+    y = brentq(det, 0.17, 0.19, xtol=1e-16)
+    assert float(robot.singularities([0.06, y])["type2"]) < 1e-9  # not vacuous: on the singularity
+    traj = tmp_path / "through.csv"
+    write_csv_table(
+        traj,
+        input_columns(robot),
+        [[0.0, 0.06, 0.17, 0, 0.1, 0, 0], [0.5, 0.06, 0.175, 0, 0.1, 0, 0], [1.0, 0.06, y, 0, 0.1, 0, 0]],
+    )
+    out = tmp_path / "tau.csv"
+    p = run("torques", "--robot", SCHERBOT, "--trajectory", traj, "--output", out)
+    assert p.returncode == 0, p.stderr
+    (line,) = p.stderr.strip().splitlines()
+    assert line.startswith("decoupled-rrr torques: warning: ") and "through.csv" in line, line
+    assert "line 4 (t = 1 s)" in line and "sample 2" not in line, line
+    _, rows = read_csv(out)
+    assert (
+        np.isinf(rows[2, 13:15]).all()
+        and np.isfinite(rows[:2, 13:15]).all()
+        and rows[:, -1].tolist() == [1, 1, 0]
+    )

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError, UnreachableError
+from ..errors import InputError
 from .common import STDOUT_HELP, command_parser, output_path, write_output
 
 __all__ = [
@@ -186,14 +186,11 @@ def run_torques(args, robot) -> int:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             dyn = robot.inverse_dynamics(traj.x, traj.xd, traj.xdd, xddd=traj.xddd)
-    except UnreachableError as exc:
-        raise InputError(f"{args.trajectory}: {in_file_terms(exc, lines, traj.time)}") from None
-    except InputError as exc:
-        raise InputError(f"{args.trajectory}: {in_file_terms(exc, lines, traj.time)}") from None
+    except InputError as exc:  # an unreachable sample too: its line and time
+        raise InputError(f"{args.trajectory}: {in_file_terms(str(exc), lines, traj.time)}") from None
     for w in caught:  # re-issued in the file's terms (the command line prints each in one line)
-        warnings.warn(
-            type(w.message)(f"{args.trajectory}: {in_file_terms(w.message, lines, traj.time)}"), stacklevel=1
-        )
+        message = in_file_terms(str(w.message), lines, traj.time)
+        warnings.warn(w.category(f"{args.trajectory}: {message}"), stacklevel=1)
     write_output(out, lambda path: write_robot_torques_csv(path, robot, traj, dyn), say=lambda m: None)
     return 0
 
@@ -254,6 +251,10 @@ def run_simulate(args, robot) -> int:
     from .common import progress_wanted
     from .simulate import NOT_TRACKED, parse_feedback
 
+    if args.hold != "stage":
+        raise InputError(
+            "--hold is for the paper's robot; --robot sets the model's effort at every RK4 stage"
+        )
     if (args.trajectory is None) == (args.plan is None):
         raise InputError(
             "simulate --robot FILE takes one of --trajectory CSV and --plan DIR (its trajectory.csv)"
