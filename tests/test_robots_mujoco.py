@@ -272,3 +272,15 @@ def test_simulate_robot_refuses_bad_input():
         simulate_robot(robot, t, x[:1], z, z)
     with pytest.raises(InputError, match="feedback gains must be finite and >= 0"):
         simulate_robot(robot, t, x, z, z, feedback=(-1.0, 0.0))
+
+
+def test_the_api_takes_a_robot_file_path():
+    """build_robot_mjcf and simulate_robot take the file's path as well as its Robot."""
+    path = ROBOTS / "scherbot.toml"
+    assert build_robot_mjcf(path) == build_robot_mjcf(_robot("scherbot"))
+    t = np.array([0.0, 0.01])
+    x = np.array([[0.06, 0.08], [0.06, 0.08]])
+    run = simulate_robot(str(path), t, x, np.zeros_like(x), np.zeros_like(x))
+    assert (
+        run.robot == "scherbot" and run.completed and run.peak_position_error < 1e-9
+    )  # held at rest (4e-11 m: the soft connect)

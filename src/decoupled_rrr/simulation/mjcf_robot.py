@@ -93,6 +93,15 @@ def _sites(body, indent: str) -> list[str]:
     ]
 
 
+def as_robot(robot):
+    """A :class:`~decoupled_rrr.robots.Robot` as given, or the robot of a robot file's path."""
+    if hasattr(robot, "description") and hasattr(robot, "model"):
+        return robot
+    from ..robots import load_robot
+
+    return load_robot(robot)
+
+
 def _assembled_q(robot, pose, working) -> np.ndarray:
     """q (n,) of the tree at ``pose`` (the file's home by default) in a working mode."""
     d = robot.dof
@@ -118,8 +127,8 @@ def build_robot_mjcf(
 
     Parameters
     ----------
-    robot : Robot
-        From :func:`~decoupled_rrr.robots.load_robot`.
+    robot : Robot or path
+        From :func:`~decoupled_rrr.robots.load_robot`, or a robot file's path.
     pose : array_like, shape (d,), optional
         Task pose of the assembly (m, m[, rad]); default the file's ``[home]``. ``qpos0`` is the
         tree's q there (the model's inverse geometry).
@@ -139,6 +148,7 @@ def build_robot_mjcf(
         q), motors ``tau1..tau_d``, sites ``BODY.POINT`` and ``task``, equality constraints
         ``close_JOINT``.
     """
+    robot = as_robot(robot)
     q = _assembled_q(robot, pose, working)
     timestep = float(timestep)
     if not (timestep > 0 and math.isfinite(timestep)):

@@ -42,7 +42,7 @@ import numpy as np
 from .. import checks
 from ..display import html_table, numbers, short_repr
 from ..errors import InputError
-from .mjcf_robot import _compiled, build_robot_mjcf, mujoco_index
+from .mjcf_robot import _compiled, as_robot, build_robot_mjcf, mujoco_index
 from .recording import _record
 from .reference import _Hermite
 from .robot_kkt import robot_assembled_state
@@ -190,7 +190,8 @@ def simulate_robot(
 
     Parameters
     ----------
-    robot : Robot
+    robot : Robot or path
+        From :func:`~decoupled_rrr.robots.load_robot`, or a robot file's path.
     time : array_like, shape (N,)
         Sample times, strictly increasing (s), N >= 2.
     x, xd, xdd : array_like, shape (N, d)
@@ -220,6 +221,7 @@ def simulate_robot(
         singularity, or a Type 2 one it does not cross with finite efforts).
     """
     mujoco = _mujoco()
+    robot = as_robot(robot)
     fb = _checked_feedback(feedback)
     dt = DEFAULT_TIMESTEP if dt is None else float(dt)
     if not (dt > 0 and math.isfinite(dt)):
