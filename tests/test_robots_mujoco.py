@@ -48,10 +48,10 @@ def _robot(name: str) -> Robot:
     return load_robot(ROBOTS / f"{name}.toml")
 
 
-def random_motion(robot: Robot, rng, *, duration=2.0, samples=401):
+def random_motion(robot: Robot, rng, *, duration=2.0, samples=401, amplitude=None):
     """A sum of three random sines per task coordinate about home: (t, x, xd, xdd), each (N, d), and
     the smallest Type 2 and Type 1 ratios on it (checked away from both singularities)."""
-    amp = np.asarray(AMPLITUDE[robot.name]) / 3.0
+    amp = np.asarray(AMPLITUDE[robot.name] if amplitude is None else amplitude) / 3.0
     d = robot.dof
     t = np.linspace(0.0, duration, samples)
     A = rng.uniform(-1.0, 1.0, (3, d)) * amp
@@ -284,3 +284,25 @@ def test_the_api_takes_a_robot_file_path():
     assert (
         run.robot == "scherbot" and run.completed and run.peak_position_error < 1e-9
     )  # held at rest (4e-11 m: the soft connect)
+
+
+def test_a_3prr_with_prismatic_actuators_in_mujoco(tmp_path, rng):
+    """Slides in the MJCF: the 3-PRR of tests/test_robots_pinocchio.py (prismatic actuators, two
+    carriages with turned frames, gravity, 2 N s/m viscous friction) has MuJoCo's KKT efforts
+    equal to the model's at random regular states, and MuJoCo driven by them tracks its motion."""
+    path = tmp_path / "3prr.toml"
+    path.write_text(pytest.importorskip("test_robots_pinocchio").PRR)
+    robot = load_robot(path)
+    m = mujoco.MjModel.from_xml_string(build_robot_mjcf(robot))
+    assert sorted(m.jnt_type.tolist()).count(mujoco.mjtJoint.mjJNT_SLIDE) == 3
+    data = mujoco.MjData(m)
+    index = mujoco_index(m, robot)
+    t, x, xd, xdd = random_motion(robot, rng, samples=21, amplitude=(0.01, 0.01, 0.05))
+    theirs = np.array(
+        [robot_kkt_torques(m, data, robot, index, *s).tau for s in zip(x, xd, xdd, strict=True)]
+    )
+    ours = robot.inverse_dynamics(x, xd, xdd).tau
+    assert np.abs(theirs).max() > 1.0  # not vacuous: gravity and friction on the carriages (N)
+    assert (np.abs(ours - theirs).max(-1) / np.abs(theirs).max(-1)).max() < RTOL
+    run = simulate_robot(robot, t[:6], x[:6], xd[:6], xdd[:6])  # 0.5 s
+    assert run.completed and run.peak_position_error < 1e-6 and run.peak_angle_error < 1e-6
