@@ -33,7 +33,7 @@ _best = best_of  # (seconds, result) of the best of ``repeat`` calls
 
 def run() -> dict:
     from decoupled_rrr.design import PAPER_DESIGN
-    from decoupled_rrr.files.plans import write_plan
+    from decoupled_rrr.formats.plans import write_plan
     from decoupled_rrr.planning import MotionSpec, plan_motion
     from decoupled_rrr.planning.spec import load_spec as load_motion_spec
     from decoupled_rrr.robustness import RobustnessSpec, run_robustness

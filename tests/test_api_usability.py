@@ -20,8 +20,8 @@ from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE, load_design
 from decoupled_rrr.display import html_table
 from decoupled_rrr.dynamics import inverse_dynamics
 from decoupled_rrr.errors import InputError
-from decoupled_rrr.files.json_io import json_ready
-from decoupled_rrr.files.plans import read_plan, write_plan
+from decoupled_rrr.formats.plans import read_plan, write_plan
+from decoupled_rrr.io.json_io import json_ready
 from decoupled_rrr.kinematics import kinematic_matrices
 from decoupled_rrr.planning import Method, plan_paper
 from decoupled_rrr.planning.poles import torque_line

@@ -103,7 +103,7 @@ def test_the_rule_catches_an_upward_import(tmp_path):
     )
     up = _upward(f, "decoupled_rrr.planning.fake")
     assert len(up) == 2 and "decoupled_rrr.report" in up[0] and "decoupled_rrr.simulation" in up[1], up
-    assert _layer("decoupled_rrr.files.plans") == 7 and _layer("decoupled_rrr.files.atomic") == 0
+    assert _layer("decoupled_rrr.formats.plans") == 7 and _layer("decoupled_rrr.io.atomic") == 0
 
 
 def test_no_module_over_500_lines():

@@ -24,7 +24,7 @@ import pytest
 
 from decoupled_rrr.cli import COMMANDS, main, split_tuples
 from decoupled_rrr.design import PAPER_DESIGN, Design, design_to_toml, load_design
-from decoupled_rrr.files.plans import find_simulation, new_simulation_folder, read_simulation, write_plan
+from decoupled_rrr.formats.plans import find_simulation, new_simulation_folder, read_simulation, write_plan
 from decoupled_rrr.planning import MotionSpec, plan_motion
 
 EXE = shutil.which("decoupled-rrr", path=str(Path(sys.executable).parent)) or "decoupled-rrr"

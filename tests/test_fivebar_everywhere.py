@@ -183,7 +183,7 @@ def test_robustness_study_on_a_five_bar_plan_matches_direct_runs(tmp_path, examp
     pytest.importorskip("mujoco")
     pytest.importorskip("dask")
     from decoupled_rrr import robustness as rb
-    from decoupled_rrr.files.plans import write_plan
+    from decoupled_rrr.formats.plans import write_plan
     from decoupled_rrr.simulation.closed_loop import run_closed_loop
     from decoupled_rrr.simulation.conditions import Conditions, ControllerSpec
 
@@ -332,7 +332,7 @@ def test_robustness_command_prints_each_kind_of_crossing_made(tmp_path, example_
     import io
 
     from decoupled_rrr.cli import main
-    from decoupled_rrr.files.plans import write_plan
+    from decoupled_rrr.formats.plans import write_plan
 
     write_plan(example_plan, tmp_path / "fb")
     out = io.StringIO()

@@ -7,7 +7,7 @@ import stat
 
 import pytest
 
-from decoupled_rrr.files.atomic import atomic_dir, atomic_path, atomic_write_text
+from decoupled_rrr.io.atomic import atomic_dir, atomic_path, atomic_write_text
 
 
 def _umask():

@@ -18,7 +18,7 @@ from pandas.testing import assert_frame_equal
 from decoupled_rrr import robustness as rb
 from decoupled_rrr.design import PAPER_DESIGN
 from decoupled_rrr.errors import InputError
-from decoupled_rrr.files.plans import write_plan
+from decoupled_rrr.formats.plans import write_plan
 from decoupled_rrr.planning import MotionSpec, plan_motion
 from decoupled_rrr.planning.spec import load_spec as load_motion_spec
 from decoupled_rrr.simulation.closed_loop import run_closed_loop

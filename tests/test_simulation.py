@@ -372,7 +372,7 @@ def assert_clean_error(p, *needles):
 
 
 def write_plan_folder(plan, folder):
-    from decoupled_rrr.files.plans import write_plan
+    from decoupled_rrr.formats.plans import write_plan
 
     write_plan(plan, folder)
     return folder

@@ -34,8 +34,8 @@ from decoupled_rrr.cli import main
 from decoupled_rrr.cli.guard import run_command
 from decoupled_rrr.design import PAPER_DESIGN, load_design, save_design
 from decoupled_rrr.errors import InputError, SingularityWarning
-from decoupled_rrr.files import plans
-from decoupled_rrr.files.plans import PLAN_FILES, spec_to_toml, write_plan
+from decoupled_rrr.formats import plans
+from decoupled_rrr.formats.plans import PLAN_FILES, spec_to_toml, write_plan
 from decoupled_rrr.planning import CPath, Method, MotionSpec, Objective, plan_motion
 from decoupled_rrr.planning.spec import load_spec
 from decoupled_rrr.singularities import orientation_singularities

@@ -20,7 +20,7 @@ from test_trust_cli import COLS, HEALTH, PHI_S, ROOT, SMALL, cli, csv_file, no_p
 
 from decoupled_rrr.design import PAPER_DESIGN, save_design
 from decoupled_rrr.errors import DesignError, InputError
-from decoupled_rrr.files.plans import PLAN_FILES, read_trajectory_csv, write_plan
+from decoupled_rrr.formats.plans import PLAN_FILES, read_trajectory_csv, write_plan
 from decoupled_rrr.planning import MotionSpec, plan_motion
 
 

@@ -17,16 +17,16 @@ from test_trust_cli import ROOT, cli, one_line
 
 from decoupled_rrr.design import PAPER_DESIGN
 from decoupled_rrr.errors import InputError
-from decoupled_rrr.files import units
-from decoupled_rrr.files.plans import read_plan, write_plan
-from decoupled_rrr.files.simulation_csv import SIMULATION_COLUMNS
-from decoupled_rrr.files.trajectory_csv import (
+from decoupled_rrr.formats.plans import read_plan, write_plan
+from decoupled_rrr.formats.simulation_csv import SIMULATION_COLUMNS
+from decoupled_rrr.formats.trajectory_csv import (
     INPUT_COLUMNS,
     JERK_COLUMNS,
     OUTPUT_COLUMNS,
     read_trajectory_csv,
     write_csv_table,
 )
+from decoupled_rrr.io import units
 from decoupled_rrr.planning import MotionSpec, plan_motion
 from decoupled_rrr.planning.spec import load_spec
 
@@ -56,7 +56,7 @@ def numeric(v) -> bool:
 def test_the_docs_table_is_the_code_table():
     text = DOC.read_text()
     m = re.search(
-        r"<!-- units table: files.units.markdown_table\(\) -->\n(.*?)<!-- end of the units table -->",
+        r"<!-- units table: io.units.markdown_table\(\) -->\n(.*?)<!-- end of the units table -->",
         text,
         re.S,
     )

@@ -2,7 +2,7 @@
 
 Each check returns the value converted (float, int, tuple) or raises
 :class:`~decoupled_rrr.errors.InputError` (or the caller's subclass) that starts with the value's
-name: ``"turns must be a finite number, got nan"``. :class:`~decoupled_rrr.files.toml_schema.Table`
+name: ``"turns must be a finite number, got nan"``. :class:`~decoupled_rrr.io.toml_schema.Table`
 adds the file and the section to the same messages.
 
 Examples

@@ -92,7 +92,7 @@ def design_from(args) -> Design:
 
 
 def design_for_plan(args, plan, *, say=print) -> Design:
-    """The design to use with a plan folder (a :class:`~decoupled_rrr.files.plans.PlanFiles`):
+    """The design to use with a plan folder (a :class:`~decoupled_rrr.formats.plans.PlanFiles`):
     ``--design FILE`` if given, else the folder's ``design.toml``, else (a folder written before
     plan folders held their design) the paper's robot. Says which in one line, ``design: ...``.
     """

@@ -30,7 +30,7 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     from ..design import design_to_toml
-    from ..files.atomic import atomic_write_text
+    from ..io.atomic import atomic_write_text
 
     out = output_path(args.output, folder=False, stdout=True)
     if args.template and args.design:

@@ -59,8 +59,8 @@ def add_parser(sub) -> None:
 
 
 def run_singularities(args) -> int:
-    from ..files.json_io import dumps
-    from ..files.units import with_units
+    from ..io.json_io import dumps
+    from ..io.units import with_units
     from ..singularities import full_rotation, orientation_singularities, require_reachable
 
     design = design_from(args)
@@ -121,7 +121,7 @@ def in_file_terms(message: str, lines, time) -> str:
 
 def run_torques(args) -> int:
     from ..dynamics import inverse_dynamics
-    from ..files.plans import MAX_ROWS, read_trajectory_csv, write_torques_csv
+    from ..formats.plans import MAX_ROWS, read_trajectory_csv, write_torques_csv
 
     out = output_path(args.output, folder=False, stdout=True)
     if args.max_rows is not None and args.max_rows < 1:

@@ -76,7 +76,7 @@ def _g(v) -> str:
 
 
 def run_plan(args) -> int:
-    from ..files.plans import check_plan_folder, write_plan
+    from ..formats.plans import check_plan_folder, write_plan
     from ..planning import MotionSpec, plan_motion
     from ..planning.poles import torque_line
     from ..planning.spec import load_spec

@@ -97,7 +97,7 @@ def run(args) -> int:
     spec = load_spec(args.spec) if args.spec else RobustnessSpec(seed=0, seeds=DEFAULT_SEEDS)
     if args.seeds is not None:
         spec = spec.with_seeds(args.seeds)
-    from ..files.plans import read_plan
+    from ..formats.plans import read_plan
 
     design = design_for_plan(args, read_plan(args.plan[0]), say=lambda m: None if args.quiet else print(m))
     result = run_robustness(

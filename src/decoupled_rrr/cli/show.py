@@ -69,7 +69,7 @@ def run(args) -> int:
     if args.dpi < 10 or args.dpi > 1200:
         raise InputError(f"--dpi must be in [10, 1200], got {args.dpi}")
     fig = plan_figure(folder) if kind == "plan" else simulation_figure(folder)
-    from ..files.atomic import atomic_path
+    from ..io.atomic import atomic_path
 
     with atomic_path(out) as tmp:
         fig.savefig(tmp, format=out.suffix[1:].lower(), dpi=args.dpi)
@@ -96,7 +96,7 @@ def plan_figure(folder: Path):
     import matplotlib
 
     from ..figures.plots import _STYLE, COLORS, _figure, _mark_singular, _torque_axis
-    from ..files.plans import read_plan
+    from ..formats.plans import read_plan
 
     view = _plan_view(read_plan(folder))
     with matplotlib.rc_context(_STYLE):
@@ -117,7 +117,7 @@ def plan_figure(folder: Path):
 def simulation_figure(folder: Path):
     """The tracking errors of the run in ``folder`` (a simulation folder); a Figure."""
     from ..figures.tracking import tracking_error_figure
-    from ..files.plans import find_simulation, read_plan, read_simulation, read_summary
+    from ..formats.plans import find_simulation, read_plan, read_simulation, read_summary
 
     csv = find_simulation(folder)
     cols = read_simulation(csv)

@@ -56,7 +56,7 @@ def _positive(args, option: str):
 
 def run_export(args) -> int:
     """``decoupled-rrr export-mjcf``."""
-    from ..files.atomic import atomic_write_text
+    from ..io.atomic import atomic_write_text
     from ..simulation import _mujoco, build_mjcf
 
     out = output_path(args.output, folder=False, stdout=True)
@@ -64,7 +64,7 @@ def run_export(args) -> int:
     if args.pose is not None and not all(map(math.isfinite, args.pose)):
         raise InputError(f"--pose X Y PHI must be finite, got {' '.join(map(str, args.pose))}")
     if args.pose is not None:  # PHI has no unit on the command line: 90 is degrees typed where rad is read
-        from ..files.units import plausible_radians
+        from ..io.units import plausible_radians
 
         plausible_radians(args.pose[2], "--pose PHI")
     text = build_mjcf(design, args.pose, torque_limit=args.torque_limit, timestep=args.timestep)
@@ -81,7 +81,7 @@ def simulation_output(args, plan_folder: Path) -> Path:
     """The folder a simulation writes: ``--output DIR`` (an existing one only with ``--force``), else a new
     ``simulation/`` in the plan folder (``simulation-2/``, ... when taken): never an old run overwritten."""
     if args.output is None:
-        from ..files.plans import new_simulation_folder
+        from ..formats.plans import new_simulation_folder
 
         return new_simulation_folder(plan_folder)
     out = output_path(args.output, folder=True)
@@ -125,7 +125,7 @@ def lost_line(result) -> str:
 
 def run_simulate(args) -> int:
     """``decoupled-rrr simulate``."""
-    from ..files.plans import MAX_ROWS, read_plan, write_simulation
+    from ..formats.plans import MAX_ROWS, read_plan, write_simulation
     from ..simulation import simulate, simulation_summary
 
     fb = None if args.feedback is None else parse_feedback(args.feedback)
@@ -165,7 +165,7 @@ def run_simulate(args) -> int:
 
 def add_parser(subparsers) -> None:
     """Register ``export-mjcf`` and ``simulate`` on the CLI's sub-parsers."""
-    from ..files.plans import MAX_ROWS
+    from ..formats.plans import MAX_ROWS
     from ..simulation.run import MAX_STEPS
     from ..simulation.settings import DEFAULT_TIMESTEP, ControlHold
 

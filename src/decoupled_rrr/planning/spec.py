@@ -340,11 +340,11 @@ def load_spec(path) -> MotionSpec:
     """Read a motion spec (TOML, ``examples/*.toml``) into a :class:`MotionSpec`.
 
     Every angle carries its unit in its key, degrees or radians (``start_deg`` or ``start_rad``,
-    ``arc_deg`` or ``arc_rad``: :meth:`~decoupled_rrr.files.toml_schema.Table.angle`); the spec holds
+    ``arc_deg`` or ``arc_rad``: :meth:`~decoupled_rrr.io.toml_schema.Table.angle`); the spec holds
     radians. Unknown keys or sections, an angle without its unit or given twice, wrong types and bad
     values raise :class:`InputError` naming the key and the file.
     """
-    from ..files.toml_schema import Table, read_toml
+    from ..io.toml_schema import Table, read_toml
 
     root = Table(read_toml(path, "spec file"), file=path)
     phi, c, o, lim = (root.section(name) for name in ("phi", "crossing", "optimal", "limits"))

@@ -24,7 +24,7 @@ reference: it opens offline and makes no network request.
 
 The paper's printed values appear in the report beside the model's, each with its source in the
 paper; every number of ours is computed at run time. The whole folder is built in a temporary
-folder beside the target and moved into place at the end (:func:`decoupled_rrr.files.atomic.atomic_dir`):
+folder beside the target and moved into place at the end (:func:`decoupled_rrr.io.atomic.atomic_dir`):
 a run that fails or is interrupted leaves the previous folder, or none, never a half-written one.
 """
 
@@ -41,8 +41,8 @@ import numpy as np
 
 from ..design import PAPER_DESIGN, PAPER_START_POSE, Design
 from ..errors import InputError
-from ..files.atomic import atomic_dir, atomic_write_text
-from ..files.json_io import json_ready, write_json
+from ..io.atomic import atomic_dir, atomic_write_text
+from ..io.json_io import json_ready, write_json
 from ..planning import CPath, Method, MotionSpec, plan_motion, plan_paper
 from ..singularities import full_rotation, orientation_singularities
 from . import summary as _summary

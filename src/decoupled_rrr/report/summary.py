@@ -267,7 +267,7 @@ def _simulation_summary(run) -> dict:
 
 
 def summary(run) -> dict:
-    """The content of ``summary.json`` (before :func:`decoupled_rrr.files.json_io.json_ready`)."""
+    """The content of ``summary.json`` (before :func:`decoupled_rrr.io.json_io.json_ready`)."""
     c2, opt = run.plans["case2"], run.plans["optimal"]
     peak2, peako = float(np.max(c2.peak_tau)), float(np.max(opt.peak_tau))
     anim = run.animation

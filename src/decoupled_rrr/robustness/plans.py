@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..files.plans import read_plan
+from ..formats.plans import read_plan
 from .seeding import plan_digest
 
 __all__ = ["StudyPlan", "load_plans", "check_designs"]
@@ -100,7 +100,7 @@ def load_plans(folders) -> tuple[StudyPlan, ...]:
 
     Refuses (:class:`InputError`, naming the folder) none at all, the same folder twice, a plan
     whose torques are not finite (it meets a singularity it cannot cross) and whatever
-    :func:`~decoupled_rrr.files.plans.read_plan` refuses.
+    :func:`~decoupled_rrr.formats.plans.read_plan` refuses.
     """
     folders = [Path(f) for f in folders]
     if not folders:

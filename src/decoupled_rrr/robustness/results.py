@@ -25,8 +25,8 @@ from pathlib import Path
 import numpy as np
 
 from ..design import design_to_toml
-from ..files.atomic import atomic_path
-from ..files.json_io import write_json
+from ..io.atomic import atomic_path
+from ..io.json_io import write_json
 from ..sweep.store import write_parquet
 from .plots import plot_envelopes, plot_success
 from .stats import envelope, summarise

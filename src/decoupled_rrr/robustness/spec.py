@@ -25,7 +25,7 @@ import re
 from dataclasses import dataclass, field, fields
 
 from ..errors import InputError
-from ..files.toml_schema import Table, read_toml
+from ..io.toml_schema import Table, read_toml
 from ..simulation.conditions import Conditions, ControllerKind, ControllerSpec, Sensor
 
 __all__ = [

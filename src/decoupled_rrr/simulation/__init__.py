@@ -15,8 +15,8 @@ Modules: :mod:`.settings` (constants, option enums, the lazy MuJoCo import), :mo
 model), :mod:`.kkt` (MuJoCo's Jacobians, the assembled state, the KKT torques), :mod:`.reference`
 (torque interpolation, joint reference, PD law), :mod:`.recording` (the step loop's recorder),
 :mod:`.engine` (the default run's control table and rollout), :mod:`.run` (:func:`simulate`), :mod:`.result` (:class:`SimulationResult`, flips, the verdict).
-Plan folders are read by :mod:`decoupled_rrr.files.plans`, ``simulation.csv`` is written by
-:mod:`decoupled_rrr.files.simulation_csv`; the commands ``export-mjcf`` and ``simulate`` are
+Plan folders are read by :mod:`decoupled_rrr.formats.plans`, ``simulation.csv`` is written by
+:mod:`decoupled_rrr.formats.simulation_csv`; the commands ``export-mjcf`` and ``simulate`` are
 :mod:`decoupled_rrr.cli.simulate`.
 
 The model
@@ -84,7 +84,7 @@ __getattr__, __dir__, __all__ = lazy_exports(
         ".kkt": "assembled_state closure_errors KKTTorques kkt_torques",
         ".result": "SimulationResult simulation_summary",
         ".run": "simulate",
-        "..files.plans": "PlanFiles read_plan",
-        "..files.simulation_csv": "write_simulation_csv",
+        "..formats.plans": "PlanFiles read_plan",
+        "..formats.simulation_csv": "write_simulation_csv",
     },
 )

@@ -299,9 +299,9 @@ def _design_difference(a: Design, b: Design) -> str:
 
 def _from_plan(plan, design: Design | None, refs):
     """(design, trajectory, tau, (q_ref, qd_ref, qdd_ref)) of a :class:`~decoupled_rrr.planning.Plan`
-    or a plan folder read by :func:`~decoupled_rrr.files.plans.read_plan`; ``design``, if given,
+    or a plan folder read by :func:`~decoupled_rrr.formats.plans.read_plan`; ``design``, if given,
     must be the plan's own (refused in one line otherwise)."""
-    from ..files.plans import PlanFiles
+    from ..formats.plans import PlanFiles
     from ..planning.plan import Plan
 
     if isinstance(plan, Plan):
@@ -326,7 +326,7 @@ def _from_plan(plan, design: Design | None, refs):
         tr, tau, motion = plan.trajectory, plan.tau, (plan.q, plan.qd, plan.qdd)
     else:
         raise InputError(
-            "simulate takes a Plan (planning.plan_motion), a plan folder read by files.plans.read_plan, "
+            "simulate takes a Plan (planning.plan_motion), a plan folder read by formats.plans.read_plan, "
             f"or (design, trajectory, tau); got {type(plan).__name__}"
         )
     if design is not None and own is not None and design != own:
@@ -380,7 +380,7 @@ def simulate(
     """Drive the MuJoCo model with a plan's torques and record what it does.
 
     Call it as ``simulate(plan)`` with a :class:`~decoupled_rrr.planning.Plan` (from
-    ``plan_motion``) or a plan folder read by :func:`~decoupled_rrr.files.plans.read_plan` (its
+    ``plan_motion``) or a plan folder read by :func:`~decoupled_rrr.formats.plans.read_plan` (its
     trajectory, torques, joint reference and design), or as ``simulate(design, trajectory, tau)``.
     A design given with a plan (``simulate(plan, design=d)`` or ``simulate(d, plan)``) must be the
     plan's own: another is refused (:class:`InputError`, one line naming the fields that differ).

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from ..design import design_to_toml
-from ..files.atomic import atomic_path, atomic_write_text
-from ..files.json_io import write_json
+from ..io.atomic import atomic_path, atomic_write_text
+from ..io.json_io import write_json
 from .kernel import evaluate_points
 from .plots import plot_pareto, plot_slice
 from .sampling import make_design

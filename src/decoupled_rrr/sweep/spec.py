@@ -1,4 +1,4 @@
-"""The sweep spec: :class:`SweepSpec` and its TOML reader (on :class:`~decoupled_rrr.files.toml_schema.Table`)."""
+"""The sweep spec: :class:`SweepSpec` and its TOML reader (on :class:`~decoupled_rrr.io.toml_schema.Table`)."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ from pathlib import Path
 
 from ..design import PAPER_DESIGN, PAPER_START_POSE, Design, design_to_toml, load_design
 from ..errors import DesignError, InputError
-from ..files.json_io import json_ready
-from ..files.toml_schema import Table, read_toml
+from ..io.json_io import json_ready
+from ..io.toml_schema import Table, read_toml
 from ..singularities import FIVEBAR_TOL
 from .sampling import design_row, make_design, workspace_points, workspace_size
 from .settings import (

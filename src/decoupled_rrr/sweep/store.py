@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..files.atomic import atomic_path
-from ..files.json_io import dumps, json_ready
+from ..io.atomic import atomic_path
+from ..io.json_io import dumps, json_ready
 
 __all__ = ["META_KEY", "digest", "write_parquet", "write_part", "read_part"]
 

@@ -29,9 +29,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..io.atomic import atomic_path
+from ..io.units import ALIASES, canonical, format_cell
 from ..planning.spec import MAX_SAMPLES
-from .atomic import atomic_path
-from .units import ALIASES, canonical, format_cell
 
 __all__ = [
     "INPUT_COLUMNS",

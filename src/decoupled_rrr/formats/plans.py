@@ -1,6 +1,6 @@
 """Plan folders: what ``decoupled-rrr plan`` writes and ``simulate`` and ``robustness`` read.
 
-A plan folder is self-contained and written as a whole (:func:`~.atomic.atomic_dir`):
+A plan folder is self-contained and written as a whole (:func:`~decoupled_rrr.io.atomic.atomic_dir`):
 
 * ``trajectory.csv``: the samples with their torques (:mod:`.trajectory_csv`);
 * ``summary.json``: the plan's summary (:meth:`~decoupled_rrr.planning.Plan.summary`);
@@ -29,8 +29,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..errors import InputError
-from .atomic import atomic_dir
-from .json_io import write_json
+from ..io.atomic import atomic_dir
+from ..io.json_io import write_json
 from .trajectory_csv import (
     INPUT_COLUMNS,
     JERK_COLUMNS,
@@ -297,7 +297,7 @@ def read_plan(folder, *, max_rows: int = MAX_ROWS) -> PlanFiles:
 
     Required columns: time_s, x_m, y_m, phi_rad, their rates and accelerations, tau1_Nm..tau3_Nm;
     optional the jerks and q11_rad.., qd11_rad_s.., qdd11_rad_s2..; other columns are ignored; the
-    names written before issue 16 (t, x, ..., q1, tau1) are read as well (:data:`.units.ALIASES`).
+    names written before issue 16 (t, x, ..., q1, tau1) are read as well (:data:`decoupled_rrr.io.units.ALIASES`).
     Raises :class:`InputError` naming the file, the column or the line.
     """
     folder = Path(folder)
@@ -363,8 +363,8 @@ def find_simulation(folder) -> Path | None:
 def read_simulation(path) -> dict[str, np.ndarray]:
     """The columns of a ``simulation.csv`` by today's names (:data:`.simulation_csv.SIMULATION_COLUMNS`;
     the names written before issue 16 are read as well). Raises :class:`InputError` naming the file."""
+    from ..io.units import canonical
     from .simulation_csv import SIMULATION_COLUMNS
-    from .units import canonical
 
     path = Path(path)
     try:
