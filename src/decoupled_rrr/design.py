@@ -29,6 +29,8 @@ from pathlib import Path
 import numpy as np
 
 from .errors import DesignError
+from .io.atomic import atomic_write_text
+from .io.toml_schema import Table, read_toml
 
 __all__ = ["Design", "PAPER_DESIGN", "PAPER_START_POSE", "load_design", "save_design"]
 
@@ -239,8 +241,6 @@ def load_design(path: str | os.PathLike) -> Design:
     missing key, a wrong type or a list of the wrong length raises :class:`DesignError` naming the
     key and the file.
     """
-    from .io.toml_schema import Table, read_toml
-
     path = Path(path)
     root = Table(read_toml(path, "design file", DesignError), file=path, error=DesignError)
     kwargs = {}
@@ -335,6 +335,4 @@ working = [{", ".join(str(s) for s in d.working)}]        # +1: A_i on the left 
 
 def save_design(design: Design, path: str | os.PathLike) -> None:
     """Write a design as TOML, atomically (a temporary file renamed into place)."""
-    from .io.atomic import atomic_write_text
-
     atomic_write_text(path, design_to_toml(design))

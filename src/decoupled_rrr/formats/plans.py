@@ -28,9 +28,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..design import design_to_toml, load_design
 from ..errors import InputError
 from ..io.atomic import atomic_dir
 from ..io.json_io import write_json
+from ..io.units import canonical
+from ..planning.spec import PathKind, load_spec
+from .simulation_csv import SIMULATION_COLUMNS, write_simulation_csv
 from .trajectory_csv import (
     INPUT_COLUMNS,
     JERK_COLUMNS,
@@ -101,8 +105,6 @@ def spec_to_toml(spec: MotionSpec) -> str:
     :func:`decoupled_rrr.planning.spec.load_spec` reads it back to the same spec: floats are
     written with ``repr``, angles in degrees chosen so that ``math.radians`` gives the radians back.
     """
-    from ..planning.spec import PathKind
-
     out = [
         f'method = "{spec.method.value}"',
         f"duration = {_f(spec.duration)}",
@@ -196,8 +198,6 @@ def write_plan(plan, out_dir) -> dict:
     ones) do not survive, and a failure leaves it as it was. Refuses what
     :func:`check_plan_folder` refuses.
     """
-    from ..design import design_to_toml
-
     out_dir = check_plan_folder(out_dir)
     summary = plan.summary()
     design_text, spec_text = design_to_toml(plan.design), spec_to_toml(plan.spec)
@@ -278,15 +278,11 @@ class PlanFiles:
     @functools.cached_property
     def design(self) -> Design | None:
         """The design of ``design.toml`` (read when first asked for; None if the folder has none)."""
-        from ..design import load_design
-
         return None if self.design_file is None else load_design(self.design_file)
 
     @functools.cached_property
     def spec(self) -> MotionSpec | None:
         """The motion spec of ``spec.toml`` (read when first asked for; None if the folder has none)."""
-        from ..planning.spec import load_spec
-
         f = self.folder / "spec.toml"
         return load_spec(f) if f.is_file() else None
 
@@ -339,8 +335,6 @@ def new_simulation_folder(plan_folder) -> Path:
 def write_simulation(folder, result, summary: dict) -> None:
     """Write the simulation folder ``folder`` as a whole: ``simulation.csv`` of ``result`` (a
     :class:`~decoupled_rrr.simulation.SimulationResult`) and ``summary.json`` (``summary``)."""
-    from .simulation_csv import write_simulation_csv
-
     with atomic_dir(folder) as tmp:
         write_simulation_csv(tmp / "simulation.csv", result)
         write_json(tmp / "summary.json", summary)
@@ -363,9 +357,6 @@ def find_simulation(folder) -> Path | None:
 def read_simulation(path) -> dict[str, np.ndarray]:
     """The columns of a ``simulation.csv`` by today's names (:data:`.simulation_csv.SIMULATION_COLUMNS`;
     the names written before issue 16 are read as well). Raises :class:`InputError` naming the file."""
-    from ..io.units import canonical
-    from .simulation_csv import SIMULATION_COLUMNS
-
     path = Path(path)
     try:
         with open(path, encoding="utf-8-sig") as fh:

@@ -10,6 +10,7 @@ import numpy as np
 
 from .. import checks
 from ..errors import InputError
+from ..io.toml_schema import Table, read_toml
 from .laws import PhiLaw, septic_law
 
 __all__ = ["Method", "Objective", "PathKind", "CPath", "MotionSpec", "load_spec", "MAX_SAMPLES"]
@@ -344,8 +345,6 @@ def load_spec(path) -> MotionSpec:
     radians. Unknown keys or sections, an angle without its unit or given twice, wrong types and bad
     values raise :class:`InputError` naming the key and the file.
     """
-    from ..io.toml_schema import Table, read_toml
-
     root = Table(read_toml(path, "spec file"), file=path)
     phi, c, o, lim = (root.section(name) for name in ("phi", "crossing", "optimal", "limits"))
     kw = dict(
