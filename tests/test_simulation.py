@@ -421,8 +421,9 @@ def test_cli_simulate_a_plan_folder(tmp_path, case2):
     assert "tracked" in p.stdout
     assert json.loads((folder / "summary.json").read_text()) == before  # the plan folder is left as it was
     summary = json.loads((folder / "simulation" / "summary.json").read_text())  # the run's own folder
+    assert (before["kind"], summary["kind"]) == ("plan", "simulation")  # each folder's own kind (issue 20)
     for k, v in before.items():  # the plan's own entries are kept (the units gain the simulation's)
-        assert summary[k] == v or k == "units"
+        assert summary[k] == v or k in ("units", "kind")
     assert summary["units"] == {**before["units"], **summary["units"]}
     s = summary["simulation"]
     assert s["crossings_made"] is True

@@ -34,7 +34,7 @@ from decoupled_rrr.cli import main
 from decoupled_rrr.cli.guard import run_command
 from decoupled_rrr.design import PAPER_DESIGN, load_design, save_design
 from decoupled_rrr.errors import InputError, SingularityWarning
-from decoupled_rrr.formats import plans
+from decoupled_rrr.formats import folders, plans
 from decoupled_rrr.formats.plans import PLAN_FILES, spec_to_toml, write_plan
 from decoupled_rrr.planning import CPath, Method, MotionSpec, Objective, plan_motion
 from decoupled_rrr.planning.spec import load_spec
@@ -186,7 +186,7 @@ def test_a_failed_plan_leaves_the_old_folder_as_it_was(tmp_path, monkeypatch):
     def full(*args, **kw):
         raise OSError(errno.ENOSPC, "No space left on device", str(P / "summary.json"))
 
-    monkeypatch.setattr(plans, "write_json", full)
+    monkeypatch.setattr(folders, "write_json", full)  # the summary's writer (formats.folders.write_summary)
     code, _, err = cli("plan", "--output", P)
     assert code == 2 and "No space left on device" in one_line(err, "plan")
     assert {p.name: p.read_bytes() for p in P.iterdir()} == before

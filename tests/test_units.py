@@ -191,9 +191,9 @@ def test_a_plan_folder_written_the_old_way_reads_the_same(tmp_path):
     )
     (tmp_path / "old" / "trajectory.csv").write_text(text)
     old = read_plan(tmp_path / "old")
-    for field in ("tau", "q", "qd", "qdd"):
-        np.testing.assert_array_equal(getattr(old, field), getattr(new, field))
-        np.testing.assert_array_equal(getattr(new, field), getattr(plan.dynamics, field))
+    for field in ("tau", "q", "qd", "qdd"):  # a folder read back is a Plan (issue 21)
+        np.testing.assert_array_equal(getattr(old.dynamics, field), getattr(new.dynamics, field))
+        np.testing.assert_array_equal(getattr(new.dynamics, field), getattr(plan.dynamics, field))
     np.testing.assert_array_equal(old.trajectory.x, plan.trajectory.x)
     np.testing.assert_array_equal(old.trajectory.xddd, plan.trajectory.xddd)
     # torques on the old file: today's header, the same numbers
@@ -260,7 +260,7 @@ def test_csv_cells_read_back_bit_identical_and_shortest(tmp_path):
     }
     assert "0" in cells and not cells & {"-0.0", "-0", "0.0"}  # the rest state's zeros, signed or not: 0
     assert np.signbit(plan.dynamics.tau[0]).any()  # not vacuous: the model gives -0.0 there
-    np.testing.assert_array_equal(read_plan(tmp_path / "P").tau, plan.dynamics.tau)
+    np.testing.assert_array_equal(read_plan(tmp_path / "P").dynamics.tau, plan.dynamics.tau)
 
 
 # ---- 4. spec TOMLs: every angle names its unit ------------------------------------------------

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import importlib
 
-__all__ = ["lazy_exports"]
+__all__ = ["lazy_exports", "require"]
 
 
 def lazy_exports(package: str, table: dict[str, str]):
@@ -46,6 +46,17 @@ def lazy_exports(package: str, table: dict[str, str]):
         return sorted(set(namespace) | set(names))
 
     return __getattr__, __dir__, [n for n in names if not n.startswith("_")]
+
+
+def require(*modules: str) -> None:
+    """Import each optional module now, so that a missing or broken extra ends a command before any
+    work (an ``ImportError`` naming it; the command line says which extra installs it), not after
+    hours of it. The modules stay imported for their later use.
+
+    >>> require("json", "math")
+    """
+    for m in modules:
+        importlib.import_module(m)
 
 
 def __getattr__(name: str):

@@ -7,7 +7,9 @@ missing optional extra is named before any work, every input or output error is 
 each, an interrupt exits with 130, and no traceback is shown unless ``--debug`` asks for it.
 Output paths are checked before any work (:func:`.common.output_path`: ``--output -`` is standard
 output for a command that writes one file, refused for a folder; a missing parent folder is
-created one level deep only).
+created one level deep only), and an output folder is replaced, or resumed in, only if it is empty
+or of the command's own kind (:func:`decoupled_rrr.formats.folders.claim_folder`, called by the
+library writer itself). Numeric options are bounded at parsing (:func:`.common.bounded`).
 
 Start-up: :data:`COMMANDS` is a static table of the commands and their one-line helps, so
 ``decoupled-rrr --help`` imports no command module, and a command imports only its own module.

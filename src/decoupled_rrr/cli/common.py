@@ -1,4 +1,5 @@
-"""What several commands share: ``--design``, the design a plan folder names, and output paths.
+"""What several commands share: ``--design``, a plan folder read on its design, bounded numeric
+options (:func:`bounded`, refused at parsing in one line naming the option) and output paths.
 
 Output paths (``--output``) are checked before any work (:func:`output_path`):
 
@@ -13,6 +14,7 @@ Output paths (``--output``) are checked before any work (:func:`output_path`):
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 from pathlib import Path
@@ -25,7 +27,8 @@ __all__ = [
     "add_progress_option",
     "progress_wanted",
     "design_from",
-    "design_for_plan",
+    "read_plan_folder",
+    "bounded",
     "output_path",
     "write_output",
     "STDOUT",
@@ -91,22 +94,48 @@ def design_from(args) -> Design:
     return load_design(args.design) if getattr(args, "design", None) else PAPER_DESIGN
 
 
-def design_for_plan(args, plan, *, say=print) -> Design:
-    """The design to use with a plan folder (a :class:`~decoupled_rrr.formats.plans.PlanFiles`):
-    ``--design FILE`` if given, else the folder's ``design.toml``, else (a folder written before
-    plan folders held their design) the paper's robot. Says which in one line, ``design: ...``.
-    """
-    if getattr(args, "design", None):
-        say(f"design: {args.design} (--design)")
-        return load_design(args.design)
-    if plan.design is not None:
-        say(f"design: {plan.design_file}")
-        return plan.design
-    say(
-        f"design: the paper's robot (Section 3.2): {plan.folder} has no design.toml; give --design FILE "
-        "if the plan was made for another design"
-    )
-    return PAPER_DESIGN
+def read_plan_folder(args, folder, *, say=print, max_rows: int | None = None):
+    """The plan folder ``folder`` read back (:func:`~decoupled_rrr.formats.plans.read_plan`, a
+    :class:`~decoupled_rrr.planning.Plan`) on the design of ``--design FILE`` if given, else on the
+    folder's ``design.toml`` (a folder without one is refused: ``--design`` must say which robot).
+    Says which design in one line, ``design: ...``."""
+    from ..formats.plans import MAX_ROWS, read_plan
+
+    given = getattr(args, "design", None)
+    plan = read_plan(folder, design=load_design(given) if given else None, max_rows=max_rows or MAX_ROWS)
+    say(f"design: {given} (--design)" if given else f"design: {Path(folder) / 'design.toml'}")
+    return plan
+
+
+def bounded(kind: type = int, *, minimum=None, maximum=None, above=None):
+    """An argparse ``type``: the option's text read as ``kind`` (int or float, finite) and refused
+    unless ``minimum <= value <= maximum`` (``above < value``), in one line naming the option
+    (``argument --seeds: must be an integer >= 1, got 0``)."""
+    what = "an integer" if kind is int else "a number"
+    bounds = [
+        f"{sign} {v if isinstance(v, int) else f'{v:g}'}"
+        for sign, v in ((">=", minimum), (">", above), ("<=", maximum))
+        if v is not None
+    ]
+    must = f"must be {what}" + (" " + " and ".join(bounds) if bounds else "")
+
+    def parse(text: str):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{must}, got {text!r}") from None
+        if kind is float and not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"{must}, got {text!r}")
+        if (
+            (minimum is not None and v < minimum)
+            or (maximum is not None and v > maximum)
+            or (above is not None and not v > above)
+        ):
+            raise argparse.ArgumentTypeError(f"{must}, got {text}")
+        return v
+
+    parse.__name__ = kind.__name__  # argparse names the type in its own messages
+    return parse
 
 
 def output_path(value, *, folder: bool, option: str = "--output", stdout: bool = False) -> Path:
@@ -174,10 +203,21 @@ def write_output(out: Path, write, *, say=print) -> None:
         sys.stdout.flush()
 
 
+def _scheduler(text: str) -> str:
+    """argparse ``type`` of ``--scheduler``: a local scheduler's name or an address, else refused."""
+    from ..sweep.settings import check_scheduler
+
+    try:
+        return check_scheduler(text, "")
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(str(exc).strip()) from None
+
+
 def add_scheduler_option(parser, *, default=None) -> None:
     """``--scheduler ADDRESS``, shared by the commands that run on Dask (sweep, robustness)."""
     parser.add_argument(
         "--scheduler",
+        type=_scheduler,
         default=default,
         metavar="ADDRESS",
         help="dask.distributed scheduler address (tcp://host:8786), or a local scheduler: "

@@ -21,7 +21,7 @@ def add_parser(sub) -> None:
         "plan",
         description="Plan a motion through the singularities and write the plan folder DIR as a whole: "
         "trajectory.csv, summary.json, design.toml and spec.toml (an old plan folder is replaced, its "
-        "simulations included; a folder that is not a plan folder is refused).\nExit codes: 0 planned, "
+        "simulations included; a folder of another kind, or not the toolkit's, is refused: exit 2).\nExit codes: 0 planned, "
         "2 bad input or an unplannable spec, 3 planned but a [limits] entry is broken (one line per limit).",
         examples="decoupled-rrr plan --output case2\n"
         "decoupled-rrr plan --design my.toml --spec examples/optimal.toml --output opt",
@@ -76,12 +76,13 @@ def _g(v) -> str:
 
 
 def run_plan(args) -> int:
-    from ..formats.plans import check_plan_folder, write_plan
+    from ..formats.folders import FolderKind, claim_folder
+    from ..formats.plans import write_plan
     from ..planning import MotionSpec, plan_motion
     from ..planning.poles import torque_line
     from ..planning.spec import load_spec
 
-    out = check_plan_folder(output_path(args.output, folder=True))
+    out = claim_folder(output_path(args.output, folder=True), FolderKind.PLAN)  # before any work
     design = design_from(args)
     spec = load_spec(args.spec) if args.spec else MotionSpec()
     plan = plan_motion(design, spec)

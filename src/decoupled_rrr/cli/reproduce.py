@@ -6,6 +6,7 @@ from ..report.job import ROBUSTNESS_SEEDS
 from .common import (
     OUTPUT_HELP,
     add_progress_option,
+    bounded,
     command_parser,
     design_from,
     output_path,
@@ -14,6 +15,8 @@ from .common import (
 
 
 def add_parser(sub) -> None:
+    from ..robustness.spec import MAX_SEEDS
+
     p = command_parser(
         sub,
         "reproduce",
@@ -32,10 +35,16 @@ def add_parser(sub) -> None:
     p.add_argument(
         "--no-simulation", action="store_true", help="skip the MuJoCo simulation (the report says so)"
     )
-    p.add_argument("--frames", type=int, default=72, metavar="N", help="frames of the animation (default 72)")
+    p.add_argument(
+        "--frames",
+        type=bounded(int, minimum=2),
+        default=72,
+        metavar="N",
+        help="frames of the animation, 2 or more (default 72)",
+    )
     p.add_argument(
         "--robustness-seeds",
-        type=int,
+        type=bounded(int, minimum=0, maximum=MAX_SEEDS),
         default=ROBUSTNESS_SEEDS,
         metavar="N",
         help="perturbed robots per plan and controller in the section 'Will it cross on a real robot?' "

@@ -6,13 +6,12 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..errors import InputError
 from .common import (
     OUTPUT_HELP,
     add_progress_option,
     add_scheduler_option,
+    bounded,
     command_parser,
-    design_for_plan,
     output_path,
     progress_wanted,
 )
@@ -20,6 +19,8 @@ from .common import (
 
 def add_parser(subparsers) -> None:
     """Register ``decoupled-rrr robustness``."""
+    from ..robustness.spec import MAX_SEEDS
+
     p = command_parser(
         subparsers,
         "robustness",
@@ -54,23 +55,28 @@ def add_parser(subparsers) -> None:
     )
     p.add_argument(
         "--seeds",
-        type=int,
+        type=bounded(int, minimum=1, maximum=MAX_SEEDS),
         default=None,
         metavar="N",
         help="runs per plan and controller (overrides the spec's seeds; default 300)",
     )
     add_scheduler_option(p, default="processes")
     p.add_argument(
-        "--workers", type=int, default=None, metavar="N", help="local workers (default: one per CPU)"
+        "--workers",
+        type=bounded(int, minimum=1),
+        default=None,
+        metavar="N",
+        help="local workers (default: one per CPU)",
     )
     p.add_argument(
         "--design",
         metavar="FILE",
-        help="design TOML the plans were made for (default: the first plan folder's design.toml)",
+        help="design TOML the plans were made for (default: the first plan folder's design.toml; "
+        "a plan folder without one needs it)",
     )
     p.add_argument(
         "--max-parts",
-        type=int,
+        type=bounded(int, minimum=0),
         default=None,
         metavar="N",
         help="compute at most N missing parts, then stop (exit 3); a rerun resumes",
@@ -81,30 +87,19 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
-    """CLI entry: read the spec and the plans, run the study, print the success rates."""
+    """CLI entry: read the spec, run the study on the plan folders, print its lines."""
+    from ..design import load_design
     from ..robustness import DEFAULT_SEEDS, RobustnessSpec, load_spec, run_robustness
-    from ..sweep.settings import check_scheduler
 
-    check_scheduler(args.scheduler, "--scheduler")
     output_path(args.output, folder=True)
-    for opt, v, low in (
-        ("--seeds", args.seeds, 1),
-        ("--max-parts", args.max_parts, 0),
-        ("--workers", args.workers, 1),
-    ):
-        if v is not None and v < low:
-            raise InputError(f"{opt} must be >= {low}, got {v}")
     spec = load_spec(args.spec) if args.spec else RobustnessSpec(seed=0, seeds=DEFAULT_SEEDS)
     if args.seeds is not None:
         spec = spec.with_seeds(args.seeds)
-    from ..formats.plans import read_plan
-
-    design = design_for_plan(args, read_plan(args.plan[0]), say=lambda m: None if args.quiet else print(m))
     result = run_robustness(
         spec,
         args.plan,
         args.output,
-        design=design,
+        design=load_design(args.design) if args.design else None,
         scheduler=args.scheduler,
         workers=args.workers,
         max_parts=args.max_parts,
@@ -119,31 +114,9 @@ def run(args) -> int:
         )
         return 3
     if not args.quiet:
-        s = result.summary
-        for plan, per in s["results"].items():
-            fivebar = bool(s.get("plans", {}).get(plan, {}).get("fivebar_crossings"))
-            for ctrl, r in per.items():
-                made = (
-                    (
-                        f"; crossings as planned: leg 3's in {r['leg3_crossed']}/{r['runs']}, the five-bar's in "
-                        f"{r['fivebar_crossed']}/{r['runs']}"
-                    )
-                    if fivebar and "fivebar_crossed" in r
-                    else ""
-                )
-                print(
-                    f"{plan} / {ctrl}: {r['successes']}/{r['runs']} succeeded "
-                    f"(P(fail) <= {r['p_fail_upper_95']:.3g} at 95 %), peak |phi - phi_ref| median "
-                    f"{_g(r['peak_phi_error']['median'])} max {_g(r['peak_phi_error']['max'])} rad{made}"
-                )
-        parts = s["parts"]
         print(
-            f"{s['runs']} runs ({parts['computed']} part(s) computed, {parts['reused']} reused) in "
-            f"{parts['seconds']:.1f} s on {s['scheduler']}"
+            f"design: {args.design} (--design)" if args.design else f"design: {args.plan[0] / 'design.toml'}"
         )
-        print(f"wrote {args.output}/: {', '.join(s['files'])}")
+        for line in result.lines():
+            print(line)
     return 0
-
-
-def _g(v) -> str:
-    return "n/a" if v is None else f"{v:.3g}"

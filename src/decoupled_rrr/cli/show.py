@@ -1,22 +1,21 @@
 """Command ``show``: a plan folder or a simulation folder plotted to PNG or SVG (matplotlib, through
 :mod:`decoupled_rrr.figures`).
 
-* a plan folder (``trajectory.csv`` + ``summary.json``): phi(t) in degrees and the three torques
-  (N m), the crossing instants dashed (``figures.plots``' panels);
-* a simulation folder (``simulation.csv`` + ``summary.json``, what ``decoupled-rrr simulate`` writes,
-  or a plan folder written before issue 16 with ``simulation.csv`` at its top): the tracking errors
-  |phi - phi_plan| and |C - C_plan| (:func:`decoupled_rrr.figures.tracking.tracking_error_figure`).
+* a plan folder (``trajectory.csv`` + ``summary.json``), read back as its
+  :class:`~decoupled_rrr.planning.Plan`: phi(t) in degrees and the three torques (N m), the
+  crossing instants dashed (:func:`decoupled_rrr.figures.plots.plan_figure`);
+* a simulation folder (``simulation.csv`` + ``summary.json``, what ``decoupled-rrr simulate``
+  writes), read back as its :class:`~decoupled_rrr.simulation.SimulationResult` with the plan it
+  simulated: the tracking errors |phi - phi_plan| and |C - C_plan|
+  (:func:`decoupled_rrr.figures.tracking.tracking_error_figure`).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from types import SimpleNamespace
-
-import numpy as np
 
 from ..errors import InputError
-from .common import OUTPUT_HELP, command_parser, output_path
+from .common import OUTPUT_HELP, bounded, command_parser, output_path, read_plan_folder
 
 FORMATS = (".png", ".svg")
 
@@ -25,8 +24,8 @@ def add_parser(sub) -> None:
     p = command_parser(
         sub,
         "show",
-        description="Plot a plan folder (phi(t) in deg, the three torques in N m, the crossing instants) or a "
-        "simulation folder (tracking errors of phi in deg and of C in m, over time in s) to PNG or SVG.",
+        description="Plot a plan folder (phi(t) in deg, the three torques in N m, the crossing instants) or "
+        "a simulation folder (tracking errors of phi in deg and of C in m, over time in s) to PNG or SVG.",
         examples="decoupled-rrr show case2\ndecoupled-rrr show case2/simulation --output tracking.svg",
     )
     p.add_argument(
@@ -41,19 +40,29 @@ def add_parser(sub) -> None:
         help=f"the image (default: DIR/plan.png or DIR/simulation.png); {OUTPUT_HELP}",
     )
     p.add_argument(
-        "--dpi", type=int, default=150, metavar="N", help="PNG resolution in dots per inch (default 150)"
+        "--dpi",
+        type=bounded(int, minimum=10, maximum=1200),
+        default=150,
+        metavar="N",
+        help="PNG resolution in dots per inch, 10 to 1200 (default 150)",
+    )
+    p.add_argument(
+        "--design",
+        metavar="FILE",
+        help="design TOML the plan was made for (default: the plan folder's design.toml)",
     )
     p.set_defaults(func=run)
 
 
 def _kind(folder: Path) -> str:
     """``"plan"`` or ``"simulation"``; InputError for a folder that is neither."""
+    from ..formats.folders import FolderKind, folder_kind
+
     if not folder.is_dir():
         raise InputError(f"{folder} does not exist or is not a folder")
-    if (folder / "trajectory.csv").is_file() and (folder / "summary.json").is_file():
-        return "plan"
-    if (folder / "simulation.csv").is_file() and (folder / "summary.json").is_file():
-        return "simulation"
+    kind = folder_kind(folder)
+    if kind in (FolderKind.PLAN, FolderKind.SIMULATION):
+        return kind.value
     raise InputError(
         f"{folder} is neither a plan folder (trajectory.csv, summary.json) nor a simulation folder "
         "(simulation.csv, summary.json)"
@@ -66,79 +75,25 @@ def run(args) -> int:
     out = output_path(args.output or folder / f"{kind}.png", folder=False)
     if out.suffix.lower() not in FORMATS:
         raise InputError(f"--output {out}: give a .png or .svg file name")
-    if args.dpi < 10 or args.dpi > 1200:
-        raise InputError(f"--dpi must be in [10, 1200], got {args.dpi}")
-    fig = plan_figure(folder) if kind == "plan" else simulation_figure(folder)
     from ..io.atomic import atomic_path
 
+    if kind == "plan":
+        from ..figures.plots import plan_figure
+
+        plan = read_plan_folder(args, folder, say=lambda line: None)
+        fig = plan_figure(
+            plan, title=f"{folder}: {plan.method.value}, {len(plan.singular_times)} crossing(s)"
+        )
+    else:
+        from ..design import load_design
+        from ..figures.tracking import tracking_error_figure
+        from ..simulation.folder import read_simulation_folder, simulated_plan
+
+        result = read_simulation_folder(folder)
+        plan = simulated_plan(folder, design=load_design(args.design) if args.design else None)
+        label = result.outcome.split(":")[0] or "run"
+        fig = tracking_error_figure([(label, plan, result)], title=f"{folder}: {label}")
     with atomic_path(out) as tmp:
         fig.savefig(tmp, format=out.suffix[1:].lower(), dpi=args.dpi)
     print(f"wrote {out}")
     return 0
-
-
-def _plan_view(pf) -> SimpleNamespace:
-    """A plan folder as the figures read a plan (trajectory, tau, singular instants, unboundedness)."""
-    s, t = pf.summary, pf.trajectory.time
-    return SimpleNamespace(
-        trajectory=pf.trajectory,
-        dynamics=SimpleNamespace(tau=pf.tau),
-        singular_times=list(s.get("singular_times", [])),
-        singular_phi=list(s.get("singular_phi", [])),
-        unbounded=bool(s.get("unbounded")),
-        spec=SimpleNamespace(duration=float(t[-1] - t[0])),
-        method=s.get("method", "plan"),
-    )
-
-
-def plan_figure(folder: Path):
-    """phi(t) (deg) over the three torques (N m), each panel with the crossing instants; a Figure."""
-    import matplotlib
-
-    from ..figures.plots import _STYLE, COLORS, _figure, _mark_singular, _torque_axis
-    from ..formats.plans import read_plan
-
-    view = _plan_view(read_plan(folder))
-    with matplotlib.rc_context(_STYLE):
-        fig = _figure((8.0, 7.0))
-        axes = fig.subplots(4, 1, sharex=True)
-        t = view.trajectory.time
-        axes[0].plot(t, np.degrees(view.trajectory.x[:, 2]), color=COLORS["phi"], lw=1.5, gid="phi")
-        _mark_singular(axes[0], view, label=False)
-        axes[0].set_ylabel("$\\phi$ (deg)")
-        axes[0].set_title(f"{folder}: {view.method}, {len(view.singular_times)} crossing(s)")
-        for i in range(3):
-            _torque_axis(axes[i + 1], view, i, title=None, legend=False)
-            if i < 2:
-                axes[i + 1].set_xlabel("")
-    return fig
-
-
-def simulation_figure(folder: Path):
-    """The tracking errors of the run in ``folder`` (a simulation folder); a Figure."""
-    from ..figures.tracking import tracking_error_figure
-    from ..formats.plans import find_simulation, read_plan, read_simulation, read_summary
-
-    csv = find_simulation(folder)
-    cols = read_simulation(csv)
-    sim = read_summary(folder).get("simulation") or {}
-    plan_dir = Path(sim.get("plan") or folder.parent)
-    if not (plan_dir / "trajectory.csv").is_file():
-        plan_dir = folder.parent if (folder.parent / "trajectory.csv").is_file() else folder
-    try:
-        plan = _plan_view(read_plan(plan_dir))
-    except InputError:
-        raise InputError(
-            f"{folder}: cannot find the plan it simulated ({plan_dir}: no trajectory.csv)"
-        ) from None
-    result = SimpleNamespace(
-        time=cols["time_s"],
-        phi=cols["phi_rad"],
-        phi_error=cols["phi_error_rad"],
-        C=np.column_stack([cols["x_m"], cols["y_m"]]),
-        details={k: sim.get(k) for k in ("planned_flips", "phi_tolerance")}
-        | {"time_phi_error_exceeded": sim.get("time_phi_error_exceeded")},
-    )
-    result.details = {k: v for k, v in result.details.items() if v is not None}
-    label = sim.get("outcome", "run").split(":")[0]
-    return tracking_error_figure([(label, plan, result)], title=f"{folder}: {label}")

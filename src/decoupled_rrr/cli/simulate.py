@@ -12,11 +12,12 @@ from .common import (
     OUTPUT_HELP,
     STDOUT_HELP,
     add_progress_option,
+    bounded,
     command_parser,
-    design_for_plan,
     design_from,
     output_path,
     progress_wanted,
+    read_plan_folder,
     write_output,
 )
 
@@ -47,13 +48,6 @@ def parse_feedback(text: str):
     return kp, kd
 
 
-def _positive(args, option: str):
-    v = getattr(args, option.lstrip("-").replace("-", "_"))
-    if v is not None and v < 1:
-        raise InputError(f"{option} must be >= 1, got {v}")
-    return v
-
-
 def run_export(args) -> int:
     """``decoupled-rrr export-mjcf``."""
     from ..io.atomic import atomic_write_text
@@ -78,20 +72,18 @@ def run_export(args) -> int:
 
 
 def simulation_output(args, plan_folder: Path) -> Path:
-    """The folder a simulation writes: ``--output DIR`` (an existing one only with ``--force``), else a new
+    """The folder a simulation writes: ``--output DIR`` (an existing one only with ``--force``, and
+    only a simulation folder: :func:`~decoupled_rrr.formats.folders.claim_folder`), else a new
     ``simulation/`` in the plan folder (``simulation-2/``, ... when taken): never an old run overwritten."""
-    if args.output is None:
-        from ..formats.plans import new_simulation_folder
+    from ..formats.folders import FolderKind, claim_folder
+    from ..formats.plans import new_simulation_folder
 
+    if args.output is None:
         return new_simulation_folder(plan_folder)
-    out = output_path(args.output, folder=True)
+    out = claim_folder(output_path(args.output, folder=True), FolderKind.SIMULATION)
     if out.exists() and any(out.iterdir()) and not args.force:
         raise InputError(
             f"--output {out} exists and is not empty: give a new folder, or --force to replace it"
-        )
-    if out.exists() and any(out.iterdir()) and not (out / "simulation.csv").is_file():
-        raise InputError(
-            f"--output {out} is not a simulation folder (no simulation.csv); refusing to replace it"
         )
     return out
 
@@ -125,32 +117,25 @@ def lost_line(result) -> str:
 
 def run_simulate(args) -> int:
     """``decoupled-rrr simulate``."""
-    from ..formats.plans import MAX_ROWS, read_plan, write_simulation
+    from ..formats.plans import write_simulation
     from ..simulation import simulate, simulation_summary
 
     fb = None if args.feedback is None else parse_feedback(args.feedback)
-    max_rows, max_steps = _positive(args, "--max-rows"), _positive(args, "--max-steps")
     folder = Path(args.plan)
-    plan = read_plan(folder, max_rows=max_rows or MAX_ROWS)
     out = simulation_output(args, folder)
-    design = design_for_plan(args, plan)
+    plan = read_plan_folder(args, folder, max_rows=args.max_rows)
     result = simulate(
-        design,
-        plan.trajectory,
-        plan.tau,
+        plan,
         feedback=fb,
         torque_limit=args.torque_limit,
         dt=args.dt,
         progress=progress_wanted(args),
-        q_ref=plan.q,
-        qd_ref=plan.qd,
-        qdd_ref=plan.qdd,
         hold=args.hold,
-        max_steps=max_steps,
+        max_steps=args.max_steps,
     )
-    summary = dict(plan.summary)
-    summary["simulation"] = simulation_summary(result, plan.summary)
-    summary["simulation"]["design"] = design.source or "paper (Section 3.2)"
+    summary = plan.summary()
+    summary["simulation"] = simulation_summary(result, summary)
+    summary["simulation"]["design"] = plan.design.source or "paper (Section 3.2)"
     summary["simulation"]["plan"] = str(folder)
     summary["simulation"].setdefault("time_phi_error_exceeded", result.details.get("time_phi_error_exceeded"))
     write_simulation(out, result, summary)
@@ -167,7 +152,9 @@ def add_parser(subparsers) -> None:
     """Register ``export-mjcf`` and ``simulate`` on the CLI's sub-parsers."""
     from ..formats.plans import MAX_ROWS
     from ..simulation.run import MAX_STEPS
-    from ..simulation.settings import DEFAULT_TIMESTEP, ControlHold
+    from ..simulation.settings import DEFAULT_TIMESTEP, MAX_TIMESTEP, ControlHold
+
+    step = bounded(float, above=0, maximum=MAX_TIMESTEP)
 
     p = command_parser(
         subparsers,
@@ -190,10 +177,10 @@ def add_parser(subparsers) -> None:
     p.add_argument("--torque-limit", type=float, metavar="N", help="actuator limit |tau| <= N, in N m")
     p.add_argument(
         "--timestep",
-        type=float,
+        type=step,
         default=DEFAULT_TIMESTEP,
         metavar="S",
-        help=f"MuJoCo time step in s (default {DEFAULT_TIMESTEP})",
+        help=f"MuJoCo time step in s, at most {MAX_TIMESTEP:g} (default {DEFAULT_TIMESTEP})",
     )
     p.set_defaults(func=run_export)
 
@@ -231,7 +218,10 @@ def add_parser(subparsers) -> None:
         help="design TOML (default: DIR/design.toml, the design the plan was made for)",
     )
     s.add_argument(
-        "--dt", type=float, metavar="S", help=f"MuJoCo time step in s (default {DEFAULT_TIMESTEP})"
+        "--dt",
+        type=step,
+        metavar="S",
+        help=f"MuJoCo time step in s, at most {MAX_TIMESTEP:g} (default {DEFAULT_TIMESTEP})",
     )
     s.add_argument(
         "--hold",
@@ -241,14 +231,14 @@ def add_parser(subparsers) -> None:
     )
     s.add_argument(
         "--max-steps",
-        type=int,
+        type=bounded(int, minimum=1),
         default=None,
         metavar="N",
         help=f"most MuJoCo steps (plan duration in s / dt; default {MAX_STEPS})",
     )
     s.add_argument(
         "--max-rows",
-        type=int,
+        type=bounded(int, minimum=1),
         default=None,
         metavar="N",
         help=f"most data lines read from DIR/trajectory.csv (default {MAX_ROWS})",

@@ -5,11 +5,11 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..errors import InputError
 from .common import (
     OUTPUT_HELP,
     add_progress_option,
     add_scheduler_option,
+    bounded,
     command_parser,
     output_path,
     progress_wanted,
@@ -46,7 +46,7 @@ def add_parser(subparsers) -> None:
     add_progress_option(p)
     p.add_argument(
         "--max-chunks",
-        type=int,
+        type=bounded(int, minimum=0),
         default=None,
         metavar="N",
         help="compute at most N missing chunks, then stop (exit 3); a rerun resumes",
@@ -58,13 +58,8 @@ def run(args) -> int:
     """CLI entry: load the spec, run the sweep, print a short summary."""
     from ..sweep import load_spec, run_sweep
     from ..sweep.results import best_lines
-    from ..sweep.settings import check_scheduler
 
     output_path(args.output, folder=True)
-    if args.max_chunks is not None and args.max_chunks < 0:
-        raise InputError(f"--max-chunks must be >= 0, got {args.max_chunks}")
-    if args.scheduler is not None:
-        check_scheduler(args.scheduler, "--scheduler")
     spec = load_spec(args.spec)
     result = run_sweep(
         spec,

@@ -37,6 +37,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 __all__ = [
+    "plan_figure",
     "torque_figure",
     "phi_figure",
     "q13_figure",
@@ -263,6 +264,32 @@ def torque_figure(plan, *, title: str | None = None) -> Figure:
     t, tau = plan.trajectory.time, plan.dynamics.tau
     for ax in (ax3, ax1, ax2):
         add_hover(fig, ax, t, [(f"τ{_SUB[i]}", tau[:, i], "N m") for i in range(3)])
+    return fig
+
+
+@_styled
+def plan_figure(plan, *, title: str | None = None) -> Figure:
+    """A plan at a glance (``decoupled-rrr show``): phi(t) in degrees over the three torques (N m),
+    each panel with the singular instants dashed.
+
+    Returns
+    -------
+    Figure
+        Line ``phi`` plots ``degrees(plan.trajectory.x[:, 2])`` and lines ``tau1``..``tau3``
+        ``plan.dynamics.tau[:, i]``, against ``plan.trajectory.time``; title ``title`` (default: the
+        method and the number of crossings).
+    """
+    fig = _figure((8.0, 7.0))
+    axes = fig.subplots(4, 1, sharex=True)
+    t = plan.trajectory.time
+    axes[0].plot(t, np.degrees(plan.trajectory.x[:, 2]), color=COLORS["phi"], lw=1.5, gid="phi")
+    _mark_singular(axes[0], plan, label=False)
+    axes[0].set_ylabel("$\\phi$ (deg)")
+    axes[0].set_title(title or f"{plan.method.value}, {len(plan.singular_times)} crossing(s)")
+    for i in range(3):
+        _torque_axis(axes[i + 1], plan, i, title=None, legend=False)
+        if i < 2:
+            axes[i + 1].set_xlabel("")
     return fig
 
 

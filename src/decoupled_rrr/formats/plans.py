@@ -1,39 +1,47 @@
-"""Plan folders: what ``decoupled-rrr plan`` writes and ``simulate`` and ``robustness`` read.
+"""Plan folders: what ``decoupled-rrr plan`` writes and ``simulate``, ``show`` and ``robustness`` read.
 
 A plan folder is self-contained and written as a whole (:func:`~decoupled_rrr.io.atomic.atomic_dir`):
 
 * ``trajectory.csv``: the samples with their torques (:mod:`.trajectory_csv`);
-* ``summary.json``: the plan's summary (:meth:`~decoupled_rrr.planning.Plan.summary`);
+* ``summary.json``: the plan's summary (:meth:`~decoupled_rrr.planning.Plan.summary`), ``"kind":
+  "plan"`` first (:mod:`.folders`);
 * ``design.toml``: the design it was made for (:func:`~decoupled_rrr.design.design_to_toml`);
 * ``spec.toml``: its motion spec (:func:`spec_to_toml`, which
   :func:`decoupled_rrr.planning.spec.load_spec` reads back to an equal spec).
 
-A new plan replaces an old folder whole (its ``simulation.csv`` and any other file go with it) or,
-if it fails, leaves it untouched; a folder that is not a plan folder is never replaced. The
-simulation writes a simulation folder, by default a new ``simulation/`` inside the plan folder
+A new plan replaces an old plan folder whole (its simulations and any other file go with it) or,
+if it fails, leaves it untouched; a folder of another kind, or a foreign one, is refused
+(:func:`~.folders.claim_folder`). :func:`read_plan` reads a folder back as the
+:class:`~decoupled_rrr.planning.Plan` that was written (its samples, torques, crossings and
+summary; not its continuous laws, which the folder does not hold). The simulation writes a
+simulation folder, by default a new ``simulation/`` inside the plan folder
 (:func:`new_simulation_folder`), holding ``simulation.csv`` (:mod:`.simulation_csv`) and a
-``summary.json`` with the run's ``simulation`` entry (:func:`write_simulation`); a folder written
-before issue 16 holds ``simulation.csv`` at its top, and :func:`find_simulation` finds either.
-:func:`read_plan` reads a folder back, its design and spec included.
+``summary.json`` of kind ``"simulation"`` with the run's ``simulation`` entry
+(:func:`write_simulation`); a folder written before issue 16 holds ``simulation.csv`` at its top,
+and :func:`find_simulation` finds either.
 """
 
 from __future__ import annotations
 
-import functools
-import json
+import dataclasses
 import math
-from dataclasses import dataclass
+import warnings
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..design import design_to_toml, load_design
-from ..errors import InputError
+from .. import checks
+from ..design import Design, design_to_toml, load_design
+from ..dynamics import InverseDynamics, inverse_dynamics
+from ..errors import InputError, SingularityWarning, UnreachableError
 from ..io.atomic import atomic_dir
-from ..io.json_io import write_json
 from ..io.units import canonical
-from ..planning.spec import PathKind, load_spec
+from ..planning import spec as motion_spec
+from ..planning.fivebar import Crossing
+from ..planning.plan import Plan
+from ..planning.spec import MotionSpec, PathKind
+from ..trajectory import Trajectory
+from .folders import FolderKind, claim_folder, folder_kind, read_summary, write_summary
 from .simulation_csv import SIMULATION_COLUMNS, write_simulation_csv
 from .trajectory_csv import (
     INPUT_COLUMNS,
@@ -43,11 +51,6 @@ from .trajectory_csv import (
     read_trajectory_csv,
     write_torques_csv,
 )
-
-if TYPE_CHECKING:
-    from ..design import Design
-    from ..planning import MotionSpec
-    from ..trajectory import Trajectory
 
 __all__ = [
     "INPUT_COLUMNS",
@@ -62,7 +65,6 @@ __all__ = [
     "read_summary",
     "PlanFiles",
     "read_plan",
-    "check_plan_folder",
     "SIMULATION_FILES",
     "new_simulation_folder",
     "write_simulation",
@@ -171,60 +173,28 @@ def spec_to_toml(spec: MotionSpec) -> str:
 # ----------------------------------------------------------------------------------------------
 # Writing a plan folder
 # ----------------------------------------------------------------------------------------------
-def check_plan_folder(out_dir) -> Path:
-    """Refuse (:class:`InputError`) an output that :func:`write_plan` must not replace: a file, a
-    non-empty folder that holds no plan (no ``trajectory.csv`` nor ``summary.json``), the current
-    folder, the home folder or the root."""
-    out_dir = Path(out_dir)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise InputError(f"plan folder {out_dir} exists and is a file, not a folder")
-    if out_dir.is_dir():
-        if out_dir.resolve() in (Path.cwd().resolve(), Path.home().resolve(), Path("/")):
-            raise InputError(f"refusing to use {out_dir} itself as the plan folder; give a folder inside it")
-        if any(out_dir.iterdir()) and not any(
-            (out_dir / n).is_file() for n in ("trajectory.csv", "summary.json")
-        ):
-            raise InputError(
-                f"{out_dir} exists and is not a plan folder (no trajectory.csv or summary.json); "
-                "refusing to replace it: choose a new or empty folder"
-            )
-    return out_dir
+def write_plan(plan: Plan, out_dir) -> dict:
+    """Write the plan folder ``out_dir`` as a whole (see the module docstring); returns the summary
+    written (``"kind": "plan"`` first).
 
-
-def write_plan(plan, out_dir) -> dict:
-    """Write the plan folder ``out_dir`` as a whole (see the module docstring); returns the summary.
-
-    ``out_dir`` is replaced atomically: an old plan folder's files (``simulation.csv``, stale
-    ones) do not survive, and a failure leaves it as it was. Refuses what
-    :func:`check_plan_folder` refuses.
+    ``out_dir`` is replaced atomically: an old plan folder's files (its simulations, stale ones) do
+    not survive, and a failure leaves it as it was. Refuses what :func:`~.folders.claim_folder`
+    refuses (a folder of another kind, a foreign one), before writing anything.
     """
-    out_dir = check_plan_folder(out_dir)
+    out_dir = claim_folder(out_dir, FolderKind.PLAN)
     summary = plan.summary()
     design_text, spec_text = design_to_toml(plan.design), spec_to_toml(plan.spec)
     with atomic_dir(out_dir) as tmp:
         write_torques_csv(tmp / "trajectory.csv", plan.trajectory, plan.dynamics)
-        write_json(tmp / "summary.json", summary)
+        written = write_summary(tmp, FolderKind.PLAN, summary)
         (tmp / "design.toml").write_text(design_text, encoding="utf-8")
         (tmp / "spec.toml").write_text(spec_text, encoding="utf-8")
-    return summary
+    return written
 
 
 # ----------------------------------------------------------------------------------------------
 # Reading a plan folder back
 # ----------------------------------------------------------------------------------------------
-def read_summary(out_dir) -> dict:
-    """Read ``summary.json`` of a plan folder."""
-    p = Path(out_dir) / "summary.json"
-    try:
-        return json.loads(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise InputError(f"cannot read {p}: {exc.strerror}") from None
-    except UnicodeDecodeError as exc:
-        raise InputError(f"{p} is not UTF-8 text (byte {exc.start})") from None
-    except json.JSONDecodeError as exc:
-        raise InputError(f"{p} is not valid JSON: {exc}") from None
-
-
 _TAU = ("tau1_Nm", "tau2_Nm", "tau3_Nm")
 _JOINT = (
     "q11_rad",
@@ -237,64 +207,112 @@ _JOINT = (
     "qdd12_rad_s2",
     "qdd13_rad_s2",
 )
+_LAM = ("lam1_N_per_m", "lam2_N_per_m", "lam3_N_per_m")
+_INDICATORS = ("sine", "residual_Nm", "crossable")
 
 
-@dataclass(frozen=True)
-class PlanFiles:
-    """A plan read back from its folder.
+def _numbers(summary: dict, key: str, where: Path) -> np.ndarray:
+    """The list of numbers ``summary[key]`` (empty if absent), refused in one line otherwise."""
+    v = summary.get(key, [])
+    if not isinstance(v, list) or not all(checks.is_number(x) for x in v):
+        raise InputError(f"{where}: {key} must be a list of numbers, got {v!r}")
+    return np.asarray(v, dtype=float)
 
-    Attributes
+
+def _crossing(c, where: Path, k: int) -> Crossing:
+    """One entry of the summary's ``crossings`` as a :class:`~decoupled_rrr.planning.fivebar.Crossing`."""
+    try:
+        return Crossing(
+            kind=str(c["kind"]),
+            time=checks.number("time", c["time"]),
+            pose=np.array(checks.vector("pose", c["pose"], 3)),
+            t_s=np.array(checks.vector("t_s", c["t_s"], 3)),
+            speed=checks.number("speed", c["speed"]),
+            residual=checks.number("residual", c["residual"]),
+            modes=tuple(checks.integer("modes", m) for m in c["modes"]),
+        )
+    except (KeyError, TypeError, InputError) as exc:
+        raise InputError(
+            f"{where}: crossings[{k}] must be an object with a kind, time, pose, t_s, speed, residual "
+            f"and modes ({exc})"
+        ) from None
+
+
+def _design(folder: Path, design: Design | None) -> Design:
+    """``design`` if given (it stands in for the folder's design.toml), else the folder's."""
+    if design is not None:
+        if not isinstance(design, Design):
+            raise InputError(f"design must be a Design, got {type(design).__name__}")
+        return design
+    f = folder / "design.toml"
+    if not f.is_file():
+        raise InputError(
+            f"plan folder {folder} has no design.toml: pass design= (--design FILE on the command line), "
+            "the design the plan was made for"
+        )
+    return load_design(f)
+
+
+def _dynamics(design: Design, traj: Trajectory, c: dict, folder: Path) -> InverseDynamics:
+    """The plan's :class:`~decoupled_rrr.dynamics.InverseDynamics` at its samples: every quantity the
+    file holds as written (tau, q, qd, qdd, lam, sine, residual, crossable), the others (w_b, w_p,
+    the five-bar and Type 1 sines, singular) the model's at the same samples."""
+    try:
+        with warnings.catch_warnings():  # an unbounded plan's infinite torques are the file's to say
+            warnings.simplefilter("ignore", SingularityWarning)
+            model = inverse_dynamics(design, traj.x, traj.xd, traj.xdd, xddd=traj.xddd)
+    except UnreachableError as exc:
+        t = traj.time[exc.sample] if exc.sample is not None else traj.time[0]
+        raise InputError(
+            f"plan folder {folder}: its samples leave the reach of leg {exc.leg} of the design "
+            f"{design.source or 'given'} at t = {t:.6g} s: the plan was made for another design"
+        ) from None
+
+    def stack(names, fallback):
+        return np.stack([c[n] for n in names], axis=-1) if all(n in c for n in names) else fallback
+
+    tau = stack(_TAU, None)
+    crossable = c["crossable"] != 0 if "crossable" in c else np.isfinite(tau).all(axis=-1)
+    return dataclasses.replace(
+        model,
+        tau=tau,
+        q=stack(_JOINT[:3], model.q),
+        qd=stack(_JOINT[3:6], model.qd),
+        qdd=stack(_JOINT[6:], model.qdd),
+        lam=stack(_LAM, model.lam),
+        sine=c.get("sine", model.sine),
+        residual=c.get("residual_Nm", model.residual),
+        crossable=crossable,
+    )
+
+
+def read_plan(folder, *, design: Design | None = None, max_rows: int = MAX_ROWS) -> Plan:
+    """Read a plan folder back as the :class:`~decoupled_rrr.planning.Plan` that was written.
+
+    Parameters
     ----------
-    trajectory : Trajectory
-    tau : ndarray, shape (N, 3)
-        Planned torques (N m; ``inf`` where the plan meets a singularity it cannot cross).
-    q, qd, qdd : ndarray, shape (N, 3) or None
-        Planned actuated motion, when the file has it.
-    summary : dict
-        ``summary.json``.
-    folder : Path
-    design : Design or None
-        ``design.toml``: the design the plan was made for (None for a folder without one, written
-        before plan folders held their design); read when first used, so that ``--design`` can
-        stand in for a folder's unreadable one.
-    spec : MotionSpec or None
-        ``spec.toml``, likewise.
-    """
+    folder : path
+        A plan folder (``decoupled-rrr plan --output DIR``, :func:`write_plan`).
+    design : Design, optional
+        The design the plan was made for; default the folder's ``design.toml`` (a folder without one
+        is refused unless ``design`` says which robot). Given, it stands in for the folder's.
+    max_rows : int
+        Most data lines read from ``trajectory.csv``.
 
-    trajectory: Trajectory
-    tau: np.ndarray
-    q: np.ndarray | None
-    qd: np.ndarray | None
-    qdd: np.ndarray | None
-    summary: dict
-    folder: Path
+    Returns
+    -------
+    Plan
+        ``design``, ``spec`` (``spec.toml``), ``trajectory`` and ``dynamics`` (the columns of
+        ``trajectory.csv``: required time_s, x_m, y_m, phi_rad, their rates and accelerations,
+        tau1_Nm..tau3_Nm; optional the jerks, q11_rad.., qd11_rad_s.., qdd11_rad_s2.., lam1_N_per_m..,
+        sine, residual_Nm, crossable, the others the model's at the samples; the names written
+        before issue 16 are read as well, :data:`decoupled_rrr.io.units.ALIASES`), the crossings,
+        limits, optimiser and spin reports of ``summary.json``; ``motion`` is None (the folder holds
+        the samples, not the continuous laws). Its :meth:`~decoupled_rrr.planning.Plan.summary` is
+        the folder's (to the CSV's precision: each cell reads back as the float written).
 
-    @property
-    def design_file(self) -> Path | None:
-        """``folder/design.toml`` if the folder has it."""
-        f = self.folder / "design.toml"
-        return f if f.is_file() else None
-
-    @functools.cached_property
-    def design(self) -> Design | None:
-        """The design of ``design.toml`` (read when first asked for; None if the folder has none)."""
-        return None if self.design_file is None else load_design(self.design_file)
-
-    @functools.cached_property
-    def spec(self) -> MotionSpec | None:
-        """The motion spec of ``spec.toml`` (read when first asked for; None if the folder has none)."""
-        f = self.folder / "spec.toml"
-        return load_spec(f) if f.is_file() else None
-
-
-def read_plan(folder, *, max_rows: int = MAX_ROWS) -> PlanFiles:
-    """Read a plan folder: ``trajectory.csv`` (columns by header name) and ``summary.json`` now,
-    ``design.toml`` and ``spec.toml`` when first used (:attr:`PlanFiles.design`, ``.spec``).
-
-    Required columns: time_s, x_m, y_m, phi_rad, their rates and accelerations, tau1_Nm..tau3_Nm;
-    optional the jerks and q11_rad.., qd11_rad_s.., qdd11_rad_s2..; other columns are ignored; the
-    names written before issue 16 (t, x, ..., q1, tau1) are read as well (:data:`decoupled_rrr.io.units.ALIASES`).
-    Raises :class:`InputError` naming the file, the column or the line.
+    Raises :class:`InputError` naming the file, the column, the line or the key, for a folder of
+    another kind or a foreign one, and for samples the design cannot reach.
     """
     folder = Path(folder)
     if not folder.is_dir():
@@ -302,21 +320,55 @@ def read_plan(folder, *, max_rows: int = MAX_ROWS) -> PlanFiles:
     for name in ("trajectory.csv", "summary.json"):
         if not (folder / name).is_file():
             raise InputError(f"plan folder {folder} has no {name}")
+    kind = folder_kind(folder)
+    if kind != FolderKind.PLAN:
+        raise InputError(f"{folder} is not a plan folder (its summary.json is of {kind!s}), nothing to read")
+    summary, where = read_summary(folder), folder / "summary.json"
+    design = _design(folder, design)
+    if not (folder / "spec.toml").is_file():
+        raise InputError(
+            f"plan folder {folder} has no spec.toml (written before plan folders held their spec): "
+            "plan it again"
+        )
+    spec = motion_spec.load_spec(folder / "spec.toml")
     traj, _, c = read_trajectory_csv(
-        folder / "trajectory.csv", extra=_TAU, optional=_JOINT, max_rows=max_rows
+        folder / "trajectory.csv", extra=_TAU, optional=_JOINT + _LAM + _INDICATORS, max_rows=max_rows
     )
     if len(traj) < 2:
         raise InputError(f"{folder / 'trajectory.csv'} needs at least 2 samples, has {len(traj)}")
-    summary = read_summary(folder)
-    if not isinstance(summary, dict):
-        raise InputError(f"{folder / 'summary.json'} must hold a JSON object")
-
-    def stack(*names):
-        return np.stack([c[n] for n in names], axis=-1) if all(n in c for n in names) else None
-
-    return PlanFiles(
-        traj, stack(*_TAU), stack(*_JOINT[:3]), stack(*_JOINT[3:6]), stack(*_JOINT[6:]), summary, folder
+    dyn = _dynamics(design, traj, c, folder)
+    times = _numbers(summary, "singular_times", where)
+    idx = np.searchsorted(traj.time, times)
+    if len(idx) and (idx.max() >= len(traj) or not np.array_equal(traj.time[idx], times)):
+        raise InputError(f"{where}: singular_times must be instants of {folder / 'trajectory.csv'}")
+    entries = summary.get("crossings", [])
+    if not isinstance(entries, list):
+        raise InputError(f"{where}: crossings must be a list, got {type(entries).__name__}")
+    finite = np.all(np.isfinite(dyn.tau), axis=-1)
+    residual = summary.get("max_condition_residual", 0.0)
+    reports = {k: summary.get(k) or {} for k in ("optimiser", "limits", "spin")}
+    if not all(isinstance(v, dict) for v in reports.values()):
+        raise InputError(f"{where}: optimiser, limits and spin must be JSON objects")
+    return Plan(
+        design=design,
+        spec=spec,
+        motion=None,
+        trajectory=traj,
+        dynamics=dyn,
+        singular_times=times,
+        singular_phi=traj.x[idx, 2] if len(idx) else np.zeros(0),
+        max_condition_residual=float(residual) if checks.is_number(residual) else 0.0,
+        peak_tau=np.max(np.abs(dyn.tau[finite]), axis=0) if finite.any() else np.full(3, np.inf),
+        unbounded=bool(not finite.all()),
+        planning_seconds=float(summary.get("planning_seconds") or 0.0),
+        **reports,
+        crossings=tuple(_crossing(e, where, k) for k, e in enumerate(entries)),
     )
+
+
+PlanFiles = Plan
+"""A plan folder read back (:func:`read_plan`): a :class:`~decoupled_rrr.planning.Plan` (the name
+before issue 21, when a folder read back was a container of its own)."""
 
 
 # ----------------------------------------------------------------------------------------------
@@ -332,12 +384,15 @@ def new_simulation_folder(plan_folder) -> Path:
     return out
 
 
-def write_simulation(folder, result, summary: dict) -> None:
+def write_simulation(folder, result, summary: dict) -> dict:
     """Write the simulation folder ``folder`` as a whole: ``simulation.csv`` of ``result`` (a
-    :class:`~decoupled_rrr.simulation.SimulationResult`) and ``summary.json`` (``summary``)."""
+    :class:`~decoupled_rrr.simulation.SimulationResult`) and ``summary.json`` (``summary``, with
+    ``"kind": "simulation"``); returns the summary written. Refuses what
+    :func:`~.folders.claim_folder` refuses (a plan folder, a foreign one) before writing anything."""
+    folder = claim_folder(folder, FolderKind.SIMULATION)
     with atomic_dir(folder) as tmp:
         write_simulation_csv(tmp / "simulation.csv", result)
-        write_json(tmp / "summary.json", summary)
+        return write_summary(tmp, FolderKind.SIMULATION, summary)
 
 
 def find_simulation(folder) -> Path | None:

@@ -105,19 +105,33 @@ def _umask() -> int:
 
 
 @contextlib.contextmanager
+def _as_target(path: Path):
+    """An ``OSError`` raised on a temporary file or folder of ``path`` re-raised naming ``path``: the
+    user gave that name, not ``.NAME.xxxxxxxx.part``."""
+    try:
+        yield
+    except OSError as exc:
+        if exc.filename is None or not PART_PATTERN.fullmatch(Path(os.fsdecode(exc.filename)).name):
+            raise
+        raise type(exc)(exc.errno, exc.strerror, str(path)) from None
+
+
+@contextlib.contextmanager
 def atomic_path(path: str | os.PathLike):
-    """Yield a temporary path in the target's folder; rename it to ``path`` on success."""
+    """Yield a temporary path in the target's folder; rename it to ``path`` on success. An
+    ``OSError`` on the temporary file names ``path``."""
     path = _place(path)
     clean_stale_parts(path.parent)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
-    os.close(fd)
-    try:
-        yield Path(tmp)
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp's file is private; give it ordinary modes
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    with _as_target(path):
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+        os.close(fd)
+        try:
+            yield Path(tmp)
+            os.chmod(tmp, 0o666 & ~_umask())  # mkstemp's file is private; give it ordinary modes
+            os.replace(tmp, path)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
@@ -131,13 +145,15 @@ def atomic_dir(path: str | os.PathLike):
     """Yield a temporary folder beside ``path``; on success it replaces ``path`` as a whole.
 
     ``path`` must be a folder or absent: nothing of an old folder survives (stale files included),
-    and a failure leaves the old folder as it was.
+    and a failure leaves the old folder as it was. An ``OSError`` on creating the temporary folder
+    names ``path``.
     """
     path = _place(path)
     if path.exists() and not path.is_dir():
         raise NotADirectoryError(20, "exists and is not a folder", str(path))
     clean_stale_parts(path.parent)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent))
+    with _as_target(path):
+        tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent))
     try:
         yield tmp
         tmp.chmod(0o777 & ~_umask())  # mkdtemp's folder is private; give it ordinary modes

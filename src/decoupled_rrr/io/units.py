@@ -177,6 +177,17 @@ def _keys(files: str, rows) -> list[Quantity]:
 
 JSON_KEYS: tuple[Quantity, ...] = (
     *_keys(
+        "every summary.json",
+        [
+            (
+                "kind",
+                "",
+                "what wrote the folder: plan, simulation, robustness, sweep or reproduce "
+                "(formats.folders.FolderKind)",
+            )
+        ],
+    ),
+    *_keys(
         _PLAN,
         [
             ("method", "", "planning method: polynomial (Case 1), crossing (Case 2), optimal"),

@@ -48,8 +48,9 @@ class Plan:
     ----------
     design : Design
     spec : MotionSpec
-    motion : Motion
-        Continuous laws (evaluate at any t).
+    motion : Motion or None
+        Continuous laws (evaluate at any t); None for a plan read back from its folder
+        (:func:`decoupled_rrr.formats.plans.read_plan`), which holds the samples, not the laws.
     trajectory : Trajectory
         The samples (uniform plus every singular instant).
     dynamics : InverseDynamics
@@ -84,7 +85,7 @@ class Plan:
 
     design: Design
     spec: MotionSpec
-    motion: Motion
+    motion: Motion | None
     trajectory: Trajectory
     dynamics: InverseDynamics
     singular_times: np.ndarray

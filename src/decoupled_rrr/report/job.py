@@ -30,7 +30,6 @@ a run that fails or is interrupted leaves the previous folder, or none, never a 
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 import time as _time
@@ -39,10 +38,13 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import checks
 from ..design import PAPER_DESIGN, PAPER_START_POSE, Design
 from ..errors import InputError
+from ..formats.folders import FolderKind, claim_folder, write_summary
 from ..io.atomic import atomic_dir, atomic_write_text
-from ..io.json_io import json_ready, write_json
+from ..io.json_io import json_ready
+from ..lazy import require
 from ..planning import CPath, Method, MotionSpec, plan_motion, plan_paper
 from ..singularities import full_rotation, orientation_singularities
 from . import summary as _summary
@@ -57,7 +59,11 @@ __all__ = [
     "ROBUSTNESS_SEEDS",
     "FIVEBAR_SPEC",
     "fivebar_summary",
+    "EXTRAS",
 ]
+
+EXTRAS = ("matplotlib.figure", "matplotlib.backends.backend_agg", "PIL.Image", "jinja2")
+"""The optional modules the job needs: imported before any step (:func:`decoupled_rrr.lazy.require`)."""
 
 FIVEBAR_SPEC = MotionSpec(
     path=CPath(kind="polyline", points=[(0.05, 0.25), (0.05, 0.12)], duration=2.0),
@@ -367,13 +373,11 @@ def _step_robustness(run: _Run) -> None:
 
 
 def _step_summary(run: _Run) -> None:
-    run.summary = json_ready(
-        {
-            **_summary.summary(run),
-            "fivebar_crossing": fivebar_summary(run.fivebar, run.workspace, run.fivebar_skipped),
-        }
-    )
-    write_json(run.folder / "summary.json", run.summary)
+    content = {
+        **_summary.summary(run),
+        "fivebar_crossing": fivebar_summary(run.fivebar, run.workspace, run.fivebar_skipped),
+    }
+    run.summary = json_ready(write_summary(run.folder, FolderKind.REPRODUCE, content))
     run.add([run.folder / "summary.json"])
 
 
@@ -405,25 +409,6 @@ STEPS = (
 # ------------------------------------------------------------------------------------------------
 # The job
 # ------------------------------------------------------------------------------------------------
-def _check_output(output: Path) -> None:
-    """Refuse to replace a folder that is not a previous output of this command."""
-    if output.exists() and not output.is_dir():
-        raise InputError(f"output {output} exists and is not a folder")
-    if output.is_dir() and any(output.iterdir()):
-        try:
-            old = json.loads((output / "summary.json").read_text())
-            ok = isinstance(old, dict) and old.get("generator") == "decoupled-rrr reproduce"
-        except (OSError, ValueError):
-            ok = False
-        if not ok:
-            raise InputError(
-                f"output folder {output} exists and is not a previous `reproduce` output; "
-                "refusing to replace it (choose a new or empty folder)"
-            )
-    if output.resolve() in (Path.cwd().resolve(), Path.home().resolve(), Path("/")):
-        raise InputError(f"refusing to use {output} itself as the output folder")
-
-
 class _NoBar:
     """Stands in for tqdm when it is not installed."""
 
@@ -461,7 +446,8 @@ def reproduce(
         at (-0.1, 0.45) m, phi from 90 to 450 deg in 1.5 s.
     output : path
         Folder to write; replaced as a whole at the end of a successful run. A folder that exists,
-        is not empty and is not a previous output of this function is refused.
+        is not empty and is not a previous output of this function is refused before any work
+        (:func:`~decoupled_rrr.formats.folders.claim_folder`).
     simulation : bool
         Run the MuJoCo simulation (skipped, and said so in the report, when MuJoCo is missing).
     progress : bool
@@ -470,23 +456,21 @@ def reproduce(
         Uniform frames of the animation.
     robustness_seeds : int
         Perturbed robots per plan (Case 2, optimised) and controller (feedforward, joint PD,
-        computed torque) in the section "Will it cross on a real robot?"; 0 skips it.
+        computed torque) in the section "Will it cross on a real robot?"; 0 skips it; at most
+        :data:`~decoupled_rrr.robustness.spec.MAX_SEEDS`.
 
     Raises
     ------
     InputError
         For a design whose platform cannot turn at C, or an output folder it may not replace.
     """
-    output = Path(output)
+    from ..robustness.spec import MAX_SEEDS
+
     if int(frames) < 2:
         raise InputError(f"frames must be >= 2, got {frames}")
-    if (
-        isinstance(robustness_seeds, bool)
-        or int(robustness_seeds) != robustness_seeds
-        or robustness_seeds < 0
-    ):
-        raise InputError(f"robustness_seeds must be an integer >= 0, got {robustness_seeds!r}")
-    _check_output(output)
+    robustness_seeds = checks.integer("robustness_seeds", robustness_seeds, minimum=0, maximum=MAX_SEEDS)
+    output = claim_folder(output, FolderKind.REPRODUCE)
+    require(*EXTRAS)
     try:
         from tqdm import tqdm
     except ImportError:  # the progress bar is optional

@@ -41,6 +41,6 @@ __getattr__, __dir__, __all__ = lazy_exports(
         ".task": "RUN_COLUMNS PART_COLUMNS run_part",
         ".results": "OUTPUT_FILES runs_table envelope_table",
         ".plots": "plot_success plot_envelopes",
-        ".study": "DEFAULT_CHUNK RobustnessResult run_robustness",
+        ".study": "DEFAULT_CHUNK RobustnessResult run_robustness read_robustness",
     },
 )

@@ -1,4 +1,5 @@
-"""The plans a study runs: plan folders read back, named and identified by the digest of their samples."""
+"""The plans a study runs: plan folders read back (:class:`~decoupled_rrr.planning.Plan`), named and
+identified by the digest of their samples."""
 
 from __future__ import annotations
 
@@ -8,11 +9,14 @@ from pathlib import Path
 
 import numpy as np
 
+from ..design import Design, design_to_toml, load_design
 from ..errors import InputError
 from ..formats.plans import read_plan
+from ..planning.fivebar import FIVE_BAR
+from ..planning.plan import Plan
 from .seeding import plan_digest
 
-__all__ = ["StudyPlan", "load_plans", "check_designs"]
+__all__ = ["StudyPlan", "load_plans"]
 
 
 @dataclass(frozen=True)
@@ -25,32 +29,46 @@ class StudyPlan:
         Its label in tables, plots and ``summary.json`` (the folder's name, with its parent's when
         two folders share a name).
     folder : Path
-    trajectory : Trajectory
-        time (N,), x, xd, xdd, xddd (N, 3).
-    tau : ndarray, shape (N, 3)
-        Planned torques (N m), finite.
-    crossings : tuple of float
-        Planned crossing instants of leg 3 (s), from the plan's ``summary.json`` (``singular_times``).
-    method : str
-        The planning method of its summary ('' if absent).
+    plan : Plan
+        The plan folder read back (:func:`~decoupled_rrr.formats.plans.read_plan`), on the study's design.
     digest : str
         :func:`~.seeding.plan_digest` of its samples.
-    design : Design or None
-        The design the folder says the plan was made for (its ``design.toml``), if it says.
-    fivebar_crossings : tuple of float
-        Planned crossing instants of the five-bar's singularity (s): the ``"five-bar"`` entries of
-        the summary's ``crossings`` (none in a folder written before issue 14).
     """
 
     name: str
     folder: Path
-    trajectory: object
-    tau: np.ndarray
-    crossings: tuple
-    method: str
+    plan: Plan
     digest: str
-    design: object = None
-    fivebar_crossings: tuple = ()
+
+    @property
+    def trajectory(self):
+        """The plan's samples: time (N,), x, xd, xdd, xddd (N, 3)."""
+        return self.plan.trajectory
+
+    @property
+    def tau(self) -> np.ndarray:
+        """Planned torques (N m), finite, shape (N, 3)."""
+        return self.plan.dynamics.tau
+
+    @property
+    def design(self) -> Design:
+        """The design the plan was made for (the study's)."""
+        return self.plan.design
+
+    @property
+    def method(self) -> str:
+        """The planning method's name."""
+        return self.plan.method.value
+
+    @property
+    def crossings(self) -> tuple:
+        """Planned crossing instants of leg 3 (s)."""
+        return tuple(float(t) for t in self.plan.singular_times)
+
+    @property
+    def fivebar_crossings(self) -> tuple:
+        """Planned crossing instants of the five-bar's singularity (s)."""
+        return tuple(float(c.time) for c in self.plan.crossings if c.kind == FIVE_BAR)
 
     def describe(self) -> dict:
         return {
@@ -64,45 +82,9 @@ class StudyPlan:
         }
 
 
-def _crossings(summary: dict, folder: Path) -> tuple:
-    times = summary.get("singular_times", [])
-    if not isinstance(times, list) or not all(
-        isinstance(t, (int, float)) and not isinstance(t, bool) for t in times
-    ):
-        raise InputError(
-            f"{folder / 'summary.json'}: singular_times must be a list of numbers, got {times!r}"
-        )
-    return tuple(float(t) for t in times)
-
-
-def _fivebar_crossings(summary: dict, folder: Path) -> tuple:
-    entries = summary.get("crossings", [])
-    bad = InputError(
-        f"{folder / 'summary.json'}: crossings must be a list of objects with a kind and a numeric time"
-    )
-    if not isinstance(entries, list):
-        raise bad
-    out = []
-    for c in entries:
-        if (
-            not isinstance(c, dict)
-            or not isinstance(c.get("time"), (int, float))
-            or isinstance(c.get("time"), bool)
-        ):
-            raise bad
-        if c.get("kind") == "five-bar":
-            out.append(float(c["time"]))
-    return tuple(out)
-
-
-def load_plans(folders) -> tuple[StudyPlan, ...]:
-    """Read plan folders (``decoupled-rrr plan --output DIR``) for a study.
-
-    Refuses (:class:`InputError`, naming the folder) none at all, the same folder twice, a plan
-    whose torques are not finite (it meets a singularity it cannot cross) and whatever
-    :func:`~decoupled_rrr.formats.plans.read_plan` refuses.
-    """
-    folders = [Path(f) for f in folders]
+def _names(folders: list[Path]) -> list[str]:
+    """Each folder's label: its name, with its parent's when two share a name; refuses the same
+    folder twice and folders that cannot be told apart."""
     if not folders:
         raise InputError("a robustness study needs at least one plan folder (--plan DIR)")
     seen = {}
@@ -116,10 +98,46 @@ def load_plans(folders) -> tuple[StudyPlan, ...]:
         names = ["/".join(f.resolve().parts[-2:]) for f in folders]
     if len(set(names)) < len(names):
         raise InputError(f"plan folders {[str(f) for f in folders]} cannot be told apart by name")
+    return names
+
+
+def _study_design(folders: list[Path], design: Design | None) -> Design:
+    """The design every plan of the study was made for: ``design`` if given, else the first folder's
+    ``design.toml``; a folder whose ``design.toml`` names another is refused."""
+    study, text = design, None if design is None else design_to_toml(design)
+    for f in folders:
+        own_file = f / "design.toml"
+        if not own_file.is_file():
+            continue
+        own = load_design(own_file)
+        if study is None:
+            study, text = own, design_to_toml(own)
+        elif design_to_toml(own) != text:
+            raise InputError(
+                f"plan folder {f} was made for another design than the study's (its design.toml "
+                f"differs); give --design {own_file} or plan it for this design"
+            )
+    if study is None:  # read_plan says which folder and what to do
+        read_plan(folders[0])
+    return study
+
+
+def load_plans(folders, *, design: Design | None = None) -> tuple[StudyPlan, ...]:
+    """Read plan folders (``decoupled-rrr plan --output DIR``) for a study, each once.
+
+    ``design`` is the robot the plans were made for (default: the first folder's ``design.toml``).
+    Refuses (:class:`InputError`, naming the folder) none at all, the same folder twice, a folder
+    whose ``design.toml`` names another design, a folder with no ``design.toml`` when ``design`` is
+    not given, a plan whose torques are not finite (it meets a singularity it cannot cross) and
+    whatever :func:`~decoupled_rrr.formats.plans.read_plan` refuses.
+    """
+    folders = [Path(f) for f in folders]
+    names = _names(folders)
+    study = _study_design(folders, design)
     out = []
-    for name, f in zip(names, folders):
-        plan = read_plan(f)
-        tau = np.asarray(plan.tau, dtype=float)
+    for name, f in zip(names, folders, strict=True):
+        plan = read_plan(f, design=study)
+        tau = plan.dynamics.tau
         if not np.isfinite(tau).all():
             row = int(np.argwhere(~np.isfinite(tau))[0][0])
             raise InputError(
@@ -127,31 +145,5 @@ def load_plans(folders) -> tuple[StudyPlan, ...]:
                 f"{plan.trajectory.time[row]:.6g} s (a singularity the plan cannot cross); "
                 "a closed-loop study needs a finite plan"
             )
-        method = plan.summary.get("method", "")
-        out.append(
-            StudyPlan(
-                name,
-                f,
-                plan.trajectory,
-                tau,
-                _crossings(plan.summary, f),
-                method if isinstance(method, str) else "",
-                plan_digest(plan.trajectory, tau),
-                getattr(plan, "design", None),
-                _fivebar_crossings(plan.summary, f),
-            )
-        )
+        out.append(StudyPlan(name, f, plan, plan_digest(plan.trajectory, tau)))
     return tuple(out)
-
-
-def check_designs(plans, design) -> None:
-    """Refuse (:class:`InputError`) a plan whose folder names another design than ``design``."""
-    from ..design import design_to_toml
-
-    text = design_to_toml(design)
-    for p in plans:
-        if p.design is not None and design_to_toml(p.design) != text:
-            raise InputError(
-                f"plan folder {p.folder} was made for another design than the study's (its design.toml "
-                f"differs); give --design {p.folder / 'design.toml'} or plan it for this design"
-            )

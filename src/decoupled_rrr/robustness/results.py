@@ -10,11 +10,14 @@ Outputs under the study's folder, each written atomically, ``summary.json`` last
 * ``envelopes.parquet``: per plan, controller and control instant: time (s), median and max of
   |phi - phi_ref| over the seeds (rad), runs (how many reach that instant);
 * ``success_rate.png`` / ``.svg`` and ``phi_error.png`` / ``.svg`` (:mod:`.plots`);
-* ``summary.json``: the conditions and controllers used, the plans, per plan and controller the
-  numbers of :func:`~.stats.summarise`, timings and the list of files.
+* ``summary.json``: ``"kind": "robustness"`` (:mod:`decoupled_rrr.formats.folders`), the
+  conditions and controllers used, the plans, per plan and controller the numbers of
+  :func:`~.stats.summarise`, timings and the list of files.
 
 Before a study computes anything, the outputs of an earlier study with another digest are
-deleted, so the folder never shows a mix of two studies' files.
+deleted, so the folder never shows a mix of two studies' files. The plots are drawn before any
+output is written, and a failure while writing removes what was written, so ``runs.parquet``
+never stands without its ``summary.json``.
 """
 
 from __future__ import annotations
@@ -25,14 +28,22 @@ from pathlib import Path
 import numpy as np
 
 from ..design import design_to_toml
+from ..formats.folders import FolderKind, write_summary
 from ..io.atomic import atomic_path
-from ..io.json_io import write_json
 from ..sweep.store import write_parquet
 from .plots import plot_envelopes, plot_success
 from .stats import envelope, summarise
 from .task import RUN_COLUMNS
 
-__all__ = ["OUTPUT_FILES", "clear_stale", "runs_table", "envelope_table", "write_outputs", "result_rows"]
+__all__ = [
+    "OUTPUT_FILES",
+    "clear_stale",
+    "runs_table",
+    "envelope_table",
+    "write_outputs",
+    "result_rows",
+    "result_lines",
+]
 
 OUTPUT_FILES = (
     "runs.parquet",
@@ -147,42 +158,50 @@ def _save(fig, stem: Path) -> list[str]:
 def write_outputs(
     output: Path, runs, series, plans, spec, design, study_hash: str, stats: dict, scheduler: str
 ) -> dict:
-    """Write every output of a complete study (module docstring); returns the summary."""
+    """Write every output of a complete study (module docstring); returns the summary written."""
     import pyarrow as pa
 
-    output.mkdir(parents=True, exist_ok=True)
-    tag = {"kind": "robustness", "study_hash": study_hash}
-    write_parquet(output / "runs.parquet", pa.Table.from_pandas(runs, preserve_index=False), tag)
     env = envelope_table(runs, series)
-    write_parquet(output / "envelopes.parquet", pa.Table.from_pandas(env, preserve_index=False), tag)
     results = summarise(runs)
-    files = ["runs.parquet", "envelopes.parquet"]
-    files += _save(plot_success(results), output / "success_rate")
-    files += _save(
-        plot_envelopes(
+    figures = {  # drawn before any file is written: a plotting failure leaves the folder as it was
+        "success_rate": plot_success(results),
+        "phi_error": plot_envelopes(
             env, {p.name: p.crossings for p in plans}, {p.name: p.fivebar_crossings for p in plans}
         ),
-        output / "phi_error",
-    )
-    files.append("summary.json")
-    summary = {
-        "complete": True,
-        "study_hash": study_hash,
-        "spec": spec.source,
-        "seed": spec.seed,
-        "seeds": spec.seeds,
-        "conditions": spec.conditions.as_dict(),
-        "controllers": [c.as_dict() for c in spec.controllers],
-        "design": design_to_toml(design),
-        "plans": {p.name: p.describe() for p in plans},
-        "results": results,
-        "runs": len(runs),
-        "parts": stats,
-        "scheduler": scheduler,
-        "files": files,
     }
-    write_json(output / "summary.json", summary)
-    return summary
+    output.mkdir(parents=True, exist_ok=True)
+    tag = {"kind": "robustness", "study_hash": study_hash}
+    files: list[str] = []
+    (output / "summary.json").unlink(
+        missing_ok=True
+    )  # an earlier run's: the folder is unfinished until the end
+    try:
+        for name, table in (("runs.parquet", runs), ("envelopes.parquet", env)):
+            write_parquet(output / name, pa.Table.from_pandas(table, preserve_index=False), tag)
+            files.append(name)
+        for stem, fig in figures.items():
+            files += _save(fig, output / stem)
+        summary = {
+            "complete": True,
+            "study_hash": study_hash,
+            "spec": spec.source,
+            "seed": spec.seed,
+            "seeds": spec.seeds,
+            "conditions": spec.conditions.as_dict(),
+            "controllers": [c.as_dict() for c in spec.controllers],
+            "design": design_to_toml(design),
+            "plans": {p.name: p.describe() for p in plans},
+            "results": results,
+            "runs": len(runs),
+            "parts": stats,
+            "scheduler": scheduler,
+            "files": files + ["summary.json"],
+        }
+        return write_summary(output, FolderKind.ROBUSTNESS, summary)
+    except BaseException:  # no runs.parquet without its summary.json: remove what this call wrote
+        for name in files:
+            (output / name).unlink(missing_ok=True)
+        raise
 
 
 def result_rows(complete: bool, summary: dict, output) -> list[tuple[str, str]]:
@@ -217,3 +236,36 @@ def result_rows(complete: bool, summary: dict, output) -> list[tuple[str, str]]:
                 )
             )
     return rows + [("output", str(output))]
+
+
+def result_lines(summary: dict, output) -> list[str]:
+    """What ``decoupled-rrr robustness`` prints of a complete study, one line each: per plan and
+    controller the successes, the one-sided 95 % bound on P(fail) and the peak phi error (with, for a
+    plan that crosses the five-bar, the runs that made each kind of crossing as planned), then the
+    runs and parts, then the files written under ``output``."""
+
+    def g(v) -> str:
+        return "n/a" if v is None else f"{v:.3g}"
+
+    lines = []
+    for plan, per in summary["results"].items():
+        fivebar = bool(summary.get("plans", {}).get(plan, {}).get("fivebar_crossings"))
+        for ctrl, r in per.items():
+            made = (
+                f"; crossings as planned: leg 3's in {r['leg3_crossed']}/{r['runs']}, the five-bar's in "
+                f"{r['fivebar_crossed']}/{r['runs']}"
+                if fivebar and "fivebar_crossed" in r
+                else ""
+            )
+            lines.append(
+                f"{plan} / {ctrl}: {r['successes']}/{r['runs']} succeeded "
+                f"(P(fail) <= {r['p_fail_upper_95']:.3g} at 95 %), peak |phi - phi_ref| median "
+                f"{g(r['peak_phi_error']['median'])} max {g(r['peak_phi_error']['max'])} rad{made}"
+            )
+    parts = summary["parts"]
+    lines.append(
+        f"{summary['runs']} runs ({parts['computed']} part(s) computed, {parts['reused']} reused) in "
+        f"{parts['seconds']:.1f} s on {summary['scheduler']}"
+    )
+    lines.append(f"wrote {output}/: {', '.join(summary['files'])}")
+    return lines

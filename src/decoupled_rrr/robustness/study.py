@@ -8,25 +8,47 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..design import PAPER_DESIGN, Design, design_to_toml
+from ..design import Design, design_to_toml
 from ..display import html_table, short_repr
 from ..errors import InputError
+from ..formats.folders import FolderKind, claim_folder, folder_kind, read_summary
+from ..lazy import require
 from ..sweep.runner import Runner, Stage
 from ..sweep.settings import LocalScheduler, check_scheduler
 from ..sweep.store import digest
-from .plans import StudyPlan, check_designs, load_plans
-from .results import clear_stale, result_rows, runs_table, write_outputs
+from .plans import StudyPlan, load_plans
+from .results import OUTPUT_FILES, clear_stale, result_lines, result_rows, runs_table, write_outputs
 from .seeding import run_seeds
 from .spec import RobustnessSpec
 from .task import PART_COLUMNS, run_part
 
-__all__ = ["STUDY_VERSION", "DEFAULT_CHUNK", "RobustnessResult", "run_robustness", "simulation_code_digest"]
+__all__ = [
+    "STUDY_VERSION",
+    "DEFAULT_CHUNK",
+    "EXTRAS",
+    "RobustnessResult",
+    "run_robustness",
+    "read_robustness",
+    "simulation_code_digest",
+]
 
 STUDY_VERSION = 2
 """Bumped when a part's content changes meaning (old parts are then recomputed)."""
 
 DEFAULT_CHUNK = 5
 """Seeds per Dask task (and per Parquet part)."""
+
+EXTRAS = (
+    "dask",
+    "pandas",
+    "pyarrow",
+    "tqdm",
+    "matplotlib.figure",
+    "matplotlib.backends.backend_agg",
+    "mujoco",
+)
+"""The optional modules a study needs: imported before any run (:func:`decoupled_rrr.lazy.require`),
+so that a missing one ends the study before its runs, not after them."""
 
 
 def simulation_code_digest() -> str:
@@ -75,13 +97,17 @@ class RobustnessResult:
     def _repr_html_(self) -> str:
         return html_table("RobustnessResult", result_rows(self.complete, self.summary, self.output))
 
+    def lines(self) -> list[str]:
+        """What ``decoupled-rrr robustness`` prints of a complete study (:func:`.results.result_lines`)."""
+        return result_lines(self.summary, self.output)
+
 
 def run_robustness(
     spec: RobustnessSpec,
     plans,
     output: str | os.PathLike,
     *,
-    design: Design = PAPER_DESIGN,
+    design: Design | None = None,
     scheduler: str = LocalScheduler.PROCESSES.value,
     workers: int | None = None,
     chunk: int = DEFAULT_CHUNK,
@@ -103,11 +129,13 @@ def run_robustness(
     ----------
     spec : RobustnessSpec
     plans : sequence of path or StudyPlan
-        Plan folders (see :func:`~.plans.load_plans`) or plans already read.
+        Plan folders (see :func:`~.plans.load_plans`, each read once) or plans already read.
     output : path
-    design : Design
-        The nominal robot the plans were made for (a plan folder whose ``design.toml`` names
-        another is refused).
+        The study's folder: absent, empty or a robustness folder (resumed); a folder of another kind
+        or a foreign one is refused before any work (:func:`~decoupled_rrr.formats.folders.claim_folder`).
+    design : Design, optional
+        The nominal robot the plans were made for (default: the first plan folder's ``design.toml``;
+        a plan folder whose ``design.toml`` names another is refused).
     scheduler : str
         ``'processes'`` (default), ``'threads'``, ``'synchronous'`` or a ``dask.distributed``
         scheduler address (``tcp://host:8786``).
@@ -129,7 +157,7 @@ def run_robustness(
     """
     if not isinstance(spec, RobustnessSpec):
         raise InputError(f"spec must be a RobustnessSpec, got {type(spec).__name__}")
-    if not isinstance(design, Design):
+    if design is not None and not isinstance(design, Design):
         raise InputError(f"design must be a Design, got {type(design).__name__}")
     check_scheduler(scheduler, "the scheduler")
     if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
@@ -140,9 +168,10 @@ def run_robustness(
         raise InputError(f"max_parts must be an integer >= 0, got {max_parts!r}")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise InputError(f"workers must be a positive integer, got {workers!r}")
-    output = Path(output)
-    plans = _plans(plans)
-    check_designs(plans, design)
+    output = claim_folder(output, FolderKind.ROBUSTNESS)
+    require(*EXTRAS)
+    plans = _plans(plans, design)
+    design = plans[0].design
     controllers = spec.controllers
     base = digest(
         "robustness",
@@ -209,15 +238,45 @@ def run_robustness(
     return RobustnessResult(True, runs, summary, output, stats["computed"], stats["reused"])
 
 
-def _plans(plans) -> tuple[StudyPlan, ...]:
-    """Plans already read, or plan folders read by :func:`~.plans.load_plans`."""
+def _plans(plans, design: Design | None) -> tuple[StudyPlan, ...]:
+    """Plans already read (all made for one design, ``design`` if given), or plan folders read by
+    :func:`~.plans.load_plans`."""
     plans = list(plans)
     read = [isinstance(p, StudyPlan) for p in plans]
     if not plans or not all(read):
         if any(read):
             raise InputError("plans must be all plan folders or all StudyPlan, not a mix")
-        return load_plans(plans)
+        return load_plans(plans, design=design)
     names = [p.name for p in plans]
     if len(set(names)) < len(names):
         raise InputError(f"two plans have the same name: {names}")
+    study = design_to_toml(design if design is not None else plans[0].design)
+    for p in plans:
+        if design_to_toml(p.design) != study:
+            raise InputError(f"plan {p.name} was made for another design than the study's")
     return tuple(plans)
+
+
+def read_robustness(folder) -> RobustnessResult:
+    """A finished study's folder read back as the :class:`RobustnessResult` that
+    :func:`run_robustness` returned: ``runs.parquet`` as ``runs``, ``summary.json`` as ``summary``,
+    every part counted as reused. Refuses (:class:`InputError`) a folder of another kind and an
+    unfinished study (rerun :func:`run_robustness` to finish it)."""
+    folder = Path(folder)
+    kind = folder_kind(folder)
+    if kind != FolderKind.ROBUSTNESS:
+        raise InputError(f"{folder} is not a robustness folder (it is {kind or 'empty or absent'})")
+    missing = [n for n in OUTPUT_FILES if not (folder / n).is_file()]
+    if missing:
+        raise InputError(
+            f"{folder} holds an unfinished study (no {', '.join(missing)}): rerun decoupled-rrr robustness "
+            "with the same inputs to finish it"
+        )
+    require("pandas", "pyarrow")
+    import pandas as pd
+
+    summary = {k: v for k, v in read_summary(folder).items() if k != "units"}  # the file's annotation
+    parts = summary.get("parts") if isinstance(summary.get("parts"), dict) else {}
+    return RobustnessResult(
+        True, pd.read_parquet(folder / "runs.parquet"), summary, folder, 0, parts.get("total", 0)
+    )

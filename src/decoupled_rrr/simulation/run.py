@@ -299,36 +299,21 @@ def _design_difference(a: Design, b: Design) -> str:
 
 def _from_plan(plan, design: Design | None, refs):
     """(design, trajectory, tau, (q_ref, qd_ref, qdd_ref)) of a :class:`~decoupled_rrr.planning.Plan`
-    or a plan folder read by :func:`~decoupled_rrr.formats.plans.read_plan`; ``design``, if given,
-    must be the plan's own (refused in one line otherwise)."""
-    from ..formats.plans import PlanFiles
+    (one a plan folder was read back as, :func:`~decoupled_rrr.formats.plans.read_plan`, included);
+    ``design``, if given, must be the plan's own (refused in one line otherwise)."""
     from ..planning.plan import Plan
 
-    if isinstance(plan, Plan):
-        own, where = plan.design, "the plan"
-        tr, tau, motion = (
-            plan.trajectory,
-            plan.dynamics.tau,
-            (plan.dynamics.q, plan.dynamics.qd, plan.dynamics.qdd),
-        )
-    elif isinstance(plan, PlanFiles):
-        where = f"the plan folder {plan.folder} (its design.toml)"
-        try:
-            own = plan.design
-        except InputError:
-            if design is None:
-                raise
-            own = design  # the folder's design.toml is unreadable: the given design stands in for it
-        if own is None and design is None:
-            raise InputError(
-                f"the plan folder {plan.folder} has no design.toml: pass design= (the design it was made for)"
-            )
-        tr, tau, motion = plan.trajectory, plan.tau, (plan.q, plan.qd, plan.qdd)
-    else:
+    if not isinstance(plan, Plan):
         raise InputError(
-            "simulate takes a Plan (planning.plan_motion), a plan folder read by formats.plans.read_plan, "
+            "simulate takes a Plan (planning.plan_motion, or a plan folder read by formats.plans.read_plan), "
             f"or (design, trajectory, tau); got {type(plan).__name__}"
         )
+    own, where = plan.design, "the plan"
+    tr, tau, motion = (
+        plan.trajectory,
+        plan.dynamics.tau,
+        (plan.dynamics.q, plan.dynamics.qd, plan.dynamics.qdd),
+    )
     if design is not None and own is not None and design != own:
         raise InputError(
             f"the design given is not the one {where} was made for ({_design_difference(design, own)}): "
@@ -387,7 +372,7 @@ def simulate(
 
     Parameters
     ----------
-    plan : Plan, PlanFiles or Design
+    plan : Plan or Design
         The plan to simulate, or the design of a ``(design, trajectory, tau)`` call.
     trajectory : Trajectory
         The planned platform motion (its first sample is the start state); not with a plan.

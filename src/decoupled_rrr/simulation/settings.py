@@ -9,6 +9,7 @@ __all__ = [
     "Interpolation",
     "ControlHold",
     "DEFAULT_TIMESTEP",
+    "MAX_TIMESTEP",
     "INERTIA_EPS",
     "PHI_TOLERANCE",
     "CROSSING_WINDOW",
@@ -18,6 +19,10 @@ __all__ = [
 
 DEFAULT_TIMESTEP = 2e-4
 """MuJoCo time step (s) used unless told otherwise; see :mod:`decoupled_rrr.simulation`."""
+
+MAX_TIMESTEP = 0.01
+"""Longest MuJoCo time step accepted from the command line (s): 10 ms, the bound of
+``Conditions.timestep`` too; a longer step steps over the few milliseconds of a crossing."""
 
 INERTIA_EPS = 1e-12
 """Out-of-plane inertia entry and floor of the in-plane one (kg m^2); MuJoCo needs them > 0."""

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from ..design import design_to_toml
+from ..formats.folders import FolderKind, write_summary
 from ..io.atomic import atomic_path, atomic_write_text
-from ..io.json_io import write_json
 from .kernel import evaluate_points
 from .plots import plot_pareto, plot_slice
 from .sampling import make_design
@@ -320,37 +320,50 @@ def _write_best(spec, output: Path, table, summary: dict) -> list[str]:
 
 def write_outputs(spec, output: Path, table, points, selected, summary: dict) -> None:
     """``designs.parquet``, ``workspace.parquet``, the slices, ``pareto.png``, the best designs'
-    TOMLs (``best/design_<k>.toml``), then ``summary.json``.
+    TOMLs (``best/design_<k>.toml``), then ``summary.json`` (``"kind": "sweep"`` first).
 
-    Slice plots and best designs of an earlier run that this one does not write are removed, so
-    that the folder holds one run's outputs.
+    The plots are drawn before any file is written; an earlier run's ``summary.json`` goes first and
+    a failure while writing removes the tables written, so that the tables never stand without
+    their summary. Slice plots and best designs of an earlier run that this one does not write are
+    removed, so that the folder holds one run's outputs.
     """
     import pyarrow as pa
 
-    write_parquet(
-        output / "designs.parquet",
-        pa.Table.from_pandas(table, preserve_index=False),
-        {"kind": "designs", "geometry_hash": summary["geometry_hash"], "torque_hash": summary["torque_hash"]},
-    )
+    figures = {f"slice-{p}-{q}.png": plot_slice(spec, table, p, q) for p, q in spec.slices}
+    figures["pareto.png"] = plot_pareto(table)
     sel = np.zeros(len(points), dtype=bool)
     for c in np.asarray(selected):
         sel |= np.all(points == c, axis=1)
-    write_parquet(
-        output / "workspace.parquet", pa.table({"x": points[:, 0], "y": points[:, 1], "selected": sel})
-    )
-    files = ["designs.parquet", "workspace.parquet"]
-    for p, q in spec.slices:
-        name = f"slice-{p}-{q}.png"
-        _save(plot_slice(spec, table, p, q), output / name)
-        files.append(name)
-    _save(plot_pareto(table), output / "pareto.png")
-    files.append("pareto.png")
+    (output / "summary.json").unlink(missing_ok=True)
+    files: list[str] = []
+    try:
+        write_parquet(
+            output / "designs.parquet",
+            pa.Table.from_pandas(table, preserve_index=False),
+            {
+                "kind": "designs",
+                "geometry_hash": summary["geometry_hash"],
+                "torque_hash": summary["torque_hash"],
+            },
+        )
+        files.append("designs.parquet")
+        write_parquet(
+            output / "workspace.parquet", pa.table({"x": points[:, 0], "y": points[:, 1], "selected": sel})
+        )
+        files.append("workspace.parquet")
+        for name, fig in figures.items():
+            _save(fig, output / name)
+            files.append(name)
+        files += _write_best(spec, output, table, summary)
+    except BaseException:
+        for name in files:
+            (output / name).unlink(missing_ok=True)
+        raise
     for old in output.glob("slice-*.png"):  # slices of an earlier spec that this one does not draw
         if old.name not in files and old.is_file():
             old.unlink()
-    files += _write_best(spec, output, table, summary)
     summary["files"] = files + ["summary.json"]
-    write_json(output / "summary.json", summary)
+    summary.update(write_summary(output, FolderKind.SWEEP, summary))
 
 
 def _save(fig, path: Path) -> None:

@@ -14,6 +14,8 @@ import numpy as np
 from ..design import design_to_toml
 from ..display import html_table, short_repr
 from ..errors import InputError
+from ..formats.folders import FolderKind, claim_folder
+from ..lazy import require
 from .kernel import GEOMETRY_COLUMNS, KERNEL_VERSION, TORQUE_COLUMNS, evaluate_chunk, torque_chunk
 from .pool import spawn_pool, terminate_pool
 from .results import (
@@ -31,7 +33,10 @@ from .settings import LOCAL_SCHEDULERS, LocalScheduler, check_scheduler, spans
 from .spec import SweepSpec
 from .store import digest, read_part, write_part
 
-__all__ = ["Runner", "Stage", "SweepResult", "run_sweep"]
+__all__ = ["Runner", "Stage", "SweepResult", "run_sweep", "EXTRAS"]
+
+EXTRAS = ("dask", "pandas", "pyarrow", "tqdm", "matplotlib.figure", "matplotlib.backends.backend_agg")
+"""The optional modules a sweep needs: imported before any chunk (:func:`decoupled_rrr.lazy.require`)."""
 
 
 class Runner:
@@ -279,7 +284,9 @@ def run_sweep(
     ----------
     spec : SweepSpec
     output : path
-        Output folder; chunk parts go to ``output/chunks``.
+        Output folder; chunk parts go to ``output/chunks``. Absent, empty or a sweep folder (resumed);
+        a folder of another kind or a foreign one is refused before any work
+        (:func:`~decoupled_rrr.formats.folders.claim_folder`).
     scheduler : str, optional
         ``'processes'``, ``'threads'``, ``'synchronous'`` (local Dask schedulers) or the address of
         a ``dask.distributed`` scheduler; default ``spec.scheduler``.
@@ -288,7 +295,8 @@ def run_sweep(
     max_chunks : int, optional
         Compute at most this many missing chunks, then stop (``complete=False``); a rerun resumes.
     """
-    output = Path(output)
+    output = claim_folder(output, FolderKind.SWEEP)
+    require(*EXTRAS)
     params = sample_designs(spec)
     points = workspace_points(spec.workspace)
     N, P = len(params), len(points)
