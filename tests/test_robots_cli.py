@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from decoupled_rrr.files.robot_csv import input_columns, output_columns, simulation_columns
-from decoupled_rrr.files.trajectory_csv import write_csv_table
+from decoupled_rrr.formats.robot_csv import input_columns, output_columns, simulation_columns
+from decoupled_rrr.formats.trajectory_csv import write_csv_table
 from decoupled_rrr.robots import load_robot
 from decoupled_rrr.robots.robot_file import parse_description, read_description
 

@@ -31,8 +31,8 @@ from decoupled_rrr import robustness as rb
 from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE
 from decoupled_rrr.dynamics import inverse_dynamics, torques
 from decoupled_rrr.errors import InputError, UnreachableError
-from decoupled_rrr.files.plans import write_plan
-from decoupled_rrr.files.trajectory_csv import read_trajectory_csv
+from decoupled_rrr.formats.plans import write_plan
+from decoupled_rrr.formats.trajectory_csv import read_trajectory_csv
 from decoupled_rrr.geometry import inverse_geometry
 from decoupled_rrr.kernels import source
 from decoupled_rrr.planning import CPath, Method, MotionSpec, plan_motion, plan_paper
@@ -402,7 +402,7 @@ GUARDED = textwrap.dedent(
     """
     import os, signal, sys, time
     from decoupled_rrr.cli.guard import run_command
-    from decoupled_rrr.files.atomic import atomic_dir
+    from decoupled_rrr.io.atomic import atomic_dir
 
     def work(args):
         with atomic_dir(sys.argv[1]) as tmp:

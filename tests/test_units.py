@@ -17,16 +17,16 @@ from test_trust_cli import ROOT, cli, one_line
 
 from decoupled_rrr.design import PAPER_DESIGN
 from decoupled_rrr.errors import InputError
-from decoupled_rrr.files import units
-from decoupled_rrr.files.plans import read_plan, write_plan
-from decoupled_rrr.files.simulation_csv import SIMULATION_COLUMNS
-from decoupled_rrr.files.trajectory_csv import (
+from decoupled_rrr.formats.plans import read_plan, write_plan
+from decoupled_rrr.formats.simulation_csv import SIMULATION_COLUMNS
+from decoupled_rrr.formats.trajectory_csv import (
     INPUT_COLUMNS,
     JERK_COLUMNS,
     OUTPUT_COLUMNS,
     read_trajectory_csv,
     write_csv_table,
 )
+from decoupled_rrr.io import units
 from decoupled_rrr.planning import MotionSpec, plan_motion
 from decoupled_rrr.planning.spec import load_spec
 
@@ -56,7 +56,7 @@ def numeric(v) -> bool:
 def test_the_docs_table_is_the_code_table():
     text = DOC.read_text()
     m = re.search(
-        r"<!-- units table: files.units.markdown_table\(\) -->\n(.*?)<!-- end of the units table -->",
+        r"<!-- units table: io.units.markdown_table\(\) -->\n(.*?)<!-- end of the units table -->",
         text,
         re.S,
     )
@@ -191,9 +191,9 @@ def test_a_plan_folder_written_the_old_way_reads_the_same(tmp_path):
     )
     (tmp_path / "old" / "trajectory.csv").write_text(text)
     old = read_plan(tmp_path / "old")
-    for field in ("tau", "q", "qd", "qdd"):
-        np.testing.assert_array_equal(getattr(old, field), getattr(new, field))
-        np.testing.assert_array_equal(getattr(new, field), getattr(plan.dynamics, field))
+    for field in ("tau", "q", "qd", "qdd"):  # a folder read back is a Plan (issue 21)
+        np.testing.assert_array_equal(getattr(old.dynamics, field), getattr(new.dynamics, field))
+        np.testing.assert_array_equal(getattr(new.dynamics, field), getattr(plan.dynamics, field))
     np.testing.assert_array_equal(old.trajectory.x, plan.trajectory.x)
     np.testing.assert_array_equal(old.trajectory.xddd, plan.trajectory.xddd)
     # torques on the old file: today's header, the same numbers
@@ -260,7 +260,7 @@ def test_csv_cells_read_back_bit_identical_and_shortest(tmp_path):
     }
     assert "0" in cells and not cells & {"-0.0", "-0", "0.0"}  # the rest state's zeros, signed or not: 0
     assert np.signbit(plan.dynamics.tau[0]).any()  # not vacuous: the model gives -0.0 there
-    np.testing.assert_array_equal(read_plan(tmp_path / "P").tau, plan.dynamics.tau)
+    np.testing.assert_array_equal(read_plan(tmp_path / "P").dynamics.tau, plan.dynamics.tau)
 
 
 # ---- 4. spec TOMLs: every angle names its unit ------------------------------------------------

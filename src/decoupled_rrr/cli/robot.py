@@ -80,7 +80,7 @@ def run(args) -> int:
 
         print(f"{args.check}: OK: {robot_summary(load_robot(args.check))}")
         return 0
-    from ..files.atomic import atomic_write_text
+    from ..io.atomic import atomic_write_text
     from ..robots.template import TEMPLATE
 
     out = output_path(args.output, folder=False, stdout=True)
@@ -94,7 +94,7 @@ def _pose(args, robot) -> np.ndarray:
     if robot.dof == 3:
         if args.phi is None:
             raise InputError(f"robot {robot.name!r} has 3 task coordinates (x, y, phi): give --phi PHI (rad)")
-        from ..files.units import plausible_radians
+        from ..io.units import plausible_radians
 
         values.append(plausible_radians(args.phi, "--phi PHI"))
     elif args.phi is not None:
@@ -116,8 +116,8 @@ def _assembly_mode(robot, q) -> str | None:
 
 def run_singularities(args, robot) -> int:
     """``singularities --robot FILE --x X --y Y [--phi PHI]``: Type 1 and Type 2 at a pose."""
-    from ..files.json_io import dumps
-    from ..files.units import with_units
+    from ..io.json_io import dumps
+    from ..io.units import with_units
 
     x = _pose(args, robot)
     working = robot.description.mode("working", args.working)
@@ -174,8 +174,8 @@ def run_singularities(args, robot) -> int:
 # ---- torques --robot ----------------------------------------------------------------------------
 def run_torques(args, robot) -> int:
     """``torques --robot FILE --trajectory CSV --output OUT``."""
-    from ..files.plans import MAX_ROWS
-    from ..files.robot_csv import read_robot_trajectory, write_robot_torques_csv
+    from ..formats.plans import MAX_ROWS
+    from ..formats.robot_csv import read_robot_trajectory, write_robot_torques_csv
     from .model import in_file_terms
 
     out = output_path(args.output, folder=False, stdout=True)
@@ -198,7 +198,7 @@ def run_torques(args, robot) -> int:
 # ---- export-mjcf --robot ----------------------------------------------------------------------------
 def run_export(args, robot) -> int:
     """``export-mjcf --robot FILE [--pose X Y [PHI]] --output OUT``."""
-    from ..files.atomic import atomic_write_text
+    from ..io.atomic import atomic_write_text
     from ..simulation import _mujoco
     from ..simulation.mjcf_robot import build_robot_mjcf
 
@@ -213,7 +213,7 @@ def run_export(args, robot) -> int:
         if not all(map(math.isfinite, args.pose)):
             raise InputError(f"--pose must be finite, got {' '.join(map(str, args.pose))}")
         if robot.dof == 3:
-            from ..files.units import plausible_radians
+            from ..io.units import plausible_radians
 
             plausible_radians(args.pose[2], "--pose PHI")
         pose = args.pose
@@ -233,7 +233,7 @@ def _simulation_folder(args) -> Path:
     if args.output is None:
         if args.plan is None:
             raise InputError("simulate --robot FILE --trajectory CSV needs --output DIR (the run's folder)")
-        from ..files.plans import new_simulation_folder
+        from ..formats.plans import new_simulation_folder
 
         return new_simulation_folder(Path(args.plan))
     from .simulate import simulation_output
@@ -243,10 +243,10 @@ def _simulation_folder(args) -> Path:
 
 def run_simulate(args, robot) -> int:
     """``simulate --robot FILE (--trajectory CSV | --plan DIR) [--feedback KP,KD] [--output DIR]``."""
-    from ..files.atomic import atomic_dir
-    from ..files.json_io import write_json
-    from ..files.plans import MAX_ROWS
-    from ..files.robot_csv import read_robot_trajectory, write_robot_simulation_csv
+    from ..io.atomic import atomic_dir
+    from ..io.json_io import write_json
+    from ..formats.plans import MAX_ROWS
+    from ..formats.robot_csv import read_robot_trajectory, write_robot_simulation_csv
     from ..simulation.robot_run import simulate_robot
     from .common import progress_wanted
     from .simulate import NOT_TRACKED, parse_feedback

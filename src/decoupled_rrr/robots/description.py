@@ -2,7 +2,7 @@
 
 A planar parallel robot is data. A TOML file (``docs/robots.md``; ``examples/robots/*.toml``)
 lists its rigid bodies and the joints between them; :func:`.robot_file.read_description` parses
-it with the one TOML reader (:class:`~decoupled_rrr.files.toml_schema.Table`) into the frozen
+it with the one TOML reader (:class:`~decoupled_rrr.io.toml_schema.Table`) into the frozen
 :class:`RobotDescription` of this module, which checks what can be checked without solving any geometry (the
 model, :mod:`.model`, checks the rest: a loop that cannot close at the home pose, the mobility
 from the rank of the closure Jacobian). Every error is one :class:`RobotFileError` line naming

@@ -1,7 +1,7 @@
 """The robot file (TOML, ``docs/robots.md``): read into a ``RobotDescription``, written back.
 
 :func:`read_description` parses a file with the one TOML reader
-(:class:`~decoupled_rrr.files.toml_schema.Table`: every key's type checked, unknown keys refused,
+(:class:`~decoupled_rrr.io.toml_schema.Table`: every key's type checked, unknown keys refused,
 each error naming the key and the file); the description's own checks (:mod:`.description`)
 follow. :func:`description_to_toml` writes a description in the same layout, and it reads back
 equal.
@@ -21,7 +21,7 @@ import math
 import os
 from pathlib import Path
 
-from ..files.toml_schema import Table, read_toml
+from ..io.toml_schema import Table, read_toml
 from .description import BASE, Body, Joint, JointType, Mode, RobotDescription, RobotFileError, Task
 
 __all__ = ["read_description", "parse_description", "description_to_toml"]

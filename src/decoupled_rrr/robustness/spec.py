@@ -24,7 +24,7 @@ import os
 from dataclasses import dataclass, field, fields
 
 from ..errors import InputError
-from ..files.toml_schema import Table, read_toml
+from ..io.toml_schema import Table, read_toml
 from ..simulation.closed_loop import check_controller_rate, check_plan_conditions
 from ..simulation.conditions import (
     Conditions,

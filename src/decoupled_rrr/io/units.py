@@ -78,7 +78,7 @@ _ROBOT_CSV = "torques --robot, simulation.csv (--robot)"
 
 
 def _robot_columns() -> list[Quantity]:
-    """The columns a robot file names (``files.robot_csv``): JOINT is an actuated joint's key in the
+    """The columns a robot file names (``formats.robot_csv``): JOINT is an actuated joint's key in the
     file (``q11_rad``, ``q11d_rad_s``); x, y, phi and their derivatives are the rows above."""
     return [
         Quantity(
@@ -213,6 +213,17 @@ def _keys(files: str, rows) -> list[Quantity]:
 
 
 JSON_KEYS: tuple[Quantity, ...] = (
+    *_keys(
+        "every summary.json",
+        [
+            (
+                "kind",
+                "",
+                "what wrote the folder: plan, simulation, robustness, sweep or reproduce "
+                "(formats.folders.FolderKind)",
+            )
+        ],
+    ),
     *_keys(
         _PLAN,
         [
