@@ -438,8 +438,24 @@ def test_simulate_a_robot_that_cannot_follow_exits_3(tmp_path):
     assert p.returncode == 3, (p.stdout, p.stderr)
     (line,) = p.stderr.strip().splitlines()
     assert line.startswith("decoupled-rrr simulate: the run did not track the trajectory")
-    summary = json.loads((out / "summary.json").read_text())["simulation"]
+    whole = json.loads((out / "summary.json").read_text())
+    summary = whole["simulation"]
     assert summary["tracked"] is False and summary["torque_limit"] == 0.1
+    assert whole["kind"] == "simulation"
+
+
+def test_simulate_a_robot_refuses_a_folder_of_another_kind(tmp_path):
+    """simulate --robot --output onto a user's own folder: one line, exit 2, nothing in it changed
+    (issue 20, items 1-2, for robots from files)."""
+    victim = tmp_path / "thesis"
+    victim.mkdir()
+    (victim / "thesis.tex").write_text("\\documentclass{article}")
+    (victim / "summary.json").write_text("{}")
+    before = {p.name: p.read_bytes() for p in victim.iterdir()}
+    p = run("simulate", "--robot", SCHERBOT, "--trajectory", CIRCLE, "--output", victim, "--force")
+    assert p.returncode == 2, (p.stdout, p.stderr)
+    assert len(p.stderr.strip().splitlines()) == 1 and "refusing to change it" in p.stderr
+    assert {p.name: p.read_bytes() for p in victim.iterdir()} == before
     _, rows = read_csv(out / "simulation.csv")
     assert np.nanmax(np.abs(rows[:, 7:9])) <= 0.1 + 1e-15  # the efforts applied are clipped
 

@@ -243,9 +243,9 @@ def _simulation_folder(args) -> Path:
 
 def run_simulate(args, robot) -> int:
     """``simulate --robot FILE (--trajectory CSV | --plan DIR) [--feedback KP,KD] [--output DIR]``."""
-    from ..io.atomic import atomic_dir
-    from ..io.json_io import write_json
+    from ..formats.folders import FolderKind, write_summary
     from ..formats.plans import MAX_ROWS
+    from ..io.atomic import atomic_dir
     from ..formats.robot_csv import read_robot_trajectory, write_robot_simulation_csv
     from ..simulation.robot_run import simulate_robot
     from .common import progress_wanted
@@ -294,7 +294,7 @@ def run_simulate(args, robot) -> int:
     }
     with atomic_dir(out) as tmp:
         write_robot_simulation_csv(tmp / "simulation.csv", robot, run)
-        write_json(tmp / "summary.json", {"simulation": summary})
+        write_summary(tmp, FolderKind.SIMULATION, {"simulation": summary})
     errors = f"peak |P - P_plan| {run.peak_position_error:.3g} m" + (
         "" if angle is None else f", peak |phi - phi_plan| {angle:.3g} rad"
     )
