@@ -442,6 +442,8 @@ def test_simulate_a_robot_that_cannot_follow_exits_3(tmp_path):
     summary = whole["simulation"]
     assert summary["tracked"] is False and summary["torque_limit"] == 0.1
     assert whole["kind"] == "simulation"
+    _, rows = read_csv(out / "simulation.csv")
+    assert np.nanmax(np.abs(rows[:, 7:9])) <= 0.1 + 1e-15  # the efforts applied are clipped
 
 
 def test_simulate_a_robot_refuses_a_folder_of_another_kind(tmp_path):
@@ -456,8 +458,6 @@ def test_simulate_a_robot_refuses_a_folder_of_another_kind(tmp_path):
     assert p.returncode == 2, (p.stdout, p.stderr)
     assert len(p.stderr.strip().splitlines()) == 1 and "refusing to change it" in p.stderr
     assert {p.name: p.read_bytes() for p in victim.iterdir()} == before
-    _, rows = read_csv(out / "simulation.csv")
-    assert np.nanmax(np.abs(rows[:, 7:9])) <= 0.1 + 1e-15  # the efforts applied are clipped
 
 
 def test_simulate_a_robot_refuses_bad_input(tmp_path):
