@@ -106,6 +106,82 @@ def test_the_rule_catches_an_upward_import(tmp_path):
     assert _layer("decoupled_rrr.files.plans") == 7 and _layer("decoupled_rrr.files.atomic") == 0
 
 
+def _private(name: str) -> bool:
+    return name.startswith("_") and not name.startswith("__")
+
+
+def _is_module(dotted: str) -> bool:
+    """``decoupled_rrr.a.b`` is a module or a package of the package."""
+    rel = Path(*dotted.split(".")[1:]) if "." in dotted else Path()
+    return (PKG / rel).with_suffix(".py").is_file() or (PKG / rel / "__init__.py").is_file()
+
+
+def _private_reach_ins(path: Path, mod: str) -> list[str]:
+    """Every use of another module's underscore name in a file: ``from X import _name``, ``X._name``
+    on a module bound by an import, and a ``_name`` a package face exports through ``lazy_exports``."""
+    package = mod if path.name == "__init__.py" else mod.rsplit(".", 1)[0]
+    tree = ast.parse(path.read_text())
+    bound = set()  # local names of the package's modules imported here
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                target = ".".join(base[: len(base) - node.level + 1] + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
+            if not target.startswith("decoupled_rrr"):
+                continue
+            for a in node.names:
+                if _private(a.name) and target != mod:
+                    out.append(f"{path.name}:{node.lineno} imports {a.name} from {target}")
+                if _is_module(f"{target}.{a.name}"):
+                    bound.add(a.asname or a.name)
+        elif isinstance(node, ast.Import):
+            bound.update(a.asname or a.name.split(".")[0] for a in node.names if a.name.startswith("decoupled_rrr"))
+    for node in ast.walk(tree):
+        if (
+            isinstance(node, ast.Attribute)
+            and _private(node.attr)
+            and isinstance(node.value, ast.Name)
+            and node.value.id in bound
+        ):
+            out.append(f"{path.name}:{node.lineno} reads {node.value.id}.{node.attr}")
+        if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "lazy_exports":
+            for value in node.args[1].values if isinstance(node.args[1], ast.Dict) else ():
+                text = value.value if isinstance(value, ast.Constant) else ast.unparse(value)
+                out += [f"{path.name}:{node.lineno} exports {n}" for n in str(text).split() if _private(n)]
+    return out
+
+
+@pytest.mark.parametrize("path", SOURCES, ids=[_module_name(p) for p in SOURCES])
+def test_no_private_name_of_another_module(path):
+    """A name another module uses is public in its home (no underscore, in ``__all__``, documented)."""
+    bad = _private_reach_ins(path, _module_name(path))
+    assert not bad, "\n".join(bad)
+
+
+def test_the_private_rule_catches_a_reach_in(tmp_path):
+    """Not vacuous: each of the three ways to reach a private name is flagged; a module's own names,
+    dunders and other packages' names are not."""
+    f = tmp_path / "fake.py"
+    f.write_text(
+        "from .reference import _Hermite, Hermite\nfrom numpy import _core\nfrom . import settings\n"
+        "from ..lazy import lazy_exports\nfrom .fake import _own\nimport decoupled_rrr.design\n"
+        "def g():\n    from ..figures.plots import _STYLE as S\n    return settings._mujoco(), settings.__doc__\n"
+        "x = decoupled_rrr._hidden\n"
+        "__getattr__, __dir__, __all__ = lazy_exports(__name__, {'.a': 'b _c', '.lazy': '__version__'})\n"
+    )
+    bad = _private_reach_ins(f, "decoupled_rrr.simulation.fake")
+    assert sorted(b.split(" ", 1)[1] for b in bad) == [
+        "exports _c",
+        "imports _Hermite from decoupled_rrr.simulation.reference",
+        "imports _STYLE from decoupled_rrr.figures.plots",
+        "reads decoupled_rrr._hidden",
+        "reads settings._mujoco",
+    ], bad
+
+
 def test_no_module_over_500_lines():
     long = {str(p.relative_to(ROOT)): n for p in SOURCES if (n := len(p.read_text().splitlines())) > 500}
     assert not long, long

@@ -102,11 +102,11 @@ def test_report_section_when_the_design_cannot_plan_it():
 def _controller(plan, kind="computed_torque"):
     from decoupled_rrr.simulation.conditions import Conditions, ControllerSpec
     from decoupled_rrr.simulation.control import Controller, make_reference
-    from decoupled_rrr.simulation.reference import _torque_interpolant
+    from decoupled_rrr.simulation.reference import torque_interpolant
     from decoupled_rrr.simulation.settings import Interpolation
 
     tr = plan.trajectory
-    tau_of = _torque_interpolant(tr.time, plan.dynamics.tau, Interpolation.CUBIC)
+    tau_of = torque_interpolant(tr.time, plan.dynamics.tau, Interpolation.CUBIC)
     ref = make_reference(PAPER_DESIGN, tr, tau_of, tr.time)
     return Controller(ControllerSpec(kind=kind), PAPER_DESIGN, ref, Conditions()), ref
 

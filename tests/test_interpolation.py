@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from decoupled_rrr.simulation.reference import _cubic_spline, _Hermite, _Linear
+from decoupled_rrr.simulation.reference import Hermite, _cubic_spline, _Linear
 
 
 def _random_samples(rng, n, k=3):
@@ -26,7 +26,7 @@ def test_cubic_spline_is_scipys_not_a_knot_spline(rng, n):
         np.testing.assert_allclose(ours(tt, nu), theirs(tt, nu), rtol=1e-12, atol=1e-11)
 
 
-class _Counting(_Hermite):
+class _Counting(Hermite):
     """A quintic that counts the times it is evaluated at by a plain call."""
 
     calls = 0
@@ -58,7 +58,7 @@ def test_grid_is_the_plain_evaluation_on_uniform_knots(rng, start, step, count, 
     got = h.grid(start, step, count)
     inner = min(count, 10 * round(1 / step)) if fast else 0
     assert _Counting.calls == count - inner  # only the tail past the knots is evaluated the plain way
-    np.testing.assert_allclose(got, _Hermite.__call__(h, times), rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(got, Hermite.__call__(h, times), rtol=1e-13, atol=1e-13)
 
 
 def test_grid_on_uneven_knots_is_the_plain_evaluation(rng):
@@ -80,7 +80,7 @@ def test_a_diverging_run_leaves_the_shared_model_as_compiled(tmp_path, monkeypat
     from decoupled_rrr import simulation as sim
     from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE
     from decoupled_rrr.simulation import engine
-    from decoupled_rrr.simulation.mjcf import _compiled, build_mjcf
+    from decoupled_rrr.simulation.mjcf import build_mjcf, compiled_model
     from decoupled_rrr.trajectory import Trajectory
 
     monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT in the working folder
@@ -89,18 +89,20 @@ def test_a_diverging_run_leaves_the_shared_model_as_compiled(tmp_path, monkeypat
     tr = Trajectory(time=t, x=x, xd=np.zeros_like(x), xdd=np.zeros_like(x))
     r = sim.simulate(PAPER_DESIGN, tr, np.outer(t / 0.1, [1e8, 0.0, 0.0]))
     assert not r.details["completed"]
-    model = _compiled(build_mjcf(PAPER_DESIGN, x[0], timestep=sim.DEFAULT_TIMESTEP, ctrl_table=engine.CHUNK))
+    model = compiled_model(
+        build_mjcf(PAPER_DESIGN, x[0], timestep=sim.DEFAULT_TIMESTEP, ctrl_table=engine.CHUNK)
+    )
     np.testing.assert_allclose(model.actuator_delay, engine.table_delay(sim.DEFAULT_TIMESTEP), rtol=1e-12)
 
 
 def test_joint_reference_is_unwrapped_as_numpy_does(rng):
     """The reference skips np.unwrap when no step reaches pi; either way it is np.unwrap's result."""
     from decoupled_rrr.design import PAPER_DESIGN
-    from decoupled_rrr.simulation.reference import _joint_motion
+    from decoupled_rrr.simulation.reference import joint_reference
 
     smooth = np.cumsum(rng.normal(0.0, 0.05, (300, 3)), axis=0)
     wrapped = (np.cumsum(rng.normal(0.0, 1.5, (300, 3)), axis=0) + np.pi) % (2 * np.pi) - np.pi
     for q in (smooth, wrapped):
-        got = _joint_motion(PAPER_DESIGN, None, q, q, q)[0]
+        got = joint_reference(PAPER_DESIGN, None, q, q, q)[0]
         np.testing.assert_array_equal(got, np.unwrap(q, axis=0))
-    assert np.ptp(_joint_motion(PAPER_DESIGN, None, wrapped, wrapped, wrapped)[0]) > 2 * np.pi
+    assert np.ptp(joint_reference(PAPER_DESIGN, None, wrapped, wrapped, wrapped)[0]) > 2 * np.pi

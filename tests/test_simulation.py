@@ -34,9 +34,9 @@ from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE, save_design  # 
 from decoupled_rrr.dynamics import inverse_dynamics, kinetic_energy  # noqa: E402
 from decoupled_rrr.errors import InputError  # noqa: E402
 from decoupled_rrr.geometry import inverse_geometry  # noqa: E402
-from decoupled_rrr.simulation.kkt import _site_ids  # noqa: E402
-from decoupled_rrr.simulation.mjcf import _assembly_angles  # noqa: E402
-from decoupled_rrr.simulation.reference import _Hermite  # noqa: E402
+from decoupled_rrr.simulation.kkt import site_ids  # noqa: E402
+from decoupled_rrr.simulation.mjcf import assembly_angles  # noqa: E402
+from decoupled_rrr.simulation.reference import Hermite  # noqa: E402
 from decoupled_rrr.trajectory import Trajectory  # noqa: E402
 
 EXE = shutil.which("decoupled-rrr", path=str(Path(sys.executable).parent)) or "decoupled-rrr"
@@ -123,7 +123,7 @@ def test_assembled_at_qpos0_with_the_package_joint_angles(rng):
             j = inverse_geometry(design, pose)
             np.testing.assert_allclose(m.qpos0[list(sim.ACTUATED)], j.q, atol=1e-15)
             assert m.qpos0[0] + m.qpos0[1] + m.qpos0[2] == pytest.approx(pose[2], abs=1e-14)
-            s = _site_ids(m)
+            s = site_ids(m)
             np.testing.assert_allclose(d.site_xpos[s["C"], :2], pose[:2], atol=1e-15)
             np.testing.assert_allclose(d.site_xpos[s["A3"], :2], j.A[2], atol=1e-15)
 
@@ -132,7 +132,7 @@ def test_a_model_assembled_elsewhere_is_not_closed_at_another_pose():
     """The closure check can fail: joint angles of one pose in the model of another design."""
     m = sim.load_model(PAPER_DESIGN)
     d = mujoco.MjData(m)
-    d.qpos[:] = _assembly_angles(PAPER_DESIGN.replace(L2=(0.33, 0.34, 0.33)), PAPER_START_POSE)
+    d.qpos[:] = assembly_angles(PAPER_DESIGN.replace(L2=(0.33, 0.34, 0.33)), PAPER_START_POSE)
     mujoco.mj_forward(m, d)
     assert np.max(sim.closure_errors(m, d)) > 1e-3
 
@@ -150,9 +150,7 @@ def test_joint_rates_from_mujoco_jacobians_match_finite_differences_of_the_igm(r
     h = 1e-6
     for k in range(len(x)):
         _, qvel = sim.assembled_state(m, d, design, x[k], xd[k])
-        fd = (_assembly_angles(design, x[k] + h * xd[k]) - _assembly_angles(design, x[k] - h * xd[k])) / (
-            2 * h
-        )
+        fd = (assembly_angles(design, x[k] + h * xd[k]) - assembly_angles(design, x[k] - h * xd[k])) / (2 * h)
         np.testing.assert_allclose(qvel, fd, rtol=1e-6, atol=1e-7)
 
 
@@ -474,7 +472,7 @@ def test_quintic_hermite_reference_equals_scipy_bpoly(rng):
     t = np.cumsum(rng.uniform(0.5, 1.5, 15))
     y, yd, ydd = (rng.normal(size=(15, 3)) for _ in range(3))
     ref = BPoly.from_derivatives(t, np.stack([y, yd, ydd], 1))
-    fast = _Hermite(t, y, yd, ydd)
+    fast = Hermite(t, y, yd, ydd)
     tt = np.concatenate([np.linspace(t[0], t[-1], 777), t])
     for nu in range(3):
         np.testing.assert_allclose(fast(tt, nu), ref(tt, nu), rtol=1e-12, atol=1e-11)

@@ -95,20 +95,20 @@ def plan_figure(folder: Path):
     """phi(t) (deg) over the three torques (N m), each panel with the crossing instants; a Figure."""
     import matplotlib
 
-    from ..figures.plots import _STYLE, COLORS, _figure, _mark_singular, _torque_axis
+    from ..figures.plots import COLORS, STYLE, mark_singular, new_figure, torque_axis
     from ..files.plans import read_plan
 
     view = _plan_view(read_plan(folder))
-    with matplotlib.rc_context(_STYLE):
-        fig = _figure((8.0, 7.0))
+    with matplotlib.rc_context(STYLE):
+        fig = new_figure((8.0, 7.0))
         axes = fig.subplots(4, 1, sharex=True)
         t = view.trajectory.time
         axes[0].plot(t, np.degrees(view.trajectory.x[:, 2]), color=COLORS["phi"], lw=1.5, gid="phi")
-        _mark_singular(axes[0], view, label=False)
+        mark_singular(axes[0], view, label=False)
         axes[0].set_ylabel("$\\phi$ (deg)")
         axes[0].set_title(f"{folder}: {view.method}, {len(view.singular_times)} crossing(s)")
         for i in range(3):
-            _torque_axis(axes[i + 1], view, i, title=None, legend=False)
+            torque_axis(axes[i + 1], view, i, title=None, legend=False)
             if i < 2:
                 axes[i + 1].set_xlabel("")
     return fig

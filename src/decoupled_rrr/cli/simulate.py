@@ -57,7 +57,7 @@ def _positive(args, option: str):
 def run_export(args) -> int:
     """``decoupled-rrr export-mjcf``."""
     from ..files.atomic import atomic_write_text
-    from ..simulation import _mujoco, build_mjcf
+    from ..simulation import build_mjcf, import_mujoco
 
     out = output_path(args.output, folder=False, stdout=True)
     design = design_from(args)
@@ -68,7 +68,7 @@ def run_export(args) -> int:
 
         plausible_radians(args.pose[2], "--pose PHI")
     text = build_mjcf(design, args.pose, torque_limit=args.torque_limit, timestep=args.timestep)
-    mujoco = _mujoco()
+    mujoco = import_mujoco()
     try:
         mujoco.MjModel.from_xml_string(text)  # refuse to write a model MuJoCo cannot load
     except ValueError as exc:

@@ -2,7 +2,8 @@
 
 :func:`animate` writes a GIF (Pillow, one palette for every frame) and, where ffmpeg exists, an
 MP4 (H.264) with :class:`~matplotlib.animation.FFMpegWriter`, from one pass over the frames; the
-static background is drawn once and each frame's moving artists are laid over it. The robot is drawn by :func:`decoupled_rrr.drawing.draw_robot`; the right panel
+static background is drawn once and each frame's moving artists are laid over it. The robot is
+drawn by :func:`decoupled_rrr.figures.drawing.draw_robot`; the right panel
 shows tau_1, tau_2 and tau_3 over the whole motion (faint), the part already travelled (solid), a
 cursor at the current instant and the singular instants. Frames are taken uniformly in time plus
 one at each singular instant, so the singular configurations are always shown.
@@ -173,7 +174,7 @@ def animate(
     from matplotlib.figure import Figure
 
     from .drawing import draw_robot
-    from .plots import _STYLE, COLORS, plan_label, torque_axis_limit
+    from .plots import COLORS, STYLE, plan_label, torque_axis_limit
 
     tic = _time.perf_counter()
     output_dir = Path(output_dir)
@@ -187,7 +188,7 @@ def animate(
     t_all = plan.trajectory.time
     tau = plan.dynamics.tau
 
-    with matplotlib.rc_context(_STYLE):
+    with matplotlib.rc_context(STYLE):
         fig = Figure(figsize=size, dpi=dpi, layout="constrained")
         FigureCanvasAgg(fig)
         gs = fig.add_gridspec(1, 2, width_ratios=[1.0, 1.35])

@@ -49,6 +49,11 @@ __all__ = [
     "plan_label",
     "save_figure",
     "COLORS",
+    "STYLE",
+    "styled",
+    "new_figure",
+    "mark_singular",
+    "torque_axis",
 ]
 
 COLORS = {
@@ -62,7 +67,7 @@ COLORS = {
     "optimal": "#ff7f0e",
 }
 
-_STYLE = {
+STYLE = {
     "axes.grid": True,
     "grid.alpha": 0.3,
     "axes.spines.top": False,
@@ -72,6 +77,7 @@ _STYLE = {
     "legend.fontsize": 8,
     "svg.hashsalt": "decoupled-rrr",
 }
+"""The package's matplotlib rc style (``matplotlib.rc_context(STYLE)``; :func:`styled` applies it)."""
 
 _NAMES = {"polynomial": "Case 1 (Eq. 8)", "crossing": "Case 2 (Eq. 9)", "optimal": "optimised"}
 _SUB = "₁₂₃"
@@ -82,26 +88,27 @@ def plan_label(plan) -> str:
     return _NAMES.get(plan.method.value, plan.method.value)
 
 
-def _styled(func):
+def styled(func):
     """Build the figure inside the package's rc style (axes and text pick it up when created)."""
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
         import matplotlib
 
-        with matplotlib.rc_context(_STYLE):
+        with matplotlib.rc_context(STYLE):
             return func(*args, **kwargs)
 
     return wrapper
 
 
-def _figure(size) -> Figure:
+def new_figure(size) -> Figure:
+    """A pyplot-free Figure of ``size`` (in), constrained layout, with an empty ``hover_values`` list."""
     fig = Figure(figsize=size, layout="constrained")
     fig.hover_values = []  # (axes, t_edges, titles): <title> bands of the report's inline SVG (figures.svg)
     return fig
 
 
-def _mark_singular(
+def mark_singular(
     ax,
     plan,
     *,
@@ -187,13 +194,15 @@ def _peak_mark(ax, t, tau, i: int, *, long: bool) -> None:
     )
 
 
-def _torque_axis(ax, plan, i: int, *, title: str | None, legend: bool) -> Line2D:
+def torque_axis(ax, plan, i: int, *, title: str | None, legend: bool) -> Line2D:
+    """Actuator i's torque tau_(i+1)(t) (N m, gid ``tau1``..) on ``ax`` with the singular instants,
+    clipped as :func:`torque_axis_limit` says; the line drawn."""
     t = plan.trajectory.time
     tau = plan.dynamics.tau[:, i]
     (line,) = ax.plot(
         t, tau, color=COLORS[f"tau{i + 1}"], lw=1.2, gid=f"tau{i + 1}", label=f"$\\tau_{i + 1}$"
     )
-    _mark_singular(ax, plan, label=legend)
+    mark_singular(ax, plan, label=legend)
     lim = torque_axis_limit(plan, i)
     if lim is not None:
         ax.set_ylim(-lim, lim)
@@ -223,7 +232,7 @@ def _torque_axis(ax, plan, i: int, *, title: str | None, legend: bool) -> Line2D
     return line
 
 
-@_styled
+@styled
 def torque_figure(plan, *, title: str | None = None) -> Figure:
     """Fig. 2: tau_3 of ``plan`` (left, large) with tau_1 and tau_2 (right, stacked).
 
@@ -245,7 +254,7 @@ def torque_figure(plan, *, title: str | None = None) -> Figure:
     """
     from .svg import add_hover
 
-    fig = _figure((9.0, 3.8))
+    fig = new_figure((9.0, 3.8))
     gs = fig.add_gridspec(2, 2, width_ratios=[2.2, 1.0])
     ax3 = fig.add_subplot(gs[:, 0])
     ax1 = fig.add_subplot(gs[0, 1], sharex=ax3)
@@ -256,9 +265,9 @@ def torque_figure(plan, *, title: str | None = None) -> Figure:
             if plan.unbounded
             else f"{plan_label(plan)}: peak $|\\tau_3|$ = {plan.peak_tau[2]:.3g} N m"
         )
-    _torque_axis(ax3, plan, 2, title=title, legend=True)
-    _torque_axis(ax1, plan, 0, title="actuators 1 and 2", legend=False)
-    _torque_axis(ax2, plan, 1, title=None, legend=False)
+    torque_axis(ax3, plan, 2, title=title, legend=True)
+    torque_axis(ax1, plan, 0, title="actuators 1 and 2", legend=False)
+    torque_axis(ax2, plan, 1, title=None, legend=False)
     ax1.set_xlabel("")
     t, tau = plan.trajectory.time, plan.dynamics.tau
     for ax in (ax3, ax1, ax2):
@@ -268,7 +277,7 @@ def torque_figure(plan, *, title: str | None = None) -> Figure:
 
 def _mark_reference_instants(ax, reference, y_of) -> None:
     """The reference plan's (Case 1's) singular instants: dotted lines and hollow dots on its curve."""
-    _mark_singular(
+    mark_singular(
         ax,
         reference,
         label=True,
@@ -291,14 +300,14 @@ def _mark_reference_instants(ax, reference, y_of) -> None:
     )
 
 
-@_styled
+@styled
 def phi_figure(plan, *, reference=None, title: str | None = "platform angle $\\phi(t)$") -> Figure:
     """Fig. 3a: phi(t) in degrees (gid ``phi``), singular angles as horizontal lines.
 
     ``reference``: another plan (Case 1) drawn dotted (gid ``phi_reference``), its singular
     instants marked too (gids ``singular_reference``, ``singular_point_reference``).
     """
-    fig = _figure((6.0, 3.6))
+    fig = new_figure((6.0, 3.6))
     ax = fig.add_subplot()
     t = plan.trajectory.time
     if reference is not None:
@@ -315,10 +324,10 @@ def phi_figure(plan, *, reference=None, title: str | None = "platform angle $\\p
     ax.plot(
         t, np.degrees(plan.trajectory.x[:, 2]), color=COLORS["phi"], lw=1.5, gid="phi", label=plan_label(plan)
     )
-    _mark_singular(ax, plan, label=True, names=False, legend_text=f"singular instant, {plan_label(plan)}")
+    mark_singular(ax, plan, label=True, names=False, legend_text=f"singular instant, {plan_label(plan)}")
     if reference is not None:
         _mark_reference_instants(ax, reference, lambda ts: np.interp(ts, tr, yr))
-    for k, (ts, ps) in enumerate(zip(plan.singular_times, plan.singular_phi)):
+    for k, (ts, ps) in enumerate(zip(plan.singular_times, plan.singular_phi, strict=True)):
         d = float(np.degrees(ps))
         ax.axhline(d, color=COLORS["singular"], ls=":", lw=0.7, gid="singular_phi")
         ax.plot([ts], [d], "o", color=COLORS["tau3"], ms=5, gid="singular_point")
@@ -344,7 +353,7 @@ def _q13_deg(plan) -> np.ndarray:
     return np.degrees(np.unwrap(plan.dynamics.q[:, 2]))
 
 
-@_styled
+@styled
 def q13_figure(plan, *, reference=None, title: str | None = "actuator 3: $q_{13}(t)$") -> Figure:
     """Fig. 3b: q_13(t) in degrees (gid ``q13``, unwrapped), oscillating while phi turns once.
 
@@ -354,7 +363,7 @@ def q13_figure(plan, *, reference=None, title: str | None = "actuator 3: $q_{13}
     """
     from .labels import place_labels
 
-    fig = _figure((6.0, 3.6))
+    fig = new_figure((6.0, 3.6))
     ax = fig.add_subplot()
     t = plan.trajectory.time
     if reference is not None:
@@ -370,7 +379,7 @@ def q13_figure(plan, *, reference=None, title: str | None = "actuator 3: $q_{13}
         )
     q = _q13_deg(plan)
     ax.plot(t, q, color=COLORS["q13"], lw=1.5, gid="q13", label=plan_label(plan))
-    _mark_singular(ax, plan, label=True, legend_text=f"singular instant, {plan_label(plan)}")
+    mark_singular(ax, plan, label=True, legend_text=f"singular instant, {plan_label(plan)}")
     if reference is not None:
         _mark_reference_instants(ax, reference, lambda ts: np.interp(ts, tr, qr))
     idx = np.searchsorted(t, plan.singular_times)
@@ -400,13 +409,13 @@ def q13_figure(plan, *, reference=None, title: str | None = "actuator 3: $q_{13}
         (a, b)
         for ln in ax.get_lines()
         if len(ln.get_xdata()) > 2
-        for a, b in zip(ln.get_xydata()[::step][:-1], ln.get_xydata()[::step][1:])
+        for a, b in zip(ln.get_xydata()[::step][:-1], ln.get_xydata()[::step][1:], strict=True)
     ]
     place_labels(ax, labels, anchors, segments=segments, distances=(0.5, 1.0, 2.0))
     return fig
 
 
-@_styled
+@styled
 def torque_comparison_figure(
     plans, *, labels=None, title: str | None = None, objective: str | None = None
 ) -> Figure:
@@ -426,11 +435,11 @@ def torque_comparison_figure(
         dict(color=COLORS["optimal"], ls="-", lw=1.4),
         dict(color=COLORS["tau3"], ls="--", lw=1.0),
     ]
-    fig = _figure((9.0, 3.6))
+    fig = new_figure((9.0, 3.6))
     axes = fig.subplots(1, 3, sharex=True)
     handles = []
     for i, ax in enumerate(axes):
-        for k, (plan, lab) in enumerate(zip(plans, labels)):
+        for k, (plan, lab) in enumerate(zip(plans, labels, strict=False)):
             st = styles[k % len(styles)]
             (ln,) = ax.plot(
                 plan.trajectory.time, plan.dynamics.tau[:, i], gid=f"tau{i + 1}_{k}", label=lab, **st
@@ -461,7 +470,7 @@ def torque_comparison_figure(
                     np.interp(plans[0].trajectory.time, p.trajectory.time, p.dynamics.tau[:, i]),
                     "N m",
                 )
-                for p, lab in zip(plans, labels)
+                for p, lab in zip(plans, labels, strict=False)
             ],
         )
     order = [h for pair in handles for h in pair]
@@ -478,7 +487,7 @@ def torque_comparison_figure(
     return fig
 
 
-@_styled
+@styled
 def robot_figure(
     design, pose, *, title: str | None = None, size=(4.2, 4.2), labels: bool = True, singular: bool = False
 ) -> Figure:
@@ -489,7 +498,7 @@ def robot_figure(
     """
     from .drawing import draw_robot, mark_alignment, tidy_labels
 
-    fig = _figure(size)
+    fig = new_figure(size)
     ax = fig.add_subplot()
     art = draw_robot(ax, design, np.asarray(pose, dtype=float), labels=labels)
     if singular:

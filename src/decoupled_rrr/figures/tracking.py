@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .plots import _figure, _styled
+from .plots import new_figure, styled
 
 __all__ = ["simulation_phi_figure", "tracking_error_figure", "RUN_COLORS"]
 
@@ -49,7 +49,7 @@ def _lost(result):
     return result.details.get("time_phi_error_exceeded")
 
 
-@_styled
+@styled
 def simulation_phi_figure(runs, *, points: int = 600, title: str | None = None):
     """phi(t) simulated over planned, one panel per run (module doc); returns a Figure.
 
@@ -59,7 +59,7 @@ def simulation_phi_figure(runs, *, points: int = 600, title: str | None = None):
     runs = list(runs)
     cols = 2 if len(runs) > 1 else 1
     rows = int(np.ceil(len(runs) / cols))
-    fig = _figure((9.0, 2.5 * rows + 0.4))
+    fig = new_figure((9.0, 2.5 * rows + 0.4))
     axes = np.atleast_1d(fig.subplots(rows, cols, sharex=True, sharey=True, squeeze=False)).ravel()
     for k, (label, plan, res) in enumerate(runs):
         ax = axes[k]
@@ -114,9 +114,9 @@ def simulation_phi_figure(runs, *, points: int = 600, title: str | None = None):
             ax.set_xlabel("t (s)")
     for ax in axes[len(runs) :]:
         ax.set_visible(False)
-    handles, labels = {}, []
+    handles = {}
     for ax in axes[: len(runs)]:
-        for h, lab in zip(*ax.get_legend_handles_labels()):
+        for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
             if lab not in handles:
                 handles[lab] = h
     fig.legend(
@@ -132,7 +132,7 @@ def simulation_phi_figure(runs, *, points: int = 600, title: str | None = None):
     return fig
 
 
-@_styled
+@styled
 def tracking_error_figure(runs, *, points: int = 800, title: str | None = None, floor: float = 1e-9):
     """|phi - phi_plan| (deg) and |C - C_plan| (m) of every run over time, log axes; a Figure.
 
@@ -141,7 +141,7 @@ def tracking_error_figure(runs, *, points: int = 800, title: str | None = None, 
     for C) are drawn at it.
     """
     runs = list(runs)
-    fig = _figure((9.0, 4.6))
+    fig = new_figure((9.0, 4.6))
     ax_phi, ax_c = fig.subplots(2, 1, sharex=True)
     tol = None
     for k, (label, plan, res) in enumerate(runs):

@@ -218,7 +218,7 @@ def _simulation_probe(run: _Run) -> str | None:
     try:
         from .. import simulation as sim_module
 
-        sim_module._mujoco()
+        sim_module.import_mujoco()
     except ImportError as exc:
         return f"skipped: the MuJoCo simulation is not available ({exc})"
     return None

@@ -14,7 +14,8 @@ this project wrote. Three pieces:
 Modules: :mod:`.settings` (constants, option enums, the lazy MuJoCo import), :mod:`.mjcf` (the
 model), :mod:`.kkt` (MuJoCo's Jacobians, the assembled state, the KKT torques), :mod:`.reference`
 (torque interpolation, joint reference, PD law), :mod:`.recording` (the step loop's recorder),
-:mod:`.engine` (the default run's control table and rollout), :mod:`.run` (:func:`simulate`), :mod:`.result` (:class:`SimulationResult`, flips, the verdict).
+:mod:`.engine` (the default run's control table and rollout), :mod:`.run` (:func:`simulate`),
+:mod:`.result` (:class:`SimulationResult`, flips, the verdict).
 Plan folders are read by :mod:`decoupled_rrr.files.plans`, ``simulation.csv`` is written by
 :mod:`decoupled_rrr.files.simulation_csv`; the commands ``export-mjcf`` and ``simulate`` are
 :mod:`decoupled_rrr.cli.simulate`.
@@ -65,9 +66,9 @@ Numerical settings
 * The torque: MuJoCo's RK4 keeps ``ctrl`` constant over a step unless a control callback sets it
   at each stage. By default (:attr:`ControlHold.STAGE`) the planned torque, interpolated in time,
   and the PD term (on the stage's state) are set at every RK4 stage (without feedback from MuJoCo's
-  own control table, the loop in its ``rollout``: :mod:`.engine`, at the bare engine's pace); :attr:`ControlHold.STEP`
-  holds the torque at its value at the step's midpoint and evaluates PD at the step start, which
-  makes the phi error 60x larger at 2e-4 s (9e-3 rad).
+  own control table, the loop in its ``rollout``: :mod:`.engine`, at the bare engine's pace);
+  :attr:`ControlHold.STEP` holds the torque at its value at the step's midpoint and evaluates PD at
+  the step start, which makes the phi error 60x larger at 2e-4 s (9e-3 rad).
 * Contacts are disabled; there is no geometry mass (``inertiafromgeom="false"``): the capsules in
   the file are for viewing only.
 """
@@ -79,7 +80,8 @@ from ..lazy import lazy_exports
 __getattr__, __dir__, __all__ = lazy_exports(
     __name__,
     {
-        ".settings": "Integrator Interpolation ControlHold DEFAULT_TIMESTEP PHI_TOLERANCE CROSSING_WINDOW JOINTS ACTUATED INERTIA_EPS _mujoco",
+        ".settings": "Integrator Interpolation ControlHold DEFAULT_TIMESTEP PHI_TOLERANCE CROSSING_WINDOW "
+        "JOINTS ACTUATED INERTIA_EPS import_mujoco",
         ".mjcf": "build_mjcf load_model",
         ".kkt": "assembled_state closure_errors KKTTorques kkt_torques",
         ".result": "SimulationResult simulation_summary",

@@ -32,11 +32,11 @@ from ..errors import InputError
 from ..trajectory import Trajectory
 from .conditions import Conditions, ControllerSpec, Sensor, perturbed_design
 from .control import Controller, make_reference
-from .kkt import _site_ids, assembled_state
+from .kkt import assembled_state, site_ids
 from .mjcf import load_model
-from .reference import _checked_torques, _torque_interpolant
-from .result import _flips, _planned_mode_flips
-from .settings import ACTUATED, PHI_TOLERANCE, Interpolation, _mujoco
+from .reference import checked_torques, torque_interpolant
+from .result import mode_flips, planned_mode_flips
+from .settings import ACTUATED, PHI_TOLERANCE, Interpolation, import_mujoco
 
 __all__ = ["ClosedLoopResult", "run_closed_loop", "robot_model", "GOAL_TOLERANCE", "MAX_PERIODS"]
 
@@ -166,9 +166,9 @@ def run_closed_loop(
     perturb : bool
         False: the simulated robot is the nominal one, without friction (the ideal case).
     """
-    mujoco = _mujoco()
+    mujoco = import_mujoco()
     c, tr = conditions, trajectory
-    tau, _ = _checked_torques(tr, tau, None)
+    tau, _ = checked_torques(tr, tau, None)
     limit = c.torque_factor * float(np.abs(tau).max())
     T, n_sub, d = c.period, c.steps_per_period, c.delay_periods
     n = int(math.ceil((tr.time[-1] - tr.time[0] + c.hold) / T))
@@ -183,12 +183,12 @@ def run_closed_loop(
     data = mujoco.MjData(model)
     assembled_state(model, data, robot, x0, tr.xd[0])
     t_k = tr.time[0] + T * np.arange(n)
-    tau_of = _torque_interpolant(tr.time, tau, Interpolation.CUBIC)
+    tau_of = torque_interpolant(tr.time, tau, Interpolation.CUBIC)
     ref = make_reference(design, tr, tau_of, t_k + (d + 0.5) * T)
     law = Controller(controller, design, ref, c)
     phi_ref_k = make_reference(design, tr, tau_of, t_k).x[:, 2]
     pending = [tau_of(np.array([tr.time[0] + (j + 0.5) * T]))[0] for j in range(d)]
-    sites = _site_ids(model)
+    sites = site_ids(model)
     i_C, i_B3, i_A3 = sites["C"], sites["B3"], sites["A3"]
     res = c.resolution
     platform = Sensor.PLATFORM in c.sensors
@@ -239,10 +239,10 @@ def _matched(planned, made) -> int:
 
 
 def _outcome(design, tr, t_k, phi, phi_ref, sine, det5, applied, limit, wall) -> ClosedLoopResult:
-    planned, planned5 = _planned_mode_flips(design, tr)  # the platform's and the five-bar's
-    made_flips = _flips(t_k, np.nan_to_num(sine))
+    planned, planned5 = planned_mode_flips(design, tr)  # the platform's and the five-bar's
+    made_flips = mode_flips(t_k, np.nan_to_num(sine))
     good = _matched(planned, made_flips)
-    made5 = _flips(t_k, np.nan_to_num(det5))
+    made5 = mode_flips(t_k, np.nan_to_num(det5))
     good5 = _matched(planned5, made5)
     err = np.abs(phi - phi_ref)
     finite = np.isfinite(phi).all()

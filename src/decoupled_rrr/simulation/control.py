@@ -29,7 +29,7 @@ from ..kernels import backends
 from ..kinematics import joint_motion
 from ..trajectory import Trajectory
 from .conditions import Conditions, ControllerKind, ControllerSpec, Sensor
-from .reference import _Hermite
+from .reference import Hermite
 
 __all__ = ["Reference", "make_reference", "Controller", "FIVEBAR_SINE_FULL"]
 
@@ -79,7 +79,7 @@ def make_reference(design: Design, trajectory: Trajectory, tau_of, times) -> Ref
     tr = trajectory
     t = np.clip(np.asarray(times, dtype=float), tr.time[0], tr.time[-1])
     after = np.asarray(times) > tr.time[-1]
-    h = _Hermite(tr.time, tr.x, tr.xd, tr.xdd)
+    h = Hermite(tr.time, tr.x, tr.xd, tr.xdd)
     x, xd, xdd = h(t, 0), h(t, 1), h(t, 2)
     xd[after] = 0.0
     xdd[after] = 0.0

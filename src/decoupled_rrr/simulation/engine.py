@@ -24,8 +24,8 @@ import time as _time
 
 import numpy as np
 
-from .recording import Recording, _progress_bar, _warning_counter
-from .settings import _mujoco
+from .recording import Recording, progress_bar, warning_counter
+from .settings import import_mujoco
 
 __all__ = ["CHUNK", "SPARE", "table_samples", "table_delay", "record_with_table"]
 
@@ -51,14 +51,14 @@ def table_delay(dt: float, chunk: int = CHUNK) -> float:
 def record_with_table(model, data, table, dt: float, progress, chunk: int = CHUNK) -> Recording | None:
     """n steps (``table`` has the torques of the 2 n + 1 half-step instants from the data's time,
     shape (2 n + 1, nu), N m) with each stage's torque from the control table (module docstring),
-    recorded as :func:`~.recording._record` records (the ``framepos`` sensors only).
+    recorded as :func:`~.recording.record` records (the ``framepos`` sensors only).
 
     The model must have been built with ``mjcf.build_mjcf(ctrl_table=chunk)``: its last sensors are
     the hinges' positions and velocities, which ``rollout`` records at the start of every step.
     Returns None, with ``data`` at an unspecified state, if MuJoCo warned of a diverging state or
     control: the caller then replays the run step by step, which stops where MuJoCo did.
     """
-    mujoco = _mujoco()
+    mujoco = import_mujoco()
     from mujoco import rollout
 
     n = (len(table) - 1) // 2
@@ -77,10 +77,8 @@ def record_with_table(model, data, table, dt: float, progress, chunk: int = CHUN
         np.concatenate([np.repeat(table[:1], SPARE, 0), table, np.repeat(table[-1:], size, 0)]).T
     )
     offsets = 0.5 * dt * np.arange(-SPARE, size - SPARE) - table_delay(dt, chunk)
-    bar = _progress_bar(progress, n)
-    warnings = _warning_counter(
-        data
-    )  # rollout zeroes the counters at its start: any after it is this chunk's
+    bar = progress_bar(progress, n)
+    warnings = warning_counter(data)  # rollout zeroes the counters at its start: any after it is this chunk's
     runner = rollout.Rollout(nthread=0)
     wall0 = _time.perf_counter()
     try:

@@ -8,20 +8,21 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..design import Design
-from .mjcf import _assembly_angles
-from .settings import _SITES, ACTUATED, _mujoco
+from .mjcf import assembly_angles
+from .settings import ACTUATED, SITES, import_mujoco
 
-__all__ = ["assembled_state", "closure_errors", "KKTTorques", "kkt_torques"]
+__all__ = ["assembled_state", "closure_errors", "KKTTorques", "kkt_torques", "site_ids"]
 
 
-def _site_ids(model):
-    mujoco = _mujoco()
-    return {s: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, s) for s in _SITES}
+def site_ids(model):
+    """{site name: MuJoCo id} of the recorded sites (:data:`~.settings.SITES`) of a model."""
+    mujoco = import_mujoco()
+    return {s: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, s) for s in SITES}
 
 
 def _constraint_jacobian(model, data):
     """Planar rows (4, nv) of the loop-closure Jacobian, taken from ``efc_J`` (x, y of each connect)."""
-    mujoco = _mujoco()
+    mujoco = import_mujoco()
     eq = np.nonzero(data.efc_type[: data.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)[0]
     if len(eq) != 6:
         raise RuntimeError(f"expected 6 equality rows (2 connects), MuJoCo made {len(eq)}")
@@ -30,14 +31,14 @@ def _constraint_jacobian(model, data):
 
 
 def _site_jacobians(model, data, site_id):
-    mujoco = _mujoco()
+    mujoco = import_mujoco()
     jp, jr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
     mujoco.mj_jacSite(model, data, jp, jr, site_id)
     return jp, jr
 
 
 def _site_jacobian_rates(model, data, site_id):
-    mujoco = _mujoco()
+    mujoco = import_mujoco()
     jp, jr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
     mujoco.mj_jacDot(model, data, jp, jr, data.site_xpos[site_id], model.site_bodyid[site_id])
     return jp, jr
@@ -63,11 +64,11 @@ def assembled_state(model, data, design: Design, x, xd):
     ``[J_c; J_t] v = [0; t]`` with J_c the loop-closure Jacobian and J_t the Jacobian of
     [v_C, phid]. Calls ``mj_forward``. Returns ``(qpos, qvel)``, each shape (7,).
     """
-    mujoco = _mujoco()
-    data.qpos[:] = _assembly_angles(design, x)
+    mujoco = import_mujoco()
+    data.qpos[:] = assembly_angles(design, x)
     data.qvel[:] = 0.0
     mujoco.mj_forward(model, data)
-    sites = _site_ids(model)
+    sites = site_ids(model)
     Jc, _, Jt, _ = _task_and_constraint(model, data, sites)
     K = np.vstack([Jc, Jt])
     v = np.linalg.solve(K, np.concatenate([np.zeros(4), np.asarray(xd, dtype=float)]))
@@ -78,7 +79,7 @@ def assembled_state(model, data, design: Design, x, xd):
 
 def closure_errors(model, data) -> np.ndarray:
     """Distances (m) between the two pairs of connect sites, shape (2,): |leg2_end - C|, |leg3_end - B3|."""
-    s = _site_ids(model)
+    s = site_ids(model)
     xp = data.site_xpos
     return np.array(
         [np.linalg.norm(xp[s["leg2_end"]] - xp[s["C"]]), np.linalg.norm(xp[s["leg3_end"]] - xp[s["B3"]])]
@@ -135,9 +136,9 @@ def kkt_torques(model, data, design: Design, x, xd, xdd) -> KKTTorques:
     x, xd, xdd : array_like, shape (3,)
         Pose, twist and its derivative.
     """
-    mujoco = _mujoco()
+    mujoco = import_mujoco()
     assembled_state(model, data, design, x, xd)
-    sites = _site_ids(model)
+    sites = site_ids(model)
     nv = model.nv
     Jc_efc = _constraint_jacobian(model, data)
     Jc, Jcd, Jt, Jtd = _task_and_constraint(model, data, sites)

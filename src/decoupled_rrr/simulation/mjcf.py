@@ -15,9 +15,9 @@ import numpy as np
 from ..design import PAPER_DESIGN, PAPER_START_POSE, Design
 from ..errors import InputError
 from ..geometry import inverse_geometry
-from .settings import _GRAVITY, _SITES, DEFAULT_TIMESTEP, INERTIA_EPS, JOINTS, Integrator, _mujoco
+from .settings import DEFAULT_TIMESTEP, GRAVITY, INERTIA_EPS, JOINTS, SITES, Integrator, import_mujoco
 
-__all__ = ["build_mjcf", "load_model"]
+__all__ = ["build_mjcf", "load_model", "assembly_angles", "compiled_model"]
 
 
 def _f(v: float) -> str:
@@ -28,7 +28,7 @@ def _quat(theta: float) -> str:
     return f"{_f(math.cos(theta / 2))} 0 0 {_f(math.sin(theta / 2))}"
 
 
-def _assembly_angles(design: Design, pose) -> np.ndarray:
+def assembly_angles(design: Design, pose) -> np.ndarray:
     """Hinge values (7,) in :data:`JOINTS` order at ``pose`` (rad), from the inverse geometry."""
     pose = np.asarray(pose, dtype=float)
     if pose.shape != (3,) or not np.all(np.isfinite(pose)):
@@ -105,7 +105,7 @@ def build_mjcf(
     6.5
     """
     pose = PAPER_START_POSE if pose is None else pose
-    qa = _assembly_angles(design, pose)
+    qa = assembly_angles(design, pose)
     timestep = float(timestep)
     if not (timestep > 0 and math.isfinite(timestep)):
         raise InputError(f"timestep must be a positive number of seconds, got {timestep}")
@@ -128,6 +128,10 @@ def build_mjcf(
             f'rgba="{rgba_i}"/>'
         )
 
+    platform_geom = (
+        f'<geom name="platform_geom" type="capsule" fromto="0 0 0 {_f(design.R)} 0 0" size="{1.5 * width}" '
+        'rgba="0.9 0.75 0.1 1"/>'
+    )
     legs = []
     for i in range(3):
         n = i + 1
@@ -139,7 +143,7 @@ def build_mjcf(
           <!-- the platform's hinge at C, relative to link 21: its angle is phi - q11 - q21 -->
           <joint name="platform" type="hinge" axis="0 0 1" ref="{_f(qa[2])}"/>
           {_inertial(design.mp, design.rp * design.R, Izz_p)}
-          <geom name="platform_geom" type="capsule" fromto="0 0 0 {_f(design.R)} 0 0" size="{1.5 * width}" rgba="0.9 0.75 0.1 1"/>
+          {platform_geom}
           <site name="C" pos="0 0 0" size="0.006"/>
           <site name="B3" pos="{_f(design.R)} 0 0" size="0.006"/>
         </body>"""
@@ -173,11 +177,11 @@ def build_mjcf(
         from .engine import table_delay, table_samples
 
         ctrl += (
-            f' nsample="{table_samples(int(ctrl_table))}" delay="{_f(table_delay(timestep, int(ctrl_table)))}"'
-            ' interp="linear"'
+            f' nsample="{table_samples(int(ctrl_table))}"'
+            f' delay="{_f(table_delay(timestep, int(ctrl_table)))}" interp="linear"'
         )
     motors = "\n".join(f'    <motor name="tau{n}" joint="q1{n}" gear="1"{ctrl}/>' for n in (1, 2, 3))
-    sensors = "\n".join(f'    <framepos name="{s}_pos" objtype="site" objname="{s}"/>' for s in _SITES)
+    sensors = "\n".join(f'    <framepos name="{s}_pos" objtype="site" objname="{s}"/>' for s in SITES)
     if ctrl_table:  # the state of each step, recorded by rollout as sensors (cheaper than its whole state)
         sensors += "".join(f'\n    <jointpos name="{j}_pos" joint="{j}"/>' for j in JOINTS)
         sensors += "".join(f'\n    <jointvel name="{j}_vel" joint="{j}"/>' for j in JOINTS)
@@ -186,7 +190,7 @@ def build_mjcf(
   <!-- 3-RRR decoupled planar robot{src}, assembled at x = {_f(pose[0])} m, y = {_f(pose[1])} m,
        phi = {_f(pose[2])} rad. Written by decoupled_rrr.simulation.build_mjcf. SI units. -->
   <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>
-  <option timestep="{_f(timestep)}" integrator="{integrator.value}" gravity="0 0 {-_GRAVITY}" jacobian="dense"
+  <option timestep="{_f(timestep)}" integrator="{integrator.value}" gravity="0 0 {-GRAVITY}" jacobian="dense"
           solver="Newton" iterations="50" tolerance="1e-12">
     <flag contact="disable"/>
   </option>
@@ -217,9 +221,11 @@ def build_mjcf(
 def load_model(design: Design = PAPER_DESIGN, pose=None, **options):
     """Compiled ``mujoco.MjModel`` of :func:`build_mjcf` (same arguments): a fresh copy of the
     model compiled once per MJCF text (the last few are kept), so changing it changes no other."""
-    return copy.copy(_compiled(build_mjcf(design, pose, **options)))
+    return copy.copy(compiled_model(build_mjcf(design, pose, **options)))
 
 
 @functools.lru_cache(maxsize=16)
-def _compiled(xml: str):
-    return _mujoco().MjModel.from_xml_string(xml)
+def compiled_model(xml: str):
+    """The ``mujoco.MjModel`` compiled from an MJCF text, cached (the same object for the same text:
+    copy it before changing it, as :func:`load_model` does)."""
+    return import_mujoco().MjModel.from_xml_string(xml)

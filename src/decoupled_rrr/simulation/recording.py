@@ -9,12 +9,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .settings import _mujoco
+from .settings import import_mujoco
+
+__all__ = ["Recording", "record", "progress_bar", "warning_counter"]
 
 
 @dataclass(frozen=True)
 class Recording:
-    """What :func:`_record` saw over n steps; rows k = 0..n, row k the state at step instant t_k.
+    """What :func:`record` saw over n steps; rows k = 0..n, row k the state at step instant t_k.
 
     Attributes
     ----------
@@ -49,15 +51,16 @@ class Recording:
 _BAD = ("mjWARN_BADQPOS", "mjWARN_BADQVEL", "mjWARN_BADQACC", "mjWARN_BADCTRL")
 
 
-def _warning_counter(data):
+def warning_counter(data):
     """A function counting MuJoCo's warnings of a NaN/huge position, velocity, acceleration or
     control (after which MuJoCo resets the data or zeroes the control)."""
-    mujoco = _mujoco()
+    mujoco = import_mujoco()
     stats = [data.warning[int(getattr(mujoco.mjtWarning, w))] for w in _BAD]
     return lambda: stats[0].number + stats[1].number + stats[2].number + stats[3].number
 
 
-def _progress_bar(progress, n):
+def progress_bar(progress, n):
+    """A tqdm bar of n simulation steps, or None when ``progress`` is false."""
     if not progress:
         return None
     from tqdm import tqdm
@@ -65,19 +68,19 @@ def _progress_bar(progress, n):
     return tqdm(total=n, desc="simulate", unit="step", unit_scale=True, leave=False)
 
 
-def _record(model, data, n, progress, before_step=None) -> Recording:
+def record(model, data, n, progress, before_step=None) -> Recording:
     """Run n mj_steps, recording the state before each one and the final state.
 
     ``before_step(k)`` (optional) sets the controls of step k. Stops early when MuJoCo warns of a
     diverging state or control; the rows not reached stay NaN. Sensors are evaluated at the start
     of each step (state k).
     """
-    mujoco = _mujoco()
+    mujoco = import_mujoco()
     qpos = np.full((n + 1, model.nq), np.nan)
     qvel = np.full((n + 1, model.nv), np.nan)
     sens = np.full((n + 1, model.nsensordata), np.nan)
-    bar = _progress_bar(progress, n)
-    warnings = _warning_counter(data)
+    bar = progress_bar(progress, n)
+    warnings = warning_counter(data)
     warn0 = warnings()
     diverged_at = None
     step = mujoco.mj_step

@@ -13,6 +13,15 @@ from ..errors import InputError
 from ..trajectory import Trajectory
 from .settings import ACTUATED, Interpolation
 
+__all__ = [
+    "Hermite",
+    "checked_torques",
+    "torque_interpolant",
+    "joint_reference",
+    "parse_feedback",
+    "feedback_torques",
+]
+
 # power coefficients (rows: s^0..s^5) of the quintic Hermite basis on s in [0, 1], for the data
 # [y0, h y0', h^2 y0'', y1, h y1', h^2 y1'']
 _QUINTIC = np.array(
@@ -87,7 +96,7 @@ class _Piecewise:
         return out
 
 
-class _Hermite(_Piecewise):
+class Hermite(_Piecewise):
     """C2 piecewise quintic through values, first and second derivatives (each shape (N, k)).
 
     (scipy's ``BPoly.from_derivatives`` gives the same curve but builds it in a Python loop over the
@@ -157,7 +166,7 @@ class _Linear:
         return self(start + step * np.arange(count))
 
 
-def _checked_torques(trajectory: Trajectory, tau, torque_limit: float | None):
+def checked_torques(trajectory: Trajectory, tau, torque_limit: float | None):
     """The planned torques as floats, shape (N, 3) (N m), clipped at ``torque_limit``, and the limit.
 
     Returns ``(tau, torque_limit)`` with ``torque_limit`` a float or None. Raises
@@ -178,13 +187,13 @@ def _checked_torques(trajectory: Trajectory, tau, torque_limit: float | None):
     elif not np.all(np.isfinite(tau)):
         k = int(np.argwhere(~np.isfinite(tau))[0, 0])
         raise InputError(
-            f"planned torque is infinite at sample {k} (t = {tr.time[k]:.6g} s), where the motion meets a singularity "
-            "it cannot cross; give a torque limit to simulate it anyway"
+            f"planned torque is infinite at sample {k} (t = {tr.time[k]:.6g} s), where the motion meets a "
+            "singularity it cannot cross; give a torque limit to simulate it anyway"
         )
     return tau, torque_limit
 
 
-def _torque_interpolant(time, tau, interpolation: Interpolation):
+def torque_interpolant(time, tau, interpolation: Interpolation):
     """``tau_of``: the planned torque (N m), ``tau_of(t)`` at times t, shape t.shape + (3,), and
     ``tau_of.grid(start, step, count)`` on a uniform grid, shape (count, 3); t clipped to the samples.
 
@@ -196,7 +205,7 @@ def _torque_interpolant(time, tau, interpolation: Interpolation):
     return _Linear(time, tau)
 
 
-def _joint_motion(design: Design, trajectory: Trajectory, q_ref, qd_ref, qdd_ref):
+def joint_reference(design: Design, trajectory: Trajectory, q_ref, qd_ref, qdd_ref):
     """The plan's actuated motion ``(q, qd, qdd)``, each shape (N, 3), q unwrapped (continuous angles).
 
     From the package's kinematics along the trajectory unless all three are given.
@@ -213,7 +222,7 @@ def _joint_motion(design: Design, trajectory: Trajectory, q_ref, qd_ref, qdd_ref
     return q_ref, np.asarray(qd_ref, dtype=float), np.asarray(qdd_ref, dtype=float)
 
 
-def _parse_feedback(feedback):
+def parse_feedback(feedback):
     """``(kp, kd)`` as floats, both finite and >= 0, or None; raises :class:`InputError` otherwise."""
     if feedback is None:
         return None
@@ -226,7 +235,7 @@ def _parse_feedback(feedback):
     return kp, kd
 
 
-def _feedback(table, qr, qdr, fb, qpos, qvel):
+def feedback_torques(table, qr, qdr, fb, qpos, qvel):
     """Feedforward plus PD on the actuated joints (no clipping); rows of table, qr, qdr, qpos, qvel."""
     if fb is None:
         return table

@@ -13,9 +13,17 @@ from ..geometry import inverse_geometry
 from ..kernels.source import alignment_sine
 from ..trajectory import Trajectory
 from .recording import Recording
-from .settings import _SITES, ACTUATED
+from .settings import ACTUATED, SITES
 
-__all__ = ["SimulationResult", "PlannedSamples", "simulation_summary"]
+__all__ = [
+    "SimulationResult",
+    "PlannedSamples",
+    "simulation_summary",
+    "mode_flips",
+    "planned_mode_flips",
+    "run_timing",
+    "evaluate_run",
+]
 
 
 @dataclass(frozen=True, repr=False)
@@ -128,7 +136,7 @@ class SimulationResult:
         return html_table("SimulationResult (MuJoCo)", self._rows())
 
 
-def _flips(time, value):
+def mode_flips(time, value):
     """Zero crossings of ``value`` (exact zeros skipped): list of (t, sign after), t interpolated linearly."""
     value = np.asarray(value, dtype=float)
     nz = np.nonzero(value != 0)[0]
@@ -158,7 +166,8 @@ def _column_peaks(a) -> list[float]:
 
 
 def _platform_sine(C, B3, A3):
-    """sin of the angle from C B3 to A3 B3 for arrays of points (..., 2): its sign is the platform assembly mode."""
+    """sin of the angle from C B3 to A3 B3 for arrays of points (..., 2): its sign is the platform's
+    assembly mode."""
     return alignment_sine(
         B3[..., 0] - C[..., 0], B3[..., 1] - C[..., 1], B3[..., 0] - A3[..., 0], B3[..., 1] - A3[..., 1]
     )
@@ -172,19 +181,19 @@ def _fivebar_sine(C, A1, A2):
     )
 
 
-def _planned_mode_flips(design: Design, trajectory: Trajectory):
+def planned_mode_flips(design: Design, trajectory: Trajectory):
     """Flips of the platform mode and of the five-bar's along the plan: two lists of (t, sign after)."""
     jp = inverse_geometry(design, trajectory.x)
     return (
-        _flips(trajectory.time, _platform_sine(jp.B[:, 0], jp.B[:, 2], jp.A[:, 2])),
-        _flips(trajectory.time, _fivebar_sine(jp.B[:, 0], jp.A[:, 0], jp.A[:, 1])),
+        mode_flips(trajectory.time, _platform_sine(jp.B[:, 0], jp.B[:, 2], jp.A[:, 2])),
+        mode_flips(trajectory.time, _fivebar_sine(jp.B[:, 0], jp.A[:, 0], jp.A[:, 1])),
     )
 
 
 def _matched(planned, simulated, window: float) -> bool:
     """The simulated flips are the planned ones: as many, each within ``window`` s and the same way."""
     return len(planned) == len(simulated) and all(
-        abs(tp - ts) <= window and dp == ds for (tp, dp), (ts, ds) in zip(planned, simulated)
+        abs(tp - ts) <= window and dp == ds for (tp, dp), (ts, ds) in zip(planned, simulated, strict=True)
     )
 
 
@@ -210,7 +219,7 @@ class PlannedSamples:
     C: np.ndarray
 
 
-def _timing(recording: Recording, time) -> dict:
+def run_timing(recording: Recording, time) -> dict:
     """``steps``, ``wall_seconds`` and ``sim_seconds_per_wall_second`` of a run on the grid ``time``."""
     last, wall = recording.last, recording.wall
     return {
@@ -256,7 +265,7 @@ def _verdict(
     return "not tracked: " + "; ".join(parts)
 
 
-def _evaluate(
+def evaluate_run(
     plan: PlannedSamples,
     recording: Recording,
     applied,
@@ -272,7 +281,7 @@ def _evaluate(
 
     ``applied`` (n + 1, 3) is the torque of each step (N m); ``planned_flips`` and
     ``planned_fivebar_flips`` (the platform's and the five-bar's assembly-mode flips) come from
-    :func:`_planned_mode_flips`; ``settings`` (the run's options and :func:`_timing`) go into
+    :func:`planned_mode_flips`; ``settings`` (the run's options and :func:`run_timing`) go into
     ``details`` after ``outcome`` and ``completed``. After a divergence only the rows up to
     ``recording.last`` are kept.
     """
@@ -280,7 +289,7 @@ def _evaluate(
     time, qr, phi_plan, C_plan = (a[:keep] for a in (plan.time, plan.q, plan.phi, plan.C))
     qpos, sens, applied = recording.qpos[:keep], recording.sens[:keep], applied[:keep]
 
-    P = {s: sens[:, 3 * i : 3 * i + 2] for i, s in enumerate(_SITES)}  # the framepos sensors, (n + 1, 2) each
+    P = {s: sens[:, 3 * i : 3 * i + 2] for i, s in enumerate(SITES)}  # the framepos sensors, (n + 1, 2) each
     closure = np.maximum(_distance(P["leg2_end"], P["C"]), _distance(P["leg3_end"], P["B3"]))
     sine_sim = _platform_sine(P["C"], P["B3"], P["A3"])
     sigma = np.sign(sine_sim)
@@ -292,8 +301,11 @@ def _evaluate(
     C_err = _distance(C, C_plan)
 
     planned = planned_flips
-    simulated = _flips(time, sine_sim)
-    planned5, simulated5 = list(planned_fivebar_flips), _flips(time, _fivebar_sine(P["C"], P["A1"], P["A2"]))
+    simulated = mode_flips(time, sine_sim)
+    planned5, simulated5 = (
+        list(planned_fivebar_flips),
+        mode_flips(time, _fivebar_sine(P["C"], P["A1"], P["A2"])),
+    )
     peak_phi = float(np.max(np.abs(phi_err)))
     peak_closure = float(np.max(closure))
     matched = _matched(planned, simulated, crossing_window) and _matched(

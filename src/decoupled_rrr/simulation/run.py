@@ -3,8 +3,8 @@
 A run is four steps, each a function: the set-up (:func:`_set_up`: inputs checked, the step grid,
 the torque source and the reference), the model assembled at the plan's start (:func:`_start`),
 the stepping loop of the chosen :class:`ControlHold` (:func:`_run_stage`, :func:`_run_step`,
-recording with :func:`~.recording._record`, or for the default run with MuJoCo's control table and
-``rollout``, :mod:`.engine`), and the outcome (:func:`_outcome`, measured by :func:`~.result._evaluate`).
+recording with :func:`~.recording.record`, or for the default run with MuJoCo's control table and
+``rollout``, :mod:`.engine`), and the outcome (:func:`_outcome`, measured by :func:`~.result.evaluate_run`).
 """
 
 from __future__ import annotations
@@ -22,17 +22,17 @@ from ..errors import InputError
 from ..trajectory import Trajectory
 from .engine import CHUNK, record_with_table
 from .kkt import assembled_state
-from .mjcf import _compiled, build_mjcf
-from .recording import Recording, _record
+from .mjcf import build_mjcf, compiled_model
+from .recording import Recording, record
 from .reference import (
-    _checked_torques,
-    _feedback,
-    _Hermite,
-    _joint_motion,
-    _parse_feedback,
-    _torque_interpolant,
+    Hermite,
+    checked_torques,
+    feedback_torques,
+    joint_reference,
+    parse_feedback,
+    torque_interpolant,
 )
-from .result import PlannedSamples, SimulationResult, _evaluate, _planned_mode_flips, _timing
+from .result import PlannedSamples, SimulationResult, evaluate_run, planned_mode_flips, run_timing
 from .settings import (
     CROSSING_WINDOW,
     DEFAULT_TIMESTEP,
@@ -40,7 +40,7 @@ from .settings import (
     ControlHold,
     Integrator,
     Interpolation,
-    _mujoco,
+    import_mujoco,
 )
 
 __all__ = ["simulate", "MAX_STEPS"]
@@ -67,7 +67,7 @@ class _Setup:
     interpolation: Interpolation
     hold: ControlHold
     tau_of: Callable
-    motion: _Hermite
+    motion: Hermite
     planned: PlannedSamples
 
     @property
@@ -85,9 +85,9 @@ def _step_count(t0: float, t1: float, dt: float, max_steps: int | None) -> int:
     steps = math.floor((t1 - t0) / dt + 1e-9)
     if steps > cap:
         raise InputError(
-            f"the run needs {steps:,} MuJoCo steps ({t1 - t0:g} s at a time step of {dt:g} s), more than the limit "
-            f"of {cap:,} (about {cap * 500 / 1e9:.2g} GB): use a larger time step (--dt), or raise the limit "
-            "(--max-steps N, max_steps= in the API) if you have the memory"
+            f"the run needs {steps:,} MuJoCo steps ({t1 - t0:g} s at a time step of {dt:g} s), more than the "
+            f"limit of {cap:,} (about {cap * 500 / 1e9:.2g} GB): use a larger time step (--dt), or raise the "
+            "limit (--max-steps N, max_steps= in the API) if you have the memory"
         )
     return int(steps)
 
@@ -108,7 +108,7 @@ def _set_up(
     max_steps=None,
 ) -> _Setup:
     """Check the inputs of :func:`simulate` (same names) and tabulate what the run follows."""
-    fb = _parse_feedback(feedback)
+    fb = parse_feedback(feedback)
     dt = DEFAULT_TIMESTEP if dt is None else float(dt)
     if not (dt > 0 and math.isfinite(dt)):
         raise InputError(f"time step must be a positive number of seconds, got {dt}")
@@ -116,15 +116,15 @@ def _set_up(
     if len(tr) < 2:
         raise InputError("the trajectory needs at least 2 samples")
     n = _step_count(float(tr.time[0]), float(tr.time[-1]), dt, max_steps)
-    tau, torque_limit = _checked_torques(tr, tau, torque_limit)
+    tau, torque_limit = checked_torques(tr, tau, torque_limit)
     interpolation = Interpolation(interpolation)
     hold = ControlHold(hold)
-    q_ref, qd_ref, qdd_ref = _joint_motion(design, tr, q_ref, qd_ref, qdd_ref)
+    q_ref, qd_ref, qdd_ref = joint_reference(design, tr, q_ref, qd_ref, qdd_ref)
 
     time = float(tr.time[0]) + dt * np.arange(n + 1)
-    tau_of = _torque_interpolant(tr.time, tau, interpolation)
+    tau_of = torque_interpolant(tr.time, tau, interpolation)
     # q and the pose in one quintic, evaluated once on the step grid
-    motion = _Hermite(
+    motion = Hermite(
         tr.time, *(np.concatenate(v, axis=1) for v in ((q_ref, tr.x), (qd_ref, tr.xd), (qdd_ref, tr.xdd)))
     )
     on_grid = motion.grid(float(tr.time[0]), dt, n + 1)
@@ -149,11 +149,11 @@ def _table_run(setup: _Setup) -> bool:
 
 def _start(design: Design, trajectory: Trajectory, setup: _Setup, integrator):
     """The model (built at the plan's first pose) and its data, assembled at the first state."""
-    mujoco = _mujoco()
+    mujoco = import_mujoco()
     tr = trajectory
     # the compiled model itself, not load_model's copy (0.2-0.8 ms a run): the run only reads it,
     # and the replay after a divergence copies it before changing it
-    model = _compiled(
+    model = compiled_model(
         build_mjcf(
             design,
             tr.x[0],
@@ -188,10 +188,12 @@ def _run_step(model, data, setup: _Setup, progress) -> tuple[Recording, np.ndarr
         qr, qdr = s.planned.q, s.ref(time, 1)
 
         def before_step(k):
-            ctrl[:] = np.clip(_feedback(tau_ff[k], qr[k], qdr[k], fb, data.qpos, data.qvel), -lim, lim)
+            ctrl[:] = np.clip(feedback_torques(tau_ff[k], qr[k], qdr[k], fb, data.qpos, data.qvel), -lim, lim)
 
-    rec = _record(model, data, n, progress, before_step)
-    applied = held if fb is None else np.clip(_feedback(tau_ff, qr, qdr, fb, rec.qpos, rec.qvel), -lim, lim)
+    rec = record(model, data, n, progress, before_step)
+    applied = (
+        held if fb is None else np.clip(feedback_torques(tau_ff, qr, qdr, fb, rec.qpos, rec.qvel), -lim, lim)
+    )
     applied[np.isnan(rec.qpos[:, 0])] = np.nan
     return rec, applied
 
@@ -204,7 +206,7 @@ def _run_stage(model, data, setup: _Setup, progress) -> tuple[Recording, np.ndar
     feedback reference) is tabulated on the half-step grid, and the engine or the callback only
     looks it up. Returns the recording and the applied torque of each step, shape (n + 1, 3) (N m).
     """
-    mujoco = _mujoco()
+    mujoco = import_mujoco()
     s, time = setup, setup.time
     fb, lim = s.fb, s.lim
     n = len(time) - 1
@@ -239,18 +241,18 @@ def _run_stage(model, data, setup: _Setup, progress) -> tuple[Recording, np.ndar
 
         def control(m, d):
             j = min(int((d.time - t0) / h + 0.5), last)
-            d.ctrl[:] = np.clip(_feedback(table[j], qr[j], qdr[j], fb, d.qpos, d.qvel), -lim, lim)
+            d.ctrl[:] = np.clip(feedback_torques(table[j], qr[j], qdr[j], fb, d.qpos, d.qvel), -lim, lim)
 
     previous = mujoco.get_mjcb_control()
     mujoco.set_mjcb_control(control)
     try:
-        rec = _record(model, data, n, progress)
+        rec = record(model, data, n, progress)
     finally:
         mujoco.set_mjcb_control(previous)
     # torque at the step instants t_k (the first RK4 stage), recomputed from the recorded states
     j = np.arange(0, 2 * n + 1, 2)
     applied = np.clip(
-        _feedback(
+        feedback_torques(
             table[j], None if fb is None else qr[j], None if fb is None else qdr[j], fb, rec.qpos, rec.qvel
         ),
         -lim,
@@ -269,12 +271,12 @@ def _outcome(
         "integrator": Integrator(integrator).value,
         "interpolation": s.interpolation.value,
         "hold": s.hold.value,
-        **_timing(rec, s.time),
+        **run_timing(rec, s.time),
         "feedback": None if s.fb is None else {"kp": s.fb[0], "kd": s.fb[1]},
         "torque_limit": s.torque_limit,
     }
-    platform_flips, fivebar_flips = _planned_mode_flips(design, trajectory)
-    return _evaluate(
+    platform_flips, fivebar_flips = planned_mode_flips(design, trajectory)
+    return evaluate_run(
         s.planned,
         rec,
         applied,
@@ -334,7 +336,7 @@ def _from_plan(plan, design: Design | None, refs):
             f"the design given is not the one {where} was made for ({_design_difference(design, own)}): "
             "simulate the plan alone, or plan the motion for this design"
         )
-    refs = tuple(r if r is not None else m for r, m in zip(refs, motion))
+    refs = tuple(r if r is not None else m for r, m in zip(refs, motion, strict=True))
     return own if own is not None else design, tr, tau, refs
 
 
@@ -429,7 +431,7 @@ def simulate(
     SimulationResult
         Sampled at every step t_k = t_0 + k dt up to the trajectory's last instant.
     """
-    _mujoco()  # ImportError before any other check
+    import_mujoco()  # ImportError before any other check
     design, trajectory, tau, (q_ref, qd_ref, qdd_ref) = _inputs(
         plan, trajectory, tau, design, (q_ref, qd_ref, qdd_ref)
     )

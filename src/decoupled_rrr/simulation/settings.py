@@ -14,6 +14,9 @@ __all__ = [
     "CROSSING_WINDOW",
     "JOINTS",
     "ACTUATED",
+    "SITES",
+    "GRAVITY",
+    "import_mujoco",
 ]
 
 DEFAULT_TIMESTEP = 2e-4
@@ -36,8 +39,11 @@ phi is the sum of the first three; it is not named phi, to avoid reading it as p
 ACTUATED = (0, 3, 5)
 """qpos / qvel indices of q11, q12, q13."""
 
-_SITES = ("C", "B3", "leg2_end", "leg3_end", "A3", "A1", "A2")  # also the order of the framepos sensors
-_GRAVITY = 9.81
+SITES = ("C", "B3", "leg2_end", "leg3_end", "A3", "A1", "A2")
+"""The model's sites whose positions are recorded, in the order of its ``framepos`` sensors."""
+
+GRAVITY = 9.81
+"""Gravity (m/s^2), along -z0: normal to the plane of motion, so it does no work."""
 
 
 class Integrator(str, enum.Enum):
@@ -53,10 +59,11 @@ class ControlHold(str, enum.Enum):
     ``STAGE`` (default): the torque is evaluated at the time (and, with feedback, the state) of
     every RK4 stage, so the input is integrated to the integrator's order: without feedback MuJoCo
     reads it from its own time-stamped control table (``simulation.engine``, the steps in its
-    ``rollout``: no Python per step), with feedback from the control callback ``mjcb_control``. ``STEP``: ``ctrl`` is set once per step to the planned torque at the
-    step's midpoint (plain ``mj_step`` loop, no callback); the held input makes the tracking error
-    second order in dt, about 60 times larger than ``STAGE`` at dt = 2e-4 s on the paper's Case 2
-    (measured: 9e-3 rad against 1.5e-4 rad).
+    ``rollout``: no Python per step), with feedback from the control callback ``mjcb_control``.
+    ``STEP``: ``ctrl`` is set once per step to the planned torque at the step's midpoint (plain
+    ``mj_step`` loop, no callback); the held input makes the tracking error second order in dt,
+    about 60 times larger than ``STAGE`` at dt = 2e-4 s on the paper's Case 2 (measured: 9e-3 rad
+    against 1.5e-4 rad).
     """
 
     STAGE = "stage"
@@ -70,7 +77,8 @@ class Interpolation(str, enum.Enum):
     LINEAR = "linear"  # no overshoot (for clipped or spiky torques)
 
 
-def _mujoco():
+def import_mujoco():
+    """The ``mujoco`` module, imported on first use; ImportError naming the ``sim`` extra without it."""
     try:
         import mujoco
     except ImportError as exc:  # pragma: no cover - the CLI reports the missing extra

@@ -28,6 +28,7 @@ __all__ = [
     "best_file",
     "best_designs",
     "best_lines",
+    "row_text",
     "write_outputs",
 ]
 
@@ -268,7 +269,7 @@ def best_designs(summary: dict) -> list[dict]:
     return rows
 
 
-def _row_text(row: dict, swept) -> str:
+def row_text(row: dict, swept) -> str:
     """A design of the summary in one line: its swept parameters (m), coverage, peak |tau|, TOML."""
     params = ", ".join(f"{p} = {row[p]:.4g}" for p in swept) + " m"
     peak = "no torque plan" if row["peak_tau"] is None else f"peak |tau| {row['peak_tau']:.4g} N m"
@@ -287,9 +288,9 @@ def best_lines(summary: dict, output=None) -> list[str]:
     out = []
     b = summary.get("best_all_full_rotation")
     if b is not None:
-        out.append("least peak |tau| with full rotation everywhere: " + _row_text(at(b), swept))
+        out.append("least peak |tau| with full rotation everywhere: " + row_text(at(b), swept))
     out += [
-        f"Pareto front {k + 1}/{len(summary['pareto'])}: " + _row_text(at(r), swept)
+        f"Pareto front {k + 1}/{len(summary['pareto'])}: " + row_text(at(r), swept)
         for k, r in enumerate(summary["pareto"])
     ]
     return out

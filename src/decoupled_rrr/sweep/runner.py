@@ -17,13 +17,13 @@ from ..errors import InputError
 from .kernel import GEOMETRY_COLUMNS, KERNEL_VERSION, TORQUE_COLUMNS, evaluate_chunk, torque_chunk
 from .pool import spawn_pool, terminate_pool
 from .results import (
-    _row_text,
     assemble_geometry,
     choose_for_torque,
     geometry_table,
     make_summary,
     merge_torque,
     pareto_front,
+    row_text,
     write_outputs,
 )
 from .sampling import sample_designs, select_points, workspace_points
@@ -58,7 +58,8 @@ class Runner:
     def description(self) -> str:
         if self.client is None:
             return f"local dask scheduler {self.scheduler!r}"
-        return f"dask.distributed cluster at {self.scheduler} ({len(self.client.scheduler_info()['workers'])} workers)"
+        workers = len(self.client.scheduler_info()["workers"])
+        return f"dask.distributed cluster at {self.scheduler} ({workers} workers)"
 
     def _pool(self):
         """One process pool for both stages (dask would otherwise spawn a new one per compute)."""
@@ -246,9 +247,9 @@ class SweepResult:
         ]
         b = s.get("best_all_full_rotation")
         if b is not None:
-            rows.append(("least peak |tau| among them", _row_text(b, s["swept_parameters"])))
+            rows.append(("least peak |tau| among them", row_text(b, s["swept_parameters"])))
         rows += [
-            (f"Pareto {k + 1}", _row_text(r, s["swept_parameters"])) for k, r in enumerate(s["pareto"][:5])
+            (f"Pareto {k + 1}", row_text(r, s["swept_parameters"])) for k, r in enumerate(s["pareto"][:5])
         ]
         return rows + [("output", str(self.output))]
 
