@@ -25,6 +25,7 @@ from decoupled_rrr.files.plans import read_plan, write_plan
 from decoupled_rrr.kinematics import kinematic_matrices
 from decoupled_rrr.planning import Method, plan_paper
 from decoupled_rrr.planning.poles import torque_line
+from decoupled_rrr.planning.summary import PlanSummary
 
 EXE = shutil.which("decoupled-rrr", path=str(Path(sys.executable).parent)) or "decoupled-rrr"
 
@@ -270,12 +271,12 @@ def test_summary_json_says_unbounded_with_the_coefficients(case1, case2, tmp_pat
     s2 = json.loads((tmp_path / "c2" / "summary.json").read_text())
     assert "pole_coefficient_Nms" not in s2 and s2["peak_tau"] == case2.peak_tau.tolist()
     # the plan line (what the `plan` command should print) from the file as written
-    line = torque_line(s)
+    line = torque_line(PlanSummary.from_dict(s))
     assert line.startswith("tau unbounded: |tau_i| ~ c/|t - t_s|")
     for t, row in zip(s["singular_times"], s["pole_coefficient_Nms"]):
         assert f"[{', '.join(f'{c:.3g}' for c in row)}] N m s at t_s = {t:.4g} s" in line
     assert not any(f"{v:.4g}" in line for v in case1.peak_tau)
-    assert torque_line(s2) == "peak |tau| = " + ", ".join(f"{v:.4g}" for v in case2.peak_tau) + " N m"
+    assert torque_line(PlanSummary.from_dict(s2)) == "peak |tau| = " + ", ".join(f"{v:.4g}" for v in case2.peak_tau) + " N m"
 
 
 def test_report_summary_gives_no_peak_or_rms_for_case1(case1, case2):

@@ -630,9 +630,9 @@ def test_pole_coefficients_at_every_crossing_match_a_refined_grid(turns):
         if crossing.kind == "five-bar":  # lam_3 = w_p,3 / a33 is regular there: tau_3 has no pole
             assert row[2] == 0.0 and fit[2] < 1e-12 * row.max()
     s = plan.summary()
-    assert s["pole_coefficient_Nms"] == c.tolist()
+    assert s.pole_coefficient_Nms == c.tolist()
     # an actuator with a pole has no peak (null in JSON); at the five-bar alone tau_3 keeps its grid peak
-    assert [v == math.inf for v in s["peak_tau"]] == [True, True, bool(turns)]
+    assert [v == math.inf for v in s.peak_tau] == [True, True, bool(turns)]
     five = kinds.index("five-bar")
     assert (
         f"[{c[five, 0]:.3g}, {c[five, 1]:.3g}, 0] N m s at t_s = {plan.crossings[five].time:.4g} s"

@@ -18,6 +18,7 @@ from test_trust_cli import ROOT, cli, one_line
 from decoupled_rrr.design import PAPER_DESIGN
 from decoupled_rrr.errors import InputError
 from decoupled_rrr.files import units
+from decoupled_rrr.files.json_io import json_ready
 from decoupled_rrr.files.plans import read_plan, write_plan
 from decoupled_rrr.files.simulation_csv import SIMULATION_COLUMNS
 from decoupled_rrr.files.trajectory_csv import (
@@ -29,8 +30,27 @@ from decoupled_rrr.files.trajectory_csv import (
 )
 from decoupled_rrr.planning import MotionSpec, plan_motion
 from decoupled_rrr.planning.spec import load_spec
+from decoupled_rrr.planning.summary import SUMMARY_KEYS as PLAN_KEYS
 
 DOC = ROOT / "docs" / "conventions.md"
+
+
+def robustness_keys():
+    from decoupled_rrr.robustness.results import SUMMARY_KEYS
+
+    return SUMMARY_KEYS
+
+
+def all_keys():
+    """Every JSON key of the docs' table: a plan's summary, files.units' files, the robustness summary."""
+    return (*PLAN_KEYS, *units.JSON_KEYS, *robustness_keys())
+
+
+KEYS = {  # the table each file is written with (the first name that ends the file's)
+    "simulation/summary.json": (*PLAN_KEYS, *units.JSON_KEYS),
+    "summary.json": PLAN_KEYS,  # a plan folder's
+    "singularities": units.JSON_KEYS,
+}
 
 
 def json_paths(obj, prefix=""):
@@ -56,14 +76,16 @@ def numeric(v) -> bool:
 def test_the_docs_table_is_the_code_table():
     text = DOC.read_text()
     m = re.search(
-        r"<!-- units table: files.units.markdown_table\(\) -->\n(.*?)<!-- end of the units table -->",
+        r"<!-- units table: files.units.markdown_table\(planning.summary.SUMMARY_KEYS \+ "
+        r"files.units.JSON_KEYS \+ robustness.results.SUMMARY_KEYS\) -->\n"
+        r"(.*?)<!-- end of the units table -->",
         text,
         re.S,
     )
-    assert m and m.group(1) == units.markdown_table()
-    for table in (units.CSV_COLUMNS, units.JSON_KEYS):
+    assert m and m.group(1) == units.markdown_table(all_keys())
+    for table in (units.CSV_COLUMNS, all_keys()):
         assert len({q.name for q in table}) == len(table)
-    names = [q.name for q in units.CSV_COLUMNS + units.JSON_KEYS]
+    names = [q.name for q in units.CSV_COLUMNS + all_keys()]
     for q in units.CSV_COLUMNS:  # a header names its unit, except a dimensionless column
         assert q.unit and (q.unit == "1") == (q.name in ("sine", "crossable", "sigma")), q
     # the issue's undocumented columns are documented
@@ -78,7 +100,8 @@ def written(tmp_path_factory):
     specs = {
         "case1": 'method = "polynomial"\nsamples = 201\n[limits]\ntau_max = [5.0, 5.0, 5.0]\n'
         "qd_max = [1.0, 1.0, 1.0]\n",
-        "spin": 'method = "optimal"\nsamples = 201\nduration = 2.0\n[phi]\nstart_deg = 90.0\nturns = 2.0\nspin = true\n'
+        "spin": 'method = "optimal"\nsamples = 201\nduration = 2.0\n'
+        "[phi]\nstart_deg = 90.0\nturns = 2.0\nspin = true\n"
         "[optimal]\nmax_iter = 5\n",
         "case2": "samples = 201\n[phi]\nstart_rad = 1.5707963267948966\n",
     }
@@ -112,10 +135,11 @@ def test_every_column_and_key_written_is_in_the_table_with_its_unit(written):
             assert set(content) <= columns, (name, sorted(set(content) - columns))
             continue
         paths = dict(json_paths({k: v for k, v in content.items() if k != "units"}))
-        missing = sorted(p for p in paths if units.documented(p) is None)
+        keys = next(k for suffix, k in KEYS.items() if name.endswith(suffix))
+        missing = sorted(p for p in paths if units.documented(p, keys) is None)
         assert not missing, f"{name}: keys not in docs/conventions.md's table: {missing}"
         # every numeric value has its unit in the file, the table's
-        want = {p: units.documented(p) for p, v in paths.items() if numeric(v)}
+        want = {p: units.documented(p, keys) for p, v in paths.items() if numeric(v)}
         assert content["units"] == {p: u for p, u in want.items() if u}, name
         assert all(want.values()), (
             f"{name}: numeric keys documented as text: {[p for p, u in want.items() if not u]}"
@@ -160,13 +184,14 @@ def test_sweep_and_robustness_summaries_carry_their_units(tmp_path):
         "results": summarise(runs),
         "plans": {"a": {"samples": 3, "duration": 1.5, "crossings": [0.5]}},
     }
-    for content in (sweep, units.with_units(robust)):
+    robust_keys = (*units.JSON_KEYS, *robustness_keys())  # what results.write_outputs writes it with
+    for content, keys in ((sweep, units.JSON_KEYS), (units.with_units(robust, robust_keys), robust_keys)):
         paths = dict(json_paths({k: v for k, v in content.items() if k != "units"}))
-        undocumented = sorted(p for p, v in paths.items() if numeric(v) and not units.unit_of(p))
+        undocumented = sorted(p for p, v in paths.items() if numeric(v) and not units.unit_of(p, keys))
         assert not undocumented
         assert all(content["units"][p] for p, v in paths.items() if numeric(v))
     assert sweep["units"]["pareto.L2_3"] == "m" and sweep["units"]["chunks.geometry.seconds"] == "s"
-    assert units.with_units(robust)["units"]["results.a.pd.peak_phi_error.p95"] == "rad"
+    assert units.with_units(robust, robust_keys)["units"]["results.a.pd.peak_phi_error.p95"] == "rad"
 
 
 # ---- 2. files written by the earlier version stay readable ----------------------------------------
@@ -248,7 +273,7 @@ def test_csv_cells_read_back_bit_identical_and_shortest(tmp_path):
     assert [struct.pack("<d", v) for v in back.ravel()] == [struct.pack("<d", v) for v in want.ravel()]
     flat = [c for row in cells for c in row]
     assert "-0.0" not in flat and "-0" not in flat
-    for c, v in zip(flat, table.ravel()):  # shortest: no longer than repr, which is shortest
+    for c, v in zip(flat, table.ravel(), strict=True):  # shortest: no longer than repr, which is shortest
         assert len(c) <= len(repr(float(v))), (c, v)
     # the plan's file reads back to the model's arrays, bit for bit
     plan = plan_motion(PAPER_DESIGN, MotionSpec(samples=51))
@@ -363,3 +388,107 @@ def test_report_table_headers_name_degrees_as_the_files_do():
         re.search(r"\b(phi|q13|phi_error|peak_phi_error|final_phi_error)_deg\b", h) for h in in_degrees
     ), in_degrees
     assert "q13_deg" in headers and "phi_deg" in headers
+
+
+# ---- 6. the keys of a dataclass come from its fields ------------------------------------------
+def test_the_robustness_keys_of_conditions_and_controllers_are_their_fields():
+    import dataclasses
+
+    from decoupled_rrr.simulation.conditions import Conditions, ControllerSpec
+
+    rows = {q.name: q for q in robustness_keys()}
+    for prefix, cls in (("conditions", Conditions), ("controllers", ControllerSpec)):
+        fields = dataclasses.fields(cls)
+        assert [n for n in rows if n.startswith(prefix + ".")] == [f"{prefix}.{f.name}" for f in fields]
+        for f in fields:
+            assert rows[f"{prefix}.{f.name}"].unit == f.metadata["unit"]
+    # what the study writes: every numeric field has the unit of its metadata
+    spec_units = units.with_units(
+        {"conditions": Conditions().as_dict(), "controllers": [ControllerSpec().as_dict()]},
+        robustness_keys(),
+    )["units"]
+    assert spec_units["conditions.viscous"] == "N m s/rad" and spec_units["controllers.wn"] == "rad/s"
+    assert len(spec_units) == 13 + 9  # every number: 14 and 11 fields, less the sensors, kind and name
+
+
+def test_a_new_field_comes_with_its_unit_or_is_refused():
+    import dataclasses
+
+    from decoupled_rrr.simulation.conditions import Conditions
+
+    @dataclasses.dataclass(frozen=True)
+    class Wider(Conditions):
+        backlash: float = dataclasses.field(default=0.0, metadata={"unit": "rad", "meaning": "gear backlash"})
+
+    keys = units.dataclass_keys("conditions", Wider, "x.json")
+    assert keys[-1][:3] == ("conditions.backlash", "rad", "gear backlash")
+    assert units.with_units({"conditions": Wider().as_dict()}, keys)["units"]["conditions.backlash"] == "rad"
+
+    @dataclasses.dataclass(frozen=True)
+    class Forgotten(Conditions):
+        backlash: float = 0.0
+
+    with pytest.raises(TypeError, match=r"Forgotten.backlash has no unit and meaning in its field metadata"):
+        units.dataclass_keys("conditions", Forgotten, "x.json")
+
+
+def test_every_field_of_a_plan_summary_is_a_key_of_its_table_with_its_unit():
+    import dataclasses
+
+    from decoupled_rrr.planning import PlanSummary
+
+    rows = {q.name: q.unit for q in PLAN_KEYS}
+    fields = dataclasses.fields(PlanSummary)
+    assert [q.name for q in PLAN_KEYS[: len(fields)]] == [f.name for f in fields]
+    assert all(rows[f.name] == f.metadata["unit"] for f in fields)
+    assert rows["peak_tau"] == "N m" and rows["pole_coefficient_Nms"] == "N m s"
+
+
+def test_a_plan_folder_reads_back_the_summary_the_plan_made(tmp_path):
+    from decoupled_rrr.planning import Method, PlanSummary
+
+    for method in (Method.POLYNOMIAL, Method.CROSSING):
+        plan = plan_motion(PAPER_DESIGN, MotionSpec(method=method, samples=101))
+        write_plan(plan, tmp_path / method.value)
+        back = read_plan(tmp_path / method.value).summary
+        assert isinstance(back, PlanSummary)
+        s = plan.summary()
+        # the file's content read back is the plan's: written again, the same text
+        assert units.with_units(json_ready(back.as_dict()), PLAN_KEYS) == json.loads(
+            (tmp_path / method.value / "summary.json").read_text()
+        )
+        assert back.peak_tau == s.peak_tau and back.unbounded is (method is Method.POLYNOMIAL)
+        assert back.pole_coefficient_Nms == s.pole_coefficient_Nms
+        assert [(c.kind, c.time, c.modes) for c in back.crossings] == [
+            (c.kind, c.time, c.modes) for c in plan.crossings
+        ]
+        np.testing.assert_array_equal(back.crossings[0].t_s, plan.crossings[0].t_s)
+        np.testing.assert_array_equal(back.crossings[1].pose, plan.crossings[1].pose)
+    # Case 1: no peak (null in the file, inf read back)
+    assert read_plan(tmp_path / "polynomial").summary.peak_tau == [math.inf] * 3
+
+
+def test_a_summary_of_an_older_folder_or_of_the_wrong_type_reads_in_one_line(tmp_path):
+    from decoupled_rrr.planning import PlanSummary
+
+    old = PlanSummary.from_dict(
+        {"method": "crossing", "singular_times": [0.5, 1.0], "peak_tau": [1.0, 2.0, 3.0]}
+    )
+    assert old.crossings == [] and old.sensors_needed == [] and old.pole_coefficient_Nms is None
+    where = str(tmp_path / "summary.json")
+    for data, needle in [
+        (
+            {"singular_times": [0.5, "x"]},
+            r"summary.json: singular_times must be a list of numbers, got \[0.5, 'x'\]",
+        ),
+        (
+            {"crossings": [{"kind": "leg 3"}]},
+            r"summary.json: crossings must be a list of objects with a kind and a numeric time",
+        ),
+        ({"samples": 1.5}, r"summary.json: samples must be a whole number, got 1.5"),
+        ({"unbounded": "yes"}, r"summary.json: unbounded must be true or false, got 'yes'"),
+        ([], r"summary.json must hold a JSON object"),
+    ]:
+        with pytest.raises(InputError, match=needle) as e:
+            PlanSummary.from_dict(data, where)
+        assert str(e.value).startswith(where) and "\n" not in str(e.value)

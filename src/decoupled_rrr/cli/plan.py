@@ -8,8 +8,12 @@ from __future__ import annotations
 
 import math
 import sys
+from typing import TYPE_CHECKING
 
 from .common import OUTPUT_HELP, command_parser, design_from, output_path
+
+if TYPE_CHECKING:
+    from ..planning.summary import PlanSummary
 
 LIMITS_BROKEN = 3
 """Exit code of a plan that breaks its ``[limits]``."""
@@ -41,15 +45,15 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run_plan)
 
 
-def broken_limits(summary: dict) -> list[str]:
+def broken_limits(summary: PlanSummary) -> list[str]:
     """One line per broken ``[limits]`` entry of a plan summary (per actuator), empty if none."""
-    lim, out = summary.get("limits") or {}, []
+    lim, out = summary.limits, []
     if "tau_max" in lim and not lim.get("tau_ok", True):
-        if summary.get("unbounded"):
+        if summary.unbounded:
             out.append(
                 f"limits.tau_max = {_g(lim['tau_max'])} N m: the torque is unbounded at the singular instants"
             )
-        for i, (peak, cap) in enumerate(zip(summary["peak_tau"], lim["tau_max"]), 1):
+        for i, (peak, cap) in enumerate(zip(summary.peak_tau, lim["tau_max"]), 1):
             if math.isfinite(peak) and peak > cap:
                 out.append(f"limits.tau_max[{i - 1}] = {cap:g} N m: peak |tau{i}| = {peak:.4g} N m")
     if "qd_max" in lim and not lim.get("qd_ok", True):
@@ -59,14 +63,12 @@ def broken_limits(summary: dict) -> list[str]:
     return out
 
 
-def crossings_line(summary: dict) -> str:
+def crossings_line(summary: PlanSummary) -> str:
     """``2 crossing(s): leg 3 at t = 0.4270, 0.9239 s`` (each kind's instants), from a plan summary."""
-    items = summary.get("crossings") or [
-        {"kind": "leg 3", "time": t} for t in summary.get("singular_times", [])
-    ]
-    kinds = {}
-    for c in items:
-        kinds.setdefault(c["kind"], []).append(c["time"])
+    items = [(c.kind, c.time) for c in summary.crossings] or [("leg 3", t) for t in summary.singular_times]
+    kinds: dict[str, list[float]] = {}
+    for kind, time in items:
+        kinds.setdefault(kind, []).append(time)
     parts = [f"{k} at t = {', '.join(f'{t:.4f}' for t in ts)} s" for k, ts in kinds.items()]
     return f"{len(items)} crossing(s)" + (": " + "; ".join(parts) if parts else "")
 
@@ -86,7 +88,7 @@ def run_plan(args) -> int:
     spec = load_spec(args.spec) if args.spec else MotionSpec()
     plan = plan_motion(design, spec)
     s = write_plan(plan, out)
-    print(f"{s['method']}: {crossings_line(s)}; {torque_line(s)}")
+    print(f"{s.method}: {crossings_line(s)}; {torque_line(s)}")
     print(f"wrote {out}/: trajectory.csv, summary.json, design.toml, spec.toml")
     broken = broken_limits(s)
     for line in broken:

@@ -83,11 +83,11 @@ def _plan_view(pf) -> SimpleNamespace:
     return SimpleNamespace(
         trajectory=pf.trajectory,
         dynamics=SimpleNamespace(tau=pf.tau),
-        singular_times=list(s.get("singular_times", [])),
-        singular_phi=list(s.get("singular_phi", [])),
-        unbounded=bool(s.get("unbounded")),
+        singular_times=list(s.singular_times),
+        singular_phi=list(s.singular_phi),
+        unbounded=s.unbounded,
         spec=SimpleNamespace(duration=float(t[-1] - t[0])),
-        method=s.get("method", "plan"),
+        method=s.method or "plan",
     )
 
 

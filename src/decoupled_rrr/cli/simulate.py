@@ -148,7 +148,7 @@ def run_simulate(args) -> int:
         hold=args.hold,
         max_steps=max_steps,
     )
-    summary = dict(plan.summary)
+    summary = plan.summary.as_dict()
     summary["simulation"] = simulation_summary(result, plan.summary)
     summary["simulation"]["design"] = design.source or "paper (Section 3.2)"
     summary["simulation"]["plan"] = str(folder)

@@ -8,12 +8,14 @@ import enum
 import json
 import math
 import os
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from .atomic import atomic_write_text
-from .units import with_units
+from .units import JSON_KEYS, Quantity, with_units
 
 
 def json_ready(obj):
@@ -48,8 +50,10 @@ def dumps(obj, **kwargs) -> str:
     return json.dumps(json_ready(obj), allow_nan=False, **kwargs)
 
 
-def write_json(path: str | os.PathLike, obj, *, units: bool = True) -> None:
+def write_json(
+    path: str | os.PathLike, obj: Any, *, units: bool = True, keys: Sequence[Quantity] = JSON_KEYS
+) -> None:
     """Write ``obj`` as indented strict JSON, atomically; a dict gets its ``"units"`` object (last,
-    replacing an older one) unless ``units`` is False."""
+    replacing an older one; the units of the table ``keys``) unless ``units`` is False."""
     obj = json_ready(obj)
-    atomic_write_text(path, dumps(with_units(obj) if units else obj, indent=2) + "\n")
+    atomic_write_text(path, dumps(with_units(obj, keys) if units else obj, indent=2) + "\n")

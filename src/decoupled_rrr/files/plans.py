@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..errors import InputError
+from ..planning.summary import SUMMARY_KEYS, PlanSummary
 from .atomic import atomic_dir
 from .json_io import write_json
 from .trajectory_csv import (
@@ -39,6 +40,7 @@ from .trajectory_csv import (
     read_trajectory_csv,
     write_torques_csv,
 )
+from .units import JSON_KEYS
 
 if TYPE_CHECKING:
     from ..design import Design
@@ -189,7 +191,7 @@ def check_plan_folder(out_dir) -> Path:
     return out_dir
 
 
-def write_plan(plan, out_dir) -> dict:
+def write_plan(plan, out_dir) -> PlanSummary:
     """Write the plan folder ``out_dir`` as a whole (see the module docstring); returns the summary.
 
     ``out_dir`` is replaced atomically: an old plan folder's files (``simulation.csv``, stale
@@ -203,7 +205,7 @@ def write_plan(plan, out_dir) -> dict:
     design_text, spec_text = design_to_toml(plan.design), spec_to_toml(plan.spec)
     with atomic_dir(out_dir) as tmp:
         write_torques_csv(tmp / "trajectory.csv", plan.trajectory, plan.dynamics)
-        write_json(tmp / "summary.json", summary)
+        write_json(tmp / "summary.json", summary.as_dict(), keys=SUMMARY_KEYS)
         (tmp / "design.toml").write_text(design_text, encoding="utf-8")
         (tmp / "spec.toml").write_text(spec_text, encoding="utf-8")
     return summary
@@ -250,7 +252,7 @@ class PlanFiles:
         Planned torques (N m; ``inf`` where the plan meets a singularity it cannot cross).
     q, qd, qdd : ndarray, shape (N, 3) or None
         Planned actuated motion, when the file has it.
-    summary : dict
+    summary : PlanSummary
         ``summary.json``.
     folder : Path
     design : Design or None
@@ -266,7 +268,7 @@ class PlanFiles:
     q: np.ndarray | None
     qd: np.ndarray | None
     qdd: np.ndarray | None
-    summary: dict
+    summary: PlanSummary
     folder: Path
 
     @property
@@ -311,9 +313,7 @@ def read_plan(folder, *, max_rows: int = MAX_ROWS) -> PlanFiles:
     )
     if len(traj) < 2:
         raise InputError(f"{folder / 'trajectory.csv'} needs at least 2 samples, has {len(traj)}")
-    summary = read_summary(folder)
-    if not isinstance(summary, dict):
-        raise InputError(f"{folder / 'summary.json'} must hold a JSON object")
+    summary = PlanSummary.from_dict(read_summary(folder), str(folder / "summary.json"))
 
     def stack(*names):
         return np.stack([c[n] for n in names], axis=-1) if all(n in c for n in names) else None
@@ -343,7 +343,7 @@ def write_simulation(folder, result, summary: dict) -> None:
 
     with atomic_dir(folder) as tmp:
         write_simulation_csv(tmp / "simulation.csv", result)
-        write_json(tmp / "summary.json", summary)
+        write_json(tmp / "summary.json", summary, keys=(*SUMMARY_KEYS, *JSON_KEYS))
 
 
 def find_simulation(folder) -> Path | None:

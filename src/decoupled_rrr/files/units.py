@@ -1,10 +1,13 @@
-"""Units and names of every CSV column and JSON key the package writes: the one table.
+"""Units and names of every CSV column and JSON key the package writes.
 
 SI with radians everywhere (the API, CSV, JSON). A CSV header carries its unit (``phi_rad``,
 ``tau1_Nm``; a dimensionless column has none: ``sine``, ``sigma``, ``crossable``); every JSON object
 the package writes has a ``"units"`` object mapping the dotted path of each numeric value to its
-unit (:func:`units_of`). :data:`CSV_COLUMNS` and :data:`JSON_KEYS` are the table that
-``docs/conventions.md`` prints (:func:`markdown_table`; a test keeps the two equal), and
+unit (:func:`units_of`). :data:`CSV_COLUMNS` and :data:`JSON_KEYS` are the rows of the files this
+layer knows; a file written from a dataclass (a plan's summary, the robustness study's) has its
+rows beside the dataclass, derived from its fields' metadata (:func:`dataclass_keys`), and its
+writer passes them. ``docs/conventions.md`` prints them all (:func:`markdown_table`; a test keeps
+the two equal), and
 :data:`ALIASES` maps the column names written before issue 16 (``q1``, ``tau1``, ``phi``) to
 today's, so that old files stay readable (:func:`canonical`).
 
@@ -12,17 +15,20 @@ Examples
 --------
 >>> canonical("q1"), canonical("q11_rad"), canonical("comment")
 ('q11_rad', 'q11_rad', 'comment')
->>> units_of({"duration": 1.5, "limits": {"tau_max": [5.0, 5.0, 5.0]}, "method": "crossing"})
-{'duration': 's', 'limits.tau_max': 'N m'}
+>>> units_of({"designs": 3, "simulation": {"timestep": 2e-4, "feedback": {"kp": 50.0}, "outcome": "ok"}})
+{'designs': '1', 'simulation.timestep': 's', 'simulation.feedback.kp': 'N m/rad'}
 >>> format_cell(-0.0), format_cell(0.1), format_cell(1e-300), format_cell(float("inf"))
 ('0', '0.1', '1e-300', 'inf')
 """
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 import re
-from typing import NamedTuple
+from collections.abc import Sequence
+from typing import Any, NamedTuple
 
 from ..errors import InputError
 
@@ -30,6 +36,7 @@ __all__ = [
     "Quantity",
     "CSV_COLUMNS",
     "JSON_KEYS",
+    "dataclass_keys",
     "ALIASES",
     "canonical",
     "documented",
@@ -153,8 +160,7 @@ CSV_COLUMNS: tuple[Quantity, ...] = (
 )
 """Every CSV column, in the order written."""
 
-_PLAN, _SIMJ, _SING = "plan summary.json", "summary.json simulation", "singularities --json"
-_SWEEP, _ROBUST = "sweep summary.json", "robustness summary.json"
+_SIMJ, _SING, _SWEEP = "summary.json simulation", "singularities --json", "sweep summary.json"
 _GEOMETRY = (
     "R",
     "L1_1",
@@ -176,96 +182,6 @@ def _keys(files: str, rows) -> list[Quantity]:
 
 
 JSON_KEYS: tuple[Quantity, ...] = (
-    *_keys(
-        _PLAN,
-        [
-            ("method", "", "planning method: polynomial (Case 1), crossing (Case 2), optimal"),
-            ("duration", "s", "motion duration T"),
-            ("turns", "1", "signed platform turns (negative: clockwise)"),
-            ("samples", "1", "rows of trajectory.csv (uniform samples plus the singular instants)"),
-            ("singular_times", "s", "instants of the orientation singularities met", "Eq. 9"),
-            ("singular_phi", "rad", "phi at those instants"),
-            ("singular_phi_deg", "deg", "the same in degrees, for reading"),
-            (
-                "peak_tau",
-                "N m",
-                "max |tau_i| per actuator; null for an actuator whose torque is unbounded",
-                "Eq. 3",
-            ),
-            ("unbounded", "", "true when tau is infinite at a singular instant (Case 1)"),
-            (
-                "pole_coefficient_Nms",
-                "N m s",
-                "c of |tau_i| ~ c / |t - t_s| at each Type 2 crossing of crossings (k, 3); "
-                "only when unbounded",
-                "Eqs. 3, 5",
-            ),
-            ("max_condition_residual", "N m", "largest |t_s^T w_p| at the crossings", "Eqs. 5-6"),
-            ("planning_seconds", "s", "wall time of the planning"),
-            ("crossing_speeds", "rad/s", "|phid| at each crossing"),
-            (
-                "sensors_needed",
-                "",
-                "sensors a digital controller needs for these crossings (docs/control.md)",
-            ),
-            ("crossings.kind", "", 'each Type 2 crossing of the plan: "leg 3" (orientation) or "five-bar"'),
-            ("crossings.time", "s", "its instant"),
-            ("crossings.pose", "m, m, rad", "x = [x, y, phi] there"),
-            (
-                "crossings.t_s",
-                "1, 1, 1 (leg 3); 1, 1, rad/m (five-bar)",
-                "the uncontrollable twist t_s (kernel of A)",
-                "Eq. 5",
-            ),
-            (
-                "crossings.speed",
-                "rad/s (leg 3); m/s (five-bar)",
-                "speed along t_s: phid, or C's speed along n",
-            ),
-            (
-                "crossings.residual",
-                "N m (leg 3); N (five-bar)",
-                "t_s^T w_p, 0 where the crossing condition holds",
-                "Eqs. 5-6",
-            ),
-            ("crossings.modes", "1", "the assembly mode that flips (sigma or mu), just before and after"),
-            ("limits", "", "the [limits] of the spec checked (empty without one)"),
-            ("spin", "", "a spin's period and speeds (empty unless [phi] spin = true)"),
-            ("optimiser", "", "the optimiser's report (empty unless method = optimal)"),
-            ("units", "", "this table's unit of each numeric value, by dotted path"),
-            ("limits.tau_max", "N m", "[limits] tau_max of the spec"),
-            ("limits.tau_ok", "", "peak |tau| within tau_max"),
-            ("limits.qd_max", "rad/s", "[limits] qd_max of the spec"),
-            ("limits.qd_peak", "rad/s", "max |qd1i| per actuator"),
-            ("limits.qd_ok", "", "qd_peak within qd_max"),
-            ("spin.period", "s", "a spin's period (one turn)"),
-            ("spin.periods", "1", "periods of a spin"),
-            ("spin.mean_speed", "rad/s", "a spin's mean phid"),
-            ("spin.end_speed", "rad/s", "phid at a period's ends"),
-            ("optimiser.evaluations", "1", "objective evaluations"),
-            ("optimiser.evaluations_per_second", "1/s", "their rate"),
-            ("optimiser.objective", "", "what is minimised"),
-            ("optimiser.objective_start", "N m", "objective of the crossing plan (the start)"),
-            ("optimiser.objective_end", "N m", "objective of the optimised plan"),
-            (
-                "optimiser.crossing_plan_peak_tau",
-                "N m",
-                "peak |tau_i| of the crossing plan of the same motion",
-            ),
-            ("optimiser.crossing_times", "s", "optimised crossing instants", "Eq. 9"),
-            (
-                "optimiser.crossing_rates",
-                "1/s",
-                "optimised crossing rates (phid at a crossing / segment angle)",
-            ),
-            ("optimiser.parameters", "1", "free parameters"),
-            ("optimiser.segments_evaluated", "1", "segments of the law evaluated"),
-            ("optimiser.grid_samples", "1", "samples per objective evaluation"),
-            ("optimiser.converged", "", "the optimiser's own verdict"),
-            ("optimiser.end_speed", "rad/s", "optimised phid at a spin period's ends"),
-            ("spin.optimiser.*", "", "for a spin: the optimiser.* keys above, on the period"),
-        ],
-    ),
     *_keys(
         _SIMJ,
         [
@@ -410,58 +326,13 @@ JSON_KEYS: tuple[Quantity, ...] = (
             ("spec_normalised.start", "m", "start point of C whose five-bar mode is kept without crossing"),
         ],
     ),
-    *_keys(
-        _ROBUST,
-        [
-            ("seed", "1", "master seed"),
-            ("seeds", "1", "runs per plan and controller"),
-            ("runs", "1", "runs in all"),
-            ("conditions.rate_hz", "Hz", "controller rate"),
-            ("conditions.{delay_periods,encoder_bits}", "1", "computation delay (periods), encoder bits"),
-            (
-                "conditions.{mass_error,inertia_error,com_error,ripple,torque_factor}",
-                "1",
-                "relative model errors, torque ripple, saturation factor",
-            ),
-            ("conditions.length_error", "m", "error on each length"),
-            ("conditions.viscous", "N m s/rad", "viscous friction"),
-            ("conditions.coulomb", "N m", "Coulomb friction"),
-            ("conditions.{hold,timestep}", "s", "hold after the plan's end; physics step"),
-            ("controllers.kp", "N m/rad", "joint PD stiffness"),
-            ("controllers.kd", "N m s/rad", "joint PD damping"),
-            ("controllers.wn", "rad/s", "task-space natural frequency"),
-            (
-                "controllers.{zeta,sine_full,sine_zero,observe_full,observe_zero}",
-                "1",
-                "damping ratio; transmission-sine thresholds (docs/control.md)",
-            ),
-            ("controllers.velocity_cutoff_hz", "Hz", "velocity filter cut-off"),
-            ("plans.*.samples", "1", "samples of the plan"),
-            ("plans.*.duration", "s", "its duration"),
-            ("plans.*.crossings", "s", "its singular instants (leg 3's)"),
-            ("plans.*.fivebar_crossings", "s", "its crossings of the five-bar's singularity"),
-            ("results.*.*.{runs,successes}", "1", "runs and successes of a plan and controller"),
-            (
-                "results.*.*.{leg3_crossed,fivebar_crossed}",
-                "1",
-                "runs whose crossings of leg 3, of the five-bar were made exactly as planned (mode flips)",
-            ),
-            (
-                "results.*.*.{success_rate,p_fail_upper_95}",
-                "1",
-                "success rate; 95 % upper bound on the failure rate",
-            ),
-            (
-                "results.*.*.{peak_phi_error,final_phi_error}.{median,p95,max}",
-                "rad",
-                "phi error over the runs",
-            ),
-            ("results.*.*.peak_tau_max", "N m", "largest peak |tau| over the runs"),
-        ],
-    ),
 )
-"""Every JSON key of plan summaries, their simulation entry, ``singularities --json``, sweep and
-robustness summaries (``{a,b}`` in a name: either; ``*``: any one key)."""
+"""The JSON keys of the files whose writers sit on this layer or read no dataclass: a plan folder's
+simulation entry, ``singularities --json`` and the sweep's summary (``{a,b}`` in a name: either;
+``*``: any one key). A file made from a dataclass documents its keys beside it, derived from the
+fields (:func:`dataclass_keys`): :data:`decoupled_rrr.planning.summary.SUMMARY_KEYS` (a plan's
+summary.json), :data:`decoupled_rrr.robustness.results.SUMMARY_KEYS` (the robustness study's);
+its writer passes them (``write_json(..., keys=...)``)."""
 
 ALIASES: dict[str, str] = {q.old: q.name for q in CSV_COLUMNS if q.old and q.old != q.name}
 """Old CSV column name -> today's (``q1`` -> ``q11_rad``, ``tau1`` -> ``tau1_Nm``)."""
@@ -480,11 +351,43 @@ def _pattern(name: str) -> re.Pattern:
     return re.compile("".join(out) + re.escape(name[k:]))
 
 
-_EXACT = {q.name: q.unit for q in JSON_KEYS if not re.search(r"[*{]", q.name)}
-_WILD = sorted(
-    ((_pattern(q.name), q.unit, q.name.count("*")) for q in JSON_KEYS if re.search(r"[*{]", q.name)),
-    key=lambda w: w[2],
-)  # the fewest "any key" first: the most specific wins
+@functools.lru_cache(maxsize=16)
+def _lookup(keys: tuple[Quantity, ...]) -> tuple[dict[str, str], list[tuple[re.Pattern, str, int]]]:
+    """The exact names of a table -> unit, and its patterns (the fewest "any key" first: the most
+    specific wins)."""
+    exact = {q.name: q.unit for q in keys if not re.search(r"[*{]", q.name)}
+    wild = sorted(
+        ((_pattern(q.name), q.unit, q.name.count("*")) for q in keys if re.search(r"[*{]", q.name)),
+        key=lambda w: w[2],
+    )
+    return exact, wild
+
+
+def dataclass_keys(prefix: str, cls: type, files: str) -> tuple[Quantity, ...]:
+    """The rows of the JSON keys ``prefix.FIELD`` (``FIELD`` when ``prefix`` is empty) of a
+    dataclass written as an object, one per field, in field order: each field's unit and meaning
+    (and optional equation) are in its ``dataclasses.field(metadata={"unit": ..., "meaning": ...})``
+    (unit ``""`` for a value that is not a number). A field without them is an error, so that a new
+    field cannot be written without its unit.
+
+    >>> import dataclasses
+    >>> @dataclasses.dataclass
+    ... class Gains:
+    ...     kp: float = dataclasses.field(default=1.0, metadata={"unit": "N m/rad", "meaning": "stiffness"})
+    >>> dataclass_keys("gains", Gains, "a.json")[0][:3]
+    ('gains.kp', 'N m/rad', 'stiffness')
+    """
+    rows = []
+    for f in dataclasses.fields(cls):
+        if "unit" not in f.metadata or "meaning" not in f.metadata:
+            raise TypeError(f"{cls.__name__}.{f.name} has no unit and meaning in its field metadata")
+        name = f"{prefix}.{f.name}" if prefix else f.name
+        rows.append(
+            Quantity(
+                name, f.metadata["unit"], f.metadata["meaning"], f.metadata.get("equation", ""), "", files
+            )
+        )
+    return tuple(rows)
 
 
 def canonical(name: str) -> str:
@@ -492,30 +395,31 @@ def canonical(name: str) -> str:
     return ALIASES.get(name, name)
 
 
-def documented(path: str) -> str | None:
-    """The table's unit of the JSON key at a dotted ``path`` (list indices left out), None if the
-    table does not have it."""
-    if path in _EXACT:
-        return _EXACT[path]
+def documented(path: str, keys: Sequence[Quantity] = JSON_KEYS) -> str | None:
+    """The unit that the table ``keys`` gives the JSON key at a dotted ``path`` (list indices left
+    out), None if the table does not have it."""
+    exact, wild = _lookup(tuple(keys))
+    if path in exact:
+        return exact[path]
     if path.startswith("spin.optimiser."):  # a spin's optimiser report has the optimiser's keys
-        return documented(path.removeprefix("spin."))
-    for pattern, unit, _ in _WILD:
+        return documented(path.removeprefix("spin."), keys)
+    for pattern, unit, _ in wild:
         if pattern.fullmatch(path):
             return unit
     return None
 
 
-def unit_of(path: str) -> str | None:
+def unit_of(path: str, keys: Sequence[Quantity] = JSON_KEYS) -> str | None:
     """The unit of the JSON value at a dotted ``path``: the table's (:func:`documented`), else the
     one its name ends with (``_deg``, ``_rad``, ``_seconds``, ``_hz``, ``_Nm``), else None."""
-    unit = documented(path)
+    unit = documented(path, keys)
     if unit is not None:
         return unit
     leaf = path.rsplit(".", 1)[-1]
     return next((u for suffix, u in _SUFFIX_UNITS if leaf.endswith(suffix)), None)
 
 
-def _numeric(v) -> bool:
+def _numeric(v: object) -> bool:
     """A number, or a non-empty list (of lists) of numbers and nulls (a non-finite value is null)."""
     if isinstance(v, bool):
         return False
@@ -524,14 +428,15 @@ def _numeric(v) -> bool:
     return isinstance(v, list) and bool(v) and all(x is None or _numeric(x) for x in v)
 
 
-def units_of(obj, prefix: str = "") -> dict[str, str]:
+def units_of(obj: object, prefix: str = "", keys: Sequence[Quantity] = JSON_KEYS) -> dict[str, str]:
     """{dotted path: unit} for every numeric value (number or list of numbers) of a JSON-ready
-    ``obj`` whose unit is known; a list of objects shares one path (no index); ``"units"`` is skipped."""
+    ``obj`` whose unit is known (from the table ``keys``); a list of objects shares one path (no
+    index); ``"units"`` is skipped."""
     out: dict[str, str] = {}
     if isinstance(obj, list):
         for v in obj:
             if isinstance(v, (dict, list)):
-                out.update(units_of(v, prefix))
+                out.update(units_of(v, prefix, keys))
         return out
     if not isinstance(obj, dict):
         return out
@@ -540,20 +445,21 @@ def units_of(obj, prefix: str = "") -> dict[str, str]:
             continue
         path = f"{prefix}.{k}" if prefix else str(k)
         if _numeric(v):
-            unit = unit_of(path)
+            unit = unit_of(path, keys)
             if unit:
                 out[path] = unit
         elif isinstance(v, (dict, list)):
-            out.update(units_of(v, path))
+            out.update(units_of(v, path, keys))
     return out
 
 
-def with_units(obj):
-    """A JSON-ready dict with its ``"units"`` object (:func:`units_of`) set, last; other values unchanged."""
+def with_units(obj: Any, keys: Sequence[Quantity] = JSON_KEYS) -> Any:
+    """A JSON-ready dict with its ``"units"`` object (:func:`units_of` by the table ``keys``) set,
+    last; other values unchanged."""
     if not isinstance(obj, dict):
         return obj
     body = {k: v for k, v in obj.items() if k != "units"}
-    return {**body, "units": units_of(body)}
+    return {**body, "units": units_of(body, keys=keys)}
 
 
 def plausible_radians(value: float, what: str) -> float:
@@ -566,7 +472,7 @@ def plausible_radians(value: float, what: str) -> float:
     Traceback (most recent call last):
     ...
     decoupled_rrr.errors.InputError: --pose PHI = 90 is in rad, beyond one turn (|PHI| > 2 pi): 90 deg is 1.5708 rad
-    """
+    """  # noqa: E501 (a doctest's output line)
     if abs(value) > 2.0 * math.pi:
         raise InputError(
             f"{what} = {value:g} is in rad, beyond one turn (|{what.split()[-1]}| > 2 pi): "
@@ -585,15 +491,14 @@ def format_cell(v: float) -> str:
     return repr(v)
 
 
-def markdown_table() -> str:
-    """The table of ``docs/conventions.md``: CSV columns, then JSON keys (quoted, as in ``"units"``)."""
+def markdown_table(keys: Sequence[Quantity] = JSON_KEYS) -> str:
+    """A table of ``docs/conventions.md``: CSV columns, then the JSON keys ``keys`` (quoted, as in
+    ``"units"``)."""
     head = "| name | unit | meaning | equation | before issue 16 | written in |\n|---|---|---|---|---|---|\n"
     rows = [
         f"| `{q.name}` | {q.unit or '–'} | {q.meaning} | {q.equation} | {f'`{q.old}`' if q.old else ''} | "
         f"{q.files} |"
         for q in CSV_COLUMNS
     ]
-    rows += [
-        f'| `"{q.name}"` | {q.unit or "–"} | {q.meaning} | {q.equation} | | {q.files} |' for q in JSON_KEYS
-    ]
+    rows += [f'| `"{q.name}"` | {q.unit or "–"} | {q.meaning} | {q.equation} | | {q.files} |' for q in keys]
     return head + "\n".join(rows) + "\n"

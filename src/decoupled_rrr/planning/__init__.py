@@ -38,6 +38,7 @@ __getattr__, __dir__, __all__ = lazy_exports(
         ".spec": "Method Objective CPath MotionSpec",
         ".laws": "septic_law PhiLaw Motion",
         ".plan": "Plan plan_motion plan_paper plan_turn",
+        ".summary": "PlanSummary",
         ".crossings": "find_crossings",
         ".fivebar": "Crossing fivebar_crossings",
     },

@@ -30,6 +30,7 @@ from .optimise import check_segment_bounds, optimise_crossings
 from .poles import pole_coefficients, torque_line
 from .spec import CPath, Method, MotionSpec
 from .spin import period_spec, spin_crossings, spin_motion
+from .summary import PlanSummary
 
 __all__ = ["Plan", "plan_motion", "plan_paper", "plan_turn", "ENCODER_ONLY_MIN_SPEED"]
 
@@ -173,29 +174,29 @@ class Plan:
         ]
         return html_table(f"Plan ({self.method.value})", rows)
 
-    def summary(self) -> dict:
-        """JSON-ready summary (radians, seconds, N m)."""
-        return {
-            "method": self.method.value,
-            "duration": self.spec.duration,
-            "turns": self.spec.turns,
-            "samples": len(self.trajectory),
-            "singular_times": self.singular_times.tolist(),
-            "singular_phi": self.singular_phi.tolist(),
-            "singular_phi_deg": np.degrees(self.singular_phi).tolist(),
+    def summary(self) -> PlanSummary:
+        """The plan's headline numbers (radians, seconds, N m): what its folder's summary.json holds."""
+        return PlanSummary(
+            method=self.method.value,
+            duration=self.spec.duration,
+            turns=self.spec.turns,
+            samples=len(self.trajectory),
+            singular_times=self.singular_times.tolist(),
+            singular_phi=self.singular_phi.tolist(),
+            singular_phi_deg=np.degrees(self.singular_phi).tolist(),
             # an unbounded actuator has no peak (null in JSON): its pole coefficient c says how it grows
-            "peak_tau": np.where(self.unbounded_actuators, np.inf, self.peak_tau).tolist(),
-            "unbounded": bool(self.unbounded),
-            **({"pole_coefficient_Nms": self.pole_coefficients.tolist()} if self.unbounded else {}),
-            "max_condition_residual": float(self.max_condition_residual),
-            "planning_seconds": self.planning_seconds,
-            "optimiser": self.optimiser,
-            "limits": self.limits,
-            "spin": self.spin,
-            "crossing_speeds": self.crossing_speeds.tolist(),
-            "sensors_needed": list(self.sensors_needed),
-            "crossings": [c.summary() for c in self.crossings],
-        }
+            peak_tau=np.where(self.unbounded_actuators, np.inf, self.peak_tau).tolist(),
+            unbounded=bool(self.unbounded),
+            pole_coefficient_Nms=self.pole_coefficients.tolist() if self.unbounded else None,
+            max_condition_residual=float(self.max_condition_residual),
+            planning_seconds=self.planning_seconds,
+            optimiser=self.optimiser,
+            limits=self.limits,
+            spin=self.spin,
+            crossing_speeds=self.crossing_speeds.tolist(),
+            sensors_needed=list(self.sensors_needed),
+            crossings=list(self.crossings),
+        )
 
 
 def _sample_times(spec: MotionSpec, extra) -> np.ndarray:

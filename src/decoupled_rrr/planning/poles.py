@@ -22,6 +22,7 @@ import numpy as np
 from ..design import Design
 from ..kinematics import kinematic_matrices, kinematic_matrices_rate
 from ..singularities import SINGULAR_SINE
+from .summary import PlanSummary
 
 __all__ = ["adjugate", "torque_residues", "pole_coefficients", "torque_line"]
 
@@ -121,26 +122,27 @@ def pole_coefficients(design: Design, trajectory, dynamics, times) -> np.ndarray
     return c
 
 
-def torque_line(summary: dict) -> str:
+def torque_line(summary: PlanSummary) -> str:
     """The torque part of a plan's one-line report, from its summary (``Plan.summary()`` or a plan
-    folder's summary.json): ``peak |tau| = 8.07, 18.4, 12.3 N m``, or for an unbounded plan
-    ``tau unbounded: |tau_i| ~ c/|t - t_s|, c = [0.0313, 0.0647, 0.0433] N m s at t_s = 0.3988 s, ...``
-    (a bounded actuator of an unbounded plan keeps its peak).
+    folder's, ``read_plan(folder).summary``): ``peak |tau| = 8.07, 18.4, 12.3 N m``, or for an
+    unbounded plan ``tau unbounded: |tau_i| ~ c/|t - t_s|, c = [0.0313, 0.0647, 0.0433] N m s at
+    t_s = 0.3988 s, ...`` (a bounded actuator of an unbounded plan keeps its peak).
 
     Examples
     --------
-    >>> torque_line({"peak_tau": [1.5, 2.25, 3.0], "unbounded": False})
+    >>> from decoupled_rrr.planning import PlanSummary
+    >>> torque_line(PlanSummary(peak_tau=[1.5, 2.25, 3.0], unbounded=False))
     'peak |tau| = 1.5, 2.25, 3 N m'
-    >>> torque_line({"peak_tau": [None, 2.0, None], "unbounded": True, "singular_times": [0.4],
-    ...              "pole_coefficient_Nms": [[0.03, 0.0, 0.04]]})
+    >>> torque_line(PlanSummary(peak_tau=[math.inf, 2.0, math.inf], unbounded=True, singular_times=[0.4],
+    ...                         pole_coefficient_Nms=[[0.03, 0.0, 0.04]]))
     'tau unbounded: |tau_i| ~ c/|t - t_s|, c = [0.03, 0, 0.04] N m s at t_s = 0.4 s; peak |tau2| = 2 N m'
     """
-    peaks = [math.inf if v is None else float(v) for v in summary["peak_tau"]]
-    if not summary.get("unbounded"):
+    peaks = [float(v) for v in summary.peak_tau]
+    if not summary.unbounded:
         return "peak |tau| = " + ", ".join(f"{v:.4g}" for v in peaks) + " N m"
-    poles = summary.get("pole_coefficient_Nms", [])
-    crossings = [c["time"] for c in summary.get("crossings", [])]  # the rows' instants (leg 3's alone before)
-    times = crossings if len(crossings) == len(poles) else summary.get("singular_times", [])
+    poles = summary.pole_coefficient_Nms or []
+    crossings = [c.time for c in summary.crossings]  # the rows' instants (leg 3's alone before)
+    times = crossings if len(crossings) == len(poles) else summary.singular_times
     rows = [(t, row) for t, row in zip(times, poles) if any(c > 0 for c in row)]
     vec = lambda row: f"[{', '.join(f'{c:.3g}' for c in row)}] N m s"  # noqa: E731
     if len(rows) > 3:  # a long motion: the largest c of each actuator over its crossings

@@ -43,7 +43,9 @@ from ..design import PAPER_DESIGN, PAPER_START_POSE, Design
 from ..errors import InputError
 from ..files.atomic import atomic_dir, atomic_write_text
 from ..files.json_io import json_ready, write_json
+from ..files.units import JSON_KEYS
 from ..planning import CPath, Method, MotionSpec, plan_motion, plan_paper
+from ..planning.summary import SUMMARY_KEYS as PLAN_KEYS
 from ..singularities import full_rotation, orientation_singularities
 from . import summary as _summary
 from .real_robot import RealRobotRuns
@@ -373,7 +375,11 @@ def _step_summary(run: _Run) -> None:
             "fivebar_crossing": fivebar_summary(run.fivebar, run.workspace, run.fivebar_skipped),
         }
     )
-    write_json(run.folder / "summary.json", run.summary)
+    from ..robustness.results import SUMMARY_KEYS as ROBUSTNESS_KEYS  # pandas: imported when written
+
+    # the summary holds plans, a simulation and a robustness study: their tables give its units
+    keys = (*PLAN_KEYS, *JSON_KEYS, *ROBUSTNESS_KEYS)
+    write_json(run.folder / "summary.json", run.summary, keys=keys)
     run.add([run.folder / "summary.json"])
 
 

@@ -98,8 +98,9 @@ def _plan_summary(plan) -> dict:
     """``Plan.summary()`` and what the report adds; an unbounded actuator's ``peak_tau``,
     ``peak_tau_max`` and ``rms_tau`` are infinite (null in summary.json: the integral of c^2/(t - t_s)^2
     diverges), its ``pole_coefficient_Nms`` says how it grows."""
-    s = plan.summary()
-    s["peak_tau_max"] = float(np.max(s["peak_tau"]))
+    summary = plan.summary()
+    s = summary.as_dict()
+    s["peak_tau_max"] = float(np.max(summary.peak_tau))
     s["knots"] = plan.motion.phi.knots.tolist()
     s["power_coefficients"] = plan.motion.phi.power_coefficients().tolist()
     if plan.method is not Method.POLYNOMIAL:

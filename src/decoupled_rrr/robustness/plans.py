@@ -10,6 +10,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..files.plans import read_plan
+from ..planning.fivebar import FIVE_BAR
 from .seeding import plan_digest
 
 __all__ = ["StudyPlan", "load_plans", "check_designs"]
@@ -64,37 +65,6 @@ class StudyPlan:
         }
 
 
-def _crossings(summary: dict, folder: Path) -> tuple:
-    times = summary.get("singular_times", [])
-    if not isinstance(times, list) or not all(
-        isinstance(t, (int, float)) and not isinstance(t, bool) for t in times
-    ):
-        raise InputError(
-            f"{folder / 'summary.json'}: singular_times must be a list of numbers, got {times!r}"
-        )
-    return tuple(float(t) for t in times)
-
-
-def _fivebar_crossings(summary: dict, folder: Path) -> tuple:
-    entries = summary.get("crossings", [])
-    bad = InputError(
-        f"{folder / 'summary.json'}: crossings must be a list of objects with a kind and a numeric time"
-    )
-    if not isinstance(entries, list):
-        raise bad
-    out = []
-    for c in entries:
-        if (
-            not isinstance(c, dict)
-            or not isinstance(c.get("time"), (int, float))
-            or isinstance(c.get("time"), bool)
-        ):
-            raise bad
-        if c.get("kind") == "five-bar":
-            out.append(float(c["time"]))
-    return tuple(out)
-
-
 def load_plans(folders) -> tuple[StudyPlan, ...]:
     """Read plan folders (``decoupled-rrr plan --output DIR``) for a study.
 
@@ -117,7 +87,7 @@ def load_plans(folders) -> tuple[StudyPlan, ...]:
     if len(set(names)) < len(names):
         raise InputError(f"plan folders {[str(f) for f in folders]} cannot be told apart by name")
     out = []
-    for name, f in zip(names, folders):
+    for name, f in zip(names, folders, strict=True):
         plan = read_plan(f)
         tau = np.asarray(plan.tau, dtype=float)
         if not np.isfinite(tau).all():
@@ -127,18 +97,18 @@ def load_plans(folders) -> tuple[StudyPlan, ...]:
                 f"{plan.trajectory.time[row]:.6g} s (a singularity the plan cannot cross); "
                 "a closed-loop study needs a finite plan"
             )
-        method = plan.summary.get("method", "")
+        s = plan.summary
         out.append(
             StudyPlan(
                 name,
                 f,
                 plan.trajectory,
                 tau,
-                _crossings(plan.summary, f),
-                method if isinstance(method, str) else "",
+                tuple(s.singular_times),
+                s.method,
                 plan_digest(plan.trajectory, tau),
                 getattr(plan, "design", None),
-                _fivebar_crossings(plan.summary, f),
+                tuple(c.time for c in s.crossings if c.kind == FIVE_BAR),
             )
         )
     return tuple(out)

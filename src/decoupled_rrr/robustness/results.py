@@ -27,12 +27,22 @@ import numpy as np
 from ..design import design_to_toml
 from ..files.atomic import atomic_path
 from ..files.json_io import write_json
+from ..files.units import JSON_KEYS, Quantity, dataclass_keys
+from ..simulation.conditions import Conditions, ControllerSpec
 from ..sweep.store import write_parquet
 from .plots import plot_envelopes, plot_success
 from .stats import envelope, summarise
 from .task import RUN_COLUMNS
 
-__all__ = ["OUTPUT_FILES", "clear_stale", "runs_table", "envelope_table", "write_outputs", "result_rows"]
+__all__ = [
+    "OUTPUT_FILES",
+    "SUMMARY_KEYS",
+    "clear_stale",
+    "runs_table",
+    "envelope_table",
+    "write_outputs",
+    "result_rows",
+]
 
 OUTPUT_FILES = (
     "runs.parquet",
@@ -44,6 +54,51 @@ OUTPUT_FILES = (
     "summary.json",
 )
 """Every output file of a complete study, in the order written."""
+
+_FILE = "robustness summary.json"
+SUMMARY_KEYS: tuple[Quantity, ...] = (
+    *(
+        Quantity(name, unit, meaning, "", "", _FILE)
+        for name, unit, meaning in [
+            ("seed", "1", "master seed"),
+            ("seeds", "1", "runs per plan and controller"),
+            ("runs", "1", "runs in all"),
+        ]
+    ),
+    *dataclass_keys("conditions", Conditions, _FILE),
+    *dataclass_keys("controllers", ControllerSpec, _FILE),
+    *(
+        Quantity(name, unit, meaning, "", "", _FILE)
+        for name, unit, meaning in [
+            ("plans.*.samples", "1", "samples of the plan"),
+            ("plans.*.duration", "s", "its duration"),
+            ("plans.*.crossings", "s", "its singular instants (leg 3's)"),
+            ("plans.*.fivebar_crossings", "s", "its crossings of the five-bar's singularity"),
+            ("results.*.*.{runs,successes}", "1", "runs and successes of a plan and controller"),
+            (
+                "results.*.*.{leg3_crossed,fivebar_crossed}",
+                "1",
+                "runs whose crossings of leg 3, of the five-bar were made exactly as planned (mode flips)",
+            ),
+            (
+                "results.*.*.{success_rate,p_fail_upper_95}",
+                "1",
+                "success rate; 95 % upper bound on the failure rate",
+            ),
+            (
+                "results.*.*.{peak_phi_error,final_phi_error}.{median,p95,max}",
+                "rad",
+                "phi error over the runs",
+            ),
+            ("results.*.*.peak_tau_max", "N m", "largest peak |tau| over the runs"),
+        ]
+    ),
+)
+"""The keys of the study's ``summary.json`` with their units; those of ``conditions`` and
+``controllers`` derived from the fields of :class:`~decoupled_rrr.simulation.conditions.Conditions`
+and :class:`~decoupled_rrr.simulation.conditions.ControllerSpec`
+(:func:`~decoupled_rrr.files.units.dataclass_keys`). It is written with these and the package's
+:data:`~decoupled_rrr.files.units.JSON_KEYS` (``parts`` counts its tasks as the sweep does)."""
 
 
 def clear_stale(output: Path, study_hash: str) -> list[str]:
@@ -84,7 +139,7 @@ def runs_table(results: dict, items, plans, controllers):
         }
         frame.update({k: list(res[k]) for k in RUN_COLUMNS})
         frames.append(pd.DataFrame(frame))
-        series.extend(zip(res["time"], res["phi_error"]))
+        series.extend(zip(res["time"], res["phi_error"], strict=True))
     runs = pd.concat(frames, ignore_index=True)
     dtypes = {
         "seed": "int64",
@@ -114,7 +169,7 @@ def envelope_table(runs, series):
     import pandas as pd
 
     frames = []
-    keys = list(dict.fromkeys(zip(runs["plan"], runs["controller"])))
+    keys = list(dict.fromkeys(zip(runs["plan"], runs["controller"], strict=True)))
     plan_col, ctrl_col = runs["plan"].to_numpy(), runs["controller"].to_numpy()
     for plan, ctrl in keys:
         rows = np.flatnonzero((plan_col == plan) & (ctrl_col == ctrl))
@@ -181,7 +236,7 @@ def write_outputs(
         "scheduler": scheduler,
         "files": files,
     }
-    write_json(output / "summary.json", summary)
+    write_json(output / "summary.json", summary, keys=(*JSON_KEYS, *SUMMARY_KEYS))
     return summary
 
 
@@ -205,7 +260,8 @@ def result_rows(complete: bool, summary: dict, output) -> list[tuple[str, str]]:
         for ctrl, r in ctrls.items():
             med = r["peak_phi_error"]["median"]
             made = (
-                f" (leg 3's crossings as planned in {r['leg3_crossed']}, the five-bar's in {r['fivebar_crossed']})"
+                f" (leg 3's crossings as planned in {r['leg3_crossed']}, "
+                f"the five-bar's in {r['fivebar_crossed']})"
                 if fivebar and "fivebar_crossed" in r
                 else ""
             )

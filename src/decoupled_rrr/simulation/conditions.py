@@ -63,20 +63,23 @@ class Conditions:
         per control period).
     """
 
-    rate_hz: float = 1000.0
-    delay_periods: int = 1
-    encoder_bits: int = 16
-    sensors: tuple = (Sensor.ACTUATORS, Sensor.PLATFORM)
-    mass_error: float = 0.05
-    inertia_error: float = 0.05
-    com_error: float = 0.0
-    length_error: float = 0.5e-3
-    viscous: float = 0.01
-    coulomb: float = 0.02
-    ripple: float = 0.0
-    torque_factor: float = 1.5
-    hold: float = 0.2
-    timestep: float = 2e-4
+    # each field's unit and meaning: the units of the robustness summary (robustness.results.SUMMARY_KEYS)
+    rate_hz: float = field(default=1000.0, metadata={"unit": "Hz", "meaning": "controller rate"})
+    delay_periods: int = field(default=1, metadata={"unit": "1", "meaning": "computation delay (periods)"})
+    encoder_bits: int = field(default=16, metadata={"unit": "1", "meaning": "encoder bits"})
+    sensors: tuple = field(
+        default=(Sensor.ACTUATORS, Sensor.PLATFORM), metadata={"unit": "", "meaning": "the joints sensed"}
+    )
+    mass_error: float = field(default=0.05, metadata={"unit": "1", "meaning": "relative mass error"})
+    inertia_error: float = field(default=0.05, metadata={"unit": "1", "meaning": "relative inertia error"})
+    com_error: float = field(default=0.0, metadata={"unit": "1", "meaning": "relative centre-of-mass error"})
+    length_error: float = field(default=0.5e-3, metadata={"unit": "m", "meaning": "error on each length"})
+    viscous: float = field(default=0.01, metadata={"unit": "N m s/rad", "meaning": "viscous friction"})
+    coulomb: float = field(default=0.02, metadata={"unit": "N m", "meaning": "Coulomb friction"})
+    ripple: float = field(default=0.0, metadata={"unit": "1", "meaning": "relative torque ripple"})
+    torque_factor: float = field(default=1.5, metadata={"unit": "1", "meaning": "saturation factor"})
+    hold: float = field(default=0.2, metadata={"unit": "s", "meaning": "hold after the plan's end"})
+    timestep: float = field(default=2e-4, metadata={"unit": "s", "meaning": "physics step"})
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731  (frozen)
@@ -204,17 +207,30 @@ class ControllerSpec:
         Cut-off of the first-order filter on the velocities differenced from encoder counts (Hz).
     """
 
-    kind: ControllerKind = ControllerKind.FEEDFORWARD
-    name: str = ""
-    kp: float = 200.0
-    kd: float = 10.0
-    wn: float = 40.0
-    zeta: float = 1.0
-    sine_full: float = 0.05
-    sine_zero: float = 0.0
-    observe_full: float = 0.3
-    observe_zero: float = 0.1
-    velocity_cutoff_hz: float = 200.0
+    # each field's unit and meaning: the units of the robustness summary (robustness.results.SUMMARY_KEYS)
+    kind: ControllerKind = field(
+        default=ControllerKind.FEEDFORWARD, metadata={"unit": "", "meaning": "the controller"}
+    )
+    name: str = field(default="", metadata={"unit": "", "meaning": "its label"})
+    kp: float = field(default=200.0, metadata={"unit": "N m/rad", "meaning": "joint PD stiffness"})
+    kd: float = field(default=10.0, metadata={"unit": "N m s/rad", "meaning": "joint PD damping"})
+    wn: float = field(default=40.0, metadata={"unit": "rad/s", "meaning": "task-space natural frequency"})
+    zeta: float = field(default=1.0, metadata={"unit": "1", "meaning": "damping ratio"})
+    sine_full: float = field(
+        default=0.05, metadata={"unit": "1", "meaning": "transmission sine of the full law (docs/control.md)"}
+    )
+    sine_zero: float = field(
+        default=0.0, metadata={"unit": "1", "meaning": "transmission sine of the crossing condition alone"}
+    )
+    observe_full: float = field(
+        default=0.3, metadata={"unit": "1", "meaning": "transmission sine above which phi is observed"}
+    )
+    observe_zero: float = field(
+        default=0.1, metadata={"unit": "1", "meaning": "transmission sine below which it is not"}
+    )
+    velocity_cutoff_hz: float = field(
+        default=200.0, metadata={"unit": "Hz", "meaning": "velocity filter cut-off"}
+    )
 
     def __post_init__(self):
         if self.kind not in [k.value for k in ControllerKind]:
@@ -246,6 +262,3 @@ class ControllerSpec:
         out = {f.name: getattr(self, f.name) for f in fields(self)}
         out["kind"] = self.kind.value
         return out
-
-
-_ = field  # dataclasses.field re-exported for callers building specs

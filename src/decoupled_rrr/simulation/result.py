@@ -4,6 +4,7 @@ and the ``"simulation"`` entry of a plan's summary.json."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -14,6 +15,9 @@ from ..kernels.source import alignment_sine
 from ..trajectory import Trajectory
 from .recording import Recording
 from .settings import ACTUATED, SITES
+
+if TYPE_CHECKING:
+    from ..planning.summary import PlanSummary
 
 __all__ = [
     "SimulationResult",
@@ -368,8 +372,9 @@ def evaluate_run(
     )
 
 
-def simulation_summary(result: SimulationResult, plan_summary: dict | None = None) -> dict:
-    """The ``"simulation"`` entry of a plan's summary.json (JSON-ready)."""
+def simulation_summary(result: SimulationResult, plan_summary: PlanSummary | None = None) -> dict:
+    """The ``"simulation"`` entry of a plan's summary.json (JSON-ready); with the summary of the plan
+    run, its singular instants (``plan_singular_times``)."""
     d = result.details
     out = {
         "peak_phi_error": result.peak_phi_error,
@@ -397,6 +402,6 @@ def simulation_summary(result: SimulationResult, plan_summary: dict | None = Non
         "steps": d["steps"],
         "wall_seconds": d["wall_seconds"],
     }
-    if plan_summary and "singular_times" in plan_summary:
-        out["plan_singular_times"] = plan_summary["singular_times"]
+    if plan_summary is not None:
+        out["plan_singular_times"] = plan_summary.singular_times
     return out
