@@ -28,10 +28,12 @@ the inverse geometry.
 
 from __future__ import annotations
 
+import html.parser
 import zlib
 
 import numpy as np
 import pytest
+from reproduce_run import reproduced  # noqa: F401  (fixture of page)
 
 from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE, Design
 from decoupled_rrr.geometry import inverse_geometry
@@ -47,6 +49,98 @@ SEED = 20120625
 def rng(request) -> np.random.Generator:
     """A generator seeded from :data:`SEED` and the test's name: reproducible, distinct per test."""
     return np.random.default_rng([SEED, zlib.crc32(request.node.nodeid.encode())])
+
+
+@pytest.fixture(scope="module")
+def case2():
+    """The paper's Case 2 (Eq. 9, the crossing plan of Section 3.2), planned once per test module."""
+    from decoupled_rrr.planning import Method, plan_paper
+
+    return plan_paper(method=Method.CROSSING)
+
+
+class ReportPage(html.parser.HTMLParser):
+    """A report page parsed once for every reader of it.
+
+    Attributes
+    ----------
+    raw : str
+        The HTML.
+    tags : list of (str, dict)
+        Every tag with its attributes; ``styles`` the text of the <style> elements, ``scripts``
+        (attributes, text) of each <script>.
+    parts, paragraphs, by_id
+        The visible text (no script, style or SVG) in pieces, that of each paragraph (p, li,
+        figcaption) and that of each element with an id; ``text`` all of it, whitespace collapsed.
+    """
+
+    SKIP = {"script", "style", "svg"}
+
+    def __init__(self, raw: str):
+        super().__init__(convert_charrefs=True)
+        self.raw = raw
+        self.tags: list[tuple[str, dict]] = []
+        self.styles: list[str] = []
+        self.scripts: list[tuple[dict, str]] = []
+        self.parts: list[str] = []
+        self.paragraphs: list[str] = []
+        self.by_id: dict[str, str] = {}
+        self._in_style, self._script = False, None
+        self._skip, self._stack, self._p = 0, [], None
+        self.feed(raw)
+        self.close()
+        self.text = " ".join("".join(self.parts).split())
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        self.tags.append((tag, a))
+        self._in_style = tag == "style"
+        if tag == "script":
+            self._script = (a, [])
+        if tag in self.SKIP:
+            self._skip += 1
+        self._stack.append((tag, a.get("id"), []))
+        if tag in ("p", "li", "figcaption") and self._p is None:
+            self._p = (tag, [])
+
+    def handle_endtag(self, tag):
+        if tag == "style":
+            self._in_style = False
+        if tag == "script" and self._script is not None:
+            self.scripts.append((self._script[0], "".join(self._script[1])))
+            self._script = None
+        while self._stack:
+            t, id_, text = self._stack.pop()
+            if id_:
+                self.by_id[id_] = " ".join("".join(text).split())
+            if self._stack:
+                self._stack[-1][2].extend(text)
+            if t in self.SKIP:
+                self._skip -= 1
+            if self._p is not None and t == self._p[0]:
+                self.paragraphs.append(" ".join("".join(self._p[1]).split()))
+                self._p = None
+            if t == tag:
+                break
+
+    def handle_data(self, data):
+        if self._in_style:
+            self.styles.append(data)
+        if self._script is not None:
+            self._script[1].append(data)
+        if self._skip:
+            return
+        self.parts.append(data)
+        if self._stack:
+            self._stack[-1][2].append(data)
+        if self._p is not None:
+            self._p[1].append(data)
+
+
+@pytest.fixture(scope="module")
+def page(reproduced) -> ReportPage:  # noqa: F811  (the fixture, by name)
+    """``report.html`` of the shared ``reproduce`` run (``reproduce_run.py``), parsed."""
+    return ReportPage((reproduced.output / "report.html").read_text(encoding="utf-8"))
 
 
 @pytest.fixture

@@ -35,11 +35,6 @@ def case1():
     return plan_paper(method=Method.POLYNOMIAL)
 
 
-@pytest.fixture(scope="module")
-def case2():
-    return plan_paper()
-
-
 class _Table(HTMLParser):
     """The caption, the (label, value) rows and every start tag of an HTML table."""
 

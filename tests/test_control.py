@@ -30,11 +30,6 @@ IDEAL = Conditions(
 )
 
 
-@pytest.fixture(scope="module")
-def case2():
-    return plan_paper(method=Method.CROSSING)
-
-
 def _run(plan, kind, conditions, seed=0, **kw):
     return run_closed_loop(
         PAPER_DESIGN,

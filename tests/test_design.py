@@ -8,7 +8,7 @@ import tomllib
 
 import numpy as np
 import pytest
-from conftest import random_design
+from conftest import random_design, random_poses
 
 from decoupled_rrr.design import (
     PAPER_DESIGN,
@@ -87,6 +87,27 @@ def test_replace_validates_again():
     assert PAPER_DESIGN.replace(R=0.11).R == 0.11  # R <= 0.1166: Ip >= mp (rp R)^2 (a rigid platform)
     with pytest.raises(DesignError, match="'R'"):
         PAPER_DESIGN.replace(R=-0.2)
+
+
+def test_the_platforms_inertia_about_its_centre_of_mass(rng):
+    # Section 3.2: Ip = 0.0017 kg m^2 about C, mp = 0.5 kg at C S_p = rp R = 0.05 m
+    assert PAPER_DESIGN.Ip_com == pytest.approx(0.0017 - 0.5 * 0.05**2, rel=1e-14)
+    for _ in range(20):
+        d = random_design(rng)
+        assert d.Ip_com >= -1e-15 and d.Ip_com + d.mp * (d.rp * d.R) ** 2 == pytest.approx(d.Ip, rel=1e-14)
+        # the same body on a longer or shorter platform: its own inertia kept, Ip about C rebuilt
+        R = d.R * rng.uniform(0.8, 1.0)
+        e = d.replace(R=R, mp=2 * d.mp, Ip_com=d.Ip_com)
+        assert e.Ip_com == pytest.approx(d.Ip_com, rel=1e-12, abs=1e-18)
+        assert e.Ip == pytest.approx(d.Ip_com + 2 * d.mp * (d.rp * R) ** 2, rel=1e-14)
+    # an independent engine: MuJoCo's platform body holds that inertia about its centre of mass
+    mujoco = pytest.importorskip("mujoco")
+    from decoupled_rrr.simulation import build_mjcf
+
+    d = random_design(rng)
+    m = mujoco.MjModel.from_xml_string(build_mjcf(d, random_poses(rng, d, 1)[0]))
+    body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "platform")
+    assert max(d.Ip_com, 1e-12) == pytest.approx(m.body_inertia[body].max(), rel=1e-12)
 
 
 # --------------------------------------------------------------------------------------------

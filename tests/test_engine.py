@@ -15,7 +15,8 @@ from decoupled_rrr.simulation import engine, run  # noqa: E402
 
 
 @pytest.fixture(scope="module")
-def case2():
+def case2_601():
+    """Case 2 on 601 samples (a coarser grid than the shared ``case2``)."""
     return plan_paper(method=Method.CROSSING, samples=601)
 
 
@@ -39,8 +40,8 @@ def _both(monkeypatch, plan, **kw):
     ],
     ids=["default", "coarse-step", "implicitfast", "linear-clipped"],
 )
-def test_the_table_run_is_the_callback_run(monkeypatch, case2, kw):
-    table, callback = _both(monkeypatch, case2, **kw)
+def test_the_table_run_is_the_callback_run(monkeypatch, case2_601, kw):
+    table, callback = _both(monkeypatch, case2_601, **kw)
     assert len(table.time) == len(callback.time)
     np.testing.assert_allclose(table.q, callback.q, rtol=0, atol=1e-8)
     np.testing.assert_allclose(table.phi, callback.phi, rtol=0, atol=1e-8)

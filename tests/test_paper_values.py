@@ -20,11 +20,6 @@ from decoupled_rrr.singularities import orientation_singularities
 PAPER_S = paper.printed_s_coefficients()  # seed, Section 3.2, after Eq. (9)
 
 
-@pytest.fixture(scope="module")
-def case2():
-    return plan_paper(method=Method.CROSSING)
-
-
 def test_design_defaults_are_section_3_2():
     d = PAPER_DESIGN  # Section 3.2, from Chablat et al. (ARK 2012)
     assert (d.R, d.L1, d.L2, d.xO2, d.xO3, d.yO3) == (0.1, (0.33,) * 3, (0.33,) * 3, 0.1, 0.05, 0.6)

@@ -29,11 +29,6 @@ def case1():
     return plan_paper(method=Method.POLYNOMIAL)
 
 
-@pytest.fixture(scope="module")
-def case2():
-    return plan_paper(method=Method.CROSSING)
-
-
 def test_septic_law_boundary_conditions_and_derivatives():
     u = np.linspace(0, 1, 101)
     s = septic_law(u)

@@ -10,7 +10,6 @@ not against itself. Failures are injected by monkeypatching one step of an in-pr
 from __future__ import annotations
 
 import base64
-import html.parser
 import io
 import json
 import re
@@ -21,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from reproduce_run import command, reproduced  # noqa: F401  (fixture)
+from reproduce_run import command
 
 from decoupled_rrr import report
 from decoupled_rrr.design import PAPER_DESIGN, save_design
@@ -61,15 +60,6 @@ def summary(reproduced):
 
 
 @pytest.fixture(scope="module")
-def page(reproduced):
-    text = (reproduced.output / "report.html").read_text(encoding="utf-8")
-    parser = _Collector()
-    parser.feed(text)
-    parser.close()
-    return text, parser
-
-
-@pytest.fixture(scope="module")
 def plans():
     """The paper's three plans, computed here independently of the run."""
     return {
@@ -77,46 +67,6 @@ def plans():
         "case2": plan_paper(method=Method.CROSSING),
         "optimal": plan_paper(method=Method.OPTIMAL),
     }
-
-
-class _Collector(html.parser.HTMLParser):
-    """Every tag with its attributes, and the text of <style> elements."""
-
-    def __init__(self):
-        super().__init__(convert_charrefs=True)
-        self.tags: list[tuple[str, dict]] = []
-        self.styles: list[str] = []
-        self.scripts: list[tuple[dict, str]] = []
-        self.paragraphs: list[str] = []
-        self._in_style = False
-        self._script = None
-        self._p = None
-
-    def handle_starttag(self, tag, attrs):
-        self.tags.append((tag, dict(attrs)))
-        self._in_style = tag == "style"
-        if tag == "script":
-            self._script = (dict(attrs), [])
-        if tag in ("p", "li", "figcaption") and self._p is None:
-            self._p = []
-
-    def handle_endtag(self, tag):
-        if tag == "style":
-            self._in_style = False
-        if tag == "script" and self._script is not None:
-            self.scripts.append((self._script[0], "".join(self._script[1])))
-            self._script = None
-        if tag in ("p", "li", "figcaption") and self._p is not None:
-            self.paragraphs.append(" ".join("".join(self._p).split()))
-            self._p = None
-
-    def handle_data(self, data):
-        if self._in_style:
-            self.styles.append(data)
-        if self._script is not None:
-            self._script[1].append(data)
-        elif self._p is not None:
-            self._p.append(data)
 
 
 def _decode_data_uri(uri: str) -> tuple[str, bytes]:
@@ -355,7 +305,7 @@ REFERENCE_ATTRS = (
 
 
 def test_report_has_no_external_reference(page):
-    text, parsed = page
+    text, parsed = page.raw, page
     refs = []
     for tag, attrs in parsed.tags:
         for a in REFERENCE_ATTRS:
@@ -387,7 +337,7 @@ def test_report_scripts_are_the_player_only_and_allowed_by_hash(page):
 
     from decoupled_rrr.report.player import player_script
 
-    text, parsed = page
+    text, parsed = page.raw, page
     assert len(parsed.scripts) == 2 and text.lower().count("<script") == 2
     (data_attrs, data), (code_attrs, code) = parsed.scripts
     assert data_attrs == {"type": "application/json", "id": "pl-data"} and "src" not in code_attrs
@@ -405,7 +355,7 @@ def test_report_scripts_are_the_player_only_and_allowed_by_hash(page):
 
 
 def test_report_ids_are_unique(page):
-    _, parsed = page
+    parsed = page
     ids = [attrs["id"] for _, attrs in parsed.tags if attrs.get("id")]
     assert len(ids) == len(set(ids)), sorted(i for i in ids if ids.count(i) > 1)
     anchors = [
@@ -427,7 +377,7 @@ def _svgs(text) -> dict:
 
 
 def test_report_figures_are_inline_svg_with_full_size_links(page, summary):
-    text, parsed = page
+    text, parsed = page.raw, page
     svgs = _svgs(text)
     want = set(FIGURES) | (set(SIM_FIGURES) if summary["simulation"]["ran"] else set())
     assert set(svgs) == want == set(summary["figures"])
@@ -443,7 +393,7 @@ def test_report_embeds_the_files_written(reproduced, page):
     """The figures in the page are the SVG files in the folder, trimmed (and with hover bands)."""
     from decoupled_rrr.figures.svg import inline_svg
 
-    text, _ = page
+    text = page.raw
     svgs = _svgs(text)
     for stem, svg in svgs.items():
         want = inline_svg((reproduced.output / f"{stem}.svg").read_text(encoding="utf-8"), stem)
@@ -456,7 +406,7 @@ def test_report_size(reproduced):
 
 
 def test_report_content_comes_from_the_model(page, summary, plans):
-    text, _ = page
+    text = page.raw
     sing = summary["singularities"]
     for v in sing["phi_deg"]:
         assert f"{v:.6g}" in text

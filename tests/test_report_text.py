@@ -7,14 +7,12 @@ Reads the shared ``reproduce`` run (``reproduce_run.py``); the plans are recompu
 
 from __future__ import annotations
 
-import html.parser
 import json
 import math
 import re
 
 import numpy as np
 import pytest
-from reproduce_run import reproduced  # noqa: F401  (fixture)
 
 from decoupled_rrr.design import PAPER_DESIGN
 from decoupled_rrr.errors import InputError
@@ -32,59 +30,6 @@ except ImportError:  # pragma: no cover
     HAVE_MUJOCO = False
 
 
-class _Text(html.parser.HTMLParser):
-    """The visible text (no script, style or SVG), the text of each element with an id, and the
-    paragraphs (p, li, figcaption)."""
-
-    SKIP = {"script", "style", "svg"}
-
-    def __init__(self):
-        super().__init__(convert_charrefs=True)
-        self.parts, self.paragraphs, self.by_id = [], [], {}
-        self._skip, self._stack, self._p = 0, [], None
-
-    def handle_starttag(self, tag, attrs):
-        a = dict(attrs)
-        if tag in self.SKIP:
-            self._skip += 1
-        self._stack.append((tag, a.get("id"), []))
-        if tag in ("p", "li", "figcaption") and self._p is None:
-            self._p = (tag, [])
-
-    def handle_endtag(self, tag):
-        while self._stack:
-            t, id_, text = self._stack.pop()
-            if id_:
-                self.by_id[id_] = " ".join("".join(text).split())
-            if self._stack:
-                self._stack[-1][2].extend(text)
-            if t in self.SKIP:
-                self._skip -= 1
-            if self._p is not None and t == self._p[0]:
-                self.paragraphs.append(" ".join("".join(self._p[1]).split()))
-                self._p = None
-            if t == tag:
-                break
-
-    def handle_data(self, data):
-        if self._skip:
-            return
-        self.parts.append(data)
-        if self._stack:
-            self._stack[-1][2].append(data)
-        if self._p is not None:
-            self._p[1].append(data)
-
-
-@pytest.fixture(scope="module")
-def page(reproduced):
-    raw = (reproduced.output / "report.html").read_text(encoding="utf-8")
-    t = _Text()
-    t.feed(raw)
-    t.close()
-    return raw, t, " ".join("".join(t.parts).split())
-
-
 @pytest.fixture(scope="module")
 def summary(reproduced):
     return json.loads((reproduced.output / "summary.json").read_text())
@@ -94,7 +39,7 @@ def summary(reproduced):
 # the findings first
 # --------------------------------------------------------------------------------------------
 def test_the_three_findings_come_first_with_number_and_unit(page, summary):
-    raw, t, _ = page
+    raw, t = page.raw, page
     assert raw.index("id='verdict'") < raw.index("<h2")  # before every section
     s = orientation_singularities(PAPER_DESIGN, (-0.1, 0.45))
     sing = t.by_id["finding-singularities"]
@@ -121,7 +66,7 @@ def test_the_three_findings_come_first_with_number_and_unit(page, summary):
 
 
 def test_no_python_in_the_prose_and_one_unit_per_quantity(page):
-    raw, t, text = page
+    text = page.text
     for bad in (
         r"\bTrue\b",
         r"\bFalse\b",
@@ -145,7 +90,7 @@ def test_no_python_in_the_prose_and_one_unit_per_quantity(page):
 
 
 def test_no_repeated_paragraphs(page):
-    _, t, _ = page
+    t = page
     long = [p for p in t.paragraphs if len(p) > 60]
     assert len(long) > 20
     seen = {}
@@ -173,7 +118,7 @@ TERMS = (
 
 
 def test_every_term_is_defined_where_it_first_appears(page, summary):
-    raw, _, _ = page
+    raw = page.raw
     body = re.sub(r"<(script|style|svg)\b.*?</\1>", "", raw, flags=re.S)
     body = body[body.index("<body>") :]
     for term in TERMS:
@@ -186,7 +131,7 @@ def test_every_term_is_defined_where_it_first_appears(page, summary):
 
 
 def test_annulus_margin_is_explained(page):
-    _, t, text = page
+    text = page.text
     i = text.index("annulus margin")
     assert "annulus" in text[i - 300 : i] and "O₃" in text[i - 300 : i] and "mm" in text[i - 60 : i]
 
@@ -194,7 +139,7 @@ def test_annulus_margin_is_explained(page):
 def test_simulation_table_has_one_unit_per_column(page, summary):
     if not summary["simulation"]["ran"]:
         pytest.skip("no MuJoCo")
-    raw, _, _ = page
+    raw = page.raw
     i = raw.index("id='simulation-verdict'")
     table = raw[i : raw.index("</table>", i)]
     assert "peak_phi_error_deg" in table and "peak_closure_error_m" in table
@@ -214,7 +159,7 @@ def html_unescape(s):
 # --------------------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def player(page):
-    raw, _, _ = page
+    raw = page.raw
     m = re.search(r"<script type='application/json' id='pl-data'>(.*?)</script>", raw, flags=re.S)
     return json.loads(m.group(1).replace("<\\/", "</"))
 
@@ -259,7 +204,7 @@ def test_player_frames_are_the_plans_samples(player, summary):
 # Will it cross on a real robot?
 # --------------------------------------------------------------------------------------------
 def test_robustness_section_and_summary(page, summary):
-    raw, t, text = page
+    raw, t, text = page.raw, page, page.text
     rb = summary["robustness"]
     if not HAVE_MUJOCO:
         assert not rb["ran"] and "not available" in rb["skipped_reason"]

@@ -54,17 +54,17 @@ def _counting(monkeypatch):
 
 
 @pytest.fixture(scope="module")
-def case2(tmp_path_factory) -> Path:
+def case2_folder(tmp_path_factory) -> Path:
     folder = tmp_path_factory.mktemp("plans") / "case2"
     write_plan(plan_motion(PAPER_DESIGN, MotionSpec()), folder)
     return folder
 
 
 @pytest.fixture(scope="module")
-def reference(case2, tmp_path_factory):
+def reference(case2_folder, tmp_path_factory):
     """The small study, one seed per part, on the synchronous scheduler."""
     out = tmp_path_factory.mktemp("reference")
-    return rb.run_robustness(small_spec(), [case2], out, scheduler="synchronous", chunk=1)
+    return rb.run_robustness(small_spec(), [case2_folder], out, scheduler="synchronous", chunk=1)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -157,21 +157,21 @@ def test_run_seeds_distinct_and_independent_of_the_study():
     assert rb.run_seed(5, 7) == s[7]
 
 
-def test_plan_digest_follows_the_samples(case2):
-    (p,) = rb.load_plans([case2])
+def test_plan_digest_follows_the_samples(case2_folder):
+    (p,) = rb.load_plans([case2_folder])
     assert p.name == "case2" and len(p.crossings) == 2 and p.digest == rb.plan_digest(p.trajectory, p.tau)
     tau = p.tau.copy()
     tau[700, 1] += 1e-12
     assert rb.plan_digest(p.trajectory, tau) != p.digest
 
 
-def test_bad_plans_are_refused(case2, tmp_path):
+def test_bad_plans_are_refused(case2_folder, tmp_path):
     with pytest.raises(InputError, match="given twice"):
-        rb.load_plans([case2, case2])
+        rb.load_plans([case2_folder, case2_folder])
     with pytest.raises(InputError, match="no trajectory.csv"):
         rb.load_plans([tmp_path])
     bad = tmp_path / "unbounded"
-    shutil.copytree(case2, bad)
+    shutil.copytree(case2_folder, bad)
     lines = (bad / "trajectory.csv").read_text().splitlines()
     col = lines[0].split(",").index("tau2_Nm")
     row = lines[5].split(",")
@@ -187,7 +187,7 @@ def test_bad_plans_are_refused(case2, tmp_path):
 # ----------------------------------------------------------------------------------------------
 
 
-def test_rows_are_real_runs_distinct_per_seed(reference, case2):
+def test_rows_are_real_runs_distinct_per_seed(reference, case2_folder):
     runs = reference.runs
     assert reference.complete and list(runs.columns[:4]) == ["plan", "controller", "kind", "seed"]
     assert len(runs) == 6 and runs["seed"].tolist() == [0, 1, 2] * 2
@@ -196,7 +196,7 @@ def test_rows_are_real_runs_distinct_per_seed(reference, case2):
     for ctrl, r in runs.groupby("controller"):
         assert r["rng_seed"].tolist() == rb.run_seeds(11, range(3)).tolist(), ctrl
         assert r["peak_phi_error"].nunique() == 3, ctrl  # different robots, different errors
-    (plan,) = rb.load_plans([case2])
+    (plan,) = rb.load_plans([case2_folder])
     row = runs.iloc[4]
     assert row["rng_seed"] == rb.run_seed(11, 1)
     direct = run_closed_loop(
@@ -207,13 +207,13 @@ def test_rows_are_real_runs_distinct_per_seed(reference, case2):
     assert_frame_equal(pd.read_parquet(reference.output / "runs.parquet"), runs)
 
 
-def test_same_rows_for_any_grouping_and_scheduler(reference, case2, tmp_path):
-    again = rb.run_robustness(small_spec(), [case2], tmp_path, scheduler="threads", workers=2, chunk=2)
+def test_same_rows_for_any_grouping_and_scheduler(reference, case2_folder, tmp_path):
+    again = rb.run_robustness(small_spec(), [case2_folder], tmp_path, scheduler="threads", workers=2, chunk=2)
     assert again.computed == 4 and len(_parts(tmp_path)) == 4  # seeds [0, 2) and [2, 3) per controller
     assert_frame_equal(again.runs, reference.runs)
 
 
-def test_resume_after_a_failure_and_a_part_limit(reference, case2, tmp_path, monkeypatch):
+def test_resume_after_a_failure_and_a_part_limit(reference, case2_folder, tmp_path, monkeypatch):
     real = rb.study.run_part
     state = {"n": 0}
 
@@ -225,41 +225,43 @@ def test_resume_after_a_failure_and_a_part_limit(reference, case2, tmp_path, mon
 
     monkeypatch.setattr(rb.study, "run_part", flaky)
     with pytest.raises(RuntimeError, match="worker lost"):
-        rb.run_robustness(small_spec(), [case2], tmp_path, scheduler="synchronous", chunk=1)
+        rb.run_robustness(small_spec(), [case2_folder], tmp_path, scheduler="synchronous", chunk=1)
     done = _parts(tmp_path)
     assert len(done) == 2 and not (tmp_path / "runs.parquet").exists() and not list(tmp_path.rglob("*.part"))
     mtimes = {p: p.stat().st_mtime_ns for p in done}
     monkeypatch.setattr(rb.study, "run_part", real)
     calls = _counting(monkeypatch)
-    half = rb.run_robustness(small_spec(), [case2], tmp_path, scheduler="synchronous", chunk=1, max_parts=1)
+    half = rb.run_robustness(
+        small_spec(), [case2_folder], tmp_path, scheduler="synchronous", chunk=1, max_parts=1
+    )
     assert not half.complete and half.computed == 1 and half.reused == 2 and len(calls) == 1
     assert half.summary == {"complete": False, "parts_done": 3, "parts_total": 6}
     assert not (tmp_path / "summary.json").exists()
-    rest = rb.run_robustness(small_spec(), [case2], tmp_path, scheduler="synchronous", chunk=1)
+    rest = rb.run_robustness(small_spec(), [case2_folder], tmp_path, scheduler="synchronous", chunk=1)
     assert rest.complete and rest.computed == 3 and rest.reused == 3 and len(calls) == 4
     assert {p: p.stat().st_mtime_ns for p in done} == mtimes  # finished parts untouched
     assert_frame_equal(rest.runs, reference.runs)
     assert rest.summary["parts"]["runs_computed"] == 3
-    final = rb.run_robustness(small_spec(), [case2], tmp_path, scheduler="synchronous", chunk=1)
+    final = rb.run_robustness(small_spec(), [case2_folder], tmp_path, scheduler="synchronous", chunk=1)
     assert final.computed == 0 and len(calls) == 4
     assert_frame_equal(final.runs, reference.runs)
 
 
-def test_changed_inputs_recompute_what_they_change(reference, case2, tmp_path, monkeypatch):
+def test_changed_inputs_recompute_what_they_change(reference, case2_folder, tmp_path, monkeypatch):
     out = tmp_path / "study"
     shutil.copytree(reference.output, out)
     calls = _counting(monkeypatch)
     gains = small_spec(controllers=(TWO[0], ControllerSpec(kind="joint_pd", kp=60.0)))
-    res = rb.run_robustness(gains, [case2], out, scheduler="synchronous", chunk=1)
+    res = rb.run_robustness(gains, [case2_folder], out, scheduler="synchronous", chunk=1)
     assert res.reused == 3 and res.computed == 3 and len(calls) == 3  # only joint_pd's parts
     ff = res.runs["controller"] == "feedforward"
     assert_frame_equal(res.runs[ff], reference.runs[ff])
     assert not np.allclose(res.runs.loc[~ff, "peak_phi_error"], reference.runs.loc[~ff, "peak_phi_error"])
-    more = rb.run_robustness(small_spec(seeds=4), [case2], out, scheduler="synchronous", chunk=1)
+    more = rb.run_robustness(small_spec(seeds=4), [case2_folder], out, scheduler="synchronous", chunk=1)
     assert more.reused == 6 and more.computed == 2 and len(calls) == 5  # seed 3 of each controller
     assert_frame_equal(more.runs[more.runs["seed"] < 3].reset_index(drop=True), reference.runs)
     friction = small_spec(conditions=Conditions(viscous=0.03))
-    res = rb.run_robustness(friction, [case2], out, scheduler="synchronous", chunk=1, max_parts=0)
+    res = rb.run_robustness(friction, [case2_folder], out, scheduler="synchronous", chunk=1, max_parts=0)
     assert res.reused == 0 and not res.complete and len(calls) == 5
     assert not any((out / f).exists() for f in rb.OUTPUT_FILES)  # the other study's outputs are gone
 
@@ -348,9 +350,9 @@ def test_envelope_of_runs_of_unequal_length():
 # ----------------------------------------------------------------------------------------------
 
 
-def test_plots_draw_the_tables(reference, case2):
+def test_plots_draw_the_tables(reference, case2_folder):
     env = pd.read_parquet(reference.output / "envelopes.parquet")
-    (plan,) = rb.load_plans([case2])
+    (plan,) = rb.load_plans([case2_folder])
     fig = rb.plot_envelopes(env, {"case2": plan.crossings})
     lines = {ln.get_gid(): ln for ax in fig.axes for ln in ax.lines}
     runs = reference.runs
@@ -400,19 +402,19 @@ def _cli(*args, timeout=240):
     return subprocess.run([EXE, *map(str, args)], capture_output=True, text=True, timeout=timeout, cwd=ROOT)
 
 
-def test_cli_help_and_bad_input(tmp_path, case2):
+def test_cli_help_and_bad_input(tmp_path, case2_folder):
     r = _cli("robustness", "--help")
     assert r.returncode == 0 and "--plan" in r.stdout and "--seeds" in r.stdout and "--scheduler" in r.stdout
     bad = tmp_path / "bad.toml"
     bad.write_text("seed = 1\n[conditions]\nencoder_bits = 2\n")
-    r = _cli("robustness", "--plan", case2, "--spec", bad, "--output", tmp_path / "o")
+    r = _cli("robustness", "--plan", case2_folder, "--spec", bad, "--output", tmp_path / "o")
     assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
     assert r.stderr.count("\n") == 1 and "conditions.encoder_bits" in r.stderr and str(bad) in r.stderr
     r = _cli("robustness", "--plan", tmp_path / "nowhere", "--output", tmp_path / "o")
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "nowhere" in r.stderr
-    r = _cli("robustness", "--plan", case2, "--output", tmp_path / "o", "--scheduler", "thread")
+    r = _cli("robustness", "--plan", case2_folder, "--output", tmp_path / "o", "--scheduler", "thread")
     assert r.returncode == 2 and "--scheduler" in r.stderr
-    r = _cli("robustness", "--plan", case2, "--output", tmp_path / "o", "--seeds", "0")
+    r = _cli("robustness", "--plan", case2_folder, "--output", tmp_path / "o", "--seeds", "0")
     assert r.returncode == 2 and "--seeds" in r.stderr
     assert not (tmp_path / "o").exists()
 
@@ -455,14 +457,14 @@ def test_cli_small_study_on_a_planned_folder(tmp_path):
 
 
 @pytest.mark.slow
-def test_same_rows_on_a_two_process_local_cluster(reference, case2, tmp_path):
+def test_same_rows_on_a_two_process_local_cluster(reference, case2_folder, tmp_path):
     """The ``tcp://`` path: a dask.distributed LocalCluster of 2 worker processes."""
     from distributed import LocalCluster
 
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         res = rb.run_robustness(
             small_spec(seeds=2, controllers=TWO[:1]),
-            [case2],
+            [case2_folder],
             tmp_path,
             scheduler=cluster.scheduler_address,
             chunk=1,
@@ -471,11 +473,11 @@ def test_same_rows_on_a_two_process_local_cluster(reference, case2, tmp_path):
     assert_frame_equal(res.runs, reference.runs.iloc[:2])
 
 
-def test_a_plan_for_another_design_is_refused(case2, tmp_path):
-    (plan,) = rb.load_plans([case2])
+def test_a_plan_for_another_design_is_refused(case2_folder, tmp_path):
+    (plan,) = rb.load_plans([case2_folder])
     if plan.design is None:
         pytest.skip("plan folders of this version do not record their design")
     other = PAPER_DESIGN.replace(mp=0.6)
     with pytest.raises(InputError, match="another design"):
-        rb.run_robustness(small_spec(), [case2], tmp_path, design=other, scheduler="synchronous")
+        rb.run_robustness(small_spec(), [case2_folder], tmp_path, design=other, scheduler="synchronous")
     assert not list(tmp_path.iterdir())

@@ -234,12 +234,6 @@ def test_regular_motion_tracks_with_its_planned_torques_only():
 
 
 @pytest.fixture(scope="module")
-def case2():
-    planning = pytest.importorskip("decoupled_rrr.planning")
-    return planning.plan_paper(PAPER_DESIGN, method=planning.Method.CROSSING)
-
-
-@pytest.fixture(scope="module")
 def case1():
     planning = pytest.importorskip("decoupled_rrr.planning")
     return planning.plan_paper(PAPER_DESIGN, method=planning.Method.POLYNOMIAL)

@@ -25,6 +25,7 @@ import math
 import os
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -134,14 +135,12 @@ class Design:
                 why = _out_of_range(v, lo, hi, unit, strict)
                 if why:
                     raise DesignError(f"design field {key!r}{where} must be {why}, got {v:g}")
-        point = self.mp * (self.rp * self.R) ** 2
-        if (
-            self.Ip - point < -1e-15
-        ):  # the test of the MuJoCo model's platform inertia, so both accept the same
+        if self.Ip_com < -1e-15:  # so that every engine (MuJoCo, Pinocchio) has a rigid platform
             raise DesignError(
-                f"design fields 'Ip', 'mp', 'rp', 'R'{where}: the platform's inertia about C, Ip = {self.Ip:.6g} kg m^2, "
-                f"is below mp (rp R)^2 = {point:.6g} kg m^2, the inertia of its mass alone at C S_p = rp R; no rigid "
-                "body has that (its inertia about its own centre of mass would be negative): raise Ip or lower mp, rp or R"
+                f"design fields 'Ip', 'mp', 'rp', 'R'{where}: the platform's inertia about C, "
+                f"Ip = {self.Ip:.6g} kg m^2, is below mp (rp R)^2 = {self.Ip - self.Ip_com:.6g} kg m^2, "
+                "the inertia of its mass alone at C S_p = rp R; no rigid body has that (its inertia about its "
+                "own centre of mass would be negative): raise Ip or lower mp, rp or R"
             )
 
     def _get(self, name: str) -> float:
@@ -161,8 +160,29 @@ class Design:
         """(L1, L2) as arrays of shape (3,), m."""
         return np.asarray(self.L1), np.asarray(self.L2)
 
-    def replace(self, **changes) -> Design:
-        """A copy with some fields changed (validated again)."""
+    @property
+    def Ip_com(self) -> float:
+        """The platform's axial inertia about its own centre of mass S_p (kg m^2): Ip - mp (rp R)^2
+        (``Ip`` is about C, and C S_p = rp R); >= 0 for a design (to 1e-15), as a rigid body's.
+
+        >>> round(PAPER_DESIGN.Ip_com, 12)  # 0.0017 - 0.5 (0.5 * 0.1)^2
+        0.00045
+        """
+        return self.Ip - self.mp * (self.rp * self.R) ** 2
+
+    def replace(self, *, Ip_com: float | None = None, **changes: Any) -> Design:
+        """A copy with some fields changed (validated again).
+
+        With ``Ip_com`` (kg m^2) the platform gets that inertia about its centre of mass: its ``Ip``
+        about C is rebuilt, Ip = Ip_com + mp (rp R)^2, with the copy's mp, rp and R.
+
+        >>> d = PAPER_DESIGN.replace(R=0.08, Ip_com=PAPER_DESIGN.Ip_com)
+        >>> round(d.Ip, 12), round(d.Ip_com, 12)  # the same body, C farther from its centre of mass
+        (0.00125, 0.00045)
+        """
+        if Ip_com is not None:
+            mp, rp, R = (changes.get(k, getattr(self, k)) for k in ("mp", "rp", "R"))
+            changes["Ip"] = Ip_com + mp * (rp * R) ** 2
         return replace(self, **changes)
 
 
@@ -274,63 +294,60 @@ _MEANING = {  # field: (unit, meaning), the comments of design_to_toml(comments=
 }
 
 
-def _commented_toml(d: Design) -> str:
-    paper = all(
-        np.array_equal(np.asarray(getattr(d, f)), np.asarray(getattr(PAPER_DESIGN, f))) for f in _MEANING
-    )
-    head = [
-        "# A 3-RRR decoupled robot (Briot et al., RoManSy 2012, Fig. 1a), SI units: read by --design FILE.",
-        "# Every field is required"
-        + ("; the values below are the paper's Section 3.2 (edit them)." if paper else "."),
-    ]
-    lines = list(head)
-    for section, names in _SECTIONS.items():
-        lines.append(f"\n[{section}]")
-        for name in names:
-            v = getattr(d, name)
-            text = (
-                f"[{', '.join(str(s) for s in v)}]"
-                if name == "working"
-                else "[" + ", ".join(repr(float(x)) for x in v) + "]"
-                if name in _TRIPLES
-                else repr(float(v))
-            )
-            unit, meaning = _MEANING[name]
-            lines.append(f"{name + ' = ' + text:<36} # {unit}: {meaning}")
-    return "\n".join(lines) + "\n"
+_PLAIN = {  # field: (the comment of the plain file, the spaces before it), its layout of issue 2
+    "R": ("|C B3|", 21),
+    "L1": ("|O_i A_i|, legs 1..3", 8),
+    "L2": ("|A_i B_i|, with B1 = B2 = C", 8),
+    "m1": ("kg, links O_i A_i", 8),
+    "m2": ("kg, links A_i B_i", 8),
+    "I1": ("kg m^2, about each link's own centre of mass", 2),
+    "r1": ("O_i S_1i = r1 * L1", 8),
+    "r2": ("A_i S_2i = r2 * L2", 8),
+    "mp": ("kg", 20),
+    "Ip": ("kg m^2, about C", 18),
+    "rp": ("C S_p = rp * R", 20),
+    "working": ("+1: A_i on the left of O_i -> B_i", 8),
+}
+_PLAIN_SECTIONS = {"geometry": "                  # metres; O1 = (0, 0), O2 = (xO2, 0), O3 = (xO3, yO3)"}
 
 
 def design_to_toml(design: Design, *, comments: bool = False) -> str:
     """The TOML text of a design, in the documented layout; with ``comments`` a header and every
     field commented with its unit and meaning (``decoupled-rrr design --template``). Either reads
-    back (:func:`load_design`) to the same design."""
+    back (:func:`load_design`) to the same design.
 
-    def lst(v):
-        return "[" + ", ".join(repr(float(x)) for x in v) + "]"
-
+    >>> print(design_to_toml(PAPER_DESIGN).splitlines()[1])
+    R = 0.1                     # |C B3|
+    """
     d = design
+    lines = []
     if comments:
-        return _commented_toml(d)
-    return f"""[geometry]                  # metres; O1 = (0, 0), O2 = (xO2, 0), O3 = (xO3, yO3)
-R = {d.R!r}                     # |C B3|
-L1 = {lst(d.L1)}        # |O_i A_i|, legs 1..3
-L2 = {lst(d.L2)}        # |A_i B_i|, with B1 = B2 = C
-xO2 = {d.xO2!r}
-xO3 = {d.xO3!r}
-yO3 = {d.yO3!r}
-[mass]
-m1 = {lst(d.m1)}        # kg, links O_i A_i
-m2 = {lst(d.m2)}        # kg, links A_i B_i
-I1 = {lst(d.I1)}  # kg m^2, about each link's own centre of mass
-I2 = {lst(d.I2)}
-r1 = {lst(d.r1)}        # O_i S_1i = r1 * L1
-r2 = {lst(d.r2)}        # A_i S_2i = r2 * L2
-mp = {d.mp!r}                    # kg
-Ip = {d.Ip!r}                  # kg m^2, about C
-rp = {d.rp!r}                    # C S_p = rp * R
-[modes]
-working = [{", ".join(str(s) for s in d.working)}]        # +1: A_i on the left of O_i -> B_i
-"""
+        paper = all(
+            np.array_equal(np.asarray(getattr(d, f)), np.asarray(getattr(PAPER_DESIGN, f))) for f in _MEANING
+        )
+        lines += [
+            "# A 3-RRR decoupled robot (Briot et al., RoManSy 2012, Fig. 1a), SI units: read by --design "
+            "FILE.",
+            "# Every field is required"
+            + ("; the values below are the paper's Section 3.2 (edit them)." if paper else "."),
+        ]
+    for section, names in _SECTIONS.items():
+        lines.append(f"\n[{section}]" if comments else f"[{section}]{_PLAIN_SECTIONS.get(section, '')}")
+        for name in names:
+            v = getattr(d, name)
+            if name == "working":
+                text = f"{name} = [{', '.join(str(s) for s in v)}]"
+            elif name in _TRIPLES:
+                text = f"{name} = [{', '.join(repr(float(x)) for x in v)}]"
+            else:
+                text = f"{name} = {float(v)!r}"
+            if comments:
+                unit, meaning = _MEANING[name]
+                lines.append(f"{text:<36} # {unit}: {meaning}")
+            else:
+                note, pad = _PLAIN.get(name, ("", 0))
+                lines.append(text + (" " * pad + "# " + note if note else ""))
+    return "\n".join(lines) + "\n"
 
 
 def save_design(design: Design, path: str | os.PathLike) -> None:

@@ -39,9 +39,9 @@ constraints are identically zero in plane motion.
 
 Masses and inertias (Section 3.2 conventions): link 1i has mass m1_i with its centre of mass at
 r1_i L1_i along the link and axial inertia I1_i about it; link 2i likewise; the platform has mass
-mp at rp R along C B3 and inertia about its own centre of mass Ip - mp (rp R)^2 (the design's Ip
-is about C; a design with Ip < mp (rp R)^2 is not a rigid body and is refused). MuJoCo requires a
-3-D inertia that satisfies the triangle inequality (A + B >= C), so ``diaginertia`` is
+mp at rp R along C B3 and inertia about its own centre of mass ``Design.Ip_com`` = Ip - mp (rp R)^2
+(the design's Ip is about C; a design with Ip < mp (rp R)^2 is not a rigid body and is refused).
+MuJoCo requires a 3-D inertia that satisfies the triangle inequality (A + B >= C), so ``diaginertia`` is
 ``[INERTIA_EPS, Izz, Izz]`` (a thin rod along its x axis), not ``[eps, eps, Izz]``, which MuJoCo
 4.0.1 rejects; with every hinge about z the x and y entries never enter the dynamics.
 Gravity is along -z0, normal to the plane: it does no work (the paper's convention).

@@ -151,7 +151,7 @@ def perturbed_design(design: Design, conditions: Conditions, rng: np.random.Gene
         return tuple(np.clip(rel(r, c.com_error, 3), 0.0, 1.0))
 
     R = design.R + rng.uniform(-c.length_error, c.length_error)
-    IG = design.Ip - design.mp * (design.rp * design.R) ** 2
+    IG = design.Ip_com
     mp = float(rel(design.mp, c.mass_error))
     rp = float(np.clip(rel(design.rp, c.com_error), 0.0, 1.0))
     IG = float(rel(IG, c.inertia_error))
@@ -167,7 +167,7 @@ def perturbed_design(design: Design, conditions: Conditions, rng: np.random.Gene
         r2=ratio(design.r2),
         mp=mp,
         rp=rp,
-        Ip=IG + mp * (rp * R) ** 2,
+        Ip_com=IG,
     )
 
 

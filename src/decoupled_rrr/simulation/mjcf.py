@@ -38,17 +38,6 @@ def assembly_angles(design: Design, pose) -> np.ndarray:
     return np.array([q[0], q2[0] - q[0], pose[2] - q2[0], q[1], q2[1] - q[1], q[2], q2[2] - q[2]])
 
 
-def _platform_inertia(design: Design) -> float:
-    Izz = design.Ip - design.mp * (design.rp * design.R) ** 2
-    if Izz < -1e-15:
-        raise InputError(
-            f"the platform's inertia about C, Ip = {design.Ip:.6g} kg m^2, is below mp (rp R)^2 = "
-            f"{design.mp * (design.rp * design.R) ** 2:.6g} kg m^2: no rigid body has that (its inertia about its "
-            "own centre of mass would be negative)"
-        )
-    return Izz
-
-
 def _inertial(mass: float, com: float, Izz: float) -> str:
     Izz = max(float(Izz), INERTIA_EPS)
     return (
@@ -114,7 +103,7 @@ def build_mjcf(
         torque_limit = float(torque_limit)
         if not (torque_limit > 0 and math.isfinite(torque_limit)):
             raise InputError(f"torque limit must be a positive number (N m), got {torque_limit}")
-    Izz_p = _platform_inertia(design)
+    Izz_p = design.Ip_com  # >= -1e-15 (Design refuses less); _inertial floors it at INERTIA_EPS
     O = design.base
     L1, L2 = design.L1, design.L2
     solref = f"{_f(2 * timestep)} 1"

@@ -32,7 +32,7 @@ def make_design(base: Design, row) -> Design:
     """``base`` with its geometric parameters replaced by ``row`` (shape (10,), m).
 
     The platform keeps its mass, centre-of-mass ratio and inertia about its own centre of mass
-    when R changes, so its ``Ip`` (about C) is rebuilt: Ip = (base.Ip - mp (rp R0)^2) + mp (rp R)^2.
+    when R changes (``Design.Ip_com``), so its ``Ip`` (about C) is rebuilt: Ip = Ip_com + mp (rp R)^2.
     A rigid base gives rigid designs (:class:`Design` refuses Ip < mp (rp R)^2).
 
     Examples
@@ -42,9 +42,10 @@ def make_design(base: Design, row) -> Design:
     0.00545
     """
     r = [float(v) for v in row]
-    own = base.Ip - base.mp * (base.rp * base.R) ** 2  # about the platform's centre of mass, >= 0
-    Ip = base.Ip if r[0] == base.R else max(own, 0.0) + base.mp * (base.rp * r[0]) ** 2
-    return base.replace(R=r[0], L1=tuple(r[1:4]), L2=tuple(r[4:7]), xO2=r[7], xO3=r[8], yO3=r[9], Ip=Ip)
+    same = (
+        {"Ip": base.Ip} if r[0] == base.R else {"Ip_com": max(base.Ip_com, 0.0)}
+    )  # a body of the same inertia
+    return base.replace(R=r[0], L1=tuple(r[1:4]), L2=tuple(r[4:7]), xO2=r[7], xO3=r[8], yO3=r[9], **same)
 
 
 def sample_designs(spec: SweepSpec) -> np.ndarray:
