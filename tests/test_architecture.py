@@ -2,12 +2,21 @@
 
 from __future__ import annotations
 
+import argparse
 import ast
+import enum
 import importlib
+import inspect
 import re
+import types
+import typing
 from pathlib import Path
 
+import numpy as np
 import pytest
+
+from decoupled_rrr.design import PAPER_DESIGN, Design
+from decoupled_rrr.planning import Method
 
 ROOT = Path(__file__).resolve().parents[1]
 PKG = ROOT / "src" / "decoupled_rrr"
@@ -138,7 +147,9 @@ def _private_reach_ins(path: Path, mod: str) -> list[str]:
                 if _is_module(f"{target}.{a.name}"):
                     bound.add(a.asname or a.name)
         elif isinstance(node, ast.Import):
-            bound.update(a.asname or a.name.split(".")[0] for a in node.names if a.name.startswith("decoupled_rrr"))
+            bound.update(
+                a.asname or a.name.split(".")[0] for a in node.names if a.name.startswith("decoupled_rrr")
+            )
     for node in ast.walk(tree):
         if (
             isinstance(node, ast.Attribute)
@@ -180,6 +191,94 @@ def test_the_private_rule_catches_a_reach_in(tmp_path):
         "reads decoupled_rrr._hidden",
         "reads settings._mujoco",
     ], bad
+
+
+FACES = ["decoupled_rrr"] + sorted(
+    f"decoupled_rrr.{p.name}" for p in PKG.iterdir() if (p / "__init__.py").is_file()
+)
+"""The package and its subpackages: their ``__all__`` is the public API."""
+
+
+def public_api() -> dict[str, object]:
+    """{qualified name: object} of every function and class the faces' ``__all__`` export (once each)."""
+    out = {}
+    for face in FACES:
+        mod = importlib.import_module(face)
+        for name in getattr(mod, "__all__", ()):
+            obj = getattr(mod, name)
+            if inspect.isfunction(obj) or inspect.isclass(obj):
+                out.setdefault(f"{obj.__module__}.{obj.__qualname__}", obj)
+    return out
+
+
+def _is_option(kind) -> bool:
+    """A number, a string, a flag or an enum (or one of them or None): what an option is."""
+    if isinstance(kind, types.UnionType) or typing.get_origin(kind) is typing.Union:
+        return all(_is_option(k) for k in typing.get_args(kind) if k is not type(None))
+    return kind in (bool, int, float, str) or (inspect.isclass(kind) and issubclass(kind, enum.Enum))
+
+
+def _hint(func, p: inspect.Parameter):
+    """The type of parameter ``p`` (its annotation evaluated in ``func``'s module), ``inspect.Parameter.empty``
+    without one; a name the module imports only for type checkers (a class, not an option) as ``object``."""
+    if p.annotation is p.empty or not isinstance(p.annotation, str):
+        return p.annotation
+    try:
+        return eval(p.annotation, func.__globals__)  # noqa: S307 (the package's own annotations)
+    except NameError:
+        return object
+
+
+def _positional_options(func) -> list[str]:
+    """The parameters of ``func`` that have a default, may be passed by position and are options."""
+    return [
+        p.name
+        for p in inspect.signature(func).parameters.values()
+        if p.kind is p.POSITIONAL_OR_KEYWORD
+        and p.default is not p.empty
+        and ((h := _hint(func, p)) is p.empty or _is_option(h))
+    ]
+
+
+def test_options_are_keyword_only():
+    """docs/architecture.md: a library function takes its data positionally and its options by
+    keyword (after ``*``). An unannotated parameter with a default counts as an option."""
+    functions = {n: f for n, f in public_api().items() if inspect.isfunction(f)}
+    assert len(functions) > 50  # not vacuous: the faces were read
+    bad = {n: ps for n, f in functions.items() if (ps := _positional_options(f))}
+    assert not bad, bad
+
+
+def test_the_option_rule_catches_a_positional_option():
+    def f(design: Design = PAPER_DESIGN, samples: int = 10, method: Method | None = None, pose=None): ...
+
+    def g(design: Design = PAPER_DESIGN, pose: np.ndarray | None = None, *, samples: int = 10): ...
+
+    assert _positional_options(f) == ["samples", "method", "pose"] and _positional_options(g) == []
+
+
+def test_each_command_has_its_module_and_its_run_function():
+    """docs/architecture.md: ``cli/GROUP.py`` has ``add_parser(sub)``; each command's function is
+    ``run`` in a module of one command, ``run_NAME`` in a group; ``cli.COMMANDS`` lists them all."""
+    from decoupled_rrr import cli
+
+    sizes = {}
+    for name, (module, _) in cli.COMMANDS.items():
+        sizes[module] = sizes.get(module, 0) + 1
+    assert 1 in sizes.values() and max(sizes.values()) > 1  # not vacuous: single commands and groups
+    for name, (module, help_text) in cli.COMMANDS.items():
+        mod = importlib.import_module(module)
+        assert callable(getattr(mod, "add_parser", None)), module
+        (commands,) = (
+            a for a in cli.build_parser([name])._actions if isinstance(a, argparse._SubParsersAction)
+        )
+        func = commands.choices[name].get_default("func")  # what its module's add_parser set
+        want = "run" if sizes[module] == 1 else "run_" + name.replace("-", "_")
+        assert (func.__module__, func.__name__) == (module, want), name
+        assert help_text and (PKG / "cli" / (module.rsplit(".", 1)[1] + ".py")).is_file()
+    assert sorted(p.stem for p in (PKG / "cli").glob("*.py")) == sorted(
+        {m.rsplit(".", 1)[1] for m, _ in cli.COMMANDS.values()} | {"__init__", "common", "guard"}
+    )
 
 
 def test_no_module_over_500_lines():

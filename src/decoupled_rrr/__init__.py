@@ -1,9 +1,11 @@
 """decoupled-rrr: model, plan and simulate the 3-RRR decoupled planar robot through its singularities.
 
-Layers, each importing only those above it::
+Layers, each importing only from its own layer or those before it (``docs/architecture.md`` has
+the table, ``tests/test_architecture.py`` checks it)::
 
-    design -> geometry -> kinematics -> singularities -> dynamics -> planning
-           -> simulation (MuJoCo) -> plotting / report / cli;   sweep (Dask) beside planning
+    errors, kernels, the I/O primitives of files/ -> design, trajectory -> geometry -> kinematics
+        -> singularities -> dynamics -> planning -> plan folders (files.plans) -> figures
+        -> simulation (MuJoCo), sweep (Dask) -> robustness -> report -> cli
 
 The names below are imported on first use (:mod:`decoupled_rrr.lazy`): ``import decoupled_rrr``
 is cheap, ``from decoupled_rrr import inverse_dynamics`` imports the dynamics.

@@ -17,6 +17,7 @@ Arrays carry a leading sample axis: poses and twists ``(N, 3)``, matrices ``(N, 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -25,6 +26,9 @@ from .design import Design
 from .errors import SingularityError
 from .geometry import Joints, inverse_geometry
 from .kernels.source import end_point_jerk, end_point_motion, leg_jerk, leg_rates
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = [
     "JointMotion",
@@ -70,7 +74,14 @@ def _split(arr):
 
 
 def joint_motion(
-    design: Design, x, xd, xdd, xddd=None, *, joints: Joints | None = None, working=None
+    design: Design,
+    x: ArrayLike,
+    xd: ArrayLike,
+    xdd: ArrayLike,
+    xddd: ArrayLike | None = None,
+    *,
+    joints: Joints | None = None,
+    working: ArrayLike | None = None,
 ) -> JointMotion:
     """Joint positions, rates, accelerations (and jerks) for a platform motion.
 

@@ -1,7 +1,9 @@
 """Command line: ``decoupled-rrr [--debug] COMMAND ...``, a thin layer over library functions.
 
-Each command lives in a module that provides ``add_parser(subparsers)`` (registering its
-sub-parser with ``func=run``) and ``run(args) -> int``. :func:`.guard.run_command` runs it: a
+Each command lives in a module of one command or of a group of related ones, which provides
+``add_parser(subparsers)`` (registering each sub-parser with its ``func``) and that function: ``run(args)
+-> int`` in a module of one command, ``run_NAME(args) -> int`` in a group (``docs/architecture.md``;
+``tests/test_architecture.py`` checks it). :func:`.guard.run_command` runs it: a
 missing optional extra is named before any work, every input or output error is one line
 ``decoupled-rrr CMD: error: ...`` with exit code 2 (a bug: exit code 1), warnings are one line
 each, an interrupt exits with 130, and no traceback is shown unless ``--debug`` asks for it.

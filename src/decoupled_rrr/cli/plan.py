@@ -42,7 +42,7 @@ def add_parser(sub) -> None:
         "(default: the paper's Case 2); see examples/",
     )
     p.add_argument("--output", metavar="DIR", required=True, help=f"the plan folder to write; {OUTPUT_HELP}")
-    p.set_defaults(func=run_plan)
+    p.set_defaults(func=run)
 
 
 def broken_limits(summary: PlanSummary) -> list[str]:
@@ -77,7 +77,7 @@ def _g(v) -> str:
     return "[" + ", ".join(f"{float(x):g}" for x in v) + "]"
 
 
-def run_plan(args) -> int:
+def run(args) -> int:
     from ..files.plans import check_plan_folder, write_plan
     from ..planning import MotionSpec, plan_motion
     from ..planning.poles import torque_line

@@ -20,7 +20,7 @@ from .common import (
     write_output,
 )
 
-__all__ = ["add_parser", "run_export", "run_simulate", "parse_feedback", "NOT_TRACKED"]
+__all__ = ["add_parser", "run_export_mjcf", "run_simulate", "parse_feedback", "NOT_TRACKED"]
 
 NOT_TRACKED = 3
 """Exit code of a simulation that loses the plan."""
@@ -54,7 +54,7 @@ def _positive(args, option: str):
     return v
 
 
-def run_export(args) -> int:
+def run_export_mjcf(args) -> int:
     """``decoupled-rrr export-mjcf``."""
     from ..files.atomic import atomic_write_text
     from ..simulation import build_mjcf, import_mujoco
@@ -195,7 +195,7 @@ def add_parser(subparsers) -> None:
         metavar="S",
         help=f"MuJoCo time step in s (default {DEFAULT_TIMESTEP})",
     )
-    p.set_defaults(func=run_export)
+    p.set_defaults(func=run_export_mjcf)
 
     s = command_parser(
         subparsers,

@@ -14,6 +14,7 @@ from __future__ import annotations
 import os
 import threading
 import warnings
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -22,6 +23,9 @@ from ..errors import InputError, SingularityWarning
 from ..kernels import source
 from .inverse import inverse_dynamics
 from .kernel import Backend, compiled_backend, prepared
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = ["torques", "PARALLEL_SAMPLES", "THREADS"]
 
@@ -67,7 +71,15 @@ def _buffer(out, shape) -> np.ndarray:
 
 
 def torques(
-    design: Design, x, xd, xdd, xddd=None, out=None, *, xdddd=None, backend: Backend | str | None = None
+    design: Design,
+    x: ArrayLike,
+    xd: ArrayLike,
+    xdd: ArrayLike,
+    xddd: ArrayLike | None = None,
+    out: np.ndarray | None = None,
+    *,
+    xdddd: ArrayLike | None = None,
+    backend: Backend | str | None = None,
 ) -> np.ndarray:
     """Actuator torques (N m) along a platform motion, and nothing else; shape (..., 3) like x.
 

@@ -112,7 +112,7 @@ class FivebarCrossings:
 
 
 def fivebar_crossings(
-    design: Design, path: CPath, samples: int = 1001, *, law: bool = False
+    design: Design, path: CPath, *, samples: int = 1001, law: bool = False
 ) -> FivebarCrossings:
     """Every crossing of the five-bar's singularity along ``path``: sign changes of
     :func:`fivebar_sine` refined by bisection (``crossings.sign_changes``). On today's law (the

@@ -219,7 +219,7 @@ def _finish(design, spec, motion, t0, optimiser=None, spin=None) -> Plan:
     else:  # a spin repeats its first period exactly (C fixed): search it, then every period crosses there
         grid = search_grid(design, motion, spin.period, period_spec(spec).samples)
         crossings = spin_crossings(spin, find_crossings(design, motion, grid))
-    found = fivebar_crossings(design, motion.path, spec.samples, law=True)
+    found = fivebar_crossings(design, motion.path, samples=spec.samples, law=True)
     fivebar = np.union1d(found.times, found.stops)
     t = _sample_times(spec, np.concatenate([crossings, fivebar]))
     traj = motion.evaluate(t)
@@ -379,7 +379,7 @@ def plan_motion(design: Design, spec: MotionSpec) -> Plan:
             )
     else:
         times = spec.duration * np.arange(1, n + 1) / (n + 1)
-    fb = fivebar_crossings(design, spec.path, spec.samples)
+    fb = fivebar_crossings(design, spec.path, samples=spec.samples)
     check_stops(design, spec.path, fb.stops, spec.phi_start, spec.turns)
     if spec.method is Method.CROSSING:
         check_apart(fb, fb.times, times, spec.duration)

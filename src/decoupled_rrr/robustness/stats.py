@@ -10,7 +10,7 @@ SUMMARY_QUANTITIES = ("peak_phi_error", "final_phi_error")
 """Columns of ``runs.parquet`` summarised by median, 95th percentile and maximum."""
 
 
-def clopper_pearson_upper(failures: int, runs: int, confidence: float = 0.95) -> float:
+def clopper_pearson_upper(failures: int, runs: int, *, confidence: float = 0.95) -> float:
     """One-sided Clopper-Pearson upper bound on a failure probability.
 
     The p for which observing at most ``failures`` in ``runs`` independent trials has probability

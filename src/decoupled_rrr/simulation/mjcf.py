@@ -9,6 +9,7 @@ from __future__ import annotations
 import copy
 import functools
 import math
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -16,6 +17,9 @@ from ..design import PAPER_DESIGN, PAPER_START_POSE, Design
 from ..errors import InputError
 from ..geometry import inverse_geometry
 from .settings import DEFAULT_TIMESTEP, GRAVITY, INERTIA_EPS, JOINTS, SITES, Integrator, import_mujoco
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = ["build_mjcf", "load_model", "assembly_angles", "compiled_model"]
 
@@ -28,7 +32,7 @@ def _quat(theta: float) -> str:
     return f"{_f(math.cos(theta / 2))} 0 0 {_f(math.sin(theta / 2))}"
 
 
-def assembly_angles(design: Design, pose) -> np.ndarray:
+def assembly_angles(design: Design, pose: ArrayLike) -> np.ndarray:
     """Hinge values (7,) in :data:`JOINTS` order at ``pose`` (rad), from the inverse geometry."""
     pose = np.asarray(pose, dtype=float)
     if pose.shape != (3,) or not np.all(np.isfinite(pose)):
@@ -48,7 +52,7 @@ def _inertial(mass: float, com: float, Izz: float) -> str:
 
 def build_mjcf(
     design: Design = PAPER_DESIGN,
-    pose=None,
+    pose: ArrayLike | None = None,
     *,
     torque_limit: float | None = None,
     timestep: float = DEFAULT_TIMESTEP,
@@ -207,7 +211,7 @@ def build_mjcf(
 """
 
 
-def load_model(design: Design = PAPER_DESIGN, pose=None, **options):
+def load_model(design: Design = PAPER_DESIGN, pose: ArrayLike | None = None, **options: Any) -> Any:
     """Compiled ``mujoco.MjModel`` of :func:`build_mjcf` (same arguments): a fresh copy of the
     model compiled once per MJCF text (the last few are kept), so changing it changes no other."""
     return copy.copy(compiled_model(build_mjcf(design, pose, **options)))

@@ -14,6 +14,7 @@ import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -42,6 +43,12 @@ from .settings import (
     Interpolation,
     import_mujoco,
 )
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from ..files.plans import PlanFiles
+    from ..planning import Plan
 
 __all__ = ["simulate", "MAX_STEPS"]
 
@@ -360,18 +367,18 @@ def _inputs(plan, trajectory, tau, design, refs):
 
 
 def simulate(
-    plan,
+    plan: Plan | PlanFiles | Design,
     trajectory: Trajectory | None = None,
-    tau=None,
+    tau: ArrayLike | None = None,
     *,
     design: Design | None = None,
-    feedback=None,
+    feedback: tuple[float, float] | None = None,
     torque_limit: float | None = None,
     dt: float | None = None,
     progress: bool = False,
-    q_ref=None,
-    qd_ref=None,
-    qdd_ref=None,
+    q_ref: ArrayLike | None = None,
+    qd_ref: ArrayLike | None = None,
+    qdd_ref: ArrayLike | None = None,
     integrator: Integrator = Integrator.RK4,
     interpolation: Interpolation = Interpolation.CUBIC,
     hold: ControlHold = ControlHold.STAGE,

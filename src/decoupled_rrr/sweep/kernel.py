@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -11,6 +12,9 @@ from ..errors import InputError
 from ..singularities import FIVEBAR_TOL, RotationVerdicts, rotation_verdicts
 from .sampling import make_design
 from .settings import PARAMETERS, TorqueSettings
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = [
     "KERNEL_VERSION",
@@ -60,7 +64,11 @@ large temporaries cost page faults); 2-3x faster than one call over a 256 x 1024
 
 
 def evaluate_points(
-    params, points, working=(1, -1, 1), *, fivebar_tol: float = FIVEBAR_TOL
+    params: ArrayLike,
+    points: ArrayLike,
+    working: tuple[int, int, int] = (1, -1, 1),
+    *,
+    fivebar_tol: float = FIVEBAR_TOL,
 ) -> RotationVerdicts:
     """Full-rotation verdict and singularity margins for every design at every point, vectorised.
 
