@@ -271,7 +271,10 @@ def test_summary_json_says_unbounded_with_the_coefficients(case1, case2, tmp_pat
     for t, row in zip(s["singular_times"], s["pole_coefficient_Nms"]):
         assert f"[{', '.join(f'{c:.3g}' for c in row)}] N m s at t_s = {t:.4g} s" in line
     assert not any(f"{v:.4g}" in line for v in case1.peak_tau)
-    assert torque_line(PlanSummary.from_dict(s2)) == "peak |tau| = " + ", ".join(f"{v:.4g}" for v in case2.peak_tau) + " N m"
+    assert (
+        torque_line(PlanSummary.from_dict(s2))
+        == "peak |tau| = " + ", ".join(f"{v:.4g}" for v in case2.peak_tau) + " N m"
+    )
 
 
 def test_report_summary_gives_no_peak_or_rms_for_case1(case1, case2):

@@ -18,6 +18,7 @@ Poses and joint vectors carry a leading sample axis: ``(N, 3)``, or ``(3,)`` for
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -25,6 +26,11 @@ from . import checks
 from .design import Design
 from .errors import UnreachableError
 from .kernels.source import alignment_sine, circle_intersection
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from numpy.typing import ArrayLike
 
 __all__ = [
     "Joints",
@@ -84,7 +90,9 @@ class Joints:
     reachable: np.ndarray
 
 
-def inverse_geometry(design: Design, pose, *, working=None, mask: bool = False) -> Joints:
+def inverse_geometry(
+    design: Design, pose: ArrayLike, *, working: Sequence[int] | None = None, mask: bool = False
+) -> Joints:
     """Inverse geometric model: pose (x, y, phi) -> actuated angles q and passive angles.
 
     Parameters
@@ -159,7 +167,7 @@ class DirectSolutions:
 MODES = (1, -1)
 
 
-def direct_geometry(design: Design, q) -> DirectSolutions:
+def direct_geometry(design: Design, q: ArrayLike) -> DirectSolutions:
     """Direct geometric model in closed form: q -> all (C, phi) solutions.
 
     C is an intersection of the circles (A_1, L21) and (A_2, L22) (two five-bar assembly modes

@@ -28,6 +28,8 @@ from .geometry import Joints, inverse_geometry
 from .kernels.source import end_point_jerk, end_point_motion, leg_jerk, leg_rates
 
 if TYPE_CHECKING:
+    from collections.abc import Sequence
+
     from numpy.typing import ArrayLike
 
 __all__ = [
@@ -81,7 +83,7 @@ def joint_motion(
     xddd: ArrayLike | None = None,
     *,
     joints: Joints | None = None,
-    working: ArrayLike | None = None,
+    working: Sequence[int] | None = None,
 ) -> JointMotion:
     """Joint positions, rates, accelerations (and jerks) for a platform motion.
 
@@ -127,7 +129,9 @@ def joint_motion(
     return JointMotion(joints=j, qd=qd, qdd=qdd, qddd=qddd)
 
 
-def kinematic_matrices(design: Design, pose, *, joints: Joints | None = None, working=None):
+def kinematic_matrices(
+    design: Design, pose: ArrayLike, *, joints: Joints | None = None, working: Sequence[int] | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """The matrices A and B of A t + B qd = 0.
 
     Parameters
@@ -190,7 +194,8 @@ def kinematic_matrices_rate(design: Design, pose, xd, *, motion: JointMotion | N
 
 
 def joint_accelerations_eq7(design: Design, pose, xd, xdd):
-    """qdd from Eq. (7) literally: qdd = -B^-1 (A tdot + Adot t + Bdot qd), qd = -B^-1 A t, t = xd, tdot = xdd.
+    """qdd from Eq. (7) literally: qdd = -B^-1 (A tdot + Adot t + Bdot qd), qd = -B^-1 A t, t = xd,
+    tdot = xdd.
 
     Shapes (..., 3). Used to check :func:`joint_motion`; that function is the fast path.
     """
@@ -202,7 +207,7 @@ def joint_accelerations_eq7(design: Design, pose, xd, xdd):
     return -np.linalg.solve(B, rhs)[..., 0]
 
 
-def platform_twist(design: Design, pose, qd):
+def platform_twist(design: Design, pose: ArrayLike, qd: ArrayLike) -> np.ndarray:
     """Platform twist t = -A^-1 B qd from actuated rates (direct kinematics; A must be regular).
 
     Parameters

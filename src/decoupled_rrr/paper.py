@@ -9,8 +9,12 @@ of the package (it sits below every other layer).
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from typing import Any
 
 __all__ = [
     "PAPER_CITATION",
@@ -112,7 +116,7 @@ def s3_high_order_from_printed_low_order() -> list[float]:
     return np.linalg.solve(A, b).tolist()
 
 
-def segment_coefficients(plan) -> tuple[np.ndarray, np.ndarray]:
+def segment_coefficients(plan: Any) -> tuple[np.ndarray, np.ndarray]:
     """The plan's phi law as the paper's s_k: coefficients of (t - t_k)^n, n = 0..7, shape (K, 8).
 
     phi(t) = phi_k + Delta_k s_k(t) on segment k (Eq. 9), so s_k's coefficients are the power

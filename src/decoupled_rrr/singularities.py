@@ -16,6 +16,7 @@ its extremes.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -24,6 +25,11 @@ from .design import Design
 from .errors import InputError
 from .geometry import alignment_sines, inverse_geometry, unreachable_error
 from .kernels.source import alignment_sine, annulus_margin, circle_intersection
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from numpy.typing import ArrayLike
 
 __all__ = [
     "SingularityIndicators",
@@ -86,7 +92,9 @@ def _cross(a, b):
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
-def singularity_indicators(design: Design, x, *, working=None) -> SingularityIndicators:
+def singularity_indicators(
+    design: Design, x: ArrayLike, *, working: Sequence[int] | None = None
+) -> SingularityIndicators:
     """Type 1 and Type 2 indicators at poses ``x`` of shape (..., 3).
 
     Examples
@@ -127,7 +135,9 @@ class OrientationSingularities:
     extended: np.ndarray
 
 
-def orientation_singularities(design: Design, C, *, working=None) -> OrientationSingularities:
+def orientation_singularities(
+    design: Design, C: ArrayLike, *, working: Sequence[int] | None = None
+) -> OrientationSingularities:
     """Every phi in [0, 2 pi) at which C, B3 and A3 are aligned, in closed form.
 
     A3 = C + s e(phi) with |s - R| = L23, so s = R +- L23, and |C - O3 + s e| = L13 gives
@@ -175,9 +185,9 @@ def orientation_singularities(design: Design, C, *, working=None) -> Orientation
             q13s.append(float(np.arctan2(A3[1] - O3[1], A3[0] - O3[0])))
             ext.append(is_ext)
     order = np.argsort(phis)
-    phi = np.asarray(phis, dtype=float)[order]
-    t_s = np.tile([0.0, 0.0, 1.0], (len(phi), 1))
-    return OrientationSingularities(phi, np.asarray(q13s)[order], t_s, np.asarray(ext, dtype=bool)[order])
+    phi_s = np.asarray(phis, dtype=float)[order]
+    t_s = np.tile([0.0, 0.0, 1.0], (len(phi_s), 1))
+    return OrientationSingularities(phi_s, np.asarray(q13s)[order], t_s, np.asarray(ext, dtype=bool)[order])
 
 
 @dataclass(frozen=True)
@@ -317,7 +327,7 @@ def design_verdicts(design: Design, C, *, working=None, fivebar_tol: float = FIV
     )
 
 
-def full_rotation(design: Design, C, *, working=None) -> FullRotation:
+def full_rotation(design: Design, C: ArrayLike, *, working: Sequence[int] | None = None) -> FullRotation:
     """Full-rotation check at a fixed C, with the range q13 sweeps during the turn.
 
     Examples
@@ -393,7 +403,9 @@ class RotationRegion:
     margin: np.ndarray
 
 
-def full_rotation_region(design: Design, x, y, *, fivebar_tol: float = FIVEBAR_TOL) -> RotationRegion:
+def full_rotation_region(
+    design: Design, x: ArrayLike, y: ArrayLike, *, fivebar_tol: float = FIVEBAR_TOL
+) -> RotationRegion:
     """Where on a grid of C the five-bar reaches C and the platform can turn fully.
 
     The same verdict as :func:`full_rotation` at each grid point, vectorised.

@@ -119,7 +119,7 @@ def build_parser(argv=None) -> argparse.ArgumentParser:
     return parser
 
 
-def _from_interrupt(exc: BaseException) -> bool:
+def _from_interrupt(exc: BaseException | None) -> bool:
     """Whether ``exc`` was raised while handling a KeyboardInterrupt."""
     seen = set()
     while exc is not None and id(exc) not in seen:

@@ -76,7 +76,7 @@ def missing_extra(command: str) -> str | None:
 _NUMPY_SCALAR = re.compile(r"\bnp\.(?:float|int|uint|bool|complex)\w*\(([^()]*)\)")
 
 
-def _one_line(text: str) -> str:
+def _one_line(text: object) -> str:
     """A message as one line, numpy scalars written as plain numbers (``np.float64(1.0)`` -> ``1.0``)."""
     return " ".join(_NUMPY_SCALAR.sub(r"\1", str(text)).split())
 

@@ -105,7 +105,7 @@ _IN_FILE_TERMS = (  # the model's words for an API caller -> the words for a CSV
 )
 
 
-def in_file_terms(message: str, lines, time) -> str:
+def in_file_terms(message: object, lines, time) -> str:
     """A model message about samples as a CSV's author reads it: ``sample N`` becomes the file line
     (and time) of sample N, and the jerk argument the jerk columns."""
 

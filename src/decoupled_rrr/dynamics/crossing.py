@@ -28,6 +28,7 @@ from __future__ import annotations
 import enum
 import math
 from collections import namedtuple
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -37,6 +38,9 @@ from ..geometry import unreachable_error
 from ..kernels import jets
 from ..singularities import SINGULAR_SINE
 from .kernel import check_samples, constants, evaluate, prepared
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = [
     "Type2Kind",
@@ -108,7 +112,7 @@ def _kernel(design: Design, out, kind) -> np.ndarray:
     return np.where(_is_fivebar(out, kind)[:, None], five, [0.0, 0.0, 1.0])
 
 
-def kernel_vector(design: Design, x, *, kind: Type2Kind | str | None = None) -> np.ndarray:
+def kernel_vector(design: Design, x: ArrayLike, *, kind: Type2Kind | str | None = None) -> np.ndarray:
     """t_s spanning ker A at the nearest Type 2 singularity (Eq. 5), at poses x.
 
     Parameters
@@ -146,13 +150,15 @@ def kernel_vector(design: Design, x, *, kind: Type2Kind | str | None = None) -> 
     return _kernel(design, out, kind).reshape(shape + (3,))
 
 
-def type2_kind(design: Design, x) -> np.ndarray:
+def type2_kind(design: Design, x: ArrayLike) -> np.ndarray:
     """The nearer Type 2 singularity at poses x (..., 3): an array (...) of ``"leg 3"`` / ``"five-bar"``."""
     shape, out = _outputs(design, x)
     return np.where(_is_fivebar(out, None), Type2Kind.FIVE_BAR.value, Type2Kind.LEG3.value).reshape(shape)
 
 
-def type2_residual(design: Design, x, xd, xdd, *, kind: Type2Kind | str | None = None) -> np.ndarray:
+def type2_residual(
+    design: Design, x: ArrayLike, xd: ArrayLike, xdd: ArrayLike, *, kind: Type2Kind | str | None = None
+) -> np.ndarray:
     """The crossing condition's residual t_s^T w_p (Eq. 5) with t_s of :func:`kernel_vector`.
 
     Parameters
@@ -183,7 +189,15 @@ def type2_residual(design: Design, x, xd, xdd, *, kind: Type2Kind | str | None =
     return np.einsum("ni,ni->n", _kernel(design, out, kind), out.wp).reshape(shape)
 
 
-def type2_acceleration(design: Design, x, xd, xdd, direction, *, kind: Type2Kind | str | None = None):
+def type2_acceleration(
+    design: Design,
+    x: ArrayLike,
+    xd: ArrayLike,
+    xdd: ArrayLike,
+    direction: ArrayLike,
+    *,
+    kind: Type2Kind | str | None = None,
+) -> np.ndarray:
     """The s that makes t_s^T w_p = 0 for the acceleration xdd + s direction (affine solve, Eq. 5).
 
     ``x, xd, xdd, direction`` have shape (..., 3) (``direction`` broadcasts: [0, 0, 1] for phidd, a
@@ -205,7 +219,7 @@ def type2_acceleration(design: Design, x, xd, xdd, direction, *, kind: Type2Kind
     return -r0 / slope
 
 
-def singular_lam3(design: Design, X, Xd, Xdd, Xddd):
+def singular_lam3(design: Design, X: ArrayLike, Xd: ArrayLike, Xdd: ArrayLike, Xddd: ArrayLike) -> np.ndarray:
     """lam_3 at samples on leg 3's singularity, where w_p,3 = a33 = 0 (l'Hopital: (d w_p,3/dt) / (d a33/dt)).
 
     X, Xd, Xdd, Xddd have shape (N, 3); returns shape (N,). The third multiplier of
@@ -229,7 +243,7 @@ is 1 where it is finite, 0 where the crossing condition fails (a pole: lam and t
 the singularity is of higher order than the derivatives given allow (lam and tau NaN)."""
 
 
-def singular_limit(design: Design, derivatives, *, condition_tol: float = jets.NUM_TOL) -> Limit:
+def singular_limit(design: Design, derivatives: ArrayLike, *, condition_tol: float = jets.NUM_TOL) -> Limit:
     """lam and tau (Eq. 3) at samples on a Type 2 singularity of either kind, as limits in time.
 
     ``derivatives`` has shape (K + 1, N, 3): the pose x and its first K time derivatives (xd, xdd,
@@ -305,7 +319,7 @@ Type2Derivatives = namedtuple("Type2Derivatives", ["t_s", "residual"])
 
 
 def type2_derivatives(
-    design: Design, derivatives, *, kind: Type2Kind | str | None = None
+    design: Design, derivatives: ArrayLike, *, kind: Type2Kind | str | None = None
 ) -> Type2Derivatives:
     """t_s (:func:`kernel_vector`) and t_s^T w_p (:func:`type2_residual`) with their time derivatives.
 
@@ -329,7 +343,7 @@ def type2_derivatives(
     return Type2Derivatives(jets.derivatives(jets.Jet(t_s), T[:, None]), jets.derivatives(jets.Jet(res), T))
 
 
-def crossing_residual(design: Design, x, xd, xdd):
+def crossing_residual(design: Design, x: ArrayLike, xd: ArrayLike, xdd: ArrayLike) -> np.ndarray:
     """t_s^T w_p with t_s = [0, 0, 1] (Eq. 5; Eq. 6 with the moving-C term I_r4 (a_C . e_perp)).
 
     Leg 3's case of :func:`type2_residual`. Shapes (..., 3) in, (...) out, N m.
@@ -337,7 +351,7 @@ def crossing_residual(design: Design, x, xd, xdd):
     return type2_residual(design, x, xd, xdd, kind=Type2Kind.LEG3)
 
 
-def crossing_acceleration(design: Design, x, xd, xdd):
+def crossing_acceleration(design: Design, x: ArrayLike, xd: ArrayLike, xdd: ArrayLike) -> np.ndarray:
     """phidd that makes t_s^T w_p = 0 at a singular pose, for the given xd and C's acceleration.
 
     Leg 3's case of :func:`type2_acceleration` along [0, 0, 1]: at an orientation singularity

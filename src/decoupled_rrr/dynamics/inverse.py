@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -21,6 +22,11 @@ from ..kernels import backends, source
 from ..singularities import SINGULAR_SINE
 from .crossing import Type2Kind, residuals_of, singular_limit
 from .kernel import Backend, check_samples, compiled_backend, evaluate, prepared
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from numpy.typing import ArrayLike
 
 __all__ = ["InverseDynamics", "inverse_dynamics", "DynamicModel"]
 
@@ -96,13 +102,13 @@ class InverseDynamics:
 
 def inverse_dynamics(
     design: Design,
-    x,
-    xd,
-    xdd,
+    x: ArrayLike,
+    xd: ArrayLike,
+    xdd: ArrayLike,
     *,
-    xddd=None,
-    xdddd=None,
-    time=None,
+    xddd: ArrayLike | None = None,
+    xdddd: ArrayLike | None = None,
+    time: ArrayLike | None = None,
     condition_tol: float = 1e-7,
     backend: Backend | str | None = None,
 ) -> InverseDynamics:
@@ -409,12 +415,17 @@ class DynamicModel:
         jit = compiled_backend(backend)
         if jit is not None:
             self._tau = jit.torques_sample
-            self._args = self._a
+            self._args: Any = self._a  # the compiled kernel's flat array, or the scalar one's constants
         else:
             self._tau = backends.SCALAR.torques_only
             self._args = self._k
 
-    def torques(self, x, xd, xdd) -> tuple[float, float, float]:
+    def torques(
+        self,
+        x: Sequence[float] | np.ndarray,
+        xd: Sequence[float] | np.ndarray,
+        xdd: Sequence[float] | np.ndarray,
+    ) -> tuple[float, float, float]:
         """tau (N m) at one sample; each argument a sequence of 3 floats."""
         try:
             t1, t2, t3, regular = self._tau(

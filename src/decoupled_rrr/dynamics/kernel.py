@@ -161,12 +161,11 @@ def evaluate(k: Constants | np.ndarray, X, Xd, Xdd, *, backend: Backend | str | 
         out = np.empty((source.N_OUT, n))
         jit.model_batch(k if isinstance(k, np.ndarray) else flat_constants(k), X, Xd, Xdd, out)
         return Outputs(out)
-    if isinstance(k, np.ndarray):
-        k = source.constants_from(k.tolist())
-    if scalar and (rows := _scalar_rows(k, X, Xd, Xdd)) is not None:
+    c = source.constants_from(k.tolist()) if isinstance(k, np.ndarray) else k
+    if scalar and (rows := _scalar_rows(c, X, Xd, Xdd)) is not None:
         return Outputs(rows)
     with np.errstate(divide="ignore", invalid="ignore"):
-        r = source.model(k, *X.T, *Xd.T, *Xdd.T)
+        r = source.model(c, *X.T, *Xd.T, *Xdd.T)
     return Outputs(np.stack(np.broadcast_arrays(*r)))
 
 

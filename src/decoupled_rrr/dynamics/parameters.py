@@ -11,12 +11,16 @@ with n_i = (-sin q_1i, cos q_1i), e_perp = (-sin phi, cos phi); J_i, K_i are the
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..design import Design
 from ..errors import InputError
 from ..kinematics import joint_motion
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = ["ReducedParameters", "reduced_parameters", "point_masses", "kinetic_energy", "kinetic_energy_rate"]
 
@@ -50,7 +54,7 @@ class ReducedParameters:
     I_r4: float
 
 
-def point_masses(design: Design):
+def point_masses(design: Design) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Point masses of Eq. (1) for the distal links 2i: (m_2i1, m_2i2, m_2i3), each shape (3,), kg.
 
     m_2i1 sits at A_i, m_2i2 at the centre of mass S_2i, m_2i3 at B_i. They reproduce the link's
@@ -101,7 +105,7 @@ def reduced_parameters(design: Design) -> ReducedParameters:
     )
 
 
-def kinetic_energy(design: Design, x, xd):
+def kinetic_energy(design: Design, x: ArrayLike, xd: ArrayLike) -> np.ndarray:
     """Kinetic energy T of Eq. (2) at poses x with twists xd (..., 3), J; shape (...)."""
     x = np.asarray(x, dtype=float)
     xd = np.asarray(xd, dtype=float)
@@ -121,7 +125,7 @@ def kinetic_energy(design: Design, x, xd):
     )
 
 
-def kinetic_energy_rate(design: Design, x, xd, xdd):
+def kinetic_energy_rate(design: Design, x: ArrayLike, xd: ArrayLike, xdd: ArrayLike) -> np.ndarray:
     """dT/dt by differentiating Eq. (2) term by term (independent of w_b, w_p), W; shape (...)."""
     x, xd, xdd = (np.asarray(a, dtype=float) for a in (x, xd, xdd))
     m = joint_motion(design, x, xd, xdd)

@@ -14,7 +14,7 @@ from __future__ import annotations
 import os
 import threading
 import warnings
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -154,7 +154,7 @@ def _full_model_where_flagged(design, x, xd, xdd, higher, X, Xd, Xdd, O, backend
     or a warning there is raised again by the full model on the whole input, so that it names the
     right sample."""
     bad = np.nonzero(np.isnan(O[:, 0]))[0]
-    rows = {}  # the jerk and snap of the flagged samples
+    rows: dict[str, Any] = {}  # the jerk and snap of the flagged samples
     for name, v in zip(("xddd", "xdddd"), higher):
         v = None if v is None else np.asarray(v, dtype=float)
         if v is not None and v.shape != x.shape:

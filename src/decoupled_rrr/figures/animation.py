@@ -190,7 +190,7 @@ def animate(
 
     with matplotlib.rc_context(STYLE):
         fig = Figure(figsize=size, dpi=dpi, layout="constrained")
-        FigureCanvasAgg(fig)
+        canvas = FigureCanvasAgg(fig)
         gs = fig.add_gridspec(1, 2, width_ratios=[1.0, 1.35])
         ax_r = fig.add_subplot(gs[0, 0])
         ax_t = fig.add_subplot(gs[0, 1])
@@ -232,7 +232,9 @@ def animate(
             zorder=1,
         )
         robot_artists: list = []
-        title_y = [None]  # automatic until the layout is fixed, then pinned (axes without axis move it)
+        title_y: list[float | None] = [
+            None
+        ]  # automatic until the layout is fixed, then pinned (axes without axis move it)
 
         def draw(k: int):
             t = times[k]
@@ -276,8 +278,8 @@ def animate(
         draw(0)
         fig.canvas.draw()  # lay the figure out once, then keep that layout for every frame
         fig.set_layout_engine("none")
-        title_y[0] = float(ax_r.title.get_position()[1])
-        ax_r.title.set_y(title_y[0])
+        title_y[0] = y_title = float(ax_r.title.get_position()[1])
+        ax_r.title.set_y(y_title)
         background = _freeze_background(
             fig,
             dynamic=done + markers + [cursor] + robot_artists,
@@ -285,7 +287,7 @@ def animate(
             image=mp4_writer is not None,
         )
         back = background[..., :3].astype(np.float32)
-        frames = []
+        images: list[np.ndarray] = []
         with contextlib.ExitStack() as stack:  # ffmpeg is closed even on error
             if mp4_writer is not None:
                 stack.enter_context(mp4_writer.saving(fig, str(out_mp4), dpi))
@@ -295,15 +297,15 @@ def animate(
                 draw(k)
                 if mp4_writer is not None:  # draws the whole frame, background image included
                     mp4_writer.grab_frame()
-                    frames.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
+                    images.append(np.asarray(canvas.buffer_rgba())[..., :3].copy())
                 else:  # the moving artists on a transparent canvas, laid over the background
                     fig.canvas.draw()
-                    fg = np.asarray(fig.canvas.buffer_rgba())
+                    fg = np.asarray(canvas.buffer_rgba())
                     a = fg[..., 3:4].astype(np.float32) / 255.0
-                    frames.append((fg[..., :3] * a + back * (1.0 - a) + 0.5).astype(np.uint8))
+                    images.append((fg[..., :3] * a + back * (1.0 - a) + 0.5).astype(np.uint8))
                 if bar is not None:
                     bar.update()
-        _write_gif(frames, out_gif, fps)
+        _write_gif(images, out_gif, fps)
         width, height = (int(round(v * dpi)) for v in size)
     return AnimationResult(
         gif=out_gif,

@@ -27,12 +27,17 @@ True
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..design import Design
 from ..geometry import inverse_geometry
 from ..singularities import design_verdicts
+
+if TYPE_CHECKING:
+    from matplotlib.artist import Artist
+    from matplotlib.lines import Line2D
 
 __all__ = [
     "RobotArtists",
@@ -89,9 +94,9 @@ class RobotArtists:
 
     proximal: tuple
     distal: tuple
-    platform: object
-    joints: object
-    base: object
+    platform: Line2D
+    joints: Line2D
+    base: Line2D
     angles: dict = field(default_factory=dict)
     labels: dict = field(default_factory=dict)
     guides: list = field(default_factory=list)
@@ -242,7 +247,7 @@ def _label(ax, design, pose, j, art, col, radius, zorder):
 
     def away(p, *refs):
         """A label position next to p, away from the points it connects to."""
-        v = sum((p - np.asarray(q)) for q in refs)
+        v = np.sum([p - np.asarray(q) for q in refs], axis=0)
         n = np.hypot(*v)
         v = np.array([0.0, 1.0]) if n < 1e-12 else v / n
         return p + off * v
@@ -303,7 +308,7 @@ def _label(ax, design, pose, j, art, col, radius, zorder):
 
 def _segments(art) -> list:
     """The straight pieces (data coordinates) of every line drawn for the robot, to keep labels off."""
-    out = []
+    out: list[tuple[np.ndarray, np.ndarray]] = []
     for line in [
         *art.proximal,
         *art.distal,
@@ -314,7 +319,7 @@ def _segments(art) -> list:
         xy = np.asarray(line.get_xydata(), dtype=float)
         step = max(1, len(xy) // 8)
         xy = np.vstack([xy[::step], xy[-1:]])
-        out.extend(zip(xy[:-1], xy[1:]))
+        out.extend(zip(xy[:-1], xy[1:], strict=True))
     for g in art.guides:
         if hasattr(g, "xyann"):  # the x0, y0 arrows
             out.append((np.asarray(g.xyann, dtype=float), np.asarray(g.xy, dtype=float)))
@@ -487,7 +492,7 @@ def draw_rotation_region(
     for level, c in ((0.5, "#4f81bd"), (1.5, "#2e7d32")):
         if category.min() < level < category.max():
             boundary.append(ax.contour(x, y, category, levels=[level], colors=c, linewidths=1.0, zorder=1))
-    handles = [
+    handles: list[Artist] = [
         Patch(facecolor=colors[1], edgecolor="#4f81bd", label="C reached by the five-bar"),
         Patch(facecolor=colors[2], edgecolor="#2e7d32", label="full platform rotation"),
     ]

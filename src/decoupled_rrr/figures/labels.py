@@ -130,7 +130,7 @@ def place_labels(
     named = {k: to_px(v) for k, v in (nearest or {}).items()}
     frame = ax.get_window_extent(r)
     title = ax.title.get_window_extent(r) if ax.get_title() else None
-    placed = []
+    placed: list = []
     angles = np.radians(np.arange(0, 360, 30))
     for name, text in labels.items():
         anchor = to_px(anchors[name])
@@ -167,6 +167,7 @@ def place_labels(
                     cost += 50.0
             if cost < best_cost:
                 best, best_cost = (c, box), cost
+        assert best is not None  # every label has candidates
         c, box = best
         text.set_position(ax.transData.inverted().transform(c))
         placed.append(box)

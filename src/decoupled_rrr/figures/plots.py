@@ -31,10 +31,14 @@ from __future__ import annotations
 import functools
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+
+if TYPE_CHECKING:
+    from matplotlib.typing import RcKeyType
 
 __all__ = [
     "torque_figure",
@@ -67,7 +71,7 @@ COLORS = {
     "optimal": "#ff7f0e",
 }
 
-STYLE = {
+STYLE: dict[RcKeyType, Any] = {
     "axes.grid": True,
     "grid.alpha": 0.3,
     "axes.spines.top": False,
@@ -104,7 +108,9 @@ def styled(func):
 def new_figure(size) -> Figure:
     """A pyplot-free Figure of ``size`` (in), constrained layout, with an empty ``hover_values`` list."""
     fig = Figure(figsize=size, layout="constrained")
-    fig.hover_values = []  # (axes, t_edges, titles): <title> bands of the report's inline SVG (figures.svg)
+    # (axes, t_edges, titles): the <title> bands of the report's inline SVG (figures.svg); not an
+    # attribute matplotlib knows
+    fig.hover_values = []  # type: ignore[attr-defined]
     return fig
 
 
@@ -408,8 +414,9 @@ def q13_figure(plan, *, reference=None, title: str | None = "actuator 3: $q_{13}
     segments = [
         (a, b)
         for ln in ax.get_lines()
-        if len(ln.get_xdata()) > 2
-        for a, b in zip(ln.get_xydata()[::step][:-1], ln.get_xydata()[::step][1:], strict=True)
+        if len(np.asarray(ln.get_xdata())) > 2
+        for xy in [np.asarray(ln.get_xydata())[::step]]
+        for a, b in zip(xy[:-1], xy[1:], strict=True)
     ]
     place_labels(ax, labels, anchors, segments=segments, distances=(0.5, 1.0, 2.0))
     return fig

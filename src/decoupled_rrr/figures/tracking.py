@@ -32,7 +32,7 @@ def _thin(t, y, points: int):
     if n <= points:
         return t, y
     block = int(np.ceil(2 * n / points))
-    idx = []
+    idx: list[int] = []
     for a in range(0, n, block):
         seg = y[a : a + block]
         if not np.isfinite(seg).any():
@@ -40,8 +40,8 @@ def _thin(t, y, points: int):
             continue
         lo, hi = a + int(np.nanargmin(seg)), a + int(np.nanargmax(seg))
         idx.extend(sorted({lo, hi}))
-    idx = np.unique(np.concatenate([idx, [n - 1]]))
-    return t[idx], y[idx]
+    keep = np.unique(np.concatenate([idx, [n - 1]]))
+    return t[keep], y[keep]
 
 
 def _lost(result):

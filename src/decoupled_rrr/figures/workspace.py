@@ -19,6 +19,7 @@ True
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -26,6 +27,9 @@ from ..design import Design
 from ..errors import InputError
 from ..singularities import FIVEBAR_TOL, design_verdicts
 from .drawing import ROBOT_COLORS
+
+if TYPE_CHECKING:
+    from matplotlib.artist import Artist
 
 __all__ = ["Workspace", "workspace_regions", "draw_workspace", "workspace_figure", "WORKSPACE_COLORS", "GRID"]
 
@@ -127,7 +131,7 @@ def draw_workspace(ax, design: Design, w: Workspace, *, plan=None, legend: bool 
         "full rotation, without crossing",
         "full rotation, only by crossing",
     ]
-    handles = [
+    handles: list[Artist] = [
         Patch(facecolor=WORKSPACE_COLORS[k + 1], edgecolor="#777777", label=labels[k]) for k in range(4)
     ]
     art = {"regions": category, "image": image}
@@ -194,7 +198,7 @@ def workspace_figure(design: Design, start, *, plan=None, grid=GRID, title: str 
     w = workspace_regions(design, grid[0], grid[1], start)
     fig = Figure(figsize=(6.0, 5.8), layout="constrained")
     FigureCanvasAgg(fig)
-    fig.hover_values = []  # no hover bands (figures.svg)
+    fig.hover_values = []  # type: ignore[attr-defined]  # no hover bands (figures.svg)
     ax = fig.add_subplot()
     draw_workspace(ax, design, w, plan=plan)
     if title:

@@ -55,7 +55,7 @@ def _newest_mtime(entry: os.DirEntry) -> float:
     return m
 
 
-def clean_stale_parts(folder: str | os.PathLike) -> list[str]:
+def clean_stale_parts(folder: str | os.PathLike[str]) -> list[str]:
     """Remove the temporary files and folders (``.NAME.xxxxxxxx.part``) that an interrupted writer
     left in ``folder``: only those whose newest modification predates this process. Runs once per
     folder and process; returns the names removed.
@@ -65,7 +65,7 @@ def clean_stale_parts(folder: str | os.PathLike) -> list[str]:
         return []
     _cleaned.add(key)
     start = _process_start()
-    removed = []
+    removed: list[str] = []
     try:
         entries = list(os.scandir(folder))
     except OSError:

@@ -43,6 +43,8 @@ from .trajectory_csv import (
 from .units import JSON_KEYS
 
 if TYPE_CHECKING:
+    import os
+
     from ..design import Design
     from ..planning import MotionSpec
     from ..trajectory import Trajectory
@@ -293,7 +295,7 @@ class PlanFiles:
         return load_spec(f) if f.is_file() else None
 
 
-def read_plan(folder, *, max_rows: int = MAX_ROWS) -> PlanFiles:
+def read_plan(folder: str | os.PathLike, *, max_rows: int = MAX_ROWS) -> PlanFiles:
     """Read a plan folder: ``trajectory.csv`` (columns by header name) and ``summary.json`` now,
     ``design.toml`` and ``spec.toml`` when first used (:attr:`PlanFiles.design`, ``.spec``).
 

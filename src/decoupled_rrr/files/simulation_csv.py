@@ -3,9 +3,15 @@ radians; the headers carry their unit, :mod:`.units`)."""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from .trajectory_csv import write_csv_table
+
+if TYPE_CHECKING:
+    import os
+    from typing import Any
 
 __all__ = ["SIMULATION_COLUMNS", "write_simulation_csv"]
 
@@ -27,7 +33,7 @@ SIMULATION_COLUMNS = (
 """Before issue 16: t, x, y, phi, phi_error, q1..q3, closure_error, sigma, tau1..tau3 (:data:`~.units.ALIASES`)."""
 
 
-def write_simulation_csv(path, result) -> None:
+def write_simulation_csv(path: str | os.PathLike, result: Any) -> None:
     """Write a simulation's samples as CSV (atomically): one row per MuJoCo step.
 
     ``result`` is a :class:`~decoupled_rrr.simulation.SimulationResult`; the columns are

@@ -97,7 +97,8 @@ def _header(path: Path, reader, required) -> tuple[list[str], list[str]]:
         raise InputError(
             f"{path}: the file is empty; expected a header line with {','.join(INPUT_COLUMNS)}"
         ) from None
-    header, seen = [canonical(h) for h in text], {}
+    header = [canonical(h) for h in text]
+    seen: dict[str, int] = {}
     for k, name in enumerate(header, 1):
         if name and name in seen:
             j = seen[name]

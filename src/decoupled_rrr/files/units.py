@@ -161,24 +161,13 @@ CSV_COLUMNS: tuple[Quantity, ...] = (
 """Every CSV column, in the order written."""
 
 _SIMJ, _SING, _SWEEP = "summary.json simulation", "singularities --json", "sweep summary.json"
-_GEOMETRY = (
-    "R",
-    "L1_1",
-    "L1_2",
-    "L1_3",
-    "L2_1",
-    "L2_2",
-    "L2_3",
-    "xO2",
-    "xO3",
-    "yO3",
-)  # sweep.settings.PARAMETERS
+_GEOMETRY = tuple("R L1_1 L1_2 L1_3 L2_1 L2_2 L2_3 xO2 xO3 yO3".split())  # sweep.settings.PARAMETERS
 _DESIGNS = "{best_all_full_rotation,pareto}"
 
 
 def _keys(files: str, rows) -> list[Quantity]:
     """JSON keys from rows (name, unit, meaning[, equation])."""
-    return [Quantity(*r[:3], r[3] if len(r) > 3 else "", "", files) for r in rows]
+    return [Quantity(r[0], r[1], r[2], r[3] if len(r) > 3 else "", "", files) for r in rows]
 
 
 JSON_KEYS: tuple[Quantity, ...] = (

@@ -52,7 +52,7 @@ def _load(name: str, xp) -> types.ModuleType:
     mod.__file__ = str(path)
     sys.modules[name] = mod  # numba's cache re-imports a function's module by name
     exec(compile(path.read_text(), str(path), "exec"), mod.__dict__)
-    mod.xp = xp
+    mod.__dict__["xp"] = xp
     return mod
 
 

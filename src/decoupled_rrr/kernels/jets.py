@@ -459,5 +459,5 @@ def source_on_jets() -> types.ModuleType:
     mod.__file__ = path
     with open(path, encoding="utf-8") as f:
         exec(compile(f.read(), path, "exec"), mod.__dict__)
-    mod.xp = sys.modules[__name__]
+    mod.__dict__["xp"] = sys.modules[__name__]
     return mod

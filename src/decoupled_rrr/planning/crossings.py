@@ -10,6 +10,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -20,6 +21,9 @@ from ..geometry import alignment_sines, inverse_geometry
 from ..singularities import FIVEBAR_TOL, orientation_singularities, singularity_indicators
 from .laws import TWO_PI, Motion, PhiLaw, reference_motion
 from .spec import MotionSpec
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = [
     "search_grid",
@@ -73,7 +77,7 @@ def search_grid(design: Design, motion: Motion, duration: float, samples: int) -
     return t if n <= len(t) else np.linspace(0.0, duration, n)
 
 
-def find_crossings(design: Design, motion: Motion, t_grid) -> np.ndarray:
+def find_crossings(design: Design, motion: Motion, t_grid: ArrayLike) -> np.ndarray:
     """Every instant where the motion meets an orientation singularity, to ~1e-13 s (or a few units
     in the last place of the instant, for a motion of more than ~100 s); shape (k,), s.
 

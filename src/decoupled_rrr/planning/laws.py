@@ -11,10 +11,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from .spec import CPath  # spec imports this module
 
 __all__ = [
     "septic_law",
@@ -52,7 +58,7 @@ class PiecewisePolynomial:
 TWO_PI = 2.0 * math.pi
 
 
-def septic_law(u):
+def septic_law(u: ArrayLike) -> np.ndarray:
     """Eq. (8): s(u) and its first three derivatives in u, for u in [0, 1]; shape (4, ...).
 
     Examples
@@ -108,7 +114,7 @@ class PhiLaw:
     knots: np.ndarray
 
     @classmethod
-    def hermite(cls, knots, data) -> PhiLaw:
+    def hermite(cls, knots: ArrayLike, data: ArrayLike) -> PhiLaw:
         """The C3 piecewise 7th-degree law through ``data`` (shape (K + 1, 4): phi and its first three
         derivatives at each of the K + 1 ``knots``)."""
         knots = np.asarray(knots, dtype=float)
@@ -116,7 +122,7 @@ class PhiLaw:
         c = hermite_coefficients(np.diff(knots), data[:-1], data[1:])
         return cls(PiecewisePolynomial(np.ascontiguousarray(c[:, ::-1].T), knots), knots)
 
-    def evaluate(self, t):
+    def evaluate(self, t: ArrayLike) -> np.ndarray:
         """phi and its first three derivatives at t; shape (4, N)."""
         t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), self.knots[0], self.knots[-1])
         return np.stack([self.poly(t, nu) for nu in range(4)])
@@ -135,10 +141,10 @@ class PhiLaw:
 class Motion:
     """A complete motion: the path of C and phi(t)."""
 
-    path: CPath  # noqa: F821  (planning.spec.CPath)
+    path: CPath
     phi: PhiLaw
 
-    def pose(self, t) -> np.ndarray:
+    def pose(self, t: ArrayLike) -> np.ndarray:
         """x = [x, y, phi] at times t (s); shape (N, 3). Cheaper than :meth:`evaluate`."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         C = (
@@ -149,7 +155,7 @@ class Motion:
         phi = self.phi.poly(np.clip(t, self.phi.knots[0], self.phi.knots[-1]))
         return np.concatenate([C, phi[:, None]], -1)
 
-    def evaluate(self, t, *, jerk: bool = True) -> Trajectory:
+    def evaluate(self, t: ArrayLike, *, jerk: bool = True) -> Trajectory:
         t = np.atleast_1d(np.asarray(t, dtype=float))
         C = self.path.evaluate(t)
         p = self.phi.evaluate(t)

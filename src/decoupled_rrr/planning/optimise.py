@@ -127,10 +127,11 @@ def layout(n: int, kinds=None) -> Layout:
     ]
 
     def index(keys):  # parameter number of each key, in the order of first appearance
-        order = {}
+        order: dict = {}
         return np.array([order.setdefault(key, len(order)) for key in keys])
 
-    first, count = {}, {}
+    first: dict = {}
+    count: dict = {}
     for k, s in enumerate(sig):
         first.setdefault(s, k)
         count[s] = count.get(s, 0) + 1

@@ -7,6 +7,7 @@ import math
 import time as _time
 import warnings
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -31,6 +32,9 @@ from .poles import pole_coefficients, torque_line
 from .spec import CPath, Method, MotionSpec
 from .spin import period_spec, spin_crossings, spin_motion
 from .summary import PlanSummary
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = ["Plan", "plan_motion", "plan_paper", "plan_turn", "ENCODER_ONLY_MIN_SPEED"]
 
@@ -260,7 +264,7 @@ def _finish(design, spec, motion, t0, optimiser=None, spin=None) -> Plan:
     if spec.method is not Method.POLYNOMIAL and not finite.all():
         raise _unbounded(spec, motion, traj, dyn, finite)
     peak = np.max(np.abs(dyn.tau[finite]), axis=0) if finite.any() else np.full(3, np.inf)
-    limits = {}
+    limits: dict[str, Any] = {}
     if spec.tau_max is not None:
         limits["tau_max"] = list(spec.tau_max)
         limits["tau_ok"] = bool(np.all(peak <= np.asarray(spec.tau_max)) and finite.all())
@@ -416,7 +420,7 @@ def plan_paper(
 
 def plan_turn(
     design: Design,
-    C,
+    C: ArrayLike,
     *,
     method: Method = Method.OPTIMAL,
     duration: float = 1.5,

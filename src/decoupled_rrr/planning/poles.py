@@ -146,8 +146,8 @@ def torque_line(summary: PlanSummary) -> str:
     rows = [(t, row) for t, row in zip(times, poles) if any(c > 0 for c in row)]
     vec = lambda row: f"[{', '.join(f'{c:.3g}' for c in row)}] N m s"  # noqa: E731
     if len(rows) > 3:  # a long motion: the largest c of each actuator over its crossings
-        poles = [f"up to {vec(np.max([r for _, r in rows], axis=0))} over {len(rows)} crossings"]
+        parts = [f"up to {vec(np.max([r for _, r in rows], axis=0))} over {len(rows)} crossings"]
     else:
-        poles = [f"{vec(row)} at t_s = {t:.4g} s" for t, row in rows]
+        parts = [f"{vec(row)} at t_s = {t:.4g} s" for t, row in rows]
     bounded = [f"peak |tau{i + 1}| = {v:.4g} N m" for i, v in enumerate(peaks) if math.isfinite(v)]
-    return "; ".join(["tau unbounded: |tau_i| ~ c/|t - t_s|, c = " + ", ".join(poles), *bounded])
+    return "; ".join(["tau unbounded: |tau_i| ~ c/|t - t_s|, c = " + ", ".join(parts), *bounded])

@@ -5,12 +5,16 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .. import checks
 from ..errors import InputError
 from .laws import PhiLaw, septic_law
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = ["Method", "Objective", "PathKind", "CPath", "MotionSpec", "load_spec", "MAX_SAMPLES"]
 
@@ -109,7 +113,7 @@ class CPath:
             raise InputError(f"circle radius must be >= 1e-06 m, got {self.radius:g}")
 
     @classmethod
-    def fixed(cls, C) -> CPath:
+    def fixed(cls, C: ArrayLike) -> CPath:
         return cls(kind=PathKind.FIXED, points=np.asarray(C, dtype=float)[None])
 
     @property
@@ -126,7 +130,7 @@ class CPath:
             return np.concatenate([[0.0], np.cumsum(lens) / lens.sum() * self.duration])
         return np.array([0.0, self.duration])
 
-    def arc_length(self, t):
+    def arc_length(self, t: ArrayLike) -> np.ndarray:
         """The arc length travelled along the path (m) and its first three time derivatives at times
         t (s); shape (4, N). From ``law`` when set, else the rest-to-rest Eq. 8 law of each piece."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
@@ -146,7 +150,7 @@ class CPath:
         s[0] += np.concatenate([[0.0], np.cumsum(lens)])[k]
         return s
 
-    def evaluate(self, t):
+    def evaluate(self, t: ArrayLike) -> np.ndarray:
         """C and its first three time derivatives at times t (s); shape (4, N, 2)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         out = np.zeros((4, len(t), 2))
@@ -155,7 +159,7 @@ class CPath:
             return out
         return self.geometry(t, self.arc_length(t))
 
-    def geometry(self, t, s) -> np.ndarray:
+    def geometry(self, t: ArrayLike, s: ArrayLike) -> np.ndarray:
         """C and its first K time derivatives (shape (K + 1, N, 2)) at times t (s, shape (N,)) where
         the arc length and its time derivatives are ``s`` (shape (K + 1, N), m, m/s, ..., K <= 4); a
         polyline's piece is the one holding t on the path's :meth:`bounds` (C rests at each vertex)."""
@@ -189,7 +193,7 @@ class CPath:
             out[i] = s[i][:, None] * e
         return out
 
-    def snap(self, t) -> np.ndarray:
+    def snap(self, t: ArrayLike) -> np.ndarray:
         """d^4 C / dt^4 at times t (s); shape (N, 2), m/s^4. At a knot of the law (a rest of C, a
         crossing) the snap jumps: this is its value on the piece that starts there."""
         t = np.atleast_1d(np.asarray(t, dtype=float))

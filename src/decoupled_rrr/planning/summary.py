@@ -24,13 +24,15 @@ import math
 import types
 import typing
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypeGuard
 
 import numpy as np
 
 from ..errors import InputError
 from ..files.units import Quantity, dataclass_keys
-from .fivebar import Crossing
+
+if TYPE_CHECKING:  # the planner's module, imported when a summary is read back (start-up stays fast)
+    from .fivebar import Crossing
 
 __all__ = ["PlanSummary", "SUMMARY_KEYS", "SUMMARY_FILE"]
 
@@ -154,7 +156,9 @@ class PlanSummary:
         """
         if not isinstance(data, dict):
             raise InputError(f"{where} must hold a JSON object")
-        hints = typing.get_type_hints(cls)
+        from .fivebar import Crossing
+
+        hints = typing.get_type_hints(cls, localns={"Crossing": Crossing})
         values = {}
         for f in dataclasses.fields(cls):
             if f.name in data:
@@ -182,6 +186,8 @@ def _crossing(value: Any, what: str) -> Crossing:
     modes = value.get("modes", [])
     if not (isinstance(modes, list) and all(_number(m) for m in modes)):
         raise InputError(f"{what}.modes must be a list of numbers, got {modes!r}")
+    from .fivebar import Crossing
+
     return Crossing(
         kind=value["kind"],
         time=float(value["time"]),
@@ -193,7 +199,7 @@ def _crossing(value: Any, what: str) -> Crossing:
     )
 
 
-def _number(v: Any) -> bool:
+def _number(v: Any) -> TypeGuard[float]:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
@@ -211,7 +217,7 @@ def _read(value: Any, kind: Any, what: str) -> Any:
             if not isinstance(value, list) or not all(v is None or _number(v) for v in value):
                 raise InputError(f"{what} must be a list of numbers, got {value!r}")
             return [math.inf if v is None else float(v) for v in value]
-        if item is Crossing:
+        if getattr(item, "__qualname__", "") == "Crossing":  # planning.fivebar.Crossing
             if not isinstance(value, list):
                 raise InputError(f"{what} must be a list of objects with a kind and a numeric time")
             return [_crossing(c, what) for c in value]
@@ -234,7 +240,7 @@ _NAMES = {float: "a number", int: "a whole number", bool: "true or false", str: 
 
 
 def _keys(rows: list[tuple[str, ...]]) -> tuple[Quantity, ...]:
-    return tuple(Quantity(*r[:3], r[3] if len(r) > 3 else "", "", SUMMARY_FILE) for r in rows)
+    return tuple(Quantity(r[0], r[1], r[2], r[3] if len(r) > 3 else "", "", SUMMARY_FILE) for r in rows)
 
 
 SUMMARY_KEYS: tuple[Quantity, ...] = (

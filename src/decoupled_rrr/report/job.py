@@ -36,6 +36,7 @@ import sys
 import time as _time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -44,11 +45,15 @@ from ..errors import InputError
 from ..files.atomic import atomic_dir, atomic_write_text
 from ..files.json_io import json_ready, write_json
 from ..files.units import JSON_KEYS
-from ..planning import CPath, Method, MotionSpec, plan_motion, plan_paper
+from ..planning import CPath, Method, MotionSpec, Plan, plan_motion, plan_paper
 from ..planning.summary import SUMMARY_KEYS as PLAN_KEYS
-from ..singularities import full_rotation, orientation_singularities
+from ..singularities import FullRotation, OrientationSingularities, full_rotation, orientation_singularities
 from . import summary as _summary
 from .real_robot import RealRobotRuns
+
+if TYPE_CHECKING:
+    from ..figures.animation import AnimationResult
+    from ..figures.workspace import Workspace
 
 __all__ = [
     "ReproduceResult",
@@ -134,12 +139,14 @@ class _Run:
         self.plans: dict = {}
         self.sims: dict = {}
         self.sim_skipped: str | None = None
-        self.sing = None
-        self.fullrot = None
-        self.fivebar = None  # the five-bar crossing plan (FIVEBAR_SPEC), or None with fivebar_skipped
+        self.sing: OrientationSingularities | None = None
+        self.fullrot: FullRotation | None = None
+        self.fivebar: Plan | None = (
+            None  # the five-bar crossing plan (FIVEBAR_SPEC), or None with fivebar_skipped
+        )
         self.fivebar_skipped: str | None = None
-        self.workspace = None  # figures.workspace.Workspace of fig_workspace
-        self.animation = None
+        self.workspace: Workspace | None = None  # of fig_workspace
+        self.animation: AnimationResult | None = None
         self.summary: dict = {}
 
     def add(self, paths) -> None:

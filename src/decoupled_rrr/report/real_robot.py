@@ -10,9 +10,9 @@ controllers feedforward, joint PD and computed torque (``docs/control.md``). The
 The runs take ~0.25-0.35 s of CPU each, so :class:`RealRobotRuns` starts them in a pool of worker
 processes as soon as the plans exist and collects them after the figures: they overlap with the
 rest of ``reproduce``. The pool leaves the job's own process a core (one worker on two cores, two
-from three up): on the 2-core machine this was measured fastest, the figures being the longer path. The workers are forked from a fresh forkserver (never from the
-job's own process, which may hold threads), receive the plans once (initializer), and each task
-is (plan, controller, seed).
+from three up): on the 2-core machine this was measured fastest, the figures being the longer path.
+The workers are forked from a fresh forkserver (never from the job's own process, which may hold
+threads), receive the plans once (initializer), and each task is (plan, controller, seed).
 """
 
 from __future__ import annotations
@@ -47,12 +47,12 @@ def _init(design, plans) -> None:
 
 def _run(key: str, kind: str, seed: int) -> dict:
     from ..simulation.closed_loop import run_closed_loop
-    from ..simulation.conditions import Conditions, ControllerSpec
+    from ..simulation.conditions import Conditions, ControllerKind, ControllerSpec
 
     trajectory, tau = _WORKER["plans"][key]
     cpu = _time.process_time()
     r = run_closed_loop(
-        _WORKER["design"], trajectory, tau, ControllerSpec(kind=kind), Conditions(), seed=seed
+        _WORKER["design"], trajectory, tau, ControllerSpec(kind=ControllerKind(kind)), Conditions(), seed=seed
     )
     row = r.row()
     row.update(
@@ -67,13 +67,13 @@ def _run(key: str, kind: str, seed: int) -> dict:
 
 def _defaults() -> dict:
     from ..simulation.closed_loop import GOAL_TOLERANCE
-    from ..simulation.conditions import Conditions, ControllerSpec
+    from ..simulation.conditions import Conditions, ControllerKind, ControllerSpec
 
     return {
         "conditions": Conditions().as_dict(),
         "goal_tolerance": GOAL_TOLERANCE,
         "goal_tolerance_deg": math.degrees(GOAL_TOLERANCE),
-        "controllers": {kind: ControllerSpec(kind=kind).as_dict() for kind, _ in CONTROLLERS},
+        "controllers": {kind: ControllerSpec(kind=ControllerKind(kind)).as_dict() for kind, _ in CONTROLLERS},
     }
 
 
@@ -90,7 +90,7 @@ class RealRobotRuns:
         self.skipped = skipped
         # the job's own process keeps a core for the figures: two workers from three cores up, else one
         self.workers = max(1, min(2, (os.cpu_count() or 2) - 1)) if workers is None else int(workers)
-        self.pool = None
+        self.pool: ProcessPoolExecutor | None = None
         self.futures: list = []
         self.tic = 0.0
         self.thread: threading.Thread | None = None
@@ -117,13 +117,13 @@ class RealRobotRuns:
             ctx.set_forkserver_preload(
                 ["decoupled_rrr.simulation.closed_loop", "decoupled_rrr.report.real_robot"]
             )
-            self.pool = ProcessPoolExecutor(
+            self.pool = pool = ProcessPoolExecutor(
                 max_workers=max(1, min(self.workers, len(tasks))),
                 mp_context=ctx,
                 initializer=_init,
                 initargs=(self.design, payload),
             )
-            self.futures = [self.pool.submit(_run, *task) for task in tasks]
+            self.futures = [pool.submit(_run, *task) for task in tasks]
         except BaseException as exc:  # reported by collect()
             self.error = exc
 
@@ -132,6 +132,7 @@ class RealRobotRuns:
         if self.skipped is not None:
             return {"ran": False, "skipped_reason": self.skipped, "seeds": [], **_defaults_or_empty()}
         try:
+            assert self.thread is not None  # start() ran: a run that is not skipped is started first
             self.thread.join()
             if self.error is not None:
                 raise self.error

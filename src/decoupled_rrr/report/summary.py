@@ -60,7 +60,7 @@ def robot_poses(run):
             np.array([run.C[0], run.C[1], PAPER_START_POSE[2]]),
         )
     ]
-    for k, (phi, q13) in enumerate(zip(run.sing.phi, run.sing.q13)):
+    for k, (phi, q13) in enumerate(zip(run.sing.phi, run.sing.q13, strict=True)):
         out.append(
             (
                 f"robot_singular_{k + 1}",
@@ -75,7 +75,10 @@ def run_outcome(details: dict, crossings_made: bool) -> str:
     """What a MuJoCo run did, in words and in the report's units (deg, s)."""
     planned, made = details.get("planned_flips", []), details.get("simulated_flips", [])
     if crossings_made:
-        return f"crossed both singularities as planned ({len(made)} platform-mode flips, at the planned instants)"
+        return (
+            f"crossed both singularities as planned ({len(made)} platform-mode flips, "
+            "at the planned instants)"
+        )
     parts = []
     if not details.get("completed", True):
         parts.append("MuJoCo stopped on a diverging state")
@@ -123,7 +126,7 @@ def _pole_strength(plan) -> list[dict]:
     ``Plan.pole_coefficients``) and |tau_3| |t - t_s| on the nearest samples, which tends to c_3."""
     t, tau = plan.trajectory.time, plan.dynamics.tau[:, 2]
     out = []
-    for ts, c in zip(plan.pole_times, plan.pole_coefficients):
+    for ts, c in zip(plan.pole_times, plan.pole_coefficients, strict=True):
         k0 = int(np.argmin(np.abs(t - ts)))
         rows = []
         for k in (k0 - 8, k0 - 4, k0 - 2, k0 - 1, k0 + 1, k0 + 2, k0 + 4, k0 + 8):
@@ -247,10 +250,12 @@ def _simulation_summary(run) -> dict:
     bad1 = not runs["case1_clipped"]["crossings_made"]
     c1 = runs["case1_clipped"]
     verdict = (
-        f"Case 2 {'crosses both singularities and completes the turn' if ok2 else 'does not track its plan'} in MuJoCo "
-        f"on its planned torques alone (peak φ error {num(runs['case2_feedforward']['peak_phi_error_deg'], 2)}°); "
+        f"Case 2 {'crosses both singularities and completes the turn' if ok2 else 'does not track its plan'} "
+        "in MuJoCo on its planned torques alone "
+        f"(peak φ error {num(runs['case2_feedforward']['peak_phi_error_deg'], 2)}°); "
         f"the optimised plan {'does too' if okopt else 'does not'} "
-        f"(peak φ error {num(runs['optimal_feedforward']['peak_phi_error_deg'], 2)}°); Case 1, its torques clipped, "
+        f"(peak φ error {num(runs['optimal_feedforward']['peak_phi_error_deg'], 2)}°); "
+        "Case 1, its torques clipped, "
         + (
             run_outcome(c1["details"], False).replace("lost the motion: ", "loses the motion: ")
             if bad1

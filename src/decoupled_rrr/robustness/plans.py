@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -12,6 +13,12 @@ from ..errors import InputError
 from ..files.plans import read_plan
 from ..planning.fivebar import FIVE_BAR
 from .seeding import plan_digest
+
+if TYPE_CHECKING:
+    from collections.abc import Iterable
+
+    from ..design import Design
+    from ..trajectory import Trajectory
 
 __all__ = ["StudyPlan", "load_plans", "check_designs"]
 
@@ -45,12 +52,12 @@ class StudyPlan:
 
     name: str
     folder: Path
-    trajectory: object
+    trajectory: Trajectory
     tau: np.ndarray
     crossings: tuple
     method: str
     digest: str
-    design: object = None
+    design: Design | None = None
     fivebar_crossings: tuple = ()
 
     def describe(self) -> dict:
@@ -65,7 +72,7 @@ class StudyPlan:
         }
 
 
-def load_plans(folders) -> tuple[StudyPlan, ...]:
+def load_plans(folders: Iterable[str | os.PathLike]) -> tuple[StudyPlan, ...]:
     """Read plan folders (``decoupled-rrr plan --output DIR``) for a study.
 
     Refuses (:class:`InputError`, naming the folder) none at all, the same folder twice, a plan
@@ -75,7 +82,7 @@ def load_plans(folders) -> tuple[StudyPlan, ...]:
     folders = [Path(f) for f in folders]
     if not folders:
         raise InputError("a robustness study needs at least one plan folder (--plan DIR)")
-    seen = {}
+    seen: dict[str, Path] = {}
     for f in folders:
         key = os.path.realpath(f)
         if key in seen:

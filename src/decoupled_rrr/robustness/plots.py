@@ -7,7 +7,13 @@ against its table: bars ``success:PLAN:CONTROLLER``, lines ``median:PLAN:CONTROL
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    import pandas as pd
+    from matplotlib.figure import Figure
 
 __all__ = ["plot_success", "plot_envelopes"]
 
@@ -23,7 +29,7 @@ def _figure(size):
     return fig
 
 
-def plot_success(summary: dict):
+def plot_success(summary: dict) -> Figure:
     """Success rate per controller, one bar per plan, with the one-sided 95 % lower bound on the
     success rate (1 - ``p_fail_upper_95``) as a black tick; returns a Figure.
 
@@ -72,7 +78,7 @@ def plot_success(summary: dict):
     return fig
 
 
-def plot_envelopes(envelopes, crossings: dict, fivebar: dict | None = None):
+def plot_envelopes(envelopes: pd.DataFrame, crossings: dict, fivebar: dict | None = None) -> Figure:
     """|phi - phi_ref| over time: a panel per plan (rows) and controller (columns), with the median
     (solid) and the maximum (dashed) over the seeds and the planned crossing instants (vertical
     lines: leg 3's dotted, the five-bar's dash-dotted); log scale over at most 1 / FLOOR of range.

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -33,6 +34,13 @@ from ..sweep.store import write_parquet
 from .plots import plot_envelopes, plot_success
 from .stats import envelope, summarise
 from .task import RUN_COLUMNS
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    import pandas as pd
+
+    from .plans import StudyPlan
 
 __all__ = [
     "OUTPUT_FILES",
@@ -118,7 +126,12 @@ def clear_stale(output: Path, study_hash: str) -> list[str]:
     return removed
 
 
-def runs_table(results: dict, items, plans, controllers):
+def runs_table(
+    results: dict,
+    items: Sequence[tuple[int, int, int, int]],
+    plans: Sequence[StudyPlan],
+    controllers: Sequence[ControllerSpec],
+) -> tuple[pd.DataFrame, list[tuple[np.ndarray, np.ndarray]]]:
     """``runs.parquet`` (a DataFrame, rows by plan, controller, seed) and each row's series.
 
     ``results`` maps each item ``(plan index, controller index, first seed, end seed)`` to its
@@ -127,7 +140,8 @@ def runs_table(results: dict, items, plans, controllers):
     """
     import pandas as pd
 
-    frames, series = [], []
+    frames: list = []
+    series: list[tuple[np.ndarray, np.ndarray]] = []
     for item in sorted(items):
         p, c, _, _ = item
         res = results[item]
@@ -163,7 +177,7 @@ def runs_table(results: dict, items, plans, controllers):
     return runs, series
 
 
-def envelope_table(runs, series):
+def envelope_table(runs: pd.DataFrame, series: Sequence[tuple[np.ndarray, np.ndarray]]) -> pd.DataFrame:
     """``envelopes.parquet`` as a DataFrame: per (plan, controller) of ``runs`` (in order) the
     :func:`~.stats.envelope` of its rows' series."""
     import pandas as pd
@@ -172,7 +186,7 @@ def envelope_table(runs, series):
     keys = list(dict.fromkeys(zip(runs["plan"], runs["controller"], strict=True)))
     plan_col, ctrl_col = runs["plan"].to_numpy(), runs["controller"].to_numpy()
     for plan, ctrl in keys:
-        rows = np.flatnonzero((plan_col == plan) & (ctrl_col == ctrl))
+        rows = np.flatnonzero((plan_col == plan) & (ctrl_col == ctrl)).tolist()
         t, med, mx, count = envelope([series[r][0] for r in rows], [series[r][1] for r in rows])
         frames.append(
             pd.DataFrame(

@@ -9,23 +9,32 @@ repeats the runs of a smaller one.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ..sweep.store import digest
 
+if TYPE_CHECKING:
+    from collections.abc import Iterable
+
+    from numpy.typing import ArrayLike
+
+    from ..trajectory import Trajectory
+
 __all__ = ["plan_digest", "run_seed", "run_seeds"]
 
 
-def plan_digest(trajectory, tau) -> str:
+def plan_digest(trajectory: Trajectory, tau: ArrayLike) -> str:
     """SHA-256 (hex) of a plan's samples: time (N,), x, xd, xdd, xddd (N, 3; xddd if present) and
     the planned torques ``tau`` (N, 3), as float64 arrays."""
-    arrays = [trajectory.time, trajectory.x, trajectory.xd, trajectory.xdd]
+    arrays: list[ArrayLike] = [trajectory.time, trajectory.x, trajectory.xd, trajectory.xdd]
     arrays.append(np.zeros((0, 3)) if trajectory.xddd is None else trajectory.xddd)
     arrays.append(tau)
     return digest("plan", *(np.asarray(a, dtype=np.float64) for a in arrays))
 
 
-def run_seeds(master: int, indices) -> np.ndarray:
+def run_seeds(master: int, indices: Iterable[int]) -> np.ndarray:
     """Seeds (int64 >= 0, shape (len(indices),)) of robots ``indices`` under master seed ``master``."""
     out = [
         np.random.SeedSequence(int(master), spawn_key=(int(i),)).generate_state(1, np.uint64)[0]

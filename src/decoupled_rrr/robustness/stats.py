@@ -2,7 +2,14 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    import pandas as pd
 
 __all__ = ["clopper_pearson_upper", "summarise", "envelope", "SUMMARY_QUANTITIES"]
 
@@ -48,7 +55,7 @@ def _spread(values) -> dict:
     return {"median": float(np.median(v)), "p95": float(np.percentile(v, 95)), "max": float(np.max(v))}
 
 
-def summarise(runs) -> dict:
+def summarise(runs: pd.DataFrame) -> dict:
     """Per plan and per controller (in order of first appearance) the study's numbers.
 
     Parameters
@@ -102,7 +109,9 @@ def summarise(runs) -> dict:
     return out
 
 
-def envelope(times, errors) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def envelope(
+    times: Sequence[np.ndarray], errors: Sequence[np.ndarray]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Median and maximum over runs of |phi - phi_ref| at each control instant.
 
     Parameters

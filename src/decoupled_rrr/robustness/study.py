@@ -7,6 +7,7 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..design import PAPER_DESIGN, Design, design_to_toml
 from ..display import html_table, short_repr
@@ -19,6 +20,9 @@ from .results import clear_stale, result_rows, runs_table, write_outputs
 from .seeding import run_seeds
 from .spec import RobustnessSpec
 from .task import PART_COLUMNS, run_part
+
+if TYPE_CHECKING:
+    from collections.abc import Iterable
 
 __all__ = ["STUDY_VERSION", "DEFAULT_CHUNK", "RobustnessResult", "run_robustness", "simulation_code_digest"]
 
@@ -78,7 +82,7 @@ class RobustnessResult:
 
 def run_robustness(
     spec: RobustnessSpec,
-    plans,
+    plans: Iterable[str | os.PathLike | StudyPlan],
     output: str | os.PathLike,
     *,
     design: Design = PAPER_DESIGN,

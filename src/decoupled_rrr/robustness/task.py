@@ -3,8 +3,18 @@
 from __future__ import annotations
 
 import time as _time
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from numpy.typing import ArrayLike
+
+    from ..design import Design
+    from ..simulation.conditions import Conditions, ControllerSpec
+    from ..trajectory import Trajectory
 
 __all__ = ["RUN_COLUMNS", "PART_COLUMNS", "run_part"]
 
@@ -33,7 +43,15 @@ PART_COLUMNS = RUN_COLUMNS + ("time", "phi_error")
 (rad) there, as list cells of shape (M_r,)."""
 
 
-def run_part(design, trajectory, tau, controller, conditions, seeds, rng_seeds) -> dict:
+def run_part(
+    design: Design,
+    trajectory: Trajectory,
+    tau: ArrayLike,
+    controller: ControllerSpec,
+    conditions: Conditions,
+    seeds: Sequence[int],
+    rng_seeds: Sequence[int],
+) -> dict:
     """Closed-loop runs of one plan and controller, one per seed.
 
     Parameters
@@ -59,8 +77,8 @@ def run_part(design, trajectory, tau, controller, conditions, seeds, rng_seeds) 
     from ..simulation.closed_loop import run_closed_loop
 
     tic = _time.perf_counter()
-    cols = {c: [] for c in PART_COLUMNS}
-    for index, seed in zip(seeds, rng_seeds):
+    cols: dict[str, Any] = {c: [] for c in PART_COLUMNS}
+    for index, seed in zip(seeds, rng_seeds, strict=True):
         r = run_closed_loop(design, trajectory, tau, controller, conditions, seed=int(seed))
         values = {
             "seed": int(index),

@@ -4,12 +4,17 @@ state, the loop-closure error and the KKT inverse dynamics."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..design import Design
 from .mjcf import assembly_angles
 from .settings import ACTUATED, SITES, import_mujoco
+
+if TYPE_CHECKING:
+    import mujoco
+    from numpy.typing import ArrayLike
 
 __all__ = ["assembled_state", "closure_errors", "KKTTorques", "kkt_torques", "site_ids"]
 
@@ -57,7 +62,9 @@ def _task_and_constraint(model, data, sites):
     return Jc, Jcd, Jt, Jtd
 
 
-def assembled_state(model, data, design: Design, x, xd):
+def assembled_state(
+    model: mujoco.MjModel, data: mujoco.MjData, design: Design, x: ArrayLike, xd: ArrayLike
+) -> tuple[np.ndarray, np.ndarray]:
     """Set ``data`` to the assembled state at pose ``x`` with platform twist ``xd``.
 
     Joint angles come from the inverse geometry; joint RATES from MuJoCo's Jacobians alone:
@@ -77,7 +84,7 @@ def assembled_state(model, data, design: Design, x, xd):
     return data.qpos.copy(), data.qvel.copy()
 
 
-def closure_errors(model, data) -> np.ndarray:
+def closure_errors(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     """Distances (m) between the two pairs of connect sites, shape (2,): |leg2_end - C|, |leg3_end - B3|."""
     s = site_ids(model)
     xp = data.site_xpos
@@ -111,7 +118,9 @@ class KKTTorques:
     residual: float
 
 
-def kkt_torques(model, data, design: Design, x, xd, xdd) -> KKTTorques:
+def kkt_torques(
+    model: mujoco.MjModel, data: mujoco.MjData, design: Design, x: ArrayLike, xd: ArrayLike, xdd: ArrayLike
+) -> KKTTorques:
     """Torques implied by MuJoCo's own model at a regular state, by one KKT solve.
 
     With M = ``mj_fullM`` (7 x 7), c = ``qfrc_bias`` (Coriolis, centrifugal; gravity is normal to

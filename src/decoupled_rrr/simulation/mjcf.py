@@ -97,7 +97,7 @@ def build_mjcf(
     >>> round(float(m.body_subtreemass[0]), 12)   # 6 links of 1 kg and a 0.5 kg platform
     6.5
     """
-    pose = PAPER_START_POSE if pose is None else pose
+    pose = np.asarray(PAPER_START_POSE if pose is None else pose, dtype=float)
     qa = assembly_angles(design, pose)
     timestep = float(timestep)
     if not (timestep > 0 and math.isfinite(timestep)):

@@ -5,6 +5,7 @@ piecewise polynomials in time that tabulate them (a uniform grid by one matrix p
 from __future__ import annotations
 
 import math
+from typing import Protocol
 
 import numpy as np
 
@@ -14,6 +15,7 @@ from ..trajectory import Trajectory
 from .settings import ACTUATED, Interpolation
 
 __all__ = [
+    "Interpolant",
     "Hermite",
     "checked_torques",
     "torque_interpolant",
@@ -34,6 +36,15 @@ _QUINTIC = np.array(
         [-6, -3, -0.5, 6, -3, 0.5],
     ]
 )
+
+
+class Interpolant(Protocol):
+    """Samples of time interpolated: ``f(t)``, shape t.shape + (k,), and ``f.grid(start, step, count)``
+    at t_j = start + j step, shape (count, k); t clipped to the samples."""
+
+    def __call__(self, t: np.ndarray) -> np.ndarray: ...
+
+    def grid(self, start: float, step: float, count: int) -> np.ndarray: ...
 
 
 class _Piecewise:
@@ -193,7 +204,7 @@ def checked_torques(trajectory: Trajectory, tau, torque_limit: float | None):
     return tau, torque_limit
 
 
-def torque_interpolant(time, tau, interpolation: Interpolation):
+def torque_interpolant(time: np.ndarray, tau: np.ndarray, interpolation: Interpolation) -> Interpolant:
     """``tau_of``: the planned torque (N m), ``tau_of(t)`` at times t, shape t.shape + (3,), and
     ``tau_of.grid(start, step, count)`` on a uniform grid, shape (count, 3); t clipped to the samples.
 

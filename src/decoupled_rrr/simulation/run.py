@@ -12,7 +12,6 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -27,6 +26,7 @@ from .mjcf import build_mjcf, compiled_model
 from .recording import Recording, record
 from .reference import (
     Hermite,
+    Interpolant,
     checked_torques,
     feedback_torques,
     joint_reference,
@@ -73,7 +73,7 @@ class _Setup:
     lim: float
     interpolation: Interpolation
     hold: ControlHold
-    tau_of: Callable
+    tau_of: Interpolant
     motion: Hermite
     planned: PlannedSamples
 
@@ -313,6 +313,7 @@ def _from_plan(plan, design: Design | None, refs):
     from ..files.plans import PlanFiles
     from ..planning.plan import Plan
 
+    own: Design | None
     if isinstance(plan, Plan):
         own, where = plan.design, "the plan"
         tr, tau, motion = (

@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import enum
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from types import ModuleType
 
 __all__ = [
     "Integrator",
@@ -77,7 +81,7 @@ class Interpolation(str, enum.Enum):
     LINEAR = "linear"  # no overshoot (for clipped or spiky torques)
 
 
-def import_mujoco():
+def import_mujoco() -> ModuleType:
     """The ``mujoco`` module, imported on first use; ImportError naming the ``sim`` extra without it."""
     try:
         import mujoco

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -14,6 +14,8 @@ from .sampling import make_design
 from .settings import PARAMETERS, TorqueSettings
 
 if TYPE_CHECKING:
+    from collections.abc import Sequence
+
     from numpy.typing import ArrayLike
 
 __all__ = [
@@ -66,7 +68,7 @@ large temporaries cost page faults); 2-3x faster than one call over a 256 x 1024
 def evaluate_points(
     params: ArrayLike,
     points: ArrayLike,
-    working: tuple[int, int, int] = (1, -1, 1),
+    working: Sequence[int] = (1, -1, 1),
     *,
     fivebar_tol: float = FIVEBAR_TOL,
 ) -> RotationVerdicts:
@@ -107,16 +109,18 @@ def evaluate_points(
     return v
 
 
-def evaluate_chunk(params, points, working, fivebar_tol: float, design_start: int) -> dict:
+def evaluate_chunk(
+    params: ArrayLike, points: ArrayLike, working: tuple[int, int, int], fivebar_tol: float, design_start: int
+) -> dict:
     """One geometric Dask task: per-design reductions over a block of points.
 
     Returns a dict of columns, each of shape (D,): ``design`` (global index), point counts
     (``n_points``, ``n_reach``, ``n_full``, ``n_mode_pos`` / ``n_mode_neg``: points in each
     five-bar assembly mode, ``n_full_pos`` / ``n_full_neg``: those where moreover the platform turns
-    fully, leg 3's margin > 0, as ``figures.workspace.Workspace.full_rotation``) and minima over the block (``type1_margin``, ``type1_sine``,
-    ``fivebar_sine`` = min |sin(A1C, A2C)|, ``leg3_margin``). Sums and minima combine exactly, so
-    the assembled table does not depend on the chunking. The kernel runs on sub-blocks of about
-    :data:`_BLOCK` elements.
+    fully, leg 3's margin > 0, as ``figures.workspace.Workspace.full_rotation``) and minima over the
+    block (``type1_margin``, ``type1_sine``, ``fivebar_sine`` = min |sin(A1C, A2C)|, ``leg3_margin``).
+    Sums and minima combine exactly, so the assembled table does not depend on the chunking. The
+    kernel runs on sub-blocks of about :data:`_BLOCK` elements.
     """
     params = np.atleast_2d(np.asarray(params, dtype=float))
     points = np.asarray(points, dtype=float).reshape(-1, 2)
@@ -154,7 +158,9 @@ def evaluate_chunk(params, points, working, fivebar_tol: float, design_start: in
     return out
 
 
-def torque_chunk(base: Design, params, indices, selected, settings: TorqueSettings) -> dict:
+def torque_chunk(
+    base: Design, params: ArrayLike, indices: ArrayLike, selected: ArrayLike, settings: TorqueSettings
+) -> dict:
     """One torque Dask task: the reference turn at every selected point, for each design.
 
     For each design (row of ``params``, global index in ``indices``) and each selected point C,
@@ -166,8 +172,9 @@ def torque_chunk(base: Design, params, indices, selected, settings: TorqueSettin
     from ..planning import Method, plan_turn  # lazily: planning loads scipy (about 0.5 s)
 
     tic = time.perf_counter()
+    indices = np.asarray(indices)
     n = len(indices)
-    out = {
+    out: dict[str, Any] = {
         "design": np.asarray(indices, dtype=np.int64),
         "torque_ok": np.zeros(n, dtype=bool),
         "peak_tau": np.full(n, np.nan),
@@ -197,12 +204,12 @@ def torque_chunk(base: Design, params, indices, selected, settings: TorqueSettin
         except InputError as exc:
             out["torque_error"][k] = f"{type(exc).__name__}: {exc}"[:300]
             continue
-        peaks = np.asarray(peaks)
-        per_point = peaks.max(1)
+        grid = np.asarray(peaks)  # (points, 3)
+        per_point = grid.max(1)
         out["torque_ok"][k] = True
         out["peak_tau"][k] = per_point.max()
         for i in range(3):
-            out[f"peak_tau_{i + 1}"][k] = peaks[:, i].max()
+            out[f"peak_tau_{i + 1}"][k] = grid[:, i].max()
         out["peak_tau_point"][k] = int(np.argmax(per_point))
         out["torque_unbounded"][k] = unbounded
     out["seconds"] = time.perf_counter() - tic

@@ -10,6 +10,9 @@ from .sampling import design_row
 from .settings import PARAMETERS, SamplingMethod
 
 if TYPE_CHECKING:
+    import pandas as pd
+    from matplotlib.figure import Figure
+
     from .spec import SweepSpec
 
 __all__ = ["plot_slice", "plot_pareto", "axis_label", "MEANING"]
@@ -69,7 +72,7 @@ def _figure(size=(6.4, 4.8)):
     return fig
 
 
-def plot_slice(spec: SweepSpec, table, p: str, q: str):
+def plot_slice(spec: SweepSpec, table: pd.DataFrame, p: str, q: str) -> Figure:
     """2-D slice of the solution region over parameters p and q; returns a matplotlib Figure.
 
     For a grid sampling the other swept parameters are held at the level nearest their base value
@@ -113,7 +116,7 @@ def plot_slice(spec: SweepSpec, table, p: str, q: str):
     return fig
 
 
-def plot_pareto(table):
+def plot_pareto(table: pd.DataFrame) -> Figure:
     """Workspace fraction with full rotation against peak |tau|, with the Pareto front; a Figure.
 
     The front is the line with ``gid='pareto'``; every design with a plan is a grey dot. The torque

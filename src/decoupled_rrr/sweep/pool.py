@@ -9,7 +9,8 @@ Ctrl-C that came meanwhile is delivered then, not lost (ignoring it in the drive
 interrupt that came during the spawn, and the sweep ran on). On the interrupt
 :func:`terminate_pool` cancels what is queued, terminates the workers, waits for them a bounded
 time (then kills them) and ends the pool's manager thread (even one waiting for the rest of a result
-that a stopped worker left half-written), so that the process exits in a second or two. Chunk parts already written stay, so a rerun resumes.
+that a stopped worker left half-written), so that the process exits in a second or two. Chunk parts
+already written stay, so a rerun resumes.
 """
 
 from __future__ import annotations
@@ -50,11 +51,11 @@ def _sigint_held():
         finally:
             signal.pthread_sigmask(signal.SIG_SETMASK, old)
         return
-    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, old)
+        signal.signal(signal.SIGINT, handler)
 
 
 def spawn_pool(workers: int | None):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -15,6 +16,9 @@ from .plots import plot_pareto, plot_slice
 from .sampling import make_design
 from .settings import PARAMETERS, Eligibility, Ranking, TorqueSettings
 from .store import digest, write_parquet
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = [
     "pareto_front",
@@ -44,7 +48,7 @@ AREA_COLUMNS = (
 _MINIMA = ("type1_margin", "type1_sine", "fivebar_sine", "leg3_margin")
 
 
-def pareto_front(fraction, peak) -> np.ndarray:
+def pareto_front(fraction: ArrayLike, peak: ArrayLike) -> np.ndarray:
     """Indices of the non-dominated designs (maximise ``fraction``, minimise ``peak``), by peak.
 
     NaN peaks are ignored. A design is dominated if another has fraction >= and peak <= with one

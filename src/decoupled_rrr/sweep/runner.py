@@ -8,6 +8,7 @@ import sys
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -43,7 +44,7 @@ class Runner:
         self.workers = workers
         self.client = None
         self.pool = None
-        self._futures = []
+        self._futures: list = []
         if scheduler not in LOCAL_SCHEDULERS:
             try:
                 from distributed import Client
@@ -157,8 +158,8 @@ class Stage:
         self.items, self.name, self.rows, self.task = list(items), name, rows, task
         self.index = {item: i for i, item in enumerate(self.items)}
         self._meta = meta
-        self.results = {}
-        self.computed = []  # the items computed (not read back) by run, in the order they finished
+        self.results: dict = {}
+        self.computed: list = []  # the items computed (not read back) by run, in the order they finished
 
     def meta(self, item) -> dict:
         return {"kind": self.kind, "hash": self.digest, **self._meta(item)}
@@ -178,7 +179,12 @@ class Stage:
         todo = missing[: int(min(len(missing), budget[0]))]
         budget[0] -= len(todo)
         keys = {f"{self.label}-{self.kind}-{self.digest[:12]}-{self.index[item]}": item for item in todo}
-        stats = {"total": len(self.items), "reused": len(self.results), "computed": 0, "task_seconds": 0.0}
+        stats: dict[str, Any] = {
+            "total": len(self.items),
+            "reused": len(self.results),
+            "computed": 0,
+            "task_seconds": 0.0,
+        }
 
         def on_result(key, res):
             item = keys[key]

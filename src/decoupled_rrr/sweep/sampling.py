@@ -11,6 +11,8 @@ from ..design import Design
 from .settings import PARAMETERS, SamplingMethod, Workspace, WorkspaceShape
 
 if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
     from .spec import SweepSpec
 
 __all__ = [
@@ -28,7 +30,7 @@ def design_row(design: Design) -> np.ndarray:
     return np.array([design.R, *design.L1, *design.L2, design.xO2, design.xO3, design.yO3], dtype=float)
 
 
-def make_design(base: Design, row) -> Design:
+def make_design(base: Design, row: ArrayLike) -> Design:
     """``base`` with its geometric parameters replaced by ``row`` (shape (10,), m).
 
     The platform keeps its mass, centre-of-mass ratio and inertia about its own centre of mass
@@ -41,7 +43,7 @@ def make_design(base: Design, row) -> Design:
     >>> round(make_design(PAPER_DESIGN, [0.2, *design_row(PAPER_DESIGN)[1:]]).Ip, 6)  # 0.00045 + 0.5 * 0.1^2
     0.00545
     """
-    r = [float(v) for v in row]
+    r = [float(v) for v in np.asarray(row, dtype=float)]
     same = (
         {"Ip": base.Ip} if r[0] == base.R else {"Ip_com": max(base.Ip_com, 0.0)}
     )  # a body of the same inertia
@@ -58,6 +60,7 @@ def sample_designs(spec: SweepSpec) -> np.ndarray:
     base = design_row(spec.base)
     s = spec.sampling
     if s.method is SamplingMethod.LIST:
+        assert spec.sample is not None  # a list sampling has its [sample] table (parse_spec)
         n = len(spec.sample[0][1])
         out = np.tile(base, (n, 1))
         for name, vals in spec.sample:
@@ -78,6 +81,7 @@ def sample_designs(spec: SweepSpec) -> np.ndarray:
         out[:, idx] = u
         return out
     d = len(idx)
+    assert s.n is not None  # random and LHS samplings have their n (parse_spec)
     if s.method is SamplingMethod.RANDOM:
         u = np.random.default_rng(s.seed).random((s.n, d))
     else:
@@ -138,7 +142,7 @@ def workspace_size(ws: Workspace) -> tuple[int, bool]:
     return int(math.pi * r * r) + max(8, math.ceil(2 * math.pi * r)), False
 
 
-def select_points(points, k: int) -> np.ndarray:
+def select_points(points: ArrayLike, k: int) -> np.ndarray:
     """k workspace points spread over it: indices, shape (k,), by farthest-point sampling.
 
     The first is the point nearest the centroid; each next one is the farthest from those chosen

@@ -1,4 +1,5 @@
-"""The sweep spec: :class:`SweepSpec` and its TOML reader (on :class:`~decoupled_rrr.files.toml_schema.Table`)."""
+"""The sweep spec: :class:`SweepSpec` and its TOML reader (on
+:class:`~decoupled_rrr.files.toml_schema.Table`)."""
 
 from __future__ import annotations
 
@@ -243,7 +244,7 @@ def _parse_sampling(t: Table, ranges, has_sample: bool) -> Sampling:
         n = t.integer("n", minimum=1, maximum=MAX_DESIGNS)
     elif t.has("n"):
         t.fail("n", f"applies to methods 'random' and 'lhs', not {method.value!r}")
-    levels = ()
+    levels: tuple[tuple[str, int], ...] = ()
     if method is SamplingMethod.GRID:
         names = [r[0] for r in ranges]
         if isinstance(t.raw("levels", 5), dict):
@@ -304,7 +305,8 @@ def _too_many(t: Table, res: float, n: int, exact: bool, cap: int):
     t.fail(
         "resolution",
         f"= {res:g} m gives {'' if exact else 'about '}{n:,} workspace points, more than the limit "
-        f"of {cap:,}: use a coarser resolution, or raise {t.name('max_points')} if you have the memory and time",
+        f"of {cap:,}: use a coarser resolution, or raise {t.name('max_points')} if you have the memory "
+        "and time",
     )
 
 
