@@ -101,7 +101,7 @@ show(plots.phi_figure(plan, title="my design: platform angle"))
 try:
     from decoupled_rrr import simulation
 
-    simulation._mujoco()
+    simulation.import_mujoco()
 except ImportError as exc:
     print("MuJoCo is not installed:", exc)
     result = None

@@ -172,6 +172,16 @@ def test_no_private_name_of_another_module(path):
     assert not bad, "\n".join(bad)
 
 
+USERS = sorted(p for d in ("examples", "benchmarks", "docs") for p in (ROOT / d).rglob("*.py"))
+"""The package's own users outside it (not the tests, which may test private helpers)."""
+
+
+@pytest.mark.parametrize("path", USERS, ids=[str(p.relative_to(ROOT)) for p in USERS])
+def test_examples_benchmarks_and_docs_use_only_public_names(path):
+    bad = _private_reach_ins(path, "decoupled_rrr_user")
+    assert not bad, "\n".join(bad)
+
+
 def test_the_private_rule_catches_a_reach_in(tmp_path):
     """Not vacuous: each of the three ways to reach a private name is flagged; a module's own names,
     dunders and other packages' names are not."""
