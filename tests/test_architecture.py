@@ -2,12 +2,21 @@
 
 from __future__ import annotations
 
+import argparse
 import ast
+import enum
 import importlib
+import inspect
 import re
+import types
+import typing
 from pathlib import Path
 
+import numpy as np
 import pytest
+
+from decoupled_rrr.design import PAPER_DESIGN, Design
+from decoupled_rrr.planning import Method
 
 ROOT = Path(__file__).resolve().parents[1]
 PKG = ROOT / "src" / "decoupled_rrr"
@@ -104,6 +113,182 @@ def test_the_rule_catches_an_upward_import(tmp_path):
     up = _upward(f, "decoupled_rrr.planning.fake")
     assert len(up) == 2 and "decoupled_rrr.report" in up[0] and "decoupled_rrr.simulation" in up[1], up
     assert _layer("decoupled_rrr.formats.plans") == 8 and _layer("decoupled_rrr.io.atomic") == 0
+
+
+def _private(name: str) -> bool:
+    return name.startswith("_") and not name.startswith("__")
+
+
+def _is_module(dotted: str) -> bool:
+    """``decoupled_rrr.a.b`` is a module or a package of the package."""
+    rel = Path(*dotted.split(".")[1:]) if "." in dotted else Path()
+    return (PKG / rel).with_suffix(".py").is_file() or (PKG / rel / "__init__.py").is_file()
+
+
+def _private_reach_ins(path: Path, mod: str) -> list[str]:
+    """Every use of another module's underscore name in a file: ``from X import _name``, ``X._name``
+    on a module bound by an import, and a ``_name`` a package face exports through ``lazy_exports``."""
+    package = mod if path.name == "__init__.py" else mod.rsplit(".", 1)[0]
+    tree = ast.parse(path.read_text())
+    bound = set()  # local names of the package's modules imported here
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                target = ".".join(base[: len(base) - node.level + 1] + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
+            if not target.startswith("decoupled_rrr"):
+                continue
+            for a in node.names:
+                if _private(a.name) and target != mod:
+                    out.append(f"{path.name}:{node.lineno} imports {a.name} from {target}")
+                if _is_module(f"{target}.{a.name}"):
+                    bound.add(a.asname or a.name)
+        elif isinstance(node, ast.Import):
+            bound.update(
+                a.asname or a.name.split(".")[0] for a in node.names if a.name.startswith("decoupled_rrr")
+            )
+    for node in ast.walk(tree):
+        if (
+            isinstance(node, ast.Attribute)
+            and _private(node.attr)
+            and isinstance(node.value, ast.Name)
+            and node.value.id in bound
+        ):
+            out.append(f"{path.name}:{node.lineno} reads {node.value.id}.{node.attr}")
+        if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "lazy_exports":
+            for value in node.args[1].values if isinstance(node.args[1], ast.Dict) else ():
+                text = value.value if isinstance(value, ast.Constant) else ast.unparse(value)
+                out += [f"{path.name}:{node.lineno} exports {n}" for n in str(text).split() if _private(n)]
+    return out
+
+
+@pytest.mark.parametrize("path", SOURCES, ids=[_module_name(p) for p in SOURCES])
+def test_no_private_name_of_another_module(path):
+    """A name another module uses is public in its home (no underscore, in ``__all__``, documented)."""
+    bad = _private_reach_ins(path, _module_name(path))
+    assert not bad, "\n".join(bad)
+
+
+USERS = sorted(p for d in ("examples", "benchmarks", "docs") for p in (ROOT / d).rglob("*.py"))
+"""The package's own users outside it (not the tests, which may test private helpers)."""
+
+
+@pytest.mark.parametrize("path", USERS, ids=[str(p.relative_to(ROOT)) for p in USERS])
+def test_examples_benchmarks_and_docs_use_only_public_names(path):
+    bad = _private_reach_ins(path, "decoupled_rrr_user")
+    assert not bad, "\n".join(bad)
+
+
+def test_the_private_rule_catches_a_reach_in(tmp_path):
+    """Not vacuous: each of the three ways to reach a private name is flagged; a module's own names,
+    dunders and other packages' names are not."""
+    f = tmp_path / "fake.py"
+    f.write_text(
+        "from .reference import _Hermite, Hermite\nfrom numpy import _core\nfrom . import settings\n"
+        "from ..lazy import lazy_exports\nfrom .fake import _own\nimport decoupled_rrr.design\n"
+        "def g():\n    from ..figures.plots import _STYLE as S\n    return settings._mujoco(), settings.__doc__\n"
+        "x = decoupled_rrr._hidden\n"
+        "__getattr__, __dir__, __all__ = lazy_exports(__name__, {'.a': 'b _c', '.lazy': '__version__'})\n"
+    )
+    bad = _private_reach_ins(f, "decoupled_rrr.simulation.fake")
+    assert sorted(b.split(" ", 1)[1] for b in bad) == [
+        "exports _c",
+        "imports _Hermite from decoupled_rrr.simulation.reference",
+        "imports _STYLE from decoupled_rrr.figures.plots",
+        "reads decoupled_rrr._hidden",
+        "reads settings._mujoco",
+    ], bad
+
+
+FACES = ["decoupled_rrr"] + sorted(
+    f"decoupled_rrr.{p.name}" for p in PKG.iterdir() if (p / "__init__.py").is_file()
+)
+"""The package and its subpackages: their ``__all__`` is the public API."""
+
+
+def public_api() -> dict[str, object]:
+    """{qualified name: object} of every function and class the faces' ``__all__`` export (once each)."""
+    out = {}
+    for face in FACES:
+        mod = importlib.import_module(face)
+        for name in getattr(mod, "__all__", ()):
+            obj = getattr(mod, name)
+            if inspect.isfunction(obj) or inspect.isclass(obj):
+                out.setdefault(f"{obj.__module__}.{obj.__qualname__}", obj)
+    return out
+
+
+def _is_option(kind) -> bool:
+    """A number, a string, a flag or an enum (or one of them or None): what an option is."""
+    if isinstance(kind, types.UnionType) or typing.get_origin(kind) is typing.Union:
+        return all(_is_option(k) for k in typing.get_args(kind) if k is not type(None))
+    return kind in (bool, int, float, str) or (inspect.isclass(kind) and issubclass(kind, enum.Enum))
+
+
+def _hint(func, p: inspect.Parameter):
+    """The type of parameter ``p`` (its annotation evaluated in ``func``'s module), ``inspect.Parameter.empty``
+    without one; a name the module imports only for type checkers (a class, not an option) as ``object``."""
+    if p.annotation is p.empty or not isinstance(p.annotation, str):
+        return p.annotation
+    try:
+        return eval(p.annotation, func.__globals__)  # noqa: S307 (the package's own annotations)
+    except NameError:
+        return object
+
+
+def _positional_options(func) -> list[str]:
+    """The parameters of ``func`` that have a default, may be passed by position and are options."""
+    return [
+        p.name
+        for p in inspect.signature(func).parameters.values()
+        if p.kind is p.POSITIONAL_OR_KEYWORD
+        and p.default is not p.empty
+        and ((h := _hint(func, p)) is p.empty or _is_option(h))
+    ]
+
+
+def test_options_are_keyword_only():
+    """docs/architecture.md: a library function takes its data positionally and its options by
+    keyword (after ``*``). An unannotated parameter with a default counts as an option."""
+    functions = {n: f for n, f in public_api().items() if inspect.isfunction(f)}
+    assert len(functions) > 50  # not vacuous: the faces were read
+    bad = {n: ps for n, f in functions.items() if (ps := _positional_options(f))}
+    assert not bad, bad
+
+
+def test_the_option_rule_catches_a_positional_option():
+    def f(design: Design = PAPER_DESIGN, samples: int = 10, method: Method | None = None, pose=None): ...
+
+    def g(design: Design = PAPER_DESIGN, pose: np.ndarray | None = None, *, samples: int = 10): ...
+
+    assert _positional_options(f) == ["samples", "method", "pose"] and _positional_options(g) == []
+
+
+def test_each_command_has_its_module_and_its_run_function():
+    """docs/architecture.md: ``cli/GROUP.py`` has ``add_parser(sub)``; each command's function is
+    ``run`` in a module of one command, ``run_NAME`` in a group; ``cli.COMMANDS`` lists them all."""
+    from decoupled_rrr import cli
+
+    sizes = {}
+    for name, (module, _) in cli.COMMANDS.items():
+        sizes[module] = sizes.get(module, 0) + 1
+    assert 1 in sizes.values() and max(sizes.values()) > 1  # not vacuous: single commands and groups
+    for name, (module, help_text) in cli.COMMANDS.items():
+        mod = importlib.import_module(module)
+        assert callable(getattr(mod, "add_parser", None)), module
+        (commands,) = (
+            a for a in cli.build_parser([name])._actions if isinstance(a, argparse._SubParsersAction)
+        )
+        func = commands.choices[name].get_default("func")  # what its module's add_parser set
+        want = "run" if sizes[module] == 1 else "run_" + name.replace("-", "_")
+        assert (func.__module__, func.__name__) == (module, want), name
+        assert help_text and (PKG / "cli" / (module.rsplit(".", 1)[1] + ".py")).is_file()
+    assert sorted(p.stem for p in (PKG / "cli").glob("*.py")) == sorted(
+        {m.rsplit(".", 1)[1] for m, _ in cli.COMMANDS.values()} | {"__init__", "common", "guard"}
+    )
 
 
 def test_no_module_over_500_lines():

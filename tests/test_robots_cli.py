@@ -345,9 +345,9 @@ def test_export_mjcf_of_a_robot(tmp_path):
     m = mujoco.MjModel.from_xml_path(str(out))
     assert (m.nq, m.nu, m.neq) == (4, 2, 1)
     p = run("export-mjcf", "--robot", SCHERBOT, "--pose", 0.05, 0.1, "--timestep", 1e-3, "--output", out)
-    assert p.returncode == 0 and out.read_text() == build_robot_mjcf(robot, [0.05, 0.1], timestep=1e-3)
+    assert p.returncode == 0 and out.read_text() == build_robot_mjcf(robot, pose=[0.05, 0.1], timestep=1e-3)
     p = run("export-mjcf", "--robot", SCHERBOT, "--pose=0.05,0.1", "--output", "-")
-    assert p.returncode == 0 and p.stdout == build_robot_mjcf(robot, [0.05, 0.1])
+    assert p.returncode == 0 and p.stdout == build_robot_mjcf(robot, pose=[0.05, 0.1])
     one_error(
         run("export-mjcf", "--robot", SCHERBOT, "--pose", 0.05, 0.1, 0, "--output", out),
         "export-mjcf",

@@ -112,16 +112,16 @@ def test_an_mjcf_assembled_elsewhere_and_bad_poses(rng):
     refused in one line naming the robot's coordinates."""
     robot = _robot("symmetric_3rrr")
     pose = np.array([0.01, -0.02, 0.2])
-    m = mujoco.MjModel.from_xml_string(build_robot_mjcf(robot, pose))
+    m = mujoco.MjModel.from_xml_string(build_robot_mjcf(robot, pose=pose))
     data = mujoco.MjData(m)
     mujoco.mj_forward(m, data)
     index = mujoco_index(m, robot)
     assert robot_closure_errors(data, index).max() < 1e-14
     assert np.allclose(data.site_xpos[index.task_site][:2], pose[:2], rtol=0, atol=1e-14)
     with pytest.raises(InputError, match=r"pose must be 3 finite numbers \[x, y, phi\]"):
-        build_robot_mjcf(robot, [0.0, 0.0])
+        build_robot_mjcf(robot, pose=[0.0, 0.0])
     with pytest.raises(InputError, match="pose must be 2 finite numbers"):
-        build_robot_mjcf(_robot("scherbot"), [0.06, np.nan])
+        build_robot_mjcf(_robot("scherbot"), pose=[0.06, np.nan])
 
 
 def _paper_state(m, data, q, v):

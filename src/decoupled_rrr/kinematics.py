@@ -17,6 +17,7 @@ Arrays carry a leading sample axis: poses and twists ``(N, 3)``, matrices ``(N, 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -25,6 +26,11 @@ from .design import Design
 from .errors import SingularityError
 from .geometry import Joints, inverse_geometry
 from .kernels.source import end_point_jerk, end_point_motion, leg_jerk, leg_rates
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from numpy.typing import ArrayLike
 
 __all__ = [
     "JointMotion",
@@ -70,7 +76,14 @@ def _split(arr):
 
 
 def joint_motion(
-    design: Design, x, xd, xdd, xddd=None, *, joints: Joints | None = None, working=None
+    design: Design,
+    x: ArrayLike,
+    xd: ArrayLike,
+    xdd: ArrayLike,
+    xddd: ArrayLike | None = None,
+    *,
+    joints: Joints | None = None,
+    working: Sequence[int] | None = None,
 ) -> JointMotion:
     """Joint positions, rates, accelerations (and jerks) for a platform motion.
 
@@ -116,7 +129,9 @@ def joint_motion(
     return JointMotion(joints=j, qd=qd, qdd=qdd, qddd=qddd)
 
 
-def kinematic_matrices(design: Design, pose, *, joints: Joints | None = None, working=None):
+def kinematic_matrices(
+    design: Design, pose: ArrayLike, *, joints: Joints | None = None, working: Sequence[int] | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """The matrices A and B of A t + B qd = 0.
 
     Parameters
@@ -179,7 +194,8 @@ def kinematic_matrices_rate(design: Design, pose, xd, *, motion: JointMotion | N
 
 
 def joint_accelerations_eq7(design: Design, pose, xd, xdd):
-    """qdd from Eq. (7) literally: qdd = -B^-1 (A tdot + Adot t + Bdot qd), qd = -B^-1 A t, t = xd, tdot = xdd.
+    """qdd from Eq. (7) literally: qdd = -B^-1 (A tdot + Adot t + Bdot qd), qd = -B^-1 A t, t = xd,
+    tdot = xdd.
 
     Shapes (..., 3). Used to check :func:`joint_motion`; that function is the fast path.
     """
@@ -191,7 +207,7 @@ def joint_accelerations_eq7(design: Design, pose, xd, xdd):
     return -np.linalg.solve(B, rhs)[..., 0]
 
 
-def platform_twist(design: Design, pose, qd):
+def platform_twist(design: Design, pose: ArrayLike, qd: ArrayLike) -> np.ndarray:
     """Platform twist t = -A^-1 B qd from actuated rates (direct kinematics; A must be regular).
 
     Parameters

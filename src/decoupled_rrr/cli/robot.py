@@ -199,7 +199,7 @@ def run_torques(args, robot) -> int:
 def run_export(args, robot) -> int:
     """``export-mjcf --robot FILE [--pose X Y [PHI]] --output OUT``."""
     from ..io.atomic import atomic_write_text
-    from ..simulation import _mujoco
+    from ..simulation import import_mujoco
     from ..simulation.mjcf_robot import build_robot_mjcf
 
     out = output_path(args.output, folder=False, stdout=True)
@@ -217,9 +217,9 @@ def run_export(args, robot) -> int:
 
             plausible_radians(args.pose[2], "--pose PHI")
         pose = args.pose
-    text = build_robot_mjcf(robot, pose, torque_limit=args.torque_limit, timestep=args.timestep)
+    text = build_robot_mjcf(robot, pose=pose, torque_limit=args.torque_limit, timestep=args.timestep)
     try:
-        _mujoco().MjModel.from_xml_string(text)  # refuse to write a model MuJoCo cannot load
+        import_mujoco().MjModel.from_xml_string(text)  # refuse to write a model MuJoCo cannot load
     except ValueError as exc:
         raise InputError(f"MuJoCo cannot compile the model of {args.robot}: {exc}") from None
     write_output(out, lambda path: atomic_write_text(path, text))

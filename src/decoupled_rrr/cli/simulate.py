@@ -23,7 +23,7 @@ from .common import (  # noqa: I001 - --robot FILE (issue 22)
     write_output,
 )
 
-__all__ = ["add_parser", "run_export", "run_simulate", "parse_feedback", "NOT_TRACKED"]
+__all__ = ["add_parser", "run_export_mjcf", "run_simulate", "parse_feedback", "NOT_TRACKED"]
 
 NOT_TRACKED = 3
 """Exit code of a simulation that loses the plan."""
@@ -50,10 +50,10 @@ def parse_feedback(text: str):
     return kp, kd
 
 
-def run_export(args) -> int:
+def run_export_mjcf(args) -> int:
     """``decoupled-rrr export-mjcf``."""
     from ..io.atomic import atomic_write_text
-    from ..simulation import _mujoco, build_mjcf
+    from ..simulation import build_mjcf, import_mujoco
 
     robot = robot_from(args)
     if robot is not None:
@@ -71,7 +71,7 @@ def run_export(args) -> int:
 
         plausible_radians(args.pose[2], "--pose PHI")
     text = build_mjcf(design, args.pose, torque_limit=args.torque_limit, timestep=args.timestep)
-    mujoco = _mujoco()
+    mujoco = import_mujoco()
     try:
         mujoco.MjModel.from_xml_string(text)  # refuse to write a model MuJoCo cannot load
     except ValueError as exc:
@@ -153,8 +153,9 @@ def run_simulate(args) -> int:
         hold=args.hold,
         max_steps=args.max_steps,
     )
-    summary = plan.summary()
-    summary["simulation"] = simulation_summary(result, summary)
+    headline = plan.summary()
+    summary = headline.as_dict()
+    summary["simulation"] = simulation_summary(result, headline)
     summary["simulation"]["design"] = plan.design.source or "paper (Section 3.2)"
     summary["simulation"]["plan"] = str(folder)
     summary["simulation"].setdefault("time_phi_error_exceeded", result.details.get("time_phi_error_exceeded"))
@@ -207,7 +208,7 @@ def add_parser(subparsers) -> None:
         metavar="S",
         help=f"MuJoCo time step in s, at most {MAX_TIMESTEP:g} (default {DEFAULT_TIMESTEP})",
     )
-    p.set_defaults(func=run_export)
+    p.set_defaults(func=run_export_mjcf)
 
     s = command_parser(
         subparsers,

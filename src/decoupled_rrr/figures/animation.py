@@ -2,7 +2,8 @@
 
 :func:`animate` writes a GIF (Pillow, one palette for every frame) and, where ffmpeg exists, an
 MP4 (H.264) with :class:`~matplotlib.animation.FFMpegWriter`, from one pass over the frames; the
-static background is drawn once and each frame's moving artists are laid over it. The robot is drawn by :func:`decoupled_rrr.drawing.draw_robot`; the right panel
+static background is drawn once and each frame's moving artists are laid over it. The robot is
+drawn by :func:`decoupled_rrr.figures.drawing.draw_robot`; the right panel
 shows tau_1, tau_2 and tau_3 over the whole motion (faint), the part already travelled (solid), a
 cursor at the current instant and the singular instants. Frames are taken uniformly in time plus
 one at each singular instant, so the singular configurations are always shown.
@@ -173,7 +174,7 @@ def animate(
     from matplotlib.figure import Figure
 
     from .drawing import draw_robot
-    from .plots import _STYLE, COLORS, plan_label, torque_axis_limit
+    from .plots import COLORS, STYLE, plan_label, torque_axis_limit
 
     tic = _time.perf_counter()
     output_dir = Path(output_dir)
@@ -187,9 +188,9 @@ def animate(
     t_all = plan.trajectory.time
     tau = plan.dynamics.tau
 
-    with matplotlib.rc_context(_STYLE):
+    with matplotlib.rc_context(STYLE):
         fig = Figure(figsize=size, dpi=dpi, layout="constrained")
-        FigureCanvasAgg(fig)
+        canvas = FigureCanvasAgg(fig)
         gs = fig.add_gridspec(1, 2, width_ratios=[1.0, 1.35])
         ax_r = fig.add_subplot(gs[0, 0])
         ax_t = fig.add_subplot(gs[0, 1])
@@ -231,7 +232,9 @@ def animate(
             zorder=1,
         )
         robot_artists: list = []
-        title_y = [None]  # automatic until the layout is fixed, then pinned (axes without axis move it)
+        title_y: list[float | None] = [
+            None
+        ]  # automatic until the layout is fixed, then pinned (axes without axis move it)
 
         def draw(k: int):
             t = times[k]
@@ -275,8 +278,8 @@ def animate(
         draw(0)
         fig.canvas.draw()  # lay the figure out once, then keep that layout for every frame
         fig.set_layout_engine("none")
-        title_y[0] = float(ax_r.title.get_position()[1])
-        ax_r.title.set_y(title_y[0])
+        title_y[0] = y_title = float(ax_r.title.get_position()[1])
+        ax_r.title.set_y(y_title)
         background = _freeze_background(
             fig,
             dynamic=done + markers + [cursor] + robot_artists,
@@ -284,7 +287,7 @@ def animate(
             image=mp4_writer is not None,
         )
         back = background[..., :3].astype(np.float32)
-        frames = []
+        images: list[np.ndarray] = []
         with contextlib.ExitStack() as stack:  # ffmpeg is closed even on error
             if mp4_writer is not None:
                 stack.enter_context(mp4_writer.saving(fig, str(out_mp4), dpi))
@@ -294,15 +297,15 @@ def animate(
                 draw(k)
                 if mp4_writer is not None:  # draws the whole frame, background image included
                     mp4_writer.grab_frame()
-                    frames.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
+                    images.append(np.asarray(canvas.buffer_rgba())[..., :3].copy())
                 else:  # the moving artists on a transparent canvas, laid over the background
                     fig.canvas.draw()
-                    fg = np.asarray(fig.canvas.buffer_rgba())
+                    fg = np.asarray(canvas.buffer_rgba())
                     a = fg[..., 3:4].astype(np.float32) / 255.0
-                    frames.append((fg[..., :3] * a + back * (1.0 - a) + 0.5).astype(np.uint8))
+                    images.append((fg[..., :3] * a + back * (1.0 - a) + 0.5).astype(np.uint8))
                 if bar is not None:
                     bar.update()
-        _write_gif(frames, out_gif, fps)
+        _write_gif(images, out_gif, fps)
         width, height = (int(round(v * dpi)) for v in size)
     return AnimationResult(
         gif=out_gif,

@@ -29,11 +29,13 @@ import enum
 import fnmatch
 import json
 import os
+from collections.abc import Sequence
 from pathlib import Path
 
 from ..errors import InputError
 from ..io.atomic import PART_PATTERN
 from ..io.json_io import write_json
+from ..io.units import JSON_KEYS, Quantity
 
 __all__ = ["FolderKind", "FOREIGN", "folder_kind", "claim_folder", "write_summary", "read_summary"]
 
@@ -185,10 +187,10 @@ def claim_folder(path, kind: FolderKind) -> Path:
     )
 
 
-def write_summary(folder, kind: FolderKind, summary: dict) -> dict:
-    """Write ``folder/summary.json``: ``summary`` with its ``"kind"`` first (and its ``"units"``,
-    :func:`~decoupled_rrr.io.json_io.write_json`: JSON-ready, non-finite numbers null), atomically.
-    Returns ``summary`` with its ``"kind"``, values as given."""
+def write_summary(folder, kind: FolderKind, summary: dict, *, keys: Sequence[Quantity] = JSON_KEYS) -> dict:
+    """Write ``folder/summary.json``: ``summary`` with its ``"kind"`` first (and its ``"units"`` from
+    the table ``keys``, :func:`~decoupled_rrr.io.json_io.write_json`: JSON-ready, non-finite numbers
+    null), atomically. Returns ``summary`` with its ``"kind"``, values as given."""
     out = {"kind": FolderKind(kind).value, **{k: v for k, v in summary.items() if k != "kind"}}
-    write_json(Path(folder) / "summary.json", out)
+    write_json(Path(folder) / "summary.json", out, keys=keys)
     return out

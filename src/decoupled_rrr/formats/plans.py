@@ -35,11 +35,12 @@ from ..design import Design, design_to_toml, load_design
 from ..dynamics import InverseDynamics, inverse_dynamics
 from ..errors import InputError, SingularityWarning, UnreachableError
 from ..io.atomic import atomic_dir
-from ..io.units import canonical
+from ..io.units import JSON_KEYS, canonical
 from ..planning import spec as motion_spec
 from ..planning.fivebar import Crossing
 from ..planning.plan import Plan
 from ..planning.spec import MotionSpec, PathKind
+from ..planning.summary import SUMMARY_KEYS, PlanSummary
 from ..trajectory import Trajectory
 from .folders import FolderKind, claim_folder, folder_kind, read_summary, write_summary
 from .simulation_csv import SIMULATION_COLUMNS, write_simulation_csv
@@ -173,9 +174,9 @@ def spec_to_toml(spec: MotionSpec) -> str:
 # ----------------------------------------------------------------------------------------------
 # Writing a plan folder
 # ----------------------------------------------------------------------------------------------
-def write_plan(plan: Plan, out_dir) -> dict:
-    """Write the plan folder ``out_dir`` as a whole (see the module docstring); returns the summary
-    written (``"kind": "plan"`` first).
+def write_plan(plan: Plan, out_dir) -> PlanSummary:
+    """Write the plan folder ``out_dir`` as a whole (see the module docstring; ``summary.json`` has
+    ``"kind": "plan"`` first); returns the plan's summary.
 
     ``out_dir`` is replaced atomically: an old plan folder's files (its simulations, stale ones) do
     not survive, and a failure leaves it as it was. Refuses what :func:`~.folders.claim_folder`
@@ -186,10 +187,10 @@ def write_plan(plan: Plan, out_dir) -> dict:
     design_text, spec_text = design_to_toml(plan.design), spec_to_toml(plan.spec)
     with atomic_dir(out_dir) as tmp:
         write_torques_csv(tmp / "trajectory.csv", plan.trajectory, plan.dynamics)
-        written = write_summary(tmp, FolderKind.PLAN, summary)
+        write_summary(tmp, FolderKind.PLAN, summary.as_dict(), keys=SUMMARY_KEYS)
         (tmp / "design.toml").write_text(design_text, encoding="utf-8")
         (tmp / "spec.toml").write_text(spec_text, encoding="utf-8")
-    return written
+    return summary
 
 
 # ----------------------------------------------------------------------------------------------
@@ -392,7 +393,7 @@ def write_simulation(folder, result, summary: dict) -> dict:
     folder = claim_folder(folder, FolderKind.SIMULATION)
     with atomic_dir(folder) as tmp:
         write_simulation_csv(tmp / "simulation.csv", result)
-        return write_summary(tmp, FolderKind.SIMULATION, summary)
+        return write_summary(tmp, FolderKind.SIMULATION, summary, keys=(*SUMMARY_KEYS, *JSON_KEYS))
 
 
 def find_simulation(folder) -> Path | None:

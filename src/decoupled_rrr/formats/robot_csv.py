@@ -41,7 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .trajectory_csv import MAX_ROWS, _cell, write_csv_table
+from .trajectory_csv import MAX_ROWS, read_cell, write_csv_table
 
 __all__ = [
     "RobotTrajectory",
@@ -197,7 +197,7 @@ def read_robot_trajectory(path, robot, *, max_rows: int = MAX_ROWS) -> tuple[Rob
                 for c, i in zip(cols, idx, strict=True):
                     if i >= len(row):
                         raise InputError(f"{path}, line {lineno}: column {c!r} is empty")
-                    vals.append(_cell(path, lineno, c, row[i], True))
+                    vals.append(read_cell(path, lineno, c, row[i], True))
                 if previous is not None and vals[0] <= previous:
                     raise InputError(
                         f"{path}, line {lineno}: t = {vals[0]!r} does not increase (previous line has "

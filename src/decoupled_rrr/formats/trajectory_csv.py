@@ -40,6 +40,7 @@ __all__ = [
     "OUTPUT_COLUMNS",
     "MAX_ROWS",
     "read_trajectory_csv",
+    "read_cell",
     "write_torques_csv",
     "torque_table",
     "write_csv_table",
@@ -120,7 +121,9 @@ def _header(path: Path, reader, required) -> tuple[list[str], list[str]]:
     return header, text
 
 
-def _cell(path: Path, lineno: int, column: str, text: str, finite: bool) -> float:
+def read_cell(path: Path, lineno: int, column: str, text: str, finite: bool) -> float:
+    """One CSV cell as a float, refused in one line naming the file, the line and the column (empty,
+    not a number, or not finite where ``finite``)."""
     s = text.strip()
     if not s:
         raise InputError(f"{path}, line {lineno}: column {column!r} is empty")
@@ -206,7 +209,7 @@ def read_trajectory_csv(path, *, extra=(), optional=(), max_rows: int = MAX_ROWS
                 for c, i, fin in zip(names, idx, finite, strict=True):
                     if i >= len(row):
                         raise InputError(f"{path}, line {lineno}: column {c!r} is empty")
-                    vals.append(_cell(path, lineno, c, row[i], fin))
+                    vals.append(read_cell(path, lineno, c, row[i], fin))
                 if previous is not None and vals[0] <= previous:
                     raise InputError(
                         f"{path}, line {lineno}: t = {vals[0]!r} does not increase "

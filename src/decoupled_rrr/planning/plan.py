@@ -7,6 +7,7 @@ import math
 import time as _time
 import warnings
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -31,6 +32,10 @@ from .optimise import check_segment_bounds, optimise_crossings
 from .poles import pole_coefficients, torque_line
 from .spec import CPath, Method, MotionSpec
 from .spin import period_spec, spin_crossings, spin_motion
+from .summary import PlanSummary
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = ["Plan", "plan_motion", "plan_paper", "plan_turn", "ENCODER_ONLY_MIN_SPEED"]
 
@@ -175,29 +180,29 @@ class Plan:
         ]
         return html_table(f"Plan ({self.method.value})", rows)
 
-    def summary(self) -> dict:
-        """JSON-ready summary (radians, seconds, N m)."""
-        return {
-            "method": self.method.value,
-            "duration": self.spec.duration,
-            "turns": self.spec.turns,
-            "samples": len(self.trajectory),
-            "singular_times": self.singular_times.tolist(),
-            "singular_phi": self.singular_phi.tolist(),
-            "singular_phi_deg": np.degrees(self.singular_phi).tolist(),
+    def summary(self) -> PlanSummary:
+        """The plan's headline numbers (radians, seconds, N m): what its folder's summary.json holds."""
+        return PlanSummary(
+            method=self.method.value,
+            duration=self.spec.duration,
+            turns=self.spec.turns,
+            samples=len(self.trajectory),
+            singular_times=self.singular_times.tolist(),
+            singular_phi=self.singular_phi.tolist(),
+            singular_phi_deg=np.degrees(self.singular_phi).tolist(),
             # an unbounded actuator has no peak (null in JSON): its pole coefficient c says how it grows
-            "peak_tau": np.where(self.unbounded_actuators, np.inf, self.peak_tau).tolist(),
-            "unbounded": bool(self.unbounded),
-            **({"pole_coefficient_Nms": self.pole_coefficients.tolist()} if self.unbounded else {}),
-            "max_condition_residual": float(self.max_condition_residual),
-            "planning_seconds": self.planning_seconds,
-            "optimiser": self.optimiser,
-            "limits": self.limits,
-            "spin": self.spin,
-            "crossing_speeds": self.crossing_speeds.tolist(),
-            "sensors_needed": list(self.sensors_needed),
-            "crossings": [c.summary() for c in self.crossings],
-        }
+            peak_tau=np.where(self.unbounded_actuators, np.inf, self.peak_tau).tolist(),
+            unbounded=bool(self.unbounded),
+            pole_coefficient_Nms=self.pole_coefficients.tolist() if self.unbounded else None,
+            max_condition_residual=float(self.max_condition_residual),
+            planning_seconds=self.planning_seconds,
+            optimiser=self.optimiser,
+            limits=self.limits,
+            spin=self.spin,
+            crossing_speeds=self.crossing_speeds.tolist(),
+            sensors_needed=list(self.sensors_needed),
+            crossings=list(self.crossings),
+        )
 
 
 def _sample_times(spec: MotionSpec, extra) -> np.ndarray:
@@ -220,7 +225,7 @@ def _finish(design, spec, motion, t0, optimiser=None, spin=None) -> Plan:
     else:  # a spin repeats its first period exactly (C fixed): search it, then every period crosses there
         grid = search_grid(design, motion, spin.period, period_spec(spec).samples)
         crossings = spin_crossings(spin, find_crossings(design, motion, grid))
-    found = fivebar_crossings(design, motion.path, spec.samples, law=True)
+    found = fivebar_crossings(design, motion.path, samples=spec.samples, law=True)
     fivebar = np.union1d(found.times, found.stops)
     t = _sample_times(spec, np.concatenate([crossings, fivebar]))
     traj = motion.evaluate(t)
@@ -261,7 +266,7 @@ def _finish(design, spec, motion, t0, optimiser=None, spin=None) -> Plan:
     if spec.method is not Method.POLYNOMIAL and not finite.all():
         raise _unbounded(spec, motion, traj, dyn, finite)
     peak = np.max(np.abs(dyn.tau[finite]), axis=0) if finite.any() else np.full(3, np.inf)
-    limits = {}
+    limits: dict[str, Any] = {}
     if spec.tau_max is not None:
         limits["tau_max"] = list(spec.tau_max)
         limits["tau_ok"] = bool(np.all(peak <= np.asarray(spec.tau_max)) and finite.all())
@@ -382,7 +387,7 @@ def plan_motion(design: Design, spec: MotionSpec) -> Plan:
             )
     else:
         times = spec.duration * np.arange(1, n + 1) / (n + 1)
-    fb = fivebar_crossings(design, spec.path, spec.samples)
+    fb = fivebar_crossings(design, spec.path, samples=spec.samples)
     check_stops(design, spec.path, fb.stops, spec.phi_start, spec.turns)
     if spec.method is Method.CROSSING:
         check_apart(fb, fb.times, times, spec.duration)
@@ -419,7 +424,7 @@ def plan_paper(
 
 def plan_turn(
     design: Design,
-    C,
+    C: ArrayLike,
     *,
     method: Method = Method.OPTIMAL,
     duration: float = 1.5,

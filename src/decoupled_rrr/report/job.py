@@ -35,6 +35,7 @@ import sys
 import time as _time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -44,11 +45,17 @@ from ..errors import InputError
 from ..formats.folders import FolderKind, claim_folder, write_summary
 from ..io.atomic import atomic_dir, atomic_write_text
 from ..io.json_io import json_ready
+from ..io.units import JSON_KEYS
 from ..lazy import require
-from ..planning import CPath, Method, MotionSpec, plan_motion, plan_paper
-from ..singularities import full_rotation, orientation_singularities
+from ..planning import CPath, Method, MotionSpec, Plan, plan_motion, plan_paper
+from ..planning.summary import SUMMARY_KEYS as PLAN_KEYS
+from ..singularities import FullRotation, OrientationSingularities, full_rotation, orientation_singularities
 from . import summary as _summary
 from .real_robot import RealRobotRuns
+
+if TYPE_CHECKING:
+    from ..figures.animation import AnimationResult
+    from ..figures.workspace import Workspace
 
 __all__ = [
     "ReproduceResult",
@@ -138,12 +145,14 @@ class _Run:
         self.plans: dict = {}
         self.sims: dict = {}
         self.sim_skipped: str | None = None
-        self.sing = None
-        self.fullrot = None
-        self.fivebar = None  # the five-bar crossing plan (FIVEBAR_SPEC), or None with fivebar_skipped
+        self.sing: OrientationSingularities | None = None
+        self.fullrot: FullRotation | None = None
+        self.fivebar: Plan | None = (
+            None  # the five-bar crossing plan (FIVEBAR_SPEC), or None with fivebar_skipped
+        )
         self.fivebar_skipped: str | None = None
-        self.workspace = None  # figures.workspace.Workspace of fig_workspace
-        self.animation = None
+        self.workspace: Workspace | None = None  # of fig_workspace
+        self.animation: AnimationResult | None = None
         self.summary: dict = {}
 
     def add(self, paths) -> None:
@@ -224,7 +233,7 @@ def _simulation_probe(run: _Run) -> str | None:
     try:
         from .. import simulation as sim_module
 
-        sim_module._mujoco()
+        sim_module.import_mujoco()
     except ImportError as exc:
         return f"skipped: the MuJoCo simulation is not available ({exc})"
     return None
@@ -377,7 +386,11 @@ def _step_summary(run: _Run) -> None:
         **_summary.summary(run),
         "fivebar_crossing": fivebar_summary(run.fivebar, run.workspace, run.fivebar_skipped),
     }
-    run.summary = json_ready(write_summary(run.folder, FolderKind.REPRODUCE, content))
+    from ..robustness.results import SUMMARY_KEYS as ROBUSTNESS_KEYS  # pandas: imported when written
+
+    # the summary holds plans, a simulation and a robustness study: their tables give its units
+    keys = (*PLAN_KEYS, *JSON_KEYS, *ROBUSTNESS_KEYS)
+    run.summary = json_ready(write_summary(run.folder, FolderKind.REPRODUCE, content, keys=keys))
     run.add([run.folder / "summary.json"])
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -15,6 +16,10 @@ from ..formats.plans import read_plan
 from ..planning.fivebar import FIVE_BAR
 from ..planning.plan import Plan
 from .seeding import plan_digest
+
+if TYPE_CHECKING:
+
+    from ..design import Design
 
 __all__ = ["StudyPlan", "load_plans"]
 
@@ -87,7 +92,7 @@ def _names(folders: list[Path]) -> list[str]:
     folder twice and folders that cannot be told apart."""
     if not folders:
         raise InputError("a robustness study needs at least one plan folder (--plan DIR)")
-    seen = {}
+    seen: dict[str, Path] = {}
     for f in folders:
         key = os.path.realpath(f)
         if key in seen:

@@ -24,19 +24,30 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..design import design_to_toml
 from ..formats.folders import FolderKind, write_summary
 from ..io.atomic import atomic_path
+from ..io.units import JSON_KEYS, Quantity, dataclass_keys
+from ..simulation.conditions import Conditions, ControllerSpec
 from ..sweep.store import write_parquet
 from .plots import plot_envelopes, plot_success
 from .stats import envelope, summarise
 from .task import RUN_COLUMNS
 
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    import pandas as pd
+
+    from .plans import StudyPlan
+
 __all__ = [
     "OUTPUT_FILES",
+    "SUMMARY_KEYS",
     "clear_stale",
     "runs_table",
     "envelope_table",
@@ -56,6 +67,51 @@ OUTPUT_FILES = (
 )
 """Every output file of a complete study, in the order written."""
 
+_FILE = "robustness summary.json"
+SUMMARY_KEYS: tuple[Quantity, ...] = (
+    *(
+        Quantity(name, unit, meaning, "", "", _FILE)
+        for name, unit, meaning in [
+            ("seed", "1", "master seed"),
+            ("seeds", "1", "runs per plan and controller"),
+            ("runs", "1", "runs in all"),
+        ]
+    ),
+    *dataclass_keys("conditions", Conditions, _FILE),
+    *dataclass_keys("controllers", ControllerSpec, _FILE),
+    *(
+        Quantity(name, unit, meaning, "", "", _FILE)
+        for name, unit, meaning in [
+            ("plans.*.samples", "1", "samples of the plan"),
+            ("plans.*.duration", "s", "its duration"),
+            ("plans.*.crossings", "s", "its singular instants (leg 3's)"),
+            ("plans.*.fivebar_crossings", "s", "its crossings of the five-bar's singularity"),
+            ("results.*.*.{runs,successes}", "1", "runs and successes of a plan and controller"),
+            (
+                "results.*.*.{leg3_crossed,fivebar_crossed}",
+                "1",
+                "runs whose crossings of leg 3, of the five-bar were made exactly as planned (mode flips)",
+            ),
+            (
+                "results.*.*.{success_rate,p_fail_upper_95}",
+                "1",
+                "success rate; 95 % upper bound on the failure rate",
+            ),
+            (
+                "results.*.*.{peak_phi_error,final_phi_error}.{median,p95,max}",
+                "rad",
+                "phi error over the runs",
+            ),
+            ("results.*.*.peak_tau_max", "N m", "largest peak |tau| over the runs"),
+        ]
+    ),
+)
+"""The keys of the study's ``summary.json`` with their units; those of ``conditions`` and
+``controllers`` derived from the fields of :class:`~decoupled_rrr.simulation.conditions.Conditions`
+and :class:`~decoupled_rrr.simulation.conditions.ControllerSpec`
+(:func:`~decoupled_rrr.io.units.dataclass_keys`). It is written with these and the package's
+:data:`~decoupled_rrr.io.units.JSON_KEYS` (``parts`` counts its tasks as the sweep does)."""
+
 
 def clear_stale(output: Path, study_hash: str) -> list[str]:
     """Delete the outputs in ``output`` unless its ``summary.json`` is of study ``study_hash``;
@@ -74,7 +130,12 @@ def clear_stale(output: Path, study_hash: str) -> list[str]:
     return removed
 
 
-def runs_table(results: dict, items, plans, controllers):
+def runs_table(
+    results: dict,
+    items: Sequence[tuple[int, int, int, int]],
+    plans: Sequence[StudyPlan],
+    controllers: Sequence[ControllerSpec],
+) -> tuple[pd.DataFrame, list[tuple[np.ndarray, np.ndarray]]]:
     """``runs.parquet`` (a DataFrame, rows by plan, controller, seed) and each row's series.
 
     ``results`` maps each item ``(plan index, controller index, first seed, end seed)`` to its
@@ -83,7 +144,8 @@ def runs_table(results: dict, items, plans, controllers):
     """
     import pandas as pd
 
-    frames, series = [], []
+    frames: list = []
+    series: list[tuple[np.ndarray, np.ndarray]] = []
     for item in sorted(items):
         p, c, _, _ = item
         res = results[item]
@@ -95,7 +157,7 @@ def runs_table(results: dict, items, plans, controllers):
         }
         frame.update({k: list(res[k]) for k in RUN_COLUMNS})
         frames.append(pd.DataFrame(frame))
-        series.extend(zip(res["time"], res["phi_error"]))
+        series.extend(zip(res["time"], res["phi_error"], strict=True))
     runs = pd.concat(frames, ignore_index=True)
     dtypes = {
         "seed": "int64",
@@ -119,16 +181,16 @@ def runs_table(results: dict, items, plans, controllers):
     return runs, series
 
 
-def envelope_table(runs, series):
+def envelope_table(runs: pd.DataFrame, series: Sequence[tuple[np.ndarray, np.ndarray]]) -> pd.DataFrame:
     """``envelopes.parquet`` as a DataFrame: per (plan, controller) of ``runs`` (in order) the
     :func:`~.stats.envelope` of its rows' series."""
     import pandas as pd
 
     frames = []
-    keys = list(dict.fromkeys(zip(runs["plan"], runs["controller"])))
+    keys = list(dict.fromkeys(zip(runs["plan"], runs["controller"], strict=True)))
     plan_col, ctrl_col = runs["plan"].to_numpy(), runs["controller"].to_numpy()
     for plan, ctrl in keys:
-        rows = np.flatnonzero((plan_col == plan) & (ctrl_col == ctrl))
+        rows = np.flatnonzero((plan_col == plan) & (ctrl_col == ctrl)).tolist()
         t, med, mx, count = envelope([series[r][0] for r in rows], [series[r][1] for r in rows])
         frames.append(
             pd.DataFrame(
@@ -197,7 +259,7 @@ def write_outputs(
             "scheduler": scheduler,
             "files": files + ["summary.json"],
         }
-        return write_summary(output, FolderKind.ROBUSTNESS, summary)
+        return write_summary(output, FolderKind.ROBUSTNESS, summary, keys=(*JSON_KEYS, *SUMMARY_KEYS))
     except BaseException:  # no runs.parquet without its summary.json: remove what this call wrote
         for name in files:
             (output / name).unlink(missing_ok=True)
@@ -224,7 +286,8 @@ def result_rows(complete: bool, summary: dict, output) -> list[tuple[str, str]]:
         for ctrl, r in ctrls.items():
             med = r["peak_phi_error"]["median"]
             made = (
-                f" (leg 3's crossings as planned in {r['leg3_crossed']}, the five-bar's in {r['fivebar_crossed']})"
+                f" (leg 3's crossings as planned in {r['leg3_crossed']}, "
+                f"the five-bar's in {r['fivebar_crossed']})"
                 if fivebar and "fivebar_crossed" in r
                 else ""
             )

@@ -7,6 +7,7 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..design import Design, design_to_toml
 from ..display import html_table, short_repr
@@ -21,6 +22,9 @@ from .results import OUTPUT_FILES, clear_stale, result_lines, result_rows, runs_
 from .seeding import run_seeds
 from .spec import RobustnessSpec, check_study
 from .task import PART_COLUMNS, run_part
+
+if TYPE_CHECKING:
+    from collections.abc import Iterable
 
 __all__ = [
     "STUDY_VERSION",
@@ -104,7 +108,7 @@ class RobustnessResult:
 
 def run_robustness(
     spec: RobustnessSpec,
-    plans,
+    plans: Iterable[str | os.PathLike | StudyPlan],
     output: str | os.PathLike,
     *,
     design: Design | None = None,

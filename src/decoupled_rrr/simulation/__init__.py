@@ -41,9 +41,9 @@ constraints are identically zero in plane motion.
 
 Masses and inertias (Section 3.2 conventions): link 1i has mass m1_i with its centre of mass at
 r1_i L1_i along the link and axial inertia I1_i about it; link 2i likewise; the platform has mass
-mp at rp R along C B3 and inertia about its own centre of mass Ip - mp (rp R)^2 (the design's Ip
-is about C; a design with Ip < mp (rp R)^2 is not a rigid body and is refused). MuJoCo requires a
-3-D inertia that satisfies the triangle inequality (A + B >= C), so ``diaginertia`` is
+mp at rp R along C B3 and inertia about its own centre of mass ``Design.Ip_com`` = Ip - mp (rp R)^2
+(the design's Ip is about C; a design with Ip < mp (rp R)^2 is not a rigid body and is refused).
+MuJoCo requires a 3-D inertia that satisfies the triangle inequality (A + B >= C), so ``diaginertia`` is
 ``[INERTIA_EPS, Izz, Izz]`` (a thin rod along its x axis), not ``[eps, eps, Izz]``, which MuJoCo
 4.0.1 rejects; with every hinge about z the x and y entries never enter the dynamics.
 Gravity is along -z0, normal to the plane: it does no work (the paper's convention).
@@ -68,9 +68,9 @@ Numerical settings
 * The torque: MuJoCo's RK4 keeps ``ctrl`` constant over a step unless a control callback sets it
   at each stage. By default (:attr:`ControlHold.STAGE`) the planned torque, interpolated in time,
   and the PD term (on the stage's state) are set at every RK4 stage (without feedback from MuJoCo's
-  own control table, the loop in its ``rollout``: :mod:`.engine`, at the bare engine's pace); :attr:`ControlHold.STEP`
-  holds the torque at its value at the step's midpoint and evaluates PD at the step start, which
-  makes the phi error 60x larger at 2e-4 s (9e-3 rad).
+  own control table, the loop in its ``rollout``: :mod:`.engine`, at the bare engine's pace);
+  :attr:`ControlHold.STEP` holds the torque at its value at the step's midpoint and evaluates PD at
+  the step start, which makes the phi error 60x larger at 2e-4 s (9e-3 rad).
 * Contacts are disabled; there is no geometry mass (``inertiafromgeom="false"``): the capsules in
   the file are for viewing only.
 """
@@ -82,7 +82,8 @@ from ..lazy import lazy_exports
 __getattr__, __dir__, __all__ = lazy_exports(
     __name__,
     {
-        ".settings": "Integrator Interpolation ControlHold DEFAULT_TIMESTEP PHI_TOLERANCE CROSSING_WINDOW JOINTS ACTUATED INERTIA_EPS _mujoco",
+        ".settings": "Integrator Interpolation ControlHold DEFAULT_TIMESTEP PHI_TOLERANCE CROSSING_WINDOW "
+        "JOINTS ACTUATED INERTIA_EPS import_mujoco",
         ".mjcf": "build_mjcf load_model",
         ".mjcf_robot": "build_robot_mjcf load_robot_model mujoco_index MujocoIndex",
         ".robot_kkt": "RobotKKT robot_kkt_torques robot_assembled_state robot_closure_errors",

@@ -9,15 +9,19 @@ from __future__ import annotations
 import copy
 import functools
 import math
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..design import PAPER_DESIGN, PAPER_START_POSE, Design
 from ..errors import InputError
 from ..geometry import inverse_geometry
-from .settings import _GRAVITY, _SITES, DEFAULT_TIMESTEP, INERTIA_EPS, JOINTS, Integrator, _mujoco
+from .settings import DEFAULT_TIMESTEP, GRAVITY, INERTIA_EPS, JOINTS, SITES, Integrator, import_mujoco
 
-__all__ = ["build_mjcf", "load_model"]
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+__all__ = ["build_mjcf", "load_model", "assembly_angles", "compiled_model"]
 
 
 def _f(v: float) -> str:
@@ -28,7 +32,7 @@ def _quat(theta: float) -> str:
     return f"{_f(math.cos(theta / 2))} 0 0 {_f(math.sin(theta / 2))}"
 
 
-def _assembly_angles(design: Design, pose) -> np.ndarray:
+def assembly_angles(design: Design, pose: ArrayLike) -> np.ndarray:
     """Hinge values (7,) in :data:`JOINTS` order at ``pose`` (rad), from the inverse geometry."""
     pose = np.asarray(pose, dtype=float)
     if pose.shape != (3,) or not np.all(np.isfinite(pose)):
@@ -36,17 +40,6 @@ def _assembly_angles(design: Design, pose) -> np.ndarray:
     j = inverse_geometry(design, pose)
     q, q2 = j.q, j.q2
     return np.array([q[0], q2[0] - q[0], pose[2] - q2[0], q[1], q2[1] - q[1], q[2], q2[2] - q[2]])
-
-
-def _platform_inertia(design: Design) -> float:
-    Izz = design.Ip - design.mp * (design.rp * design.R) ** 2
-    if Izz < -1e-15:
-        raise InputError(
-            f"the platform's inertia about C, Ip = {design.Ip:.6g} kg m^2, is below mp (rp R)^2 = "
-            f"{design.mp * (design.rp * design.R) ** 2:.6g} kg m^2: no rigid body has that (its inertia about its "
-            "own centre of mass would be negative)"
-        )
-    return Izz
 
 
 def _inertial(mass: float, com: float, Izz: float) -> str:
@@ -59,7 +52,7 @@ def _inertial(mass: float, com: float, Izz: float) -> str:
 
 def build_mjcf(
     design: Design = PAPER_DESIGN,
-    pose=None,
+    pose: ArrayLike | None = None,
     *,
     torque_limit: float | None = None,
     timestep: float = DEFAULT_TIMESTEP,
@@ -104,8 +97,8 @@ def build_mjcf(
     >>> round(float(m.body_subtreemass[0]), 12)   # 6 links of 1 kg and a 0.5 kg platform
     6.5
     """
-    pose = PAPER_START_POSE if pose is None else pose
-    qa = _assembly_angles(design, pose)
+    pose = np.asarray(PAPER_START_POSE if pose is None else pose, dtype=float)
+    qa = assembly_angles(design, pose)
     timestep = float(timestep)
     if not (timestep > 0 and math.isfinite(timestep)):
         raise InputError(f"timestep must be a positive number of seconds, got {timestep}")
@@ -114,7 +107,7 @@ def build_mjcf(
         torque_limit = float(torque_limit)
         if not (torque_limit > 0 and math.isfinite(torque_limit)):
             raise InputError(f"torque limit must be a positive number (N m), got {torque_limit}")
-    Izz_p = _platform_inertia(design)
+    Izz_p = design.Ip_com  # >= -1e-15 (Design refuses less); _inertial floors it at INERTIA_EPS
     O = design.base
     L1, L2 = design.L1, design.L2
     solref = f"{_f(2 * timestep)} 1"
@@ -128,6 +121,10 @@ def build_mjcf(
             f'rgba="{rgba_i}"/>'
         )
 
+    platform_geom = (
+        f'<geom name="platform_geom" type="capsule" fromto="0 0 0 {_f(design.R)} 0 0" size="{1.5 * width}" '
+        'rgba="0.9 0.75 0.1 1"/>'
+    )
     legs = []
     for i in range(3):
         n = i + 1
@@ -139,7 +136,7 @@ def build_mjcf(
           <!-- the platform's hinge at C, relative to link 21: its angle is phi - q11 - q21 -->
           <joint name="platform" type="hinge" axis="0 0 1" ref="{_f(qa[2])}"/>
           {_inertial(design.mp, design.rp * design.R, Izz_p)}
-          <geom name="platform_geom" type="capsule" fromto="0 0 0 {_f(design.R)} 0 0" size="{1.5 * width}" rgba="0.9 0.75 0.1 1"/>
+          {platform_geom}
           <site name="C" pos="0 0 0" size="0.006"/>
           <site name="B3" pos="{_f(design.R)} 0 0" size="0.006"/>
         </body>"""
@@ -173,11 +170,11 @@ def build_mjcf(
         from .engine import table_delay, table_samples
 
         ctrl += (
-            f' nsample="{table_samples(int(ctrl_table))}" delay="{_f(table_delay(timestep, int(ctrl_table)))}"'
-            ' interp="linear"'
+            f' nsample="{table_samples(int(ctrl_table))}"'
+            f' delay="{_f(table_delay(timestep, int(ctrl_table)))}" interp="linear"'
         )
     motors = "\n".join(f'    <motor name="tau{n}" joint="q1{n}" gear="1"{ctrl}/>' for n in (1, 2, 3))
-    sensors = "\n".join(f'    <framepos name="{s}_pos" objtype="site" objname="{s}"/>' for s in _SITES)
+    sensors = "\n".join(f'    <framepos name="{s}_pos" objtype="site" objname="{s}"/>' for s in SITES)
     if ctrl_table:  # the state of each step, recorded by rollout as sensors (cheaper than its whole state)
         sensors += "".join(f'\n    <jointpos name="{j}_pos" joint="{j}"/>' for j in JOINTS)
         sensors += "".join(f'\n    <jointvel name="{j}_vel" joint="{j}"/>' for j in JOINTS)
@@ -186,7 +183,7 @@ def build_mjcf(
   <!-- 3-RRR decoupled planar robot{src}, assembled at x = {_f(pose[0])} m, y = {_f(pose[1])} m,
        phi = {_f(pose[2])} rad. Written by decoupled_rrr.simulation.build_mjcf. SI units. -->
   <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>
-  <option timestep="{_f(timestep)}" integrator="{integrator.value}" gravity="0 0 {-_GRAVITY}" jacobian="dense"
+  <option timestep="{_f(timestep)}" integrator="{integrator.value}" gravity="0 0 {-GRAVITY}" jacobian="dense"
           solver="Newton" iterations="50" tolerance="1e-12">
     <flag contact="disable"/>
   </option>
@@ -214,12 +211,14 @@ def build_mjcf(
 """
 
 
-def load_model(design: Design = PAPER_DESIGN, pose=None, **options):
+def load_model(design: Design = PAPER_DESIGN, pose: ArrayLike | None = None, **options: Any) -> Any:
     """Compiled ``mujoco.MjModel`` of :func:`build_mjcf` (same arguments): a fresh copy of the
     model compiled once per MJCF text (the last few are kept), so changing it changes no other."""
-    return copy.copy(_compiled(build_mjcf(design, pose, **options)))
+    return copy.copy(compiled_model(build_mjcf(design, pose, **options)))
 
 
 @functools.lru_cache(maxsize=16)
-def _compiled(xml: str):
-    return _mujoco().MjModel.from_xml_string(xml)
+def compiled_model(xml: str):
+    """The ``mujoco.MjModel`` compiled from an MJCF text, cached (the same object for the same text:
+    copy it before changing it, as :func:`load_model` does)."""
+    return import_mujoco().MjModel.from_xml_string(xml)

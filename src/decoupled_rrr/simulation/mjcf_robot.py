@@ -58,9 +58,17 @@ import numpy as np
 from ..errors import InputError
 from ..robots.description import BASE, JointType
 from ..robots.tree import frames
-from .settings import DEFAULT_TIMESTEP, INERTIA_EPS, Integrator, _mujoco
+from .settings import DEFAULT_TIMESTEP, INERTIA_EPS, Integrator, import_mujoco
 
-__all__ = ["build_robot_mjcf", "load_robot_model", "MujocoIndex", "mujoco_index", "MASS_EPS", "TASK_SITE"]
+__all__ = [
+    "build_robot_mjcf",
+    "load_robot_model",
+    "MujocoIndex",
+    "mujoco_index",
+    "MASS_EPS",
+    "TASK_SITE",
+    "compiled_robot_model",
+]
 
 MASS_EPS = 1e-12
 """Mass (kg) given to a moving body the file leaves massless (MuJoCo refuses a massless moving body)."""
@@ -116,8 +124,8 @@ def _assembled_q(robot, pose, working) -> np.ndarray:
 
 def build_robot_mjcf(
     robot,
-    pose=None,
     *,
+    pose=None,
     working: str | None = None,
     torque_limit: float | None = None,
     timestep: float = DEFAULT_TIMESTEP,
@@ -254,15 +262,16 @@ def build_robot_mjcf(
 """
 
 
-def load_robot_model(robot, pose=None, **options):
+def load_robot_model(robot, *, pose=None, **options):
     """Compiled ``mujoco.MjModel`` of :func:`build_robot_mjcf` (same arguments): a fresh copy of
     the model compiled once per MJCF text."""
-    return copy.copy(_compiled(build_robot_mjcf(robot, pose, **options)))
+    return copy.copy(compiled_robot_model(build_robot_mjcf(robot, pose=pose, **options)))
 
 
 @functools.lru_cache(maxsize=16)
-def _compiled(xml: str):
-    return _mujoco().MjModel.from_xml_string(xml)
+def compiled_robot_model(xml: str):
+    """The MuJoCo model (``mujoco.MjModel``) compiled from the MJCF text ``xml``."""
+    return import_mujoco().MjModel.from_xml_string(xml)
 
 
 @dataclass(frozen=True)
@@ -293,7 +302,7 @@ class MujocoIndex:
 
 def mujoco_index(model, robot) -> MujocoIndex:
     """The :class:`MujocoIndex` of a model built by :func:`build_robot_mjcf` for ``robot``."""
-    mujoco = _mujoco()
+    mujoco = import_mujoco()
     obj = mujoco.mjtObj
     d = robot.description
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .mjcf_robot import MujocoIndex
-from .settings import _mujoco
+from .settings import import_mujoco
 
 __all__ = [
     "RobotKKT",
@@ -25,7 +25,7 @@ __all__ = [
 
 
 def _site(model, data, sid, rate: bool):
-    mujoco = _mujoco()
+    mujoco = import_mujoco()
     jp, jr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
     if rate:
         mujoco.mj_jacDot(model, data, jp, jr, data.site_xpos[sid], model.site_bodyid[sid])
@@ -35,7 +35,7 @@ def _site(model, data, sid, rate: bool):
 
 
 def _body_rotation(model, data, bid, rate: bool):
-    mujoco = _mujoco()
+    mujoco = import_mujoco()
     jp, jr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
     if rate:
         mujoco.mj_jacDot(model, data, jp, jr, data.xpos[bid], bid)
@@ -64,7 +64,7 @@ def robot_assembled_state(model, data, robot, index: MujocoIndex, x, xd, *, work
     Joint values from the model's inverse geometry; joint rates from MuJoCo's Jacobians alone,
     ``[J_c; J_t] v = [0; xd]``. Calls ``mj_forward``; returns ``(qpos, qvel)``.
     """
-    mujoco = _mujoco()
+    mujoco = import_mujoco()
     data.qpos[:] = model.qpos0
     data.qpos[index.qpos] = robot.inverse_geometry(np.asarray(x, dtype=float), working=working)
     data.qvel[:] = 0.0
@@ -130,7 +130,7 @@ def robot_kkt_torques(
     working : str, optional
         The working mode of the joint values (default the file's).
     """
-    mujoco = _mujoco()
+    mujoco = import_mujoco()
     robot_assembled_state(model, data, robot, index, x, xd, working=working)
     nv = model.nv
     Jc, Jt = robot_jacobians(model, data, index)

@@ -42,12 +42,12 @@ import numpy as np
 from .. import checks
 from ..display import html_table, numbers, short_repr
 from ..errors import InputError
-from .mjcf_robot import _compiled, as_robot, build_robot_mjcf, mujoco_index
-from .recording import _record
-from .reference import _Hermite
+from .mjcf_robot import compiled_robot_model, as_robot, build_robot_mjcf, mujoco_index
+from .recording import record
+from .reference import Hermite
 from .robot_kkt import robot_assembled_state
-from .run import _step_count
-from .settings import DEFAULT_TIMESTEP, Integrator, _mujoco
+from .run import step_count
+from .settings import DEFAULT_TIMESTEP, Integrator, import_mujoco
 
 __all__ = ["simulate_robot", "RobotSimulation"]
 
@@ -220,7 +220,7 @@ def simulate_robot(
         Malformed motion, or a motion on which the model's efforts are not finite (a Type 1
         singularity, or a Type 2 one it does not cross with finite efforts).
     """
-    mujoco = _mujoco()
+    mujoco = import_mujoco()
     robot = as_robot(robot)
     fb = _checked_feedback(feedback)
     dt = DEFAULT_TIMESTEP if dt is None else float(dt)
@@ -233,11 +233,11 @@ def simulate_robot(
     for name, v in (("x", X), ("xd", Xd), ("xdd", Xdd)):
         if v.shape != (len(t), robot.dof):
             raise InputError(f"{name} must have shape ({len(t)}, {robot.dof}), got {v.shape}")
-    n = _step_count(float(t[0]), float(t[-1]), dt, max_steps)
+    n = step_count(float(t[0]), float(t[-1]), dt, max_steps)
     if n < 1:
         raise InputError(f"the motion lasts {t[-1] - t[0]:g} s, less than one time step of {dt:g} s")
     h = 0.5 * dt
-    motion = _Hermite(t, X, Xd, Xdd)
+    motion = Hermite(t, X, Xd, Xdd)
     th = float(t[0]) + h * np.arange(2 * n + 2)
     ref = [motion(th, k) for k in range(3)]
     dyn = robot.inverse_dynamics(*ref, working=working)
@@ -248,9 +248,14 @@ def simulate_robot(
             "cannot cross with finite efforts): simulate a motion the model can follow"
         )
     table, qr, qdr = dyn.tau, dyn.q_a, dyn.qd_a
-    model = _compiled(
+    model = compiled_robot_model(
         build_robot_mjcf(
-            robot, X[0], working=working, torque_limit=torque_limit, timestep=dt, integrator=Integrator.RK4
+            robot,
+            pose=X[0],
+            working=working,
+            torque_limit=torque_limit,
+            timestep=dt,
+            integrator=Integrator.RK4,
         )
     )
     data = mujoco.MjData(model)
@@ -274,7 +279,7 @@ def simulate_robot(
     previous = mujoco.get_mjcb_control()
     mujoco.set_mjcb_control(control)
     try:
-        rec = _record(model, data, n, progress)
+        rec = record(model, data, n, progress)
     finally:
         mujoco.set_mjcb_control(previous)
     q = rec.qpos[:, index.qpos]

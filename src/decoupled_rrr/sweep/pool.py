@@ -62,11 +62,11 @@ def _signals_held():
         finally:
             signal.pthread_sigmask(signal.SIG_SETMASK, old)
         return
-    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, old)
+        signal.signal(signal.SIGINT, handler)
 
 
 def spawn_pool(workers: int | None):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -15,6 +16,9 @@ from .plots import plot_pareto, plot_slice
 from .sampling import make_design
 from .settings import PARAMETERS, Eligibility, Ranking, TorqueSettings
 from .store import digest, write_parquet
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = [
     "pareto_front",
@@ -28,6 +32,7 @@ __all__ = [
     "best_file",
     "best_designs",
     "best_lines",
+    "row_text",
     "write_outputs",
 ]
 
@@ -43,7 +48,7 @@ AREA_COLUMNS = (
 _MINIMA = ("type1_margin", "type1_sine", "fivebar_sine", "leg3_margin")
 
 
-def pareto_front(fraction, peak) -> np.ndarray:
+def pareto_front(fraction: ArrayLike, peak: ArrayLike) -> np.ndarray:
     """Indices of the non-dominated designs (maximise ``fraction``, minimise ``peak``), by peak.
 
     NaN peaks are ignored. A design is dominated if another has fraction >= and peak <= with one
@@ -268,7 +273,7 @@ def best_designs(summary: dict) -> list[dict]:
     return rows
 
 
-def _row_text(row: dict, swept) -> str:
+def row_text(row: dict, swept) -> str:
     """A design of the summary in one line: its swept parameters (m), coverage, peak |tau|, TOML."""
     params = ", ".join(f"{p} = {row[p]:.4g}" for p in swept) + " m"
     peak = "no torque plan" if row["peak_tau"] is None else f"peak |tau| {row['peak_tau']:.4g} N m"
@@ -287,9 +292,9 @@ def best_lines(summary: dict, output=None) -> list[str]:
     out = []
     b = summary.get("best_all_full_rotation")
     if b is not None:
-        out.append("least peak |tau| with full rotation everywhere: " + _row_text(at(b), swept))
+        out.append("least peak |tau| with full rotation everywhere: " + row_text(at(b), swept))
     out += [
-        f"Pareto front {k + 1}/{len(summary['pareto'])}: " + _row_text(at(r), swept)
+        f"Pareto front {k + 1}/{len(summary['pareto'])}: " + row_text(at(r), swept)
         for k, r in enumerate(summary["pareto"])
     ]
     return out

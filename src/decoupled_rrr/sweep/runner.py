@@ -8,6 +8,7 @@ import sys
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -19,13 +20,13 @@ from ..lazy import require
 from .kernel import GEOMETRY_COLUMNS, KERNEL_VERSION, TORQUE_COLUMNS, evaluate_chunk, torque_chunk
 from .pool import spawn_pool, terminate_pool
 from .results import (
-    _row_text,
     assemble_geometry,
     choose_for_torque,
     geometry_table,
     make_summary,
     merge_torque,
     pareto_front,
+    row_text,
     write_outputs,
 )
 from .sampling import sample_designs, select_points, workspace_points
@@ -48,7 +49,7 @@ class Runner:
         self.workers = workers
         self.client = None
         self.pool = None
-        self._futures = []
+        self._futures: list = []
         if scheduler not in LOCAL_SCHEDULERS:
             try:
                 from distributed import Client
@@ -63,7 +64,8 @@ class Runner:
     def description(self) -> str:
         if self.client is None:
             return f"local dask scheduler {self.scheduler!r}"
-        return f"dask.distributed cluster at {self.scheduler} ({len(self.client.scheduler_info()['workers'])} workers)"
+        workers = len(self.client.scheduler_info()["workers"])
+        return f"dask.distributed cluster at {self.scheduler} ({workers} workers)"
 
     def _pool(self):
         """One process pool for both stages (dask would otherwise spawn a new one per compute)."""
@@ -161,8 +163,8 @@ class Stage:
         self.items, self.name, self.rows, self.task = list(items), name, rows, task
         self.index = {item: i for i, item in enumerate(self.items)}
         self._meta = meta
-        self.results = {}
-        self.computed = []  # the items computed (not read back) by run, in the order they finished
+        self.results: dict = {}
+        self.computed: list = []  # the items computed (not read back) by run, in the order they finished
 
     def meta(self, item) -> dict:
         return {"kind": self.kind, "hash": self.digest, **self._meta(item)}
@@ -182,7 +184,12 @@ class Stage:
         todo = missing[: int(min(len(missing), budget[0]))]
         budget[0] -= len(todo)
         keys = {f"{self.label}-{self.kind}-{self.digest[:12]}-{self.index[item]}": item for item in todo}
-        stats = {"total": len(self.items), "reused": len(self.results), "computed": 0, "task_seconds": 0.0}
+        stats: dict[str, Any] = {
+            "total": len(self.items),
+            "reused": len(self.results),
+            "computed": 0,
+            "task_seconds": 0.0,
+        }
 
         def on_result(key, res):
             item = keys[key]
@@ -251,9 +258,9 @@ class SweepResult:
         ]
         b = s.get("best_all_full_rotation")
         if b is not None:
-            rows.append(("least peak |tau| among them", _row_text(b, s["swept_parameters"])))
+            rows.append(("least peak |tau| among them", row_text(b, s["swept_parameters"])))
         rows += [
-            (f"Pareto {k + 1}", _row_text(r, s["swept_parameters"])) for k, r in enumerate(s["pareto"][:5])
+            (f"Pareto {k + 1}", row_text(r, s["swept_parameters"])) for k, r in enumerate(s["pareto"][:5])
         ]
         return rows + [("output", str(self.output))]
 
