@@ -20,7 +20,7 @@ Examples
 --------
 >>> from decoupled_rrr.planning import plan_paper
 >>> plan = plan_paper(samples=301)
->>> fig = torquenew_figure(plan)
+>>> fig = torque_figure(plan)
 >>> line = find_line(fig, "tau3")
 >>> bool(np.array_equal(line.get_ydata(), plan.dynamics.tau[:, 2]))
 True
@@ -240,7 +240,7 @@ def torque_axis(ax, plan, i: int, *, title: str | None, legend: bool) -> Line2D:
 
 
 @styled
-def torquenew_figure(plan, *, title: str | None = None) -> Figure:
+def torque_figure(plan, *, title: str | None = None) -> Figure:
     """Fig. 2: tau_3 of ``plan`` (left, large) with tau_1 and tau_2 (right, stacked).
 
     Parameters
@@ -283,7 +283,7 @@ def torquenew_figure(plan, *, title: str | None = None) -> Figure:
 
 
 @styled
-def plannew_figure(plan, *, title: str | None = None) -> Figure:
+def plan_figure(plan, *, title: str | None = None) -> Figure:
     """A plan at a glance (``decoupled-rrr show``): phi(t) in degrees over the three torques (N m),
     each panel with the singular instants dashed.
 
@@ -334,7 +334,7 @@ def _mark_reference_instants(ax, reference, y_of) -> None:
 
 
 @styled
-def phinew_figure(plan, *, reference=None, title: str | None = "platform angle $\\phi(t)$") -> Figure:
+def phi_figure(plan, *, reference=None, title: str | None = "platform angle $\\phi(t)$") -> Figure:
     """Fig. 3a: phi(t) in degrees (gid ``phi``), singular angles as horizontal lines.
 
     ``reference``: another plan (Case 1) drawn dotted (gid ``phi_reference``), its singular
@@ -387,7 +387,7 @@ def _q13_deg(plan) -> np.ndarray:
 
 
 @styled
-def q13new_figure(plan, *, reference=None, title: str | None = "actuator 3: $q_{13}(t)$") -> Figure:
+def q13_figure(plan, *, reference=None, title: str | None = "actuator 3: $q_{13}(t)$") -> Figure:
     """Fig. 3b: q_13(t) in degrees (gid ``q13``, unwrapped), oscillating while phi turns once.
 
     Its turning points are the singular instants: each is a dot (gid ``singular_point``) labelled
@@ -450,7 +450,7 @@ def q13new_figure(plan, *, reference=None, title: str | None = "actuator 3: $q_{
 
 
 @styled
-def torque_comparisonnew_figure(
+def torque_comparison_figure(
     plans, *, labels=None, title: str | None = None, objective: str | None = None
 ) -> Figure:
     """tau_1, tau_2, tau_3 of several bounded plans on shared axes (gids ``tau{i}_{k}``, plan k).
@@ -522,7 +522,7 @@ def torque_comparisonnew_figure(
 
 
 @styled
-def robotnew_figure(
+def robot_figure(
     design, pose, *, title: str | None = None, size=(4.2, 4.2), labels: bool = True, singular: bool = False
 ) -> Figure:
     """The robot at ``pose`` = [x, y, phi] (m, m, rad), drawn by :func:`decoupled_rrr.drawing.draw_robot`.
@@ -548,7 +548,7 @@ def robotnew_figure(
     return fig
 
 
-def savenew_figure(
+def save_figure(
     fig: Figure, directory: str | os.PathLike, stem: str, *, formats=("png", "svg"), dpi: int = 220
 ) -> list[Path]:
     """Write ``fig`` as ``directory/stem.{fmt}`` for each format; returns the paths.
