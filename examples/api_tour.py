@@ -1,7 +1,8 @@
-"""A tour of the Python API on the paper's robot (run: python examples/api_tour.py [OUT_DIR]).
+"""A tour of the Python API on the paper's robot
+================================================
 
-Each step prints what it computed; with OUT_DIR it also saves a figure there. The same calls work
-in a Jupyter notebook.
+Run: ``python examples/api_tour.py [OUT_DIR]``. Each step prints what it computed; with OUT_DIR it
+also saves a figure there. The same calls work in a Jupyter notebook.
 """
 
 from __future__ import annotations
