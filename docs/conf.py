@@ -13,6 +13,7 @@ a notebook cell that raises, each fails it.
 
 from __future__ import annotations
 
+import enum
 import importlib
 import inspect
 import re
@@ -160,12 +161,13 @@ _stage_notebook()
 def _resolve_by_import(app, env, node, contnode):
     """Resolve a Python cross-reference the way Python resolves the name.
 
-    ``decoupled_rrr.Plan``, or ``Plan`` seen from a module that imports it or from a module of
-    a package whose face exports it (nearest package first), is the object
-    documented where it is defined (a class or function by its ``__module__`` and
-    ``__qualname__``, a constant by the documented module that holds the same object); a name
-    outside the package that imports (``math``, ``matplotlib.figure.Figure``) is shown unlinked,
-    since the site is built offline. A name that does not import stays unresolved: a warning."""
+    ``decoupled_rrr.Plan``, or ``Plan`` seen from a module that imports it or from a module of a
+    package whose face exports it (nearest package first), is the object documented where it is
+    defined: a class or function by its ``__module__`` and ``__qualname__``, a constant by the
+    documented module that holds the same object, an enum member by its enum. A name outside the
+    package that imports (``math``, ``matplotlib.figure.Figure``) is shown unlinked, since the site
+    is built offline. A name that does not import stays unresolved: a warning, an error in the
+    strict build."""
     if node.get("refdomain") != "py":
         return None
     target = node["reftarget"].lstrip(".~")
@@ -197,6 +199,8 @@ def _documented_name(domain, dotted: str, obj) -> str | None:
         return dotted
     if inspect.ismodule(obj):
         return obj.__name__ if obj.__name__ in objects else None
+    if isinstance(obj, enum.Enum):  # a member: its enum's docstring describes the members
+        return _documented_name(domain, dotted.rsplit(".", 1)[0], type(obj))
     module, qualname = getattr(obj, "__module__", None), getattr(obj, "__qualname__", None)
     if isinstance(module, str) and isinstance(qualname, str) and (inspect.isclass(obj) or callable(obj)):
         name = f"{module}.{qualname}"

@@ -157,6 +157,8 @@ class DirectSolutions:
 
 
 MODES = (1, -1)
+"""The two signs of an assembly mode (mu of the five-bar, sigma of the platform), in the order of
+the mode axes of :class:`DirectSolutions`."""
 
 
 def direct_geometry(design: Design, q) -> DirectSolutions:

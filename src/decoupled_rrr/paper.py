@@ -31,6 +31,7 @@ PAPER_CITATION = (
     'S. Briot, V. Arakelian, D. Chablat, P. Wenger, "Optimal Force Generation of 3-RRR Decoupled Planar '
     'Robots for Ensuring Unlimited Platform Rotation", RoManSy 19, Springer, 2012, pp. 109-116 (hal-00687694)'
 )
+"""The seed paper, as the report and the summaries cite it."""
 
 # seed, Section 3.2 (text after Eq. 9)
 PAPER_SINGULAR_DEG = (269.0, 328.0)

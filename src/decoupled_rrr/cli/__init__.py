@@ -45,6 +45,8 @@ COMMANDS = {  # name: (module, one-line help); modules are imported only for the
         "Monte-Carlo study on Dask: do the plans cross on perturbed, sampled, quantised robots?",
     ),
 }
+"""Every command: its name, the module that runs it (``add_parser(sub)``, ``run(args)``) and its
+one-line help, which ``--help`` shows without importing any command's module."""
 
 _DEBUG_HELP = "show Python tracebacks and warnings as Python prints them (for bug reports)"
 
@@ -155,6 +157,7 @@ def split_tuples(argv: list[str]) -> list[str]:
 
 
 def main(argv=None) -> int:
+    """Run the command line on ``argv`` (default: ``sys.argv[1:]``); returns the exit code."""
     argv = split_tuples(sys.argv[1:] if argv is None else [str(a) for a in argv])
     try:
         parser = build_parser(argv)

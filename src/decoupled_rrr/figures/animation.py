@@ -2,7 +2,8 @@
 
 :func:`animate` writes a GIF (Pillow, one palette for every frame) and, where ffmpeg exists, an
 MP4 (H.264) with :class:`~matplotlib.animation.FFMpegWriter`, from one pass over the frames; the
-static background is drawn once and each frame's moving artists are laid over it. The robot is drawn by :func:`decoupled_rrr.drawing.draw_robot`; the right panel
+static background is drawn once and each frame's moving artists are laid over it. The robot is
+drawn by :func:`decoupled_rrr.figures.drawing.draw_robot`; the right panel
 shows tau_1, tau_2 and tau_3 over the whole motion (faint), the part already travelled (solid), a
 cursor at the current instant and the singular instants. Frames are taken uniformly in time plus
 one at each singular instant, so the singular configurations are always shown.
@@ -155,7 +156,7 @@ def animate(
     ----------
     plan : Plan
         A bounded plan (Case 2 or optimised); an unbounded one is drawn with its torque axis
-        clipped as in :func:`decoupled_rrr.plotting.torque_figure`.
+        clipped as in :func:`decoupled_rrr.figures.plots.torque_figure`.
     frames : int
         Uniform frames (a singular instant adds one each).
     slowdown : float

@@ -67,9 +67,9 @@ class RobotArtists:
     Attributes
     ----------
     proximal : tuple of 3 Line2D
-        O_i -> A_i (gid ``"proximal1"``..``"proximal3"``).
+        O_i -> A_i (gid ``"proximal1"`` to ``"proximal3"``).
     distal : tuple of 3 Line2D
-        A_i -> B_i, with B_1 = B_2 = C (gid ``"distal1"``..``"distal3"``).
+        A_i -> B_i, with B_1 = B_2 = C (gid ``"distal1"`` to ``"distal3"``).
     platform : Line2D
         C -> B3 (gid ``"platform"``).
     joints : Line2D
@@ -79,7 +79,7 @@ class RobotArtists:
     angles : dict of str to Line2D
         Arcs ``"q11"``, ``"q12"``, ``"q13"``, ``"phi"`` from the x0 direction to the link (labels only).
     labels : dict of str to Text
-        ``"O1"``..``"O3"``, ``"A1"``..``"A3"``, ``"B3"``, ``"C"``, ``"q11"``.. ``"phi"``, ``"x0"``,
+        ``"O1"`` to ``"O3"``, ``"A1"`` to ``"A3"``, ``"B3"``, ``"C"``, ``"q11"`` to ``"phi"``, ``"x0"``,
         ``"y0"`` (labels only).
     guides : list
         Dotted x0 directions at the angle arcs and the x0, y0 arrows at O1 (labels only).
@@ -420,7 +420,7 @@ class RegionArtists:
     base : Line2D
         Markers at O1, O2, O3 (gid ``"base"``).
     labels : dict of str to Text
-        ``"O1"``..``"O3"``.
+        ``"O1"`` to ``"O3"``.
     """
 
     image: object

@@ -482,7 +482,7 @@ def torque_comparison_figure(
 def robot_figure(
     design, pose, *, title: str | None = None, size=(4.2, 4.2), labels: bool = True, singular: bool = False
 ) -> Figure:
-    """The robot at ``pose`` = [x, y, phi] (m, m, rad), drawn by :func:`decoupled_rrr.drawing.draw_robot`.
+    """The robot at ``pose`` = [x, y, phi] (m, m, rad), drawn by :func:`~.drawing.draw_robot`.
 
     ``singular``: mark leg 3's alignment (A3, C, B3 on one line, gid ``alignment``). Labels are
     placed by :func:`~decoupled_rrr.figures.drawing.tidy_labels` so that none overprints another.

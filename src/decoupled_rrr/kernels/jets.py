@@ -2,7 +2,7 @@
 
 A :class:`Jet` holds the coefficients f_j = f^(j)(t0) T^j / j! of f(t0 + T eta) = sum_j f_j eta^j
 for j < n, leading axis j, over any batch shape (T is a time scale per sample, 1 s unless the
-caller scales: ``taylor(values, scale=T)``); +, -, *, /, ``**`` (integer), ``sin``, ``cos``,
+caller scales: ``taylor(values, scale=T)``); +, -, ``*``, /, ``**`` (integer), ``sin``, ``cos``,
 ``sqrt``, ``atan2``, ``maximum`` and ``minimum`` follow the usual recurrences. This module is
 itself an ``xp`` for :mod:`.source` (the same names as numpy and :mod:`math`): :func:`source_on_jets`
 runs that one source with ``xp`` bound here, so feeding x(t0 + h) = x + xd h + xdd h^2/2 + ...
@@ -97,7 +97,7 @@ def tolerances(den: float = DEN_TOL, num: float = NUM_TOL):
 
 
 class Jet:
-    """A truncated Taylor series: coefficients ``c`` and magnitudes ``m``, both (n, *batch).
+    """A truncated Taylor series: coefficients ``c`` and magnitudes ``m``, both ``(n, *batch)``.
 
     ``Jet(c)`` takes the coefficients (magnitudes |c|); ``len(jet)`` is n. Operations with plain
     numbers or arrays (of the batch shape) treat them as constants; two jets combine to the shorter
@@ -445,7 +445,7 @@ def taylor(values, scale=None) -> Jet:
 
 
 def derivatives(f: Jet, scale=None) -> np.ndarray:
-    """f and its time derivatives at t0, shape (n, *batch): j! times coefficient j, divided by T^j
+    """f and its time derivatives at t0, shape ``(n, *batch)``: j! times coefficient j, divided by T^j
     (the inverse of :func:`taylor` with the same ``scale``)."""
     return f.c / _powers(len(f), f.c.ndim - 1, scale)
 

@@ -150,6 +150,8 @@ class Motion:
         return np.concatenate([C, phi[:, None]], -1)
 
     def evaluate(self, t, *, jerk: bool = True) -> Trajectory:
+        """The motion at times ``t`` (s), shape (N,): x = [x, y, phi] (m, m, rad), shape (N, 3), and
+        its first three time derivatives (the third left out when ``jerk`` is False)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         C = self.path.evaluate(t)
         p = self.phi.evaluate(t)

@@ -100,6 +100,7 @@ class Plan:
 
     @property
     def method(self) -> Method:
+        """The planning method of its spec (Case 1, Case 2 or optimal)."""
         return self.spec.method
 
     @property

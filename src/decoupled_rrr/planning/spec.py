@@ -31,12 +31,20 @@ MAX_SAMPLES = 2_000_000
 
 
 class Method(str, enum.Enum):
+    """How a plan's phi(t) passes the singular instants: ``POLYNOMIAL``, the seed's Case 1 (a
+    polynomial through them, the torque unbounded there); ``CROSSING``, its Case 2 (Eq. 9, the
+    crossing condition met at each singular instant); ``OPTIMAL``, crossing plans whose instants
+    and speeds are optimised for the :class:`Objective`."""
+
     POLYNOMIAL = "polynomial"  # Case 1
     CROSSING = "crossing"  # Case 2
     OPTIMAL = "optimal"
 
 
 class Objective(str, enum.Enum):
+    """What an optimal plan minimises: ``PEAK``, the largest |tau_i| over the samples and the
+    three actuators (N m); ``RMS``, the root mean square of tau over them (N m)."""
+
     PEAK = "peak"  # max over samples and actuators of |tau|
     RMS = "rms"  # root mean square of tau over samples and actuators
 
@@ -110,6 +118,7 @@ class CPath:
 
     @classmethod
     def fixed(cls, C) -> CPath:
+        """The path that keeps C at ``C`` = (x, y) (m), shape (2,)."""
         return cls(kind=PathKind.FIXED, points=np.asarray(C, dtype=float)[None])
 
     @property

@@ -1,7 +1,8 @@
 """Section "Will it cross on a real robot?" of the report: a few perturbed robots per plan and controller.
 
 Each run is :func:`decoupled_rrr.simulation.closed_loop.run_closed_loop` of a plan's samples and
-torques on one robot drawn with its seed under the default real-robot :class:`Conditions`
+torques on one robot drawn with its seed under the default real-robot
+:class:`~decoupled_rrr.simulation.conditions.Conditions`
 (1 kHz digital control, zero-order hold, one period of delay, 16-bit encoders, +-5 % masses and
 inertias, +-0.5 mm lengths, friction, torque limited to 1.5x the plan's peak), for the
 controllers feedforward, joint PD and computed torque (``docs/control.md``). The seeds are

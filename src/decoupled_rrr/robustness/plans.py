@@ -53,6 +53,8 @@ class StudyPlan:
     fivebar_crossings: tuple = ()
 
     def describe(self) -> dict:
+        """The plan as a JSON-ready dict for a study's summary: folder, digest, method, samples,
+        duration (s) and the crossing instants (s) of leg 3 and of the five-bar."""
         return {
             "folder": str(self.folder),
             "digest": self.digest,

@@ -9,7 +9,7 @@ Outputs under the study's folder, each written atomically, ``summary.json`` last
   reason;
 * ``envelopes.parquet``: per plan, controller and control instant: time (s), median and max of
   |phi - phi_ref| over the seeds (rad), runs (how many reach that instant);
-* ``success_rate.png`` / ``.svg`` and ``phi_error.png`` / ``.svg`` (:mod:`.plots`);
+* ``success_rate.png`` / ``.svg`` and ``phi_error.png`` / ``.svg`` (:mod:`~decoupled_rrr.robustness.plots`);
 * ``summary.json``: the conditions and controllers used, the plans, per plan and controller the
   numbers of :func:`~.stats.summarise`, timings and the list of files.
 

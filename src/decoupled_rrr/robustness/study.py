@@ -125,7 +125,7 @@ def run_robustness(
     RobustnessResult
         Outputs (written atomically, ``summary.json`` last): ``runs.parquet``,
         ``envelopes.parquet``, ``success_rate.png``/``.svg``, ``phi_error.png``/``.svg``,
-        ``summary.json`` (see :mod:`.results`).
+        ``summary.json`` (see :mod:`~decoupled_rrr.robustness.results`).
     """
     if not isinstance(spec, RobustnessSpec):
         raise InputError(f"spec must be a RobustnessSpec, got {type(spec).__name__}")

@@ -100,8 +100,8 @@ def geometry_table(params, geo: dict):
 
 
 def cell_area(workspace) -> float:
-    """The area (m^2) each workspace point stands for: dx dy of a box's grid (``resolution``^2 along an
-    axis of one value), ``resolution``^2 for a disc (whose boundary ring counts as cells too: the areas
+    """The area (m^2) each workspace point stands for: dx dy of a box's grid (``resolution**2`` along an
+    axis of one value), ``resolution**2`` for a disc (whose boundary ring counts as cells too: the areas
     then exceed the disc's by at most 2 pi radius resolution)."""
     from .settings import WorkspaceShape
 

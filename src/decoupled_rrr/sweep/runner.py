@@ -167,6 +167,8 @@ class Stage:
         return len(self.results) == len(self.items)
 
     def run(self, runner: Runner, budget: list, quiet: bool) -> dict:
+        """Read the valid parts, compute at most ``budget[0]`` missing ones on ``runner`` (the
+        budget is decreased in place) and write each as it finishes; the stage's statistics."""
         missing = []
         for item in self.items:
             got = read_part(self.folder / self.name(item), self.meta(item), self.rows(item), self.columns)

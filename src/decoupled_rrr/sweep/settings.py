@@ -1,6 +1,6 @@
 """The sweep's vocabulary: swept parameter names, choices (enums) and the settings of each stage.
 
-Plain frozen dataclasses with their defaults; :mod:`.spec` fills them from a TOML spec.
+Plain frozen dataclasses with their defaults; :mod:`~decoupled_rrr.sweep.spec` fills them from a TOML spec.
 """
 
 from __future__ import annotations
@@ -39,6 +39,9 @@ MAX_POINTS = 1_000_000
 
 
 class SamplingMethod(str, enum.Enum):
+    """How a sweep draws its designs: ``GRID``, full factorial over ``levels`` per parameter;
+    ``RANDOM``, uniform and seeded; ``LHS``, a seeded Latin hypercube (scipy.stats.qmc)."""
+
     GRID = "grid"  # full factorial over ``levels`` per parameter
     RANDOM = "random"  # uniform, seeded
     LHS = "lhs"  # Latin hypercube (scipy.stats.qmc), seeded
@@ -46,16 +49,24 @@ class SamplingMethod(str, enum.Enum):
 
 
 class WorkspaceShape(str, enum.Enum):
+    """The region of C a sweep evaluates: ``DISC`` or ``BOX`` (see :class:`Workspace`)."""
+
     DISC = "disc"
     BOX = "box"
 
 
 class Eligibility(str, enum.Enum):
+    """Which designs a sweep keeps: ``SELECTED``, those that turn fully at every selected point;
+    ``ALL``, those that turn fully over the whole workspace (``all_full_rotation``)."""
+
     SELECTED = "selected"  # a full turn is possible at every selected point
     ALL = "all"  # all_full_rotation: the whole workspace
 
 
 class Ranking(str, enum.Enum):
+    """How a sweep picks its ``top_k`` designs: ``COVERAGE``, the best coverage, then the Type 1
+    margin; ``SPREAD``, evenly spaced along that ranking (spanning the Pareto front's x axis)."""
+
     COVERAGE = "coverage"  # top_k: the best coverage, then Type 1 margin
     SPREAD = "spread"  # top_k: evenly spaced along that ranking (spans the Pareto front's x axis)
 

@@ -52,7 +52,8 @@ class SweepSpec:
     start : tuple of 2 floats
         The start point of C (m; ``[workspace] start``, default the paper's C = (-0.1, 0.45)): its
         five-bar assembly mode is the one a plan that never crosses the five-bar's singularity keeps
-        (the columns ``area_full_today`` and ``area_gained_by_crossing``, :mod:`.results`).
+        (the columns ``area_full_today`` and ``area_gained_by_crossing``,
+        :mod:`~decoupled_rrr.sweep.results`).
     """
 
     base: Design = PAPER_DESIGN
