@@ -3,7 +3,7 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: demo test install install-test bench clean
+.PHONY: demo test install install-test install-docs docs bench clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -22,8 +22,15 @@ demo: install
 test: install-test
 	$(BIN)/python -m pytest
 
+install-docs: $(BIN)/python
+	$(BIN)/pip install -q -e ".[docs]"
+
+# The documentation site, offline, into docs/_build/html; strict as in tests/test_docs_site.py.
+docs: install-docs
+	$(BIN)/python -m sphinx -b html -W --keep-going -n docs docs/_build/html
+
 bench: install-test
 	$(BIN)/python benchmarks/run.py
 
 clean:
-	rm -rf $(VENV) out
+	rm -rf $(VENV) out docs/_build docs/api/generated docs/gallery docs/notebooks
