@@ -13,18 +13,23 @@ a notebook cell that raises, each fails it.
 
 from __future__ import annotations
 
+import atexit
 import enum
 import importlib
 import inspect
+import os
 import re
 import shutil
 import sys
+import tempfile
 from pathlib import Path
 
 DOCS = Path(__file__).resolve().parent
 ROOT = DOCS.parent
 if str(ROOT / "src") not in sys.path:  # the tree being documented, before any installed copy
     sys.path.insert(0, str(ROOT / "src"))
+# ... in the notebook's kernel too (a child process)
+os.environ["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT / "src"), os.environ.get("PYTHONPATH")]))
 
 import decoupled_rrr  # noqa: E402
 
@@ -117,6 +122,8 @@ nb_execution_timeout = 240
 nb_execution_in_temp = True
 
 # -- the example gallery -------------------------------------------------------------------------
+_EXAMPLE_OUTPUT = tempfile.mkdtemp(prefix="decoupled-rrr-examples-")  # what the examples save, shown
+atexit.register(shutil.rmtree, _EXAMPLE_OUTPUT, ignore_errors=True)  # from their open figures
 # examples/tour.py is the source of examples/tour.ipynb (rendered as the notebook page) and
 # examples/build_tour.py writes that notebook: neither is an example of its own.
 sphinx_gallery_conf = {
@@ -125,7 +132,7 @@ sphinx_gallery_conf = {
     "filename_pattern": r"\.py$",  # run every example
     "ignore_pattern": r"^(tour|build_tour)\.py$",
     "run_stale_examples": True,  # every build runs them: no result kept from an older tree
-    "reset_argv": lambda gallery_conf, script_vars: [str(DOCS / "_build" / "example-output")],
+    "reset_argv": lambda gallery_conf, script_vars: [_EXAMPLE_OUTPUT],  # an example's OUT_DIR
     "download_all_examples": False,
     "show_memory": False,
     "write_computation_times": False,
@@ -139,6 +146,7 @@ html_title = "decoupled-rrr"
 html_static_path: list[str] = []
 html_theme_options = {
     "navigation_with_keys": False,
+    "header_links_before_dropdown": 4,
     "show_toc_level": 2,
     "footer_start": ["copyright"],
     "footer_end": [],
