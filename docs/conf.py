@@ -111,7 +111,6 @@ def face_groups(package: str) -> list[tuple[str, list[str]]]:
 autosummary_context = {"faces": _faces(), "face_groups": face_groups}
 numpydoc_show_class_members = False
 numpydoc_xref_param_type = False
-numpydoc_validation_checks: set[str] = set()
 
 # -- the notebook and the Markdown pages ---------------------------------------------------------
 myst_enable_extensions = ["dollarmath", "colon_fence"]

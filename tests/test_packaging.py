@@ -67,6 +67,7 @@ def dists(tmp_path_factory):
     clone: an old ``src/*.egg-info`` (an editable install leaves one) would add its files to the
     sdist whatever the configuration says. ``--no-isolation``: setuptools comes from the test
     extras, and the build needs no registry."""
+    pytest.importorskip("build", reason="python -m build comes with the test extras")
     tree, out = tmp_path_factory.mktemp("tree"), tmp_path_factory.mktemp("dist")
     for name in _tracked():
         if (ROOT / name).is_file():  # a file deleted but not yet committed is left out
