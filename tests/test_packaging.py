@@ -333,6 +333,9 @@ def test_installed_wheel_plans_and_simulates_outside_the_source_tree(dists, extr
             failed
         )
         assert failed.get("decoupled_rrr.figures.plots") == "matplotlib"  # not vacuous: plot is not installed
+        # matplotlib and jinja2 at module level only in the figures and the report (the plot extra's
+        # layers, figures/__init__.py): every layer below them imports without the plot extra
+        assert all(m.startswith(("decoupled_rrr.figures.", "decoupled_rrr.report.")) for m in failed), failed
 
     p = run(command, "plan", "--output", "case2")
     assert p.returncode == 0, p.stderr
