@@ -11,6 +11,7 @@ import importlib
 import inspect
 import pkgutil
 import re
+import resource
 import subprocess
 import sys
 import time
@@ -193,7 +194,7 @@ def test_a_renamed_function_breaks_the_build(tmp_path):
 @pytest.mark.slow
 def test_site_builds_offline_with_warnings_as_errors(tmp_path):
     out = tmp_path / "html"
-    tic = time.perf_counter()
+    tic, cpu = time.perf_counter(), resource.getrusage(resource.RUSAGE_CHILDREN)
     p = subprocess.run(
         [sys.executable, "-m", "sphinx", "-b", "html", "-W", "--keep-going", "-n", "-E"]
         + ["-d", str(tmp_path / "doctrees"), str(DOCS), str(out)],
@@ -202,8 +203,10 @@ def test_site_builds_offline_with_warnings_as_errors(tmp_path):
         timeout=600,
     )
     seconds = time.perf_counter() - tic
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     assert p.returncode == 0, p.stderr[-6000:]
-    print(f"docs built in {seconds:.1f} s")
+    cpu_seconds = after.ru_utime + after.ru_stime - cpu.ru_utime - cpu.ru_stime
+    print(f"docs built in {seconds:.1f} s ({cpu_seconds:.1f} s of CPU, the notebook's kernel included)")
 
     # the README as the front page, the docs pages, the changelog
     assert "What it finds on the paper" in (out / "index.html").read_text()
@@ -233,4 +236,4 @@ def test_site_builds_offline_with_warnings_as_errors(tmp_path):
     assert "orientation singularities (deg): [128.5275 356.5486]" in gallery
     figures = re.findall(r'src="(\.\./_images/sphx_glr_api_tour_\d+\.png)"', gallery)
     assert figures and all((out / "gallery" / f).stat().st_size > 10_000 for f in figures), figures
-    assert seconds < 300, seconds  # ~35 s on a quiet 2-core machine
+    assert seconds < 300, seconds  # 50 s at a load of 4.5 on the 2-core machine, 36 s of CPU
