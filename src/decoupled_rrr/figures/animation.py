@@ -156,7 +156,7 @@ def animate(
     ----------
     plan : Plan
         A bounded plan (Case 2 or optimised); an unbounded one is drawn with its torque axis
-        clipped as in :func:`decoupled_rrr.plotting.torque_figure`.
+        clipped as in :func:`decoupled_rrr.figures.plots.torque_figure`.
     frames : int
         Uniform frames (a singular instant adds one each).
     slowdown : float
