@@ -119,7 +119,7 @@ def collocate_time_optimal(
     effort_limit, speed_limit : float or array_like (d,), optional
         Override the file's limits (N m, rad/s).
     table : int
-        Points of the tabulated path coefficients (B-spline interpolation in s).
+        Points of the tabulated path coefficients (fitted by Chebyshev polynomials in s).
     duration_guess : float
         T of the initial guess (s), a smooth step s = L (3 u^2 - 2 u^3).
     """

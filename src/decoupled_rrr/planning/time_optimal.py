@@ -86,6 +86,8 @@ __all__ = [
     "TimeOptimalPlan",
     "path_dynamics",
     "plan_time_optimal",
+    "TimeTask",
+    "read_time_tasks",
 ]
 
 _LIMIT_STEP = 1e-6
@@ -437,6 +439,7 @@ class _Geometry:
 
     def __init__(self, robot, path, grid, cross_nodes, working, check_points):
         self.grid = grid
+        self.path = path
         self.delta = np.diff(grid)
         self.cross_nodes = cross_nodes
         L = path.length
@@ -625,9 +628,11 @@ def _reachability(geo, rows, rest_nodes):
 
 def _infeasible(geo, i):
     s = geo.grid[i]
+    x = geo.path.evaluate([s])[0][0]
     raise InputError(
-        f"no time law keeps the efforts within the limits along this path: the controllable set is empty at "
-        f"s = {s:.6g} m (interval {i} of {len(geo.delta)}): the robot cannot hold or cross there within its limits"
+        f"no time law keeps the efforts within the limits along this path: none is left at s = {s:.6g} m, "
+        f"x = {np.round(x, 6).tolist()} (interval {i} of {len(geo.delta)}): the robot cannot hold itself, "
+        "stop or cross there within its limits"
     )
 
 
@@ -687,3 +692,78 @@ def _result(robot, path, geo, A, B, visc, coul, hi_t, vmax, tau_peak, speed_peak
         margin=float(margin),
         passes=passes,
     )
+
+
+# --- the task file ---------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class TimeTask:
+    """One time-optimal task of a task file (:func:`read_time_tasks`).
+
+    Attributes
+    ----------
+    name : str
+        Its key in ``[tasks]``.
+    points : ndarray, shape (K, d)
+        The path's vertices (m).
+    effort_limit, speed_limit : float or None
+        Overrides of the robot file's limits (N m, rad/s), None for the file's.
+    intervals : int
+        The grid's intervals in s.
+    working : str or None
+        The working mode.
+    """
+
+    name: str
+    points: np.ndarray
+    effort_limit: float | None = None
+    speed_limit: float | None = None
+    intervals: int = 800
+    working: str | None = None
+
+    def plan(self, robot, **kw) -> TimeOptimalPlan:
+        """:func:`plan_time_optimal` of this task on ``robot``."""
+        return plan_time_optimal(
+            robot,
+            self.points,
+            working=self.working,
+            intervals=self.intervals,
+            effort_limit=self.effort_limit,
+            speed_limit=self.speed_limit,
+            **kw,
+        )
+
+
+def read_time_tasks(path):
+    """(robot file path, {name: TimeTask}) of a time-optimal task file (``examples/scherbot_time.toml``).
+
+    The file: ``robot = "robots/scherbot.toml"`` (relative to the file), then one table per task,
+    ``[tasks.NAME]`` with ``path = [[x, y], ...]`` (m) and optionally ``effort_limit`` (N m),
+    ``speed_limit`` (rad/s), ``intervals``, ``working``. A bad key is one ``InputError`` line.
+    """
+    from pathlib import Path
+
+    from ..files.toml_schema import Table, read_toml
+
+    path = Path(path)
+    top = Table(read_toml(path, "time-optimal task file"), file=path)
+    robot = path.parent / top.string("robot")
+    if not robot.is_file():
+        top.fail("robot", f"names no file: {robot}")
+    tasks = top.section("tasks", required=True)
+    out = {}
+    for name in list(tasks.data):
+        t = tasks.section(name, required=True)
+        out[name] = TimeTask(
+            name=name,
+            points=np.array(t.points("path")),
+            effort_limit=t.number("effort_limit", None, above=0.0),
+            speed_limit=t.number("speed_limit", None, above=0.0),
+            intervals=t.integer("intervals", 800, minimum=4),
+            working=t.string("working", None),
+        )
+        t.finish()
+    tasks.finish()
+    top.finish()
+    if not out:
+        raise InputError(f"{path}: [tasks] is empty: give at least one [tasks.NAME] with its path")
+    return robot, out
