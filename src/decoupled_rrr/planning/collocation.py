@@ -10,7 +10,8 @@ u_k, the efforts tau_k (d) and the cut forces lam_k (m): the constrained dynamic
 at every node, with no division by det Phi_p anywhere (a Type 2 crossing needs no special treatment:
 the crossing condition comes out of the equations, as in Bordalba et al.'s DAE formulation),
 
-    Q_A(s_k) u_k + Q_B(s_k) v_k^2 + Q_C(s_k) = Phi_q(s_k)^T lam_k + S^T (tau_k - F_v q_as(s_k) v_k - F_c sign(q_as v_k)),
+    Q_A(s_k) u_k + Q_B(s_k) v_k^2 + Q_C(s_k)
+        = Phi_q(s_k)^T lam_k + S^T (tau_k - F_v q_as(s_k) v_k - F_c sign(q_as v_k)),
 
 Q = Q_A s_dd + Q_B s_d^2 + Q_C the tree's generalised forces along the path and Phi_q the closure
 Jacobian (:func:`.time_optimal.path_dynamics`, tabulated on a fine grid in s and fitted by
@@ -71,7 +72,10 @@ class CollocationResult:
     solve_time: float
 
     def __repr__(self) -> str:
-        return f"CollocationResult(T = {self.duration:.6g} s, {len(self.t)} nodes, {self.status}, {self.solve_time:.2f} s)"
+        return (
+            f"CollocationResult(T = {self.duration:.6g} s, {len(self.t)} nodes, {self.status}, "
+            f"{self.solve_time:.2f} s)"
+        )
 
 
 def _chebyshev_fit(grid, data, L, tol=1e-9, max_degree=60):
@@ -83,7 +87,10 @@ def _chebyshev_fit(grid, data, L, tol=1e-9, max_degree=60):
         c = np.polynomial.chebyshev.chebfit(z, data, degree)
         if (np.abs(np.polynomial.chebyshev.chebval(z, c).T - data) <= tol * size).all():
             return c
-    raise InputError(f"the path coefficients are not smooth enough for a degree-{max_degree} fit (a Type 1 singularity on the path?)")
+    raise InputError(
+        f"the path coefficients are not smooth enough for a degree-{max_degree} fit "
+        "(a Type 1 singularity on the path?)"
+    )
 
 
 def _casadi():
@@ -130,8 +137,16 @@ def collocate_time_optimal(
         raise InputError(f"the collocation takes a segment (2 points), got {len(path.points)} points")
     d, tree = robot.dof, robot.model.tree
     acts = robot.description.actuated
-    hi = np.array([j.effort_limit for j in acts], float) if effort_limit is None else np.broadcast_to(np.asarray(effort_limit, float), (d,))
-    vmax = np.array([j.speed_limit for j in acts], float) if speed_limit is None else np.broadcast_to(np.asarray(speed_limit, float), (d,))
+    hi = (
+        np.array([j.effort_limit for j in acts], float)
+        if effort_limit is None
+        else np.broadcast_to(np.asarray(effort_limit, float), (d,))
+    )
+    vmax = (
+        np.array([j.speed_limit for j in acts], float)
+        if speed_limit is None
+        else np.broadcast_to(np.asarray(speed_limit, float), (d,))
+    )
     visc = np.array([j.viscous for j in acts])
     coul = np.array([j.coulomb for j in acts])
     L = path.length
@@ -213,7 +228,14 @@ def collocate_time_optimal(
     opti.solver(
         "ipopt",
         {"print_time": False},
-        {"print_level": 0, "sb": "yes", "tol": 1e-9, "max_iter": 3000, "mu_strategy": "adaptive", "acceptable_iter": 0},
+        {
+            "print_level": 0,
+            "sb": "yes",
+            "tol": 1e-9,
+            "max_iter": 3000,
+            "mu_strategy": "adaptive",
+            "acceptable_iter": 0,
+        },
     )
     try:
         sol = opti.solve()

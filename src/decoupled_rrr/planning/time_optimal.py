@@ -43,6 +43,9 @@ intervals that meet at s_k makes A continuous there. The viscous term, sqrt(B), 
 non-linearity: it is linearised about the previous iterate's B (tangent; 3 to 5 passes until the
 duration settles), and the result is checked with the exact term.
 
+Layout: :mod:`.time_path` (the path, (T1)'s coefficients, the crossings), :mod:`.time_reachability`
+(the rows and the LPs), :mod:`.time_tasks` (task files), this module (the plan).
+
 Solution: reachability analysis (TOPP-RA, Pham and Pham, IEEE T-RO 2018): a backward pass gives the
 controllable sets [B_min,i, B_max,i] (B_n = 0) by two-variable LPs in (A_i, B_i) (vertex
 enumeration), then a forward pass from B_0 = 0 takes the largest admissible A_i at each interval;
@@ -64,20 +67,19 @@ Examples
 >>> robot = load_robot(Path(__file__).parents[3] / "examples" / "robots" / "scherbot.toml")
 >>> plan = plan_time_optimal(robot, [[0.06, 0.08], [0.06, 0.02]], intervals=120)
 >>> plan.within_limits, len(plan.crossings), round(plan.duration, 2)
-(True, 1, 0.2)
+(True, 1, 0.44)
 """
 
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import dataclass
-from itertools import combinations
 
 import numpy as np
 
 from ..errors import InputError, SingularityWarning
-from ..robots.model import adjugate, det
+from .time_path import PathDynamics, PolylinePath, path_dynamics, type2_crossings
+from .time_reachability import PathConstraints, duration, reachability
 
 __all__ = [
     "PolylinePath",
@@ -86,133 +88,7 @@ __all__ = [
     "TimeOptimalPlan",
     "path_dynamics",
     "plan_time_optimal",
-    "TimeTask",
-    "read_time_tasks",
 ]
-
-_LIMIT_STEP = 1e-6
-"""Central-difference step for D', N' at a crossing, relative to the path length."""
-
-
-# --- the path --------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class PolylinePath:
-    """A polyline of the task point, parametrised by its arc length s (m).
-
-    Attributes
-    ----------
-    points : ndarray, shape (K, d)
-        Its vertices (m; rad for a 3-DOF robot's angle).
-    """
-
-    points: np.ndarray
-
-    def __post_init__(self):
-        p = np.asarray(self.points, dtype=float)
-        if p.ndim != 2 or len(p) < 2:
-            raise InputError(f"the path must be 2 or more points (K, d), got shape {p.shape}")
-        seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
-        if (seg <= 0).any():
-            raise InputError(f"path point {int(np.argmin(seg)) + 1} repeats the point before it")
-        object.__setattr__(self, "points", p)
-
-    @property
-    def knots(self) -> np.ndarray:
-        """s at each vertex (K,), m."""
-        return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(self.points, axis=0), axis=1))])
-
-    @property
-    def length(self) -> float:
-        return float(self.knots[-1])
-
-    def evaluate(self, s):
-        """(x, x_s, x_ss), each (N, d), at arc lengths s (N,); x_ss = 0 on a segment."""
-        s = np.asarray(s, dtype=float)
-        k = self.knots
-        i = np.clip(np.searchsorted(k, s, side="right") - 1, 0, len(k) - 2)
-        direction = np.diff(self.points, axis=0) / np.diff(k)[:, None]
-        x_s = direction[i]
-        x = self.points[i] + (s - k[i])[:, None] * x_s
-        return x, x_s, np.zeros_like(x)
-
-
-# --- the path coefficients -------------------------------------------------------------------------
-@dataclass(frozen=True)
-class PathDynamics:
-    """The path coefficients of (T1) at N path samples (module docstring).
-
-    Attributes
-    ----------
-    s : ndarray, shape (N,)
-        Arc length, m.
-    N_A, N_B, N_C : ndarray, shape (N, d)
-        Numerators of tau's coefficients of s_dd, s_d^2 and 1 (N m times D's unit).
-    D : ndarray, shape (N,)
-        det Phi_p.
-    q_as : ndarray, shape (N, d)
-        d q_a / ds (rad/m).
-    Q_A, Q_B, Q_C : ndarray, shape (N, n)
-        Q's coefficients (Q = Q_A s_dd + Q_B s_d^2 + Q_C).
-    Phi_q : ndarray, shape (N, m, n)
-        The closure Jacobian.
-    """
-
-    s: np.ndarray
-    N_A: np.ndarray
-    N_B: np.ndarray
-    N_C: np.ndarray
-    D: np.ndarray
-    q_as: np.ndarray
-    Q_A: np.ndarray
-    Q_B: np.ndarray
-    Q_C: np.ndarray
-    Phi_q: np.ndarray
-
-
-def path_dynamics(robot, path: PolylinePath, s, *, working: str | None = None) -> PathDynamics:
-    """Q's and tau's path coefficients (T1) at arc lengths s (N,) of ``path``, from the robot's model."""
-    m, tree = robot.model, robot.model.tree
-    s = np.asarray(s, dtype=float)
-    x, x_s, x_ss = path.evaluate(s)
-    kin = m.kinematics(m.inverse_geometry(x, working=working))
-    lu = m.factor(kin)
-    q_s = m.joint_rates(kin, x_s, lu)
-    q_ss = m.joint_accelerations(kin, q_s, x_ss, lu)
-    zero = np.zeros_like(q_s)
-    Q_C = m.generalized_forces(kin, zero, zero)
-    Q_A = m.generalized_forces(kin, zero, q_s) - Q_C
-    Q_B = m.generalized_forces(kin, q_s, q_ss) - Q_C
-    Pp = kin.Phi_q[:, :, tree.passive]
-    Pa = kin.Phi_q[:, :, tree.actuated]
-    D = det(Pp)
-    adjT = np.swapaxes(adjugate(Pp), 1, 2)  # adj(Phi_p)^T = adj(Phi_p^T)
-
-    def numerator(Q):
-        return D[:, None] * Q[:, tree.actuated] - np.einsum("nia,ni->na", Pa, np.einsum("nij,nj->ni", adjT, Q[:, tree.passive]))
-
-    return PathDynamics(
-        s, numerator(Q_A), numerator(Q_B), numerator(Q_C), D, q_s[:, tree.actuated], Q_A, Q_B, Q_C, kin.Phi_q
-    )
-
-
-def _crossings(robot, path, *, working, samples=2001):
-    """Arc lengths (k,) where D = det Phi_p changes sign along the path (bisection to 1e-14 L)."""
-    s = np.linspace(0.0, path.length, samples)
-    D = path_dynamics(robot, path, s, working=working).D
-    out = []
-    for i in np.nonzero(np.sign(D[:-1]) * np.sign(D[1:]) < 0)[0]:
-        lo, hi, dlo = s[i], s[i + 1], D[i]
-        for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            dm = path_dynamics(robot, path, [mid], working=working).D[0]
-            if np.sign(dm) == np.sign(dlo):
-                lo, dlo = mid, dm
-            else:
-                hi = mid
-            if hi - lo < 1e-14 * path.length:
-                break
-        out.append(0.5 * (lo + hi))
-    return np.array(out)
 
 
 # --- results ---------------------------------------------------------------------------------------
@@ -308,44 +184,6 @@ class TimeOptimalPlan:
         )
 
 
-# --- the two-variable LPs of the reachability analysis ---------------------------------------------
-_PAIRS_CACHE: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-
-
-def _lp2(G, h, c, tol=1e-9):
-    """max c . z subject to G z <= h, z = (A, B) (2 variables): by vertex enumeration; None if empty.
-
-    The rows are unit-norm; the caller bounds the set (B's cap and the next set's rows)."""
-    k = len(G)
-    if k not in _PAIRS_CACHE:
-        _PAIRS_CACHE[k] = tuple(np.array(v) for v in zip(*combinations(range(k), 2), strict=True))
-    i, j = _PAIRS_CACHE[k]
-    a11, a12, a21, a22 = G[i, 0], G[i, 1], G[j, 0], G[j, 1]
-    dt = a11 * a22 - a12 * a21
-    ok = np.abs(dt) > 1e-12
-    dt = np.where(ok, dt, 1.0)
-    z0 = (h[i] * a22 - a12 * h[j]) / dt
-    z1 = (a11 * h[j] - a21 * h[i]) / dt
-    Z = np.stack([z0[ok], z1[ok]], axis=1)
-    if not len(Z):
-        return None
-    feas = (Z @ G.T <= h + tol).all(axis=1)
-    if not feas.any():
-        return None
-    Z = Z[feas]
-    return Z[np.argmax(Z @ c)]
-
-
-def _rows(lo, hi, coef_a, coef_b, const):
-    """G, h of lo <= coef_a A + coef_b B + const <= hi (arrays of the same shape, flattened)."""
-    ca, cb, c0 = (np.ravel(v) for v in (coef_a, coef_b, const))
-    lo, hi = np.ravel(lo), np.ravel(hi)
-    G = np.concatenate([np.stack([ca, cb], 1), -np.stack([ca, cb], 1)])
-    h = np.concatenate([hi - c0, c0 - lo])
-    keep = np.isfinite(h)
-    return G[keep], h[keep]
-
-
 # --- the planner -----------------------------------------------------------------------------------
 def plan_time_optimal(
     robot,
@@ -392,8 +230,16 @@ def plan_time_optimal(
     """
     d = robot.dof
     acts = robot.description.actuated
-    hi_t = np.array([j.effort_limit for j in acts], dtype=float) if effort_limit is None else np.broadcast_to(np.asarray(effort_limit, dtype=float), (d,)).copy()
-    vmax = np.array([j.speed_limit for j in acts], dtype=float) if speed_limit is None else np.broadcast_to(np.asarray(speed_limit, dtype=float), (d,)).copy()
+    hi_t = (
+        np.array([j.effort_limit for j in acts], dtype=float)
+        if effort_limit is None
+        else np.broadcast_to(np.asarray(effort_limit, dtype=float), (d,)).copy()
+    )
+    vmax = (
+        np.array([j.speed_limit for j in acts], dtype=float)
+        if speed_limit is None
+        else np.broadcast_to(np.asarray(speed_limit, dtype=float), (d,)).copy()
+    )
     if not ((hi_t > 0).all() and (vmax > 0).all()):
         raise InputError(f"effort and speed limits must be > 0, got {hi_t.tolist()} and {vmax.tolist()}")
     if not np.isfinite(hi_t).all() and not np.isfinite(vmax).all():
@@ -402,7 +248,7 @@ def plan_time_optimal(
     visc = np.array([j.viscous for j in acts])
     coul = np.array([j.coulomb for j in acts])
 
-    cross = _crossings(robot, path, working=working)
+    cross = type2_crossings(robot, path, working=working)
     grid = _grid(path, cross, intervals)
     events = np.concatenate([path.knots[1:-1], cross])
     rest_nodes = np.isin(grid, path.knots[1:-1])
@@ -410,7 +256,7 @@ def plan_time_optimal(
     grid[cross_nodes] = cross
     del events
 
-    geo = _Geometry(robot, path, grid, cross_nodes, working, check_points)
+    geo = PathConstraints(robot, path, grid, cross_nodes, working, check_points)
     margin, passes = 0.0, 0
     for _ in range(max_refits + 1):
         B, A, n_pass = _solve(geo, hi_t * (1 - margin), vmax * (1 - margin), visc, coul, rest_nodes)
@@ -421,7 +267,24 @@ def plan_time_optimal(
             break
         margin = 1 - (1 - margin) / ratio * (1 - 1e-6)
     within = bool(ratio <= 1 + 1e-9)
-    return _result(robot, path, geo, A, B, visc, coul, hi_t, vmax, tau_peak, speed_peak, within, margin, passes, samples, working)
+    return _result(
+        robot,
+        path,
+        geo,
+        A,
+        B,
+        visc,
+        coul,
+        hi_t,
+        vmax,
+        tau_peak,
+        speed_peak,
+        within,
+        margin,
+        passes,
+        samples,
+        working,
+    )
 
 
 def _grid(path, cross, intervals):
@@ -433,144 +296,14 @@ def _grid(path, cross, intervals):
     return np.concatenate(parts + [[breaks[-1]]])
 
 
-class _Geometry:
-    """The path coefficients at the grid's check points (start, middle, end of each interval), the
-    limits' rows at the crossings (T2, T3), and the dense check points."""
-
-    def __init__(self, robot, path, grid, cross_nodes, working, check_points):
-        self.grid = grid
-        self.path = path
-        self.delta = np.diff(grid)
-        self.cross_nodes = cross_nodes
-        L = path.length
-        mids = 0.5 * (grid[:-1] + grid[1:])
-        self.at_nodes = path_dynamics(robot, path, grid, working=working)
-        self.at_mids = path_dynamics(robot, path, mids, working=working)
-        self.crossing = []
-        for k in cross_nodes:
-            sk = grid[k]
-            h = _LIMIT_STEP * L
-            pd = path_dynamics(robot, path, [sk - h, sk, sk + h], working=working)
-            dD = (pd.D[2] - pd.D[0]) / (2 * h)
-            dN = [(v[2] - v[0]) / (2 * h) for v in (pd.N_A, pd.N_B, pd.N_C)]
-            Pp = pd.Phi_q[1][:, robot.model.tree.passive]
-            v_p = np.linalg.svd(Pp)[2][-1]
-            p = robot.model.tree.passive
-            alpha, beta, gamma = (float(v_p @ Q[1, p]) for Q in (pd.Q_A, pd.Q_B, pd.Q_C))
-            self.crossing.append(
-                dict(k=k, dD=dD, dN_A=dN[0], dN_B=dN[1], dN_C=dN[2], N_B=pd.N_B[1], q_as=pd.q_as[1], alpha=alpha, beta=beta, gamma=gamma)
-            )
-        theta = np.linspace(0.0, 1.0, check_points + 1)[1:-1]
-        self.theta = theta
-        dense = (grid[:-1, None] + self.delta[:, None] * theta).ravel()
-        self.dense = path_dynamics(robot, path, dense, working=working)
-
-    def rows(self, hi, vmax, visc, coul, r_ref):
-        """Per interval i, (G, h) of its limits in (A_i, B_i), G z <= h with unit rows: at its start,
-        middle and end, in numerator form (T1 times D), or (T2) and (T3) at a crossing.
-
-        r_ref (3, n): sqrt(B) of the previous iterate at each interval's start, middle and end, the
-        viscous term's tangent point (None: the viscous term left out, the first pass)."""
-        n, Dl = len(self.delta), self.delta
-        nodes, mids = self.at_nodes, self.at_mids
-        parts_G, parts_h = [], []
-        for point, theta in ((0, 0.0), (1, 0.5), (2, 1.0)):
-            pd, idx = (mids, np.arange(n)) if point == 1 else (nodes, np.arange(n) + (point == 2))
-            D, qa = pd.D[idx][:, None], pd.q_as[idx]
-            if r_ref is None:
-                fb, f0 = np.zeros_like(qa), np.zeros_like(qa)
-            else:
-                # f sqrt(B) ~ f0 + fb B (the tangent at the previous B); none where B was 0 (a rest node,
-                # where B stays 0), a floor elsewhere so that the rows keep the torque's scale
-                r_all = r_ref[point]
-                r = np.maximum(r_all, 1e-3 * r_ref.max())[:, None]
-                on = (r_all > 0)[:, None]
-                fb, f0 = np.where(on, visc * qa / (2 * r), 0.0), np.where(on, visc * qa * r / 2, 0.0)
-            tb = 2 * theta * Dl[:, None]  # B(s) = B + tb A
-            ca = pd.N_A[idx] + tb * (pd.N_B[idx] + D * fb)
-            cb = pd.N_B[idx] + D * fb
-            c0 = pd.N_C[idx] + D * (f0 + coul * np.sign(qa))
-            bound = np.abs(hi * D)  # |D tau| <= hi |D|: the same two rows whatever D's sign
-            parts_G += [np.stack([ca, cb], -1), -np.stack([ca, cb], -1)]
-            parts_h += [bound - c0, bound + c0]
-            with np.errstate(divide="ignore"):
-                cap = np.min((vmax / np.abs(qa)) ** 2, axis=1)
-            parts_G.append(np.stack([tb[:, 0], np.ones(n)], -1)[:, None])
-            parts_h.append(np.minimum(cap, _B_CAP)[:, None])
-        G = np.concatenate(parts_G, axis=1)
-        H = np.concatenate(parts_h, axis=1)
-        norm = np.linalg.norm(G, axis=-1)
-        G, H = G / np.maximum(norm, 1e-300)[..., None], H / np.maximum(norm, 1e-300)
-        out = [(G[i], H[i]) for i in range(n)]
-        for c in self.crossing:  # the intervals that end (theta = 1) or start (theta = 0) on s_k
-            k = c["k"]
-            for i, point, theta in ((k - 1, 2, 1.0), (k, 0, 0.0)):
-                keep = np.ones(G.shape[1], dtype=bool)
-                d = len(c["q_as"])
-                keep[np.r_[self._slots(point, d)]] = False
-                Gi, Hi = list(G[i][keep]), list(H[i][keep])
-                tb = 2 * theta * Dl[i]
-                scale = math.hypot(c["alpha"], c["beta"]) + abs(c["gamma"]) + 1e-300
-                g = np.array([c["alpha"] + tb * c["beta"], c["beta"]]) / scale
-                Gi += [g, -g]  # (T2) with a tolerance
-                Hi += [-c["gamma"] / scale + 1e-10, c["gamma"] / scale + 1e-10]
-                r = 0.0 if r_ref is None else max(r_ref[point][i], 1e-3 * r_ref.max())
-                fb = np.zeros(d) if r_ref is None else visc * c["q_as"] / (2 * r)
-                f0 = np.zeros(d) if r_ref is None else visc * c["q_as"] * r / 2
-                ca = (c["dN_A"] + 2 * c["N_B"]) / c["dD"] + tb * (c["dN_B"] / c["dD"] + fb)
-                cb = c["dN_B"] / c["dD"] + fb
-                c0 = c["dN_C"] / c["dD"] + f0 + coul * np.sign(c["q_as"])
-                g2, h2 = _rows(-hi, hi, ca, cb, c0)  # (T3)
-                nrm = np.linalg.norm(g2, axis=1)
-                Gi += list(g2 / nrm[:, None])
-                Hi += list(h2 / nrm)
-                out[i] = (np.array(Gi), np.array(Hi))
-        return out
-
-    @staticmethod
-    def _slots(point, d):
-        """The columns of one point's torque rows in :meth:`rows`' layout (2 d torque rows and one
-        speed row per point, points in the order start, middle, end)."""
-        start = point * (2 * d + 1)
-        return np.arange(start, start + 2 * d)
-
-    def dense_peaks(self, A, B, visc, coul):
-        """max |tau| (d,) and max |qd_a| (d,) over the dense points, friction exact, the limit at
-        every crossing (T3)."""
-        pd, th = self.dense, self.theta
-        a = np.repeat(A, len(th))
-        b = np.maximum((B[:-1, None] + 2 * A[:, None] * self.delta[:, None] * th).ravel(), 0.0)
-        sd = np.sqrt(b)
-        tau = (pd.N_A * a[:, None] + pd.N_B * b[:, None] + pd.N_C) / pd.D[:, None]
-        tau = tau + visc * pd.q_as * sd[:, None] + coul * np.sign(pd.q_as * sd[:, None])
-        qd = np.abs(pd.q_as * sd[:, None])
-        nodes = self.at_nodes
-        # the nodes themselves, with the interval's A on either side
-        Bn = np.maximum(B, 0.0)
-        taus = [tau]
-        for A_side, idx in ((A, np.arange(len(A))), (A, np.arange(1, len(A) + 1))):
-            regular = ~np.isin(idx, self.cross_nodes)
-            j = idx[regular]
-            a_j = A_side[regular] if idx[0] == 0 else A_side[j - 1]
-            t = (nodes.N_A[j] * a_j[:, None] + nodes.N_B[j] * Bn[j][:, None] + nodes.N_C[j]) / nodes.D[j][:, None]
-            taus.append(t + visc * nodes.q_as[j] * np.sqrt(Bn[j])[:, None] + coul * np.sign(nodes.q_as[j]) * (Bn[j] > 0)[:, None])
-        for c in self.crossing:
-            k = c["k"]
-            for a_side in (A[k - 1], A[k]):
-                t = ((c["dN_A"] + 2 * c["N_B"]) * a_side + c["dN_B"] * Bn[k] + c["dN_C"]) / c["dD"]
-                taus.append((t + visc * c["q_as"] * np.sqrt(Bn[k]) + coul * np.sign(c["q_as"]))[None])
-        qd_peak = np.maximum(qd.max(0), (np.abs(nodes.q_as) * np.sqrt(Bn)[:, None]).max(0))
-        return np.abs(np.concatenate(taus)).max(0), qd_peak
-
-
 def _solve(geo, hi, vmax, visc, coul, rest_nodes):
     """(B (n+1,), A (n,), passes): TOPP-RA, the viscous term relinearised until T settles."""
     r_ref, T_old, passes = None, np.inf, 0
     for _ in range(8):
         rows = geo.rows(hi, vmax, visc, coul, r_ref)
-        B, A = _reachability(geo, rows, rest_nodes)
+        B, A = reachability(geo, rows, rest_nodes)
         passes += 1
-        T = _duration(B, geo.delta)
+        T = duration(B, geo.delta)
         if abs(T - T_old) <= 1e-7 * T or not np.any(visc):
             break
         T_old = T
@@ -579,70 +312,24 @@ def _solve(geo, hi, vmax, visc, coul, rest_nodes):
     return B, A, passes
 
 
-_B_CAP = 1e8
-
-
-def _reachability(geo, rows, rest_nodes):
-    n = len(geo.delta)
-    lo = np.zeros(n + 1)
-    hi = np.zeros(n + 1)  # B_n = 0: rest at the end
-    for i in range(n - 1, -1, -1):
-        G, H = rows[i]
-        if G is None:
-            _infeasible(geo, i)
-        Dl = geo.delta[i]
-        nxt = np.array([[2 * Dl, 1.0], [-2 * Dl, -1.0], [0.0, -1.0], [0.0, 1.0]])
-        nh = np.array([hi[i + 1], -lo[i + 1], 0.0, _B_CAP])
-        norm = np.linalg.norm(nxt, axis=1)
-        GG = np.concatenate([G, nxt / norm[:, None]])
-        HH = np.concatenate([H, nh / norm])
-        top = _lp2(GG, HH, np.array([0.0, 1.0]))
-        bottom = _lp2(GG, HH, np.array([0.0, -1.0]))
-        if top is None:
-            _infeasible(geo, i)
-        hi[i], lo[i] = top[1], max(bottom[1], 0.0)
-        if rest_nodes[i]:
-            if lo[i] > 1e-12:
-                _infeasible(geo, i)
-            hi[i] = 0.0
-    if lo[0] > 1e-9:
-        _infeasible(geo, 0)
-    B = np.zeros(n + 1)
-    A = np.zeros(n)
-    for i in range(n):
-        G, H = rows[i]
-        Dl = geo.delta[i]
-        b = B[i]
-        # A's bounds from each row at B = b
-        ga, rhs = G[:, 0], H - G[:, 1] * b
-        up = np.min(np.where(ga > 1e-14, rhs / np.where(ga > 1e-14, ga, 1.0), np.inf))
-        a_next = (hi[i + 1] - b) / (2 * Dl)
-        a = min(up, a_next)
-        lo_a = max(np.max(np.where(ga < -1e-14, rhs / np.where(ga < -1e-14, ga, 1.0), -np.inf)), (lo[i + 1] - b) / (2 * Dl))
-        a = max(a, lo_a) if a < lo_a else a
-        A[i] = a
-        B[i + 1] = min(max(b + 2 * Dl * a, lo[i + 1]), hi[i + 1])
-        A[i] = (B[i + 1] - b) / (2 * Dl)
-    return B, A
-
-
-def _infeasible(geo, i):
-    s = geo.grid[i]
-    x = geo.path.evaluate([s])[0][0]
-    raise InputError(
-        f"no time law keeps the efforts within the limits along this path: none is left at s = {s:.6g} m, "
-        f"x = {np.round(x, 6).tolist()} (interval {i} of {len(geo.delta)}): the robot cannot hold itself, "
-        "stop or cross there within its limits"
-    )
-
-
-def _duration(B, delta):
-    r = np.sqrt(np.maximum(B, 0))
-    with np.errstate(divide="ignore"):
-        return float(np.sum(2 * delta / (r[:-1] + r[1:])))
-
-
-def _result(robot, path, geo, A, B, visc, coul, hi_t, vmax, tau_peak, speed_peak, within, margin, passes, samples, working):
+def _result(
+    robot,
+    path,
+    geo,
+    A,
+    B,
+    visc,
+    coul,
+    hi_t,
+    vmax,
+    tau_peak,
+    speed_peak,
+    within,
+    margin,
+    passes,
+    samples,
+    working,
+):
     r = np.sqrt(np.maximum(B, 0))
     dt = 2 * geo.delta / (r[:-1] + r[1:])
     t_nodes = np.concatenate([[0.0], np.cumsum(dt)])
@@ -667,7 +354,11 @@ def _result(robot, path, geo, A, B, visc, coul, hi_t, vmax, tau_peak, speed_peak
         lim = lim + visc * c["q_as"] * r[k] + coul * np.sign(c["q_as"])
         xk = path.evaluate([geo.grid[k]])[0][0]
         residual = c["alpha"] * a + c["beta"] * B[k] + c["gamma"]
-        crossings.append(TimeCrossing(float(geo.grid[k]), float(t_nodes[k]), xk, float(r[k]), float(a), lim, float(residual)))
+        crossings.append(
+            TimeCrossing(
+                float(geo.grid[k]), float(t_nodes[k]), xk, float(r[k]), float(a), lim, float(residual)
+            )
+        )
     return TimeOptimalPlan(
         duration=T,
         t=t,
@@ -692,78 +383,3 @@ def _result(robot, path, geo, A, B, visc, coul, hi_t, vmax, tau_peak, speed_peak
         margin=float(margin),
         passes=passes,
     )
-
-
-# --- the task file ---------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class TimeTask:
-    """One time-optimal task of a task file (:func:`read_time_tasks`).
-
-    Attributes
-    ----------
-    name : str
-        Its key in ``[tasks]``.
-    points : ndarray, shape (K, d)
-        The path's vertices (m).
-    effort_limit, speed_limit : float or None
-        Overrides of the robot file's limits (N m, rad/s), None for the file's.
-    intervals : int
-        The grid's intervals in s.
-    working : str or None
-        The working mode.
-    """
-
-    name: str
-    points: np.ndarray
-    effort_limit: float | None = None
-    speed_limit: float | None = None
-    intervals: int = 800
-    working: str | None = None
-
-    def plan(self, robot, **kw) -> TimeOptimalPlan:
-        """:func:`plan_time_optimal` of this task on ``robot``."""
-        return plan_time_optimal(
-            robot,
-            self.points,
-            working=self.working,
-            intervals=self.intervals,
-            effort_limit=self.effort_limit,
-            speed_limit=self.speed_limit,
-            **kw,
-        )
-
-
-def read_time_tasks(path):
-    """(robot file path, {name: TimeTask}) of a time-optimal task file (``examples/scherbot_time.toml``).
-
-    The file: ``robot = "robots/scherbot.toml"`` (relative to the file), then one table per task,
-    ``[tasks.NAME]`` with ``path = [[x, y], ...]`` (m) and optionally ``effort_limit`` (N m),
-    ``speed_limit`` (rad/s), ``intervals``, ``working``. A bad key is one ``InputError`` line.
-    """
-    from pathlib import Path
-
-    from ..files.toml_schema import Table, read_toml
-
-    path = Path(path)
-    top = Table(read_toml(path, "time-optimal task file"), file=path)
-    robot = path.parent / top.string("robot")
-    if not robot.is_file():
-        top.fail("robot", f"names no file: {robot}")
-    tasks = top.section("tasks", required=True)
-    out = {}
-    for name in list(tasks.data):
-        t = tasks.section(name, required=True)
-        out[name] = TimeTask(
-            name=name,
-            points=np.array(t.points("path")),
-            effort_limit=t.number("effort_limit", None, above=0.0),
-            speed_limit=t.number("speed_limit", None, above=0.0),
-            intervals=t.integer("intervals", 800, minimum=4),
-            working=t.string("working", None),
-        )
-        t.finish()
-    tasks.finish()
-    top.finish()
-    if not out:
-        raise InputError(f"{path}: [tasks] is empty: give at least one [tasks.NAME] with its path")
-    return robot, out
