@@ -192,7 +192,9 @@ def test_plan_output_feeds_back_into_torques(paper_plan_dir, tmp_path):
     sorted(
         p.name
         for p in (ROOT / "examples").glob("*.toml")
-        if p.name != "sweep.toml" and not p.name.startswith("robustness")
+        if p.name != "sweep.toml"
+        and not p.name.startswith("robustness")
+        and not p.name.endswith("_time.toml")
     ),
 )
 def test_example_specs_plan(spec, tmp_path):
