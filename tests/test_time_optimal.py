@@ -184,3 +184,28 @@ def test_the_collocation_names_its_missing_extra(scherbot, monkeypatch):
     monkeypatch.setitem(sys.modules, "casadi", None)
     with pytest.raises(InputError, match=r"needs casadi: pip install decoupled-rrr\[optimal\]"):
         collocation.collocate_time_optimal(scherbot, [[0.06, 0.09], [0.06, 0.035]])
+
+
+def test_a_crossing_the_collocation_misses_between_its_nodes_is_refused(scherbot):
+    """On (0.06, 0.08) to (0.07, 0.02) within 2 N m the collocation (limits at its nodes only) crosses
+    the singularity between two nodes without the crossing condition (its torques have a pole there),
+    and the time-optimal planner finds no admissible law: the window of crossing speeds where the
+    finite limit is within 2 N m cannot be reached and left within the limits."""
+    pytest.importorskip("casadi")
+    from decoupled_rrr.planning.collocation import collocate_time_optimal
+    from decoupled_rrr.planning.time_path import type2_crossings
+
+    points = [[0.06, 0.08], [0.07, 0.02]]
+    with pytest.raises(InputError, match=r"none is left at s = 0\.0396"):
+        plan_time_optimal(scherbot, points, intervals=200)
+    col = collocate_time_optimal(scherbot, points, nodes=80)
+    assert col.success and (np.abs(col.tau) <= 2 + 1e-6).all()
+    path = PolylinePath(points)
+    (sk,) = type2_crossings(scherbot, path, working=None)
+    j = int(np.searchsorted(col.s, sk))
+    w = (sk - col.s[j - 1]) / (col.s[j] - col.s[j - 1])
+    sd, sdd = ((1 - w) * v[j - 1] + w * v[j] for v in (col.s_d, col.s_dd))
+    x, x_s, _ = path.evaluate([sk])
+    residual = scherbot.crossing_residual(x, x_s * sd, x_s * sdd)[0]
+    gravity = scherbot.crossing_residual(x, 0 * x_s, 0 * x_s)[0]
+    assert abs(residual) > 0.5 * abs(gravity) > 0  # the crossing condition fails: a pole of tau
