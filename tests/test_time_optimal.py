@@ -209,3 +209,27 @@ def test_a_crossing_the_collocation_misses_between_its_nodes_is_refused(scherbot
     residual = scherbot.crossing_residual(x, x_s * sd, x_s * sdd)[0]
     gravity = scherbot.crossing_residual(x, 0 * x_s, 0 * x_s)[0]
     assert abs(residual) > 0.5 * abs(gravity) > 0  # the crossing condition fails: a pole of tau
+
+
+def test_a_speed_limit_holds_between_the_nodes_by_the_refit(scherbot):
+    """With |qd| <= 3 rad/s on a coarse grid the nodes' limits let the speed overshoot between
+    them; the refit tightens that limit until the model's joint rates on 20 000 instants hold it."""
+    plan = plan_time_optimal(scherbot, [[0.05, 0.09], [0.07, 0.02]], intervals=20, speed_limit=3.0)
+    assert plan.margin > 0  # not vacuous: the refit was needed
+    assert plan.within_limits and plan.speed_peak.max() > 0.999 * 3.0
+    t = np.linspace(0, plan.duration, 20_000)
+    s, sd, sdd = _law(plan, t)
+    path = PolylinePath(plan.x[[0, -1]])
+    x, x_s, _ = path.evaluate(np.clip(s, 0, path.length))
+    motion = scherbot.joint_motion(x, x_s * sd[:, None], x_s * sdd[:, None])
+    qd_a = motion.qd[:, list(scherbot.model.tree.actuated)]
+    assert np.abs(qd_a).max() <= 3.0 * (1 + 1e-9)
+
+
+def test_a_polyline_stops_at_its_corner(scherbot):
+    """A corner is a rest node (the direction of xd jumps there): B = 0 at it, the limits hold."""
+    corner = [0.06, 0.085]
+    plan = plan_time_optimal(scherbot, [[0.04, 0.09], corner, [0.06, 0.02]], intervals=200)
+    k = int(np.argmin(np.abs(plan.nodes_s - np.hypot(0.02, 0.005))))
+    assert plan.nodes_B[k] == 0 and 0 < plan.nodes_t[k] < plan.duration
+    assert plan.within_limits and len(plan.crossings) == 1

@@ -55,10 +55,10 @@ discretised problem. The duration is T = sum_i 2 Delta_i / (sqrt B_i + sqrt B_(i
 Within the limits everywhere, not only at the nodes
 -----------------------------------------------------
 The torques are then evaluated exactly (T1, friction exact, the limit T3 at s_k) on a dense grid
-(``check_points`` per interval); if a peak exceeds its limit, the limits are tightened by the
-excess (a margin) and the law solved again, until the dense check passes (``TimeOptimalPlan.margin``
-reports the margin used). A plain time scaling cannot do it here: gravity does not scale, so it would
-break (T2) at the crossing.
+(``check_points`` per interval); if a peak exceeds its limit, that limit is tightened by the
+excess (a margin, per actuator and per kind of limit) and the law solved again, until the dense
+check passes (``TimeOptimalPlan.margin`` reports the largest margin used). A plain time scaling
+cannot do it here: gravity does not scale, so it would break (T2) at the crossing.
 
 Examples
 --------
@@ -149,7 +149,8 @@ class TimeOptimalPlan:
     within_limits : bool
         tau_peak <= effort_limit and speed_peak <= speed_limit (to 1e-9 relative).
     margin : float
-        The fraction by which the limits were tightened so that the dense check passes.
+        The largest fraction by which a limit was tightened so that the dense check passes (each
+        exceeded limit by its own excess; 0 where the nodes' limits sufficed).
     passes : int
         Solves (friction linearisations times margin refits).
     """
@@ -257,15 +258,20 @@ def plan_time_optimal(
     del events
 
     geo = PathConstraints(robot, path, grid, cross_nodes, working, check_points)
-    margin, passes = 0.0, 0
+    keep_tau, keep_speed, passes = np.ones(d), np.ones(d), 0  # the fractions of each limit imposed
     for _ in range(max_refits + 1):
-        B, A, n_pass = _solve(geo, hi_t * (1 - margin), vmax * (1 - margin), visc, coul, rest_nodes)
+        B, A, n_pass = _solve(geo, hi_t * keep_tau, vmax * keep_speed, visc, coul, rest_nodes)
         passes += n_pass
         tau_peak, speed_peak = geo.dense_peaks(A, B, visc, coul)
-        ratio = max(np.max(tau_peak / hi_t), np.max(speed_peak / vmax))
+        over_tau, over_speed = tau_peak / hi_t, speed_peak / vmax
+        ratio = max(over_tau.max(), over_speed.max())
         if ratio <= 1 + 1e-9:
             break
-        margin = 1 - (1 - margin) / ratio * (1 - 1e-6)
+        # tighten each exceeded limit by its excess (and a hair), the others kept
+        with np.errstate(divide="ignore"):
+            keep_tau = np.where(over_tau > 1 + 1e-9, keep_tau / over_tau * (1 - 1e-6), keep_tau)
+            keep_speed = np.where(over_speed > 1 + 1e-9, keep_speed / over_speed * (1 - 1e-6), keep_speed)
+    margin = float(1 - min(keep_tau.min(), keep_speed.min()))
     within = bool(ratio <= 1 + 1e-9)
     return _result(
         robot,
