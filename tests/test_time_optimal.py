@@ -233,3 +233,20 @@ def test_a_polyline_stops_at_its_corner(scherbot):
     k = int(np.argmin(np.abs(plan.nodes_s - np.hypot(0.02, 0.005))))
     assert plan.nodes_B[k] == 0 and 0 < plan.nodes_t[k] < plan.duration
     assert plan.within_limits and len(plan.crossings) == 1
+
+
+def test_any_robot_from_its_file_a_3rrr_agrees_with_the_collocation():
+    """The same planner on the symmetric 3-RRR (x, y, phi; m = 4 closure equations, horizontal),
+    |tau| <= 5 N m, a regular path: its duration within 1 % of the collocation's (IPOPT stops on
+    a vanishing search direction there, at the optimum to the digits compared)."""
+    pytest.importorskip("casadi")
+    from decoupled_rrr.planning.collocation import collocate_time_optimal
+
+    robot = load_robot(ROOT / "examples" / "robots" / "symmetric_3rrr.toml")
+    home = np.array(robot.description.home)
+    points = [home, home + [0.05, 0.02, 0.2]]
+    plan = plan_time_optimal(robot, points, intervals=200, effort_limit=5.0)
+    col = collocate_time_optimal(robot, points, nodes=60, effort_limit=5.0)
+    assert plan.within_limits and not plan.crossings
+    assert abs(plan.duration / col.duration - 1) < 0.01
+    assert (np.abs(col.tau) <= 5.0 * (1 + 1e-6)).all()

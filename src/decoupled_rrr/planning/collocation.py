@@ -82,7 +82,7 @@ def _chebyshev_fit(grid, data, L, tol=1e-9, max_degree=60):
     """Chebyshev coefficients (degree + 1, width) of the tabulated path coefficients on z = 2 s / L - 1,
     the lowest degree whose fit is within ``tol`` times each column's size."""
     z = 2 * grid / L - 1
-    size = np.maximum(np.abs(data).max(0), 1e-12)
+    size = np.maximum(np.abs(data).max(0), 1e-6 * np.abs(data).max())  # rounding-level columns: absolute
     for degree in range(8, max_degree + 1, 4):
         c = np.polynomial.chebyshev.chebfit(z, data, degree)
         if (np.abs(np.polynomial.chebyshev.chebval(z, c).T - data) <= tol * size).all():
