@@ -250,3 +250,10 @@ def test_any_robot_from_its_file_a_3rrr_agrees_with_the_collocation():
     assert plan.within_limits and not plan.crossings
     assert abs(plan.duration / col.duration - 1) < 0.01
     assert (np.abs(col.tau) <= 5.0 * (1 + 1e-6)).all()
+
+
+def test_limits_that_bound_nothing_are_refused(scherbot):
+    with pytest.raises(InputError, match="no actuator an effort_limit or a speed_limit"):
+        plan_time_optimal(scherbot, [[0.06, 0.09], [0.06, 0.035]], effort_limit=np.inf)
+    with pytest.raises(InputError, match="must be > 0"):
+        plan_time_optimal(scherbot, [[0.06, 0.09], [0.06, 0.035]], effort_limit=[1.4, 0.0])

@@ -191,7 +191,7 @@ def plan_time_optimal(
     points,
     *,
     working: str | None = None,
-    intervals: int = 400,
+    intervals: int = 800,
     effort_limit=None,
     speed_limit=None,
     samples: int = 501,
@@ -243,19 +243,20 @@ def plan_time_optimal(
     )
     if not ((hi_t > 0).all() and (vmax > 0).all()):
         raise InputError(f"effort and speed limits must be > 0, got {hi_t.tolist()} and {vmax.tolist()}")
-    if not np.isfinite(hi_t).all() and not np.isfinite(vmax).all():
-        raise InputError("the robot file has no effort_limit or speed_limit: the shortest time is 0")
+    if not (np.isfinite(hi_t).any() or np.isfinite(vmax).any()):
+        raise InputError(
+            "the robot file gives no actuator an effort_limit or a speed_limit: the shortest time is 0 "
+            "(give effort_limit= or speed_limit=)"
+        )
     path = PolylinePath(points)
     visc = np.array([j.viscous for j in acts])
     coul = np.array([j.coulomb for j in acts])
 
     cross = type2_crossings(robot, path, working=working)
     grid = _grid(path, cross, intervals)
-    events = np.concatenate([path.knots[1:-1], cross])
     rest_nodes = np.isin(grid, path.knots[1:-1])
     cross_nodes = np.array([int(np.argmin(np.abs(grid - sk))) for sk in cross], dtype=int)
     grid[cross_nodes] = cross
-    del events
 
     geo = PathConstraints(robot, path, grid, cross_nodes, working, check_points)
     keep_tau, keep_speed, passes = np.ones(d), np.ones(d), 0  # the fractions of each limit imposed
