@@ -257,3 +257,10 @@ def test_limits_that_bound_nothing_are_refused(scherbot):
         plan_time_optimal(scherbot, [[0.06, 0.09], [0.06, 0.035]], effort_limit=np.inf)
     with pytest.raises(InputError, match="must be > 0"):
         plan_time_optimal(scherbot, [[0.06, 0.09], [0.06, 0.035]], effort_limit=[1.4, 0.0])
+
+
+def test_a_stop_on_the_singularity_is_refused(scherbot, plans):
+    """A vertex on the singularity (the 2 N m task's crossing point) is a stop there: refused, named."""
+    (c,) = plans["within_2Nm"].crossings
+    with pytest.raises(InputError, match=r"path point 1 .* is on a Type 2 singularity"):
+        plan_time_optimal(scherbot, [[0.05, 0.09], c.x, [0.07, 0.02]], intervals=100)

@@ -252,6 +252,13 @@ def plan_time_optimal(
     visc = np.array([j.viscous for j in acts])
     coul = np.array([j.coulomb for j in acts])
 
+    at_vertex = robot.singularities(path.points, working=working)["type2"] < 1e-6
+    if at_vertex.any():
+        k = int(np.argmax(at_vertex))
+        raise InputError(
+            f"path point {k} {np.round(path.points[k], 6).tolist()} is on a Type 2 singularity: the robot stops "
+            "there, which needs higher-order conditions this planner does not impose; move it off the singularity"
+        )
     cross = type2_crossings(robot, path, working=working)
     grid = _grid(path, cross, intervals)
     rest_nodes = np.isin(grid, path.knots[1:-1])
