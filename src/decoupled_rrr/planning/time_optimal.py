@@ -256,8 +256,9 @@ def plan_time_optimal(
     if at_vertex.any():
         k = int(np.argmax(at_vertex))
         raise InputError(
-            f"path point {k} {np.round(path.points[k], 6).tolist()} is on a Type 2 singularity: the robot stops "
-            "there, which needs higher-order conditions this planner does not impose; move it off the singularity"
+            f"path point {k} {np.round(path.points[k], 6).tolist()} is on a Type 2 singularity: the robot "
+            "stops there, which needs higher-order conditions this planner does not impose; move it off "
+            "the singularity"
         )
     cross = type2_crossings(robot, path, working=working)
     grid = _grid(path, cross, intervals)
