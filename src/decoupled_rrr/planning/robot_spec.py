@@ -1,0 +1,235 @@
+"""What to plan for a robot from a file: the task's path x(sigma), its duration and the method.
+
+A robot spec (TOML) reads::
+
+    method = "crossing"            # "polynomial" (Eq. 8, no crossing condition), "crossing", "optimal"
+    duration = 2.0                 # s
+    samples = 1001                 # uniform samples of the plan (the crossing instants are added)
+
+    [path]                         # the task point: kind = "fixed", "segment", "polyline" or "circle"
+    kind = "polyline"
+    points = [[0.06, 0.06], [0.06, 0.12]]     # m (fixed: point = [x, y]; segment: start, end;
+                                              # circle: center, radius, start_deg, arc_deg)
+
+    [angle]                        # 3-DOF robots only: the task angle, linear in sigma
+    start_deg = 90.0               # and either end_deg or turns
+    turns = 1.0
+
+    [crossing]
+    rate = 1.0                     # 1/s: sigma_d at a crossing = rate * (sigma_k - sigma_(k-1))
+
+    [optimal]
+    min_segment = 0.05             # s, shortest time between two knots
+    max_iter = 300                 # Powell iterations
+
+    [limits]
+    effort = [1.4, 1.4]            # N m (N), per actuator; default: the robot file's effort_limit
+
+Every angle carries its unit in its key (``_deg`` or ``_rad``). Bad input raises one
+:class:`~decoupled_rrr.errors.InputError` line naming the key and the file.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["RobotMethod", "TaskPath", "RobotPlanSpec", "load_robot_spec"]
+
+
+class RobotMethod(str, enum.Enum):
+    POLYNOMIAL = "polynomial"
+    CROSSING = "crossing"
+    OPTIMAL = "optimal"
+
+
+@dataclass(frozen=True)
+class TaskPath:
+    """x(sigma), sigma in [0, 1]: the task point on a fixed point, a polyline (by arc length, at rest
+    at each inner vertex) or a circular arc, and for a 3-DOF robot the angle phi_start + sigma * delta.
+
+    Attributes
+    ----------
+    kind : str
+        "fixed", "polyline" or "circle".
+    points : ndarray, shape (P, 2)
+        The fixed point (P = 1) or the polyline's vertices, m.
+    center : (float, float), radius : float, start_angle, arc : float
+        The circle (m, rad): the point at sigma is center + radius (cos, sin)(start_angle + sigma arc).
+    phi_start, phi_delta : float or None
+        The task angle (rad) for a 3-DOF robot; None for a 2-DOF one.
+    """
+
+    kind: str
+    points: np.ndarray
+    center: tuple = (0.0, 0.0)
+    radius: float = 0.0
+    start_angle: float = 0.0
+    arc: float = 0.0
+    phi_start: float | None = None
+    phi_delta: float | None = None
+
+    @property
+    def dof(self) -> int:
+        return 2 if self.phi_start is None else 3
+
+    def vertices(self) -> np.ndarray:
+        """sigma at the polyline's inner vertices (the task point rests there), shape (V,)."""
+        if self.kind != "polyline":
+            return np.zeros(0)
+        s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(self.points, axis=0), axis=1))])
+        return s[1:-1] / s[-1]
+
+    def evaluate(self, sigma) -> np.ndarray:
+        """x and its first four derivatives in sigma at ``sigma`` (N,); shape (5, N, d)."""
+        sigma = np.atleast_1d(np.asarray(sigma, dtype=float))
+        N = len(sigma)
+        out = np.zeros((5, N, self.dof))
+        if self.kind == "fixed":
+            out[0, :, :2] = self.points[0]
+        elif self.kind == "polyline":
+            s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(self.points, axis=0), axis=1))])
+            s = s / s[-1]
+            j = np.clip(np.searchsorted(s, sigma, side="right") - 1, 0, len(s) - 2)
+            step = (self.points[j + 1] - self.points[j]) / (s[j + 1] - s[j])[:, None]
+            out[0, :, :2] = self.points[j] + (sigma - s[j])[:, None] * step
+            out[1, :, :2] = step
+        else:
+            a = self.start_angle + self.arc * sigma
+            for k in range(5):  # d^k/dsigma^k of r (cos a, sin a): arc^k r (cos, sin)(a + k pi / 2)
+                out[k, :, 0] = self.arc**k * self.radius * np.cos(a + k * math.pi / 2)
+                out[k, :, 1] = self.arc**k * self.radius * np.sin(a + k * math.pi / 2)
+            out[0, :, 0] += self.center[0]
+            out[0, :, 1] += self.center[1]
+        if self.dof == 3:
+            out[0, :, 2] = self.phi_start + self.phi_delta * sigma
+            out[1, :, 2] = self.phi_delta
+        return out
+
+
+@dataclass(frozen=True)
+class RobotPlanSpec:
+    """A rest-to-rest task for a robot from a file (module docstring).
+
+    Attributes
+    ----------
+    path : TaskPath
+    duration : float
+        s.
+    samples : int
+        Uniform samples of the plan (the crossing instants are added).
+    method : RobotMethod
+    crossing_rate : float
+        1/s: the stated crossing-speed rule sigma_d(t_k) = rate * (sigma_k - sigma_(k-1)) (Case 2's
+        of the paper: with rate 1/s its phid = the angle of the segment ending there, per second).
+    min_segment : float
+        s, the optimal method's shortest time between two knots.
+    max_iter : int
+        The optimal method's Powell iterations.
+    effort_limit : tuple of float or None
+        Per actuator (N m or N); None: the robot file's.
+    """
+
+    path: TaskPath
+    duration: float = 1.0
+    samples: int = 1001
+    method: RobotMethod = RobotMethod.CROSSING
+    crossing_rate: float = 1.0
+    min_segment: float = 0.05
+    max_iter: int = 300
+    effort_limit: tuple | None = None
+
+    def __post_init__(self):
+        if not (self.duration > 0 and math.isfinite(self.duration)):
+            raise InputError(f"duration must be a positive number of seconds, got {self.duration!r}")
+        if self.samples < 3:
+            raise InputError(f"samples must be at least 3, got {self.samples!r}")
+        if not self.crossing_rate > 0:
+            raise InputError(f"crossing.rate must be positive (1/s), got {self.crossing_rate!r}")
+        if self.path.kind == "fixed" and self.path.dof == 2:
+            raise InputError("path.kind = 'fixed' needs an [angle] to turn: a 2-DOF robot would not move")
+
+
+_PATH_KEYS = {
+    "fixed": ("point",),
+    "segment": ("start", "end"),
+    "polyline": ("points",),
+    "circle": ("center", "radius", "start_deg", "start_rad", "arc_deg", "arc_rad"),
+}
+
+
+def load_robot_spec(path, dof: int) -> RobotPlanSpec:
+    """Read a robot spec file (module docstring) for a robot of ``dof`` task coordinates (2 or 3)."""
+    from ..files.toml_schema import Table, read_toml
+
+    root = Table(read_toml(path, "spec file"), file=path)
+    p, a, c, o, lim = (root.section(n) for n in ("path", "angle", "crossing", "optimal", "limits"))
+    method = root.choice("method", RobotMethod, RobotMethod.CROSSING)
+    duration = root.number("duration", above=0.0)
+    samples = root.integer("samples", 1001, minimum=3)
+    rate = c.number("rate", 1.0, above=0.0)
+    min_segment = o.number("min_segment", 0.05, minimum=0.0)
+    max_iter = o.integer("max_iter", 300, minimum=1)
+    effort = lim.numbers("effort", dof, None)
+    if effort is not None and min(effort) <= 0:
+        lim.fail("effort", f"must be positive, got {effort}")
+    kind = p.string("kind", None)
+    if kind is None:
+        root.fail("path", "is missing: give [path] kind = 'fixed', 'segment', 'polyline' or 'circle'")
+    if kind not in _PATH_KEYS:
+        p.fail("kind", f"must be one of {sorted(_PATH_KEYS)}, got {kind!r}")
+    extra = set(p.data) - set(_PATH_KEYS[kind]) - {"kind"}
+    if extra:
+        p.fail(sorted(extra)[0], f"does not apply to path.kind = {kind!r}")
+    if kind == "fixed":
+        kw = dict(kind="fixed", points=np.array([p.numbers("point", 2)]))
+    elif kind in ("segment", "polyline"):
+        pts = [p.numbers("start", 2), p.numbers("end", 2)] if kind == "segment" else p.points("points")
+        pts = np.array(pts)
+        if np.any(np.linalg.norm(np.diff(pts, axis=0), axis=1) == 0):
+            p.fail("points" if kind == "polyline" else "end", "repeats a point: every segment needs a length")
+        kw = dict(kind="polyline", points=pts)
+    else:
+        kw = dict(
+            kind="circle",
+            points=np.zeros((0, 2)),
+            center=tuple(p.numbers("center", 2)),
+            radius=p.number("radius", above=0.0),
+            start_angle=p.angle("start", 0.0),
+            arc=p.angle("arc"),
+        )
+        if kw["arc"] == 0:
+            p.fail("arc_deg", "must not be 0")
+    if dof == 3:
+        if not a.data:
+            root.fail("angle", "is missing: a 3-DOF robot needs [angle] start_deg and end_deg or turns")
+        start = a.angle("start")
+        if a.has("turns") and (a.has("end_deg") or a.has("end_rad")):
+            a.fail("turns", "and angle.end are both given; give one")
+        if a.has("turns"):
+            delta = 2 * math.pi * a.number("turns")
+        else:
+            delta = a.angle("end") - start
+        kw.update(phi_start=start, phi_delta=delta)
+    elif a.data:
+        root.fail("angle", f"applies to 3-DOF robots only; this robot has {dof} task coordinates")
+    for t in (p, a, c, o, lim, root):
+        t.finish()
+    try:
+        return RobotPlanSpec(
+            path=TaskPath(**kw),
+            duration=duration,
+            samples=samples,
+            method=method,
+            crossing_rate=rate,
+            min_segment=min_segment,
+            max_iter=max_iter,
+            effort_limit=None if effort is None else tuple(effort),
+        )
+    except InputError as exc:
+        raise InputError(f"{path}: {exc}") from None
