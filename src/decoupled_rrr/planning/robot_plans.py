@@ -85,12 +85,16 @@ def _model_at(robot, path: TaskPath, sigma):
     try:
         q = robot.model.inverse_geometry(x)
     except InputError as exc:
-        raise UnreachableError(f"the task path leaves the workspace of robot {robot.name!r}: {exc}") from None
+        raise UnreachableError(
+            f"the task path leaves the workspace of robot {robot.name!r}: {exc}", leg=0, sample=None
+        ) from None
     if not np.all(np.isfinite(q)):
         k = int(np.argmax(~np.isfinite(q).all(-1)))
         raise UnreachableError(
             f"the task path leaves the workspace of robot {robot.name!r} at sigma = {sigma[k]:.6g}, "
-            f"x = {np.round(x[k], 6).tolist()}"
+            f"x = {np.round(x[k], 6).tolist()}",
+            leg=0,
+            sample=k,
         )
     return x, robot.model.kinematics(q)
 
@@ -161,7 +165,8 @@ def path_crossings(robot, path: TaskPath, *, samples: int = SEARCH_SAMPLES) -> n
 
 def _residual_terms(robot, path: TaskPath, sigma, sd, sdd):
     """(r, scale, t_s, loops) of the crossing condition at path parameters sigma with speed sd and
-    acceleration sdd (each (k,)): r = v_p^T Q_p (N m), scale = |Q_p|, t_s (k, d), loops (k, L)."""
+    acceleration sdd (each (k,)): r = v_p^T Q_p (N m), scale = |Q| (every joint's generalised
+    force: the size r is compared with), t_s (k, d), loops (k, L)."""
     m = robot.model
     X = path.evaluate(sigma)
     x, kin = _model_at(robot, path, sigma)
@@ -170,9 +175,9 @@ def _residual_terms(robot, path: TaskPath, sigma, sd, sdd):
     lu = m.factor(kin)
     qd = m.joint_rates(kin, xd, lu)
     qdd = m.joint_accelerations(kin, qd, xdd, lu)
-    Q = m.generalized_forces(kin, qd, qdd)[:, m.tree.passive]
+    Q = m.generalized_forces(kin, qd, qdd)
     _, v_p, t_s, loops = m.type2(kin)
-    return np.einsum("ni,ni->n", v_p, Q), np.linalg.norm(Q, axis=-1), t_s, loops
+    return np.einsum("ni,ni->n", v_p, Q[:, m.tree.passive]), np.linalg.norm(Q, axis=-1), t_s, loops
 
 
 def crossing_coefficients(robot, path: TaskPath, sigma) -> np.ndarray:
@@ -189,7 +194,7 @@ def crossing_coefficients(robot, path: TaskPath, sigma) -> np.ndarray:
     r01, s01, *_ = _residual_terms(robot, path, sigma, z, one)
     r10, s10, *_ = _residual_terms(robot, path, sigma, one, z)
     g, c, a = r00, r01 - r00, r10 - r00
-    small = np.abs(c) <= 1e-9 * np.maximum(np.maximum(s00, s01), s10)
+    small = np.abs(c) <= 1e-12 * np.maximum(np.maximum(s00, s01), s10)
     if small.any():
         j = int(np.argmax(small))
         x = path.evaluate(sigma[j])[0][0]
@@ -287,6 +292,11 @@ class RobotCrossing:
         t_s^T w (N m) at the planned acceleration; ``relative_residual`` over |Q_p|.
     tau : ndarray, shape (d,)
         The finite limit of the efforts there (N m or N).
+    assembly_before, assembly_after : str
+        The robot file's assembly mode just before and just after (:func:`assembly_modes`).
+    det_sign_before, det_sign_after : int
+        The sign of det Phi_p just before and after: the branch of the direct geometry (it changes
+        at every crossing, also where no named mode's sines change sign).
     """
 
     time: float
@@ -298,6 +308,10 @@ class RobotCrossing:
     residual: float
     relative_residual: float
     tau: np.ndarray
+    assembly_before: str = ""
+    assembly_after: str = ""
+    det_sign_before: int = 0
+    det_sign_after: int = 0
 
     @property
     def kind(self) -> str:
@@ -315,6 +329,10 @@ class RobotCrossing:
             "residual": self.residual,
             "relative_residual": self.relative_residual,
             "tau": self.tau.tolist(),
+            "assembly_before": self.assembly_before,
+            "assembly_after": self.assembly_after,
+            "det_sign_before": self.det_sign_before,
+            "det_sign_after": self.det_sign_after,
         }
 
 
@@ -461,7 +479,10 @@ def _peaks(robot, path, law, duration, samples, crossing_t):
         lo, hi = t[max(k - 1, 0)], t[min(k + 1, len(t) - 1)]
         if hi <= lo:
             continue
-        f = lambda s: -abs(float(_evaluate(robot, path, law, np.array([s]))[0].tau[0, i]))  # noqa: E731
+
+        def f(s, i=i):
+            return -abs(float(_evaluate(robot, path, law, np.array([s]))[0].tau[0, i]))
+
         r = minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": 1e-9 * duration})
         if -r.fun > peak[i]:
             peak[i], when[i] = -r.fun, r.x
@@ -527,8 +548,8 @@ def plan_robot(robot, spec: RobotPlanSpec) -> RobotPlan:
     if spec.method is not RobotMethod.POLYNOMIAL and not np.all(np.isfinite(dyn.tau)):
         k = int(np.argmax(~np.isfinite(dyn.tau).all(-1)))
         raise SingularityError(
-            f"the {spec.method.value} plan of robot {robot.name!r} is unbounded at t = {t[k]:.6g} s: the model's "
-            "limit there is not finite"
+            f"the {spec.method.value} plan of robot {robot.name!r} is unbounded at t = {t[k]:.6g} s: "
+            "the model's limit there is not finite"
         )
     peak, when = _peaks(robot, path, law, T, spec.samples, crossing_t)
     records = _records(robot, path, law, t, dyn, sig, crossing_t, coef)
@@ -560,6 +581,12 @@ def _records(robot, path, law, t, dyn, sig, crossing_t, coef) -> tuple:
     r, scale, t_s, loops = _residual_terms(robot, path, sig, s[1], s[2])
     idx = np.searchsorted(t, crossing_t)
     names = robot.loop_names
+    dt = 1e-4 * law.knots[-1]
+    x_before = _task_motion(path, _sigma_derivatives(law, crossing_t - dt, 0))[0]
+    x_after = _task_motion(path, _sigma_derivatives(law, crossing_t + dt, 0))[0]
+    before, after = assembly_modes(robot, x_before), assembly_modes(robot, x_after)
+    d_before = np.sign(_signed_type2(robot, x_before)).astype(int)
+    d_after = np.sign(_signed_type2(robot, x_after)).astype(int)
     return tuple(
         RobotCrossing(
             time=float(crossing_t[k]),
@@ -571,9 +598,31 @@ def _records(robot, path, law, t, dyn, sig, crossing_t, coef) -> tuple:
             residual=float(r[k]),
             relative_residual=float(r[k] / scale[k]) if scale[k] > 0 else 0.0,
             tau=dyn.tau[idx[k]],
+            assembly_before=before[k],
+            assembly_after=after[k],
+            det_sign_before=int(d_before[k]),
+            det_sign_after=int(d_after[k]),
         )
         for k in range(len(sig))
     )
+
+
+def assembly_modes(robot, x) -> list[str]:
+    """The robot file's assembly mode at task poses x (N, d) (in the default working mode): the name
+    of the mode whose sign pattern the configuration has, else the pattern itself (``"q31+ B2- B3+"``,
+    the signs of sin at the joints the modes name); "" for a file without assembly modes."""
+    modes = robot.description.assembly_modes
+    if not modes:
+        return [""] * len(x)
+    m = robot.model
+    joints = list(dict.fromkeys(j for mode in modes for j, _ in mode.signs))
+    signs = np.sign(m.mode_sines(m.inverse_geometry(np.asarray(x, dtype=float)), joints))
+    out = []
+    for row in signs:
+        have = dict(zip(joints, row, strict=True))
+        name = next((md.name for md in modes if all(have[j] == sg for j, sg in md.signs)), None)
+        out.append(name or " ".join(f"{j}{'+' if have[j] > 0 else '-'}" for j in joints))
+    return out
 
 
 def _check_law(robot, path, law, kn, sig, T, samples) -> None:
@@ -588,8 +637,8 @@ def _check_law(robot, path, law, kn, sig, T, samples) -> None:
         seg = int(np.searchsorted(law.knots, t[k], side="right"))
         raise SingularityError(
             f"the crossing law of robot {robot.name!r} runs backwards along the path near t = {t[k]:.6g} s "
-            f"(segment {seg} of {len(law.knots) - 1}): the crossing condition's acceleration is too large for "
-            'the stated crossing speed; try method = "optimal" or another [crossing] rate'
+            f"(segment {seg} of {len(law.knots) - 1}): the crossing condition's acceleration is too large "
+            'for the stated crossing speed; try method = "optimal" or another [crossing] rate'
         )
 
 
@@ -601,7 +650,7 @@ def _optimise(robot, spec: RobotPlanSpec, kn: _Knots, coef, times0, rates0, limi
     from scipy.optimize import minimize
 
     path, T = spec.path, spec.duration
-    J, n = len(kn.sigma), kn.n_crossings
+    J = len(kn.sigma)
     if (J + 1) * spec.min_segment >= T:
         raise InputError(
             f"optimal.min_segment = {spec.min_segment!r} s is infeasible: the motion has {J + 1} segments "
