@@ -1,0 +1,223 @@
+"""The general planner (planning.robot_plans) for robots from files.
+
+The paper's robot from its file through the general planner against today's paper planner
+(``plan_paper``: Case 1, Case 2, optimal) to 1e-10; the example tasks of the Scherbot (under
+gravity) and the symmetric 3-RRR; the crossing condition against finite differences; spec errors.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from decoupled_rrr.errors import InputError, SingularityError
+from decoupled_rrr.planning import Method, plan_paper
+from decoupled_rrr.planning.robot_plans import crossing_coefficients, path_crossings, plan_robot
+from decoupled_rrr.planning.robot_spec import RobotMethod, RobotPlanSpec, TaskPath, load_robot_spec
+from decoupled_rrr.robots import load_robot
+
+ROOT = Path(__file__).resolve().parents[1]
+ROBOTS = ROOT / "examples" / "robots"
+
+
+@pytest.fixture(scope="module")
+def paper_robot():
+    return load_robot(ROBOTS / "decoupled_3rrr.toml")
+
+
+@pytest.fixture(scope="module")
+def scherbot():
+    return load_robot(ROBOTS / "scherbot.toml")
+
+
+@pytest.fixture(scope="module")
+def symmetric():
+    return load_robot(ROBOTS / "symmetric_3rrr.toml")
+
+
+# the paper's example (Section 3.2): C fixed at (-0.1, 0.45) m, phi from 90 to 450 deg in 1.5 s
+PAPER_PATH = TaskPath("fixed", np.array([[-0.1, 0.45]]), phi_start=math.pi / 2, phi_delta=2 * math.pi)
+
+
+@pytest.mark.parametrize("method", ["polynomial", "crossing", "optimal"])
+def test_paper_robot_through_the_general_planner_gives_todays_plans(paper_robot, method):
+    plan = plan_robot(
+        paper_robot, RobotPlanSpec(path=PAPER_PATH, duration=1.5, samples=1501, method=RobotMethod(method))
+    )
+    ref = plan_paper(method=Method(method))
+    tr, dyn = ref.trajectory, ref.dynamics
+    assert plan.time.shape == tr.time.shape
+    np.testing.assert_allclose(plan.time, tr.time, rtol=0, atol=1e-12)
+    for mine, theirs in ((plan.x, tr.x), (plan.xd, tr.xd), (plan.xdd, tr.xdd)):  # the time law
+        np.testing.assert_allclose(mine, theirs, rtol=0, atol=1e-10 * np.abs(theirs).max())
+    finite = np.isfinite(dyn.tau).all(-1)
+    assert np.array_equal(np.isfinite(plan.tau).all(-1), finite)  # Case 1: inf at the same instants
+    np.testing.assert_allclose(
+        plan.tau[finite], dyn.tau[finite], rtol=0, atol=1e-10 * np.abs(dyn.tau[finite]).max()
+    )
+    np.testing.assert_allclose([c.time for c in plan.crossings], ref.singular_times, rtol=0, atol=1e-12)
+    if method != "polynomial":
+        # peaks of the continuous motion: at least the grid's, and close to it on a 1501-sample plan
+        assert np.all(plan.peak_effort >= ref.peak_tau - 1e-9)
+        np.testing.assert_allclose(plan.peak_effort, ref.peak_tau, rtol=1e-3)
+        assert plan.max_relative_residual < 1e-12
+    else:
+        assert plan.unbounded and np.all(np.isinf(plan.peak_effort))
+
+
+def test_crossings_are_where_det_phi_p_vanishes_and_concern_loop_b3(paper_robot):
+    from decoupled_rrr.singularities import orientation_singularities
+
+    sig = path_crossings(paper_robot, PAPER_PATH)
+    phi = math.pi / 2 + 2 * math.pi * sig
+    s = orientation_singularities(paper_robot.design, (-0.1, 0.45)).phi  # the paper's closed form
+    np.testing.assert_allclose(np.sort(np.mod(phi, 2 * math.pi)), np.sort(s), atol=1e-12)
+    plan = plan_robot(paper_robot, RobotPlanSpec(path=PAPER_PATH, duration=1.5, samples=301))
+    assert [c.loops for c in plan.crossings] == [("B3",), ("B3",)]
+
+
+def test_crossing_coefficients_against_finite_differences(scherbot):
+    """r(sd, sdd) = g + a sd^2 + c sdd: the residual at random speeds and accelerations is that
+    quadratic (the model's own residual, not the coefficients' formula)."""
+    from decoupled_rrr.planning.robot_plans import _residual_terms
+
+    path = TaskPath("polyline", np.array([[0.045, 0.07], [0.075, 0.03]]))
+    sig = path_crossings(scherbot, path)
+    assert len(sig) == 1
+    g, a, c = crossing_coefficients(scherbot, path, sig)
+    rng = np.random.default_rng(3)
+    for sd, sdd in rng.normal(size=(5, 2)):
+        r, scale, *_ = _residual_terms(scherbot, path, sig, np.array([sd]), np.array([sdd]))
+        assert abs(r[0] - (g[0] + a[0] * sd**2 + c[0] * sdd)) < 1e-12 * scale[0]
+    assert abs(g[0]) > 1e-3  # gravity has a component along A1 A2 off the symmetric line
+
+
+def test_scherbot_example_crosses_within_bordalba_limit(scherbot):
+    spec = load_robot_spec(ROOT / "examples" / "scherbot_crossing.toml", scherbot.dof)
+    plan = plan_robot(scherbot, spec)
+    assert spec.method is RobotMethod.OPTIMAL
+    assert len(plan.crossings) == 1
+    c = plan.crossings[0]
+    assert c.loops == ("P",)
+    assert (c.assembly_before, c.assembly_after) == ("down", "up")
+    assert c.det_sign_before == -c.det_sign_after != 0
+    assert abs(c.relative_residual) < 1e-12
+    assert np.all(np.isfinite(plan.tau)) and np.all(np.isfinite(c.tau))
+    np.testing.assert_array_equal(plan.effort_limit, [1.4, 1.4])
+    assert plan.within_limits and np.all(plan.peak_effort <= 1.4)
+    # the peak is of the continuous motion: no sample exceeds it
+    assert np.all(np.abs(plan.tau).max(0) <= plan.peak_effort + 1e-12)
+
+
+def test_scherbot_crossing_rule_within_its_2_nm(scherbot):
+    spec = RobotPlanSpec(
+        path=TaskPath("polyline", np.array([[0.06, 0.07], [0.06, 0.03]])), duration=1.5, samples=601
+    )
+    plan = plan_robot(scherbot, spec)
+    c = plan.crossings[0]
+    assert c.time == pytest.approx(0.75, abs=1e-15)  # the rule: knots equally spaced in time
+    assert c.speed == pytest.approx(c.sigma * 1.0, rel=1e-12)  # sd = rate (sigma_k - 0), rate 1/s
+    assert (c.assembly_before, c.assembly_after) == ("down", "up")
+    assert abs(c.relative_residual) < 1e-12
+    np.testing.assert_array_equal(plan.effort_limit, [2.0, 2.0])  # the robot file's
+    assert plan.within_limits and np.all(np.isfinite(plan.peak_effort))
+
+
+def test_scherbot_crossing_rule_refused_where_it_runs_backwards(scherbot):
+    spec = RobotPlanSpec(
+        path=TaskPath("polyline", np.array([[0.06, 0.075], [0.06, 0.036]])), duration=1.5, samples=301
+    )
+    with pytest.raises(SingularityError, match="runs backwards along the path"):
+        plan_robot(scherbot, spec)
+
+
+@pytest.mark.parametrize("method", ["crossing", "optimal"])
+def test_symmetric_3rrr_example(symmetric, method):
+    spec = load_robot_spec(ROOT / "examples" / "symmetric_3rrr_crossing.toml", symmetric.dof)
+    plan = plan_robot(symmetric, dataclasses.replace(spec, method=RobotMethod(method)))
+    assert len(plan.crossings) == 1
+    c = plan.crossings[0]
+    assert c.det_sign_before == -c.det_sign_after != 0  # the direct geometry's branch changes
+    assert abs(c.relative_residual) < 1e-12
+    assert np.all(np.isfinite(plan.tau)) and plan.within_limits
+    assert abs(math.degrees(c.x[2]) - 41) < 1  # near phi = 41 deg
+
+
+def test_optimal_lowers_the_peak_of_the_crossing_rule(symmetric):
+    spec = load_robot_spec(ROOT / "examples" / "symmetric_3rrr_crossing.toml", symmetric.dof)
+    rule = plan_robot(symmetric, spec)
+    best = plan_robot(symmetric, dataclasses.replace(spec, method=RobotMethod.OPTIMAL))
+    assert best.peak_effort.max() < rule.peak_effort.max()
+
+
+def test_summary_is_json(scherbot):
+    import json
+
+    spec = RobotPlanSpec(
+        path=TaskPath("polyline", np.array([[0.06, 0.07], [0.06, 0.03]])), duration=1.5, samples=201
+    )
+    s = json.loads(json.dumps(plan_robot(scherbot, spec).summary()))
+    assert s["robot"] == "scherbot" and s["crossings"][0]["kind"] == "loop P"
+    assert s["crossings"][0]["assembly_after"] == "up"
+
+
+def _write(tmp_path, text):
+    p = tmp_path / "spec.toml"
+    p.write_text(text)
+    return p
+
+
+@pytest.mark.parametrize(
+    "text, dof, message",
+    [
+        ("duration = 1\n[path]\nkind = 'spiral'\n", 2, "path.kind must be one of"),
+        ("duration = 1\n[path]\nkind = 'segment'\nstart = [0, 0]\nend = [0, 0]\n", 2, "path.end repeats"),
+        (
+            "duration = 1\n[path]\nkind = 'segment'\nstart = [0, 0]\nend = [0, 1]\n",
+            3,
+            "angle is missing: a 3-DOF robot",
+        ),
+        (
+            "duration = 1\n[path]\nkind = 'fixed'\npoint = [0, 0]\n[angle]\nstart_deg = 0\nturns = 1\n",
+            2,
+            "3-DOF",
+        ),
+        ("duration = -1\n[path]\nkind = 'fixed'\npoint = [0, 0]\n", 3, "duration"),
+        ("duration = 1\nmethod = 'fast'\n[path]\nkind = 'fixed'\npoint = [0, 0]\n", 3, "method must be"),
+        (
+            "duration = 1\n[path]\nkind = 'fixed'\npoint = [0, 0]\nradius = 1\n",
+            3,
+            "path.radius does not apply",
+        ),
+        (
+            "duration = 1\n[path]\nkind = 'fixed'\npoint = [0, 0]\n[angle]\nstart = 0\nturns = 1\n",
+            3,
+            "no unit",
+        ),
+        (
+            "duration = 1\n[path]\nkind = 'segment'\nstart = [0, 0]\nend = [0, 1]\n[paths]\n",
+            2,
+            "unknown section",
+        ),
+    ],
+)
+def test_bad_spec_names_key_and_file(tmp_path, text, dof, message):
+    p = _write(tmp_path, text)
+    with pytest.raises(InputError, match=message) as e:
+        load_robot_spec(p, dof)
+    assert str(p) in str(e.value)
+
+
+def test_path_off_the_workspace_is_refused(scherbot):
+    spec = RobotPlanSpec(path=TaskPath("polyline", np.array([[0.06, 0.07], [0.06, 0.6]])), duration=1.0)
+    with pytest.raises(InputError, match="leaves the workspace"):
+        plan_robot(scherbot, spec)
+
+
+def test_wrong_dof_is_refused(scherbot):
+    with pytest.raises(InputError, match="remove \\[angle\\]"):
+        plan_robot(scherbot, RobotPlanSpec(path=PAPER_PATH, duration=1.0))
