@@ -221,3 +221,62 @@ def test_path_off_the_workspace_is_refused(scherbot):
 def test_wrong_dof_is_refused(scherbot):
     with pytest.raises(InputError, match="remove \\[angle\\]"):
         plan_robot(scherbot, RobotPlanSpec(path=PAPER_PATH, duration=1.0))
+
+
+def _cli(*args):
+    import os
+    import shutil
+    import subprocess
+    import sys
+
+    exe = shutil.which("decoupled-rrr", path=str(Path(sys.executable).parent)) or "decoupled-rrr"
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
+    return subprocess.run([exe, *map(str, args)], capture_output=True, text=True, env=env, timeout=300)
+
+
+def test_cli_plan_robot_writes_the_folder(tmp_path, scherbot):
+    import csv
+    import json
+
+    out = tmp_path / "plan"
+    spec = ROOT / "examples" / "scherbot_crossing.toml"
+    r = _cli("plan", "--robot", ROBOTS / "scherbot.toml", "--spec", spec, "--output", out)
+    assert r.returncode == 0, r.stderr
+    assert sorted(p.name for p in out.iterdir()) == [
+        "robot.toml",
+        "spec.toml",
+        "summary.json",
+        "trajectory.csv",
+    ]
+    assert (out / "robot.toml").read_text() == (ROBOTS / "scherbot.toml").read_text()
+    assert (out / "spec.toml").read_text() == spec.read_text()
+    s = json.loads((out / "summary.json").read_text())
+    assert s["kind"] == "robot plan" and s["robot"] == "scherbot" and s["within_limits"]
+    assert [c["kind"] for c in s["crossings"]] == ["loop P"]
+    with open(out / "trajectory.csv", newline="") as f:
+        rows = list(csv.reader(f))
+    head = rows[0]
+    assert head[:4] == ["time_s", "x_m", "xd_m_s", "xdd_m_s2"] and head[-2:] == ["tau1_Nm", "tau2_Nm"]
+    assert "q11_rad" in head and "q12_rad" in head
+    # the CSV holds the library's plan
+    plan = plan_robot(scherbot, load_robot_spec(spec, 2))
+    tau = np.array([[float(v) for v in row[-2:]] for row in rows[1:]])
+    np.testing.assert_array_equal(tau, plan.tau)
+    assert s["peak_effort"] == pytest.approx(plan.peak_effort.tolist(), rel=1e-12)
+
+
+def test_cli_plan_robot_needs_a_spec(tmp_path):
+    r = _cli("plan", "--robot", ROBOTS / "scherbot.toml", "--output", tmp_path / "p")
+    assert r.returncode == 2 and "--robot FILE needs --spec" in r.stderr
+    assert not (tmp_path / "p").exists()
+
+
+def test_cli_plan_robot_over_its_limit_exits_3(tmp_path):
+    spec = _write(
+        tmp_path,
+        "method = 'crossing'\nduration = 1.5\nsamples = 301\n[path]\nkind = 'segment'\n"
+        "start = [0.06, 0.07]\nend = [0.06, 0.03]\n[limits]\neffort = [1.0, 1.0]\n",
+    )
+    r = _cli("plan", "--robot", ROBOTS / "scherbot.toml", "--spec", spec, "--output", tmp_path / "p")
+    assert r.returncode == 3 and "limit broken: peak |tau1|" in r.stderr
+    assert (tmp_path / "p" / "summary.json").is_file()

@@ -37,6 +37,13 @@ def add_parser(sub) -> None:
         help="motion spec: path of C in m, angles in deg (_deg keys) or rad (_rad keys), times in s "
         "(default: the paper's Case 2); see examples/",
     )
+    p.add_argument(
+        "--robot",
+        metavar="FILE",
+        help="a robot file (docs/robots.md; examples/robots/): plan its task of --spec (a robot spec, "
+        "examples/scherbot_crossing.toml) with the general planner; the folder holds robot.toml, "
+        "not design.toml",
+    )
     p.add_argument("--output", metavar="DIR", required=True, help=f"the plan folder to write; {OUTPUT_HELP}")
     p.set_defaults(func=run_plan)
 
@@ -82,6 +89,8 @@ def run_plan(args) -> int:
     from ..planning.spec import load_spec
 
     out = check_plan_folder(output_path(args.output, folder=True))
+    if getattr(args, "robot", None):
+        return _run_robot_plan(args, out)
     design = design_from(args)
     spec = load_spec(args.spec) if args.spec else MotionSpec()
     plan = plan_motion(design, spec)
@@ -92,3 +101,35 @@ def run_plan(args) -> int:
     for line in broken:
         print(f"decoupled-rrr plan: limit broken: {line}", file=sys.stderr)
     return LIMITS_BROKEN if broken else 0
+
+
+def _run_robot_plan(args, out) -> int:
+    """``plan --robot FILE --spec SPEC``: the general planner (planning.robot_plans) into the folder."""
+    from ..errors import InputError
+    from ..planning.robot_plans import plan_robot, write_robot_plan
+    from ..planning.robot_spec import load_robot_spec
+    from ..robots import load_robot
+
+    if args.design:
+        raise InputError("give --robot FILE or --design FILE, not both")
+    if not args.spec:
+        raise InputError(
+            "--robot FILE needs --spec FILE.toml: the task to plan (examples/scherbot_crossing.toml)"
+        )
+    robot = load_robot(args.robot)
+    plan = plan_robot(robot, load_robot_spec(args.spec, robot.dof))
+    s = write_robot_plan(robot, plan, out, spec_file=args.spec)
+    kinds = ", ".join(f"{c['kind']} at t = {c['time']:.4f} s" for c in s["crossings"])
+    peak = ", ".join("inf" if v is None else f"{v:.4g}" for v in s["peak_effort"])
+    print(
+        f"{robot.name}, {s['method']}: {len(s['crossings'])} crossing(s)"
+        + (f": {kinds}" if kinds else "")
+        + f"; peak |tau| = [{peak}]"
+    )
+    print(f"wrote {out}/: trajectory.csv, summary.json, robot.toml, spec.toml")
+    if not s["within_limits"]:
+        for i, (v, cap) in enumerate(zip(s["peak_effort"], s["effort_limit"], strict=True), 1):
+            if v is None or (cap is not None and v > cap):
+                print(f"decoupled-rrr plan: limit broken: peak |tau{i}| = {v} above {cap}", file=sys.stderr)
+        return LIMITS_BROKEN
+    return 0

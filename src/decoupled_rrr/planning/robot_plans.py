@@ -729,3 +729,73 @@ def _signed_type2(robot, x) -> np.ndarray:
     kin = m.kinematics(m.inverse_geometry(x))
     Pp = kin.Phi_q[:, :, m.tree.passive]
     return det(Pp) / np.prod(np.linalg.norm(Pp, axis=1), axis=-1)
+
+
+# --- the plan folder -----------------------------------------------------------------------------------
+SUMMARY_UNITS = {
+    "duration": "s",
+    "peak_effort": "N m (N for a prismatic actuator)",
+    "peak_times": "s",
+    "effort_limit": "N m (N for a prismatic actuator)",
+    "knots": "s",
+    "planning_seconds": "s",
+    "crossings.time": "s",
+    "crossings.sigma": "1 (path parameter)",
+    "crossings.x": "m, m, rad",
+    "crossings.speed": "1/s (d sigma / dt)",
+    "crossings.residual": "N m (t_s^T w = v_p^T Q_p)",
+    "crossings.relative_residual": "1 (over |Q|)",
+    "crossings.tau": "N m (N for a prismatic actuator)",
+}
+"""The units of a robot plan's summary.json (written in it as ``"units"``)."""
+
+
+def trajectory_table(robot, plan: RobotPlan) -> tuple[list[str], np.ndarray]:
+    """The columns and rows (N, columns) of a robot plan's trajectory.csv: ``time_s``, each task
+    coordinate with its first two derivatives (``x_m, xd_m_s, xdd_m_s2``, ``phi_rad, phid_rad_s,
+    phidd_rad_s2``), each actuated joint's position, rate and acceleration (``q11_rad, q11d_rad_s,
+    q11dd_rad_s2``; ``_m`` for a prismatic joint) and the efforts ``tau1_Nm`` (``tau1_N``) in the
+    order of the file's actuated joints."""
+    from ..robots.description import JointType
+
+    cols, data = ["time_s"], [plan.time]
+    for i, name in enumerate(robot.task_names):
+        u = "rad" if i == 2 else "m"
+        cols += [f"{name}_{u}", f"{name}d_{u}_s", f"{name}dd_{u}_s2"]
+        data += [plan.x[:, i], plan.xd[:, i], plan.xdd[:, i]]
+    acts = robot.description.actuated
+    units = ["m" if j.type is JointType.PRISMATIC else "rad" for j in acts]
+    for i, (j, u) in enumerate(zip(acts, units, strict=True)):
+        cols += [f"{j.name}_{u}", f"{j.name}d_{u}_s", f"{j.name}dd_{u}_s2"]
+        data += [plan.q_a[:, i], plan.qd_a[:, i], plan.qdd_a[:, i]]
+    for i, u in enumerate(units):
+        cols.append(f"tau{i + 1}_" + ("N" if u == "m" else "Nm"))
+        data.append(plan.tau[:, i])
+    return cols, np.column_stack(data)
+
+
+def write_robot_plan(robot, plan: RobotPlan, out_dir, *, spec_file) -> dict:
+    """Write the plan folder ``out_dir`` as a whole (atomically, ``files.atomic.atomic_dir``):
+    ``trajectory.csv`` (:func:`trajectory_table`), ``summary.json`` (:meth:`RobotPlan.summary` with
+    its units), ``robot.toml`` (the robot file, copied) and ``spec.toml`` (the spec file, copied).
+    Returns the summary."""
+    import csv
+    from pathlib import Path
+
+    from ..files.atomic import atomic_dir
+    from ..files.json_io import write_json
+    from ..files.units import format_cell
+
+    robot_text = Path(robot.description.file).read_text(encoding="utf-8")
+    spec_text = Path(spec_file).read_text(encoding="utf-8")
+    summary = {"kind": "robot plan", **plan.summary(), "units": SUMMARY_UNITS}
+    cols, table = trajectory_table(robot, plan)
+    with atomic_dir(out_dir) as tmp:
+        with open(tmp / "trajectory.csv", "w", newline="", encoding="utf-8") as f:
+            w = csv.writer(f)
+            w.writerow(cols)
+            w.writerows([format_cell(v) for v in row] for row in table.tolist())
+        write_json(tmp / "summary.json", summary, units=False)
+        (tmp / "robot.toml").write_text(robot_text, encoding="utf-8")
+        (tmp / "spec.toml").write_text(spec_text, encoding="utf-8")
+    return summary
