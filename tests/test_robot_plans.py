@@ -96,35 +96,40 @@ def test_crossing_coefficients_against_finite_differences(scherbot):
     assert abs(g[0]) > 1e-3  # gravity has a component along A1 A2 off the symmetric line
 
 
-def test_scherbot_example_crosses_within_bordalba_limit(scherbot):
+def test_scherbot_example_crosses_within_its_2_nm(scherbot):
     spec = load_robot_spec(ROOT / "examples" / "scherbot_crossing.toml", scherbot.dof)
+    assert spec.method is RobotMethod.CROSSING
     plan = plan_robot(scherbot, spec)
-    assert spec.method is RobotMethod.OPTIMAL
     assert len(plan.crossings) == 1
     c = plan.crossings[0]
     assert c.loops == ("P",)
+    assert c.time == pytest.approx(0.75, abs=1e-15)  # the rule: knots equally spaced in time
+    assert c.speed == pytest.approx(c.sigma, rel=1e-12)  # sd = rate (sigma_k - 0), rate 1/s
     assert (c.assembly_before, c.assembly_after) == ("down", "up")
     assert c.det_sign_before == -c.det_sign_after != 0
     assert abs(c.relative_residual) < 1e-12
     assert np.all(np.isfinite(plan.tau)) and np.all(np.isfinite(c.tau))
-    np.testing.assert_array_equal(plan.effort_limit, [1.4, 1.4])
-    assert plan.within_limits and np.all(plan.peak_effort <= 1.4)
+    np.testing.assert_array_equal(plan.effort_limit, [2.0, 2.0])  # the robot file's
+    assert plan.within_limits
     # the peak is of the continuous motion: no sample exceeds it
     assert np.all(np.abs(plan.tau).max(0) <= plan.peak_effort + 1e-12)
+    best = plan_robot(scherbot, dataclasses.replace(spec, method=RobotMethod.OPTIMAL))
+    assert best.within_limits and best.peak_effort.max() < plan.peak_effort.max()
+    assert abs(best.crossings[0].relative_residual) < 1e-12
 
 
-def test_scherbot_crossing_rule_within_its_2_nm(scherbot):
-    spec = RobotPlanSpec(
-        path=TaskPath("polyline", np.array([[0.06, 0.07], [0.06, 0.03]])), duration=1.5, samples=601
-    )
+def test_scherbot_example_within_bordalba_limit(scherbot):
+    spec = load_robot_spec(ROOT / "examples" / "scherbot_crossing_1p4.toml", scherbot.dof)
+    assert spec.method is RobotMethod.OPTIMAL and spec.norm == 64
     plan = plan_robot(scherbot, spec)
     c = plan.crossings[0]
-    assert c.time == pytest.approx(0.75, abs=1e-15)  # the rule: knots equally spaced in time
-    assert c.speed == pytest.approx(c.sigma * 1.0, rel=1e-12)  # sd = rate (sigma_k - 0), rate 1/s
     assert (c.assembly_before, c.assembly_after) == ("down", "up")
     assert abs(c.relative_residual) < 1e-12
-    np.testing.assert_array_equal(plan.effort_limit, [2.0, 2.0])  # the robot file's
-    assert plan.within_limits and np.all(np.isfinite(plan.peak_effort))
+    np.testing.assert_array_equal(plan.effort_limit, [1.4, 1.4])
+    assert plan.within_limits and np.all(plan.peak_effort <= 1.4)
+    # the paper planner's surrogate (norm 8) is blunter here: a higher peak
+    blunt = plan_robot(scherbot, dataclasses.replace(spec, norm=8.0))
+    assert blunt.peak_effort.max() > plan.peak_effort.max()
 
 
 def test_scherbot_crossing_rule_refused_where_it_runs_backwards(scherbot):
@@ -280,3 +285,49 @@ def test_cli_plan_robot_over_its_limit_exits_3(tmp_path):
     r = _cli("plan", "--robot", ROBOTS / "scherbot.toml", "--spec", spec, "--output", tmp_path / "p")
     assert r.returncode == 3 and "limit broken: peak |tau1|" in r.stderr
     assert (tmp_path / "p" / "summary.json").is_file()
+
+
+# --- MuJoCo: the plans' torques on the ideal robot make the planned crossings --------------------------
+EXAMPLES = [
+    ("scherbot", "scherbot_crossing", "crossing", (200.0, 5.0)),
+    ("scherbot", "scherbot_crossing", "optimal", (200.0, 5.0)),
+    ("scherbot", "scherbot_crossing_1p4", "optimal", (200.0, 5.0)),
+    ("scherbot", "scherbot_crossing_1p4", "optimal", None),  # open loop: measured 3e-8 m over 1.5 s
+    ("symmetric_3rrr", "symmetric_3rrr_crossing", "crossing", None),
+    ("symmetric_3rrr", "symmetric_3rrr_crossing", "optimal", None),
+]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("robot_name, example, method, feedback", EXAMPLES)
+def test_mujoco_makes_the_planned_crossings(robot_name, example, method, feedback):
+    """simulate_robot driven by the plan's efforts (plus the stated joint PD, 200 N m/rad and
+    5 N m s/rad, for the five-bar under gravity, whose modes diverge from rounding; the horizontal
+    3-RRR by the efforts alone) tracks the task within 1e-4 (m, rad) and ends in the planned branch:
+    det Phi_p of the configuration MuJoCo reached has the sign planned after the crossing, and the
+    actuated joints MuJoCo reached are that configuration's."""
+    pytest.importorskip("mujoco")
+    from decoupled_rrr.planning.robot_plans import _signed_type2
+    from decoupled_rrr.simulation.robot_run import simulate_robot
+
+    robot = load_robot(ROBOTS / f"{robot_name}.toml")
+    spec = load_robot_spec(ROOT / "examples" / f"{example}.toml", robot.dof)
+    plan = plan_robot(robot, dataclasses.replace(spec, method=RobotMethod(method)))
+    dt = 2e-4
+    h = dt / 2
+    n = math.floor(spec.duration / dt + 1e-9)
+    t = h * np.arange(2 * n + 2)
+    # the plan's exact law at MuJoCo's half steps (simulate_robot's efforts are computed there), offset
+    # by h/3 so that no half step falls exactly on a crossing instant (simulate_robot takes no jerk)
+    X = plan.task_motion(t - h / 3)
+    sim = simulate_robot(robot, t, X[0], X[1], X[2], feedback=feedback, dt=dt)
+    assert sim.completed
+    assert np.nanmax(np.abs(sim.x - sim.x_planned)) < 1e-4
+    first, last = plan.crossings[0], plan.crossings[-1]
+    assert np.sign(_signed_type2(robot, sim.x[:1]))[0] == first.det_sign_before
+    assert np.sign(_signed_type2(robot, sim.x[-1:]))[0] == last.det_sign_after
+    q_end = robot.model.inverse_geometry(sim.x[-1:])[0][robot.model.tree.actuated]
+    np.testing.assert_allclose(sim.q_a[-1], q_end, atol=1e-3)
+    if robot_name == "scherbot":  # the direct geometry in the planned assembly mode gives the pose reached
+        _, x_end = robot.direct_geometry(sim.q_a[-1], assembly=last.assembly_after)
+        np.testing.assert_allclose(x_end, sim.x[-1], atol=1e-6)

@@ -386,6 +386,11 @@ class RobotPlan:
     def unbounded(self) -> bool:
         return bool(not np.all(np.isfinite(self.tau)))
 
+    def task_motion(self, t, order: int = 2) -> np.ndarray:
+        """The continuous task motion at any times t (N,) (s): x and its first ``order`` (<= 4) time
+        derivatives, shape (order + 1, N, d) (m, rad and their rates)."""
+        return _task_motion(self.spec.path, _sigma_derivatives(self.law, np.atleast_1d(t), order))
+
     @property
     def within_limits(self) -> bool:
         return bool(np.all(self.peak_effort <= self.effort_limit))
@@ -686,7 +691,13 @@ def _optimise(robot, spec: RobotPlanSpec, kn: _Knots, coef, times0, rates0, limi
             return 1e9
         if not np.all(np.isfinite(tau)):
             return 1e9
-        f = effort(tau, Objective.PEAK, smooth=True, weights=np.repeat(h / GRID, GRID))
+        w = np.repeat(h / GRID, GRID)
+        if spec.norm == 8.0:  # the paper planner's surrogate (optimise.effort), bit for bit
+            f = effort(tau, Objective.PEAK, smooth=True, weights=w)
+        else:
+            a = np.abs(tau) / np.abs(tau).max()  # scaled: |tau|^p stays in range for a large p
+            mean = np.dot(w, np.mean(a**spec.norm, axis=-1)) / w.sum()
+            f = float(np.abs(tau).max() * mean ** (1 / spec.norm))
         # the path travelled backwards: sigma_d < 0, weighed by |dx/dsigma| (the task speed)
         penalty = 1e3 * float(np.clip(-s1 * np.linalg.norm(dxds, axis=-1), 0.0, None).max())
         s2 = _signed_type2(robot, X[0]).reshape(J + 1, GRID)

@@ -21,6 +21,7 @@ A robot spec (TOML) reads::
     [optimal]
     min_segment = 0.05             # s, shortest time between two knots
     max_iter = 300                 # Powell iterations
+    norm = 8                       # the peak's surrogate: the p-norm (mean of |tau|^p)^(1/p), p >= 2
 
     [limits]
     effort = [1.4, 1.4]            # N m (N), per actuator; default: the robot file's effort_limit
@@ -131,6 +132,10 @@ class RobotPlanSpec:
         s, the optimal method's shortest time between two knots.
     max_iter : int
         The optimal method's Powell iterations.
+    norm : float
+        p of the optimal method's smooth surrogate of the peak, (mean |tau|^p)^(1/p) over the
+        objective's samples (8: the paper's planner's, ``optimise.effort``); larger is closer to the
+        peak and rougher for the optimiser.
     effort_limit : tuple of float or None
         Per actuator (N m or N); None: the robot file's.
     """
@@ -142,6 +147,7 @@ class RobotPlanSpec:
     crossing_rate: float = 1.0
     min_segment: float = 0.05
     max_iter: int = 300
+    norm: float = 8.0
     effort_limit: tuple | None = None
 
     def __post_init__(self):
@@ -175,6 +181,7 @@ def load_robot_spec(path, dof: int) -> RobotPlanSpec:
     rate = c.number("rate", 1.0, above=0.0)
     min_segment = o.number("min_segment", 0.05, minimum=0.0)
     max_iter = o.integer("max_iter", 300, minimum=1)
+    norm = o.number("norm", 8.0, minimum=2.0, maximum=256.0)
     effort = lim.numbers("effort", dof, None)
     if effort is not None and min(effort) <= 0:
         lim.fail("effort", f"must be positive, got {effort}")
@@ -229,6 +236,7 @@ def load_robot_spec(path, dof: int) -> RobotPlanSpec:
             crossing_rate=rate,
             min_segment=min_segment,
             max_iter=max_iter,
+            norm=norm,
             effort_limit=None if effort is None else tuple(effort),
         )
     except InputError as exc:
