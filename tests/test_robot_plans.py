@@ -16,7 +16,8 @@ import pytest
 
 from decoupled_rrr.errors import InputError, SingularityError
 from decoupled_rrr.planning import Method, plan_paper
-from decoupled_rrr.planning.robot_plans import crossing_coefficients, path_crossings, plan_robot
+from decoupled_rrr.planning.robot_crossings import crossing_coefficients, path_crossings
+from decoupled_rrr.planning.robot_plans import plan_robot
 from decoupled_rrr.planning.robot_spec import RobotMethod, RobotPlanSpec, TaskPath, load_robot_spec
 from decoupled_rrr.robots import load_robot
 
@@ -83,7 +84,7 @@ def test_crossings_are_where_det_phi_p_vanishes_and_concern_loop_b3(paper_robot)
 def test_crossing_coefficients_against_finite_differences(scherbot):
     """r(sd, sdd) = g + a sd^2 + c sdd: the residual at random speeds and accelerations is that
     quadratic (the model's own residual, not the coefficients' formula)."""
-    from decoupled_rrr.planning.robot_plans import _residual_terms
+    from decoupled_rrr.planning.robot_crossings import residual_terms
 
     path = TaskPath("polyline", np.array([[0.045, 0.07], [0.075, 0.03]]))
     sig = path_crossings(scherbot, path)
@@ -91,7 +92,7 @@ def test_crossing_coefficients_against_finite_differences(scherbot):
     g, a, c = crossing_coefficients(scherbot, path, sig)
     rng = np.random.default_rng(3)
     for sd, sdd in rng.normal(size=(5, 2)):
-        r, scale, *_ = _residual_terms(scherbot, path, sig, np.array([sd]), np.array([sdd]))
+        r, scale, *_ = residual_terms(scherbot, path, sig, np.array([sd]), np.array([sdd]))
         assert abs(r[0] - (g[0] + a[0] * sd**2 + c[0] * sdd)) < 1e-12 * scale[0]
     assert abs(g[0]) > 1e-3  # gravity has a component along A1 A2 off the symmetric line
 
@@ -307,7 +308,7 @@ def test_mujoco_makes_the_planned_crossings(robot_name, example, method, feedbac
     det Phi_p of the configuration MuJoCo reached has the sign planned after the crossing, and the
     actuated joints MuJoCo reached are that configuration's."""
     pytest.importorskip("mujoco")
-    from decoupled_rrr.planning.robot_plans import _signed_type2
+    from decoupled_rrr.planning.robot_crossings import signed_type2
     from decoupled_rrr.simulation.robot_run import simulate_robot
 
     robot = load_robot(ROBOTS / f"{robot_name}.toml")
@@ -324,8 +325,8 @@ def test_mujoco_makes_the_planned_crossings(robot_name, example, method, feedbac
     assert sim.completed
     assert np.nanmax(np.abs(sim.x - sim.x_planned)) < 1e-4
     first, last = plan.crossings[0], plan.crossings[-1]
-    assert np.sign(_signed_type2(robot, sim.x[:1]))[0] == first.det_sign_before
-    assert np.sign(_signed_type2(robot, sim.x[-1:]))[0] == last.det_sign_after
+    assert np.sign(signed_type2(robot, sim.x[:1]))[0] == first.det_sign_before
+    assert np.sign(signed_type2(robot, sim.x[-1:]))[0] == last.det_sign_after
     q_end = robot.model.inverse_geometry(sim.x[-1:])[0][robot.model.tree.actuated]
     np.testing.assert_allclose(sim.q_a[-1], q_end, atol=1e-3)
     if robot_name == "scherbot":  # the direct geometry in the planned assembly mode gives the pose reached

@@ -36,237 +36,34 @@ robot from its file this reproduces ``plan_motion``'s Case 1, Case 2 and optimal
 
 from __future__ import annotations
 
-import math
 import time as _time
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import InputError, SingularityError, SingularityWarning, UnreachableError
-from .laws import PhiLaw, hermite_coefficients
-from .optimise import GRID, effort
-from .robot_spec import RobotMethod, RobotPlanSpec, TaskPath
-from .spec import Objective
+from ..errors import InputError, SingularityError
+from .laws import PhiLaw
+from .robot_crossings import (
+    assembly_modes,
+    crossing_coefficients,
+    path_crossings,
+    residual_terms,
+    signed_type2,
+)
+from .robot_laws import (
+    crossing_times,
+    evaluate_plan,
+    inner_knots,
+    law_data,
+    optimise_knots,
+    peaks,
+    sample_times,
+    sigma_derivatives,
+    task_motion,
+)
+from .robot_spec import RobotMethod, RobotPlanSpec
 
-__all__ = [
-    "RobotCrossing",
-    "RobotPlan",
-    "plan_robot",
-    "path_crossings",
-    "crossing_coefficients",
-    "DENSE",
-    "SEARCH_SAMPLES",
-]
-
-DENSE = 8
-"""The peak search's grid is this many times finer than the plan's samples."""
-
-SEARCH_SAMPLES = 4001
-"""Samples of sigma in [0, 1] on which the Type 2 crossings are bracketed."""
-
-_U = (np.arange(GRID) + 0.5) / GRID
-_V = [
-    np.stack(
-        [
-            math.factorial(m) / math.factorial(m - nu) * _U ** (m - nu) if m >= nu else 0 * _U
-            for m in range(8)
-        ],
-        -1,
-    )
-    for nu in range(3)
-]
-
-
-# --- the path's singularities --------------------------------------------------------------------
-def _model_at(robot, path: TaskPath, sigma):
-    """(x (N, d), kinematics) at path parameters sigma (N,); unreachable raises naming sigma."""
-    x = path.evaluate(sigma)[0]
-    try:
-        q = robot.model.inverse_geometry(x)
-    except InputError as exc:
-        raise UnreachableError(
-            f"the task path leaves the workspace of robot {robot.name!r}: {exc}", leg=0, sample=None
-        ) from None
-    if not np.all(np.isfinite(q)):
-        k = int(np.argmax(~np.isfinite(q).all(-1)))
-        raise UnreachableError(
-            f"the task path leaves the workspace of robot {robot.name!r} at sigma = {sigma[k]:.6g}, "
-            f"x = {np.round(x[k], 6).tolist()}",
-            leg=0,
-            sample=k,
-        )
-    return x, robot.model.kinematics(q)
-
-
-def _det_p(robot, path: TaskPath, sigma) -> np.ndarray:
-    """det Phi_p (N,) along the path: changes sign at each Type 2 crossing."""
-    from ..robots.model import det
-
-    _, kin = _model_at(robot, path, np.asarray(sigma, dtype=float))
-    return det(kin.Phi_q[:, :, robot.model.tree.passive])
-
-
-def path_crossings(robot, path: TaskPath, *, samples: int = SEARCH_SAMPLES) -> np.ndarray:
-    """sigma at every Type 2 crossing of the path (det Phi_p changes sign), sorted, shape (k,).
-
-    Sign changes on ``samples`` values of sigma are bisected, all brackets at once, until the two
-    ends are adjacent floats; the end with the smaller |det Phi_p| is returned. A path that starts,
-    ends or rests (a polyline vertex) on a Type 2 singularity, or meets a Type 1 one, is refused.
-    """
-    from ..robots.model import SINGULAR_RATIO, hadamard_ratio
-
-    grid = np.union1d(np.linspace(0.0, 1.0, samples), path.vertices())
-    x, kin = _model_at(robot, path, grid)
-    r1 = hadamard_ratio(kin.K)
-    if np.any(r1 < 1e3 * SINGULAR_RATIO):
-        k = int(np.argmin(r1))
-        raise SingularityError(
-            f"the task path meets a Type 1 singularity of robot {robot.name!r} near sigma = {grid[k]:.6g}, "
-            f"x = {np.round(x[k], 6).tolist()}"
-        )
-    from ..robots.model import det
-
-    D = det(kin.Phi_q[:, :, robot.model.tree.passive])
-    r2 = hadamard_ratio(kin.Phi_q[:, :, robot.model.tree.passive])
-    rests = np.isin(grid, np.concatenate([[0.0, 1.0], path.vertices()]))
-    if np.any(rests & (r2 < 1e-6)):
-        k = int(np.argmax(rests & (r2 < 1e-6)))
-        raise SingularityError(
-            f"the task path rests on a Type 2 singularity of robot {robot.name!r} at sigma = {grid[k]:.6g}, "
-            f"x = {np.round(x[k], 6).tolist()}: start, end and polyline vertices must be off it"
-        )
-    k = np.nonzero(D[:-1] * D[1:] < 0)[0]
-    lo, hi, d_lo = grid[k], grid[k + 1], D[k]
-    for _ in range(80):
-        mid = 0.5 * (lo + hi)
-        open_ = (mid > lo) & (mid < hi)
-        if not open_.any():
-            break
-        d_mid = _det_p(robot, path, mid)
-        same = (np.sign(d_mid) == np.sign(d_lo)) & open_
-        move_hi = ~same & open_
-        lo, d_lo = np.where(same, mid, lo), np.where(same, d_mid, d_lo)
-        hi = np.where(move_hi, mid, hi)
-        exact = d_mid == 0
-        lo, hi = np.where(exact, mid, lo), np.where(exact, mid, hi)
-    if not len(lo):
-        return np.zeros(0)
-    pick = np.abs(_det_p(robot, path, lo)) <= np.abs(_det_p(robot, path, hi))
-    sig = np.where(pick, lo, hi)
-    near_rest = np.min(np.abs(sig[:, None] - path.vertices()[None, :]), axis=1, initial=np.inf) < 1e-9
-    if near_rest.any():
-        raise SingularityError(
-            f"the task path crosses a Type 2 singularity of robot {robot.name!r} at a polyline vertex "
-            f"(sigma = {sig[np.argmax(near_rest)]:.6g}), where it rests: move the vertex off the curve"
-        )
-    return sig
-
-
-def _residual_terms(robot, path: TaskPath, sigma, sd, sdd):
-    """(r, scale, t_s, loops) of the crossing condition at path parameters sigma with speed sd and
-    acceleration sdd (each (k,)): r = v_p^T Q_p (N m), scale = |Q| (every joint's generalised
-    force: the size r is compared with), t_s (k, d), loops (k, L)."""
-    m = robot.model
-    X = path.evaluate(sigma)
-    x, kin = _model_at(robot, path, sigma)
-    xd = X[1] * sd[:, None]
-    xdd = X[2] * (sd**2)[:, None] + X[1] * sdd[:, None]
-    lu = m.factor(kin)
-    qd = m.joint_rates(kin, xd, lu)
-    qdd = m.joint_accelerations(kin, qd, xdd, lu)
-    Q = m.generalized_forces(kin, qd, qdd)
-    _, v_p, t_s, loops = m.type2(kin)
-    return np.einsum("ni,ni->n", v_p, Q[:, m.tree.passive]), np.linalg.norm(Q, axis=-1), t_s, loops
-
-
-def crossing_coefficients(robot, path: TaskPath, sigma) -> np.ndarray:
-    """(g, a, c) per crossing, shape (3, k): the residual t_s^T w = g + a sd^2 + c sdd at sigma_k.
-
-    Exact (up to rounding): Q is affine in qdd and quadratic in qd, qd is linear in sd and qdd affine
-    in sdd and quadratic in sd. A crossing whose c vanishes (the acceleration along the path does not
-    move the residual) is refused naming it.
-    """
-    sigma = np.asarray(sigma, dtype=float)
-    k = len(sigma)
-    z, one = np.zeros(k), np.ones(k)
-    r00, s00, *_ = _residual_terms(robot, path, sigma, z, z)
-    r01, s01, *_ = _residual_terms(robot, path, sigma, z, one)
-    r10, s10, *_ = _residual_terms(robot, path, sigma, one, z)
-    g, c, a = r00, r01 - r00, r10 - r00
-    small = np.abs(c) <= 1e-12 * np.maximum(np.maximum(s00, s01), s10)
-    if small.any():
-        j = int(np.argmax(small))
-        x = path.evaluate(sigma[j])[0][0]
-        raise SingularityError(
-            f"crossing {j + 1} of {k} (sigma = {sigma[j]:.6g}, x = {np.round(x, 6).tolist()}): the crossing "
-            "condition t_s^T w = 0 does not depend on the acceleration along the path there "
-            f"(coefficient {c[j]:.3g}), so no time law can impose it: move the path"
-        )
-    return np.stack([g, a, c])
-
-
-# --- the time law ----------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class _Knots:
-    """The inner knots in path order: sigma (J,), which are crossings (J,) bool."""
-
-    sigma: np.ndarray
-    crossing: np.ndarray
-
-    @property
-    def n_crossings(self) -> int:
-        return int(self.crossing.sum())
-
-
-def _inner_knots(path: TaskPath, crossings) -> _Knots:
-    v = path.vertices()
-    s = np.concatenate([v, crossings])
-    is_c = np.concatenate([np.zeros(len(v), bool), np.ones(len(crossings), bool)])
-    o = np.argsort(s, kind="stable")
-    return _Knots(s[o], is_c[o])
-
-
-def _law_data(kn: _Knots, coef, times, rates, duration: float):
-    """Knots (J + 2,) and Hermite data (J + 2, 4) of sigma: rests at 0, T and polyline vertices;
-    at crossing k sigma_k, sd_k = rate_k (sigma_k - sigma_(k-1)), sdd_k from the crossing condition."""
-    J = len(kn.sigma)
-    knots = np.concatenate([[0.0], np.asarray(times, dtype=float), [duration]])
-    s_all = np.concatenate([[0.0], kn.sigma, [1.0]])
-    data = np.zeros((J + 2, 4))
-    data[:, 0] = s_all
-    c = np.nonzero(kn.crossing)[0]
-    if len(c):
-        sd = np.asarray(rates, dtype=float) * np.diff(s_all)[c]
-        g, a, cc = coef
-        data[c + 1, 1] = sd
-        data[c + 1, 2] = -(g + a * sd**2) / cc
-    return knots, data
-
-
-def _sigma_derivatives(law: PhiLaw, t, order: int) -> np.ndarray:
-    t = np.clip(np.asarray(t, dtype=float), law.knots[0], law.knots[-1])
-    return np.stack([law.poly(t, nu) for nu in range(order + 1)])
-
-
-def _task_motion(path: TaskPath, s) -> np.ndarray:
-    """x and its time derivatives (len(s), N, d) from sigma's (s: (K + 1, N), K <= 4), Faa di Bruno."""
-    X = path.evaluate(s[0])
-    K = len(s) - 1
-    out = [X[0]]
-    s1 = s[1][:, None] if K >= 1 else None
-    if K >= 1:
-        out.append(X[1] * s1)
-    if K >= 2:
-        s2 = s[2][:, None]
-        out.append(X[2] * s1**2 + X[1] * s2)
-    if K >= 3:
-        s3 = s[3][:, None]
-        out.append(X[3] * s1**3 + 3 * X[2] * s1 * s2 + X[1] * s3)
-    if K >= 4:
-        s4 = s[4][:, None]
-        out.append(X[4] * s1**4 + 6 * X[3] * s1**2 * s2 + X[2] * (3 * s2**2 + 4 * s1 * s3) + X[1] * s4)
-    return np.stack(out)
+__all__ = ["RobotCrossing", "RobotPlan", "plan_robot", "write_robot_plan", "trajectory_table"]
 
 
 # --- results ---------------------------------------------------------------------------------------
@@ -389,7 +186,7 @@ class RobotPlan:
     def task_motion(self, t, order: int = 2) -> np.ndarray:
         """The continuous task motion at any times t (N,) (s): x and its first ``order`` (<= 4) time
         derivatives, shape (order + 1, N, d) (m, rad and their rates)."""
-        return _task_motion(self.spec.path, _sigma_derivatives(self.law, np.atleast_1d(t), order))
+        return task_motion(self.spec.path, sigma_derivatives(self.law, np.atleast_1d(t), order))
 
     @property
     def within_limits(self) -> bool:
@@ -427,73 +224,6 @@ class RobotPlan:
         }
 
 
-# --- planning ----------------------------------------------------------------------------------------
-def _evaluate(robot, path, law, t, *, singular=False):
-    """RobotDynamics and the task motion (5, N, d) at times t."""
-    s = _sigma_derivatives(law, t, 4)
-    X = _task_motion(path, s)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", SingularityWarning)
-        snap = X[4].copy()
-        rest = ~np.any(X[1:4] != 0, axis=(0, 2))
-        snap[rest] = 0.0
-        dyn = robot.inverse_dynamics(X[0], X[1], X[2], xddd=X[3], xdddd=snap)
-    return dyn, X
-
-
-def _crossing_times(law: PhiLaw, sigma) -> np.ndarray:
-    """The instants where the monotone sigma(t) equals each sigma_k (bisection to adjacent floats)."""
-    sigma = np.asarray(sigma, dtype=float)
-    lo, hi = np.zeros(len(sigma)), np.full(len(sigma), law.knots[-1])
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        open_ = (mid > lo) & (mid < hi)
-        if not open_.any():
-            break
-        below = law.poly(mid) < sigma
-        lo, hi = np.where(below & open_, mid, lo), np.where(~below & open_, mid, hi)
-    pick = np.abs(law.poly(lo) - sigma) <= np.abs(law.poly(hi) - sigma)
-    return np.where(pick, lo, hi)
-
-
-def _sample_times(duration, samples, extra) -> np.ndarray:
-    from .plan import _sample_times as sample_times
-
-    return sample_times(_Grid(duration, samples), extra)
-
-
-@dataclass(frozen=True)
-class _Grid:
-    duration: float
-    samples: int
-
-
-def _peaks(robot, path, law, duration, samples, crossing_t):
-    """max |tau_i| of the continuous motion and where (s): a DENSE-times finer grid, then a bounded
-    scalar refinement of each actuator around its largest grid value."""
-    from scipy.optimize import minimize_scalar
-
-    t = _sample_times(duration, DENSE * (samples - 1) + 1, crossing_t)
-    dyn, _ = _evaluate(robot, path, law, t)
-    a = np.abs(dyn.tau)
-    peak, when = a.max(0), t[a.argmax(0)]
-    if not np.all(np.isfinite(peak)):
-        return np.where(np.isfinite(peak), peak, np.inf), when
-    for i in range(a.shape[1]):
-        k = int(a[:, i].argmax())
-        lo, hi = t[max(k - 1, 0)], t[min(k + 1, len(t) - 1)]
-        if hi <= lo:
-            continue
-
-        def f(s, i=i):
-            return -abs(float(_evaluate(robot, path, law, np.array([s]))[0].tau[0, i]))
-
-        r = minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": 1e-9 * duration})
-        if -r.fun > peak[i]:
-            peak[i], when[i] = -r.fun, r.x
-    return peak, when
-
-
 def plan_robot(robot, spec: RobotPlanSpec) -> RobotPlan:
     """Plan the spec's rest-to-rest task for ``robot`` (a :class:`~decoupled_rrr.robots.Robot`).
 
@@ -520,7 +250,7 @@ def plan_robot(robot, spec: RobotPlanSpec) -> RobotPlan:
             f"({', '.join(robot.task_names)}): " + ("add" if robot.dof == 3 else "remove") + " [angle]"
         )
     sig = path_crossings(robot, path)
-    kn = _inner_knots(path, sig)
+    kn = inner_knots(path, sig)
     J, n = len(kn.sigma), kn.n_crossings
     T = spec.duration
     limit = np.asarray(
@@ -536,27 +266,27 @@ def plan_robot(robot, spec: RobotPlanSpec) -> RobotPlan:
         data = np.zeros((len(rests) + 2, 4))
         data[:, 0] = np.concatenate([[0.0], rests, [1.0]])
         law = PhiLaw.hermite(knots, data)
-        crossing_t = _crossing_times(law, sig)
+        crossing_t = crossing_times(law, sig)
         coef = None
     else:
         coef = crossing_coefficients(robot, path, sig) if n else np.zeros((3, 0))
         times = T * np.arange(1, J + 1) / (J + 1)
         rates = np.full(n, spec.crossing_rate)
         if spec.method is RobotMethod.OPTIMAL and J:
-            times, rates, info = _optimise(robot, spec, kn, coef, times, rates, limit)
-        knots, data = _law_data(kn, coef, times, rates, T)
+            times, rates, info = optimise_knots(robot, spec, kn, coef, times, rates, limit)
+        knots, data = law_data(kn, coef, times, rates, T)
         law = PhiLaw.hermite(knots, data)
         crossing_t = knots[1:-1][kn.crossing]
         _check_law(robot, path, law, kn, sig, T, spec.samples)
-    t = _sample_times(T, spec.samples, crossing_t)
-    dyn, X = _evaluate(robot, path, law, t)
+    t = sample_times(T, spec.samples, crossing_t)
+    dyn, X = evaluate_plan(robot, path, law, t)
     if spec.method is not RobotMethod.POLYNOMIAL and not np.all(np.isfinite(dyn.tau)):
         k = int(np.argmax(~np.isfinite(dyn.tau).all(-1)))
         raise SingularityError(
             f"the {spec.method.value} plan of robot {robot.name!r} is unbounded at t = {t[k]:.6g} s: "
             "the model's limit there is not finite"
         )
-    peak, when = _peaks(robot, path, law, T, spec.samples, crossing_t)
+    peak, when = peaks(robot, path, law, T, spec.samples, crossing_t)
     records = _records(robot, path, law, t, dyn, sig, crossing_t, coef)
     return RobotPlan(
         robot_name=robot.name,
@@ -582,16 +312,16 @@ def plan_robot(robot, spec: RobotPlanSpec) -> RobotPlan:
 def _records(robot, path, law, t, dyn, sig, crossing_t, coef) -> tuple:
     if not len(sig):
         return ()
-    s = _sigma_derivatives(law, crossing_t, 2)
-    r, scale, t_s, loops = _residual_terms(robot, path, sig, s[1], s[2])
+    s = sigma_derivatives(law, crossing_t, 2)
+    r, scale, t_s, loops = residual_terms(robot, path, sig, s[1], s[2])
     idx = np.searchsorted(t, crossing_t)
     names = robot.loop_names
     dt = 1e-4 * law.knots[-1]
-    x_before = _task_motion(path, _sigma_derivatives(law, crossing_t - dt, 0))[0]
-    x_after = _task_motion(path, _sigma_derivatives(law, crossing_t + dt, 0))[0]
+    x_before = task_motion(path, sigma_derivatives(law, crossing_t - dt, 0))[0]
+    x_after = task_motion(path, sigma_derivatives(law, crossing_t + dt, 0))[0]
     before, after = assembly_modes(robot, x_before), assembly_modes(robot, x_after)
-    d_before = np.sign(_signed_type2(robot, x_before)).astype(int)
-    d_after = np.sign(_signed_type2(robot, x_after)).astype(int)
+    d_before = np.sign(signed_type2(robot, x_before)).astype(int)
+    d_after = np.sign(signed_type2(robot, x_after)).astype(int)
     return tuple(
         RobotCrossing(
             time=float(crossing_t[k]),
@@ -612,24 +342,6 @@ def _records(robot, path, law, t, dyn, sig, crossing_t, coef) -> tuple:
     )
 
 
-def assembly_modes(robot, x) -> list[str]:
-    """The robot file's assembly mode at task poses x (N, d) (in the default working mode): the name
-    of the mode whose sign pattern the configuration has, else the pattern itself (``"q31+ B2- B3+"``,
-    the signs of sin at the joints the modes name); "" for a file without assembly modes."""
-    modes = robot.description.assembly_modes
-    if not modes:
-        return [""] * len(x)
-    m = robot.model
-    joints = list(dict.fromkeys(j for mode in modes for j, _ in mode.signs))
-    signs = np.sign(m.mode_sines(m.inverse_geometry(np.asarray(x, dtype=float)), joints))
-    out = []
-    for row in signs:
-        have = dict(zip(joints, row, strict=True))
-        name = next((md.name for md in modes if all(have[j] == sg for j, sg in md.signs)), None)
-        out.append(name or " ".join(f"{j}{'+' if have[j] > 0 else '-'}" for j in joints))
-    return out
-
-
 def _check_law(robot, path, law, kn, sig, T, samples) -> None:
     """sigma(t) increases (the path is travelled forwards) and stays in [0, 1]: refuse a law that
     runs backwards, naming the segment."""
@@ -645,101 +357,6 @@ def _check_law(robot, path, law, kn, sig, T, samples) -> None:
             f"(segment {seg} of {len(law.knots) - 1}): the crossing condition's acceleration is too large "
             'for the stated crossing speed; try method = "optimal" or another [crossing] rate'
         )
-
-
-# --- the optimal method --------------------------------------------------------------------------------
-def _optimise(robot, spec: RobotPlanSpec, kn: _Knots, coef, times0, rates0, limit):
-    """Knot instants and crossing rates minimising the peak |effort| (module docstring); the
-    parametrisation of :func:`.optimise.optimise_crossings`: a softmax of one weight per segment
-    floored at ``min_segment``, and log-rates."""
-    from scipy.optimize import minimize
-
-    path, T = spec.path, spec.duration
-    J = len(kn.sigma)
-    if (J + 1) * spec.min_segment >= T:
-        raise InputError(
-            f"optimal.min_segment = {spec.min_segment!r} s is infeasible: the motion has {J + 1} segments "
-            f"in {T:g} s, so min_segment must be < {T / (J + 1):.6g} s"
-        )
-    G = J + 1
-    speed_limit = np.array([j.speed_limit for j in robot.description.actuated], dtype=float)
-    count = [0]
-
-    def unpack(z):
-        w = np.exp(z[:G] - z[:G].max())
-        gaps = spec.min_segment + (T - G * spec.min_segment) * w / w.sum()
-        return np.cumsum(gaps)[:-1], np.exp(z[G:])
-
-    def samples(times, rates):
-        knots, data = _law_data(kn, coef, times, rates, T)
-        seg = np.arange(J + 1)
-        h = np.diff(knots)
-        a = hermite_coefficients(h, data[seg], data[seg + 1], unit=True)
-        s = np.stack([((a @ _V[nu].T) / h[:, None] ** nu).ravel() for nu in range(3)])
-        return _task_motion(path, s), h, s[1], path.evaluate(s[0])[1]
-
-    def fun(z):
-        count[0] += 1
-        times, rates = unpack(z)
-        try:
-            X, h, s1, dxds = samples(times, rates)
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", SingularityWarning)
-                dyn = robot.inverse_dynamics(X[0], X[1], X[2])
-            tau = dyn.tau
-        except (ValueError, ArithmeticError, InputError):
-            return 1e9
-        if not np.all(np.isfinite(tau)):
-            return 1e9
-        w = np.repeat(h / GRID, GRID)
-        if spec.norm == 8.0:  # the paper planner's surrogate (optimise.effort), bit for bit
-            f = effort(tau, Objective.PEAK, smooth=True, weights=w)
-        else:
-            a = np.abs(tau) / np.abs(tau).max()  # scaled: |tau|^p stays in range for a large p
-            mean = np.dot(w, np.mean(a**spec.norm, axis=-1)) / w.sum()
-            f = float(np.abs(tau).max() * mean ** (1 / spec.norm))
-        # the path travelled backwards: sigma_d < 0, weighed by |dx/dsigma| (the task speed)
-        penalty = 1e3 * float(np.clip(-s1 * np.linalg.norm(dxds, axis=-1), 0.0, None).max())
-        s2 = _signed_type2(robot, X[0]).reshape(J + 1, GRID)
-        penalty += 1e3 * int(np.sum((s2 > 1e-6).any(1) & (s2 < -1e-6).any(1)))
-        penalty += 10.0 * float(np.clip(np.abs(tau).max(0) - limit, 0, None).sum())
-        penalty += 10.0 * float(np.clip(np.abs(dyn.qd_a).max(0) - speed_limit, 0, None).sum())
-        return f + penalty
-
-    gaps0 = np.diff(np.concatenate([[0.0], times0, [T]]))
-    zg = np.log(np.clip(gaps0 - spec.min_segment, 1e-6, None))
-    z0 = np.concatenate([zg - zg.max(), np.log(rates0)])
-    f0 = fun(z0)
-    tic = _time.perf_counter()
-    res = minimize(fun, z0, method="Powell", options={"maxiter": spec.max_iter, "xtol": 1e-3, "ftol": 1e-5})
-    dt = _time.perf_counter() - tic
-    z = res.x if res.fun <= f0 else z0
-    times, rates = unpack(z)
-    return (
-        times,
-        rates,
-        {
-            "evaluations": count[0],
-            "evaluations_per_second": count[0] / dt if dt > 0 else None,
-            "objective": "peak (8-norm surrogate)",
-            "objective_start": float(f0),
-            "objective_end": float(min(res.fun, f0)),
-            "knot_times": times.tolist(),
-            "crossing_rates": rates.tolist(),
-            "parameters": len(z0),
-            "converged": bool(res.success),
-        },
-    )
-
-
-def _signed_type2(robot, x) -> np.ndarray:
-    """det Phi_p over the product of its columns' norms (signed; 0 on a Type 2 singularity), (N,)."""
-    from ..robots.model import det
-
-    m = robot.model
-    kin = m.kinematics(m.inverse_geometry(x))
-    Pp = kin.Phi_q[:, :, m.tree.passive]
-    return det(Pp) / np.prod(np.linalg.norm(Pp, axis=1), axis=-1)
 
 
 # --- the plan folder -----------------------------------------------------------------------------------

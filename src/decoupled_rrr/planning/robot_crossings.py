@@ -1,0 +1,182 @@
+"""Where a task path x(sigma) meets a robot's Type 2 singularities, and the crossing condition there.
+
+:func:`path_crossings` finds every sigma where det Phi_p changes sign along the path (bracketing on a
+grid, bisection to adjacent floats on the model); :func:`crossing_coefficients` gives, per crossing,
+the exact quadratic form of the crossing residual t_s^T w = v_p^T Q_p = g + a sd^2 + c sdd in the
+time law's speed sd and acceleration sdd (gravity in g), from which :mod:`.robot_plans` solves sdd.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InputError, SingularityError, UnreachableError
+from .robot_spec import TaskPath
+
+__all__ = [
+    "path_crossings",
+    "residual_terms",
+    "crossing_coefficients",
+    "assembly_modes",
+    "signed_type2",
+    "SEARCH_SAMPLES",
+]
+
+SEARCH_SAMPLES = 4001
+"""Samples of sigma in [0, 1] on which the Type 2 crossings are bracketed."""
+
+
+# --- the path's singularities --------------------------------------------------------------------
+def _model_at(robot, path: TaskPath, sigma):
+    """(x (N, d), kinematics) at path parameters sigma (N,); unreachable raises naming sigma."""
+    x = path.evaluate(sigma)[0]
+    try:
+        q = robot.model.inverse_geometry(x)
+    except InputError as exc:
+        raise UnreachableError(
+            f"the task path leaves the workspace of robot {robot.name!r}: {exc}", leg=0, sample=None
+        ) from None
+    if not np.all(np.isfinite(q)):
+        k = int(np.argmax(~np.isfinite(q).all(-1)))
+        raise UnreachableError(
+            f"the task path leaves the workspace of robot {robot.name!r} at sigma = {sigma[k]:.6g}, "
+            f"x = {np.round(x[k], 6).tolist()}",
+            leg=0,
+            sample=k,
+        )
+    return x, robot.model.kinematics(q)
+
+
+def _det_p(robot, path: TaskPath, sigma) -> np.ndarray:
+    """det Phi_p (N,) along the path: changes sign at each Type 2 crossing."""
+    from ..robots.model import det
+
+    _, kin = _model_at(robot, path, np.asarray(sigma, dtype=float))
+    return det(kin.Phi_q[:, :, robot.model.tree.passive])
+
+
+def path_crossings(robot, path: TaskPath, *, samples: int = SEARCH_SAMPLES) -> np.ndarray:
+    """sigma at every Type 2 crossing of the path (det Phi_p changes sign), sorted, shape (k,).
+
+    Sign changes on ``samples`` values of sigma are bisected, all brackets at once, until the two
+    ends are adjacent floats; the end with the smaller |det Phi_p| is returned. A path that starts,
+    ends or rests (a polyline vertex) on a Type 2 singularity, or meets a Type 1 one, is refused.
+    """
+    from ..robots.model import SINGULAR_RATIO, hadamard_ratio
+
+    grid = np.union1d(np.linspace(0.0, 1.0, samples), path.vertices())
+    x, kin = _model_at(robot, path, grid)
+    r1 = hadamard_ratio(kin.K)
+    if np.any(r1 < 1e3 * SINGULAR_RATIO):
+        k = int(np.argmin(r1))
+        raise SingularityError(
+            f"the task path meets a Type 1 singularity of robot {robot.name!r} near sigma = {grid[k]:.6g}, "
+            f"x = {np.round(x[k], 6).tolist()}"
+        )
+    from ..robots.model import det
+
+    D = det(kin.Phi_q[:, :, robot.model.tree.passive])
+    r2 = hadamard_ratio(kin.Phi_q[:, :, robot.model.tree.passive])
+    rests = np.isin(grid, np.concatenate([[0.0, 1.0], path.vertices()]))
+    if np.any(rests & (r2 < 1e-6)):
+        k = int(np.argmax(rests & (r2 < 1e-6)))
+        raise SingularityError(
+            f"the task path rests on a Type 2 singularity of robot {robot.name!r} at sigma = {grid[k]:.6g}, "
+            f"x = {np.round(x[k], 6).tolist()}: start, end and polyline vertices must be off it"
+        )
+    k = np.nonzero(D[:-1] * D[1:] < 0)[0]
+    lo, hi, d_lo = grid[k], grid[k + 1], D[k]
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        open_ = (mid > lo) & (mid < hi)
+        if not open_.any():
+            break
+        d_mid = _det_p(robot, path, mid)
+        same = (np.sign(d_mid) == np.sign(d_lo)) & open_
+        move_hi = ~same & open_
+        lo, d_lo = np.where(same, mid, lo), np.where(same, d_mid, d_lo)
+        hi = np.where(move_hi, mid, hi)
+        exact = d_mid == 0
+        lo, hi = np.where(exact, mid, lo), np.where(exact, mid, hi)
+    if not len(lo):
+        return np.zeros(0)
+    pick = np.abs(_det_p(robot, path, lo)) <= np.abs(_det_p(robot, path, hi))
+    sig = np.where(pick, lo, hi)
+    near_rest = np.min(np.abs(sig[:, None] - path.vertices()[None, :]), axis=1, initial=np.inf) < 1e-9
+    if near_rest.any():
+        raise SingularityError(
+            f"the task path crosses a Type 2 singularity of robot {robot.name!r} at a polyline vertex "
+            f"(sigma = {sig[np.argmax(near_rest)]:.6g}), where it rests: move the vertex off the curve"
+        )
+    return sig
+
+
+def residual_terms(robot, path: TaskPath, sigma, sd, sdd):
+    """(r, scale, t_s, loops) of the crossing condition at path parameters sigma with speed sd and
+    acceleration sdd (each (k,)): r = v_p^T Q_p (N m), scale = |Q| (every joint's generalised
+    force: the size r is compared with), t_s (k, d), loops (k, L)."""
+    m = robot.model
+    X = path.evaluate(sigma)
+    x, kin = _model_at(robot, path, sigma)
+    xd = X[1] * sd[:, None]
+    xdd = X[2] * (sd**2)[:, None] + X[1] * sdd[:, None]
+    lu = m.factor(kin)
+    qd = m.joint_rates(kin, xd, lu)
+    qdd = m.joint_accelerations(kin, qd, xdd, lu)
+    Q = m.generalized_forces(kin, qd, qdd)
+    _, v_p, t_s, loops = m.type2(kin)
+    return np.einsum("ni,ni->n", v_p, Q[:, m.tree.passive]), np.linalg.norm(Q, axis=-1), t_s, loops
+
+
+def crossing_coefficients(robot, path: TaskPath, sigma) -> np.ndarray:
+    """(g, a, c) per crossing, shape (3, k): the residual t_s^T w = g + a sd^2 + c sdd at sigma_k.
+
+    Exact (up to rounding): Q is affine in qdd and quadratic in qd, qd is linear in sd and qdd affine
+    in sdd and quadratic in sd. A crossing whose c vanishes (the acceleration along the path does not
+    move the residual) is refused naming it.
+    """
+    sigma = np.asarray(sigma, dtype=float)
+    k = len(sigma)
+    z, one = np.zeros(k), np.ones(k)
+    r00, s00, *_ = residual_terms(robot, path, sigma, z, z)
+    r01, s01, *_ = residual_terms(robot, path, sigma, z, one)
+    r10, s10, *_ = residual_terms(robot, path, sigma, one, z)
+    g, c, a = r00, r01 - r00, r10 - r00
+    small = np.abs(c) <= 1e-12 * np.maximum(np.maximum(s00, s01), s10)
+    if small.any():
+        j = int(np.argmax(small))
+        x = path.evaluate(sigma[j])[0][0]
+        raise SingularityError(
+            f"crossing {j + 1} of {k} (sigma = {sigma[j]:.6g}, x = {np.round(x, 6).tolist()}): the crossing "
+            "condition t_s^T w = 0 does not depend on the acceleration along the path there "
+            f"(coefficient {c[j]:.3g}), so no time law can impose it: move the path"
+        )
+    return np.stack([g, a, c])
+
+
+def assembly_modes(robot, x) -> list[str]:
+    """The robot file's assembly mode at task poses x (N, d) (in the default working mode): the name
+    of the mode whose sign pattern the configuration has, else the pattern itself (``"q31+ B2- B3+"``,
+    the signs of sin at the joints the modes name); "" for a file without assembly modes."""
+    modes = robot.description.assembly_modes
+    if not modes:
+        return [""] * len(x)
+    m = robot.model
+    joints = list(dict.fromkeys(j for mode in modes for j, _ in mode.signs))
+    signs = np.sign(m.mode_sines(m.inverse_geometry(np.asarray(x, dtype=float)), joints))
+    out = []
+    for row in signs:
+        have = dict(zip(joints, row, strict=True))
+        name = next((md.name for md in modes if all(have[j] == sg for j, sg in md.signs)), None)
+        out.append(name or " ".join(f"{j}{'+' if have[j] > 0 else '-'}" for j in joints))
+    return out
+
+
+def signed_type2(robot, x) -> np.ndarray:
+    """det Phi_p over the product of its columns' norms (signed; 0 on a Type 2 singularity), (N,)."""
+    from ..robots.model import det
+
+    m = robot.model
+    kin = m.kinematics(m.inverse_geometry(x))
+    Pp = kin.Phi_q[:, :, m.tree.passive]
+    return det(Pp) / np.prod(np.linalg.norm(Pp, axis=1), axis=-1)

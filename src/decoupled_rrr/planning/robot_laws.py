@@ -1,0 +1,262 @@
+"""The time law sigma(t) of a robot plan: its Hermite data, the task motion it gives, its peaks, and
+the optimal method's search (:mod:`.robot_plans` has the rules)."""
+
+from __future__ import annotations
+
+import math
+import time as _time
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError, SingularityWarning
+from .laws import PhiLaw, hermite_coefficients
+from .optimise import GRID, effort
+from .robot_crossings import signed_type2
+from .robot_spec import RobotPlanSpec, TaskPath
+from .spec import Objective
+
+__all__ = [
+    "DENSE",
+    "inner_knots",
+    "law_data",
+    "sigma_derivatives",
+    "task_motion",
+    "evaluate_plan",
+    "crossing_times",
+    "sample_times",
+    "peaks",
+    "optimise_knots",
+]
+
+DENSE = 8
+"""The peak search's grid is this many times finer than the plan's samples."""
+
+_U = (np.arange(GRID) + 0.5) / GRID
+_V = [
+    np.stack(
+        [
+            math.factorial(m) / math.factorial(m - nu) * _U ** (m - nu) if m >= nu else 0 * _U
+            for m in range(8)
+        ],
+        -1,
+    )
+    for nu in range(3)
+]
+
+
+# --- the time law ----------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _Knots:
+    """The inner knots in path order: sigma (J,), which are crossings (J,) bool."""
+
+    sigma: np.ndarray
+    crossing: np.ndarray
+
+    @property
+    def n_crossings(self) -> int:
+        return int(self.crossing.sum())
+
+
+def inner_knots(path: TaskPath, crossings) -> _Knots:
+    v = path.vertices()
+    s = np.concatenate([v, crossings])
+    is_c = np.concatenate([np.zeros(len(v), bool), np.ones(len(crossings), bool)])
+    o = np.argsort(s, kind="stable")
+    return _Knots(s[o], is_c[o])
+
+
+def law_data(kn: _Knots, coef, times, rates, duration: float):
+    """Knots (J + 2,) and Hermite data (J + 2, 4) of sigma: rests at 0, T and polyline vertices;
+    at crossing k sigma_k, sd_k = rate_k (sigma_k - sigma_(k-1)), sdd_k from the crossing condition."""
+    J = len(kn.sigma)
+    knots = np.concatenate([[0.0], np.asarray(times, dtype=float), [duration]])
+    s_all = np.concatenate([[0.0], kn.sigma, [1.0]])
+    data = np.zeros((J + 2, 4))
+    data[:, 0] = s_all
+    c = np.nonzero(kn.crossing)[0]
+    if len(c):
+        sd = np.asarray(rates, dtype=float) * np.diff(s_all)[c]
+        g, a, cc = coef
+        data[c + 1, 1] = sd
+        data[c + 1, 2] = -(g + a * sd**2) / cc
+    return knots, data
+
+
+def sigma_derivatives(law: PhiLaw, t, order: int) -> np.ndarray:
+    t = np.clip(np.asarray(t, dtype=float), law.knots[0], law.knots[-1])
+    return np.stack([law.poly(t, nu) for nu in range(order + 1)])
+
+
+def task_motion(path: TaskPath, s) -> np.ndarray:
+    """x and its time derivatives (len(s), N, d) from sigma's (s: (K + 1, N), K <= 4), Faa di Bruno."""
+    X = path.evaluate(s[0])
+    K = len(s) - 1
+    out = [X[0]]
+    s1 = s[1][:, None] if K >= 1 else None
+    if K >= 1:
+        out.append(X[1] * s1)
+    if K >= 2:
+        s2 = s[2][:, None]
+        out.append(X[2] * s1**2 + X[1] * s2)
+    if K >= 3:
+        s3 = s[3][:, None]
+        out.append(X[3] * s1**3 + 3 * X[2] * s1 * s2 + X[1] * s3)
+    if K >= 4:
+        s4 = s[4][:, None]
+        out.append(X[4] * s1**4 + 6 * X[3] * s1**2 * s2 + X[2] * (3 * s2**2 + 4 * s1 * s3) + X[1] * s4)
+    return np.stack(out)
+
+
+def evaluate_plan(robot, path, law, t, *, singular=False):
+    """RobotDynamics and the task motion (5, N, d) at times t."""
+    s = sigma_derivatives(law, t, 4)
+    X = task_motion(path, s)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SingularityWarning)
+        snap = X[4].copy()
+        rest = ~np.any(X[1:4] != 0, axis=(0, 2))
+        snap[rest] = 0.0
+        dyn = robot.inverse_dynamics(X[0], X[1], X[2], xddd=X[3], xdddd=snap)
+    return dyn, X
+
+
+def crossing_times(law: PhiLaw, sigma) -> np.ndarray:
+    """The instants where the monotone sigma(t) equals each sigma_k (bisection to adjacent floats)."""
+    sigma = np.asarray(sigma, dtype=float)
+    lo, hi = np.zeros(len(sigma)), np.full(len(sigma), law.knots[-1])
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        open_ = (mid > lo) & (mid < hi)
+        if not open_.any():
+            break
+        below = law.poly(mid) < sigma
+        lo, hi = np.where(below & open_, mid, lo), np.where(~below & open_, mid, hi)
+    pick = np.abs(law.poly(lo) - sigma) <= np.abs(law.poly(hi) - sigma)
+    return np.where(pick, lo, hi)
+
+
+def sample_times(duration, samples, extra) -> np.ndarray:
+    """The paper planner's samples (``plan._sample_times``): ``samples`` uniform ones over [0, duration]
+    (s), those within 1e-6 of the spacing of an ``extra`` instant dropped, every ``extra`` added."""
+    from .plan import _sample_times as plan_sample_times
+
+    return plan_sample_times(_Grid(duration, samples), extra)
+
+
+@dataclass(frozen=True)
+class _Grid:
+    duration: float
+    samples: int
+
+
+def peaks(robot, path, law, duration, samples, crossing_t):
+    """max |tau_i| of the continuous motion and where (s): a DENSE-times finer grid, then a bounded
+    scalar refinement of each actuator around its largest grid value."""
+    from scipy.optimize import minimize_scalar
+
+    t = sample_times(duration, DENSE * (samples - 1) + 1, crossing_t)
+    dyn, _ = evaluate_plan(robot, path, law, t)
+    a = np.abs(dyn.tau)
+    peak, when = a.max(0), t[a.argmax(0)]
+    if not np.all(np.isfinite(peak)):
+        return np.where(np.isfinite(peak), peak, np.inf), when
+    for i in range(a.shape[1]):
+        k = int(a[:, i].argmax())
+        lo, hi = t[max(k - 1, 0)], t[min(k + 1, len(t) - 1)]
+        if hi <= lo:
+            continue
+
+        def f(s, i=i):
+            return -abs(float(evaluate_plan(robot, path, law, np.array([s]))[0].tau[0, i]))
+
+        r = minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": 1e-9 * duration})
+        if -r.fun > peak[i]:
+            peak[i], when[i] = -r.fun, r.x
+    return peak, when
+
+
+# --- the optimal method --------------------------------------------------------------------------------
+def optimise_knots(robot, spec: RobotPlanSpec, kn: _Knots, coef, times0, rates0, limit):
+    """Knot instants and crossing rates minimising the peak |effort| (module docstring); the
+    parametrisation of :func:`.optimise.optimise_crossings`: a softmax of one weight per segment
+    floored at ``min_segment``, and log-rates."""
+    from scipy.optimize import minimize
+
+    path, T = spec.path, spec.duration
+    J = len(kn.sigma)
+    if (J + 1) * spec.min_segment >= T:
+        raise InputError(
+            f"optimal.min_segment = {spec.min_segment!r} s is infeasible: the motion has {J + 1} segments "
+            f"in {T:g} s, so min_segment must be < {T / (J + 1):.6g} s"
+        )
+    G = J + 1
+    speed_limit = np.array([j.speed_limit for j in robot.description.actuated], dtype=float)
+    count = [0]
+
+    def unpack(z):
+        w = np.exp(z[:G] - z[:G].max())
+        gaps = spec.min_segment + (T - G * spec.min_segment) * w / w.sum()
+        return np.cumsum(gaps)[:-1], np.exp(z[G:])
+
+    def samples(times, rates):
+        knots, data = law_data(kn, coef, times, rates, T)
+        seg = np.arange(J + 1)
+        h = np.diff(knots)
+        a = hermite_coefficients(h, data[seg], data[seg + 1], unit=True)
+        s = np.stack([((a @ _V[nu].T) / h[:, None] ** nu).ravel() for nu in range(3)])
+        return task_motion(path, s), h, s[1], path.evaluate(s[0])[1]
+
+    def fun(z):
+        count[0] += 1
+        times, rates = unpack(z)
+        try:
+            X, h, s1, dxds = samples(times, rates)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", SingularityWarning)
+                dyn = robot.inverse_dynamics(X[0], X[1], X[2])
+            tau = dyn.tau
+        except (ValueError, ArithmeticError, InputError):
+            return 1e9
+        if not np.all(np.isfinite(tau)):
+            return 1e9
+        w = np.repeat(h / GRID, GRID)
+        if spec.norm == 8.0:  # the paper planner's surrogate (optimise.effort), bit for bit
+            f = effort(tau, Objective.PEAK, smooth=True, weights=w)
+        else:
+            a = np.abs(tau) / np.abs(tau).max()  # scaled: |tau|^p stays in range for a large p
+            mean = np.dot(w, np.mean(a**spec.norm, axis=-1)) / w.sum()
+            f = float(np.abs(tau).max() * mean ** (1 / spec.norm))
+        # the path travelled backwards: sigma_d < 0, weighed by |dx/dsigma| (the task speed)
+        penalty = 1e3 * float(np.clip(-s1 * np.linalg.norm(dxds, axis=-1), 0.0, None).max())
+        s2 = signed_type2(robot, X[0]).reshape(J + 1, GRID)
+        penalty += 1e3 * int(np.sum((s2 > 1e-6).any(1) & (s2 < -1e-6).any(1)))
+        penalty += 10.0 * float(np.clip(np.abs(tau).max(0) - limit, 0, None).sum())
+        penalty += 10.0 * float(np.clip(np.abs(dyn.qd_a).max(0) - speed_limit, 0, None).sum())
+        return f + penalty
+
+    gaps0 = np.diff(np.concatenate([[0.0], times0, [T]]))
+    zg = np.log(np.clip(gaps0 - spec.min_segment, 1e-6, None))
+    z0 = np.concatenate([zg - zg.max(), np.log(rates0)])
+    f0 = fun(z0)
+    tic = _time.perf_counter()
+    res = minimize(fun, z0, method="Powell", options={"maxiter": spec.max_iter, "xtol": 1e-3, "ftol": 1e-5})
+    dt = _time.perf_counter() - tic
+    z = res.x if res.fun <= f0 else z0
+    times, rates = unpack(z)
+    return (
+        times,
+        rates,
+        {
+            "evaluations": count[0],
+            "evaluations_per_second": count[0] / dt if dt > 0 else None,
+            "objective": "peak (8-norm surrogate)",
+            "objective_start": float(f0),
+            "objective_end": float(min(res.fun, f0)),
+            "knot_times": times.tolist(),
+            "crossing_rates": rates.tolist(),
+            "parameters": len(z0),
+            "converged": bool(res.success),
+        },
+    )
