@@ -22,8 +22,9 @@ __all__ = [
     "SEARCH_SAMPLES",
 ]
 
-SEARCH_SAMPLES = 4001
-"""Samples of sigma in [0, 1] on which the Type 2 crossings are bracketed."""
+SEARCH_SAMPLES = 1001
+"""Samples of sigma in [0, 1] on which the Type 2 crossings are bracketed (two crossings closer
+than 1/1000 of the path would be missed)."""
 
 
 # --- the path's singularities --------------------------------------------------------------------
@@ -58,8 +59,9 @@ def _det_p(robot, path: TaskPath, sigma) -> np.ndarray:
 def path_crossings(robot, path: TaskPath, *, samples: int = SEARCH_SAMPLES) -> np.ndarray:
     """sigma at every Type 2 crossing of the path (det Phi_p changes sign), sorted, shape (k,).
 
-    Sign changes on ``samples`` values of sigma are bisected, all brackets at once, until the two
-    ends are adjacent floats; the end with the smaller |det Phi_p| is returned. A path that starts,
+    Sign changes on ``samples`` values of sigma are refined by the Illinois method (regula falsi
+    that halves a stalled end's value; superlinear, always bracketed), all brackets at once, until
+    the estimate moves by less than 4 units in its last place. A path that starts,
     ends or rests (a polyline vertex) on a Type 2 singularity, or meets a Type 1 one, is refused.
     """
     from ..robots.model import SINGULAR_RATIO, hadamard_ratio
@@ -85,23 +87,9 @@ def path_crossings(robot, path: TaskPath, *, samples: int = SEARCH_SAMPLES) -> n
             f"x = {np.round(x[k], 6).tolist()}: start, end and polyline vertices must be off it"
         )
     k = np.nonzero(D[:-1] * D[1:] < 0)[0]
-    lo, hi, d_lo = grid[k], grid[k + 1], D[k]
-    for _ in range(80):
-        mid = 0.5 * (lo + hi)
-        open_ = (mid > lo) & (mid < hi)
-        if not open_.any():
-            break
-        d_mid = _det_p(robot, path, mid)
-        same = (np.sign(d_mid) == np.sign(d_lo)) & open_
-        move_hi = ~same & open_
-        lo, d_lo = np.where(same, mid, lo), np.where(same, d_mid, d_lo)
-        hi = np.where(move_hi, mid, hi)
-        exact = d_mid == 0
-        lo, hi = np.where(exact, mid, lo), np.where(exact, mid, hi)
-    if not len(lo):
+    if not len(k):
         return np.zeros(0)
-    pick = np.abs(_det_p(robot, path, lo)) <= np.abs(_det_p(robot, path, hi))
-    sig = np.where(pick, lo, hi)
+    sig = _illinois(lambda v: _det_p(robot, path, v), grid[k], grid[k + 1], D[k], D[k + 1])
     near_rest = np.min(np.abs(sig[:, None] - path.vertices()[None, :]), axis=1, initial=np.inf) < 1e-9
     if near_rest.any():
         raise SingularityError(
@@ -109,6 +97,33 @@ def path_crossings(robot, path: TaskPath, *, samples: int = SEARCH_SAMPLES) -> n
             f"(sigma = {sig[np.argmax(near_rest)]:.6g}), where it rests: move the vertex off the curve"
         )
     return sig
+
+
+def _illinois(f, a, b, fa, fb, *, iterations: int = 60) -> np.ndarray:
+    """Roots of f (a function of arrays (k,) -> (k,)) in the brackets [a, b] (fa fb < 0), shape (k,)."""
+    a, b, fa, fb = (np.array(v, dtype=float) for v in (a, b, fa, fb))
+    side = np.zeros(len(a), dtype=int)
+    c = 0.5 * (a + b)
+    active = np.ones(len(a), dtype=bool)
+    for _ in range(iterations):
+        if not active.any():
+            break
+        i = np.nonzero(active)[0]
+        new = (a[i] * fb[i] - b[i] * fa[i]) / (fb[i] - fa[i])
+        inside = (new > np.minimum(a[i], b[i])) & (new < np.maximum(a[i], b[i]))
+        new = np.where(inside, new, 0.5 * (a[i] + b[i]))
+        fc = f(new)
+        done = (np.abs(new - c[i]) <= 4 * np.spacing(np.abs(new))) | (fc == 0)
+        c[i] = new
+        same_b = np.sign(fc) == np.sign(fb[i])
+        # the end that stays for a second time in a row has its value halved (Illinois)
+        fa[i] = np.where(same_b & (side[i] == -1), 0.5 * fa[i], fa[i])
+        fb[i] = np.where(~same_b & (side[i] == 1), 0.5 * fb[i], fb[i])
+        b[i], fb[i] = np.where(same_b, new, b[i]), np.where(same_b, fc, fb[i])
+        a[i], fa[i] = np.where(~same_b, new, a[i]), np.where(~same_b, fc, fa[i])
+        side[i] = np.where(same_b, -1, 1)
+        active[i[done]] = False
+    return c
 
 
 def residual_terms(robot, path: TaskPath, sigma, sd, sdd):
@@ -138,9 +153,10 @@ def crossing_coefficients(robot, path: TaskPath, sigma) -> np.ndarray:
     sigma = np.asarray(sigma, dtype=float)
     k = len(sigma)
     z, one = np.zeros(k), np.ones(k)
-    r00, s00, *_ = residual_terms(robot, path, sigma, z, z)
-    r01, s01, *_ = residual_terms(robot, path, sigma, z, one)
-    r10, s10, *_ = residual_terms(robot, path, sigma, one, z)
+    r, sc, *_ = residual_terms(
+        robot, path, np.tile(sigma, 3), np.concatenate([z, z, one]), np.concatenate([z, one, z])
+    )
+    (r00, r01, r10), (s00, s01, s10) = r.reshape(3, k), sc.reshape(3, k)
     g, c, a = r00, r01 - r00, r10 - r00
     small = np.abs(c) <= 1e-12 * np.maximum(np.maximum(s00, s01), s10)
     if small.any():

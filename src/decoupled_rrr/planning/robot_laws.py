@@ -18,7 +18,8 @@ from .robot_spec import RobotPlanSpec, TaskPath
 from .spec import Objective
 
 __all__ = [
-    "DENSE",
+    "CANDIDATES",
+    "REFINE",
     "inner_knots",
     "law_data",
     "sigma_derivatives",
@@ -30,8 +31,11 @@ __all__ = [
     "optimise_knots",
 ]
 
-DENSE = 8
-"""The peak search's grid is this many times finer than the plan's samples."""
+CANDIDATES = 4
+"""Local maxima of each actuator's |tau| on the plan's samples that the peak search refines."""
+
+REFINE = 3
+"""Parabolic steps of the peak search around each candidate."""
 
 _U = (np.arange(GRID) + 0.5) / GRID
 _V = [
@@ -109,16 +113,13 @@ def task_motion(path: TaskPath, s) -> np.ndarray:
     return np.stack(out)
 
 
-def evaluate_plan(robot, path, law, t, *, singular=False):
-    """RobotDynamics and the task motion (5, N, d) at times t."""
-    s = sigma_derivatives(law, t, 4)
-    X = task_motion(path, s)
+def evaluate_plan(robot, path, law, t):
+    """RobotDynamics and the task motion (4, N, d) at times t; the jerk goes to the model for its
+    finite limit at a crossing instant (a crossing is made at non-zero speed: no snap needed)."""
+    X = task_motion(path, sigma_derivatives(law, t, 3))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SingularityWarning)
-        snap = X[4].copy()
-        rest = ~np.any(X[1:4] != 0, axis=(0, 2))
-        snap[rest] = 0.0
-        dyn = robot.inverse_dynamics(X[0], X[1], X[2], xddd=X[3], xdddd=snap)
+        dyn = robot.inverse_dynamics(X[0], X[1], X[2], xddd=X[3])
     return dyn, X
 
 
@@ -151,29 +152,51 @@ class _Grid:
     samples: int
 
 
-def peaks(robot, path, law, duration, samples, crossing_t):
-    """max |tau_i| of the continuous motion and where (s): a DENSE-times finer grid, then a bounded
-    scalar refinement of each actuator around its largest grid value."""
-    from scipy.optimize import minimize_scalar
+def peaks(t, tau, evaluate) -> tuple[np.ndarray, np.ndarray]:
+    """max |tau_i| of the continuous motion and where (s), shape (d,) each.
 
-    t = sample_times(duration, DENSE * (samples - 1) + 1, crossing_t)
-    dyn, _ = evaluate_plan(robot, path, law, t)
-    a = np.abs(dyn.tau)
+    Around each of the :data:`CANDIDATES` largest local maxima of |tau_i| on the plan's samples
+    ``t`` (N,) (``tau`` (N, d), the crossing instants' values the model's limits), :data:`REFINE`
+    parabolic steps through the maximum and its neighbours, all actuators and candidates in one
+    evaluation each (``evaluate(times) -> tau``, (M,) -> (M, d)); a parabola's vertex is kept
+    inside its bracket. The result is never below the samples' maximum.
+    """
+    a = np.abs(tau)
     peak, when = a.max(0), t[a.argmax(0)]
-    if not np.all(np.isfinite(peak)):
+    if not np.all(np.isfinite(peak)) or len(t) < 3:
         return np.where(np.isfinite(peak), peak, np.inf), when
-    for i in range(a.shape[1]):
-        k = int(a[:, i].argmax())
-        lo, hi = t[max(k - 1, 0)], t[min(k + 1, len(t) - 1)]
-        if hi <= lo:
-            continue
-
-        def f(s, i=i):
-            return -abs(float(evaluate_plan(robot, path, law, np.array([s]))[0].tau[0, i]))
-
-        r = minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": 1e-9 * duration})
-        if -r.fun > peak[i]:
-            peak[i], when[i] = -r.fun, r.x
+    d = a.shape[1]
+    inner = (a[1:-1] >= a[:-2]) & (a[1:-1] >= a[2:])  # local maxima, (N - 2, d)
+    act, k = [], []
+    for i in range(d):
+        idx = np.nonzero(inner[:, i])[0] + 1
+        idx = idx[np.argsort(-a[idx, i])][:CANDIDATES]
+        act += [i] * len(idx)
+        k += idx.tolist()
+    act, k = np.array(act, dtype=int), np.array(k, dtype=int)
+    if not len(k):
+        return peak, when
+    lo, mid, hi = t[k - 1], t[k], t[k + 1]
+    f_lo, f_mid, f_hi = a[k - 1, act], a[k, act], a[k + 1, act]
+    for _ in range(REFINE):
+        num = (mid - lo) ** 2 * (f_mid - f_hi) - (mid - hi) ** 2 * (f_mid - f_lo)
+        den = (mid - lo) * (f_mid - f_hi) - (mid - hi) * (f_mid - f_lo)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            v = mid - 0.5 * num / den
+        v = np.where(np.isfinite(v) & (v > lo) & (v < hi), v, 0.5 * (lo + mid))
+        f_v = np.abs(evaluate(v)[np.arange(len(v)), act])
+        left = v < mid
+        up = f_v > f_mid  # the vertex becomes the middle point; otherwise it becomes an end
+        lo2 = np.where(up, np.where(left, lo, mid), np.where(left, v, lo))
+        hi2 = np.where(up, np.where(left, mid, hi), np.where(left, hi, v))
+        flo2 = np.where(up, np.where(left, f_lo, f_mid), np.where(left, f_v, f_lo))
+        fhi2 = np.where(up, np.where(left, f_mid, f_hi), np.where(left, f_hi, f_v))
+        mid, f_mid = np.where(up, v, mid), np.where(up, f_v, f_mid)
+        lo, hi, f_lo, f_hi = lo2, hi2, flo2, fhi2
+    for i in range(d):
+        j = np.nonzero(act == i)[0]
+        if len(j) and f_mid[j].max() > peak[i]:
+            peak[i], when[i] = f_mid[j].max(), mid[j[np.argmax(f_mid[j])]]
     return peak, when
 
 

@@ -29,8 +29,8 @@ refused (naming the crossing) where c_k vanishes. The jerk there is 0. Methods:
   midpoints of every segment), with the parametrisation and penalties of :mod:`.optimise`.
 
 The efforts at a crossing instant are the model's finite limit (``Robot.inverse_dynamics`` with the
-jerk and snap); peaks are of the continuous motion (a grid :data:`DENSE` times finer than the
-samples, then a bounded scalar refinement around each actuator's largest value). For the paper's
+jerk); peaks are of the continuous motion (parabolic refinement of the largest local maxima of
+each actuator's samples, :func:`.robot_laws.peaks`). For the paper's
 robot from its file this reproduces ``plan_motion``'s Case 1, Case 2 and optimal plans (a test).
 """
 
@@ -286,7 +286,7 @@ def plan_robot(robot, spec: RobotPlanSpec) -> RobotPlan:
             f"the {spec.method.value} plan of robot {robot.name!r} is unbounded at t = {t[k]:.6g} s: "
             "the model's limit there is not finite"
         )
-    peak, when = peaks(robot, path, law, T, spec.samples, crossing_t)
+    peak, when = peaks(t, dyn.tau, lambda v: evaluate_plan(robot, path, law, v)[0].tau)
     records = _records(robot, path, law, t, dyn, sig, crossing_t, coef)
     return RobotPlan(
         robot_name=robot.name,
