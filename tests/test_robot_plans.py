@@ -332,3 +332,19 @@ def test_mujoco_makes_the_planned_crossings(robot_name, example, method, feedbac
     if robot_name == "scherbot":  # the direct geometry in the planned assembly mode gives the pose reached
         _, x_end = robot.direct_geometry(sim.q_a[-1], assembly=last.assembly_after)
         np.testing.assert_allclose(x_end, sim.x[-1], atol=1e-6)
+
+
+@pytest.mark.parametrize("example", ["scherbot_crossing", "scherbot_crossing_1p4", "symmetric_3rrr_crossing"])
+def test_peak_is_the_continuous_motions(example):
+    """The peak search (refinement around the samples' maxima) against 2e5 samples of the motion
+    (every one but the crossing instants, where the limit is the plan's own sample)."""
+    name = example.split("_crossing")[0]
+    robot = load_robot(ROBOTS / f"{name}.toml")
+    plan = plan_robot(robot, load_robot_spec(ROOT / "examples" / f"{example}.toml", robot.dof))
+    t = np.linspace(0.0, plan.spec.duration, 200_001)
+    t = t[np.min(np.abs(t[:, None] - [c.time for c in plan.crossings]), axis=1) > 1e-7]
+    X = plan.task_motion(t)
+    dense = np.abs(robot.inverse_dynamics(X[0], X[1], X[2]).tau).max(0)
+    dense = np.maximum(dense, np.abs([c.tau for c in plan.crossings]).max(0))
+    assert np.all(plan.peak_effort >= dense * (1 - 1e-9))
+    np.testing.assert_allclose(plan.peak_effort, dense, rtol=1e-6)
