@@ -261,13 +261,15 @@ def test_cli_plan_robot_writes_the_folder(tmp_path, scherbot):
     assert [c["kind"] for c in s["crossings"]] == ["loop P"]
     with open(out / "trajectory.csv", newline="") as f:
         rows = list(csv.reader(f))
-    head = rows[0]
-    assert head[:4] == ["time_s", "x_m", "xd_m_s", "xdd_m_s2"] and head[-2:] == ["tau1_Nm", "tau2_Nm"]
-    assert "q11_rad" in head and "q12_rad" in head
+    from decoupled_rrr.files.robot_csv import input_columns, jerk_columns, output_columns
+
+    # the layout of torques --robot's output, which simulate --robot --plan reads
+    assert tuple(rows[0]) == input_columns(scherbot) + jerk_columns(scherbot) + output_columns(scherbot)
     # the CSV holds the library's plan
     plan = plan_robot(scherbot, load_robot_spec(spec, 2))
-    tau = np.array([[float(v) for v in row[-2:]] for row in rows[1:]])
+    tau = np.array([[float(v) for v in row[-3:-1]] for row in rows[1:]])
     np.testing.assert_array_equal(tau, plan.tau)
+    assert all(row[-1] == "1" for row in rows[1:])
     assert s["peak_effort"] == pytest.approx(plan.peak_effort.tolist(), rel=1e-12)
 
 

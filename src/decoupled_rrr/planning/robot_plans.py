@@ -379,27 +379,31 @@ SUMMARY_UNITS = {
 
 
 def trajectory_table(robot, plan: RobotPlan) -> tuple[list[str], np.ndarray]:
-    """The columns and rows (N, columns) of a robot plan's trajectory.csv: ``time_s``, each task
-    coordinate with its first two derivatives (``x_m, xd_m_s, xdd_m_s2``, ``phi_rad, phid_rad_s,
-    phidd_rad_s2``), each actuated joint's position, rate and acceleration (``q11_rad, q11d_rad_s,
-    q11dd_rad_s2``; ``_m`` for a prismatic joint) and the efforts ``tau1_Nm`` (``tau1_N``) in the
-    order of the file's actuated joints."""
+    """The columns and rows (N, columns) of a robot plan's trajectory.csv, in the layout of
+    ``torques --robot``'s output (``files/robot_csv.py``, which ``simulate --robot FILE --plan DIR``
+    reads): ``time_s``; the task coordinates' values, then rates, accelerations and jerks (``x_m,
+    y_m, xd_m_s, yd_m_s, xdd_m_s2, ydd_m_s2, xddd_m_s3, yddd_m_s3``; ``phi_rad, ...`` for a 3-DOF
+    robot); the actuated joints' positions, rates, accelerations (``q11_rad, q12_rad, q11d_rad_s,
+    ...``; ``_m`` for a prismatic joint); the efforts ``tau1_Nm, ...`` (``tau1_N``) in the file's
+    order; ``crossable`` (1 where the efforts are finite)."""
     from ..robots.description import JointType
 
-    cols, data = ["time_s"], [plan.time]
-    for i, name in enumerate(robot.task_names):
-        u = "rad" if i == 2 else "m"
-        cols += [f"{name}_{u}", f"{name}d_{u}_s", f"{name}dd_{u}_s2"]
-        data += [plan.x[:, i], plan.xd[:, i], plan.xdd[:, i]]
+    def name(c, u, k):
+        return f"{c}{'d' * k}_{u}{('', '_s', '_s2', '_s3')[k]}"
+
+    task_u = ["rad" if i == 2 else "m" for i in range(robot.dof)]
     acts = robot.description.actuated
-    units = ["m" if j.type is JointType.PRISMATIC else "rad" for j in acts]
-    for i, (j, u) in enumerate(zip(acts, units, strict=True)):
-        cols += [f"{j.name}_{u}", f"{j.name}d_{u}_s", f"{j.name}dd_{u}_s2"]
-        data += [plan.q_a[:, i], plan.qd_a[:, i], plan.qdd_a[:, i]]
-    for i, u in enumerate(units):
-        cols.append(f"tau{i + 1}_" + ("N" if u == "m" else "Nm"))
-        data.append(plan.tau[:, i])
-    return cols, np.column_stack(data)
+    act_u = ["m" if j.type is JointType.PRISMATIC else "rad" for j in acts]
+    X = plan.task_motion(plan.time, 3)
+    cols = ["time_s"]
+    for k in range(4):
+        cols += [name(c, u, k) for c, u in zip(robot.task_names, task_u, strict=True)]
+    for k in range(3):
+        cols += [name(j.name, u, k) for j, u in zip(acts, act_u, strict=True)]
+    cols += [f"tau{i}_{'N' if u == 'm' else 'Nm'}" for i, u in enumerate(act_u, 1)] + ["crossable"]
+    crossable = np.isfinite(plan.tau).all(-1).astype(float)[:, None]
+    data = [plan.time[:, None], plan.x, plan.xd, plan.xdd, X[3], plan.q_a, plan.qd_a, plan.qdd_a]
+    return cols, np.concatenate([*data, plan.tau, crossable], axis=1)
 
 
 def write_robot_plan(robot, plan: RobotPlan, out_dir, *, spec_file) -> dict:
