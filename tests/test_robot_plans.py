@@ -350,3 +350,76 @@ def test_peak_is_the_continuous_motions(example):
     dense = np.maximum(dense, np.abs([c.tau for c in plan.crossings]).max(0))
     assert np.all(plan.peak_effort >= dense * (1 - 1e-9))
     np.testing.assert_allclose(plan.peak_effort, dense, rtol=1e-6)
+
+
+@pytest.mark.parametrize(
+    "path",
+    [
+        TaskPath(
+            "circle",
+            np.zeros((0, 2)),
+            center=(0.01, -0.02),
+            radius=0.03,
+            start_angle=0.4,
+            arc=-2.0,
+            phi_start=0.3,
+            phi_delta=1.2,
+        ),
+        TaskPath("polyline", np.array([[0.0, 0.0], [0.1, 0.05], [0.1, 0.2]])),
+    ],
+)
+def test_path_derivatives_against_finite_differences(path):
+    sigma = np.array([0.13, 0.41, 0.77])  # off the polyline's vertex (sigma = 0.4271)
+    X = path.evaluate(sigma)
+    h = 1e-6
+    for k in range(4):
+        fd = (path.evaluate(sigma + h)[k] - path.evaluate(sigma - h)[k]) / (2 * h)
+        np.testing.assert_allclose(X[k + 1], fd, atol=1e-7 * max(1.0, np.abs(X[k + 1]).max()))
+
+
+def test_polyline_rests_at_its_vertex_and_crosses(scherbot):
+    pts = np.array([[0.055, 0.08], [0.06, 0.06], [0.06, 0.03]])
+    plan = plan_robot(scherbot, RobotPlanSpec(path=TaskPath("polyline", pts), duration=2.0, samples=801))
+    np.testing.assert_allclose(plan.law.knots, [0, 2 / 3, 4 / 3, 2], atol=1e-15)  # vertex, crossing
+    k = np.argmin(np.abs(plan.time - 2 / 3))
+    np.testing.assert_allclose(plan.x[k], pts[1], atol=1e-15)
+    assert np.all(plan.xd[k] == 0) and np.all(plan.xdd[k] == 0)  # at rest at the vertex
+    c = plan.crossings[0]
+    assert c.time == pytest.approx(4 / 3, abs=1e-15)
+    # the rule: sd = rate (sigma_k - sigma of the vertex before)
+    s_vertex = TaskPath("polyline", pts).vertices()[0]
+    assert c.speed == pytest.approx(c.sigma - s_vertex, rel=1e-12)
+    assert (c.assembly_before, c.assembly_after) == ("down", "up") and abs(c.relative_residual) < 1e-12
+
+
+def test_circle_path_of_the_symmetric_3rrr(symmetric):
+    path = TaskPath(
+        "circle",
+        np.zeros((0, 2)),
+        center=(0.0, 0.0),
+        radius=0.01,
+        start_angle=0.0,
+        arc=math.pi,
+        phi_start=0.0,
+        phi_delta=math.radians(80),
+    )
+    plan = plan_robot(symmetric, RobotPlanSpec(path=path, duration=1.0, samples=601))
+    assert len(plan.crossings) == 1 and abs(plan.crossings[0].relative_residual) < 1e-12
+    np.testing.assert_allclose(plan.x[-1], [-0.01, 0.0, math.radians(80)], atol=1e-15)
+    assert np.all(np.isfinite(plan.tau)) and plan.within_limits
+
+
+def test_cli_plan_robot_and_design_exclude_each_other(tmp_path):
+    spec = ROOT / "examples" / "scherbot_crossing.toml"
+    r = _cli(
+        "plan",
+        "--robot",
+        ROBOTS / "scherbot.toml",
+        "--design",
+        spec,
+        "--spec",
+        spec,
+        "--output",
+        tmp_path / "p",
+    )
+    assert r.returncode == 2 and "not both" in r.stderr

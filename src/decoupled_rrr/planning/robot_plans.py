@@ -278,7 +278,8 @@ def plan_robot(robot, spec: RobotPlanSpec) -> RobotPlan:
         law = PhiLaw.hermite(knots, data)
         crossing_t = knots[1:-1][kn.crossing]
         _check_law(robot, path, law, kn, sig, T, spec.samples)
-    t = sample_times(T, spec.samples, crossing_t)
+    # samples: uniform, with every crossing instant and every rest at a polyline vertex (the knots)
+    t = sample_times(T, spec.samples, np.concatenate([crossing_t, law.knots[1:-1]]))
     dyn, X = evaluate_plan(robot, path, law, t)
     if spec.method is not RobotMethod.POLYNOMIAL and not np.all(np.isfinite(dyn.tau)):
         k = int(np.argmax(~np.isfinite(dyn.tau).all(-1)))
