@@ -423,3 +423,30 @@ def test_cli_plan_robot_and_design_exclude_each_other(tmp_path):
         tmp_path / "p",
     )
     assert r.returncode == 2 and "not both" in r.stderr
+
+
+def test_spec_names_its_robot(tmp_path):
+    spec = load_robot_spec(ROOT / "examples" / "symmetric_3rrr_crossing.toml", 3)
+    assert Path(spec.robot_file).resolve() == (ROBOTS / "symmetric_3rrr.toml").resolve()
+    bad = _write(tmp_path, "robot = 'nowhere.toml'\nduration = 1\n[path]\nkind = 'fixed'\npoint = [0, 0]\n")
+    with pytest.raises(InputError, match="robot names .*nowhere.toml, which is not a file"):
+        load_robot_spec(bad, 3)
+
+
+def test_test_units_example_round_trip_for_robot_specs(tmp_path, symmetric):
+    """The examples' degrees (test_units checks the paper's specs): the robot spec in radians plans
+    the same task."""
+    import re
+
+    src = ROOT / "examples" / "symmetric_3rrr_crossing.toml"
+    text = src.read_text().replace('robot = "robots/', f'robot = "{ROBOTS}/')
+    rad = re.sub(
+        r"(?m)^(\s*)(start|end)_deg\s*=\s*([-+0-9.eE]+)",
+        lambda m: f"{m[1]}{m[2]}_rad = {math.radians(float(m[3]))!r}",
+        text,
+    )
+    assert rad != text
+    (tmp_path / "rad.toml").write_text(rad)
+    a, b = load_robot_spec(src, 3), load_robot_spec(tmp_path / "rad.toml", 3)
+    assert a.path.phi_start == b.path.phi_start
+    assert a.path.phi_delta == pytest.approx(b.path.phi_delta, rel=1e-15)

@@ -313,7 +313,8 @@ def test_degrees_and_radians_give_the_same_spec(tmp_path):
     sorted(
         p.name
         for p in (ROOT / "examples").glob("*.toml")
-        if "start_deg" in p.read_text() or "arc_deg" in p.read_text()
+        if ("start_deg" in p.read_text() or "arc_deg" in p.read_text())
+        and not re.search(r"(?m)^robot\s*=", p.read_text())  # a robot spec: test_robot_plans.py
     ),
 )
 def test_each_example_plans_the_same_motion_in_either_unit(tmp_path, example):

@@ -89,7 +89,7 @@ def run_plan(args) -> int:
     from ..planning.spec import load_spec
 
     out = check_plan_folder(output_path(args.output, folder=True))
-    if getattr(args, "robot", None):
+    if getattr(args, "robot", None) or (args.spec and _robot_spec(args.spec)):
         return _run_robot_plan(args, out)
     design = design_from(args)
     spec = load_spec(args.spec) if args.spec else MotionSpec()
@@ -111,12 +111,12 @@ def _run_robot_plan(args, out) -> int:
     from ..robots import load_robot
 
     if args.design:
-        raise InputError("give --robot FILE or --design FILE, not both")
+        raise InputError("give --robot FILE (or a spec naming its robot) or --design FILE, not both")
     if not args.spec:
         raise InputError(
             "--robot FILE needs --spec FILE.toml: the task to plan (examples/scherbot_crossing.toml)"
         )
-    robot = load_robot(args.robot)
+    robot = load_robot(args.robot or _robot_spec(args.spec))
     plan = plan_robot(robot, load_robot_spec(args.spec, robot.dof))
     s = write_robot_plan(robot, plan, out, spec_file=args.spec)
     kinds = ", ".join(f"{c['kind']} at t = {c['time']:.4f} s" for c in s["crossings"])
@@ -133,3 +133,10 @@ def _run_robot_plan(args, out) -> int:
                 print(f"decoupled-rrr plan: limit broken: peak |tau{i}| = {v} above {cap}", file=sys.stderr)
         return LIMITS_BROKEN
     return 0
+
+
+def _robot_spec(spec) -> str | None:
+    """The robot file a robot spec names (``robot = ...``), None for a paper spec."""
+    from ..planning.robot_spec import spec_robot_file
+
+    return spec_robot_file(spec)

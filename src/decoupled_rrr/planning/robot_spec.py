@@ -2,6 +2,7 @@
 
 A robot spec (TOML) reads::
 
+    robot = "robots/scherbot.toml" # optional: the robot file the task is for (relative to this file)
     method = "crossing"            # "polynomial" (Eq. 8, no crossing condition), "crossing", "optimal"
     duration = 2.0                 # s
     samples = 1001                 # uniform samples of the plan (the crossing instants are added)
@@ -35,12 +36,13 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["RobotMethod", "TaskPath", "RobotPlanSpec", "load_robot_spec"]
+__all__ = ["RobotMethod", "TaskPath", "RobotPlanSpec", "load_robot_spec", "spec_robot_file"]
 
 
 class RobotMethod(str, enum.Enum):
@@ -138,6 +140,8 @@ class RobotPlanSpec:
         peak and rougher for the optimiser.
     effort_limit : tuple of float or None
         Per actuator (N m or N); None: the robot file's.
+    robot_file : str or None
+        The robot file the spec names (``robot = ...``, resolved against the spec's folder), if any.
     """
 
     path: TaskPath
@@ -149,6 +153,7 @@ class RobotPlanSpec:
     max_iter: int = 300
     norm: float = 8.0
     effort_limit: tuple | None = None
+    robot_file: str | None = None
 
     def __post_init__(self):
         if not (self.duration > 0 and math.isfinite(self.duration)):
@@ -175,6 +180,11 @@ def load_robot_spec(path, dof: int) -> RobotPlanSpec:
 
     root = Table(read_toml(path, "spec file"), file=path)
     p, a, c, o, lim = (root.section(n) for n in ("path", "angle", "crossing", "optimal", "limits"))
+    robot_file = root.string("robot", None)
+    if robot_file is not None:
+        robot_file = str(Path(path).parent / robot_file)
+        if not Path(robot_file).is_file():
+            root.fail("robot", f"names {robot_file}, which is not a file")
     method = root.choice("method", RobotMethod, RobotMethod.CROSSING)
     duration = root.number("duration", above=0.0)
     samples = root.integer("samples", 1001, minimum=3)
@@ -238,6 +248,16 @@ def load_robot_spec(path, dof: int) -> RobotPlanSpec:
             max_iter=max_iter,
             norm=norm,
             effort_limit=None if effort is None else tuple(effort),
+            robot_file=robot_file,
         )
     except InputError as exc:
         raise InputError(f"{path}: {exc}") from None
+
+
+def spec_robot_file(path) -> str | None:
+    """The robot file a spec file names (its top-level ``robot`` key, resolved against the spec's
+    folder), or None: a paper spec, or a robot spec without it."""
+    from ..files.toml_schema import read_toml
+
+    name = read_toml(path, "spec file").get("robot")
+    return str(Path(path).parent / name) if isinstance(name, str) else None
