@@ -450,3 +450,16 @@ def test_test_units_example_round_trip_for_robot_specs(tmp_path, symmetric):
     a, b = load_robot_spec(src, 3), load_robot_spec(tmp_path / "rad.toml", 3)
     assert a.path.phi_start == b.path.phi_start
     assert a.path.phi_delta == pytest.approx(b.path.phi_delta, rel=1e-15)
+
+
+def test_optimal_is_never_worse_than_the_crossing_rule(scherbot):
+    """With the paper planner's surrogate (norm 8) the optimiser's law has a higher peak than the
+    stated rule's on this gravity-held motion: the optimal method keeps the rule's, and says so."""
+    spec = load_robot_spec(ROOT / "examples" / "scherbot_crossing.toml", scherbot.dof)
+    rule = plan_robot(scherbot, spec)
+    blunt = plan_robot(scherbot, dataclasses.replace(spec, method=RobotMethod.OPTIMAL, norm=8.0))
+    assert blunt.optimiser["kept"].startswith("crossing rule")
+    np.testing.assert_array_equal(blunt.peak_effort, rule.peak_effort)
+    np.testing.assert_array_equal(blunt.law.knots, rule.law.knots)
+    sharp = plan_robot(scherbot, dataclasses.replace(spec, method=RobotMethod.OPTIMAL))
+    assert sharp.optimiser["kept"] == "optimiser" and sharp.peak_effort.max() < rule.peak_effort.max()

@@ -272,22 +272,33 @@ def plan_robot(robot, spec: RobotPlanSpec) -> RobotPlan:
         coef = crossing_coefficients(robot, path, sig) if n else np.zeros((3, 0))
         times = T * np.arange(1, J + 1) / (J + 1)
         rates = np.full(n, spec.crossing_rate)
+        candidates = [(times, rates)]
         if spec.method is RobotMethod.OPTIMAL and J:
-            times, rates, info = optimise_knots(robot, spec, kn, coef, times, rates, limit)
-        knots, data = law_data(kn, coef, times, rates, T)
-        law = PhiLaw.hermite(knots, data)
-        crossing_t = knots[1:-1][kn.crossing]
-        _check_law(robot, path, law, kn, sig, T, spec.samples)
-    # samples: uniform, with every crossing instant and every rest at a polyline vertex (the knots)
-    t = sample_times(T, spec.samples, np.concatenate([crossing_t, law.knots[1:-1]]))
-    dyn, X = evaluate_plan(robot, path, law, t)
-    if spec.method is not RobotMethod.POLYNOMIAL and not np.all(np.isfinite(dyn.tau)):
-        k = int(np.argmax(~np.isfinite(dyn.tau).all(-1)))
-        raise SingularityError(
-            f"the {spec.method.value} plan of robot {robot.name!r} is unbounded at t = {t[k]:.6g} s: "
-            "the model's limit there is not finite"
-        )
-    peak, when = peaks(t, dyn.tau, lambda v: evaluate_plan(robot, path, law, v)[0].tau)
+            t_opt, r_opt, info = optimise_knots(robot, spec, kn, coef, times, rates, limit)
+            candidates.insert(0, (t_opt, r_opt))
+        best, error = None, None
+        for which, (times, rates) in enumerate(
+            candidates
+        ):  # optimal: the optimiser's, unless the rule's is better
+            knots, data = law_data(kn, coef, times, rates, T)
+            law = PhiLaw.hermite(knots, data)
+            try:
+                _check_law(robot, path, law, kn, sig, T, spec.samples)
+            except SingularityError as exc:
+                error = error or exc
+                continue
+            made = (law, knots[1:-1][kn.crossing], *_sampled(robot, spec, law, knots[1:-1][kn.crossing]))
+            # the largest peak relative to its limit (or in N m where there is none)
+            score = float(np.max(made[-2] / np.where(np.isfinite(limit), limit, 1.0)))
+            if best is None or score < best[0]:
+                best = (score, made, which)
+        if best is None:
+            raise error
+        law, crossing_t, t, dyn, X, peak, when = best[1]
+        if len(candidates) > 1:
+            info["kept"] = "optimiser" if best[2] == 0 else "crossing rule (its peak is lower)"
+    if spec.method is RobotMethod.POLYNOMIAL:
+        t, dyn, X, peak, when = _sampled(robot, spec, law, crossing_t)
     records = _records(robot, path, law, t, dyn, sig, crossing_t, coef)
     return RobotPlan(
         robot_name=robot.name,
@@ -308,6 +319,22 @@ def plan_robot(robot, spec: RobotPlanSpec) -> RobotPlan:
         planning_seconds=_time.perf_counter() - t0,
         optimiser=info,
     )
+
+
+def _sampled(robot, spec: RobotPlanSpec, law: PhiLaw, crossing_t):
+    """(t, dyn, X, peak, when) of a law: the samples (uniform, with every crossing instant and every
+    rest at a polyline vertex), their efforts, the task motion, the continuous motion's peaks."""
+    path, T = spec.path, spec.duration
+    t = sample_times(T, spec.samples, np.concatenate([crossing_t, law.knots[1:-1]]))
+    dyn, X = evaluate_plan(robot, path, law, t)
+    if spec.method is not RobotMethod.POLYNOMIAL and not np.all(np.isfinite(dyn.tau)):
+        k = int(np.argmax(~np.isfinite(dyn.tau).all(-1)))
+        raise SingularityError(
+            f"the {spec.method.value} plan of robot {robot.name!r} is unbounded at t = {t[k]:.6g} s: "
+            "the model's limit there is not finite"
+        )
+    peak, when = peaks(t, dyn.tau, lambda v: evaluate_plan(robot, path, law, v)[0].tau)
+    return t, dyn, X, peak, when
 
 
 def _records(robot, path, law, t, dyn, sig, crossing_t, coef) -> tuple:
