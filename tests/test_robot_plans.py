@@ -61,6 +61,9 @@ def test_paper_robot_through_the_general_planner_gives_todays_plans(paper_robot,
         plan.tau[finite], dyn.tau[finite], rtol=0, atol=1e-10 * np.abs(dyn.tau[finite]).max()
     )
     np.testing.assert_allclose([c.time for c in plan.crossings], ref.singular_times, rtol=0, atol=1e-12)
+    if method == "optimal":  # the same search: Powell took the same steps
+        assert plan.optimiser["evaluations"] == ref.optimiser["evaluations"]
+        assert plan.optimiser["kept"] == "optimiser"
     if method != "polynomial":
         # peaks of the continuous motion: at least the grid's, and close to it on a 1501-sample plan
         assert np.all(plan.peak_effort >= ref.peak_tau - 1e-9)
