@@ -7,7 +7,7 @@ planning package's closed-form Hermite pieces), with knots at
 * t = 0 and T: rest, sigma = 0 and 1 (zero speed, acceleration and jerk);
 * each inner vertex of a polyline: rest at that vertex;
 * each Type 2 crossing sigma_k of the path: det Phi_p(q(x(sigma))) changes sign there (found by
-  bracketing on a grid of sigma and bisection to adjacent floats on the model).
+  bracketing on a grid of sigma and the Illinois method on the model, :mod:`.robot_crossings`).
 
 sigma is continuous up to the jerk. At a crossing the crossing condition t_s^T w = v_p^T Q_p = 0
 (Eqs. 5-6, gravity included) is imposed. With xd = x' sd, xdd = x'' sd^2 + x' sdd (x' = dx/dsigma)
@@ -25,13 +25,15 @@ refused (naming the crossing) where c_k vanishes. The jerk there is 0. Methods:
   sd_k = rate * (sigma_k - sigma_(k-1)), sigma_(k-1) that of the knot before (the paper's rule:
   phid = rate times the angle of the segment that ends there);
 * ``optimal``: the knot instants and the crossings' rates chosen by scipy's Powell method for the
-  smallest peak |effort| (the 8-norm surrogate of :func:`.optimise.effort` on :data:`.optimise.GRID`
-  midpoints of every segment), with the parametrisation and penalties of :mod:`.optimise`.
+  smallest peak |effort| (the p-norm surrogate, p = ``spec.norm``, 8 as :func:`.optimise.effort`,
+  on :data:`.optimise.GRID` midpoints of every segment), with the parametrisation and penalties of
+  :mod:`.optimise` (:func:`.robot_laws.optimise_knots`); the ``crossing`` rule's plan is kept
+  instead where it is valid and its peak (relative to the limits) is lower.
 
 The efforts at a crossing instant are the model's finite limit (``Robot.inverse_dynamics`` with the
 jerk); peaks are of the continuous motion (parabolic refinement of the largest local maxima of
-each actuator's samples, :func:`.robot_laws.peaks`). For the paper's
-robot from its file this reproduces ``plan_motion``'s Case 1, Case 2 and optimal plans (a test).
+each actuator's samples, :func:`.robot_laws.peaks`). For the paper's robot from its file this
+reproduces ``plan_motion``'s Case 1, Case 2 and optimal plans to 1e-10 (``tests/test_robot_plans.py``).
 """
 
 from __future__ import annotations
