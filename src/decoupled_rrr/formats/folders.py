@@ -44,6 +44,7 @@ class FolderKind(str, enum.Enum):
     """What wrote an output folder (the ``"kind"`` of its ``summary.json``)."""
 
     PLAN = "plan"
+    ROBOT_PLAN = "robot plan"
     SIMULATION = "simulation"
     ROBUSTNESS = "robustness"
     SWEEP = "sweep"

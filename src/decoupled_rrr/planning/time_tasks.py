@@ -58,7 +58,7 @@ def read_time_tasks(path):
     ``[tasks.NAME]`` with ``path = [[x, y], ...]`` (m) and optionally ``effort_limit`` (N m),
     ``speed_limit`` (rad/s), ``intervals``, ``working``. A bad key is one ``InputError`` line.
     """
-    from ..files.toml_schema import Table, read_toml
+    from ..io.toml_schema import Table, read_toml
 
     path = Path(path)
     top = Table(read_toml(path, "time-optimal task file"), file=path)

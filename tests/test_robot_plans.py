@@ -1,0 +1,468 @@
+"""The general planner (planning.robot_plans) for robots from files.
+
+The paper's robot from its file through the general planner against today's paper planner
+(``plan_paper``: Case 1, Case 2, optimal) to 1e-10; the example tasks of the Scherbot (under
+gravity) and the symmetric 3-RRR; the crossing condition against finite differences; spec errors.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from decoupled_rrr.errors import InputError, SingularityError
+from decoupled_rrr.planning import Method, plan_paper
+from decoupled_rrr.planning.robot_crossings import crossing_coefficients, path_crossings
+from decoupled_rrr.planning.robot_plans import plan_robot
+from decoupled_rrr.planning.robot_spec import RobotMethod, RobotPlanSpec, TaskPath, load_robot_spec
+from decoupled_rrr.robots import load_robot
+
+ROOT = Path(__file__).resolve().parents[1]
+ROBOTS = ROOT / "examples" / "robots"
+
+
+@pytest.fixture(scope="module")
+def paper_robot():
+    return load_robot(ROBOTS / "decoupled_3rrr.toml")
+
+
+@pytest.fixture(scope="module")
+def scherbot():
+    return load_robot(ROBOTS / "scherbot.toml")
+
+
+@pytest.fixture(scope="module")
+def symmetric():
+    return load_robot(ROBOTS / "symmetric_3rrr.toml")
+
+
+# the paper's example (Section 3.2): C fixed at (-0.1, 0.45) m, phi from 90 to 450 deg in 1.5 s
+PAPER_PATH = TaskPath("fixed", np.array([[-0.1, 0.45]]), phi_start=math.pi / 2, phi_delta=2 * math.pi)
+
+
+@pytest.mark.parametrize("method", ["polynomial", "crossing", "optimal"])
+def test_paper_robot_through_the_general_planner_gives_todays_plans(paper_robot, method):
+    plan = plan_robot(
+        paper_robot, RobotPlanSpec(path=PAPER_PATH, duration=1.5, samples=1501, method=RobotMethod(method))
+    )
+    ref = plan_paper(method=Method(method))
+    tr, dyn = ref.trajectory, ref.dynamics
+    assert plan.time.shape == tr.time.shape
+    np.testing.assert_allclose(plan.time, tr.time, rtol=0, atol=1e-12)
+    for mine, theirs in ((plan.x, tr.x), (plan.xd, tr.xd), (plan.xdd, tr.xdd)):  # the time law
+        np.testing.assert_allclose(mine, theirs, rtol=0, atol=1e-10 * np.abs(theirs).max())
+    finite = np.isfinite(dyn.tau).all(-1)
+    assert np.array_equal(np.isfinite(plan.tau).all(-1), finite)  # Case 1: inf at the same instants
+    np.testing.assert_allclose(
+        plan.tau[finite], dyn.tau[finite], rtol=0, atol=1e-10 * np.abs(dyn.tau[finite]).max()
+    )
+    np.testing.assert_allclose([c.time for c in plan.crossings], ref.singular_times, rtol=0, atol=1e-12)
+    if method == "optimal":  # the same search: Powell took the same steps
+        assert plan.optimiser["evaluations"] == ref.optimiser["evaluations"]
+        assert plan.optimiser["kept"] == "optimiser"
+    if method != "polynomial":
+        # peaks of the continuous motion: at least the grid's, and close to it on a 1501-sample plan
+        assert np.all(plan.peak_effort >= ref.peak_tau - 1e-9)
+        np.testing.assert_allclose(plan.peak_effort, ref.peak_tau, rtol=1e-3)
+        assert plan.max_relative_residual < 1e-12
+    else:
+        assert plan.unbounded and np.all(np.isinf(plan.peak_effort))
+
+
+def test_crossings_are_where_det_phi_p_vanishes_and_concern_loop_b3(paper_robot):
+    from decoupled_rrr.singularities import orientation_singularities
+
+    sig = path_crossings(paper_robot, PAPER_PATH)
+    phi = math.pi / 2 + 2 * math.pi * sig
+    s = orientation_singularities(paper_robot.design, (-0.1, 0.45)).phi  # the paper's closed form
+    np.testing.assert_allclose(np.sort(np.mod(phi, 2 * math.pi)), np.sort(s), atol=1e-12)
+    plan = plan_robot(paper_robot, RobotPlanSpec(path=PAPER_PATH, duration=1.5, samples=301))
+    assert [c.loops for c in plan.crossings] == [("B3",), ("B3",)]
+
+
+def test_crossing_coefficients_against_finite_differences(scherbot):
+    """r(sd, sdd) = g + a sd^2 + c sdd: the residual at random speeds and accelerations is that
+    quadratic (the model's own residual, not the coefficients' formula)."""
+    from decoupled_rrr.planning.robot_crossings import residual_terms
+
+    path = TaskPath("polyline", np.array([[0.045, 0.07], [0.075, 0.03]]))
+    sig = path_crossings(scherbot, path)
+    assert len(sig) == 1
+    g, a, c = crossing_coefficients(scherbot, path, sig)
+    rng = np.random.default_rng(3)
+    for sd, sdd in rng.normal(size=(5, 2)):
+        r, scale, *_ = residual_terms(scherbot, path, sig, np.array([sd]), np.array([sdd]))
+        assert abs(r[0] - (g[0] + a[0] * sd**2 + c[0] * sdd)) < 1e-12 * scale[0]
+    assert abs(g[0]) > 1e-3  # gravity has a component along A1 A2 off the symmetric line
+
+
+def test_scherbot_example_crosses_within_its_2_nm(scherbot):
+    spec = load_robot_spec(ROOT / "examples" / "scherbot_crossing.toml", scherbot.dof)
+    assert spec.method is RobotMethod.CROSSING
+    plan = plan_robot(scherbot, spec)
+    assert len(plan.crossings) == 1
+    c = plan.crossings[0]
+    assert c.loops == ("P",)
+    assert c.time == pytest.approx(0.75, abs=1e-15)  # the rule: knots equally spaced in time
+    assert c.speed == pytest.approx(c.sigma, rel=1e-12)  # sd = rate (sigma_k - 0), rate 1/s
+    assert (c.assembly_before, c.assembly_after) == ("down", "up")
+    assert c.det_sign_before == -c.det_sign_after != 0
+    assert abs(c.relative_residual) < 1e-12
+    assert np.all(np.isfinite(plan.tau)) and np.all(np.isfinite(c.tau))
+    np.testing.assert_array_equal(plan.effort_limit, [2.0, 2.0])  # the robot file's
+    assert plan.within_limits
+    # the peak is of the continuous motion: no sample exceeds it
+    assert np.all(np.abs(plan.tau).max(0) <= plan.peak_effort + 1e-12)
+    best = plan_robot(scherbot, dataclasses.replace(spec, method=RobotMethod.OPTIMAL))
+    assert best.within_limits and best.peak_effort.max() < plan.peak_effort.max()
+    assert abs(best.crossings[0].relative_residual) < 1e-12
+
+
+def test_scherbot_example_within_bordalba_limit(scherbot):
+    spec = load_robot_spec(ROOT / "examples" / "scherbot_crossing_1p4.toml", scherbot.dof)
+    assert spec.method is RobotMethod.OPTIMAL and spec.norm == 64
+    plan = plan_robot(scherbot, spec)
+    c = plan.crossings[0]
+    assert (c.assembly_before, c.assembly_after) == ("down", "up")
+    assert abs(c.relative_residual) < 1e-12
+    np.testing.assert_array_equal(plan.effort_limit, [1.4, 1.4])
+    assert plan.within_limits and np.all(plan.peak_effort <= 1.4)
+    # the paper planner's surrogate (norm 8) is blunter here: a higher peak
+    blunt = plan_robot(scherbot, dataclasses.replace(spec, norm=8.0))
+    assert blunt.peak_effort.max() > plan.peak_effort.max()
+
+
+def test_scherbot_crossing_rule_refused_where_it_runs_backwards(scherbot):
+    spec = RobotPlanSpec(
+        path=TaskPath("polyline", np.array([[0.06, 0.075], [0.06, 0.036]])), duration=1.5, samples=301
+    )
+    with pytest.raises(SingularityError, match="runs backwards along the path"):
+        plan_robot(scherbot, spec)
+
+
+@pytest.mark.parametrize("method", ["crossing", "optimal"])
+def test_symmetric_3rrr_example(symmetric, method):
+    spec = load_robot_spec(ROOT / "examples" / "symmetric_3rrr_crossing.toml", symmetric.dof)
+    plan = plan_robot(symmetric, dataclasses.replace(spec, method=RobotMethod(method)))
+    assert len(plan.crossings) == 1
+    c = plan.crossings[0]
+    assert c.det_sign_before == -c.det_sign_after != 0  # the direct geometry's branch changes
+    assert abs(c.relative_residual) < 1e-12
+    assert np.all(np.isfinite(plan.tau)) and plan.within_limits
+    assert abs(math.degrees(c.x[2]) - 41) < 1  # near phi = 41 deg
+
+
+def test_optimal_lowers_the_peak_of_the_crossing_rule(symmetric):
+    spec = load_robot_spec(ROOT / "examples" / "symmetric_3rrr_crossing.toml", symmetric.dof)
+    rule = plan_robot(symmetric, spec)
+    best = plan_robot(symmetric, dataclasses.replace(spec, method=RobotMethod.OPTIMAL))
+    assert best.peak_effort.max() < rule.peak_effort.max()
+
+
+def test_summary_is_json(scherbot):
+    import json
+
+    spec = RobotPlanSpec(
+        path=TaskPath("polyline", np.array([[0.06, 0.07], [0.06, 0.03]])), duration=1.5, samples=201
+    )
+    s = json.loads(json.dumps(plan_robot(scherbot, spec).summary()))
+    assert s["robot"] == "scherbot" and s["crossings"][0]["kind"] == "loop P"
+    assert s["crossings"][0]["assembly_after"] == "up"
+
+
+def _write(tmp_path, text):
+    p = tmp_path / "spec.toml"
+    p.write_text(text)
+    return p
+
+
+@pytest.mark.parametrize(
+    "text, dof, message",
+    [
+        ("duration = 1\n[path]\nkind = 'spiral'\n", 2, "path.kind must be one of"),
+        ("duration = 1\n[path]\nkind = 'segment'\nstart = [0, 0]\nend = [0, 0]\n", 2, "path.end repeats"),
+        (
+            "duration = 1\n[path]\nkind = 'segment'\nstart = [0, 0]\nend = [0, 1]\n",
+            3,
+            "angle is missing: a 3-DOF robot",
+        ),
+        (
+            "duration = 1\n[path]\nkind = 'fixed'\npoint = [0, 0]\n[angle]\nstart_deg = 0\nturns = 1\n",
+            2,
+            "3-DOF",
+        ),
+        ("duration = -1\n[path]\nkind = 'fixed'\npoint = [0, 0]\n", 3, "duration"),
+        ("duration = 1\nmethod = 'fast'\n[path]\nkind = 'fixed'\npoint = [0, 0]\n", 3, "method must be"),
+        (
+            "duration = 1\n[path]\nkind = 'fixed'\npoint = [0, 0]\nradius = 1\n",
+            3,
+            "path.radius does not apply",
+        ),
+        (
+            "duration = 1\n[path]\nkind = 'fixed'\npoint = [0, 0]\n[angle]\nstart = 0\nturns = 1\n",
+            3,
+            "no unit",
+        ),
+        (
+            "duration = 1\n[path]\nkind = 'segment'\nstart = [0, 0]\nend = [0, 1]\n[paths]\n",
+            2,
+            "unknown section",
+        ),
+    ],
+)
+def test_bad_spec_names_key_and_file(tmp_path, text, dof, message):
+    p = _write(tmp_path, text)
+    with pytest.raises(InputError, match=message) as e:
+        load_robot_spec(p, dof)
+    assert str(p) in str(e.value)
+
+
+def test_path_off_the_workspace_is_refused(scherbot):
+    spec = RobotPlanSpec(path=TaskPath("polyline", np.array([[0.06, 0.07], [0.06, 0.6]])), duration=1.0)
+    with pytest.raises(InputError, match="leaves the workspace"):
+        plan_robot(scherbot, spec)
+
+
+def test_wrong_dof_is_refused(scherbot):
+    with pytest.raises(InputError, match="remove \\[angle\\]"):
+        plan_robot(scherbot, RobotPlanSpec(path=PAPER_PATH, duration=1.0))
+
+
+def _cli(*args):
+    import os
+    import shutil
+    import subprocess
+    import sys
+
+    exe = shutil.which("decoupled-rrr", path=str(Path(sys.executable).parent)) or "decoupled-rrr"
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
+    return subprocess.run([exe, *map(str, args)], capture_output=True, text=True, env=env, timeout=300)
+
+
+def test_cli_plan_robot_writes_the_folder(tmp_path, scherbot):
+    import csv
+    import json
+
+    out = tmp_path / "plan"
+    spec = ROOT / "examples" / "scherbot_crossing.toml"
+    r = _cli("plan", "--robot", ROBOTS / "scherbot.toml", "--spec", spec, "--output", out)
+    assert r.returncode == 0, r.stderr
+    assert sorted(p.name for p in out.iterdir()) == [
+        "robot.toml",
+        "spec.toml",
+        "summary.json",
+        "trajectory.csv",
+    ]
+    assert (out / "robot.toml").read_text() == (ROBOTS / "scherbot.toml").read_text()
+    assert (out / "spec.toml").read_text() == spec.read_text()
+    s = json.loads((out / "summary.json").read_text())
+    assert s["kind"] == "robot plan" and s["robot"] == "scherbot" and s["within_limits"]
+    assert [c["kind"] for c in s["crossings"]] == ["loop P"]
+    with open(out / "trajectory.csv", newline="") as f:
+        rows = list(csv.reader(f))
+    from decoupled_rrr.formats.robot_csv import input_columns, jerk_columns, output_columns
+
+    # the layout of torques --robot's output, which simulate --robot --plan reads
+    assert tuple(rows[0]) == input_columns(scherbot) + jerk_columns(scherbot) + output_columns(scherbot)
+    # the CSV holds the library's plan
+    plan = plan_robot(scherbot, load_robot_spec(spec, 2))
+    tau = np.array([[float(v) for v in row[-3:-1]] for row in rows[1:]])
+    np.testing.assert_array_equal(tau, plan.tau)
+    assert all(row[-1] == "1" for row in rows[1:])
+    assert s["peak_effort"] == pytest.approx(plan.peak_effort.tolist(), rel=1e-12)
+
+
+def test_cli_plan_robot_needs_a_spec(tmp_path):
+    r = _cli("plan", "--robot", ROBOTS / "scherbot.toml", "--output", tmp_path / "p")
+    assert r.returncode == 2 and "--robot FILE needs --spec" in r.stderr
+    assert not (tmp_path / "p").exists()
+
+
+def test_cli_plan_robot_over_its_limit_exits_3(tmp_path):
+    spec = _write(
+        tmp_path,
+        "method = 'crossing'\nduration = 1.5\nsamples = 301\n[path]\nkind = 'segment'\n"
+        "start = [0.06, 0.07]\nend = [0.06, 0.03]\n[limits]\neffort = [1.0, 1.0]\n",
+    )
+    r = _cli("plan", "--robot", ROBOTS / "scherbot.toml", "--spec", spec, "--output", tmp_path / "p")
+    assert r.returncode == 3 and "limit broken: peak |tau1|" in r.stderr
+    assert (tmp_path / "p" / "summary.json").is_file()
+
+
+# --- MuJoCo: the plans' torques on the ideal robot make the planned crossings --------------------------
+EXAMPLES = [
+    ("scherbot", "scherbot_crossing", "crossing", (200.0, 5.0)),
+    ("scherbot", "scherbot_crossing", "optimal", (200.0, 5.0)),
+    ("scherbot", "scherbot_crossing_1p4", "optimal", (200.0, 5.0)),
+    ("scherbot", "scherbot_crossing_1p4", "optimal", None),  # open loop: measured 3e-8 m over 1.5 s
+    ("symmetric_3rrr", "symmetric_3rrr_crossing", "crossing", None),
+    ("symmetric_3rrr", "symmetric_3rrr_crossing", "optimal", None),
+]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("robot_name, example, method, feedback", EXAMPLES)
+def test_mujoco_makes_the_planned_crossings(robot_name, example, method, feedback):
+    """simulate_robot driven by the plan's efforts (plus the stated joint PD, 200 N m/rad and
+    5 N m s/rad, for the five-bar under gravity, whose modes diverge from rounding; the horizontal
+    3-RRR by the efforts alone) tracks the task within 1e-4 (m, rad) and ends in the planned branch:
+    det Phi_p of the configuration MuJoCo reached has the sign planned after the crossing, and the
+    actuated joints MuJoCo reached are that configuration's."""
+    pytest.importorskip("mujoco")
+    from decoupled_rrr.planning.robot_crossings import signed_type2
+    from decoupled_rrr.simulation.robot_run import simulate_robot
+
+    robot = load_robot(ROBOTS / f"{robot_name}.toml")
+    spec = load_robot_spec(ROOT / "examples" / f"{example}.toml", robot.dof)
+    plan = plan_robot(robot, dataclasses.replace(spec, method=RobotMethod(method)))
+    dt = 2e-4
+    h = dt / 2
+    n = math.floor(spec.duration / dt + 1e-9)
+    t = h * np.arange(2 * n + 2)
+    # the plan's exact law at MuJoCo's half steps (simulate_robot's efforts are computed there), offset
+    # by h/3 so that no half step falls exactly on a crossing instant (simulate_robot takes no jerk)
+    X = plan.task_motion(t - h / 3)
+    sim = simulate_robot(robot, t, X[0], X[1], X[2], feedback=feedback, dt=dt)
+    assert sim.completed
+    assert np.nanmax(np.abs(sim.x - sim.x_planned)) < 1e-4
+    first, last = plan.crossings[0], plan.crossings[-1]
+    assert np.sign(signed_type2(robot, sim.x[:1]))[0] == first.det_sign_before
+    assert np.sign(signed_type2(robot, sim.x[-1:]))[0] == last.det_sign_after
+    q_end = robot.model.inverse_geometry(sim.x[-1:])[0][robot.model.tree.actuated]
+    np.testing.assert_allclose(sim.q_a[-1], q_end, atol=1e-3)
+    if robot_name == "scherbot":  # the direct geometry in the planned assembly mode gives the pose reached
+        _, x_end = robot.direct_geometry(sim.q_a[-1], assembly=last.assembly_after)
+        np.testing.assert_allclose(x_end, sim.x[-1], atol=1e-6)
+
+
+@pytest.mark.parametrize("example", ["scherbot_crossing", "scherbot_crossing_1p4", "symmetric_3rrr_crossing"])
+def test_peak_is_the_continuous_motions(example):
+    """The peak search (refinement around the samples' maxima) against 2e5 samples of the motion
+    (every one but the crossing instants, where the limit is the plan's own sample)."""
+    name = example.split("_crossing")[0]
+    robot = load_robot(ROBOTS / f"{name}.toml")
+    plan = plan_robot(robot, load_robot_spec(ROOT / "examples" / f"{example}.toml", robot.dof))
+    t = np.linspace(0.0, plan.spec.duration, 200_001)
+    t = t[np.min(np.abs(t[:, None] - [c.time for c in plan.crossings]), axis=1) > 1e-7]
+    X = plan.task_motion(t)
+    dense = np.abs(robot.inverse_dynamics(X[0], X[1], X[2]).tau).max(0)
+    dense = np.maximum(dense, np.abs([c.tau for c in plan.crossings]).max(0))
+    assert np.all(plan.peak_effort >= dense * (1 - 1e-9))
+    np.testing.assert_allclose(plan.peak_effort, dense, rtol=1e-6)
+
+
+@pytest.mark.parametrize(
+    "path",
+    [
+        TaskPath(
+            "circle",
+            np.zeros((0, 2)),
+            center=(0.01, -0.02),
+            radius=0.03,
+            start_angle=0.4,
+            arc=-2.0,
+            phi_start=0.3,
+            phi_delta=1.2,
+        ),
+        TaskPath("polyline", np.array([[0.0, 0.0], [0.1, 0.05], [0.1, 0.2]])),
+    ],
+)
+def test_path_derivatives_against_finite_differences(path):
+    sigma = np.array([0.13, 0.41, 0.77])  # off the polyline's vertex (sigma = 0.4271)
+    X = path.evaluate(sigma)
+    h = 1e-6
+    for k in range(4):
+        fd = (path.evaluate(sigma + h)[k] - path.evaluate(sigma - h)[k]) / (2 * h)
+        np.testing.assert_allclose(X[k + 1], fd, atol=1e-7 * max(1.0, np.abs(X[k + 1]).max()))
+
+
+def test_polyline_rests_at_its_vertex_and_crosses(scherbot):
+    pts = np.array([[0.055, 0.08], [0.06, 0.06], [0.06, 0.03]])
+    plan = plan_robot(scherbot, RobotPlanSpec(path=TaskPath("polyline", pts), duration=2.0, samples=801))
+    np.testing.assert_allclose(plan.law.knots, [0, 2 / 3, 4 / 3, 2], atol=1e-15)  # vertex, crossing
+    k = np.argmin(np.abs(plan.time - 2 / 3))
+    np.testing.assert_allclose(plan.x[k], pts[1], atol=1e-15)
+    assert np.all(plan.xd[k] == 0) and np.all(plan.xdd[k] == 0)  # at rest at the vertex
+    c = plan.crossings[0]
+    assert c.time == pytest.approx(4 / 3, abs=1e-15)
+    # the rule: sd = rate (sigma_k - sigma of the vertex before)
+    s_vertex = TaskPath("polyline", pts).vertices()[0]
+    assert c.speed == pytest.approx(c.sigma - s_vertex, rel=1e-12)
+    assert (c.assembly_before, c.assembly_after) == ("down", "up") and abs(c.relative_residual) < 1e-12
+
+
+def test_circle_path_of_the_symmetric_3rrr(symmetric):
+    path = TaskPath(
+        "circle",
+        np.zeros((0, 2)),
+        center=(0.0, 0.0),
+        radius=0.01,
+        start_angle=0.0,
+        arc=math.pi,
+        phi_start=0.0,
+        phi_delta=math.radians(80),
+    )
+    plan = plan_robot(symmetric, RobotPlanSpec(path=path, duration=1.0, samples=601))
+    assert len(plan.crossings) == 1 and abs(plan.crossings[0].relative_residual) < 1e-12
+    np.testing.assert_allclose(plan.x[-1], [-0.01, 0.0, math.radians(80)], atol=1e-15)
+    assert np.all(np.isfinite(plan.tau)) and plan.within_limits
+
+
+def test_cli_plan_robot_and_design_exclude_each_other(tmp_path):
+    spec = ROOT / "examples" / "scherbot_crossing.toml"
+    r = _cli(
+        "plan",
+        "--robot",
+        ROBOTS / "scherbot.toml",
+        "--design",
+        spec,
+        "--spec",
+        spec,
+        "--output",
+        tmp_path / "p",
+    )
+    assert r.returncode == 2 and "not both" in r.stderr
+
+
+def test_spec_names_its_robot(tmp_path):
+    spec = load_robot_spec(ROOT / "examples" / "symmetric_3rrr_crossing.toml", 3)
+    assert Path(spec.robot_file).resolve() == (ROBOTS / "symmetric_3rrr.toml").resolve()
+    bad = _write(tmp_path, "robot = 'nowhere.toml'\nduration = 1\n[path]\nkind = 'fixed'\npoint = [0, 0]\n")
+    with pytest.raises(InputError, match="robot names .*nowhere.toml, which is not a file"):
+        load_robot_spec(bad, 3)
+
+
+def test_test_units_example_round_trip_for_robot_specs(tmp_path, symmetric):
+    """The examples' degrees (test_units checks the paper's specs): the robot spec in radians plans
+    the same task."""
+    import re
+
+    src = ROOT / "examples" / "symmetric_3rrr_crossing.toml"
+    text = src.read_text().replace('robot = "robots/', f'robot = "{ROBOTS}/')
+    rad = re.sub(
+        r"(?m)^(\s*)(start|end)_deg\s*=\s*([-+0-9.eE]+)",
+        lambda m: f"{m[1]}{m[2]}_rad = {math.radians(float(m[3]))!r}",
+        text,
+    )
+    assert rad != text
+    (tmp_path / "rad.toml").write_text(rad)
+    a, b = load_robot_spec(src, 3), load_robot_spec(tmp_path / "rad.toml", 3)
+    assert a.path.phi_start == b.path.phi_start
+    assert a.path.phi_delta == pytest.approx(b.path.phi_delta, rel=1e-15)
+
+
+def test_optimal_is_never_worse_than_the_crossing_rule(scherbot):
+    """With the paper planner's surrogate (norm 8) the optimiser's law has a higher peak than the
+    stated rule's on this gravity-held motion: the optimal method keeps the rule's, and says so."""
+    spec = load_robot_spec(ROOT / "examples" / "scherbot_crossing.toml", scherbot.dof)
+    rule = plan_robot(scherbot, spec)
+    blunt = plan_robot(scherbot, dataclasses.replace(spec, method=RobotMethod.OPTIMAL, norm=8.0))
+    assert blunt.optimiser["kept"].startswith("crossing rule")
+    np.testing.assert_array_equal(blunt.peak_effort, rule.peak_effort)
+    np.testing.assert_array_equal(blunt.law.knots, rule.law.knots)
+    sharp = plan_robot(scherbot, dataclasses.replace(spec, method=RobotMethod.OPTIMAL))
+    assert sharp.optimiser["kept"] == "optimiser" and sharp.peak_effort.max() < rule.peak_effort.max()
