@@ -38,3 +38,7 @@ class SingularityError(InputError):
 
 class SingularityWarning(UserWarning):
     """Torques are infinite at some samples (a singularity the motion cannot cross); names the first."""
+
+
+class PlanWarning(UserWarning):
+    """A plan is made, but something in it needs the user's attention (names the cause and where)."""

@@ -18,6 +18,7 @@ from ..dynamics import crossing_acceleration
 from ..errors import InputError, SingularityError, UnreachableError
 from ..geometry import alignment_sines, inverse_geometry
 from ..singularities import FIVEBAR_TOL, orientation_singularities, singularity_indicators
+from .extrema import golden_maximum
 from .laws import TWO_PI, Motion, PhiLaw, reference_motion
 from .spec import MotionSpec
 
@@ -25,6 +26,8 @@ __all__ = [
     "search_grid",
     "find_crossings",
     "sign_changes",
+    "sine_contacts",
+    "Contacts",
     "check_path",
     "Crossings",
     "reference_crossings",
@@ -74,26 +77,91 @@ def search_grid(design: Design, motion: Motion, duration: float, samples: int) -
 
 
 def find_crossings(design: Design, motion: Motion, t_grid) -> np.ndarray:
-    """Every instant where the motion meets an orientation singularity, to ~1e-13 s (or a few units
-    in the last place of the instant, for a motion of more than ~100 s); shape (k,), s.
+    """Every instant where the motion meets an orientation singularity, to ~1e-13 of the grid's span
+    (or a few units in the last place of the instant, for a motion of more than ~100 s); shape (k,), s.
 
-    Sign changes of the alignment sine on ``t_grid`` (see :func:`search_grid`) are refined by
-    bisection (:func:`sign_changes`); a grid sample that is exactly singular counts once.
+    Sign changes of the alignment sine on ``t_grid`` (see :func:`search_grid`), and pairs of them
+    between two samples, are refined by bisection (:func:`sign_changes`); a grid sample that is
+    exactly singular counts once.
     """
     return sign_changes(lambda t: orientation_sine(design, motion.pose(t)), t_grid)
 
 
-def sign_changes(sine, t_grid) -> np.ndarray:
-    """Every instant where ``sine(t)`` (a function of times, shape (n,) -> (n,)) changes sign, to
-    ~1e-13 s; shape (k,), s, sorted. Sign changes on ``t_grid`` are refined by bisection, all
-    brackets at once; a grid sample where the sine is exactly 0 counts once."""
+@dataclass(frozen=True)
+class Contacts:
+    """Where a sine (an alignment sine along a motion) meets zero, from :func:`sine_contacts`.
+
+    Attributes
+    ----------
+    crossings : ndarray, shape (k,)
+        Every instant where it changes sign (s), sorted.
+    near_times, near_values : ndarray, shape (j,)
+        Its local extrema of |sine| that do not change sign (s, and the sine there): the closest
+        approaches to zero without crossing it, refined between the samples.
+    """
+
+    crossings: np.ndarray
+    near_times: np.ndarray
+    near_values: np.ndarray
+
+
+def sign_changes(sine, t_grid, *, tol: float | None = None) -> np.ndarray:
+    """Every instant where ``sine(t)`` (a function of times, shape (n,) -> (n,)) changes sign; shape
+    (k,), s, sorted (:attr:`Contacts.crossings` of :func:`sine_contacts`)."""
+    return sine_contacts(sine, t_grid, tol=tol).crossings
+
+
+DIP_CURVATURE = 4.0
+"""A sampled local minimum |s_k| of a sine is refined when |s_k| <= DIP_CURVATURE (|s_k-1| + |s_k+1| -
+2 |s_k|): a parabola through three samples of one sign that dips through zero between them has
+|s_k| at most half that sampled curvature, so every such dip is refined, and the flat minima of a
+sine far from zero are not."""
+
+
+def sine_contacts(sine, t_grid, *, near: float = 0.0, tol: float | None = None) -> Contacts:
+    """Where ``sine(t)`` (times (n,) -> (n,)) meets zero along ``t_grid`` (s), decided on the function
+    itself, not on the samples.
+
+    Each sign change between two samples is refined by bisection to ~1e-13 of the grid's span (or a
+    few units in the last place of the instant), all brackets at once; a sample where the sine is
+    exactly 0 counts once. Each sampled local minimum of |sine| with no sign change beside it is
+    refined by :func:`.extrema.golden_maximum` between its neighbours: where the sine changes sign
+    there after all (it dips through zero and back between two samples) both instants are crossings;
+    else the extremum is a near approach (:class:`Contacts`). Refined are the minima a dip could
+    hide behind (:data:`DIP_CURVATURE`) and those closer to zero than ``near``. ``tol`` (s) refines
+    the crossings to that instead.
+    """
     t_grid = np.asarray(t_grid, dtype=float)
     s = sine(t_grid)
     exact = t_grid[s == 0]
     k = np.nonzero(s[:-1] * s[1:] < 0)[0]
     lo, hi, s_lo = t_grid[k], t_grid[k + 1], s[k]
-    # to 1e-13 s, or to a few units in the last place where the instants are too large for that
-    tol = np.maximum(1e-13, 4 * np.spacing(np.abs(hi)))
+    # local minima of |s| whose neighbours share its sign: a dip through zero between two samples, or a
+    # near approach
+    a = np.abs(s)
+    mid = a[1:-1]
+    m = (
+        np.nonzero(
+            (mid < a[:-2])
+            & (mid <= a[2:])
+            & (s[:-2] * s[1:-1] > 0)
+            & (s[1:-1] * s[2:] > 0)
+            & ((mid <= DIP_CURVATURE * (a[:-2] + a[2:] - 2 * mid)) | (mid < near))
+        )[0]
+        + 1
+    )
+    near_t, near_v = np.zeros(0), np.zeros(0)
+    if len(m):
+        side = np.sign(s[m])
+        t_ext, v_ext = golden_maximum(lambda t: -side * sine(t), t_grid[m - 1], t_grid[m + 1])
+        dips = v_ext > 0  # -side * s > 0: the sine changed sign at t_ext
+        lo = np.concatenate([lo, t_grid[m - 1][dips], t_ext[dips]])
+        hi = np.concatenate([hi, t_ext[dips], t_grid[m + 1][dips]])
+        s_lo = np.concatenate([s_lo, s[m][dips], -side[dips] * v_ext[dips]])
+        near_t, near_v = t_ext[~dips], -side[~dips] * v_ext[~dips]
+    span = float(t_grid[-1] - t_grid[0]) if len(t_grid) else 0.0
+    # to 1e-13 of the span (1e-13 s from 1 s on), or to a few units in the last place of the instant
+    tol = np.maximum(1e-13 * min(span, 1.0) if tol is None else tol, 4 * np.spacing(np.abs(hi)))
     for _ in range(200):
         if not len(lo) or np.all(hi - lo <= tol):
             break
@@ -104,16 +172,20 @@ def sign_changes(sine, t_grid) -> np.ndarray:
         hi = np.where(same, hi, mid)
         done = s_mid == 0
         lo, hi = np.where(done, mid, lo), np.where(done, mid, hi)
-    return np.sort(np.concatenate([exact, 0.5 * (lo + hi)]))
+    order = np.argsort(near_t)
+    return Contacts(np.sort(np.concatenate([exact, 0.5 * (lo + hi)])), near_t[order], near_v[order])
 
 
 def check_path(design: Design, spec: MotionSpec, t):
     """Reachability and Type 1 margins of C along the path, and its five-bar singularity met only
     by crossing it (a sign change of the five-bar sine: :mod:`.fivebar` plans those); raises with where.
 
-    A path that touches the five-bar's singularity without crossing it (a tangential contact) other
-    than by resting on it at a polyline vertex (``fivebar.check_stops`` checks those), or starts or
-    ends on it, is refused: those are higher-order cases not planned here."""
+    Decided on the path's geometry, not on the samples ``t`` (s): between them the five-bar sine's
+    extrema are refined (:func:`sine_contacts`). A path that comes within ``FIVEBAR_TOL`` (in
+    |sin(A1C, A2C)|) of the singularity without crossing it (a tangential contact), or crosses it
+    twice without leaving it by more than that in between (the same contact, just across the curve),
+    other than by resting on it at a polyline vertex (``fivebar.check_stops`` checks those), or starts
+    or ends on it, is refused: those are higher-order cases not planned here."""
     C = spec.path.evaluate(t)[0]
     pose = np.concatenate([C, np.zeros((len(C), 1))], -1)
     j = inverse_geometry(design, pose, mask=True)
@@ -135,32 +207,67 @@ def check_path(design: Design, spec: MotionSpec, t):
             raise SingularityError(
                 f"the path of C meets {name} near t = {t[k]:.6g} s, C = ({C[k, 0]:.6g}, {C[k, 1]:.6g}) m"
             )
-    val = ind.fivebar
-    near = np.abs(val) < FIVEBAR_TOL
-    flip = np.sign(val[:-1]) * np.sign(val[1:]) < 0
-    beside = np.concatenate([flip, [False]]) | np.concatenate([[False], flip])
-    # a rest of C on the curve (a polyline vertex on it, checked by fivebar.check_stops): the samples
-    # around it, as close to the curve, are part of that stop
-    b = spec.path.bounds()[1:-1]
-    Cb = spec.path.evaluate(b)[0]
-    on = b[
-        np.abs(singularity_indicators(design, np.column_stack([Cb, np.zeros(len(b))])).fivebar) < FIVEBAR_TOL
-    ]
-    run = np.cumsum(np.concatenate([[True], near[1:] != near[:-1]]))  # runs of near (and of not near) samples
-    for t_v in on:
-        k = int(np.clip(np.searchsorted(t, t_v), 1, len(t) - 1))
-        for j in (k - 1, k):
-            beside |= near & (run == run[j]) & near[j]
-    bad = near & ~beside
-    bad[[0, -1]] |= near[[0, -1]]
-    if bad.any():
-        k = int(np.argmax(bad))
-        how = ("starts" if k == 0 else "ends") + " on" if k in (0, len(t) - 1) else "touches without crossing"
-        raise SingularityError(
-            f"the path of C {how} the five-bar's Type 2 singularity near t = {t[k]:.6g} s, C = ({C[k, 0]:.6g}, "
-            f"{C[k, 1]:.6g}) m (|sin(A1C, A2C)| = {abs(val[k]):.2g}): the higher-order crossing conditions this "
+    _check_fivebar_contacts(design, spec.path, t, ind.fivebar)
+
+
+def _check_fivebar_contacts(design: Design, path, t, val) -> None:
+    """The five-bar part of :func:`check_path`, decided on the path's own sine between the samples
+    (:func:`sine_contacts`): the path starts or ends on the curve, comes within ``FIVEBAR_TOL`` of it
+    without crossing, or crosses it twice without leaving it by more than that in between."""
+
+    def sine(tt):
+        Ct = path.evaluate(tt)[0]
+        return singularity_indicators(design, np.column_stack([Ct, np.zeros(len(Ct))])).fivebar
+
+    def refuse(how: str, k_or_t, value) -> SingularityError:
+        tt = float(k_or_t)
+        Ct = path.evaluate(tt)[0, 0]
+        return SingularityError(
+            f"the path of C {how} the five-bar's Type 2 singularity near t = {tt:.6g} s, C = ({Ct[0]:.6g}, "
+            f"{Ct[1]:.6g}) m (|sin(A1C, A2C)| = {abs(value):.2g}): the higher-order crossing conditions this "
             "needs are not planned; move the path so that it crosses the singularity curve or stays away from it"
         )
+
+    for k, how in ((0, "starts on"), (len(t) - 1, "ends on")):
+        if abs(val[k]) < FIVEBAR_TOL:
+            raise refuse(how, t[k], val[k])
+    if path.kind == "fixed" or len(path.points) == 1 and path.kind == "polyline":
+        return
+    # a rest of C on the curve (a polyline vertex on it, checked by fivebar.check_stops): the run of
+    # samples around it as close to the curve, and a sample either side, are part of that stop
+    near = np.abs(val) < FIVEBAR_TOL
+    run = np.cumsum(np.concatenate([[True], near[1:] != near[:-1]]))
+    b = path.bounds()[1:-1]
+    stops = []
+    for t_v in b[np.abs(sine(b)) < FIVEBAR_TOL] if len(b) else ():
+        k = int(np.clip(np.searchsorted(t, t_v), 1, len(t) - 1))
+        inside = np.nonzero(near & ((run == run[k - 1]) & near[k - 1] | (run == run[k]) & near[k]))[0]
+        lo_k = max(int(inside.min(initial=k - 1)) - 1, 0)
+        hi_k = min(int(inside.max(initial=k)) + 1, len(t) - 1)
+        stops.append((t[lo_k], t[hi_k]))
+
+    def at_stop(tt) -> bool:
+        return any(lo <= tt <= hi for lo, hi in stops)
+
+    contacts = sine_contacts(sine, t, near=FIVEBAR_TOL, tol=1e-9 * float(t[-1] - t[0]))
+    for tt, v in zip(contacts.near_times, contacts.near_values, strict=True):
+        if abs(v) < FIVEBAR_TOL and not at_stop(tt):
+            raise refuse("touches without crossing", tt, v)
+    cross = np.array([c for c in contacts.crossings if not at_stop(c)])
+    for c0, c1 in zip(cross[:-1], cross[1:], strict=True):
+        between = (t > c0) & (t < c1)
+        if np.abs(val[between]).max(initial=0.0) >= FIVEBAR_TOL:
+            continue
+        t_far, v_far = golden_maximum(lambda tt: np.abs(sine(tt)), [c0], [c1])
+        if v_far[0] < FIVEBAR_TOL:
+            C0, C1 = path.evaluate(np.array([c0, c1]))[0]
+            raise SingularityError(
+                f"the path of C crosses the five-bar's Type 2 singularity twice, at t = {c0:.6g} and {c1:.6g} s "
+                f"(C = ({C0[0]:.6g}, {C0[1]:.6g}) and ({C1[0]:.6g}, {C1[1]:.6g}) m), and stays within "
+                f"|sin(A1C, A2C)| = {v_far[0]:.2g} of it in between (less than {FIVEBAR_TOL:g}: nearly tangent to "
+                "the singularity curve, where the torque grows like 1/|sin|); move the path so that it crosses the "
+                "curve more steeply or stays away from it"
+            )
 
 
 @functools.lru_cache(maxsize=256)

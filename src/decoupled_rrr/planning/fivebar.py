@@ -38,7 +38,7 @@ from ..dynamics import kernel_vector, type2_acceleration, type2_residual
 from ..errors import SingularityError
 from ..geometry import alignment_sines, assembly_modes, inverse_geometry
 from ..singularities import FIVEBAR_TOL
-from .crossings import sign_changes
+from .crossings import sign_changes, sine_contacts
 from .laws import Motion, PhiLaw
 from .spec import CPath, PathKind
 
@@ -57,6 +57,10 @@ __all__ = [
     "crossing_records",
     "SAME_INSTANT",
     "STOP_TOL",
+    "GRAZING_SINE",
+    "NEAR_SINE",
+    "grazing_sines",
+    "near_approaches",
 ]
 
 FIVE_BAR, LEG3 = "five-bar", "leg 3"
@@ -336,3 +340,43 @@ def crossing_records(design: Design, motion: Motion, leg3_times, fivebar_times) 
         )
         for k in range(len(t))
     )
+
+
+GRAZING_SINE = 0.02
+"""sin of the angle between C's path and the five-bar's singularity curve below which a crossing is
+grazing (about 1.15 deg): two such crossings close together (a path nearly tangent to the curve)
+make a torque that grows like 1/sin^2 of that angle, the plan warns (``plan.PlanWarning``)."""
+
+NEAR_SINE = 1e-4
+"""|sin(A1C, A2C)| of a closest approach without crossing below which the plan warns (the torque
+there grows like 1/sin); below ``FIVEBAR_TOL`` the path is refused (``crossings.check_path``)."""
+
+
+def grazing_sines(design: Design, path: CPath, times) -> np.ndarray:
+    """sin of the angle between C's path and the five-bar's singularity curve where C is at ``times``
+    (s, shape (m,)): |grad s . e| / |grad s|, s the five-bar sine (:func:`fivebar_sine`, its gradient
+    in C by central differences of 1e-7 m) and e the path's unit tangent; shape (m,)."""
+    times = np.atleast_1d(np.asarray(times, dtype=float))
+    s = path.arc_length(times)
+    C = path.geometry(times, s[:1])[0]
+    e = path.geometry(times, np.stack([s[0], np.ones_like(s[0])]))[1]
+    h = 1e-7
+    grad = np.stack(
+        [
+            (fivebar_sine(design, C + d) - fivebar_sine(design, C - d)) / (2 * h)
+            for d in (np.array([h, 0.0]), np.array([0.0, h]))
+        ],
+        -1,
+    )
+    return np.abs(np.einsum("ni,ni->n", grad, e)) / np.linalg.norm(grad, axis=-1)
+
+
+def near_approaches(design: Design, path: CPath, samples: int = 1001):
+    """The closest approaches of C's path (on its own law) to the five-bar's singularity that do not
+    cross it: their instants (s) and the five-bar sine there, shapes (j,) (``crossings.sine_contacts``)."""
+    if path.kind is PathKind.FIXED or len(path.points) == 1 and path.kind is PathKind.POLYLINE:
+        return np.zeros(0), np.zeros(0)
+    grid = path_grid(path, samples)
+    # the crossings' instants are not needed here: refined coarsely
+    c = sine_contacts(lambda t: fivebar_sine(design, path.evaluate(t)[0]), grid, near=NEAR_SINE, tol=grid[-1])
+    return c.near_times, c.near_values

@@ -96,7 +96,13 @@ def hermite_coefficients(h, start, end, *, unit: bool = False) -> np.ndarray:
     low = np.asarray(start, dtype=float) * hp / _FACT[:4]
     rhs = np.asarray(end, dtype=float) * hp - low @ _D[:, :4].T
     a = np.concatenate([low, rhs @ _D_HIGH_INV.T], axis=1)
-    return a if unit else a / h ** np.arange(8)
+    if unit:
+        return a
+    a = a / h ** np.arange(8)
+    # the start data as given, not through h^d and back: at its own knot a piece returns phi and its
+    # rates exactly (a crossing speed set to a minimum stays that minimum, not an ulp below it)
+    a[:, :4] = np.asarray(start, dtype=float) / _FACT[:4]
+    return a
 
 
 @dataclass(frozen=True)

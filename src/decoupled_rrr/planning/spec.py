@@ -113,6 +113,11 @@ class CPath:
         return cls(kind=PathKind.FIXED, points=np.asarray(C, dtype=float)[None])
 
     @property
+    def moves(self) -> bool:
+        """True if C moves along the path (not a point, nor a polyline of one point)."""
+        return not (self.kind is PathKind.FIXED or self.kind is PathKind.POLYLINE and len(self.points) == 1)
+
+    @property
     def length(self) -> float:
         """Length of the path (m): the polyline's, or r |arc| of the circle (0 for a point)."""
         if self.kind is PathKind.CIRCLE:
@@ -263,6 +268,9 @@ class MotionSpec:
         planning, and every crossing meets the crossing condition. Needs a fixed C and a whole
         number of turns; ``crossing_times`` are then the instants within the first period, and the
         optimal method also optimises the speed at the period's ends. TOML: ``[phi] spin = true``.
+    source : str or None
+        The spec file it was read from (:func:`load_spec`), or None: messages about the spec then
+        name the file and its keys (:meth:`key`). Not compared.
     """
 
     path: CPath = field(default_factory=lambda: CPath.fixed((-0.1, 0.45)))
@@ -283,57 +291,103 @@ class MotionSpec:
     qd_max: tuple | None = None
     min_speed: float = 0.0
     spin: bool = False
+    source: str | None = field(default=None, compare=False)
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731  (frozen)
+        k = self.key
         for name, enum_type in (("method", Method), ("objective", Objective)):
             v = getattr(self, name)
             if v not in [m.value for m in enum_type]:
-                raise InputError(f"{name} must be one of {[m.value for m in enum_type]}, got {v!r}")
+                raise InputError(f"{k(name)} must be one of {[m.value for m in enum_type]}, got {v!r}")
             set_(name, enum_type(v))
         if not isinstance(self.path, CPath):
             raise InputError(f"path must be a CPath, got {type(self.path).__name__}")
-        set_("duration", checks.number("duration", self.duration, above=0, maximum=MAX_DURATION))
-        set_("phi_start", checks.number("phi_start", self.phi_start, minimum=-MAX_ANGLE, maximum=MAX_ANGLE))
-        set_("turns", checks.number("turns", self.turns, minimum=-MAX_TURNS, maximum=MAX_TURNS))
+        if self.source is not None and not isinstance(self.source, str):
+            raise InputError(f"source must be the spec file's name (a str) or None, got {self.source!r}")
+        set_("duration", checks.number(k("duration"), self.duration, above=0, maximum=MAX_DURATION))
+        set_(
+            "phi_start", checks.number(k("phi_start"), self.phi_start, minimum=-MAX_ANGLE, maximum=MAX_ANGLE)
+        )
+        set_("turns", checks.number(k("turns"), self.turns, minimum=-MAX_TURNS, maximum=MAX_TURNS))
         if self.turns == 0 and (self.path.kind is PathKind.FIXED or self.spin):
             raise InputError(
-                "turns must be non-zero when C is fixed or the motion is a spin (nothing would move)"
+                f"{k('turns')} must be non-zero when C is fixed or the motion is a spin (nothing would move)"
             )
-        set_("samples", checks.integer("samples", self.samples, minimum=3, maximum=MAX_SAMPLES))
-        set_("crossing_rate", checks.number("crossing_rate", self.crossing_rate, above=0, maximum=1e3))
-        set_("knot_jerk", checks.number("knot_jerk", self.knot_jerk, minimum=-1e9, maximum=1e9))
-        set_("min_speed", checks.number("min_speed", self.min_speed, minimum=0, maximum=1e4))
+        if self.path.moves and self.path.duration > self.duration:
+            raise InputError(
+                f"{k('path.duration')} = {self.path.duration:g} s is longer than the motion's {k('duration')} = "
+                f"{self.duration:g} s: C would still be moving when the motion ends; make {k('path.duration')} "
+                f"at most {k('duration')} (C then rests at the path's end until the motion ends)"
+            )
+        set_("samples", checks.integer(k("samples"), self.samples, minimum=3, maximum=MAX_SAMPLES))
+        set_("crossing_rate", checks.number(k("crossing_rate"), self.crossing_rate, above=0, maximum=1e3))
+        set_("knot_jerk", checks.number(k("knot_jerk"), self.knot_jerk, minimum=-1e9, maximum=1e9))
+        set_("min_speed", checks.number(k("min_speed"), self.min_speed, minimum=0, maximum=1e4))
         if self.crossing_times is not None:
-            set_("crossing_times", checks.vector("crossing_times", self.crossing_times))
+            set_("crossing_times", checks.vector(k("crossing_times"), self.crossing_times))
         if not isinstance(self.monotonic, bool):
-            raise InputError(f"monotonic must be true or false, got {self.monotonic!r}")
+            raise InputError(f"{k('monotonic')} must be true or false, got {self.monotonic!r}")
         if not isinstance(self.spin, bool):
-            raise InputError(f"spin must be true or false, got {self.spin!r}")
+            raise InputError(f"{k('spin')} must be true or false, got {self.spin!r}")
         if self.spin and self.path.kind is not PathKind.FIXED:
             raise InputError(
                 f"a spin needs a fixed C (its periods repeat), got path kind {self.path.kind.value!r}"
             )
         if self.spin and (self.turns != round(self.turns) or abs(self.turns) > 1e9):
             raise InputError(
-                f"a spin needs a whole number of turns (its periods repeat), got turns = {self.turns!r}"
+                f"a spin needs a whole number of turns (its periods repeat), got {k('turns')} = {self.turns!r}"
             )
-        set_("min_segment", checks.number("min_segment", self.min_segment, minimum=0))
+        set_("min_segment", checks.number(k("min_segment"), self.min_segment, minimum=0))
         if self.max_segment is not None:
-            set_("max_segment", checks.number("max_segment", self.max_segment, above=0))
+            set_("max_segment", checks.number(k("max_segment"), self.max_segment, above=0))
             if not self.min_segment < self.max_segment:
                 raise InputError(
-                    f"max_segment ({self.max_segment} s) must exceed min_segment ({self.min_segment} s)"
+                    f"{k('max_segment')} ({self.max_segment} s) must exceed {k('min_segment')} "
+                    f"({self.min_segment} s)"
                 )
-        set_("max_iter", checks.integer("max_iter", self.max_iter, minimum=1))
+        set_("max_iter", checks.integer(k("max_iter"), self.max_iter, minimum=1))
         for name in ("tau_max", "qd_max"):
             if getattr(self, name) is not None:
-                set_(name, checks.vector(name, getattr(self, name), 3, above=0))
+                set_(name, checks.vector(k(name), getattr(self, name), 3, above=0))
+
+    def key(self, name: str) -> str:
+        """How a message names the field ``name``: its key in the spec file (``crossing.min_speed``,
+        :data:`SPEC_KEYS`) when the spec was read from one (:attr:`source`), else the field's name."""
+        return SPEC_KEYS.get(name, name) if self.source is not None else name
+
+    def located(self, message: str) -> str:
+        """``message`` prefixed by the spec file it is about (:attr:`source`), if any."""
+        return message if self.source is None else f"{self.source}: {message}"
 
     @property
     def total_angle(self) -> float:
         """|turns| * 2 pi: the angle phi sweeps (rad)."""
         return abs(self.turns) * 2.0 * math.pi
+
+
+SPEC_KEYS = {
+    "method": "method",
+    "duration": "duration",
+    "samples": "samples",
+    "phi_start": "phi.start",
+    "turns": "phi.turns",
+    "spin": "phi.spin",
+    "path.duration": "path.duration",
+    "crossing_rate": "crossing.rate",
+    "crossing_times": "crossing.times",
+    "knot_jerk": "crossing.jerk",
+    "min_speed": "crossing.min_speed",
+    "objective": "optimal.objective",
+    "monotonic": "optimal.monotonic",
+    "min_segment": "optimal.min_segment",
+    "max_segment": "optimal.max_segment",
+    "max_iter": "optimal.max_iter",
+    "tau_max": "limits.tau_max",
+    "qd_max": "limits.qd_max",
+}
+"""The spec file's key of each :class:`MotionSpec` field (``phi.start`` is given as ``start_deg`` or
+``start_rad``)."""
 
 
 def load_spec(path) -> MotionSpec:
@@ -373,7 +427,7 @@ def load_spec(path) -> MotionSpec:
         table.finish()
     kw = {k: tuple(v) if isinstance(v, list) else v for k, v in kw.items() if v is not None}
     try:
-        return MotionSpec(**kw)
+        return MotionSpec(**kw, source=str(path))
     except InputError as exc:
         raise InputError(f"{path}: {exc}") from None
 
