@@ -18,14 +18,19 @@ A motion is a path of C with its own time law and a platform rotation phi(t). Th
 ``MotionSpec(spin=True)`` makes any method a continuous spin: a steady rotation at the mean speed,
 one period planned and repeated for any number of turns (:mod:`.spin`).
 
-The piecewise polynomials are 7th-degree Hermite pieces solved in closed form (``laws.hermite_coefficients``)
-and held as ``laws.PiecewisePolynomial`` objects (scipy's ``PPoly`` layout, without importing
-scipy.interpolate).
+The piecewise polynomials are 7th-degree Hermite pieces solved in closed form
+(``laws.hermite_coefficients``) and held as ``laws.PiecewisePolynomial`` objects (scipy's ``PPoly``
+layout, without importing scipy.interpolate).
+
+A plan's peaks and ``[limits]`` are of the continuous motion, not of its samples: the extrema
+between the samples are found on the plan's own laws and model (:mod:`.peaks`).
 
 Layout: :mod:`.spec` (what to plan), :mod:`.laws` (Eq. 8 and piecewise laws), :mod:`.crossings`
-(crossing search and Eq. 9), :mod:`.fivebar` (C's path through the five-bar's
-singularity, Eq. 5 with t_s from ker A), :mod:`.optimise` (the optimal method), :mod:`.spin` (continuous spins),
-:mod:`.plan` (the entry points).
+(crossing search and Eq. 9), :mod:`.fivebar` (C's path through the five-bar's singularity, Eq. 5
+with t_s from ker A), :mod:`.optimise` (the optimal method), :mod:`.spin` (continuous spins),
+:mod:`.extrema` and :mod:`.peaks` (extrema between samples, the continuous peaks), :mod:`.verify`
+(what a law must hold to be a plan, and the errors that say why not), :mod:`.plan` (the entry
+points).
 """
 
 from __future__ import annotations

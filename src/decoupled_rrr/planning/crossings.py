@@ -68,9 +68,11 @@ def search_grid(design: Design, motion: Motion, duration: float, samples: int) -
     n = int(math.ceil(2.0 * float(phid.max()) * duration / step)) + 1
     if n > MAX_SEARCH_SAMPLES:
         raise InputError(
-            f"the motion turns phi through {float(np.abs(np.diff(motion.phi.poly(t))).sum()):.4g} rad: searching it "
+            f"the motion turns phi through {float(np.abs(np.diff(motion.phi.poly(t))).sum()):.4g} rad: "
+            "searching it "
             f"for crossings needs {n:.3g} samples, more than the limit of {MAX_SEARCH_SAMPLES} "
-            "(decoupled_rrr.planning.crossings.MAX_SEARCH_SAMPLES): plan fewer turns per motion, or, if phi swings "
+            "(decoupled_rrr.planning.crossings.MAX_SEARCH_SAMPLES): plan fewer turns per motion, or, if phi "
+            "swings "
             "far beyond the turns asked for, a [crossing] rate that suits the segment durations"
         )
     return t if n <= len(t) else np.linspace(0.0, duration, n)
@@ -193,7 +195,8 @@ def check_path(design: Design, spec: MotionSpec, t):
     if bad.any():
         k = int(np.argmax(bad))
         raise UnreachableError(
-            f"the path of C leaves the workspace of the five-bar at t = {t[k]:.6g} s, C = ({C[k, 0]:.6g}, {C[k, 1]:.6g}) m",
+            f"the path of C leaves the workspace of the five-bar at t = {t[k]:.6g} s, C = ({C[k, 0]:.6g}, "
+            f"{C[k, 1]:.6g}) m",
             leg=int(np.argmax(~j.reachable[k, :2])) + 1,
             sample=k,
         )
@@ -225,7 +228,8 @@ def _check_fivebar_contacts(design: Design, path, t, val) -> None:
         return SingularityError(
             f"the path of C {how} the five-bar's Type 2 singularity near t = {tt:.6g} s, C = ({Ct[0]:.6g}, "
             f"{Ct[1]:.6g}) m (|sin(A1C, A2C)| = {abs(value):.2g}): the higher-order crossing conditions this "
-            "needs are not planned; move the path so that it crosses the singularity curve or stays away from it"
+            "needs are not planned; move the path so that it crosses the singularity curve or stays away "
+            "from it"
         )
 
     for k, how in ((0, "starts on"), (len(t) - 1, "ends on")):
@@ -262,10 +266,13 @@ def _check_fivebar_contacts(design: Design, path, t, val) -> None:
         if v_far[0] < FIVEBAR_TOL:
             C0, C1 = path.evaluate(np.array([c0, c1]))[0]
             raise SingularityError(
-                f"the path of C crosses the five-bar's Type 2 singularity twice, at t = {c0:.6g} and {c1:.6g} s "
+                f"the path of C crosses the five-bar's Type 2 singularity twice, at t = {c0:.6g} and "
+                f"{c1:.6g} s "
                 f"(C = ({C0[0]:.6g}, {C0[1]:.6g}) and ({C1[0]:.6g}, {C1[1]:.6g}) m), and stays within "
-                f"|sin(A1C, A2C)| = {v_far[0]:.2g} of it in between (less than {FIVEBAR_TOL:g}: nearly tangent to "
-                "the singularity curve, where the torque grows like 1/|sin|); move the path so that it crosses the "
+                f"|sin(A1C, A2C)| = {v_far[0]:.2g} of it in between (less than {FIVEBAR_TOL:g}: nearly "
+                "tangent to "
+                "the singularity curve, where the torque grows like 1/|sin|); move the path so that it "
+                "crosses the "
                 "curve more steeply or stays away from it"
             )
 

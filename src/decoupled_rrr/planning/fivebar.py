@@ -147,8 +147,10 @@ def fivebar_crossings(
         j = int(np.argmax(slow))
         C = today.evaluate(times[j])[0, 0]
         raise SingularityError(
-            f"the path of C stops on the five-bar's Type 2 singularity at t = {times[j]:.6g} s, C = ({C[0]:.6g}, "
-            f"{C[1]:.6g}) m (a vertex on the singularity curve): the higher-order crossing conditions a stop needs "
+            f"the path of C stops on the five-bar's Type 2 singularity at t = {times[j]:.6g} s, C = "
+            f"({C[0]:.6g}, "
+            f"{C[1]:.6g}) m (a vertex on the singularity curve): the higher-order crossing conditions a stop "
+            "needs "
             "are not planned; move the vertex off the curve"
         )
     return FivebarCrossings(times, s, pieces, stops)
@@ -184,7 +186,8 @@ def check_stops(design: Design, path: CPath, stops, phi, turns: float) -> None:
         C = path.points[k]
         if turns != 0:
             raise SingularityError(
-                f"C stops on the five-bar's Type 2 singularity at t = {t:.6g} s, C = ({C[0]:.6g}, {C[1]:.6g}) m, while "
+                f"C stops on the five-bar's Type 2 singularity at t = {t:.6g} s, C = ({C[0]:.6g}, "
+                f"{C[1]:.6g}) m, while "
                 "phi turns: such a stop is planned only with phi at rest (turns = 0)"
             )
         e = stop_direction(design, np.array([C[0], C[1], phi]))
@@ -192,8 +195,10 @@ def check_stops(design: Design, path: CPath, stops, phi, turns: float) -> None:
             sine = abs(e[0] * seg[1] - e[1] * seg[0]) / np.hypot(*seg)
             if sine > STOP_TOL:
                 raise SingularityError(
-                    f"C stops on the five-bar's Type 2 singularity at t = {t:.6g} s, C = ({C[0]:.6g}, {C[1]:.6g}) m, "
-                    f"arriving or leaving along ({seg[0] / np.hypot(*seg):.6g}, {seg[1] / np.hypot(*seg):.6g}): the "
+                    f"C stops on the five-bar's Type 2 singularity at t = {t:.6g} s, C = ({C[0]:.6g}, "
+                    f"{C[1]:.6g}) m, "
+                    f"arriving or leaving along ({seg[0] / np.hypot(*seg):.6g}, "
+                    f"{seg[1] / np.hypot(*seg):.6g}): the "
                     f"torque is unbounded there unless C moves along +-({e[0]:.9g}, {e[1]:.9g}) "
                     f"(decoupled_rrr.planning.fivebar.stop_direction; |sin| = {sine:.2g} > {STOP_TOL:g})"
                 )
@@ -213,8 +218,10 @@ def check_apart(fb: FivebarCrossings, times, leg3_times, duration: float) -> Non
         near = [v for v in np.asarray(leg3_times, dtype=float) if abs(v - t) < gap]
         if near:
             raise SingularityError(
-                f"the five-bar crossing at t = {t:.6g} s falls on leg 3's crossing at t = {near[0]:.6g} s (closer than "
-                f"{gap:.3g} s): both Type 2 conditions at one instant are not planned; change the [crossing] times, "
+                f"the five-bar crossing at t = {t:.6g} s falls on leg 3's crossing at t = {near[0]:.6g} s "
+                "(closer than "
+                f"{gap:.3g} s): both Type 2 conditions at one instant are not planned; change the [crossing] "
+                "times, "
                 "the turns or the path's duration so that they part"
             )
         if min(t - fb.pieces[j, 0], fb.pieces[j, 1] - t) < gap:

@@ -8,9 +8,10 @@ det A(t) = (d det A/dt)(t_s) (t - t_s) + O((t - t_s)^2), so
 
 all evaluated at t_s, with d det A/dt = tr(adj(A) Adot) (Jacobi's formula, Adot of Eq. 7). The
 formula holds at either Type 2 singularity, leg 3's (a33 = 0) and the five-bar's (det5 = 0), since
-det A = a33 det5 (:func:`pole_coefficients` takes every crossing of a plan). At a rank-1 singular A, adj(A) = t_s v^T with v^T A = 0, so r is proportional to the residual
-t_s^T w_p: it vanishes exactly when the crossing condition holds. |r_i| is the coefficient c of
-|tau_i| ~ c / |t - t_s| that a report gives instead of the (sampling-dependent) grid values.
+det A = a33 det5 (:func:`pole_coefficients` takes every crossing of a plan). At a rank-1 singular
+A, adj(A) = t_s v^T with v^T A = 0, so r is proportional to the residual t_s^T w_p: it vanishes
+exactly when the crossing condition holds. |r_i| is the coefficient c of |tau_i| ~ c / |t - t_s|
+that a report gives instead of the (sampling-dependent) grid values.
 """
 
 from __future__ import annotations
@@ -141,7 +142,7 @@ def torque_line(summary: dict) -> str:
     poles = summary.get("pole_coefficient_Nms", [])
     crossings = [c["time"] for c in summary.get("crossings", [])]  # the rows' instants (leg 3's alone before)
     times = crossings if len(crossings) == len(poles) else summary.get("singular_times", [])
-    rows = [(t, row) for t, row in zip(times, poles) if any(c > 0 for c in row)]
+    rows = [(t, row) for t, row in zip(times, poles, strict=False) if any(c > 0 for c in row)]
     vec = lambda row: f"[{', '.join(f'{c:.3g}' for c in row)}] N m s"  # noqa: E731
     if len(rows) > 3:  # a long motion: the largest c of each actuator over its crossings
         poles = [f"up to {vec(np.max([r for _, r in rows], axis=0))} over {len(rows)} crossings"]

@@ -15,7 +15,8 @@ from .laws import PhiLaw, septic_law
 __all__ = ["Method", "Objective", "PathKind", "CPath", "MotionSpec", "load_spec", "MAX_SAMPLES"]
 
 MAX_ANGLE = 1e4
-"""Largest |angle| (rad) of a spec (phi_start, a path's angles): beyond, phi loses its fractions of a degree."""
+"""Largest |angle| (rad) of a spec (phi_start, a path's angles): beyond, phi loses its fractions of
+a degree."""
 
 MAX_TURNS = 1e5
 """Largest |turns| of one motion."""
@@ -316,8 +317,10 @@ class MotionSpec:
             )
         if self.path.moves and self.path.duration > self.duration:
             raise InputError(
-                f"{k('path.duration')} = {self.path.duration:g} s is longer than the motion's {k('duration')} = "
-                f"{self.duration:g} s: C would still be moving when the motion ends; make {k('path.duration')} "
+                f"{k('path.duration')} = {self.path.duration:g} s is longer than the motion's "
+                f"{k('duration')} = "
+                f"{self.duration:g} s: C would still be moving when the motion ends; make "
+                f"{k('path.duration')} "
                 f"at most {k('duration')} (C then rests at the path's end until the motion ends)"
             )
         set_("samples", checks.integer(k("samples"), self.samples, minimum=3, maximum=MAX_SAMPLES))
@@ -336,7 +339,8 @@ class MotionSpec:
             )
         if self.spin and (self.turns != round(self.turns) or abs(self.turns) > 1e9):
             raise InputError(
-                f"a spin needs a whole number of turns (its periods repeat), got {k('turns')} = {self.turns!r}"
+                f"a spin needs a whole number of turns (its periods repeat), got {k('turns')} = "
+                f"{self.turns!r}"
             )
         set_("min_segment", checks.number(k("min_segment"), self.min_segment, minimum=0))
         if self.max_segment is not None:
