@@ -21,7 +21,7 @@ import numpy as np
 
 from . import checks
 from .design import Design
-from .errors import InputError
+from .errors import InputError, UnreachableError
 from .geometry import alignment_sines, inverse_geometry, unreachable_error
 from .kernels.source import alignment_sine, annulus_margin, circle_intersection
 
@@ -411,9 +411,26 @@ def full_rotation_region(design: Design, x, y, *, fivebar_tol: float = FIVEBAR_T
 
 
 def require_reachable(design: Design, C):
-    """Raise :class:`UnreachableError` if the five-bar cannot reach C."""
+    """Raise :class:`UnreachableError` if the five-bar cannot reach C: outside a leg's reach, or on
+    its edge, where |O_i C| is an end of [|L1-L2|, L1+L2] and the leg is folded or stretched (a
+    Type 1 singularity: the reach interval is open)."""
     C = checks.samples("C", C, 2)
     if not design_verdicts(design, C).reach:
+        L1, L2 = np.asarray(design.L1[:2]), np.asarray(design.L2[:2])
         d = np.hypot(C[0] - design.base[:2, 0], C[1] - design.base[:2, 1])
-        out = annulus_margin(np.asarray(design.L1[:2]), np.asarray(design.L2[:2]), d) <= 0
-        raise unreachable_error(design, C, leg=int(np.argmax(out)) + 1 if out.any() else 1, sample=None)
+        margin = annulus_margin(L1, L2, d)
+        out = margin <= 0
+        i = int(np.argmax(out)) if out.any() else 0
+        if abs(margin[i]) <= 8 * np.finfo(float).eps * (L1[i] + L2[i]):  # on the edge, not beyond it
+            how = "stretched" if abs(d[i] - (L1[i] + L2[i])) < abs(d[i] - abs(L1[i] - L2[i])) else "folded"
+            raise UnreachableError(
+                f"point C (x={C[0]:.6g} m, y={C[1]:.6g} m) is on the edge of leg {i + 1}'s reach: "
+                f"|O{i + 1}B{i + 1}| = {d[i]:.6g} m is an end of [|L1-L2|, L1+L2] = "
+                f"[{abs(L1[i] - L2[i]):.6g}, "
+                f"{L1[i] + L2[i]:.6g}] m, where leg {i + 1} is {how} (a Type 1 singularity); C must lie "
+                "strictly "
+                "inside that interval",
+                leg=i + 1,
+                sample=None,
+            )
+        raise unreachable_error(design, C, leg=i + 1, sample=None)
