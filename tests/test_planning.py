@@ -74,9 +74,15 @@ def test_case2_torques_are_finite_at_the_singular_instants_and_converge(case2):
     idx = np.searchsorted(case2.trajectory.time, case2.singular_times)
     assert case2.dynamics.singular[idx].all()
     assert np.all(np.isfinite(case2.dynamics.tau)) and case2.dynamics.crossable.all()
+    # the sampled maxima converge to the peaks as the samples grow denser ...
+    sampled = [np.abs(plan_paper(samples=n).dynamics.tau).max(0) for n in (151, 1501, 15001)]
+    d1, d2 = np.abs(sampled[1] - sampled[0]).max(), np.abs(sampled[2] - sampled[1]).max()
+    assert d2 < d1 and d2 < 1e-3 * sampled[2].max()
+    # ... and the plan's peaks, of the continuous motion (issue 20), are those peaks at any sampling
     peaks = [plan_paper(samples=n).peak_tau for n in (151, 1501, 15001)]
-    d1, d2 = np.abs(peaks[1] - peaks[0]).max(), np.abs(peaks[2] - peaks[1]).max()
-    assert d2 < d1 and d2 < 1e-3 * peaks[2].max()
+    for p, s in zip(peaks, sampled, strict=True):
+        assert np.all(p >= s) and np.allclose(p, peaks[-1], rtol=1e-8)
+    assert np.all(peaks[-1] - sampled[-1] < 1e-5 * peaks[-1])
 
 
 def test_case2_torque_is_continuous_across_each_crossing(case2):

@@ -16,6 +16,7 @@
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import replace
 
@@ -190,7 +191,7 @@ def check_crossing_law(design, spec: MotionSpec, motion: Motion, build, until: f
             best = _largest(lambda v: passes(replace(spec, min_speed=v)), 0.0, spec.min_speed)
             cause = (
                 f"{spec.key('min_speed')} = {spec.min_speed:g} rad/s is too fast for it (phi overshoots the "
-                f"singular angle); its crossings can be made at most about {best:.3g} rad/s fast: lower "
+                f"singular angle); its crossings can be made at most {_down(best)} rad/s fast: lower "
                 f"{spec.key('min_speed')}, or lengthen the segments ({spec.key('duration')}, "
                 f"{spec.key('crossing_times')})"
             )
@@ -202,7 +203,7 @@ def check_crossing_law(design, spec: MotionSpec, motion: Motion, build, until: f
                 "angle of "
                 f"the segment ending there) is too fast for its segments (phi overshoots the singular angle)"
                 + (
-                    f"; at most about {best:.3g} 1/s would serve"
+                    f"; at most {_down(best)} 1/s would serve"
                     if best > 0
                     else f"; no rate would serve these {spec.key('crossing_times')}"
                     if spec.crossing_times is not None
@@ -215,6 +216,14 @@ def check_crossing_law(design, spec: MotionSpec, motion: Motion, build, until: f
 MIN_CROSSING_RATIO = 1e-3
 """Smallest |phid| at a crossing, as a fraction of phi's mean speed on the segments either side
 (the paper's Case 2: 0.084): slower, the crossing is a near stop on the singularity."""
+
+
+def _down(v: float) -> str:
+    """v rounded down to 3 significant digits, as text: a bound that still holds when read back."""
+    if v <= 0:
+        return "0"
+    e = math.floor(math.log10(v)) - 2
+    return f"{math.floor(v / 10.0**e) * 10.0**e:.3g}"
 
 
 def _largest(ok, lo: float, hi: float, steps: int = 30) -> float:
