@@ -175,7 +175,8 @@ def test_plan_writes_summary_and_trajectory(paper_plan_dir):
     a = np.genfromtxt(paper_plan_dir / "trajectory.csv", delimiter=",", names=True)
     assert np.all(np.isin(np.round(s["singular_times"], 12), np.round(a["time_s"], 12)))
     peak = [np.abs(a[f"tau{i}_Nm"]).max() for i in (1, 2, 3)]
-    assert peak == pytest.approx(s["peak_tau"], rel=1e-12)
+    # the summary's peaks are of the continuous motion (issue 20): the samples' maxima, or just above
+    assert np.all(np.array(s["peak_tau"]) >= peak) and peak == pytest.approx(s["peak_tau"], rel=1e-4)
 
 
 def test_plan_output_feeds_back_into_torques(paper_plan_dir, tmp_path):

@@ -94,7 +94,7 @@ def spec_fields(spec) -> dict:
             return spec_fields(v)
         return v.tolist() if isinstance(v, np.ndarray) else v
 
-    return {f.name: plain(getattr(spec, f.name)) for f in dataclasses.fields(spec)}
+    return {f.name: plain(getattr(spec, f.name)) for f in dataclasses.fields(spec) if f.compare}
 
 
 # ---- 1. plan folders: self-contained, atomic ---------------------------------------------------
@@ -133,7 +133,7 @@ specs = st.builds(
     ),
     phi_start=st.floats(-1e4, 1e4).map(math.radians),  # radians from degrees, as load_spec makes them
     turns=st.floats(0.1, 50) | st.floats(-50, -0.1),
-    duration=st.floats(0.1, 100),
+    duration=st.floats(9, 100),  # at least the path's: a path longer than its motion is refused (issue 20)
     method=st.sampled_from(Method),
     samples=st.integers(3, 10**6),
     crossing_rate=st.floats(1e-3, 10),
