@@ -369,7 +369,17 @@ def crossing_knots(
         xd = np.column_stack([C[1], v])
         xdd = np.column_stack([C[2], np.zeros(n)])
         data[1:-1, 1] = v
-        data[1:-1, 2] = (crossing_acceleration if accel is None else accel)(design, x, xd, xdd)
+        try:
+            data[1:-1, 2] = (crossing_acceleration if accel is None else accel)(design, x, xd, xdd)
+        except SingularityError as exc:  # rates too large for the condition to resolve in double precision
+            raise SingularityError(
+                spec.located(
+                    f"the crossing condition cannot be solved at crossing speeds up to {np.abs(v).max():.4g} "
+                    f"rad/s ({spec.key('duration')} = {T:g} s for {spec.key('turns')} = {spec.turns:g}): "
+                    f"{exc}; "
+                    f"lengthen {spec.key('duration')} or lower the crossing speeds"
+                )
+            ) from None
         data[1:-1, 3] = spec.knot_jerk if jerks is None else jerks
     return knots, data
 

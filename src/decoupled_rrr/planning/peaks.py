@@ -3,7 +3,7 @@
 A plan's torques and joint rates are sampled where the user asks (``MotionSpec.samples``), but its
 peaks and ``[limits]`` are of the motion itself. The model is evaluated on a check grid fine for
 the motion whatever the samples (:func:`check_times`: every piece of phi's and C's laws, Eq. 9,
-cut in :data:`PIECE_SAMPLES`, phi moving less than ``crossings.PHI_STEP`` and C less than
+cut in :data:`PIECE_SAMPLES` or more, phi moving less than :data:`PEAK_PHI_STEP` and C less than
 ``fivebar.C_STEP`` between two), with the plan's own samples added; each sampled local maximum of
 |tau_i| and |qd_i| is then bracketed by its neighbours and refined by a scalar maximiser on the plan's
 own evaluation of the model at any time (:func:`.extrema.continuous_maxima`).
@@ -15,29 +15,39 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .crossings import search_grid
 from .extrema import continuous_maxima
 from .fivebar import path_grid
 
 __all__ = ["PIECE_SAMPLES", "check_times", "Peaks", "continuous_peaks"]
 
 PIECE_SAMPLES = 64
-"""Check samples per piece of the motion's laws (a 7th-degree piece's rates have at most 6 extrema)."""
+"""Fewest check samples per piece of the motion's laws (a 7th-degree piece's rates have at most 6
+extrema)."""
+
+PEAK_PHI_STEP = 0.05
+"""Largest change of phi (rad) between two check samples of a piece (the model's dependence on phi:
+a turn in 126 samples or more)."""
 
 
 def check_times(design, motion, duration: float, samples: int, *, until: float | None = None) -> np.ndarray:
     """The check grid of a motion over [0, ``until``] (default the duration, s): every piece between
-    the knots of phi's law, C's law and C's rests cut in :data:`PIECE_SAMPLES`, with the crossing
-    search's grid (phi moves less than ``crossings.PHI_STEP`` between two samples) and, where C
-    moves, the five-bar search's (C moves less than ``fivebar.C_STEP``); shape (n,), s, sorted."""
+    the knots of phi's law, C's law and C's rests cut in :data:`PIECE_SAMPLES` or more, phi moving
+    less than :data:`PEAK_PHI_STEP` between two samples, and, where C moves, the five-bar search's
+    grid (C moves less than ``fivebar.C_STEP`` between two); shape (n,), s, sorted. ``design`` is
+    the robot (unused: the grid is the laws'); ``samples`` the plan's count, a floor of the grid's."""
     end = duration if until is None else until
     knots = [np.asarray(motion.phi.knots, dtype=float), motion.path.bounds()]
     if motion.path.law is not None:
         knots.append(np.asarray(motion.path.law.knots, dtype=float))
     k = np.unique(np.clip(np.concatenate(knots + [[0.0, end]]), 0.0, end))
+    # phi's travel on each piece, from its extrema on a first grid of the piece
     u = np.linspace(0.0, 1.0, PIECE_SAMPLES + 1)
-    pieces = (k[:-1, None] + np.diff(k)[:, None] * u[None, :]).ravel()
-    grids = [pieces, search_grid(design, motion, end, samples)]
+    first = k[:-1, None] + np.diff(k)[:, None] * u[None, :]
+    phi = motion.phi.poly(np.clip(first, motion.phi.knots[0], motion.phi.knots[-1]))
+    travel = np.abs(np.diff(phi, axis=1)).sum(axis=1)
+    n = np.maximum(PIECE_SAMPLES, np.ceil(travel / PEAK_PHI_STEP)).astype(int)
+    pieces = [np.linspace(a, b, m + 1) for a, b, m in zip(k[:-1], k[1:], n, strict=True)]
+    grids = pieces + [np.linspace(0.0, end, max(samples, 1001))]
     if motion.path.kind != "fixed" and motion.path.length > 0:
         grids.append(path_grid(motion.path, samples))
     t = np.concatenate(grids)

@@ -188,7 +188,7 @@ def check_crossing_law(design, spec: MotionSpec, motion: Motion, build, until: f
     if t_off is not None:
         passes = lambda s: law_off_knot(design, s, build(s), until) is None  # noqa: E731
         if spec.min_speed > 0 and passes(replace(spec, min_speed=0.0)):
-            best = _largest(lambda v: passes(replace(spec, min_speed=v)), 0.0, spec.min_speed)
+            best = _largest(lambda v: passes(replace(spec, min_speed=v)), spec.min_speed)
             cause = (
                 f"{spec.key('min_speed')} = {spec.min_speed:g} rad/s is too fast for it (phi overshoots the "
                 f"singular angle); its crossings can be made at most {_down(best)} rad/s fast: lower "
@@ -197,7 +197,7 @@ def check_crossing_law(design, spec: MotionSpec, motion: Motion, build, until: f
             )
         else:
             base = replace(spec, min_speed=0.0)
-            best = _largest(lambda r: passes(replace(base, crossing_rate=r)), 0.0, spec.crossing_rate)
+            best = _largest(lambda r: passes(replace(base, crossing_rate=r)), spec.crossing_rate)
             cause = (
                 f"{spec.key('crossing_rate')} = {spec.crossing_rate:g} 1/s (phid at a crossing = rate x the "
                 "angle of "
@@ -226,9 +226,17 @@ def _down(v: float) -> str:
     return f"{math.floor(v / 10.0**e) * 10.0**e:.3g}"
 
 
-def _largest(ok, lo: float, hi: float, steps: int = 30) -> float:
-    """The largest value in [lo, hi] for which ``ok`` holds, by bisection (``ok(lo)`` taken true,
-    ``ok(hi)`` false)."""
+def _largest(ok, hi: float, steps: int = 10) -> float:
+    """The largest value in (0, hi] for which ``ok`` holds (``ok(hi)`` taken false): halving from hi
+    until it holds (0 if it never does in 40 halvings), then bisection in that octave, to 0.1 %."""
+    lo = hi
+    for _ in range(40):
+        lo /= 2.0
+        if ok(lo):
+            break
+    else:
+        return 0.0
+    hi = 2.0 * lo
     for _ in range(steps):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if ok(mid) else (lo, mid)
