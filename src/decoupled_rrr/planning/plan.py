@@ -63,8 +63,10 @@ class Plan:
     max_condition_residual : float
         max |t_s^T w_p| over every crossing, leg 3's (N m) and the five-bar's (N); 0 when there is none.
     peak_tau : ndarray, shape (3,)
-        max |tau_i| over the finite samples (N m): for an unbounded plan a value of the sample grid,
-        not a maximum (``summary()`` gives null; :attr:`pole_coefficients` says how tau grows).
+        max |tau_i| of the continuous motion (N m): over the samples and the extrema between them,
+        found on the plan's own laws and model whatever the sampling (:mod:`.peaks`). For an actuator
+        whose torque is unbounded, the largest finite value of the sample grid, not a maximum
+        (``summary()`` gives null; :attr:`pole_coefficients` says how tau grows).
     unbounded : bool
         True if tau is infinite at some singular instant (the condition fails there).
     planning_seconds : float
@@ -75,7 +77,8 @@ class Plan:
         (``crossing_plan_peak_tau``, on the optimiser's grid of every segment), the chosen crossing
         instants and velocity rates, the number of free parameters and of segments evaluated.
     limits : dict
-        Limits checked: {'tau_max': ..., 'tau_ok': ..., 'qd_max': ..., 'qd_ok': ...}.
+        Limits checked on the continuous motion, as :attr:`peak_tau`: {'tau_max': ..., 'tau_ok': ...,
+        'qd_max': ..., 'qd_peak': ... (max |qd_i|, rad/s), 'qd_ok': ...}.
     spin : dict
         For a spin (``spec.spin``): its ``period`` (s), ``periods``, ``mean_speed`` and ``end_speed``
         (rad/s), and with ``Method.OPTIMAL`` the optimiser's report on the period (``optimiser``
@@ -361,6 +364,19 @@ def plan_motion(design: Design, spec: MotionSpec) -> Plan:
     >>> bool(np.all(np.isfinite(plan.dynamics.tau)))
     True
     """
+    try:
+        return _plan(design, spec)
+    except InputError as exc:  # every refusal of a spec read from a file names the file
+        if spec.source is None or str(exc).startswith(f"{spec.source}:"):
+            raise
+        located = type(exc).__new__(type(exc))  # the same error (its leg, its sample), located
+        located.__dict__.update(exc.__dict__)
+        located.args = (spec.located(str(exc)), *exc.args[1:])
+        raise located.with_traceback(exc.__traceback__) from None
+
+
+def _plan(design: Design, spec: MotionSpec) -> Plan:
+    """:func:`plan_motion`'s work."""
     t0 = _time.perf_counter()
     t_check = np.linspace(0.0, spec.duration, max(spec.samples, 1001))
     check_path(design, spec, t_check)
