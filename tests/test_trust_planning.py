@@ -320,3 +320,26 @@ def test_min_speed_is_met_exactly_so_the_encoders_suffice(method):
     if method is Method.CROSSING:  # not vacuous: the rule's first speed (0.67 rad/s) is the one raised
         assert plan.crossing_speeds[0] == ENCODER_ONLY_MIN_SPEED
     assert np.all(np.isin(plan.singular_times, plan.motion.phi.knots))  # the planned instants themselves
+
+
+def test_the_command_line_warns_in_one_line_naming_the_cause(tmp_path):
+    dy = -1e-6
+    f = write(
+        tmp_path,
+        "tangent.toml",
+        f"duration = 2.0\nsamples = 2001\n[phi]\nturns = 0.0\n[path]\nkind = \"segment\"\n"
+        f"start = [0.0, {Y_TOP + dy!r}]\nend = [0.1, {Y_TOP + dy!r}]\n",
+    )
+    code, out, err = cli("plan", "--spec", f, "--output", tmp_path / "p")
+    assert code == 0, err
+    lines = err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"decoupled-rrr plan: warning: {f}: C crosses"), err
+    assert "grazing angle of 0.229 deg" in err and "no limits.tau_max is set" in err
+
+
+def test_every_refusal_of_a_spec_file_names_the_file(tmp_path):
+    f = write(tmp_path, "far.toml", '[path]\nkind = "segment"\nstart = [-0.1, 0.45]\nend = [0.9, 0.45]\n')
+    with pytest.raises(InputError) as exc:
+        plan_motion(D, load_spec(f))
+    assert str(exc.value).startswith(f"{f}: the path of C leaves the workspace of the five-bar at t = ")
+    assert exc.value.leg == 1 and exc.value.sample > 0  # the same error, located
