@@ -138,6 +138,23 @@ def test_fivebar_peak_between_two_close_crossings_breaks_its_limit():
     assert plan.limits["tau_ok"] is False
 
 
+@pytest.mark.parametrize(
+    "example", ["case2_crossing", "optimal", "optimal_fast_crossing", "moving_circle", "fivebar_crossing"]
+)
+def test_every_example_s_peaks_are_those_of_a_dense_evaluation_at_eleven_samples(example):
+    """Eleven samples (against 1501 to 3001): the same peaks, those of the motion evaluated 1e5 times."""
+    spec = replace(load_spec(EXAMPLES / f"{example}.toml"), samples=11)
+    plan = plan_motion(D, spec)
+    knots = np.concatenate([plan.motion.phi.knots, [c.time for c in plan.crossings]])
+    tau, qd = dense(plan, np.concatenate([np.linspace(0.0, spec.duration, 100001), knots]))
+    assert np.all(plan.peak_tau >= tau.max(0) * (1 - 1e-12))
+    assert np.allclose(plan.peak_tau, tau.max(0), rtol=1e-5), (plan.peak_tau, tau.max(0))
+    if spec.qd_max is not None:
+        assert np.allclose(plan.limits["qd_peak"], qd.max(0), rtol=1e-5)
+    sampled = np.abs(plan.dynamics.tau).max(0)
+    assert np.any(sampled < 0.9 * plan.peak_tau)  # not vacuous: eleven samples miss the peaks
+
+
 def test_the_command_line_prints_and_writes_the_continuous_peaks(tmp_path):
     spec = write(tmp_path, "coarse.toml", "samples = 7\n[limits]\ntau_max = [10, 10, 10]\n")
     code, out, err = cli("plan", "--spec", spec, "--output", tmp_path / "p")
@@ -157,7 +174,9 @@ def test_a_path_longer_than_the_motion_is_refused_naming_both_durations(tmp_path
         "long.toml",
         'duration = 2.0\n[path]\nkind = "segment"\nstart = [0.05, 0.25]\nend = [0.05, 0.12]\nduration = 4.0\n',
     )
-    with pytest.raises(InputError, match=r"long\.toml: path\.duration = 4 s is longer than .* duration = 2 s"):
+    with pytest.raises(
+        InputError, match=r"long\.toml: path\.duration = 4 s is longer than .* duration = 2 s"
+    ):
         load_spec(f)
     path = CPath(kind="polyline", points=[(0.05, 0.25), (0.05, 0.12)], duration=4.0)
     with pytest.raises(InputError, match=r"path\.duration = 4 s is longer than the motion's duration = 2 s"):
@@ -327,7 +346,7 @@ def test_the_command_line_warns_in_one_line_naming_the_cause(tmp_path):
     f = write(
         tmp_path,
         "tangent.toml",
-        f"duration = 2.0\nsamples = 2001\n[phi]\nturns = 0.0\n[path]\nkind = \"segment\"\n"
+        f'duration = 2.0\nsamples = 2001\n[phi]\nturns = 0.0\n[path]\nkind = "segment"\n'
         f"start = [0.0, {Y_TOP + dy!r}]\nend = [0.1, {Y_TOP + dy!r}]\n",
     )
     code, out, err = cli("plan", "--spec", f, "--output", tmp_path / "p")
