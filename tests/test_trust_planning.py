@@ -172,7 +172,8 @@ def test_a_path_longer_than_the_motion_is_refused_naming_both_durations(tmp_path
     f = write(
         tmp_path,
         "long.toml",
-        'duration = 2.0\n[path]\nkind = "segment"\nstart = [0.05, 0.25]\nend = [0.05, 0.12]\nduration = 4.0\n',
+        'duration = 2.0\n[path]\nkind = "segment"\nstart = [0.05, 0.25]\nend = [0.05, 0.12]\n'
+        "duration = 4.0\n",
     )
     with pytest.raises(
         InputError, match=r"long\.toml: path\.duration = 4 s is longer than .* duration = 2 s"
