@@ -313,14 +313,22 @@ def test_a_path_that_only_comes_as_close_is_refused_as_touching():
         plan_motion(D, horizontal(+1e-7))
 
 
-@pytest.mark.parametrize("dy, cause", [(-1e-6, "grazing angle of 0.229 deg"), (+1e-5, "passes within")])
+@pytest.mark.parametrize(
+    "dy, cause",
+    [
+        (-1e-6, "grazing angle of 0.229 deg"),
+        (-1e-4, "grazing angle of 2.29 deg"),
+        (+1e-5, "passes within |sin(A1C, A2C)| = 6.1e-05"),
+        (+1e-4, "passes within |sin(A1C, A2C)| = 0.00061"),
+    ],
+)
 def test_a_near_tangent_plan_is_accepted_with_a_warning_naming_the_cause(dy, cause):
     with pytest.warns(PlanWarning) as got:
         plan = plan_motion(D, horizontal(dy))
     msg = str(got[0].message)
     assert cause in msg and "no tau_max is set" in msg and f"{plan.peak_tau.max():.4g} N m" in msg, msg
     far = plan_motion(D, horizontal(100 * abs(dy) if dy > 0 else -1e-2))
-    assert plan.peak_tau.max() > 20 * far.peak_tau.max()  # what the warning is about
+    assert plan.peak_tau.max() > 4 * far.peak_tau.max()  # what the warning is about
     assert len([c for c in plan.crossings if c.kind == "five-bar"]) == (2 if dy < 0 else 0)
     # a limit that holds silences it; a path that keeps its distance never warns
     with warnings.catch_warnings():

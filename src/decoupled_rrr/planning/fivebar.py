@@ -349,14 +349,17 @@ def crossing_records(design: Design, motion: Motion, leg3_times, fivebar_times) 
     )
 
 
-GRAZING_SINE = 0.02
+GRAZING_SINE = 0.05
 """sin of the angle between C's path and the five-bar's singularity curve below which a crossing is
-grazing (about 1.15 deg): two such crossings close together (a path nearly tangent to the curve)
-make a torque that grows like 1/sin^2 of that angle, the plan warns (``plan.PlanWarning``)."""
+grazing (about 2.9 deg) and the plan warns (``errors.PlanWarning``): two such crossings close
+together (a path nearly tangent to the curve) make a torque that grows like 1/sin^2 of that angle.
+On the paper's robot a path through the top of the curve at 2.3 deg needs 17 (phi fixed) to 30
+(phi turning) times the torque of the same motion away from the curve, at 0.23 deg 1600 times."""
 
-NEAR_SINE = 1e-4
+NEAR_SINE = 1e-3
 """|sin(A1C, A2C)| of a closest approach without crossing below which the plan warns (the torque
-there grows like 1/sin); below ``FIVEBAR_TOL`` the path is refused (``crossings.check_path``)."""
+there grows like 1/sin: on the paper's robot 9 times that of the same motion away from the curve at
+6e-4, 90 times at 6e-5); below ``FIVEBAR_TOL`` the path is refused (``crossings.check_path``)."""
 
 
 def grazing_sines(design: Design, path: CPath, times) -> np.ndarray:
