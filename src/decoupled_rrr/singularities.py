@@ -426,9 +426,8 @@ def require_reachable(design: Design, C):
             raise UnreachableError(
                 f"point C (x={C[0]:.6g} m, y={C[1]:.6g} m) is on the edge of leg {i + 1}'s reach: "
                 f"|O{i + 1}B{i + 1}| = {d[i]:.6g} m is an end of [|L1-L2|, L1+L2] = "
-                f"[{abs(L1[i] - L2[i]):.6g}, "
-                f"{L1[i] + L2[i]:.6g}] m, where leg {i + 1} is {how} (a Type 1 singularity); C must lie "
-                "strictly "
+                f"[{abs(L1[i] - L2[i]):.6g}, {L1[i] + L2[i]:.6g}] m, where leg {i + 1} is {how} (a Type 1 "
+                "singularity); C must lie strictly "
                 "inside that interval",
                 leg=i + 1,
                 sample=None,

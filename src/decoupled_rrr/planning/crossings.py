@@ -69,11 +69,9 @@ def search_grid(design: Design, motion: Motion, duration: float, samples: int) -
     if n > MAX_SEARCH_SAMPLES:
         raise InputError(
             f"the motion turns phi through {float(np.abs(np.diff(motion.phi.poly(t))).sum()):.4g} rad: "
-            "searching it "
-            f"for crossings needs {n:.3g} samples, more than the limit of {MAX_SEARCH_SAMPLES} "
+            f"searching it for crossings needs {n:.3g} samples, more than the limit of {MAX_SEARCH_SAMPLES} "
             "(decoupled_rrr.planning.crossings.MAX_SEARCH_SAMPLES): plan fewer turns per motion, or, if phi "
-            "swings "
-            "far beyond the turns asked for, a [crossing] rate that suits the segment durations"
+            "swings far beyond the turns asked for, a [crossing] rate that suits the segment durations"
         )
     return t if n <= len(t) else np.linspace(0.0, duration, n)
 
@@ -267,13 +265,10 @@ def _check_fivebar_contacts(design: Design, path, t, val) -> None:
             C0, C1 = path.evaluate(np.array([c0, c1]))[0]
             raise SingularityError(
                 f"the path of C crosses the five-bar's Type 2 singularity twice, at t = {c0:.6g} and "
-                f"{c1:.6g} s "
-                f"(C = ({C0[0]:.6g}, {C0[1]:.6g}) and ({C1[0]:.6g}, {C1[1]:.6g}) m), and stays within "
-                f"|sin(A1C, A2C)| = {v_far[0]:.2g} of it in between (less than {FIVEBAR_TOL:g}: nearly "
-                "tangent to "
-                "the singularity curve, where the torque grows like 1/|sin|); move the path so that it "
-                "crosses the "
-                "curve more steeply or stays away from it"
+                f"{c1:.6g} s (C = ({C0[0]:.6g}, {C0[1]:.6g}) and ({C1[0]:.6g}, {C1[1]:.6g}) m), and stays "
+                f"within |sin(A1C, A2C)| = {v_far[0]:.2g} of it in between (less than {FIVEBAR_TOL:g}: "
+                "nearly tangent to the singularity curve, where the torque grows like 1/|sin|); move the "
+                "path so that it crosses the curve more steeply or stays away from it"
             )
 
 
@@ -376,8 +371,7 @@ def crossing_knots(
                 spec.located(
                     f"the crossing condition cannot be solved at crossing speeds up to {np.abs(v).max():.4g} "
                     f"rad/s ({spec.key('duration')} = {T:g} s for {spec.key('turns')} = {spec.turns:g}): "
-                    f"{exc}; "
-                    f"lengthen {spec.key('duration')} or lower the crossing speeds"
+                    f"{exc}; lengthen {spec.key('duration')} or lower the crossing speeds"
                 )
             ) from None
         data[1:-1, 3] = spec.knot_jerk if jerks is None else jerks

@@ -148,10 +148,8 @@ def fivebar_crossings(
         C = today.evaluate(times[j])[0, 0]
         raise SingularityError(
             f"the path of C stops on the five-bar's Type 2 singularity at t = {times[j]:.6g} s, C = "
-            f"({C[0]:.6g}, "
-            f"{C[1]:.6g}) m (a vertex on the singularity curve): the higher-order crossing conditions a stop "
-            "needs "
-            "are not planned; move the vertex off the curve"
+            f"({C[0]:.6g}, {C[1]:.6g}) m (a vertex on the singularity curve): the higher-order crossing "
+            "conditions a stop needs are not planned; move the vertex off the curve"
         )
     return FivebarCrossings(times, s, pieces, stops)
 
@@ -187,8 +185,7 @@ def check_stops(design: Design, path: CPath, stops, phi, turns: float) -> None:
         if turns != 0:
             raise SingularityError(
                 f"C stops on the five-bar's Type 2 singularity at t = {t:.6g} s, C = ({C[0]:.6g}, "
-                f"{C[1]:.6g}) m, while "
-                "phi turns: such a stop is planned only with phi at rest (turns = 0)"
+                f"{C[1]:.6g}) m, while phi turns: such a stop is planned only with phi at rest (turns = 0)"
             )
         e = stop_direction(design, np.array([C[0], C[1], phi]))
         for seg in (path.points[k] - path.points[k - 1], path.points[k + 1] - path.points[k]):
@@ -196,11 +193,10 @@ def check_stops(design: Design, path: CPath, stops, phi, turns: float) -> None:
             if sine > STOP_TOL:
                 raise SingularityError(
                     f"C stops on the five-bar's Type 2 singularity at t = {t:.6g} s, C = ({C[0]:.6g}, "
-                    f"{C[1]:.6g}) m, "
-                    f"arriving or leaving along ({seg[0] / np.hypot(*seg):.6g}, "
-                    f"{seg[1] / np.hypot(*seg):.6g}): the "
-                    f"torque is unbounded there unless C moves along +-({e[0]:.9g}, {e[1]:.9g}) "
-                    f"(decoupled_rrr.planning.fivebar.stop_direction; |sin| = {sine:.2g} > {STOP_TOL:g})"
+                    f"{C[1]:.6g}) m, arriving or leaving along ({seg[0] / np.hypot(*seg):.6g}, "
+                    f"{seg[1] / np.hypot(*seg):.6g}): the torque is unbounded there unless C moves along "
+                    f"+-({e[0]:.9g}, {e[1]:.9g}) (decoupled_rrr.planning.fivebar.stop_direction; |sin| = "
+                    f"{sine:.2g} > {STOP_TOL:g})"
                 )
 
 
@@ -219,15 +215,13 @@ def check_apart(fb: FivebarCrossings, times, leg3_times, duration: float) -> Non
         if near:
             raise SingularityError(
                 f"the five-bar crossing at t = {t:.6g} s falls on leg 3's crossing at t = {near[0]:.6g} s "
-                "(closer than "
-                f"{gap:.3g} s): both Type 2 conditions at one instant are not planned; change the [crossing] "
-                "times, "
-                "the turns or the path's duration so that they part"
+                f"(closer than {gap:.3g} s): both Type 2 conditions at one instant are not planned; change "
+                "the [crossing] times, the turns or the path's duration so that they part"
             )
         if min(t - fb.pieces[j, 0], fb.pieces[j, 1] - t) < gap:
             raise SingularityError(
-                f"the five-bar crossing at t = {t:.6g} s is within {gap:.3g} s of a rest of C "
-                f"(t = {fb.pieces[j, 0]:.6g} or {fb.pieces[j, 1]:.6g} s)"
+                f"the five-bar crossing at t = {t:.6g} s is within {gap:.3g} s of a rest of C (t = "
+                f"{fb.pieces[j, 0]:.6g} or {fb.pieces[j, 1]:.6g} s)"
             )
 
 

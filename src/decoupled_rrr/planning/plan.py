@@ -270,7 +270,7 @@ def _finish(design, spec, motion, t0, optimiser=None, spin=None, fivebar_knots=N
     if fivebar_knots is not None and len(times5):
         times5, at5 = snap_to_knots(times5, fivebar_knots, spec.duration)
         if planned and not at5.all():
-            raise fivebar_off_knot_error(design, motion, float(times5[np.argmin(at5)]), fivebar_knots)
+            raise fivebar_off_knot_error(spec, motion, float(times5[np.argmin(at5)]), fivebar_knots)
     fivebar = np.union1d(times5, found5.stops)
     with_snap = bool(len(fivebar))
     t = _sample_times(spec, np.concatenate([crossings, fivebar]))
@@ -401,8 +401,7 @@ def _plan(design: Design, spec: MotionSpec) -> Plan:
             raise InputError(
                 spec.located(
                     f"{spec.key('crossing_times')} must be {n} increasing instants inside (0, "
-                    f"{spec.duration:g}) s "
-                    f"(the motion crosses {n} singularities), got {list(times)}"
+                    f"{spec.duration:g}) s (the motion crosses {n} singularities), got {list(times)}"
                 )
             )
     else:

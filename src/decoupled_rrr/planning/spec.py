@@ -318,10 +318,9 @@ class MotionSpec:
         if self.path.moves and self.path.duration > self.duration:
             raise InputError(
                 f"{k('path.duration')} = {self.path.duration:g} s is longer than the motion's "
-                f"{k('duration')} = "
-                f"{self.duration:g} s: C would still be moving when the motion ends; make "
-                f"{k('path.duration')} "
-                f"at most {k('duration')} (C then rests at the path's end until the motion ends)"
+                f"{k('duration')} = {self.duration:g} s: C would still be moving when the motion ends; make "
+                f"{k('path.duration')} at most {k('duration')} (C then rests at the path's end until the "
+                "motion ends)"
             )
         set_("samples", checks.integer(k("samples"), self.samples, minimum=3, maximum=MAX_SAMPLES))
         set_("crossing_rate", checks.number(k("crossing_rate"), self.crossing_rate, above=0, maximum=1e3))
@@ -454,8 +453,8 @@ def _load_path(p, duration: float) -> CPath:
     extra = set(p.data) - set(allowed[kind]) - {"kind", "duration"}
     if extra:
         raise InputError(
-            f"{p.file}: key(s) {', '.join('path.' + e for e in sorted(extra))} do not apply to "
-            f"path.kind = {kind!r}"
+            f"{p.file}: key(s) {', '.join('path.' + e for e in sorted(extra))} do not apply to path.kind = "
+            f"{kind!r}"
         )
     for key in ("center", "radius") if kind == "circle" else allowed[kind]:
         if not p.has(key):

@@ -116,21 +116,27 @@ def off_knot_error(
     )
 
 
-def fivebar_off_knot_error(design, motion: Motion, t_off: float, knots) -> SingularityError:
+def fivebar_off_knot_error(spec: MotionSpec, motion: Motion, t_off: float, knots) -> SingularityError:
     """The error for C's shaped law meeting the five-bar's singularity at ``t_off`` (s), away from the
     crossings it was shaped for (``knots``, s)."""
     knots = np.asarray(knots, dtype=float)
     k = float(knots[np.argmin(np.abs(knots - t_off))])
     s = motion.path.law.evaluate(np.array([k, t_off]))
     C = motion.pose(t_off)[0]
+    hint = (
+        '; the optimal method (method = "optimal") may plan it, or cross the curve more steeply, or turn '
+        "phi less near the crossing"
+        if spec.method is Method.CROSSING
+        else "; cross the curve more steeply, or turn phi less near the crossing"
+    )
     return SingularityError(
-        f"C's time law, shaped to meet the five-bar's crossing condition t_s^T w_p = 0 at t = {k:.6g} s (an "
-        f"acceleration of {s[2, 0]:.4g} m/s^2 along the path), meets the five-bar's Type 2 singularity again "
-        "at "
-        f"t = {t_off:.6g} s, C = ({C[0]:.6g}, {C[1]:.6g}) m, where the condition does not hold (tau would be "
-        "infinite): the crossing method cannot plan this crossing with phi's motion as it is; the optimal "
-        "method "
-        '(method = "optimal") may, or cross the curve more steeply, or turn phi less near the crossing'
+        spec.located(
+            f"C's time law, shaped to meet the five-bar's crossing condition t_s^T w_p = 0 at t = {k:.6g} s "
+            f"(an acceleration of {s[2, 0]:.4g} m/s^2 along the path), meets the five-bar's Type 2 "
+            f"singularity again at t = {t_off:.6g} s, C = ({C[0]:.6g}, {C[1]:.6g}) m, where the condition "
+            f"does not hold (tau would be infinite): the {spec.method.value} method cannot plan this "
+            f"crossing with phi's motion as it is{hint}"
+        )
     )
 
 
@@ -172,16 +178,12 @@ def check_crossing_law(design, spec: MotionSpec, motion: Motion, build, until: f
             raise SingularityError(
                 spec.located(
                     f"the crossing law cannot serve {k('duration')} = {spec.duration:g} s: its crossing at t "
-                    "= "
-                    f"{knots[j + 1]:.6g} s would be made at |phid| = {v[j]:.4g} rad/s "
-                    f"({speeds_set_by(spec)}) while "
-                    f"phi turns at a mean {around[j]:.4g} rad/s on the segments around it, {ratio[j]:.2g} of "
-                    "that speed "
-                    f"(below {MIN_CROSSING_RATIO:g}: a near stop on the singularity, whose higher-order "
-                    "conditions "
-                    "are not planned); the crossing speeds must scale with the duration: raise "
-                    f"{k('crossing_rate')} "
-                    f"(<= 1000 1/s) or {k('min_speed')} (<= 1e4 rad/s), or lengthen {k('duration')}"
+                    f"= {knots[j + 1]:.6g} s would be made at |phid| = {v[j]:.4g} rad/s "
+                    f"({speeds_set_by(spec)}) while phi turns at a mean {around[j]:.4g} rad/s on the "
+                    f"segments around it, {ratio[j]:.2g} of that speed (below {MIN_CROSSING_RATIO:g}: a near "
+                    "stop on the singularity, whose higher-order conditions are not planned); the crossing "
+                    f"speeds must scale with the duration: raise {k('crossing_rate')} (<= 1000 1/s) or "
+                    f"{k('min_speed')} (<= 1e4 rad/s), or lengthen {k('duration')}"
                 )
             )
     t_off = law_off_knot(design, spec, motion, until)
@@ -200,8 +202,8 @@ def check_crossing_law(design, spec: MotionSpec, motion: Motion, build, until: f
             best = _largest(lambda r: passes(replace(base, crossing_rate=r)), spec.crossing_rate)
             cause = (
                 f"{spec.key('crossing_rate')} = {spec.crossing_rate:g} 1/s (phid at a crossing = rate x the "
-                "angle of "
-                f"the segment ending there) is too fast for its segments (phi overshoots the singular angle)"
+                "angle of the segment ending there) is too fast for its segments (phi overshoots the "
+                "singular angle)"
                 + (
                     f"; at most {_down(best)} 1/s would serve"
                     if best > 0
@@ -269,18 +271,15 @@ def check_optimised(spec: MotionSpec, motion: Motion, until: float) -> None:
                 raise InputError(
                     spec.located(
                         f"{k('monotonic')} = true and {k('min_speed')} = {spec.min_speed:g} rad/s cannot "
-                        "both hold "
-                        "for this motion: the optimiser found no law that keeps phid of one sign with every "
-                        "crossing "
-                        f"at least {spec.min_speed:g} rad/s fast {back}; lower {k('min_speed')}, lengthen "
-                        f"{k('duration')}, or set {k('monotonic')} = false"
+                        "both hold for this motion: the optimiser found no law that keeps phid of one sign "
+                        f"with every crossing at least {spec.min_speed:g} rad/s fast {back}; lower "
+                        f"{k('min_speed')}, lengthen {k('duration')}, or set {k('monotonic')} = false"
                     )
                 )
             raise InputError(
                 spec.located(
                     f"{k('monotonic')} = true could not be held: the optimiser found no law that keeps phid "
-                    "of one "
-                    f"sign {back}; set {k('monotonic')} = false, or raise {k('max_iter')}"
+                    f"of one sign {back}; set {k('monotonic')} = false, or raise {k('max_iter')}"
                 )
             )
     if spec.max_segment is not None and not spec.spin:
@@ -290,10 +289,8 @@ def check_optimised(spec: MotionSpec, motion: Motion, until: float) -> None:
             raise InputError(
                 spec.located(
                     f"{k('max_segment')} = {spec.max_segment:g} s could not be held: the optimiser's best "
-                    "law has a "
-                    f"segment of {h[j]:.6g} s (from t = {motion.phi.knots[j]:.6g} s); raise "
-                    f"{k('max_segment')} or "
-                    f"{k('max_iter')}"
+                    f"law has a segment of {h[j]:.6g} s (from t = {motion.phi.knots[j]:.6g} s); raise "
+                    f"{k('max_segment')} or {k('max_iter')}"
                 )
             )
 
@@ -313,10 +310,9 @@ def warn_near_tangent(design, spec: MotionSpec, motion: Motion, crossings, peaks
         if g[j] < GRAZING_SINE:
             causes.append(
                 "C crosses the five-bar's Type 2 singularity at a grazing angle of "
-                f"{np.degrees(np.arcsin(g[j])):.3g} "
-                f"deg at t = {five[j]:.6g} s (below {np.degrees(np.arcsin(GRAZING_SINE)):.3g} deg: the path "
-                "is "
-                "nearly tangent to the singularity curve there)"
+                f"{np.degrees(np.arcsin(g[j])):.3g} deg at t = {five[j]:.6g} s (below "
+                f"{np.degrees(np.arcsin(GRAZING_SINE)):.3g} deg: the path is nearly tangent to the "
+                "singularity curve there)"
             )
     near_t, near_v = near_approaches(design, path, spec.samples)
     keep = np.abs(near_v) >= FIVEBAR_TOL
@@ -326,8 +322,7 @@ def warn_near_tangent(design, spec: MotionSpec, motion: Motion, crossings, peaks
         if abs(near_v[j]) < NEAR_SINE:
             causes.append(
                 f"C passes within |sin(A1C, A2C)| = {abs(near_v[j]):.2g} of the five-bar's Type 2 "
-                "singularity "
-                f"without crossing it at t = {near_t[j]:.6g} s (closer than {NEAR_SINE:g})"
+                f"singularity without crossing it at t = {near_t[j]:.6g} s (closer than {NEAR_SINE:g})"
             )
     if not causes:
         return
@@ -341,10 +336,8 @@ def warn_near_tangent(design, spec: MotionSpec, motion: Motion, crossings, peaks
         PlanWarning(
             spec.located(
                 f"{'; '.join(causes)}: the torque grows like 1/sin there, to a peak |tau{i + 1}| = "
-                f"{peaks.tau[i]:.4g} "
-                f"N m at t = {peaks.tau_times[i]:.6g} s ({limit}); cross the curve more steeply or keep the "
-                "path "
-                "farther from it"
+                f"{peaks.tau[i]:.4g} N m at t = {peaks.tau_times[i]:.6g} s ({limit}); cross the curve more "
+                "steeply or keep the path farther from it"
             )
         ),
         stacklevel=3,
@@ -363,8 +356,8 @@ def unbounded_error(spec, motion, traj, dyn, finite) -> SingularityError:
         )
     elif not len(knots) or np.min(np.abs(knots - t)) > SNAP * spec.duration:
         why = (
-            "phi meets an orientation singularity away from the planned crossing instants "
-            f"(knots at t = {', '.join(f'{v:.4g}' for v in knots) or 'none'} s)"
+            "phi meets an orientation singularity away from the planned crossing instants (knots at t = "
+            f"{', '.join(f'{v:.4g}' for v in knots) or 'none'} s)"
         )
     else:
         j = int(np.argmin(np.abs(knots - t)))
