@@ -7,7 +7,9 @@ missing optional extra is named before any work, every input or output error is 
 each, an interrupt exits with 130, and no traceback is shown unless ``--debug`` asks for it.
 Output paths are checked before any work (:func:`.common.output_path`: ``--output -`` is standard
 output for a command that writes one file, refused for a folder; a missing parent folder is
-created one level deep only).
+created one level deep only), and an output folder is replaced, or resumed in, only if it is empty
+or of the command's own kind (:func:`decoupled_rrr.formats.folders.claim_folder`, called by the
+library writer itself). Numeric options are bounded at parsing (:func:`.common.bounded`).
 
 Start-up: :data:`COMMANDS` is a static table of the commands and their one-line helps, so
 ``decoupled-rrr --help`` imports no command module, and a command imports only its own module.
@@ -25,6 +27,10 @@ COMMANDS = {  # name: (module, one-line help); modules are imported only for the
     "design": (
         "decoupled_rrr.cli.design",
         "write a design TOML: the paper's robot, every field commented (--template)",
+    ),
+    "robot": (
+        "decoupled_rrr.cli.robot",
+        "a robot description file: the commented template (--template), or a file checked (--check FILE)",
     ),
     "singularities": ("decoupled_rrr.cli.model", "orientation singularities and full rotation at a point C"),
     "torques": ("decoupled_rrr.cli.model", "inverse dynamics (the three torques) along a trajectory CSV"),
@@ -82,8 +88,9 @@ def build_parser(argv=None) -> argparse.ArgumentParser:
         description="3-RRR decoupled planar robot: singularities, torques, plans through singularities,\n"
         "MuJoCo simulation, reports and design sweeps. SI units; angles in rad (deg where a name says _deg).",
         epilog="Exit codes: 0 done, 2 bad input or output (one line on stderr), 1 a bug (one line; --debug\n"
-        "shows the traceback), 130 interrupted; plan: 3 when the plan breaks its [limits]; simulate: 3\n"
-        "when the run loses the plan; sweep and robustness: 3 when stopped by --max-chunks/--max-parts.\n\n"
+        "shows the traceback), 130 interrupted, 143 terminated (SIGTERM); plan: 3 when the plan breaks its\n"
+        "[limits]; simulate: 3 when the run loses the plan; sweep and robustness: 3 when stopped by\n"
+        "--max-chunks/--max-parts.\n\n"
         "Example:\n  decoupled-rrr plan --output case2 && decoupled-rrr simulate --plan case2\n"
         "Each command has its own --help with an example.",
     )

@@ -8,15 +8,18 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
-from .common import (
+from .common import (  # noqa: I001 - --robot FILE (issue 22)
     OUTPUT_HELP,
     STDOUT_HELP,
     add_progress_option,
+    add_robot_option,
+    bounded,
     command_parser,
-    design_for_plan,
     design_from,
     output_path,
     progress_wanted,
+    robot_from,
+    read_plan_folder,
     write_output,
 )
 
@@ -47,24 +50,24 @@ def parse_feedback(text: str):
     return kp, kd
 
 
-def _positive(args, option: str):
-    v = getattr(args, option.lstrip("-").replace("-", "_"))
-    if v is not None and v < 1:
-        raise InputError(f"{option} must be >= 1, got {v}")
-    return v
-
-
 def run_export(args) -> int:
     """``decoupled-rrr export-mjcf``."""
-    from ..files.atomic import atomic_write_text
+    from ..io.atomic import atomic_write_text
     from ..simulation import _mujoco, build_mjcf
 
+    robot = robot_from(args)
+    if robot is not None:
+        from .robot import run_export as robot_export
+
+        return robot_export(args, robot)
     out = output_path(args.output, folder=False, stdout=True)
     design = design_from(args)
+    if args.pose is not None and len(args.pose) != 3:
+        raise InputError(f"--pose takes 3 numbers X Y PHI for the paper's robot, got {len(args.pose)}")
     if args.pose is not None and not all(map(math.isfinite, args.pose)):
         raise InputError(f"--pose X Y PHI must be finite, got {' '.join(map(str, args.pose))}")
     if args.pose is not None:  # PHI has no unit on the command line: 90 is degrees typed where rad is read
-        from ..files.units import plausible_radians
+        from ..io.units import plausible_radians
 
         plausible_radians(args.pose[2], "--pose PHI")
     text = build_mjcf(design, args.pose, torque_limit=args.torque_limit, timestep=args.timestep)
@@ -78,20 +81,18 @@ def run_export(args) -> int:
 
 
 def simulation_output(args, plan_folder: Path) -> Path:
-    """The folder a simulation writes: ``--output DIR`` (an existing one only with ``--force``), else a new
+    """The folder a simulation writes: ``--output DIR`` (an existing one only with ``--force``, and
+    only a simulation folder: :func:`~decoupled_rrr.formats.folders.claim_folder`), else a new
     ``simulation/`` in the plan folder (``simulation-2/``, ... when taken): never an old run overwritten."""
-    if args.output is None:
-        from ..files.plans import new_simulation_folder
+    from ..formats.folders import FolderKind, claim_folder
+    from ..formats.plans import new_simulation_folder
 
+    if args.output is None:
         return new_simulation_folder(plan_folder)
-    out = output_path(args.output, folder=True)
+    out = claim_folder(output_path(args.output, folder=True), FolderKind.SIMULATION)
     if out.exists() and any(out.iterdir()) and not args.force:
         raise InputError(
             f"--output {out} exists and is not empty: give a new folder, or --force to replace it"
-        )
-    if out.exists() and any(out.iterdir()) and not (out / "simulation.csv").is_file():
-        raise InputError(
-            f"--output {out} is not a simulation folder (no simulation.csv); refusing to replace it"
         )
     return out
 
@@ -125,32 +126,36 @@ def lost_line(result) -> str:
 
 def run_simulate(args) -> int:
     """``decoupled-rrr simulate``."""
-    from ..files.plans import MAX_ROWS, read_plan, write_simulation
+    from ..formats.plans import write_simulation
     from ..simulation import simulate, simulation_summary
 
+    robot = robot_from(args)
+    if robot is not None:
+        from .robot import run_simulate as robot_simulate
+
+        return robot_simulate(args, robot)
+    if args.plan is None:
+        raise InputError("--plan DIR is required (or --robot FILE with --trajectory CSV)")
+    if args.trajectory is not None:
+        raise InputError(
+            "--trajectory CSV is for --robot FILE; the paper's robot simulates a plan folder (--plan DIR)"
+        )
     fb = None if args.feedback is None else parse_feedback(args.feedback)
-    max_rows, max_steps = _positive(args, "--max-rows"), _positive(args, "--max-steps")
     folder = Path(args.plan)
-    plan = read_plan(folder, max_rows=max_rows or MAX_ROWS)
     out = simulation_output(args, folder)
-    design = design_for_plan(args, plan)
+    plan = read_plan_folder(args, folder, max_rows=args.max_rows)
     result = simulate(
-        design,
-        plan.trajectory,
-        plan.tau,
+        plan,
         feedback=fb,
         torque_limit=args.torque_limit,
         dt=args.dt,
         progress=progress_wanted(args),
-        q_ref=plan.q,
-        qd_ref=plan.qd,
-        qdd_ref=plan.qdd,
         hold=args.hold,
-        max_steps=max_steps,
+        max_steps=args.max_steps,
     )
-    summary = dict(plan.summary)
-    summary["simulation"] = simulation_summary(result, plan.summary)
-    summary["simulation"]["design"] = design.source or "paper (Section 3.2)"
+    summary = plan.summary()
+    summary["simulation"] = simulation_summary(result, summary)
+    summary["simulation"]["design"] = plan.design.source or "paper (Section 3.2)"
     summary["simulation"]["plan"] = str(folder)
     summary["simulation"].setdefault("time_phi_error_exceeded", result.details.get("time_phi_error_exceeded"))
     write_simulation(out, result, summary)
@@ -165,35 +170,42 @@ def run_simulate(args) -> int:
 
 def add_parser(subparsers) -> None:
     """Register ``export-mjcf`` and ``simulate`` on the CLI's sub-parsers."""
-    from ..files.plans import MAX_ROWS
+    from ..formats.plans import MAX_ROWS
     from ..simulation.run import MAX_STEPS
-    from ..simulation.settings import DEFAULT_TIMESTEP, ControlHold
+    from ..simulation.settings import DEFAULT_TIMESTEP, MAX_TIMESTEP, ControlHold
+
+    step = bounded(float, above=0, maximum=MAX_TIMESTEP)
 
     p = command_parser(
         subparsers,
         "export-mjcf",
         description="Write the MJCF of a design, assembled at a pose, for use in MuJoCo (hinges about z; the "
-        "platform's hinge is relative to link 21, see decoupled_rrr.simulation).",
+        "platform's hinge is relative to link 21, see decoupled_rrr.simulation). With --robot FILE, any "
+        "robot from its file: its spanning tree, a connect per loop, a motor per actuated joint, its "
+        "gravity and friction (docs/robots.md).",
         examples="decoupled-rrr export-mjcf --output robot.xml\n"
-        "decoupled-rrr export-mjcf --pose -0.1 0.45 1.5708 --output - > robot.xml",
+        "decoupled-rrr export-mjcf --pose -0.1 0.45 1.5708 --output - > robot.xml\n"
+        "decoupled-rrr export-mjcf --robot examples/robots/scherbot.toml --output scherbot.xml",
     )
     p.add_argument("--design", metavar="FILE", help="design TOML (default: the paper's robot)")
+    add_robot_option(p)
     p.add_argument("--output", "-o", metavar="FILE", required=True, help=f"MJCF file to write; {STDOUT_HELP}")
     p.add_argument(
         "--pose",
-        nargs=3,
+        nargs="+",
         type=float,
-        metavar=("X", "Y", "PHI"),
+        metavar=("X Y", "PHI"),
         help="assembly pose: x and y of C in m, phi in rad, e.g. --pose -0.1 0.45 1.5708 or "
-        "--pose=-0.1,0.45,1.5708 (default: the paper's start pose)",
+        "--pose=-0.1,0.45,1.5708 (default: the paper's start pose); with --robot the file's task "
+        "coordinates, X Y (in m) for a five-bar, X Y PHI for a 3-DOF robot (default: its [home])",
     )
     p.add_argument("--torque-limit", type=float, metavar="N", help="actuator limit |tau| <= N, in N m")
     p.add_argument(
         "--timestep",
-        type=float,
+        type=step,
         default=DEFAULT_TIMESTEP,
         metavar="S",
-        help=f"MuJoCo time step in s (default {DEFAULT_TIMESTEP})",
+        help=f"MuJoCo time step in s, at most {MAX_TIMESTEP:g} (default {DEFAULT_TIMESTEP})",
     )
     p.set_defaults(func=run_export)
 
@@ -203,12 +215,24 @@ def add_parser(subparsers) -> None:
         description="Simulate a plan (folder written by `decoupled-rrr plan`) in MuJoCo and write the run's "
         "simulation.csv and summary.json into a new folder, by default DIR/simulation/ (DIR/simulation-2/, ... "
         "when taken; an old run is never overwritten). Exit codes: 0 tracked, 2 bad input, 3 the run lost the "
-        "plan (one line on stderr says when and which error exceeded what).",
+        "plan (one line on stderr says when and which error exceeded what). With --robot FILE "
+        "--trajectory CSV, any robot from its file along a task motion, into --output DIR.",
         examples="decoupled-rrr simulate --plan case2\n"
-        "decoupled-rrr simulate --plan case2 --feedback 200,10 --output case2/pd --force",
+        "decoupled-rrr simulate --plan case2 --feedback 200,10 --output case2/pd --force\n"
+        "decoupled-rrr simulate --robot examples/robots/scherbot.toml --trajectory "
+        "examples/robots/scherbot_circle.csv --feedback 200,5 --output run",
     )
     s.add_argument(
-        "--plan", metavar="DIR", required=True, help="plan folder with trajectory.csv and summary.json"
+        "--plan",
+        metavar="DIR",
+        help="plan folder with trajectory.csv and summary.json (required, unless --robot with --trajectory)",
+    )
+    add_robot_option(s)
+    s.add_argument(
+        "--trajectory",
+        metavar="FILE.csv",
+        help="with --robot: the task motion to follow (the columns of torques --robot); MuJoCo is driven "
+        "by the model's efforts at every RK4 stage, exit 3 if |P error| or |phi error| exceeds 1e-3 (m, rad)",
     )
     s.add_argument(
         "--output",
@@ -231,7 +255,10 @@ def add_parser(subparsers) -> None:
         help="design TOML (default: DIR/design.toml, the design the plan was made for)",
     )
     s.add_argument(
-        "--dt", type=float, metavar="S", help=f"MuJoCo time step in s (default {DEFAULT_TIMESTEP})"
+        "--dt",
+        type=step,
+        metavar="S",
+        help=f"MuJoCo time step in s, at most {MAX_TIMESTEP:g} (default {DEFAULT_TIMESTEP})",
     )
     s.add_argument(
         "--hold",
@@ -241,14 +268,14 @@ def add_parser(subparsers) -> None:
     )
     s.add_argument(
         "--max-steps",
-        type=int,
+        type=bounded(int, minimum=1),
         default=None,
         metavar="N",
         help=f"most MuJoCo steps (plan duration in s / dt; default {MAX_STEPS})",
     )
     s.add_argument(
         "--max-rows",
-        type=int,
+        type=bounded(int, minimum=1),
         default=None,
         metavar="N",
         help=f"most data lines read from DIR/trajectory.csv (default {MAX_ROWS})",

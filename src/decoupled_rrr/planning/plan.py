@@ -10,6 +10,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from .. import checks
 from ..design import PAPER_DESIGN, Design
 from ..display import html_table, numbers, short_repr
 from ..dynamics import InverseDynamics, inverse_dynamics
@@ -52,8 +53,9 @@ class Plan:
     ----------
     design : Design
     spec : MotionSpec
-    motion : Motion
-        Continuous laws (evaluate at any t).
+    motion : Motion or None
+        Continuous laws (evaluate at any t); None for a plan read back from its folder
+        (:func:`decoupled_rrr.formats.plans.read_plan`), which holds the samples, not the laws.
     trajectory : Trajectory
         The samples (uniform plus every singular instant).
     dynamics : InverseDynamics
@@ -91,7 +93,7 @@ class Plan:
 
     design: Design
     spec: MotionSpec
-    motion: Motion
+    motion: Motion | None
     trajectory: Trajectory
     dynamics: InverseDynamics
     singular_times: np.ndarray
@@ -364,6 +366,8 @@ def plan_motion(design: Design, spec: MotionSpec) -> Plan:
     >>> bool(np.all(np.isfinite(plan.dynamics.tau)))
     True
     """
+    checks.instance("design", design, Design)
+    checks.instance("spec", spec, MotionSpec)
     try:
         return _plan(design, spec)
     except InputError as exc:  # every refusal of a spec read from a file names the file
@@ -442,7 +446,7 @@ def plan_paper(
     ``Method.POLYNOMIAL`` is Case 1 (Eq. 8), ``Method.CROSSING`` Case 2 (Eq. 9, three segments of
     0.5 s), ``Method.OPTIMAL`` the same motion with optimised crossing instants and velocities.
     """
-    return plan_motion(design, MotionSpec(method=Method(method), samples=samples))
+    return plan_motion(design, MotionSpec(method=checks.choice("method", method, Method), samples=samples))
 
 
 def plan_turn(

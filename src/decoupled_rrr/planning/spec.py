@@ -10,6 +10,7 @@ import numpy as np
 
 from .. import checks
 from ..errors import InputError
+from ..io.toml_schema import Table, read_toml
 from .laws import PhiLaw, septic_law
 
 __all__ = ["Method", "Objective", "PathKind", "CPath", "MotionSpec", "load_spec", "MAX_SAMPLES"]
@@ -88,6 +89,8 @@ class CPath:
         pts = np.atleast_2d(np.asarray(self.points, dtype=float))
         if pts.ndim != 2 or pts.shape[1] != 2 or not np.isfinite(pts).all():
             raise InputError(f"path points must be finite [x, y] pairs (m), got {self.points!r}")
+        if not len(pts):
+            raise InputError("path points must hold at least one [x, y] point (m), got none")
         object.__setattr__(self, "points", pts)
         if np.abs(pts).max(initial=0.0) > MAX_LENGTH:
             raise InputError(f"path points must lie within {MAX_LENGTH:g} m of O1, got {self.points!r}")
@@ -397,12 +400,10 @@ def load_spec(path) -> MotionSpec:
     """Read a motion spec (TOML, ``examples/*.toml``) into a :class:`MotionSpec`.
 
     Every angle carries its unit in its key, degrees or radians (``start_deg`` or ``start_rad``,
-    ``arc_deg`` or ``arc_rad``: :meth:`~decoupled_rrr.files.toml_schema.Table.angle`); the spec holds
+    ``arc_deg`` or ``arc_rad``: :meth:`~decoupled_rrr.io.toml_schema.Table.angle`); the spec holds
     radians. Unknown keys or sections, an angle without its unit or given twice, wrong types and bad
     values raise :class:`InputError` naming the key and the file.
     """
-    from ..files.toml_schema import Table, read_toml
-
     root = Table(read_toml(path, "spec file"), file=path)
     phi, c, o, lim = (root.section(name) for name in ("phi", "crossing", "optimal", "limits"))
     kw = dict(

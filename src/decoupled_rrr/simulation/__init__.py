@@ -9,14 +9,17 @@ this project wrote. Three pieces:
   ``Plan`` or a plan folder read by ``read_plan`` (or ``design, trajectory, tau``); the
   :class:`SimulationResult` says in one line whether it ``tracked`` the plan (``outcome``);
 * :func:`kkt_torques` computes the torques implied by MuJoCo's own model (mass matrix, bias
-  forces, constraint Jacobian) by a KKT solve, to check :func:`~decoupled_rrr.dynamics.inverse_dynamics`.
+  forces, constraint Jacobian) by a KKT solve, to check :func:`~decoupled_rrr.dynamics.inverse_dynamics`;
+* any robot from its file (``docs/robots.md``): :func:`build_robot_mjcf` (:mod:`.mjcf_robot`),
+  :func:`robot_kkt_torques` (:mod:`.robot_kkt`) and :func:`simulate_robot` (:mod:`.robot_run`).
 
 Modules: :mod:`.settings` (constants, option enums, the lazy MuJoCo import), :mod:`.mjcf` (the
 model), :mod:`.kkt` (MuJoCo's Jacobians, the assembled state, the KKT torques), :mod:`.reference`
 (torque interpolation, joint reference, PD law), :mod:`.recording` (the step loop's recorder),
-:mod:`.engine` (the default run's control table and rollout), :mod:`.run` (:func:`simulate`), :mod:`.result` (:class:`SimulationResult`, flips, the verdict).
-Plan folders are read by :mod:`decoupled_rrr.files.plans`, ``simulation.csv`` is written by
-:mod:`decoupled_rrr.files.simulation_csv`; the commands ``export-mjcf`` and ``simulate`` are
+:mod:`.engine` (the default run's control table and rollout), :mod:`.run` (:func:`simulate`), :mod:`.result` (:class:`SimulationResult`, flips, the verdict),
+:mod:`.folder` (a simulation folder read back as its :class:`SimulationResult`).
+Plan folders are read by :mod:`decoupled_rrr.formats.plans`, ``simulation.csv`` is written by
+:mod:`decoupled_rrr.formats.simulation_csv`; the commands ``export-mjcf`` and ``simulate`` are
 :mod:`decoupled_rrr.cli.simulate`.
 
 The model
@@ -81,10 +84,14 @@ __getattr__, __dir__, __all__ = lazy_exports(
     {
         ".settings": "Integrator Interpolation ControlHold DEFAULT_TIMESTEP PHI_TOLERANCE CROSSING_WINDOW JOINTS ACTUATED INERTIA_EPS _mujoco",
         ".mjcf": "build_mjcf load_model",
+        ".mjcf_robot": "build_robot_mjcf load_robot_model mujoco_index MujocoIndex",
+        ".robot_kkt": "RobotKKT robot_kkt_torques robot_assembled_state robot_closure_errors",
+        ".robot_run": "simulate_robot RobotSimulation",
         ".kkt": "assembled_state closure_errors KKTTorques kkt_torques",
         ".result": "SimulationResult simulation_summary",
         ".run": "simulate",
-        "..files.plans": "PlanFiles read_plan",
-        "..files.simulation_csv": "write_simulation_csv",
+        ".folder": "read_simulation_folder simulated_plan",
+        "..formats.plans": "PlanFiles read_plan",
+        "..formats.simulation_csv": "write_simulation_csv",
     },
 )

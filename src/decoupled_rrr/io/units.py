@@ -5,8 +5,8 @@ SI with radians everywhere (the API, CSV, JSON). A CSV header carries its unit (
 the package writes has a ``"units"`` object mapping the dotted path of each numeric value to its
 unit (:func:`units_of`). :data:`CSV_COLUMNS` and :data:`JSON_KEYS` are the table that
 ``docs/conventions.md`` prints (:func:`markdown_table`; a test keeps the two equal), and
-:data:`ALIASES` maps the column names written before issue 16 (``q1``, ``tau1``, ``phi``) to
-today's, so that old files stay readable (:func:`canonical`).
+:data:`ALIASES` maps the column names written by earlier versions (``q1``, ``tau1``, ``phi``,
+``t_s``) to today's, so that old files stay readable (:func:`canonical`).
 
 Examples
 --------
@@ -50,7 +50,7 @@ class Quantity(NamedTuple):
     unit: str  # "1" for a dimensionless number, "" for a value that is not a number (text, true/false)
     meaning: str
     equation: str = ""
-    old: str = ""  # the column's name before issue 16 (read as an alias)
+    old: str = ""  # the column's older names, space-separated (read as aliases)
     files: str = ""
 
 
@@ -74,8 +74,44 @@ def _xyphi(order: str, linear: tuple[str, str], angular: tuple[str, str], meanin
     ]
 
 
+_ROBOT_CSV = "torques --robot, simulation.csv (--robot)"
+
+
+def _robot_columns() -> list[Quantity]:
+    """The columns a robot file names (``formats.robot_csv``): JOINT is an actuated joint's key in the
+    file (``q11_rad``, ``q11d_rad_s``); x, y, phi and their derivatives are the rows above."""
+    return [
+        Quantity(
+            "JOINT_{rad,m}",
+            "rad, m",
+            "an actuated joint of a robot file, named by its key, in the file's order (m: prismatic)",
+            "",
+            "",
+            _ROBOT_CSV,
+        ),
+        Quantity("JOINTd_{rad_s,m_s}", "rad/s, m/s", "its rate", "Eq. 7", "", "torques --robot"),
+        Quantity("JOINTdd_{rad_s2,m_s2}", "rad/s2, m/s2", "its acceleration", "Eq. 7", "", "torques --robot"),
+        Quantity(
+            "tau{i}_N",
+            "N",
+            "effort of actuator i of a robot file that is a prismatic joint (tau{i}_Nm: a revolute one)",
+            "Eq. 3",
+            "",
+            _ROBOT_CSV,
+        ),
+        Quantity(
+            "position_error_m",
+            "m",
+            "|P simulated - P planned|, the task point's distance to its plan",
+            "",
+            "",
+            "simulation.csv (--robot)",
+        ),
+    ]
+
+
 CSV_COLUMNS: tuple[Quantity, ...] = (
-    Quantity("time_s", "s", "time", "", "t", _BOTH),
+    Quantity("time_s", "s", "time", "", "t t_s", _BOTH),  # t_s: between issue 16 and f38ba50
     Quantity("x_m", "m", "x of C, the platform's point shared by legs 1 and 2", "", "x", _BOTH),
     Quantity("y_m", "m", "y of C", "", "y", _BOTH),
     Quantity("phi_rad", "rad", "platform angle phi (absolute, turns accumulate)", "", "phi", _BOTH),
@@ -133,6 +169,7 @@ CSV_COLUMNS: tuple[Quantity, ...] = (
         "crossable",
         _TRAJ,
     ),
+    *_robot_columns(),
     Quantity("phi_error_rad", "rad", "phi simulated - phi planned", "", "phi_error", _SIM),
     Quantity(
         "closure_error_m",
@@ -176,6 +213,17 @@ def _keys(files: str, rows) -> list[Quantity]:
 
 
 JSON_KEYS: tuple[Quantity, ...] = (
+    *_keys(
+        "every summary.json",
+        [
+            (
+                "kind",
+                "",
+                "what wrote the folder: plan, simulation, robustness, sweep or reproduce "
+                "(formats.folders.FolderKind)",
+            )
+        ],
+    ),
     *_keys(
         _PLAN,
         [
@@ -459,12 +507,55 @@ JSON_KEYS: tuple[Quantity, ...] = (
             ("results.*.*.peak_tau_max", "N m", "largest peak |tau| over the runs"),
         ],
     ),
+    *_keys(
+        "singularities --robot --json",
+        [
+            ("robot", "", "the robot's name"),
+            ("pose", "m, m, rad", "the task pose asked for: x, y (and phi for a 3-DOF robot)"),
+            ("working_mode", "", "the working mode of the inverse geometry"),
+            ("assembly_mode", "", "the named assembly mode the pose is in, or null"),
+            ("joints.*", "rad, m", "every tree joint's coordinate at the pose, by its key in the file"),
+            (
+                "type2",
+                "1",
+                "Type 2 indicator, |det Phi_p| over the product of its columns' norms (0: singular)",
+                "Eq. 5",
+            ),
+            ("type1", "1", "Type 1 indicator, the same of K (0: singular)"),
+            (
+                "uncontrollable_twist",
+                "m/rad, m/rad, 1",
+                "t_s = f_p v_p (v_p the unit kernel of Phi_p): the task twist that spans ker A",
+                "Eq. 5",
+            ),
+            ("loops", "", "the loops (their cut joints) concerned by the Type 2 singularity"),
+            ("legs", "", "the actuated joints concerned by the Type 1 singularity"),
+        ],
+    ),
+    *_keys(
+        "simulate --robot summary.json",
+        [
+            ("simulation.robot", "", "the robot's name"),
+            ("simulation.robot_file", "", "the robot file simulated"),
+            ("simulation.trajectory", "", "the trajectory CSV followed"),
+            ("simulation.peak_position_error", "m", "max |P simulated - P planned|"),
+            ("simulation.peak_angle_error", "rad", "max |phi simulated - phi planned| (3-DOF), or null"),
+            ("simulation.peak_tau", "N m", "max |tau_i| applied per actuator (N for a prismatic one)"),
+            ("simulation.tracked", "", "the run completed within the tolerance"),
+            (
+                "simulation.tolerance",
+                "m, rad",
+                "|P error| and |phi error| above which the run does not track",
+            ),
+        ],
+    ),
 )
 """Every JSON key of plan summaries, their simulation entry, ``singularities --json``, sweep and
 robustness summaries (``{a,b}`` in a name: either; ``*``: any one key)."""
 
-ALIASES: dict[str, str] = {q.old: q.name for q in CSV_COLUMNS if q.old and q.old != q.name}
-"""Old CSV column name -> today's (``q1`` -> ``q11_rad``, ``tau1`` -> ``tau1_Nm``)."""
+ALIASES: dict[str, str] = {o: q.name for q in CSV_COLUMNS for o in q.old.split() if o != q.name}
+"""Old CSV column name -> today's (``q1`` -> ``q11_rad``, ``tau1`` -> ``tau1_Nm``, ``t`` and ``t_s``
+-> ``time_s``)."""
 
 _SUFFIX_UNITS = (("_deg", "deg"), ("_rad", "rad"), ("_seconds", "s"), ("_hz", "Hz"), ("_Nm", "N m"))
 """A key ending so carries its unit in its name."""
@@ -587,9 +678,10 @@ def format_cell(v: float) -> str:
 
 def markdown_table() -> str:
     """The table of ``docs/conventions.md``: CSV columns, then JSON keys (quoted, as in ``"units"``)."""
-    head = "| name | unit | meaning | equation | before issue 16 | written in |\n|---|---|---|---|---|---|\n"
+    head = "| name | unit | meaning | equation | older names | written in |\n|---|---|---|---|---|---|\n"
     rows = [
-        f"| `{q.name}` | {q.unit or '–'} | {q.meaning} | {q.equation} | {f'`{q.old}`' if q.old else ''} | "
+        f"| `{q.name}` | {q.unit or '–'} | {q.meaning} | {q.equation} | "
+        f"{', '.join(f'`{o}`' for o in q.old.split())} | "
         f"{q.files} |"
         for q in CSV_COLUMNS
     ]
