@@ -306,10 +306,12 @@ def read_plan(folder, *, design: Design | None = None, max_rows: int = MAX_ROWS)
         ``trajectory.csv``: required time_s, x_m, y_m, phi_rad, their rates and accelerations,
         tau1_Nm..tau3_Nm; optional the jerks, q11_rad.., qd11_rad_s.., qdd11_rad_s2.., lam1_N_per_m..,
         sine, residual_Nm, crossable, the others the model's at the samples; the names written
-        before issue 16 are read as well, :data:`decoupled_rrr.io.units.ALIASES`), the crossings,
-        limits, optimiser and spin reports of ``summary.json``; ``motion`` is None (the folder holds
-        the samples, not the continuous laws). Its :meth:`~decoupled_rrr.planning.Plan.summary` is
-        the folder's (to the CSV's precision: each cell reads back as the float written).
+        before issue 16 are read as well, :data:`decoupled_rrr.io.units.ALIASES`), the peaks (of the
+        continuous motion: not the samples' maxima), crossings, limits, optimiser and spin reports of
+        ``summary.json`` (an unbounded actuator's peak, null there, the samples' largest finite
+        value); ``motion`` is None (the folder holds the samples, not the continuous laws). Its
+        :meth:`~decoupled_rrr.planning.Plan.summary` is the folder's (to the CSV's precision: each
+        cell reads back as the float written).
 
     Raises :class:`InputError` naming the file, the column, the line or the key, for a folder of
     another kind or a foreign one, and for samples the design cannot reach.
@@ -345,6 +347,10 @@ def read_plan(folder, *, design: Design | None = None, max_rows: int = MAX_ROWS)
     if not isinstance(entries, list):
         raise InputError(f"{where}: crossings must be a list, got {type(entries).__name__}")
     finite = np.all(np.isfinite(dyn.tau), axis=-1)
+    peak = np.max(np.abs(dyn.tau[finite]), axis=0) if finite.any() else np.full(3, np.inf)
+    written = summary.get("peak_tau")  # the continuous motion's peaks, not the samples' (issue 20)
+    if isinstance(written, list) and len(written) == 3:
+        peak = np.array([float(w) if checks.is_number(w) else p for p, w in zip(peak, written, strict=True)])
     residual = summary.get("max_condition_residual", 0.0)
     reports = {k: summary.get(k) or {} for k in ("optimiser", "limits", "spin")}
     if not all(isinstance(v, dict) for v in reports.values()):
@@ -358,7 +364,7 @@ def read_plan(folder, *, design: Design | None = None, max_rows: int = MAX_ROWS)
         singular_times=times,
         singular_phi=traj.x[idx, 2] if len(idx) else np.zeros(0),
         max_condition_residual=float(residual) if checks.is_number(residual) else 0.0,
-        peak_tau=np.max(np.abs(dyn.tau[finite]), axis=0) if finite.any() else np.full(3, np.inf),
+        peak_tau=peak,
         unbounded=bool(not finite.all()),
         planning_seconds=float(summary.get("planning_seconds") or 0.0),
         **reports,
