@@ -38,7 +38,7 @@ from ..dynamics import kernel_vector, type2_acceleration, type2_residual
 from ..errors import SingularityError
 from ..geometry import alignment_sines, assembly_modes, inverse_geometry
 from ..singularities import FIVEBAR_TOL
-from .crossings import sign_changes
+from .crossings import sign_changes, sine_contacts
 from .laws import Motion, PhiLaw
 from .spec import CPath, PathKind
 
@@ -57,6 +57,10 @@ __all__ = [
     "crossing_records",
     "SAME_INSTANT",
     "STOP_TOL",
+    "GRAZING_SINE",
+    "NEAR_SINE",
+    "grazing_sines",
+    "near_approaches",
 ]
 
 FIVE_BAR, LEG3 = "five-bar", "leg 3"
@@ -143,9 +147,9 @@ def fivebar_crossings(
         j = int(np.argmax(slow))
         C = today.evaluate(times[j])[0, 0]
         raise SingularityError(
-            f"the path of C stops on the five-bar's Type 2 singularity at t = {times[j]:.6g} s, C = ({C[0]:.6g}, "
-            f"{C[1]:.6g}) m (a vertex on the singularity curve): the higher-order crossing conditions a stop needs "
-            "are not planned; move the vertex off the curve"
+            f"the path of C stops on the five-bar's Type 2 singularity at t = {times[j]:.6g} s, C = "
+            f"({C[0]:.6g}, {C[1]:.6g}) m (a vertex on the singularity curve): the higher-order crossing "
+            "conditions a stop needs are not planned; move the vertex off the curve"
         )
     return FivebarCrossings(times, s, pieces, stops)
 
@@ -180,18 +184,19 @@ def check_stops(design: Design, path: CPath, stops, phi, turns: float) -> None:
         C = path.points[k]
         if turns != 0:
             raise SingularityError(
-                f"C stops on the five-bar's Type 2 singularity at t = {t:.6g} s, C = ({C[0]:.6g}, {C[1]:.6g}) m, while "
-                "phi turns: such a stop is planned only with phi at rest (turns = 0)"
+                f"C stops on the five-bar's Type 2 singularity at t = {t:.6g} s, C = ({C[0]:.6g}, "
+                f"{C[1]:.6g}) m, while phi turns: such a stop is planned only with phi at rest (turns = 0)"
             )
         e = stop_direction(design, np.array([C[0], C[1], phi]))
         for seg in (path.points[k] - path.points[k - 1], path.points[k + 1] - path.points[k]):
             sine = abs(e[0] * seg[1] - e[1] * seg[0]) / np.hypot(*seg)
             if sine > STOP_TOL:
                 raise SingularityError(
-                    f"C stops on the five-bar's Type 2 singularity at t = {t:.6g} s, C = ({C[0]:.6g}, {C[1]:.6g}) m, "
-                    f"arriving or leaving along ({seg[0] / np.hypot(*seg):.6g}, {seg[1] / np.hypot(*seg):.6g}): the "
-                    f"torque is unbounded there unless C moves along +-({e[0]:.9g}, {e[1]:.9g}) "
-                    f"(decoupled_rrr.planning.fivebar.stop_direction; |sin| = {sine:.2g} > {STOP_TOL:g})"
+                    f"C stops on the five-bar's Type 2 singularity at t = {t:.6g} s, C = ({C[0]:.6g}, "
+                    f"{C[1]:.6g}) m, arriving or leaving along ({seg[0] / np.hypot(*seg):.6g}, "
+                    f"{seg[1] / np.hypot(*seg):.6g}): the torque is unbounded there unless C moves along "
+                    f"+-({e[0]:.9g}, {e[1]:.9g}) (decoupled_rrr.planning.fivebar.stop_direction; |sin| = "
+                    f"{sine:.2g} > {STOP_TOL:g})"
                 )
 
 
@@ -209,14 +214,14 @@ def check_apart(fb: FivebarCrossings, times, leg3_times, duration: float) -> Non
         near = [v for v in np.asarray(leg3_times, dtype=float) if abs(v - t) < gap]
         if near:
             raise SingularityError(
-                f"the five-bar crossing at t = {t:.6g} s falls on leg 3's crossing at t = {near[0]:.6g} s (closer than "
-                f"{gap:.3g} s): both Type 2 conditions at one instant are not planned; change the [crossing] times, "
-                "the turns or the path's duration so that they part"
+                f"the five-bar crossing at t = {t:.6g} s falls on leg 3's crossing at t = {near[0]:.6g} s "
+                f"(closer than {gap:.3g} s): both Type 2 conditions at one instant are not planned; change "
+                "the [crossing] times, the turns or the path's duration so that they part"
             )
         if min(t - fb.pieces[j, 0], fb.pieces[j, 1] - t) < gap:
             raise SingularityError(
-                f"the five-bar crossing at t = {t:.6g} s is within {gap:.3g} s of a rest of C "
-                f"(t = {fb.pieces[j, 0]:.6g} or {fb.pieces[j, 1]:.6g} s)"
+                f"the five-bar crossing at t = {t:.6g} s is within {gap:.3g} s of a rest of C (t = "
+                f"{fb.pieces[j, 0]:.6g} or {fb.pieces[j, 1]:.6g} s)"
             )
 
 
@@ -336,3 +341,46 @@ def crossing_records(design: Design, motion: Motion, leg3_times, fivebar_times) 
         )
         for k in range(len(t))
     )
+
+
+GRAZING_SINE = 0.05
+"""sin of the angle between C's path and the five-bar's singularity curve below which a crossing is
+grazing (about 2.9 deg) and the plan warns (``errors.PlanWarning``): two such crossings close
+together (a path nearly tangent to the curve) make a torque that grows like 1/sin^2 of that angle.
+On the paper's robot a path through the top of the curve at 2.3 deg needs 17 (phi fixed) to 30
+(phi turning) times the torque of the same motion away from the curve, at 0.23 deg 1600 times."""
+
+NEAR_SINE = 1e-3
+"""|sin(A1C, A2C)| of a closest approach without crossing below which the plan warns (the torque
+there grows like 1/sin: on the paper's robot 9 times that of the same motion away from the curve at
+6e-4, 90 times at 6e-5); below ``FIVEBAR_TOL`` the path is refused (``crossings.check_path``)."""
+
+
+def grazing_sines(design: Design, path: CPath, times) -> np.ndarray:
+    """sin of the angle between C's path and the five-bar's singularity curve where C is at ``times``
+    (s, shape (m,)): |grad s . e| / |grad s|, s the five-bar sine (:func:`fivebar_sine`, its gradient
+    in C by central differences of 1e-7 m) and e the path's unit tangent; shape (m,)."""
+    times = np.atleast_1d(np.asarray(times, dtype=float))
+    s = path.arc_length(times)
+    C = path.geometry(times, s[:1])[0]
+    e = path.geometry(times, np.stack([s[0], np.ones_like(s[0])]))[1]
+    h = 1e-7
+    grad = np.stack(
+        [
+            (fivebar_sine(design, C + d) - fivebar_sine(design, C - d)) / (2 * h)
+            for d in (np.array([h, 0.0]), np.array([0.0, h]))
+        ],
+        -1,
+    )
+    return np.abs(np.einsum("ni,ni->n", grad, e)) / np.linalg.norm(grad, axis=-1)
+
+
+def near_approaches(design: Design, path: CPath, samples: int = 1001):
+    """The closest approaches of C's path (on its own law) to the five-bar's singularity that do not
+    cross it: their instants (s) and the five-bar sine there, shapes (j,) (``crossings.sine_contacts``)."""
+    if path.kind is PathKind.FIXED or len(path.points) == 1 and path.kind is PathKind.POLYLINE:
+        return np.zeros(0), np.zeros(0)
+    grid = path_grid(path, samples)
+    # the crossings' instants are not needed here: refined coarsely
+    c = sine_contacts(lambda t: fivebar_sine(design, path.evaluate(t)[0]), grid, near=NEAR_SINE, tol=grid[-1])
+    return c.near_times, c.near_values

@@ -6,7 +6,7 @@ import functools
 import math
 import time as _time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -15,24 +15,28 @@ from .. import checks
 from ..design import PAPER_DESIGN, Design
 from ..display import html_table, numbers, short_repr
 from ..dynamics import InverseDynamics, inverse_dynamics
-from ..errors import InputError, SingularityError, SingularityWarning, UnreachableError
+from ..errors import InputError, SingularityWarning, UnreachableError
 from ..singularities import orientation_singularities
 from ..trajectory import Trajectory
-from .crossings import (
-    check_path,
-    crossing_law,
-    find_crossings,
-    orientation_sine,
-    reference_crossings,
-    search_grid,
-)
+from .crossings import check_path, crossing_law, find_crossings, reference_crossings, search_grid
 from .fivebar import Crossing, check_apart, check_stops, crossing_records, fivebar_crossings, shape_path
 from .laws import TWO_PI, Motion, reference_motion
 from .optimise import check_segment_bounds, optimise_crossings
+from .peaks import Peaks, check_times, continuous_peaks
 from .poles import pole_coefficients, torque_line
 from .spec import CPath, Method, MotionSpec
 from .spin import period_spec, spin_crossings, spin_motion
 from .summary import PlanSummary
+from .verify import (
+    check_crossing_law,
+    check_ends,
+    check_optimised,
+    fivebar_off_knot_error,
+    off_knot_error,
+    snap_to_knots,
+    unbounded_error,
+    warn_near_tangent,
+)
 
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
@@ -66,8 +70,10 @@ class Plan:
     max_condition_residual : float
         max |t_s^T w_p| over every crossing, leg 3's (N m) and the five-bar's (N); 0 when there is none.
     peak_tau : ndarray, shape (3,)
-        max |tau_i| over the finite samples (N m): for an unbounded plan a value of the sample grid,
-        not a maximum (``summary()`` gives null; :attr:`pole_coefficients` says how tau grows).
+        max |tau_i| of the continuous motion (N m): over the samples and the extrema between them,
+        found on the plan's own laws and model whatever the sampling (:mod:`.peaks`). For an actuator
+        whose torque is unbounded, the largest finite value of the sample grid, not a maximum
+        (``summary()`` gives null; :attr:`pole_coefficients` says how tau grows).
     unbounded : bool
         True if tau is infinite at some singular instant (the condition fails there).
     planning_seconds : float
@@ -78,7 +84,8 @@ class Plan:
         (``crossing_plan_peak_tau``, on the optimiser's grid of every segment), the chosen crossing
         instants and velocity rates, the number of free parameters and of segments evaluated.
     limits : dict
-        Limits checked: {'tau_max': ..., 'tau_ok': ..., 'qd_max': ..., 'qd_ok': ...}.
+        Limits checked on the continuous motion, as :attr:`peak_tau`: {'tau_max': ..., 'tau_ok': ...,
+        'qd_max': ..., 'qd_peak': ... (max |qd_i|, rad/s), 'qd_ok': ...}.
     spin : dict
         For a spin (``spec.spin``): its ``period`` (s), ``periods``, ``mean_speed`` and ``end_speed``
         (rad/s), and with ``Method.OPTIMAL`` the optimiser's report on the period (``optimiser``
@@ -169,7 +176,7 @@ class Plan:
         if self.unbounded:
             rows += [
                 (f"c at t_s = {t:.4g} s", numbers(c, "N m s"))
-                for t, c in list(zip(self.pole_times, self.pole_coefficients))[:6]
+                for t, c in list(zip(self.pole_times, self.pole_coefficients, strict=True))[:6]
             ]
         rows += [
             (
@@ -220,63 +227,78 @@ def _sample_times(spec: MotionSpec, extra) -> np.ndarray:
     return np.union1d(uniform, extra)
 
 
-def _finish(design, spec, motion, t0, optimiser=None, spin=None) -> Plan:
-    if spin is None:
-        crossings = find_crossings(design, motion, search_grid(design, motion, spec.duration, spec.samples))
-    else:  # a spin repeats its first period exactly (C fixed): search it, then every period crosses there
-        grid = search_grid(design, motion, spin.period, period_spec(spec).samples)
-        crossings = spin_crossings(spin, find_crossings(design, motion, grid))
-    found = fivebar_crossings(design, motion.path, samples=spec.samples, law=True)
-    fivebar = np.union1d(found.times, found.stops)
-    t = _sample_times(spec, np.concatenate([crossings, fivebar]))
+def _model(design, motion: Motion, t, with_snap: bool):
+    """The plan's own evaluation of the model at times t (s, any order): the motion's samples and the
+    inverse dynamics, with the snap where C crosses the five-bar's singularity (its limit there needs
+    it; not at a rest, where the model's limit is 0: no motion, no load; fivebar.check_stops)."""
     traj = motion.evaluate(t)
+    snap = None
+    if with_snap:
+        snap = np.column_stack(
+            [motion.path.snap(t), motion.phi.poly(np.clip(t, motion.phi.knots[0], motion.phi.knots[-1]), 4)]
+        )
+        rest = (
+            ~np.any(traj.xd != 0, axis=1) & ~np.any(traj.xdd != 0, axis=1) & ~np.any(traj.xddd != 0, axis=1)
+        )
+        snap[rest] = 0.0
+    with warnings.catch_warnings():  # an unbounded plan is reported by the caller, as a plan or an error
+        warnings.simplefilter("ignore", SingularityWarning)
+        dyn = inverse_dynamics(design, traj.x, traj.xd, traj.xdd, xddd=traj.xddd, xdddd=snap)
+    return traj, dyn
+
+
+def _located(t, traj, call):
+    """``call()``, an :class:`UnreachableError` of sample k said at its time and angle."""
     try:
-        with warnings.catch_warnings():  # an unbounded plan is reported below, as a plan or an error
-            warnings.simplefilter("ignore", SingularityWarning)
-            # the snap lets the limit at a five-bar crossing resolve whatever else the batch holds
-            # (not at a rest, where the model's limit is 0: no motion, no load; fivebar.check_stops)
-            snap = (
-                None
-                if not len(fivebar)
-                else np.column_stack(
-                    [
-                        motion.path.snap(t),
-                        motion.phi.poly(np.clip(t, motion.phi.knots[0], motion.phi.knots[-1]), 4),
-                    ]
-                )
-            )
-            if snap is not None:
-                snap[
-                    ~np.any(traj.xd != 0, axis=1)
-                    & ~np.any(traj.xdd != 0, axis=1)
-                    & ~np.any(traj.xddd != 0, axis=1)
-                ] = 0.0
-            dyn = inverse_dynamics(design, traj.x, traj.xd, traj.xdd, xddd=traj.xddd, xdddd=snap)
+        return call()
     except UnreachableError as exc:
         k = exc.sample
         raise UnreachableError(
             f"the motion leaves the workspace of leg {exc.leg} at t = {t[k]:.6g} s "
-            f"(phi = {np.degrees(traj.x[k, 2]):.6g} deg): {exc}",
+            f"(phi = {np.degrees(traj(k)[2]):.6g} deg): {exc}",
             leg=exc.leg,
             sample=k,
         ) from None
+
+
+def _finish(design, spec, motion, t0, optimiser=None, spin=None, fivebar_knots=None) -> Plan:
+    """The plan of ``motion``: its crossings (on its knots: leg 3's at phi's, the five-bar's at
+    ``fivebar_knots``, s), samples, torques, the peaks of the continuous motion and the limits."""
+    if spin is None:
+        found = find_crossings(design, motion, search_grid(design, motion, spec.duration, spec.samples))
+    else:  # a spin repeats its first period exactly (C fixed): search it, then every period crosses there
+        grid = search_grid(design, motion, spin.period, period_spec(spec).samples)
+        found = spin_crossings(spin, find_crossings(design, motion, grid))
+    planned = spec.method is not Method.POLYNOMIAL
+    crossings, at = snap_to_knots(found, motion.phi.knots, spec.duration, motion.phi)
+    if planned and not at.all():
+        raise off_knot_error(spec, motion, float(crossings[np.argmin(at)]))
+    found5 = fivebar_crossings(design, motion.path, samples=spec.samples, law=True)
+    times5 = found5.times
+    if fivebar_knots is not None and len(times5):
+        times5, at5 = snap_to_knots(times5, fivebar_knots, spec.duration)
+        if planned and not at5.all():
+            raise fivebar_off_knot_error(spec, motion, float(times5[np.argmin(at5)]), fivebar_knots)
+    fivebar = np.union1d(times5, found5.stops)
+    with_snap = bool(len(fivebar))
+    t = _sample_times(spec, np.concatenate([crossings, fivebar]))
+    traj, dyn = _located(t, lambda k: motion.pose(t[k])[0], lambda: _model(design, motion, t, with_snap))
     idx = np.searchsorted(t, crossings)
     records = crossing_records(design, motion, crossings, fivebar)
     res = np.abs([c.residual for c in records])
     finite = np.all(np.isfinite(dyn.tau), axis=-1)
-    if spec.method is not Method.POLYNOMIAL and not finite.all():
-        raise _unbounded(spec, motion, traj, dyn, finite)
-    peak = np.max(np.abs(dyn.tau[finite]), axis=0) if finite.any() else np.full(3, np.inf)
+    if planned and not finite.all():
+        raise unbounded_error(spec, motion, traj, dyn, finite)
+    peaks = _peaks(design, spec, motion, spin, t, dyn, with_snap)
     limits: dict[str, Any] = {}
     if spec.tau_max is not None:
         limits["tau_max"] = list(spec.tau_max)
-        limits["tau_ok"] = bool(np.all(peak <= np.asarray(spec.tau_max)) and finite.all())
+        limits["tau_ok"] = bool(np.all(peaks.tau <= np.asarray(spec.tau_max)) and finite.all())
     if spec.qd_max is not None:
-        qd_peak = np.max(np.abs(dyn.qd), axis=0)
         limits["qd_max"] = list(spec.qd_max)
-        limits["qd_peak"] = qd_peak.tolist()
-        limits["qd_ok"] = bool(np.all(qd_peak <= np.asarray(spec.qd_max)))
-    return Plan(
+        limits["qd_peak"] = peaks.qd.tolist()
+        limits["qd_ok"] = bool(np.all(peaks.qd <= np.asarray(spec.qd_max)))
+    plan = Plan(
         design=design,
         spec=spec,
         motion=motion,
@@ -285,7 +307,7 @@ def _finish(design, spec, motion, t0, optimiser=None, spin=None) -> Plan:
         singular_times=crossings,
         singular_phi=traj.x[idx, 2] if len(idx) else np.zeros(0),
         max_condition_residual=float(res.max()) if len(res) else 0.0,
-        peak_tau=peak,
+        peak_tau=peaks.tau,
         unbounded=bool(not finite.all()),
         planning_seconds=_time.perf_counter() - t0,
         optimiser=optimiser or {},
@@ -293,56 +315,38 @@ def _finish(design, spec, motion, t0, optimiser=None, spin=None) -> Plan:
         spin={} if spin is None else spin.info,
         crossings=records,
     )
+    if spec.tau_max is None or not limits["tau_ok"]:
+        warn_near_tangent(design, spec, motion, records, peaks)
+    return plan
 
 
-def _unbounded(spec, motion, traj, dyn, finite) -> SingularityError:
-    """The error for a crossing or optimal plan with infinite torque: where, and which condition."""
-    k = int(np.argmax(~finite))
-    t, phi = traj.time[k], traj.x[k, 2]
-    knots = motion.phi.knots[1:-1]
-    if abs(dyn.fivebar_sine[k]) < abs(dyn.sine[k]):
-        why = (
-            f"C meets the five-bar's Type 2 singularity (A1, C, A2 aligned) at C = ({traj.x[k, 0]:.6g}, "
-            f"{traj.x[k, 1]:.6g}) m and its finite limit there is not resolved"
-        )
-    elif not len(knots) or np.min(np.abs(knots - t)) > 1e-9:
-        why = (
-            "phi meets an orientation singularity away from the planned crossing instants "
-            f"(knots at t = {', '.join(f'{v:.4g}' for v in knots) or 'none'} s)"
-        )
-    else:
-        j = int(np.argmin(np.abs(knots - t)))
-        why = (
-            f"crossing {j + 1} of {len(knots)} violates t_s^T w_p = 0 (Eq. 5): residual "
-            f"{dyn.residual[k]:.4g} N m"
-        )
-    hint = (
-        '; the optimal method (method = "optimal") may find a bounded plan'
-        if spec.method is Method.CROSSING
-        else ""
+def _peaks(design, spec, motion, spin, t, dyn, with_snap) -> Peaks:
+    """The peaks of |tau| and |qd| of the continuous motion (:mod:`.peaks`): the plan's samples ``t``
+    with the check grid (a spin's first period: every period repeats it), refined between them."""
+    until = spec.duration if spin is None else spin.period
+    samples = spec.samples if spin is None else period_spec(spec).samples
+    extra = np.setdiff1d(check_times(design, motion, spec.duration, samples, until=until), t)
+    _, more = _located(
+        extra, lambda k: motion.pose(extra[k])[0], lambda: _model(design, motion, extra, with_snap)
     )
-    return SingularityError(
-        f"the {spec.method.value} plan is unbounded: tau is infinite at t = {t:.6g} s (phi = {np.degrees(phi):.6g} deg): "
-        f"{why}{hint}"
-    )
+    every = np.concatenate([t, extra])
+    order = np.argsort(every, kind="stable")
+    tau = np.concatenate([dyn.tau, more.tau])[order]
+    qd = np.concatenate([dyn.qd, more.qd])[order]
+    bounded = np.all(np.isfinite(tau), axis=0)
 
+    def evaluate(times):  # at any times: the model runs on them sorted, once each
+        u, back = np.unique(times, return_inverse=True)
+        d = _model(design, motion, u, with_snap)[1]
+        return d.tau[back], d.qd[back]
 
-def _check_ends(design: Design, motion: Motion) -> None:
-    """Refuse a motion that starts or ends exactly on an orientation singularity (a rest there
-    needs the higher-order crossing conditions, which these methods do not plan)."""
-    for name, t in (("starts", motion.phi.knots[0]), ("ends", motion.phi.knots[-1])):
-        x = motion.pose(t)[0]
-        s = float(orientation_sine(design, x))
-        if abs(s) < SINGULAR_END_SINE:
-            raise SingularityError(
-                f"the motion {name} on an orientation singularity (phi = {np.degrees(x[2]):.6g} deg at C = "
-                f"({x[0]:.6g}, {x[1]:.6g}) m, |sin| = {abs(s):.2g}); start and end at least "
-                f"{np.degrees(SINGULAR_END_SINE):.2g} deg away from it"
-            )
-
-
-SINGULAR_END_SINE = 1e-4
-"""|orientation sine| below which a motion's start or end counts as on the singularity."""
+    peaks = continuous_peaks(every[order], tau, qd, evaluate, bounded=bounded, until=until)
+    if bounded.all():
+        return peaks
+    # an actuator with a pole has no peak: its value of the plan's sample grid (Plan.peak_tau)
+    sampled = np.where(np.isfinite(dyn.tau), np.abs(dyn.tau), -np.inf).max(axis=0, initial=-np.inf)
+    sampled = np.where(np.isfinite(sampled), sampled, np.inf)
+    return replace(peaks, tau=np.where(bounded, peaks.tau, sampled))
 
 
 def plan_motion(design: Design, spec: MotionSpec) -> Plan:
@@ -350,11 +354,15 @@ def plan_motion(design: Design, spec: MotionSpec) -> Plan:
 
     Raises :class:`UnreachableError` or :class:`SingularityError` (saying where) if the path of C
     leaves the workspace, meets a Type 1 singularity, touches the five-bar's singularity without
-    crossing it or stops on it, or the platform cannot turn where it must. Where C's path crosses
-    the five-bar's singularity the crossing and optimal methods shape C's law there
-    (:mod:`.fivebar`); a five-bar crossing at the instant of a leg-3 crossing is refused; the crossing and optimal methods never return an unbounded plan (they raise
-    :class:`SingularityError` saying which crossing and which condition); bounds that cannot be
-    met raise :class:`InputError` before any work.
+    crossing it (or crosses it twice as good as touching it) or stops on it, or the platform cannot
+    turn where it must. Where C's path crosses the five-bar's singularity the crossing and optimal
+    methods shape C's law there (:mod:`.fivebar`); a five-bar crossing at the instant of a leg-3
+    crossing is refused; the crossing and optimal methods never return an unbounded plan (they raise
+    :class:`SingularityError` saying which crossing and which condition, and naming the spec's key
+    that makes it so: :mod:`.verify`); bounds that cannot be met raise :class:`InputError` before
+    any work. The plan's peaks and ``[limits]`` are of the continuous motion (:mod:`.peaks`). A path
+    nearly tangent to the five-bar's singularity curve warns (:class:`~decoupled_rrr.errors.PlanWarning`)
+    unless ``tau_max`` holds.
 
     Examples
     --------
@@ -366,25 +374,45 @@ def plan_motion(design: Design, spec: MotionSpec) -> Plan:
     """
     checks.instance("design", design, Design)
     checks.instance("spec", spec, MotionSpec)
+    try:
+        return _plan(design, spec)
+    except InputError as exc:  # every refusal of a spec read from a file names the file
+        if spec.source is None or str(exc).startswith(f"{spec.source}:"):
+            raise
+        located = type(exc).__new__(type(exc))  # the same error (its leg, its sample), located
+        located.__dict__.update(exc.__dict__)
+        located.args = (spec.located(str(exc)), *exc.args[1:])
+        raise located.with_traceback(exc.__traceback__) from None
+
+
+def _plan(design: Design, spec: MotionSpec) -> Plan:
+    """:func:`plan_motion`'s work."""
     t0 = _time.perf_counter()
     t_check = np.linspace(0.0, spec.duration, max(spec.samples, 1001))
     check_path(design, spec, t_check)
     if spec.spin:
-        _check_ends(design, reference_motion(period_spec(spec)))
+        check_ends(design, reference_motion(period_spec(spec)))
         spin = spin_motion(design, spec)
+        if spec.method is Method.CROSSING:
+            build = lambda s: spin_motion(design, s).motion  # noqa: E731
+            check_crossing_law(design, spec, spin.motion, build, spin.period)
+        elif spec.method is Method.OPTIMAL:
+            check_optimised(spec, spin.motion, spin.period)
         return _finish(design, spec, spin.motion, t0, spin.info.get("optimiser"), spin)
     if spec.method is Method.POLYNOMIAL:
         return _finish(design, spec, reference_motion(spec), t0)
     ref = reference_motion(spec)
-    _check_ends(design, ref)
+    check_ends(design, ref)
     cross = reference_crossings(design, spec, search_grid(design, ref, spec.duration, spec.samples))
     n = len(cross.times)
     if spec.crossing_times is not None:
         times = np.asarray(spec.crossing_times, dtype=float)
         if len(times) != n or np.any(np.diff(np.concatenate([[0], times, [spec.duration]])) <= 0):
             raise InputError(
-                f"crossing_times must be {n} increasing instants inside (0, {spec.duration}) s "
-                f"(the motion crosses {n} singularities), got {list(times)}"
+                spec.located(
+                    f"{spec.key('crossing_times')} must be {n} increasing instants inside (0, "
+                    f"{spec.duration:g}) s (the motion crosses {n} singularities), got {list(times)}"
+                )
             )
     else:
         times = spec.duration * np.arange(1, n + 1) / (n + 1)
@@ -393,15 +421,19 @@ def plan_motion(design: Design, spec: MotionSpec) -> Plan:
     if spec.method is Method.CROSSING:
         check_apart(fb, fb.times, times, spec.duration)
         motion = crossing_law(design, spec, cross, times)
-        return _finish(design, spec, _shaped(design, spec, fb, motion, times), t0)
+        build = lambda s: crossing_law(design, s, cross, times)  # noqa: E731
+        check_crossing_law(design, spec, motion, build, spec.duration)
+        return _finish(design, spec, _shaped(design, spec, fb, motion, times), t0, fivebar_knots=fb.times)
     if n == 0 and not len(fb):
         return _finish(design, spec, reference_motion(spec), t0)
     check_segment_bounds(spec, n)
     times, rates, _, info = optimise_crossings(design, spec, cross, times, fivebar=fb)
     motion = crossing_law(design, spec, cross, times, rates)
+    check_optimised(spec, motion, spec.duration)
     if len(fb):
         check_apart(fb, info["fivebar_times"], times, spec.duration)
         motion = _shaped(design, spec, fb, motion, times, info["fivebar_times"], info["fivebar_speeds"])
+        return _finish(design, spec, motion, t0, info, fivebar_knots=info["fivebar_times"])
     return _finish(design, spec, motion, t0, info)
 
 
