@@ -22,7 +22,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE
-from decoupled_rrr.figures.drawing import draw_robot, draw_rotation_region, tidy_labels
+from decoupled_rrr.figures.drawing import draw_robot, tidy_labels
+from decoupled_rrr.figures.rotation_region import draw_rotation_region
 from decoupled_rrr.singularities import full_rotation_region, orientation_singularities
 
 HERE = Path(__file__).resolve().parent

@@ -264,12 +264,15 @@ def test_design_template_round_trips_and_comments_every_field(tmp_path):
 
 # ---- 6. show DIR ----------------------------------------------------------------------------------
 def test_show_plots_a_plan_folder_and_a_simulation_folder(tmp_path, plan_dir):
-    from decoupled_rrr.figures.plots import find_lines, plan_figure
+    from decoupled_rrr.figures.plots import plan_figure
+    from decoupled_rrr.figures.style import find_lines
     from decoupled_rrr.figures.tracking import tracking_error_figure
     from decoupled_rrr.formats.plans import read_plan
     from decoupled_rrr.simulation.folder import read_simulation_folder, simulated_plan
 
-    def simulation_figure(folder):  # what show draws of a simulation folder, from the typed objects (issue 21)
+    def simulation_figure(
+        folder,
+    ):  # what show draws of a simulation folder, from the typed objects (issue 21)
         return tracking_error_figure([("run", simulated_plan(folder), read_simulation_folder(folder))])
 
     P = tmp_path / "P"

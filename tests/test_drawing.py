@@ -14,7 +14,8 @@ from matplotlib.figure import Figure  # noqa: E402
 
 from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE  # noqa: E402
 from decoupled_rrr.errors import UnreachableError  # noqa: E402
-from decoupled_rrr.figures.drawing import REGION_COLORS, draw_robot, draw_rotation_region  # noqa: E402
+from decoupled_rrr.figures.drawing import draw_robot  # noqa: E402
+from decoupled_rrr.figures.rotation_region import REGION_COLORS, draw_rotation_region  # noqa: E402
 from decoupled_rrr.geometry import inverse_geometry  # noqa: E402
 from decoupled_rrr.singularities import full_rotation_region  # noqa: E402
 

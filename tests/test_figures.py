@@ -15,7 +15,7 @@ import pytest
 pytest.importorskip("matplotlib")
 
 from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE  # noqa: E402
-from decoupled_rrr.figures import plots, tracking  # noqa: E402
+from decoupled_rrr.figures import plots, style, tracking  # noqa: E402
 from decoupled_rrr.figures.drawing import draw_robot, tidy_labels  # noqa: E402
 from decoupled_rrr.figures.labels import box_hits_segment, overlapping, renderer  # noqa: E402
 from decoupled_rrr.figures.svg import inline_svg  # noqa: E402
@@ -82,7 +82,7 @@ def test_fig2b_names_the_crossings_and_gives_the_peaks(plans):
     fig = plots.torque_figure(c2)
     t, tau = c2.trajectory.time, c2.dynamics.tau
     for i in range(3):
-        ax = plots.find_line(fig, f"tau{i + 1}").axes
+        ax = style.find_line(fig, f"tau{i + 1}").axes
         names = sorted(x.get_text() for x in ax.texts if x.get_gid() == "singular label")
         assert names == ["$\\phi_{s1}$", "$\\phi_{s2}$"]
         (dot,) = [ln for ln in ax.get_lines() if ln.get_gid() == "peak"]
@@ -112,9 +112,9 @@ def test_fig3a_legend_names_the_cases_and_marks_case1_crossings(plans):
     assert "Case 1 (Eq. 8)" in labels and "Case 2 (Eq. 9)" in labels
     assert not any(s in " ".join(labels) for s in ("polynomial", "crossing"))  # the method names are gone
     assert "singular instant, Case 1 (Eq. 8)" in labels and "singular instant, Case 2 (Eq. 9)" in labels
-    ref = plots.find_lines(fig, "singular_reference")
+    ref = style.find_lines(fig, "singular_reference")
     np.testing.assert_allclose(sorted(ln.get_xdata()[0] for ln in ref), np.sort(c1.singular_times))
-    (pts,) = plots.find_lines(fig, "singular_point_reference")
+    (pts,) = style.find_lines(fig, "singular_point_reference")
     np.testing.assert_allclose(pts.get_xdata(), c1.singular_times)
     np.testing.assert_allclose(
         np.mod(pts.get_ydata(), 360), np.mod(np.degrees(c1.singular_phi), 360), atol=0.05
@@ -126,13 +126,13 @@ def test_fig3b_labels_the_q13_turning_points_with_their_values(plans):
     c1, c2 = plans["case1"], plans["case2"]
     fig = plots.q13_figure(c2, reference=c1)
     s = orientation_singularities(PAPER_DESIGN, C)
-    labels = plots.find_texts(fig, "q13 value")
+    labels = style.find_texts(fig, "q13 value")
     assert len(labels) == 2
     text = " ".join(t.get_text() for t in labels)
     for q in np.degrees(s.q13):  # -91.17 deg = 268.8 deg, -32.21 deg = 327.8 deg: the paper's 269 / 328
         assert f"{q:.2f}°" in text and f"{np.mod(q, 360):.1f}°" in text
     assert "268.8°" in text and "327.8°" in text
-    (dots,) = plots.find_lines(fig, "singular_point")
+    (dots,) = style.find_lines(fig, "singular_point")
     for t, x, y in zip(labels, dots.get_xdata(), dots.get_ydata()):  # each label next to its own dot
         other = [(a, b) for a, b in zip(dots.get_xdata(), dots.get_ydata()) if (a, b) != (x, y)]
         r = renderer(fig)
@@ -217,7 +217,7 @@ def test_singular_robot_marks_the_alignment(k):
     s = orientation_singularities(PAPER_DESIGN, C)
     pose = np.array([*C, s.phi[k]])
     fig = plots.robot_figure(PAPER_DESIGN, pose, title="singular", singular=True)
-    (line,) = plots.find_lines(fig, "alignment")
+    (line,) = style.find_lines(fig, "alignment")
     j = inverse_geometry(PAPER_DESIGN, pose)
     A3, Cp, B3 = j.A[2], j.B[0], j.B[2]
     xy = line.get_xydata()
@@ -226,10 +226,10 @@ def test_singular_robot_marks_the_alignment(k):
         v = p - xy[0]
         assert abs(v[0] * d[1] - v[1] * d[0]) < 1e-9
         assert 0 < np.dot(v, d) < np.hypot(*(xy[1] - xy[0]))
-    (text,) = plots.find_texts(fig, "label aligned")
+    (text,) = style.find_texts(fig, "label aligned")
     assert "aligned" in text.get_text()
     start = plots.robot_figure(PAPER_DESIGN, PAPER_START_POSE, title="start")
-    assert plots.find_lines(start, "alignment") == []
+    assert style.find_lines(start, "alignment") == []
 
 
 def test_tidy_labels_over_a_whole_turn():
@@ -282,24 +282,24 @@ def test_simulation_figures_show_each_run_against_its_plan(plans):
     fig = tracking.simulation_phi_figure(runs)
     for k, (_, plan, res) in enumerate(runs):
         np.testing.assert_allclose(
-            plots.find_line(fig, f"phi_plan_{k}").get_ydata(), np.degrees(plan.trajectory.x[:, 2])
+            style.find_line(fig, f"phi_plan_{k}").get_ydata(), np.degrees(plan.trajectory.x[:, 2])
         )
-        sim = plots.find_line(fig, f"phi_sim_{k}")
+        sim = style.find_line(fig, f"phi_sim_{k}")
         assert len(sim.get_xdata()) <= 700  # thinned
         np.testing.assert_allclose(sim.get_ydata(), np.interp(sim.get_xdata(), res.time, np.degrees(res.phi)))
-        marks = plots.find_lines(fig, f"crossing_plan_{k}")
+        marks = style.find_lines(fig, f"crossing_plan_{k}")
         np.testing.assert_allclose(sorted(m.get_xdata()[0] for m in marks), plan.singular_times)
-    assert plots.find_lines(fig, "lost_0") == []
-    (lost,) = plots.find_lines(fig, "lost_1")  # Case 1's loss is marked where it happens
+    assert style.find_lines(fig, "lost_0") == []
+    (lost,) = style.find_lines(fig, "lost_1")  # Case 1's loss is marked where it happens
     assert lost.get_xdata()[0] == pytest.approx(0.4526)
     assert "lost the motion" in fig.axes[1].get_title() and "crossed as planned" in fig.axes[0].get_title()
     _no_overlap(fig)
     fig = tracking.tracking_error_figure(runs)
-    e = plots.find_line(fig, "phi_error_1").get_ydata()
+    e = style.find_line(fig, "phi_error_1").get_ydata()
     assert e.max() > 100 * np.degrees(0.05)  # the loss, on a log axis
-    (tol,) = plots.find_lines(fig, "tolerance")
+    (tol,) = style.find_lines(fig, "tolerance")
     assert tol.get_ydata()[0] == pytest.approx(np.degrees(0.05))
-    assert len(plots.find_lines(fig, "crossing")) == 2 * len(plans["case2"].singular_times)
+    assert len(style.find_lines(fig, "crossing")) == 2 * len(plans["case2"].singular_times)
     assert all(ax.get_yscale() == "log" for ax in fig.axes)
     assert "m)" in fig.axes[1].get_ylabel() and "deg" in fig.axes[0].get_ylabel()
     _no_overlap(fig)

@@ -26,6 +26,7 @@ from decoupled_rrr import report
 from decoupled_rrr.design import PAPER_DESIGN, save_design
 from decoupled_rrr.errors import InputError
 from decoupled_rrr.figures import plots as plotting
+from decoupled_rrr.figures import style
 from decoupled_rrr.planning import Method, plan_paper
 from decoupled_rrr.singularities import orientation_singularities
 
@@ -83,10 +84,10 @@ def test_torque_figure_plots_the_plans_torques(plans, case):
     plan = plans[case]
     fig = plotting.torque_figure(plan)
     for i in range(3):
-        line = plotting.find_line(fig, f"tau{i + 1}")
+        line = style.find_line(fig, f"tau{i + 1}")
         assert np.array_equal(line.get_xdata(), plan.trajectory.time)
         assert np.array_equal(line.get_ydata(), plan.dynamics.tau[:, i])  # inf at Case 1's singular samples
-    singular = plotting.find_lines(fig, "singular")
+    singular = style.find_lines(fig, "singular")
     assert len(singular) == 3 * len(plan.singular_times) == 6
     xs = sorted({float(ln.get_xdata()[0]) for ln in singular})
     np.testing.assert_array_equal(xs, np.sort(plan.singular_times))
@@ -94,38 +95,36 @@ def test_torque_figure_plots_the_plans_torques(plans, case):
 
 def test_fig2a_is_unbounded_and_clipped_fig2b_is_finite(plans):
     c1, c2 = plans["case1"], plans["case2"]
-    tau3 = plotting.find_line(plotting.torque_figure(c1), "tau3").get_ydata()
+    tau3 = style.find_line(plotting.torque_figure(c1), "tau3").get_ydata()
     assert np.isinf(tau3).sum() == len(c1.singular_times)
-    ax = plotting.find_line(plotting.torque_figure(c1), "tau3").axes
+    ax = style.find_line(plotting.torque_figure(c1), "tau3").axes
     lo, hi = ax.get_ylim()
     assert np.isfinite([lo, hi]).all() and hi < np.nanmax(
         np.abs(tau3[np.isfinite(tau3)])
     )  # clipped, spikes leave the axes
-    tau3b = plotting.find_line(plotting.torque_figure(c2), "tau3").get_ydata()
+    tau3b = style.find_line(plotting.torque_figure(c2), "tau3").get_ydata()
     assert np.all(np.isfinite(tau3b))
-    ax = plotting.find_line(plotting.torque_figure(c2), "tau3").axes
+    ax = style.find_line(plotting.torque_figure(c2), "tau3").axes
     assert ax.get_ylim()[1] >= tau3b.max() and ax.get_ylim()[0] <= tau3b.min()  # nothing of Case 2 hidden
 
 
 def test_phi_and_q13_figures_plot_the_plan(plans):
     c1, c2 = plans["case1"], plans["case2"]
     fig = plotting.phi_figure(c2, reference=c1)
+    np.testing.assert_array_equal(style.find_line(fig, "phi").get_ydata(), np.degrees(c2.trajectory.x[:, 2]))
     np.testing.assert_array_equal(
-        plotting.find_line(fig, "phi").get_ydata(), np.degrees(c2.trajectory.x[:, 2])
+        style.find_line(fig, "phi_reference").get_ydata(), np.degrees(c1.trajectory.x[:, 2])
     )
-    np.testing.assert_array_equal(
-        plotting.find_line(fig, "phi_reference").get_ydata(), np.degrees(c1.trajectory.x[:, 2])
-    )
-    marks = plotting.find_lines(fig, "singular_phi")
+    marks = style.find_lines(fig, "singular_phi")
     np.testing.assert_allclose([m.get_ydata()[0] for m in marks], np.degrees(c2.singular_phi))
     # phi runs from 90 to 450 deg and the singular angles are the model's
-    y = plotting.find_line(fig, "phi").get_ydata()
+    y = style.find_line(fig, "phi").get_ydata()
     assert y[0] == pytest.approx(90.0) and y[-1] == pytest.approx(450.0)
     s = np.degrees(orientation_singularities(PAPER_DESIGN, (-0.1, 0.45)).phi)
     np.testing.assert_allclose(np.sort(np.mod(np.degrees(c2.singular_phi), 360)), s, atol=1e-9)
 
     fig = plotting.q13_figure(c2, reference=c1)
-    q = plotting.find_line(fig, "q13").get_ydata()
+    q = style.find_line(fig, "q13").get_ydata()
     np.testing.assert_array_equal(q, np.degrees(np.unwrap(c2.dynamics.q[:, 2])))
     # Fig. 3b: q13 oscillates, its extremes are at the singular instants
     k = np.searchsorted(c2.trajectory.time, c2.singular_times)
@@ -137,10 +136,10 @@ def test_comparison_figure_plots_both_plans(plans):
     fig = plotting.torque_comparison_figure([c2, opt])
     for i in range(3):
         np.testing.assert_array_equal(
-            plotting.find_line(fig, f"tau{i + 1}_0").get_ydata(), c2.dynamics.tau[:, i]
+            style.find_line(fig, f"tau{i + 1}_0").get_ydata(), c2.dynamics.tau[:, i]
         )
         np.testing.assert_array_equal(
-            plotting.find_line(fig, f"tau{i + 1}_1").get_ydata(), opt.dynamics.tau[:, i]
+            style.find_line(fig, f"tau{i + 1}_1").get_ydata(), opt.dynamics.tau[:, i]
         )
 
 
@@ -151,7 +150,7 @@ def test_robot_figure_draws_the_pose():
     pose = np.array([-0.1, 0.45, phi_s])
     fig = plotting.robot_figure(PAPER_DESIGN, pose, title="singular")
     j = inverse_geometry(PAPER_DESIGN, pose)
-    plat = plotting.find_line(fig, "platform").get_xydata()
+    plat = style.find_line(fig, "platform").get_xydata()
     np.testing.assert_allclose(plat, [j.B[0], j.B[2]])
     # singular: C, B3 and A3 aligned
     e, u = j.B[2] - j.B[0], j.B[2] - j.A[2]

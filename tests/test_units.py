@@ -17,8 +17,6 @@ from test_trust_cli import ROOT, cli, one_line
 
 from decoupled_rrr.design import PAPER_DESIGN
 from decoupled_rrr.errors import InputError
-from decoupled_rrr.io import units
-from decoupled_rrr.io.json_io import json_ready
 from decoupled_rrr.formats.plans import read_plan, write_plan
 from decoupled_rrr.formats.simulation_csv import SIMULATION_COLUMNS
 from decoupled_rrr.formats.trajectory_csv import (
@@ -28,6 +26,10 @@ from decoupled_rrr.formats.trajectory_csv import (
     read_trajectory_csv,
     write_csv_table,
 )
+from decoupled_rrr.io import units
+from decoupled_rrr.io.columns import CSV_COLUMNS
+from decoupled_rrr.io.json_io import json_ready
+from decoupled_rrr.io.json_keys import JSON_KEYS
 from decoupled_rrr.planning import MotionSpec, plan_motion
 from decoupled_rrr.planning.spec import load_spec
 from decoupled_rrr.planning.summary import SUMMARY_KEYS as PLAN_KEYS
@@ -42,14 +44,14 @@ def robustness_keys():
 
 
 def all_keys():
-    """Every JSON key of the docs' table: a plan's summary, io.units' files, the robustness summary."""
-    return (*PLAN_KEYS, *units.JSON_KEYS, *robustness_keys())
+    """Every JSON key of the docs' table: a plan's summary, io.json_keys' files, the robustness summary."""
+    return (*PLAN_KEYS, *JSON_KEYS, *robustness_keys())
 
 
 KEYS = {  # the table each file is written with (the first name that ends the file's)
-    "simulation/summary.json": (*PLAN_KEYS, *units.JSON_KEYS),
+    "simulation/summary.json": (*PLAN_KEYS, *JSON_KEYS),
     "summary.json": PLAN_KEYS,  # a plan folder's
-    "singularities": units.JSON_KEYS,
+    "singularities": JSON_KEYS,
 }
 
 
@@ -77,16 +79,16 @@ def test_the_docs_table_is_the_code_table():
     text = DOC.read_text()
     m = re.search(
         r"<!-- units table: io.units.markdown_table\(planning.summary.SUMMARY_KEYS \+ "
-        r"io.units.JSON_KEYS \+ robustness.results.SUMMARY_KEYS\) -->\n"
+        r"io.json_keys.JSON_KEYS \+ robustness.results.SUMMARY_KEYS\) -->\n"
         r"(.*?)<!-- end of the units table -->",
         text,
         re.S,
     )
     assert m and m.group(1) == units.markdown_table(all_keys())
-    for table in (units.CSV_COLUMNS, all_keys()):
+    for table in (CSV_COLUMNS, all_keys()):
         assert len({q.name for q in table}) == len(table)
-    names = [q.name for q in units.CSV_COLUMNS + all_keys()]
-    for q in units.CSV_COLUMNS:  # a header names its unit, except a dimensionless column
+    names = [q.name for q in CSV_COLUMNS + all_keys()]
+    for q in CSV_COLUMNS:  # a header names its unit, except a dimensionless column
         assert q.unit and (q.unit == "1") == (q.name in ("sine", "crossable", "sigma")), q
     # the issue's undocumented columns are documented
     assert {"sine", "residual_Nm", "crossable", "sigma", "lam1_N_per_m", "lam3_N_per_m"} <= set(names)
@@ -129,7 +131,7 @@ def written(tmp_path_factory):
 
 
 def test_every_column_and_key_written_is_in_the_table_with_its_unit(written):
-    columns = {q.name for q in units.CSV_COLUMNS}
+    columns = {q.name for q in CSV_COLUMNS}
     for name, content in written.items():
         if isinstance(content, list):  # a CSV header
             assert set(content) <= columns, (name, sorted(set(content) - columns))
@@ -184,8 +186,8 @@ def test_sweep_and_robustness_summaries_carry_their_units(tmp_path):
         "results": summarise(runs),
         "plans": {"a": {"samples": 3, "duration": 1.5, "crossings": [0.5]}},
     }
-    robust_keys = (*units.JSON_KEYS, *robustness_keys())  # what results.write_outputs writes it with
-    for content, keys in ((sweep, units.JSON_KEYS), (units.with_units(robust, robust_keys), robust_keys)):
+    robust_keys = (*JSON_KEYS, *robustness_keys())  # what results.write_outputs writes it with
+    for content, keys in ((sweep, JSON_KEYS), (units.with_units(robust, robust_keys), robust_keys)):
         paths = dict(json_paths({k: v for k, v in content.items() if k != "units"}))
         undocumented = sorted(p for p, v in paths.items() if numeric(v) and not units.unit_of(p, keys))
         assert not undocumented

@@ -174,7 +174,8 @@ def animate(
     from matplotlib.figure import Figure
 
     from .drawing import draw_robot
-    from .plots import COLORS, STYLE, plan_label, torque_axis_limit
+    from .plots import plan_label
+    from .style import COLORS, STYLE, torque_axis_limit
 
     tic = _time.perf_counter()
     output_dir = Path(output_dir)

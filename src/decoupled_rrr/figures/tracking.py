@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .plots import new_figure, styled
+from .style import new_figure, styled
 
 __all__ = ["simulation_phi_figure", "tracking_error_figure", "RUN_COLORS"]
 

@@ -34,8 +34,9 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..io.atomic import PART_PATTERN
+from ..io.columns import Quantity
 from ..io.json_io import write_json
-from ..io.units import JSON_KEYS, Quantity
+from ..io.json_keys import JSON_KEYS
 
 __all__ = ["FolderKind", "FOREIGN", "folder_kind", "claim_folder", "write_summary", "read_summary"]
 

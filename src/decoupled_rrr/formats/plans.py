@@ -35,7 +35,8 @@ from ..design import Design, design_to_toml, load_design
 from ..dynamics import InverseDynamics, inverse_dynamics
 from ..errors import InputError, SingularityWarning, UnreachableError
 from ..io.atomic import atomic_dir
-from ..io.units import JSON_KEYS, canonical
+from ..io.json_keys import JSON_KEYS
+from ..io.units import canonical
 from ..planning import spec as motion_spec
 from ..planning.fivebar import Crossing
 from ..planning.plan import Plan

@@ -15,7 +15,9 @@ from typing import Any
 import numpy as np
 
 from .atomic import atomic_write_text
-from .units import JSON_KEYS, Quantity, with_units
+from .columns import Quantity
+from .json_keys import JSON_KEYS
+from .units import with_units
 
 
 def json_ready(obj):

@@ -29,7 +29,8 @@ from typing import TYPE_CHECKING, Any, TypeGuard
 import numpy as np
 
 from ..errors import InputError
-from ..io.units import Quantity, dataclass_keys
+from ..io.columns import Quantity
+from ..io.units import dataclass_keys
 
 if TYPE_CHECKING:  # the planner's module, imported when a summary is read back (start-up stays fast)
     from .fivebar import Crossing

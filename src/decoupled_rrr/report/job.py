@@ -45,7 +45,7 @@ from ..errors import InputError
 from ..formats.folders import FolderKind, claim_folder, write_summary
 from ..io.atomic import atomic_dir, atomic_write_text
 from ..io.json_io import json_ready
-from ..io.units import JSON_KEYS
+from ..io.json_keys import JSON_KEYS
 from ..lazy import require
 from ..planning import CPath, Method, MotionSpec, Plan, plan_motion, plan_paper
 from ..planning.summary import SUMMARY_KEYS as PLAN_KEYS

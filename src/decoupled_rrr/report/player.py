@@ -48,7 +48,8 @@ def _round(a, digits: int) -> list:
 
 
 def _plan_entry(key: str, plan, step: int) -> dict:
-    from ..figures.plots import plan_label, torque_axis_limit  # matplotlib: only when the page is made
+    from ..figures.plots import plan_label  # matplotlib: only when the page is made
+    from ..figures.style import torque_axis_limit
 
     k = frame_indices(plan, step)
     tr = plan.trajectory

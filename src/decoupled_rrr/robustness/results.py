@@ -31,7 +31,9 @@ import numpy as np
 from ..design import design_to_toml
 from ..formats.folders import FolderKind, write_summary
 from ..io.atomic import atomic_path
-from ..io.units import JSON_KEYS, Quantity, dataclass_keys
+from ..io.columns import Quantity
+from ..io.json_keys import JSON_KEYS
+from ..io.units import dataclass_keys
 from ..simulation.conditions import Conditions, ControllerSpec
 from ..sweep.store import write_parquet
 from .plots import plot_envelopes, plot_success
@@ -110,7 +112,7 @@ SUMMARY_KEYS: tuple[Quantity, ...] = (
 ``controllers`` derived from the fields of :class:`~decoupled_rrr.simulation.conditions.Conditions`
 and :class:`~decoupled_rrr.simulation.conditions.ControllerSpec`
 (:func:`~decoupled_rrr.io.units.dataclass_keys`). It is written with these and the package's
-:data:`~decoupled_rrr.io.units.JSON_KEYS` (``parts`` counts its tasks as the sweep does)."""
+:data:`~decoupled_rrr.io.json_keys.JSON_KEYS` (``parts`` counts its tasks as the sweep does)."""
 
 
 def clear_stale(output: Path, study_hash: str) -> list[str]:
