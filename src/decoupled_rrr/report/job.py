@@ -26,6 +26,8 @@ The paper's printed values appear in the report beside the model's, each with it
 paper; every number of ours is computed at run time. The whole folder is built in a temporary
 folder beside the target and moved into place at the end (:func:`decoupled_rrr.io.atomic.atomic_dir`):
 a run that fails or is interrupted leaves the previous folder, or none, never a half-written one.
+The steps fill the run's state, :class:`~decoupled_rrr.report.state.Run`; :func:`reproduce` returns
+a :class:`~decoupled_rrr.report.state.ReproduceResult`.
 """
 
 from __future__ import annotations
@@ -33,32 +35,26 @@ from __future__ import annotations
 import os
 import sys
 import time as _time
-from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .. import checks
-from ..design import PAPER_DESIGN, PAPER_START_POSE, Design
+from ..design import PAPER_DESIGN, Design
 from ..errors import InputError
 from ..formats.folders import FolderKind, claim_folder, write_summary
 from ..io.atomic import atomic_dir, atomic_write_text
 from ..io.json_io import json_ready
 from ..io.json_keys import JSON_KEYS
 from ..lazy import require
-from ..planning import CPath, Method, MotionSpec, Plan, plan_motion, plan_paper
+from ..planning import CPath, Method, MotionSpec, plan_motion, plan_paper
 from ..planning.summary import SUMMARY_KEYS as PLAN_KEYS
-from ..singularities import FullRotation, OrientationSingularities, full_rotation, orientation_singularities
+from ..singularities import full_rotation, orientation_singularities
 from . import summary as _summary
 from .real_robot import RealRobotRuns
-
-if TYPE_CHECKING:
-    from ..figures.animation import AnimationResult
-    from ..figures.workspace import Workspace
+from .state import ReproduceResult, Run
 
 __all__ = [
-    "ReproduceResult",
     "reproduce",
     "STEPS",
     "FEEDBACK",
@@ -95,77 +91,10 @@ plans x 3 controllers = 24 closed-loop runs, ~8 s of CPU beside the figures; 8 s
 ``reproduce`` over its 20 s budget on the 2-core machine (18-31 s against 12-13 s)."""
 
 
-@dataclass(frozen=True)
-class ReproduceResult:
-    """What :func:`reproduce` wrote.
-
-    Attributes
-    ----------
-    output : Path
-        The folder.
-    summary : dict
-        The content of ``summary.json``.
-    files : tuple of str
-        File names written into the folder.
-    seconds : float
-        Wall time of the run.
-    """
-
-    output: Path
-    summary: dict
-    files: tuple
-    seconds: float
-
-
-class _Run:
-    """Mutable state of one run (private): inputs, intermediate results, files, timings."""
-
-    def __init__(
-        self,
-        design: Design,
-        folder: Path,
-        *,
-        simulation: bool,
-        progress: bool,
-        frames: int,
-        robustness_seeds: int = 0,
-    ):
-        self.design = design
-        self.robustness_seeds = robustness_seeds
-        self.real_robot: RealRobotRuns | None = None
-        self.robustness: dict = {}
-        self.inline: dict[str, str] = {}  # stem -> the figure's <svg> element for the report
-        self.folder = folder
-        self.simulation = simulation
-        self.progress = progress
-        self.frames = frames
-        self.C = np.asarray(PAPER_START_POSE[:2], dtype=float)
-        self.timings: dict[str, float] = {}
-        self.files: list[str] = []
-        self.plans: dict = {}
-        self.sims: dict = {}
-        self.sim_skipped: str | None = None
-        self.sing: OrientationSingularities | None = None
-        self.fullrot: FullRotation | None = None
-        self.fivebar: Plan | None = (
-            None  # the five-bar crossing plan (FIVEBAR_SPEC), or None with fivebar_skipped
-        )
-        self.fivebar_skipped: str | None = None
-        self.workspace: Workspace | None = None  # of fig_workspace
-        self.animation: AnimationResult | None = None
-        self.summary: dict = {}
-
-    def add(self, paths) -> None:
-        for p in paths:
-            name = Path(p).name
-            if name not in self.files:
-                self.files.append(name)
-
-
 # ------------------------------------------------------------------------------------------------
 # The steps, in the order of STEPS
 # ------------------------------------------------------------------------------------------------
-def _step_singularities(run: _Run) -> None:
+def _step_singularities(run: Run) -> None:
     run.sing = orientation_singularities(run.design, run.C)
     run.fullrot = full_rotation(run.design, run.C)
     if not run.fullrot.possible:
@@ -175,19 +104,19 @@ def _step_singularities(run: _Run) -> None:
         )
 
 
-def _step_case1(run: _Run) -> None:
+def _step_case1(run: Run) -> None:
     run.plans["case1"] = plan_paper(run.design, method=Method.POLYNOMIAL)
 
 
-def _step_case2(run: _Run) -> None:
+def _step_case2(run: Run) -> None:
     run.plans["case2"] = plan_paper(run.design, method=Method.CROSSING)
 
 
-def _step_optimal(run: _Run) -> None:
+def _step_optimal(run: Run) -> None:
     run.plans["optimal"] = plan_paper(run.design, method=Method.OPTIMAL)
 
 
-def _step_fivebar(run: _Run) -> None:
+def _step_fivebar(run: Run) -> None:
     try:
         run.fivebar = plan_motion(run.design, FIVEBAR_SPEC)
     except InputError as exc:  # another design may not reach the segment, or meet another singularity on it
@@ -226,7 +155,7 @@ def fivebar_summary(plan, workspace=None, skipped: str | None = None) -> dict:
     return out
 
 
-def _simulation_probe(run: _Run) -> str | None:
+def _simulation_probe(run: Run) -> str | None:
     """Why the MuJoCo runs cannot happen (a sentence), or None when they can."""
     if not run.simulation:
         return "skipped on request (--no-simulation)"
@@ -239,7 +168,7 @@ def _simulation_probe(run: _Run) -> str | None:
     return None
 
 
-def _step_robustness_start(run: _Run) -> None:
+def _step_robustness_start(run: Run) -> None:
     why = _simulation_probe(run)
     if why is None and run.robustness_seeds == 0:
         why = "skipped on request (--robustness-seeds 0)"
@@ -247,7 +176,7 @@ def _step_robustness_start(run: _Run) -> None:
     run.real_robot.start()
 
 
-def _simulation_runs(run: _Run):
+def _simulation_runs(run: Run):
     """(name, description, plan, keyword arguments) of each MuJoCo run."""
     case2, case1, opt = run.plans["case2"], run.plans["case1"], run.plans["optimal"]
     limit = CASE1_LIMIT_FACTOR * float(np.max(case2.peak_tau))
@@ -270,7 +199,7 @@ def _simulation_runs(run: _Run):
     ]
 
 
-def _step_simulation(run: _Run) -> None:
+def _step_simulation(run: Run) -> None:
     run.sim_skipped = _simulation_probe(run)
     if run.sim_skipped is not None:
         return
@@ -300,7 +229,7 @@ SIM_LABELS = {
 """Short names of the MuJoCo runs, for the figures."""
 
 
-def _save(run: _Run, stem: str, fig) -> None:
+def _save(run: Run, stem: str, fig) -> None:
     """Write the figure (PNG at 2x, SVG) and keep its SVG, trimmed, for the report."""
     from ..figures import plots as plotting
     from ..figures.svg import inline_svg
@@ -311,7 +240,7 @@ def _save(run: _Run, stem: str, fig) -> None:
     run.inline[stem] = inline_svg(svg.read_text(encoding="utf-8"), stem, fig)
 
 
-def _step_figures(run: _Run) -> None:
+def _step_figures(run: Run) -> None:
     from ..figures import plots as plotting
 
     c1, c2, opt = run.plans["case1"], run.plans["case2"], run.plans["optimal"]
@@ -361,14 +290,14 @@ def _step_figures(run: _Run) -> None:
         )
 
 
-def _step_robots(run: _Run) -> None:
+def _step_robots(run: Run) -> None:
     from ..figures import plots as plotting
 
     for k, (stem, title, pose) in enumerate(_summary.robot_poses(run)):
         _save(run, stem, plotting.robot_figure(run.design, pose, title=title, singular=k > 0))
 
 
-def _step_animation(run: _Run) -> None:
+def _step_animation(run: Run) -> None:
     from ..figures import animation
 
     run.animation = animation.animate(
@@ -377,11 +306,11 @@ def _step_animation(run: _Run) -> None:
     run.add([run.animation.gif] + ([run.animation.mp4] if run.animation.mp4 else []))
 
 
-def _step_robustness(run: _Run) -> None:
+def _step_robustness(run: Run) -> None:
     run.robustness = run.real_robot.collect() if run.real_robot is not None else {}
 
 
-def _step_summary(run: _Run) -> None:
+def _step_summary(run: Run) -> None:
     content = {
         **_summary.summary(run),
         "fivebar_crossing": fivebar_summary(run.fivebar, run.workspace, run.fivebar_skipped),
@@ -394,7 +323,7 @@ def _step_summary(run: _Run) -> None:
     run.add([run.folder / "summary.json"])
 
 
-def _step_report(run: _Run) -> None:
+def _step_report(run: Run) -> None:
     from .html import render_html
 
     atomic_write_text(run.folder / "report.html", render_html(run))
@@ -493,7 +422,7 @@ def reproduce(
     tic = _time.perf_counter()
     module = sys.modules[__name__]
     with atomic_dir(output) as tmp:
-        run = _Run(
+        run = Run(
             design,
             Path(tmp),
             simulation=simulation,

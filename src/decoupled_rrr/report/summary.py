@@ -1,6 +1,6 @@
 """What a ``reproduce`` run found, as data: the paper comparison and the content of ``summary.json``.
 
-Pure functions of the run's state (the private ``_Run`` of :mod:`decoupled_rrr.report.job`); the
+Pure functions of the run's state (:class:`decoupled_rrr.report.state.Run`); the
 HTML (:mod:`decoupled_rrr.report.html`) renders what these return.
 """
 
