@@ -41,7 +41,7 @@ from .verify import (
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
-__all__ = ["Plan", "plan_motion", "plan_paper", "plan_turn", "ENCODER_ONLY_MIN_SPEED"]
+__all__ = ["Plan", "plan_motion", "plan_paper", "plan_turn", "sample_times", "ENCODER_ONLY_MIN_SPEED"]
 
 ENCODER_ONLY_MIN_SPEED = 3.0
 """Smallest |phid| at a crossing (rad/s) at which feedforward plus joint PD on the actuated
@@ -213,7 +213,7 @@ class Plan:
         )
 
 
-def _sample_times(spec: MotionSpec, extra) -> np.ndarray:
+def sample_times(spec: MotionSpec, extra) -> np.ndarray:
     """The uniform samples with every instant of ``extra`` (s) added; uniform samples closer than
     1e-6 of the spacing to an extra instant are dropped (the exact instant is kept)."""
     uniform = np.linspace(0.0, spec.duration, spec.samples)
@@ -281,7 +281,7 @@ def _finish(design, spec, motion, t0, optimiser=None, spin=None, fivebar_knots=N
             raise fivebar_off_knot_error(spec, motion, float(times5[np.argmin(at5)]), fivebar_knots)
     fivebar = np.union1d(times5, found5.stops)
     with_snap = bool(len(fivebar))
-    t = _sample_times(spec, np.concatenate([crossings, fivebar]))
+    t = sample_times(spec, np.concatenate([crossings, fivebar]))
     traj, dyn = _located(t, lambda k: motion.pose(t[k])[0], lambda: _model(design, motion, t, with_snap))
     idx = np.searchsorted(t, crossings)
     records = crossing_records(design, motion, crossings, fivebar)

@@ -139,9 +139,9 @@ def crossing_times(law: PhiLaw, sigma) -> np.ndarray:
 
 
 def sample_times(duration, samples, extra) -> np.ndarray:
-    """The paper planner's samples (``plan._sample_times``): ``samples`` uniform ones over [0, duration]
+    """The paper planner's samples (``plan.sample_times``): ``samples`` uniform ones over [0, duration]
     (s), those within 1e-6 of the spacing of an ``extra`` instant dropped, every ``extra`` added."""
-    from .plan import _sample_times as plan_sample_times
+    from .plan import sample_times as plan_sample_times
 
     return plan_sample_times(_Grid(duration, samples), extra)
 
