@@ -9,6 +9,7 @@ command lines run as subprocesses, on small inputs.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import shutil
@@ -25,8 +26,12 @@ from decoupled_rrr.design import PAPER_DESIGN, save_design
 from decoupled_rrr.errors import InputError
 from decoupled_rrr.formats.folders import FOREIGN, FolderKind, claim_folder, folder_kind
 from decoupled_rrr.formats.plans import read_plan, write_plan, write_simulation
+from decoupled_rrr.formats.robot_plans import write_robot_plan
 from decoupled_rrr.io.json_io import json_ready
 from decoupled_rrr.planning import Method, MotionSpec, Plan, plan_motion
+from decoupled_rrr.planning.robot_plans import plan_robot
+from decoupled_rrr.planning.robot_spec import load_robot_spec
+from decoupled_rrr.robots import load_robot
 from decoupled_rrr.report.job import FIVEBAR_SPEC
 from decoupled_rrr.simulation.conditions import Conditions, ControllerSpec
 
@@ -68,7 +73,7 @@ def made(tmp_path_factory):
     plan = plan_motion(PAPER_DESIGN, MotionSpec(samples=201))
     write_plan(plan, root / "plan")
     result = simulate(plan, dt=1e-3)
-    summary = plan.summary() | {"simulation": simulation_summary(result, plan.summary())}
+    summary = plan.summary().as_dict() | {"simulation": simulation_summary(result, plan.summary())}
     summary["simulation"]["plan"] = str(root / "plan")
     write_simulation(root / "plan" / "simulation", result, summary)
     spec = rb.RobustnessSpec(seed=1, seeds=1, conditions=Conditions(), controllers=(ControllerSpec(),))
@@ -99,18 +104,28 @@ def made(tmp_path_factory):
         "--quiet",
     )
     assert p.returncode == 0, p.stderr
+    robot_spec = ROOT / "examples" / "scherbot_crossing.toml"
+    robot = load_robot(ROOT / "examples" / "robots" / "scherbot.toml")
+    robot_plan = plan_robot(robot, load_robot_spec(robot_spec, robot.dof))
+    write_robot_plan(robot, robot_plan, root / "robotplan", spec_file=robot_spec)
     (root / "thesis").mkdir()
     (root / "thesis" / "summary.json").write_text("{}")
     (root / "thesis" / "thesis.tex").write_text("\\documentclass{article} precious")
     folders = {
         "plan": root / "plan",
+        "robot plan": root / "robotplan",
         "simulation": root / "plan" / "simulation",
         "robustness": root / "study",
         "sweep": root / "sweep",
         "reproduce": root / "repz",
         "foreign": root / "thesis",
     }
-    return folders | {"_plan": plan, "_result": result, "_study": study}
+    return folders | {
+        "_plan": plan,
+        "_result": result,
+        "_study": study,
+        "_robot": (robot, robot_plan, robot_spec),
+    }
 
 
 def copy(made, kind: str, tmp_path: Path) -> Path:
@@ -177,6 +192,9 @@ def test_every_writer_refuses_every_other_kind_before_any_work(made, tmp_path):
     spec = rb.RobustnessSpec(seed=1, seeds=1, conditions=Conditions(), controllers=(ControllerSpec(),))
     writers = {
         FolderKind.PLAN: lambda out: write_plan(made["_plan"], out),
+        FolderKind.ROBOT_PLAN: lambda out: write_robot_plan(
+            made["_robot"][0], made["_robot"][1], out, spec_file=made["_robot"][2]
+        ),
         FolderKind.SIMULATION: lambda out: write_simulation(out, made["_result"], {}),
         FolderKind.ROBUSTNESS: lambda out: rb.run_robustness(
             spec, [made["plan"]], out, scheduler="synchronous"
@@ -300,7 +318,15 @@ def test_a_plan_folder_without_its_design_needs_design(made, tmp_path):
 # ----------------------------------------------------------------------------------------------
 def _same(a, b, path=""):
     """Equal summaries: the same keys and values, numbers to 1e-12 relative (CSV cells read back exact)."""
-    if isinstance(a, dict):
+    if dataclasses.is_dataclass(a):  # a typed record (PlanSummary, Crossing): its fields
+        assert type(a) is type(b), (path, a, b)
+        for f in dataclasses.fields(a):
+            _same(getattr(a, f.name), getattr(b, f.name), f"{path}.{f.name}")
+    elif isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        _same(np.asarray(a).tolist(), np.asarray(b).tolist(), path)
+    elif isinstance(a, tuple) or isinstance(b, tuple):
+        _same(list(a), list(b), path)
+    elif isinstance(a, dict):
         assert isinstance(b, dict) and list(a) == list(b), (path, list(a), list(b))
         for k in a:
             _same(a[k], b[k], f"{path}.{k}")
@@ -343,7 +369,8 @@ def test_a_plan_folder_reads_back_as_the_plan_written(plans, tmp_path, name):
     assert isinstance(back, Plan) and back.motion is None and back.design == plan.design
     assert back.spec.method is plan.spec.method and len(back.trajectory) == len(plan.trajectory)
     _same(json_ready(back.summary()), json_ready(plan.summary()))
-    assert json.loads((tmp_path / "P" / "summary.json").read_text())["kind"] == written["kind"] == "plan"
+    assert json.loads((tmp_path / "P" / "summary.json").read_text())["kind"] == "plan"
+    _same(written, plan.summary())  # write_plan returns the plan's summary
     for field in (
         "tau",
         "q",
@@ -373,7 +400,7 @@ def test_a_plan_folder_reads_back_as_the_plan_written(plans, tmp_path, name):
                 )
     assert repr(back) == repr(plan).replace(f"{plan.planning_seconds:.3g}", f"{back.planning_seconds:.3g}")
     if name == "case1 with limits":  # not vacuous: an unbounded plan with its limits broken
-        assert back.unbounded and not back.summary()["limits"]["tau_ok"]
+        assert back.unbounded and not back.summary().limits["tau_ok"]
 
 
 def test_a_simulation_and_a_study_read_back_as_what_was_returned(made):

@@ -29,7 +29,7 @@ from decoupled_rrr.formats.trajectory_csv import (
 from decoupled_rrr.io import units
 from decoupled_rrr.io.columns import CSV_COLUMNS
 from decoupled_rrr.io.json_io import json_ready
-from decoupled_rrr.io.json_keys import JSON_KEYS
+from decoupled_rrr.io.json_keys import JSON_KEYS, KIND_KEYS
 from decoupled_rrr.planning import MotionSpec, plan_motion
 from decoupled_rrr.planning.spec import load_spec
 from decoupled_rrr.planning.summary import SUMMARY_KEYS as PLAN_KEYS
@@ -50,7 +50,7 @@ def all_keys():
 
 KEYS = {  # the table each file is written with (the first name that ends the file's)
     "simulation/summary.json": (*PLAN_KEYS, *JSON_KEYS),
-    "summary.json": PLAN_KEYS,  # a plan folder's
+    "summary.json": (*PLAN_KEYS, *KIND_KEYS),  # a plan folder's
     "singularities": JSON_KEYS,
 }
 
@@ -453,13 +453,13 @@ def test_a_plan_folder_reads_back_the_summary_the_plan_made(tmp_path):
     for method in (Method.POLYNOMIAL, Method.CROSSING):
         plan = plan_motion(PAPER_DESIGN, MotionSpec(method=method, samples=101))
         write_plan(plan, tmp_path / method.value)
-        back = read_plan(tmp_path / method.value).summary
+        back = read_plan(tmp_path / method.value).summary()
         assert isinstance(back, PlanSummary)
         s = plan.summary()
         # the file's content read back is the plan's: written again, the same text
-        assert units.with_units(json_ready(back.as_dict()), PLAN_KEYS) == json.loads(
-            (tmp_path / method.value / "summary.json").read_text()
-        )
+        written = json.loads((tmp_path / method.value / "summary.json").read_text())
+        assert written.pop("kind") == "plan"
+        assert units.with_units(json_ready(back.as_dict()), (*PLAN_KEYS, *KIND_KEYS)) == written
         assert back.peak_tau == s.peak_tau and back.unbounded is (method is Method.POLYNOMIAL)
         assert back.pole_coefficient_Nms == s.pole_coefficient_Nms
         assert [(c.kind, c.time, c.modes) for c in back.crossings] == [
@@ -468,7 +468,7 @@ def test_a_plan_folder_reads_back_the_summary_the_plan_made(tmp_path):
         np.testing.assert_array_equal(back.crossings[0].t_s, plan.crossings[0].t_s)
         np.testing.assert_array_equal(back.crossings[1].pose, plan.crossings[1].pose)
     # Case 1: no peak (null in the file, inf read back)
-    assert read_plan(tmp_path / "polynomial").summary.peak_tau == [math.inf] * 3
+    assert read_plan(tmp_path / "polynomial").summary().peak_tau == [math.inf] * 3
 
 
 def test_a_summary_of_an_older_folder_or_of_the_wrong_type_reads_in_one_line(tmp_path):

@@ -36,7 +36,7 @@ from ..errors import InputError
 from ..io.atomic import PART_PATTERN
 from ..io.columns import Quantity
 from ..io.json_io import write_json
-from ..io.json_keys import JSON_KEYS
+from ..io.json_keys import JSON_KEYS, KIND_KEYS
 
 __all__ = ["FolderKind", "FOREIGN", "folder_kind", "claim_folder", "write_summary", "read_summary"]
 
@@ -57,6 +57,7 @@ FOREIGN = "foreign"
 
 _WRITER = {
     FolderKind.PLAN: "decoupled-rrr plan",
+    FolderKind.ROBOT_PLAN: "decoupled-rrr plan --robot",
     FolderKind.SIMULATION: "decoupled-rrr simulate",
     FolderKind.ROBUSTNESS: "decoupled-rrr robustness",
     FolderKind.SWEEP: "decoupled-rrr sweep",
@@ -119,7 +120,7 @@ def _kind_of_summary(folder: Path, s: dict):
     if "geometry_hash" in s:
         return FolderKind.SWEEP
     if (folder / "trajectory.csv").is_file() and "method" in s:
-        return FolderKind.PLAN
+        return FolderKind.ROBOT_PLAN if (folder / "robot.toml").is_file() else FolderKind.PLAN
     if (folder / "simulation.csv").is_file() and "simulation" in s:
         return FolderKind.SIMULATION
     return FOREIGN
@@ -194,5 +195,6 @@ def write_summary(folder, kind: FolderKind, summary: dict, *, keys: Sequence[Qua
     the table ``keys``, :func:`~decoupled_rrr.io.json_io.write_json`: JSON-ready, non-finite numbers
     null), atomically. Returns ``summary`` with its ``"kind"``, values as given."""
     out = {"kind": FolderKind(kind).value, **{k: v for k, v in summary.items() if k != "kind"}}
+    keys = (*keys, *(q for q in KIND_KEYS if q not in keys))
     write_json(Path(folder) / "summary.json", out, keys=keys)
     return out

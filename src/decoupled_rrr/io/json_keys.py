@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from .columns import Quantity
 
-__all__ = ["JSON_KEYS"]
+__all__ = ["JSON_KEYS", "KIND_KEYS"]
 
 _SIMJ, _SING, _SWEEP = "summary.json simulation", "singularities --json", "sweep summary.json"
 _GEOMETRY = tuple("R L1_1 L1_2 L1_3 L2_1 L2_2 L2_3 xO2 xO3 yO3".split())  # sweep.settings.PARAMETERS
@@ -29,18 +29,23 @@ def _keys(files: str, rows) -> list[Quantity]:
     return [Quantity(r[0], r[1], r[2], r[3] if len(r) > 3 else "", "", files) for r in rows]
 
 
-JSON_KEYS: tuple[Quantity, ...] = (
-    *_keys(
+KIND_KEYS: tuple[Quantity, ...] = tuple(
+    _keys(
         "every summary.json",
         [
             (
                 "kind",
                 "",
-                "what wrote the folder: plan, simulation, robustness, sweep or reproduce "
+                "what wrote the folder: plan, robot plan, simulation, robustness, sweep or reproduce "
                 "(formats.folders.FolderKind)",
             )
         ],
-    ),
+    )
+)
+"""The key every summary.json carries, whatever else its table holds (its ``"kind"``)."""
+
+JSON_KEYS: tuple[Quantity, ...] = (
+    *KIND_KEYS,
     *_keys(
         _SIMJ,
         [

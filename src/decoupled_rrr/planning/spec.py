@@ -308,7 +308,7 @@ class MotionSpec:
     qd_max: tuple | None = None
     min_speed: float = 0.0
     spin: bool = False
-    source: str | None = field(default=None, compare=False)
+    source: str | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731  (frozen)
