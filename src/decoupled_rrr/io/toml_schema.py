@@ -35,7 +35,7 @@ from pathlib import Path
 from .. import checks
 from ..errors import InputError
 
-__all__ = ["read_toml", "Table", "REQUIRED"]
+__all__ = ["read_toml", "parse_toml", "Table", "REQUIRED"]
 
 REQUIRED = object()
 """Default meaning "the key must be present"."""
@@ -52,10 +52,19 @@ def read_toml(path: str | os.PathLike, what: str, error: type[InputError] = Inpu
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise error(f"{what} {path} is not UTF-8 text (byte {exc.start}); TOML files must be UTF-8") from None
+    return parse_toml(text, f"{what} {path}", error)
+
+
+def parse_toml(text: str, what: str, error: type[InputError] = InputError) -> dict:
+    """Parse TOML text; invalid TOML raises ``error`` naming ``what`` (``"robot file my.toml"``).
+
+    >>> parse_toml('name = "five-bar"', "a robot file")
+    {'name': 'five-bar'}
+    """
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise error(f"{what} {path} is not valid TOML: {exc}") from None
+        raise error(f"{what} is not valid TOML: {exc}") from None
 
 
 _is_number = checks.is_number

@@ -8,10 +8,10 @@ equal.
 
 Examples
 --------
->>> import tomllib
+>>> from decoupled_rrr.io.toml_schema import parse_toml
 >>> from decoupled_rrr.robots.paper import robot_from_design
 >>> d = robot_from_design()
->>> parse_description(tomllib.loads(description_to_toml(d))) == d
+>>> parse_description(parse_toml(description_to_toml(d), "a description")) == d
 True
 """
 

@@ -8,9 +8,9 @@ robot that is known to load.
 
 Examples
 --------
->>> import tomllib
+>>> from decoupled_rrr.io.toml_schema import parse_toml
 >>> from decoupled_rrr.robots.robot_file import parse_description
->>> d = parse_description(tomllib.loads(TEMPLATE))
+>>> d = parse_description(parse_toml(TEMPLATE, "the template"))
 >>> d.name, d.dof, [j.name for j in d.actuated], [j.name for j in d.loops]
 ('my_five_bar', 2, ['q11', 'q12'], ['P'])
 """
