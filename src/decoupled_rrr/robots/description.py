@@ -250,9 +250,11 @@ class RobotDescription:
 
     # --- look-ups ----------------------------------------------------------------------------
     def body(self, name: str) -> Body:
+        """The body named ``name`` (KeyError if the file has none)."""
         return {b.name: b for b in self.bodies}[name]
 
     def joint(self, name: str) -> Joint:
+        """The joint named ``name`` (KeyError if the file has none)."""
         return {j.name: j for j in self.joints}[name]
 
     @property
@@ -294,6 +296,7 @@ class RobotDescription:
         raise InputError(f"robot {self.name!r} has no {kind} mode {name!r}; its {kind} modes: {known}")
 
     def where(self) -> str:
+        """Where the description came from, for messages: its file, else ``robot 'NAME'``."""
         return self.file or f"robot {self.name!r}"
 
     def fail(self, key: str, message: str):

@@ -127,26 +127,32 @@ class Robot:
     # --- names -----------------------------------------------------------------------------------
     @property
     def name(self) -> str:
+        """The robot's name (``[robot] name`` of its file)."""
         return self.description.name
 
     @property
     def dof(self) -> int:
+        """Degrees of freedom d: the number of task coordinates and of actuators."""
         return self.description.dof
 
     @property
     def task_names(self) -> tuple[str, ...]:
+        """The task coordinates' names, in order: ``('x', 'y')`` or ``('x', 'y', 'phi')``."""
         return self.description.task.names
 
     @property
     def actuated_names(self) -> tuple[str, ...]:
+        """The actuated joints' names in the file's order (the order of ``tau1, tau2, ...``)."""
         return tuple(j.name for j in self.description.actuated)
 
     @property
     def coordinate_names(self) -> tuple[str, ...]:
+        """Every tree joint's name with a coordinate, in the order of q (n,)."""
         return self.model.tree.coordinates
 
     @property
     def loop_names(self) -> tuple[str, ...]:
+        """The loop-closing (cut) joints' names, one per closed loop."""
         return tuple(j.name for j in self.description.loops)
 
     @property
