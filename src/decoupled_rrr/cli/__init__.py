@@ -40,6 +40,14 @@ COMMANDS = {  # name: (module, one-line help); modules are imported only for the
     "show": ("decoupled_rrr.cli.show", "plot a plan folder or a simulation folder to PNG or SVG"),
     "export-mjcf": ("decoupled_rrr.cli.simulate", "write the MuJoCo model (MJCF) of a design"),
     "simulate": ("decoupled_rrr.cli.simulate", "drive the MuJoCo model with a plan's torques"),
+    "export-urdf": (
+        "decoupled_rrr.cli.export",
+        "write a robot's spanning tree as URDF and its loop closures as a sidecar YAML (Pinocchio)",
+    ),
+    "export-trajectory": (
+        "decoupled_rrr.cli.export",
+        "write a plan folder as a ROS 2 JointTrajectory (YAML) for a ros2_control trajectory controller",
+    ),
     "reproduce": (
         "decoupled_rrr.cli.reproduce",
         "run the paper's example end to end: figures, animation, summary.json, report.html",

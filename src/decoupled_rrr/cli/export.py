@@ -1,0 +1,95 @@
+"""``decoupled-rrr export-urdf`` and ``decoupled-rrr export-trajectory``: a robot as URDF with its
+loop closures' sidecar (:mod:`decoupled_rrr.formats.urdf`), and a plan as a ROS 2
+``JointTrajectory`` (:mod:`decoupled_rrr.formats.ros2`)."""
+
+from __future__ import annotations
+
+from .common import (
+    OUTPUT_HELP,
+    STDOUT_HELP,
+    add_robot_option,
+    command_parser,
+    design_from,
+    output_path,
+    robot_from,
+    write_output,
+)
+
+__all__ = ["add_parser", "run_export_urdf", "run_export_trajectory", "FORMATS"]
+
+FORMATS = ("ros2",)
+"""The trajectory formats of ``export-trajectory --format``."""
+
+
+def add_parser(subparsers) -> None:
+    """Register ``export-urdf`` and ``export-trajectory`` on the CLI's sub-parsers."""
+    p = command_parser(
+        subparsers,
+        "export-urdf",
+        description="Write a robot's spanning tree as URDF (links with their mass, centre of mass and "
+        "inertia; revolute joints about z as 'continuous', prismatic ones along their axis; the file's "
+        "effort and speed limits and friction; a ros_control transmission per actuated joint) and its loop "
+        "closures beside it in FILE.closures.yaml, in the form of Gepetto's toolbox-parallel-robots "
+        "(closed_loop frame pairs, type 3D, name_mot, and the robot's in-plane gravity). Pinocchio loads "
+        "both (docs/robots.md, Exporting). Without --robot: the paper's robot (--design FILE for other "
+        "numbers).",
+        examples="decoupled-rrr export-urdf --robot examples/robots/scherbot.toml --output scherbot.urdf\n"
+        "decoupled-rrr export-urdf --output paper.urdf",
+    )
+    p.add_argument("--design", metavar="FILE", help="design TOML of the paper's robot (default: the paper's)")
+    add_robot_option(p)
+    p.add_argument(
+        "--output",
+        "-o",
+        metavar="FILE",
+        required=True,
+        help=f"URDF file to write; its sidecar is FILE's name with .closures.yaml for .urdf; {OUTPUT_HELP}",
+    )
+    p.set_defaults(func=run_export_urdf)
+
+    p = command_parser(
+        subparsers,
+        "export-trajectory",
+        description="Write the actuated joints' motion of a plan folder as a ROS 2 JointTrajectory "
+        "(YAML: joint_names, and points with positions, velocities, accelerations, effort, time_from_start "
+        "{sec, nanosec}) for a ros2_control joint_trajectory_controller. SI units: rad, rad/s, rad/s^2, "
+        "N m (m, m/s, m/s^2, N for a prismatic joint). The plan folder is the paper's robot's (decoupled-rrr "
+        "plan) or any robot's (plan --robot FILE).",
+        examples="decoupled-rrr export-trajectory --plan case2 --format ros2 --output case2.yaml\n"
+        "decoupled-rrr export-trajectory --plan case2 --format ros2 --output - | ros2 topic pub --once "
+        '/joint_trajectory_controller/joint_trajectory trajectory_msgs/msg/JointTrajectory "$(cat)"',
+    )
+    p.add_argument("--plan", metavar="DIR", required=True, help="a plan folder")
+    p.add_argument("--format", choices=FORMATS, default="ros2", help="the trajectory format (default ros2)")
+    p.add_argument(
+        "--design", metavar="FILE", help="design TOML of a paper robot's plan (default: the folder's)"
+    )
+    p.add_argument("--output", "-o", metavar="FILE", required=True, help=f"YAML file to write; {STDOUT_HELP}")
+    p.set_defaults(func=run_export_trajectory)
+
+
+def run_export_urdf(args) -> int:
+    """``decoupled-rrr export-urdf``."""
+    from ..formats.urdf import write_urdf
+
+    out = output_path(args.output, folder=False)
+    robot = robot_from(args)
+    if robot is None:
+        from ..robots import Robot, robot_from_design
+
+        robot = Robot(robot_from_design(design_from(args)))
+    urdf, sidecar = write_urdf(robot, out)
+    print(f"wrote {urdf}\nwrote {sidecar}")
+    return 0
+
+
+def run_export_trajectory(args) -> int:
+    """``decoupled-rrr export-trajectory``."""
+    from ..design import load_design
+    from ..formats.ros2 import read_plan_trajectory, write_trajectory_yaml
+
+    out = output_path(args.output, folder=False, stdout=True)
+    design = load_design(args.design) if args.design else None
+    traj = read_plan_trajectory(args.plan, design=design)
+    write_output(out, lambda path: write_trajectory_yaml(traj, path))
+    return 0
