@@ -10,6 +10,9 @@ accelerations the toolkit planned, on a regular trajectory (away from both singu
 
 from __future__ import annotations
 
+import csv
+import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -17,13 +20,24 @@ import numpy as np
 import pytest
 import yaml
 
+from decoupled_rrr.errors import InputError
+from decoupled_rrr.formats.plans import read_plan
+from decoupled_rrr.formats.ros2 import JointTrajectory, duration, trajectory_yaml
 from decoupled_rrr.formats.urdf import closures_yaml, robot_urdf, sidecar_path
 from decoupled_rrr.robots import Robot, load_robot, robot_from_design
 
 pin = pytest.importorskip("pinocchio")
 
 ROBOTS = Path(__file__).resolve().parents[1] / "examples" / "robots"
+EXAMPLES = ROBOTS.parent
 CLI = [sys.executable, "-m", "decoupled_rrr"]
+
+
+def run(*args, cwd):
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    return subprocess.run(
+        [*CLI, *map(str, args)], cwd=cwd, env=env, capture_output=True, text=True, timeout=300
+    )
 
 
 def regular_motion(robot, amplitude, *, n=30):
@@ -178,3 +192,150 @@ def test_the_urdf_holds_the_files_inertias_limits_and_actuators():
 def test_sidecar_path():
     assert sidecar_path("out/robot.urdf") == Path("out/robot.closures.yaml")
     assert sidecar_path("robot.xml") == Path("robot.xml.closures.yaml")
+
+
+# ---- the ROS 2 trajectory -----------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def plans(tmp_path_factory):
+    """A plan folder of the paper's robot (Case 2) and one of the Scherbot crossing its singularity."""
+    tmp = tmp_path_factory.mktemp("plans")
+    p = run("plan", "--output", "case2", cwd=tmp)
+    assert p.returncode == 0, p.stderr
+    p = run(
+        "plan",
+        "--robot",
+        ROBOTS / "scherbot.toml",
+        "--spec",
+        EXAMPLES / "scherbot_crossing.toml",
+        "--output",
+        "scherbot",
+        cwd=tmp,
+    )
+    assert p.returncode == 0, p.stderr
+    return tmp
+
+
+def _check_message(msg, names, time, columns):
+    """The message holds ``names`` and, point by point, exactly the plan's ``columns``."""
+    assert msg["joint_names"] == names
+    assert msg["header"]["stamp"] == {"sec": 0, "nanosec": 0}
+    points = msg["points"]
+    assert len(points) == len(time)
+    stamps = np.array([p["time_from_start"]["sec"] * 10**9 + p["time_from_start"]["nanosec"] for p in points])
+    assert (np.diff(stamps) > 0).all()  # strictly increasing, as the controller needs
+    assert all(0 <= p["time_from_start"]["nanosec"] < 10**9 for p in points)
+    assert np.abs(stamps * 1e-9 - time).max() <= 0.5e-9
+    for key, values in columns.items():
+        assert np.array_equal(np.array([p[key] for p in points]), values), key
+
+
+def test_export_trajectory_of_the_papers_plan(plans):
+    """The paper's Case 2: the three actuated angles, their rates, accelerations and torques as
+    the plan folder reads back, every sample."""
+    out = plans / "case2.yaml"
+    p = run("export-trajectory", "--plan", "case2", "--format", "ros2", "--output", out, cwd=plans)
+    assert p.returncode == 0, p.stderr
+    plan = read_plan(plans / "case2")
+    dyn = plan.dynamics
+    msg = yaml.safe_load(out.read_text())
+    cols = {"positions": dyn.q, "velocities": dyn.qd, "accelerations": dyn.qdd, "effort": dyn.tau}
+    _check_message(msg, ["q11", "q12", "q13"], plan.trajectory.time, cols)
+    assert np.abs(dyn.tau).max() > 0.1 and len(plan.trajectory.time) > 100  # not vacuous
+
+
+def test_export_trajectory_of_a_robot_plan(plans):
+    """A Scherbot plan through its Type 2 singularity: the columns of its trajectory.csv, read here
+    by the csv module, are the message's."""
+    p = run("export-trajectory", "--plan", "scherbot", "--output", "-", cwd=plans)
+    assert p.returncode == 0, p.stderr
+    msg = yaml.safe_load(p.stdout)
+    with open(plans / "scherbot" / "trajectory.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+
+    def col(*names):
+        return np.array([[float(r[n]) for n in names] for r in rows])
+
+    cols = {
+        "positions": col("q11_rad", "q12_rad"),
+        "velocities": col("q11d_rad_s", "q12d_rad_s"),
+        "accelerations": col("q11dd_rad_s2", "q12dd_rad_s2"),
+        "effort": col("tau1_Nm", "tau2_Nm"),
+    }
+    _check_message(msg, ["q11", "q12"], col("time_s")[:, 0], cols)
+    assert np.abs(cols["effort"]).max() > 0.1
+
+
+def test_a_robot_plan_with_an_unbounded_effort_is_refused_naming_the_sample(plans, tmp_path):
+    import shutil
+
+    bad = tmp_path / "bad"
+    shutil.copytree(plans / "scherbot", bad)
+    lines = (bad / "trajectory.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    row = lines[5].split(",")
+    row[header.index("tau2_Nm")] = "inf"
+    lines[5] = ",".join(row)
+    (bad / "trajectory.csv").write_text("\n".join(lines) + "\n")
+    p = run("export-trajectory", "--plan", bad, "--output", tmp_path / "x.yaml", cwd=tmp_path)
+    assert p.returncode == 2
+    assert len(p.stderr.strip().splitlines()) == 1
+    assert "sample 4" in p.stderr and "effort" in p.stderr, p.stderr
+    assert not (tmp_path / "x.yaml").exists()
+
+
+def test_durations_and_samples_within_a_nanosecond():
+    """time_from_start: sec and nanosec, carried; two samples in the same nanosecond are one point;
+    a time going back is refused."""
+    assert duration(0.0) == (0, 0) and duration(2.25) == (2, 250_000_000)
+    assert duration(0.9999999999) == (1, 0)
+    z = np.zeros((3, 1))
+    traj = JointTrajectory(("q",), np.array([0.0, 0.5, 0.5 + 1e-12]), z, z, z, z)
+    assert len(yaml.safe_load(trajectory_yaml(traj))["points"]) == 2
+    back = JointTrajectory(("q",), np.array([0.0, 0.5, 0.4]), z, z, z, z)
+    with pytest.raises(InputError, match="sample 2"):
+        trajectory_yaml(back)
+
+
+# ---- the command line ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("command", ["export-urdf", "export-trajectory"])
+def test_help(command, tmp_path):
+    p = run(command, "--help", cwd=tmp_path)
+    assert p.returncode == 0 and "Example" in p.stdout and "--output" in p.stdout
+
+
+def test_export_urdf_writes_the_urdf_and_its_sidecar(tmp_path):
+    """The files written are the library's text; Pinocchio loads the paper's robot's URDF too."""
+    p = run("export-urdf", "--robot", ROBOTS / "symmetric_3rrr.toml", "--output", "sym.urdf", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    robot = load_robot(ROBOTS / "symmetric_3rrr.toml")
+    assert (tmp_path / "sym.urdf").read_text() == robot_urdf(robot)
+    assert (tmp_path / "sym.closures.yaml").read_text() == closures_yaml(robot)
+    p = run("export-urdf", "--output", "paper.urdf", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    model = pin.buildModelFromUrdf(str(tmp_path / "paper.urdf"))
+    assert model.nv == 7 and model.nq == 14  # seven continuous joints: (cos, sin) each
+    assert yaml.safe_load((tmp_path / "paper.closures.yaml").read_text())["name_mot"] == ["q11", "q12", "q13"]
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["export-urdf", "--robot", "missing.toml", "--output", "a.urdf"], "missing.toml"),
+        (["export-urdf", "--output", "-"], "standard output"),
+        (
+            ["export-urdf", "--robot", ROBOTS / "scherbot.toml", "--design", "d.toml", "--output", "a.urdf"],
+            "exclude each other",
+        ),
+        (["export-trajectory", "--plan", "nowhere", "--output", "a.yaml"], "nowhere does not exist"),
+        (["export-trajectory", "--plan", ".", "--format", "ros1", "--output", "a.yaml"], "ros1"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(args, message, tmp_path):
+    p = run(*args, cwd=tmp_path)
+    assert p.returncode == 2
+    assert len(p.stderr.strip().splitlines()) == 1 and message in p.stderr, p.stderr
+    assert not list(tmp_path.glob("a.*"))
