@@ -4,7 +4,7 @@
 
 * the paper's robot (``decoupled-rrr plan``): :func:`~decoupled_rrr.formats.plans.read_plan`,
   the actuated angles q11, q12, q13 (rad; the names of
-  :func:`~decoupled_rrr.robots.robot_from_design`), their rates and accelerations and the torques
+  :func:`~decoupled_rrr.robots.paper.robot_from_design`), their rates and accelerations and the torques
   (N m) at every sample of ``trajectory.csv``;
 * a robot from its file (``decoupled-rrr plan --robot FILE``): the folder's ``robot.toml`` names
   the actuated joints, and ``trajectory.csv`` holds their columns (``q11_rad``, ``q11d_rad_s``,
