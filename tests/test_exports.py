@@ -149,6 +149,28 @@ def test_pinocchio_constrained_dynamics_of_the_urdf_gives_the_planned_accelerati
     assert np.abs(ours.qdd).max() > 1.0 and np.abs(tau).max() > 1e-2  # not vacuous: it moves, under load
 
 
+def test_prismatic_actuators_through_the_urdf(tmp_path):
+    """A 3-PRR (sliders along turned axes, viscous friction in N s/m, gravity): the URDF's prismatic
+    joints give back its planned accelerations in Pinocchio too."""
+    from test_robots_pinocchio import PRR
+
+    path = tmp_path / "3prr.toml"
+    path.write_text(PRR)
+    robot = load_robot(path)
+    X, Xd, Xdd = regular_motion(robot, [0.003, 0.003, 0.02], n=12)
+    assert np.min(robot.singularities(X)["type2"]) > 0.05
+    ours = robot.inverse_dynamics(X, Xd, Xdd, fast=False)
+    pe = PinocchioExport(robot_urdf(robot), closures_yaml(robot))
+    idx = pe.index(robot.coordinate_names)
+    tau = ours.tau - robot.model.friction(ours.qd_a)
+    for k in range(len(X)):
+        qp, v = pe.state(robot.coordinate_names, ours.q[k], ours.qd[k])
+        assert pe.gaps(qp) < 1e-12
+        a = pe.accelerations(qp, v, tau[k])
+        assert np.abs(a[idx] - ours.qdd[k]).max() < 1e-8 * np.abs(ours.qdd[k]).max()
+    assert np.abs(ours.qdd).max() > 0.05 and 'type="prismatic"' in robot_urdf(robot)  # not vacuous
+
+
 def test_a_wrong_torque_gives_other_accelerations():
     """The check can fail: the Scherbot's torques with 1 % off one motor miss the planned qdd."""
     robot = load_robot(ROBOTS / "scherbot.toml")

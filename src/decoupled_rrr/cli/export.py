@@ -70,9 +70,10 @@ def add_parser(subparsers) -> None:
 
 def run_export_urdf(args) -> int:
     """``decoupled-rrr export-urdf``."""
-    from ..formats.urdf import write_urdf
+    from ..formats.urdf import sidecar_path, write_urdf
 
     out = output_path(args.output, folder=False)
+    output_path(sidecar_path(out), folder=False, option="--output's sidecar")
     robot = robot_from(args)
     if robot is None:
         from ..robots import Robot, robot_from_design

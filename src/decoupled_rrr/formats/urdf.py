@@ -49,12 +49,18 @@ Examples
 from __future__ import annotations
 
 import math
+import os
 import sys
+from pathlib import Path
+from typing import TYPE_CHECKING
 from xml.sax.saxutils import quoteattr
 
 from ..errors import InputError
 from ..io.atomic import atomic_write_text
 from ..robots.description import BASE, JointType
+
+if TYPE_CHECKING:
+    from ..robots.robot import Robot
 
 __all__ = [
     "robot_urdf",
@@ -92,7 +98,7 @@ def closure_frames(joint_name: str) -> tuple[str, str]:
     return f"{joint_name}_child", f"{joint_name}_parent"
 
 
-def _check_names(robot) -> None:
+def _check_names(robot: Robot) -> None:
     d = robot.description
     links = [b.name for b in d.bodies]
     for j in d.loops:
@@ -108,7 +114,7 @@ def _origin(x: float, y: float, yaw: float = 0.0) -> str:
     return f'<origin xyz="{_f(x)} {_f(y)} 0" rpy="0 0 {_f(yaw)}"/>'
 
 
-def robot_urdf(robot) -> str:
+def robot_urdf(robot: Robot) -> str:
     """The URDF text of a robot's spanning tree (module docstring).
 
     Parameters
@@ -171,15 +177,15 @@ def robot_urdf(robot) -> str:
                 lines.append(f'    <dynamics damping="{_f(joint.viscous)}" friction="{_f(joint.coulomb)}"/>')
         lines.append("  </joint>")
     for j in d.loops:
-        for frame, body, point in zip(
+        for frame, holder, point in zip(
             closure_frames(j.name), (j.child, j.parent), (j.child_point, j.parent_point), strict=True
         ):
-            ox, oy = offset[body]
-            x, y = d.body(body).point(point)
+            ox, oy = offset[holder]
+            x, y = d.body(holder).point(point)
             lines += [
                 f"  <link name={quoteattr(frame)}/>",
                 f'  <joint name={quoteattr(frame + "_weld")} type="fixed">',
-                f"    <parent link={quoteattr(body)}/>",
+                f"    <parent link={quoteattr(holder)}/>",
                 f"    <child link={quoteattr(frame)}/>",
                 f"    {_origin(x - ox, y - oy)}",
                 "  </joint>",
@@ -206,7 +212,7 @@ def robot_urdf(robot) -> str:
     return head + "\n".join(lines) + "\n</robot>\n"
 
 
-def closures(robot) -> dict:
+def closures(robot: Robot) -> dict:
     """The sidecar's content (module docstring): ``closed_loop`` (list of [frame, frame]), ``type``
     (list of ``"3D"``), ``name_mot`` (the actuated joints), ``joint_name``, ``joint_type`` (empty)
     and ``gravity`` ([gx, gy, 0], m/s^2)."""
@@ -221,7 +227,7 @@ def closures(robot) -> dict:
     }
 
 
-def closures_yaml(robot) -> str:
+def closures_yaml(robot: Robot) -> str:
     """The sidecar YAML text of :func:`closures` (flow lists, one key a line, as Gepetto's files)."""
     c = closures(robot)
 
@@ -238,19 +244,15 @@ def closures_yaml(robot) -> str:
     return head + "".join(f"{k}: {flow(v)}\n" for k, v in c.items())
 
 
-def sidecar_path(urdf_path):
+def sidecar_path(urdf_path: str | os.PathLike) -> Path:
     """The sidecar's path beside a URDF: ``robot.urdf`` -> ``robot.closures.yaml``."""
-    from pathlib import Path
-
     p = Path(urdf_path)
     return p.with_name((p.stem if p.suffix == ".urdf" else p.name) + ".closures.yaml")
 
 
-def write_urdf(robot, path) -> tuple:
+def write_urdf(robot: Robot, path: str | os.PathLike) -> tuple[Path, Path]:
     """Write the URDF (:func:`robot_urdf`) at ``path`` and its sidecar (:func:`closures_yaml`) at
     :func:`sidecar_path`, each atomically. Returns the two paths."""
-    from pathlib import Path
-
     path = Path(path)
     urdf, sidecar = robot_urdf(robot), closures_yaml(robot)
     atomic_write_text(path, urdf)
