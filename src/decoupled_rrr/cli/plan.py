@@ -128,7 +128,7 @@ def _run_robot_plan(args, out) -> int:
     kinds = ", ".join(f"{c['kind']} at t = {c['time']:.4f} s" for c in s["crossings"])
     peak = ", ".join("inf" if v is None else f"{v:.4g}" for v in s["peak_effort"])
     print(
-        f"{robot.name}, {s['method']}: {len(s['crossings'])} crossing(s)"
+        f"{robot.name}, {s['method']}, {s['duration']:.6g} s: {len(s['crossings'])} crossing(s)"
         + (f": {kinds}" if kinds else "")
         + f"; peak |tau| = [{peak}]"
     )
@@ -137,6 +137,9 @@ def _run_robot_plan(args, out) -> int:
         for i, (v, cap) in enumerate(zip(s["peak_effort"], s["effort_limit"], strict=True), 1):
             if v is None or (cap is not None and v > cap):
                 print(f"decoupled-rrr plan: limit broken: peak |tau{i}| = {v} above {cap}", file=sys.stderr)
+        for i, (v, cap) in enumerate(zip(s.get("speed_peak", []), s.get("speed_limit", []), strict=True), 1):
+            if cap is not None and v > cap:
+                print(f"decoupled-rrr plan: limit broken: peak |qd{i}| = {v} above {cap}", file=sys.stderr)
         return LIMITS_BROKEN
     return 0
 

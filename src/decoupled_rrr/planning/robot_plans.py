@@ -63,9 +63,14 @@ from .robot_laws import (
     sigma_derivatives,
     task_motion,
 )
-from .robot_spec import RobotMethod, RobotPlanSpec
+from .robot_spec import RobotMethod, RobotObjective, RobotPlanSpec
 
-__all__ = ["RobotCrossing", "RobotPlan", "plan_robot", "SUMMARY_UNITS"]
+__all__ = ["RobotCrossing", "RobotPlan", "plan_robot", "plan_records", "SUMMARY_UNITS"]
+
+
+LIMIT_TOLERANCE = 1e-9
+"""Relative: a peak within ``limit * (1 + LIMIT_TOLERANCE)`` holds its limit (the time-optimal
+planner's LPs round at about 1e-13 relative on a limit they hold as an equality)."""
 
 
 # --- results ---------------------------------------------------------------------------------------
@@ -160,7 +165,11 @@ class RobotPlan:
         The limits checked (the spec's or the robot file's); ``within_limits``.
     planning_seconds : float
     optimiser : dict
-        The optimal method's report (evaluations, objective before and after, chosen instants and rates).
+        The optimal method's report (evaluations, objective before and after, chosen instants and
+        rates), or the time-optimal planner's (``objective = "time"``: intervals, passes, margin).
+    speed_peak, speed_limit : ndarray, shape (d,), or None
+        max |qd_a,i| (rad/s or m/s) and its limit, where the plan held one (``objective = "time"``);
+        ``within_limits`` then checks it too.
     """
 
     robot_name: str
@@ -180,6 +189,8 @@ class RobotPlan:
     effort_limit: np.ndarray
     planning_seconds: float = 0.0
     optimiser: dict = field(default_factory=dict)
+    speed_peak: np.ndarray | None = None
+    speed_limit: np.ndarray | None = None
 
     @property
     def unbounded(self) -> bool:
@@ -192,7 +203,14 @@ class RobotPlan:
 
     @property
     def within_limits(self) -> bool:
-        return bool(np.all(self.peak_effort <= self.effort_limit))
+        tol = 1 + LIMIT_TOLERANCE
+        speed_ok = self.speed_limit is None or bool(np.all(self.speed_peak <= self.speed_limit * tol))
+        return bool(np.all(self.peak_effort <= self.effort_limit * tol)) and speed_ok
+
+    @property
+    def method_name(self) -> str:
+        """The method's name, ``"time"`` for the shortest duration (``objective = "time"``)."""
+        return "time" if self.spec.objective is RobotObjective.TIME else self.spec.method.value
 
     @property
     def max_relative_residual(self) -> float:
@@ -201,22 +219,29 @@ class RobotPlan:
     def __repr__(self) -> str:
         peak = ", ".join(f"{p:.4g}" for p in self.peak_effort)
         return (
-            f"RobotPlan({self.robot_name!r}, {self.spec.method.value}, {self.spec.duration:g} s, "
+            f"RobotPlan({self.robot_name!r}, {self.method_name}, {self.spec.duration:g} s, "
             f"{len(self.crossings)} crossing(s), peak |tau| = [{peak}])"
         )
 
     def summary(self) -> dict:
         """JSON-ready (s, N m, rad); an unbounded peak is null."""
         inf_none = lambda v: [float(a) if np.isfinite(a) else None for a in v]  # noqa: E731
+        speeds = (
+            {}
+            if self.speed_limit is None
+            else {"speed_peak": inf_none(self.speed_peak), "speed_limit": inf_none(self.speed_limit)}
+        )
         return {
             "robot": self.robot_name,
-            "method": self.spec.method.value,
+            "method": self.method_name,
+            "objective": self.spec.objective.value,
             "duration": self.spec.duration,
             "samples": len(self.time),
             "unbounded": self.unbounded,
             "peak_effort": inf_none(self.peak_effort),
             "peak_times": self.peak_times.tolist(),
             "effort_limit": inf_none(self.effort_limit),
+            **speeds,
             "within_limits": self.within_limits,
             "max_relative_residual": self.max_relative_residual,
             "crossings": [c.summary() for c in self.crossings],
@@ -246,6 +271,10 @@ def plan_robot(robot, spec: RobotPlanSpec) -> RobotPlan:
     """
     t0 = _time.perf_counter()
     path = spec.path
+    if spec.objective is RobotObjective.TIME:  # the shortest duration (planning.robot_time)
+        from .robot_time import plan_robot_time
+
+        return plan_robot_time(robot, spec)
     if path.dof != robot.dof:
         raise InputError(
             f"the spec's task has {path.dof} coordinates but robot {robot.name!r} has {robot.dof} "
@@ -301,7 +330,7 @@ def plan_robot(robot, spec: RobotPlanSpec) -> RobotPlan:
             info["kept"] = "optimiser" if best[2] == 0 else "crossing rule (its peak is lower)"
     if spec.method is RobotMethod.POLYNOMIAL:
         t, dyn, X, peak, when = _sampled(robot, spec, law, crossing_t)
-    records = _records(robot, path, law, t, dyn, sig, crossing_t, coef)
+    records = plan_records(robot, path, law, t, dyn, sig, crossing_t)
     return RobotPlan(
         robot_name=robot.name,
         spec=spec,
@@ -339,7 +368,10 @@ def _sampled(robot, spec: RobotPlanSpec, law: PhiLaw, crossing_t):
     return t, dyn, X, peak, when
 
 
-def _records(robot, path, law, t, dyn, sig, crossing_t, coef) -> tuple:
+def plan_records(robot, path, law, t, dyn, sig, crossing_t) -> tuple:
+    """The :class:`RobotCrossing` records of a law sigma(t) (``law``) along ``path``: crossings at
+    sigma ``sig`` (K,) at the instants ``crossing_t`` (K,) (s), which are among the samples ``t`` of
+    the efforts ``dyn``; the residual t_s^T w from the law's speed and acceleration there."""
     if not len(sig):
         return ()
     s = sigma_derivatives(law, crossing_t, 2)
@@ -404,5 +436,7 @@ SUMMARY_UNITS = {
     "crossings.residual": "N m (t_s^T w = v_p^T Q_p)",
     "crossings.relative_residual": "1 (over |Q|)",
     "crossings.tau": "N m (N for a prismatic actuator)",
+    "speed_peak": "rad/s (m/s for a prismatic actuator)",
+    "speed_limit": "rad/s (m/s for a prismatic actuator)",
 }
 """The units of a robot plan's summary.json (written in it as ``"units"``)."""

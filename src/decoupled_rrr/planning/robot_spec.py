@@ -26,6 +26,18 @@ A robot spec (TOML) reads::
 
     [limits]
     effort = [1.4, 1.4]            # N m (N), per actuator; default: the robot file's effort_limit
+    speed = [30.0, 30.0]           # rad/s (m/s), per actuator (objective = "time"); default: the file's
+
+The shortest duration instead (``objective = "time"``, top level; no ``duration``, ``method``,
+``[crossing]`` or ``[optimal]``: the duration is the result, the crossing condition is imposed at
+every crossing): :mod:`.time_optimal` on the path (a fixed point, segment or polyline; not a
+circle) within ``[limits]`` (the file's effort and speed limits by default)::
+
+    objective = "time"
+    samples = 501
+    [time]
+    intervals = 800                # grid intervals in the path's arc length
+    check_points = 8               # points per interval of the dense check of the limits
 
 Every angle carries its unit in its key (``_deg`` or ``_rad``). Bad input raises one
 :class:`~decoupled_rrr.errors.InputError` line naming the key and the file.
@@ -42,13 +54,20 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["RobotMethod", "TaskPath", "RobotPlanSpec", "load_robot_spec", "spec_robot_file"]
+__all__ = ["RobotMethod", "RobotObjective", "TaskPath", "RobotPlanSpec", "load_robot_spec", "spec_robot_file"]
 
 
 class RobotMethod(str, enum.Enum):
     POLYNOMIAL = "polynomial"
     CROSSING = "crossing"
     OPTIMAL = "optimal"
+
+
+class RobotObjective(str, enum.Enum):
+    """What a robot spec fixes: the duration (``method`` shapes the law), or the shortest time."""
+
+    DURATION = "duration"
+    TIME = "time"
 
 
 @dataclass(frozen=True)
@@ -142,6 +161,13 @@ class RobotPlanSpec:
         Per actuator (N m or N); None: the robot file's.
     robot_file : str or None
         The robot file the spec names (``robot = ...``, resolved against the spec's folder), if any.
+    objective : RobotObjective
+        ``TIME``: the shortest duration within the limits (:mod:`.time_optimal`); ``duration`` is then
+        the plan's result (:func:`.robot_time.plan_robot_time` returns the spec with it), not an input.
+    speed_limit : tuple of float or None
+        Per actuator (rad/s or m/s) for the ``TIME`` objective; None: the robot file's.
+    intervals, check_points : int
+        The ``TIME`` objective's grid intervals in arc length and dense-check points per interval.
     """
 
     path: TaskPath
@@ -154,6 +180,10 @@ class RobotPlanSpec:
     norm: float = 8.0
     effort_limit: tuple | None = None
     robot_file: str | None = None
+    objective: RobotObjective = RobotObjective.DURATION
+    speed_limit: tuple | None = None
+    intervals: int = 800
+    check_points: int = 8
 
     def __post_init__(self):
         if not (self.duration > 0 and math.isfinite(self.duration)):
@@ -179,14 +209,29 @@ def load_robot_spec(path, dof: int) -> RobotPlanSpec:
     from ..io.toml_schema import Table, read_toml
 
     root = Table(read_toml(path, "spec file"), file=path)
-    p, a, c, o, lim = (root.section(n) for n in ("path", "angle", "crossing", "optimal", "limits"))
+    p, a, c, o, lim, tm = (
+        root.section(n) for n in ("path", "angle", "crossing", "optimal", "limits", "time")
+    )
     robot_file = root.string("robot", None)
     if robot_file is not None:
         robot_file = str(Path(path).parent / robot_file)
         if not Path(robot_file).is_file():
             root.fail("robot", f"names {robot_file}, which is not a file")
+    objective = root.choice("objective", RobotObjective, RobotObjective.DURATION)
+    timed = objective is RobotObjective.TIME
+    if timed:
+        for key in ("duration", "method", "crossing", "optimal"):
+            if root.has(key):
+                root.fail(key, "does not apply to objective = 'time': the shortest duration is the result")
+    elif tm.data:
+        root.fail("time", "applies to objective = 'time' only")
     method = root.choice("method", RobotMethod, RobotMethod.CROSSING)
-    duration = root.number("duration", above=0.0)
+    duration = 1.0 if timed else root.number("duration", above=0.0)
+    intervals = tm.integer("intervals", 800, minimum=4)
+    check_points = tm.integer("check_points", 8, minimum=2)
+    speed = lim.numbers("speed", dof, None)
+    if speed is not None and min(speed) <= 0:
+        lim.fail("speed", f"must be positive, got {speed}")
     samples = root.integer("samples", 1001, minimum=3)
     rate = c.number("rate", 1.0, above=0.0)
     min_segment = o.number("min_segment", 0.05, minimum=0.0)
@@ -200,6 +245,8 @@ def load_robot_spec(path, dof: int) -> RobotPlanSpec:
         root.fail("path", "is missing: give [path] kind = 'fixed', 'segment', 'polyline' or 'circle'")
     if kind not in _PATH_KEYS:
         p.fail("kind", f"must be one of {sorted(_PATH_KEYS)}, got {kind!r}")
+    if timed and kind == "circle":
+        p.fail("kind", "= 'circle' is not planned for objective = 'time' (a polyline is): give a polyline")
     extra = set(p.data) - set(_PATH_KEYS[kind]) - {"kind"}
     if extra:
         p.fail(sorted(extra)[0], f"does not apply to path.kind = {kind!r}")
@@ -235,7 +282,7 @@ def load_robot_spec(path, dof: int) -> RobotPlanSpec:
         kw.update(phi_start=start, phi_delta=delta)
     elif a.data:
         root.fail("angle", f"applies to 3-DOF robots only; this robot has {dof} task coordinates")
-    for t in (p, a, c, o, lim, root):
+    for t in (p, a, c, o, lim, tm, root):
         t.finish()
     try:
         return RobotPlanSpec(
@@ -249,6 +296,10 @@ def load_robot_spec(path, dof: int) -> RobotPlanSpec:
             norm=norm,
             effort_limit=None if effort is None else tuple(effort),
             robot_file=robot_file,
+            objective=objective,
+            speed_limit=None if speed is None else tuple(speed),
+            intervals=intervals,
+            check_points=check_points,
         )
     except InputError as exc:
         raise InputError(f"{path}: {exc}") from None
