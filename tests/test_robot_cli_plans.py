@@ -171,3 +171,79 @@ def test_a_circle_is_refused_for_the_time_objective(tmp_path):
     )
     p = run("plan", "--spec", spec, "--output", tmp_path / "out")
     assert p.returncode == 2 and "path.kind" in p.stderr and "polyline" in p.stderr, p.stderr
+
+
+# --- show DIR of a robot plan folder -------------------------------------------------------------------
+def check_figure_draws_the_folder(folder):
+    """The figure's lines are the CSV's columns, its limits the summary's, its crossing marks at the
+    summary's instants (one per panel)."""
+    from decoupled_rrr.figures.robot_plan import robot_plan_figure
+    from decoupled_rrr.figures.style import find_line, find_lines
+    from decoupled_rrr.formats.robot_plans import read_robot_plan
+
+    s = json.loads((folder / "summary.json").read_text())
+    cols, rows = read_csv(folder / "trajectory.csv")
+    plan = read_robot_plan(folder)
+    fig = robot_plan_figure(plan)
+    t = rows[:, cols.index("time_s")]
+    tasks = [c for c in cols[1:] if c.rsplit("_", 1)[0] in ("x", "y", "phi")]
+    efforts = [c for c in cols if c.startswith("tau")]
+    assert len(tasks) == len(efforts) == len(s["peak_effort"])
+    for c in tasks:
+        line = find_line(fig, c.rsplit("_", 1)[0])
+        np.testing.assert_array_equal(line.get_xdata(), t)
+        np.testing.assert_array_equal(line.get_ydata(), rows[:, cols.index(c)])
+    for i, c in enumerate(efforts, 1):
+        line = find_line(fig, f"tau{i}")
+        np.testing.assert_array_equal(line.get_xdata(), t)
+        np.testing.assert_array_equal(line.get_ydata(), rows[:, cols.index(c)])
+        limit = s["effort_limit"][i - 1]
+        levels = sorted(ln.get_ydata()[0] for ln in find_lines(fig, f"limit{i}"))
+        assert levels == ([] if limit is None else [-limit, limit])
+    marks = find_lines(fig, "crossing")
+    panels = len(fig.axes)
+    assert len(marks) == panels * len(s["crossings"]) and len(s["crossings"]) >= 1
+    for k, c in enumerate(s["crossings"]):
+        assert [ln.get_xdata()[0] for ln in marks[k :: len(s["crossings"])]] == [c["time"]] * panels
+    texts = [x.get_text() for ax in fig.axes for x in ax.texts if x.get_gid() == "crossing label"]
+    assert [x.split(" (")[0] for x in texts] == [c["kind"] for c in s["crossings"]]
+    return fig
+
+
+def test_the_robot_plan_figure_draws_the_time_plan_folder(time_folder):
+    fig = check_figure_draws_the_folder(time_folder)
+    assert len(fig.axes) == 3  # x and y (m), tau1, tau2
+
+
+def test_the_robot_plan_figure_draws_a_3dof_crossing_plan(tmp_path):
+    from decoupled_rrr.formats.robot_plans import write_robot_plan
+
+    robot = load_robot(ROOT / "examples" / "robots" / "symmetric_3rrr.toml")
+    spec = ROOT / "examples" / "symmetric_3rrr_crossing.toml"
+    plan = plan_robot(robot, load_robot_spec(spec, robot.dof))
+    write_robot_plan(robot, plan, tmp_path / "plan", spec_file=spec)
+    fig = check_figure_draws_the_folder(tmp_path / "plan")
+    assert len(fig.axes) == 5  # x, y (m); phi (rad); tau1..tau3
+
+
+def test_show_draws_a_robot_plan_folder(time_folder, tmp_path):
+    p = run("show", time_folder)
+    assert p.returncode == 0, p.stderr
+    png = time_folder / "plan.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and f"wrote {png}" in p.stdout
+    png.unlink()  # the folder stays a plan folder for the other tests
+    svg = tmp_path / "robot.svg"
+    p = run("show", time_folder, "--output", svg)
+    assert p.returncode == 0 and "<svg" in svg.read_text()[:400] and 'id="tau1' in svg.read_text()
+    p = run("show", time_folder, "--design", ROOT / "examples" / "robots" / "scherbot.toml")
+    assert p.returncode == 2 and "--design does not apply" in p.stderr and len(p.stderr.splitlines()) == 1
+
+
+def test_a_broken_robot_plan_folder_is_refused_in_one_line(time_folder, tmp_path):
+    broken = tmp_path / "broken"
+    shutil.copytree(time_folder, broken)
+    s = json.loads((broken / "summary.json").read_text())
+    del s["crossings"]
+    (broken / "summary.json").write_text(json.dumps(s))
+    p = run("show", broken)
+    assert p.returncode == 2 and "crossings" in p.stderr and "summary.json" in p.stderr, p.stderr

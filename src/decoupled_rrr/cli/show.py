@@ -7,7 +7,11 @@
 * a simulation folder (``simulation.csv`` + ``summary.json``, what ``decoupled-rrr simulate``
   writes), read back as its :class:`~decoupled_rrr.simulation.SimulationResult` with the plan it
   simulated: the tracking errors |phi - phi_plan| and |C - C_plan|
-  (:func:`decoupled_rrr.figures.tracking.tracking_error_figure`).
+  (:func:`decoupled_rrr.figures.tracking.tracking_error_figure`);
+* a robot's plan folder (``plan --robot``), read back as its
+  :class:`~decoupled_rrr.formats.robot_plans.RobotPlanFolder`: the task coordinates, each
+  actuator's effort with its limit, the crossing instants
+  (:func:`decoupled_rrr.figures.robot_plan.robot_plan_figure`).
 """
 
 from __future__ import annotations
@@ -24,14 +28,18 @@ def add_parser(sub) -> None:
     p = command_parser(
         sub,
         "show",
-        description="Plot a plan folder (phi(t) in deg, the three torques in N m, the crossing instants) or "
-        "a simulation folder (tracking errors of phi in deg and of C in m, over time in s) to PNG or SVG.",
-        examples="decoupled-rrr show case2\ndecoupled-rrr show case2/simulation --output tracking.svg",
+        description="Plot a plan folder (phi(t) in deg, the three torques in N m, the crossing instants), "
+        "a robot's plan folder (plan --robot: the task coordinates, each actuator's effort and limit, the "
+        "crossing instants) or a simulation folder (tracking errors of phi in deg and of C in m, over "
+        "time in s) to PNG or SVG.",
+        examples="decoupled-rrr show case2\ndecoupled-rrr show case2/simulation --output tracking.svg\n"
+        "decoupled-rrr show scherbot_plan --output scherbot.svg",
     )
     p.add_argument(
         "folder",
         metavar="DIR",
-        help="a plan folder (`decoupled-rrr plan`) or a simulation folder (`decoupled-rrr simulate`)",
+        help="a plan folder (`decoupled-rrr plan`, also with --robot) or a simulation folder "
+        "(`decoupled-rrr simulate`)",
     )
     p.add_argument(
         "--output",
@@ -55,13 +63,13 @@ def add_parser(sub) -> None:
 
 
 def _kind(folder: Path) -> str:
-    """``"plan"`` or ``"simulation"``; InputError for a folder that is neither."""
+    """``"plan"``, ``"robot plan"`` or ``"simulation"``; InputError for a folder that is none."""
     from ..formats.folders import FolderKind, folder_kind
 
     if not folder.is_dir():
         raise InputError(f"{folder} does not exist or is not a folder")
     kind = folder_kind(folder)
-    if kind in (FolderKind.PLAN, FolderKind.SIMULATION):
+    if kind in (FolderKind.PLAN, FolderKind.ROBOT_PLAN, FolderKind.SIMULATION):
         return kind.value
     raise InputError(
         f"{folder} is neither a plan folder (trajectory.csv, summary.json) nor a simulation folder "
@@ -72,12 +80,20 @@ def _kind(folder: Path) -> str:
 def run(args) -> int:
     folder = Path(args.folder)
     kind = _kind(folder)
-    out = output_path(args.output or folder / f"{kind}.png", folder=False)
+    default = "simulation.png" if kind == "simulation" else "plan.png"
+    out = output_path(args.output or folder / default, folder=False)
     if out.suffix.lower() not in FORMATS:
         raise InputError(f"--output {out}: give a .png or .svg file name")
     from ..io.atomic import atomic_path
 
-    if kind == "plan":
+    if kind == "robot plan":
+        from ..figures.robot_plan import robot_plan_figure
+        from ..formats.robot_plans import read_robot_plan
+
+        if args.design:
+            raise InputError(f"--design does not apply to {folder}: a robot plan folder holds its robot.toml")
+        fig = robot_plan_figure(read_robot_plan(folder))
+    elif kind == "plan":
         from ..figures.plots import plan_figure
 
         plan = read_plan_folder(args, folder, say=lambda line: None)

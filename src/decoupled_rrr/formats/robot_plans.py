@@ -1,22 +1,25 @@
 """A robot's plan folder (``decoupled-rrr plan --robot FILE --spec SPEC --output DIR``):
 ``trajectory.csv`` (time, the task coordinates, the actuated joints and the efforts, units in the
 names), ``summary.json`` (kind ``"robot plan"``: the crossings, residuals, peaks), the robot file
-and the spec copied (:class:`~decoupled_rrr.planning.robot_plans.RobotPlan`)."""
+and the spec copied (:class:`~decoupled_rrr.planning.robot_plans.RobotPlan`); read back for
+drawing as a :class:`RobotPlanFolder` (:func:`read_robot_plan`)."""
 
 from __future__ import annotations
 
 import csv
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from ..errors import InputError
 from ..io.atomic import atomic_dir
 from ..io.json_io import write_json
 from ..io.units import format_cell
 from ..planning.robot_plans import SUMMARY_UNITS, RobotPlan
-from .folders import FolderKind, claim_folder
+from .folders import FolderKind, claim_folder, folder_kind, read_summary
 
-__all__ = ["trajectory_table", "write_robot_plan"]
+__all__ = ["trajectory_table", "write_robot_plan", "RobotPlanFolder", "read_robot_plan"]
 
 
 def trajectory_table(robot, plan: RobotPlan) -> tuple[list[str], np.ndarray]:
@@ -67,3 +70,115 @@ def write_robot_plan(robot, plan: RobotPlan, out_dir, *, spec_file) -> dict:
         (tmp / "robot.toml").write_text(robot_text, encoding="utf-8")
         (tmp / "spec.toml").write_text(spec_text, encoding="utf-8")
     return summary
+
+
+@dataclass(frozen=True, repr=False)
+class RobotPlanFolder:
+    """A robot plan folder read back (:func:`read_robot_plan`): what ``show DIR`` draws.
+
+    Attributes
+    ----------
+    folder : Path
+    robot_name, method : str
+        The summary's ``robot`` and ``method`` (``"time"`` for the shortest duration).
+    duration : float
+        s.
+    time : ndarray, shape (N,)
+        ``time_s``, s.
+    task_columns : tuple of str, length d
+        The task coordinates' columns of trajectory.csv (``x_m, y_m``, ``phi_rad``).
+    x : ndarray, shape (N, d)
+        Their values (m, rad).
+    effort_columns : tuple of str, length d
+        The efforts' columns (``tau1_Nm``, ``tau2_N`` for a prismatic actuator).
+    tau : ndarray, shape (N, d)
+        The efforts (N m or N; inf where unbounded).
+    effort_limit : ndarray, shape (d,)
+        The limits the plan was checked against (inf where none).
+    crossing_times : ndarray, shape (K,)
+        The crossing instants (s); ``crossing_kinds`` their kinds (``"loop P"``).
+    within_limits : bool
+    """
+
+    folder: Path
+    robot_name: str
+    method: str
+    duration: float
+    time: np.ndarray
+    task_columns: tuple
+    x: np.ndarray
+    effort_columns: tuple
+    tau: np.ndarray
+    effort_limit: np.ndarray
+    crossing_times: np.ndarray
+    crossing_kinds: tuple
+    within_limits: bool
+
+    @property
+    def task_names(self) -> tuple:
+        """The task coordinates' names (``x``, ``y``, ``phi``)."""
+        return tuple(c.rsplit("_", 1)[0] for c in self.task_columns)
+
+    @property
+    def task_units(self) -> tuple:
+        """Their units (``m``, ``rad``)."""
+        return tuple(c.rsplit("_", 1)[1] for c in self.task_columns)
+
+    @property
+    def effort_units(self) -> tuple:
+        """``"N m"`` or ``"N"`` per actuator."""
+        return tuple("N m" if c.endswith("_Nm") else "N" for c in self.effort_columns)
+
+    def __repr__(self) -> str:
+        return (
+            f"RobotPlanFolder({str(self.folder)!r}, {self.robot_name!r}, {self.method}, {self.duration:g} s, "
+            f"{len(self.crossing_times)} crossing(s))"
+        )
+
+
+def read_robot_plan(folder) -> RobotPlanFolder:
+    """A robot plan folder (:func:`write_robot_plan`) read back as a :class:`RobotPlanFolder`:
+    trajectory.csv's time, task and effort columns, and summary.json's robot, method, duration,
+    limits and crossings. :class:`InputError` naming the folder or the file for a folder of
+    another kind, a missing file or column, or a cell that is not a number."""
+    folder = Path(folder)
+    if folder_kind(folder) != FolderKind.ROBOT_PLAN:
+        raise InputError(f"{folder} is not a robot plan folder (decoupled-rrr plan --robot writes one)")
+    s = read_summary(folder)
+    path = folder / "trajectory.csv"
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            rows = list(csv.reader(f))
+    except OSError as exc:
+        raise InputError(f"cannot read {path}: {exc.strerror}") from None
+    if len(rows) < 2:
+        raise InputError(f"{path} has no rows")
+    cols = rows[0]
+    efforts = [c for c in cols if c.startswith("tau")]
+    d = len(efforts)
+    if not d or cols[0] != "time_s":
+        raise InputError(f"{path}: expected time_s first and tau1_Nm, ... columns, got {cols[:3]} ...")
+    try:
+        table = np.array(rows[1:], dtype=float)
+    except ValueError:
+        raise InputError(f"{path}: a cell is not a number") from None
+    try:
+        limit = np.array([np.inf if v is None else v for v in s["effort_limit"]], dtype=float)
+        crossings = s["crossings"]
+        return RobotPlanFolder(
+            folder=folder,
+            robot_name=str(s["robot"]),
+            method=str(s["method"]),
+            duration=float(s["duration"]),
+            time=table[:, 0],
+            task_columns=tuple(cols[1 : 1 + d]),
+            x=table[:, 1 : 1 + d],
+            effort_columns=tuple(efforts),
+            tau=table[:, [cols.index(c) for c in efforts]],
+            effort_limit=limit,
+            crossing_times=np.array([c["time"] for c in crossings], dtype=float),
+            crossing_kinds=tuple(str(c["kind"]) for c in crossings),
+            within_limits=bool(s["within_limits"]),
+        )
+    except (KeyError, TypeError, ValueError) as exc:
+        raise InputError(f"{folder / 'summary.json'}: missing or bad key {exc}") from None
