@@ -2,7 +2,8 @@
 ``trajectory.csv`` (time, the task coordinates, the actuated joints and the efforts, units in the
 names), ``summary.json`` (kind ``"robot plan"``: the crossings, residuals, peaks), the robot file
 and the spec copied (:class:`~decoupled_rrr.planning.robot_plans.RobotPlan`); read back for
-drawing as a :class:`RobotPlanFolder` (:func:`read_robot_plan`)."""
+drawing as a :class:`~decoupled_rrr.formats.robot_plans.RobotPlanFolder`
+(:func:`~decoupled_rrr.formats.robot_plans.read_robot_plan`)."""
 
 from __future__ import annotations
 
