@@ -313,7 +313,7 @@ TODAY = {
     "plan_turn find_crossings",
     "decoupled_rrr.simulation": "Integrator Interpolation ControlHold DEFAULT_TIMESTEP PHI_TOLERANCE CROSSING_WINDOW "
     "JOINTS ACTUATED INERTIA_EPS build_mjcf load_model assembled_state closure_errors KKTTorques kkt_torques "
-    "SimulationResult simulate PlanFiles read_plan write_simulation_csv simulation_summary import_mujoco",
+    "SimulationResult simulate read_plan write_simulation_csv simulation_summary import_mujoco",
     "decoupled_rrr.report": "PAPER_CITATION PAPER_SINGULAR_DEG PAPER_S_COEFFICIENTS ReproduceResult reproduce "
     "segment_coefficients implied_singular_angles STEPS job",
     "decoupled_rrr.robustness": "SpecError RobustnessSpec DEFAULT_SEEDS CONTROLLER_GAINS default_controllers parse_spec "

@@ -1,5 +1,5 @@
 """What several commands share: ``--design``, a plan folder read on its design, bounded numeric
-options (:func:`bounded`, refused at parsing in one line naming the option) and output paths.
+options (``bounded``, refused at parsing in one line naming the option) and output paths.
 
 Output paths (``--output``) are checked before any work (:func:`output_path`):
 

@@ -90,7 +90,11 @@ NEEDS = {
 }
 """The optional modules each command needs, with the extra of ``pyproject.toml`` that installs each."""
 
-_EXTRA_OF = {m: e for needs in NEEDS.values() for m, e in needs} | {"distributed": _SWEEP, "numba": "fast"}
+_EXTRA_OF = {m: e for needs in NEEDS.values() for m, e in needs} | {
+    "distributed": _SWEEP,
+    "numba": "fast",
+    "casadi": "optimal",
+}
 
 
 def _installed(module: str) -> bool:

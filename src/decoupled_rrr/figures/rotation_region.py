@@ -57,7 +57,7 @@ class RegionArtists:
     base : Line2D
         Markers at O1, O2, O3 (gid ``"base"``).
     labels : dict of str to Text
-        ``"O1"``..``"O3"``.
+        ``"O1"`` to ``"O3"``.
     """
 
     image: object

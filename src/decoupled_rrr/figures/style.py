@@ -1,6 +1,6 @@
 """The figures' shared style and axis helpers (matplotlib, no pyplot).
 
-* :data:`COLORS` and :data:`STYLE` -- the package's colours and rc style; :func:`styled` builds a
+* ``COLORS`` and ``STYLE`` -- the package's colours and rc style; :func:`styled` builds a
   figure inside that style, :func:`new_figure` makes the pyplot-free Figure (with its
   ``hover_values`` for :mod:`decoupled_rrr.figures.svg`).
 * :func:`mark_singular` -- the singular instants as vertical lines (gid ``singular``).

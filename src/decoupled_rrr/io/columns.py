@@ -1,4 +1,4 @@
-"""The CSV columns the package writes, with their units and older names, and :class:`Quantity`, the
+"""The CSV columns the package writes, with their units and older names, and :class:`~decoupled_rrr.io.columns.Quantity`, the
 row of every unit table (a CSV column here, a JSON key in :mod:`decoupled_rrr.io.json_keys` or beside
 a dataclass).
 

@@ -111,7 +111,7 @@ class Contacts:
 
 def sign_changes(sine, t_grid, *, tol: float | None = None) -> np.ndarray:
     """Every instant where ``sine(t)`` (a function of times, shape (n,) -> (n,)) changes sign; shape
-    (k,), s, sorted (:attr:`Contacts.crossings` of :func:`sine_contacts`)."""
+    (k,), s, sorted (``crossings`` of :func:`sine_contacts`)."""
     return sine_contacts(sine, t_grid, tol=tol).crossings
 
 

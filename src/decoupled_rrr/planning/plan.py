@@ -84,7 +84,7 @@ class Plan:
         (``crossing_plan_peak_tau``, on the optimiser's grid of every segment), the chosen crossing
         instants and velocity rates, the number of free parameters and of segments evaluated.
     limits : dict
-        Limits checked on the continuous motion, as :attr:`peak_tau`: {'tau_max': ..., 'tau_ok': ...,
+        Limits checked on the continuous motion, as ``peak_tau``: {'tau_max': ..., 'tau_ok': ...,
         'qd_max': ..., 'qd_peak': ... (max |qd_i|, rad/s), 'qd_ok': ...}.
     spin : dict
         For a spin (``spec.spin``): its ``period`` (s), ``periods``, ``mean_speed`` and ``end_speed``

@@ -3,7 +3,7 @@
 :func:`path_crossings` finds every sigma where det Phi_p changes sign along the path (bracketing on a
 grid, bisection to adjacent floats on the model); :func:`crossing_coefficients` gives, per crossing,
 the exact quadratic form of the crossing residual t_s^T w = v_p^T Q_p = g + a sd^2 + c sdd in the
-time law's speed sd and acceleration sdd (gravity in g), from which :mod:`.robot_plans` solves sdd.
+time law's speed sd and acceleration sdd (gravity in g), from which :mod:`decoupled_rrr.planning.robot_plans` solves sdd.
 """
 
 from __future__ import annotations

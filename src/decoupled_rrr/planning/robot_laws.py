@@ -1,5 +1,5 @@
 """The time law sigma(t) of a robot plan: its Hermite data, the task motion it gives, its peaks, and
-the optimal method's search (:mod:`.robot_plans` has the rules)."""
+the optimal method's search (:mod:`decoupled_rrr.planning.robot_plans` has the rules)."""
 
 from __future__ import annotations
 

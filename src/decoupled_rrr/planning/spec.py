@@ -372,11 +372,11 @@ class MotionSpec:
 
     def key(self, name: str) -> str:
         """How a message names the field ``name``: its key in the spec file (``crossing.min_speed``,
-        :data:`SPEC_KEYS`) when the spec was read from one (:attr:`source`), else the field's name."""
+        :data:`SPEC_KEYS`) when the spec was read from one (``source``), else the field's name."""
         return SPEC_KEYS.get(name, name) if self.source is not None else name
 
     def located(self, message: str) -> str:
-        """``message`` prefixed by the spec file it is about (:attr:`source`), if any."""
+        """``message`` prefixed by the spec file it is about (``source``), if any."""
         return message if self.source is None else f"{self.source}: {message}"
 
     @property

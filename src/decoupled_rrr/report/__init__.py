@@ -1,6 +1,6 @@
 """``decoupled-rrr reproduce``: the paper's example end to end, written as figures, summary.json and report.html.
 
-:mod:`.job` runs the steps (:func:`reproduce`) on the run's state (:mod:`.state`), :mod:`.summary`
+:mod:`.job` runs the steps (:func:`reproduce`) on the run's state (:mod:`.state`), :mod:`decoupled_rrr.report.summary`
 turns the run into data (the paper comparison, ``summary.json``) and :mod:`.html` renders
 ``report.html`` from its Jinja2 template, with the numbers formatted by :mod:`.text`, the
 interactive player's data and script from :mod:`.player` and the section "Will it cross on a real

@@ -1,7 +1,7 @@
 """The state of a ``decoupled-rrr reproduce`` run and what it returns.
 
 :class:`Run` holds one run's inputs, its plans, simulations, figures' SVG, files and timings, as
-the steps of :mod:`decoupled_rrr.report.job` fill it; :mod:`.summary` and :mod:`.html` read it.
+the steps of :mod:`decoupled_rrr.report.job` fill it; :mod:`decoupled_rrr.report.summary` and :mod:`decoupled_rrr.report.html` read it.
 :class:`ReproduceResult` is what :func:`decoupled_rrr.report.job.reproduce` returns.
 """
 
@@ -49,7 +49,7 @@ class ReproduceResult:
 
 class Run:
     """Mutable state of one run: inputs, intermediate results, files, timings (the steps of
-    :mod:`decoupled_rrr.report.job` fill it; :mod:`.summary` and :mod:`.html` read it)."""
+    :mod:`decoupled_rrr.report.job` fill it; :mod:`decoupled_rrr.report.summary` and :mod:`decoupled_rrr.report.html` read it)."""
 
     def __init__(
         self,

@@ -8,7 +8,7 @@ Where things are:
   their derivatives), batch over samples;
 * :mod:`.assembly`: the inverse and direct geometry (closed-form RR and PR dyads, Newton where
   there is none), working and assembly modes;
-* :mod:`.model`: the general model of any such robot (geometry, kinematics, singularities,
+* :mod:`decoupled_rrr.robots.model`: the general model of any such robot (geometry, kinematics, singularities,
   inverse dynamics, the crossing residual); :mod:`.limits`: the finite limit at a Type 2 crossing
   instant (truncated Taylor series in time); :mod:`.linalg`: batched LU over samples;
 * :mod:`.paper`: the paper's robot as a description (``robot_from_design``) and its hand-derived

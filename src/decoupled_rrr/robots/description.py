@@ -4,7 +4,7 @@ A planar parallel robot is data. A TOML file (``docs/robots.md``; ``examples/rob
 lists its rigid bodies and the joints between them; :func:`.robot_file.read_description` parses
 it with the one TOML reader (:class:`~decoupled_rrr.io.toml_schema.Table`) into the frozen
 :class:`RobotDescription` of this module, which checks what can be checked without solving any geometry (the
-model, :mod:`.model`, checks the rest: a loop that cannot close at the home pose, the mobility
+model, :mod:`decoupled_rrr.robots.model`, checks the rest: a loop that cannot close at the home pose, the mobility
 from the rank of the closure Jacobian). Every error is one :class:`RobotFileError` line naming
 the key and the file: ``scherbot.toml: bodies.distal1.mass must be >= 0, got -1``.
 

@@ -1,7 +1,7 @@
 """``Robot``: any planar parallel robot from its file, with the same methods for every robot.
 
 :func:`load_robot` reads a robot file (``docs/robots.md``) into a :class:`Robot` on the general
-model (:mod:`.model`). A robot that is the paper's (``examples/robots/decoupled_3rrr.toml``, or
+model (:mod:`decoupled_rrr.robots.model`). A robot that is the paper's (``examples/robots/decoupled_3rrr.toml``, or
 any file :func:`.paper.robot_from_design` writes, gravity zero) runs its inverse dynamics on the
 hand-derived kernels of :mod:`decoupled_rrr.dynamics` (its fast path, ``Robot.fast_path``); a test
 holds the two equal to 1e-10. Arrays: samples on the leading axis, ``(N, d)`` for task motions;
@@ -209,7 +209,7 @@ class Robot:
 
     def kinematic_matrices(self, x, *, working: str | None = None):
         """(A, B) of A t + B qd_a = 0 at task poses x, each (..., d, d): B = det(K) I,
-        A = -adj(K)_(a, x) (:mod:`.model`)."""
+        A = -adj(K)_(a, x) (:mod:`decoupled_rrr.robots.model`)."""
         x = self._samples("x", x)
         kin = self.model.kinematics(self.model.inverse_geometry(x.reshape(-1, self.dof), working=working))
         A, B = self.model.matrices(kin)

@@ -1,6 +1,6 @@
 """The commented template of a robot file (``decoupled-rrr robot --template``): a five-bar.
 
-:data:`TEMPLATE` is a complete robot file, every key commented with its unit and meaning, the
+``TEMPLATE`` is a complete robot file, every key commented with its unit and meaning, the
 optional ones shown commented out: the Scherbot of ``examples/robots/scherbot.toml`` (the five-bar
 of Bordalba, Porta and Ros in a vertical plane, gravity, friction, torque limits, a load at P)
 under the name ``my_five_bar``. It reads back to that robot (a test), so a user edits numbers of a

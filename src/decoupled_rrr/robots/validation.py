@@ -7,7 +7,7 @@ that cannot close (its longest side longer than the sum of the others), a mobili
 not the number of actuators, a negative mass, an inertia no rigid body has (negative; for a
 slender link, more than m c (L - c), the bound of all its mass at its two ends), friction or
 limits on a passive joint, a mode at a joint that is not a revolute one. The model
-(:mod:`.model`) checks the rest at the home pose: the rank of the closure Jacobian, the assembly.
+(:mod:`decoupled_rrr.robots.model`) checks the rest at the home pose: the rank of the closure Jacobian, the assembly.
 """
 
 from __future__ import annotations

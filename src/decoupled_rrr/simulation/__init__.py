@@ -92,7 +92,7 @@ __getattr__, __dir__, __all__ = lazy_exports(
         ".result": "SimulationResult simulation_summary",
         ".run": "simulate",
         ".folder": "read_simulation_folder simulated_plan",
-        "..formats.plans": "PlanFiles read_plan",
+        "..formats.plans": "read_plan",
         "..formats.simulation_csv": "write_simulation_csv",
     },
 )

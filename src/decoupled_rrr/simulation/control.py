@@ -180,7 +180,7 @@ class Controller:
     # --- the laws -----------------------------------------------------------------------------
     def torque(self, k: int, q_m, phi_m=None) -> np.ndarray:
         """The torque (3,), N m, computed at control instant k; not finite where the law cannot give
-        one (then :attr:`issue` says why, if it can: computed torque's predicted pose out of reach of
+        one (then ``issue`` says why, if it can: computed torque's predicted pose out of reach of
         the nominal legs, which an unstable loop at a low rate reaches)."""
         r, sp, L = self.ref, self.spec, self.lead
         kk = min(k, len(r.tau) - 1)

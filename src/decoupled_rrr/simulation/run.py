@@ -47,7 +47,6 @@ from .settings import (
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
-    from ..formats.plans import PlanFiles
     from ..planning import Plan
 
 __all__ = ["simulate", "MAX_STEPS", "step_count"]
@@ -352,7 +351,7 @@ def _inputs(plan, trajectory, tau, design, refs):
 
 
 def simulate(
-    plan: Plan | PlanFiles | Design,
+    plan: Plan | Design,
     trajectory: Trajectory | None = None,
     tau: ArrayLike | None = None,
     *,
