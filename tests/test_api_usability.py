@@ -115,7 +115,7 @@ def test_plan_repr_of_case1_says_unbounded_with_its_pole_coefficients(case1):
         assert f"{v:.4g}" not in r
     rows = dict(parse_table(case1._repr_html_()).rows)
     assert rows["peak |tau|"].startswith("unbounded")
-    for t, c in zip(case1.singular_times, case1.pole_coefficients):
+    for t, c in zip(case1.singular_times, case1.pole_coefficients, strict=False):
         assert rows[f"c at t_s = {t:.4g} s"] == ", ".join(f"{v:.4g}" for v in c) + " N m s"
 
 
@@ -268,7 +268,7 @@ def test_summary_json_says_unbounded_with_the_coefficients(case1, case2, tmp_pat
     # the plan line (what the `plan` command should print) from the file as written
     line = torque_line(PlanSummary.from_dict(s))
     assert line.startswith("tau unbounded: |tau_i| ~ c/|t - t_s|")
-    for t, row in zip(s["singular_times"], s["pole_coefficient_Nms"]):
+    for t, row in zip(s["singular_times"], s["pole_coefficient_Nms"], strict=False):
         assert f"[{', '.join(f'{c:.3g}' for c in row)}] N m s at t_s = {t:.4g} s" in line
     assert not any(f"{v:.4g}" in line for v in case1.peak_tau)
     assert (
@@ -283,7 +283,7 @@ def test_report_summary_gives_no_peak_or_rms_for_case1(case1, case2):
     s1, s2 = json_ready(_plan_summary(case1)), json_ready(_plan_summary(case2))
     assert s1["peak_tau"] == s1["rms_tau"] == [None] * 3 and s1["peak_tau_max"] is None
     assert s2["peak_tau_max"] == pytest.approx(case2.peak_tau.max()) and None not in s2["rms_tau"]
-    for pole, c in zip(_pole_strength(case1), case1.pole_coefficients):
+    for pole, c in zip(_pole_strength(case1), case1.pole_coefficients, strict=False):
         assert pole["pole_coefficient_Nms"] == c.tolist()
         near = min(pole["samples"], key=lambda r: abs(r["dt"]))  # |tau_3| |t - t_s| next to t_s tends to c_3
         assert near["product"] == pytest.approx(c[2], rel=0.05)
@@ -349,7 +349,7 @@ def test_sweep_lines_and_repr_name_the_designs_by_their_parameters(sweep_run):
     s = res.summary
     lines = best_lines(s, res.output)
     assert len(lines) == 1 + len(s["pareto"])
-    for line, row in zip(lines, [s["best_all_full_rotation"], *s["pareto"]]):
+    for line, row in zip(lines, [s["best_all_full_rotation"], *s["pareto"]], strict=False):
         assert "{" not in line and f"design {row['design']} (" in line
         for p in s["swept_parameters"]:
             assert f"{p} = {row[p]:.4g}" in line

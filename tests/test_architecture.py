@@ -1,4 +1,5 @@
-"""The layout rule of docs/architecture.md: imports go down (or sideways), never up; docs point at code that exists."""
+"""The layout rule of docs/architecture.md: imports go down (or sideways), never up; docs point at
+code that exists."""
 
 from __future__ import annotations
 
@@ -104,7 +105,8 @@ def test_no_upward_import(path):
 
 
 def test_the_rule_catches_an_upward_import(tmp_path):
-    """Not vacuous: a planning module importing the report (inside a function too) is flagged, sideways is not."""
+    """Not vacuous: a planning module importing the report (inside a function too) is flagged,
+    sideways is not."""
     f = tmp_path / "fake.py"
     f.write_text(
         "from ..dynamics import inverse_dynamics\nfrom .laws import Motion\n"
@@ -189,7 +191,8 @@ def test_the_private_rule_catches_a_reach_in(tmp_path):
     f.write_text(
         "from .reference import _Hermite, Hermite\nfrom numpy import _core\nfrom . import settings\n"
         "from ..lazy import lazy_exports\nfrom .fake import _own\nimport decoupled_rrr.design\n"
-        "def g():\n    from ..figures.plots import _STYLE as S\n    return settings._mujoco(), settings.__doc__\n"
+        "def g():\n    from ..figures.plots import _STYLE as S\n    return settings._mujoco(), "
+        "settings.__doc__\n"
         "x = decoupled_rrr._hidden\n"
         "__getattr__, __dir__, __all__ = lazy_exports(__name__, {'.a': 'b _c', '.lazy': '__version__'})\n"
     )
@@ -229,8 +232,9 @@ def _is_option(kind) -> bool:
 
 
 def _hint(func, p: inspect.Parameter):
-    """The type of parameter ``p`` (its annotation evaluated in ``func``'s module), ``inspect.Parameter.empty``
-    without one; a name the module imports only for type checkers (a class, not an option) as ``object``."""
+    """The type of parameter ``p`` (its annotation evaluated in ``func``'s module),
+    ``inspect.Parameter.empty`` without one; a name the module imports only for type checkers (a
+    class, not an option) as ``object``."""
     if p.annotation is p.empty or not isinstance(p.annotation, str):
         return p.annotation
     try:
@@ -273,7 +277,7 @@ def test_each_command_has_its_module_and_its_run_function():
     from decoupled_rrr import cli
 
     sizes = {}
-    for name, (module, _) in cli.COMMANDS.items():
+    for module, _ in cli.COMMANDS.values():
         sizes[module] = sizes.get(module, 0) + 1
     assert 1 in sizes.values() and max(sizes.values()) > 1  # not vacuous: single commands and groups
     for name, (module, help_text) in cli.COMMANDS.items():

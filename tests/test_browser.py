@@ -90,7 +90,8 @@ ROBOT = "document.getElementById('pl-robot')"
 
 def _state(v):
     return v.js(
-        f"(() => {{ const r = {ROBOT}; return {{frame: +r.dataset.frame, t: +r.dataset.t, plan: r.dataset.plan,"
+        f"(() => {{ const r = {ROBOT}; return {{frame: +r.dataset.frame, t: +r.dataset.t,"
+        " plan: r.dataset.plan,"
         " singular: r.dataset.singular, cls: r.getAttribute('class') || '',"
         " align: getComputedStyle(document.getElementById('pl-align')).display,"
         " badge: r.querySelector('.pl-badge').textContent, cursor: +document.getElementById('pl-cursor')"

@@ -207,7 +207,8 @@ def test_no_progress_bar_escapes_in_logs(tmp_path, plan_dir):
 
 
 def test_sweep_passes_no_progress_bar_to_a_pipe(tmp_path, monkeypatch):
-    """sweep's bar is the Dask runner's tqdm, disabled with quiet: the CLI asks for quiet when stderr is a pipe."""
+    """sweep's bar is the Dask runner's tqdm, disabled with quiet: the CLI asks for quiet when stderr
+    is a pipe."""
     import decoupled_rrr.sweep as sweep_pkg
 
     seen = {}
@@ -302,27 +303,38 @@ def test_show_plots_a_plan_folder_and_a_simulation_folder(tmp_path, plan_dir):
 
 # ---- 8. start-up: lazy imports, the backend by size -----------------------------------------------
 TODAY = {
-    "decoupled_rrr": "Design PAPER_DESIGN PAPER_START_POSE load_design save_design inverse_geometry direct_geometry "
-    "joint_motion kinematic_matrices platform_twist singularity_indicators orientation_singularities full_rotation "
+    "decoupled_rrr": "Design PAPER_DESIGN PAPER_START_POSE load_design save_design inverse_geometry "
+    "direct_geometry "
+    "joint_motion kinematic_matrices platform_twist singularity_indicators orientation_singularities "
+    "full_rotation "
     "full_rotation_region inverse_dynamics torques reduced_parameters DynamicModel InputError DesignError "
     "UnreachableError SingularityError __version__",
-    "decoupled_rrr.dynamics": "ReducedParameters reduced_parameters point_masses kinetic_energy kinetic_energy_rate "
-    "InverseDynamics inverse_dynamics DynamicModel torques crossing_residual crossing_acceleration singular_lam3 "
+    "decoupled_rrr.dynamics": "ReducedParameters reduced_parameters point_masses kinetic_energy "
+    "kinetic_energy_rate "
+    "InverseDynamics inverse_dynamics DynamicModel torques crossing_residual crossing_acceleration "
+    "singular_lam3 "
     "SINGULAR_SINE",
-    "decoupled_rrr.planning": "Method Objective septic_law CPath MotionSpec PhiLaw Motion Plan plan_motion plan_paper "
+    "decoupled_rrr.planning": "Method Objective septic_law CPath MotionSpec PhiLaw Motion Plan plan_motion "
+    "plan_paper "
     "plan_turn find_crossings",
-    "decoupled_rrr.simulation": "Integrator Interpolation ControlHold DEFAULT_TIMESTEP PHI_TOLERANCE CROSSING_WINDOW "
+    "decoupled_rrr.simulation": "Integrator Interpolation ControlHold DEFAULT_TIMESTEP PHI_TOLERANCE "
+    "CROSSING_WINDOW "
     "JOINTS ACTUATED INERTIA_EPS build_mjcf load_model assembled_state closure_errors KKTTorques kkt_torques "
     "SimulationResult simulate PlanFiles read_plan write_simulation_csv simulation_summary import_mujoco",
-    "decoupled_rrr.report": "PAPER_CITATION PAPER_SINGULAR_DEG PAPER_S_COEFFICIENTS ReproduceResult reproduce "
+    "decoupled_rrr.report": "PAPER_CITATION PAPER_SINGULAR_DEG PAPER_S_COEFFICIENTS ReproduceResult "
+    "reproduce "
     "segment_coefficients implied_singular_angles STEPS job",
-    "decoupled_rrr.robustness": "SpecError RobustnessSpec DEFAULT_SEEDS CONTROLLER_GAINS default_controllers parse_spec "
+    "decoupled_rrr.robustness": "SpecError RobustnessSpec DEFAULT_SEEDS CONTROLLER_GAINS default_controllers "
+    "parse_spec "
     "load_spec StudyPlan load_plans plan_digest run_seed run_seeds clopper_pearson_upper summarise envelope "
     "RUN_COLUMNS PART_COLUMNS run_part OUTPUT_FILES runs_table envelope_table plot_success plot_envelopes "
     "DEFAULT_CHUNK RobustnessResult run_robustness",
-    "decoupled_rrr.sweep": "PARAMETERS FIVEBAR_TOL KERNEL_VERSION SpecError SamplingMethod WorkspaceShape Eligibility "
-    "Ranking LocalScheduler Sampling Workspace Chunks TorqueSettings SweepSpec load_spec parse_spec design_row "
-    "make_design sample_designs workspace_points select_points RotationVerdicts evaluate_points evaluate_chunk "
+    "decoupled_rrr.sweep": "PARAMETERS FIVEBAR_TOL KERNEL_VERSION SpecError SamplingMethod WorkspaceShape "
+    "Eligibility "
+    "Ranking LocalScheduler Sampling Workspace Chunks TorqueSettings SweepSpec load_spec parse_spec "
+    "design_row "
+    "make_design sample_designs workspace_points select_points RotationVerdicts evaluate_points "
+    "evaluate_chunk "
     "torque_chunk pareto_front SweepResult run_sweep plot_slice plot_pareto",
 }
 """Every name the packages exported before their faces became lazy (issue 13)."""
@@ -344,7 +356,8 @@ def test_every_name_exported_before_is_still_importable(package):
 
 def test_import_decoupled_rrr_is_light_and_a_plan_needs_no_numba_nor_scipy(tmp_path):
     code = (
-        "import sys; import decoupled_rrr\nlight = sorted(m for m in ('numpy', 'scipy', 'numba') if m in sys.modules)\n"
+        "import sys; import decoupled_rrr\nlight = sorted(m for m in ('numpy', 'scipy', 'numba') if m in "
+        "sys.modules)\n"
         "from decoupled_rrr.cli import main\ncode = main(['plan', '--output', sys.argv[1]])\n"
         "print(light, code, sorted(m for m in ('numba', 'scipy.interpolate', 'scipy.optimize', 'matplotlib') "
         "if m in sys.modules))"
@@ -389,7 +402,7 @@ print(json.dumps({"before": before, "spent": spent, "calls": calls, "tau": [defa
     out = json.loads(r.stdout.strip().splitlines()[-1])
     assert out["before"] is False  # the small batches ran without numba
     default, scalar, compiled = out["tau"]
-    for a, b, c in zip(default, scalar, compiled):
+    for a, b, c in zip(default, scalar, compiled, strict=False):
         np.testing.assert_allclose(a, c, rtol=1e-11, atol=1e-12)
         np.testing.assert_allclose(b, c, rtol=1e-11, atol=1e-12)
     from decoupled_rrr.dynamics import kernel

@@ -98,7 +98,7 @@ def test_labels_name_every_point_angle_and_axis():
         "C": j.B[0],
         "B3": j.B[2],
     }
-    for name, p in points.items():
+    for name, _p in points.items():
         t = art.labels[name]
         assert t.get_text() == ("$C$" if name == "C" else f"${name[0]}_{name[1]}$")
         # each label sits next to its own point: closer to it than to any other point

@@ -133,8 +133,10 @@ def test_fig3b_labels_the_q13_turning_points_with_their_values(plans):
         assert f"{q:.2f}°" in text and f"{np.mod(q, 360):.1f}°" in text
     assert "268.8°" in text and "327.8°" in text
     (dots,) = style.find_lines(fig, "singular_point")
-    for t, x, y in zip(labels, dots.get_xdata(), dots.get_ydata()):  # each label next to its own dot
-        other = [(a, b) for a, b in zip(dots.get_xdata(), dots.get_ydata()) if (a, b) != (x, y)]
+    for t, x, y in zip(
+        labels, dots.get_xdata(), dots.get_ydata(), strict=False
+    ):  # each label next to its own dot
+        other = [(a, b) for a, b in zip(dots.get_xdata(), dots.get_ydata(), strict=False) if (a, b) != (x, y)]
         r = renderer(fig)
         c = np.mean(t.get_window_extent(r).get_points(), axis=0)
         own = np.hypot(*(c - t.axes.transData.transform((x, y))))

@@ -77,7 +77,7 @@ def test_report_section_numbers_are_the_plans(reproduced, example_plan, regions)
     table = section[section.index('id="fivebar-table"') :]
     rows = re.findall(r"<tr>(.*?)</tr>", table.split("</table>")[0])[1:]
     assert len(rows) == len(example_plan.crossings)
-    for row, c in zip(rows, example_plan.crossings):
+    for row, c in zip(rows, example_plan.crossings, strict=False):
         cells = re.findall(r"<td[^>]*>(.*?)</td>", row)
         assert cells[0] == c.kind and cells[1] == fix(c.time, 4)
         assert cells[3] == fix(math.degrees(c.pose[2]), 2) and cells[5].startswith(num(c.speed, 4))
@@ -346,8 +346,8 @@ def test_robustness_command_prints_each_kind_of_crossing_made(tmp_path, example_
     for ctrl, r in s["results"]["fb"].items():
         line = next(ln for ln in lines if ln.startswith(f"fb / {ctrl}:"))
         assert (
-            f"leg 3's in {r['leg3_crossed']}/{r['runs']}, the five-bar's in {r['fivebar_crossed']}/{r['runs']}"
-            in line
+            f"leg 3's in {r['leg3_crossed']}/{r['runs']}, the five-bar's in "
+            f"{r['fivebar_crossed']}/{r['runs']}" in line
         ), line
     # the study's notebook rows say the same
     from decoupled_rrr.robustness.results import result_rows

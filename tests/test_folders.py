@@ -31,8 +31,8 @@ from decoupled_rrr.io.json_io import json_ready
 from decoupled_rrr.planning import Method, MotionSpec, Plan, plan_motion
 from decoupled_rrr.planning.robot_plans import plan_robot
 from decoupled_rrr.planning.robot_spec import load_robot_spec
-from decoupled_rrr.robots import load_robot
 from decoupled_rrr.report.job import FIVEBAR_SPEC
+from decoupled_rrr.robots import load_robot
 from decoupled_rrr.simulation.conditions import Conditions, ControllerSpec
 
 ROOT = Path(__file__).resolve().parents[1]

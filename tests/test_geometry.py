@@ -110,7 +110,7 @@ def test_igm_then_dgm_covers_every_assembly_mode(rng):
     for working in WORKING_MODES:
         d = random_design(rng, working=working)
         mu, sigma = assembly_modes(d, random_poses(rng, d, 50))
-        seen |= set(zip(mu.astype(int).tolist(), sigma.astype(int).tolist()))
+        seen |= set(zip(mu.astype(int).tolist(), sigma.astype(int).tolist(), strict=False))
     assert seen == {(1, 1), (1, -1), (-1, 1), (-1, -1)}
 
 

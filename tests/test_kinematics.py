@@ -45,7 +45,7 @@ def _assert_close(actual, desired, rel):
 
 def _eval(paths, times):
     """Stack x, xd, xdd, xddd of each path at its time: each (n, 3)."""
-    out = [p(t) for p, t in zip(paths, times)]
+    out = [p(t) for p, t in zip(paths, times, strict=False)]
     return [np.stack([o[k] for o in out]) for k in range(4)]
 
 

@@ -39,7 +39,8 @@ def test_hermite_pieces_are_scipys_interpolant():
 
 
 def test_layout_shares_the_core_and_keeps_the_parameters_fixed():
-    # up to 2 EDGE crossings (one or two turns) every crossing and segment is free: the 1-turn optimum is today's
+    # up to 2 EDGE crossings (one or two turns) every crossing and segment is free: the 1-turn optimum is
+    # today's
     small = layout(4, [0, 1, 0, 1])
     assert small.n_parameters == 9 and list(small.segments) == [0, 1, 2, 3, 4]
     sizes = {n: layout(n, np.arange(n) % 2) for n in (10, 20, 100, 2000)}

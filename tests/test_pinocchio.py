@@ -138,14 +138,14 @@ def test_cases_cover_the_brief():
     assert ((ratios == 0).any(axis=0) & (ratios == 1).any(axis=0)).all()
     assert any(min(d.I1 + d.I2) == 0 for d in designs)
     assert len({d.working for d in designs}) > 1
-    for _, X, Xd, Xdd in CASES:
+    for _, _X, Xd, Xdd in CASES:
         assert np.all(np.abs(Xd[:, :2]) > 0) and np.all(np.abs(Xdd[:, :2]) > 0)  # C moves
 
 
 def test_tree_is_assembled_at_the_package_joint_angles(solved):
     """Frames end22 = C and end23 = B3, and the platform frame at the pose, in Pinocchio's own FK."""
-    for design, X, _, _, _, robot, res in solved:
-        for q, x in zip(res.q, X):
+    for _design, X, _, _, _, robot, res in solved:
+        for q, x in zip(res.q, X, strict=False):
             assert np.max(np.abs(robot.constraint_residual(q))) < 1e-12
             p = robot.platform_pose(q)
             assert np.allclose(p[:2], x[:2], rtol=0, atol=1e-12)
@@ -155,8 +155,8 @@ def test_tree_is_assembled_at_the_package_joint_angles(solved):
 def test_joint_state_satisfies_constraints(solved):
     """Jc v = 0, and finite differences of the constraint along (v, a) vanish to second order."""
     h = 1e-5
-    for design, X, Xd, Xdd, _, robot, res in solved[:5]:
-        for q, v, a in zip(res.q, res.v, res.a):
+    for _design, _X, _Xd, _Xdd, _, robot, res in solved[:5]:
+        for q, v, a in zip(res.q, res.v, res.a, strict=False):
             assert np.max(np.abs(robot.constraint_jacobian(q) @ v)) < 1e-12 * max(1.0, np.max(np.abs(v)))
             g = [robot.constraint_residual(q + s * h * v + 0.5 * (s * h) ** 2 * a) for s in (-1.0, 1.0)]
             # central second difference ~ d2/dt2 of the residual = 0 (up to O(h^2) and rounding)
@@ -203,12 +203,15 @@ def test_torque_only_path_matches_pinocchio_kkt(solved):
 
 def test_kinetic_energy_matches_pinocchio(solved):
     for design, X, Xd, _, _, robot, res in solved:
-        T_pin = np.array([robot.kinetic_energy(q, v) for q, v in zip(res.q, res.v)])
+        T_pin = np.array([robot.kinetic_energy(q, v) for q, v in zip(res.q, res.v, strict=False)])
         T_pkg = kinetic_energy(design, X, Xd)
         assert np.all(T_pin > 0)
         assert np.allclose(T_pkg, T_pin, rtol=RTOL, atol=1e-15)
         # and Pinocchio's own kinetic-energy algorithm agrees with 0.5 v^T M v
-        T_alg = [pin.computeKineticEnergy(robot.model, robot.data, q, v) for q, v in zip(res.q, res.v)]
+        T_alg = [
+            pin.computeKineticEnergy(robot.model, robot.data, q, v)
+            for q, v in zip(res.q, res.v, strict=False)
+        ]
         assert np.allclose(T_alg, T_pin, rtol=1e-12)
 
 

@@ -175,7 +175,9 @@ def test_animation_frames(plans, tmp_path):
     for k in range(gif.n_frames):
         gif.seek(k)
         frames.append(np.asarray(gif.convert("RGB")))
-    assert all(not np.array_equal(a, b) for a, b in zip(frames, frames[1:]))  # every frame moves
+    assert all(
+        not np.array_equal(a, b) for a, b in zip(frames, frames[1:], strict=False)
+    )  # every frame moves
 
     # the right panel: the cursor (a black vertical line) moves to the right from frame to frame
     def cursor_column(img):

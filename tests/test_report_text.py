@@ -43,7 +43,7 @@ def test_the_three_findings_come_first_with_number_and_unit(page, summary):
     assert raw.index("id='verdict'") < raw.index("<h2")  # before every section
     s = orientation_singularities(PAPER_DESIGN, (-0.1, 0.45))
     sing = t.by_id["finding-singularities"]
-    for phi, q in zip(np.degrees(s.phi), np.degrees(s.q13)):
+    for phi, q in zip(np.degrees(s.phi), np.degrees(s.q13), strict=False):
         assert (
             f"{phi:.1f}°" in sing
             and f"{np.mod(q, 360):.1f}°" in sing
@@ -229,9 +229,9 @@ def test_robustness_section_and_summary(page, summary):
     assert set(rb["plans"]) == {"case2", "optimal"}
     table = raw[raw.index('id="robustness-table"') :]
     table = table[: table.index("</table>")]
-    for key, entry in rb["plans"].items():
+    for _key, entry in rb["plans"].items():
         assert set(entry["controllers"]) == {"feedforward", "joint_pd", "computed_torque"}
-        for kind, c in entry["controllers"].items():
+        for _kind, c in entry["controllers"].items():
             assert c["runs"] == n == len(c["rows"]) and c["successes"] == sum(r["success"] for r in c["rows"])
             assert {r["seed"] for r in c["rows"]} == set(range(n))
             assert f"{c['successes']} of {n}" in table

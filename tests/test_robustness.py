@@ -380,13 +380,15 @@ def test_plots_draw_the_tables(reference, case2_folder):
 
 
 def test_success_plot_of_two_plans():
-    mk = lambda rate: {
-        "kind": "joint_pd",
-        "runs": 10,
-        "successes": int(10 * rate),
-        "success_rate": rate,  # noqa: E731
-        "p_fail_upper_95": rb.clopper_pearson_upper(10 - int(10 * rate), 10),
-    }
+    def mk(rate):
+        return {
+            "kind": "joint_pd",
+            "runs": 10,
+            "successes": int(10 * rate),
+            "success_rate": rate,
+            "p_fail_upper_95": rb.clopper_pearson_upper(10 - int(10 * rate), 10),
+        }
+
     summary = {"p1": {"a": mk(0.3), "b": mk(1.0)}, "p2": {"a": mk(0.9), "b": mk(0.0)}}
     fig = rb.plot_success(summary)
     heights = {p.get_gid(): p.get_height() for p in fig.axes[0].patches if p.get_gid()}

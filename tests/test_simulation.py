@@ -425,7 +425,7 @@ def test_cli_simulate_a_plan_folder(tmp_path, case2):
     rows = (folder / "simulation" / "simulation.csv").read_text().splitlines()
     assert rows[0].split(",")[:4] == ["time_s", "x_m", "y_m", "phi_rad"]
     assert len(rows) == 1 + 7501
-    last = dict(zip(rows[0].split(","), map(float, rows[-1].split(","))))
+    last = dict(zip(rows[0].split(","), map(float, rows[-1].split(",")), strict=False))
     assert last["time_s"] == pytest.approx(1.5) and last["phi_rad"] == pytest.approx(2.5 * math.pi, abs=1e-4)
 
 

@@ -249,7 +249,7 @@ def test_full_rotation_region_agrees_at_random_points(rng):
     y = C0[1] + np.linspace(-0.3, 0.3, 11)
     r = full_rotation_region(d, x, y)
     assert r.full_rotation[5, 6]  # C0 itself
-    for iy, ix in zip(rng.integers(0, 11, 15), rng.integers(0, 13, 15)):
+    for iy, ix in zip(rng.integers(0, 11, 15), rng.integers(0, 13, 15), strict=False):
         if r.reachable[iy, ix]:
             assert full_rotation(d, (x[ix], y[iy])).possible == bool(r.full_rotation[iy, ix])
 

@@ -298,7 +298,8 @@ def test_same_table_on_a_two_process_local_cluster(reference, tmp_path):
 
 
 def test_chunks_are_balanced_with_no_small_tail():
-    """The chunk count follows the point count (issue 13): 513 points at 256 are 2 chunks, not 256 + 256 + 1."""
+    """The chunk count follows the point count (issue 13): 513 points at 256 are 2 chunks, not
+    256 + 256 + 1."""
     from decoupled_rrr.sweep.settings import spans
 
     assert spans(513, 256) == [(0, 256), (256, 513)]

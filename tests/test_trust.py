@@ -33,7 +33,8 @@ PHI_S = orientation_singularities(PAPER_DESIGN, C0).phi
 
 # ---- the inverse dynamic model -------------------------------------------------------------
 def test_platform_at_rest_on_a_singularity_has_zero_torque():
-    """At rest (xd = xdd = xddd = 0) exactly on phi_s: no load, so the limit is tau = 0 (was [nan, -inf, -inf])."""
+    """At rest (xd = xdd = xddd = 0) exactly on phi_s: no load, so the limit is tau = 0 (was
+    [nan, -inf, -inf])."""
     for phi in PHI_S:
         r = inverse_dynamics(PAPER_DESIGN, [*C0, phi], [0, 0, 0], [0, 0, 0], xddd=[0, 0, 0])
         assert bool(r.singular) and bool(r.crossable)

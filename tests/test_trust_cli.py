@@ -306,7 +306,7 @@ def test_a_missing_extra_is_named_before_any_work(tmp_path, args, hidden, extra)
 def test_every_error_is_one_line_after_any_warning(exc, code, needle):
     def command(args):
         np.ones(2) / np.zeros(2)  # a numpy RuntimeWarning before the error
-        warnings.warn(SingularityWarning("tau is infinite at sample 3"))
+        warnings.warn(SingularityWarning("tau is infinite at sample 3"), stacklevel=2)
         raise exc
 
     err = io.StringIO()

@@ -270,8 +270,8 @@ def _central_difference(f, D, h, order):
     """The first or second central difference in time of f(motion at t) at t = 0 (each f returns a tuple)."""
     v = [f(at_times(D, [t])[:, 0]) for t in (-h, 0.0, h)]
     if order == 1:
-        return tuple((b - a) / (2 * h) for a, b in zip(v[0], v[2]))
-    return tuple((a - 2 * m + b) / h**2 for a, m, b in zip(*v))
+        return tuple((b - a) / (2 * h) for a, b in zip(v[0], v[2], strict=False))
+    return tuple((a - 2 * m + b) / h**2 for a, m, b in zip(*v, strict=False))
 
 
 def test_jet_arithmetic_against_known_series():
@@ -617,8 +617,9 @@ def test_pole_coefficients_at_every_crossing_match_a_refined_grid(turns):
     assert sorted(kinds) == sorted(["five-bar"] + ["leg 3"] * (2 if turns else 0)) and plan.unbounded
     c = plan.pole_coefficients
     assert c.shape == (len(kinds), 3) and (c[:, :2] > 1e-3).all()
-    for crossing, row in zip(plan.crossings, c):
-        # the residue r of tau ~ r / (t - t_s) from tau (t - t_s) at t_s +- 0.1..10 us (intercept of a quadratic)
+    for crossing, row in zip(plan.crossings, c, strict=False):
+        # the residue r of tau ~ r / (t - t_s) from tau (t - t_s) at t_s +- 0.1..10 us (intercept of a
+        # quadratic)
         d = np.logspace(-7, -5, 9)
         t = np.concatenate([crossing.time - d[::-1], crossing.time + d])
         tr = plan.motion.evaluate(t)

@@ -22,7 +22,8 @@ __getattr__, __dir__, __all__ = lazy_exports(
         ".design": "Design PAPER_DESIGN PAPER_START_POSE load_design save_design",
         ".geometry": "inverse_geometry direct_geometry",
         ".kinematics": "joint_motion kinematic_matrices platform_twist",
-        ".singularities": "singularity_indicators orientation_singularities full_rotation full_rotation_region",
+        ".singularities": "singularity_indicators orientation_singularities full_rotation "
+        "full_rotation_region",
         ".dynamics": "inverse_dynamics torques reduced_parameters DynamicModel",
         ".robots": "Robot load_robot",
         ".errors": "InputError DesignError UnreachableError SingularityError",

@@ -141,7 +141,8 @@ class Design:
             raise DesignError(
                 f"design fields 'Ip', 'mp', 'rp', 'R'{where}: the platform's inertia about C, "
                 f"Ip = {self.Ip:.6g} kg m^2, is below mp (rp R)^2 = {self.Ip - self.Ip_com:.6g} kg m^2, "
-                "the inertia of its mass alone at C S_p = rp R; no rigid body has that (its inertia about its "
+                "the inertia of its mass alone at C S_p = rp R; no rigid body has that (its inertia about "
+                "its "
                 "own centre of mass would be negative): raise Ip or lower mp, rp or R"
             )
 

@@ -10,8 +10,9 @@ A result describes itself by a title and rows of (label, text); :func:`short_rep
 '0, 1, 2, …, 9 (10 values)'
 >>> short_repr("Plan", ["crossing", "1.5 s"], "peak |tau| = 1, 2 N m")
 'Plan(crossing, 1.5 s; peak |tau| = 1, 2 N m)'
->>> html_table("Plan <1>", [("a & b", "1 < 2")])
-'<table><caption>Plan &lt;1&gt;</caption><tr><th style="text-align:left">a &amp; b</th><td style="text-align:left">1 &lt; 2</td></tr></table>'
+>>> print(html_table("Plan <1>", [("a & b", "1 < 2")]).replace("<tr>", "\\n<tr>"))
+<table><caption>Plan &lt;1&gt;</caption>
+<tr><th style="text-align:left">a &amp; b</th><td style="text-align:left">1 &lt; 2</td></tr></table>
 """
 
 from __future__ import annotations

@@ -12,8 +12,10 @@ def add_parser(sub) -> None:
     p = command_parser(
         sub,
         "design",
-        description="Write a design TOML that `--design FILE` reads back to the same design: with --template the "
-        "paper's robot (Section 3.2), every field commented with its unit and meaning; with --design FILE that "
+        description="Write a design TOML that `--design FILE` reads back to the same design: with --template "
+        "the "
+        "paper's robot (Section 3.2), every field commented with its unit and meaning; with --design FILE "
+        "that "
         "design, checked and commented the same way. Lengths in m, masses in kg, inertias in kg m^2.",
         examples="decoupled-rrr design --template > my.toml\n"
         "decoupled-rrr design --template --output my.toml",

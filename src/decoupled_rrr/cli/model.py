@@ -26,7 +26,8 @@ def add_parser(sub) -> None:
     p = command_parser(
         sub,
         "singularities",
-        description="The orientation singularities at a point C: the platform angles phi (rad and deg) where leg 3 "
+        description="The orientation singularities at a point C: the platform angles phi (rad and deg) where "
+        "leg 3 "
         "meets its Type 2 singularity, q13 there, and whether the platform can turn fully at C. With --robot "
         "FILE, any robot at a task pose (--x, --y, and --phi for a 3-DOF robot): its Type 2 and Type 1 "
         "indicators, the loops or joints concerned, t_s and the assembly mode.",
@@ -56,8 +57,10 @@ def add_parser(sub) -> None:
     p = command_parser(
         sub,
         "torques",
-        description="Inverse dynamics (Eqs. 3-4) along a trajectory CSV: the three actuator torques (N m), the "
-        "joint angles, rates and accelerations, the multipliers and the singularity indicators, one row per sample.",
+        description="Inverse dynamics (Eqs. 3-4) along a trajectory CSV: the three actuator torques (N m), "
+        "the "
+        "joint angles, rates and accelerations, the multipliers and the singularity indicators, one row per "
+        "sample.",
         examples="decoupled-rrr torques --trajectory case2/trajectory.csv --output torques.csv\n"
         "decoupled-rrr torques --trajectory case2/trajectory.csv --output - | head\n"
         "decoupled-rrr torques --robot examples/robots/scherbot.toml --trajectory "
@@ -122,9 +125,10 @@ def run_singularities(args) -> int:
         print(dumps(with_units(out)))
         return 0
     print(f"C = ({args.x:g}, {args.y:g}) m")
-    for k, (phi, q) in enumerate(zip(s.phi, s.q13), 1):
+    for k, (phi, q) in enumerate(zip(s.phi, s.q13, strict=True), 1):
         print(
-            f"  orientation singularity {k}: phi = {math.degrees(phi):.6f} deg ({phi:.12f} rad), q13 = {math.degrees(q):.4f} deg"
+            f"  orientation singularity {k}: phi = {math.degrees(phi):.6f} deg ({phi:.12f} rad), q13 = "
+            f"{math.degrees(q):.4f} deg"
         )
     if fr.possible:
         lo, hi = np.degrees(fr.q13_range)

@@ -25,7 +25,8 @@ def add_parser(sub) -> None:
         "plan",
         description="Plan a motion through the singularities and write the plan folder DIR as a whole: "
         "trajectory.csv, summary.json, design.toml and spec.toml (an old plan folder is replaced, its "
-        "simulations included; a folder of another kind, or not the toolkit's, is refused: exit 2).\nExit codes: 0 planned, "
+        "simulations included; a folder of another kind, or not the toolkit's, is refused: exit 2).\nExit "
+        "codes: 0 planned, "
         "2 bad input or an unplannable spec, 3 planned but a [limits] entry is broken (one line per limit).",
         examples="decoupled-rrr plan --output case2\n"
         "decoupled-rrr plan --design my.toml --spec examples/optimal.toml --output opt",
@@ -60,11 +61,11 @@ def broken_limits(summary: PlanSummary) -> list[str]:
             out.append(
                 f"limits.tau_max = {_g(lim['tau_max'])} N m: the torque is unbounded at the singular instants"
             )
-        for i, (peak, cap) in enumerate(zip(summary.peak_tau, lim["tau_max"]), 1):
+        for i, (peak, cap) in enumerate(zip(summary.peak_tau, lim["tau_max"], strict=True), 1):
             if math.isfinite(peak) and peak > cap:
                 out.append(f"limits.tau_max[{i - 1}] = {cap:g} N m: peak |tau{i}| = {peak:.4g} N m")
     if "qd_max" in lim and not lim.get("qd_ok", True):
-        for i, (peak, cap) in enumerate(zip(lim["qd_peak"], lim["qd_max"]), 1):
+        for i, (peak, cap) in enumerate(zip(lim["qd_peak"], lim["qd_max"], strict=True), 1):
             if peak > cap:
                 out.append(f"limits.qd_max[{i - 1}] = {cap:g} rad/s: peak |qd{i}| = {peak:.4g} rad/s")
     return out

@@ -21,7 +21,8 @@ def add_parser(sub) -> None:
         sub,
         "reproduce",
         description="Reproduce the paper's Section 3.2 on the built-in design (or --design): singularities, "
-        "Case 1, Case 2 and the optimised plan, the MuJoCo simulation, figures, an animation and a self-contained "
+        "Case 1, Case 2 and the optimised plan, the MuJoCo simulation, figures, an animation and a "
+        "self-contained "
         "report.html, written atomically into --output.",
         examples="decoupled-rrr reproduce --output out\n"
         "decoupled-rrr reproduce --output quick --no-simulation --frames 8 --robustness-seeds 0 --quiet",

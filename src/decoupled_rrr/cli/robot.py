@@ -245,8 +245,8 @@ def run_simulate(args, robot) -> int:
     """``simulate --robot FILE (--trajectory CSV | --plan DIR) [--feedback KP,KD] [--output DIR]``."""
     from ..formats.folders import FolderKind, write_summary
     from ..formats.plans import MAX_ROWS
-    from ..io.atomic import atomic_dir
     from ..formats.robot_csv import read_robot_trajectory, write_robot_simulation_csv
+    from ..io.atomic import atomic_dir
     from ..simulation.robot_run import simulate_robot
     from .common import progress_wanted
     from .simulate import NOT_TRACKED, parse_feedback

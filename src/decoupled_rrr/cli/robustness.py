@@ -29,7 +29,8 @@ def add_parser(subparsers) -> None:
         description="Run each plan under each controller on many perturbed robots (digital control with "
         "delay and zero-order hold, encoder quantisation, mass/inertia/length errors, friction; see "
         "examples/robustness.toml), in resumable Dask parts, and write runs.parquet, envelopes.parquet, "
-        "summary.json and plots. Exit codes: 0 done, 2 bad input, 3 stopped by --max-parts (rerun to resume).",
+        "summary.json and plots. Exit codes: 0 done, 2 bad input, 3 stopped by --max-parts (rerun to "
+        "resume).",
     )
     p.add_argument(
         "--plan",

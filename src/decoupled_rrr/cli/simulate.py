@@ -18,8 +18,8 @@ from .common import (  # noqa: I001 - --robot FILE (issue 22)
     design_from,
     output_path,
     progress_wanted,
-    robot_from,
     read_plan_folder,
+    robot_from,
     write_output,
 )
 
@@ -214,8 +214,10 @@ def add_parser(subparsers) -> None:
         subparsers,
         "simulate",
         description="Simulate a plan (folder written by `decoupled-rrr plan`) in MuJoCo and write the run's "
-        "simulation.csv and summary.json into a new folder, by default DIR/simulation/ (DIR/simulation-2/, ... "
-        "when taken; an old run is never overwritten). Exit codes: 0 tracked, 2 bad input, 3 the run lost the "
+        "simulation.csv and summary.json into a new folder, by default DIR/simulation/ (DIR/simulation-2/, "
+        "... "
+        "when taken; an old run is never overwritten). Exit codes: 0 tracked, 2 bad input, 3 the run lost "
+        "the "
         "plan (one line on stderr says when and which error exceeded what). With --robot FILE "
         "--trajectory CSV, any robot from its file along a task motion, into --output DIR.",
         examples="decoupled-rrr simulate --plan case2\n"

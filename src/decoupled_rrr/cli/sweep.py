@@ -22,7 +22,8 @@ def add_parser(subparsers) -> None:
         subparsers,
         "sweep",
         description="Evaluate many designs over a prescribed workspace of C (full rotation, singularity "
-        "margins, peak torque of a crossing plan), in resumable Dask chunks. Exit codes: 0 done, 2 bad input, "
+        "margins, peak torque of a crossing plan), in resumable Dask chunks. Exit codes: 0 done, 2 bad "
+        "input, "
         "3 stopped by --max-chunks (rerun to resume).",
         examples="decoupled-rrr sweep --spec examples/sweep.toml --output sweep\n"
         "decoupled-rrr sweep --spec examples/sweep.toml --output sweep --scheduler tcp://host:8786",

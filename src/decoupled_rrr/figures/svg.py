@@ -97,7 +97,7 @@ def hover_rects(fig) -> str:
         pos = ax.get_position()
         lo, hi = ax.get_xlim()
         x0, y_top, width, height = pos.x0 * W, (1.0 - pos.y1) * H, pos.width * W, pos.height * H
-        for a, b, title in zip(edges[:-1], edges[1:], titles):
+        for a, b, title in zip(edges[:-1], edges[1:], titles, strict=True):
             xa = x0 + (a - lo) / (hi - lo) * width
             xb = x0 + (b - lo) / (hi - lo) * width
             out.append(

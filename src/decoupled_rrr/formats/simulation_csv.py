@@ -30,7 +30,8 @@ SIMULATION_COLUMNS = (
     "tau2_Nm",
     "tau3_Nm",
 )
-"""Before issue 16: t, x, y, phi, phi_error, q1..q3, closure_error, sigma, tau1..tau3 (:data:`~.units.ALIASES`)."""
+"""Before issue 16: t, x, y, phi, phi_error, q1..q3, closure_error, sigma, tau1..tau3
+(:data:`~.units.ALIASES`)."""
 
 
 def write_simulation_csv(path: str | os.PathLike, result: Any) -> None:

@@ -14,10 +14,10 @@ Examples
 90.0
 >>> Table({"start_deg": 90}, file="spec.toml").angle("start")  # radians, from either unit
 1.5707963267948966
->>> Table({"start": 90}, file="spec.toml").angle("start")
+>>> Table({"arc": 90}, file="s.toml").angle("arc")
 Traceback (most recent call last):
 ...
-decoupled_rrr.errors.InputError: spec.toml: start has no unit: write start_deg = 90 (degrees) or start_rad = 90 (rad)
+decoupled_rrr.errors.InputError: s.toml: arc has no unit: write arc_deg = 90 (degrees) or arc_rad = 90 (rad)
 >>> Table({"samples": 3.5}, file="spec.toml").integer("samples")
 Traceback (most recent call last):
 ...
@@ -42,7 +42,8 @@ REQUIRED = object()
 
 
 def read_toml(path: str | os.PathLike, what: str, error: type[InputError] = InputError) -> dict:
-    """Parse a TOML file; an unreadable, non-UTF-8 or invalid file raises ``error`` naming ``what`` and the path."""
+    """Parse a TOML file; an unreadable, non-UTF-8 or invalid file raises ``error`` naming ``what``
+    and the path."""
     path = Path(path)
     try:
         raw = path.read_bytes()

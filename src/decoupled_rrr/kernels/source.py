@@ -211,7 +211,8 @@ def legs(k, x, y, c, s, xd, yd, phid, xdd, ydd, phidd):
 
 
 def wrenches(k, c, s, phid, phidd, xdd, ydd, l1, l2, l3):
-    """Eq. (4): w_b and w_p at one sample from the legs' states (see :func:`model`). Returns a :data:`Wrenches`."""
+    """Eq. (4): w_b and w_p at one sample from the legs' states (see :func:`model`). Returns a
+    :data:`Wrenches`."""
     J, K = k.J, k.K
     cos_d = l3.c * c + l3.s * s  # d = q13 - phi
     sin_d = l3.s * c - l3.c * s
@@ -247,8 +248,10 @@ def model(k, x, y, phi, xd, yd, phid, xdd, ydd, phidd):
     e_perp = (-sin phi, cos phi), d = q_13 - phi and a_C = (xdd, ydd) (``dynamics`` docstring)::
 
         w_b,i = J_i qdd_i + K_i (a_C . n_i)   [+ I_r3 (phidd cos d + phid^2 sin d) for i = 3]
-        w_p,1 = m_rp xdd - sum_i K_i (qdd_i sin q_1i + qd_i^2 cos q_1i) - I_r4 (phidd sin phi + phid^2 cos phi)
-        w_p,2 = m_rp ydd + sum_i K_i (qdd_i cos q_1i - qd_i^2 sin q_1i) + I_r4 (phidd cos phi - phid^2 sin phi)
+        w_p,1 = m_rp xdd - sum_i K_i (qdd_i sin q_1i + qd_i^2 cos q_1i)
+                - I_r4 (phidd sin phi + phid^2 cos phi)
+        w_p,2 = m_rp ydd + sum_i K_i (qdd_i cos q_1i - qd_i^2 sin q_1i)
+                + I_r4 (phidd cos phi - phid^2 sin phi)
         w_p,3 = I_rp phidd + I_r3 (qdd_3 cos d - qd_3^2 sin d) + I_r4 (a_C . e_perp)
         A^T lam = w_p,   tau = w_b - B^T lam                                      (Eq. 3)
 

@@ -1,4 +1,5 @@
-"""``decoupled-rrr reproduce``: the paper's example end to end, written as figures, summary.json and report.html.
+"""``decoupled-rrr reproduce``: the paper's example end to end, written as figures, summary.json and
+report.html.
 
 :mod:`.job` runs the steps (:func:`reproduce`) on the run's state (:mod:`.state`), :mod:`.summary`
 turns the run into data (the paper comparison, ``summary.json``) and :mod:`.html` renders
@@ -16,7 +17,8 @@ from ..lazy import lazy_exports
 __getattr__, __dir__, __all__ = lazy_exports(
     __name__,
     {
-        "..paper": "PAPER_CITATION PAPER_SINGULAR_DEG PAPER_S_COEFFICIENTS segment_coefficients implied_singular_angles",
+        "..paper": "PAPER_CITATION PAPER_SINGULAR_DEG PAPER_S_COEFFICIENTS segment_coefficients "
+        "implied_singular_angles",
         ".job": "reproduce STEPS",
         ".state": "ReproduceResult",
         ".": "job",

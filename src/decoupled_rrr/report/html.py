@@ -134,7 +134,10 @@ def _paper_rows(pc: dict) -> dict:
     g6 = lambda v: num(v, 6)  # noqa: E731  (the comparison keeps six digits)
     angles = []
     for k in range(2):
-        pick = lambda key: g6(sa[key][k]) if k < len(sa[key]) else "–"  # noqa: E731
+
+        def pick(key, k=k):
+            return g6(sa[key][k]) if k < len(sa[key]) else "–"
+
         angles.append(
             (
                 f"phi_s{k + 1}_deg",
@@ -324,7 +327,8 @@ def _svg(run, stem: str) -> markupsafe.Markup:
 
 
 def render_html(run) -> str:
-    """The self-contained report (a string): inline SVG figures, the player, inline CSS, no external reference."""
+    """The self-contained report (a string): inline SVG figures, the player, inline CSS, no external
+    reference."""
     sim, rb = run.summary["simulation"], run.summary["robustness"]
     design_rows, reduced_rows = _design_rows(run)
     script = player_script()

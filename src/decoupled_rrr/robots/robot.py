@@ -215,7 +215,8 @@ class Robot:
 
         Returns a dict: ``type2`` (...), the Hadamard ratio of Phi_p (0 singular); ``t_s`` (..., d),
         f_p v_p (v_p the unit kernel of Phi_p; along the leading axis of x (N, d), a motion, its
-        sign is kept continuous from the first sample); ``loops`` (..., loops) bool, the loop(s) concerned (``Robot.loop_names``);
+        sign is kept continuous from the first sample); ``loops`` (..., loops) bool, the loop(s)
+        concerned (``Robot.loop_names``);
         ``type1`` (...), the ratio of K; ``legs`` (..., d) bool, the actuated joints concerned.
         """
         x = self._samples("x", x)

@@ -18,7 +18,6 @@ from ..planning.plan import Plan
 from .seeding import plan_digest
 
 if TYPE_CHECKING:
-
     from ..design import Design
 
 __all__ = ["StudyPlan", "load_plans"]

@@ -16,7 +16,8 @@ this project wrote. Three pieces:
 Modules: :mod:`.settings` (constants, option enums, the lazy MuJoCo import), :mod:`.mjcf` (the
 model), :mod:`.kkt` (MuJoCo's Jacobians, the assembled state, the KKT torques), :mod:`.reference`
 (torque interpolation, joint reference, PD law), :mod:`.recording` (the step loop's recorder),
-:mod:`.engine` (the default run's control table and rollout), :mod:`.run` (:func:`simulate`), :mod:`.result` (:class:`SimulationResult`, flips, the verdict),
+:mod:`.engine` (the default run's control table and rollout), :mod:`.run` (:func:`simulate`),
+:mod:`.result` (:class:`SimulationResult`, flips, the verdict),
 :mod:`.folder` (a simulation folder read back as its :class:`SimulationResult`).
 Plan folders are read by :mod:`decoupled_rrr.formats.plans`, ``simulation.csv`` is written by
 :mod:`decoupled_rrr.formats.simulation_csv`; the commands ``export-mjcf`` and ``simulate`` are

@@ -42,7 +42,7 @@ import numpy as np
 from .. import checks
 from ..display import html_table, numbers, short_repr
 from ..errors import InputError
-from .mjcf_robot import compiled_robot_model, as_robot, build_robot_mjcf, mujoco_index
+from .mjcf_robot import as_robot, build_robot_mjcf, compiled_robot_model, mujoco_index
 from .recording import record
 from .reference import Hermite
 from .robot_kkt import robot_assembled_state

@@ -67,7 +67,8 @@ from ..lazy import lazy_exports
 __getattr__, __dir__, __all__ = lazy_exports(
     __name__,
     {
-        ".settings": "PARAMETERS Chunks Eligibility LocalScheduler Ranking Sampling SamplingMethod TorqueSettings Workspace WorkspaceShape",
+        ".settings": "PARAMETERS Chunks Eligibility LocalScheduler Ranking Sampling SamplingMethod "
+        "TorqueSettings Workspace WorkspaceShape",
         "..singularities": "FIVEBAR_TOL RotationVerdicts",
         ".kernel": "KERNEL_VERSION evaluate_points evaluate_chunk torque_chunk",
         ".spec": "SpecError SweepSpec load_spec parse_spec",

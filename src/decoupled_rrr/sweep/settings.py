@@ -147,7 +147,7 @@ def spans(n: int, size: int) -> list[tuple[int, int]]:
         return []
     k = max(1, (2 * n + size) // (2 * size))  # n / size rounded half up, in integers
     edges = [i * n // k for i in range(k + 1)]
-    return list(zip(edges[:-1], edges[1:]))
+    return list(zip(edges[:-1], edges[1:], strict=True))
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,5 @@
-"""The sweep spec: :class:`SweepSpec` and its TOML reader (on :class:`~decoupled_rrr.io.toml_schema.Table`)."""
+"""The sweep spec: :class:`SweepSpec` and its TOML reader (on
+:class:`~decoupled_rrr.io.toml_schema.Table`)."""
 
 from __future__ import annotations
 
