@@ -246,7 +246,14 @@ def inverse_dynamics(
     return _result(rows, shape, lam, tau, singular.reshape(shape), ok.reshape(shape))
 
 
-def checked_motion(design, x, xd, xdd, xddd=None, xdddd=None) -> tuple:
+def checked_motion(
+    design: Design,
+    x: ArrayLike,
+    xd: ArrayLike,
+    xdd: ArrayLike,
+    xddd: ArrayLike | None = None,
+    xdddd: ArrayLike | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
     """The arguments of :func:`inverse_dynamics` and :func:`~.torque_only.torques` checked once:
     ``design`` a :class:`Design`; x, xd, xdd and the optional jerk and snap float arrays of one
     shape (..., 3), finite and at most :data:`~decoupled_rrr.checks.MAX_MAGNITUDE` in size (beyond,
@@ -267,11 +274,11 @@ def checked_motion(design, x, xd, xdd, xddd=None, xdddd=None) -> tuple:
     x = checks.samples("x", x, limit=big)
     xd = checks.samples("xd", xd, shape=x.shape, limit=big)
     xdd = checks.samples("xdd", xdd, shape=x.shape, limit=big)
-    higher = [
+    jerk, snap = (
         None if v is None else checks.samples(n, v, shape=x.shape, limit=big)
         for n, v in (("xddd", xddd), ("xdddd", xdddd))
-    ]
-    return (x, xd, xdd, *higher)
+    )
+    return x, xd, xdd, jerk, snap
 
 
 _ROW = {name: i for i, name in enumerate(source.Output._fields)}
@@ -449,10 +456,10 @@ class DynamicModel:
         self.design = design
         self._k, self._a = prepared(design)
         jit = compiled_backend(backend)
-        self._args: object  # the flat constants (compiled) or the named ones (plain floats)
+        self._args: Any  # the compiled kernel's flat array, or the scalar one's constants
         if jit is not None:
             self._tau = jit.torques_sample
-            self._args: Any = self._a  # the compiled kernel's flat array, or the scalar one's constants
+            self._args = self._a
         else:
             self._tau = backends.SCALAR.torques_only
             self._args = self._k
