@@ -25,6 +25,7 @@ is exact to rounding: the tests check Phi = 0 and f(q) = x on it).
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -32,6 +33,9 @@ from ..errors import InputError, UnreachableError
 from ..kernels.source import circle_intersection
 from .description import BASE, JointType, Mode
 from .tree import Tree, frames, point, point_jacobian, stack_jacobian
+
+if TYPE_CHECKING:
+    from typing import Any
 
 __all__ = ["Assembler", "wrap"]
 
@@ -54,12 +58,13 @@ class _State:
     def __init__(self, tree: Tree, N: int):
         nb = len(tree.names)
         self.state = [_UNKNOWN] * nb
-        self.theta = [None] * nb
-        self.ox = [None] * nb
-        self.oy = [None] * nb
-        self.pin = [None] * nb  # (r, X, Y)
-        self.line = [None] * nb  # sliding: (link, X0, Y0, ux, uy) of its child point, theta known
-        self.cs = [None] * nb  # (cos, sin) of a KNOWN body's angle
+        # None until the body's state says the entry is set: the state, not the type, tells which
+        self.theta: list[Any] = [None] * nb
+        self.ox: list[Any] = [None] * nb
+        self.oy: list[Any] = [None] * nb
+        self.pin: list[Any] = [None] * nb  # (r, X, Y)
+        self.line: list[Any] = [None] * nb  # sliding: (link, X0, Y0, ux, uy) of its child point, theta known
+        self.cs: list[Any] = [None] * nb  # (cos, sin) of a KNOWN body's angle
         self.points: dict = {}  # (body, point) -> (X, Y), computed once
         self.N = N
         self.state[0] = _KNOWN
@@ -140,6 +145,7 @@ class Assembler:
             for j in d.joints
         ]  # fmt: skip
         self.dyad_joints: set[str] = set()
+        self.home_q: np.ndarray | None = None  # the numeric geometry's seed, set by the robot model
 
     # --- the closed form ---------------------------------------------------------------------
     def _propagate(self, st: _State, given: dict, signs: dict, where: str):
@@ -400,7 +406,7 @@ class Assembler:
 
     def _seeded(self, near, N):
         if near is None:
-            if getattr(self, "home_q", None) is None:
+            if self.home_q is None:
                 raise InputError(f"{self.tree.description.where()}: no seed for the numeric geometry")
             return np.broadcast_to(self.home_q, (N, self.tree.n)).copy()
         return np.broadcast_to(np.asarray(near, dtype=float), (N, self.tree.n)).copy()
