@@ -83,7 +83,16 @@ from ..errors import InputError
 from .assembly import Assembler, mode_signs
 from .description import RobotDescription, RobotFileError
 from .linalg import lu_factor, lu_solve, pivot_order
-from .tree import Tree, frames, generalized_forces, point, point_jacobian, stack_jacobian, velocity_products
+from .tree import (
+    Frames,
+    Tree,
+    frames,
+    generalized_forces,
+    point,
+    point_jacobian,
+    stack_jacobian,
+    velocity_products,
+)
 
 __all__ = [
     "Model",
@@ -113,11 +122,11 @@ class Kinematics:
     (n, n, N), samples last) and the frames."""
 
     q: np.ndarray
-    frames: object
+    frames: Frames
     Phi_q: np.ndarray
     f_q: np.ndarray
     K: np.ndarray
-    Kt: np.ndarray | None = None
+    Kt: np.ndarray  # always given (Model.kinematics): K is a view of it
 
 
 def det(M: np.ndarray) -> np.ndarray:
@@ -224,7 +233,7 @@ class Model:
         }
         default = d.mode("assembly")
         for name, sign in default.signs if default is not None else ():
-            if self.home_modes[name] != sign:
+            if default is not None and self.home_modes[name] != sign:
                 raise RobotFileError(
                     f"{d.where()}: assembly_modes.{default.name}.{name} = {sign:+d} is not the home pose's: "
                     f"the default assembly mode must be the one at [home], where sin at joint {name!r} has "
