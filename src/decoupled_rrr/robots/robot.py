@@ -23,6 +23,7 @@ from __future__ import annotations
 import os
 import warnings
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -35,6 +36,9 @@ from .linalg import lu_factor, lu_solve
 from .model import NEAR_RATIO, SINGULAR_RATIO, Model, hadamard_ratio, solve
 from .paper import design_of
 from .robot_file import read_description
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = ["Robot", "RobotDynamics", "JointMotion", "load_robot"]
 
@@ -158,7 +162,7 @@ class Robot:
         return f"Robot({self.name!r}, {self.dof} DOF, actuated {', '.join(self.actuated_names)})"
 
     # --- helpers ---------------------------------------------------------------------------------
-    def _samples(self, name, v, shape=None):
+    def _samples(self, name, v, shape=None) -> np.ndarray:
         a = checks.samples(name, v, self.dof)
         if shape is not None and a.shape != shape:
             raise InputError(f"{name} must have the shape of x, {shape}, got {a.shape}")
@@ -169,14 +173,16 @@ class Robot:
         return a[0] if single else a
 
     # --- geometry and kinematics -----------------------------------------------------------------
-    def inverse_geometry(self, x, *, working: str | None = None) -> np.ndarray:
+    def inverse_geometry(self, x: ArrayLike, *, working: str | None = None) -> np.ndarray:
         """Every tree joint q (..., n) at task poses x (..., d), in a working mode (its name; default
         the file's)."""
         x = self._samples("x", x)
         X = x.reshape(-1, self.dof)
         return self.model.inverse_geometry(X, working=working).reshape(x.shape[:-1] + (-1,))
 
-    def direct_geometry(self, q_a, *, assembly: str | None = None, near=None):
+    def direct_geometry(
+        self, q_a: ArrayLike, *, assembly: str | None = None, near: ArrayLike | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(q (..., n), x (..., d)) at actuated joints q_a (..., d), in an assembly mode (its name;
         default the file's); ``near`` (..., n) seeds the numeric solution where there is no closed form."""
         qa = self._samples("q_a", q_a)
@@ -185,7 +191,9 @@ class Robot:
         q, x = self.model.direct_geometry(QA, assembly=assembly, near=nr)
         return q.reshape(qa.shape[:-1] + (-1,)), x.reshape(qa.shape)
 
-    def joint_motion(self, x, xd, xdd, *, working: str | None = None) -> JointMotion:
+    def joint_motion(
+        self, x: ArrayLike, xd: ArrayLike, xdd: ArrayLike, *, working: str | None = None
+    ) -> JointMotion:
         """q, qd, qdd (..., n) of every tree joint along a task motion (Eq. 7: K qd = [0; xd],
         K qdd = [0; xdd] - gamma)."""
         x = self._samples("x", x)
@@ -201,7 +209,9 @@ class Robot:
         shape = x.shape[:-1] + (-1,)
         return JointMotion(kin.q.reshape(shape), qd.reshape(shape), qdd.reshape(shape))
 
-    def kinematic_matrices(self, x, *, working: str | None = None):
+    def kinematic_matrices(
+        self, x: ArrayLike, *, working: str | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(A, B) of A t + B qd_a = 0 at task poses x, each (..., d, d): B = det(K) I,
         A = -adj(K)_(a, x) (:mod:`.model`)."""
         x = self._samples("x", x)
@@ -210,7 +220,7 @@ class Robot:
         shape = x.shape[:-1] + (self.dof, self.dof)
         return A.reshape(shape), B.reshape(shape)
 
-    def singularities(self, x, *, working: str | None = None) -> dict:
+    def singularities(self, x: ArrayLike, *, working: str | None = None) -> dict:
         """Type 1 and Type 2 indicators at task poses x (..., d), and what they concern.
 
         Returns a dict: ``type2`` (...), the Hadamard ratio of Phi_p (0 singular); ``t_s`` (..., d),
@@ -238,12 +248,12 @@ class Robot:
     # --- dynamics --------------------------------------------------------------------------------
     def inverse_dynamics(
         self,
-        x,
-        xd,
-        xdd,
+        x: ArrayLike,
+        xd: ArrayLike,
+        xdd: ArrayLike,
         *,
-        xddd=None,
-        xdddd=None,
+        xddd: ArrayLike | None = None,
+        xdddd: ArrayLike | None = None,
         working: str | None = None,
         fast: bool = True,
         condition_tol: float = 1e-7,
@@ -283,7 +293,8 @@ class Robot:
         else:
             out = self._general(X, Xd, Xdd, higher, working, condition_tol)
         if single:
-            out = RobotDynamics(**{k: (None if v is None else v[0]) for k, v in out.__dict__.items()})
+            first: dict[str, Any] = {k: (None if v is None else v[0]) for k, v in out.__dict__.items()}
+            out = RobotDynamics(**first)
         return out
 
     def _paper(self, X, Xd, Xdd, higher, condition_tol) -> RobotDynamics:
@@ -386,11 +397,14 @@ class Robot:
             tau[i] = Q[n, tree.actuated] - Pa.T @ lam[i]
         return lam, tau
 
-    def crossing_residual(self, x, xd, xdd, *, working: str | None = None) -> np.ndarray:
+    def crossing_residual(
+        self, x: ArrayLike, xd: ArrayLike, xdd: ArrayLike, *, working: str | None = None
+    ) -> np.ndarray:
         """v_s^T Q = v_p^T Q_p (...): zero where a Type 2 singularity can be crossed with finite efforts."""
         with warnings.catch_warnings():  # tau is inf where the residual is not zero: that is the answer here
             warnings.simplefilter("ignore", SingularityWarning)
-            return self.inverse_dynamics(x, xd, xdd, working=working, fast=False).residual
+            r = self.inverse_dynamics(x, xd, xdd, working=working, fast=False)
+        return cast(np.ndarray, r.residual)  # the general model (fast=False) always gives it
 
 
 def load_robot(path: str | os.PathLike) -> Robot:
