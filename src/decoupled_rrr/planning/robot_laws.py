@@ -7,6 +7,7 @@ import math
 import time as _time
 import warnings
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -16,6 +17,9 @@ from .optimise import GRID, effort
 from .robot_crossings import signed_type2
 from .robot_spec import RobotPlanSpec, TaskPath
 from .spec import Objective
+
+if TYPE_CHECKING:
+    from .spec import MotionSpec
 
 __all__ = [
     "CANDIDATES",
@@ -98,8 +102,8 @@ def task_motion(path: TaskPath, s) -> np.ndarray:
     X = path.evaluate(s[0])
     K = len(s) - 1
     out = [X[0]]
-    s1 = s[1][:, None] if K >= 1 else None
     if K >= 1:
+        s1 = s[1][:, None]
         out.append(X[1] * s1)
     if K >= 2:
         s2 = s[2][:, None]
@@ -143,7 +147,8 @@ def sample_times(duration, samples, extra) -> np.ndarray:
     (s), those within 1e-6 of the spacing of an ``extra`` instant dropped, every ``extra`` added."""
     from .plan import sample_times as plan_sample_times
 
-    return plan_sample_times(_Grid(duration, samples), extra)
+    # cast: plan.sample_times reads only a spec's duration and samples, all a _Grid has
+    return plan_sample_times(cast("MotionSpec", _Grid(duration, samples)), extra)
 
 
 @dataclass(frozen=True)
@@ -167,13 +172,14 @@ def peaks(t, tau, evaluate) -> tuple[np.ndarray, np.ndarray]:
         return np.where(np.isfinite(peak), peak, np.inf), when
     d = a.shape[1]
     inner = (a[1:-1] >= a[:-2]) & (a[1:-1] >= a[2:])  # local maxima, (N - 2, d)
-    act, k = [], []
+    acts: list[int] = []
+    ks: list[int] = []
     for i in range(d):
         idx = np.nonzero(inner[:, i])[0] + 1
         idx = idx[np.argsort(-a[idx, i])][:CANDIDATES]
-        act += [i] * len(idx)
-        k += idx.tolist()
-    act, k = np.array(act, dtype=int), np.array(k, dtype=int)
+        acts += [i] * len(idx)
+        ks += idx.tolist()
+    act, k = np.array(acts, dtype=int), np.array(ks, dtype=int)
     if not len(k):
         return peak, when
     lo, mid, hi = t[k - 1], t[k], t[k + 1]
