@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import time as _time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -64,6 +65,9 @@ from .robot_laws import (
     task_motion,
 )
 from .robot_spec import RobotMethod, RobotPlanSpec
+
+if TYPE_CHECKING:
+    from ..robots.robot import RobotDynamics
 
 __all__ = ["RobotCrossing", "RobotPlan", "plan_robot", "SUMMARY_UNITS"]
 
@@ -295,6 +299,7 @@ def plan_robot(robot, spec: RobotPlanSpec) -> RobotPlan:
             if best is None or score < best[0]:
                 best = (score, made, which)
         if best is None:
+            assert error is not None  # there is a candidate, so every one failed: the first's error
             raise error
         law, crossing_t, t, dyn, X, peak, when = best[1]
         if len(candidates) > 1:
@@ -323,7 +328,9 @@ def plan_robot(robot, spec: RobotPlanSpec) -> RobotPlan:
     )
 
 
-def _sampled(robot, spec: RobotPlanSpec, law: PhiLaw, crossing_t):
+def _sampled(
+    robot, spec: RobotPlanSpec, law: PhiLaw, crossing_t
+) -> tuple[np.ndarray, RobotDynamics, np.ndarray, np.ndarray, np.ndarray]:
     """(t, dyn, X, peak, when) of a law: the samples (uniform, with every crossing instant and every
     rest at a polyline vertex), their efforts, the task motion, the continuous motion's peaks."""
     path, T = spec.path, spec.duration
