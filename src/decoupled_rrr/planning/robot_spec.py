@@ -37,6 +37,7 @@ import enum
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -204,7 +205,7 @@ def load_robot_spec(path, dof: int) -> RobotPlanSpec:
     if extra:
         p.fail(sorted(extra)[0], f"does not apply to path.kind = {kind!r}")
     if kind == "fixed":
-        kw = dict(kind="fixed", points=np.array([p.numbers("point", 2)]))
+        kw: dict[str, Any] = dict(kind="fixed", points=np.array([p.numbers("point", 2)]))
     elif kind in ("segment", "polyline"):
         pts = [p.numbers("start", 2), p.numbers("end", 2)] if kind == "segment" else p.points("points")
         pts = np.array(pts)
