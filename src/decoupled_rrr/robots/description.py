@@ -49,6 +49,7 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass, field
+from typing import NoReturn
 
 from ..errors import InputError
 
@@ -296,6 +297,6 @@ class RobotDescription:
     def where(self) -> str:
         return self.file or f"robot {self.name!r}"
 
-    def fail(self, key: str, message: str):
+    def fail(self, key: str, message: str) -> NoReturn:
         """Raise ``FILE: KEY message`` as a :class:`RobotFileError`."""
         raise RobotFileError(f"{self.where()}: {key} {message}")
