@@ -168,8 +168,8 @@ class Tree:
             path[link.body] = np.concatenate([path[link.parent], np.array(own, dtype=int)])
         self.path = path
         self.angular = np.zeros((len(self.names), self.n))  # d theta_b / d q (constant)
-        for b, p in enumerate(path):
-            self.angular[b, p] = self.revolute[p].astype(float)
+        for i, p in enumerate(path):
+            self.angular[i, p] = self.revolute[p].astype(float)
         self.cuts = tuple(
             (
                 j.name,
