@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 import os
 from pathlib import Path
+from typing import Any
 
 from ..io.toml_schema import Table, read_toml
 from .description import BASE, Body, Joint, JointType, Mode, RobotDescription, RobotFileError, Task
@@ -91,7 +92,7 @@ def _joint(t: Table, name: str) -> Joint:
     kind = t.choice("type", JointType)
     parent, parent_point = _point_pair(t, "parent")
     child, child_point = _point_pair(t, "child")
-    kw = {}
+    kw: dict[str, Any] = {}  # the optional fields of Joint
     if kind is JointType.PRISMATIC:
         kw["axis"] = _xy(t, "axis")
     if kind is not JointType.REVOLUTE:
