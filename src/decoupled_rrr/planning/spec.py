@@ -203,10 +203,10 @@ class CPath:
         seg = np.diff(P, axis=0)
         lens = np.hypot(seg[:, 0], seg[:, 1])
         bounds = self.bounds()
-        k = np.clip(np.searchsorted(bounds, t, side="right") - 1, 0, len(seg) - 1)
-        e = seg[k] / lens[k][:, None]
-        start = np.concatenate([[0.0], np.cumsum(lens)])[k]
-        out[0] = P[k] + (s[0] - start)[:, None] * e
+        piece = np.clip(np.searchsorted(bounds, t, side="right") - 1, 0, len(seg) - 1)
+        e = seg[piece] / lens[piece][:, None]
+        start = np.concatenate([[0.0], np.cumsum(lens)])[piece]
+        out[0] = P[piece] + (s[0] - start)[:, None] * e
         for i in range(1, len(s)):
             out[i] = s[i][:, None] * e
         return out
@@ -478,7 +478,9 @@ def _load_path(p, duration: float) -> CPath:
         return CPath.fixed(p.numbers("point", 2))
     if kind == "segment":
         return CPath(
-            kind=PathKind.POLYLINE, points=[p.numbers("start", 2), p.numbers("end", 2)], duration=dur
+            kind=PathKind.POLYLINE,
+            points=np.array([p.numbers("start", 2), p.numbers("end", 2)]),
+            duration=dur,
         )
     if kind == "polyline":
         return CPath(kind=PathKind.POLYLINE, points=p.points("points"), duration=dur)
