@@ -86,10 +86,12 @@ def path_crossings(robot, path: TaskPath, *, samples: int = SEARCH_SAMPLES) -> n
             f"the task path rests on a Type 2 singularity of robot {robot.name!r} at sigma = {grid[k]:.6g}, "
             f"x = {np.round(x[k], 6).tolist()}: start, end and polyline vertices must be off it"
         )
-    k = np.nonzero(D[:-1] * D[1:] < 0)[0]
-    if not len(k):
+    change = np.nonzero(D[:-1] * D[1:] < 0)[0]  # det Phi_p changes sign between change and change + 1
+    if not len(change):
         return np.zeros(0)
-    sig = _illinois(lambda v: _det_p(robot, path, v), grid[k], grid[k + 1], D[k], D[k + 1])
+    sig = _illinois(
+        lambda v: _det_p(robot, path, v), grid[change], grid[change + 1], D[change], D[change + 1]
+    )
     near_rest = np.min(np.abs(sig[:, None] - path.vertices()[None, :]), axis=1, initial=np.inf) < 1e-9
     if near_rest.any():
         raise SingularityError(

@@ -34,7 +34,8 @@ def lp2(G, h, c, tol=1e-9):
     The rows are unit-norm; the caller bounds the set (B's cap and the next set's rows)."""
     k = len(G)
     if k not in _PAIRS_CACHE:
-        _PAIRS_CACHE[k] = tuple(np.array(v) for v in zip(*combinations(range(k), 2), strict=True))
+        first, second = (np.array(v) for v in zip(*combinations(range(k), 2), strict=True))
+        _PAIRS_CACHE[k] = (first, second)
     i, j = _PAIRS_CACHE[k]
     a11, a12, a21, a22 = G[i, 0], G[i, 1], G[j, 0], G[j, 1]
     dt = a11 * a22 - a12 * a21

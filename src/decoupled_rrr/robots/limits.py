@@ -163,10 +163,10 @@ def singular_limit(model, q0, derivatives, *, condition_tol: float = jets.NUM_TO
             tau = []
             for a in tree.actuated:
                 t = Q[a]
-                for r in range(tree.m):
-                    e = Pq[r][a]
+                for row in range(tree.m):
+                    e = Pq[row][a]
                     if not (isinstance(e, float) and e == 0.0):
-                        t = t - e * lam[r]
+                        t = t - e * lam[row]
                 tau.append(t)
     val = lambda v: np.broadcast_to(v.value if isinstance(v, jets.Jet) else v, (N,))  # noqa: E731
     lam_v = np.stack([val(v) for v in lam], -1) if lam else np.zeros((N, 0))
