@@ -29,6 +29,7 @@ Mode(name='+-+', signs=(('q21', -1), ('q22', 1), ('q23', -1)))
 from __future__ import annotations
 
 import itertools
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -36,6 +37,9 @@ from ..design import PAPER_DESIGN, PAPER_START_POSE, Design
 from ..geometry import assembly_modes, inverse_geometry
 from ..singularities import singularity_indicators
 from .description import BASE, Body, Joint, JointType, Mode, RobotDescription, Task
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = ["robot_from_design", "PAPER_SOURCE"]
 
@@ -83,7 +87,7 @@ def _regular_home(d: Design) -> np.ndarray:
     return X[int(np.argmax(margin(X)))]
 
 
-def robot_from_design(design: Design = PAPER_DESIGN, *, home=None) -> RobotDescription:
+def robot_from_design(design: Design = PAPER_DESIGN, *, home: ArrayLike | None = None) -> RobotDescription:
     """The robot description of a 3-RRR decoupled design (the paper's robot by default).
 
     Parameters
@@ -163,7 +167,10 @@ def design_of(description: RobotDescription) -> Design | None:
         L1 = [p.point("end")[0] for p in prox]
         L2 = [p.point("end")[0] for p in dist]
         R = plat.point("B3")[0]
-        working = tuple(-s for _, s in d.mode("working").signs)
+        working_mode = d.mode("working")
+        if working_mode is None:  # no working mode: not the paper's robot
+            return None
+        working = tuple(-s for _, s in working_mode.signs)
         design = Design(
             R=R,
             L1=tuple(L1),
