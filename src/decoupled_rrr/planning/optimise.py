@@ -172,7 +172,7 @@ class _Objective:
         # with C fixed the singular angles do not depend on the candidate: once per C
         self.phis = crossing_angles(design, spec, cross, np.zeros(n)) if self.fixed else None
         self.accel = None
-        if self.fixed and n:
+        if self.phis is not None and n:  # C fixed (the angles computed above)
             # C at rest: the crossing condition's phidd is kappa phid^2 at each singular pose (w_p,3 is
             # quadratic in the rates there), kappa found once per crossing
             x = np.column_stack([np.broadcast_to(spec.path.points[0], (n, 2)), self.phis])
@@ -211,12 +211,15 @@ class _Objective:
         """Samples (X, Xd, Xdd, each (S GRID, 3)), their weights (S GRID,) and the penalty of C's
         law when C crosses the five-bar: the phi law of a candidate, C's law shaped at the five-bar
         crossings (:func:`.fivebar.shape_path`), GRID samples in every piece between all knots."""
-        fb_times = self.fivebar.times if fb_times is None else fb_times
+        fivebar = self.fivebar
+        assert fivebar is not None  # the callers shape C's law only where C crosses the five-bar
+        fb_times = fivebar.times if fb_times is None else fb_times
         knots, data = self.law(times, rates)
         phi = PhiLaw.hermite(knots, data)
         path = shape_path(
-            self.design, self.spec.path, self.fivebar, phi, hold=times, times=fb_times, speeds=fb_speeds
+            self.design, self.spec.path, fivebar, phi, hold=times, times=fb_times, speeds=fb_speeds
         )
+        assert path.law is not None  # shaped at a crossing (there is one): C's law is set
         every = np.union1d(knots, np.clip(path.law.knots, 0.0, knots[-1]))
         h = np.diff(every)
         h = h[h > 0]

@@ -121,7 +121,9 @@ def fivebar_off_knot_error(spec: MotionSpec, motion: Motion, t_off: float, knots
     crossings it was shaped for (``knots``, s)."""
     knots = np.asarray(knots, dtype=float)
     k = float(knots[np.argmin(np.abs(knots - t_off))])
-    s = motion.path.law.evaluate(np.array([k, t_off]))
+    law = motion.path.law
+    assert law is not None  # C's shaped law, the one that meets the singularity
+    s = law.evaluate(np.array([k, t_off]))
     C = motion.pose(t_off)[0]
     hint = (
         '; the optimal method (method = "optimal") may plan it, or cross the curve more steeply, or turn '

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -169,7 +170,7 @@ class Controller:
                 phi += 2 * math.pi * round((phi_ref - phi) / (2 * math.pi))
                 if best is None or abs(phi - phi_ref) < abs(best - phi_ref):
                     best = phi
-            phi = best
+            phi = cast(float, best)  # the loop ran: best is set
         else:
             phi = phi_m
         ex, ey = math.cos(phi), math.sin(phi)
