@@ -27,6 +27,7 @@ import dataclasses
 import math
 import warnings
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -53,6 +54,9 @@ from .trajectory_csv import (
     read_trajectory_csv,
     write_torques_csv,
 )
+
+if TYPE_CHECKING:
+    import os
 
 __all__ = [
     "INPUT_COLUMNS",
@@ -288,7 +292,7 @@ def _dynamics(design: Design, traj: Trajectory, c: dict, folder: Path) -> Invers
     )
 
 
-def read_plan(folder, *, design: Design | None = None, max_rows: int = MAX_ROWS) -> Plan:
+def read_plan(folder: str | os.PathLike, *, design: Design | None = None, max_rows: int = MAX_ROWS) -> Plan:
     """Read a plan folder back as the :class:`~decoupled_rrr.planning.Plan` that was written.
 
     Parameters

@@ -18,7 +18,10 @@ from ..planning.plan import Plan
 from .seeding import plan_digest
 
 if TYPE_CHECKING:
+    from collections.abc import Iterable
+
     from ..design import Design
+    from ..trajectory import Trajectory
 
 __all__ = ["StudyPlan", "load_plans"]
 
@@ -45,7 +48,7 @@ class StudyPlan:
     digest: str
 
     @property
-    def trajectory(self):
+    def trajectory(self) -> Trajectory:
         """The plan's samples: time (N,), x, xd, xdd, xddd (N, 3)."""
         return self.plan.trajectory
 
@@ -107,7 +110,7 @@ def _names(folders: list[Path]) -> list[str]:
     return names
 
 
-def _study_design(folders: list[Path], design: Design | None) -> Design:
+def _study_design(folders: list[Path], design: Design | None) -> Design | None:
     """The design every plan of the study was made for: ``design`` if given, else the first folder's
     ``design.toml``; a folder whose ``design.toml`` names another is refused."""
     study, text = design, None if design is None else design_to_toml(design)
@@ -128,7 +131,9 @@ def _study_design(folders: list[Path], design: Design | None) -> Design:
     return study
 
 
-def load_plans(folders, *, design: Design | None = None) -> tuple[StudyPlan, ...]:
+def load_plans(
+    folders: Iterable[str | os.PathLike], *, design: Design | None = None
+) -> tuple[StudyPlan, ...]:
     """Read plan folders (``decoupled-rrr plan --output DIR``) for a study, each once.
 
     ``design`` is the robot the plans were made for (default: the first folder's ``design.toml``).

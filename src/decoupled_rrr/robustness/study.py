@@ -262,7 +262,7 @@ def _plans(plans, design: Design | None) -> tuple[StudyPlan, ...]:
     return tuple(plans)
 
 
-def read_robustness(folder) -> RobustnessResult:
+def read_robustness(folder: str | os.PathLike) -> RobustnessResult:
     """A finished study's folder read back as the :class:`RobustnessResult` that
     :func:`run_robustness` returned: ``runs.parquet`` as ``runs``, ``summary.json`` as ``summary``,
     every part counted as reused. Refuses (:class:`InputError`) a folder of another kind and an
@@ -281,7 +281,7 @@ def read_robustness(folder) -> RobustnessResult:
     import pandas as pd
 
     summary = {k: v for k, v in read_summary(folder).items() if k != "units"}  # the file's annotation
-    parts = summary.get("parts") if isinstance(summary.get("parts"), dict) else {}
+    parts = found if isinstance(found := summary.get("parts"), dict) else {}
     return RobustnessResult(
         True, pd.read_parquet(folder / "runs.parquet"), summary, folder, 0, parts.get("total", 0)
     )

@@ -11,6 +11,7 @@ simulation folder: ``simulation.csv``, one row per MuJoCo step, and a ``summary.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -22,6 +23,9 @@ from ..formats.plans import find_simulation, read_plan, read_simulation
 from ..formats.simulation_csv import SIMULATION_COLUMNS
 from ..planning.plan import Plan
 from .result import SimulationResult
+
+if TYPE_CHECKING:
+    import os
 
 __all__ = ["read_simulation_folder", "simulated_plan"]
 
@@ -38,7 +42,7 @@ def _csv_of(folder: Path) -> Path:
     return csv
 
 
-def read_simulation_folder(folder) -> SimulationResult:
+def read_simulation_folder(folder: str | os.PathLike) -> SimulationResult:
     """The run of a simulation folder as a :class:`~.result.SimulationResult`.
 
     Its arrays are the columns of ``simulation.csv``
@@ -84,7 +88,7 @@ def read_simulation_folder(folder) -> SimulationResult:
     )
 
 
-def simulated_plan(folder, *, design: Design | None = None) -> Plan:
+def simulated_plan(folder: str | os.PathLike, *, design: Design | None = None) -> Plan:
     """The plan that the run in the simulation folder ``folder`` simulated, read back
     (:func:`~decoupled_rrr.formats.plans.read_plan`; ``design`` as there): the folder its summary
     names, else the folder holding it (``DIR/simulation/``), else ``folder`` itself (a plan folder
