@@ -175,10 +175,8 @@ def main(argv=None) -> int:
             parser = build_parser([args.command])
             args = parser.parse_args(argv)
     except KeyboardInterrupt:  # while the command's modules load: as promptly quiet as during its work
-        print(
-            f"decoupled-rrr{' ' + _wanted(argv) if _wanted(argv) in COMMANDS else ''}: interrupted",
-            file=sys.stderr,
-        )
+        wanted = _wanted(argv)
+        print(f"decoupled-rrr{' ' + wanted if wanted in COMMANDS else ''}: interrupted", file=sys.stderr)
         return 130
     return run_command(args.command, args.func, args, debug=args.debug)
 

@@ -62,7 +62,7 @@ def _kind(folder: Path) -> str:
         raise InputError(f"{folder} does not exist or is not a folder")
     kind = folder_kind(folder)
     if kind in (FolderKind.PLAN, FolderKind.SIMULATION):
-        return kind.value
+        return FolderKind(kind).value
     raise InputError(
         f"{folder} is neither a plan folder (trajectory.csv, summary.json) nor a simulation folder "
         "(simulation.csv, summary.json)"
