@@ -52,6 +52,7 @@ import copy
 import functools
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -59,6 +60,13 @@ from ..errors import InputError
 from ..robots.description import BASE, JointType
 from ..robots.tree import frames
 from .settings import DEFAULT_TIMESTEP, INERTIA_EPS, Integrator, import_mujoco
+
+if TYPE_CHECKING:
+    import os
+
+    from numpy.typing import ArrayLike
+
+    from ..robots.robot import Robot
 
 __all__ = [
     "build_robot_mjcf",
@@ -101,10 +109,10 @@ def _sites(body, indent: str) -> list[str]:
     ]
 
 
-def as_robot(robot):
+def as_robot(robot: Robot | str | os.PathLike) -> Robot:
     """A :class:`~decoupled_rrr.robots.Robot` as given, or the robot of a robot file's path."""
     if hasattr(robot, "description") and hasattr(robot, "model"):
-        return robot
+        return cast("Robot", robot)  # duck-typed: a Robot (or one like it), not a path
     from ..robots import load_robot
 
     return load_robot(robot)
@@ -123,9 +131,9 @@ def _assembled_q(robot, pose, working) -> np.ndarray:
 
 
 def build_robot_mjcf(
-    robot,
+    robot: Robot | str | os.PathLike,
     *,
-    pose=None,
+    pose: ArrayLike | None = None,
     working: str | None = None,
     torque_limit: float | None = None,
     timestep: float = DEFAULT_TIMESTEP,
@@ -262,7 +270,9 @@ def build_robot_mjcf(
 """
 
 
-def load_robot_model(robot, *, pose=None, **options):
+def load_robot_model(
+    robot: Robot | str | os.PathLike, *, pose: ArrayLike | None = None, **options: Any
+) -> Any:
     """Compiled ``mujoco.MjModel`` of :func:`build_robot_mjcf` (same arguments): a fresh copy of
     the model compiled once per MJCF text."""
     return copy.copy(compiled_robot_model(build_robot_mjcf(robot, pose=pose, **options)))
@@ -300,7 +310,7 @@ class MujocoIndex:
     cuts: tuple
 
 
-def mujoco_index(model, robot) -> MujocoIndex:
+def mujoco_index(model: Any, robot: Robot) -> MujocoIndex:
     """The :class:`MujocoIndex` of a model built by :func:`build_robot_mjcf` for ``robot``."""
     mujoco = import_mujoco()
     obj = mujoco.mjtObj

@@ -9,11 +9,17 @@ the bias forces (Coriolis, centrifugal, gravity) and the joints' damping are MuJ
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .mjcf_robot import MujocoIndex
 from .settings import import_mujoco
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from ..robots.robot import Robot
 
 __all__ = [
     "RobotKKT",
@@ -58,7 +64,16 @@ def robot_jacobians(model, data, index: MujocoIndex, *, rates: bool = False):
     return Jc, np.vstack(Jt)
 
 
-def robot_assembled_state(model, data, robot, index: MujocoIndex, x, xd, *, working: str | None = None):
+def robot_assembled_state(
+    model: Any,
+    data: Any,
+    robot: Robot,
+    index: MujocoIndex,
+    x: ArrayLike,
+    xd: ArrayLike,
+    *,
+    working: str | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
     """Set ``data`` to the assembled state at task pose ``x`` (d,) with task rate ``xd`` (d,).
 
     Joint values from the model's inverse geometry; joint rates from MuJoCo's Jacobians alone,
@@ -76,7 +91,7 @@ def robot_assembled_state(model, data, robot, index: MujocoIndex, x, xd, *, work
     return data.qpos.copy(), data.qvel.copy()
 
 
-def robot_closure_errors(data, index: MujocoIndex) -> np.ndarray:
+def robot_closure_errors(data: Any, index: MujocoIndex) -> np.ndarray:
     """Distance (m) between the two sites of each loop's connect, shape (loops,)."""
     xp = data.site_xpos
     return np.array([np.linalg.norm(xp[a] - xp[b]) for a, b in index.cuts])
@@ -107,7 +122,15 @@ class RobotKKT:
 
 
 def robot_kkt_torques(
-    model, data, robot, index: MujocoIndex, x, xd, xdd, *, working: str | None = None
+    model: Any,
+    data: Any,
+    robot: Robot,
+    index: MujocoIndex,
+    x: ArrayLike,
+    xd: ArrayLike,
+    xdd: ArrayLike,
+    *,
+    working: str | None = None,
 ) -> RobotKKT:
     """The motors' efforts implied by MuJoCo's own model at a regular state, by one KKT solve.
 

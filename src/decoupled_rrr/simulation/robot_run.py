@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -48,6 +49,13 @@ from .reference import Hermite
 from .robot_kkt import robot_assembled_state
 from .run import step_count
 from .settings import DEFAULT_TIMESTEP, Integrator, import_mujoco
+
+if TYPE_CHECKING:
+    import os
+
+    from numpy.typing import ArrayLike
+
+    from ..robots.robot import Robot
 
 __all__ = ["simulate_robot", "RobotSimulation"]
 
@@ -173,13 +181,13 @@ def _checked_feedback(feedback):
 
 
 def simulate_robot(
-    robot,
-    time,
-    x,
-    xd,
-    xdd,
+    robot: Robot | str | os.PathLike,
+    time: ArrayLike,
+    x: ArrayLike,
+    xd: ArrayLike,
+    xdd: ArrayLike,
     *,
-    feedback=None,
+    feedback: tuple[float, float] | None = None,
     dt: float | None = None,
     working: str | None = None,
     torque_limit: float | None = None,
