@@ -1,8 +1,10 @@
 """The discretised constraints of :mod:`.time_optimal` and their reachability analysis (TOPP-RA).
 
 :class:`PathConstraints` holds the path coefficients at each interval's start, middle and end and
-the crossings' rows (T2, T3); :func:`~decoupled_rrr.planning.time_reachability.reachability` runs the backward pass (controllable sets by
-two-variable LPs, :func:`~decoupled_rrr.planning.time_reachability.lp2`) and the greedy forward pass (Pham and Pham, IEEE T-RO 2018).
+the crossings' rows (T2, T3); :func:`~decoupled_rrr.planning.time_reachability.reachability` runs the
+backward pass (controllable sets by
+two-variable LPs, :func:`~decoupled_rrr.planning.time_reachability.lp2`) and the greedy forward pass (Pham
+and Pham, IEEE T-RO 2018).
 """
 
 from __future__ import annotations
@@ -34,7 +36,8 @@ def lp2(G, h, c, tol=1e-9):
     The rows are unit-norm; the caller bounds the set (B's cap and the next set's rows)."""
     k = len(G)
     if k not in _PAIRS_CACHE:
-        _PAIRS_CACHE[k] = tuple(np.array(v) for v in zip(*combinations(range(k), 2), strict=True))
+        first, second = (np.array(v) for v in zip(*combinations(range(k), 2), strict=True))
+        _PAIRS_CACHE[k] = (first, second)
     i, j = _PAIRS_CACHE[k]
     a11, a12, a21, a22 = G[i, 0], G[i, 1], G[j, 0], G[j, 1]
     dt = a11 * a22 - a12 * a21

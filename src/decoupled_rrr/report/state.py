@@ -1,7 +1,8 @@
 """The state of a ``decoupled-rrr reproduce`` run and what it returns.
 
 :class:`Run` holds one run's inputs, its plans, simulations, figures' SVG, files and timings, as
-the steps of :mod:`decoupled_rrr.report.job` fill it; :mod:`decoupled_rrr.report.summary` and :mod:`decoupled_rrr.report.html` read it.
+the steps of :mod:`decoupled_rrr.report.job` fill it; :mod:`decoupled_rrr.report.summary` and
+:mod:`decoupled_rrr.report.html` read it.
 :class:`ReproduceResult` is what :func:`decoupled_rrr.report.job.reproduce` returns.
 """
 
@@ -49,7 +50,8 @@ class ReproduceResult:
 
 class Run:
     """Mutable state of one run: inputs, intermediate results, files, timings (the steps of
-    :mod:`decoupled_rrr.report.job` fill it; :mod:`decoupled_rrr.report.summary` and :mod:`decoupled_rrr.report.html` read it)."""
+    :mod:`decoupled_rrr.report.job` fill it; :mod:`decoupled_rrr.report.summary` and
+    :mod:`decoupled_rrr.report.html` read it)."""
 
     def __init__(
         self,
