@@ -7,8 +7,8 @@ The driver blocks SIGINT while it spawns them (a blocked signal stays blocked ac
 a worker holds an early Ctrl-C pending until its initializer ignores it), then unblocks it: a
 Ctrl-C that came meanwhile is delivered then, not lost (ignoring it in the driver instead lost an
 interrupt that came during the spawn, and the sweep ran on). On the interrupt
-:func:`terminate_pool` cancels what is queued, terminates the workers, waits for them a bounded
-time (then kills them) and ends the pool's manager thread (even one waiting for the rest of a result
+:func:`terminate_pool` kills the workers, waits for them a bounded time, cancels what is queued
+and ends the pool's manager thread (even one waiting for the rest of a result
 that a stopped worker left half-written), so that the process exits in a second or two. Chunk
 parts already written stay, so a rerun resumes.
 
@@ -101,22 +101,24 @@ def spawn_pool(workers: int | None):
 
 
 def terminate_pool(pool, timeout: float = 2.0) -> None:
-    """Stop ``pool`` now: cancel queued tasks, terminate the workers (kill those still alive after
-    ``timeout`` s) and wait at most ``timeout`` s for its manager thread."""
+    """Stop ``pool`` now: kill the workers (waiting at most ``timeout`` s for each), cancel queued
+    tasks and wait at most ``timeout`` s for its manager thread."""
     processes = list((getattr(pool, "_processes", None) or {}).values())
     # taken before shutdown(), which drops the pool's references to them
     manager = getattr(pool, "_executor_manager_thread", None)
     writer = getattr(getattr(pool, "_result_queue", None), "_writer", None)
-    pool.shutdown(wait=False, cancel_futures=True)
+    # the workers first, and with SIGKILL: one still being spawned holds SIGTERM blocked (inherited
+    # from the spawn, unblocked by its initializer) and, once the pool's shutdown has released the
+    # queues' semaphores, dies unpickling them with a traceback on the shared stderr. A worker keeps
+    # no state to save: SIGTERM's default action ends it as abruptly, and chunk parts are written
+    # whole (renamed into place), so a rerun resumes.
     for p in processes:
         with contextlib.suppress(Exception):
-            p.terminate()
+            p.kill()
     for p in processes:
         with contextlib.suppress(Exception):
             p.join(timeout)
-            if p.is_alive():
-                p.kill()
-                p.join(1.0)
+    pool.shutdown(wait=False, cancel_futures=True)
     # a worker stopped while it wrote a result leaves a partial message that the pool's manager
     # thread would wait for forever (and the interpreter's exit with it): with every worker gone,
     # closing the driver's own end of the result pipe gives the manager EOF, so it ends
