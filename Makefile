@@ -27,7 +27,7 @@ install-docs: $(BIN)/python
 
 # The documentation site, offline, into docs/_build/html; strict as in tests/test_docs_site.py.
 docs: install-docs
-	$(BIN)/python -m sphinx -b html -W --keep-going -n docs docs/_build/html
+	$(BIN)/python -m sphinx -b html -W --keep-going -j auto -n docs docs/_build/html
 
 bench: install-test
 	$(BIN)/python benchmarks/run.py

@@ -196,7 +196,7 @@ def test_site_builds_offline_with_warnings_as_errors(tmp_path):
     out = tmp_path / "html"
     tic, cpu = time.perf_counter(), resource.getrusage(resource.RUSAGE_CHILDREN)
     p = subprocess.run(
-        [sys.executable, "-m", "sphinx", "-b", "html", "-W", "--keep-going", "-n", "-E"]
+        [sys.executable, "-m", "sphinx", "-b", "html", "-W", "--keep-going", "-n", "-E", "-j", "auto"]
         + ["-d", str(tmp_path / "doctrees"), str(DOCS), str(out)],
         capture_output=True,
         text=True,

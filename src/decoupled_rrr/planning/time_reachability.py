@@ -1,10 +1,8 @@
 """The discretised constraints of :mod:`.time_optimal` and their reachability analysis (TOPP-RA).
 
 :class:`PathConstraints` holds the path coefficients at each interval's start, middle and end and
-the crossings' rows (T2, T3); :func:`~decoupled_rrr.planning.time_reachability.reachability` runs the
-backward pass (controllable sets by
-two-variable LPs, :func:`~decoupled_rrr.planning.time_reachability.lp2`) and the greedy forward pass (Pham
-and Pham, IEEE T-RO 2018).
+the crossings' rows (T2, T3); ``reachability`` runs the backward pass (controllable sets by
+two-variable LPs, ``lp2``) and the greedy forward pass (Pham and Pham, IEEE T-RO 2018).
 """
 
 from __future__ import annotations
