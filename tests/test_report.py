@@ -571,17 +571,18 @@ def test_failure_midway_leaves_no_folder(tmp_path, monkeypatch, step):
 
 def test_failure_keeps_the_previous_folder(tmp_path, monkeypatch):
     out = tmp_path / "out"
-    report.reproduce(output=out, simulation=False, frames=3)
+    quick = {"simulation": False, "frames": 3, "robustness_seeds": 0}  # the folder's fate, not its runs
+    report.reproduce(output=out, **quick)
     (out / "marker.txt").write_text("from the first run")
     before = _tree(out)
     monkeypatch.setattr(report.job, "_step_summary", _boom)
     with pytest.raises(RuntimeError, match="injected"):
-        report.reproduce(output=out, simulation=False, frames=3)
+        report.reproduce(output=out, **quick)
     assert _tree(out) == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
     # a successful run replaces the folder as a whole
     monkeypatch.undo()
-    report.reproduce(output=out, simulation=False, frames=3)
+    report.reproduce(output=out, **quick)
     assert not (out / "marker.txt").exists() and (out / "report.html").exists()
 
 
