@@ -10,8 +10,8 @@ state predicted there. The plant is the MJCF of a perturbed copy of the descript
 
 The laws (``RobotController``), with q_m the quantised actuated joints at t_k, L = 3/2 T:
 
-* ``feedforward``: tau = tau_plan(t_a), the nominal model's efforts along the plan's continuous
-  motion (gravity and friction included);
+* ``feedforward``: tau = tau_plan(t_a), the plan's efforts (gravity and friction included), linear
+  between its samples;
 * ``joint_pd``: tau = tau_plan(t_a) + kp (q_a,ref(t_a) - q_m - qd_m L) + kd (qd_a,ref(t_a) - qd_m);
 * ``computed_torque``: x_m = DGM(q_m) in the assembly mode whose solution is nearest the reference
   x(t_k) (the plan changes the mode at its crossing), xd_m its filtered backward difference,
@@ -66,13 +66,17 @@ CROSSING_RATIO_FULL = 0.1
 one with zero crossing residual (the general model gives the residual below this ratio,
 ``robots.model.NEAR_RATIO``)."""
 
-NEAR_LAW = "ff"
-OBSERVE_FULL = 0.15
-OBSERVE_ZERO = 0.05
+OBSERVE_FULL = 0.4
+OBSERVE_ZERO = 0.2
 """Hadamard ratios of Phi_p along the reference between which computed torque blends linearly into
-the joint PD (0 at OBSERVE_ZERO and below): near a Type 2 singularity the direct geometry of 16-bit
-encoders gives the task point with an error growing like 1 / ratio (on the Scherbot crossing plan,
-1e-3 m at ratio 0.03 against 2e-5 m away from it), and its differenced velocity is noise."""
+the plan's efforts (computed torque's weight 0 at OBSERVE_ZERO and below, 1 at OBSERVE_FULL and
+above): near a Type 2 singularity the direct geometry of 16-bit encoders gives the task point with
+an error growing like 1 / ratio (on the Scherbot crossing plan, 1e-3 m at ratio 0.03 against
+2e-5 m away from it), and its differenced velocity is noise. Measured on
+``examples/scherbot_crossing.toml``, seeds 0..4: blending into the joint PD instead crossed 0 of 5
+(the PD cannot hold the mechanism's free mode at the singularity); into the feedforward over
+ratios 0.05..0.15 1 of 5, 0.1..0.2 3 of 5, 0.15..0.3 and 0.2..0.4 4 of 5 (the defaults); the
+projection alone, without this blend, 0 of 5."""
 
 MASS_SPREAD = 0.05
 """Relative spread of every body's mass and inertia on the perturbed robot (uniform +-)."""
@@ -187,7 +191,9 @@ class _Controller:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", SingularityWarning)
             dyn = robot.inverse_dynamics(m[0], m[1], m[2], xddd=m[3], fast=False)
-        self.tau_ref, self.q_ref, self.qd_ref = dyn.tau, np.unwrap(dyn.q_a, axis=0), dyn.qd_a
+        self.q_ref, self.qd_ref = np.unwrap(dyn.q_a, axis=0), dyn.qd_a
+        # the plan's efforts, linear between its samples (a non-finite one reaches the motors' check)
+        self.tau_ref = np.stack([np.interp(ta, plan.time, c) for c in plan.tau.T], axis=-1)
         self.modes = [md.name for md in robot.description.assembly_modes] or [None]
         self.q_filter = _Filter(period, cutoff, self.q_ref[0])
         self.x_filter = _Filter(period, cutoff, self.x_now[0])
@@ -218,11 +224,10 @@ class _Controller:
         w = self.w_observe[k]
         if self.kind is RobotControllerKind.JOINT_PD:
             return joint_pd
-        near = self.tau_ref[k] if NEAR_LAW == "ff" else joint_pd
         if w == 0.0:
-            return near
+            return self.tau_ref[k]
         tau = self._computed_torque(k, q_m)
-        return tau if w == 1.0 else w * tau + (1.0 - w) * near
+        return tau if w == 1.0 else w * tau + (1.0 - w) * self.tau_ref[k]
 
     def _computed_torque(self, k, q_m):
         x = self.pose(k, q_m)
@@ -306,8 +311,17 @@ def control_robot(
     mujoco = import_mujoco()
     kind = RobotControllerKind(controller)
     robot = as_robot(robot)
-    if robot.dof != 2 and kind is RobotControllerKind.COMPUTED_TORQUE and False:
-        raise InputError("unreachable")
+    for name, v in (
+        ("kp", kp),
+        ("kd", kd),
+        ("wn", wn),
+        ("zeta", zeta),
+        ("velocity_cutoff_hz", velocity_cutoff_hz),
+    ):
+        if not (math.isfinite(v) and v >= 0):
+            raise InputError(f"control_robot: {name} must be a finite number >= 0, got {v}")
+    if not (math.isfinite(rate_hz) and rate_hz > 0):
+        raise InputError(f"control_robot: rate_hz must be a positive number of Hz, got {rate_hz}")
     period = 1.0 / rate_hz
     sub = round(period / timestep)
     if sub < 1 or abs(sub * timestep - period) > 1e-12:
@@ -358,7 +372,9 @@ def control_robot(
     err = np.linalg.norm(x[:, :2] - x_plan[:, :2], axis=-1)
     peak = float(np.max(err)) if ok.all() and not failure else math.inf
     crossed = False
-    names = [j for j, _ in (robot.description.assembly_modes[0].signs if robot.description.assembly_modes else ())]
+    names = [
+        j for j, _ in (robot.description.assembly_modes[0].signs if robot.description.assembly_modes else ())
+    ]
     if ok.all() and not failure:
         if names:
             made = np.sign(plant.model.mode_sines(q_rows[-1:], names))[0]

@@ -1,0 +1,115 @@
+"""Sampled-data control of a robot from its file in MuJoCo (simulation/robot_control.py, issue 23 item 5).
+
+The task: the Scherbot (examples/robots/scherbot.toml) through its forward singularity, under
+gravity (examples/scherbot_crossing.toml), at 1 kHz, one period of delay, 16-bit encoders, on robots
+perturbed by +-5 % mass and inertia and +-0.5 mm link lengths.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+mujoco = pytest.importorskip("mujoco")
+
+from decoupled_rrr.errors import InputError  # noqa: E402
+from decoupled_rrr.planning.robot_plans import plan_robot  # noqa: E402
+from decoupled_rrr.planning.robot_spec import load_robot_spec  # noqa: E402
+from decoupled_rrr.robots import load_robot  # noqa: E402
+from decoupled_rrr.simulation.mjcf_robot import build_robot_mjcf  # noqa: E402
+from decoupled_rrr.simulation.robot_control import (  # noqa: E402
+    LENGTH_SPREAD,
+    MASS_SPREAD,
+    RobotControllerKind,
+    control_robot,
+    perturbed_description,
+)
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+SEEDS = range(5)
+
+
+@pytest.fixture(scope="module")
+def scherbot():
+    robot = load_robot(EXAMPLES / "robots" / "scherbot.toml")
+    plan = plan_robot(robot, load_robot_spec(EXAMPLES / "scherbot_crossing.toml", robot.dof))
+    assert plan.crossings and plan.crossings[0].assembly_before != plan.crossings[0].assembly_after
+    return robot, plan
+
+
+def test_perturbed_description_stays_within_its_spreads_and_is_seeded(scherbot):
+    robot, _ = scherbot
+    nominal = robot.description
+    a, b, c = (perturbed_description(nominal, s) for s in (7, 7, 8))
+    assert a == b and a != c
+    for n, p in zip(nominal.bodies, a.bodies, strict=True):
+        if n.mass:
+            assert abs(p.mass / n.mass - 1) <= MASS_SPREAD and p.mass != n.mass
+            assert p.inertia / n.inertia == pytest.approx(p.mass / n.mass, rel=1e-12)
+        if n.length is not None:
+            assert 0 < abs(p.length - n.length) <= LENGTH_SPREAD
+            assert p.point("end") == (p.length, 0.0)
+    # MuJoCo's plant carries the perturbation: its total mass is the perturbed bodies'
+    m = mujoco.MjModel.from_xml_string(build_robot_mjcf(type(robot)(a)))
+    assert m.body_mass.sum() == pytest.approx(sum(x.mass for x in a.bodies), rel=1e-9)
+
+
+def test_feedforward_tracks_the_nominal_robot(scherbot):
+    # the plan's efforts, held at 1 kHz with a period's delay, on the robot they were planned for:
+    # measured 2.7e-5 m (item 4's 1e-4 m, though sampled, delayed and quantised)
+    robot, plan = scherbot
+    run = control_robot(robot, plan, controller="feedforward", seed=None)
+    assert run.succeeded and run.crossed
+    assert run.peak_task_error < 1e-4
+    assert np.max(np.abs(run.tau)) <= 2.0
+
+
+def test_feedforward_alone_fails_on_every_perturbed_robot(scherbot):
+    # under gravity the five-bar is open-loop unstable: measured 0.37 m and 0.36 m off the path on
+    # seeds 0 and 1 (seed 1 ends in the wrong assembly mode)
+    robot, plan = scherbot
+    runs = [control_robot(robot, plan, controller="feedforward", seed=s) for s in SEEDS]
+    assert all(not r.succeeded for r in runs), [r.failure for r in runs]
+    assert all(r.peak_task_error > 0.05 or not r.crossed for r in runs)
+
+
+def test_a_non_finite_effort_fails_its_run_where_it_occurs(scherbot):
+    robot, plan = scherbot
+    tau = plan.tau.copy()
+    tau[300] = np.nan  # t = 0.75 s
+    run = control_robot(robot, dataclasses.replace(plan, tau=tau), controller="feedforward", seed=None)
+    assert not run.succeeded and "not finite" in run.failure
+    stop = float(run.failure.split("t = ")[1].split(" s")[0])
+    assert 0.745 < stop < 0.75  # the aim instant t_k + 1.5 ms reaches the bad sample's interval
+    assert np.isnan(run.tau[run.time >= 0.75]).all() and np.isfinite(run.tau[run.time < 0.74]).all()
+    assert run.peak_task_error == np.inf
+
+
+def test_bad_gains_are_refused():
+    with pytest.raises(InputError, match="kp must be a finite number"):
+        control_robot(EXAMPLES / "robots" / "scherbot.toml", None, controller="joint_pd", kp=np.nan)
+
+
+def test_computed_torque_tracks_the_nominal_robot_through_the_crossing(scherbot):
+    # measured 2.2e-4 m, peak 1.70 N m (the plan's 1.43 N m)
+    robot, plan = scherbot
+    run = control_robot(robot, plan, controller=RobotControllerKind.COMPUTED_TORQUE, seed=None)
+    assert run.succeeded and run.crossed
+    assert run.peak_task_error < 5e-4
+    assert np.all(run.peak_effort <= 2.0)
+
+
+@pytest.mark.slow
+def test_computed_torque_crosses_perturbed_robots(scherbot):
+    # measured on seeds 0..4: seeds 0, 1, 2, 4 cross within 2.7 .. 4.7 mm (the motors at their 2 N m);
+    # seed 3 does not cross (near the singularity the law is the plan's efforts, which cannot push
+    # along t_s; the perturbed gravity along it turns the robot back). The feedforward fails all five.
+    robot, plan = scherbot
+    runs = [control_robot(robot, plan, controller="computed_torque", seed=s) for s in SEEDS]
+    good = [r for r in runs if r.succeeded]
+    assert len(good) >= 4, [r.failure for r in runs]
+    assert all(r.crossed and r.peak_task_error < 5e-3 for r in good)
+    assert all(np.all(r.peak_effort <= 2.0 + 1e-12) for r in runs)
