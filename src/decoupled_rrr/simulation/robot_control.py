@@ -29,6 +29,11 @@ The laws (``RobotController``), with q_m the quantised actuated joints at t_k, L
   paper's robot. IDM is affine in a, so one stacked call at a, a + e_1, .., a + e_d gives rho, g
   and tau(a') together.
 
+  Where the reference itself is near the singularity (its ratio below :data:`OBSERVE_FULL`), the
+  law blends linearly into the plan's efforts, all of them at :data:`OBSERVE_ZERO` and below: the
+  direct geometry of 16-bit encoders loses the task point there. So across the crossing itself this
+  controller is the feedforward (the brief's fallback), the projection acting on its way in and out.
+
 Velocities are the backward difference of the measurements over one period, low-pass filtered at
 ``velocity_cutoff_hz`` (first order, as :mod:`.control`).
 
