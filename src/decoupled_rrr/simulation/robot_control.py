@@ -32,7 +32,9 @@ The laws (``RobotController``), with q_m the quantised actuated joints at t_k, L
   Where the reference itself is near the singularity (its ratio below :data:`OBSERVE_FULL`), the
   law blends linearly into the plan's efforts, all of them at :data:`OBSERVE_ZERO` and below: the
   direct geometry of 16-bit encoders loses the task point there. So across the crossing itself this
-  controller is the feedforward (the brief's fallback), the projection acting on its way in and out.
+  controller is the feedforward (the brief's fallback). With the defaults the projection (ratio
+  below 0.1) lies inside that window, so it acts only where the measured pose is nearer the
+  singularity than the reference; it is what acts with a smaller OBSERVE_ZERO.
 
 Velocities are the backward difference of the measurements over one period, low-pass filtered at
 ``velocity_cutoff_hz`` (first order, as :mod:`.control`).
