@@ -21,10 +21,12 @@ from decoupled_rrr.planning.robot_spec import load_robot_spec  # noqa: E402
 from decoupled_rrr.robots import load_robot  # noqa: E402
 from decoupled_rrr.simulation.mjcf_robot import build_robot_mjcf  # noqa: E402
 from decoupled_rrr.simulation.robot_control import (  # noqa: E402
+    CROSSING_RATIO_FULL,
     LENGTH_SPREAD,
     MASS_SPREAD,
     RobotControllerKind,
     control_robot,
+    crossing_effort,
     perturbed_description,
 )
 
@@ -113,3 +115,25 @@ def test_computed_torque_crosses_perturbed_robots(scherbot):
     assert len(good) >= 4, [r.failure for r in runs]
     assert all(r.crossed and r.peak_task_error < 5e-3 for r in good)
     assert all(np.all(r.peak_effort <= 2.0 + 1e-12) for r in runs)
+
+
+def test_crossing_effort_scales_the_residual_by_the_ratio_and_keeps_the_model(scherbot):
+    # identities at seeded states near the crossing: rho(a') = (r / 0.1) rho(a), and the efforts
+    # are the model's at a' (the affine shortcut against a direct call)
+    robot, plan = scherbot
+    rng = np.random.default_rng(23)
+    for k in (290, 295, 305):  # t = 0.725 .. 0.7625 s, ratio 0.03 .. 0.01
+        x, xd = plan.x[k], plan.xd[k]
+        a = plan.xdd[k] + rng.normal(0.0, 0.5, 2)
+        tau, a2 = crossing_effort(robot, x, xd, a)
+        r = float(robot.singularities(x)["type2"])
+        assert 1e-4 < r < CROSSING_RATIO_FULL
+        rho, rho2 = (float(robot.crossing_residual(x, xd, v)) for v in (a, a2))
+        assert abs(rho) > 1e-3  # not vacuous: the commanded acceleration violates the condition
+        assert rho2 == pytest.approx(r / CROSSING_RATIO_FULL * rho, rel=1e-7, abs=1e-12)
+        direct = robot.inverse_dynamics(x, xd, a2, fast=False).tau
+        np.testing.assert_allclose(tau, direct, rtol=1e-7, atol=1e-9)
+    far = plan.x[100], plan.xd[100], plan.xdd[100]  # ratio 0.8: a' = a
+    tau, a2 = crossing_effort(robot, *far)
+    np.testing.assert_array_equal(a2, far[2])
+    np.testing.assert_allclose(tau, robot.inverse_dynamics(*far, fast=False).tau, rtol=1e-12)

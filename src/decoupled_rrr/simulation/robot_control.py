@@ -66,6 +66,7 @@ __all__ = [
     "perturbed_description",
     "control_robot",
     "CROSSING_RATIO_FULL",
+    "crossing_effort",
 ]
 
 CROSSING_RATIO_FULL = 0.1
@@ -205,6 +206,7 @@ class _Controller:
         self.q_filter = _Filter(period, cutoff, self.q_ref[0])
         self.x_filter = _Filter(period, cutoff, self.x_now[0])
         self.d = robot.dof
+        self.issue = ""  # why the last effort is not finite, where the law can tell
         ratio = robot.singularities(self.x_ref)["type2"]
         self.w_observe = np.clip((ratio - OBSERVE_ZERO) / (OBSERVE_FULL - OBSERVE_ZERO), 0.0, 1.0)
 
@@ -239,6 +241,7 @@ class _Controller:
     def _computed_torque(self, k, q_m):
         x = self.pose(k, q_m)
         if x is None:
+            self.issue = ": the measured joints assemble in none of the assembly modes"
             return np.full(self.d, np.nan)
         xd = self.x_filter(x)
         xp = x + xd * self.lead
@@ -247,27 +250,37 @@ class _Controller:
             + 2.0 * self.zeta * self.wn * (self.xd_ref[k] - xd)
             + self.wn**2 * (self.x_ref[k] - xp)
         )
-        acc = a + np.vstack([np.zeros(self.d), np.eye(self.d)])  # a, a + e_1, .., a + e_d
-        n = self.d + 1
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", SingularityWarning)
-            try:
-                dyn = self.robot.inverse_dynamics(np.tile(xp, (n, 1)), np.tile(xd, (n, 1)), acc, fast=False)
-            except InputError:  # the predicted pose is out of the nominal robot's reach
-                return np.full(self.d, np.nan)
-            a2 = a
-            r = float(dyn.type2[0])
-            if r < CROSSING_RATIO_FULL and np.isfinite(dyn.residual[0]):
-                rho = dyn.residual
-                g = rho[1:] - rho[0]
-                a_star = a - rho[0] * g / (g @ g)
-                w = r / CROSSING_RATIO_FULL
-                a2 = w * a + (1.0 - w) * a_star
-            J = (dyn.tau[1:] - dyn.tau[0]).T  # d tau / d a (d, d): IDM is affine in a
-            tau = dyn.tau[0] + J @ (a2 - a)
-            if not np.all(np.isfinite(tau)):  # on the singularity: its limit at a2
-                tau = self.robot.inverse_dynamics(xp, xd, a2, fast=False).tau
-        return tau
+        try:
+            return crossing_effort(self.robot, xp, xd, a)[0]
+        except InputError:  # the predicted pose is out of the nominal robot's reach
+            self.issue = f": its predicted pose {np.round(xp, 5)} m is out of the nominal robot's reach"
+            return np.full(self.d, np.nan)
+
+
+def crossing_effort(robot, x, xd, a, *, ratio_full: float = CROSSING_RATIO_FULL):
+    """(tau (d,), a' (d,)): the nominal model's efforts at pose x, rate xd and the commanded
+    acceleration a (d,) blended near a Type 2 singularity into the nearest one with zero crossing
+    residual (module docstring): a' = w a + (1 - w) a*, a* = a - rho(a) g / |g|^2, w = r / ratio_full
+    (r the Hadamard ratio of Phi_p at x), so rho(a') = w rho(a); a' = a where r >= ratio_full.
+    IDM and rho are affine in a: one stacked call at a, a + e_1, .., a + e_d gives both."""
+    d = robot.dof
+    acc = a + np.vstack([np.zeros(d), np.eye(d)])  # a, a + e_1, .., a + e_d
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SingularityWarning)
+        dyn = robot.inverse_dynamics(np.tile(x, (d + 1, 1)), np.tile(xd, (d + 1, 1)), acc, fast=False)
+        a2 = np.array(a, dtype=float)
+        r = float(dyn.type2[0])
+        if r < ratio_full and np.isfinite(dyn.residual[0]):
+            rho = dyn.residual
+            g = rho[1:] - rho[0]
+            a_star = a - rho[0] * g / (g @ g)
+            w = r / ratio_full
+            a2 = w * a + (1.0 - w) * a_star
+        J = (dyn.tau[1:] - dyn.tau[0]).T  # d tau / d a (d, d)
+        tau = dyn.tau[0] + J @ (a2 - a)
+        if not np.all(np.isfinite(tau)):  # on the singularity: its limit at a2
+            tau = robot.inverse_dynamics(x, xd, a2, fast=False).tau
+    return tau, a2
 
 
 def control_robot(
@@ -362,7 +375,7 @@ def control_robot(
         pending.append(np.asarray(law.effort(k, q_m), dtype=float))
         u = pending.pop(0)
         if not np.all(np.isfinite(u)):
-            failure = f"the {kind.value} effort is not finite at t = {times[k]:.4g} s"
+            failure = f"the {kind.value} effort is not finite at t = {times[k]:.4g} s{law.issue}"
             break
         u = np.where(limited, np.clip(u, lo, hi), u)
         tau[k] = u
