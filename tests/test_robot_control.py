@@ -137,3 +137,11 @@ def test_crossing_effort_scales_the_residual_by_the_ratio_and_keeps_the_model(sc
     tau, a2 = crossing_effort(robot, *far)
     np.testing.assert_array_equal(a2, far[2])
     np.testing.assert_allclose(tau, robot.inverse_dynamics(*far, fast=False).tau, rtol=1e-12)
+
+
+def test_joint_pd_tracks_the_nominal_robot(scherbot):
+    # measured 2.1e-5 m, peak 1.78 N m (the encoders' counts through kd)
+    robot, plan = scherbot
+    run = control_robot(robot, plan, controller="joint_pd", seed=None)
+    assert run.succeeded and run.crossed and run.peak_task_error < 1e-4
+    assert np.max(run.peak_effort) > np.max(np.abs(plan.tau)) + 0.1  # not vacuous: the PD acted
