@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from pandas.testing import assert_frame_equal
+from reproduce_run import shared_run
 
 from decoupled_rrr import robustness as rb
 from decoupled_rrr.design import PAPER_DESIGN, save_design
@@ -92,18 +93,9 @@ def made(tmp_path_factory):
         "torque": {"enabled": False},
     }
     run_sweep(parse_spec(sweep), root / "sweep", scheduler="synchronous")
-    p = run(
-        "reproduce",
-        "--output",
-        root / "repz",
-        "--no-simulation",
-        "--frames",
-        8,
-        "--robustness-seeds",
-        0,
-        "--quiet",
-    )
-    assert p.returncode == 0, p.stderr
+    shared = shared_run()  # the suite's one `reproduce` run, copied: a reproduce folder as written
+    assert shared.returncode == 0, shared.stderr
+    shutil.copytree(shared.output, root / "repz")
     robot_spec = ROOT / "examples" / "scherbot_crossing.toml"
     robot = load_robot(ROOT / "examples" / "robots" / "scherbot.toml")
     robot_plan = plan_robot(robot, load_robot_spec(robot_spec, robot.dof))

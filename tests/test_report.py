@@ -569,10 +569,10 @@ def test_failure_midway_leaves_no_folder(tmp_path, monkeypatch, step):
     assert list(tmp_path.iterdir()) == []  # no temporary folder left either
 
 
-def test_failure_keeps_the_previous_folder(tmp_path, monkeypatch):
+def test_failure_keeps_the_previous_folder(tmp_path, monkeypatch, reproduced):
     out = tmp_path / "out"
     quick = {"simulation": False, "frames": 3, "robustness_seeds": 0}  # the folder's fate, not its runs
-    report.reproduce(output=out, **quick)
+    shutil.copytree(reproduced.output, out)  # a folder `reproduce` wrote (the suite's one run)
     (out / "marker.txt").write_text("from the first run")
     before = _tree(out)
     monkeypatch.setattr(report.job, "_step_summary", _boom)

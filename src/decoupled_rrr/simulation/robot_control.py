@@ -21,7 +21,7 @@ The laws (``RobotController``), with q_m the quantised actuated joints at t_k, L
       tau = IDM(x_p, xd_m, a')
 
   with a' = a away from a Type 2 singularity. Near one (the Hadamard ratio r of Phi_p below
-  :data:`CROSSING_RATIO_FULL`), the crossing residual rho(a) = v_p^T Q_p (Eq. 9's condition
+  ``CROSSING_RATIO_FULL``), the crossing residual rho(a) = v_p^T Q_p (Eq. 9's condition
   t_s^T w = 0 in the general model, zero where the robot crosses with finite efforts) is affine in
   a; a* = a - rho(a) g / |g|^2 (g its gradient in a) is the nearest acceleration with rho = 0, and
   a' = w a + (1 - w) a*, w = r / CROSSING_RATIO_FULL: the law gives up, linearly, the part of its
@@ -29,8 +29,8 @@ The laws (``RobotController``), with q_m the quantised actuated joints at t_k, L
   paper's robot. IDM is affine in a, so one stacked call at a, a + e_1, .., a + e_d gives rho, g
   and tau(a') together.
 
-  Where the reference itself is near the singularity (its ratio below :data:`OBSERVE_FULL`), the
-  law blends linearly into the plan's efforts, all of them at :data:`OBSERVE_ZERO` and below: the
+  Where the reference itself is near the singularity (its ratio below ``OBSERVE_FULL``), the
+  law blends linearly into the plan's efforts, all of them at ``OBSERVE_ZERO`` and below: the
   direct geometry of 16-bit encoders loses the task point there. So across the crossing itself this
   controller is the feedforward (the brief's fallback). With the defaults the projection (ratio
   below 0.1) lies inside that window, so it acts only where the measured pose is nearer the
@@ -156,8 +156,8 @@ class RobotControlResult:
 
 def perturbed_description(description, seed: int):
     """A copy of a robot description with every body's mass and inertia scaled by 1 + u
-    (u uniform in +-:data:`MASS_SPREAD`) and every slender link's length changed by
-    +-:data:`LENGTH_SPREAD` m (its ``end`` point moved along the link; its centre of mass kept), drawn
+    (u uniform in +-``MASS_SPREAD``) and every slender link's length changed by
+    +-``LENGTH_SPREAD`` m (its ``end`` point moved along the link; its centre of mass kept), drawn
     from ``numpy.random.default_rng(seed)``. Other bodies' points (the base's motor axes, a
     platform's joints) are kept."""
     rng = np.random.default_rng(seed)
