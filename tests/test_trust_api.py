@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from process_group import alive_in_group, group_processes
 
 from decoupled_rrr import checks
 from decoupled_rrr import robustness as rb
@@ -441,18 +442,6 @@ def test_sigterm_removes_the_partial_folder_and_exits_143(tmp_path, how):
     assert not list(tmp_path.iterdir())
 
 
-def _alive(pgid: int, wait: float = 5.0) -> list[str]:
-    deadline = time.monotonic() + wait
-    while True:
-        ps = subprocess.run(
-            ["ps", "-o", "stat=,args=", "-g", str(pgid)], capture_output=True, text=True
-        ).stdout
-        alive = [line for line in ps.splitlines() if line.strip() and not line.strip().startswith("Z")]
-        if not alive or time.monotonic() > deadline:
-            return alive
-        time.sleep(0.1)
-
-
 @pytest.mark.slow
 @needs_mujoco
 @needs_dask
@@ -476,18 +465,21 @@ def test_sigterm_during_a_robustness_study_leaves_no_worker(case2_folder, tmp_pa
     )
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:  # until both workers run
-        ps = subprocess.run(["ps", "-o", "args=", "-g", str(p.pid)], capture_output=True, text=True).stdout
-        if ps.count("spawn_main") >= 2:
+        ps = [cmd for _, _, cmd in group_processes(p.pid)]
+        if sum("spawn_main" in cmd for cmd in ps) >= 2:
             break
+        if p.poll() is not None:
+            pytest.fail(f"the study ended (exit {p.returncode}) before its workers ran: {p.communicate()[1]}")
         time.sleep(0.2)
     else:
-        pytest.fail("the workers never started")
+        os.killpg(p.pid, signal.SIGKILL)
+        pytest.fail(f"the workers never started; the group's processes: {ps}")
     time.sleep(2.0)
     os.kill(p.pid, signal.SIGTERM)  # the driver only, as kill PID does
     try:
         _, err = p.communicate(timeout=20)
         assert p.returncode == 143 and "terminated (SIGTERM)" in err and "Traceback" not in err, err
-        assert not _alive(p.pid), "a worker outlived the study"
+        assert not alive_in_group(p.pid, 5.0), "a worker outlived the study"
     finally:  # whatever failed, no process of the test outlives it
         with contextlib.suppress(ProcessLookupError):
             os.killpg(p.pid, signal.SIGKILL)

@@ -29,6 +29,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from process_group import alive_in_group
 
 from decoupled_rrr.cli import main
 from decoupled_rrr.cli.guard import run_command
@@ -370,20 +371,6 @@ def test_guards_refuse_before_allocating_and_say_how_to_raise_the_limit(tmp_path
 
 
 # ---- 5. sweep stops at once on SIGINT ------------------------------------------------------------
-def alive_in_group(pgid: int, wait: float = 3.0) -> list[str]:
-    """Processes of the group that are neither gone nor zombies after at most ``wait`` s (the
-    resource tracker leaves when the driver has gone)."""
-    deadline = time.monotonic() + wait
-    while True:
-        ps = subprocess.run(
-            ["ps", "-o", "stat=,args=", "-g", str(pgid)], capture_output=True, text=True
-        ).stdout
-        alive = [line for line in ps.splitlines() if line.strip() and not line.strip().startswith("Z")]
-        if not alive or time.monotonic() > deadline:
-            return alive
-        time.sleep(0.1)
-
-
 @pytest.mark.slow
 def test_sweep_exits_promptly_on_sigint_every_time_and_resumes(tmp_path):
     spec = tmp_path / "spec.toml"
