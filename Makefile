@@ -19,8 +19,10 @@ install-test: $(BIN)/python
 demo: install
 	$(BIN)/decoupled-rrr reproduce --output out
 
+# The suite on two processes (pytest-xdist), then the tests that bound a wall time, alone.
 test: install-test
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n 2 --dist loadgroup -m "not serial"
+	$(BIN)/python -m pytest -m serial
 
 install-docs: $(BIN)/python
 	$(BIN)/pip install -q -e ".[docs]"

@@ -43,6 +43,30 @@ SEED = 20120625
 
 
 # --------------------------------------------------------------------------------------------
+# parallel runs (make test: pytest -n 2 --dist loadgroup, then the serial tests alone)
+# --------------------------------------------------------------------------------------------
+SHARED_REPRODUCE = {
+    "test_browser.py",
+    "test_docs_site.py",
+    "test_fivebar_everywhere.py",
+    "test_folders.py",
+    "test_report.py",
+    "test_report_text.py",
+}
+"""Test files that read the one ``reproduce`` run of :mod:`reproduce_run` (made once per process):
+under pytest-xdist they share a worker, so that the run is made once."""
+
+
+def pytest_collection_modifyitems(config, items):
+    """Each test file runs on one xdist worker (its module fixtures are made once), the files of
+    :data:`SHARED_REPRODUCE` all on the same one."""
+    for item in items:
+        if item.get_closest_marker("xdist_group") is None:
+            name = item.path.name
+            item.add_marker(pytest.mark.xdist_group("reproduce" if name in SHARED_REPRODUCE else name))
+
+
+# --------------------------------------------------------------------------------------------
 # fixtures
 # --------------------------------------------------------------------------------------------
 @pytest.fixture

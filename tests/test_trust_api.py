@@ -421,6 +421,7 @@ GUARDED = textwrap.dedent(
 )
 
 
+@pytest.mark.serial
 @pytest.mark.parametrize("how", ["raised", "replaced"])
 def test_sigterm_removes_the_partial_folder_and_exits_143(tmp_path, how):
     """A SIGTERM (kill, timeout) ended the process at once: the atomic writer's .part stayed. An
@@ -442,6 +443,7 @@ def test_sigterm_removes_the_partial_folder_and_exits_143(tmp_path, how):
     assert not list(tmp_path.iterdir())
 
 
+@pytest.mark.serial
 @pytest.mark.slow
 @needs_mujoco
 @needs_dask
@@ -485,6 +487,7 @@ def test_sigterm_during_a_robustness_study_leaves_no_worker(case2_folder, tmp_pa
             os.killpg(p.pid, signal.SIGKILL)
 
 
+@pytest.mark.serial
 @pytest.mark.slow
 def test_sigterm_during_reproduce_leaves_no_partial_folder(tmp_path):
     """timeout 60 decoupled-rrr reproduce --frames 100000 left a 1.7 MB .repx.*.part in the parent."""

@@ -371,6 +371,7 @@ def test_guards_refuse_before_allocating_and_say_how_to_raise_the_limit(tmp_path
 
 
 # ---- 5. sweep stops at once on SIGINT ------------------------------------------------------------
+@pytest.mark.serial
 @pytest.mark.slow
 def test_sweep_exits_promptly_on_sigint_every_time_and_resumes(tmp_path):
     spec = tmp_path / "spec.toml"
