@@ -1,0 +1,157 @@
+/* CPython glue of the C kernels (drr_kernels.h): decoupled_rrr.kernels._ckernels.
+ *
+ * Arrays come through the buffer protocol (float64, C-contiguous; no numpy headers, so the build
+ * needs only a C compiler); the batches release the GIL. METH_FASTCALL throughout: a single
+ * sample's call costs about a tenth of a microsecond.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+
+#include "drr_kernels.h"
+
+/* a read-only (writable) float64 C-contiguous buffer of exactly `count` doubles */
+static int get_doubles(PyObject *obj, Py_buffer *view, Py_ssize_t count, int writable, const char *name) {
+    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
+    if (PyObject_GetBuffer(obj, view, flags) < 0) return -1;
+    if (view->itemsize != 8 || view->format == NULL || strcmp(view->format, "d") != 0 ||
+        (count >= 0 && view->len != count * 8)) {
+        PyErr_Format(PyExc_ValueError, "%s must be a C-contiguous float64 buffer of %zd values", name, count);
+        PyBuffer_Release(view);
+        return -1;
+    }
+    return 0;
+}
+
+typedef void (*batch_fn)(const double *, const double *, const double *, const double *, double *, long,
+                         long *);
+
+static void run_model(const double *k, const double *X, const double *Xd, const double *Xdd, double *out,
+                      long n, long *flagged) {
+    drr_model_batch(k, X, Xd, Xdd, out, n);
+    *flagged = 0;
+}
+
+static void run_torques(const double *k, const double *X, const double *Xd, const double *Xdd, double *out,
+                        long n, long *flagged) {
+    *flagged = drr_torques_batch(k, X, Xd, Xdd, out, n);
+}
+
+/* f(k, X, Xd, Xdd, out): X, Xd, Xdd (n, 3); out of out_per_row * n doubles */
+static PyObject *batch(PyObject *const *args, Py_ssize_t nargs, batch_fn fn, Py_ssize_t out_per_row,
+                       const char *name) {
+    if (nargs != 5) {
+        PyErr_Format(PyExc_TypeError, "%s takes 5 arguments (k, X, Xd, Xdd, out)", name);
+        return NULL;
+    }
+    Py_buffer v[5];
+    int got = 0;
+    PyObject *result = NULL;
+    if (get_doubles(args[0], &v[0], DRR_N_CONSTANTS, 0, "k") < 0) goto done;
+    got = 1;
+    if (get_doubles(args[1], &v[1], -1, 0, "X") < 0) goto done;
+    got = 2;
+    Py_ssize_t n = v[1].len / 24;
+    if (v[1].len != n * 24) {
+        PyErr_SetString(PyExc_ValueError, "X must hold (n, 3) values");
+        goto done;
+    }
+    if (get_doubles(args[2], &v[2], 3 * n, 0, "Xd") < 0) goto done;
+    got = 3;
+    if (get_doubles(args[3], &v[3], 3 * n, 0, "Xdd") < 0) goto done;
+    got = 4;
+    if (get_doubles(args[4], &v[4], out_per_row * n, 1, "out") < 0) goto done;
+    got = 5;
+    long flagged;
+    Py_BEGIN_ALLOW_THREADS fn((const double *)v[0].buf, (const double *)v[1].buf, (const double *)v[2].buf,
+                              (const double *)v[3].buf, (double *)v[4].buf, (long)n, &flagged);
+    Py_END_ALLOW_THREADS result = PyLong_FromLong(flagged);
+done:
+    for (int i = 0; i < got; ++i) PyBuffer_Release(&v[i]);
+    return result;
+}
+
+static PyObject *model_batch(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    return batch(args, nargs, run_model, DRR_N_OUT, "model_batch");
+}
+
+static PyObject *torques_batch(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    return batch(args, nargs, run_torques, 3, "torques_batch");
+}
+
+/* three floats from a tuple, a list or a float64 buffer of 3; 0 on success, -1 (no error set) else */
+static int three(PyObject *obj, double *out) {
+    if (PyTuple_CheckExact(obj) || PyList_CheckExact(obj)) {
+        if (PySequence_Fast_GET_SIZE(obj) != 3) return -1;
+        PyObject **items = PySequence_Fast_ITEMS(obj);
+        for (int j = 0; j < 3; ++j) {
+            PyObject *o = items[j];
+            out[j] = PyFloat_CheckExact(o) ? PyFloat_AS_DOUBLE(o) : PyFloat_AsDouble(o);
+            if (out[j] == -1.0 && PyErr_Occurred()) {
+                PyErr_Clear();
+                return -1;
+            }
+        }
+        return 0;
+    }
+    Py_buffer view;
+    if (PyObject_GetBuffer(obj, &view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) {
+        PyErr_Clear();
+        return -1;
+    }
+    int ok = view.len == 24 && view.itemsize == 8 && view.format != NULL && strcmp(view.format, "d") == 0;
+    if (ok) memcpy(out, view.buf, 24);
+    PyBuffer_Release(&view);
+    return ok ? 0 : -1;
+}
+
+/* torques_sample(k, x, xd, xdd) -> (tau1, tau2, tau3), or None where the sample is not regular, an
+ * input is not three floats, or an |input| is above INPUT_LIMIT (the caller then runs the full model,
+ * which gives the limit or names the error) */
+static PyObject *torques_sample(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    if (nargs != 4) {
+        PyErr_SetString(PyExc_TypeError, "torques_sample takes 4 arguments (k, x, xd, xdd)");
+        return NULL;
+    }
+    Py_buffer kv;
+    if (get_doubles(args[0], &kv, DRR_N_CONSTANTS, 0, "k") < 0) return NULL;
+    double k[DRR_N_CONSTANTS], s[DRR_N_SAMPLE], tau[3];
+    memcpy(k, kv.buf, sizeof k);
+    PyBuffer_Release(&kv);
+    if (three(args[1], s) < 0 || three(args[2], s + 3) < 0 || three(args[3], s + 6) < 0) Py_RETURN_NONE;
+    int ok = drr_torques_sample(k, s, tau);
+    for (int j = 0; j < DRR_N_SAMPLE; ++j) ok &= fabs(s[j]) <= DRR_INPUT_LIMIT;
+    if (!ok) Py_RETURN_NONE;
+    PyObject *t = PyTuple_New(3);
+    if (t == NULL) return NULL;
+    for (int j = 0; j < 3; ++j) PyTuple_SET_ITEM(t, j, PyFloat_FromDouble(tau[j]));
+    return t;
+}
+
+static PyMethodDef methods[] = {
+    {"model_batch", (PyCFunction)(void (*)(void))model_batch, METH_FASTCALL,
+     "model_batch(k, X, Xd, Xdd, out): source.model at each row of X, Xd, Xdd (n, 3) into out "
+     "(N_OUT, n); the GIL is released. Returns 0."},
+    {"torques_batch", (PyCFunction)(void (*)(void))torques_batch, METH_FASTCALL,
+     "torques_batch(k, X, Xd, Xdd, out): source.torques_only at each row into out (n, 3), NaN where "
+     "a row is not regular; the GIL is released. Returns the number of such rows."},
+    {"torques_sample", (PyCFunction)(void (*)(void))torques_sample, METH_FASTCALL,
+     "torques_sample(k, x, xd, xdd): (tau1, tau2, tau3) at one sample, or None where it is not "
+     "regular."},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef module = {
+    PyModuleDef_HEAD_INIT, "_ckernels",
+    "The kernels of decoupled_rrr.kernels.source, generated as C (kernels/c/drr_kernels.h).", -1, methods,
+};
+
+PyMODINIT_FUNC PyInit__ckernels(void) {
+    PyObject *m = PyModule_Create(&module);
+    if (m == NULL) return NULL;
+    if (PyModule_AddIntConstant(m, "N_OUT", DRR_N_OUT) < 0 ||
+        PyModule_AddIntConstant(m, "N_CONSTANTS", DRR_N_CONSTANTS) < 0) {
+        Py_DECREF(m);
+        return NULL;
+    }
+    return m;
+}
