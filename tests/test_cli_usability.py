@@ -362,7 +362,7 @@ def test_import_decoupled_rrr_is_light_and_a_plan_needs_no_numba_nor_scipy(tmp_p
         "print(light, code, sorted(m for m in ('numba', 'scipy.interpolate', 'scipy.optimize', 'matplotlib') "
         "if m in sys.modules))"
     )
-    env = {k: v for k, v in os.environ.items() if k != "DECOUPLED_RRR_NO_JIT"}
+    env = {k: v for k, v in os.environ.items() if k != "DECOUPLED_RRR_NO_C"}
     r = subprocess.run(
         [sys.executable, "-c", code, str(tmp_path / "P")],
         capture_output=True,
@@ -371,48 +371,6 @@ def test_import_decoupled_rrr_is_light_and_a_plan_needs_no_numba_nor_scipy(tmp_p
         env=env,
     )
     assert r.stdout.strip().splitlines()[-1] == "[] 0 []", (r.stdout, r.stderr)
-
-
-def test_the_backend_by_size_agrees_with_the_compiled_one_and_switches_once_paid():
-    code = r"""
-import json, sys
-import numpy as np
-from decoupled_rrr import PAPER_DESIGN
-from decoupled_rrr.dynamics import inverse_dynamics, kernel
-rng = np.random.default_rng(7)
-def data(n):
-    x = np.column_stack([np.full(n, -0.1), np.full(n, 0.45), rng.uniform(0, 6.2, n)])
-    return x, rng.normal(size=(n, 3)), rng.normal(size=(n, 3))
-samples = [data(n) for n in (1, 5, 200)]
-default = [inverse_dynamics(PAPER_DESIGN, *s).tau.tolist() for s in samples]
-scalar = [inverse_dynamics(PAPER_DESIGN, *s, backend="scalar").tau.tolist() for s in samples]
-before, spent = "numba" in sys.modules, kernel._uncompiled["seconds"]
-big = data(kernel.SCALAR_SAMPLES + 1)
-k = kernel.prepared(PAPER_DESIGN)[1]
-calls = 0
-while "numba" not in sys.modules and calls < 10**5:
-    kernel.evaluate(k, *big)
-    calls += 1
-compiled = [inverse_dynamics(PAPER_DESIGN, *s, backend="compiled").tau.tolist() for s in samples]
-print(json.dumps({"before": before, "spent": spent, "calls": calls, "tau": [default, scalar, compiled]}))
-"""
-    env = {k: v for k, v in os.environ.items() if k != "DECOUPLED_RRR_NO_JIT"}
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, env=env)
-    assert r.returncode == 0, r.stderr
-    out = json.loads(r.stdout.strip().splitlines()[-1])
-    assert out["before"] is False  # the small batches ran without numba
-    default, scalar, compiled = out["tau"]
-    for a, b, c in zip(default, scalar, compiled, strict=False):
-        np.testing.assert_allclose(a, c, rtol=1e-11, atol=1e-12)
-        np.testing.assert_allclose(b, c, rtol=1e-11, atol=1e-12)
-    from decoupled_rrr.dynamics import kernel
-
-    n = kernel.SCALAR_SAMPLES + 1
-    per_call = kernel.COSTS["numpy_call"] + n * (
-        kernel.COSTS["numpy_sample"] - kernel.COSTS["compiled_sample"]
-    )
-    # numba is loaded on the call that brings the modelled cost of going without it to NUMBA_LOAD
-    assert out["calls"] == int(np.ceil((kernel.NUMBA_LOAD - out["spent"]) / per_call - 1e-9))
 
 
 def test_piecewise_polynomial_matches_scipy_ppoly():

@@ -404,7 +404,7 @@ def test_compiled_numpy_and_scalar_backends_agree(rng):
     from decoupled_rrr.kernels import backends as _backends
 
     if _backends.compiled() is None:
-        pytest.skip("numba not installed: only the numpy and scalar backends exist")
+        pytest.skip("the C kernels are not built: only the numpy and scalar backends exist")
     for _ in range(5):
         d = random_design(rng)
         x, xd, xdd = random_state(rng, d, 50)
@@ -412,7 +412,7 @@ def test_compiled_numpy_and_scalar_backends_agree(rng):
         b = inverse_dynamics(d, x, xd, xdd, backend="compiled")
         for field in ("tau", "lam", "w_b", "w_p", "q", "qd", "qdd", "sine", "type1_sine"):
             assert np.allclose(getattr(a, field), getattr(b, field), rtol=1e-12, atol=1e-12), field
-        scalar = DynamicModel(d, backend="numpy")  # plain floats, no numba
+        scalar = DynamicModel(d, backend="numpy")  # plain floats, not C
         tau = np.array([scalar.torques(x[k], xd[k], xdd[k]) for k in range(5)])
         assert np.allclose(tau, b.tau[:5], rtol=1e-12, atol=1e-12)
 
@@ -426,10 +426,10 @@ def test_kernel_output_layout_is_defined_once(rng):
     d = random_design(rng)
     x, xd, xdd = random_state(rng, d, 7)
     k = constants(d)
-    for mod in (backends.SCALAR,) + ((backends.compiled(),) if backends.compiled() is not None else ()):
-        rows = evaluate(k, x, xd, xdd, backend="compiled" if mod is not backends.SCALAR else "numpy").rows
+    for backend in ["numpy"] + (["compiled"] if backends.compiled() is not None else []):
+        rows = evaluate(k, x, xd, xdd, backend=backend).rows
         for n in range(7):
-            r = mod.model(k, *map(float, x[n]), *map(float, xd[n]), *map(float, xdd[n]))
+            r = backends.SCALAR.model(k, *map(float, x[n]), *map(float, xd[n]), *map(float, xdd[n]))
             assert isinstance(r, tuple) and r._fields == source.Output._fields
             np.testing.assert_allclose(rows[:, n], np.array(r), rtol=1e-12, atol=1e-12)
     out = evaluate(k, x, xd, xdd)

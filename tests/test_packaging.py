@@ -102,7 +102,11 @@ def test_wheel_holds_every_module_and_data_file_and_nothing_else(dists):
     with zipfile.ZipFile(wheel) as z:
         names = set(z.namelist())
     info = f"decoupled_rrr-{VERSION}.dist-info/"
-    assert {n for n in names if not n.startswith(info)} == _source_files()
+    # the package's files and the C kernels built from kernels/c (issue 24)
+    (ext,) = [
+        n for n in names if n.startswith("decoupled_rrr/kernels/_ckernels.") and n.endswith((".so", ".pyd"))
+    ]
+    assert {n for n in names if not n.startswith(info)} == _source_files() | {ext}
     assert "decoupled_rrr/report/templates/player.js" in names  # not vacuous: the data files are there
     with zipfile.ZipFile(wheel) as z:
         entry_points = z.read(info + "entry_points.txt").decode()
@@ -235,7 +239,7 @@ def test_every_import_belongs_to_the_core_or_the_extra_named_for_it(dists):
 
     files = {str(p.relative_to(SRC)): _imports(p) for p in sorted(SRC.rglob("*.py"))}
     assert "mujoco" in files["simulation/engine.py"][1] and "matplotlib" in files["figures/plots.py"][0]
-    assert extra_named_for("mujoco") == "sim" and extra_named_for("numba") == "fast"
+    assert extra_named_for("mujoco") == "sim" and extra_named_for("casadi") == "optimal"
     assert not undeclared_imports(files, provides, closure)
     # not vacuous: a module no extra installs, and one that only a named extra's module brings in
     fake = {"fake.py": ({"yaml", "numpy"}, {"mujoco"}), "html.py": ({"markupsafe"}, set())}

@@ -1,5 +1,5 @@
 """The torque-only compiled path (issue 13): ``decoupled_rrr.torques`` and ``DynamicModel.torques``
-give the full model's torques (same kernel source, fast-math flags), the same finite limit or inf
+give the full model's torques (same kernel source, in C), the same finite limit or inf
 at singular samples, the same errors, and write into a buffer the caller reuses."""
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ def test_exported_at_the_top_level():
 @pytest.mark.parametrize("backend", ["compiled", "numpy"])
 def test_equals_the_full_model_at_random_states(rng, backend):
     if backend == "compiled" and backends.compiled() is None:
-        pytest.skip("numba not installed")
+        pytest.skip("the C kernels are not built")
     for _ in range(6):
         d = random_design(rng)
         x, xd, xdd = _state(rng, d, 200)

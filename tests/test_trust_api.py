@@ -35,14 +35,14 @@ from decoupled_rrr.errors import InputError, UnreachableError
 from decoupled_rrr.formats.plans import write_plan
 from decoupled_rrr.formats.trajectory_csv import read_trajectory_csv
 from decoupled_rrr.geometry import inverse_geometry
-from decoupled_rrr.kernels import source
+from decoupled_rrr.kernels import backends, source
 from decoupled_rrr.planning import CPath, Method, MotionSpec, plan_motion, plan_paper
 from decoupled_rrr.simulation.closed_loop import MIN_PERIODS_BETWEEN_EVENTS, plan_events, run_closed_loop
 from decoupled_rrr.simulation.conditions import Conditions, ControllerSpec
 
 ROOT = Path(__file__).resolve().parents[1]
 EXE = shutil.which("decoupled-rrr", path=str(Path(sys.executable).parent)) or "decoupled-rrr"
-BACKENDS = ["numpy", None] + (["compiled"] if importlib.util.find_spec("numba") else [])
+BACKENDS = ["numpy", None] + (["compiled"] if backends.compiled() is not None else [])
 needs_mujoco = pytest.mark.skipif(not importlib.util.find_spec("mujoco"), reason="needs the [sim] extra")
 needs_dask = pytest.mark.skipif(not importlib.util.find_spec("dask"), reason="needs the [sweep] extra")
 

@@ -92,7 +92,6 @@ NEEDS = {
 
 _EXTRA_OF = {m: e for needs in NEEDS.values() for m, e in needs} | {
     "distributed": _SWEEP,
-    "numba": "fast",
     "casadi": "optimal",
 }
 

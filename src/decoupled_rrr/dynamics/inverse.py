@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -141,7 +141,7 @@ def inverse_dynamics(
         the terms that make them, ``kernels.jets``); det A's factors' coefficients vanish below
         ``SINGULAR_SINE`` times theirs.
     backend : Backend or {"numpy", "compiled"}, optional
-        Kernel backend (``kernels.backends``); None takes the compiled one when numba is installed.
+        Kernel backend (``kernels.backends``); None takes the C kernels where they are built.
 
     Returns
     -------
@@ -437,10 +437,10 @@ class DynamicModel:
     """The inverse dynamics of one design with its constants prepared once (model/data split).
 
     ``model.torques(x, xd, xdd)`` on one sample runs the torque-only kernel
-    (``kernels.source.torques_only``) on plain floats, compiled when numba is installed, for a
-    controller calling it once per tick; a sample it does not call regular gets the answer of
-    :func:`inverse_dynamics`. Batches go through :func:`inverse_dynamics` or
-    :func:`~.torque_only.torques`.
+    (``kernels.source.torques_only``) in C (``kernels.codegen``; plain floats where the C kernels
+    are not built), for a controller calling it once per tick (under a microsecond); a sample it
+    does not call regular gets the answer of :func:`inverse_dynamics`. Batches go through
+    :func:`inverse_dynamics` or :func:`~.torque_only.torques`.
 
     Examples
     --------
@@ -455,14 +455,9 @@ class DynamicModel:
     def __init__(self, design: Design, *, backend: str | None = None):
         self.design = design
         self._k, self._a = prepared(design)
-        jit = compiled_backend(backend)
-        self._args: Any  # the compiled kernel's flat array, or the scalar one's constants
-        if jit is not None:
-            self._tau = jit.torques_sample
-            self._args = self._a
-        else:
-            self._tau = backends.SCALAR.torques_only
-            self._args = self._k
+        self._c = compiled_backend(backend)
+        if self._c is not None:
+            self.torques = self._torques_c  # type: ignore[method-assign]  # one call less a sample
 
     def torques(
         self,
@@ -472,8 +467,8 @@ class DynamicModel:
     ) -> tuple[float, float, float]:
         """tau (N m) at one sample; each argument a sequence of 3 floats."""
         try:
-            t1, t2, t3, regular = self._tau(
-                self._args,
+            t1, t2, t3, regular = backends.SCALAR.torques_only(
+                self._k,
                 float(x[0]),
                 float(x[1]),
                 float(x[2]),
@@ -489,3 +484,16 @@ class DynamicModel:
         if not regular:  # unreachable, near a singularity or not finite: the batch path's answer (or error)
             return tuple(inverse_dynamics(self.design, x, xd, xdd).tau.tolist())
         return t1, t2, t3
+
+    def _torques_c(
+        self,
+        x: Sequence[float] | np.ndarray,
+        xd: Sequence[float] | np.ndarray,
+        xdd: Sequence[float] | np.ndarray,
+    ) -> tuple[float, float, float]:
+        """:meth:`torques` in C: None from the kernel where the sample is not regular, or an argument
+        is not three floats (then the batch path's answer, or its error)."""
+        tau = self._c.torques_sample(self._a, x, xd, xdd)
+        if tau is None:
+            return tuple(inverse_dynamics(self.design, x, xd, xdd).tau.tolist())
+        return tau

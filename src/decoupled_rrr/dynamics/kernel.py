@@ -3,13 +3,10 @@
 :func:`evaluate` returns an :class:`Outputs`: the kernel's :data:`~decoupled_rrr.kernels.source.Output`
 fields as rows of one ``(N_OUT, N)`` array, read by name (``out.tau``, ``out.wp3``), never by position.
 
-The backend by size (``backend=None``): numba's import and kernel load cost about
-:data:`NUMBA_LOAD` s in a fresh process, more than numpy spends on a plan, so a small job never pays
-it. Until the compiled kernels are loaded, each call runs on plain floats (a few samples) or numpy,
-and its modelled extra cost over the compiled kernel (:data:`COSTS`) is added up; once the sum
-reaches :data:`NUMBA_LOAD` (one big batch, or many small ones: an optimiser), numba is loaded and
-used from then on. That spends at most twice the cost of the best choice made in hindsight (the
-ski-rental rule). The backends agree to rounding (``tests/test_cli_usability.py``).
+The backend (``backend=None``): the C kernels generated from ``kernels/source.py`` and built with
+the package (``kernels.backends.compiled``), else numpy (plain floats up to :data:`SCALAR_SAMPLES`
+samples). The backends agree to the last bit but for the joint angles' ``atan2``
+(``tests/test_ckernels.py``).
 """
 
 from __future__ import annotations
@@ -30,37 +27,16 @@ __all__ = ["Backend", "constants", "flat_constants", "prepared", "evaluate", "Ou
 
 
 class Backend(str, enum.Enum):
-    """Kernel backend: numba-compiled batches, numpy arrays or plain floats (``kernels.backends``)."""
+    """Kernel backend: the C kernels, numpy arrays or plain floats (``kernels.backends``)."""
 
     NUMPY = "numpy"
     COMPILED = "compiled"
     SCALAR = "scalar"
 
 
-NUMBA_LOAD = 0.9
-"""s: importing numba and loading the cached compiled kernels in a fresh process (measured on the
-project's 2-core machine, ``benchmarks/bench_startup.py``)."""
-
-COSTS = {"numpy_call": 250e-6, "numpy_sample": 1.0e-6, "scalar_sample": 20e-6, "compiled_sample": 0.2e-6}
-"""s, the kernel's measured cost on the same machine: a numpy call's fixed part and its cost per
-sample, a sample on plain floats, a sample compiled."""
-
-SCALAR_SAMPLES = int(COSTS["numpy_call"] // (COSTS["scalar_sample"] - COSTS["numpy_sample"]))
-"""Up to this many samples plain floats are cheaper than numpy (13)."""
-
-_uncompiled = {"seconds": 0.0}  # modelled extra seconds spent so far by not loading numba
-
-
-def _pick(n: int) -> Backend:
-    """The backend for ``n`` samples under ``backend=None`` (see the module docstring)."""
-    if backends.loaded():
-        return Backend.COMPILED
-    scalar = n <= SCALAR_SAMPLES
-    cost = n * COSTS["scalar_sample"] if scalar else COSTS["numpy_call"] + n * COSTS["numpy_sample"]
-    _uncompiled["seconds"] += cost - n * COSTS["compiled_sample"]
-    if _uncompiled["seconds"] >= NUMBA_LOAD:
-        return Backend.COMPILED
-    return Backend.SCALAR if scalar else Backend.NUMPY
+SCALAR_SAMPLES = 13
+"""Without the C kernels, up to this many samples run on plain floats (cheaper than numpy's fixed
+cost of about 250 us a call, at about 20 us a sample)."""
 
 
 @functools.lru_cache(maxsize=64)
@@ -134,39 +110,46 @@ class Outputs:
         raise AttributeError(name)
 
 
-def compiled_backend(backend: Backend | str | None, samples: int | None = None):
-    """The compiled kernels for ``backend``, or None for numpy or plain floats. None: compiled if
-    numba is installed, for ``samples`` samples chosen by size (module docstring)."""
+def compiled_backend(backend: Backend | str | None):
+    """The C kernels for ``backend`` (``kernels.backends.compiled``), or None for numpy or plain
+    floats. None: the C kernels where they are built."""
     if backend is None:
-        if samples is None:
-            return backends.compiled()
-        backend = _pick(samples)
-        return backends.compiled() if backend is Backend.COMPILED else None
+        return backends.compiled()
     backend = Backend(backend)
-    jit = backends.compiled() if backend is Backend.COMPILED else None
-    if backend is Backend.COMPILED and jit is None:
-        raise InputError("the compiled backend needs numba (pip install 'decoupled-rrr[fast]')")
-    return jit
+    if backend is not Backend.COMPILED:
+        return None
+    c = backends.compiled()
+    if c is None:
+        raise InputError(
+            "the compiled backend is not built (no C compiler at install, or DECOUPLED_RRR_NO_C is set)"
+        )
+    return c
 
 
 def evaluate(k: Constants | np.ndarray, X, Xd, Xdd, *, backend: Backend | str | None = None) -> Outputs:
     """The kernel at samples X, Xd, Xdd of shape (N, 3).
 
     ``k``: the design's :data:`Constants` or their flat array (:func:`flat_constants`). ``backend``:
-    None (chosen by size, see the module docstring), or a :class:`Backend`.
+    None (the C kernels where built, see the module docstring), or a :class:`Backend`.
     """
     n = len(X)
-    scalar = backend == Backend.SCALAR or (backend is None and not backends.loaded() and n <= SCALAR_SAMPLES)
-    jit = compiled_backend(backend, n)
-    if jit is not None:
+    c = compiled_backend(backend)
+    if c is not None:
         out = np.empty((source.N_OUT, n))
-        jit.model_batch(k if isinstance(k, np.ndarray) else flat_constants(k), X, Xd, Xdd, out)
+        c.model_batch(
+            k if isinstance(k, np.ndarray) else flat_constants(k),
+            np.ascontiguousarray(X, dtype=float),
+            np.ascontiguousarray(Xd, dtype=float),
+            np.ascontiguousarray(Xdd, dtype=float),
+            out,
+        )
         return Outputs(out)
-    c = source.constants_from(k.tolist()) if isinstance(k, np.ndarray) else k
-    if scalar and (rows := _scalar_rows(c, X, Xd, Xdd)) is not None:
+    scalar = backend == Backend.SCALAR or (backend is None and n <= SCALAR_SAMPLES)
+    k = source.constants_from(k.tolist()) if isinstance(k, np.ndarray) else k
+    if scalar and (rows := _scalar_rows(k, X, Xd, Xdd)) is not None:
         return Outputs(rows)
     with np.errstate(divide="ignore", invalid="ignore"):
-        r = source.model(c, *X.T, *Xd.T, *Xdd.T)
+        r = source.model(k, *X.T, *Xd.T, *Xdd.T)
     return Outputs(np.stack(np.broadcast_arrays(*r)))
 
 

@@ -2,8 +2,8 @@
 
 :func:`torques` runs :func:`decoupled_rrr.kernels.source.torques_only` (the same Eqs. 3-4 as the
 full model, without the joint angles, the multipliers' storage or the singularity sines) over a
-batch, compiled with fast-math flags that keep inf and NaN (on every core from
-:data:`PARALLEL_SAMPLES` samples, one Python thread each). A sample the kernel does not call
+batch, in the C generated from that source (``kernels.codegen``; on every core from
+:data:`PARALLEL_SAMPLES` samples, one Python thread each, the GIL released). A sample the kernel does not call
 regular (a leg that does not reach, a sine within ``NEAR_SINGULAR_SINE`` of a singularity, a
 torque or an input that is not finite) is handed to :func:`~.inverse.inverse_dynamics`, so the
 answer there is the same finite limit, ``inf`` (with its warning) or error.
@@ -103,8 +103,7 @@ def torques(
         Platform snap, with ``xddd``: for a sample where det A vanishes to second order (a motion
         that stops on a Type 2 singularity and leaves it), as for ``inverse_dynamics``.
     backend : Backend or {"numpy", "compiled"}, optional
-        None: chosen by size (``dynamics.kernel``: numpy for a small batch until numba's load
-        would have paid for itself, then compiled).
+        None: the C kernels where they are built (``kernels.backends``), else numpy.
 
     Returns
     -------
@@ -141,7 +140,7 @@ def torques(
     out = np.empty(x.shape) if out is None else _buffer(out, x.shape)
     X, Xd, Xdd, O = (a.reshape(-1, 3) for a in (x, xd, xdd, out))
     k, a = prepared(design)
-    jit = compiled_backend(backend, len(X))  # by size: a small batch does not load numba
+    jit = compiled_backend(backend)
     if jit is not None:
         if len(X) >= PARALLEL_SAMPLES and THREADS > 1:
             flagged = _in_threads(jit.torques_batch, a, X, Xd, Xdd, O)

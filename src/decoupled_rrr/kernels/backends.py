@@ -2,56 +2,43 @@
 
 * ``NUMPY``: the module itself (``xp = numpy``), vectorised over arrays;
 * ``SCALAR``: the same source executed with ``xp`` = :mod:`.scalar_math` (plain floats, no numpy
-  call overhead: a controller's single sample);
-* ``COMPILED``: that scalar copy compiled by numba (fused loops over a batch), or ``None`` when
-  numba is not installed or compilation is disabled with ``DECOUPLED_RRR_NO_JIT=1``; the
-  torque-only functions come from a second copy compiled with fast-math flags (:data:`FASTMATH`).
+  call overhead: a single sample where the C kernels are missing);
+* ``COMPILED`` (:func:`compiled`): the C generated from the source by :mod:`.codegen` and built with
+  the package (the extension ``_ckernels``, ``setup.py``): batches without the GIL and single
+  samples, loaded like any extension (no JIT). None where the package was installed without a C
+  compiler (a warning says so, once) or with ``DECOUPLED_RRR_NO_C=1`` (numpy then, for tests).
+
+The C backend is held equal to the numpy one by ``tests/test_ckernels.py``: the same bits for every
+output but the joint angles (libm's ``atan2`` and numpy's may differ by an ulp).
 """
 
 from __future__ import annotations
 
 import functools
+import importlib
 import os
 import sys
 import types
+import warnings
+from collections.abc import Callable
 from pathlib import Path
 
 from . import scalar_math
 from . import source as NUMPY
 
-_FUNCTIONS = (
-    "circle_intersection",
-    "alignment_sine",
-    "annulus_margin",
-    "end_point_motion",
-    "end_point_jerk",
-    "leg_rates",
-    "leg_jerk",
-    "leg",
-    "multipliers",
-    "legs",
-    "wrenches",
-    "constants_from",
-    "model",
-    "model_batch",
-)
+EXTENSION = "decoupled_rrr.kernels._ckernels"
+"""The C kernels' extension module (``setup.py`` builds it from ``kernels/c``)."""
 
-_FAST = ("torques_only", "torque_row", "torques_batch", "torques_sample")
-"""Compiled with fast-math flags that keep IEEE semantics for inf and NaN and do not approximate
-sqrt, sin or cos (:data:`FASTMATH`), and without the GIL: the torque-only path. Each is compiled
-from its own copy of the functions it calls, so the flags reach them too."""
-
-FASTMATH = {"nsz", "arcp", "contract", "reassoc"}
-"""LLVM fast-math flags of the torque-only path: no signed zeros, reciprocals, fused multiply-add,
-reassociation. Not ``nnan``/``ninf`` (the kernel tests for inf and NaN) nor ``afn``."""
+NO_C = "DECOUPLED_RRR_NO_C"
+"""Environment variable: set to 1, the C kernels are not loaded (numpy and plain floats only)."""
 
 
 def _load(name: str, xp) -> types.ModuleType:
     path = Path(NUMPY.__file__)
     mod = types.ModuleType(name)
     mod.__file__ = str(path)
-    sys.modules[name] = mod  # numba's cache re-imports a function's module by name
-    exec(compile(path.read_text(), str(path), "exec"), mod.__dict__)
+    sys.modules[name] = mod
+    exec(compile(path.read_text(encoding="utf-8"), str(path), "exec"), mod.__dict__)
     mod.__dict__["xp"] = xp
     return mod
 
@@ -59,32 +46,49 @@ def _load(name: str, xp) -> types.ModuleType:
 SCALAR = _load("decoupled_rrr.kernels._scalar", scalar_math)
 
 
-def loaded() -> bool:
-    """Whether :func:`compiled` has run in this process (numba imported and its kernels loaded, or
-    found missing): from then on the compiled kernels cost nothing more to reach."""
-    return compiled.cache_info().currsize > 0
-
-
 @functools.cache
-def compiled():
-    """The numba-compiled backend, or None. Compiles on first use (a few seconds, then cached on
-    disk); in a fresh process with the disk cache warm, importing numba and loading the kernels
-    costs about 0.9 s (``benchmarks/bench_startup.py``)."""
-    if os.environ.get("DECOUPLED_RRR_NO_JIT"):
+def compiled() -> types.ModuleType | None:
+    """The C kernels (``decoupled_rrr.kernels._ckernels``: ``model_batch``, ``torques_batch``,
+    ``torques_sample``), or None where they were not built (a :class:`RuntimeWarning` then, once per
+    process) or are disabled by :data:`NO_C`."""
+    if os.environ.get(NO_C):
         return None
     try:
-        import numba
-    except ImportError:
+        c = importlib.import_module(EXTENSION)
+    except ImportError as e:
+        warnings.warn(
+            f"decoupled_rrr: the C kernels are not built ({e}); running on numpy, several times slower "
+            "(reinstall with a C compiler: pip install --force-reinstall decoupled-rrr)",
+            RuntimeWarning,
+            stacklevel=2,
+        )
         return None
-    mod = _load("decoupled_rrr.kernels._jit", scalar_math)
-    for name in _FUNCTIONS:
-        setattr(mod, name, numba.njit(cache=True, error_model="numpy")(getattr(mod, name)))
-    fast = _load("decoupled_rrr.kernels._jit_fast", scalar_math)
-    for name in _FUNCTIONS + _FAST:
-        f = getattr(fast, name)
-        f.__qualname__ = "fastmath_" + f.__qualname__  # numba's cache files are named by it: keep them apart
-        # nogil: a batch may run in several Python threads at once (dynamics.torque_only)
-        setattr(fast, name, numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH, nogil=True)(f))
-    for name in _FAST:
-        setattr(mod, name, getattr(fast, name))
-    return mod
+    return c
+
+
+def flat(k: NUMPY.Constants):
+    """The constants ``k`` as the flat float64 array the C kernels take (:func:`.source.constants_from`
+    reads it back)."""
+    import numpy as np
+
+    return np.array([v for f in k for v in (f if isinstance(f, tuple) else (f,))], dtype=float)
+
+
+class _OneSample:
+    """:func:`.source.model` at one sample, ``model(k, x, y, phi, xd, yd, phid, xdd, ydd, phidd)``, in C;
+    the flat constants of the last ``k`` seen are kept (a controller calls it with one ``k``)."""
+
+    def __init__(self, c: types.ModuleType):
+        self._c, self._k, self._a = c, None, None
+
+    def __call__(self, k, *sample: float) -> NUMPY.Output:
+        if k is not self._k:
+            self._k, self._a = k, flat(k)
+        return NUMPY.Output._make(self._c.model_sample(self._a, *sample))
+
+
+def one_sample_model() -> Callable[..., NUMPY.Output]:
+    """:func:`.source.model` for single samples of plain floats (a controller's tick): the C kernel
+    where built, else the plain-float copy (:data:`SCALAR`); same arguments, an :data:`.source.Output`."""
+    c = compiled()
+    return SCALAR.model if c is None else _OneSample(c)

@@ -76,7 +76,7 @@ def traced_functions():
     import casadi as ca
 
     # SX has no ``&``, which the source's ``regular = (...) & (...)`` uses: the logical and, for the trace
-    ca.SX.__and__ = lambda a, b: ca.logic_and(a, b)
+    setattr(ca.SX, "__and__", lambda a, b: ca.logic_and(a, b))  # noqa: B010  (mypy: SX is typed without it)
     was = ca.GlobalOptions.getSimplificationOnTheFly()
     ca.GlobalOptions.setSimplificationOnTheFly(False)
     try:
@@ -97,7 +97,7 @@ def traced_functions():
         )
     finally:
         ca.GlobalOptions.setSimplificationOnTheFly(was)
-        del ca.SX.__and__
+        delattr(ca.SX, "__and__")
     return model, torques
 
 

@@ -3,8 +3,8 @@
 The source uses only arithmetic and the names of the global ``xp``: ``sin``, ``cos``, ``sqrt``,
 ``atan2``, ``maximum``, ``minimum`` and ``nan``. Imported normally, ``xp`` is numpy and the kernels vectorise
 over arrays; :mod:`.backends` executes this same source again with ``xp`` bound to :mod:`math`
-(single samples without numpy's per-call overhead) and, when numba is installed, compiles that
-copy (fused loops over a batch).
+(single samples without numpy's per-call overhead); :mod:`.codegen` traces it with CasADi into C
+(``kernels/c/``, built with the package: the default backend).
 
 No kernel may branch on values: the numpy backend evaluates every branch element-wise.
 """

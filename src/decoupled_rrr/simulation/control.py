@@ -138,8 +138,7 @@ class Controller:
         self.lead = (conditions.delay_periods + 0.5) * conditions.period
         self.has_phi = Sensor.PLATFORM in conditions.sensors
         self.k = constants(design)
-        jit = backends.compiled()
-        self.model = (jit or backends.SCALAR).model
+        self.model = backends.one_sample_model()  # the C kernel where built (kernels.backends)
         self.circle = backends.SCALAR.circle_intersection
         r = reference
         T, fc = conditions.period, spec.velocity_cutoff_hz

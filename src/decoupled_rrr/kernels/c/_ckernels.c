@@ -127,6 +127,28 @@ static PyObject *torques_sample(PyObject *self, PyObject *const *args, Py_ssize_
     return t;
 }
 
+/* model_sample(k, x, y, phi, xd, yd, phid, xdd, ydd, phidd) -> the N_OUT floats of source.Output */
+static PyObject *model_sample(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    if (nargs != 1 + DRR_N_SAMPLE) {
+        PyErr_SetString(PyExc_TypeError, "model_sample takes 10 arguments (k and the 9 floats of a sample)");
+        return NULL;
+    }
+    Py_buffer kv;
+    if (get_doubles(args[0], &kv, DRR_N_CONSTANTS, 0, "k") < 0) return NULL;
+    double k[DRR_N_CONSTANTS], s[DRR_N_SAMPLE], out[DRR_N_OUT];
+    memcpy(k, kv.buf, sizeof k);
+    PyBuffer_Release(&kv);
+    for (int j = 0; j < DRR_N_SAMPLE; ++j) {
+        s[j] = PyFloat_AsDouble(args[1 + j]);
+        if (s[j] == -1.0 && PyErr_Occurred()) return NULL;
+    }
+    drr_model_sample(k, s, out);
+    PyObject *t = PyTuple_New(DRR_N_OUT);
+    if (t == NULL) return NULL;
+    for (int m = 0; m < DRR_N_OUT; ++m) PyTuple_SET_ITEM(t, m, PyFloat_FromDouble(out[m]));
+    return t;
+}
+
 static PyMethodDef methods[] = {
     {"model_batch", (PyCFunction)(void (*)(void))model_batch, METH_FASTCALL,
      "model_batch(k, X, Xd, Xdd, out): source.model at each row of X, Xd, Xdd (n, 3) into out "
@@ -137,6 +159,9 @@ static PyMethodDef methods[] = {
     {"torques_sample", (PyCFunction)(void (*)(void))torques_sample, METH_FASTCALL,
      "torques_sample(k, x, xd, xdd): (tau1, tau2, tau3) at one sample, or None where it is not "
      "regular."},
+    {"model_sample", (PyCFunction)(void (*)(void))model_sample, METH_FASTCALL,
+     "model_sample(k, x, y, phi, xd, yd, phid, xdd, ydd, phidd): source.model at one sample, as a "
+     "tuple of N_OUT floats in Output order."},
     {NULL, NULL, 0, NULL},
 };
 
