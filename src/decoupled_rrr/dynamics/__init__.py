@@ -1,10 +1,11 @@
 """Inverse dynamic model (Eqs. 1-4) and the singularity-crossing condition (Eqs. 5-6).
 
 * :mod:`.parameters`: Eqs. (1)-(2), point masses, reduced parameters, kinetic energy and its rate;
-* :mod:`.inverse`: Eqs. (3)-(4), ``inverse_dynamics`` for all three actuators and ``DynamicModel``;
+* :mod:`.inverse`: Eqs. (3)-(4), ``inverse_dynamics`` for all three actuators;
 * :mod:`.crossing`: Eqs. (5)-(6), the crossing residual, the crossing acceleration and the finite
   limit of the torques at a singular instant;
-* :mod:`.torque_only`: the torque-only compiled path, ``torques(design, x, xd, xdd, xddd=None, out=None)``.
+* :mod:`.torque_only`: the torque-only compiled path, ``torques(design, x, xd, xdd, xddd=None, out=None)``
+  and ``DynamicModel`` (one sample).
 
 
 Kinetic energy (Eq. 2, with I_ji about the link's centre of mass and I_p about C)::
@@ -43,8 +44,8 @@ __getattr__, __dir__, __all__ = lazy_exports(
     __name__,
     {
         ".parameters": "ReducedParameters reduced_parameters point_masses kinetic_energy kinetic_energy_rate",
-        ".inverse": "InverseDynamics inverse_dynamics DynamicModel",
-        ".torque_only": "torques",
+        ".inverse": "InverseDynamics inverse_dynamics",
+        ".torque_only": "torques DynamicModel",
         ".crossing": (
             "crossing_residual crossing_acceleration singular_lam3 Type2Kind kernel_vector type2_kind"
             " type2_residual type2_acceleration type2_derivatives singular_limit"

@@ -19,17 +19,15 @@ from ..design import Design
 from ..display import html_table, numbers, short_repr
 from ..errors import InputError, SingularityError, SingularityWarning
 from ..geometry import unreachable_error
-from ..kernels import backends, source
+from ..kernels import source
 from ..singularities import SINGULAR_SINE
 from .crossing import Type2Kind, residuals_of, singular_limit
 from .kernel import Backend, compiled_backend, evaluate, prepared
 
 if TYPE_CHECKING:
-    from collections.abc import Sequence
-
     from numpy.typing import ArrayLike
 
-__all__ = ["InverseDynamics", "inverse_dynamics", "DynamicModel", "checked_motion"]
+__all__ = ["InverseDynamics", "inverse_dynamics", "checked_motion"]
 
 
 @dataclass(frozen=True, repr=False)
@@ -77,6 +75,21 @@ class InverseDynamics:
     type1_sine: np.ndarray
     singular: np.ndarray
     crossable: np.ndarray
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        """A field of one sample's result not read yet: a view of the kernel's column (:func:`_single`)."""
+        d = self.__dict__
+        if name in _INDEX and "_column" in d:
+            d[name] = value = d["_column"][_INDEX[name]]
+            return value
+        raise AttributeError(name)
+
+    def __getstate__(self) -> dict:
+        """Every field (made now where not read yet), not the kernel's column."""
+        return {f: getattr(self, f) for f in self.__dataclass_fields__}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
 
     def _rows(self) -> list[tuple[str, str]]:
         tau = np.asarray(self.tau).reshape(-1, 3)
@@ -166,6 +179,12 @@ def inverse_dynamics(
     >>> r.tau.shape, bool(r.crossable)
     ((3,), True)
     """
+    if xddd is None and time is None and type(design) is Design and backend in (None, Backend.COMPILED):
+        c = compiled_backend(backend)  # one sample of three floats each, regular: in C, checks included
+        if c is not None and xdddd is None and type(condition_tol) is float and 0.0 < condition_tol < 1.0:
+            col = np.empty(source.N_OUT)
+            if c.model_into(prepared(design)[1], x, xd, xdd, col):
+                return _single(col)
     x, xd, xdd, xddd, xdddd = checked_motion(design, x, xd, xdd, xddd, xdddd)
     if type(condition_tol) is not float or not 0.0 < condition_tol < 1.0:  # (the usual case: one test)
         condition_tol = checks.number("condition_tol", condition_tol, above=0, below=1)
@@ -305,14 +324,15 @@ _COLUMN = (
 )
 
 
+_INDEX = dict(_COLUMN)
+
+
 def _single(col) -> InverseDynamics:
-    """The :class:`InverseDynamics` of one regular sample: views of its kernel column (N_OUT,); the
-    flags are shared read-only 0-d arrays (not singular, crossable)."""
+    """The :class:`InverseDynamics` of one regular sample: its fields are views of its kernel column
+    (N_OUT,), made on first read (:meth:`InverseDynamics.__getattr__`: eleven views cost more than
+    the kernel); the flags are shared read-only 0-d arrays (not singular, crossable)."""
     out = object.__new__(InverseDynamics)
-    d = out.__dict__
-    for name, index in _COLUMN:
-        d[name] = col[index]
-    d["singular"], d["crossable"] = _FALSE, _TRUE
+    out.__dict__.update(_column=col, singular=_FALSE, crossable=_TRUE)
     return out
 
 
@@ -431,69 +451,3 @@ def _estimated_jerk(Xdd, time, fix, singular, ndim):
         stacklevel=3,
     )
     return out
-
-
-class DynamicModel:
-    """The inverse dynamics of one design with its constants prepared once (model/data split).
-
-    ``model.torques(x, xd, xdd)`` on one sample runs the torque-only kernel
-    (``kernels.source.torques_only``) in C (``kernels.codegen``; plain floats where the C kernels
-    are not built), for a controller calling it once per tick (under a microsecond); a sample it
-    does not call regular gets the answer of :func:`inverse_dynamics`. Batches go through
-    :func:`inverse_dynamics` or :func:`~.torque_only.torques`.
-
-    Examples
-    --------
-    >>> from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE
-    >>> model = DynamicModel(PAPER_DESIGN)
-    >>> tau = model.torques(PAPER_START_POSE, (0.0, 0.0, 1.0), (0.0, 0.0, 0.5))
-    >>> r = inverse_dynamics(PAPER_DESIGN, PAPER_START_POSE, [0, 0, 1.0], [0, 0, 0.5])
-    >>> bool(np.allclose(tau, r.tau, rtol=1e-13, atol=1e-15))
-    True
-    """
-
-    def __init__(self, design: Design, *, backend: str | None = None):
-        self.design = design
-        self._k, self._a = prepared(design)
-        self._c = compiled_backend(backend)
-        if self._c is not None:
-            self.torques = self._torques_c  # type: ignore[method-assign]  # one call less a sample
-
-    def torques(
-        self,
-        x: Sequence[float] | np.ndarray,
-        xd: Sequence[float] | np.ndarray,
-        xdd: Sequence[float] | np.ndarray,
-    ) -> tuple[float, float, float]:
-        """tau (N m) at one sample; each argument a sequence of 3 floats."""
-        try:
-            t1, t2, t3, regular = backends.SCALAR.torques_only(
-                self._k,
-                float(x[0]),
-                float(x[1]),
-                float(x[2]),
-                float(xd[0]),
-                float(xd[1]),
-                float(xd[2]),
-                float(xdd[0]),
-                float(xdd[1]),
-                float(xdd[2]),
-            )
-        except ZeroDivisionError:  # plain floats: a leg exactly stretched or unreachable
-            regular = False
-        if not regular:  # unreachable, near a singularity or not finite: the batch path's answer (or error)
-            return tuple(inverse_dynamics(self.design, x, xd, xdd).tau.tolist())
-        return t1, t2, t3
-
-    def _torques_c(
-        self,
-        x: Sequence[float] | np.ndarray,
-        xd: Sequence[float] | np.ndarray,
-        xdd: Sequence[float] | np.ndarray,
-    ) -> tuple[float, float, float]:
-        """:meth:`torques` in C: None from the kernel where the sample is not regular, or an argument
-        is not three floats (then the batch path's answer, or its error)."""
-        tau = self._c.torques_sample(self._a, x, xd, xdd)
-        if tau is None:
-            return tuple(inverse_dynamics(self.design, x, xd, xdd).tau.tolist())
-        return tau

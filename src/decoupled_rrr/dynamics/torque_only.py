@@ -21,14 +21,16 @@ import numpy as np
 from .. import checks
 from ..design import Design
 from ..errors import InputError, SingularityWarning
-from ..kernels import source
+from ..kernels import backends, source
 from .inverse import inverse_dynamics
 from .kernel import Backend, compiled_backend, prepared
 
 if TYPE_CHECKING:
+    from collections.abc import Sequence
+
     from numpy.typing import ArrayLike
 
-__all__ = ["torques", "PARALLEL_SAMPLES", "THREADS"]
+__all__ = ["torques", "DynamicModel", "PARALLEL_SAMPLES", "THREADS"]
 
 PARALLEL_SAMPLES = 20_000
 """Batches of at least this many samples are cut into one slice per core (:data:`THREADS`), each run
@@ -184,3 +186,69 @@ def _full_model_where_flagged(design, x, xd, xdd, higher, X, Xd, Xdd, O, backend
         ).tau.reshape(-1, 3)
     else:
         O[bad] = r.tau
+
+
+class DynamicModel:
+    """The inverse dynamics of one design with its constants prepared once (model/data split).
+
+    ``model.torques(x, xd, xdd)`` on one sample runs the torque-only kernel
+    (``kernels.source.torques_only``) in C (``kernels.codegen``; plain floats where the C kernels
+    are not built), for a controller calling it once per tick (under a microsecond); a sample it
+    does not call regular gets the answer of :func:`inverse_dynamics`. Batches go through
+    :func:`inverse_dynamics` or :func:`~.torque_only.torques`.
+
+    Examples
+    --------
+    >>> from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE
+    >>> model = DynamicModel(PAPER_DESIGN)
+    >>> tau = model.torques(PAPER_START_POSE, (0.0, 0.0, 1.0), (0.0, 0.0, 0.5))
+    >>> r = inverse_dynamics(PAPER_DESIGN, PAPER_START_POSE, [0, 0, 1.0], [0, 0, 0.5])
+    >>> bool(np.allclose(tau, r.tau, rtol=1e-13, atol=1e-15))
+    True
+    """
+
+    def __init__(self, design: Design, *, backend: str | None = None):
+        self.design = design
+        self._k, self._a = prepared(design)
+        self._c = compiled_backend(backend)
+        if self._c is not None:
+            self.torques = self._torques_c  # type: ignore[method-assign]  # one call less a sample
+
+    def torques(
+        self,
+        x: Sequence[float] | np.ndarray,
+        xd: Sequence[float] | np.ndarray,
+        xdd: Sequence[float] | np.ndarray,
+    ) -> tuple[float, float, float]:
+        """tau (N m) at one sample; each argument a sequence of 3 floats."""
+        try:
+            t1, t2, t3, regular = backends.SCALAR.torques_only(
+                self._k,
+                float(x[0]),
+                float(x[1]),
+                float(x[2]),
+                float(xd[0]),
+                float(xd[1]),
+                float(xd[2]),
+                float(xdd[0]),
+                float(xdd[1]),
+                float(xdd[2]),
+            )
+        except ZeroDivisionError:  # plain floats: a leg exactly stretched or unreachable
+            regular = False
+        if not regular:  # unreachable, near a singularity or not finite: the batch path's answer (or error)
+            return tuple(inverse_dynamics(self.design, x, xd, xdd).tau.tolist())
+        return t1, t2, t3
+
+    def _torques_c(
+        self,
+        x: Sequence[float] | np.ndarray,
+        xd: Sequence[float] | np.ndarray,
+        xdd: Sequence[float] | np.ndarray,
+    ) -> tuple[float, float, float]:
+        """:meth:`torques` in C: None from the kernel where the sample is not regular, or an argument
+        is not three floats (then the batch path's answer, or its error)."""
+        tau = self._c.torques_sample(self._a, x, xd, xdd)
+        if tau is None:
+            return tuple(inverse_dynamics(self.design, x, xd, xdd).tau.tolist())
+        return tau

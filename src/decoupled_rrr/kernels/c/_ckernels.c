@@ -149,6 +149,29 @@ static PyObject *model_sample(PyObject *self, PyObject *const *args, Py_ssize_t 
     return t;
 }
 
+/* model_into(k, x, xd, xdd, out) -> bool: source.model at one sample given as three triples (as for
+ * torques_sample) into out (N_OUT doubles); True where the sample is regular and every |input| is at
+ * most INPUT_LIMIT, False (out then undefined) where it is not, or an input is not three floats */
+static PyObject *model_into(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    if (nargs != 5) {
+        PyErr_SetString(PyExc_TypeError, "model_into takes 5 arguments (k, x, xd, xdd, out)");
+        return NULL;
+    }
+    double k[DRR_N_CONSTANTS], s[DRR_N_SAMPLE];
+    Py_buffer kv, ov;
+    if (get_doubles(args[0], &kv, DRR_N_CONSTANTS, 0, "k") < 0) return NULL;
+    memcpy(k, kv.buf, sizeof k);
+    PyBuffer_Release(&kv);
+    if (three(args[1], s) < 0 || three(args[2], s + 3) < 0 || three(args[3], s + 6) < 0) Py_RETURN_FALSE;
+    if (get_doubles(args[4], &ov, DRR_N_OUT, 1, "out") < 0) return NULL;
+    double *out = (double *)ov.buf;
+    drr_model_sample(k, s, out);
+    int ok = out[DRR_OUT_REGULAR] != 0.0;
+    PyBuffer_Release(&ov);
+    for (int j = 0; j < DRR_N_SAMPLE; ++j) ok &= fabs(s[j]) <= DRR_INPUT_LIMIT;
+    return PyBool_FromLong(ok);
+}
+
 static PyMethodDef methods[] = {
     {"model_batch", (PyCFunction)(void (*)(void))model_batch, METH_FASTCALL,
      "model_batch(k, X, Xd, Xdd, out): source.model at each row of X, Xd, Xdd (n, 3) into out "
@@ -162,6 +185,9 @@ static PyMethodDef methods[] = {
     {"model_sample", (PyCFunction)(void (*)(void))model_sample, METH_FASTCALL,
      "model_sample(k, x, y, phi, xd, yd, phid, xdd, ydd, phidd): source.model at one sample, as a "
      "tuple of N_OUT floats in Output order."},
+    {"model_into", (PyCFunction)(void (*)(void))model_into, METH_FASTCALL,
+     "model_into(k, x, xd, xdd, out): source.model at one sample into out (N_OUT,); True where the "
+     "sample is regular with every |input| at most INPUT_LIMIT (else out is not to be read)."},
     {NULL, NULL, 0, NULL},
 };
 
