@@ -187,3 +187,22 @@ print(json.dumps({"tau": tau, "warnings": [str(m.message) for m in w]}))
     want = inverse_dynamics(PAPER_DESIGN, PAPER_START_POSE, [0.1, 0.0, 1.0], [0.0, 0.3, 0.5]).tau
     for tau in out["tau"]:
         np.testing.assert_allclose(tau, want, rtol=1e-14, atol=1e-16)
+
+
+@needs_c
+def test_c_orientation_sine_is_the_inverse_geometrys_bit_for_bit(rng):
+    """The crossing search's sine (``planning.crossings.orientation_sine``) in C: the numbers of
+    ``geometry.alignment_sines`` of the masked inverse geometry, NaN where leg 1 or 3 does not reach."""
+    from decoupled_rrr.geometry import alignment_sines, inverse_geometry
+    from decoupled_rrr.planning.crossings import orientation_sine
+
+    for d in (PAPER_DESIGN, random_design(rng)):
+        X = np.column_stack(
+            [rng.uniform(-0.6, 0.7, 4000), rng.uniform(-0.3, 0.8, 4000), rng.uniform(-7, 7, 4000)]
+        )
+        with np.errstate(all="ignore"):
+            ref = alignment_sines(d, inverse_geometry(d, X, mask=True)).orientation
+        got = orientation_sine(d, X)
+        assert _equal(got, ref).all()
+        assert 0.1 < np.isnan(ref).mean() < 0.9  # not vacuous: reachable and unreachable poses
+    assert orientation_sine(PAPER_DESIGN, X.reshape(2, 2000, 3)).shape == (2, 2000)

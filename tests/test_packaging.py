@@ -341,6 +341,17 @@ def test_installed_wheel_plans_and_simulates_outside_the_source_tree(dists, extr
         # layers, figures/__init__.py): every layer below them imports without the plot extra
         assert all(m.startswith(("decoupled_rrr.figures.", "decoupled_rrr.report.")) for m in failed), failed
 
+    # the C kernels came with the wheel and load from it, with no warning (issue 24)
+    p = run(
+        str(python),
+        "-W",
+        "error",
+        "-c",
+        "from decoupled_rrr.kernels import backends; print(backends.compiled().__file__)",
+    )
+    assert p.returncode == 0, p.stderr
+    assert Path(p.stdout.strip()).resolve().is_relative_to(site.resolve()), p.stdout
+
     p = run(command, "plan", "--output", "case2")
     assert p.returncode == 0, p.stderr
     assert sorted(f.name for f in (work / "case2").iterdir()) == [

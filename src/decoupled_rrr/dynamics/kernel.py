@@ -23,7 +23,16 @@ from ..kernels import backends, source
 from ..kernels.source import Constants, Output
 from .parameters import reduced_parameters
 
-__all__ = ["Backend", "constants", "flat_constants", "prepared", "evaluate", "Outputs", "check_samples"]
+__all__ = [
+    "Backend",
+    "constants",
+    "flat_constants",
+    "prepared",
+    "evaluate",
+    "orientation_sines",
+    "Outputs",
+    "check_samples",
+]
 
 
 class Backend(str, enum.Enum):
@@ -151,6 +160,19 @@ def evaluate(k: Constants | np.ndarray, X, Xd, Xdd, *, backend: Backend | str | 
     with np.errstate(divide="ignore", invalid="ignore"):
         r = source.model(k, *X.T, *Xd.T, *Xdd.T)
     return Outputs(np.stack(np.broadcast_arrays(*r)))
+
+
+def orientation_sines(design: Design, x) -> np.ndarray | None:
+    """Leg 3's orientation sine at poses x (..., 3) by the C kernel (``kernels.source.orientation_sine``,
+    the value of ``geometry.alignment_sines(...).orientation``, NaN where leg 1 or 3 does not reach);
+    None where the C kernels are not built (the caller computes it with numpy)."""
+    c = backends.compiled()
+    if c is None:
+        return None
+    X = np.ascontiguousarray(checks.samples("pose", x))
+    out = np.empty(X.shape[:-1])
+    c.orientation_sine_batch(prepared(design)[1], X.reshape(-1, 3), out.reshape(-1))
+    return out
 
 
 def _scalar_rows(k: Constants, X, Xd, Xdd) -> np.ndarray | None:

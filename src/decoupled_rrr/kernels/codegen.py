@@ -21,7 +21,8 @@ Files written (all in ``kernels/c/``):
 
 * ``drr_generated.c``, ``drr_generated.h``: CasADi's output, the functions ``drr_model``
   (``k[26], s[9] -> out[42]``, the :data:`~.source.Output` fields in order) and ``drr_torques_only``
-  (``k[26], s[9] -> (tau1, tau2, tau3, regular)``) in CasADi's calling convention;
+  (``k[26], s[9] -> (tau1, tau2, tau3, regular)``) and ``drr_orientation_sine`` (``k[26], x[3] ->
+  sine``, NaN where leg 1 or 3 does not reach) in CasADi's calling convention;
 * ``drr_source.h``: the source's constants as C macros (sizes, ``BIG``, ``INPUT_LIMIT``, the index
   of every output field, ``DRR_OUT_TAU1`` ...), for the hand-written drivers (``drr_kernels.c``) and
   for any C program that calls the kernels (the controller library).
@@ -71,8 +72,9 @@ def _casadi_xp(ca) -> types.ModuleType:
 
 
 def traced_functions():
-    """``(model, torques_only)`` as ``casadi.Function`` objects of (k, s): :mod:`.source` run once more
-    on SX scalars, with CasADi's simplifications off (module docstring)."""
+    """``(model, torques_only, orientation_sine)`` as ``casadi.Function`` objects of (k, s) (the last of
+    (k, x), a pose): :mod:`.source` run once more on SX scalars, CasADi's simplifications off (module
+    docstring)."""
     import casadi as ca
 
     # SX has no ``&``, which the source's ``regular = (...) & (...)`` uses: the logical and, for the trace
@@ -89,16 +91,19 @@ def traced_functions():
         s_sym = ca.SX.sym("s", 9)
         k = mod.constants_from([k_sym[i] for i in range(source.N_CONSTANTS)])
         s = [s_sym[i] for i in range(9)]
+        pose = ca.SX.sym("x", 3)
+        sine = mod.orientation_sine(k, pose[0], pose[1], pose[2])
         out = mod.model(k, *s)
         tau = mod.torques_only(k, *s)
         model = ca.Function(PREFIX + "model", [k_sym, s_sym], [ca.vertcat(*out)], ["k", "s"], ["out"])
+        orientation = ca.Function(PREFIX + "orientation_sine", [k_sym, pose], [sine], ["k", "x"], ["sine"])
         torques = ca.Function(
             PREFIX + "torques_only", [k_sym, s_sym], [ca.vertcat(*tau[:3], 1.0 * tau[3])], ["k", "s"], ["out"]
         )
     finally:
         ca.GlobalOptions.setSimplificationOnTheFly(was)
         delattr(ca.SX, "__and__")
-    return model, torques
+    return model, torques, orientation
 
 
 def _source_header() -> str:
@@ -136,11 +141,11 @@ def generate() -> dict[str, str]:
 
     import casadi as ca
 
-    model, torques = traced_functions()
+    functions = traced_functions()
     name = PREFIX + "generated"
     cg = ca.CodeGenerator(name + ".c", {"with_header": True, "verbose": False})
-    cg.add(model)
-    cg.add(torques)
+    for f in functions:
+        cg.add(f)
     with tempfile.TemporaryDirectory() as tmp:
         cg.generate(tmp + "/")
         files = {p.name: p.read_text(encoding="utf-8") for p in Path(tmp).iterdir()}

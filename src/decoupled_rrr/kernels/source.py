@@ -179,6 +179,21 @@ def alignment_sine(ax, ay, bx, by):
     return (ax * by - ay * bx) / (xp.sqrt(ax * ax + ay * ay) * xp.sqrt(bx * bx + by * by))
 
 
+def orientation_sine(k, x, y, phi):
+    """Leg 3's orientation sine at a pose: sin of the angle from C B3 to A3 B3 (zero at the
+    orientation singularity, Type 2), as ``geometry.alignment_sines(...).orientation`` of the
+    inverse geometry with ``mask=True`` computes it: NaN where leg 1 or leg 3 does not reach (and
+    where the inverse geometry has no answer). ``k`` is a :data:`Constants`."""
+    c = xp.cos(phi)
+    s = xp.sin(phi)
+    b3x = x + k.R * c
+    b3y = y + k.R * s
+    h21 = circle_intersection(k.Ox[0], k.Oy[0], k.L1[0], x, y, k.L2[0], k.gamma[0])[2]
+    a3x, a3y, h23 = circle_intersection(k.Ox[2], k.Oy[2], k.L1[2], b3x, b3y, k.L2[2], k.gamma[2])
+    reach = (0.0 * xp.sqrt(h21) + 1.0) * (0.0 * xp.sqrt(h23) + 1.0)  # 1.0, or NaN where an h2 < 0
+    return alignment_sine(b3x - x, b3y - y, b3x - a3x, b3y - a3y) * reach
+
+
 def annulus_margin(L1, L2, d):
     """Signed distance of d inside the open interval (|L1 - L2|, L1 + L2): > 0 where a leg of links
     L1, L2 reaches a point at distance d from its base without a Type 1 singularity (m)."""

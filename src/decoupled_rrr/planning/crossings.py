@@ -16,6 +16,7 @@ import numpy as np
 
 from ..design import Design
 from ..dynamics import crossing_acceleration
+from ..dynamics.kernel import orientation_sines
 from ..errors import InputError, SingularityError, UnreachableError
 from ..geometry import alignment_sines, inverse_geometry
 from ..singularities import FIVEBAR_TOL, orientation_singularities, singularity_indicators
@@ -44,8 +45,11 @@ __all__ = [
 
 
 def orientation_sine(design: Design, x):
-    """sin of the angle from C B3 to A3 B3 at poses x (..., 3); NaN where unreachable."""
-    return alignment_sines(design, inverse_geometry(design, x, mask=True)).orientation
+    """sin of the angle from C B3 to A3 B3 at poses x (..., 3); NaN where unreachable. In C where the
+    kernels are built (``dynamics.kernel.orientation_sines``: the same numbers, a fraction of the
+    crossing search's time), else from the inverse geometry."""
+    s = orientation_sines(design, x)
+    return alignment_sines(design, inverse_geometry(design, x, mask=True)).orientation if s is None else s
 
 
 PHI_STEP = 0.02

@@ -78,6 +78,35 @@ static PyObject *torques_batch(PyObject *self, PyObject *const *args, Py_ssize_t
     return batch(args, nargs, run_torques, 3, "torques_batch");
 }
 
+/* orientation_sine_batch(k, X, sine): X (n, 3) poses, sine (n,) written; the GIL is released */
+static PyObject *orientation_sine_batch(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    if (nargs != 3) {
+        PyErr_SetString(PyExc_TypeError, "orientation_sine_batch takes 3 arguments (k, X, sine)");
+        return NULL;
+    }
+    Py_buffer v[3];
+    int got = 0;
+    PyObject *result = NULL;
+    if (get_doubles(args[0], &v[0], DRR_N_CONSTANTS, 0, "k") < 0) goto done;
+    got = 1;
+    if (get_doubles(args[1], &v[1], -1, 0, "X") < 0) goto done;
+    got = 2;
+    Py_ssize_t n = v[1].len / 24;
+    if (v[1].len != n * 24) {
+        PyErr_SetString(PyExc_ValueError, "X must hold (n, 3) values");
+        goto done;
+    }
+    if (get_doubles(args[2], &v[2], n, 1, "sine") < 0) goto done;
+    got = 3;
+    Py_BEGIN_ALLOW_THREADS drr_orientation_sine_batch((const double *)v[0].buf, (const double *)v[1].buf,
+                                                      (double *)v[2].buf, (long)n);
+    Py_END_ALLOW_THREADS Py_INCREF(Py_None);
+    result = Py_None;
+done:
+    for (int i = 0; i < got; ++i) PyBuffer_Release(&v[i]);
+    return result;
+}
+
 /* three floats from a tuple, a list or a float64 buffer of 3; 0 on success, -1 (no error set) else */
 static int three(PyObject *obj, double *out) {
     if (PyTuple_CheckExact(obj) || PyList_CheckExact(obj)) {
@@ -188,6 +217,9 @@ static PyMethodDef methods[] = {
     {"model_into", (PyCFunction)(void (*)(void))model_into, METH_FASTCALL,
      "model_into(k, x, xd, xdd, out): source.model at one sample into out (N_OUT,); True where the "
      "sample is regular with every |input| at most INPUT_LIMIT (else out is not to be read)."},
+    {"orientation_sine_batch", (PyCFunction)(void (*)(void))orientation_sine_batch, METH_FASTCALL,
+     "orientation_sine_batch(k, X, sine): source.orientation_sine at each row of X (n, 3) into sine "
+     "(n,); the GIL is released."},
     {NULL, NULL, 0, NULL},
 };
 

@@ -31,11 +31,14 @@ extern "C" {
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
+#define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_fabs CASADI_PREFIX(fabs)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
+#define casadi_s4 CASADI_PREFIX(s4)
+#define casadi_s5 CASADI_PREFIX(s5)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -74,6 +77,8 @@ static const casadi_int casadi_s0[3] = {26, 1, 1};
 static const casadi_int casadi_s1[3] = {9, 1, 1};
 static const casadi_int casadi_s2[3] = {42, 1, 1};
 static const casadi_int casadi_s3[3] = {4, 1, 1};
+static const casadi_int casadi_s4[3] = {3, 1, 1};
+static const casadi_int casadi_s5[3] = {1, 1, 1};
 
 /* drr_model:(k[26],s[9])->(out[42]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -1206,6 +1211,181 @@ CASADI_SYMBOL_EXPORT int drr_torques_only_work(casadi_int *sz_arg, casadi_int* s
 }
 
 CASADI_SYMBOL_EXPORT int drr_torques_only_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* drr_orientation_sine:(k[26],x[3])->(sine) */
+static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15;
+  a00=arg[1]? arg[1][0] : 0;
+  a01=arg[0]? arg[0][15] : 0;
+  a02=arg[1]? arg[1][2] : 0;
+  a03=cos(a02);
+  a03=(a01*a03);
+  a03=(a00+a03);
+  a04=(a03-a00);
+  a05=arg[1]? arg[1][1] : 0;
+  a02=sin(a02);
+  a01=(a01*a02);
+  a01=(a05+a01);
+  a02=arg[0]? arg[0][5] : 0;
+  a06=arg[0]? arg[0][8] : 0;
+  a07=(a06*a06);
+  a08=arg[0]? arg[0][11] : 0;
+  a08=(a08*a08);
+  a07=(a07-a08);
+  a08=arg[0]? arg[0][2] : 0;
+  a09=(a03-a08);
+  a10=(a09*a09);
+  a11=(a01-a02);
+  a12=(a11*a11);
+  a10=(a10+a12);
+  a07=(a07+a10);
+  a12=2.;
+  a13=(a12*a10);
+  a07=(a07/a13);
+  a13=(a07*a11);
+  a02=(a02+a13);
+  a13=arg[0]? arg[0][14] : 0;
+  a14=0.;
+  a06=(a06*a06);
+  a06=(a06/a10);
+  a10=(a07*a07);
+  a06=(a06-a10);
+  a10=(a14<a06);
+  a15=(a06!=a06);
+  a10=(a10||a15);
+  a15=(a10?a06:0);
+  a10=(!a10);
+  a10=(a10?a14:0);
+  a15=(a15+a10);
+  a15=sqrt(a15);
+  a13=(a13*a15);
+  a15=(a13*a09);
+  a02=(a02+a15);
+  a02=(a01-a02);
+  a15=(a04*a02);
+  a01=(a01-a05);
+  a07=(a07*a09);
+  a08=(a08+a07);
+  a13=(a13*a11);
+  a08=(a08-a13);
+  a03=(a03-a08);
+  a08=(a01*a03);
+  a15=(a15-a08);
+  a04=(a04*a04);
+  a01=(a01*a01);
+  a04=(a04+a01);
+  a04=sqrt(a04);
+  a03=(a03*a03);
+  a02=(a02*a02);
+  a03=(a03+a02);
+  a03=sqrt(a03);
+  a04=(a04*a03);
+  a15=(a15/a04);
+  a04=arg[0]? arg[0][6] : 0;
+  a03=(a04*a04);
+  a02=arg[0]? arg[0][0] : 0;
+  a00=(a00-a02);
+  a00=(a00*a00);
+  a02=arg[0]? arg[0][3] : 0;
+  a05=(a05-a02);
+  a05=(a05*a05);
+  a00=(a00+a05);
+  a03=(a03/a00);
+  a04=(a04*a04);
+  a05=arg[0]? arg[0][9] : 0;
+  a05=(a05*a05);
+  a04=(a04-a05);
+  a04=(a04+a00);
+  a12=(a12*a00);
+  a04=(a04/a12);
+  a04=(a04*a04);
+  a03=(a03-a04);
+  a03=sqrt(a03);
+  a03=(a14*a03);
+  a04=1.;
+  a03=(a03+a04);
+  a06=sqrt(a06);
+  a14=(a14*a06);
+  a14=(a14+a04);
+  a03=(a03*a14);
+  a15=(a15*a03);
+  if (res[0]!=0) res[0][0]=a15;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int drr_orientation_sine(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f2(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int drr_orientation_sine_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void drr_orientation_sine_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void drr_orientation_sine_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void drr_orientation_sine_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int drr_orientation_sine_n_in(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_int drr_orientation_sine_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real drr_orientation_sine_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* drr_orientation_sine_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "k";
+    case 1: return "x";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* drr_orientation_sine_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "sine";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* drr_orientation_sine_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* drr_orientation_sine_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int drr_orientation_sine_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int drr_orientation_sine_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);

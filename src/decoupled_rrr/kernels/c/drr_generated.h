@@ -53,6 +53,24 @@ int drr_torques_only_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_i
 #define drr_torques_only_SZ_RES 1
 #define drr_torques_only_SZ_IW 0
 #define drr_torques_only_SZ_W 0
+int drr_orientation_sine(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int drr_orientation_sine_checkout(void);
+void drr_orientation_sine_release(int mem);
+void drr_orientation_sine_incref(void);
+void drr_orientation_sine_decref(void);
+casadi_int drr_orientation_sine_n_in(void);
+casadi_int drr_orientation_sine_n_out(void);
+casadi_real drr_orientation_sine_default_in(casadi_int i);
+const char* drr_orientation_sine_name_in(casadi_int i);
+const char* drr_orientation_sine_name_out(casadi_int i);
+const casadi_int* drr_orientation_sine_sparsity_in(casadi_int i);
+const casadi_int* drr_orientation_sine_sparsity_out(casadi_int i);
+int drr_orientation_sine_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int drr_orientation_sine_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define drr_orientation_sine_SZ_ARG 2
+#define drr_orientation_sine_SZ_RES 1
+#define drr_orientation_sine_SZ_IW 0
+#define drr_orientation_sine_SZ_W 0
 void drr_generated_casadi_version(int* major, int* minor, int* patch);
 int drr_generated_casadi_int_size(void);
 int drr_generated_casadi_real_size(void);

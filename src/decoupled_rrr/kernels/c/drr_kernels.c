@@ -66,3 +66,11 @@ long drr_torques_batch(const double *k, const double *X, const double *Xd, const
     }
     return flagged;
 }
+
+void drr_orientation_sine_batch(const double *k, const double *X, double *sine, long n) {
+    for (long i = 0; i < n; ++i) {
+        const double *arg[2] = {k, X + 3 * i};
+        double *res[1] = {sine + i};
+        drr_orientation_sine(arg, res, 0, 0, 0);
+    }
+}

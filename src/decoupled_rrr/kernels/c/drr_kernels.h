@@ -36,6 +36,10 @@ void drr_model_batch(const double *k, const double *X, const double *Xd, const d
 long drr_torques_batch(const double *k, const double *X, const double *Xd, const double *Xdd, double *out,
                        long n);
 
+/* source.orientation_sine at each row of X (n, 3) into sine (n): leg 3's orientation sine, NaN where
+ * leg 1 or 3 does not reach. */
+void drr_orientation_sine_batch(const double *k, const double *X, double *sine, long n);
+
 #ifdef __cplusplus
 }
 #endif
