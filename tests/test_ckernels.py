@@ -206,3 +206,23 @@ def test_c_orientation_sine_is_the_inverse_geometrys_bit_for_bit(rng):
         assert _equal(got, ref).all()
         assert 0.1 < np.isnan(ref).mean() < 0.9  # not vacuous: reachable and unreachable poses
     assert orientation_sine(PAPER_DESIGN, X.reshape(2, 2000, 3)).shape == (2, 2000)
+
+
+@needs_c
+def test_a_large_batch_in_threads_is_the_one_thread_batch(rng):
+    """From PARALLEL_SAMPLES samples the model runs in one slice per core (``kernel.in_threads``,
+    the GIL released): the same rows as one call over all of them."""
+    from decoupled_rrr.dynamics.kernel import PARALLEL_SAMPLES, THREADS, in_threads
+
+    n = PARALLEL_SAMPLES + 7
+    X, Xd, Xdd = (np.tile(v, (n // 50 + 1, 1))[:n] for v in _state(rng, PAPER_DESIGN, 50))
+    X = X + rng.normal(0, 1e-3, X.shape)
+    _, a = prepared(PAPER_DESIGN)
+    one = np.empty((source.N_OUT, n))
+    C.model_batch(a, X, Xd, Xdd, one)
+    assert _equal(evaluate(a, X, Xd, Xdd).rows, one).all()
+    slices = in_threads(lambda i, j: (i, j), n)
+    assert len(slices) == min(THREADS, 2) and slices[0][0] == 0 and slices[-1][1] == n  # each row once
+    assert all(s[1] == u[0] for s, u in zip(slices, slices[1:], strict=False))
+    with pytest.raises(ValueError, match="out of range"):
+        C.model_batch(a, X, Xd, Xdd, one, 5, n + 1)

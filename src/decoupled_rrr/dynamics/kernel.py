@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import enum
 import functools
+import os
+import threading
 
 import numpy as np
 
@@ -46,6 +48,34 @@ class Backend(str, enum.Enum):
 SCALAR_SAMPLES = 13
 """Without the C kernels, up to this many samples run on plain floats (cheaper than numpy's fixed
 cost of about 250 us a call, at about 20 us a sample)."""
+
+
+PARALLEL_SAMPLES = 20_000
+"""Batches of at least this many samples are cut into one slice per core (:data:`THREADS`), each run
+by the C kernel without the GIL in its own Python thread (thread-safe and fork-safe: the threads live
+for one call); smaller ones run on the calling thread (starting threads costs more)."""
+
+THREADS = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+"""Threads of a large batch: the cores this process may use."""
+
+
+def in_threads(work, n: int) -> list:
+    """``work(start, stop)`` over slices of ``range(n)``, one per thread from :data:`PARALLEL_SAMPLES`
+    samples (the first on the calling thread); returns each slice's result, in order."""
+    k = max(1, min(THREADS, n // (PARALLEL_SAMPLES // 2)))
+    edges = [i * n // k for i in range(k + 1)]
+    results: list = [None] * k
+
+    def run(i):
+        results[i] = work(edges[i], edges[i + 1])
+
+    threads = [threading.Thread(target=run, args=(i,), daemon=True) for i in range(1, k)]
+    for t in threads:
+        t.start()
+    run(0)
+    for t in threads:
+        t.join()
+    return results
 
 
 @functools.lru_cache(maxsize=64)
@@ -145,13 +175,17 @@ def evaluate(k: Constants | np.ndarray, X, Xd, Xdd, *, backend: Backend | str | 
     c = compiled_backend(backend)
     if c is not None:
         out = np.empty((source.N_OUT, n))
-        c.model_batch(
+        args = (
             k if isinstance(k, np.ndarray) else flat_constants(k),
             np.ascontiguousarray(X, dtype=float),
             np.ascontiguousarray(Xd, dtype=float),
             np.ascontiguousarray(Xdd, dtype=float),
             out,
         )
+        if n >= PARALLEL_SAMPLES and THREADS > 1:
+            in_threads(lambda start, stop: c.model_batch(*args, start, stop), n)
+        else:
+            c.model_batch(*args)
         return Outputs(out)
     scalar = backend == Backend.SCALAR or (backend is None and n <= SCALAR_SAMPLES)
     k = source.constants_from(k.tolist()) if isinstance(k, np.ndarray) else k

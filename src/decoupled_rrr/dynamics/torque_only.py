@@ -11,8 +11,6 @@ answer there is the same finite limit, ``inf`` (with its warning) or error.
 
 from __future__ import annotations
 
-import os
-import threading
 import warnings
 from typing import TYPE_CHECKING
 
@@ -23,7 +21,7 @@ from ..design import Design
 from ..errors import InputError, SingularityWarning
 from ..kernels import backends, source
 from .inverse import inverse_dynamics
-from .kernel import Backend, compiled_backend, prepared
+from .kernel import PARALLEL_SAMPLES, THREADS, Backend, compiled_backend, in_threads, prepared
 
 if TYPE_CHECKING:
     from collections.abc import Sequence
@@ -32,34 +30,11 @@ if TYPE_CHECKING:
 
 __all__ = ["torques", "DynamicModel", "PARALLEL_SAMPLES", "THREADS"]
 
-PARALLEL_SAMPLES = 20_000
-"""Batches of at least this many samples are cut into one slice per core (:data:`THREADS`), each run
-by the compiled kernel without the GIL in its own Python thread (thread-safe and fork-safe: the
-threads live for one call); smaller ones run on the calling thread (starting threads costs more)."""
-
-THREADS = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-"""Threads of a large batch: the cores this process may use."""
-
 
 def _in_threads(batch, a, X, Xd, Xdd, O) -> int:
-    """``batch`` over row slices of X, Xd, Xdd, O, one per thread (the first on the calling thread);
-    returns the sum of the flagged counts."""
-    n = len(X)
-    k = max(1, min(THREADS, n // (PARALLEL_SAMPLES // 2)))
-    edges = [i * n // k for i in range(k + 1)]
-    flagged = [0] * k
-
-    def work(i):
-        s = slice(edges[i], edges[i + 1])
-        flagged[i] = batch(a, X[s], Xd[s], Xdd[s], O[s])
-
-    threads = [threading.Thread(target=work, args=(i,), daemon=True) for i in range(1, k)]
-    for t in threads:
-        t.start()
-    work(0)
-    for t in threads:
-        t.join()
-    return sum(flagged)
+    """``batch`` over row slices of X, Xd, Xdd, O, one per thread (``kernel.in_threads``); returns the
+    sum of the flagged counts."""
+    return sum(in_threads(lambda i, j: batch(a, X[i:j], Xd[i:j], Xdd[i:j], O[i:j]), len(X)))
 
 
 def _buffer(out, shape) -> np.ndarray:

@@ -23,25 +23,33 @@ static int get_doubles(PyObject *obj, Py_buffer *view, Py_ssize_t count, int wri
 }
 
 typedef void (*batch_fn)(const double *, const double *, const double *, const double *, double *, long,
-                         long *);
+                         long, long, long *);
 
 static void run_model(const double *k, const double *X, const double *Xd, const double *Xdd, double *out,
-                      long n, long *flagged) {
-    drr_model_batch(k, X, Xd, Xdd, out, n);
+                      long n, long start, long stop, long *flagged) {
+    drr_model_rows(k, X, Xd, Xdd, out, n, start, stop);
     *flagged = 0;
 }
 
 static void run_torques(const double *k, const double *X, const double *Xd, const double *Xdd, double *out,
-                        long n, long *flagged) {
+                        long n, long start, long stop, long *flagged) {
     *flagged = drr_torques_batch(k, X, Xd, Xdd, out, n);
 }
 
-/* f(k, X, Xd, Xdd, out): X, Xd, Xdd (n, 3); out of out_per_row * n doubles */
+/* f(k, X, Xd, Xdd, out[, start, stop]): X, Xd, Xdd (n, 3); out of out_per_row * n doubles; rows
+ * start <= i < stop only where given (model_batch) */
 static PyObject *batch(PyObject *const *args, Py_ssize_t nargs, batch_fn fn, Py_ssize_t out_per_row,
-                       const char *name) {
-    if (nargs != 5) {
-        PyErr_Format(PyExc_TypeError, "%s takes 5 arguments (k, X, Xd, Xdd, out)", name);
+                       const char *name, int ranged) {
+    if (!(nargs == 5 || (ranged && nargs == 7))) {
+        PyErr_Format(PyExc_TypeError, "%s takes 5 arguments (k, X, Xd, Xdd, out)%s", name,
+                     ranged ? " and optionally start, stop" : "");
         return NULL;
+    }
+    long start = 0, stop = -1;
+    if (nargs == 7) {
+        start = PyLong_AsLong(args[5]);
+        stop = PyLong_AsLong(args[6]);
+        if (PyErr_Occurred()) return NULL;
     }
     Py_buffer v[5];
     int got = 0;
@@ -61,9 +69,14 @@ static PyObject *batch(PyObject *const *args, Py_ssize_t nargs, batch_fn fn, Py_
     got = 4;
     if (get_doubles(args[4], &v[4], out_per_row * n, 1, "out") < 0) goto done;
     got = 5;
+    if (stop < 0) stop = (long)n;
+    if (start < 0 || start > stop || stop > n) {
+        PyErr_SetString(PyExc_ValueError, "rows start, stop out of range");
+        goto done;
+    }
     long flagged;
     Py_BEGIN_ALLOW_THREADS fn((const double *)v[0].buf, (const double *)v[1].buf, (const double *)v[2].buf,
-                              (const double *)v[3].buf, (double *)v[4].buf, (long)n, &flagged);
+                              (const double *)v[3].buf, (double *)v[4].buf, (long)n, start, stop, &flagged);
     Py_END_ALLOW_THREADS result = PyLong_FromLong(flagged);
 done:
     for (int i = 0; i < got; ++i) PyBuffer_Release(&v[i]);
@@ -71,11 +84,11 @@ done:
 }
 
 static PyObject *model_batch(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
-    return batch(args, nargs, run_model, DRR_N_OUT, "model_batch");
+    return batch(args, nargs, run_model, DRR_N_OUT, "model_batch", 1);
 }
 
 static PyObject *torques_batch(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
-    return batch(args, nargs, run_torques, 3, "torques_batch");
+    return batch(args, nargs, run_torques, 3, "torques_batch", 0);
 }
 
 /* orientation_sine_batch(k, X, sine): X (n, 3) poses, sine (n,) written; the GIL is released */
@@ -203,8 +216,8 @@ static PyObject *model_into(PyObject *self, PyObject *const *args, Py_ssize_t na
 
 static PyMethodDef methods[] = {
     {"model_batch", (PyCFunction)(void (*)(void))model_batch, METH_FASTCALL,
-     "model_batch(k, X, Xd, Xdd, out): source.model at each row of X, Xd, Xdd (n, 3) into out "
-     "(N_OUT, n); the GIL is released. Returns 0."},
+     "model_batch(k, X, Xd, Xdd, out[, start, stop]): source.model at each row of X, Xd, Xdd (n, 3) "
+     "(or rows start..stop-1) into out (N_OUT, n); the GIL is released. Returns 0."},
     {"torques_batch", (PyCFunction)(void (*)(void))torques_batch, METH_FASTCALL,
      "torques_batch(k, X, Xd, Xdd, out): source.torques_only at each row into out (n, 3), NaN where "
      "a row is not regular; the GIL is released. Returns the number of such rows."},

@@ -43,8 +43,13 @@ static int within(const double *s, double limit) {
 
 void drr_model_batch(const double *k, const double *X, const double *Xd, const double *Xdd, double *out,
                      long n) {
+    drr_model_rows(k, X, Xd, Xdd, out, n, 0, n);
+}
+
+void drr_model_rows(const double *k, const double *X, const double *Xd, const double *Xdd, double *out,
+                    long n, long start, long stop) {
     double s[DRR_N_SAMPLE], r[DRR_N_OUT];
-    for (long i = 0; i < n; ++i) {
+    for (long i = start; i < stop; ++i) {
         sample_of(X, Xd, Xdd, i, s);
         drr_model_sample(k, s, r);
         for (int m = 0; m < DRR_N_OUT; ++m) out[m * n + i] = r[m];

@@ -31,6 +31,10 @@ int drr_torques_sample(const double *k, const double *s, double *tau);
 void drr_model_batch(const double *k, const double *X, const double *Xd, const double *Xdd, double *out,
                      long n);
 
+/* drr_model_batch over rows start <= i < stop only (out still (DRR_N_OUT, n)): a slice per thread. */
+void drr_model_rows(const double *k, const double *X, const double *Xd, const double *Xdd, double *out,
+                    long n, long start, long stop);
+
 /* source.torques_batch: torques_only at each row into out (n, 3); a row that is not regular or has
  * an input above DRR_INPUT_LIMIT in size (or not finite) gets NaN torques. Returns their number. */
 long drr_torques_batch(const double *k, const double *X, const double *Xd, const double *Xdd, double *out,
