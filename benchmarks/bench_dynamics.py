@@ -2,10 +2,11 @@
 
 Both sides do the same work, from the platform motion (x, xd, xdd) to the three actuator torques:
 
-* package: :func:`decoupled_rrr.dynamics.inverse_dynamics` on 1e5 samples in one call (batch, the
-  full model), :func:`decoupled_rrr.torques` on the same samples into a reused buffer (the
-  torque-only compiled path), and :meth:`DynamicModel.torques` / ``inverse_dynamics`` /
-  ``torques`` on one sample (latency);
+* package, with no backend argument (the C kernels generated from ``kernels/source.py``, built
+  with the package): :func:`decoupled_rrr.dynamics.inverse_dynamics` on 1e5 samples in one call
+  (batch, the full model), :func:`decoupled_rrr.torques` on the same samples into a reused buffer
+  (the torque-only path), and :meth:`DynamicModel.torques` / ``inverse_dynamics`` / ``torques`` on
+  one sample (latency);
 * baseline: the robot as a 7-joint Pinocchio tree with 4 loop-closure equations
   (``tests/pinocchio_model.py``): the joint angles from the package's inverse geometry (batched,
   timed with the baseline), then per sample in a Python loop (Pinocchio has no batch API) the
@@ -14,9 +15,12 @@ Both sides do the same work, from the platform motion (x, xd, xdd) to the three 
 
 The samples are random regular poses of the paper's design (Section 3.2) with C moving and the
 platform turning. The three are timed in alternating rounds (best of each), so that the machine's
-load weighs on all alike; the torque-only path is also timed on one thread. Targets (issue 13):
-torque-only throughput >= 400 x the baseline's (the full model
-was to reach 300 x), one sample through ``inverse_dynamics`` <= 10 us, ``DynamicModel.torques`` <= 2 us.
+load weighs on all alike; the torque-only path is also timed on one thread. Targets (issue 24):
+torque-only throughput >= 400 x the baseline's (the full model was to reach 300 x, issue 13), one
+sample through ``inverse_dynamics`` <= 3 us, ``DynamicModel.torques`` <= 1 us.
+
+Also the rest-to-rest optimal plan of 1000 turns with C fixed (issue 24: <= 2 s), against the
+crossing method's plan of the same motion in the same run.
 """
 
 from __future__ import annotations
@@ -44,8 +48,10 @@ N_BATCH = 100_000
 N_BASELINE = 2_000
 THROUGHPUT_TARGET = 300.0
 TORQUE_ONLY_TARGET = 400.0
-LATENCY_TARGET_US = 10.0
-MODEL_LATENCY_TARGET_US = 2.0
+LATENCY_TARGET_US = 3.0
+MODEL_LATENCY_TARGET_US = 1.0
+PLAN_TURNS = 1000
+PLAN_TARGET_SECONDS = 2.0
 SEED = 20120611
 ROUNDS = 7
 
@@ -87,6 +93,25 @@ def _latency_us(fn, *, inner=200, outer=100):
             fn()
         per.append((time.perf_counter() - t0) / inner)
     return 1e6 * statistics.median(per)
+
+
+def _plan_1000_turns() -> dict:
+    """The rest-to-rest plan of PLAN_TURNS turns (C fixed, 100 samples a turn), optimal and crossing."""
+    from decoupled_rrr.planning import Method, MotionSpec, plan_motion
+
+    n = PLAN_TURNS
+    spec = dict(turns=n, duration=1.5 * n, samples=100 * n + 1)
+    plan_motion(PAPER_DESIGN, MotionSpec(turns=2, duration=3.0, samples=201, method=Method.OPTIMAL))  # warm
+    opt_s, opt = best_of(lambda: plan_motion(PAPER_DESIGN, MotionSpec(method=Method.OPTIMAL, **spec)), 2)
+    cross_s, _ = best_of(lambda: plan_motion(PAPER_DESIGN, MotionSpec(**spec)), 2)
+    return {
+        "plan_rest_to_rest_turns": n,
+        "plan_rest_to_rest_optimal_seconds": opt_s,
+        "plan_rest_to_rest_optimal_target_seconds": PLAN_TARGET_SECONDS,
+        "plan_rest_to_rest_optimal_meets_target": bool(opt_s <= PLAN_TARGET_SECONDS),
+        "plan_rest_to_rest_crossing_seconds": cross_s,
+        "plan_rest_to_rest_crossings": len(opt.singular_times),
+    }
 
 
 def run() -> dict:
@@ -169,6 +194,7 @@ def run() -> dict:
         "single_sample_dynamic_model_meets_target": bool(lat_model <= MODEL_LATENCY_TARGET_US),
         "single_sample_inverse_dynamics_meets_target": bool(lat_id <= LATENCY_TARGET_US),
         "single_sample_dynamic_model_speedup_vs_pinocchio": base_per_sample * 1e6 / lat_model,
+        **_plan_1000_turns(),
     }
 
 

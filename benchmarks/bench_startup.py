@@ -1,11 +1,12 @@
-"""Start-up: the command line and the first compiled call, each in a fresh process (issue 13).
+"""Start-up: the command line and the first calls of the kernels, each in a fresh process (issues 13, 24).
 
 Baseline in the same run: ``python -c "import numpy"``, started in turn with each command (A B A
 B ...), the ratio taken pair by pair and its median reported, so that a drift of the machine's
-speed moves both. Targets (issue 13): ``decoupled-rrr --help`` <= 0.25 s and ``decoupled-rrr plan
---output DIR`` <= 0.5 s wall. Also measured: ``import decoupled_rrr``, and what the first call of
-the compiled kernel costs in a fresh process (numba's import and the load of its on-disk cache),
-with the cache warm and, once, cold (a fresh ``NUMBA_CACHE_DIR``: numba compiles every kernel).
+speed moves both. Targets: ``decoupled-rrr --help`` <= 0.25 s (issue 13) and ``decoupled-rrr plan
+--output DIR`` <= 0.25 s wall (issue 24). Also measured: ``import decoupled_rrr``; the first call of
+the kernels in a fresh process, C (the default: the extension loads like any module, no JIT) and
+numpy; and, timed inside a fresh process, the first and the second call of ``torques`` on 1e5
+samples with no backend argument (issue 24: the first within 30 ms).
 """
 
 from __future__ import annotations
@@ -29,6 +30,21 @@ from decoupled_rrr.dynamics.kernel import evaluate, prepared
 x = np.array([[-0.1, 0.45, 1.0]] * 10)
 evaluate(prepared(PAPER_DESIGN)[1], x, 0 * x, 0 * x, backend={backend!r})
 """
+
+FIRST_TORQUES = """
+import json, time
+import numpy as np
+from decoupled_rrr import PAPER_DESIGN, torques
+rng = np.random.default_rng(5)
+n = 100_000
+x = np.column_stack([rng.uniform(-0.15, -0.05, n), rng.uniform(0.4, 0.5, n), rng.uniform(0.5, 1.2, n)])
+xd, xdd = rng.normal(0, 0.3, (n, 3)), rng.normal(0, 2.0, (n, 3))
+t0 = time.perf_counter(); torques(PAPER_DESIGN, x, xd, xdd); t1 = time.perf_counter()
+torques(PAPER_DESIGN, x, xd, xdd); t2 = time.perf_counter()
+print(json.dumps([t1 - t0, t2 - t1]))
+"""
+FIRST_TORQUES_TARGET_SECONDS = 0.030
+PLAN_TARGET_SECONDS = 0.25
 
 
 def _wall(cmd, env=None) -> float:
@@ -56,9 +72,28 @@ def _paired(cmd, base, runs: int = RUNS, env=None) -> dict:
     }
 
 
+def _first_torques(runs: int = RUNS) -> dict:
+    """The first and second ``torques`` call on 1e5 samples, timed inside fresh processes (s)."""
+    import json
+
+    first, second = [], []
+    for _ in range(runs):
+        p = subprocess.run([sys.executable, "-c", FIRST_TORQUES], capture_output=True, text=True, check=True)
+        a, b = json.loads(p.stdout.strip().splitlines()[-1])
+        first.append(a)
+        second.append(b)
+    return {
+        "seconds_median": statistics.median(first),
+        "seconds_min": min(first),
+        "second_call_seconds_median": statistics.median(second),
+        "target_seconds": FIRST_TORQUES_TARGET_SECONDS,
+        "meets_target": statistics.median(first) <= FIRST_TORQUES_TARGET_SECONDS,
+    }
+
+
 def run() -> dict:
     base = [sys.executable, "-c", "import numpy"]
-    env = {k: v for k, v in os.environ.items() if k != "DECOUPLED_RRR_NO_JIT"}
+    env = {k: v for k, v in os.environ.items() if k != "DECOUPLED_RRR_NO_C"}
     with tempfile.TemporaryDirectory() as tmp:
         out = {
             "baseline": "python -c 'import numpy' in a fresh process, in turn with each command",
@@ -68,19 +103,17 @@ def run() -> dict:
             "first_call_numpy": _paired(
                 [sys.executable, "-c", FIRST_CALL.format(backend="numpy")], base, env=env
             ),
-            "first_call_compiled_warm_cache": _paired(
+            "first_call_compiled": _paired(
                 [sys.executable, "-c", FIRST_CALL.format(backend="compiled")], base, env=env
             ),
+            "first_torques_1e5_samples": _first_torques(),
         }
-        cold = dict(env, NUMBA_CACHE_DIR=str(Path(tmp) / "numba-cache"))
-        out["first_call_compiled_cold_cache_seconds"] = _wall(
-            [sys.executable, "-c", FIRST_CALL.format(backend="compiled")], cold
-        )
-    out["numba_load_seconds"] = (
-        out["first_call_compiled_warm_cache"]["seconds_median"] - out["first_call_numpy"]["seconds_median"]
-    )
-    out["targets"] = {"help_seconds": 0.25, "plan_seconds": 0.5}
-    out["met"] = {"help": out["help"]["seconds_median"] <= 0.25, "plan": out["plan"]["seconds_median"] <= 0.5}
+    out["targets"] = {"help_seconds": 0.25, "plan_seconds": PLAN_TARGET_SECONDS}
+    out["met"] = {
+        "help": out["help"]["seconds_median"] <= 0.25,
+        "plan": out["plan"]["seconds_median"] <= PLAN_TARGET_SECONDS,
+        "first_torques_1e5_samples": out["first_torques_1e5_samples"]["meets_target"],
+    }
     return out
 
 

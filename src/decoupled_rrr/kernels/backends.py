@@ -16,12 +16,12 @@ from __future__ import annotations
 
 import functools
 import importlib
+import importlib.util
 import os
 import sys
 import types
 import warnings
 from collections.abc import Callable
-from pathlib import Path
 
 from . import scalar_math
 from . import source as NUMPY
@@ -34,11 +34,13 @@ NO_C = "DECOUPLED_RRR_NO_C"
 
 
 def _load(name: str, xp) -> types.ModuleType:
-    path = Path(NUMPY.__file__)
-    mod = types.ModuleType(name)
-    mod.__file__ = str(path)
+    """:mod:`.source` executed once more as module ``name`` with ``xp`` bound to ``xp`` (through the
+    import system, so its cached bytecode serves: no compile at start-up)."""
+    spec = importlib.util.spec_from_file_location(name, NUMPY.__file__)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
     sys.modules[name] = mod
-    exec(compile(path.read_text(encoding="utf-8"), str(path), "exec"), mod.__dict__)
+    spec.loader.exec_module(mod)
     mod.__dict__["xp"] = xp
     return mod
 
