@@ -38,8 +38,7 @@ from timing import best_of  # noqa: E402  (benchmarks/timing.py)
 
 from decoupled_rrr.design import PAPER_DESIGN  # noqa: E402
 from decoupled_rrr.dynamics import DynamicModel, inverse_dynamics, torques  # noqa: E402
-from decoupled_rrr.dynamics.kernel import constants, flat_constants  # noqa: E402
-from decoupled_rrr.dynamics.torque_only import PARALLEL_SAMPLES, THREADS  # noqa: E402
+from decoupled_rrr.dynamics.kernel import PARALLEL_SAMPLES, THREADS, constants, flat_constants  # noqa: E402
 from decoupled_rrr.geometry import inverse_geometry  # noqa: E402
 from decoupled_rrr.kernels import backends  # noqa: E402
 from decoupled_rrr.singularities import singularity_indicators  # noqa: E402

@@ -170,7 +170,7 @@ def test_inverse_dynamics_fast_path_equals_its_careful_path(rng):
 
 
 def test_a_large_batch_shares_its_rows_among_threads_with_the_same_answer(rng):
-    from decoupled_rrr.dynamics.torque_only import PARALLEL_SAMPLES
+    from decoupled_rrr.dynamics.kernel import PARALLEL_SAMPLES
 
     n = PARALLEL_SAMPLES + 5
     x, xd, xdd = _state(rng, PAPER_DESIGN, n)

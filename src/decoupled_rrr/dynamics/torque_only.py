@@ -3,9 +3,9 @@
 :func:`torques` runs :func:`decoupled_rrr.kernels.source.torques_only` (the same Eqs. 3-4 as the
 full model, without the joint angles, the multipliers' storage or the singularity sines) over a
 batch, in the C generated from that source (``kernels.codegen``; on every core from
-:data:`PARALLEL_SAMPLES` samples, one Python thread each, the GIL released). A sample the kernel does not call
-regular (a leg that does not reach, a sine within ``NEAR_SINGULAR_SINE`` of a singularity, a
-torque or an input that is not finite) is handed to :func:`~.inverse.inverse_dynamics`, so the
+:data:`~.kernel.PARALLEL_SAMPLES` samples, one Python thread each, the GIL released). A sample the
+kernel does not call regular (a leg that does not reach, a sine within ``NEAR_SINGULAR_SINE`` of a
+singularity, a torque or an input that is not finite) is handed to :func:`~.inverse.inverse_dynamics`, so the
 answer there is the same finite limit, ``inf`` (with its warning) or error.
 """
 
@@ -28,7 +28,7 @@ if TYPE_CHECKING:
 
     from numpy.typing import ArrayLike
 
-__all__ = ["torques", "DynamicModel", "PARALLEL_SAMPLES", "THREADS"]
+__all__ = ["torques", "DynamicModel"]
 
 
 def _in_threads(batch, a, X, Xd, Xdd, O) -> int:
@@ -169,8 +169,8 @@ class DynamicModel:
     ``model.torques(x, xd, xdd)`` on one sample runs the torque-only kernel
     (``kernels.source.torques_only``) in C (``kernels.codegen``; plain floats where the C kernels
     are not built), for a controller calling it once per tick (under a microsecond); a sample it
-    does not call regular gets the answer of :func:`inverse_dynamics`. Batches go through
-    :func:`inverse_dynamics` or :func:`~.torque_only.torques`.
+    does not call regular gets the answer of :func:`~.inverse.inverse_dynamics`. Batches go through
+    :func:`~.inverse.inverse_dynamics` or :func:`torques`.
 
     Examples
     --------

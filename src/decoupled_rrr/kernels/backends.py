@@ -51,7 +51,7 @@ SCALAR = _load("decoupled_rrr.kernels._scalar", scalar_math)
 @functools.cache
 def compiled() -> types.ModuleType | None:
     """The C kernels (``decoupled_rrr.kernels._ckernels``: ``model_batch``, ``torques_batch``,
-    ``torques_sample``), or None where they were not built (a :class:`RuntimeWarning` then, once per
+    ``torques_sample``), or None where they were not built (a ``RuntimeWarning`` then, once per
     process) or are disabled by :data:`NO_C`."""
     if os.environ.get(NO_C):
         return None
@@ -91,6 +91,6 @@ class _OneSample:
 
 def one_sample_model() -> Callable[..., NUMPY.Output]:
     """:func:`.source.model` for single samples of plain floats (a controller's tick): the C kernel
-    where built, else the plain-float copy (:data:`SCALAR`); same arguments, an :data:`.source.Output`."""
+    where built, else the plain-float copy (``SCALAR``); same arguments, an :data:`.source.Output`."""
     c = compiled()
     return SCALAR.model if c is None else _OneSample(c)
