@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import os
 import subprocess
 import sys
 
@@ -145,6 +146,8 @@ def test_default_paths_run_the_c_kernels():
 def test_the_c_kernels_are_built():
     """``pip install -e .`` (``make install``) and the wheel build the extension; a checkout without it
     runs on numpy, slower (rebuild: ``pip install -e .`` or ``python setup.py build_ext --inplace``)."""
+    if os.environ.get(backends.NO_C):
+        pytest.skip(f"{backends.NO_C} is set: the C kernels are disabled on purpose")
     assert C is not None, "decoupled_rrr.kernels._ckernels is not built: run pip install -e ."
 
 
@@ -180,7 +183,8 @@ with warnings.catch_warnings(record=True) as w:
             torques(PAPER_DESIGN, x, xd, xdd).tolist()]
 print(json.dumps({"tau": tau, "warnings": [str(m.message) for m in w]}))
 """
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    env = {k: v for k, v in os.environ.items() if k != backends.NO_C}
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env)
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout.strip().splitlines()[-1])
     assert len(out["warnings"]) == 1 and "C kernels are not built" in out["warnings"][0], out["warnings"]
