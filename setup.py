@@ -7,6 +7,7 @@ numpy, and says so once (``decoupled_rrr.kernels.backends``).
 
 Flags: ``-O3``; ``-ffp-contract=off`` (no fused multiply-add: each product rounded as numpy rounds
 it, on every CPU); ``-fno-math-errno`` (sqrt inlined: errno is never read, the values are the same).
+The kernels' C (``kernels/c/drr_*``) is C99 with libm only, for any C program to build on.
 Not ``-ffast-math``: the kernels test for inf and NaN and must keep IEEE semantics.
 """
 
@@ -14,7 +15,11 @@ from setuptools import Extension, setup
 from setuptools.command.build_ext import build_ext
 
 C = "src/decoupled_rrr/kernels/c/"
-UNIX_FLAGS = ["-O3", "-ffp-contract=off", "-fno-math-errno", "-std=c99"]
+UNIX_FLAGS = [
+    "-O3",
+    "-ffp-contract=off",
+    "-fno-math-errno",
+]  # the compiler's C standard: Python.h may need C11
 
 
 class BuildExt(build_ext):
