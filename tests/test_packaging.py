@@ -102,7 +102,11 @@ def test_wheel_holds_every_module_and_data_file_and_nothing_else(dists):
     with zipfile.ZipFile(wheel) as z:
         names = set(z.namelist())
     info = f"decoupled_rrr-{VERSION}.dist-info/"
-    assert {n for n in names if not n.startswith(info)} == _source_files()
+    # the package's files and the C kernels built from kernels/c (issue 24)
+    (ext,) = [
+        n for n in names if n.startswith("decoupled_rrr/kernels/_ckernels.") and n.endswith((".so", ".pyd"))
+    ]
+    assert {n for n in names if not n.startswith(info)} == _source_files() | {ext}
     assert "decoupled_rrr/report/templates/player.js" in names  # not vacuous: the data files are there
     with zipfile.ZipFile(wheel) as z:
         entry_points = z.read(info + "entry_points.txt").decode()
@@ -235,7 +239,7 @@ def test_every_import_belongs_to_the_core_or_the_extra_named_for_it(dists):
 
     files = {str(p.relative_to(SRC)): _imports(p) for p in sorted(SRC.rglob("*.py"))}
     assert "mujoco" in files["simulation/engine.py"][1] and "matplotlib" in files["figures/plots.py"][0]
-    assert extra_named_for("mujoco") == "sim" and extra_named_for("numba") == "fast"
+    assert extra_named_for("mujoco") == "sim" and extra_named_for("casadi") == "optimal"
     assert not undeclared_imports(files, provides, closure)
     # not vacuous: a module no extra installs, and one that only a named extra's module brings in
     fake = {"fake.py": ({"yaml", "numpy"}, {"mujoco"}), "html.py": ({"markupsafe"}, set())}
@@ -336,6 +340,17 @@ def test_installed_wheel_plans_and_simulates_outside_the_source_tree(dists, extr
         # matplotlib and jinja2 at module level only in the figures and the report (the plot extra's
         # layers, figures/__init__.py): every layer below them imports without the plot extra
         assert all(m.startswith(("decoupled_rrr.figures.", "decoupled_rrr.report.")) for m in failed), failed
+
+    # the C kernels came with the wheel and load from it, with no warning (issue 24)
+    p = run(
+        str(python),
+        "-W",
+        "error",
+        "-c",
+        "from decoupled_rrr.kernels import backends; print(backends.compiled().__file__)",
+    )
+    assert p.returncode == 0, p.stderr
+    assert Path(p.stdout.strip()).resolve().is_relative_to(site.resolve()), p.stdout
 
     p = run(command, "plan", "--output", "case2")
     assert p.returncode == 0, p.stderr

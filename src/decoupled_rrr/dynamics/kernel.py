@@ -3,19 +3,18 @@
 :func:`evaluate` returns an :class:`Outputs`: the kernel's :data:`~decoupled_rrr.kernels.source.Output`
 fields as rows of one ``(N_OUT, N)`` array, read by name (``out.tau``, ``out.wp3``), never by position.
 
-The backend by size (``backend=None``): numba's import and kernel load cost about
-:data:`NUMBA_LOAD` s in a fresh process, more than numpy spends on a plan, so a small job never pays
-it. Until the compiled kernels are loaded, each call runs on plain floats (a few samples) or numpy,
-and its modelled extra cost over the compiled kernel (:data:`COSTS`) is added up; once the sum
-reaches :data:`NUMBA_LOAD` (one big batch, or many small ones: an optimiser), numba is loaded and
-used from then on. That spends at most twice the cost of the best choice made in hindsight (the
-ski-rental rule). The backends agree to rounding (``tests/test_cli_usability.py``).
+The backend (``backend=None``): the C kernels generated from ``kernels/source.py`` and built with
+the package (``kernels.backends.compiled``), else numpy (plain floats up to :data:`SCALAR_SAMPLES`
+samples). The backends agree to the last bit but for the joint angles' ``atan2``
+(``tests/test_ckernels.py``).
 """
 
 from __future__ import annotations
 
 import enum
 import functools
+import os
+import threading
 
 import numpy as np
 
@@ -26,41 +25,57 @@ from ..kernels import backends, source
 from ..kernels.source import Constants, Output
 from .parameters import reduced_parameters
 
-__all__ = ["Backend", "constants", "flat_constants", "prepared", "evaluate", "Outputs", "check_samples"]
+__all__ = [
+    "Backend",
+    "constants",
+    "flat_constants",
+    "prepared",
+    "evaluate",
+    "orientation_sines",
+    "Outputs",
+    "check_samples",
+]
 
 
 class Backend(str, enum.Enum):
-    """Kernel backend: numba-compiled batches, numpy arrays or plain floats (``kernels.backends``)."""
+    """Kernel backend: the C kernels, numpy arrays or plain floats (``kernels.backends``)."""
 
     NUMPY = "numpy"
     COMPILED = "compiled"
     SCALAR = "scalar"
 
 
-NUMBA_LOAD = 0.9
-"""s: importing numba and loading the cached compiled kernels in a fresh process (measured on the
-project's 2-core machine, ``benchmarks/bench_startup.py``)."""
-
-COSTS = {"numpy_call": 250e-6, "numpy_sample": 1.0e-6, "scalar_sample": 20e-6, "compiled_sample": 0.2e-6}
-"""s, the kernel's measured cost on the same machine: a numpy call's fixed part and its cost per
-sample, a sample on plain floats, a sample compiled."""
-
-SCALAR_SAMPLES = int(COSTS["numpy_call"] // (COSTS["scalar_sample"] - COSTS["numpy_sample"]))
-"""Up to this many samples plain floats are cheaper than numpy (13)."""
-
-_uncompiled = {"seconds": 0.0}  # modelled extra seconds spent so far by not loading numba
+SCALAR_SAMPLES = 13
+"""Without the C kernels, up to this many samples run on plain floats (cheaper than numpy's fixed
+cost of about 250 us a call, at about 20 us a sample)."""
 
 
-def _pick(n: int) -> Backend:
-    """The backend for ``n`` samples under ``backend=None`` (see the module docstring)."""
-    if backends.loaded():
-        return Backend.COMPILED
-    scalar = n <= SCALAR_SAMPLES
-    cost = n * COSTS["scalar_sample"] if scalar else COSTS["numpy_call"] + n * COSTS["numpy_sample"]
-    _uncompiled["seconds"] += cost - n * COSTS["compiled_sample"]
-    if _uncompiled["seconds"] >= NUMBA_LOAD:
-        return Backend.COMPILED
-    return Backend.SCALAR if scalar else Backend.NUMPY
+PARALLEL_SAMPLES = 20_000
+"""Batches of at least this many samples are cut into one slice per core (:data:`THREADS`), each run
+by the C kernel without the GIL in its own Python thread (thread-safe and fork-safe: the threads live
+for one call); smaller ones run on the calling thread (starting threads costs more)."""
+
+THREADS = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+"""Threads of a large batch: the cores this process may use."""
+
+
+def in_threads(work, n: int) -> list:
+    """``work(start, stop)`` over slices of ``range(n)``, one per thread from :data:`PARALLEL_SAMPLES`
+    samples (the first on the calling thread); returns each slice's result, in order."""
+    k = max(1, min(THREADS, n // (PARALLEL_SAMPLES // 2)))
+    edges = [i * n // k for i in range(k + 1)]
+    results: list = [None] * k
+
+    def run(i):
+        results[i] = work(edges[i], edges[i + 1])
+
+    threads = [threading.Thread(target=run, args=(i,), daemon=True) for i in range(1, k)]
+    for t in threads:
+        t.start()
+    run(0)
+    for t in threads:
+        t.join()
+    return results
 
 
 @functools.lru_cache(maxsize=64)
@@ -134,40 +149,64 @@ class Outputs:
         raise AttributeError(name)
 
 
-def compiled_backend(backend: Backend | str | None, samples: int | None = None):
-    """The compiled kernels for ``backend``, or None for numpy or plain floats. None: compiled if
-    numba is installed, for ``samples`` samples chosen by size (module docstring)."""
+def compiled_backend(backend: Backend | str | None):
+    """The C kernels for ``backend`` (``kernels.backends.compiled``), or None for numpy or plain
+    floats. None: the C kernels where they are built."""
     if backend is None:
-        if samples is None:
-            return backends.compiled()
-        backend = _pick(samples)
-        return backends.compiled() if backend is Backend.COMPILED else None
+        return backends.compiled()
     backend = Backend(backend)
-    jit = backends.compiled() if backend is Backend.COMPILED else None
-    if backend is Backend.COMPILED and jit is None:
-        raise InputError("the compiled backend needs numba (pip install 'decoupled-rrr[fast]')")
-    return jit
+    if backend is not Backend.COMPILED:
+        return None
+    c = backends.compiled()
+    if c is None:
+        raise InputError(
+            "the compiled backend is not built (no C compiler at install, or DECOUPLED_RRR_NO_C is set)"
+        )
+    return c
 
 
 def evaluate(k: Constants | np.ndarray, X, Xd, Xdd, *, backend: Backend | str | None = None) -> Outputs:
     """The kernel at samples X, Xd, Xdd of shape (N, 3).
 
     ``k``: the design's :data:`Constants` or their flat array (:func:`flat_constants`). ``backend``:
-    None (chosen by size, see the module docstring), or a :class:`Backend`.
+    None (the C kernels where built, see the module docstring), or a :class:`Backend`.
     """
     n = len(X)
-    scalar = backend == Backend.SCALAR or (backend is None and not backends.loaded() and n <= SCALAR_SAMPLES)
-    jit = compiled_backend(backend, n)
-    if jit is not None:
+    c = compiled_backend(backend)
+    if c is not None:
         out = np.empty((source.N_OUT, n))
-        jit.model_batch(k if isinstance(k, np.ndarray) else flat_constants(k), X, Xd, Xdd, out)
+        args = (
+            k if isinstance(k, np.ndarray) else flat_constants(k),
+            np.ascontiguousarray(X, dtype=float),
+            np.ascontiguousarray(Xd, dtype=float),
+            np.ascontiguousarray(Xdd, dtype=float),
+            out,
+        )
+        if n >= PARALLEL_SAMPLES and THREADS > 1:
+            in_threads(lambda start, stop: c.model_batch(*args, start, stop), n)
+        else:
+            c.model_batch(*args)
         return Outputs(out)
-    c = source.constants_from(k.tolist()) if isinstance(k, np.ndarray) else k
-    if scalar and (rows := _scalar_rows(c, X, Xd, Xdd)) is not None:
+    scalar = backend == Backend.SCALAR or (backend is None and n <= SCALAR_SAMPLES)
+    k = source.constants_from(k.tolist()) if isinstance(k, np.ndarray) else k
+    if scalar and (rows := _scalar_rows(k, X, Xd, Xdd)) is not None:
         return Outputs(rows)
     with np.errstate(divide="ignore", invalid="ignore"):
-        r = source.model(c, *X.T, *Xd.T, *Xdd.T)
+        r = source.model(k, *X.T, *Xd.T, *Xdd.T)
     return Outputs(np.stack(np.broadcast_arrays(*r)))
+
+
+def orientation_sines(design: Design, x) -> np.ndarray | None:
+    """Leg 3's orientation sine at poses x (..., 3) by the C kernel (``kernels.source.orientation_sine``,
+    the value of ``geometry.alignment_sines(...).orientation``, NaN where leg 1 or 3 does not reach);
+    None where the C kernels are not built (the caller computes it with numpy)."""
+    c = backends.compiled()
+    if c is None:
+        return None
+    X = np.ascontiguousarray(checks.samples("pose", x))
+    out = np.empty(X.shape[:-1])
+    c.orientation_sine_batch(prepared(design)[1], X.reshape(-1, 3), out.reshape(-1))
+    return out
 
 
 def _scalar_rows(k: Constants, X, Xd, Xdd) -> np.ndarray | None:

@@ -2,17 +2,15 @@
 
 :func:`torques` runs :func:`decoupled_rrr.kernels.source.torques_only` (the same Eqs. 3-4 as the
 full model, without the joint angles, the multipliers' storage or the singularity sines) over a
-batch, compiled with fast-math flags that keep inf and NaN (on every core from
-:data:`PARALLEL_SAMPLES` samples, one Python thread each). A sample the kernel does not call
-regular (a leg that does not reach, a sine within ``NEAR_SINGULAR_SINE`` of a singularity, a
-torque or an input that is not finite) is handed to :func:`~.inverse.inverse_dynamics`, so the
+batch, in the C generated from that source (``kernels.codegen``; on every core from
+:data:`~.kernel.PARALLEL_SAMPLES` samples, one Python thread each, the GIL released). A sample the
+kernel does not call regular (a leg that does not reach, a sine within ``NEAR_SINGULAR_SINE`` of a
+singularity, a torque or an input that is not finite) is handed to :func:`~.inverse.inverse_dynamics`, so the
 answer there is the same finite limit, ``inf`` (with its warning) or error.
 """
 
 from __future__ import annotations
 
-import os
-import threading
 import warnings
 from typing import TYPE_CHECKING
 
@@ -21,43 +19,22 @@ import numpy as np
 from .. import checks
 from ..design import Design
 from ..errors import InputError, SingularityWarning
-from ..kernels import source
+from ..kernels import backends, source
 from .inverse import inverse_dynamics
-from .kernel import Backend, compiled_backend, prepared
+from .kernel import PARALLEL_SAMPLES, THREADS, Backend, compiled_backend, in_threads, prepared
 
 if TYPE_CHECKING:
+    from collections.abc import Sequence
+
     from numpy.typing import ArrayLike
 
-__all__ = ["torques", "PARALLEL_SAMPLES", "THREADS"]
-
-PARALLEL_SAMPLES = 20_000
-"""Batches of at least this many samples are cut into one slice per core (:data:`THREADS`), each run
-by the compiled kernel without the GIL in its own Python thread (thread-safe and fork-safe: the
-threads live for one call); smaller ones run on the calling thread (starting threads costs more)."""
-
-THREADS = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-"""Threads of a large batch: the cores this process may use."""
+__all__ = ["torques", "DynamicModel"]
 
 
 def _in_threads(batch, a, X, Xd, Xdd, O) -> int:
-    """``batch`` over row slices of X, Xd, Xdd, O, one per thread (the first on the calling thread);
-    returns the sum of the flagged counts."""
-    n = len(X)
-    k = max(1, min(THREADS, n // (PARALLEL_SAMPLES // 2)))
-    edges = [i * n // k for i in range(k + 1)]
-    flagged = [0] * k
-
-    def work(i):
-        s = slice(edges[i], edges[i + 1])
-        flagged[i] = batch(a, X[s], Xd[s], Xdd[s], O[s])
-
-    threads = [threading.Thread(target=work, args=(i,), daemon=True) for i in range(1, k)]
-    for t in threads:
-        t.start()
-    work(0)
-    for t in threads:
-        t.join()
-    return sum(flagged)
+    """``batch`` over row slices of X, Xd, Xdd, O, one per thread (``kernel.in_threads``); returns the
+    sum of the flagged counts."""
+    return sum(in_threads(lambda i, j: batch(a, X[i:j], Xd[i:j], Xdd[i:j], O[i:j]), len(X)))
 
 
 def _buffer(out, shape) -> np.ndarray:
@@ -103,8 +80,7 @@ def torques(
         Platform snap, with ``xddd``: for a sample where det A vanishes to second order (a motion
         that stops on a Type 2 singularity and leaves it), as for ``inverse_dynamics``.
     backend : Backend or {"numpy", "compiled"}, optional
-        None: chosen by size (``dynamics.kernel``: numpy for a small batch until numba's load
-        would have paid for itself, then compiled).
+        None: the C kernels where they are built (``kernels.backends``), else numpy.
 
     Returns
     -------
@@ -141,7 +117,7 @@ def torques(
     out = np.empty(x.shape) if out is None else _buffer(out, x.shape)
     X, Xd, Xdd, O = (a.reshape(-1, 3) for a in (x, xd, xdd, out))
     k, a = prepared(design)
-    jit = compiled_backend(backend, len(X))  # by size: a small batch does not load numba
+    jit = compiled_backend(backend)
     if jit is not None:
         if len(X) >= PARALLEL_SAMPLES and THREADS > 1:
             flagged = _in_threads(jit.torques_batch, a, X, Xd, Xdd, O)
@@ -185,3 +161,69 @@ def _full_model_where_flagged(design, x, xd, xdd, higher, X, Xd, Xdd, O, backend
         ).tau.reshape(-1, 3)
     else:
         O[bad] = r.tau
+
+
+class DynamicModel:
+    """The inverse dynamics of one design with its constants prepared once (model/data split).
+
+    ``model.torques(x, xd, xdd)`` on one sample runs the torque-only kernel
+    (``kernels.source.torques_only``) in C (``kernels.codegen``; plain floats where the C kernels
+    are not built), for a controller calling it once per tick (under a microsecond); a sample it
+    does not call regular gets the answer of :func:`~.inverse.inverse_dynamics`. Batches go through
+    :func:`~.inverse.inverse_dynamics` or :func:`torques`.
+
+    Examples
+    --------
+    >>> from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE
+    >>> model = DynamicModel(PAPER_DESIGN)
+    >>> tau = model.torques(PAPER_START_POSE, (0.0, 0.0, 1.0), (0.0, 0.0, 0.5))
+    >>> r = inverse_dynamics(PAPER_DESIGN, PAPER_START_POSE, [0, 0, 1.0], [0, 0, 0.5])
+    >>> bool(np.allclose(tau, r.tau, rtol=1e-13, atol=1e-15))
+    True
+    """
+
+    def __init__(self, design: Design, *, backend: str | None = None):
+        self.design = design
+        self._k, self._a = prepared(design)
+        self._c = compiled_backend(backend)
+        if self._c is not None:
+            self.torques = self._torques_c  # type: ignore[method-assign]  # one call less a sample
+
+    def torques(
+        self,
+        x: Sequence[float] | np.ndarray,
+        xd: Sequence[float] | np.ndarray,
+        xdd: Sequence[float] | np.ndarray,
+    ) -> tuple[float, float, float]:
+        """tau (N m) at one sample; each argument a sequence of 3 floats."""
+        try:
+            t1, t2, t3, regular = backends.SCALAR.torques_only(
+                self._k,
+                float(x[0]),
+                float(x[1]),
+                float(x[2]),
+                float(xd[0]),
+                float(xd[1]),
+                float(xd[2]),
+                float(xdd[0]),
+                float(xdd[1]),
+                float(xdd[2]),
+            )
+        except ZeroDivisionError:  # plain floats: a leg exactly stretched or unreachable
+            regular = False
+        if not regular:  # unreachable, near a singularity or not finite: the batch path's answer (or error)
+            return tuple(inverse_dynamics(self.design, x, xd, xdd).tau.tolist())
+        return t1, t2, t3
+
+    def _torques_c(
+        self,
+        x: Sequence[float] | np.ndarray,
+        xd: Sequence[float] | np.ndarray,
+        xdd: Sequence[float] | np.ndarray,
+    ) -> tuple[float, float, float]:
+        """:meth:`torques` in C: None from the kernel where the sample is not regular, or an argument
+        is not three floats (then the batch path's answer, or its error)."""
+        tau = self._c.torques_sample(self._a, x, xd, xdd)
+        if tau is None:
+            return tuple(inverse_dynamics(self.design, x, xd, xdd).tau.tolist())
+        return tau

@@ -3,8 +3,8 @@
 The source uses only arithmetic and the names of the global ``xp``: ``sin``, ``cos``, ``sqrt``,
 ``atan2``, ``maximum``, ``minimum`` and ``nan``. Imported normally, ``xp`` is numpy and the kernels vectorise
 over arrays; :mod:`.backends` executes this same source again with ``xp`` bound to :mod:`math`
-(single samples without numpy's per-call overhead) and, when numba is installed, compiles that
-copy (fused loops over a batch).
+(single samples without numpy's per-call overhead); :mod:`.codegen` traces it with CasADi into C
+(``kernels/c/``, built with the package: the default backend).
 
 No kernel may branch on values: the numpy backend evaluates every branch element-wise.
 """
@@ -177,6 +177,21 @@ def alignment_sine(ax, ay, bx, by):
     Every singularity indicator of the robot is one of these (``singularities.alignment_sines``).
     """
     return (ax * by - ay * bx) / (xp.sqrt(ax * ax + ay * ay) * xp.sqrt(bx * bx + by * by))
+
+
+def orientation_sine(k, x, y, phi):
+    """Leg 3's orientation sine at a pose: sin of the angle from C B3 to A3 B3 (zero at the
+    orientation singularity, Type 2), as ``geometry.alignment_sines(...).orientation`` of the
+    inverse geometry with ``mask=True`` computes it: NaN where leg 1 or leg 3 does not reach (and
+    where the inverse geometry has no answer). ``k`` is a :data:`Constants`."""
+    c = xp.cos(phi)
+    s = xp.sin(phi)
+    b3x = x + k.R * c
+    b3y = y + k.R * s
+    h21 = circle_intersection(k.Ox[0], k.Oy[0], k.L1[0], x, y, k.L2[0], k.gamma[0])[2]
+    a3x, a3y, h23 = circle_intersection(k.Ox[2], k.Oy[2], k.L1[2], b3x, b3y, k.L2[2], k.gamma[2])
+    reach = (0.0 * xp.sqrt(h21) + 1.0) * (0.0 * xp.sqrt(h23) + 1.0)  # 1.0, or NaN where an h2 < 0
+    return alignment_sine(b3x - x, b3y - y, b3x - a3x, b3y - a3y) * reach
 
 
 def annulus_margin(L1, L2, d):
