@@ -32,7 +32,8 @@ from ..design import MIN_LENGTH, Design
 from ..errors import InputError
 from ..trajectory import Trajectory
 from .conditions import MAX_PERIODS, Conditions, ControllerKind, ControllerSpec, Sensor, perturbed_design
-from .control import Controller, make_reference
+from .c_controller import ControllerCode, make_controller
+from .control import make_reference
 from .kkt import assembled_state, site_ids
 from .mjcf import load_model
 from .reference import checked_torques, torque_interpolant
@@ -167,6 +168,7 @@ def run_closed_loop(
     *,
     seed: int,
     perturb: bool = True,
+    code: ControllerCode | str | None = None,
 ) -> ClosedLoopResult:
     """Run the plan (``trajectory`` with its torques ``tau``, shape (N, 3), N m) on one perturbed robot.
 
@@ -184,6 +186,10 @@ def run_closed_loop(
         Seed of the robot's errors (``numpy.random.default_rng(seed)``), >= 0.
     perturb : bool
         False: the simulated robot is the nominal one, without friction (the ideal case).
+    code : ControllerCode or str, optional
+        Which code runs the controller: ``"c"``, the C library of ``controller/`` that a real robot
+        runs (default, where it is built; :func:`~.c_controller.make_controller`), or ``"python"``,
+        the reference :class:`~.control.Controller` (the same torques).
 
     Raises
     ------
@@ -223,7 +229,7 @@ def run_closed_loop(
     t_k = tr.time[0] + T * np.arange(n)
     tau_of = torque_interpolant(tr.time, tau, Interpolation.CUBIC)
     ref = make_reference(design, tr, tau_of, t_k + (d + 0.5) * T)
-    law = Controller(controller, design, ref, c)
+    law = make_controller(controller, design, ref, c, code=code)
     phi_ref_k = make_reference(design, tr, tau_of, t_k).x[:, 2]
     pending = [tau_of(np.array([tr.time[0] + (j + 0.5) * T]))[0] for j in range(d)]
     sites = site_ids(model)

@@ -1,0 +1,385 @@
+/* The crossing controller (controller.h), operation for operation the Python controller of
+ * src/decoupled_rrr/simulation/control.py, so that the two give the same torques (to the last bit
+ * where libm agrees; tests/test_c_controller.py). C99, libm only. */
+#include "controller.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "model.c"
+
+#define PI 3.141592653589793
+
+/* Python's min(a, b) and max(a, b): a unless b is strictly beyond it (NaN-safe the same way). */
+static double py_min(double a, double b) { return b < a ? b : a; }
+static double py_max(double a, double b) { return b > a ? b : a; }
+
+static int finite3(const double *v) { return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]); }
+
+/* Row fields */
+#define T_X 1
+#define T_XD 4
+#define T_XDD 7
+#define T_Q 10
+#define T_QD 13
+#define T_TAU 16
+
+int crossing_init(crossing_controller *c, const crossing_params *params, const double *table, size_t rows) {
+    const crossing_params *p = params;
+    size_t i;
+    if (p->kind < CROSSING_FEEDFORWARD || p->kind > CROSSING_COMPUTED_TORQUE) return CROSSING_INIT_BAD_KIND;
+    if (!(p->period > 0.0) || !(p->lead >= 0.0) || !isfinite(p->period) || !isfinite(p->lead))
+        return CROSSING_INIT_BAD_TIMING;
+    {
+        const double g[] = {p->kp, p->kd, p->wn, p->zeta, p->sine_zero, p->observe_zero};
+        for (i = 0; i < sizeof g / sizeof g[0]; i++)
+            if (!(g[i] >= 0.0) || !isfinite(g[i])) return CROSSING_INIT_BAD_GAINS;
+        if (!(p->sine_full > p->sine_zero) || !(p->observe_full > p->observe_zero) || p->sine_full > 1.0 ||
+            p->observe_full > 1.0 || !(p->velocity_cutoff_hz > 0.0) || !isfinite(p->velocity_cutoff_hz) ||
+            !(p->fivebar_sine_full > 0.0) || p->max_lost < 0 || (p->mu != 1.0 && p->mu != -1.0 && p->mu != 0.0))
+            return CROSSING_INIT_BAD_GAINS;
+        for (i = 0; i < CROSSING_N_CONSTANTS; i++)
+            if (!isfinite(p->constants[i])) return CROSSING_INIT_BAD_GAINS;
+    }
+    if (table == NULL || rows == 0) return CROSSING_INIT_BAD_TABLE;
+    for (i = 0; i < rows * CROSSING_ROW; i++)
+        if (!isfinite(table[i])) return CROSSING_INIT_BAD_TABLE;
+    memset(c, 0, sizeof *c);
+    c->p = *p;
+    c->table = table;
+    c->rows = rows;
+    c->a = exp(-2.0 * PI * p->velocity_cutoff_hz * p->period);
+    for (i = 0; i < 3; i++) {
+        c->q_p[i] = table[T_Q + i];
+        c->x_p[i] = table[T_X + i];
+        c->q_v[i] = 0.0;
+        c->x_v[i] = 0.0;
+    }
+    return CROSSING_INIT_OK;
+}
+
+size_t crossing_sizeof(int which) { return which == 0 ? sizeof(crossing_params) : sizeof(crossing_controller); }
+
+double crossing_angle_from_counts(int64_t count, int bits, double zero) {
+    return zero + (double)count * (2.0 * PI / ldexp(1.0, bits));
+}
+
+/* control._Filter: v = a v + (1 - a) (p - p_prev) / T, p_prev = p; v is written to out. */
+static void filter(double a, double T, double *prev, double *v, const double *p) {
+    int i;
+    for (i = 0; i < 3; i++) {
+        v[i] = a * v[i] + (1.0 - a) * (p[i] - prev[i]) / T;
+        prev[i] = p[i];
+    }
+}
+
+/* Controller.pose: C by the five-bar's direct geometry (the branch nearest C_ref when given), phi
+ * measured or leg 3's direct geometry nearest phi_ref; out = (x, y, phi, s). */
+static void pose(const crossing_controller *c, const double *q_m, double phi_ref, double phi_m,
+                 const double *C_ref, double out[4]) {
+    const double *k = c->p.constants; /* Ox 0-2, Oy 3-5, L1 6-8, L2 9-11, R 15 */
+    const double R = k[15];
+    double ax[3], ay[3], X[3], cx, cy, phi, ex, ey, ux, uy;
+    int i;
+    for (i = 0; i < 3; i++) {
+        ax[i] = k[0 + i] + k[6 + i] * cos(q_m[i]);
+        ay[i] = k[3 + i] + k[6 + i] * sin(q_m[i]);
+    }
+    rrr_circle_intersection(ax[0], ay[0], k[9], ax[1], ay[1], k[10], c->p.mu, X);
+    cx = X[0];
+    cy = X[1];
+    if (C_ref != NULL) { /* the other branch (mu flipped) when it is nearer the reference */
+        rrr_circle_intersection(ax[0], ay[0], k[9], ax[1], ay[1], k[10], -c->p.mu, X);
+        if (hypot(X[0] - C_ref[0], X[1] - C_ref[1]) < hypot(cx - C_ref[0], cy - C_ref[1])) {
+            cx = X[0];
+            cy = X[1];
+        }
+    }
+    if (!c->p.has_phi) {
+        double best = 0.0;
+        int have = 0, j;
+        for (j = 0; j < 2; j++) {
+            const double sigma = j == 0 ? 1.0 : -1.0;
+            double ph;
+            rrr_circle_intersection(cx, cy, R, ax[2], ay[2], k[11], sigma, X);
+            ph = atan2(X[1] - cy, X[0] - cx);
+            ph += 2 * PI * nearbyint((phi_ref - ph) / (2 * PI)); /* Python's round: half to even */
+            if (!have || fabs(ph - phi_ref) < fabs(best - phi_ref)) best = ph;
+            have = 1;
+        }
+        phi = best;
+    } else {
+        phi = phi_m;
+    }
+    ex = cos(phi);
+    ey = sin(phi);
+    ux = cx + R * ex - ax[2];
+    uy = cy + R * ey - ay[2];
+    out[0] = cx;
+    out[1] = cy;
+    out[2] = phi;
+    out[3] = (ex * uy - ey * ux) / hypot(ux, uy);
+}
+
+static void model_at(const crossing_controller *c, const double *xp, const double *xd, double a0, double a1,
+                     double a2, rrr_output *o) {
+    rrr_model(c->p.constants, xp[0], xp[1], xp[2], xd[0], xd[1], xd[2], a0, a1, a2, o);
+}
+
+static double fivebar_g(double nx, double ny, const rrr_output *o) {
+    return nx * (o->wp1 - o->ux3 * o->lam3) + ny * (o->wp2 - o->uy3 * o->lam3);
+}
+
+/* Controller._fivebar_blend: C's commanded acceleration a[0..1] blended near the five-bar's
+ * singularity into the one that meets its crossing condition. */
+static void fivebar_blend(const crossing_controller *c, const double *xp, const double *xd, double *a) {
+    rrr_output out, o1;
+    double w5, norm, nx, ny, g0, g1, alpha;
+    model_at(c, xp, xd, a[0], a[1], a[2], &out);
+    w5 = py_min(1.0, fabs(out.fivebar_sine) / c->p.fivebar_sine_full);
+    if (w5 >= 1.0 || !isfinite(out.fivebar_sine)) return;
+    norm = hypot(out.ux1, out.uy1);
+    nx = -out.uy1 / norm;
+    ny = out.ux1 / norm;
+    g0 = fivebar_g(nx, ny, &out);
+    model_at(c, xp, xd, a[0] + nx, a[1] + ny, a[2], &o1);
+    g1 = fivebar_g(nx, ny, &o1);
+    alpha = (g1 != g0 && isfinite(g1 - g0)) ? -g0 / (g1 - g0) : 0.0;
+    a[0] = a[0] + (1.0 - w5) * alpha * nx;
+    a[1] = a[1] + (1.0 - w5) * alpha * ny;
+}
+
+/* joint PD about the row r: tau_r + kp (q_r - (q_m + qd L)) + kd (qd_r - qd) */
+static void joint_pd(const crossing_controller *c, const double *r, const double *q_m, const double *qd,
+                     double *tau) {
+    int i;
+    for (i = 0; i < 3; i++) {
+        const double q_pred = q_m[i] + qd[i] * c->p.lead;
+        tau[i] = r[T_TAU + i] + c->p.kp * (r[T_Q + i] - q_pred) + c->p.kd * (r[T_QD + i] - qd[i]);
+    }
+}
+
+/* Controller._computed_torque */
+static int computed_torque(crossing_controller *c, const double *r, const double *q_m, double phi_m,
+                           double *tau) {
+    const crossing_params *sp = &c->p;
+    const double L = sp->lead;
+    double C_ref[2], est[4], xp[3], e[3], ed[3], acc[3], w, h2[3], hmin;
+    rrr_output out;
+    int i, leg;
+    if (sp->fivebar_crossing) { /* the reference C at t_k */
+        C_ref[0] = r[T_X + 0] - r[T_XD + 0] * L;
+        C_ref[1] = r[T_X + 1] - r[T_XD + 1] * L;
+    }
+    pose(c, q_m, r[T_X + 2], phi_m, sp->fivebar_crossing ? C_ref : NULL, est);
+    filter(c->a, sp->period, c->x_p, c->x_v, est);
+    for (i = 0; i < 3; i++) {
+        xp[i] = est[i] + c->x_v[i] * L;
+        e[i] = r[T_X + i] - xp[i];
+        ed[i] = r[T_XD + i] - c->x_v[i];
+        acc[i] = r[T_XDD + i] + 2.0 * sp->zeta * sp->wn * ed[i] + pow(sp->wn, 2.0) * e[i]; /* wn**2 as Python computes it */
+        c->pose[i] = xp[i];
+    }
+    c->sine = est[3];
+    if (sp->fivebar_crossing) fivebar_blend(c, xp, c->x_v, acc);
+    w = py_min(1.0, py_max(0.0, (fabs(est[3]) - sp->sine_zero) / (sp->sine_full - sp->sine_zero)));
+    if (w < 1.0) { /* phidd* with t_s^T w_p = 0: w_p,3 is affine in phidd */
+        rrr_output o0, o1;
+        double a_star;
+        model_at(c, xp, c->x_v, acc[0], acc[1], 0.0, &o0);
+        model_at(c, xp, c->x_v, acc[0], acc[1], 1.0, &o1);
+        a_star = o1.wp3 != o0.wp3 ? -o0.wp3 / (o1.wp3 - o0.wp3) : acc[2];
+        acc[2] = w * acc[2] + (1.0 - w) * a_star;
+    }
+    model_at(c, xp, c->x_v, acc[0], acc[1], acc[2], &out);
+    tau[0] = out.tau1;
+    tau[1] = out.tau2;
+    tau[2] = out.tau3;
+    h2[0] = out.h21;
+    h2[1] = out.h22;
+    h2[2] = out.h23;
+    hmin = h2[0];
+    leg = 1;
+    for (i = 1; i < 3; i++)
+        if (h2[i] < hmin) {
+            hmin = h2[i];
+            leg = i + 1;
+        }
+    if (hmin < 0.0) { /* the nominal legs do not reach the predicted pose: IDM undefined */
+        c->issue_leg = leg;
+        tau[0] = tau[1] = tau[2] = NAN;
+        return CROSSING_ERR_REACH;
+    }
+    if (out.det5 == 0.0) { /* exactly on the five-bar's singularity: lam_1, lam_2 are 0 / 0 */
+        for (i = 0; i < 3; i++) tau[i] = r[T_TAU + i];
+        return CROSSING_OK;
+    }
+    if (!finite3(tau)) { /* exactly on leg 3's singularity (a33 = 0): the limit lam_3 = 0 */
+        double lam[5];
+        rrr_multipliers(out.ux1, out.ux2, out.ux3, out.uy1, out.uy2, out.uy3, out.b1, out.b2, out.b3, out.wb1,
+                        out.wb2, out.wb3, out.wp1, out.wp2, out.det5, 0.0, lam);
+        tau[0] = lam[2];
+        tau[1] = lam[3];
+        tau[2] = lam[4];
+    }
+    if (!sp->has_phi) { /* phi from leg 3's direct geometry: unobservable near the singularity */
+        const double w_obs =
+            py_min(1.0, py_max(0.0, (fabs(est[3]) - sp->observe_zero) / (sp->observe_full - sp->observe_zero)));
+        if (w_obs < 1.0) {
+            double pd[3];
+            joint_pd(c, r, q_m, c->q_v, pd);
+            for (i = 0; i < 3; i++) tau[i] = w_obs * tau[i] + (1.0 - w_obs) * pd[i];
+        }
+    }
+    return finite3(tau) ? CROSSING_OK : CROSSING_ERR_NOT_FINITE;
+}
+
+int crossing_step(crossing_controller *c, const double q_m[3], double phi_m, int valid, double tau[3]) {
+    const size_t kk = c->k < c->rows ? (size_t)c->k : c->rows - 1;
+    const double *r = c->table + kk * CROSSING_ROW;
+    const double T = c->p.period;
+    double q[3];
+    int i, status = CROSSING_OK;
+    c->k++;
+    c->issue_leg = 0;
+    if (!valid || !finite3(q_m) || (c->p.has_phi && !isfinite(phi_m))) {
+        c->lost++;
+        if (c->lost > c->p.max_lost) {
+            for (i = 0; i < 3; i++) tau[i] = r[T_TAU + i];
+            return CROSSING_ERR_LOST;
+        }
+        for (i = 0; i < 3; i++) q[i] = c->q_p[i] + c->q_v[i] * T; /* leaves q_v unchanged */
+        phi_m = c->x_p[2] + c->x_v[2] * T;
+        status = CROSSING_PREDICTED;
+    } else {
+        c->lost = 0;
+        for (i = 0; i < 3; i++) q[i] = q_m[i];
+    }
+    filter(c->a, T, c->q_p, c->q_v, q);
+    if (c->p.kind == CROSSING_FEEDFORWARD) {
+        for (i = 0; i < 3; i++) tau[i] = r[T_TAU + i];
+        return status;
+    }
+    if (c->p.kind == CROSSING_JOINT_PD) {
+        joint_pd(c, r, q, c->q_v, tau);
+        return status;
+    }
+    {
+        const int law = computed_torque(c, r, q, phi_m, tau);
+        return law < 0 ? law : status;
+    }
+}
+
+/* ---- the plan file (not for the real-time loop) ------------------------------------------------ */
+
+typedef struct {
+    FILE *f;
+    int line;
+} reader;
+
+/* The next line that is not blank nor a comment, into buf; 0 at the end of the file. */
+static int next_line(reader *rd, char *buf, size_t n) {
+    while (fgets(buf, (int)n, rd->f) != NULL) {
+        const char *s = buf;
+        rd->line++;
+        while (*s == ' ' || *s == '\t') s++;
+        if (*s != '#' && *s != '\n' && *s != '\r' && *s != '\0') return 1;
+    }
+    return 0;
+}
+
+/* n doubles after the key in buf; 1 if exactly n were read. */
+static int numbers(const char *buf, const char *key, double *out, int n) {
+    const size_t len = strlen(key);
+    const char *s = buf;
+    char *end;
+    int i;
+    if (strncmp(buf, key, len) != 0 || (buf[len] != ' ' && buf[len] != '\t')) return 0;
+    s = buf + len;
+    for (i = 0; i < n; i++) {
+        out[i] = strtod(s, &end);
+        if (end == s) return 0;
+        s = end;
+    }
+    while (*s == ' ' || *s == '\t' || *s == '\r' || *s == '\n') s++;
+    return *s == '\0';
+}
+
+int crossing_load(const char *path, crossing_params *p, double *table, size_t capacity, size_t *rows,
+                  int *error_line) {
+    static const char *kinds[] = {"feedforward", "joint_pd", "computed_torque"};
+    char buf[1024], word[64];
+    double v[CROSSING_N_CONSTANTS];
+    reader rd;
+    size_t n = 0, i;
+    int status = CROSSING_LOAD_BAD_FORMAT;
+    *error_line = 0;
+    *rows = 0;
+    rd.f = fopen(path, "r");
+    rd.line = 0;
+    if (rd.f == NULL) return CROSSING_LOAD_NO_FILE;
+    memset(p, 0, sizeof *p);
+#define NEED(cond)                   \
+    do {                             \
+        if (!(cond)) goto fail;      \
+    } while (0)
+    NEED(next_line(&rd, buf, sizeof buf) && numbers(buf, "crossing-plan", v, 1) && v[0] == CROSSING_FORMAT_VERSION);
+    NEED(next_line(&rd, buf, sizeof buf) && sscanf(buf, "kind %63s", word) == 1);
+    p->kind = -1;
+    for (i = 0; i < 3; i++)
+        if (strcmp(word, kinds[i]) == 0) p->kind = (int)i;
+    NEED(p->kind >= 0);
+    NEED(next_line(&rd, buf, sizeof buf) && numbers(buf, "period", &p->period, 1));
+    NEED(next_line(&rd, buf, sizeof buf) && numbers(buf, "lead", &p->lead, 1));
+    NEED(next_line(&rd, buf, sizeof buf) && numbers(buf, "has_phi", v, 1));
+    p->has_phi = (int)v[0];
+    NEED(next_line(&rd, buf, sizeof buf) && numbers(buf, "mu", &p->mu, 1));
+    NEED(next_line(&rd, buf, sizeof buf) && numbers(buf, "fivebar_crossing", v, 1));
+    p->fivebar_crossing = (int)v[0];
+    NEED(next_line(&rd, buf, sizeof buf) && numbers(buf, "constants", p->constants, CROSSING_N_CONSTANTS));
+    NEED(next_line(&rd, buf, sizeof buf) && numbers(buf, "gains", v, 10));
+    p->kp = v[0];
+    p->kd = v[1];
+    p->wn = v[2];
+    p->zeta = v[3];
+    p->sine_full = v[4];
+    p->sine_zero = v[5];
+    p->observe_full = v[6];
+    p->observe_zero = v[7];
+    p->velocity_cutoff_hz = v[8];
+    p->fivebar_sine_full = v[9];
+    NEED(next_line(&rd, buf, sizeof buf) && numbers(buf, "max_lost", v, 1));
+    p->max_lost = (int)v[0];
+    NEED(next_line(&rd, buf, sizeof buf) && numbers(buf, "rows", v, 1) && v[0] >= 1);
+    n = (size_t)v[0];
+    if (n > capacity) {
+        status = CROSSING_LOAD_TOO_MANY_ROWS;
+        goto fail;
+    }
+    for (i = 0; i < n; i++) {
+        double *row = table + i * CROSSING_ROW;
+        const char *s;
+        char *end;
+        int j;
+        NEED(next_line(&rd, buf, sizeof buf));
+        s = buf;
+        for (j = 0; j < CROSSING_ROW; j++) {
+            row[j] = strtod(s, &end);
+            NEED(end != s);
+            s = end;
+        }
+        while (*s == ' ' || *s == '\t' || *s == '\r' || *s == '\n') s++;
+        NEED(*s == '\0');
+    }
+    NEED(!next_line(&rd, buf, sizeof buf)); /* nothing after the rows */
+#undef NEED
+    fclose(rd.f);
+    *rows = n;
+    return CROSSING_INIT_OK;
+fail:
+    *error_line = rd.line;
+    fclose(rd.f);
+    return status;
+}

@@ -1,0 +1,140 @@
+/* The crossing controller of decoupled-rrr as a C99 library for a real-time loop.
+ *
+ * The computed-torque controller of docs/control.md (src/decoupled_rrr/simulation/control.py): the
+ * task-space law a = xdd_r + 2 zeta wn e' + wn^2 e on the pose predicted at the aim instant, its phi
+ * component blended near leg 3's singularity into the acceleration that meets the crossing condition
+ * t_s^T w_p = 0 (Eq. 5 of Briot et al., RoManSy 2012), C's acceleration blended the same way near the
+ * five-bar's singularity, and tau = IDM(x_pred, xd_est, a) (Eqs. 3-4, the kernel generated from
+ * src/decoupled_rrr/kernels/source.py into model.c). Also its two simpler kinds (feedforward and
+ * joint PD), the encoder differencing and its first-order filter.
+ *
+ * Timing. The caller steps the controller once per period T at the instants t_k = t_0 + k T. The
+ * torque returned at t_k is meant to act over [t_k + d T, t_k + (d + 1) T): d periods of delay (the
+ * computation and the bus), then a zero-order hold. The controller aims at the middle of that
+ * interval, t_a = t_k + lead with lead = (d + 1/2) T, so the plan table holds the reference at
+ * t_a,k; crossing_export (decoupled-rrr export-controller) writes it so. Past the table's last row the
+ * controller holds that row (the plan's final pose at rest).
+ *
+ * Units: SI, angles in rad. Measurements are the three actuated joint angles q11, q12, q13 (rad,
+ * continuous: multi-turn, not wrapped to (-pi, pi]; crossing_angle_from_counts converts encoder
+ * counts) and, when the conditions have the platform sensor, the platform angle phi (rad). Torques are
+ * the motors' joint torques (N m), before any gear or current conversion.
+ *
+ * Memory and time. crossing_step allocates nothing, calls no system function and takes a bounded
+ * time (at most five evaluations of the model, no loop over the table): everything it touches is the
+ * caller-owned crossing_controller and the caller-owned table (read only, never copied). Only
+ * crossing_load reads a file (stdio), to be called before the loop starts.
+ *
+ * A lost sample (valid = 0, or a measurement that is not finite): the step replaces the measurements
+ * by the filters' prediction one period on (q + qd_est T, phi + phid_est T), which leaves the velocity
+ * estimates unchanged, computes the law from it and returns CROSSING_PREDICTED. After more than
+ * max_lost lost samples in a row it returns CROSSING_ERR_LOST and the plan's own torque at that
+ * instant (feedforward, finite along a plan that meets the crossing condition): the caller should then
+ * stop the motion its own safe way. The next valid sample resumes the law (the backward difference
+ * then spans the gap from the predicted position, which is what the filter holds).
+ */
+#ifndef CROSSING_CONTROLLER_H
+#define CROSSING_CONTROLLER_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define CROSSING_N_CONSTANTS 26 /* the design's constants, kernels.source.constants_from's order */
+#define CROSSING_ROW 19         /* doubles per table row: t_a, x[3], xd[3], xdd[3], q[3], qd[3], tau[3] */
+#define CROSSING_FORMAT_VERSION 1
+
+/* The laws of ControllerKind (docs/control.md). */
+typedef enum {
+    CROSSING_FEEDFORWARD = 0,    /* tau = tau_r */
+    CROSSING_JOINT_PD = 1,       /* tau = tau_r + kp (q_r - q_pred) + kd (qd_r - qd_est) */
+    CROSSING_COMPUTED_TORQUE = 2 /* the crossing condition enforced on the commanded motion */
+} crossing_kind;
+
+/* What crossing_step returns. */
+typedef enum {
+    CROSSING_OK = 0,
+    CROSSING_PREDICTED = 1,       /* a lost sample bridged by the filters' prediction */
+    CROSSING_ERR_REACH = -1,      /* the predicted pose is out of reach of leg issue_leg: tau is NaN */
+    CROSSING_ERR_NOT_FINITE = -2, /* the law's torque is not finite: do not apply it */
+    CROSSING_ERR_LOST = -3        /* more than max_lost lost samples in a row: tau is the plan's */
+} crossing_status;
+
+/* What crossing_init refuses (negative), and what crossing_load refuses. */
+typedef enum {
+    CROSSING_INIT_OK = 0,
+    CROSSING_INIT_BAD_KIND = -10,
+    CROSSING_INIT_BAD_TIMING = -11, /* period <= 0, lead < 0 or not finite */
+    CROSSING_INIT_BAD_GAINS = -12,  /* a gain not finite, a negative gain, sine_full <= sine_zero, ... */
+    CROSSING_INIT_BAD_TABLE = -13,  /* no row, or a value not finite */
+    CROSSING_LOAD_NO_FILE = -20,
+    CROSSING_LOAD_BAD_FORMAT = -21, /* see crossing_load: the line is in *error_line */
+    CROSSING_LOAD_TOO_MANY_ROWS = -22
+} crossing_init_status;
+
+/* Everything the controller needs besides the table: a design's constants, the timing, the sensors,
+ * the gains (ControllerSpec's fields, SI). */
+typedef struct {
+    double constants[CROSSING_N_CONSTANTS]; /* Ox[3] Oy[3] L1[3] L2[3] gamma[3] R J[3] K[3] m_rp I_rp I_r3 I_r4 */
+    int kind;                               /* a crossing_kind */
+    double period;                          /* T, s */
+    double lead;                            /* (d + 1/2) T, s: how far ahead the state is predicted */
+    int has_phi;                            /* 1: phi is measured (the platform sensor); 0: encoders only */
+    double mu;                              /* the plan's five-bar assembly mode at its start: +1, -1 (0: on it) */
+    int fivebar_crossing;                   /* 1: the plan's C crosses the five-bar's singularity */
+    double kp, kd;                          /* joint PD, N m/rad and N m s/rad */
+    double wn, zeta;                        /* task-space error dynamics, rad/s and 1 */
+    double sine_full, sine_zero;            /* leg 3's crossing-condition blend (|sin|) */
+    double observe_full, observe_zero;      /* encoders only: where phi stops being observable */
+    double velocity_cutoff_hz;              /* the velocity filter's cut-off, Hz */
+    double fivebar_sine_full;               /* control.FIVEBAR_SINE_FULL */
+    int max_lost;                           /* lost samples in a row bridged before CROSSING_ERR_LOST */
+} crossing_params;
+
+/* The controller's state: caller-owned, fixed size, no pointer but the table's. */
+typedef struct {
+    crossing_params p;
+    const double *table; /* rows x CROSSING_ROW, row-major, owned by the caller */
+    size_t rows;
+    double a; /* the filter's pole exp(-2 pi f_c T) */
+    double q_p[3], q_v[3]; /* encoder filter: last angles (rad), rates (rad/s) */
+    double x_p[3], x_v[3]; /* pose filter (computed torque): last pose estimate, its twist */
+    uint64_t k;            /* the next control instant's index */
+    int lost;              /* lost samples in a row so far */
+    /* diagnostics of the last step */
+    int issue_leg;      /* CROSSING_ERR_REACH: the leg (1-3) that does not reach, else 0 */
+    double pose[3];     /* computed torque: the predicted pose x_pred (m, m, rad) */
+    double sine;        /* computed torque: leg 3's transmission sine at the estimated pose */
+} crossing_controller;
+
+/* Initialise (or reset) the controller at instant 0 from params and the plan table (rows x
+ * CROSSING_ROW doubles, read but not copied: it must outlive the controller). The filters start at the
+ * table's first row, at rest. Returns CROSSING_INIT_OK or a negative crossing_init_status. */
+int crossing_init(crossing_controller *c, const crossing_params *params, const double *table, size_t rows);
+
+/* One control instant t_k (k = the number of steps since crossing_init): measurements q_m[3] (rad) and
+ * phi_m (rad; ignored when params.has_phi is 0), valid = 0 for a lost sample. Writes tau[3] (N m) and
+ * returns a crossing_status. No allocation, no system call. */
+int crossing_step(crossing_controller *c, const double q_m[3], double phi_m, int valid, double tau[3]);
+
+/* An encoder's angle from its count: zero + count * 2 pi / 2^bits (rad); the simulator's quantiser
+ * Q(v) = round(v / r) r reads the same angle for the count round(v / r). */
+double crossing_angle_from_counts(int64_t count, int bits, double zero);
+
+/* sizeof(crossing_params) (which = 0) and sizeof(crossing_controller) (which = 1): a binding checks
+ * its own copy of the structures against them. */
+size_t crossing_sizeof(int which);
+
+/* Read a plan file (crossing_export's text format, docs/control.md) into params and the caller's
+ * table buffer (capacity rows). On success *rows is the number of rows; on a format error *error_line
+ * is the file's line number at fault (0 if unknown). Not for the real-time loop (stdio). */
+int crossing_load(const char *path, crossing_params *params, double *table, size_t capacity, size_t *rows,
+                  int *error_line);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

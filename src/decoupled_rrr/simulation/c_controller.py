@@ -1,0 +1,356 @@
+"""The controllers of :mod:`.control` run by the C library of ``controller/`` (issue 24), through ctypes.
+
+``controller/controller.c`` is the computed-torque controller (and the feedforward and joint-PD
+laws) as C99 for a real robot's real-time loop; the closed-loop simulation and the robustness study
+call that very code by default (:func:`make_controller`), so what is simulated is what a robot runs.
+The Python :class:`~.control.Controller` stays the reference: the C library performs its operations
+in its order, on a model generated from the one kernel source (``controller/generate.py``), and gives
+its torques (``tests/test_c_controller.py``: to 1e-12 over whole closed-loop runs).
+
+The shared library ``controller/libcrossing.so`` is built on first use by ``make -C controller
+libcrossing.so`` (under a file lock: the study's workers start together), or taken from
+``DECOUPLED_RRR_CONTROLLER_LIB``. Without it (no compiler, no source tree) the Python controller runs
+and a warning says so, once. ``DECOUPLED_RRR_CONTROLLER=python`` chooses the Python controller.
+
+:func:`export_plan` writes a plan as the library's plan file (``docs/control.md``, "The C library").
+"""
+
+from __future__ import annotations
+
+import ctypes
+import enum
+import functools
+import os
+import subprocess
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from ..design import Design
+from ..dynamics.kernel import constants, flat_constants
+from ..errors import InputError
+from ..trajectory import Trajectory
+from .conditions import Conditions, ControllerKind, ControllerSpec, Sensor
+from .control import FIVEBAR_SINE_FULL, Controller, Reference, make_reference
+
+__all__ = [
+    "ControllerCode",
+    "CController",
+    "CONTROLLER_DIR",
+    "MAX_LOST",
+    "library",
+    "make_controller",
+    "plan_table",
+    "export_plan",
+    "FORMAT_VERSION",
+]
+
+CONTROLLER_DIR = Path(__file__).resolve().parents[3] / "controller"
+"""The C library's sources (the repository's ``controller/``)."""
+
+FORMAT_VERSION = 1
+"""The plan file's format (its first line, ``crossing-plan 1``)."""
+
+MAX_LOST = 3
+"""Lost samples in a row the library bridges by prediction before it reports a fault (3 ms at 1 kHz)."""
+
+ROW = 19
+"""Doubles per table row: t_a (s), x, xd, xdd (3 each, SI), q, qd (rad, rad/s), tau (N m)."""
+
+_KINDS = {ControllerKind.FEEDFORWARD: 0, ControllerKind.JOINT_PD: 1, ControllerKind.COMPUTED_TORQUE: 2}
+_STATUS = {-1: "out of reach", -2: "not finite", -3: "lost samples"}
+
+
+class ControllerCode(str, enum.Enum):
+    """Which code runs a controller: the C library (default where it is built) or the Python reference."""
+
+    C = "c"
+    PYTHON = "python"
+
+
+class _Params(ctypes.Structure):
+    _fields_ = [
+        ("constants", ctypes.c_double * 26),
+        ("kind", ctypes.c_int),
+        ("period", ctypes.c_double),
+        ("lead", ctypes.c_double),
+        ("has_phi", ctypes.c_int),
+        ("mu", ctypes.c_double),
+        ("fivebar_crossing", ctypes.c_int),
+        ("kp", ctypes.c_double),
+        ("kd", ctypes.c_double),
+        ("wn", ctypes.c_double),
+        ("zeta", ctypes.c_double),
+        ("sine_full", ctypes.c_double),
+        ("sine_zero", ctypes.c_double),
+        ("observe_full", ctypes.c_double),
+        ("observe_zero", ctypes.c_double),
+        ("velocity_cutoff_hz", ctypes.c_double),
+        ("fivebar_sine_full", ctypes.c_double),
+        ("max_lost", ctypes.c_int),
+    ]
+
+
+class _State(ctypes.Structure):
+    _fields_ = [
+        ("p", _Params),
+        ("table", ctypes.c_void_p),
+        ("rows", ctypes.c_size_t),
+        ("a", ctypes.c_double),
+        ("q_p", ctypes.c_double * 3),
+        ("q_v", ctypes.c_double * 3),
+        ("x_p", ctypes.c_double * 3),
+        ("x_v", ctypes.c_double * 3),
+        ("k", ctypes.c_uint64),
+        ("lost", ctypes.c_int),
+        ("issue_leg", ctypes.c_int),
+        ("pose", ctypes.c_double * 3),
+        ("sine", ctypes.c_double),
+    ]
+
+
+_D3 = ctypes.c_double * 3
+
+
+def _stale(lib: Path) -> bool:
+    sources = [CONTROLLER_DIR / n for n in ("controller.c", "controller.h", "model.c", "Makefile")]
+    return not lib.exists() or any(s.stat().st_mtime > lib.stat().st_mtime for s in sources if s.exists())
+
+
+def _build() -> tuple[Path | None, str]:
+    """Build ``controller/libcrossing.so`` if it is missing or older than its sources."""
+    lib = CONTROLLER_DIR / "libcrossing.so"
+    if not (CONTROLLER_DIR / "controller.c").exists():
+        return None, f"its sources are not here ({CONTROLLER_DIR} has no controller.c)"
+    if not _stale(lib):
+        return lib, ""
+    import fcntl
+
+    with open(CONTROLLER_DIR / ".build.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # one builder at a time; the others then find it built
+        if _stale(lib):
+            try:
+                run = subprocess.run(
+                    ["make", "-s", "-C", str(CONTROLLER_DIR), "libcrossing.so"],
+                    capture_output=True,
+                    text=True,
+                )
+            except OSError as err:
+                return None, f"make could not run ({err})"
+            if run.returncode != 0:
+                last = (run.stderr.strip().splitlines() or ["no message"])[-1]
+                return None, f"make -C {CONTROLLER_DIR} libcrossing.so failed: {last}"
+    return lib, ""
+
+
+@functools.cache
+def library() -> ctypes.CDLL | None:
+    """The loaded C library, or None (a warning, once, says why; the Python controller then runs)."""
+    given = os.environ.get("DECOUPLED_RRR_CONTROLLER_LIB")
+    path, why = (Path(given), "") if given else _build()
+    if path is None:
+        warnings.warn(f"the C controller is not available ({why}): the Python controller runs", stacklevel=2)
+        return None
+    try:
+        lib = ctypes.CDLL(str(path))
+    except OSError as err:
+        warnings.warn(
+            f"the C controller {path} cannot be loaded ({err}): the Python controller runs", stacklevel=2
+        )
+        return None
+    lib.crossing_sizeof.restype = ctypes.c_size_t
+    lib.crossing_sizeof.argtypes = [ctypes.c_int]
+    sizes = (lib.crossing_sizeof(0), lib.crossing_sizeof(1))
+    if sizes != (ctypes.sizeof(_Params), ctypes.sizeof(_State)):
+        raise RuntimeError(f"{path}: its structures ({sizes} bytes) are not this binding's; rebuild it")
+    lib.crossing_init.restype = ctypes.c_int
+    lib.crossing_init.argtypes = [
+        ctypes.POINTER(_State),
+        ctypes.POINTER(_Params),
+        ctypes.c_void_p,
+        ctypes.c_size_t,
+    ]
+    lib.crossing_step.restype = ctypes.c_int
+    lib.crossing_step.argtypes = [ctypes.POINTER(_State), _D3, ctypes.c_double, ctypes.c_int, _D3]
+    lib.crossing_load.restype = ctypes.c_int
+    lib.crossing_load.argtypes = [
+        ctypes.c_char_p,
+        ctypes.POINTER(_Params),
+        ctypes.c_void_p,
+        ctypes.c_size_t,
+        ctypes.POINTER(ctypes.c_size_t),
+        ctypes.POINTER(ctypes.c_int),
+    ]
+    return lib
+
+
+def _params(
+    spec: ControllerSpec, design: Design, reference: Reference, conditions: Conditions, max_lost: int
+):
+    p = _Params()
+    p.constants[:] = flat_constants(constants(design)).tolist()
+    p.kind = _KINDS[spec.kind]
+    p.period = conditions.period
+    p.lead = (conditions.delay_periods + 0.5) * conditions.period
+    p.has_phi = int(Sensor.PLATFORM in conditions.sensors)
+    p.mu = float(reference.mu)
+    p.fivebar_crossing = int(reference.fivebar_crossing)
+    for name in ("kp", "kd", "wn", "zeta", "sine_full", "sine_zero", "observe_full", "observe_zero"):
+        setattr(p, name, float(getattr(spec, name)))
+    p.velocity_cutoff_hz = float(spec.velocity_cutoff_hz)
+    p.fivebar_sine_full = FIVEBAR_SINE_FULL
+    p.max_lost = int(max_lost)
+    return p
+
+
+def plan_table(reference: Reference, times) -> np.ndarray:
+    """The library's table (K, 19) of a reference tabulated at the aim instants ``times`` (K,), s:
+    t_a, x, xd, xdd, q, qd, tau per row (C order, float64)."""
+    r = reference
+    t = np.asarray(times, dtype=float).reshape(-1, 1)
+    return np.ascontiguousarray(np.hstack([t, r.x, r.xd, r.xdd, r.q, r.qd, r.tau]), dtype=np.float64)
+
+
+class CController:
+    """A :class:`~.control.Controller` run by the C library: the same constructor and ``torque``.
+
+    ``torque(k, q_m, phi_m)`` must be called at k = 0, 1, 2, ... in turn (the library counts its
+    instants); ``issue`` says, as the Python controller's, why the last torque is not finite.
+    ``status`` is the library's last ``crossing_status`` (0: OK).
+    """
+
+    def __init__(
+        self,
+        spec: ControllerSpec,
+        design: Design,
+        reference: Reference,
+        conditions: Conditions,
+        *,
+        times=None,
+        max_lost: int = MAX_LOST,
+        lib: ctypes.CDLL | None = None,
+    ):
+        self.lib = lib or library()
+        if self.lib is None:
+            raise RuntimeError("the C controller library is not available (see the warning)")
+        self.spec, self.kind = spec, spec.kind
+        if times is None:
+            times = np.arange(len(reference.tau)) * conditions.period
+        self.table = plan_table(reference, times)  # kept alive: the library reads it in place
+        self.params = _params(spec, design, reference, conditions, max_lost)
+        self.state = _State()
+        code = self.lib.crossing_init(
+            ctypes.byref(self.state), ctypes.byref(self.params), self.table.ctypes.data, len(self.table)
+        )
+        if code != 0:
+            raise InputError(
+                f"the C controller refuses the {spec.name} controller's parameters or plan (code {code})"
+            )
+        self._q, self._tau = _D3(), _D3()
+        self._step = self.lib.crossing_step
+        self._has_phi = bool(self.params.has_phi)
+        self.issue = ""
+        self.status = 0
+
+    def torque(self, k: int, q_m, phi_m=None, *, valid: bool = True) -> np.ndarray:
+        """The torque (3,), N m, at control instant k (``valid`` False: a lost sample)."""
+        if k != self.state.k:
+            raise ValueError(f"the C controller steps in turn: instant {self.state.k} is next, not {k}")
+        q = self._q
+        q[0], q[1], q[2] = q_m
+        phi = float(phi_m) if phi_m is not None else 0.0
+        self.status = self._step(ctypes.byref(self.state), q, phi, int(valid), self._tau)
+        tau = np.array(self._tau[:])
+        self.issue = ""
+        if self.status == -1:
+            xp, leg = self.state.pose, self.state.issue_leg
+            L = self.params.lead
+            self.issue = (
+                f"its predicted pose [{xp[0]:.6g} m, {xp[1]:.6g} m, {xp[2]:.6g} rad] (the measured one "
+                f"moved on by the estimated velocity over {L:.3g} s) is out of reach of leg {leg} of the "
+                "nominal design"
+            )
+        return tau
+
+
+def make_controller(
+    spec: ControllerSpec,
+    design: Design,
+    reference: Reference,
+    conditions: Conditions,
+    *,
+    code: ControllerCode | str | None = None,
+):
+    """The controller of a run: a :class:`CController` for the kinds the library has (feedforward, joint
+    PD, computed torque) when it is built and ``code`` is C (default: ``DECOUPLED_RRR_CONTROLLER``, else
+    C), else the Python :class:`~.control.Controller`."""
+    if code is None:
+        code = os.environ.get("DECOUPLED_RRR_CONTROLLER", ControllerCode.C.value)
+    try:
+        code = ControllerCode(code)
+    except ValueError:
+        raise InputError(
+            f"the controller code must be one of {[c.value for c in ControllerCode]}, got {code!r}"
+        ) from None
+    if code is ControllerCode.C and spec.kind in _KINDS and library() is not None:
+        return CController(spec, design, reference, conditions)
+    return Controller(spec, design, reference, conditions)
+
+
+def export_plan(
+    path,
+    design: Design,
+    trajectory: Trajectory,
+    tau,
+    spec: ControllerSpec,
+    conditions: Conditions,
+    *,
+    max_lost: int = MAX_LOST,
+) -> int:
+    """Write a plan as the C library's plan file (text; ``docs/control.md``); returns its rows.
+
+    The table is the reference the simulator's controller reads: the plan tabulated at the aim
+    instants t_a,k = t_0 + k T + (d + 1/2) T of every control period of the run (the plan, then the
+    conditions' hold at its final pose), with the plan's torque through the same cubic interpolant.
+    Every number is written as Python's ``repr`` (shortest round-trip), so the library reads back
+    the very doubles.
+    """
+    from .closed_loop import _periods  # the loop's periods: closed_loop imports this module
+    from .reference import checked_torques, torque_interpolant
+    from .settings import Interpolation
+
+    tr, c = trajectory, conditions
+    tau = np.asarray(tau, dtype=float)
+    tau, _ = checked_torques(tr, tau, None)
+    T, lead = c.period, (c.delay_periods + 0.5) * c.period
+    t_a = tr.time[0] + T * np.arange(_periods(tr, c)) + lead
+    ref = make_reference(design, tr, torque_interpolant(tr.time, tau, Interpolation.CUBIC), t_a)
+    p = _params(spec, design, ref, c, max_lost)
+    table = plan_table(ref, t_a)
+    gains = (
+        p.kp, p.kd, p.wn, p.zeta, p.sine_full, p.sine_zero, p.observe_full, p.observe_zero,
+        p.velocity_cutoff_hz, p.fivebar_sine_full,
+    )  # fmt: skip
+    lines = [
+        f"crossing-plan {FORMAT_VERSION}",
+        f"# {spec.name} controller of a {float(tr.time[-1] - tr.time[0]):g} s plan, hold {c.hold:g} s, "
+        f"{c.rate_hz:g} Hz, {c.delay_periods} period(s) of delay; written by decoupled_rrr",
+        f"kind {spec.kind.value}",
+        f"period {p.period!r}",
+        f"lead {p.lead!r}",
+        f"has_phi {p.has_phi}",
+        f"mu {p.mu!r}",
+        f"fivebar_crossing {p.fivebar_crossing}",
+        "constants " + " ".join(repr(float(v)) for v in p.constants),
+        "# kp kd wn zeta sine_full sine_zero observe_full observe_zero velocity_cutoff_hz fivebar_sine_full",
+        "gains " + " ".join(repr(float(v)) for v in gains),
+        f"max_lost {p.max_lost}",
+        f"rows {len(table)}",
+        "# t_a x y phi xd yd phid xdd ydd phidd q11 q12 q13 qd11 qd12 qd13 tau1 tau2 tau3",
+    ]
+    if not np.isfinite(table).all():
+        raise InputError("the plan's reference is not finite: it cannot be written as a controller table")
+    body = "\n".join(" ".join(map(repr, row)) for row in table.tolist())
+    Path(path).write_text("\n".join(lines) + "\n" + body + "\n")
+    return len(table)
