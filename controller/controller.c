@@ -3,6 +3,7 @@
  * where libm agrees; tests/test_c_controller.py). C99, libm only. */
 #include "controller.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -15,6 +16,73 @@
 /* Python's min(a, b) and max(a, b): a unless b is strictly beyond it (NaN-safe the same way). */
 static double py_min(double a, double b) { return b < a ? b : a; }
 static double py_max(double a, double b) { return b > a ? b : a; }
+
+/* CPython's math.hypot (Modules/mathmodule.c, vector_norm for two coordinates, 3.11): the
+ * correctly rounded (in almost every case) norm, which libm's hypot is not; the Python controller
+ * calls it, so the library computes it the same way. */
+typedef struct {
+    double hi, lo;
+} dl_pair;
+
+static dl_pair dl_split(double x) { /* Dekker (5.5), (5.6): Veltkamp's constant 2^27 + 1 */
+    const double t = x * 134217729.0;
+    const double hi = t - (t - x);
+    dl_pair r;
+    r.hi = hi;
+    r.lo = x - hi;
+    return r;
+}
+
+static dl_pair dl_mul(double x, double y) { /* Dekker (5.12): x y = z + zz exactly */
+    const dl_pair xx = dl_split(x), yy = dl_split(y);
+    const double p = xx.hi * yy.hi;
+    const double q = xx.hi * yy.lo + xx.lo * yy.hi;
+    const double z = p + q;
+    dl_pair r;
+    r.hi = z;
+    r.lo = p - z + q + xx.lo * yy.lo;
+    return r;
+}
+
+static dl_pair dl_fast_sum(double a, double b) { /* |a| >= |b|: a + b = x + y exactly */
+    const double x = a + b;
+    dl_pair r;
+    r.hi = x;
+    r.lo = (a - x) + b;
+    return r;
+}
+
+static double py_hypot(double a, double b) {
+    double v[2], mx, scale, csum = 1.0, frac1 = 0.0, frac2 = 0.0, h, x;
+    dl_pair pr, sm;
+    int e, i;
+    v[0] = fabs(a);
+    v[1] = fabs(b);
+    mx = v[0] > v[1] ? v[0] : v[1];
+    if (isinf(v[0]) || isinf(v[1])) return INFINITY;
+    if (isnan(v[0]) || isnan(v[1])) return NAN;
+    if (mx == 0.0) return mx;
+    frexp(mx, &e);
+    if (e < -1023) return DBL_MIN * py_hypot(v[0] / DBL_MIN, v[1] / DBL_MIN);
+    scale = ldexp(1.0, -e);
+    for (i = 0; i < 2; i++) {
+        x = v[i] * scale;
+        pr = dl_mul(x, x);
+        sm = dl_fast_sum(csum, pr.hi);
+        csum = sm.hi;
+        frac1 += pr.lo;
+        frac2 += sm.lo;
+    }
+    h = sqrt(csum - 1.0 + (frac1 + frac2));
+    pr = dl_mul(-h, h);
+    sm = dl_fast_sum(csum, pr.hi);
+    csum = sm.hi;
+    frac1 += pr.lo;
+    frac2 += sm.lo;
+    x = csum - 1.0 + (frac1 + frac2);
+    h += x / (2.0 * h);
+    return h / scale;
+}
 
 static int finite3(const double *v) { return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]); }
 
@@ -60,6 +128,12 @@ int crossing_init(crossing_controller *c, const crossing_params *params, const d
     return CROSSING_INIT_OK;
 }
 
+void crossing_model(const double constants[CROSSING_N_CONSTANTS], const double in[9], double out[CROSSING_N_OUTPUTS]) {
+    rrr_output o;
+    rrr_model(constants, in[0], in[1], in[2], in[3], in[4], in[5], in[6], in[7], in[8], &o);
+    memcpy(out, &o, sizeof o);
+}
+
 size_t crossing_sizeof(int which) { return which == 0 ? sizeof(crossing_params) : sizeof(crossing_controller); }
 
 double crossing_angle_from_counts(int64_t count, int bits, double zero) {
@@ -92,7 +166,7 @@ static void pose(const crossing_controller *c, const double *q_m, double phi_ref
     cy = X[1];
     if (C_ref != NULL) { /* the other branch (mu flipped) when it is nearer the reference */
         rrr_circle_intersection(ax[0], ay[0], k[9], ax[1], ay[1], k[10], -c->p.mu, X);
-        if (hypot(X[0] - C_ref[0], X[1] - C_ref[1]) < hypot(cx - C_ref[0], cy - C_ref[1])) {
+        if (py_hypot(X[0] - C_ref[0], X[1] - C_ref[1]) < py_hypot(cx - C_ref[0], cy - C_ref[1])) {
             cx = X[0];
             cy = X[1];
         }
@@ -120,7 +194,7 @@ static void pose(const crossing_controller *c, const double *q_m, double phi_ref
     out[0] = cx;
     out[1] = cy;
     out[2] = phi;
-    out[3] = (ex * uy - ey * ux) / hypot(ux, uy);
+    out[3] = (ex * uy - ey * ux) / py_hypot(ux, uy);
 }
 
 static void model_at(const crossing_controller *c, const double *xp, const double *xd, double a0, double a1,
@@ -140,7 +214,7 @@ static void fivebar_blend(const crossing_controller *c, const double *xp, const 
     model_at(c, xp, xd, a[0], a[1], a[2], &out);
     w5 = py_min(1.0, fabs(out.fivebar_sine) / c->p.fivebar_sine_full);
     if (w5 >= 1.0 || !isfinite(out.fivebar_sine)) return;
-    norm = hypot(out.ux1, out.uy1);
+    norm = py_hypot(out.ux1, out.uy1);
     nx = -out.uy1 / norm;
     ny = out.ux1 / norm;
     g0 = fivebar_g(nx, ny, &out);

@@ -124,6 +124,12 @@ int crossing_step(crossing_controller *c, const double q_m[3], double phi_m, int
  * Q(v) = round(v / r) r reads the same angle for the count round(v / r). */
 double crossing_angle_from_counts(int64_t count, int bits, double zero);
 
+/* The generated model kernel (model.c, kernels.source.model) at one sample: in = x, y, phi, xd, yd, phid,
+ * xdd, ydd, phidd (SI); out = the CROSSING_N_OUTPUTS fields of kernels.source.Output, in its order. For
+ * tests and tools; the step calls it directly. */
+#define CROSSING_N_OUTPUTS 42
+void crossing_model(const double constants[CROSSING_N_CONSTANTS], const double in[9], double out[CROSSING_N_OUTPUTS]);
+
 /* sizeof(crossing_params) (which = 0) and sizeof(crossing_controller) (which = 1): a binding checks
  * its own copy of the structures against them. */
 size_t crossing_sizeof(int which);

@@ -40,6 +40,7 @@ __all__ = [
     "CONTROLLER_DIR",
     "MAX_LOST",
     "library",
+    "load_library",
     "make_controller",
     "plan_table",
     "export_plan",
@@ -153,12 +154,18 @@ def library() -> ctypes.CDLL | None:
         warnings.warn(f"the C controller is not available ({why}): the Python controller runs", stacklevel=2)
         return None
     try:
-        lib = ctypes.CDLL(str(path))
+        return load_library(path)
     except OSError as err:
         warnings.warn(
             f"the C controller {path} cannot be loaded ({err}): the Python controller runs", stacklevel=2
         )
         return None
+
+
+def load_library(path) -> ctypes.CDLL:
+    """The library at ``path`` (a ``libcrossing.so``), its functions typed; raises OSError if it cannot
+    be loaded and RuntimeError if its structures are not this binding's."""
+    lib = ctypes.CDLL(str(path))
     lib.crossing_sizeof.restype = ctypes.c_size_t
     lib.crossing_sizeof.argtypes = [ctypes.c_int]
     sizes = (lib.crossing_sizeof(0), lib.crossing_sizeof(1))
@@ -182,6 +189,8 @@ def library() -> ctypes.CDLL | None:
         ctypes.POINTER(ctypes.c_size_t),
         ctypes.POINTER(ctypes.c_int),
     ]
+    lib.crossing_model.restype = None
+    lib.crossing_model.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
     return lib
 
 

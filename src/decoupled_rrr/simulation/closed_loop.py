@@ -31,8 +31,8 @@ from .. import checks
 from ..design import MIN_LENGTH, Design
 from ..errors import InputError
 from ..trajectory import Trajectory
-from .conditions import MAX_PERIODS, Conditions, ControllerKind, ControllerSpec, Sensor, perturbed_design
 from .c_controller import ControllerCode, make_controller
+from .conditions import MAX_PERIODS, Conditions, ControllerKind, ControllerSpec, Sensor, perturbed_design
 from .control import make_reference
 from .kkt import assembled_state, site_ids
 from .mjcf import load_model

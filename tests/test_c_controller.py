@@ -1,0 +1,272 @@
+"""The crossing controller as a C library (``controller/``, issue 24): built here from a copy of its
+sources with its own Makefile, then checked against the Python controller it must equal.
+
+* ``model.c`` is what ``controller/generate.py`` generates from ``kernels/source.py`` today, and its
+  kernel gives the scalar backend's outputs at seeded random states;
+* over whole closed-loop MuJoCo runs (the paper's Case 2, with and without the platform sensor; the
+  five-bar crossing plan) the C and the Python controller, fed the same measurements at every
+  instant, give the same torques to 1e-12 N m;
+* a small robustness study gives the same table with either controller;
+* the plan file round-trips (the exporter's text read by the library gives the same torques), the
+  library refuses bad parameters and files, bridges a lost sample by prediction and reports too
+  many, and ``bench`` prints its figures.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from decoupled_rrr.design import PAPER_DESIGN
+from decoupled_rrr.dynamics.kernel import constants, flat_constants
+from decoupled_rrr.errors import InputError
+from decoupled_rrr.kernels import backends
+from decoupled_rrr.simulation import c_controller as cc
+from decoupled_rrr.simulation import closed_loop as cl
+from decoupled_rrr.simulation.conditions import Conditions, ControllerKind, ControllerSpec, Sensor
+from decoupled_rrr.simulation.control import Controller, make_reference
+
+ROOT = Path(__file__).resolve().parents[1]
+CT = ControllerSpec(kind=ControllerKind.COMPUTED_TORQUE)
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory) -> Path:
+    """``make -C`` a fresh copy of ``controller/``: the static and shared libraries and ``bench``."""
+    if shutil.which("make") is None or shutil.which("cc") is None:
+        pytest.skip("no C compiler (cc) or make on this machine: the C controller is not built")
+    d = tmp_path_factory.mktemp("c") / "controller"
+    shutil.copytree(
+        cc.CONTROLLER_DIR,
+        d,
+        ignore=shutil.ignore_patterns("*.o", "*.a", "*.so", "bench", "*.plan", ".build.lock"),
+    )
+    run = subprocess.run(["make", "-s", "-C", str(d)], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    assert "warning" not in run.stderr, run.stderr  # -Wall -Wextra -pedantic, C99
+    return d
+
+
+@pytest.fixture(scope="module")
+def lib(built):
+    return cc.load_library(built / "libcrossing.so")
+
+
+@pytest.fixture(scope="module")
+def case2_plan(case2):
+    return case2.trajectory, case2.dynamics.tau
+
+
+def test_the_generated_model_is_current():
+    generator = _import(ROOT / "controller" / "generate.py")
+    assert (ROOT / "controller" / "model.c").read_text() == generator.generate(), (
+        "controller/model.c is stale: run `make -C controller model`"
+    )
+
+
+def test_the_c_model_kernel_gives_the_scalar_backends_outputs(lib, rng):
+    k = constants(PAPER_DESIGN)
+    a = np.ascontiguousarray(flat_constants(k))
+    out = np.empty(42)
+    for _ in range(200):
+        x = np.array([-0.1, 0.45, 1.6]) + rng.uniform(-0.05, 0.05, 3) * [1, 1, 20]
+        inp = np.concatenate([x, rng.normal(size=3), rng.normal(size=3) * 10])
+        lib.crossing_model(a.ctypes.data, inp.ctypes.data, out.ctypes.data)
+        ref = np.array(backends.SCALAR.model(k, *inp.tolist()), dtype=float)
+        np.testing.assert_allclose(out, ref, rtol=1e-14, atol=1e-300)
+
+
+class _Twin:
+    """The C and the Python controller fed the same measurements; the C torque is applied."""
+
+    def __init__(self, lib, spec, design, ref, cond):
+        self.c = cc.CController(spec, design, ref, cond, lib=lib)
+        self.py = Controller(spec, design, ref, cond)
+        self.torques: list = []
+        self.issue = ""
+
+    def torque(self, k, q_m, phi_m=None):
+        tc, tp = self.c.torque(k, q_m, phi_m), self.py.torque(k, q_m, phi_m)
+        self.torques.append((tc, tp))
+        self.issue = self.py.issue
+        return tc
+
+
+def _twin_run(monkeypatch, lib, design, trajectory, tau, conditions, seed=3):
+    twins: list[_Twin] = []
+
+    def make(spec, design, ref, cond, code=None):
+        twins.append(_Twin(lib, spec, design, ref, cond))
+        return twins[-1]
+
+    monkeypatch.setattr(cl, "make_controller", make)
+    result = cl.run_closed_loop(design, trajectory, tau, CT, conditions, seed=seed)
+    return result, np.array(twins[0].torques)
+
+
+@pytest.mark.parametrize(
+    "sensors", [(Sensor.ACTUATORS, Sensor.PLATFORM), (Sensor.ACTUATORS,)], ids=["platform", "encoders"]
+)
+def test_over_a_closed_loop_run_the_c_controller_gives_the_python_torques(
+    monkeypatch, lib, case2_plan, sensors
+):
+    tr, tau = case2_plan
+    cond = Conditions(sensors=sensors)
+    result, pairs = _twin_run(monkeypatch, lib, PAPER_DESIGN, tr, tau, cond)
+    assert len(pairs) == len(result.time) == cl._periods(tr, cond)  # every instant of the run
+    assert (
+        result.crossings_planned == 2 and result.crossings_made >= 1
+    )  # the blends near leg 3's crossings ran
+    np.testing.assert_allclose(pairs[:, 0], pairs[:, 1], rtol=0, atol=1e-12)
+
+
+@pytest.mark.slow
+def test_the_c_controller_gives_the_python_torques_through_the_five_bars_crossing(monkeypatch, lib):
+    from decoupled_rrr.planning import plan_motion
+    from decoupled_rrr.planning.spec import load_spec
+
+    plan = plan_motion(PAPER_DESIGN, load_spec(ROOT / "examples" / "fivebar_crossing.toml"))
+    result, pairs = _twin_run(
+        monkeypatch, lib, PAPER_DESIGN, plan.trajectory, plan.dynamics.tau, Conditions()
+    )
+    assert result.fivebar_planned == 1
+    np.testing.assert_allclose(pairs[:, 0], pairs[:, 1], rtol=0, atol=1e-12)
+
+
+@pytest.mark.slow
+def test_a_small_study_gives_the_same_runs_with_either_controller(monkeypatch, tmp_path, case2):
+    from decoupled_rrr import robustness as rb
+    from decoupled_rrr.formats.plans import write_plan
+
+    if cc.library() is None:
+        pytest.skip("the C controller could not be built in controller/ (see the warning)")
+    folder = tmp_path / "case2"
+    write_plan(case2, folder)
+    spec = rb.RobustnessSpec(seed=5, seeds=1, conditions=Conditions(hold=0.05), controllers=(CT,))
+    tables = {}
+    for code in ("python", "c"):
+        monkeypatch.setenv("DECOUPLED_RRR_CONTROLLER", code)
+        rb.run_robustness(spec, [folder], tmp_path / code, scheduler="synchronous", chunk=1)
+        tables[code] = _runs(tmp_path / code)
+    assert len(tables["c"]) == 1
+    assert tables["c"].equals(tables["python"])
+
+
+def _runs(out: Path):
+    import pandas as pd
+
+    return pd.read_parquet(out / "runs.parquet").sort_values("seed").reset_index(drop=True)
+
+
+def test_the_default_controller_is_the_c_library_and_python_stays_selectable(case2_plan):
+    tr, tau = case2_plan
+    cond = Conditions()
+    ref = make_reference(PAPER_DESIGN, tr, lambda t: np.zeros((len(t), 3)), np.arange(5) * cond.period)
+    if cc.library() is None:
+        pytest.skip("the C controller could not be built in controller/ (see the warning)")
+    assert isinstance(cc.make_controller(CT, PAPER_DESIGN, ref, cond), cc.CController)
+    assert type(cc.make_controller(CT, PAPER_DESIGN, ref, cond, code="python")) is Controller
+    with pytest.raises(InputError, match="controller code must be one of"):
+        cc.make_controller(CT, PAPER_DESIGN, ref, cond, code="fortran")
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory, case2_plan):
+    tr, tau = case2_plan
+    path = tmp_path_factory.mktemp("plan") / "case2.plan"
+    rows = cc.export_plan(path, PAPER_DESIGN, tr, tau, CT, Conditions())
+    return path, rows
+
+
+def _load(lib, path, capacity=10_000):
+    p, table = cc._Params(), np.zeros((capacity, cc.ROW))
+    rows, line = ctypes.c_size_t(), ctypes.c_int()
+    code = lib.crossing_load(str(path).encode(), ctypes.byref(p), table.ctypes.data, capacity, rows, line)
+    return code, p, table[: rows.value], line.value
+
+
+def test_the_plan_file_read_by_the_library_gives_the_same_torques(lib, exported, case2_plan, rng):
+    path, rows = exported
+    code, p, table, _ = _load(lib, path)
+    assert code == 0 and len(table) == rows == 1700  # 1.5 s plan + 0.2 s hold at 1 kHz
+    tr, tau = case2_plan
+    c = Conditions()
+    t_a = tr.time[0] + c.period * np.arange(rows) + 1.5 * c.period
+    ref = make_reference(PAPER_DESIGN, tr, cl.torque_interpolant(tr.time, tau, cl.Interpolation.CUBIC), t_a)
+    np.testing.assert_array_equal(table, cc.plan_table(ref, t_a))  # the very doubles
+    direct = cc.CController(CT, PAPER_DESIGN, ref, c, lib=lib)
+    from_file = cc._State()
+    assert lib.crossing_init(ctypes.byref(from_file), ctypes.byref(p), table.ctypes.data, rows) == 0
+    out = cc._D3()
+    for k in range(rows):
+        q = table[k, 10:13] + rng.normal(scale=1e-3, size=3)
+        phi = table[k, 3] + rng.normal(scale=1e-3)
+        lib.crossing_step(ctypes.byref(from_file), cc._D3(*q), phi, 1, out)
+        assert list(out) == direct.torque(k, q, phi).tolist(), k
+
+
+def test_a_bad_file_is_refused_at_its_line_and_bad_gains_at_init(lib, exported, tmp_path, case2_plan):
+    path, rows = exported
+    lines = path.read_text().splitlines()
+    bad = tmp_path / "bad.plan"
+    bad.write_text("\n".join(lines[:20] + ["0.1 0.2 nonsense"] + lines[21:]) + "\n")
+    code, _, _, line = _load(lib, bad)
+    assert code == -21 and line == 21
+    assert _load(lib, path, capacity=100)[0] == -22  # more rows than the buffer
+    assert _load(lib, tmp_path / "missing.plan")[0] == -20
+    tr, tau = case2_plan
+    ref = make_reference(PAPER_DESIGN, tr, lambda t: np.zeros((len(t), 3)), np.arange(3) * 1e-3)
+    with pytest.MonkeyPatch.context() as m:
+        m.setattr(cc, "FIVEBAR_SINE_FULL", -1.0)  # refused by crossing_init, named by the binding
+        with pytest.raises(InputError, match="refuses the computed_torque controller's parameters"):
+            cc.CController(CT, PAPER_DESIGN, ref, Conditions(), lib=lib)
+
+
+def test_a_lost_sample_is_bridged_by_prediction_and_too_many_are_reported(lib, exported):
+    path, rows = exported
+    _, p, table, _ = _load(lib, path)
+    s, tau = cc._State(), cc._D3()
+    assert lib.crossing_init(ctypes.byref(s), ctypes.byref(p), table.ctypes.data, rows) == 0
+    for k in range(600):  # into the motion
+        assert lib.crossing_step(ctypes.byref(s), cc._D3(*table[k, 10:13]), table[k, 3], 1, tau) == 0
+    qv, xv, qp = list(s.q_v), list(s.x_v), list(s.q_p)
+    assert lib.crossing_step(ctypes.byref(s), cc._D3(np.nan, 0, 0), 0.0, 1, tau) == 1  # not finite: lost
+    assert np.isfinite(list(tau)).all()
+    np.testing.assert_allclose(list(s.q_v), qv, rtol=1e-12)  # the velocity estimate held
+    np.testing.assert_allclose(list(s.q_p), np.add(qp, np.multiply(qv, p.period)), rtol=1e-15)
+    np.testing.assert_allclose(list(s.x_v)[2], xv[2], rtol=1e-9)
+    for _ in range(p.max_lost - 1):
+        assert lib.crossing_step(ctypes.byref(s), cc._D3(0, 0, 0), 0.0, 0, tau) == 1
+    k = s.k
+    assert lib.crossing_step(ctypes.byref(s), cc._D3(0, 0, 0), 0.0, 0, tau) == -3  # one too many
+    assert list(tau) == table[k, 16:19].tolist()  # the plan's torque
+    k = s.k
+    assert lib.crossing_step(ctypes.byref(s), cc._D3(*table[k, 10:13]), table[k, 3], 1, tau) == 0  # resumes
+
+
+def test_bench_prints_its_figures_on_its_last_line(built, exported):
+    path, _ = exported
+    run = subprocess.run(
+        [str(built / "bench"), str(path), "20000"], capture_output=True, text=True, check=True
+    )
+    lines = run.stdout.strip().splitlines()
+    head = dict(f.split("=") for f in lines[0].split())
+    assert head["instants"] == "20000" and head["failed_steps"] == "0" and head["passes"] == "12"
+    last = dict(f.split("=") for f in lines[-1].split())
+    assert list(last) == ["median_us", "p999_us"]
+    assert 0 < float(last["median_us"]) <= float(last["p999_us"])
+
+
+def _import(path: Path):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    assert spec and spec.loader
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
