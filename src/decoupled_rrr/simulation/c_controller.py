@@ -20,6 +20,7 @@ from __future__ import annotations
 import ctypes
 import enum
 import functools
+import math
 import os
 import subprocess
 import warnings
@@ -325,7 +326,6 @@ def export_plan(
     Every number is written as Python's ``repr`` (shortest round-trip), so the library reads back
     the very doubles.
     """
-    from .closed_loop import _periods  # the loop's periods: closed_loop imports this module
     from .reference import checked_torques, torque_interpolant
     from .settings import Interpolation
 
@@ -333,7 +333,8 @@ def export_plan(
     tau = np.asarray(tau, dtype=float)
     tau, _ = checked_torques(tr, tau, None)
     T, lead = c.period, (c.delay_periods + 0.5) * c.period
-    t_a = tr.time[0] + T * np.arange(_periods(tr, c)) + lead
+    periods = math.ceil((float(tr.time[-1] - tr.time[0]) + c.hold) / T)  # as run_closed_loop's
+    t_a = tr.time[0] + T * np.arange(periods) + lead
     ref = make_reference(design, tr, torque_interpolant(tr.time, tau, Interpolation.CUBIC), t_a)
     p = _params(spec, design, ref, c, max_lost)
     table = plan_table(ref, t_a)
