@@ -1,6 +1,8 @@
 /* The crossing controller (controller.h), operation for operation the Python controller of
  * src/decoupled_rrr/simulation/control.py, so that the two give the same torques (to the last bit
- * where libm agrees; tests/test_c_controller.py). C99, libm only. */
+ * where libm agrees; tests/test_c_controller.py). C99, libm only. The model is the package's
+ * generated kernel (src/decoupled_rrr/kernels/c/drr_kernels.c, from kernels/source.py), included
+ * here so that the compiler inlines it into the step. */
 #include "controller.h"
 
 #include <float.h>
@@ -9,6 +11,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "drr_kernels.c" /* the package's generated model: drr_model_sample */
 #include "model.c"
 
 #define PI 3.141592653589793
@@ -129,9 +132,7 @@ int crossing_init(crossing_controller *c, const crossing_params *params, const d
 }
 
 void crossing_model(const double constants[CROSSING_N_CONSTANTS], const double in[9], double out[CROSSING_N_OUTPUTS]) {
-    rrr_output o;
-    rrr_model(constants, in[0], in[1], in[2], in[3], in[4], in[5], in[6], in[7], in[8], &o);
-    memcpy(out, &o, sizeof o);
+    drr_model_sample(constants, in, out);
 }
 
 size_t crossing_sizeof(int which) { return which == 0 ? sizeof(crossing_params) : sizeof(crossing_controller); }
@@ -199,7 +200,10 @@ static void pose(const crossing_controller *c, const double *q_m, double phi_ref
 
 static void model_at(const crossing_controller *c, const double *xp, const double *xd, double a0, double a1,
                      double a2, rrr_output *o) {
-    rrr_model(c->p.constants, xp[0], xp[1], xp[2], xd[0], xd[1], xd[2], a0, a1, a2, o);
+    const double s[DRR_N_SAMPLE] = {xp[0], xp[1], xp[2], xd[0], xd[1], xd[2], a0, a1, a2};
+    double out[DRR_N_OUT];
+    drr_model_sample(c->p.constants, s, out);
+    memcpy(o, out, sizeof out); /* rrr_output: the same fields in the same order */
 }
 
 static double fivebar_g(double nx, double ny, const rrr_output *o) {

@@ -1,8 +1,9 @@
 """The crossing controller as a C library (``controller/``, issue 24): built here from a copy of its
 sources with its own Makefile, then checked against the Python controller it must equal.
 
-* ``model.c`` is what ``controller/generate.py`` generates from ``kernels/source.py`` today, and its
-  kernel gives the scalar backend's outputs at seeded random states;
+* ``model.c`` is what ``controller/generate.py`` generates from ``kernels/source.py`` today, and the
+  library's model (the package's generated kernel, ``kernels/c``) gives the scalar backend's outputs
+  at seeded random states;
 * over whole closed-loop MuJoCo runs (the paper's Case 2, with and without the platform sensor; the
   five-bar crossing plan) the C and the Python controller, fed the same measurements at every
   instant, give the same torques to 1e-12 N m;
@@ -46,7 +47,8 @@ def built(tmp_path_factory) -> Path:
         d,
         ignore=shutil.ignore_patterns("*.o", "*.a", "*.so", "bench", "*.plan", ".build.lock"),
     )
-    run = subprocess.run(["make", "-s", "-C", str(d)], capture_output=True, text=True)
+    kernels = ROOT / "src" / "decoupled_rrr" / "kernels" / "c"  # the package's generated model
+    run = subprocess.run(["make", "-s", "-C", str(d), f"KERNELS={kernels}"], capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
     assert "warning" not in run.stderr, run.stderr  # -Wall -Wextra -pedantic, C99
     return d

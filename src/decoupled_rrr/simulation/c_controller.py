@@ -4,7 +4,7 @@
 laws) as C99 for a real robot's real-time loop; the closed-loop simulation and the robustness study
 call that very code by default (:func:`make_controller`), so what is simulated is what a robot runs.
 The Python :class:`~.control.Controller` stays the reference: the C library performs its operations
-in its order, on a model generated from the one kernel source (``controller/generate.py``), and gives
+in its order, on the package's C model generated from the one kernel source (``kernels/c``), and gives
 its torques (``tests/test_c_controller.py``: to 1e-12 over whole closed-loop runs).
 
 The shared library ``controller/libcrossing.so`` is built on first use by ``make -C controller
@@ -116,7 +116,9 @@ _D3 = ctypes.c_double * 3
 
 
 def _stale(lib: Path) -> bool:
+    kernels = Path(__file__).resolve().parents[1] / "kernels" / "c"  # the model: drr_kernels.c
     sources = [CONTROLLER_DIR / n for n in ("controller.c", "controller.h", "model.c", "Makefile")]
+    sources += [kernels / n for n in ("drr_kernels.c", "drr_generated.c", "drr_source.h")]
     return not lib.exists() or any(s.stat().st_mtime > lib.stat().st_mtime for s in sources if s.exists())
 
 
