@@ -11,9 +11,11 @@ $(BIN)/python:
 
 install: $(BIN)/python
 	$(BIN)/pip install -q -e ".[all]"
+	$(MAKE) -s -C controller || echo "controller/ not built (no C compiler?): the simulator runs the Python controller"
 
 install-test: $(BIN)/python
 	$(BIN)/pip install -q -e ".[test]"
+	$(MAKE) -s -C controller
 	bash .ci/install-browser
 
 demo: install
@@ -33,4 +35,5 @@ bench: install-test
 	$(BIN)/python benchmarks/run.py
 
 clean:
+	$(MAKE) -s -C controller clean
 	rm -rf $(VENV) out docs/_build docs/api/generated docs/gallery docs/notebooks
