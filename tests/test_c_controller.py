@@ -127,6 +127,25 @@ def test_over_a_closed_loop_run_the_c_controller_gives_the_python_torques(
     np.testing.assert_allclose(pairs[:, 0], pairs[:, 1], rtol=0, atol=1e-12)
 
 
+def test_where_the_law_has_no_torque_both_say_so_alike(monkeypatch, lib, case2_plan):
+    """At 20 Hz the sampled loop is unstable and the predicted pose leaves the legs' reach
+    (docs/control.md): the C controller gives NaN at the same instant, with the same reason."""
+    tr, tau = case2_plan
+    twins: list[_Twin] = []
+
+    def make(spec, design, ref, cond, code=None):
+        twins.append(_Twin(lib, spec, design, ref, cond))
+        return twins[-1]
+
+    monkeypatch.setattr(cl, "make_controller", make)
+    result = cl.run_closed_loop(PAPER_DESIGN, tr, tau, CT, Conditions(rate_hz=20.0, timestep=1e-3), seed=0)
+    pairs = np.array(twins[0].torques)
+    assert np.isnan(pairs[-1]).all() and np.isfinite(pairs[:-1]).all()  # the run stopped at the NaN
+    np.testing.assert_allclose(pairs[:, 0], pairs[:, 1], rtol=0, atol=1e-12)
+    assert twins[0].c.status == -1 and twins[0].c.issue == twins[0].py.issue != ""
+    assert twins[0].py.issue in result.reason
+
+
 @pytest.mark.slow
 def test_the_c_controller_gives_the_python_torques_through_the_five_bars_crossing(monkeypatch, lib):
     from decoupled_rrr.planning import plan_motion
