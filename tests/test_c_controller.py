@@ -270,6 +270,20 @@ def test_a_lost_sample_is_bridged_by_prediction_and_too_many_are_reported(lib, e
     assert lib.crossing_step(ctypes.byref(s), cc._D3(*table[k, 10:13]), table[k, 3], 1, tau) == 0  # resumes
 
 
+LIBM = {"atan2", "cos", "sin", "sincos", "sqrt", "exp", "frexp", "ldexp", "nearbyint", "fabs", "pow", "hypot"}
+LOAD_ONLY = {"fopen", "fgets", "fclose", "strtod", "sscanf", "__isoc99_sscanf", "strcmp", "strncmp", "strlen"}
+"""What controller.o may call: libm, and the stdio and string functions of crossing_load (not the step)."""
+
+
+def test_the_library_calls_libm_and_crossing_loads_stdio_and_nothing_else(built):
+    if shutil.which("nm") is None:
+        pytest.skip("no nm on this machine: the library's imports cannot be listed")
+    nm = subprocess.run(["nm", "-u", str(built / "controller.o")], capture_output=True, text=True, check=True)
+    used = {line.split()[-1].split("@")[0] for line in nm.stdout.splitlines() if line.strip()}
+    assert {"sin", "cos"} & used  # not vacuous: the model's calls are listed
+    assert used <= LIBM | LOAD_ONLY | {"memset", "memcpy"}, sorted(used - LIBM - LOAD_ONLY)
+
+
 def test_bench_prints_its_figures_on_its_last_line(built, exported):
     path, _ = exported
     run = subprocess.run(

@@ -8,6 +8,10 @@ conditions' time step, the torque held over the period), with no Python callback
         tau_k = controller(k, q_m, phi_m)              # computed at t_k ...
         apply tau_(k-d), saturated and rippled, over [t_k, t_k + T)   # ... applied d periods later
 
+The controller is the C library of ``controller/`` that a real robot runs
+(:func:`~.c_controller.make_controller`, through ctypes), or with ``code="python"`` the reference
+:class:`~.control.Controller`, which gives the same torques (``tests/test_c_controller.py``).
+
 The simulated robot is :func:`~.conditions.perturbed_design` of the nominal one, with viscous and
 Coulomb friction on the actuated joints (MuJoCo's ``dof_damping`` and ``dof_frictionloss``); the
 controller keeps the nominal design.
