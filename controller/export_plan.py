@@ -5,9 +5,9 @@
 
 DIR is a plan folder (``decoupled-rrr plan``); the controller is the computed-torque controller with
 its default gains and the conditions the defaults of :class:`Conditions` unless a robustness study's
-spec gives them (its ``[conditions]`` table and the controller named NAME). Equivalent to
-``decoupled-rrr export-controller`` where the command line has it; the work is
-:func:`decoupled_rrr.simulation.c_controller.export_plan`.
+spec gives them (its ``[conditions]`` table and the controller named NAME). The same as
+``decoupled-rrr export-controller`` (which this script adds ``--case2`` to, for ``make -C controller
+run-bench``); the work is :func:`decoupled_rrr.simulation.c_controller.export_plan`.
 """
 
 from __future__ import annotations

@@ -231,6 +231,37 @@ def test_the_plan_file_read_by_the_library_gives_the_same_torques(lib, exported,
         assert list(out) == direct.torque(k, q, phi).tolist(), k
 
 
+def _cli(*args) -> tuple[int, str, str]:
+    import contextlib
+    import io
+
+    from decoupled_rrr.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main([str(a) for a in args])
+        except SystemExit as exc:
+            code = exc.code
+    return code, out.getvalue(), err.getvalue()
+
+
+def test_export_controller_writes_the_plan_file_and_names_a_wrong_controller(tmp_path, case2, exported):
+    from decoupled_rrr.formats.plans import write_plan
+
+    write_plan(case2, tmp_path / "case2")
+    code, _, err = _cli("export-controller", "--plan", tmp_path / "case2", "--output", tmp_path / "c.plan")
+    assert code == 0, err
+    assert (tmp_path / "c.plan").read_text() == exported[0].read_text()  # the library function's file
+    spec = ROOT / "examples" / "robustness.toml"
+    code, _, err = _cli(
+        "export-controller", "--plan", tmp_path / "case2", "--spec", spec, "--controller", "nope",
+        "--output", tmp_path / "d.plan",
+    )  # fmt: skip
+    assert code == 2 and "--controller 'nope'" in err and len(err.splitlines()) == 1, err
+    assert not (tmp_path / "d.plan").exists()
+
+
 def test_a_bad_file_is_refused_at_its_line_and_bad_gains_at_init(lib, exported, tmp_path, case2_plan):
     path, rows = exported
     lines = path.read_text().splitlines()

@@ -48,6 +48,10 @@ COMMANDS = {  # name: (module, one-line help); modules are imported only for the
         "decoupled_rrr.cli.export",
         "write a plan folder as a ROS 2 JointTrajectory (YAML) for a ros2_control trajectory controller",
     ),
+    "export-controller": (
+        "decoupled_rrr.cli.export",
+        "write a plan folder as the plan file of the C crossing controller (controller/), for a robot",
+    ),
     "reproduce": (
         "decoupled_rrr.cli.reproduce",
         "run the paper's example end to end: figures, animation, summary.json, report.html",

@@ -1,6 +1,7 @@
-"""``decoupled-rrr export-urdf`` and ``decoupled-rrr export-trajectory``: a robot as URDF with its
-loop closures' sidecar (:mod:`decoupled_rrr.formats.urdf`), and a plan as a ROS 2
-``JointTrajectory`` (:mod:`decoupled_rrr.formats.ros2`)."""
+"""``decoupled-rrr export-urdf``, ``export-trajectory`` and ``export-controller``: a robot as URDF with
+its loop closures' sidecar (:mod:`decoupled_rrr.formats.urdf`), a plan as a ROS 2 ``JointTrajectory``
+(:mod:`decoupled_rrr.formats.ros2`), and a plan as the C crossing controller's plan file
+(:func:`decoupled_rrr.simulation.c_controller.export_plan`)."""
 
 from __future__ import annotations
 
@@ -11,11 +12,12 @@ from .common import (
     command_parser,
     design_from,
     output_path,
+    read_plan_folder,
     robot_from,
     write_output,
 )
 
-__all__ = ["add_parser", "run_export_urdf", "run_export_trajectory", "FORMATS"]
+__all__ = ["add_parser", "run_export_urdf", "run_export_trajectory", "run_export_controller", "FORMATS"]
 
 FORMATS = ("ros2",)
 """The trajectory formats of ``export-trajectory --format``."""
@@ -67,6 +69,30 @@ def add_parser(subparsers) -> None:
     p.add_argument("--output", "-o", metavar="FILE", required=True, help=f"YAML file to write; {STDOUT_HELP}")
     p.set_defaults(func=run_export_trajectory)
 
+    p = command_parser(
+        subparsers,
+        "export-controller",
+        description="Write a plan folder of the paper's robot as the plan file of the C crossing controller "
+        "(controller/controller.h, crossing_load): the design's constants, the controller's kind and gains, "
+        "the rate and delay, and the reference at every control instant of the plan and its hold (t_a, x, "
+        "xd, xdd, q, qd, tau; SI: s, m, rad, N m), the table the simulator's controller reads. The "
+        "controller "
+        "is computed torque with its default gains under the default conditions (1 kHz, one period of "
+        "delay, the platform sensor), or a robustness study's (--spec, --controller). docs/control.md, "
+        "The C library.",
+        examples="decoupled-rrr export-controller --plan case2 --output case2.plan\n"
+        "decoupled-rrr export-controller --plan case2 --spec examples/robustness.toml --controller "
+        "computed_torque --output case2.plan",
+    )
+    p.add_argument("--plan", metavar="DIR", required=True, help="a plan folder (decoupled-rrr plan)")
+    p.add_argument("--design", metavar="FILE", help="design TOML of the plan (default: the folder's)")
+    p.add_argument("--spec", metavar="FILE", help="a robustness study's TOML: its conditions and controllers")
+    p.add_argument(
+        "--controller", metavar="NAME", default="computed_torque", help="the --spec controller to write"
+    )
+    p.add_argument("--output", "-o", metavar="FILE", required=True, help=f"plan file to write; {OUTPUT_HELP}")
+    p.set_defaults(func=run_export_controller)
+
 
 def run_export_urdf(args) -> int:
     """``decoupled-rrr export-urdf``."""
@@ -93,4 +119,30 @@ def run_export_trajectory(args) -> int:
     design = load_design(args.design) if args.design else None
     traj = read_plan_trajectory(args.plan, design=design)
     write_output(out, lambda path: write_trajectory_yaml(traj, path))
+    return 0
+
+
+def run_export_controller(args) -> int:
+    """``decoupled-rrr export-controller``."""
+    from ..errors import InputError
+    from ..simulation.c_controller import export_plan
+    from ..simulation.conditions import Conditions, ControllerKind, ControllerSpec
+
+    out = output_path(args.output, folder=False)
+    plan = read_plan_folder(args, args.plan)
+    spec, conditions = ControllerSpec(kind=ControllerKind.COMPUTED_TORQUE), Conditions()
+    if args.spec:
+        from ..robustness.spec import load_spec
+
+        study = load_spec(args.spec)
+        named = {c.name: c for c in study.controllers}
+        if args.controller not in named:
+            raise InputError(
+                f"--controller {args.controller!r}: {args.spec} has no such controller ({sorted(named)})"
+            )
+        spec, conditions = named[args.controller], study.conditions
+    elif args.controller != "computed_torque":
+        raise InputError("--controller names a controller of --spec: give --spec FILE")
+    rows = export_plan(out, plan.design, plan.trajectory, plan.dynamics.tau, spec, conditions)
+    print(f"wrote {out}: {rows} rows, the {spec.name} controller at {conditions.rate_hz:g} Hz")
     return 0
