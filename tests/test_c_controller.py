@@ -7,7 +7,7 @@ sources with its own Makefile, then checked against the Python controller it mus
 * over whole closed-loop MuJoCo runs (the paper's Case 2, with and without the platform sensor; the
   five-bar crossing plan) the C and the Python controller, fed the same measurements at every
   instant, give the same torques to 1e-12 N m;
-* a small robustness study gives the same table with either controller;
+* the robustness study's task gives the same columns with either controller;
 * the plan file round-trips (the exporter's text read by the library gives the same torques), the
   library refuses bad parameters and files, bridges a lost sample by prediction and reports too
   many, and ``bench`` prints its figures.
@@ -159,29 +159,23 @@ def test_the_c_controller_gives_the_python_torques_through_the_five_bars_crossin
     np.testing.assert_allclose(pairs[:, 0], pairs[:, 1], rtol=0, atol=1e-12)
 
 
-@pytest.mark.slow
-def test_a_small_study_gives_the_same_runs_with_either_controller(monkeypatch, tmp_path, case2):
-    from decoupled_rrr import robustness as rb
-    from decoupled_rrr.formats.plans import write_plan
+def test_a_study_task_gives_the_same_columns_with_either_controller(monkeypatch, case2):
+    """The study's task (robustness.task.run_part: what each Dask task of run_robustness runs and
+    stores) with the Python and with the C controller: every column equal, the phi error's whole
+    time series included. (A whole study compared both ways, its runs.parquet, is equal too; it costs
+    20 s, so it is not repeated here.)"""
+    from decoupled_rrr.robustness.task import PART_COLUMNS, run_part
 
     if cc.library() is None:
         pytest.skip("the C controller could not be built in controller/ (see the warning)")
-    folder = tmp_path / "case2"
-    write_plan(case2, folder)
-    spec = rb.RobustnessSpec(seed=5, seeds=1, conditions=Conditions(hold=0.05), controllers=(CT,))
-    tables = {}
+    args = (PAPER_DESIGN, case2.trajectory, case2.dynamics.tau, CT, Conditions(hold=0.05), [0], [12345])
+    parts = {}
     for code in ("python", "c"):
         monkeypatch.setenv("DECOUPLED_RRR_CONTROLLER", code)
-        rb.run_robustness(spec, [folder], tmp_path / code, scheduler="synchronous", chunk=1)
-        tables[code] = _runs(tmp_path / code)
-    assert len(tables["c"]) == 1
-    assert tables["c"].equals(tables["python"])
-
-
-def _runs(out: Path):
-    import pandas as pd
-
-    return pd.read_parquet(out / "runs.parquet").sort_values("seed").reset_index(drop=True)
+        parts[code] = run_part(*args)
+    assert parts["c"]["success"] == [True] and parts["c"]["crossings_made"] == [2]  # not vacuous
+    for column in PART_COLUMNS:
+        np.testing.assert_array_equal(parts["c"][column][0], parts["python"][column][0], err_msg=column)
 
 
 def test_the_default_controller_is_the_c_library_and_python_stays_selectable(case2_plan):
