@@ -12,8 +12,8 @@
  * torque returned at t_k is meant to act over [t_k + d T, t_k + (d + 1) T): d periods of delay (the
  * computation and the bus), then a zero-order hold. The controller aims at the middle of that
  * interval, t_a = t_k + lead with lead = (d + 1/2) T, so the plan table holds the reference at
- * t_a,k; crossing_export (decoupled-rrr export-controller) writes it so. Past the table's last row the
- * controller holds that row (the plan's final pose at rest).
+ * t_a,k; decoupled-rrr export-controller (simulation.c_controller.export_plan) writes it so. Past the
+ * table's last row the controller holds that row (the plan's final pose at rest).
  *
  * Units: SI, angles in rad. Measurements are the three actuated joint angles q11, q12, q13 (rad,
  * continuous: multi-turn, not wrapped to (-pi, pi]; crossing_angle_from_counts converts encoder
@@ -134,8 +134,8 @@ void crossing_model(const double constants[CROSSING_N_CONSTANTS], const double i
  * its own copy of the structures against them. */
 size_t crossing_sizeof(int which);
 
-/* Read a plan file (crossing_export's text format, docs/control.md) into params and the caller's
- * table buffer (capacity rows). On success *rows is the number of rows; on a format error *error_line
+/* Read a plan file (the text format of decoupled-rrr export-controller, docs/control.md) into params
+ * and the caller's table buffer (capacity rows). On success *rows is the number of rows; on a format error *error_line
  * is the file's line number at fault (0 if unknown). Not for the real-time loop (stdio). */
 int crossing_load(const char *path, crossing_params *params, double *table, size_t capacity, size_t *rows,
                   int *error_line);
