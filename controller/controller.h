@@ -135,8 +135,9 @@ void crossing_model(const double constants[CROSSING_N_CONSTANTS], const double i
 size_t crossing_sizeof(int which);
 
 /* Read a plan file (the text format of decoupled-rrr export-controller, docs/control.md) into params
- * and the caller's table buffer (capacity rows). On success *rows is the number of rows; on a format error *error_line
- * is the file's line number at fault (0 if unknown). Not for the real-time loop (stdio). */
+ * and the caller's table buffer (capacity rows). On success *rows is the number of rows; on a format
+ * error *error_line is the file's line number at fault (0 if unknown). Not for the real-time loop
+ * (stdio). */
 int crossing_load(const char *path, crossing_params *params, double *table, size_t capacity, size_t *rows,
                   int *error_line);
 
