@@ -295,6 +295,15 @@ def test_a_lost_sample_is_bridged_by_prediction_and_too_many_are_reported(lib, e
     assert lib.crossing_step(ctypes.byref(s), cc._D3(*table[k, 10:13]), table[k, 3], 1, tau) == 0  # resumes
 
 
+def test_an_encoder_count_reads_the_angle_the_simulators_quantiser_gives(lib, rng):
+    f = lib.crossing_angle_from_counts
+    f.restype, f.argtypes = ctypes.c_double, [ctypes.c_int64, ctypes.c_int, ctypes.c_double]
+    for bits in (12, 16, 20):
+        r = Conditions(encoder_bits=bits).resolution
+        for v in rng.uniform(-20.0, 20.0, 200):
+            assert f(round(v / r), bits, 0.0) == cl._quantise(v, r)
+
+
 LIBM = {"atan2", "cos", "sin", "sincos", "sqrt", "exp", "frexp", "ldexp", "nearbyint", "fabs", "pow", "hypot"}
 LOAD_ONLY = {"fopen", "fgets", "fclose", "strtod", "sscanf", "__isoc99_sscanf", "strcmp", "strncmp", "strlen"}
 """What controller.o may call: libm, and the stdio and string functions of crossing_load (not the step)."""
