@@ -10,7 +10,7 @@ A spec file (``examples/robustness.toml``)::
     sensors = ["actuators", "platform"]
 
     [[controllers]]             # one table per controller; default: the three kinds, default gains
-    kind = "joint_pd"           # "feedforward" | "joint_pd" | "computed_torque"
+    kind = "joint_pd"           # "feedforward" | "joint_pd" | "computed_torque" | "lqr"
     name = "pd"                 # optional label (default: the kind)
     kp = 200.0                  # gains: the fields of simulation.conditions.ControllerSpec
 
@@ -40,6 +40,7 @@ __all__ = [
     "DEFAULT_SEEDS",
     "MAX_SEEDS",
     "default_controllers",
+    "DEFAULT_KINDS",
     "parse_spec",
     "load_spec",
     "GAINS",
@@ -59,7 +60,8 @@ GAINS = tuple(f.name for f in fields(ControllerSpec) if f.name not in ("kind", "
 CONTROLLER_GAINS = {
     ControllerKind.FEEDFORWARD: (),
     ControllerKind.JOINT_PD: ("kp", "kd", "velocity_cutoff_hz"),
-    ControllerKind.COMPUTED_TORQUE: GAINS,
+    ControllerKind.COMPUTED_TORQUE: tuple(g for g in GAINS if not g.startswith("lqr_")),
+    ControllerKind.LQR: ("lqr_q", "lqr_r", "velocity_cutoff_hz"),
 }
 """The :class:`ControllerSpec` fields each controller kind uses (a spec may set only those)."""
 
@@ -68,9 +70,13 @@ class SpecError(InputError):
     """A robustness spec is unreadable or has a missing, unknown or bad key (names key and file)."""
 
 
+DEFAULT_KINDS = (ControllerKind.FEEDFORWARD, ControllerKind.JOINT_PD, ControllerKind.COMPUTED_TORQUE)
+"""The controllers of a spec without ``[[controllers]]`` (``kind = "lqr"`` runs on request)."""
+
+
 def default_controllers() -> tuple[ControllerSpec, ...]:
-    """The three controllers with their default gains, in :class:`ControllerKind` order."""
-    return tuple(ControllerSpec(kind=k) for k in ControllerKind)
+    """The three controllers of :data:`DEFAULT_KINDS` with their default gains, in that order."""
+    return tuple(ControllerSpec(kind=k) for k in DEFAULT_KINDS)
 
 
 @dataclass(frozen=True)

@@ -25,6 +25,8 @@ __all__ = [
     "Conditions",
     "ControllerKind",
     "ControllerSpec",
+    "LQR_Q",
+    "LQR_R",
     "perturbed_design",
     "STRESS",
     "MAX_PERIODS",
@@ -164,6 +166,16 @@ class ControllerKind(str, enum.Enum):
     FEEDFORWARD = "feedforward"
     JOINT_PD = "joint_pd"
     COMPUTED_TORQUE = "computed_torque"
+    LQR = "lqr"
+
+
+LQR_Q = (1e6, 1e6, 1e4, 1e2, 1e2, 1.0)
+"""Default ``lqr_q``: the diagonal of Q on the errors of (x, y, phi, xd, yd, phid), per s and per
+(m^2, m^2, rad^2, (m/s)^2, (m/s)^2, (rad/s)^2): Bryson's rule for 1 mm, 1 mm, 0.01 rad, 0.1 m/s,
+0.1 m/s, 1 rad/s against ``lqr_r``'s 1 N m (tuned on Case 2 and the optimised plan, docs/control.md)."""
+
+LQR_R = (1.0, 1.0, 1.0)
+"""Default ``lqr_r``: the diagonal of R on the torque corrections (per s and per (N m)^2)."""
 
 
 @dataclass(frozen=True)
@@ -190,6 +202,10 @@ class ControllerSpec:
         ``computed_torque`` without the platform sensor: |sin| of leg 3's transmission angle above
         which phi from leg 3's direct geometry is trusted in full, and below which the controller is
         JOINT_PD; linear blend between.
+    lqr_q, lqr_r : tuple of tuple of float
+        ``lqr``: the weights Q (6 x 6, on the error of [x, y, phi, xd, yd, phid]) and R (3 x 3, on the
+        torque correction) of the time-varying LQR along the plan (:mod:`.lqr`), symmetric positive
+        definite; given as their diagonal (6 and 3 numbers) or as full matrices (lists of rows).
     velocity_cutoff_hz : float
         Cut-off of the first-order filter on the velocities differenced from encoder counts (Hz).
     """
@@ -215,6 +231,11 @@ class ControllerSpec:
     observe_zero: float = field(
         default=0.1, metadata={"unit": "1", "meaning": "transmission sine below which it is not"}
     )
+    lqr_q: tuple = field(
+        default=LQR_Q,
+        metadata={"unit": "SI per s (docs/control.md)", "meaning": "LQR state weight Q (6 x 6)"},
+    )
+    lqr_r: tuple = field(default=LQR_R, metadata={"unit": "1/(N^2 m^2 s)", "meaning": "LQR torque weight R"})
     velocity_cutoff_hz: float = field(
         default=200.0, metadata={"unit": "Hz", "meaning": "velocity filter cut-off"}
     )
@@ -324,11 +345,47 @@ def check_controller(
     for gain in ("kp", "kd", "wn", "zeta", "sine_zero", "observe_zero"):
         out[gain] = num(gain, minimum=0)
     out["velocity_cutoff_hz"] = num("velocity_cutoff_hz", above=0)
+    out["lqr_q"] = _weight(values["lqr_q"], 6, "[x, y, phi, xd, yd, phid]", where + key("lqr_q"), error)
+    out["lqr_r"] = _weight(values["lqr_r"], 3, "the three torques", where + key("lqr_r"), error)
     for full, zero in (("sine_full", "sine_zero"), ("observe_full", "observe_zero")):
         out[full] = checks.number(where + key(full), values[full], maximum=1, error=error)
         if not out[full] > out[zero]:
             raise error(f"{where}{key(full)} must be > {zero} ({out[zero]:g}), got {out[full]:g}")
     return out
+
+
+def _weight(v, n: int, what: str, name: str, error) -> tuple:
+    """An LQR weight: ``n`` numbers (its diagonal) or an ``n`` x ``n`` list of rows, symmetric positive
+    definite; returned as a tuple of ``n`` rows."""
+    shape = f"{n} numbers (the diagonal of the weight on {what}) or a {n} x {n} matrix (a list of rows)"
+    if isinstance(v, (str, bytes, dict)) or not hasattr(v, "__len__"):
+        raise error(f"{name} must be {shape}, got {v!r}")
+    rows = list(v)
+    try:
+        if all(isinstance(r, (list, tuple, np.ndarray)) for r in rows) and rows:
+            m = np.array([[float(c) for c in r] for r in rows]) if all(len(r) == n for r in rows) else None
+            if m is None or m.shape != (n, n):
+                raise error(
+                    f"{name} must be {shape}, got {len(rows)} rows of {[len(r) for r in rows]} numbers"
+                )
+        else:
+            if any(isinstance(r, (bool, str)) for r in rows):
+                raise TypeError
+            if len(rows) != n:
+                raise error(f"{name} must be {shape}, got {len(rows)} numbers")
+            m = np.diag([float(c) for c in rows])
+    except (TypeError, ValueError):
+        raise error(f"{name} must be {shape}, got {v!r}") from None
+    if not np.all(np.isfinite(m)):
+        raise error(f"{name} must be finite, got {v!r}")
+    if not np.allclose(m, m.T, rtol=1e-12, atol=0.0):
+        raise error(f"{name} must be symmetric, got {m.tolist()!r}")
+    low = float(np.linalg.eigvalsh(m).min())
+    if not low > 0.0:
+        raise error(
+            f"{name} must be positive definite (the weight on {what}): its smallest eigenvalue is {low:g}"
+        )
+    return tuple(tuple(float(c) for c in r) for r in m)
 
 
 STRESS = Conditions(mass_error=0.2, inertia_error=0.2, length_error=1e-3, viscous=0.02, coulomb=0.05)

@@ -1,5 +1,6 @@
-"""Digital controllers of the robot: feedforward, feedforward + joint PD, and a computed-torque
-controller that enforces the crossing condition on its commanded motion (``docs/control.md``).
+"""Digital controllers of the robot: feedforward, feedforward + joint PD, a computed-torque
+controller that enforces the crossing condition on its commanded motion, and a time-varying LQR
+along the plan (:mod:`.lqr`; ``docs/control.md``).
 
 Each controller sees only the nominal design, the plan and the quantised measurements of one
 control instant t_k: the actuated encoders q_m (3 angles) and, with the platform sensor, phi_m.
@@ -29,6 +30,7 @@ from ..geometry import assembly_modes
 from ..kernels import backends
 from ..kinematics import joint_motion
 from ..trajectory import Trajectory
+from . import lqr
 from .conditions import Conditions, ControllerKind, ControllerSpec, Sensor
 from .reference import Hermite
 
@@ -130,6 +132,9 @@ class Controller:
       mode). Without the platform sensor, phi
       comes from leg 3's direct geometry, which cannot tell the two assembly modes apart near the
       singularity: there (s below ``observe_full``) the law blends into JOINT_PD.
+    * LQR: tau = tau_plan(t_a) - K(t_a) [x_pred - x_ref, xd_est - xd_ref](t_a), K the time-varying
+      LQR gain (3 x 6) of the plan in platform coordinates (:func:`.lqr.plan_gains`, computed once
+      per plan and cached), the pose estimated as for COMPUTED_TORQUE (no blend).
     """
 
     def __init__(self, spec: ControllerSpec, design: Design, reference: Reference, conditions: Conditions):
@@ -146,6 +151,8 @@ class Controller:
         self.q_filter = _Filter(T, fc, r.q[0], np.zeros(3))
         self.x_filter = _Filter(T, fc, r.x[0], np.zeros(3))
         self.phi_prev = float(r.x[0, 2])
+        if self.kind is ControllerKind.LQR:  # the gains of the plan, once (cached across runs)
+            self.gains = lqr.plan_gains(design, r, spec.lqr_q, spec.lqr_r, T).K
         self.issue = ""  # why the last torque is not finite, where the law can tell (else '')
 
     # --- estimation ---------------------------------------------------------------------------
@@ -191,7 +198,19 @@ class Controller:
         if self.kind is ControllerKind.JOINT_PD:
             q_pred = np.asarray(q_m) + qd * L
             return r.tau[kk] + sp.kp * (r.q[kk] - q_pred) + sp.kd * (r.qd[kk] - qd)
+        if self.kind is ControllerKind.LQR:
+            return self._lqr(kk, q_m, phi_m)
         return self._computed_torque(kk, q_m, phi_m)
+
+    def _lqr(self, kk: int, q_m, phi_m) -> np.ndarray:
+        r, L = self.ref, self.lead
+        C_ref = r.x[kk, :2] - r.xd[kk, :2] * L if r.fivebar_crossing else None
+        x, y, phi, _ = self.pose(q_m, float(r.x[kk, 2]), phi_m, C_ref)
+        xd = self.x_filter((x, y, phi))
+        z = np.empty(6)
+        z[:3] = np.array([x, y, phi]) + xd * L - r.x[kk]
+        z[3:] = xd - r.xd[kk]
+        return r.tau[kk] - self.gains[kk] @ z
 
     def _computed_torque(self, kk: int, q_m, phi_m) -> np.ndarray:
         r, sp, L = self.ref, self.spec, self.lead

@@ -1,0 +1,247 @@
+"""A time-varying linear-quadratic regulator along a plan, in the platform coordinates x = (x, y, phi).
+
+Why these coordinates. With t = xd the platform twist and q the actuated joints, A t + B qd = 0
+gives qd = -B^-1 A t: away from a Type 1 singularity (B regular) the pose x and its twist are a
+valid state of the whole robot, through the Type 2 singularities (det A = 0) too. The dynamics in
+these coordinates are the virtual-work balance of Eqs. 3-4 with lam eliminated, which needs no
+inverse of A:
+
+    E(x, xd, xdd) = w_p - A^T B^-1 w_b = -A^T B^-1 tau,     E = M(x) xdd + c(x, xd)      (*)
+
+(tau = w_b - B^T lam and A^T lam = w_p give (*); B is diagonal). M is the robot's mass matrix in
+x (symmetric, positive definite everywhere) and c its velocity terms, both regular through the
+singularity. What the singularity does is in the input matrix G = -A^T B^-1: at det A = 0 its range
+misses t_s (ker A^T... the direction the actuators cannot push), so the linearised system is not
+controllable at that instant, but it is along the plan, and a finite-horizon LQR handles that by
+itself: the Riccati recursion knows that phi can only be corrected before and after the crossing.
+
+This is the second of the two routes of issue 25: Bordalba, Porta and Ros (singularity-robust LQR for
+parallel robots) linearise the constrained dynamics in all coordinates q with Phi(q) = 0, a
+tangent-space parametrisation valid for any parallel robot; on the paper's robot the platform
+coordinates already stay valid through both of its Type 2 singularities (leg 3's and the five-bar's,
+where only A is singular), so the pose is the smallest regular state, and three fewer states.
+
+The design, once per plan (cached):
+
+1. forward dynamics xdd = M^-1 (G tau - c) from (*), with c = E(x, xd, 0) and the columns of M
+   from E(x, xd, e_j) - c (E is affine in xdd): four batched kernel calls (``dynamics.kernel``);
+2. the linearisation z' = A_c z + B_c u about the plan (z = [x, xd] - reference, u = tau - tau_plan):
+   A_c by central finite differences of the forward dynamics in x and xd, B_c = [0; M^-1 G]
+   exactly (xdd is affine in tau);
+3. the sampled system with zero-order hold over the control period T: [Phi Gam] from the exponential
+   of [[A_c, B_c], [0, 0]] T (van Loan);
+4. the discrete Riccati recursion backward from the plan's end (its terminal cost the stationary
+   LQR of the final rest pose, :func:`scipy.linalg.solve_discrete_are`):
+
+       S_k = R T + Gam_k^T P_(k+1) Gam_k,     K_k = S_k^-1 Gam_k^T P_(k+1) Phi_k,
+       P_k = Q T + Phi_k^T P_(k+1) (Phi_k - Gam_k K_k).
+
+Each control step then is a table lookup and a 3 x 6 matrix-vector product:
+tau = tau_plan(t_a) - K(t_a) ([x_pred, xd_est] - [x_ref, xd_ref](t_a)).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import time as _time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from ..design import Design
+from ..dynamics.kernel import evaluate, prepared
+
+__all__ = [
+    "LqrGains",
+    "generalised_force",
+    "forward_dynamics",
+    "linearise",
+    "sampled_system",
+    "riccati_gains",
+    "plan_gains",
+    "STEP_X",
+    "STEP_XD",
+]
+
+STEP_X = 1e-6
+"""Central-difference step on the pose (m, rad) for A_c."""
+
+STEP_XD = 1e-5
+"""Central-difference step on the twist (m/s, rad/s) for A_c."""
+
+
+def _columns(x):
+    return np.ascontiguousarray(np.atleast_2d(np.asarray(x, dtype=float)))
+
+
+def generalised_force(design: Design, x, xd, xdd):
+    """E = w_p - A^T B^-1 w_b (Eq. * of the module docstring) and the input matrix G = -A^T B^-1.
+
+    Parameters
+    ----------
+    x, xd, xdd : array_like, shape (N, 3)
+        Pose (m, rad), twist and its rate.
+
+    Returns
+    -------
+    E : ndarray, shape (N, 3)
+        N, N, N m: the generalised force in x that the motion needs (M xdd + c).
+    G : ndarray, shape (N, 3, 3)
+        1/m, 1/m, 1 (per N m of tau): E = G tau on the robot's motion.
+    """
+    X, Xd, Xdd = _columns(x), _columns(xd), _columns(xdd)
+    out = evaluate(prepared(design)[1], X, Xd, Xdd)
+    n = len(X)
+    A = np.zeros((n, 3, 3))
+    A[:, :, 0], A[:, :, 1], A[:, 2, 2] = out.ux, out.uy, out.a33
+    G = -np.swapaxes(A, 1, 2) / out.b[:, None, :]  # -A^T B^-1, B = diag(b)
+    E = out.wp - np.einsum("nij,nj->ni", -G, out.wb)
+    return E, G
+
+
+def _mass_and_bias(design: Design, X, Xd):
+    n = len(X)
+    zero = np.zeros((n, 3))
+    c, G = generalised_force(design, X, Xd, zero)
+    M = np.empty((n, 3, 3))
+    for j in range(3):
+        e = zero.copy()
+        e[:, j] = 1.0
+        M[:, :, j] = generalised_force(design, X, Xd, e)[0] - c
+    return M, c, G
+
+
+def forward_dynamics(design: Design, x, xd, tau) -> np.ndarray:
+    """The platform acceleration xdd (N, 3) under actuator torques ``tau`` (N, 3), N m, at (x, xd):
+    M xdd + c = G tau (Eq. * of the module docstring), regular through the Type 2 singularities."""
+    X, Xd, U = _columns(x), _columns(xd), _columns(tau)
+    M, c, G = _mass_and_bias(design, X, Xd)
+    return np.linalg.solve(M, (np.einsum("nij,nj->ni", G, U) - c)[..., None])[..., 0]
+
+
+def linearise(design: Design, x, xd, tau) -> tuple[np.ndarray, np.ndarray]:
+    """The continuous linearisation z' = A_c z + B_c u of the robot about (x, xd, tau), z = [x, xd].
+
+    Parameters
+    ----------
+    x, xd, tau : array_like, shape (N, 3)
+
+    Returns
+    -------
+    A_c : ndarray, shape (N, 6, 6)
+        [[0, I], [d xdd / d x, d xdd / d xd]], central differences (steps :data:`STEP_X`,
+        :data:`STEP_XD`).
+    B_c : ndarray, shape (N, 6, 3)
+        [[0], [M^-1 G]] (exact: xdd is affine in tau).
+    """
+    X, Xd, U = _columns(x), _columns(xd), _columns(tau)
+    n = len(X)
+    Ac = np.zeros((n, 6, 6))
+    Ac[:, :3, 3:] = np.eye(3)
+    for j in range(3):
+        for block, h in ((0, STEP_X), (1, STEP_XD)):
+            d = np.zeros((n, 3))
+            d[:, j] = h
+            if block == 0:
+                up, down = forward_dynamics(design, X + d, Xd, U), forward_dynamics(design, X - d, Xd, U)
+            else:
+                up, down = forward_dynamics(design, X, Xd + d, U), forward_dynamics(design, X, Xd - d, U)
+            Ac[:, 3:, 3 * block + j] = (up - down) / (2.0 * h)
+    M, _, G = _mass_and_bias(design, X, Xd)
+    Bc = np.zeros((n, 6, 3))
+    Bc[:, 3:, :] = np.linalg.solve(M, G)
+    return Ac, Bc
+
+
+def sampled_system(Ac, Bc, period: float) -> tuple[np.ndarray, np.ndarray]:
+    """Zero-order-hold discretisation over ``period`` (s): Phi (N, 6, 6), Gam (N, 6, 3), from the
+    exponential of [[A_c, B_c], [0, 0]] T (van Loan)."""
+    n, ns, nu = Bc.shape
+    big = np.zeros((n, ns + nu, ns + nu))
+    big[:, :ns, :ns], big[:, :ns, ns:] = Ac * period, Bc * period
+    e = scipy.linalg.expm(big)
+    return e[:, :ns, :ns], e[:, :ns, ns:]
+
+
+def riccati_gains(Phi, Gam, Q, R, period: float, P_end=None) -> tuple[np.ndarray, np.ndarray]:
+    """The finite-horizon discrete LQR of z_(k+1) = Phi_k z_k + Gam_k u_k, cost sum z^T Q T z + u^T R T u.
+
+    Parameters
+    ----------
+    Phi, Gam : ndarray, shape (K, 6, 6), (K, 6, 3)
+    Q, R : ndarray, shape (6, 6), (3, 3)
+        Weights per second of the state error and of the torque correction (symmetric positive
+        definite).
+    period : float
+        T (s).
+    P_end : ndarray, shape (6, 6), optional
+        The cost-to-go after the last sample (default: the stationary solution at the last sample,
+        Q T where that does not exist).
+
+    Returns
+    -------
+    K : ndarray, shape (K, 3, 6)
+        u_k = -K_k z_k.
+    P : ndarray, shape (K, 6, 6)
+        The cost-to-go matrix at each sample (P_k of the recursion in the module docstring).
+    """
+    Qd, Rd = np.asarray(Q) * period, np.asarray(R) * period
+    if P_end is None:
+        try:
+            P_end = scipy.linalg.solve_discrete_are(Phi[-1], Gam[-1], Qd, Rd)
+        except (np.linalg.LinAlgError, ValueError):
+            P_end = Qd
+    n = len(Phi)
+    K = np.empty((n, Gam.shape[2], Phi.shape[1]))
+    P_all = np.empty((n,) + Phi.shape[1:])
+    P = np.array(P_end, dtype=float)
+    for k in range(n - 1, -1, -1):
+        F, H = Phi[k], Gam[k]
+        PH = P @ H
+        K[k] = np.linalg.solve(Rd + H.T @ PH, PH.T @ F)
+        P = Qd + F.T @ P @ (F - H @ K[k])
+        P = 0.5 * (P + P.T)
+        P_all[k] = P
+    return K, P_all
+
+
+@dataclass(frozen=True)
+class LqrGains:
+    """The LQR of one plan: gains at the aim instants and what they cost to compute.
+
+    Attributes
+    ----------
+    K : ndarray, shape (K, 3, 6)
+        N m per (m, m, rad, m/s, m/s, rad/s) of the error [x, xd] - reference.
+    seconds : float
+        Wall time of the design (linearisation, discretisation, Riccati), s.
+    """
+
+    K: np.ndarray
+    seconds: float
+
+
+_CACHE: dict = {}
+_CACHE_SIZE = 8
+
+
+def plan_gains(design: Design, reference, Q, R, period: float) -> LqrGains:
+    """The gains along ``reference`` (a :class:`~.control.Reference` at the aim instants), cached per
+    design, reference, weights and period (the runs of a study share one plan)."""
+    h = hashlib.blake2b(digest_size=16)
+    for a in (reference.x, reference.xd, reference.tau, np.asarray(Q), np.asarray(R)):
+        h.update(np.ascontiguousarray(a, dtype=float).tobytes())
+    key = (design, h.hexdigest(), float(period))
+    hit = _CACHE.get(key)
+    if hit is not None:
+        return hit
+    tic = _time.perf_counter()
+    Ac, Bc = linearise(design, reference.x, reference.xd, reference.tau)
+    Phi, Gam = sampled_system(Ac, Bc, period)
+    K, _ = riccati_gains(Phi, Gam, Q, R, period)
+    gains = LqrGains(K=K, seconds=_time.perf_counter() - tic)
+    if len(_CACHE) >= _CACHE_SIZE:
+        _CACHE.pop(next(iter(_CACHE)))
+    _CACHE[key] = gains
+    return gains
