@@ -113,12 +113,13 @@ def test_bad_spec_names_key_and_file(tmp_path, text, key):
 def test_spec_defaults_and_examples():
     s = rb.parse_spec({"seed": 4})
     assert s.seeds == rb.DEFAULT_SEEDS == 300 and s.conditions == Conditions()
-    assert [c.kind for c in s.controllers] == list(ControllerKind)
+    three = [ControllerKind.FEEDFORWARD, ControllerKind.JOINT_PD, ControllerKind.COMPUTED_TORQUE]
+    assert [c.kind for c in s.controllers] == three  # the default kinds (lqr runs on request)
     full = rb.load_spec(ROOT / "examples" / "robustness.toml")
     assert full.conditions == Conditions() and full.controllers == rb.default_controllers()
     enc = rb.load_spec(ROOT / "examples" / "robustness_encoders.toml")
     assert enc.conditions == Conditions(sensors=(Sensor.ACTUATORS,)) and enc.seed == full.seed
-    assert [c.kind for c in enc.controllers] == list(ControllerKind)
+    assert [c.kind for c in enc.controllers] == three
     assert full.with_seeds(7).seeds == 7 and full.with_seeds(7).controllers == full.controllers
     named = rb.parse_spec(
         {
