@@ -233,7 +233,7 @@ class ControllerSpec:
     )
     lqr_q: tuple = field(
         default=LQR_Q,
-        metadata={"unit": "SI per s (docs/control.md)", "meaning": "LQR state weight Q (6 x 6)"},
+        metadata={"unit": "(m, rad, m/s, rad/s)^-2 s^-1", "meaning": "LQR state weight Q (6 x 6)"},
     )
     lqr_r: tuple = field(default=LQR_R, metadata={"unit": "1/(N^2 m^2 s)", "meaning": "LQR torque weight R"})
     velocity_cutoff_hz: float = field(
