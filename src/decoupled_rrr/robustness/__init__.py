@@ -34,8 +34,8 @@ from ..lazy import lazy_exports
 __getattr__, __dir__, __all__ = lazy_exports(
     __name__,
     {
-        ".spec": "SpecError RobustnessSpec DEFAULT_SEEDS CONTROLLER_GAINS default_controllers parse_spec "
-        "load_spec",
+        ".spec": "SpecError RobustnessSpec DEFAULT_SEEDS DEFAULT_KINDS CONTROLLER_GAINS default_controllers "
+        "parse_spec load_spec",
         ".plans": "StudyPlan load_plans",
         ".seeding": "plan_digest run_seed run_seeds",
         ".stats": "clopper_pearson_upper summarise envelope",

@@ -10,10 +10,11 @@ inverse of A:
 
 (tau = w_b - B^T lam and A^T lam = w_p give (*); B is diagonal). M is the robot's mass matrix in
 x (symmetric, positive definite everywhere) and c its velocity terms, both regular through the
-singularity. What the singularity does is in the input matrix G = -A^T B^-1: at det A = 0 its range
-misses t_s (ker A^T... the direction the actuators cannot push), so the linearised system is not
-controllable at that instant, but it is along the plan, and a finite-horizon LQR handles that by
-itself: the Riccati recursion knows that phi can only be corrected before and after the crossing.
+singularity. What the singularity does is in the input matrix G = -A^T B^-1: at det A = 0 its range,
+that of A^T, is orthogonal to t_s (ker A, the direction the actuators cannot push), so the linearised
+system is not controllable at that instant, but it is along the plan, and a finite-horizon LQR
+handles that by itself: the Riccati recursion knows that phi can only be corrected before and after
+the crossing.
 
 This is the second of the two routes of issue 25: Bordalba, Porta and Ros (singularity-robust LQR for
 parallel robots) linearise the constrained dynamics in all coordinates q with Phi(q) = 0, a
@@ -90,6 +91,15 @@ def generalised_force(design: Design, x, xd, xdd):
         N, N, N m: the generalised force in x that the motion needs (M xdd + c).
     G : ndarray, shape (N, 3, 3)
         1/m, 1/m, 1 (per N m of tau): E = G tau on the robot's motion.
+
+    Examples
+    --------
+    >>> from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE
+    >>> from decoupled_rrr.dynamics import inverse_dynamics
+    >>> tau = inverse_dynamics(PAPER_DESIGN, PAPER_START_POSE, [0, 0, 0], [0, 0, 1.0]).tau
+    >>> E, G = generalised_force(PAPER_DESIGN, PAPER_START_POSE, [0, 0, 0], [0, 0, 1.0])
+    >>> bool(np.allclose(E[0], G[0] @ tau))
+    True
     """
     X, Xd, Xdd = _columns(x), _columns(xd), _columns(xdd)
     out = evaluate(prepared(design)[1], X, Xd, Xdd)
@@ -115,7 +125,16 @@ def _mass_and_bias(design: Design, X, Xd):
 
 def forward_dynamics(design: Design, x, xd, tau) -> np.ndarray:
     """The platform acceleration xdd (N, 3) under actuator torques ``tau`` (N, 3), N m, at (x, xd):
-    M xdd + c = G tau (Eq. * of the module docstring), regular through the Type 2 singularities."""
+    M xdd + c = G tau (Eq. * of the module docstring), regular through the Type 2 singularities.
+
+    Examples
+    --------
+    >>> from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE
+    >>> from decoupled_rrr.dynamics import inverse_dynamics
+    >>> tau = inverse_dynamics(PAPER_DESIGN, PAPER_START_POSE, [0, 0, 0], [0.5, 0, 1.0]).tau
+    >>> forward_dynamics(PAPER_DESIGN, PAPER_START_POSE, [0, 0, 0], tau).round(9) + 0.0
+    array([[0.5, 0. , 1. ]])
+    """
     X, Xd, U = _columns(x), _columns(xd), _columns(tau)
     M, c, G = _mass_and_bias(design, X, Xd)
     return np.linalg.solve(M, (np.einsum("nij,nj->ni", G, U) - c)[..., None])[..., 0]
