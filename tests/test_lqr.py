@@ -53,6 +53,38 @@ def test_mass_matrix_stays_regular_on_the_singularity(case2):
     assert low[1] > 0.5 * low[0] > 0
 
 
+def test_damped_inverse_sees_the_pose_except_along_t_s(case2, monkeypatch):
+    """dx = C^+ dq, C = dq/dx (finite differences of the IGM): undamped, the exact inverse away from the
+    singularity; damped (the default), blind at it to a pose error along t_s = [0, 0, 1] (which moves
+    no encoder) and still seeing C's errors; everywhere it shrinks, never amplifies (eigenvalues of
+    C^+ C in (0, 1], in the coordinates (x, y, R phi))."""
+    from decoupled_rrr.geometry import inverse_geometry
+
+    tr = case2.trajectory
+    i = int(np.argmin(np.abs(case2.dynamics.sine)))
+    x = tr.x[[0, 200, i]]
+    h = 1e-7
+    C = np.stack(
+        [
+            (inverse_geometry(PAPER_DESIGN, x + h * e).q - inverse_geometry(PAPER_DESIGN, x - h * e).q)
+            / (2 * h)
+            for e in np.eye(3)
+        ],
+        axis=-1,
+    )
+    P = lqr.damped_inverse(PAPER_DESIGN, x)
+    assert np.abs(C[2] @ [0, 0, 1.0]).max() < 1e-6  # not vacuous: phi moves no encoder there
+    PC = P[2] @ C[2]
+    assert abs(PC[2, 2]) < 0.01 and np.abs(PC[:2, :2] - np.eye(2)).max() < 0.03
+    scale = np.array([1.0, 1.0, PAPER_DESIGN.R])
+    for k in range(3):
+        ev = np.linalg.eigvals((P[k] @ C[k]) * scale[:, None] / scale[None, :])
+        assert np.all((ev.real > -1e-9) & (ev.real <= 1 + 1e-9)) and np.abs(ev.imag).max() < 1e-9
+    monkeypatch.setattr(lqr, "DAMPING", 1e-7)
+    P = lqr.damped_inverse(PAPER_DESIGN, x[:2])
+    np.testing.assert_allclose(P @ C[:2], np.broadcast_to(np.eye(3), (2, 3, 3)), atol=1e-6)
+
+
 def test_linearisation_against_finite_differences(rng, case2):
     """The first-order remainder of f(z + h v) shrinks as h^2 (ratio 4 per halving): A_c, B_c are
     the derivatives, at random states and at the plan's samples through the singularity."""

@@ -134,7 +134,9 @@ class Controller:
       singularity: there (s below ``observe_full``) the law blends into JOINT_PD.
     * LQR: tau = tau_plan(t_a) - K(t_a) [x_pred - x_ref, xd_est - xd_ref](t_a), K the time-varying
       LQR gain (3 x 6) of the plan in platform coordinates (:func:`.lqr.plan_gains`, computed once
-      per plan and cached), the pose estimated as for COMPUTED_TORQUE (no blend).
+      per plan and cached), the pose estimated as for COMPUTED_TORQUE (no blend) with the platform
+      sensor; without it, the pose and twist errors are the actuated joints' errors through the damped
+      inverse of dq/dx (:func:`.lqr.damped_inverse`), blind to phi where it is unobservable.
     """
 
     def __init__(self, spec: ControllerSpec, design: Design, reference: Reference, conditions: Conditions):
@@ -153,6 +155,8 @@ class Controller:
         self.phi_prev = float(r.x[0, 2])
         if self.kind is ControllerKind.LQR:  # the gains of the plan, once (cached across runs)
             self.gains = lqr.plan_gains(design, r, spec.lqr_q, spec.lqr_r, T).K
+            if not self.has_phi:  # encoders only: x's error from q's, damped where phi is unobservable
+                self.joint_to_pose = lqr.damped_inverse(design, r.x)
         self.issue = ""  # why the last torque is not finite, where the law can tell (else '')
 
     # --- estimation ---------------------------------------------------------------------------
@@ -204,6 +208,13 @@ class Controller:
 
     def _lqr(self, kk: int, q_m, phi_m) -> np.ndarray:
         r, L = self.ref, self.lead
+        if not self.has_phi:
+            qd = self.q_filter.v
+            P = self.joint_to_pose[kk]
+            z = np.empty(6)
+            z[:3] = P @ (np.asarray(q_m) + qd * L - r.q[kk])
+            z[3:] = P @ (qd - r.qd[kk])
+            return r.tau[kk] - self.gains[kk] @ z
         C_ref = r.x[kk, :2] - r.xd[kk, :2] * L if r.fivebar_crossing else None
         x, y, phi, _ = self.pose(q_m, float(r.x[kk, 2]), phi_m, C_ref)
         xd = self.x_filter((x, y, phi))

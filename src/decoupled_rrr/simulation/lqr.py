@@ -244,6 +244,26 @@ def riccati_gains(Phi, Gam, Q, R, period: float, P_end=None) -> tuple[np.ndarray
     return K, P_all
 
 
+DAMPING = 0.05
+"""Relative damping of :func:`damped_inverse`: singular values below about this fraction of the
+largest (in coordinates (x, y, R phi)) are not inverted."""
+
+
+def damped_inverse(design: Design, x) -> np.ndarray:
+    """The damped pseudo-inverse (N, 3, 3) of C = dq/dx = -B^-1 A at the poses ``x`` (N, 3): the pose
+    error seen from an actuated-joint error, dx = C^+ dq, exact where C is well conditioned, and
+    blind along t_s (ker A) at a Type 2 singularity, where phi is unobservable from the encoders.
+    In the coordinates (x, y, R phi), C = U S V^T and C^+ = V S / (S^2 + (DAMPING S_max)^2) U^T."""
+    X = _columns(x)
+    _, G = generalised_force(design, X, np.zeros_like(X), np.zeros_like(X))
+    scale = np.array([1.0, 1.0, design.R])
+    C = np.swapaxes(G, 1, 2) / scale  # dq per (m, m, m of R phi)
+    U, S, Vt = np.linalg.svd(C)
+    lam = DAMPING * S[:, :1]
+    inv = S / (S * S + lam * lam)
+    return (np.swapaxes(Vt, 1, 2) * inv[:, None, :]) @ np.swapaxes(U, 1, 2) / scale[None, :, None]
+
+
 @dataclass(frozen=True)
 class LqrGains:
     """The LQR of one plan: gains at the aim instants and what they cost to compute.
