@@ -167,6 +167,21 @@ def test_lqr_on_the_ideal_robot_tracks_case2_through_its_crossings(case2):
     assert r.peak_tau < 1.1 * np.abs(case2.dynamics.tau).max()
 
 
+def test_lqr_on_the_encoders_alone_crosses_the_optimised_plan():
+    """Without the platform sensor (the damped inverse of dq/dx gives the pose error; 20/20 robots
+    measured, docs/control.md): one perturbed robot crosses both singularities as planned."""
+    from decoupled_rrr.planning import Method, plan_paper
+    from decoupled_rrr.simulation.conditions import Sensor
+
+    plan = plan_paper(method=Method.OPTIMAL)
+    c = Conditions(sensors=(Sensor.ACTUATORS,))
+    r = run_closed_loop(
+        PAPER_DESIGN, plan.trajectory, plan.dynamics.tau, ControllerSpec(kind="lqr"), c, seed=3
+    )
+    assert r.success and r.crossings_made == r.platform_flips == 2, r.reason
+    assert r.peak_phi_error > 0.02  # not vacuous: phi unmeasured (0.0044 at most with the sensor)
+
+
 def test_the_study_task_runs_the_lqr_on_perturbed_robots(case2):
     """A study's task (one plan, one controller, two seeds) and its summary, without Dask or plots."""
     spec = ControllerSpec(kind="lqr")
