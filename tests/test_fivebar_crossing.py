@@ -322,3 +322,97 @@ def test_a_circular_path_crosses_too(turns):
     assert np.hypot(*(five[0].pose[:2] - path.center)) == pytest.approx(path.radius, rel=1e-12)
     tau, _ = torque_near(plan, five[0].time)
     assert tau.max() <= 2 * plan.peak_tau.max()
+
+
+# --------------------------------------------------------------------------------------------
+# crossing on every perturbed robot (issue 25): C fitted to three circles
+# --------------------------------------------------------------------------------------------
+def _circles(design, q, phi):
+    """The three circles C lies on (centres (3, 2), radii (3,)) from the joints q (3,) and phi,
+    read with ``design``'s lengths: (A1, L2_1), (A2, L2_2), (A3 - R e(phi), L2_3)."""
+    O, L1, L2 = np.asarray(design.base)[:, :2], np.asarray(design.L1), np.asarray(design.L2)
+    A = O + L1[:, None] * np.stack([np.cos(q), np.sin(q)], -1)
+    centres = A.copy()
+    centres[2] -= design.R * np.array([np.cos(phi), np.sin(phi)])
+    return centres, L2
+
+
+def _near_curve_poses(plan):
+    """The example plan's poses within 0.2-25 mm before the five-bar's curve (the failures' window)."""
+    c = five_bar(plan)[0]
+    tr = plan.trajectory
+    dist = tr.x[:, 1] - c.pose[1]
+    return tr.x[(tr.time < c.time) & (dist > 2e-4) & (dist < 0.025)][::5]
+
+
+@pytest.fixture(scope="module")
+def example_plan():
+    """The plan of ``examples/fivebar_crossing.toml`` (planned once)."""
+    from decoupled_rrr.planning.spec import load_spec
+
+    return plan_motion(PAPER_DESIGN, load_spec(ROOT / "examples" / "fivebar_crossing.toml"))
+
+
+def test_three_circles_fit_c_where_the_five_bar_alone_is_centimetres_off(example_plan):
+    # The reproduction of the 56/60 (docs/control.md): on a robot 0.5 mm off, the nominal five-bar's
+    # direct geometry of the true encoders puts C 7-20 mm off in the 25 mm before the curve
+    # (measured: 7.2 mm at 0.85 s, 20.3 mm at 0.96 s on the first failing seed), and the controller
+    # took that for C. Leg 3's circle (phi measured) pins C along n: the fit is within ~1 mm.
+    from scipy.optimize import least_squares
+
+    from decoupled_rrr.kernels import backends
+    from decoupled_rrr.simulation.conditions import Conditions, perturbed_design
+    from decoupled_rrr.simulation.estimation import three_circle_point
+
+    poses = _near_curve_poses(example_plan)
+    rng = np.random.default_rng(25)
+    five_err, fit_err = [], []
+    circle = backends.SCALAR.circle_intersection
+    for robot in (perturbed_design(PAPER_DESIGN, Conditions(), rng) for _ in range(3)):
+        q = inverse_geometry(robot, poses).q
+        for x, qk in zip(poses, q, strict=True):
+            centres, radii = _circles(PAPER_DESIGN, qk, x[2])  # the controller's nominal lengths
+            start = x[:2] + rng.normal(0.0, 1e-4, 2)  # a prediction 0.1 mm off
+            fit = np.array(three_circle_point(centres, radii, start))
+            oracle = least_squares(lambda c: np.hypot(*(c - centres).T) - radii, start, xtol=1e-15).x
+            assert np.allclose(fit, oracle, atol=1e-9), (fit, oracle)
+            cx, cy, _ = circle(*centres[0], radii[0], *centres[1], radii[1], 1.0)  # mu = +1 here
+            five_err.append(np.hypot(cx - x[0], cy - x[1]))
+            fit_err.append(np.hypot(*(fit - x[:2])))
+    assert max(fit_err) < 1.5e-3 and np.median(fit_err) < 0.6e-3, (max(fit_err), np.median(fit_err))
+    assert max(five_err) > 5e-3 and max(five_err) > 5 * max(fit_err)  # not vacuous: the old estimate
+
+
+def test_three_circles_fit_is_exact_on_the_nominal_robot():
+    # identity at seeded random poses: IGM, then the fit of its joints returns C (from 1 mm off)
+    from decoupled_rrr.simulation.estimation import three_circle_point
+
+    rng = np.random.default_rng(2025)
+    poses = np.column_stack([rng.uniform(0.0, 0.08, 8), rng.uniform(0.13, 0.24, 8), rng.uniform(-3, 3, 8)])
+    q = inverse_geometry(PAPER_DESIGN, poses).q
+    for x, qk in zip(poses, q, strict=True):
+        centres, radii = _circles(PAPER_DESIGN, qk, x[2])
+        fit = three_circle_point(centres, radii, x[:2] + rng.normal(0.0, 1e-3, 2))
+        assert np.hypot(fit[0] - x[0], fit[1] - x[1]) < 1e-12
+
+
+def test_the_first_failing_robot_of_the_56_of_60_now_crosses(example_plan):
+    # robot 5 of master seed 0 (docs/control.md): with the five-bar's geometry alone it crossed the
+    # curve at 0.96 s and flipped back at 1.2 s; with C from three circles it crosses once, on time
+    pytest.importorskip("mujoco")
+    from decoupled_rrr.robustness.seeding import run_seed
+    from decoupled_rrr.simulation.closed_loop import run_closed_loop
+    from decoupled_rrr.simulation.conditions import Conditions, ControllerSpec
+
+    plan = example_plan
+    r = run_closed_loop(
+        PAPER_DESIGN,
+        plan.trajectory,
+        plan.dynamics.tau,
+        ControllerSpec(kind="computed_torque"),
+        Conditions(),
+        seed=run_seed(0, 5),
+    )
+    assert r.success, r.reason
+    assert (r.fivebar_made, r.fivebar_flips, r.crossings_made, r.platform_flips) == (1, 1, 2, 2)
+    assert r.peak_phi_error < 0.05 and r.final_phi_error < 1e-3  # measured 0.0043 and ~1e-4 rad

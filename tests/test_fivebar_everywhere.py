@@ -119,6 +119,7 @@ def test_the_controller_finds_c_in_the_mode_it_is_in_after_the_crossing(example_
     k = int(np.searchsorted(tr.time, 1.5))  # past the five-bar crossing (t = 1.073 s): mu = -1
     assert assembly_modes(PAPER_DESIGN, tr.x[k])[0] == -1
     q = inverse_geometry(PAPER_DESIGN, tr.x[k]).q
+    law.x_filter.p, law.x_filter.v = tr.x[k - 1].copy(), tr.xd[k - 1].copy()  # the estimate one sample before
     x, y, _, _ = law.pose(q, tr.x[k, 2], tr.x[k, 2], tr.x[k, :2])
     assert np.hypot(x - tr.x[k, 0], y - tr.x[k, 1]) < 1e-12
     x0, y0, _, _ = law.pose(q, tr.x[k, 2], tr.x[k, 2])  # the plan's start mode: the mirror point

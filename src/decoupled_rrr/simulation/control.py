@@ -30,18 +30,20 @@ from ..kernels import backends
 from ..kinematics import joint_motion
 from ..trajectory import Trajectory
 from .conditions import Conditions, ControllerKind, ControllerSpec, Sensor
+from .estimation import three_circle_point
 from .reference import Hermite
 
 __all__ = ["Reference", "make_reference", "Controller", "FIVEBAR_SINE_FULL"]
 
-FIVEBAR_SINE_FULL = 1.0
+FIVEBAR_SINE_FULL = 0.05
 """|sin(A1 C, A2 C)| at which the computed-torque law's C acceleration along n (the five-bar's t_s)
 is its task-space law's, for a plan that crosses the five-bar's singularity; below, the weight of that
 law falls linearly to 0 on the curve, the rest being the acceleration that meets the crossing condition.
-Measured on ``examples/fivebar_crossing.toml`` under the default conditions (computed torque, 16 and
-10 seeds): 1.0 made 15/16 runs, 0.8 8/10, 0.65 12/16, 0.5 and 0.3 4/10, 0.05 (leg 3's ``sine_full``)
-3/8: near the curve the five-bar resists C's error along n only with torques growing like
-1 / sin, which saturate the actuators (docs/control.md)."""
+Measured on ``examples/fivebar_crossing.toml`` under the default conditions with C fitted to three
+circles (:meth:`Controller.three_circle_C`, 10 seeds each, all crossed): peak |C - C_ref| 24.5 mm
+at 1.0, 13.4 at 0.3, 5.9 at 0.1, 2.6 at 0.05 and 0.02: away from the curve the crossing condition's
+acceleration is not the plan's, and a wide blend lets C drift along n. (With the five-bar's
+direct geometry alone, 7-20 mm off near the curve, 1.0 measured best: 15/16 runs; docs/control.md.)"""
 
 
 @dataclass(frozen=True)
@@ -158,7 +160,9 @@ class Controller:
         ax = [k.Ox[i] + k.L1[i] * math.cos(q_m[i]) for i in range(3)]
         ay = [k.Oy[i] + k.L1[i] * math.sin(q_m[i]) for i in range(3)]
         cx, cy, _ = self.circle(ax[0], ay[0], k.L2[0], ax[1], ay[1], k.L2[1], float(self.ref.mu))
-        if C_ref is not None:  # the other branch (mu flipped) when it is nearer the reference
+        if C_ref is not None and phi_m is not None:  # leg 3's circle pins C along n (estimation)
+            cx, cy = self.three_circle_C(ax, ay, phi_m)
+        elif C_ref is not None:  # the other branch (mu flipped) when it is nearer the reference
             ox, oy, _ = self.circle(ax[0], ay[0], k.L2[0], ax[1], ay[1], k.L2[1], -float(self.ref.mu))
             if math.hypot(ox - C_ref[0], oy - C_ref[1]) < math.hypot(cx - C_ref[0], cy - C_ref[1]):
                 cx, cy = ox, oy
@@ -177,6 +181,17 @@ class Controller:
         ux, uy = cx + d.R * ex - ax[2], cy + d.R * ey - ay[2]
         s = (ex * uy - ey * ux) / math.hypot(ux, uy)
         return cx, cy, phi, s
+
+    def three_circle_C(self, ax, ay, phi_m: float) -> tuple[float, float]:
+        """C (m) fitted to the three circles (A1, L2_1), (A2, L2_2), (A3 - R e(phi_m), L2_3) by
+        Gauss-Newton from the prediction p_(k-1) + v_(k-1) T of the pose filter (the previous
+        estimate and its velocity: continuity chooses the five-bar's branch); ``ax, ay`` the A_i
+        from the encoders (:func:`.estimation.three_circle_point`, ``docs/control.md``)."""
+        k, R, T = self.k, self.design.R, self.cond.period
+        f = self.x_filter
+        start = (f.p[0] + f.v[0] * T, f.p[1] + f.v[1] * T)
+        centres = ((ax[0], ay[0]), (ax[1], ay[1]), (ax[2] - R * math.cos(phi_m), ay[2] - R * math.sin(phi_m)))
+        return three_circle_point(centres, (k.L2[0], k.L2[1], k.L2[2]), start)
 
     # --- the laws -----------------------------------------------------------------------------
     def torque(self, k: int, q_m, phi_m=None) -> np.ndarray:
