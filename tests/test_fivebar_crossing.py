@@ -416,3 +416,30 @@ def test_the_first_failing_robot_of_the_56_of_60_now_crosses(example_plan):
     assert r.success, r.reason
     assert (r.fivebar_made, r.fivebar_flips, r.crossings_made, r.platform_flips) == (1, 1, 2, 2)
     assert r.peak_phi_error < 0.05 and r.final_phi_error < 1e-3  # measured 0.0043 and ~1e-4 rad
+
+
+@pytest.mark.parametrize("speed", [0.2, 0.25])
+def test_a_minimum_speed_across_the_curve_raises_the_crossing_and_keeps_its_condition(plans, speed):
+    # [crossing] fivebar_min_speed: n . v_C at the crossing knot is raised to the bound (today's
+    # 0.14 m/s), the knot still meets t_s^T w_p = 0, C still moves one way, the torque stays bounded
+    plan = plan_motion(PAPER_DESIGN, spec(1.0, "crossing", fivebar_min_speed=speed))
+    c = five_bar(plan)[0]
+    xd = plan.motion.evaluate([c.time]).xd[0]
+    assert abs(c.speed) == pytest.approx(speed, rel=1e-9) and abs(float(c.t_s[:2] @ xd[:2])) == pytest.approx(
+        speed, rel=1e-9
+    )
+    assert max(abs(k.residual) for k in plan.crossings) <= 1e-9 and not plan.unbounded
+    assert np.all(plan.motion.path.law.poly(np.linspace(0, T, 2001), 1) >= -1e-12)
+    tau, _ = torque_near(plan, c.time)
+    assert tau.max() <= 2 * plan.peak_tau.max()
+    # measured: the peak torque falls from 15.3 (0.14 m/s) to 8.1 (0.2) and 5.3 N m (0.25)
+    assert plan.peak_tau.max() < 0.6 * plans[(1.0, "crossing")].peak_tau.max()
+
+
+def test_the_fast_example_reads_its_minimum_speed():
+    from decoupled_rrr.planning.spec import load_spec
+
+    s = load_spec(ROOT / "examples" / "fivebar_crossing_fast.toml")
+    assert s.fivebar_min_speed == 0.25 and s.method.value == "crossing"
+    with pytest.raises(InputError, match="crossing.fivebar_min_speed"):
+        MotionSpec(fivebar_min_speed=-1.0, source="x.toml")

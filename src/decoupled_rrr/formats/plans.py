@@ -150,6 +150,8 @@ def spec_to_toml(spec: MotionSpec) -> str:
         f"jerk = {_f(spec.knot_jerk)}",
         f"min_speed = {_f(spec.min_speed)}",
     ]
+    if getattr(spec, "fivebar_min_speed", 0.0):
+        out.append(f"fivebar_min_speed = {_f(spec.fivebar_min_speed)}")
     if spec.crossing_times is not None:
         out.append(f"times = {_list(spec.crossing_times)}")
     out += [

@@ -51,6 +51,7 @@ __all__ = [
     "path_grid",
     "fivebar_crossings",
     "shape_path",
+    "raised_speeds",
     "check_apart",
     "check_stops",
     "stop_direction",
@@ -226,19 +227,28 @@ def check_apart(fb: FivebarCrossings, times, leg3_times, duration: float) -> Non
 
 
 def shape_path(
-    design: Design, path: CPath, fb: FivebarCrossings, phi: PhiLaw, *, hold=(), times=None, speeds=None
+    design: Design,
+    path: CPath,
+    fb: FivebarCrossings,
+    phi: PhiLaw,
+    *,
+    hold=(),
+    times=None,
+    speeds=None,
+    min_speed: float = 0.0,
 ) -> CPath:
     """``path`` with the arc-length law that meets t_s^T w_p = 0 at each five-bar crossing (see the
     module docstring): knots at the crossings (at ``times``, s, default today's instants, with the
     arc-length speeds ``speeds``, m/s, default today's), at the path's rest instants and at the
     instants ``hold`` (phi's crossing knots, s), where today's law is kept exactly. ``phi`` is the
-    motion's phi law (its state at the crossings enters the condition). Returns ``path`` itself when
-    there is no crossing."""
+    motion's phi law (its state at the crossings enters the condition). Without ``speeds``, today's
+    are raised to cross the curve at least ``min_speed`` (m/s) fast along n (:func:`raised_speeds`).
+    Returns ``path`` itself when there is no crossing."""
     if not len(fb):
         return path
     today = replace(path, law=None)
     tf = fb.times if times is None else np.asarray(times, dtype=float)
-    v = fb.s[1] if speeds is None else np.asarray(speeds, dtype=float)
+    v = raised_speeds(design, path, fb, phi, min_speed) if speeds is None else np.asarray(speeds, dtype=float)
     hold = np.asarray(hold, dtype=float)
     kept = np.union1d(today.bounds(), hold[(hold > 0) & (hold < path.duration)])
     kept = kept[np.min(np.abs(kept[:, None] - tf[None, :]), axis=1) > 0]
@@ -257,6 +267,26 @@ def shape_path(
     data = np.concatenate([today.arc_length(kept).T, S.T])
     order = np.argsort(knots)
     return replace(path, law=PhiLaw.hermite(knots[order], data[order]))
+
+
+def raised_speeds(
+    design: Design, path: CPath, fb: FivebarCrossings, phi: PhiLaw, min_speed: float
+) -> np.ndarray:
+    """C's arc-length speeds s' (m/s, shape (m,)) at the crossings ``fb``: today's, raised where
+    needed so that C crosses the curve at least ``min_speed`` (m/s) fast along n, the unit C part of
+    t_s there (``dynamics.kernel_vector``): |s'| >= min_speed / |n . p'(s_f)|, p' the path's unit
+    tangent. A fast crossing leaves less time near the curve, where the actuators hold C along n
+    only with torques ~ 1 / sin (``docs/control.md``). ``phi`` is the motion's phi law."""
+    v = np.asarray(fb.s[1], dtype=float)
+    if not len(v) or min_speed <= 0:
+        return v
+    today = replace(path, law=None)
+    C, tangent = today.geometry(fb.times, np.stack([fb.s[0], np.ones_like(fb.times)]))[:2]
+    x = np.column_stack([C, phi.evaluate(fb.times)[0]])
+    n = kernel_vector(design, x, kind=FIVE_BAR)[:, :2]
+    along = np.abs(np.einsum("ij,ij->i", n / np.hypot(*n.T)[:, None], tangent))
+    need = min_speed / np.maximum(along, 1e-12)
+    return np.where(np.abs(v) < need, np.copysign(need, v), v)
 
 
 @dataclass(frozen=True)

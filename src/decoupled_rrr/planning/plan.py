@@ -438,10 +438,11 @@ def _plan(design: Design, spec: MotionSpec) -> Plan:
 
 
 def _shaped(design, spec, fb, motion, hold, times=None, speeds=None) -> Motion:
-    """``motion`` with C's law shaped at the five-bar crossings ``fb`` (:func:`.fivebar.shape_path`)."""
-    return Motion(
-        shape_path(design, spec.path, fb, motion.phi, hold=hold, times=times, speeds=speeds), motion.phi
-    )
+    """``motion`` with C's law shaped at the five-bar crossings ``fb`` (:func:`.fivebar.shape_path`;
+    without ``speeds``, today's raised to ``spec.fivebar_min_speed``)."""
+    low = spec.fivebar_min_speed
+    path = shape_path(design, spec.path, fb, motion.phi, hold=hold, times=times, speeds=speeds, min_speed=low)
+    return Motion(path, motion.phi)
 
 
 def plan_paper(

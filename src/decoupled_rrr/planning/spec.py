@@ -278,6 +278,8 @@ class MotionSpec:
     min_speed : float
         Smallest |phid| at every crossing (rad/s), for the crossing and optimal methods: a fast
         crossing is robust to model error (``docs/control.md``); 0 means no constraint.
+    fivebar_min_speed : float
+        Smallest |n . v_C| (m/s) at a five-bar crossing, crossing method (``fivebar.raised_speeds``).
     spin : bool
         A continuous spin (:mod:`.spin`): phi turns steadily at the mean speed 2 pi turns / duration,
         starting and ending at speed instead of at rest. One period (one turn, duration / turns s)
@@ -307,6 +309,7 @@ class MotionSpec:
     tau_max: tuple | None = None
     qd_max: tuple | None = None
     min_speed: float = 0.0
+    fivebar_min_speed: float = 0.0
     spin: bool = False
     source: str | None = field(default=None, compare=False, repr=False)
 
@@ -341,7 +344,8 @@ class MotionSpec:
         set_("samples", checks.integer(k("samples"), self.samples, minimum=3, maximum=MAX_SAMPLES))
         set_("crossing_rate", checks.number(k("crossing_rate"), self.crossing_rate, above=0, maximum=1e3))
         set_("knot_jerk", checks.number(k("knot_jerk"), self.knot_jerk, minimum=-1e9, maximum=1e9))
-        set_("min_speed", checks.number(k("min_speed"), self.min_speed, minimum=0, maximum=1e4))
+        for name, top in (("min_speed", 1e4), ("fivebar_min_speed", 1e3)):
+            set_(name, checks.number(k(name), getattr(self, name), minimum=0, maximum=top))
         if self.crossing_times is not None:
             set_("crossing_times", checks.vector(k("crossing_times"), self.crossing_times))
         if not isinstance(self.monotonic, bool):
@@ -397,6 +401,7 @@ SPEC_KEYS = {
     "crossing_times": "crossing.times",
     "knot_jerk": "crossing.jerk",
     "min_speed": "crossing.min_speed",
+    "fivebar_min_speed": "crossing.fivebar_min_speed",
     "objective": "optimal.objective",
     "monotonic": "optimal.monotonic",
     "min_segment": "optimal.min_segment",
@@ -430,6 +435,7 @@ def load_spec(path) -> MotionSpec:
         crossing_times=c.numbers("times", None, None),
         knot_jerk=c.number("jerk", None),
         min_speed=c.number("min_speed", None),
+        fivebar_min_speed=c.number("fivebar_min_speed", None),
         objective=o.choice("objective", Objective, None),
         monotonic=o.boolean("monotonic", None),
         min_segment=o.number("min_segment", None),
