@@ -443,3 +443,7 @@ def test_the_fast_example_reads_its_minimum_speed():
     assert s.fivebar_min_speed == 0.25 and s.method.value == "crossing"
     with pytest.raises(InputError, match="crossing.fivebar_min_speed"):
         MotionSpec(fivebar_min_speed=-1.0, source="x.toml")
+    with pytest.raises(
+        InputError, match="fivebar_min_speed is planned by the crossing method only, not 'optimal'"
+    ):
+        plan_motion(PAPER_DESIGN, spec(1.0, "optimal", fivebar_min_speed=0.25))

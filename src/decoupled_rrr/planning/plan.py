@@ -389,6 +389,11 @@ def _plan(design: Design, spec: MotionSpec) -> Plan:
     """:func:`plan_motion`'s work."""
     t0 = _time.perf_counter()
     t_check = np.linspace(0.0, spec.duration, max(spec.samples, 1001))
+    if spec.fivebar_min_speed and spec.method is not Method.CROSSING:
+        key, method = spec.key("fivebar_min_speed"), spec.method.value
+        raise InputError(
+            f'{key} is planned by the crossing method only, not {method!r}: use method = "crossing"'
+        )
     check_path(design, spec, t_check)
     if spec.spin:
         check_ends(design, reference_motion(period_spec(spec)))
