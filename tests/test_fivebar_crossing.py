@@ -447,3 +447,30 @@ def test_the_fast_example_reads_its_minimum_speed():
         InputError, match="fivebar_min_speed is planned by the crossing method only, not 'optimal'"
     ):
         plan_motion(PAPER_DESIGN, spec(1.0, "optimal", fivebar_min_speed=0.25))
+
+
+def test_a_sensor_on_c_is_what_computed_torque_takes_for_c(example_plan):
+    # Sensor.POINT: C measured to POINT_RESOLUTION replaces the estimate (what C within 1 mm on every
+    # robot takes: measured 0.48 mm max on 60 robots, against 3.6 mm from the encoders and phi)
+    pytest.importorskip("mujoco")
+    from decoupled_rrr.simulation.conditions import Conditions, ControllerSpec, Sensor
+    from decoupled_rrr.simulation.control import Controller, make_reference
+    from decoupled_rrr.simulation.reference import torque_interpolant
+    from decoupled_rrr.simulation.settings import Interpolation
+
+    tr = example_plan.trajectory
+    tau_of = torque_interpolant(tr.time, example_plan.dynamics.tau, Interpolation.CUBIC)
+    cond = Conditions(sensors=["actuators", "platform", "point"])
+    assert Sensor.POINT in cond.sensors
+    law = Controller(
+        ControllerSpec(kind="computed_torque"),
+        PAPER_DESIGN,
+        make_reference(PAPER_DESIGN, tr, tau_of, tr.time),
+        cond,
+    )
+    k = int(np.searchsorted(tr.time, 1.0))
+    q = inverse_geometry(PAPER_DESIGN, tr.x[k]).q
+    measured = (tr.x[k, 0] + 3e-3, tr.x[k, 1] - 2e-3)  # a C 3.6 mm off the one the encoders give
+    assert law.pose(q, tr.x[k, 2], tr.x[k, 2], tr.x[k, :2], measured)[:2] == measured
+    fitted = law.pose(q, tr.x[k, 2], tr.x[k, 2], tr.x[k, :2])[:2]
+    assert np.hypot(fitted[0] - tr.x[k, 0], fitted[1] - tr.x[k, 1]) < 1e-6  # without it: the fit

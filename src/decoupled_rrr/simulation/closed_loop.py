@@ -31,7 +31,15 @@ from .. import checks
 from ..design import MIN_LENGTH, Design
 from ..errors import InputError
 from ..trajectory import Trajectory
-from .conditions import MAX_PERIODS, Conditions, ControllerKind, ControllerSpec, Sensor, perturbed_design
+from .conditions import (
+    MAX_PERIODS,
+    POINT_RESOLUTION,
+    Conditions,
+    ControllerKind,
+    ControllerSpec,
+    Sensor,
+    perturbed_design,
+)
 from .control import Controller, make_reference
 from .kkt import assembled_state, site_ids
 from .mjcf import load_model
@@ -229,7 +237,7 @@ def run_closed_loop(
     sites = site_ids(model)
     i_C, i_B3, i_A3 = sites["C"], sites["B3"], sites["A3"]
     res = c.resolution
-    platform = Sensor.PLATFORM in c.sensors
+    platform, point = Sensor.PLATFORM in c.sensors, Sensor.POINT in c.sensors
     phi = np.empty(n)
     sine = np.empty(n)
     det5 = np.empty(n)
@@ -257,7 +265,12 @@ def run_closed_loop(
         ux, uy = xs[i_B3, 0] - xs[i_A3, 0], xs[i_B3, 1] - xs[i_A3, 1]
         sine[k] = ex * uy - ey * ux  # its sign is the platform assembly mode (as result._platform_sine)
         q_m = (_quantise(q[0], res), _quantise(q[1], res), _quantise(q[2], res))
-        tau_k = law.torque(k, q_m, _quantise(phi[k], res) if platform else None)
+        C_m = (
+            (_quantise(xs[i_C, 0], POINT_RESOLUTION), _quantise(xs[i_C, 1], POINT_RESOLUTION))
+            if point
+            else None
+        )
+        tau_k = law.torque(k, q_m, _quantise(phi[k], res) if platform else None, C_m)
         if not all(map(math.isfinite, tau_k)):  # never applied: the run fails here, saying why
             failure = _non_finite(controller, tau_k, t_k[k], k, law.issue)
             phi[k + 1 :], sine[k + 1 :], det5[k + 1 :], applied[k:] = np.nan, np.nan, np.nan, np.nan

@@ -22,6 +22,7 @@ from ..errors import InputError
 
 __all__ = [
     "Sensor",
+    "POINT_RESOLUTION",
     "Conditions",
     "ControllerKind",
     "ControllerSpec",
@@ -37,10 +38,16 @@ MAX_PERIODS = 10_000_000
 
 
 class Sensor(str, enum.Enum):
-    """What the controller measures: the actuated encoders (q11, q12, q13) and optionally phi."""
+    """What the controller measures: the actuated encoders (q11, q12, q13), optionally phi
+    (``PLATFORM``) and C's position (``POINT``, to :data:`POINT_RESOLUTION`; docs/control.md)."""
 
     ACTUATORS = "actuators"
     PLATFORM = "platform"
+    POINT = "point"
+
+
+POINT_RESOLUTION = 1e-5
+"""Resolution (m) of the sensor on C (``Sensor.POINT``): each coordinate is rounded to it."""
 
 
 @dataclass(frozen=True)
@@ -57,7 +64,8 @@ class Conditions:
     encoder_bits : int
         Encoder resolution, counts per revolution = 2**encoder_bits, on every sensed joint.
     sensors : tuple of Sensor
-        ``(ACTUATORS,)`` or ``(ACTUATORS, PLATFORM)`` (an encoder on phi); each at most once.
+        ``(ACTUATORS,)`` or ``(ACTUATORS, PLATFORM)`` (an encoder on phi), optionally with ``POINT``
+        (C measured, m); each at most once.
     mass_error, inertia_error, com_error : float
         Relative error, uniform in +-value, drawn per link (links 1i, 2i and the platform) on the
         mass, the inertia about the centre of mass and the centre-of-mass position ratio.

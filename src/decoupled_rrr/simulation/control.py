@@ -151,16 +151,19 @@ class Controller:
         self.issue = ""  # why the last torque is not finite, where the law can tell (else '')
 
     # --- estimation ---------------------------------------------------------------------------
-    def pose(self, q_m, phi_ref: float, phi_m, C_ref=None) -> tuple[float, float, float, float]:
-        """(x, y, phi, s): C by the five-bar's direct geometry (the branch nearest ``C_ref``, m, the
-        reference C; the plan's start mode without it), phi measured or (encoders only) leg 3's
+    def pose(self, q_m, phi_ref: float, phi_m, C_ref=None, C_m=None) -> tuple[float, float, float, float]:
+        """(x, y, phi, s): C measured (``C_m``, m), else by the five-bar's direct geometry (with
+        ``C_ref``, the reference C, m: fitted to three circles with phi measured, else the branch
+        nearest ``C_ref``; the plan's start mode without it), phi measured or (encoders only) leg 3's
         direct-geometry solution nearest the reference, and leg 3's transmission sine
         s = sin(C B3, A3 B3) there."""
         d, k = self.design, self.k
         ax = [k.Ox[i] + k.L1[i] * math.cos(q_m[i]) for i in range(3)]
         ay = [k.Oy[i] + k.L1[i] * math.sin(q_m[i]) for i in range(3)]
         cx, cy, _ = self.circle(ax[0], ay[0], k.L2[0], ax[1], ay[1], k.L2[1], float(self.ref.mu))
-        if C_ref is not None and phi_m is not None:  # leg 3's circle pins C along n (estimation)
+        if C_m is not None:  # a sensor on C
+            cx, cy = C_m
+        elif C_ref is not None and phi_m is not None:  # leg 3's circle pins C along n (estimation)
             cx, cy = self.three_circle_C(ax, ay, phi_m)
         elif C_ref is not None:  # the other branch (mu flipped) when it is nearer the reference
             ox, oy, _ = self.circle(ax[0], ay[0], k.L2[0], ax[1], ay[1], k.L2[1], -float(self.ref.mu))
@@ -194,10 +197,11 @@ class Controller:
         return three_circle_point(centres, (k.L2[0], k.L2[1], k.L2[2]), start)
 
     # --- the laws -----------------------------------------------------------------------------
-    def torque(self, k: int, q_m, phi_m=None) -> np.ndarray:
+    def torque(self, k: int, q_m, phi_m=None, C_m=None) -> np.ndarray:
         """The torque (3,), N m, computed at control instant k; not finite where the law cannot give
         one (then ``issue`` says why, if it can: computed torque's predicted pose out of reach of
-        the nominal legs, which an unstable loop at a low rate reaches)."""
+        the nominal legs, which an unstable loop at a low rate reaches). ``C_m`` (m, a pair): C
+        measured (``Sensor.POINT``; computed torque takes it for its estimate of C), else None."""
         r, sp, L = self.ref, self.spec, self.lead
         kk = min(k, len(r.tau) - 1)
         qd = self.q_filter(q_m)
@@ -206,12 +210,12 @@ class Controller:
         if self.kind is ControllerKind.JOINT_PD:
             q_pred = np.asarray(q_m) + qd * L
             return r.tau[kk] + sp.kp * (r.q[kk] - q_pred) + sp.kd * (r.qd[kk] - qd)
-        return self._computed_torque(kk, q_m, phi_m)
+        return self._computed_torque(kk, q_m, phi_m, C_m)
 
-    def _computed_torque(self, kk: int, q_m, phi_m) -> np.ndarray:
+    def _computed_torque(self, kk: int, q_m, phi_m, C_m=None) -> np.ndarray:
         r, sp, L = self.ref, self.spec, self.lead
         C_ref = r.x[kk, :2] - r.xd[kk, :2] * L if r.fivebar_crossing else None  # the reference C at t_k
-        x, y, phi, s = self.pose(q_m, float(r.x[kk, 2]), phi_m, C_ref)
+        x, y, phi, s = self.pose(q_m, float(r.x[kk, 2]), phi_m, C_ref, C_m)
         xd = self.x_filter((x, y, phi))
         xp = np.array([x, y, phi]) + xd * L
         e, ed = r.x[kk] - xp, r.xd[kk] - xd
