@@ -54,7 +54,7 @@ def three_circle_point(centres, radii, start, *, steps: int = GAUSS_NEWTON_STEPS
 
     Examples
     --------
-    >>> x, y = three_circle_point([(0.0, 0.0), (2.0, 0.0), (1.0, 2.0)], [math.sqrt(2)] * 3, (1.1, 0.9))
+    >>> x, y = three_circle_point([(0.0, 0.0), (2.0, 0.0), (2.0, 2.0)], [math.sqrt(2)] * 3, (1.1, 0.9))
     >>> round(x, 12), round(y, 12)
     (1.0, 1.0)
     """
