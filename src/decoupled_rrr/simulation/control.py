@@ -63,8 +63,9 @@ class Reference:
         The plan's five-bar assembly mode at its start.
     fivebar_crossing : bool
         The plan's C crosses the five-bar's singularity (mu changes along its samples): then
-        :meth:`Controller.pose` picks the five-bar's direct-geometry branch nearest the reference C
-        and the computed-torque law blends C's acceleration (:meth:`Controller._fivebar_blend`).
+        :meth:`Controller.pose` fits C to three circles (phi measured) or picks the five-bar's
+        branch nearest the reference C, and the computed-torque law blends C's acceleration
+        (:meth:`Controller._fivebar_blend`).
     """
 
     x: np.ndarray
@@ -127,9 +128,9 @@ class Controller:
       cannot control, and the torque stays finite through it. Near the five-bar's singularity
       (A1, C, A2 aligned) C's acceleration along the normal n of A1 C is blended the same way,
       on the five-bar's sine, into the one that meets that crossing's condition
-      (:meth:`_fivebar_blend`, for a plan that crosses it), and C is the five-bar's
-      direct-geometry branch nearest the reference (the plan changes the five-bar's assembly
-      mode). Without the platform sensor, phi
+      (:meth:`_fivebar_blend`, for a plan that crosses it), and C is fitted to three circles
+      with phi measured (:meth:`three_circle_C`), else the five-bar's direct-geometry branch
+      nearest the reference (the plan changes the five-bar's assembly mode). Without the platform sensor, phi
       comes from leg 3's direct geometry, which cannot tell the two assembly modes apart near the
       singularity: there (s below ``observe_full``) the law blends into JOINT_PD.
     """
