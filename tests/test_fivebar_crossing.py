@@ -322,3 +322,155 @@ def test_a_circular_path_crosses_too(turns):
     assert np.hypot(*(five[0].pose[:2] - path.center)) == pytest.approx(path.radius, rel=1e-12)
     tau, _ = torque_near(plan, five[0].time)
     assert tau.max() <= 2 * plan.peak_tau.max()
+
+
+# --------------------------------------------------------------------------------------------
+# crossing on every perturbed robot (issue 25): C fitted to three circles
+# --------------------------------------------------------------------------------------------
+def _circles(design, q, phi):
+    """The three circles C lies on (centres (3, 2), radii (3,)) from the joints q (3,) and phi,
+    read with ``design``'s lengths: (A1, L2_1), (A2, L2_2), (A3 - R e(phi), L2_3)."""
+    O, L1, L2 = np.asarray(design.base)[:, :2], np.asarray(design.L1), np.asarray(design.L2)
+    A = O + L1[:, None] * np.stack([np.cos(q), np.sin(q)], -1)
+    centres = A.copy()
+    centres[2] -= design.R * np.array([np.cos(phi), np.sin(phi)])
+    return centres, L2
+
+
+def _near_curve_poses(plan):
+    """The example plan's poses within 0.2-25 mm before the five-bar's curve (the failures' window)."""
+    c = five_bar(plan)[0]
+    tr = plan.trajectory
+    dist = tr.x[:, 1] - c.pose[1]
+    return tr.x[(tr.time < c.time) & (dist > 2e-4) & (dist < 0.025)][::5]
+
+
+@pytest.fixture(scope="module")
+def example_plan():
+    """The plan of ``examples/fivebar_crossing.toml`` (planned once)."""
+    from decoupled_rrr.planning.spec import load_spec
+
+    return plan_motion(PAPER_DESIGN, load_spec(ROOT / "examples" / "fivebar_crossing.toml"))
+
+
+def test_three_circles_fit_c_where_the_five_bar_alone_is_centimetres_off(example_plan):
+    # The reproduction of the 56/60 (docs/control.md): on a robot 0.5 mm off, the nominal five-bar's
+    # direct geometry of the true encoders puts C 7-20 mm off in the 25 mm before the curve
+    # (measured: 7.2 mm at 0.85 s, 20.3 mm at 0.96 s on the first failing seed), and the controller
+    # took that for C. Leg 3's circle (phi measured) pins C along n: the fit is within ~1 mm.
+    from scipy.optimize import least_squares
+
+    from decoupled_rrr.kernels import backends
+    from decoupled_rrr.simulation.conditions import Conditions, perturbed_design
+    from decoupled_rrr.simulation.estimation import three_circle_point
+
+    poses = _near_curve_poses(example_plan)
+    rng = np.random.default_rng(25)
+    five_err, fit_err = [], []
+    circle = backends.SCALAR.circle_intersection
+    for robot in (perturbed_design(PAPER_DESIGN, Conditions(), rng) for _ in range(3)):
+        q = inverse_geometry(robot, poses).q
+        for x, qk in zip(poses, q, strict=True):
+            centres, radii = _circles(PAPER_DESIGN, qk, x[2])  # the controller's nominal lengths
+            start = x[:2] + rng.normal(0.0, 1e-4, 2)  # a prediction 0.1 mm off
+            fit = np.array(three_circle_point(centres, radii, start))
+            oracle = least_squares(lambda c: np.hypot(*(c - centres).T) - radii, start, xtol=1e-15).x
+            assert np.allclose(fit, oracle, atol=1e-9), (fit, oracle)
+            cx, cy, _ = circle(*centres[0], radii[0], *centres[1], radii[1], 1.0)  # mu = +1 here
+            five_err.append(np.hypot(cx - x[0], cy - x[1]))
+            fit_err.append(np.hypot(*(fit - x[:2])))
+    assert max(fit_err) < 1.5e-3 and np.median(fit_err) < 0.6e-3, (max(fit_err), np.median(fit_err))
+    assert max(five_err) > 5e-3 and max(five_err) > 5 * max(fit_err)  # not vacuous: the old estimate
+
+
+def test_three_circles_fit_is_exact_on_the_nominal_robot():
+    # identity at seeded random poses: IGM, then the fit of its joints returns C (from 1 mm off)
+    from decoupled_rrr.simulation.estimation import three_circle_point
+
+    rng = np.random.default_rng(2025)
+    poses = np.column_stack([rng.uniform(0.0, 0.08, 8), rng.uniform(0.13, 0.24, 8), rng.uniform(-3, 3, 8)])
+    q = inverse_geometry(PAPER_DESIGN, poses).q
+    for x, qk in zip(poses, q, strict=True):
+        centres, radii = _circles(PAPER_DESIGN, qk, x[2])
+        fit = three_circle_point(centres, radii, x[:2] + rng.normal(0.0, 1e-3, 2))
+        assert np.hypot(fit[0] - x[0], fit[1] - x[1]) < 1e-12
+
+
+def test_the_first_failing_robot_of_the_56_of_60_now_crosses(example_plan):
+    # robot 5 of master seed 0 (docs/control.md): with the five-bar's geometry alone it crossed the
+    # curve at 0.96 s and flipped back at 1.2 s; with C from three circles it crosses once, on time
+    pytest.importorskip("mujoco")
+    from decoupled_rrr.robustness.seeding import run_seed
+    from decoupled_rrr.simulation.closed_loop import run_closed_loop
+    from decoupled_rrr.simulation.conditions import Conditions, ControllerSpec
+
+    plan = example_plan
+    r = run_closed_loop(
+        PAPER_DESIGN,
+        plan.trajectory,
+        plan.dynamics.tau,
+        ControllerSpec(kind="computed_torque"),
+        Conditions(),
+        seed=run_seed(0, 5),
+    )
+    assert r.success, r.reason
+    assert (r.fivebar_made, r.fivebar_flips, r.crossings_made, r.platform_flips) == (1, 1, 2, 2)
+    assert r.peak_phi_error < 0.05 and r.final_phi_error < 1e-3  # measured 0.0043 and ~1e-4 rad
+
+
+@pytest.mark.parametrize("speed", [0.2, 0.25])
+def test_a_minimum_speed_across_the_curve_raises_the_crossing_and_keeps_its_condition(plans, speed):
+    # [crossing] fivebar_min_speed: n . v_C at the crossing knot is raised to the bound (today's
+    # 0.14 m/s), the knot still meets t_s^T w_p = 0, C still moves one way, the torque stays bounded
+    plan = plan_motion(PAPER_DESIGN, spec(1.0, "crossing", fivebar_min_speed=speed))
+    c = five_bar(plan)[0]
+    xd = plan.motion.evaluate([c.time]).xd[0]
+    assert abs(c.speed) == pytest.approx(speed, rel=1e-9) and abs(float(c.t_s[:2] @ xd[:2])) == pytest.approx(
+        speed, rel=1e-9
+    )
+    assert max(abs(k.residual) for k in plan.crossings) <= 1e-9 and not plan.unbounded
+    assert np.all(plan.motion.path.law.poly(np.linspace(0, T, 2001), 1) >= -1e-12)
+    tau, _ = torque_near(plan, c.time)
+    assert tau.max() <= 2 * plan.peak_tau.max()
+    # measured: the peak torque falls from 15.3 (0.14 m/s) to 8.1 (0.2) and 5.3 N m (0.25)
+    assert plan.peak_tau.max() < 0.6 * plans[(1.0, "crossing")].peak_tau.max()
+
+
+def test_the_fast_example_reads_its_minimum_speed():
+    from decoupled_rrr.planning.spec import load_spec
+
+    s = load_spec(ROOT / "examples" / "fivebar_crossing_fast.toml")
+    assert s.fivebar_min_speed == 0.25 and s.method.value == "crossing"
+    with pytest.raises(InputError, match="crossing.fivebar_min_speed"):
+        MotionSpec(fivebar_min_speed=-1.0, source="x.toml")
+    with pytest.raises(
+        InputError, match="fivebar_min_speed is planned by the crossing method only, not 'optimal'"
+    ):
+        plan_motion(PAPER_DESIGN, spec(1.0, "optimal", fivebar_min_speed=0.25))
+
+
+def test_a_sensor_on_c_is_what_computed_torque_takes_for_c(example_plan):
+    # Sensor.POINT: C measured to POINT_RESOLUTION replaces the estimate (what C within 1 mm on every
+    # robot takes: measured 0.48 mm max on 60 robots, against 3.6 mm from the encoders and phi)
+    pytest.importorskip("mujoco")
+    from decoupled_rrr.simulation.conditions import Conditions, ControllerSpec, Sensor
+    from decoupled_rrr.simulation.control import Controller, make_reference
+    from decoupled_rrr.simulation.reference import torque_interpolant
+    from decoupled_rrr.simulation.settings import Interpolation
+
+    tr = example_plan.trajectory
+    tau_of = torque_interpolant(tr.time, example_plan.dynamics.tau, Interpolation.CUBIC)
+    cond = Conditions(sensors=["actuators", "platform", "point"])
+    assert Sensor.POINT in cond.sensors
+    law = Controller(
+        ControllerSpec(kind="computed_torque"),
+        PAPER_DESIGN,
+        make_reference(PAPER_DESIGN, tr, tau_of, tr.time),
+        cond,
+    )
+    k = int(np.searchsorted(tr.time, 1.0))
+    q = inverse_geometry(PAPER_DESIGN, tr.x[k]).q
+    measured = (tr.x[k, 0] + 3e-3, tr.x[k, 1] - 2e-3)  # a C 3.6 mm off the one the encoders give
+    assert law.pose(q, tr.x[k, 2], tr.x[k, 2], tr.x[k, :2], measured)[:2] == measured
+    fitted = law.pose(q, tr.x[k, 2], tr.x[k, 2], tr.x[k, :2])[:2]
+    assert np.hypot(fitted[0] - tr.x[k, 0], fitted[1] - tr.x[k, 1]) < 1e-6  # without it: the fit

@@ -265,8 +265,11 @@ class CController:
         self.issue = ""
         self.status = 0
 
-    def torque(self, k: int, q_m, phi_m=None, *, valid: bool = True) -> np.ndarray:
-        """The torque (3,), N m, at control instant k (``valid`` False: a lost sample)."""
+    def torque(self, k: int, q_m, phi_m=None, C_m=None, *, valid: bool = True) -> np.ndarray:
+        """The torque (3,), N m, at control instant k (``valid`` False: a lost sample). ``C_m`` must
+        be None: the library has no sensor on C (:func:`make_controller` then runs Python)."""
+        if C_m is not None:
+            raise ValueError("the C controller has no sensor on C")
         if k != self.state.k:
             raise ValueError(f"the C controller steps in turn: instant {self.state.k} is next, not {k}")
         q = self._q
@@ -296,7 +299,9 @@ def make_controller(
 ):
     """The controller of a run: a :class:`CController` for the kinds the library has (feedforward, joint
     PD, computed torque) when it is built and ``code`` is C (default: ``DECOUPLED_RRR_CONTROLLER``, else
-    C), else the Python :class:`~.control.Controller`."""
+    C), else the Python :class:`~.control.Controller`. A plan through the five-bar's singularity and a
+    sensor on C run the Python controller: the library has neither the three-circle estimate of C
+    (:func:`~.estimation.three_circle_point`) nor that sensor."""
     if code is None:
         code = os.environ.get("DECOUPLED_RRR_CONTROLLER", ControllerCode.C.value)
     try:
@@ -305,7 +310,9 @@ def make_controller(
         raise InputError(
             f"the controller code must be one of {[c.value for c in ControllerCode]}, got {code!r}"
         ) from None
-    if code is ControllerCode.C and spec.kind in _KINDS and library() is not None:
+    # not yet in C: the sensor on C and the three-circle estimate of a five-bar crossing's C
+    ported = Sensor.POINT not in conditions.sensors and not reference.fivebar_crossing
+    if code is ControllerCode.C and spec.kind in _KINDS and ported and library() is not None:
         return CController(spec, design, reference, conditions)
     return Controller(spec, design, reference, conditions)
 

@@ -32,18 +32,20 @@ from ..kinematics import joint_motion
 from ..trajectory import Trajectory
 from . import lqr
 from .conditions import Conditions, ControllerKind, ControllerSpec, Sensor
+from .estimation import three_circle_point
 from .reference import Hermite
 
 __all__ = ["Reference", "make_reference", "Controller", "FIVEBAR_SINE_FULL"]
 
-FIVEBAR_SINE_FULL = 1.0
+FIVEBAR_SINE_FULL = 0.05
 """|sin(A1 C, A2 C)| at which the computed-torque law's C acceleration along n (the five-bar's t_s)
 is its task-space law's, for a plan that crosses the five-bar's singularity; below, the weight of that
 law falls linearly to 0 on the curve, the rest being the acceleration that meets the crossing condition.
-Measured on ``examples/fivebar_crossing.toml`` under the default conditions (computed torque, 16 and
-10 seeds): 1.0 made 15/16 runs, 0.8 8/10, 0.65 12/16, 0.5 and 0.3 4/10, 0.05 (leg 3's ``sine_full``)
-3/8: near the curve the five-bar resists C's error along n only with torques growing like
-1 / sin, which saturate the actuators (docs/control.md)."""
+Measured on ``examples/fivebar_crossing.toml`` under the default conditions with C fitted to three
+circles (:meth:`Controller.three_circle_C`, 10 seeds each, all crossed): peak |C - C_ref| 24.5 mm
+at 1.0, 13.4 at 0.3, 5.9 at 0.1, 2.6 at 0.05 and 0.02: away from the curve the crossing condition's
+acceleration is not the plan's, and a wide blend lets C drift along n. (With the five-bar's
+direct geometry alone, 7-20 mm off near the curve, 1.0 measured best: 15/16 runs; docs/control.md.)"""
 
 
 @dataclass(frozen=True)
@@ -63,8 +65,9 @@ class Reference:
         The plan's five-bar assembly mode at its start.
     fivebar_crossing : bool
         The plan's C crosses the five-bar's singularity (mu changes along its samples): then
-        :meth:`Controller.pose` picks the five-bar's direct-geometry branch nearest the reference C
-        and the computed-torque law blends C's acceleration (:meth:`Controller._fivebar_blend`).
+        :meth:`Controller.pose` fits C to three circles (phi measured) or picks the five-bar's
+        branch nearest the reference C, and the computed-torque law blends C's acceleration
+        (:meth:`Controller._fivebar_blend`).
     """
 
     x: np.ndarray
@@ -127,9 +130,9 @@ class Controller:
       cannot control, and the torque stays finite through it. Near the five-bar's singularity
       (A1, C, A2 aligned) C's acceleration along the normal n of A1 C is blended the same way,
       on the five-bar's sine, into the one that meets that crossing's condition
-      (:meth:`_fivebar_blend`, for a plan that crosses it), and C is the five-bar's
-      direct-geometry branch nearest the reference (the plan changes the five-bar's assembly
-      mode). Without the platform sensor, phi
+      (:meth:`_fivebar_blend`, for a plan that crosses it), and C is fitted to three circles
+      with phi measured (:meth:`three_circle_C`), else the five-bar's direct-geometry branch
+      nearest the reference (the plan changes the five-bar's assembly mode). Without the platform sensor, phi
       comes from leg 3's direct geometry, which cannot tell the two assembly modes apart near the
       singularity: there (s below ``observe_full``) the law blends into JOINT_PD.
     * LQR: tau = tau_plan(t_a) - K(t_a) [x_pred - x_ref, xd_est - xd_ref](t_a), K the time-varying
@@ -159,16 +162,21 @@ class Controller:
         self.issue = ""  # why the last torque is not finite, where the law can tell (else '')
 
     # --- estimation ---------------------------------------------------------------------------
-    def pose(self, q_m, phi_ref: float, phi_m, C_ref=None) -> tuple[float, float, float, float]:
-        """(x, y, phi, s): C by the five-bar's direct geometry (the branch nearest ``C_ref``, m, the
-        reference C; the plan's start mode without it), phi measured or (encoders only) leg 3's
+    def pose(self, q_m, phi_ref: float, phi_m, C_ref=None, C_m=None) -> tuple[float, float, float, float]:
+        """(x, y, phi, s): C measured (``C_m``, m), else by the five-bar's direct geometry (with
+        ``C_ref``, the reference C, m: fitted to three circles with phi measured, else the branch
+        nearest ``C_ref``; the plan's start mode without it), phi measured or (encoders only) leg 3's
         direct-geometry solution nearest the reference, and leg 3's transmission sine
         s = sin(C B3, A3 B3) there."""
         d, k = self.design, self.k
         ax = [k.Ox[i] + k.L1[i] * math.cos(q_m[i]) for i in range(3)]
         ay = [k.Oy[i] + k.L1[i] * math.sin(q_m[i]) for i in range(3)]
         cx, cy, _ = self.circle(ax[0], ay[0], k.L2[0], ax[1], ay[1], k.L2[1], float(self.ref.mu))
-        if C_ref is not None:  # the other branch (mu flipped) when it is nearer the reference
+        if C_m is not None:  # a sensor on C
+            cx, cy = C_m
+        elif C_ref is not None and phi_m is not None:  # leg 3's circle pins C along n (estimation)
+            cx, cy = self.three_circle_C(ax, ay, phi_m)
+        elif C_ref is not None:  # the other branch (mu flipped) when it is nearer the reference
             ox, oy, _ = self.circle(ax[0], ay[0], k.L2[0], ax[1], ay[1], k.L2[1], -float(self.ref.mu))
             if math.hypot(ox - C_ref[0], oy - C_ref[1]) < math.hypot(cx - C_ref[0], cy - C_ref[1]):
                 cx, cy = ox, oy
@@ -188,11 +196,23 @@ class Controller:
         s = (ex * uy - ey * ux) / math.hypot(ux, uy)
         return cx, cy, phi, s
 
+    def three_circle_C(self, ax, ay, phi_m: float) -> tuple[float, float]:
+        """C (m) fitted to the three circles (A1, L2_1), (A2, L2_2), (A3 - R e(phi_m), L2_3) by
+        Gauss-Newton from the prediction p_(k-1) + v_(k-1) T of the pose filter (the previous
+        estimate and its velocity: continuity chooses the five-bar's branch); ``ax, ay`` the A_i
+        from the encoders (:func:`.estimation.three_circle_point`, ``docs/control.md``)."""
+        k, R, T = self.k, self.design.R, self.cond.period
+        f = self.x_filter
+        start = (f.p[0] + f.v[0] * T, f.p[1] + f.v[1] * T)
+        centres = ((ax[0], ay[0]), (ax[1], ay[1]), (ax[2] - R * math.cos(phi_m), ay[2] - R * math.sin(phi_m)))
+        return three_circle_point(centres, (k.L2[0], k.L2[1], k.L2[2]), start)
+
     # --- the laws -----------------------------------------------------------------------------
-    def torque(self, k: int, q_m, phi_m=None) -> np.ndarray:
+    def torque(self, k: int, q_m, phi_m=None, C_m=None) -> np.ndarray:
         """The torque (3,), N m, computed at control instant k; not finite where the law cannot give
         one (then ``issue`` says why, if it can: computed torque's predicted pose out of reach of
-        the nominal legs, which an unstable loop at a low rate reaches)."""
+        the nominal legs, which an unstable loop at a low rate reaches). ``C_m`` (m, a pair): C
+        measured (``Sensor.POINT``; computed torque takes it for its estimate of C), else None."""
         r, sp, L = self.ref, self.spec, self.lead
         kk = min(k, len(r.tau) - 1)
         qd = self.q_filter(q_m)
@@ -202,10 +222,10 @@ class Controller:
             q_pred = np.asarray(q_m) + qd * L
             return r.tau[kk] + sp.kp * (r.q[kk] - q_pred) + sp.kd * (r.qd[kk] - qd)
         if self.kind is ControllerKind.LQR:
-            return self._lqr(kk, q_m, phi_m)
-        return self._computed_torque(kk, q_m, phi_m)
+            return self._lqr(kk, q_m, phi_m, C_m)
+        return self._computed_torque(kk, q_m, phi_m, C_m)
 
-    def _lqr(self, kk: int, q_m, phi_m) -> np.ndarray:
+    def _lqr(self, kk: int, q_m, phi_m, C_m=None) -> np.ndarray:
         r, L = self.ref, self.lead
         if not self.has_phi:
             qd = self.q_filter.v
@@ -215,17 +235,17 @@ class Controller:
             z[3:] = P @ (qd - r.qd[kk])
             return r.tau[kk] - self.gains[kk] @ z
         C_ref = r.x[kk, :2] - r.xd[kk, :2] * L if r.fivebar_crossing else None
-        x, y, phi, _ = self.pose(q_m, float(r.x[kk, 2]), phi_m, C_ref)
+        x, y, phi, _ = self.pose(q_m, float(r.x[kk, 2]), phi_m, C_ref, C_m)
         xd = self.x_filter((x, y, phi))
         z = np.empty(6)
         z[:3] = np.array([x, y, phi]) + xd * L - r.x[kk]
         z[3:] = xd - r.xd[kk]
         return r.tau[kk] - self.gains[kk] @ z
 
-    def _computed_torque(self, kk: int, q_m, phi_m) -> np.ndarray:
+    def _computed_torque(self, kk: int, q_m, phi_m, C_m=None) -> np.ndarray:
         r, sp, L = self.ref, self.spec, self.lead
         C_ref = r.x[kk, :2] - r.xd[kk, :2] * L if r.fivebar_crossing else None  # the reference C at t_k
-        x, y, phi, s = self.pose(q_m, float(r.x[kk, 2]), phi_m, C_ref)
+        x, y, phi, s = self.pose(q_m, float(r.x[kk, 2]), phi_m, C_ref, C_m)
         xd = self.x_filter((x, y, phi))
         xp = np.array([x, y, phi]) + xd * L
         e, ed = r.x[kk] - xp, r.xd[kk] - xd
