@@ -92,8 +92,8 @@ class _Twin:
         self.torques: list = []
         self.issue = ""
 
-    def torque(self, k, q_m, phi_m=None):
-        tc, tp = self.c.torque(k, q_m, phi_m), self.py.torque(k, q_m, phi_m)
+    def torque(self, k, q_m, phi_m=None, C_m=None):
+        tc, tp = self.c.torque(k, q_m, phi_m, C_m), self.py.torque(k, q_m, phi_m, C_m)
         self.torques.append((tc, tp))
         self.issue = self.py.issue
         return tc
