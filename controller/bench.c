@@ -3,8 +3,9 @@
  *     ./bench PLAN [INSTANTS]      (make run-bench: the paper's Case 2 at the default conditions)
  *
  * The measurements are the table's own joint angles and platform angle, quantised to 16-bit encoder
- * counts and offset by a few counts that change from pass to pass, so that the law has an error to
- * correct and the crossing-condition blends run where the plan crosses. The plan (a few thousand
+ * counts (C, when the plan has the sensor on C, to 10 um steps) and offset by a few counts that change
+ * from pass to pass, so that the law has an error to correct and the crossing-condition blends run
+ * where the plan crosses. The plan (a few thousand
  * instants) is passed through as many times as it takes, re-initialised between passes (not timed).
  * Each step is timed with clock_gettime(CLOCK_MONOTONIC); the last line is
  * "median_us=... p999_us=..." (the median and the 99.9th percentile of the step's time, us). */
@@ -37,6 +38,7 @@ int main(int argc, char **argv) {
     size_t rows, n, i = 0, passes = 0, failed = 0;
     int line, status;
     const double count = 2.0 * 3.141592653589793 / 65536.0;
+    const double point = 1e-5; /* conditions.POINT_RESOLUTION, m (read when the plan has the sensor on C) */
     double tau[3], sum = 0.0, checksum = 0.0;
     if (argc < 2) {
         fprintf(stderr, "usage: %s PLAN [INSTANTS]\n", argv[0]);
@@ -60,11 +62,12 @@ int main(int argc, char **argv) {
         }
         for (size_t k = 0; k < rows && i < n; k++, i++) {
             const double *r = table + k * CROSSING_ROW;
-            double q[3], phi, t0, t1;
+            double q[3], phi, C[2], t0, t1;
             for (int j = 0; j < 3; j++) q[j] = (nearbyint(r[10 + j] / count) + offset) * count;
             phi = (nearbyint(r[3] / count) - offset) * count;
+            for (int j = 0; j < 2; j++) C[j] = (nearbyint(r[1 + j] / point) + offset) * point;
             t0 = now_us();
-            status = crossing_step(&c, q, phi, 1, tau);
+            status = crossing_step(&c, q, phi, C, 1, tau);
             t1 = now_us();
             times[i] = t1 - t0;
             failed += status < 0;

@@ -135,7 +135,9 @@ void crossing_model(const double constants[CROSSING_N_CONSTANTS], const double i
     drr_model_sample(constants, in, out);
 }
 
-size_t crossing_sizeof(int which) { return which == 0 ? sizeof(crossing_params) : sizeof(crossing_controller); }
+size_t crossing_sizeof(int which) {
+    return which == 0 ? sizeof(crossing_params) : which == 1 ? sizeof(crossing_controller) : CROSSING_FORMAT_VERSION;
+}
 
 double crossing_angle_from_counts(int64_t count, int bits, double zero) {
     return zero + (double)count * (2.0 * PI / ldexp(1.0, bits));
@@ -150,10 +152,42 @@ static void filter(double a, double T, double *prev, double *v, const double *p)
     }
 }
 
-/* Controller.pose: C by the five-bar's direct geometry (the branch nearest C_ref when given), phi
- * measured or leg 3's direct geometry nearest phi_ref; out = (x, y, phi, s). */
+#define GAUSS_NEWTON_STEPS 4 /* estimation.GAUSS_NEWTON_STEPS */
+
+/* estimation.three_circle_point: the point nearest in least squares to the circles (px[i], py[i], L[i]),
+ * i = 0..2, by Gauss-Newton from (*cx, *cy), in place; stops where the normal equations are singular. */
+static void three_circle_point(const double px[3], const double py[3], const double L[3], double *cx,
+                               double *cy) {
+    int step, i;
+    for (step = 0; step < GAUSS_NEWTON_STEPS; step++) {
+        double jxx = 0.0, jxy = 0.0, jyy = 0.0, gx = 0.0, gy = 0.0, det;
+        for (i = 0; i < 3; i++) {
+            const double dx = *cx - px[i], dy = *cy - py[i];
+            const double rho = py_hypot(dx, dy);
+            double ux, uy, r;
+            if (rho == 0.0) continue;
+            ux = dx / rho;
+            uy = dy / rho;
+            r = rho - L[i];
+            jxx = jxx + ux * ux;
+            jxy = jxy + ux * uy;
+            jyy = jyy + uy * uy;
+            gx = gx + ux * r;
+            gy = gy + uy * r;
+        }
+        det = jxx * jyy - jxy * jxy;
+        if (!(det > 1e-12)) break;
+        *cx -= (jyy * gx - jxy * gy) / det;
+        *cy -= (jxx * gy - jxy * gx) / det;
+    }
+}
+
+/* Controller.pose: C measured (C_m, when given), else by the five-bar's direct geometry (with C_ref, the
+ * reference C, when given: fitted to three circles from the pose filter's prediction with phi measured
+ * (Controller.three_circle_C), else the branch nearest C_ref), phi measured or leg 3's direct geometry
+ * nearest phi_ref; out = (x, y, phi, s). */
 static void pose(const crossing_controller *c, const double *q_m, double phi_ref, double phi_m,
-                 const double *C_ref, double out[4]) {
+                 const double *C_ref, const double *C_m, double out[4]) {
     const double *k = c->p.constants; /* Ox 0-2, Oy 3-5, L1 6-8, L2 9-11, R 15 */
     const double R = k[15];
     double ax[3], ay[3], X[3], cx, cy, phi, ex, ey, ux, uy;
@@ -162,14 +196,26 @@ static void pose(const crossing_controller *c, const double *q_m, double phi_ref
         ax[i] = k[0 + i] + k[6 + i] * cos(q_m[i]);
         ay[i] = k[3 + i] + k[6 + i] * sin(q_m[i]);
     }
-    rrr_circle_intersection(ax[0], ay[0], k[9], ax[1], ay[1], k[10], c->p.mu, X);
-    cx = X[0];
-    cy = X[1];
-    if (C_ref != NULL) { /* the other branch (mu flipped) when it is nearer the reference */
-        rrr_circle_intersection(ax[0], ay[0], k[9], ax[1], ay[1], k[10], -c->p.mu, X);
-        if (py_hypot(X[0] - C_ref[0], X[1] - C_ref[1]) < py_hypot(cx - C_ref[0], cy - C_ref[1])) {
-            cx = X[0];
-            cy = X[1];
+    if (C_m != NULL) { /* a sensor on C */
+        cx = C_m[0];
+        cy = C_m[1];
+    } else if (C_ref != NULL && c->p.has_phi) { /* leg 3's circle pins C along n (estimation) */
+        const double T = c->p.period;
+        const double px[3] = {ax[0], ax[1], ax[2] - R * cos(phi_m)};
+        const double py[3] = {ay[0], ay[1], ay[2] - R * sin(phi_m)};
+        cx = c->x_p[0] + c->x_v[0] * T; /* the pose filter's prediction, before this step's update */
+        cy = c->x_p[1] + c->x_v[1] * T;
+        three_circle_point(px, py, k + 9, &cx, &cy);
+    } else {
+        rrr_circle_intersection(ax[0], ay[0], k[9], ax[1], ay[1], k[10], c->p.mu, X);
+        cx = X[0];
+        cy = X[1];
+        if (C_ref != NULL) { /* the other branch (mu flipped) when it is nearer the reference */
+            rrr_circle_intersection(ax[0], ay[0], k[9], ax[1], ay[1], k[10], -c->p.mu, X);
+            if (py_hypot(X[0] - C_ref[0], X[1] - C_ref[1]) < py_hypot(cx - C_ref[0], cy - C_ref[1])) {
+                cx = X[0];
+                cy = X[1];
+            }
         }
     }
     if (!c->p.has_phi) {
@@ -241,7 +287,7 @@ static void joint_pd(const crossing_controller *c, const double *r, const double
 
 /* Controller._computed_torque */
 static int computed_torque(crossing_controller *c, const double *r, const double *q_m, double phi_m,
-                           double *tau) {
+                           const double *C_m, double *tau) {
     const crossing_params *sp = &c->p;
     const double L = sp->lead;
     double C_ref[2], est[4], xp[3], e[3], ed[3], acc[3], w, h2[3], hmin;
@@ -251,7 +297,7 @@ static int computed_torque(crossing_controller *c, const double *r, const double
         C_ref[0] = r[T_X + 0] - r[T_XD + 0] * L;
         C_ref[1] = r[T_X + 1] - r[T_XD + 1] * L;
     }
-    pose(c, q_m, r[T_X + 2], phi_m, sp->fivebar_crossing ? C_ref : NULL, est);
+    pose(c, q_m, r[T_X + 2], phi_m, sp->fivebar_crossing ? C_ref : NULL, sp->has_point ? C_m : NULL, est);
     filter(c->a, sp->period, c->x_p, c->x_v, est);
     for (i = 0; i < 3; i++) {
         xp[i] = est[i] + c->x_v[i] * L;
@@ -314,15 +360,17 @@ static int computed_torque(crossing_controller *c, const double *r, const double
     return finite3(tau) ? CROSSING_OK : CROSSING_ERR_NOT_FINITE;
 }
 
-int crossing_step(crossing_controller *c, const double q_m[3], double phi_m, int valid, double tau[3]) {
+int crossing_step(crossing_controller *c, const double q_m[3], double phi_m, const double C_m[2], int valid,
+                  double tau[3]) {
     const size_t kk = c->k < c->rows ? (size_t)c->k : c->rows - 1;
     const double *r = c->table + kk * CROSSING_ROW;
     const double T = c->p.period;
-    double q[3];
+    double q[3], C[2] = {0.0, 0.0};
     int i, status = CROSSING_OK;
     c->k++;
     c->issue_leg = 0;
-    if (!valid || !finite3(q_m) || (c->p.has_phi && !isfinite(phi_m))) {
+    if (!valid || !finite3(q_m) || (c->p.has_phi && !isfinite(phi_m)) ||
+        (c->p.has_point && (C_m == NULL || !isfinite(C_m[0]) || !isfinite(C_m[1])))) {
         c->lost++;
         if (c->lost > c->p.max_lost) {
             for (i = 0; i < 3; i++) tau[i] = r[T_TAU + i];
@@ -330,10 +378,16 @@ int crossing_step(crossing_controller *c, const double q_m[3], double phi_m, int
         }
         for (i = 0; i < 3; i++) q[i] = c->q_p[i] + c->q_v[i] * T; /* leaves q_v unchanged */
         phi_m = c->x_p[2] + c->x_v[2] * T;
+        C[0] = c->x_p[0] + c->x_v[0] * T;
+        C[1] = c->x_p[1] + c->x_v[1] * T;
         status = CROSSING_PREDICTED;
     } else {
         c->lost = 0;
         for (i = 0; i < 3; i++) q[i] = q_m[i];
+        if (c->p.has_point) {
+            C[0] = C_m[0];
+            C[1] = C_m[1];
+        }
     }
     filter(c->a, T, c->q_p, c->q_v, q);
     if (c->p.kind == CROSSING_FEEDFORWARD) {
@@ -345,7 +399,7 @@ int crossing_step(crossing_controller *c, const double q_m[3], double phi_m, int
         return status;
     }
     {
-        const int law = computed_torque(c, r, q, phi_m, tau);
+        const int law = computed_torque(c, r, q, phi_m, C, tau);
         return law < 0 ? law : status;
     }
 }
@@ -413,6 +467,8 @@ int crossing_load(const char *path, crossing_params *p, double *table, size_t ca
     NEED(next_line(&rd, buf, sizeof buf) && numbers(buf, "lead", &p->lead, 1));
     NEED(next_line(&rd, buf, sizeof buf) && numbers(buf, "has_phi", v, 1));
     p->has_phi = (int)v[0];
+    NEED(next_line(&rd, buf, sizeof buf) && numbers(buf, "has_point", v, 1));
+    p->has_point = (int)v[0];
     NEED(next_line(&rd, buf, sizeof buf) && numbers(buf, "mu", &p->mu, 1));
     NEED(next_line(&rd, buf, sizeof buf) && numbers(buf, "fivebar_crossing", v, 1));
     p->fivebar_crossing = (int)v[0];

@@ -17,18 +17,25 @@
  *
  * Units: SI, angles in rad. Measurements are the three actuated joint angles q11, q12, q13 (rad,
  * continuous: multi-turn, not wrapped to (-pi, pi]; crossing_angle_from_counts converts encoder
- * counts) and, when the conditions have the platform sensor, the platform angle phi (rad). Torques are
- * the motors' joint torques (N m), before any gear or current conversion.
+ * counts), when the conditions have the platform sensor, the platform angle phi (rad), and, when they
+ * have the sensor on C (Sensor.POINT), C's position (x, y) (m). Torques are the motors' joint torques
+ * (N m), before any gear or current conversion.
+ *
+ * C's estimate (computed torque; Controller.pose). With the sensor on C, the measured C. Else, for a plan
+ * whose C crosses the five-bar's singularity (fivebar_crossing): with phi measured, C fitted to three
+ * circles, (A1, L2_1), (A2, L2_2) and (A3 - R e(phi_m), L2_3), by four Gauss-Newton steps from the pose
+ * filter's prediction p + v T (estimation.three_circle_point); encoders only, the five-bar's
+ * direct-geometry branch nearest the reference C. Otherwise the branch of the plan's start mode mu.
  *
  * Memory and time. crossing_step allocates nothing, calls no system function and takes a bounded
- * time (at most five evaluations of the model, no loop over the table): everything it touches is the
- * caller-owned crossing_controller and the caller-owned table (read only, never copied). Only
- * crossing_load reads a file (stdio), to be called before the loop starts.
+ * time (at most five evaluations of the model and four Gauss-Newton steps, no loop over the table):
+ * everything it touches is the caller-owned crossing_controller and the caller-owned table (read only,
+ * never copied). Only crossing_load reads a file (stdio), to be called before the loop starts.
  *
  * A lost sample (valid = 0, or a measurement that is not finite): the step replaces the measurements
- * by the filters' prediction one period on (q + qd_est T, phi + phid_est T), which leaves the velocity
- * estimates unchanged, computes the law from it and returns CROSSING_PREDICTED. After more than
- * max_lost lost samples in a row it returns CROSSING_ERR_LOST and the plan's own torque at that
+ * by the filters' prediction one period on (q + qd_est T, phi + phid_est T, C + Cd_est T), which leaves
+ * the velocity estimates unchanged, computes the law from it and returns CROSSING_PREDICTED. After more
+ * than max_lost lost samples in a row it returns CROSSING_ERR_LOST and the plan's own torque at that
  * instant (feedforward, finite along a plan that meets the crossing condition): the caller should then
  * stop the motion its own safe way. The next valid sample resumes the law (the backward difference
  * then spans the gap from the predicted position, which is what the filter holds).
@@ -45,7 +52,7 @@ extern "C" {
 
 #define CROSSING_N_CONSTANTS 26 /* the design's constants, kernels.source.constants_from's order */
 #define CROSSING_ROW 19         /* doubles per table row: t_a, x[3], xd[3], xdd[3], q[3], qd[3], tau[3] */
-#define CROSSING_FORMAT_VERSION 1
+#define CROSSING_FORMAT_VERSION 2 /* 2: has_point */
 
 /* The laws of ControllerKind (docs/control.md). */
 typedef enum {
@@ -83,6 +90,7 @@ typedef struct {
     double period;                          /* T, s */
     double lead;                            /* (d + 1/2) T, s: how far ahead the state is predicted */
     int has_phi;                            /* 1: phi is measured (the platform sensor); 0: encoders only */
+    int has_point;                          /* 1: C is measured (the sensor on C, Sensor.POINT); 0: not */
     double mu;                              /* the plan's five-bar assembly mode at its start: +1, -1 (0: on it) */
     int fivebar_crossing;                   /* 1: the plan's C crosses the five-bar's singularity */
     double kp, kd;                          /* joint PD, N m/rad and N m s/rad */
@@ -115,10 +123,12 @@ typedef struct {
  * table's first row, at rest. Returns CROSSING_INIT_OK or a negative crossing_init_status. */
 int crossing_init(crossing_controller *c, const crossing_params *params, const double *table, size_t rows);
 
-/* One control instant t_k (k = the number of steps since crossing_init): measurements q_m[3] (rad) and
- * phi_m (rad; ignored when params.has_phi is 0), valid = 0 for a lost sample. Writes tau[3] (N m) and
- * returns a crossing_status. No allocation, no system call. */
-int crossing_step(crossing_controller *c, const double q_m[3], double phi_m, int valid, double tau[3]);
+/* One control instant t_k (k = the number of steps since crossing_init): measurements q_m[3] (rad),
+ * phi_m (rad; ignored when params.has_phi is 0) and C_m[2] = (x_C, y_C) (m; ignored, and may be NULL,
+ * when params.has_point is 0), valid = 0 for a lost sample. Writes tau[3] (N m) and returns a
+ * crossing_status. No allocation, no system call. */
+int crossing_step(crossing_controller *c, const double q_m[3], double phi_m, const double C_m[2], int valid,
+                  double tau[3]);
 
 /* An encoder's angle from its count: zero + count * 2 pi / 2^bits (rad); the simulator's quantiser
  * Q(v) = round(v / r) r reads the same angle for the count round(v / r). */
@@ -130,8 +140,9 @@ double crossing_angle_from_counts(int64_t count, int bits, double zero);
 #define CROSSING_N_OUTPUTS 42
 void crossing_model(const double constants[CROSSING_N_CONSTANTS], const double in[9], double out[CROSSING_N_OUTPUTS]);
 
-/* sizeof(crossing_params) (which = 0) and sizeof(crossing_controller) (which = 1): a binding checks
- * its own copy of the structures against them. */
+/* sizeof(crossing_params) (which = 0), sizeof(crossing_controller) (which = 1) and
+ * CROSSING_FORMAT_VERSION (which = 2): a binding checks its own copy of the structures and the step's
+ * signature (the version) against them. */
 size_t crossing_sizeof(int which);
 
 /* Read a plan file (the text format of decoupled-rrr export-controller, docs/control.md) into params

@@ -221,7 +221,7 @@ def test_the_plan_file_read_by_the_library_gives_the_same_torques(lib, exported,
     for k in range(rows):
         q = table[k, 10:13] + rng.normal(scale=1e-3, size=3)
         phi = table[k, 3] + rng.normal(scale=1e-3)
-        lib.crossing_step(ctypes.byref(from_file), cc._D3(*q), phi, 1, out)
+        lib.crossing_step(ctypes.byref(from_file), cc._D3(*q), phi, None, 1, out)
         assert list(out) == direct.torque(k, q, phi).tolist(), k
 
 
@@ -279,20 +279,24 @@ def test_a_lost_sample_is_bridged_by_prediction_and_too_many_are_reported(lib, e
     s, tau = cc._State(), cc._D3()
     assert lib.crossing_init(ctypes.byref(s), ctypes.byref(p), table.ctypes.data, rows) == 0
     for k in range(600):  # into the motion
-        assert lib.crossing_step(ctypes.byref(s), cc._D3(*table[k, 10:13]), table[k, 3], 1, tau) == 0
+        assert lib.crossing_step(ctypes.byref(s), cc._D3(*table[k, 10:13]), table[k, 3], None, 1, tau) == 0
     qv, xv, qp = list(s.q_v), list(s.x_v), list(s.q_p)
-    assert lib.crossing_step(ctypes.byref(s), cc._D3(np.nan, 0, 0), 0.0, 1, tau) == 1  # not finite: lost
+    assert (
+        lib.crossing_step(ctypes.byref(s), cc._D3(np.nan, 0, 0), 0.0, None, 1, tau) == 1
+    )  # not finite: lost
     assert np.isfinite(list(tau)).all()
     np.testing.assert_allclose(list(s.q_v), qv, rtol=1e-12)  # the velocity estimate held
     np.testing.assert_allclose(list(s.q_p), np.add(qp, np.multiply(qv, p.period)), rtol=1e-15)
     np.testing.assert_allclose(list(s.x_v)[2], xv[2], rtol=1e-9)
     for _ in range(p.max_lost - 1):
-        assert lib.crossing_step(ctypes.byref(s), cc._D3(0, 0, 0), 0.0, 0, tau) == 1
+        assert lib.crossing_step(ctypes.byref(s), cc._D3(0, 0, 0), 0.0, None, 0, tau) == 1
     k = s.k
-    assert lib.crossing_step(ctypes.byref(s), cc._D3(0, 0, 0), 0.0, 0, tau) == -3  # one too many
+    assert lib.crossing_step(ctypes.byref(s), cc._D3(0, 0, 0), 0.0, None, 0, tau) == -3  # one too many
     assert list(tau) == table[k, 16:19].tolist()  # the plan's torque
     k = s.k
-    assert lib.crossing_step(ctypes.byref(s), cc._D3(*table[k, 10:13]), table[k, 3], 1, tau) == 0  # resumes
+    assert (
+        lib.crossing_step(ctypes.byref(s), cc._D3(*table[k, 10:13]), table[k, 3], None, 1, tau) == 0
+    )  # resumes
 
 
 def test_an_encoder_count_reads_the_angle_the_simulators_quantiser_gives(lib, rng):

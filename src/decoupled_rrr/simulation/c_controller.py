@@ -51,8 +51,8 @@ __all__ = [
 CONTROLLER_DIR = Path(__file__).resolve().parents[3] / "controller"
 """The C library's sources (the repository's ``controller/``)."""
 
-FORMAT_VERSION = 1
-"""The plan file's format (its first line, ``crossing-plan 1``)."""
+FORMAT_VERSION = 2
+"""The plan file's format (its first line, ``crossing-plan 2``; 2 adds ``has_point``, the sensor on C)."""
 
 MAX_LOST = 3
 """Lost samples in a row the library bridges by prediction before it reports a fault (3 ms at 1 kHz)."""
@@ -78,6 +78,7 @@ class _Params(ctypes.Structure):
         ("period", ctypes.c_double),
         ("lead", ctypes.c_double),
         ("has_phi", ctypes.c_int),
+        ("has_point", ctypes.c_int),
         ("mu", ctypes.c_double),
         ("fivebar_crossing", ctypes.c_int),
         ("kp", ctypes.c_double),
@@ -113,6 +114,7 @@ class _State(ctypes.Structure):
 
 
 _D3 = ctypes.c_double * 3
+_D2 = ctypes.c_double * 2
 
 
 def _stale(lib: Path) -> bool:
@@ -171,9 +173,12 @@ def load_library(path) -> ctypes.CDLL:
     lib = ctypes.CDLL(str(path))
     lib.crossing_sizeof.restype = ctypes.c_size_t
     lib.crossing_sizeof.argtypes = [ctypes.c_int]
-    sizes = (lib.crossing_sizeof(0), lib.crossing_sizeof(1))
-    if sizes != (ctypes.sizeof(_Params), ctypes.sizeof(_State)):
-        raise RuntimeError(f"{path}: its structures ({sizes} bytes) are not this binding's; rebuild it")
+    sizes = (lib.crossing_sizeof(0), lib.crossing_sizeof(1), lib.crossing_sizeof(2))
+    if sizes != (ctypes.sizeof(_Params), ctypes.sizeof(_State), FORMAT_VERSION):
+        raise RuntimeError(
+            f"{path}: its structures ({sizes[:2]} bytes) or its version ({sizes[2]}) are not this "
+            f"binding's ({ctypes.sizeof(_Params)}, {ctypes.sizeof(_State)}; {FORMAT_VERSION}); rebuild it"
+        )
     lib.crossing_init.restype = ctypes.c_int
     lib.crossing_init.argtypes = [
         ctypes.POINTER(_State),
@@ -182,7 +187,14 @@ def load_library(path) -> ctypes.CDLL:
         ctypes.c_size_t,
     ]
     lib.crossing_step.restype = ctypes.c_int
-    lib.crossing_step.argtypes = [ctypes.POINTER(_State), _D3, ctypes.c_double, ctypes.c_int, _D3]
+    lib.crossing_step.argtypes = [
+        ctypes.POINTER(_State),
+        _D3,
+        ctypes.c_double,
+        ctypes.POINTER(ctypes.c_double),
+        ctypes.c_int,
+        _D3,
+    ]
     lib.crossing_load.restype = ctypes.c_int
     lib.crossing_load.argtypes = [
         ctypes.c_char_p,
@@ -206,6 +218,7 @@ def _params(
     p.period = conditions.period
     p.lead = (conditions.delay_periods + 0.5) * conditions.period
     p.has_phi = int(Sensor.PLATFORM in conditions.sensors)
+    p.has_point = int(Sensor.POINT in conditions.sensors)
     p.mu = float(reference.mu)
     p.fivebar_crossing = int(reference.fivebar_crossing)
     for name in ("kp", "kd", "wn", "zeta", "sine_full", "sine_zero", "observe_full", "observe_zero"):
@@ -259,23 +272,30 @@ class CController:
             raise InputError(
                 f"the C controller refuses the {spec.name} controller's parameters or plan (code {code})"
             )
-        self._q, self._tau = _D3(), _D3()
+        self._q, self._C, self._tau = _D3(), _D2(), _D3()
         self._step = self.lib.crossing_step
         self._has_phi = bool(self.params.has_phi)
+        self._has_point = bool(self.params.has_point)
         self.issue = ""
         self.status = 0
 
     def torque(self, k: int, q_m, phi_m=None, C_m=None, *, valid: bool = True) -> np.ndarray:
-        """The torque (3,), N m, at control instant k (``valid`` False: a lost sample). ``C_m`` must
-        be None: the library has no sensor on C (:func:`make_controller` then runs Python)."""
-        if C_m is not None:
-            raise ValueError("the C controller has no sensor on C")
+        """The torque (3,), N m, at control instant k (``valid`` False: a lost sample), from the
+        encoders ``q_m`` (3, rad), ``phi_m`` (rad; None without the platform sensor) and ``C_m``
+        (m, a pair: C measured, ``Sensor.POINT``; None without that sensor)."""
         if k != self.state.k:
             raise ValueError(f"the C controller steps in turn: instant {self.state.k} is next, not {k}")
-        q = self._q
+        if (C_m is not None) != self._has_point:
+            raise ValueError(
+                f"the C controller {'has' if self._has_point else 'has no'} sensor on C (conditions' "
+                f"sensors), but C_m is {'None' if C_m is None else 'given'} at instant {k}"
+            )
+        q, C = self._q, self._C
         q[0], q[1], q[2] = q_m
+        if C_m is not None:
+            C[0], C[1] = C_m
         phi = float(phi_m) if phi_m is not None else 0.0
-        self.status = self._step(ctypes.byref(self.state), q, phi, int(valid), self._tau)
+        self.status = self._step(ctypes.byref(self.state), q, phi, C, int(valid), self._tau)
         tau = np.array(self._tau[:])
         self.issue = ""
         if self.status == -1:
@@ -299,9 +319,9 @@ def make_controller(
 ):
     """The controller of a run: a :class:`CController` for the kinds the library has (feedforward, joint
     PD, computed torque) when it is built and ``code`` is C (default: ``DECOUPLED_RRR_CONTROLLER``, else
-    C), else the Python :class:`~.control.Controller`. A plan through the five-bar's singularity and a
-    sensor on C run the Python controller: the library has neither the three-circle estimate of C
-    (:func:`~.estimation.three_circle_point`) nor that sensor."""
+    C), else the Python :class:`~.control.Controller` (for LQR too). The library has the sensor on C
+    and, for a plan through the five-bar's singularity, the three-circle estimate of C
+    (:func:`~.estimation.three_circle_point`)."""
     if code is None:
         code = os.environ.get("DECOUPLED_RRR_CONTROLLER", ControllerCode.C.value)
     try:
@@ -310,9 +330,7 @@ def make_controller(
         raise InputError(
             f"the controller code must be one of {[c.value for c in ControllerCode]}, got {code!r}"
         ) from None
-    # not yet in C: the sensor on C and the three-circle estimate of a five-bar crossing's C
-    ported = Sensor.POINT not in conditions.sensors and not reference.fivebar_crossing
-    if code is ControllerCode.C and spec.kind in _KINDS and ported and library() is not None:
+    if code is ControllerCode.C and spec.kind in _KINDS and library() is not None:
         return CController(spec, design, reference, conditions)
     return Controller(spec, design, reference, conditions)
 
@@ -359,6 +377,7 @@ def export_plan(
         f"period {p.period!r}",
         f"lead {p.lead!r}",
         f"has_phi {p.has_phi}",
+        f"has_point {p.has_point}",
         f"mu {p.mu!r}",
         f"fivebar_crossing {p.fivebar_crossing}",
         "constants " + " ".join(repr(float(v)) for v in p.constants),
