@@ -16,6 +16,7 @@ sources with its own Makefile, then checked against the Python controller it mus
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import shutil
 import subprocess
 from pathlib import Path
@@ -112,7 +113,13 @@ def _twin_run(monkeypatch, lib, design, trajectory, tau, conditions, seed=3):
 
 
 @pytest.mark.parametrize(
-    "sensors", [(Sensor.ACTUATORS, Sensor.PLATFORM), (Sensor.ACTUATORS,)], ids=["platform", "encoders"]
+    "sensors",
+    [
+        (Sensor.ACTUATORS, Sensor.PLATFORM),
+        (Sensor.ACTUATORS,),
+        (Sensor.ACTUATORS, Sensor.PLATFORM, Sensor.POINT),
+    ],
+    ids=["platform", "encoders", "point"],
 )
 def test_over_a_closed_loop_run_the_c_controller_gives_the_python_torques(
     monkeypatch, lib, case2_plan, sensors
@@ -146,16 +153,34 @@ def test_where_the_law_has_no_torque_both_say_so_alike(monkeypatch, lib, case2_p
     assert twins[0].py.issue in result.reason
 
 
-@pytest.mark.slow
-def test_the_c_controller_gives_the_python_torques_through_the_five_bars_crossing(monkeypatch, lib):
+@pytest.fixture(scope="module")
+def fivebar_plan():
     from decoupled_rrr.planning import plan_motion
     from decoupled_rrr.planning.spec import load_spec
 
-    plan = plan_motion(PAPER_DESIGN, load_spec(ROOT / "examples" / "fivebar_crossing.toml"))
-    result, pairs = _twin_run(
-        monkeypatch, lib, PAPER_DESIGN, plan.trajectory, plan.dynamics.tau, Conditions()
-    )
-    assert result.fivebar_planned == 1
+    return plan_motion(PAPER_DESIGN, load_spec(ROOT / "examples" / "fivebar_crossing.toml"))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "sensors",
+    [
+        (Sensor.ACTUATORS, Sensor.PLATFORM),
+        (Sensor.ACTUATORS,),
+        (Sensor.ACTUATORS, Sensor.PLATFORM, Sensor.POINT),
+    ],
+    ids=["three-circles", "branch", "point"],
+)
+def test_the_c_controller_gives_the_python_torques_through_the_five_bars_crossing(
+    monkeypatch, lib, fivebar_plan, sensors
+):
+    """C fitted to three circles (phi measured), the five-bar's branch nearest the reference
+    (encoders only) and C measured: the C library's torques are the Python controller's."""
+    plan = fivebar_plan
+    cond = Conditions(sensors=sensors)
+    result, pairs = _twin_run(monkeypatch, lib, PAPER_DESIGN, plan.trajectory, plan.dynamics.tau, cond)
+    assert result.fivebar_planned == 1 and result.fivebar_made == 1  # the run went through the curve
+    assert len(pairs) == cl._periods(plan.trajectory, cond)
     np.testing.assert_allclose(pairs[:, 0], pairs[:, 1], rtol=0, atol=1e-12)
 
 
@@ -185,6 +210,9 @@ def test_the_default_controller_is_the_c_library_and_python_stays_selectable(cas
     if cc.library() is None:
         pytest.skip("the C controller could not be built in controller/ (see the warning)")
     assert isinstance(cc.make_controller(CT, PAPER_DESIGN, ref, cond), cc.CController)
+    crossing = dataclasses.replace(ref, fivebar_crossing=True)  # the three-circle estimate is in C
+    point = Conditions(sensors=(Sensor.ACTUATORS, Sensor.PLATFORM, Sensor.POINT))
+    assert isinstance(cc.make_controller(CT, PAPER_DESIGN, crossing, point), cc.CController)
     assert type(cc.make_controller(CT, PAPER_DESIGN, ref, cond, code="python")) is Controller
     with pytest.raises(InputError, match="controller code must be one of"):
         cc.make_controller(CT, PAPER_DESIGN, ref, cond, code="fortran")
@@ -297,6 +325,29 @@ def test_a_lost_sample_is_bridged_by_prediction_and_too_many_are_reported(lib, e
     assert (
         lib.crossing_step(ctypes.byref(s), cc._D3(*table[k, 10:13]), table[k, 3], None, 1, tau) == 0
     )  # resumes
+
+
+def test_with_the_sensor_on_c_a_lost_c_is_bridged_by_the_pose_filters_prediction(lib, exported):
+    path, rows = exported
+    _, p, table, _ = _load(lib, path)
+    p.has_point = 1
+    s, tau = cc._State(), cc._D3()
+    assert lib.crossing_init(ctypes.byref(s), ctypes.byref(p), table.ctypes.data, rows) == 0
+    for k in range(600):  # into the motion, C measured
+        C = cc._D2(*table[k, 1:3])
+        assert lib.crossing_step(ctypes.byref(s), cc._D3(*table[k, 10:13]), table[k, 3], C, 1, tau) == 0
+    assert list(s.x_p)[:2] == table[599, 1:3].tolist()  # the estimate of C is the measured C
+    xv, xp = list(s.x_v), list(s.x_p)
+    k = s.k
+    lost = cc._D2(np.nan, 0.0)
+    assert lib.crossing_step(ctypes.byref(s), cc._D3(*table[k, 10:13]), table[k, 3], lost, 1, tau) == 1
+    assert np.isfinite(list(tau)).all()
+    np.testing.assert_allclose(list(s.x_p)[:2], np.add(xp[:2], np.multiply(xv[:2], p.period)), rtol=1e-15)
+    np.testing.assert_allclose(list(s.x_v)[:2], xv[:2], rtol=1e-9)  # C's velocity estimate held
+    k = s.k
+    assert (
+        lib.crossing_step(ctypes.byref(s), cc._D3(*table[k, 10:13]), table[k, 3], None, 1, tau) == 1
+    )  # none
 
 
 def test_an_encoder_count_reads_the_angle_the_simulators_quantiser_gives(lib, rng):
