@@ -21,9 +21,11 @@ end of the hold after the plan.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time as _time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -115,6 +117,9 @@ class ClosedLoopResult:
     fivebar_planned: int = 0
     platform_flips: int = 0
     fivebar_flips: int = 0
+    q: np.ndarray | None = None
+    """The simulated robot's actuated joints q11, q12, q13 at the control instants (M, 3), rad (exact,
+    before the encoders; NaN after a divergence or a stop): what a calibration reads."""
 
     def row(self) -> dict:
         """The scalar fields, for a table."""
@@ -167,6 +172,7 @@ def run_closed_loop(
     *,
     seed: int,
     perturb: bool = True,
+    calibrated: Any = None,
 ) -> ClosedLoopResult:
     """Run the plan (``trajectory`` with its torques ``tau``, shape (N, 3), N m) on one perturbed robot.
 
@@ -184,6 +190,10 @@ def run_closed_loop(
         Seed of the robot's errors (``numpy.random.default_rng(seed)``), >= 0.
     perturb : bool
         False: the simulated robot is the nominal one, without friction (the ideal case).
+    calibrated : CalibratedModel, optional
+        The model identified on this robot (:func:`~.calibration.calibrate`): the controller then
+        uses its design (the reference's joint motion and the law) in place of the nominal one, and
+        adds its friction at the reference's joint rates, tau += f_v qd_r + f_c sign(qd_r).
 
     Raises
     ------
@@ -222,8 +232,10 @@ def run_closed_loop(
     assembled_state(model, data, robot, x0, tr.xd[0])
     t_k = tr.time[0] + T * np.arange(n)
     tau_of = torque_interpolant(tr.time, tau, Interpolation.CUBIC)
-    ref = make_reference(design, tr, tau_of, t_k + (d + 0.5) * T)
-    law = Controller(controller, design, ref, c)
+    own = design if calibrated is None else calibrated.design  # the controller's model of the robot
+    ref = make_reference(own, tr, tau_of, t_k + (d + 0.5) * T)
+    law = Controller(controller, own, ref, c)
+    friction = None if calibrated is None else calibrated.friction_torque(ref.qd)
     phi_ref_k = make_reference(design, tr, tau_of, t_k).x[:, 2]
     pending = [tau_of(np.array([tr.time[0] + (j + 0.5) * T]))[0] for j in range(d)]
     sites = site_ids(model)
@@ -235,10 +247,12 @@ def run_closed_loop(
     det5 = np.empty(n)
     O, L1 = robot.base, robot.L1
     applied = np.empty((n, 3))
+    q_true = np.full((n, 3), np.nan)
     qpos, xs = data.qpos, data.site_xpos
     failure = ""  # why the run stopped before its end, if the controller made it stop
     for k in range(n):
         q = (qpos[0], qpos[3], qpos[5])  # ACTUATED
+        q_true[k] = q
         phi[k] = qpos[0] + qpos[1] + qpos[2]
         if not math.isfinite(phi[k]):
             phi[k:], sine[k:], det5[k:], applied[k:] = np.nan, np.nan, np.nan, np.nan
@@ -262,6 +276,8 @@ def run_closed_loop(
             failure = _non_finite(controller, tau_k, t_k[k], k, law.issue)
             phi[k + 1 :], sine[k + 1 :], det5[k + 1 :], applied[k:] = np.nan, np.nan, np.nan, np.nan
             break
+        if friction is not None:
+            tau_k = tau_k + friction[min(k, len(friction) - 1)]
         pending.append(tau_k)
         u = np.clip(pending.pop(0), -limit, limit)
         if c.ripple:
@@ -270,7 +286,8 @@ def run_closed_loop(
         data.ctrl[:] = u
         mujoco.mj_step(model, data, nstep=n_sub)
     wall = _time.perf_counter() - tic
-    return _outcome(design, tr, t_k, phi, phi_ref_k, sine, det5, applied, limit, wall, failure)
+    out = _outcome(design, tr, t_k, phi, phi_ref_k, sine, det5, applied, limit, wall, failure)
+    return dataclasses.replace(out, q=q_true)
 
 
 def _periods(trajectory: Trajectory, conditions: Conditions) -> int:
