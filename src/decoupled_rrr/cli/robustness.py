@@ -82,6 +82,12 @@ def add_parser(subparsers) -> None:
         metavar="N",
         help="compute at most N missing parts, then stop (exit 3); a rerun resumes",
     )
+    p.add_argument(
+        "--calibrate",
+        action="store_true",
+        help="calibrate every robot first (the spec's [calibration]: an excitation motion, least squares on "
+        "its readings; docs/control.md) and give its controllers the identified model",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     add_progress_option(p)
     p.set_defaults(func=run)
@@ -96,6 +102,8 @@ def run(args) -> int:
     spec = load_spec(args.spec) if args.spec else RobustnessSpec(seed=0, seeds=DEFAULT_SEEDS)
     if args.seeds is not None:
         spec = spec.with_seeds(args.seeds)
+    if args.calibrate:
+        spec = spec.with_calibration(True)
     result = run_robustness(
         spec,
         args.plan,

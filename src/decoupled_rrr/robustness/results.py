@@ -34,6 +34,7 @@ from ..io.atomic import atomic_path
 from ..io.columns import Quantity
 from ..io.json_keys import JSON_KEYS
 from ..io.units import dataclass_keys
+from ..simulation.calibration import CalibrationSpec
 from ..simulation.conditions import Conditions, ControllerSpec
 from ..sweep.store import write_parquet
 from .plots import plot_envelopes, plot_success
@@ -81,6 +82,8 @@ SUMMARY_KEYS: tuple[Quantity, ...] = (
     ),
     *dataclass_keys("conditions", Conditions, _FILE),
     *dataclass_keys("controllers", ControllerSpec, _FILE),
+    Quantity("calibration.enabled", "", "every robot calibrated first (--calibrate)", "", "", _FILE),
+    *dataclass_keys("calibration", CalibrationSpec, _FILE),
     *(
         Quantity(name, unit, meaning, "", "", _FILE)
         for name, unit, meaning in [
@@ -253,6 +256,7 @@ def write_outputs(
             "seeds": spec.seeds,
             "conditions": spec.conditions.as_dict(),
             "controllers": [c.as_dict() for c in spec.controllers],
+            "calibration": spec.calibration_summary(),
             "design": design_to_toml(design),
             "plans": {p.name: p.describe() for p in plans},
             "results": results,

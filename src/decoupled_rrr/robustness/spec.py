@@ -9,6 +9,13 @@ A spec file (``examples/robustness.toml``)::
     rate_hz = 1000.0
     sensors = ["actuators", "platform"]
 
+    [calibration]               # optional: the calibration run first with --calibrate (docs/control.md)
+    duration = 4.0              # s, the calibration motion (simulation.calibration.CalibrationSpec)
+    amplitude = 0.04            # m, C's excursion; rotation_deg (or rotation_rad): phi's
+    noise = 0.0                 # rad, reading noise (std) on top of the encoders' quantisation
+    sensors = ["actuators", "platform"]   # what the calibration reads (a sensor on phi for it)
+    enabled = false             # calibrate every robot (--calibrate sets it)
+
     [[controllers]]             # one table per controller; default: the three kinds, default gains
     kind = "joint_pd"           # "feedforward" | "joint_pd" | "computed_torque"
     name = "pd"                 # optional label (default: the kind)
@@ -21,10 +28,11 @@ naming the dotted key (``conditions.rate_hz``, ``controllers[2].kp``) and the fi
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 
 from ..errors import InputError
 from ..io.toml_schema import Table, read_toml
+from ..simulation.calibration import CalibrationSpec, check_calibration
 from ..simulation.closed_loop import check_controller_rate, check_plan_conditions
 from ..simulation.conditions import (
     Conditions,
@@ -89,6 +97,11 @@ class RobustnessSpec:
         Distinct names.
     source : str
         The file it came from ('' if built in Python).
+    calibration : CalibrationSpec
+        The calibration's motion and readings (``[calibration]``).
+    calibrate : bool
+        Every run first calibrates its robot (:func:`~decoupled_rrr.simulation.calibration.calibrate`)
+        and its controller uses the identified model (``--calibrate``, ``calibration.enabled``).
     """
 
     seed: int = 0
@@ -96,6 +109,8 @@ class RobustnessSpec:
     conditions: Conditions = field(default_factory=Conditions)
     controllers: tuple = field(default_factory=default_controllers)
     source: str = ""
+    calibration: CalibrationSpec = field(default_factory=CalibrationSpec)
+    calibrate: bool = False
 
     def __post_init__(self):
         from .. import checks
@@ -116,10 +131,22 @@ class RobustnessSpec:
         if dup is not None:
             raise SpecError(f"two controllers are named {dup!r}; give each a distinct name")
         object.__setattr__(self, "controllers", controllers)
+        if not isinstance(self.calibration, CalibrationSpec):
+            raise SpecError(f"calibration must be a CalibrationSpec, got {type(self.calibration).__name__}")
+        if not isinstance(self.calibrate, bool):
+            raise SpecError(f"calibrate must be True or False, got {self.calibrate!r}")
 
     def with_seeds(self, seeds: int) -> RobustnessSpec:
         """The same spec with another number of seeds (``--seeds``)."""
-        return RobustnessSpec(self.seed, seeds, self.conditions, self.controllers, self.source)
+        return replace(self, seeds=seeds)
+
+    def with_calibration(self, calibrate: bool = True) -> RobustnessSpec:
+        """The same spec with calibration on (``--calibrate``) or off."""
+        return replace(self, calibrate=bool(calibrate))
+
+    def calibration_summary(self) -> dict:
+        """``summary.json``'s ``calibration``: whether it was on, and its settings."""
+        return {"enabled": self.calibrate} | self.calibration.as_dict()
 
     def normalised(self) -> dict:
         """JSON-ready content (every default filled in), the basis of the study's digest."""
@@ -128,7 +155,7 @@ class RobustnessSpec:
             "seeds": self.seeds,
             "conditions": self.conditions.as_dict(),
             "controllers": [c.as_dict() for c in self.controllers],
-        }
+        } | ({"calibration": self.calibration.as_dict()} if self.calibrate else {})
 
 
 def _conditions(t: Table) -> Conditions:
@@ -139,6 +166,23 @@ def _conditions(t: Table) -> Conditions:
     given = {name: t.raw(name) for name in names if t.has(name)}
     defaults = {f.name: f.default for f in fields(Conditions)}
     return Conditions(**check_conditions(defaults | given, key=t.name, where=f"{t.file}: ", error=SpecError))
+
+
+def _calibration(t: Table) -> tuple[CalibrationSpec, bool]:
+    """``[calibration]``: the fields of :class:`CalibrationSpec` (``rotation`` as ``rotation_deg`` or
+    ``rotation_rad``) and ``enabled``, checked by its own rules under this table's key names."""
+    names = [f.name for f in fields(CalibrationSpec) if f.name != "rotation"]
+    defaults = {f.name: f.default for f in fields(CalibrationSpec)}
+    given = {name: t.raw(name) for name in names if t.has(name)}
+    given["rotation"] = t.angle("rotation", defaults["rotation"])
+    enabled = t.boolean("enabled", False)
+    t.finish([*names, "rotation_deg", "rotation_rad", "enabled"])
+
+    def key(name: str) -> str:
+        return t.name("rotation_deg" if name == "rotation" else name)
+
+    values = check_calibration(defaults | given, key=key, where=f"{t.file}: ", error=SpecError)
+    return CalibrationSpec(**values), enabled
 
 
 def _controller(t: Table) -> ControllerSpec:
@@ -182,8 +226,9 @@ def parse_spec(data: dict, *, file: str | os.PathLike = "<spec>") -> RobustnessS
                     f"{file}: controllers[{i}].name {n!r} is already the name of controllers"
                     f"[{names.index(n)}]; give each controller a distinct name"
                 )
-    root.finish({"seed", "seeds", "conditions", "controllers"})
-    return RobustnessSpec(seed, seeds, conditions, controllers, str(file))
+    calibration, calibrate = _calibration(root.section("calibration"))
+    root.finish({"seed", "seeds", "conditions", "controllers", "calibration"})
+    return RobustnessSpec(seed, seeds, conditions, controllers, str(file), calibration, calibrate)
 
 
 def load_spec(path: str | os.PathLike) -> RobustnessSpec:
@@ -209,6 +254,13 @@ def check_study(spec: RobustnessSpec, plans, design) -> None:
             plan=f"plan {p.name}",
             error=SpecError,
         )
+    if spec.calibrate:  # the calibration motion must stay off the design's singularities
+        from ..simulation.calibration import calibration_motion
+
+        try:
+            calibration_motion(design, spec.calibration)
+        except InputError as e:
+            raise SpecError(f"{where}{e}") from None
     defaults = spec.controllers == default_controllers()
     for i, c in enumerate(spec.controllers):
         check_controller_rate(

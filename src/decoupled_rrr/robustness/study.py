@@ -185,6 +185,7 @@ def run_robustness(
         design_to_toml(design),
         spec.conditions.as_dict(),
         spec.seed,
+        *([spec.calibration.as_dict()] if spec.calibrate else []),
     )
     study_hash = digest(base, spec.normalised(), [(p.name, p.digest) for p in plans])
     clear_stale(output, study_hash)
@@ -222,6 +223,7 @@ def run_robustness(
                 spec.conditions,
                 list(range(it[2], it[3])),
                 seeds_of(it).tolist(),
+                spec.calibration if spec.calibrate else None,
             ),
         ),
         label="robustness",

@@ -13,6 +13,7 @@ if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
     from ..design import Design
+    from ..simulation.calibration import CalibrationSpec
     from ..simulation.conditions import Conditions, ControllerSpec
     from ..trajectory import Trajectory
 
@@ -33,10 +34,12 @@ RUN_COLUMNS = (
     "peak_tau",
     "saturated_fraction",
     "reason",
+    "calibrated",
 )
 """Per-run columns of a part (``runs.parquet`` adds plan, controller and kind in front): crossings_* and
 platform_flips count leg 3's crossings (flips of the platform's mode sigma), fivebar_* the five-bar's
-(flips of mu); ``*_made`` the planned flips made in order, ``*_flips`` every flip made."""
+(flips of mu); ``*_made`` the planned flips made in order, ``*_flips`` every flip made; ``calibrated``:
+the controller used the model identified on its robot (``--calibrate``)."""
 
 PART_COLUMNS = RUN_COLUMNS + ("time", "phi_error")
 """A part's columns: :data:`RUN_COLUMNS`, then each run's control instants (s) and |phi - phi_ref|
@@ -51,6 +54,7 @@ def run_part(
     conditions: Conditions,
     seeds: Sequence[int],
     rng_seeds: Sequence[int],
+    calibration: CalibrationSpec | None = None,
 ) -> dict:
     """Closed-loop runs of one plan and controller, one per seed.
 
@@ -68,18 +72,23 @@ def run_part(
         Seed indices of the runs (0-based within the plan and controller).
     rng_seeds : sequence of int
         The runs' seeds (``run_closed_loop(..., seed=)``), same length.
+    calibration : CalibrationSpec, optional
+        Calibrate each run's robot first (:func:`~decoupled_rrr.simulation.calibration.calibrate`, the
+        same for every plan and controller of a seed) and give the controller the identified model.
 
     Returns
     -------
     dict
         :data:`PART_COLUMNS` as lists of equal length, and ``seconds`` (wall time of the runs).
     """
+    from ..simulation.calibration import calibrate
     from ..simulation.closed_loop import run_closed_loop
 
     tic = _time.perf_counter()
     cols: dict[str, Any] = {c: [] for c in PART_COLUMNS}
     for index, seed in zip(seeds, rng_seeds, strict=True):
-        r = run_closed_loop(design, trajectory, tau, controller, conditions, seed=int(seed))
+        model = None if calibration is None else calibrate(design, conditions, calibration, seed=int(seed))
+        r = run_closed_loop(design, trajectory, tau, controller, conditions, seed=int(seed), calibrated=model)
         values = {
             "seed": int(index),
             "rng_seed": int(seed),
@@ -95,6 +104,7 @@ def run_part(
             "peak_tau": float(r.peak_tau),
             "saturated_fraction": float(r.saturated_fraction),
             "reason": str(r.reason),
+            "calibrated": calibration is not None,
             "time": np.asarray(r.time, dtype=np.float64),
             "phi_error": np.abs(
                 np.asarray(r.phi, dtype=np.float64) - np.asarray(r.phi_ref, dtype=np.float64)
