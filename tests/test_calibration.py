@@ -203,3 +203,27 @@ def test_a_calibration_table_is_read_with_its_units():
     off = parse_spec(tomllib.loads("seed = 1\n"), file="study.toml")
     assert not off.calibrate and off.with_calibration().calibrate
     assert "calibration" not in off.normalised() and "calibration" in off.with_calibration().normalised()
+
+
+def test_the_command_line_offers_calibrate_and_names_a_bad_calibration_key(tmp_path):
+    import subprocess
+    import sys
+
+    exe = [sys.executable, "-m", "decoupled_rrr"]  # the command decoupled-rrr, on this interpreter's path
+    r = subprocess.run([*exe, "robustness", "--help"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and "--calibrate" in r.stdout
+    bad = tmp_path / "bad.toml"
+    bad.write_text("seed = 1\n[calibration]\nduraton = 2.0\n")
+    args = [
+        "robustness",
+        "--plan",
+        tmp_path / "nowhere",
+        "--spec",
+        bad,
+        "--output",
+        tmp_path / "o",
+        "--calibrate",
+    ]
+    r = subprocess.run([*exe, *map(str, args)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert r.stderr.count("\n") == 1 and "calibration.duraton" in r.stderr and str(bad) in r.stderr

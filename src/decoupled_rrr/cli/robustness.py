@@ -126,6 +126,8 @@ def run(args) -> int:
         print(
             f"design: {args.design} (--design)" if args.design else f"design: {args.plan[0] / 'design.toml'}"
         )
+        if spec.calibrate:
+            print("calibration: every robot calibrated first, its controllers on the identified model")
         for line in result.lines():
             print(line)
     return 0

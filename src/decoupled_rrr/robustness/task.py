@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import time as _time
 from typing import TYPE_CHECKING, Any
 
@@ -46,6 +47,15 @@ PART_COLUMNS = RUN_COLUMNS + ("time", "phi_error")
 (rad) there, as list cells of shape (M_r,)."""
 
 
+@functools.lru_cache(maxsize=64)
+def _calibrated(design, conditions, calibration, seed: int):
+    """The calibration of one robot (deterministic in its arguments): once per process for every plan and
+    controller of a seed that the process runs."""
+    from ..simulation.calibration import calibrate
+
+    return calibrate(design, conditions, calibration, seed=seed)
+
+
 def run_part(
     design: Design,
     trajectory: Trajectory,
@@ -81,13 +91,12 @@ def run_part(
     dict
         :data:`PART_COLUMNS` as lists of equal length, and ``seconds`` (wall time of the runs).
     """
-    from ..simulation.calibration import calibrate
     from ..simulation.closed_loop import run_closed_loop
 
     tic = _time.perf_counter()
     cols: dict[str, Any] = {c: [] for c in PART_COLUMNS}
     for index, seed in zip(seeds, rng_seeds, strict=True):
-        model = None if calibration is None else calibrate(design, conditions, calibration, seed=int(seed))
+        model = None if calibration is None else _calibrated(design, conditions, calibration, int(seed))
         r = run_closed_loop(design, trajectory, tau, controller, conditions, seed=int(seed), calibrated=model)
         values = {
             "seed": int(index),
