@@ -23,9 +23,10 @@ ENCODERS = Conditions(sensors=("actuators",))
 
 
 def _known_robot(rng) -> object:
-    """A robot 1 mm off on every identified parameter (lengths and O3)."""
+    """A robot up to 1 mm off on every identified parameter (lengths, O2 and O3)."""
     d = perturbed_design(PAPER_DESIGN, Conditions(length_error=1e-3), rng)
-    return d.replace(xO3=d.xO3 + rng.uniform(-1e-3, 1e-3), yO3=d.yO3 + rng.uniform(-1e-3, 1e-3))
+    x2, x3, y3 = rng.uniform(-1e-3, 1e-3, 3)
+    return d.replace(xO2=d.xO2 + x2, xO3=d.xO3 + x3, yO3=d.yO3 + y3)
 
 
 def _readings(design, motion):
@@ -42,53 +43,47 @@ def test_identification_recovers_a_known_robot_from_noiseless_readings(rng, moti
     true = _known_robot(rng)
     q, phi, mu = _readings(true, motion)
     found, rms = ident.identify_kinematics(PAPER_DESIGN, q, phi, mu=mu)
-    err = ident.kinematic_vector(found) - ident.kinematic_vector(true)
-    assert (
-        np.abs(ident.kinematic_vector(true) - ident.kinematic_vector(PAPER_DESIGN)).max() > 2e-4
-    )  # not vacuous
+    gauged = ident.in_gauge(true, PAPER_DESIGN)  # the true robot at the nominal size: the same angles
+    err = ident.kinematic_vector(found) - ident.kinematic_vector(gauged)
+    off = ident.kinematic_vector(true) - ident.kinematic_vector(PAPER_DESIGN)
+    assert np.abs(off).max() > 2e-4  # not vacuous
     assert np.abs(err).max() < 1e-9, err
     assert rms < 1e-12
-    assert found.xO2 == PAPER_DESIGN.xO2  # the gauge
+    assert math.isclose(ident.kinematic_vector(found).sum(), ident.kinematic_vector(PAPER_DESIGN).sum())
     assert (found.m1, found.I2, found.Ip) == (PAPER_DESIGN.m1, PAPER_DESIGN.I2, PAPER_DESIGN.Ip)
 
 
 def test_closure_residual_vanishes_on_the_true_robot_and_not_on_the_nominal_one(rng, motion):
     true = _known_robot(rng)
     q, phi, mu = _readings(true, motion)
-    assert (
-        np.abs(ident.closure_residual(PAPER_DESIGN, ident.kinematic_vector(true), q, phi, mu=mu)).max()
-        < 1e-12
-    )
-    assert (
-        np.abs(
-            ident.closure_residual(PAPER_DESIGN, ident.kinematic_vector(PAPER_DESIGN), q, phi, mu=mu)
-        ).max()
-        > 1e-4
-    )
+    assert np.abs(ident.closure_residual(ident.kinematic_vector(true), q, phi, mu=mu)).max() < 1e-12
+    assert np.abs(ident.closure_residual(ident.kinematic_vector(PAPER_DESIGN), q, phi, mu=mu)).max() > 1e-4
 
 
 def test_closure_jacobian_matches_central_differences(rng, motion):
     true = _known_robot(rng)
     q, phi, mu = _readings(true, motion)
     q, phi = q[::25], phi[::25]
-    p = ident.kinematic_vector(PAPER_DESIGN) + rng.uniform(-1e-3, 1e-3, 9)
-    J = ident.closure_jacobian(PAPER_DESIGN, p, q, phi, mu=mu)
+    p = ident.kinematic_vector(PAPER_DESIGN) + rng.uniform(-1e-3, 1e-3, 10)
+    J = ident.closure_jacobian(p, q, phi, mu=mu)
     h = 1e-6
     fd = np.empty_like(J)
-    for j in range(9):
-        dp = np.zeros(9)
+    for j in range(10):
+        dp = np.zeros(10)
         dp[j] = h
         fd[:, j] = (
-            ident.closure_residual(PAPER_DESIGN, p + dp, q, phi, mu=mu)
-            - ident.closure_residual(PAPER_DESIGN, p - dp, q, phi, mu=mu)
+            ident.closure_residual(p + dp, q, phi, mu=mu) - ident.closure_residual(p - dp, q, phi, mu=mu)
         ) / (2 * h)
     assert np.abs(J - fd).max() < 1e-7 * np.abs(J).max()
-    assert np.linalg.matrix_rank(J) == 9  # every parameter moves the residual: none is a gauge
+    # g is homogeneous of degree 1 in p (the readings are angles): Euler's identity J p = g
+    g = ident.closure_residual(p, q, phi, mu=mu)
+    assert np.abs(g).max() > 1e-5  # off the closure: the identity is not 0 = 0
+    assert np.abs(J @ p - g).max() < 1e-12
 
 
 def test_angles_alone_cannot_tell_a_scaled_robot(motion):
-    """Why a gauge: scaling every length and base position leaves every reading (angles) unchanged, so
-    with xO2 free the Jacobian loses a rank along the scale."""
+    """Why a gauge: scaling every length and base position leaves every reading (angles) unchanged: the
+    closure holds on the scaled robot, and the Jacobian has the scale in its null space."""
     q, phi, mu = _readings(PAPER_DESIGN, motion)
     s = 1.01
     scaled = PAPER_DESIGN.replace(
@@ -99,7 +94,7 @@ def test_angles_alone_cannot_tell_a_scaled_robot(motion):
         xO3=s * PAPER_DESIGN.xO3,
         yO3=s * PAPER_DESIGN.yO3,
     )
-    g = ident.closure_residual(scaled, ident.kinematic_vector(scaled), q, phi, mu=mu)
+    g = ident.closure_residual(ident.kinematic_vector(scaled), q, phi, mu=mu)
     assert np.abs(g).max() < 1e-12
 
 

@@ -61,6 +61,8 @@ __all__ = [
     "estimated_poses",
     "measure_calibration",
     "calibrate",
+    "smoothed",
+    "SMOOTHING",
     "check_calibration",
 ]
 
@@ -326,11 +328,25 @@ def estimated_poses(design: Design, m: CalibrationMeasurements) -> np.ndarray:
     the platform sensor, leg 3's direct geometry in the motion's platform mode ``m.sigma``."""
     from ..geometry import MODES, direct_geometry
 
-    C = five_bar_point(design, kinematic_vector(design), m.q, m.mu)[0]
+    C = five_bar_point(kinematic_vector(design), m.q, m.mu)[0]
     if m.phi is not None:
         return np.column_stack([C, m.phi])
     phi = direct_geometry(design, m.q).phi[:, MODES.index(m.mu), MODES.index(m.sigma)]
     return np.column_stack([C, np.unwrap(phi)])
+
+
+SMOOTHING = 51
+"""Samples of the Savitzky-Golay filter (cubic) the readings are smoothed with before the kinematic
+identification (51 ms at 1 kHz): the motion is smooth, the quantisation and the noise are not, and an
+error in the readings biases a nonlinear least squares (errors in variables) by its variance."""
+
+
+def smoothed(v: ArrayLike) -> np.ndarray:
+    """``v`` (M, ...) smoothed along its first axis by :data:`SMOOTHING` samples (cubic)."""
+    from scipy.signal import savgol_filter
+
+    v = np.asarray(v, dtype=float)
+    return savgol_filter(v, min(SMOOTHING, len(v) - (1 - len(v) % 2)), 3, axis=0)
 
 
 def calibrate(
@@ -341,7 +357,7 @@ def calibrate(
     spec = CalibrationSpec() if spec is None else spec
     m = measure_calibration(design, conditions, spec, seed=seed)
     if m.phi is not None:
-        model, rms = identify_kinematics(design, m.q, m.phi, mu=m.mu)
+        model, rms = identify_kinematics(design, smoothed(m.q), smoothed(m.phi), mu=m.mu)
     else:
         model, rms = design, 0.0
     viscous, coulomb = identify_friction(model, m.time, estimated_poses(model, m), m.q, m.tau)
