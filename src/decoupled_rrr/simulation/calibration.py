@@ -5,15 +5,17 @@ runs :func:`calibration_motion` under a joint PD controller in the sampled-data 
 :mod:`.closed_loop` (same rate, delay, encoders, saturation and friction as the study's runs); what it
 measured identifies
 
-* the **kinematic parameters** p = (R, L1_1, L1_2, L1_3, L2_1, L2_2, L2_3, xO3, yO3) from the closure
-  of leg 3 at every sample k (``scipy.optimize.least_squares`` with the analytic Jacobian):
+* the **kinematic parameters** p = (R, L1_1, L1_2, L1_3, L2_1, L2_2, L2_3, xO2, xO3, yO3) from the
+  closure of leg 3 at every sample k (:func:`~.identification.identify_kinematics`,
+  ``scipy.optimize.least_squares`` with the analytic Jacobian, on readings smoothed by
+  :data:`SMOOTHING` samples):
 
       C_k = five-bar's direct geometry of (q11, q12)_k,  B3_k = C_k + R e(phi_k),
       A3_k = O3 + L1_3 e(q13_k),                          g_k(p) = |B3_k - A3_k| - L2_3 = 0
 
   with e(a) = (cos a, sin a), q the actuated encoders and phi the platform sensor's reading;
 * the **friction** of each actuated joint i (viscous f_v,i, N m s/rad, and Coulomb f_c,i, N m) by linear
-  least squares on the torque the model does not explain:
+  least squares on the torque the model does not explain (:func:`~.identification.identify_friction`):
   u_i - tau_i(x, xd, xdd; identified design) = f_v,i qd_i + f_c,i sign(qd_i), with x from the
   identified direct geometry of the readings and its rates from a Savitzky-Golay filter.
 
@@ -21,13 +23,14 @@ measured identifies
 redundant measurement (3 readings, 3 degrees of freedom: every q is reached by every design near the
 nominal one), so *no* kinematic parameter can be identified from them: the model keeps the nominal
 geometry and only the friction is identified. The platform sensor (phi) adds one closure equation per
-sample. Its readings are angles, and angles do not change when the whole robot is moved or scaled:
-the frame (O1 at the origin, O2 on its x axis: the design's convention, with encoder and phi zeros
-along O1 O2) and one length are a **gauge**. The gauge fixed here is xO2 = |O1 O2|, a distance on the
-fixed base that a lab measures once; the nine others are identified (the Jacobian has full rank 9 on
-the default motion). A scale error would not change the identified direct geometry in phi (it is
-scale-free), only C by the same relative error. The masses and inertias are not identified (kept
-nominal); neither are encoder offsets (exact in this simulation).
+sample. Its readings are angles, and angles do not change when the whole robot is turned, moved or
+scaled: the frame (O1 at the origin, O2 on its x axis: the design's convention, with encoder and phi
+zeros along O1 O2) and the size are a **gauge**: g is homogeneous of degree 1 in p, so dg/dp p = g and
+the scale is in the Jacobian's null space on the closure. The gauge fixed here is the size,
+sum(p) = sum(p_nominal) (:data:`~.identification.GAUGE`); the shape (nine directions) is identified.
+The gauge costs nothing in phi: the direct geometry q -> phi is scale-free; C is off by the size's
+relative error (about 3e-4 here). The masses and inertias are not identified (kept nominal); neither
+are encoder offsets (exact in this simulation).
 
 A robot calibrated with the platform sensor may then run with the actuated encoders only (a lab
 mounts the sensor for its calibration): :class:`CalibrationSpec` ``sensors``.
