@@ -222,3 +222,28 @@ def test_the_command_line_offers_calibrate_and_names_a_bad_calibration_key(tmp_p
     r = subprocess.run([*exe, *map(str, args)], capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
     assert r.stderr.count("\n") == 1 and "calibration.duraton" in r.stderr and str(bad) in r.stderr
+
+
+@pytest.mark.slow  # a plan, a calibration and a closed-loop run: about 10 s of CPU
+def test_a_calibrated_study_shows_its_runs_apart(tmp_path):
+    """``run_robustness`` with calibration on: every run says so (``calibrated``), summary.json says
+    calibration was on and with which settings, and the study is not the uncalibrated one's (its hash)."""
+    import json
+
+    from decoupled_rrr import robustness as rb
+    from decoupled_rrr.formats.plans import write_plan
+    from decoupled_rrr.planning import MotionSpec, plan_motion
+
+    plan = tmp_path / "case2"
+    write_plan(plan_motion(PAPER_DESIGN, MotionSpec()), plan)
+    spec = rb.RobustnessSpec(
+        seed=3, seeds=1, controllers=(ControllerSpec(kind=ControllerKind.JOINT_PD),)
+    ).with_calibration()
+    on = rb.run_robustness(spec, [plan], tmp_path / "on", scheduler="synchronous")
+    assert on.complete and on.runs is not None
+    assert on.runs["calibrated"].tolist() == [True]
+    summary = json.loads((tmp_path / "on" / "summary.json").read_text())
+    assert summary["calibration"]["enabled"] is True
+    assert summary["calibration"]["duration"] == spec.calibration.duration
+    off = spec.with_calibration(False)
+    assert off.normalised() != spec.normalised()
