@@ -79,6 +79,9 @@ def made(tmp_path_factory):
     write_simulation(root / "plan" / "simulation", result, summary)
     spec = rb.RobustnessSpec(seed=1, seeds=1, conditions=Conditions(), controllers=(ControllerSpec(),))
     study = rb.run_robustness(spec, [root / "plan"], root / "study", scheduler="synchronous")
+    rb.run_envelope(
+        spec, [root / "plan"], root / "envelope", vary=["delay_periods=1"], scheduler="synchronous"
+    )
     sweep = {
         "parameters": {"R": [0.08, 0.12]},
         "sampling": {"method": "grid", "levels": {"R": 2}},
@@ -108,6 +111,7 @@ def made(tmp_path_factory):
         "robot plan": root / "robotplan",
         "simulation": root / "plan" / "simulation",
         "robustness": root / "study",
+        "envelope": root / "envelope",
         "sweep": root / "sweep",
         "reproduce": root / "repz",
         "foreign": root / "thesis",
@@ -135,7 +139,11 @@ def test_every_summary_names_its_kind_and_older_folders_are_known_by_their_files
         s.pop("kind")
         (old / "summary.json").write_text(json.dumps(s))
         assert folder_kind(old) is kind, kind
-        if kind in (FolderKind.ROBUSTNESS, FolderKind.SWEEP):  # unfinished: its parts, no summary.json
+        if kind in (
+            FolderKind.ROBUSTNESS,
+            FolderKind.ENVELOPE,
+            FolderKind.SWEEP,
+        ):  # unfinished: its parts, no summary.json
             (old / "summary.json").unlink()
             assert folder_kind(old) is kind, kind
     assert folder_kind(made["foreign"]) == FOREIGN and folder_kind(tmp_path / "none") is None
@@ -190,6 +198,9 @@ def test_every_writer_refuses_every_other_kind_before_any_work(made, tmp_path):
         FolderKind.SIMULATION: lambda out: write_simulation(out, made["_result"], {}),
         FolderKind.ROBUSTNESS: lambda out: rb.run_robustness(
             spec, [made["plan"]], out, scheduler="synchronous"
+        ),
+        FolderKind.ENVELOPE: lambda out: rb.run_envelope(
+            spec, [made["plan"]], out, vary=["delay_periods=1"], scheduler="synchronous"
         ),
         FolderKind.SWEEP: lambda out: run_sweep(load_spec(ROOT / "examples" / "sweep.toml"), out),
         FolderKind.REPRODUCE: lambda out: reproduce(

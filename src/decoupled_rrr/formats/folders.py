@@ -16,6 +16,8 @@ plan          ``trajectory.csv`` beside a ``summary.json`` that has ``"method"``
 simulation    ``simulation.csv`` (no ``trajectory.csv``) beside a ``summary.json`` with ``"simulation"``
 robustness    a ``summary.json`` with ``"study_hash"``; unfinished (no ``summary.json``): only its
               outputs (``chunks/runs-*``, ``runs.parquet``, ``envelopes.parquet``, the plots)
+envelope      a ``summary.json`` with ``"study_hash"`` and ``"grid"``; unfinished: only its outputs
+              (``chunks/envelope-*``, ``envelope.parquet``, ``envelope_cells.parquet``, the plots)
 sweep         a ``summary.json`` with ``"geometry_hash"``; unfinished: only its outputs
               (``chunks/geometry-*``, ``chunks/torque-*``, the Parquet tables, the plots,
               ``best/design_*.toml``)
@@ -48,6 +50,7 @@ class FolderKind(str, enum.Enum):
     ROBOT_PLAN = "robot plan"
     SIMULATION = "simulation"
     ROBUSTNESS = "robustness"
+    ENVELOPE = "envelope"
     SWEEP = "sweep"
     REPRODUCE = "reproduce"
 
@@ -60,6 +63,7 @@ _WRITER = {
     FolderKind.ROBOT_PLAN: "decoupled-rrr plan --robot",
     FolderKind.SIMULATION: "decoupled-rrr simulate",
     FolderKind.ROBUSTNESS: "decoupled-rrr robustness",
+    FolderKind.ENVELOPE: "decoupled-rrr robustness --vary",
     FolderKind.SWEEP: "decoupled-rrr sweep",
     FolderKind.REPRODUCE: "decoupled-rrr reproduce",
 }
@@ -73,6 +77,13 @@ _UNFINISHED = {  # the files of a study or sweep that has no summary.json yet (s
         "success_rate.svg",
         "phi_error.png",
         "phi_error.svg",
+    ),
+    FolderKind.ENVELOPE: (  # robustness.envelope's outputs and parts
+        "chunks/envelope-*",
+        "envelope.parquet",
+        "envelope_cells.parquet",
+        "envelope-*.png",
+        "envelope-*.svg",
     ),
     FolderKind.SWEEP: (
         "chunks/geometry-*",
@@ -116,7 +127,7 @@ def _kind_of_summary(folder: Path, s: dict):
     if s.get("generator") == _WRITER[FolderKind.REPRODUCE]:
         return FolderKind.REPRODUCE
     if "study_hash" in s:
-        return FolderKind.ROBUSTNESS
+        return FolderKind.ENVELOPE if "grid" in s else FolderKind.ROBUSTNESS
     if "geometry_hash" in s:
         return FolderKind.SWEEP
     if (folder / "trajectory.csv").is_file() and "method" in s:
