@@ -61,6 +61,16 @@ def add_parser(subparsers) -> None:
         metavar="N",
         help="runs per plan and controller (overrides the spec's seeds; default 300)",
     )
+    p.add_argument(  # the envelope (issue 25): robustness.crossing_envelope
+        "--vary",
+        action="append",
+        default=None,
+        metavar="NAME=V1,V2,...",
+        help="run the study at every combination of these values of a field of [conditions] (repeat "
+        "for several fields, e.g. --vary rate_hz=250,500,1000 --vary delay_periods=0,1,2; sensors as "
+        "actuators or actuators+platform) on the same robots, into envelope.parquet, heat maps and "
+        "summary.json's limits",
+    )
     add_scheduler_option(p, default="processes")
     p.add_argument(
         "--workers",
@@ -96,6 +106,8 @@ def run(args) -> int:
     spec = load_spec(args.spec) if args.spec else RobustnessSpec(seed=0, seeds=DEFAULT_SEEDS)
     if args.seeds is not None:
         spec = spec.with_seeds(args.seeds)
+    if args.vary:
+        return _envelope(args, spec)
     result = run_robustness(
         spec,
         args.plan,
@@ -118,6 +130,37 @@ def run(args) -> int:
         print(
             f"design: {args.design} (--design)" if args.design else f"design: {args.plan[0] / 'design.toml'}"
         )
+        for line in result.lines():
+            print(line)
+    return 0
+
+
+def _envelope(args, spec) -> int:
+    """``--vary``: the envelope (:func:`decoupled_rrr.robustness.crossing_envelope.run_envelope`)."""
+    from ..design import load_design
+    from ..robustness.crossing_envelope import parse_vary, run_envelope
+
+    grid = parse_vary(args.vary)  # before any work: a bad --vary is one line
+    result = run_envelope(
+        spec,
+        args.plan,
+        args.output,
+        vary=grid,
+        design=load_design(args.design) if args.design else None,
+        scheduler=args.scheduler,
+        workers=args.workers,
+        max_parts=args.max_parts,
+        quiet=args.quiet or not progress_wanted(args),
+    )
+    if not result.complete:
+        s = result.summary
+        print(
+            f"envelope stopped after {result.computed} part(s): {s['parts_done']}/{s['parts_total']} done; "
+            "rerun to resume",
+            file=sys.stderr,
+        )
+        return 3
+    if not args.quiet:
         for line in result.lines():
             print(line)
     return 0

@@ -78,7 +78,7 @@ _UNFINISHED = {  # the files of a study or sweep that has no summary.json yet (s
         "phi_error.png",
         "phi_error.svg",
     ),
-    FolderKind.ENVELOPE: (  # robustness.envelope's outputs and parts
+    FolderKind.ENVELOPE: (  # robustness.crossing_envelope's outputs and parts
         "chunks/envelope-*",
         "envelope.parquet",
         "envelope_cells.parquet",

@@ -43,6 +43,6 @@ __getattr__, __dir__, __all__ = lazy_exports(
         ".results": "OUTPUT_FILES runs_table envelope_table",
         ".plots": "plot_success plot_envelopes",
         ".study": "DEFAULT_CHUNK RobustnessResult run_robustness read_robustness",
-        ".envelope": "EnvelopeGrid EnvelopeResult parse_vary run_envelope read_envelope envelope_limits",
+        ".crossing_envelope": "EnvelopeGrid EnvelopeResult parse_vary run_envelope read_envelope envelope_limits",
     },
 )

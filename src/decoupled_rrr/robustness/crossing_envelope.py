@@ -177,7 +177,7 @@ class EnvelopeGrid:
             out = []
             for v in vals:
                 try:
-                    c = dataclasses.replace(Conditions(), **{name: v})
+                    c = dataclasses.replace(Conditions(), **_alone(name, v))
                 except InputError as exc:
                     raise InputError(f"--vary {name}: {v!r} is not a valid value ({exc})") from None
                 out.append(getattr(c, name))
@@ -203,7 +203,8 @@ class EnvelopeGrid:
             try:
                 out.append(dataclasses.replace(base, **combo))
             except InputError as exc:
-                raise InputError(f"--vary at {self.text(combo)}: {exc}") from None
+                hint = " (set timestep in the spec's [conditions])" if "timestep" in str(exc) else ""
+                raise InputError(f"--vary at {self.text(combo)}: {exc}{hint}") from None
         return out
 
     @staticmethod
@@ -217,6 +218,18 @@ class EnvelopeGrid:
             n: [[s.value for s in v] if n == "sensors" else v for v in vals]
             for n, vals in zip(self.names, self.values, strict=True)
         }
+
+
+def _alone(name: str, v) -> dict:
+    """``{name: v}`` and, for the fields checked together (``rate_hz * timestep`` divides 1, ``hold``
+    in periods), values of the others that let ``v`` be checked on its own; a combination is
+    checked against the spec's conditions by :meth:`EnvelopeGrid.conditions`."""
+    number = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
+    if name == "rate_hz" and number:
+        return {name: v, "timestep": 1.0 / (v * max(1, math.ceil(100.0 / v))), "hold": 0.0}
+    if name == "timestep" and number and v <= 0.01:
+        return {name: v, "rate_hz": 1.0 / v, "hold": 0.0}
+    return {name: v}
 
 
 _NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
@@ -677,6 +690,8 @@ def plot_envelope(cells: pd.DataFrame, grid: EnvelopeGrid, plan: str, controller
     framed in black where every run crossed. Cells carry ``gid`` ``cell:PLAN:CONTROLLER:K`` (K: the
     condition's index). Returns a matplotlib Figure (Agg canvas, no pyplot state)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
     from matplotlib.figure import Figure
     from matplotlib.patches import Rectangle
 
@@ -687,15 +702,16 @@ def plot_envelope(cells: pd.DataFrame, grid: EnvelopeGrid, plan: str, controller
     rest = list(itertools.product(*grid.values[2:]))
     cols = min(3, len(rest))
     rows = math.ceil(len(rest) / cols)
-    fig = Figure(figsize=(max(3.2, 0.9 * len(xs) + 1.6) * cols + 0.8, (0.6 * len(ys) + 1.3) * rows + 0.5))
+    fig = Figure(
+        layout="constrained",
+        figsize=(max(3.2, 0.9 * len(xs) + 1.6) * cols + 0.8, (0.6 * len(ys) + 1.3) * rows + 0.9),
+    )
     FigureCanvasAgg(fig)
     axes = fig.subplots(rows, cols, squeeze=False)
     cmap = _colormap()
-    image = None
     for r, other in enumerate(rest):
         ax = axes[r // cols, r % cols]
         fixed = dict(zip(grid.names[2:], other, strict=True))
-        rate = np.full((len(ys), len(xs)), np.nan)
         for i, y in enumerate(ys):
             for j, x in enumerate(xs):
                 want = {grid.names[0]: x, **({grid.names[1]: y} if y is not None else {}), **fixed}
@@ -703,7 +719,6 @@ def plot_envelope(cells: pd.DataFrame, grid: EnvelopeGrid, plan: str, controller
                 if k not in mine.index:
                     continue
                 c = mine.loc[k]
-                rate[i, j] = c["success_rate"]
                 ax.add_patch(
                     Rectangle(
                         (j - 0.5, i - 0.5),
@@ -734,7 +749,6 @@ def plot_envelope(cells: pd.DataFrame, grid: EnvelopeGrid, plan: str, controller
                     va="center",
                     fontsize=7,
                 )
-        image = ax.imshow(rate, cmap=cmap, vmin=0, vmax=1, origin="lower", aspect="auto", alpha=0)
         ax.set_xticks(range(len(xs)), [_value_text(grid.names[0], v) for v in xs], fontsize=7)
         ax.set_xlabel(grid.names[0], fontsize=8)
         if len(grid.names) > 1:
@@ -750,12 +764,12 @@ def plot_envelope(cells: pd.DataFrame, grid: EnvelopeGrid, plan: str, controller
         axes[r // cols, r % cols].set_visible(False)
     fig.suptitle(
         title
-        or f"{plan} / {controller}: success rate (k/n, ≥ one-sided 95 % Clopper-Pearson lower bound; "
-        "framed: every run crossed)",
+        or f"{plan} / {controller}: success rate over {len(grid)} conditions\n"
+        "k/n crossed, ≥ one-sided 95 % Clopper-Pearson lower bound; framed: every run crossed",
         fontsize=8,
     )
-    if image is not None:
-        fig.colorbar(image, ax=axes.ravel().tolist(), label="success rate", shrink=0.8).solids.set_alpha(1)
+    shown = ScalarMappable(Normalize(0.0, 1.0), cmap)
+    fig.colorbar(shown, ax=axes.ravel().tolist(), label="success rate", shrink=0.8)
     return fig
 
 
