@@ -308,6 +308,19 @@ def _step_animation(run: Run) -> None:
 
 def _step_robustness(run: Run) -> None:
     run.robustness = run.real_robot.collect() if run.real_robot is not None else {}
+    if run.robustness.get("envelope", {}).get("ran"):  # the small envelope's heat map (issue 25)
+        from ..robustness.crossing_envelope import plot_envelope
+        from .real_robot import ENVELOPE_CONTROLLER, ENVELOPE_PLAN
+
+        rr, seeds = run.real_robot, len(run.robustness["envelope"]["seeds"])
+        title = (
+            f"Case 2, computed torque: runs crossed per condition\n(the same {seeds} robots at each; "
+            "≥: 95 % lower bound)"
+        )
+        fig = plot_envelope(
+            rr.envelope_cells, rr.envelope_grid, ENVELOPE_PLAN, ENVELOPE_CONTROLLER, title=title
+        )
+        _save(run, "fig_envelope", fig)
 
 
 def _step_summary(run: Run) -> None:

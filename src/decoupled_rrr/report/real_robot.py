@@ -14,6 +14,12 @@ rest of ``reproduce``. The pool leaves the job's own process a core (one worker 
 from three up): on the 2-core machine this was measured fastest, the figures being the longer path.
 The workers are forked from a fresh forkserver (never from the job's own process, which may hold
 threads), receive the plans once (initializer), and each task is (plan, controller, seed).
+
+Beside them, one small crossing envelope (issue 25, :mod:`decoupled_rrr.robustness.crossing_envelope`):
+Case 2 under computed torque at every combination of :data:`ENVELOPE_VARY` (rate and delay) on
+:data:`ENVELOPE_SEEDS` robots (seeds 0, 1: the same robots at every condition); its cell at the
+default conditions reuses the runs above, so it adds 6 runs. ``decoupled-rrr robustness --vary``
+runs a full one.
 """
 
 from __future__ import annotations
@@ -27,7 +33,16 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-__all__ = ["PLANS", "CONTROLLERS", "RealRobotRuns", "summarise"]
+__all__ = [
+    "PLANS",
+    "CONTROLLERS",
+    "ENVELOPE_PLAN",
+    "ENVELOPE_CONTROLLER",
+    "ENVELOPE_VARY",
+    "ENVELOPE_SEEDS",
+    "RealRobotRuns",
+    "summarise",
+]
 
 PLANS = ("case2", "optimal")
 """The plans tried (Case 1 has infinite torques: nothing to feed forward)."""
@@ -39,6 +54,16 @@ CONTROLLERS = (
 )
 """(ControllerKind value, name for a reader), in the table's order."""
 
+ENVELOPE_PLAN, ENVELOPE_CONTROLLER = "case2", "computed_torque"
+"""The plan and controller of the report's envelope."""
+
+ENVELOPE_VARY = {"rate_hz": (250.0, 1000.0), "delay_periods": (1, 3)}
+"""The report's envelope: these values of the two fields of the default conditions (2 x 2)."""
+
+ENVELOPE_SEEDS = 2
+"""Robots per condition of the report's envelope (seeds 0 .. ENVELOPE_SEEDS - 1): a glance, stated in
+the report; 3 new runs per seed and condition cost ~1 s of CPU on the 2-core machine."""
+
 _WORKER: dict = {}
 
 
@@ -46,14 +71,15 @@ def _init(design, plans) -> None:
     _WORKER.update(design=design, plans=plans)
 
 
-def _run(key: str, kind: str, seed: int) -> dict:
+def _run(key: str, kind: str, seed: int, changes: dict | None = None) -> dict:
     from ..simulation.closed_loop import run_closed_loop
     from ..simulation.conditions import Conditions, ControllerKind, ControllerSpec
 
     trajectory, tau = _WORKER["plans"][key]
     cpu = _time.process_time()
+    conditions = Conditions(**(changes or {}))
     r = run_closed_loop(
-        _WORKER["design"], trajectory, tau, ControllerSpec(kind=ControllerKind(kind)), Conditions(), seed=seed
+        _WORKER["design"], trajectory, tau, ControllerSpec(kind=ControllerKind(kind)), conditions, seed=seed
     )
     row = r.row()
     row.update(
@@ -93,6 +119,9 @@ class RealRobotRuns:
         self.workers = max(1, min(2, (os.cpu_count() or 2) - 1)) if workers is None else int(workers)
         self.pool: ProcessPoolExecutor | None = None
         self.futures: list = []
+        self.envelope_futures: dict = {}  # (condition, seed) -> future, the cells not run above
+        self.envelope_grid = None
+        self.envelope_cells = None  # pandas.DataFrame after collect()
         self.tic = 0.0
         self.thread: threading.Thread | None = None
         self.error: BaseException | None = None
@@ -125,6 +154,11 @@ class RealRobotRuns:
                 initargs=(self.design, payload),
             )
             self.futures = [pool.submit(_run, *task) for task in tasks]
+            if ENVELOPE_PLAN in self.plans:
+                for (k, s), changes in self._envelope_tasks().items():
+                    self.envelope_futures[k, s] = pool.submit(
+                        _run, ENVELOPE_PLAN, ENVELOPE_CONTROLLER, s, changes
+                    )
         except BaseException as exc:  # reported by collect()
             self.error = exc
 
@@ -141,6 +175,7 @@ class RealRobotRuns:
         finally:
             self.close()
         out = summarise(rows, self.plans)
+        out["envelope"] = self._envelope(rows)
         out.update(
             ran=True,
             skipped_reason=None,
@@ -149,6 +184,60 @@ class RealRobotRuns:
             **_defaults(),
         )
         return out
+
+    def _envelope_tasks(self) -> dict:
+        """``{(condition, seed): conditions' changes}`` of the envelope's runs not among the runs at
+        the default conditions."""
+        from ..robustness.crossing_envelope import EnvelopeGrid
+        from ..simulation.conditions import Conditions
+
+        self.envelope_grid = grid = EnvelopeGrid(tuple(ENVELOPE_VARY), tuple(ENVELOPE_VARY.values()))
+        default = Conditions()
+        return {
+            (k, s): combo
+            for k, combo in enumerate(grid.combinations())
+            for s in range(ENVELOPE_SEEDS)
+            if not (s < self.seeds and all(getattr(default, n) == v for n, v in combo.items()))
+        }
+
+    def _envelope(self, rows: list[dict]) -> dict:
+        """The ``"envelope"`` entry: the grid, its cells (:func:`~decoupled_rrr.robustness.
+        crossing_envelope.envelope_cells`) and the computed-torque limits within the grid."""
+        if self.envelope_grid is None:
+            return {"ran": False}
+        import pandas as pd
+
+        from ..robustness.crossing_envelope import envelope_cells, envelope_limits
+
+        grid = self.envelope_grid
+        table = []
+        for k, combo in enumerate(grid.combinations()):
+            for s in range(ENVELOPE_SEEDS):
+                fut = self.envelope_futures.get((k, s))
+                if fut is not None:
+                    row = fut.result()
+                else:  # the default conditions: the run of the table above
+                    row = next(
+                        r
+                        for r in rows
+                        if r["plan"] == ENVELOPE_PLAN
+                        and r["controller"] == ENVELOPE_CONTROLLER
+                        and r["seed"] == s
+                    )
+                table.append(row | {"kind": ENVELOPE_CONTROLLER, "condition": k, **combo})
+        cells = envelope_cells(pd.DataFrame(table), grid)
+        self.envelope_cells = cells
+        return {
+            "ran": True,
+            "plan": ENVELOPE_PLAN,
+            "controller": ENVELOPE_CONTROLLER,
+            "seeds": list(range(ENVELOPE_SEEDS)),
+            "grid": grid.as_dict(),
+            "runs": len(table),
+            "runs_added": len(self.envelope_futures),
+            "cells": cells.to_dict("records"),
+            "limits": envelope_limits(cells, grid)[ENVELOPE_CONTROLLER],
+        }
 
     def close(self) -> None:
         if self.thread is not None:

@@ -704,7 +704,7 @@ def plot_envelope(cells: pd.DataFrame, grid: EnvelopeGrid, plan: str, controller
     rows = math.ceil(len(rest) / cols)
     fig = Figure(
         layout="constrained",
-        figsize=(max(3.2, 0.9 * len(xs) + 1.6) * cols + 0.8, (0.6 * len(ys) + 1.3) * rows + 0.9),
+        figsize=(max(3.2, 0.9 * len(xs) + 1.6) * cols + 1.6, (0.6 * len(ys) + 1.3) * rows + 1.1),
     )
     FigureCanvasAgg(fig)
     axes = fig.subplots(rows, cols, squeeze=False)
@@ -765,7 +765,7 @@ def plot_envelope(cells: pd.DataFrame, grid: EnvelopeGrid, plan: str, controller
     fig.suptitle(
         title
         or f"{plan} / {controller}: success rate over {len(grid)} conditions\n"
-        "k/n crossed, ≥ one-sided 95 % Clopper-Pearson lower bound; framed: every run crossed",
+        "k/n crossed; ≥: one-sided 95 % Clopper-Pearson lower bound\nframed: every run crossed",
         fontsize=8,
     )
     shown = ScalarMappable(Normalize(0.0, 1.0), cmap)
