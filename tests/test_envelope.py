@@ -27,6 +27,8 @@ from decoupled_rrr.formats.plans import write_plan
 from decoupled_rrr.io.json_io import json_ready
 from decoupled_rrr.planning import MotionSpec, plan_motion
 from decoupled_rrr.robustness import crossing_envelope as ev
+from decoupled_rrr.robustness import envelope_grid as eg
+from decoupled_rrr.robustness import envelope_plots as ep
 from decoupled_rrr.simulation.closed_loop import run_closed_loop
 from decoupled_rrr.simulation.conditions import Conditions, Sensor, perturbed_design
 
@@ -77,13 +79,13 @@ def _parts(out: Path) -> list[Path]:
 )
 def test_bad_vary_is_one_line_naming_the_field_or_value(texts, named):
     with pytest.raises(InputError) as exc:
-        ev.parse_vary(texts)
+        eg.parse_vary(texts)
     msg = str(exc.value)
     assert named in msg and "\n" not in msg, msg
 
 
 def test_grid_combinations_replace_the_spec_conditions():
-    grid = ev.parse_vary(["rate_hz=250,1000", "sensors=actuators,actuators+platform", "length_error=0,1e-3"])
+    grid = eg.parse_vary(["rate_hz=250,1000", "sensors=actuators,actuators+platform", "length_error=0,1e-3"])
     assert len(grid) == 8 and grid.values[1] == ((Sensor.ACTUATORS,), (Sensor.ACTUATORS, Sensor.PLATFORM))
     base = Conditions(viscous=0.03)
     conds = grid.conditions(base)
@@ -93,7 +95,7 @@ def test_grid_combinations_replace_the_spec_conditions():
         assert c == dataclasses.replace(base, **combo) and c.viscous == 0.03
     assert grid.as_dict()["sensors"] == [["actuators"], ["actuators", "platform"]]
     # 2 kHz is valid on its own but not with the default 0.2 ms step: the combination is named
-    fast = ev.parse_vary(["rate_hz=1000,2000"])
+    fast = eg.parse_vary(["rate_hz=1000,2000"])
     with pytest.raises(InputError, match=r"--vary at rate_hz=2000: .*timestep"):
         fast.conditions(Conditions())
     assert fast.conditions(Conditions(timestep=1e-4))[1].steps_per_period == 5
@@ -193,7 +195,7 @@ def test_limits_against_a_plain_loop_oracle(reference):
 
 
 def test_limits_of_a_hand_made_table():
-    grid = ev.parse_vary(["encoder_bits=16,12,10", "length_error=0.001,0.0005"])
+    grid = eg.parse_vary(["encoder_bits=16,12,10", "length_error=0.001,0.0005"])
     combos = grid.combinations()  # (16, 1e-3) (16, 5e-4) (12, 1e-3) (12, 5e-4) (10, 1e-3) (10, 5e-4)
     ok = {"a": [1, 1, 1, 1, 0, 1], "b": [1, 0, 1, 1, 1, 1], "c": [0, 0, 0, 0, 0, 0]}
     cells = pd.DataFrame(
@@ -203,7 +205,7 @@ def test_limits_of_a_hand_made_table():
             for k, (combo, v) in enumerate(zip(combos, flags, strict=True))
         ]
     )
-    lim = ev.envelope_limits(cells, grid)
+    lim = eg.envelope_limits(cells, grid)
     a, b, c = lim["a"], lim["b"], lim["c"]
     assert a["encoder_bits"]["limit"] == 10 and a["encoder_bits"]["whole_range_crossed"]  # at 0.5 mm
     assert a["encoder_bits"]["limit_whatever_the_others"] == 12  # 10 bits fail at 1 mm
@@ -211,8 +213,8 @@ def test_limits_of_a_hand_made_table():
     assert a["encoder_bits"]["tried"] == [16, 12, 10] and a["length_error"]["tried"] == [0.0005, 0.001]
     # b fails at (16 bits, 0.5 mm), the mildest corner: a lucky pass beyond a failure is no limit
     assert b["encoder_bits"]["limit"] is None and b["length_error"]["limit"] is None
-    assert c["encoder_bits"]["limit"] is None and "no value tried" in ev.limits_text(c)
-    assert ev.limits_text(a).startswith(
+    assert c["encoder_bits"]["limit"] is None and "no value tried" in eg.limits_text(c)
+    assert eg.limits_text(a).startswith(
         "coarsest encoder_bits 10 (the grid's edge), largest length_error 0.001"
     )
 
@@ -268,8 +270,8 @@ def test_resume_and_parts_keyed_by_condition(reference, folders, tmp_path, monke
 
 
 def test_heat_map_draws_the_cells(reference):
-    fig = ev.plot_envelope(reference.cells, reference.grid, "case2", "computed_torque")
-    cmap = ev._colormap()
+    fig = ep.plot_envelope(reference.cells, reference.grid, "case2", "computed_torque")
+    cmap = ep.colormap()
     drawn = {a.get_gid(): a for ax in fig.axes for a in ax.patches}
     for _, c in reference.cells.iterrows():
         k = int(c["condition"])

@@ -138,7 +138,8 @@ def run(args) -> int:
 def _envelope(args, spec) -> int:
     """``--vary``: the envelope (:func:`decoupled_rrr.robustness.crossing_envelope.run_envelope`)."""
     from ..design import load_design
-    from ..robustness.crossing_envelope import parse_vary, run_envelope
+    from ..robustness.crossing_envelope import run_envelope
+    from ..robustness.envelope_grid import parse_vary
 
     grid = parse_vary(args.vary)  # before any work: a bad --vary is one line
     result = run_envelope(

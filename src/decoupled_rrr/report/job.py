@@ -309,10 +309,11 @@ def _step_animation(run: Run) -> None:
 def _step_robustness(run: Run) -> None:
     run.robustness = run.real_robot.collect() if run.real_robot is not None else {}
     if run.robustness.get("envelope", {}).get("ran"):  # the small envelope's heat map (issue 25)
-        from ..robustness.crossing_envelope import plot_envelope
+        from ..robustness.envelope_plots import plot_envelope
         from .real_robot import ENVELOPE_CONTROLLER, ENVELOPE_PLAN
 
         rr, seeds = run.real_robot, len(run.robustness["envelope"]["seeds"])
+        assert rr is not None and rr.envelope_grid is not None  # the envelope ran: collect() made both
         title = (
             f"Case 2, computed torque: runs crossed per condition\n(the same {seeds} robots at each; "
             "≥: 95 % lower bound)"

@@ -30,8 +30,12 @@ import os
 import threading
 import time as _time
 from concurrent.futures import ProcessPoolExecutor
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from ..robustness.envelope_grid import EnvelopeGrid
 
 __all__ = [
     "PLANS",
@@ -120,7 +124,7 @@ class RealRobotRuns:
         self.pool: ProcessPoolExecutor | None = None
         self.futures: list = []
         self.envelope_futures: dict = {}  # (condition, seed) -> future, the cells not run above
-        self.envelope_grid = None
+        self.envelope_grid: EnvelopeGrid | None = None
         self.envelope_cells = None  # pandas.DataFrame after collect()
         self.tic = 0.0
         self.thread: threading.Thread | None = None
@@ -188,7 +192,7 @@ class RealRobotRuns:
     def _envelope_tasks(self) -> dict:
         """``{(condition, seed): conditions' changes}`` of the envelope's runs not among the runs at
         the default conditions."""
-        from ..robustness.crossing_envelope import EnvelopeGrid
+        from ..robustness.envelope_grid import EnvelopeGrid
         from ..simulation.conditions import Conditions
 
         self.envelope_grid = grid = EnvelopeGrid(tuple(ENVELOPE_VARY), tuple(ENVELOPE_VARY.values()))
@@ -207,7 +211,7 @@ class RealRobotRuns:
             return {"ran": False}
         import pandas as pd
 
-        from ..robustness.crossing_envelope import envelope_cells, envelope_limits
+        from ..robustness.envelope_grid import envelope_cells, envelope_limits
 
         grid = self.envelope_grid
         table = []

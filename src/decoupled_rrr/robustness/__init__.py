@@ -17,6 +17,10 @@ changes (see :func:`run_robustness`). Seeds: :mod:`.seeding`; statistics: :mod:`
 and files: :mod:`.results`; plots: :mod:`.plots`; the spec: :mod:`.spec`. The command is
 ``decoupled-rrr robustness`` (:mod:`decoupled_rrr.cli.robustness`).
 
+The crossing envelope, the study at every combination of varied conditions on the same robots
+(``--vary``, issue 25): :mod:`.crossing_envelope`, with its grid and limits in :mod:`.envelope_grid`
+and its heat maps in :mod:`.envelope_plots`.
+
 Examples
 --------
 >>> from decoupled_rrr.robustness import clopper_pearson_upper, parse_spec
@@ -43,6 +47,7 @@ __getattr__, __dir__, __all__ = lazy_exports(
         ".results": "OUTPUT_FILES runs_table envelope_table",
         ".plots": "plot_success plot_envelopes",
         ".study": "DEFAULT_CHUNK RobustnessResult run_robustness read_robustness",
-        ".crossing_envelope": "EnvelopeGrid EnvelopeResult parse_vary run_envelope read_envelope envelope_limits",
+        ".envelope_grid": "EnvelopeGrid parse_vary envelope_limits",
+        ".crossing_envelope": "EnvelopeResult run_envelope read_envelope",
     },
 )

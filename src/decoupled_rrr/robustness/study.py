@@ -34,6 +34,7 @@ __all__ = [
     "run_robustness",
     "read_robustness",
     "simulation_code_digest",
+    "resolve_plans",
 ]
 
 STUDY_VERSION = 2
@@ -174,7 +175,7 @@ def run_robustness(
         raise InputError(f"workers must be a positive integer, got {workers!r}")
     output = claim_folder(output, FolderKind.ROBUSTNESS)
     require(*EXTRAS)
-    plans = _plans(plans, design)
+    plans = resolve_plans(plans, design)
     design = plans[0].design
     check_study(spec, plans, design)
     controllers = spec.controllers
@@ -243,9 +244,10 @@ def run_robustness(
     return RobustnessResult(True, runs, summary, output, stats["computed"], stats["reused"])
 
 
-def _plans(plans, design: Design | None) -> tuple[StudyPlan, ...]:
-    """Plans already read (all made for one design, ``design`` if given), or plan folders read by
-    :func:`~.plans.load_plans`."""
+def resolve_plans(plans, design: Design | None) -> tuple[StudyPlan, ...]:
+    """The study's plans: plans already read (all made for one design, ``design`` if given), or plan
+    folders read by :func:`~.plans.load_plans`; :class:`InputError` for a mix, two plans of one name
+    or a plan made for another design."""
     plans = list(plans)
     read = [isinstance(p, StudyPlan) for p in plans]
     if not plans or not all(read):
