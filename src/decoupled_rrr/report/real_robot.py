@@ -215,11 +215,13 @@ class RealRobotRuns:
 
         grid = self.envelope_grid
         table = []
+        added_cpu = 0.0
         for k, combo in enumerate(grid.combinations()):
             for s in range(ENVELOPE_SEEDS):
                 fut = self.envelope_futures.get((k, s))
                 if fut is not None:
                     row = fut.result()
+                    added_cpu += row["cpu_seconds"]
                 else:  # the default conditions: the run of the table above
                     row = next(
                         r
@@ -239,6 +241,7 @@ class RealRobotRuns:
             "grid": grid.as_dict(),
             "runs": len(table),
             "runs_added": len(self.envelope_futures),
+            "cpu_seconds_added": added_cpu,
             "cells": cells.to_dict("records"),
             "limits": envelope_limits(cells, grid)[ENVELOPE_CONTROLLER],
         }
