@@ -6,17 +6,22 @@ computed torque, 2 x 2 conditions, 2 seeds: 8 closed-loop runs) is run once for 
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
+import os
 import shutil
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 from pandas.testing import assert_frame_equal
+from process_group import alive_in_group
 from scipy import stats
 
 from decoupled_rrr import robustness as rb
@@ -329,3 +334,61 @@ def test_same_rows_on_a_two_process_local_cluster(reference, folders, tmp_path):
     assert "dask.distributed cluster" in res.summary["scheduler"] and res.computed == 4
     ref = reference.runs[reference.runs["rate_hz"] == 250.0].drop(columns="condition").reset_index(drop=True)
     assert_frame_equal(res.runs.drop(columns="condition"), ref)
+
+
+def test_the_report_shows_a_small_envelope(reproduced):
+    """The suite's one ``reproduce`` run (tests/reproduce_run.py): its envelope, figure and text."""
+    from decoupled_rrr.report import real_robot as rr
+
+    s = json.loads((reproduced.output / "summary.json").read_text())
+    env = s["robustness"]["envelope"]
+    assert (
+        env["ran"]
+        and env["seeds"] == list(range(rr.ENVELOPE_SEEDS))
+        and env["grid"] == {k: list(v) for k, v in rr.ENVELOPE_VARY.items()}
+    )
+    cells = pd.DataFrame(env["cells"])
+    assert len(cells) == 4 and (cells["runs"] == rr.ENVELOPE_SEEDS).all()
+    assert env["runs_added"] == 3 * rr.ENVELOPE_SEEDS and env["runs"] == 4 * rr.ENVELOPE_SEEDS
+    # the default-conditions cell is the section's own computed-torque runs of Case 2, seeds 0 and 1
+    rows = s["robustness"]["plans"]["case2"]["controllers"]["computed_torque"]["rows"]
+    default = cells[(cells["rate_hz"] == 1000.0) & (cells["delay_periods"] == 1)].iloc[0]
+    assert default["successes"] == sum(r["success"] for r in rows if r["seed"] < rr.ENVELOPE_SEEDS)
+    grid = eg.EnvelopeGrid(tuple(env["grid"]), tuple(tuple(v) for v in env["grid"].values()))
+    assert env["limits"] == json_ready(eg.envelope_limits(cells, grid)["computed_torque"])
+    assert (reproduced.output / "fig_envelope.png").read_bytes()[:4] == b"\x89PNG"
+    text = (reproduced.output / "report.html").read_text()
+    assert "id='envelope'" in text and f"on the same {rr.ENVELOPE_SEEDS} robots" in text
+
+
+@pytest.mark.slow
+def test_ctrl_c_then_rerun_resumes_with_the_same_rows(reference, folders, tmp_path):
+    """SIGINT (Ctrl-C) to the command once a part is written: exit 130, the parts stay, a rerun
+    computes only the missing ones and gives the rows of the uninterrupted envelope."""
+    out = tmp_path / "env"
+    args = [EXE, "robustness", "--plan", folders / "case2", "--spec", folders / "spec.toml", "--output", out]
+    args = [*map(str, args), "--vary", VARY[0], "--vary", VARY[1], "--workers", "2", "--quiet"]
+    p = subprocess.Popen(
+        args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
+    try:
+        deadline = time.monotonic() + 300
+        while not _parts(out):
+            if time.monotonic() > deadline or p.poll() is not None:
+                pytest.fail(f"no part was written (exit {p.poll()}): {p.stderr.read() if p.poll() else ''}")
+            time.sleep(0.2)
+        os.kill(p.pid, signal.SIGINT)
+        _, err = p.communicate(timeout=60)
+        done = len(_parts(out))
+        if p.returncode == 0:
+            pytest.skip("the envelope finished before the interrupt arrived")
+        assert p.returncode == 130 and "interrupted" in err and "Traceback" not in err, err
+        assert 1 <= done < 4 and not (out / "summary.json").exists()
+        assert not alive_in_group(p.pid, 5.0), "a worker outlived the command"
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(p.pid, signal.SIGKILL)
+    spec = rb.load_spec(folders / "spec.toml")
+    rest = rb.run_envelope(spec, [folders / "case2"], out, vary=VARY, scheduler="synchronous", chunk=5)
+    assert rest.complete and rest.reused == done and rest.computed == 4 - done
+    assert_frame_equal(rest.runs, reference.runs)

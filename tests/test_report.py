@@ -381,6 +381,7 @@ def test_report_figures_are_inline_svg_with_full_size_links(page, summary):
     text, parsed = page.raw, page
     svgs = _svgs(text)
     want = set(FIGURES) | (set(SIM_FIGURES) if summary["simulation"]["ran"] else set())
+    want |= {"fig_envelope"} if summary["robustness"].get("envelope", {}).get("ran") else set()  # issue 25
     assert set(svgs) == want == set(summary["figures"])
     assert [t for t, a in parsed.tags if t == "img"] == []  # no raster image, no GIF in the page
     links = {a["href"] for t, a in parsed.tags if t == "a" and "full" in a.get("class", "")}
