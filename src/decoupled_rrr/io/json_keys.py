@@ -36,8 +36,8 @@ KIND_KEYS: tuple[Quantity, ...] = tuple(
             (
                 "kind",
                 "",
-                "what wrote the folder: plan, robot plan, simulation, robustness, sweep or reproduce "
-                "(formats.folders.FolderKind)",
+                "what wrote the folder: plan, robot plan, simulation, robustness, envelope, sweep or "
+                "reproduce (formats.folders.FolderKind)",
             )
         ],
     )

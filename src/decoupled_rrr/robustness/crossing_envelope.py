@@ -57,6 +57,7 @@ from .envelope_grid import (
     sensors_text,
 )
 from .envelope_plots import figure_stem, plot_envelope
+from .results import SUMMARY_KEYS as ROBUSTNESS_KEYS
 from .seeding import run_seeds
 from .spec import RobustnessSpec, SpecError, check_study
 from .study import EXTRAS, resolve_plans, simulation_code_digest
@@ -89,14 +90,19 @@ _FILE = "envelope summary.json"
 SUMMARY_KEYS: tuple[Quantity, ...] = tuple(
     Quantity(name, unit, meaning, "", "", _FILE)
     for name, unit, meaning in [
-        ("seeds", "1", "robots per plan, controller and condition"),
-        ("runs", "1", "runs in all"),
-        ("grid.*", "", "the values tried of each varied field of [conditions] (its unit)"),
+        ("grid.*", "", "the values tried of each varied field of [conditions] (in the field's unit)"),
         ("cells", "1", "conditions in the grid"),
-        ("limits.*.*.limit", "", "most adverse value tried at which every run crossed (the field's unit)"),
+        (
+            "limits.*.*.{limit,limit_whatever_the_others}",
+            "",
+            "most adverse value tried at which every run crossed (the field's unit)",
+        ),
+        ("limits.*.*.tried", "", "the field's values tried, mildest first (the field's unit)"),
     ]
 )
-"""The keys of the envelope's ``summary.json`` (with :data:`~decoupled_rrr.io.json_keys.JSON_KEYS`)."""
+"""The envelope's own keys of ``summary.json``; it is written with these, the robustness study's
+(:data:`~decoupled_rrr.robustness.results.SUMMARY_KEYS`: seed, seeds, runs, conditions, controllers,
+plans) and :data:`~decoupled_rrr.io.json_keys.JSON_KEYS`."""
 
 
 def run_envelope_part(design, trajectory, tau, controller, conditions, seeds, rng_seeds) -> dict:
@@ -143,7 +149,7 @@ class EnvelopeResult:
                 ("output", str(self.output)),
             ]
         rows = [
-            ("runs", f"{s['runs']} ({s['cells']} conditions x {s['seeds']} seeds per plan and controller)")
+            ("runs", f"{s['runs']} ({s['cells']} conditions x {s['seeds']} seed(s) per plan and controller)")
         ]
         rows += [(f"limits of {ctrl}", limits_text(per)) for ctrl, per in s["limits"].items()]
         return rows + [("output", str(self.output))]
@@ -410,7 +416,9 @@ def _write(output: Path, runs, cells, grid, plans, controllers, summary: dict) -
                     fig.savefig(tmp, format=fmt, dpi=110)
                 files.append(path.name)
         summary["files"] = files + ["summary.json"]
-        return write_summary(output, FolderKind.ENVELOPE, summary, keys=(*JSON_KEYS, *SUMMARY_KEYS))
+        return write_summary(
+            output, FolderKind.ENVELOPE, summary, keys=(*JSON_KEYS, *ROBUSTNESS_KEYS, *SUMMARY_KEYS)
+        )
     except BaseException:  # no envelope.parquet without its summary.json
         for name in files:
             (output / name).unlink(missing_ok=True)
