@@ -364,10 +364,21 @@ def test_the_report_shows_a_small_envelope(reproduced):
 @pytest.mark.slow
 def test_ctrl_c_then_rerun_resumes_with_the_same_rows(reference, folders, tmp_path):
     """SIGINT (Ctrl-C) to the command once a part is written: exit 130, the parts stay, a rerun
-    computes only the missing ones and gives the rows of the uninterrupted envelope."""
+    computes only the missing ones, and its first two robots are the uninterrupted envelope's."""
     out = tmp_path / "env"
     args = [EXE, "robustness", "--plan", folders / "case2", "--spec", folders / "spec.toml", "--output", out]
-    args = [*map(str, args), "--vary", VARY[0], "--vary", VARY[1], "--workers", "2", "--quiet"]
+    args = [
+        *map(str, args),
+        "--vary",
+        VARY[0],
+        "--vary",
+        VARY[1],
+        "--workers",
+        "2",
+        "--seeds",
+        "6",
+        "--quiet",
+    ]
     p = subprocess.Popen(
         args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
     )
@@ -383,12 +394,13 @@ def test_ctrl_c_then_rerun_resumes_with_the_same_rows(reference, folders, tmp_pa
         if p.returncode == 0:
             pytest.skip("the envelope finished before the interrupt arrived")
         assert p.returncode == 130 and "interrupted" in err and "Traceback" not in err, err
-        assert 1 <= done < 4 and not (out / "summary.json").exists()
+        assert 1 <= done < 8 and not (out / "summary.json").exists()  # parts of seeds [0, 5) and [5, 6)
         assert not alive_in_group(p.pid, 5.0), "a worker outlived the command"
     finally:
         with contextlib.suppress(ProcessLookupError):
             os.killpg(p.pid, signal.SIGKILL)
-    spec = rb.load_spec(folders / "spec.toml")
-    rest = rb.run_envelope(spec, [folders / "case2"], out, vary=VARY, scheduler="synchronous", chunk=5)
-    assert rest.complete and rest.reused == done and rest.computed == 4 - done
-    assert_frame_equal(rest.runs, reference.runs)
+    spec = rb.load_spec(folders / "spec.toml").with_seeds(6)
+    rest = rb.run_envelope(spec, [folders / "case2"], out, vary=VARY, scheduler="threads", workers=2, chunk=5)
+    assert rest.complete and rest.reused == done and rest.computed == 8 - done
+    first = rest.runs[rest.runs["seed"] < 2].reset_index(drop=True)  # the same robots as the reference's
+    assert_frame_equal(first, reference.runs)
