@@ -317,23 +317,35 @@ def test_cli_vary_reuses_the_parts_and_refuses_bad_input(reference, folders, tmp
 
 
 @pytest.mark.slow
-def test_same_rows_on_a_two_process_local_cluster(reference, folders, tmp_path):
-    """``--scheduler tcp://...``: a dask.distributed LocalCluster of 2 worker processes."""
+def test_the_same_command_on_a_two_process_local_cluster(reference, folders, tmp_path):
+    """``decoupled-rrr robustness --vary ... --scheduler tcp://...`` unchanged on a dask.distributed
+    LocalCluster of 2 worker processes: the rows of the local run."""
     from distributed import LocalCluster
 
-    spec = rb.load_spec(folders / "spec.toml")
+    out = tmp_path / "env"
+    args = [EXE, "robustness", "--plan", folders / "case2", "--spec", folders / "spec.toml", "--output", out]
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
-        res = rb.run_envelope(
-            spec,
-            [folders / "case2"],
-            tmp_path,
-            vary=["rate_hz=250", "delay_periods=1,3"],
-            scheduler=cluster.scheduler_address,
-            chunk=1,
+        r = subprocess.run(
+            [
+                *map(str, args),
+                "--vary",
+                "rate_hz=250",
+                "--vary",
+                VARY[1],
+                "--scheduler",
+                cluster.scheduler_address,
+            ],
+            capture_output=True,
+            text=True,
+            timeout=300,
         )
-    assert "dask.distributed cluster" in res.summary["scheduler"] and res.computed == 4
+    assert r.returncode == 0, r.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert "dask.distributed cluster" in s["scheduler"] and "2 workers" in s["scheduler"]
+    assert s["parts"]["computed"] == 2
+    runs = pd.read_parquet(out / "envelope.parquet").drop(columns="condition")
     ref = reference.runs[reference.runs["rate_hz"] == 250.0].drop(columns="condition").reset_index(drop=True)
-    assert_frame_equal(res.runs.drop(columns="condition"), ref)
+    assert_frame_equal(runs, ref)
 
 
 def test_the_report_shows_a_small_envelope(reproduced):
