@@ -208,7 +208,7 @@ def run_envelope(
     output : path
         The envelope's folder: absent, empty or an envelope folder (resumed).
     vary : EnvelopeGrid, mapping of field to values, or sequence of ``"NAME=V1,V2"``
-        The varied fields of :class:`Conditions` and their values.
+        The varied fields of :class:`~decoupled_rrr.simulation.conditions.Conditions` and their values.
     design, scheduler, workers, max_parts, quiet
         As for :func:`~.study.run_robustness` (``scheduler`` a local one or a ``dask.distributed``
         address, ``tcp://host:8786``).

@@ -56,8 +56,9 @@ ADVERSE = {
     "hold": (-1, "shortest"),
     "timestep": (1, "largest"),
 }
-"""Per field of :class:`Conditions`: the direction in which it makes a run harder (+1: larger is
-harder, -1: smaller is; sensors: fewer) and the word for its most adverse value."""
+"""Per field of :class:`~decoupled_rrr.simulation.conditions.Conditions`: the direction in which it makes a run
+harder (+1: larger is harder, -1: smaller is; sensors: fewer) and the word for its most adverse
+value."""
 
 
 def sensors_text(sensors) -> str:
@@ -83,11 +84,12 @@ class EnvelopeGrid:
     Attributes
     ----------
     names : tuple of str
-        Fields of :class:`Conditions`, distinct, in the order given (the first two are the heat
-        map's x and y).
+        Fields of :class:`~decoupled_rrr.simulation.conditions.Conditions`, distinct, in the order given (the
+        first two are the heat map's x and y).
     values : tuple of tuple
-        Each field's values (checked by :class:`Conditions`'s own rules; ``sensors`` as tuples of
-        :class:`Sensor`), distinct, in the order given.
+        Each field's values (checked by :class:`~decoupled_rrr.simulation.conditions.Conditions`'s own rules;
+        ``sensors`` as tuples of :class:`~decoupled_rrr.simulation.conditions.Sensor`), distinct, in
+        the order given.
 
     Examples
     --------
@@ -137,7 +139,8 @@ class EnvelopeGrid:
 
     def conditions(self, base: Conditions) -> list[Conditions]:
         """``base`` with each combination's fields replaced; :class:`InputError` naming the
-        combination if one is not a valid :class:`Conditions` (``rate_hz`` x ``timestep``)."""
+        combination if one is not a valid :class:`~decoupled_rrr.simulation.conditions.Conditions`
+        (``rate_hz`` x ``timestep``)."""
         out = []
         for combo in self.combinations():
             try:
@@ -271,7 +274,8 @@ def envelope_cells(runs: pd.DataFrame, grid: EnvelopeGrid) -> pd.DataFrame:
 def envelope_limits(cells: pd.DataFrame, grid: EnvelopeGrid) -> dict:
     """Per controller and varied field, the limits found within the grid tried.
 
-    For field F with values v ordered from the mildest to the most adverse (:data:`ADVERSE`):
+    For field F with values v ordered from the mildest to the most adverse
+    (:data:`~decoupled_rrr.robustness.envelope_grid.ADVERSE`):
     ``limit`` is the most adverse v such that at every value of F up to v (so a lucky pass beyond a
     failure is not a limit), the other varied fields at their mildest values, every run of the
     controller (every plan, every seed) crossed; ``limit_whatever_the_others`` the same with the
