@@ -56,8 +56,8 @@ ADVERSE = {
     "hold": (-1, "shortest"),
     "timestep": (1, "largest"),
 }
-"""Per field of :class:`~decoupled_rrr.simulation.conditions.Conditions`: the direction in which it makes a run
-harder (+1: larger is harder, -1: smaller is; sensors: fewer) and the word for its most adverse
+"""Per field of :class:`~decoupled_rrr.simulation.conditions.Conditions`: the direction in which it makes a
+run harder (+1: larger is harder, -1: smaller is; sensors: fewer) and the word for its most adverse
 value."""
 
 
