@@ -391,8 +391,13 @@ def test_ctrl_c_then_rerun_resumes_with_the_same_rows(reference, folders, tmp_pa
         "6",
         "--quiet",
     ]
-    p = subprocess.Popen(
-        args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    p = subprocess.Popen(  # SIGINT as a terminal gives it (a background shell job would ignore it)
+        args,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),  # noqa: PLW1509
     )
     try:
         deadline = time.monotonic() + 300
