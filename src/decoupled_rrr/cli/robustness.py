@@ -38,7 +38,8 @@ def add_parser(subparsers) -> None:
         action="append",
         type=Path,
         metavar="DIR",
-        help="plan folder written by `decoupled-rrr plan --output DIR` (repeat for several plans)",
+        help="plan folder written by `decoupled-rrr plan --output DIR` or `plan --robot FILE --spec SPEC "
+        "--output DIR` (repeat for several plans, all of one robot)",
     )
     p.add_argument(
         "--spec",
@@ -115,9 +116,14 @@ def run(args) -> int:
         )
         return 3
     if not args.quiet:
-        print(
-            f"design: {args.design} (--design)" if args.design else f"design: {args.plan[0] / 'design.toml'}"
-        )
+        if (args.plan[0] / "robot.toml").is_file() and not args.design:
+            print(f"robot: {args.plan[0] / 'robot.toml'}")
+        else:
+            print(
+                f"design: {args.design} (--design)"
+                if args.design
+                else f"design: {args.plan[0] / 'design.toml'}"
+            )
         for line in result.lines():
             print(line)
     return 0

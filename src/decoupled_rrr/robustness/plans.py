@@ -1,5 +1,8 @@
-"""The plans a study runs: plan folders read back (:class:`~decoupled_rrr.planning.Plan`), named and
-identified by the digest of their samples."""
+"""The plans a study runs: plan folders read back, named and identified by the digest of their
+samples: the paper robot's (:class:`StudyPlan`, a :class:`~decoupled_rrr.planning.Plan` on the
+study's design) or a robot's from its file (:class:`RobotStudyPlan`, ``decoupled-rrr plan --robot
+FILE``: the folder's ``trajectory.csv`` on the folder's ``robot.toml``). A study's plans are all of
+one kind and, for robots, of one robot file."""
 
 from __future__ import annotations
 
@@ -23,7 +26,27 @@ if TYPE_CHECKING:
     from ..design import Design
     from ..trajectory import Trajectory
 
-__all__ = ["StudyPlan", "load_plans"]
+__all__ = [
+    "StudyPlan",
+    "RobotStudyPlan",
+    "SampledRobotPlan",
+    "load_plans",
+    "read_robot_study_plan",
+    "ROBOT_UNUSED_CONDITIONS",
+    "check_robot_study",
+]
+
+ROBOT_UNUSED_CONDITIONS = {
+    "sensors": "a robot from its file is measured by its actuated joints' encoders only",
+    "com_error": "its centres of mass are kept",
+    "viscous": "its friction is its file's",
+    "coulomb": "its friction is its file's",
+    "ripple": "its motors have no ripple model",
+    "torque_factor": "its efforts are limited by its file's effort_limit",
+    "hold": "its runs end at the plan's end",
+}
+"""The fields of :class:`~decoupled_rrr.simulation.conditions.Conditions` a study of a robot from its
+file does not use, and why: a spec that changes one from its default is refused."""
 
 
 @dataclass(frozen=True)
@@ -131,19 +154,195 @@ def _study_design(folders: list[Path], design: Design | None) -> Design | None:
     return study
 
 
+@dataclass(frozen=True, repr=False)
+class SampledRobotPlan:
+    """A robot plan as its folder's ``trajectory.csv`` holds it, what
+    :func:`~decoupled_rrr.simulation.robot_control.control_robot` reads of a
+    :class:`~decoupled_rrr.planning.robot_plans.RobotPlan`.
+
+    Attributes
+    ----------
+    time : ndarray, shape (N,)
+        s.
+    x, xd, xdd, xddd : ndarray, shape (N, d)
+        The task coordinates and their first three derivatives (m, rad; per s, s^2, s^3).
+    tau : ndarray, shape (N, d)
+        The planned efforts (N m or N), finite.
+    """
+
+    time: np.ndarray
+    x: np.ndarray
+    xd: np.ndarray
+    xdd: np.ndarray
+    xddd: np.ndarray
+    tau: np.ndarray
+
+    def task_motion(self, t, order: int = 2) -> np.ndarray:
+        """(order + 1, M, d): x and its derivatives at times t (M,) in the plan's span, by cubic
+        Hermite interpolation of each derivative between samples from its value and the next
+        derivative's (the jerk linearly): errors of order h^4 of the samples' spacing h."""
+        from scipy.interpolate import CubicHermiteSpline
+
+        t = np.asarray(t, dtype=float)
+        levels = (self.x, self.xd, self.xdd, self.xddd)
+        out = [
+            CubicHermiteSpline(self.time, levels[k], levels[k + 1], axis=0)(t)
+            for k in range(min(order, 2) + 1)
+        ]
+        if order >= 3:
+            out.append(np.stack([np.interp(t, self.time, c) for c in self.xddd.T], axis=-1))
+        return np.stack(out)
+
+
+@dataclass(frozen=True)
+class RobotStudyPlan:
+    """One plan of a study of a robot from its file (module docstring).
+
+    Attributes
+    ----------
+    name : str
+        Its label (as :class:`StudyPlan`'s).
+    folder : Path
+    plan : SampledRobotPlan
+        The folder's ``trajectory.csv``.
+    robot_text : str
+        The folder's ``robot.toml``, the nominal robot.
+    method : str
+        The planning method (``crossing``, ``optimal``, ``time``).
+    crossings : tuple of float
+        The planned crossing instants of Type 2 singularities (s).
+    mode_changes : int
+        How many of them change the assembly mode (the changes a run must make).
+    digest : str
+        SHA-256 of the robot file and the samples.
+    """
+
+    name: str
+    folder: Path
+    plan: SampledRobotPlan
+    robot_text: str
+    method: str
+    crossings: tuple
+    mode_changes: int
+    digest: str
+
+    design = None  # no paper design: the robot is robot_text
+    fivebar_crossings: tuple = ()  # the paper robot's five-bar crossings: none here
+
+    @property
+    def robot_file(self) -> Path:
+        """The folder's robot file."""
+        return self.folder / "robot.toml"
+
+    def describe(self) -> dict:
+        """The plan as a JSON-ready dict for a study's summary (as :meth:`StudyPlan.describe`), with
+        ``robot`` (its file) and ``error``: what the study's ``*_phi_error`` columns hold for it."""
+        return {
+            "folder": str(self.folder),
+            "digest": self.digest,
+            "method": self.method,
+            "robot": str(self.robot_file),
+            "samples": len(self.plan.time),
+            "duration": float(self.plan.time[-1] - self.plan.time[0]),
+            "crossings": list(self.crossings),
+            "fivebar_crossings": [],
+            "error": "|P - P_plan| of the task point (m), in the *_phi_error columns",
+        }
+
+
+def read_robot_study_plan(folder: Path, name: str) -> RobotStudyPlan:
+    """A robot plan folder (``decoupled-rrr plan --robot FILE --output DIR``) read for a study:
+    its ``trajectory.csv`` (time, the task coordinates and three derivatives, the efforts),
+    ``summary.json`` (method, crossings) and ``robot.toml``. Refuses (:class:`InputError`, naming
+    the folder and the column) a missing column and non-finite efforts."""
+    import csv
+
+    from ..formats.folders import read_summary
+    from ..formats.robot_plans import read_robot_plan
+    from ..sweep.store import digest
+
+    drawn = read_robot_plan(folder)  # checks the kind, the columns' presence and the numbers
+    with open(folder / "trajectory.csv", newline="", encoding="utf-8") as f:
+        rows = list(csv.reader(f))
+    cols, table = rows[0], np.array(rows[1:], dtype=float)
+    task = [c.rsplit("_", 1)[0] for c in drawn.task_columns]
+
+    def column(name, k):
+        unit = ("", "_s", "_s2", "_s3")[k]
+        want = [c for c in cols if any(c == f"{t}{'d' * k}_{u}{unit}" for t in task for u in ("m", "rad"))]
+        if len(want) != len(task):
+            raise InputError(
+                f"{folder / 'trajectory.csv'}: the columns of the task's derivative {k} are missing"
+            )
+        return table[:, [cols.index(c) for c in want]]
+
+    tau = drawn.tau
+    if not np.isfinite(tau).all():
+        row = int(np.argwhere(~np.isfinite(tau))[0][0])
+        raise InputError(
+            f"plan folder {folder}: the planned effort is not finite at t = {drawn.time[row]:.6g} s "
+            "(a singularity the plan cannot cross); a closed-loop study needs a finite plan"
+        )
+    plan = SampledRobotPlan(drawn.time, *(column(None, k) for k in range(4)), tau)
+    robot_text = (folder / "robot.toml").read_text(encoding="utf-8")
+    s = read_summary(folder)
+    try:
+        crossings = tuple(float(c["time"]) for c in s.get("crossings", []))
+        changes = sum(c["assembly_before"] != c["assembly_after"] for c in s.get("crossings", []))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise InputError(f"{folder / 'summary.json'}: missing or bad key {exc} in crossings") from None
+    h = digest(
+        "robot plan",
+        robot_text,
+        *(np.asarray(a) for a in (plan.time, plan.x, plan.xd, plan.xdd, plan.xddd, tau)),
+    )
+    return RobotStudyPlan(name, folder, plan, robot_text, drawn.method, crossings, int(changes), h)
+
+
+def _load_robot_plans(folders: list[Path], names: list[str]) -> tuple[RobotStudyPlan, ...]:
+    """Robot plan folders, all of one robot file (the same text), read by :func:`read_robot_study_plan`."""
+    out = [read_robot_study_plan(f, n) for n, f in zip(names, folders, strict=True)]
+    for p in out[1:]:
+        if p.robot_text != out[0].robot_text:
+            raise InputError(
+                f"plan folder {p.folder} is for another robot than {out[0].folder} (their robot.toml "
+                "differ); "
+                "a study runs plans of one robot"
+            )
+    return tuple(out)
+
+
 def load_plans(
     folders: Iterable[str | os.PathLike], *, design: Design | None = None
-) -> tuple[StudyPlan, ...]:
+) -> tuple[StudyPlan, ...] | tuple[RobotStudyPlan, ...]:
     """Read plan folders (``decoupled-rrr plan --output DIR``) for a study, each once.
 
     ``design`` is the robot the plans were made for (default: the first folder's ``design.toml``).
-    Refuses (:class:`InputError`, naming the folder) none at all, the same folder twice, a folder
+    Robot plan folders (``decoupled-rrr plan --robot``) are read by :func:`read_robot_study_plan`
+    (``design`` must then be None), all of one robot file. Refuses (:class:`InputError`, naming the
+    folder) a mix of robot and paper plan folders, none at all, the same folder twice, a folder
     whose ``design.toml`` names another design, a folder with no ``design.toml`` when ``design`` is
     not given, a plan whose torques are not finite (it meets a singularity it cannot cross) and
     whatever :func:`~decoupled_rrr.formats.plans.read_plan` refuses.
     """
+    from ..formats.folders import FolderKind, folder_kind
+
     folders = [Path(f) for f in folders]
     names = _names(folders)
+    robot = [folder_kind(f) == FolderKind.ROBOT_PLAN for f in folders]
+    if any(robot):
+        if not all(robot):
+            paper = folders[robot.index(False)]
+            raise InputError(
+                f"plan folder {paper} is not a robot plan folder but {folders[robot.index(True)]} is: a "
+                "study "
+                "runs plans of one robot, give the paper robot's plans or one robot file's"
+            )
+        if design is not None:
+            raise InputError(
+                f"--design does not apply to {folders[0]}: a robot plan folder holds its robot.toml"
+            )
+        return _load_robot_plans(folders, names)
     study = _study_design(folders, design)
     out = []
     for name, f in zip(names, folders, strict=True):
@@ -158,3 +357,37 @@ def load_plans(
             )
         out.append(StudyPlan(name, f, plan, plan_digest(plan.trajectory, tau)))
     return tuple(out)
+
+
+def check_robot_study(spec, plans: tuple[RobotStudyPlan, ...]) -> None:
+    """Refuse, before any run, a spec a study of robot plans cannot honour: a condition of
+    :data:`ROBOT_UNUSED_CONDITIONS` changed from its default, a controller kind that
+    :class:`~decoupled_rrr.simulation.robot_control.RobotControllerKind` does not have, a rate the
+    physics step does not divide. Each :class:`~.spec.SpecError` names the key and the spec's file."""
+    from dataclasses import fields
+
+    from ..simulation.conditions import Conditions
+    from ..simulation.robot_control import RobotControllerKind
+    from .spec import SpecError
+
+    where = f"{spec.source}: " if spec.source else ""
+    c = spec.conditions
+    for f in fields(Conditions):
+        if f.name in ROBOT_UNUSED_CONDITIONS and getattr(c, f.name) != f.default:
+            raise SpecError(
+                f"{where}conditions.{f.name} does not apply to the robot plan {plans[0].name} "
+                f"({ROBOT_UNUSED_CONDITIONS[f.name]}); leave it out"
+            )
+    kinds = {k.value for k in RobotControllerKind}
+    for i, ctrl in enumerate(spec.controllers):
+        if ctrl.kind.value not in kinds:
+            raise SpecError(
+                f"{where}controllers[{i}].kind = {ctrl.kind.value!r} is not a controller of robots from "
+                f"files (one of {sorted(kinds)})"
+            )
+    steps = c.rate_hz * c.timestep
+    if abs(1.0 / steps - round(1.0 / steps)) > 1e-9:
+        raise SpecError(
+            f"{where}conditions.rate_hz = {c.rate_hz:g} Hz and conditions.timestep = {c.timestep:g} s: "
+            "the control period must be a whole number of physics steps"
+        )

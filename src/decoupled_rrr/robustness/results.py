@@ -253,7 +253,7 @@ def write_outputs(
             "seeds": spec.seeds,
             "conditions": spec.conditions.as_dict(),
             "controllers": [c.as_dict() for c in spec.controllers],
-            "design": design_to_toml(design),
+            "design": None if design is None else design_to_toml(design),  # None: a robot's plans
             "plans": {p.name: p.describe() for p in plans},
             "results": results,
             "runs": len(runs),

@@ -17,11 +17,11 @@ from ..lazy import require
 from ..sweep.runner import Runner, Stage
 from ..sweep.settings import LocalScheduler, check_scheduler
 from ..sweep.store import digest
-from .plans import StudyPlan, load_plans
+from .plans import RobotStudyPlan, StudyPlan, check_robot_study, load_plans
 from .results import OUTPUT_FILES, clear_stale, result_lines, result_rows, runs_table, write_outputs
 from .seeding import run_seeds
 from .spec import RobustnessSpec, check_study
-from .task import PART_COLUMNS, run_part
+from .task import PART_COLUMNS, run_part, run_robot_part
 
 if TYPE_CHECKING:
     from collections.abc import Iterable
@@ -176,13 +176,17 @@ def run_robustness(
     require(*EXTRAS)
     plans = _plans(plans, design)
     design = plans[0].design
-    check_study(spec, plans, design)
+    robot = isinstance(plans[0], RobotStudyPlan)  # a robot from its file: runs by simulation.robot_control
+    if robot:
+        check_robot_study(spec, plans)
+    else:
+        check_study(spec, plans, design)
     controllers = spec.controllers
     base = digest(
         "robustness",
         STUDY_VERSION,
         simulation_code_digest(),
-        design_to_toml(design),
+        ("robot", plans[0].robot_text) if robot else design_to_toml(design),
         spec.conditions.as_dict(),
         spec.seed,
     )
@@ -213,16 +217,31 @@ def run_robustness(
         },
         rows=lambda it: it[3] - it[2],
         task=lambda it: (
-            run_part,
             (
-                design,
-                plans[it[0]].trajectory,
-                plans[it[0]].tau,
-                controllers[it[1]],
-                spec.conditions,
-                list(range(it[2], it[3])),
-                seeds_of(it).tolist(),
-            ),
+                run_robot_part,
+                (
+                    str(plans[it[0]].robot_file),
+                    plans[it[0]].plan,
+                    controllers[it[1]],
+                    spec.conditions,
+                    list(range(it[2], it[3])),
+                    seeds_of(it).tolist(),
+                    plans[it[0]].mode_changes,
+                ),
+            )
+            if robot
+            else (
+                run_part,
+                (
+                    design,
+                    plans[it[0]].trajectory,
+                    plans[it[0]].tau,
+                    controllers[it[1]],
+                    spec.conditions,
+                    list(range(it[2], it[3])),
+                    seeds_of(it).tolist(),
+                ),
+            )
         ),
         label="robustness",
     )
@@ -247,6 +266,8 @@ def _plans(plans, design: Design | None) -> tuple[StudyPlan, ...]:
     """Plans already read (all made for one design, ``design`` if given), or plan folders read by
     :func:`~.plans.load_plans`."""
     plans = list(plans)
+    if plans and all(isinstance(p, RobotStudyPlan) for p in plans):  # read by load_plans, one robot
+        return tuple(plans)
     read = [isinstance(p, StudyPlan) for p in plans]
     if not plans or not all(read):
         if any(read):

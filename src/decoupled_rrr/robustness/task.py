@@ -1,4 +1,5 @@
-"""One Dask task of the study: a few seeds of one plan under one controller, as table columns."""
+"""One Dask task of the study: a few seeds of one plan under one controller, as table columns
+(:func:`run_part` for the paper robot, :func:`run_robot_part` for a robot from its file)."""
 
 from __future__ import annotations
 
@@ -16,7 +17,18 @@ if TYPE_CHECKING:
     from ..simulation.conditions import Conditions, ControllerSpec
     from ..trajectory import Trajectory
 
-__all__ = ["RUN_COLUMNS", "PART_COLUMNS", "run_part"]
+__all__ = [
+    "RUN_COLUMNS",
+    "PART_COLUMNS",
+    "run_part",
+    "run_robot_part",
+    "ROBOT_GOAL_TOLERANCE",
+    "robot_run_options",
+]
+
+ROBOT_GOAL_TOLERANCE = 5e-3
+"""|P - P_plan| (m) at the plan's end below which a run of a robot from its file succeeds (with its
+crossings made as planned), as ``closed_loop.GOAL_TOLERANCE`` is the paper robot's in phi."""
 
 RUN_COLUMNS = (
     "seed",
@@ -99,6 +111,113 @@ def run_part(
             "phi_error": np.abs(
                 np.asarray(r.phi, dtype=np.float64) - np.asarray(r.phi_ref, dtype=np.float64)
             ),
+        }
+        for c in PART_COLUMNS:
+            cols[c].append(values[c])
+    cols["seconds"] = _time.perf_counter() - tic
+    return cols
+
+
+def robot_run_options(controller: ControllerSpec, conditions: Conditions) -> dict:
+    """The keyword options of :func:`~decoupled_rrr.simulation.robot_control.control_robot` that a
+    study's controller and conditions give: the kind and gains (kp, kd, wn, zeta,
+    velocity_cutoff_hz), the rate, delay, encoders, physics step and the spreads of mass, inertia
+    and length. The robot's friction and effort limits are its file's."""
+    return {
+        "controller": controller.kind.value,
+        "rate_hz": conditions.rate_hz,
+        "delay_periods": conditions.delay_periods,
+        "encoder_bits": conditions.encoder_bits,
+        "timestep": conditions.timestep,
+        "kp": controller.kp,
+        "kd": controller.kd,
+        "wn": controller.wn,
+        "zeta": controller.zeta,
+        "velocity_cutoff_hz": controller.velocity_cutoff_hz,
+        "mass_error": conditions.mass_error,
+        "inertia_error": conditions.inertia_error,
+        "length_error": conditions.length_error,
+    }
+
+
+def run_robot_part(
+    robot_file: str,
+    plan,
+    controller: ControllerSpec,
+    conditions: Conditions,
+    seeds: Sequence[int],
+    rng_seeds: Sequence[int],
+    crossings_planned: int,
+) -> dict:
+    """Closed-loop runs of one plan of a robot from its file and one controller, one per seed
+    (:func:`~decoupled_rrr.simulation.robot_control.control_robot`), as the columns of
+    :func:`run_part`.
+
+    Parameters
+    ----------
+    robot_file : str
+        The plan folder's ``robot.toml`` (the nominal robot; each run perturbs it from its seed).
+    plan : SampledRobotPlan
+        The plan's samples (:class:`~decoupled_rrr.robustness.plans.SampledRobotPlan`).
+    controller, conditions, seeds, rng_seeds
+        As :func:`run_part`'s (:func:`robot_run_options`).
+    crossings_planned : int
+        The plan's Type 2 crossings (each changes the assembly mode).
+
+    Returns
+    -------
+    dict
+        :data:`PART_COLUMNS`, with: ``crossings_made`` the planned crossings made (all or none:
+        the assembly mode ends as planned after exactly as many changes as planned),
+        ``platform_flips`` every change of the assembly mode, the ``fivebar_*`` columns 0,
+        ``peak_phi_error`` and ``final_phi_error`` the peak and final |P - P_plan| (m, the task
+        point), ``phi_error`` its series, ``peak_tau`` the largest |effort| (N m or N),
+        ``saturated_fraction`` the fraction of instants with an effort at its file's limit;
+        ``success`` when the crossings are made and the final error is below
+        :data:`ROBOT_GOAL_TOLERANCE`. And ``seconds``.
+    """
+    import math
+
+    from ..robots import load_robot
+    from ..simulation.robot_control import control_robot
+
+    tic = _time.perf_counter()
+    robot = load_robot(robot_file)
+    limit = np.array([j.effort_limit for j in robot.description.actuated], dtype=float)
+    options = robot_run_options(controller, conditions)
+    cols: dict[str, Any] = {c: [] for c in PART_COLUMNS}
+    for index, seed in zip(seeds, rng_seeds, strict=True):
+        r = control_robot(robot, plan, seed=int(seed), tolerance=math.inf, **options)
+        made = r.crossed and r.mode_flips == crossings_planned
+        stopped = not math.isfinite(r.final_task_error)
+        reasons = [r.failure] if r.failure else []
+        if not stopped and not made:
+            reasons.append(f"{r.mode_flips} change(s) of the assembly mode, {crossings_planned} planned")
+        if not stopped and not r.final_task_error < ROBOT_GOAL_TOLERANCE:
+            reasons.append(
+                f"|P - P_plan| = {r.final_task_error:.3g} m at the end (tolerance {ROBOT_GOAL_TOLERANCE} m)"
+            )
+        applied = r.tau[np.isfinite(r.tau).all(-1)]
+        err = r.task_error
+        values = {
+            "seed": int(index),
+            "rng_seed": int(seed),
+            "success": not reasons,
+            "crossings_made": crossings_planned if made else 0,
+            "crossings_planned": int(crossings_planned),
+            "fivebar_made": 0,
+            "fivebar_planned": 0,
+            "platform_flips": int(r.mode_flips),
+            "fivebar_flips": 0,
+            "peak_phi_error": float(r.peak_task_error),
+            "final_phi_error": float(r.final_task_error),
+            "peak_tau": float(np.max(np.abs(applied))) if len(applied) else math.nan,
+            "saturated_fraction": float(np.mean(np.any(np.abs(applied) >= limit * (1 - 1e-12), axis=-1)))
+            if len(applied)
+            else 0.0,
+            "reason": "; ".join(reasons),
+            "time": np.asarray(r.time[np.isfinite(err)], dtype=np.float64),
+            "phi_error": np.asarray(err[np.isfinite(err)], dtype=np.float64),
         }
         for c in PART_COLUMNS:
             cols[c].append(values[c])

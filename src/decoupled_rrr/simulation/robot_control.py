@@ -13,28 +13,36 @@ The laws (``RobotController``), with q_m the quantised actuated joints at t_k, L
 * ``feedforward``: tau = tau_plan(t_a), the plan's efforts (gravity and friction included), linear
   between its samples;
 * ``joint_pd``: tau = tau_plan(t_a) + kp (q_a,ref(t_a) - q_m - qd_m L) + kd (qd_a,ref(t_a) - qd_m);
-* ``computed_torque``: x_m = DGM(q_m) in the assembly mode whose solution is nearest the reference
-  x(t_k) (the plan changes the mode at its crossing), xd_m its filtered backward difference,
-  x_p = x_m + xd_m L, and
+* ``computed_torque``: x_m, the estimate of the task pose from q_m (:func:`estimate_pose`: one
+  damped Gauss-Newton step on the nominal inverse geometry from the previous estimate moved by the
+  plan's step, so that the branch is chosen by continuity), xd_m its filtered backward
+  difference, x_p = x_m + xd_m L, and
 
       a   = xdd_ref(t_a) + 2 zeta wn (xd_ref(t_a) - xd_m) + wn^2 (x_ref(t_a) - x_p)
-      tau = IDM(x_p, xd_m, a')
+      tau = IDM(x_ref, xd_ref, a')     (the nominal model along the reference, :class:`ReferenceModel`)
 
-  with a' = a away from a Type 2 singularity. Near one (the Hadamard ratio r of Phi_p below
-  ``CROSSING_RATIO_FULL``), the crossing residual rho(a) = v_p^T Q_p (Eq. 9's condition
+  with a' = a away from a Type 2 singularity. Near one (the Hadamard ratio r of Phi_p at x_ref
+  below ``CROSSING_RATIO_FULL``), the crossing residual rho(a) = v_p^T Q_p (Eq. 9's condition
   t_s^T w = 0 in the general model, zero where the robot crosses with finite efforts) is affine in
   a; a* = a - rho(a) g / |g|^2 (g its gradient in a) is the nearest acceleration with rho = 0, and
   a' = w a + (1 - w) a*, w = r / CROSSING_RATIO_FULL: the law gives up, linearly, the part of its
   feedback along the direction it cannot push in, as :class:`.control.Controller` does for the
-  paper's robot. IDM is affine in a, so one stacked call at a, a + e_1, .., a + e_d gives rho, g
-  and tau(a') together.
+  paper's robot. IDM is affine in a, so one batched call of the general model at xdd_ref,
+  xdd_ref + e_1, .., xdd_ref + e_d along the whole reference gives tau, d tau / d a, rho and g
+  at every control instant before the run (:func:`reference_model`; :func:`crossing_effort` is
+  the same law at a measured pose).
+
+  The model is taken at the reference, not at the estimate, because near the singularity the
+  estimate is not the pose: on a robot whose lengths are off by 0.5 mm, the nominal inverse
+  geometry's fold (where the two assembly modes merge) is not the robot's, and the estimate along
+  t_s is off by centimetres there (measured on the Scherbot crossing plan: up to 4e-2 m at the
+  crossing, 2-3e-3 m at ratio 0.5, against 2e-5 m from the encoders' quantum alone).
 
   Where the reference itself is near the singularity (its ratio below ``OBSERVE_FULL``), the
   law blends linearly into the plan's efforts, all of them at ``OBSERVE_ZERO`` and below: the
-  direct geometry of 16-bit encoders loses the task point there. So across the crossing itself this
-  controller is the feedforward (the brief's fallback). With the defaults the projection (ratio
-  below 0.1) lies inside that window, so it acts only where the measured pose is nearer the
-  singularity than the reference; it is what acts with a smaller OBSERVE_ZERO.
+  estimate's error along t_s there would command accelerations the motors cannot give. Across the
+  crossing itself this controller is the feedforward; it resumes from an estimate that followed
+  the robot by continuity.
 
 Velocities are the backward difference of the measurements over one period, low-pass filtered at
 ``velocity_cutoff_hz`` (first order, as :mod:`.control`).
@@ -67,6 +75,9 @@ __all__ = [
     "control_robot",
     "CROSSING_RATIO_FULL",
     "crossing_effort",
+    "estimate_pose",
+    "ReferenceModel",
+    "reference_model",
 ]
 
 CROSSING_RATIO_FULL = 0.1
@@ -78,13 +89,15 @@ OBSERVE_FULL = 0.4
 OBSERVE_ZERO = 0.2
 """Hadamard ratios of Phi_p along the reference between which computed torque blends linearly into
 the plan's efforts (computed torque's weight 0 at OBSERVE_ZERO and below, 1 at OBSERVE_FULL and
-above): near a Type 2 singularity the direct geometry of 16-bit encoders gives the task point with
-an error growing like 1 / ratio (on the Scherbot crossing plan, 1e-3 m at ratio 0.03 against
-2e-5 m away from it), and its differenced velocity is noise. Measured on
-``examples/scherbot_crossing.toml``, seeds 0..4: blending into the joint PD instead crossed 0 of 5
-(the PD cannot hold the mechanism's free mode at the singularity); into the feedforward over
+above): near a Type 2 singularity the nominal model's estimate of the task point of a perturbed
+robot is off along t_s by far more than the encoders' quantum (module docstring). Measured on
+``examples/scherbot_crossing.toml``, seeds 0..4, with the earlier estimate (the closed-form direct
+geometry in the assembly mode nearest the reference): blending into the joint PD instead crossed 0
+of 5 (the PD cannot hold the mechanism's free mode at the singularity); into the feedforward over
 ratios 0.05..0.15 1 of 5, 0.1..0.2 3 of 5, 0.15..0.3 and 0.2..0.4 4 of 5 (the defaults); the
-projection alone, without this blend, 0 of 5."""
+projection alone, without this blend, 0 of 5. With :func:`estimate_pose` (seeds 0..4): 0.2..0.4
+crossed 5 of 5 (peak |P - P_plan| 2.7-7.6 mm), 0.1..0.25 5 of 5 (2.9-9.6 mm), 0.03..0.1 5 of 5 but
+8-20 mm off."""
 
 MASS_SPREAD = 0.05
 """Relative spread of every body's mass and inertia on the perturbed robot (uniform +-)."""
@@ -124,6 +137,11 @@ class RobotControlResult:
         Why the run failed, '' when it succeeded.
     seed : int or None
         The perturbation's seed (None: the nominal robot).
+    mode_flips : int
+        Changes of the assembly mode (of the signs of the file's assembly-mode sines) between
+        consecutive control instants.
+    final_task_error : float
+        |P - P_plan| at the last instant (m); inf when the run stopped early.
     """
 
     controller: RobotControllerKind
@@ -136,6 +154,8 @@ class RobotControlResult:
     peak_effort: np.ndarray
     failure: str
     seed: int | None
+    mode_flips: int = 0
+    final_task_error: float = math.inf
 
     @property
     def succeeded(self) -> bool:
@@ -154,19 +174,27 @@ class RobotControlResult:
         )
 
 
-def perturbed_description(description, seed: int):
-    """A copy of a robot description with every body's mass and inertia scaled by 1 + u
-    (u uniform in +-``MASS_SPREAD``) and every slender link's length changed by
-    +-``LENGTH_SPREAD`` m (its ``end`` point moved along the link; its centre of mass kept), drawn
-    from ``numpy.random.default_rng(seed)``. Other bodies' points (the base's motor axes, a
-    platform's joints) are kept."""
+def perturbed_description(
+    description,
+    seed: int,
+    *,
+    mass_error: float = MASS_SPREAD,
+    inertia_error: float = MASS_SPREAD,
+    length_error: float = LENGTH_SPREAD,
+):
+    """A copy of a robot description with every body's mass scaled by 1 + mass_error u and its
+    inertia by 1 + inertia_error u (u uniform in +-1, one draw per body: the body scaled as a whole
+    when the two errors are equal) and every slender link's length changed by u' length_error m
+    (u' uniform in +-1; its ``end`` point moved along the link, its centre of mass kept), drawn from
+    ``numpy.random.default_rng(seed)``. Other bodies' points (the base's motor axes, a platform's
+    joints) are kept. Defaults: +-``MASS_SPREAD``, +-``LENGTH_SPREAD`` m."""
     rng = np.random.default_rng(seed)
     bodies = []
     for b in description.bodies:
-        scale = 1.0 + rng.uniform(-MASS_SPREAD, MASS_SPREAD)
-        change = {"mass": b.mass * scale, "inertia": b.inertia * scale}
+        u = rng.uniform(-1.0, 1.0)
+        change = {"mass": b.mass * (1.0 + mass_error * u), "inertia": b.inertia * (1.0 + inertia_error * u)}
         if b.length is not None:
-            L = b.length + rng.uniform(-LENGTH_SPREAD, LENGTH_SPREAD)
+            L = b.length + length_error * rng.uniform(-1.0, 1.0)
             change["length"] = L
             change["points"] = tuple((n, (L, 0.0) if n == "end" else p) for n, p in b.points)
         bodies.append(dataclasses.replace(b, **change))
@@ -202,30 +230,33 @@ class _Controller:
         self.q_ref, self.qd_ref = np.unwrap(dyn.q_a, axis=0), dyn.qd_a
         # the plan's efforts, linear between its samples (a non-finite one reaches the motors' check)
         self.tau_ref = np.stack([np.interp(ta, plan.time, c) for c in plan.tau.T], axis=-1)
-        self.modes = [md.name for md in robot.description.assembly_modes] or [None]
         self.q_filter = _Filter(period, cutoff, self.q_ref[0])
         self.x_filter = _Filter(period, cutoff, self.x_now[0])
         self.d = robot.dof
+        self.period, self.x_est = period, None
         self.issue = ""  # why the last effort is not finite, where the law can tell
         ratio = robot.singularities(self.x_ref)["type2"]
+        if kind is RobotControllerKind.COMPUTED_TORQUE:
+            self.model = reference_model(robot, self.x_ref, self.xd_ref, self.xdd_ref)
         self.w_observe = np.clip((ratio - OBSERVE_ZERO) / (OBSERVE_FULL - OBSERVE_ZERO), 0.0, 1.0)
 
     def pose(self, k, q_m):
-        """x from the direct geometry of q_m in the assembly mode nearest the reference at t_k."""
-        best = None
-        for mode in self.modes:
-            try:
-                _, x = self.robot.direct_geometry(q_m, assembly=mode)
-            except InputError:  # not assembled in that mode
-                continue
-            if np.all(np.isfinite(x)) and (
-                best is None or np.linalg.norm(x - self.x_now[k]) < np.linalg.norm(best - self.x_now[k])
-            ):
-                best = x
-        return best
+        """x at t_k from the encoders (:func:`estimate_pose`), from the prediction x_est + the plan's
+        step over the period; None where the prediction is out of the nominal robot's reach."""
+        if self.x_est is None:  # the start: at rest on the plan
+            self.x_est = self.x_now[0].copy()
+        step = self.x_now[k] - self.x_now[k - 1] if k else 0.0
+        try:
+            self.x_est = estimate_pose(self.robot, q_m, self.x_est + step)
+        except InputError:
+            return None
+        return self.x_est
 
     def effort(self, k, q_m):
         qd = self.q_filter(q_m)
+        if self.kind is RobotControllerKind.COMPUTED_TORQUE:  # the estimate sees every sample
+            self._x = self.pose(k, q_m)
+            self._xd = None if self._x is None else self.x_filter(self._x)
         if self.kind is RobotControllerKind.FEEDFORWARD:
             return self.tau_ref[k]
         e = self.q_ref[k] - (q_m + qd * self.lead)
@@ -239,22 +270,110 @@ class _Controller:
         return tau if w == 1.0 else w * tau + (1.0 - w) * self.tau_ref[k]
 
     def _computed_torque(self, k, q_m):
-        x = self.pose(k, q_m)
+        x, xd = self._x, self._xd
         if x is None:
-            self.issue = ": the measured joints assemble in none of the assembly modes"
+            self.issue = ": the estimated pose left the nominal robot's reach"
             return np.full(self.d, np.nan)
-        xd = self.x_filter(x)
         xp = x + xd * self.lead
         a = (
             self.xdd_ref[k]
             + 2.0 * self.zeta * self.wn * (self.xd_ref[k] - xd)
             + self.wn**2 * (self.x_ref[k] - xp)
         )
-        try:
-            return crossing_effort(self.robot, xp, xd, a)[0]
-        except InputError:  # the predicted pose is out of the nominal robot's reach
-            self.issue = f": its predicted pose {np.round(xp, 5)} m is out of the nominal robot's reach"
-            return np.full(self.d, np.nan)
+        return self.model.effort(k, a)
+
+
+@dataclass(frozen=True)
+class ReferenceModel:
+    """The nominal model along the reference, at K control instants: tau = tau0 + J (a - xdd_ref)
+    (IDM is affine in the acceleration), and near a Type 2 singularity the crossing residual
+    rho(a) = rho0 + g . (a - xdd_ref).
+
+    Attributes
+    ----------
+    xdd_ref : ndarray, shape (K, d)
+    tau0 : ndarray, shape (K, d)
+        IDM(x_ref, xd_ref, xdd_ref).
+    J : ndarray, shape (K, d, d)
+        d tau / d a.
+    ratio : ndarray, shape (K,)
+        The Hadamard ratio of Phi_p at x_ref.
+    rho0 : ndarray, shape (K,)
+        rho(xdd_ref) (NaN where ratio >= NEAR_RATIO).
+    g : ndarray, shape (K, d)
+        d rho / d a.
+    """
+
+    xdd_ref: np.ndarray
+    tau0: np.ndarray
+    J: np.ndarray
+    ratio: np.ndarray
+    rho0: np.ndarray
+    g: np.ndarray
+
+    def effort(self, k: int, a, *, ratio_full: float = CROSSING_RATIO_FULL) -> np.ndarray:
+        """tau (d,) at instant k for the commanded acceleration a (d,), a blended into
+        a* = a - rho(a) g / |g|^2 by w = ratio / ratio_full below ratio_full (as :func:`crossing_effort`)."""
+        a2 = np.asarray(a, dtype=float)
+        r = self.ratio[k]
+        if r < ratio_full and np.isfinite(self.rho0[k]):
+            g = self.g[k]
+            rho = self.rho0[k] + g @ (a2 - self.xdd_ref[k])
+            w = r / ratio_full
+            a2 = a2 - (1.0 - w) * rho * g / (g @ g)
+        return self.tau0[k] + self.J[k] @ (a2 - self.xdd_ref[k])
+
+
+def reference_model(robot, x_ref, xd_ref, xdd_ref) -> ReferenceModel:
+    """:class:`ReferenceModel` of ``robot`` along x_ref, xd_ref, xdd_ref (K, d): one batched call of
+    the general model at xdd_ref, xdd_ref + e_1, .., xdd_ref + e_d."""
+    K, d = x_ref.shape
+    acc = xdd_ref[:, None, :] + np.vstack([np.zeros(d), np.eye(d)])[None]  # (K, d + 1, d)
+    rep = lambda v: np.repeat(v[:, None, :], d + 1, axis=1).reshape(-1, d)  # noqa: E731
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SingularityWarning)
+        dyn = robot.inverse_dynamics(rep(x_ref), rep(xd_ref), acc.reshape(-1, d), fast=False)
+    tau = dyn.tau.reshape(K, d + 1, d)
+    rho = dyn.residual.reshape(K, d + 1)
+    return ReferenceModel(
+        xdd_ref=xdd_ref,
+        tau0=tau[:, 0],
+        J=np.swapaxes(tau[:, 1:] - tau[:, :1], 1, 2),
+        ratio=dyn.type2.reshape(K, d + 1)[:, 0],
+        rho0=rho[:, 0],
+        g=rho[:, 1:] - rho[:, :1],
+    )
+
+
+ESTIMATE_DAMPING = 0.05
+"""Levenberg-Marquardt damping of :func:`estimate_pose`, relative to the rms singular value of
+d q_a / d x: a direction whose singular value is below it keeps (mostly) the prediction."""
+
+FD_STEP = 1e-7
+"""Step (m, rad) of the finite differences of the inverse geometry in :func:`estimate_pose`."""
+
+
+def estimate_pose(robot, q_m, prediction, *, damping: float | None = None):
+    """x (d,) from the measured actuated joints q_m (d,): one damped (Levenberg-Marquardt)
+    Gauss-Newton step on the nominal inverse geometry q_a(x) = q_m from ``prediction`` (d,)::
+
+        x = x_pred + (J^T J + mu^2 I)^-1 J^T (q_m - q_a(x_pred)),   J = d q_a / d x at x_pred,
+        mu^2 = damping^2 trace(J^T J) / d
+
+    (J by forward differences of ``FD_STEP``; angle differences wrapped). The branch of the
+    direct geometry is the prediction's, by continuity: no assembly mode is chosen, and through a
+    Type 2 singularity (where J loses rank along t_s, so that q_m says nothing of x along t_s to
+    first order) the estimate keeps the prediction along t_s instead of jumping between the two
+    merging solutions. ``damping`` defaults to ``ESTIMATE_DAMPING``."""
+    d = robot.dof
+    X = prediction + np.vstack([np.zeros(d), FD_STEP * np.eye(d)])
+    q = robot.model.inverse_geometry(X)[:, robot.model.tree.actuated]
+    J = (q[1:] - q[0]).T / FD_STEP  # d q_a / d x (d, d)
+    r = np.angle(np.exp(1j * (q_m - q[0])))  # wrapped
+    JtJ = J.T @ J
+    damping = ESTIMATE_DAMPING if damping is None else damping
+    mu2 = damping**2 * np.trace(JtJ) / d
+    return prediction + np.linalg.solve(JtJ + mu2 * np.eye(d), J.T @ r)
 
 
 def crossing_effort(robot, x, xd, a, *, ratio_full: float = CROSSING_RATIO_FULL):
@@ -299,6 +418,9 @@ def control_robot(
     zeta: float = 1.0,
     velocity_cutoff_hz: float = 200.0,
     tolerance: float = 5e-3,
+    mass_error: float = MASS_SPREAD,
+    inertia_error: float = MASS_SPREAD,
+    length_error: float = LENGTH_SPREAD,
 ) -> RobotControlResult:
     """Run ``plan`` of ``robot`` in closed loop in MuJoCo on a perturbed robot (module docstring).
 
@@ -323,6 +445,8 @@ def control_robot(
         The velocity filter's cut-off (Hz).
     tolerance : float
         Largest |P - P_plan| of a successful run (m).
+    mass_error, inertia_error, length_error : float
+        The perturbation's spreads (relative, relative, m; :func:`perturbed_description`).
 
     Returns
     -------
@@ -351,7 +475,19 @@ def control_robot(
     times = t0 + period * np.arange(K)
     lead = (delay_periods + 0.5) * period
     law = _Controller(kind, robot, plan, times, lead, period, (kp, kd, wn, zeta, velocity_cutoff_hz))
-    plant = robot if seed is None else type(robot)(perturbed_description(robot.description, seed))
+    plant = (
+        robot
+        if seed is None
+        else type(robot)(
+            perturbed_description(
+                robot.description,
+                seed,
+                mass_error=mass_error,
+                inertia_error=inertia_error,
+                length_error=length_error,
+            )
+        )
+    )
     model = compiled_robot_model(
         build_robot_mjcf(plant, pose=plan.x[0], timestep=timestep, integrator=Integrator.RK4)
     )
@@ -385,16 +521,20 @@ def control_robot(
         if warned() > warn0 or not np.all(np.isfinite(data.qpos)):
             failure = f"MuJoCo diverged at t = {data.time:.4g} s"
             break
+    stopped = bool(failure)  # a non-finite effort or MuJoCo's divergence ended the run
     ok = np.isfinite(q_rows).all(-1)
     x = np.full((K, robot.dof), np.nan)
     x[ok] = plant.model.task(q_rows[ok])
     x_plan = law.x_now
     err = np.linalg.norm(x[:, :2] - x_plan[:, :2], axis=-1)
     peak = float(np.max(err)) if ok.all() and not failure else math.inf
-    crossed = False
+    crossed, flips = False, 0
     names = [
         j for j, _ in (robot.description.assembly_modes[0].signs if robot.description.assembly_modes else ())
     ]
+    if names and ok.any():
+        signs = np.sign(plant.model.mode_sines(q_rows[ok], names))
+        flips = int(np.any(signs[1:] != signs[:-1], axis=-1).sum())
     if ok.all() and not failure:
         if names:
             made = np.sign(plant.model.mode_sines(q_rows[-1:], names))[0]
@@ -418,4 +558,6 @@ def control_robot(
         peak_effort=peak_tau,
         failure=failure,
         seed=seed,
+        mode_flips=flips,
+        final_task_error=float(err[-1]) if ok.all() and not stopped else math.inf,
     )
