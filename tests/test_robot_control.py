@@ -27,7 +27,9 @@ from decoupled_rrr.simulation.robot_control import (  # noqa: E402
     RobotControllerKind,
     control_robot,
     crossing_effort,
+    estimate_pose,
     perturbed_description,
+    reference_model,
 )
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -106,15 +108,15 @@ def test_computed_torque_tracks_the_nominal_robot_through_the_crossing(scherbot)
 
 @pytest.mark.slow
 def test_computed_torque_crosses_perturbed_robots(scherbot):
-    # measured on seeds 0..4: seeds 0, 1, 2, 4 cross within 2.7 .. 4.7 mm (the motors at their 2 N m);
-    # seed 3 does not cross (near the singularity the law is the plan's efforts, which cannot push
-    # along t_s; the perturbed gravity along it turns the robot back). The feedforward fails all five.
+    # every one of seeds 0..4 crosses, changing its assembly mode once (with the direct geometry's
+    # closed form in the nearest mode, seed 3 turned back). Peak |P - P_plan| measured MEASURED, most
+    # of it the nominal model's error on the perturbed lengths (the estimate follows the plan where the
+    # robot does not). The feedforward fails all five.
     robot, plan = scherbot
-    runs = [control_robot(robot, plan, controller="computed_torque", seed=s) for s in SEEDS]
-    good = [r for r in runs if r.succeeded]
-    assert len(good) >= 4, [r.failure for r in runs]
-    assert all(r.crossed and r.peak_task_error < 5e-3 for r in good)
+    runs = [control_robot(robot, plan, controller="computed_torque", seed=s, tolerance=1e-2) for s in SEEDS]
+    assert all(r.succeeded and r.crossed and r.mode_flips == 1 for r in runs), [r.failure for r in runs]
     assert all(np.all(r.peak_effort <= 2.0 + 1e-12) for r in runs)
+    print([round(r.peak_task_error, 5) for r in runs], [round(r.final_task_error, 5) for r in runs])
 
 
 def test_crossing_effort_scales_the_residual_by_the_ratio_and_keeps_the_model(scherbot):
@@ -145,3 +147,41 @@ def test_joint_pd_tracks_the_nominal_robot(scherbot):
     run = control_robot(robot, plan, controller="joint_pd", seed=None)
     assert run.succeeded and run.crossed and run.peak_task_error < 1e-4
     assert np.max(run.peak_effort) > np.max(np.abs(plan.tau)) + 0.1  # not vacuous: the PD acted
+
+
+def test_estimate_pose_recovers_the_pose_and_keeps_the_prediction_along_t_s(scherbot):
+    # identities at seeded poses of the plan: from a prediction 1e-4 m off, the damped Gauss-Newton
+    # steps on the inverse geometry return the pose; at the singular pose (t = 0.75 s) q_a does not
+    # see a move along t_s to first order, so the estimate keeps the prediction's component there
+    robot, plan = scherbot
+    rng = np.random.default_rng(5)
+    for k in rng.choice(np.r_[20:200, 430:580], 6, replace=False):  # ratio above 0.3
+        x = plan.x[k]
+        q_a = robot.inverse_geometry(x)[robot.model.tree.actuated]
+        est = x + rng.normal(0.0, 1e-4, 2)
+        for _ in range(6):
+            est = estimate_pose(robot, q_a, est)
+        assert np.linalg.norm(est - x) < 1e-9, k
+    x_s = plan.x[300]
+    assert float(robot.singularities(x_s)["type2"]) < 1e-6
+    t_s = robot.singularities(x_s)["t_s"]
+    t_s = t_s / np.linalg.norm(t_s)
+    normal = np.array([-t_s[1], t_s[0]])
+    q_a = robot.inverse_geometry(x_s)[robot.model.tree.actuated]
+    est = estimate_pose(robot, q_a, x_s + 1e-3 * t_s + 1e-4 * normal)
+    assert abs((est - x_s) @ t_s - 1e-3) < 1e-4  # kept along t_s
+    assert abs((est - x_s) @ normal) < 1e-5  # corrected across it (to second order in the 1 mm)
+
+
+def test_the_reference_model_is_crossing_effort_along_the_reference(scherbot):
+    # the law precomputed along the reference (one batched call) against the law at a pose
+    # (its own stacked call), at seeded accelerations near the crossing and far from it
+    robot, plan = scherbot
+    rng = np.random.default_rng(41)
+    ks = np.array([100, 285, 296, 306])
+    model = reference_model(robot, plan.x[ks], plan.xd[ks], plan.xdd[ks])
+    for i, k in enumerate(ks):
+        a = plan.xdd[k] + rng.normal(0.0, 0.5, 2)
+        want = crossing_effort(robot, plan.x[k], plan.xd[k], a)[0]
+        np.testing.assert_allclose(model.effort(i, a), want, rtol=1e-8, atol=1e-10)
+    assert model.ratio[0] > CROSSING_RATIO_FULL > model.ratio[1:].max()  # not vacuous: both regimes

@@ -267,7 +267,7 @@ def read_robot_study_plan(folder: Path, name: str) -> RobotStudyPlan:
     cols, table = rows[0], np.array(rows[1:], dtype=float)
     task = [c.rsplit("_", 1)[0] for c in drawn.task_columns]
 
-    def column(name, k):
+    def column(k):
         unit = ("", "_s", "_s2", "_s3")[k]
         want = [c for c in cols if any(c == f"{t}{'d' * k}_{u}{unit}" for t in task for u in ("m", "rad"))]
         if len(want) != len(task):
@@ -283,7 +283,8 @@ def read_robot_study_plan(folder: Path, name: str) -> RobotStudyPlan:
             f"plan folder {folder}: the planned effort is not finite at t = {drawn.time[row]:.6g} s "
             "(a singularity the plan cannot cross); a closed-loop study needs a finite plan"
         )
-    plan = SampledRobotPlan(drawn.time, *(column(None, k) for k in range(4)), tau)
+    x, xd, xdd, xddd = (column(k) for k in range(4))
+    plan = SampledRobotPlan(drawn.time, x, xd, xdd, xddd, tau)
     robot_text = (folder / "robot.toml").read_text(encoding="utf-8")
     s = read_summary(folder)
     try:

@@ -7,7 +7,7 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from ..design import Design, design_to_toml
 from ..display import html_table, short_repr
@@ -262,9 +262,9 @@ def run_robustness(
     return RobustnessResult(True, runs, summary, output, stats["computed"], stats["reused"])
 
 
-def _plans(plans, design: Design | None) -> tuple[StudyPlan, ...]:
-    """Plans already read (all made for one design, ``design`` if given), or plan folders read by
-    :func:`~.plans.load_plans`."""
+def _plans(plans, design: Design | None) -> tuple[Any, ...]:
+    """Plans already read (all made for one design, ``design`` if given; or all of one robot from
+    its file), or plan folders read by :func:`~.plans.load_plans`: StudyPlan or RobotStudyPlan."""
     plans = list(plans)
     if plans and all(isinstance(p, RobotStudyPlan) for p in plans):  # read by load_plans, one robot
         return tuple(plans)
