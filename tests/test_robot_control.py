@@ -109,14 +109,15 @@ def test_computed_torque_tracks_the_nominal_robot_through_the_crossing(scherbot)
 @pytest.mark.slow
 def test_computed_torque_crosses_perturbed_robots(scherbot):
     # every one of seeds 0..4 crosses, changing its assembly mode once (with the direct geometry's
-    # closed form in the nearest mode, seed 3 turned back). Peak |P - P_plan| measured MEASURED, most
-    # of it the nominal model's error on the perturbed lengths (the estimate follows the plan where the
-    # robot does not). The feedforward fails all five.
+    # closed form in the nearest mode, seed 3 stopped before the end). Measured peak |P - P_plan| 4.2,
+    # 2.7, 3.9, 7.8, 4.7 mm and 1.6, 0.9, 0.6, 1.9, 0.9 mm at the end: most of it the nominal model's
+    # error on the perturbed lengths (the estimate follows the plan where the robot does not). The
+    # feedforward fails all five.
     robot, plan = scherbot
     runs = [control_robot(robot, plan, controller="computed_torque", seed=s, tolerance=1e-2) for s in SEEDS]
     assert all(r.succeeded and r.crossed and r.mode_flips == 1 for r in runs), [r.failure for r in runs]
     assert all(np.all(r.peak_effort <= 2.0 + 1e-12) for r in runs)
-    print([round(r.peak_task_error, 5) for r in runs], [round(r.final_task_error, 5) for r in runs])
+    assert all(r.peak_task_error < 1e-2 and r.final_task_error < 2.5e-3 for r in runs)
 
 
 def test_crossing_effort_scales_the_residual_by_the_ratio_and_keeps_the_model(scherbot):
