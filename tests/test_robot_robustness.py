@@ -112,6 +112,7 @@ def test_a_small_study_through_the_cli_is_robot_control_run_by_run(scherbot, tmp
     r = _cli(*args)
     assert r.returncode == 0, r.stderr
     assert r.stdout.startswith(f"robot: {folder / 'robot.toml'}\n")
+    assert "scherbot / computed_torque: 1/1 succeeded" in r.stdout and "peak |P - P_plan| median" in r.stdout
     import pandas as pd
 
     runs = pd.read_parquet(out / "runs.parquet").set_index("controller")

@@ -322,10 +322,17 @@ def result_lines(summary: dict, output) -> list[str]:
                 if fivebar and "fivebar_crossed" in r
                 else ""
             )
+            robot = "error" in summary.get("plans", {}).get(plan, {})  # a robot's: |P - P_plan| in m
+            error, unit = ("|P - P_plan|", "m") if robot else ("|phi - phi_ref|", "rad")
             lines.append(
                 f"{plan} / {ctrl}: {r['successes']}/{r['runs']} succeeded "
-                f"(P(fail) <= {r['p_fail_upper_95']:.3g} at 95 %), peak |phi - phi_ref| median "
-                f"{g(r['peak_phi_error']['median'])} max {g(r['peak_phi_error']['max'])} rad{made}"
+                f"(P(fail) <= {r['p_fail_upper_95']:.3g} at 95 %), peak {error} median "
+                f"{g(r['peak_phi_error']['median'])} max {g(r['peak_phi_error']['max'])} {unit}{made}"
+                + (
+                    f", peak |tau| {r['peak_tau_max']:.3g} N m (N if prismatic)"
+                    if robot and r.get("peak_tau_max") is not None
+                    else ""
+                )
             )
     parts = summary["parts"]
     lines.append(
