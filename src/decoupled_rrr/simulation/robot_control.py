@@ -39,10 +39,15 @@ The laws (``RobotController``), with q_m the quantised actuated joints at t_k, L
   crossing, 2-3e-3 m at ratio 0.5, against 2e-5 m from the encoders' quantum alone).
 
   Where the reference itself is near the singularity (its ratio below ``OBSERVE_FULL``), the
-  law blends linearly into the plan's efforts, all of them at ``OBSERVE_ZERO`` and below: the
-  estimate's error along t_s there would command accelerations the motors cannot give. Across the
-  crossing itself this controller is the feedforward; it resumes from an estimate that followed
-  the robot by continuity.
+  feedback's component along t_s (the unit t_s at x_ref) is scaled by w_obs, linearly from 1 at
+  ``OBSERVE_FULL`` to 0 at ``OBSERVE_ZERO`` and below:
+
+      a = xdd_ref + (I - (1 - w_obs) t t^T) (2 zeta wn (xd_ref - xd_m) + wn^2 (x_ref - x_p))
+
+  The estimate's error along t_s there would command accelerations the motors cannot give; across
+  t_s (along the aligned links of the Scherbot) the pose is seen and the motors push, so the
+  feedback stays. Across the crossing the controller is the plan's motion along t_s and computed
+  torque across it.
 
 Velocities are the backward difference of the measurements over one period, low-pass filtered at
 ``velocity_cutoff_hz`` (first order, as :mod:`.control`).
@@ -82,17 +87,20 @@ __all__ = [
 
 OBSERVE_FULL = 0.4
 OBSERVE_ZERO = 0.2
-"""Hadamard ratios of Phi_p along the reference between which computed torque blends linearly into
-the plan's efforts (computed torque's weight 0 at OBSERVE_ZERO and below, 1 at OBSERVE_FULL and
-above): near a Type 2 singularity the nominal model's estimate of the task point of a perturbed
-robot is off along t_s by far more than the encoders' quantum (module docstring). Measured on
+"""Hadamard ratios of Phi_p along the reference between which computed torque gives up, linearly,
+its feedback along t_s (all of it at OBSERVE_ZERO and below, none at OBSERVE_FULL and above):
+near a Type 2 singularity the nominal model's estimate of the task point of a perturbed robot is off
+along t_s by far more than the encoders' quantum (module docstring). Measured on
 ``examples/scherbot_crossing.toml``, seeds 0..4, with the earlier estimate (the closed-form direct
 geometry in the assembly mode nearest the reference): blending into the joint PD instead crossed 0
 of 5 (the PD cannot hold the mechanism's free mode at the singularity); into the feedforward over
 ratios 0.05..0.15 1 of 5, 0.1..0.2 3 of 5, 0.15..0.3 and 0.2..0.4 4 of 5 (the defaults); the
-projection alone, without this blend, 0 of 5. With :func:`estimate_pose` (seeds 0..4): 0.2..0.4
-crossed 5 of 5 (peak |P - P_plan| 2.7-7.6 mm), 0.1..0.25 5 of 5 (2.9-9.6 mm), 0.03..0.1 5 of 5 but
-8-20 mm off."""
+projection alone, without this blend, 0 of 5. With :func:`estimate_pose` (seeds 0..4), blending
+all of the law into the plan's efforts: 0.2..0.4 crossed 5 of 5 (peak |P - P_plan| 2.7-7.6 mm),
+0.1..0.25 5 of 5 (2.9-9.6 mm), 0.03..0.1 5 of 5 but 8-20 mm off; and with the model along the
+reference 299 of 300 (one robot stalled on the singularity, its mode changing three times, the
+feedback across t_s being off too); giving up only the feedback along t_s: every one of 8 (that
+one among them) once, 1.7-10 mm."""
 
 MASS_SPREAD = 0.05
 """Relative spread of every body's mass and inertia on the perturbed robot (uniform +-)."""
@@ -233,6 +241,8 @@ class _Controller:
         ratio = robot.singularities(self.x_ref)["type2"]
         if kind is RobotControllerKind.COMPUTED_TORQUE:
             self.model = reference_model(robot, self.x_ref, self.xd_ref, self.xdd_ref)
+        t_s = robot.singularities(self.x_ref)["t_s"]
+        self.t_hat = t_s / np.linalg.norm(t_s, axis=-1, keepdims=True)
         self.w_observe = np.clip((ratio - OBSERVE_ZERO) / (OBSERVE_FULL - OBSERVE_ZERO), 0.0, 1.0)
 
     def pose(self, k, q_m):
@@ -256,26 +266,24 @@ class _Controller:
             return self.tau_ref[k]
         e = self.q_ref[k] - (q_m + qd * self.lead)
         joint_pd = self.tau_ref[k] + self.kp * e + self.kd * (self.qd_ref[k] - qd)
-        w = self.w_observe[k]
         if self.kind is RobotControllerKind.JOINT_PD:
             return joint_pd
-        if w == 0.0:
-            return self.tau_ref[k]
-        tau = self._computed_torque(k, q_m)
-        return tau if w == 1.0 else w * tau + (1.0 - w) * self.tau_ref[k]
+        return self._computed_torque(k, q_m)
 
     def _computed_torque(self, k, q_m):
         x, xd = self._x, self._xd
+        w = self.w_observe[k]
         if x is None:
+            if w == 0.0:  # no feedback used: the model at the reference
+                return self.model.effort(k, self.xdd_ref[k])
             self.issue = ": the estimated pose left the nominal robot's reach"
             return np.full(self.d, np.nan)
         xp = x + xd * self.lead
-        a = (
-            self.xdd_ref[k]
-            + 2.0 * self.zeta * self.wn * (self.xd_ref[k] - xd)
-            + self.wn**2 * (self.x_ref[k] - xp)
-        )
-        return self.model.effort(k, a)
+        feedback = 2.0 * self.zeta * self.wn * (self.xd_ref[k] - xd) + self.wn**2 * (self.x_ref[k] - xp)
+        if w < 1.0:  # along t_s only the share w of the feedback
+            t = self.t_hat[k]
+            feedback = feedback - (1.0 - w) * t * (t @ feedback)
+        return self.model.effort(k, self.xdd_ref[k] + feedback)
 
 
 def control_robot(
