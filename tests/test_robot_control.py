@@ -109,8 +109,8 @@ def test_computed_torque_tracks_the_nominal_robot_through_the_crossing(scherbot)
 @pytest.mark.slow
 def test_computed_torque_crosses_perturbed_robots(scherbot):
     # every one of seeds 0..4 crosses, changing its assembly mode once (with the direct geometry's
-    # closed form in the nearest mode, seed 3 stopped before the end). Measured peak |P - P_plan| 4.2,
-    # 2.7, 3.9, 7.8, 4.7 mm and 1.6, 0.9, 0.6, 1.9, 0.9 mm at the end: most of it the nominal model's
+    # closed form in the nearest mode, seed 3 stopped before the end). Measured peak |P - P_plan| 6.9,
+    # 2.9, 1.7, 5.8, 2.3 mm and 1.6, 0.9, 0.6, 1.9, 0.9 mm at the end: most of it the nominal model's
     # error on the perturbed lengths (the estimate follows the plan where the robot does not). The
     # feedforward fails all five.
     robot, plan = scherbot
