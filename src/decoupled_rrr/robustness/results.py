@@ -50,6 +50,7 @@ if TYPE_CHECKING:
 __all__ = [
     "OUTPUT_FILES",
     "SUMMARY_KEYS",
+    "ROBOT_SUMMARY_KEYS",
     "clear_stale",
     "runs_table",
     "envelope_table",
@@ -113,6 +114,20 @@ SUMMARY_KEYS: tuple[Quantity, ...] = (
 and :class:`~decoupled_rrr.simulation.conditions.ControllerSpec`
 (:func:`~decoupled_rrr.io.units.dataclass_keys`). It is written with these and the package's
 :data:`~decoupled_rrr.io.json_keys.JSON_KEYS` (``parts`` counts its tasks as the sweep does)."""
+
+
+ROBOT_SUMMARY_KEYS: tuple[Quantity, ...] = (
+    Quantity(
+        "results.*.*.{peak_phi_error,final_phi_error}.{median,p95,max}",
+        "m",
+        "|P - P_plan| of a robot's task point over the runs (a plan of a robot from its file)",
+        "",
+        "",
+        _FILE,
+    ),
+)
+"""The keys whose unit differs in the summary of a study of a robot from its file (written before
+:data:`SUMMARY_KEYS`, so they win)."""
 
 
 def clear_stale(output: Path, study_hash: str) -> list[str]:
@@ -261,7 +276,8 @@ def write_outputs(
             "scheduler": scheduler,
             "files": files + ["summary.json"],
         }
-        return write_summary(output, FolderKind.ROBUSTNESS, summary, keys=(*JSON_KEYS, *SUMMARY_KEYS))
+        robot = ROBOT_SUMMARY_KEYS if design is None else ()  # design None: a robot's plans
+        return write_summary(output, FolderKind.ROBUSTNESS, summary, keys=(*robot, *JSON_KEYS, *SUMMARY_KEYS))
     except BaseException:  # no runs.parquet without its summary.json: remove what this call wrote
         for name in files:
             (output / name).unlink(missing_ok=True)
