@@ -122,6 +122,7 @@ def test_a_small_study_through_the_cli_is_robot_control_run_by_run(scherbot, tmp
     s = json.loads((out / "summary.json").read_text())
     assert s["design"] is None and s["plans"]["scherbot"]["robot"] == str(folder / "robot.toml")
     assert s["units"]["results.scherbot.computed_torque.peak_phi_error.max"] == "m"  # |P - P_plan|
+    assert "|P - P_plan| (m)" in (out / "phi_error.svg").read_text()
     (p,) = load_plans([folder])
     options = robot_run_options(ControllerSpec(kind="computed_torque"), Conditions())
     direct = control_robot(robot, p.plan, seed=rb.run_seed(5, 0), tolerance=math.inf, **options)

@@ -78,7 +78,13 @@ def plot_success(summary: dict) -> Figure:
     return fig
 
 
-def plot_envelopes(envelopes: pd.DataFrame, crossings: dict, fivebar: dict | None = None) -> Figure:
+def plot_envelopes(
+    envelopes: pd.DataFrame,
+    crossings: dict,
+    fivebar: dict | None = None,
+    *,
+    error: str = "|phi - phi_ref| (rad)",
+) -> Figure:
     """|phi - phi_ref| over time: a panel per plan (rows) and controller (columns), with the median
     (solid) and the maximum (dashed) over the seeds and the planned crossing instants (vertical
     lines: leg 3's dotted, the five-bar's dash-dotted); log scale over at most 1 / FLOOR of range.
@@ -92,6 +98,8 @@ def plot_envelopes(envelopes: pd.DataFrame, crossings: dict, fivebar: dict | Non
         Each plan's planned crossing instants of leg 3 (s).
     fivebar : dict of str to sequence of float, optional
         Each plan's planned crossing instants of the five-bar's singularity (s).
+    error : str
+        The y axis' label: what the envelopes hold (``|P - P_plan| (m)`` for a robot's plans).
     """
     plans = list(dict.fromkeys(envelopes["plan"]))
     controllers = list(dict.fromkeys(envelopes["controller"]))
@@ -136,7 +144,7 @@ def plot_envelopes(envelopes: pd.DataFrame, crossings: dict, fivebar: dict | Non
             if j == len(plans) - 1:
                 ax.set_xlabel("t (s)")
             if i == 0:
-                ax.set_ylabel("|phi - phi_ref| (rad)")
+                ax.set_ylabel(error)
             if i == 0 and j == 0:
                 ax.legend(fontsize=7)
     return fig

@@ -245,7 +245,10 @@ def write_outputs(
     figures = {  # drawn before any file is written: a plotting failure leaves the folder as it was
         "success_rate": plot_success(results),
         "phi_error": plot_envelopes(
-            env, {p.name: p.crossings for p in plans}, {p.name: p.fivebar_crossings for p in plans}
+            env,
+            {p.name: p.crossings for p in plans},
+            {p.name: p.fivebar_crossings for p in plans},
+            **({"error": "|P - P_plan| (m)"} if design is None else {}),  # design None: a robot's plans
         ),
     }
     output.mkdir(parents=True, exist_ok=True)
