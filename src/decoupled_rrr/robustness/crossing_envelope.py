@@ -57,6 +57,7 @@ from .envelope_grid import (
     sensors_text,
 )
 from .envelope_plots import figure_stem, plot_envelope
+from .plans import StudyPlan
 from .results import SUMMARY_KEYS as ROBUSTNESS_KEYS
 from .seeding import run_seeds
 from .spec import RobustnessSpec, SpecError, check_study
@@ -232,6 +233,8 @@ def run_envelope(
     output = claim_folder(output, FolderKind.ENVELOPE)
     require(*EXTRAS)
     plans = resolve_plans(plans, design)
+    if not isinstance(plans[0], StudyPlan):
+        raise InputError("the envelope (--vary) runs plans of the paper's robot, not of a robot from a file")
     design = plans[0].design
     conditions = grid.conditions(spec.conditions)
     for combo, c in zip(grid.combinations(), conditions, strict=True):

@@ -51,6 +51,7 @@ if TYPE_CHECKING:
 __all__ = [
     "OUTPUT_FILES",
     "SUMMARY_KEYS",
+    "ROBOT_SUMMARY_KEYS",
     "clear_stale",
     "runs_table",
     "envelope_table",
@@ -116,6 +117,20 @@ SUMMARY_KEYS: tuple[Quantity, ...] = (
 and :class:`~decoupled_rrr.simulation.conditions.ControllerSpec`
 (:func:`~decoupled_rrr.io.units.dataclass_keys`). It is written with these and the package's
 :data:`~decoupled_rrr.io.json_keys.JSON_KEYS` (``parts`` counts its tasks as the sweep does)."""
+
+
+ROBOT_SUMMARY_KEYS: tuple[Quantity, ...] = (
+    Quantity(
+        "results.*.*.{peak_phi_error,final_phi_error}.{median,p95,max}",
+        "m",
+        "|P - P_plan| of a robot's task point over the runs (a plan of a robot from its file)",
+        "",
+        "",
+        _FILE,
+    ),
+)
+"""The keys whose unit differs in the summary of a study of a robot from its file (written before
+:data:`SUMMARY_KEYS`, so they win)."""
 
 
 def clear_stale(output: Path, study_hash: str) -> list[str]:
@@ -233,7 +248,10 @@ def write_outputs(
     figures = {  # drawn before any file is written: a plotting failure leaves the folder as it was
         "success_rate": plot_success(results),
         "phi_error": plot_envelopes(
-            env, {p.name: p.crossings for p in plans}, {p.name: p.fivebar_crossings for p in plans}
+            env,
+            {p.name: p.crossings for p in plans},
+            {p.name: p.fivebar_crossings for p in plans},
+            **({"error": "|P - P_plan| (m)"} if design is None else {}),  # design None: a robot's plans
         ),
     }
     output.mkdir(parents=True, exist_ok=True)
@@ -257,7 +275,7 @@ def write_outputs(
             "conditions": spec.conditions.as_dict(),
             "controllers": [c.as_dict() for c in spec.controllers],
             "calibration": spec.calibration_summary(),
-            "design": design_to_toml(design),
+            "design": None if design is None else design_to_toml(design),  # None: a robot's plans
             "plans": {p.name: p.describe() for p in plans},
             "results": results,
             "runs": len(runs),
@@ -265,7 +283,8 @@ def write_outputs(
             "scheduler": scheduler,
             "files": files + ["summary.json"],
         }
-        return write_summary(output, FolderKind.ROBUSTNESS, summary, keys=(*JSON_KEYS, *SUMMARY_KEYS))
+        robot = ROBOT_SUMMARY_KEYS if design is None else ()  # design None: a robot's plans
+        return write_summary(output, FolderKind.ROBUSTNESS, summary, keys=(*robot, *JSON_KEYS, *SUMMARY_KEYS))
     except BaseException:  # no runs.parquet without its summary.json: remove what this call wrote
         for name in files:
             (output / name).unlink(missing_ok=True)
@@ -326,10 +345,17 @@ def result_lines(summary: dict, output) -> list[str]:
                 if fivebar and "fivebar_crossed" in r
                 else ""
             )
+            robot = "error" in summary.get("plans", {}).get(plan, {})  # a robot's: |P - P_plan| in m
+            error, unit = ("|P - P_plan|", "m") if robot else ("|phi - phi_ref|", "rad")
             lines.append(
                 f"{plan} / {ctrl}: {r['successes']}/{r['runs']} succeeded "
-                f"(P(fail) <= {r['p_fail_upper_95']:.3g} at 95 %), peak |phi - phi_ref| median "
-                f"{g(r['peak_phi_error']['median'])} max {g(r['peak_phi_error']['max'])} rad{made}"
+                f"(P(fail) <= {r['p_fail_upper_95']:.3g} at 95 %), peak {error} median "
+                f"{g(r['peak_phi_error']['median'])} max {g(r['peak_phi_error']['max'])} {unit}{made}"
+                + (
+                    f", peak |tau| {r['peak_tau_max']:.3g} N m (N if prismatic)"
+                    if robot and r.get("peak_tau_max") is not None
+                    else ""
+                )
             )
     parts = summary["parts"]
     lines.append(
