@@ -230,3 +230,16 @@ def test_a_large_batch_in_threads_is_the_one_thread_batch(rng):
     assert all(s[1] == u[0] for s, u in zip(slices, slices[1:], strict=False))
     with pytest.raises(ValueError, match="out of range"):
         C.model_batch(a, X, Xd, Xdd, one, 5, n + 1)
+
+
+def test_a_batch_of_one_sample_keeps_its_batch_shape():
+    """x of shape (1, 3) was taken for one sample by the C single-sample path (its buffer is three
+    doubles too): inverse_dynamics gave 0-d flags and torques a (3,) answer, breaking Robot's fast path."""
+    x = np.array([PAPER_START_POSE])
+    xd, xdd = np.zeros((1, 3)), np.array([[0.0, 0.0, 1.0]])
+    r = inverse_dynamics(PAPER_DESIGN, x, xd, xdd)
+    assert r.tau.shape == (1, 3) and r.singular.shape == (1,) and r.crossable.shape == (1,)
+    one = inverse_dynamics(PAPER_DESIGN, x[0], xd[0], xdd[0])
+    assert one.tau.shape == (3,) and np.array_equal(r.tau[0], one.tau)
+    t = torques(PAPER_DESIGN, x, xd, xdd)
+    assert t.shape == (1, 3) and np.array_equal(t[0], one.tau)

@@ -120,7 +120,7 @@ done:
     return result;
 }
 
-/* three floats from a tuple, a list or a float64 buffer of 3; 0 on success, -1 (no error set) else */
+/* three floats from a tuple, a list or a float64 buffer of shape (3,); 0 on success, -1 (no error set) else */
 static int three(PyObject *obj, double *out) {
     if (PyTuple_CheckExact(obj) || PyList_CheckExact(obj)) {
         if (PySequence_Fast_GET_SIZE(obj) != 3) return -1;
@@ -140,7 +140,9 @@ static int three(PyObject *obj, double *out) {
         PyErr_Clear();
         return -1;
     }
-    int ok = view.len == 24 && view.itemsize == 8 && view.format != NULL && strcmp(view.format, "d") == 0;
+    /* shape (3,) only: a (1, 3) batch is three doubles too, and keeps its batch shape */
+    int ok = view.ndim == 1 && view.len == 24 && view.itemsize == 8 && view.format != NULL &&
+             strcmp(view.format, "d") == 0;
     if (ok) memcpy(out, view.buf, 24);
     PyBuffer_Release(&view);
     return ok ? 0 : -1;
