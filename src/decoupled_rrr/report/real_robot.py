@@ -176,10 +176,12 @@ class RealRobotRuns:
             if self.error is not None:
                 raise self.error
             rows = [f.result() for f in self.futures]
+            # the envelope's runs too, before close() cancels what is still queued
+            envelope_rows = {key: f.result() for key, f in self.envelope_futures.items()}
         finally:
             self.close()
         out = summarise(rows, self.plans)
-        out["envelope"] = self._envelope(rows)
+        out["envelope"] = self._envelope(rows, envelope_rows)
         out.update(
             ran=True,
             skipped_reason=None,
@@ -204,9 +206,10 @@ class RealRobotRuns:
             if not (s < self.seeds and all(getattr(default, n) == v for n, v in combo.items()))
         }
 
-    def _envelope(self, rows: list[dict]) -> dict:
-        """The ``"envelope"`` entry: the grid, its cells (:func:`~decoupled_rrr.robustness.
-        crossing_envelope.envelope_cells`) and the computed-torque limits within the grid."""
+    def _envelope(self, rows: list[dict], envelope_rows: dict) -> dict:
+        """The ``"envelope"`` entry (``envelope_rows``: the envelope's runs by (condition, seed)): the grid,
+        its cells (:func:`~decoupled_rrr.robustness.crossing_envelope.envelope_cells`) and the
+        computed-torque limits within the grid."""
         if self.envelope_grid is None:
             return {"ran": False}
         import pandas as pd
@@ -218,9 +221,8 @@ class RealRobotRuns:
         added_cpu = 0.0
         for k, combo in enumerate(grid.combinations()):
             for s in range(ENVELOPE_SEEDS):
-                fut = self.envelope_futures.get((k, s))
-                if fut is not None:
-                    row = fut.result()
+                row = envelope_rows.get((k, s))
+                if row is not None:
                     added_cpu += row["cpu_seconds"]
                 else:  # the default conditions: the run of the table above
                     row = next(

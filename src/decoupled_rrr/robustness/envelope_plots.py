@@ -1,4 +1,5 @@
-"""The envelope's figure: the success rate over two varied fields as a heat map (:func:`plot_envelope`)."""
+"""The envelope's figure: the success rate over two varied fields as a heat map
+(:func:`~decoupled_rrr.robustness.envelope_plots.plot_envelope`)."""
 
 from __future__ import annotations
 

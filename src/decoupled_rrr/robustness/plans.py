@@ -1,8 +1,8 @@
-"""The plans a study runs: plan folders read back, named and identified by the digest of their
-samples: the paper robot's (:class:`StudyPlan`, a :class:`~decoupled_rrr.planning.Plan` on the
-study's design) or a robot's from its file (:class:`RobotStudyPlan`, ``decoupled-rrr plan --robot
-FILE``: the folder's ``trajectory.csv`` on the folder's ``robot.toml``). A study's plans are all of
-one kind and, for robots, of one robot file."""
+"""The plans a study runs: plan folders read back, named and identified by the digest of their samples: the
+paper robot's (:class:`~decoupled_rrr.robustness.plans.StudyPlan`, a :class:`~decoupled_rrr.planning.Plan` on
+the study's design) or a robot's from its file (:class:`~decoupled_rrr.robustness.plans.RobotStudyPlan`,
+``decoupled-rrr plan --robot FILE``: the folder's ``trajectory.csv`` on the folder's ``robot.toml``). A
+study's plans are all of one kind and, for robots, of one robot file."""
 
 from __future__ import annotations
 
@@ -364,7 +364,8 @@ def check_robot_study(spec, plans: tuple[RobotStudyPlan, ...]) -> None:
     """Refuse, before any run, a spec a study of robot plans cannot honour: a condition of
     :data:`ROBOT_UNUSED_CONDITIONS` changed from its default, a controller kind that
     :class:`~decoupled_rrr.simulation.robot_control.RobotControllerKind` does not have, a rate the
-    physics step does not divide. Each :class:`~.spec.SpecError` names the key and the spec's file."""
+    physics step does not divide. Each :class:`~decoupled_rrr.robustness.spec.SpecError` names the
+    key and the spec's file."""
     from dataclasses import fields
 
     from ..simulation.conditions import Conditions

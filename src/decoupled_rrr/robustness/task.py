@@ -1,5 +1,6 @@
 """One Dask task of the study: a few seeds of one plan under one controller, as table columns
-(:func:`run_part` for the paper robot, :func:`run_robot_part` for a robot from its file)."""
+(:func:`~decoupled_rrr.robustness.task.run_part` for the paper robot,
+:func:`~decoupled_rrr.robustness.task.run_robot_part` for a robot from its file)."""
 
 from __future__ import annotations
 
@@ -189,9 +190,10 @@ def run_robot_part(
         :data:`PART_COLUMNS`, with: ``crossings_made`` the planned crossings made (all or none:
         the assembly mode ends as planned after exactly as many changes as planned),
         ``platform_flips`` every change of the assembly mode, the ``fivebar_*`` columns 0,
-        ``peak_phi_error`` and ``final_phi_error`` the peak and final |P - P_plan| (m, the task
-        point), ``phi_error`` its series, ``peak_tau`` the largest |effort| (N m or N),
-        ``saturated_fraction`` the fraction of instants with an effort at its file's limit;
+        ``calibrated`` False, ``peak_phi_error`` and ``final_phi_error`` the peak and final error
+        |P - P_plan| (m, the task point), ``phi_error`` its series, ``peak_tau`` the largest effort
+        in size (N m or N), ``saturated_fraction`` the fraction of instants with an effort at its
+        file's limit;
         ``success`` when the crossings are made and the final error is below
         :data:`ROBOT_GOAL_TOLERANCE`. And ``seconds``.
     """
@@ -235,6 +237,7 @@ def run_robot_part(
             if len(applied)
             else 0.0,
             "reason": "; ".join(reasons),
+            "calibrated": False,  # calibration is the paper robot's (refused for a robot's study)
             "time": np.asarray(r.time[np.isfinite(err)], dtype=np.float64),
             "phi_error": np.asarray(err[np.isfinite(err)], dtype=np.float64),
         }

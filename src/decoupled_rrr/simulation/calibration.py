@@ -165,8 +165,9 @@ class CalibratedModel:
     Attributes
     ----------
     design : Design
-        The nominal design with the identified kinematic parameters (:data:`KINEMATIC_PARAMETERS`;
-        nominal ones where not identifiable) and nominal masses and inertias.
+        The nominal design with the identified kinematic parameters
+        (:data:`~decoupled_rrr.simulation.identification.KINEMATIC_PARAMETERS`; nominal ones where not
+        identifiable) and nominal masses and inertias.
     viscous, coulomb : ndarray, shape (3,)
         Identified friction of q11, q12, q13 (N m s/rad, N m).
     kinematics_identified : bool

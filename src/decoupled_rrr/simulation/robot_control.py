@@ -19,7 +19,7 @@ The laws (``RobotController``), with q_m the quantised actuated joints at t_k, L
   difference, x_p = x_m + xd_m L, and
 
       a   = xdd_ref(t_a) + 2 zeta wn (xd_ref(t_a) - xd_m) + wn^2 (x_ref(t_a) - x_p)
-      tau = IDM(x_ref, xd_ref, a')     (the nominal model along the reference, :class:`ReferenceModel`)
+      tau = IDM(x_ref, xd_ref, a')     (the nominal model along the reference, robot_law.ReferenceModel)
 
   with a' = a away from a Type 2 singularity. Near one (the Hadamard ratio r of Phi_p at x_ref
   below ``CROSSING_RATIO_FULL``), the crossing residual rho(a) = v_p^T Q_p (Eq. 9's condition

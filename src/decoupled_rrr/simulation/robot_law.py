@@ -1,8 +1,10 @@
-"""The pieces of :mod:`.robot_control`'s computed torque for any robot from its file: the pose
-estimate from the actuated encoders (:func:`estimate_pose`) and the nominal model's efforts for a
-commanded acceleration with the crossing condition kept near a Type 2 singularity, along the
-reference (:class:`ReferenceModel`, :func:`reference_model`) or at a pose
-(:func:`crossing_effort`). The law is written out in :mod:`.robot_control`'s docstring."""
+"""The pieces of :mod:`.robot_control`'s computed torque for any robot from its file: the pose estimate from
+the actuated encoders (:func:`~decoupled_rrr.simulation.robot_law.estimate_pose`) and the nominal model's
+efforts for a commanded acceleration with the crossing condition kept near a Type 2 singularity, along the
+reference (:class:`~decoupled_rrr.simulation.robot_law.ReferenceModel`,
+:func:`~decoupled_rrr.simulation.robot_law.reference_model`) or at a pose
+(:func:`~decoupled_rrr.simulation.robot_law.crossing_effort`). The law is written out in
+:mod:`.robot_control`'s docstring."""
 
 from __future__ import annotations
 
