@@ -47,7 +47,6 @@ SEED = 20120625
 # --------------------------------------------------------------------------------------------
 SHARED_REPRODUCE = {
     "test_browser.py",
-    "test_docs_site.py",
     "test_fivebar_everywhere.py",
     "test_folders.py",
     "test_report.py",
