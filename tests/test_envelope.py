@@ -348,31 +348,6 @@ def test_the_same_command_on_a_two_process_local_cluster(reference, folders, tmp
     assert_frame_equal(runs, ref)
 
 
-def test_the_report_shows_a_small_envelope(reproduced):
-    """The suite's one ``reproduce`` run (tests/reproduce_run.py): its envelope, figure and text."""
-    from decoupled_rrr.report import real_robot as rr
-
-    s = json.loads((reproduced.output / "summary.json").read_text())
-    env = s["robustness"]["envelope"]
-    assert (
-        env["ran"]
-        and env["seeds"] == list(range(rr.ENVELOPE_SEEDS))
-        and env["grid"] == {k: list(v) for k, v in rr.ENVELOPE_VARY.items()}
-    )
-    cells = pd.DataFrame(env["cells"])
-    assert len(cells) == 4 and (cells["runs"] == rr.ENVELOPE_SEEDS).all()
-    assert env["runs_added"] == 3 * rr.ENVELOPE_SEEDS and env["runs"] == 4 * rr.ENVELOPE_SEEDS
-    # the default-conditions cell is the section's own computed-torque runs of Case 2, seeds 0 and 1
-    rows = s["robustness"]["plans"]["case2"]["controllers"]["computed_torque"]["rows"]
-    default = cells[(cells["rate_hz"] == 1000.0) & (cells["delay_periods"] == 1)].iloc[0]
-    assert default["successes"] == sum(r["success"] for r in rows if r["seed"] < rr.ENVELOPE_SEEDS)
-    grid = eg.EnvelopeGrid(tuple(env["grid"]), tuple(tuple(v) for v in env["grid"].values()))
-    assert env["limits"] == json_ready(eg.envelope_limits(cells, grid)["computed_torque"])
-    assert (reproduced.output / "fig_envelope.png").read_bytes()[:4] == b"\x89PNG"
-    text = (reproduced.output / "report.html").read_text()
-    assert "id='envelope'" in text and f"on the same {rr.ENVELOPE_SEEDS} robots" in text
-
-
 @pytest.mark.slow
 def test_ctrl_c_then_rerun_resumes_with_the_same_rows(reference, folders, tmp_path):
     """SIGINT (Ctrl-C) to the command once a part is written: exit 130, the parts stay, a rerun

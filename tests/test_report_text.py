@@ -278,3 +278,32 @@ def test_real_robot_runs_in_worker_processes_match_a_direct_run():
     (row,) = out["plans"]["case2"]["controllers"]["computed_torque"]["rows"]
     assert row["success"] == direct.success and row["peak_phi_error"] == pytest.approx(direct.peak_phi_error)
     assert math.isfinite(row["final_phi_error"])
+
+
+def test_the_report_shows_a_small_envelope(reproduced):
+    """The suite's one ``reproduce`` run (tests/reproduce_run.py): its envelope, figure and text."""
+    import pandas as pd
+
+    from decoupled_rrr.io.json_io import json_ready
+    from decoupled_rrr.report import real_robot as rr
+    from decoupled_rrr.robustness import envelope_grid as eg
+
+    s = json.loads((reproduced.output / "summary.json").read_text())
+    env = s["robustness"]["envelope"]
+    assert (
+        env["ran"]
+        and env["seeds"] == list(range(rr.ENVELOPE_SEEDS))
+        and env["grid"] == {k: list(v) for k, v in rr.ENVELOPE_VARY.items()}
+    )
+    cells = pd.DataFrame(env["cells"])
+    assert len(cells) == 4 and (cells["runs"] == rr.ENVELOPE_SEEDS).all()
+    assert env["runs_added"] == 3 * rr.ENVELOPE_SEEDS and env["runs"] == 4 * rr.ENVELOPE_SEEDS
+    # the default-conditions cell is the section's own computed-torque runs of Case 2, seeds 0 and 1
+    rows = s["robustness"]["plans"]["case2"]["controllers"]["computed_torque"]["rows"]
+    default = cells[(cells["rate_hz"] == 1000.0) & (cells["delay_periods"] == 1)].iloc[0]
+    assert default["successes"] == sum(r["success"] for r in rows if r["seed"] < rr.ENVELOPE_SEEDS)
+    grid = eg.EnvelopeGrid(tuple(env["grid"]), tuple(tuple(v) for v in env["grid"].values()))
+    assert env["limits"] == json_ready(eg.envelope_limits(cells, grid)["computed_torque"])
+    assert (reproduced.output / "fig_envelope.png").read_bytes()[:4] == b"\x89PNG"
+    text = (reproduced.output / "report.html").read_text()
+    assert "id='envelope'" in text and f"on the same {rr.ENVELOPE_SEEDS} robots" in text
