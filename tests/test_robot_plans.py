@@ -73,6 +73,50 @@ def test_paper_robot_through_the_general_planner_gives_todays_plans(paper_robot,
         assert plan.unbounded and np.all(np.isinf(plan.peak_effort))
 
 
+@pytest.fixture(scope="module")
+def fivebar_plans(paper_robot):
+    """examples/fivebar_crossing.toml by plan_motion, and its robot spec by the general planner."""
+    from decoupled_rrr.design import PAPER_DESIGN
+    from decoupled_rrr.planning import plan_motion
+    from decoupled_rrr.planning.spec import load_spec
+
+    ref = plan_motion(PAPER_DESIGN, load_spec(ROOT / "examples" / "fivebar_crossing.toml"))
+    spec = load_robot_spec(ROOT / "examples" / "decoupled_3rrr_fivebar_crossing.toml", 3)
+    return plan_robot(paper_robot, spec), ref, spec
+
+
+def test_paper_robot_through_the_general_planner_gives_todays_five_bar_crossing(fivebar_plans):
+    """C down through the five-bar's singularity while phi turns (two laws, [angle] law = "own"):
+    plan_motion's plan to 1e-10, crossings at the same instants, each on the same loop."""
+    plan, ref, _ = fivebar_plans
+    tr, dyn = ref.trajectory, ref.dynamics
+    assert plan.time.shape == tr.time.shape
+    np.testing.assert_allclose(plan.time, tr.time, rtol=0, atol=1e-12)
+    for mine, theirs in ((plan.x, tr.x), (plan.xd, tr.xd), (plan.xdd, tr.xdd), (plan.tau, dyn.tau)):
+        np.testing.assert_allclose(mine, theirs, rtol=0, atol=1e-10 * np.abs(theirs).max())
+    kinds = {"leg 3": (("B3",), "angle"), "five-bar": (("C",), "point")}
+    assert [(c.loops, c.law) for c in plan.crossings] == [kinds[c.kind] for c in ref.crossings]
+    np.testing.assert_allclose([c.time for c in plan.crossings], [c.time for c in ref.crossings], atol=1e-12)
+    assert plan.max_relative_residual < 1e-12
+    assert all(c.det_sign_before == -c.det_sign_after for c in plan.crossings)
+    assert np.all(plan.peak_effort >= ref.peak_tau - 1e-9)
+    np.testing.assert_allclose(plan.peak_effort, ref.peak_tau, rtol=1e-3)
+
+
+def test_five_bar_crossing_on_one_path_parameter_meets_every_condition(paper_robot, fivebar_plans):
+    """The same task with phi moving with C's path parameter (one law, [angle] law = "path"): another
+    plan (the leg-3 crossings fall elsewhere), but every condition met and the torques finite; the
+    five-bar's crossing is at the same point C (the path meets the curve there, whatever the law)."""
+    plan, ref, spec = fivebar_plans
+    one = plan_robot(
+        paper_robot, dataclasses.replace(spec, path=dataclasses.replace(spec.path, own_angle_law=False))
+    )
+    assert [c.loops for c in one.crossings] == [("B3",), ("C",), ("B3",)]
+    assert one.max_relative_residual < 1e-12 and np.all(np.isfinite(one.tau))
+    np.testing.assert_allclose(one.crossings[1].x[:2], plan.crossings[1].x[:2], atol=1e-12)
+    assert abs(one.crossings[0].time - ref.crossings[0].time) > 0.1
+
+
 def test_crossings_are_where_det_phi_p_vanishes_and_concern_loop_b3(paper_robot):
     from decoupled_rrr.singularities import orientation_singularities
 
@@ -211,6 +255,18 @@ def _write(tmp_path, text):
             "duration = 1\n[path]\nkind = 'segment'\nstart = [0, 0]\nend = [0, 1]\n[paths]\n",
             2,
             "unknown section",
+        ),
+        (
+            "duration = 1\n[path]\nkind = 'fixed'\npoint = [0, 0]\n[angle]\nstart_deg = 0\nturns = 1\n"
+            "law = 'apart'\n",
+            3,
+            "angle.law must be 'path' or 'own'",
+        ),
+        (
+            "duration = 1\nmethod = 'optimal'\n[path]\nkind = 'fixed'\npoint = [0, 0]\n[angle]\n"
+            "start_deg = 0\nturns = 1\nlaw = 'own'\n",
+            3,
+            "angle.law = 'own' is planned with method",
         ),
     ],
 )

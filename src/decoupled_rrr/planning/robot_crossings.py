@@ -17,6 +17,9 @@ from .robot_spec import TaskPath
 __all__ = [
     "path_crossings",
     "residual_terms",
+    "residual_at",
+    "time_crossings",
+    "illinois_roots",
     "crossing_coefficients",
     "assembly_modes",
     "signed_type2",
@@ -90,7 +93,7 @@ def path_crossings(robot, path: TaskPath, *, samples: int = SEARCH_SAMPLES) -> n
     change = np.nonzero(D[:-1] * D[1:] < 0)[0]  # det Phi_p changes sign between change and change + 1
     if not len(change):
         return np.zeros(0)
-    sig = _illinois(
+    sig = illinois_roots(
         lambda v: _det_p(robot, path, v), grid[change], grid[change + 1], D[change], D[change + 1]
     )
     near_rest = np.min(np.abs(sig[:, None] - path.vertices()[None, :]), axis=1, initial=np.inf) < 1e-9
@@ -102,7 +105,26 @@ def path_crossings(robot, path: TaskPath, *, samples: int = SEARCH_SAMPLES) -> n
     return sig
 
 
-def _illinois(f, a, b, fa, fb, *, iterations: int = 60) -> np.ndarray:
+def time_crossings(robot, pose, t_grid) -> np.ndarray:
+    """The instants (s) at which a motion's det Phi_p changes sign, shape (k,): bracketed on
+    ``t_grid`` (M,) and refined as :func:`path_crossings` does; ``pose(t)`` gives x (N, d) at times
+    t (N,). For a task whose coordinates follow separate time laws (:mod:`.robot_two_laws`)."""
+    from ..robots.model import det
+
+    def D(t):
+        x = pose(np.asarray(t, dtype=float))
+        kin = robot.model.kinematics(robot.model.inverse_geometry(x))
+        return det(kin.Phi_q[:, :, robot.model.tree.passive])
+
+    t_grid = np.asarray(t_grid, dtype=float)
+    d = D(t_grid)
+    change = np.nonzero(d[:-1] * d[1:] < 0)[0]
+    if not len(change):
+        return np.zeros(0)
+    return illinois_roots(D, t_grid[change], t_grid[change + 1], d[change], d[change + 1])
+
+
+def illinois_roots(f, a, b, fa, fb, *, iterations: int = 60) -> np.ndarray:
     """Roots of f (a function of arrays (k,) -> (k,)) in the brackets [a, b] (fa fb < 0), shape (k,)."""
     a, b, fa, fb = (np.array(v, dtype=float) for v in (a, b, fa, fb))
     side = np.zeros(len(a), dtype=int)
@@ -133,11 +155,22 @@ def residual_terms(robot, path: TaskPath, sigma, sd, sdd):
     """(r, scale, t_s, loops) of the crossing condition at path parameters sigma with speed sd and
     acceleration sdd (each (k,)): r = v_p^T Q_p (N m), scale = |Q| (every joint's generalised
     force: the size r is compared with), t_s (k, d), loops (k, L)."""
-    m = robot.model
     X = path.evaluate(sigma)
-    x, kin = _model_at(robot, path, sigma)
+    _, kin = _model_at(robot, path, sigma)
     xd = X[1] * sd[:, None]
     xdd = X[2] * (sd**2)[:, None] + X[1] * sdd[:, None]
+    return _residual(robot, kin, xd, xdd)
+
+
+def residual_at(robot, x, xd, xdd):
+    """(r, scale, t_s, loops) of the crossing condition (as :func:`residual_terms`) at task states
+    x, xd, xdd (k, d) each (m, rad and their rates)."""
+    m = robot.model
+    return _residual(robot, m.kinematics(m.inverse_geometry(np.asarray(x, dtype=float))), xd, xdd)
+
+
+def _residual(robot, kin, xd, xdd):
+    m = robot.model
     lu = m.factor(kin)
     qd = m.joint_rates(kin, xd, lu)
     qdd = m.joint_accelerations(kin, qd, xdd, lu)

@@ -105,6 +105,10 @@ class RobotCrossing:
     det_sign_before, det_sign_after : int
         The sign of det Phi_p just before and after: the branch of the direct geometry (it changes
         at every crossing, also where no named mode's sines change sign).
+    law : str
+        The time law whose acceleration meets the condition: ``"path"`` (the one sigma), or with
+        ``[angle] law = "own"`` ``"point"`` or ``"angle"`` (:mod:`.robot_two_laws`); ``sigma`` and
+        ``speed`` are that law's.
     """
 
     time: float
@@ -120,6 +124,7 @@ class RobotCrossing:
     assembly_after: str = ""
     det_sign_before: int = 0
     det_sign_after: int = 0
+    law: str = "path"
 
     @property
     def kind(self) -> str:
@@ -141,6 +146,7 @@ class RobotCrossing:
             "assembly_after": self.assembly_after,
             "det_sign_before": self.det_sign_before,
             "det_sign_after": self.det_sign_after,
+            "law": self.law,
         }
 
 
@@ -174,6 +180,9 @@ class RobotPlan:
     speed_peak, speed_limit : ndarray, shape (d,), or None
         max |qd_a,i| (rad/s or m/s) and its limit, where the plan held one (``objective = "time"``);
         ``within_limits`` then checks it too.
+    angle_law : PhiLaw or None
+        sigma_phi(t), the angle's own law (``[angle] law = "own"``; ``law`` is then the point's
+        sigma_p(t), :mod:`.robot_two_laws`); None: the angle moves with ``law``.
     """
 
     robot_name: str
@@ -195,6 +204,7 @@ class RobotPlan:
     optimiser: dict = field(default_factory=dict)
     speed_peak: np.ndarray | None = None
     speed_limit: np.ndarray | None = None
+    angle_law: PhiLaw | None = None
 
     @property
     def unbounded(self) -> bool:
@@ -203,6 +213,10 @@ class RobotPlan:
     def task_motion(self, t, order: int = 2) -> np.ndarray:
         """The continuous task motion at any times t (N,) (s): x and its first ``order`` (<= 4) time
         derivatives, shape (order + 1, N, d) (m, rad and their rates)."""
+        if self.angle_law is not None:
+            from .robot_two_laws import two_law_motion
+
+            return two_law_motion(self.spec.path, self.law, self.angle_law, t, order)
         return task_motion(self.spec.path, sigma_derivatives(self.law, np.atleast_1d(t), order))
 
     @property
@@ -250,6 +264,7 @@ class RobotPlan:
             "max_relative_residual": self.max_relative_residual,
             "crossings": [c.summary() for c in self.crossings],
             "knots": self.law.knots.tolist(),
+            **({} if self.angle_law is None else {"angle_knots": self.angle_law.knots.tolist()}),
             "planning_seconds": self.planning_seconds,
             "optimiser": self.optimiser,
         }
@@ -279,6 +294,10 @@ def plan_robot(robot, spec: RobotPlanSpec) -> RobotPlan:
         from .robot_time import plan_robot_time
 
         return plan_robot_time(robot, spec)
+    if path.own_angle_law and path.dof == robot.dof:  # the point and the angle on their own laws
+        from .robot_two_laws import plan_two_laws
+
+        return plan_two_laws(robot, spec)
     if path.dof != robot.dof:
         raise InputError(
             f"the spec's task has {path.dof} coordinates but robot {robot.name!r} has {robot.dof} "
@@ -435,6 +454,7 @@ SUMMARY_UNITS = {
     "peak_times": "s",
     "effort_limit": "N m (N for a prismatic actuator)",
     "knots": "s",
+    "angle_knots": "s",
     "planning_seconds": "s",
     "crossings.time": "s",
     "crossings.sigma": "1 (path parameter)",

@@ -15,6 +15,9 @@ A robot spec (TOML) reads::
     [angle]                        # 3-DOF robots only: the task angle, linear in sigma
     start_deg = 90.0               # and either end_deg or turns
     turns = 1.0
+    law = "path"                   # "path": moves with the task point's sigma; "own": its own time
+                                   # law, rest to rest over the duration, as the paper's planner's phi
+                                   # (method "polynomial" or "crossing"; :mod:`.robot_two_laws`)
 
     [crossing]
     rate = 1.0                     # 1/s: sigma_d at a crossing = rate * (sigma_k - sigma_(k-1))
@@ -86,6 +89,9 @@ class TaskPath:
         The circle (m, rad): the point at sigma is center + radius (cos, sin)(start_angle + sigma arc).
     phi_start, phi_delta : float or None
         The task angle (rad) for a 3-DOF robot; None for a 2-DOF one.
+    own_angle_law : bool
+        True: the angle phi_start + phi_delta * sigma_phi follows its own time law sigma_phi(t), not
+        the point's sigma (``[angle] law = "own"``; :mod:`.robot_two_laws`).
     """
 
     kind: str
@@ -96,6 +102,7 @@ class TaskPath:
     arc: float = 0.0
     phi_start: float | None = None
     phi_delta: float | None = None
+    own_angle_law: bool = False
 
     @property
     def dof(self) -> int:
@@ -280,7 +287,12 @@ def load_robot_spec(path, dof: int) -> RobotPlanSpec:
             delta = 2 * math.pi * a.number("turns")
         else:
             delta = a.angle("end") - start
-        kw.update(phi_start=start, phi_delta=delta)
+        law = a.string("law", "path")
+        if law not in ("path", "own"):
+            a.fail("law", f"must be 'path' or 'own', got {law!r}")
+        if law == "own" and (timed or method is RobotMethod.OPTIMAL):
+            a.fail("law", "= 'own' is planned with method = 'polynomial' or 'crossing' only")
+        kw.update(phi_start=start, phi_delta=delta, own_angle_law=law == "own")
     elif a.data:
         root.fail("angle", f"applies to 3-DOF robots only; this robot has {dof} task coordinates")
     for t in (p, a, c, o, lim, tm, root):

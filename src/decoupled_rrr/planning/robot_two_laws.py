@@ -1,0 +1,273 @@
+"""Plans of a 3-DOF task whose point and angle follow separate time laws (``[angle] law = "own"``).
+
+The paper's planner moves C along its path by one law s(t) and phi by another (``planning.plan``,
+``planning.fivebar``); this is that model for any robot from a file. The task is
+
+    x(t) = (p(sigma_p(t)), phi_start + phi_delta sigma_phi(t)),
+
+p the task point's path (:class:`.robot_spec.TaskPath`), both parameters in [0, 1]. Both laws start
+as today's rest-to-rest 7th-degree law over the duration (Eq. 8; the point at rest at each polyline
+vertex, at T j / (V + 1) as :mod:`.robot_plans`). Each Type 2 crossing of that motion gets the
+crossing condition t_s^T w = 0 (Eqs. 5-6) on the law whose acceleration the residual reads most:
+r = r_0 + c_p sdd_p + c_phi sdd_phi (r affine in xdd), both parameters dimensionless, so |c_phi| >=
+|c_p| gives the angle's law the knot, else the point's. On the paper's robot leg 3's crossings (loop
+B3, t_s = (0, 0, 1)) go to the angle and the five-bar's (loop C) to the point, as there:
+
+* **angle crossings** (Eq. 9 on sigma_phi): knots at T k / (n + 1); sigma_phi there the root of
+  det Phi_p at the point's pose then (the one nearest the reference crossing's); its speed the
+  crossing rule's, rate (sigma_k - sigma_(k-1)); its acceleration from the condition with the
+  point's state; jerk 0;
+* **point crossings** (``fivebar.shape_path``'s rule on sigma_p): found on the motion with the
+  shaped angle law; a knot at each with today's sigma_p, speed and jerk and the acceleration from the
+  condition with the angle's state. Today's point law is kept (all four derivatives) at its rests
+  and at the angle's knots, so the angle's conditions keep the point's state they read.
+
+C^3 Hermite pieces (``laws.PhiLaw.hermite``) join the knots. On the paper's robot
+(``examples/robots/decoupled_3rrr.toml``) this gives ``plan_motion``'s plan of
+``examples/fivebar_crossing.toml`` (``tests/test_robot_plans.py``).
+"""
+
+from __future__ import annotations
+
+import time as _time
+import warnings
+from dataclasses import replace
+
+import numpy as np
+
+from ..errors import SingularityError, SingularityWarning
+from .laws import PhiLaw
+from .robot_crossings import (
+    SEARCH_SAMPLES,
+    assembly_modes,
+    illinois_roots,
+    residual_at,
+    signed_type2,
+    time_crossings,
+)
+from .robot_laws import peaks, sample_times, sigma_derivatives, task_motion
+from .robot_spec import RobotMethod, RobotPlanSpec, TaskPath
+
+__all__ = ["plan_two_laws", "two_law_motion", "point_path"]
+
+
+def point_path(path: TaskPath) -> TaskPath:
+    """The task point's path alone (2 coordinates) of a 3-DOF task."""
+    return replace(path, phi_start=None, phi_delta=None, own_angle_law=False)
+
+
+def two_law_motion(path: TaskPath, law_p: PhiLaw, law_phi: PhiLaw, t, order: int = 2) -> np.ndarray:
+    """x and its first ``order`` (<= 4) time derivatives at times t (N,) (s), shape (order + 1, N, 3):
+    the point by sigma_p = ``law_p``, the angle by sigma_phi = ``law_phi``."""
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    X = np.zeros((order + 1, len(t), 3))
+    X[:, :, :2] = task_motion(point_path(path), sigma_derivatives(law_p, t, order))
+    s = sigma_derivatives(law_phi, t, order)
+    X[:, :, 2] = path.phi_delta * s
+    X[0, :, 2] += path.phi_start
+    return X
+
+
+def _rest_law(knots, sigma) -> PhiLaw:
+    data = np.zeros((len(knots), 4))
+    data[:, 0] = sigma
+    return PhiLaw.hermite(np.asarray(knots, dtype=float), data)
+
+
+def _solve(robot, x, xd, xdd, direction) -> np.ndarray:
+    """sdd (k,) with t_s^T w = 0 at x, xd, xdd + sdd direction (each (k, 3)): r is affine in xdd."""
+    r0 = residual_at(robot, x, xd, xdd)[0]
+    r1 = residual_at(robot, x, xd, xdd + direction)[0]
+    return -r0 / (r1 - r0)
+
+
+def _angle_root(robot, path: TaskPath, point, near: float) -> float:
+    """sigma_phi where det Phi_p vanishes with the task point at ``point`` (2,), nearest ``near``."""
+    from ..robots.model import det
+
+    def D(v):
+        v = np.atleast_1d(v)
+        x = np.column_stack([np.broadcast_to(point, (len(v), 2)), path.phi_start + path.phi_delta * v])
+        kin = robot.model.kinematics(robot.model.inverse_geometry(x))
+        return det(kin.Phi_q[:, :, robot.model.tree.passive])
+
+    grid = np.linspace(0.0, 1.0, 4 * SEARCH_SAMPLES)
+    d = D(grid)
+    change = np.nonzero(d[:-1] * d[1:] < 0)[0]
+    if not len(change):
+        raise SingularityError(
+            f"robot {robot.name!r}: no angle crosses the Type 2 singularity with the task point at "
+            f"{np.round(point, 6).tolist()} (the angle's crossing moved off its range): change the duration"
+        )
+    roots = np.array([illinois_roots(D, grid[[k]], grid[[k + 1]], d[[k]], d[[k + 1]])[0] for k in change])
+    return float(roots[np.argmin(np.abs(roots - near))])
+
+
+def _check_forwards(robot, law: PhiLaw, T: float, samples: int, which: str) -> None:
+    t = np.linspace(0.0, T, max(4 * samples, 4001))
+    s, sd = law.poly(t), law.poly(t, 1)
+    bad = (sd < -1e-12) | (s < -1e-12) | (s > 1 + 1e-12)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise SingularityError(
+            f"the crossing law of robot {robot.name!r} runs the {which} backwards near t = {t[k]:.6g} s: "
+            "the crossing condition's acceleration is too large for the stated crossing speed; try another "
+            "[crossing] rate or duration"
+        )
+
+
+def plan_two_laws(robot, spec: RobotPlanSpec):
+    """The :class:`.robot_plans.RobotPlan` of ``spec`` (its path's ``own_angle_law`` set) for
+    ``robot``; the module docstring has the rules. ``polynomial`` keeps both of today's laws."""
+    from .robot_plans import RobotCrossing, RobotPlan
+
+    t0 = _time.perf_counter()
+    path, T = spec.path, spec.duration
+    v = path.vertices()
+    rests = T * np.arange(len(v) + 2) / (len(v) + 1)
+    base_p = _rest_law(rests, np.concatenate([[0.0], v, [1.0]]))
+    base_phi = _rest_law([0.0, T], [0.0, 1.0])
+    grid = np.linspace(0.0, T, max(4 * spec.samples, 4 * SEARCH_SAMPLES))
+    pose = lambda lp, la: lambda t: two_law_motion(path, lp, la, t, 0)[0]  # noqa: E731
+    t_ref = time_crossings(robot, pose(base_p, base_phi), grid)
+    law_p, law_phi = base_p, base_phi
+    t_phi = t_p = np.zeros(0)
+    if spec.method is not RobotMethod.POLYNOMIAL and len(t_ref):
+        X = two_law_motion(path, base_p, base_phi, t_ref, 2)
+        e_p = np.zeros_like(X[0])
+        e_p[:, :2] = point_path(path).evaluate(base_p.poly(t_ref))[1]
+        e_phi = np.zeros_like(X[0])
+        e_phi[:, 2] = path.phi_delta
+        r0 = residual_at(robot, X[0], X[1], X[2])[0]
+        c_p = residual_at(robot, X[0], X[1], X[2] + e_p)[0] - r0
+        c_phi = residual_at(robot, X[0], X[1], X[2] + e_phi)[0] - r0
+        on_phi = np.abs(c_phi) >= np.abs(c_p)
+        # the angle's crossings: Eq. 9 on sigma_phi, the point on today's law
+        n = int(on_phi.sum())
+        if n:
+            t_phi = T * np.arange(1, n + 1) / (n + 1)
+            P = two_law_motion(path, base_p, base_phi, t_phi, 2)
+            s_ref = base_phi.poly(t_ref[on_phi])
+            s_k = np.array([_angle_root(robot, path, P[0, k, :2], s_ref[k]) for k in range(n)])
+            sd = spec.crossing_rate * np.diff(np.concatenate([[0.0], s_k]))
+            x = np.column_stack([P[0, :, :2], path.phi_start + path.phi_delta * s_k])
+            xd = np.column_stack([P[1, :, :2], path.phi_delta * sd])
+            xdd = np.column_stack([P[2, :, :2], np.zeros(n)])
+            data = np.zeros((n + 2, 4))
+            data[:, 0] = np.concatenate([[0.0], s_k, [1.0]])
+            data[1:-1, 1] = sd
+            data[1:-1, 2] = _solve(robot, x, xd, xdd, e_phi[:n])
+            # the angle may overshoot and turn back (as the paper's phi): the crossing check below holds it
+            law_phi = PhiLaw.hermite(np.concatenate([[0.0], t_phi, [T]]), data)
+        # the point's crossings, on the motion with the shaped angle law: fivebar.shape_path's rule
+        found = time_crossings(robot, pose(base_p, law_phi), grid)
+        gap = 1e-6 * T
+        t_p = found[np.min(np.abs(found[:, None] - t_phi[None, :]), axis=1, initial=np.inf) > gap]
+        if len(t_p) != len(t_ref) - n:
+            raise SingularityError(
+                f"robot {robot.name!r}: the angle's crossing law leaves {len(t_p)} crossing(s) for the "
+                f"point's law where today's laws had {len(t_ref) - n}: change the duration or the [crossing] "
+                "rate"
+            )
+        if len(t_p):
+            S = np.stack([base_p.poly(t_p, nu) for nu in range(4)])
+            Xp = task_motion(point_path(path), np.stack([S[0], S[1], np.zeros(len(t_p))]))
+            A = two_law_motion(path, base_p, law_phi, t_p, 2)
+            x = np.column_stack([Xp[0], A[0, :, 2]])
+            xd = np.column_stack([Xp[1], A[1, :, 2]])
+            xdd = np.column_stack([Xp[2], A[2, :, 2]])
+            e = np.zeros((len(t_p), 3))
+            e[:, :2] = point_path(path).evaluate(S[0])[1]
+            S[2] = _solve(robot, x, xd, xdd, e)
+            kept = np.union1d(rests, t_phi)
+            kept = kept[np.min(np.abs(kept[:, None] - t_p[None, :]), axis=1) > 0]
+            knots = np.concatenate([kept, t_p])
+            data = np.concatenate([np.stack([base_p.poly(kept, nu) for nu in range(4)], -1), S.T])
+            order = np.argsort(knots)
+            law_p = PhiLaw.hermite(knots[order], data[order])
+            _check_forwards(robot, law_p, T, spec.samples, "task point")
+    crossing_t = np.sort(np.concatenate([t_phi, t_p])) if spec.method is not RobotMethod.POLYNOMIAL else t_ref
+    if spec.method is not RobotMethod.POLYNOMIAL:
+        final = time_crossings(robot, pose(law_p, law_phi), grid)
+        off = np.min(np.abs(final[:, None] - crossing_t[None, :]), axis=1, initial=np.inf) > 1e-6 * T
+        if len(final) != len(crossing_t) or off.any():
+            raise SingularityError(
+                f"robot {robot.name!r}: the shaped laws cross a Type 2 singularity off their knots (found "
+                f"{np.round(final, 6).tolist()} s, planned {np.round(crossing_t, 6).tolist()} s): change the "
+                "duration or the [crossing] rate"
+            )
+    inner = np.concatenate([crossing_t, law_p.knots[1:-1], law_phi.knots[1:-1]])
+    t = sample_times(T, spec.samples, inner)
+
+    def evaluate(times):
+        X = two_law_motion(path, law_p, law_phi, times, 3)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", SingularityWarning)
+            return robot.inverse_dynamics(X[0], X[1], X[2], xddd=X[3]), X
+
+    dyn, X = evaluate(t)
+    planned = spec.method is not RobotMethod.POLYNOMIAL
+    if planned and not np.all(np.isfinite(dyn.tau)):
+        k = int(np.argmax(~np.isfinite(dyn.tau).all(-1)))
+        raise SingularityError(
+            f"the {spec.method.value} plan of robot {robot.name!r} is unbounded at t = {t[k]:.6g} s: "
+            "the model's limit there is not finite"
+        )
+    peak, when = peaks(t, dyn.tau, lambda v: evaluate(v)[0].tau)
+    records = ()
+    if len(crossing_t):
+        C = two_law_motion(path, law_p, law_phi, crossing_t, 2)
+        r, scale, t_s, loops = residual_at(robot, C[0], C[1], C[2])
+        idx = np.searchsorted(t, crossing_t)
+        dt = 1e-4 * T
+        x0 = two_law_motion(path, law_p, law_phi, crossing_t - dt, 0)[0]
+        x1 = two_law_motion(path, law_p, law_phi, crossing_t + dt, 0)[0]
+        before, after = assembly_modes(robot, x0), assembly_modes(robot, x1)
+        d0, d1 = (np.sign(signed_type2(robot, x)).astype(int) for x in (x0, x1))
+        angle = np.isin(crossing_t, t_phi)
+        s_p, s_phi = sigma_derivatives(law_p, crossing_t, 1), sigma_derivatives(law_phi, crossing_t, 1)
+        names = robot.loop_names
+        records = tuple(
+            RobotCrossing(
+                time=float(crossing_t[k]),
+                sigma=float((s_phi if angle[k] else s_p)[0][k]),
+                x=C[0, k],
+                loops=tuple(nm for nm, on in zip(names, loops[k], strict=True) if on),
+                t_s=t_s[k],
+                speed=float((s_phi if angle[k] else s_p)[1][k]),
+                residual=float(r[k]),
+                relative_residual=float(r[k] / scale[k]) if scale[k] > 0 else 0.0,
+                tau=dyn.tau[idx[k]],
+                assembly_before=before[k],
+                assembly_after=after[k],
+                det_sign_before=int(d0[k]),
+                det_sign_after=int(d1[k]),
+                law="angle" if angle[k] else "point",
+            )
+            for k in range(len(crossing_t))
+        )
+    limit = np.asarray(
+        spec.effort_limit
+        if spec.effort_limit is not None
+        else [j.effort_limit for j in robot.description.actuated],
+        dtype=float,
+    )
+    return RobotPlan(
+        robot_name=robot.name,
+        spec=spec,
+        law=law_p,
+        time=t,
+        x=X[0],
+        xd=X[1],
+        xdd=X[2],
+        q_a=dyn.q_a,
+        qd_a=dyn.qd_a,
+        qdd_a=dyn.qdd_a,
+        tau=dyn.tau,
+        crossings=records,
+        peak_effort=peak,
+        peak_times=when,
+        effort_limit=limit,
+        planning_seconds=_time.perf_counter() - t0,
+        angle_law=law_phi,
+    )
