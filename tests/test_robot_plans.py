@@ -73,22 +73,32 @@ def test_paper_robot_through_the_general_planner_gives_todays_plans(paper_robot,
         assert plan.unbounded and np.all(np.isinf(plan.peak_effort))
 
 
-@pytest.fixture(scope="module")
-def fivebar_plans(paper_robot):
-    """examples/fivebar_crossing.toml by plan_motion, and its robot spec by the general planner."""
+@pytest.fixture(
+    scope="module",
+    params=[
+        ("fivebar_crossing.toml", "decoupled_3rrr_fivebar_crossing.toml"),
+        ("fivebar_crossing_fast.toml", "decoupled_3rrr_fivebar_crossing_fast.toml"),
+    ],
+    ids=["today", "fast"],
+)
+def fivebar_plans(request, paper_robot):
+    """An example of C through the five-bar's singularity by plan_motion, and its robot spec by the
+    general planner."""
     from decoupled_rrr.design import PAPER_DESIGN
     from decoupled_rrr.planning import plan_motion
     from decoupled_rrr.planning.spec import load_spec
 
-    ref = plan_motion(PAPER_DESIGN, load_spec(ROOT / "examples" / "fivebar_crossing.toml"))
-    spec = load_robot_spec(ROOT / "examples" / "decoupled_3rrr_fivebar_crossing.toml", 3)
+    paper, general = request.param
+    ref = plan_motion(PAPER_DESIGN, load_spec(ROOT / "examples" / paper))
+    spec = load_robot_spec(ROOT / "examples" / general, 3)
     return plan_robot(paper_robot, spec), ref, spec
 
 
-def test_paper_robot_through_the_general_planner_gives_todays_five_bar_crossing(fivebar_plans):
+def test_paper_robot_through_the_general_planner_gives_todays_five_bar_crossings(fivebar_plans):
     """C down through the five-bar's singularity while phi turns (two laws, [angle] law = "own"):
-    plan_motion's plan to 1e-10, crossings at the same instants, each on the same loop."""
-    plan, ref, _ = fivebar_plans
+    plan_motion's plan to 1e-10, crossings at the same instants, each on the same loop; the fast
+    example's C crosses at its point_min_speed along n (fivebar_min_speed of plan_motion's)."""
+    plan, ref, spec = fivebar_plans
     tr, dyn = ref.trajectory, ref.dynamics
     assert plan.time.shape == tr.time.shape
     np.testing.assert_allclose(plan.time, tr.time, rtol=0, atol=1e-12)
@@ -101,20 +111,27 @@ def test_paper_robot_through_the_general_planner_gives_todays_five_bar_crossing(
     assert all(c.det_sign_before == -c.det_sign_after for c in plan.crossings)
     assert np.all(plan.peak_effort >= ref.peak_tau - 1e-9)
     np.testing.assert_allclose(plan.peak_effort, ref.peak_tau, rtol=1e-3)
+    five = plan.crossings[1]
+    v = plan.task_motion(np.array([five.time]), 1)[1, 0, :2]
+    along = abs(np.dot(five.t_s[:2], v)) / np.linalg.norm(five.t_s[:2])
+    np.testing.assert_allclose(along, abs(ref.crossings[1].speed), rtol=1e-10)
+    assert along >= spec.point_min_speed * (1 - 1e-12)
 
 
-def test_five_bar_crossing_on_one_path_parameter_meets_every_condition(paper_robot, fivebar_plans):
-    """The same task with phi moving with C's path parameter (one law, [angle] law = "path"): another
-    plan (the leg-3 crossings fall elsewhere), but every condition met and the torques finite; the
-    five-bar's crossing is at the same point C (the path meets the curve there, whatever the law)."""
-    plan, ref, spec = fivebar_plans
+def test_five_bar_crossing_on_one_path_parameter_meets_every_condition(paper_robot):
+    """examples/decoupled_3rrr_fivebar_crossing.toml with phi moving with C's path parameter (one law,
+    [angle] law = "path"): another plan (leg 3's crossings are not at T/3 and 2T/3), every condition
+    met, the torques finite, and the five-bar's crossing at the point C where the path meets the
+    curve, whatever the law (plan_motion's: (0.05, 0.1746425) m)."""
+    spec = load_robot_spec(ROOT / "examples" / "decoupled_3rrr_fivebar_crossing.toml", 3)
+    two = plan_robot(paper_robot, spec)
     one = plan_robot(
         paper_robot, dataclasses.replace(spec, path=dataclasses.replace(spec.path, own_angle_law=False))
     )
     assert [c.loops for c in one.crossings] == [("B3",), ("C",), ("B3",)]
     assert one.max_relative_residual < 1e-12 and np.all(np.isfinite(one.tau))
-    np.testing.assert_allclose(one.crossings[1].x[:2], plan.crossings[1].x[:2], atol=1e-12)
-    assert abs(one.crossings[0].time - ref.crossings[0].time) > 0.1
+    np.testing.assert_allclose(one.crossings[1].x[:2], two.crossings[1].x[:2], atol=1e-12)
+    assert abs(one.crossings[0].time - two.crossings[0].time) > 0.1
 
 
 def test_crossings_are_where_det_phi_p_vanishes_and_concern_loop_b3(paper_robot):
@@ -267,6 +284,12 @@ def _write(tmp_path, text):
             "start_deg = 0\nturns = 1\nlaw = 'own'\n",
             3,
             "angle.law = 'own' is planned with method",
+        ),
+        (
+            "duration = 1\n[path]\nkind = 'fixed'\npoint = [0, 0]\n[angle]\nstart_deg = 0\nturns = 1\n"
+            "[crossing]\npoint_min_speed = 0.2\n",
+            3,
+            "crossing.point_min_speed applies with \\[angle\\] law = 'own' only",
         ),
     ],
 )

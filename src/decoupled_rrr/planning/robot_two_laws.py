@@ -103,6 +103,19 @@ def _angle_root(robot, path: TaskPath, point, near: float) -> float:
     return float(roots[np.argmin(np.abs(roots - near))])
 
 
+def _raised(robot, path: TaskPath, S, A, min_speed: float) -> np.ndarray:
+    """The point law's speeds sd_p (k,) at its crossings (S: sigma_p and its rates there, (4, k); A:
+    the task motion there, (3, k, 3)), raised where needed so that the point crosses at least
+    ``min_speed`` (m/s) fast along n, the unit point part of t_s: |dp/dsigma . n| sd_p >= min_speed
+    (``fivebar.raised_speeds``'s rule)."""
+    dp = point_path(path).evaluate(S[0])[1]
+    x = np.column_stack([point_path(path).evaluate(S[0])[0], A[0, :, 2]])
+    t_s = residual_at(robot, x, np.zeros_like(x), np.zeros_like(x))[2][:, :2]
+    n = t_s / np.linalg.norm(t_s, axis=-1, keepdims=True)
+    need = min_speed / np.maximum(np.abs(np.einsum("ij,ij->i", n, dp)), 1e-12)
+    return np.where(np.abs(S[1]) < need, np.copysign(need, S[1]), S[1])
+
+
 def _check_forwards(robot, law: PhiLaw, T: float, samples: int, which: str) -> None:
     t = np.linspace(0.0, T, max(4 * samples, 4001))
     s, sd = law.poly(t), law.poly(t, 1)
@@ -171,8 +184,10 @@ def plan_two_laws(robot, spec: RobotPlanSpec):
             )
         if len(t_p):
             S = np.stack([base_p.poly(t_p, nu) for nu in range(4)])
-            Xp = task_motion(point_path(path), np.stack([S[0], S[1], np.zeros(len(t_p))]))
             A = two_law_motion(path, base_p, law_phi, t_p, 2)
+            if spec.point_min_speed > 0:
+                S[1] = _raised(robot, path, S, A, spec.point_min_speed)
+            Xp = task_motion(point_path(path), np.stack([S[0], S[1], np.zeros(len(t_p))]))
             x = np.column_stack([Xp[0], A[0, :, 2]])
             xd = np.column_stack([Xp[1], A[1, :, 2]])
             xdd = np.column_stack([Xp[2], A[2, :, 2]])
