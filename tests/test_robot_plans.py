@@ -134,6 +134,25 @@ def test_five_bar_crossing_on_one_path_parameter_meets_every_condition(paper_rob
     assert abs(one.crossings[0].time - two.crossings[0].time) > 0.1
 
 
+def test_two_laws_on_the_symmetric_3rrr(symmetric):
+    """[angle] law = "own" on another robot (examples/symmetric_3rrr_crossing.toml, B2 and B3 at once):
+    the condition goes on the angle's law (its acceleration moves the residual more), at T/2, met to
+    rounding with finite efforts; det Phi_p changes sign there, and the point's law is today's."""
+    spec = load_robot_spec(ROOT / "examples" / "symmetric_3rrr_crossing.toml", 3)
+    plan = plan_robot(
+        symmetric, dataclasses.replace(spec, path=dataclasses.replace(spec.path, own_angle_law=True))
+    )
+    (c,) = plan.crossings
+    assert c.loops == ("B2", "B3") and c.law == "angle" and c.time == spec.duration / 2
+    assert abs(c.relative_residual) < 1e-12 and np.all(np.isfinite(plan.tau))
+    assert c.det_sign_before == -c.det_sign_after
+    u = plan.time / spec.duration  # the point on today's rest-to-rest law (Eq. 8)
+    today = spec.path.points[0] + np.outer(
+        u**4 * (35 - 84 * u + 70 * u**2 - 20 * u**3), np.diff(spec.path.points, axis=0)[0]
+    )
+    np.testing.assert_allclose(plan.x[:, :2], today, atol=1e-14)
+
+
 def test_crossings_are_where_det_phi_p_vanishes_and_concern_loop_b3(paper_robot):
     from decoupled_rrr.singularities import orientation_singularities
 
@@ -380,6 +399,7 @@ EXAMPLES = [
     ("scherbot", "scherbot_crossing_1p4", "optimal", None),  # open loop: measured 3e-8 m over 1.5 s
     ("symmetric_3rrr", "symmetric_3rrr_crossing", "crossing", None),
     ("symmetric_3rrr", "symmetric_3rrr_crossing", "optimal", None),
+    ("decoupled_3rrr", "decoupled_3rrr_fivebar_crossing", "crossing", None),  # two laws ([angle] law = "own")
 ]
 
 
@@ -403,8 +423,11 @@ def test_mujoco_makes_the_planned_crossings(robot_name, example, method, feedbac
     n = math.floor(spec.duration / dt + 1e-9)
     t = h * np.arange(2 * n + 2)
     # the plan's exact law at MuJoCo's half steps (simulate_robot's efforts are computed there), offset
-    # by h/3 so that no half step falls exactly on a crossing instant (simulate_robot takes no jerk)
-    X = plan.task_motion(t - h / 3)
+    # by h/3 so that no half step falls exactly on a crossing instant (simulate_robot takes no jerk; h/7
+    # where h/3 does: the paper robot's T/3 = 6667 h - h/3 to rounding)
+    tc = np.array([c.time for c in plan.crossings])
+    off = next(o for o in (h / 3, h / 7) if np.abs((t - o)[:, None] - tc[None, :]).min() > 1e-9)
+    X = plan.task_motion(t - off)
     sim = simulate_robot(robot, t, X[0], X[1], X[2], feedback=feedback, dt=dt)
     assert sim.completed
     assert np.nanmax(np.abs(sim.x - sim.x_planned)) < 1e-4

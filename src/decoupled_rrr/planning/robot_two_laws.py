@@ -62,6 +62,7 @@ def two_law_motion(path: TaskPath, law_p: PhiLaw, law_phi: PhiLaw, t, order: int
     t = np.atleast_1d(np.asarray(t, dtype=float))
     X = np.zeros((order + 1, len(t), 3))
     X[:, :, :2] = task_motion(point_path(path), sigma_derivatives(law_p, t, order))
+    assert path.phi_start is not None and path.phi_delta is not None  # a 3-DOF task
     s = sigma_derivatives(law_phi, t, order)
     X[:, :, 2] = path.phi_delta * s
     X[0, :, 2] += path.phi_start
@@ -84,6 +85,8 @@ def _solve(robot, x, xd, xdd, direction) -> np.ndarray:
 def _angle_root(robot, path: TaskPath, point, near: float) -> float:
     """sigma_phi where det Phi_p vanishes with the task point at ``point`` (2,), nearest ``near``."""
     from ..robots.model import det
+
+    assert path.phi_start is not None and path.phi_delta is not None
 
     def D(v):
         v = np.atleast_1d(v)
@@ -136,6 +139,7 @@ def plan_two_laws(robot, spec: RobotPlanSpec):
 
     t0 = _time.perf_counter()
     path, T = spec.path, spec.duration
+    assert path.phi_start is not None and path.phi_delta is not None  # a 3-DOF task (plan_robot's test)
     v = path.vertices()
     rests = T * np.arange(len(v) + 2) / (len(v) + 1)
     base_p = _rest_law(rests, np.concatenate([[0.0], v, [1.0]]))
@@ -229,7 +233,7 @@ def plan_two_laws(robot, spec: RobotPlanSpec):
             "the model's limit there is not finite"
         )
     peak, when = peaks(t, dyn.tau, lambda v: evaluate(v)[0].tau)
-    records = ()
+    records: tuple = ()
     if len(crossing_t):
         C = two_law_motion(path, law_p, law_phi, crossing_t, 2)
         r, scale, t_s, loops = residual_at(robot, C[0], C[1], C[2])
