@@ -76,10 +76,11 @@ def test_paper_robot_through_the_general_planner_gives_todays_plans(paper_robot,
 @pytest.fixture(
     scope="module",
     params=[
-        ("fivebar_crossing.toml", "decoupled_3rrr_fivebar_crossing.toml"),
-        ("fivebar_crossing_fast.toml", "decoupled_3rrr_fivebar_crossing_fast.toml"),
+        ("fivebar_crossing.toml", "decoupled_3rrr_fivebar_crossing.toml", "crossing"),
+        ("fivebar_crossing_fast.toml", "decoupled_3rrr_fivebar_crossing_fast.toml", "crossing"),
+        ("fivebar_crossing.toml", "decoupled_3rrr_fivebar_crossing.toml", "polynomial"),
     ],
-    ids=["today", "fast"],
+    ids=["today", "fast", "case1"],
 )
 def fivebar_plans(request, paper_robot):
     """An example of C through the five-bar's singularity by plan_motion, and its robot spec by the
@@ -88,9 +89,11 @@ def fivebar_plans(request, paper_robot):
     from decoupled_rrr.planning import plan_motion
     from decoupled_rrr.planning.spec import load_spec
 
-    paper, general = request.param
-    ref = plan_motion(PAPER_DESIGN, load_spec(ROOT / "examples" / paper))
-    spec = load_robot_spec(ROOT / "examples" / general, 3)
+    paper, general, method = request.param
+    ref = plan_motion(
+        PAPER_DESIGN, dataclasses.replace(load_spec(ROOT / "examples" / paper), method=Method(method))
+    )
+    spec = dataclasses.replace(load_robot_spec(ROOT / "examples" / general, 3), method=RobotMethod(method))
     return plan_robot(paper_robot, spec), ref, spec
 
 
@@ -102,11 +105,18 @@ def test_paper_robot_through_the_general_planner_gives_todays_five_bar_crossings
     tr, dyn = ref.trajectory, ref.dynamics
     assert plan.time.shape == tr.time.shape
     np.testing.assert_allclose(plan.time, tr.time, rtol=0, atol=1e-12)
-    for mine, theirs in ((plan.x, tr.x), (plan.xd, tr.xd), (plan.xdd, tr.xdd), (plan.tau, dyn.tau)):
+    for mine, theirs in ((plan.x, tr.x), (plan.xd, tr.xd), (plan.xdd, tr.xdd)):
         np.testing.assert_allclose(mine, theirs, rtol=0, atol=1e-10 * np.abs(theirs).max())
+    finite = np.isfinite(dyn.tau).all(-1)
+    assert np.array_equal(np.isfinite(plan.tau).all(-1), finite)  # Case 1: inf at the same 3 instants
+    tau = dyn.tau[finite]
+    np.testing.assert_allclose(plan.tau[finite], tau, rtol=0, atol=1e-10 * np.abs(tau).max())
+    np.testing.assert_allclose([c.time for c in plan.crossings], [c.time for c in ref.crossings], atol=1e-12)
+    if spec.method is RobotMethod.POLYNOMIAL:
+        assert plan.unbounded and (~finite).sum() == 3 and {c.law for c in plan.crossings} == {"none"}
+        return
     kinds = {"leg 3": (("B3",), "angle"), "five-bar": (("C",), "point")}
     assert [(c.loops, c.law) for c in plan.crossings] == [kinds[c.kind] for c in ref.crossings]
-    np.testing.assert_allclose([c.time for c in plan.crossings], [c.time for c in ref.crossings], atol=1e-12)
     assert plan.max_relative_residual < 1e-12
     assert all(c.det_sign_before == -c.det_sign_after for c in plan.crossings)
     assert np.all(plan.peak_effort >= ref.peak_tau - 1e-9)

@@ -34,6 +34,12 @@ The efforts at a crossing instant are the model's finite limit (``Robot.inverse_
 jerk); peaks are of the continuous motion (parabolic refinement of the largest local maxima of
 each actuator's samples, :func:`.robot_laws.peaks`). For the paper's robot from its file this
 reproduces ``plan_motion``'s Case 1, Case 2 and optimal plans to 1e-10 (``tests/test_robot_plans.py``).
+
+With ``[angle] law = "own"`` the angle of a 3-DOF task follows its own law and the task point the
+path's (:mod:`.robot_two_laws`, methods ``polynomial`` and ``crossing``): each crossing's condition
+on the law it reads most. The paper's robot moving C through its five-bar's singularity while phi
+turns then gives ``plan_motion``'s plans of ``examples/fivebar_crossing.toml`` (Case 1 and crossing)
+and ``fivebar_crossing_fast.toml`` to 1e-10.
 """
 
 from __future__ import annotations
@@ -107,8 +113,8 @@ class RobotCrossing:
         at every crossing, also where no named mode's sines change sign).
     law : str
         The time law whose acceleration meets the condition: ``"path"`` (the one sigma), or with
-        ``[angle] law = "own"`` ``"point"`` or ``"angle"`` (:mod:`.robot_two_laws`); ``sigma`` and
-        ``speed`` are that law's.
+        ``[angle] law = "own"`` ``"point"`` or ``"angle"`` (:mod:`.robot_two_laws`; ``"none"`` for its
+        ``polynomial`` plans, where no condition is imposed); ``sigma`` and ``speed`` are that law's.
     """
 
     time: float

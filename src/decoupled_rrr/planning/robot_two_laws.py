@@ -261,7 +261,7 @@ def plan_two_laws(robot, spec: RobotPlanSpec):
                 assembly_after=after[k],
                 det_sign_before=int(d0[k]),
                 det_sign_after=int(d1[k]),
-                law="angle" if angle[k] else "point",
+                law="none" if not planned else "angle" if angle[k] else "point",
             )
             for k in range(len(crossing_t))
         )
