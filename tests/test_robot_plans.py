@@ -163,6 +163,34 @@ def test_two_laws_on_the_symmetric_3rrr(symmetric):
     np.testing.assert_allclose(plan.x[:, :2], today, atol=1e-14)
 
 
+def test_rule_today_on_the_symmetric_3rrr(symmetric):
+    """[crossing] rule = "today" (the paper planner's five-bar rule on one sigma): the crossing where
+    and as fast as today's rest-to-rest law (Case 1) makes it, its acceleration from the condition."""
+    spec = load_robot_spec(ROOT / "examples" / "symmetric_3rrr_crossing.toml", 3)
+    today = plan_robot(symmetric, dataclasses.replace(spec, crossing_rule="today"))
+    case1 = plan_robot(symmetric, dataclasses.replace(spec, method=RobotMethod.POLYNOMIAL))
+    rate = plan_robot(symmetric, spec)
+    (c,), (c1,) = today.crossings, case1.crossings
+    assert c.law == "path" and c.loops == c1.loops == ("B2", "B3")
+    assert abs(c.time - c1.time) < 1e-12 and abs(c.speed - c1.speed) < 1e-12 * c1.speed
+    assert abs(c.relative_residual) < 1e-12 and np.all(np.isfinite(today.tau))
+    assert c.det_sign_before == -c.det_sign_after
+    # measured: 0.084 N m against the rate rule's 0.305 N m (its knot at T/2 crosses 4 times slower)
+    assert today.peak_effort.max() < 0.5 * rate.peak_effort.max()
+
+
+@pytest.mark.parametrize(
+    "min_speed, message", [(0.0, "runs the task point backwards"), (0.2, "perpendicular to t_s")]
+)
+def test_rule_today_on_the_scherbot_is_refused(scherbot, min_speed, message):
+    """The Scherbot's example under gravity: today's crossing speed (0.13 m/s) is too slow for the
+    condition's acceleration (the law runs backwards), and P moves along A1 P A2 there (t_s is
+    horizontal, the path vertical), so no speed along t_s can be asked for."""
+    spec = load_robot_spec(ROOT / "examples" / "scherbot_crossing.toml", 2)
+    with pytest.raises(SingularityError, match=message):
+        plan_robot(scherbot, dataclasses.replace(spec, crossing_rule="today", point_min_speed=min_speed))
+
+
 def test_crossings_are_where_det_phi_p_vanishes_and_concern_loop_b3(paper_robot):
     from decoupled_rrr.singularities import orientation_singularities
 
@@ -318,7 +346,19 @@ def _write(tmp_path, text):
             "duration = 1\n[path]\nkind = 'fixed'\npoint = [0, 0]\n[angle]\nstart_deg = 0\nturns = 1\n"
             "[crossing]\npoint_min_speed = 0.2\n",
             3,
-            "crossing.point_min_speed applies with \\[angle\\] law = 'own' only",
+            "crossing.point_min_speed applies with crossing.rule = 'today'",
+        ),
+        (
+            "duration = 1\n[path]\nkind = 'fixed'\npoint = [0, 0]\n[angle]\nstart_deg = 0\nturns = 1\n"
+            "[crossing]\nrule = 'fast'\n",
+            3,
+            "crossing.rule must be 'rate' or 'today'",
+        ),
+        (
+            "duration = 1\n[path]\nkind = 'fixed'\npoint = [0, 0]\n[angle]\nstart_deg = 0\nturns = 1\n"
+            "law = 'own'\n[crossing]\nrule = 'today'\n",
+            3,
+            "crossing.rule does not apply with \\[angle\\] law = 'own'",
         ),
     ],
 )

@@ -300,7 +300,9 @@ def plan_robot(robot, spec: RobotPlanSpec) -> RobotPlan:
         from .robot_time import plan_robot_time
 
         return plan_robot_time(robot, spec)
-    if path.own_angle_law and path.dof == robot.dof:  # the point and the angle on their own laws
+    if (
+        path.own_angle_law or spec.crossing_rule == "today"
+    ) and path.dof == robot.dof:  # robot_two_laws' rules
         from .robot_two_laws import plan_two_laws
 
         return plan_two_laws(robot, spec)

@@ -21,8 +21,11 @@ A robot spec (TOML) reads::
 
     [crossing]
     rate = 1.0                     # 1/s: sigma_d at a crossing = rate * (sigma_k - sigma_(k-1))
-    point_min_speed = 0.25         # m/s, with [angle] law = "own": the task point crosses at least this
-                                   # fast along the point part of t_s (fivebar_min_speed of the paper's)
+    rule = "rate"                  # "rate": knots equally spaced, sigma_d by the rate (Case 2); "today":
+                                   # a knot where today's rest-to-rest law crosses, its speed and jerk
+                                   # kept (the paper planner's five-bar rule; :mod:`.robot_two_laws`)
+    point_min_speed = 0.25         # m/s, with rule "today" or [angle] law = "own": the task point crosses
+                                   # at least this fast along the point part of t_s (fivebar_min_speed)
 
     [optimal]
     min_segment = 0.05             # s, shortest time between two knots
@@ -159,10 +162,15 @@ class RobotPlanSpec:
     crossing_rate : float
         1/s: the stated crossing-speed rule sigma_d(t_k) = rate * (sigma_k - sigma_(k-1)) (Case 2's
         of the paper: with rate 1/s its phid = the angle of the segment ending there, per second).
+    crossing_rule : str
+        ``"rate"`` (the stated rule above) or ``"today"``: each crossing a knot at the instant today's
+        rest-to-rest law crosses, with its speed and jerk (:mod:`.robot_two_laws`, the paper planner's
+        five-bar rule); with ``path.own_angle_law`` the point's crossings follow ``"today"`` and the
+        angle's ``"rate"``.
     point_min_speed : float
-        m/s, with ``path.own_angle_law``: at a crossing whose condition goes on the point's law, its
-        speed is raised so that the point crosses at least this fast along the unit point part of t_s
-        (the paper planner's ``fivebar_min_speed``; 0: the law's own speed).
+        m/s, with ``crossing_rule = "today"`` or ``path.own_angle_law``: at a crossing whose condition
+        goes on the point's law, its speed is raised so that the point crosses at least this fast
+        along the unit point part of t_s (the paper planner's ``fivebar_min_speed``; 0: the law's own speed).
     min_segment : float
         s, the optimal method's shortest time between two knots.
     max_iter : int
@@ -189,6 +197,7 @@ class RobotPlanSpec:
     samples: int = 1001
     method: RobotMethod = RobotMethod.CROSSING
     crossing_rate: float = 1.0
+    crossing_rule: str = "rate"
     point_min_speed: float = 0.0
     min_segment: float = 0.05
     max_iter: int = 300
@@ -250,6 +259,11 @@ def load_robot_spec(path, dof: int) -> RobotPlanSpec:
     samples = root.integer("samples", 1001, minimum=3)
     rate = c.number("rate", 1.0, above=0.0)
     point_min_speed = c.number("point_min_speed", 0.0, minimum=0.0, maximum=1e3)
+    rule = c.string("rule", "rate")
+    if rule not in ("rate", "today"):
+        c.fail("rule", f"must be 'rate' or 'today', got {rule!r}")
+    if rule == "today" and method is RobotMethod.OPTIMAL:
+        c.fail("rule", "= 'today' is planned with method = 'polynomial' or 'crossing' only")
     min_segment = o.number("min_segment", 0.05, minimum=0.0)
     max_iter = o.integer("max_iter", 300, minimum=1)
     norm = o.number("norm", 8.0, minimum=2.0, maximum=256.0)
@@ -303,8 +317,14 @@ def load_robot_spec(path, dof: int) -> RobotPlanSpec:
         kw.update(phi_start=start, phi_delta=delta, own_angle_law=law == "own")
     elif a.data:
         root.fail("angle", f"applies to 3-DOF robots only; this robot has {dof} task coordinates")
-    if point_min_speed and not kw.get("own_angle_law"):
-        c.fail("point_min_speed", "applies with [angle] law = 'own' only")
+    if kw.get("own_angle_law") and c.has("rule"):
+        c.fail(
+            "rule",
+            "does not apply with [angle] law = 'own' (the point's crossings follow 'today', the "
+            "angle's 'rate')",
+        )
+    if point_min_speed and not (kw.get("own_angle_law") or rule == "today"):
+        c.fail("point_min_speed", "applies with crossing.rule = 'today' or [angle] law = 'own' only")
     for t in (p, a, c, o, lim, tm, root):
         t.finish()
     try:
@@ -314,6 +334,7 @@ def load_robot_spec(path, dof: int) -> RobotPlanSpec:
             samples=samples,
             method=method,
             crossing_rate=rate,
+            crossing_rule=rule,
             point_min_speed=point_min_speed,
             min_segment=min_segment,
             max_iter=max_iter,

@@ -1,4 +1,5 @@
-"""Plans of a 3-DOF task whose point and angle follow separate time laws (``[angle] law = "own"``).
+"""Plans of a 3-DOF task whose point and angle follow separate time laws (``[angle] law = "own"``),
+and the point's crossing rule on one law (``[crossing] rule = "today"``).
 
 The paper's planner moves C along its path by one law s(t) and phi by another (``planning.plan``,
 ``planning.fivebar``); this is that model for any robot from a file. The task is
@@ -22,9 +23,18 @@ B3, t_s = (0, 0, 1)) go to the angle and the five-bar's (loop C) to the point, a
   condition with the angle's state. Today's point law is kept (all four derivatives) at its rests
   and at the angle's knots, so the angle's conditions keep the point's state they read.
 
-C^3 Hermite pieces (``laws.PhiLaw.hermite``) join the knots. On the paper's robot
-(``examples/robots/decoupled_3rrr.toml``) this gives ``plan_motion``'s plan of
-``examples/fivebar_crossing.toml`` (``tests/test_robot_plans.py``).
+C^3 Hermite pieces (``laws.PhiLaw.hermite``) join the knots. ``[crossing] point_min_speed`` raises
+a point crossing's speed so that the point crosses at least that fast along the unit point part of
+t_s (``fivebar.raised_speeds``'s rule; refused where the path crosses perpendicular to it).
+
+``[crossing] rule = "today"`` (any robot, one sigma for the whole task) gives every crossing the
+point's rule: a knot where today's law crosses, today's speed and jerk, the acceleration from the
+condition; a 2-DOF five-bar from a file crossing its own singularity gets the paper planner's
+five-bar treatment that way.
+
+On the paper's robot (``examples/robots/decoupled_3rrr.toml``) two laws give ``plan_motion``'s plans
+of ``examples/fivebar_crossing.toml`` and ``fivebar_crossing_fast.toml`` to 1e-10
+(``tests/test_robot_plans.py``).
 """
 
 from __future__ import annotations
@@ -56,10 +66,13 @@ def point_path(path: TaskPath) -> TaskPath:
     return replace(path, phi_start=None, phi_delta=None, own_angle_law=False)
 
 
-def two_law_motion(path: TaskPath, law_p: PhiLaw, law_phi: PhiLaw, t, order: int = 2) -> np.ndarray:
-    """x and its first ``order`` (<= 4) time derivatives at times t (N,) (s), shape (order + 1, N, 3):
-    the point by sigma_p = ``law_p``, the angle by sigma_phi = ``law_phi``."""
+def two_law_motion(path: TaskPath, law_p: PhiLaw, law_phi: PhiLaw | None, t, order: int = 2) -> np.ndarray:
+    """x and its first ``order`` (<= 4) time derivatives at times t (N,) (s), shape (order + 1, N, d):
+    the point by sigma_p = ``law_p``, the angle by sigma_phi = ``law_phi`` (None: the whole task by
+    ``law_p``, one sigma)."""
     t = np.atleast_1d(np.asarray(t, dtype=float))
+    if law_phi is None:
+        return task_motion(path, sigma_derivatives(law_p, t, order))
     X = np.zeros((order + 1, len(t), 3))
     X[:, :, :2] = task_motion(point_path(path), sigma_derivatives(law_p, t, order))
     assert path.phi_start is not None and path.phi_delta is not None  # a 3-DOF task
@@ -106,16 +119,29 @@ def _angle_root(robot, path: TaskPath, point, near: float) -> float:
     return float(roots[np.argmin(np.abs(roots - near))])
 
 
-def _raised(robot, path: TaskPath, S, A, min_speed: float) -> np.ndarray:
+def _pad(a, d: int) -> np.ndarray:
+    out = np.zeros((len(a), d))
+    out[:, : a.shape[1]] = a
+    return out
+
+
+def _raised(robot, pp: TaskPath, S, A, min_speed: float) -> np.ndarray:
     """The point law's speeds sd_p (k,) at its crossings (S: sigma_p and its rates there, (4, k); A:
     the task motion there, (3, k, 3)), raised where needed so that the point crosses at least
     ``min_speed`` (m/s) fast along n, the unit point part of t_s: |dp/dsigma . n| sd_p >= min_speed
     (``fivebar.raised_speeds``'s rule)."""
-    dp = point_path(path).evaluate(S[0])[1]
-    x = np.column_stack([point_path(path).evaluate(S[0])[0], A[0, :, 2]])
-    t_s = residual_at(robot, x, np.zeros_like(x), np.zeros_like(x))[2][:, :2]
+    dp = pp.evaluate(S[0])[1][:, :2]
+    t_s = residual_at(robot, A[0], np.zeros_like(A[0]), np.zeros_like(A[0]))[2][:, :2]
     n = t_s / np.linalg.norm(t_s, axis=-1, keepdims=True)
-    need = min_speed / np.maximum(np.abs(np.einsum("ij,ij->i", n, dp)), 1e-12)
+    along = np.abs(np.einsum("ij,ij->i", n, dp)) / np.linalg.norm(dp, axis=-1)
+    if np.any(along < 1e-6):
+        k = int(np.argmin(along))
+        raise SingularityError(
+            f"robot {robot.name!r}: the task point crosses the Type 2 singularity at x = "
+            f"{np.round(A[0, k], 6).tolist()} moving perpendicular to t_s = {np.round(t_s[k], 6).tolist()} "
+            f"(|cos| = {along[k]:.2g}): crossing.point_min_speed cannot be met along t_s; remove it"
+        )
+    need = min_speed / (along * np.linalg.norm(dp, axis=-1))
     return np.where(np.abs(S[1]) < need, np.copysign(need, S[1]), S[1])
 
 
@@ -139,11 +165,13 @@ def plan_two_laws(robot, spec: RobotPlanSpec):
 
     t0 = _time.perf_counter()
     path, T = spec.path, spec.duration
-    assert path.phi_start is not None and path.phi_delta is not None  # a 3-DOF task (plan_robot's test)
+    own = path.own_angle_law
+    pp = point_path(path) if own else path  # what sigma_p moves
+    d = path.dof
     v = path.vertices()
     rests = T * np.arange(len(v) + 2) / (len(v) + 1)
     base_p = _rest_law(rests, np.concatenate([[0.0], v, [1.0]]))
-    base_phi = _rest_law([0.0, T], [0.0, 1.0])
+    base_phi = _rest_law([0.0, T], [0.0, 1.0]) if own else None
     grid = np.linspace(0.0, T, max(4 * spec.samples, 4 * SEARCH_SAMPLES))
     pose = lambda lp, la: lambda t: two_law_motion(path, lp, la, t, 0)[0]  # noqa: E731
     t_ref = time_crossings(robot, pose(base_p, base_phi), grid)
@@ -151,17 +179,20 @@ def plan_two_laws(robot, spec: RobotPlanSpec):
     t_phi = t_p = np.zeros(0)
     if spec.method is not RobotMethod.POLYNOMIAL and len(t_ref):
         X = two_law_motion(path, base_p, base_phi, t_ref, 2)
-        e_p = np.zeros_like(X[0])
-        e_p[:, :2] = point_path(path).evaluate(base_p.poly(t_ref))[1]
         e_phi = np.zeros_like(X[0])
-        e_phi[:, 2] = path.phi_delta
-        r0 = residual_at(robot, X[0], X[1], X[2])[0]
-        c_p = residual_at(robot, X[0], X[1], X[2] + e_p)[0] - r0
-        c_phi = residual_at(robot, X[0], X[1], X[2] + e_phi)[0] - r0
-        on_phi = np.abs(c_phi) >= np.abs(c_p)
+        on_phi = np.zeros(len(t_ref), dtype=bool)
+        if own:
+            assert path.phi_start is not None and path.phi_delta is not None  # own: a 3-DOF task
+            e_p = _pad(pp.evaluate(base_p.poly(t_ref))[1], d)
+            e_phi[:, 2] = path.phi_delta
+            r0 = residual_at(robot, X[0], X[1], X[2])[0]
+            c_p = residual_at(robot, X[0], X[1], X[2] + e_p)[0] - r0
+            c_phi = residual_at(robot, X[0], X[1], X[2] + e_phi)[0] - r0
+            on_phi = np.abs(c_phi) >= np.abs(c_p)
         # the angle's crossings: Eq. 9 on sigma_phi, the point on today's law
         n = int(on_phi.sum())
         if n:
+            assert path.phi_start is not None and path.phi_delta is not None and base_phi is not None
             t_phi = T * np.arange(1, n + 1) / (n + 1)
             P = two_law_motion(path, base_p, base_phi, t_phi, 2)
             s_ref = base_phi.poly(t_ref[on_phi])
@@ -190,14 +221,11 @@ def plan_two_laws(robot, spec: RobotPlanSpec):
             S = np.stack([base_p.poly(t_p, nu) for nu in range(4)])
             A = two_law_motion(path, base_p, law_phi, t_p, 2)
             if spec.point_min_speed > 0:
-                S[1] = _raised(robot, path, S, A, spec.point_min_speed)
-            Xp = task_motion(point_path(path), np.stack([S[0], S[1], np.zeros(len(t_p))]))
-            x = np.column_stack([Xp[0], A[0, :, 2]])
-            xd = np.column_stack([Xp[1], A[1, :, 2]])
-            xdd = np.column_stack([Xp[2], A[2, :, 2]])
-            e = np.zeros((len(t_p), 3))
-            e[:, :2] = point_path(path).evaluate(S[0])[1]
-            S[2] = _solve(robot, x, xd, xdd, e)
+                S[1] = _raised(robot, pp, S, A, spec.point_min_speed)
+            Xp = task_motion(pp, np.stack([S[0], S[1], np.zeros(len(t_p))]))
+            if own:  # the angle's state from its own law
+                Xp = np.concatenate([Xp, A[:, :, 2:]], axis=-1)
+            S[2] = _solve(robot, Xp[0], Xp[1], Xp[2], _pad(pp.evaluate(S[0])[1], d))
             kept = np.union1d(rests, t_phi)
             kept = kept[np.min(np.abs(kept[:, None] - t_p[None, :]), axis=1) > 0]
             knots = np.concatenate([kept, t_p])
@@ -215,7 +243,7 @@ def plan_two_laws(robot, spec: RobotPlanSpec):
                 f"{np.round(final, 6).tolist()} s, planned {np.round(crossing_t, 6).tolist()} s): change the "
                 "duration or the [crossing] rate"
             )
-    inner = np.concatenate([crossing_t, law_p.knots[1:-1], law_phi.knots[1:-1]])
+    inner = np.concatenate([crossing_t, law_p.knots[1:-1], [] if law_phi is None else law_phi.knots[1:-1]])
     t = sample_times(T, spec.samples, inner)
 
     def evaluate(times):
@@ -244,7 +272,8 @@ def plan_two_laws(robot, spec: RobotPlanSpec):
         before, after = assembly_modes(robot, x0), assembly_modes(robot, x1)
         d0, d1 = (np.sign(signed_type2(robot, x)).astype(int) for x in (x0, x1))
         angle = np.isin(crossing_t, t_phi)
-        s_p, s_phi = sigma_derivatives(law_p, crossing_t, 1), sigma_derivatives(law_phi, crossing_t, 1)
+        s_p = sigma_derivatives(law_p, crossing_t, 1)
+        s_phi = s_p if law_phi is None else sigma_derivatives(law_phi, crossing_t, 1)
         names = robot.loop_names
         records = tuple(
             RobotCrossing(
@@ -261,7 +290,7 @@ def plan_two_laws(robot, spec: RobotPlanSpec):
                 assembly_after=after[k],
                 det_sign_before=int(d0[k]),
                 det_sign_after=int(d1[k]),
-                law="none" if not planned else "angle" if angle[k] else "point",
+                law="none" if not planned else "angle" if angle[k] else "point" if own else "path",
             )
             for k in range(len(crossing_t))
         )
