@@ -183,9 +183,9 @@ def test_rule_today_on_the_symmetric_3rrr(symmetric):
     "min_speed, message", [(0.0, "runs the task point backwards"), (0.2, "perpendicular to t_s")]
 )
 def test_rule_today_on_the_scherbot_is_refused(scherbot, min_speed, message):
-    """The Scherbot's example under gravity: today's crossing speed (0.13 m/s) is too slow for the
-    condition's acceleration (the law runs backwards), and P moves along A1 P A2 there (t_s is
-    horizontal, the path vertical), so no speed along t_s can be asked for."""
+    """The Scherbot's example under gravity: today's crossing (t = 0.92 s, sigma_d = 1.25/s) with the
+    condition's acceleration there leaves a last piece that overshoots and runs back (near 1.34 s);
+    and P moves along A1 P A2 there (t_s horizontal, the path vertical): no speed along t_s to ask."""
     spec = load_robot_spec(ROOT / "examples" / "scherbot_crossing.toml", 2)
     with pytest.raises(SingularityError, match=message):
         plan_robot(scherbot, dataclasses.replace(spec, crossing_rule="today", point_min_speed=min_speed))
