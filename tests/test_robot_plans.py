@@ -128,6 +128,33 @@ def test_paper_robot_through_the_general_planner_gives_todays_five_bar_crossings
     assert along >= spec.point_min_speed * (1 - 1e-12)
 
 
+def test_two_laws_on_a_polyline_give_plan_motions(paper_robot):
+    """C on a polyline (at rest at its vertex, at 0.404 s: its share of the length, as CPath.bounds)
+    through the five-bar's singularity while phi turns: plan_motion's plan to 1e-10 at its samples
+    (the general plan has one more, the vertex's rest instant)."""
+    from decoupled_rrr.design import PAPER_DESIGN
+    from decoupled_rrr.planning import MotionSpec, plan_motion
+    from decoupled_rrr.planning.spec import CPath
+
+    pts = np.array([[0.05, 0.25], [0.07, 0.23], [0.05, 0.12]])  # m
+    ref = plan_motion(
+        PAPER_DESIGN,
+        MotionSpec(
+            path=CPath("polyline", pts, duration=2.0), phi_start=math.pi / 2, duration=2.0, samples=2001
+        ),
+    )
+    path = TaskPath("polyline", pts, phi_start=math.pi / 2, phi_delta=2 * math.pi, own_angle_law=True)
+    plan = plan_robot(paper_robot, RobotPlanSpec(path=path, duration=2.0, samples=2001))
+    tr, tau = ref.trajectory, ref.dynamics.tau
+    k = np.argmin(np.abs(plan.time[None, :] - tr.time[:, None]), axis=1)
+    assert len(plan.time) == len(tr.time) + 1 and np.abs(plan.time[k] - tr.time).max() < 1e-13
+    np.testing.assert_allclose(np.delete(plan.time, k), [2.0 * np.hypot(0.02, 0.02) / ref.spec.path.length])
+    for mine, theirs in ((plan.x[k], tr.x), (plan.xd[k], tr.xd), (plan.xdd[k], tr.xdd), (plan.tau[k], tau)):
+        np.testing.assert_allclose(mine, theirs, rtol=0, atol=1e-10 * np.abs(theirs).max())
+    assert [c.loops for c in plan.crossings] == [("B3",), ("C",), ("B3",)]
+    np.testing.assert_allclose([c.time for c in plan.crossings], [c.time for c in ref.crossings], atol=1e-12)
+
+
 def test_five_bar_crossing_on_one_path_parameter_meets_every_condition(paper_robot):
     """examples/decoupled_3rrr_fivebar_crossing.toml with phi moving with C's path parameter (one law,
     [angle] law = "path"): another plan (leg 3's crossings are not at T/3 and 2T/3), every condition

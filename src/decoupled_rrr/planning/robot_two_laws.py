@@ -8,7 +8,8 @@ The paper's planner moves C along its path by one law s(t) and phi by another (`
 
 p the task point's path (:class:`.robot_spec.TaskPath`), both parameters in [0, 1]. Both laws start
 as today's rest-to-rest 7th-degree law over the duration (Eq. 8; the point at rest at each polyline
-vertex, at T j / (V + 1) as :mod:`.robot_plans`). Each Type 2 crossing of that motion gets the
+vertex, at T times its share of the length as ``CPath.bounds``; C may turn back within a piece, as
+``plan_motion``'s may, but not leave it). Each Type 2 crossing of that motion gets the
 crossing condition t_s^T w = 0 (Eqs. 5-6) on the law whose acceleration the residual reads most:
 r = r_0 + c_p sdd_p + c_phi sdd_phi (r affine in xdd), both parameters dimensionless, so |c_phi| >=
 |c_p| gives the angle's law the knot, else the point's. On the paper's robot leg 3's crossings (loop
@@ -145,16 +146,29 @@ def _raised(robot, pp: TaskPath, S, A, min_speed: float) -> np.ndarray:
     return np.where(np.abs(S[1]) < need, np.copysign(need, S[1]), S[1])
 
 
-def _check_forwards(robot, law: PhiLaw, T: float, samples: int, which: str) -> None:
+def _check_forwards(
+    robot, law: PhiLaw, T: float, samples: int, rests, sigma_rests, *, monotone: bool
+) -> None:
+    """Refuse a point law that leaves its piece of the path between two rests (``rests``, s, where
+    sigma_p = ``sigma_rests``) or, if ``monotone``, runs backwards anywhere (one sigma, as
+    :mod:`.robot_plans`); with two laws C may turn back within a piece, as ``plan_motion``'s may."""
     t = np.linspace(0.0, T, max(4 * samples, 4001))
     s, sd = law.poly(t), law.poly(t, 1)
-    bad = (sd < -1e-12) | (s < -1e-12) | (s > 1 + 1e-12)
+    j = np.clip(np.searchsorted(rests, t, side="right") - 1, 0, len(rests) - 2)
+    bad = (s < sigma_rests[j] - 1e-12) | (s > sigma_rests[j + 1] + 1e-12)
+    if monotone:
+        bad |= sd < -1e-12
     if bad.any():
         k = int(np.argmax(bad))
+        what = (
+            "runs the task point backwards"
+            if monotone
+            else "takes the task point out of its piece of the path"
+        )
         raise SingularityError(
-            f"the crossing law of robot {robot.name!r} runs the {which} backwards near t = {t[k]:.6g} s: "
-            "the crossing condition's acceleration is too large for the stated crossing speed; try another "
-            "[crossing] rate or duration"
+            f"the crossing law of robot {robot.name!r} {what} near t = {t[k]:.6g} s: the crossing "
+            "condition's acceleration is too large for the crossing speed; try another [crossing] rate or "
+            "duration"
         )
 
 
@@ -169,7 +183,9 @@ def plan_two_laws(robot, spec: RobotPlanSpec):
     pp = point_path(path) if own else path  # what sigma_p moves
     d = path.dof
     v = path.vertices()
-    rests = T * np.arange(len(v) + 2) / (len(v) + 1)
+    # the point rests at each vertex: with two laws at T times its share of the length (the paper's
+    # CPath.bounds), with one at T j / (V + 1) (robot_plans' polynomial method)
+    rests = T * (np.concatenate([[0.0], v, [1.0]]) if own else np.arange(len(v) + 2) / (len(v) + 1))
     base_p = _rest_law(rests, np.concatenate([[0.0], v, [1.0]]))
     base_phi = _rest_law([0.0, T], [0.0, 1.0]) if own else None
     grid = np.linspace(0.0, T, max(4 * spec.samples, 4 * SEARCH_SAMPLES))
@@ -232,7 +248,8 @@ def plan_two_laws(robot, spec: RobotPlanSpec):
             data = np.concatenate([np.stack([base_p.poly(kept, nu) for nu in range(4)], -1), S.T])
             order = np.argsort(knots)
             law_p = PhiLaw.hermite(knots[order], data[order])
-            _check_forwards(robot, law_p, T, spec.samples, "task point")
+            sig_rests = np.concatenate([[0.0], v, [1.0]])
+            _check_forwards(robot, law_p, T, spec.samples, rests, sig_rests, monotone=not own)
     crossing_t = np.sort(np.concatenate([t_phi, t_p])) if spec.method is not RobotMethod.POLYNOMIAL else t_ref
     if spec.method is not RobotMethod.POLYNOMIAL:
         final = time_crossings(robot, pose(law_p, law_phi), grid)
