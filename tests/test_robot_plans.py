@@ -73,6 +73,151 @@ def test_paper_robot_through_the_general_planner_gives_todays_plans(paper_robot,
         assert plan.unbounded and np.all(np.isinf(plan.peak_effort))
 
 
+@pytest.fixture(
+    scope="module",
+    params=[
+        ("fivebar_crossing.toml", "decoupled_3rrr_fivebar_crossing.toml", "crossing"),
+        ("fivebar_crossing_fast.toml", "decoupled_3rrr_fivebar_crossing_fast.toml", "crossing"),
+        ("fivebar_crossing.toml", "decoupled_3rrr_fivebar_crossing.toml", "polynomial"),
+    ],
+    ids=["today", "fast", "case1"],
+)
+def fivebar_plans(request, paper_robot):
+    """An example of C through the five-bar's singularity by plan_motion, and its robot spec by the
+    general planner."""
+    from decoupled_rrr.design import PAPER_DESIGN
+    from decoupled_rrr.planning import plan_motion
+    from decoupled_rrr.planning.spec import load_spec
+
+    paper, general, method = request.param
+    ref = plan_motion(
+        PAPER_DESIGN, dataclasses.replace(load_spec(ROOT / "examples" / paper), method=Method(method))
+    )
+    spec = dataclasses.replace(load_robot_spec(ROOT / "examples" / general, 3), method=RobotMethod(method))
+    return plan_robot(paper_robot, spec), ref, spec
+
+
+def test_paper_robot_through_the_general_planner_gives_todays_five_bar_crossings(fivebar_plans):
+    """C down through the five-bar's singularity while phi turns (two laws, [angle] law = "own"):
+    plan_motion's plan to 1e-10, crossings at the same instants, each on the same loop; the fast
+    example's C crosses at its point_min_speed along n (fivebar_min_speed of plan_motion's)."""
+    plan, ref, spec = fivebar_plans
+    tr, dyn = ref.trajectory, ref.dynamics
+    assert plan.time.shape == tr.time.shape
+    np.testing.assert_allclose(plan.time, tr.time, rtol=0, atol=1e-12)
+    for mine, theirs in ((plan.x, tr.x), (plan.xd, tr.xd), (plan.xdd, tr.xdd)):
+        np.testing.assert_allclose(mine, theirs, rtol=0, atol=1e-10 * np.abs(theirs).max())
+    finite = np.isfinite(dyn.tau).all(-1)
+    assert np.array_equal(np.isfinite(plan.tau).all(-1), finite)  # Case 1: inf at the same 3 instants
+    tau = dyn.tau[finite]
+    np.testing.assert_allclose(plan.tau[finite], tau, rtol=0, atol=1e-10 * np.abs(tau).max())
+    np.testing.assert_allclose([c.time for c in plan.crossings], [c.time for c in ref.crossings], atol=1e-12)
+    if spec.method is RobotMethod.POLYNOMIAL:
+        assert plan.unbounded and (~finite).sum() == 3 and {c.law for c in plan.crossings} == {"none"}
+        return
+    kinds = {"leg 3": (("B3",), "angle"), "five-bar": (("C",), "point")}
+    assert [(c.loops, c.law) for c in plan.crossings] == [kinds[c.kind] for c in ref.crossings]
+    assert plan.max_relative_residual < 1e-12
+    assert all(c.det_sign_before == -c.det_sign_after for c in plan.crossings)
+    assert np.all(plan.peak_effort >= ref.peak_tau - 1e-9)
+    np.testing.assert_allclose(plan.peak_effort, ref.peak_tau, rtol=1e-3)
+    five = plan.crossings[1]
+    v = plan.task_motion(np.array([five.time]), 1)[1, 0, :2]
+    along = abs(np.dot(five.t_s[:2], v)) / np.linalg.norm(five.t_s[:2])
+    np.testing.assert_allclose(along, abs(ref.crossings[1].speed), rtol=1e-10)
+    assert along >= spec.point_min_speed * (1 - 1e-12)
+
+
+def test_two_laws_on_a_polyline_give_plan_motions(paper_robot):
+    """C on a polyline (at rest at its vertex, at 0.404 s: its share of the length, as CPath.bounds)
+    through the five-bar's singularity while phi turns: plan_motion's plan to 1e-10 at its samples
+    (the general plan has one more, the vertex's rest instant)."""
+    from decoupled_rrr.design import PAPER_DESIGN
+    from decoupled_rrr.planning import MotionSpec, plan_motion
+    from decoupled_rrr.planning.spec import CPath
+
+    pts = np.array([[0.05, 0.25], [0.07, 0.23], [0.05, 0.12]])  # m
+    ref = plan_motion(
+        PAPER_DESIGN,
+        MotionSpec(
+            path=CPath("polyline", pts, duration=2.0), phi_start=math.pi / 2, duration=2.0, samples=2001
+        ),
+    )
+    path = TaskPath("polyline", pts, phi_start=math.pi / 2, phi_delta=2 * math.pi, own_angle_law=True)
+    plan = plan_robot(paper_robot, RobotPlanSpec(path=path, duration=2.0, samples=2001))
+    tr, tau = ref.trajectory, ref.dynamics.tau
+    k = np.argmin(np.abs(plan.time[None, :] - tr.time[:, None]), axis=1)
+    assert len(plan.time) == len(tr.time) + 1 and np.abs(plan.time[k] - tr.time).max() < 1e-13
+    np.testing.assert_allclose(np.delete(plan.time, k), [2.0 * np.hypot(0.02, 0.02) / ref.spec.path.length])
+    for mine, theirs in ((plan.x[k], tr.x), (plan.xd[k], tr.xd), (plan.xdd[k], tr.xdd), (plan.tau[k], tau)):
+        np.testing.assert_allclose(mine, theirs, rtol=0, atol=1e-10 * np.abs(theirs).max())
+    assert [c.loops for c in plan.crossings] == [("B3",), ("C",), ("B3",)]
+    np.testing.assert_allclose([c.time for c in plan.crossings], [c.time for c in ref.crossings], atol=1e-12)
+
+
+def test_five_bar_crossing_on_one_path_parameter_meets_every_condition(paper_robot):
+    """examples/decoupled_3rrr_fivebar_crossing.toml with phi moving with C's path parameter (one law,
+    [angle] law = "path"): another plan (leg 3's crossings are not at T/3 and 2T/3), every condition
+    met, the torques finite, and the five-bar's crossing at the point C where the path meets the
+    curve, whatever the law (plan_motion's: (0.05, 0.1746425) m)."""
+    spec = load_robot_spec(ROOT / "examples" / "decoupled_3rrr_fivebar_crossing.toml", 3)
+    two = plan_robot(paper_robot, spec)
+    one = plan_robot(
+        paper_robot, dataclasses.replace(spec, path=dataclasses.replace(spec.path, own_angle_law=False))
+    )
+    assert [c.loops for c in one.crossings] == [("B3",), ("C",), ("B3",)]
+    assert one.max_relative_residual < 1e-12 and np.all(np.isfinite(one.tau))
+    np.testing.assert_allclose(one.crossings[1].x[:2], two.crossings[1].x[:2], atol=1e-12)
+    assert abs(one.crossings[0].time - two.crossings[0].time) > 0.1
+
+
+def test_two_laws_on_the_symmetric_3rrr(symmetric):
+    """[angle] law = "own" on another robot (examples/symmetric_3rrr_crossing.toml, B2 and B3 at once):
+    the condition goes on the angle's law (its acceleration moves the residual more), at T/2, met to
+    rounding with finite efforts; det Phi_p changes sign there, and the point's law is today's."""
+    spec = load_robot_spec(ROOT / "examples" / "symmetric_3rrr_crossing.toml", 3)
+    plan = plan_robot(
+        symmetric, dataclasses.replace(spec, path=dataclasses.replace(spec.path, own_angle_law=True))
+    )
+    (c,) = plan.crossings
+    assert c.loops == ("B2", "B3") and c.law == "angle" and c.time == spec.duration / 2
+    assert abs(c.relative_residual) < 1e-12 and np.all(np.isfinite(plan.tau))
+    assert c.det_sign_before == -c.det_sign_after
+    u = plan.time / spec.duration  # the point on today's rest-to-rest law (Eq. 8)
+    today = spec.path.points[0] + np.outer(
+        u**4 * (35 - 84 * u + 70 * u**2 - 20 * u**3), np.diff(spec.path.points, axis=0)[0]
+    )
+    np.testing.assert_allclose(plan.x[:, :2], today, atol=1e-14)
+
+
+def test_rule_today_on_the_symmetric_3rrr(symmetric):
+    """[crossing] rule = "today" (the paper planner's five-bar rule on one sigma): the crossing where
+    and as fast as today's rest-to-rest law (Case 1) makes it, its acceleration from the condition."""
+    spec = load_robot_spec(ROOT / "examples" / "symmetric_3rrr_crossing.toml", 3)
+    today = plan_robot(symmetric, dataclasses.replace(spec, crossing_rule="today"))
+    case1 = plan_robot(symmetric, dataclasses.replace(spec, method=RobotMethod.POLYNOMIAL))
+    rate = plan_robot(symmetric, spec)
+    (c,), (c1,) = today.crossings, case1.crossings
+    assert c.law == "path" and c.loops == c1.loops == ("B2", "B3")
+    assert abs(c.time - c1.time) < 1e-12 and abs(c.speed - c1.speed) < 1e-12 * c1.speed
+    assert abs(c.relative_residual) < 1e-12 and np.all(np.isfinite(today.tau))
+    assert c.det_sign_before == -c.det_sign_after
+    # measured: 0.084 N m against the rate rule's 0.305 N m (its knot at T/2 crosses 4 times slower)
+    assert today.peak_effort.max() < 0.5 * rate.peak_effort.max()
+
+
+@pytest.mark.parametrize(
+    "min_speed, message", [(0.0, "runs the task point backwards"), (0.2, "perpendicular to t_s")]
+)
+def test_rule_today_on_the_scherbot_is_refused(scherbot, min_speed, message):
+    """The Scherbot's example under gravity: today's crossing (t = 0.92 s, sigma_d = 1.25/s) with the
+    condition's acceleration there leaves a last piece that overshoots and runs back (near 1.34 s);
+    and P moves along A1 P A2 there (t_s horizontal, the path vertical): no speed along t_s to ask."""
+    spec = load_robot_spec(ROOT / "examples" / "scherbot_crossing.toml", 2)
+    with pytest.raises(SingularityError, match=message):
+        plan_robot(scherbot, dataclasses.replace(spec, crossing_rule="today", point_min_speed=min_speed))
+
+
 def test_crossings_are_where_det_phi_p_vanishes_and_concern_loop_b3(paper_robot):
     from decoupled_rrr.singularities import orientation_singularities
 
@@ -212,6 +357,36 @@ def _write(tmp_path, text):
             2,
             "unknown section",
         ),
+        (
+            "duration = 1\n[path]\nkind = 'fixed'\npoint = [0, 0]\n[angle]\nstart_deg = 0\nturns = 1\n"
+            "law = 'apart'\n",
+            3,
+            "angle.law must be 'path' or 'own'",
+        ),
+        (
+            "duration = 1\nmethod = 'optimal'\n[path]\nkind = 'fixed'\npoint = [0, 0]\n[angle]\n"
+            "start_deg = 0\nturns = 1\nlaw = 'own'\n",
+            3,
+            "angle.law = 'own' is planned with method",
+        ),
+        (
+            "duration = 1\n[path]\nkind = 'fixed'\npoint = [0, 0]\n[angle]\nstart_deg = 0\nturns = 1\n"
+            "[crossing]\npoint_min_speed = 0.2\n",
+            3,
+            "crossing.point_min_speed applies with crossing.rule = 'today'",
+        ),
+        (
+            "duration = 1\n[path]\nkind = 'fixed'\npoint = [0, 0]\n[angle]\nstart_deg = 0\nturns = 1\n"
+            "[crossing]\nrule = 'fast'\n",
+            3,
+            "crossing.rule must be 'rate' or 'today'",
+        ),
+        (
+            "duration = 1\n[path]\nkind = 'fixed'\npoint = [0, 0]\n[angle]\nstart_deg = 0\nturns = 1\n"
+            "law = 'own'\n[crossing]\nrule = 'today'\n",
+            3,
+            "crossing.rule does not apply with \\[angle\\] law = 'own'",
+        ),
     ],
 )
 def test_bad_spec_names_key_and_file(tmp_path, text, dof, message):
@@ -301,6 +476,7 @@ EXAMPLES = [
     ("scherbot", "scherbot_crossing_1p4", "optimal", None),  # open loop: measured 3e-8 m over 1.5 s
     ("symmetric_3rrr", "symmetric_3rrr_crossing", "crossing", None),
     ("symmetric_3rrr", "symmetric_3rrr_crossing", "optimal", None),
+    ("decoupled_3rrr", "decoupled_3rrr_fivebar_crossing", "crossing", None),  # two laws ([angle] law = "own")
 ]
 
 
@@ -324,8 +500,11 @@ def test_mujoco_makes_the_planned_crossings(robot_name, example, method, feedbac
     n = math.floor(spec.duration / dt + 1e-9)
     t = h * np.arange(2 * n + 2)
     # the plan's exact law at MuJoCo's half steps (simulate_robot's efforts are computed there), offset
-    # by h/3 so that no half step falls exactly on a crossing instant (simulate_robot takes no jerk)
-    X = plan.task_motion(t - h / 3)
+    # by h/3 so that no half step falls exactly on a crossing instant (simulate_robot takes no jerk; h/7
+    # where h/3 does: the paper robot's T/3 = 6667 h - h/3 to rounding)
+    tc = np.array([c.time for c in plan.crossings])
+    off = next(o for o in (h / 3, h / 7) if np.abs((t - o)[:, None] - tc[None, :]).min() > 1e-9)
+    X = plan.task_motion(t - off)
     sim = simulate_robot(robot, t, X[0], X[1], X[2], feedback=feedback, dt=dt)
     assert sim.completed
     assert np.nanmax(np.abs(sim.x - sim.x_planned)) < 1e-4
