@@ -31,7 +31,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..io.atomic import atomic_path
-from ..io.units import ALIASES, canonical, format_cell
+from ..io.units import ALIASES, canonical
 from ..planning.spec import MAX_SAMPLES
 
 __all__ = [
@@ -256,14 +256,33 @@ def torque_table(traj, dyn) -> tuple[list[str], np.ndarray]:
     return cols, np.concatenate(parts, axis=1)
 
 
+def csv_rows(table) -> str:
+    """The CSV text of the rows of ``table`` (N, k), each line ended by ``\\r\\n`` as :mod:`csv`
+    writes it, every cell as :func:`~.units.format_cell` gives it: the whole numbers below 2**53
+    (``-0.0`` included) made Python ints, the rest left floats, and the nested list's ``repr`` (the
+    shortest text that reads back, formatted in C) split into cells and lines.
+
+    >>> csv_rows([[0.1, -0.0, 2.0], [float("inf"), 1e300, -3.5]])
+    '0.1,0,2\\r\\ninf,1e+300,-3.5\\r\\n'
+    """
+    a = np.asarray(table, dtype=float)
+    if a.size == 0:
+        return "\r\n" * len(a)
+    whole = (a == np.trunc(a)) & (np.abs(a) < 2.0**53)  # nan and inf are not whole
+    cells = a.astype(object)
+    cells[whole] = a[whole].astype(np.int64).astype(object)
+    text = repr(cells.tolist())  # '[[c, c], [c, c]]'
+    return text[2:-2].replace("], [", "\r\n").replace(", ", ",") + "\r\n"
+
+
 def write_csv_table(path, columns, table) -> None:
     """Write a header and the rows of ``table`` (N, len(columns)) as CSV, atomically; every cell as
-    :func:`~.units.format_cell` (reads back as the same float, ``-0.0`` as ``0``)."""
+    :func:`~.units.format_cell` (reads back as the same float, ``-0.0`` as ``0``), all at once
+    (:func:`csv_rows`)."""
     with atomic_path(path) as tmp:
         with open(tmp, "w", newline="", encoding="utf-8") as f:
-            w = csv.writer(f)
-            w.writerow(columns)
-            w.writerows([format_cell(v) for v in row] for row in np.asarray(table, dtype=float).tolist())
+            csv.writer(f).writerow(columns)
+            f.write(csv_rows(table))
 
 
 def write_torques_csv(path, traj, dyn) -> None:
