@@ -21,7 +21,7 @@ GOLDEN_ITERATIONS = 60
 """Golden-section steps: each bracket shrinks to 0.618^60 ~ 3e-13 of its width."""
 
 
-def golden_maximum(f, lo, hi, *, iterations: int = GOLDEN_ITERATIONS):
+def golden_maximum(f, lo, hi, *, iterations: int = GOLDEN_ITERATIONS, f_lo=None, f_hi=None):
     """The maximum of f on each bracket [lo_j, hi_j] by golden-section search, all brackets at once.
 
     Parameters
@@ -30,6 +30,8 @@ def golden_maximum(f, lo, hi, *, iterations: int = GOLDEN_ITERATIONS):
         f(t) for times t of shape (m,) returns shape (m,): entry j is the function of bracket j.
     lo, hi : array_like, shape (m,)
         The brackets (s); f is taken unimodal on each (a sampled local maximum and its neighbours).
+    f_lo, f_hi : array_like, shape (m,), optional
+        f at ``lo`` and at ``hi`` where the caller has them (its samples): not evaluated again.
 
     Returns
     -------
@@ -61,7 +63,9 @@ def golden_maximum(f, lo, hi, *, iterations: int = GOLDEN_ITERATIONS):
         fc, fd = np.where(left, fn, fd), np.where(left, fc, fn)
         c, d = c_new, d_new
     ends = np.stack([lo, hi, c, d])
-    values = np.stack([f(lo), f(hi), fc, fd])
+    f_lo = f(lo) if f_lo is None else np.asarray(f_lo, dtype=float)
+    f_hi = f(hi) if f_hi is None else np.asarray(f_hi, dtype=float)
+    values = np.stack([f_lo, f_hi, fc, fd])
     values = np.where(np.isnan(values), -np.inf, values)
     k = np.argmax(values, axis=0)
     j = np.arange(len(lo))
@@ -130,7 +134,9 @@ def continuous_maxima(t, values, evaluate, *, columns=None, until=None, iteratio
         v = np.asarray(evaluate(times), dtype=float)[np.arange(len(times)), col]
         return np.where(np.isfinite(v), v, -np.inf)
 
-    tk, vk = golden_maximum(f, t[k - 1], t[k + 1], iterations=iterations)
+    # the ends are samples: their values are known (finite, as the brackets were chosen)
+    ends = masked[k - 1, col], masked[k + 1, col]
+    tk, vk = golden_maximum(f, t[k - 1], t[k + 1], iterations=iterations, f_lo=ends[0], f_hi=ends[1])
     for i in np.unique(col):
         j = np.nonzero(col == i)[0]
         best = j[np.argmax(vk[j])]

@@ -43,16 +43,25 @@ class PiecewisePolynomial:
         self.x = np.asarray(x, dtype=float)
 
     def __call__(self, t, nu: int = 0):
+        return self.derivatives(t, nu, nu + 1)[0]
+
+    def derivatives(self, t, first: int = 0, stop: int = 4) -> np.ndarray:
+        """The derivatives ``first .. stop - 1`` at t, shape (stop - first, *t.shape): one knot search
+        and one gather of the coefficients for them all (each as ``p(t, nu)`` gives it)."""
         t = np.asarray(t, dtype=float)
         j = np.clip(np.searchsorted(self.x, t, side="right") - 1, 0, self.c.shape[1] - 1)
         dt = t - self.x[j]
         k = self.c.shape[0] - 1
-        out = np.zeros(t.shape)
-        for m in range(k - nu + 1):  # the term (t - x_j)^(k - m), differentiated nu times
-            p = k - m
-            scale = math.perm(p, nu)
-            out = out * dt + scale * self.c[m, j]
-        return out
+        c = self.c[:, j]
+        outs = np.zeros((stop - first, *t.shape))
+        for i, nu in enumerate(range(first, stop)):
+            out = np.zeros(t.shape)
+            for m in range(k - nu + 1):  # the term (t - x_j)^(k - m), differentiated nu times
+                p = k - m
+                scale = math.perm(p, nu)
+                out = out * dt + scale * c[m]
+            outs[i] = out
+        return outs
 
 
 TWO_PI = 2.0 * math.pi
@@ -131,6 +140,8 @@ class PhiLaw:
     def evaluate(self, t: ArrayLike) -> np.ndarray:
         """phi and its first three derivatives at t; shape (4, N)."""
         t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), self.knots[0], self.knots[-1])
+        if isinstance(self.poly, PiecewisePolynomial):
+            return self.poly.derivatives(t, 0, 4)
         return np.stack([self.poly(t, nu) for nu in range(4)])
 
     def power_coefficients(self) -> np.ndarray:
