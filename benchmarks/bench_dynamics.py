@@ -34,7 +34,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from timing import best_of  # noqa: E402  (benchmarks/timing.py)
+from timing import best_of, best_wall_and_cpu  # noqa: E402  (benchmarks/timing.py)
 
 from decoupled_rrr.design import PAPER_DESIGN  # noqa: E402
 from decoupled_rrr.dynamics import DynamicModel, inverse_dynamics, torques  # noqa: E402
@@ -101,11 +101,17 @@ def _plan_1000_turns() -> dict:
     n = PLAN_TURNS
     spec = dict(turns=n, duration=1.5 * n, samples=100 * n + 1)
     plan_motion(PAPER_DESIGN, MotionSpec(turns=2, duration=3.0, samples=201, method=Method.OPTIMAL))  # warm
-    opt_s, opt = best_of(lambda: plan_motion(PAPER_DESIGN, MotionSpec(method=Method.OPTIMAL, **spec)), 2)
-    cross_s, _ = best_of(lambda: plan_motion(PAPER_DESIGN, MotionSpec(**spec)), 2)
+    opt_s, opt_cpu, opt = best_wall_and_cpu(
+        lambda: plan_motion(PAPER_DESIGN, MotionSpec(method=Method.OPTIMAL, **spec)), 3
+    )
+    cross_s, cross_cpu, _ = best_wall_and_cpu(lambda: plan_motion(PAPER_DESIGN, MotionSpec(**spec)), 3)
     return {
         "plan_rest_to_rest_turns": n,
         "plan_rest_to_rest_optimal_seconds": opt_s,
+        "plan_rest_to_rest_optimal_cpu_seconds": opt_cpu,
+        "plan_rest_to_rest_baseline": "the crossing method's rest-to-rest plan of the same turns and samples",
+        "plan_rest_to_rest_crossing_cpu_seconds": cross_cpu,
+        "plan_rest_to_rest_optimal_vs_crossing": opt_s / cross_s,
         "plan_rest_to_rest_optimal_target_seconds": PLAN_TARGET_SECONDS,
         "plan_rest_to_rest_optimal_meets_target": bool(opt_s <= PLAN_TARGET_SECONDS),
         "plan_rest_to_rest_crossing_seconds": cross_s,
@@ -132,12 +138,13 @@ def run() -> dict:
         return {"error": f"baseline unavailable: {exc}"}
     Xb, Xdb, Xddb = X[:N_BASELINE], Xd[:N_BASELINE], Xdd[:N_BASELINE]
     base = robot.inverse_dynamics(Xb, Xdb, Xddb)  # warm-up, and the agreement check below
-    t_batch = t_torques = t_torques_1 = t_base = np.inf
+    t_batch = t_torques = t_torques_1 = t_base = c_torques = np.inf
     jit = backends.compiled()
     a = flat_constants(constants(design))
     for _ in range(ROUNDS):  # alternately, so that the machine's load weighs on all alike
         t_batch = min(t_batch, _best(lambda: inverse_dynamics(design, X, Xd, Xdd), 2))
-        t_torques = min(t_torques, _best(lambda: torques(design, X, Xd, Xdd, out=out), 3))
+        w, c, _ = best_wall_and_cpu(lambda: torques(design, X, Xd, Xdd, out=out), 3)
+        t_torques, c_torques = min(t_torques, w), min(c_torques, c)
         t_torques_1 = min(t_torques_1, _best(lambda: jit.torques_batch(a, X, Xd, Xdd, out), 3))  # one thread
         t_base = min(t_base, _best(lambda: robot.inverse_dynamics(Xb, Xdb, Xddb), 1))
     pkg_throughput = N_BATCH / t_batch
@@ -182,6 +189,8 @@ def run() -> dict:
         "torque_only_meets_target": bool(torque_ratio >= TORQUE_ONLY_TARGET),
         "torque_only_speedup_vs_full_model": t_batch / t_torques,
         "torque_only_threads": f"{THREADS} threads (one slice each) from {PARALLEL_SAMPLES} samples",
+        "torque_only_batch_cpu_seconds": c_torques,
+        "torque_only_two_thread_speedup_vs_one": t_torques_1 / t_torques,
         "torque_only_one_thread_us_per_sample": 1e6 * t_torques_1 / N_BATCH,
         "torque_only_one_thread_ratio_vs_pinocchio": torque_ratio_1,
         "torque_only_max_relative_difference_vs_full_model": torque_agreement,

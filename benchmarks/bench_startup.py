@@ -12,6 +12,7 @@ samples with no backend argument (issue 24: the first within 30 ms).
 from __future__ import annotations
 
 import os
+import resource
 import shutil
 import statistics
 import subprocess
@@ -39,32 +40,48 @@ rng = np.random.default_rng(5)
 n = 100_000
 x = np.column_stack([rng.uniform(-0.15, -0.05, n), rng.uniform(0.4, 0.5, n), rng.uniform(0.5, 1.2, n)])
 xd, xdd = rng.normal(0, 0.3, (n, 3)), rng.normal(0, 2.0, (n, 3))
-t0 = time.perf_counter(); torques(PAPER_DESIGN, x, xd, xdd); t1 = time.perf_counter()
-torques(PAPER_DESIGN, x, xd, xdd); t2 = time.perf_counter()
-print(json.dumps([t1 - t0, t2 - t1]))
+c0, t0 = time.process_time(), time.perf_counter(); torques(PAPER_DESIGN, x, xd, xdd)
+c1, t1 = time.process_time(), time.perf_counter(); torques(PAPER_DESIGN, x, xd, xdd)
+c2, t2 = time.process_time(), time.perf_counter()
+print(json.dumps([t1 - t0, t2 - t1, c1 - c0, c2 - c1]))
 """
 FIRST_TORQUES_TARGET_SECONDS = 0.030
 PLAN_TARGET_SECONDS = 0.25
 
 
+def _children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
 def _wall(cmd, env=None) -> float:
-    t0 = time.perf_counter()
+    return _wall_cpu(cmd, env)[0]
+
+
+def _wall_cpu(cmd, env=None) -> tuple[float, float]:
+    """Wall and CPU time (user + system) of ``cmd`` run to its end (s)."""
+    c0, t0 = _children_cpu(), time.perf_counter()
     p = subprocess.run(cmd, capture_output=True, env=env)
-    dt = time.perf_counter() - t0
+    dt, cpu = time.perf_counter() - t0, _children_cpu() - c0
     if p.returncode != 0:
         raise RuntimeError(f"{cmd} failed: {p.stderr.decode()[-500:]}")
-    return dt
+    return dt, cpu
 
 
 def _paired(cmd, base, runs: int = RUNS, env=None) -> dict:
-    """Median wall time (s) of ``cmd`` and of ``base`` started in turn, and the median ratio."""
+    """Median wall time (s) of ``cmd`` and of ``base`` started in turn, and the median ratio; the
+    median CPU time of each too."""
     _wall(cmd, env), _wall(base)  # warm the file cache
-    a, b = [], []
+    a, b, ca, cb = [], [], [], []
     for _ in range(runs):
-        a.append(_wall(cmd, env))
-        b.append(_wall(base))
+        for times, cpus, c in ((a, ca, cmd), (b, cb, base)):
+            w, cpu = _wall_cpu(c, env if c is cmd else None)
+            times.append(w)
+            cpus.append(cpu)
     return {
         "seconds_median": statistics.median(a),
+        "cpu_seconds_median": statistics.median(ca),
+        "baseline_cpu_seconds_median": statistics.median(cb),
         "seconds_min": min(a),
         "seconds_max": max(a),
         "baseline_seconds_median": statistics.median(b),
@@ -76,14 +93,18 @@ def _first_torques(runs: int = RUNS) -> dict:
     """The first and second ``torques`` call on 1e5 samples, timed inside fresh processes (s)."""
     import json
 
-    first, second = [], []
+    first, second, cpu1, cpu2 = [], [], [], []
     for _ in range(runs):
         p = subprocess.run([sys.executable, "-c", FIRST_TORQUES], capture_output=True, text=True, check=True)
-        a, b = json.loads(p.stdout.strip().splitlines()[-1])
+        a, b, c, d = json.loads(p.stdout.strip().splitlines()[-1])
         first.append(a)
         second.append(b)
+        cpu1.append(c)
+        cpu2.append(d)
     return {
         "seconds_median": statistics.median(first),
+        "cpu_seconds_median": statistics.median(cpu1),
+        "second_call_cpu_seconds_median": statistics.median(cpu2),
         "seconds_min": min(first),
         "second_call_seconds_median": statistics.median(second),
         "target_seconds": FIRST_TORQUES_TARGET_SECONDS,

@@ -14,3 +14,17 @@ def best_of(fn, repeat: int = 3):
         out = fn()
         best = min(best, time.perf_counter() - t0)
     return best, out
+
+
+def best_wall_and_cpu(fn, repeat: int = 3):
+    """``(wall, cpu, result)``: the smallest wall time (s) and the smallest CPU time of this process
+    (s, every thread's: ``time.process_time``) over ``repeat`` calls of ``fn()``, and the last result.
+    CPU above wall means the call ran on several cores; wall far above CPU, that other processes
+    had the cores (the machine's load)."""
+    wall, cpu, out = float("inf"), float("inf"), None
+    for _ in range(repeat):
+        c0, t0 = time.process_time(), time.perf_counter()
+        out = fn()
+        wall = min(wall, time.perf_counter() - t0)
+        cpu = min(cpu, time.process_time() - c0)
+    return wall, cpu, out
