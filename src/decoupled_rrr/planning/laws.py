@@ -46,22 +46,22 @@ class PiecewisePolynomial:
         return self.derivatives(t, nu, nu + 1)[0]
 
     def derivatives(self, t, first: int = 0, stop: int = 4) -> np.ndarray:
-        """The derivatives ``first .. stop - 1`` at t, shape (stop - first, *t.shape): one knot search
-        and one gather of the coefficients for them all (each as ``p(t, nu)`` gives it)."""
-        t = np.asarray(t, dtype=float)
+        """The derivatives ``first .. stop - 1`` at t, shape (stop - first, *t.shape), each as
+        ``p(t, nu)`` gives it (the same operations in the same order), from one knot search and one
+        pass over the coefficients: each coefficient gathered once for them all."""
+        shape = np.shape(t)
+        t = np.asarray(t, dtype=float).reshape(-1)  # 1-D: each row of outs a view updated in place
         j = np.clip(np.searchsorted(self.x, t, side="right") - 1, 0, self.c.shape[1] - 1)
         dt = t - self.x[j]
         k = self.c.shape[0] - 1
-        c = self.c[:, j]
-        outs = np.zeros((stop - first, *t.shape))
-        for i, nu in enumerate(range(first, stop)):
-            out = np.zeros(t.shape)
-            for m in range(k - nu + 1):  # the term (t - x_j)^(k - m), differentiated nu times
-                p = k - m
-                scale = math.perm(p, nu)
-                out = out * dt + scale * c[m]
-            outs[i] = out
-        return outs
+        outs = np.zeros((stop - first, len(t)))
+        for m in range(k - first + 1):  # the term (t - x_j)^(k - m), differentiated nu times
+            cm = self.c[m, j]
+            for i, nu in enumerate(range(first, min(stop, k - m + 1))):
+                out = outs[i]
+                out *= dt
+                out += cm if nu == 0 else math.perm(k - m, nu) * cm
+        return outs.reshape((stop - first, *shape))
 
 
 TWO_PI = 2.0 * math.pi
