@@ -38,6 +38,55 @@ def test_hermite_pieces_are_scipys_interpolant():
     )
 
 
+def _horner(c, x, t, nu):
+    """The nu-th derivative of the piecewise polynomial (c, x) at t, one term at a time (the plain
+    loop the one-pass evaluation replaced)."""
+    j = np.clip(np.searchsorted(x, t, side="right") - 1, 0, c.shape[1] - 1)
+    dt, k, out = t - x[j], c.shape[0] - 1, np.zeros(np.shape(t))
+    for m in range(k - nu + 1):
+        out = out * dt + math.perm(k - m, nu) * c[m, j]
+    return out
+
+
+def test_all_derivatives_in_one_pass_are_each_derivative_bitwise():
+    """PiecewisePolynomial.derivatives gives every derivative, bitwise, as the term-by-term loop does
+    for each (issue 24: the plan's results unchanged), and scipy's PPoly to rounding, at any shape
+    of t (a scalar, a grid, times outside the knots)."""
+    from scipy.interpolate import PPoly
+
+    rng = np.random.default_rng(24)
+    knots = np.cumsum(rng.uniform(0.1, 0.7, 9))
+    law = PhiLaw.hermite(knots, rng.normal(size=(9, 4)) * [3, 2, 5, 20])
+    c, x = law.poly.c, law.poly.x
+    oracle = PPoly(c, x)
+    for t in (rng.uniform(knots[0] - 0.2, knots[-1] + 0.2, (7, 40)), np.float64(knots[3] + 0.05), knots):
+        d = law.poly.derivatives(t, 0, 5)
+        assert d.shape == (5, *np.shape(t))
+        for nu in range(5):
+            assert np.array_equal(d[nu], _horner(c, x, t, nu)) and np.array_equal(law.poly(t, nu), d[nu])
+            np.testing.assert_allclose(d[nu], oracle(t, nu), rtol=1e-11, atol=1e-9 * 10**nu)
+        assert np.array_equal(law.poly.derivatives(t, 2, 4), d[2:4])
+    t = np.linspace(knots[0], knots[-1], 101)
+    assert np.array_equal(law.evaluate(t), np.stack([_horner(c, x, t, nu) for nu in range(4)]))
+
+
+def test_golden_search_with_known_ends_is_the_search_that_evaluates_them():
+    """The peak search's brackets take their ends' values from the samples: the same maxima as
+    evaluating the function there, and the ends still win where the maximum is at one."""
+    from decoupled_rrr.planning.extrema import golden_maximum
+
+    def f(t):
+        return np.sin(3 * t) + 0.3 * t
+
+    lo, hi = np.array([0.0, 1.0, 2.0, 3.5]), np.array([1.0, 2.0, 3.0, 3.6])
+    expected = golden_maximum(f, lo, hi)
+    got = golden_maximum(f, lo, hi, f_lo=f(lo), f_hi=f(hi))
+    assert all(np.array_equal(a, b) for a, b in zip(got, expected, strict=True))
+    assert (
+        got[0][3] == 3.5
+    )  # f falls on [3.5, 3.6] (f'(3.5) = 3 cos 10.5 + 0.3 < 0): the known lower end wins
+
+
 def test_layout_shares_the_core_and_keeps_the_parameters_fixed():
     # up to 2 EDGE crossings (one or two turns) every crossing and segment is free: the 1-turn optimum is
     # today's
