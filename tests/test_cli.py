@@ -234,3 +234,19 @@ def test_unplannable_spec_is_exit_2(tmp_path, text, needle):
     p = run("plan", "--spec", spec, "--output", tmp_path / "out")
     assert_clean_error(p, needle)
     assert not (tmp_path / "out" / "summary.json").exists()
+
+
+def test_plan_loads_no_library_it_does_not_use(tmp_path):
+    """``decoupled-rrr plan`` (the paper's Case 2 into a folder) imports none of the optional or heavy
+    libraries (issue 24: its start-up is numpy's and its own work): no scipy, matplotlib, pandas,
+    numba, CasADi, MuJoCo, Dask or Pinocchio, and it still writes the folder."""
+    code = (
+        "import sys\nfrom decoupled_rrr.cli import main\ncode = main(['plan', '--output', sys.argv[1]])\n"
+        "heavy = {'scipy', 'matplotlib', 'pandas', 'numba', 'casadi', 'mujoco', 'dask', 'pinocchio'}\n"
+        "print(code, sorted(heavy & {m.split('.')[0] for m in sys.modules}))"
+    )
+    out = tmp_path / "P"
+    r = subprocess.run([sys.executable, "-c", code, str(out)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip().splitlines()[-1] == "0 []"
+    assert (out / "trajectory.csv").stat().st_size > 0
