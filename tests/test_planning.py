@@ -243,3 +243,30 @@ def test_time_reversed_crossing_motion_is_crossable(case2):
     r = inverse_dynamics(PAPER_DESIGN, x, xd, xdd, xddd=xddd)
     assert r.singular.sum() == 2 and r.crossable.all() and np.all(np.isfinite(r.tau))
     assert np.allclose(np.sort(t[r.singular]), np.sort(T - case2.singular_times), atol=1e-9)
+
+
+def test_a_fixed_c_is_checked_on_its_first_and_last_samples_as_on_all():
+    """With C fixed every sample of the path check is the same pose (issue 24: it is checked on two):
+    a C out of reach, or on the five-bar's singularity curve, is refused at t = 0 s as before, and a
+    reachable C away from it passes on any grid."""
+    from decoupled_rrr.planning.crossings import check_path
+    from decoupled_rrr.planning.fivebar import fivebar_sine
+
+    lo, hi = 0.17, 0.18  # the point of x = 0.05 m on the five-bar's curve, by bisection
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if fivebar_sine(PAPER_DESIGN, (0.05, mid)) > 0 else (mid, hi)
+    t = np.linspace(0.0, 1.5, 1501)
+    for point, error, where in (
+        ((0.9, 0.45), UnreachableError, "leaves the workspace of the five-bar at t = 0 s"),
+        (
+            (0.05, 0.5 * (lo + hi)),
+            SingularityError,
+            "starts on the five-bar's Type 2 singularity near t = 0 s",
+        ),
+    ):
+        spec = MotionSpec(path=CPath(kind="fixed", points=[point], duration=1.5))
+        for grid in (t, t[[0, -1]]):
+            with pytest.raises(error, match=where):
+                check_path(PAPER_DESIGN, spec, grid)
+    check_path(PAPER_DESIGN, MotionSpec(), t)

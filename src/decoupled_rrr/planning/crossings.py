@@ -194,6 +194,10 @@ def check_path(design: Design, spec: MotionSpec, t):
     twice without leaving it by more than that in between (the same contact, just across the curve),
     other than by resting on it at a polyline vertex (``fivebar.check_stops`` checks those), or starts
     or ends on it, is refused: those are higher-order cases not planned here."""
+    t = np.asarray(t, dtype=float)
+    path = spec.path
+    if len(t) > 2 and (path.kind == "fixed" or path.kind == "polyline" and len(path.points) == 1):
+        t = t[[0, -1]]  # C does not move: its first and last samples say what all of them would
     C = spec.path.evaluate(t)[0]
     pose = np.concatenate([C, np.zeros((len(C), 1))], -1)
     j = inverse_geometry(design, pose, mask=True)
