@@ -19,7 +19,7 @@ import math
 from math import factorial
 
 import numpy as np
-from timing import best_of  # noqa: E402  (benchmarks/timing.py)
+from timing import best_of, best_wall_and_cpu  # noqa: E402  (benchmarks/timing.py)
 
 from decoupled_rrr.design import PAPER_DESIGN
 from decoupled_rrr.dynamics import DynamicModel, crossing_acceleration
@@ -136,12 +136,17 @@ def _turns() -> dict:
 def _spin() -> dict:
     n = SPIN_TURNS
     spec = dict(turns=n, duration=1.5 * n, samples=100 * n + 1)
-    spin_s, spin = _best(lambda: plan_motion(PAPER_DESIGN, MotionSpec(spin=True, **spec)), 3)
-    opt_s, opt = _best(
+    spin_s, spin_cpu, spin = best_wall_and_cpu(
+        lambda: plan_motion(PAPER_DESIGN, MotionSpec(spin=True, **spec)), 3
+    )
+    opt_s, opt_cpu, opt = best_wall_and_cpu(
         lambda: plan_motion(PAPER_DESIGN, MotionSpec(spin=True, method=Method.OPTIMAL, **spec)), 2
     )
-    rest_s, rest = _best(lambda: plan_motion(PAPER_DESIGN, MotionSpec(**spec)), 1)
+    rest_s, rest_cpu, rest = best_wall_and_cpu(lambda: plan_motion(PAPER_DESIGN, MotionSpec(**spec)), 1)
     return {
+        "spin_crossing_cpu_seconds": spin_cpu,
+        "spin_optimal_cpu_seconds": opt_cpu,
+        "spin_baseline_cpu_seconds": rest_cpu,
         "spin_turns": n,
         "spin_samples": len(spin.trajectory),
         "spin_crossing_seconds": spin_s,
