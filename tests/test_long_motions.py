@@ -244,3 +244,32 @@ def test_spin_is_read_from_the_spec_file(tmp_path):
     f.write_text('[phi]\nspin = "yes"\n')
     with pytest.raises(InputError, match="spin"):
         load_spec(f)
+
+
+def test_the_objective_computes_only_its_segments_knots_and_they_are_the_full_laws():
+    """With C fixed the optimiser's objective builds the Hermite data of the knots its segments use
+    only (issue 24): those rows are crossing_knots' own, bitwise, for candidates with crossings slow
+    enough for the minimum speed and not, and the segments' samples are the full law's."""
+    from decoupled_rrr.planning.crossings import reference_crossings, search_grid
+    from decoupled_rrr.planning.laws import reference_motion
+    from decoupled_rrr.planning.optimise import _Objective
+
+    spec = MotionSpec(method=Method.OPTIMAL, turns=12, duration=18.0, samples=1201, min_speed=2.0)
+    cross = reference_crossings(
+        PAPER_DESIGN, spec, search_grid(PAPER_DESIGN, reference_motion(spec), spec.duration, spec.samples)
+    )
+    n = len(cross.times)
+    lay = layout(n, np.arange(n) % 2)
+    obj = _Objective(PAPER_DESIGN, spec, cross, lay)
+    rng = np.random.default_rng(24)
+    for _ in range(3):
+        times = np.sort(rng.uniform(0.5, spec.duration - 0.5, n))
+        rates = rng.uniform(0.05, 1.5, n)  # some below the minimum speed
+        knots, data = obj.law(times, rates)
+        knots_s, data_s = obj.law_of_segments(times, rates)
+        assert np.array_equal(knots_s, knots)
+        assert np.array_equal(data_s[obj.knot_rows], data[obj.knot_rows])
+        (X, Xd, Xdd), h = obj.samples(knots, data, lay.segments)
+        (X_s, Xd_s, Xdd_s), h_s = obj.samples(knots_s, data_s, lay.segments)
+        assert np.array_equal(X_s, X) and np.array_equal(Xd_s, Xd) and np.array_equal(Xdd_s, Xdd)
+        assert np.array_equal(h_s, h)

@@ -178,6 +178,14 @@ class _Objective:
             x = np.column_stack([np.broadcast_to(spec.path.points[0], (n, 2)), self.phis])
             kappa = crossing_acceleration(design, x, np.tile([0.0, 0.0, 1.0], (n, 1)), np.zeros((n, 3)))
             self.accel = lambda design, x, xd, xdd: kappa * xd[:, 2] ** 2  # noqa: E731
+            self.kappa = kappa
+            # the knots of the evaluated segments, and their crossings (knot k is crossing k - 1)
+            knots = np.union1d(lay.segments, lay.segments + 1)
+            self.knot_rows = knots
+            self.crossing_rows = knots[(knots >= 1) & (knots <= n)] - 1
+            self.phi_all = np.concatenate(
+                [[spec.phi_start], self.phis, [spec.phi_start + spec.turns * TWO_PI]]
+            )
         self.direction = np.sign(spec.turns)
         self.count = 0
 
@@ -193,6 +201,26 @@ class _Objective:
             end_speed=self.end_speed,
             accel=self.accel,
         )
+
+    def law_of_segments(self, times, rates):
+        """:meth:`law` with C fixed, its Hermite data only at the knots of the evaluated segments
+        (``lay.segments``; the other rows 0): each crossing's data depend on it and the angle before
+        it alone, so these rows are :func:`.crossings.crossing_knots`' rows, the same operations on
+        the same numbers (bitwise), without the work of the crossings the evaluation does not see."""
+        spec, c = self.spec, self.crossing_rows
+        n = len(times)
+        knots = np.concatenate([[0.0], np.asarray(times, dtype=float), [spec.duration]])
+        data = np.zeros((n + 2, 4))
+        data[self.knot_rows, 0] = self.phi_all[self.knot_rows]
+        data[[0, -1], 1] = self.end_speed
+        rate = np.broadcast_to(np.asarray(rates, dtype=float), (n,))[c]
+        v = rate * (self.phi_all[c + 1] - self.phi_all[c])
+        slow = np.abs(v) < spec.min_speed  # as crossing_knots: the spec's minimum crossing speed
+        v = np.where(slow, np.copysign(spec.min_speed, np.where(v != 0, v, spec.turns)), v)
+        data[c + 1, 1] = v
+        data[c + 1, 2] = self.kappa[c] * v**2
+        data[c + 1, 3] = spec.knot_jerk
+        return knots, data
 
     def samples(self, knots, data, segments):
         """Trajectory samples (X, Xd, Xdd, each (S GRID, 3)) inside the given segments."""
@@ -243,7 +271,8 @@ class _Objective:
             if self.fivebar is not None:
                 (X, Xd, Xdd), w, penalty = self.shaped(times, rates, fb_times, fb_speeds)
             else:
-                knots, data = self.law(times, rates)
+                law = self.law if self.accel is None else self.law_of_segments
+                knots, data = law(times, rates)
                 (X, Xd, Xdd), h = self.samples(knots, data, lay.segments)
                 w, penalty = np.repeat(lay.weight * h / GRID, GRID), 0.0
         except (ValueError, ArithmeticError, InputError):
