@@ -23,7 +23,7 @@ demo: install
 
 # The suite on two processes (pytest-xdist), then the tests that bound a wall time, alone.
 test: install-test
-	$(BIN)/python -m pytest -n 2 --dist loadgroup -m "not serial"
+	$(BIN)/python -m pytest -n 2 --dist loadgroup -m "not serial" --durations=20
 	$(BIN)/python -m pytest -m serial
 
 install-docs: $(BIN)/python
