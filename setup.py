@@ -1,4 +1,5 @@
-"""The C kernels (``decoupled_rrr.kernels._ckernels``), built when the package is installed.
+"""The C kernels (``decoupled_rrr.kernels._ckernels``) and the crossing controller's C library
+(``decoupled_rrr.simulation._crossing``), built when the package is installed.
 
 Everything else is in ``pyproject.toml``. The C comes from ``kernels/source.py`` and is committed
 (``python -m decoupled_rrr.kernels.codegen`` regenerates it), so the build needs a C compiler and
@@ -9,12 +10,20 @@ Flags: ``-O3``; ``-ffp-contract=off`` (no fused multiply-add: each product round
 it, on every CPU); ``-fno-math-errno`` (sqrt inlined: errno is never read, the values are the same).
 The kernels' C (``kernels/c/drr_*``) is C99 with libm only, for any C program to build on.
 Not ``-ffast-math``: the kernels test for inf and NaN and must keep IEEE semantics.
+
+``_crossing`` is ``controller/controller.c`` (which includes ``model.c`` and the kernels' C) as a plain
+C99 shared object for ctypes (``simulation/c_controller.py``), not a Python module: it has no
+``PyInit__crossing`` and is never imported (on Linux and macOS the linker does not ask for it; on
+Windows the link fails and, the extension being optional, the Python controller runs). ``-std=c99``
+(it does not include Python.h) and ``-Bsymbolic`` (its calls to its own kernels stay its own), as
+``controller/Makefile``. Optional too: without a compiler the simulator runs the Python controller.
 """
 
 from setuptools import Extension, setup
 from setuptools.command.build_ext import build_ext
 
 C = "src/decoupled_rrr/kernels/c/"
+CONTROLLER = "controller/"
 UNIX_FLAGS = [
     "-O3",
     "-ffp-contract=off",
@@ -26,13 +35,13 @@ class BuildExt(build_ext):
     """The flags by compiler: gcc and clang take :data:`UNIX_FLAGS`; MSVC keeps IEEE by default."""
 
     def build_extensions(self):
-        flags = (
-            UNIX_FLAGS
-            if self.compiler.compiler_type in ("unix", "mingw32", "cygwin")
-            else ["/O2", "/fp:precise"]
-        )
+        unix = self.compiler.compiler_type in ("unix", "mingw32", "cygwin")
+        flags = UNIX_FLAGS if unix else ["/O2", "/fp:precise"]
         for ext in self.extensions:
-            ext.extra_compile_args = flags
+            ext.extra_compile_args = list(flags)
+            if ext.name.endswith("._crossing") and unix:
+                ext.extra_compile_args += ["-std=c99"]
+                ext.extra_link_args = ["-Wl,-Bsymbolic"]
         super().build_extensions()
 
 
@@ -44,7 +53,21 @@ setup(
             include_dirs=[C],
             depends=[C + "drr_kernels.h", C + "drr_generated.c", C + "drr_generated.h", C + "drr_source.h"],
             optional=True,
-        )
+        ),
+        Extension(
+            "decoupled_rrr.simulation._crossing",
+            sources=[CONTROLLER + "controller.c"],  # includes model.c and the kernels' drr_kernels.c
+            include_dirs=[CONTROLLER, C],
+            depends=[
+                CONTROLLER + "controller.h",
+                CONTROLLER + "model.c",
+                C + "drr_kernels.c",
+                C + "drr_generated.c",
+                C + "drr_source.h",
+            ],
+            libraries=["m"],
+            optional=True,
+        ),
     ],
     cmdclass={"build_ext": BuildExt},
 )

@@ -134,6 +134,32 @@ def test_over_a_closed_loop_run_the_c_controller_gives_the_python_torques(
     np.testing.assert_allclose(pairs[:, 0], pairs[:, 1], rtol=0, atol=1e-12)
 
 
+@pytest.fixture(scope="module")
+def packaged_lib():
+    """The library ``setup.py`` builds into the package (``simulation/_crossing``), as a wheel has it."""
+    path = cc.packaged()
+    if path is None:
+        pytest.skip("the package's _crossing is not built (python setup.py build_ext --inplace)")
+    return cc.load_library(path)
+
+
+def test_the_simulator_loads_the_package_library_first(packaged_lib):
+    lib = cc.library()
+    assert lib is not None and Path(lib._name) == cc.packaged()
+    assert Path(lib._name).parent == Path(cc.__file__).parent  # not controller/libcrossing.so
+
+
+def test_the_package_library_gives_the_python_torques_over_a_closed_loop_run(
+    monkeypatch, packaged_lib, case2_plan
+):
+    """The same C as ``make -C controller``, built by setup.py with the kernels' flags (-O3)."""
+    tr, tau = case2_plan
+    cond = Conditions(sensors=(Sensor.ACTUATORS, Sensor.PLATFORM))
+    result, pairs = _twin_run(monkeypatch, packaged_lib, PAPER_DESIGN, tr, tau, cond)
+    assert len(pairs) == cl._periods(tr, cond) and result.crossings_made >= 1
+    np.testing.assert_allclose(pairs[:, 0], pairs[:, 1], rtol=0, atol=1e-12)
+
+
 def test_where_the_law_has_no_torque_both_say_so_alike(monkeypatch, lib, case2_plan):
     """At 20 Hz the sampled loop is unstable and the predicted pose leaves the legs' reach
     (docs/control.md): the C controller gives NaN at the same instant, with the same reason."""

@@ -106,7 +106,13 @@ def test_wheel_holds_every_module_and_data_file_and_nothing_else(dists):
     (ext,) = [
         n for n in names if n.startswith("decoupled_rrr/kernels/_ckernels.") and n.endswith((".so", ".pyd"))
     ]
-    assert {n for n in names if not n.startswith(info)} == _source_files() | {ext}
+    # and the controller's C library built from controller/ (issue 24)
+    (crossing,) = [
+        n
+        for n in names
+        if n.startswith("decoupled_rrr/simulation/_crossing.") and n.endswith((".so", ".pyd"))
+    ]
+    assert {n for n in names if not n.startswith(info)} == _source_files() | {ext, crossing}
     assert "decoupled_rrr/report/templates/player.js" in names  # not vacuous: the data files are there
     with zipfile.ZipFile(wheel) as z:
         entry_points = z.read(info + "entry_points.txt").decode()
@@ -123,7 +129,7 @@ def test_sdist_holds_what_builds_tests_and_documents_the_package(dists):
     with tarfile.open(sdist) as t:
         top = f"decoupled_rrr-{VERSION}/"
         names = {m.name.removeprefix(top) for m in t.getmembers() if m.isfile()}
-    wanted = _tracked("src", "tests", "docs", "examples", "benchmarks", ".ci") | {
+    wanted = _tracked("src", "tests", "docs", "examples", "benchmarks", ".ci", "controller") | {
         "pyproject.toml",
         "README.md",
         "CHANGELOG.md",
@@ -351,6 +357,18 @@ def test_installed_wheel_plans_and_simulates_outside_the_source_tree(dists, extr
     )
     assert p.returncode == 0, p.stderr
     assert Path(p.stdout.strip()).resolve().is_relative_to(site.resolve()), p.stdout
+
+    # so did the controller's C library: the simulator's controller is the C one, with no warning
+    p = run(
+        str(python),
+        "-W",
+        "error",
+        "-c",
+        "from decoupled_rrr.simulation import c_controller as cc; print(cc.library()._name)",
+    )
+    assert p.returncode == 0, p.stderr
+    lib = Path(p.stdout.strip()).resolve()
+    assert lib.is_relative_to(site.resolve()) and lib.name.startswith("_crossing."), p.stdout
 
     p = run(command, "plan", "--output", "case2")
     assert p.returncode == 0, p.stderr

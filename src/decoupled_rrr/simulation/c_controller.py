@@ -7,10 +7,13 @@ The Python :class:`~.control.Controller` stays the reference: the C library perf
 in its order, on the package's C model generated from the one kernel source (``kernels/c``), and gives
 its torques (``tests/test_c_controller.py``: to 1e-12 over whole closed-loop runs).
 
-The shared library ``controller/libcrossing.so`` is built on first use by ``make -C controller
-libcrossing.so`` (under a file lock: the study's workers start together), or taken from
-``DECOUPLED_RRR_CONTROLLER_LIB``. Without it (no compiler, no source tree) the Python controller runs
-and a warning says so, once. ``DECOUPLED_RRR_CONTROLLER=python`` chooses the Python controller.
+The shared library is, in this order: ``DECOUPLED_RRR_CONTROLLER_LIB``; the package's own
+``decoupled_rrr.simulation._crossing`` (the same C, built by ``setup.py`` when the package is installed:
+a wheel's; in a source checkout only if not older than ``controller/``'s sources); or
+``controller/libcrossing.so``, built on first use by ``make -C controller libcrossing.so`` (under a
+file lock: the study's workers start together). Without any (no compiler, no source tree) the
+Python controller runs and a warning says so, once. ``DECOUPLED_RRR_CONTROLLER=python`` chooses the
+Python controller.
 
 :func:`export_plan` writes a plan as the library's plan file (``docs/control.md``, "The C library").
 """
@@ -20,6 +23,7 @@ from __future__ import annotations
 import ctypes
 import enum
 import functools
+import importlib.util
 import math
 import os
 import subprocess
@@ -42,6 +46,7 @@ __all__ = [
     "MAX_LOST",
     "library",
     "load_library",
+    "packaged",
     "make_controller",
     "plan_table",
     "export_plan",
@@ -150,11 +155,30 @@ def _build() -> tuple[Path | None, str]:
     return lib, ""
 
 
+def packaged() -> Path | None:
+    """The library ``setup.py`` built into the package (``simulation/_crossing*.so``), or None if it
+    is not there or, in a source checkout, older than ``controller/``'s sources."""
+    spec = importlib.util.find_spec(f"{__package__}._crossing")  # found, not imported: no PyInit
+    if spec is None or not spec.origin:
+        return None
+    path = Path(spec.origin)
+    if (CONTROLLER_DIR / "controller.c").exists() and _stale(path):
+        return None
+    return path
+
+
 @functools.cache
 def library() -> ctypes.CDLL | None:
     """The loaded C library, or None (a warning, once, says why; the Python controller then runs)."""
     given = os.environ.get("DECOUPLED_RRR_CONTROLLER_LIB")
+    skipped = ""
+    if not given and (own := packaged()) is not None:
+        try:
+            return load_library(own)
+        except (OSError, RuntimeError) as err:  # a foreign or broken build: controller/'s instead
+            skipped = f"{own} cannot be loaded ({err}); "
     path, why = (Path(given), "") if given else _build()
+    why = skipped + why
     if path is None:
         warnings.warn(f"the C controller is not available ({why}): the Python controller runs", stacklevel=2)
         return None
