@@ -11,12 +11,12 @@ it, on every CPU); ``-fno-math-errno`` (sqrt inlined: errno is never read, the v
 The kernels' C (``kernels/c/drr_*``) is C99 with libm only, for any C program to build on.
 Not ``-ffast-math``: the kernels test for inf and NaN and must keep IEEE semantics.
 
-``_crossing`` is ``controller/controller.c`` (which includes ``model.c`` and the kernels' C) as a plain
-C99 shared object for ctypes (``simulation/c_controller.py``), not a Python module: it has no
-``PyInit__crossing`` and is never imported (on Linux and macOS the linker does not ask for it; on
-Windows the link fails and, the extension being optional, the Python controller runs). ``-std=c99``
-(it does not include Python.h) and ``-Bsymbolic`` (its calls to its own kernels stay its own), as
-``controller/Makefile``. Optional too: without a compiler the simulator runs the Python controller.
+``_crossing`` is ``controller/controller.c`` (which includes ``model.c`` and the kernels' C) as a shared
+object for ctypes (``simulation/c_controller.py``); ``controller/pymodule.c`` adds an empty module's
+``PyInit__crossing`` so that importing it (``pkgutil`` walks the package) works too. ``-Bsymbolic`` (its
+calls to its own kernels stay its own), as ``controller/Makefile``, which also checks that the library is
+C99 (``-std=c99 -pedantic``; here the compiler's standard, for Python.h, and ``-ffp-contract=off`` keeps
+its GNU mode from fusing). Optional too: without a compiler the simulator runs the Python controller.
 """
 
 from setuptools import Extension, setup
@@ -40,7 +40,6 @@ class BuildExt(build_ext):
         for ext in self.extensions:
             ext.extra_compile_args = list(flags)
             if ext.name.endswith("._crossing") and unix:
-                ext.extra_compile_args += ["-std=c99"]
                 ext.extra_link_args = ["-Wl,-Bsymbolic"]
         super().build_extensions()
 
@@ -56,7 +55,8 @@ setup(
         ),
         Extension(
             "decoupled_rrr.simulation._crossing",
-            sources=[CONTROLLER + "controller.c"],  # includes model.c and the kernels' drr_kernels.c
+            # controller.c includes model.c and the kernels' drr_kernels.c
+            sources=[CONTROLLER + "controller.c", CONTROLLER + "pymodule.c"],
             include_dirs=[CONTROLLER, C],
             depends=[
                 CONTROLLER + "controller.h",

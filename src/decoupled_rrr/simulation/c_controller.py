@@ -158,7 +158,7 @@ def _build() -> tuple[Path | None, str]:
 def packaged() -> Path | None:
     """The library ``setup.py`` built into the package (``simulation/_crossing*.so``), or None if it
     is not there or, in a source checkout, older than ``controller/``'s sources."""
-    spec = importlib.util.find_spec(f"{__package__}._crossing")  # found, not imported: no PyInit
+    spec = importlib.util.find_spec(f"{__package__}._crossing")  # found, not imported (a ctypes library)
     if spec is None or not spec.origin:
         return None
     path = Path(spec.origin)
