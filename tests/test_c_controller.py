@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import ctypes
 import dataclasses
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -147,6 +148,20 @@ def test_the_simulator_loads_the_package_library_first(packaged_lib):
     lib = cc.library()
     assert lib is not None and Path(lib._name) == cc.packaged()
     assert Path(lib._name).parent == Path(cc.__file__).parent  # not controller/libcrossing.so
+
+
+def test_in_a_source_checkout_a_package_library_older_than_its_sources_is_passed_over(
+    monkeypatch, tmp_path, packaged_lib
+):
+    """An old ``build_ext --inplace`` must not hide an edited controller.c: make builds it instead."""
+    own = cc.packaged()
+    d = tmp_path / "controller"
+    shutil.copytree(cc.CONTROLLER_DIR, d, ignore=shutil.ignore_patterns("*.o", "*.a", "*.so", "bench"))
+    monkeypatch.setattr(cc, "CONTROLLER_DIR", d)
+    assert cc.packaged() == own  # the copy keeps the sources' times: not newer
+    t = own.stat().st_mtime + 10
+    os.utime(d / "controller.c", (t, t))
+    assert cc.packaged() is None
 
 
 def test_the_package_library_gives_the_python_torques_over_a_closed_loop_run(
