@@ -271,6 +271,21 @@ for info in pkgutil.walk_packages(decoupled_rrr.__path__, "decoupled_rrr."):
 print(json.dumps({"file": decoupled_rrr.__file__, "version": decoupled_rrr.__version__, "modules": out}))
 """
 
+_MAKE_CONTROLLER = """
+import numpy as np
+from decoupled_rrr.design import PAPER_DESIGN
+from decoupled_rrr.planning import Method, plan_paper
+from decoupled_rrr.simulation import c_controller as cc
+from decoupled_rrr.simulation.conditions import Conditions, ControllerKind, ControllerSpec
+from decoupled_rrr.simulation.control import make_reference
+plan, cond = plan_paper(method=Method.CROSSING), Conditions()
+zero = lambda t: np.zeros((len(t), 3))
+ref = make_reference(PAPER_DESIGN, plan.trajectory, zero, np.arange(5) * cond.period)
+law = cc.make_controller(ControllerSpec(kind=ControllerKind.COMPUTED_TORQUE), PAPER_DESIGN, ref, cond)
+print(type(law).__name__, law.lib._name)
+"""
+"""What the closed loop's controller is (:func:`~.c_controller.make_controller`), and its library."""
+
 
 def _dependency_folder(folder: Path, dists_needed: set[str]) -> None:
     """Links to the installed files of ``dists_needed`` (their top-level packages, modules and
@@ -358,17 +373,12 @@ def test_installed_wheel_plans_and_simulates_outside_the_source_tree(dists, extr
     assert p.returncode == 0, p.stderr
     assert Path(p.stdout.strip()).resolve().is_relative_to(site.resolve()), p.stdout
 
-    # so did the controller's C library: the simulator's controller is the C one, with no warning
-    p = run(
-        str(python),
-        "-W",
-        "error",
-        "-c",
-        "from decoupled_rrr.simulation import c_controller as cc; print(cc.library()._name)",
-    )
+    # so did the controller's C library: the closed loop's controller is the C one, with no warning
+    p = run(str(python), "-W", "error", "-c", _MAKE_CONTROLLER)
     assert p.returncode == 0, p.stderr
-    lib = Path(p.stdout.strip()).resolve()
-    assert lib.is_relative_to(site.resolve()) and lib.name.startswith("_crossing."), p.stdout
+    kind, lib = p.stdout.split()
+    assert kind == "CController", p.stdout
+    assert Path(lib).resolve().is_relative_to(site.resolve()) and Path(lib).name.startswith("_crossing.")
 
     p = run(command, "plan", "--output", "case2")
     assert p.returncode == 0, p.stderr
