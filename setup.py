@@ -24,6 +24,14 @@ from setuptools.command.build_ext import build_ext
 
 C = "src/decoupled_rrr/kernels/c/"
 CONTROLLER = "controller/"
+CONTROLLER_API = [  # controller.h's functions: MSVC exports only these (/EXPORT); gcc and clang export all
+    "crossing_init",
+    "crossing_step",
+    "crossing_angle_from_counts",
+    "crossing_model",
+    "crossing_sizeof",
+    "crossing_load",
+]
 UNIX_FLAGS = [
     "-O3",
     "-ffp-contract=off",
@@ -66,6 +74,7 @@ setup(
                 C + "drr_source.h",
             ],
             libraries=["m"],
+            export_symbols=CONTROLLER_API,
             optional=True,
         ),
     ],

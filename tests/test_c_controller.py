@@ -144,6 +144,22 @@ def packaged_lib():
     return cc.load_library(path)
 
 
+def test_setup_py_exports_every_function_of_the_header():
+    """setup.py's ``CONTROLLER_API`` (what MSVC exports from the packaged library) is controller.h's API."""
+    import ast
+    import re
+
+    tree = ast.parse((ROOT / "setup.py").read_text())
+    (api,) = [
+        ast.literal_eval(n.value)
+        for n in tree.body
+        if isinstance(n, ast.Assign) and [t.id for t in n.targets] == ["CONTROLLER_API"]
+    ]
+    header = (ROOT / "controller" / "controller.h").read_text()
+    declared = re.findall(r"^[a-z][\w ]*?\b(crossing_\w+)\(", header, re.M)
+    assert len(declared) == 6 and sorted(api) == sorted(declared)
+
+
 def test_the_simulator_loads_the_package_library_first(packaged_lib):
     lib = cc.library()
     assert lib is not None and Path(lib._name) == cc.packaged()

@@ -175,7 +175,8 @@ def library() -> ctypes.CDLL | None:
     if not given and (own := packaged()) is not None:
         try:
             return load_library(own)
-        except (OSError, RuntimeError) as err:  # a foreign or broken build: controller/'s instead
+        except (OSError, RuntimeError, AttributeError) as err:  # a foreign or broken build, or one
+            # without controller.h's functions: controller/'s instead
             skipped = f"{own} cannot be loaded ({err}); "
     path, why = (Path(given), "") if given else _build()
     why = skipped + why
