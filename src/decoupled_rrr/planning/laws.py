@@ -46,7 +46,7 @@ class PiecewisePolynomial:
         return self.derivatives(t, nu, nu + 1)[0]
 
     def derivatives(self, t, first: int = 0, stop: int = 4) -> np.ndarray:
-        """The derivatives ``first .. stop - 1`` at t, shape (stop - first, *t.shape), each as
+        """The derivatives ``first .. stop - 1`` at t, shape ``(stop - first, *t.shape)``, each as
         ``p(t, nu)`` gives it (the same operations in the same order), from one knot search and one
         pass over the coefficients: each coefficient gathered once for them all."""
         shape = np.shape(t)
