@@ -5,8 +5,8 @@ Outputs under the study's folder, each written atomically, ``summary.json`` last
 * ``runs.parquet``: one row per plan x controller x seed: plan, controller, kind, seed (the seed
   index), rng_seed (the seed ``run_closed_loop`` was given), success, crossings_made,
   crossings_planned, platform_flips (leg 3's crossings), fivebar_made, fivebar_planned, fivebar_flips
-  (the five-bar's), peak_phi_error, final_phi_error (rad), peak_tau (N m), saturated_fraction,
-  reason;
+  (the five-bar's), peak_phi_error, final_phi_error (rad), peak_C_error, final_C_error (m, the point
+  C's |C - C_plan|; NaN for a robot from its file), peak_tau (N m), saturated_fraction, reason;
 * ``envelopes.parquet``: per plan, controller and control instant: time (s), median and max of
   |phi - phi_ref| over the seeds (rad), runs (how many reach that instant);
 * ``success_rate.png`` / ``.svg`` and ``phi_error.png`` / ``.svg`` (:mod:`~decoupled_rrr.robustness.plots`);
@@ -108,6 +108,11 @@ SUMMARY_KEYS: tuple[Quantity, ...] = (
                 "rad",
                 "phi error over the runs",
             ),
+            (
+                "results.*.*.{peak_C_error,final_C_error}.{median,p95,max}",
+                "m",
+                "|C - C_plan| of the point C over the runs (null for a robot from its file)",
+            ),
             ("results.*.*.peak_tau_max", "N m", "largest peak |tau| over the runs"),
         ]
     ),
@@ -191,6 +196,8 @@ def runs_table(
         "fivebar_flips": "int64",
         "peak_phi_error": "float64",
         "final_phi_error": "float64",
+        "peak_C_error": "float64",
+        "final_C_error": "float64",
         "peak_tau": "float64",
         "saturated_fraction": "float64",
     }
@@ -351,6 +358,13 @@ def result_lines(summary: dict, output) -> list[str]:
                 f"{plan} / {ctrl}: {r['successes']}/{r['runs']} succeeded "
                 f"(P(fail) <= {r['p_fail_upper_95']:.3g} at 95 %), peak {error} median "
                 f"{g(r['peak_phi_error']['median'])} max {g(r['peak_phi_error']['max'])} {unit}{made}"
+                + (
+                    f", peak |C - C_plan| median {g(r['peak_C_error']['median'])} p95 "
+                    f"{g(r['peak_C_error']['p95'])} max {g(r['peak_C_error']['max'])} m, final max "
+                    f"{g(r['final_C_error']['max'])} m"
+                    if not robot and r.get("peak_C_error", {}).get("max") is not None
+                    else ""
+                )
                 + (
                     f", peak |tau| {r['peak_tau_max']:.3g} N m (N if prismatic)"
                     if robot and r.get("peak_tau_max") is not None

@@ -13,7 +13,7 @@ if TYPE_CHECKING:
 
 __all__ = ["clopper_pearson_upper", "summarise", "envelope", "SUMMARY_QUANTITIES"]
 
-SUMMARY_QUANTITIES = ("peak_phi_error", "final_phi_error")
+SUMMARY_QUANTITIES = ("peak_phi_error", "final_phi_error", "peak_C_error", "final_C_error")
 """Columns of ``runs.parquet`` summarised by median, 95th percentile and maximum."""
 
 
@@ -69,7 +69,8 @@ def summarise(runs: pd.DataFrame) -> dict:
     dict
         ``{plan: {controller: {"kind", "runs", "successes", "success_rate", "p_fail_upper_95",
         "leg3_crossed", "fivebar_crossed", "peak_phi_error": {"median", "p95", "max"},
-        "final_phi_error": {...}, "peak_tau_max"}}}``; ``leg3_crossed`` and ``fivebar_crossed`` count
+        "final_phi_error", "peak_C_error", "final_C_error": {...}, "peak_tau_max"}}}`` (the C errors in m,
+        all None where the columns are absent or NaN); ``leg3_crossed`` and ``fivebar_crossed`` count
         the runs whose crossings of leg 3 (``crossings_made == crossings_planned == platform_flips``)
         and of the five-bar (``fivebar_made == fivebar_planned == fivebar_flips``) were made exactly as
         planned, in order and with no other flip (every run when the columns are absent), whatever
@@ -103,7 +104,7 @@ def summarise(runs: pd.DataFrame) -> dict:
                 "p_fail_upper_95": clopper_pearson_upper(n - ok, n),
                 "leg3_crossed": made["crossings"],
                 "fivebar_crossed": made["fivebar"],
-                **{q: _spread(r[q]) for q in SUMMARY_QUANTITIES},
+                **{q: _spread(r[q] if q in r else []) for q in SUMMARY_QUANTITIES},
                 "peak_tau_max": float(tau.max()) if len(tau) else None,
             }
     return out

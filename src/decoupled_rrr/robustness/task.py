@@ -45,6 +45,8 @@ RUN_COLUMNS = (
     "fivebar_flips",
     "peak_phi_error",
     "final_phi_error",
+    "peak_C_error",
+    "final_C_error",
     "peak_tau",
     "saturated_fraction",
     "reason",
@@ -52,7 +54,8 @@ RUN_COLUMNS = (
 )
 """Per-run columns of a part (``runs.parquet`` adds plan, controller and kind in front): crossings_* and
 platform_flips count leg 3's crossings (flips of the platform's mode sigma), fivebar_* the five-bar's
-(flips of mu); ``*_made`` the planned flips made in order, ``*_flips`` every flip made; ``calibrated``:
+(flips of mu); ``*_made`` the planned flips made in order, ``*_flips`` every flip made; ``peak_C_error``
+and ``final_C_error`` the peak |C - C_plan| and final |C - C_goal| (m) of the point C; ``calibrated``:
 the controller used the model identified on its robot (``--calibrate``)."""
 
 PART_COLUMNS = RUN_COLUMNS + ("time", "phi_error")
@@ -123,6 +126,8 @@ def run_part(
             "fivebar_flips": int(r.fivebar_flips),
             "peak_phi_error": float(r.peak_phi_error),
             "final_phi_error": float(r.final_phi_error),
+            "peak_C_error": float(r.peak_C_error),
+            "final_C_error": float(r.final_C_error),
             "peak_tau": float(r.peak_tau),
             "saturated_fraction": float(r.saturated_fraction),
             "reason": str(r.reason),
@@ -191,9 +196,10 @@ def run_robot_part(
         the assembly mode ends as planned after exactly as many changes as planned),
         ``platform_flips`` every change of the assembly mode, the ``fivebar_*`` columns 0,
         ``calibrated`` False, ``peak_phi_error`` and ``final_phi_error`` the peak and final error
-        |P - P_plan| (m, the task point), ``phi_error`` its series, ``peak_tau`` the largest effort
-        in size (N m or N), ``saturated_fraction`` the fraction of instants with an effort at its
-        file's limit;
+        |P - P_plan| (m, the task point), ``phi_error`` its series, ``peak_C_error`` and
+        ``final_C_error`` NaN (no point C; the task point's error is in the two above), ``peak_tau``
+        the largest effort in size (N m or N), ``saturated_fraction`` the fraction of instants with an
+        effort at its file's limit;
         ``success`` when the crossings are made and the final error is below
         :data:`ROBOT_GOAL_TOLERANCE`. And ``seconds``.
     """
@@ -232,6 +238,8 @@ def run_robot_part(
             "fivebar_flips": 0,
             "peak_phi_error": float(r.peak_task_error),
             "final_phi_error": float(r.final_task_error),
+            "peak_C_error": math.nan,  # a robot from its file has no point C: its task point is above
+            "final_C_error": math.nan,
             "peak_tau": float(np.max(np.abs(applied))) if len(applied) else math.nan,
             "saturated_fraction": float(np.mean(np.any(np.abs(applied) >= limit * (1 - 1e-12), axis=-1)))
             if len(applied)

@@ -93,6 +93,10 @@ class ClosedLoopResult:
     peak_phi_error, final_phi_error : float
         max |phi - phi_ref| over the run's control instants and |phi - goal| at its end (rad); inf
         where the simulation diverged (final: also where the run stopped).
+    peak_C_error, final_C_error : float
+        max |C - C_plan| over the run's control instants, C the simulated robot's point C (MuJoCo's
+        site) and C_plan the plan's at the same instant, and |C - C_goal| at its end (m); inf as the
+        phi errors.
     peak_tau : float
         max |tau applied| over the run and the actuators (N m); inf where the controller's torque
         was not finite (the run stops there, before applying it).
@@ -130,6 +134,12 @@ class ClosedLoopResult:
     fivebar_planned: int = 0
     platform_flips: int = 0
     fivebar_flips: int = 0
+    peak_C_error: float = math.nan
+    final_C_error: float = math.nan
+    C: np.ndarray | None = None
+    """The simulated robot's point C at the control instants (M, 2), m (NaN after a divergence or a stop)."""
+    C_ref: np.ndarray | None = None
+    """The plan's point C at the control instants (M, 2), m."""
     q: np.ndarray | None = None
     """The simulated robot's actuated joints q11, q12, q13 at the control instants (M, 3), rad (exact,
     before the encoders; NaN after a divergence or a stop): what a calibration reads."""
@@ -148,6 +158,8 @@ class ClosedLoopResult:
                 "fivebar_flips",
                 "peak_phi_error",
                 "final_phi_error",
+                "peak_C_error",
+                "final_C_error",
                 "peak_tau",
                 "saturated_fraction",
                 "reason",
@@ -254,7 +266,8 @@ def run_closed_loop(
     ref = make_reference(own, tr, tau_of, t_k + (d + 0.5) * T)
     law = make_controller(controller, own, ref, c, code=code)
     friction = None if calibrated is None else calibrated.friction_torque(ref.qd)
-    phi_ref_k = make_reference(design, tr, tau_of, t_k).x[:, 2]
+    x_ref_k = make_reference(design, tr, tau_of, t_k).x
+    phi_ref_k, C_ref_k = x_ref_k[:, 2], x_ref_k[:, :2]
     pending = [tau_of(np.array([tr.time[0] + (j + 0.5) * T]))[0] for j in range(d)]
     sites = site_ids(model)
     i_C, i_B3, i_A3 = sites["C"], sites["B3"], sites["A3"]
@@ -266,11 +279,13 @@ def run_closed_loop(
     O, L1 = robot.base, robot.L1
     applied = np.empty((n, 3))
     q_true = np.full((n, 3), np.nan)
+    C_true = np.full((n, 2), np.nan)
     qpos, xs = data.qpos, data.site_xpos
     failure = ""  # why the run stopped before its end, if the controller made it stop
     for k in range(n):
         q = (qpos[0], qpos[3], qpos[5])  # ACTUATED
         q_true[k] = q
+        C_true[k] = xs[i_C, 0], xs[i_C, 1]
         phi[k] = qpos[0] + qpos[1] + qpos[2]
         if not math.isfinite(phi[k]):
             phi[k:], sine[k:], det5[k:], applied[k:] = np.nan, np.nan, np.nan, np.nan
@@ -310,7 +325,17 @@ def run_closed_loop(
         mujoco.mj_step(model, data, nstep=n_sub)
     wall = _time.perf_counter() - tic
     out = _outcome(design, tr, t_k, phi, phi_ref_k, sine, det5, applied, limit, wall, failure)
-    return dataclasses.replace(out, q=q_true)
+    C_true[~np.isfinite(phi)] = np.nan  # as phi: NaN after a divergence or a stop
+    C_err = np.linalg.norm(C_true - C_ref_k, axis=1)
+    finite = np.isfinite(phi).all()
+    return dataclasses.replace(
+        out,
+        q=q_true,
+        C=C_true,
+        C_ref=C_ref_k,
+        peak_C_error=float(np.nanmax(C_err)) if finite or failure else math.inf,
+        final_C_error=float(np.linalg.norm(C_true[-1] - tr.x[-1, :2])) if finite else math.inf,
+    )
 
 
 def _periods(trajectory: Trajectory, conditions: Conditions) -> int:
