@@ -114,6 +114,28 @@ def test_ideal_robot_computed_torque_tracks_and_held_feedforward_drifts(case2):
     assert ct.time[1] - ct.time[0] == pytest.approx(1e-3)
 
 
+def test_the_C_error_is_that_of_the_simulated_point_C_against_the_plan(case2):
+    """peak/final_C_error (issue 25 item 2) are max |C - C_plan| over the control instants and
+    |C - C_goal| at the end; C is checked against the recorded joints through the perturbed robot's
+    own five-bar (|C - A_i| = L2_i), C_plan is the plan's sample at each instant (1 ms grid, 1 kHz)."""
+    c = Conditions()
+    r = _run(case2, ControllerKind.COMPUTED_TORQUE, c, seed=0)
+    robot = perturbed_design(PAPER_DESIGN, c, np.random.default_rng(0))  # robot_model's draw
+    for i in (0, 1):  # the simulated C closes legs 1 and 2 of the simulated robot at its joints
+        A = robot.base[i] + robot.L1[i] * np.stack([np.cos(r.q[:, i]), np.sin(r.q[:, i])], axis=1)
+        np.testing.assert_allclose(np.linalg.norm(r.C - A, axis=1), robot.L2[i], atol=1e-6)
+    tr = case2.trajectory
+    k = np.minimum(np.rint((r.time - tr.time[0]) / 1e-3).astype(int), len(tr.time) - 1)
+    assert np.allclose(tr.time[k], np.minimum(r.time, tr.time[-1]), atol=1e-12)
+    error = np.linalg.norm(r.C - tr.x[k, :2], axis=1)
+    assert r.peak_C_error == pytest.approx(error.max(), rel=1e-9, abs=1e-15)
+    assert r.final_C_error == pytest.approx(np.linalg.norm(r.C[-1] - tr.x[-1, :2]), rel=1e-9)
+    assert 1e-4 < r.peak_C_error < 1e-3  # measured 3.6e-4 m (0.5 mm length errors)
+    ideal = _run(case2, ControllerKind.COMPUTED_TORQUE, IDEAL, perturb=False)
+    assert ideal.peak_C_error < 1e-4 and ideal.final_C_error < 1e-7  # measured 4.4e-5 m and 1e-9 m
+    assert ideal.row()["peak_C_error"] == ideal.peak_C_error
+
+
 def test_default_conditions_feedforward_fails_and_computed_torque_crosses(case2):
     c = Conditions()
     ff = [_run(case2, ControllerKind.FEEDFORWARD, c, seed=s) for s in range(4)]
