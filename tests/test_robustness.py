@@ -21,6 +21,7 @@ from decoupled_rrr.errors import InputError
 from decoupled_rrr.formats.plans import write_plan
 from decoupled_rrr.planning import MotionSpec, plan_motion
 from decoupled_rrr.planning.spec import load_spec as load_motion_spec
+from decoupled_rrr.robustness.results import result_lines
 from decoupled_rrr.simulation.closed_loop import run_closed_loop
 from decoupled_rrr.simulation.conditions import Conditions, ControllerKind, ControllerSpec, Sensor
 
@@ -282,11 +283,14 @@ def test_outputs_and_summary_match_pandas(reference):
         assert (got["runs"], got["successes"], got["kind"]) == (n, ok, r["kind"].iloc[0])
         assert got["success_rate"] == pytest.approx(r["success"].mean(), abs=0)
         assert got["p_fail_upper_95"] == pytest.approx(rb.clopper_pearson_upper(n - ok, n), rel=1e-15)
-        for q in ("peak_phi_error", "final_phi_error"):
+        for q in ("peak_phi_error", "final_phi_error", "peak_C_error", "final_C_error"):
             assert got[q]["median"] == pytest.approx(r[q].median(), rel=1e-12)
             assert got[q]["p95"] == pytest.approx(r[q].quantile(0.95), rel=1e-12)
             assert got[q]["max"] == pytest.approx(r[q].max(), rel=1e-12)
         assert got["peak_tau_max"] == pytest.approx(r["peak_tau"].max(), rel=1e-12)
+        line = next(x for x in result_lines(s, out) if x.startswith(f"{plan} / {ctrl}:"))
+        assert f"peak |C - C_plan| median {got['peak_C_error']['median']:.3g} p95" in line, line
+        assert f"final max {got['final_C_error']['max']:.3g} m" in line, line
 
 
 def test_summary_of_a_hand_made_table():

@@ -136,10 +136,8 @@ class ClosedLoopResult:
     fivebar_flips: int = 0
     peak_C_error: float = math.nan
     final_C_error: float = math.nan
-    C: np.ndarray | None = None
-    """The simulated robot's point C at the control instants (M, 2), m (NaN after a divergence or a stop)."""
-    C_ref: np.ndarray | None = None
-    """The plan's point C at the control instants (M, 2), m."""
+    C: np.ndarray | None = None  # the simulated robot's C at the instants (M, 2), m; NaN as phi
+    C_ref: np.ndarray | None = None  # the plan's C there (M, 2), m
     q: np.ndarray | None = None
     """The simulated robot's actuated joints q11, q12, q13 at the control instants (M, 3), rad (exact,
     before the encoders; NaN after a divergence or a stop): what a calibration reads."""
