@@ -186,3 +186,29 @@ def test_the_reference_model_is_crossing_effort_along_the_reference(scherbot):
         want = crossing_effort(robot, plan.x[k], plan.xd[k], a)[0]
         np.testing.assert_allclose(model.effort(i, a), want, rtol=1e-8, atol=1e-10)
     assert model.ratio[0] > CROSSING_RATIO_FULL > model.ratio[1:].max()  # not vacuous: both regimes
+
+
+@pytest.fixture(scope="module")
+def two_loops():
+    """The paper's robot from its file through leg 3's and the five-bar's crossings."""
+    robot = load_robot(EXAMPLES / "robots" / "decoupled_3rrr.toml")
+    plan = plan_robot(robot, load_robot_spec(EXAMPLES / "decoupled_3rrr_fivebar_crossing.toml", robot.dof))
+    assert {c.loops for c in plan.crossings} == {("B3",), ("C",)}
+    return robot, plan
+
+
+@pytest.mark.slow
+def test_two_loops_need_the_platform_sensor_to_cross(two_loops):
+    # the reference stays within 0.007 (smallest singular value of Phi_p) of leg 3's singularity for
+    # 0.7 s: the encoders do not see phi there, which drifts open loop (measured 0.47 rad at the
+    # five-bar's crossing on the nominal robot, as the paper's controller without its platform sensor)
+    robot, plan = two_loops
+    blind = control_robot(robot, plan, seed=0)
+    assert not blind.succeeded and not blind.crossed
+    run = control_robot(robot, plan, seed=0, task_sensors=(2,), tolerance=1.5e-2)
+    assert run.succeeded, run
+    assert run.crossed and run.mode_flips == len(plan.crossings)
+    assert run.peak_task_error < 1.5e-2  # measured 9.6 mm (at the five-bar's crossing)
+    assert np.all(run.peak_effort < 40.0)  # measured [27, 26, 5] N m; 444-722 N m without the sensor
+    with pytest.raises(InputError, match="task_sensors"):
+        control_robot(robot, plan, task_sensors=(3,))

@@ -218,8 +218,8 @@ class _Filter:
 
 
 class _Controller:
-    def __init__(self, kind, robot, plan, times, lead, period, gains):
-        self.kind, self.robot, self.lead = kind, robot, lead
+    def __init__(self, kind, robot, plan, times, lead, period, gains, sensed=()):
+        self.kind, self.robot, self.lead, self.sensed = kind, robot, lead, tuple(sensed)
         self.kp, self.kd, self.wn, self.zeta, cutoff = gains
         ta = np.clip(times + lead, plan.time[0], plan.time[-1])
         m = plan.task_motion(ta, 3)
@@ -244,23 +244,25 @@ class _Controller:
         t_s = robot.singularities(self.x_ref)["t_s"]
         self.t_hat = t_s / np.linalg.norm(t_s, axis=-1, keepdims=True)
         self.w_observe = np.clip((ratio - OBSERVE_ZERO) / (OBSERVE_FULL - OBSERVE_ZERO), 0.0, 1.0)
+        if self.sensed:  # the sensed coordinates keep the pose observable along t_s: all the feedback
+            self.w_observe[:] = 1.0
 
-    def pose(self, k, q_m):
+    def pose(self, k, q_m, x_m=None):
         """x at t_k from the encoders (:func:`estimate_pose`), from the prediction x_est + the plan's
         step over the period; None where the prediction is out of the nominal robot's reach."""
         if self.x_est is None:  # the start: at rest on the plan
             self.x_est = self.x_now[0].copy()
         step = self.x_now[k] - self.x_now[k - 1] if k else 0.0
         try:
-            self.x_est = estimate_pose(self.robot, q_m, self.x_est + step)
+            self.x_est = estimate_pose(self.robot, q_m, self.x_est + step, sensed=self.sensed, x_m=x_m)
         except InputError:
             return None
         return self.x_est
 
-    def effort(self, k, q_m):
+    def effort(self, k, q_m, x_m=None):
         qd = self.q_filter(q_m)
         if self.kind is RobotControllerKind.COMPUTED_TORQUE:  # the estimate sees every sample
-            self._x = self.pose(k, q_m)
+            self._x = self.pose(k, q_m, x_m)
             self._xd = None if self._x is None else self.x_filter(self._x)
         if self.kind is RobotControllerKind.FEEDFORWARD:
             return self.tau_ref[k]
@@ -283,6 +285,8 @@ class _Controller:
         if w < 1.0:  # along t_s only the share w of the feedback
             t = self.t_hat[k]
             feedback = feedback - (1.0 - w) * t * (t @ feedback)
+        if self.sensed:  # the estimate is the pose: the model at it (as control.Controller)
+            return crossing_effort(self.robot, xp, xd, self.xdd_ref[k] + feedback)[0]
         return self.model.effort(k, self.xdd_ref[k] + feedback)
 
 
@@ -305,6 +309,7 @@ def control_robot(
     mass_error: float = MASS_SPREAD,
     inertia_error: float = MASS_SPREAD,
     length_error: float = LENGTH_SPREAD,
+    task_sensors=(),
 ) -> RobotControlResult:
     """Run ``plan`` of ``robot`` in closed loop in MuJoCo on a perturbed robot (module docstring).
 
@@ -331,6 +336,15 @@ def control_robot(
         Largest |P - P_plan| of a successful run (m).
     mass_error, inertia_error, length_error : float
         The perturbation's spreads (relative, relative, m; :func:`perturbed_description`).
+    task_sensors : sequence of int
+        Indices of task coordinates (angles) measured too, quantised as the encoders: the paper's
+        platform sensor is (2,), phi. ``computed_torque``'s estimate fits them with the encoders
+        (:func:`estimate_pose`), keeps all its feedback along t_s and takes the model at the estimate
+        (:func:`crossing_effort`) rather than along the reference. Without one, a task angle that
+        the encoders cannot see near a Type 2 singularity runs open loop along t_s there: on
+        ``examples/decoupled_3rrr_fivebar_crossing.toml`` (the reference within 0.007 of leg 3's
+        singularity, smallest singular value of Phi_p, for 0.7 s between its two crossings) phi
+        drifts by radians, as it does with the paper's controller without its platform sensor.
 
     Returns
     -------
@@ -358,7 +372,13 @@ def control_robot(
     K = int(round((plan.time[-1] - t0) / period)) + 1
     times = t0 + period * np.arange(K)
     lead = (delay_periods + 0.5) * period
-    law = _Controller(kind, robot, plan, times, lead, period, (kp, kd, wn, zeta, velocity_cutoff_hz))
+    sensed = tuple(int(i) for i in task_sensors)
+    if any(not 0 <= i < robot.dof for i in sensed) or len(set(sensed)) < len(sensed):
+        raise InputError(
+            f"control_robot: task_sensors must be distinct task coordinate indices in 0..{robot.dof - 1}, "
+            f"got {list(task_sensors)}"
+        )
+    law = _Controller(kind, robot, plan, times, lead, period, (kp, kd, wn, zeta, velocity_cutoff_hz), sensed)
     plant = (
         robot
         if seed is None
@@ -392,7 +412,8 @@ def control_robot(
     for k in range(K):
         q_rows[k] = data.qpos
         q_m = np.round(data.qpos[qa_pos] / res) * res
-        pending.append(np.asarray(law.effort(k, q_m), dtype=float))
+        x_m = np.round(plant.model.task(data.qpos[None])[0, list(sensed)] / res) * res if sensed else None
+        pending.append(np.asarray(law.effort(k, q_m, x_m), dtype=float))
         u = pending.pop(0)
         if not np.all(np.isfinite(u)):
             failure = f"the {kind.value} effort is not finite at t = {times[k]:.4g} s{law.issue}"

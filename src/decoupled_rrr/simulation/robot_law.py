@@ -101,7 +101,7 @@ FD_STEP = 1e-7
 """Step (m, rad) of the finite differences of the inverse geometry in :func:`estimate_pose`."""
 
 
-def estimate_pose(robot, q_m, prediction, *, damping: float | None = None):
+def estimate_pose(robot, q_m, prediction, *, damping: float | None = None, sensed=(), x_m=None):
     """x (d,) from the measured actuated joints q_m (d,): one damped (Levenberg-Marquardt)
     Gauss-Newton step on the nominal inverse geometry q_a(x) = q_m from ``prediction`` (d,)::
 
@@ -112,12 +112,21 @@ def estimate_pose(robot, q_m, prediction, *, damping: float | None = None):
     direct geometry is the prediction's, by continuity: no assembly mode is chosen, and through a
     Type 2 singularity (where J loses rank along t_s, so that q_m says nothing of x along t_s to
     first order) the estimate keeps the prediction along t_s instead of jumping between the two
-    merging solutions. ``damping`` defaults to ``ESTIMATE_DAMPING``."""
+    merging solutions. ``damping`` defaults to ``ESTIMATE_DAMPING``.
+
+    With task coordinates measured too (``sensed``, their indices in x, ``x_m`` (len(sensed),) their
+    measured values, rad), their rows e_i^T x = x_m,i join the step's least squares (the paper's
+    platform sensor on phi: C then comes from all three legs, a three-circle fit, which keeps it
+    observable at the five-bar's singularity too, and phi at leg 3's)."""
     d = robot.dof
     X = prediction + np.vstack([np.zeros(d), FD_STEP * np.eye(d)])
     q = robot.model.inverse_geometry(X)[:, robot.model.tree.actuated]
     J = (q[1:] - q[0]).T / FD_STEP  # d q_a / d x (d, d)
     r = np.angle(np.exp(1j * (q_m - q[0])))  # wrapped
+    if len(sensed):
+        idx = np.asarray(sensed, dtype=int)
+        J = np.vstack([J, np.eye(d)[idx]])
+        r = np.concatenate([r, np.asarray(x_m, dtype=float) - prediction[idx]])
     JtJ = J.T @ J
     damping = ESTIMATE_DAMPING if damping is None else damping
     mu2 = damping**2 * np.trace(JtJ) / d
