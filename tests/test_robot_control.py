@@ -205,10 +205,12 @@ def test_two_loops_need_the_platform_sensor_to_cross(two_loops):
     robot, plan = two_loops
     blind = control_robot(robot, plan, seed=0)
     assert not blind.succeeded and not blind.crossed
-    run = control_robot(robot, plan, seed=0, task_sensors=(2,), tolerance=1.5e-2)
+    run = control_robot(robot, plan, seed=0, task_sensors=(2,), crossing_ratio=0.03)
     assert run.succeeded, run
     assert run.crossed and run.mode_flips == len(plan.crossings)
-    assert run.peak_task_error < 1.5e-2  # measured 9.6 mm (at the five-bar's crossing)
-    assert np.all(run.peak_effort < 40.0)  # measured [27, 26, 5] N m; 444-722 N m without the sensor
+    assert run.peak_task_error < 3e-3  # measured 1.7 mm (9.6 mm with the default crossing_ratio 0.1)
+    assert np.all(run.peak_effort < 40.0)  # measured [21, 21, 6] N m; 444-722 N m without the sensor
     with pytest.raises(InputError, match="task_sensors"):
         control_robot(robot, plan, task_sensors=(3,))
+    with pytest.raises(InputError, match="crossing_ratio"):
+        control_robot(robot, plan, crossing_ratio=0.0)

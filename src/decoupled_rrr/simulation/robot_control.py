@@ -218,8 +218,11 @@ class _Filter:
 
 
 class _Controller:
-    def __init__(self, kind, robot, plan, times, lead, period, gains, sensed=()):
+    def __init__(
+        self, kind, robot, plan, times, lead, period, gains, sensed=(), ratio_full=CROSSING_RATIO_FULL
+    ):
         self.kind, self.robot, self.lead, self.sensed = kind, robot, lead, tuple(sensed)
+        self.ratio_full = ratio_full
         self.kp, self.kd, self.wn, self.zeta, cutoff = gains
         ta = np.clip(times + lead, plan.time[0], plan.time[-1])
         m = plan.task_motion(ta, 3)
@@ -277,7 +280,7 @@ class _Controller:
         w = self.w_observe[k]
         if x is None:
             if w == 0.0:  # no feedback used: the model at the reference
-                return self.model.effort(k, self.xdd_ref[k])
+                return self.model.effort(k, self.xdd_ref[k], ratio_full=self.ratio_full)
             self.issue = ": the estimated pose left the nominal robot's reach"
             return np.full(self.d, np.nan)
         xp = x + xd * self.lead
@@ -286,8 +289,10 @@ class _Controller:
             t = self.t_hat[k]
             feedback = feedback - (1.0 - w) * t * (t @ feedback)
         if self.sensed:  # the estimate is the pose: the model at it (as control.Controller)
-            return crossing_effort(self.robot, xp, xd, self.xdd_ref[k] + feedback)[0]
-        return self.model.effort(k, self.xdd_ref[k] + feedback)
+            return crossing_effort(
+                self.robot, xp, xd, self.xdd_ref[k] + feedback, ratio_full=self.ratio_full
+            )[0]
+        return self.model.effort(k, self.xdd_ref[k] + feedback, ratio_full=self.ratio_full)
 
 
 def control_robot(
@@ -310,6 +315,7 @@ def control_robot(
     inertia_error: float = MASS_SPREAD,
     length_error: float = LENGTH_SPREAD,
     task_sensors=(),
+    crossing_ratio: float = CROSSING_RATIO_FULL,
 ) -> RobotControlResult:
     """Run ``plan`` of ``robot`` in closed loop in MuJoCo on a perturbed robot (module docstring).
 
@@ -345,6 +351,12 @@ def control_robot(
         ``examples/decoupled_3rrr_fivebar_crossing.toml`` (the reference within 0.007 of leg 3's
         singularity, smallest singular value of Phi_p, for 0.7 s between its two crossings) phi
         drifts by radians, as it does with the paper's controller without its platform sensor.
+    crossing_ratio : float
+        The Hadamard ratio of Phi_p below which ``computed_torque`` blends its acceleration into the
+        crossing condition's (``CROSSING_RATIO_FULL``; robot_law). On that plan the reference stays
+        below 0.1 for 1 s (0.48-1.46 s, near leg 3's singularity between its crossings), and with the
+        platform sensor 0.1 gave 7.6-9.6 mm at the five-bar's crossing (seeds 0..7 and the nominal
+        robot), 0.03 0.9-1.7 mm, peak efforts 20-90 N m (the plan's 15).
 
     Returns
     -------
@@ -372,13 +384,17 @@ def control_robot(
     K = int(round((plan.time[-1] - t0) / period)) + 1
     times = t0 + period * np.arange(K)
     lead = (delay_periods + 0.5) * period
+    if not (math.isfinite(crossing_ratio) and 0.0 < crossing_ratio <= 1.0):
+        raise InputError(f"control_robot: crossing_ratio must be a number in (0, 1], got {crossing_ratio}")
     sensed = tuple(int(i) for i in task_sensors)
     if any(not 0 <= i < robot.dof for i in sensed) or len(set(sensed)) < len(sensed):
         raise InputError(
             f"control_robot: task_sensors must be distinct task coordinate indices in 0..{robot.dof - 1}, "
             f"got {list(task_sensors)}"
         )
-    law = _Controller(kind, robot, plan, times, lead, period, (kp, kd, wn, zeta, velocity_cutoff_hz), sensed)
+    law = _Controller(
+        kind, robot, plan, times, lead, period, (kp, kd, wn, zeta, velocity_cutoff_hz), sensed, crossing_ratio
+    )
     plant = (
         robot
         if seed is None
