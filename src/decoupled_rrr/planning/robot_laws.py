@@ -33,6 +33,7 @@ __all__ = [
     "sample_times",
     "peaks",
     "optimise_knots",
+    "effort_limits",
 ]
 
 CANDIDATES = 4
@@ -288,4 +289,15 @@ def optimise_knots(robot, spec: RobotPlanSpec, kn: _Knots, coef, times0, rates0,
             "parameters": len(z0),
             "converged": bool(res.success),
         },
+    )
+
+
+def effort_limits(robot, spec) -> np.ndarray:
+    """The actuators' effort limits of a plan, shape (n_a,), N m or N (inf: none): the spec's
+    ``effort_limit`` where it gives one, else the robot file's."""
+    return np.asarray(
+        spec.effort_limit
+        if spec.effort_limit is not None
+        else [j.effort_limit for j in robot.description.actuated],
+        dtype=float,
     )

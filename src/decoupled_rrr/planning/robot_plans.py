@@ -61,6 +61,7 @@ from .robot_crossings import (
 )
 from .robot_laws import (
     crossing_times,
+    effort_limits,
     evaluate_plan,
     inner_knots,
     law_data,
@@ -75,7 +76,7 @@ from .robot_spec import RobotMethod, RobotObjective, RobotPlanSpec
 if TYPE_CHECKING:
     from ..robots.robot import RobotDynamics
 
-__all__ = ["RobotCrossing", "RobotPlan", "plan_robot", "plan_records", "SUMMARY_UNITS"]
+__all__ = ["RobotCrossing", "RobotPlan", "plan_robot", "plan_records", "sampled_plan", "SUMMARY_UNITS"]
 
 
 LIMIT_TOLERANCE = 1e-9
@@ -315,12 +316,7 @@ def plan_robot(robot, spec: RobotPlanSpec) -> RobotPlan:
     kn = inner_knots(path, sig)
     J, n = len(kn.sigma), kn.n_crossings
     T = spec.duration
-    limit = np.asarray(
-        spec.effort_limit
-        if spec.effort_limit is not None
-        else [j.effort_limit for j in robot.description.actuated],
-        dtype=float,
-    )
+    limit = effort_limits(robot, spec)
     info: dict = {}
     if spec.method is RobotMethod.POLYNOMIAL:
         rests = path.vertices()
@@ -363,25 +359,7 @@ def plan_robot(robot, spec: RobotPlanSpec) -> RobotPlan:
     if spec.method is RobotMethod.POLYNOMIAL:
         t, dyn, X, peak, when = _sampled(robot, spec, law, crossing_t)
     records = plan_records(robot, path, law, t, dyn, sig, crossing_t)
-    return RobotPlan(
-        robot_name=robot.name,
-        spec=spec,
-        law=law,
-        time=t,
-        x=X[0],
-        xd=X[1],
-        xdd=X[2],
-        q_a=dyn.q_a,
-        qd_a=dyn.qd_a,
-        qdd_a=dyn.qdd_a,
-        tau=dyn.tau,
-        crossings=records,
-        peak_effort=peak,
-        peak_times=when,
-        effort_limit=limit,
-        planning_seconds=_time.perf_counter() - t0,
-        optimiser=info,
-    )
+    return sampled_plan(robot, spec, law, t, X, dyn, records, peak, when, limit, t0, optimiser=info)
 
 
 def _sampled(
@@ -475,3 +453,32 @@ SUMMARY_UNITS = {
     "speed_limit": "rad/s (m/s for a prismatic actuator)",
 }
 """The units of a robot plan's summary.json (written in it as ``"units"``)."""
+
+
+def sampled_plan(
+    robot, spec: RobotPlanSpec, law, t, X, dyn, crossings, peak, when, limit, t0: float, **extra
+) -> RobotPlan:
+    """The :class:`RobotPlan` of a law sampled at ``t`` (N,): ``X`` the task motion (x, xd, xdd;
+    each (N, dof)), ``dyn`` its dynamics (``q_a``, ``qd_a``, ``qdd_a``, ``tau``), ``crossings`` the
+    :class:`RobotCrossing` records, ``peak``/``when`` the peaks of |effort| and their instants,
+    ``limit`` the effort limits, ``t0`` the ``perf_counter`` at the start of planning; ``extra``: the
+    other fields (``optimiser``, ``angle_law``)."""
+    return RobotPlan(
+        robot_name=robot.name,
+        spec=spec,
+        law=law,
+        time=t,
+        x=X[0],
+        xd=X[1],
+        xdd=X[2],
+        q_a=dyn.q_a,
+        qd_a=dyn.qd_a,
+        qdd_a=dyn.qdd_a,
+        tau=dyn.tau,
+        crossings=crossings,
+        peak_effort=peak,
+        peak_times=when,
+        effort_limit=limit,
+        planning_seconds=_time.perf_counter() - t0,
+        **extra,
+    )

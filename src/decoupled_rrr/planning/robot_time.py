@@ -23,7 +23,7 @@ import numpy as np
 from ..errors import InputError
 from .laws import PhiLaw
 from .robot_laws import evaluate_plan, peaks, sample_times
-from .robot_plans import RobotPlan, plan_records
+from .robot_plans import RobotPlan, plan_records, sampled_plan
 from .robot_spec import RobotObjective, RobotPlanSpec, TaskPath
 from .time_optimal import TimeOptimalPlan, plan_time_optimal
 
@@ -101,23 +101,19 @@ def plan_robot_time(robot, spec: RobotPlanSpec) -> RobotPlan:
     peak, when = peaks(t, dyn.tau, lambda v: evaluate_plan(robot, path, law, v)[0].tau)
     peak = np.maximum(peak, best.tau_peak)
     timed = dataclasses.replace(spec, duration=T, objective=RobotObjective.TIME)
-    return RobotPlan(
-        robot_name=robot.name,
-        spec=timed,
-        law=law,
-        time=t,
-        x=X[0],
-        xd=X[1],
-        xdd=X[2],
-        q_a=dyn.q_a,
-        qd_a=dyn.qd_a,
-        qdd_a=dyn.qdd_a,
-        tau=dyn.tau,
-        crossings=plan_records(robot, path, law, t, dyn, sig, crossing_t),
-        peak_effort=peak,
-        peak_times=when,
-        effort_limit=best.effort_limit,
-        planning_seconds=_time.perf_counter() - t0,
+    records = plan_records(robot, path, law, t, dyn, sig, crossing_t)
+    return sampled_plan(
+        robot,
+        timed,
+        law,
+        t,
+        X,
+        dyn,
+        records,
+        peak,
+        when,
+        best.effort_limit,
+        t0,
         optimiser={
             "objective": "time",
             "intervals": len(best.nodes_A),

@@ -56,7 +56,7 @@ from .robot_crossings import (
     signed_type2,
     time_crossings,
 )
-from .robot_laws import peaks, sample_times, sigma_derivatives, task_motion
+from .robot_laws import effort_limits, peaks, sample_times, sigma_derivatives, task_motion
 from .robot_spec import RobotMethod, RobotPlanSpec, TaskPath
 
 __all__ = ["plan_two_laws", "two_law_motion", "point_path"]
@@ -175,7 +175,7 @@ def _check_forwards(
 def plan_two_laws(robot, spec: RobotPlanSpec):
     """The :class:`.robot_plans.RobotPlan` of ``spec`` (its path's ``own_angle_law`` set) for
     ``robot``; the module docstring has the rules. ``polynomial`` keeps both of today's laws."""
-    from .robot_plans import RobotCrossing, RobotPlan
+    from .robot_plans import RobotCrossing, sampled_plan
 
     t0 = _time.perf_counter()
     path, T = spec.path, spec.duration
@@ -311,28 +311,5 @@ def plan_two_laws(robot, spec: RobotPlanSpec):
             )
             for k in range(len(crossing_t))
         )
-    limit = np.asarray(
-        spec.effort_limit
-        if spec.effort_limit is not None
-        else [j.effort_limit for j in robot.description.actuated],
-        dtype=float,
-    )
-    return RobotPlan(
-        robot_name=robot.name,
-        spec=spec,
-        law=law_p,
-        time=t,
-        x=X[0],
-        xd=X[1],
-        xdd=X[2],
-        q_a=dyn.q_a,
-        qd_a=dyn.qd_a,
-        qdd_a=dyn.qdd_a,
-        tau=dyn.tau,
-        crossings=records,
-        peak_effort=peak,
-        peak_times=when,
-        effort_limit=limit,
-        planning_seconds=_time.perf_counter() - t0,
-        angle_law=law_phi,
-    )
+    limit = effort_limits(robot, spec)
+    return sampled_plan(robot, spec, law_p, t, X, dyn, records, peak, when, limit, t0, angle_law=law_phi)
