@@ -31,7 +31,6 @@ Outputs (``summary.json`` last):
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -45,7 +44,7 @@ from ..io.atomic import atomic_path
 from ..io.columns import Quantity
 from ..io.json_keys import JSON_KEYS
 from ..lazy import require
-from ..sweep.runner import Runner, Stage
+from ..sweep.runner import Stage
 from ..sweep.settings import LocalScheduler, check_scheduler
 from ..sweep.store import digest, write_parquet
 from .envelope_grid import (
@@ -295,13 +294,7 @@ def run_envelope(
         ),
         label="envelope",
     )
-    budget = [math.inf if max_parts is None else max_parts]
-    runner = Runner(scheduler, workers)
-    try:
-        stats = stage.run(runner, budget, quiet)
-    finally:
-        description = runner.description
-        runner.close()
+    stats, description = stage.run_alone(scheduler, workers, max_parts, quiet)
     if not stage.complete:
         progress = {"complete": False, "parts_done": len(stage.results), "parts_total": len(items)}
         return EnvelopeResult(False, grid, None, None, progress, output, stats["computed"], stats["reused"])

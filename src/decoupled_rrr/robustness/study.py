@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import hashlib
-import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,7 +13,7 @@ from ..display import html_table, short_repr
 from ..errors import InputError
 from ..formats.folders import FolderKind, claim_folder, folder_kind, read_summary
 from ..lazy import require
-from ..sweep.runner import Runner, Stage
+from ..sweep.runner import Stage
 from ..sweep.settings import LocalScheduler, check_scheduler
 from ..sweep.store import digest
 from .plans import RobotStudyPlan, StudyPlan, check_robot_study, load_plans
@@ -252,13 +251,7 @@ def run_robustness(
         ),
         label="robustness",
     )
-    budget = [math.inf if max_parts is None else max_parts]
-    runner = Runner(scheduler, workers)
-    try:
-        stats = stage.run(runner, budget, quiet)
-    finally:
-        description = runner.description
-        runner.close()
+    stats, description = stage.run_alone(scheduler, workers, max_parts, quiet)
     if not stage.complete:
         summary = {"complete": False, "parts_done": len(stage.results), "parts_total": len(items)}
         return RobustnessResult(False, None, summary, output, stats["computed"], stats["reused"])

@@ -173,6 +173,20 @@ class Stage:
     def complete(self) -> bool:
         return len(self.results) == len(self.items)
 
+    def run_alone(
+        self, scheduler, workers: int | None, max_parts: int | None, quiet: bool
+    ) -> tuple[dict, str]:
+        """:meth:`run` on a :class:`Runner` of its own (``scheduler``, ``workers``), closed after,
+        with at most ``max_parts`` parts computed (None: all); the statistics and the runner's
+        description."""
+        runner = Runner(scheduler, workers)
+        try:
+            stats = self.run(runner, [math.inf if max_parts is None else max_parts], quiet)
+        finally:
+            description = runner.description
+            runner.close()
+        return stats, description
+
     def run(self, runner: Runner, budget: list, quiet: bool) -> dict:
         """Read the valid parts, compute at most ``budget[0]`` missing ones on ``runner`` (the
         budget is decreased in place) and write each as it finishes; the stage's statistics."""
