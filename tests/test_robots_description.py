@@ -151,8 +151,26 @@ BAD = {  # fault: (the file's text, what the one line must say)
     ),
     "friction on a passive joint": (
         _edit('child = "distal1.start"', 'child = "distal1.start"\nviscous = 0.1'),
-        r"unknown key joints\.q21\.viscous",
+        r"joints\.q21\.viscous is given on a passive joint \(no actuated = true\)",
     ),
+    "an actuated joint whose flag is missing": (
+        _edit(MOTOR2, MOTOR2.replace("actuated = true\n", "")),
+        r"joints\.q12\.viscous is given on a passive joint \(no actuated = true\)",
+    ),
+    "a limit on a passive joint": (
+        _edit('child = "distal1.start"', 'child = "distal1.start"\neffort_limit = 2.0'),
+        r"joints\.q21\.effort_limit is given on a passive joint",
+    ),
+    "a prismatic joint with a zero axis": (
+        _edit('type = "fixed"\nparent = "distal1.end"', PRISMATIC.replace("[1.0, 1.0]", "[0.0, 0.0]")),
+        r"joints\.load\.axis must be a unit vector in the parent's frame, got \[0\.0, 0\.0\]",
+    ),
+    "a point name with a dot": (
+        _edit("O1 = [0.0, 0.0]", '"O.1" = [0.0, 0.0]'),
+        r"base\.points\.O\.1 is not a valid point name",
+    ),
+    "an empty robot name": (_edit('name = "scherbot"', 'name = ""'), r"robot\.name is empty"),
+    "an unknown section": (SCHERBOT + "\n[colours]\nlink = 'red'\n", r"unknown section \[colours\]"),
     "an actuated loop joint": (
         _edit("closes_loop = true", "closes_loop = true\nactuated = true"),
         r"joints\.P\.actuated is true on a loop",
@@ -169,6 +187,23 @@ def test_bad_file_one_line_naming_the_key(tmp_path, case):
     text, pattern = BAD[case]
     msg = _bad(tmp_path, text)
     assert re.search(pattern, msg), msg
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "what"),
+    [
+        ("[bodies.distal2]", "[bodies.distal1]", "'bodies', 'distal1'"),
+        ("[joints.q22]", "[joints.q21]", "'joints', 'q21'"),
+    ],
+)
+def test_a_name_given_twice_is_one_line_naming_it(tmp_path, old, new, what):
+    """Two bodies or two joints of one name: TOML itself refuses the file, naming the table and its line."""
+    path = tmp_path / "twice.toml"
+    path.write_text(_edit(old, new))
+    with pytest.raises(RobotFileError) as err:
+        load_robot(path)
+    msg = str(err.value)
+    assert "\n" not in msg and str(path) in msg and f"Cannot declare ({what}) twice" in msg, msg
 
 
 def test_description_errors_are_robot_file_errors(tmp_path):

@@ -58,6 +58,8 @@ def _points(t: Table, key: str) -> tuple:
     table = t.section(key, required=True)
     out = []
     for p in list(table.data):
+        if not p or "." in p:
+            table.fail(p, "is not a valid point name (no dots: a joint names it as BODY.POINT)")
         out.append((p, _xy(table, p)))
     table.finish()
     if not out:
@@ -98,13 +100,14 @@ def _joint(t: Table, name: str) -> Joint:
     if kind is not JointType.REVOLUTE:
         kw["angle"] = t.angle("angle", 0.0)
     actuated = t.boolean("actuated", False)
-    if actuated:
-        kw.update(
-            viscous=t.number("viscous", 0.0, minimum=0.0),
-            coulomb=t.number("coulomb", 0.0, minimum=0.0),
-            effort_limit=t.number("effort_limit", math.inf, above=0.0),
-            speed_limit=t.number("speed_limit", math.inf, above=0.0),
-        )
+    # read on every joint, so that friction or a limit on a passive joint gets its own message
+    # (validation: "is given on a passive joint") rather than "unknown key"
+    kw.update(
+        viscous=t.number("viscous", 0.0, minimum=0.0),
+        coulomb=t.number("coulomb", 0.0, minimum=0.0),
+        effort_limit=t.number("effort_limit", math.inf, above=0.0),
+        speed_limit=t.number("speed_limit", math.inf, above=0.0),
+    )
     joint = Joint(
         name=name,
         type=kind,

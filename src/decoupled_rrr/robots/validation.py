@@ -25,6 +25,8 @@ _SLENDER_TOL = 1e-12
 
 def validate(d: RobotDescription) -> None:
     """Raise :class:`~.description.RobotFileError` at the first structural fault of ``d``."""
+    if not d.name.strip():
+        d.fail("robot.name", "is empty: give the robot a name (it names its MJCF and URDF models)")
     bodies = {}
     for b in d.bodies:
         if b.name in bodies:
@@ -122,11 +124,15 @@ def _check_joint(d: RobotDescription, j: Joint, bodies: dict) -> None:
         for what, v in (("viscous", j.viscous), ("coulomb", j.coulomb)):
             if v != 0.0:
                 d.fail(
-                    f"{key}.{what}", "is given on a passive joint: friction is modelled on actuated joints"
+                    f"{key}.{what}",
+                    "is given on a passive joint (no actuated = true): friction is modelled at actuators",
                 )
         for what, v in (("effort_limit", j.effort_limit), ("speed_limit", j.speed_limit)):
             if v != math.inf:
-                d.fail(f"{key}.{what}", "is given on a passive joint: limits are the actuators'")
+                d.fail(
+                    f"{key}.{what}",
+                    "is given on a passive joint (no actuated = true): limits are the actuators'",
+                )
     for what, v in (("viscous", j.viscous), ("coulomb", j.coulomb)):
         if not math.isfinite(v) or v < 0.0:
             d.fail(f"{key}.{what}", f"must be a finite number >= 0, got {v:g}")
