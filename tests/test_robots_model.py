@@ -199,3 +199,35 @@ def test_fivebar_crossing_limit_is_the_two_sided_limit():
     with pytest.warns(UserWarning, match="infinite"):
         bad = robot.inverse_dynamics(x0, xd, xdd + step, xddd=xddd)
     assert not bad.crossable and np.isinf(bad.tau).all()
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_every_working_mode_assembles_in_its_signs_and_back(robots, name, rng):
+    """IGM in each of the file's working modes near home: Phi = 0, f(q) = x, the mode's signs at its
+    joints, and the DGM in the assembly mode q is in gives back x where the file names that mode."""
+    robot = robots[name]
+    d = robot.description
+    scale = np.array([0.01, 0.01, 0.05][: robot.dof])
+    X = np.array(d.home) + rng.normal(0, 1, (6, robot.dof)) * scale
+    seen, back = set(), 0
+    for mode in d.working_modes:
+        q = robot.inverse_geometry(X, working=mode.name)
+        assert np.abs(robot.model.closures(q)).max() < 1e-12
+        assert np.allclose(robot.model.task(q), X, rtol=0, atol=1e-12)
+        joints = [n for n, _ in mode.signs]
+        signs = np.array([s for _, s in mode.signs])
+        assert (np.sign(robot.model.mode_sines(q, joints)) == signs).all(), mode.name
+        seen.add(tuple(np.round(q[0], 9)))
+        named = [k for k in range(len(X)) if _assembly_name(robot, q[k]) is not None]
+        if not named:  # the symmetric 3-RRR's one assembly mode is the default working mode's
+            continue
+        k = named[0]
+        qa = q[k, robot.model.tree.actuated]
+        _, x2 = robot.direct_geometry(qa, assembly=_assembly_name(robot, q[k]), near=q[k])
+        dx = x2 - X[k]
+        if robot.dof == 3:
+            dx[2] = np.angle(np.exp(1j * dx[2]))
+        assert np.abs(dx).max() < 1e-10, mode.name
+        back += 1
+    assert len(seen) == len(d.working_modes) >= 2  # not vacuous: each mode is another branch
+    assert back >= 1

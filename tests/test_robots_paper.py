@@ -123,3 +123,24 @@ def test_general_model_equals_the_fast_path_at_singular_instants(designs, rng):
             cases[kind] += 1
     assert cases["leg 3"] >= 8 and cases["five-bar"] >= 3, cases  # not vacuous
     assert worst < RTOL, worst
+
+
+@pytest.mark.parametrize("kind", ["leg 3", "five-bar"])
+def test_general_model_equals_the_fast_path_at_a_stop_on_the_singularity(rng, kind):
+    """A motion that stops on the singularity (xd = 0, both conditions met): the limit needs the
+    snap, and the general model's (jets to order 4) equals the fast path's; with the jerk only,
+    both say more derivatives are needed (not finite)."""
+    from test_type2_limits import singular_motion, singular_pose
+
+    design, x0 = singular_pose(rng, kind, None)
+    D = singular_motion(rng, design, x0, kind, stop=True, conditions=2)
+    assert np.abs(D[1]).max() == 0.0  # at rest on the singularity
+    robot = Robot(robot_from_design(design))
+    fast = inverse_dynamics(design, *D[:3], xddd=D[3], xdddd=D[4])
+    general = robot.inverse_dynamics(*D[:3], xddd=D[3], xdddd=D[4], fast=False)
+    assert general.singular and general.crossable and np.isfinite(general.tau).all()
+    assert _rel(general.tau[None], fast.tau[None]) < RTOL
+    assert np.abs(fast.tau).max() > 1e-3  # not vacuous: a loaded instant
+    with pytest.warns(UserWarning):
+        short = robot.inverse_dynamics(*D[:3], xddd=D[3], fast=False)
+    assert not np.isfinite(short.tau).all()
