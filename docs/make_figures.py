@@ -6,7 +6,10 @@
 * ``figures/workspace.png`` -- C's regions reached with and without crossing the five-bar's singularity,
   with a planned path crossing it;
 * ``figures/rotation_region.png`` -- where C can be placed so that the platform turns fully,
-  over the five-bar's reachable region.
+  over the five-bar's reachable region;
+* ``figures/scherbot_static_torque.png`` -- where the Scherbot (``examples/robots/scherbot.toml``)
+  holds itself under gravity within 1.4 and 2 N m, with its forward singularity curve, and the
+  region between the motors near P = (0.06, 0.04) m enlarged (docs/robots.md).
 
 The figures are built without pyplot and written without run-dependent metadata, so two runs
 give the same files.
@@ -20,6 +23,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
 
 from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE
 from decoupled_rrr.figures.drawing import draw_robot, tidy_labels
@@ -82,6 +86,35 @@ def workspace_figure(design=PAPER_DESIGN, *, n: int = 261) -> Figure:
     return fig
 
 
+def scherbot_static_torque_figure(*, step: float = 0.002, zoom_step: float = 0.0005) -> Figure:
+    """The Scherbot's static-torque map (``figures.static_torque``): the whole reachable region on a
+    ``step`` grid (m) and the region near P = (0.06, 0.04) m on a ``zoom_step`` grid."""
+    from decoupled_rrr.figures.static_torque import draw_static_torque, static_torque_map
+    from decoupled_rrr.robots import load_robot
+
+    robot = load_robot(HERE.parent / "examples" / "robots" / "scherbot.toml")
+    base = robot.description.body("base").points
+    fig = Figure(figsize=(10.0, 5.0), layout="constrained")
+    FigureCanvasAgg(fig)
+    whole, near = fig.subplots(1, 2, width_ratios=[1.1, 1.0])
+    m = static_torque_map(
+        robot, np.arange(-0.2, 0.32 + step / 2, step), np.arange(-0.2, 0.36 + step / 2, step)
+    )
+    draw_static_torque(whole, m, limits=[1.4, 2.0], base_points=base)
+    whole.add_patch(Rectangle((0.02, 0.0), 0.08, 0.08, fill=False, lw=0.8, color="k"))
+    whole.set_title(f"Scherbot at rest, {m.working}: where max |tau| fits", fontsize=10)
+    whole.legend(loc="lower left", fontsize=7)
+    z = static_torque_map(
+        robot,
+        np.arange(0.02, 0.10 + zoom_step / 2, zoom_step),
+        np.arange(0.0, 0.08 + zoom_step / 2, zoom_step),
+    )
+    draw_static_torque(near, z, limits=[1.4, 2.0], base_points=base)
+    near.plot(0.06, 0.04, "k+", ms=8)
+    near.set_title("between the motors, near P = (0.06, 0.04) m", fontsize=10)
+    return fig
+
+
 def save(fig: Figure, path: Path, dpi: int = 120) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=dpi, metadata={"Software": None})
@@ -96,6 +129,7 @@ def main(argv=None) -> int:
         ("conventions", conventions_figure()),
         ("rotation_region", rotation_region_figure()),
         ("workspace", workspace_figure()),
+        ("scherbot_static_torque", scherbot_static_torque_figure()),
     ):
         print(save(fig, args.output / f"{name}.png"))
     return 0
