@@ -175,7 +175,8 @@ def test_singularities_of_a_robot_at_a_pose():
     assert out["type1"] == pytest.approx(float(s["type1"]), rel=1e-12)
     assert out["uncontrollable_twist"] == pytest.approx(s["t_s"].tolist(), rel=1e-12)
     assert out["joints"]["q11"] == pytest.approx(robot.inverse_geometry([0.06, 0.08])[0], rel=1e-12)
-    assert out["loops"] == [] and out["units"]["type2"] == "1" and out["units"]["pose"] == "m, m, rad"
+    assert out["loops"] == [] and out["units"]["type2"] == "1" and out["units"]["pose"] == "m, m"
+    assert out["units"]["joints.q11"] == "rad" and out["units"]["uncontrollable_twist"] == "m/rad, m/rad"
 
 
 def test_singularities_of_a_robot_on_its_type2_singularity():

@@ -143,7 +143,13 @@ def run_singularities(args, robot) -> int:
         "legs": legs,
     }
     if args.json:
-        print(dumps(with_units(out)))
+        out = with_units(out)
+        # the table gives 'rad, m' for any joint and 'm, m, rad' for any pose: this robot's own units
+        out["units"]["pose"] = ", ".join("rad" if n == "phi" else "m" for n in robot.task_names)
+        out["units"]["uncontrollable_twist"] = ", ".join(["m/rad", "m/rad", "1"][: robot.dof])
+        for j in robot.description.coordinates:
+            out["units"][f"joints.{j.name}"] = j.unit
+        print(dumps(out))
         return 0
     pose = ", ".join(
         f"{n} = {v:g} {'rad' if n == 'phi' else 'm'}" for n, v in zip(robot.task_names, x, strict=True)
