@@ -169,6 +169,26 @@ BAD = {  # fault: (the file's text, what the one line must say)
         _edit("O1 = [0.0, 0.0]", '"O.1" = [0.0, 0.0]'),
         r"base\.points\.O\.1 is not a valid point name",
     ),
+    "det_Phi_p in a working mode": (
+        _edit("elbows_in = { q21 = 1, q22 = -1 }", "elbows_in = { q21 = 1, det_Phi_p = -1 }"),
+        r"working_modes\.elbows_in\.det_Phi_p is the sign of det Phi_p, a branch of the direct geometry",
+    ),
+    "det_Phi_p not +-1": (
+        _edit("up = { P = 1 }", "up = { det_Phi_p = 0 }"),
+        r"assembly_modes\.up\.det_Phi_p must be \+1 or -1",
+    ),
+    "a joint named det_Phi_p": (
+        _edit("[joints.q22]", "[joints.det_Phi_p]")
+        .replace("q22 = 1", "det_Phi_p = 1")
+        .replace("q22 = -1", "det_Phi_p = -1"),
+        r"joints\.det_Phi_p is a reserved name",
+    ),
+    "a default assembly mode by det_Phi_p that is not the home's": (
+        _edit("down = { P = -1 }", "down = { det_Phi_p = -1 }").replace(
+            "up = { P = 1 }", "up = { det_Phi_p = 1 }"
+        ),
+        r"assembly_modes\.down\.det_Phi_p = -1 is not the home pose's: .* where det Phi_p has the sign \+1",
+    ),
     "an empty robot name": (_edit('name = "scherbot"', 'name = ""'), r"robot\.name is empty"),
     "an unknown section": (SCHERBOT + "\n[colours]\nlink = 'red'\n", r"unknown section \[colours\]"),
     "an actuated loop joint": (

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from test_robots_pinocchio import SPREAD, regular_states
 
+from decoupled_rrr.errors import InputError
 from decoupled_rrr.robots import load_robot
 
 ROBOTS = Path(__file__).resolve().parents[1] / "examples" / "robots"
@@ -231,3 +232,31 @@ def test_every_working_mode_assembles_in_its_signs_and_back(robots, name, rng):
         back += 1
     assert len(seen) == len(d.working_modes) >= 2  # not vacuous: each mode is another branch
     assert back >= 1
+
+
+def test_a_3rrr_keeps_its_assembly_mode_where_its_platform_sines_pass_zero(robots):
+    """The symmetric 3-RRR's assembly mode is the sign of det Phi_p: a 0.8 rad turn about home is
+    regular (Type 2 ratio > 0.4) but the sine at a platform joint passes 0 on it; the DGM in the
+    default mode gives the motion back, unseeded (with the sines as its mode it refused sample 41:
+    "converged to another mode"). Across its Type 2 singularity (a turn the other way) det Phi_p
+    changes sign and the mode names the side."""
+    robot = robots["symmetric_3rrr"]
+    home = np.array(robot.description.home)
+    X = home + np.linspace(0.0, 1.0, 60)[:, None] * np.array([0.0, 0.0, -0.8])
+    q = robot.inverse_geometry(X)
+    assert robot.singularities(X)["type2"].min() > 0.4
+    sines = robot.model.mode_sines(q, ["q31", "B2", "B3"])
+    assert (np.sign(sines[1:]) != np.sign(sines[:-1])).any()  # not vacuous: a platform sine changes sign
+    _, x2 = robot.direct_geometry(q[:, robot.model.tree.actuated])
+    assert np.abs(x2 - X).max() < 1e-10
+    across = home + np.linspace(0.0, 1.0, 60)[:, None] * np.array([0.0, 0.0, 0.8])
+    q = robot.inverse_geometry(across)
+    det = robot.model.mode_sines(q, ["det_Phi_p"])[:, 0]
+    assert det[0] > 0 > det[-1]  # the turn crosses a Type 2 singularity
+    assert [_assembly_name(robot, q[k]) for k in (0, -1)] == ["home", "other_side"]
+    _, x2 = robot.direct_geometry(q[-1, robot.model.tree.actuated], assembly="other_side", near=q[-1])
+    assert np.abs(x2 - across[-1]).max() < 1e-10
+    with pytest.raises(
+        InputError, match=r"det Phi_p \(its Hadamard ratio\) is -0\.0\d+, the mode asks for \+1"
+    ):
+        robot.direct_geometry(q[-1, robot.model.tree.actuated], near=q[-1])

@@ -31,7 +31,7 @@ import numpy as np
 
 from ..errors import InputError, UnreachableError
 from ..kernels.source import circle_intersection
-from .description import BASE, JointType, Mode
+from .description import BASE, DET_PHI_P, JointType, Mode
 from .tree import Tree, frames, point, point_jacobian, stack_jacobian
 
 if TYPE_CHECKING:
@@ -422,17 +422,38 @@ class Assembler:
                 sample=n if len(q) > 1 else None,
             )
         if signs:
-            f = frames(self.tree, q.T)
-            for name, sign in signs.items():
-                s = np.sin(self.tree.relative_angle(f, name))
+            values = self.mode_values(q, list(signs))
+            for (name, sign), s in zip(signs.items(), values.T, strict=True):
                 bad = np.sign(s) == -sign
                 if bad.any():
                     n = int(np.argmax(bad))
+                    what_sign = (
+                        "det Phi_p (its Hadamard ratio)"
+                        if name == DET_PHI_P
+                        else f"sin of the angle at joint {name!r}"
+                    )
                     raise InputError(
-                        f"{self._at(n)}: the {what} converged to another mode: sin of the angle at joint "
-                        f"{name!r} "
+                        f"{self._at(n)}: the {what} converged to another mode: {what_sign} "
                         f"is {s[n]:+.3g}, the mode asks for {sign:+d} (give a seed in that mode: near=...)"
                     )
+
+    def mode_values(self, q, names) -> np.ndarray:
+        """(N, len(names)): per name, sin of the relative angle at that revolute joint, or for
+        ``det_Phi_p`` (:data:`~decoupled_rrr.robots.description.DET_PHI_P`) det Phi_p over the product
+        of its columns' norms (signed; 0 on a Type 2 singularity); a mode is the signs of these."""
+        q = np.asarray(q, dtype=float)
+        f = frames(self.tree, q.T)
+        cols = []
+        for name in names:
+            if name == DET_PHI_P:
+                _, J = self.residual(q, q[:, self.tree.actuated], inverse=False)
+                Pp = J[:, : self.tree.m][:, :, self.tree.passive]
+                norms = np.sqrt((Pp * Pp).sum(-2)).prod(-1)
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    cols.append(np.where(norms > 0, np.linalg.det(Pp) / norms, 0.0))
+            else:
+                cols.append(np.broadcast_to(np.sin(self.tree.relative_angle(f, name)), (len(q),)))
+        return np.stack(cols, axis=-1) if cols else np.zeros((len(q), 0))
 
 
 def mode_signs(*modes: Mode | None) -> dict:

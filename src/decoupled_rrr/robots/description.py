@@ -25,7 +25,8 @@ The layout, in brief (SI units: m, kg, kg m^2, s; an angle names its unit in its
     [home]         x, y (m), phi_deg or phi_rad: a task pose where the robot is assembled
     [working_modes], [assembly_modes]
                    default = "NAME", NAME = { JOINT = +1 | -1, ... }: the sign of the sine of
-                   the relative angle at each named revolute joint
+                   the relative angle at each named revolute joint; an assembly mode may give
+                   det_Phi_p = +1 | -1, the sign of det Phi_p, instead
 
 Joint conventions: a tree joint places its child body so that the child's point coincides with
 the parent's point (revolute: theta_child = theta_parent + q, q counter-clockwise in rad;
@@ -63,11 +64,17 @@ __all__ = [
     "Mode",
     "RobotDescription",
     "BASE",
+    "DET_PHI_P",
     "TASK_NAMES",
 ]
 
 BASE = "base"
 """The name of the fixed body (its frame is the base frame)."""
+
+DET_PHI_P = "det_Phi_p"
+"""The key of an assembly mode that gives the sign of det Phi_p (the passive joints' closure
+Jacobian, in the file's order) instead of a joint's: constant between Type 2 singularities, so it
+tells a 3-RRR's assembly branches apart where no joint's angle does."""
 
 TASK_NAMES = {2: ("x", "y"), 3: ("x", "y", "phi")}
 """Task coordinates by number of degrees of freedom: x, y of the task point (m), phi (rad)."""

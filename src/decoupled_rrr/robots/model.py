@@ -81,7 +81,7 @@ import numpy as np
 
 from ..errors import InputError
 from .assembly import Assembler, mode_signs
-from .description import RobotDescription, RobotFileError
+from .description import DET_PHI_P, RobotDescription, RobotFileError
 from .linalg import lu_factor, lu_solve, pivot_order
 from .tree import (
     Frames,
@@ -226,18 +226,16 @@ class Model:
             raise RobotFileError(
                 f"{d.where()}: [home] is at a {kind} singularity: choose a regular home pose"
             )
-        self.home_modes = {
-            name: int(np.sign(np.sin(tree.relative_angle(kin.frames, name)))[0])
-            for m in d.working_modes + d.assembly_modes
-            for name, _ in m.signs
-        }
+        names = list(dict.fromkeys(n for m in d.working_modes + d.assembly_modes for n, _ in m.signs))
+        values = self.assembler.mode_values(q0, names)[0]
+        self.home_modes = {name: int(np.sign(v)) for name, v in zip(names, values, strict=True)}
         default = d.mode("assembly")
         for name, sign in default.signs if default is not None else ():
             if default is not None and self.home_modes[name] != sign:
                 raise RobotFileError(
                     f"{d.where()}: assembly_modes.{default.name}.{name} = {sign:+d} is not the home pose's: "
-                    f"the default assembly mode must be the one at [home], where sin at joint {name!r} has "
-                    "the sign "
+                    "the default assembly mode must be the one at [home], where "
+                    f"{'det Phi_p' if name == DET_PHI_P else f'sin at joint {name!r}'} has the sign "
                     f"{self.home_modes[name]:+d}"
                 )
 
@@ -276,9 +274,9 @@ class Model:
         return np.stack(rows, axis=-1) if rows else np.zeros((len(q), 0))
 
     def mode_sines(self, q, names) -> np.ndarray:
-        """sin of the relative angle at each named revolute joint, (N, len(names))."""
-        f = frames(self.tree, q.T)
-        return np.stack([np.sin(self.tree.relative_angle(f, n)) for n in names], axis=-1)
+        """sin of the relative angle at each named revolute joint, (N, len(names)); for the name
+        ``det_Phi_p``, det Phi_p over its columns' norms (signed): the values whose signs are a mode."""
+        return self.assembler.mode_values(q, names)
 
     # --- kinematics ------------------------------------------------------------------------------
     def kinematics(self, q) -> Kinematics:

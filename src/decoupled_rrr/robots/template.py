@@ -138,4 +138,5 @@ elbows_in = { q21 = 1, q22 = -1 }        # both elbows folded inwards
 default = "down"                         # angle at P (distal2's to distal1's); the default is home's
 down = { P = -1 }                        # P below the line A1 A2
 up = { P = 1 }                           # P above it; the forward singularity (A1, P, A2 aligned) between
+# (a 3-RRR: NAME = { det_Phi_p = 1 }, the sign of det Phi_p, changes only on a Type 2 singularity)
 """

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 
-from .description import BASE, Body, Joint, JointType, RobotDescription
+from .description import BASE, DET_PHI_P, Body, Joint, JointType, RobotDescription
 
 __all__ = ["validate"]
 
@@ -109,6 +109,8 @@ def _check_joint(d: RobotDescription, j: Joint, bodies: dict) -> None:
     key = f"joints.{j.name}"
     if "." in j.name or not j.name:
         d.fail(key, "is not a valid joint name (no dots)")
+    if j.name == DET_PHI_P:
+        d.fail(key, f"is a reserved name: {DET_PHI_P} in a mode is the sign of det Phi_p")
     _split_point(d, f"{key}.parent", j.parent, j.parent_point, bodies)
     _split_point(d, f"{key}.child", j.child, j.child_point, bodies)
     if j.parent == j.child:
@@ -273,6 +275,17 @@ def _check_modes(d: RobotDescription) -> None:
             seen.add(m.name)
             for jn, s in m.signs:
                 key = f"{kind}.{m.name}.{jn}"
+                if jn == DET_PHI_P:
+                    if kind == "working_modes":
+                        d.fail(
+                            key,
+                            "is the sign of det Phi_p, a branch of the direct geometry: an assembly mode's",
+                        )
+                    if not d.loops:
+                        d.fail(key, "is the sign of det Phi_p, but the robot has no loop (no Phi)")
+                    if s not in (1, -1):
+                        d.fail(key, f"must be +1 or -1 (the sign of det Phi_p), got {s!r}")
+                    continue
                 if jn not in joints:
                     d.fail(key, f"names no joint of the file (joints: {', '.join(joints)})")
                 if joints[jn].type is not JointType.REVOLUTE:
