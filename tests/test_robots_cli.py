@@ -524,3 +524,20 @@ def test_torques_of_a_robot_warn_in_the_files_terms_on_a_singular_sample(tmp_pat
         and np.isfinite(rows[:2, 13:15]).all()
         and rows[:, -1].tolist() == [1, 1, 0]
     )
+
+
+def test_torques_of_a_robot_warn_where_an_effort_exceeds_the_files_limit(tmp_path):
+    """Near the Scherbot's forward singularity at speed the motors need 30 N m, beyond the file's
+    2 N m: the CSV is written and one warning line names the line, time, joint and limit."""
+    traj = tmp_path / "fast.csv"
+    traj.write_text(
+        "time_s,x_m,y_m,xd_m_s,yd_m_s,xdd_m_s2,ydd_m_s2\n0,0.06,0.09,0,0,0,0\n0.01,0.06,0.0408,0.1,0.1,0,0\n"
+    )
+    out = tmp_path / "tau.csv"
+    p = run("torques", "--robot", SCHERBOT, "--trajectory", traj, "--output", out)
+    assert p.returncode == 0 and out.exists()
+    _, rows = read_csv(out)
+    assert abs(rows[1, 13]) > 2.0 >= np.abs(rows[0, 13:15]).max()  # the first sample within, the second not
+    (line,) = p.stderr.splitlines()
+    assert f"{traj}: line 3 (t = 0.01 s): |tau1| = {abs(rows[1, 13]):.4g} N m exceeds joint q11's" in line
+    assert "effort_limit 2 N m of 'scherbot' (1 of 2 samples beyond a limit" in line

@@ -198,7 +198,31 @@ def run_torques(args, robot) -> int:
         message = in_file_terms(str(w.message), lines, traj.time)
         warnings.warn(w.category(f"{args.trajectory}: {message}"), stacklevel=1)
     write_output(out, lambda path: write_robot_torques_csv(path, robot, traj, dyn), say=lambda m: None)
+    _warn_beyond_limits(args.trajectory, robot, dyn.tau, lines, traj.time)
     return 0
+
+
+def _warn_beyond_limits(where, robot, tau, lines, time) -> None:
+    """One warning line where an effort (N m, N) exceeds its joint's ``effort_limit`` in the file:
+    the first sample, its line and time, the peak and how many samples."""
+    joints = robot.description.actuated
+    limits = np.array([j.effort_limit for j in joints])
+    with np.errstate(invalid="ignore"):
+        over = np.abs(tau) > limits  # a NaN (a limit not resolved) is not counted; inf is
+    if not over.any():
+        return
+    k = int(np.argmax(over.any(-1)))
+    i = int(np.argmax(over[k]))
+    j = joints[i]
+    peak = np.nanmax(np.abs(tau[:, i]))
+    warnings.warn(
+        f"{where}: line {lines[k]} (t = {time[k]:g} s): |tau{i + 1}| = {abs(tau[k, i]):.4g} {j.effort_unit} "
+        f"exceeds joint {j.name}'s effort_limit {j.effort_limit:g} {j.effort_unit} of {robot.name!r} "
+        f"({int(over.any(-1).sum())} of {len(tau)} samples beyond a limit; peak |tau{i + 1}| {peak:.4g} "
+        f"{j.effort_unit})",
+        UserWarning,
+        stacklevel=1,
+    )
 
 
 # ---- export-mjcf --robot ----------------------------------------------------------------------------
