@@ -515,9 +515,13 @@ def test_torques_of_a_robot_warn_in_the_files_terms_on_a_singular_sample(tmp_pat
     out = tmp_path / "tau.csv"
     p = run("torques", "--robot", SCHERBOT, "--trajectory", traj, "--output", out)
     assert p.returncode == 0, p.stderr
-    (line,) = p.stderr.strip().splitlines()
+    line, beyond = (
+        p.stderr.strip().splitlines()
+    )  # and the finite samples' 19 to 49 N m beyond the 2 N m limit
     assert line.startswith("decoupled-rrr torques: warning: ") and "through.csv" in line, line
     assert "line 4 (t = 1 s)" in line and "sample 2" not in line, line
+    assert "line 2 (t = 0 s): |tau1| = 19.27 N m exceeds joint q11's effort_limit 2 N m" in beyond, beyond
+    assert "(2 of 3 samples beyond a limit; peak |tau1| 48.68 N m)" in beyond, beyond
     _, rows = read_csv(out)
     assert (
         np.isinf(rows[2, 13:15]).all()

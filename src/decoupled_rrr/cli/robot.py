@@ -203,18 +203,17 @@ def run_torques(args, robot) -> int:
 
 
 def _warn_beyond_limits(where, robot, tau, lines, time) -> None:
-    """One warning line where an effort (N m, N) exceeds its joint's ``effort_limit`` in the file:
-    the first sample, its line and time, the peak and how many samples."""
+    """One warning line where a finite effort (N m, N) exceeds its joint's ``effort_limit`` in the
+    file: the first sample, its line and time, the peak and how many samples."""
     joints = robot.description.actuated
     limits = np.array([j.effort_limit for j in joints])
-    with np.errstate(invalid="ignore"):
-        over = np.abs(tau) > limits  # a NaN (a limit not resolved) is not counted; inf is
+    over = np.isfinite(tau) & (np.abs(tau) > limits)  # a non-finite effort has its own warning
     if not over.any():
         return
     k = int(np.argmax(over.any(-1)))
     i = int(np.argmax(over[k]))
     j = joints[i]
-    peak = np.nanmax(np.abs(tau[:, i]))
+    peak = np.abs(tau[:, i])[np.isfinite(tau[:, i])].max()
     warnings.warn(
         f"{where}: line {lines[k]} (t = {time[k]:g} s): |tau{i + 1}| = {abs(tau[k, i]):.4g} {j.effort_unit} "
         f"exceeds joint {j.name}'s effort_limit {j.effort_limit:g} {j.effort_unit} of {robot.name!r} "
