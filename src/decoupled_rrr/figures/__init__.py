@@ -4,7 +4,8 @@
 (Figs. 2-3, the optimised plan, the robot at a pose), ``style`` (the shared colours and rc style,
 the torque axis, the gid lookups), ``tracking`` (MuJoCo runs against their plans), ``animation``
 (GIF/MP4 for slides), ``workspace`` (C's regions with and without crossing the five-bar's
-singularity), ``labels`` (text boxes from the renderer, a label placer that avoids overprinting)
+singularity), ``static_torque`` (where a 2-DOF robot from its file holds itself under gravity,
+with its Type 2 curve), ``labels`` (text boxes from the renderer, a label placer that avoids overprinting)
 and ``svg`` (a matplotlib SVG made fit for an HTML page, with hover values).
 
 Each figure function returns a matplotlib ``Figure`` whose lines and texts carry gids, so tests

@@ -439,7 +439,7 @@ class Assembler:
 
     def mode_values(self, q, names) -> np.ndarray:
         """(N, len(names)): per name, sin of the relative angle at that revolute joint, or for
-        ``det_Phi_p`` (:data:`~decoupled_rrr.robots.description.DET_PHI_P`) det Phi_p over the product
+        ``det_Phi_p`` (``description.DET_PHI_P``) det Phi_p over the product
         of its columns' norms (signed; 0 on a Type 2 singularity); a mode is the signs of these."""
         q = np.asarray(q, dtype=float)
         f = frames(self.tree, q.T)
