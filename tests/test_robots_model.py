@@ -260,3 +260,26 @@ def test_a_3rrr_keeps_its_assembly_mode_where_its_platform_sines_pass_zero(robot
         InputError, match=r"det Phi_p \(its Hadamard ratio\) is -0\.0\d+, the mode asks for \+1"
     ):
         robot.direct_geometry(q[-1, robot.model.tree.actuated], near=q[-1])
+
+
+def test_a_3rrr_direct_geometry_along_a_motion_far_from_home_keeps_its_mode(robots):
+    """The DGM of a 3-RRR (Newton: no dyad) along a regular motion that turns the platform 1.3 rad:
+    Newton from the home seed finds no assembly at the far samples, so each of those starts from
+    its neighbour's solution (continuation); the motion comes back, its angles in (-pi, pi]."""
+    robot = robots["symmetric_3rrr"]
+    X = np.array(robot.description.home) + np.linspace(0.0, 1.0, 40)[:, None] * np.array(
+        [0.019, 0.061, -1.319]
+    )
+    q = robot.inverse_geometry(X)
+    assert robot.singularities(X)["type2"].min() > 0.3  # regular all along
+    qa = q[:, robot.model.tree.actuated]
+    with pytest.raises(InputError, match="sample 3[0-9]: the direct geometry found no assembly"):
+        robot.direct_geometry(
+            qa, near=np.broadcast_to(robot.model.home_q, q.shape)
+        )  # home seeds every sample
+    q2, x2 = robot.direct_geometry(qa)
+    dx = x2 - X
+    dx[:, 2] = np.angle(np.exp(1j * dx[:, 2]))
+    assert np.abs(dx).max() < 1e-10
+    revolute = robot.model.tree.revolute
+    assert np.abs(q2[:, revolute]).max() <= np.pi

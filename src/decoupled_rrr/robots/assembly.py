@@ -16,9 +16,12 @@ over samples; the rules depend only on the structure, so every sample takes the 
   by a revolute to a PINNED body: the two roots of a quadratic in the slide, picked the same way.
 
 Where the propagation stalls (a 3-RRR's direct geometry: no dyad), Newton's method on
-[Phi(q); f(q) - x] = 0 (resp. [Phi(q); q_a - given] = 0) from a seed finishes the job: the
-previous sample's q along a trajectory (``near``) or the home configuration; the mode's signs are
-then checked, and Newton's residual must fall below 1e-12 of the robot's size (the closed form
+[Phi(q); f(q) - x] = 0 (resp. [Phi(q); q_a - given] = 0) from a seed finishes the job: ``near``
+(one seed, or one per sample) or the home configuration. With one seed for all, the samples are
+taken as a motion: a sample the seed took to no assembly or out of the mode starts again from its
+neighbour's solution (continuation, forward then backward), so that a motion far from the seed
+keeps its mode. The revolute coordinates are wrapped into (-pi, pi]; the mode's signs are then
+checked, and Newton's residual must fall below 1e-12 of the robot's size (the closed form
 is exact to rounding: the tests check Phi = 0 and f(q) = x on it).
 """
 
@@ -386,7 +389,7 @@ class Assembler:
         st.place(tb, tree.task_point, x[:, 0], x[:, 1])
         if self._propagate(st, {}, signs, "inverse geometry"):
             return self._coordinates(st)  # exact: each dyad solved in closed form (the tests check Phi = 0)
-        q, ok = self.newton(self._seeded(near, N), x, inverse=True)
+        q, ok = self._numeric(self._seeded(near, N), x, signs, inverse=True, per_sample=_per_sample(near))
         self._check(q, x, ok, signs, "inverse geometry", inverse=True)
         return q
 
@@ -400,9 +403,45 @@ class Assembler:
             return self._coordinates(st)
         q = self._seeded(near, N)
         q[:, tree.actuated] = qa
-        q, ok = self.newton(q, qa, inverse=False)
+        q, ok = self._numeric(q, qa, signs, inverse=False, per_sample=_per_sample(near))
         self._check(q, qa, ok, signs, "direct geometry", inverse=False)
         return q
+
+    def _numeric(self, q, target, signs, *, inverse: bool, per_sample: bool):
+        """Newton from the seeds q (N, n); then, the samples taken as a motion (in order, one seed
+        for all), continuation: a sample that the common seed took to no assembly or out of the mode
+        starts again from its neighbour's solution (forward, then backward), so that a motion far
+        from the seed keeps its mode. Returns (q, converged (N,) bool)."""
+        q, ok = self.newton(q, target, inverse=inverse)
+        q = self._wrapped(q)
+        good = ok & self._in_mode(q, signs)
+        if per_sample or good.all() or not good.any():
+            return q, ok
+        N = len(q)
+        for order, step in ((range(1, N), -1), (range(N - 2, -1, -1), 1)):
+            for k in order:
+                if good[k] or not good[k + step]:
+                    continue
+                qk, okk = self.newton(q[k + step : k + step + 1], target[k : k + 1], inverse=inverse)
+                qk = self._wrapped(qk)
+                if okk[0] and self._in_mode(qk, signs)[0]:
+                    q[k], ok[k], good[k] = qk[0], True, True
+        return q, ok
+
+    def _wrapped(self, q):
+        """q with its revolute coordinates in (-pi, pi], as the closed form gives them (Newton's steps
+        may land whole turns away)."""
+        q = q.copy()
+        r = self.tree.revolute
+        q[:, r] = wrap(q[:, r])
+        return q
+
+    def _in_mode(self, q, signs) -> np.ndarray:
+        """(N,) bool: no named value (a joint's sine, det Phi_p) has the sign opposite to the mode's."""
+        if not signs:
+            return np.ones(len(q), dtype=bool)
+        values = self.mode_values(q, list(signs))
+        return (np.sign(values) != -np.array(list(signs.values()))).all(-1)
 
     def _seeded(self, near, N):
         if near is None:
@@ -454,6 +493,11 @@ class Assembler:
             else:
                 cols.append(np.broadcast_to(np.sin(self.tree.relative_angle(f, name)), (len(q),)))
         return np.stack(cols, axis=-1) if cols else np.zeros((len(q), 0))
+
+
+def _per_sample(near) -> bool:
+    """Seeds given per sample (N, n), the caller's, are kept; otherwise one seed serves all."""
+    return near is not None and np.ndim(near) == 2 and len(near) > 1
 
 
 def mode_signs(*modes: Mode | None) -> dict:
