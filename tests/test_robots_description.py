@@ -189,6 +189,10 @@ BAD = {  # fault: (the file's text, what the one line must say)
         ),
         r"assembly_modes\.down\.det_Phi_p = -1 is not the home pose's: .* where det Phi_p has the sign \+1",
     ),
+    "a task angle on a 2-DOF robot": (
+        _edit('point = "distal1.end"', 'point = "distal1.end"\nangle = "distal1"'),
+        r"task\.angle = 'distal1' makes phi a third task coordinate, but the file has 2 actuated joints",
+    ),
     "an empty robot name": (_edit('name = "scherbot"', 'name = ""'), r"robot\.name is empty"),
     "an unknown section": (SCHERBOT + "\n[colours]\nlink = 'red'\n", r"unknown section \[colours\]"),
     "an actuated loop joint": (

@@ -34,13 +34,14 @@ import numpy as np
 
 from ..errors import InputError, UnreachableError
 from ..kernels.source import circle_intersection
-from .description import BASE, DET_PHI_P, JointType, Mode
+from .description import BASE, DET_PHI_P, JointType
+from .modes import mode_signs, mode_values
 from .tree import Tree, frames, point, point_jacobian, stack_jacobian
 
 if TYPE_CHECKING:
     from typing import Any
 
-__all__ = ["Assembler", "wrap"]
+__all__ = ["Assembler", "wrap", "mode_signs"]
 
 _UNKNOWN, _PINNED, _ORIENTED, _KNOWN = range(4)
 TANGENT = 1e-12
@@ -477,36 +478,16 @@ class Assembler:
                     )
 
     def mode_values(self, q, names) -> np.ndarray:
-        """(N, len(names)): per name, sin of the relative angle at that revolute joint, or for
-        ``det_Phi_p`` (``description.DET_PHI_P``) det Phi_p over the product
-        of its columns' norms (signed; 0 on a Type 2 singularity); a mode is the signs of these."""
-        q = np.asarray(q, dtype=float)
-        f = frames(self.tree, q.T)
-        cols = []
-        for name in names:
-            if name == DET_PHI_P:
-                _, J = self.residual(q, q[:, self.tree.actuated], inverse=False)
-                Pp = J[:, : self.tree.m][:, :, self.tree.passive]
-                norms = np.sqrt((Pp * Pp).sum(-2)).prod(-1)
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    cols.append(np.where(norms > 0, np.linalg.det(Pp) / norms, 0.0))
-            else:
-                cols.append(np.broadcast_to(np.sin(self.tree.relative_angle(f, name)), (len(q),)))
-        return np.stack(cols, axis=-1) if cols else np.zeros((len(q), 0))
+        """(N, len(names)): the values whose signs are a mode
+        (:func:`~decoupled_rrr.robots.modes.mode_values`)."""
+        return mode_values(
+            self.tree, q, names, lambda q: self.residual(q, q[:, self.tree.actuated], inverse=False)[1]
+        )
 
 
 def _per_sample(near) -> bool:
     """Seeds given per sample (N, n), the caller's, are kept; otherwise one seed serves all."""
     return near is not None and np.ndim(near) == 2 and len(near) > 1
-
-
-def mode_signs(*modes: Mode | None) -> dict:
-    """The union of modes' signs, {joint: sign}."""
-    out = {}
-    for m in modes:
-        if m is not None:
-            out.update(dict(m.signs))
-    return out
 
 
 _ = BASE

@@ -177,6 +177,13 @@ def parse_description(data: dict, *, file: str | None = None) -> RobotDescriptio
     angle_body = task_t.string("angle", None)
     task_t.finish()
     task = Task(tb, tp, angle_body)
+    actuated = [j.name for j in joints if j.actuated]
+    if angle_body is not None and len(actuated) == 2:  # before [home] asks for a phi the robot lacks
+        task_t.fail(
+            "angle",
+            f"= {angle_body!r} makes phi a third task coordinate, but the file has 2 actuated joints "
+            f"({', '.join(actuated)}): a 2-DOF robot's task is x, y alone",
+        )
     home_t = root.section("home", required=True)
     home = [home_t.number("x"), home_t.number("y")]
     if task.dof == 3:
