@@ -33,15 +33,13 @@ Examples
 
 from __future__ import annotations
 
-import csv
-from array import array
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
-from .trajectory_csv import MAX_ROWS, read_cell, write_csv_table
+from .trajectory_csv import MAX_ROWS, read_csv_columns, write_csv_table
 
 __all__ = [
     "RobotTrajectory",
@@ -148,73 +146,28 @@ def read_robot_trajectory(path, robot, *, max_rows: int = MAX_ROWS) -> tuple[Rob
     """
     path = Path(path)
     required, jerks = input_columns(robot), jerk_columns(robot)
-    try:
-        f = open(path, newline="", encoding="utf-8-sig")
-    except OSError as exc:
-        raise InputError(f"cannot read trajectory file {path}: {exc.strerror}") from None
-    values, lines = array("d"), array("q")
-    try:
-        with f:
-            reader = csv.reader(f)
-            try:
-                header = [h.strip() for h in next(reader)]
-            except StopIteration:
-                raise InputError(
-                    f"{path}: the file is empty; robot {robot.name!r} needs a header line with "
-                    f"{','.join(required)}"
-                ) from None
-            for k, name in enumerate(header):
-                if name and name in header[:k]:
-                    raise InputError(
-                        f"{path}, line 1: column {name!r} appears twice (columns {header.index(name) + 1} "
-                        f"and {k + 1}); each column name may appear once"
-                    )
-            missing = [c for c in required if c not in header]
-            if missing:
-                raise InputError(
-                    f"{path}, line 1: missing column(s) {', '.join(missing)}; robot {robot.name!r} "
-                    f"(task {', '.join(robot.task_names)}) needs {','.join(required)}"
-                )
-            present = [c for c in jerks if c in header]
-            if present and len(present) != len(jerks):
-                raise InputError(
-                    f"{path}, line 1: jerk columns {', '.join(present)} without "
-                    f"{', '.join(c for c in jerks if c not in present)}: give all of "
-                    f"{','.join(jerks)} or none"
-                )
-            cols = required + (jerks if present else ())
-            idx = [header.index(c) for c in cols]
-            previous = None
-            for lineno, row in enumerate(reader, start=2):
-                if not row or all(not c.strip() for c in row):
-                    continue
-                if len(lines) >= max_rows:
-                    raise InputError(
-                        f"{path}: more than {max_rows} data lines, the limit (line {lineno}); "
-                        "split the trajectory, or raise the limit (--max-rows) if you have the memory"
-                    )
-                vals = []
-                for c, i in zip(cols, idx, strict=True):
-                    if i >= len(row):
-                        raise InputError(f"{path}, line {lineno}: column {c!r} is empty")
-                    vals.append(read_cell(path, lineno, c, row[i], True))
-                if previous is not None and vals[0] <= previous:
-                    raise InputError(
-                        f"{path}, line {lineno}: t = {vals[0]!r} does not increase (previous line has "
-                        f"t = {previous!r})"
-                    )
-                previous = vals[0]
-                values.extend(vals)
-                lines.append(lineno)
-    except csv.Error as exc:
-        raise InputError(f"{path}: not a valid CSV file: {exc}") from None
-    except UnicodeDecodeError as exc:
-        raise InputError(
-            f"{path} is not UTF-8 text (byte {exc.start}); trajectory CSVs must be UTF-8"
-        ) from None
-    if not len(lines):
-        raise InputError(f"{path}: no data lines after the header")
-    a = np.frombuffer(values, dtype=float).reshape(len(lines), len(cols)).copy()
+
+    def choose(header: list[str]) -> tuple[str, ...]:
+        present = [c for c in jerks if c in header]
+        if present and len(present) != len(jerks):
+            raise InputError(
+                f"{path}, line 1: jerk columns {', '.join(present)} without "
+                f"{', '.join(c for c in jerks if c not in present)}: give all of "
+                f"{','.join(jerks)} or none"
+            )
+        return required + (jerks if present else ())
+
+    a, lines, cols = read_csv_columns(
+        path,
+        required,
+        choose,
+        finite=required + jerks,
+        on_empty=f"robot {robot.name!r} needs a header line with {','.join(required)}",
+        on_missing=f"robot {robot.name!r} (task {', '.join(robot.task_names)}) needs {','.join(required)}",
+        aliases=False,
+        max_rows=max_rows,
+    )
+    present = len(cols) > len(required)
     d = robot.dof
     traj = RobotTrajectory(
         time=a[:, 0],
@@ -223,7 +176,7 @@ def read_robot_trajectory(path, robot, *, max_rows: int = MAX_ROWS) -> tuple[Rob
         xdd=a[:, 1 + 2 * d : 1 + 3 * d],
         xddd=a[:, 1 + 3 * d :] if present else None,
     )
-    return traj, np.frombuffer(lines, dtype=np.int64).copy()
+    return traj, lines
 
 
 def write_robot_torques_csv(path, robot, traj: RobotTrajectory, dyn) -> None:

@@ -25,6 +25,7 @@ from __future__ import annotations
 import csv
 import math
 from array import array
+from collections.abc import Callable, Collection, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +42,7 @@ __all__ = [
     "MAX_ROWS",
     "read_trajectory_csv",
     "read_cell",
+    "read_csv_columns",
     "write_torques_csv",
     "torque_table",
     "write_csv_table",
@@ -92,16 +94,15 @@ def _named(c: str) -> str:
     return f"{c} (or {' or '.join(_OLD[c])})" if c in _OLD else c
 
 
-def _header(path: Path, reader, required) -> tuple[list[str], list[str]]:
-    """The header's names made canonical (:func:`~.units.canonical`) and as written; refuses a
-    column given twice (under either name) and a missing required one."""
+def _header(path: Path, reader, required, *, aliases: bool, on_empty: str, on_missing: str):
+    """The header's names, made canonical (:func:`~.units.canonical`) where ``aliases``, and as
+    written; refuses an empty file, a column given twice (under either name) and a missing required
+    one."""
     try:
         text = [h.strip() for h in next(reader)]
     except StopIteration:
-        raise InputError(
-            f"{path}: the file is empty; expected a header line with {','.join(INPUT_COLUMNS)}"
-        ) from None
-    header = [canonical(h) for h in text]
+        raise InputError(f"{path}: the file is empty; {on_empty}") from None
+    header = [canonical(h) for h in text] if aliases else text
     seen: dict[str, int] = {}
     for k, name in enumerate(header, 1):
         if name and name in seen:
@@ -114,10 +115,8 @@ def _header(path: Path, reader, required) -> tuple[list[str], list[str]]:
         seen[name] = k
     missing = [c for c in required if c not in header]
     if missing:
-        raise InputError(
-            f"{path}, line 1: missing column(s) {', '.join(map(_named, missing))}; required: "
-            f"{','.join(required)}"
-        )
+        named = map(_named, missing) if aliases else missing
+        raise InputError(f"{path}, line 1: missing column(s) {', '.join(named)}; {on_missing}")
     return header, text
 
 
@@ -139,6 +138,106 @@ def read_cell(path: Path, lineno: int, column: str, text: str, finite: bool) -> 
     if math.isnan(v) or (finite and math.isinf(v)):
         raise InputError(f"{path}, line {lineno}: column {column!r} is not finite: {text!r}")
     return v
+
+
+def read_csv_columns(
+    path,
+    required: Sequence[str],
+    choose: Callable[[list[str]], tuple[str, ...]],
+    *,
+    finite: Collection[str],
+    on_empty: str,
+    on_missing: str,
+    aliases: bool = True,
+    max_rows: int = MAX_ROWS,
+) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
+    """The numbers of a CSV of samples in time: the one reader of the trajectory CSVs (the paper's
+    robot's, :func:`~decoupled_rrr.formats.trajectory_csv.read_trajectory_csv`, and a robot file's,
+    :func:`~decoupled_rrr.formats.robot_csv.read_robot_trajectory`).
+
+    Parameters
+    ----------
+    path : path
+        UTF-8 (a byte-order mark is allowed), header on line 1; blank lines are skipped.
+    required : sequence of str
+        The columns the header must have.
+    choose : callable
+        ``choose(header) -> columns``: from the header's names (canonical where ``aliases``), the
+        columns to read, in order, time first; it raises
+        :class:`~decoupled_rrr.errors.InputError` for a header it refuses (a jerk given in part).
+    finite : collection of str
+        The columns that must be finite; the others may hold ``inf``, never NaN.
+    on_empty, on_missing : str
+        How the messages end for an empty file (``"{path}: the file is empty; {on_empty}"``) and for
+        missing columns (``"{path}, line 1: missing column(s) c, ...; {on_missing}"``).
+    aliases : bool
+        Read the old names of :data:`~decoupled_rrr.io.units.ALIASES` as today's ones (and name
+        them in the messages).
+    max_rows : int
+        Most data lines accepted.
+
+    Returns
+    -------
+    table : ndarray, shape (N, k)
+        The cells of the k columns chosen, in their order.
+    lines : ndarray of int, shape (N,)
+        The file line of each sample (the header is line 1).
+    columns : tuple of str, (k,)
+        The columns chosen.
+
+    Raises :class:`~decoupled_rrr.errors.InputError` naming the file, line and column (as the
+    file's header names it) for a missing or repeated column, an empty cell or one that is not a
+    plain number, a non-finite value where ``finite``, t not strictly increasing, or more than
+    ``max_rows`` data lines.
+    """
+    path = Path(path)
+    try:
+        f = open(path, newline="", encoding="utf-8-sig")
+    except OSError as exc:
+        raise InputError(f"cannot read trajectory file {path}: {exc.strerror}") from None
+    values, lines = array("d"), array("q")
+    try:
+        with f:
+            reader = csv.reader(f)
+            header, text = _header(
+                path, reader, required, aliases=aliases, on_empty=on_empty, on_missing=on_missing
+            )
+            cols = choose(header)
+            fin = [c in finite for c in cols]
+            idx = [header.index(c) for c in cols]
+            names = [text[i] for i in idx]  # as the file names them, for the messages
+            previous = None
+            for lineno, row in enumerate(reader, start=2):
+                if not row or all(not c.strip() for c in row):
+                    continue
+                if len(lines) >= max_rows:
+                    raise InputError(
+                        f"{path}: more than {max_rows} data lines, the limit (line {lineno}); "
+                        "split the trajectory, or raise the limit (--max-rows) if you have the memory"
+                    )
+                vals = []
+                for c, i, finite_c in zip(names, idx, fin, strict=True):
+                    if i >= len(row):
+                        raise InputError(f"{path}, line {lineno}: column {c!r} is empty")
+                    vals.append(read_cell(path, lineno, c, row[i], finite_c))
+                if previous is not None and vals[0] <= previous:
+                    raise InputError(
+                        f"{path}, line {lineno}: t = {vals[0]!r} does not increase "
+                        f"(previous line has t = {previous!r})"
+                    )
+                previous = vals[0]
+                values.extend(vals)
+                lines.append(lineno)
+    except csv.Error as exc:
+        raise InputError(f"{path}: not a valid CSV file: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise InputError(
+            f"{path} is not UTF-8 text (byte {exc.start}); trajectory CSVs must be UTF-8"
+        ) from None
+    if not len(lines):
+        raise InputError(f"{path}: no data lines after the header")
+    table = np.frombuffer(values, dtype=float).reshape(len(lines), len(cols)).copy()
+    return table, np.frombuffer(lines, dtype=np.int64).copy(), cols
 
 
 def read_trajectory_csv(path, *, extra=(), optional=(), max_rows: int = MAX_ROWS):
@@ -173,66 +272,35 @@ def read_trajectory_csv(path, *, extra=(), optional=(), max_rows: int = MAX_ROWS
     path = Path(path)
     asked = {canonical(c): c for c in (*extra, *optional)}
     required = INPUT_COLUMNS + tuple(canonical(c) for c in extra)
-    try:
-        f = open(path, newline="", encoding="utf-8-sig")
-    except OSError as exc:
-        raise InputError(f"cannot read trajectory file {path}: {exc.strerror}") from None
-    values, lines = array("d"), array("q")
-    try:
-        with f:
-            reader = csv.reader(f)
-            header, text = _header(path, reader, required)
-            jerk = [c for c in JERK_COLUMNS if c in header]
-            if jerk and len(jerk) < len(JERK_COLUMNS):
-                missing = [c for c in JERK_COLUMNS if c not in header]
-                raise InputError(
-                    f"{path}, line 1: the jerk is given in part: missing column(s) "
-                    f"{', '.join(map(_named, missing))} beside {', '.join(jerk)}; give all three of "
-                    f"{','.join(JERK_COLUMNS)} or none"
-                )
-            has_jerk = bool(jerk)
-            cols = INPUT_COLUMNS + (JERK_COLUMNS if has_jerk else ()) + required[len(INPUT_COLUMNS) :]
-            cols += tuple(c for c in map(canonical, optional) if c in header and c not in cols)
-            finite = [c in INPUT_COLUMNS or c in JERK_COLUMNS for c in cols]
-            idx = [header.index(c) for c in cols]
-            names = [text[i] for i in idx]  # as the file names them, for the messages
-            previous = None
-            for lineno, row in enumerate(reader, start=2):
-                if not row or all(not c.strip() for c in row):
-                    continue
-                if len(lines) >= max_rows:
-                    raise InputError(
-                        f"{path}: more than {max_rows} data lines, the limit (line {lineno}); "
-                        "split the trajectory, or raise the limit (--max-rows) if you have the memory"
-                    )
-                vals = []
-                for c, i, fin in zip(names, idx, finite, strict=True):
-                    if i >= len(row):
-                        raise InputError(f"{path}, line {lineno}: column {c!r} is empty")
-                    vals.append(read_cell(path, lineno, c, row[i], fin))
-                if previous is not None and vals[0] <= previous:
-                    raise InputError(
-                        f"{path}, line {lineno}: t = {vals[0]!r} does not increase "
-                        f"(previous line has t = {previous!r})"
-                    )
-                previous = vals[0]
-                values.extend(vals)
-                lines.append(lineno)
-    except csv.Error as exc:
-        raise InputError(f"{path}: not a valid CSV file: {exc}") from None
-    except UnicodeDecodeError as exc:
-        raise InputError(
-            f"{path} is not UTF-8 text (byte {exc.start}); trajectory CSVs must be UTF-8"
-        ) from None
-    if not len(lines):
-        raise InputError(f"{path}: no data lines after the header")
-    a = np.frombuffer(values, dtype=float).reshape(len(lines), len(cols)).copy()
+
+    def choose(header: list[str]) -> tuple[str, ...]:
+        jerk = [c for c in JERK_COLUMNS if c in header]
+        if jerk and len(jerk) < len(JERK_COLUMNS):
+            missing = [c for c in JERK_COLUMNS if c not in header]
+            raise InputError(
+                f"{path}, line 1: the jerk is given in part: missing column(s) "
+                f"{', '.join(map(_named, missing))} beside {', '.join(jerk)}; give all three of "
+                f"{','.join(JERK_COLUMNS)} or none"
+            )
+        cols = INPUT_COLUMNS + (JERK_COLUMNS if jerk else ()) + required[len(INPUT_COLUMNS) :]
+        return cols + tuple(c for c in map(canonical, optional) if c in header and c not in cols)
+
+    a, lines, cols = read_csv_columns(
+        path,
+        required,
+        choose,
+        finite=INPUT_COLUMNS + JERK_COLUMNS,
+        on_empty=f"expected a header line with {','.join(INPUT_COLUMNS)}",
+        on_missing=f"required: {','.join(required)}",
+        max_rows=max_rows,
+    )
+    has_jerk = JERK_COLUMNS[0] in cols
     traj = Trajectory(
         time=a[:, 0], x=a[:, 1:4], xd=a[:, 4:7], xdd=a[:, 7:10], xddd=a[:, 10:13] if has_jerk else None
     )
     start = 13 if has_jerk else 10
     columns = {asked.get(c, c): a[:, start + k] for k, c in enumerate(cols[start:])}
-    return traj, np.frombuffer(lines, dtype=np.int64).copy(), columns
+    return traj, lines, columns
 
 
 def torque_table(traj, dyn) -> tuple[list[str], np.ndarray]:
