@@ -272,16 +272,13 @@ def plan_time_optimal(
         B, A, n_pass = _solve(geo, hi_t * keep_tau, vmax * keep_speed, visc, coul, rest_nodes)
         passes += n_pass
         tau_peak, speed_peak = geo.dense_peaks(A, B, visc, coul)
-        over_tau, over_speed = tau_peak / hi_t, speed_peak / vmax
-        ratio = max(over_tau.max(), over_speed.max())
-        if ratio <= 1 + 1e-9:
+        over_tau, next_tau = _dense_check(tau_peak, hi_t, keep_tau)
+        over_speed, next_speed = _dense_check(speed_peak, vmax, keep_speed)
+        within = bool(max(over_tau, over_speed) <= _HELD)
+        if within:
             break
-        # tighten each exceeded limit by its excess (and a hair), the others kept
-        with np.errstate(divide="ignore"):
-            keep_tau = np.where(over_tau > 1 + 1e-9, keep_tau / over_tau * (1 - 1e-6), keep_tau)
-            keep_speed = np.where(over_speed > 1 + 1e-9, keep_speed / over_speed * (1 - 1e-6), keep_speed)
+        keep_tau, keep_speed = next_tau, next_speed
     margin = float(1 - min(keep_tau.min(), keep_speed.min()))
-    within = bool(ratio <= 1 + 1e-9)
     return _result(
         robot,
         path,
@@ -300,6 +297,19 @@ def plan_time_optimal(
         samples,
         working,
     )
+
+
+_HELD = 1 + 1e-9
+"""A peak at most this times its limit holds it (the dense check's relative tolerance)."""
+
+
+def _dense_check(peak, limit, keep):
+    """The dense check of one kind of limit (the efforts or the speeds, per actuator): the largest
+    peak / limit (float), and the fractions of the limits to impose next (d,): each exceeded one cut
+    by its excess (and a hair), the others kept."""
+    over = peak / limit
+    with np.errstate(divide="ignore"):
+        return float(over.max()), np.where(over > _HELD, keep / over * (1 - 1e-6), keep)
 
 
 def _grid(path, cross, intervals):
