@@ -10,6 +10,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..simulation.settings import RUN_FIELDS
+
 if TYPE_CHECKING:
     from collections.abc import Sequence
 
@@ -33,25 +35,7 @@ ROBOT_GOAL_TOLERANCE = 5e-3
 """|P - P_plan| (m) at the plan's end below which a run of a robot from its file succeeds (with its
 crossings made as planned), as ``closed_loop.GOAL_TOLERANCE`` is the paper robot's in phi."""
 
-RUN_COLUMNS = (
-    "seed",
-    "rng_seed",
-    "success",
-    "crossings_made",
-    "crossings_planned",
-    "platform_flips",
-    "fivebar_made",
-    "fivebar_planned",
-    "fivebar_flips",
-    "peak_phi_error",
-    "final_phi_error",
-    "peak_C_error",
-    "final_C_error",
-    "peak_tau",
-    "saturated_fraction",
-    "reason",
-    "calibrated",
-)
+RUN_COLUMNS = ("seed", "rng_seed", *RUN_FIELDS, "calibrated")
 """Per-run columns of a part (``runs.parquet`` adds plan, controller and kind in front): crossings_* and
 platform_flips count leg 3's crossings (flips of the platform's mode sigma), fivebar_* the five-bar's
 (flips of mu); ``*_made`` the planned flips made in order, ``*_flips`` every flip made; ``peak_C_error``

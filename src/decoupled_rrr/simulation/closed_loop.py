@@ -52,7 +52,7 @@ from .kkt import assembled_state, site_ids
 from .mjcf import load_model
 from .reference import checked_torques, torque_interpolant
 from .result import mode_flips, planned_mode_flips
-from .settings import ACTUATED, PHI_TOLERANCE, Interpolation, import_mujoco
+from .settings import ACTUATED, PHI_TOLERANCE, RUN_FIELDS, Interpolation, import_mujoco
 
 __all__ = [
     "ClosedLoopResult",
@@ -143,26 +143,8 @@ class ClosedLoopResult:
     before the encoders; NaN after a divergence or a stop): what a calibration reads."""
 
     def row(self) -> dict:
-        """The scalar fields, for a table."""
-        return {
-            k: getattr(self, k)
-            for k in (
-                "success",
-                "crossings_made",
-                "crossings_planned",
-                "platform_flips",
-                "fivebar_made",
-                "fivebar_planned",
-                "fivebar_flips",
-                "peak_phi_error",
-                "final_phi_error",
-                "peak_C_error",
-                "final_C_error",
-                "peak_tau",
-                "saturated_fraction",
-                "reason",
-            )
-        }
+        """The scalar fields (:data:`~decoupled_rrr.simulation.settings.RUN_FIELDS`), for a table."""
+        return {k: getattr(self, k) for k in RUN_FIELDS}
 
 
 def _quantise(v: float, q: float) -> float:

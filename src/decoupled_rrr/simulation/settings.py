@@ -21,6 +21,7 @@ __all__ = [
     "ACTUATED",
     "SITES",
     "GRAVITY",
+    "RUN_FIELDS",
     "import_mujoco",
 ]
 
@@ -53,6 +54,27 @@ SITES = ("C", "B3", "leg2_end", "leg3_end", "A3", "A1", "A2")
 
 GRAVITY = 9.81
 """Gravity (m/s^2), along -z0: normal to the plane of motion, so it does no work."""
+
+RUN_FIELDS = (
+    "success",
+    "crossings_made",
+    "crossings_planned",
+    "platform_flips",
+    "fivebar_made",
+    "fivebar_planned",
+    "fivebar_flips",
+    "peak_phi_error",
+    "final_phi_error",
+    "peak_C_error",
+    "final_C_error",
+    "peak_tau",
+    "saturated_fraction",
+    "reason",
+)
+"""The scalar fields of a closed-loop run, in a table's order: ``ClosedLoopResult.row`` (the
+:class:`~decoupled_rrr.simulation.closed_loop.ClosedLoopResult`) and the robustness study's run
+columns (:data:`~decoupled_rrr.robustness.task.RUN_COLUMNS`). Here, not in ``closed_loop``, so that
+the study reads them without importing the simulation."""
 
 
 class Integrator(str, enum.Enum):
