@@ -100,34 +100,46 @@ class _Twin:
         self.issue = self.py.issue
         return tc
 
-
-def _twin_run(monkeypatch, lib, design, trajectory, tau, conditions, seed=3):
-    twins: list[_Twin] = []
-
-    def make(spec, design, ref, cond, code=None):
-        twins.append(_Twin(lib, spec, design, ref, cond))
-        return twins[-1]
-
-    monkeypatch.setattr(cl, "make_controller", make)
-    result = cl.run_closed_loop(design, trajectory, tau, CT, conditions, seed=seed)
-    return result, np.array(twins[0].torques)
+    @property
+    def pairs(self) -> np.ndarray:
+        """(M, 2, 3): the C and the Python torque (N m) at each instant."""
+        return np.array(self.torques)
 
 
-@pytest.mark.parametrize(
-    "sensors",
-    [
-        (Sensor.ACTUATORS, Sensor.PLATFORM),
-        (Sensor.ACTUATORS,),
-        (Sensor.ACTUATORS, Sensor.PLATFORM, Sensor.POINT),
-    ],
-    ids=["platform", "encoders", "point"],
-)
-def test_over_a_closed_loop_run_the_c_controller_gives_the_python_torques(
-    monkeypatch, lib, case2_plan, sensors
-):
+@pytest.fixture
+def twin_run(monkeypatch):
+    """``twin_run(lib, design, trajectory, tau, conditions, seed=3) -> (result, twin)``: a closed-loop
+    run of the computed-torque controller with the C library ``lib`` and the Python controller as
+    twins (:class:`_Twin`), the C torque applied."""
+
+    def run(lib, design, trajectory, tau, conditions, seed=3):
+        twins: list[_Twin] = []
+
+        def make(spec, design, ref, cond, code=None):
+            twins.append(_Twin(lib, spec, design, ref, cond))
+            return twins[-1]
+
+        monkeypatch.setattr(cl, "make_controller", make)
+        result = cl.run_closed_loop(design, trajectory, tau, CT, conditions, seed=seed)
+        return result, twins[0]
+
+    return run
+
+
+SENSORS = [
+    (Sensor.ACTUATORS, Sensor.PLATFORM),
+    (Sensor.ACTUATORS,),
+    (Sensor.ACTUATORS, Sensor.PLATFORM, Sensor.POINT),
+]
+"""The controller's three ways to its pose: phi measured, encoders only, C measured too."""
+
+
+@pytest.mark.parametrize("sensors", SENSORS, ids=["platform", "encoders", "point"])
+def test_over_a_closed_loop_run_the_c_controller_gives_the_python_torques(twin_run, lib, case2_plan, sensors):
     tr, tau = case2_plan
     cond = Conditions(sensors=sensors)
-    result, pairs = _twin_run(monkeypatch, lib, PAPER_DESIGN, tr, tau, cond)
+    result, twin = twin_run(lib, PAPER_DESIGN, tr, tau, cond)
+    pairs = twin.pairs
     assert len(pairs) == len(result.time) == cl._periods(tr, cond)  # every instant of the run
     assert (
         result.crossings_planned == 2 and result.crossings_made >= 1
@@ -181,33 +193,27 @@ def test_in_a_source_checkout_a_package_library_older_than_its_sources_is_passed
 
 
 def test_the_package_library_gives_the_python_torques_over_a_closed_loop_run(
-    monkeypatch, packaged_lib, case2_plan
+    twin_run, packaged_lib, case2_plan
 ):
     """The same C as ``make -C controller``, built by setup.py with the kernels' flags (-O3)."""
     tr, tau = case2_plan
     cond = Conditions(sensors=(Sensor.ACTUATORS, Sensor.PLATFORM))
-    result, pairs = _twin_run(monkeypatch, packaged_lib, PAPER_DESIGN, tr, tau, cond)
+    result, twin = twin_run(packaged_lib, PAPER_DESIGN, tr, tau, cond)
+    pairs = twin.pairs
     assert len(pairs) == cl._periods(tr, cond) and result.crossings_made >= 1
     np.testing.assert_allclose(pairs[:, 0], pairs[:, 1], rtol=0, atol=1e-12)
 
 
-def test_where_the_law_has_no_torque_both_say_so_alike(monkeypatch, lib, case2_plan):
+def test_where_the_law_has_no_torque_both_say_so_alike(twin_run, lib, case2_plan):
     """At 20 Hz the sampled loop is unstable and the predicted pose leaves the legs' reach
     (docs/control.md): the C controller gives NaN at the same instant, with the same reason."""
     tr, tau = case2_plan
-    twins: list[_Twin] = []
-
-    def make(spec, design, ref, cond, code=None):
-        twins.append(_Twin(lib, spec, design, ref, cond))
-        return twins[-1]
-
-    monkeypatch.setattr(cl, "make_controller", make)
-    result = cl.run_closed_loop(PAPER_DESIGN, tr, tau, CT, Conditions(rate_hz=20.0, timestep=1e-3), seed=0)
-    pairs = np.array(twins[0].torques)
+    result, twin = twin_run(lib, PAPER_DESIGN, tr, tau, Conditions(rate_hz=20.0, timestep=1e-3), seed=0)
+    pairs = twin.pairs
     assert np.isnan(pairs[-1]).all() and np.isfinite(pairs[:-1]).all()  # the run stopped at the NaN
     np.testing.assert_allclose(pairs[:, 0], pairs[:, 1], rtol=0, atol=1e-12)
-    assert twins[0].c.status == -1 and twins[0].c.issue == twins[0].py.issue != ""
-    assert twins[0].py.issue in result.reason
+    assert twin.c.status == -1 and twin.c.issue == twin.py.issue != ""
+    assert twin.py.issue in result.reason
 
 
 @pytest.fixture(scope="module")
@@ -219,23 +225,16 @@ def fivebar_plan():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    "sensors",
-    [
-        (Sensor.ACTUATORS, Sensor.PLATFORM),
-        (Sensor.ACTUATORS,),
-        (Sensor.ACTUATORS, Sensor.PLATFORM, Sensor.POINT),
-    ],
-    ids=["three-circles", "branch", "point"],
-)
+@pytest.mark.parametrize("sensors", SENSORS, ids=["three-circles", "branch", "point"])
 def test_the_c_controller_gives_the_python_torques_through_the_five_bars_crossing(
-    monkeypatch, lib, fivebar_plan, sensors
+    twin_run, lib, fivebar_plan, sensors
 ):
     """C fitted to three circles (phi measured), the five-bar's branch nearest the reference
     (encoders only) and C measured: the C library's torques are the Python controller's."""
     plan = fivebar_plan
     cond = Conditions(sensors=sensors)
-    result, pairs = _twin_run(monkeypatch, lib, PAPER_DESIGN, plan.trajectory, plan.dynamics.tau, cond)
+    result, twin = twin_run(lib, PAPER_DESIGN, plan.trajectory, plan.dynamics.tau, cond)
+    pairs = twin.pairs
     assert result.fivebar_planned == 1 and result.fivebar_made == 1  # the run went through the curve
     assert len(pairs) == cl._periods(plan.trajectory, cond)
     np.testing.assert_allclose(pairs[:, 0], pairs[:, 1], rtol=0, atol=1e-12)
