@@ -39,7 +39,16 @@ from .fivebar import SAME_INSTANT, FivebarCrossings, shape_path
 from .laws import TWO_PI, Motion, PhiLaw, hermite_coefficients
 from .spec import MotionSpec, Objective
 
-__all__ = ["optimise_crossings", "check_segment_bounds", "effort", "Layout", "layout", "GRID", "EDGE"]
+__all__ = [
+    "optimise_crossings",
+    "check_segment_bounds",
+    "effort",
+    "Layout",
+    "layout",
+    "GRID",
+    "GRID_BASIS",
+    "EDGE",
+]
 
 GRID = 80
 """Objective samples per evaluated segment (at the midpoints of GRID equal parts: never on a knot)."""
@@ -48,7 +57,7 @@ EDGE = 2
 """Crossings at each end of a long fixed-C motion that keep their own parameters."""
 
 _U = (np.arange(GRID) + 0.5) / GRID
-_V = [
+GRID_BASIS = [
     np.stack(
         [
             math.factorial(m) / math.factorial(m - nu) * _U ** (m - nu) if m >= nu else 0 * _U
@@ -58,7 +67,8 @@ _V = [
     )
     for nu in range(3)
 ]
-"""_V[nu] @ a: the nu-th u-derivative at the grid of the polynomial with u-coefficients a."""
+"""``GRID_BASIS[nu] @ a`` (nu = 0, 1, 2; each (GRID, 8)): the nu-th u-derivative, at the :data:`GRID`
+midpoints u of [0, 1], of the septic with u-coefficients a (8,)."""
 
 
 def effort(tau, objective: Objective, *, smooth: bool = False, weights=None) -> float:
@@ -228,7 +238,7 @@ class _Objective:
         a = hermite_coefficients(h, data[segments], data[segments + 1], unit=True)
         out = np.zeros((3, len(segments) * GRID, 3))
         for nu in range(3):
-            out[nu, :, 2] = ((a @ _V[nu].T) / h[:, None] ** nu).ravel()  # phi and its rates, (S, GRID)
+            out[nu, :, 2] = ((a @ GRID_BASIS[nu].T) / h[:, None] ** nu).ravel()  # phi, its rates (S, GRID)
         if self.fixed:
             out[0, :, :2] = self.spec.path.points[0]
         else:

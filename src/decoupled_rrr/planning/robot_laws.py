@@ -3,7 +3,6 @@ the optimal method's search (:mod:`decoupled_rrr.planning.robot_plans` has the r
 
 from __future__ import annotations
 
-import math
 import time as _time
 import warnings
 from dataclasses import dataclass
@@ -13,7 +12,7 @@ import numpy as np
 
 from ..errors import InputError, SingularityWarning
 from .laws import PhiLaw, hermite_coefficients
-from .optimise import GRID, effort
+from .optimise import GRID, GRID_BASIS, effort
 from .robot_crossings import signed_type2
 from .robot_spec import RobotPlanSpec, TaskPath
 from .spec import Objective
@@ -41,18 +40,6 @@ CANDIDATES = 4
 
 REFINE = 3
 """Parabolic steps of the peak search around each candidate."""
-
-_U = (np.arange(GRID) + 0.5) / GRID
-_V = [
-    np.stack(
-        [
-            math.factorial(m) / math.factorial(m - nu) * _U ** (m - nu) if m >= nu else 0 * _U
-            for m in range(8)
-        ],
-        -1,
-    )
-    for nu in range(3)
-]
 
 
 # --- the time law ----------------------------------------------------------------------------------
@@ -235,7 +222,7 @@ def optimise_knots(robot, spec: RobotPlanSpec, kn: _Knots, coef, times0, rates0,
         seg = np.arange(J + 1)
         h = np.diff(knots)
         a = hermite_coefficients(h, data[seg], data[seg + 1], unit=True)
-        s = np.stack([((a @ _V[nu].T) / h[:, None] ** nu).ravel() for nu in range(3)])
+        s = np.stack([((a @ GRID_BASIS[nu].T) / h[:, None] ** nu).ravel() for nu in range(3)])
         return task_motion(path, s), h, s[1], path.evaluate(s[0])[1]
 
     def fun(z):
