@@ -26,7 +26,6 @@ Syst. Dyn. 2016). :func:`singular_limit` takes that limit with truncated Taylor 
 from __future__ import annotations
 
 import enum
-import math
 from collections import namedtuple
 from typing import TYPE_CHECKING
 
@@ -278,15 +277,7 @@ def motion_scale(design: Design, derivatives) -> np.ndarray:
     On this scale the series' coefficients of every order are comparable, so one that is negligible
     beside the others (a speed of 1e-45 m/s where the snap is 1 m/s^4) vanishes (``kernels.jets``).
     """
-    d = _checked(derivatives)[1:]
-    K = len(d)
-    size = np.maximum(np.abs(d[..., :2]).max(-1) / design.R, np.abs(d[..., 2]))  # (K, N), R or rad per s^j
-    j = np.arange(1, K + 1).reshape(-1, 1)
-    fact = np.array([math.factorial(i) for i in range(1, K + 1)], dtype=float).reshape(-1, 1)
-    with np.errstate(divide="ignore", over="ignore"):
-        T = ((fact / size) ** (1.0 / j)).min(axis=0, initial=np.inf)
-    exponent = np.clip(np.round(np.log2(np.where(np.isfinite(T) & (T > 0), T, 1.0))), -900 // K, 900 // K)
-    return np.ldexp(1.0, exponent.astype(int))
+    return jets.time_scale(design.R, _checked(derivatives))
 
 
 def _checked(derivatives) -> np.ndarray:

@@ -53,6 +53,7 @@ __all__ = [
     "Jet",
     "taylor",
     "derivatives",
+    "time_scale",
     "sin",
     "cos",
     "sqrt",
@@ -448,6 +449,26 @@ def derivatives(f: Jet, scale=None) -> np.ndarray:
     """f and its time derivatives at t0, shape ``(n, *batch)``: j! times coefficient j, divided by T^j
     (the inverse of :func:`taylor` with the same ``scale``)."""
     return f.c / _powers(len(f), f.c.ndim - 1, scale)
+
+
+def time_scale(size: float, derivatives) -> np.ndarray:
+    """A motion's own time scale T (s) per sample, the ``scale`` of :func:`taylor`: the shortest time
+    in which one term x^(j) T^j / j! of its series alone moves the point by ``size`` (m) or turns
+    phi by 1 rad, rounded to a power of 2 (scaling by it is exact); 1 at a sample at rest.
+    ``derivatives`` (K + 1, N, d): x, xd, xdd, ... with d = 2 (x, y) or 3 (x, y, phi); returns (N,).
+    The scale of :func:`decoupled_rrr.dynamics.crossing.motion_scale` (size R) and of
+    :func:`decoupled_rrr.robots.limits.motion_scale` (a robot file's size)."""
+    d = np.asarray(derivatives, dtype=float)[1:]
+    K = len(d)
+    size_j = np.abs(d[..., :2]).max(-1) / size  # (K, N), size or rad per s^j
+    if d.shape[-1] > 2:
+        size_j = np.maximum(size_j, np.abs(d[..., 2]))
+    j = np.arange(1, K + 1).reshape(-1, 1)
+    fact = np.array([math.factorial(i) for i in range(1, K + 1)], dtype=float).reshape(-1, 1)
+    with np.errstate(divide="ignore", over="ignore"):
+        T = ((fact / size_j) ** (1.0 / j)).min(axis=0, initial=np.inf)
+    exponent = np.clip(np.round(np.log2(np.where(np.isfinite(T) & (T > 0), T, 1.0))), -900 // K, 900 // K)
+    return np.ldexp(1.0, exponent.astype(int))
 
 
 @functools.cache

@@ -19,7 +19,6 @@ residual v_p^T Q_p vanishes. The limit is taken in time with truncated Taylor se
 
 from __future__ import annotations
 
-import math
 from collections import namedtuple
 from itertools import permutations
 
@@ -38,18 +37,9 @@ condition fails: inf), -1 more derivatives needed (NaN)."""
 
 def motion_scale(size: float, derivatives) -> np.ndarray:
     """Per sample the shortest time (s) in which one term x^(j) T^j / j! of the motion's series moves
-    the task point by ``size`` (m) or turns phi by 1 rad, rounded to a power of 2 (1 at rest); (N,)."""
-    d = np.asarray(derivatives, dtype=float)[1:]
-    K = len(d)
-    size_j = np.abs(d[..., :2]).max(-1) / size
-    if d.shape[-1] > 2:
-        size_j = np.maximum(size_j, np.abs(d[..., 2]))
-    j = np.arange(1, K + 1).reshape(-1, 1)
-    fact = np.array([math.factorial(i) for i in range(1, K + 1)], dtype=float).reshape(-1, 1)
-    with np.errstate(divide="ignore", over="ignore"):
-        T = ((fact / size_j) ** (1.0 / j)).min(axis=0, initial=np.inf)
-    e = np.clip(np.round(np.log2(np.where(np.isfinite(T) & (T > 0), T, 1.0))), -900 // K, 900 // K)
-    return np.ldexp(1.0, e.astype(int))
+    the task point by ``size`` (m) or turns phi by 1 rad, rounded to a power of 2 (1 at rest); (N,):
+    :func:`~decoupled_rrr.kernels.jets.time_scale`, the paper's robot's too."""
+    return jets.time_scale(size, derivatives)
 
 
 def _component(jet: jets.Jet, i: int) -> jets.Jet:
