@@ -16,7 +16,16 @@ import numpy as np
 from ..design import PAPER_DESIGN, PAPER_START_POSE, Design
 from ..errors import InputError
 from ..geometry import inverse_geometry
-from .settings import DEFAULT_TIMESTEP, GRAVITY, INERTIA_EPS, JOINTS, SITES, Integrator, import_mujoco
+from .settings import (
+    DEFAULT_TIMESTEP,
+    GRAVITY,
+    INERTIA_EPS,
+    JOINTS,
+    SITES,
+    Integrator,
+    import_mujoco,
+    model_options,
+)
 
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
@@ -99,14 +108,7 @@ def build_mjcf(
     """
     pose = np.asarray(PAPER_START_POSE if pose is None else pose, dtype=float)
     qa = assembly_angles(design, pose)
-    timestep = float(timestep)
-    if not (timestep > 0 and math.isfinite(timestep)):
-        raise InputError(f"timestep must be a positive number of seconds, got {timestep}")
-    integrator = Integrator(integrator)
-    if torque_limit is not None:
-        torque_limit = float(torque_limit)
-        if not (torque_limit > 0 and math.isfinite(torque_limit)):
-            raise InputError(f"torque limit must be a positive number (N m), got {torque_limit}")
+    timestep, integrator, torque_limit = model_options(timestep, integrator, torque_limit)
     Izz_p = design.Ip_com  # >= -1e-15 (Design refuses less); _inertial floors it at INERTIA_EPS
     O = design.base
     L1, L2 = design.L1, design.L2

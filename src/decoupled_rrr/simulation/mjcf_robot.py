@@ -59,7 +59,7 @@ import numpy as np
 from ..errors import InputError
 from ..robots.description import BASE, JointType
 from ..robots.tree import frames
-from .settings import DEFAULT_TIMESTEP, INERTIA_EPS, Integrator, import_mujoco
+from .settings import DEFAULT_TIMESTEP, INERTIA_EPS, Integrator, import_mujoco, model_options
 
 if TYPE_CHECKING:
     import os
@@ -166,14 +166,7 @@ def build_robot_mjcf(
     """
     robot = as_robot(robot)
     q = _assembled_q(robot, pose, working)
-    timestep = float(timestep)
-    if not (timestep > 0 and math.isfinite(timestep)):
-        raise InputError(f"timestep must be a positive number of seconds, got {timestep}")
-    integrator = Integrator(integrator)
-    if torque_limit is not None:
-        torque_limit = float(torque_limit)
-        if not (torque_limit > 0 and math.isfinite(torque_limit)):
-            raise InputError(f"torque limit must be a positive number (N m), got {torque_limit}")
+    timestep, integrator, torque_limit = model_options(timestep, integrator, torque_limit)
     d, tree = robot.description, robot.model.tree
     f = frames(tree, q[:, None])
     theta, ox, oy = ([float(np.ravel(v)[0]) for v in vs] for vs in (f.theta, f.ox, f.oy))

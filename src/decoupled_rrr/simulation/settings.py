@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import enum
+import math
 from typing import TYPE_CHECKING
+
+from ..errors import InputError
 
 if TYPE_CHECKING:
     from types import ModuleType
@@ -22,6 +25,7 @@ __all__ = [
     "SITES",
     "GRAVITY",
     "RUN_FIELDS",
+    "model_options",
     "import_mujoco",
 ]
 
@@ -115,3 +119,20 @@ def import_mujoco() -> ModuleType:
     except ImportError as exc:  # pragma: no cover - the CLI reports the missing extra
         raise ImportError("MuJoCo is needed for simulation: pip install 'decoupled-rrr[sim]'") from exc
     return mujoco
+
+
+def model_options(
+    timestep: float, integrator: Integrator | str, torque_limit: float | None
+) -> tuple[float, Integrator, float | None]:
+    """An MJCF's options checked (the paper's robot's and a robot file's): the time step (s) a
+    positive finite float, the integrator an :class:`Integrator`, the torque limit (N m, or N) None
+    or a positive finite float; else one line (:class:`~decoupled_rrr.errors.InputError`)."""
+    timestep = float(timestep)
+    if not (timestep > 0 and math.isfinite(timestep)):
+        raise InputError(f"timestep must be a positive number of seconds, got {timestep}")
+    integrator = Integrator(integrator)
+    if torque_limit is not None:
+        torque_limit = float(torque_limit)
+        if not (torque_limit > 0 and math.isfinite(torque_limit)):
+            raise InputError(f"torque limit must be a positive number (N m), got {torque_limit}")
+    return timestep, integrator, torque_limit
