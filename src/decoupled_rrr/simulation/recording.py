@@ -68,14 +68,22 @@ def progress_bar(progress, n):
     return tqdm(total=n, desc="simulate", unit="step", unit_scale=True, leave=False)
 
 
-def record(model, data, n, progress, before_step=None) -> Recording:
+def record(model, data, n, progress, before_step=None, *, control=None) -> Recording:
     """Run n mj_steps, recording the state before each one and the final state.
 
-    ``before_step(k)`` (optional) sets the controls of step k. Stops early when MuJoCo warns of a
-    diverging state or control; the rows not reached stay NaN. Sensors are evaluated at the start
-    of each step (state k).
+    ``before_step(k)`` (optional) sets the controls of step k; ``control(model, data)`` (optional)
+    is MuJoCo's control callback (``mjcb_control``, called at every RK4 stage) for the run, the
+    previous one restored after. Stops early when MuJoCo warns of a diverging state or control; the
+    rows not reached stay NaN. Sensors are evaluated at the start of each step (state k).
     """
     mujoco = import_mujoco()
+    if control is not None:
+        previous = mujoco.get_mjcb_control()
+        mujoco.set_mjcb_control(control)
+        try:
+            return record(model, data, n, progress, before_step)
+        finally:
+            mujoco.set_mjcb_control(previous)
     qpos = np.full((n + 1, model.nq), np.nan)
     qvel = np.full((n + 1, model.nv), np.nan)
     sens = np.full((n + 1, model.nsensordata), np.nan)

@@ -284,12 +284,7 @@ def simulate_robot(
             j = min(int((d.time - t0) / h + 0.5), last)
             d.ctrl[:] = table[j] + kp * (qr[j] - d.qpos[qa_pos]) + kd * (qdr[j] - d.qvel[act])
 
-    previous = mujoco.get_mjcb_control()
-    mujoco.set_mjcb_control(control)
-    try:
-        rec = record(model, data, n, progress)
-    finally:
-        mujoco.set_mjcb_control(previous)
+    rec = record(model, data, n, progress, control=control)
     q = rec.qpos[:, index.qpos]
     ok = np.isfinite(q).all(-1)
     x_made = np.full((n + 1, robot.dof), np.nan)

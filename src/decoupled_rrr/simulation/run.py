@@ -249,12 +249,7 @@ def _run_stage(model, data, setup: _Setup, progress) -> tuple[Recording, np.ndar
             j = min(int((d.time - t0) / h + 0.5), last)
             d.ctrl[:] = np.clip(feedback_torques(table[j], qr[j], qdr[j], fb, d.qpos, d.qvel), -lim, lim)
 
-    previous = mujoco.get_mjcb_control()
-    mujoco.set_mjcb_control(control)
-    try:
-        rec = record(model, data, n, progress)
-    finally:
-        mujoco.set_mjcb_control(previous)
+    rec = record(model, data, n, progress, control=control)
     # torque at the step instants t_k (the first RK4 stage), recomputed from the recorded states
     j = np.arange(0, 2 * n + 1, 2)
     applied = np.clip(
