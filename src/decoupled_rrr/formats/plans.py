@@ -203,20 +203,11 @@ def write_plan(plan: Plan, out_dir) -> PlanSummary:
 # ----------------------------------------------------------------------------------------------
 # Reading a plan folder back
 # ----------------------------------------------------------------------------------------------
-_TAU = ("tau1_Nm", "tau2_Nm", "tau3_Nm")
-_JOINT = (
-    "q11_rad",
-    "q12_rad",
-    "q13_rad",
-    "qd11_rad_s",
-    "qd12_rad_s",
-    "qd13_rad_s",
-    "qdd11_rad_s2",
-    "qdd12_rad_s2",
-    "qdd13_rad_s2",
-)
-_LAM = ("lam1_N_per_m", "lam2_N_per_m", "lam3_N_per_m")
-_INDICATORS = ("sine", "residual_Nm", "crossable")
+# the columns torque_table writes after the input's (OUTPUT_COLUMNS), by kind
+_JOINT = tuple(c for c in OUTPUT_COLUMNS if c.startswith("q"))  # q, qd, qdd of q11, q12, q13
+_TAU = tuple(c for c in OUTPUT_COLUMNS if c.startswith("tau"))
+_LAM = tuple(c for c in OUTPUT_COLUMNS if c.startswith("lam"))
+_INDICATORS = tuple(c for c in OUTPUT_COLUMNS if c not in _JOINT + _TAU + _LAM)  # sine, residual, crossable
 
 
 def _numbers(summary: dict, key: str, where: Path) -> np.ndarray:
