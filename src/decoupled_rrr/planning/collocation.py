@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from .time_optimal import PolylinePath, path_dynamics
+from .time_optimal import PolylinePath, actuator_limits, path_dynamics
 
 __all__ = ["CollocationResult", "collocate_time_optimal"]
 
@@ -136,19 +136,7 @@ def collocate_time_optimal(
     if len(path.points) != 2:
         raise InputError(f"the collocation takes a segment (2 points), got {len(path.points)} points")
     d, tree = robot.dof, robot.model.tree
-    acts = robot.description.actuated
-    hi = (
-        np.array([j.effort_limit for j in acts], float)
-        if effort_limit is None
-        else np.broadcast_to(np.asarray(effort_limit, float), (d,))
-    )
-    vmax = (
-        np.array([j.speed_limit for j in acts], float)
-        if speed_limit is None
-        else np.broadcast_to(np.asarray(speed_limit, float), (d,))
-    )
-    visc = np.array([j.viscous for j in acts])
-    coul = np.array([j.coulomb for j in acts])
+    hi, vmax, visc, coul = actuator_limits(robot, effort_limit=effort_limit, speed_limit=speed_limit)
     L = path.length
     grid = np.linspace(0.0, L, table)
     pd = path_dynamics(robot, path, grid, working=working)

@@ -88,6 +88,7 @@ __all__ = [
     "TimeOptimalPlan",
     "path_dynamics",
     "plan_time_optimal",
+    "actuator_limits",
 ]
 
 
@@ -230,17 +231,7 @@ def plan_time_optimal(
         limits are not positive, or the path is not on the robot's workspace.
     """
     d = robot.dof
-    acts = robot.description.actuated
-    hi_t = (
-        np.array([j.effort_limit for j in acts], dtype=float)
-        if effort_limit is None
-        else np.broadcast_to(np.asarray(effort_limit, dtype=float), (d,)).copy()
-    )
-    vmax = (
-        np.array([j.speed_limit for j in acts], dtype=float)
-        if speed_limit is None
-        else np.broadcast_to(np.asarray(speed_limit, dtype=float), (d,)).copy()
-    )
+    hi_t, vmax, visc, coul = actuator_limits(robot, effort_limit=effort_limit, speed_limit=speed_limit)
     if not ((hi_t > 0).all() and (vmax > 0).all()):
         raise InputError(f"effort and speed limits must be > 0, got {hi_t.tolist()} and {vmax.tolist()}")
     if not (np.isfinite(hi_t).any() or np.isfinite(vmax).any()):
@@ -249,8 +240,6 @@ def plan_time_optimal(
             "(give effort_limit= or speed_limit=)"
         )
     path = PolylinePath(points)
-    visc = np.array([j.viscous for j in acts])
-    coul = np.array([j.coulomb for j in acts])
 
     at_vertex = robot.singularities(path.points, working=working)["type2"] < 1e-6
     if at_vertex.any():
@@ -297,6 +286,27 @@ def plan_time_optimal(
         samples,
         working,
     )
+
+
+def actuator_limits(
+    robot, *, effort_limit=None, speed_limit=None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The actuators' limits and friction for a time law, each shape (d,): the effort limits (N m,
+    or N) and speed limits (rad/s, or m/s), the robot file's (inf where it has none) unless given
+    (a float for all or one per actuator), then the viscous (N m s/rad) and Coulomb (N m) friction
+    of the file (:func:`plan_time_optimal` and the collocation, its check)."""
+    d, acts = robot.dof, robot.description.actuated
+    hi = (
+        np.array([j.effort_limit for j in acts], dtype=float)
+        if effort_limit is None
+        else np.broadcast_to(np.asarray(effort_limit, dtype=float), (d,)).copy()
+    )
+    vmax = (
+        np.array([j.speed_limit for j in acts], dtype=float)
+        if speed_limit is None
+        else np.broadcast_to(np.asarray(speed_limit, dtype=float), (d,)).copy()
+    )
+    return hi, vmax, np.array([j.viscous for j in acts]), np.array([j.coulomb for j in acts])
 
 
 _HELD = 1 + 1e-9
