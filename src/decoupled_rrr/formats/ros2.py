@@ -102,16 +102,12 @@ def _paper(folder: Path, design) -> JointTrajectory:
 
 def _robot(folder: Path) -> JointTrajectory:
     from ..robots import load_robot
-    from ..robots.description import JointType
+    from .robot_csv import output_columns
 
     path = folder / "trajectory.csv"
     robot = load_robot(folder / "robot.toml")
     acts = robot.description.actuated
-    unit = ["m" if j.type is JointType.PRISMATIC else "rad" for j in acts]
-    cols = ["time_s"]
-    for suffix in ("_{u}", "d_{u}_s", "dd_{u}_s2"):
-        cols += [f"{j.name}{suffix.format(u=u)}" for j, u in zip(acts, unit, strict=True)]
-    cols += [f"tau{i}_{'N' if u == 'm' else 'Nm'}" for i, u in enumerate(unit, 1)]
+    cols = ["time_s", *output_columns(robot)[:-1]]  # the joints, their rates and accelerations, the efforts
     try:
         with open(path, newline="", encoding="utf-8") as f:
             rows = list(csv.reader(f))
