@@ -452,11 +452,12 @@ def derivatives(f: Jet, scale=None) -> np.ndarray:
 
 
 def time_scale(size: float, derivatives) -> np.ndarray:
-    """A motion's own time scale T (s) per sample, the ``scale`` of :func:`taylor`: the shortest time
-    in which one term x^(j) T^j / j! of its series alone moves the point by ``size`` (m) or turns
-    phi by 1 rad, rounded to a power of 2 (scaling by it is exact); 1 at a sample at rest.
-    ``derivatives`` (K + 1, N, d): x, xd, xdd, ... with d = 2 (x, y) or 3 (x, y, phi); returns (N,).
-    The scale of :func:`decoupled_rrr.dynamics.crossing.motion_scale` (size R) and of
+    """A motion's own time scale T (s) per sample, the ``scale`` of
+    :func:`~decoupled_rrr.kernels.jets.taylor`: the shortest time in which one term x^(j) T^j / j!
+    of its series alone moves the point by ``size`` (m) or turns phi by 1 rad, rounded to a power of
+    2 (scaling by it is exact); 1 at a sample at rest. ``derivatives`` (K + 1, N, d): x, xd, xdd,
+    ... with d = 2 (x, y) or 3 (x, y, phi); returns (N,). The scale of
+    :func:`decoupled_rrr.dynamics.crossing.motion_scale` (size R) and of
     :func:`decoupled_rrr.robots.limits.motion_scale` (a robot file's size)."""
     d = np.asarray(derivatives, dtype=float)[1:]
     K = len(d)

@@ -67,8 +67,9 @@ GRID_BASIS = [
     )
     for nu in range(3)
 ]
-"""``GRID_BASIS[nu] @ a`` (nu = 0, 1, 2; each (GRID, 8)): the nu-th u-derivative, at the :data:`GRID`
-midpoints u of [0, 1], of the septic with u-coefficients a (8,)."""
+"""``GRID_BASIS[nu] @ a`` (nu = 0, 1, 2; each (GRID, 8)): the nu-th u-derivative, at the
+:data:`~decoupled_rrr.planning.optimise.GRID` midpoints u of [0, 1], of the septic with
+u-coefficients a (8,)."""
 
 
 def effort(tau, objective: Objective, *, smooth: bool = False, weights=None) -> float:

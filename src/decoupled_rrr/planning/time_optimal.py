@@ -294,7 +294,8 @@ def actuator_limits(
     """The actuators' limits and friction for a time law, each shape (d,): the effort limits (N m,
     or N) and speed limits (rad/s, or m/s), the robot file's (inf where it has none) unless given
     (a float for all or one per actuator), then the viscous (N m s/rad) and Coulomb (N m) friction
-    of the file (:func:`plan_time_optimal` and the collocation, its check)."""
+    of the file (:func:`~decoupled_rrr.planning.time_optimal.plan_time_optimal` and the collocation,
+    its check)."""
     d, acts = robot.dof, robot.description.actuated
     hi = (
         np.array([j.effort_limit for j in acts], dtype=float)

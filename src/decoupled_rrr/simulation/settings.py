@@ -125,8 +125,9 @@ def model_options(
     timestep: float, integrator: Integrator | str, torque_limit: float | None
 ) -> tuple[float, Integrator, float | None]:
     """An MJCF's options checked (the paper's robot's and a robot file's): the time step (s) a
-    positive finite float, the integrator an :class:`Integrator`, the torque limit (N m, or N) None
-    or a positive finite float; else one line (:class:`~decoupled_rrr.errors.InputError`)."""
+    positive finite float, the integrator an :class:`~decoupled_rrr.simulation.settings.Integrator`,
+    the torque limit (N m, or N) None or a positive finite float; else one line
+    (:class:`~decoupled_rrr.errors.InputError`)."""
     timestep = float(timestep)
     if not (timestep > 0 and math.isfinite(timestep)):
         raise InputError(f"timestep must be a positive number of seconds, got {timestep}")
