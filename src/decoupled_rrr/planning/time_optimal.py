@@ -88,6 +88,7 @@ __all__ = [
     "TimeOptimalPlan",
     "path_dynamics",
     "plan_time_optimal",
+    "actuator_limits",
 ]
 
 
@@ -230,17 +231,7 @@ def plan_time_optimal(
         limits are not positive, or the path is not on the robot's workspace.
     """
     d = robot.dof
-    acts = robot.description.actuated
-    hi_t = (
-        np.array([j.effort_limit for j in acts], dtype=float)
-        if effort_limit is None
-        else np.broadcast_to(np.asarray(effort_limit, dtype=float), (d,)).copy()
-    )
-    vmax = (
-        np.array([j.speed_limit for j in acts], dtype=float)
-        if speed_limit is None
-        else np.broadcast_to(np.asarray(speed_limit, dtype=float), (d,)).copy()
-    )
+    hi_t, vmax, visc, coul = actuator_limits(robot, effort_limit=effort_limit, speed_limit=speed_limit)
     if not ((hi_t > 0).all() and (vmax > 0).all()):
         raise InputError(f"effort and speed limits must be > 0, got {hi_t.tolist()} and {vmax.tolist()}")
     if not (np.isfinite(hi_t).any() or np.isfinite(vmax).any()):
@@ -249,8 +240,6 @@ def plan_time_optimal(
             "(give effort_limit= or speed_limit=)"
         )
     path = PolylinePath(points)
-    visc = np.array([j.viscous for j in acts])
-    coul = np.array([j.coulomb for j in acts])
 
     at_vertex = robot.singularities(path.points, working=working)["type2"] < 1e-6
     if at_vertex.any():
@@ -272,16 +261,13 @@ def plan_time_optimal(
         B, A, n_pass = _solve(geo, hi_t * keep_tau, vmax * keep_speed, visc, coul, rest_nodes)
         passes += n_pass
         tau_peak, speed_peak = geo.dense_peaks(A, B, visc, coul)
-        over_tau, over_speed = tau_peak / hi_t, speed_peak / vmax
-        ratio = max(over_tau.max(), over_speed.max())
-        if ratio <= 1 + 1e-9:
+        over_tau, next_tau = _dense_check(tau_peak, hi_t, keep_tau)
+        over_speed, next_speed = _dense_check(speed_peak, vmax, keep_speed)
+        within = bool(max(over_tau, over_speed) <= _HELD)
+        if within:
             break
-        # tighten each exceeded limit by its excess (and a hair), the others kept
-        with np.errstate(divide="ignore"):
-            keep_tau = np.where(over_tau > 1 + 1e-9, keep_tau / over_tau * (1 - 1e-6), keep_tau)
-            keep_speed = np.where(over_speed > 1 + 1e-9, keep_speed / over_speed * (1 - 1e-6), keep_speed)
+        keep_tau, keep_speed = next_tau, next_speed
     margin = float(1 - min(keep_tau.min(), keep_speed.min()))
-    within = bool(ratio <= 1 + 1e-9)
     return _result(
         robot,
         path,
@@ -300,6 +286,41 @@ def plan_time_optimal(
         samples,
         working,
     )
+
+
+def actuator_limits(
+    robot, *, effort_limit=None, speed_limit=None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The actuators' limits and friction for a time law, each shape (d,): the effort limits (N m,
+    or N) and speed limits (rad/s, or m/s), the robot file's (inf where it has none) unless given
+    (a float for all or one per actuator), then the viscous (N m s/rad) and Coulomb (N m) friction
+    of the file (:func:`~decoupled_rrr.planning.time_optimal.plan_time_optimal` and the collocation,
+    its check)."""
+    d, acts = robot.dof, robot.description.actuated
+    hi = (
+        np.array([j.effort_limit for j in acts], dtype=float)
+        if effort_limit is None
+        else np.broadcast_to(np.asarray(effort_limit, dtype=float), (d,)).copy()
+    )
+    vmax = (
+        np.array([j.speed_limit for j in acts], dtype=float)
+        if speed_limit is None
+        else np.broadcast_to(np.asarray(speed_limit, dtype=float), (d,)).copy()
+    )
+    return hi, vmax, np.array([j.viscous for j in acts]), np.array([j.coulomb for j in acts])
+
+
+_HELD = 1 + 1e-9
+"""A peak at most this times its limit holds it (the dense check's relative tolerance)."""
+
+
+def _dense_check(peak, limit, keep):
+    """The dense check of one kind of limit (the efforts or the speeds, per actuator): the largest
+    peak / limit (float), and the fractions of the limits to impose next (d,): each exceeded one cut
+    by its excess (and a hair), the others kept."""
+    over = peak / limit
+    with np.errstate(divide="ignore"):
+        return float(over.max()), np.where(over > _HELD, keep / over * (1 - 1e-6), keep)
 
 
 def _grid(path, cross, intervals):

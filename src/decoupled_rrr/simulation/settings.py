@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import enum
+import math
 from typing import TYPE_CHECKING
+
+from ..errors import InputError
 
 if TYPE_CHECKING:
     from types import ModuleType
@@ -21,6 +24,8 @@ __all__ = [
     "ACTUATED",
     "SITES",
     "GRAVITY",
+    "RUN_FIELDS",
+    "model_options",
     "import_mujoco",
 ]
 
@@ -53,6 +58,27 @@ SITES = ("C", "B3", "leg2_end", "leg3_end", "A3", "A1", "A2")
 
 GRAVITY = 9.81
 """Gravity (m/s^2), along -z0: normal to the plane of motion, so it does no work."""
+
+RUN_FIELDS = (
+    "success",
+    "crossings_made",
+    "crossings_planned",
+    "platform_flips",
+    "fivebar_made",
+    "fivebar_planned",
+    "fivebar_flips",
+    "peak_phi_error",
+    "final_phi_error",
+    "peak_C_error",
+    "final_C_error",
+    "peak_tau",
+    "saturated_fraction",
+    "reason",
+)
+"""The scalar fields of a closed-loop run, in a table's order: ``ClosedLoopResult.row`` (the
+:class:`~decoupled_rrr.simulation.closed_loop.ClosedLoopResult`) and the robustness study's run
+columns (:data:`~decoupled_rrr.robustness.task.RUN_COLUMNS`). Here, not in ``closed_loop``, so that
+the study reads them without importing the simulation."""
 
 
 class Integrator(str, enum.Enum):
@@ -93,3 +119,21 @@ def import_mujoco() -> ModuleType:
     except ImportError as exc:  # pragma: no cover - the CLI reports the missing extra
         raise ImportError("MuJoCo is needed for simulation: pip install 'decoupled-rrr[sim]'") from exc
     return mujoco
+
+
+def model_options(
+    timestep: float, integrator: Integrator | str, torque_limit: float | None
+) -> tuple[float, Integrator, float | None]:
+    """An MJCF's options checked (the paper's robot's and a robot file's): the time step (s) a
+    positive finite float, the integrator an :class:`~decoupled_rrr.simulation.settings.Integrator`,
+    the torque limit (N m, or N) None or a positive finite float; else one line
+    (:class:`~decoupled_rrr.errors.InputError`)."""
+    timestep = float(timestep)
+    if not (timestep > 0 and math.isfinite(timestep)):
+        raise InputError(f"timestep must be a positive number of seconds, got {timestep}")
+    integrator = Integrator(integrator)
+    if torque_limit is not None:
+        torque_limit = float(torque_limit)
+        if not (torque_limit > 0 and math.isfinite(torque_limit)):
+            raise InputError(f"torque limit must be a positive number (N m), got {torque_limit}")
+    return timestep, integrator, torque_limit
