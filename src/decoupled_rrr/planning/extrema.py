@@ -13,12 +13,23 @@ import math
 
 import numpy as np
 
-__all__ = ["golden_maximum", "local_maxima", "continuous_maxima"]
+__all__ = ["golden_maximum", "local_maxima", "continuous_maxima", "sorted_unique"]
 
 _INV_PHI = (math.sqrt(5.0) - 1.0) / 2.0  # 0.618...
 
 GOLDEN_ITERATIONS = 60
 """Golden-section steps: each bracket shrinks to 0.618^60 ~ 3e-13 of its width."""
+
+
+def sorted_unique(a) -> np.ndarray:
+    """The sorted distinct values of ``a`` (flattened), as ``np.unique(a)`` gives them (of equal values
+    the first met; NaNs as one). Asked for its indices (then dropped), ``np.unique`` does not import
+    ``numpy.ma``, about 10 ms of ``decoupled-rrr plan``'s start-up (issue 24).
+
+    >>> sorted_unique([2.0, 0.5, 2.0, -1.0]).tolist()
+    [-1.0, 0.5, 2.0]
+    """
+    return np.unique(a, return_index=True)[0]
 
 
 def golden_maximum(f, lo, hi, *, iterations: int = GOLDEN_ITERATIONS, f_lo=None, f_hi=None):
@@ -137,7 +148,7 @@ def continuous_maxima(t, values, evaluate, *, columns=None, until=None, iteratio
     # the ends are samples: their values are known (finite, as the brackets were chosen)
     ends = masked[k - 1, col], masked[k + 1, col]
     tk, vk = golden_maximum(f, t[k - 1], t[k + 1], iterations=iterations, f_lo=ends[0], f_hi=ends[1])
-    for i in np.unique(col):
+    for i in sorted_unique(col):
         j = np.nonzero(col == i)[0]
         best = j[np.argmax(vk[j])]
         if vk[best] > peak[i]:

@@ -39,6 +39,7 @@ from ..errors import SingularityError
 from ..geometry import alignment_sines, assembly_modes, inverse_geometry
 from ..singularities import FIVEBAR_TOL
 from .crossings import sign_changes, sine_contacts
+from .extrema import sorted_unique
 from .laws import Motion, PhiLaw
 from .spec import CPath, PathKind
 
@@ -250,7 +251,7 @@ def shape_path(
     tf = fb.times if times is None else np.asarray(times, dtype=float)
     v = raised_speeds(design, path, fb, phi, min_speed) if speeds is None else np.asarray(speeds, dtype=float)
     hold = np.asarray(hold, dtype=float)
-    kept = np.union1d(today.bounds(), hold[(hold > 0) & (hold < path.duration)])
+    kept = sorted_unique(np.concatenate([today.bounds(), hold[(hold > 0) & (hold < path.duration)]]))
     kept = kept[np.min(np.abs(kept[:, None] - tf[None, :]), axis=1) > 0]
     S = np.zeros((4, len(tf)))
     S[0], S[1], S[3] = fb.s[0], v, fb.s[3]

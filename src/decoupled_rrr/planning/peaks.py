@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .extrema import continuous_maxima
+from .extrema import continuous_maxima, sorted_unique
 from .fivebar import path_grid
 
 __all__ = ["PIECE_SAMPLES", "check_times", "Peaks", "continuous_peaks"]
@@ -39,7 +39,7 @@ def check_times(design, motion, duration: float, samples: int, *, until: float |
     knots = [np.asarray(motion.phi.knots, dtype=float), motion.path.bounds()]
     if motion.path.law is not None:
         knots.append(np.asarray(motion.path.law.knots, dtype=float))
-    k = np.unique(np.clip(np.concatenate(knots + [[0.0, end]]), 0.0, end))
+    k = sorted_unique(np.clip(np.concatenate(knots + [[0.0, end]]), 0.0, end))
     # phi's travel on each piece, from its extrema on a first grid of the piece
     u = np.linspace(0.0, 1.0, PIECE_SAMPLES + 1)
     first = k[:-1, None] + np.diff(k)[:, None] * u[None, :]
@@ -51,7 +51,7 @@ def check_times(design, motion, duration: float, samples: int, *, until: float |
     if motion.path.kind != "fixed" and motion.path.length > 0:
         grids.append(path_grid(motion.path, samples))
     t = np.concatenate(grids)
-    return np.unique(t[(t >= 0.0) & (t <= end)])
+    return sorted_unique(t[(t >= 0.0) & (t <= end)])
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,7 @@ from ..errors import InputError, SingularityWarning, UnreachableError
 from ..singularities import orientation_singularities
 from ..trajectory import Trajectory
 from .crossings import check_path, crossing_law, find_crossings, reference_crossings, search_grid
+from .extrema import sorted_unique
 from .fivebar import Crossing, check_apart, check_stops, crossing_records, fivebar_crossings, shape_path
 from .laws import TWO_PI, Motion, reference_motion
 from .optimise import check_segment_bounds, optimise_crossings
@@ -217,14 +218,14 @@ def sample_times(spec: MotionSpec, extra) -> np.ndarray:
     """The uniform samples with every instant of ``extra`` (s) added; uniform samples closer than
     1e-6 of the spacing to an extra instant are dropped (the exact instant is kept)."""
     uniform = np.linspace(0.0, spec.duration, spec.samples)
-    extra = np.unique(np.asarray(extra, dtype=float))
+    extra = sorted_unique(np.asarray(extra, dtype=float))
     if len(extra):
         k = np.clip(np.searchsorted(extra, uniform), 1, len(extra)) - 1
         near = np.minimum(
             np.abs(uniform - extra[k]), np.abs(uniform - extra[np.minimum(k + 1, len(extra) - 1)])
         )
         uniform = uniform[near >= 1e-6 * spec.duration / (spec.samples - 1)]
-    return np.union1d(uniform, extra)
+    return sorted_unique(np.concatenate([uniform, extra]))
 
 
 def _model(design, motion: Motion, t, with_snap: bool):
@@ -279,7 +280,7 @@ def _finish(design, spec, motion, t0, optimiser=None, spin=None, fivebar_knots=N
         times5, at5 = snap_to_knots(times5, fivebar_knots, spec.duration)
         if planned and not at5.all():
             raise fivebar_off_knot_error(spec, motion, float(times5[np.argmin(at5)]), fivebar_knots)
-    fivebar = np.union1d(times5, found5.stops)
+    fivebar = sorted_unique(np.concatenate([times5, found5.stops]))
     with_snap = bool(len(fivebar))
     t = sample_times(spec, np.concatenate([crossings, fivebar]))
     traj, dyn = _located(t, lambda k: motion.pose(t[k])[0], lambda: _model(design, motion, t, with_snap))
@@ -325,7 +326,8 @@ def _peaks(design, spec, motion, spin, t, dyn, with_snap) -> Peaks:
     with the check grid (a spin's first period: every period repeats it), refined between them."""
     until = spec.duration if spin is None else spin.period
     samples = spec.samples if spin is None else period_spec(spec).samples
-    extra = np.setdiff1d(check_times(design, motion, spec.duration, samples, until=until), t)
+    check = sorted_unique(check_times(design, motion, spec.duration, samples, until=until))
+    extra = check[np.isin(check, sorted_unique(t), assume_unique=True, invert=True)]  # np.setdiff1d's
     _, more = _located(
         extra, lambda k: motion.pose(extra[k])[0], lambda: _model(design, motion, extra, with_snap)
     )

@@ -26,6 +26,7 @@ from ..design import Design
 from ..errors import InputError, PlanWarning, SingularityError
 from ..singularities import FIVEBAR_TOL
 from .crossings import orientation_sine, sign_changes
+from .extrema import sorted_unique
 from .fivebar import FIVE_BAR, GRAZING_SINE, NEAR_SINE, grazing_sines, near_approaches
 from .laws import Motion
 from .peaks import Peaks
@@ -60,7 +61,7 @@ def snap_to_knots(found, knots, duration: float, law=None):
     :class:`PhiLaw` whose knots they are), within the time its value takes to move 64 units of
     rounding at its rate there (capped at 1e-6 of the duration)."""
     found = np.asarray(found, dtype=float)
-    knots = np.unique(np.asarray(knots, dtype=float))
+    knots = sorted_unique(np.asarray(knots, dtype=float))
     if not len(found) or not len(knots):
         return found, np.zeros(len(found), dtype=bool)
     hi = np.clip(np.searchsorted(knots, found), 0, len(knots) - 1)
@@ -151,9 +152,9 @@ def law_off_knot(design, spec: MotionSpec, motion: Motion, until: float):
     from phi's knots (None if none), found on :data:`LAW_PIECE_SAMPLES` per piece of the law and
     between them (``crossings.sign_changes``): no crossing search over the whole motion is needed."""
     k = np.asarray(motion.phi.knots, dtype=float)
-    k = np.unique(np.clip(np.concatenate([k[k <= until], [until]]), 0.0, until))
+    k = sorted_unique(np.clip(np.concatenate([k[k <= until], [until]]), 0.0, until))
     u = np.linspace(0.0, 1.0, LAW_PIECE_SAMPLES + 1)
-    grid = np.unique((k[:-1, None] + np.diff(k)[:, None] * u[None, :]).ravel())
+    grid = sorted_unique((k[:-1, None] + np.diff(k)[:, None] * u[None, :]).ravel())
     found = sign_changes(
         lambda t: orientation_sine(design, motion.pose(t)), grid, tol=1e-3 * SNAP * spec.duration
     )
@@ -259,9 +260,9 @@ def check_optimised(spec: MotionSpec, motion: Motion, until: float) -> None:
     k = spec.key
     if spec.monotonic:
         knots = np.asarray(motion.phi.knots, dtype=float)
-        knots = np.unique(np.clip(np.concatenate([knots[knots <= until], [until]]), 0.0, until))
+        knots = sorted_unique(np.clip(np.concatenate([knots[knots <= until], [until]]), 0.0, until))
         u = np.linspace(0.0, 1.0, LAW_PIECE_SAMPLES + 1)
-        t = np.unique((knots[:-1, None] + np.diff(knots)[:, None] * u[None, :]).ravel())
+        t = sorted_unique((knots[:-1, None] + np.diff(knots)[:, None] * u[None, :]).ravel())
         phid = np.sign(spec.turns) * motion.phi.poly(t, 1)
         scale = spec.total_angle / spec.duration
         j = int(np.argmin(phid))
