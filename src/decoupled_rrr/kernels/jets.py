@@ -41,6 +41,7 @@ from __future__ import annotations
 import contextlib
 import contextvars
 import functools
+import importlib.util
 import math
 import sys
 import types
@@ -453,11 +454,11 @@ def derivatives(f: Jet, scale=None) -> np.ndarray:
 @functools.cache
 def source_on_jets() -> types.ModuleType:
     """:mod:`.source` executed once more with ``xp`` bound to this module: its kernels on jets (cached:
-    the source is compiled and run once per process)."""
-    path = source.__file__
-    mod = types.ModuleType("decoupled_rrr.kernels._jets_source")
-    mod.__file__ = path
-    with open(path, encoding="utf-8") as f:
-        exec(compile(f.read(), path, "exec"), mod.__dict__)
+    run once per process, through the import system, so that its cached bytecode serves: no compile
+    at run time, ~10 ms of ``decoupled-rrr plan``)."""
+    spec = importlib.util.spec_from_file_location("decoupled_rrr.kernels._jets_source", source.__file__)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
     mod.__dict__["xp"] = sys.modules[__name__]
     return mod
