@@ -20,6 +20,7 @@ Start-up: :data:`COMMANDS` is a static table of the commands and their one-line 
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import sys
 
@@ -178,7 +179,15 @@ def split_tuples(argv: list[str]) -> list[str]:
 
 
 def main(argv=None) -> int:
-    """Run the command line on ``argv`` (default: ``sys.argv[1:]``); returns the exit code."""
+    """Run the command line on ``argv`` (default: ``sys.argv[1:]``); returns the exit code.
+
+    Run as the program (``argv`` None: the process exits next), the objects left when the command ends
+    are frozen out of the garbage collector (:func:`gc.freeze`), so that the exit's full collection,
+    which would visit them all (numpy's included) to free what the exit frees anyway, skips them:
+    about a sixth of ``decoupled-rrr plan`` (issue 24). ``atexit`` handlers and ``weakref.finalize``
+    still run; cyclic garbage left at the exit is not collected (CPython does not promise that
+    either)."""
+    program = argv is None
     argv = split_tuples(sys.argv[1:] if argv is None else [str(a) for a in argv])
     try:
         parser = build_parser(argv)
@@ -190,7 +199,10 @@ def main(argv=None) -> int:
         wanted = _wanted(argv)
         print(f"decoupled-rrr{' ' + wanted if wanted in COMMANDS else ''}: interrupted", file=sys.stderr)
         return 130
-    return run_command(args.command, args.func, args, debug=args.debug)
+    code = run_command(args.command, args.func, args, debug=args.debug)
+    if program:
+        gc.freeze()
+    return code
 
 
 if __name__ == "__main__":
