@@ -45,7 +45,17 @@ def _load(name: str, xp) -> types.ModuleType:
     return mod
 
 
-SCALAR = _load("decoupled_rrr.kernels._scalar", scalar_math)
+@functools.cache
+def scalar() -> types.ModuleType:
+    """The ``SCALAR`` backend (``backends.SCALAR``): :mod:`.source` on plain floats, made on first use,
+    not at import (a command on the C kernels never needs it: ``decoupled-rrr plan``)."""
+    return _load("decoupled_rrr.kernels._scalar", scalar_math)
+
+
+def __getattr__(name: str) -> types.ModuleType:
+    if name == "SCALAR":  # PEP 562: the plain-float copy of the source, made on first use
+        return scalar()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 @functools.cache
@@ -93,4 +103,4 @@ def one_sample_model() -> Callable[..., NUMPY.Output]:
     """:func:`.source.model` for single samples of plain floats (a controller's tick): the C kernel
     where built, else the plain-float copy (``SCALAR``); same arguments, an :data:`.source.Output`."""
     c = compiled()
-    return SCALAR.model if c is None else _OneSample(c)
+    return scalar().model if c is None else _OneSample(c)
