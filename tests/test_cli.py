@@ -239,14 +239,17 @@ def test_unplannable_spec_is_exit_2(tmp_path, text, needle):
 def test_plan_loads_no_library_it_does_not_use(tmp_path):
     """``decoupled-rrr plan`` (the paper's Case 2 into a folder) imports none of the optional or heavy
     libraries (issue 24: its start-up is numpy's and its own work): no scipy, matplotlib, pandas,
-    numba, CasADi, MuJoCo, Dask or Pinocchio, and it still writes the folder."""
+    numba, CasADi, MuJoCo, Dask or Pinocchio, nor ``numpy.ma`` (which ``np.unique`` imports: about
+    10 ms), and it still writes the folder. Called in a process that goes on (``main(argv)``), the
+    command leaves the garbage collector as it was (``cli.main`` freezes it only as the program)."""
     code = (
-        "import sys\nfrom decoupled_rrr.cli import main\ncode = main(['plan', '--output', sys.argv[1]])\n"
+        "import gc, sys\nfrom decoupled_rrr.cli import main\ncode = main(['plan', '--output', sys.argv[1]])\n"
         "heavy = {'scipy', 'matplotlib', 'pandas', 'numba', 'casadi', 'mujoco', 'dask', 'pinocchio'}\n"
-        "print(code, sorted(heavy & {m.split('.')[0] for m in sys.modules}))"
+        "loaded = heavy & {m.split('.')[0] for m in sys.modules} | {'numpy.ma'} & set(sys.modules)\n"
+        "print(code, sorted(loaded), gc.get_freeze_count())"
     )
     out = tmp_path / "P"
     r = subprocess.run([sys.executable, "-c", code, str(out)], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
-    assert r.stdout.strip().splitlines()[-1] == "0 []"
+    assert r.stdout.strip().splitlines()[-1] == "0 [] 0"
     assert (out / "trajectory.csv").stat().st_size > 0
