@@ -464,7 +464,7 @@ def test_cli_plan_robot_over_its_limit_exits_3(tmp_path):
         "start = [0.06, 0.07]\nend = [0.06, 0.03]\n[limits]\neffort = [1.0, 1.0]\n",
     )
     r = _cli("plan", "--robot", ROBOTS / "scherbot.toml", "--spec", spec, "--output", tmp_path / "p")
-    assert r.returncode == 3 and "limit broken: peak |tau1|" in r.stderr
+    assert r.returncode == 3 and f"limit broken: limits.effort[0] = 1 N m in {spec}: peak |tau1|" in r.stderr
     assert (tmp_path / "p" / "summary.json").is_file()
 
 

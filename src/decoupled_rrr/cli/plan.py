@@ -124,7 +124,8 @@ def _run_robot_plan(args, out) -> int:
             "--robot FILE needs --spec FILE.toml: the task to plan (examples/scherbot_crossing.toml)"
         )
     robot = load_robot(args.robot or _robot_spec(args.spec))
-    plan = plan_robot(robot, load_robot_spec(args.spec, robot.dof))
+    spec = load_robot_spec(args.spec, robot.dof)
+    plan = plan_robot(robot, spec)
     s = write_robot_plan(robot, plan, out, spec_file=args.spec)
     kinds = ", ".join(f"{c['kind']} at t = {c['time']:.4f} s" for c in s["crossings"])
     peak = ", ".join("inf" if v is None else f"{v:.4g}" for v in s["peak_effort"])
@@ -135,14 +136,38 @@ def _run_robot_plan(args, out) -> int:
     )
     print(f"wrote {out}/: trajectory.csv, summary.json, robot.toml, spec.toml")
     if not s["within_limits"]:
-        for i, (v, cap) in enumerate(zip(s["peak_effort"], s["effort_limit"], strict=True), 1):
-            if v is None or (cap is not None and v > cap):
-                print(f"decoupled-rrr plan: limit broken: peak |tau{i}| = {v} above {cap}", file=sys.stderr)
-        for i, (v, cap) in enumerate(zip(s.get("speed_peak", []), s.get("speed_limit", []), strict=True), 1):
-            if cap is not None and v > cap:
-                print(f"decoupled-rrr plan: limit broken: peak |qd{i}| = {v} above {cap}", file=sys.stderr)
+        for line in _robot_broken_limits(robot, spec, s, args.spec, args.robot or _robot_spec(args.spec)):
+            print(f"decoupled-rrr plan: limit broken: {line}", file=sys.stderr)
         return LIMITS_BROKEN
     return 0
+
+
+def _robot_broken_limits(robot, spec, s: dict, spec_file, robot_file) -> list[str]:
+    """One line per broken limit of a robot plan's summary ``s``, naming the key and its file: the
+    spec's ``limits.effort[i]`` / ``limits.speed[i]``, or the robot file's joint ``effort_limit`` /
+    ``speed_limit``."""
+    from ..planning.robot_plans import LIMIT_TOLERANCE
+
+    out, tol = [], 1 + LIMIT_TOLERANCE
+    joints = robot.description.actuated
+    for key, peaks, caps, given, field in (
+        ("effort", s["peak_effort"], s["effort_limit"], spec.effort_limit, "effort_limit"),
+        ("speed", s.get("speed_peak") or [], s.get("speed_limit") or [], spec.speed_limit, "speed_limit"),
+    ):
+        for i, (v, cap) in enumerate(zip(peaks, caps, strict=True)):
+            if cap is None or (v is not None and v <= cap * tol):
+                continue
+            j = joints[i]
+            unit = j.effort_unit if key == "effort" else ("m/s" if j.effort_unit == "N" else "rad/s")
+            where = (
+                f"limits.{key}[{i}] = {cap:g} {unit} in {spec_file}"
+                if given is not None
+                else f"{field} = {cap:g} {unit} of joint {j.name!r} in {robot_file}"
+            )
+            what = "|tau" if key == "effort" else "|qd"
+            shown = "unbounded" if v is None else f"{v:.4g} {unit}"
+            out.append(f"{where}: peak {what}{i + 1}| = {shown}")
+    return out
 
 
 def _robot_spec(spec) -> str | None:

@@ -32,6 +32,7 @@ __all__ = [
     "crossing_times",
     "sample_times",
     "peaks",
+    "CHECK_SAMPLES",
     "optimise_knots",
     "effort_limits",
 ]
@@ -41,6 +42,11 @@ CANDIDATES = 4
 
 REFINE = 3
 """Parabolic steps of the peak search around each candidate."""
+
+CHECK_SAMPLES = 1001
+"""Fewest samples the peak search looks at: a plan sampled more coarsely is checked on this many
+uniform instants besides its own (as the paper planner's ``peaks.check_times``), so that three
+samples cannot hide the peak between them."""
 
 _U = (np.arange(GRID) + 0.5) / GRID
 _V = [
@@ -165,8 +171,19 @@ def peaks(t, tau, evaluate) -> tuple[np.ndarray, np.ndarray]:
     ``t`` (N,) (``tau`` (N, d), the crossing instants' values the model's limits), :data:`REFINE`
     parabolic steps through the maximum and its neighbours, all actuators and candidates in one
     evaluation each (``evaluate(times) -> tau``, (M,) -> (M, d)); a parabola's vertex is kept
-    inside its bracket. The result is never below the samples' maximum.
+    inside its bracket. The result is never below the samples' maximum. Fewer samples than
+    :data:`CHECK_SAMPLES`: the search also looks at that many uniform instants (those within 1e-6 of
+    their spacing of a sample left out, as ``sample_times`` leaves them), evaluated once.
     """
+    t, tau = np.asarray(t, dtype=float), np.asarray(tau, dtype=float)
+    if 1 < len(t) < CHECK_SAMPLES:
+        grid = np.linspace(t[0], t[-1], CHECK_SAMPLES)
+        near = np.abs(grid[:, None] - t[None, :]).min(1) <= 1e-6 * (grid[1] - grid[0])
+        extra = grid[~near]
+        if len(extra):
+            t_all = np.concatenate([t, extra])
+            order = np.argsort(t_all, kind="stable")
+            t, tau = t_all[order], np.concatenate([tau, np.asarray(evaluate(extra), dtype=float)])[order]
     a = np.abs(tau)
     peak, when = a.max(0), t[a.argmax(0)]
     if not np.all(np.isfinite(peak)) or len(t) < 3:

@@ -76,7 +76,15 @@ from .robot_spec import RobotMethod, RobotObjective, RobotPlanSpec
 if TYPE_CHECKING:
     from ..robots.robot import RobotDynamics
 
-__all__ = ["RobotCrossing", "RobotPlan", "plan_robot", "plan_records", "sampled_plan", "SUMMARY_UNITS"]
+__all__ = [
+    "RobotCrossing",
+    "RobotPlan",
+    "plan_robot",
+    "plan_records",
+    "sampled_plan",
+    "SUMMARY_UNITS",
+    "LIMIT_TOLERANCE",
+]
 
 
 LIMIT_TOLERANCE = 1e-9
