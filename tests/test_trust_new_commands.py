@@ -7,9 +7,11 @@ command's own.
 
 from __future__ import annotations
 
+import shutil
+
 import numpy as np
 import pytest
-from test_trust_cli import ROOT, cli
+from test_trust_cli import ROOT, cli, one_line
 
 from decoupled_rrr.planning.robot_plans import plan_robot
 from decoupled_rrr.planning.robot_spec import load_robot_spec
@@ -55,3 +57,84 @@ def test_a_robot_plan_of_three_samples_breaks_its_limit_and_names_the_key(tmp_pa
         f"decoupled-rrr plan: limit broken: limits.effort[0] = 1.42 N m in {spec}: peak |tau1| = 1.428 N m",
         f"decoupled-rrr plan: limit broken: limits.effort[1] = 1.42 N m in {spec}: peak |tau2| = 1.426 N m",
     ]
+
+
+# ---- 1-2. a command that writes one file never replaces a file of another command's folder ------
+@pytest.fixture(scope="module")
+def folders(tmp_path_factory):
+    """A plan folder and a robot plan folder (the victims), and an unfinished study."""
+    root = tmp_path_factory.mktemp("victims")
+    assert cli("plan", "--spec", EXAMPLES / "case2_crossing.toml", "--output", root / "case2")[0] == 0
+    spec = EXAMPLES / "scherbot_crossing.toml"
+    assert cli("plan", "--spec", spec, "--output", root / "scherbot")[0] == 0
+    (root / "study" / "chunks").mkdir(parents=True)
+    (root / "study" / "chunks" / "runs-0000.parquet").write_bytes(b"PAR1")
+    return root
+
+
+def _snapshot(folder):
+    return {p.relative_to(folder): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+@pytest.mark.parametrize(
+    "command, target",
+    [
+        # audit: each of these exited 0 and replaced the file
+        (["export-urdf"], "case2/summary.json"),
+        (["export-urdf", "--robot", EXAMPLES / "robots" / "scherbot.toml"], "scherbot/robot.toml"),
+        (["export-trajectory", "--plan", "{root}/case2"], "case2/trajectory.csv"),
+        (["export-controller", "--plan", "{root}/case2"], "case2/summary.json"),
+        (["design"], "case2/design.toml"),
+        (["export-mjcf"], "scherbot/summary.json"),
+        (["torques", "--trajectory", "{root}/case2/trajectory.csv"], "case2/trajectory.csv"),
+        (["show", "{root}/case2"], "scherbot/robot.toml"),
+        (["export-urdf"], "study/robot.urdf"),  # a new file would make an unfinished study foreign
+    ],
+)
+def test_a_file_writer_leaves_another_commands_folder_as_it_was(folders, command, target):
+    victim = folders / target.split("/")[0]
+    before = _snapshot(victim)
+    args = [str(a).format(root=folders) for a in command]
+    code, out, err = cli(*args, "--output", folders / target)
+    line = one_line(err, args[0])
+    assert code == 2 and str(folders / target) in line, (code, out, err)
+    assert ("refusing to replace it" in line) != target.startswith("study/")
+    assert _snapshot(victim) == before
+
+
+def test_a_file_writer_may_add_its_file_to_a_plan_folder_and_show_replace_its_figure(folders, tmp_path):
+    case2 = tmp_path / "case2"
+    shutil.copytree(folders / "case2", case2)
+    from decoupled_rrr.errors import InputError
+    from decoupled_rrr.formats.folders import claim_file
+
+    assert cli("export-trajectory", "--plan", case2, "--output", case2 / "case2.yaml")[0] == 0
+    (case2 / "plan.png").write_bytes(b"\x89PNG")  # an earlier show's figure
+    assert claim_file(case2 / "plan.png", figure=True) == case2 / "plan.png"
+    with pytest.raises(InputError, match="is a file of a plan folder"):
+        claim_file(case2 / "plan.png")  # only show's figure may replace it
+    with pytest.raises(InputError, match="is a file of a plan folder"):
+        claim_file(case2 / "trajectory.csv", figure=True)
+    assert cli("plan", "--spec", EXAMPLES / "case2_crossing.toml", "--output", case2)[0] == 0  # still a plan
+
+
+# ---- 12. a robot from a file refuses what its model cannot compute, as the paper's model does ----
+@pytest.mark.parametrize(
+    "kw, message",
+    [
+        # audit: a RuntimeWarning (overflow) and inf torques
+        ({"xdd": [0.0, 1e308]}, "xdd is too large at component 1 (1e+308): the model overflows above 1e+100"),
+        ({"xd": [0.0, 1e200]}, "xd is too large at component 1 (1e+200): the model overflows above 1e+100"),
+        # audit: accepted, the torques of the default tolerance
+        ({"condition_tol": -1.0}, "condition_tol must be > 0, got -1"),
+        ({"condition_tol": float("nan")}, "condition_tol must be a finite number, got nan"),
+    ],
+)
+def test_a_robot_from_a_file_refuses_rates_that_overflow_and_a_bad_tolerance(kw, message):
+    from decoupled_rrr.errors import InputError
+
+    robot = load_robot(EXAMPLES / "robots" / "scherbot.toml")
+    args = {"xd": [0.0, 0.0], "xdd": [0.0, 0.0], **kw}
+    with pytest.raises(InputError) as exc:
+        robot.inverse_dynamics([0.06, 0.05], args.pop("xd"), args.pop("xdd"), **args)
+    assert str(exc.value) == message

@@ -7,6 +7,9 @@ Output paths (``--output``) are checked before any work (:func:`output_path`):
   MJCF, a TOML; :func:`write_output` writes it), and refused for a folder or a binary file;
 * an existing output of the wrong kind (a folder where a file goes, a file where a folder goes)
   is refused, and so is a parent that is a file;
+* a file of a folder another command wrote (a plan's ``summary.json``, a study's tables) is never
+  replaced, and an unfinished study or sweep gets no new file
+  (:func:`decoupled_rrr.formats.folders.claim_file`);
 * the output's folder is created if missing, but only one level deep: if the folder that would
   hold it does not exist either, the command refuses (a typo in a path should not build a tree).
 """
@@ -166,9 +169,13 @@ def bounded(kind: type = int, *, minimum=None, maximum=None, above=None):
     return parse
 
 
-def output_path(value, *, folder: bool, option: str = "--output", stdout: bool = False) -> Path:
+def output_path(
+    value, *, folder: bool, option: str = "--output", stdout: bool = False, figure: bool = False
+) -> Path:
     """``value`` of ``option`` as a path the command may write (a file, or a folder if ``folder``),
-    checked before any work; :data:`STDOUT` for ``-`` if ``stdout``. See the module docstring.
+    checked before any work; :data:`STDOUT` for ``-`` if ``stdout``. See the module docstring. A
+    file never replaces one of another writer's folder
+    (:func:`decoupled_rrr.formats.folders.claim_file`; ``figure``: ``show``'s figure).
     Raises :class:`InputError` in one line."""
     text = os.fspath(value)
     if text == "-":
@@ -212,6 +219,10 @@ def output_path(value, *, folder: bool, option: str = "--output", stdout: bool =
     holder = parent if parent.exists() else parent.parent
     if not os.access(holder, os.W_OK | os.X_OK):
         raise InputError(f"{option} {path}: cannot write the {kind} into {holder} (permission denied)")
+    if not folder:
+        from ..formats.folders import claim_file
+
+        claim_file(path, figure=figure, option=option)
     return path
 
 

@@ -81,7 +81,7 @@ def run(args) -> int:
     folder = Path(args.folder)
     kind = _kind(folder)
     default = "simulation.png" if kind == "simulation" else "plan.png"
-    out = output_path(args.output or folder / default, folder=False)
+    out = output_path(args.output or folder / default, folder=False, figure=True)
     if out.suffix.lower() not in FORMATS:
         raise InputError(f"--output {out}: give a .png or .svg file name")
     from ..io.atomic import atomic_path

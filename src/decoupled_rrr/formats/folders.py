@@ -40,7 +40,15 @@ from ..io.columns import Quantity
 from ..io.json_io import write_json
 from ..io.json_keys import JSON_KEYS, KIND_KEYS
 
-__all__ = ["FolderKind", "FOREIGN", "folder_kind", "claim_folder", "write_summary", "read_summary"]
+__all__ = [
+    "FolderKind",
+    "FOREIGN",
+    "folder_kind",
+    "claim_folder",
+    "claim_file",
+    "write_summary",
+    "read_summary",
+]
 
 
 class FolderKind(str, enum.Enum):
@@ -165,7 +173,53 @@ def folder_kind(folder) -> FolderKind | str | None:
 
 
 def _what(kind) -> str:
-    return f"a {kind.value} folder (written by {_WRITER[kind]})"
+    article = "an" if kind.value[0] in "aeiou" else "a"
+    return f"{article} {kind.value} folder (written by {_WRITER[kind]})"
+
+
+FIGURE_HOLDERS = (FolderKind.PLAN, FolderKind.ROBOT_PLAN, FolderKind.SIMULATION)
+"""The kinds of folder whose figures (``.png``, ``.svg``) ``decoupled-rrr show`` writes beside them
+(none of their writers writes a figure), and may replace."""
+
+
+def claim_file(path, *, figure: bool = False, option: str = "--output") -> Path:
+    """``path`` as the output of a command that writes one file, if that leaves every output folder of
+    another writer as it was: a file of a folder the toolkit wrote (its ``summary.json``, its tables,
+    a report) is never replaced, and an unfinished study or sweep (no ``summary.json`` yet) gets no new
+    file, which would make it foreign and refuse its resumption. A new file beside a plan's (an export,
+    a torques CSV) is fine. ``figure``: ``decoupled-rrr show``'s own figure, which may replace a
+    ``.png`` or ``.svg`` in a plan, robot plan or simulation folder (:data:`FIGURE_HOLDERS`).
+
+    Raises :class:`InputError` in one line naming ``option``, the file and the folder's kind.
+
+    >>> import tempfile
+    >>> d = Path(tempfile.mkdtemp()) / "case2"
+    >>> d.mkdir()
+    >>> _ = write_summary(d, FolderKind.PLAN, {})
+    >>> claim_file(d / "summary.json")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    decoupled_rrr.errors.InputError: --output .../case2/summary.json is a file of a plan folder (...); ...
+    >>> claim_file(d / "case2.yaml").name
+    'case2.yaml'
+    """
+    path = Path(path)
+    holder = path.parent
+    kind = folder_kind(holder)
+    if not isinstance(kind, FolderKind):
+        return path
+    if path.exists() or path.is_symlink():
+        if figure and kind in FIGURE_HOLDERS and path.suffix.lower() in (".png", ".svg"):
+            return path
+        raise InputError(
+            f"{option} {path} is a file of {_what(kind)}; refusing to replace it: choose another file name"
+        )
+    if kind in _UNFINISHED and not (holder / "summary.json").is_file():
+        raise InputError(
+            f"{option} {path}: {holder} is an unfinished {kind.value} folder (written by {_WRITER[kind]}); "
+            "a file of another command in it would stop it resuming: choose another folder"
+        )
+    return path
 
 
 def claim_folder(path, kind: FolderKind) -> Path:

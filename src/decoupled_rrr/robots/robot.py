@@ -169,8 +169,8 @@ class Robot:
         return f"Robot({self.name!r}, {self.dof} DOF, actuated {', '.join(self.actuated_names)})"
 
     # --- helpers ---------------------------------------------------------------------------------
-    def _samples(self, name, v, shape=None) -> np.ndarray:
-        a = checks.samples(name, v, self.dof)
+    def _samples(self, name, v, shape=None, limit=None) -> np.ndarray:
+        a = checks.samples(name, v, self.dof, limit=limit)
         if shape is not None and a.shape != shape:
             raise InputError(f"{name} must have the shape of x, {shape}, got {a.shape}")
         return a
@@ -282,14 +282,17 @@ class Robot:
             A singular sample is crossable where the crossing residual and its needed derivatives
             are below this times their size (``kernels.jets``).
         """
+        if type(condition_tol) is not float or not 0.0 < condition_tol < 1.0:  # as the paper's model
+            condition_tol = checks.number("condition_tol", condition_tol, above=0, below=1)
         x = self._samples("x", x)
         single = x.ndim == 1
+        big = checks.MAX_MAGNITUDE  # the model squares rates: larger ones overflow (as the paper's model)
         X, Xd, Xdd = (
-            self._samples(n, v, x.shape).reshape(-1, self.dof)
+            self._samples(n, v, x.shape, big).reshape(-1, self.dof)
             for n, v in (("x", x), ("xd", xd), ("xdd", xdd))
         )
         higher = [
-            self._samples(n, v, x.shape).reshape(-1, self.dof)
+            self._samples(n, v, x.shape, big).reshape(-1, self.dof)
             for n, v in (("xddd", xddd), ("xdddd", xdddd))
             if v is not None
         ]
