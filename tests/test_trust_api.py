@@ -307,6 +307,15 @@ def case2_folder(case2, tmp_path_factory) -> Path:
             '[[controllers]]\nkind = "computed_torque"\nsine_zero = 0.2\nsine_full = 0.1\n',
             "controllers[0].sine_full must be > sine_zero (0.2), got 0.1",
         ),
+        (  # audit of issue 20: "conditions.rate_hz ... too slow for the plan", no file, after work began
+            "[calibration]\nenabled = true\nduration = 0.001\n",
+            "conditions.rate_hz = 1000 Hz is too slow for the calibration motion of calibration.duration = "
+            "0.001 s",
+        ),
+        (  # audit: "calibration.rotation_deg must be <= 3.14159, got 6.98132" (the bound and value in rad)
+            "[calibration]\nrotation_deg = 400\n",
+            "calibration.rotation_deg must be in [0, 180], got 400",
+        ),
     ],
 )
 def test_a_spec_that_makes_the_study_impossible_is_refused_naming_key_and_file(

@@ -27,6 +27,7 @@ naming the dotted key (``conditions.rate_hz``, ``controllers[2].kp``) and the fi
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass, field, fields, replace
 
@@ -184,8 +185,13 @@ def _calibration(t: Table) -> tuple[CalibrationSpec, bool]:
     enabled = t.boolean("enabled", False)
     t.finish([*names, "rotation_deg", "rotation_rad", "enabled"])
 
+    if t.has("rotation_deg") and not 0.0 <= given["rotation"] <= math.pi:  # its bound in its own unit
+        t.fail("rotation_deg", f"must be in [0, 180], got {math.degrees(given['rotation']):g}")
+
     def key(name: str) -> str:
-        return t.name("rotation_deg" if name == "rotation" else name)
+        return t.name(
+            ("rotation_rad" if t.has("rotation_rad") else "rotation_deg") if name == "rotation" else name
+        )
 
     values = check_calibration(defaults | given, key=key, where=f"{t.file}: ", error=SpecError)
     return CalibrationSpec(**values), enabled
@@ -264,9 +270,18 @@ def check_study(spec: RobustnessSpec, plans, design) -> None:
         from ..simulation.calibration import calibration_motion
 
         try:
-            calibration_motion(design, spec.calibration)
+            motion = calibration_motion(design, spec.calibration)
         except InputError as e:
             raise SpecError(f"{where}{e}") from None
+        check_plan_conditions(  # its rate and length of run, as a plan's (a rate too slow for it)
+            design,
+            motion,
+            replace(spec.conditions, sensors=spec.calibration.sensors, hold=0.0),
+            key=lambda name: f"conditions.{name}",
+            where=where,
+            plan=f"the calibration motion of calibration.duration = {spec.calibration.duration:g} s",
+            error=SpecError,
+        )
     defaults = spec.controllers == default_controllers()
     for i, c in enumerate(spec.controllers):
         check_controller_rate(
