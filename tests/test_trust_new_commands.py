@@ -138,3 +138,31 @@ def test_a_robot_from_a_file_refuses_rates_that_overflow_and_a_bad_tolerance(kw,
     with pytest.raises(InputError) as exc:
         robot.inverse_dynamics([0.06, 0.05], args.pop("xd"), args.pop("xdd"), **args)
     assert str(exc.value) == message
+
+
+# ---- 7. export-controller refuses what a run of its controller refuses ------------------------------
+@pytest.mark.parametrize(
+    "conditions, controller, needle",
+    [
+        # audit: "wrote ec.plan: 1 rows, the computed_torque controller at 0.5 Hz", exit 0
+        ("rate_hz = 0.5\ntimestep = 1e-3\n", "", "conditions.rate_hz = 0.5 Hz is too slow for the plan"),
+        # audit: 17 rows at 10 Hz, exit 0, for a wn the rate cannot impose
+        (
+            "rate_hz = 10\ntimestep = 1e-3\n",
+            "",
+            "the default computed_torque controller's wn = 40 rad/s must",
+        ),
+        # audit: "internal error KeyError: <ControllerKind.LQR: 'lqr'>", exit 1
+        ("", '[[controllers]]\nkind = "lqr"\n', "the C library has no lqr controller"),
+    ],
+)
+def test_export_controller_refuses_a_controller_its_run_would_refuse(
+    folders, tmp_path, conditions, controller, needle
+):
+    spec = tmp_path / "study.toml"
+    spec.write_text(f"seed = 1\nseeds = 1\n[conditions]\n{conditions}{controller}")
+    kind = "lqr" if controller else "computed_torque"
+    args = ("export-controller", "--plan", folders / "case2", "--spec", spec, "--controller", kind)
+    code, out, err = cli(*args, "--output", tmp_path / "c.plan")
+    assert code == 2 and needle in one_line(err, "export-controller"), (code, out, err)
+    assert not (tmp_path / "c.plan").exists()

@@ -141,6 +141,19 @@ def run_export_controller(args) -> int:
                 f"--controller {args.controller!r}: {args.spec} has no such controller ({sorted(named)})"
             )
         spec, conditions = named[args.controller], study.conditions
+        from ..robustness.spec import default_controllers
+        from ..simulation.closed_loop import check_controller_rate, check_plan_conditions
+
+        i, where = study.controllers.index(spec), f"{args.spec}: "
+        default = study.controllers == default_controllers()  # named as robustness names them
+
+        def gain(n: str) -> str:
+            return f"the default {spec.name} controller's {n}" if default else f"controllers[{i}].{n}"
+
+        check_plan_conditions(
+            plan.design, plan.trajectory, conditions, key=lambda n: f"conditions.{n}", where=where
+        )
+        check_controller_rate(spec, conditions, key=gain, where=where)
     elif args.controller != "computed_torque":
         raise InputError("--controller names a controller of --spec: give --spec FILE")
     rows = export_plan(out, plan.design, plan.trajectory, plan.dynamics.tau, spec, conditions)

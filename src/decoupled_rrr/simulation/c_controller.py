@@ -376,11 +376,22 @@ def export_plan(
     instants t_a,k = t_0 + k T + (d + 1/2) T of every control period of the run (the plan, then the
     conditions' hold at its final pose), with the plan's torque through the same cubic interpolant.
     Every number is written as Python's ``repr`` (shortest round-trip), so the library reads back
-    the very doubles.
+    the very doubles. Refused (:class:`InputError`), as a run would be: a kind the library has not
+    (LQR), a rate too slow for the plan, a ``wn`` above the rate's Nyquist pulsation
+    (:func:`~.closed_loop.check_plan_conditions`, :func:`~.closed_loop.check_controller_rate`).
     """
+    from .closed_loop import check_controller_rate, check_plan_conditions
     from .reference import checked_torques, torque_interpolant
     from .settings import Interpolation
 
+    if spec.kind not in _KINDS:
+        kinds = ", ".join(k.value for k in _KINDS)
+        raise InputError(
+            f"the C library has no {spec.kind.value} controller (it has {kinds}): a plan file is for one "
+            "of those"
+        )
+    check_plan_conditions(design, trajectory, conditions)
+    check_controller_rate(spec, conditions)
     tr, c = trajectory, conditions
     tau = np.asarray(tau, dtype=float)
     tau, _ = checked_torques(tr, tau, None)
