@@ -8,6 +8,7 @@ command's own.
 from __future__ import annotations
 
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -166,3 +167,21 @@ def test_export_controller_refuses_a_controller_its_run_would_refuse(
     code, out, err = cli(*args, "--output", tmp_path / "c.plan")
     assert code == 2 and needle in one_line(err, "export-controller"), (code, out, err)
     assert not (tmp_path / "c.plan").exists()
+
+
+# ---- 6. a robot plan's crossing rule cannot serve a nanosecond; samples bounded as the paper's -----
+def test_a_nanosecond_robot_crossing_plan_is_refused_naming_duration_and_rate(tmp_path):
+    # audit: exit 3 only for the file's 2 N m limit, with peaks of 5.976e21 N m (exit 0 without a limit)
+    spec = Path(_robot_spec(tmp_path, "scherbot_crossing.toml", 601))
+    spec.write_text(spec.read_text().replace("duration = 1.5", "duration = 1e-9"))
+    code, out, err = cli("plan", "--spec", spec, "--output", tmp_path / "p")
+    line = one_line(err, "plan")
+    assert code == 2 and "cannot serve duration = 1e-09 s" in line and "crossing.rate = 1 1/s" in line, err
+    assert not (tmp_path / "p").exists()
+
+
+def test_a_robot_spec_of_a_hundred_million_samples_is_refused_before_planning(tmp_path):
+    # audit: planned for over a minute until killed
+    spec = _robot_spec(tmp_path, "scherbot_crossing.toml", 100_000_000)
+    code, _, err = cli("plan", "--spec", spec, "--output", tmp_path / "p")
+    assert code == 2 and f"{spec}: samples must be <= 2000000, got 100000000" in one_line(err, "plan")

@@ -62,6 +62,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from .spec import MAX_SAMPLES
 
 __all__ = ["RobotMethod", "RobotObjective", "TaskPath", "RobotPlanSpec", "load_robot_spec", "spec_robot_file"]
 
@@ -256,7 +257,7 @@ def load_robot_spec(path, dof: int) -> RobotPlanSpec:
     speed = lim.numbers("speed", dof, None)
     if speed is not None and min(speed) <= 0:
         lim.fail("speed", f"must be positive, got {speed}")
-    samples = root.integer("samples", 1001, minimum=3)
+    samples = root.integer("samples", 1001, minimum=3, maximum=MAX_SAMPLES)
     rate = c.number("rate", 1.0, above=0.0)
     point_min_speed = c.number("point_min_speed", 0.0, minimum=0.0, maximum=1e3)
     rule = c.string("rule", "rate")
