@@ -185,3 +185,22 @@ def test_a_robot_spec_of_a_hundred_million_samples_is_refused_before_planning(tm
     spec = _robot_spec(tmp_path, "scherbot_crossing.toml", 100_000_000)
     code, _, err = cli("plan", "--spec", spec, "--output", tmp_path / "p")
     assert code == 2 and f"{spec}: samples must be <= 2000000, got 100000000" in one_line(err, "plan")
+
+
+# ---- 7. a rate too slow for a robot file's plan is refused, as for the paper's plans ---------------
+def test_a_rate_too_slow_for_a_robot_plan_is_refused_before_any_run(folders, tmp_path):
+    # audit: rate_hz = 0.5 ran every controller on one control sample, exit 0 (3 runs failed, no reason
+    # about the rate)
+    from decoupled_rrr.robustness.plans import check_robot_study
+    from decoupled_rrr.robustness.spec import SpecError, load_spec
+    from decoupled_rrr.robustness.study import resolve_plans
+
+    spec = tmp_path / "study.toml"
+    spec.write_text("seed = 1\nseeds = 1\n[conditions]\nrate_hz = 0.5\ntimestep = 1e-3\n")
+    with pytest.raises(SpecError) as exc:  # what run_robustness checks before any run
+        check_robot_study(load_spec(spec), resolve_plans([folders / "scherbot"], None))
+    assert str(exc.value) == (
+        f"{spec}: conditions.rate_hz = 0.5 Hz is too slow for plan scherbot: its control period of 2 s is "
+        "more than 1/2 of the 0.75 s between its start and its crossing at t = 0.75 s; give "
+        "conditions.rate_hz >= 2.667 Hz"
+    )
