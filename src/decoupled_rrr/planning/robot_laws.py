@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
-from ..errors import InputError, SingularityWarning
+from ..errors import InputError, SingularityError, SingularityWarning
 from .laws import PhiLaw, hermite_coefficients
 from .optimise import GRID, effort
 from .robot_crossings import signed_type2
@@ -33,6 +33,7 @@ __all__ = [
     "sample_times",
     "peaks",
     "CHECK_SAMPLES",
+    "check_crossing_speeds",
     "optimise_knots",
     "effort_limits",
 ]
@@ -222,6 +223,33 @@ def peaks(t, tau, evaluate) -> tuple[np.ndarray, np.ndarray]:
         if len(j) and f_mid[j].max() > peak[i]:
             peak[i], when[i] = f_mid[j].max(), mid[j[np.argmax(f_mid[j])]]
     return peak, when
+
+
+def check_crossing_speeds(robot, spec: RobotPlanSpec, kn, knots, data) -> None:
+    """Refuse the stated rule's crossings of a law (``knots`` (J + 2,), Hermite ``data`` (J + 2, 4) of
+    :func:`law_data`) where they are near stops: sigma_d at a crossing below
+    ``verify.MIN_CROSSING_RATIO`` of sigma's mean speed on the segments around it (the rule's
+    sigma_d = rate (sigma_k - sigma_(k-1)) does not scale with the duration: 1e-9 s gave peaks of
+    6e21 N m), as the paper planner refuses them."""
+    from .verify import MIN_CROSSING_RATIO
+
+    c = np.nonzero(kn.crossing)[0] + 1
+    if not len(c):
+        return
+    mean = np.abs(np.diff(data[:, 0])) / np.diff(knots)
+    around = np.maximum(mean[c - 1], mean[c])
+    ratio = np.abs(data[c, 1]) / around
+    j = int(np.argmin(ratio))
+    if ratio[j] < MIN_CROSSING_RATIO:
+        raise SingularityError(
+            f"the crossing law of robot {robot.name!r} cannot serve duration = {spec.duration:g} s: its "
+            f"crossing at t = {knots[c[j]]:.6g} s would be made at sigma_d = {data[c[j], 1]:.4g} 1/s "
+            f"(crossing.rate = {spec.crossing_rate:g} 1/s times the path's share of the segment ending "
+            "there) "
+            f"while sigma moves at a mean {around[j]:.4g} 1/s on the segments around it, {ratio[j]:.2g} of "
+            f"that speed (below {MIN_CROSSING_RATIO:g}: a near stop on the singularity); raise "
+            "crossing.rate or lengthen duration"
+        )
 
 
 # --- the optimal method --------------------------------------------------------------------------------

@@ -60,6 +60,7 @@ from .robot_crossings import (
     signed_type2,
 )
 from .robot_laws import (
+    check_crossing_speeds,
     crossing_times,
     effort_limits,
     evaluate_plan,
@@ -350,7 +351,7 @@ def plan_robot(robot, spec: RobotPlanSpec) -> RobotPlan:
             law = PhiLaw.hermite(knots, data)
             try:
                 if which == len(candidates) - 1:  # the stated rule's rates
-                    _check_crossing_speeds(robot, spec, kn, knots, data)
+                    check_crossing_speeds(robot, spec, kn, knots, data)
                 _check_law(robot, path, law, kn, sig, T, spec.samples)
             except SingularityError as exc:
                 error = error or exc
@@ -424,32 +425,6 @@ def plan_records(robot, path, law, t, dyn, sig, crossing_t) -> tuple:
         )
         for k in range(len(sig))
     )
-
-
-def _check_crossing_speeds(robot, spec: RobotPlanSpec, kn, knots, data) -> None:
-    """Refuse the stated rule's crossings where they are near stops: sigma_d at a crossing below
-    ``verify.MIN_CROSSING_RATIO`` of sigma's mean speed on the segments around it (the rule's
-    sigma_d = rate (sigma_k - sigma_(k-1)) does not scale with the duration: 1e-9 s gave peaks of
-    6e21 N m), as the paper planner refuses them."""
-    from .verify import MIN_CROSSING_RATIO
-
-    c = np.nonzero(kn.crossing)[0] + 1
-    if not len(c):
-        return
-    mean = np.abs(np.diff(data[:, 0])) / np.diff(knots)
-    around = np.maximum(mean[c - 1], mean[c])
-    ratio = np.abs(data[c, 1]) / around
-    j = int(np.argmin(ratio))
-    if ratio[j] < MIN_CROSSING_RATIO:
-        raise SingularityError(
-            f"the crossing law of robot {robot.name!r} cannot serve duration = {spec.duration:g} s: its "
-            f"crossing at t = {knots[c[j]]:.6g} s would be made at sigma_d = {data[c[j], 1]:.4g} 1/s "
-            f"(crossing.rate = {spec.crossing_rate:g} 1/s times the path's share of the segment ending "
-            "there) "
-            f"while sigma moves at a mean {around[j]:.4g} 1/s on the segments around it, {ratio[j]:.2g} of "
-            f"that speed (below {MIN_CROSSING_RATIO:g}: a near stop on the singularity); raise "
-            "crossing.rate or lengthen duration"
-        )
 
 
 def _check_law(robot, path, law, kn, sig, T, samples) -> None:
