@@ -204,3 +204,19 @@ def test_a_rate_too_slow_for_a_robot_plan_is_refused_before_any_run(folders, tmp
         "more than 1/2 of the 0.75 s between its start and its crossing at t = 0.75 s; give "
         "conditions.rate_hz >= 2.667 Hz"
     )
+
+
+# ---- 10. a calibration centre out of reach is said to be out of reach ------------------------------
+@pytest.mark.parametrize("centre", [(5.0, 5.0), (0.0, 0.0)])
+def test_a_calibration_centre_out_of_reach_is_named_as_such(centre):
+    # audit: "no orientation there is away from leg 3's singularity" (and, at O1, a numpy warning)
+    from decoupled_rrr.design import PAPER_DESIGN
+    from decoupled_rrr.errors import InputError
+    from decoupled_rrr.simulation.calibration import CalibrationSpec, calibration_motion
+
+    with pytest.raises(InputError) as exc:
+        calibration_motion(PAPER_DESIGN, CalibrationSpec(centre=centre))
+    assert (
+        str(exc.value)
+        == f"calibration.centre = {list(centre)} m is out of reach of the design at every orientation"
+    )

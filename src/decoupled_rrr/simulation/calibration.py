@@ -208,9 +208,13 @@ def calibration_motion(design: Design, spec: CalibrationSpec, *, samples_per_sec
     cx, cy = s.centre
     grid = np.linspace(-math.pi, math.pi, 721)[:-1]
     poses = np.column_stack([np.full_like(grid, cx), np.full_like(grid, cy), grid])
-    with np.errstate(invalid="ignore"):
+    with np.errstate(invalid="ignore", divide="ignore"):
         sine = alignment_sines(design, inverse_geometry(design, poses, mask=True)).orientation
     good = np.abs(np.nan_to_num(sine)) > MIN_SINE
+    if not np.isfinite(sine).any():  # no leg reaches it, whatever the orientation
+        raise InputError(
+            f"calibration.centre = {list(s.centre)} m is out of reach of the design at every orientation"
+        )
     if not good.any():
         raise InputError(
             f"calibration.centre = {list(s.centre)} m: no orientation there is away from leg 3's singularity"
