@@ -46,6 +46,7 @@ __all__ = [
     "folder_kind",
     "claim_folder",
     "claim_file",
+    "FIGURE_HOLDERS",
     "write_summary",
     "read_summary",
 ]
@@ -188,7 +189,8 @@ def claim_file(path, *, figure: bool = False, option: str = "--output") -> Path:
     a report) is never replaced, and an unfinished study or sweep (no ``summary.json`` yet) gets no new
     file, which would make it foreign and refuse its resumption. A new file beside a plan's (an export,
     a torques CSV) is fine. ``figure``: ``decoupled-rrr show``'s own figure, which may replace a
-    ``.png`` or ``.svg`` in a plan, robot plan or simulation folder (:data:`FIGURE_HOLDERS`).
+    ``.png`` or ``.svg`` in a plan, robot plan or simulation folder
+    (:data:`~decoupled_rrr.formats.folders.FIGURE_HOLDERS`).
 
     Raises :class:`InputError` in one line naming ``option``, the file and the folder's kind.
 

@@ -173,8 +173,9 @@ def peaks(t, tau, evaluate) -> tuple[np.ndarray, np.ndarray]:
     parabolic steps through the maximum and its neighbours, all actuators and candidates in one
     evaluation each (``evaluate(times) -> tau``, (M,) -> (M, d)); a parabola's vertex is kept
     inside its bracket. The result is never below the samples' maximum. Fewer samples than
-    :data:`CHECK_SAMPLES`: the search also looks at that many uniform instants (those within 1e-6 of
-    their spacing of a sample left out, as ``sample_times`` leaves them), evaluated once.
+    :data:`~decoupled_rrr.planning.robot_laws.CHECK_SAMPLES`: the search also looks at that many
+    uniform instants (those within 1e-6 of their spacing of a sample left out, as ``sample_times``
+    leaves them), evaluated once.
     """
     t, tau = np.asarray(t, dtype=float), np.asarray(tau, dtype=float)
     if 1 < len(t) < CHECK_SAMPLES:
@@ -226,11 +227,11 @@ def peaks(t, tau, evaluate) -> tuple[np.ndarray, np.ndarray]:
 
 
 def check_crossing_speeds(robot, spec: RobotPlanSpec, kn, knots, data) -> None:
-    """Refuse the stated rule's crossings of a law (``knots`` (J + 2,), Hermite ``data`` (J + 2, 4) of
-    :func:`law_data`) where they are near stops: sigma_d at a crossing below
-    ``verify.MIN_CROSSING_RATIO`` of sigma's mean speed on the segments around it (the rule's
-    sigma_d = rate (sigma_k - sigma_(k-1)) does not scale with the duration: 1e-9 s gave peaks of
-    6e21 N m), as the paper planner refuses them."""
+    """Refuse the stated rule's crossings of a law (``knots`` (J + 2,), Hermite ``data`` (J + 2, 4)
+    of :func:`~decoupled_rrr.planning.robot_laws.law_data`) where they are near stops: sigma_d at
+    a crossing below :data:`~decoupled_rrr.planning.verify.MIN_CROSSING_RATIO` of sigma's mean
+    speed on the segments around it (the rule's sigma_d = rate (sigma_k - sigma_(k-1)) does not
+    scale with the duration: 1e-9 s gave peaks of 6e21 N m), as the paper planner refuses them."""
     from .verify import MIN_CROSSING_RATIO
 
     c = np.nonzero(kn.crossing)[0] + 1

@@ -378,7 +378,8 @@ def export_plan(
     Every number is written as Python's ``repr`` (shortest round-trip), so the library reads back
     the very doubles. Refused (:class:`InputError`), as a run would be: a kind the library has not
     (LQR), a rate too slow for the plan, a ``wn`` above the rate's Nyquist pulsation
-    (:func:`~.closed_loop.check_plan_conditions`, :func:`~.closed_loop.check_controller_rate`).
+    (:func:`~decoupled_rrr.simulation.closed_loop.check_plan_conditions`,
+    :func:`~decoupled_rrr.simulation.closed_loop.check_controller_rate`).
     """
     from .closed_loop import check_controller_rate, check_plan_conditions
     from .reference import checked_torques, torque_interpolant
