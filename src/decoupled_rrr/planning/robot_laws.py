@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
-from ..errors import InputError, SingularityWarning
+from ..errors import InputError, SingularityError, SingularityWarning
 from .laws import PhiLaw, hermite_coefficients
 from .optimise import GRID, GRID_BASIS, effort
 from .robot_crossings import signed_type2
@@ -31,6 +31,8 @@ __all__ = [
     "crossing_times",
     "sample_times",
     "peaks",
+    "CHECK_SAMPLES",
+    "check_crossing_speeds",
     "optimise_knots",
     "effort_limits",
 ]
@@ -40,6 +42,11 @@ CANDIDATES = 4
 
 REFINE = 3
 """Parabolic steps of the peak search around each candidate."""
+
+CHECK_SAMPLES = 1001
+"""Fewest samples the peak search looks at: a plan sampled more coarsely is checked on this many
+uniform instants besides its own (as the paper planner's ``peaks.check_times``), so that three
+samples cannot hide the peak between them."""
 
 
 # --- the time law ----------------------------------------------------------------------------------
@@ -152,8 +159,20 @@ def peaks(t, tau, evaluate) -> tuple[np.ndarray, np.ndarray]:
     ``t`` (N,) (``tau`` (N, d), the crossing instants' values the model's limits), :data:`REFINE`
     parabolic steps through the maximum and its neighbours, all actuators and candidates in one
     evaluation each (``evaluate(times) -> tau``, (M,) -> (M, d)); a parabola's vertex is kept
-    inside its bracket. The result is never below the samples' maximum.
+    inside its bracket. The result is never below the samples' maximum. Fewer samples than
+    :data:`~decoupled_rrr.planning.robot_laws.CHECK_SAMPLES`: the search also looks at that many
+    uniform instants (those within 1e-6 of their spacing of a sample left out, as ``sample_times``
+    leaves them), evaluated once.
     """
+    t, tau = np.asarray(t, dtype=float), np.asarray(tau, dtype=float)
+    if 1 < len(t) < CHECK_SAMPLES:
+        grid = np.linspace(t[0], t[-1], CHECK_SAMPLES)
+        near = np.abs(grid[:, None] - t[None, :]).min(1) <= 1e-6 * (grid[1] - grid[0])
+        extra = grid[~near]
+        if len(extra):
+            t_all = np.concatenate([t, extra])
+            order = np.argsort(t_all, kind="stable")
+            t, tau = t_all[order], np.concatenate([tau, np.asarray(evaluate(extra), dtype=float)])[order]
     a = np.abs(tau)
     peak, when = a.max(0), t[a.argmax(0)]
     if not np.all(np.isfinite(peak)) or len(t) < 3:
@@ -192,6 +211,33 @@ def peaks(t, tau, evaluate) -> tuple[np.ndarray, np.ndarray]:
         if len(j) and f_mid[j].max() > peak[i]:
             peak[i], when[i] = f_mid[j].max(), mid[j[np.argmax(f_mid[j])]]
     return peak, when
+
+
+def check_crossing_speeds(robot, spec: RobotPlanSpec, kn, knots, data) -> None:
+    """Refuse the stated rule's crossings of a law (``knots`` (J + 2,), Hermite ``data`` (J + 2, 4)
+    of :func:`~decoupled_rrr.planning.robot_laws.law_data`) where they are near stops: sigma_d at
+    a crossing below :data:`~decoupled_rrr.planning.verify.MIN_CROSSING_RATIO` of sigma's mean
+    speed on the segments around it (the rule's sigma_d = rate (sigma_k - sigma_(k-1)) does not
+    scale with the duration: 1e-9 s gave peaks of 6e21 N m), as the paper planner refuses them."""
+    from .verify import MIN_CROSSING_RATIO
+
+    c = np.nonzero(kn.crossing)[0] + 1
+    if not len(c):
+        return
+    mean = np.abs(np.diff(data[:, 0])) / np.diff(knots)
+    around = np.maximum(mean[c - 1], mean[c])
+    ratio = np.abs(data[c, 1]) / around
+    j = int(np.argmin(ratio))
+    if ratio[j] < MIN_CROSSING_RATIO:
+        raise SingularityError(
+            f"the crossing law of robot {robot.name!r} cannot serve duration = {spec.duration:g} s: its "
+            f"crossing at t = {knots[c[j]]:.6g} s would be made at sigma_d = {data[c[j], 1]:.4g} 1/s "
+            f"(crossing.rate = {spec.crossing_rate:g} 1/s times the path's share of the segment ending "
+            "there) "
+            f"while sigma moves at a mean {around[j]:.4g} 1/s on the segments around it, {ratio[j]:.2g} of "
+            f"that speed (below {MIN_CROSSING_RATIO:g}: a near stop on the singularity); raise "
+            "crossing.rate or lengthen duration"
+        )
 
 
 # --- the optimal method --------------------------------------------------------------------------------

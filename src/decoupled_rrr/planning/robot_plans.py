@@ -60,6 +60,7 @@ from .robot_crossings import (
     signed_type2,
 )
 from .robot_laws import (
+    check_crossing_speeds,
     crossing_times,
     effort_limits,
     evaluate_plan,
@@ -76,7 +77,15 @@ from .robot_spec import RobotMethod, RobotObjective, RobotPlanSpec
 if TYPE_CHECKING:
     from ..robots.robot import RobotDynamics
 
-__all__ = ["RobotCrossing", "RobotPlan", "plan_robot", "plan_records", "sampled_plan", "SUMMARY_UNITS"]
+__all__ = [
+    "RobotCrossing",
+    "RobotPlan",
+    "plan_robot",
+    "plan_records",
+    "sampled_plan",
+    "SUMMARY_UNITS",
+    "LIMIT_TOLERANCE",
+]
 
 
 LIMIT_TOLERANCE = 1e-9
@@ -341,6 +350,8 @@ def plan_robot(robot, spec: RobotPlanSpec) -> RobotPlan:
             knots, data = law_data(kn, coef, times, rates, T)
             law = PhiLaw.hermite(knots, data)
             try:
+                if which == len(candidates) - 1:  # the stated rule's rates
+                    check_crossing_speeds(robot, spec, kn, knots, data)
                 _check_law(robot, path, law, kn, sig, T, spec.samples)
             except SingularityError as exc:
                 error = error or exc
