@@ -116,11 +116,18 @@ class PinocchioExport:
         return [self.model.joints[self.model.getJointId(n)].idx_v for n in names]
 
 
-CASES = {
+CASES = {  # every robot file of examples/robots/, and the paper's robot built from its Design
+    "decoupled_3rrr": (lambda: load_robot(ROBOTS / "decoupled_3rrr.toml"), [0.01, 0.01, 0.2]),
     "scherbot": (lambda: load_robot(ROBOTS / "scherbot.toml"), [0.02, 0.015]),
     "symmetric_3rrr": (lambda: load_robot(ROBOTS / "symmetric_3rrr.toml"), [0.02, 0.015, 0.2]),
     "paper": (lambda: Robot(robot_from_design()), [0.01, 0.01, 0.2]),
 }
+
+
+def test_every_robot_file_is_exported():
+    """Not one robot only: each file of examples/robots/ goes through the Pinocchio check below."""
+    files = {f.stem for f in ROBOTS.glob("*.toml")}
+    assert files and files <= set(CASES), files - set(CASES)
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
@@ -245,6 +252,8 @@ def _check_message(msg, names, time, columns):
     assert msg["header"]["stamp"] == {"sec": 0, "nanosec": 0}
     points = msg["points"]
     assert len(points) == len(time)
+    fields = {"positions", "velocities", "accelerations", "effort", "time_from_start"}
+    assert all(set(p) == fields for p in points)  # a JointTrajectoryPoint's fields, all of them
     stamps = np.array([p["time_from_start"]["sec"] * 10**9 + p["time_from_start"]["nanosec"] for p in points])
     assert (np.diff(stamps) > 0).all()  # strictly increasing, as the controller needs
     assert all(0 <= p["time_from_start"]["nanosec"] < 10**9 for p in points)
