@@ -7,6 +7,7 @@ from __future__ import annotations
 import ast
 import dataclasses
 import enum
+import functools
 import importlib
 import inspect
 import pkgutil
@@ -39,15 +40,22 @@ def public_packages() -> list[str]:
     return out
 
 
+@functools.cache
+def _top_level(module) -> list:
+    """The top-level statements of ``module``'s source (parsed once), [] without a source."""
+    try:
+        return ast.parse(inspect.getsource(module)).body
+    except (OSError, TypeError):
+        return []
+
+
 def attribute_docstring(module, name: str) -> str | None:
     """The string literal right after ``name = ...`` at the top level of ``module``'s source."""
-    try:
-        body = ast.parse(inspect.getsource(module)).body
-    except (OSError, TypeError):
-        return None
+    body = _top_level(module)
     for node, after in zip(body, body[1:], strict=False):
         targets = node.targets if isinstance(node, ast.Assign) else [getattr(node, "target", None)]
-        if any(isinstance(t, ast.Name) and t.id == name for t in targets):
+        names = [e for t in targets for e in (t.elts if isinstance(t, ast.Tuple) else [t])]  # A, B = ...
+        if any(isinstance(t, ast.Name) and t.id == name for t in names):
             if isinstance(after, ast.Expr) and isinstance(after.value, ast.Constant):
                 return after.value.value if isinstance(after.value.value, str) else None
     return None
@@ -74,7 +82,9 @@ def missing_docstrings(package: str, names) -> list[str]:
         obj = getattr(face, name)
         where = f"{package}.{name}"
         if inspect.ismodule(obj) or inspect.isclass(obj) or inspect.isroutine(obj):
-            if own_docstring(obj) is None:
+            if own_docstring(obj) is None and not (
+                inspect.isclass(obj) and attribute_docstring(sys.modules[obj.__module__], name)
+            ):  # a namedtuple's docstring follows its assignment, as a constant's does
                 missing.append(where)
         elif not any(
             vars(m).get(name) is obj and attribute_docstring(m, name)
@@ -107,9 +117,63 @@ def test_every_public_name_has_a_docstring():
     assert not missing, "public names without a docstring:\n" + "\n".join(missing)
 
 
+def public_modules() -> list[str]:
+    """Every module of the package whose dotted name has no part starting with ``_``."""
+    return ["decoupled_rrr"] + [
+        info.name
+        for info in pkgutil.walk_packages(decoupled_rrr.__path__, "decoupled_rrr.")
+        if not any(part.startswith("_") for part in info.name.split("."))
+    ]
+
+
+def module_names(module: str) -> list[str]:
+    """A module's public names: its ``__all__``, or without one the public classes and functions it
+    defines."""
+    mod = importlib.import_module(module)
+    if "__all__" in vars(mod):
+        return list(mod.__all__)
+    return [
+        n
+        for n, obj in vars(mod).items()
+        if not n.startswith("_")
+        and (inspect.isclass(obj) or inspect.isfunction(obj))
+        and obj.__module__ == module
+    ]
+
+
+KNOWN_GAPS = {
+    # formats/trajectory_csv.py is changed on another branch this session: its column tuples (the
+    # same objects in formats.plans) get their docstrings there, and the test below then fails
+    # until these entries go
+    f"decoupled_rrr.formats.{module}.{name}"
+    for module in ("trajectory_csv", "plans")
+    for name in ("INPUT_COLUMNS", "JERK_COLUMNS", "OUTPUT_COLUMNS")
+}
+
+
+def test_every_public_module_name_has_a_docstring():
+    """Not only the packages' faces: every name in every public module's ``__all__`` (or, in a
+    module without one, every public class and function it defines), and its classes' public
+    methods and properties."""
+    modules = public_modules()
+    assert {
+        "decoupled_rrr.simulation.lqr",
+        "decoupled_rrr.robots.robot",
+        "decoupled_rrr.kernels.codegen",
+    } <= set(modules)
+    names = {m: module_names(m) for m in modules}
+    assert sum(len(n) for n in names.values()) > 900  # the walk sees every module's names
+    missing = {m.split(" ")[0] for module in modules for m in missing_docstrings(module, names[module])}
+    assert missing <= set(KNOWN_GAPS), "public names without a docstring:\n" + "\n".join(
+        sorted(missing - set(KNOWN_GAPS))
+    )
+    assert missing == set(KNOWN_GAPS), sorted(set(KNOWN_GAPS) - missing)  # a gap filled: drop it above
+
+
 def test_the_docstring_check_catches_what_is_missing(tmp_path, monkeypatch):
-    """Not vacuous: a function, a dataclass, a method and a constant without docstrings are each
-    found; a documented constant and a property listed in its class's Attributes are not."""
+    """Not vacuous: a function, a dataclass, a method, a constant and a namedtuple without docstrings
+    are each found; a documented constant (alone or in a tuple assignment), a namedtuple with the
+    docstring after its assignment and a property listed in its class's Attributes are not."""
     (tmp_path / "fake_face").mkdir()
     (tmp_path / "fake_face" / "__init__.py").write_text(
         "from dataclasses import dataclass\n"
@@ -121,16 +185,23 @@ def test_the_docstring_check_catches_what_is_missing(tmp_path, monkeypatch):
         "    @property\n    def p(self):\n        return 2\n"
         "LIMIT = 3.5\n"
         "TOL = 1e-9\n'''Tolerance (rad).'''\n"
+        "from collections import namedtuple\n"
+        "N = namedtuple('N', ['a'])\n'''A pair (m).'''\n"
+        "M = namedtuple('M', ['a'])\n"
+        "LO, HI = 1.0, 2.0\n'''The bounds (s).'''\n"
     )
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.setitem(sys.modules, "decoupled_rrr.fake_face", importlib.import_module("fake_face"))
-    found = missing_docstrings("decoupled_rrr.fake_face", ["f", "D", "E", "LIMIT", "TOL"])
+    found = missing_docstrings(
+        "decoupled_rrr.fake_face", ["f", "D", "E", "LIMIT", "TOL", "N", "M", "LO", "HI"]
+    )
     assert [m.split(" ")[0] for m in found] == [
         "decoupled_rrr.fake_face.f",
         "decoupled_rrr.fake_face.D",
         "decoupled_rrr.fake_face.D.m",
         "decoupled_rrr.fake_face.D.p",
         "decoupled_rrr.fake_face.LIMIT",
+        "decoupled_rrr.fake_face.M",
     ], found
 
 

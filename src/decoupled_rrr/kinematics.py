@@ -67,6 +67,7 @@ class JointMotion:
 
     @property
     def q(self) -> np.ndarray:
+        """The actuated angles q1i, shape (..., 3), rad (``joints.q``)."""
         return self.joints.q
 
 

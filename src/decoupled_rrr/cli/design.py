@@ -9,6 +9,7 @@ from .common import STDOUT_HELP, command_parser, design_from, output_path, write
 
 
 def add_parser(sub) -> None:
+    """Register ``design`` on the command line's sub-parsers (its options, help and examples)."""
     p = command_parser(
         sub,
         "design",
@@ -31,6 +32,7 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
+    """``decoupled-rrr design``: run it on the parsed ``args``; 0, or an error the guard reports."""
     from ..design import design_to_toml
     from ..io.atomic import atomic_write_text
 

@@ -23,6 +23,7 @@ _DESIGN_HELP = "design TOML (default: the paper's robot; `decoupled-rrr design -
 
 
 def add_parser(sub) -> None:
+    """Register ``singularities`` and ``torques`` on the command line's sub-parsers."""
     p = command_parser(
         sub,
         "singularities",
@@ -89,6 +90,7 @@ def add_parser(sub) -> None:
 
 
 def run_singularities(args) -> int:
+    """``decoupled-rrr singularities``: the paper's robot's orientation singularities at C (JSON)."""
     from ..io.json_io import dumps
     from ..io.units import with_units
     from ..singularities import full_rotation, orientation_singularities, require_reachable
@@ -161,6 +163,7 @@ def in_file_terms(message: object, lines, time) -> str:
 
 
 def run_torques(args) -> int:
+    """``decoupled-rrr torques``: inverse dynamics along a trajectory CSV, one row per sample."""
     from ..dynamics import inverse_dynamics
     from ..formats.plans import MAX_ROWS, read_trajectory_csv, write_torques_csv
 

@@ -20,6 +20,7 @@ LIMITS_BROKEN = 3
 
 
 def add_parser(sub) -> None:
+    """Register ``plan`` on the command line's sub-parsers (its options, help and examples)."""
     p = command_parser(
         sub,
         "plan",
@@ -86,6 +87,7 @@ def _g(v) -> str:
 
 
 def run(args) -> int:
+    """``decoupled-rrr plan``: run it on the parsed ``args``; 0, or an error the guard reports."""
     from ..formats.folders import FolderKind, claim_folder
     from ..formats.plans import write_plan
     from ..planning import MotionSpec, plan_motion

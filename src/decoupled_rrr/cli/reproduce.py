@@ -15,6 +15,7 @@ from .common import (
 
 
 def add_parser(sub) -> None:
+    """Register ``reproduce`` on the command line's sub-parsers (its options, help and examples)."""
     from ..robustness.spec import MAX_SEEDS
 
     p = command_parser(
@@ -55,6 +56,7 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
+    """``decoupled-rrr reproduce``: run it on the parsed ``args``; 0, or an error the guard reports."""
     output_path(args.output, folder=True)
     from ..report import reproduce
 

@@ -33,6 +33,7 @@ SINGULAR_INDICATOR = 1e-6
 
 
 def add_parser(sub) -> None:
+    """Register ``robot`` on the command line's sub-parsers (its options, help and examples)."""
     p = command_parser(
         sub,
         "robot",

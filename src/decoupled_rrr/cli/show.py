@@ -25,6 +25,7 @@ FORMATS = (".png", ".svg")
 
 
 def add_parser(sub) -> None:
+    """Register ``show`` on the command line's sub-parsers (its options, help and examples)."""
     p = command_parser(
         sub,
         "show",
@@ -78,6 +79,7 @@ def _kind(folder: Path) -> str:
 
 
 def run(args) -> int:
+    """``decoupled-rrr show``: run it on the parsed ``args``; 0, or an error the guard reports."""
     folder = Path(args.folder)
     kind = _kind(folder)
     default = "simulation.png" if kind == "simulation" else "plan.png"

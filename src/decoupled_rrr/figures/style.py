@@ -56,6 +56,8 @@ COLORS = {
     "reference": "#999999",
     "optimal": "#ff7f0e",
 }
+"""The colour of each quantity in every figure: the torques tau1-3, phi, q13, the singular
+instants, a reference and the optimal plan (matplotlib hex colours)."""
 
 STYLE: dict[RcKeyType, Any] = {
     "axes.grid": True,

@@ -102,6 +102,7 @@ class Table:
 
     # --- values -------------------------------------------------------------------------------
     def has(self, key: str) -> bool:
+        """Whether the table holds ``key`` (the key is not marked as read)."""
         return key in self.data
 
     def raw(self, key: str, default=REQUIRED):

@@ -68,6 +68,7 @@ __all__ = [
 ]
 
 nan = math.nan
+"""NaN, the kernels' ``xp.nan`` (a constant series)."""
 
 DEN_TOL = 1e-9
 """Default relative tolerance under which a denominator's coefficient vanishes (as
@@ -356,10 +357,13 @@ def _trig(a: Jet):
 
 
 def sin(a):
+    """sin of a :class:`Jet` (its series, with ``cos``'s, by the recurrence of ``_trig``) or of an
+    array (numpy's)."""
     return _trig(a)[0] if isinstance(a, Jet) else np.sin(a)
 
 
 def cos(a):
+    """cos of a :class:`Jet` (its series, with ``sin``'s) or of an array (numpy's)."""
     return _trig(a)[1] if isinstance(a, Jet) else np.cos(a)
 
 
@@ -414,10 +418,13 @@ def _pick(first, a, b):
 
 
 def maximum(a, b):
+    """Element-wise the larger of a and b by their values (order-0 coefficients): the whole series
+    of the one picked (no branch on values: both are evaluated)."""
     return _pick(_value(a) >= _value(b), a, b)
 
 
 def minimum(a, b):
+    """Element-wise the smaller of a and b by their values, the whole series of the one picked."""
     return _pick(_value(a) <= _value(b), a, b)
 
 

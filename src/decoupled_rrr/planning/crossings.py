@@ -330,6 +330,8 @@ class Crossings:
 
 
 def reference_crossings(design: Design, spec: MotionSpec, t_grid) -> Crossings:
+    """The crossings of the reference motion (the spec's rest-to-rest law, before any knot is
+    placed): their times (K,) (s), found on ``t_grid`` (M,) (s), and phi there (K,) (rad)."""
     ref = reference_motion(spec)
     times = find_crossings(design, ref, t_grid)
     return Crossings(times, ref.phi.evaluate(times)[0] if len(times) else np.zeros(0))

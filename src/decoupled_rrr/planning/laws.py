@@ -65,6 +65,7 @@ class PiecewisePolynomial:
 
 
 TWO_PI = 2.0 * math.pi
+"""2 pi (rad), one turn of the platform."""
 
 
 def septic_law(u: ArrayLike) -> np.ndarray:

@@ -98,10 +98,12 @@ class Layout:
 
     @property
     def n_gaps(self) -> int:
+        """How many duration-weight parameters (the distinct values of ``gap``)."""
         return int(self.gap.max()) + 1
 
     @property
     def n_parameters(self) -> int:
+        """How many parameters in all: the duration weights, then the crossing rates."""
         return self.n_gaps + (int(self.rate.max()) + 1 if len(self.rate) else 0)
 
 

@@ -135,9 +135,11 @@ class RobotCrossing:
 
     @property
     def kind(self) -> str:
+        """``"loop A+B"`` naming the loops that lose rank, or ``"Type 2"`` when none is named."""
         return "loop " + "+".join(self.loops) if self.loops else "Type 2"
 
     def summary(self) -> dict:
+        """JSON-ready (s, m, N m): the crossing's kind, loops, time, sigma, residuals and efforts."""
         return {
             "kind": self.kind,
             "loops": list(self.loops),
@@ -215,6 +217,7 @@ class RobotPlan:
 
     @property
     def unbounded(self) -> bool:
+        """True if any sample's effort ``tau`` is inf or NaN (a crossing condition not met)."""
         return bool(not np.all(np.isfinite(self.tau)))
 
     def task_motion(self, t, order: int = 2) -> np.ndarray:
@@ -228,6 +231,8 @@ class RobotPlan:
 
     @property
     def within_limits(self) -> bool:
+        """Whether the peak efforts (and the peak speeds, when limited) are within the robot's
+        limits, to ``LIMIT_TOLERANCE`` (relative)."""
         tol = 1 + LIMIT_TOLERANCE
         speed_ok = self.speed_limit is None or bool(np.all(self.speed_peak <= self.speed_limit * tol))
         return bool(np.all(self.peak_effort <= self.effort_limit * tol)) and speed_ok
@@ -239,6 +244,8 @@ class RobotPlan:
 
     @property
     def max_relative_residual(self) -> float:
+        """The largest ``|relative_residual|`` over the crossings (0 with none): t_s^T w relative to
+        the wrench's size."""
         return max((abs(c.relative_residual) for c in self.crossings), default=0.0)
 
     def __repr__(self) -> str:

@@ -67,6 +67,10 @@ __all__ = ["RobotMethod", "RobotObjective", "TaskPath", "RobotPlanSpec", "load_r
 
 
 class RobotMethod(str, enum.Enum):
+    """How a robot spec's time law is shaped (``method`` in ``[motion]``): a rest-to-rest polynomial
+    that ignores the crossings, the crossing condition imposed at each Type 2 crossing, or that
+    condition with the law's free parameters optimised for the peak effort."""
+
     POLYNOMIAL = "polynomial"
     CROSSING = "crossing"
     OPTIMAL = "optimal"
@@ -111,6 +115,7 @@ class TaskPath:
 
     @property
     def dof(self) -> int:
+        """The task's degrees of freedom: 2 (x, y) or 3 (x, y, phi)."""
         return 2 if self.phi_start is None else 3
 
     def vertices(self) -> np.ndarray:

@@ -56,6 +56,9 @@ class Objective(str, enum.Enum):
 
 
 class PathKind(str, enum.Enum):
+    """The shape of C's path in a motion spec: a fixed point, a polyline (a segment is a 2-point
+    one) or a circular arc."""
+
     FIXED = "fixed"
     POLYLINE = "polyline"  # a segment is a 2-point polyline
     CIRCLE = "circle"

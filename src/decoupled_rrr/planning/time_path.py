@@ -47,6 +47,7 @@ class PolylinePath:
 
     @property
     def length(self) -> float:
+        """The polyline's arc length (m)."""
         return float(self.knots[-1])
 
     def evaluate(self, s):

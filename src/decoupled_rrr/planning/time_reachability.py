@@ -211,6 +211,14 @@ class PathConstraints:
 
 
 def reachability(geo, rows, rest_nodes):
+    """TOPP-RA's two passes on n intervals: the controllable sets of B = s_d^2 backward from rest
+    at the end, then the greedy forward pass from rest at the start.
+
+    ``geo`` is the :class:`PathConstraints` (``delta`` (n,) the interval lengths, m), ``rows`` its
+    ``rows(...)`` ((G, h) per interval, G z <= h in z = (A, B)), ``rest_nodes`` (n + 1,) bool the
+    grid nodes where the path point rests. Returns B (n + 1,) (m^2/s^2) at the nodes and A (n,)
+    (m/s^2), the path acceleration on each interval. An empty set raises
+    :class:`~decoupled_rrr.errors.InputError` naming where along the path."""
     n = len(geo.delta)
     lo = np.zeros(n + 1)
     hi = np.zeros(n + 1)  # B_n = 0: rest at the end
@@ -268,6 +276,8 @@ def _infeasible(geo, i):
 
 
 def duration(B, delta):
+    """The motion's duration (s) from B = s_d^2 at the n + 1 nodes (m^2/s^2) and the interval
+    lengths delta (n,) (m): the sum of 2 delta_i / (sqrt(B_i) + sqrt(B_(i+1)))."""
     r = np.sqrt(np.maximum(B, 0))
     with np.errstate(divide="ignore"):
         return float(np.sum(2 * delta / (r[:-1] + r[1:])))

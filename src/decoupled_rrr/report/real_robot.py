@@ -249,6 +249,7 @@ class RealRobotRuns:
         }
 
     def close(self) -> None:
+        """Wait for the collecting thread and shut the process pool down (queued runs cancelled)."""
         if self.thread is not None:
             self.thread.join()
         if self.pool is not None:

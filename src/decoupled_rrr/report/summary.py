@@ -48,6 +48,8 @@ def _wrap360(a_deg):
 
 
 def design_dict(design: Design) -> dict:
+    """The design's fields by name (SI units, as :class:`~decoupled_rrr.design.Design` gives them),
+    without its ``source``."""
     return {f.name: getattr(design, f.name) for f in dataclasses.fields(design) if f.name != "source"}
 
 

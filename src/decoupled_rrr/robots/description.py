@@ -121,6 +121,7 @@ class Body:
 
     @property
     def point_names(self) -> tuple[str, ...]:
+        """The names of the body's points, in the file's order."""
         return tuple(p for p, _ in self.points)
 
 
@@ -178,6 +179,7 @@ class Joint:
 
     @property
     def effort_unit(self) -> str:
+        """The unit of its effort: N m, or N for a prismatic joint."""
         return "N" if self.type is JointType.PRISMATIC else "N m"
 
 
@@ -192,10 +194,12 @@ class Task:
 
     @property
     def dof(self) -> int:
+        """2 (x, y) or 3 (x, y, phi)."""
         return 2 if self.angle_body is None else 3
 
     @property
     def names(self) -> tuple[str, ...]:
+        """The task coordinates' names: ("x", "y") or ("x", "y", "phi")."""
         return TASK_NAMES[self.dof]
 
 
@@ -208,6 +212,7 @@ class Mode:
     signs: tuple  # of (joint name, +1 or -1)
 
     def sign(self, joint: str) -> int | None:
+        """The sign (+1 or -1) the mode gives at ``joint``, None if it names no sign there."""
         return dict(self.signs).get(joint)
 
 

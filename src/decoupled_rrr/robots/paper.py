@@ -47,6 +47,7 @@ PAPER_SOURCE = (
     "Briot, Arakelian, Chablat, Wenger, 'Optimal force generation of 3-RRR decoupled planar robots for "
     "ensuring unlimited platform rotation', RoManSy 19 (2012), Section 3.2"
 )
+"""The ``source`` of the paper's robot file (``[robot]``): the seed paper and its section."""
 
 R = JointType.REVOLUTE
 

@@ -139,3 +139,4 @@ default = "down"                         # angle at P (distal2's to distal1's); 
 down = { P = -1 }                        # P below the line A1 A2
 up = { P = 1 }                           # P above it; the forward singularity (A1, P, A2 aligned) between
 """
+"""A complete robot file, every key commented with its unit: the Scherbot five-bar as ``my_five_bar``."""

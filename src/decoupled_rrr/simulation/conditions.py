@@ -253,6 +253,7 @@ class ControllerSpec:
             object.__setattr__(self, k, v)  # frozen
 
     def as_dict(self) -> dict:
+        """JSON-ready fields (the kind as its value)."""
         out = {f.name: getattr(self, f.name) for f in fields(self)}
         out["kind"] = self.kind.value
         return out

@@ -44,7 +44,9 @@ class Interpolant(Protocol):
 
     def __call__(self, t: np.ndarray) -> np.ndarray: ...
 
-    def grid(self, start: float, step: float, count: int) -> np.ndarray: ...
+    def grid(self, start: float, step: float, count: int) -> np.ndarray:
+        """The values at t_j = start + j step (s), j = 0..count-1, shape (count, k)."""
+        ...
 
 
 class _Piecewise:
@@ -174,6 +176,7 @@ class _Linear:
         return np.stack([np.interp(t, self.t, self.y[:, i]) for i in range(self.y.shape[1])], axis=-1)
 
     def grid(self, start: float, step: float, count: int):
+        """The values at t_j = start + j step (s), j = 0..count-1, shape (count, k)."""
         return self(start + step * np.arange(count))
 
 

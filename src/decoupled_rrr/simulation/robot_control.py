@@ -162,6 +162,7 @@ class RobotControlResult:
 
     @property
     def succeeded(self) -> bool:
+        """True if the run reached its end with no failure (``failure`` empty)."""
         return not self.failure
 
     @property

@@ -62,6 +62,7 @@ class Runner:
 
     @property
     def description(self) -> str:
+        """The scheduler in words: the local one's name, or the cluster's address and workers."""
         if self.client is None:
             return f"local dask scheduler {self.scheduler!r}"
         workers = len(self.client.scheduler_info()["workers"])
@@ -96,6 +97,10 @@ class Runner:
                 pool.shutdown(cancel_futures=True)
 
     def run(self, tasks, on_result, *, desc: str, total: int, initial: int, quiet: bool):
+        """Compute ``tasks`` (``(key, function, args)`` each) on the scheduler, calling
+        ``on_result(key, result)`` as each finishes, with a progress bar on stderr (``desc``,
+        ``total`` and ``initial`` chunks; none if ``quiet``). A task's exception is raised after the
+        others have finished."""
         import dask
         from tqdm import tqdm
 
@@ -167,10 +172,12 @@ class Stage:
         self.computed: list = []  # the items computed (not read back) by run, in the order they finished
 
     def meta(self, item) -> dict:
+        """The metadata of ``item``'s part: the stage's kind and hash, then the item's own."""
         return {"kind": self.kind, "hash": self.digest, **self._meta(item)}
 
     @property
     def complete(self) -> bool:
+        """True once every item has its result (read back or computed)."""
         return len(self.results) == len(self.items)
 
     def run_alone(

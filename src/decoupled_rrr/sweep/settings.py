@@ -80,6 +80,7 @@ class LocalScheduler(str, enum.Enum):
 
 
 LOCAL_SCHEDULERS = tuple(m.value for m in LocalScheduler)
+"""The names of the local Dask schedulers (``--scheduler``'s values other than an address)."""
 
 
 def check_scheduler(name: str, what: str, error: type[InputError] = InputError) -> str:
