@@ -286,7 +286,10 @@ def test_site_builds_offline_with_warnings_as_errors(tmp_path):
     assert "Keep a Changelog" in (out / "changelog.html").read_text()
     assert (out / "_images" / "conventions.png").exists()  # the pages' figures are copied
 
-    # the API reference: each public name documented where it is defined
+    # the API reference: a page for every public module (robots/, kernels/codegen, simulation/lqr, ...)
+    pages = {f.stem for f in (out / "api" / "generated").glob("decoupled_rrr*.html")}
+    assert set(public_modules()) <= pages, sorted(set(public_modules()) - pages)
+    # ... and each public name documented where it is defined
     ids = set()
     for page in (out / "api" / "generated").glob("*.html"):
         ids |= set(re.findall(r'id="(decoupled_rrr[\w.]*)"', page.read_text()))
