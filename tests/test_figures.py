@@ -14,6 +14,8 @@ import pytest
 
 pytest.importorskip("matplotlib")
 
+from legend_check import legends_over_data  # noqa: E402
+
 from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE  # noqa: E402
 from decoupled_rrr.figures import plots, style, tracking  # noqa: E402
 from decoupled_rrr.figures.drawing import draw_robot, tidy_labels  # noqa: E402
@@ -57,8 +59,10 @@ def _legend_labels(fig):
 
 
 def _no_overlap(fig, texts=None):
+    """No two texts overprint, and no legend covers data (issue 26; ``legend_check``)."""
     pairs = overlapping(fig, texts if texts is not None else _all_texts(fig))
     assert pairs == [], [(a.get_text(), b.get_text()) for a, b in pairs]
+    assert legends_over_data(fig, laid_out=True) == []  # overlapping() has just laid it out
 
 
 # --------------------------------------------------------------------------------------------
@@ -395,6 +399,8 @@ def test_sweep_plots_speak_to_a_reader_and_mark_the_paper_design():
     r = renderer(fig)
     (leg,) = fig.legends
     assert not leg.get_window_extent(r).overlaps(ax.get_window_extent(r))  # off the data
+    assert legends_over_data(fig) == []
     fig = plot_pareto(table)
+    assert legends_over_data(fig) == []
     assert fig.axes[0].get_ylabel() == "peak |τ| over the selected points (N m)"
     assert "fraction of the workspace where the platform turns fully" == fig.axes[0].get_xlabel()

@@ -197,7 +197,7 @@ def phi_figure(plan, *, reference=None, title: str | None = "platform angle $\\p
     ax.set_ylabel("$\\phi$ (deg)")
     if title:
         ax.set_title(title)
-    ax.legend(loc="upper left", frameon=False)
+    fig.legend(loc="outside lower center", ncols=2, frameon=False, fontsize=8)  # off the data (issue 26)
     return fig
 
 
@@ -243,7 +243,7 @@ def q13_figure(plan, *, reference=None, title: str | None = "actuator 3: $q_{13}
     ax.set_ylabel("$q_{13}$ (deg)")
     if title:
         ax.set_title(title)
-    ax.legend(loc="upper left", frameon=False)
+    fig.legend(loc="outside lower center", ncols=2, frameon=False, fontsize=8)  # off the data (issue 26)
     labels, anchors = {}, {}
     for k, i in enumerate(idx):
         v = float(q[i])

@@ -105,7 +105,8 @@ def draw_workspace(ax, design: Design, w: Workspace, *, plan=None, legend: bool 
     """Draw :class:`Workspace` ``w`` on ``ax``: the regions (:data:`WORKSPACE_COLORS`), the five-bar's
     singularity curve (dashed), the base joints, the start and, with ``plan`` (a
     :class:`~decoupled_rrr.planning.Plan`), its path of C with its five-bar crossings marked.
-    Returns the artists by name (``"regions"`` holds the category array drawn, (ny, nx))."""
+    Returns the artists by name (``"regions"`` holds the category array drawn, (ny, nx);
+    ``"legend_handles"`` the legend's entries). ``legend``: a legend to the right of the axes."""
     from matplotlib.colors import BoundaryNorm, ListedColormap
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
@@ -178,8 +179,9 @@ def draw_workspace(ax, design: Design, w: Workspace, *, plan=None, legend: bool 
             label="five-bar crossing (mu flips)",
         )[0]
         handles += [art["path"], art["crossings"]]
-    if legend:
-        ax.legend(handles=handles, loc="lower left", fontsize=7, framealpha=0.9)
+    art["legend_handles"] = handles
+    if legend:  # beside the map, not over it (issue 26: in its lower left it hid reachable cells)
+        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize=7)
     ax.set_xlim(extent[0], extent[1])
     ax.set_ylim(extent[2], extent[3])
     ax.set_aspect("equal")
@@ -196,11 +198,12 @@ def workspace_figure(design: Design, start, *, plan=None, grid=GRID, title: str 
     from matplotlib.figure import Figure
 
     w = workspace_regions(design, grid[0], grid[1], start)
-    fig = Figure(figsize=(6.0, 5.8), layout="constrained")
+    fig = Figure(figsize=(6.0, 6.6), layout="constrained")
     FigureCanvasAgg(fig)
     fig.hover_values = []  # type: ignore[attr-defined]  # no hover bands (figures.svg)
     ax = fig.add_subplot()
-    draw_workspace(ax, design, w, plan=plan)
+    art = draw_workspace(ax, design, w, plan=plan, legend=False)
+    fig.legend(handles=art["legend_handles"], loc="outside lower center", ncols=2, fontsize=7, frameon=False)
     if title:
         ax.set_title(title, fontsize=10)
     return fig, w
