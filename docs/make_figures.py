@@ -55,10 +55,20 @@ def rotation_region_figure(design=PAPER_DESIGN, *, n: int = 301) -> Figure:
     y = np.linspace(-0.70, 0.70, n)
     with np.errstate(invalid="ignore", divide="ignore"):
         region = full_rotation_region(design, x, y)
-    fig = Figure(figsize=(5.6, 5.4), layout="constrained")
+    fig = Figure(figsize=(5.6, 6.0), layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
     draw_rotation_region(ax, design, region, start=PAPER_START_POSE[:2])
+    beside = ax.get_legend()  # below the figure instead: an equal-aspect map leaves no room beside it
+    fig.legend(
+        handles=beside.legend_handles,
+        labels=[t.get_text() for t in beside.get_texts()],
+        loc="outside lower center",
+        ncols=2,
+        fontsize=8,
+        frameon=False,
+    )
+    beside.remove()
     ax.set_aspect("equal")
     ax.set_xlabel("x of C (m)")
     ax.set_ylabel("y of C (m)")

@@ -10,11 +10,6 @@ axes' own frame, grid and ticks, nor a legend's own handles.
 from __future__ import annotations
 
 import numpy as np
-from matplotlib.collections import Collection
-from matplotlib.image import AxesImage
-from matplotlib.lines import Line2D
-from matplotlib.patches import Patch
-from matplotlib.transforms import Bbox
 
 from decoupled_rrr.figures.labels import _hits, renderer
 
@@ -27,16 +22,15 @@ def _name(artist) -> str:
     return artist.get_gid() or artist.get_label() or type(artist).__name__
 
 
-def _line_hits(box, line: Line2D) -> bool:
+def _line_hits(box, line) -> bool:
     xy = line.get_transform().transform(np.column_stack([line.get_xdata(), line.get_ydata()]).astype(float))
-    xy = xy[np.isfinite(xy).all(axis=1)]
-    if len(xy) == 0:
-        return False
-    drawn = line.get_linestyle() not in ("None", "none", "", " ") and len(xy) > 1
-    if drawn and _hits(box, xy[:-1], xy[1:]):
+    finite = np.isfinite(xy).all(axis=1)
+    joined = finite[:-1] & finite[1:]  # a NaN breaks the line: no segment across it
+    drawn = line.get_linestyle() not in ("None", "none", "", " ")
+    if drawn and _hits(box, xy[:-1][joined], xy[1:][joined]):
         return True
     marked = line.get_marker() not in (None, "None", "none", "", " ")
-    return marked and bool(np.any(_inside(box, xy)))
+    return marked and bool(np.any(_inside(box, xy[finite])))
 
 
 def _inside(box, xy) -> np.ndarray:
@@ -44,7 +38,7 @@ def _inside(box, xy) -> np.ndarray:
     return (xy[:, 0] >= x0) & (xy[:, 0] <= x1) & (xy[:, 1] >= y0) & (xy[:, 1] <= y1)
 
 
-def _collection_hits(box, coll: Collection) -> bool:
+def _collection_hits(box, coll) -> bool:
     transform = coll.get_transform()
     offsets = coll.get_offsets()
     paths = coll.get_paths()
@@ -65,7 +59,7 @@ def _collection_hits(box, coll: Collection) -> bool:
     return False
 
 
-def _patch_hits(box, patch: Patch) -> bool:
+def _patch_hits(box, patch) -> bool:
     path = patch.get_path().transformed(patch.get_transform())
     return path.intersects_bbox(box, filled=patch.get_fill())
 
@@ -73,6 +67,12 @@ def _patch_hits(box, patch: Patch) -> bool:
 def legends_over_data(fig, *, laid_out: bool = False) -> list[tuple[str, str]]:
     """``(first label of the legend, name of the artist)`` for each legend that covers data.
     ``laid_out``: the figure was laid out since its last change (by a text check): not again."""
+    from matplotlib.collections import Collection
+    from matplotlib.image import AxesImage
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+    from matplotlib.transforms import Bbox
+
     legends = _legends(fig)
     if not legends:
         return []

@@ -8,6 +8,7 @@ import sys
 import numpy as np
 import pytest
 from conftest import random_design, random_poses
+from legend_check import legends_over_data
 
 pytest.importorskip("matplotlib")
 from matplotlib.figure import Figure  # noqa: E402
@@ -183,6 +184,7 @@ def test_region_image_is_the_region():
     # the paper's start is drawn inside the full-rotation region
     ix, iy = np.argmin(np.abs(x - PAPER_START_POSE[0])), np.argmin(np.abs(y - PAPER_START_POSE[1]))
     assert data[iy, ix] == 2
+    assert ax.get_legend() is not None and legends_over_data(ax.figure) == []  # issue 26
 
 
 def test_region_fivebar_singularity_curve_is_where_the_sine_vanishes():
@@ -240,3 +242,4 @@ def test_docs_figure_script_draws_the_start_pose(tmp_path):
     region_fig = mod.rotation_region_figure(n=41)
     img = region_fig.axes[0].images[0]
     assert np.asarray(img.get_array()).shape == (41, 41)
+    assert legends_over_data(fig) == [] and legends_over_data(region_fig) == []  # issue 26

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from legend_check import legends_over_data
 from pandas.testing import assert_frame_equal
 from process_group import alive_in_group
 from scipy import stats
@@ -276,6 +277,7 @@ def test_resume_and_parts_keyed_by_condition(reference, folders, tmp_path, monke
 
 def test_heat_map_draws_the_cells(reference):
     fig = ep.plot_envelope(reference.cells, reference.grid, "case2", "computed_torque")
+    assert legends_over_data(fig) == []  # issue 26
     cmap = ep.colormap()
     drawn = {a.get_gid(): a for ax in fig.axes for a in ax.patches}
     for _, c in reference.cells.iterrows():

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from legend_check import legends_over_data
 from reproduce_run import reproduced  # noqa: F401  (fixture)
 
 from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE
@@ -233,6 +234,7 @@ def test_robustness_study_on_a_five_bar_plan_matches_direct_runs(tmp_path, examp
     fig = rb.plot_envelopes(env, {"fivebar": s["plans"]["fivebar"]["crossings"]}, {"fivebar": five})
     lines = [ln for ax in fig.axes for ln in ax.get_lines() if ln.get_gid() == "fivebar crossing:fivebar"]
     assert len(lines) == len(controllers) and all(ln.get_xdata()[0] == five[0] for ln in lines)
+    assert legends_over_data(fig) == []  # issue 26
 
 
 # --------------------------------------------------------------------------------------------

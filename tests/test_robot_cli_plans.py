@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from legend_check import legends_over_data
 
 from decoupled_rrr.planning.robot_plans import plan_robot
 from decoupled_rrr.planning.robot_spec import load_robot_spec
@@ -207,6 +208,7 @@ def check_figure_draws_the_folder(folder):
         assert [ln.get_xdata()[0] for ln in marks[k :: len(s["crossings"])]] == [c["time"]] * panels
     texts = [x.get_text() for ax in fig.axes for x in ax.texts if x.get_gid() == "crossing label"]
     assert [x.split(" (")[0] for x in texts] == [c["kind"] for c in s["crossings"]]
+    assert legends_over_data(fig) == []  # issue 26
     return fig
 
 

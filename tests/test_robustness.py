@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from legend_check import legends_over_data
 from pandas.testing import assert_frame_equal
 
 from decoupled_rrr import robustness as rb
@@ -373,8 +374,10 @@ def test_plots_draw_the_tables(reference, case2_folder):
         )
     marks = [ln for ax in fig.axes for ln in ax.lines if ln.get_gid() == "crossing:case2"]
     assert len(marks) == 2 * 2 and sorted({ln.get_xdata()[0] for ln in marks}) == list(plan.crossings)
+    assert legends_over_data(fig) == []  # issue 26
     summary = json.loads((reference.output / "summary.json").read_text())["results"]
     fig = rb.plot_success(summary)
+    assert legends_over_data(fig) == []  # issue 26
     bars = {p.get_gid(): p for p in fig.axes[0].patches if p.get_gid()}
     for ctrl, r in summary["case2"].items():
         assert bars[f"success:case2:{ctrl}"].get_height() == r["success_rate"]

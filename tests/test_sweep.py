@@ -15,6 +15,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from conftest import random_design, singularity_sines
+from legend_check import legends_over_data
 from pandas.testing import assert_frame_equal
 
 from decoupled_rrr import sweep
@@ -539,6 +540,7 @@ def test_plots_draw_the_table(reference):
     spec = parse_spec(small_spec())
     t = reference.table
     fig = sweep.plot_pareto(t)
+    assert legends_over_data(fig) == []  # issue 26
     (line,) = [ln for ln in fig.axes[0].lines if ln.get_gid() == "pareto"]
     pf = t[t["pareto"]].sort_values("peak_tau")
     np.testing.assert_array_equal(line.get_xdata(), pf["fraction_full_rotation"])

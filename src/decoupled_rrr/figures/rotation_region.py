@@ -89,7 +89,7 @@ def draw_rotation_region(
     colors : 3 colours
         Outside, reachable, full rotation.
     legend : bool
-        Add a legend.
+        Add a legend, to the right of the axes (off the map).
     start : array_like, shape (2,) or (3,), optional
         A point C (e.g. the paper's start) to mark.
     fivebar_singularity : bool
@@ -173,8 +173,8 @@ def draw_rotation_region(
             label=f"C = ({s[0]:g}, {s[1]:g}) m",
         )
         handles.append(mark)
-    if legend:
-        ax.legend(handles=handles, loc="upper right", fontsize=8, framealpha=0.9)
+    if legend:  # beside the map, not over it (issue 26: in its upper right it hid reached cells)
+        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize=8)
     ax.set_xlim(extent[0], extent[1])
     ax.set_ylim(extent[2], extent[3])
     return RegionArtists(image, category, boundary, base, labels, fivebar)
