@@ -188,6 +188,22 @@ def test_animation_frames(plans, tmp_path):
     assert cols == sorted(cols) and cols[-1] > cols[0]
 
 
+def test_animation_legend_is_off_the_torques(plans, tmp_path, monkeypatch):
+    """No legend over data (issue 26): the frames' figure, caught as the animation lays it out; in
+    the torque panel's upper right the legend covered the optimised plan's tau3."""
+    from legend_check import legends_over_data
+
+    from decoupled_rrr.figures import animation
+
+    figures, freeze = [], animation._freeze_background
+    monkeypatch.setattr(
+        animation, "_freeze_background", lambda fig, **kw: figures.append(fig) or freeze(fig, **kw)
+    )
+    animation.animate(plans["optimal"], tmp_path, frames=5, mp4=False)
+    (fig,) = figures
+    assert fig.axes[1].get_legend() is not None and legends_over_data(fig) == []
+
+
 def test_segment_coefficients_rebuild_phi(plans):
     """s_k times Delta_k plus phi_k is the planner's phi law on each segment."""
     plan = plans["case2"]

@@ -214,7 +214,8 @@ def animate(
         ax_t.set_xlim(0.0, T)
         ax_t.set_xlabel("t (s)")
         ax_t.set_ylabel("τ (N m)")
-        ax_t.legend(loc="upper right", frameon=False, ncols=3)
+        # beside the panel: inside, the optimised plan's tau3 ran under it (issue 26)
+        ax_t.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), frameon=False, handlelength=1.2)
         ax_t.set_title(f"actuator torques, {plan_label(plan)}")
         sing_tol = 0.5 * T / max(frames - 1, 1)
 
