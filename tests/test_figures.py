@@ -65,6 +65,31 @@ def _no_overlap(fig, texts=None):
     assert legends_over_data(fig, laid_out=True) == []  # overlapping() has just laid it out
 
 
+def test_the_legend_check_finds_a_legend_over_data():
+    """Not vacuous: a legend over a curve, over a filled region or over an image is found; the same
+    legends beside the axes are not."""
+    from matplotlib.figure import Figure
+
+    def figure(draw, loc, anchor=None):
+        fig = Figure(figsize=(4, 3), layout="constrained")
+        ax = fig.add_subplot()
+        draw(ax)
+        ax.legend(loc=loc, bbox_to_anchor=anchor)
+        return fig
+
+    curve = lambda ax: ax.plot([0, 1], [1, 0], gid="falling", label="a curve")  # noqa: E731
+    band = lambda ax: ax.fill_between([0, 1], [0.8, 0.8], [1, 1], gid="band", label="a band")  # noqa: E731
+    image = lambda ax: ax.imshow(np.ones((2, 2)), gid="map") and ax.plot([], [], label="x")  # noqa: E731
+    assert legends_over_data(figure(curve, "upper left")) == [("a curve", "falling")]
+    assert legends_over_data(figure(band, "upper center")) == [("a band", "band")]
+    assert ("x", "map") in legends_over_data(figure(image, "center"))
+    for draw in (curve, band, image):
+        assert legends_over_data(figure(draw, "upper left", (1.02, 1.0))) == []
+    assert (
+        legends_over_data(figure(curve, "lower left")) == []
+    )  # the curve runs from upper left to lower right
+
+
 # --------------------------------------------------------------------------------------------
 # Fig. 2a / 2b
 # --------------------------------------------------------------------------------------------

@@ -241,6 +241,13 @@ def test_workspace_regions_and_figure(plans):
     assert np.array_equal(art["regions"] > 0, w.by_crossing)
     assert np.allclose(art["path"].get_xydata(), plan.trajectory.x[:, :2])
     assert np.allclose(art["crossings"].get_xydata(), [five_bar(plan)[0].pose[:2]])
+    # the report's figure (fig_workspace): its legend below the map, over no cell (issue 26)
+    from legend_check import legends_over_data
+
+    from decoupled_rrr.figures.workspace import workspace_figure
+
+    fig, _ = workspace_figure(PAPER_DESIGN, (-0.1, 0.45), plan=plan, grid=(x, y))
+    assert len(fig.legends) == 1 and legends_over_data(fig) == []
 
 
 def point_on_curve():

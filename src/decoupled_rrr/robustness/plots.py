@@ -145,6 +145,12 @@ def plot_envelopes(
                 ax.set_xlabel("t (s)")
             if i == 0:
                 ax.set_ylabel(error)
-            if i == 0 and j == 0:
-                ax.legend(fontsize=7)
+    # below the panels, off the data (issue 26: inside the first panel it covered a crossing's mark)
+    entries: dict = {}  # each label once, from whichever panel draws it
+    for ax in axes.flat:
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            entries.setdefault(label, handle)
+    fig.legend(
+        entries.values(), entries.keys(), loc="outside lower center", ncols=4, fontsize=7, frameon=False
+    )
     return fig
