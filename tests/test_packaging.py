@@ -482,5 +482,5 @@ def test_changelog_has_this_version_in_keep_a_changelog_form():
     body = text.split(f"## [{VERSION}]", 1)[1].split("\n## [", 1)[0]
     sections = re.findall(r"^### (.+)$", body, re.M)
     assert {"Added", "Changed"} <= set(sections) <= KEEP_A_CHANGELOG_SECTIONS, sections
-    for issue in (11, 12, 13, 14, 15, 16, 20, 21, 22, 26):  # this wave's issues and the earlier waves'
+    for issue in (11, 12, 13, 14, 15, 16, 20, 21, 22, 23, 24, 25, 26):  # this wave's and the earlier waves'
         assert re.search(rf"\bissues? [\d\-, ]*\b{issue}\b", body), issue
