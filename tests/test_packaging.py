@@ -444,8 +444,27 @@ def test_python_m_runs_the_command_line(tmp_path):
 # -- CITATION.cff and CHANGELOG.md -----------------------------------------------------------------------
 
 
+# The keys of Citation File Format 1.2.0 (its schema's properties, top level and reference)
+CFF_KEYS = set(
+    "abstract authors cff-version commit contact date-released doi identifiers keywords license "
+    "license-url message preferred-citation references repository repository-artifact repository-code "
+    "title type url version".split()
+)
+CFF_REFERENCE_KEYS = set(
+    "abbreviation abstract authors collection-doi collection-title collection-type commit conference "
+    "contact copyright data-type database database-provider date-accessed date-downloaded date-published "
+    "date-released department doi edition editors editors-series end entry filename format identifiers "
+    "institution isbn issn issue issue-date issue-title journal keywords languages license license-url "
+    "loc-end loc-start location medium month nihmsid notes number number-volumes pages patent-states pmcid "
+    "publisher recipients repository repository-artifact repository-code scope section senders start "
+    "status term thesis-type title translators type url version volume volume-title year year-original".split()
+)
+
+
 def test_citation_file_is_valid_cff_citing_the_toolkit_and_the_seed_paper():
     cff = yaml.safe_load((ROOT / "CITATION.cff").read_text(encoding="utf-8"))
+    assert set(cff) <= CFF_KEYS, set(cff) - CFF_KEYS  # no key the format does not define
+    assert all(set(r) <= CFF_REFERENCE_KEYS for r in cff["references"]), cff["references"]
     # the keys Citation File Format 1.2.0 requires, with their types
     assert cff["cff-version"] == "1.2.0"
     assert isinstance(cff["message"], str) and cff["message"].strip()
