@@ -457,7 +457,8 @@ CFF_REFERENCE_KEYS = set(
     "institution isbn issn issue issue-date issue-title journal keywords languages license license-url "
     "loc-end loc-start location medium month nihmsid notes number number-volumes pages patent-states pmcid "
     "publisher recipients repository repository-artifact repository-code scope section senders start "
-    "status term thesis-type title translators type url version volume volume-title year year-original".split()
+    "status term thesis-type title translators type url version volume volume-title year "
+    "year-original".split()
 )
 
 
