@@ -20,8 +20,7 @@ if TYPE_CHECKING:
 __all__ = ["Method", "Objective", "PathKind", "CPath", "MotionSpec", "load_spec", "MAX_SAMPLES"]
 
 MAX_ANGLE = 1e4
-"""Largest |angle| (rad) of a spec (phi_start, a path's angles): beyond, phi loses its fractions of
-a degree."""
+"""Largest |angle| (rad) of a spec (phi_start, a path's angles): beyond, phi loses fractions of 1°."""
 
 MAX_TURNS = 1e5
 """Largest |turns| of one motion."""
@@ -56,8 +55,7 @@ class Objective(str, enum.Enum):
 
 
 class PathKind(str, enum.Enum):
-    """The shape of C's path in a motion spec: a fixed point, a polyline (a segment is a 2-point
-    one) or a circular arc."""
+    """The shape of C's path in a motion spec: a fixed point, a polyline or a circular arc."""
 
     FIXED = "fixed"
     POLYLINE = "polyline"  # a segment is a 2-point polyline
@@ -413,8 +411,7 @@ SPEC_KEYS = {
     "tau_max": "limits.tau_max",
     "qd_max": "limits.qd_max",
 }
-"""The spec file's key of each :class:`MotionSpec` field (``phi.start`` is given as ``start_deg`` or
-``start_rad``)."""
+"""The spec file's key of each :class:`MotionSpec` field (``phi.start``: ``start_deg`` or ``start_rad``)."""
 
 
 def load_spec(path) -> MotionSpec:
