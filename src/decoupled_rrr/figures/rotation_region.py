@@ -174,7 +174,9 @@ def draw_rotation_region(
         )
         handles.append(mark)
     if legend:  # beside the map, not over it (issue 26: in its upper right it hid reached cells)
-        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize=8)
+        ax.legend(
+            handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize=8
+        )
     ax.set_xlim(extent[0], extent[1])
     ax.set_ylim(extent[2], extent[3])
     return RegionArtists(image, category, boundary, base, labels, fivebar)

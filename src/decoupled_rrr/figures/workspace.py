@@ -181,7 +181,9 @@ def draw_workspace(ax, design: Design, w: Workspace, *, plan=None, legend: bool 
         handles += [art["path"], art["crossings"]]
     art["legend_handles"] = handles
     if legend:  # beside the map, not over it (issue 26: in its lower left it hid reachable cells)
-        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize=7)
+        ax.legend(
+            handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize=7
+        )
     ax.set_xlim(extent[0], extent[1])
     ax.set_ylim(extent[2], extent[3])
     ax.set_aspect("equal")
