@@ -391,6 +391,24 @@ def test_installed_wheel_plans_and_simulates_outside_the_source_tree(dists, extr
     peak = json.loads((work / "case2" / "summary.json").read_text())["peak_tau"]
     assert [round(v, 2) for v in peak] == [8.07, 18.44, 12.32]  # the README's Case 2 peaks (N m)
 
+    if (
+        extra == "core"
+    ):  # a robot from a file (examples/robots/, as a user's file) through the general planner
+        robot, spec = (
+            ROOT / "examples" / "robots" / "scherbot.toml",
+            ROOT / "examples" / "scherbot_crossing.toml",
+        )
+        p = run(command, "plan", "--robot", str(robot), "--spec", str(spec), "--output", "scherbot")
+        assert p.returncode == 0, p.stderr
+        from decoupled_rrr.planning.robot_plans import plan_robot
+        from decoupled_rrr.planning.robot_spec import load_robot_spec
+        from decoupled_rrr.robots import load_robot
+
+        here = plan_robot(load_robot(robot), load_robot_spec(spec, 2))  # the source tree's plan
+        installed = json.loads((work / "scherbot" / "summary.json").read_text())
+        assert installed["peak_effort"] == pytest.approx(list(here.peak_effort), rel=1e-12)
+        assert len(installed["crossings"]) == len(here.crossings) >= 1
+
     p = run(command, "simulate", "--plan", "case2")
     if extra == "core":
         assert p.returncode == 2 and "pip install 'decoupled-rrr[sim]'" in p.stderr, p.stderr
