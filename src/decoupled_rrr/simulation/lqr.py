@@ -286,7 +286,9 @@ _CACHE_SIZE = 8
 
 def plan_gains(design: Design, reference, Q, R, period: float) -> LqrGains:
     """The gains along ``reference`` (a :class:`~.control.Reference` at the aim instants), cached per
-    design, reference, weights and period (the runs of a study share one plan)."""
+    design, reference, weights and period (the runs of a study share one plan). ``Q`` (6, 6) and
+    ``R`` (3, 3) weigh the state error and the torque correction per second, as in
+    :func:`riccati_gains`; ``period`` T (s)."""
     h = hashlib.blake2b(digest_size=16)
     for a in (reference.x, reference.xd, reference.tau, np.asarray(Q), np.asarray(R)):
         h.update(np.ascontiguousarray(a, dtype=float).tobytes())
