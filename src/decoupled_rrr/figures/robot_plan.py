@@ -83,7 +83,7 @@ def robot_plan_figure(plan: RobotPlanFolder, *, title: str | None = None) -> Fig
                 label=plan.task_names[j],
             )
         ax.set_ylabel(f"task ({plan.task_units[js[0]]})")
-        ax.legend(loc="best")
+        ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), frameon=False)  # beside: off the data
         _mark_crossings(ax, plan, labels=p == 0)
     for i in range(d):
         ax = axes[len(task_panels) + i]

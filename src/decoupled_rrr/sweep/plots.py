@@ -137,5 +137,5 @@ def plot_pareto(table: pd.DataFrame) -> Figure:
         ax.set_yscale("log")  # a near-singular design's peak would squash the others
     ax.set_xlabel(FRACTION)
     ax.set_ylabel("peak |τ| over the selected points (N m)")
-    ax.legend(fontsize=8)
+    fig.legend(loc="outside lower center", ncols=2, fontsize=8, frameon=False)  # off the data
     return fig
