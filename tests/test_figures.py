@@ -14,6 +14,8 @@ import pytest
 
 pytest.importorskip("matplotlib")
 
+from legend_check import legends_over_data  # noqa: E402
+
 from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE  # noqa: E402
 from decoupled_rrr.figures import plots, style, tracking  # noqa: E402
 from decoupled_rrr.figures.drawing import draw_robot, tidy_labels  # noqa: E402
@@ -57,8 +59,35 @@ def _legend_labels(fig):
 
 
 def _no_overlap(fig, texts=None):
+    """No two texts overprint, and no legend covers data (issue 26; ``legend_check``)."""
     pairs = overlapping(fig, texts if texts is not None else _all_texts(fig))
     assert pairs == [], [(a.get_text(), b.get_text()) for a, b in pairs]
+    assert legends_over_data(fig, laid_out=True) == []  # overlapping() has just laid it out
+
+
+def test_the_legend_check_finds_a_legend_over_data():
+    """Not vacuous: a legend over a curve, over a filled region or over an image is found; the same
+    legends beside the axes are not."""
+    from matplotlib.figure import Figure
+
+    def figure(draw, loc, anchor=None):
+        fig = Figure(figsize=(4, 3), layout="constrained")
+        ax = fig.add_subplot()
+        draw(ax)
+        ax.legend(loc=loc, bbox_to_anchor=anchor)
+        return fig
+
+    curve = lambda ax: ax.plot([0, 1], [1, 0], gid="falling", label="a curve")  # noqa: E731
+    band = lambda ax: ax.fill_between([0, 1], [0.8, 0.8], [1, 1], gid="band", label="a band")  # noqa: E731
+    image = lambda ax: ax.imshow(np.ones((2, 2)), gid="map") and ax.plot([], [], label="x")  # noqa: E731
+    assert legends_over_data(figure(curve, "upper left")) == [("a curve", "falling")]
+    assert legends_over_data(figure(band, "upper center")) == [("a band", "band")]
+    assert ("x", "map") in legends_over_data(figure(image, "center"))
+    for draw in (curve, band, image):
+        assert legends_over_data(figure(draw, "upper left", (1.02, 1.0))) == []
+    assert (
+        legends_over_data(figure(curve, "lower left")) == []
+    )  # the curve runs from upper left to lower right
 
 
 # --------------------------------------------------------------------------------------------
@@ -395,6 +424,8 @@ def test_sweep_plots_speak_to_a_reader_and_mark_the_paper_design():
     r = renderer(fig)
     (leg,) = fig.legends
     assert not leg.get_window_extent(r).overlaps(ax.get_window_extent(r))  # off the data
+    assert legends_over_data(fig) == []
     fig = plot_pareto(table)
+    assert legends_over_data(fig) == []
     assert fig.axes[0].get_ylabel() == "peak |τ| over the selected points (N m)"
     assert "fraction of the workspace where the platform turns fully" == fig.axes[0].get_xlabel()

@@ -391,6 +391,24 @@ def test_installed_wheel_plans_and_simulates_outside_the_source_tree(dists, extr
     peak = json.loads((work / "case2" / "summary.json").read_text())["peak_tau"]
     assert [round(v, 2) for v in peak] == [8.07, 18.44, 12.32]  # the README's Case 2 peaks (N m)
 
+    if (
+        extra == "core"
+    ):  # a robot from a file (examples/robots/, as a user's file) through the general planner
+        robot, spec = (
+            ROOT / "examples" / "robots" / "scherbot.toml",
+            ROOT / "examples" / "scherbot_crossing.toml",
+        )
+        p = run(command, "plan", "--robot", str(robot), "--spec", str(spec), "--output", "scherbot")
+        assert p.returncode == 0, p.stderr
+        from decoupled_rrr.planning.robot_plans import plan_robot
+        from decoupled_rrr.planning.robot_spec import load_robot_spec
+        from decoupled_rrr.robots import load_robot
+
+        here = plan_robot(load_robot(robot), load_robot_spec(spec, 2))  # the source tree's plan
+        installed = json.loads((work / "scherbot" / "summary.json").read_text())
+        assert installed["peak_effort"] == pytest.approx(list(here.peak_effort), rel=1e-12)
+        assert len(installed["crossings"]) == len(here.crossings) >= 1
+
     p = run(command, "simulate", "--plan", "case2")
     if extra == "core":
         assert p.returncode == 2 and "pip install 'decoupled-rrr[sim]'" in p.stderr, p.stderr
@@ -444,8 +462,28 @@ def test_python_m_runs_the_command_line(tmp_path):
 # -- CITATION.cff and CHANGELOG.md -----------------------------------------------------------------------
 
 
+# The keys of Citation File Format 1.2.0 (its schema's properties, top level and reference)
+CFF_KEYS = set(
+    "abstract authors cff-version commit contact date-released doi identifiers keywords license "
+    "license-url message preferred-citation references repository repository-artifact repository-code "
+    "title type url version".split()
+)
+CFF_REFERENCE_KEYS = set(
+    "abbreviation abstract authors collection-doi collection-title collection-type commit conference "
+    "contact copyright data-type database database-provider date-accessed date-downloaded date-published "
+    "date-released department doi edition editors editors-series end entry filename format identifiers "
+    "institution isbn issn issue issue-date issue-title journal keywords languages license license-url "
+    "loc-end loc-start location medium month nihmsid notes number number-volumes pages patent-states pmcid "
+    "publisher recipients repository repository-artifact repository-code scope section senders start "
+    "status term thesis-type title translators type url version volume volume-title year "
+    "year-original".split()
+)
+
+
 def test_citation_file_is_valid_cff_citing_the_toolkit_and_the_seed_paper():
     cff = yaml.safe_load((ROOT / "CITATION.cff").read_text(encoding="utf-8"))
+    assert set(cff) <= CFF_KEYS, set(cff) - CFF_KEYS  # no key the format does not define
+    assert all(set(r) <= CFF_REFERENCE_KEYS for r in cff["references"]), cff["references"]
     # the keys Citation File Format 1.2.0 requires, with their types
     assert cff["cff-version"] == "1.2.0"
     assert isinstance(cff["message"], str) and cff["message"].strip()
@@ -482,5 +520,5 @@ def test_changelog_has_this_version_in_keep_a_changelog_form():
     body = text.split(f"## [{VERSION}]", 1)[1].split("\n## [", 1)[0]
     sections = re.findall(r"^### (.+)$", body, re.M)
     assert {"Added", "Changed"} <= set(sections) <= KEEP_A_CHANGELOG_SECTIONS, sections
-    for issue in (11, 12, 13, 14, 15, 16, 20, 21, 22, 26):  # this wave's issues and the earlier waves'
+    for issue in (11, 12, 13, 14, 15, 16, 20, 21, 22, 23, 24, 25, 26):  # this wave's and the earlier waves'
         assert re.search(rf"\bissues? [\d\-, ]*\b{issue}\b", body), issue

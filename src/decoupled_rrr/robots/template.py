@@ -140,3 +140,4 @@ down = { P = -1 }                        # P below the line A1 A2
 up = { P = 1 }                           # P above it; the forward singularity (A1, P, A2 aligned) between
 # (a 3-RRR: NAME = { det_Phi_p = 1 }, the sign of det Phi_p, changes only on a Type 2 singularity)
 """
+"""A complete robot file, every key commented with its unit: the Scherbot five-bar as ``my_five_bar``."""
