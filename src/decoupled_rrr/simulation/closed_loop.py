@@ -266,61 +266,56 @@ def run_closed_loop(
     friction = None if calibrated is None else calibrated.friction_torque(ref.qd)
     x_ref_k = make_reference(design, tr, tau_of, t_k).x
     phi_ref_k, C_ref_k = x_ref_k[:, 2], x_ref_k[:, :2]
-    pending = [tau_of(np.array([tr.time[0] + (j + 0.5) * T]))[0] for j in range(d)]
+    pending = [tau_of(np.array([tr.time[0] + (j + 0.5) * T]))[0].tolist() for j in range(d)]
     sites = site_ids(model)
     i_C, i_B3, i_A3 = sites["C"], sites["B3"], sites["A3"]
     res = c.resolution
     platform, point = Sensor.PLATFORM in c.sensors, Sensor.POINT in c.sensors
-    phi = np.empty(n)
-    sine = np.empty(n)
-    det5 = np.empty(n)
-    O, L1 = robot.base, robot.L1
-    applied = np.empty((n, 3))
-    q_true = np.full((n, 3), np.nan)
-    C_true = np.full((n, 2), np.nan)
-    qpos, xs = data.qpos, data.site_xpos
+    (O1x, O1y), (O2x, O2y) = robot.base[0].tolist(), robot.base[1].tolist()
+    L11, L12 = float(robot.L1[0]), float(robot.L1[1])
+    # Per control period: the state read as Python floats (one copy each), the records appended to
+    # lists (arrays at the end), the torque saturated per component: the same doubles as numpy's.
+    qpos, xs, ctrl = data.qpos, data.site_xpos, data.ctrl
+    step, isfinite = mujoco.mj_step, math.isfinite
+    rec_q, rec_C, rec_phi, rec_sine, rec_det5, rec_u = [], [], [], [], [], []
     failure = ""  # why the run stopped before its end, if the controller made it stop
     for k in range(n):
-        q = (qpos[0], qpos[3], qpos[5])  # ACTUATED
-        q_true[k] = q
-        C_true[k] = xs[i_C, 0], xs[i_C, 1]
-        phi[k] = qpos[0] + qpos[1] + qpos[2]
-        if not math.isfinite(phi[k]):
-            phi[k:], sine[k:], det5[k:], applied[k:] = np.nan, np.nan, np.nan, np.nan
+        j, sx = qpos.tolist(), xs.tolist()  # JOINTS order: q11, q21, platform, q12, q22, q13, q23
+        q = (j[0], j[3], j[5])  # ACTUATED
+        (Cx, Cy, _), (Bx, By, _), (Ax, Ay, _) = sx[i_C], sx[i_B3], sx[i_A3]
+        rec_q.append(q)
+        rec_C.append((Cx, Cy))
+        phi_k = j[0] + j[1] + j[2]
+        if not isfinite(phi_k):
             break
         # the five-bar's mode: cross(C - A1, C - A2), A_i = O_i + L1_i (cos q1i, sin q1i), simulated robot
-        u1x, u1y = (
-            xs[i_C, 0] - O[0, 0] - L1[0] * math.cos(q[0]),
-            xs[i_C, 1] - O[0, 1] - L1[0] * math.sin(q[0]),
-        )
-        u2x, u2y = (
-            xs[i_C, 0] - O[1, 0] - L1[1] * math.cos(q[1]),
-            xs[i_C, 1] - O[1, 1] - L1[1] * math.sin(q[1]),
-        )
-        det5[k] = u1x * u2y - u1y * u2x
-        ex, ey = xs[i_B3, 0] - xs[i_C, 0], xs[i_B3, 1] - xs[i_C, 1]
-        ux, uy = xs[i_B3, 0] - xs[i_A3, 0], xs[i_B3, 1] - xs[i_A3, 1]
-        sine[k] = ex * uy - ey * ux  # its sign is the platform assembly mode (as result._platform_sine)
+        u1x, u1y = Cx - O1x - L11 * math.cos(q[0]), Cy - O1y - L11 * math.sin(q[0])
+        u2x, u2y = Cx - O2x - L12 * math.cos(q[1]), Cy - O2y - L12 * math.sin(q[1])
+        ex, ey = Bx - Cx, By - Cy
+        ux, uy = Bx - Ax, By - Ay
+        rec_phi.append(phi_k)
+        rec_det5.append(u1x * u2y - u1y * u2x)
+        rec_sine.append(ex * uy - ey * ux)  # its sign is the platform assembly mode (result._platform_sine)
         q_m = (_quantise(q[0], res), _quantise(q[1], res), _quantise(q[2], res))
-        C_m = (
-            (_quantise(xs[i_C, 0], POINT_RESOLUTION), _quantise(xs[i_C, 1], POINT_RESOLUTION))
-            if point
-            else None
-        )
-        tau_k = law.torque(k, q_m, _quantise(phi[k], res) if platform else None, C_m)
-        if not all(map(math.isfinite, tau_k)):  # never applied: the run fails here, saying why
+        C_m = (_quantise(Cx, POINT_RESOLUTION), _quantise(Cy, POINT_RESOLUTION)) if point else None
+        tau_k = law.torque(k, q_m, _quantise(phi_k, res) if platform else None, C_m).tolist()
+        if not (isfinite(tau_k[0]) and isfinite(tau_k[1]) and isfinite(tau_k[2])):
+            # never applied: the run fails here, saying why
             failure = _non_finite(controller, tau_k, t_k[k], k, law.issue)
-            phi[k + 1 :], sine[k + 1 :], det5[k + 1 :], applied[k:] = np.nan, np.nan, np.nan, np.nan
             break
         if friction is not None:
-            tau_k = tau_k + friction[min(k, len(friction) - 1)]
+            tau_k = (np.asarray(tau_k) + friction[min(k, len(friction) - 1)]).tolist()
         pending.append(tau_k)
-        u = np.clip(pending.pop(0), -limit, limit)
+        t1, t2, t3 = pending.pop(0)
+        u = [min(max(t1, -limit), limit), min(max(t2, -limit), limit), min(max(t3, -limit), limit)]
         if c.ripple:
-            u = u * (1.0 + c.ripple * np.sin(6.0 * np.array(q)))
-        applied[k] = u
-        data.ctrl[:] = u
-        mujoco.mj_step(model, data, nstep=n_sub)
+            u = (np.asarray(u) * (1.0 + c.ripple * np.sin(6.0 * np.array(q)))).tolist()
+        rec_u.append(u)
+        ctrl[:] = u
+        step(model, data, nstep=n_sub)
+    phi, sine, det5 = _padded(rec_phi, n), _padded(rec_sine, n), _padded(rec_det5, n)
+    applied = _padded(rec_u, n, 3)
+    q_true, C_true = _padded(rec_q, n, 3), _padded(rec_C, n, 2)
     wall = _time.perf_counter() - tic
     out = _outcome(design, tr, t_k, phi, phi_ref_k, sine, det5, applied, limit, wall, failure)
     C_true[~np.isfinite(phi)] = np.nan  # as phi: NaN after a divergence or a stop
@@ -334,6 +329,14 @@ def run_closed_loop(
         peak_C_error=float(np.nanmax(C_err)) if finite or failure else math.inf,
         final_C_error=float(np.linalg.norm(C_true[-1] - tr.x[-1, :2])) if finite else math.inf,
     )
+
+
+def _padded(rows: list, n: int, width: int = 0) -> np.ndarray:
+    """The records of a run as an array (n,) or (n, width), NaN past those recorded."""
+    out = np.full((n, width) if width else n, np.nan)
+    if rows:
+        out[: len(rows)] = rows
+    return out
 
 
 def _periods(trajectory: Trajectory, conditions: Conditions) -> int:
