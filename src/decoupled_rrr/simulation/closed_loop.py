@@ -26,6 +26,7 @@ end of the hold after the plan.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
 import time as _time
 from dataclasses import dataclass
@@ -247,26 +248,23 @@ def run_closed_loop(
     c, tr = conditions, trajectory
     tau = checks.samples("tau", tau, shape=(len(tr.time), 3), like="the trajectory", finite=False)
     tau, _ = checked_torques(tr, tau, None)
-    check_plan_conditions(design, tr, c)
+    own = design if calibrated is None else calibrated.design  # the controller's model of the robot
+    plan = _plan_tables(design, own, tr, tau, c)  # checks the plan's conditions (once per plan)
     check_controller_rate(controller, c)
     mujoco = import_mujoco()
     limit = c.torque_factor * float(np.abs(tau).max())
-    T, n_sub, d = c.period, c.steps_per_period, c.delay_periods
+    n_sub = c.steps_per_period
     n = _periods(tr, c)
     tic = _time.perf_counter()
     x0 = tr.x[0]
     robot, model = robot_model(design, c, x0, np.random.default_rng(seed) if perturb else None)
     data = mujoco.MjData(model)
     assembled_state(model, data, robot, x0, tr.xd[0])
-    t_k = tr.time[0] + T * np.arange(n)
-    tau_of = torque_interpolant(tr.time, tau, Interpolation.CUBIC)
-    own = design if calibrated is None else calibrated.design  # the controller's model of the robot
-    ref = make_reference(own, tr, tau_of, t_k + (d + 0.5) * T)
+    t_k, ref = plan.t_k.copy(), plan.reference
     law = make_controller(controller, own, ref, c, code=code)
     friction = None if calibrated is None else calibrated.friction_torque(ref.qd)
-    x_ref_k = make_reference(design, tr, tau_of, t_k).x
-    phi_ref_k, C_ref_k = x_ref_k[:, 2], x_ref_k[:, :2]
-    pending = [tau_of(np.array([tr.time[0] + (j + 0.5) * T]))[0].tolist() for j in range(d)]
+    phi_ref_k, C_ref_k = plan.x_ref[:, 2].copy(), plan.x_ref[:, :2].copy()
+    pending = list(plan.pending)
     sites = site_ids(model)
     i_C, i_B3, i_A3 = sites["C"], sites["B3"], sites["A3"]
     res = c.resolution
@@ -317,7 +315,7 @@ def run_closed_loop(
     applied = _padded(rec_u, n, 3)
     q_true, C_true = _padded(rec_q, n, 3), _padded(rec_C, n, 2)
     wall = _time.perf_counter() - tic
-    out = _outcome(design, tr, t_k, phi, phi_ref_k, sine, det5, applied, limit, wall, failure)
+    out = _outcome(design, tr, t_k, phi, phi_ref_k, sine, det5, applied, limit, wall, failure, plan.flips)
     C_true[~np.isfinite(phi)] = np.nan  # as phi: NaN after a divergence or a stop
     C_err = np.linalg.norm(C_true - C_ref_k, axis=1)
     finite = np.isfinite(phi).all()
@@ -329,6 +327,52 @@ def run_closed_loop(
         peak_C_error=float(np.nanmax(C_err)) if finite or failure else math.inf,
         final_C_error=float(np.linalg.norm(C_true[-1] - tr.x[-1, :2])) if finite else math.inf,
     )
+
+
+@dataclass(frozen=True)
+class _PlanTables:
+    """What every run of one plan under one set of conditions shares (read-only arrays): the control
+    instants t_k (M,), the controller's reference at the aim instants t_k + (d + 1/2) T, the plan's pose
+    at t_k (M, 3), the d torques (lists of 3, N m) pending at the start, and its planned mode flips
+    (:func:`~.result.planned_mode_flips`)."""
+
+    t_k: np.ndarray
+    reference: Any
+    x_ref: np.ndarray
+    pending: tuple
+    flips: tuple
+
+
+_PLAN_TABLES: dict = {}
+_PLAN_TABLES_SIZE = 32  # plans x conditions of one worker's share of a study or an envelope
+
+
+def _plan_tables(design: Design, own: Design, tr: Trajectory, tau: np.ndarray, c: Conditions) -> _PlanTables:
+    """The :class:`_PlanTables` of a plan (``tr``, ``tau``) under conditions ``c``, the reference in the
+    controller's model ``own``; computed once per process (cached on the plan's numbers, the designs and
+    the conditions), after :func:`check_plan_conditions`, which raises for conditions it cannot serve."""
+    h = hashlib.blake2b(digest_size=16)
+    for a in (tr.time, tr.x, tr.xd, tr.xdd, tau):
+        h.update(np.ascontiguousarray(a, dtype=float).tobytes())
+    key = (design, own, h.hexdigest(), c)
+    hit = _PLAN_TABLES.get(key)
+    if hit is not None:
+        return hit
+    check_plan_conditions(design, tr, c)
+    T, d = c.period, c.delay_periods
+    t_k = tr.time[0] + T * np.arange(_periods(tr, c))
+    tau_of = torque_interpolant(tr.time, tau, Interpolation.CUBIC)
+    ref = make_reference(own, tr, tau_of, t_k + (d + 0.5) * T)
+    x_ref = make_reference(design, tr, tau_of, t_k).x
+    for a in (t_k, x_ref, *(getattr(ref, f.name) for f in dataclasses.fields(ref))):
+        if isinstance(a, np.ndarray):
+            a.flags.writeable = False  # shared by the runs: no run may change it
+    pending = tuple(tau_of(np.array([tr.time[0] + (j + 0.5) * T]))[0].tolist() for j in range(d))
+    tables = _PlanTables(t_k, ref, x_ref, pending, planned_mode_flips(design, tr))
+    if len(_PLAN_TABLES) >= _PLAN_TABLES_SIZE:
+        _PLAN_TABLES.pop(next(iter(_PLAN_TABLES)))
+    _PLAN_TABLES[key] = tables
+    return tables
 
 
 def _padded(rows: list, n: int, width: int = 0) -> np.ndarray:
@@ -450,8 +494,10 @@ def _matched(planned, made) -> int:
     return good
 
 
-def _outcome(design, tr, t_k, phi, phi_ref, sine, det5, applied, limit, wall, failure="") -> ClosedLoopResult:
-    planned, planned5 = planned_mode_flips(design, tr)  # the platform's and the five-bar's
+def _outcome(
+    design, tr, t_k, phi, phi_ref, sine, det5, applied, limit, wall, failure="", flips=None
+) -> ClosedLoopResult:
+    planned, planned5 = flips or planned_mode_flips(design, tr)  # the platform's and the five-bar's
     made_flips = mode_flips(t_k, np.nan_to_num(sine))
     good = _matched(planned, made_flips)
     made5 = mode_flips(t_k, np.nan_to_num(det5))

@@ -281,7 +281,7 @@ class LqrGains:
 
 
 _CACHE: dict = {}
-_CACHE_SIZE = 8
+_CACHE_SIZE = 32  # plans x conditions of one worker (an envelope of 2 plans x 12 conditions: 24)
 
 
 def plan_gains(design: Design, reference, Q, R, period: float) -> LqrGains:

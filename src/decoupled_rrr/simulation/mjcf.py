@@ -217,7 +217,7 @@ def load_model(design: Design = PAPER_DESIGN, pose: ArrayLike | None = None, **o
     return copy.copy(compiled_model(build_mjcf(design, pose, **options)))
 
 
-@functools.lru_cache(maxsize=16)
+@functools.lru_cache(maxsize=256)  # a study worker's robots x plans (about 20 KB each)
 def compiled_model(xml: str):
     """The ``mujoco.MjModel`` compiled from an MJCF text, cached (the same object for the same text:
     copy it before changing it, as :func:`load_model` does)."""
