@@ -26,7 +26,6 @@ end of the hold after the plan.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import math
 import time as _time
 from dataclasses import dataclass
@@ -48,12 +47,12 @@ from .conditions import (
     Sensor,
     perturbed_design,
 )
-from .control import make_reference
 from .kkt import assembled_state, site_ids
 from .mjcf import load_model
-from .reference import checked_torques, torque_interpolant
+from .plan_tables import plan_tables
+from .reference import checked_torques
 from .result import mode_flips, planned_mode_flips
-from .settings import ACTUATED, PHI_TOLERANCE, Interpolation, import_mujoco
+from .settings import ACTUATED, PHI_TOLERANCE, import_mujoco
 
 __all__ = [
     "ClosedLoopResult",
@@ -249,7 +248,7 @@ def run_closed_loop(
     tau = checks.samples("tau", tau, shape=(len(tr.time), 3), like="the trajectory", finite=False)
     tau, _ = checked_torques(tr, tau, None)
     own = design if calibrated is None else calibrated.design  # the controller's model of the robot
-    plan = _plan_tables(design, own, tr, tau, c)  # checks the plan's conditions (once per plan)
+    plan = plan_tables(design, own, tr, tau, c, _periods(tr, c), check=check_plan_conditions)
     check_controller_rate(controller, c)
     mujoco = import_mujoco()
     limit = c.torque_factor * float(np.abs(tau).max())
@@ -271,8 +270,7 @@ def run_closed_loop(
     platform, point = Sensor.PLATFORM in c.sensors, Sensor.POINT in c.sensors
     (O1x, O1y), (O2x, O2y) = robot.base[0].tolist(), robot.base[1].tolist()
     L11, L12 = float(robot.L1[0]), float(robot.L1[1])
-    # Per control period: the state read as Python floats (one copy each), the records appended to
-    # lists (arrays at the end), the torque saturated per component: the same doubles as numpy's.
+    # the state read as Python floats once a period, records in lists: the same doubles as numpy's
     qpos, xs, ctrl = data.qpos, data.site_xpos, data.ctrl
     step, isfinite = mujoco.mj_step, math.isfinite
     rec_q, rec_C, rec_phi, rec_sine, rec_det5, rec_u = [], [], [], [], [], []
@@ -327,52 +325,6 @@ def run_closed_loop(
         peak_C_error=float(np.nanmax(C_err)) if finite or failure else math.inf,
         final_C_error=float(np.linalg.norm(C_true[-1] - tr.x[-1, :2])) if finite else math.inf,
     )
-
-
-@dataclass(frozen=True)
-class _PlanTables:
-    """What every run of one plan under one set of conditions shares (read-only arrays): the control
-    instants t_k (M,), the controller's reference at the aim instants t_k + (d + 1/2) T, the plan's pose
-    at t_k (M, 3), the d torques (lists of 3, N m) pending at the start, and its planned mode flips
-    (:func:`~.result.planned_mode_flips`)."""
-
-    t_k: np.ndarray
-    reference: Any
-    x_ref: np.ndarray
-    pending: tuple
-    flips: tuple
-
-
-_PLAN_TABLES: dict = {}
-_PLAN_TABLES_SIZE = 32  # plans x conditions of one worker's share of a study or an envelope
-
-
-def _plan_tables(design: Design, own: Design, tr: Trajectory, tau: np.ndarray, c: Conditions) -> _PlanTables:
-    """The :class:`_PlanTables` of a plan (``tr``, ``tau``) under conditions ``c``, the reference in the
-    controller's model ``own``; computed once per process (cached on the plan's numbers, the designs and
-    the conditions), after :func:`check_plan_conditions`, which raises for conditions it cannot serve."""
-    h = hashlib.blake2b(digest_size=16)
-    for a in (tr.time, tr.x, tr.xd, tr.xdd, tau):
-        h.update(np.ascontiguousarray(a, dtype=float).tobytes())
-    key = (design, own, h.hexdigest(), c)
-    hit = _PLAN_TABLES.get(key)
-    if hit is not None:
-        return hit
-    check_plan_conditions(design, tr, c)
-    T, d = c.period, c.delay_periods
-    t_k = tr.time[0] + T * np.arange(_periods(tr, c))
-    tau_of = torque_interpolant(tr.time, tau, Interpolation.CUBIC)
-    ref = make_reference(own, tr, tau_of, t_k + (d + 0.5) * T)
-    x_ref = make_reference(design, tr, tau_of, t_k).x
-    for a in (t_k, x_ref, *(getattr(ref, f.name) for f in dataclasses.fields(ref))):
-        if isinstance(a, np.ndarray):
-            a.flags.writeable = False  # shared by the runs: no run may change it
-    pending = tuple(tau_of(np.array([tr.time[0] + (j + 0.5) * T]))[0].tolist() for j in range(d))
-    tables = _PlanTables(t_k, ref, x_ref, pending, planned_mode_flips(design, tr))
-    if len(_PLAN_TABLES) >= _PLAN_TABLES_SIZE:
-        _PLAN_TABLES.pop(next(iter(_PLAN_TABLES)))
-    _PLAN_TABLES[key] = tables
-    return tables
 
 
 def _padded(rows: list, n: int, width: int = 0) -> np.ndarray:
