@@ -50,9 +50,9 @@ from .conditions import (
 from .kkt import assembled_state, site_ids
 from .mjcf import load_model
 from .plan_tables import plan_tables
-from .reference import checked_torques
+from .reference import checked_torques, torque_interpolant  # noqa: F401 (read here by benchmarks, tests)
 from .result import mode_flips, planned_mode_flips
-from .settings import ACTUATED, PHI_TOLERANCE, import_mujoco
+from .settings import ACTUATED, PHI_TOLERANCE, Interpolation, import_mujoco  # noqa: F401 (as above)
 
 __all__ = [
     "ClosedLoopResult",
