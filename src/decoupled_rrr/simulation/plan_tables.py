@@ -1,8 +1,9 @@
 """What every closed-loop run of one plan under one set of conditions shares, computed once per process.
 
-:func:`~.closed_loop.run_closed_loop` tabulates the plan at its control instants t_k = t_0 + k T and
-the controller's reference at the aim instants t_k + (d + 1/2) T (:func:`~.control.make_reference`);
-a study runs the same plan and conditions on hundreds of robots, so :func:`plan_tables` keeps these
+:func:`~decoupled_rrr.simulation.closed_loop.run_closed_loop` tabulates the plan at its control
+instants t_k = t_0 + k T and the controller's reference at the aim instants t_k + (d + 1/2) T
+(:func:`~decoupled_rrr.simulation.control.make_reference`); a study runs the same plan and conditions
+on hundreds of robots, so :func:`~decoupled_rrr.simulation.plan_tables.plan_tables` keeps these
 tables (read-only) per plan, designs and conditions: each run then builds only its own robot.
 """
 
@@ -46,7 +47,7 @@ class PlanTables:
         The d torques (each a list of 3, N m) pending when the run starts: the plan's at t_0 + (j + 1/2) T.
     flips : tuple
         The plan's planned flips of the platform's and the five-bar's assembly modes
-        (:func:`~.result.planned_mode_flips`).
+        (:func:`~decoupled_rrr.simulation.result.planned_mode_flips`).
     """
 
     t_k: np.ndarray
@@ -69,11 +70,11 @@ def plan_tables(
     *,
     check: Callable[[Design, Trajectory, Conditions], None],
 ) -> PlanTables:
-    """The :class:`PlanTables` of a plan (``trajectory``, its torques ``tau`` (N, 3), N m) under
-    ``conditions`` for ``periods`` control periods, the reference in the controller's model ``own``
-    (``design`` the nominal one). Cached on the plan's numbers, the designs and the conditions; on a
-    miss ``check(design, trajectory, conditions)`` runs first (it raises for conditions that cannot be
-    served, and nothing is kept)."""
+    """The :class:`~decoupled_rrr.simulation.plan_tables.PlanTables` of a plan (``trajectory``, its
+    torques ``tau`` (N, 3), N m) under ``conditions`` for ``periods`` control periods, the reference
+    in the controller's model ``own`` (``design`` the nominal one). Cached on the plan's numbers, the
+    designs and the conditions; on a miss ``check(design, trajectory, conditions)`` runs first (it
+    raises for conditions that cannot be served, and nothing is kept)."""
     tr, c = trajectory, conditions
     h = hashlib.blake2b(digest_size=16)
     for a in (tr.time, tr.x, tr.xd, tr.xdd, tau):
