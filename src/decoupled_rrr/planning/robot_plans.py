@@ -30,10 +30,9 @@ refused (naming the crossing) where c_k vanishes. The jerk there is 0. Methods:
   :mod:`.optimise` (:func:`.robot_laws.optimise_knots`); the ``crossing`` rule's plan is kept
   instead where it is valid and its peak (relative to the limits) is lower.
 
-The efforts at a crossing instant are the model's finite limit (``Robot.inverse_dynamics`` with the
-jerk); peaks are of the continuous motion (parabolic refinement of the largest local maxima of
-each actuator's samples, :func:`.robot_laws.peaks`). For the paper's robot from its file this
-reproduces ``plan_motion``'s Case 1, Case 2 and optimal plans to 1e-10 (``tests/test_robot_plans.py``).
+Efforts at a crossing instant are the model's finite limit (``Robot.inverse_dynamics`` with the jerk);
+peaks are of the continuous motion (:func:`.robot_laws.peaks`). For the paper's robot from its file
+this reproduces ``plan_motion``'s Case 1, Case 2 and optimal plans to 1e-10 (tests/test_robot_plans.py).
 
 With ``[angle] law = "own"`` the angle of a 3-DOF task follows its own law and the task point the
 path's (:mod:`.robot_two_laws`, methods ``polynomial`` and ``crossing``): each crossing's condition
