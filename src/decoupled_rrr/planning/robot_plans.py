@@ -27,8 +27,7 @@ refused (naming the crossing) where c_k vanishes. The jerk there is 0. Methods:
 * ``optimal``: the knot instants and the crossings' rates chosen by scipy's Powell method for the
   smallest peak |effort| (the p-norm surrogate, p = ``spec.norm``, 8 as :func:`.optimise.effort`,
   on :data:`.optimise.GRID` midpoints of every segment), with the parametrisation and penalties of
-  :mod:`.optimise` (:func:`.robot_laws.optimise_knots`); the ``crossing`` rule's plan is kept
-  instead where it is valid and its peak (relative to the limits) is lower.
+  :mod:`.optimise` (:func:`.robot_laws.optimise_knots`); the ``crossing`` plan kept if valid and lower.
 
 Efforts at a crossing instant are the model's finite limit (``Robot.inverse_dynamics`` with the jerk);
 peaks are of the continuous motion (:func:`.robot_laws.peaks`). For the paper's robot from its file
