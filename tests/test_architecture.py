@@ -206,6 +206,84 @@ def test_the_private_rule_catches_a_reach_in(tmp_path):
     ], bad
 
 
+def _declared(tree: ast.Module) -> tuple[set[str] | None, dict[str, bool]]:
+    """(the names of a module's literal ``__all__``, None without one; {name: has a docstring} of
+    its module-level functions and classes)."""
+    names = None
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and isinstance(node.value, ast.List | ast.Tuple):
+            if any(isinstance(t, ast.Name) and t.id == "__all__" for t in node.targets):
+                names = set(ast.literal_eval(node.value))
+    documented = {
+        node.name: ast.get_docstring(node) is not None
+        for node in tree.body
+        if isinstance(node, ast.FunctionDef | ast.ClassDef)
+    }
+    return names, documented
+
+
+DECLARED = {_module_name(p): _declared(ast.parse(p.read_text())) for p in SOURCES}
+LAZY_FACES = {m for m, p in zip(DECLARED, SOURCES, strict=True) if "lazy_exports(" in p.read_text()}
+
+
+def _undeclared_uses(path: Path, mod: str, declared=DECLARED) -> list[str]:
+    """Every name a file imports from another module of the package (``from .x import name``) that
+    is not public in its home: the home has no literal ``__all__``, or ``__all__`` does not list the
+    name, or the name (a function or class defined there) has no docstring. A lazy face
+    (``lazy_exports``) declares its names by construction; a submodule imported by name is a module."""
+    package = mod if path.name == "__init__.py" else mod.rsplit(".", 1)[0]
+    out = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if not (isinstance(node, ast.ImportFrom) and node.level):
+            continue
+        base = package.split(".")
+        target = ".".join(base[: len(base) - node.level + 1] + ([node.module] if node.module else []))
+        if target == mod or target not in declared or target in LAZY_FACES:
+            continue
+        names, documented = declared[target]
+        for a in node.names:
+            if f"{target}.{a.name}" in declared or _private(a.name):  # a module; _name: the rule above
+                continue
+            if names is None:
+                out.append(f"{path.name}:{node.lineno} imports {a.name} from {target}, which has no __all__")
+            elif a.name not in names:
+                out.append(f"{path.name}:{node.lineno} imports {a.name} from {target}, not in its __all__")
+            elif not documented.get(a.name, True):
+                out.append(f"{path.name}:{node.lineno} imports {a.name} from {target}: it has no docstring")
+    return out
+
+
+@pytest.mark.parametrize("path", SOURCES, ids=[_module_name(p) for p in SOURCES])
+def test_a_name_another_module_imports_is_public_in_its_home(path):
+    """docs/architecture.md: a name another module uses is public in its home (no underscore, in
+    ``__all__``, documented)."""
+    bad = _undeclared_uses(path, _module_name(path))
+    assert not bad, "\n".join(bad)
+
+
+def test_the_public_rule_catches_an_undeclared_name(tmp_path):
+    """Not vacuous: a name outside its home's ``__all__``, a home with no ``__all__`` and a listed
+    name without a docstring are flagged; a listed, documented name and a submodule are not."""
+    home = ast.parse(
+        '__all__ = ["f", "LIMIT", "g"]\ndef f():\n    """Doc."""\nLIMIT = 1\n'
+        "def g(): ...\ndef h():\n    '''Doc.'''\n"
+    )
+    declared = {
+        "decoupled_rrr.planning.home": _declared(home),
+        "decoupled_rrr.planning.bare": (None, {"k": True}),
+        "decoupled_rrr.planning.sub": (set(), {}),
+        "decoupled_rrr.planning.sub.leaf": (set(), {}),
+    }
+    f = tmp_path / "fake.py"
+    f.write_text("from .home import f, LIMIT, g, h\nfrom .bare import k\nfrom .sub import leaf\n")
+    bad = _undeclared_uses(f, "decoupled_rrr.planning.fake", declared)
+    assert [b.split(" ", 1)[1] for b in bad] == [
+        "imports g from decoupled_rrr.planning.home: it has no docstring",
+        "imports h from decoupled_rrr.planning.home, not in its __all__",
+        "imports k from decoupled_rrr.planning.bare, which has no __all__",
+    ], bad
+
+
 FACES = ["decoupled_rrr"] + sorted(
     f"decoupled_rrr.{p.name}" for p in PKG.iterdir() if (p / "__init__.py").is_file()
 )

@@ -33,7 +33,15 @@ from .errors import DesignError
 from .io.atomic import atomic_write_text
 from .io.toml_schema import Table, read_toml
 
-__all__ = ["Design", "PAPER_DESIGN", "PAPER_START_POSE", "load_design", "save_design"]
+__all__ = [
+    "Design",
+    "PAPER_DESIGN",
+    "PAPER_START_POSE",
+    "load_design",
+    "save_design",
+    "design_to_toml",
+    "MIN_LENGTH",
+]
 
 _TRIPLES = ("L1", "L2", "m1", "m2", "I1", "I2", "r1", "r2")
 _SECTIONS = {

@@ -6,6 +6,15 @@ one-line message and exit code 2.
 
 from __future__ import annotations
 
+__all__ = [
+    "InputError",
+    "DesignError",
+    "UnreachableError",
+    "SingularityError",
+    "SingularityWarning",
+    "PlanWarning",
+]
+
 
 class InputError(ValueError):
     """Bad input: a design field, a file line, an unreachable pose, an unplannable spec."""

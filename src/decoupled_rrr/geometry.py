@@ -43,6 +43,7 @@ __all__ = [
     "AlignmentSines",
     "alignment_sines",
     "unreachable_error",
+    "MODES",
 ]
 
 

@@ -44,6 +44,8 @@ __all__ = [
     "rotation_verdicts",
     "SINGULAR_SINE",
     "FIVEBAR_TOL",
+    "design_verdicts",
+    "require_reachable",
 ]
 
 TWO_PI = 2.0 * np.pi

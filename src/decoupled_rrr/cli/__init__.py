@@ -22,8 +22,11 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+from collections.abc import Sequence
 
 from .guard import run_command
+
+__all__ = ["COMMANDS", "build_parser", "main"]
 
 COMMANDS = {  # name: (module, one-line help); modules are imported only for the command that runs
     "design": (
@@ -95,7 +98,7 @@ def _wanted(argv) -> str | None:
     return next((a for a in argv or () if not a.startswith("-")), None)
 
 
-def build_parser(argv=None) -> argparse.ArgumentParser:
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     """The parser; only the command named in ``argv`` has its module imported and its options
     (every other command is a name with its help)."""
     parser = _Parser(
@@ -177,7 +180,7 @@ def split_tuples(argv: list[str]) -> list[str]:
     return out
 
 
-def main(argv=None) -> int:
+def main(argv: Sequence[object] | None = None) -> int:
     """Run the command line on ``argv`` (default: ``sys.argv[1:]``); returns the exit code."""
     argv = split_tuples(sys.argv[1:] if argv is None else [str(a) for a in argv])
     try:

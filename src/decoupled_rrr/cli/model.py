@@ -19,6 +19,8 @@ from .common import (  # noqa: I001 - --robot FILE (issue 22)
     write_output,
 )
 
+__all__ = ["add_parser", "run_singularities", "run_torques", "in_file_terms"]
+
 _DESIGN_HELP = "design TOML (default: the paper's robot; `decoupled-rrr design --template` writes one)"
 
 

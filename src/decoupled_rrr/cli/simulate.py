@@ -23,7 +23,14 @@ from .common import (  # noqa: I001 - --robot FILE (issue 22)
     write_output,
 )
 
-__all__ = ["add_parser", "run_export_mjcf", "run_simulate", "parse_feedback", "NOT_TRACKED"]
+__all__ = [
+    "add_parser",
+    "run_export_mjcf",
+    "run_simulate",
+    "parse_feedback",
+    "NOT_TRACKED",
+    "simulation_output",
+]
 
 NOT_TRACKED = 3
 """Exit code of a simulation that loses the plan."""

@@ -57,6 +57,7 @@ __all__ = [
     "motion_scale",
     "Type2Derivatives",
     "type2_derivatives",
+    "residuals_of",
 ]
 
 

@@ -34,6 +34,10 @@ __all__ = [
     "orientation_sines",
     "Outputs",
     "check_samples",
+    "compiled_backend",
+    "PARALLEL_SAMPLES",
+    "THREADS",
+    "in_threads",
 ]
 
 

@@ -19,6 +19,8 @@ from .columns import Quantity
 from .json_keys import JSON_KEYS
 from .units import with_units
 
+__all__ = ["json_ready", "dumps", "write_json"]
+
 
 def json_ready(obj):
     """``obj`` with numpy scalars/arrays, enums and paths made JSON types; NaN and inf become None.

@@ -13,6 +13,14 @@ from collections import namedtuple
 
 import numpy as xp  # noqa: N813  (rebound by backends)
 
+__all__ = [
+    "circle_intersection", "end_point_motion", "end_point_jerk", "leg_rates", "leg_jerk", "Leg",
+    "Constants", "Output", "N_OUT", "NEAR_SINGULAR_SINE", "BIG", "INPUT_LIMIT", "alignment_sine",
+    "orientation_sine", "annulus_margin", "leg", "legs", "Wrenches", "wrenches", "model", "multipliers",
+    "model_batch", "N_CONSTANTS", "constants_from", "torques_only", "torque_row", "torques_batch",
+    "torques_sample",
+]  # fmt: skip
+
 
 def circle_intersection(p1x, p1y, r1, p2x, p2y, r2, sign):
     """Intersection X of circle (P1, r1) with circle (P2, r2) with sign cross(P1P2, P1X) = sign.

@@ -330,6 +330,8 @@ class Crossings:
 
 
 def reference_crossings(design: Design, spec: MotionSpec, t_grid) -> Crossings:
+    """The crossings of leg 3's singularity by the spec's reference motion (its own phi law),
+    searched on ``t_grid`` (s): their instants and the angles phi there (rad)."""
     ref = reference_motion(spec)
     times = find_crossings(design, ref, t_grid)
     return Crossings(times, ref.phi.evaluate(times)[0] if len(times) else np.zeros(0))

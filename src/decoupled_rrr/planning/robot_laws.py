@@ -69,6 +69,7 @@ class _Knots:
 
 
 def inner_knots(path: TaskPath, crossings) -> _Knots:
+    """The path's polyline vertices and the crossings' sigma (K,) merged in path order."""
     v = path.vertices()
     s = np.concatenate([v, crossings])
     is_c = np.concatenate([np.zeros(len(v), bool), np.ones(len(crossings), bool)])
@@ -94,6 +95,8 @@ def law_data(kn: _Knots, coef, times, rates, duration: float):
 
 
 def sigma_derivatives(law: PhiLaw, t, order: int) -> np.ndarray:
+    """sigma and its first ``order`` time derivatives at t (N,) (s), clipped to the law's span:
+    shape (order + 1, N) (1, 1/s, ...)."""
     t = np.clip(np.asarray(t, dtype=float), law.knots[0], law.knots[-1])
     return np.stack([law.poly(t, nu) for nu in range(order + 1)])
 

@@ -67,6 +67,9 @@ __all__ = ["RobotMethod", "RobotObjective", "TaskPath", "RobotPlanSpec", "load_r
 
 
 class RobotMethod(str, enum.Enum):
+    """The planning method of a robot spec (``method``): a plain polynomial, the crossing law
+    (Eq. 9's condition imposed at each crossing) or its optimised instants and rates."""
+
     POLYNOMIAL = "polynomial"
     CROSSING = "crossing"
     OPTIMAL = "optimal"

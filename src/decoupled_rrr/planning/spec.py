@@ -20,12 +20,10 @@ if TYPE_CHECKING:
 __all__ = ["Method", "Objective", "PathKind", "CPath", "MotionSpec", "load_spec", "MAX_SAMPLES"]
 
 MAX_ANGLE = 1e4
-"""Largest |angle| (rad) of a spec (phi_start, a path's angles): beyond, phi loses its fractions of
-a degree."""
+"""Largest |angle| (rad) of a spec (phi_start, a path's angles): beyond, phi loses a degree's fractions."""
 
 MAX_TURNS = 1e5
 """Largest |turns| of one motion."""
-
 MAX_DURATION = 1e7
 """Longest duration of a motion or a path (s, about 4 months)."""
 
@@ -56,6 +54,8 @@ class Objective(str, enum.Enum):
 
 
 class PathKind(str, enum.Enum):
+    """The path of C in a spec (``[path] kind``): a fixed point, a polyline or a circle."""
+
     FIXED = "fixed"
     POLYLINE = "polyline"  # a segment is a 2-point polyline
     CIRCLE = "circle"

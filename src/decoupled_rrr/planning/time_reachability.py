@@ -211,6 +211,11 @@ class PathConstraints:
 
 
 def reachability(geo, rows, rest_nodes):
+    """TOPP-RA on the grid of ``geo`` (n intervals): the backward pass bounds the controllable
+    B = s_d^2 (m^2/s^2) at each node (``rows[i]``: the interval's constraints G (A, B) <= H, by
+    :func:`lp2`; ``rest_nodes`` (n,) bool: B = 0 there), then the greedy forward pass takes the
+    largest A = s_dd (m/s^2) each interval allows. Returns (B (n + 1,), A (n,)); an
+    :class:`InputError` naming s and x where no law is left."""
     n = len(geo.delta)
     lo = np.zeros(n + 1)
     hi = np.zeros(n + 1)  # B_n = 0: rest at the end
@@ -268,6 +273,8 @@ def _infeasible(geo, i):
 
 
 def duration(B, delta):
+    """The time (s) along the grid: sum of 2 delta_i / (sqrt B_i + sqrt B_(i+1)), B (n + 1,) the
+    s_d^2 (m^2/s^2) at the nodes, delta (n,) the intervals (m)."""
     r = np.sqrt(np.maximum(B, 0))
     with np.errstate(divide="ignore"):
         return float(np.sum(2 * delta / (r[:-1] + r[1:])))

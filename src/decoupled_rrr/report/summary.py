@@ -48,6 +48,8 @@ def _wrap360(a_deg):
 
 
 def design_dict(design: Design) -> dict:
+    """The design's fields (SI, as :class:`~decoupled_rrr.design.Design` holds them) but its
+    ``source``, for summary.json."""
     return {f.name: getattr(design, f.name) for f in dataclasses.fields(design) if f.name != "source"}
 
 

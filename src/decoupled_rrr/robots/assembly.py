@@ -37,7 +37,7 @@ from .tree import Tree, frames, point, point_jacobian, stack_jacobian
 if TYPE_CHECKING:
     from typing import Any
 
-__all__ = ["Assembler", "wrap"]
+__all__ = ["Assembler", "wrap", "mode_signs"]
 
 _UNKNOWN, _PINNED, _ORIENTED, _KNOWN = range(4)
 TANGENT = 1e-12

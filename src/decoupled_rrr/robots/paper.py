@@ -41,7 +41,7 @@ from .description import BASE, Body, Joint, JointType, Mode, RobotDescription, T
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
-__all__ = ["robot_from_design", "PAPER_SOURCE"]
+__all__ = ["robot_from_design", "PAPER_SOURCE", "design_of"]
 
 PAPER_SOURCE = (
     "Briot, Arakelian, Chablat, Wenger, 'Optimal force generation of 3-RRR decoupled planar robots for "

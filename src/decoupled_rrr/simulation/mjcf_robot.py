@@ -76,6 +76,7 @@ __all__ = [
     "MASS_EPS",
     "TASK_SITE",
     "compiled_robot_model",
+    "as_robot",
 ]
 
 MASS_EPS = 1e-12

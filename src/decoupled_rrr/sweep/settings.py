@@ -26,6 +26,9 @@ __all__ = [
     "spans",
     "TorqueSettings",
     "check_scheduler",
+    "POSITIVE",
+    "MAX_DESIGNS",
+    "MAX_POINTS",
 ]
 
 PARAMETERS = ("R", "L1_1", "L1_2", "L1_3", "L2_1", "L2_2", "L2_3", "xO2", "xO3", "yO3")
