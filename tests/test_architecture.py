@@ -132,7 +132,7 @@ def _private_reach_ins(path: Path, mod: str) -> list[str]:
     on a module bound by an import, and a ``_name`` a package face exports through ``lazy_exports``."""
     package = mod if path.name == "__init__.py" else mod.rsplit(".", 1)[0]
     tree = ast.parse(path.read_text())
-    bound = set()  # local names of the package's modules imported here
+    bound = {}  # {local name: the package's module it is} of the imports here
     out = []
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom):
@@ -147,19 +147,23 @@ def _private_reach_ins(path: Path, mod: str) -> list[str]:
                 if _private(a.name) and target != mod:
                     out.append(f"{path.name}:{node.lineno} imports {a.name} from {target}")
                 if _is_module(f"{target}.{a.name}"):
-                    bound.add(a.asname or a.name)
+                    bound[a.asname or a.name] = f"{target}.{a.name}"
         elif isinstance(node, ast.Import):
-            bound.update(
-                a.asname or a.name.split(".")[0] for a in node.names if a.name.startswith("decoupled_rrr")
-            )
+            for a in node.names:
+                if a.name.startswith("decoupled_rrr"):
+                    local = a.asname or a.name.split(".")[0]  # import a.b binds a; import a.b as c binds a.b
+                    bound[local] = a.name if a.asname else local
     for node in ast.walk(tree):
-        if (
-            isinstance(node, ast.Attribute)
-            and _private(node.attr)
-            and isinstance(node.value, ast.Name)
-            and node.value.id in bound
-        ):
-            out.append(f"{path.name}:{node.lineno} reads {node.value.id}.{node.attr}")
+        if isinstance(node, ast.Attribute) and _private(node.attr):
+            chain, root = [], node.value  # decoupled_rrr.a.b._c: a module's name, not an object's
+            while isinstance(root, ast.Attribute):
+                chain, root = [root.attr, *chain], root.value
+            if (
+                isinstance(root, ast.Name)
+                and root.id in bound
+                and _is_module(".".join([bound[root.id], *chain]))
+            ):
+                out.append(f"{path.name}:{node.lineno} reads {ast.unparse(node)}")
         if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "lazy_exports":
             for value in node.args[1].values if isinstance(node.args[1], ast.Dict) else ():
                 text = value.value if isinstance(value, ast.Constant) else ast.unparse(value)
@@ -193,7 +197,7 @@ def test_the_private_rule_catches_a_reach_in(tmp_path):
         "from ..lazy import lazy_exports\nfrom .fake import _own\nimport decoupled_rrr.design\n"
         "def g():\n    from ..figures.plots import _STYLE as S\n    return settings._mujoco(), "
         "settings.__doc__\n"
-        "x = decoupled_rrr._hidden\n"
+        "x = decoupled_rrr._hidden\ny = decoupled_rrr.design._TRIPLES, decoupled_rrr.design.Design._x\n"
         "__getattr__, __dir__, __all__ = lazy_exports(__name__, {'.a': 'b _c', '.lazy': '__version__'})\n"
     )
     bad = _private_reach_ins(f, "decoupled_rrr.simulation.fake")
@@ -202,6 +206,7 @@ def test_the_private_rule_catches_a_reach_in(tmp_path):
         "imports _Hermite from decoupled_rrr.simulation.reference",
         "imports _STYLE from decoupled_rrr.figures.plots",
         "reads decoupled_rrr._hidden",
+        "reads decoupled_rrr.design._TRIPLES",
         "reads settings._mujoco",
     ], bad
 
