@@ -2,8 +2,8 @@
 ``trajectory.csv`` (time, the task coordinates, the actuated joints and the efforts, units in the
 names), ``summary.json`` (kind ``"robot plan"``: the crossings, residuals, peaks), the robot file
 and the spec copied (:class:`~decoupled_rrr.planning.robot_plans.RobotPlan`); read back for
-drawing as a :class:`~decoupled_rrr.formats.robot_plans.RobotPlanFolder`
-(:func:`~decoupled_rrr.formats.robot_plans.read_robot_plan`)."""
+drawing and for a closed-loop study as a :class:`~decoupled_rrr.formats.robot_plans.RobotPlanFolder`
+(:func:`~decoupled_rrr.formats.robot_plans.read_robot_plan`, the one reader of its trajectory.csv)."""
 
 from __future__ import annotations
 
@@ -75,7 +75,8 @@ def write_robot_plan(robot, plan: RobotPlan, out_dir, *, spec_file) -> dict:
 
 @dataclass(frozen=True, repr=False)
 class RobotPlanFolder:
-    """A robot plan folder read back (:func:`read_robot_plan`): what ``show DIR`` draws.
+    """A robot plan folder read back (:func:`read_robot_plan`): what ``show DIR`` draws and what a
+    closed-loop study (:func:`~decoupled_rrr.simulation.robot_control.control_robot`) follows.
 
     Attributes
     ----------
@@ -90,6 +91,8 @@ class RobotPlanFolder:
         The task coordinates' columns of trajectory.csv (``x_m, y_m``, ``phi_rad``).
     x : ndarray, shape (N, d)
         Their values (m, rad).
+    xd, xdd, xddd : ndarray, shape (N, d)
+        Their first three time derivatives (m, rad; per s, s^2, s^3).
     effort_columns : tuple of str, length d
         The efforts' columns (``tau1_Nm``, ``tau2_N`` for a prismatic actuator).
     tau : ndarray, shape (N, d)
@@ -98,6 +101,8 @@ class RobotPlanFolder:
         The limits the plan was checked against (inf where none).
     crossing_times : ndarray, shape (K,)
         The crossing instants (s); ``crossing_kinds`` their kinds (``"loop P"``).
+    mode_changes : int
+        How many of them change the assembly mode (the changes a closed-loop run must make).
     within_limits : bool
     """
 
@@ -108,11 +113,15 @@ class RobotPlanFolder:
     time: np.ndarray
     task_columns: tuple
     x: np.ndarray
+    xd: np.ndarray
+    xdd: np.ndarray
+    xddd: np.ndarray
     effort_columns: tuple
     tau: np.ndarray
     effort_limit: np.ndarray
     crossing_times: np.ndarray
     crossing_kinds: tuple
+    mode_changes: int
     within_limits: bool
 
     @property
@@ -130,6 +139,22 @@ class RobotPlanFolder:
         """``"N m"`` or ``"N"`` per actuator."""
         return tuple("N m" if c.endswith("_Nm") else "N" for c in self.effort_columns)
 
+    def task_motion(self, t, order: int = 2) -> np.ndarray:
+        """(order + 1, M, d): x and its derivatives at times t (M,) in the plan's span, by cubic
+        Hermite interpolation of each derivative between samples from its value and the next
+        derivative's (the jerk linearly): errors of order h^4 of the samples' spacing h."""
+        from scipy.interpolate import CubicHermiteSpline  # lazily: scipy's import is slow
+
+        t = np.asarray(t, dtype=float)
+        levels = (self.x, self.xd, self.xdd, self.xddd)
+        out = [
+            CubicHermiteSpline(self.time, levels[k], levels[k + 1], axis=0)(t)
+            for k in range(min(order, 2) + 1)
+        ]
+        if order >= 3:
+            out.append(np.stack([np.interp(t, self.time, c) for c in self.xddd.T], axis=-1))
+        return np.stack(out)
+
     def __repr__(self) -> str:
         return (
             f"RobotPlanFolder({str(self.folder)!r}, {self.robot_name!r}, {self.method}, {self.duration:g} s, "
@@ -139,9 +164,9 @@ class RobotPlanFolder:
 
 def read_robot_plan(folder) -> RobotPlanFolder:
     """A robot plan folder (:func:`write_robot_plan`) read back as a :class:`RobotPlanFolder`:
-    trajectory.csv's time, task and effort columns, and summary.json's robot, method, duration,
-    limits and crossings. :class:`InputError` naming the folder or the file for a folder of
-    another kind, a missing file or column, or a cell that is not a number."""
+    trajectory.csv's time, task (and its three derivatives) and effort columns, and summary.json's
+    robot, method, duration, limits and crossings. :class:`InputError` naming the folder or the
+    file for a folder of another kind, a missing file or column, or a cell that is not a number."""
     folder = Path(folder)
     if folder_kind(folder) != FolderKind.ROBOT_PLAN:
         raise InputError(f"{folder} is not a robot plan folder (decoupled-rrr plan --robot writes one)")
@@ -163,6 +188,16 @@ def read_robot_plan(folder) -> RobotPlanFolder:
         table = np.array(rows[1:], dtype=float)
     except ValueError:
         raise InputError(f"{path}: a cell is not a number") from None
+    task = [c.rsplit("_", 1)[0] for c in cols[1 : 1 + d]]
+
+    def derivative(k):  # the task's k-th derivative columns (xd_m_s, ..., phid_rad_s)
+        unit = ("", "_s", "_s2", "_s3")[k]
+        want = [c for c in cols if any(c == f"{t}{'d' * k}_{u}{unit}" for t in task for u in ("m", "rad"))]
+        if len(want) != len(task):
+            raise InputError(f"{path}: the columns of the task's derivative {k} are missing")
+        return table[:, [cols.index(c) for c in want]]
+
+    xd, xdd, xddd = (derivative(k) for k in (1, 2, 3))
     try:
         limit = np.array([np.inf if v is None else v for v in s["effort_limit"]], dtype=float)
         crossings = s["crossings"]
@@ -174,11 +209,15 @@ def read_robot_plan(folder) -> RobotPlanFolder:
             time=table[:, 0],
             task_columns=tuple(cols[1 : 1 + d]),
             x=table[:, 1 : 1 + d],
+            xd=xd,
+            xdd=xdd,
+            xddd=xddd,
             effort_columns=tuple(efforts),
             tau=table[:, [cols.index(c) for c in efforts]],
             effort_limit=limit,
             crossing_times=np.array([c["time"] for c in crossings], dtype=float),
             crossing_kinds=tuple(str(c["kind"]) for c in crossings),
+            mode_changes=sum(c["assembly_before"] != c["assembly_after"] for c in crossings),
             within_limits=bool(s["within_limits"]),
         )
     except (KeyError, TypeError, ValueError) as exc:

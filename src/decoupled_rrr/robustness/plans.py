@@ -15,9 +15,12 @@ import numpy as np
 
 from ..design import Design, design_to_toml, load_design
 from ..errors import InputError
+from ..formats.folders import FolderKind, folder_kind
 from ..formats.plans import read_plan
+from ..formats.robot_plans import RobotPlanFolder, read_robot_plan
 from ..planning.fivebar import FIVE_BAR
 from ..planning.plan import Plan
+from ..sweep.store import digest
 from .seeding import plan_digest
 
 if TYPE_CHECKING:
@@ -154,44 +157,9 @@ def _study_design(folders: list[Path], design: Design | None) -> Design | None:
     return study
 
 
-@dataclass(frozen=True, repr=False)
-class SampledRobotPlan:
-    """A robot plan as its folder's ``trajectory.csv`` holds it, what
-    :func:`~decoupled_rrr.simulation.robot_control.control_robot` reads of a
-    :class:`~decoupled_rrr.planning.robot_plans.RobotPlan`.
-
-    Attributes
-    ----------
-    time : ndarray, shape (N,)
-        s.
-    x, xd, xdd, xddd : ndarray, shape (N, d)
-        The task coordinates and their first three derivatives (m, rad; per s, s^2, s^3).
-    tau : ndarray, shape (N, d)
-        The planned efforts (N m or N), finite.
-    """
-
-    time: np.ndarray
-    x: np.ndarray
-    xd: np.ndarray
-    xdd: np.ndarray
-    xddd: np.ndarray
-    tau: np.ndarray
-
-    def task_motion(self, t, order: int = 2) -> np.ndarray:
-        """(order + 1, M, d): x and its derivatives at times t (M,) in the plan's span, by cubic
-        Hermite interpolation of each derivative between samples from its value and the next
-        derivative's (the jerk linearly): errors of order h^4 of the samples' spacing h."""
-        from scipy.interpolate import CubicHermiteSpline
-
-        t = np.asarray(t, dtype=float)
-        levels = (self.x, self.xd, self.xdd, self.xddd)
-        out = [
-            CubicHermiteSpline(self.time, levels[k], levels[k + 1], axis=0)(t)
-            for k in range(min(order, 2) + 1)
-        ]
-        if order >= 3:
-            out.append(np.stack([np.interp(t, self.time, c) for c in self.xddd.T], axis=-1))
-        return np.stack(out)
+SampledRobotPlan = RobotPlanFolder
+"""What a study follows of a robot plan: its folder read back
+(:class:`~decoupled_rrr.formats.robot_plans.RobotPlanFolder`: the samples and ``task_motion``)."""
 
 
 @dataclass(frozen=True)
@@ -203,8 +171,8 @@ class RobotStudyPlan:
     name : str
         Its label (as :class:`StudyPlan`'s).
     folder : Path
-    plan : SampledRobotPlan
-        The folder's ``trajectory.csv``.
+    plan : RobotPlanFolder
+        The folder read back (:func:`~decoupled_rrr.formats.robot_plans.read_robot_plan`).
     robot_text : str
         The folder's ``robot.toml``, the nominal robot.
     method : str
@@ -219,7 +187,7 @@ class RobotStudyPlan:
 
     name: str
     folder: Path
-    plan: SampledRobotPlan
+    plan: RobotPlanFolder
     robot_text: str
     method: str
     crossings: tuple
@@ -255,49 +223,22 @@ def read_robot_study_plan(folder: Path, name: str) -> RobotStudyPlan:
     its ``trajectory.csv`` (time, the task coordinates and three derivatives, the efforts),
     ``summary.json`` (method, crossings) and ``robot.toml``. Refuses (:class:`InputError`, naming
     the folder and the column) a missing column and non-finite efforts."""
-    import csv
-
-    from ..formats.folders import read_summary
-    from ..formats.robot_plans import read_robot_plan
-    from ..sweep.store import digest
-
-    drawn = read_robot_plan(folder)  # checks the kind, the columns' presence and the numbers
-    with open(folder / "trajectory.csv", newline="", encoding="utf-8") as f:
-        rows = list(csv.reader(f))
-    cols, table = rows[0], np.array(rows[1:], dtype=float)
-    task = [c.rsplit("_", 1)[0] for c in drawn.task_columns]
-
-    def column(k):
-        unit = ("", "_s", "_s2", "_s3")[k]
-        want = [c for c in cols if any(c == f"{t}{'d' * k}_{u}{unit}" for t in task for u in ("m", "rad"))]
-        if len(want) != len(task):
-            raise InputError(
-                f"{folder / 'trajectory.csv'}: the columns of the task's derivative {k} are missing"
-            )
-        return table[:, [cols.index(c) for c in want]]
-
-    tau = drawn.tau
+    plan = read_robot_plan(folder)  # the kind, the columns and the numbers checked
+    tau = plan.tau
     if not np.isfinite(tau).all():
         row = int(np.argwhere(~np.isfinite(tau))[0][0])
         raise InputError(
-            f"plan folder {folder}: the planned effort is not finite at t = {drawn.time[row]:.6g} s "
+            f"plan folder {folder}: the planned effort is not finite at t = {plan.time[row]:.6g} s "
             "(a singularity the plan cannot cross); a closed-loop study needs a finite plan"
         )
-    x, xd, xdd, xddd = (column(k) for k in range(4))
-    plan = SampledRobotPlan(drawn.time, x, xd, xdd, xddd, tau)
     robot_text = (folder / "robot.toml").read_text(encoding="utf-8")
-    s = read_summary(folder)
-    try:
-        crossings = tuple(float(c["time"]) for c in s.get("crossings", []))
-        changes = sum(c["assembly_before"] != c["assembly_after"] for c in s.get("crossings", []))
-    except (KeyError, TypeError, ValueError) as exc:
-        raise InputError(f"{folder / 'summary.json'}: missing or bad key {exc} in crossings") from None
+    crossings = tuple(float(t) for t in plan.crossing_times)
     h = digest(
         "robot plan",
         robot_text,
         *(np.asarray(a) for a in (plan.time, plan.x, plan.xd, plan.xdd, plan.xddd, tau)),
     )
-    return RobotStudyPlan(name, folder, plan, robot_text, drawn.method, crossings, int(changes), h)
+    return RobotStudyPlan(name, folder, plan, robot_text, plan.method, crossings, plan.mode_changes, h)
 
 
 def _load_robot_plans(folders: list[Path], names: list[str]) -> tuple[RobotStudyPlan, ...]:
@@ -326,8 +267,6 @@ def load_plans(
     not given, a plan whose torques are not finite (it meets a singularity it cannot cross) and
     whatever :func:`~decoupled_rrr.formats.plans.read_plan` refuses.
     """
-    from ..formats.folders import FolderKind, folder_kind
-
     folders = [Path(f) for f in folders]
     names = _names(folders)
     robot = [folder_kind(f) == FolderKind.ROBOT_PLAN for f in folders]
