@@ -33,6 +33,7 @@ from ..trajectory import Trajectory
 from . import lqr
 from .conditions import Conditions, ControllerKind, ControllerSpec, Sensor
 from .estimation import three_circle_point
+from .filters import FilteredDifference
 from .reference import Hermite
 
 __all__ = ["Reference", "make_reference", "Controller", "FIVEBAR_SINE_FULL"]
@@ -100,20 +101,6 @@ def make_reference(design: Design, trajectory: Trajectory, tau_of, times) -> Ref
     )
 
 
-class _Filter:
-    """First-order filtered backward difference of a sampled signal (any shape)."""
-
-    def __init__(self, period: float, cutoff_hz: float, p0, v0):
-        self.T, self.a = period, math.exp(-2.0 * math.pi * cutoff_hz * period)
-        self.p, self.v = np.array(p0, dtype=float), np.array(v0, dtype=float)
-
-    def __call__(self, p):
-        p = np.asarray(p, dtype=float)
-        self.v = self.a * self.v + (1.0 - self.a) * (p - self.p) / self.T
-        self.p = p
-        return self.v
-
-
 class Controller:
     """One of the :class:`ControllerKind` laws for a design, a reference and the conditions.
 
@@ -152,8 +139,8 @@ class Controller:
         self.circle = backends.SCALAR.circle_intersection
         r = reference
         T, fc = conditions.period, spec.velocity_cutoff_hz
-        self.q_filter = _Filter(T, fc, r.q[0], np.zeros(3))
-        self.x_filter = _Filter(T, fc, r.x[0], np.zeros(3))
+        self.q_filter = FilteredDifference(T, fc, r.q[0], np.zeros(3))
+        self.x_filter = FilteredDifference(T, fc, r.x[0], np.zeros(3))
         self.phi_prev = float(r.x[0, 2])
         if self.kind is ControllerKind.LQR:  # the gains of the plan, once (cached across runs)
             self.gains = lqr.plan_gains(design, r, spec.lqr_q, spec.lqr_r, T).K

@@ -68,6 +68,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError, SingularityWarning
+from .filters import FilteredDifference
 from .mjcf_robot import as_robot, build_robot_mjcf, compiled_robot_model, mujoco_index
 from .recording import warning_counter
 from .robot_kkt import robot_assembled_state
@@ -204,19 +205,6 @@ def perturbed_description(
     return dataclasses.replace(description, bodies=tuple(bodies))
 
 
-class _Filter:
-    """First-order filtered backward difference (as :class:`.control._Filter`)."""
-
-    def __init__(self, period, cutoff_hz, p0):
-        self.T, self.a = period, math.exp(-2.0 * math.pi * cutoff_hz * period)
-        self.p, self.v = np.array(p0, dtype=float), np.zeros(len(p0))
-
-    def __call__(self, p):
-        self.v = self.a * self.v + (1.0 - self.a) * (p - self.p) / self.T
-        self.p = np.array(p, dtype=float)
-        return self.v
-
-
 class _Controller:
     def __init__(
         self, kind, robot, plan, times, lead, period, gains, sensed=(), ratio_full=CROSSING_RATIO_FULL
@@ -236,8 +224,8 @@ class _Controller:
         self.q_ref, self.qd_ref = np.unwrap(dyn.q_a, axis=0), dyn.qd_a
         # the plan's efforts, linear between its samples (a non-finite one reaches the motors' check)
         self.tau_ref = np.stack([np.interp(ta, plan.time, c) for c in plan.tau.T], axis=-1)
-        self.q_filter = _Filter(period, cutoff, self.q_ref[0])
-        self.x_filter = _Filter(period, cutoff, self.x_now[0])
+        self.q_filter = FilteredDifference(period, cutoff, self.q_ref[0])
+        self.x_filter = FilteredDifference(period, cutoff, self.x_now[0])
         self.d = robot.dof
         self.period, self.x_est = period, None
         self.issue = ""  # why the last effort is not finite, where the law can tell
