@@ -415,3 +415,44 @@ def test_dotted_names_in_docs_resolve(doc):
     ]
     bad = [n for n in names if not _resolves(n)]
     assert not bad, f"{doc} names code that does not exist: {bad}"
+
+
+def _table_rows() -> dict[str, str]:
+    """{first cell: the rest of the row} of the folder table of docs/architecture.md."""
+    text = (ROOT / "docs" / "architecture.md").read_text()
+    return {m[1]: m[2] for m in re.finditer(r"^\| `([^`]+)` \|(.*)$", text, re.M)}
+
+
+def _unlisted(rows: dict[str, str], pkg: Path = PKG) -> list[str]:
+    """The package's modules the table does not name: a top-level module without its row
+    (``errors.py``), a subpackage without its row (``planning/``) or a module of it not written
+    in backticks in that row (`` `robot_time` ``, `` `guard.py` ``, `` `toml_schema.Table` ``)."""
+    out = []
+    for p in sorted(pkg.iterdir()):
+        if (p / "__init__.py").is_file():
+            row = rows.get(f"{p.name}/")
+            if row is None:
+                out.append(f"{p.name}/")
+                continue
+            out += [
+                f"{p.name}/{f.stem}"
+                for f in sorted(p.glob("*.py"))
+                if f.stem != "__init__" and not re.search(rf"`{f.stem}[`.]", row)
+            ]
+        elif p.suffix == ".py" and p.name != "__init__.py" and p.name not in rows:
+            out.append(p.name)
+    return out
+
+
+def test_the_folder_table_names_every_module():
+    """docs/architecture.md's table lists every module that exists (a newcomer finds each from it)."""
+    rows = _table_rows()
+    assert len(rows) > 20  # not vacuous: the table was read
+    assert not _unlisted(rows), _unlisted(rows)
+
+
+def test_the_table_rule_catches_an_unlisted_module(tmp_path):
+    for name in ("pkg/__init__.py", "pkg/listed.py", "pkg/hidden.py", "alone.py", "sub/__init__.py"):
+        (tmp_path / name).parent.mkdir(exist_ok=True)
+        (tmp_path / name).write_text("")
+    assert _unlisted({"pkg/": "`listed.py` and hidden"}, tmp_path) == ["alone.py", "pkg/hidden", "sub/"]
