@@ -42,6 +42,7 @@ import numpy as np
 from .. import checks
 from ..design import PAPER_DESIGN, Design
 from ..errors import InputError
+from ..figures.svg import inline_svg
 from ..formats.folders import FolderKind, claim_folder, write_summary
 from ..io.atomic import atomic_dir, atomic_write_text
 from ..io.json_io import json_ready
@@ -51,7 +52,7 @@ from ..planning import CPath, Method, MotionSpec, plan_motion, plan_paper
 from ..planning.summary import SUMMARY_KEYS as PLAN_KEYS
 from ..singularities import full_rotation, orientation_singularities
 from . import summary as _summary
-from .real_robot import RealRobotRuns
+from .real_robot import ENVELOPE_CONTROLLER, ENVELOPE_PLAN, RealRobotRuns
 from .state import ReproduceResult, Run
 
 __all__ = [
@@ -232,7 +233,6 @@ SIM_LABELS = {
 def _save(run: Run, stem: str, fig) -> None:
     """Write the figure (PNG at 2x, SVG) and keep its SVG, trimmed, for the report."""
     from ..figures import plots as plotting
-    from ..figures.svg import inline_svg
 
     paths = plotting.save_figure(fig, run.folder, stem)
     run.add(paths)
@@ -310,7 +310,6 @@ def _step_robustness(run: Run) -> None:
     run.robustness = run.real_robot.collect() if run.real_robot is not None else {}
     if run.robustness.get("envelope", {}).get("ran"):  # the small envelope's heat map (issue 25)
         from ..robustness.envelope_plots import plot_envelope
-        from .real_robot import ENVELOPE_CONTROLLER, ENVELOPE_PLAN
 
         rr, seeds = run.real_robot, len(run.robustness["envelope"]["seeds"])
         assert rr is not None and rr.envelope_grid is not None  # the envelope ran: collect() made both

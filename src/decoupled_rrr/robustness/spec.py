@@ -30,9 +30,10 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field, fields, replace
 
+from .. import checks
 from ..errors import InputError
 from ..io.toml_schema import Table, read_toml
-from ..simulation.calibration import CalibrationSpec, check_calibration
+from ..simulation.calibration import CalibrationSpec, calibration_motion, check_calibration
 from ..simulation.closed_loop import check_controller_rate, check_plan_conditions
 from ..simulation.conditions import (
     Conditions,
@@ -119,8 +120,6 @@ class RobustnessSpec:
     calibrate: bool = False
 
     def __post_init__(self):
-        from .. import checks
-
         object.__setattr__(
             self, "seed", checks.integer("seed", self.seed, minimum=0, maximum=2**63 - 1, error=SpecError)
         )
@@ -261,8 +260,6 @@ def check_study(spec: RobustnessSpec, plans, design) -> None:
             error=SpecError,
         )
     if spec.calibrate:  # the calibration motion must stay off the design's singularities
-        from ..simulation.calibration import calibration_motion
-
         try:
             calibration_motion(design, spec.calibration)
         except InputError as e:

@@ -38,6 +38,8 @@ from ..errors import InputError
 from ..trajectory import Trajectory
 from .conditions import Conditions, ControllerKind, ControllerSpec, Sensor
 from .control import FIVEBAR_SINE_FULL, Controller, Reference, make_reference
+from .reference import checked_torques, torque_interpolant
+from .settings import Interpolation
 
 __all__ = [
     "ControllerCode",
@@ -378,9 +380,6 @@ def export_plan(
     Every number is written as Python's ``repr`` (shortest round-trip), so the library reads back
     the very doubles.
     """
-    from .reference import checked_torques, torque_interpolant
-    from .settings import Interpolation
-
     tr, c = trajectory, conditions
     tau = np.asarray(tau, dtype=float)
     tau, _ = checked_torques(tr, tau, None)

@@ -47,9 +47,9 @@ import numpy as np
 from .. import checks
 from ..design import Design
 from ..errors import InputError
-from ..geometry import alignment_sines, assembly_modes, inverse_geometry
+from ..geometry import MODES, alignment_sines, assembly_modes, direct_geometry, inverse_geometry
 from ..trajectory import Trajectory
-from .conditions import Conditions, ControllerKind, ControllerSpec, Sensor
+from .conditions import Conditions, ControllerKind, ControllerSpec, Sensor, check_conditions
 from .identification import five_bar_point, identify_friction, identify_kinematics, kinematic_vector
 
 if TYPE_CHECKING:
@@ -130,7 +130,6 @@ def check_calibration(
 ) -> dict:
     """The fields of :class:`CalibrationSpec` in ``values`` (every field), checked; ``key``, ``where`` and
     ``error`` as for :func:`~.conditions.check_conditions`."""
-    from .conditions import check_conditions
 
     def num(name, **bounds):
         return checks.number(where + key(name), values[name], error=error, **bounds)
@@ -330,8 +329,6 @@ def measure_calibration(
 def estimated_poses(design: Design, m: CalibrationMeasurements) -> np.ndarray:
     """Poses (M, 3) of ``design`` at the readings: C by the five-bar (mode ``m.mu``), phi read or, without
     the platform sensor, leg 3's direct geometry in the motion's platform mode ``m.sigma``."""
-    from ..geometry import MODES, direct_geometry
-
     C = five_bar_point(kinematic_vector(design), m.q, m.mu)[0]
     if m.phi is not None:
         return np.column_stack([C, m.phi])

@@ -57,6 +57,7 @@ from typing import TYPE_CHECKING, Any, cast
 import numpy as np
 
 from ..errors import InputError
+from ..robots import load_robot
 from ..robots.description import BASE, JointType
 from ..robots.tree import frames
 from .settings import DEFAULT_TIMESTEP, INERTIA_EPS, Integrator, import_mujoco
@@ -114,8 +115,6 @@ def as_robot(robot: Robot | str | os.PathLike) -> Robot:
     """A :class:`~decoupled_rrr.robots.Robot` as given, or the robot of a robot file's path."""
     if hasattr(robot, "description") and hasattr(robot, "model"):
         return cast("Robot", robot)  # duck-typed: a Robot (or one like it), not a path
-    from ..robots import load_robot
-
     return load_robot(robot)
 
 

@@ -6,6 +6,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..design import PAPER_DESIGN
 from .sampling import design_row
 from .settings import PARAMETERS, SamplingMethod
 
@@ -44,8 +45,6 @@ def axis_label(name: str) -> str:
 
 def _mark_base(ax, spec, p: str, q: str) -> None:
     """The base design (the paper's unless the spec says otherwise) as a star on the (p, q) plane."""
-    from ..design import PAPER_DESIGN
-
     row = design_row(spec.base)
     paper = np.allclose(row, design_row(PAPER_DESIGN))
     ax.plot(

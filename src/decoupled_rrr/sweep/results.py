@@ -14,7 +14,7 @@ from ..io.atomic import atomic_path, atomic_write_text
 from .kernel import evaluate_points
 from .plots import plot_pareto, plot_slice
 from .sampling import make_design
-from .settings import PARAMETERS, Eligibility, Ranking, TorqueSettings
+from .settings import PARAMETERS, Eligibility, Ranking, TorqueSettings, WorkspaceShape
 from .store import digest, write_parquet
 
 if TYPE_CHECKING:
@@ -108,8 +108,6 @@ def cell_area(workspace) -> float:
     """The area (m^2) each workspace point stands for: dx dy of a box's grid (``resolution**2`` along an
     axis of one value), ``resolution**2`` for a disc (whose boundary ring counts as cells too: the areas
     then exceed the disc's by at most 2 pi radius resolution)."""
-    from .settings import WorkspaceShape
-
     h = workspace.resolution
     if workspace.shape is not WorkspaceShape.BOX:
         return h * h
