@@ -25,6 +25,7 @@ from .design import Design
 from .errors import InputError, UnreachableError
 from .geometry import alignment_sines, inverse_geometry, unreachable_error
 from .kernels.source import alignment_sine, annulus_margin, circle_intersection
+from .kinematics import kinematic_matrices
 
 if TYPE_CHECKING:
     from collections.abc import Sequence
@@ -106,8 +107,6 @@ def singularity_indicators(
     >>> s.singular_legs()
     []
     """
-    from .kinematics import kinematic_matrices
-
     j = inverse_geometry(design, x, working=working)
     a = alignment_sines(design, j)
     A, B = kinematic_matrices(design, x, joints=j)

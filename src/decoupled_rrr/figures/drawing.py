@@ -35,6 +35,7 @@ import numpy as np
 
 from ..design import Design
 from ..geometry import inverse_geometry
+from .labels import place_labels
 
 if TYPE_CHECKING:
     from matplotlib.lines import Line2D
@@ -320,8 +321,6 @@ def tidy_labels(ax, art: RobotArtists) -> None:
 
     Call it once the axes' limits and aspect are final (after ``set_aspect``, ``set_title``).
     """
-    from .labels import place_labels
-
     if not art.labels:
         return
     joints = [*np.asarray(art.joints.get_xydata()), *np.asarray(art.base.get_xydata())]

@@ -37,7 +37,9 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from .labels import place_labels
 from .style import COLORS, SUBSCRIPTS, mark_singular, new_figure, styled, torque_axis
+from .svg import add_hover
 
 __all__ = [
     "plan_figure",
@@ -78,8 +80,6 @@ def torque_figure(plan, *, title: str | None = None) -> Figure:
         label``); an unbounded plan's panels each carry "|tau_i| -> inf" at those instants (texts
         ``infinity``), a bounded plan's a dot and the value at each actuator's peak (``peak``).
     """
-    from .svg import add_hover
-
     fig = new_figure((9.0, 3.8))
     gs = fig.add_gridspec(2, 2, width_ratios=[2.2, 1.0])
     ax3 = fig.add_subplot(gs[:, 0])
@@ -213,8 +213,6 @@ def q13_figure(plan, *, reference=None, title: str | None = "actuator 3: $q_{13}
     with q13 there and its value modulo 360 deg (texts ``q13 value``), the angles the paper printed
     as its "phi_s1 = 269 deg, phi_s2 = 328 deg".
     """
-    from .labels import place_labels
-
     fig = new_figure((6.0, 3.6))
     ax = fig.add_subplot()
     t = plan.trajectory.time
@@ -279,8 +277,6 @@ def torque_comparison_figure(
     entry each; the one legend sits below the panels, off the curves. ``objective`` (a sentence)
     goes under the title.
     """
-    from .svg import add_hover
-
     plans = list(plans)
     labels = labels or [plan_label(p) for p in plans]
     styles = [

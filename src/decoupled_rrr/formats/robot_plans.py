@@ -18,6 +18,7 @@ from ..io.atomic import atomic_dir
 from ..io.json_io import write_json
 from ..io.units import format_cell
 from ..planning.robot_plans import SUMMARY_UNITS, RobotPlan
+from ..robots.description import JointType
 from .folders import FolderKind, claim_folder, folder_kind, read_summary
 
 __all__ = ["trajectory_table", "write_robot_plan", "RobotPlanFolder", "read_robot_plan"]
@@ -31,7 +32,6 @@ def trajectory_table(robot, plan: RobotPlan) -> tuple[list[str], np.ndarray]:
     robot); the actuated joints' positions, rates, accelerations (``q11_rad, q12_rad, q11d_rad_s,
     ...``; ``_m`` for a prismatic joint); the efforts ``tau1_Nm, ...`` (``tau1_N``) in the file's
     order; ``crossable`` (1 where the efforts are finite)."""
-    from ..robots.description import JointType
 
     def name(c, u, k):
         return f"{c}{'d' * k}_{u}{('', '_s', '_s2', '_s3')[k]}"

@@ -42,6 +42,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..io.atomic import atomic_write_text
+from ..robots.description import JointType
 
 __all__ = ["JointTrajectory", "read_plan_trajectory", "trajectory_yaml", "write_trajectory_yaml", "duration"]
 
@@ -102,7 +103,6 @@ def _paper(folder: Path, design) -> JointTrajectory:
 
 def _robot(folder: Path) -> JointTrajectory:
     from ..robots import load_robot
-    from ..robots.description import JointType
 
     path = folder / "trajectory.csv"
     robot = load_robot(folder / "robot.toml")

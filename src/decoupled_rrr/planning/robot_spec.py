@@ -62,6 +62,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..io.toml_schema import Table, read_toml
 
 __all__ = ["RobotMethod", "RobotObjective", "TaskPath", "RobotPlanSpec", "load_robot_spec", "spec_robot_file"]
 
@@ -233,8 +234,6 @@ _PATH_KEYS = {
 
 def load_robot_spec(path, dof: int) -> RobotPlanSpec:
     """Read a robot spec file (module docstring) for a robot of ``dof`` task coordinates (2 or 3)."""
-    from ..io.toml_schema import Table, read_toml
-
     root = Table(read_toml(path, "spec file"), file=path)
     p, a, c, o, lim, tm = (
         root.section(n) for n in ("path", "angle", "crossing", "optimal", "limits", "time")
@@ -356,7 +355,5 @@ def load_robot_spec(path, dof: int) -> RobotPlanSpec:
 def spec_robot_file(path) -> str | None:
     """The robot file a spec file names (its top-level ``robot`` key, resolved against the spec's
     folder), or None: a paper spec, or a robot spec without it."""
-    from ..io.toml_schema import read_toml
-
     name = read_toml(path, "spec file").get("robot")
     return str(Path(path).parent / name) if isinstance(name, str) else None

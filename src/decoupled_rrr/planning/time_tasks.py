@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..io.toml_schema import Table, read_toml
 from .time_optimal import TimeOptimalPlan, plan_time_optimal
 
 __all__ = ["TimeTask", "read_time_tasks"]
@@ -58,8 +59,6 @@ def read_time_tasks(path):
     ``[tasks.NAME]`` with ``path = [[x, y], ...]`` (m) and optionally ``effort_limit`` (N m),
     ``speed_limit`` (rad/s), ``intervals``, ``working``. A bad key is one ``InputError`` line.
     """
-    from ..io.toml_schema import Table, read_toml
-
     path = Path(path)
     top = Table(read_toml(path, "time-optimal task file"), file=path)
     robot = path.parent / top.string("robot")

@@ -42,7 +42,9 @@ import numpy as np
 from .. import checks
 from ..design import PAPER_DESIGN, Design
 from ..errors import InputError
+from ..figures import animation
 from ..figures.svg import inline_svg
+from ..figures.workspace import workspace_figure
 from ..formats.folders import FolderKind, claim_folder, write_summary
 from ..io.atomic import atomic_dir, atomic_write_text
 from ..io.json_io import json_ready
@@ -269,8 +271,6 @@ def _step_figures(run: Run) -> None:
         ),
     }
     if run.fivebar is not None:
-        from ..figures.workspace import workspace_figure
-
         figs["fig_workspace"], run.workspace = workspace_figure(
             run.design, run.C, plan=run.fivebar, title="C's workspace: crossing the five-bar singularity"
         )
@@ -298,8 +298,6 @@ def _step_robots(run: Run) -> None:
 
 
 def _step_animation(run: Run) -> None:
-    from ..figures import animation
-
     run.animation = animation.animate(
         run.plans["case2"], run.folder, frames=run.frames, progress=run.progress
     )

@@ -16,6 +16,7 @@ import numpy as np
 from ..design import PAPER_DESIGN, PAPER_START_POSE, Design
 from ..errors import InputError
 from ..geometry import inverse_geometry
+from .engine import table_delay, table_samples
 from .settings import DEFAULT_TIMESTEP, GRAVITY, INERTIA_EPS, JOINTS, SITES, Integrator, import_mujoco
 
 if TYPE_CHECKING:
@@ -167,8 +168,6 @@ def build_mjcf(
         else f' ctrllimited="true" ctrlrange="{_f(-torque_limit)} {_f(torque_limit)}"'
     )
     if ctrl_table:
-        from .engine import table_delay, table_samples
-
         ctrl += (
             f' nsample="{table_samples(int(ctrl_table))}"'
             f' delay="{_f(table_delay(timestep, int(ctrl_table)))}" interp="linear"'
