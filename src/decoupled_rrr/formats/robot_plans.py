@@ -26,7 +26,7 @@ __all__ = ["trajectory_table", "write_robot_plan", "RobotPlanFolder", "read_robo
 
 def trajectory_table(robot, plan: RobotPlan) -> tuple[list[str], np.ndarray]:
     """The columns and rows (N, columns) of a robot plan's trajectory.csv, in the layout of
-    ``torques --robot``'s output (``files/robot_csv.py``, which ``simulate --robot FILE --plan DIR``
+    ``torques --robot``'s output (``formats/robot_csv.py``, which ``simulate --robot FILE --plan DIR``
     reads): ``time_s``; the task coordinates' values, then rates, accelerations and jerks (``x_m,
     y_m, xd_m_s, yd_m_s, xdd_m_s2, ydd_m_s2, xddd_m_s3, yddd_m_s3``; ``phi_rad, ...`` for a 3-DOF
     robot); the actuated joints' positions, rates, accelerations (``q11_rad, q12_rad, q11d_rad_s,
