@@ -456,3 +456,21 @@ def test_the_table_rule_catches_an_unlisted_module(tmp_path):
         (tmp_path / name).parent.mkdir(exist_ok=True)
         (tmp_path / name).write_text("")
     assert _unlisted({"pkg/": "`listed.py` and hidden"}, tmp_path) == ["alone.py", "pkg/hidden", "sub/"]
+
+
+def _diagram_layers(doc: str) -> list[tuple[str, int]]:
+    """(name, layer) of each name of the layers table in the diagram of a docstring (its ``::``
+    block), in the order written (``io/`` for ``io``)."""
+    block = doc.split("::", 1)[1].split("\n\n", 2)[1]
+    words = re.findall(r"[a-z_]+(?=/|\b)", block)
+    return [(w, LAYERS[w]) for w in words if w in LAYERS]
+
+
+def test_the_package_docstring_draws_the_layers_table():
+    """``decoupled_rrr/__init__.py``'s diagram names every layer's modules in the table's order."""
+    import decoupled_rrr
+
+    drawn = _diagram_layers(decoupled_rrr.__doc__)
+    assert [n for n, _ in drawn] and [k for _, k in drawn] == sorted(k for _, k in drawn), drawn
+    missing = set(LAYERS) - {n for n, _ in drawn} - {"decoupled_rrr", "__main__"}
+    assert not missing, f"the package docstring's diagram leaves out {sorted(missing)}"

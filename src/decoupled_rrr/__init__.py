@@ -1,9 +1,11 @@
-"""decoupled-rrr: model, plan and simulate the 3-RRR decoupled planar robot through its singularities.
+"""decoupled-rrr: model, plan and simulate planar parallel robots through their Type 2 singularities:
+the 3-RRR decoupled robot of the paper and any robot from a description file (:mod:`.robots`).
 
 Layers, each importing only from its own layer or those before it (``docs/architecture.md`` has
 the table, ``tests/test_architecture.py`` checks it)::
 
-    errors, kernels, the I/O primitives (io/) -> design, trajectory -> geometry -> kinematics
+    errors, checks, kernels, paper, display, lazy, the I/O primitives (io/) -> design, trajectory
+        -> geometry -> kinematics
         -> singularities -> dynamics -> robots (any robot from its file) -> planning
         -> the project's folders (formats/) -> figures -> simulation (MuJoCo), sweep (Dask)
         -> robustness -> report -> cli
