@@ -8,6 +8,7 @@ gravity) and the symmetric 3-RRR; the crossing condition against finite differen
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from pathlib import Path
 
@@ -466,6 +467,14 @@ def test_cli_plan_robot_over_its_limit_exits_3(tmp_path):
     r = _cli("plan", "--robot", ROBOTS / "scherbot.toml", "--spec", spec, "--output", tmp_path / "p")
     assert r.returncode == 3 and "limit broken: peak |tau1|" in r.stderr
     assert (tmp_path / "p" / "summary.json").is_file()
+    # each broken limit of summary.json, one line each (RobotPlan.broken_limits)
+    s = json.loads((tmp_path / "p" / "summary.json").read_text())
+    want = [
+        f"decoupled-rrr plan: limit broken: peak |tau{i}| = {v} above {cap}"
+        for i, (v, cap) in enumerate(zip(s["peak_effort"], s["effort_limit"], strict=True), 1)
+        if v is None or (cap is not None and v > cap)
+    ]
+    assert want and r.stderr.splitlines() == want
 
 
 # --- MuJoCo: the plans' torques on the ideal robot make the planned crossings --------------------------

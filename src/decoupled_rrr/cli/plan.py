@@ -125,24 +125,18 @@ def _run_robot_plan(args, out) -> int:
         )
     robot = load_robot(args.robot or _robot_spec(args.spec))
     plan = plan_robot(robot, load_robot_spec(args.spec, robot.dof))
-    s = write_robot_plan(robot, plan, out, spec_file=args.spec)
-    kinds = ", ".join(f"{c['kind']} at t = {c['time']:.4f} s" for c in s["crossings"])
-    peak = ", ".join("inf" if v is None else f"{v:.4g}" for v in s["peak_effort"])
+    write_robot_plan(robot, plan, out, spec_file=args.spec)
+    kinds = ", ".join(f"{c.kind} at t = {c.time:.4f} s" for c in plan.crossings)
+    peak = ", ".join(f"{v:.4g}" if math.isfinite(v) else "inf" for v in plan.peak_effort)
     print(
-        f"{robot.name}, {s['method']}, {s['duration']:.6g} s: {len(s['crossings'])} crossing(s)"
+        f"{robot.name}, {plan.method_name}, {plan.spec.duration:.6g} s: {len(plan.crossings)} crossing(s)"
         + (f": {kinds}" if kinds else "")
         + f"; peak |tau| = [{peak}]"
     )
     print(f"wrote {out}/: trajectory.csv, summary.json, robot.toml, spec.toml")
-    if not s["within_limits"]:
-        for i, (v, cap) in enumerate(zip(s["peak_effort"], s["effort_limit"], strict=True), 1):
-            if v is None or (cap is not None and v > cap):
-                print(f"decoupled-rrr plan: limit broken: peak |tau{i}| = {v} above {cap}", file=sys.stderr)
-        for i, (v, cap) in enumerate(zip(s.get("speed_peak", []), s.get("speed_limit", []), strict=True), 1):
-            if cap is not None and v > cap:
-                print(f"decoupled-rrr plan: limit broken: peak |qd{i}| = {v} above {cap}", file=sys.stderr)
-        return LIMITS_BROKEN
-    return 0
+    for line in plan.broken_limits():
+        print(f"decoupled-rrr plan: limit broken: {line}", file=sys.stderr)
+    return 0 if plan.within_limits else LIMITS_BROKEN
 
 
 def _robot_spec(spec) -> str | None:

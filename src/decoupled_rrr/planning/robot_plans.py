@@ -241,6 +241,17 @@ class RobotPlan:
     def max_relative_residual(self) -> float:
         return max((abs(c.relative_residual) for c in self.crossings), default=0.0)
 
+    def broken_limits(self) -> list[str]:
+        """One line per broken limit (``peak |tau1| = 2.3 above 2.0``, then the joint rates' ``|qd1|``),
+        empty within limits; values as summary.json writes them (None: unbounded, or no limit)."""
+        none = lambda a: float(a) if np.isfinite(a) else None  # noqa: E731
+        peak, limit = self.speed_peak, self.speed_limit
+        speed = [] if peak is None or limit is None else list(zip(peak, limit, strict=True))
+        effort = zip(self.peak_effort, self.effort_limit, strict=True)
+        out = [(f"tau{i}", v, c) for i, (v, c) in enumerate(effort, 1) if not np.isfinite(v) or v > c]
+        out += [(f"qd{i}", v, c) for i, (v, c) in enumerate(speed, 1) if np.isfinite(c) and v > c]
+        return [] if self.within_limits else [f"peak |{n}| = {none(v)} above {none(c)}" for n, v, c in out]
+
     def __repr__(self) -> str:
         peak = ", ".join(f"{p:.4g}" for p in self.peak_effort)
         return (
