@@ -29,11 +29,13 @@ the inverse geometry.
 from __future__ import annotations
 
 import html.parser
+import json
 import zlib
+from pathlib import Path
 
 import numpy as np
 import pytest
-from reproduce_run import reproduced  # noqa: F401  (fixture of page)
+from reproduce_run import reproduced  # noqa: F401  (fixture of page and summary)
 
 from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE, Design
 from decoupled_rrr.geometry import inverse_geometry
@@ -80,6 +82,39 @@ def case2():
     from decoupled_rrr.planning import Method, plan_paper
 
     return plan_paper(method=Method.CROSSING)
+
+
+@pytest.fixture(scope="module")
+def case1():
+    """The paper's Case 1 (Eq. 8, the polynomial plan: the torque unbounded at the singular
+    instants), planned once per test module."""
+    from decoupled_rrr.planning import Method, plan_paper
+
+    return plan_paper(method=Method.POLYNOMIAL)
+
+
+@pytest.fixture(scope="module")
+def case2_folder(case2, tmp_path_factory) -> Path:
+    """Case 2's plan folder (``decoupled-rrr plan --output DIR``), written once per test module."""
+    from decoupled_rrr.formats.plans import write_plan
+
+    folder = tmp_path_factory.mktemp("plans") / "case2"
+    write_plan(case2, folder)
+    return folder
+
+
+@pytest.fixture(scope="module")
+def scherbot():
+    """The Scherbot (``examples/robots/scherbot.toml``), a five-bar from its robot file."""
+    from decoupled_rrr.robots import load_robot
+
+    return load_robot(Path(__file__).resolve().parents[1] / "examples" / "robots" / "scherbot.toml")
+
+
+@pytest.fixture(scope="module")
+def summary(reproduced) -> dict:  # noqa: F811  (the fixture, by name)
+    """The ``summary.json`` of the shared ``reproduce`` run."""
+    return json.loads((reproduced.output / "summary.json").read_text())
 
 
 class ReportPage(html.parser.HTMLParser):

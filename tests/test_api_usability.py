@@ -23,16 +23,11 @@ from decoupled_rrr.errors import InputError
 from decoupled_rrr.formats.plans import read_plan, write_plan
 from decoupled_rrr.io.json_io import json_ready
 from decoupled_rrr.kinematics import kinematic_matrices
-from decoupled_rrr.planning import Method, plan_paper
+from decoupled_rrr.planning import plan_paper
 from decoupled_rrr.planning.poles import torque_line
 from decoupled_rrr.planning.summary import PlanSummary
 
 EXE = shutil.which("decoupled-rrr", path=str(Path(sys.executable).parent)) or "decoupled-rrr"
-
-
-@pytest.fixture(scope="module")
-def case1():
-    return plan_paper(method=Method.POLYNOMIAL)
 
 
 class _Table(HTMLParser):

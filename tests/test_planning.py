@@ -24,11 +24,6 @@ from decoupled_rrr.singularities import orientation_singularities
 C0 = (-0.1, 0.45)
 
 
-@pytest.fixture(scope="module")
-def case1():
-    return plan_paper(method=Method.POLYNOMIAL)
-
-
 def test_septic_law_boundary_conditions_and_derivatives():
     u = np.linspace(0, 1, 101)
     s = septic_law(u)

@@ -56,11 +56,6 @@ except ImportError:  # pragma: no cover
 # fixtures
 # --------------------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
-def summary(reproduced):
-    return json.loads((reproduced.output / "summary.json").read_text())
-
-
-@pytest.fixture(scope="module")
 def plans():
     """The paper's three plans, computed here independently of the run."""
     return {

@@ -30,11 +30,6 @@ except ImportError:  # pragma: no cover
     HAVE_MUJOCO = False
 
 
-@pytest.fixture(scope="module")
-def summary(reproduced):
-    return json.loads((reproduced.output / "summary.json").read_text())
-
-
 # --------------------------------------------------------------------------------------------
 # the findings first
 # --------------------------------------------------------------------------------------------

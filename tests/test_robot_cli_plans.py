@@ -42,11 +42,6 @@ def read_csv(path) -> tuple[list[str], np.ndarray]:
 
 
 @pytest.fixture(scope="module")
-def scherbot():
-    return load_robot(SCHERBOT)
-
-
-@pytest.fixture(scope="module")
 def time_folder(tmp_path_factory):
     out = tmp_path_factory.mktemp("time") / "plan"
     p = run("plan", "--robot", SCHERBOT, "--spec", TIME_SPEC, "--output", out)

@@ -32,11 +32,6 @@ def paper_robot():
 
 
 @pytest.fixture(scope="module")
-def scherbot():
-    return load_robot(ROBOTS / "scherbot.toml")
-
-
-@pytest.fixture(scope="module")
 def symmetric():
     return load_robot(ROBOTS / "symmetric_3rrr.toml")
 

@@ -20,9 +20,7 @@ pytest.importorskip("dask")
 from decoupled_rrr import robustness as rb  # noqa: E402
 from decoupled_rrr.design import PAPER_DESIGN  # noqa: E402
 from decoupled_rrr.errors import InputError  # noqa: E402
-from decoupled_rrr.formats.plans import write_plan  # noqa: E402
 from decoupled_rrr.formats.robot_plans import write_robot_plan  # noqa: E402
-from decoupled_rrr.planning import MotionSpec, plan_motion  # noqa: E402
 from decoupled_rrr.planning.robot_plans import plan_robot  # noqa: E402
 from decoupled_rrr.planning.robot_spec import load_robot_spec  # noqa: E402
 from decoupled_rrr.robots import load_robot  # noqa: E402
@@ -49,13 +47,6 @@ def scherbot(tmp_path_factory):
     folder = tmp_path_factory.mktemp("robot") / "scherbot"
     write_robot_plan(robot, plan, folder, spec_file=spec)
     return robot, plan, folder
-
-
-@pytest.fixture(scope="module")
-def case2_folder(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("paper") / "case2"
-    write_plan(plan_motion(PAPER_DESIGN, MotionSpec()), folder)
-    return folder
 
 
 def test_the_folder_reads_back_as_the_planner_made_it(scherbot):

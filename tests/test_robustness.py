@@ -18,8 +18,7 @@ from pandas.testing import assert_frame_equal
 from decoupled_rrr import robustness as rb
 from decoupled_rrr.design import PAPER_DESIGN
 from decoupled_rrr.errors import InputError
-from decoupled_rrr.formats.plans import write_plan
-from decoupled_rrr.planning import MotionSpec, plan_motion
+from decoupled_rrr.planning import plan_motion
 from decoupled_rrr.planning.spec import load_spec as load_motion_spec
 from decoupled_rrr.robustness.results import result_lines
 from decoupled_rrr.simulation.closed_loop import run_closed_loop
@@ -52,13 +51,6 @@ def _counting(monkeypatch):
 
     monkeypatch.setattr(rb.study, "run_part", wrapper)
     return calls
-
-
-@pytest.fixture(scope="module")
-def case2_folder(tmp_path_factory) -> Path:
-    folder = tmp_path_factory.mktemp("plans") / "case2"
-    write_plan(plan_motion(PAPER_DESIGN, MotionSpec()), folder)
-    return folder
 
 
 @pytest.fixture(scope="module")

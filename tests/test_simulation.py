@@ -233,12 +233,6 @@ def test_regular_motion_tracks_with_its_planned_torques_only():
     assert weak.peak_phi_error > 100 * r.peak_phi_error
 
 
-@pytest.fixture(scope="module")
-def case1():
-    planning = pytest.importorskip("decoupled_rrr.planning")
-    return planning.plan_paper(PAPER_DESIGN, method=planning.Method.POLYNOMIAL)
-
-
 def run_plan(plan, **kw):
     dy = plan.dynamics
     return sim.simulate(plan.design, plan.trajectory, dy.tau, q_ref=dy.q, qd_ref=dy.qd, qdd_ref=dy.qdd, **kw)

@@ -29,11 +29,6 @@ TASKS = ROOT / "examples" / "scherbot_time.toml"
 
 
 @pytest.fixture(scope="module")
-def scherbot():
-    return load_robot(ROOT / "examples" / "robots" / "scherbot.toml")
-
-
-@pytest.fixture(scope="module")
 def tasks():
     return read_time_tasks(TASKS)[1]
 

@@ -32,7 +32,6 @@ from decoupled_rrr import robustness as rb
 from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE
 from decoupled_rrr.dynamics import inverse_dynamics, torques
 from decoupled_rrr.errors import InputError, UnreachableError
-from decoupled_rrr.formats.plans import write_plan
 from decoupled_rrr.formats.trajectory_csv import read_trajectory_csv
 from decoupled_rrr.geometry import inverse_geometry
 from decoupled_rrr.kernels import backends, source
@@ -45,11 +44,6 @@ EXE = shutil.which("decoupled-rrr", path=str(Path(sys.executable).parent)) or "d
 BACKENDS = ["numpy", None] + (["compiled"] if backends.compiled() is not None else [])
 needs_mujoco = pytest.mark.skipif(not importlib.util.find_spec("mujoco"), reason="needs the [sim] extra")
 needs_dask = pytest.mark.skipif(not importlib.util.find_spec("dask"), reason="needs the [sweep] extra")
-
-
-@pytest.fixture(scope="module")
-def case2():
-    return plan_paper(method=Method.CROSSING)
 
 
 def _env() -> dict:
@@ -268,13 +262,6 @@ def test_a_hold_of_too_many_periods_names_hold():
 
 
 # ---- 10: a robustness spec that makes the study impossible, refused up front --------------------
-@pytest.fixture(scope="module")
-def case2_folder(case2, tmp_path_factory) -> Path:
-    folder = tmp_path_factory.mktemp("plans") / "case2"
-    write_plan(case2, folder)
-    return folder
-
-
 @needs_mujoco
 @needs_dask
 @pytest.mark.parametrize(
