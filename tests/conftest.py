@@ -94,6 +94,19 @@ def case1():
 
 
 @pytest.fixture(scope="module")
+def paper_plans() -> dict:
+    """The paper's three plans, ``{"case1", "case2", "optimal"}``, planned once per test module
+    (independently of any run that uses them)."""
+    from decoupled_rrr.planning import Method, plan_paper
+
+    return {
+        "case1": plan_paper(method=Method.POLYNOMIAL),
+        "case2": plan_paper(method=Method.CROSSING),
+        "optimal": plan_paper(method=Method.OPTIMAL),
+    }
+
+
+@pytest.fixture(scope="module")
 def case2_folder(case2, tmp_path_factory) -> Path:
     """Case 2's plan folder (``decoupled-rrr plan --output DIR``), written once per test module."""
     from decoupled_rrr.formats.plans import write_plan

@@ -474,3 +474,33 @@ def test_the_package_docstring_draws_the_layers_table():
     assert [n for n, _ in drawn] and [k for _, k in drawn] == sorted(k for _, k in drawn), drawn
     missing = set(LAYERS) - {n for n, _ in drawn} - {"decoupled_rrr", "__main__"}
     assert not missing, f"the package docstring's diagram leaves out {sorted(missing)}"
+
+
+def _repeated_fixtures(paths) -> dict[str, list[str]]:
+    """{fixture name: the files} of every pytest fixture defined, with the same body, in more than
+    one test file (it belongs in ``conftest.py``, once)."""
+    seen: dict[tuple[str, str], list[str]] = {}
+    for path in paths:
+        for node in ast.parse(path.read_text()).body:
+            if isinstance(node, ast.FunctionDef) and any(
+                "fixture" in ast.unparse(d) for d in node.decorator_list
+            ):
+                body = node.body[1:] if ast.get_docstring(node) else node.body
+                key = (node.name, ast.dump(ast.Module(body=body, type_ignores=[])))
+                seen.setdefault(key, []).append(path.name)
+    return {name: files for (name, _), files in seen.items() if len(files) > 1}
+
+
+def test_no_fixture_is_written_twice():
+    tests = sorted((ROOT / "tests").glob("*.py"))
+    assert len(tests) > 30  # not vacuous: the suite was read
+    repeated = _repeated_fixtures(tests)
+    assert not repeated, repeated
+
+
+def test_the_fixture_rule_catches_a_copy(tmp_path):
+    fixture = '@pytest.fixture(scope="module")\ndef plan():\n    """{doc}"""\n    return plan_paper()\n'
+    (tmp_path / "a.py").write_text(fixture.format(doc="One."))
+    (tmp_path / "b.py").write_text(fixture.format(doc="Other words."))
+    (tmp_path / "c.py").write_text(fixture.format(doc="Another.").replace("plan_paper()", "plan_robot()"))
+    assert _repeated_fixtures(sorted(tmp_path.glob("*.py"))) == {"plan": ["a.py", "b.py"]}

@@ -20,19 +20,9 @@ from decoupled_rrr.figures.drawing import draw_robot, tidy_labels  # noqa: E402
 from decoupled_rrr.figures.labels import box_hits_segment, overlapping, renderer  # noqa: E402
 from decoupled_rrr.figures.svg import inline_svg  # noqa: E402
 from decoupled_rrr.geometry import inverse_geometry  # noqa: E402
-from decoupled_rrr.planning import Method, plan_paper  # noqa: E402
 from decoupled_rrr.singularities import orientation_singularities  # noqa: E402
 
 C = (-0.1, 0.45)
-
-
-@pytest.fixture(scope="module")
-def plans():
-    return {
-        "case1": plan_paper(method=Method.POLYNOMIAL),
-        "case2": plan_paper(method=Method.CROSSING),
-        "optimal": plan_paper(method=Method.OPTIMAL),
-    }
 
 
 def _all_texts(fig):
@@ -64,8 +54,8 @@ def _no_overlap(fig, texts=None):
 # --------------------------------------------------------------------------------------------
 # Fig. 2a / 2b
 # --------------------------------------------------------------------------------------------
-def test_fig2a_every_panel_marks_infinity_at_each_singular_instant(plans):
-    c1 = plans["case1"]
+def test_fig2a_every_panel_marks_infinity_at_each_singular_instant(paper_plans):
+    c1 = paper_plans["case1"]
     fig = plots.torque_figure(c1)
     for ax in fig.axes:
         marks = [t for t in ax.texts if t.get_gid() == "infinity"]
@@ -77,8 +67,8 @@ def test_fig2a_every_panel_marks_infinity_at_each_singular_instant(plans):
     _no_overlap(fig)
 
 
-def test_fig2b_names_the_crossings_and_gives_the_peaks(plans):
-    c2 = plans["case2"]
+def test_fig2b_names_the_crossings_and_gives_the_peaks(paper_plans):
+    c2 = paper_plans["case2"]
     fig = plots.torque_figure(c2)
     t, tau = c2.trajectory.time, c2.dynamics.tau
     for i in range(3):
@@ -95,8 +85,8 @@ def test_fig2b_names_the_crossings_and_gives_the_peaks(plans):
     _no_overlap(fig)
 
 
-def test_torque_figures_register_hover_values(plans):
-    fig = plots.torque_figure(plans["case2"])
+def test_torque_figures_register_hover_values(paper_plans):
+    fig = plots.torque_figure(paper_plans["case2"])
     assert len(fig.hover_values) == 3
     ax, edges, titles = fig.hover_values[0]
     assert len(titles) == len(edges) - 1 >= 40 and titles[0].startswith("t = ") and "τ₃ = " in titles[0]
@@ -105,8 +95,8 @@ def test_torque_figures_register_hover_values(plans):
 # --------------------------------------------------------------------------------------------
 # Fig. 3a / 3b
 # --------------------------------------------------------------------------------------------
-def test_fig3a_legend_names_the_cases_and_marks_case1_crossings(plans):
-    c1, c2 = plans["case1"], plans["case2"]
+def test_fig3a_legend_names_the_cases_and_marks_case1_crossings(paper_plans):
+    c1, c2 = paper_plans["case1"], paper_plans["case2"]
     fig = plots.phi_figure(c2, reference=c1, title="Fig. 3a – Case 2 and Case 1")
     labels = _legend_labels(fig)
     assert "Case 1 (Eq. 8)" in labels and "Case 2 (Eq. 9)" in labels
@@ -122,8 +112,8 @@ def test_fig3a_legend_names_the_cases_and_marks_case1_crossings(plans):
     _no_overlap(fig)
 
 
-def test_fig3b_labels_the_q13_turning_points_with_their_values(plans):
-    c1, c2 = plans["case1"], plans["case2"]
+def test_fig3b_labels_the_q13_turning_points_with_their_values(paper_plans):
+    c1, c2 = paper_plans["case1"], paper_plans["case2"]
     fig = plots.q13_figure(c2, reference=c1)
     s = orientation_singularities(PAPER_DESIGN, C)
     labels = style.find_texts(fig, "q13 value")
@@ -150,8 +140,8 @@ def test_fig3b_labels_the_q13_turning_points_with_their_values(plans):
 # --------------------------------------------------------------------------------------------
 # the optimised plan against Case 2
 # --------------------------------------------------------------------------------------------
-def test_fig_optimal_legend_entries_objective_and_legend_off_the_curves(plans):
-    c2, opt = plans["case2"], plans["optimal"]
+def test_fig_optimal_legend_entries_objective_and_legend_off_the_curves(paper_plans):
+    c2, opt = paper_plans["case2"], paper_plans["optimal"]
     fig = plots.torque_comparison_figure(
         [c2, opt],
         labels=["Case 2", "optimised"],
@@ -276,10 +266,10 @@ def _fake_run(plan, *, lost_at=None):
     )
 
 
-def test_simulation_figures_show_each_run_against_its_plan(plans):
+def test_simulation_figures_show_each_run_against_its_plan(paper_plans):
     runs = [
-        ("Case 2, feedforward", plans["case2"], _fake_run(plans["case2"])),
-        ("Case 1, torques clipped", plans["case1"], _fake_run(plans["case1"], lost_at=0.45)),
+        ("Case 2, feedforward", paper_plans["case2"], _fake_run(paper_plans["case2"])),
+        ("Case 1, torques clipped", paper_plans["case1"], _fake_run(paper_plans["case1"], lost_at=0.45)),
     ]
     fig = tracking.simulation_phi_figure(runs)
     for k, (_, plan, res) in enumerate(runs):
@@ -301,7 +291,7 @@ def test_simulation_figures_show_each_run_against_its_plan(plans):
     assert e.max() > 100 * np.degrees(0.05)  # the loss, on a log axis
     (tol,) = style.find_lines(fig, "tolerance")
     assert tol.get_ydata()[0] == pytest.approx(np.degrees(0.05))
-    assert len(style.find_lines(fig, "crossing")) == 2 * len(plans["case2"].singular_times)
+    assert len(style.find_lines(fig, "crossing")) == 2 * len(paper_plans["case2"].singular_times)
     assert all(ax.get_yscale() == "log" for ax in fig.axes)
     assert "m)" in fig.axes[1].get_ylabel() and "deg" in fig.axes[0].get_ylabel()
     _no_overlap(fig)
@@ -310,8 +300,8 @@ def test_simulation_figures_show_each_run_against_its_plan(plans):
 # --------------------------------------------------------------------------------------------
 # the report's inline SVG
 # --------------------------------------------------------------------------------------------
-def test_inline_svg_ids_are_prefixed_and_unique_and_hover_bands_added(plans, tmp_path):
-    fig = plots.torque_figure(plans["case2"])
+def test_inline_svg_ids_are_prefixed_and_unique_and_hover_bands_added(paper_plans, tmp_path):
+    fig = plots.torque_figure(paper_plans["case2"])
     (path,) = [p for p in plots.save_figure(fig, tmp_path, "f2", formats=("svg",))]
     svg = inline_svg(path.read_text(), "f2", fig)
     assert svg.startswith("<svg") and svg.endswith("</svg>") and "<?xml" not in svg and "<metadata" not in svg
@@ -327,10 +317,10 @@ def test_inline_svg_ids_are_prefixed_and_unique_and_hover_bands_added(plans, tmp
     assert scales(svg) == scales(path.read_text())  # glyph sizes untouched (0.015625 is not 0.02)
 
 
-def test_pngs_are_twice_screen_resolution(plans, tmp_path):
+def test_pngs_are_twice_screen_resolution(paper_plans, tmp_path):
     from PIL import Image
 
-    fig = plots.torque_figure(plans["case2"])
+    fig = plots.torque_figure(paper_plans["case2"])
     (png,) = plots.save_figure(fig, tmp_path, "f", formats=("png",))
     w, h = Image.open(png).size
     assert (w, h) == (round(9.0 * 220), round(3.8 * 220))

@@ -27,7 +27,7 @@ from decoupled_rrr.design import PAPER_DESIGN, save_design
 from decoupled_rrr.errors import InputError
 from decoupled_rrr.figures import plots as plotting
 from decoupled_rrr.figures import style
-from decoupled_rrr.planning import Method, plan_paper
+from decoupled_rrr.planning import plan_paper
 from decoupled_rrr.singularities import orientation_singularities
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -55,16 +55,6 @@ except ImportError:  # pragma: no cover
 # --------------------------------------------------------------------------------------------
 # fixtures
 # --------------------------------------------------------------------------------------------
-@pytest.fixture(scope="module")
-def plans():
-    """The paper's three plans, computed here independently of the run."""
-    return {
-        "case1": plan_paper(method=Method.POLYNOMIAL),
-        "case2": plan_paper(method=Method.CROSSING),
-        "optimal": plan_paper(method=Method.OPTIMAL),
-    }
-
-
 def _decode_data_uri(uri: str) -> tuple[str, bytes]:
     m = re.fullmatch(r"data:([\w/+.-]+);base64,([A-Za-z0-9+/=]+)", uri)
     assert m, uri[:60]
@@ -75,8 +65,8 @@ def _decode_data_uri(uri: str) -> tuple[str, bytes]:
 # figures: the data drawn is the plan's
 # --------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("case", ["case1", "case2"])
-def test_torque_figure_plots_the_plans_torques(plans, case):
-    plan = plans[case]
+def test_torque_figure_plots_the_plans_torques(paper_plans, case):
+    plan = paper_plans[case]
     fig = plotting.torque_figure(plan)
     for i in range(3):
         line = style.find_line(fig, f"tau{i + 1}")
@@ -88,8 +78,8 @@ def test_torque_figure_plots_the_plans_torques(plans, case):
     np.testing.assert_array_equal(xs, np.sort(plan.singular_times))
 
 
-def test_fig2a_is_unbounded_and_clipped_fig2b_is_finite(plans):
-    c1, c2 = plans["case1"], plans["case2"]
+def test_fig2a_is_unbounded_and_clipped_fig2b_is_finite(paper_plans):
+    c1, c2 = paper_plans["case1"], paper_plans["case2"]
     tau3 = style.find_line(plotting.torque_figure(c1), "tau3").get_ydata()
     assert np.isinf(tau3).sum() == len(c1.singular_times)
     ax = style.find_line(plotting.torque_figure(c1), "tau3").axes
@@ -103,8 +93,8 @@ def test_fig2a_is_unbounded_and_clipped_fig2b_is_finite(plans):
     assert ax.get_ylim()[1] >= tau3b.max() and ax.get_ylim()[0] <= tau3b.min()  # nothing of Case 2 hidden
 
 
-def test_phi_and_q13_figures_plot_the_plan(plans):
-    c1, c2 = plans["case1"], plans["case2"]
+def test_phi_and_q13_figures_plot_the_plan(paper_plans):
+    c1, c2 = paper_plans["case1"], paper_plans["case2"]
     fig = plotting.phi_figure(c2, reference=c1)
     np.testing.assert_array_equal(style.find_line(fig, "phi").get_ydata(), np.degrees(c2.trajectory.x[:, 2]))
     np.testing.assert_array_equal(
@@ -126,8 +116,8 @@ def test_phi_and_q13_figures_plot_the_plan(plans):
     assert {int(np.argmin(q)), int(np.argmax(q))} == set(k.tolist())
 
 
-def test_comparison_figure_plots_both_plans(plans):
-    c2, opt = plans["case2"], plans["optimal"]
+def test_comparison_figure_plots_both_plans(paper_plans):
+    c2, opt = paper_plans["case2"], paper_plans["optimal"]
     fig = plotting.torque_comparison_figure([c2, opt])
     for i in range(3):
         np.testing.assert_array_equal(
@@ -152,12 +142,12 @@ def test_robot_figure_draws_the_pose():
     assert abs(e[0] * u[1] - e[1] * u[0]) < 1e-12
 
 
-def test_animation_frames(plans, tmp_path):
+def test_animation_frames(paper_plans, tmp_path):
     from PIL import Image
 
     from decoupled_rrr.figures import animation
 
-    plan = plans["case2"]
+    plan = paper_plans["case2"]
     t = animation.frame_times(plan, 9)
     assert set(plan.singular_times.tolist()) <= set(t.tolist()) and np.all(np.diff(t) > 0)
     assert t[0] == 0.0 and t[-1] == plan.spec.duration
@@ -183,9 +173,9 @@ def test_animation_frames(plans, tmp_path):
     assert cols == sorted(cols) and cols[-1] > cols[0]
 
 
-def test_segment_coefficients_rebuild_phi(plans):
+def test_segment_coefficients_rebuild_phi(paper_plans):
     """s_k times Delta_k plus phi_k is the planner's phi law on each segment."""
-    plan = plans["case2"]
+    plan = paper_plans["case2"]
     s, delta = report.segment_coefficients(plan)
     knots = plan.motion.phi.knots
     phi_k = plan.motion.phi.evaluate(knots)[0]
@@ -402,7 +392,7 @@ def test_report_size(reproduced):
     assert size < 1_000_000, size  # the issue: below 1 MB (it was 1.7 MB with the GIF embedded)
 
 
-def test_report_content_comes_from_the_model(page, summary, plans):
+def test_report_content_comes_from_the_model(page, summary, paper_plans):
     text = page.raw
     sing = summary["singularities"]
     for v in sing["phi_deg"]:
@@ -412,9 +402,9 @@ def test_report_content_comes_from_the_model(page, summary, plans):
     # the paper's printed values with their model counterparts
     for printed in ("269", "328", "441.8819", "0.169", "2.44", "3.8429", "−506.5084"):
         assert printed in text
-    c2 = plans["case2"]
+    c2 = paper_plans["case2"]
     assert f"{c2.peak_tau[2]:.3g}" in text and f"{c2.peak_tau.max():.3g}" in text
-    assert f"{plans['optimal'].peak_tau.max():.3g}" in text
+    assert f"{paper_plans['optimal'].peak_tau.max():.3g}" in text
     for section in (
         "design",
         "singularities",
@@ -465,11 +455,11 @@ def test_summary_fields(summary, reproduced):
     )
 
 
-def test_summary_consistent_with_plans(summary, plans):
+def test_summary_consistent_with_plans(summary, paper_plans):
     s = orientation_singularities(PAPER_DESIGN, (-0.1, 0.45))
     np.testing.assert_allclose(summary["singularities"]["phi"], s.phi, rtol=1e-13)
     np.testing.assert_allclose(summary["singularities"]["q13_deg"], np.degrees(s.q13), rtol=1e-12)
-    for name, plan in plans.items():
+    for name, plan in paper_plans.items():
         p = summary["plans"][name]
         assert p["method"] == plan.method.value
         assert p["unbounded"] == plan.unbounded
@@ -484,11 +474,11 @@ def test_summary_consistent_with_plans(summary, plans):
             p["power_coefficients"], plan.motion.phi.power_coefficients(), rtol=1e-7, atol=1e-9
         )
     assert summary["plans"]["case1"]["unbounded"] and not summary["plans"]["case2"]["unbounded"]
-    s_coef, _ = report.segment_coefficients(plans["case2"])
+    s_coef, _ = report.segment_coefficients(paper_plans["case2"])
     np.testing.assert_allclose(summary["plans"]["case2"]["s_coefficients"], s_coef, rtol=1e-9, atol=1e-9)
     cmp = summary["optimised_vs_case2"]
-    assert cmp["peak_tau_case2"] == pytest.approx(plans["case2"].peak_tau.max(), rel=1e-9)
-    assert cmp["peak_tau_optimal"] == pytest.approx(plans["optimal"].peak_tau.max(), rel=1e-7)
+    assert cmp["peak_tau_case2"] == pytest.approx(paper_plans["case2"].peak_tau.max(), rel=1e-9)
+    assert cmp["peak_tau_optimal"] == pytest.approx(paper_plans["optimal"].peak_tau.max(), rel=1e-7)
     assert cmp["peak_tau_optimal"] < cmp["peak_tau_case2"]
     assert cmp["reduction"] == pytest.approx(1 - cmp["peak_tau_optimal"] / cmp["peak_tau_case2"])
 
