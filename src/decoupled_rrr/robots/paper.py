@@ -112,9 +112,7 @@ def robot_from_design(design: Design = PAPER_DESIGN, *, home: ArrayLike | None =
         bodies.append(_link(f"distal{i + 1}", d.L2[i], d.m2[i], d.r2[i], d.I2[i]))
     c = d.rp * d.R
     bodies.append(
-        Body(
-            "platform", (("C", (0.0, 0.0)), ("B3", (d.R, 0.0))), d.mp, (c, 0.0), max(d.Ip - d.mp * c * c, 0.0)
-        )
+        Body("platform", (("C", (0.0, 0.0)), ("B3", (d.R, 0.0))), d.mp, (c, 0.0), max(d.Ip_com, 0.0))
     )
 
     def joint(name, parent, child, **kw):
