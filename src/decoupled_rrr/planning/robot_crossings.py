@@ -225,10 +225,12 @@ def assembly_modes(robot, x) -> list[str]:
 
 
 def signed_type2(robot, x) -> np.ndarray:
-    """det Phi_p over the product of its columns' norms (signed; 0 on a Type 2 singularity), (N,)."""
-    from ..robots.model import det
+    """det Phi_p over the product of its columns' norms (signed; 0 on a Type 2 singularity), (N,):
+    the Type 2 indicator (:func:`~decoupled_rrr.robots.model.hadamard_ratio`) with det's sign."""
+    from ..robots.model import det, hadamard_ratio
 
     m = robot.model
     kin = m.kinematics(m.inverse_geometry(x))
     Pp = kin.Phi_q[:, :, m.tree.passive]
-    return det(Pp) / np.prod(np.linalg.norm(Pp, axis=1), axis=-1)
+    d = det(Pp)
+    return np.sign(d) * hadamard_ratio(Pp, d)
