@@ -107,6 +107,18 @@ def paper_plans() -> dict:
 
 
 @pytest.fixture(scope="module")
+def example_plan():
+    """The plan of ``examples/fivebar_crossing.toml`` (through the five-bar's singularity), planned
+    once per test module."""
+    from decoupled_rrr.planning import plan_motion
+    from decoupled_rrr.planning.spec import load_spec
+
+    return plan_motion(
+        PAPER_DESIGN, load_spec(Path(__file__).resolve().parents[1] / "examples" / "fivebar_crossing.toml")
+    )
+
+
+@pytest.fixture(scope="module")
 def case2_folder(case2, tmp_path_factory) -> Path:
     """Case 2's plan folder (``decoupled-rrr plan --output DIR``), written once per test module."""
     from decoupled_rrr.formats.plans import write_plan

@@ -345,14 +345,6 @@ def _near_curve_poses(plan):
     return tr.x[(tr.time < c.time) & (dist > 2e-4) & (dist < 0.025)][::5]
 
 
-@pytest.fixture(scope="module")
-def example_plan():
-    """The plan of ``examples/fivebar_crossing.toml`` (planned once)."""
-    from decoupled_rrr.planning.spec import load_spec
-
-    return plan_motion(PAPER_DESIGN, load_spec(ROOT / "examples" / "fivebar_crossing.toml"))
-
-
 def test_three_circles_fit_c_where_the_five_bar_alone_is_centimetres_off(example_plan):
     # The reproduction of the 56/60 (docs/control.md): on a robot 0.5 mm off, the nominal five-bar's
     # direct geometry of the true encoders puts C 7-20 mm off in the 25 mm before the curve

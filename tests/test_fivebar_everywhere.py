@@ -24,16 +24,10 @@ from decoupled_rrr.design import PAPER_DESIGN, PAPER_START_POSE
 from decoupled_rrr.dynamics import type2_residual
 from decoupled_rrr.geometry import assembly_modes, inverse_geometry
 from decoupled_rrr.planning import MotionSpec, plan_motion
-from decoupled_rrr.planning.spec import load_spec as load_motion_spec
 from decoupled_rrr.report.text import fix, num
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "fivebar_crossing.toml"
-
-
-@pytest.fixture(scope="module")
-def example_plan():
-    return plan_motion(PAPER_DESIGN, load_motion_spec(EXAMPLE))
 
 
 @pytest.fixture(scope="module")
