@@ -132,7 +132,7 @@ def _private_reach_ins(path: Path, mod: str) -> list[str]:
     on a module bound by an import, and a ``_name`` a package face exports through ``lazy_exports``."""
     package = mod if path.name == "__init__.py" else mod.rsplit(".", 1)[0]
     tree = ast.parse(path.read_text())
-    bound = set()  # local names of the package's modules imported here
+    bound = {}  # {local name: the package's module it is} of the imports here
     out = []
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom):
@@ -147,19 +147,23 @@ def _private_reach_ins(path: Path, mod: str) -> list[str]:
                 if _private(a.name) and target != mod:
                     out.append(f"{path.name}:{node.lineno} imports {a.name} from {target}")
                 if _is_module(f"{target}.{a.name}"):
-                    bound.add(a.asname or a.name)
+                    bound[a.asname or a.name] = f"{target}.{a.name}"
         elif isinstance(node, ast.Import):
-            bound.update(
-                a.asname or a.name.split(".")[0] for a in node.names if a.name.startswith("decoupled_rrr")
-            )
+            for a in node.names:
+                if a.name.startswith("decoupled_rrr"):
+                    local = a.asname or a.name.split(".")[0]  # import a.b binds a; import a.b as c binds a.b
+                    bound[local] = a.name if a.asname else local
     for node in ast.walk(tree):
-        if (
-            isinstance(node, ast.Attribute)
-            and _private(node.attr)
-            and isinstance(node.value, ast.Name)
-            and node.value.id in bound
-        ):
-            out.append(f"{path.name}:{node.lineno} reads {node.value.id}.{node.attr}")
+        if isinstance(node, ast.Attribute) and _private(node.attr):
+            chain, root = [], node.value  # decoupled_rrr.a.b._c: a module's name, not an object's
+            while isinstance(root, ast.Attribute):
+                chain, root = [root.attr, *chain], root.value
+            if (
+                isinstance(root, ast.Name)
+                and root.id in bound
+                and _is_module(".".join([bound[root.id], *chain]))
+            ):
+                out.append(f"{path.name}:{node.lineno} reads {ast.unparse(node)}")
         if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "lazy_exports":
             for value in node.args[1].values if isinstance(node.args[1], ast.Dict) else ():
                 text = value.value if isinstance(value, ast.Constant) else ast.unparse(value)
@@ -193,7 +197,7 @@ def test_the_private_rule_catches_a_reach_in(tmp_path):
         "from ..lazy import lazy_exports\nfrom .fake import _own\nimport decoupled_rrr.design\n"
         "def g():\n    from ..figures.plots import _STYLE as S\n    return settings._mujoco(), "
         "settings.__doc__\n"
-        "x = decoupled_rrr._hidden\n"
+        "x = decoupled_rrr._hidden\ny = decoupled_rrr.design._TRIPLES, decoupled_rrr.design.Design._x\n"
         "__getattr__, __dir__, __all__ = lazy_exports(__name__, {'.a': 'b _c', '.lazy': '__version__'})\n"
     )
     bad = _private_reach_ins(f, "decoupled_rrr.simulation.fake")
@@ -202,7 +206,86 @@ def test_the_private_rule_catches_a_reach_in(tmp_path):
         "imports _Hermite from decoupled_rrr.simulation.reference",
         "imports _STYLE from decoupled_rrr.figures.plots",
         "reads decoupled_rrr._hidden",
+        "reads decoupled_rrr.design._TRIPLES",
         "reads settings._mujoco",
+    ], bad
+
+
+def _declared(tree: ast.Module) -> tuple[set[str] | None, dict[str, bool]]:
+    """(the names of a module's literal ``__all__``, None without one; {name: has a docstring} of
+    its module-level functions and classes)."""
+    names = None
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and isinstance(node.value, ast.List | ast.Tuple):
+            if any(isinstance(t, ast.Name) and t.id == "__all__" for t in node.targets):
+                names = set(ast.literal_eval(node.value))
+    documented = {
+        node.name: ast.get_docstring(node) is not None
+        for node in tree.body
+        if isinstance(node, ast.FunctionDef | ast.ClassDef)
+    }
+    return names, documented
+
+
+DECLARED = {_module_name(p): _declared(ast.parse(p.read_text())) for p in SOURCES}
+LAZY_FACES = {m for m, p in zip(DECLARED, SOURCES, strict=True) if "lazy_exports(" in p.read_text()}
+
+
+def _undeclared_uses(path: Path, mod: str, declared=DECLARED) -> list[str]:
+    """Every name a file imports from another module of the package (``from .x import name``) that
+    is not public in its home: the home has no literal ``__all__``, or ``__all__`` does not list the
+    name, or the name (a function or class defined there) has no docstring. A lazy face
+    (``lazy_exports``) declares its names by construction; a submodule imported by name is a module."""
+    package = mod if path.name == "__init__.py" else mod.rsplit(".", 1)[0]
+    out = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if not (isinstance(node, ast.ImportFrom) and node.level):
+            continue
+        base = package.split(".")
+        target = ".".join(base[: len(base) - node.level + 1] + ([node.module] if node.module else []))
+        if target == mod or target not in declared or target in LAZY_FACES:
+            continue
+        names, documented = declared[target]
+        for a in node.names:
+            if f"{target}.{a.name}" in declared or _private(a.name):  # a module; _name: the rule above
+                continue
+            if names is None:
+                out.append(f"{path.name}:{node.lineno} imports {a.name} from {target}, which has no __all__")
+            elif a.name not in names:
+                out.append(f"{path.name}:{node.lineno} imports {a.name} from {target}, not in its __all__")
+            elif not documented.get(a.name, True):
+                out.append(f"{path.name}:{node.lineno} imports {a.name} from {target}: it has no docstring")
+    return out
+
+
+@pytest.mark.parametrize("path", SOURCES, ids=[_module_name(p) for p in SOURCES])
+def test_a_name_another_module_imports_is_public_in_its_home(path):
+    """docs/architecture.md: a name another module uses is public in its home (no underscore, in
+    ``__all__``, documented)."""
+    bad = _undeclared_uses(path, _module_name(path))
+    assert not bad, "\n".join(bad)
+
+
+def test_the_public_rule_catches_an_undeclared_name(tmp_path):
+    """Not vacuous: a name outside its home's ``__all__``, a home with no ``__all__`` and a listed
+    name without a docstring are flagged; a listed, documented name and a submodule are not."""
+    home = ast.parse(
+        '__all__ = ["f", "LIMIT", "g"]\ndef f():\n    """Doc."""\nLIMIT = 1\n'
+        "def g(): ...\ndef h():\n    '''Doc.'''\n"
+    )
+    declared = {
+        "decoupled_rrr.planning.home": _declared(home),
+        "decoupled_rrr.planning.bare": (None, {"k": True}),
+        "decoupled_rrr.planning.sub": (set(), {}),
+        "decoupled_rrr.planning.sub.leaf": (set(), {}),
+    }
+    f = tmp_path / "fake.py"
+    f.write_text("from .home import f, LIMIT, g, h\nfrom .bare import k\nfrom .sub import leaf\n")
+    bad = _undeclared_uses(f, "decoupled_rrr.planning.fake", declared)
+    assert [b.split(" ", 1)[1] for b in bad] == [
+        "imports g from decoupled_rrr.planning.home: it has no docstring",
+        "imports h from decoupled_rrr.planning.home, not in its __all__",
+        "imports k from decoupled_rrr.planning.bare, which has no __all__",
     ], bad
 
 
@@ -332,3 +415,92 @@ def test_dotted_names_in_docs_resolve(doc):
     ]
     bad = [n for n in names if not _resolves(n)]
     assert not bad, f"{doc} names code that does not exist: {bad}"
+
+
+def _table_rows() -> dict[str, str]:
+    """{first cell: the rest of the row} of the folder table of docs/architecture.md."""
+    text = (ROOT / "docs" / "architecture.md").read_text()
+    return {m[1]: m[2] for m in re.finditer(r"^\| `([^`]+)` \|(.*)$", text, re.M)}
+
+
+def _unlisted(rows: dict[str, str], pkg: Path = PKG) -> list[str]:
+    """The package's modules the table does not name: a top-level module without its row
+    (``errors.py``), a subpackage without its row (``planning/``) or a module of it not written
+    in backticks in that row (`` `robot_time` ``, `` `guard.py` ``, `` `toml_schema.Table` ``)."""
+    out = []
+    for p in sorted(pkg.iterdir()):
+        if (p / "__init__.py").is_file():
+            row = rows.get(f"{p.name}/")
+            if row is None:
+                out.append(f"{p.name}/")
+                continue
+            out += [
+                f"{p.name}/{f.stem}"
+                for f in sorted(p.glob("*.py"))
+                if f.stem != "__init__" and not re.search(rf"`{f.stem}[`.]", row)
+            ]
+        elif p.suffix == ".py" and p.name != "__init__.py" and p.name not in rows:
+            out.append(p.name)
+    return out
+
+
+def test_the_folder_table_names_every_module():
+    """docs/architecture.md's table lists every module that exists (a newcomer finds each from it)."""
+    rows = _table_rows()
+    assert len(rows) > 20  # not vacuous: the table was read
+    assert not _unlisted(rows), _unlisted(rows)
+
+
+def test_the_table_rule_catches_an_unlisted_module(tmp_path):
+    for name in ("pkg/__init__.py", "pkg/listed.py", "pkg/hidden.py", "alone.py", "sub/__init__.py"):
+        (tmp_path / name).parent.mkdir(exist_ok=True)
+        (tmp_path / name).write_text("")
+    assert _unlisted({"pkg/": "`listed.py` and hidden"}, tmp_path) == ["alone.py", "pkg/hidden", "sub/"]
+
+
+def _diagram_layers(doc: str) -> list[tuple[str, int]]:
+    """(name, layer) of each name of the layers table in the diagram of a docstring (its ``::``
+    block), in the order written (``io/`` for ``io``)."""
+    block = doc.split("::", 1)[1].split("\n\n", 2)[1]
+    words = re.findall(r"[a-z_]+(?=/|\b)", block)
+    return [(w, LAYERS[w]) for w in words if w in LAYERS]
+
+
+def test_the_package_docstring_draws_the_layers_table():
+    """``decoupled_rrr/__init__.py``'s diagram names every layer's modules in the table's order."""
+    import decoupled_rrr
+
+    drawn = _diagram_layers(decoupled_rrr.__doc__)
+    assert [n for n, _ in drawn] and [k for _, k in drawn] == sorted(k for _, k in drawn), drawn
+    missing = set(LAYERS) - {n for n, _ in drawn} - {"decoupled_rrr", "__main__"}
+    assert not missing, f"the package docstring's diagram leaves out {sorted(missing)}"
+
+
+def _repeated_fixtures(paths) -> dict[str, list[str]]:
+    """{fixture name: the files} of every pytest fixture defined, with the same body, in more than
+    one test file (it belongs in ``conftest.py``, once)."""
+    seen: dict[tuple[str, str], list[str]] = {}
+    for path in paths:
+        for node in ast.parse(path.read_text()).body:
+            if isinstance(node, ast.FunctionDef) and any(
+                "fixture" in ast.unparse(d) for d in node.decorator_list
+            ):
+                body = node.body[1:] if ast.get_docstring(node) else node.body
+                key = (node.name, ast.dump(ast.Module(body=body, type_ignores=[])))
+                seen.setdefault(key, []).append(path.name)
+    return {name: files for (name, _), files in seen.items() if len(files) > 1}
+
+
+def test_no_fixture_is_written_twice():
+    tests = sorted((ROOT / "tests").glob("*.py"))
+    assert len(tests) > 30  # not vacuous: the suite was read
+    repeated = _repeated_fixtures(tests)
+    assert not repeated, repeated
+
+
+def test_the_fixture_rule_catches_a_copy(tmp_path):
+    fixture = '@pytest.fixture(scope="module")\ndef plan():\n    """{doc}"""\n    return plan_paper()\n'
+    (tmp_path / "a.py").write_text(fixture.format(doc="One."))
+    (tmp_path / "b.py").write_text(fixture.format(doc="Other words."))
+    (tmp_path / "c.py").write_text(fixture.format(doc="Another.").replace("plan_paper()", "plan_robot()"))
+    assert _repeated_fixtures(sorted(tmp_path.glob("*.py"))) == {"plan": ["a.py", "b.py"]}

@@ -8,6 +8,7 @@ gravity) and the symmetric 3-RRR; the crossing condition against finite differen
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from pathlib import Path
 
@@ -28,11 +29,6 @@ ROBOTS = ROOT / "examples" / "robots"
 @pytest.fixture(scope="module")
 def paper_robot():
     return load_robot(ROBOTS / "decoupled_3rrr.toml")
-
-
-@pytest.fixture(scope="module")
-def scherbot():
-    return load_robot(ROBOTS / "scherbot.toml")
 
 
 @pytest.fixture(scope="module")
@@ -466,6 +462,15 @@ def test_cli_plan_robot_over_its_limit_exits_3(tmp_path):
     r = _cli("plan", "--robot", ROBOTS / "scherbot.toml", "--spec", spec, "--output", tmp_path / "p")
     assert r.returncode == 3 and f"limit broken: limits.effort[0] = 1 N m in {spec}: peak |tau1|" in r.stderr
     assert (tmp_path / "p" / "summary.json").is_file()
+    # each broken limit of summary.json, one line each, naming its key and file
+    s = json.loads((tmp_path / "p" / "summary.json").read_text())
+    want = [
+        f"decoupled-rrr plan: limit broken: limits.effort[{i - 1}] = {cap:g} N m in {spec}: "
+        f"peak |tau{i}| = {v:.4g} N m"
+        for i, (v, cap) in enumerate(zip(s["peak_effort"], s["effort_limit"], strict=True), 1)
+        if cap is not None and v > cap
+    ]
+    assert want and r.stderr.splitlines() == want
 
 
 # --- MuJoCo: the plans' torques on the ideal robot make the planned crossings --------------------------

@@ -23,8 +23,11 @@ import argparse
 import gc
 import importlib
 import sys
+from collections.abc import Sequence
 
 from .guard import run_command
+
+__all__ = ["COMMANDS", "build_parser", "main"]
 
 COMMANDS = {  # name: (module, one-line help); modules are imported only for the command that runs
     "design": (
@@ -96,7 +99,7 @@ def _wanted(argv) -> str | None:
     return next((a for a in argv or () if not a.startswith("-")), None)
 
 
-def build_parser(argv=None) -> argparse.ArgumentParser:
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     """The parser; only the command named in ``argv`` has its module imported and its options
     (every other command is a name with its help)."""
     parser = _Parser(
@@ -178,7 +181,7 @@ def split_tuples(argv: list[str]) -> list[str]:
     return out
 
 
-def main(argv=None) -> int:
+def main(argv: Sequence[object] | None = None) -> int:
     """Run the command line on ``argv`` (default: ``sys.argv[1:]``); returns the exit code.
 
     Run as the program (``argv`` None: the process exits next), the objects left when the command ends

@@ -128,36 +128,38 @@ def _run_robot_plan(args, out) -> int:
     robot = load_robot(args.robot or _robot_spec(args.spec))
     spec = load_robot_spec(args.spec, robot.dof)
     plan = plan_robot(robot, spec)
-    s = write_robot_plan(robot, plan, out, spec_file=args.spec)
-    kinds = ", ".join(f"{c['kind']} at t = {c['time']:.4f} s" for c in s["crossings"])
-    peak = ", ".join("inf" if v is None else f"{v:.4g}" for v in s["peak_effort"])
+    write_robot_plan(robot, plan, out, spec_file=args.spec)
+    kinds = ", ".join(f"{c.kind} at t = {c.time:.4f} s" for c in plan.crossings)
+    peak = ", ".join(f"{v:.4g}" if math.isfinite(v) else "inf" for v in plan.peak_effort)
     print(
-        f"{robot.name}, {s['method']}, {s['duration']:.6g} s: {len(s['crossings'])} crossing(s)"
+        f"{robot.name}, {plan.method_name}, {plan.spec.duration:.6g} s: {len(plan.crossings)} crossing(s)"
         + (f": {kinds}" if kinds else "")
         + f"; peak |tau| = [{peak}]"
     )
     print(f"wrote {out}/: trajectory.csv, summary.json, robot.toml, spec.toml")
-    if not s["within_limits"]:
-        for line in _robot_broken_limits(robot, spec, s, args.spec, args.robot or _robot_spec(args.spec)):
-            print(f"decoupled-rrr plan: limit broken: {line}", file=sys.stderr)
-        return LIMITS_BROKEN
-    return 0
+    for line in _robot_broken_limits(robot, plan, args.spec, args.robot or _robot_spec(args.spec)):
+        print(f"decoupled-rrr plan: limit broken: {line}", file=sys.stderr)
+    return 0 if plan.within_limits else LIMITS_BROKEN
 
 
-def _robot_broken_limits(robot, spec, s: dict, spec_file, robot_file) -> list[str]:
-    """One line per broken limit of a robot plan's summary ``s``, naming the key and its file: the
-    spec's ``limits.effort[i]`` / ``limits.speed[i]``, or the robot file's joint ``effort_limit`` /
-    ``speed_limit``."""
+def _robot_broken_limits(robot, plan, spec_file, robot_file) -> list[str]:
+    """One line per broken limit of a robot ``plan``, naming the key and its file: the spec's
+    ``limits.effort[i]`` / ``limits.speed[i]``, or the robot file's joint ``effort_limit`` /
+    ``speed_limit``; empty within the limits."""
     from ..planning.robot_plans import LIMIT_TOLERANCE
 
+    if plan.within_limits:
+        return []
     out, tol = [], 1 + LIMIT_TOLERANCE
     joints = robot.description.actuated
+    spec = plan.spec
+    speeds = () if plan.speed_limit is None else (plan.speed_peak, plan.speed_limit)
     for key, peaks, caps, given, field in (
-        ("effort", s["peak_effort"], s["effort_limit"], spec.effort_limit, "effort_limit"),
-        ("speed", s.get("speed_peak") or [], s.get("speed_limit") or [], spec.speed_limit, "speed_limit"),
+        ("effort", plan.peak_effort, plan.effort_limit, spec.effort_limit, "effort_limit"),
+        ("speed", *(speeds or ((), ())), spec.speed_limit, "speed_limit"),
     ):
         for i, (v, cap) in enumerate(zip(peaks, caps, strict=True)):
-            if cap is None or (v is not None and v <= cap * tol):
+            if not math.isfinite(cap) or (math.isfinite(v) and v <= cap * tol):
                 continue
             j = joints[i]
             unit = j.effort_unit if key == "effort" else ("m/s" if j.effort_unit == "N" else "rad/s")
@@ -167,7 +169,7 @@ def _robot_broken_limits(robot, spec, s: dict, spec_file, robot_file) -> list[st
                 else f"{field} = {cap:g} {unit} of joint {j.name!r} in {robot_file}"
             )
             what = "|tau" if key == "effort" else "|qd"
-            shown = "unbounded" if v is None else f"{v:.4g} {unit}"
+            shown = "unbounded" if not math.isfinite(v) else f"{v:.4g} {unit}"
             out.append(f"{where}: peak {what}{i + 1}| = {shown}")
     return out
 

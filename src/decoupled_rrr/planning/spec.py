@@ -24,7 +24,6 @@ MAX_ANGLE = 1e4
 
 MAX_TURNS = 1e5
 """Largest |turns| of one motion."""
-
 MAX_DURATION = 1e7
 """Longest duration of a motion or a path (s, about 4 months)."""
 

@@ -42,6 +42,9 @@ import numpy as np
 from .. import checks
 from ..design import PAPER_DESIGN, Design
 from ..errors import InputError
+from ..figures import animation
+from ..figures.svg import inline_svg
+from ..figures.workspace import workspace_figure
 from ..formats.folders import FolderKind, claim_folder, write_summary
 from ..io.atomic import atomic_dir, atomic_write_text
 from ..io.json_io import json_ready
@@ -51,7 +54,7 @@ from ..planning import CPath, Method, MotionSpec, plan_motion, plan_paper
 from ..planning.summary import SUMMARY_KEYS as PLAN_KEYS
 from ..singularities import full_rotation, orientation_singularities
 from . import summary as _summary
-from .real_robot import RealRobotRuns
+from .real_robot import ENVELOPE_CONTROLLER, ENVELOPE_PLAN, RealRobotRuns
 from .state import ReproduceResult, Run
 
 __all__ = [
@@ -232,7 +235,6 @@ SIM_LABELS = {
 def _save(run: Run, stem: str, fig) -> None:
     """Write the figure (PNG at 2x, SVG) and keep its SVG, trimmed, for the report."""
     from ..figures import plots as plotting
-    from ..figures.svg import inline_svg
 
     paths = plotting.save_figure(fig, run.folder, stem)
     run.add(paths)
@@ -269,8 +271,6 @@ def _step_figures(run: Run) -> None:
         ),
     }
     if run.fivebar is not None:
-        from ..figures.workspace import workspace_figure
-
         figs["fig_workspace"], run.workspace = workspace_figure(
             run.design, run.C, plan=run.fivebar, title="C's workspace: crossing the five-bar singularity"
         )
@@ -298,8 +298,6 @@ def _step_robots(run: Run) -> None:
 
 
 def _step_animation(run: Run) -> None:
-    from ..figures import animation
-
     run.animation = animation.animate(
         run.plans["case2"], run.folder, frames=run.frames, progress=run.progress
     )
@@ -310,7 +308,6 @@ def _step_robustness(run: Run) -> None:
     run.robustness = run.real_robot.collect() if run.real_robot is not None else {}
     if run.robustness.get("envelope", {}).get("ran"):  # the small envelope's heat map (issue 25)
         from ..robustness.envelope_plots import plot_envelope
-        from .real_robot import ENVELOPE_CONTROLLER, ENVELOPE_PLAN
 
         rr, seeds = run.real_robot, len(run.robustness["envelope"]["seeds"])
         assert rr is not None and rr.envelope_grid is not None  # the envelope ran: collect() made both

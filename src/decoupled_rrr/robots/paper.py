@@ -41,7 +41,7 @@ from .description import BASE, Body, Joint, JointType, Mode, RobotDescription, T
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
-__all__ = ["robot_from_design", "PAPER_SOURCE"]
+__all__ = ["robot_from_design", "PAPER_SOURCE", "design_of"]
 
 PAPER_SOURCE = (
     "Briot, Arakelian, Chablat, Wenger, 'Optimal force generation of 3-RRR decoupled planar robots for "
@@ -113,9 +113,7 @@ def robot_from_design(design: Design = PAPER_DESIGN, *, home: ArrayLike | None =
         bodies.append(_link(f"distal{i + 1}", d.L2[i], d.m2[i], d.r2[i], d.I2[i]))
     c = d.rp * d.R
     bodies.append(
-        Body(
-            "platform", (("C", (0.0, 0.0)), ("B3", (d.R, 0.0))), d.mp, (c, 0.0), max(d.Ip - d.mp * c * c, 0.0)
-        )
+        Body("platform", (("C", (0.0, 0.0)), ("B3", (d.R, 0.0))), d.mp, (c, 0.0), max(d.Ip_com, 0.0))
     )
 
     def joint(name, parent, child, **kw):

@@ -38,6 +38,8 @@ from ..errors import InputError
 from ..trajectory import Trajectory
 from .conditions import Conditions, ControllerKind, ControllerSpec, Sensor
 from .control import FIVEBAR_SINE_FULL, Controller, Reference, make_reference
+from .reference import checked_torques, torque_interpolant
+from .settings import Interpolation
 
 __all__ = [
     "ControllerCode",
@@ -382,8 +384,6 @@ def export_plan(
     :func:`~decoupled_rrr.simulation.closed_loop.check_controller_rate`).
     """
     from .closed_loop import check_controller_rate, check_plan_conditions
-    from .reference import checked_torques, torque_interpolant
-    from .settings import Interpolation
 
     if spec.kind not in _KINDS:
         kinds = ", ".join(k.value for k in _KINDS)
