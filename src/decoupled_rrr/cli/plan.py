@@ -153,12 +153,12 @@ def _robot_broken_limits(robot, plan, spec_file, robot_file) -> list[str]:
     out, tol = [], 1 + LIMIT_TOLERANCE
     joints = robot.description.actuated
     spec = plan.spec
-    speeds = () if plan.speed_limit is None else (plan.speed_peak, plan.speed_limit)
-    for key, peaks, caps, given, field in (
-        ("effort", plan.peak_effort, plan.effort_limit, spec.effort_limit, "effort_limit"),
-        ("speed", *(speeds or ((), ())), spec.speed_limit, "speed_limit"),
-    ):
+    checks = [("effort", plan.peak_effort, plan.effort_limit, spec.effort_limit, "effort_limit")]
+    if plan.speed_limit is not None:
+        checks.append(("speed", plan.speed_peak, plan.speed_limit, spec.speed_limit, "speed_limit"))
+    for key, peaks, caps, given, field in checks:
         for i, (v, cap) in enumerate(zip(peaks, caps, strict=True)):
+            v, cap = float(v), float(cap)
             if not math.isfinite(cap) or (math.isfinite(v) and v <= cap * tol):
                 continue
             j = joints[i]
