@@ -73,8 +73,10 @@ def _faces() -> list[str]:
 
     out = ["decoupled_rrr"]
     for info in pkgutil.walk_packages(decoupled_rrr.__path__, "decoupled_rrr."):
-        if info.ispkg and "__all__" in vars(importlib.import_module(info.name)):
-            out.append(info.name)
+        mod = importlib.import_module(info.name)
+        if info.ispkg and "__all__" in vars(mod):
+            if any(defining_module(info.name, n) != info.name for n in mod.__all__):
+                out.append(info.name)  # a package defining its own names is documented as a module
     return out
 
 

@@ -164,6 +164,7 @@ in a batch also 0.0 where an input is not finite), so a caller that finds every 
 nothing more to check."""
 
 N_OUT = len(Output._fields)
+"""The number of per-sample outputs of the kernel, the fields of :class:`Output`."""
 
 NEAR_SINGULAR_SINE = 2e-9
 """|alignment sine| below which :func:`model` and :func:`torques_only` call a sample not regular: twice the

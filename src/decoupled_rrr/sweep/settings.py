@@ -38,7 +38,10 @@ POSITIVE = frozenset({"R", "L1_1", "L1_2", "L1_3", "L2_1", "L2_2", "L2_3", "xO2"
 """The parameters that must be > 0."""
 
 MAX_DESIGNS = 10_000_000
+"""Most designs a sweep spec may ask for (``n``, or the product of the grid's ``levels``)."""
+
 MAX_POINTS = 1_000_000
+"""The default ``max_points``: most grid points of a sweep's workspace of C."""
 
 
 class SamplingMethod(str, enum.Enum):
