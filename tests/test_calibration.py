@@ -247,3 +247,39 @@ def test_a_calibrated_study_shows_its_runs_apart(tmp_path):
     assert summary["calibration"]["duration"] == spec.calibration.duration
     off = spec.with_calibration(False)
     assert off.normalised() != spec.normalised()
+
+
+@pytest.mark.slow  # a plan, one calibration and two closed-loop runs: about 10 s of CPU
+def test_a_calibrated_study_calibrates_each_robot_once_for_all_its_controllers(tmp_path, monkeypatch):
+    """Two controllers' parts of one robot run at once on two threads: each part calibrated its robot
+    itself before (the per-process cache is empty for both), so the robot was calibrated twice; the
+    calibration is one Dask task now, shared by the parts, and both controllers get the same model."""
+    from decoupled_rrr import robustness as rb
+    from decoupled_rrr.formats.plans import write_plan
+    from decoupled_rrr.planning import MotionSpec, plan_motion
+    from decoupled_rrr.robustness import task
+
+    calls = []
+    real = cal.calibrate
+
+    def counted(design, conditions, spec=None, *, seed):
+        calls.append(seed)
+        return real(design, conditions, spec, seed=seed)
+
+    monkeypatch.setattr(cal, "calibrate", counted)
+    task._calibrated.cache_clear()
+    plan = tmp_path / "case2"
+    write_plan(plan_motion(PAPER_DESIGN, MotionSpec()), plan)
+    pd = ControllerSpec(kind=ControllerKind.JOINT_PD)
+    stiff = ControllerSpec(kind=ControllerKind.JOINT_PD, name="stiff", kp=400.0)
+    spec = rb.RobustnessSpec(
+        seed=3,
+        seeds=1,
+        conditions=ENCODERS,
+        controllers=(pd, stiff),
+        calibration=cal.CalibrationSpec(duration=2.0),
+    ).with_calibration()
+    out = rb.run_robustness(spec, [plan], tmp_path / "on", scheduler="threads", workers=2)
+    assert out.complete and out.runs["calibrated"].tolist() == [True, True]
+    assert len(calls) == 1, calls
+    task._calibrated.cache_clear()

@@ -20,7 +20,7 @@ from .plans import RobotStudyPlan, StudyPlan, check_robot_study, load_plans
 from .results import OUTPUT_FILES, clear_stale, result_lines, result_rows, runs_table, write_outputs
 from .seeding import run_seeds
 from .spec import RobustnessSpec, check_study
-from .task import PART_COLUMNS, run_part, run_robot_part
+from .task import PART_COLUMNS, calibrate_block, run_part, run_robot_part
 
 if TYPE_CHECKING:
     from collections.abc import Iterable
@@ -202,6 +202,22 @@ def run_robustness(
     blocks = [(a, min(a + chunk, spec.seeds)) for a in range(0, spec.seeds, chunk)]
     items = [(p, c, a, b) for p in range(len(plans)) for c in range(len(controllers)) for a, b in blocks]
 
+    blocks_calibrated: dict = {}
+
+    def calibrations(a: int, b: int):
+        """The calibrations of seeds a..b-1: one Dask task shared by every plan's and controller's part."""
+        if (a, b) not in blocks_calibrated:
+            import dask
+
+            blocks_calibrated[a, b] = dask.delayed(calibrate_block, pure=True)(
+                design,
+                spec.conditions,
+                spec.calibration,
+                run_seeds(spec.seed, range(a, b)).tolist(),
+                dask_key_name=f"robustness-calibration-{base[:12]}-{a:07d}-{b:07d}",
+            )
+        return blocks_calibrated[a, b]
+
     def seeds_of(item):
         p, c, a, b = item
         return run_seeds(spec.seed, range(a, b))
@@ -245,7 +261,8 @@ def run_robustness(
                     spec.conditions,
                     list(range(it[2], it[3])),
                     seeds_of(it).tolist(),
-                    spec.calibration if spec.calibrate else None,
+                    None,
+                    calibrations(it[2], it[3]) if spec.calibrate else None,
                 ),
             )
         ),

@@ -72,6 +72,16 @@ def _calibrated(design, conditions, calibration, seed: int):
     return calibrate(design, conditions, calibration, seed=seed)
 
 
+def calibrate_block(
+    design: Design, conditions: Conditions, calibration: CalibrationSpec, rng_seeds: Sequence[int]
+) -> tuple:
+    """The calibrations (:class:`~decoupled_rrr.simulation.calibration.CalibratedModel`, one per seed of
+    ``rng_seeds``) of one block of robots: one Dask task that every plan's and controller's part of
+    those seeds takes as its input, so that each robot is calibrated once per study (a cache per worker
+    process calibrated it again for each controller whose part ran in another process)."""
+    return tuple(_calibrated(design, conditions, calibration, int(seed)) for seed in rng_seeds)
+
+
 def run_part(
     design: Design,
     trajectory: Trajectory,
@@ -81,6 +91,7 @@ def run_part(
     seeds: Sequence[int],
     rng_seeds: Sequence[int],
     calibration: CalibrationSpec | None = None,
+    models: Sequence | None = None,
 ) -> dict:
     """Closed-loop runs of one plan and controller, one per seed.
 
@@ -101,6 +112,9 @@ def run_part(
     calibration : CalibrationSpec, optional
         Calibrate each run's robot first (:func:`~decoupled_rrr.simulation.calibration.calibrate`, the
         same for every plan and controller of a seed) and give the controller the identified model.
+    models : sequence of CalibratedModel, optional
+        The robots' calibrations already made (:func:`calibrate_block`, one per seed, in order): used
+        instead of calibrating here.
 
     Returns
     -------
@@ -111,8 +125,13 @@ def run_part(
 
     tic = _time.perf_counter()
     cols: dict[str, Any] = {c: [] for c in PART_COLUMNS}
-    for index, seed in zip(seeds, rng_seeds, strict=True):
-        model = None if calibration is None else _calibrated(design, conditions, calibration, int(seed))
+    if models is not None and len(models) != len(rng_seeds):
+        raise ValueError(f"run_part: {len(models)} calibrations for {len(rng_seeds)} seeds")
+    for i, (index, seed) in enumerate(zip(seeds, rng_seeds, strict=True)):
+        if models is not None:
+            model = models[i]
+        else:
+            model = None if calibration is None else _calibrated(design, conditions, calibration, int(seed))
         r = run_closed_loop(design, trajectory, tau, controller, conditions, seed=int(seed), calibrated=model)
         values = {
             "seed": int(index),
@@ -131,7 +150,7 @@ def run_part(
             "peak_tau": float(r.peak_tau),
             "saturated_fraction": float(r.saturated_fraction),
             "reason": str(r.reason),
-            "calibrated": calibration is not None,
+            "calibrated": model is not None,
             "time": np.asarray(r.time, dtype=np.float64),
             "phi_error": np.abs(
                 np.asarray(r.phi, dtype=np.float64) - np.asarray(r.phi_ref, dtype=np.float64)
