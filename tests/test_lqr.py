@@ -237,3 +237,65 @@ def test_weights_apply_to_the_lqr_only():
     full = rb.parse_spec({"seed": 1, "controllers": [{"kind": "lqr", "lqr_q": np.diag(LQR_Q).tolist()}]})
     assert full.controllers[0] == ControllerSpec(kind="lqr")  # a full matrix or its diagonal: the same Q
     assert ControllerKind.LQR not in [c.kind for c in rb.parse_spec({"seed": 1}).controllers]
+
+
+# ---- the Kalman filter along the plan (lqr_observer = "kalman") -------------------------------
+def test_kalman_recursion_converges_to_the_stationary_filter(frozen):
+    """Frozen at a time-invariant point the covariance recursion's gain is the stationary Kalman filter's:
+    the predicted covariance solves the dual Riccati equation (scipy's solve_discrete_are on Phi^T, H^T)."""
+    Ac, Bc = frozen
+    T = 1e-3
+    Phi, Gam = lqr.sampled_system(Ac, Bc, T)
+    _, G = lqr.generalised_force(PAPER_DESIGN, PAPER_START_POSE, [0, 0, 0], [0, 0, 0])
+    H = np.zeros((1, 3, 6))
+    H[0, :, :3] = G[0].T
+    su, sq, n = 0.5, 1e-2, 3000
+    gain = lqr.kalman_covariance(
+        np.repeat(Phi, n, 0), np.repeat(Gam, n, 0), np.repeat(H, n, 0), su, sq, lqr.KALMAN_START
+    )
+    W, V = su**2 * Gam[0] @ Gam[0].T, sq**2 * np.eye(3)
+    P = scipy.linalg.solve_discrete_are(Phi[0].T, H[0].T, W + 1e-30 * np.eye(6), V)
+    L = P @ H[0].T @ np.linalg.inv(H[0] @ P @ H[0].T + V)
+    np.testing.assert_allclose(gain[-1], L, rtol=1e-5, atol=1e-8 * np.abs(L).max())
+    assert np.abs(gain[0] - L).max() > 1e-2 * np.abs(L).max()  # not vacuous: it started elsewhere
+
+
+@pytest.mark.slow  # two closed-loop runs and the filter's design: about 4 s of CPU, 20 s at load 12
+def test_kalman_lqr_carries_phi_through_case2_where_the_damped_inverse_is_blind(case2):
+    """Encoders only, on the ideal robot: the damped inverse of dq/dx cannot see phi near leg 3's
+    singularity (peak error 0.44 rad measured), the filter carries it on the model (7e-6 rad)."""
+    ideal = Conditions(
+        sensors=("actuators",),
+        mass_error=0,
+        inertia_error=0,
+        length_error=0,
+        viscous=0,
+        coulomb=0,
+        encoder_bits=32,
+    )
+    peak = {}
+    for observer in ("damped", "kalman"):
+        spec = ControllerSpec(kind="lqr", lqr_observer=observer)
+        r = run_closed_loop(
+            PAPER_DESIGN, case2.trajectory, case2.dynamics.tau, spec, ideal, seed=0, perturb=False
+        )
+        assert r.success and r.crossings_made == 2, (observer, r.reason)
+        peak[observer] = r.peak_phi_error
+    assert peak["kalman"] < 1e-3 < 0.1 < peak["damped"], peak
+
+
+def test_the_observer_is_checked_and_applies_to_the_lqr_only(tmp_path):
+    f = tmp_path / "study.toml"
+    with pytest.raises(rb.SpecError) as exc:
+        rb.parse_spec({"seed": 1, "controllers": [{"kind": "lqr", "lqr_observer": "luenberger"}]}, file=f)
+    msg = str(exc.value)
+    assert f"{f}: controllers[0].lqr_observer must be one of ['damped', 'kalman']" in msg and "\n" not in msg
+    with pytest.raises(
+        rb.SpecError, match=r"controllers\[0\].lqr_observer does not apply to kind = 'joint_pd'"
+    ):
+        rb.parse_spec({"seed": 1, "controllers": [{"kind": "joint_pd", "lqr_observer": "kalman"}]})
+    got = rb.parse_spec({"seed": 1, "controllers": [{"kind": "lqr", "lqr_observer": "kalman"}]})
+    assert (
+        got.controllers[0].lqr_observer == "kalman"
+        and got.controllers[0].as_dict()["lqr_observer"] == "kalman"
+    )

@@ -69,7 +69,7 @@ CONTROLLER_GAINS = {
     ControllerKind.FEEDFORWARD: (),
     ControllerKind.JOINT_PD: ("kp", "kd", "velocity_cutoff_hz"),
     ControllerKind.COMPUTED_TORQUE: tuple(g for g in GAINS if not g.startswith("lqr_")),
-    ControllerKind.LQR: ("lqr_q", "lqr_r", "velocity_cutoff_hz"),
+    ControllerKind.LQR: ("lqr_q", "lqr_r", "lqr_observer", "velocity_cutoff_hz"),
 }
 """The :class:`ControllerSpec` fields each controller kind uses (a spec may set only those)."""
 

@@ -26,6 +26,7 @@ __all__ = [
     "Conditions",
     "ControllerKind",
     "ControllerSpec",
+    "LqrObserver",
     "LQR_Q",
     "LQR_R",
     "perturbed_design",
@@ -177,6 +178,15 @@ class ControllerKind(str, enum.Enum):
     LQR = "lqr"
 
 
+class LqrObserver(str, enum.Enum):
+    """How ``lqr`` estimates its state without the platform sensor (``lqr_observer``)."""
+
+    DAMPED = "damped"
+    """The actuated joints' errors through the damped inverse of dq/dx (:func:`.lqr.damped_inverse`)."""
+    KALMAN = "kalman"
+    """A time-varying Kalman filter along the plan (:func:`.lqr.kalman_gains`)."""
+
+
 LQR_Q = (1e6, 1e6, 1e4, 1e2, 1e2, 1.0)
 """Default ``lqr_q``: the diagonal of Q on the errors of (x, y, phi, xd, yd, phid), per s and per
 (m^2, m^2, rad^2, (m/s)^2, (m/s)^2, (rad/s)^2): Bryson's rule for 1 mm, 1 mm, 0.01 rad, 0.1 m/s,
@@ -214,6 +224,10 @@ class ControllerSpec:
         ``lqr``: the weights Q (6 x 6, on the error of [x, y, phi, xd, yd, phid]) and R (3 x 3, on the
         torque correction) of the time-varying LQR along the plan (:mod:`.lqr`), symmetric positive
         definite; given as their diagonal (6 and 3 numbers) or as full matrices (lists of rows).
+    lqr_observer : LqrObserver
+        ``lqr`` with the actuated encoders only: its state error from the joints' errors through the
+        damped inverse of dq/dx (``"damped"``, default) or from a time-varying Kalman filter along the
+        plan (``"kalman"``); with the platform sensor the pose is measured and this is not used.
     velocity_cutoff_hz : float
         Cut-off of the first-order filter on the velocities differenced from encoder counts (Hz).
     """
@@ -244,6 +258,9 @@ class ControllerSpec:
         metadata={"unit": "(m, rad, m/s, rad/s)^-2 s^-1", "meaning": "LQR state weight Q (6 x 6)"},
     )
     lqr_r: tuple = field(default=LQR_R, metadata={"unit": "1/(N^2 m^2 s)", "meaning": "LQR torque weight R"})
+    lqr_observer: LqrObserver = field(
+        default=LqrObserver.DAMPED, metadata={"unit": "", "meaning": "LQR state estimate, encoders only"}
+    )
     velocity_cutoff_hz: float = field(
         default=200.0, metadata={"unit": "Hz", "meaning": "velocity filter cut-off"}
     )
@@ -255,6 +272,7 @@ class ControllerSpec:
     def as_dict(self) -> dict:
         out = {f.name: getattr(self, f.name) for f in fields(self)}
         out["kind"] = self.kind.value
+        out["lqr_observer"] = self.lqr_observer.value
         return out
 
 
@@ -355,6 +373,11 @@ def check_controller(
     out["velocity_cutoff_hz"] = num("velocity_cutoff_hz", above=0)
     out["lqr_q"] = _weight(values["lqr_q"], 6, "[x, y, phi, xd, yd, phid]", where + key("lqr_q"), error)
     out["lqr_r"] = _weight(values["lqr_r"], 3, "the three torques", where + key("lqr_r"), error)
+    observers = [o.value for o in LqrObserver]
+    observer = values["lqr_observer"]
+    if isinstance(observer, bool) or observer not in observers:
+        raise error(f"{where}{key('lqr_observer')} must be one of {observers}, got {observer!r}")
+    out["lqr_observer"] = LqrObserver(observer)
     for full, zero in (("sine_full", "sine_zero"), ("observe_full", "observe_zero")):
         out[full] = checks.number(where + key(full), values[full], maximum=1, error=error)
         if not out[full] > out[zero]:

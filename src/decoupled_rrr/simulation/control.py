@@ -31,7 +31,7 @@ from ..kernels import backends
 from ..kinematics import joint_motion
 from ..trajectory import Trajectory
 from . import lqr
-from .conditions import Conditions, ControllerKind, ControllerSpec, Sensor
+from .conditions import Conditions, ControllerKind, ControllerSpec, LqrObserver, Sensor
 from .estimation import three_circle_point
 from .reference import Hermite
 
@@ -157,7 +157,12 @@ class Controller:
         self.phi_prev = float(r.x[0, 2])
         if self.kind is ControllerKind.LQR:  # the gains of the plan, once (cached across runs)
             self.gains = lqr.plan_gains(design, r, spec.lqr_q, spec.lqr_r, T).K
-            if not self.has_phi:  # encoders only: x's error from q's, damped where phi is unobservable
+            self.kalman = None
+            if not self.has_phi and spec.lqr_observer is LqrObserver.KALMAN:  # a filter along the plan
+                self.kalman = lqr.kalman_gains(design, r, self.lead, conditions.delay_periods, T)
+                self.z_hat = np.zeros(6)  # the filter's [x - x_r, xd - xd_r] at the last measurement
+                self.corrections: list = []  # u_j = tau_j - tau_r(t_a,j), j = 0..k-1
+            elif not self.has_phi:  # encoders only: x's error from q's, damped where phi is unobservable
                 self.joint_to_pose = lqr.damped_inverse(design, r.x)
         self.issue = ""  # why the last torque is not finite, where the law can tell (else '')
 
@@ -222,6 +227,8 @@ class Controller:
             q_pred = np.asarray(q_m) + qd * L
             return r.tau[kk] + sp.kp * (r.q[kk] - q_pred) + sp.kd * (r.qd[kk] - qd)
         if self.kind is ControllerKind.LQR:
+            if self.kalman is not None:
+                return self._lqr_kalman(k, kk, q_m)
             return self._lqr(kk, q_m, phi_m, C_m)
         return self._computed_torque(kk, q_m, phi_m, C_m)
 
@@ -241,6 +248,32 @@ class Controller:
         z[:3] = np.array([x, y, phi]) + xd * L - r.x[kk]
         z[3:] = xd - r.xd[kk]
         return r.tau[kk] - self.gains[kk] @ z
+
+    def _lqr_kalman(self, k: int, kk: int, q_m) -> np.ndarray:
+        """The LQR on the Kalman filter's state (:class:`.lqr.KalmanGains`): predict z over the last
+        period with the correction applied there (computed d periods before), correct it with the
+        encoders' innovation, carry it to the aim instant over the d corrections not yet applied and
+        half a period, then u = -K z."""
+        f, d, T = self.kalman, self.cond.delay_periods, self.cond.period
+        last = len(f.gain) - 1
+        u = self.corrections
+
+        def applied(j: int) -> np.ndarray:
+            return u[j] if j >= 0 else np.zeros(3)
+
+        if k:
+            i = min(k - 1, last)
+            self.z_hat = f.Phi[i] @ self.z_hat + f.Gam[i] @ applied(k - 1 - d)
+        j = min(k, last)
+        self.z_hat = self.z_hat + f.gain[j] @ (np.asarray(q_m) - f.q[j] - f.H[j] @ self.z_hat)
+        z = self.z_hat
+        for m in range(d):  # the corrections computed but not yet applied at t_k
+            i = min(k + m, last)
+            z = f.Phi[i] @ z + f.Gam[i] @ applied(k - d + m)
+        z = np.concatenate([z[:3] + 0.5 * T * z[3:], z[3:]])
+        correction = -(self.gains[kk] @ z)
+        u.append(correction)
+        return self.ref.tau[kk] + correction
 
     def _computed_torque(self, kk: int, q_m, phi_m, C_m=None) -> np.ndarray:
         r, sp, L = self.ref, self.spec, self.lead

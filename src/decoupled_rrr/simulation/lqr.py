@@ -52,6 +52,7 @@ import scipy.linalg
 
 from ..design import Design
 from ..dynamics.kernel import evaluate, prepared
+from ..kinematics import joint_motion
 
 __all__ = [
     "LqrGains",
@@ -62,6 +63,12 @@ __all__ = [
     "expm",
     "riccati_gains",
     "plan_gains",
+    "KalmanGains",
+    "kalman_covariance",
+    "kalman_gains",
+    "KALMAN_TORQUE_NOISE",
+    "KALMAN_JOINT_NOISE",
+    "KALMAN_START",
     "STEP_X",
     "STEP_XD",
 ]
@@ -303,3 +310,114 @@ def plan_gains(design: Design, reference, Q, R, period: float) -> LqrGains:
         _CACHE.pop(next(iter(_CACHE)))
     _CACHE[key] = gains
     return gains
+
+
+KALMAN_TORQUE_NOISE = 0.5
+"""Std (N m) of the torque disturbance the Kalman filter of :func:`kalman_gains` assumes on each actuated
+joint, held over a period: what the model does not know (masses and inertias +-5 %, friction)."""
+
+KALMAN_JOINT_NOISE = 1e-2
+"""Std (rad) of the filter's measurement error on each actuated encoder. Far above the 16-bit
+quantisation's 2.8e-5 rad: what it stands for is the nominal inverse geometry of a robot 0.5 mm off,
+a bias the filter must not take for a pose error near a singularity, where a small joint error
+is a large phi error. Chosen with :data:`KALMAN_TORQUE_NOISE` on Case 2, encoders only (master seed 7,
+robots 0-7, not the study's): 1e-3 crossed 1 of 8, 3e-3 5, 1e-2 8, 3e-2 8 (docs/control.md)."""
+
+
+@dataclass(frozen=True)
+class KalmanGains:
+    """A time-varying Kalman filter of the robot's state along a plan from the actuated encoders.
+
+    The filter runs at the measurement instants t_k: its state is z_k = [x - x_r, xd - xd_r](t_k), its
+    model the plan's linearisation sampled with the zero-order hold over [t_k, t_k + T]
+    (``Phi``, ``Gam``; the torque applied there is the one computed d periods earlier), its
+    measurement q_m - q_r(t_k) = H_k z_k + v with H_k = [dq/dx, 0] the plan's (dq/dx = -B^-1 A).
+    The gains come from the covariance recursion (Joseph form), which needs no measurement, so they are
+    computed once per plan. Where dq/dx loses rank (a Type 2 singularity) the phi error is
+    unobservable and the filter carries it through on the model, as the LQR's Riccati recursion
+    carries the loss of controllability.
+
+    Attributes
+    ----------
+    gain : ndarray, shape (K, 6, 3)
+        Kalman gains (per rad of innovation).
+    Phi, Gam : ndarray, shape (K, 6, 6), (K, 6, 3)
+        The sampled system from t_k to t_(k+1).
+    H : ndarray, shape (K, 3, 6)
+        The measurement matrix at t_k.
+    q : ndarray, shape (K, 3)
+        The reference's actuated joints at t_k (rad, the branch of the aim reference's).
+    seconds : float
+        Wall time of the design (s).
+    """
+
+    gain: np.ndarray
+    Phi: np.ndarray
+    Gam: np.ndarray
+    H: np.ndarray
+    q: np.ndarray
+    seconds: float
+
+
+def kalman_covariance(Phi, Gam, H, torque_noise: float, joint_noise: float, P0) -> np.ndarray:
+    """The gains (K, 6, 3) of the time-varying Kalman filter of z_(k+1) = Phi_k z_k + Gam_k (u_k + w_k),
+    y_k = H_k z_k + v_k, w_k ~ N(0, torque_noise^2 I) (N m, held over a period), v_k ~ N(0,
+    joint_noise^2 I) (rad), from the state covariance ``P0`` (6, 6) at the first measurement:
+    P^- = Phi P Phi^T + Gam W Gam^T, L = P^- H^T (H P^- H^T + V)^-1, P = (I - L H) P^- (I - L H)^T
+    + L V L^T."""
+    n = len(H)
+    V = joint_noise**2 * np.eye(H.shape[1])
+    W = torque_noise**2 * np.einsum("nij,nkj->nik", Gam, Gam)
+    out = np.empty((n, Phi.shape[1], H.shape[1]))
+    P = np.array(P0, dtype=float)
+    eye = np.eye(Phi.shape[1])
+    for k in range(n):
+        if k:
+            P = Phi[k - 1] @ P @ Phi[k - 1].T + W[k - 1]
+        Hk = H[k]
+        S = Hk @ P @ Hk.T + V
+        L = np.linalg.solve(S, Hk @ P).T
+        F = eye - L @ Hk
+        P = F @ P @ F.T + L @ V @ L.T
+        P = 0.5 * (P + P.T)
+        out[k] = L
+    return out
+
+
+KALMAN_START = np.diag([1e-3, 1e-3, 1e-2, 1e-2, 1e-2, 1e-1]) ** 2
+"""The filter's state covariance at the first measurement: 1 mm, 0.01 rad, 0.01 m/s, 0.1 rad/s."""
+
+_KALMAN_CACHE: dict = {}
+
+
+def kalman_gains(design: Design, reference, lead: float, delay: int, period: float) -> KalmanGains:
+    """The Kalman filter along ``reference`` (a :class:`~.control.Reference` at the aim instants
+    t_a = t_k + ``lead``, lead = (d + 1/2) T, d = ``delay`` periods), at the measurement instants
+    t_k: the reference there by its Taylor expansion x_r(t_a) - lead xd_r + lead^2 / 2 xdd_r (error
+    below lead^3 / 6 |x'''|), the torque over [t_k, t_k + T] the aim reference's at index k - d (its
+    middle); cached per design, reference and period (:class:`KalmanGains`)."""
+    h = hashlib.blake2b(digest_size=16)
+    for a in (reference.x, reference.xd, reference.xdd, reference.tau):
+        h.update(np.ascontiguousarray(a, dtype=float).tobytes())
+    key = (design, h.hexdigest(), float(lead), int(delay), float(period))
+    hit = _KALMAN_CACHE.get(key)
+    if hit is not None:
+        return hit
+    tic = _time.perf_counter()
+    r = reference
+    x = r.x - lead * r.xd + 0.5 * lead**2 * r.xdd
+    xd = r.xd - lead * r.xdd
+    tau = r.tau[np.clip(np.arange(len(r.tau)) - delay, 0, None)]
+    q = np.unwrap(joint_motion(design, x, xd, np.zeros_like(x)).q, axis=0)
+    q += 2 * np.pi * np.round((r.q[0] - q[0]) / (2 * np.pi))
+    Ac, Bc = linearise(design, x, xd, tau)
+    Phi, Gam = sampled_system(Ac, Bc, period)
+    _, G = generalised_force(design, x, np.zeros_like(x), np.zeros_like(x))
+    H = np.zeros((len(x), 3, 6))
+    H[:, :, :3] = np.swapaxes(G, 1, 2)  # dq/dx = -B^-1 A = G^T
+    gain = kalman_covariance(Phi, Gam, H, KALMAN_TORQUE_NOISE, KALMAN_JOINT_NOISE, KALMAN_START)
+    out = KalmanGains(gain=gain, Phi=Phi, Gam=Gam, H=H, q=q, seconds=_time.perf_counter() - tic)
+    if len(_KALMAN_CACHE) >= _CACHE_SIZE:
+        _KALMAN_CACHE.pop(next(iter(_KALMAN_CACHE)))
+    _KALMAN_CACHE[key] = out
+    return out
