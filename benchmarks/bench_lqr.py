@@ -7,7 +7,13 @@ computed torque's, measured in the same run on Case 2 at the default conditions 
 * ``step_us``: one ``Controller.torque`` call (pose from the encoders by the five-bar's and leg 3's
   direct geometry, the filtered velocity, then the law), best of 3 passes over the plan's instants
   at quantised reference joint angles, for ``lqr`` and ``computed_torque``; ``ratio_to_computed_torque``
-  is lqr's step over computed torque's.
+  is lqr's step over computed torque's;
+* ``steps_us``: the step of every controller the robustness study runs, with the platform sensor and
+  with the actuated encoders only (the LQR with either observer, ``lqr_observer``), as the study
+  builds it (``make_controller``: the C library through ctypes for feedforward, joint PD and computed
+  torque where it is built, Python for the LQR) and as the Python ``Controller``; best of 3 passes;
+* ``kalman_design_seconds``: the Kalman filter's design along the plan (``lqr.kalman_gains``: the
+  linearisation at the measurement instants and the covariance recursion), best of 3.
 """
 
 from __future__ import annotations
@@ -62,7 +68,39 @@ def run() -> dict:
                 law.torque(k, q_m[k], phi_m[k])
 
         steps[kind.value] = best_of(loop)[0] / n * 1e6
+    from decoupled_rrr.simulation.c_controller import make_controller
+    from decoupled_rrr.simulation.conditions import LqrObserver, Sensor
+
+    all_steps: dict = {}
+    for label, cond in (("platform", c), ("encoders", Conditions(sensors=(Sensor.ACTUATORS,)))):
+        specs = [ControllerSpec(kind=k) for k in ControllerKind]
+        if label == "encoders":
+            specs.append(
+                ControllerSpec(kind=ControllerKind.LQR, name="lqr_kalman", lqr_observer=LqrObserver.KALMAN)
+            )
+        phi = phi_m if label == "platform" else [None] * n
+        for spec in specs:
+            row = {}
+            for how, make in (("study", make_controller), ("python", Controller)):
+                laws = [make(spec, PAPER_DESIGN, ref, cond) for _ in range(4)]  # fresh filters each pass
+
+                def loop(laws=laws, phi=phi):
+                    law = laws.pop()
+                    for k in range(n):
+                        law.torque(k, q_m[k], phi[k])
+
+                loop()
+                row[how] = best_of(loop)[0] / n * 1e6
+            all_steps.setdefault(label, {})[spec.name] = row
+
+    def kalman():
+        lqr._KALMAN_CACHE.clear()
+        return lqr.kalman_gains(PAPER_DESIGN, ref, (d + 0.5) * T, d, T)
+
+    kalman_seconds, _ = best_of(kalman)
     return {
+        "steps_us": all_steps,
+        "kalman_design_seconds": kalman_seconds,
         "plan": "Case 2",
         "control_instants": n,
         "design_seconds": seconds,
