@@ -94,7 +94,7 @@ def run() -> dict:
             all_steps.setdefault(label, {})[spec.name] = row
 
     def kalman():
-        lqr._KALMAN_CACHE.clear()
+        lqr.clear_caches()
         return lqr.kalman_gains(PAPER_DESIGN, ref, (d + 0.5) * T, d, T)
 
     kalman_seconds, _ = best_of(kalman)

@@ -113,8 +113,9 @@ def run_part(
         Calibrate each run's robot first (:func:`~decoupled_rrr.simulation.calibration.calibrate`, the
         same for every plan and controller of a seed) and give the controller the identified model.
     models : sequence of CalibratedModel, optional
-        The robots' calibrations already made (:func:`calibrate_block`, one per seed, in order): used
-        instead of calibrating here.
+        The robots' calibrations already made
+        (:func:`~decoupled_rrr.robustness.task.calibrate_block`, one per seed, in order): used instead
+        of calibrating here.
 
     Returns
     -------

@@ -182,9 +182,10 @@ class LqrObserver(str, enum.Enum):
     """How ``lqr`` estimates its state without the platform sensor (``lqr_observer``)."""
 
     DAMPED = "damped"
-    """The actuated joints' errors through the damped inverse of dq/dx (:func:`.lqr.damped_inverse`)."""
+    """The actuated joints' errors through the damped inverse of dq/dx
+    (:func:`~decoupled_rrr.simulation.lqr.damped_inverse`)."""
     KALMAN = "kalman"
-    """A time-varying Kalman filter along the plan (:func:`.lqr.kalman_gains`)."""
+    """A time-varying Kalman filter along the plan (:func:`~decoupled_rrr.simulation.lqr.kalman_gains`)."""
 
 
 LQR_Q = (1e6, 1e6, 1e4, 1e2, 1e2, 1.0)

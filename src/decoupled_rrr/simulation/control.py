@@ -250,10 +250,10 @@ class Controller:
         return r.tau[kk] - self.gains[kk] @ z
 
     def _lqr_kalman(self, k: int, kk: int, q_m) -> np.ndarray:
-        """The LQR on the Kalman filter's state (:class:`.lqr.KalmanGains`): predict z over the last
-        period with the correction applied there (computed d periods before), correct it with the
-        encoders' innovation, carry it to the aim instant over the d corrections not yet applied and
-        half a period, then u = -K z."""
+        """The LQR on the Kalman filter's state (:class:`~decoupled_rrr.simulation.lqr.KalmanGains`): predict
+        z over the last period with the correction applied there (computed d periods before), correct it with
+        the encoders' innovation, carry it to the aim instant over the d corrections not yet applied and half
+        a period, then u = -K z."""
         f, d, T = self.kalman, self.cond.delay_periods, self.cond.period
         last = len(f.gain) - 1
         u = self.corrections

@@ -66,6 +66,7 @@ __all__ = [
     "KalmanGains",
     "kalman_covariance",
     "kalman_gains",
+    "clear_caches",
     "KALMAN_TORQUE_NOISE",
     "KALMAN_JOINT_NOISE",
     "KALMAN_START",
@@ -313,15 +314,16 @@ def plan_gains(design: Design, reference, Q, R, period: float) -> LqrGains:
 
 
 KALMAN_TORQUE_NOISE = 0.5
-"""Std (N m) of the torque disturbance the Kalman filter of :func:`kalman_gains` assumes on each actuated
-joint, held over a period: what the model does not know (masses and inertias +-5 %, friction)."""
+"""Std (N m) of the torque disturbance the Kalman filter of :func:`~decoupled_rrr.simulation.lqr.kalman_gains`
+assumes on each actuated joint, held over a period: what the model does not know (masses and inertias +-5 %,
+friction)."""
 
 KALMAN_JOINT_NOISE = 1e-2
-"""Std (rad) of the filter's measurement error on each actuated encoder. Far above the 16-bit
-quantisation's 2.8e-5 rad: what it stands for is the nominal inverse geometry of a robot 0.5 mm off,
-a bias the filter must not take for a pose error near a singularity, where a small joint error
-is a large phi error. Chosen with :data:`KALMAN_TORQUE_NOISE` on Case 2, encoders only (master seed 7,
-robots 0-7, not the study's): 1e-3 crossed 1 of 8, 3e-3 5, 1e-2 8, 3e-2 8 (docs/control.md)."""
+"""Std (rad) of the filter's measurement error on each actuated encoder. Far above the 16-bit quantisation's
+2.8e-5 rad: what it stands for is the nominal inverse geometry of a robot 0.5 mm off, a bias the filter must
+not take for a pose error near a singularity, where a small joint error is a large phi error. Chosen with
+:data:`~decoupled_rrr.simulation.lqr.KALMAN_TORQUE_NOISE` on Case 2, encoders only (master seed 7, robots 0-7,
+not the study's): 1e-3 crossed 1 of 8, 3e-3 5, 1e-2 8, 3e-2 8 (docs/control.md)."""
 
 
 @dataclass(frozen=True)
@@ -391,11 +393,12 @@ _KALMAN_CACHE: dict = {}
 
 
 def kalman_gains(design: Design, reference, lead: float, delay: int, period: float) -> KalmanGains:
-    """The Kalman filter along ``reference`` (a :class:`~.control.Reference` at the aim instants
-    t_a = t_k + ``lead``, lead = (d + 1/2) T, d = ``delay`` periods), at the measurement instants
-    t_k: the reference there by its Taylor expansion x_r(t_a) - lead xd_r + lead^2 / 2 xdd_r (error
-    below lead^3 / 6 |x'''|), the torque over [t_k, t_k + T] the aim reference's at index k - d (its
-    middle); cached per design, reference and period (:class:`KalmanGains`)."""
+    """The Kalman filter along ``reference`` (a :class:`~decoupled_rrr.simulation.control.Reference` at the
+    aim instants t_a = t_k + ``lead``, lead = (d + 1/2) T, d = ``delay`` periods), at the measurement instants
+    t_k: the reference there by its Taylor expansion x_r(t_a) - lead xd_r + lead^2 / 2 xdd_r (error below
+    lead^3 / 6 times the third derivative of x), the torque over [t_k, t_k + T] the aim reference's at
+    index k - d (its middle); cached per design, reference and period
+    (:class:`~decoupled_rrr.simulation.lqr.KalmanGains`)."""
     h = hashlib.blake2b(digest_size=16)
     for a in (reference.x, reference.xd, reference.xdd, reference.tau):
         h.update(np.ascontiguousarray(a, dtype=float).tobytes())
@@ -421,3 +424,10 @@ def kalman_gains(design: Design, reference, lead: float, delay: int, period: flo
         _KALMAN_CACHE.pop(next(iter(_KALMAN_CACHE)))
     _KALMAN_CACHE[key] = out
     return out
+
+
+def clear_caches() -> None:
+    """Forget the gains :func:`~decoupled_rrr.simulation.lqr.plan_gains` and
+    :func:`~decoupled_rrr.simulation.lqr.kalman_gains` cached (a benchmark times their design)."""
+    _CACHE.clear()
+    _KALMAN_CACHE.clear()
