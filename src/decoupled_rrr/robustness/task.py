@@ -29,6 +29,7 @@ __all__ = [
     "run_robot_part",
     "ROBOT_GOAL_TOLERANCE",
     "robot_run_options",
+    "calibrate_block",
 ]
 
 ROBOT_GOAL_TOLERANCE = 5e-3

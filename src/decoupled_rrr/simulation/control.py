@@ -242,6 +242,7 @@ class Controller:
         the encoders' innovation, carry it to the aim instant over the d corrections not yet applied and half
         a period, then u = -K z."""
         f, d, T = self.kalman, self.cond.delay_periods, self.cond.period
+        assert f is not None  # made with the controller when lqr_observer = "kalman"
         last = len(f.gain) - 1
         u = self.corrections
 
