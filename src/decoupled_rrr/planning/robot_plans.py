@@ -71,6 +71,7 @@ from .robot_laws import (
     task_motion,
 )
 from .robot_spec import RobotMethod, RobotObjective, RobotPlanSpec
+from .robot_summary import SUMMARY_UNITS, RobotPlanSummary
 
 if TYPE_CHECKING:
     from ..robots.robot import RobotDynamics
@@ -263,32 +264,30 @@ class RobotPlan:
         )
 
     def summary(self) -> dict:
-        """JSON-ready (s, N m, rad); an unbounded peak is null."""
+        """JSON-ready (s, N m, rad): :meth:`RobotPlanSummary.as_dict
+        <decoupled_rrr.planning.robot_summary.RobotPlanSummary.as_dict>`; an unbounded peak is null."""
         inf_none = lambda v: [float(a) if np.isfinite(a) else None for a in v]  # noqa: E731
-        speeds = (
-            {}
-            if self.speed_limit is None
-            else {"speed_peak": inf_none(self.speed_peak), "speed_limit": inf_none(self.speed_limit)}
-        )
-        return {
-            "robot": self.robot_name,
-            "method": self.method_name,
-            "objective": self.spec.objective.value,
-            "duration": self.spec.duration,
-            "samples": len(self.time),
-            "unbounded": self.unbounded,
-            "peak_effort": inf_none(self.peak_effort),
-            "peak_times": self.peak_times.tolist(),
-            "effort_limit": inf_none(self.effort_limit),
-            **speeds,
-            "within_limits": self.within_limits,
-            "max_relative_residual": self.max_relative_residual,
-            "crossings": [c.summary() for c in self.crossings],
-            "knots": self.law.knots.tolist(),
-            **({} if self.angle_law is None else {"angle_knots": self.angle_law.knots.tolist()}),
-            "planning_seconds": self.planning_seconds,
-            "optimiser": self.optimiser,
-        }
+        timed = self.speed_limit is not None
+        return RobotPlanSummary(
+            robot=self.robot_name,
+            method=self.method_name,
+            objective=self.spec.objective.value,
+            duration=self.spec.duration,
+            samples=len(self.time),
+            unbounded=self.unbounded,
+            peak_effort=inf_none(self.peak_effort),
+            peak_times=self.peak_times.tolist(),
+            effort_limit=inf_none(self.effort_limit),
+            speed_peak=inf_none(self.speed_peak) if timed else None,
+            speed_limit=inf_none(self.speed_limit) if timed else None,
+            within_limits=self.within_limits,
+            max_relative_residual=self.max_relative_residual,
+            crossings=[c.summary() for c in self.crossings],
+            knots=self.law.knots.tolist(),
+            angle_knots=None if self.angle_law is None else self.angle_law.knots.tolist(),
+            planning_seconds=self.planning_seconds,
+            optimiser=self.optimiser,
+        ).as_dict()
 
 
 def plan_robot(robot, spec: RobotPlanSpec) -> RobotPlan:
@@ -447,28 +446,6 @@ def _check_law(robot, path, law, kn, sig, T, samples) -> None:
             f"(segment {seg} of {len(law.knots) - 1}): the crossing condition's acceleration is too large "
             'for the stated crossing speed; try method = "optimal" or another [crossing] rate'
         )
-
-
-# --- the plan folder's summary units (written by formats.robot_plans) ---------------------------------
-SUMMARY_UNITS = {
-    "duration": "s",
-    "peak_effort": "N m (N for a prismatic actuator)",
-    "peak_times": "s",
-    "effort_limit": "N m (N for a prismatic actuator)",
-    "knots": "s",
-    "angle_knots": "s",
-    "planning_seconds": "s",
-    "crossings.time": "s",
-    "crossings.sigma": "1 (path parameter)",
-    "crossings.x": "m, m, rad",
-    "crossings.speed": "1/s (d sigma / dt)",
-    "crossings.residual": "N m (t_s^T w = v_p^T Q_p)",
-    "crossings.relative_residual": "1 (over |Q|)",
-    "crossings.tau": "N m (N for a prismatic actuator)",
-    "speed_peak": "rad/s (m/s for a prismatic actuator)",
-    "speed_limit": "rad/s (m/s for a prismatic actuator)",
-}
-"""The units of a robot plan's summary.json (written in it as ``"units"``)."""
 
 
 def sampled_plan(

@@ -1,0 +1,148 @@
+"""A robot plan's headline numbers as one typed record: :class:`RobotPlanSummary`, the
+``summary.json`` of a robot plan folder (``decoupled-rrr plan --robot FILE``).
+
+:meth:`RobotPlan.summary() <decoupled_rrr.planning.robot_plans.RobotPlan.summary>` makes it,
+:meth:`RobotPlanSummary.as_dict` is what ``summary.json`` holds and :meth:`RobotPlanSummary.from_dict`
+reads it back, as :class:`~decoupled_rrr.planning.summary.PlanSummary` does for the paper's plans.
+Each field's unit and meaning are in its metadata; :data:`SUMMARY_UNITS` (the file's ``"units"``)
+derives from them (:func:`~decoupled_rrr.io.units.dataclass_keys`, which refuses a field without
+a unit), with the units of a crossing's keys (:data:`CROSSING_UNITS`).
+
+Examples
+--------
+>>> s = RobotPlanSummary(robot="scherbot", duration=1.5, peak_effort=[1.43, None])
+>>> s.as_dict()["peak_effort"], "speed_peak" in s.as_dict(), SUMMARY_UNITS["duration"]
+([1.43, None], False, 's')
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..errors import InputError
+from ..io.units import dataclass_keys
+from .summary import _read
+
+__all__ = ["RobotPlanSummary", "SUMMARY_UNITS", "CROSSING_UNITS"]
+
+_EFFORT = "N m (N for a prismatic actuator)"
+_SPEED = "rad/s (m/s for a prismatic actuator)"
+
+
+def _q(unit: str, meaning: str) -> dict[str, str]:
+    return {"unit": unit, "meaning": meaning}
+
+
+def _optional(unit: str, meaning: str) -> Any:
+    """A field written only when set (None: left out of ``summary.json``)."""
+    return field(default=None, metadata={**_q(unit, meaning), "optional": True})
+
+
+@dataclass(frozen=True)
+class RobotPlanSummary:
+    """What a robot plan's ``summary.json`` says (SI units, radians): one attribute per key, in the
+    file's order.
+
+    Attributes
+    ----------
+    robot, method, objective : str
+        The robot's name, the method (``"time"`` for the shortest duration) and the objective.
+    duration : float
+        s.
+    samples : int
+        Rows of ``trajectory.csv``.
+    unbounded : bool
+    peak_effort, peak_times, effort_limit : list of float, length d
+        max |tau_i| (N m or N; None where unbounded), its instants (s), the limits (None: none).
+    speed_peak, speed_limit : list of float, length d, or None
+        max |qd_a,i| and its limit (rad/s or m/s), for ``objective = "time"`` only.
+    within_limits : bool
+    max_relative_residual : float
+        The largest |t_s^T w| / |Q| over the crossings.
+    crossings : list of dict
+        :meth:`RobotCrossing.summary <decoupled_rrr.planning.robot_plans.RobotCrossing.summary>` of each.
+    knots, angle_knots : list of float
+        The law's knot instants (s); the angle's own law's, with ``[angle] law = "own"`` only.
+    planning_seconds : float
+    optimiser : dict
+        The optimiser's (or the time-optimal planner's) report.
+    """
+
+    robot: str = field(default="", metadata=_q("", "the robot's name (its file's)"))
+    method: str = field(
+        default="", metadata=_q("", "polynomial, crossing, optimal, or time (the shortest duration)")
+    )
+    objective: str = field(default="", metadata=_q("", "what the plan minimises (effort or time)"))
+    duration: float = field(default=0.0, metadata=_q("s", "motion duration T"))
+    # samples and max_relative_residual: numbers the file's "units" has never listed (unit "1" would add them)
+    samples: int = field(default=0, metadata=_q("", "rows of trajectory.csv"))
+    unbounded: bool = field(
+        default=False, metadata=_q("", "an effort is infinite (a crossing without condition)")
+    )
+    peak_effort: list[float | None] = field(
+        default_factory=list, metadata=_q(_EFFORT, "max |tau_i| per actuator")
+    )
+    peak_times: list[float] = field(default_factory=list, metadata=_q("s", "the instants of those peaks"))
+    effort_limit: list[float | None] = field(
+        default_factory=list, metadata=_q(_EFFORT, "the effort limits checked")
+    )
+    speed_peak: list[float | None] | None = _optional(_SPEED, "max |qd_a,i| per actuator (objective = time)")
+    speed_limit: list[float | None] | None = _optional(_SPEED, "the speed limits held (objective = time)")
+    within_limits: bool = field(default=False, metadata=_q("", "the peaks are within their limits"))
+    max_relative_residual: float = field(
+        default=0.0, metadata=_q("", "largest |t_s^T w| / |Q| over the crossings")
+    )
+    crossings: list[dict] = field(
+        default_factory=list, metadata=_q("", "each Type 2 crossing, in time order")
+    )
+    knots: list[float] = field(default_factory=list, metadata=_q("s", "the time law's knot instants"))
+    angle_knots: list[float] | None = _optional("s", "the angle's own law's knot instants")
+    planning_seconds: float = field(default=0.0, metadata=_q("s", "wall time of the planning"))
+    optimiser: dict = field(default_factory=dict, metadata=_q("", "the optimiser's report"))
+
+    def as_dict(self) -> dict[str, Any]:
+        """The content of ``summary.json`` (less its kind and units), in field order; an optional
+        field (``speed_peak``, ``speed_limit``, ``angle_knots``) only when set."""
+        return {
+            f.name: getattr(self, f.name)
+            for f in dataclasses.fields(self)
+            if not (f.metadata.get("optional") and getattr(self, f.name) is None)
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict, where: str = "summary.json") -> RobotPlanSummary:
+        """The summary of a ``summary.json`` object (``where`` names the file in errors): a missing
+        key takes its default, an unknown one (``kind``, ``units``) is ignored, null in a list of
+        numbers reads as ``inf``; :class:`InputError` naming the file and the key for a value of the
+        wrong type."""
+        if not isinstance(data, dict):
+            raise InputError(f"{where} must hold a JSON object")
+        hints = typing.get_type_hints(cls)
+        values = {
+            f.name: _read(data[f.name], hints[f.name], f"{where}: {f.name}")
+            for f in dataclasses.fields(cls)
+            if f.name in data
+        }
+        return cls(**values)
+
+
+CROSSING_UNITS = {
+    "crossings.time": "s",
+    "crossings.sigma": "1 (path parameter)",
+    "crossings.x": "m, m, rad",
+    "crossings.speed": "1/s (d sigma / dt)",
+    "crossings.residual": "N m (t_s^T w = v_p^T Q_p)",
+    "crossings.relative_residual": "1 (over |Q|)",
+    "crossings.tau": _EFFORT,
+}
+"""The units of a crossing's keys (:meth:`~decoupled_rrr.planning.robot_plans.RobotCrossing.summary`)."""
+
+SUMMARY_UNITS: dict[str, str] = {
+    **{q.name: q.unit for q in dataclass_keys("", RobotPlanSummary, "robot plan summary.json") if q.unit},
+    **CROSSING_UNITS,
+}
+"""The units of a robot plan's summary.json (written in it as ``"units"``): :class:`RobotPlanSummary`'s
+fields with a unit (from their metadata), then a crossing's keys."""
