@@ -434,6 +434,28 @@ def test_a_new_field_comes_with_its_unit_or_is_refused():
     with pytest.raises(TypeError, match=r"Forgotten.backlash has no unit and meaning in its field metadata"):
         units.dataclass_keys("conditions", Forgotten, "x.json")
 
+    from decoupled_rrr.planning.robot_summary import (
+        CROSSING_UNITS,
+        SUMMARY_UNITS,
+        RobotPlanSummary,
+        summary_units,
+    )
+
+    @dataclasses.dataclass(frozen=True)
+    class Longer(RobotPlanSummary):
+        peak_power: float = dataclasses.field(default=0.0, metadata={"unit": "W", "meaning": "peak power"})
+
+    assert summary_units(Longer) == {**SUMMARY_UNITS, "peak_power": "W"}
+    assert list(summary_units(Longer)).index("peak_power") == len(SUMMARY_UNITS) - len(CROSSING_UNITS)
+    assert Longer(peak_power=3.0).as_dict()["peak_power"] == 3.0
+
+    @dataclasses.dataclass(frozen=True)
+    class Unitless(RobotPlanSummary):
+        peak_power: float = 0.0
+
+    with pytest.raises(TypeError, match=r"Unitless.peak_power has no unit and meaning in its field metadata"):
+        summary_units(Unitless)
+
 
 def test_every_field_of_a_plan_summary_is_a_key_of_its_table_with_its_unit():
     import dataclasses

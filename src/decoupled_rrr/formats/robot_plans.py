@@ -18,6 +18,7 @@ from ..io.atomic import atomic_dir
 from ..io.json_io import write_json
 from ..io.units import format_cell
 from ..planning.robot_plans import SUMMARY_UNITS, RobotPlan
+from ..planning.robot_summary import RobotPlanSummary
 from ..robots.description import JointType
 from .folders import FolderKind, claim_folder, folder_kind, read_summary
 
@@ -162,15 +163,26 @@ class RobotPlanFolder:
         )
 
 
+_NEEDED = ("robot", "method", "duration", "effort_limit", "within_limits", "crossings")
+"""The keys of summary.json that :func:`read_robot_plan` needs (a default would not do)."""
+
+
 def read_robot_plan(folder) -> RobotPlanFolder:
     """A robot plan folder (:func:`write_robot_plan`) read back as a :class:`RobotPlanFolder`:
     trajectory.csv's time, task (and its three derivatives) and effort columns, and summary.json's
-    robot, method, duration, limits and crossings. :class:`InputError` naming the folder or the
-    file for a folder of another kind, a missing file or column, or a cell that is not a number."""
+    robot, method, duration, limits and crossings (read as a
+    :class:`~decoupled_rrr.planning.robot_summary.RobotPlanSummary`). :class:`InputError` naming the
+    folder or the file for a folder of another kind, a missing file, column or summary key, a key of
+    the wrong type, or a cell that is not a number."""
     folder = Path(folder)
     if folder_kind(folder) != FolderKind.ROBOT_PLAN:
         raise InputError(f"{folder} is not a robot plan folder (decoupled-rrr plan --robot writes one)")
-    s = read_summary(folder)
+    where = str(folder / "summary.json")
+    raw = read_summary(folder)
+    missing = [k for k in _NEEDED if k not in raw]
+    if missing:
+        raise InputError(f"{where}: missing key {missing[0]!r}")
+    s = RobotPlanSummary.from_dict(raw, where)
     path = folder / "trajectory.csv"
     try:
         with open(path, newline="", encoding="utf-8") as f:
@@ -198,27 +210,29 @@ def read_robot_plan(folder) -> RobotPlanFolder:
         return table[:, [cols.index(c) for c in want]]
 
     xd, xdd, xddd = (derivative(k) for k in (1, 2, 3))
+    crossings = s.crossings
     try:
-        limit = np.array([np.inf if v is None else v for v in s["effort_limit"]], dtype=float)
-        crossings = s["crossings"]
-        return RobotPlanFolder(
-            folder=folder,
-            robot_name=str(s["robot"]),
-            method=str(s["method"]),
-            duration=float(s["duration"]),
-            time=table[:, 0],
-            task_columns=tuple(cols[1 : 1 + d]),
-            x=table[:, 1 : 1 + d],
-            xd=xd,
-            xdd=xdd,
-            xddd=xddd,
-            effort_columns=tuple(efforts),
-            tau=table[:, [cols.index(c) for c in efforts]],
-            effort_limit=limit,
-            crossing_times=np.array([c["time"] for c in crossings], dtype=float),
-            crossing_kinds=tuple(str(c["kind"]) for c in crossings),
-            mode_changes=sum(c["assembly_before"] != c["assembly_after"] for c in crossings),
-            within_limits=bool(s["within_limits"]),
-        )
+        crossing_times = np.array([c["time"] for c in crossings], dtype=float)
+        crossing_kinds = tuple(str(c["kind"]) for c in crossings)
+        mode_changes = sum(c["assembly_before"] != c["assembly_after"] for c in crossings)
     except (KeyError, TypeError, ValueError) as exc:
-        raise InputError(f"{folder / 'summary.json'}: missing or bad key {exc}") from None
+        raise InputError(f"{where}: missing or bad key {exc} in crossings") from None
+    return RobotPlanFolder(
+        folder=folder,
+        robot_name=s.robot,
+        method=s.method,
+        duration=s.duration,
+        time=table[:, 0],
+        task_columns=tuple(cols[1 : 1 + d]),
+        x=table[:, 1 : 1 + d],
+        xd=xd,
+        xdd=xdd,
+        xddd=xddd,
+        effort_columns=tuple(efforts),
+        tau=table[:, [cols.index(c) for c in efforts]],
+        effort_limit=np.array([np.inf if v is None else v for v in s.effort_limit], dtype=float),
+        crossing_times=crossing_times,
+        crossing_kinds=crossing_kinds,
+        mode_changes=mode_changes,
+        within_limits=s.within_limits,
+    )

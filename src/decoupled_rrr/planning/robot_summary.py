@@ -26,7 +26,7 @@ from ..errors import InputError
 from ..io.units import dataclass_keys
 from .summary import _read
 
-__all__ = ["RobotPlanSummary", "SUMMARY_UNITS", "CROSSING_UNITS"]
+__all__ = ["RobotPlanSummary", "summary_units", "SUMMARY_UNITS", "CROSSING_UNITS"]
 
 _EFFORT = "N m (N for a prismatic actuator)"
 _SPEED = "rad/s (m/s for a prismatic actuator)"
@@ -140,9 +140,16 @@ CROSSING_UNITS = {
 }
 """The units of a crossing's keys (:meth:`~decoupled_rrr.planning.robot_plans.RobotCrossing.summary`)."""
 
-SUMMARY_UNITS: dict[str, str] = {
-    **{q.name: q.unit for q in dataclass_keys("", RobotPlanSummary, "robot plan summary.json") if q.unit},
-    **CROSSING_UNITS,
-}
+
+def summary_units(cls: type = RobotPlanSummary) -> dict[str, str]:
+    """{key: unit} of a robot plan's summary.json: the fields of ``cls`` (:class:`RobotPlanSummary`
+    or a subclass) with a unit, from their metadata, then :data:`CROSSING_UNITS`. Raises TypeError
+    for a field without a unit and meaning in its metadata
+    (:func:`~decoupled_rrr.io.units.dataclass_keys`)."""
+    rows = dataclass_keys("", cls, "robot plan summary.json")
+    return {**{q.name: q.unit for q in rows if q.unit}, **CROSSING_UNITS}
+
+
+SUMMARY_UNITS: dict[str, str] = summary_units()
 """The units of a robot plan's summary.json (written in it as ``"units"``): :class:`RobotPlanSummary`'s
 fields with a unit (from their metadata), then a crossing's keys."""
