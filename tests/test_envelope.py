@@ -223,6 +223,19 @@ def test_limits_of_a_hand_made_table():
     assert eg.limits_text(a).startswith(
         "coarsest encoder_bits 10 (the grid's edge), largest length_error 0.001"
     )
+    # each value in summary.json carries the unit of its [conditions] field (Conditions' metadata)
+    from decoupled_rrr.io.units import units_of
+
+    written = units_of({"grid": grid.as_dict(), "limits": lim, "cells": 6}, keys=ev.SUMMARY_KEYS)
+    unit = {f.name: f.metadata["unit"] for f in dataclasses.fields(Conditions)}
+    assert unit["length_error"] == "m" and unit["encoder_bits"] == "1"
+    for ctrl in ok:
+        for name, other in (("encoder_bits", "length_error"), ("length_error", "encoder_bits")):
+            for key in ("limit", "limit_whatever_the_others", "tried", f"others_at.{other}"):
+                path = f"limits.{ctrl}.{name}.{key}"
+                want = unit[other] if key.startswith("others_at") else unit[name]
+                assert written.get(path) == want or lim[ctrl][name][key.split(".")[0]] is None, path
+    assert written["grid.length_error"] == "m" and written["limits.a.length_error.limit"] == "m"
 
 
 def test_read_back_returns_the_same_object(reference):

@@ -44,6 +44,7 @@ from ..io.atomic import atomic_path
 from ..io.columns import Quantity
 from ..io.json_keys import JSON_KEYS
 from ..lazy import require
+from ..simulation.conditions import Conditions
 from ..sweep.runner import Stage
 from ..sweep.settings import LocalScheduler, check_scheduler
 from ..sweep.store import digest, write_parquet
@@ -87,22 +88,33 @@ ENVELOPE_FILES = ("envelope.parquet", "envelope_cells.parquet")
 """The tables of a finished envelope (the figures and ``summary.json`` follow)."""
 
 _FILE = "envelope summary.json"
+
+
+def _field_rows(name: str, unit: str) -> list[tuple[str, str, str]]:
+    """The envelope's keys of the ``[conditions]`` field ``name``, in its unit (its metadata's)."""
+    return [
+        (f"grid.{name}", unit, f"the values tried of [conditions] {name}"),
+        (
+            f"limits.*.{name}.{{limit,limit_whatever_the_others}}",
+            unit,
+            f"most adverse {name} tried at which every run crossed",
+        ),
+        (f"limits.*.{name}.tried", unit, f"the values of {name} tried, mildest first"),
+        (f"limits.*.*.others_at.{name}", unit, f"{name} held at its mildest value while another varies"),
+    ]
+
+
 SUMMARY_KEYS: tuple[Quantity, ...] = tuple(
     Quantity(name, unit, meaning, "", "", _FILE)
     for name, unit, meaning in [
-        ("grid.*", "", "the values tried of each varied field of [conditions] (in the field's unit)"),
         ("cells", "1", "conditions in the grid"),
-        (
-            "limits.*.*.{limit,limit_whatever_the_others}",
-            "",
-            "most adverse value tried at which every run crossed (the field's unit)",
-        ),
-        ("limits.*.*.tried", "", "the field's values tried, mildest first (the field's unit)"),
+        *(r for f in dataclasses.fields(Conditions) for r in _field_rows(f.name, f.metadata["unit"])),
     ]
 )
-"""The envelope's own keys of ``summary.json``; it is written with these, the robustness study's
-(:data:`~decoupled_rrr.robustness.results.SUMMARY_KEYS`: seed, seeds, runs, conditions, controllers,
-plans) and :data:`~decoupled_rrr.io.json_keys.JSON_KEYS`."""
+"""The envelope's own keys of ``summary.json``, a varied field's in the unit of its
+:class:`~decoupled_rrr.simulation.conditions.Conditions` field (from its metadata); it is written
+with these, the robustness study's (:data:`~decoupled_rrr.robustness.results.SUMMARY_KEYS`: seed,
+seeds, runs, conditions, controllers, plans) and :data:`~decoupled_rrr.io.json_keys.JSON_KEYS`."""
 
 
 def run_envelope_part(
