@@ -24,7 +24,7 @@ from typing import Any
 
 from ..errors import InputError
 from ..io.units import dataclass_keys
-from .summary import _read
+from .summary import read_value
 
 __all__ = ["RobotPlanSummary", "summary_units", "SUMMARY_UNITS", "CROSSING_UNITS"]
 
@@ -122,7 +122,7 @@ class RobotPlanSummary:
             raise InputError(f"{where} must hold a JSON object")
         hints = typing.get_type_hints(cls)
         values = {
-            f.name: _read(data[f.name], hints[f.name], f"{where}: {f.name}")
+            f.name: read_value(data[f.name], hints[f.name], f"{where}: {f.name}")
             for f in dataclasses.fields(cls)
             if f.name in data
         }

@@ -35,7 +35,7 @@ from ..io.units import dataclass_keys
 if TYPE_CHECKING:  # the planner's module, imported when a summary is read back (start-up stays fast)
     from .fivebar import Crossing
 
-__all__ = ["PlanSummary", "SUMMARY_KEYS", "SUMMARY_FILE"]
+__all__ = ["PlanSummary", "SUMMARY_KEYS", "SUMMARY_FILE", "read_value"]
 
 SUMMARY_FILE = "plan summary.json"
 """Where the keys of :data:`SUMMARY_KEYS` are written (the units table's last column)."""
@@ -163,7 +163,7 @@ class PlanSummary:
         values = {}
         for f in dataclasses.fields(cls):
             if f.name in data:
-                values[f.name] = _read(data[f.name], hints[f.name], f"{where}: {f.name}")
+                values[f.name] = read_value(data[f.name], hints[f.name], f"{where}: {f.name}")
         return cls(**values)
 
 
@@ -204,8 +204,8 @@ def _number(v: Any) -> TypeGuard[float]:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
-def _read(value: Any, kind: Any, what: str) -> Any:
-    """``value`` of a JSON file checked against a field's type (str, int, float, bool, dict, list of
+def read_value(value: Any, kind: Any, what: str) -> Any:
+    """``value`` of a JSON file checked against a summary field's type (str, int, float, bool, dict, list of
     them, or None for an optional field); InputError in one line otherwise."""
     if isinstance(kind, types.UnionType):  # X | None
         if value is None:
@@ -224,7 +224,7 @@ def _read(value: Any, kind: Any, what: str) -> Any:
             return [_crossing(c, what) for c in value]
         if not isinstance(value, list):
             raise InputError(f"{what} must be a list, got {value!r}")
-        return [_read(v, item, f"{what}[{k}]") for k, v in enumerate(value)]
+        return [read_value(v, item, f"{what}[{k}]") for k, v in enumerate(value)]
     ok = {
         float: _number(value),
         int: _number(value) and math.isfinite(value) and float(value).is_integer(),
