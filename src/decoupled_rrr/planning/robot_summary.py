@@ -1,5 +1,6 @@
-"""A robot plan's headline numbers as one typed record: :class:`RobotPlanSummary`, the
-``summary.json`` of a robot plan folder (``decoupled-rrr plan --robot FILE``).
+"""A robot plan's headline numbers as one typed record,
+:class:`~decoupled_rrr.planning.robot_summary.RobotPlanSummary`: the ``summary.json`` of a robot
+plan folder (``decoupled-rrr plan --robot FILE``).
 
 :meth:`RobotPlan.summary() <decoupled_rrr.planning.robot_plans.RobotPlan.summary>` makes it,
 :meth:`RobotPlanSummary.as_dict` is what ``summary.json`` holds and :meth:`RobotPlanSummary.from_dict`
