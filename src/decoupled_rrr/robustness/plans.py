@@ -332,19 +332,16 @@ def check_robot_study(spec, plans: tuple[RobotStudyPlan, ...]) -> None:
             f"{where}conditions.rate_hz = {c.rate_hz:g} Hz and conditions.timestep = {c.timestep:g} s: "
             "the control period must be a whole number of physics steps"
         )
-    from ..simulation.closed_loop import MIN_PERIODS_BETWEEN_EVENTS
+    from ..simulation.closed_loop import MIN_PERIODS_BETWEEN_EVENTS, too_short_gap
 
     for p in plans:  # a rate too slow for the plan, as the paper's plans' (check_plan_conditions)
         t = p.plan.time
         events = np.array([float(t[0]), *sorted(p.crossings), float(t[-1])])
-        gaps = np.diff(events)
-        i = int(np.argmin(gaps))
-        if c.period * MIN_PERIODS_BETWEEN_EVENTS > gaps[i] * (1 + 1e-12):
-            first = "its start" if i == 0 else f"its crossing at t = {events[i]:.6g} s"
-            last = "its end" if i + 1 == len(events) - 1 else f"its crossing at t = {events[i + 1]:.6g} s"
+        if short := too_short_gap(events, c.period):
+            gap, first, last = short
             raise SpecError(
                 f"{where}conditions.rate_hz = {c.rate_hz:g} Hz is too slow for plan {p.name}: its control "
                 f"period of {c.period:g} s is more than 1/{MIN_PERIODS_BETWEEN_EVENTS} of the "
-                f"{gaps[i]:.6g} s between {first} and {last}; give conditions.rate_hz >= "
-                f"{MIN_PERIODS_BETWEEN_EVENTS / gaps[i]:.4g} Hz"
+                f"{gap:.6g} s between {first} and {last}; give conditions.rate_hz >= "
+                f"{MIN_PERIODS_BETWEEN_EVENTS / gap:.4g} Hz"
             )

@@ -63,6 +63,7 @@ __all__ = [
     "MIN_PERIODS_BETWEEN_EVENTS",
     "plan_events",
     "check_plan_conditions",
+    "too_short_gap",
     "check_controller_rate",
 ]
 
@@ -339,6 +340,19 @@ def plan_events(design: Design, trajectory: Trajectory) -> np.ndarray:
     return np.array([float(trajectory.time[0]), *flips, float(trajectory.time[-1])])
 
 
+def too_short_gap(events, period: float) -> tuple[float, str, str] | None:
+    """The shortest interval (s) between a plan's events (K,) (s: its start, crossings and end) if a
+    control ``period`` (s) is more than 1 / :data:`MIN_PERIODS_BETWEEN_EVENTS` of it, with the two
+    events that bound it in words (``"its start"``, ``"its crossing at t = 0.75 s"``); None if not."""
+    gaps = np.diff(events)
+    i = int(np.argmin(gaps))
+    if period * MIN_PERIODS_BETWEEN_EVENTS <= gaps[i] * (1 + 1e-12):
+        return None
+    first = "its start" if i == 0 else f"its crossing at t = {events[i]:.6g} s"
+    last = "its end" if i + 1 == len(events) - 1 else f"its crossing at t = {events[i + 1]:.6g} s"
+    return float(gaps[i]), first, last
+
+
 def _bare(name: str) -> str:
     return f"conditions.{name}"
 
@@ -364,16 +378,13 @@ def check_plan_conditions(
     """
     c = conditions
     events = plan_events(design, trajectory)
-    gaps = np.diff(events)
-    i = int(np.argmin(gaps))
-    if c.period * MIN_PERIODS_BETWEEN_EVENTS > gaps[i] * (1 + 1e-12):
-        first = "its start" if i == 0 else f"its crossing at t = {events[i]:.6g} s"
-        last = "its end" if i + 1 == len(events) - 1 else f"its crossing at t = {events[i + 1]:.6g} s"
+    if short := too_short_gap(events, c.period):
+        gap, first, last = short
         raise error(
             f"{where}{key('rate_hz')} = {c.rate_hz:g} Hz is too slow for {plan}: its control period of "
-            f"{c.period:g} s is more than 1/{MIN_PERIODS_BETWEEN_EVENTS} of the {gaps[i]:.6g} s between "
+            f"{c.period:g} s is more than 1/{MIN_PERIODS_BETWEEN_EVENTS} of the {gap:.6g} s between "
             f"{first} and {last}, too few samples to tell its crossings apart; give "
-            f"{key('rate_hz')} >= {MIN_PERIODS_BETWEEN_EVENTS / gaps[i]:.4g} Hz"
+            f"{key('rate_hz')} >= {MIN_PERIODS_BETWEEN_EVENTS / gap:.4g} Hz"
         )
     n = _periods(trajectory, c)
     if n > MAX_PERIODS:
