@@ -29,7 +29,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from process_group import alive_in_group
+from process_group import alive_in_group, group_processes
 
 from decoupled_rrr.cli import main
 from decoupled_rrr.cli.guard import run_command
@@ -389,7 +389,13 @@ def test_sweep_exits_promptly_on_sigint_every_time_and_resumes(tmp_path):
             args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
         )
         if k % 2:  # while the workers start or the first tasks run
-            time.sleep(rng.uniform(0.2, 2.0))
+            # once the command runs: the driver has started a process (the pool's resource tracker
+            # first). Before that, Python is still starting, and a Ctrl-C in its start-up (in a .pth
+            # file of site-packages, say) is Python's to report, not the command's.
+            deadline = time.monotonic() + 60
+            while len(group_processes(p.pid)) < 2 and time.monotonic() < deadline:
+                time.sleep(0.02)
+            time.sleep(rng.uniform(0.0, 1.8))
         else:  # in full work: after a new chunk part is written
             deadline = time.monotonic() + 60
             while (

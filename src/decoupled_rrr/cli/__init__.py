@@ -20,14 +20,16 @@ Start-up: :data:`COMMANDS` is a static table of the commands and their one-line 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import gc
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 
-from .guard import run_command
+from .guard import INTERRUPTED_EXIT, TERMINATED_EXIT, run_command
 
-__all__ = ["COMMANDS", "build_parser", "main"]
+__all__ = ["COMMANDS", "build_parser", "main", "exit_at_once"]
 
 COMMANDS = {  # name: (module, one-line help); modules are imported only for the command that runs
     "design": (
@@ -201,11 +203,38 @@ def main(argv: Sequence[object] | None = None) -> int:
     except KeyboardInterrupt:  # while the command's modules load: as promptly quiet as during its work
         wanted = _wanted(argv)
         print(f"decoupled-rrr{' ' + wanted if wanted in COMMANDS else ''}: interrupted", file=sys.stderr)
-        return 130
+        return INTERRUPTED_EXIT
     code = run_command(args.command, args.func, args, debug=args.debug)
     if program:
         gc.freeze()
+        if code in (INTERRUPTED_EXIT, TERMINATED_EXIT):
+            exit_at_once(code)
     return code
+
+
+def exit_at_once(code: int) -> None:
+    """End the program now with ``code``, after an interrupt (Ctrl-C, SIGTERM) whose cleanup is done:
+    output flushed, multiprocessing's semaphores released, no interpreter finalization.
+
+    A command stopped in full work may leave threads and native objects of its libraries half-way:
+    the manager and feeder threads of a process pool whose workers it killed, a Parquet writer it
+    interrupted. CPython 3.11 finalizes with them still there, and a thread that wakes then or a
+    destructor that releases the GIL aborts the process ("Fatal Python error: PyThreadState_Get",
+    killed by SIGABRT; seen once in the suite's Ctrl-C of a sweep) or blocks it (CPython gh-87135,
+    changed in 3.14). Called inside another program (``main(argv)``), nothing of this applies.
+    The command's own cleanup (partial files removed, workers stopped) has run by then, and nothing
+    the finalization would still do matters to a process that was told to stop. The semaphores of
+    :mod:`multiprocessing` are unlinked first (its exit handlers of priority >= 0), so that its
+    resource tracker has nothing to report; the joins of its lower-priority handlers, which could
+    wait for a stuck thread, are skipped."""
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):  # a closed or broken pipe: nothing more can be said
+            stream.flush()
+    util = sys.modules.get("multiprocessing.util")
+    if util is not None:
+        with contextlib.suppress(Exception):
+            util._run_finalizers(0)  # noqa: SLF001 - the first step of its own exit handler
+    os._exit(code)
 
 
 if __name__ == "__main__":

@@ -32,7 +32,18 @@ import warnings
 
 from ..errors import InputError
 
-__all__ = ["NEEDS", "missing_extra", "error_line", "run_command", "Terminated", "TERMINATED_EXIT"]
+__all__ = [
+    "NEEDS",
+    "missing_extra",
+    "error_line",
+    "run_command",
+    "Terminated",
+    "INTERRUPTED_EXIT",
+    "TERMINATED_EXIT",
+]
+
+INTERRUPTED_EXIT = 128 + signal.SIGINT
+"""Exit code of a command ended by Ctrl-C (130), as a shell reports a process killed by SIGINT."""
 
 TERMINATED_EXIT = 128 + signal.SIGTERM
 """Exit code of a command ended by SIGTERM (143), as a shell reports a process killed by it."""
@@ -176,7 +187,7 @@ def _interrupted(prefix: str, exc: KeyboardInterrupt) -> int:
         print(f"{prefix}: terminated (SIGTERM)", file=sys.stderr)
         return TERMINATED_EXIT
     print(f"{prefix}: interrupted", file=sys.stderr)
-    return 130
+    return INTERRUPTED_EXIT
 
 
 def run_command(command: str, func, args, *, debug: bool = False) -> int:

@@ -6,6 +6,12 @@ characters of :func:`tempfile.mkstemp`). A run killed outright (SIGKILL, power l
 its own; the next writer in the same folder does (:func:`clean_stale_parts`): it removes the
 entries that match that pattern exactly and were last modified before the current process
 started, once per folder and process, and never anything else.
+
+Ctrl-C and SIGTERM wait for the steps that must not be cut (:func:`interrupts_deferred`): creating
+the temporary file, the rename into place and the removal of the temporary file. An interrupt that
+comes meanwhile is raised as soon as the step is done, so a write that is interrupted leaves
+nothing, or the whole new file, and never a temporary file behind it (one in about 75 interrupts of
+a Parquet write did, when the interrupt came between :func:`tempfile.mkstemp` and the ``try``).
 """
 
 from __future__ import annotations
@@ -14,13 +20,23 @@ import contextlib
 import os
 import re
 import shutil
+import signal
 import tempfile
+import threading
 import time
 from pathlib import Path
+from typing import Any
 
 from ..errors import InputError
 
-__all__ = ["atomic_path", "atomic_write_text", "atomic_dir", "clean_stale_parts", "PART_PATTERN"]
+__all__ = [
+    "atomic_path",
+    "atomic_write_text",
+    "atomic_dir",
+    "clean_stale_parts",
+    "interrupts_deferred",
+    "PART_PATTERN",
+]
 
 PART_PATTERN = re.compile(r"\.(?P<name>.+)\.[a-z0-9_]{8}\.part")
 """A temporary file or folder of this module: ``.NAME.`` + mkstemp's 8 random characters + ``.part``."""
@@ -116,22 +132,60 @@ def _as_target(path: Path):
         raise type(exc)(exc.errno, exc.strerror, str(path)) from None
 
 
+_DEFERRED = (signal.SIGINT, signal.SIGTERM)
+"""The signals that stop a command: Ctrl-C, and SIGTERM while a command runs
+(:mod:`decoupled_rrr.cli.guard`)."""
+
+
+@contextlib.contextmanager
+def interrupts_deferred():
+    """Hold Ctrl-C and SIGTERM while the block runs, then act on the first that came.
+
+    Only a signal whose handler is a Python function (Python's ``KeyboardInterrupt`` handler, the
+    command line's SIGTERM handler) is held, and only in the main thread (the only one where Python
+    runs handlers). When the block ends, the handlers are put back and the first held signal's
+    handler is called: it raises there, after the block, as it would have raised in the block.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held: list[int] = []
+    saved: dict[int, Any] = {}
+    for s in _DEFERRED:
+        handler = signal.getsignal(s)
+        if callable(handler):
+            saved[s] = handler
+            signal.signal(s, lambda signum, frame: held.append(signum))
+    try:
+        yield
+    finally:
+        for s, handler in saved.items():
+            signal.signal(s, handler)
+        if held:
+            saved[held[0]](held[0], None)
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike):
     """Yield a temporary path in the target's folder; rename it to ``path`` on success. An
-    ``OSError`` on the temporary file names ``path``."""
+    ``OSError`` on the temporary file names ``path``. An interrupt leaves no temporary file (see the
+    module docstring)."""
     path = _place(path)
     clean_stale_parts(path.parent)
     with _as_target(path):
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
-        os.close(fd)
+        tmp = None
         try:
+            with interrupts_deferred():
+                fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+                os.close(fd)
             yield Path(tmp)
-            os.chmod(tmp, 0o666 & ~_umask())  # mkstemp's file is private; give it ordinary modes
-            os.replace(tmp, path)
+            with interrupts_deferred():
+                os.chmod(tmp, 0o666 & ~_umask())  # mkstemp's file is private; give it ordinary modes
+                os.replace(tmp, path)
         finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
+            with interrupts_deferred():
+                if tmp is not None and os.path.exists(tmp):
+                    os.unlink(tmp)
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
@@ -152,24 +206,27 @@ def atomic_dir(path: str | os.PathLike):
     if path.exists() and not path.is_dir():
         raise NotADirectoryError(20, "exists and is not a folder", str(path))
     clean_stale_parts(path.parent)
-    with _as_target(path):
-        tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent))
+    tmp = None
     try:
+        with _as_target(path), interrupts_deferred():
+            tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent))
         yield tmp
-        tmp.chmod(0o777 & ~_umask())  # mkdtemp's folder is private; give it ordinary modes
-        if path.exists():
-            old = path.with_name(f".{path.name}.old")
-            if old.exists():
+        with interrupts_deferred():  # the old folder, the new one, never neither nor a stray .old
+            tmp.chmod(0o777 & ~_umask())  # mkdtemp's folder is private; give it ordinary modes
+            if path.exists():
+                old = path.with_name(f".{path.name}.old")
+                if old.exists():
+                    shutil.rmtree(old)
+                os.replace(path, old)
+                try:
+                    os.replace(tmp, path)
+                except BaseException:
+                    os.replace(old, path)  # the old folder back in place
+                    raise
                 shutil.rmtree(old)
-            os.replace(path, old)
-            try:
+            else:
                 os.replace(tmp, path)
-            except BaseException:
-                os.replace(old, path)  # the old folder back in place
-                raise
-            shutil.rmtree(old)
-        else:
-            os.replace(tmp, path)
     finally:
-        if tmp.exists():
-            shutil.rmtree(tmp)
+        with interrupts_deferred():
+            if tmp is not None and tmp.exists():
+                shutil.rmtree(tmp)
