@@ -159,8 +159,8 @@ def interrupts_deferred():
     try:
         yield
     finally:
-        for s, handler in saved.items():
-            signal.signal(s, handler)
+        for signum, handler in saved.items():
+            signal.signal(signum, handler)
         if held:
             saved[held[0]](held[0], None)
 
