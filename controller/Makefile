@@ -1,7 +1,8 @@
 # The crossing controller as a C99 library (controller.h): make -C controller
 #   libcrossing.a   static library, for a real-time target's build
 #   libcrossing.so  shared library, for the simulator's ctypes binding (simulation/c_controller.py)
-#   bench           steps the controller over 1e6 instants of a plan file (make run-bench: Case 2)
+#   bench           steps the controller over 1e6 instants of a plan file (make run-bench: Case 2;
+#                   make run-bench-lqr: its LQR)
 # The model is the package's generated C kernel (KERNELS: src/decoupled_rrr/kernels/c, from
 # kernels/source.py by kernels/codegen.py); model.c (circle_intersection, multipliers) is generated
 # from the same source by generate.py (make model). Both are committed: a target's build needs no Python. No -ffast-math and no FMA contraction: the library must give the
@@ -14,7 +15,7 @@ KERNELS ?= ../src/decoupled_rrr/kernels/c
 DEPS = controller.c controller.h model.c $(KERNELS)/drr_kernels.c $(KERNELS)/drr_generated.c $(KERNELS)/drr_source.h
 AR ?= ar
 
-.PHONY: all model run-bench clean
+.PHONY: all model run-bench run-bench-lqr clean
 
 all: libcrossing.a libcrossing.so bench
 
@@ -42,5 +43,12 @@ case2.plan:
 run-bench: bench case2.plan
 	./bench case2.plan
 
+# the same plan and conditions, its time-varying LQR (issue 25): rows of CROSSING_LQR_ROW
+case2-lqr.plan:
+	PYTHONPATH=../src $(PYTHON) export_plan.py --case2 --kind lqr --output $@
+
+run-bench-lqr: bench case2-lqr.plan
+	./bench case2-lqr.plan
+
 clean:
-	rm -f *.o libcrossing.a libcrossing.so bench case2.plan
+	rm -f *.o libcrossing.a libcrossing.so bench case2.plan case2-lqr.plan

@@ -61,7 +61,7 @@ int main(int argc, char **argv) {
             return 2;
         }
         for (size_t k = 0; k < rows && i < n; k++, i++) {
-            const double *r = table + k * CROSSING_ROW;
+            const double *r = table + k * c.row; /* CROSSING_ROW, CROSSING_LQR_ROW for an LQR plan */
             double q[3], phi, C[2], t0, t1;
             for (int j = 0; j < 3; j++) q[j] = (nearbyint(r[10 + j] / count) + offset) * count;
             phi = (nearbyint(r[3] / count) - offset) * count;

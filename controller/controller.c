@@ -100,7 +100,8 @@ static int finite3(const double *v) { return isfinite(v[0]) && isfinite(v[1]) &&
 int crossing_init(crossing_controller *c, const crossing_params *params, const double *table, size_t rows) {
     const crossing_params *p = params;
     size_t i;
-    if (p->kind < CROSSING_FEEDFORWARD || p->kind > CROSSING_COMPUTED_TORQUE) return CROSSING_INIT_BAD_KIND;
+    const size_t width = p->kind == CROSSING_LQR ? CROSSING_LQR_ROW : CROSSING_ROW;
+    if (p->kind < CROSSING_FEEDFORWARD || p->kind > CROSSING_LQR) return CROSSING_INIT_BAD_KIND;
     if (!(p->period > 0.0) || !(p->lead >= 0.0) || !isfinite(p->period) || !isfinite(p->lead))
         return CROSSING_INIT_BAD_TIMING;
     {
@@ -115,12 +116,13 @@ int crossing_init(crossing_controller *c, const crossing_params *params, const d
             if (!isfinite(p->constants[i])) return CROSSING_INIT_BAD_GAINS;
     }
     if (table == NULL || rows == 0) return CROSSING_INIT_BAD_TABLE;
-    for (i = 0; i < rows * CROSSING_ROW; i++)
+    for (i = 0; i < rows * width; i++)
         if (!isfinite(table[i])) return CROSSING_INIT_BAD_TABLE;
     memset(c, 0, sizeof *c);
     c->p = *p;
     c->table = table;
     c->rows = rows;
+    c->row = width;
     c->a = exp(-2.0 * PI * p->velocity_cutoff_hz * p->period);
     for (i = 0; i < 3; i++) {
         c->q_p[i] = table[T_Q + i];
@@ -360,10 +362,52 @@ static int computed_torque(crossing_controller *c, const double *r, const double
     return finite3(tau) ? CROSSING_OK : CROSSING_ERR_NOT_FINITE;
 }
 
+/* Controller._lqr: tau = tau_r - K z, z from the pose estimate and its filter (platform sensor) or from
+ * the joints' errors through the tabulated damped inverse P (encoders only). */
+static int lqr(crossing_controller *c, const double *r, const double *q_m, double phi_m, const double *C_m,
+               double *tau) {
+    const crossing_params *sp = &c->p;
+    const double L = sp->lead;
+    const double *K = r + CROSSING_LQR_GAIN, *P = r + CROSSING_LQR_INVERSE;
+    double *z = c->z;
+    int i, j;
+    if (!sp->has_phi) {
+        double e[3], ed[3];
+        for (i = 0; i < 3; i++) {
+            e[i] = q_m[i] + c->q_v[i] * L - r[T_Q + i];
+            ed[i] = c->q_v[i] - r[T_QD + i];
+        }
+        for (i = 0; i < 3; i++) {
+            z[i] = P[3 * i] * e[0] + P[3 * i + 1] * e[1] + P[3 * i + 2] * e[2];
+            z[3 + i] = P[3 * i] * ed[0] + P[3 * i + 1] * ed[1] + P[3 * i + 2] * ed[2];
+        }
+    } else {
+        double C_ref[2], est[4];
+        if (sp->fivebar_crossing) { /* the reference C at t_k */
+            C_ref[0] = r[T_X + 0] - r[T_XD + 0] * L;
+            C_ref[1] = r[T_X + 1] - r[T_XD + 1] * L;
+        }
+        pose(c, q_m, r[T_X + 2], phi_m, sp->fivebar_crossing ? C_ref : NULL, sp->has_point ? C_m : NULL, est);
+        filter(c->a, sp->period, c->x_p, c->x_v, est);
+        for (i = 0; i < 3; i++) {
+            c->pose[i] = est[i] + c->x_v[i] * L;
+            z[i] = c->pose[i] - r[T_X + i];
+            z[3 + i] = c->x_v[i] - r[T_XD + i];
+        }
+        c->sine = est[3];
+    }
+    for (i = 0; i < 3; i++) {
+        double u = 0.0;
+        for (j = 0; j < 6; j++) u += K[6 * i + j] * z[j];
+        tau[i] = r[T_TAU + i] - u;
+    }
+    return finite3(tau) ? CROSSING_OK : CROSSING_ERR_NOT_FINITE;
+}
+
 int crossing_step(crossing_controller *c, const double q_m[3], double phi_m, const double C_m[2], int valid,
                   double tau[3]) {
     const size_t kk = c->k < c->rows ? (size_t)c->k : c->rows - 1;
-    const double *r = c->table + kk * CROSSING_ROW;
+    const double *r = c->table + kk * c->row;
     const double T = c->p.period;
     double q[3], C[2] = {0.0, 0.0};
     int i, status = CROSSING_OK;
@@ -399,7 +443,7 @@ int crossing_step(crossing_controller *c, const double q_m[3], double phi_m, con
         return status;
     }
     {
-        const int law = computed_torque(c, r, q, phi_m, C, tau);
+        const int law = c->p.kind == CROSSING_LQR ? lqr(c, r, q, phi_m, C, tau) : computed_torque(c, r, q, phi_m, C, tau);
         return law < 0 ? law : status;
     }
 }
@@ -441,12 +485,12 @@ static int numbers(const char *buf, const char *key, double *out, int n) {
 
 int crossing_load(const char *path, crossing_params *p, double *table, size_t capacity, size_t *rows,
                   int *error_line) {
-    static const char *kinds[] = {"feedforward", "joint_pd", "computed_torque"};
+    static const char *kinds[] = {"feedforward", "joint_pd", "computed_torque", "lqr"};
     char buf[1024], word[64];
     double v[CROSSING_N_CONSTANTS];
     reader rd;
-    size_t n = 0, i;
-    int status = CROSSING_LOAD_BAD_FORMAT;
+    size_t n = 0, i, width;
+    int status = CROSSING_LOAD_BAD_FORMAT, version;
     *error_line = 0;
     *rows = 0;
     rd.f = fopen(path, "r");
@@ -457,12 +501,15 @@ int crossing_load(const char *path, crossing_params *p, double *table, size_t ca
     do {                             \
         if (!(cond)) goto fail;      \
     } while (0)
-    NEED(next_line(&rd, buf, sizeof buf) && numbers(buf, "crossing-plan", v, 1) && v[0] == CROSSING_FORMAT_VERSION);
+    NEED(next_line(&rd, buf, sizeof buf) && numbers(buf, "crossing-plan", v, 1) &&
+         (v[0] == 2 || v[0] == CROSSING_FORMAT_VERSION));
+    version = (int)v[0];
     NEED(next_line(&rd, buf, sizeof buf) && sscanf(buf, "kind %63s", word) == 1);
     p->kind = -1;
-    for (i = 0; i < 3; i++)
+    for (i = 0; i < 4; i++)
         if (strcmp(word, kinds[i]) == 0) p->kind = (int)i;
-    NEED(p->kind >= 0);
+    NEED(p->kind >= 0 && (p->kind != CROSSING_LQR || version >= 3));
+    width = p->kind == CROSSING_LQR ? CROSSING_LQR_ROW : CROSSING_ROW;
     NEED(next_line(&rd, buf, sizeof buf) && numbers(buf, "period", &p->period, 1));
     NEED(next_line(&rd, buf, sizeof buf) && numbers(buf, "lead", &p->lead, 1));
     NEED(next_line(&rd, buf, sizeof buf) && numbers(buf, "has_phi", v, 1));
@@ -488,18 +535,18 @@ int crossing_load(const char *path, crossing_params *p, double *table, size_t ca
     p->max_lost = (int)v[0];
     NEED(next_line(&rd, buf, sizeof buf) && numbers(buf, "rows", v, 1) && v[0] >= 1);
     n = (size_t)v[0];
-    if (n > capacity) {
+    if (n > capacity * CROSSING_ROW / width) {
         status = CROSSING_LOAD_TOO_MANY_ROWS;
         goto fail;
     }
     for (i = 0; i < n; i++) {
-        double *row = table + i * CROSSING_ROW;
+        double *row = table + i * width;
         const char *s;
         char *end;
         int j;
         NEED(next_line(&rd, buf, sizeof buf));
         s = buf;
-        for (j = 0; j < CROSSING_ROW; j++) {
+        for (j = 0; j < (int)width; j++) {
             row[j] = strtod(s, &end);
             NEED(end != s);
             s = end;

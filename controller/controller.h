@@ -6,7 +6,12 @@
  * t_s^T w_p = 0 (Eq. 5 of Briot et al., RoManSy 2012), C's acceleration blended the same way near the
  * five-bar's singularity, and tau = IDM(x_pred, xd_est, a) (Eqs. 3-4, the kernel generated from
  * src/decoupled_rrr/kernels/source.py into model.c). Also its two simpler kinds (feedforward and
- * joint PD), the encoder differencing and its first-order filter.
+ * joint PD), the encoder differencing and its first-order filter. And the time-varying LQR along the
+ * plan (src/decoupled_rrr/simulation/lqr.py, issue 25): tau = tau_r - K_k z with z = [x_pred - x_r,
+ * xd_est - xd_r] at the aim instant, K_k (3 x 6) the Riccati gain the exporter tabulated per row; z
+ * from the pose estimate above and the pose filter with the platform sensor, else from the actuated
+ * joints' errors through the damped inverse of dq/dx tabulated per row (lqr.damped_inverse): one
+ * lookup and two small matrix-vector products, no model evaluation (encoders only).
  *
  * Timing. The caller steps the controller once per period T at the instants t_k = t_0 + k T. The
  * torque returned at t_k is meant to act over [t_k + d T, t_k + (d + 1) T): d periods of delay (the
@@ -52,14 +57,23 @@ extern "C" {
 
 #define CROSSING_N_CONSTANTS 26 /* the design's constants, kernels.source.constants_from's order */
 #define CROSSING_ROW 19         /* doubles per table row: t_a, x[3], xd[3], xdd[3], q[3], qd[3], tau[3] */
-#define CROSSING_FORMAT_VERSION 2 /* 2: has_point */
+#define CROSSING_LQR_ROW 46     /* doubles per row of an LQR table: CROSSING_ROW's, then K[3][6], then P[3][3] */
+#define CROSSING_FORMAT_VERSION 3 /* 2: has_point; 3: kind lqr (its rows CROSSING_LQR_ROW wide) */
 
 /* The laws of ControllerKind (docs/control.md). */
 typedef enum {
     CROSSING_FEEDFORWARD = 0,    /* tau = tau_r */
     CROSSING_JOINT_PD = 1,       /* tau = tau_r + kp (q_r - q_pred) + kd (qd_r - qd_est) */
-    CROSSING_COMPUTED_TORQUE = 2 /* the crossing condition enforced on the commanded motion */
+    CROSSING_COMPUTED_TORQUE = 2, /* the crossing condition enforced on the commanded motion */
+    CROSSING_LQR = 3              /* tau = tau_r - K z, the plan's time-varying LQR (table: CROSSING_LQR_ROW) */
 } crossing_kind;
+
+/* An LQR table row: the CROSSING_ROW fields, then at CROSSING_LQR_GAIN the gain K (3 x 6, row-major;
+ * N m per (m, m, rad, m/s, m/s, rad/s) of z), then at CROSSING_LQR_INVERSE the damped inverse P of
+ * dq/dx at the row's pose (3 x 3, row-major; (m, m, rad) per rad), read only without the platform
+ * sensor: z = [P (q_m + qd_est lead - q_r), P (qd_est - qd_r)]. */
+#define CROSSING_LQR_GAIN 19
+#define CROSSING_LQR_INVERSE 37
 
 /* What crossing_step returns. */
 typedef enum {
@@ -116,10 +130,13 @@ typedef struct {
     int issue_leg;      /* CROSSING_ERR_REACH: the leg (1-3) that does not reach, else 0 */
     double pose[3];     /* computed torque: the predicted pose x_pred (m, m, rad) */
     double sine;        /* computed torque: leg 3's transmission sine at the estimated pose */
+    double z[6];        /* LQR: the state error z = [x_pred - x_r, xd_est - xd_r] (SI) */
+    size_t row;         /* doubles per table row: CROSSING_ROW, or CROSSING_LQR_ROW for CROSSING_LQR */
 } crossing_controller;
 
 /* Initialise (or reset) the controller at instant 0 from params and the plan table (rows x
- * CROSSING_ROW doubles, read but not copied: it must outlive the controller). The filters start at the
+ * CROSSING_ROW doubles, rows x CROSSING_LQR_ROW for CROSSING_LQR, read but not copied: it must outlive
+ * the controller). The filters start at the
  * table's first row, at rest. Returns CROSSING_INIT_OK or a negative crossing_init_status. */
 int crossing_init(crossing_controller *c, const crossing_params *params, const double *table, size_t rows);
 
@@ -145,8 +162,9 @@ void crossing_model(const double constants[CROSSING_N_CONSTANTS], const double i
  * signature (the version) against them. */
 size_t crossing_sizeof(int which);
 
-/* Read a plan file (the text format of decoupled-rrr export-controller, docs/control.md) into params
- * and the caller's table buffer (capacity rows). On success *rows is the number of rows; on a format
+/* Read a plan file (the text format of decoupled-rrr export-controller, docs/control.md; versions 2 and
+ * 3, kind lqr only in 3) into params and the caller's table buffer of capacity * CROSSING_ROW doubles
+ * (capacity rows of CROSSING_ROW; an LQR file's rows are CROSSING_LQR_ROW wide, so fewer fit). On success *rows is the number of rows; on a format
  * error *error_line is the file's line number at fault (0 if unknown). Not for the real-time loop
  * (stdio). */
 int crossing_load(const char *path, crossing_params *params, double *table, size_t capacity, size_t *rows,

@@ -2,10 +2,12 @@
 
     python controller/export_plan.py --plan DIR --output FILE [--spec study.toml] [--controller NAME]
     python controller/export_plan.py --case2 --output FILE       (the paper's Case 2, for ``make run-bench``)
+    python controller/export_plan.py --case2 --kind lqr --output FILE   (its LQR, ``make run-bench-lqr``)
 
 DIR is a plan folder (``decoupled-rrr plan``); the controller is the computed-torque controller with
 its default gains and the conditions the defaults of :class:`Conditions` unless a robustness study's
-spec gives them (its ``[conditions]`` table and the controller named NAME). The same as
+spec gives them (its ``[conditions]`` table and the controller named NAME); ``--kind`` picks another
+kind with its defaults (``lqr``: each row then carries the LQR's gain and damped inverse). The same as
 ``decoupled-rrr export-controller`` (which this script adds ``--case2`` to, for ``make -C controller
 run-bench``); the work is :func:`decoupled_rrr.simulation.c_controller.export_plan`.
 """
@@ -29,6 +31,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--output", required=True, help="the plan file to write")
     ap.add_argument("--spec", help="a robustness study's TOML: its conditions and controllers")
     ap.add_argument("--controller", default="computed_torque", help="the spec's controller to export")
+    ap.add_argument(
+        "--kind", default="computed_torque", choices=[k.value for k in ControllerKind], help="without --spec"
+    )
     a = ap.parse_args(argv)
     try:
         if a.case2:
@@ -40,7 +45,7 @@ def main(argv: list[str] | None = None) -> int:
 
             plan = read_plan(a.plan)
             design = plan.design
-        spec, conditions = ControllerSpec(kind=ControllerKind.COMPUTED_TORQUE), Conditions()
+        spec, conditions = ControllerSpec(kind=ControllerKind(a.kind)), Conditions()
         if a.spec:
             from decoupled_rrr.robustness.spec import load_spec
 

@@ -154,7 +154,12 @@ def test_a_robot_from_a_file_refuses_rates_that_overflow_and_a_bad_tolerance(kw,
             "the default computed_torque controller's wn = 40 rad/s must",
         ),
         # audit: "internal error KeyError: <ControllerKind.LQR: 'lqr'>", exit 1
-        ("", '[[controllers]]\nkind = "lqr"\n', "the C library has no lqr controller"),
+        # (the library has the LQR since issue 25's C step, not its Kalman observer)
+        (
+            'sensors = ["actuators"]\n',
+            '[[controllers]]\nkind = "lqr"\nlqr_observer = "kalman"\n',
+            "the C library has no lqr controller",
+        ),
     ],
 )
 def test_export_controller_refuses_a_controller_its_run_would_refuse(

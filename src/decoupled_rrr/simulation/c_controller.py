@@ -36,7 +36,8 @@ from ..design import Design
 from ..dynamics.kernel import constants, flat_constants
 from ..errors import InputError
 from ..trajectory import Trajectory
-from .conditions import Conditions, ControllerKind, ControllerSpec, Sensor
+from . import lqr
+from .conditions import Conditions, ControllerKind, ControllerSpec, LqrObserver, Sensor
 from .control import FIVEBAR_SINE_FULL, Controller, Reference, make_reference
 from .reference import checked_torques, torque_interpolant
 from .settings import Interpolation
@@ -58,8 +59,9 @@ __all__ = [
 CONTROLLER_DIR = Path(__file__).resolve().parents[3] / "controller"
 """The C library's sources (the repository's ``controller/``)."""
 
-FORMAT_VERSION = 2
-"""The plan file's format (its first line, ``crossing-plan 2``; 2 adds ``has_point``, the sensor on C)."""
+FORMAT_VERSION = 3
+"""The plan file's format (its first line, ``crossing-plan 3``; 2 adds ``has_point``, the sensor on C;
+3 the kind ``lqr``, whose rows carry its gain and damped inverse, :data:`LQR_ROW`)."""
 
 MAX_LOST = 3
 """Lost samples in a row the library bridges by prediction before it reports a fault (3 ms at 1 kHz)."""
@@ -67,7 +69,15 @@ MAX_LOST = 3
 ROW = 19
 """Doubles per table row: t_a (s), x, xd, xdd (3 each, SI), q, qd (rad, rad/s), tau (N m)."""
 
-_KINDS = {ControllerKind.FEEDFORWARD: 0, ControllerKind.JOINT_PD: 1, ControllerKind.COMPUTED_TORQUE: 2}
+LQR_ROW = 46
+"""Doubles per row of an LQR table: :data:`ROW`'s, then :func:`~.lqr.step_columns`' 27 (K, then P)."""
+
+_KINDS = {
+    ControllerKind.FEEDFORWARD: 0,
+    ControllerKind.JOINT_PD: 1,
+    ControllerKind.COMPUTED_TORQUE: 2,
+    ControllerKind.LQR: 3,
+}
 _STATUS = {-1: "out of reach", -2: "not finite", -3: "lost samples"}
 
 
@@ -117,6 +127,8 @@ class _State(ctypes.Structure):
         ("issue_leg", ctypes.c_int),
         ("pose", ctypes.c_double * 3),
         ("sine", ctypes.c_double),
+        ("z", ctypes.c_double * 6),
+        ("row", ctypes.c_size_t),
     ]
 
 
@@ -256,12 +268,20 @@ def _params(
     return p
 
 
-def plan_table(reference: Reference, times) -> np.ndarray:
+def plan_table(reference: Reference, times, lqr_columns=None) -> np.ndarray:
     """The library's table (K, 19) of a reference tabulated at the aim instants ``times`` (K,), s:
-    t_a, x, xd, xdd, q, qd, tau per row (C order, float64)."""
+    t_a, x, xd, xdd, q, qd, tau per row (C order, float64); (K, 46) with ``lqr_columns`` (K, 27), the
+    LQR's gain and damped inverse per row (:func:`~.lqr.step_columns`)."""
     r = reference
     t = np.asarray(times, dtype=float).reshape(-1, 1)
-    return np.ascontiguousarray(np.hstack([t, r.x, r.xd, r.xdd, r.q, r.qd, r.tau]), dtype=np.float64)
+    parts = [t, r.x, r.xd, r.xdd, r.q, r.qd, r.tau] + ([] if lqr_columns is None else [lqr_columns])
+    return np.ascontiguousarray(np.hstack(parts), dtype=np.float64)
+
+
+def _lqr_columns(spec: ControllerSpec, design: Design, reference: Reference, conditions: Conditions):
+    if spec.kind is not ControllerKind.LQR:
+        return None
+    return lqr.step_columns(design, reference, spec.lqr_q, spec.lqr_r, conditions.period)
 
 
 class CController:
@@ -289,7 +309,8 @@ class CController:
         self.spec, self.kind = spec, spec.kind
         if times is None:
             times = np.arange(len(reference.tau)) * conditions.period
-        self.table = plan_table(reference, times)  # kept alive: the library reads it in place
+        lqr_columns = _lqr_columns(spec, design, reference, conditions)
+        self.table = plan_table(reference, times, lqr_columns)  # kept alive: the library reads it in place
         self.params = _params(spec, design, reference, conditions, max_lost)
         self.state = _State()
         code = self.lib.crossing_init(
@@ -336,6 +357,12 @@ class CController:
         return tau
 
 
+def _kalman(spec: ControllerSpec, conditions: Conditions) -> bool:
+    """The LQR with the Kalman filter (encoders only), which the library has not."""
+    kalman = spec.lqr_observer is LqrObserver.KALMAN and Sensor.PLATFORM not in conditions.sensors
+    return spec.kind is ControllerKind.LQR and kalman
+
+
 def make_controller(
     spec: ControllerSpec,
     design: Design,
@@ -344,11 +371,11 @@ def make_controller(
     *,
     code: ControllerCode | str | None = None,
 ):
-    """The controller of a run: a :class:`CController` for the kinds the library has (feedforward, joint
-    PD, computed torque) when it is built and ``code`` is C (default: ``DECOUPLED_RRR_CONTROLLER``, else
-    C), else the Python :class:`~.control.Controller` (for LQR too). The library has the sensor on C
-    and, for a plan through the five-bar's singularity, the three-circle estimate of C
-    (:func:`~.estimation.three_circle_point`)."""
+    """The controller of a run: a :class:`CController` (feedforward, joint PD, computed torque, the LQR
+    but for its Kalman observer) when the library is built and ``code`` is C (default:
+    ``DECOUPLED_RRR_CONTROLLER``, else C), else the Python :class:`~.control.Controller`. The library
+    has the sensor on C and, for a plan through the five-bar's singularity, the three-circle estimate
+    of C (:func:`~.estimation.three_circle_point`)."""
     if code is None:
         code = os.environ.get("DECOUPLED_RRR_CONTROLLER", ControllerCode.C.value)
     try:
@@ -357,7 +384,7 @@ def make_controller(
         raise InputError(
             f"the controller code must be one of {[c.value for c in ControllerCode]}, got {code!r}"
         ) from None
-    if code is ControllerCode.C and spec.kind in _KINDS and library() is not None:
+    if code is ControllerCode.C and not _kalman(spec, conditions) and library() is not None:
         return CController(spec, design, reference, conditions)
     return Controller(spec, design, reference, conditions)
 
@@ -376,20 +403,20 @@ def export_plan(
 
     The table is the reference the simulator's controller reads: the plan tabulated at the aim
     instants t_a,k = t_0 + k T + (d + 1/2) T of every control period of the run (the plan, then the
-    conditions' hold at its final pose), with the plan's torque through the same cubic interpolant.
+    conditions' hold at its final pose), with the plan's torque through the same cubic interpolant
+    (and, for the LQR, its gain and damped inverse per row, :func:`~.lqr.step_columns`).
     Every number is written as Python's ``repr`` (shortest round-trip), so the library reads back
-    the very doubles. Refused (:class:`InputError`), as a run would be: a kind the library has not
-    (LQR), a rate too slow for the plan, a ``wn`` above the rate's Nyquist pulsation
+    the very doubles. Refused (:class:`InputError`), as a run would be: what the library has not
+    (the LQR's Kalman observer), a rate too slow for the plan, a ``wn`` above the rate's Nyquist pulsation
     (:func:`~decoupled_rrr.simulation.closed_loop.check_plan_conditions`,
     :func:`~decoupled_rrr.simulation.closed_loop.check_controller_rate`).
     """
     from .closed_loop import check_controller_rate, check_plan_conditions
 
-    if spec.kind not in _KINDS:
-        kinds = ", ".join(k.value for k in _KINDS)
+    if _kalman(spec, conditions):
         raise InputError(
-            f"the C library has no {spec.kind.value} controller (it has {kinds}): a plan file is for one "
-            "of those"
+            "the C library has no lqr controller with its Kalman observer (lqr_observer = 'kalman' without "
+            "the platform sensor): a plan file is for lqr_observer = 'damped' or the platform sensor"
         )
     check_plan_conditions(design, trajectory, conditions)
     check_controller_rate(spec, conditions)
@@ -401,7 +428,7 @@ def export_plan(
     t_a = tr.time[0] + T * np.arange(periods) + lead
     ref = make_reference(design, tr, torque_interpolant(tr.time, tau, Interpolation.CUBIC), t_a)
     p = _params(spec, design, ref, c, max_lost)
-    table = plan_table(ref, t_a)
+    table = plan_table(ref, t_a, _lqr_columns(spec, design, ref, c))
     gains = (
         p.kp, p.kd, p.wn, p.zeta, p.sine_full, p.sine_zero, p.observe_full, p.observe_zero,
         p.velocity_cutoff_hz, p.fivebar_sine_full,
@@ -422,7 +449,8 @@ def export_plan(
         "gains " + " ".join(repr(float(v)) for v in gains),
         f"max_lost {p.max_lost}",
         f"rows {len(table)}",
-        "# t_a x y phi xd yd phid xdd ydd phidd q11 q12 q13 qd11 qd12 qd13 tau1 tau2 tau3",
+        "# t_a x y phi xd yd phid xdd ydd phidd q11 q12 q13 qd11 qd12 qd13 tau1 tau2 tau3"
+        + (" K (3 x 6, by rows) P (3 x 3, by rows)" if table.shape[1] == LQR_ROW else ""),
     ]
     if not np.isfinite(table).all():
         raise InputError("the plan's reference is not finite: it cannot be written as a controller table")

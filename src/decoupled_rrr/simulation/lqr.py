@@ -67,6 +67,8 @@ __all__ = [
     "kalman_covariance",
     "kalman_gains",
     "clear_caches",
+    "damped_inverse",
+    "step_columns",
     "KALMAN_TORQUE_NOISE",
     "KALMAN_JOINT_NOISE",
     "KALMAN_START",
@@ -426,6 +428,16 @@ def kalman_gains(design: Design, reference, lead: float, delay: int, period: flo
         _KALMAN_CACHE.pop(next(iter(_KALMAN_CACHE)))
     _KALMAN_CACHE[key] = out
     return out
+
+
+def step_columns(design: Design, reference, Q, R, period: float) -> np.ndarray:
+    """What the C library's LQR step reads per row besides the reference (``controller/controller.h``,
+    CROSSING_LQR_ROW): the gain K_k flattened row-major (18), then the damped inverse P_k of dq/dx at the
+    row's pose (9, :func:`~decoupled_rrr.simulation.lqr.damped_inverse`), shape (K, 27); the very arrays
+    the Python step multiplies (:func:`~decoupled_rrr.simulation.lqr.plan_gains`, same cache)."""
+    K = plan_gains(design, reference, Q, R, period).K
+    P = damped_inverse(design, reference.x)
+    return np.ascontiguousarray(np.hstack([K.reshape(len(K), 18), P.reshape(len(P), 9)]), dtype=np.float64)
 
 
 def clear_caches() -> None:
