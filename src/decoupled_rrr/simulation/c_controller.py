@@ -54,6 +54,9 @@ __all__ = [
     "plan_table",
     "export_plan",
     "FORMAT_VERSION",
+    "ROW",
+    "LQR_ROW",
+    "ControllerParams",
 ]
 
 CONTROLLER_DIR = Path(__file__).resolve().parents[3] / "controller"
@@ -131,6 +134,9 @@ class _State(ctypes.Structure):
         ("row", ctypes.c_size_t),
     ]
 
+
+ControllerParams = _Params
+"""controller.h's ``crossing_params`` (ctypes), what ``crossing_load`` fills from a plan file."""
 
 _D3 = ctypes.c_double * 3
 _D2 = ctypes.c_double * 2
