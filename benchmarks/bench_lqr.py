@@ -10,15 +10,23 @@ computed torque's, measured in the same run on Case 2 at the default conditions 
   is lqr's step over computed torque's;
 * ``steps_us``: the step of every controller the robustness study runs, with the platform sensor and
   with the actuated encoders only (the LQR with either observer, ``lqr_observer``), as the study
-  builds it (``make_controller``: the C library through ctypes for feedforward, joint PD and computed
-  torque where it is built, Python for the LQR) and as the Python ``Controller``; best of 3 passes;
+  builds it (``make_controller``: the C library through ctypes where it is built, for the LQR too but
+  for its Kalman observer, which stays Python) and as the Python ``Controller``; best of 3 passes;
+* ``c_step``: the LQR's step in C with no Python in the loop (``controller/bench`` over 1e6 instants of
+  the LQR's plan file, ``export_plan``; each step timed with clock_gettime; median and 99.9th
+  percentile, us), with the platform sensor and with the encoders only (the damped inverse), against
+  the Python step timed per step (``perf_counter_ns``) over the plan's instants in the same run:
+  ``ratio_python_to_c`` = the Python median / the C median;
 * ``kalman_design_seconds``: the Kalman filter's design along the plan (``lqr.kalman_gains``: the
   linearisation at the measurement instants and the covariance recursion), best of 3.
 """
 
 from __future__ import annotations
 
+import subprocess
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 from timing import best_of  # noqa: E402  (benchmarks/timing.py)
@@ -99,6 +107,7 @@ def run() -> dict:
 
     kalman_seconds, _ = best_of(kalman)
     return {
+        "c_step": _c_steps(PAPER_DESIGN, plan, ref, q_m, phi_m),
         "steps_us": all_steps,
         "kalman_design_seconds": kalman_seconds,
         "plan": "Case 2",
@@ -108,3 +117,42 @@ def run() -> dict:
         "step_us": steps,
         "ratio_to_computed_torque": steps["lqr"] / steps["computed_torque"],
     }
+
+
+def _c_steps(design, plan, ref, q_m, phi_m) -> dict:
+    """``controller/bench`` on the LQR's plan file against the Python step, per sensor set."""
+    from decoupled_rrr.simulation import c_controller as cc
+    from decoupled_rrr.simulation.conditions import Conditions, ControllerKind, ControllerSpec, Sensor
+    from decoupled_rrr.simulation.control import Controller
+
+    build = subprocess.run(
+        ["make", "-s", "-C", str(cc.CONTROLLER_DIR), "bench"], capture_output=True, text=True
+    )
+    if build.returncode != 0:
+        return {"error": f"make -C controller bench failed: {build.stderr.strip()[-300:]}"}
+    spec, out = ControllerSpec(kind=ControllerKind.LQR), {}
+    for label, cond in (("platform", Conditions()), ("encoders", Conditions(sensors=(Sensor.ACTUATORS,)))):
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "case2-lqr.plan"
+            cc.export_plan(path, design, plan.trajectory, plan.dynamics.tau, spec, cond)
+            run = subprocess.run(
+                [str(cc.CONTROLLER_DIR / "bench"), str(path)], capture_output=True, text=True, check=True
+            )
+        last = dict(f.split("=") for f in run.stdout.strip().splitlines()[-1].split())
+        phi = phi_m if label == "platform" else [None] * len(q_m)
+        for _ in range(2):  # the second pass is timed (the first warms the caches and kernels)
+            law, python = Controller(spec, design, ref, cond), []
+            for k in range(len(q_m)):
+                t0 = time.perf_counter_ns()
+                law.torque(k, q_m[k], phi[k])
+                python.append(time.perf_counter_ns() - t0)
+        py_us = np.array(python) * 1e-3
+        c_median = float(last["median_us"])
+        out[label] = {
+            "c_median_us": c_median,
+            "c_p999_us": float(last["p999_us"]),
+            "python_median_us": float(np.median(py_us)),
+            "python_p999_us": float(np.quantile(py_us, 0.999)),
+            "ratio_python_to_c": float(np.median(py_us)) / c_median,
+        }
+    return out
