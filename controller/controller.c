@@ -100,9 +100,13 @@ static int finite3(const double *v) { return isfinite(v[0]) && isfinite(v[1]) &&
 int crossing_init(crossing_controller *c, const crossing_params *params, const double *table, size_t rows) {
     const crossing_params *p = params;
     size_t i;
-    const size_t width = p->kind == CROSSING_LQR ? CROSSING_LQR_ROW : CROSSING_ROW;
-    if (p->kind < CROSSING_FEEDFORWARD || p->kind > CROSSING_LQR) return CROSSING_INIT_BAD_KIND;
+    const size_t width = CROSSING_ROW_WIDTH(p->kind);
+    const double delay = nearbyint(p->lead / p->period - 0.5);
+    if (p->kind < CROSSING_FEEDFORWARD || p->kind > CROSSING_LQR_KALMAN) return CROSSING_INIT_BAD_KIND;
+    if (p->kind == CROSSING_LQR_KALMAN && p->has_phi) return CROSSING_INIT_BAD_KIND; /* encoders only */
     if (!(p->period > 0.0) || !(p->lead >= 0.0) || !isfinite(p->period) || !isfinite(p->lead))
+        return CROSSING_INIT_BAD_TIMING;
+    if (p->kind == CROSSING_LQR_KALMAN && !(delay >= 0.0 && delay <= CROSSING_MAX_DELAY))
         return CROSSING_INIT_BAD_TIMING;
     {
         const double g[] = {p->kp, p->kd, p->wn, p->zeta, p->sine_zero, p->observe_zero};
@@ -123,6 +127,7 @@ int crossing_init(crossing_controller *c, const crossing_params *params, const d
     c->table = table;
     c->rows = rows;
     c->row = width;
+    c->delay = p->kind == CROSSING_LQR_KALMAN ? (int)delay : 0;
     c->a = exp(-2.0 * PI * p->velocity_cutoff_hz * p->period);
     for (i = 0; i < 3; i++) {
         c->q_p[i] = table[T_Q + i];
@@ -404,6 +409,53 @@ static int lqr(crossing_controller *c, const double *r, const double *q_m, doubl
     return finite3(tau) ? CROSSING_OK : CROSSING_ERR_NOT_FINITE;
 }
 
+/* y = A x (A: n x m, row-major), the sums in order */
+static void matvec(const double *A, const double *x, int n, int m, double *y) {
+    int i, j;
+    for (i = 0; i < n; i++) {
+        double s = 0.0;
+        for (j = 0; j < m; j++) s += A[m * i + j] * x[j];
+        y[i] = s;
+    }
+}
+
+/* z <- Phi z + Gam u_j (u_j = 0 for j < 0): the row r's sampled system */
+static void propagate(const crossing_controller *c, const double *r, int64_t j, double *z) {
+    const double zero[3] = {0.0, 0.0, 0.0};
+    const double *u = j >= 0 ? c->u[j % (CROSSING_MAX_DELAY + 1)] : zero;
+    double a[6], b[6];
+    int i;
+    matvec(r + CROSSING_KALMAN_PHI, z, 6, 6, a);
+    matvec(r + CROSSING_KALMAN_GAM, u, 6, 3, b);
+    for (i = 0; i < 6; i++) z[i] = a[i] + b[i];
+}
+
+/* Controller._lqr_kalman at instant k = c->k - 1 */
+static int lqr_kalman(crossing_controller *c, const double *r, const double *q_m, double *tau) {
+    const int64_t k = (int64_t)c->k - 1, last = (int64_t)c->rows - 1, d = c->delay;
+    const double T = c->p.period;
+    double *z_hat = c->z_hat, *z = c->z, Hz[3], innov[3], Lv[6], u[3];
+    const double *f;
+    int64_t m;
+    int i;
+#define ROW_AT(i) (c->table + (size_t)((i) < last ? (i) : last) * c->row)
+    if (k) propagate(c, ROW_AT(k - 1), k - 1 - d, z_hat);
+    f = ROW_AT(k);
+    matvec(f + CROSSING_KALMAN_H, z_hat, 3, 6, Hz);
+    for (i = 0; i < 3; i++) innov[i] = q_m[i] - f[CROSSING_KALMAN_Q + i] - Hz[i];
+    matvec(f + CROSSING_KALMAN_GAIN, innov, 6, 3, Lv);
+    for (i = 0; i < 6; i++) z[i] = z_hat[i] = z_hat[i] + Lv[i];
+    for (m = 0; m < d; m++) propagate(c, ROW_AT(k + m), k - d + m, z); /* the corrections not yet applied */
+#undef ROW_AT
+    for (i = 0; i < 3; i++) z[i] = z[i] + 0.5 * T * z[3 + i];
+    matvec(r + CROSSING_LQR_GAIN, z, 3, 6, u);
+    for (i = 0; i < 3; i++) {
+        c->u[k % (CROSSING_MAX_DELAY + 1)][i] = -u[i];
+        tau[i] = r[T_TAU + i] + -u[i];
+    }
+    return finite3(tau) ? CROSSING_OK : CROSSING_ERR_NOT_FINITE;
+}
+
 int crossing_step(crossing_controller *c, const double q_m[3], double phi_m, const double C_m[2], int valid,
                   double tau[3]) {
     const size_t kk = c->k < c->rows ? (size_t)c->k : c->rows - 1;
@@ -443,7 +495,9 @@ int crossing_step(crossing_controller *c, const double q_m[3], double phi_m, con
         return status;
     }
     {
-        const int law = c->p.kind == CROSSING_LQR ? lqr(c, r, q, phi_m, C, tau) : computed_torque(c, r, q, phi_m, C, tau);
+        const int law = c->p.kind == CROSSING_LQR          ? lqr(c, r, q, phi_m, C, tau)
+                        : c->p.kind == CROSSING_LQR_KALMAN ? lqr_kalman(c, r, q, tau)
+                                                           : computed_torque(c, r, q, phi_m, C, tau);
         return law < 0 ? law : status;
     }
 }
@@ -485,7 +539,7 @@ static int numbers(const char *buf, const char *key, double *out, int n) {
 
 int crossing_load(const char *path, crossing_params *p, double *table, size_t capacity, size_t *rows,
                   int *error_line) {
-    static const char *kinds[] = {"feedforward", "joint_pd", "computed_torque", "lqr"};
+    static const char *kinds[] = {"feedforward", "joint_pd", "computed_torque", "lqr", "lqr_kalman"};
     char buf[1024], word[64];
     double v[CROSSING_N_CONSTANTS];
     reader rd;
@@ -506,10 +560,10 @@ int crossing_load(const char *path, crossing_params *p, double *table, size_t ca
     version = (int)v[0];
     NEED(next_line(&rd, buf, sizeof buf) && sscanf(buf, "kind %63s", word) == 1);
     p->kind = -1;
-    for (i = 0; i < 4; i++)
+    for (i = 0; i < 5; i++)
         if (strcmp(word, kinds[i]) == 0) p->kind = (int)i;
-    NEED(p->kind >= 0 && (p->kind != CROSSING_LQR || version >= 3));
-    width = p->kind == CROSSING_LQR ? CROSSING_LQR_ROW : CROSSING_ROW;
+    NEED(p->kind >= 0 && (p->kind < CROSSING_LQR || version >= 3));
+    width = CROSSING_ROW_WIDTH(p->kind);
     NEED(next_line(&rd, buf, sizeof buf) && numbers(buf, "period", &p->period, 1));
     NEED(next_line(&rd, buf, sizeof buf) && numbers(buf, "lead", &p->lead, 1));
     NEED(next_line(&rd, buf, sizeof buf) && numbers(buf, "has_phi", v, 1));

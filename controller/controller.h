@@ -58,14 +58,17 @@ extern "C" {
 #define CROSSING_N_CONSTANTS 26 /* the design's constants, kernels.source.constants_from's order */
 #define CROSSING_ROW 19         /* doubles per table row: t_a, x[3], xd[3], xdd[3], q[3], qd[3], tau[3] */
 #define CROSSING_LQR_ROW 46     /* doubles per row of an LQR table: CROSSING_ROW's, then K[3][6], then P[3][3] */
-#define CROSSING_FORMAT_VERSION 3 /* 2: has_point; 3: kind lqr (its rows CROSSING_LQR_ROW wide) */
+#define CROSSING_KALMAN_ROW 139 /* an LQR table with its Kalman filter: CROSSING_LQR_ROW's, then the filter's */
+#define CROSSING_MAX_DELAY 8    /* CROSSING_LQR_KALMAN: the most periods of delay (lead = (d + 1/2) T) */
+#define CROSSING_FORMAT_VERSION 3 /* 2: has_point; 3: kinds lqr, lqr_kalman (rows CROSSING_LQR_ROW, _KALMAN_ROW) */
 
 /* The laws of ControllerKind (docs/control.md). */
 typedef enum {
     CROSSING_FEEDFORWARD = 0,    /* tau = tau_r */
     CROSSING_JOINT_PD = 1,       /* tau = tau_r + kp (q_r - q_pred) + kd (qd_r - qd_est) */
     CROSSING_COMPUTED_TORQUE = 2, /* the crossing condition enforced on the commanded motion */
-    CROSSING_LQR = 3              /* tau = tau_r - K z, the plan's time-varying LQR (table: CROSSING_LQR_ROW) */
+    CROSSING_LQR = 3,             /* tau = tau_r - K z, the plan's time-varying LQR (table: CROSSING_LQR_ROW) */
+    CROSSING_LQR_KALMAN = 4       /* the same LQR on a Kalman filter's z, encoders only (CROSSING_KALMAN_ROW) */
 } crossing_kind;
 
 /* An LQR table row: the CROSSING_ROW fields, then at CROSSING_LQR_GAIN the gain K (3 x 6, row-major;
@@ -74,6 +77,23 @@ typedef enum {
  * sensor: z = [P (q_m + qd_est lead - q_r), P (qd_est - qd_r)]. */
 #define CROSSING_LQR_GAIN 19
 #define CROSSING_LQR_INVERSE 37
+
+/* A CROSSING_LQR_KALMAN row (lqr.KalmanGains at the row's measurement instant t_k): the CROSSING_LQR_ROW
+ * fields, then the filter's gain L_k (6 x 3), the sampled system Phi_k (6 x 6) and Gam_k (6 x 3) from t_k
+ * to t_(k+1), the measurement matrix H_k (3 x 6) and the reference joints q_k (3), all row-major. The
+ * step: z <- Phi_(k-1) z + Gam_(k-1) u_(k-1-d) (not at k = 0), z <- z + L_k (q_m - q_k - H_k z), then z
+ * carried over the d corrections not yet applied and half a period, u_k = -K_k z, tau = tau_r + u_k
+ * (u_j = 0 for j < 0). Requires has_phi = 0 and d = lead / T - 1/2 <= CROSSING_MAX_DELAY. After
+ * CROSSING_ERR_LOST the filter is not carried on: re-initialise before resuming. */
+#define CROSSING_KALMAN_GAIN 46
+#define CROSSING_KALMAN_PHI 64
+#define CROSSING_KALMAN_GAM 100
+#define CROSSING_KALMAN_H 118
+#define CROSSING_KALMAN_Q 136
+
+/* Doubles per table row of a crossing_kind: CROSSING_ROW, CROSSING_LQR_ROW or CROSSING_KALMAN_ROW. */
+#define CROSSING_ROW_WIDTH(kind) \
+    ((size_t)((kind) == CROSSING_LQR_KALMAN ? CROSSING_KALMAN_ROW : (kind) == CROSSING_LQR ? CROSSING_LQR_ROW : CROSSING_ROW))
 
 /* What crossing_step returns. */
 typedef enum {
@@ -131,12 +151,15 @@ typedef struct {
     double pose[3];     /* computed torque: the predicted pose x_pred (m, m, rad) */
     double sine;        /* computed torque: leg 3's transmission sine at the estimated pose */
     double z[6];        /* LQR: the state error z = [x_pred - x_r, xd_est - xd_r] (SI) */
-    size_t row;         /* doubles per table row: CROSSING_ROW, or CROSSING_LQR_ROW for CROSSING_LQR */
+    size_t row;         /* doubles per table row: CROSSING_ROW, CROSSING_LQR_ROW, CROSSING_KALMAN_ROW */
+    int delay;          /* CROSSING_LQR_KALMAN: d, periods */
+    double z_hat[6];    /* CROSSING_LQR_KALMAN: the filter's state at the last measurement */
+    double u[CROSSING_MAX_DELAY + 1][3]; /* CROSSING_LQR_KALMAN: the last corrections u_j at j mod (MAX + 1) */
 } crossing_controller;
 
 /* Initialise (or reset) the controller at instant 0 from params and the plan table (rows x
- * CROSSING_ROW doubles, rows x CROSSING_LQR_ROW for CROSSING_LQR, read but not copied: it must outlive
- * the controller). The filters start at the
+ * CROSSING_ROW doubles, rows x CROSSING_LQR_ROW for CROSSING_LQR, rows x CROSSING_KALMAN_ROW for
+ * CROSSING_LQR_KALMAN, read but not copied: it must outlive the controller). The filters start at the
  * table's first row, at rest. Returns CROSSING_INIT_OK or a negative crossing_init_status. */
 int crossing_init(crossing_controller *c, const crossing_params *params, const double *table, size_t rows);
 
@@ -164,7 +187,8 @@ size_t crossing_sizeof(int which);
 
 /* Read a plan file (the text format of decoupled-rrr export-controller, docs/control.md; versions 2 and
  * 3, kind lqr only in 3) into params and the caller's table buffer of capacity * CROSSING_ROW doubles
- * (capacity rows of CROSSING_ROW; an LQR file's rows are CROSSING_LQR_ROW wide, so fewer fit). On success *rows is the number of rows; on a format
+ * (capacity rows of CROSSING_ROW; an LQR file's rows are CROSSING_LQR_ROW or CROSSING_KALMAN_ROW wide,
+ * so fewer fit). On success *rows is the number of rows; on a format
  * error *error_line is the file's line number at fault (0 if unknown). Not for the real-time loop
  * (stdio). */
 int crossing_load(const char *path, crossing_params *params, double *table, size_t capacity, size_t *rows,

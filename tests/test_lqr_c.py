@@ -2,7 +2,8 @@
 
 * fed the same seeded measurements at every control instant of the paper's Case 2 (through both of
   leg 3's singular instants), the C step gives the Python step's torques to 1e-12 N m, with the
-  platform sensor, with the encoders only (the damped inverse), and with the sensor on C;
+  platform sensor, with the encoders only (the damped inverse), and with the sensor on C; on its
+  Kalman filter (encoders only, 1 and 2 periods of delay) to 1e-14 of its correction;
 * a closed-loop MuJoCo run with the C LQR gives the Python LQR's run (same robot, same seed);
 * the plan file of an LQR round-trips through the library's reader; a bad one (a version it does not
   read, rows of the wrong size, missing rows) is refused in one line naming the line.
@@ -33,6 +34,7 @@ from decoupled_rrr.simulation.reference import torque_interpolant
 from decoupled_rrr.simulation.settings import Interpolation
 
 LQR = ControllerSpec(kind=ControllerKind.LQR)
+KALMAN = ControllerSpec(kind=ControllerKind.LQR, lqr_observer=LqrObserver.KALMAN)
 SENSORS = {
     "platform": (Sensor.ACTUATORS, Sensor.PLATFORM),
     "encoders": (Sensor.ACTUATORS,),
@@ -84,10 +86,32 @@ def test_the_c_step_gives_the_python_steps_torques_along_case2(lib, along_case2,
     assert np.abs(pairs[:, 1] - ref.tau).max() > 1.0  # not vacuous: the law corrects by N m
 
 
-@pytest.mark.parametrize("sensors", ["platform", "encoders"])
+@pytest.mark.parametrize("delay", [1, 2])
+def test_the_c_kalman_step_gives_the_python_steps_torques_along_case2(lib, case2, delay, rng):
+    tr, cond = case2.trajectory, Conditions(sensors=SENSORS["encoders"], delay_periods=delay)
+    t_a = tr.time[0] + cond.period * (np.arange(cl._periods(tr, cond)) + delay + 0.5)
+    ref = make_reference(
+        PAPER_DESIGN, tr, torque_interpolant(tr.time, case2.dynamics.tau, Interpolation.CUBIC), t_a
+    )
+    c = cc.CController(KALMAN, PAPER_DESIGN, ref, cond, times=t_a, lib=lib)
+    py = Controller(KALMAN, PAPER_DESIGN, ref, cond)
+    assert c.table.shape == (len(t_a), cc.KALMAN_ROW) and c.params.kind == 4
+    pairs = []
+    for k in range(len(t_a)):
+        q = ref.q[k] + rng.normal(scale=1e-4, size=3)
+        pairs.append((c.torque(k, q), py.torque(k, q)))
+    pairs = np.array(pairs)
+    correction = np.abs(pairs[:, 1] - ref.tau).max()
+    assert correction > 1.0  # not vacuous
+    np.testing.assert_allclose(pairs[:, 0], pairs[:, 1], rtol=0, atol=1e-14 * correction)
+
+
+@pytest.mark.parametrize("sensors", ["platform", "encoders", "kalman"])
 def test_a_closed_loop_run_with_the_c_lqr_is_the_python_lqrs(lib, case2, sensors):
-    tr, tau, cond = case2.trajectory, case2.dynamics.tau, Conditions(sensors=SENSORS[sensors])
-    runs = [cl.run_closed_loop(PAPER_DESIGN, tr, tau, LQR, cond, seed=5, code=c) for c in ("c", "python")]
+    spec = KALMAN if sensors == "kalman" else LQR
+    tr, tau = case2.trajectory, case2.dynamics.tau
+    cond = Conditions(sensors=SENSORS["encoders" if sensors == "kalman" else sensors])
+    runs = [cl.run_closed_loop(PAPER_DESIGN, tr, tau, spec, cond, seed=5, code=c) for c in ("c", "python")]
     c, py = runs
     assert len(c.time) == cl._periods(tr, cond) and c.crossings_planned == 2
     # the torques agree to rounding; MuJoCo's robot, unstable near the singularity, grows those 1e-16
@@ -98,13 +122,14 @@ def test_a_closed_loop_run_with_the_c_lqr_is_the_python_lqrs(lib, case2, sensors
     assert c.peak_phi_error == pytest.approx(py.peak_phi_error, abs=1e-7)
 
 
-def test_make_controller_gives_the_c_lqr_but_for_its_kalman_observer(lib, along_case2):
+def test_make_controller_gives_the_c_lqr_with_either_observer_and_python_on_request(lib, along_case2):
     ref, _ = along_case2
     encoders = Conditions(sensors=SENSORS["encoders"])
-    assert isinstance(cc.make_controller(LQR, PAPER_DESIGN, ref, encoders), cc.CController)
-    kalman = ControllerSpec(kind=ControllerKind.LQR, lqr_observer=LqrObserver.KALMAN)
-    assert type(cc.make_controller(kalman, PAPER_DESIGN, ref, encoders)) is Controller
-    assert isinstance(cc.make_controller(kalman, PAPER_DESIGN, ref, Conditions()), cc.CController)
+    for spec, cond, kind, width in ((LQR, encoders, 3, cc.LQR_ROW), (KALMAN, encoders, 4, cc.KALMAN_ROW),
+                                    (KALMAN, Conditions(), 3, cc.LQR_ROW)):  # fmt: skip
+        law = cc.make_controller(spec, PAPER_DESIGN, ref, cond)
+        assert isinstance(law, cc.CController) and (law.params.kind, law.table.shape[1]) == (kind, width)
+    assert type(cc.make_controller(KALMAN, PAPER_DESIGN, ref, encoders, code="python")) is Controller
 
 
 @pytest.fixture(scope="module")

@@ -154,12 +154,8 @@ def test_a_robot_from_a_file_refuses_rates_that_overflow_and_a_bad_tolerance(kw,
             "the default computed_torque controller's wn = 40 rad/s must",
         ),
         # audit: "internal error KeyError: <ControllerKind.LQR: 'lqr'>", exit 1
-        # (the library has the LQR since issue 25's C step, not its Kalman observer)
-        (
-            'sensors = ["actuators"]\n',
-            '[[controllers]]\nkind = "lqr"\nlqr_observer = "kalman"\n',
-            "the C library has no lqr controller",
-        ),
+        # (the lqr's audit case went with issue 25's C step: the library has every kind now,
+        # tests/test_lqr_c.py exports and reads back an lqr plan file)
     ],
 )
 def test_export_controller_refuses_a_controller_its_run_would_refuse(

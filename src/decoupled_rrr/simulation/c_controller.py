@@ -56,6 +56,7 @@ __all__ = [
     "FORMAT_VERSION",
     "ROW",
     "LQR_ROW",
+    "KALMAN_ROW",
     "ControllerParams",
 ]
 
@@ -74,6 +75,10 @@ ROW = 19
 
 LQR_ROW = 46
 """Doubles per row of an LQR table: :data:`ROW`'s, then :func:`~.lqr.step_columns`' 27 (K, then P)."""
+
+KALMAN_ROW = 139
+"""Doubles per row of an LQR table with its Kalman filter (``lqr_observer = "kalman"``, encoders only):
+:data:`LQR_ROW`'s, then the filter's 93 (:func:`~.lqr.step_columns`)."""
 
 _KINDS = {
     ControllerKind.FEEDFORWARD: 0,
@@ -132,6 +137,9 @@ class _State(ctypes.Structure):
         ("sine", ctypes.c_double),
         ("z", ctypes.c_double * 6),
         ("row", ctypes.c_size_t),
+        ("delay", ctypes.c_int),
+        ("z_hat", ctypes.c_double * 6),
+        ("u", ctypes.c_double * 27),
     ]
 
 
@@ -259,7 +267,7 @@ def _params(
 ):
     p = _Params()
     p.constants[:] = flat_constants(constants(design)).tolist()
-    p.kind = _KINDS[spec.kind]
+    p.kind = 4 if _kalman(spec, conditions) else _KINDS[spec.kind]  # 4: CROSSING_LQR_KALMAN
     p.period = conditions.period
     p.lead = (conditions.delay_periods + 0.5) * conditions.period
     p.has_phi = int(Sensor.PLATFORM in conditions.sensors)
@@ -287,7 +295,9 @@ def plan_table(reference: Reference, times, lqr_columns=None) -> np.ndarray:
 def _lqr_columns(spec: ControllerSpec, design: Design, reference: Reference, conditions: Conditions):
     if spec.kind is not ControllerKind.LQR:
         return None
-    return lqr.step_columns(design, reference, spec.lqr_q, spec.lqr_r, conditions.period)
+    c = conditions
+    kalman = ((c.delay_periods + 0.5) * c.period, c.delay_periods) if _kalman(spec, c) else None
+    return lqr.step_columns(design, reference, spec.lqr_q, spec.lqr_r, c.period, kalman)
 
 
 class CController:
@@ -364,7 +374,7 @@ class CController:
 
 
 def _kalman(spec: ControllerSpec, conditions: Conditions) -> bool:
-    """The LQR with the Kalman filter (encoders only), which the library has not."""
+    """The LQR on its Kalman filter (encoders only): the library's kind CROSSING_LQR_KALMAN."""
     kalman = spec.lqr_observer is LqrObserver.KALMAN and Sensor.PLATFORM not in conditions.sensors
     return spec.kind is ControllerKind.LQR and kalman
 
@@ -377,11 +387,10 @@ def make_controller(
     *,
     code: ControllerCode | str | None = None,
 ):
-    """The controller of a run: a :class:`CController` (feedforward, joint PD, computed torque, the LQR
-    but for its Kalman observer) when the library is built and ``code`` is C (default:
-    ``DECOUPLED_RRR_CONTROLLER``, else C), else the Python :class:`~.control.Controller`. The library
-    has the sensor on C and, for a plan through the five-bar's singularity, the three-circle estimate
-    of C (:func:`~.estimation.three_circle_point`)."""
+    """The controller of a run: a :class:`CController` (every kind) when the library is built and
+    ``code`` is C (default: ``DECOUPLED_RRR_CONTROLLER``, else C), else the Python
+    :class:`~.control.Controller`. The library has the sensor on C and, for a plan through the
+    five-bar's singularity, the three-circle estimate of C (:func:`~.estimation.three_circle_point`)."""
     if code is None:
         code = os.environ.get("DECOUPLED_RRR_CONTROLLER", ControllerCode.C.value)
     try:
@@ -390,7 +399,7 @@ def make_controller(
         raise InputError(
             f"the controller code must be one of {[c.value for c in ControllerCode]}, got {code!r}"
         ) from None
-    if code is ControllerCode.C and not _kalman(spec, conditions) and library() is not None:
+    if code is ControllerCode.C and library() is not None:
         return CController(spec, design, reference, conditions)
     return Controller(spec, design, reference, conditions)
 
@@ -410,20 +419,15 @@ def export_plan(
     The table is the reference the simulator's controller reads: the plan tabulated at the aim
     instants t_a,k = t_0 + k T + (d + 1/2) T of every control period of the run (the plan, then the
     conditions' hold at its final pose), with the plan's torque through the same cubic interpolant
-    (and, for the LQR, its gain and damped inverse per row, :func:`~.lqr.step_columns`).
-    Every number is written as Python's ``repr`` (shortest round-trip), so the library reads back
-    the very doubles. Refused (:class:`InputError`), as a run would be: what the library has not
-    (the LQR's Kalman observer), a rate too slow for the plan, a ``wn`` above the rate's Nyquist pulsation
+    (and, for the LQR, its gain and damped inverse per row, with its Kalman filter that filter's
+    matrices: :func:`~.lqr.step_columns`). Every number is written as Python's ``repr`` (shortest
+    round-trip), so the library reads back the very doubles. Refused (:class:`InputError`), as a run
+    would be: a rate too slow for the plan, a ``wn`` above the rate's Nyquist pulsation
     (:func:`~decoupled_rrr.simulation.closed_loop.check_plan_conditions`,
     :func:`~decoupled_rrr.simulation.closed_loop.check_controller_rate`).
     """
     from .closed_loop import check_controller_rate, check_plan_conditions
 
-    if _kalman(spec, conditions):
-        raise InputError(
-            "the C library has no lqr controller with its Kalman observer (lqr_observer = 'kalman' without "
-            "the platform sensor): a plan file is for lqr_observer = 'damped' or the platform sensor"
-        )
     check_plan_conditions(design, trajectory, conditions)
     check_controller_rate(spec, conditions)
     tr, c = trajectory, conditions
@@ -443,7 +447,7 @@ def export_plan(
         f"crossing-plan {FORMAT_VERSION}",
         f"# {spec.name} controller of a {float(tr.time[-1] - tr.time[0]):g} s plan, hold {c.hold:g} s, "
         f"{c.rate_hz:g} Hz, {c.delay_periods} period(s) of delay; written by decoupled_rrr",
-        f"kind {spec.kind.value}",
+        f"kind {spec.kind.value}{'_kalman' if _kalman(spec, c) else ''}",
         f"period {p.period!r}",
         f"lead {p.lead!r}",
         f"has_phi {p.has_phi}",
@@ -456,7 +460,8 @@ def export_plan(
         f"max_lost {p.max_lost}",
         f"rows {len(table)}",
         "# t_a x y phi xd yd phid xdd ydd phidd q11 q12 q13 qd11 qd12 qd13 tau1 tau2 tau3"
-        + (" K (3 x 6, by rows) P (3 x 3, by rows)" if table.shape[1] == LQR_ROW else ""),
+        + (" K (3 x 6, by rows) P (3 x 3, by rows)" if table.shape[1] >= LQR_ROW else "")
+        + (" L (6 x 3) Phi (6 x 6) Gam (6 x 3) H (3 x 6) q (3)" if table.shape[1] > LQR_ROW else ""),
     ]
     if not np.isfinite(table).all():
         raise InputError("the plan's reference is not finite: it cannot be written as a controller table")

@@ -430,14 +430,20 @@ def kalman_gains(design: Design, reference, lead: float, delay: int, period: flo
     return out
 
 
-def step_columns(design: Design, reference, Q, R, period: float) -> np.ndarray:
+def step_columns(design: Design, reference, Q, R, period: float, kalman=None) -> np.ndarray:
     """What the C library's LQR step reads per row besides the reference (``controller/controller.h``,
     CROSSING_LQR_ROW): the gain K_k flattened row-major (18), then the damped inverse P_k of dq/dx at the
-    row's pose (9, :func:`~decoupled_rrr.simulation.lqr.damped_inverse`), shape (K, 27); the very arrays
-    the Python step multiplies (:func:`~decoupled_rrr.simulation.lqr.plan_gains`, same cache)."""
+    row's pose (9, :func:`~decoupled_rrr.simulation.lqr.damped_inverse`), shape (K, 27); with ``kalman``
+    = (lead, delay) (s, periods) also the Kalman filter's L_k, Phi_k, Gam_k, H_k and q_k (CROSSING_KALMAN_ROW,
+    :func:`~decoupled_rrr.simulation.lqr.kalman_gains`), shape (K, 120). The very arrays the Python step
+    multiplies (the same caches)."""
     K = plan_gains(design, reference, Q, R, period).K
-    P = damped_inverse(design, reference.x)
-    return np.ascontiguousarray(np.hstack([K.reshape(len(K), 18), P.reshape(len(P), 9)]), dtype=np.float64)
+    n = len(K)
+    parts = [K.reshape(n, 18), damped_inverse(design, reference.x).reshape(n, 9)]
+    if kalman is not None:
+        f = kalman_gains(design, reference, kalman[0], kalman[1], period)
+        parts += [a.reshape(n, -1) for a in (f.gain, f.Phi, f.Gam, f.H, f.q)]
+    return np.ascontiguousarray(np.hstack(parts), dtype=np.float64)
 
 
 def clear_caches() -> None:

@@ -3,7 +3,8 @@ in one line: :func:`~decoupled_rrr.simulation.plan_file.read_plan_file`.
 
 The library's ``crossing_load`` (``controller/controller.h``) says only where it stopped (a line number);
 this module reads that line again and says what is wrong there: a format version the library does not
-read, a row of the wrong size (an LQR row carries 46 numbers, the other kinds' 19), a file that ends
+read, a row of the wrong size (an LQR row carries 46 numbers, 139 with its Kalman filter, the other
+kinds' 19), a file that ends
 before its rows do.
 """
 
@@ -15,11 +16,12 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .c_controller import FORMAT_VERSION, LQR_ROW, ROW, ControllerParams, library
+from .c_controller import FORMAT_VERSION, KALMAN_ROW, LQR_ROW, ROW, ControllerParams, library
 
 __all__ = ["read_plan_file"]
 
-_KINDS = ("feedforward", "joint_pd", "computed_torque", "lqr")
+_KINDS = ("feedforward", "joint_pd", "computed_torque", "lqr", "lqr_kalman")
+_WIDTH = {"lqr": LQR_ROW, "lqr_kalman": KALMAN_ROW}
 
 
 def read_plan_file(path, *, lib: ctypes.CDLL | None = None) -> tuple[ControllerParams, np.ndarray]:
@@ -38,7 +40,7 @@ def read_plan_file(path, *, lib: ctypes.CDLL | None = None) -> tuple[ControllerP
     if not path.is_file():
         raise InputError(f"{path}: no such plan file")
     text = path.read_text().splitlines()
-    capacity = len(text) * LQR_ROW // ROW + 1  # rows of ROW doubles: room for every line as an LQR row
+    capacity = len(text) * KALMAN_ROW // ROW + 1  # rows of ROW doubles: every line fits as the widest row
     buf = np.zeros(capacity * ROW)
     params, rows, line = ControllerParams(), ctypes.c_size_t(), ctypes.c_int()
     code = lib.crossing_load(
@@ -51,7 +53,7 @@ def read_plan_file(path, *, lib: ctypes.CDLL | None = None) -> tuple[ControllerP
     )
     if code != 0:
         raise InputError(f"{path}: {_why(text, line.value, code)}")
-    width = LQR_ROW if params.kind == _KINDS.index("lqr") else ROW
+    width = _WIDTH.get(_KINDS[params.kind], ROW)
     return params, buf[: rows.value * width].reshape(rows.value, width).copy()
 
 
@@ -66,9 +68,9 @@ def _why(text: list[str], line: int, code: int) -> str:
         )
     keys = {words[0]: (n, words) for n, words in content}
     kind = keys.get("kind", (0, ["kind", "?"]))[1][1:2] or ["?"]
-    if kind[0] == "lqr" and content[0][1][1:] == ["2"]:
-        return f"line {content[0][0]}: format 2 has no lqr kind (line {keys['kind'][0]}; format 3 has)"
-    width = LQR_ROW if kind[0] == "lqr" else ROW
+    if kind[0] in _WIDTH and content[0][1][1:] == ["2"]:
+        return f"line {content[0][0]}: format 2 has no {kind[0]} kind (line {keys['kind'][0]}; format 3 has)"
+    width = _WIDTH.get(kind[0], ROW)
     if "rows" in keys:
         start = keys["rows"][0]
         body = [(n, words) for n, words in content if n > start]
