@@ -10,11 +10,12 @@ computed torque's, measured in the same run on Case 2 at the default conditions 
   is lqr's step over computed torque's;
 * ``steps_us``: the step of every controller the robustness study runs, with the platform sensor and
   with the actuated encoders only (the LQR with either observer, ``lqr_observer``), as the study
-  builds it (``make_controller``: the C library through ctypes where it is built, for the LQR too but
-  for its Kalman observer, which stays Python) and as the Python ``Controller``; best of 3 passes;
+  builds it (``make_controller``: the C library through ctypes where it is built, for every kind) and
+  as the Python ``Controller``; best of 3 passes;
 * ``c_step``: the LQR's step in C with no Python in the loop (``controller/bench`` over 1e6 instants of
   the LQR's plan file, ``export_plan``; each step timed with clock_gettime; median and 99.9th
-  percentile, us), with the platform sensor and with the encoders only (the damped inverse), against
+  percentile, us), with the platform sensor and with the encoders only (the damped inverse; the Kalman
+  filter, ``kalman``), against
   the Python step timed per step (``perf_counter_ns``) over the plan's instants in the same run:
   ``ratio_python_to_c`` = the Python median / the C median;
 * ``kalman_design_seconds``: the Kalman filter's design along the plan (``lqr.kalman_gains``: the
@@ -122,7 +123,13 @@ def run() -> dict:
 def _c_steps(design, plan, ref, q_m, phi_m) -> dict:
     """``controller/bench`` on the LQR's plan file against the Python step, per sensor set."""
     from decoupled_rrr.simulation import c_controller as cc
-    from decoupled_rrr.simulation.conditions import Conditions, ControllerKind, ControllerSpec, Sensor
+    from decoupled_rrr.simulation.conditions import (
+        Conditions,
+        ControllerKind,
+        ControllerSpec,
+        LqrObserver,
+        Sensor,
+    )
     from decoupled_rrr.simulation.control import Controller
 
     build = subprocess.run(
@@ -130,8 +137,14 @@ def _c_steps(design, plan, ref, q_m, phi_m) -> dict:
     )
     if build.returncode != 0:
         return {"error": f"make -C controller bench failed: {build.stderr.strip()[-300:]}"}
-    spec, out = ControllerSpec(kind=ControllerKind.LQR), {}
-    for label, cond in (("platform", Conditions()), ("encoders", Conditions(sensors=(Sensor.ACTUATORS,)))):
+    lqr_spec, out = ControllerSpec(kind=ControllerKind.LQR), {}
+    kalman = ControllerSpec(kind=ControllerKind.LQR, lqr_observer=LqrObserver.KALMAN)
+    encoders = Conditions(sensors=(Sensor.ACTUATORS,))
+    for label, spec, cond in (
+        ("platform", lqr_spec, Conditions()),
+        ("encoders", lqr_spec, encoders),
+        ("kalman", kalman, encoders),
+    ):
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "case2-lqr.plan"
             cc.export_plan(path, design, plan.trajectory, plan.dynamics.tau, spec, cond)

@@ -540,7 +540,7 @@ static int numbers(const char *buf, const char *key, double *out, int n) {
 int crossing_load(const char *path, crossing_params *p, double *table, size_t capacity, size_t *rows,
                   int *error_line) {
     static const char *kinds[] = {"feedforward", "joint_pd", "computed_torque", "lqr", "lqr_kalman"};
-    char buf[1024], word[64];
+    char buf[4096], word[64]; /* a line: a CROSSING_KALMAN_ROW row of shortest round-trip doubles is under 3500 */
     double v[CROSSING_N_CONSTANTS];
     reader rd;
     size_t n = 0, i, width;

@@ -21,6 +21,7 @@ from .c_controller import FORMAT_VERSION, KALMAN_ROW, LQR_ROW, ROW, ControllerPa
 __all__ = ["read_plan_file"]
 
 _KINDS = ("feedforward", "joint_pd", "computed_torque", "lqr", "lqr_kalman")
+_LINE = 4096  # crossing_load's line buffer (controller.c)
 _WIDTH = {"lqr": LQR_ROW, "lqr_kalman": KALMAN_ROW}
 
 
@@ -59,6 +60,8 @@ def read_plan_file(path, *, lib: ctypes.CDLL | None = None) -> tuple[ControllerP
 
 def _why(text: list[str], line: int, code: int) -> str:
     """What is wrong at ``line`` (1-based) of the file's ``text``, where ``crossing_load`` stopped."""
+    if 0 < line <= len(text) and len(text[line - 1]) >= _LINE:
+        return f"line {line} has {len(text[line - 1])} characters, more than the reader's {_LINE - 1}"
     content = [(i + 1, t.split()) for i, t in enumerate(text) if t.strip() and not t.lstrip().startswith("#")]
     if not content or content[0][1][:1] != ["crossing-plan"] or content[0][0] == line:
         head = " ".join(content[0][1]) if content else "nothing"
