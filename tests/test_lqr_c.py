@@ -193,3 +193,21 @@ def test_crossing_init_refuses_an_lqr_table_with_a_gain_not_finite(lib, along_ca
         lib.crossing_init(ctypes.byref(cc._State()), ctypes.byref(c.params), c.table.ctypes.data, len(table))
         == 0
     )
+
+
+def test_the_kalman_plan_file_reads_back_the_very_table(lib, case2, tmp_path):
+    """Its rows (139 numbers, 2700+ characters) are longer than the reader's former 1024-byte line."""
+    tr, cond = case2.trajectory, Conditions(sensors=SENSORS["encoders"])
+    path = tmp_path / "kalman.plan"
+    rows = cc.export_plan(path, PAPER_DESIGN, tr, case2.dynamics.tau, KALMAN, cond)
+    assert "kind lqr_kalman" in path.read_text()
+    params, table = read_plan_file(path, lib=lib)
+    t_a = (
+        tr.time[0] + cond.period * np.arange(rows) + (cond.delay_periods + 0.5) * cond.period
+    )  # as export_plan
+    ref = make_reference(
+        PAPER_DESIGN, tr, torque_interpolant(tr.time, case2.dynamics.tau, Interpolation.CUBIC), t_a
+    )
+    direct = cc.CController(KALMAN, PAPER_DESIGN, ref, cond, times=t_a, lib=lib)
+    assert params.kind == 4 and table.shape == (rows, cc.KALMAN_ROW)
+    np.testing.assert_array_equal(table, direct.table)
