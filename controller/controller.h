@@ -11,7 +11,8 @@
  * xd_est - xd_r] at the aim instant, K_k (3 x 6) the Riccati gain the exporter tabulated per row; z
  * from the pose estimate above and the pose filter with the platform sensor, else from the actuated
  * joints' errors through the damped inverse of dq/dx tabulated per row (lqr.damped_inverse): one
- * lookup and two small matrix-vector products, no model evaluation (encoders only).
+ * lookup and two small matrix-vector products, no model evaluation (encoders only); or, encoders only,
+ * from a Kalman filter along the plan whose matrices the table also carries (CROSSING_LQR_KALMAN).
  *
  * Timing. The caller steps the controller once per period T at the instants t_k = t_0 + k T. The
  * torque returned at t_k is meant to act over [t_k + d T, t_k + (d + 1) T): d periods of delay (the
