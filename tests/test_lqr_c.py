@@ -5,6 +5,8 @@
   platform sensor, with the encoders only (the damped inverse), and with the sensor on C; on its
   Kalman filter (encoders only, 1 and 2 periods of delay) to 1e-14 of its correction;
 * a closed-loop MuJoCo run with the C LQR gives the Python LQR's run (same robot, same seed);
+* a lost sample is bridged by the encoder filter's prediction (the Python step fed it gives the same
+  torque), too many in a row give the plan's torque and CROSSING_ERR_LOST;
 * the plan file of an LQR round-trips through the library's reader; a bad one (a version it does not
   read, rows of the wrong size, missing rows) is refused in one line naming the line.
 """
@@ -211,3 +213,22 @@ def test_the_kalman_plan_file_reads_back_the_very_table(lib, case2, tmp_path):
     direct = cc.CController(KALMAN, PAPER_DESIGN, ref, cond, times=t_a, lib=lib)
     assert params.kind == 4 and table.shape == (rows, cc.KALMAN_ROW)
     np.testing.assert_array_equal(table, direct.table)
+
+
+def test_a_lost_sample_is_bridged_as_the_python_step_fed_the_prediction(lib, along_case2, rng):
+    ref, t_a = along_case2
+    cond = Conditions(sensors=SENSORS["encoders"])
+    c = cc.CController(LQR, PAPER_DESIGN, ref, cond, times=t_a, lib=lib)
+    py = Controller(LQR, PAPER_DESIGN, ref, cond)
+    T, lost = cond.period, {700, 701, 900}  # 700-701: near the first crossing
+    for k in range(1000):
+        q = ref.q[k] + rng.normal(scale=1e-4, size=3)
+        if k in lost:
+            q_pred = py.q_filter.p + py.q_filter.v * T  # the filter's prediction one period on
+            np.testing.assert_allclose(c.torque(k, q, valid=False), py.torque(k, q_pred), rtol=0, atol=1e-12)
+            assert c.status == 1  # CROSSING_PREDICTED
+        else:
+            np.testing.assert_allclose(c.torque(k, q), py.torque(k, q), rtol=0, atol=1e-12)
+    for k in range(1000, 1000 + cc.MAX_LOST + 1):  # one more than the library bridges
+        tau = c.torque(k, ref.q[k], valid=False)
+    assert c.status == -3 and tau.tolist() == ref.tau[1000 + cc.MAX_LOST].tolist()  # the plan's torque
