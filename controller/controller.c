@@ -100,8 +100,13 @@ static int finite3(const double *v) { return isfinite(v[0]) && isfinite(v[1]) &&
 int crossing_init(crossing_controller *c, const crossing_params *params, const double *table, size_t rows) {
     const crossing_params *p = params;
     size_t i;
-    if (p->kind < CROSSING_FEEDFORWARD || p->kind > CROSSING_COMPUTED_TORQUE) return CROSSING_INIT_BAD_KIND;
+    const size_t width = CROSSING_ROW_WIDTH(p->kind);
+    const double delay = nearbyint(p->lead / p->period - 0.5);
+    if (p->kind < CROSSING_FEEDFORWARD || p->kind > CROSSING_LQR_KALMAN) return CROSSING_INIT_BAD_KIND;
+    if (p->kind == CROSSING_LQR_KALMAN && p->has_phi) return CROSSING_INIT_BAD_KIND; /* encoders only */
     if (!(p->period > 0.0) || !(p->lead >= 0.0) || !isfinite(p->period) || !isfinite(p->lead))
+        return CROSSING_INIT_BAD_TIMING;
+    if (p->kind == CROSSING_LQR_KALMAN && !(delay >= 0.0 && delay <= CROSSING_MAX_DELAY))
         return CROSSING_INIT_BAD_TIMING;
     {
         const double g[] = {p->kp, p->kd, p->wn, p->zeta, p->sine_zero, p->observe_zero};
@@ -115,12 +120,14 @@ int crossing_init(crossing_controller *c, const crossing_params *params, const d
             if (!isfinite(p->constants[i])) return CROSSING_INIT_BAD_GAINS;
     }
     if (table == NULL || rows == 0) return CROSSING_INIT_BAD_TABLE;
-    for (i = 0; i < rows * CROSSING_ROW; i++)
+    for (i = 0; i < rows * width; i++)
         if (!isfinite(table[i])) return CROSSING_INIT_BAD_TABLE;
     memset(c, 0, sizeof *c);
     c->p = *p;
     c->table = table;
     c->rows = rows;
+    c->row = width;
+    c->delay = p->kind == CROSSING_LQR_KALMAN ? (int)delay : 0;
     c->a = exp(-2.0 * PI * p->velocity_cutoff_hz * p->period);
     for (i = 0; i < 3; i++) {
         c->q_p[i] = table[T_Q + i];
@@ -360,10 +367,99 @@ static int computed_torque(crossing_controller *c, const double *r, const double
     return finite3(tau) ? CROSSING_OK : CROSSING_ERR_NOT_FINITE;
 }
 
+/* Controller._lqr: tau = tau_r - K z, z from the pose estimate and its filter (platform sensor) or from
+ * the joints' errors through the tabulated damped inverse P (encoders only). */
+static int lqr(crossing_controller *c, const double *r, const double *q_m, double phi_m, const double *C_m,
+               double *tau) {
+    const crossing_params *sp = &c->p;
+    const double L = sp->lead;
+    const double *K = r + CROSSING_LQR_GAIN, *P = r + CROSSING_LQR_INVERSE;
+    double *z = c->z;
+    int i, j;
+    if (!sp->has_phi) {
+        double e[3], ed[3];
+        for (i = 0; i < 3; i++) {
+            e[i] = q_m[i] + c->q_v[i] * L - r[T_Q + i];
+            ed[i] = c->q_v[i] - r[T_QD + i];
+        }
+        for (i = 0; i < 3; i++) {
+            z[i] = P[3 * i] * e[0] + P[3 * i + 1] * e[1] + P[3 * i + 2] * e[2];
+            z[3 + i] = P[3 * i] * ed[0] + P[3 * i + 1] * ed[1] + P[3 * i + 2] * ed[2];
+        }
+    } else {
+        double C_ref[2], est[4];
+        if (sp->fivebar_crossing) { /* the reference C at t_k */
+            C_ref[0] = r[T_X + 0] - r[T_XD + 0] * L;
+            C_ref[1] = r[T_X + 1] - r[T_XD + 1] * L;
+        }
+        pose(c, q_m, r[T_X + 2], phi_m, sp->fivebar_crossing ? C_ref : NULL, sp->has_point ? C_m : NULL, est);
+        filter(c->a, sp->period, c->x_p, c->x_v, est);
+        for (i = 0; i < 3; i++) {
+            c->pose[i] = est[i] + c->x_v[i] * L;
+            z[i] = c->pose[i] - r[T_X + i];
+            z[3 + i] = c->x_v[i] - r[T_XD + i];
+        }
+        c->sine = est[3];
+    }
+    for (i = 0; i < 3; i++) {
+        double u = 0.0;
+        for (j = 0; j < 6; j++) u += K[6 * i + j] * z[j];
+        tau[i] = r[T_TAU + i] - u;
+    }
+    return finite3(tau) ? CROSSING_OK : CROSSING_ERR_NOT_FINITE;
+}
+
+/* y = A x (A: n x m, row-major), the sums in order */
+static void matvec(const double *A, const double *x, int n, int m, double *y) {
+    int i, j;
+    for (i = 0; i < n; i++) {
+        double s = 0.0;
+        for (j = 0; j < m; j++) s += A[m * i + j] * x[j];
+        y[i] = s;
+    }
+}
+
+/* z <- Phi z + Gam u_j (u_j = 0 for j < 0): the row r's sampled system */
+static void propagate(const crossing_controller *c, const double *r, int64_t j, double *z) {
+    const double zero[3] = {0.0, 0.0, 0.0};
+    const double *u = j >= 0 ? c->u[j % (CROSSING_MAX_DELAY + 1)] : zero;
+    double a[6], b[6];
+    int i;
+    matvec(r + CROSSING_KALMAN_PHI, z, 6, 6, a);
+    matvec(r + CROSSING_KALMAN_GAM, u, 6, 3, b);
+    for (i = 0; i < 6; i++) z[i] = a[i] + b[i];
+}
+
+/* Controller._lqr_kalman at instant k = c->k - 1 */
+static int lqr_kalman(crossing_controller *c, const double *r, const double *q_m, double *tau) {
+    const int64_t k = (int64_t)c->k - 1, last = (int64_t)c->rows - 1, d = c->delay;
+    const double T = c->p.period;
+    double *z_hat = c->z_hat, *z = c->z, Hz[3], innov[3], Lv[6], u[3];
+    const double *f;
+    int64_t m;
+    int i;
+#define ROW_AT(i) (c->table + (size_t)((i) < last ? (i) : last) * c->row)
+    if (k) propagate(c, ROW_AT(k - 1), k - 1 - d, z_hat);
+    f = ROW_AT(k);
+    matvec(f + CROSSING_KALMAN_H, z_hat, 3, 6, Hz);
+    for (i = 0; i < 3; i++) innov[i] = q_m[i] - f[CROSSING_KALMAN_Q + i] - Hz[i];
+    matvec(f + CROSSING_KALMAN_GAIN, innov, 6, 3, Lv);
+    for (i = 0; i < 6; i++) z[i] = z_hat[i] = z_hat[i] + Lv[i];
+    for (m = 0; m < d; m++) propagate(c, ROW_AT(k + m), k - d + m, z); /* the corrections not yet applied */
+#undef ROW_AT
+    for (i = 0; i < 3; i++) z[i] = z[i] + 0.5 * T * z[3 + i];
+    matvec(r + CROSSING_LQR_GAIN, z, 3, 6, u);
+    for (i = 0; i < 3; i++) {
+        c->u[k % (CROSSING_MAX_DELAY + 1)][i] = -u[i];
+        tau[i] = r[T_TAU + i] + -u[i];
+    }
+    return finite3(tau) ? CROSSING_OK : CROSSING_ERR_NOT_FINITE;
+}
+
 int crossing_step(crossing_controller *c, const double q_m[3], double phi_m, const double C_m[2], int valid,
                   double tau[3]) {
     const size_t kk = c->k < c->rows ? (size_t)c->k : c->rows - 1;
-    const double *r = c->table + kk * CROSSING_ROW;
+    const double *r = c->table + kk * c->row;
     const double T = c->p.period;
     double q[3], C[2] = {0.0, 0.0};
     int i, status = CROSSING_OK;
@@ -399,7 +495,9 @@ int crossing_step(crossing_controller *c, const double q_m[3], double phi_m, con
         return status;
     }
     {
-        const int law = computed_torque(c, r, q, phi_m, C, tau);
+        const int law = c->p.kind == CROSSING_LQR          ? lqr(c, r, q, phi_m, C, tau)
+                        : c->p.kind == CROSSING_LQR_KALMAN ? lqr_kalman(c, r, q, tau)
+                                                           : computed_torque(c, r, q, phi_m, C, tau);
         return law < 0 ? law : status;
     }
 }
@@ -441,12 +539,12 @@ static int numbers(const char *buf, const char *key, double *out, int n) {
 
 int crossing_load(const char *path, crossing_params *p, double *table, size_t capacity, size_t *rows,
                   int *error_line) {
-    static const char *kinds[] = {"feedforward", "joint_pd", "computed_torque"};
-    char buf[1024], word[64];
+    static const char *kinds[] = {"feedforward", "joint_pd", "computed_torque", "lqr", "lqr_kalman"};
+    char buf[4096], word[64]; /* a line: a CROSSING_KALMAN_ROW row of shortest round-trip doubles is under 3500 */
     double v[CROSSING_N_CONSTANTS];
     reader rd;
-    size_t n = 0, i;
-    int status = CROSSING_LOAD_BAD_FORMAT;
+    size_t n = 0, i, width;
+    int status = CROSSING_LOAD_BAD_FORMAT, version;
     *error_line = 0;
     *rows = 0;
     rd.f = fopen(path, "r");
@@ -457,12 +555,15 @@ int crossing_load(const char *path, crossing_params *p, double *table, size_t ca
     do {                             \
         if (!(cond)) goto fail;      \
     } while (0)
-    NEED(next_line(&rd, buf, sizeof buf) && numbers(buf, "crossing-plan", v, 1) && v[0] == CROSSING_FORMAT_VERSION);
+    NEED(next_line(&rd, buf, sizeof buf) && numbers(buf, "crossing-plan", v, 1) &&
+         (v[0] == 2 || v[0] == CROSSING_FORMAT_VERSION));
+    version = (int)v[0];
     NEED(next_line(&rd, buf, sizeof buf) && sscanf(buf, "kind %63s", word) == 1);
     p->kind = -1;
-    for (i = 0; i < 3; i++)
+    for (i = 0; i < 5; i++)
         if (strcmp(word, kinds[i]) == 0) p->kind = (int)i;
-    NEED(p->kind >= 0);
+    NEED(p->kind >= 0 && (p->kind < CROSSING_LQR || version >= 3));
+    width = CROSSING_ROW_WIDTH(p->kind);
     NEED(next_line(&rd, buf, sizeof buf) && numbers(buf, "period", &p->period, 1));
     NEED(next_line(&rd, buf, sizeof buf) && numbers(buf, "lead", &p->lead, 1));
     NEED(next_line(&rd, buf, sizeof buf) && numbers(buf, "has_phi", v, 1));
@@ -488,18 +589,18 @@ int crossing_load(const char *path, crossing_params *p, double *table, size_t ca
     p->max_lost = (int)v[0];
     NEED(next_line(&rd, buf, sizeof buf) && numbers(buf, "rows", v, 1) && v[0] >= 1);
     n = (size_t)v[0];
-    if (n > capacity) {
+    if (n > capacity * CROSSING_ROW / width) {
         status = CROSSING_LOAD_TOO_MANY_ROWS;
         goto fail;
     }
     for (i = 0; i < n; i++) {
-        double *row = table + i * CROSSING_ROW;
+        double *row = table + i * width;
         const char *s;
         char *end;
         int j;
         NEED(next_line(&rd, buf, sizeof buf));
         s = buf;
-        for (j = 0; j < CROSSING_ROW; j++) {
+        for (j = 0; j < (int)width; j++) {
             row[j] = strtod(s, &end);
             NEED(end != s);
             s = end;
