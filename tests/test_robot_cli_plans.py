@@ -115,7 +115,7 @@ def test_the_time_plans_crossing_is_recorded_with_its_finite_limit(time_folder, 
 
 def test_plan_robot_takes_the_objective_from_the_spec(scherbot, reference):
     plan = plan_robot(scherbot, load_robot_spec(TIME_SPEC, scherbot.dof))
-    assert plan.method_name == "time" and plan.spec.duration == pytest.approx(reference.duration, rel=1e-12)
+    assert plan.method == "time" and plan.spec.duration == pytest.approx(reference.duration, rel=1e-12)
     assert plan.within_limits and plan.speed_limit is not None
 
 

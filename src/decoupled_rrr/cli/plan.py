@@ -132,7 +132,7 @@ def _run_robot_plan(args, out) -> int:
     kinds = ", ".join(f"{c.kind} at t = {c.time:.4f} s" for c in plan.crossings)
     peak = ", ".join(f"{v:.4g}" if math.isfinite(v) else "inf" for v in plan.peak_effort)
     print(
-        f"{robot.name}, {plan.method_name}, {plan.spec.duration:.6g} s: {len(plan.crossings)} crossing(s)"
+        f"{robot.name}, {plan.method}, {plan.spec.duration:.6g} s: {len(plan.crossings)} crossing(s)"
         + (f": {kinds}" if kinds else "")
         + f"; peak |tau| = [{peak}]"
     )

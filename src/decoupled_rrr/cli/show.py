@@ -9,7 +9,7 @@
   simulated: the tracking errors |phi - phi_plan| and |C - C_plan|
   (:func:`decoupled_rrr.figures.tracking.tracking_error_figure`);
 * a robot's plan folder (``plan --robot``), read back as its
-  :class:`~decoupled_rrr.formats.robot_plans.RobotPlanFolder`: the task coordinates, each
+  :class:`~decoupled_rrr.planning.robot_result.RobotPlan`: the task coordinates, each
   actuator's effort with its limit, the crossing instants
   (:func:`decoupled_rrr.figures.robot_plan.robot_plan_figure`).
 """

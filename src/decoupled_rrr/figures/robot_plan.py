@@ -18,7 +18,7 @@ from matplotlib.figure import Figure
 from .style import COLORS, new_figure, styled
 
 if TYPE_CHECKING:
-    from ..formats.robot_plans import RobotPlanFolder
+    from ..planning.robot_result import RobotPlan
 
 __all__ = ["robot_plan_figure"]
 
@@ -26,7 +26,7 @@ TASK_COLORS = ("#17becf", "#bcbd22", COLORS["phi"])
 """The task coordinates' colours, in the robot's order (x, y, phi)."""
 
 
-def _mark_crossings(ax, plan: RobotPlanFolder, *, labels: bool) -> None:
+def _mark_crossings(ax, plan: RobotPlan, *, labels: bool) -> None:
     for k, (t, kind) in enumerate(zip(plan.crossing_times, plan.crossing_kinds, strict=True)):
         ax.axvline(t, color=COLORS["singular"], ls="--", lw=0.8, gid="crossing")
         if labels:
@@ -45,15 +45,16 @@ def _mark_crossings(ax, plan: RobotPlanFolder, *, labels: bool) -> None:
 
 
 @styled
-def robot_plan_figure(plan: RobotPlanFolder, *, title: str | None = None) -> Figure:
+def robot_plan_figure(plan: RobotPlan, *, title: str | None = None) -> Figure:
     """The task coordinates (m, and rad on a panel of their own for a 3-DOF robot) over the
     efforts, one panel per actuator (N m or N) with its limit dashed where the plan has one,
     against time (s); the crossing instants dashed on every panel.
 
     Parameters
     ----------
-    plan : RobotPlanFolder
-        :func:`decoupled_rrr.formats.robot_plans.read_robot_plan` of the folder.
+    plan : RobotPlan
+        A robot's plan: :func:`decoupled_rrr.planning.robot_plans.plan_robot`'s, or a folder's read
+        back (:func:`decoupled_rrr.formats.robot_plans.read_robot_plan`).
     title : str, optional
         Default: the robot, the method, the duration and the number of crossings.
 

@@ -1,14 +1,20 @@
-"""A robot's plan folder (``decoupled-rrr plan --robot FILE --spec SPEC --output DIR``):
-``trajectory.csv`` (time, the task coordinates, the actuated joints and the efforts, units in the
-names), ``summary.json`` (kind ``"robot plan"``: the crossings, residuals, peaks), the robot file
-and the spec copied (:class:`~decoupled_rrr.planning.robot_plans.RobotPlan`); read back for
-drawing and for a closed-loop study as a :class:`~decoupled_rrr.formats.robot_plans.RobotPlanFolder`
-(:func:`~decoupled_rrr.formats.robot_plans.read_robot_plan`, the one reader of its trajectory.csv)."""
+"""A robot's plan folder (``decoupled-rrr plan --robot FILE --spec SPEC --output DIR``), written
+by :func:`~decoupled_rrr.formats.robot_plans.write_robot_plan` and read back as the
+:class:`~decoupled_rrr.planning.robot_result.RobotPlan` written by
+:func:`~decoupled_rrr.formats.robot_plans.read_robot_plan` (the one reader of its files).
+
+``trajectory.csv`` holds the samples (time, the task coordinates, the actuated joints and the
+efforts, units in the names), ``summary.json`` (kind ``"robot plan"``) the crossings, residuals,
+peaks and the time law's pieces (``law_form``, ``knots``, ``law_coefficients``; the angle's own law's
+with ``angle_``), ``robot.toml`` and ``spec.toml`` the robot and the task, copied. The figures
+(``show DIR``), the closed-loop study and the CLI take the plan read back, which gives the motion
+and, with the robot, the efforts at any instant as the planner's plan does.
+"""
 
 from __future__ import annotations
 
 import csv
-from dataclasses import dataclass
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -17,12 +23,13 @@ from ..errors import InputError
 from ..io.atomic import atomic_dir
 from ..io.json_io import write_json
 from ..io.units import format_cell
-from ..planning.robot_plans import SUMMARY_UNITS, RobotPlan
-from ..planning.robot_summary import RobotPlanSummary
+from ..planning.robot_result import RobotCrossing, RobotPlan
+from ..planning.robot_spec import RobotObjective, load_robot_spec
+from ..planning.robot_summary import SUMMARY_UNITS, RobotPlanSummary, law_of
 from ..robots.description import JointType
 from .folders import FolderKind, claim_folder, folder_kind, read_summary
 
-__all__ = ["trajectory_table", "write_robot_plan", "RobotPlanFolder", "read_robot_plan"]
+__all__ = ["trajectory_table", "write_robot_plan", "read_robot_plan", "RobotPlanFolder", "SAMPLE_TOLERANCE"]
 
 
 def trajectory_table(robot, plan: RobotPlan) -> tuple[list[str], np.ndarray]:
@@ -74,106 +81,33 @@ def write_robot_plan(robot, plan: RobotPlan, out_dir, *, spec_file) -> dict:
     return summary
 
 
-@dataclass(frozen=True, repr=False)
-class RobotPlanFolder:
-    """A robot plan folder read back (:func:`read_robot_plan`): what ``show DIR`` draws and what a
-    closed-loop study (:func:`~decoupled_rrr.simulation.robot_control.control_robot`) follows.
+RobotPlanFolder = RobotPlan
+"""What :func:`read_robot_plan` returns: a :class:`~decoupled_rrr.planning.robot_result.RobotPlan`
+(the name kept for ``robustness.plans``, which imports it; new code says ``RobotPlan``)."""
 
-    Attributes
-    ----------
-    folder : Path
-    robot_name, method : str
-        The summary's ``robot`` and ``method`` (``"time"`` for the shortest duration).
-    duration : float
-        s.
-    time : ndarray, shape (N,)
-        ``time_s``, s.
-    task_columns : tuple of str, length d
-        The task coordinates' columns of trajectory.csv (``x_m, y_m``, ``phi_rad``).
-    x : ndarray, shape (N, d)
-        Their values (m, rad).
-    xd, xdd, xddd : ndarray, shape (N, d)
-        Their first three time derivatives (m, rad; per s, s^2, s^3).
-    effort_columns : tuple of str, length d
-        The efforts' columns (``tau1_Nm``, ``tau2_N`` for a prismatic actuator).
-    tau : ndarray, shape (N, d)
-        The efforts (N m or N; inf where unbounded).
-    effort_limit : ndarray, shape (d,)
-        The limits the plan was checked against (inf where none).
-    crossing_times : ndarray, shape (K,)
-        The crossing instants (s); ``crossing_kinds`` their kinds (``"loop P"``).
-    mode_changes : int
-        How many of them change the assembly mode (the changes a closed-loop run must make).
-    within_limits : bool
-    """
-
-    folder: Path
-    robot_name: str
-    method: str
-    duration: float
-    time: np.ndarray
-    task_columns: tuple
-    x: np.ndarray
-    xd: np.ndarray
-    xdd: np.ndarray
-    xddd: np.ndarray
-    effort_columns: tuple
-    tau: np.ndarray
-    effort_limit: np.ndarray
-    crossing_times: np.ndarray
-    crossing_kinds: tuple
-    mode_changes: int
-    within_limits: bool
-
-    @property
-    def task_names(self) -> tuple:
-        """The task coordinates' names (``x``, ``y``, ``phi``)."""
-        return tuple(c.rsplit("_", 1)[0] for c in self.task_columns)
-
-    @property
-    def task_units(self) -> tuple:
-        """Their units (``m``, ``rad``)."""
-        return tuple(c.rsplit("_", 1)[1] for c in self.task_columns)
-
-    @property
-    def effort_units(self) -> tuple:
-        """``"N m"`` or ``"N"`` per actuator."""
-        return tuple("N m" if c.endswith("_Nm") else "N" for c in self.effort_columns)
-
-    def task_motion(self, t, order: int = 2) -> np.ndarray:
-        """(order + 1, M, d): x and its derivatives at times t (M,) in the plan's span, by cubic
-        Hermite interpolation of each derivative between samples from its value and the next
-        derivative's (the jerk linearly): errors of order h^4 of the samples' spacing h."""
-        from scipy.interpolate import CubicHermiteSpline  # lazily: scipy's import is slow
-
-        t = np.asarray(t, dtype=float)
-        levels = (self.x, self.xd, self.xdd, self.xddd)
-        out = [
-            CubicHermiteSpline(self.time, levels[k], levels[k + 1], axis=0)(t)
-            for k in range(min(order, 2) + 1)
-        ]
-        if order >= 3:
-            out.append(np.stack([np.interp(t, self.time, c) for c in self.xddd.T], axis=-1))
-        return np.stack(out)
-
-    def __repr__(self) -> str:
-        return (
-            f"RobotPlanFolder({str(self.folder)!r}, {self.robot_name!r}, {self.method}, {self.duration:g} s, "
-            f"{len(self.crossing_times)} crossing(s))"
-        )
+SAMPLE_TOLERANCE = 1e-9
+"""Relative: the law read back must give trajectory.csv's task samples (x, xd, xdd, xddd) to this,
+over each column's largest magnitude (they are equal bit for bit when the folder is as written)."""
 
 
 _NEEDED = ("robot", "method", "duration", "effort_limit", "within_limits", "crossings")
-"""The keys of summary.json that :func:`read_robot_plan` needs (a default would not do)."""
+"""The keys of summary.json that :func:`read_robot_plan` needs besides the laws' (a default would
+not do)."""
 
 
-def read_robot_plan(folder) -> RobotPlanFolder:
-    """A robot plan folder (:func:`write_robot_plan`) read back as a :class:`RobotPlanFolder`:
-    trajectory.csv's time, task (and its three derivatives) and effort columns, and summary.json's
-    robot, method, duration, limits and crossings (read as a
-    :class:`~decoupled_rrr.planning.robot_summary.RobotPlanSummary`). :class:`InputError` naming the
-    folder or the file for a folder of another kind, a missing file, column or summary key, a key of
-    the wrong type, or a cell that is not a number."""
+def read_robot_plan(folder) -> RobotPlan:
+    """A robot plan folder (:func:`write_robot_plan`) read back as the
+    :class:`~decoupled_rrr.planning.robot_result.RobotPlan` written: trajectory.csv's samples (time,
+    the task and the actuated joints with their rates and accelerations, the efforts), summary.json
+    (a :class:`~decoupled_rrr.planning.robot_summary.RobotPlanSummary`: the laws' knots and pieces,
+    the crossings, peaks and limits) and spec.toml (the task's path, read with the folder's
+    robot.toml). The law gives the motion at any instant as the planner's did (the same pieces), and
+    the folder's task samples are checked against it.
+
+    :class:`InputError` in one line naming the folder or the file (and the key, the column or the
+    crossing) for a folder of another kind, a missing file, column or key (a folder written before
+    the law was kept: ``law_coefficients``), a value of the wrong type, a cell that is not a number,
+    or a law that does not give the samples (:data:`SAMPLE_TOLERANCE`)."""
     folder = Path(folder)
     if folder_kind(folder) != FolderKind.ROBOT_PLAN:
         raise InputError(f"{folder} is not a robot plan folder (decoupled-rrr plan --robot writes one)")
@@ -183,7 +117,83 @@ def read_robot_plan(folder) -> RobotPlanFolder:
     if missing:
         raise InputError(f"{where}: missing key {missing[0]!r}")
     s = RobotPlanSummary.from_dict(raw, where)
+    cols, table = _read_table(folder / "trajectory.csv")
     path = folder / "trajectory.csv"
+    d = sum(c.startswith("tau") for c in cols)
+    task = [c.rsplit("_", 1) for c in cols[1 : 1 + d]]
+    acts = [c.rsplit("_", 1)[0] for c in cols[1 + 4 * d : 1 + 5 * d]]
+
+    def block(k: int, names, units) -> np.ndarray:  # the k-th derivative's columns (xd_m_s, q11d_rad_s)
+        want = [f"{n}{'d' * k}_{u}{('', '_s', '_s2', '_s3')[k]}" for n, u in zip(names, units, strict=True)]
+        absent = [c for c in want if c not in cols]
+        if absent:
+            raise InputError(f"{path}: missing column {absent[0]!r}")
+        return table[:, [cols.index(c) for c in want]]
+
+    task_names, task_units = tuple(n for n, _ in task), tuple(u for _, u in task)
+    act_units = [cols[1 + 4 * d + i].rsplit("_", 1)[1] for i in range(d)]
+    x, xd, xdd, xddd = (block(k, task_names, task_units) for k in range(4))
+    q_a, qd_a, qdd_a = (block(k, acts, act_units) for k in range(3))
+    efforts = [f"tau{i}_{'N' if u == 'm' else 'Nm'}" for i, u in enumerate(act_units, 1)]
+    tau = block(0, [e.rsplit("_", 1)[0] for e in efforts], [e.rsplit("_", 1)[1] for e in efforts])
+    spec_file = folder / "spec.toml"
+    if not spec_file.is_file():
+        raise InputError(f"{folder}: missing spec.toml (the task the plan was made for)")
+    spec = load_robot_spec(spec_file, d, robot_file=str(folder / "robot.toml"))
+    if s.objective == RobotObjective.TIME.value:
+        spec = dataclasses.replace(spec, duration=s.duration)
+    elif spec.duration != s.duration:
+        raise InputError(f"{where}: duration = {s.duration!r} s, but {spec_file} says {spec.duration!r} s")
+    law = law_of(raw.get("law_form"), s.knots if "knots" in raw else None, raw.get("law_coefficients"), where)
+    angle_law = None
+    if s.angle_knots is not None or s.angle_law_form is not None or s.angle_law_coefficients is not None:
+        angle_law = law_of(s.angle_law_form, s.angle_knots, s.angle_law_coefficients, where, "angle_")
+    crossings = tuple(
+        RobotCrossing.from_summary(c, f"{where}: crossings[{k}]")
+        if isinstance(c, dict)
+        else _not_object(where, k)
+        for k, c in enumerate(s.crossings)
+    )
+    plan = RobotPlan(
+        robot_name=s.robot,
+        spec=spec,
+        law=law,
+        time=table[:, 0],
+        x=x,
+        xd=xd,
+        xdd=xdd,
+        q_a=q_a,
+        qd_a=qd_a,
+        qdd_a=qdd_a,
+        tau=tau,
+        crossings=crossings,
+        peak_effort=_inf(s.peak_effort),
+        peak_times=np.array(s.peak_times, dtype=float),
+        effort_limit=_inf(s.effort_limit),
+        planning_seconds=s.planning_seconds,
+        optimiser=s.optimiser,
+        speed_peak=None if s.speed_peak is None else _inf(s.speed_peak),
+        speed_limit=None if s.speed_limit is None else _inf(s.speed_limit),
+        angle_law=angle_law,
+        task_names=task_names,
+        task_units=task_units,
+        effort_units=tuple("N" if e.endswith("_N") else "N m" for e in efforts),
+    )
+    _check_samples(plan, xddd, path, where)
+    return plan
+
+
+def _inf(values) -> np.ndarray:
+    """A list of numbers of summary.json as an array, null (unbounded, or no limit) as inf."""
+    return np.array([np.inf if v is None else v for v in values], dtype=float)
+
+
+def _not_object(where: str, k: int):
+    raise InputError(f"{where}: crossings[{k}] must be an object")
+
+
+def _read_table(path: Path) -> tuple[list[str], np.ndarray]:
+    """The header and the rows (N, columns) of trajectory.csv; InputError naming it."""
     try:
         with open(path, newline="", encoding="utf-8") as f:
             rows = list(csv.reader(f))
@@ -192,47 +202,27 @@ def read_robot_plan(folder) -> RobotPlanFolder:
     if len(rows) < 2:
         raise InputError(f"{path} has no rows")
     cols = rows[0]
-    efforts = [c for c in cols if c.startswith("tau")]
-    d = len(efforts)
-    if not d or cols[0] != "time_s":
+    d = sum(c.startswith("tau") for c in cols)
+    if not d or cols[0] != "time_s" or len(cols) < 1 + 8 * d:
         raise InputError(f"{path}: expected time_s first and tau1_Nm, ... columns, got {cols[:3]} ...")
     try:
-        table = np.array(rows[1:], dtype=float)
+        return cols, np.array(rows[1:], dtype=float)
     except ValueError:
-        raise InputError(f"{path}: a cell is not a number") from None
-    task = [c.rsplit("_", 1)[0] for c in cols[1 : 1 + d]]
+        raise InputError(f"{path}: a cell is not a number (or a row is short)") from None
 
-    def derivative(k):  # the task's k-th derivative columns (xd_m_s, ..., phid_rad_s)
-        unit = ("", "_s", "_s2", "_s3")[k]
-        want = [c for c in cols if any(c == f"{t}{'d' * k}_{u}{unit}" for t in task for u in ("m", "rad"))]
-        if len(want) != len(task):
-            raise InputError(f"{path}: the columns of the task's derivative {k} are missing")
-        return table[:, [cols.index(c) for c in want]]
 
-    xd, xdd, xddd = (derivative(k) for k in (1, 2, 3))
-    crossings = s.crossings
-    try:
-        crossing_times = np.array([c["time"] for c in crossings], dtype=float)
-        crossing_kinds = tuple(str(c["kind"]) for c in crossings)
-        mode_changes = sum(c["assembly_before"] != c["assembly_after"] for c in crossings)
-    except (KeyError, TypeError, ValueError) as exc:
-        raise InputError(f"{where}: missing or bad key {exc} in crossings") from None
-    return RobotPlanFolder(
-        folder=folder,
-        robot_name=s.robot,
-        method=s.method,
-        duration=s.duration,
-        time=table[:, 0],
-        task_columns=tuple(cols[1 : 1 + d]),
-        x=table[:, 1 : 1 + d],
-        xd=xd,
-        xdd=xdd,
-        xddd=xddd,
-        effort_columns=tuple(efforts),
-        tau=table[:, [cols.index(c) for c in efforts]],
-        effort_limit=np.array([np.inf if v is None else v for v in s.effort_limit], dtype=float),
-        crossing_times=crossing_times,
-        crossing_kinds=crossing_kinds,
-        mode_changes=mode_changes,
-        within_limits=s.within_limits,
-    )
+def _check_samples(plan: RobotPlan, xddd: np.ndarray, path: Path, where: str) -> None:
+    """Refuse a folder whose law does not give its task samples (one of the two files changed)."""
+    motion = plan.task_motion(plan.time, 3)
+    for k, (name, got) in enumerate(
+        zip(("x", "xd", "xdd", "xddd"), (plan.x, plan.xd, plan.xdd, xddd), strict=True)
+    ):
+        scale = np.maximum(np.abs(got).max(0), 1e-300)
+        err = np.abs(motion[k] - got) / scale
+        if not np.all(err <= SAMPLE_TOLERANCE):
+            i, j = np.unravel_index(int(np.argmax(np.where(np.isfinite(err), err, np.inf))), err.shape)
+            raise InputError(
+                f"{where}: law_coefficients (with knots and spec.toml's path) do not give {path.name}'s "
+                f"{plan.task_names[j]}{'d' * k} at t = {plan.time[i]:.6g} s ({name} off by {err[i, j]:.2g} "
+                "of its range): the files do not belong together"
+            )

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import time as _time
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, cast
 
 import numpy as np
@@ -27,6 +27,8 @@ __all__ = [
     "law_data",
     "sigma_derivatives",
     "task_motion",
+    "point_path",
+    "two_law_motion",
     "evaluate_plan",
     "crossing_times",
     "sample_times",
@@ -114,6 +116,27 @@ def task_motion(path: TaskPath, s) -> np.ndarray:
         s4 = s[4][:, None]
         out.append(X[4] * s1**4 + 6 * X[3] * s1**2 * s2 + X[2] * (3 * s2**2 + 4 * s1 * s3) + X[1] * s4)
     return np.stack(out)
+
+
+def point_path(path: TaskPath) -> TaskPath:
+    """The task point's path alone (2 coordinates) of a 3-DOF task."""
+    return replace(path, phi_start=None, phi_delta=None, own_angle_law=False)
+
+
+def two_law_motion(path: TaskPath, law_p: PhiLaw, law_phi: PhiLaw | None, t, order: int = 2) -> np.ndarray:
+    """x and its first ``order`` (<= 4) time derivatives at times t (N,) (s), shape (order + 1, N, d):
+    the point by sigma_p = ``law_p``, the angle by sigma_phi = ``law_phi`` (None: the whole task by
+    ``law_p``, one sigma)."""
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    if law_phi is None:
+        return task_motion(path, sigma_derivatives(law_p, t, order))
+    X = np.zeros((order + 1, len(t), 3))
+    X[:, :, :2] = task_motion(point_path(path), sigma_derivatives(law_p, t, order))
+    assert path.phi_start is not None and path.phi_delta is not None  # a 3-DOF task
+    s = sigma_derivatives(law_phi, t, order)
+    X[:, :, 2] = path.phi_delta * s
+    X[0, :, 2] += path.phi_start
+    return X
 
 
 def evaluate_plan(robot, path, law, t):

@@ -235,15 +235,19 @@ _PATH_KEYS = {
 }
 
 
-def load_robot_spec(path, dof: int) -> RobotPlanSpec:
-    """Read a robot spec file (module docstring) for a robot of ``dof`` task coordinates (2 or 3)."""
+def load_robot_spec(path, dof: int, *, robot_file: str | None = None) -> RobotPlanSpec:
+    """Read a robot spec file (module docstring) for a robot of ``dof`` task coordinates (2 or 3).
+
+    ``robot_file``: the robot file the spec is read with, in place of its ``robot`` key (a plan
+    folder's copy of the spec goes with the folder's ``robot.toml``; its key names the original,
+    relative to where the spec was)."""
     root = Table(read_toml(path, "spec file"), file=path)
     p, a, c, o, lim, tm = (
         root.section(n) for n in ("path", "angle", "crossing", "optimal", "limits", "time")
     )
-    robot_file = root.string("robot", None)
-    if robot_file is not None:
-        robot_file = str(Path(path).parent / robot_file)
+    named = root.string("robot", None)
+    if robot_file is None and named is not None:
+        robot_file = str(Path(path).parent / named)
         if not Path(robot_file).is_file():
             root.fail("robot", f"names {robot_file}, which is not a file")
     objective = root.choice("objective", RobotObjective, RobotObjective.DURATION)

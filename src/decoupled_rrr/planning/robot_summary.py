@@ -23,11 +23,22 @@ import typing
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from ..errors import InputError
 from ..io.units import dataclass_keys
+from .laws import PhiLaw, PiecewisePolynomial
 from .summary import read_value
 
-__all__ = ["RobotPlanSummary", "summary_units", "SUMMARY_UNITS", "CROSSING_UNITS"]
+__all__ = [
+    "RobotPlanSummary",
+    "summary_units",
+    "SUMMARY_UNITS",
+    "CROSSING_UNITS",
+    "LAW_FORMS",
+    "law_fields",
+    "law_of",
+]
 
 _EFFORT = "N m (N for a prismatic actuator)"
 _SPEED = "rad/s (m/s for a prismatic actuator)"
@@ -67,6 +78,14 @@ class RobotPlanSummary:
         :meth:`RobotCrossing.summary <decoupled_rrr.planning.robot_plans.RobotCrossing.summary>` of each.
     knots, angle_knots : list of float
         The law's knot instants (s); the angle's own law's, with ``[angle] law = "own"`` only.
+    law_form, angle_law_form : str
+        How each law's pieces are held (:data:`LAW_FORMS`): ``"power"`` (the planning package's
+        :class:`~decoupled_rrr.planning.laws.PiecewisePolynomial`, the Hermite laws) or ``"ppoly"``
+        (scipy's ``PPoly``, the time-optimal law); the angle's with its own law only.
+    law_coefficients, angle_law_coefficients : list of list of float, shape (k + 1, K)
+        The laws' coefficients in scipy's ``PPoly`` layout on the K pieces between the knots: row m
+        multiplies (t - knot_j)^(k - m) (1/s^(k - m)); with the knots and the form they give back
+        the law exactly (:func:`law_fields`, :func:`law_of`).
     planning_seconds : float
     optimiser : dict
         The optimiser's (or the time-optimal planner's) report.
@@ -101,6 +120,17 @@ class RobotPlanSummary:
     )
     knots: list[float] = field(default_factory=list, metadata=_q("s", "the time law's knot instants"))
     angle_knots: list[float] | None = _optional("s", "the angle's own law's knot instants")
+    law_form: str = field(default="", metadata=_q("", "how the law's pieces are held: power or ppoly"))
+    law_coefficients: list[list[float]] = field(
+        default_factory=list,
+        metadata=_q(
+            "1/s^(k - m)", "the law's coefficients (k + 1, K), PPoly layout: row m of (t - t_j)^(k - m)"
+        ),
+    )
+    angle_law_form: str | None = _optional("", "how the angle's own law's pieces are held")
+    angle_law_coefficients: list[list[float]] | None = _optional(
+        "1/s^(k - m)", "the angle's own law's coefficients, as law_coefficients"
+    )
     planning_seconds: float = field(default=0.0, metadata=_q("s", "wall time of the planning"))
     optimiser: dict = field(default_factory=dict, metadata=_q("", "the optimiser's report"))
 
@@ -154,3 +184,61 @@ def summary_units(cls: type = RobotPlanSummary) -> dict[str, str]:
 SUMMARY_UNITS: dict[str, str] = summary_units()
 """The units of a robot plan's summary.json (written in it as ``"units"``): :class:`RobotPlanSummary`'s
 fields with a unit (from their metadata), then a crossing's keys."""
+
+
+LAW_FORMS = ("power", "ppoly")
+"""How a robot plan's law is held: the planning package's
+:class:`~decoupled_rrr.planning.laws.PiecewisePolynomial` (``"power"``) or scipy's ``PPoly``
+(``"ppoly"``); both in the ``PPoly`` layout, their values differ by an ulp, so the form is kept."""
+
+
+def law_fields(law: PhiLaw) -> tuple[str, list[list[float]]]:
+    """(form, coefficients (k + 1, K)) of a law for :class:`RobotPlanSummary` (``law_form``,
+    ``law_coefficients``): the pieces as held, the knots being the law's ``knots``."""
+    form = "power" if isinstance(law.poly, PiecewisePolynomial) else "ppoly"
+    if form == "ppoly" and type(law.poly).__name__ != "PPoly":
+        raise TypeError(
+            f"a robot plan's law is a PiecewisePolynomial or a PPoly, not {type(law.poly).__name__}"
+        )
+    return form, law.poly.c.tolist()
+
+
+def law_of(
+    form: str | None,
+    knots: list[float] | None,
+    coefficients: list[list[float]] | None,
+    where: str,
+    prefix: str = "",
+) -> PhiLaw:
+    """The law of a summary's ``form``, ``knots`` (K + 1,) (s) and ``coefficients`` (k + 1, K), as
+    :func:`law_fields` gave them: the same pieces, so the same values bit for bit. ``where`` names
+    the file, ``prefix`` the law (``""``: ``law_form``, ``knots``, ...; ``"angle_"``: the angle's own
+    law's keys). :class:`InputError` in one line naming the file and the key for a missing key (an
+    older folder), an unknown form, knots that do not increase, coefficients of the wrong shape or
+    not finite."""
+    for key, value in (("law_form", form), ("law_coefficients", coefficients), ("knots", knots)):
+        if value is None:
+            raise InputError(
+                f"{where}: missing key {prefix + key!r} (a robot plan folder written before the law was "
+                "kept; plan it again with decoupled-rrr plan --robot)"
+            )
+    assert form is not None and knots is not None and coefficients is not None
+    if form not in LAW_FORMS:
+        raise InputError(f"{where}: {prefix}law_form must be one of {list(LAW_FORMS)}, got {form!r}")
+    x = np.asarray(knots, dtype=float)
+    if len(x) < 2 or not np.all(np.isfinite(x)) or not np.all(np.diff(x) > 0):
+        raise InputError(f"{where}: {prefix}knots must be two or more increasing finite instants (s)")
+    rows = sorted({len(r) for r in coefficients})
+    if not coefficients or rows != [len(x) - 1]:
+        raise InputError(
+            f"{where}: {prefix}law_coefficients must be rows of {len(x) - 1} numbers (one per piece "
+            f"between the {len(x)} knots), got {len(coefficients)} row(s) of {rows}"
+        )
+    c = np.asarray(coefficients, dtype=float)
+    if not np.all(np.isfinite(c)):
+        raise InputError(f"{where}: {prefix}law_coefficients must be finite numbers (null or inf found)")
+    if form == "power":
+        return PhiLaw(PiecewisePolynomial(c, x), x)
+    from scipy.interpolate import PPoly  # lazily: scipy.interpolate's import is slow
+
+    return PhiLaw(PPoly(c, x), x)

@@ -1,4 +1,6 @@
-"""A robot spec's shortest duration (``objective = "time"``) as a :class:`~.robot_plans.RobotPlan`.
+"""A robot spec's shortest duration: :func:`~decoupled_rrr.planning.robot_time.plan_robot_time`.
+
+The result is a :class:`~decoupled_rrr.planning.robot_result.RobotPlan`.
 
 The spec's path (a fixed point with an angle, a segment or a polyline; :class:`.robot_spec.TaskPath`)
 becomes the polyline of :func:`.time_optimal.plan_time_optimal` (for a 3-DOF robot the vertices
@@ -8,7 +10,7 @@ quadratic in time on each interval of its grid (s_dd = A_i), is sigma(t) = sigma
 linear on each segment of the polyline (whose vertices are grid nodes): a piecewise quadratic
 :class:`~.laws.PhiLaw` with the grid's node times as knots. The plan is then sampled as every robot
 plan is (uniform samples with every crossing and rest instant, the model's finite limit at each
-crossing, :func:`.robot_laws.evaluate_plan`), its crossings recorded by :func:`.robot_plans.plan_records`
+crossing, :func:`.robot_laws.evaluate_plan`), its crossings recorded by :func:`.robot_result.plan_records`
 (the residual t_s^T w recomputed from the law: an independent check of the planner's (T2)), and its
 peaks are the larger of the planner's dense check and the samples' refined maxima.
 """
@@ -23,7 +25,7 @@ import numpy as np
 from ..errors import InputError
 from .laws import PhiLaw
 from .robot_laws import evaluate_plan, peaks, sample_times
-from .robot_plans import RobotPlan, plan_records, sampled_plan
+from .robot_result import RobotPlan, plan_records, sampled_plan
 from .robot_spec import RobotObjective, RobotPlanSpec, TaskPath
 from .time_optimal import TimeOptimalPlan, plan_time_optimal
 

@@ -42,7 +42,6 @@ from __future__ import annotations
 
 import time as _time
 import warnings
-from dataclasses import replace
 
 import numpy as np
 
@@ -56,31 +55,21 @@ from .robot_crossings import (
     signed_type2,
     time_crossings,
 )
-from .robot_laws import effort_limits, peaks, sample_times, sigma_derivatives, task_motion
+from .robot_laws import (
+    effort_limits,
+    peaks,
+    point_path,
+    sample_times,
+    sigma_derivatives,
+    task_motion,
+    two_law_motion,
+)
+from .robot_result import RobotCrossing, sampled_plan
 from .robot_spec import RobotMethod, RobotPlanSpec, TaskPath
 
 __all__ = ["plan_two_laws", "two_law_motion", "point_path"]
-
-
-def point_path(path: TaskPath) -> TaskPath:
-    """The task point's path alone (2 coordinates) of a 3-DOF task."""
-    return replace(path, phi_start=None, phi_delta=None, own_angle_law=False)
-
-
-def two_law_motion(path: TaskPath, law_p: PhiLaw, law_phi: PhiLaw | None, t, order: int = 2) -> np.ndarray:
-    """x and its first ``order`` (<= 4) time derivatives at times t (N,) (s), shape (order + 1, N, d):
-    the point by sigma_p = ``law_p``, the angle by sigma_phi = ``law_phi`` (None: the whole task by
-    ``law_p``, one sigma)."""
-    t = np.atleast_1d(np.asarray(t, dtype=float))
-    if law_phi is None:
-        return task_motion(path, sigma_derivatives(law_p, t, order))
-    X = np.zeros((order + 1, len(t), 3))
-    X[:, :, :2] = task_motion(point_path(path), sigma_derivatives(law_p, t, order))
-    assert path.phi_start is not None and path.phi_delta is not None  # a 3-DOF task
-    s = sigma_derivatives(law_phi, t, order)
-    X[:, :, 2] = path.phi_delta * s
-    X[0, :, 2] += path.phi_start
-    return X
+"""``two_law_motion`` and ``point_path`` live in :mod:`decoupled_rrr.planning.robot_laws` (the
+task motion of laws, which the plan reads too); named here too for callers."""
 
 
 def _rest_law(knots, sigma) -> PhiLaw:
@@ -173,10 +162,8 @@ def _check_forwards(
 
 
 def plan_two_laws(robot, spec: RobotPlanSpec):
-    """The :class:`.robot_plans.RobotPlan` of ``spec`` (its path's ``own_angle_law`` set) for
+    """The :class:`.robot_result.RobotPlan` of ``spec`` (its path's ``own_angle_law`` set) for
     ``robot``; the module docstring has the rules. ``polynomial`` keeps both of today's laws."""
-    from .robot_plans import RobotCrossing, sampled_plan
-
     t0 = _time.perf_counter()
     path, T = spec.path, spec.duration
     own = path.own_angle_law

@@ -1,7 +1,7 @@
 """The structural checks of a robot description (no geometry solved): one line per fault.
 
 :class:`~.description.RobotDescription` runs :func:`validate` when it is made. Each fault raises a
-:class:`~.description.RobotFileError` naming the key of the file (``joints.q21.child``): a joint
+:class:`~decoupled_rrr.robots.parts.RobotFileError` naming the key of the file (``joints.q21.child``): a joint
 whose point is not on its body, a body outside the spanning tree or with two parents, a loop
 that cannot close (its longest side longer than the sum of the others), a mobility n - m that is
 not the number of actuators, a negative mass, an inertia no rigid body has (negative; for a
@@ -14,8 +14,12 @@ assembly.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
-from .description import BASE, DET_PHI_P, Body, Joint, JointType, RobotDescription
+from .parts import BASE, DET_PHI_P, Body, Joint, JointType
+
+if TYPE_CHECKING:
+    from .description import RobotDescription  # which runs validate: the type alone here
 
 __all__ = ["validate"]
 
@@ -24,7 +28,7 @@ _SLENDER_TOL = 1e-12
 
 
 def validate(d: RobotDescription) -> None:
-    """Raise :class:`~.description.RobotFileError` at the first structural fault of ``d``."""
+    """Raise :class:`~decoupled_rrr.robots.parts.RobotFileError` at the first structural fault of ``d``."""
     if not d.name.strip():
         d.fail("robot.name", "is empty: give the robot a name (it names its MJCF and URDF models)")
     bodies = {}
