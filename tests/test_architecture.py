@@ -117,6 +117,108 @@ def test_the_rule_catches_an_upward_import(tmp_path):
     assert _layer("decoupled_rrr.formats.plans") == 8 and _layer("decoupled_rrr.io.atomic") == 0
 
 
+def _run_imports(tree: ast.Module, mod: str, is_package: bool, modules) -> set[str]:
+    """The package's modules that a module imports when it runs: at module level and inside
+    functions, not under ``if TYPE_CHECKING:`` (never run). ``from .x import y`` imports ``x`` (and
+    ``x.y`` where that is a module); importing ``pkg.x`` runs ``pkg`` first, which a lazy face
+    makes cheap and cycle-free."""
+    package = mod if is_package else mod.rsplit(".", 1)[0]
+
+    def walk(nodes):
+        for node in nodes:
+            if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+                yield from walk(node.orelse)
+            elif isinstance(node, ast.Import | ast.ImportFrom):
+                yield node
+            else:
+                yield from walk(ast.iter_child_nodes(node))
+
+    out = set()
+    for node in walk(tree.body):
+        if isinstance(node, ast.ImportFrom):
+            base = package.split(".")
+            base = base[: len(base) - node.level + 1] if node.level else []
+            target = ".".join(base + ([node.module] if node.module else []))
+            names = [target] + [f"{target}.{a.name}" for a in node.names]
+        else:
+            names = [a.name for a in node.names]
+        out |= {n for n in names if n in modules and n != mod}
+    return out
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The import cycles of ``graph`` ({module: modules it imports}): its strongly connected
+    components of two or more modules (Tarjan), each sorted."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    out = []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while not comp or comp[-1] != v:
+                comp.append(stack.pop())
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return sorted(out)
+
+
+def _import_graph(pkg: Path = PKG) -> dict[str, set[str]]:
+    paths = {_module_name(p) if pkg == PKG else _fake_name(p, pkg): p for p in sorted(pkg.rglob("*.py"))}
+    return {
+        m: _run_imports(ast.parse(p.read_text()), m, p.name == "__init__.py", paths) for m, p in paths.items()
+    }
+
+
+def _fake_name(path: Path, pkg: Path) -> str:
+    parts = list(path.relative_to(pkg.parent).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+KNOWN_CYCLES = [
+    # check_plan_conditions and check_controller_rate belong below both (another helper's files)
+    ["decoupled_rrr.simulation.c_controller", "decoupled_rrr.simulation.closed_loop"],
+]
+"""The one import cycle left, to be removed at its root; the test fails when it is gone too, so
+that this list shrinks to nothing."""
+
+
+def test_no_import_cycle():
+    """No module imports one that imports it back, directly or through others, at module level or
+    inside a function (a function-level import defers a cycle, it does not remove it)."""
+    graph = _import_graph()
+    assert len(graph) > 100 and sum(map(len, graph.values())) > 300  # not vacuous: the package was read
+    cycles = _cycles(graph)
+    assert cycles == KNOWN_CYCLES, "import cycles:\n" + "\n".join(" <-> ".join(c) for c in cycles)
+
+
+def test_the_cycle_rule_catches_a_cycle(tmp_path):
+    """Not vacuous: a cycle through a function-level import and a package face is found, one
+    under TYPE_CHECKING is not, and an acyclic chain is not."""
+    pkg = tmp_path / "fake"
+    (pkg / "sub").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "sub" / "__init__.py").write_text("from .c import C\n")
+    (pkg / "a.py").write_text("from .b import B\nfrom . import d\n")
+    (pkg / "b.py").write_text("def f():\n    from .sub import C\n")
+    (pkg / "sub" / "c.py").write_text("from ..a import A\n")
+    (pkg / "d.py").write_text("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from .a import A\n")
+    assert _cycles(_import_graph(pkg)) == [["fake.a", "fake.b", "fake.sub", "fake.sub.c"]]
+
+
 def _private(name: str) -> bool:
     return name.startswith("_") and not name.startswith("__")
 

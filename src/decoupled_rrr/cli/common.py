@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import re
 import sys
 from pathlib import Path
 
@@ -40,6 +41,10 @@ __all__ = [
     "OUTPUT_HELP",
     "STDOUT_HELP",
     "add_scheduler_option",
+    "NOT_TRACKED",
+    "parse_feedback",
+    "simulation_output",
+    "in_file_terms",
 ]
 
 OUTPUT_HELP = "'-' (standard output) is refused; a missing parent folder is created, one level deep only"
@@ -262,3 +267,68 @@ def add_scheduler_option(parser, *, default=None) -> None:
         help="dask.distributed scheduler address (tcp://host:8786), or a local scheduler: "
         "processes (default), threads, synchronous",
     )
+
+
+# --- shared by the paper's commands and their --robot forms ---------------------------------------
+NOT_TRACKED = 3
+"""Exit code of a simulation that loses the plan."""
+
+
+def _numbers(text: str, n: int, what: str):
+    parts = [p.strip() for p in str(text).split(",")]
+    if len(parts) != n:
+        raise InputError(f"{what} must be {n} comma-separated numbers, got {text!r}")
+    try:
+        vals = [float(p) for p in parts]
+    except ValueError:
+        raise InputError(f"{what} must be {n} comma-separated numbers, got {text!r}") from None
+    if not all(math.isfinite(v) for v in vals):
+        raise InputError(f"{what} must be finite, got {text!r}")
+    return vals
+
+
+def parse_feedback(text: str):
+    """``"KP,KD"`` -> (kp, kd), both finite and >= 0; raises :class:`InputError` otherwise."""
+    kp, kd = _numbers(text, 2, "--feedback KP,KD")
+    if kp < 0 or kd < 0:
+        raise InputError(f"--feedback gains must be >= 0, got {text!r}")
+    return kp, kd
+
+
+_IN_FILE_TERMS = (  # the model's words for an API caller -> the words for a CSV's author
+    ("give the platform jerk (xddd)", "add the jerk columns xddd, yddd, phiddd"),
+    ("the platform jerk (xddd) or the sample times (time)", "the jerk columns xddd, yddd, phiddd"),
+    ("and no jerk is given", "and the file has no jerk columns"),
+    ("(give the jerk for the exact limit)", "(add the jerk columns xddd, yddd, phiddd for the exact limit)"),
+)
+
+
+def in_file_terms(message: object, lines, time) -> str:
+    """A model message about samples as a CSV's author reads it: ``sample N`` becomes the file line
+    (and time) of sample N, and the jerk argument the jerk columns."""
+
+    def line(m):
+        n = int(m[1])
+        return f"line {lines[n]} (t = {time[n]:g} s)" if 0 <= n < len(lines) else m[0]
+
+    message = re.sub(r"\bsample (\d+)", line, str(message))
+    for api, csv_words in _IN_FILE_TERMS:
+        message = message.replace(api, csv_words)
+    return message
+
+
+def simulation_output(args, plan_folder: Path) -> Path:
+    """The folder a simulation writes: ``--output DIR`` (an existing one only with ``--force``, and
+    only a simulation folder: :func:`~decoupled_rrr.formats.folders.claim_folder`), else a new
+    ``simulation/`` in the plan folder (``simulation-2/``, ... when taken): never an old run overwritten."""
+    from ..formats.folders import FolderKind, claim_folder
+    from ..formats.plans import new_simulation_folder
+
+    if args.output is None:
+        return new_simulation_folder(plan_folder)
+    out = claim_folder(output_path(args.output, folder=True), FolderKind.SIMULATION)
+    if out.exists() and any(out.iterdir()) and not args.force:
+        raise InputError(
+            f"--output {out} exists and is not empty: give a new folder, or --force to replace it"
+        )
+    return out

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import re
 import warnings
 
 import numpy as np
@@ -14,12 +13,15 @@ from .common import (  # noqa: I001 - --robot FILE (issue 22)
     add_robot_option,
     command_parser,
     design_from,
+    in_file_terms,
     output_path,
     robot_from,
     write_output,
 )
 
 __all__ = ["add_parser", "run_singularities", "run_torques", "in_file_terms"]
+"""``in_file_terms`` lives in :mod:`decoupled_rrr.cli.common` (``torques --robot`` shares it); named here
+too for callers."""
 
 _DESIGN_HELP = "design TOML (default: the paper's robot; `decoupled-rrr design --template` writes one)"
 
@@ -140,28 +142,6 @@ def run_singularities(args) -> int:
     else:
         print(f"  full rotation: no ({fr.reason})")
     return 0
-
-
-_IN_FILE_TERMS = (  # the model's words for an API caller -> the words for a CSV's author
-    ("give the platform jerk (xddd)", "add the jerk columns xddd, yddd, phiddd"),
-    ("the platform jerk (xddd) or the sample times (time)", "the jerk columns xddd, yddd, phiddd"),
-    ("and no jerk is given", "and the file has no jerk columns"),
-    ("(give the jerk for the exact limit)", "(add the jerk columns xddd, yddd, phiddd for the exact limit)"),
-)
-
-
-def in_file_terms(message: object, lines, time) -> str:
-    """A model message about samples as a CSV's author reads it: ``sample N`` becomes the file line
-    (and time) of sample N, and the jerk argument the jerk columns."""
-
-    def line(m):
-        n = int(m[1])
-        return f"line {lines[n]} (t = {time[n]:g} s)" if 0 <= n < len(lines) else m[0]
-
-    message = re.sub(r"\bsample (\d+)", line, str(message))
-    for api, csv_words in _IN_FILE_TERMS:
-        message = message.replace(api, csv_words)
-    return message
 
 
 def run_torques(args) -> int:

@@ -12,7 +12,17 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .common import STDOUT_HELP, command_parser, output_path, write_output
+from .common import (
+    NOT_TRACKED,
+    STDOUT_HELP,
+    command_parser,
+    in_file_terms,
+    output_path,
+    parse_feedback,
+    progress_wanted,
+    simulation_output,
+    write_output,
+)
 
 __all__ = [
     "add_parser",
@@ -183,7 +193,6 @@ def run_torques(args, robot) -> int:
     """``torques --robot FILE --trajectory CSV --output OUT``."""
     from ..formats.plans import MAX_ROWS
     from ..formats.robot_csv import read_robot_trajectory, write_robot_torques_csv
-    from .model import in_file_terms
 
     out = output_path(args.output, folder=False, stdout=True)
     if args.max_rows is not None and args.max_rows < 1:
@@ -266,7 +275,6 @@ def _simulation_folder(args) -> Path:
         from ..formats.plans import new_simulation_folder
 
         return new_simulation_folder(Path(args.plan))
-    from .simulate import simulation_output
 
     return simulation_output(args, Path(args.plan) if args.plan else Path("."))
 
@@ -278,8 +286,6 @@ def run_simulate(args, robot) -> int:
     from ..formats.robot_csv import read_robot_trajectory, write_robot_simulation_csv
     from ..io.atomic import atomic_dir
     from ..simulation.robot_run import simulate_robot
-    from .common import progress_wanted
-    from .simulate import NOT_TRACKED, parse_feedback
 
     if args.hold != "stage":
         raise InputError(

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from ..errors import InputError
 from .common import (  # noqa: I001 - --robot FILE (issue 22)
+    NOT_TRACKED,
     OUTPUT_HELP,
     STDOUT_HELP,
     add_progress_option,
@@ -17,9 +18,11 @@ from .common import (  # noqa: I001 - --robot FILE (issue 22)
     command_parser,
     design_from,
     output_path,
+    parse_feedback,
     progress_wanted,
     read_plan_folder,
     robot_from,
+    simulation_output,
     write_output,
 )
 
@@ -31,30 +34,8 @@ __all__ = [
     "NOT_TRACKED",
     "simulation_output",
 ]
-
-NOT_TRACKED = 3
-"""Exit code of a simulation that loses the plan."""
-
-
-def _numbers(text: str, n: int, what: str):
-    parts = [p.strip() for p in str(text).split(",")]
-    if len(parts) != n:
-        raise InputError(f"{what} must be {n} comma-separated numbers, got {text!r}")
-    try:
-        vals = [float(p) for p in parts]
-    except ValueError:
-        raise InputError(f"{what} must be {n} comma-separated numbers, got {text!r}") from None
-    if not all(math.isfinite(v) for v in vals):
-        raise InputError(f"{what} must be finite, got {text!r}")
-    return vals
-
-
-def parse_feedback(text: str):
-    """``"KP,KD"`` -> (kp, kd), both finite and >= 0; raises :class:`InputError` otherwise."""
-    kp, kd = _numbers(text, 2, "--feedback KP,KD")
-    if kp < 0 or kd < 0:
-        raise InputError(f"--feedback gains must be >= 0, got {text!r}")
-    return kp, kd
+"""``parse_feedback``, ``NOT_TRACKED`` and ``simulation_output`` live in :mod:`decoupled_rrr.cli.common`
+(``simulate --robot`` shares them); named here too for callers."""
 
 
 def run_export_mjcf(args) -> int:
@@ -85,23 +66,6 @@ def run_export_mjcf(args) -> int:
         raise InputError(f"MuJoCo cannot compile the model of this design: {exc}") from None
     write_output(out, lambda path: atomic_write_text(path, text))
     return 0
-
-
-def simulation_output(args, plan_folder: Path) -> Path:
-    """The folder a simulation writes: ``--output DIR`` (an existing one only with ``--force``, and
-    only a simulation folder: :func:`~decoupled_rrr.formats.folders.claim_folder`), else a new
-    ``simulation/`` in the plan folder (``simulation-2/``, ... when taken): never an old run overwritten."""
-    from ..formats.folders import FolderKind, claim_folder
-    from ..formats.plans import new_simulation_folder
-
-    if args.output is None:
-        return new_simulation_folder(plan_folder)
-    out = claim_folder(output_path(args.output, folder=True), FolderKind.SIMULATION)
-    if out.exists() and any(out.iterdir()) and not args.force:
-        raise InputError(
-            f"--output {out} exists and is not empty: give a new folder, or --force to replace it"
-        )
-    return out
 
 
 def lost_line(result) -> str:
