@@ -237,3 +237,16 @@ def test_show_refuses_an_older_folder_in_one_line(written, tmp_path):
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1, p.stderr
     assert "summary.json" in p.stderr and "law_form" in p.stderr and "plan it again" in p.stderr
     assert not (folder / "plan.png").exists()
+
+
+def test_a_sample_changed_in_the_trajectory_is_refused_naming_it(written, tmp_path):
+    out = tmp_path / "edited"
+    shutil.copytree(written["symmetric 3-RRR crossing"][2], out)
+    lines = (out / "trajectory.csv").read_text().splitlines()
+    cells = lines[200].split(",")
+    cells[3] = repr(float(cells[3]) * (1 + 1e-6))  # phi_rad of one sample
+    lines[200] = ",".join(cells)
+    (out / "trajectory.csv").write_text("\n".join(lines) + "\n")
+    with pytest.raises(InputError) as err:
+        read_robot_plan(out)
+    assert "trajectory.csv's phi at t = " in str(err.value) and "law_coefficients" in str(err.value)

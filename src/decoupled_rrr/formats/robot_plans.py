@@ -87,7 +87,8 @@ RobotPlanFolder = RobotPlan
 
 SAMPLE_TOLERANCE = 1e-9
 """Relative: the law read back must give trajectory.csv's task samples (x, xd, xdd, xddd) to this,
-over each column's largest magnitude (they are equal bit for bit when the folder is as written)."""
+over the largest magnitude of each derivative's columns (they are equal bit for bit when the
+folder is as written)."""
 
 
 _NEEDED = ("robot", "method", "duration", "effort_limit", "within_limits", "crossings")
@@ -217,7 +218,7 @@ def _check_samples(plan: RobotPlan, xddd: np.ndarray, path: Path, where: str) ->
     for k, (name, got) in enumerate(
         zip(("x", "xd", "xdd", "xddd"), (plan.x, plan.xd, plan.xdd, xddd), strict=True)
     ):
-        scale = np.maximum(np.abs(got).max(0), 1e-300)
+        scale = max(float(np.abs(got).max()), 1e-300)  # the block's: a column may be all zero
         err = np.abs(motion[k] - got) / scale
         if not np.all(err <= SAMPLE_TOLERANCE):
             i, j = np.unravel_index(int(np.argmax(np.where(np.isfinite(err), err, np.inf))), err.shape)
