@@ -250,3 +250,55 @@ def test_a_sample_changed_in_the_trajectory_is_refused_naming_it(written, tmp_pa
     with pytest.raises(InputError) as err:
         read_robot_plan(out)
     assert "trajectory.csv's phi at t = " in str(err.value) and "law_coefficients" in str(err.value)
+
+
+def test_simulate_robot_follows_the_plan_read_back(written, tmp_path):
+    """``simulate --robot FILE --plan DIR`` takes the folder as its RobotPlan: on a Scherbot plan
+    that stays on one side of the singularity (``simulate`` has no jerk for a crossing's limit), with
+    the joint PD, the run equals the one from the folder's trajectory.csv given as a CSV byte for byte
+    and tracks P within 1e-4 m; a plan of a 3-DOF robot is refused for the Scherbot in one line
+    naming the folder."""
+    pytest.importorskip("mujoco")
+    exe = str(Path(sys.executable).parent / "decoupled-rrr")
+    spec = tmp_path / "spec.toml"
+    spec.write_text(
+        'duration = 0.5\nsamples = 101\n[path]\nkind = "segment"\nstart = [0.06, 0.07]\nend = [0.06, 0.05]\n'
+    )
+    robot = load_robot(ROBOTS / "scherbot.toml")
+    plan = plan_robot(robot, load_robot_spec(spec, robot.dof))
+    assert not plan.crossings  # y > 0.0408 m throughout: no singularity on the way
+    folder = tmp_path / "plan"
+    write_robot_plan(robot, plan, folder, spec_file=spec)
+    common = [
+        exe,
+        "simulate",
+        "--robot",
+        str(ROBOTS / "scherbot.toml"),
+        "--feedback",
+        "200,5",
+        "--dt",
+        "1e-3",
+    ]
+    for source, out in (
+        (["--plan", str(folder)], "a"),
+        (["--trajectory", str(folder / "trajectory.csv")], "b"),
+    ):
+        p = subprocess.run(
+            [*common, *source, "--output", str(tmp_path / out)], capture_output=True, text=True, timeout=300
+        )
+        assert p.returncode == 0, p.stderr
+    assert (tmp_path / "a" / "simulation.csv").read_bytes() == (
+        tmp_path / "b" / "simulation.csv"
+    ).read_bytes()
+    s = json.loads((tmp_path / "a" / "summary.json").read_text())["simulation"]
+    assert s["tracked"] is True and s["peak_position_error"] < 1e-4 and s["steps"] == 500
+    other = written["symmetric 3-RRR crossing"][2]
+    p = subprocess.run(
+        [*common, "--plan", str(other), "--output", str(tmp_path / "no")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1, p.stderr
+    assert str(other) in p.stderr and "symmetric_3rrr" in p.stderr and "cannot follow" in p.stderr
+    assert not (tmp_path / "no").exists()

@@ -279,9 +279,28 @@ def _simulation_folder(args) -> Path:
     return simulation_output(args, Path(args.plan) if args.plan else Path("."))
 
 
+def _robot_plan_motion(folder: Path, robot, max_rows: int):
+    """(time, x, xd, xdd) of a robot plan folder read back as its ``RobotPlan``
+    (:func:`~decoupled_rrr.formats.robot_plans.read_robot_plan`); refused in one line naming the
+    folder for a plan of a robot with other task coordinates, or more samples than ``max_rows``."""
+    from ..formats.robot_plans import read_robot_plan
+
+    plan = read_robot_plan(folder)
+    if plan.task_names != tuple(robot.task_names):
+        raise InputError(
+            f"{folder} is a plan of robot {plan.robot_name!r} (task {', '.join(plan.task_names)}), which "
+            f"--robot {robot.name!r} (task {', '.join(robot.task_names)}) cannot follow"
+        )
+    if len(plan.time) > max_rows:
+        raise InputError(
+            f"{folder / 'trajectory.csv'} has {len(plan.time)} samples, over --max-rows {max_rows}"
+        )
+    return plan.time, plan.x, plan.xd, plan.xdd
+
+
 def run_simulate(args, robot) -> int:
     """``simulate --robot FILE (--trajectory CSV | --plan DIR) [--feedback KP,KD] [--output DIR]``."""
-    from ..formats.folders import FolderKind, write_summary
+    from ..formats.folders import FolderKind, folder_kind, write_summary
     from ..formats.plans import MAX_ROWS
     from ..formats.robot_csv import read_robot_trajectory, write_robot_simulation_csv
     from ..io.atomic import atomic_dir
@@ -301,14 +320,15 @@ def run_simulate(args, robot) -> int:
         if v is not None and v < 1:
             raise InputError(f"--{option.replace('_', '-')} must be >= 1, got {v}")
     source = Path(args.trajectory) if args.trajectory else Path(args.plan) / "trajectory.csv"
-    traj, _ = read_robot_trajectory(source, robot, max_rows=args.max_rows or MAX_ROWS)
+    if args.plan is not None and folder_kind(args.plan) == FolderKind.ROBOT_PLAN:
+        motion = _robot_plan_motion(Path(args.plan), robot, args.max_rows or MAX_ROWS)
+    else:  # a trajectory CSV, or a folder of another kind holding one (torques --robot's layout)
+        traj, _ = read_robot_trajectory(source, robot, max_rows=args.max_rows or MAX_ROWS)
+        motion = (traj.time, traj.x, traj.xd, traj.xdd)
     out = _simulation_folder(args)
     run = simulate_robot(
         robot,
-        traj.time,
-        traj.x,
-        traj.xd,
-        traj.xdd,
+        *motion,
         feedback=fb,
         dt=args.dt,
         torque_limit=args.torque_limit,
