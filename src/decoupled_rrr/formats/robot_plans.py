@@ -149,11 +149,9 @@ def read_robot_plan(folder) -> RobotPlan:
     angle_law = None
     if s.angle_knots is not None or s.angle_law_form is not None or s.angle_law_coefficients is not None:
         angle_law = law_of(s.angle_law_form, s.angle_knots, s.angle_law_coefficients, where, "angle_")
+    # each a JSON object (RobotPlanSummary.from_dict checked it)
     crossings = tuple(
-        RobotCrossing.from_summary(c, f"{where}: crossings[{k}]")
-        if isinstance(c, dict)
-        else _not_object(where, k)
-        for k, c in enumerate(s.crossings)
+        RobotCrossing.from_summary(c, f"{where}: crossings[{k}]") for k, c in enumerate(s.crossings)
     )
     plan = RobotPlan(
         robot_name=s.robot,
@@ -187,10 +185,6 @@ def read_robot_plan(folder) -> RobotPlan:
 def _inf(values) -> np.ndarray:
     """A list of numbers of summary.json as an array, null (unbounded, or no limit) as inf."""
     return np.array([np.inf if v is None else v for v in values], dtype=float)
-
-
-def _not_object(where: str, k: int):
-    raise InputError(f"{where}: crossings[{k}] must be an object")
 
 
 def _read_table(path: Path) -> tuple[list[str], np.ndarray]:
