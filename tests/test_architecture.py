@@ -130,8 +130,9 @@ def _run_imports(tree: ast.Module, mod: str, is_package: bool, modules) -> set[s
                 yield from walk(node.orelse)
             elif isinstance(node, ast.Import | ast.ImportFrom):
                 yield node
-            else:
-                yield from walk(ast.iter_child_nodes(node))
+            else:  # the statements inside (an import is a statement: expressions need no visit)
+                for name in ("body", "orelse", "finalbody", "handlers", "cases"):
+                    yield from walk(getattr(node, name, ()))
 
     out = set()
     for node in walk(tree.body):
@@ -178,9 +179,8 @@ def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 
 def _import_graph(pkg: Path = PKG) -> dict[str, set[str]]:
     paths = {_module_name(p) if pkg == PKG else _fake_name(p, pkg): p for p in sorted(pkg.rglob("*.py"))}
-    return {
-        m: _run_imports(ast.parse(p.read_text()), m, p.name == "__init__.py", paths) for m, p in paths.items()
-    }
+    trees = {p: TREES.get(p) or ast.parse(p.read_text()) for p in paths.values()}
+    return {m: _run_imports(trees[p], m, p.name == "__init__.py", paths) for m, p in paths.items()}
 
 
 def _fake_name(path: Path, pkg: Path) -> str:
@@ -329,7 +329,8 @@ def _declared(tree: ast.Module) -> tuple[set[str] | None, dict[str, bool]]:
     return names, documented
 
 
-DECLARED = {_module_name(p): _declared(ast.parse(p.read_text())) for p in SOURCES}
+TREES = {p: ast.parse(p.read_text()) for p in SOURCES}  # parsed once, for the rules below
+DECLARED = {_module_name(p): _declared(TREES[p]) for p in SOURCES}
 LAZY_FACES = {m for m, p in zip(DECLARED, SOURCES, strict=True) if "lazy_exports(" in p.read_text()}
 
 
