@@ -12,7 +12,17 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .common import STDOUT_HELP, command_parser, output_path, write_output
+from .common import (
+    NOT_TRACKED,
+    STDOUT_HELP,
+    command_parser,
+    in_file_terms,
+    output_path,
+    parse_feedback,
+    progress_wanted,
+    simulation_output,
+    write_output,
+)
 
 __all__ = [
     "add_parser",
@@ -183,7 +193,6 @@ def run_torques(args, robot) -> int:
     """``torques --robot FILE --trajectory CSV --output OUT``."""
     from ..formats.plans import MAX_ROWS
     from ..formats.robot_csv import read_robot_trajectory, write_robot_torques_csv
-    from .model import in_file_terms
 
     out = output_path(args.output, folder=False, stdout=True)
     if args.max_rows is not None and args.max_rows < 1:
@@ -266,20 +275,36 @@ def _simulation_folder(args) -> Path:
         from ..formats.plans import new_simulation_folder
 
         return new_simulation_folder(Path(args.plan))
-    from .simulate import simulation_output
 
     return simulation_output(args, Path(args.plan) if args.plan else Path("."))
 
 
+def _robot_plan_motion(folder: Path, robot, max_rows: int):
+    """(time, x, xd, xdd) of a robot plan folder read back as its ``RobotPlan``
+    (:func:`~decoupled_rrr.formats.robot_plans.read_robot_plan`); refused in one line naming the
+    folder for a plan of a robot with other task coordinates, or more samples than ``max_rows``."""
+    from ..formats.robot_plans import read_robot_plan
+
+    plan = read_robot_plan(folder)
+    if plan.task_names != tuple(robot.task_names):
+        raise InputError(
+            f"{folder} is a plan of robot {plan.robot_name!r} (task {', '.join(plan.task_names)}), which "
+            f"--robot {robot.name!r} (task {', '.join(robot.task_names)}) cannot follow"
+        )
+    if len(plan.time) > max_rows:
+        raise InputError(
+            f"{folder / 'trajectory.csv'} has {len(plan.time)} samples, over --max-rows {max_rows}"
+        )
+    return plan.time, plan.x, plan.xd, plan.xdd
+
+
 def run_simulate(args, robot) -> int:
     """``simulate --robot FILE (--trajectory CSV | --plan DIR) [--feedback KP,KD] [--output DIR]``."""
-    from ..formats.folders import FolderKind, write_summary
+    from ..formats.folders import FolderKind, folder_kind, write_summary
     from ..formats.plans import MAX_ROWS
     from ..formats.robot_csv import read_robot_trajectory, write_robot_simulation_csv
     from ..io.atomic import atomic_dir
     from ..simulation.robot_run import simulate_robot
-    from .common import progress_wanted
-    from .simulate import NOT_TRACKED, parse_feedback
 
     if args.hold != "stage":
         raise InputError(
@@ -295,14 +320,15 @@ def run_simulate(args, robot) -> int:
         if v is not None and v < 1:
             raise InputError(f"--{option.replace('_', '-')} must be >= 1, got {v}")
     source = Path(args.trajectory) if args.trajectory else Path(args.plan) / "trajectory.csv"
-    traj, _ = read_robot_trajectory(source, robot, max_rows=args.max_rows or MAX_ROWS)
+    if args.plan is not None and folder_kind(args.plan) == FolderKind.ROBOT_PLAN:
+        motion = _robot_plan_motion(Path(args.plan), robot, args.max_rows or MAX_ROWS)
+    else:  # a trajectory CSV, or a folder of another kind holding one (torques --robot's layout)
+        traj, _ = read_robot_trajectory(source, robot, max_rows=args.max_rows or MAX_ROWS)
+        motion = (traj.time, traj.x, traj.xd, traj.xdd)
     out = _simulation_folder(args)
     run = simulate_robot(
         robot,
-        traj.time,
-        traj.x,
-        traj.xd,
-        traj.xdd,
+        *motion,
         feedback=fb,
         dt=args.dt,
         torque_limit=args.torque_limit,
