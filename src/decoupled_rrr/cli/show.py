@@ -12,16 +12,30 @@
   :class:`~decoupled_rrr.formats.robot_plans.RobotPlanFolder`: the task coordinates, each
   actuator's effort with its limit, the crossing instants
   (:func:`decoupled_rrr.figures.robot_plan.robot_plan_figure`).
+
+**Only its own figures are replaced.** Each figure ``show`` writes carries its mark (:data:`MARK`: the
+PNG's ``Software`` text chunk, the SVG's Dublin Core creator), and an existing file without it (a
+user's ``fig_x.png``, another program's image, a figure of an older ``show``) is refused before any
+work, in one line, unless ``--force``: rerunning ``show`` refreshes its figure as ``make`` would, and a
+file it did not write is never replaced in silence (as ``cp -n`` or git's "would be overwritten").
+``--force`` never replaces a file of a toolkit folder that is not a figure
+(:func:`~decoupled_rrr.formats.folders.claim_file`).
 """
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 from ..errors import InputError
 from .common import OUTPUT_HELP, bounded, command_parser, output_path, read_plan_folder
 
 FORMATS = (".png", ".svg")
+MARK = "decoupled-rrr show"
+"""The mark of a figure ``show`` wrote: its PNG ``Software`` text chunk, its SVG ``dc:creator``."""
+_SVG_MARK = re.compile(
+    rb"<dc:creator>\s*<cc:Agent>\s*<dc:title>" + re.escape(MARK.encode()) + rb"</dc:title>"
+)
 
 
 def add_parser(sub) -> None:
@@ -47,6 +61,11 @@ def add_parser(sub) -> None:
         metavar="FILE.png|.svg",
         default=None,
         help=f"the image (default: DIR/plan.png or DIR/simulation.png); {OUTPUT_HELP}",
+    )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="replace the image even if it exists and was not written by show (default: refuse)",
     )
     p.add_argument(
         "--dpi",
@@ -78,6 +97,39 @@ def _kind(folder: Path) -> str:
     )
 
 
+def shows_figure(path: Path) -> bool:
+    """Whether the file ``path`` is a figure ``show`` wrote (it carries :data:`MARK`): a PNG whose
+    ``Software`` text chunk (before its image data) is the mark, an SVG whose metadata names it as
+    creator (in its first 8 kB, where matplotlib writes it)."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(8192)
+    except OSError:
+        return False
+    if head.startswith(b"\x89PNG\r\n\x1a\n"):
+        at = 8
+        while at + 8 <= len(head):
+            size, kind = int.from_bytes(head[at : at + 4], "big"), head[at + 4 : at + 8]
+            if kind == b"IDAT":
+                return False
+            if kind == b"tEXt" and head[at + 8 : at + 8 + size] == b"Software\0" + MARK.encode():
+                return True
+            at += 12 + size
+        return False
+    return _SVG_MARK.search(head) is not None
+
+
+def _claim(out: Path, *, given: bool, force: bool) -> None:
+    """Refuse to replace an existing file that is not a figure of ``show`` (unless ``force``)."""
+    if force or not (out.exists() or out.is_symlink()) or shows_figure(out):
+        return
+    what = f"--output {out}" if given else f"{out} (the default image; --output names another)"
+    raise InputError(
+        f"{what} exists and was not written by decoupled-rrr show; refusing to replace it: give "
+        "--force to replace it, or another --output"
+    )
+
+
 def run(args) -> int:
     """``decoupled-rrr show``: run it on the parsed ``args``; 0, or an error the guard reports."""
     folder = Path(args.folder)
@@ -86,6 +138,7 @@ def run(args) -> int:
     out = output_path(args.output or folder / default, folder=False, figure=True)
     if out.suffix.lower() not in FORMATS:
         raise InputError(f"--output {out}: give a .png or .svg file name")
+    _claim(out, given=args.output is not None, force=args.force)
     from ..io.atomic import atomic_path
 
     if kind == "robot plan":
@@ -112,6 +165,8 @@ def run(args) -> int:
         label = result.outcome.split(":")[0] or "run"
         fig = tracking_error_figure([(label, plan, result)], title=f"{folder}: {label}")
     with atomic_path(out) as tmp:
-        fig.savefig(tmp, format=out.suffix[1:].lower(), dpi=args.dpi)
+        fmt = out.suffix[1:].lower()
+        mark = {"Software": MARK} if fmt == "png" else {"Creator": MARK}
+        fig.savefig(tmp, format=fmt, dpi=args.dpi, metadata=mark)
     print(f"wrote {out}")
     return 0

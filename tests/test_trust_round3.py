@@ -1,0 +1,70 @@
+"""Trust, round three (issue 20): three leftovers of the last audit, each reproduced first.
+
+1. ``show`` replaced any ``.png``/``.svg`` of a plan or simulation folder (a user's ``fig_x.png``, a
+   file of the same name as its default) in silence; it now replaces only the figures it wrote.
+2. ``robustness --calibrate`` at a control rate too slow for the calibration was refused only after
+   the calibration had run (about 35 s); it is now refused before any calibration or run.
+3. The direct geometry of a robot from its file, continued along a motion, could converge in
+   silence to another solution of the same assembly mode (det Phi_p of the same sign) on a cuspidal
+   robot; a step much larger than the motion's rate predicts is now refined, or refused.
+"""
+
+from __future__ import annotations
+
+import shutil
+
+import matplotlib
+import pytest
+from test_trust_cli import cli, one_line
+
+matplotlib.use("Agg")
+
+
+# ---- 1. show replaces only its own figures --------------------------------------------------------
+@pytest.fixture(scope="module")
+def foreign_png(tmp_path_factory):
+    """A PNG that ``show`` did not write (matplotlib's own default metadata), as bytes."""
+    import matplotlib.pyplot as plt
+
+    path = tmp_path_factory.mktemp("png") / "fig.png"
+    fig = plt.figure(figsize=(1, 1))
+    fig.savefig(path, dpi=20)
+    plt.close(fig)
+    return path.read_bytes()
+
+
+@pytest.mark.parametrize("name, output", [("fig_x.png", True), ("fig_x.svg", True), ("plan.png", False)])
+def test_show_refuses_to_replace_a_file_it_did_not_write(case2_folder, tmp_path, foreign_png, name, output):
+    # audit: `show case2 --output case2/fig_x.png` replaced the user's own figure, exit 0; and
+    # `show case2` replaced a user's plan.png (show's default name) in the same way
+    folder = tmp_path / "case2"
+    shutil.copytree(case2_folder, folder)
+    mine = folder / name
+    mine.write_bytes(foreign_png if name.endswith(".png") else b'<svg xmlns="http://www.w3.org/2000/svg"/>')
+    before = sorted((p.name, p.read_bytes()) for p in folder.iterdir())
+    code, out, err = cli("show", folder, *(["--output", mine] if output else []), "--dpi", 20)
+    line = one_line(err, "show")
+    assert code == 2 and f"{mine}" in line and "was not written by decoupled-rrr show" in line, (code, err)
+    assert "--force" in line
+    assert sorted((p.name, p.read_bytes()) for p in folder.iterdir()) == before  # nothing changed
+
+    if not output:  # --force replaces it (once: a figure costs a second)
+        code, out, err = cli("show", folder, "--dpi", 20, "--force")
+        assert code == 0 and mine.read_bytes() != foreign_png, err
+
+
+def test_show_replaces_its_own_figure_and_marks_it(case2_folder, tmp_path):
+    from decoupled_rrr.cli.show import MARK, shows_figure
+
+    folder = tmp_path / "case2"
+    shutil.copytree(case2_folder, folder)
+    written = []
+    for out, dpi in ((folder / "plan.png", 20), (folder / "plan.png", 30), (folder / "plan.svg", 20)):
+        code, _, err = cli("show", folder, "--output", out, "--dpi", dpi)  # the second replaces the first
+        assert code == 0, err
+        assert shows_figure(out) and MARK.encode() in out.read_bytes()[:8192]
+        written.append(out.read_bytes())
+        copy = tmp_path / f"copy{out.suffix}"
+        copy.write_bytes(written[-1].replace(MARK.encode(), b"another program"))
+        assert not shows_figure(copy)
+    assert written[0] != written[1]  # the second run's dpi: it was replaced
