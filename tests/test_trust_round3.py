@@ -12,12 +12,14 @@
 from __future__ import annotations
 
 import shutil
+from pathlib import Path
 
 import matplotlib
 import pytest
 from test_trust_cli import cli, one_line
 
 matplotlib.use("Agg")
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
 # ---- 1. show replaces only its own figures --------------------------------------------------------
@@ -68,3 +70,32 @@ def test_show_replaces_its_own_figure_and_marks_it(case2_folder, tmp_path):
         copy.write_bytes(written[-1].replace(MARK.encode(), b"another program"))
         assert not shows_figure(copy)
     assert written[0] != written[1]  # the second run's dpi: it was replaced
+
+
+# ---- 2. robustness --calibrate refuses a rate too slow for the calibration before calibrating -----
+def test_a_rate_too_slow_for_the_calibration_is_refused_before_it(case2_folder, tmp_path, monkeypatch):
+    # audit: `robustness --calibrate` at conditions.rate_hz = 10 ran the calibration (about 35 s),
+    # then stopped on "the identified R is 20 mm or more from the nominal design's (the readings
+    # are too noisy ...)", a message that blames the noise
+    import decoupled_rrr.robustness.task as task
+    import decoupled_rrr.simulation.calibration as calibration
+
+    calls = []
+    for module, name in ((task, "calibrate_block"), (calibration, "calibrate"), (task, "_calibrated")):
+        monkeypatch.setattr(module, name, lambda *a, name=name, **k: calls.append(name))
+    text = (EXAMPLES / "robustness_calibration.toml").read_text()
+    text = text.replace("rate_hz = 1000.0", "rate_hz = 10.0").replace("seeds = 300", "seeds = 1")
+    spec = tmp_path / "calibrate10.toml"
+    spec.write_text(text.split('[[controllers]]\nkind = "computed_torque"')[0])  # joint PD only
+    out = tmp_path / "study"
+    code, _, err = cli(
+        "robustness", "--plan", case2_folder, "--spec", spec, "--output", out, "--calibrate",
+        "--scheduler", "synchronous", "--quiet",
+    )  # fmt: skip
+    assert code == 2 and calls == [] and not out.exists(), (code, calls, err)  # main: calls, exit 0
+    line = one_line(err, "robustness")
+    from decoupled_rrr.robustness.spec import CALIBRATION_SMOOTHING_SHARE
+
+    # 51 control periods of 0.1 s against 1/5 of the 4 s motion's fastest period (4/3 s)
+    assert f"{spec}: conditions.rate_hz = 10 Hz is too slow for the calibration (--calibrate)" in line
+    assert f"give conditions.rate_hz >= {51 * CALIBRATION_SMOOTHING_SHARE * 3 / 4:.4g} Hz" in line

@@ -34,7 +34,7 @@ from dataclasses import dataclass, field, fields, replace
 from .. import checks
 from ..errors import InputError
 from ..io.toml_schema import Table, read_toml
-from ..simulation.calibration import CalibrationSpec, calibration_motion, check_calibration
+from ..simulation.calibration import SMOOTHING, CalibrationSpec, calibration_motion, check_calibration
 from ..simulation.closed_loop import check_controller_rate, check_plan_conditions
 from ..simulation.conditions import (
     Conditions,
@@ -247,11 +247,35 @@ def load_spec(path: str | os.PathLike) -> RobustnessSpec:
     return parse_spec(read_toml(path, "robustness spec", SpecError), file=path)
 
 
+CALIBRATION_SMOOTHING_SHARE = 5
+"""The calibration's readings are smoothed over :data:`~decoupled_rrr.simulation.calibration.SMOOTHING`
+control periods; that window must be at most 1/5 of the calibration motion's fastest period
+(duration / 3, phi's). Measured (seed 3, the spec of examples/robustness_calibration.toml): 200 Hz
+(window 1/5.2 of it) identifies, 125 Hz (1/3.3) and every rate down to 10 Hz stop on the
+identification's bounds, after the calibration run."""
+
+
+def _check_calibration_rate(spec: RobustnessSpec, where: str) -> None:
+    """Refuse a control rate too slow for the calibration's smoothing
+    (:data:`CALIBRATION_SMOOTHING_SHARE`), before any calibration runs."""
+    c, d = spec.conditions, spec.calibration.duration
+    fastest = d / 3.0
+    if SMOOTHING * c.period * CALIBRATION_SMOOTHING_SHARE > fastest * (1 + 1e-12):
+        raise SpecError(
+            f"{where}conditions.rate_hz = {c.rate_hz:g} Hz is too slow for the calibration (--calibrate): "
+            f"its readings are smoothed over {SMOOTHING} control periods ({SMOOTHING * c.period:g} s), "
+            f"more than 1/{CALIBRATION_SMOOTHING_SHARE} of the calibration motion's fastest period "
+            f"(calibration.duration / 3 = {fastest:g} s); give conditions.rate_hz >= "
+            f"{SMOOTHING * CALIBRATION_SMOOTHING_SHARE / fastest:.4g} Hz or a longer calibration.duration"
+        )
+
+
 def check_study(spec: RobustnessSpec, plans, design) -> None:
     """Refuse, before any run, a spec that makes the study impossible with these plans and this
     nominal design: a rate too slow for a plan or a run of too many periods
     (:func:`~decoupled_rrr.simulation.closed_loop.check_plan_conditions`), a length error as large as
-    a link of the design, a computed-torque ``wn`` the rate cannot serve
+    a link of the design, with ``--calibrate`` a rate too slow for the calibration's smoothing
+    (:data:`CALIBRATION_SMOOTHING_SHARE`), a computed-torque ``wn`` the rate cannot serve
     (:func:`~decoupled_rrr.simulation.closed_loop.check_controller_rate`). Each :class:`SpecError`
     names the key (``conditions.rate_hz``, ``controllers[2].wn``) and the spec's file."""
     where = f"{spec.source}: " if spec.source else ""
@@ -270,6 +294,7 @@ def check_study(spec: RobustnessSpec, plans, design) -> None:
             motion = calibration_motion(design, spec.calibration)
         except InputError as e:
             raise SpecError(f"{where}{e}") from None
+        _check_calibration_rate(spec, where)
         check_plan_conditions(  # its rate and length of run, as a plan's (a rate too slow for it)
             design,
             motion,
