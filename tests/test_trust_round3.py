@@ -15,6 +15,7 @@ import shutil
 from pathlib import Path
 
 import matplotlib
+import numpy as np
 import pytest
 from test_trust_cli import cli, one_line
 
@@ -99,3 +100,66 @@ def test_a_rate_too_slow_for_the_calibration_is_refused_before_it(case2_folder, 
     # 51 control periods of 0.1 s against 1/5 of the 4 s motion's fastest period (4/3 s)
     assert f"{spec}: conditions.rate_hz = 10 Hz is too slow for the calibration (--calibrate)" in line
     assert f"give conditions.rate_hz >= {51 * CALIBRATION_SMOOTHING_SHARE * 3 / 4:.4g} Hz" in line
+
+
+# ---- 3. the direct geometry along a motion follows it, not another assembly of the same mode ------
+@pytest.fixture(scope="module")
+def turn_of_the_motors():
+    """The symmetric 3-RRR (cuspidal: several assemblies share a sign of det Phi_p) driven from home
+    by the actuated step d = (1.06, 0.07, 1.33) rad, and the motion's q continued on 400 substeps,
+    each from the one before (seeds per sample: no continuation of the assembler's own)."""
+    from decoupled_rrr.robots import load_robot
+
+    robot = load_robot(EXAMPLES / "robots" / "symmetric_3rrr.toml")
+    home, act = robot.model.home_q, robot.model.tree.actuated
+    d = np.array([1.06, 0.07, 1.33])
+    q, walked = home, [home]
+    for s in np.linspace(0.0, 1.0, 401)[1:]:
+        q, _ = robot.direct_geometry(home[act] + s * d, near=q)
+        walked.append(q)
+    return robot, home[act], d, np.array(walked)
+
+
+def _angle(a):
+    return np.angle(np.exp(1j * a))
+
+
+def _seeds_newton(robot, qa0, d):
+    """Newton from the home seed at the two samples qa0, qa0 + d (the assembler's first pass on the
+    2-sample motion), at the second; converged."""
+    asm, home = robot.model.assembler, robot.model.home_q
+    q, ok = asm.newton(np.stack([home, home]), np.stack([qa0, qa0 + d]), inverse=False)
+    assert ok.all()
+    return q[1]
+
+
+@pytest.mark.parametrize("samples", [2, 41])
+def test_the_direct_geometry_of_a_motion_does_not_jump_to_another_assembly(turn_of_the_motors, samples):
+    # audit: Newton from the home seed took sample 1 of 2 (and sample 34 of 41) to another assembly,
+    # 2.98 rad (2.44 rad) away in the joints, with det Phi_p of the same sign: accepted in silence
+    robot, qa0, d, walked = turn_of_the_motors
+    det = robot.model.mode_sines(walked, ["det_Phi_p"])[:, 0]
+    assert det.min() > 0.13  # regular all along, in the home mode (det > 0): no Type 2 crossed
+    s = np.linspace(0.0, 1.0, samples)
+    q, _ = robot.direct_geometry(qa0 + s[:, None] * d)
+    expected = walked[np.round(s * 400).astype(int)]
+    assert np.abs(_angle(q - expected)).max() < 1e-9
+
+    # not vacuous: the seed's Newton (the assembler's first pass) gives another assembly, same mode
+    other = _seeds_newton(robot, qa0, d)
+    assert np.abs(_angle(other - walked[-1])).max() > 2.0
+    assert robot.model.mode_sines(other[None], ["det_Phi_p"])[0, 0] > 0
+
+
+def test_a_step_is_a_jump_when_it_is_far_from_its_first_order_prediction(turn_of_the_motors):
+    from decoupled_rrr.robots.continuation import JUMP, jumps
+
+    robot, qa0, d, walked = turn_of_the_motors
+    asm, act = robot.model.assembler, robot.model.tree.actuated
+    k = np.arange(0, 400, 40)  # steps of 40 substeps along the motion: a smooth motion, no jump
+    assert not jumps(
+        asm, walked[k], walked[k + 40], walked[k][:, act], walked[k + 40][:, act], inverse=False
+    ).any()
+    other = _seeds_newton(robot, qa0, d)
+    step = jumps(asm, walked[:1], other[None], walked[:1, act], other[None, act], inverse=False)
+    assert step.all() and JUMP < 1  # the one-step Newton's answer is a jump

@@ -20,7 +20,8 @@ Where the propagation stalls (a 3-RRR's direct geometry: no dyad), Newton's meth
 (one seed, or one per sample) or the home configuration. With one seed for all, the samples are
 taken as a motion: a sample the seed took to no assembly or out of the mode starts again from its
 neighbour's solution (continuation, forward then backward), so that a motion far from the seed
-keeps its mode. The revolute coordinates are wrapped into (-pi, pi]; the mode's signs are then
+keeps its mode, and a step between neighbours to another assembly of the same mode is refined or
+refused (:mod:`.continuation`). The revolute coordinates are wrapped into (-pi, pi]; the mode's signs are then
 checked, and Newton's residual must fall below 1e-12 of the robot's size (the closed form
 is exact to rounding: the tests check Phi = 0 and f(q) = x on it).
 """
@@ -34,6 +35,7 @@ import numpy as np
 
 from ..errors import InputError, UnreachableError
 from ..kernels.source import circle_intersection
+from .continuation import continued, follow
 from .description import BASE, DET_PHI_P, JointType
 from .modes import mode_signs, mode_values
 from .tree import Tree, frames, point, point_jacobian, stack_jacobian
@@ -412,21 +414,18 @@ class Assembler:
         """Newton from the seeds q (N, n); then, the samples taken as a motion (in order, one seed
         for all), continuation: a sample that the common seed took to no assembly or out of the mode
         starts again from its neighbour's solution (forward, then backward), so that a motion far
-        from the seed keeps its mode. Returns (q, converged (N,) bool)."""
+        from the seed keeps its mode; then each jump between neighbours to another assembly of the
+        mode is refined or refused (:func:`~decoupled_rrr.robots.continuation.follow`). Returns
+        (q, converged (N,) bool)."""
         q, ok = self.newton(q, target, inverse=inverse)
         q = self._wrapped(q)
         good = ok & self._in_mode(q, signs)
-        if per_sample or good.all() or not good.any():
+        if per_sample or not good.any():
             return q, ok
-        N = len(q)
-        for order, step in ((range(1, N), -1), (range(N - 2, -1, -1), 1)):
-            for k in order:
-                if good[k] or not good[k + step]:
-                    continue
-                qk, okk = self.newton(q[k + step : k + step + 1], target[k : k + 1], inverse=inverse)
-                qk = self._wrapped(qk)
-                if okk[0] and self._in_mode(qk, signs)[0]:
-                    q[k], ok[k], good[k] = qk[0], True, True
+        what = "inverse geometry" if inverse else "direct geometry"
+        q, ok, good = continued(self, q, ok, good, target, signs, inverse=inverse)
+        if good.all() and len(q) > 1:
+            q = follow(self, q, target, signs, inverse=inverse, what=what)
         return q, ok
 
     def _wrapped(self, q):
