@@ -163,3 +163,29 @@ def test_a_step_is_a_jump_when_it_is_far_from_its_first_order_prediction(turn_of
     other = _seeds_newton(robot, qa0, d)
     step = jumps(asm, walked[:1], other[None], walked[:1, act], other[None, act], inverse=False)
     assert step.all() and JUMP < 1  # the one-step Newton's answer is a jump
+
+
+def test_a_motion_the_geometry_cannot_follow_between_two_samples_is_refused(turn_of_the_motors):
+    # main: sample 1 of this 2-sample motion came back as an assembly in the mode (det > 0), though
+    # the motion between the samples leaves every assembly: it is now one line naming the sample
+    from decoupled_rrr.errors import InputError
+
+    robot, qa0, _, _ = turn_of_the_motors
+    d = np.array([0.85, 0.68, 1.68])
+    q, dets = robot.model.home_q, []  # the motion walked on 400 substeps, seeds per sample
+    for s in np.linspace(0.0, 1.0, 401)[1:]:
+        try:
+            q, _ = robot.direct_geometry(qa0 + s * d, near=q)
+        except InputError:
+            break
+        dets.append(robot.model.mode_sines(q[None], ["det_Phi_p"])[0, 0])
+    assert (
+        0.5 < s < 0.6 and dets[-1] < 0.2 * dets[0]
+    )  # no assembly past s = 0.54, det falling: a Type 2 boundary
+    with pytest.raises(InputError) as exc:
+        robot.direct_geometry(np.stack([qa0, qa0 + d]))
+    message = str(exc.value)
+    assert (
+        "\n" not in message and "symmetric_3rrr.toml: sample 1: the direct geometry cannot follow" in message
+    )
+    assert "from sample 0 to sample 1" in message
