@@ -108,16 +108,19 @@ def test_a_small_study_through_the_cli_is_robot_control_run_by_run(scherbot, tmp
 
     runs = pd.read_parquet(out / "runs.parquet").set_index("controller")
     ff, ct = runs.loc["feedforward"], runs.loc["computed_torque"]
-    assert not ff["success"] and ff["peak_phi_error"] > 0.05  # open-loop unstable under gravity
+    assert not ff["success"] and ff["peak_C_error"] > 0.05  # open-loop unstable under gravity
     assert ct["success"] and ct["crossings_made"] == ct["crossings_planned"] == ct["platform_flips"] == 1
     s = json.loads((out / "summary.json").read_text())
     assert s["design"] is None and s["plans"]["scherbot"]["robot"] == str(folder / "robot.toml")
-    assert s["units"]["results.scherbot.computed_torque.peak_phi_error.max"] == "m"  # |P - P_plan|
+    assert s["units"]["results.scherbot.computed_torque.peak_C_error.max"] == "m"  # |P - P_plan|
+    assert s["results"]["scherbot"]["computed_torque"]["peak_phi_error"]["max"] is None  # a five-bar: no phi
+    assert "NaN (a 2-DOF robot has no phi)" in s["plans"]["scherbot"]["error"]
     assert "|P - P_plan| (m)" in (out / "phi_error.svg").read_text()
     (p,) = load_plans([folder])
     options = robot_run_options(ControllerSpec(kind="computed_torque"), Conditions())
     direct = control_robot(robot, p.plan, seed=rb.run_seed(5, 0), tolerance=math.inf, **options)
-    assert ct["peak_phi_error"] == direct.peak_task_error and ct["final_phi_error"] == direct.final_task_error
+    assert ct["peak_C_error"] == direct.peak_task_error and ct["final_C_error"] == direct.final_task_error
+    assert math.isnan(ct["peak_phi_error"]) and math.isnan(ct["final_phi_error"])  # a five-bar has no phi
     assert ct["peak_tau"] == np.nanmax(np.abs(direct.tau)) <= 2.0
     again = _cli(*args)
     assert again.returncode == 0 and again.stdout.splitlines()[:3] == r.stdout.splitlines()[:3]

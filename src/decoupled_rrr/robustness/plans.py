@@ -40,7 +40,8 @@ __all__ = [
 ]
 
 ROBOT_UNUSED_CONDITIONS = {
-    "sensors": "a robot from its file is measured by its actuated joints' encoders only",
+    "sensors": "a robot from its file is measured by its actuated joints' encoders and the task "
+    "coordinates of conditions.task_sensors",
     "com_error": "its centres of mass are kept",
     "viscous": "its friction is its file's",
     "coulomb": "its friction is its file's",
@@ -49,7 +50,8 @@ ROBOT_UNUSED_CONDITIONS = {
     "hold": "its runs end at the plan's end",
 }
 """The fields of :class:`~decoupled_rrr.simulation.conditions.Conditions` a study of a robot from its
-file does not use, and why: a spec that changes one from its default is refused."""
+file does not use, and why: a spec that changes one from its default is refused (``sensors`` may
+also be ``["actuators"]``: a robot's other sensors are ``conditions.task_sensors``)."""
 
 
 @dataclass(frozen=True)
@@ -204,7 +206,8 @@ class RobotStudyPlan:
 
     def describe(self) -> dict:
         """The plan as a JSON-ready dict for a study's summary (as :meth:`StudyPlan.describe`), with
-        ``robot`` (its file) and ``error``: what the study's ``*_phi_error`` columns hold for it."""
+        ``robot`` (its file), ``error``: what the study's error columns hold for it, and
+        ``envelope``: what its envelope (``envelopes.parquet``, the ``phi_error`` plot) is of."""
         return {
             "folder": str(self.folder),
             "digest": self.digest,
@@ -214,7 +217,13 @@ class RobotStudyPlan:
             "duration": float(self.plan.time[-1] - self.plan.time[0]),
             "crossings": list(self.crossings),
             "fivebar_crossings": [],
-            "error": "|P - P_plan| of the task point (m), in the *_phi_error columns",
+            "error": "|P - P_plan| of the task point (m) in the *_C_error columns; "
+            + (
+                "|phi - phi_plan| of the task angle (rad) in the *_phi_error columns"
+                if self.plan.x.shape[1] == 3
+                else "the *_phi_error columns NaN (a 2-DOF robot has no phi)"
+            ),
+            "envelope": "|P - P_plan| of the task point (m)",
         }
 
 
@@ -301,7 +310,8 @@ def load_plans(
 
 def check_robot_study(spec, plans: tuple[RobotStudyPlan, ...]) -> None:
     """Refuse, before any run, a spec a study of robot plans cannot honour: a condition of
-    :data:`ROBOT_UNUSED_CONDITIONS` changed from its default, a controller kind that
+    :data:`ROBOT_UNUSED_CONDITIONS` changed from its default, a ``conditions.task_sensors`` the
+    robot has not (phi on a 2-DOF robot), a controller kind that
     :class:`~decoupled_rrr.simulation.robot_control.RobotControllerKind` does not have, a rate the
     physics step does not divide. Each :class:`~decoupled_rrr.robustness.spec.SpecError` names the
     key and the spec's file."""
@@ -309,15 +319,26 @@ def check_robot_study(spec, plans: tuple[RobotStudyPlan, ...]) -> None:
 
     from ..simulation.conditions import Conditions
     from ..simulation.robot_control import RobotControllerKind
-    from .spec import SpecError
+    from .spec import TASK_COORDINATES, SpecError
 
     where = f"{spec.source}: " if spec.source else ""
     c = spec.conditions
+    from ..simulation.conditions import Sensor
+
     for f in fields(Conditions):
+        if f.name == "sensors" and c.sensors == (Sensor.ACTUATORS,):
+            continue  # the encoders alone: what a robot has without task_sensors
         if f.name in ROBOT_UNUSED_CONDITIONS and getattr(c, f.name) != f.default:
             raise SpecError(
                 f"{where}conditions.{f.name} does not apply to the robot plan {plans[0].name} "
                 f"({ROBOT_UNUSED_CONDITIONS[f.name]}); leave it out"
+            )
+    names = TASK_COORDINATES[: plans[0].plan.x.shape[1]]
+    for coordinate in spec.robot.task_sensors:
+        if coordinate not in names:
+            raise SpecError(
+                f"{where}conditions.task_sensors names {coordinate!r}, not a task coordinate of the robot "
+                f"of plan {plans[0].name} (its task coordinates: {list(names)})"
             )
     kinds = {k.value for k in RobotControllerKind}
     for i, ctrl in enumerate(spec.controllers):

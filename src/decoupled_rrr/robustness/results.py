@@ -6,9 +6,11 @@ Outputs under the study's folder, each written atomically, ``summary.json`` last
   index), rng_seed (the seed ``run_closed_loop`` was given), success, crossings_made,
   crossings_planned, platform_flips (leg 3's crossings), fivebar_made, fivebar_planned, fivebar_flips
   (the five-bar's), peak_phi_error, final_phi_error (rad), peak_C_error, final_C_error (m, the point
-  C's |C - C_plan|; NaN for a robot from its file), peak_tau (N m), saturated_fraction, reason;
+  C's |C - C_plan|; for a robot from its file its task point's |P - P_plan|, and its task angle's
+  |phi - phi_plan|, NaN for a 2-DOF robot), peak_tau (N m), saturated_fraction, reason;
 * ``envelopes.parquet``: per plan, controller and control instant: time (s), median and max of
-  |phi - phi_ref| over the seeds (rad), runs (how many reach that instant);
+  |phi - phi_ref| over the seeds (rad; for a robot from its file |P - P_plan|, m, as the plan's
+  ``envelope`` in ``summary.json`` says), runs (how many reach that instant);
 * ``success_rate.png`` / ``.svg`` and ``phi_error.png`` / ``.svg`` (:mod:`~decoupled_rrr.robustness.plots`);
 * ``summary.json``: ``"kind": "robustness"`` (:mod:`decoupled_rrr.formats.folders`), the
   conditions and controllers used, the plans, per plan and controller the numbers of
@@ -38,6 +40,7 @@ from ..simulation.calibration import CalibrationSpec
 from ..simulation.conditions import Conditions, ControllerSpec
 from ..sweep.store import write_parquet
 from .plots import plot_envelopes, plot_success
+from .spec import RobotConditions
 from .stats import envelope, summarise
 from .task import RUN_COLUMNS
 
@@ -124,18 +127,31 @@ and :class:`~decoupled_rrr.simulation.conditions.ControllerSpec`
 :data:`~decoupled_rrr.io.json_keys.JSON_KEYS` (``parts`` counts its tasks as the sweep does)."""
 
 
-ROBOT_SUMMARY_KEYS: tuple[Quantity, ...] = (
-    Quantity(
-        "results.*.*.{peak_phi_error,final_phi_error}.{median,p95,max}",
-        "m",
-        "|P - P_plan| of a robot's task point over the runs (a plan of a robot from its file)",
-        "",
-        "",
-        _FILE,
-    ),
+ROBOT_SUMMARY_KEYS: tuple[Quantity, ...] = tuple(
+    Quantity(name, unit, meaning, "", "", _FILE)
+    for name, unit, meaning in [
+        (
+            "results.*.*.{peak_phi_error,final_phi_error}.{median,p95,max}",
+            "rad",
+            "|phi - phi_plan| of a 3-DOF robot's task angle over the runs (null for a 2-DOF robot: no phi)",
+        ),
+        (
+            "results.*.*.{peak_C_error,final_C_error}.{median,p95,max}",
+            "m",
+            "|P - P_plan| of a robot's task point P (its file's [task] point) over the runs",
+        ),
+        ("plans.*.crossings", "s", "its Type 2 crossing instants"),
+        (
+            "results.*.*.peak_tau_max",
+            "N m",
+            "largest peak |effort| over the runs (N for a prismatic actuator)",
+        ),
+        *((k.name, k.unit, k.meaning) for k in dataclass_keys("conditions", RobotConditions, _FILE)),
+    ]
 )
-"""The keys whose unit differs in the summary of a study of a robot from its file (written before
-:data:`SUMMARY_KEYS`, so they win)."""
+"""The keys whose meaning differs in the summary of a study of a robot from its file, and its
+``conditions.task_sensors`` and ``conditions.crossing_ratio`` (written before :data:`SUMMARY_KEYS`,
+so they win)."""
 
 
 def clear_stale(output: Path, study_hash: str) -> list[str]:
@@ -279,7 +295,7 @@ def write_outputs(
             "spec": spec.source,
             "seed": spec.seed,
             "seeds": spec.seeds,
-            "conditions": spec.conditions.as_dict(),
+            "conditions": spec.conditions.as_dict() if design is not None else _robot_conditions(spec),
             "controllers": [c.as_dict() for c in spec.controllers],
             "calibration": spec.calibration_summary(),
             "design": None if design is None else design_to_toml(design),  # None: a robot's plans
@@ -296,6 +312,15 @@ def write_outputs(
         for name in files:
             (output / name).unlink(missing_ok=True)
         raise
+
+
+def _robot_conditions(spec) -> dict:
+    """``summary.json``'s ``conditions`` of a robot's study: the sensors it has (the encoders, and
+    ``task_sensors``), the conditions that apply to it and ``task_sensors`` and ``crossing_ratio``."""
+    from .plans import ROBOT_UNUSED_CONDITIONS
+
+    out = {k: v for k, v in spec.conditions.as_dict().items() if k not in ROBOT_UNUSED_CONDITIONS}
+    return {"sensors": ["actuators"], **out, **spec.robot.as_dict()}
 
 
 def result_rows(complete: bool, summary: dict, output) -> list[tuple[str, str]]:
@@ -316,7 +341,8 @@ def result_rows(complete: bool, summary: dict, output) -> list[tuple[str, str]]:
     for plan, ctrls in summary["results"].items():
         fivebar = bool(summary.get("plans", {}).get(plan, {}).get("fivebar_crossings"))
         for ctrl, r in ctrls.items():
-            med = r["peak_phi_error"]["median"]
+            robot = "error" in summary.get("plans", {}).get(plan, {})  # a robot's: |P - P_plan| in m
+            med = r["peak_C_error" if robot else "peak_phi_error"]["median"]
             made = (
                 f" (leg 3's crossings as planned in {r['leg3_crossed']}, "
                 f"the five-bar's in {r['fivebar_crossed']})"
@@ -326,8 +352,9 @@ def result_rows(complete: bool, summary: dict, output) -> list[tuple[str, str]]:
             rows.append(
                 (
                     f"{plan}, {ctrl}",
-                    f"{r['successes']} of {r['runs']} crossed{made}; median peak |phi error| "
-                    + ("–" if med is None else f"{med:.3g} rad"),
+                    f"{r['successes']} of {r['runs']} crossed{made}; median peak "
+                    + ("|P - P_plan| " if robot else "|phi error| ")
+                    + ("–" if med is None else f"{med:.3g} {'m' if robot else 'rad'}"),
                 )
             )
     return rows + [("output", str(output))]
@@ -353,16 +380,26 @@ def result_lines(summary: dict, output) -> list[str]:
                 else ""
             )
             robot = "error" in summary.get("plans", {}).get(plan, {})  # a robot's: |P - P_plan| in m
-            error, unit = ("|P - P_plan|", "m") if robot else ("|phi - phi_ref|", "rad")
+            error, unit, key = (
+                ("|P - P_plan|", "m", "peak_C_error")
+                if robot
+                else ("|phi - phi_ref|", "rad", "peak_phi_error")
+            )
             lines.append(
                 f"{plan} / {ctrl}: {r['successes']}/{r['runs']} succeeded "
                 f"(P(fail) <= {r['p_fail_upper_95']:.3g} at 95 %), peak {error} median "
-                f"{g(r['peak_phi_error']['median'])} max {g(r['peak_phi_error']['max'])} {unit}{made}"
+                f"{g(r[key]['median'])} max {g(r[key]['max'])} {unit}{made}"
                 + (
                     f", peak |C - C_plan| median {g(r['peak_C_error']['median'])} p95 "
                     f"{g(r['peak_C_error']['p95'])} max {g(r['peak_C_error']['max'])} m, final max "
                     f"{g(r['final_C_error']['max'])} m"
                     if not robot and r.get("peak_C_error", {}).get("max") is not None
+                    else ""
+                )
+                + (
+                    f", peak |phi - phi_plan| median {g(r['peak_phi_error']['median'])} max "
+                    f"{g(r['peak_phi_error']['max'])} rad"
+                    if robot and r.get("peak_phi_error", {}).get("max") is not None
                     else ""
                 )
                 + (

@@ -9,6 +9,9 @@ A spec file (``examples/robustness.toml``)::
     rate_hz = 1000.0
     sensors = ["actuators", "platform"]
 
+    task_sensors = ["phi"]      # a robot from its file only: its task coordinates measured too
+    crossing_ratio = 0.1        # a robot from its file only: computed torque's crossing blend
+
     [calibration]               # optional: the calibration run first with --calibrate (docs/control.md)
     duration = 4.0              # s, the calibration motion (simulation.calibration.CalibrationSpec)
     amplitude = 0.04            # m, C's excursion; rotation_deg (or rotation_rad): phi's
@@ -43,10 +46,13 @@ from ..simulation.conditions import (
     check_conditions,
     check_controller,
 )
+from ..simulation.robot_law import CROSSING_RATIO_FULL
 
 __all__ = [
     "SpecError",
     "RobustnessSpec",
+    "RobotConditions",
+    "TASK_COORDINATES",
     "DEFAULT_SEEDS",
     "MAX_SEEDS",
     "default_controllers",
@@ -74,6 +80,66 @@ CONTROLLER_GAINS = {
     ControllerKind.LQR: ("lqr_q", "lqr_r", "lqr_observer", "velocity_cutoff_hz"),
 }
 """The :class:`ControllerSpec` fields each controller kind uses (a spec may set only those)."""
+
+
+TASK_COORDINATES = ("x", "y", "phi")
+"""The task coordinates a robot's ``task_sensors`` may name (a 2-DOF robot has x and y only)."""
+
+
+@dataclass(frozen=True)
+class RobotConditions:
+    """The conditions of ``[conditions]`` that only a study of a robot from its file uses: the
+    options of :func:`~decoupled_rrr.simulation.robot_control.control_robot` that the paper robot's
+    :class:`~decoupled_rrr.simulation.conditions.Conditions` has under other names (its
+    ``sensors`` and computed torque's ``sine_full``).
+
+    Attributes
+    ----------
+    task_sensors : tuple of str
+        Task coordinates measured too, by name (``"x"``, ``"y"``, ``"phi"``): ``("phi",)`` is the
+        paper's platform sensor, quantised as the encoders (2 pi / 2**encoder_bits rad), x and y a
+        sensor on the task point (to ``POINT_RESOLUTION`` m, the paper's point sensor).
+    crossing_ratio : float
+        The Hadamard ratio of Phi_p below which computed torque blends its commanded acceleration
+        into the crossing condition's (``CROSSING_RATIO_FULL``), in (0, 1].
+    """
+
+    task_sensors: tuple = field(
+        default=(), metadata={"unit": "", "meaning": "a robot's task coordinates measured too"}
+    )
+    crossing_ratio: float = field(
+        default=CROSSING_RATIO_FULL,
+        metadata={"unit": "1", "meaning": "a robot's Hadamard ratio of the crossing blend"},
+    )
+
+    def __post_init__(self):
+        for k, v in check_robot_conditions(self.__dict__).items():
+            object.__setattr__(self, k, v)  # frozen
+
+    def as_dict(self) -> dict:
+        """JSON-ready fields."""
+        return {"task_sensors": list(self.task_sensors), "crossing_ratio": self.crossing_ratio}
+
+
+def check_robot_conditions(values: dict, *, key=lambda name: name, where: str = "") -> dict:
+    """The fields of :class:`RobotConditions` in ``values``, checked (as
+    :func:`~decoupled_rrr.simulation.conditions.check_conditions`, ``key`` and ``where`` naming them)."""
+    sensors = values["task_sensors"]
+    name = where + key("task_sensors")
+    if isinstance(sensors, (str, bytes, dict)) or not hasattr(sensors, "__iter__"):
+        raise SpecError(
+            f"{name} must be a list of task coordinates among {list(TASK_COORDINATES)}, got {sensors!r}"
+        )
+    sensors = list(sensors)
+    bad = [s for s in sensors if not isinstance(s, str) or s not in TASK_COORDINATES]
+    if bad:
+        raise SpecError(f"{name} must name task coordinates among {list(TASK_COORDINATES)}, got {bad[0]!r}")
+    if len(set(sensors)) < len(sensors):
+        raise SpecError(f"{name} names a task coordinate twice: {sensors!r}")
+    ratio = checks.number(
+        where + key("crossing_ratio"), values["crossing_ratio"], above=0, maximum=1, error=SpecError
+    )
+    return {"task_sensors": tuple(sensors), "crossing_ratio": ratio}
 
 
 class SpecError(InputError):
@@ -110,6 +176,8 @@ class RobustnessSpec:
     calibrate : bool
         Every run first calibrates its robot (:func:`~decoupled_rrr.simulation.calibration.calibrate`)
         and its controller uses the identified model (``--calibrate``, ``calibration.enabled``).
+    robot : RobotConditions
+        ``[conditions]``'s ``task_sensors`` and ``crossing_ratio``, for a study of a robot from its file.
     """
 
     seed: int = 0
@@ -119,6 +187,7 @@ class RobustnessSpec:
     source: str = ""
     calibration: CalibrationSpec = field(default_factory=CalibrationSpec)
     calibrate: bool = False
+    robot: RobotConditions = field(default_factory=RobotConditions)
 
     def __post_init__(self):
         object.__setattr__(
@@ -141,6 +210,8 @@ class RobustnessSpec:
             raise SpecError(f"calibration must be a CalibrationSpec, got {type(self.calibration).__name__}")
         if not isinstance(self.calibrate, bool):
             raise SpecError(f"calibrate must be True or False, got {self.calibrate!r}")
+        if not isinstance(self.robot, RobotConditions):
+            raise SpecError(f"robot must be a RobotConditions, got {type(self.robot).__name__}")
 
     def with_seeds(self, seeds: int) -> RobustnessSpec:
         """The same spec with another number of seeds (``--seeds``)."""
@@ -156,22 +227,32 @@ class RobustnessSpec:
 
     def normalised(self) -> dict:
         """JSON-ready content (every default filled in), the basis of the study's digest."""
-        return {
-            "seed": self.seed,
-            "seeds": self.seeds,
-            "conditions": self.conditions.as_dict(),
-            "controllers": [c.as_dict() for c in self.controllers],
-        } | ({"calibration": self.calibration.as_dict()} if self.calibrate else {})
+        return (
+            {
+                "seed": self.seed,
+                "seeds": self.seeds,
+                "conditions": self.conditions.as_dict(),
+                "controllers": [c.as_dict() for c in self.controllers],
+            }
+            | ({"calibration": self.calibration.as_dict()} if self.calibrate else {})
+            | ({"robot": self.robot.as_dict()} if self.robot != RobotConditions() else {})
+        )
 
 
-def _conditions(t: Table) -> Conditions:
+def _conditions(t: Table) -> tuple[Conditions, RobotConditions]:
     """``[conditions]``: the fields of :class:`Conditions`, checked by its own rules
-    (:func:`~decoupled_rrr.simulation.conditions.check_conditions`) under this table's key names."""
+    (:func:`~decoupled_rrr.simulation.conditions.check_conditions`) under this table's key names, and
+    those of :class:`RobotConditions` (a robot from its file's)."""
     names = [f.name for f in fields(Conditions)]
-    t.finish(names)
+    robot = [f.name for f in fields(RobotConditions)]
+    t.finish([*names, *robot])
     given = {name: t.raw(name) for name in names if t.has(name)}
     defaults = {f.name: f.default for f in fields(Conditions)}
-    return Conditions(**check_conditions(defaults | given, key=t.name, where=f"{t.file}: ", error=SpecError))
+    conditions = Conditions(
+        **check_conditions(defaults | given, key=t.name, where=f"{t.file}: ", error=SpecError)
+    )
+    values = {f.name: t.raw(f.name) if t.has(f.name) else f.default for f in fields(RobotConditions)}
+    return conditions, RobotConditions(**check_robot_conditions(values, key=t.name, where=f"{t.file}: "))
 
 
 def _calibration(t: Table) -> tuple[CalibrationSpec, bool]:
@@ -219,7 +300,7 @@ def parse_spec(data: dict, *, file: str | os.PathLike = "<spec>") -> RobustnessS
     root = Table(data, file=file, error=SpecError)
     seed = root.integer("seed", minimum=0, maximum=2**63 - 1)
     seeds = root.integer("seeds", DEFAULT_SEEDS, minimum=1, maximum=MAX_SEEDS)
-    conditions = _conditions(root.section("conditions"))
+    conditions, robot = _conditions(root.section("conditions"))
     raw = root.raw("controllers", None)
     if raw is None:
         controllers = default_controllers()
@@ -239,7 +320,7 @@ def parse_spec(data: dict, *, file: str | os.PathLike = "<spec>") -> RobustnessS
                 )
     calibration, calibrate = _calibration(root.section("calibration"))
     root.finish({"seed", "seeds", "conditions", "controllers", "calibration"})
-    return RobustnessSpec(seed, seeds, conditions, controllers, str(file), calibration, calibrate)
+    return RobustnessSpec(seed, seeds, conditions, controllers, str(file), calibration, calibrate, robot)
 
 
 def load_spec(path: str | os.PathLike) -> RobustnessSpec:
@@ -255,6 +336,13 @@ def check_study(spec: RobustnessSpec, plans, design) -> None:
     (:func:`~decoupled_rrr.simulation.closed_loop.check_controller_rate`). Each :class:`SpecError`
     names the key (``conditions.rate_hz``, ``controllers[2].wn``) and the spec's file."""
     where = f"{spec.source}: " if spec.source else ""
+    for f in fields(RobotConditions):
+        if getattr(spec.robot, f.name) != f.default:
+            raise SpecError(
+                f"{where}conditions.{f.name} applies to a robot from its file, not to the paper's robot "
+                "(its sensors are conditions.sensors, its crossing blend computed torque's sine_full); "
+                "leave it out"
+            )
     for p in plans:
         check_plan_conditions(
             design,

@@ -190,7 +190,7 @@ def run_robustness(
         "robustness",
         STUDY_VERSION,
         simulation_code_digest(),
-        ("robot", plans[0].robot_text) if robot else design_to_toml(design),
+        ("robot", plans[0].robot_text, spec.robot.as_dict()) if robot else design_to_toml(design),
         spec.conditions.as_dict(),
         spec.seed,
         *([spec.calibration.as_dict()] if spec.calibrate else []),
@@ -248,6 +248,7 @@ def run_robustness(
                     list(range(it[2], it[3])),
                     seeds_of(it).tolist(),
                     plans[it[0]].mode_changes,
+                    spec.robot,
                 ),
             )
             if robot

@@ -21,6 +21,7 @@ if TYPE_CHECKING:
     from ..simulation.calibration import CalibrationSpec
     from ..simulation.conditions import Conditions, ControllerSpec
     from ..trajectory import Trajectory
+    from .spec import RobotConditions
 
 __all__ = [
     "RUN_COLUMNS",
@@ -148,11 +149,18 @@ def run_part(
     return cols
 
 
-def robot_run_options(controller: ControllerSpec, conditions: Conditions) -> dict:
+def robot_run_options(
+    controller: ControllerSpec, conditions: Conditions, robot: RobotConditions | None = None
+) -> dict:
     """The keyword options of :func:`~decoupled_rrr.simulation.robot_control.control_robot` that a
     study's controller and conditions give: the kind and gains (kp, kd, wn, zeta,
-    velocity_cutoff_hz), the rate, delay, encoders, physics step and the spreads of mass, inertia
-    and length. The robot's friction and effort limits are its file's."""
+    velocity_cutoff_hz), the rate, delay, encoders, physics step, the spreads of mass, inertia
+    and length, and ``robot``'s task sensors (as indices of x, y, phi) and crossing ratio (default:
+    :class:`~decoupled_rrr.robustness.spec.RobotConditions`'s). The robot's friction and effort
+    limits are its file's."""
+    from .spec import TASK_COORDINATES, RobotConditions
+
+    robot = RobotConditions() if robot is None else robot
     return {
         "controller": controller.kind.value,
         "rate_hz": conditions.rate_hz,
@@ -167,6 +175,8 @@ def robot_run_options(controller: ControllerSpec, conditions: Conditions) -> dic
         "mass_error": conditions.mass_error,
         "inertia_error": conditions.inertia_error,
         "length_error": conditions.length_error,
+        "task_sensors": tuple(TASK_COORDINATES.index(c) for c in robot.task_sensors),
+        "crossing_ratio": robot.crossing_ratio,
     }
 
 
@@ -178,6 +188,7 @@ def run_robot_part(
     seeds: Sequence[int],
     rng_seeds: Sequence[int],
     crossings_planned: int,
+    robot_conditions: RobotConditions | None = None,
 ) -> dict:
     """Closed-loop runs of one plan of a robot from its file and one controller, one per seed
     (:func:`~decoupled_rrr.simulation.robot_control.control_robot`), as the columns of
@@ -193,6 +204,8 @@ def run_robot_part(
         As :func:`run_part`'s (:func:`robot_run_options`).
     crossings_planned : int
         The plan's Type 2 crossings (each changes the assembly mode).
+    robot_conditions : RobotConditions, optional
+        ``[conditions]``'s ``task_sensors`` and ``crossing_ratio`` (:func:`robot_run_options`).
 
     Returns
     -------
@@ -200,9 +213,11 @@ def run_robot_part(
         :data:`PART_COLUMNS`, with: ``crossings_made`` the planned crossings made (all or none:
         the assembly mode ends as planned after exactly as many changes as planned),
         ``platform_flips`` every change of the assembly mode, the ``fivebar_*`` columns 0,
-        ``calibrated`` False, ``peak_phi_error`` and ``final_phi_error`` the peak and final error
-        |P - P_plan| (m, the task point), ``phi_error`` its series, ``peak_C_error`` and
-        ``final_C_error`` NaN (no point C; the task point's error is in the two above), ``peak_tau``
+        ``calibrated`` False, ``peak_C_error`` and ``final_C_error`` the peak and final error
+        |P - P_plan| (m) of the task point P (the paper robot's C), ``phi_error`` its series (m),
+        ``peak_phi_error`` and ``final_phi_error`` the peak and final |phi - phi_plan| (rad) of a
+        3-DOF robot's task angle (NaN for a 2-DOF robot, which has none; inf, as the task point's,
+        when the run stopped early), ``peak_tau``
         the largest effort in size (N m or N), ``saturated_fraction`` the fraction of instants with an
         effort at its file's limit;
         ``success`` when the crossings are made and the final error is below
@@ -216,7 +231,7 @@ def run_robot_part(
     tic = _time.perf_counter()
     robot = load_robot(robot_file)
     limit = np.array([j.effort_limit for j in robot.description.actuated], dtype=float)
-    options = robot_run_options(controller, conditions)
+    options = robot_run_options(controller, conditions, robot_conditions)
     cols: dict[str, Any] = {c: [] for c in PART_COLUMNS}
     for index, seed in zip(seeds, rng_seeds, strict=True):
         r = control_robot(robot, plan, seed=int(seed), tolerance=math.inf, **options)
@@ -231,6 +246,7 @@ def run_robot_part(
             )
         applied = r.tau[np.isfinite(r.tau).all(-1)]
         err = r.task_error
+        peak_phi, final_phi = _phi_errors(r, stopped)
         values = {
             "seed": int(index),
             "rng_seed": int(seed),
@@ -241,10 +257,10 @@ def run_robot_part(
             "fivebar_planned": 0,
             "platform_flips": int(r.mode_flips),
             "fivebar_flips": 0,
-            "peak_phi_error": float(r.peak_task_error),
-            "final_phi_error": float(r.final_task_error),
-            "peak_C_error": math.nan,  # a robot from its file has no point C: its task point is above
-            "final_C_error": math.nan,
+            "peak_phi_error": peak_phi,  # rad; NaN for a 2-DOF robot (no task angle)
+            "final_phi_error": final_phi,
+            "peak_C_error": float(r.peak_task_error),  # m: the task point P, the paper robot's C
+            "final_C_error": float(r.final_task_error),
             "peak_tau": float(np.max(np.abs(applied))) if len(applied) else math.nan,
             "saturated_fraction": float(np.mean(np.any(np.abs(applied) >= limit * (1 - 1e-12), axis=-1)))
             if len(applied)
@@ -258,3 +274,17 @@ def run_robot_part(
             cols[c].append(values[c])
     cols["seconds"] = _time.perf_counter() - tic
     return cols
+
+
+def _phi_errors(run, stopped: bool) -> tuple[float, float]:
+    """The peak and final |phi - phi_plan| (rad, wrapped) of a robot run
+    (:class:`~decoupled_rrr.simulation.robot_control.RobotControlResult`): NaN for a 2-DOF robot, inf
+    (as its task point's) when the run stopped early."""
+    import math
+
+    if run.x.shape[1] < 3:
+        return math.nan, math.nan
+    if stopped or not np.isfinite(run.peak_task_error):
+        return math.inf, math.inf
+    e = np.abs(np.angle(np.exp(1j * (run.x[:, 2] - run.x_planned[:, 2]))))
+    return float(np.max(e)), float(e[-1])

@@ -68,6 +68,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError, SingularityWarning
+from .conditions import POINT_RESOLUTION
 from .filters import FilteredDifference
 from .mjcf_robot import as_robot, build_robot_mjcf, compiled_robot_model, mujoco_index
 from .recording import warning_counter
@@ -332,8 +333,9 @@ def control_robot(
     mass_error, inertia_error, length_error : float
         The perturbation's spreads (relative, relative, m; :func:`perturbed_description`).
     task_sensors : sequence of int
-        Indices of task coordinates (angles) measured too, quantised as the encoders: the paper's
-        platform sensor is (2,), phi. ``computed_torque``'s estimate fits them with the encoders
+        Indices of task coordinates measured too: phi (2, the paper's platform sensor) quantised as
+        the encoders, x and y (0, 1, a sensor on the task point) to ``POINT_RESOLUTION`` m (the
+        paper's sensor on C). ``computed_torque``'s estimate fits them with the encoders
         (:func:`estimate_pose`), keeps all its feedback along t_s and takes the model at the estimate
         (:func:`crossing_effort`) rather than along the reference. Without one, a task angle that
         the encoders cannot see near a Type 2 singularity runs open loop along t_s there: on
@@ -406,6 +408,7 @@ def control_robot(
     data.time = t0
     qa_pos = index.qpos[plant.model.tree.actuated]
     res = 2.0 * math.pi / 2**encoder_bits
+    quantum = np.array([res if i == 2 else POINT_RESOLUTION for i in sensed])  # phi as the encoders; x, y (m)
     lo, hi = model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1]
     limited = model.actuator_ctrllimited.astype(bool)
     warned, warn0 = warning_counter(data), None
@@ -417,7 +420,11 @@ def control_robot(
     for k in range(K):
         q_rows[k] = data.qpos
         q_m = np.round(data.qpos[qa_pos] / res) * res
-        x_m = np.round(plant.model.task(data.qpos[None])[0, list(sensed)] / res) * res if sensed else None
+        x_m = (
+            np.round(plant.model.task(data.qpos[None])[0, list(sensed)] / quantum) * quantum
+            if sensed
+            else None
+        )
         pending.append(np.asarray(law.effort(k, q_m, x_m), dtype=float))
         u = pending.pop(0)
         if not np.all(np.isfinite(u)):
