@@ -27,7 +27,11 @@ from decoupled_rrr.robustness.plans import check_robot_study, load_plans  # noqa
 from decoupled_rrr.robustness.spec import RobotConditions, check_study  # noqa: E402
 from decoupled_rrr.robustness.task import _phi_errors, robot_run_options  # noqa: E402
 from decoupled_rrr.simulation.conditions import Conditions, ControllerSpec  # noqa: E402
-from decoupled_rrr.simulation.robot_control import RobotControllerKind, RobotControlResult  # noqa: E402
+from decoupled_rrr.simulation.robot_control import (  # noqa: E402
+    RobotControllerKind,
+    RobotControlResult,
+    control_robot,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
@@ -142,3 +146,68 @@ def test_the_phi_columns_hold_the_task_angle_wrapped_and_nan_on_a_five_bar():
     assert _phi_errors(_run(made, plan), stopped=True) == (math.inf, math.inf)  # as P's: stopped early
     five_bar = _phi_errors(_run([[0.06, 0.04]], [[0.06, 0.05]]), stopped=False)
     assert all(math.isnan(v) for v in five_bar)
+
+
+def test_lqr_is_refused_for_a_robot_naming_the_controller(scherbot, tmp_path):
+    _, folder = scherbot
+    f = tmp_path / "spec.toml"
+    f.write_text('seed = 1\nseeds = 1\n[[controllers]]\nkind = "joint_pd"\n[[controllers]]\nkind = "lqr"\n')
+    with pytest.raises(rb.SpecError) as exc:
+        check_robot_study(rb.load_spec(f), load_plans([folder]))
+    assert str(exc.value) == (
+        f"{f}: controllers[1].kind = 'lqr' is not a controller of robots from files (one of "
+        "['computed_torque', 'feedforward', 'joint_pd'])"
+    )
+
+
+@pytest.mark.slow
+def test_a_study_with_joint_pd_and_a_point_sensor_is_control_robot_run_by_run(scherbot, tmp_path):
+    # one seed at 500 Hz: the study's joint PD with its spec's gains and computed torque with a sensor on P and
+    # its own crossing ratio; each row is control_robot called directly with those options (written
+    # out here, not through robot_run_options)
+    robot, folder = scherbot
+    spec = tmp_path / "spec.toml"
+    spec.write_text(
+        'seed = 7\nseeds = 1\n[conditions]\ntask_sensors = ["x", "y"]\ncrossing_ratio = 0.05\n'
+        "rate_hz = 500.0\ntimestep = 5e-4\n"  # half the periods of the default 1 kHz: a cheaper run'
+        '[[controllers]]\nkind = "joint_pd"\nkp = 150.0\nkd = 4.0\n'
+        '[[controllers]]\nkind = "computed_torque"\n'
+    )
+    result = rb.run_robustness(rb.load_spec(spec), [folder], tmp_path / "study", scheduler="synchronous")
+    runs = result.runs.set_index("controller")
+    (p,) = load_plans([folder])
+    seed = rb.run_seed(7, 0)
+    pd_run = control_robot(
+        robot,
+        p.plan,
+        controller="joint_pd",
+        seed=seed,
+        tolerance=math.inf,
+        kp=150.0,
+        kd=4.0,
+        task_sensors=(0, 1),
+        crossing_ratio=0.05,
+        rate_hz=500.0,
+        timestep=5e-4,
+    )
+    ct_run = control_robot(
+        robot,
+        p.plan,
+        controller="computed_torque",
+        seed=seed,
+        tolerance=math.inf,
+        task_sensors=(0, 1),
+        crossing_ratio=0.05,
+        rate_hz=500.0,
+        timestep=5e-4,
+    )
+    for name, direct in (("joint_pd", pd_run), ("computed_torque", ct_run)):
+        row = runs.loc[name]
+        assert row["peak_C_error"] == direct.peak_task_error, name
+        assert row["final_C_error"] == direct.final_task_error, name
+        assert row["platform_flips"] == direct.mode_flips and math.isnan(row["peak_phi_error"]), name
+        assert row["peak_tau"] == np.nanmax(np.abs(direct.tau)) <= 2.0, name
+    assert runs.loc["computed_torque", "success"]  # it crosses with the sensor on P
+    s = result.summary
+    assert s["conditions"]["task_sensors"] == ["x", "y"] and s["conditions"]["crossing_ratio"] == 0.05
+    assert s["conditions"]["sensors"] == ["actuators"] and "viscous" not in s["conditions"]  # its file's

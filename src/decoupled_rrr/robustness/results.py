@@ -114,7 +114,7 @@ SUMMARY_KEYS: tuple[Quantity, ...] = (
             (
                 "results.*.*.{peak_C_error,final_C_error}.{median,p95,max}",
                 "m",
-                "|C - C_plan| of the point C over the runs (null for a robot from its file)",
+                "|C - C_plan| of the point C over the runs (a robot from its file: its task point's)",
             ),
             ("results.*.*.peak_tau_max", "N m", "largest peak |tau| over the runs"),
         ]
