@@ -41,7 +41,8 @@ RUN_COLUMNS = ("seed", "rng_seed", *RUN_FIELDS, "calibrated")
 """Per-run columns of a part (``runs.parquet`` adds plan, controller and kind in front): crossings_* and
 platform_flips count leg 3's crossings (flips of the platform's mode sigma), fivebar_* the five-bar's
 (flips of mu); ``*_made`` the planned flips made in order, ``*_flips`` every flip made; ``peak_C_error``
-and ``final_C_error`` the peak |C - C_plan| and final |C - C_goal| (m) of the point C; ``calibrated``:
+and ``final_C_error`` the peak |C - C_plan| and final |C - C_goal| (m) of the point C (a robot from its
+file: of its task point, and ``*_phi_error`` of its task angle, :func:`run_robot_part`); ``calibrated``:
 the controller used the model identified on its robot (``--calibrate``)."""
 
 PART_COLUMNS = RUN_COLUMNS + ("time", "phi_error")
