@@ -162,8 +162,8 @@ def test_lqr_is_refused_for_a_robot_naming_the_controller(scherbot, tmp_path):
 
 @pytest.mark.slow
 def test_a_study_with_joint_pd_and_a_point_sensor_is_control_robot_run_by_run(scherbot, tmp_path):
-    # one seed at 500 Hz: the study's joint PD with its spec's gains and computed torque with a sensor on P and
-    # its own crossing ratio; each row is control_robot called directly with those options (written
+    # one seed at 500 Hz: the study's joint PD with its spec's gains and computed torque with a sensor
+    # on P and its own crossing ratio; each row is control_robot called directly with those options (written
     # out here, not through robot_run_options)
     robot, folder = scherbot
     spec = tmp_path / "spec.toml"
