@@ -188,12 +188,9 @@ def _fake_name(path: Path, pkg: Path) -> str:
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
-KNOWN_CYCLES = [
-    # check_plan_conditions and check_controller_rate belong below both (another helper's files)
-    ["decoupled_rrr.simulation.c_controller", "decoupled_rrr.simulation.closed_loop"],
-]
-"""The one import cycle left, to be removed at its root; the test fails when it is gone too, so
-that this list shrinks to nothing."""
+KNOWN_CYCLES: list[list[str]] = []
+"""Import cycles left, to be removed at their root (none); the test fails when a listed one is gone
+too, so that this list can only shrink."""
 
 
 def test_no_import_cycle():

@@ -11,8 +11,9 @@ import pytest
 from decoupled_rrr.design import PAPER_DESIGN
 from decoupled_rrr.errors import InputError
 from decoupled_rrr.simulation import plan_tables as pt
-from decoupled_rrr.simulation.closed_loop import check_plan_conditions, run_closed_loop
+from decoupled_rrr.simulation.closed_loop import run_closed_loop
 from decoupled_rrr.simulation.conditions import Conditions, ControllerKind, ControllerSpec
+from decoupled_rrr.simulation.plan_checks import check_plan_conditions
 
 FIELDS = ("time", "phi", "phi_ref", "tau", "q", "C", "C_ref")
 

@@ -36,8 +36,9 @@ from decoupled_rrr.formats.trajectory_csv import read_trajectory_csv
 from decoupled_rrr.geometry import inverse_geometry
 from decoupled_rrr.kernels import backends, source
 from decoupled_rrr.planning import CPath, Method, MotionSpec, plan_motion, plan_paper
-from decoupled_rrr.simulation.closed_loop import MIN_PERIODS_BETWEEN_EVENTS, plan_events, run_closed_loop
+from decoupled_rrr.simulation.closed_loop import run_closed_loop
 from decoupled_rrr.simulation.conditions import Conditions, ControllerSpec
+from decoupled_rrr.simulation.plan_checks import MIN_PERIODS_BETWEEN_EVENTS, plan_events
 
 ROOT = Path(__file__).resolve().parents[1]
 EXE = shutil.which("decoupled-rrr", path=str(Path(sys.executable).parent)) or "decoupled-rrr"

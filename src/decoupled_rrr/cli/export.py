@@ -142,7 +142,7 @@ def run_export_controller(args) -> int:
             )
         spec, conditions = named[args.controller], study.conditions
         from ..robustness.spec import default_controllers
-        from ..simulation.closed_loop import check_controller_rate, check_plan_conditions
+        from ..simulation.plan_checks import check_controller_rate, check_plan_conditions
 
         i, where = study.controllers.index(spec), f"{args.spec}: "
         default = study.controllers == default_controllers()  # named as robustness names them

@@ -29,7 +29,7 @@ from ..planning.robot_summary import SUMMARY_UNITS, RobotPlanSummary, law_of
 from ..robots.description import JointType
 from .folders import FolderKind, claim_folder, folder_kind, read_summary
 
-__all__ = ["trajectory_table", "write_robot_plan", "read_robot_plan", "RobotPlanFolder", "SAMPLE_TOLERANCE"]
+__all__ = ["trajectory_table", "write_robot_plan", "read_robot_plan", "SAMPLE_TOLERANCE"]
 
 
 def trajectory_table(robot, plan: RobotPlan) -> tuple[list[str], np.ndarray]:
@@ -80,10 +80,6 @@ def write_robot_plan(robot, plan: RobotPlan, out_dir, *, spec_file) -> dict:
         (tmp / "spec.toml").write_text(spec_text, encoding="utf-8")
     return summary
 
-
-RobotPlanFolder = RobotPlan
-"""What :func:`read_robot_plan` returns: a :class:`~decoupled_rrr.planning.robot_result.RobotPlan`
-(the name kept for ``robustness.plans``, which imports it; new code says ``RobotPlan``)."""
 
 SAMPLE_TOLERANCE = 1e-9
 """Relative: the law read back must give trajectory.csv's task samples (x, xd, xdd, xddd) to this,

@@ -17,9 +17,10 @@ from ..design import Design, design_to_toml, load_design
 from ..errors import InputError
 from ..formats.folders import FolderKind, folder_kind
 from ..formats.plans import read_plan
-from ..formats.robot_plans import RobotPlanFolder, read_robot_plan
+from ..formats.robot_plans import read_robot_plan
 from ..planning.fivebar import FIVE_BAR
 from ..planning.plan import Plan
+from ..planning.robot_result import RobotPlan
 from ..sweep.store import digest
 from .seeding import plan_digest
 
@@ -32,7 +33,6 @@ if TYPE_CHECKING:
 __all__ = [
     "StudyPlan",
     "RobotStudyPlan",
-    "SampledRobotPlan",
     "load_plans",
     "read_robot_study_plan",
     "ROBOT_UNUSED_CONDITIONS",
@@ -159,11 +159,6 @@ def _study_design(folders: list[Path], design: Design | None) -> Design | None:
     return study
 
 
-SampledRobotPlan = RobotPlanFolder
-"""What a study follows of a robot plan: its folder read back
-(:class:`~decoupled_rrr.formats.robot_plans.RobotPlanFolder`: the samples and ``task_motion``)."""
-
-
 @dataclass(frozen=True)
 class RobotStudyPlan:
     """One plan of a study of a robot from its file (module docstring).
@@ -173,7 +168,7 @@ class RobotStudyPlan:
     name : str
         Its label (as :class:`StudyPlan`'s).
     folder : Path
-    plan : RobotPlanFolder
+    plan : RobotPlan
         The folder read back (:func:`~decoupled_rrr.formats.robot_plans.read_robot_plan`).
     robot_text : str
         The folder's ``robot.toml``, the nominal robot.
@@ -189,7 +184,7 @@ class RobotStudyPlan:
 
     name: str
     folder: Path
-    plan: RobotPlanFolder
+    plan: RobotPlan
     robot_text: str
     method: str
     crossings: tuple
@@ -353,7 +348,7 @@ def check_robot_study(spec, plans: tuple[RobotStudyPlan, ...]) -> None:
             f"{where}conditions.rate_hz = {c.rate_hz:g} Hz and conditions.timestep = {c.timestep:g} s: "
             "the control period must be a whole number of physics steps"
         )
-    from ..simulation.closed_loop import MIN_PERIODS_BETWEEN_EVENTS, too_short_gap
+    from ..simulation.plan_checks import MIN_PERIODS_BETWEEN_EVENTS, too_short_gap
 
     for p in plans:  # a rate too slow for the plan, as the paper's plans' (check_plan_conditions)
         t = p.plan.time

@@ -38,7 +38,6 @@ from .. import checks
 from ..errors import InputError
 from ..io.toml_schema import Table, read_toml
 from ..simulation.calibration import SMOOTHING, CalibrationSpec, calibration_motion, check_calibration
-from ..simulation.closed_loop import check_controller_rate, check_plan_conditions
 from ..simulation.conditions import (
     Conditions,
     ControllerKind,
@@ -46,6 +45,7 @@ from ..simulation.conditions import (
     check_conditions,
     check_controller,
 )
+from ..simulation.plan_checks import check_controller_rate, check_plan_conditions
 from ..simulation.robot_law import CROSSING_RATIO_FULL
 
 __all__ = [
@@ -354,10 +354,10 @@ def _check_calibration_rate(spec: RobustnessSpec, where: str) -> None:
 def check_study(spec: RobustnessSpec, plans, design) -> None:
     """Refuse, before any run, a spec that makes the study impossible with these plans and this
     nominal design: a rate too slow for a plan or a run of too many periods
-    (:func:`~decoupled_rrr.simulation.closed_loop.check_plan_conditions`), a length error as large as
+    (:func:`~decoupled_rrr.simulation.plan_checks.check_plan_conditions`), a length error as large as
     a link of the design, with ``--calibrate`` a rate too slow for the calibration's smoothing
     (:data:`CALIBRATION_SMOOTHING_SHARE`), a computed-torque ``wn`` the rate cannot serve
-    (:func:`~decoupled_rrr.simulation.closed_loop.check_controller_rate`). Each :class:`SpecError`
+    (:func:`~decoupled_rrr.simulation.plan_checks.check_controller_rate`). Each :class:`SpecError`
     names the key (``conditions.rate_hz``, ``controllers[2].wn``) and the spec's file."""
     where = f"{spec.source}: " if spec.source else ""
     for f in fields(RobotConditions):

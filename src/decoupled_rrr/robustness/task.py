@@ -199,8 +199,8 @@ def run_robot_part(
     ----------
     robot_file : str
         The plan folder's ``robot.toml`` (the nominal robot; each run perturbs it from its seed).
-    plan : SampledRobotPlan
-        The plan's samples (:class:`~decoupled_rrr.robustness.plans.SampledRobotPlan`).
+    plan : RobotPlan
+        The plan read back from its folder (:class:`~decoupled_rrr.planning.robot_result.RobotPlan`).
     controller, conditions, seeds, rng_seeds
         As :func:`run_part`'s (:func:`robot_run_options`).
     crossings_planned : int

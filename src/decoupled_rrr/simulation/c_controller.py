@@ -39,6 +39,7 @@ from ..trajectory import Trajectory
 from . import lqr
 from .conditions import Conditions, ControllerKind, ControllerSpec, LqrObserver, Sensor
 from .control import FIVEBAR_SINE_FULL, Controller, Reference, make_reference
+from .plan_checks import check_controller_rate, check_plan_conditions
 from .reference import checked_torques, torque_interpolant
 from .settings import Interpolation
 
@@ -423,11 +424,9 @@ def export_plan(
     matrices: :func:`~.lqr.step_columns`). Every number is written as Python's ``repr`` (shortest
     round-trip), so the library reads back the very doubles. Refused (:class:`InputError`), as a run
     would be: a rate too slow for the plan, a ``wn`` above the rate's Nyquist pulsation
-    (:func:`~decoupled_rrr.simulation.closed_loop.check_plan_conditions`,
-    :func:`~decoupled_rrr.simulation.closed_loop.check_controller_rate`).
+    (:func:`~decoupled_rrr.simulation.plan_checks.check_plan_conditions`,
+    :func:`~decoupled_rrr.simulation.plan_checks.check_controller_rate`).
     """
-    from .closed_loop import check_controller_rate, check_plan_conditions
-
     check_plan_conditions(design, trajectory, conditions)
     check_controller_rate(spec, conditions)
     tr, c = trajectory, conditions

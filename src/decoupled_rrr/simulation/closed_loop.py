@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from .. import checks
-from ..design import MIN_LENGTH, Design
+from ..design import Design
 from ..errors import InputError
 from ..trajectory import Trajectory
 from .c_controller import ControllerCode, make_controller
@@ -42,13 +42,13 @@ from .conditions import (
     MAX_PERIODS,
     POINT_RESOLUTION,
     Conditions,
-    ControllerKind,
     ControllerSpec,
     Sensor,
     perturbed_design,
 )
 from .kkt import assembled_state, site_ids
 from .mjcf import load_model
+from .plan_checks import check_controller_rate, check_plan_conditions, run_periods
 from .plan_tables import plan_tables
 from .reference import checked_torques, torque_interpolant  # noqa: F401 (read here by benchmarks, tests)
 from .result import mode_flips, planned_mode_flips
@@ -60,23 +60,10 @@ __all__ = [
     "robot_model",
     "GOAL_TOLERANCE",
     "MAX_PERIODS",
-    "MIN_PERIODS_BETWEEN_EVENTS",
-    "plan_events",
-    "check_plan_conditions",
-    "too_short_gap",
-    "check_controller_rate",
 ]
 
 GOAL_TOLERANCE = 0.05
 """|phi - goal| (rad) at the end of the hold below which a run succeeds."""
-
-MIN_PERIODS_BETWEEN_EVENTS = 2
-"""Control periods at least between two consecutive events of a plan (its start, each planned flip
-of either assembly mode, its end). A run is judged from the modes sampled at the control instants:
-two samples an interval (Nyquist on the sequence of events) are the fewest that tell each planned
-flip apart from the next and from the ends; a slower controller is refused
-(:func:`check_plan_conditions`), not run and misjudged (one sample of a 1.5 s plan at 0.5 Hz
-reported a peak phi error of 0)."""
 
 
 @dataclass(frozen=True)
@@ -231,12 +218,12 @@ def run_closed_loop(
     tau = checks.samples("tau", tau, shape=(len(tr.time), 3), like="the trajectory", finite=False)
     tau, _ = checked_torques(tr, tau, None)
     own = design if calibrated is None else calibrated.design  # the controller's model of the robot
-    plan = plan_tables(design, own, tr, tau, c, _periods(tr, c), check=check_plan_conditions)
+    plan = plan_tables(design, own, tr, tau, c, run_periods(tr, c), check=check_plan_conditions)
     check_controller_rate(controller, c)
     mujoco = import_mujoco()
     limit = c.torque_factor * float(np.abs(tau).max())
     n_sub = c.steps_per_period
-    n = _periods(tr, c)
+    n = run_periods(tr, c)
     tic = _time.perf_counter()
     x0 = tr.x[0]
     robot, model = robot_model(design, c, x0, np.random.default_rng(seed) if perturb else None)
@@ -318,115 +305,12 @@ def _padded(rows: list, n: int, width: int = 0) -> np.ndarray:
     return out
 
 
-def _periods(trajectory: Trajectory, conditions: Conditions) -> int:
-    """Control periods of a run: the plan's duration and the hold, over the period."""
-    span = float(trajectory.time[-1] - trajectory.time[0])
-    return int(math.ceil((span + conditions.hold) / conditions.period))
-
-
 def _non_finite(controller: ControllerSpec, tau, t: float, k: int, why: str) -> str:
     values = ", ".join(f"{float(v):.6g}" for v in tau)
     return (
         f"the {controller.name} controller's torque is not finite at t = {t:.6g} s (control sample {k}): "
         f"tau = [{values}]" + (f"; {why}" if why else "") + "; the run stopped there, before applying it"
     )
-
-
-def plan_events(design: Design, trajectory: Trajectory) -> np.ndarray:
-    """The instants (s) a run is judged at, in order: the plan's start, each planned flip of the
-    platform's and of the five-bar's assembly mode (its crossings), its end; shape (K,)."""
-    platform, fivebar = planned_mode_flips(design, trajectory)
-    flips = sorted(t for t, _ in platform + fivebar)
-    return np.array([float(trajectory.time[0]), *flips, float(trajectory.time[-1])])
-
-
-def too_short_gap(events, period: float) -> tuple[float, str, str] | None:
-    """The shortest interval (s) between a plan's events (K,) (s: its start, crossings and end) if a
-    control ``period`` (s) is more than 1 / :data:`MIN_PERIODS_BETWEEN_EVENTS` of it, with the two
-    events that bound it in words (``"its start"``, ``"its crossing at t = 0.75 s"``); None if not."""
-    gaps = np.diff(events)
-    i = int(np.argmin(gaps))
-    if period * MIN_PERIODS_BETWEEN_EVENTS <= gaps[i] * (1 + 1e-12):
-        return None
-    first = "its start" if i == 0 else f"its crossing at t = {events[i]:.6g} s"
-    last = "its end" if i + 1 == len(events) - 1 else f"its crossing at t = {events[i + 1]:.6g} s"
-    return float(gaps[i]), first, last
-
-
-def _bare(name: str) -> str:
-    return f"conditions.{name}"
-
-
-def check_plan_conditions(
-    design: Design,
-    trajectory: Trajectory,
-    conditions: Conditions,
-    *,
-    key=_bare,
-    where: str = "",
-    plan: str = "the plan",
-    error: type[InputError] = InputError,
-) -> None:
-    """Refuse conditions under which a plan cannot be run or its run cannot be judged; each error
-    names the key (``key(field)``, after ``where``: ``"study.toml: conditions.rate_hz"``):
-
-    * ``rate_hz``: the control period must be at most 1 / :data:`MIN_PERIODS_BETWEEN_EVENTS` of
-      the shortest interval between the plan's events (:func:`plan_events`);
-    * ``hold`` and ``rate_hz``: at most :data:`MAX_PERIODS` control periods in all;
-    * ``length_error``: every perturbed L1_i, L2_i and R stays a length of the design's
-      (>= ``design.MIN_LENGTH``), so it must be below the design's shortest length.
-    """
-    c = conditions
-    events = plan_events(design, trajectory)
-    if short := too_short_gap(events, c.period):
-        gap, first, last = short
-        raise error(
-            f"{where}{key('rate_hz')} = {c.rate_hz:g} Hz is too slow for {plan}: its control period of "
-            f"{c.period:g} s is more than 1/{MIN_PERIODS_BETWEEN_EVENTS} of the {gap:.6g} s between "
-            f"{first} and {last}, too few samples to tell its crossings apart; give "
-            f"{key('rate_hz')} >= {MIN_PERIODS_BETWEEN_EVENTS / gap:.4g} Hz"
-        )
-    n = _periods(trajectory, c)
-    if n > MAX_PERIODS:
-        raise error(
-            f"{where}the run of {plan} needs {n} control periods ({events[-1] - events[0]:g} s of plan and "
-            f"{key('hold')} = {c.hold:g} s at {key('rate_hz')} = {c.rate_hz:g} Hz), more than {MAX_PERIODS} "
-            f"(simulation.conditions.MAX_PERIODS); lower {key('rate_hz')} or {key('hold')}"
-        )
-    lengths = {"R": float(design.R)} | {f"L1[{j}]": float(v) for j, v in enumerate(design.L1)}
-    lengths |= {f"L2[{j}]": float(v) for j, v in enumerate(design.L2)}
-    name = min(lengths, key=lambda k: lengths[k])
-    room = lengths[name] - MIN_LENGTH
-    if c.length_error > room:
-        raise error(
-            f"{where}{key('length_error')} = {c.length_error:g} m must be at most {room:g} m: the "
-            f"design's shortest length, {name} = {lengths[name]:g} m, would not stay a length (>= "
-            f"{MIN_LENGTH:g} m) on a perturbed robot"
-        )
-
-
-def check_controller_rate(
-    controller: ControllerSpec,
-    conditions: Conditions,
-    *,
-    key=None,
-    rate: str = "conditions.rate_hz",
-    where: str = "",
-    error: type[InputError] = InputError,
-) -> None:
-    """Refuse a computed-torque controller whose error dynamics (wn, rad/s) a sampled controller at
-    ``conditions.rate_hz`` cannot impose: wn must be below the Nyquist pulsation pi rate_hz. ``key``
-    names its gains (default ``"controller NAME: wn"``), ``rate`` the rate."""
-    if controller.kind is not ControllerKind.COMPUTED_TORQUE:
-        return
-    nyquist = math.pi * conditions.rate_hz
-    if not controller.wn < nyquist:
-        name = key("wn") if key else f"controller {controller.name}: wn"
-        raise error(
-            f"{where}{name} = {controller.wn:g} rad/s must be below pi * {rate} = {nyquist:.6g} rad/s, "
-            f"the Nyquist pulsation of a {conditions.rate_hz:g} Hz controller: a sampled controller "
-            "cannot impose faster error dynamics"
-        )
 
 
 def _matched(planned, made) -> int:
