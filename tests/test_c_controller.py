@@ -33,6 +33,7 @@ from decoupled_rrr.simulation import c_controller as cc
 from decoupled_rrr.simulation import closed_loop as cl
 from decoupled_rrr.simulation.conditions import Conditions, ControllerKind, ControllerSpec, Sensor
 from decoupled_rrr.simulation.control import Controller, make_reference
+from decoupled_rrr.simulation.plan_checks import run_periods
 
 ROOT = Path(__file__).resolve().parents[1]
 CT = ControllerSpec(kind=ControllerKind.COMPUTED_TORQUE)
@@ -140,7 +141,7 @@ def test_over_a_closed_loop_run_the_c_controller_gives_the_python_torques(twin_r
     cond = Conditions(sensors=sensors)
     result, twin = twin_run(lib, PAPER_DESIGN, tr, tau, cond)
     pairs = twin.pairs
-    assert len(pairs) == len(result.time) == cl._periods(tr, cond)  # every instant of the run
+    assert len(pairs) == len(result.time) == run_periods(tr, cond)  # every instant of the run
     assert (
         result.crossings_planned == 2 and result.crossings_made >= 1
     )  # the blends near leg 3's crossings ran
@@ -200,7 +201,7 @@ def test_the_package_library_gives_the_python_torques_over_a_closed_loop_run(
     cond = Conditions(sensors=(Sensor.ACTUATORS, Sensor.PLATFORM))
     result, twin = twin_run(packaged_lib, PAPER_DESIGN, tr, tau, cond)
     pairs = twin.pairs
-    assert len(pairs) == cl._periods(tr, cond) and result.crossings_made >= 1
+    assert len(pairs) == run_periods(tr, cond) and result.crossings_made >= 1
     np.testing.assert_allclose(pairs[:, 0], pairs[:, 1], rtol=0, atol=1e-12)
 
 
@@ -236,7 +237,7 @@ def test_the_c_controller_gives_the_python_torques_through_the_five_bars_crossin
     result, twin = twin_run(lib, PAPER_DESIGN, plan.trajectory, plan.dynamics.tau, cond)
     pairs = twin.pairs
     assert result.fivebar_planned == 1 and result.fivebar_made == 1  # the run went through the curve
-    assert len(pairs) == cl._periods(plan.trajectory, cond)
+    assert len(pairs) == run_periods(plan.trajectory, cond)
     np.testing.assert_allclose(pairs[:, 0], pairs[:, 1], rtol=0, atol=1e-12)
 
 

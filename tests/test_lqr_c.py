@@ -31,6 +31,7 @@ from decoupled_rrr.simulation.conditions import (
     Sensor,
 )
 from decoupled_rrr.simulation.control import Controller, make_reference
+from decoupled_rrr.simulation.plan_checks import run_periods
 from decoupled_rrr.simulation.plan_file import read_plan_file
 from decoupled_rrr.simulation.reference import torque_interpolant
 from decoupled_rrr.simulation.settings import Interpolation
@@ -56,7 +57,7 @@ def lib():
 def along_case2(case2):
     """Case 2's reference at the aim instants of every control period (default conditions) and t_a."""
     tr, c = case2.trajectory, Conditions()
-    n = cl._periods(tr, c)
+    n = run_periods(tr, c)
     t_a = tr.time[0] + c.period * np.arange(n) + (c.delay_periods + 0.5) * c.period
     tau_of = torque_interpolant(tr.time, case2.dynamics.tau, Interpolation.CUBIC)
     return make_reference(PAPER_DESIGN, tr, tau_of, t_a), t_a
@@ -91,7 +92,7 @@ def test_the_c_step_gives_the_python_steps_torques_along_case2(lib, along_case2,
 @pytest.mark.parametrize("delay", [1, 2])
 def test_the_c_kalman_step_gives_the_python_steps_torques_along_case2(lib, case2, delay, rng):
     tr, cond = case2.trajectory, Conditions(sensors=SENSORS["encoders"], delay_periods=delay)
-    t_a = tr.time[0] + cond.period * (np.arange(cl._periods(tr, cond)) + delay + 0.5)
+    t_a = tr.time[0] + cond.period * (np.arange(run_periods(tr, cond)) + delay + 0.5)
     ref = make_reference(
         PAPER_DESIGN, tr, torque_interpolant(tr.time, case2.dynamics.tau, Interpolation.CUBIC), t_a
     )
@@ -115,7 +116,7 @@ def test_a_closed_loop_run_with_the_c_lqr_is_the_python_lqrs(lib, case2, sensors
     cond = Conditions(sensors=SENSORS["encoders" if sensors == "kalman" else sensors])
     runs = [cl.run_closed_loop(PAPER_DESIGN, tr, tau, spec, cond, seed=5, code=c) for c in ("c", "python")]
     c, py = runs
-    assert len(c.time) == cl._periods(tr, cond) and c.crossings_planned == 2
+    assert len(c.time) == run_periods(tr, cond) and c.crossings_planned == 2
     # the torques agree to rounding; MuJoCo's robot, unstable near the singularity, grows those 1e-16
     # to a few nrad of phi by the end (16-bit encoders: far below a count, the laws see the same counts)
     np.testing.assert_allclose(c.tau, py.tau, rtol=0, atol=1e-9)

@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def time_plan():
     robot = load_robot(ROOT / "examples" / "robots" / "scherbot.toml")
     plan = plan_robot(robot, load_robot_spec(ROOT / "examples" / "scherbot_crossing_time.toml", robot.dof))
-    assert plan.method_name == "time" and len(plan.crossings) == 1
+    assert plan.method == "time" and len(plan.crossings) == 1
     return robot, plan
 
 

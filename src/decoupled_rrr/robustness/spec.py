@@ -382,7 +382,6 @@ def check_study(spec: RobustnessSpec, plans, design) -> None:
             motion = calibration_motion(design, spec.calibration)
         except InputError as e:
             raise SpecError(f"{where}{e}") from None
-        _check_calibration_rate(spec, where)
         check_plan_conditions(  # its rate and length of run, as a plan's (a rate too slow for it)
             design,
             motion,
@@ -392,6 +391,7 @@ def check_study(spec: RobustnessSpec, plans, design) -> None:
             plan=f"the calibration motion of calibration.duration = {spec.calibration.duration:g} s",
             error=SpecError,
         )
+        _check_calibration_rate(spec, where)  # then the stricter bound of its smoothing
     defaults = spec.controllers == default_controllers()
     for i, c in enumerate(spec.controllers):
         check_controller_rate(
