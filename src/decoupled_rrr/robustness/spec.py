@@ -37,7 +37,13 @@ from dataclasses import dataclass, field, fields, replace
 from .. import checks
 from ..errors import InputError
 from ..io.toml_schema import Table, read_toml
-from ..simulation.calibration import SMOOTHING, CalibrationSpec, calibration_motion, check_calibration
+from ..simulation.calibration import (
+    MIN_RATE,
+    CalibrationSpec,
+    calibration_motion,
+    check_calibration,
+    smoothing_samples,
+)
 from ..simulation.conditions import (
     Conditions,
     ControllerKind,
@@ -329,25 +335,35 @@ def load_spec(path: str | os.PathLike) -> RobustnessSpec:
 
 
 CALIBRATION_SMOOTHING_SHARE = 5
-"""The calibration's readings are smoothed over :data:`~decoupled_rrr.simulation.calibration.SMOOTHING`
-control periods; that window must be at most 1/5 of the calibration motion's fastest period
-(duration / 3, phi's). Measured (seed 3, the spec of examples/robustness_calibration.toml): 200 Hz
+"""The calibration's readings are smoothed over
+:data:`~decoupled_rrr.simulation.calibration.SMOOTHING_TIME` (0.051 s, 51 samples at 1 kHz); that window
+must be at most 1/5 of the calibration motion's fastest period (duration / 3, phi's). Measured with a
+window of 51 samples at every rate (seed 3, the spec of examples/robustness_calibration.toml): 200 Hz
 (window 1/5.2 of it) identifies, 125 Hz (1/3.3) and every rate down to 10 Hz stop on the
 identification's bounds, after the calibration run."""
 
 
 def _check_calibration_rate(spec: RobustnessSpec, where: str) -> None:
-    """Refuse a control rate too slow for the calibration's smoothing
-    (:data:`CALIBRATION_SMOOTHING_SHARE`), before any calibration runs."""
+    """Refuse, before any calibration runs, a control rate below the calibration's
+    :data:`~decoupled_rrr.simulation.calibration.MIN_RATE` (its identified model was measured worse
+    than the nominal one there), then a smoothing window longer than 1/:data:`CALIBRATION_SMOOTHING_SHARE`
+    of the calibration motion's fastest period (a motion too short)."""
     c, d = spec.conditions, spec.calibration.duration
-    fastest = d / 3.0
-    if SMOOTHING * c.period * CALIBRATION_SMOOTHING_SHARE > fastest * (1 + 1e-12):
+    if c.rate_hz < MIN_RATE * (1 - 1e-12):
         raise SpecError(
             f"{where}conditions.rate_hz = {c.rate_hz:g} Hz is too slow for the calibration (--calibrate): "
-            f"its readings are smoothed over {SMOOTHING} control periods ({SMOOTHING * c.period:g} s), "
-            f"more than 1/{CALIBRATION_SMOOTHING_SHARE} of the calibration motion's fastest period "
-            f"(calibration.duration / 3 = {fastest:g} s); give conditions.rate_hz >= "
-            f"{SMOOTHING * CALIBRATION_SMOOTHING_SHARE / fastest:.4g} Hz or a longer calibration.duration"
+            f"below {MIN_RATE:g} Hz the model it identifies was measured worse than the nominal one "
+            f"(docs/control.md, Calibration); give conditions.rate_hz >= {MIN_RATE:g} Hz"
+        )
+    fastest = d / 3.0
+    n = smoothing_samples(c.period)
+    if n * c.period * CALIBRATION_SMOOTHING_SHARE > fastest * (1 + 1e-12):
+        raise SpecError(
+            f"{where}calibration.duration = {d:g} s is too short for the calibration (--calibrate) at "
+            f"conditions.rate_hz = {c.rate_hz:g} Hz: its readings are smoothed over {n} control periods "
+            f"({n * c.period:g} s), more than 1/{CALIBRATION_SMOOTHING_SHARE} of the motion's fastest "
+            f"period (calibration.duration / 3 = {fastest:g} s); give calibration.duration >= "
+            f"{3 * CALIBRATION_SMOOTHING_SHARE * n * c.period:.4g} s"
         )
 
 

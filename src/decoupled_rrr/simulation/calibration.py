@@ -7,8 +7,8 @@ measured identifies
 
 * the **kinematic parameters** p = (R, L1_1, L1_2, L1_3, L2_1, L2_2, L2_3, xO2, xO3, yO3) from the
   closure of leg 3 at every sample k (:func:`~.identification.identify_kinematics`,
-  ``scipy.optimize.least_squares`` with the analytic Jacobian, on readings smoothed by
-  :data:`SMOOTHING` samples):
+  ``scipy.optimize.least_squares`` with the analytic Jacobian, on readings smoothed over
+  :data:`SMOOTHING_TIME` seconds, :func:`smoothing_samples`):
 
       C_k = five-bar's direct geometry of (q11, q12)_k,  B3_k = C_k + R e(phi_k),
       A3_k = O3 + L1_3 e(q13_k),                          g_k(p) = |B3_k - A3_k| - L2_3 = 0
@@ -65,7 +65,9 @@ __all__ = [
     "measure_calibration",
     "calibrate",
     "smoothed",
-    "SMOOTHING",
+    "MIN_RATE",
+    "SMOOTHING_TIME",
+    "smoothing_samples",
     "check_calibration",
 ]
 
@@ -340,18 +342,34 @@ def estimated_poses(design: Design, m: CalibrationMeasurements) -> np.ndarray:
     return np.column_stack([C, np.unwrap(phi)])
 
 
-SMOOTHING = 51
-"""Samples of the Savitzky-Golay filter (cubic) the readings are smoothed with before the kinematic
-identification (51 ms at 1 kHz): the motion is smooth, the quantisation and the noise are not, and an
-error in the readings biases a nonlinear least squares (errors in variables) by its variance."""
+SMOOTHING_TIME = 0.051
+"""Length (s) of the Savitzky-Golay filter (cubic) the readings are smoothed with before the kinematic
+identification (51 samples at 1 kHz): the motion is smooth, the quantisation and the noise are not, and an
+error in the readings biases a nonlinear least squares (errors in variables) by its variance. A fixed
+duration, not a fixed count of samples: 51 samples at 200 Hz (0.255 s) flatten the motion itself by
+ten times the quantisation, and the model identified was worse than the nominal one (docs/control.md)."""
 
 
-def smoothed(v: ArrayLike) -> np.ndarray:
-    """``v`` (M, ...) smoothed along its first axis by :data:`SMOOTHING` samples (cubic)."""
+MIN_RATE = 200.0
+"""Slowest control rate (Hz) a calibration is run at (robustness ``--calibrate`` refuses a slower one).
+Measured on the default calibration (examples/robustness_calibration.toml, seeds 0-4): from 200 Hz to
+2 kHz the largest identified-parameter error is below the nominal model's (0.42 mm), at 100 Hz and
+50 Hz above it (0.76 and 0.84 mm: too few readings against the encoders' quantisation)."""
+
+
+def smoothing_samples(period: float) -> int:
+    """Samples (odd, >= 5) of the smoothing at the control ``period`` (s): :data:`SMOOTHING_TIME` /
+    period rounded, the next odd number if even (51 at 1 kHz, 27 at 500 Hz, 13 at 250 Hz)."""
+    return max(5, int(round(SMOOTHING_TIME / period)) | 1)
+
+
+def smoothed(v: ArrayLike, period: float) -> np.ndarray:
+    """``v`` (M, ...) read every ``period`` s, smoothed along its first axis by
+    :func:`smoothing_samples` samples (cubic)."""
     from scipy.signal import savgol_filter
 
     v = np.asarray(v, dtype=float)
-    return savgol_filter(v, min(SMOOTHING, len(v) - (1 - len(v) % 2)), 3, axis=0)
+    return savgol_filter(v, min(smoothing_samples(period), len(v) - (1 - len(v) % 2)), 3, axis=0)
 
 
 def calibrate(
@@ -362,7 +380,8 @@ def calibrate(
     spec = CalibrationSpec() if spec is None else spec
     m = measure_calibration(design, conditions, spec, seed=seed)
     if m.phi is not None:
-        model, rms = identify_kinematics(design, smoothed(m.q), smoothed(m.phi), mu=m.mu)
+        T = conditions.period
+        model, rms = identify_kinematics(design, smoothed(m.q, T), smoothed(m.phi, T), mu=m.mu)
     else:
         model, rms = design, 0.0
     viscous, coulomb = identify_friction(model, m.time, estimated_poses(model, m), m.q, m.tau)
