@@ -4,6 +4,7 @@ finite differences, the calibrated controller against the nominal one, the [cali
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -283,3 +284,19 @@ def test_a_calibrated_study_calibrates_each_robot_once_for_all_its_controllers(t
     assert out.complete and out.runs["calibrated"].tolist() == [True, True]
     assert len(calls) == 1, calls
     task._calibrated.cache_clear()
+
+
+def test_a_calibration_at_250_hz_identifies_a_model_closer_than_the_nominal_one():
+    # 51 samples at 250 Hz (0.2 s) flattened the motion itself: the model identified was 2.3 mm off
+    # against 0.42 mm for the nominal one (docs/control.md, Calibration); 13 samples (0.051 s) now
+    c = replace(ENCODERS, rate_hz=250.0, length_error=5e-4)
+    seed = 4
+    true = ident.kinematic_vector(
+        ident.in_gauge(perturbed_design(PAPER_DESIGN, c, np.random.default_rng(seed)), PAPER_DESIGN)
+    )
+    model = cal.calibrate(PAPER_DESIGN, c, seed=seed)
+    nominal = np.abs(ident.kinematic_vector(PAPER_DESIGN) - true).max()
+    found = np.abs(ident.kinematic_vector(model.design) - true).max()
+    assert cal.smoothing_samples(c.period) == 13
+    assert nominal > 3e-4  # not vacuous
+    assert found < nominal / 2, (found, nominal)  # main: 2.3 mm against 0.42

@@ -95,11 +95,11 @@ def test_a_rate_too_slow_for_the_calibration_is_refused_before_it(case2_folder, 
     )  # fmt: skip
     assert code == 2 and calls == [] and not out.exists(), (code, calls, err)  # main: calls, exit 0
     line = one_line(err, "robustness")
-    from decoupled_rrr.robustness.spec import CALIBRATION_SMOOTHING_SHARE
+    from decoupled_rrr.simulation.calibration import MIN_RATE
 
-    # 51 control periods of 0.1 s against 1/5 of the 4 s motion's fastest period (4/3 s)
+    # below the rate its identification was measured worse than the nominal model (200 Hz)
     assert f"{spec}: conditions.rate_hz = 10 Hz is too slow for the calibration (--calibrate)" in line
-    assert f"give conditions.rate_hz >= {51 * CALIBRATION_SMOOTHING_SHARE * 3 / 4:.4g} Hz" in line
+    assert f"give conditions.rate_hz >= {MIN_RATE:g} Hz" in line and MIN_RATE == 200.0
 
 
 # ---- 3. the direct geometry along a motion follows it, not another assembly of the same mode ------
