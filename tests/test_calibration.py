@@ -288,7 +288,8 @@ def test_a_calibrated_study_calibrates_each_robot_once_for_all_its_controllers(t
 
 def test_a_calibration_at_250_hz_identifies_a_model_closer_than_the_nominal_one():
     # 51 samples at 250 Hz (0.2 s) flattened the motion itself: the model identified was 2.3 mm off
-    # against 0.42 mm for the nominal one (docs/control.md, Calibration); 13 samples (0.051 s) now
+    # against 0.42 mm for the nominal one (docs/control.md, Calibration); 13 samples (0.051 s) now.
+    # (robustness --calibrate refuses 250 Hz, below MIN_RATE: another robot is off there with any window)
     c = replace(ENCODERS, rate_hz=250.0, length_error=5e-4)
     seed = 4
     true = ident.kinematic_vector(

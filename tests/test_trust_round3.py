@@ -97,9 +97,9 @@ def test_a_rate_too_slow_for_the_calibration_is_refused_before_it(case2_folder, 
     line = one_line(err, "robustness")
     from decoupled_rrr.simulation.calibration import MIN_RATE
 
-    # below the rate its identification was measured worse than the nominal model (200 Hz)
+    # below the rate its identification was measured worse than the nominal model (300 Hz)
     assert f"{spec}: conditions.rate_hz = 10 Hz is too slow for the calibration (--calibrate)" in line
-    assert f"give conditions.rate_hz >= {MIN_RATE:g} Hz" in line and MIN_RATE == 200.0
+    assert f"give conditions.rate_hz >= {MIN_RATE:g} Hz" in line and MIN_RATE == 300.0
 
 
 # ---- 3. the direct geometry along a motion follows it, not another assembly of the same mode ------

@@ -350,11 +350,12 @@ duration, not a fixed count of samples: 51 samples at 200 Hz (0.255 s) flatten t
 ten times the quantisation, and the model identified was worse than the nominal one (docs/control.md)."""
 
 
-MIN_RATE = 200.0
+MIN_RATE = 300.0
 """Slowest control rate (Hz) a calibration is run at (robustness ``--calibrate`` refuses a slower one).
-Measured on the default calibration (examples/robustness_calibration.toml, seeds 0-4): from 200 Hz to
-2 kHz the largest identified-parameter error is below the nominal model's (0.42 mm), at 100 Hz and
-50 Hz above it (0.76 and 0.84 mm: too few readings against the encoders' quantisation)."""
+Measured on the default calibration (examples/robustness_calibration.toml, seeds 0-4, docs/control.md):
+at 300, 400, 500, 1000 and 2000 Hz every robot's identified model is closer than the nominal one; at
+250 and 200 Hz one robot of five comes out farther (0.54 mm against 0.42, 0.38 against 0.36), with any
+window, none included; at 100 and 50 Hz the largest error is twice the nominal model's."""
 
 
 def smoothing_samples(period: float) -> int:
