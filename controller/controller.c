@@ -293,19 +293,28 @@ static void joint_pd(const crossing_controller *c, const double *r, const double
 }
 
 /* Controller._computed_torque */
+/* The measured pose [x, y, phi] and its filtered rate: pose() from the joints (and the sensors), with
+ * the five-bar's crossing told by the reference C at t_k, then the velocity filter; est (4,) as pose's. */
+static void estimate(crossing_controller *c, const double *r, const double *q_m, double phi_m,
+                     const double *C_m, double *est) {
+    const crossing_params *sp = &c->p;
+    double C_ref[2];
+    if (sp->fivebar_crossing) { /* the reference C at t_k */
+        C_ref[0] = r[T_X + 0] - r[T_XD + 0] * sp->lead;
+        C_ref[1] = r[T_X + 1] - r[T_XD + 1] * sp->lead;
+    }
+    pose(c, q_m, r[T_X + 2], phi_m, sp->fivebar_crossing ? C_ref : NULL, sp->has_point ? C_m : NULL, est);
+    filter(c->a, sp->period, c->x_p, c->x_v, est);
+}
+
 static int computed_torque(crossing_controller *c, const double *r, const double *q_m, double phi_m,
                            const double *C_m, double *tau) {
     const crossing_params *sp = &c->p;
     const double L = sp->lead;
-    double C_ref[2], est[4], xp[3], e[3], ed[3], acc[3], w, h2[3], hmin;
+    double est[4], xp[3], e[3], ed[3], acc[3], w, h2[3], hmin;
     rrr_output out;
     int i, leg;
-    if (sp->fivebar_crossing) { /* the reference C at t_k */
-        C_ref[0] = r[T_X + 0] - r[T_XD + 0] * L;
-        C_ref[1] = r[T_X + 1] - r[T_XD + 1] * L;
-    }
-    pose(c, q_m, r[T_X + 2], phi_m, sp->fivebar_crossing ? C_ref : NULL, sp->has_point ? C_m : NULL, est);
-    filter(c->a, sp->period, c->x_p, c->x_v, est);
+    estimate(c, r, q_m, phi_m, C_m, est);
     for (i = 0; i < 3; i++) {
         xp[i] = est[i] + c->x_v[i] * L;
         e[i] = r[T_X + i] - xp[i];
@@ -387,13 +396,8 @@ static int lqr(crossing_controller *c, const double *r, const double *q_m, doubl
             z[3 + i] = P[3 * i] * ed[0] + P[3 * i + 1] * ed[1] + P[3 * i + 2] * ed[2];
         }
     } else {
-        double C_ref[2], est[4];
-        if (sp->fivebar_crossing) { /* the reference C at t_k */
-            C_ref[0] = r[T_X + 0] - r[T_XD + 0] * L;
-            C_ref[1] = r[T_X + 1] - r[T_XD + 1] * L;
-        }
-        pose(c, q_m, r[T_X + 2], phi_m, sp->fivebar_crossing ? C_ref : NULL, sp->has_point ? C_m : NULL, est);
-        filter(c->a, sp->period, c->x_p, c->x_v, est);
+        double est[4];
+        estimate(c, r, q_m, phi_m, C_m, est);
         for (i = 0; i < 3; i++) {
             c->pose[i] = est[i] + c->x_v[i] * L;
             z[i] = c->pose[i] - r[T_X + i];
